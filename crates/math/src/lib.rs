@@ -1,0 +1,79 @@
+//! Shared math of the phalanx workspace.
+//!
+//! Every phalanx crate and every user of phalanx sees nalgebra through
+//! [`na`], so there is one nalgebra version in a build. On top of it this
+//! crate offers the small numerical tools the hand systems of the papers
+//! need:
+//!
+//! | item | what | paper |
+//! | --- | --- | --- |
+//! | [`DhLink`], [`dh_transform`] | Denavit–Hartenberg link transform, standard and modified, revolute and prismatic | Eq. (1) of 000_fb375101f8a70ec3.txt |
+//! | [`pseudo_inverse`], [`damped_least_squares`] | Moore–Penrose pseudo-inverse with rank report; damped least squares | Eq. (12) of 003_ec059cf30876ebd3.txt |
+//! | [`manipulability`] | Yoshikawa's `sqrt(det(J Jᵀ))` | Eq. (20) of 003_ec059cf30876ebd3.txt |
+//! | [`central_difference_jacobian`] | finite-difference Jacobian of any function | |
+//! | [`Polynomial`] | least-squares fit (faer), Horner, derivative, monotonicity, inverse | FSR calibration, Fig. 9 of 000 |
+//! | [`Table1d`] | piecewise-linear table with an out-of-range policy and inverse | Table 2.1 of 002_e7a614811c84d710.txt |
+//! | [`MinMaxScaler`] | MATLAB `mapminmax` | Eq. (11) of 000 |
+//! | [`mse`], [`sse`], [`rmse`], [`fit_r`], [`pearson_r`], [`r_squared`] | fit metrics | Eq. (8)-(10) of 000 |
+//!
+//! Units: DH lengths in metres, angles in radians. Everything else is
+//! unit-agnostic and keeps the unit of its input.
+//!
+//! Bad input (NaN, empty or mismatched data, degenerate ranges, unsorted
+//! tables) is an [`Error`] that names the offending value, never a panic.
+//!
+//! # Example
+//!
+//! Fingertip of the robotic thumb of 000_fb375101f8a70ec3.txt (Table 1,
+//! links 1-3) by the DH product, its position Jacobian by central
+//! differences, and the manipulability of that Jacobian:
+//!
+//! ```
+//! use phalanx_math::{central_difference_jacobian, manipulability, na, DhLink};
+//! use std::f64::consts::FRAC_PI_2;
+//!
+//! let links = [
+//!     DhLink::revolute(0.025, FRAC_PI_2, 0.0, 0.0)?,
+//!     DhLink::revolute(0.075, FRAC_PI_2, 0.0, 0.0)?,
+//!     DhLink::revolute(0.116, 0.0, 0.0, 0.0)?,
+//! ];
+//! let tip = |q: &[f64], out: &mut [f64]| {
+//!     let t = links.iter().zip(q).fold(na::Isometry3::identity(), |t, (l, &qi)| t * l.transform(qi));
+//!     out.copy_from_slice(t.translation.vector.as_slice());
+//! };
+//! let mut p = [0.0; 3];
+//! tip(&[0.0, 0.0, 0.0], &mut p);
+//! assert!((p[0] - 0.216).abs() < 1e-12); // 25 + 75 + 116 mm, stretched out
+//!
+//! let j = central_difference_jacobian(tip, &[0.3, 0.4, 0.5], 3)?;
+//! let j = na::Matrix3::from_iterator(j.iter().copied());
+//! assert!(manipulability(&j) > 0.0);
+//! # Ok::<(), phalanx_math::Error>(())
+//! ```
+
+#![deny(missing_docs)]
+
+pub use nalgebra as na;
+
+mod dh;
+mod error;
+mod linalg;
+mod metrics;
+mod numdiff;
+mod poly;
+mod scale;
+mod table;
+
+pub use dh::{Convention, DhLink, JointType, dh_transform};
+pub use error::{Error, Result};
+pub use linalg::{
+    PseudoInverse, checked_manipulability, damped_least_squares, default_rank_tolerance,
+    manipulability, pseudo_inverse, pseudo_inverse_with_tolerance,
+};
+pub use metrics::{fit_r, mse, pearson_r, r_squared, rmse, sse};
+pub use numdiff::{
+    DEFAULT_DIFF_STEP, central_difference_jacobian, central_difference_jacobian_with_step,
+};
+pub use poly::{MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial};
+pub use scale::MinMaxScaler;
+pub use table::{OutOfRange, Table1d};

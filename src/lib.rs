@@ -1,0 +1,51 @@
+//! # phalanx
+//!
+//! Libraries for glove-driven and soft robotic hands: from the raw reading
+//! of a flex sensor, through calibration, learned or modelled mappings and
+//! kinematics, to a safe actuator command and a grasp choice.
+//!
+//! This facade re-exports the workspace crates under short names, so that
+//! one dependency brings everything and one nalgebra:
+//!
+//! | module | crate | what |
+//! | --- | --- | --- |
+//! | [`math`] | `phalanx-math` | DH transforms, pseudo-inverse, damped least squares, polynomial fits, tables, scaling, metrics |
+//! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
+//!
+//! Crates for sensors, kinematics, learning, glove mapping, grasping and
+//! control join as they are built (see `docs/architecture.md`).
+//!
+//! # Example
+//!
+//! ```
+//! use phalanx::prelude::*;
+//!
+//! // Link 3 of the robotic thumb (Table 1 of 000_fb375101f8a70ec3.txt).
+//! let link = DhLink::revolute(0.116, 0.0, 0.0, 0.0)?;
+//! let tip = link.transform(std::f64::consts::FRAC_PI_2).translation.vector;
+//! assert!((tip.y - 0.116).abs() < 1e-12);
+//! # Ok::<(), phalanx::math::Error>(())
+//! ```
+
+#![deny(missing_docs)]
+
+pub use phalanx_math as math;
+pub use phalanx_math::na;
+
+/// The names an example or application needs most, in one import.
+pub mod prelude {
+    pub use phalanx_math::na::{
+        DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Matrix6xX, Point3, Translation3,
+        UnitQuaternion, Vector3,
+    };
+    pub use phalanx_math::{
+        Convention, DhLink, JointType, MinMaxScaler, Monotonicity, OutOfRange, Polynomial, Table1d,
+        central_difference_jacobian, damped_least_squares, dh_transform, fit_r, manipulability,
+        mse, pearson_r, pseudo_inverse, r_squared, rmse, sse,
+    };
+}
+
+/// The README's code blocks, compiled and run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
