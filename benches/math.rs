@@ -2,7 +2,9 @@
 //! same result (the floor a hand-written version would reach).
 //!
 //! Every iteration takes the next input from a small ring of different
-//! inputs, so branch predictors and caches see varying data.
+//! inputs, so branch predictors and caches see varying data. Link
+//! parameters pass through `black_box` on both sides, as they are run-time
+//! data in a chain; otherwise the compiler folds the floor's `sin_cos(α)`.
 //!
 //! Run: `cargo bench --bench math`.
 
@@ -68,13 +70,14 @@ fn dh(c: &mut Criterion) {
     group.bench_function("phalanx DhLink::transform", |b| {
         b.iter(|| {
             i = (i + 1) % RING;
-            black_box(link.transform(black_box(q[i])))
+            black_box(black_box(&link).transform(black_box(q[i])))
         })
     });
     group.bench_function("nalgebra Matrix4 (floor)", |b| {
         b.iter(|| {
             i = (i + 1) % RING;
-            black_box(dh_matrix(0.075, 1.2, 0.01, black_box(q[i])))
+            let (a, alpha, d) = black_box((0.075, 1.2, 0.01));
+            black_box(dh_matrix(a, alpha, d, black_box(q[i])))
         })
     });
     group.finish();
@@ -132,6 +135,14 @@ fn dls(c: &mut Criterion) {
             black_box(
                 math::damped_least_squares(black_box(&a[i]), black_box(&b[i]), lambda).unwrap(),
             )
+        })
+    });
+    group.bench_function("nalgebra cholesky of AᵀA + λ²I", |bench| {
+        bench.iter(|| {
+            i = (i + 1) % RING;
+            let (a, b) = (black_box(&a[i]), black_box(&b[i]));
+            let normal = a.tr_mul(a) + Matrix3::identity() * (lambda * lambda);
+            black_box(normal.cholesky().unwrap().solve(&a.tr_mul(b)))
         })
     });
     group.bench_function("nalgebra (AᵀA + λ²I)⁻¹Aᵀb (floor)", |bench| {

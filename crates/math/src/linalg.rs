@@ -58,7 +58,12 @@ where
     R: Dim,
     C: Dim,
     S: Storage<f64, R, C>,
-    DefaultAllocator: Allocator<R, C> + Allocator<C, R> + Allocator<C, C> + Allocator<R, R>,
+    DefaultAllocator: Allocator<R, C>
+        + Allocator<C, R>
+        + Allocator<C, C>
+        + Allocator<R, R>
+        + Allocator<R>
+        + Allocator<C>,
 {
     let (rows, cols) = a.shape();
     pseudo_inverse_with_tolerance(a, default_rank_tolerance(rows, cols))
@@ -88,7 +93,12 @@ where
     R: Dim,
     C: Dim,
     S: Storage<f64, R, C>,
-    DefaultAllocator: Allocator<R, C> + Allocator<C, R> + Allocator<C, C> + Allocator<R, R>,
+    DefaultAllocator: Allocator<R, C>
+        + Allocator<C, R>
+        + Allocator<C, C>
+        + Allocator<R, R>
+        + Allocator<R>
+        + Allocator<C>,
 {
     if !(rtol.is_finite() && rtol >= 0.0) {
         return Err(Error::InvalidParameter {
@@ -104,33 +114,53 @@ where
 
     // For W = A V with orthogonal columns w_j = σ_j u_j, A⁺ = V Σ⁺ Uᵀ
     // = Σ_j v_j w_jᵀ / σ_j².
-    let (matrix, sigma_sq) = if a.nrows() >= a.ncols() {
+    let (matrix, spectrum) = if a.nrows() >= a.ncols() {
         let (w, v, sigma_sq) = jacobi_svd(a.clone_owned())?;
-        let threshold = rank_threshold(&sigma_sq, rtol);
-        (&v * scaled_transpose(&w, &sigma_sq, threshold), sigma_sq)
-    } else {
-        // Aᵀ = W Vᵀ-form on the tall transpose; A⁺ = (Aᵀ⁺)ᵀ = W Σ⁻² Vᵀ.
-        let (w, v, sigma_sq) = jacobi_svd(a.transpose())?;
-        let threshold = rank_threshold(&sigma_sq, rtol);
+        let spectrum = Spectrum::new(sigma_sq.as_slice(), rtol);
         (
-            scaled_transpose(&w, &sigma_sq, threshold).tr_mul(&v.transpose()),
-            sigma_sq,
+            &v * scaled_transpose(&w, sigma_sq.as_slice(), spectrum.threshold),
+            spectrum,
         )
+    } else {
+        // SVD of the tall Aᵀ; A⁺ = (Aᵀ)⁺ᵀ = W Σ⁻² Vᵀ.
+        let (w, v, sigma_sq) = jacobi_svd(a.transpose())?;
+        let spectrum = Spectrum::new(sigma_sq.as_slice(), rtol);
+        let scaled = scaled_transpose(&w, sigma_sq.as_slice(), spectrum.threshold);
+        (scaled.tr_mul(&v.transpose()), spectrum)
     };
-    let max_sq = sigma_sq.iter().copied().fold(0.0, f64::max);
-    let min_sq = sigma_sq.iter().copied().fold(f64::INFINITY, f64::min);
-    let threshold = rank_threshold(&sigma_sq, rtol);
     Ok(PseudoInverse {
         matrix,
-        rank: sigma_sq.iter().filter(|&&s2| s2.sqrt() > threshold).count(),
-        max_singular_value: max_sq.sqrt(),
-        min_singular_value: min_sq.sqrt(),
+        rank: spectrum.rank,
+        max_singular_value: spectrum.max,
+        min_singular_value: spectrum.min,
     })
 }
 
-/// Absolute threshold `rtol · σ_max` from squared singular values.
-fn rank_threshold(sigma_sq: &[f64], rtol: f64) -> f64 {
-    rtol * sigma_sq.iter().copied().fold(0.0, f64::max).sqrt()
+/// What the singular values say: extremes, rank and the rank threshold.
+struct Spectrum {
+    max: f64,
+    min: f64,
+    threshold: f64,
+    rank: usize,
+}
+
+impl Spectrum {
+    fn new(sigma_sq: &[f64], rtol: f64) -> Self {
+        let max = sigma_sq.iter().copied().fold(0.0, f64::max).sqrt();
+        let min = sigma_sq
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        let threshold = rtol * max;
+        let rank = sigma_sq.iter().filter(|&&s2| s2.sqrt() > threshold).count();
+        Self {
+            max,
+            min,
+            threshold,
+            rank,
+        }
+    }
 }
 
 /// `Σ⁻² Wᵀ` with the columns of singular values at or below `threshold`
@@ -157,22 +187,27 @@ where
 #[allow(clippy::type_complexity)]
 fn jacobi_svd<R: Dim, C: Dim>(
     mut w: OMatrix<f64, R, C>,
-) -> Result<(OMatrix<f64, R, C>, OMatrix<f64, C, C>, Vec<f64>)>
+) -> Result<(OMatrix<f64, R, C>, OMatrix<f64, C, C>, OVector<f64, C>)>
 where
-    DefaultAllocator: Allocator<R, C> + Allocator<C, C>,
+    DefaultAllocator: Allocator<R, C> + Allocator<C, C> + Allocator<C>,
 {
-    let (_, cols) = w.shape_generic();
+    let (rows, cols) = w.shape_generic();
     let n = cols.value();
+    // Columns count as orthogonal when |w_p·w_q| ≤ tol ‖w_p‖ ‖w_q‖ (LAPACK's choice).
+    let tol = (rows.value() as f64).sqrt() * f64::EPSILON;
     let mut v = OMatrix::<f64, C, C>::identity_generic(cols, cols);
-    let mut converged = false;
+    let mut norms = OVector::<f64, C>::from_iterator_generic(
+        cols,
+        crate::na::Const::<1>,
+        w.column_iter().map(|c| c.norm_squared()),
+    );
     for _ in 0..MAX_JACOBI_SWEEPS {
         let mut rotated = false;
         for p in 0..n {
             for q in p + 1..n {
-                let alpha = w.column(p).norm_squared();
-                let beta = w.column(q).norm_squared();
+                let (alpha, beta) = (norms[p], norms[q]);
                 let gamma = w.column(p).dot(&w.column(q));
-                if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                if gamma.abs() <= tol * (alpha * beta).sqrt() {
                     continue;
                 }
                 rotated = true;
@@ -183,18 +218,19 @@ where
                 let s = c * t;
                 rotate_columns(&mut w, p, q, c, s);
                 rotate_columns(&mut v, p, q, c, s);
+                norms[p] = alpha - t * gamma;
+                norms[q] = beta + t * gamma;
             }
         }
+        // Fresh norms, so that the updates above do not drift.
+        for (norm, column) in norms.iter_mut().zip(w.column_iter()) {
+            *norm = column.norm_squared();
+        }
         if !rotated {
-            converged = true;
-            break;
+            return Ok((w, v, norms));
         }
     }
-    if !converged {
-        return Err(Error::NoConvergence { what: "Jacobi SVD" });
-    }
-    let sigma_sq = w.column_iter().map(|c| c.norm_squared()).collect();
-    Ok((w, v, sigma_sq))
+    Err(Error::NoConvergence { what: "Jacobi SVD" })
 }
 
 fn rotate_columns<R: Dim, C: Dim>(m: &mut OMatrix<f64, R, C>, p: usize, q: usize, c: f64, s: f64)
@@ -262,23 +298,71 @@ where
     check_matrix_finite("matrix", a)?;
     check_matrix_finite("right-hand side", b)?;
     let lambda2 = lambda * lambda;
-    let singular = Error::Singular {
-        what: "damped normal matrix",
-    };
     if a.nrows() <= a.ncols() {
         let mut normal = a * a.transpose();
-        for i in 0..normal.nrows() {
-            normal[(i, i)] += lambda2;
-        }
-        let y = normal.cholesky().ok_or(singular)?.solve(b);
+        let mut y = b.clone_owned();
+        cholesky_solve(&mut normal, lambda2, &mut y)?;
         Ok(a.tr_mul(&y))
     } else {
         let mut normal = a.tr_mul(a);
-        for i in 0..normal.nrows() {
-            normal[(i, i)] += lambda2;
-        }
-        Ok(normal.cholesky().ok_or(singular)?.solve(&a.tr_mul(b)))
+        let mut x = a.tr_mul(b);
+        cholesky_solve(&mut normal, lambda2, &mut x)?;
+        Ok(x)
     }
+}
+
+/// Solves `(M + shift·I) x = rhs` in place for a symmetric `M` by Cholesky;
+/// `m` is overwritten by the factor.
+///
+/// Written out for small matrices: nalgebra's generic Cholesky costs twice
+/// as much at 3×3 (benches/math.rs). A pivot at or below `n·ε` times the
+/// largest diagonal entry means the matrix is singular to working precision.
+fn cholesky_solve<D: Dim>(
+    m: &mut OMatrix<f64, D, D>,
+    shift: f64,
+    rhs: &mut OVector<f64, D>,
+) -> Result<()>
+where
+    DefaultAllocator: Allocator<D, D> + Allocator<D>,
+{
+    let n = m.nrows();
+    for i in 0..n {
+        m[(i, i)] += shift;
+    }
+    let largest = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
+    if !largest.is_finite() {
+        // Finite input whose squares overflow.
+        return Err(Error::NonFinite {
+            what: "normal matrix",
+            index: 0,
+            value: largest,
+        });
+    }
+    let tiny = n as f64 * f64::EPSILON * largest;
+    for j in 0..n {
+        let pivot = m[(j, j)] - (0..j).map(|k| m[(j, k)] * m[(j, k)]).sum::<f64>();
+        if pivot.is_nan() || pivot <= tiny {
+            return Err(Error::Singular {
+                what: "damped normal matrix",
+            });
+        }
+        let l = pivot.sqrt();
+        m[(j, j)] = l;
+        for i in j + 1..n {
+            let dot: f64 = (0..j).map(|k| m[(i, k)] * m[(j, k)]).sum();
+            m[(i, j)] = (m[(i, j)] - dot) / l;
+        }
+    }
+    // L y = rhs, then Lᵀ x = y.
+    for i in 0..n {
+        let dot: f64 = (0..i).map(|k| m[(i, k)] * rhs[k]).sum();
+        rhs[i] = (rhs[i] - dot) / m[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let dot: f64 = (i + 1..n).map(|k| m[(k, i)] * rhs[k]).sum();
+        rhs[i] = (rhs[i] - dot) / m[(i, i)];
+    }
+    check_matrix_finite("solution", rhs)
 }
 
 /// Yoshikawa's manipulability measure `w = sqrt(det(J Jᵀ))`, Eq. (20) of
@@ -460,6 +544,16 @@ mod tests {
         assert!(matches!(
             damped_least_squares(&a, &Vector3::new(1.0, 1.0, 1.0), 0.0),
             Err(Error::Singular { .. })
+        ));
+    }
+
+    #[test]
+    fn dls_reports_overflow() {
+        let a = Matrix3::<f64>::identity() * 1e200;
+        let b = Vector3::new(1e200, 0.0, 0.0);
+        assert!(matches!(
+            damped_least_squares(&a, &b, 0.1),
+            Err(Error::NonFinite { .. })
         ));
     }
 
