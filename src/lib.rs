@@ -10,10 +10,11 @@
 //! | module | crate | what |
 //! | --- | --- | --- |
 //! | [`math`] | `phalanx-math` | DH transforms, pseudo-inverse, damped least squares, polynomial fits, tables, scaling, metrics |
+//! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
-//! Crates for sensors, kinematics, learning, glove mapping, grasping and
-//! control join as they are built (see `docs/architecture.md`).
+//! Crates for kinematics, learning, glove mapping, grasping and control join
+//! as they are built (see `docs/architecture.md`).
 //!
 //! # Example
 //!
@@ -31,6 +32,7 @@
 
 pub use phalanx_math as math;
 pub use phalanx_math::na;
+pub use phalanx_sensors as sensors;
 
 /// The names an example or application needs most, in one import.
 pub mod prelude {

@@ -1,0 +1,530 @@
+//! Multi-channel gloves: a layout of named channels, a calibration session
+//! that records one recording and is frozen by `confirm`, and a processor
+//! that filters, normalises and health-checks a frame at a time.
+
+use crate::calibration::{ChannelCalibration, Direction, Normalised, RangeStatus};
+use crate::error::{Error, Result, positive};
+use crate::fault::{FaultDetector, FaultSettings, Health};
+use crate::filter::LowPass;
+
+/// Version of the saved calibration format ([`GloveCalibration::to_json`]).
+pub const CALIBRATION_FORMAT_VERSION: u32 = 1;
+
+/// How one channel is read and normalised.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ChannelSpec {
+    /// Channel name, used in errors and reports.
+    pub name: String,
+    /// The `Max` of Eq. (1) of 001_7bacaab08d08830a.txt: the bend reported
+    /// at full flexion.
+    pub full_scale: f64,
+    /// Which way the raw value moves with flexion.
+    pub direction: Direction,
+    /// Smallest recorded range (raw units) that counts as the sensor having
+    /// moved during calibration.
+    pub min_range: f64,
+}
+
+impl ChannelSpec {
+    /// A channel spec.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `full_scale` and `min_range` are
+    /// positive and finite.
+    pub fn new(
+        name: impl Into<String>,
+        full_scale: f64,
+        direction: Direction,
+        min_range: f64,
+    ) -> Result<Self> {
+        Ok(Self {
+            name: name.into(),
+            full_scale: positive("full_scale", full_scale)?,
+            direction,
+            min_range: positive("min_range", min_range)?,
+        })
+    }
+}
+
+/// The channels of a glove, in frame order.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct GloveLayout {
+    /// One spec per channel.
+    pub channels: Vec<ChannelSpec>,
+}
+
+impl GloveLayout {
+    /// Number of channels.
+    pub fn len(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// True when the layout has no channels.
+    pub fn is_empty(&self) -> bool {
+        self.channels.is_empty()
+    }
+
+    /// Starts recording a calibration for this glove.
+    pub fn start_calibration(&self) -> CalibrationSession {
+        CalibrationSession {
+            layout: self.clone(),
+            min: vec![f64::INFINITY; self.len()],
+            max: vec![f64::NEG_INFINITY; self.len()],
+            frames: 0,
+        }
+    }
+}
+
+/// A calibration being recorded: the user moves every finger through its
+/// range, the session tracks each channel's min and max, and `confirm`
+/// freezes them (section 2.1 of 001_7bacaab08d08830a.txt).
+///
+/// ```
+/// use phalanx_sensors::presets;
+/// let layout = presets::extra_fingers::glove();
+/// let mut session = layout.start_calibration();
+/// session.record(&[700.0, 650.0, 690.0])?; // flat
+/// session.record(&[560.0, 540.0, 560.0])?; // fist
+/// let calibration = session.confirm()?;
+/// assert_eq!(calibration.channels()[0].raw_range(), (560.0, 700.0));
+/// # Ok::<(), phalanx_sensors::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationSession {
+    layout: GloveLayout,
+    min: Vec<f64>,
+    max: Vec<f64>,
+    frames: usize,
+}
+
+impl CalibrationSession {
+    /// Records one frame.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ChannelCount`] for a frame of the wrong length, and
+    /// [`Error::NonFinite`] naming the channel for a NaN or infinite value;
+    /// such a frame is not recorded.
+    pub fn record(&mut self, frame: &[f64]) -> Result<()> {
+        if frame.len() != self.layout.len() {
+            return Err(Error::ChannelCount {
+                expected: self.layout.len(),
+                got: frame.len(),
+            });
+        }
+        if let Some((spec, &value)) = self
+            .layout
+            .channels
+            .iter()
+            .zip(frame)
+            .find(|(_, v)| !v.is_finite())
+        {
+            return Err(Error::NonFinite {
+                what: spec.name.clone(),
+                value,
+            });
+        }
+        for ((lo, hi), &v) in self.min.iter_mut().zip(&mut self.max).zip(frame) {
+            *lo = lo.min(v);
+            *hi = hi.max(v);
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// Frames recorded so far.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Freezes the recorded ranges into a calibration.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NoSamples`] before any frame, and [`Error::NeverMoved`]
+    /// naming the first channel whose range is below its `min_range`.
+    pub fn confirm(self) -> Result<GloveCalibration> {
+        if self.frames == 0 {
+            return Err(Error::NoSamples);
+        }
+        let channels = self
+            .layout
+            .channels
+            .iter()
+            .zip(self.min.iter().zip(&self.max))
+            .map(|(spec, (&lo, &hi))| {
+                if hi - lo < spec.min_range {
+                    return Err(Error::NeverMoved {
+                        channel: spec.name.clone(),
+                        range: hi - lo,
+                        threshold: spec.min_range,
+                    });
+                }
+                ChannelCalibration::new(spec.name.clone(), lo, hi, spec.full_scale, spec.direction)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(GloveCalibration {
+            format_version: CALIBRATION_FORMAT_VERSION,
+            layout: self.layout,
+            channels,
+        })
+    }
+}
+
+/// The frozen calibration of a whole glove; saved and loaded as JSON with a
+/// format version.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct GloveCalibration {
+    format_version: u32,
+    layout: GloveLayout,
+    channels: Vec<ChannelCalibration>,
+}
+
+impl GloveCalibration {
+    /// A calibration from known per-channel calibrations, for example the
+    /// tabulated bounds of a paper.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ChannelCount`] unless there is one calibration per channel,
+    /// [`Error::LayoutMismatch`] unless each has the name, full scale and
+    /// direction of its channel spec.
+    pub fn from_channels(layout: GloveLayout, channels: Vec<ChannelCalibration>) -> Result<Self> {
+        if layout.len() != channels.len() {
+            return Err(Error::ChannelCount {
+                expected: layout.len(),
+                got: channels.len(),
+            });
+        }
+        if let Some(spec) = layout.channels.iter().zip(&channels).find_map(|(spec, c)| {
+            let same = spec.name == c.channel()
+                && spec.full_scale == c.full_scale()
+                && spec.direction == c.direction();
+            (!same).then_some(spec)
+        }) {
+            return Err(Error::LayoutMismatch {
+                channel: spec.name.clone(),
+            });
+        }
+        Ok(Self {
+            format_version: CALIBRATION_FORMAT_VERSION,
+            layout,
+            channels,
+        })
+    }
+
+    /// The glove layout.
+    pub fn layout(&self) -> &GloveLayout {
+        &self.layout
+    }
+
+    /// Per-channel calibrations, in frame order.
+    pub fn channels(&self) -> &[ChannelCalibration] {
+        &self.channels
+    }
+
+    /// A new session to recalibrate the same glove.
+    pub fn recalibrate(&self) -> CalibrationSession {
+        self.layout.start_calibration()
+    }
+
+    /// Saves as JSON.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parse`] if serialisation fails (it does not for finite data).
+    #[cfg(feature = "serde")]
+    pub fn to_json(&self) -> Result<String> {
+        serde_json::to_string_pretty(self).map_err(|e| Error::Parse(e.to_string()))
+    }
+
+    /// Loads from JSON, validating every channel.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::FormatVersion`] for another format version, [`Error::Parse`]
+    /// for malformed data or invalid calibrations, [`Error::LayoutMismatch`]
+    /// for calibrations that disagree with the saved layout.
+    #[cfg(feature = "serde")]
+    pub fn from_json(json: &str) -> Result<Self> {
+        #[derive(serde::Deserialize)]
+        struct Version {
+            format_version: u32,
+        }
+        let Version { format_version } =
+            serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
+        if format_version != CALIBRATION_FORMAT_VERSION {
+            return Err(Error::FormatVersion {
+                found: format_version,
+                expected: CALIBRATION_FORMAT_VERSION,
+            });
+        }
+        let calibration: Self =
+            serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
+        Self::from_channels(calibration.layout, calibration.channels)
+    }
+}
+
+/// What the processor reports for one channel of a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ChannelReading {
+    /// Normalised bend in `[0, full_scale]`. For a NaN or infinite input,
+    /// or an uncalibrated channel, the last valid bend (0 before the first),
+    /// with the fault set in `health`.
+    pub bend: f64,
+    /// Where the filtered raw value lay relative to the calibrated range.
+    pub range: RangeStatus,
+    /// Fault flags of this sample.
+    pub health: Health,
+}
+
+/// Filter, normalise and health-check whole frames, allocation-free.
+///
+/// ```
+/// use phalanx_sensors::{presets, ChannelReading, FaultSettings, GloveProcessor};
+/// let calibration = presets::inmoov::actual_calibration();
+/// let mut glove = GloveProcessor::new(calibration, None, FaultSettings::default())?;
+/// let mut out = [ChannelReading::default(); 5];
+/// glove.process(&[0.503, 0.651, 0.617, 0.634, f64::NAN], &mut out)?;
+/// assert!((out[0].bend - 0.5).abs() < 1e-9);   // thumb half bent
+/// assert!(out[4].health.non_finite);            // pinky signal lost
+/// # Ok::<(), phalanx_sensors::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct GloveProcessor {
+    calibration: GloveCalibration,
+    filters: Option<Vec<LowPass>>,
+    detectors: Vec<FaultDetector>,
+    last: Vec<f64>,
+}
+
+impl GloveProcessor {
+    /// A processor for a calibrated glove; `low_pass` is an optional
+    /// filter `(cutoff_hz, sample_hz)` applied to every raw channel before
+    /// normalising.
+    ///
+    /// # Errors
+    ///
+    /// Invalid filter or fault settings.
+    pub fn new(
+        calibration: GloveCalibration,
+        low_pass: Option<(f64, f64)>,
+        faults: FaultSettings,
+    ) -> Result<Self> {
+        let n = calibration.channels.len();
+        let filters = match low_pass {
+            Some((cutoff, rate)) => Some(vec![LowPass::new(cutoff, rate)?; n]),
+            None => None,
+        };
+        Ok(Self {
+            detectors: vec![FaultDetector::new(faults)?; n],
+            filters,
+            last: vec![0.0; n],
+            calibration,
+        })
+    }
+
+    /// The calibration in use.
+    pub fn calibration(&self) -> &GloveCalibration {
+        &self.calibration
+    }
+
+    /// Replaces the calibration (after a recalibration), keeping filters.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ChannelCount`] if the new calibration has another number of
+    /// channels.
+    pub fn set_calibration(&mut self, calibration: GloveCalibration) -> Result<()> {
+        if calibration.channels.len() != self.last.len() {
+            return Err(Error::ChannelCount {
+                expected: self.last.len(),
+                got: calibration.channels.len(),
+            });
+        }
+        self.calibration = calibration;
+        Ok(())
+    }
+
+    /// Processes one frame of raw readings into `out`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ChannelCount`] if `raw` or `out` does not have one entry per
+    /// channel. Bad values never fail the frame: they are reported per
+    /// channel in [`ChannelReading::health`].
+    pub fn process(&mut self, raw: &[f64], out: &mut [ChannelReading]) -> Result<()> {
+        let n = self.last.len();
+        for len in [raw.len(), out.len()] {
+            if len != n {
+                return Err(Error::ChannelCount {
+                    expected: n,
+                    got: len,
+                });
+            }
+        }
+        for i in 0..n {
+            let calibration = &self.calibration.channels[i];
+            let mut health = self.detectors[i].check(raw[i], Some(calibration));
+            let x = match &mut self.filters {
+                Some(filters) => filters[i].update(raw[i]),
+                None => raw[i],
+            };
+            let reading = match calibration.normalise(x) {
+                Ok(Normalised { value, range }) => {
+                    self.last[i] = value;
+                    ChannelReading {
+                        bend: value,
+                        range,
+                        health,
+                    }
+                }
+                Err(_) => {
+                    // Non-finite (before the filter has seen a good sample),
+                    // or refused by an `Error` range policy.
+                    health.non_finite |= !x.is_finite();
+                    health.out_of_range |= x.is_finite();
+                    ChannelReading {
+                        bend: self.last[i],
+                        range: calibration.range_status(x),
+                        health,
+                    }
+                }
+            };
+            out[i] = reading;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    #[test]
+    fn session_errors() {
+        let layout = presets::extra_fingers::glove();
+        assert!(matches!(
+            layout.start_calibration().confirm(),
+            Err(Error::NoSamples)
+        ));
+        let mut s = layout.start_calibration();
+        assert!(matches!(
+            s.record(&[1.0, 2.0]),
+            Err(Error::ChannelCount {
+                expected: 3,
+                got: 2
+            })
+        ));
+        assert!(matches!(
+            s.record(&[1.0, f64::NAN, 2.0]),
+            Err(Error::NonFinite { ref what, .. }) if what == "x2 index"
+        ));
+        s.record(&[700.0, 650.0, 690.0]).unwrap();
+        s.record(&[560.0, 648.0, 560.0]).unwrap();
+        assert!(matches!(
+            s.confirm(),
+            Err(Error::NeverMoved { ref channel, .. }) if channel == "x2 index"
+        ));
+    }
+
+    #[test]
+    fn recalibration_replaces_ranges() {
+        let layout = presets::extra_fingers::glove();
+        let mut s = layout.start_calibration();
+        s.record(&[700.0, 650.0, 690.0]).unwrap();
+        s.record(&[560.0, 540.0, 560.0]).unwrap();
+        let first = s.confirm().unwrap();
+        let mut again = first.recalibrate();
+        again.record(&[720.0, 660.0, 700.0]).unwrap();
+        again.record(&[580.0, 550.0, 570.0]).unwrap();
+        let second = again.confirm().unwrap();
+        assert_eq!(second.channels()[0].raw_range(), (580.0, 720.0));
+        let mut p = GloveProcessor::new(first, None, FaultSettings::default()).unwrap();
+        p.set_calibration(second).unwrap();
+        let mut out = [ChannelReading::default(); 3];
+        p.process(&[720.0, 660.0, 700.0], &mut out).unwrap();
+        assert!(out.iter().all(|r| r.bend == 0.0 && r.health.is_ok()));
+    }
+
+    #[test]
+    fn nan_holds_last_bend() {
+        let mut p = GloveProcessor::new(
+            presets::inmoov::actual_calibration(),
+            Some((5.0, 50.0)),
+            FaultSettings::default(),
+        )
+        .unwrap();
+        let mut out = [ChannelReading::default(); 5];
+        p.process(&[0.503, 0.536, 0.467, 0.482, 0.402], &mut out)
+            .unwrap();
+        let before = out[1].bend;
+        assert_relative_eq!(before, 0.5, epsilon = 1e-9);
+        p.process(&[0.503, f64::NAN, 0.467, 0.482, 0.402], &mut out)
+            .unwrap();
+        assert!(out[1].health.non_finite);
+        assert_eq!(out[1].bend, before);
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn json_round_trip_is_exact_and_versioned() {
+        let c = presets::inmoov::calibrated_calibration();
+        let json = c.to_json().unwrap();
+        assert_eq!(GloveCalibration::from_json(&json).unwrap(), c);
+        let future = json.replace("\"format_version\": 1", "\"format_version\": 2");
+        assert!(matches!(
+            GloveCalibration::from_json(&future),
+            Err(Error::FormatVersion { found: 2, .. })
+        ));
+        let broken = json.replacen("0.62", "0.1", 1); // thumb flat below its bent bound
+        assert!(matches!(
+            GloveCalibration::from_json(&broken),
+            Err(Error::Parse(_))
+        ));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+        #[test]
+        fn bend_in_range_and_nan_never_silent(
+            frame in proptest::collection::vec(
+                prop_oneof![
+                    -10.0..10.0f64,
+                    Just(f64::NAN),
+                    Just(f64::INFINITY),
+                    Just(f64::NEG_INFINITY),
+                    proptest::num::f64::ANY,
+                ],
+                5,
+            ),
+        ) {
+            let mut p = GloveProcessor::new(presets::inmoov::calibrated_calibration(), None, FaultSettings::default()).unwrap();
+            let mut out = [ChannelReading::default(); 5];
+            p.process(&frame, &mut out).unwrap();
+            for ((r, x), c) in out.iter().zip(&frame).zip(p.calibration().channels()) {
+                prop_assert!(r.bend.is_finite());
+                prop_assert!((0.0..=c.full_scale()).contains(&r.bend));
+                prop_assert_eq!(r.health.non_finite, !x.is_finite());
+            }
+        }
+
+        #[cfg(feature = "serde")]
+        #[test]
+        fn save_load_is_exact(lo in -5.0..5.0f64, span in 1e-3..5.0f64, full in 1e-3..200.0f64) {
+            let layout = GloveLayout { channels: vec![ChannelSpec::new("c", full, Direction::Rising, 1e-4).unwrap()] };
+            let c = GloveCalibration::from_channels(
+                layout,
+                vec![ChannelCalibration::new("c", lo, lo + span, full, Direction::Rising).unwrap()],
+            ).unwrap();
+            prop_assert_eq!(GloveCalibration::from_json(&c.to_json().unwrap()).unwrap(), c);
+        }
+    }
+}

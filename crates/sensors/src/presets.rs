@@ -1,0 +1,222 @@
+//! Gloves and sensors of the papers, as values the caller can change.
+
+/// The five-flex-sensor glove of the InMoov hand, 002_e7a614811c84d710.txt.
+///
+/// Raw values are divider volts, falling as a finger bends (Table 3.1), so
+/// channels are [`Direction::Inverted`](crate::Direction::Inverted) with a
+/// full scale of 1: the bend is the fraction of the flat-to-bent span.
+/// Eq. (3.5) of 002 is this bend times the finger's final servo angle.
+pub mod inmoov {
+    use crate::{ChannelCalibration, ChannelSpec, Direction, GloveCalibration, GloveLayout};
+
+    /// Channel names, in frame order.
+    pub const FINGERS: [&str; 5] = ["thumb", "index", "middle", "ring", "pinky"];
+
+    /// Flat and fully bent divider volts of one finger.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct FlexBounds {
+        /// Volts with the finger flat.
+        pub flat_volts: f64,
+        /// Volts with the finger fully bent.
+        pub bent_volts: f64,
+    }
+
+    /// "Actual" bounds of Tables 3.1 and 3.3: the volts measured flat and
+    /// fully bent, thumb to pinky.
+    pub fn actual_bounds() -> [FlexBounds; 5] {
+        bounds([
+            (0.651, 0.355),
+            (0.651, 0.421),
+            (0.617, 0.317),
+            (0.634, 0.330),
+            (0.552, 0.252),
+        ])
+    }
+
+    /// "Calibrated" bounds of Table 3.3, narrower than the actual ones so
+    /// that a hand that does not open or close fully still reaches both
+    /// ends. The middle finger is the exception the table records: its
+    /// calibrated bent bound (0.300 V) lies beyond the actual 0.317 V, so a
+    /// fully bent middle finger reads 0.94 of full bend.
+    pub fn calibrated_bounds() -> [FlexBounds; 5] {
+        bounds([
+            (0.620, 0.360),
+            (0.620, 0.440),
+            (0.580, 0.300),
+            (0.620, 0.400),
+            (0.520, 0.300),
+        ])
+    }
+
+    fn bounds(pairs: [(f64, f64); 5]) -> [FlexBounds; 5] {
+        pairs.map(|(flat_volts, bent_volts)| FlexBounds {
+            flat_volts,
+            bent_volts,
+        })
+    }
+
+    /// The glove layout: five inverted channels of full scale 1, and a
+    /// recorded range of at least 0.05 V to count as moved.
+    pub fn glove() -> GloveLayout {
+        GloveLayout {
+            channels: FINGERS
+                .iter()
+                .map(|name| ChannelSpec {
+                    name: (*name).to_string(),
+                    full_scale: 1.0,
+                    direction: Direction::Inverted,
+                    min_range: 0.05,
+                })
+                .collect(),
+        }
+    }
+
+    // The tabulated bounds are constants checked by the tests below, so
+    // building their calibration cannot fail.
+    #[allow(clippy::expect_used)]
+    fn calibration(bounds: [FlexBounds; 5]) -> GloveCalibration {
+        let channels = FINGERS
+            .iter()
+            .zip(bounds)
+            .map(|(name, b)| {
+                ChannelCalibration::new(*name, b.bent_volts, b.flat_volts, 1.0, Direction::Inverted)
+            })
+            .collect::<crate::Result<Vec<_>>>()
+            .expect("tabulated bounds are valid");
+        GloveCalibration::from_channels(glove(), channels).expect("one calibration per channel")
+    }
+
+    /// Calibration with the actual bounds of Table 3.1.
+    pub fn actual_calibration() -> GloveCalibration {
+        calibration(actual_bounds())
+    }
+
+    /// Calibration with the calibrated bounds of Table 3.3.
+    pub fn calibrated_calibration() -> GloveCalibration {
+        calibration(calibrated_bounds())
+    }
+}
+
+/// The three-flex-sensor glove of the extra robotic fingers,
+/// 000_fb375101f8a70ec3.txt.
+///
+/// Raw values are 10-bit ADC counts from the 22 kΩ divider; they fall as a
+/// finger bends, so the channels are inverted. The paper reports maxima of
+/// 140 (x1, thumb) and 110 (x2, index) "after processing": those are the
+/// full scales. The middle-finger channel x3 only feeds the position-hold
+/// threshold of 115 (Table 4); the paper gives no maximum for it, and 140 is
+/// assumed, like the thumb's, so that 115 lies near full flexion as the
+/// paper describes.
+pub mod extra_fingers {
+    use crate::{ChannelSpec, Direction, GloveLayout};
+
+    /// The glove layout: x1 thumb, x2 index, x3 middle; a sensor must move
+    /// by at least 20 counts during calibration.
+    pub fn glove() -> GloveLayout {
+        let spec = |name: &str, full_scale| ChannelSpec {
+            name: name.to_string(),
+            full_scale,
+            direction: Direction::Inverted,
+            min_range: 20.0,
+        };
+        GloveLayout {
+            channels: vec![
+                spec("x1 thumb", 140.0),
+                spec("x2 index", 110.0),
+                spec("x3 middle", 140.0),
+            ],
+        }
+    }
+}
+
+/// The 5DT-14 data glove of TELESAR V, 001_7bacaab08d08830a.txt.
+///
+/// Fourteen optical bend sensors whose signal spans about 1 V to 2.4 V
+/// (section 2.1). The names follow 5DT's numbering: two sensors per finger
+/// (knuckle and middle joint) and four between fingers. TELESAR V moved one
+/// sensor to detect thumb opposition (its Fig. 3); rename the channel when
+/// modelling that change. Channels are normalised to 0..1, rising with
+/// flexion, and must move by 0.1 V during calibration.
+pub mod telesar {
+    use crate::{ChannelSpec, Direction, GloveLayout};
+
+    /// Channel names in frame order.
+    pub const CHANNELS: [&str; 14] = [
+        "thumb knuckle",
+        "thumb middle",
+        "thumb-index",
+        "index knuckle",
+        "index middle",
+        "index-middle",
+        "middle knuckle",
+        "middle middle",
+        "middle-ring",
+        "ring knuckle",
+        "ring middle",
+        "ring-little",
+        "little knuckle",
+        "little middle",
+    ];
+
+    /// The glove layout.
+    pub fn glove() -> GloveLayout {
+        GloveLayout {
+            channels: CHANNELS
+                .iter()
+                .map(|name| ChannelSpec {
+                    name: (*name).to_string(),
+                    full_scale: 1.0,
+                    direction: Direction::Rising,
+                    min_range: 0.1,
+                })
+                .collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn inmoov_tables_are_fixtures() {
+        let actual = inmoov::actual_calibration();
+        let calibrated = inmoov::calibrated_calibration();
+        assert_eq!(actual.channels().len(), 5);
+        // Table 3.1: thumb 0.651 V flat → 0, 0.355 V bent → full bend.
+        let thumb = &actual.channels()[0];
+        assert_relative_eq!(thumb.normalise(0.651).unwrap().value, 0.0);
+        assert_relative_eq!(thumb.normalise(0.355).unwrap().value, 1.0);
+        // Table 3.3: calibrated flat bounds sit below the actual ones and,
+        // except for the middle finger, calibrated bent bounds above them.
+        let pairs = inmoov::actual_bounds()
+            .into_iter()
+            .zip(inmoov::calibrated_bounds());
+        for (i, (a, c)) in pairs.enumerate() {
+            assert!(c.flat_volts <= a.flat_volts);
+            assert_eq!(c.bent_volts >= a.bent_volts, i != 2, "finger {i}");
+        }
+        let middle = &calibrated.channels()[2];
+        let flat = middle.normalise(0.617).unwrap();
+        assert_eq!((flat.value, flat.range), (0.0, crate::RangeStatus::Above));
+        // Middle calibrated 0.58..0.30 V: 0.44 V is half way, and its actual
+        // full bend (0.317 V) reaches only (0.58 − 0.317) / (0.58 − 0.30).
+        let full_bend = middle.normalise(0.317).unwrap().value;
+        assert_relative_eq!(full_bend, 0.263 / 0.28, epsilon = 1e-12);
+        assert_relative_eq!(middle.normalise(0.44).unwrap().value, 0.5, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn glove_sizes() {
+        assert_eq!(extra_fingers::glove().len(), 3);
+        assert_eq!(inmoov::glove().len(), 5);
+        assert_eq!(telesar::glove().len(), 14);
+        let full: Vec<f64> = extra_fingers::glove()
+            .channels
+            .iter()
+            .map(|c| c.full_scale)
+            .collect();
+        assert_eq!(full, [140.0, 110.0, 140.0]);
+    }
+}
