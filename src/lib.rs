@@ -10,11 +10,12 @@
 //! | module | crate | what |
 //! | --- | --- | --- |
 //! | [`math`] | `phalanx-math` | DH transforms, pseudo-inverse, damped least squares, polynomial fits, tables, scaling, metrics |
+//! | [`kinematics`] | `phalanx-kinematics` | soft finger and hand: adjusted pseudo-rigid model, Jacobians, IK, statics, manipulability |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
-//! Crates for kinematics, learning, glove mapping, grasping and control join
-//! as they are built (see `docs/architecture.md`).
+//! Crates for serial chains, learning, glove mapping, grasping and control
+//! join as they are built (see `docs/architecture.md`).
 //!
 //! # Example
 //!
@@ -30,12 +31,17 @@
 
 #![deny(missing_docs)]
 
+pub use phalanx_kinematics as kinematics;
 pub use phalanx_math as math;
 pub use phalanx_math::na;
 pub use phalanx_sensors as sensors;
 
 /// The names an example or application needs most, in one import.
 pub mod prelude {
+    pub use phalanx_kinematics::presets::soft_hand;
+    pub use phalanx_kinematics::{
+        IkStatus, PinchContact, SoftFinger, SoftHand, SoftIkSettings, StaticsStatus,
+    };
     pub use phalanx_math::na::{
         DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Matrix6xX, Point3, Translation3,
         UnitQuaternion, Vector3,

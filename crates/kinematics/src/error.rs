@@ -1,0 +1,51 @@
+//! The one error type of `phalanx-kinematics`.
+
+/// Everything that can go wrong in `phalanx-kinematics`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter of a model is outside the values it can take.
+    #[error("{name} = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// Name of the parameter.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it should have been.
+        reason: &'static str,
+    },
+
+    /// An input (joint angle, target, force) was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which input.
+        what: &'static str,
+        /// Position in that input.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+
+    /// The QP solver could not be set up or failed numerically.
+    #[error("QP solver failed: {0}")]
+    Solver(String),
+
+    /// An error from phalanx-math.
+    #[error(transparent)]
+    Math(#[from] phalanx_math::Error),
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T> = core::result::Result<T, Error>;
+
+/// Checks that every value of an input is finite.
+pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(Error::NonFinite {
+            what,
+            index,
+            value: values[index],
+        }),
+    }
+}

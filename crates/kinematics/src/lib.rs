@@ -1,0 +1,47 @@
+//! Kinematics of robot fingers for phalanx.
+//!
+//! This release holds the cable-driven soft finger and hand of
+//! 003_ec059cf30876ebd3.txt ([`SoftFinger`], [`SoftHand`]): the adjusted
+//! pseudo-rigid link model (Eq. 1-4), the Jacobians `J_P`, `J_r`, `J_m`
+//! (Eq. 5-11), Jacobian inverse kinematics (Eq. 12-13), statics with
+//! pull-only cables (Eq. 14-19) and Yoshikawa manipulability maps (Eq. 20).
+//! DH serial chains, URDF and their IK join next.
+//!
+//! Units are SI at every boundary: metres, radians, newtons, newton-metres.
+//! The presets convert the paper's millimetres and degrees.
+//!
+//! # Example
+//!
+//! ```
+//! use phalanx_kinematics::{presets::soft_hand, IkStatus, PinchContact, SoftIkSettings};
+//!
+//! let finger = soft_hand::finger();
+//! // Where does the fingertip go at 60° of bending and 10° of abduction?
+//! let q = finger.constrained(60f64.to_radians(), 10f64.to_radians());
+//! let tip = finger.fingertip(&q);
+//!
+//! // Back from the fingertip to joint and motor angles.
+//! let ik = finger.solve_ik(&tip, &SoftIkSettings::default())?;
+//! assert_eq!(ik.status, IkStatus::Converged);
+//!
+//! // Motor torques to pinch with 1 N at that pose.
+//! let statics = finger.motor_torques(&ik.q, &[1.0, 0.0], &PinchContact::fingertip(&finger))?;
+//! assert!(statics.motor_torques[0] > 0.0);
+//!
+//! // How dexterous is the finger there? (Eq. 20)
+//! assert!(finger.manipulability(&ik.q) > 0.0);
+//! # Ok::<(), phalanx_kinematics::Error>(())
+//! ```
+
+#![deny(missing_docs)]
+
+mod error;
+pub mod presets;
+pub mod soft;
+
+pub use error::{Error, Result};
+pub use soft::{
+    FingertipForce, HandManipulabilityMap, IkStatus, ManipulabilityMap, MountedFinger,
+    PinchContact, SoftFinger, SoftHand, SoftIkReport, SoftIkSettings, StaticsReport, StaticsStatus,
+    WorkspacePoint,
+};

@@ -1,0 +1,129 @@
+//! The cable-driven soft hand of 003_ec059cf30876ebd3.txt.
+//!
+//! Lengths from Table I, offset coefficients from Table II (read as mm/rad
+//! and mm/rad², see [`Quadratic`](crate::soft::Quadratic)), radii and
+//! elastic coefficients from Table III (its "mm·N" read as N·mm/rad, a
+//! torque per radian), all converted to SI here. The fingertip bends up to
+//! 145° (Fig. 5) and abducts ±30° (section III-D).
+
+use crate::soft::{
+    AbductionOffset, FlexionJoints, FlexionOffset, MountedFinger, Quadratic, Segments, SoftFinger,
+    SoftHand,
+};
+use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+const MM: f64 = 1e-3;
+
+fn quadratic(linear_mm: f64, quadratic_mm: f64) -> Quadratic {
+    Quadratic {
+        linear: linear_mm * MM,
+        quadratic: quadratic_mm * MM,
+    }
+}
+
+/// One of the four identical fingers.
+///
+/// ```
+/// let f = phalanx_kinematics::presets::soft_hand::finger();
+/// assert_eq!(f.segments.l_a, 0.031);
+/// assert_eq!(f.flexion_radius, 4.35e-3);
+/// ```
+pub fn finger() -> SoftFinger {
+    SoftFinger {
+        flexion_joints: FlexionJoints::Three,
+        segments: Segments {
+            l_a: 31.0 * MM,
+            l_b: 29.0 * MM,
+            l_c: 31.0 * MM,
+            l_d: 15.0 * MM,
+            l_e: 15.0 * MM,
+        },
+        flexion_offset: FlexionOffset {
+            x: quadratic(0.38, 2.78),
+            z: quadratic(-2.79, -3.16),
+        },
+        abduction_offset: AbductionOffset {
+            y: quadratic(-1.83, -3.72),
+            z: quadratic(-1.48, 3.60),
+        },
+        flexion_radius: 4.35 * MM,
+        abduction_radius: 28.5 * MM,
+        bend_spool_radius: 12.0 * MM,
+        lateral_spool_radius: 12.0 * MM,
+        flexion_stiffness: 22.9 * MM,
+        abduction_stiffness: 762.1 * MM,
+        max_bending: 145f64.to_radians(),
+        max_abduction: 30f64.to_radians(),
+    }
+}
+
+/// The thumb: two flexion joints (b and c), no `l_a`.
+// Its δ_z of Table II is 3.14 mm/rad², not π.
+#[allow(clippy::approx_constant)]
+pub fn thumb() -> SoftFinger {
+    SoftFinger {
+        flexion_joints: FlexionJoints::Two,
+        segments: Segments {
+            l_a: 0.0,
+            l_b: 32.0 * MM,
+            l_c: 33.0 * MM,
+            l_d: 18.0 * MM,
+            l_e: 18.0 * MM,
+        },
+        flexion_offset: FlexionOffset {
+            x: quadratic(0.21, 1.78),
+            z: quadratic(-2.24, -2.88),
+        },
+        abduction_offset: AbductionOffset {
+            y: quadratic(-1.76, -2.55),
+            z: quadratic(-2.56, 3.14),
+        },
+        flexion_radius: 4.64 * MM,
+        abduction_radius: 27.9 * MM,
+        bend_spool_radius: 12.0 * MM,
+        lateral_spool_radius: 12.0 * MM,
+        flexion_stiffness: 43.6 * MM,
+        abduction_stiffness: 831.2 * MM,
+        max_bending: 145f64.to_radians(),
+        max_abduction: 30f64.to_radians(),
+    }
+}
+
+/// The whole hand in one frame: four fingers in a row and an opposed thumb
+/// (section II-A of 003).
+///
+/// Hand frame: origin at the centre of the 114 × 114 mm palm, `z` out of
+/// the palm along the straight fingers, `x` towards the thumb, which is the
+/// direction the fingers bend. The paper gives no mounting coordinates;
+/// these are read off its Fig. 2 and are assumptions to adjust: fingers
+/// 22 mm apart along `y` at `x = −30 mm`; the thumb at `x = +40 mm`, turned
+/// half a turn about `z` so that it bends towards the fingers, and leaning
+/// 30° towards them (60° to the palm plane).
+pub fn hand() -> SoftHand {
+    let finger_mount = |name: &str, y_mm: f64| MountedFinger {
+        name: name.to_string(),
+        finger: finger(),
+        mount: Isometry3::from_parts(
+            Translation3::new(-30.0 * MM, y_mm * MM, 0.0),
+            UnitQuaternion::identity(),
+        ),
+    };
+    let thumb_mount = MountedFinger {
+        name: "thumb".to_string(),
+        finger: thumb(),
+        mount: Isometry3::from_parts(
+            Translation3::new(40.0 * MM, 0.0, 0.0),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 30f64.to_radians()),
+        ),
+    };
+    SoftHand {
+        fingers: vec![
+            finger_mount("index", 33.0),
+            finger_mount("middle", 11.0),
+            finger_mount("ring", -11.0),
+            finger_mount("pinky", -33.0),
+            thumb_mount,
+        ],
+    }
+}

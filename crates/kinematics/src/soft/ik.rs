@@ -1,0 +1,328 @@
+//! Jacobian inverse kinematics of the soft finger, Eq. (12)-(13) of
+//! 003_ec059cf30876ebd3.txt.
+//!
+//! The cable makes the flexion joints move together (`q_a = q_b = q_c`), so
+//! the reachable fingertips form a surface with two coordinates: the
+//! fingertip bending angle θ (the sum of the flexion angles) and the
+//! abduction angle `q_d`. The solver iterates Eq. (12) on those two
+//! coordinates, `Δx = J⁺ ΔP` with `J = J_P S` (S spreads θ over the flexion
+//! joints), damped Levenberg–Marquardt style and kept inside the joint
+//! limits, then maps the joints to motor angles with Eq. (13). A target off
+//! the surface ends at the closest point the iteration reaches, with status
+//! [`IkStatus::Unreachable`].
+
+use super::{FlexionJoints, SoftFinger};
+use crate::error::{Error, Result, check_finite};
+use phalanx_math::damped_least_squares;
+use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
+
+/// Settings of [`SoftFinger::solve_ik`].
+///
+/// | setting | default | unit | meaning |
+/// | --- | --- | --- | --- |
+/// | `tolerance` | 1e-6 | m | converged when the fingertip is this close |
+/// | `max_iterations` | 100 | | iteration budget |
+/// | `initial_damping` | 1e-3 | m/rad | λ of the first damped step |
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SoftIkSettings {
+    /// Position tolerance, metres.
+    pub tolerance: f64,
+    /// Largest number of iterations.
+    pub max_iterations: usize,
+    /// Damping of the first step, metres per radian.
+    pub initial_damping: f64,
+}
+
+impl Default for SoftIkSettings {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-6,
+            max_iterations: 100,
+            initial_damping: 1e-3,
+        }
+    }
+}
+
+impl SoftIkSettings {
+    fn validate(&self) -> Result<()> {
+        for (name, value) in [
+            ("tolerance", self.tolerance),
+            ("initial_damping", self.initial_damping),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How an IK solve ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum IkStatus {
+    /// The fingertip is within the tolerance of the target.
+    Converged,
+    /// The iteration stopped at a point it cannot improve, farther than the
+    /// tolerance: the target is off the reachable surface (or outside the
+    /// limits), and the report holds the closest point found.
+    Unreachable,
+    /// The iteration budget ran out first.
+    MaxIterations,
+}
+
+/// The outcome of an IK solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftIkReport {
+    /// How the solve ended.
+    pub status: IkStatus,
+    /// Joint angles `[q_a, q_b, q_c, q_d]`, rad, within the limits.
+    pub q: [f64; 4],
+    /// Motor angles `[q_mb, q_ml]`, rad, from Eq. (13).
+    pub motors: [f64; 2],
+    /// Fingertip at `q`, metres.
+    pub fingertip: Vector3<f64>,
+    /// Distance from the fingertip to the target, metres.
+    pub residual: f64,
+    /// Iterations used.
+    pub iterations: usize,
+}
+
+/// Seeds of [`SoftFinger::solve_ik`], as fractions of the bending and
+/// abduction ranges. The fingertip surface folds back on itself at high
+/// bending, so one start is not enough for every target.
+const SEEDS: [(f64, f64); 5] = [(0.5, 0.0), (0.9, 0.0), (0.15, 0.0), (0.7, 0.6), (0.7, -0.6)];
+
+impl SoftFinger {
+    /// Solves for the joint and motor angles that put the fingertip at
+    /// `target` (metres, finger frame). Starts from half bending and no
+    /// abduction, and from four more fixed seeds if that does not converge;
+    /// returns the first converged solve, or the closest one.
+    ///
+    /// ```
+    /// use phalanx_kinematics::{presets::soft_hand, IkStatus, SoftIkSettings};
+    /// let f = soft_hand::finger();
+    /// let target = f.fingertip(&f.constrained(1.4, 0.2));
+    /// let r = f.solve_ik(&target, &SoftIkSettings::default())?;
+    /// assert_eq!(r.status, IkStatus::Converged);
+    /// assert!(r.residual < 1e-6);
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite target,
+    /// [`Error::InvalidParameter`] for invalid settings or finger.
+    pub fn solve_ik(
+        &self,
+        target: &Vector3<f64>,
+        settings: &SoftIkSettings,
+    ) -> Result<SoftIkReport> {
+        self.check_ik_input(target, settings)?;
+        let mut best: Option<SoftIkReport> = None;
+        let mut iterations = 0;
+        for (bend, abd) in SEEDS {
+            let start = Vector2::new(bend * self.max_bending, abd * self.max_abduction);
+            let mut report = self.local_solve(target, start, settings)?;
+            iterations += report.iterations;
+            report.iterations = iterations;
+            if report.status == IkStatus::Converged {
+                return Ok(report);
+            }
+            if best.is_none_or(|b| report.residual < b.residual) {
+                best = Some(report);
+            }
+        }
+        // SEEDS is not empty, so `best` is set.
+        best.map(|mut b| {
+            b.iterations = iterations;
+            b
+        })
+        .ok_or(Error::InvalidParameter {
+            name: "seeds",
+            value: 0.0,
+            reason: "no seeds",
+        })
+    }
+
+    /// One damped solve from a given joint vector, for tracking a moving
+    /// target from the previous solution. The start is reduced to the
+    /// cable-constrained coordinates and clamped to the limits.
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::solve_ik`], and [`Error::NonFinite`] for a NaN start.
+    pub fn solve_ik_from(
+        &self,
+        target: &Vector3<f64>,
+        start: &[f64; 4],
+        settings: &SoftIkSettings,
+    ) -> Result<SoftIkReport> {
+        check_finite("start", start)?;
+        self.check_ik_input(target, settings)?;
+        let bending = match self.flexion_joints {
+            FlexionJoints::Three => start[0] + start[1] + start[2],
+            FlexionJoints::Two => start[1] + start[2],
+        };
+        self.local_solve(target, Vector2::new(bending, start[3]), settings)
+    }
+
+    fn check_ik_input(&self, target: &Vector3<f64>, settings: &SoftIkSettings) -> Result<()> {
+        check_finite("target", target.as_slice())?;
+        settings.validate()?;
+        self.validate()
+    }
+
+    /// Damped Gauss–Newton on `[θ, q_d]`, projected onto the limits.
+    fn local_solve(
+        &self,
+        target: &Vector3<f64>,
+        start: Vector2<f64>,
+        settings: &SoftIkSettings,
+    ) -> Result<SoftIkReport> {
+        let share = 1.0 / self.flexion_joints.count() as f64;
+        let q_of = |x: &Vector2<f64>| self.constrained(x.x, x.y);
+        let mut x = self.clamp_reduced(start);
+        let mut q = q_of(&x);
+        let mut tip = self.fingertip(&q);
+        let mut error = (target - tip).norm();
+        let mut lambda = settings.initial_damping;
+        let mut status = IkStatus::MaxIterations;
+        let mut iterations = 0;
+
+        while iterations < settings.max_iterations {
+            if error <= settings.tolerance {
+                status = IkStatus::Converged;
+                break;
+            }
+            iterations += 1;
+            let jp = self.jacobian(&q);
+            // J = J_P S: θ spreads equally over the flexion joints.
+            let j = Matrix3x2::from_columns(&[
+                (jp.column(0) + jp.column(1) + jp.column(2)) * share,
+                jp.column(3).into_owned(),
+            ]);
+            let residual = target - tip;
+            let mut accepted = None;
+            // Raise the damping until a step lowers the error.
+            while lambda < 1e3 {
+                let step = damped_least_squares(&j, &residual, lambda)?;
+                let trial = self.clamp_reduced(x + step);
+                let trial_q = q_of(&trial);
+                let trial_tip = self.fingertip(&trial_q);
+                let trial_error = (target - trial_tip).norm();
+                if trial_error < error {
+                    accepted = Some((trial, trial_q, trial_tip, trial_error));
+                    lambda = (lambda * 0.1).max(1e-9);
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            // Stop when no step helps, or helps by less than a thousandth of
+            // the tolerance: the closest point is found, and it is not the
+            // target.
+            let Some((trial, trial_q, trial_tip, trial_error)) = accepted else {
+                status = IkStatus::Unreachable;
+                break;
+            };
+            let gain = error - trial_error;
+            (x, q, tip, error) = (trial, trial_q, trial_tip, trial_error);
+            if gain <= 1e-3 * settings.tolerance {
+                status = if error <= settings.tolerance {
+                    IkStatus::Converged
+                } else {
+                    IkStatus::Unreachable
+                };
+                break;
+            }
+        }
+        if error <= settings.tolerance {
+            status = IkStatus::Converged;
+        }
+        Ok(SoftIkReport {
+            status,
+            q,
+            motors: self.motors_from_joints(&q),
+            fingertip: tip,
+            residual: error,
+            iterations,
+        })
+    }
+
+    /// Clamps `[θ, q_d]` to the bending and abduction limits.
+    fn clamp_reduced(&self, x: Vector2<f64>) -> Vector2<f64> {
+        Vector2::new(
+            x.x.clamp(0.0, self.max_bending),
+            x.y.clamp(-self.max_abduction, self.max_abduction),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::soft_hand;
+    use proptest::prelude::*;
+
+    #[test]
+    fn unreachable_target_reports_closest_point() {
+        let f = soft_hand::finger();
+        // Far beyond the straight finger's reach.
+        let target = Vector3::new(0.0, 0.0, 0.5);
+        let r = f.solve_ik(&target, &SoftIkSettings::default()).unwrap();
+        assert_eq!(r.status, IkStatus::Unreachable);
+        // The closest point is the straight finger, nudged a few microns
+        // further out by the abduction offset of Eq. (4).
+        let straight = 0.5 - 0.121;
+        assert!(
+            r.residual <= straight && r.residual > straight - 1e-4,
+            "residual {}",
+            r.residual
+        );
+        assert!(r.q.iter().take(3).all(|&q| q.abs() < 1e-6));
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let f = soft_hand::finger();
+        let s = SoftIkSettings::default();
+        assert!(matches!(
+            f.solve_ik(&Vector3::new(f64::NAN, 0.0, 0.1), &s),
+            Err(Error::NonFinite { what: "target", .. })
+        ));
+        let bad = SoftIkSettings {
+            tolerance: 0.0,
+            ..s
+        };
+        assert!(matches!(
+            f.solve_ik(&Vector3::new(0.0, 0.0, 0.1), &bad),
+            Err(Error::InvalidParameter { .. })
+        ));
+    }
+
+    proptest! {
+        #[test]
+        fn round_trip_on_reachable_targets(
+            bend in 0.0..1.0f64, abd in -1.0..1.0f64, thumb in any::<bool>(),
+        ) {
+            let f = if thumb { soft_hand::thumb() } else { soft_hand::finger() };
+            let q = f.constrained(bend * f.max_bending, abd * f.max_abduction);
+            let target = f.fingertip(&q);
+            let r = f.solve_ik(&target, &SoftIkSettings::default()).unwrap();
+            prop_assert_eq!(r.status, IkStatus::Converged);
+            prop_assert!(r.residual <= 1e-6);
+            prop_assert!((f.fingertip(&r.q) - target).norm() <= 1e-6);
+            // Limits hold and the motors reproduce the joints.
+            prop_assert!(r.q[3].abs() <= f.max_abduction + 1e-15);
+            let back = f.joints_from_motors(&r.motors);
+            for (a, b) in back.iter().zip(&r.q) {
+                prop_assert!((a - b).abs() < 1e-12);
+            }
+        }
+    }
+}

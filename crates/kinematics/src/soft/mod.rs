@@ -1,0 +1,47 @@
+//! The cable-driven soft finger and hand of 003_ec059cf30876ebd3.txt:
+//! adjusted pseudo-rigid kinematics (Eq. 1-4), Jacobians (Eq. 5-11),
+//! Jacobian IK (Eq. 12-13), statics (Eq. 14-19) and manipulability
+//! (Eq. 20).
+
+mod finger;
+mod ik;
+mod statics;
+mod workspace;
+
+pub use finger::{AbductionOffset, FlexionJoints, FlexionOffset, Quadratic, Segments, SoftFinger};
+pub use ik::{IkStatus, SoftIkReport, SoftIkSettings};
+pub use statics::{FingertipForce, PinchContact, StaticsReport, StaticsStatus};
+pub use workspace::{HandManipulabilityMap, ManipulabilityMap, WorkspacePoint};
+
+use phalanx_math::na::{Isometry3, Point3, Vector3};
+
+/// A finger with its name and its pose on the palm.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct MountedFinger {
+    /// Finger name.
+    pub name: String,
+    /// The finger model.
+    pub finger: SoftFinger,
+    /// Pose of the finger frame in the hand frame (metres).
+    pub mount: Isometry3<f64>,
+}
+
+/// Fingers placed on a palm, so that every fingertip is expressed in one
+/// hand frame.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SoftHand {
+    /// The fingers, in a fixed order.
+    pub fingers: Vec<MountedFinger>,
+}
+
+impl SoftHand {
+    /// Fingertip of finger `index` in the hand frame, metres; `None` for an
+    /// index past the last finger.
+    pub fn fingertip(&self, index: usize, q: &[f64; 4]) -> Option<Vector3<f64>> {
+        self.fingers
+            .get(index)
+            .map(|m| (m.mount * Point3::from(m.finger.fingertip(q))).coords)
+    }
+}

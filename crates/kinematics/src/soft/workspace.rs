@@ -1,0 +1,233 @@
+//! Workspace and Yoshikawa manipulability of the soft finger and hand,
+//! Eq. (20) and section III-D of 003_ec059cf30876ebd3.txt.
+
+use super::{SoftFinger, SoftHand};
+use crate::error::{Error, Result};
+use phalanx_math::manipulability;
+use phalanx_math::na::{Point3, Vector3};
+
+/// One sample of a workspace map.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorkspacePoint {
+    /// Fingertip bending angle (sum of the flexion joints), rad.
+    pub bending: f64,
+    /// Abduction angle, rad.
+    pub abduction: f64,
+    /// Fingertip, metres, in the finger (or hand) frame.
+    pub fingertip: Vector3<f64>,
+    /// `w = sqrt(det(J_P J_Pᵀ))`, m³/rad³.
+    pub w: f64,
+}
+
+/// Manipulability over the cable-constrained joint grid of one finger.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManipulabilityMap {
+    /// Samples, bending-major: all abduction angles of the first bending
+    /// angle, then the next.
+    pub points: Vec<WorkspacePoint>,
+    /// Largest `w` on the grid.
+    pub w_max: f64,
+}
+
+impl ManipulabilityMap {
+    /// `w / w_max` of each point (the `w_norm` of section III-D).
+    pub fn normalised(&self) -> impl Iterator<Item = f64> + '_ {
+        self.points.iter().map(|p| p.w / self.w_max)
+    }
+
+    /// The sample with the largest `w`.
+    pub fn best(&self) -> Option<&WorkspacePoint> {
+        self.points.iter().max_by(|a, b| a.w.total_cmp(&b.w))
+    }
+
+    /// The range of bending angles `[min, max]` (rad) of the points with
+    /// `w_norm ≥ threshold`, or `None` if there are none.
+    pub fn bending_range_above(&self, threshold: f64) -> Option<(f64, f64)> {
+        self.points
+            .iter()
+            .filter(|p| p.w >= threshold * self.w_max)
+            .fold(None, |range, p| match range {
+                None => Some((p.bending, p.bending)),
+                Some((lo, hi)) => Some((f64::min(lo, p.bending), f64::max(hi, p.bending))),
+            })
+    }
+}
+
+/// Manipulability maps of every finger of a hand, normalised together.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandManipulabilityMap {
+    /// One map per finger, fingertips in the hand frame.
+    pub fingers: Vec<(String, ManipulabilityMap)>,
+    /// Largest `w` over the whole hand.
+    pub w_max: f64,
+}
+
+fn grid(limit_lo: f64, limit_hi: f64, step: f64) -> impl Iterator<Item = f64> {
+    // Whole steps from the lower limit; the upper limit itself when the
+    // range is not a whole number of steps is left out.
+    let n = ((limit_hi - limit_lo) / step + 1e-9).floor() as usize;
+    (0..=n).map(move |i| limit_lo + i as f64 * step)
+}
+
+impl SoftFinger {
+    /// Yoshikawa manipulability `w = sqrt(det(J_P J_Pᵀ))` at `q`, Eq. (20),
+    /// in m³/rad³.
+    #[inline]
+    pub fn manipulability(&self, q: &[f64; 4]) -> f64 {
+        manipulability(&self.jacobian(q))
+    }
+
+    /// Fingertip and manipulability over the grid of fingertip bending
+    /// angles `0..=max_bending` and abduction angles
+    /// `−max_abduction..=max_abduction`, both at `step` radians, under the
+    /// cable constraint (section III-D of 003 uses 0.5°).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `step` is positive, finite and
+    /// leaves at most ten million samples.
+    pub fn manipulability_map(&self, step: f64) -> Result<ManipulabilityMap> {
+        let bendings: Vec<f64> = checked_grid(0.0, self.max_bending, step)?;
+        let abductions: Vec<f64> = checked_grid(-self.max_abduction, self.max_abduction, step)?;
+        let mut points = Vec::with_capacity(bendings.len() * abductions.len());
+        for &bending in &bendings {
+            for &abduction in &abductions {
+                let q = self.constrained(bending, abduction);
+                let (fingertip, j) = self.fingertip_and_jacobian(&q);
+                points.push(WorkspacePoint {
+                    bending,
+                    abduction,
+                    fingertip,
+                    w: manipulability(&j),
+                });
+            }
+        }
+        let w_max = points.iter().fold(0.0f64, |m, p| m.max(p.w));
+        Ok(ManipulabilityMap { points, w_max })
+    }
+}
+
+fn checked_grid(lo: f64, hi: f64, step: f64) -> Result<Vec<f64>> {
+    if !(step.is_finite() && step > 0.0) || (hi - lo) / step > 1e5 {
+        return Err(Error::InvalidParameter {
+            name: "step",
+            value: step,
+            reason: "must be positive, finite and give at most 1e5 samples per axis",
+        });
+    }
+    Ok(grid(lo, hi, step).collect())
+}
+
+impl SoftHand {
+    /// [`SoftFinger::manipulability_map`] for every finger, fingertips in
+    /// the hand frame, normalised by the largest `w` of the hand. Fingers
+    /// are mapped in parallel with the `rayon` feature.
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::manipulability_map`].
+    pub fn manipulability_map(&self, step: f64) -> Result<HandManipulabilityMap> {
+        let map_one = |m: &super::MountedFinger| -> Result<(String, ManipulabilityMap)> {
+            let mut map = m.finger.manipulability_map(step)?;
+            for p in &mut map.points {
+                p.fingertip = (m.mount * Point3::from(p.fingertip)).coords;
+            }
+            Ok((m.name.clone(), map))
+        };
+        #[cfg(feature = "rayon")]
+        let fingers: Result<Vec<_>> = {
+            use rayon::prelude::*;
+            self.fingers.par_iter().map(map_one).collect()
+        };
+        #[cfg(not(feature = "rayon"))]
+        let fingers: Result<Vec<_>> = self.fingers.iter().map(map_one).collect();
+        let fingers = fingers?;
+        let w_max = fingers.iter().fold(0.0f64, |m, (_, map)| m.max(map.w_max));
+        Ok(HandManipulabilityMap { fingers, w_max })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::soft_hand;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn paper_maximum_and_region_at_zero_abduction() {
+        // Section III-D of 003: at q_d = 0 the maximum of w is at a joint
+        // angle of 21.9° and w ≥ 0.5 w_max from 5.9° to 37.9°.
+        let f = soft_hand::finger();
+        let joint_deg: Vec<f64> = (0..=4833).map(|i| i as f64 * 0.01).collect();
+        let w: Vec<f64> = joint_deg
+            .iter()
+            .map(|&d| f.manipulability(&f.constrained(3.0 * d.to_radians(), 0.0)))
+            .collect();
+        let (i_max, &w_max) = w
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap();
+        assert!(
+            (joint_deg[i_max] - 21.9).abs() <= 0.05,
+            "max at {}",
+            joint_deg[i_max]
+        );
+        let inside: Vec<f64> = joint_deg
+            .iter()
+            .zip(&w)
+            .filter(|(_, w)| **w >= 0.5 * w_max)
+            .map(|(d, _)| *d)
+            .collect();
+        assert!(
+            (inside[0] - 5.9).abs() <= 0.05,
+            "region starts {}",
+            inside[0]
+        );
+        // Ours ends at 37.67°, 0.23° short of the paper's 37.9°.
+        assert!(
+            (inside[inside.len() - 1] - 37.9).abs() <= 0.3,
+            "region ends {}",
+            inside[inside.len() - 1]
+        );
+        // Value: 0.1352 in (dm)³/rad³ against the paper's 0.136.
+        assert_relative_eq!(w_max * 1e3, 0.136, max_relative = 0.01);
+    }
+
+    #[test]
+    fn map_covers_the_grid() {
+        let f = soft_hand::finger();
+        let map = f.manipulability_map(1f64.to_radians()).unwrap();
+        assert_eq!(map.points.len(), 146 * 61);
+        let best = map.best().unwrap();
+        assert_relative_eq!(best.w, map.w_max);
+        assert!(map.normalised().all(|w| (0.0..=1.0).contains(&w)));
+        let (lo, hi) = map.bending_range_above(0.5).unwrap();
+        assert!(lo < best.bending && best.bending < hi);
+        assert!(matches!(
+            f.manipulability_map(0.0),
+            Err(Error::InvalidParameter { .. })
+        ));
+    }
+
+    #[test]
+    fn hand_map_uses_hand_frame() {
+        let hand = soft_hand::hand();
+        let map = hand.manipulability_map(5f64.to_radians()).unwrap();
+        assert_eq!(map.fingers.len(), 5);
+        let (name, index) = &map.fingers[0];
+        assert_eq!(name, "index");
+        // First point: straight finger, no abduction.
+        let straight = index
+            .points
+            .iter()
+            .find(|p| p.bending == 0.0 && p.abduction.abs() < 1e-12)
+            .unwrap();
+        assert_relative_eq!(
+            straight.fingertip,
+            Vector3::new(-0.030, 0.033, 0.121),
+            epsilon = 1e-12
+        );
+        assert!(map.w_max >= index.w_max);
+    }
+}
