@@ -41,7 +41,11 @@ fn literal_fingertip(f: &SoftFinger, q: &[f64; 4]) -> Vector3<f64> {
         + rot(q[0] + q[1] + q[2]) * Vector2::new(0.0, s.l_a);
     let d = &f.abduction_offset;
     let (sd, cd) = q[3].sin_cos();
-    Vector3::new(v.x, d.y.at(q[3]) + v.y * sd, s.l_e + d.z.at(q[3]) + v.y * cd)
+    Vector3::new(
+        v.x,
+        d.y.at(q[3]) + v.y * sd,
+        s.l_e + d.z.at(q[3]) + v.y * cd,
+    )
 }
 
 fn single_pose(c: &mut Criterion) {

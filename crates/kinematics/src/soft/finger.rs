@@ -158,6 +158,15 @@ pub(crate) struct Planar {
     pub(crate) normal: Vector2<f64>,
 }
 
+/// The chain of [`SoftFinger::planar`] before differentiation.
+struct Links {
+    n: usize,
+    angles: [f64; 3],
+    segment: [Vector2<f64>; 3],
+    frame: [Matrix2<f64>; 3],
+    point: Vector2<f64>,
+}
+
 /// `[[cos t, sin t], [−sin t, cos t]]`, the rotation of Eq. (2).
 #[inline]
 fn rot(t: f64) -> Matrix2<f64> {
@@ -255,40 +264,61 @@ impl SoftFinger {
         }
     }
 
-    /// The planar flexion chain up to a point at `distal` metres along the
-    /// last segment (its length for the fingertip).
-    pub(crate) fn planar(&self, q: &[f64; 4], distal: f64) -> Planar {
+    /// The segments and frames of the planar flexion chain up to a point at
+    /// `distal` metres along the last segment.
+    fn links(&self, q: &[f64; 4], distal: f64) -> Links {
+        // A constant joint count lets the compiler unroll the chain.
+        match self.flexion_joints {
+            FlexionJoints::Three => self.links_n::<3>(q, distal),
+            FlexionJoints::Two => self.links_n::<2>(q, distal),
+        }
+    }
+
+    #[inline(always)]
+    fn links_n<const N: usize>(&self, q: &[f64; 4], distal: f64) -> Links {
         let s = &self.segments;
         let o = &self.flexion_offset;
         let offset = |qj: f64| Vector2::new(o.x.at(qj), o.z.at(qj));
-        let slope = |qj: f64| Vector2::new(o.x.slope(qj), o.z.slope(qj));
         // Joints from the palm outward (c, b, a), with the length of the
         // segment that follows each joint; the thumb stops after b.
-        let n = self.flexion_joints.count();
         let angles = [q[2], q[1], q[0]];
         let lengths = [s.l_c, s.l_b, s.l_a];
-
         // Each segment vector carries the rotation-centre offset of the next
         // joint; the last one ends at the requested point.
         let mut segment = [Vector2::zeros(); 3];
-        for j in 0..n {
-            segment[j] = if j + 1 < n {
+        let mut frame = [Matrix2::identity(); 3];
+        let mut cumulative = 0.0;
+        let mut point = Vector2::new(0.0, s.l_d) + offset(angles[0]);
+        for j in 0..N {
+            segment[j] = if j + 1 < N {
                 Vector2::new(0.0, lengths[j]) + offset(angles[j + 1])
             } else {
                 Vector2::new(0.0, distal)
             };
-        }
-        let mut frame = [Matrix2::identity(); 3];
-        let mut cumulative = 0.0;
-        for j in 0..n {
             cumulative += angles[j];
             frame[j] = rot(cumulative);
+            point += frame[j] * segment[j];
         }
+        Links {
+            n: N,
+            angles,
+            segment,
+            frame,
+            point,
+        }
+    }
 
-        let mut v = Vector2::new(0.0, s.l_d) + offset(angles[0]);
-        for j in 0..n {
-            v += frame[j] * segment[j];
-        }
+    /// The planar point `[a1, b1]` of Eq. (2) and its partial derivatives.
+    pub(crate) fn planar(&self, q: &[f64; 4], distal: f64) -> Planar {
+        let Links {
+            n,
+            angles,
+            segment,
+            frame,
+            point,
+        } = self.links(q, distal);
+        let o = &self.flexion_offset;
+        let slope = |qj: f64| Vector2::new(o.x.slope(qj), o.z.slope(qj));
         // ∂v/∂q_j: the joint's own offset slope, in the frame before it, plus
         // every segment from j outward turning with it.
         let mut tail = Vector2::zeros();
@@ -309,7 +339,7 @@ impl SoftFinger {
         };
         let last = frame[n - 1];
         Planar {
-            v,
+            v: point,
             dv,
             normal: Vector2::new(last[(0, 0)], last[(1, 0)]),
         }
@@ -322,8 +352,8 @@ impl SoftFinger {
     /// of this module check their inputs.
     #[inline]
     pub fn fingertip(&self, q: &[f64; 4]) -> Vector3<f64> {
-        let p = self.planar(q, self.segments.l_a_or_last(self.flexion_joints));
-        self.lift(p.v, q[3])
+        let links = self.links(q, self.segments.l_a_or_last(self.flexion_joints));
+        self.lift(links.point, q[3])
     }
 
     /// Eq. (1): the in-plane point `[a1, b1]` turned by the abduction joint.
@@ -342,6 +372,12 @@ impl SoftFinger {
     /// derivatives of the angle-dependent offsets.
     #[inline]
     pub fn jacobian(&self, q: &[f64; 4]) -> Matrix3x4<f64> {
+        self.fingertip_and_jacobian(q).1
+    }
+
+    /// Fingertip position and `J_P` together, sharing the work.
+    #[inline]
+    pub fn fingertip_and_jacobian(&self, q: &[f64; 4]) -> (Vector3<f64>, Matrix3x4<f64>) {
         let p = self.planar(q, self.segments.l_a_or_last(self.flexion_joints));
         let (sd, cd) = q[3].sin_cos();
         let d = &self.abduction_offset;
@@ -353,13 +389,7 @@ impl SoftFinger {
         }
         j[(1, 3)] = d.y.slope(q[3]) + p.v.y * cd;
         j[(2, 3)] = d.z.slope(q[3]) - p.v.y * sd;
-        j
-    }
-
-    /// Fingertip position and `J_P` together, sharing the trigonometry.
-    #[inline]
-    pub fn fingertip_and_jacobian(&self, q: &[f64; 4]) -> (Vector3<f64>, Matrix3x4<f64>) {
-        (self.fingertip(q), self.jacobian(q))
+        (self.lift(p.v, q[3]), j)
     }
 
     /// `J_r` of Eq. (7) (2×4): joint angles to cable displacements

@@ -93,16 +93,23 @@ pub struct SoftIkReport {
     pub iterations: usize,
 }
 
-/// Seeds of [`SoftFinger::solve_ik`], as fractions of the bending and
-/// abduction ranges. The fingertip surface folds back on itself at high
-/// bending, so one start is not enough for every target.
-const SEEDS: [(f64, f64); 5] = [(0.5, 0.0), (0.9, 0.0), (0.15, 0.0), (0.7, 0.6), (0.7, -0.6)];
+/// The coarse grid of [`SoftFinger::solve_ik`]'s seeds: bending and
+/// abduction samples across the limits.
+const SEED_GRID: (usize, usize) = (12, 7);
+
+/// How many of the nearest grid points are tried as starts.
+const SEEDS_TRIED: usize = 3;
 
 impl SoftFinger {
     /// Solves for the joint and motor angles that put the fingertip at
-    /// `target` (metres, finger frame). Starts from half bending and no
-    /// abduction, and from four more fixed seeds if that does not converge;
-    /// returns the first converged solve, or the closest one.
+    /// `target` (metres, finger frame).
+    ///
+    /// The fingertip surface folds back on itself at high bending, where
+    /// two abduction angles put the tip within a fraction of a millimetre
+    /// of each other, so a single start can settle in the wrong fold. The
+    /// solver therefore evaluates a coarse 12 × 7 grid over the limits,
+    /// starts from the three grid points nearest the target, and returns
+    /// the first converged solve, or the closest one.
     ///
     /// ```
     /// use phalanx_kinematics::{presets::soft_hand, IkStatus, SoftIkSettings};
@@ -124,30 +131,36 @@ impl SoftFinger {
         settings: &SoftIkSettings,
     ) -> Result<SoftIkReport> {
         self.check_ik_input(target, settings)?;
-        let mut best: Option<SoftIkReport> = None;
-        let mut iterations = 0;
-        for (bend, abd) in SEEDS {
-            let start = Vector2::new(bend * self.max_bending, abd * self.max_abduction);
-            let mut report = self.local_solve(target, start, settings)?;
-            iterations += report.iterations;
-            report.iterations = iterations;
-            if report.status == IkStatus::Converged {
-                return Ok(report);
-            }
-            if best.is_none_or(|b| report.residual < b.residual) {
-                best = Some(report);
+        let (nb, na) = SEED_GRID;
+        let mut nearest = [(f64::INFINITY, Vector2::zeros()); SEEDS_TRIED];
+        for i in 0..nb {
+            for k in 0..na {
+                let x = Vector2::new(
+                    self.max_bending * i as f64 / (nb - 1) as f64,
+                    self.max_abduction * (2.0 * k as f64 / (na - 1) as f64 - 1.0),
+                );
+                let d = (target - self.fingertip(&self.constrained(x.x, x.y))).norm();
+                // Keep the SEEDS_TRIED nearest, sorted.
+                if d < nearest[SEEDS_TRIED - 1].0 {
+                    nearest[SEEDS_TRIED - 1] = (d, x);
+                    nearest.sort_by(|a, b| a.0.total_cmp(&b.0));
+                }
             }
         }
-        // SEEDS is not empty, so `best` is set.
-        best.map(|mut b| {
-            b.iterations = iterations;
-            b
-        })
-        .ok_or(Error::InvalidParameter {
-            name: "seeds",
-            value: 0.0,
-            reason: "no seeds",
-        })
+        let mut best = self.local_solve(target, nearest[0].1, settings)?;
+        let mut iterations = best.iterations;
+        for (_, start) in &nearest[1..] {
+            if best.status == IkStatus::Converged {
+                break;
+            }
+            let report = self.local_solve(target, *start, settings)?;
+            iterations += report.iterations;
+            if report.status == IkStatus::Converged || report.residual < best.residual {
+                best = report;
+            }
+        }
+        best.iterations = iterations;
+        Ok(best)
     }
 
     /// One damped solve from a given joint vector, for tracking a moving
