@@ -127,3 +127,61 @@ pub fn hand() -> SoftHand {
         ],
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn tables_i_to_iii_are_fixtures() {
+        let (f, t) = (finger(), thumb());
+        // Table I, metres.
+        assert_relative_eq!(
+            f.fingertip(&[0.0; 4]).z,
+            0.031 + 0.029 + 0.031 + 0.015 + 0.015,
+            epsilon = 1e-15
+        );
+        let thumb = [
+            t.segments.l_b,
+            t.segments.l_c,
+            t.segments.l_d,
+            t.segments.l_e,
+        ];
+        for (got, mm) in thumb.iter().zip([32.0, 33.0, 18.0, 18.0]) {
+            assert_relative_eq!(*got, mm * 1e-3, epsilon = 1e-15);
+        }
+        // Table II, m/rad and m/rad².
+        assert_relative_eq!(f.flexion_offset.x.quadratic, 2.78e-3, epsilon = 1e-18);
+        assert_relative_eq!(f.abduction_offset.z.quadratic, 3.60e-3, epsilon = 1e-18);
+        assert_relative_eq!(t.flexion_offset.z.linear, -2.24e-3, epsilon = 1e-18);
+        // Table III, metres and N·m/rad.
+        assert_relative_eq!(t.flexion_radius, 4.64e-3, epsilon = 1e-18);
+        assert_relative_eq!(f.abduction_radius, 28.5e-3, epsilon = 1e-18);
+        assert_relative_eq!(f.bend_spool_radius, 12e-3, epsilon = 1e-18);
+        assert_relative_eq!(f.abduction_stiffness, 0.7621, epsilon = 1e-15);
+        assert_relative_eq!(t.flexion_stiffness, 0.0436, epsilon = 1e-15);
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn hand_serde_round_trip() {
+        let h = hand();
+        let json = serde_json::to_string(&h).unwrap();
+        let back: SoftHand = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, h);
+    }
+
+    #[test]
+    fn thumb_is_opposed() {
+        // The straight thumb leans towards the fingers, and bending it moves
+        // its tip further towards them (negative x in the hand frame).
+        let h = hand();
+        let straight = h.fingertip(4, &[0.0; 4]).unwrap();
+        let bent = h
+            .fingertip(4, &h.fingers[4].finger.constrained(1.0, 0.0))
+            .unwrap();
+        assert!(straight.x < 0.04 && bent.x < straight.x);
+        assert!(h.fingertip(5, &[0.0; 4]).is_none());
+    }
+}

@@ -585,6 +585,23 @@ mod tests {
         assert!(soft_hand::finger().validate().is_ok() && soft_hand::thumb().validate().is_ok());
     }
 
+    #[test]
+    fn eq11_matches_finite_differences_of_motor_angles() {
+        let f = soft_hand::finger();
+        let m0 = [1.1, -0.4];
+        let tip = |m: &[f64], out: &mut [f64]| {
+            let p = f.fingertip(&f.joints_from_motors(&[m[0], m[1]]));
+            out.copy_from_slice(p.as_slice());
+        };
+        let numeric = central_difference_jacobian(tip, &m0, 3).unwrap();
+        let analytic = f.motor_to_fingertip_jacobian(&f.joints_from_motors(&m0));
+        for r in 0..3 {
+            for c in 0..2 {
+                assert_relative_eq!(analytic[(r, c)], numeric[(r, c)], epsilon = 1e-9);
+            }
+        }
+    }
+
     proptest! {
         #[test]
         fn jacobian_matches_finite_differences(
