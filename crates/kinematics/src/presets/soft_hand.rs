@@ -1,7 +1,7 @@
 //! The cable-driven soft hand of 003_ec059cf30876ebd3.txt.
 //!
 //! Lengths from Table I, offset coefficients from Table II (read as mm/rad
-//! and mm/rad², see [`Quadratic`](crate::soft::Quadratic)), radii and
+//! and mm/rad², see [`crate::soft::Quadratic`]), radii and
 //! elastic coefficients from Table III (its "mm·N" read as N·mm/rad, a
 //! torque per radian), all converted to SI here. The fingertip bends up to
 //! 145° (Fig. 5) and abducts ±30° (section III-D).
