@@ -26,6 +26,38 @@ pub enum Error {
         value: f64,
     },
 
+    /// A joint vector had the wrong length.
+    #[error("expected {expected} joint values, got {got}")]
+    DofMismatch {
+        /// Degrees of freedom of the chain.
+        expected: usize,
+        /// Values given.
+        got: usize,
+    },
+
+    /// A joint's limits are reversed, or the electrical range leaves the
+    /// mechanical one.
+    #[error("joint {joint}: invalid limits: {reason}")]
+    InvalidLimits {
+        /// The joint.
+        joint: String,
+        /// What is wrong.
+        reason: &'static str,
+    },
+
+    /// A mimic joint refers to a joint that cannot be its master.
+    #[error("joint {joint}: invalid mimic master {master}")]
+    InvalidMimic {
+        /// The dependent joint.
+        joint: String,
+        /// The named master.
+        master: String,
+    },
+
+    /// A URDF could not be read or does not describe the requested chain.
+    #[error("URDF: {0}")]
+    Urdf(String),
+
     /// The QP solver could not be set up or failed numerically.
     #[error("QP solver failed: {0}")]
     Solver(String),

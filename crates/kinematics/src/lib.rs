@@ -1,11 +1,17 @@
 //! Kinematics of robot fingers for phalanx.
 //!
-//! This release holds the cable-driven soft finger and hand of
-//! 003_ec059cf30876ebd3.txt ([`SoftFinger`], [`SoftHand`]): the adjusted
-//! pseudo-rigid link model (Eq. 1-4), the Jacobians `J_P`, `J_r`, `J_m`
-//! (Eq. 5-11), Jacobian inverse kinematics (Eq. 12-13), statics with
-//! pull-only cables (Eq. 14-19) and Yoshikawa manipulability maps (Eq. 20).
-//! DH serial chains, URDF and their IK join next.
+//! Two kinds of finger:
+//!
+//! - rigid serial chains ([`SerialChain`]) from DH tables (Eq. (1) of
+//!   000_fb375101f8a70ec3.txt) or URDF, with mechanical and electrical
+//!   limits and coupled (mimic) joints; forward kinematics, geometric
+//!   Jacobians and damped least-squares IK ([`DlsIk`]); presets for the
+//!   extra robotic fingers of 000 and a UR5-like arm;
+//! - the cable-driven soft finger and hand of 003_ec059cf30876ebd3.txt
+//!   ([`SoftFinger`], [`SoftHand`]): the adjusted pseudo-rigid link model
+//!   (Eq. 1-4), the Jacobians `J_P`, `J_r`, `J_m` (Eq. 5-11), Jacobian
+//!   inverse kinematics (Eq. 12-13), statics with pull-only cables
+//!   (Eq. 14-19) and Yoshikawa manipulability maps (Eq. 20).
 //!
 //! Units are SI at every boundary: metres, radians, newtons, newton-metres.
 //! The presets convert the paper's millimetres and degrees.
@@ -35,10 +41,12 @@
 
 #![deny(missing_docs)]
 
+pub mod chain;
 mod error;
 pub mod presets;
 pub mod soft;
 
+pub use chain::{DlsIk, IkReport, IkTarget, Joint, JointLimits, Mimic, SerialChain};
 pub use error::{Error, Result};
 pub use soft::{
     FingertipForce, HandManipulabilityMap, IkStatus, ManipulabilityMap, MountedFinger,

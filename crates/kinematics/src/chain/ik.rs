@@ -1,0 +1,461 @@
+//! Damped least-squares (Levenberg–Marquardt) inverse kinematics of serial
+//! chains, on the full pose or on position only, inside the electrical
+//! joint limits, with seeded random restarts.
+
+use super::SerialChain;
+use crate::IkStatus;
+use crate::error::{Error, Result, check_finite};
+use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::time::{Duration, Instant};
+
+/// Largest change of one joint in one step, rad or m.
+const MAX_STEP: f64 = 0.3;
+
+/// What the tool should reach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IkTarget {
+    /// Position and orientation, metres.
+    Pose(Isometry3<f64>),
+    /// Position only, metres (3-DOF fingers).
+    Position(Vector3<f64>),
+}
+
+/// Levenberg–Marquardt IK with adaptive damping and random restarts.
+///
+/// | setting | default | unit | meaning |
+/// | --- | --- | --- | --- |
+/// | `position_tolerance` | 1e-6 | m | converged below this position error |
+/// | `orientation_tolerance` | 1e-6 | rad | and below this rotation error (pose targets) |
+/// | `max_iterations` | 60 | | per attempt |
+/// | `restarts` | 20 | | further attempts from random joint vectors |
+/// | `seed` | 0 | | seed of the restart generator (reproducible) |
+/// | `time_budget` | none | s | stop after this long, whatever is left |
+///
+/// Each step solves `(JᵀJ + μ I) Δq = Jᵀ e` with orientation rows weighted
+/// by `position_tolerance / orientation_tolerance`, so that both
+/// tolerances weigh the same; `μ` falls after a step that lowers the error
+/// and rises until one does. Steps are clamped to the electrical limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DlsIk {
+    /// Position tolerance, metres.
+    pub position_tolerance: f64,
+    /// Orientation tolerance, radians.
+    pub orientation_tolerance: f64,
+    /// Iterations per attempt.
+    pub max_iterations: usize,
+    /// Attempts from random starts after the first.
+    pub restarts: usize,
+    /// Seed of the random starts.
+    pub seed: u64,
+    /// Wall-clock budget for the whole solve.
+    pub time_budget: Option<Duration>,
+}
+
+impl Default for DlsIk {
+    fn default() -> Self {
+        Self {
+            position_tolerance: 1e-6,
+            orientation_tolerance: 1e-6,
+            max_iterations: 60,
+            restarts: 20,
+            seed: 0,
+            time_budget: None,
+        }
+    }
+}
+
+/// The outcome of a chain IK solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkReport {
+    /// How the solve ended: converged, every attempt ended short of the
+    /// tolerances (`Unreachable`, with the best attempt's joints), or the
+    /// time budget ran out (`MaxIterations`).
+    pub status: IkStatus,
+    /// Joint values, within the electrical limits.
+    pub q: Vec<f64>,
+    /// Position error at `q`, metres.
+    pub position_error: f64,
+    /// Orientation error at `q`, radians (0 for position targets).
+    pub orientation_error: f64,
+    /// Iterations over all attempts.
+    pub iterations: usize,
+    /// Attempts made (1 + restarts used).
+    pub attempts: usize,
+}
+
+/// Errors of one evaluation: weighted residual and its parts.
+struct Residual {
+    e: [f64; 6],
+    rows: usize,
+    position: f64,
+    orientation: f64,
+}
+
+impl Residual {
+    fn cost(&self) -> f64 {
+        self.e[..self.rows].iter().map(|v| v * v).sum()
+    }
+}
+
+impl DlsIk {
+    fn validate(&self) -> Result<()> {
+        for (name, value) in [
+            ("position_tolerance", self.position_tolerance),
+            ("orientation_tolerance", self.orientation_tolerance),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn residual(&self, target: &IkTarget, tip: &Isometry3<f64>) -> Residual {
+        let w = self.position_tolerance / self.orientation_tolerance;
+        match target {
+            IkTarget::Position(p) => {
+                let d = p - tip.translation.vector;
+                Residual {
+                    e: [d.x, d.y, d.z, 0.0, 0.0, 0.0],
+                    rows: 3,
+                    position: d.norm(),
+                    orientation: 0.0,
+                }
+            }
+            IkTarget::Pose(t) => {
+                let d = t.translation.vector - tip.translation.vector;
+                let r = (t.rotation * tip.rotation.inverse()).scaled_axis();
+                Residual {
+                    e: [d.x, d.y, d.z, w * r.x, w * r.y, w * r.z],
+                    rows: 6,
+                    position: d.norm(),
+                    orientation: r.norm(),
+                }
+            }
+        }
+    }
+
+    fn converged(&self, r: &Residual) -> bool {
+        r.position <= self.position_tolerance && r.orientation <= self.orientation_tolerance
+    }
+
+    /// Solves from `start` (clamped to the limits), then from random starts.
+    ///
+    /// ```
+    /// use phalanx_kinematics::{presets::extra_fingers, DlsIk, IkStatus, IkTarget};
+    /// let finger = extra_fingers::robotic_thumb();
+    /// let goal = finger.fk(&[0.4, -0.3, 0.8])?.translation.vector;
+    /// let r = DlsIk::default().solve(&finger, &IkTarget::Position(goal), &[0.0; 3])?;
+    /// assert_eq!(r.status, IkStatus::Converged);
+    /// assert!(r.position_error <= 1e-6);
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::DofMismatch`] for a start of the wrong length,
+    /// [`Error::NonFinite`] for a NaN target or start,
+    /// [`Error::InvalidParameter`] for invalid settings.
+    pub fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
+        self.validate()?;
+        chain.check_q(start)?;
+        match target {
+            IkTarget::Position(p) => check_finite("target", p.as_slice())?,
+            IkTarget::Pose(t) => super::check_isometry("target", t)?,
+        }
+        let began = Instant::now();
+        let limits = chain.variable_limits();
+        let n = chain.dof();
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let mut j = Matrix6xX::zeros(n);
+        let mut work = Workspace::new(n);
+        let mut best: Option<(Vec<f64>, Residual)> = None;
+        let mut iterations = 0;
+        let mut attempts = 0;
+        let mut out_of_time = false;
+
+        let mut q: Vec<f64> = start
+            .iter()
+            .zip(&limits)
+            .map(|(v, l)| v.clamp(l.0, l.1))
+            .collect();
+        for attempt in 0..=self.restarts {
+            if attempt > 0 {
+                for (qi, &(lo, hi)) in q.iter_mut().zip(&limits) {
+                    let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+                    *qi = if lo < hi {
+                        rng.random_range(lo..hi)
+                    } else {
+                        lo
+                    };
+                }
+            }
+            attempts += 1;
+            let (residual, used, timed_out) =
+                self.attempt(chain, target, &mut q, &limits, &mut j, &mut work, began)?;
+            iterations += used;
+            let done = self.converged(&residual);
+            if best
+                .as_ref()
+                .is_none_or(|(_, b)| residual.cost() < b.cost())
+            {
+                best = Some((q.clone(), residual));
+            }
+            if done {
+                break;
+            }
+            if timed_out {
+                out_of_time = true;
+                break;
+            }
+        }
+        let (q, r) = best.ok_or(Error::InvalidParameter {
+            name: "restarts",
+            value: 0.0,
+            reason: "no attempt ran",
+        })?;
+        let status = if self.converged(&r) {
+            IkStatus::Converged
+        } else if out_of_time {
+            IkStatus::MaxIterations
+        } else {
+            IkStatus::Unreachable
+        };
+        Ok(IkReport {
+            status,
+            q,
+            position_error: r.position,
+            orientation_error: r.orientation,
+            iterations,
+            attempts,
+        })
+    }
+
+    /// One damped attempt from `q`, which it updates in place.
+    #[allow(clippy::too_many_arguments)]
+    fn attempt(
+        &self,
+        chain: &SerialChain,
+        target: &IkTarget,
+        q: &mut [f64],
+        limits: &[(f64, f64)],
+        j: &mut Matrix6xX<f64>,
+        work: &mut Workspace,
+        began: Instant,
+    ) -> Result<(Residual, usize, bool)> {
+        let w = self.position_tolerance / self.orientation_tolerance;
+        let n = q.len();
+        let tip = chain.jacobian_into(q, j)?;
+        let mut residual = self.residual(target, &tip);
+        let mut mu = 0.0;
+        for iteration in 0..self.max_iterations {
+            if self.converged(&residual) {
+                return Ok((residual, iteration, false));
+            }
+            if self.time_budget.is_some_and(|b| began.elapsed() > b) {
+                return Ok((residual, iteration, true));
+            }
+            // Normal equations of the weighted residual.
+            let rows = residual.rows;
+            for a in 0..n {
+                for b in 0..=a {
+                    let mut s = 0.0;
+                    for r in 0..rows {
+                        let wr = if r >= 3 { w * w } else { 1.0 };
+                        s += wr * j[(r, a)] * j[(r, b)];
+                    }
+                    work.normal[a * n + b] = s;
+                    work.normal[b * n + a] = s;
+                }
+                work.gradient[a] = (0..rows)
+                    .map(|r| (if r >= 3 { w } else { 1.0 }) * j[(r, a)] * residual.e[r])
+                    .sum();
+            }
+            // Damping is kept relative to the scale of JᵀJ, so that a run of
+            // good steps cannot leave it too small to recover from.
+            let scale = (0..n).map(|a| work.normal[a * n + a]).fold(0.0, f64::max).max(1e-12);
+            mu = if mu == 0.0 { 1e-3 * scale } else { mu.max(1e-12 * scale) };
+            let mut accepted = false;
+            while mu <= 1e8 * scale {
+                work.factor.copy_from_slice(&work.normal);
+                for a in 0..n {
+                    work.factor[a * n + a] += mu;
+                }
+                work.step.copy_from_slice(&work.gradient);
+                if !cholesky_solve(&mut work.factor, &mut work.step, n) {
+                    mu = (mu * 4.0).max(1e-9 * scale);
+                    continue;
+                }
+                // A trust region: steps of more than MAX_STEP rad (or m) in
+                // any joint are shortened, so that the linear model is not
+                // trusted far from where it was made.
+                let largest = work.step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let shrink = if largest > MAX_STEP { MAX_STEP / largest } else { 1.0 };
+                for a in 0..n {
+                    work.trial[a] = (q[a] + shrink * work.step[a]).clamp(limits[a].0, limits[a].1);
+                }
+                let trial_tip = chain.jacobian_into(&work.trial, j)?;
+                let trial = self.residual(target, &trial_tip);
+                if trial.cost() < residual.cost() {
+                    q.copy_from_slice(&work.trial);
+                    residual = trial;
+                    mu /= 3.0;
+                    accepted = true;
+                    break;
+                }
+                mu = (mu * 4.0).max(1e-9 * scale);
+            }
+            if !accepted {
+                // Stalled: the Jacobian in `j` belongs to the last trial, so
+                // restore it for the caller's next attempt.
+                chain.jacobian_into(q, j)?;
+                return Ok((residual, iteration + 1, false));
+            }
+        }
+        Ok((residual, self.max_iterations, false))
+    }
+}
+
+/// Buffers of one solve, so that iterations allocate nothing.
+struct Workspace {
+    normal: Vec<f64>,
+    factor: Vec<f64>,
+    gradient: Vec<f64>,
+    step: Vec<f64>,
+    trial: Vec<f64>,
+}
+
+impl Workspace {
+    fn new(n: usize) -> Self {
+        Self {
+            normal: vec![0.0; n * n],
+            factor: vec![0.0; n * n],
+            gradient: vec![0.0; n],
+            step: vec![0.0; n],
+            trial: vec![0.0; n],
+        }
+    }
+}
+
+/// Solves `A x = b` in place for a symmetric positive definite row-major
+/// `A` (n × n); false if a pivot is not positive.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
+    for c in 0..n {
+        let mut d = a[c * n + c];
+        for k in 0..c {
+            d -= a[c * n + k] * a[c * n + k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let l = d.sqrt();
+        a[c * n + c] = l;
+        for r in c + 1..n {
+            let mut s = a[r * n + c];
+            for k in 0..c {
+                s -= a[r * n + k] * a[c * n + k];
+            }
+            a[r * n + c] = s / l;
+        }
+    }
+    for r in 0..n {
+        let mut s = b[r];
+        for k in 0..r {
+            s -= a[r * n + k] * b[k];
+        }
+        b[r] = s / a[r * n + r];
+    }
+    for r in (0..n).rev() {
+        let mut s = b[r];
+        for k in r + 1..n {
+            s -= a[k * n + r] * b[k];
+        }
+        b[r] = s / a[r * n + r];
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::{arms, extra_fingers};
+    use proptest::prelude::*;
+
+    #[test]
+    fn unreachable_target_reports_best_residual() {
+        let finger = extra_fingers::robotic_thumb();
+        let far = IkTarget::Position(Vector3::new(1.0, 0.0, 0.0));
+        let ik = DlsIk {
+            restarts: 3,
+            ..DlsIk::default()
+        };
+        let r = ik.solve(&finger, &far, &[0.0; 3]).unwrap();
+        assert_eq!(r.status, IkStatus::Unreachable);
+        // Straight out is 0.216 m from the base: the best residual is ~0.784 m.
+        assert!(
+            (r.position_error - 0.784).abs() < 1e-3,
+            "{}",
+            r.position_error
+        );
+        assert_eq!(r.attempts, 4);
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let finger = extra_fingers::robotic_thumb();
+        let ik = DlsIk::default();
+        let t = IkTarget::Position(Vector3::new(0.1, 0.0, 0.0));
+        assert!(matches!(
+            ik.solve(&finger, &t, &[0.0; 2]),
+            Err(Error::DofMismatch { .. })
+        ));
+        let nan = IkTarget::Position(Vector3::new(f64::NAN, 0.0, 0.0));
+        assert!(matches!(
+            ik.solve(&finger, &nan, &[0.0; 3]),
+            Err(Error::NonFinite { .. })
+        ));
+        let bad = DlsIk {
+            position_tolerance: -1.0,
+            ..ik
+        };
+        assert!(matches!(
+            bad.solve(&finger, &t, &[0.0; 3]),
+            Err(Error::InvalidParameter { .. })
+        ));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn round_trip_within_limits_finger(u in proptest::collection::vec(0.0..1.0f64, 3)) {
+            let finger = extra_fingers::robotic_thumb();
+            let limits = finger.variable_limits();
+            let q: Vec<f64> = u.iter().zip(&limits).map(|(u, l)| l.0 + u * (l.1 - l.0)).collect();
+            let goal = finger.fk(&q).unwrap().translation.vector;
+            let r = DlsIk::default().solve(&finger, &IkTarget::Position(goal), &[0.0; 3]).unwrap();
+            prop_assert_eq!(r.status, IkStatus::Converged);
+            prop_assert!((finger.fk(&r.q).unwrap().translation.vector - goal).norm() <= 1e-6);
+            for (v, l) in r.q.iter().zip(&limits) {
+                prop_assert!(*v >= l.0 && *v <= l.1);
+            }
+        }
+
+        #[test]
+        fn round_trip_full_pose_ur5(u in proptest::collection::vec(-1.0..1.0f64, 6)) {
+            let arm = arms::ur5();
+            let q: Vec<f64> = u.iter().map(|u| u * 3.0).collect();
+            let goal = arm.fk(&q).unwrap();
+            let r = DlsIk::default().solve(&arm, &IkTarget::Pose(goal), &[0.0; 6]).unwrap();
+            prop_assert_eq!(r.status, IkStatus::Converged);
+            let got = arm.fk(&r.q).unwrap();
+            prop_assert!((got.translation.vector - goal.translation.vector).norm() <= 1e-6);
+            prop_assert!((got.rotation * goal.rotation.inverse()).angle() <= 1e-6);
+        }
+    }
+}

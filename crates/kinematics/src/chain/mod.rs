@@ -1,0 +1,703 @@
+//! Serial chains of revolute and prismatic joints: forward kinematics,
+//! geometric Jacobians and inverse kinematics.
+//!
+//! Every joint is a fixed `origin` transform from the previous joint's
+//! frame, followed by a motion along or about its `axis`, as in URDF. A
+//! Denavit–Hartenberg table converts to this form exactly
+//! ([`SerialChain::from_dh`]): the constant part of each DH link moves into
+//! the origin of the next joint, and the last one into the tool.
+
+mod ik;
+mod urdf;
+
+pub use ik::{DlsIk, IkReport, IkTarget};
+
+use crate::error::{Error, Result, check_finite};
+use phalanx_math::na::{
+    Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, Unit, UnitQuaternion, Vector3,
+};
+use phalanx_math::{Convention, DhLink, JointType};
+
+/// Mechanical and electrical limits of a joint (rad or m), as in Table 1 of
+/// 001_7bacaab08d08830a.txt: the electrical range is what commands and IK
+/// are clamped to, and lies inside the mechanical one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct JointLimits {
+    /// Hard stops `(lower, upper)`.
+    pub mechanical: (f64, f64),
+    /// Commanded range `(lower, upper)`.
+    pub electrical: (f64, f64),
+}
+
+impl JointLimits {
+    /// Limits whose mechanical and electrical ranges are the same.
+    pub fn symmetric_electrical(lower: f64, upper: f64) -> Self {
+        Self {
+            mechanical: (lower, upper),
+            electrical: (lower, upper),
+        }
+    }
+
+    fn validate(&self, joint: &str) -> Result<()> {
+        let (ml, mu) = self.mechanical;
+        let (el, eu) = self.electrical;
+        let bad = |reason| {
+            Err(Error::InvalidLimits {
+                joint: joint.to_string(),
+                reason,
+            })
+        };
+        if [ml, mu, el, eu].iter().any(|v| v.is_nan()) {
+            return bad("NaN bound");
+        }
+        if ml > mu || el > eu {
+            return bad("lower bound above upper bound");
+        }
+        if el < ml || eu > mu {
+            return bad("electrical range leaves the mechanical range");
+        }
+        Ok(())
+    }
+}
+
+/// A joint whose value follows another's: `q = ratio · q_master + offset`
+/// (URDF `<mimic>`; the coupled finger joints of section 3.1 of
+/// 001_7bacaab08d08830a.txt have ratio 0.7).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Mimic {
+    /// Name of the master joint, which must be independent.
+    pub master: String,
+    /// Ratio to the master's value.
+    pub ratio: f64,
+    /// Offset, rad or m.
+    pub offset: f64,
+}
+
+/// One joint of a chain.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Joint {
+    /// Joint name, unique in the chain.
+    pub name: String,
+    /// Rotation about, or translation along, the axis.
+    pub kind: JointType,
+    /// Pose of this joint's frame in the previous joint's frame (metres).
+    pub origin: Isometry3<f64>,
+    /// Axis of motion in this joint's frame.
+    pub axis: Unit<Vector3<f64>>,
+    /// Limits, if the joint has any.
+    pub limits: Option<JointLimits>,
+    /// Coupling to another joint, if the joint is not independent.
+    pub mimic: Option<Mimic>,
+}
+
+/// Where a joint's value comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Source {
+    Variable(usize),
+    Mimic {
+        variable: usize,
+        ratio: f64,
+        offset: f64,
+    },
+}
+
+/// A serial chain: base transform, joints, tool transform.
+///
+/// The joint vector `q` holds one value per independent joint (radians or
+/// metres), in chain order; mimic joints are computed from their masters.
+///
+/// ```
+/// use phalanx_kinematics::presets::extra_fingers;
+/// let thumb = extra_fingers::robotic_thumb();
+/// let tip = thumb.fk(&[0.0, 0.0, 0.0])?;
+/// assert!((tip.translation.vector.x - 0.216).abs() < 1e-12); // 25 + 75 + 116 mm
+/// let j = thumb.jacobian(&[0.1, 0.2, 0.3])?;
+/// assert_eq!(j.shape(), (6, 3));
+/// # Ok::<(), phalanx_kinematics::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "ChainData", into = "ChainData"))]
+pub struct SerialChain {
+    joints: Vec<Joint>,
+    base: Isometry3<f64>,
+    tool: Isometry3<f64>,
+    sources: Vec<Source>,
+    dof: usize,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct ChainData {
+    joints: Vec<Joint>,
+    base: Isometry3<f64>,
+    tool: Isometry3<f64>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<ChainData> for SerialChain {
+    type Error = Error;
+    fn try_from(d: ChainData) -> Result<Self> {
+        SerialChain::new(d.joints, d.base, d.tool)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<SerialChain> for ChainData {
+    fn from(c: SerialChain) -> Self {
+        Self {
+            joints: c.joints,
+            base: c.base,
+            tool: c.tool,
+        }
+    }
+}
+
+fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
+    let values = [
+        t.translation.x,
+        t.translation.y,
+        t.translation.z,
+        t.rotation.w,
+        t.rotation.i,
+        t.rotation.j,
+        t.rotation.k,
+    ];
+    check_finite(what, &values)
+}
+
+impl SerialChain {
+    /// A chain from its joints, base and tool transforms.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for NaN or infinite transforms or axes,
+    /// [`Error::InvalidLimits`] for reversed limits or an electrical range
+    /// outside the mechanical one, [`Error::InvalidMimic`] for a mimic whose
+    /// master is missing, later in the chain, or itself a mimic, and
+    /// [`Error::InvalidParameter`] for a non-finite mimic ratio or offset.
+    pub fn new(joints: Vec<Joint>, base: Isometry3<f64>, tool: Isometry3<f64>) -> Result<Self> {
+        check_isometry("base", &base)?;
+        check_isometry("tool", &tool)?;
+        let mut sources = Vec::with_capacity(joints.len());
+        let mut dof = 0;
+        for (i, joint) in joints.iter().enumerate() {
+            check_isometry("joint origin", &joint.origin)?;
+            check_finite("joint axis", joint.axis.as_slice())?;
+            if let Some(limits) = &joint.limits {
+                limits.validate(&joint.name)?;
+            }
+            let source = match &joint.mimic {
+                None => {
+                    dof += 1;
+                    Source::Variable(dof - 1)
+                }
+                Some(m) => {
+                    check_finite("mimic", &[m.ratio, m.offset])?;
+                    let master = joints[..i].iter().position(|j| j.name == m.master);
+                    match master.map(|k| sources[k]) {
+                        Some(Source::Variable(variable)) => Source::Mimic {
+                            variable,
+                            ratio: m.ratio,
+                            offset: m.offset,
+                        },
+                        _ => {
+                            return Err(Error::InvalidMimic {
+                                joint: joint.name.clone(),
+                                master: m.master.clone(),
+                            });
+                        }
+                    }
+                }
+            };
+            sources.push(source);
+        }
+        Ok(Self {
+            joints,
+            base,
+            tool,
+            sources,
+            dof,
+        })
+    }
+
+    /// A chain from a Denavit–Hartenberg table (Eq. (1) of
+    /// 000_fb375101f8a70ec3.txt for the standard convention), one link per
+    /// joint, with optional limits per joint.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::new`], plus [`Error::Math`] for invalid links and
+    /// [`Error::InvalidParameter`] if `limits` is not empty and not one per
+    /// link.
+    pub fn from_dh(names: &[&str], links: &[DhLink], limits: &[JointLimits]) -> Result<Self> {
+        if names.len() != links.len() || !(limits.is_empty() || limits.len() == links.len()) {
+            return Err(Error::InvalidParameter {
+                name: "dh table",
+                value: links.len() as f64,
+                reason: "needs one name per link, and no limits or one per link",
+            });
+        }
+        let mut joints = Vec::with_capacity(links.len());
+        // Standard DH: T_i = M(q_i) C_i with C_i the link at q = 0, so C_i
+        // becomes the origin of joint i + 1 and the last one the tool.
+        // Modified DH: T_i = C_i M(q_i), so C_i is joint i's own origin.
+        let mut carried = Isometry3::identity();
+        for (i, link) in links.iter().enumerate() {
+            link.validate()?;
+            let fixed = link.transform(0.0);
+            let origin = match link.convention {
+                Convention::Standard => std::mem::replace(&mut carried, fixed),
+                Convention::Modified => carried * fixed,
+            };
+            if link.convention == Convention::Modified {
+                carried = Isometry3::identity();
+            }
+            joints.push(Joint {
+                name: names[i].to_string(),
+                kind: link.joint,
+                origin,
+                axis: Vector3::z_axis(),
+                limits: limits.get(i).copied(),
+                mimic: None,
+            });
+        }
+        Self::new(joints, Isometry3::identity(), carried)
+    }
+
+    /// The same chain with another base transform.
+    pub fn with_base(mut self, base: Isometry3<f64>) -> Self {
+        self.base = base;
+        self
+    }
+
+    /// The same chain with another tool transform, applied after the last
+    /// joint (replacing the one `from_dh` derived).
+    pub fn with_tool(mut self, tool: Isometry3<f64>) -> Self {
+        self.tool = tool;
+        self
+    }
+
+    /// Number of independent joint values.
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// The joints, mimic joints included.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Base transform.
+    pub fn base(&self) -> &Isometry3<f64> {
+        &self.base
+    }
+
+    /// Tool transform.
+    pub fn tool(&self) -> &Isometry3<f64> {
+        &self.tool
+    }
+
+    /// Names of the independent joints, in `q` order.
+    pub fn variable_names(&self) -> impl Iterator<Item = &str> {
+        self.joints
+            .iter()
+            .zip(&self.sources)
+            .filter(|(_, s)| matches!(s, Source::Variable(_)))
+            .map(|(j, _)| j.name.as_str())
+    }
+
+    /// Electrical limits of the independent joints, `(lower, upper)`;
+    /// unlimited joints give infinite bounds.
+    pub fn variable_limits(&self) -> Vec<(f64, f64)> {
+        self.joints
+            .iter()
+            .zip(&self.sources)
+            .filter(|(_, s)| matches!(s, Source::Variable(_)))
+            .map(|(j, _)| {
+                j.limits
+                    .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| l.electrical)
+            })
+            .collect()
+    }
+
+    fn check_q(&self, q: &[f64]) -> Result<()> {
+        if q.len() != self.dof {
+            return Err(Error::DofMismatch {
+                expected: self.dof,
+                got: q.len(),
+            });
+        }
+        check_finite("q", q)
+    }
+
+    #[inline]
+    fn value(&self, joint: usize, q: &[f64]) -> f64 {
+        match self.sources[joint] {
+            Source::Variable(v) => q[v],
+            Source::Mimic {
+                variable,
+                ratio,
+                offset,
+            } => ratio * q[variable] + offset,
+        }
+    }
+
+    /// Transform of joint `i` at value `value`: origin, then motion.
+    #[inline]
+    fn joint_transform(joint: &Joint, value: f64) -> Isometry3<f64> {
+        match joint.kind {
+            JointType::Revolute => {
+                let (s, c) = (0.5 * value).sin_cos();
+                let a = joint.axis;
+                let motion =
+                    UnitQuaternion::new_unchecked(Quaternion::new(c, s * a.x, s * a.y, s * a.z));
+                Isometry3::from_parts(joint.origin.translation, joint.origin.rotation * motion)
+            }
+            JointType::Prismatic => {
+                joint.origin * Translation3::from(joint.axis.into_inner() * value)
+            }
+        }
+    }
+
+    /// Pose of the tool in the base frame's parent (metres), for joint
+    /// values `q`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::DofMismatch`] for a `q` of the wrong length,
+    /// [`Error::NonFinite`] for NaN or infinite values.
+    #[inline]
+    pub fn fk(&self, q: &[f64]) -> Result<Isometry3<f64>> {
+        self.check_q(q)?;
+        let mut t = self.base;
+        for (i, joint) in self.joints.iter().enumerate() {
+            t *= Self::joint_transform(joint, self.value(i, q));
+        }
+        Ok(t * self.tool)
+    }
+
+    /// Frame of every joint after its motion (the child link frames of a
+    /// URDF), written into `frames`; returns the tool pose. For a chain
+    /// built from standard DH, frame `i` is DH frame `i − 1` turned by
+    /// `q_i`.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::fk`], and [`Error::DofMismatch`] if `frames` does
+    /// not have one entry per joint (mimic joints included).
+    pub fn fk_frames_into(
+        &self,
+        q: &[f64],
+        frames: &mut [Isometry3<f64>],
+    ) -> Result<Isometry3<f64>> {
+        self.check_q(q)?;
+        if frames.len() != self.joints.len() {
+            return Err(Error::DofMismatch {
+                expected: self.joints.len(),
+                got: frames.len(),
+            });
+        }
+        let mut t = self.base;
+        for (i, (joint, frame)) in self.joints.iter().zip(frames.iter_mut()).enumerate() {
+            t *= Self::joint_transform(joint, self.value(i, q));
+            *frame = t;
+        }
+        Ok(t * self.tool)
+    }
+
+    /// Geometric Jacobian (6 × dof) of the tool at `q`: rows are the linear
+    /// velocity of the tool point (m/s), then the angular velocity (rad/s),
+    /// both in the base frame's parent, per unit joint velocity.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::fk`].
+    pub fn jacobian(&self, q: &[f64]) -> Result<Matrix6xX<f64>> {
+        let mut j = Matrix6xX::zeros(self.dof);
+        self.jacobian_into(q, &mut j)?;
+        Ok(j)
+    }
+
+    /// [`SerialChain::jacobian`] into a caller's matrix, allocation-free;
+    /// also returns the tool pose.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::fk`], and [`Error::DofMismatch`] if `j` does not
+    /// have `dof` columns.
+    pub fn jacobian_into(&self, q: &[f64], j: &mut Matrix6xX<f64>) -> Result<Isometry3<f64>> {
+        self.check_q(q)?;
+        if j.ncols() != self.dof {
+            return Err(Error::DofMismatch {
+                expected: self.dof,
+                got: j.ncols(),
+            });
+        }
+        // One pass: column i gets (−a_i × p_i, a_i) for a revolute joint and
+        // (a_i, 0) for a prismatic one; the tool point is added afterwards,
+        // since a_i × (p_tip − p_i) = a_i × p_tip − a_i × p_i.
+        j.fill(0.0);
+        let mut t = self.base;
+        for (i, joint) in self.joints.iter().enumerate() {
+            t *= Self::joint_transform(joint, self.value(i, q));
+            // The axis is fixed in the joint frame, so turning about it
+            // leaves it where it was.
+            let axis = t.rotation * joint.axis.into_inner();
+            let (linear, angular) = match joint.kind {
+                JointType::Revolute => (-axis.cross(&t.translation.vector), axis),
+                JointType::Prismatic => (axis, Vector3::zeros()),
+            };
+            let (column, scale) = match self.sources[i] {
+                Source::Variable(v) => (v, 1.0),
+                Source::Mimic {
+                    variable, ratio, ..
+                } => (variable, ratio),
+            };
+            let mut c = j.column_mut(column);
+            for r in 0..3 {
+                c[r] += scale * linear[r];
+                c[r + 3] += scale * angular[r];
+            }
+        }
+        let tip = t * self.tool;
+        let p_tip = tip.translation.vector;
+        for mut c in j.column_iter_mut() {
+            let w = Vector3::new(c[3], c[4], c[5]);
+            let v = w.cross(&p_tip);
+            c[0] += v.x;
+            c[1] += v.y;
+            c[2] += v.z;
+        }
+        Ok(tip)
+    }
+
+    /// Positional Jacobian (3 × dof): the first three rows of
+    /// [`SerialChain::jacobian`].
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::fk`].
+    pub fn position_jacobian(&self, q: &[f64]) -> Result<Matrix3xX<f64>> {
+        Ok(self.jacobian(q)?.fixed_rows::<3>(0).into_owned())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::extra_fingers;
+    use approx::{assert_relative_eq, relative_eq};
+    use phalanx_math::central_difference_jacobian;
+    use proptest::prelude::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    /// The DH product of Eq. (1) of 000, link by link.
+    fn dh_product(links: &[DhLink], q: &[f64]) -> Isometry3<f64> {
+        links
+            .iter()
+            .zip(q)
+            .fold(Isometry3::identity(), |t, (l, &qi)| t * l.transform(qi))
+    }
+
+    #[test]
+    fn from_dh_equals_the_dh_product() {
+        let links = [
+            DhLink::new(
+                Convention::Standard,
+                JointType::Revolute,
+                0.1,
+                0.5,
+                0.02,
+                0.1,
+            )
+            .unwrap(),
+            DhLink::new(
+                Convention::Standard,
+                JointType::Prismatic,
+                0.0,
+                -1.0,
+                0.05,
+                0.3,
+            )
+            .unwrap(),
+            DhLink::new(
+                Convention::Standard,
+                JointType::Revolute,
+                0.2,
+                0.0,
+                0.0,
+                -0.4,
+            )
+            .unwrap(),
+        ];
+        let chain = SerialChain::from_dh(&["a", "b", "c"], &links, &[]).unwrap();
+        let q = [0.3, 0.04, -0.8];
+        let fk = chain.fk(&q).unwrap();
+        let reference = dh_product(&links, &q);
+        assert_relative_eq!(
+            fk.to_homogeneous(),
+            reference.to_homogeneous(),
+            epsilon = 1e-14
+        );
+    }
+
+    #[test]
+    fn modified_dh_equals_the_product() {
+        let links = [
+            DhLink::new(
+                Convention::Modified,
+                JointType::Revolute,
+                0.0,
+                0.0,
+                0.1,
+                0.0,
+            )
+            .unwrap(),
+            DhLink::new(
+                Convention::Modified,
+                JointType::Revolute,
+                0.3,
+                FRAC_PI_2,
+                0.0,
+                0.2,
+            )
+            .unwrap(),
+            DhLink::new(
+                Convention::Modified,
+                JointType::Prismatic,
+                0.1,
+                -0.4,
+                0.2,
+                0.0,
+            )
+            .unwrap(),
+        ];
+        let chain = SerialChain::from_dh(&["a", "b", "c"], &links, &[]).unwrap();
+        let q = [0.7, -0.2, 0.05];
+        assert_relative_eq!(
+            chain.fk(&q).unwrap().to_homogeneous(),
+            dh_product(&links, &q).to_homogeneous(),
+            epsilon = 1e-14
+        );
+    }
+
+    #[test]
+    fn mimic_joint_follows_master() {
+        let mut chain_joints = extra_fingers::robotic_finger().joints().to_vec();
+        chain_joints[2].mimic = Some(Mimic {
+            master: chain_joints[1].name.clone(),
+            ratio: 0.7,
+            offset: 0.0,
+        });
+        let coupled = SerialChain::new(
+            chain_joints,
+            Isometry3::identity(),
+            *extra_fingers::robotic_finger().tool(),
+        )
+        .unwrap();
+        assert_eq!(coupled.dof(), 2);
+        let free = extra_fingers::robotic_finger();
+        let a = coupled.fk(&[0.2, 0.5]).unwrap();
+        let b = free.fk(&[0.2, 0.5, 0.35]).unwrap();
+        assert_relative_eq!(a.to_homogeneous(), b.to_homogeneous(), epsilon = 1e-14);
+        // The master's column carries the mimic's motion too.
+        let j = coupled.jacobian(&[0.2, 0.5]).unwrap();
+        let jf = free.jacobian(&[0.2, 0.5, 0.35]).unwrap();
+        assert_relative_eq!(
+            j.column(1).into_owned(),
+            jf.column(1) + jf.column(2) * 0.7,
+            epsilon = 1e-14
+        );
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let chain = extra_fingers::robotic_thumb();
+        assert!(matches!(
+            chain.fk(&[0.0, 0.0]),
+            Err(Error::DofMismatch {
+                expected: 3,
+                got: 2
+            })
+        ));
+        assert!(matches!(
+            chain.fk(&[0.0, f64::NAN, 0.0]),
+            Err(Error::NonFinite { index: 1, .. })
+        ));
+        let mut joints = chain.joints().to_vec();
+        joints[0].limits = Some(JointLimits {
+            mechanical: (-1.0, 1.0),
+            electrical: (-1.5, 0.5),
+        });
+        assert!(matches!(
+            SerialChain::new(joints.clone(), Isometry3::identity(), Isometry3::identity()),
+            Err(Error::InvalidLimits { .. })
+        ));
+        joints[0].limits = None;
+        joints[0].mimic = Some(Mimic {
+            master: "nowhere".into(),
+            ratio: 1.0,
+            offset: 0.0,
+        });
+        assert!(matches!(
+            SerialChain::new(joints, Isometry3::identity(), Isometry3::identity()),
+            Err(Error::InvalidMimic { .. })
+        ));
+        let mut j = Matrix6xX::zeros(2);
+        assert!(matches!(
+            chain.jacobian_into(&[0.0; 3], &mut j),
+            Err(Error::DofMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn frames_end_at_the_tool() {
+        let chain = extra_fingers::robotic_thumb();
+        let mut frames = [Isometry3::identity(); 3];
+        let q = [0.3, 0.2, 0.1];
+        let tip = chain.fk_frames_into(&q, &mut frames).unwrap();
+        assert_relative_eq!(
+            (frames[2] * chain.tool()).to_homogeneous(),
+            tip.to_homogeneous(),
+            epsilon = 1e-15
+        );
+        assert_relative_eq!(
+            tip.to_homogeneous(),
+            chain.fk(&q).unwrap().to_homogeneous(),
+            epsilon = 1e-15
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn jacobian_matches_finite_differences(q in proptest::collection::vec(-1.5..1.5f64, 6)) {
+            let chain = crate::presets::arms::ur5();
+            let j = chain.jacobian(&q).unwrap();
+            let position = |x: &[f64], out: &mut [f64]| {
+                let t = chain.fk(x).unwrap();
+                out.copy_from_slice(t.translation.vector.as_slice());
+            };
+            let numeric = central_difference_jacobian(position, &q, 3).unwrap();
+            for r in 0..3 {
+                for c in 0..6 {
+                    prop_assert!(relative_eq!(j[(r, c)], numeric[(r, c)], epsilon = 1e-8));
+                }
+            }
+            // Angular rows: rotation of the tool per joint velocity.
+            let t0 = chain.fk(&q).unwrap().rotation;
+            for c in 0..6 {
+                let mut qp = q.clone();
+                let h = 1e-6;
+                qp[c] += h;
+                let dr = (chain.fk(&qp).unwrap().rotation * t0.inverse()).scaled_axis() / h;
+                for r in 0..3 {
+                    prop_assert!(relative_eq!(j[(r + 3, c)], dr[r], epsilon = 1e-5));
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,250 @@
+//! URDF in and out, with urdf-rs.
+
+use super::{Joint, JointLimits, Mimic, SerialChain};
+use crate::error::{Error, Result};
+use phalanx_math::JointType;
+use phalanx_math::na::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use std::path::Path;
+
+fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+        // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
+        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+    )
+}
+
+fn urdf_pose(t: &Isometry3<f64>) -> urdf_rs::Pose {
+    let (roll, pitch, yaw) = t.rotation.euler_angles();
+    urdf_rs::Pose {
+        xyz: urdf_rs::Vec3([t.translation.x, t.translation.y, t.translation.z]),
+        rpy: urdf_rs::Vec3([roll, pitch, yaw]),
+    }
+}
+
+impl SerialChain {
+    /// The chain from link `root` to link `tip` of a URDF document.
+    ///
+    /// Revolute, continuous and prismatic joints become chain joints; fixed
+    /// joints fold into the next joint's origin, or into the tool after the
+    /// last one. Limits become equal mechanical and electrical limits; a
+    /// revolute limit of `[0, 0]`, which URDF 1.0 parsers report for a
+    /// missing `<limit>`, is read as no limit. `<mimic>` becomes a
+    /// [`Mimic`] when its master lies earlier in the chain.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Urdf`] for a document that does not parse, links that do
+    /// not exist, a tip not below the root, or floating, planar and
+    /// spherical joints on the path; and the errors of
+    /// [`SerialChain::new`].
+    pub fn from_urdf_str(urdf: &str, root: &str, tip: &str) -> Result<Self> {
+        let robot = urdf_rs::read_from_string(urdf).map_err(|e| Error::Urdf(e.to_string()))?;
+        Self::from_urdf_robot(&robot, root, tip)
+    }
+
+    /// [`SerialChain::from_urdf_str`] from a file.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::from_urdf_str`], and [`Error::Urdf`] if the file
+    /// cannot be read.
+    pub fn from_urdf_file(path: impl AsRef<Path>, root: &str, tip: &str) -> Result<Self> {
+        let robot = urdf_rs::read_file(path).map_err(|e| Error::Urdf(e.to_string()))?;
+        Self::from_urdf_robot(&robot, root, tip)
+    }
+
+    fn from_urdf_robot(robot: &urdf_rs::Robot, root: &str, tip: &str) -> Result<Self> {
+        for link in [root, tip] {
+            if !robot.links.iter().any(|l| l.name == link) {
+                return Err(Error::Urdf(format!("no link named {link}")));
+            }
+        }
+        // Walk up from the tip to the root through each link's parent joint.
+        let mut path = Vec::new();
+        let mut link = tip;
+        while link != root {
+            let joint = robot
+                .joints
+                .iter()
+                .find(|j| j.child.link == link)
+                .ok_or_else(|| Error::Urdf(format!("link {tip} is not below link {root}")))?;
+            path.push(joint);
+            link = &joint.parent.link;
+        }
+        path.reverse();
+
+        let mut joints = Vec::new();
+        let mut carried = Isometry3::identity();
+        for j in path {
+            let origin = carried * pose(&j.origin);
+            let kind = match j.joint_type {
+                urdf_rs::JointType::Fixed => {
+                    carried = origin;
+                    continue;
+                }
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                    JointType::Revolute
+                }
+                urdf_rs::JointType::Prismatic => JointType::Prismatic,
+                ref other => {
+                    return Err(Error::Urdf(format!(
+                        "joint {} is {other:?}, which a serial chain cannot hold",
+                        j.name
+                    )));
+                }
+            };
+            carried = Isometry3::identity();
+            let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+            let axis = Unit::try_new(axis, 1e-12)
+                .ok_or_else(|| Error::Urdf(format!("joint {} has a zero axis", j.name)))?;
+            let (lo, hi) = (j.limit.lower, j.limit.upper);
+            let limited =
+                j.joint_type != urdf_rs::JointType::Continuous && !(lo == 0.0 && hi == 0.0);
+            joints.push(Joint {
+                name: j.name.clone(),
+                kind,
+                origin,
+                axis,
+                limits: limited.then(|| JointLimits::symmetric_electrical(lo, hi)),
+                mimic: j.mimic.as_ref().map(|m| Mimic {
+                    master: m.joint.clone(),
+                    ratio: m.multiplier.unwrap_or(1.0),
+                    offset: m.offset.unwrap_or(0.0),
+                }),
+            });
+        }
+        Self::new(joints, Isometry3::identity(), carried)
+    }
+
+    /// The chain as a URDF document named `name`: links `base`, `link1`
+    /// .. `linkN` and `tool`, the base transform as a fixed joint from
+    /// `world`, mechanical limits as `<limit>`, mimics as `<mimic>`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Urdf`] if urdf-rs cannot write the document.
+    pub fn to_urdf(&self, name: &str) -> Result<String> {
+        let link = |name: String| urdf_rs::Link {
+            name,
+            inertial: urdf_rs::Inertial::default(),
+            visual: Vec::new(),
+            collision: Vec::new(),
+        };
+        let fixed =
+            |name: &str, parent: &str, child: &str, origin: &Isometry3<f64>| urdf_rs::Joint {
+                name: name.to_string(),
+                joint_type: urdf_rs::JointType::Fixed,
+                origin: urdf_pose(origin),
+                parent: urdf_rs::LinkName {
+                    link: parent.to_string(),
+                },
+                child: urdf_rs::LinkName {
+                    link: child.to_string(),
+                },
+                axis: urdf_rs::Axis::default(),
+                limit: urdf_rs::JointLimit::default(),
+                calibration: None,
+                dynamics: None,
+                mimic: None,
+                safety_controller: None,
+            };
+        let mut links = vec![link("world".into()), link("base".into())];
+        let mut joints = vec![fixed("base_joint", "world", "base", &self.base)];
+        let mut parent = "base".to_string();
+        for (i, j) in self.joints.iter().enumerate() {
+            let child = format!("link{}", i + 1);
+            links.push(link(child.clone()));
+            let mut joint = fixed(&j.name, &parent, &child, &j.origin);
+            joint.joint_type = match (j.kind, j.limits) {
+                (JointType::Prismatic, _) => urdf_rs::JointType::Prismatic,
+                (JointType::Revolute, Some(_)) => urdf_rs::JointType::Revolute,
+                (JointType::Revolute, None) => urdf_rs::JointType::Continuous,
+            };
+            joint.axis = urdf_rs::Axis {
+                xyz: urdf_rs::Vec3([j.axis.x, j.axis.y, j.axis.z]),
+            };
+            if let Some(l) = j.limits {
+                joint.limit.lower = l.mechanical.0;
+                joint.limit.upper = l.mechanical.1;
+            }
+            joint.mimic = j.mimic.as_ref().map(|m| urdf_rs::Mimic {
+                joint: m.master.clone(),
+                multiplier: Some(m.ratio),
+                offset: Some(m.offset),
+            });
+            joints.push(joint);
+            parent = child;
+        }
+        links.push(link("tool".into()));
+        joints.push(fixed("tool_joint", &parent, "tool", &self.tool));
+        let robot = urdf_rs::Robot {
+            name: name.to_string(),
+            version: None,
+            links,
+            joints,
+            materials: Vec::new(),
+        };
+        urdf_rs::write_to_string(&robot).map_err(|e| Error::Urdf(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::{arms, extra_fingers};
+    use approx::relative_eq;
+    use proptest::prelude::*;
+
+    /// The peer fixture of the workspace: Table 1 links 1-3 of 000 in URDF.
+    const FINGER3: &str = include_str!("../../tests/data/finger3.urdf");
+
+    #[test]
+    fn loads_the_finger3_fixture_like_the_dh_preset() {
+        let urdf = SerialChain::from_urdf_str(FINGER3, "base", "tool").unwrap();
+        let dh = extra_fingers::robotic_thumb();
+        assert_eq!(urdf.dof(), 3);
+        for q in [[0.0, 0.0, 0.0], [0.3, -0.5, 1.1], [-1.2, 0.7, -0.4]] {
+            let a = urdf.fk(&q).unwrap();
+            let b = dh.fk(&q).unwrap();
+            assert!(relative_eq!(
+                a.to_homogeneous(),
+                b.to_homogeneous(),
+                epsilon = 1e-12
+            ));
+        }
+        assert_eq!(
+            urdf.variable_limits()[0],
+            (-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)
+        );
+    }
+
+    #[test]
+    fn rejects_bad_documents() {
+        assert!(matches!(
+            SerialChain::from_urdf_str("<robot", "a", "b"),
+            Err(Error::Urdf(_))
+        ));
+        assert!(matches!(
+            SerialChain::from_urdf_str(FINGER3, "base", "nowhere"),
+            Err(Error::Urdf(_))
+        ));
+        assert!(matches!(
+            SerialChain::from_urdf_str(FINGER3, "tool", "base"),
+            Err(Error::Urdf(_))
+        ));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(32))]
+        #[test]
+        fn export_then_import_gives_the_same_fk(q in proptest::collection::vec(-2.0..2.0f64, 6)) {
+            let arm = arms::ur5();
+            let xml = arm.to_urdf("ur5").unwrap();
+            let back = SerialChain::from_urdf_str(&xml, "world", "tool").unwrap();
+            prop_assert_eq!(back.dof(), 6);
+            let (a, b) = (arm.fk(&q).unwrap(), back.fk(&q).unwrap());
+            prop_assert!(relative_eq!(a.to_homogeneous(), b.to_homogeneous(), epsilon = 1e-12));
+        }
+    }
+}
