@@ -29,7 +29,7 @@ pub enum IkTarget {
 /// | `position_tolerance` | 1e-6 | m | converged below this position error |
 /// | `orientation_tolerance` | 1e-6 | rad | and below this rotation error (pose targets) |
 /// | `max_iterations` | 60 | | per attempt |
-/// | `restarts` | 20 | | further attempts from random joint vectors |
+/// | `restarts` | 50 | | further attempts from random joint vectors |
 /// | `seed` | 0 | | seed of the restart generator (reproducible) |
 /// | `time_budget` | none | s | stop after this long, whatever is left |
 ///
@@ -59,7 +59,7 @@ impl Default for DlsIk {
             position_tolerance: 1e-6,
             orientation_tolerance: 1e-6,
             max_iterations: 60,
-            restarts: 20,
+            restarts: 50,
             seed: 0,
             time_budget: None,
         }
@@ -279,8 +279,23 @@ impl DlsIk {
             }
             // Damping is kept relative to the scale of JᵀJ, so that a run of
             // good steps cannot leave it too small to recover from.
-            let scale = (0..n).map(|a| work.normal[a * n + a]).fold(0.0, f64::max).max(1e-12);
-            mu = if mu == 0.0 { 1e-3 * scale } else { mu.max(1e-12 * scale) };
+            let scale = (0..n)
+                .map(|a| work.normal[a * n + a])
+                .fold(0.0, f64::max)
+                .max(1e-12);
+            mu = if mu == 0.0 {
+                1e-3 * scale
+            } else {
+                mu.max(1e-12 * scale)
+            };
+            // Joints at a limit that the descent direction pushes further
+            // out are held for this step, so the others can still move
+            // (clamping their step instead stalls the iteration at the
+            // bound).
+            for a in 0..n {
+                let g = work.gradient[a];
+                work.held[a] = (q[a] >= limits[a].1 && g > 0.0) || (q[a] <= limits[a].0 && g < 0.0);
+            }
             let mut accepted = false;
             while mu <= 1e8 * scale {
                 work.factor.copy_from_slice(&work.normal);
@@ -288,6 +303,14 @@ impl DlsIk {
                     work.factor[a * n + a] += mu;
                 }
                 work.step.copy_from_slice(&work.gradient);
+                for a in (0..n).filter(|&a| work.held[a]) {
+                    for b in 0..n {
+                        work.factor[a * n + b] = 0.0;
+                        work.factor[b * n + a] = 0.0;
+                    }
+                    work.factor[a * n + a] = 1.0;
+                    work.step[a] = 0.0;
+                }
                 if !cholesky_solve(&mut work.factor, &mut work.step, n) {
                     mu = (mu * 4.0).max(1e-9 * scale);
                     continue;
@@ -296,7 +319,11 @@ impl DlsIk {
                 // any joint are shortened, so that the linear model is not
                 // trusted far from where it was made.
                 let largest = work.step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let shrink = if largest > MAX_STEP { MAX_STEP / largest } else { 1.0 };
+                let shrink = if largest > MAX_STEP {
+                    MAX_STEP / largest
+                } else {
+                    1.0
+                };
                 for a in 0..n {
                     work.trial[a] = (q[a] + shrink * work.step[a]).clamp(limits[a].0, limits[a].1);
                 }
@@ -329,6 +356,7 @@ struct Workspace {
     gradient: Vec<f64>,
     step: Vec<f64>,
     trial: Vec<f64>,
+    held: Vec<bool>,
 }
 
 impl Workspace {
@@ -339,6 +367,7 @@ impl Workspace {
             gradient: vec![0.0; n],
             step: vec![0.0; n],
             trial: vec![0.0; n],
+            held: vec![false; n],
         }
     }
 }
