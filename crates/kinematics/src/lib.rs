@@ -6,7 +6,9 @@
 //!   000_fb375101f8a70ec3.txt) or URDF, with mechanical and electrical
 //!   limits and coupled (mimic) joints; forward kinematics, geometric
 //!   Jacobians and damped least-squares IK ([`DlsIk`]); presets for the
-//!   extra robotic fingers of 000 and a UR5-like arm;
+//!   extra robotic fingers of 000 and a UR5-like arm; the coupled planar
+//!   finger of TELESAR V with its closed-form IK ([`planar`], Eq. (2)-(3)
+//!   of 001_7bacaab08d08830a.txt);
 //! - the cable-driven soft finger and hand of 003_ec059cf30876ebd3.txt
 //!   ([`SoftFinger`], [`SoftHand`]): the adjusted pseudo-rigid link model
 //!   (Eq. 1-4), the Jacobians `J_P`, `J_r`, `J_m` (Eq. 5-11), Jacobian
@@ -43,6 +45,7 @@
 
 pub mod chain;
 mod error;
+pub mod planar;
 pub mod presets;
 pub mod soft;
 

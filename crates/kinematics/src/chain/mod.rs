@@ -9,8 +9,10 @@
 
 mod ik;
 mod urdf;
+mod workspace;
 
 pub use ik::{DlsIk, IkReport, IkTarget};
+pub use workspace::ChainSample;
 
 use crate::error::{Error, Result, check_finite};
 use phalanx_math::na::{

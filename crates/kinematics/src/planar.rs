@@ -1,0 +1,274 @@
+//! The coupled planar finger of TELESAR V, Eq. (2)-(3) of
+//! 001_7bacaab08d08830a.txt, and its closed-form inverse kinematics.
+//!
+//! Three links in a plane (45, 30 and 25 mm from the palm outward, as
+//! Eq. (2)-(3) print them), three joints of which the last follows the
+//! middle one at a fixed ratio (0.7 in section 3.1): two joint values,
+//! `[θ_mcp, θ_pip]`, place the tip. Numerical IK struggles with the
+//! coupling (the paper says so); the closed form uses that the tip's
+//! distance from the first joint depends on `θ_pip` alone.
+
+use crate::IkStatus;
+use crate::chain::{Joint, JointLimits, Mimic, SerialChain};
+use crate::error::{Error, Result, check_finite};
+use phalanx_math::JointType;
+use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
+
+/// A planar three-link finger whose last joint is coupled to the middle one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct CoupledPlanarFinger {
+    /// Link lengths from the palm outward, metres.
+    pub lengths: [f64; 3],
+    /// `θ_dip = coupling · θ_pip`.
+    pub coupling: f64,
+    /// Electrical limits of `θ_mcp`, rad.
+    pub mcp_limits: (f64, f64),
+    /// Electrical limits of `θ_pip`, rad.
+    pub pip_limits: (f64, f64),
+}
+
+/// The outcome of [`CoupledPlanarFinger::solve`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarIkReport {
+    /// `Converged` when the tip reaches the target; `Unreachable` when the
+    /// target is outside the reach the limits allow, with the closest
+    /// reachable joints.
+    pub status: IkStatus,
+    /// `[θ_mcp, θ_pip]`, rad, within the limits.
+    pub q: [f64; 2],
+    /// Distance from the tip to the target, metres.
+    pub residual: f64,
+}
+
+impl CoupledPlanarFinger {
+    /// The tip `[x, y]` (metres) for `[θ_mcp, θ_pip]`, Eq. (2)-(3).
+    pub fn fingertip(&self, q: [f64; 2]) -> Vector2<f64> {
+        let [l1, l2, l3] = self.lengths;
+        let a1 = q[0];
+        let a2 = a1 + q[1];
+        let a3 = a2 + self.coupling * q[1];
+        Vector2::new(
+            l1 * a1.cos() + l2 * a2.cos() + l3 * a3.cos(),
+            l1 * a1.sin() + l2 * a2.sin() + l3 * a3.sin(),
+        )
+    }
+
+    /// The tip in the frame of the first joint at `θ_mcp = 0`.
+    fn local_tip(&self, pip: f64) -> Vector2<f64> {
+        self.fingertip([0.0, pip])
+    }
+
+    /// Joint values that put the tip at `target` (metres, finger plane).
+    ///
+    /// The reach `ρ(θ_pip) = |tip at θ_mcp = 0|` is solved for `θ_pip` by
+    /// bisection over the limits (exact to round-off; ρ is monotone on each
+    /// side of zero for the TELESAR lengths, and flexion, `θ_pip ≥ 0`, is
+    /// tried first), then `θ_mcp` is the angle between the target and that
+    /// tip. A target out of reach gets the closest reachable point.
+    ///
+    /// ```
+    /// use phalanx_kinematics::{planar::CoupledPlanarFinger, IkStatus};
+    /// let f = CoupledPlanarFinger::telesar();
+    /// let target = f.fingertip([0.4, 0.9]);
+    /// let r = f.solve(target)?;
+    /// assert_eq!(r.status, IkStatus::Converged);
+    /// assert!((r.q[0] - 0.4).abs() < 1e-9 && (r.q[1] - 0.9).abs() < 1e-9);
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite target.
+    pub fn solve(&self, target: Vector2<f64>) -> Result<PlanarIkReport> {
+        check_finite("target", target.as_slice())?;
+        let r = target.norm();
+        let reach = |pip: f64| self.local_tip(pip).norm();
+        // Candidate θ_pip on the flexion side first, then extension.
+        let (lo, hi) = self.pip_limits;
+        let sides = [(0.0f64.max(lo), hi), (lo, 0.0f64.min(hi))];
+        let mut best: Option<PlanarIkReport> = None;
+        for (a, b) in sides {
+            if a >= b {
+                continue;
+            }
+            let pip = bisect_reach(&reach, a, b, r);
+            let tip = self.local_tip(pip);
+            let mcp =
+                (target.y.atan2(target.x) - tip.y.atan2(tip.x)).rem_euclid(std::f64::consts::TAU);
+            // Bring θ_mcp into (−π, π] and then into its limits.
+            let mcp = if mcp > std::f64::consts::PI {
+                mcp - std::f64::consts::TAU
+            } else {
+                mcp
+            };
+            let mcp = mcp.clamp(self.mcp_limits.0, self.mcp_limits.1);
+            let q = [mcp, pip];
+            let residual = (self.fingertip(q) - target).norm();
+            let report = PlanarIkReport {
+                status: if residual <= 1e-9 {
+                    IkStatus::Converged
+                } else {
+                    IkStatus::Unreachable
+                },
+                q,
+                residual,
+            };
+            if report.status == IkStatus::Converged {
+                return Ok(report);
+            }
+            if best.is_none_or(|b| report.residual < b.residual) {
+                best = Some(report);
+            }
+        }
+        best.ok_or(Error::InvalidParameter {
+            name: "pip_limits",
+            value: self.pip_limits.0,
+            reason: "the θ_pip range is empty",
+        })
+    }
+
+    /// The same finger as a [`SerialChain`] in the x–y plane (z axes out of
+    /// the plane), the last joint a mimic of the middle one; its tool is
+    /// the tip.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::new`] for invalid limits.
+    pub fn to_chain(&self) -> Result<SerialChain> {
+        let along = |l: f64| {
+            Isometry3::from_parts(Translation3::new(l, 0.0, 0.0), UnitQuaternion::identity())
+        };
+        let joint = |name: &str, origin, limits: Option<(f64, f64)>, mimic| Joint {
+            name: name.to_string(),
+            kind: JointType::Revolute,
+            origin,
+            axis: Vector3::z_axis(),
+            limits: limits.map(|(lo, hi)| JointLimits::symmetric_electrical(lo, hi)),
+            mimic,
+        };
+        let [l1, l2, l3] = self.lengths;
+        SerialChain::new(
+            vec![
+                joint("mcp", Isometry3::identity(), Some(self.mcp_limits), None),
+                joint("pip", along(l1), Some(self.pip_limits), None),
+                joint(
+                    "dip",
+                    along(l2),
+                    None,
+                    Some(Mimic {
+                        master: "pip".into(),
+                        ratio: self.coupling,
+                        offset: 0.0,
+                    }),
+                ),
+            ],
+            Isometry3::identity(),
+            along(l3),
+        )
+    }
+
+    /// The TELESAR V finger: 45, 30, 25 mm (Eq. (2)-(3) of
+    /// 001_7bacaab08d08830a.txt), coupling 0.7 (section 3.1), `θ_mcp` in
+    /// 0..112° and `θ_pip` in −40..85° (the electrical limits of Table 1,
+    /// read with section 4's "the 2nd joint ... 0°–112° and the last joint
+    /// ... −40°–85°"; the coupled joint then spans −28..59.5°).
+    ///
+    /// The paper's text gives the phalanges as 25, 30 and 45 mm from the
+    /// palm while its equations put 45 mm at the first joint; the
+    /// equations are followed, since they are what the paper's IK used.
+    pub fn telesar() -> Self {
+        Self {
+            lengths: [0.045, 0.030, 0.025],
+            coupling: 0.7,
+            mcp_limits: (0.0, 112f64.to_radians()),
+            pip_limits: (-40f64.to_radians(), 85f64.to_radians()),
+        }
+    }
+}
+
+/// θ in `[a, b]` whose reach is closest to `r`, by bisection on the
+/// monotone reach.
+fn bisect_reach(reach: &impl Fn(f64) -> f64, a: f64, b: f64, r: f64) -> f64 {
+    let (ra, rb) = (reach(a), reach(b));
+    // Outside the reachable span: the nearer end.
+    let (lo_r, hi_r) = (ra.min(rb), ra.max(rb));
+    if r <= lo_r {
+        return if ra <= rb { a } else { b };
+    }
+    if r >= hi_r {
+        return if ra >= rb { a } else { b };
+    }
+    let decreasing = ra > rb;
+    let (mut a, mut b) = (a, b);
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if (reach(m) > r) == decreasing {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    #[test]
+    fn eq2_3_values() {
+        let f = CoupledPlanarFinger::telesar();
+        let straight = f.fingertip([0.0, 0.0]);
+        assert_relative_eq!(straight, Vector2::new(0.100, 0.0), epsilon = 1e-15);
+        // θ_mcp = 90°, θ_pip = 0: the finger points along y.
+        assert_relative_eq!(
+            f.fingertip([std::f64::consts::FRAC_PI_2, 0.0]),
+            Vector2::new(0.0, 0.100),
+            epsilon = 1e-15
+        );
+    }
+
+    #[test]
+    fn chain_matches_the_closed_form() {
+        let f = CoupledPlanarFinger::telesar();
+        let chain = f.to_chain().unwrap();
+        assert_eq!(chain.dof(), 2);
+        let q = [0.7, 0.5];
+        let tip = chain.fk(&q).unwrap().translation.vector;
+        assert_relative_eq!(Vector2::new(tip.x, tip.y), f.fingertip(q), epsilon = 1e-15);
+    }
+
+    #[test]
+    fn out_of_reach_gives_the_closest_point() {
+        let f = CoupledPlanarFinger::telesar();
+        let r = f.solve(Vector2::new(0.5, 0.0)).unwrap();
+        assert_eq!(r.status, IkStatus::Unreachable);
+        assert_relative_eq!(r.residual, 0.4, epsilon = 1e-9);
+        assert!(matches!(
+            f.solve(Vector2::new(f64::NAN, 0.0)),
+            Err(Error::NonFinite { .. })
+        ));
+    }
+
+    proptest! {
+        #[test]
+        fn round_trip_within_limits(u in 0.0..1.0f64, v in 0.0..1.0f64) {
+            let f = CoupledPlanarFinger::telesar();
+            let q = [
+                f.mcp_limits.0 + u * (f.mcp_limits.1 - f.mcp_limits.0),
+                f.pip_limits.0 + v * (f.pip_limits.1 - f.pip_limits.0),
+            ];
+            let r = f.solve(f.fingertip(q)).unwrap();
+            prop_assert_eq!(r.status, IkStatus::Converged);
+            prop_assert!((f.fingertip(r.q) - f.fingertip(q)).norm() < 1e-9);
+            prop_assert!(r.q[0] >= f.mcp_limits.0 && r.q[0] <= f.mcp_limits.1);
+            prop_assert!(r.q[1] >= f.pip_limits.0 && r.q[1] <= f.pip_limits.1);
+        }
+    }
+}
