@@ -10,7 +10,7 @@
 //! | module | crate | what |
 //! | --- | --- | --- |
 //! | [`math`] | `phalanx-math` | DH transforms, pseudo-inverse, damped least squares, polynomial fits, tables, scaling, metrics |
-//! | [`kinematics`] | `phalanx-kinematics` | soft finger and hand: adjusted pseudo-rigid model, Jacobians, IK, statics, manipulability |
+//! | [`kinematics`] | `phalanx-kinematics` | serial chains (DH, URDF, Jacobians, IK) and the soft finger and hand (adjusted pseudo-rigid model, IK, statics, manipulability) |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
@@ -38,9 +38,10 @@ pub use phalanx_sensors as sensors;
 
 /// The names an example or application needs most, in one import.
 pub mod prelude {
-    pub use phalanx_kinematics::presets::soft_hand;
+    pub use phalanx_kinematics::presets::{extra_fingers, soft_hand};
     pub use phalanx_kinematics::{
-        IkStatus, PinchContact, SoftFinger, SoftHand, SoftIkSettings, StaticsStatus,
+        DlsIk, IkStatus, IkTarget, JointLimits, PinchContact, QpIk, SerialChain, SoftFinger,
+        SoftHand, SoftIkSettings, StaticsStatus,
     };
     pub use phalanx_math::na::{
         DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Matrix6xX, Point3, Translation3,

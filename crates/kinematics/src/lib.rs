@@ -5,7 +5,8 @@
 //! - rigid serial chains ([`SerialChain`]) from DH tables (Eq. (1) of
 //!   000_fb375101f8a70ec3.txt) or URDF, with mechanical and electrical
 //!   limits and coupled (mimic) joints; forward kinematics, geometric
-//!   Jacobians and damped least-squares IK ([`DlsIk`]); presets for the
+//!   Jacobians, damped least-squares IK ([`DlsIk`]) and differential IK as
+//!   a quadratic program ([`QpIk`], clarabel); presets for the
 //!   extra robotic fingers of 000 and a UR5-like arm; the coupled planar
 //!   finger of TELESAR V with its closed-form IK ([`planar`], Eq. (2)-(3)
 //!   of 001_7bacaab08d08830a.txt);
@@ -49,7 +50,9 @@ pub mod planar;
 pub mod presets;
 pub mod soft;
 
-pub use chain::{DlsIk, IkReport, IkTarget, Joint, JointLimits, Mimic, SerialChain};
+pub use chain::{
+    ChainSample, DlsIk, IkReport, IkTarget, Joint, JointLimits, Mimic, QpIk, SerialChain,
+};
 pub use error::{Error, Result};
 pub use soft::{
     FingertipForce, HandManipulabilityMap, IkStatus, ManipulabilityMap, MountedFinger,

@@ -8,10 +8,12 @@
 //! the origin of the next joint, and the last one into the tool.
 
 mod ik;
+mod qp;
 mod urdf;
 mod workspace;
 
 pub use ik::{DlsIk, IkReport, IkTarget};
+pub use qp::QpIk;
 pub use workspace::ChainSample;
 
 use crate::error::{Error, Result, check_finite};

@@ -1,0 +1,445 @@
+//! Differential inverse kinematics as a quadratic program, in the manner of
+//! mink and pink: each step picks the joint change that best moves the
+//! tool towards its target, with posture regularisation, inside the joint
+//! position and velocity limits, solved with clarabel.
+
+use super::ik::{IkReport, IkTarget};
+use super::{SerialChain, check_isometry};
+use crate::IkStatus;
+use crate::error::{Error, Result, check_finite};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use phalanx_math::na::{Isometry3, Matrix6xX};
+
+/// Settings of [`QpIk`].
+///
+/// | setting | default | unit | meaning |
+/// | --- | --- | --- | --- |
+/// | `dt` | 0.01 | s | step period: velocity limits allow `v_max · dt` per step |
+/// | `max_velocity` | 2.0 | rad/s (m/s) | per-joint speed limit |
+/// | `position_weight` | 1.0 | 1/m² | weight of the position task |
+/// | `orientation_weight` | 0.1 | 1/rad² | weight of the orientation task (pose targets) |
+/// | `posture_weight` | 1e-4 | 1/rad² | pull towards `posture` (or the current q) |
+/// | `damping` | 1e-8 | 1/rad² | Levenberg–Marquardt term, keeps the QP strictly convex |
+/// | `gain` | 1.0 | | fraction of the task error corrected per step |
+#[derive(Debug, Clone, PartialEq)]
+pub struct QpIk {
+    /// Step period, seconds.
+    pub dt: f64,
+    /// Joint speed limit, rad/s or m/s, the same for every joint.
+    pub max_velocity: f64,
+    /// Weight of the position error.
+    pub position_weight: f64,
+    /// Weight of the orientation error.
+    pub orientation_weight: f64,
+    /// Weight of the posture task.
+    pub posture_weight: f64,
+    /// Preferred joint values; `None` keeps the current ones (pure damping).
+    pub posture: Option<Vec<f64>>,
+    /// Damping of the step.
+    pub damping: f64,
+    /// Task gain in (0, 1].
+    pub gain: f64,
+}
+
+impl Default for QpIk {
+    fn default() -> Self {
+        Self {
+            dt: 0.01,
+            max_velocity: 2.0,
+            position_weight: 1.0,
+            orientation_weight: 0.1,
+            posture_weight: 1e-4,
+            posture: None,
+            damping: 1e-8,
+            gain: 1.0,
+        }
+    }
+}
+
+impl QpIk {
+    fn validate(&self, dof: usize) -> Result<()> {
+        for (name, value) in [
+            ("dt", self.dt),
+            ("max_velocity", self.max_velocity),
+            ("position_weight", self.position_weight),
+            ("gain", self.gain),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        for (name, value) in [
+            ("orientation_weight", self.orientation_weight),
+            ("posture_weight", self.posture_weight),
+            ("damping", self.damping),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite and non-negative",
+                });
+            }
+        }
+        if let Some(p) = &self.posture {
+            if p.len() != dof {
+                return Err(Error::DofMismatch {
+                    expected: dof,
+                    got: p.len(),
+                });
+            }
+            check_finite("posture", p)?;
+        }
+        Ok(())
+    }
+
+    /// The joint change of one step from `q` towards `target`, inside the
+    /// position limits and the velocity limit `max_velocity · dt`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::DofMismatch`], [`Error::NonFinite`] and
+    /// [`Error::InvalidParameter`] for bad input, [`Error::Solver`] if
+    /// clarabel fails.
+    pub fn step(&self, chain: &SerialChain, q: &[f64], target: &IkTarget) -> Result<Vec<f64>> {
+        self.validate(chain.dof())?;
+        check_target(target)?;
+        let mut j = Matrix6xX::zeros(chain.dof());
+        let tip = chain.jacobian_into(q, &mut j)?;
+        self.solve_step(chain, q, target, &j, &tip)
+    }
+
+    fn solve_step(
+        &self,
+        chain: &SerialChain,
+        q: &[f64],
+        target: &IkTarget,
+        j: &Matrix6xX<f64>,
+        tip: &Isometry3<f64>,
+    ) -> Result<Vec<f64>> {
+        let n = q.len();
+        // Task rows and weights: position, then orientation for poses.
+        let (error, rows) = task_error(target, tip);
+        let weight = |r: usize| {
+            if r < 3 {
+                self.position_weight
+            } else {
+                self.orientation_weight
+            }
+        };
+        let mut p = vec![0.0; n * n];
+        let mut lin = vec![0.0; n];
+        for a in 0..n {
+            for b in 0..n {
+                p[a * n + b] = (0..rows).map(|r| weight(r) * j[(r, a)] * j[(r, b)]).sum();
+            }
+            lin[a] = -(0..rows)
+                .map(|r| weight(r) * j[(r, a)] * self.gain * error[r])
+                .sum::<f64>();
+            p[a * n + a] += self.posture_weight + self.damping;
+            if let Some(posture) = &self.posture {
+                lin[a] -= self.posture_weight * (posture[a] - q[a]);
+            }
+        }
+        // Bounds on Δq from the position limits and the velocity limit.
+        let reach = self.max_velocity * self.dt;
+        let mut a_rows: Vec<(usize, f64)> = Vec::new(); // (joint, sign): sign·Δq ≤ b
+        let mut b = Vec::new();
+        for (k, &(lo, hi)) in chain.variable_limits().iter().enumerate() {
+            let upper = (hi - q[k]).min(reach).max(0.0);
+            let lower = (lo - q[k]).max(-reach).min(0.0);
+            a_rows.push((k, 1.0));
+            b.push(upper);
+            a_rows.push((k, -1.0));
+            b.push(-lower);
+        }
+        let p_csc = upper_triangle_csc(&p, n);
+        let a_csc = selection_csc(&a_rows, n);
+        let cones = [NonnegativeConeT(b.len())];
+        let settings = DefaultSettings {
+            verbose: false,
+            ..DefaultSettings::default()
+        };
+        let mut solver = DefaultSolver::new(&p_csc, &lin, &a_csc, &b, &cones, settings)
+            .map_err(|e| Error::Solver(format!("{e:?}")))?;
+        solver.solve();
+        match solver.solution.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+            other => return Err(Error::Solver(format!("{other:?}"))),
+        }
+        // Interior-point answers sit a hair inside the bounds; clamp onto them.
+        Ok(solver
+            .solution
+            .x
+            .iter()
+            .enumerate()
+            .map(|(k, &dq)| {
+                let upper = b[2 * k];
+                let lower = -b[2 * k + 1];
+                dq.clamp(lower, upper)
+            })
+            .collect())
+    }
+
+    /// Steps from `start` until the tool is within the tolerances of the
+    /// target or `max_steps` steps have run.
+    ///
+    /// ```
+    /// use phalanx_kinematics::{presets::extra_fingers, IkStatus, IkTarget, QpIk};
+    /// let finger = extra_fingers::robotic_thumb();
+    /// let goal = finger.fk(&[0.3, -0.2, 0.5])?.translation.vector;
+    /// let r = QpIk::default().solve(&finger, &IkTarget::Position(goal), &[0.1; 3], 500, 1e-6, 1e-6)?;
+    /// assert_eq!(r.status, IkStatus::Converged);
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// As [`QpIk::step`], and [`Error::InvalidParameter`] for non-positive
+    /// tolerances.
+    pub fn solve(
+        &self,
+        chain: &SerialChain,
+        target: &IkTarget,
+        start: &[f64],
+        max_steps: usize,
+        position_tolerance: f64,
+        orientation_tolerance: f64,
+    ) -> Result<IkReport> {
+        self.validate(chain.dof())?;
+        check_target(target)?;
+        chain.check_q(start)?;
+        for (name, value) in [
+            ("position_tolerance", position_tolerance),
+            ("orientation_tolerance", orientation_tolerance),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        let limits = chain.variable_limits();
+        let mut q: Vec<f64> = start
+            .iter()
+            .zip(&limits)
+            .map(|(v, l)| v.clamp(l.0, l.1))
+            .collect();
+        let mut j = Matrix6xX::zeros(chain.dof());
+        let mut steps = 0;
+        loop {
+            let tip = chain.jacobian_into(&q, &mut j)?;
+            let (position, orientation) = errors(target, &tip);
+            if position <= position_tolerance && orientation <= orientation_tolerance {
+                return Ok(report(IkStatus::Converged, q, position, orientation, steps));
+            }
+            if steps == max_steps {
+                return Ok(report(
+                    IkStatus::MaxIterations,
+                    q,
+                    position,
+                    orientation,
+                    steps,
+                ));
+            }
+            let dq = self.solve_step(chain, &q, target, &j, &tip)?;
+            let moved = dq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (qi, d) in q.iter_mut().zip(&dq) {
+                *qi += d;
+            }
+            steps += 1;
+            if moved < 1e-12 {
+                // The QP no longer moves: a limit or the workspace boundary.
+                let tip = chain.fk(&q)?;
+                let (position, orientation) = errors(target, &tip);
+                return Ok(report(
+                    IkStatus::Unreachable,
+                    q,
+                    position,
+                    orientation,
+                    steps,
+                ));
+            }
+        }
+    }
+}
+
+fn report(
+    status: IkStatus,
+    q: Vec<f64>,
+    position: f64,
+    orientation: f64,
+    steps: usize,
+) -> IkReport {
+    IkReport {
+        status,
+        q,
+        position_error: position,
+        orientation_error: orientation,
+        iterations: steps,
+        attempts: 1,
+    }
+}
+
+fn check_target(target: &IkTarget) -> Result<()> {
+    match target {
+        IkTarget::Position(p) => check_finite("target", p.as_slice()),
+        IkTarget::Pose(t) => check_isometry("target", t),
+    }
+}
+
+/// Task error (position, then rotation vector) and the number of rows.
+fn task_error(target: &IkTarget, tip: &Isometry3<f64>) -> ([f64; 6], usize) {
+    match target {
+        IkTarget::Position(p) => {
+            let d = p - tip.translation.vector;
+            ([d.x, d.y, d.z, 0.0, 0.0, 0.0], 3)
+        }
+        IkTarget::Pose(t) => {
+            let d = t.translation.vector - tip.translation.vector;
+            let r = (t.rotation * tip.rotation.inverse()).scaled_axis();
+            ([d.x, d.y, d.z, r.x, r.y, r.z], 6)
+        }
+    }
+}
+
+fn errors(target: &IkTarget, tip: &Isometry3<f64>) -> (f64, f64) {
+    let (e, rows) = task_error(target, tip);
+    let position = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt();
+    let orientation = if rows == 6 {
+        (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]).sqrt()
+    } else {
+        0.0
+    };
+    (position, orientation)
+}
+
+/// The upper triangle of a dense row-major n × n matrix, as clarabel takes
+/// the quadratic term.
+fn upper_triangle_csc(m: &[f64], n: usize) -> CscMatrix<f64> {
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for c in 0..n {
+        for r in 0..=c {
+            rowval.push(r);
+            nzval.push(m[r * n + c]);
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(n, n, colptr, rowval, nzval)
+}
+
+/// Rows `sign · e_joint`, one per bound.
+fn selection_csc(rows: &[(usize, f64)], n: usize) -> CscMatrix<f64> {
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for c in 0..n {
+        for (r, &(joint, sign)) in rows.iter().enumerate() {
+            if joint == c {
+                rowval.push(r);
+                nzval.push(sign);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(rows.len(), n, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::presets::{arms, extra_fingers};
+    use phalanx_math::na::Vector3;
+
+    #[test]
+    fn steps_respect_velocity_and_position_limits() {
+        let finger = extra_fingers::robotic_thumb();
+        let qp = QpIk::default();
+        // Far away: every step is as long as the velocity limit allows.
+        let far = IkTarget::Position(Vector3::new(0.0, 0.3, 0.0));
+        let mut q = vec![1.5, 0.0, 0.0];
+        for _ in 0..50 {
+            let dq = qp.step(&finger, &q, &far).unwrap();
+            for (qi, d) in q.iter_mut().zip(&dq) {
+                assert!(d.abs() <= qp.max_velocity * qp.dt + 1e-12);
+                *qi += d;
+            }
+            for (v, (lo, hi)) in q.iter().zip(finger.variable_limits()) {
+                assert!(*v >= lo - 1e-12 && *v <= hi + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn converges_on_a_full_pose() {
+        let arm = arms::ur5();
+        let goal = arm.fk(&[0.4, -1.0, 1.2, -0.6, 0.8, 0.3]).unwrap();
+        let qp = QpIk {
+            orientation_weight: 1.0,
+            ..QpIk::default()
+        };
+        let r = qp
+            .solve(
+                &arm,
+                &IkTarget::Pose(goal),
+                &[0.3, -0.8, 1.0, -0.4, 0.6, 0.1],
+                2000,
+                1e-6,
+                1e-6,
+            )
+            .unwrap();
+        assert_eq!(r.status, IkStatus::Converged, "{r:?}");
+    }
+
+    #[test]
+    fn unreachable_target_stops_at_the_boundary() {
+        let finger = extra_fingers::robotic_thumb();
+        let r = QpIk::default()
+            .solve(
+                &finger,
+                &IkTarget::Position(Vector3::new(1.0, 0.0, 0.0)),
+                &[0.2, 0.2, 0.2],
+                2000,
+                1e-6,
+                1e-6,
+            )
+            .unwrap();
+        assert_ne!(r.status, IkStatus::Converged);
+        assert!(
+            (r.position_error - 0.784).abs() < 1e-3,
+            "{}",
+            r.position_error
+        );
+    }
+
+    #[test]
+    fn rejects_bad_settings() {
+        let finger = extra_fingers::robotic_thumb();
+        let t = IkTarget::Position(Vector3::new(0.1, 0.0, 0.0));
+        let bad = QpIk {
+            dt: 0.0,
+            ..QpIk::default()
+        };
+        assert!(matches!(
+            bad.step(&finger, &[0.0; 3], &t),
+            Err(Error::InvalidParameter { name: "dt", .. })
+        ));
+        let bad = QpIk {
+            posture: Some(vec![0.0; 2]),
+            ..QpIk::default()
+        };
+        assert!(matches!(
+            bad.step(&finger, &[0.0; 3], &t),
+            Err(Error::DofMismatch { .. })
+        ));
+    }
+}
