@@ -219,6 +219,40 @@ mod tests {
         );
     }
 
+    /// A coupled finger with a continuous base, a prismatic slide and a
+    /// mimic joint, between two named links of a longer tree.
+    const COUPLED: &str = r#"<robot name="coupled">
+      <link name="palm"/><link name="a"/><link name="b"/><link name="c"/><link name="d"/><link name="tip"/><link name="other"/>
+      <joint name="base" type="continuous"><parent link="palm"/><child link="a"/><axis xyz="0 0 1"/></joint>
+      <joint name="slide" type="prismatic"><parent link="a"/><child link="b"/><origin xyz="0.01 0 0"/><axis xyz="1 0 0"/>
+        <limit lower="0" upper="0.02" effort="1" velocity="1"/></joint>
+      <joint name="pip" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0.045 0 0"/><axis xyz="0 0 1"/>
+        <limit lower="-0.7" upper="1.5" effort="1" velocity="1"/></joint>
+      <joint name="dip" type="revolute"><parent link="c"/><child link="d"/><origin xyz="0.03 0 0"/><axis xyz="0 0 1"/>
+        <limit lower="-0.5" upper="1.1" effort="1" velocity="1"/><mimic joint="pip" multiplier="0.7" offset="0.1"/></joint>
+      <joint name="pad" type="fixed"><parent link="d"/><child link="tip"/><origin xyz="0.025 0 0"/></joint>
+      <joint name="side" type="fixed"><parent link="palm"/><child link="other"/></joint>
+    </robot>"#;
+
+    #[test]
+    fn continuous_prismatic_and_mimic_joints() {
+        let chain = SerialChain::from_urdf_str(COUPLED, "palm", "tip").unwrap();
+        assert_eq!(chain.dof(), 3);
+        assert_eq!(
+            chain.variable_names().collect::<Vec<_>>(),
+            ["base", "slide", "pip"]
+        );
+        let limits = chain.variable_limits();
+        assert_eq!(limits[0], (f64::NEG_INFINITY, f64::INFINITY));
+        assert_eq!(limits[1], (0.0, 0.02));
+        // base 0, slide 5 mm, pip 0.4 rad → dip 0.7·0.4 + 0.1 = 0.38 rad.
+        let tip = chain.fk(&[0.0, 0.005, 0.4]).unwrap().translation.vector;
+        let (a, b): (f64, f64) = (0.4, 0.4 + 0.38);
+        let x = 0.015 + 0.045 + 0.03 * a.cos() + 0.025 * b.cos();
+        let y = 0.03 * a.sin() + 0.025 * b.sin();
+        assert!((tip - Vector3::new(x, y, 0.0)).norm() < 1e-12, "{tip}");
+    }
+
     #[test]
     fn rejects_bad_documents() {
         assert!(matches!(

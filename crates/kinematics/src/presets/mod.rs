@@ -4,3 +4,4 @@
 pub mod arms;
 pub mod extra_fingers;
 pub mod soft_hand;
+pub mod telesar;
