@@ -32,6 +32,7 @@
 #![deny(missing_docs)]
 
 pub use phalanx_kinematics as kinematics;
+pub use phalanx_learn as learn;
 pub use phalanx_math as math;
 pub use phalanx_math::na;
 pub use phalanx_sensors as sensors;

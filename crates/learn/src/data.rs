@@ -1,0 +1,506 @@
+//! Data sets and the ways to divide them: random and block splits by ratio
+//! (MATLAB `dividerand`, `divideblock`), k-fold and leave-one-out.
+
+use crate::error::{Error, Result, check_finite};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+/// Samples of a regression problem: `len` rows of `inputs` values and of
+/// `outputs` target values, stored row-major.
+///
+/// ```
+/// use phalanx_learn::Dataset;
+/// // Two flex readings → one angle, three samples.
+/// let data = Dataset::new(2, 1, vec![100.0, 90.0, 200.0, 180.0, 300.0, 270.0], vec![0.0, 45.0, 90.0])?;
+/// assert_eq!(data.len(), 3);
+/// assert_eq!(data.input(1), &[200.0, 180.0]);
+/// # Ok::<(), phalanx_learn::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    inputs: usize,
+    outputs: usize,
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Dataset {
+    /// A data set from row-major input and target buffers.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for zero inputs or outputs,
+    /// [`Error::Empty`] without samples, [`Error::ShapeMismatch`] when the
+    /// buffers do not hold whole rows of the same count,
+    /// [`Error::NonFinite`] for NaN or infinite values.
+    pub fn new(inputs: usize, outputs: usize, x: Vec<f64>, y: Vec<f64>) -> Result<Self> {
+        if inputs == 0 || outputs == 0 {
+            return Err(Error::InvalidParameter {
+                name: "inputs/outputs",
+                value: 0.0,
+                reason: "a data set needs at least one input and one output column",
+            });
+        }
+        if x.is_empty() {
+            return Err(Error::Empty { what: "data set" });
+        }
+        if x.len() % inputs != 0 {
+            return Err(Error::ShapeMismatch {
+                what: "input buffer (multiple of the input count)",
+                expected: x.len().div_ceil(inputs) * inputs,
+                got: x.len(),
+            });
+        }
+        let len = x.len() / inputs;
+        if y.len() != len * outputs {
+            return Err(Error::ShapeMismatch {
+                what: "target buffer",
+                expected: len * outputs,
+                got: y.len(),
+            });
+        }
+        check_finite("inputs", x.iter().copied())?;
+        check_finite("targets", y.iter().copied())?;
+        Ok(Self { inputs, outputs, x, y })
+    }
+
+    /// A data set from rows of `inputs + outputs` values each (inputs
+    /// first), the layout of a CSV table such as
+    /// `../shared/data/knowledge_data.csv`'s numeric columns.
+    ///
+    /// # Errors
+    ///
+    /// As [`Dataset::new`]; a row of the wrong length is a
+    /// [`Error::ShapeMismatch`].
+    pub fn from_rows<R: AsRef<[f64]>>(inputs: usize, outputs: usize, rows: &[R]) -> Result<Self> {
+        let width = inputs + outputs;
+        let mut x = Vec::with_capacity(rows.len() * inputs);
+        let mut y = Vec::with_capacity(rows.len() * outputs);
+        for row in rows {
+            let row = row.as_ref();
+            if row.len() != width {
+                return Err(Error::ShapeMismatch {
+                    what: "row",
+                    expected: width,
+                    got: row.len(),
+                });
+            }
+            x.extend_from_slice(&row[..inputs]);
+            y.extend_from_slice(&row[inputs..]);
+        }
+        Self::new(inputs, outputs, x, y)
+    }
+
+    /// A data set from CSV text of numbers only: `inputs` columns, then
+    /// `outputs` columns. Lines starting with `#` and blank lines are
+    /// skipped, and so is a first line that does not parse (a header).
+    ///
+    /// ```
+    /// use phalanx_learn::Dataset;
+    /// let d = Dataset::from_csv("# x, y\n1, 2\n3, 4\n", 1, 1)?;
+    /// assert_eq!(d.target(1), &[4.0]);
+    /// # Ok::<(), phalanx_learn::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parse`] naming the line of a field that is not a number,
+    /// and the errors of [`Dataset::from_rows`].
+    pub fn from_csv(text: &str, inputs: usize, outputs: usize) -> Result<Self> {
+        let mut rows = Vec::new();
+        let lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        for (k, (number, line)) in lines.enumerate() {
+            let row: core::result::Result<Vec<f64>, _> = line.split(',').map(|f| f.trim().parse::<f64>()).collect();
+            match row {
+                Ok(row) => rows.push(row),
+                Err(_) if k == 0 => continue,
+                Err(e) => return Err(Error::Parse(format!("line {}: {e}", number + 1))),
+            }
+        }
+        Self::from_rows(inputs, outputs, &rows)
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.x.len() / self.inputs
+    }
+
+    /// Always false: a data set has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Values per input row.
+    pub fn inputs(&self) -> usize {
+        self.inputs
+    }
+
+    /// Values per target row.
+    pub fn outputs(&self) -> usize {
+        self.outputs
+    }
+
+    /// Input row `i`.
+    ///
+    /// # Panics
+    ///
+    /// If `i >= len()`, like slice indexing.
+    pub fn input(&self, i: usize) -> &[f64] {
+        &self.x[i * self.inputs..(i + 1) * self.inputs]
+    }
+
+    /// Target row `i`.
+    ///
+    /// # Panics
+    ///
+    /// If `i >= len()`, like slice indexing.
+    pub fn target(&self, i: usize) -> &[f64] {
+        &self.y[i * self.outputs..(i + 1) * self.outputs]
+    }
+
+    /// All inputs, row-major.
+    pub fn input_buffer(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// All targets, row-major.
+    pub fn target_buffer(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// The rows `indices` as a new data set.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Empty`] for no indices, [`Error::ShapeMismatch`] for an
+    /// index past the end.
+    pub fn subset(&self, indices: &[usize]) -> Result<Self> {
+        check_indices(indices, self.len())?;
+        let x = indices.iter().flat_map(|&i| self.input(i)).copied().collect();
+        let y = indices.iter().flat_map(|&i| self.target(i)).copied().collect();
+        Self::new(self.inputs, self.outputs, x, y)
+    }
+
+    /// The mean squared error that no function of the inputs can beat:
+    /// rows with identical inputs but different targets can at best be
+    /// predicted by their mean. Averaged over every target value, like
+    /// [`phalanx_math::mse`].
+    ///
+    /// ```
+    /// use phalanx_learn::Dataset;
+    /// // Same input, targets 0 and 2: the best prediction is 1, MSE 1.
+    /// let d = Dataset::new(1, 1, vec![5.0, 5.0], vec![0.0, 2.0])?;
+    /// assert_eq!(d.irreducible_mse(), 1.0);
+    /// # Ok::<(), phalanx_learn::Error>(())
+    /// ```
+    pub fn irreducible_mse(&self) -> f64 {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.sort_by(|&a, &b| self.input(a).partial_cmp(self.input(b)).unwrap_or(core::cmp::Ordering::Equal));
+        let mut total = 0.0;
+        let mut start = 0;
+        while start < order.len() {
+            let mut end = start + 1;
+            while end < order.len() && self.input(order[end]) == self.input(order[start]) {
+                end += 1;
+            }
+            let group = &order[start..end];
+            for j in 0..self.outputs {
+                let mean = group.iter().map(|&i| self.target(i)[j]).sum::<f64>() / group.len() as f64;
+                total += group.iter().map(|&i| (self.target(i)[j] - mean).powi(2)).sum::<f64>();
+            }
+            start = end;
+        }
+        total / self.y.len() as f64
+    }
+}
+
+fn check_indices(indices: &[usize], len: usize) -> Result<()> {
+    if indices.is_empty() {
+        return Err(Error::Empty { what: "index set" });
+    }
+    match indices.iter().find(|&&i| i >= len) {
+        Some(&i) => Err(Error::ShapeMismatch {
+            what: "sample index (must be below the sample count)",
+            expected: len,
+            got: i,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Fractions of the samples for training, validation and test. They are
+/// normalised by their sum, as MATLAB does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ratios {
+    /// Share of the training set.
+    pub train: f64,
+    /// Share of the validation set (early stopping).
+    pub validation: f64,
+    /// Share of the test set (reported only).
+    pub test: f64,
+}
+
+impl Default for Ratios {
+    /// 70/15/15, MATLAB's default and Table 2 of 000_fb375101f8a70ec3.txt.
+    fn default() -> Self {
+        Self {
+            train: 0.70,
+            validation: 0.15,
+            test: 0.15,
+        }
+    }
+}
+
+impl Ratios {
+    /// Sample counts for `n` samples, as MATLAB computes them: validation
+    /// and test rounded (half away from zero), training the rest.
+    fn counts(self, n: usize) -> Result<(usize, usize, usize)> {
+        let Self { train, validation, test } = self;
+        for (name, value) in [("train ratio", train), ("validation ratio", validation), ("test ratio", test)] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    reason: "ratios must be finite and non-negative",
+                });
+            }
+        }
+        let total = train + validation + test;
+        if total <= 0.0 || train <= 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "train ratio",
+                value: train,
+                reason: "the training share must be positive",
+            });
+        }
+        let n_val = (validation / total * n as f64).round() as usize;
+        let n_test = (test / total * n as f64).round() as usize;
+        let n_train = n.saturating_sub(n_val + n_test);
+        if n_train == 0 {
+            return Err(Error::Empty { what: "training set" });
+        }
+        Ok((n_train, n_val, n_test))
+    }
+}
+
+/// Sample indices of the training, validation and test sets.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Split {
+    /// Rows the weights are fitted to.
+    pub train: Vec<usize>,
+    /// Rows watched for early stopping; may be empty.
+    pub validation: Vec<usize>,
+    /// Rows only reported; may be empty.
+    pub test: Vec<usize>,
+}
+
+impl Split {
+    /// Every sample for training, none held out (MATLAB `dividetrain`).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Empty`] for `n = 0`.
+    pub fn all(n: usize) -> Result<Self> {
+        if n == 0 {
+            return Err(Error::Empty { what: "data set" });
+        }
+        Ok(Self {
+            train: (0..n).collect(),
+            validation: Vec::new(),
+            test: Vec::new(),
+        })
+    }
+
+    /// A random split of `n` samples by `ratios` (MATLAB `dividerand`),
+    /// reproducible from `seed`. Each set is sorted.
+    ///
+    /// ```
+    /// use phalanx_learn::{Ratios, Split};
+    /// // The 30 samples of 000_fb375101f8a70ec3.txt, 70/15/15.
+    /// let s = Split::random(30, Ratios::default(), 7)?;
+    /// assert_eq!((s.train.len(), s.validation.len(), s.test.len()), (20, 5, 5));
+    /// assert_eq!(s, Split::random(30, Ratios::default(), 7)?);
+    /// # Ok::<(), phalanx_learn::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite ratios or a
+    /// zero training share, [`Error::Empty`] when the training set would
+    /// be empty.
+    pub fn random(n: usize, ratios: Ratios, seed: u64) -> Result<Self> {
+        let (n_train, n_val, _) = ratios.counts(n)?;
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+        let mut split = Self::from_order(&order, n_train, n_val);
+        for set in [&mut split.train, &mut split.validation, &mut split.test] {
+            set.sort_unstable();
+        }
+        Ok(split)
+    }
+
+    /// Consecutive blocks in sample order: training first, then
+    /// validation, then test (MATLAB `divideblock`).
+    ///
+    /// # Errors
+    ///
+    /// As [`Split::random`].
+    pub fn block(n: usize, ratios: Ratios) -> Result<Self> {
+        let (n_train, n_val, _) = ratios.counts(n)?;
+        let order: Vec<usize> = (0..n).collect();
+        Ok(Self::from_order(&order, n_train, n_val))
+    }
+
+    fn from_order(order: &[usize], n_train: usize, n_val: usize) -> Self {
+        Self {
+            train: order[..n_train].to_vec(),
+            validation: order[n_train..n_train + n_val].to_vec(),
+            test: order[n_train + n_val..].to_vec(),
+        }
+    }
+}
+
+/// One fold of a cross-validation: fit on `train`, score on `test`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Fold {
+    /// Rows to fit.
+    pub train: Vec<usize>,
+    /// Rows held out.
+    pub test: Vec<usize>,
+}
+
+/// `k` folds of a shuffled order (seeded); fold sizes differ by at most one
+/// and every sample is held out exactly once.
+///
+/// # Errors
+///
+/// [`Error::InvalidParameter`] unless `2 ≤ k ≤ n`.
+pub fn k_fold(n: usize, k: usize, seed: u64) -> Result<Vec<Fold>> {
+    if k < 2 || k > n {
+        return Err(Error::InvalidParameter {
+            name: "k",
+            value: k as f64,
+            reason: "need 2 <= k <= number of samples",
+        });
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+    Ok((0..k)
+        .map(|f| {
+            let (start, end) = (f * n / k, (f + 1) * n / k);
+            let mut test = order[start..end].to_vec();
+            let mut train: Vec<usize> = order[..start].iter().chain(&order[end..]).copied().collect();
+            test.sort_unstable();
+            train.sort_unstable();
+            Fold { train, test }
+        })
+        .collect())
+}
+
+/// `n` folds, each holding out one sample, in sample order.
+///
+/// # Errors
+///
+/// [`Error::InvalidParameter`] for fewer than two samples.
+pub fn leave_one_out(n: usize) -> Result<Vec<Fold>> {
+    if n < 2 {
+        return Err(Error::InvalidParameter {
+            name: "samples",
+            value: n as f64,
+            reason: "leave-one-out needs at least two samples",
+        });
+    }
+    Ok((0..n)
+        .map(|i| Fold {
+            train: (0..n).filter(|&j| j != i).collect(),
+            test: vec![i],
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn dataset_rejects_bad_input() {
+        assert!(matches!(Dataset::new(2, 1, vec![], vec![]), Err(Error::Empty { .. })));
+        assert!(matches!(Dataset::new(2, 1, vec![1.0; 3], vec![0.0]), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(Dataset::new(2, 1, vec![1.0; 4], vec![0.0]), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(
+            Dataset::new(1, 1, vec![1.0, 2.0], vec![0.0, f64::NAN]),
+            Err(Error::NonFinite { what: "targets", index: 1 })
+        ));
+        assert!(Dataset::new(0, 1, vec![1.0], vec![1.0]).is_err());
+        assert!(Dataset::from_rows(1, 1, &[[1.0, 2.0, 3.0]]).is_err());
+    }
+
+    #[test]
+    fn irreducible_error_groups_equal_inputs() {
+        // Inputs (1,1) twice with targets 0 and 4 → residual 2² + 2² = 8;
+        // input (2,2) alone → 0. Over 3 rows × 1 output: 8/3.
+        let d = Dataset::from_rows(2, 1, &[[1.0, 1.0, 0.0], [2.0, 2.0, 9.0], [1.0, 1.0, 4.0]]).unwrap();
+        assert!((d.irreducible_mse() - 8.0 / 3.0).abs() < 1e-15);
+        let sub = d.subset(&[0, 1]).unwrap();
+        assert_eq!(sub.irreducible_mse(), 0.0);
+        assert!(d.subset(&[3]).is_err());
+    }
+
+    #[test]
+    fn matlab_counts() {
+        // dividerand(30, .7, .15, .15): round(4.5) = 5 for val and test.
+        assert_eq!(Ratios::default().counts(30).unwrap(), (20, 5, 5));
+        assert_eq!(Ratios::default().counts(28).unwrap(), (20, 4, 4));
+        let block = Split::block(10, Ratios::default()).unwrap();
+        assert_eq!(block.train, (0..6).collect::<Vec<_>>());
+        assert_eq!(block.validation, vec![6, 7]);
+        assert_eq!(block.test, vec![8, 9]);
+        let bad = Ratios { validation: -0.1, ..Ratios::default() };
+        assert!(Split::random(10, bad, 0).is_err());
+    }
+
+    #[test]
+    fn seeds_change_the_split() {
+        let a = Split::random(30, Ratios::default(), 1).unwrap();
+        let b = Split::random(30, Ratios::default(), 2).unwrap();
+        assert_ne!(a, b);
+    }
+
+    #[test]
+    fn leave_one_out_holds_each_sample_out_once() {
+        let folds = leave_one_out(4).unwrap();
+        assert_eq!(folds.len(), 4);
+        assert_eq!(folds[2].test, vec![2]);
+        assert_eq!(folds[2].train, vec![0, 1, 3]);
+        assert!(leave_one_out(1).is_err());
+        assert!(k_fold(5, 1, 0).is_err());
+        assert!(k_fold(5, 6, 0).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn random_split_is_a_partition(n in 3usize..200, seed in any::<u64>(), t in 0.1f64..1.0, v in 0.0f64..0.5, s in 0.0f64..0.5) {
+            let ratios = Ratios { train: t, validation: v, test: s };
+            prop_assume!(ratios.counts(n).is_ok());
+            let split = Split::random(n, ratios, seed).unwrap();
+            let mut all: Vec<usize> = split.train.iter().chain(&split.validation).chain(&split.test).copied().collect();
+            all.sort_unstable();
+            prop_assert_eq!(all, (0..n).collect::<Vec<_>>());
+        }
+
+        #[test]
+        fn k_fold_holds_each_sample_out_once(n in 2usize..100, k in 2usize..10, seed in any::<u64>()) {
+            prop_assume!(k <= n);
+            let folds = k_fold(n, k, seed).unwrap();
+            let mut held: Vec<usize> = folds.iter().flat_map(|f| f.test.clone()).collect();
+            held.sort_unstable();
+            prop_assert_eq!(held, (0..n).collect::<Vec<_>>());
+            for f in &folds {
+                prop_assert_eq!(f.train.len() + f.test.len(), n);
+                prop_assert!(f.test.len() >= n / k && f.test.len() <= n.div_ceil(k));
+            }
+        }
+    }
+}

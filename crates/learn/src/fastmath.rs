@@ -1,0 +1,135 @@
+//! `tanh` without a libm call, in f64 and f32.
+//!
+//! A network spends most of its time in `tanh` (five calls in the 2-5-6 net
+//! of 000_fb375101f8a70ec3.txt, next to 40 multiply-adds). The libm call
+//! cannot be inlined or overlapped; these inline versions can. Both use
+//! `tanh a = u / (u + 2)` with `u = eᵗ − 1`, `t = 2|a|`, which has no
+//! cancellation for small `a`, and compute `eᵗ − 1` by Cody–Waite range
+//! reduction `t = k ln 2 + r`, `|r| ≤ ln 2 / 2`, and a Taylor polynomial in
+//! `r` evaluated in Estrin's scheme for short dependency chains.
+
+/// `ln 2` split so that `k · LN2_HI` is exact for the `k` used here.
+const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+
+/// `1 / n!` for `n = 0..=13`, each correctly rounded (`n!` is exact).
+const INV_FACTORIAL: [f64; 14] = {
+    let mut table = [1.0; 14];
+    let mut factorial = 1.0;
+    let mut n = 1;
+    while n < 14 {
+        factorial *= n as f64;
+        table[n] = 1.0 / factorial;
+        n += 1;
+    }
+    table
+};
+
+/// `tanh x` within a few ulp of the correctly rounded value.
+#[inline]
+pub(crate) fn tanh(x: f64) -> f64 {
+    let a = x.abs();
+    // tanh rounds to ±1 from |x| ≈ 19.06 on; NaN stays NaN.
+    if !(a < 19.1) {
+        return if x.is_nan() { x } else { 1f64.copysign(x) };
+    }
+    let u = exp_m1(2.0 * a);
+    (u / (u + 2.0)).copysign(x)
+}
+
+/// `eᵗ − 1` for `0 ≤ t < 40`.
+#[inline]
+fn exp_m1(t: f64) -> f64 {
+    let k = (t * core::f64::consts::LOG2_E).round();
+    let r = (t - k * LN2_HI) - k * LN2_LO;
+    // r + r²/2! + … + r¹³/13!; the next term is below 1e-17 relative.
+    let c = |n: usize| INV_FACTORIAL[n];
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let p01 = c(2) + c(3) * r;
+    let p23 = c(4) + c(5) * r;
+    let p45 = c(6) + c(7) * r;
+    let p67 = c(8) + c(9) * r;
+    let p89 = c(10) + c(11) * r;
+    let pab = c(12) + c(13) * r;
+    let q = (p01 + p23 * r2) + (p45 + p67 * r2) * r4 + (p89 + pab * r2) * r8;
+    let p = r + r2 * q;
+    // 2ᵏ from its exponent bits; 0 ≤ k ≤ 58.
+    let two_k = f64::from_bits(((k as u64) + 1023) << 52);
+    two_k * p + (two_k - 1.0)
+}
+
+/// `tanh x` in single precision, within a few ulp.
+#[inline]
+pub(crate) fn tanh_f32(x: f32) -> f32 {
+    let a = x.abs();
+    // tanh rounds to ±1 in f32 from |x| ≈ 9.01 on.
+    if !(a < 9.1) {
+        return if x.is_nan() { x } else { 1f32.copysign(x) };
+    }
+    let t = 2.0 * a;
+    let k = (t * core::f32::consts::LOG2_E).round();
+    // ln 2 = 0.693_145_75 + 1.428_606_8e-6, the first with 16 trailing zero bits.
+    let r = (t - k * 0.693_145_75) - k * 1.428_606_8e-6;
+    let r2 = r * r;
+    // r + r²/2! + … + r⁷/7!
+    let q = (0.5 + r * (1.0 / 6.0)) + r2 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0)));
+    let p = r + r2 * q;
+    let two_k = f32::from_bits(((k as u32) + 127) << 23);
+    let u = two_k * p + (two_k - 1.0);
+    (u / (u + 2.0)).copysign(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn ulps(a: f64, b: f64) -> f64 {
+        ((a - b) / (b.abs().max(f64::MIN_POSITIVE) * f64::EPSILON)).abs()
+    }
+
+    #[test]
+    fn special_values() {
+        assert_eq!(tanh(0.0), 0.0);
+        assert!(tanh(-0.0).is_sign_negative());
+        assert_eq!(tanh(30.0), 1.0);
+        assert_eq!(tanh(f64::NEG_INFINITY), -1.0);
+        assert!(tanh(f64::NAN).is_nan());
+        assert_eq!(tanh(1e-300), 1e-300);
+        assert_eq!(tanh_f32(20.0), 1.0);
+        assert!(tanh_f32(f32::NAN).is_nan());
+    }
+
+    #[test]
+    fn dense_sweep_is_within_four_ulp_of_libm() {
+        let mut worst: f64 = 0.0;
+        for i in -200_000..=200_000 {
+            let x = i as f64 * 1e-4;
+            worst = worst.max(ulps(tanh(x), x.tanh()));
+        }
+        assert!(worst <= 4.0, "worst error {worst} ulp");
+        let mut worst32: f32 = 0.0;
+        for i in -100_000..=100_000 {
+            let x = i as f32 * 1e-4;
+            let exact = (x as f64).tanh();
+            let e = ((tanh_f32(x) as f64 - exact) / (exact.abs().max(1e-30) * f32::EPSILON as f64)).abs() as f32;
+            worst32 = worst32.max(e);
+        }
+        assert!(worst32 <= 4.0, "worst f32 error {worst32} ulp");
+    }
+
+    proptest! {
+        #[test]
+        fn matches_libm_everywhere(x in -25.0f64..25.0) {
+            prop_assert!(ulps(tanh(x), x.tanh()) <= 4.0);
+        }
+
+        #[test]
+        fn is_odd_and_bounded(x in -1e3f64..1e3) {
+            prop_assert_eq!(tanh(-x), -tanh(x));
+            prop_assert!(tanh(x).abs() <= 1.0);
+        }
+    }
+}

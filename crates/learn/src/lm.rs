@@ -1,0 +1,484 @@
+//! Levenberg–Marquardt training with the settings and stopping rules of
+//! MATLAB's `trainlm`, the trainer of 000_fb375101f8a70ec3.txt (Table 2).
+
+use crate::data::{Dataset, Split};
+use crate::error::{Error, Result};
+use crate::regressor::Regressor;
+use crate::train::{EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord};
+use crate::train::{finish, non_negative, positive};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
+use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Conj, Mat, MatRef, Par, Side};
+
+/// Levenberg–Marquardt trainer.
+///
+/// Each epoch forms the residual Jacobian `J` (by backpropagation, one
+/// sample at a time) and tries steps `δ = −(JᵀJ + μI)⁻¹ Jᵀe`, raising `μ`
+/// by `mu_inc` until a step lowers the training error, then lowering it by
+/// `mu_dec`. Residuals are in target units, as MATLAB computes them
+/// through the output `mapminmax`. With fewer residuals than weights (the
+/// 3-24-5 net of 002_e7a614811c84d710.txt: 140 against 221) the same step
+/// is taken in the smaller dual form `δ = −Jᵀ(JJᵀ + μI)⁻¹e`. The damped
+/// system is factored by Cholesky (faer); if round-off makes it indefinite,
+/// a pivoted LBLᵀ factorisation solves it instead.
+///
+/// | setting | default | range | meaning |
+/// | --- | --- | --- | --- |
+/// | `mu` | 0.001 | > 0 | initial damping (MATLAB `trainlm` default) |
+/// | `mu_dec` | 0.1 | (0, 1) | factor after a successful step |
+/// | `mu_inc` | 10 | > 1 | factor after a failed step |
+/// | `mu_max` | 1e10 | > `mu` | stop when `μ` passes it |
+/// | `epochs` | 1000 | ≥ 0 | epoch budget (Table 2 of 000) |
+/// | `goal` | 0 | ≥ 0, target units² | stop at or below this performance |
+/// | `min_grad` | 1e-7 | ≥ 0 | stop below this gradient norm of the performance function |
+/// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
+/// | `performance` | MSE | MSE, SSE | performance function (000 trains both) |
+///
+/// The step is the same for MSE and SSE; the performance function decides
+/// what the goal, the gradient and the record measure. When a validation
+/// set exists, the weights of its best epoch are the ones kept.
+///
+/// ```
+/// use phalanx_learn::{LevenbergMarquardt, Performance};
+/// let lm = LevenbergMarquardt::default().with_goal(0.001)?.with_performance(Performance::Sse);
+/// assert!(LevenbergMarquardt::default().with_mu(0.0).is_err());
+/// # Ok::<(), phalanx_learn::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct LevenbergMarquardt {
+    mu: f64,
+    mu_dec: f64,
+    mu_inc: f64,
+    mu_max: f64,
+    epochs: usize,
+    goal: f64,
+    min_grad: f64,
+    max_fail: usize,
+    performance: Performance,
+}
+
+impl Default for LevenbergMarquardt {
+    fn default() -> Self {
+        Self {
+            mu: 1e-3,
+            mu_dec: 0.1,
+            mu_inc: 10.0,
+            mu_max: 1e10,
+            epochs: 1000,
+            goal: 0.0,
+            min_grad: 1e-7,
+            max_fail: 6,
+            performance: Performance::Mse,
+        }
+    }
+}
+
+impl LevenbergMarquardt {
+    /// Initial damping `μ`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `0 < mu < mu_max`.
+    pub fn with_mu(mut self, mu: f64) -> Result<Self> {
+        self.mu = positive("mu", mu)?;
+        if mu >= self.mu_max {
+            return Err(Error::InvalidParameter {
+                name: "mu",
+                value: mu,
+                reason: "must be below mu_max",
+            });
+        }
+        Ok(self)
+    }
+
+    /// Factor applied to `μ` after a step that lowered the error.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `0 < mu_dec < 1`.
+    pub fn with_mu_dec(mut self, mu_dec: f64) -> Result<Self> {
+        if !(positive("mu_dec", mu_dec)? < 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "mu_dec",
+                value: mu_dec,
+                reason: "must be below 1",
+            });
+        }
+        self.mu_dec = mu_dec;
+        Ok(self)
+    }
+
+    /// Factor applied to `μ` after a step that did not.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `mu_inc > 1` and finite.
+    pub fn with_mu_inc(mut self, mu_inc: f64) -> Result<Self> {
+        if !(positive("mu_inc", mu_inc)? > 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "mu_inc",
+                value: mu_inc,
+                reason: "must be above 1",
+            });
+        }
+        self.mu_inc = mu_inc;
+        Ok(self)
+    }
+
+    /// Damping at which training gives up.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless finite and above `mu`.
+    pub fn with_mu_max(mut self, mu_max: f64) -> Result<Self> {
+        if !(positive("mu_max", mu_max)? > self.mu) {
+            return Err(Error::InvalidParameter {
+                name: "mu_max",
+                value: mu_max,
+                reason: "must be above mu",
+            });
+        }
+        self.mu_max = mu_max;
+        Ok(self)
+    }
+
+    /// Epoch budget.
+    pub fn with_epochs(mut self, epochs: usize) -> Self {
+        self.epochs = epochs;
+        self
+    }
+
+    /// Performance goal, in the units of the performance function.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite values.
+    pub fn with_goal(mut self, goal: f64) -> Result<Self> {
+        self.goal = non_negative("goal", goal)?;
+        Ok(self)
+    }
+
+    /// Smallest gradient norm worth another epoch.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite values.
+    pub fn with_min_grad(mut self, min_grad: f64) -> Result<Self> {
+        self.min_grad = non_negative("min_grad", min_grad)?;
+        Ok(self)
+    }
+
+    /// Validation epochs without improvement before stopping.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for 0.
+    pub fn with_max_fail(mut self, max_fail: usize) -> Result<Self> {
+        if max_fail == 0 {
+            return Err(Error::InvalidParameter {
+                name: "max_fail",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        self.max_fail = max_fail;
+        Ok(self)
+    }
+
+    /// Performance function.
+    pub fn with_performance(mut self, performance: Performance) -> Self {
+        self.performance = performance;
+        self
+    }
+
+    /// Initial damping.
+    pub fn mu(&self) -> f64 {
+        self.mu
+    }
+
+    /// Epoch budget.
+    pub fn epochs(&self) -> usize {
+        self.epochs
+    }
+
+    /// Performance goal.
+    pub fn goal(&self) -> f64 {
+        self.goal
+    }
+
+    /// Performance function.
+    pub fn performance(&self) -> Performance {
+        self.performance
+    }
+
+    /// Trains `model` on the `split` of `data`, keeping the weights of the
+    /// best validation epoch when `split` has a validation set.
+    ///
+    /// # Errors
+    ///
+    /// Shape errors when `data` does not match `model` or `split` indexes
+    /// past `data`, [`Error::Empty`] for an empty training set, and
+    /// [`Error::NonFinite`] when the initial weights already give a
+    /// non-finite error.
+    pub fn train(&self, model: &mut Regressor, data: &Dataset, split: &Split) -> Result<TrainingRecord> {
+        let mut problem = Problem::new(model, data, split)?;
+        let mut net = model.net().clone();
+        let (p, m) = (net.parameter_count(), net.outputs());
+        let train = &split.train;
+        let r = train.len() * m;
+        let dual = r < p;
+        let n = if dual { r } else { p };
+
+        // J row-major (r × p), so each sample writes its rows in place.
+        let mut jac = vec![0.0; r * p];
+        let mut err = vec![0.0; r];
+        let mut grad = vec![0.0; p];
+        let mut normal = Mat::<f64>::zeros(n, n);
+        let mut damped = Mat::<f64>::zeros(n, n);
+        let mut rhs = Mat::<f64>::zeros(n, 1);
+        let mut step = Mat::<f64>::zeros(p, 1);
+        let mut scratch = net.jacobian_scratch();
+        let mut scratch_mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()));
+
+        let mut theta = net.parameters();
+        let mut candidate = theta.clone();
+        let mut mu = self.mu;
+        let (mut validation, mut test) = problem.held_out(&net, self.performance);
+        let mut early = EarlyStopping::new(validation, &theta);
+        let mut epochs = Vec::with_capacity(self.epochs.min(4096) + 1);
+        let grad_scale = match self.performance {
+            Performance::Mse => 2.0 / r as f64,
+            Performance::Sse => 2.0,
+        };
+        let mut epoch = 0;
+        let stop = loop {
+            // Residuals e = (ŷ − y)·unit and their Jacobian, one sample at a time.
+            grad.fill(0.0);
+            for (s, &i) in train.iter().enumerate() {
+                let rows = &mut jac[s * m * p..(s + 1) * m * p];
+                net.sample_jacobian(problem.input(i), &mut scratch, rows);
+                let (target, output) = (problem.target(i), scratch.output());
+                for (o, row) in rows.chunks_exact_mut(p).enumerate() {
+                    let unit = problem.units[o];
+                    let e = (output[o] - target[o]) * unit;
+                    err[s * m + o] = e;
+                    for (g, d) in grad.iter_mut().zip(row.iter_mut()) {
+                        *d *= unit;
+                        *g += *d * e;
+                    }
+                }
+            }
+            let sse: f64 = err.iter().map(|e| e * e).sum();
+            if !sse.is_finite() {
+                return Err(Error::NonFinite {
+                    what: "training error",
+                    index: epoch,
+                });
+            }
+            let perf = self.performance.of(sse, r);
+            let gradient = grad_scale * grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+            epochs.push(EpochRecord {
+                epoch,
+                train: perf,
+                validation,
+                test,
+                gradient,
+                mu: Some(mu),
+            });
+
+            if perf <= self.goal {
+                break StopReason::Goal;
+            } else if mu > self.mu_max {
+                break StopReason::MuMax;
+            } else if gradient < self.min_grad {
+                break StopReason::MinGradient;
+            } else if epoch == self.epochs {
+                break StopReason::MaxEpochs;
+            } else if early.fails >= self.max_fail {
+                break StopReason::ValidationStop;
+            }
+
+            // Lower triangle of JJᵀ or JᵀJ; the factorisations read no more.
+            let j = MatRef::from_row_major_slice(&jac, r, p);
+            let (lhs, rhs_j) = if dual { (j, j.transpose()) } else { (j.transpose(), j) };
+            let (lower, full) = (BlockStructure::TriangularLower, BlockStructure::Rectangular);
+            triangular::matmul(normal.as_mut(), lower, Accum::Replace, lhs, full, rhs_j, full, 1.0, Par::Seq);
+            while mu <= self.mu_max {
+                let b = if dual { &err } else { &grad };
+                for (k, &v) in b.iter().enumerate() {
+                    rhs[(k, 0)] = v;
+                }
+                damped.copy_from(&normal);
+                for k in 0..n {
+                    damped[(k, k)] += mu;
+                }
+                let stack = MemStack::new(&mut scratch_mem);
+                if cholesky_in_place(damped.as_mut(), Default::default(), Par::Seq, stack, Default::default()).is_ok() {
+                    llt_solve(damped.as_ref(), Conj::No, rhs.as_mut(), Par::Seq, stack);
+                } else {
+                    // Round-off made the damped matrix indefinite.
+                    damped.copy_from(&normal);
+                    for k in 0..n {
+                        damped[(k, k)] += mu;
+                    }
+                    damped.lblt(Side::Lower).solve_in_place(rhs.as_mut());
+                }
+                if dual {
+                    matmul(step.as_mut(), Accum::Replace, j.transpose(), rhs.as_ref(), 1.0, Par::Seq);
+                } else {
+                    step.copy_from(&rhs);
+                }
+                for (k, c) in candidate.iter_mut().enumerate() {
+                    *c = theta[k] - step[(k, 0)];
+                }
+                let lowered = net.set_parameters(&candidate).is_ok() && problem.sse(&net, train) < sse;
+                if lowered {
+                    core::mem::swap(&mut theta, &mut candidate);
+                    mu = (mu * self.mu_dec).max(1e-20);
+                    break;
+                }
+                mu *= self.mu_inc;
+            }
+            net.set_parameters(&theta)?;
+            epoch += 1;
+            (validation, test) = problem.held_out(&net, self.performance);
+            early.update(epoch, validation, &theta);
+        };
+
+        let (parameters, best_epoch) = if split.validation.is_empty() {
+            (theta, epoch)
+        } else {
+            (early.best_parameters, early.best_epoch)
+        };
+        finish(model, data, split, self.performance, Outcome { parameters, epochs, stop, best_epoch })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Activation, Init, Ratios};
+    use approx::assert_relative_eq;
+    use phalanx_math::na::{DMatrix, DVector};
+
+    /// A smooth 2 → 3 map on a grid.
+    fn smooth(n: usize) -> Dataset {
+        let mut rows = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (u, v) = (i as f64 / (n - 1) as f64, j as f64 / (n - 1) as f64);
+                rows.push([u, v, (2.0 * u).sin() + v, u * v * 10.0, 5.0 * (u - v).tanh()]);
+            }
+        }
+        Dataset::from_rows(2, 3, &rows).unwrap()
+    }
+
+    #[test]
+    fn linear_network_reaches_the_least_squares_solution() {
+        // y = A x + b + noise, fitted by a purelin 3-2 network: LM must land
+        // on the normal-equation solution of the affine fit.
+        let rows: Vec<[f64; 5]> = (0..12)
+            .map(|k| {
+                let k = k as f64;
+                let (x0, x1, x2) = ((k * 0.7).sin(), (k * 1.3).cos(), k / 11.0);
+                let noise = 0.05 * (k * 2.1).sin();
+                [x0, x1, x2, 2.0 * x0 - x1 + 0.5 * x2 + 1.0 + noise, -x0 + 3.0 * x2 - noise]
+            })
+            .collect();
+        let data = Dataset::from_rows(3, 2, &rows).unwrap();
+        let mut model = Regressor::new(&data, &[], &[Activation::Purelin], Init::Uniform { scale: 0.5, seed: 1 }).unwrap();
+        let record = LevenbergMarquardt::default().train(&mut model, &data, &Split::all(12).unwrap()).unwrap();
+        // Reference by the normal equations in original units.
+        let design = DMatrix::from_fn(12, 4, |i, j| if j < 3 { rows[i][j] } else { 1.0 });
+        for out in 0..2 {
+            let y = DVector::from_fn(12, |i, _| rows[i][3 + out]);
+            let coef = (design.transpose() * &design).cholesky().unwrap().solve(&(design.transpose() * &y));
+            for row in &rows {
+                let want = (0..3).map(|j| coef[j] * row[j]).sum::<f64>() + coef[3];
+                let got = model.predict(&row[..3]).unwrap()[out];
+                assert_relative_eq!(got, want, epsilon = 1e-9);
+            }
+        }
+        assert!(matches!(record.stop, StopReason::MinGradient | StopReason::MuMax));
+    }
+
+    #[test]
+    fn tansig_network_fits_a_smooth_map_and_reports_per_epoch() {
+        let data = smooth(6);
+        let mut model = Regressor::new(&data, &[8], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 2 }).unwrap();
+        let lm = LevenbergMarquardt::default().with_goal(1e-6).unwrap().with_epochs(500);
+        let record = lm.train(&mut model, &data, &Split::all(data.len()).unwrap()).unwrap();
+        assert_eq!(record.stop, StopReason::Goal);
+        assert!(record.best().train <= 1e-6);
+        assert_eq!(record.epochs[0].epoch, 0);
+        assert!(record.epochs.windows(2).all(|w| w[1].train <= w[0].train));
+        assert_relative_eq!(record.scores.all.mse, record.best().train, max_relative = 1e-9);
+        assert!(record.scores.all.pearson_r.unwrap() > 0.9999);
+    }
+
+    #[test]
+    fn early_stopping_keeps_the_best_validation_weights() {
+        // Noisy samples and a big net: validation error must rise.
+        let rows: Vec<[f64; 2]> = (0..60)
+            .map(|k| {
+                let x = k as f64 / 59.0;
+                [x, (3.0 * x).sin() + 0.3 * ((k * 7919) % 13) as f64 / 13.0]
+            })
+            .collect();
+        let data = Dataset::from_rows(1, 1, &rows).unwrap();
+        let split = Split::random(60, Ratios::default(), 3).unwrap();
+        let mut model = Regressor::new(&data, &[20], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 5 }).unwrap();
+        let lm = LevenbergMarquardt::default().with_min_grad(0.0).unwrap();
+        let record = lm.train(&mut model, &data, &split).unwrap();
+        assert_eq!(record.stop, StopReason::ValidationStop);
+        let best = record.best();
+        let min_val = record.epochs.iter().filter_map(|e| e.validation).fold(f64::INFINITY, f64::min);
+        assert_eq!(best.validation, Some(min_val));
+        // Six failures after the best epoch.
+        assert_eq!(record.epochs.len() - 1, record.best_epoch + 6);
+        // The model holds the best-validation weights, not the last ones.
+        let validation = record.scores.validation.unwrap();
+        assert_relative_eq!(validation.mse, min_val, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn sse_and_mse_take_the_same_steps() {
+        let data = smooth(4);
+        let base = Regressor::new(&data, &[3], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 8 }).unwrap();
+        let split = Split::all(data.len()).unwrap();
+        let (mut a, mut b) = (base.clone(), base);
+        let lm = LevenbergMarquardt::default().with_epochs(20);
+        let ra = lm.clone().train(&mut a, &data, &split).unwrap();
+        let rb = lm.with_performance(Performance::Sse).train(&mut b, &data, &split).unwrap();
+        let count = (data.len() * 3) as f64;
+        for (x, y) in ra.epochs.iter().zip(&rb.epochs) {
+            assert_relative_eq!(x.train * count, y.train, max_relative = 1e-12);
+        }
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn bad_settings_and_data_are_errors() {
+        let lm = LevenbergMarquardt::default();
+        assert!(lm.clone().with_mu(-1.0).is_err());
+        assert!(lm.clone().with_mu(f64::NAN).is_err());
+        assert!(lm.clone().with_mu_dec(1.5).is_err());
+        assert!(lm.clone().with_mu_inc(0.5).is_err());
+        assert!(lm.clone().with_mu_max(1e-4).is_err());
+        assert!(lm.clone().with_goal(-1.0).is_err());
+        assert!(lm.clone().with_max_fail(0).is_err());
+        let data = smooth(3);
+        let mut model = Regressor::new(&data, &[2], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 0 }).unwrap();
+        let empty = Split { train: vec![], validation: vec![0], test: vec![] };
+        assert!(matches!(lm.train(&mut model, &data, &empty), Err(Error::Empty { .. })));
+        let past = Split { train: vec![0, 99], validation: vec![], test: vec![] };
+        assert!(matches!(lm.train(&mut model, &data, &past), Err(Error::ShapeMismatch { .. })));
+        let other = Dataset::from_rows(1, 1, &[[0.0, 1.0], [1.0, 0.0]]).unwrap();
+        assert!(matches!(lm.train(&mut model, &other, &Split::all(2).unwrap()), Err(Error::ShapeMismatch { .. })));
+    }
+}

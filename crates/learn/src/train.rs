@@ -1,0 +1,280 @@
+//! What every trainer shares: the performance function, the training record
+//! and the scaled view of a data set.
+
+use crate::data::{Dataset, Split};
+use crate::error::{Error, Result};
+use crate::mlp::{Mlp, Workspace};
+use crate::regressor::{Regressor, Scores};
+
+/// The performance function a trainer reports and compares with its goal;
+/// both are in target units, over every output of every sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum Performance {
+    /// Mean squared error, Eq. (8) of 000_fb375101f8a70ec3.txt (MATLAB `mse`).
+    #[default]
+    Mse,
+    /// Sum of squared errors, Eq. (9) of 000 (MATLAB `sse`).
+    Sse,
+}
+
+impl Performance {
+    /// The performance of `sse` over `count` target values.
+    pub(crate) fn of(self, sse: f64, count: usize) -> f64 {
+        match self {
+            Self::Mse => sse / count as f64,
+            Self::Sse => sse,
+        }
+    }
+}
+
+/// Why training stopped, with MATLAB's meanings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum StopReason {
+    /// Training performance at or below the goal.
+    Goal,
+    /// Gradient norm below `min_grad`.
+    MinGradient,
+    /// Validation performance failed to improve on its best `max_fail`
+    /// epochs in a row.
+    ValidationStop,
+    /// The epoch budget is spent.
+    MaxEpochs,
+    /// Levenberg–Marquardt only: no step lowered the error before `mu`
+    /// passed `mu_max`.
+    MuMax,
+}
+
+/// The state after one epoch (epoch 0 is the initial weights).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct EpochRecord {
+    /// Epoch number.
+    pub epoch: usize,
+    /// Training performance.
+    pub train: f64,
+    /// Validation performance, when there is a validation set.
+    pub validation: Option<f64>,
+    /// Test performance, when there is a test set.
+    pub test: Option<f64>,
+    /// Norm of the gradient of the function the trainer descends.
+    pub gradient: f64,
+    /// Levenberg–Marquardt damping at this epoch (`None` for backprop).
+    pub mu: Option<f64>,
+}
+
+/// Scores of the trained regressor on each subset.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SubsetScores {
+    /// On the training set.
+    pub train: Scores,
+    /// On the validation set, if any.
+    pub validation: Option<Scores>,
+    /// On the test set, if any.
+    pub test: Option<Scores>,
+    /// On all samples.
+    pub all: Scores,
+}
+
+/// The history of a training run (MATLAB's `tr`).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TrainingRecord {
+    /// The performance function of [`EpochRecord::train`] and the others.
+    pub performance: Performance,
+    /// One entry per epoch, from epoch 0.
+    pub epochs: Vec<EpochRecord>,
+    /// Why training stopped.
+    pub stop: StopReason,
+    /// The epoch whose weights were kept: the best validation epoch when
+    /// there is a validation set, else the last.
+    pub best_epoch: usize,
+    /// Scores of the kept weights, with R per subset (Table 3 of
+    /// 000_fb375101f8a70ec3.txt).
+    pub scores: SubsetScores,
+}
+
+impl TrainingRecord {
+    /// The record of the kept epoch.
+    pub fn best(&self) -> &EpochRecord {
+        &self.epochs[self.best_epoch]
+    }
+}
+
+/// A data set in network units, with the split checked against it.
+#[derive(Debug)]
+pub(crate) struct Problem<'a> {
+    pub(crate) inputs: usize,
+    pub(crate) outputs: usize,
+    pub(crate) x: Vec<f64>,
+    pub(crate) y: Vec<f64>,
+    /// Per output: target units per network unit.
+    pub(crate) units: Vec<f64>,
+    pub(crate) split: &'a Split,
+    work: Workspace,
+    out: Vec<f64>,
+}
+
+impl<'a> Problem<'a> {
+    pub(crate) fn new(model: &Regressor, data: &Dataset, split: &'a Split) -> Result<Self> {
+        let (x, y) = model.scale_dataset(data)?;
+        if split.train.is_empty() {
+            return Err(Error::Empty { what: "training set" });
+        }
+        let n = data.len();
+        let all = split.train.iter().chain(&split.validation).chain(&split.test);
+        if let Some(&bad) = all.clone().find(|&&i| i >= n) {
+            return Err(Error::ShapeMismatch {
+                what: "split index (must be below the sample count)",
+                expected: n,
+                got: bad,
+            });
+        }
+        Ok(Self {
+            inputs: data.inputs(),
+            outputs: data.outputs(),
+            x,
+            y,
+            units: model.output_units()?,
+            split,
+            work: model.workspace(),
+            out: vec![0.0; data.outputs()],
+        })
+    }
+
+    pub(crate) fn input(&self, i: usize) -> &[f64] {
+        &self.x[i * self.inputs..(i + 1) * self.inputs]
+    }
+
+    pub(crate) fn target(&self, i: usize) -> &[f64] {
+        &self.y[i * self.outputs..(i + 1) * self.outputs]
+    }
+
+    /// Sum of squared errors of `net` on `rows`, in target units.
+    pub(crate) fn sse(&mut self, net: &Mlp, rows: &[usize]) -> f64 {
+        let mut total = 0.0;
+        for &i in rows {
+            let (x, t) = (&self.x[i * self.inputs..(i + 1) * self.inputs], &self.y[i * self.outputs..]);
+            self.work.input_mut(self.inputs).copy_from_slice(x);
+            net.forward_in_place(&mut self.work);
+            self.out.copy_from_slice(self.work.output(self.outputs));
+            total += self
+                .out
+                .iter()
+                .zip(t)
+                .zip(&self.units)
+                .map(|((y, t), u)| ((y - t) * u).powi(2))
+                .sum::<f64>();
+        }
+        total
+    }
+
+    /// Performance on the validation and test sets (`None` when empty).
+    pub(crate) fn held_out(&mut self, net: &Mlp, performance: Performance) -> (Option<f64>, Option<f64>) {
+        let split = self.split;
+        let mut perf = |rows: &[usize]| {
+            (!rows.is_empty()).then(|| performance.of(self.sse(net, rows), rows.len() * self.outputs))
+        };
+        let v = perf(&split.validation);
+        (v, perf(&split.test))
+    }
+}
+
+/// MATLAB's validation check: counts epochs whose validation performance
+/// is worse than the best so far, resets on a new best, and keeps the best
+/// parameters.
+#[derive(Debug)]
+pub(crate) struct EarlyStopping {
+    best: f64,
+    pub(crate) best_epoch: usize,
+    pub(crate) best_parameters: Vec<f64>,
+    pub(crate) fails: usize,
+}
+
+impl EarlyStopping {
+    pub(crate) fn new(validation: Option<f64>, parameters: &[f64]) -> Self {
+        Self {
+            best: validation.unwrap_or(f64::INFINITY),
+            best_epoch: 0,
+            best_parameters: parameters.to_vec(),
+            fails: 0,
+        }
+    }
+
+    pub(crate) fn update(&mut self, epoch: usize, validation: Option<f64>, parameters: &[f64]) {
+        let Some(v) = validation else { return };
+        if v < self.best {
+            self.best = v;
+            self.best_epoch = epoch;
+            self.best_parameters.copy_from_slice(parameters);
+            self.fails = 0;
+        } else if v > self.best {
+            self.fails += 1;
+        }
+    }
+}
+
+/// Checks a setting that must be finite and positive.
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value,
+            reason: "must be positive and finite",
+        })
+    }
+}
+
+/// Checks a setting that must be finite and not negative.
+pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and not negative",
+        })
+    }
+}
+
+/// How a run ended, before scoring.
+#[derive(Debug)]
+pub(crate) struct Outcome {
+    pub(crate) parameters: Vec<f64>,
+    pub(crate) epochs: Vec<EpochRecord>,
+    pub(crate) stop: StopReason,
+    pub(crate) best_epoch: usize,
+}
+
+/// Puts the kept weights into `model` and scores every subset.
+pub(crate) fn finish(
+    model: &mut Regressor,
+    data: &Dataset,
+    split: &Split,
+    performance: Performance,
+    outcome: Outcome,
+) -> Result<TrainingRecord> {
+    model.net_mut().set_parameters(&outcome.parameters)?;
+    let held = |rows: &[usize]| -> Result<Option<Scores>> {
+        if rows.is_empty() { Ok(None) } else { model.scores(data, rows).map(Some) }
+    };
+    let all: Vec<usize> = (0..data.len()).collect();
+    let scores = SubsetScores {
+        train: model.scores(data, &split.train)?,
+        validation: held(&split.validation)?,
+        test: held(&split.test)?,
+        all: model.scores(data, &all)?,
+    };
+    Ok(TrainingRecord {
+        performance,
+        epochs: outcome.epochs,
+        stop: outcome.stop,
+        best_epoch: outcome.best_epoch,
+        scores,
+    })
+}
