@@ -12,9 +12,10 @@
 //! | [`math`] | `phalanx-math` | DH transforms, pseudo-inverse, damped least squares, polynomial fits, tables, scaling, metrics |
 //! | [`kinematics`] | `phalanx-kinematics` | serial chains (DH, URDF, Jacobians, IK) and the soft finger and hand (adjusted pseudo-rigid model, IK, statics, manipulability) |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
+//! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
-//! Crates for serial chains, learning, glove mapping, grasping and control
+//! Crates for glove mapping, grasping and control
 //! join as they are built (see `docs/architecture.md`).
 //!
 //! # Example
@@ -43,6 +44,10 @@ pub mod prelude {
     pub use phalanx_kinematics::{
         DlsIk, IkStatus, IkTarget, JointLimits, PinchContact, QpIk, SerialChain, SoftFinger,
         SoftHand, SoftIkSettings, StaticsStatus,
+    };
+    pub use phalanx_learn::{
+        Activation, Backprop, Dataset, Init, LevenbergMarquardt, Performance, Ratios, Regressor,
+        Split, StopReason,
     };
     pub use phalanx_math::na::{
         DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Matrix6xX, Point3, Translation3,

@@ -5,7 +5,9 @@ use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
 use crate::mlp::Mlp;
 use crate::regressor::Regressor;
-use crate::train::{EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord};
+use crate::train::{
+    EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord,
+};
 use crate::train::{finish, non_negative, positive};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -89,7 +91,7 @@ impl Backprop {
     ///
     /// [`Error::InvalidParameter`] unless `0 ≤ momentum < 1`.
     pub fn with_momentum(mut self, momentum: f64) -> Result<Self> {
-        if !(non_negative("momentum", momentum)? < 1.0) {
+        if non_negative("momentum", momentum)? >= 1.0 {
             return Err(Error::InvalidParameter {
                 name: "momentum",
                 value: momentum,
@@ -172,7 +174,12 @@ impl Backprop {
     ///
     /// As [`crate::LevenbergMarquardt::train`]; [`Error::NonFinite`] also
     /// when the weights diverge (too high a rate).
-    pub fn train(&self, model: &mut Regressor, data: &Dataset, split: &Split) -> Result<TrainingRecord> {
+    pub fn train(
+        &self,
+        model: &mut Regressor,
+        data: &Dataset,
+        split: &Split,
+    ) -> Result<TrainingRecord> {
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
         let mut batch = Batch::new(&net, split.train.len());
@@ -245,7 +252,18 @@ impl Backprop {
         } else {
             (early.best_parameters, early.best_epoch)
         };
-        finish(model, data, split, self.performance, Outcome { parameters, epochs, stop, best_epoch })
+        finish(
+            model,
+            data,
+            split,
+            self.performance,
+            Outcome {
+                parameters,
+                epochs,
+                stop,
+                best_epoch,
+            },
+        )
     }
 
     fn step(&self, theta: &mut [f64], velocity: &mut [f64], grad: &[f64]) {
@@ -256,109 +274,171 @@ impl Backprop {
     }
 }
 
-/// Layer-by-layer buffers for a batch of samples (row-major, one row per
-/// sample).
+/// Layer-by-layer buffers for a batch of samples, feature-major: row `j`
+/// of a buffer holds feature `j` for every sample, so each step of the
+/// forward and backward pass is a vector operation over the batch.
 #[derive(Debug)]
 struct Batch {
     /// `a[0]` inputs, `a[l + 1]` activations of layer `l`.
     a: Vec<Vec<f64>>,
-    /// Derivative of layer `l`'s activation times the backpropagated error.
+    /// Per layer, the error backpropagated through its activation.
     delta: Vec<Vec<f64>>,
+    targets: Vec<f64>,
+    offsets: Vec<usize>,
 }
 
 impl Batch {
     fn new(net: &Mlp, rows: usize) -> Self {
         let mut a = vec![vec![0.0; rows * net.inputs()]];
         a.extend(net.layers().iter().map(|l| vec![0.0; rows * l.outputs()]));
-        let delta = net.layers().iter().map(|l| vec![0.0; rows * l.outputs()]).collect();
-        Self { a, delta }
+        let delta = net
+            .layers()
+            .iter()
+            .map(|l| vec![0.0; rows * l.outputs()])
+            .collect();
+        let offsets = net
+            .layers()
+            .iter()
+            .scan(0, |k, l| {
+                let start = *k;
+                *k += l.weights().len() + l.bias().len();
+                Some(start)
+            })
+            .collect();
+        Self {
+            a,
+            delta,
+            targets: vec![0.0; rows * net.outputs()],
+            offsets,
+        }
     }
 
     /// `∂E/∂θ` over `rows` into `grad` (parameters order); returns the sum
     /// of squared errors in target units.
-    fn gradient(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize], grad: &mut [f64]) -> f64 {
+    fn gradient(
+        &mut self,
+        net: &Mlp,
+        problem: &Problem<'_>,
+        rows: &[usize],
+        grad: &mut [f64],
+    ) -> f64 {
         let n = rows.len();
         let layers = net.layers();
-        let inputs = net.inputs();
+        let m = net.outputs();
         for (k, &i) in rows.iter().enumerate() {
-            self.a[0][k * inputs..(k + 1) * inputs].copy_from_slice(problem.input(i));
+            for (j, &x) in problem.input(i).iter().enumerate() {
+                self.a[0][j * n + k] = x;
+            }
+            for (o, &t) in problem.target(i).iter().enumerate() {
+                self.targets[o * n + k] = t;
+            }
         }
-        // Forward.
+        // Forward: z_j = b_j + Σ_i W_ji x_i over the whole batch.
         for (l, layer) in layers.iter().enumerate() {
             let (below, above) = self.a.split_at_mut(l + 1);
-            let (x, out) = (&below[l], &mut above[0]);
-            let (ni, no) = (layer.inputs(), layer.outputs());
-            for k in 0..n {
-                let xr = &x[k * ni..(k + 1) * ni];
-                let zr = &mut out[k * no..(k + 1) * no];
-                for ((z, w), &b) in zr.iter_mut().zip(layer.weights().chunks_exact(ni)).zip(layer.bias()) {
-                    *z = layer.activation().apply(w.iter().zip(xr).fold(b, |s, (w, x)| s + w * x));
+            let (x, out) = (
+                &below[l][..layer.inputs() * n],
+                &mut above[0][..layer.outputs() * n],
+            );
+            let act = layer.activation();
+            for ((z, w), &b) in out
+                .chunks_exact_mut(n)
+                .zip(layer.weights().chunks_exact(layer.inputs()))
+                .zip(layer.bias())
+            {
+                z.fill(b);
+                for (&wi, xi) in w.iter().zip(x.chunks_exact(n)) {
+                    axpy(wi, xi, z);
                 }
+                act.apply_slice(z);
             }
         }
         // Output error, δ_L = (y − t) ∘ f'_L, and the error in target units.
         let last = layers.len() - 1;
-        let m = net.outputs();
+        let top = layers[last].activation();
         let mut sse = 0.0;
-        let top = &layers[last];
-        for (k, &i) in rows.iter().enumerate() {
-            let target = problem.target(i);
-            for o in 0..m {
-                let y = self.a[last + 1][k * m + o];
-                let e = y - target[o];
-                sse += (e * problem.units[o]).powi(2);
-                // Derivatives from the activation alone (relu's z > 0 ⇔ a > 0).
-                self.delta[last][k * m + o] = e * top.activation().derivative(y, y);
+        for o in 0..m {
+            let unit2 = problem.units[o] * problem.units[o];
+            let (y, t) = (
+                &self.a[last + 1][o * n..(o + 1) * n],
+                &self.targets[o * n..(o + 1) * n],
+            );
+            let d = &mut self.delta[last][o * n..(o + 1) * n];
+            let mut row_sse = 0.0;
+            for ((d, &y), &t) in d.iter_mut().zip(y).zip(t) {
+                let e = y - t;
+                row_sse += e * e;
+                // Derivatives from the activation alone (relu: z > 0 ⇔ a > 0).
+                *d = e * top.derivative(y, y);
             }
+            sse += row_sse * unit2;
         }
-        // Backward: gradients of each layer, then δ of the layer below.
+        // Backward: each layer's gradient, then δ of the layer below.
         let scale = 1.0 / n as f64;
-        let mut offset = 0;
-        let offsets: Vec<usize> = layers
-            .iter()
-            .map(|l| {
-                let o = offset;
-                offset += l.weights().len() + l.bias().len();
-                o
-            })
-            .collect();
         for l in (0..=last).rev() {
             let layer = &layers[l];
             let (ni, no) = (layer.inputs(), layer.outputs());
-            let block = &mut grad[offsets[l]..offsets[l] + ni * no + no];
-            block.fill(0.0);
+            let block = &mut grad[self.offsets[l]..self.offsets[l] + ni * no + no];
             let (gw, gb) = block.split_at_mut(ni * no);
-            let d = &self.delta[l];
-            let x = &self.a[l];
-            for k in 0..n {
-                let dr = &d[k * no..(k + 1) * no];
-                let xr = &x[k * ni..(k + 1) * ni];
-                for ((g_row, b), &dj) in gw.chunks_exact_mut(ni).zip(gb.iter_mut()).zip(dr) {
-                    g_row.iter_mut().zip(xr).for_each(|(g, x)| *g += dj * x);
-                    *b += dj;
+            let d = &self.delta[l][..no * n];
+            let x = &self.a[l][..ni * n];
+            for ((g_row, b), dj) in gw
+                .chunks_exact_mut(ni)
+                .zip(gb.iter_mut())
+                .zip(d.chunks_exact(n))
+            {
+                for (g, xi) in g_row.iter_mut().zip(x.chunks_exact(n)) {
+                    *g = scale * dot(dj, xi);
                 }
+                *b = scale * dj.iter().sum::<f64>();
             }
-            gw.iter_mut().chain(gb.iter_mut()).for_each(|g| *g *= scale);
             if l > 0 {
-                let below = &layers[l - 1];
+                let act = layers[l - 1].activation();
                 let (lower, upper) = self.delta.split_at_mut(l);
-                let (down, up) = (&mut lower[l - 1], &upper[0]);
-                for k in 0..n {
-                    let dr = &up[k * no..(k + 1) * no];
-                    let target = &mut down[k * ni..(k + 1) * ni];
-                    target.fill(0.0);
-                    for (w_row, &dj) in layer.weights().chunks_exact(ni).zip(dr) {
-                        target.iter_mut().zip(w_row).for_each(|(t, w)| *t += dj * w);
+                let (down, up) = (&mut lower[l - 1][..ni * n], &upper[0][..no * n]);
+                let below = &self.a[l][..ni * n];
+                for (i, (t, a)) in down
+                    .chunks_exact_mut(n)
+                    .zip(below.chunks_exact(n))
+                    .enumerate()
+                {
+                    t.fill(0.0);
+                    for (j, dj) in up.chunks_exact(n).enumerate() {
+                        axpy(layer.weights()[j * ni + i], dj, t);
                     }
-                    let act = &self.a[l][k * ni..(k + 1) * ni];
-                    for (t, &a) in target.iter_mut().zip(act) {
-                        *t *= below.activation().derivative(a, a);
-                    }
+                    t.iter_mut()
+                        .zip(a)
+                        .for_each(|(t, &a)| *t *= act.derivative(a, a));
                 }
             }
         }
         sse
     }
+}
+
+/// `y += alpha · x`.
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    y.iter_mut().zip(x).for_each(|(y, x)| *y += alpha * x);
+}
+
+/// `x · y` with four partial sums, so the compiler can use vector lanes.
+#[inline]
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let tail: f64 = xc
+        .remainder()
+        .iter()
+        .zip(yc.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in xc.zip(yc) {
+        for k in 0..4 {
+            acc[k] += a[k] * b[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[cfg(test)]
@@ -386,7 +466,16 @@ mod tests {
             vec![Activation::Logsig, Activation::Tansig],
             vec![Activation::Relu, Activation::Logsig],
         ] {
-            let model = Regressor::new(&d, &[4], &acts, Init::Uniform { scale: 0.7, seed: 11 }).unwrap();
+            let model = Regressor::new(
+                &d,
+                &[4],
+                &acts,
+                Init::Uniform {
+                    scale: 0.7,
+                    seed: 11,
+                },
+            )
+            .unwrap();
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
             let mut batch = Batch::new(model.net(), d.len());
@@ -400,8 +489,12 @@ mod tests {
                 let mut y = [0.0; 2];
                 out[0] = (0..d.len())
                     .map(|i| {
-                        net.predict_into(problem.input(i), &mut y, &mut work).unwrap();
-                        y.iter().zip(problem.target(i)).map(|(a, b)| (a - b).powi(2)).sum::<f64>()
+                        net.predict_into(problem.input(i), &mut y, &mut work)
+                            .unwrap();
+                        y.iter()
+                            .zip(problem.target(i))
+                            .map(|(a, b)| (a - b).powi(2))
+                            .sum::<f64>()
                     })
                     .sum::<f64>()
                     / (2.0 * d.len() as f64);
@@ -410,30 +503,58 @@ mod tests {
             for (k, g) in grad.iter().enumerate() {
                 assert_relative_eq!(*g, numeric[(0, k)], epsilon = 1e-8);
             }
-            assert_relative_eq!(sse, model.scores(&d, &split.train).unwrap().sse, max_relative = 1e-12);
+            assert_relative_eq!(
+                sse,
+                model.scores(&d, &split.train).unwrap().sse,
+                max_relative = 1e-12
+            );
         }
     }
 
     #[test]
     fn batch_descent_lowers_the_error_and_momentum_speeds_it() {
         let d = data();
-        let model = Regressor::new(&d, &[6], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 3 }).unwrap();
+        let model = Regressor::new(
+            &d,
+            &[6],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 3 },
+        )
+        .unwrap();
         let split = Split::all(d.len()).unwrap();
         let plain = Backprop::default().with_epochs(300);
         let (mut a, mut b) = (model.clone(), model);
         let ra = plain.clone().train(&mut a, &d, &split).unwrap();
-        let rb = plain.with_momentum(0.5).unwrap().train(&mut b, &d, &split).unwrap();
+        let rb = plain
+            .with_momentum(0.5)
+            .unwrap()
+            .train(&mut b, &d, &split)
+            .unwrap();
         assert_eq!(ra.stop, StopReason::MaxEpochs);
-        assert!(ra.epochs.windows(2).all(|w| w[1].train <= w[0].train * (1.0 + 1e-12)));
+        assert!(
+            ra.epochs
+                .windows(2)
+                .all(|w| w[1].train <= w[0].train * (1.0 + 1e-12))
+        );
         assert!(rb.best().train < ra.best().train);
     }
 
     #[test]
     fn online_updates_are_reproducible_and_learn() {
         let d = data();
-        let model = Regressor::new(&d, &[6], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 3 }).unwrap();
+        let model = Regressor::new(
+            &d,
+            &[6],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 3 },
+        )
+        .unwrap();
         let split = Split::all(d.len()).unwrap();
-        let online = Backprop::default().with_rate(0.1).unwrap().with_update(Update::Online { seed: 4 }).with_epochs(200);
+        let online = Backprop::default()
+            .with_rate(0.1)
+            .unwrap()
+            .with_update(Update::Online { seed: 4 })
+            .with_epochs(200);
         let (mut a, mut b) = (model.clone(), model);
         let ra = online.train(&mut a, &d, &split).unwrap();
         let rb = online.train(&mut b, &d, &split).unwrap();
@@ -448,8 +569,17 @@ mod tests {
         assert!(Backprop::default().with_momentum(1.0).is_err());
         assert!(Backprop::default().with_goal(f64::NAN).is_err());
         let d = data();
-        let mut model = Regressor::new(&d, &[6], &[Activation::Relu, Activation::Purelin], Init::NguyenWidrow { seed: 3 }).unwrap();
+        let mut model = Regressor::new(
+            &d,
+            &[6],
+            &[Activation::Relu, Activation::Purelin],
+            Init::NguyenWidrow { seed: 3 },
+        )
+        .unwrap();
         let wild = Backprop::default().with_rate(1e6).unwrap();
-        assert!(matches!(wild.train(&mut model, &d, &Split::all(d.len()).unwrap()), Err(Error::NonFinite { .. })));
+        assert!(matches!(
+            wild.train(&mut model, &d, &Split::all(d.len()).unwrap()),
+            Err(Error::NonFinite { .. })
+        ));
     }
 }

@@ -45,7 +45,7 @@ impl Dataset {
         if x.is_empty() {
             return Err(Error::Empty { what: "data set" });
         }
-        if x.len() % inputs != 0 {
+        if !x.len().is_multiple_of(inputs) {
             return Err(Error::ShapeMismatch {
                 what: "input buffer (multiple of the input count)",
                 expected: x.len().div_ceil(inputs) * inputs,
@@ -62,7 +62,12 @@ impl Dataset {
         }
         check_finite("inputs", x.iter().copied())?;
         check_finite("targets", y.iter().copied())?;
-        Ok(Self { inputs, outputs, x, y })
+        Ok(Self {
+            inputs,
+            outputs,
+            x,
+            y,
+        })
     }
 
     /// A data set from rows of `inputs + outputs` values each (inputs
@@ -109,9 +114,13 @@ impl Dataset {
     /// and the errors of [`Dataset::from_rows`].
     pub fn from_csv(text: &str, inputs: usize, outputs: usize) -> Result<Self> {
         let mut rows = Vec::new();
-        let lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
         for (k, (number, line)) in lines.enumerate() {
-            let row: core::result::Result<Vec<f64>, _> = line.split(',').map(|f| f.trim().parse::<f64>()).collect();
+            let row: core::result::Result<Vec<f64>, _> =
+                line.split(',').map(|f| f.trim().parse::<f64>()).collect();
             match row {
                 Ok(row) => rows.push(row),
                 Err(_) if k == 0 => continue,
@@ -177,8 +186,16 @@ impl Dataset {
     /// index past the end.
     pub fn subset(&self, indices: &[usize]) -> Result<Self> {
         check_indices(indices, self.len())?;
-        let x = indices.iter().flat_map(|&i| self.input(i)).copied().collect();
-        let y = indices.iter().flat_map(|&i| self.target(i)).copied().collect();
+        let x = indices
+            .iter()
+            .flat_map(|&i| self.input(i))
+            .copied()
+            .collect();
+        let y = indices
+            .iter()
+            .flat_map(|&i| self.target(i))
+            .copied()
+            .collect();
         Self::new(self.inputs, self.outputs, x, y)
     }
 
@@ -196,7 +213,11 @@ impl Dataset {
     /// ```
     pub fn irreducible_mse(&self) -> f64 {
         let mut order: Vec<usize> = (0..self.len()).collect();
-        order.sort_by(|&a, &b| self.input(a).partial_cmp(self.input(b)).unwrap_or(core::cmp::Ordering::Equal));
+        order.sort_by(|&a, &b| {
+            self.input(a)
+                .partial_cmp(self.input(b))
+                .unwrap_or(core::cmp::Ordering::Equal)
+        });
         let mut total = 0.0;
         let mut start = 0;
         while start < order.len() {
@@ -206,8 +227,12 @@ impl Dataset {
             }
             let group = &order[start..end];
             for j in 0..self.outputs {
-                let mean = group.iter().map(|&i| self.target(i)[j]).sum::<f64>() / group.len() as f64;
-                total += group.iter().map(|&i| (self.target(i)[j] - mean).powi(2)).sum::<f64>();
+                let mean =
+                    group.iter().map(|&i| self.target(i)[j]).sum::<f64>() / group.len() as f64;
+                total += group
+                    .iter()
+                    .map(|&i| (self.target(i)[j] - mean).powi(2))
+                    .sum::<f64>();
             }
             start = end;
         }
@@ -256,8 +281,16 @@ impl Ratios {
     /// Sample counts for `n` samples, as MATLAB computes them: validation
     /// and test rounded (half away from zero), training the rest.
     fn counts(self, n: usize) -> Result<(usize, usize, usize)> {
-        let Self { train, validation, test } = self;
-        for (name, value) in [("train ratio", train), ("validation ratio", validation), ("test ratio", test)] {
+        let Self {
+            train,
+            validation,
+            test,
+        } = self;
+        for (name, value) in [
+            ("train ratio", train),
+            ("validation ratio", validation),
+            ("test ratio", test),
+        ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(Error::InvalidParameter {
                     name,
@@ -278,7 +311,9 @@ impl Ratios {
         let n_test = (test / total * n as f64).round() as usize;
         let n_train = n.saturating_sub(n_val + n_test);
         if n_train == 0 {
-            return Err(Error::Empty { what: "training set" });
+            return Err(Error::Empty {
+                what: "training set",
+            });
         }
         Ok((n_train, n_val, n_test))
     }
@@ -390,7 +425,11 @@ pub fn k_fold(n: usize, k: usize, seed: u64) -> Result<Vec<Fold>> {
         .map(|f| {
             let (start, end) = (f * n / k, (f + 1) * n / k);
             let mut test = order[start..end].to_vec();
-            let mut train: Vec<usize> = order[..start].iter().chain(&order[end..]).copied().collect();
+            let mut train: Vec<usize> = order[..start]
+                .iter()
+                .chain(&order[end..])
+                .copied()
+                .collect();
             test.sort_unstable();
             train.sort_unstable();
             Fold { train, test }
@@ -426,12 +465,24 @@ mod tests {
 
     #[test]
     fn dataset_rejects_bad_input() {
-        assert!(matches!(Dataset::new(2, 1, vec![], vec![]), Err(Error::Empty { .. })));
-        assert!(matches!(Dataset::new(2, 1, vec![1.0; 3], vec![0.0]), Err(Error::ShapeMismatch { .. })));
-        assert!(matches!(Dataset::new(2, 1, vec![1.0; 4], vec![0.0]), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(
+            Dataset::new(2, 1, vec![], vec![]),
+            Err(Error::Empty { .. })
+        ));
+        assert!(matches!(
+            Dataset::new(2, 1, vec![1.0; 3], vec![0.0]),
+            Err(Error::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            Dataset::new(2, 1, vec![1.0; 4], vec![0.0]),
+            Err(Error::ShapeMismatch { .. })
+        ));
         assert!(matches!(
             Dataset::new(1, 1, vec![1.0, 2.0], vec![0.0, f64::NAN]),
-            Err(Error::NonFinite { what: "targets", index: 1 })
+            Err(Error::NonFinite {
+                what: "targets",
+                index: 1
+            })
         ));
         assert!(Dataset::new(0, 1, vec![1.0], vec![1.0]).is_err());
         assert!(Dataset::from_rows(1, 1, &[[1.0, 2.0, 3.0]]).is_err());
@@ -441,7 +492,8 @@ mod tests {
     fn irreducible_error_groups_equal_inputs() {
         // Inputs (1,1) twice with targets 0 and 4 → residual 2² + 2² = 8;
         // input (2,2) alone → 0. Over 3 rows × 1 output: 8/3.
-        let d = Dataset::from_rows(2, 1, &[[1.0, 1.0, 0.0], [2.0, 2.0, 9.0], [1.0, 1.0, 4.0]]).unwrap();
+        let d =
+            Dataset::from_rows(2, 1, &[[1.0, 1.0, 0.0], [2.0, 2.0, 9.0], [1.0, 1.0, 4.0]]).unwrap();
         assert!((d.irreducible_mse() - 8.0 / 3.0).abs() < 1e-15);
         let sub = d.subset(&[0, 1]).unwrap();
         assert_eq!(sub.irreducible_mse(), 0.0);
@@ -457,7 +509,10 @@ mod tests {
         assert_eq!(block.train, (0..6).collect::<Vec<_>>());
         assert_eq!(block.validation, vec![6, 7]);
         assert_eq!(block.test, vec![8, 9]);
-        let bad = Ratios { validation: -0.1, ..Ratios::default() };
+        let bad = Ratios {
+            validation: -0.1,
+            ..Ratios::default()
+        };
         assert!(Split::random(10, bad, 0).is_err());
     }
 

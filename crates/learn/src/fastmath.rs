@@ -9,7 +9,7 @@
 //! `r` evaluated in Estrin's scheme for short dependency chains.
 
 /// `ln 2` split so that `k · LN2_HI` is exact for the `k` used here.
-const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 
 /// `1 / n!` for `n = 0..=13`, each correctly rounded (`n!` is exact).
@@ -25,23 +25,25 @@ const INV_FACTORIAL: [f64; 14] = {
     table
 };
 
-/// `tanh x` within a few ulp of the correctly rounded value.
+/// `tanh x` within a few ulp of the correctly rounded value. Branch-free,
+/// so loops over it vectorise.
 #[inline]
 pub(crate) fn tanh(x: f64) -> f64 {
+    // tanh rounds to ±1 from |x| ≈ 19.06 on: clamp there (NaN too, which
+    // is put back at the end).
     let a = x.abs();
-    // tanh rounds to ±1 from |x| ≈ 19.06 on; NaN stays NaN.
-    if !(a < 19.1) {
-        return if x.is_nan() { x } else { 1f64.copysign(x) };
-    }
-    let u = exp_m1(2.0 * a);
-    (u / (u + 2.0)).copysign(x)
+    let u = exp_m1(2.0 * if a < 19.1 { a } else { 19.1 });
+    let t = (u / (u + 2.0)).copysign(x);
+    if x.is_nan() { x } else { t }
 }
 
-/// `eᵗ − 1` for `0 ≤ t < 40`.
+/// `eᵗ − 1` for `0 ≤ t ≤ 40`.
 #[inline]
 fn exp_m1(t: f64) -> f64 {
-    let k = (t * core::f64::consts::LOG2_E).round();
-    let r = (t - k * LN2_HI) - k * LN2_LO;
+    // Nearest k by truncation (t ≥ 0), a conversion every x86-64 has.
+    let k = (t * core::f64::consts::LOG2_E + 0.5) as i32;
+    let kf = f64::from(k);
+    let r = (t - kf * LN2_HI) - kf * LN2_LO;
     // r + r²/2! + … + r¹³/13!; the next term is below 1e-17 relative.
     let c = |n: usize| INV_FACTORIAL[n];
     let r2 = r * r;
@@ -55,30 +57,30 @@ fn exp_m1(t: f64) -> f64 {
     let pab = c(12) + c(13) * r;
     let q = (p01 + p23 * r2) + (p45 + p67 * r2) * r4 + (p89 + pab * r2) * r8;
     let p = r + r2 * q;
-    // 2ᵏ from its exponent bits; 0 ≤ k ≤ 58.
-    let two_k = f64::from_bits(((k as u64) + 1023) << 52);
+    // 2ᵏ from its exponent bits; 0 ≤ k ≤ 56.
+    let two_k = f64::from_bits(((k + 1023) as u64) << 52);
     two_k * p + (two_k - 1.0)
 }
 
 /// `tanh x` in single precision, within a few ulp.
 #[inline]
 pub(crate) fn tanh_f32(x: f32) -> f32 {
-    let a = x.abs();
     // tanh rounds to ±1 in f32 from |x| ≈ 9.01 on.
-    if !(a < 9.1) {
-        return if x.is_nan() { x } else { 1f32.copysign(x) };
-    }
-    let t = 2.0 * a;
-    let k = (t * core::f32::consts::LOG2_E).round();
+    let a = x.abs();
+    let t = 2.0 * if a < 9.1 { a } else { 9.1 };
+    let k = (t * core::f32::consts::LOG2_E + 0.5) as i32;
+    let kf = k as f32;
     // ln 2 = 0.693_145_75 + 1.428_606_8e-6, the first with 16 trailing zero bits.
-    let r = (t - k * 0.693_145_75) - k * 1.428_606_8e-6;
+    let r = (t - kf * 0.693_145_75) - kf * 1.428_606_8e-6;
     let r2 = r * r;
     // r + r²/2! + … + r⁷/7!
-    let q = (0.5 + r * (1.0 / 6.0)) + r2 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0)));
+    let q = (0.5 + r * (1.0 / 6.0))
+        + r2 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0)));
     let p = r + r2 * q;
-    let two_k = f32::from_bits(((k as u32) + 127) << 23);
+    let two_k = f32::from_bits(((k + 127) as u32) << 23);
     let u = two_k * p + (two_k - 1.0);
-    (u / (u + 2.0)).copysign(x)
+    let t = (u / (u + 2.0)).copysign(x);
+    if x.is_nan() { x } else { t }
 }
 
 #[cfg(test)]
@@ -114,7 +116,8 @@ mod tests {
         for i in -100_000..=100_000 {
             let x = i as f32 * 1e-4;
             let exact = (x as f64).tanh();
-            let e = ((tanh_f32(x) as f64 - exact) / (exact.abs().max(1e-30) * f32::EPSILON as f64)).abs() as f32;
+            let e = ((tanh_f32(x) as f64 - exact) / (exact.abs().max(1e-30) * f32::EPSILON as f64))
+                .abs() as f32;
             worst32 = worst32.max(e);
         }
         assert!(worst32 <= 4.0, "worst f32 error {worst32} ulp");

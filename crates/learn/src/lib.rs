@@ -1,11 +1,58 @@
 //! Small feed-forward networks for phalanx, trained the way MATLAB and
 //! LabVIEW trained them in the papers.
+//!
+//! | item | what | paper |
+//! | --- | --- | --- |
+//! | [`Mlp`] | any number of layers, purelin / tansig / logsig / relu, allocation-free inference | Eq. (2.1)-(2.8) of 002_e7a614811c84d710.txt |
+//! | [`Regressor`] | input `mapminmax` + network + output `mapminmax`, predicting in data units; JSON save/load | Eq. (11) of 000_fb375101f8a70ec3.txt |
+//! | [`Dataset`], [`Split`], [`k_fold`], [`leave_one_out`] | data, `dividerand` / `divideblock` splits, cross-validation | Table 2 of 000 |
+//! | [`LevenbergMarquardt`] | MATLAB `trainlm`: its defaults, mu schedule, stopping rules, best-validation weights | Table 2 of 000 |
+//! | [`Backprop`] | gradient descent with learning rate and momentum, batch or online | Eq. (2.9)-(2.14) of 002 |
+//! | [`TrainingRecord`] | per-epoch performance, mu, gradient, stop reason, scores and R per subset | Eq. (8)-(10), Table 3 of 000 |
+//! | [`RegressorF32`], [`Regressor::to_rust_module`], [`Regressor::to_c_header`] | single precision for microcontrollers | section 3.1 of 000 (Arduino Mega) |
+//!
+//! Units: a regressor takes and returns the units of its training data
+//! (ADC counts in, degrees out for the papers); networks work in the
+//! [−1, 1] units of the scalers. Errors and performance values are in
+//! target units (deg² for MSE).
+//!
+//! # Example
+//!
+//! A 2-5-6 tansig network from two flex readings (ADC counts) to six servo
+//! angles (degrees), trained by Levenberg–Marquardt with a 70/15/15 split:
+//!
+//! ```
+//! use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Ratios, Regressor, Split};
+//!
+//! // A smooth made-up calibration: thumb and index flex → six angles.
+//! let rows: Vec<[f64; 8]> = (0..30)
+//!     .map(|k| {
+//!         let (t, i) = (k as f64 / 29.0, ((k * 7) % 30) as f64 / 29.0);
+//!         [300.0 + 140.0 * t, 250.0 + 110.0 * i, 60.0 * t, 80.0 * i, 70.0 * i * i, 90.0 * t * i, 40.0 * t, 20.0 + 10.0 * i]
+//!     })
+//!     .collect();
+//! let data = Dataset::from_rows(2, 6, &rows)?;
+//! let split = Split::random(data.len(), Ratios::default(), 1)?;
+//! let mut model = Regressor::new(&data, &[5], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 1 })?;
+//! let record = LevenbergMarquardt::default().with_goal(1e-3)?.train(&mut model, &data, &split)?;
+//! assert!(record.scores.all.mse < 1.0); // deg²
+//! let angles = model.predict(&[370.0, 305.0])?;
+//! assert_eq!(angles.len(), 6);
+//!
+//! // Single precision and C source for the microcontroller.
+//! let on_board = model.to_f32();
+//! let header = model.to_c_header("fingers")?;
+//! assert!(header.contains("fingers_predict"));
+//! # let _ = on_board;
+//! # Ok::<(), phalanx_learn::Error>(())
+//! ```
 
 #![deny(missing_docs)]
 
 mod backprop;
 mod data;
 mod error;
+mod export;
 mod fastmath;
 mod lm;
 mod mlp;
@@ -15,6 +62,7 @@ mod train;
 pub use backprop::{Backprop, Update};
 pub use data::{Dataset, Fold, Ratios, Split, k_fold, leave_one_out};
 pub use error::{Error, Result};
+pub use export::{RegressorF32, WorkspaceF32};
 pub use lm::LevenbergMarquardt;
 pub use mlp::{Activation, Init, Layer, Mlp, Workspace};
 pub use regressor::{Regressor, Scores};

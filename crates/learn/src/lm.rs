@@ -4,7 +4,9 @@
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
 use crate::regressor::Regressor;
-use crate::train::{EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord};
+use crate::train::{
+    EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord,
+};
 use crate::train::{finish, non_negative, positive};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
@@ -102,7 +104,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless `0 < mu_dec < 1`.
     pub fn with_mu_dec(mut self, mu_dec: f64) -> Result<Self> {
-        if !(positive("mu_dec", mu_dec)? < 1.0) {
+        if positive("mu_dec", mu_dec)? >= 1.0 {
             return Err(Error::InvalidParameter {
                 name: "mu_dec",
                 value: mu_dec,
@@ -119,7 +121,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless `mu_inc > 1` and finite.
     pub fn with_mu_inc(mut self, mu_inc: f64) -> Result<Self> {
-        if !(positive("mu_inc", mu_inc)? > 1.0) {
+        if positive("mu_inc", mu_inc)? <= 1.0 {
             return Err(Error::InvalidParameter {
                 name: "mu_inc",
                 value: mu_inc,
@@ -136,7 +138,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless finite and above `mu`.
     pub fn with_mu_max(mut self, mu_max: f64) -> Result<Self> {
-        if !(positive("mu_max", mu_max)? > self.mu) {
+        if positive("mu_max", mu_max)? <= self.mu {
             return Err(Error::InvalidParameter {
                 name: "mu_max",
                 value: mu_max,
@@ -225,7 +227,12 @@ impl LevenbergMarquardt {
     /// past `data`, [`Error::Empty`] for an empty training set, and
     /// [`Error::NonFinite`] when the initial weights already give a
     /// non-finite error.
-    pub fn train(&self, model: &mut Regressor, data: &Dataset, split: &Split) -> Result<TrainingRecord> {
+    pub fn train(
+        &self,
+        model: &mut Regressor,
+        data: &Dataset,
+        split: &Split,
+    ) -> Result<TrainingRecord> {
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
         let (p, m) = (net.parameter_count(), net.outputs());
@@ -243,7 +250,11 @@ impl LevenbergMarquardt {
         let mut rhs = Mat::<f64>::zeros(n, 1);
         let mut step = Mat::<f64>::zeros(p, 1);
         let mut scratch = net.jacobian_scratch();
-        let mut scratch_mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()));
+        let mut scratch_mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(
+            n,
+            Par::Seq,
+            Default::default(),
+        ));
 
         let mut theta = net.parameters();
         let mut candidate = theta.clone();
@@ -305,9 +316,23 @@ impl LevenbergMarquardt {
 
             // Lower triangle of JJᵀ or JᵀJ; the factorisations read no more.
             let j = MatRef::from_row_major_slice(&jac, r, p);
-            let (lhs, rhs_j) = if dual { (j, j.transpose()) } else { (j.transpose(), j) };
+            let (lhs, rhs_j) = if dual {
+                (j, j.transpose())
+            } else {
+                (j.transpose(), j)
+            };
             let (lower, full) = (BlockStructure::TriangularLower, BlockStructure::Rectangular);
-            triangular::matmul(normal.as_mut(), lower, Accum::Replace, lhs, full, rhs_j, full, 1.0, Par::Seq);
+            triangular::matmul(
+                normal.as_mut(),
+                lower,
+                Accum::Replace,
+                lhs,
+                full,
+                rhs_j,
+                full,
+                1.0,
+                Par::Seq,
+            );
             while mu <= self.mu_max {
                 let b = if dual { &err } else { &grad };
                 for (k, &v) in b.iter().enumerate() {
@@ -318,7 +343,15 @@ impl LevenbergMarquardt {
                     damped[(k, k)] += mu;
                 }
                 let stack = MemStack::new(&mut scratch_mem);
-                if cholesky_in_place(damped.as_mut(), Default::default(), Par::Seq, stack, Default::default()).is_ok() {
+                if cholesky_in_place(
+                    damped.as_mut(),
+                    Default::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                )
+                .is_ok()
+                {
                     llt_solve(damped.as_ref(), Conj::No, rhs.as_mut(), Par::Seq, stack);
                 } else {
                     // Round-off made the damped matrix indefinite.
@@ -329,14 +362,22 @@ impl LevenbergMarquardt {
                     damped.lblt(Side::Lower).solve_in_place(rhs.as_mut());
                 }
                 if dual {
-                    matmul(step.as_mut(), Accum::Replace, j.transpose(), rhs.as_ref(), 1.0, Par::Seq);
+                    matmul(
+                        step.as_mut(),
+                        Accum::Replace,
+                        j.transpose(),
+                        rhs.as_ref(),
+                        1.0,
+                        Par::Seq,
+                    );
                 } else {
                     step.copy_from(&rhs);
                 }
                 for (k, c) in candidate.iter_mut().enumerate() {
                     *c = theta[k] - step[(k, 0)];
                 }
-                let lowered = net.set_parameters(&candidate).is_ok() && problem.sse(&net, train) < sse;
+                let lowered =
+                    net.set_parameters(&candidate).is_ok() && problem.sse(&net, train) < sse;
                 if lowered {
                     core::mem::swap(&mut theta, &mut candidate);
                     mu = (mu * self.mu_dec).max(1e-20);
@@ -355,7 +396,18 @@ impl LevenbergMarquardt {
         } else {
             (early.best_parameters, early.best_epoch)
         };
-        finish(model, data, split, self.performance, Outcome { parameters, epochs, stop, best_epoch })
+        finish(
+            model,
+            data,
+            split,
+            self.performance,
+            Outcome {
+                parameters,
+                epochs,
+                stop,
+                best_epoch,
+            },
+        )
     }
 }
 
@@ -372,7 +424,13 @@ mod tests {
         for i in 0..n {
             for j in 0..n {
                 let (u, v) = (i as f64 / (n - 1) as f64, j as f64 / (n - 1) as f64);
-                rows.push([u, v, (2.0 * u).sin() + v, u * v * 10.0, 5.0 * (u - v).tanh()]);
+                rows.push([
+                    u,
+                    v,
+                    (2.0 * u).sin() + v,
+                    u * v * 10.0,
+                    5.0 * (u - v).tanh(),
+                ]);
             }
         }
         Dataset::from_rows(2, 3, &rows).unwrap()
@@ -387,37 +445,75 @@ mod tests {
                 let k = k as f64;
                 let (x0, x1, x2) = ((k * 0.7).sin(), (k * 1.3).cos(), k / 11.0);
                 let noise = 0.05 * (k * 2.1).sin();
-                [x0, x1, x2, 2.0 * x0 - x1 + 0.5 * x2 + 1.0 + noise, -x0 + 3.0 * x2 - noise]
+                [
+                    x0,
+                    x1,
+                    x2,
+                    2.0 * x0 - x1 + 0.5 * x2 + 1.0 + noise,
+                    -x0 + 3.0 * x2 - noise,
+                ]
             })
             .collect();
         let data = Dataset::from_rows(3, 2, &rows).unwrap();
-        let mut model = Regressor::new(&data, &[], &[Activation::Purelin], Init::Uniform { scale: 0.5, seed: 1 }).unwrap();
-        let record = LevenbergMarquardt::default().train(&mut model, &data, &Split::all(12).unwrap()).unwrap();
+        let mut model = Regressor::new(
+            &data,
+            &[],
+            &[Activation::Purelin],
+            Init::Uniform {
+                scale: 0.5,
+                seed: 1,
+            },
+        )
+        .unwrap();
+        let record = LevenbergMarquardt::default()
+            .train(&mut model, &data, &Split::all(12).unwrap())
+            .unwrap();
         // Reference by the normal equations in original units.
         let design = DMatrix::from_fn(12, 4, |i, j| if j < 3 { rows[i][j] } else { 1.0 });
         for out in 0..2 {
             let y = DVector::from_fn(12, |i, _| rows[i][3 + out]);
-            let coef = (design.transpose() * &design).cholesky().unwrap().solve(&(design.transpose() * &y));
+            let coef = (design.transpose() * &design)
+                .cholesky()
+                .unwrap()
+                .solve(&(design.transpose() * &y));
             for row in &rows {
                 let want = (0..3).map(|j| coef[j] * row[j]).sum::<f64>() + coef[3];
                 let got = model.predict(&row[..3]).unwrap()[out];
                 assert_relative_eq!(got, want, epsilon = 1e-9);
             }
         }
-        assert!(matches!(record.stop, StopReason::MinGradient | StopReason::MuMax));
+        assert!(matches!(
+            record.stop,
+            StopReason::MinGradient | StopReason::MuMax
+        ));
     }
 
     #[test]
     fn tansig_network_fits_a_smooth_map_and_reports_per_epoch() {
         let data = smooth(6);
-        let mut model = Regressor::new(&data, &[8], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 2 }).unwrap();
-        let lm = LevenbergMarquardt::default().with_goal(1e-6).unwrap().with_epochs(500);
-        let record = lm.train(&mut model, &data, &Split::all(data.len()).unwrap()).unwrap();
+        let mut model = Regressor::new(
+            &data,
+            &[8],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 2 },
+        )
+        .unwrap();
+        let lm = LevenbergMarquardt::default()
+            .with_goal(1e-6)
+            .unwrap()
+            .with_epochs(500);
+        let record = lm
+            .train(&mut model, &data, &Split::all(data.len()).unwrap())
+            .unwrap();
         assert_eq!(record.stop, StopReason::Goal);
         assert!(record.best().train <= 1e-6);
         assert_eq!(record.epochs[0].epoch, 0);
         assert!(record.epochs.windows(2).all(|w| w[1].train <= w[0].train));
-        assert_relative_eq!(record.scores.all.mse, record.best().train, max_relative = 1e-9);
+        assert_relative_eq!(
+            record.scores.all.mse,
+            record.best().train,
+            max_relative = 1e-9
+        );
         assert!(record.scores.all.pearson_r.unwrap() > 0.9999);
     }
 
@@ -432,12 +528,22 @@ mod tests {
             .collect();
         let data = Dataset::from_rows(1, 1, &rows).unwrap();
         let split = Split::random(60, Ratios::default(), 3).unwrap();
-        let mut model = Regressor::new(&data, &[20], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 5 }).unwrap();
+        let mut model = Regressor::new(
+            &data,
+            &[20],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 5 },
+        )
+        .unwrap();
         let lm = LevenbergMarquardt::default().with_min_grad(0.0).unwrap();
         let record = lm.train(&mut model, &data, &split).unwrap();
         assert_eq!(record.stop, StopReason::ValidationStop);
         let best = record.best();
-        let min_val = record.epochs.iter().filter_map(|e| e.validation).fold(f64::INFINITY, f64::min);
+        let min_val = record
+            .epochs
+            .iter()
+            .filter_map(|e| e.validation)
+            .fold(f64::INFINITY, f64::min);
         assert_eq!(best.validation, Some(min_val));
         // Six failures after the best epoch.
         assert_eq!(record.epochs.len() - 1, record.best_epoch + 6);
@@ -449,12 +555,21 @@ mod tests {
     #[test]
     fn sse_and_mse_take_the_same_steps() {
         let data = smooth(4);
-        let base = Regressor::new(&data, &[3], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 8 }).unwrap();
+        let base = Regressor::new(
+            &data,
+            &[3],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 8 },
+        )
+        .unwrap();
         let split = Split::all(data.len()).unwrap();
         let (mut a, mut b) = (base.clone(), base);
         let lm = LevenbergMarquardt::default().with_epochs(20);
         let ra = lm.clone().train(&mut a, &data, &split).unwrap();
-        let rb = lm.with_performance(Performance::Sse).train(&mut b, &data, &split).unwrap();
+        let rb = lm
+            .with_performance(Performance::Sse)
+            .train(&mut b, &data, &split)
+            .unwrap();
         let count = (data.len() * 3) as f64;
         for (x, y) in ra.epochs.iter().zip(&rb.epochs) {
             assert_relative_eq!(x.train * count, y.train, max_relative = 1e-12);
@@ -473,12 +588,35 @@ mod tests {
         assert!(lm.clone().with_goal(-1.0).is_err());
         assert!(lm.clone().with_max_fail(0).is_err());
         let data = smooth(3);
-        let mut model = Regressor::new(&data, &[2], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 0 }).unwrap();
-        let empty = Split { train: vec![], validation: vec![0], test: vec![] };
-        assert!(matches!(lm.train(&mut model, &data, &empty), Err(Error::Empty { .. })));
-        let past = Split { train: vec![0, 99], validation: vec![], test: vec![] };
-        assert!(matches!(lm.train(&mut model, &data, &past), Err(Error::ShapeMismatch { .. })));
+        let mut model = Regressor::new(
+            &data,
+            &[2],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 0 },
+        )
+        .unwrap();
+        let empty = Split {
+            train: vec![],
+            validation: vec![0],
+            test: vec![],
+        };
+        assert!(matches!(
+            lm.train(&mut model, &data, &empty),
+            Err(Error::Empty { .. })
+        ));
+        let past = Split {
+            train: vec![0, 99],
+            validation: vec![],
+            test: vec![],
+        };
+        assert!(matches!(
+            lm.train(&mut model, &data, &past),
+            Err(Error::ShapeMismatch { .. })
+        ));
         let other = Dataset::from_rows(1, 1, &[[0.0, 1.0], [1.0, 0.0]]).unwrap();
-        assert!(matches!(lm.train(&mut model, &other, &Split::all(2).unwrap()), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(
+            lm.train(&mut model, &other, &Split::all(2).unwrap()),
+            Err(Error::ShapeMismatch { .. })
+        ));
     }
 }

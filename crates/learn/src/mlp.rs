@@ -34,6 +34,18 @@ impl Activation {
         }
     }
 
+    /// `f` on every element; one dispatch for the whole slice, so the
+    /// loop can vectorise.
+    #[inline]
+    pub(crate) fn apply_slice(self, z: &mut [f64]) {
+        match self {
+            Self::Purelin => {}
+            Self::Tansig => z.iter_mut().for_each(|v| *v = crate::fastmath::tanh(*v)),
+            Self::Logsig => z.iter_mut().for_each(|v| *v = 1.0 / (1.0 + (-*v).exp())),
+            Self::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
+        }
+    }
+
     /// `f'(z)` from `a = f(z)` (and `z` for relu).
     #[inline]
     pub fn derivative(self, z: f64, a: f64) -> f64 {
@@ -126,8 +138,24 @@ pub enum Init {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "MlpData"))]
 pub struct Mlp {
     layers: Vec<Layer>,
+}
+
+/// Unchecked layers as they come from a file.
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct MlpData {
+    layers: Vec<Layer>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<MlpData> for Mlp {
+    type Error = Error;
+    fn try_from(data: MlpData) -> Result<Self> {
+        Self::from_layers(data.layers)
+    }
 }
 
 /// Scratch buffers for allocation-free inference ([`Mlp::workspace`]).
@@ -196,12 +224,16 @@ impl Mlp {
                 let (inputs, outputs) = (w[0], w[1]);
                 let (weights, bias) = match uniform {
                     Some(s) => (
-                        (0..inputs * outputs).map(|_| rng.random_range(-s..s)).collect(),
+                        (0..inputs * outputs)
+                            .map(|_| rng.random_range(-s..s))
+                            .collect(),
                         (0..outputs).map(|_| rng.random_range(-s..s)).collect(),
                     ),
                     None if l < last => nguyen_widrow(inputs, outputs, &mut rng),
                     None => (
-                        (0..inputs * outputs).map(|_| rng.random_range(-0.5..0.5)).collect(),
+                        (0..inputs * outputs)
+                            .map(|_| rng.random_range(-0.5..0.5))
+                            .collect(),
                         (0..outputs).map(|_| rng.random_range(-0.5..0.5)).collect(),
                     ),
                 };
@@ -215,6 +247,63 @@ impl Mlp {
             })
             .collect();
         Ok(Self { layers })
+    }
+
+    /// A network from its layers, checked: sizes that chain, weight and
+    /// bias counts that fit them, finite values.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Empty`] without layers, [`Error::ShapeMismatch`] for sizes
+    /// that do not fit, [`Error::NonFinite`] for NaN or infinite values.
+    pub fn from_layers(layers: Vec<Layer>) -> Result<Self> {
+        if layers.is_empty() {
+            return Err(Error::Empty { what: "network" });
+        }
+        for (k, l) in layers.iter().enumerate() {
+            let checks = [
+                ("layer size", 1, usize::from(l.inputs > 0 && l.outputs > 0)),
+                ("layer weights", l.inputs * l.outputs, l.weights.len()),
+                ("layer biases", l.outputs, l.bias.len()),
+                (
+                    "layer inputs (outputs of the layer below)",
+                    if k == 0 {
+                        l.inputs
+                    } else {
+                        layers[k - 1].outputs
+                    },
+                    l.inputs,
+                ),
+            ];
+            for (what, expected, got) in checks {
+                if expected != got {
+                    return Err(Error::ShapeMismatch {
+                        what,
+                        expected,
+                        got,
+                    });
+                }
+            }
+            check_finite("layer weights", l.weights.iter().chain(&l.bias).copied())?;
+        }
+        Ok(Self { layers })
+    }
+
+    /// A layer from its parts (see [`Mlp::from_layers`] for the checks).
+    pub fn layer(
+        inputs: usize,
+        outputs: usize,
+        weights: Vec<f64>,
+        bias: Vec<f64>,
+        activation: Activation,
+    ) -> Layer {
+        Layer {
+            inputs,
+            outputs,
+            weights,
+            bias,
+            activation,
+        }
     }
 
     /// The layers.
@@ -234,7 +323,10 @@ impl Mlp {
 
     /// Number of weights and biases.
     pub fn parameter_count(&self) -> usize {
-        self.layers.iter().map(|l| l.weights.len() + l.bias.len()).sum()
+        self.layers
+            .iter()
+            .map(|l| l.weights.len() + l.bias.len())
+            .sum()
     }
 
     /// All parameters in one vector: for each layer, its weights
@@ -295,7 +387,12 @@ impl Mlp {
     /// [`Error::ShapeMismatch`] for wrong input or output lengths or a
     /// workspace of another network, [`Error::NonFinite`] for NaN inputs.
     #[inline]
-    pub fn predict_into(&self, input: &[f64], output: &mut [f64], work: &mut Workspace) -> Result<()> {
+    pub fn predict_into(
+        &self,
+        input: &[f64],
+        output: &mut [f64],
+        work: &mut Workspace,
+    ) -> Result<()> {
         self.check_call(input, output, work)?;
         work.input_mut(input.len()).copy_from_slice(input);
         self.forward_in_place(work);
@@ -311,7 +408,11 @@ impl Mlp {
             ("output", self.outputs(), output.len()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch { what, expected, got });
+                return Err(Error::ShapeMismatch {
+                    what,
+                    expected,
+                    got,
+                });
             }
         }
         let room = work.a.len().min(work.b.len());
@@ -327,7 +428,11 @@ impl Mlp {
 
     /// Widest layer, the size of the workspace buffers.
     fn width(&self) -> usize {
-        self.layers.iter().map(|l| l.outputs.max(l.inputs)).max().unwrap_or(0)
+        self.layers
+            .iter()
+            .map(|l| l.outputs.max(l.inputs))
+            .max()
+            .unwrap_or(0)
     }
 
     /// Runs the network on the input held in `work` (see
@@ -336,10 +441,14 @@ impl Mlp {
     pub(crate) fn forward_in_place(&self, work: &mut Workspace) {
         for l in &self.layers {
             let (src, dst) = (&work.a[..l.inputs], &mut work.b[..l.outputs]);
-            for ((d, row), &b) in dst.iter_mut().zip(l.weights.chunks_exact(l.inputs)).zip(&l.bias) {
-                let z = row.iter().zip(src).fold(b, |s, (w, x)| s + w * x);
-                *d = l.activation.apply(z);
+            for ((d, row), &b) in dst
+                .iter_mut()
+                .zip(l.weights.chunks_exact(l.inputs))
+                .zip(&l.bias)
+            {
+                *d = row.iter().zip(src).fold(b, |s, (w, x)| s + w * x);
             }
+            l.activation.apply_slice(dst);
             core::mem::swap(&mut work.a, &mut work.b);
         }
     }
@@ -363,7 +472,11 @@ impl Mlp {
         JacobianScratch {
             z: self.layers.iter().map(|l| vec![0.0; l.outputs]).collect(),
             a,
-            sensitivity: self.layers.iter().map(|l| vec![0.0; self.outputs() * l.outputs]).collect(),
+            sensitivity: self
+                .layers
+                .iter()
+                .map(|l| vec![0.0; self.outputs() * l.outputs])
+                .collect(),
             offsets: self.offsets(),
         }
     }
@@ -376,7 +489,10 @@ impl Mlp {
             let (below, above) = s.a.split_at_mut(l + 1);
             let (x, out) = (&below[l], &mut above[0]);
             for (o, row) in layer.weights.chunks_exact(layer.inputs).enumerate() {
-                let z = row.iter().zip(x).fold(layer.bias[o], |acc, (w, x)| acc + w * x);
+                let z = row
+                    .iter()
+                    .zip(x)
+                    .fold(layer.bias[o], |acc, (w, x)| acc + w * x);
                 s.z[l][o] = z;
                 out[o] = layer.activation.apply(z);
             }
@@ -397,7 +513,8 @@ impl Mlp {
         let top = &self.layers[last];
         s.sensitivity[last].fill(0.0);
         for o in 0..m {
-            s.sensitivity[last][o * m + o] = top.activation.derivative(s.z[last][o], s.a[last + 1][o]);
+            s.sensitivity[last][o * m + o] =
+                top.activation.derivative(s.z[last][o], s.a[last + 1][o]);
         }
         for l in (1..=last).rev() {
             let (layer, below) = (&self.layers[l], &self.layers[l - 1]);
@@ -420,10 +537,15 @@ impl Mlp {
         let p = self.parameter_count();
         for (o, row) in rows.chunks_exact_mut(p).take(m).enumerate() {
             for (l, layer) in self.layers.iter().enumerate() {
-                let block = &mut row[s.offsets[l]..s.offsets[l] + layer.weights.len() + layer.outputs];
+                let block =
+                    &mut row[s.offsets[l]..s.offsets[l] + layer.weights.len() + layer.outputs];
                 let (weights, bias) = block.split_at_mut(layer.weights.len());
                 let sens = &s.sensitivity[l][o * layer.outputs..(o + 1) * layer.outputs];
-                for ((w_row, b), &sj) in weights.chunks_exact_mut(layer.inputs).zip(bias.iter_mut()).zip(sens) {
+                for ((w_row, b), &sj) in weights
+                    .chunks_exact_mut(layer.inputs)
+                    .zip(bias.iter_mut())
+                    .zip(sens)
+                {
                     w_row.iter_mut().zip(&s.a[l]).for_each(|(w, x)| *w = sj * x);
                     *b = sj;
                 }
@@ -454,15 +576,26 @@ impl JacobianScratch {
 /// that range so the neurons' active regions tile the input space.
 fn nguyen_widrow(inputs: usize, outputs: usize, rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<f64>) {
     let beta = 0.7 * (outputs as f64).powf(1.0 / inputs as f64);
-    let mut weights: Vec<f64> = (0..inputs * outputs).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut weights: Vec<f64> = (0..inputs * outputs)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
     for row in weights.chunks_mut(inputs) {
         let norm = row.iter().map(|w| w * w).sum::<f64>().sqrt().max(1e-12);
         row.iter_mut().for_each(|w| *w *= beta / norm);
     }
     let bias = (0..outputs)
         .map(|o| {
-            let spread = if outputs > 1 { 2.0 * o as f64 / (outputs - 1) as f64 - 1.0 } else { 0.0 };
-            beta * spread * if rng.random_range(0.0..1.0) < 0.5 { -1.0 } else { 1.0 }
+            let spread = if outputs > 1 {
+                2.0 * o as f64 / (outputs - 1) as f64 - 1.0
+            } else {
+                0.0
+            };
+            beta * spread
+                * if rng.random_range(0.0..1.0) < 0.5 {
+                    -1.0
+                } else {
+                    1.0
+                }
         })
         .collect();
     (weights, bias)
@@ -475,13 +608,25 @@ mod tests {
     use phalanx_math::central_difference_jacobian;
 
     fn net() -> Mlp {
-        Mlp::new(&[3, 4, 2], &[Activation::Tansig, Activation::Purelin], Init::Uniform { scale: 0.8, seed: 3 }).unwrap()
+        Mlp::new(
+            &[3, 4, 2],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::Uniform {
+                scale: 0.8,
+                seed: 3,
+            },
+        )
+        .unwrap()
     }
 
     #[test]
     fn activations_match_matlab() {
         for z in [-2.0, -0.3, 0.0, 0.7, 3.0] {
-            assert_relative_eq!(Activation::Tansig.apply(z), 2.0 / (1.0 + (-2.0 * z).exp()) - 1.0, epsilon = 1e-15);
+            assert_relative_eq!(
+                Activation::Tansig.apply(z),
+                2.0 / (1.0 + (-2.0 * z).exp()) - 1.0,
+                epsilon = 1e-15
+            );
             let h = 1e-6;
             for f in [Activation::Tansig, Activation::Logsig, Activation::Purelin] {
                 let numeric = (f.apply(z + h) - f.apply(z - h)) / (2.0 * h);
@@ -501,7 +646,10 @@ mod tests {
         assert_eq!(n.layers()[0].weights()[3], 0.03);
         // Then b1 (4 values) after the 12 weights.
         assert_eq!(n.layers()[0].bias()[0], 0.12);
-        assert!(matches!(n.set_parameters(&[0.0; 3]), Err(Error::ShapeMismatch { .. })));
+        assert!(matches!(
+            n.set_parameters(&[0.0; 3]),
+            Err(Error::ShapeMismatch { .. })
+        ));
     }
 
     #[test]
@@ -510,7 +658,10 @@ mod tests {
         let n = Mlp::new(
             &[3, 4, 3, 2],
             &[Activation::Tansig, Activation::Logsig, Activation::Tansig],
-            Init::Uniform { scale: 0.8, seed: 3 },
+            Init::Uniform {
+                scale: 0.8,
+                seed: 3,
+            },
         )
         .unwrap();
         for (net, x) in [(net(), [0.3, -0.6, 0.9]), (n, [-0.2, 0.5, 0.1])] {
@@ -545,21 +696,41 @@ mod tests {
         let n = net();
         let mut w = n.workspace();
         let mut y = [0.0; 2];
-        assert!(matches!(n.predict_into(&[0.0; 2], &mut y, &mut w), Err(Error::ShapeMismatch { .. })));
-        assert!(matches!(n.predict_into(&[0.0, f64::NAN, 0.0], &mut y, &mut w), Err(Error::NonFinite { .. })));
+        assert!(matches!(
+            n.predict_into(&[0.0; 2], &mut y, &mut w),
+            Err(Error::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            n.predict_into(&[0.0, f64::NAN, 0.0], &mut y, &mut w),
+            Err(Error::NonFinite { .. })
+        ));
         assert!(Mlp::new(&[2], &[], Init::NguyenWidrow { seed: 0 }).is_err());
         assert!(Mlp::new(&[2, 3], &[], Init::NguyenWidrow { seed: 0 }).is_err());
     }
 
     #[test]
     fn nguyen_widrow_rows_have_the_prescribed_norm() {
-        let n = Mlp::new(&[2, 5, 6], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 9 }).unwrap();
+        let n = Mlp::new(
+            &[2, 5, 6],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 9 },
+        )
+        .unwrap();
         let beta = 0.7 * 5f64.powf(0.5);
         for row in n.layers()[0].weights().chunks(2) {
-            assert_relative_eq!(row.iter().map(|w| w * w).sum::<f64>().sqrt(), beta, epsilon = 1e-12);
+            assert_relative_eq!(
+                row.iter().map(|w| w * w).sum::<f64>().sqrt(),
+                beta,
+                epsilon = 1e-12
+            );
         }
         // Same seed, same network.
-        let again = Mlp::new(&[2, 5, 6], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 9 }).unwrap();
+        let again = Mlp::new(
+            &[2, 5, 6],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 9 },
+        )
+        .unwrap();
         assert_eq!(n, again);
     }
 }

@@ -47,7 +47,18 @@ pub struct Scores {
     pub pearson_r: Option<f64>,
 }
 
+/// The file layout of [`Regressor::to_json`].
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Saved {
+    format_version: u32,
+    regressor: Regressor,
+}
+
 impl Regressor {
+    /// Version of the JSON layout written by [`Regressor::to_json`].
+    pub const FORMAT_VERSION: u32 = 1;
+
     /// A regressor for `data`: scalers fitted to all of `data` onto
     /// [−1, 1] (MATLAB configures `mapminmax` on the whole set before
     /// dividing it), and a network with the given hidden layer sizes and
@@ -56,13 +67,20 @@ impl Regressor {
     /// # Errors
     ///
     /// As [`Mlp::new`], and scaler errors for degenerate data.
-    pub fn new(data: &Dataset, hidden: &[usize], activations: &[Activation], init: Init) -> Result<Self> {
+    pub fn new(
+        data: &Dataset,
+        hidden: &[usize],
+        activations: &[Activation],
+        init: Init,
+    ) -> Result<Self> {
         let mut sizes = Vec::with_capacity(hidden.len() + 2);
         sizes.push(data.inputs());
         sizes.extend_from_slice(hidden);
         sizes.push(data.outputs());
         let net = Mlp::new(&sizes, activations, init)?;
-        let fit = |cols, buffer: &[f64]| MinMaxScaler::fit(&DMatrix::from_row_slice(data.len(), cols, buffer));
+        let fit = |cols, buffer: &[f64]| {
+            MinMaxScaler::fit(&DMatrix::from_row_slice(data.len(), cols, buffer))
+        };
         let input = fit(data.inputs(), data.input_buffer())?;
         let output = fit(data.outputs(), data.target_buffer())?;
         Ok(Self { input, output, net })
@@ -80,7 +98,11 @@ impl Regressor {
             ("output scaler features", net.outputs(), output.features()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch { what, expected, got });
+                return Err(Error::ShapeMismatch {
+                    what,
+                    expected,
+                    got,
+                });
             }
         }
         Ok(Self { input, output, net })
@@ -128,7 +150,12 @@ impl Regressor {
     /// [`Error::ShapeMismatch`] for wrong lengths, [`Error::NonFinite`] for
     /// NaN or infinite inputs.
     #[inline]
-    pub fn predict_into(&self, input: &[f64], output: &mut [f64], work: &mut Workspace) -> Result<()> {
+    pub fn predict_into(
+        &self,
+        input: &[f64],
+        output: &mut [f64],
+        work: &mut Workspace,
+    ) -> Result<()> {
         self.net.check_call(input, output, work)?;
         let scaled = work.input_mut(input.len());
         scaled.copy_from_slice(input);
@@ -186,13 +213,58 @@ impl Regressor {
         })
     }
 
+    /// The regressor as JSON, tagged with [`Regressor::FORMAT_VERSION`].
+    /// Floats are written so that [`Regressor::from_json`] reads back the
+    /// very same bits.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Parse`] if serialisation fails (it does not for finite
+    /// weights).
+    #[cfg(feature = "serde")]
+    pub fn to_json(&self) -> Result<String> {
+        let saved = Saved {
+            format_version: Self::FORMAT_VERSION,
+            regressor: self.clone(),
+        };
+        serde_json::to_string_pretty(&saved).map_err(|e| Error::Parse(e.to_string()))
+    }
+
+    /// A regressor saved by [`Regressor::to_json`], checked.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::FormatVersion`] for another format version, [`Error::Parse`]
+    /// for malformed JSON or inconsistent sizes.
+    #[cfg(feature = "serde")]
+    pub fn from_json(json: &str) -> Result<Self> {
+        #[derive(serde::Deserialize)]
+        struct Version {
+            format_version: u32,
+        }
+        let v: Version = serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
+        if v.format_version != Self::FORMAT_VERSION {
+            return Err(Error::FormatVersion {
+                found: v.format_version,
+                expected: Self::FORMAT_VERSION,
+            });
+        }
+        let saved: Saved = serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
+        let Regressor { input, output, net } = saved.regressor;
+        Self::from_parts(input, net, output)
+    }
+
     pub(crate) fn check_dataset(&self, data: &Dataset) -> Result<()> {
         for (what, expected, got) in [
             ("data set inputs", self.inputs(), data.inputs()),
             ("data set outputs", self.outputs(), data.outputs()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch { what, expected, got });
+                return Err(Error::ShapeMismatch {
+                    what,
+                    expected,
+                    got,
+                });
             }
         }
         Ok(())
@@ -231,34 +303,123 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn data() -> Dataset {
-        Dataset::from_rows(2, 2, &[[0.0, 10.0, 5.0, -1.0], [4.0, 30.0, 7.0, 1.0], [2.0, 20.0, 9.0, 3.0]]).unwrap()
+        Dataset::from_rows(
+            2,
+            2,
+            &[
+                [0.0, 10.0, 5.0, -1.0],
+                [4.0, 30.0, 7.0, 1.0],
+                [2.0, 20.0, 9.0, 3.0],
+            ],
+        )
+        .unwrap()
     }
 
     #[test]
     fn predicts_in_target_units() {
         let d = data();
-        let model = Regressor::new(&d, &[3], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 4 }).unwrap();
+        let model = Regressor::new(
+            &d,
+            &[3],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 4 },
+        )
+        .unwrap();
         // By hand: scale, run the net, unscale.
         let mut x = d.input(1).to_vec();
         model.input_scaler().apply(&mut x).unwrap();
         assert_relative_eq!(x[0], 1.0);
         let mut y = [0.0; 2];
-        model.net().predict_into(&x, &mut y, &mut model.workspace()).unwrap();
+        model
+            .net()
+            .predict_into(&x, &mut y, &mut model.workspace())
+            .unwrap();
         model.output_scaler().reverse(&mut y).unwrap();
         let got = model.predict(d.input(1)).unwrap();
         assert_relative_eq!(got.as_slice(), &y[..], epsilon = 1e-12);
         // Output units: targets span 4 and 4, so one scaled unit is 2.
-        assert_relative_eq!(model.output_units().unwrap().as_slice(), &[2.0, 2.0][..], epsilon = 1e-12);
+        assert_relative_eq!(
+            model.output_units().unwrap().as_slice(),
+            &[2.0, 2.0][..],
+            epsilon = 1e-12
+        );
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn json_round_trip_is_bit_exact_and_checked() {
+        let d = data();
+        let model = Regressor::new(
+            &d,
+            &[3],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 4 },
+        )
+        .unwrap();
+        let json = model.to_json().unwrap();
+        let back = Regressor::from_json(&json).unwrap();
+        assert_eq!(back, model);
+        let bits = |m: &Regressor| {
+            m.net()
+                .parameters()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&back), bits(&model));
+        // Another version, a truncated layer and garbage are errors.
+        let v2 = json.replacen("\"format_version\": 1", "\"format_version\": 2", 1);
+        assert!(matches!(
+            Regressor::from_json(&v2),
+            Err(Error::FormatVersion {
+                found: 2,
+                expected: 1
+            })
+        ));
+        let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+        value["regressor"]["net"]["layers"][0]["weights"]
+            .as_array_mut()
+            .unwrap()
+            .pop();
+        assert!(matches!(
+            Regressor::from_json(&value.to_string()),
+            Err(Error::Parse(_))
+        ));
+        assert!(matches!(Regressor::from_json("{"), Err(Error::Parse(_))));
     }
 
     #[test]
     fn rejects_mismatched_parts_and_data() {
         let d = data();
-        let model = Regressor::new(&d, &[3], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 4 }).unwrap();
+        let model = Regressor::new(
+            &d,
+            &[3],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 4 },
+        )
+        .unwrap();
         let other = Dataset::from_rows(1, 1, &[[0.0, 1.0], [1.0, 2.0]]).unwrap();
-        assert!(matches!(model.predict_dataset(&other), Err(Error::ShapeMismatch { .. })));
-        assert!(matches!(model.predict(&[f64::NAN, 0.0]), Err(Error::NonFinite { .. })));
-        let net = Mlp::new(&[3, 2], &[Activation::Purelin], Init::NguyenWidrow { seed: 0 }).unwrap();
-        assert!(Regressor::from_parts(model.input_scaler().clone(), net, model.output_scaler().clone()).is_err());
+        assert!(matches!(
+            model.predict_dataset(&other),
+            Err(Error::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            model.predict(&[f64::NAN, 0.0]),
+            Err(Error::NonFinite { .. })
+        ));
+        let net = Mlp::new(
+            &[3, 2],
+            &[Activation::Purelin],
+            Init::NguyenWidrow { seed: 0 },
+        )
+        .unwrap();
+        assert!(
+            Regressor::from_parts(
+                model.input_scaler().clone(),
+                net,
+                model.output_scaler().clone()
+            )
+            .is_err()
+        );
     }
 }

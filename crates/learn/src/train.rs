@@ -121,10 +121,16 @@ impl<'a> Problem<'a> {
     pub(crate) fn new(model: &Regressor, data: &Dataset, split: &'a Split) -> Result<Self> {
         let (x, y) = model.scale_dataset(data)?;
         if split.train.is_empty() {
-            return Err(Error::Empty { what: "training set" });
+            return Err(Error::Empty {
+                what: "training set",
+            });
         }
         let n = data.len();
-        let all = split.train.iter().chain(&split.validation).chain(&split.test);
+        let all = split
+            .train
+            .iter()
+            .chain(&split.validation)
+            .chain(&split.test);
         if let Some(&bad) = all.clone().find(|&&i| i >= n) {
             return Err(Error::ShapeMismatch {
                 what: "split index (must be below the sample count)",
@@ -156,7 +162,10 @@ impl<'a> Problem<'a> {
     pub(crate) fn sse(&mut self, net: &Mlp, rows: &[usize]) -> f64 {
         let mut total = 0.0;
         for &i in rows {
-            let (x, t) = (&self.x[i * self.inputs..(i + 1) * self.inputs], &self.y[i * self.outputs..]);
+            let (x, t) = (
+                &self.x[i * self.inputs..(i + 1) * self.inputs],
+                &self.y[i * self.outputs..],
+            );
             self.work.input_mut(self.inputs).copy_from_slice(x);
             net.forward_in_place(&mut self.work);
             self.out.copy_from_slice(self.work.output(self.outputs));
@@ -172,10 +181,15 @@ impl<'a> Problem<'a> {
     }
 
     /// Performance on the validation and test sets (`None` when empty).
-    pub(crate) fn held_out(&mut self, net: &Mlp, performance: Performance) -> (Option<f64>, Option<f64>) {
+    pub(crate) fn held_out(
+        &mut self,
+        net: &Mlp,
+        performance: Performance,
+    ) -> (Option<f64>, Option<f64>) {
         let split = self.split;
         let mut perf = |rows: &[usize]| {
-            (!rows.is_empty()).then(|| performance.of(self.sse(net, rows), rows.len() * self.outputs))
+            (!rows.is_empty())
+                .then(|| performance.of(self.sse(net, rows), rows.len() * self.outputs))
         };
         let v = perf(&split.validation);
         (v, perf(&split.test))
@@ -261,7 +275,11 @@ pub(crate) fn finish(
 ) -> Result<TrainingRecord> {
     model.net_mut().set_parameters(&outcome.parameters)?;
     let held = |rows: &[usize]| -> Result<Option<Scores>> {
-        if rows.is_empty() { Ok(None) } else { model.scores(data, rows).map(Some) }
+        if rows.is_empty() {
+            Ok(None)
+        } else {
+            model.scores(data, rows).map(Some)
+        }
     };
     let all: Vec<usize> = (0..data.len()).collect();
     let scores = SubsetScores {
