@@ -149,6 +149,19 @@ fn median_mse(
     Ok(v[v.len() / 2])
 }
 
+/// Eq. (2.9) of 002 (squared errors summed over the outputs, averaged over
+/// the patterns) in the network's [−1, 1] units.
+fn eq_2_9_scaled(m: &Regressor, data: &Dataset) -> Result<f64, Error> {
+    let mut total = 0.0;
+    for i in 0..data.len() {
+        let (mut y, mut t) = (m.predict(data.input(i))?, data.target(i).to_vec());
+        m.output_scaler().apply(&mut y)?;
+        m.output_scaler().apply(&mut t)?;
+        total += y.iter().zip(&t).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
+    }
+    Ok(total / data.len() as f64)
+}
+
 fn knowledge_base(quick: bool) -> Result<(), Error> {
     let data = knowledge()?;
     let all = Split::all(data.len())?;
@@ -195,7 +208,9 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
     println!(
         "\n### MSE (deg² per angle) against iterations, 24 hidden neurons, start 0 (Fig. 4.11)\n"
     );
-    println!("| iterations | backprop | LM |\n| --- | --- | --- |");
+    println!(
+        "| iterations | backprop | backprop, Eq. (2.9) in scaled units | LM |\n| --- | --- | --- | --- |"
+    );
     let budgets: &[usize] = if quick {
         &[10, 1000]
     } else {
@@ -204,6 +219,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
     for &n in budgets {
         let mut m = model(&data, 24, 0)?;
         let b = bp(n)?.train(&mut m, &data, &all)?.scores.all.mse;
+        let b_scaled = eq_2_9_scaled(&m, &data)?;
         let mut m = model(&data, 24, 0)?;
         let l = lm(n.min(1000)).train(&mut m, &data, &all)?;
         let lm_cell = if n > 1000 {
@@ -211,7 +227,19 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
         } else {
             format!("{:.3} ({:?} at {})", l.scores.all.mse, l.stop, l.best_epoch)
         };
-        println!("| {n} | {b:.3} | {lm_cell} |");
+        println!("| {n} | {b:.3} | {b_scaled:.4} | {lm_cell} |");
+    }
+
+    println!("\n### Evaluation of section 4.3: 24 hidden neurons, LM, all 28 rows, start 0\n");
+    let mut m = model(&data, 24, 0)?;
+    lm(1000).train(&mut m, &data, &all)?;
+    println!("| object | input | thesis output | phalanx output |\n| --- | --- | --- | --- |");
+    for (name, x, thesis) in [
+        ("C1 (known)", [51.5, 197.0, 5.5], "56, 112, 81, 33, 76"),
+        ("unknown", [61.0, 147.0, 6.5], "51, 132, 116, 6, 74"),
+    ] {
+        let y: Vec<String> = m.predict(&x)?.iter().map(|v| format!("{v:.0}")).collect();
+        println!("| {name} | {x:?} | {thesis} | {} |", y.join(", "));
     }
 
     println!(

@@ -167,11 +167,13 @@ pub struct Workspace {
 
 impl Workspace {
     /// The first `n` slots, where a forward pass reads its input.
+    #[inline]
     pub(crate) fn input_mut(&mut self, n: usize) -> &mut [f64] {
         &mut self.a[..n]
     }
 
     /// The first `n` slots, where a forward pass leaves its output.
+    #[inline]
     pub(crate) fn output(&self, n: usize) -> &[f64] {
         &self.a[..n]
     }
@@ -427,6 +429,7 @@ impl Mlp {
     }
 
     /// Widest layer, the size of the workspace buffers.
+    #[inline]
     fn width(&self) -> usize {
         self.layers
             .iter()
