@@ -15,7 +15,9 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use phalanx::learn::{Activation, Backprop, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx::learn::{
+    Activation, Backprop, Dataset, FixedRegressor, Init, LevenbergMarquardt, Regressor, Split,
+};
 use phalanx::na::{SMatrix, SVector};
 use std::hint::black_box;
 use std::time::Duration;
@@ -178,6 +180,20 @@ fn inference(c: &mut Criterion) {
                 .predict_into(black_box(&raw32[i]), &mut y32, &mut fwork)
                 .unwrap();
             black_box(y32[5])
+        })
+    });
+    let fixed64: FixedRegressor<f64, 2, 5, 6> = model.to_fixed().unwrap();
+    group.bench_function("phalanx FixedRegressor f64 (with scalers)", |b| {
+        b.iter(|| {
+            i = (i + 1) % 64;
+            black_box(fixed64.predict(black_box(&raw[i])).unwrap())
+        })
+    });
+    let fixed32: FixedRegressor<f32, 2, 5, 6> = model.to_fixed().unwrap();
+    group.bench_function("phalanx FixedRegressor f32 (with scalers)", |b| {
+        b.iter(|| {
+            i = (i + 1) % 64;
+            black_box(fixed32.predict(black_box(&raw32[i])).unwrap())
         })
     });
     group.finish();

@@ -1,0 +1,308 @@
+//! Hand mappings for the three gloves of the papers, as values to change.
+
+use crate::bend::{ArcsinBend, LinearBend};
+use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpec, Source};
+use crate::servo::ServoPwm;
+use phalanx_kinematics::JointLimits;
+
+/// Limits in degrees from `[lower, upper]` electrical and mechanical.
+fn limits(mechanical: (f64, f64), electrical: (f64, f64)) -> JointLimits {
+    JointLimits {
+        mechanical,
+        electrical,
+    }
+}
+
+/// The InMoov hand of 002_e7a614811c84d710.txt: five flex voltages (thumb,
+/// index, middle, ring, pinky, as `phalanx_sensors::presets::inmoov`)
+/// → Eq. (3.5) with the calibrated bounds of Table 3.3 → servo degrees in
+/// `[0, final]` (final 90/130/175/130/90°, Table 3.1) → 0.5–2 ms pulses
+/// (Eq. (3.4)). Safe value: 0°, the open hand.
+pub mod inmoov {
+    use super::*;
+    use phalanx_sensors::presets::inmoov as glove;
+
+    /// Final servo angles, thumb to pinky, degrees (Table 3.1).
+    pub const FINAL_DEG: [f64; 5] = [90.0, 130.0, 175.0, 130.0, 90.0];
+
+    // Table 3.3 bounds are distinct and the finals positive, so the
+    // models and the mapping are valid.
+    #[allow(clippy::expect_used)]
+    fn with_bounds(bounds: [glove::FlexBounds; 5]) -> HandMapping {
+        let outputs = glove::FINGERS
+            .iter()
+            .zip(bounds)
+            .zip(FINAL_DEG)
+            .enumerate()
+            .map(|(k, ((name, b), f))| {
+                let model = LinearBend::new(b.flat_volts, b.bent_volts, f)
+                    .expect("Table 3.3 bounds differ");
+                OutputSpec::new(
+                    format!("{name} servo"),
+                    Source::Channel {
+                        channel: k,
+                        model: BendModel::Linear(model),
+                    },
+                    limits((0.0, 180.0), (0.0, f)),
+                    0.0,
+                )
+                .with_servo(ServoSpec::new(ServoPwm::inmoov()))
+            })
+            .collect();
+        HandMapping::new(None, None, outputs).expect("the preset is consistent")
+    }
+
+    /// With the calibrated bounds of Table 3.3, narrower than the measured
+    /// ones so that both ends are reached.
+    pub fn mapping() -> HandMapping {
+        with_bounds(glove::calibrated_bounds())
+    }
+
+    /// With the actual (measured) bounds of Table 3.1.
+    pub fn mapping_actual_bounds() -> HandMapping {
+        with_bounds(glove::actual_bounds())
+    }
+}
+
+/// The extra robotic fingers of 000_fb375101f8a70ec3.txt: flex channels x1
+/// (thumb) and x2 (index) → a trained 2-input, 6-output regressor run at
+/// 20 Hz of the 50 Hz frames → the offset block → 0..180° → Arduino servo
+/// pulses. x3 (middle) is read by the position hold, not by this mapping.
+/// Outputs: RT servos y1..y3, RF servos y4..y6; safe value 0°.
+pub mod extra_fingers {
+    use super::*;
+    use phalanx_learn::Regressor;
+    use phalanx_sensors::RateDivider;
+
+    /// Output names, y1..y6.
+    pub const SERVOS: [&str; 6] = [
+        "RT servo 1",
+        "RT servo 2",
+        "RT servo 3",
+        "RF servo 1",
+        "RF servo 2",
+        "RF servo 3",
+    ];
+
+    /// The mapping around a trained regressor (2 inputs, 6 outputs, in the
+    /// units the frames carry), with offset `offset_deg` added to every
+    /// network output (the paper's offset block; 0 when the network was
+    /// trained on 0..180° angles).
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::ShapeMismatch`] for a regressor of another shape,
+    /// [`crate::Error::InvalidMapping`] for a non-finite offset.
+    pub fn mapping(regressor: Regressor, offset_deg: f64) -> crate::Result<HandMapping> {
+        if regressor.outputs() != 6 {
+            return Err(crate::Error::ShapeMismatch {
+                what: "regressor outputs",
+                expected: 6,
+                got: regressor.outputs(),
+            });
+        }
+        let learned = LearnedMapper::new(regressor, vec![0, 1], RateDivider::new(50, 20)?)?;
+        let outputs = SERVOS
+            .iter()
+            .enumerate()
+            .map(|(k, name)| OutputSpec {
+                offset: offset_deg,
+                ..OutputSpec::new(
+                    *name,
+                    Source::Learned { index: k },
+                    limits((0.0, 180.0), (0.0, 180.0)),
+                    0.0,
+                )
+                .with_servo(ServoSpec::new(ServoPwm::arduino_default()))
+            })
+            .collect();
+        HandMapping::new(None, Some(learned), outputs)
+    }
+}
+
+/// TELESAR V, 001_7bacaab08d08830a.txt: 14 bend sensors (5DT-14, names of
+/// `phalanx_sensors::presets::telesar`), min/max normalised (Eq. (1)) over
+/// 1.0–2.4 V → Eq. (4) per joint → the 16 joints of Table 1 in radians,
+/// clamped to their electrical limits, plus the coupled distal joints of
+/// the four fingers (0.7 of the middle joint, section 3.1).
+///
+/// The paper does not say which sensor drives which joint (its Fig. 7 is
+/// not in the text). This preset assumes: per finger, the knuckle sensor
+/// drives the joint of range −40..85° and the middle sensor the joint of
+/// range 0..112° (J8/J7 index, J11/J10 middle, J14/J13 ring, J16/J15
+/// little; the thumb's J5/J4 from its knuckle and middle sensors); the
+/// thumb–index sensor drives the thumb rotation J1; the ring–little
+/// sensor the spread J12. J6 and J9 are fixed at 0 as the paper fixes them,
+/// and so are J2 and J3, for which no sensor is left; the index–middle and
+/// middle–ring sensors are unused. Every choice is data in the returned
+/// value.
+///
+/// Until the user is calibrated, each joint's model is the default
+/// `A = 0`, `B = bound / (π/2)`: an open hand (n = 0) at 0 and full bend
+/// (n = 1) at the electrical bound in the flexing direction. Fit real `A`,
+/// `B` with [`ArcsinBend::fit`] from the open hand and the OK sign.
+pub mod telesar {
+    use super::*;
+    use core::f64::consts::FRAC_PI_2;
+    use phalanx_kinematics::Mimic;
+    use phalanx_sensors::{ChannelCalibration, Direction, GloveCalibration};
+
+    /// A row of Table 1: joint, mechanical `(negative, positive)` and
+    /// electrical `(negative, positive)` limits, degrees.
+    pub type JointRow = (&'static str, (f64, f64), (f64, f64));
+
+    /// Table 1 of 001, degrees: (joint, mechanical, electrical). J12's
+    /// negative mechanical limit is "N/A" and is taken as its electrical 0;
+    /// J6 and J9 are unused and held at 0.
+    pub const JOINT_LIMITS_DEG: [JointRow; 16] = [
+        ("J1", (-125.0, 5.0), (-120.0, 0.0)),
+        ("J2", (-70.0, 2.0), (-65.0, 0.0)),
+        ("J3", (-2.0, 47.0), (0.0, 45.0)),
+        ("J4", (-5.0, 115.0), (0.0, 112.0)),
+        ("J5", (-45.0, 90.0), (-40.0, 85.0)),
+        ("J6", (0.0, 0.0), (0.0, 0.0)),
+        ("J7", (-5.0, 115.0), (0.0, 112.0)),
+        ("J8", (-45.0, 90.0), (-40.0, 85.0)),
+        ("J9", (0.0, 0.0), (0.0, 0.0)),
+        ("J10", (-5.0, 115.0), (0.0, 112.0)),
+        ("J11", (-45.0, 90.0), (-40.0, 85.0)),
+        ("J12", (0.0, 16.0), (0.0, 15.0)),
+        ("J13", (-5.0, 115.0), (0.0, 112.0)),
+        ("J14", (-45.0, 90.0), (-40.0, 85.0)),
+        ("J15", (-5.0, 115.0), (0.0, 112.0)),
+        ("J16", (-45.0, 90.0), (-40.0, 85.0)),
+    ];
+
+    /// The sensor (index into the 14 channels) each joint reads, `None`
+    /// for joints held at 0. See the module documentation.
+    pub const SENSOR_OF_JOINT: [Option<usize>; 16] = [
+        Some(2),  // J1 ← thumb-index
+        None,     // J2
+        None,     // J3
+        Some(1),  // J4 ← thumb middle
+        Some(0),  // J5 ← thumb knuckle
+        None,     // J6 (unused in 001)
+        Some(4),  // J7 ← index middle
+        Some(3),  // J8 ← index knuckle
+        None,     // J9 (unused in 001)
+        Some(7),  // J10 ← middle middle
+        Some(6),  // J11 ← middle knuckle
+        Some(11), // J12 ← ring-little
+        Some(10), // J13 ← ring middle
+        Some(9),  // J14 ← ring knuckle
+        Some(13), // J15 ← little middle
+        Some(12), // J16 ← little knuckle
+    ];
+
+    /// Coupling of the distal joint to the middle joint (section 3.1).
+    pub const COUPLING: f64 = 0.7;
+
+    /// Table 1 in radians, joint by joint.
+    pub fn joint_limits() -> Vec<(&'static str, JointLimits)> {
+        let rad = |(a, b): (f64, f64)| (a.to_radians(), b.to_radians());
+        JOINT_LIMITS_DEG
+            .iter()
+            .map(|&(n, m, e)| (n, limits(rad(m), rad(e))))
+            .collect()
+    }
+
+    /// Min/max calibration of the 14 channels over the nominal 1.0–2.4 V
+    /// signal range (section 2.1), rising with flexion, full scale 1.
+    // The nominal range is valid and one calibration per channel.
+    #[allow(clippy::expect_used)]
+    pub fn nominal_calibration() -> GloveCalibration {
+        let layout = phalanx_sensors::presets::telesar::glove();
+        let channels = layout
+            .channels
+            .iter()
+            .map(|c| ChannelCalibration::new(c.name.clone(), 1.0, 2.4, 1.0, Direction::Rising))
+            .collect::<phalanx_sensors::Result<Vec<_>>>()
+            .expect("nominal range is valid");
+        GloveCalibration::from_channels(layout, channels).expect("one calibration per channel")
+    }
+
+    /// The mapping with the nominal calibration and uncalibrated models.
+    // The tables above are consistent, so the mapping is valid.
+    #[allow(clippy::expect_used)]
+    pub fn mapping() -> HandMapping {
+        let mut outputs: Vec<OutputSpec> = joint_limits()
+            .into_iter()
+            .zip(SENSOR_OF_JOINT)
+            .map(|((name, l), sensor)| {
+                let source = match sensor {
+                    Some(channel) => {
+                        let (lo, hi) = l.electrical;
+                        let bound = if hi > 0.0 { hi } else { lo };
+                        let model = ArcsinBend::new(0.0, bound / FRAC_PI_2).expect("finite limits");
+                        Source::Channel {
+                            channel,
+                            model: BendModel::Arcsin(model),
+                        }
+                    }
+                    None => Source::Fixed(0.0),
+                };
+                OutputSpec::new(name, source, l, 0.0)
+            })
+            .collect();
+        for (finger, middle_joint) in [
+            ("index", "J7"),
+            ("middle", "J10"),
+            ("ring", "J13"),
+            ("little", "J15"),
+        ] {
+            let (lo, hi) = (0.0, COUPLING * 112f64.to_radians());
+            outputs.push(OutputSpec::new(
+                format!("{finger} distal"),
+                Source::Coupled(Mimic {
+                    master: middle_joint.to_string(),
+                    ratio: COUPLING,
+                    offset: 0.0,
+                }),
+                limits((lo, hi), (lo, hi)),
+                0.0,
+            ));
+        }
+        HandMapping::new(Some(nominal_calibration()), None, outputs)
+            .expect("the preset is consistent")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapping::Command;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn telesar_preset_follows_table_1() {
+        let mut m = telesar::mapping();
+        assert_eq!(m.outputs().len(), 20);
+        // Fully bent glove: every driven joint at its bound, distal at 0.7 × middle joint.
+        let mut c = [Command::default(); 20];
+        m.apply(&[2.4; 14], &mut c).unwrap();
+        assert_relative_eq!(c[0].value, (-120f64).to_radians(), epsilon = 1e-12); // J1
+        assert_relative_eq!(c[6].value, 112f64.to_radians(), epsilon = 1e-12); // J7
+        assert_relative_eq!(c[7].value, 85f64.to_radians(), epsilon = 1e-12); // J8
+        assert_eq!((c[5].value, c[8].value), (0.0, 0.0)); // J6, J9 fixed
+        assert_relative_eq!(c[16].value, 0.7 * c[6].value, epsilon = 1e-12);
+        // Open hand: zeros.
+        m.apply(&[1.0; 14], &mut c).unwrap();
+        assert!(c.iter().all(|c| c.value.abs() < 1e-12));
+    }
+
+    #[test]
+    fn inmoov_final_angles_and_pulses() {
+        let mut m = inmoov::mapping();
+        let mut c = [Command::default(); 5];
+        // Fully bent past the calibrated bounds: final angles, Table 3.1.
+        m.apply(&[0.2; 5], &mut c).unwrap();
+        for (k, f) in inmoov::FINAL_DEG.iter().enumerate() {
+            assert_eq!(c[k].value, *f);
+            assert_relative_eq!(
+                c[k].pulse_ms.unwrap(),
+                0.5 + 1.5 * f / 180.0,
+                epsilon = 1e-12
+            );
+        }
+    }
+}

@@ -1,0 +1,365 @@
+//! The servo side: angle ↔ pulse width and duty cycle (Eq. (3.4) of
+//! 002_e7a614811c84d710.txt), direction, trim, and the tendon tables that
+//! relate one servo to the three joints of a finger (Table 2.1 of 002).
+
+use crate::error::{Error, Result, finite};
+use phalanx_math::{OutOfRange, Table1d};
+
+/// The pulse a hobby servo reads: `pulse_ms = m · angle_deg + C`, Eq. (3.4)
+/// of 002, over `[0, range_deg]`, repeated at `frequency_hz`.
+///
+/// | preset | pulse range | angle range | frequency | source |
+/// | --- | --- | --- | --- | --- |
+/// | [`ServoPwm::inmoov`] | 0.5–2 ms | 0–180° | 50 Hz | Eq. (3.4) of 002 |
+/// | [`ServoPwm::arduino_default`] | 0.544–2.4 ms | 0–180° | 50 Hz | Arduino `Servo` library defaults |
+///
+/// ```
+/// use phalanx_glove::ServoPwm;
+/// let pwm = ServoPwm::inmoov();
+/// assert!((pwm.pulse_ms(90.0) - 1.25).abs() < 1e-12); // midpoint
+/// assert!((pwm.duty_cycle(180.0) - 0.1).abs() < 1e-12); // 2 ms of 20 ms
+/// assert_eq!(pwm.pulse_ms(f64::NAN), pwm.pulse_ms(0.0)); // NaN: the safe end
+/// # Ok::<(), phalanx_glove::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "PwmData"))]
+pub struct ServoPwm {
+    min_pulse_ms: f64,
+    max_pulse_ms: f64,
+    range_deg: f64,
+    frequency_hz: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct PwmData {
+    min_pulse_ms: f64,
+    max_pulse_ms: f64,
+    range_deg: f64,
+    frequency_hz: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<PwmData> for ServoPwm {
+    type Error = Error;
+    fn try_from(d: PwmData) -> Result<Self> {
+        Self::new(d.min_pulse_ms, d.max_pulse_ms, d.range_deg, d.frequency_hz)
+    }
+}
+
+impl ServoPwm {
+    /// Pulse widths at 0° and at `range_deg`, and the frame rate.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `0 < min < max`, the range is
+    /// positive and the whole pulse fits in one period.
+    pub fn new(
+        min_pulse_ms: f64,
+        max_pulse_ms: f64,
+        range_deg: f64,
+        frequency_hz: f64,
+    ) -> Result<Self> {
+        for (name, v) in [
+            ("min_pulse_ms", min_pulse_ms),
+            ("max_pulse_ms", max_pulse_ms),
+            ("range_deg", range_deg),
+            ("frequency_hz", frequency_hz),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be positive and finite",
+                });
+            }
+        }
+        if min_pulse_ms >= max_pulse_ms {
+            return Err(Error::InvalidParameter {
+                name: "max_pulse_ms",
+                value: max_pulse_ms,
+                reason: "must exceed min_pulse_ms",
+            });
+        }
+        if max_pulse_ms * frequency_hz > 1000.0 {
+            return Err(Error::InvalidParameter {
+                name: "frequency_hz",
+                value: frequency_hz,
+                reason: "the longest pulse must fit in one period",
+            });
+        }
+        Ok(Self {
+            min_pulse_ms,
+            max_pulse_ms,
+            range_deg,
+            frequency_hz,
+        })
+    }
+
+    /// 0.5 ms at 0° to 2 ms at 180°, 50 Hz: Eq. (3.4) of 002 (slope
+    /// 1.5 / 180 = 0.00833 ms/°, which the thesis rounds to 0.0083).
+    pub fn inmoov() -> Self {
+        Self {
+            min_pulse_ms: 0.5,
+            max_pulse_ms: 2.0,
+            range_deg: 180.0,
+            frequency_hz: 50.0,
+        }
+    }
+
+    /// The Arduino `Servo` library's defaults: 544 µs to 2400 µs over 0..180°.
+    pub fn arduino_default() -> Self {
+        Self {
+            min_pulse_ms: 0.544,
+            max_pulse_ms: 2.4,
+            range_deg: 180.0,
+            frequency_hz: 50.0,
+        }
+    }
+
+    /// Angle range, degrees.
+    pub fn range_deg(&self) -> f64 {
+        self.range_deg
+    }
+
+    /// Slope `m` of Eq. (3.4), ms per degree.
+    pub fn slope_ms_per_deg(&self) -> f64 {
+        (self.max_pulse_ms - self.min_pulse_ms) / self.range_deg
+    }
+
+    /// Pulse width for an angle, clamped to the servo's range; NaN gives
+    /// the 0° pulse.
+    #[inline]
+    pub fn pulse_ms(&self, angle_deg: f64) -> f64 {
+        let a = if angle_deg.is_nan() {
+            0.0
+        } else {
+            angle_deg.clamp(0.0, self.range_deg)
+        };
+        self.min_pulse_ms + self.slope_ms_per_deg() * a
+    }
+
+    /// Duty cycle (0..1) for an angle: pulse width times frequency.
+    #[inline]
+    pub fn duty_cycle(&self, angle_deg: f64) -> f64 {
+        self.pulse_ms(angle_deg) * self.frequency_hz / 1000.0
+    }
+
+    /// The angle a pulse commands, the inverse of [`ServoPwm::pulse_ms`].
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for NaN, [`Error::InvalidParameter`] outside
+    /// the pulse range.
+    pub fn angle_deg(&self, pulse_ms: f64) -> Result<f64> {
+        finite("pulse width", pulse_ms)?;
+        if !(self.min_pulse_ms..=self.max_pulse_ms).contains(&pulse_ms) {
+            return Err(Error::InvalidParameter {
+                name: "pulse_ms",
+                value: pulse_ms,
+                reason: "outside the servo's pulse range",
+            });
+        }
+        Ok((pulse_ms - self.min_pulse_ms) / self.slope_ms_per_deg())
+    }
+}
+
+/// How one finger's joints follow its servo: Table 2.1 of 002, one
+/// piecewise-linear table per joint over the servo angle (degrees in,
+/// degrees out), clamped beyond the measured range.
+///
+/// ```
+/// use phalanx_glove::TendonFinger;
+/// let index = TendonFinger::inmoov_index();
+/// assert_eq!(index.joints_deg(55.0)?, vec![90.0, 20.0, 30.0]);
+/// // Joint 1 reaches 90° at 55° of servo and stays: its inverse covers 0..90°.
+/// assert!((index.servo_deg_for(0, 65.0)? - 27.5).abs() < 1e-9);
+/// # Ok::<(), phalanx_glove::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct TendonFinger {
+    joints: Vec<Table1d>,
+}
+
+impl TendonFinger {
+    /// A finger from knots: servo angles (strictly increasing) and, per
+    /// joint, the joint angle at each.
+    ///
+    /// # Errors
+    ///
+    /// From [`Table1d::new`] for unsorted or non-finite knots;
+    /// [`Error::ShapeMismatch`] for a joint column of the wrong length.
+    pub fn new(servo_deg: &[f64], joints_deg: &[&[f64]]) -> Result<Self> {
+        let joints = joints_deg
+            .iter()
+            .map(|col| {
+                if col.len() != servo_deg.len() {
+                    return Err(Error::ShapeMismatch {
+                        what: "joint column",
+                        expected: servo_deg.len(),
+                        got: col.len(),
+                    });
+                }
+                Ok(Table1d::new(
+                    servo_deg.to_vec(),
+                    col.to_vec(),
+                    OutOfRange::Clamp,
+                )?)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self { joints })
+    }
+
+    /// Index finger of Table 2.1.
+    pub fn inmoov_index() -> Self {
+        Self::table(
+            &[0.0, 20.0, 35.0, 55.0, 130.0],
+            &[
+                &[0.0, 50.0, 80.0, 90.0, 90.0],
+                &[0.0, 0.0, 10.0, 20.0, 90.0],
+                &[0.0, 0.0, 0.0, 30.0, 45.0],
+            ],
+        )
+    }
+
+    /// Middle finger of Table 2.1.
+    pub fn inmoov_middle() -> Self {
+        Self::table(
+            &[0.0, 30.0, 100.0, 175.0],
+            &[
+                &[0.0, 60.0, 90.0, 90.0],
+                &[0.0, 0.0, 10.0, 70.0],
+                &[0.0, 0.0, 10.0, 30.0],
+            ],
+        )
+    }
+
+    /// Ring finger of Table 2.1.
+    pub fn inmoov_ring() -> Self {
+        Self::table(
+            &[0.0, 30.0, 60.0, 130.0],
+            &[
+                &[0.0, 60.0, 90.0, 90.0],
+                &[0.0, 0.0, 10.0, 50.0],
+                &[0.0, 0.0, 10.0, 30.0],
+            ],
+        )
+    }
+
+    /// Pinky of Table 2.1 as printed: measured only up to 40° of servo
+    /// (its final angle in Table 3.1 is 90°), with joint 3 at 70° from 12°
+    /// on. Beyond 40° the table holds its last row.
+    pub fn inmoov_pinky() -> Self {
+        Self::table(
+            &[0.0, 12.0, 30.0, 40.0],
+            &[
+                &[0.0, 10.0, 60.0, 80.0],
+                &[0.0, 0.0, 0.0, 0.0],
+                &[0.0, 70.0, 70.0, 70.0],
+            ],
+        )
+    }
+
+    // Table 2.1 rows are sorted and finite, so this cannot fail.
+    #[allow(clippy::expect_used)]
+    fn table(servo: &[f64], joints: &[&[f64]]) -> Self {
+        Self::new(servo, joints).expect("Table 2.1 is a valid table")
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Joint angles (degrees) at a servo angle.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite angle.
+    pub fn joints_deg(&self, servo_deg: f64) -> Result<Vec<f64>> {
+        finite("servo angle", servo_deg)?;
+        Ok(self
+            .joints
+            .iter()
+            .map(|t| t.eval(servo_deg))
+            .collect::<core::result::Result<_, _>>()?)
+    }
+
+    /// The servo angle that puts joint `joint` at `joint_deg`, on the part
+    /// of the table from its start where that joint rises strictly (where
+    /// the inverse is unique); beyond it the result is clamped.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ShapeMismatch`] for a joint that does not exist;
+    /// [`Error::Degenerate`] when the joint does not rise from the start
+    /// (the pinky's second joint never moves); [`Error::NonFinite`] for NaN.
+    pub fn servo_deg_for(&self, joint: usize, joint_deg: f64) -> Result<f64> {
+        finite("joint angle", joint_deg)?;
+        let t = self.joints.get(joint).ok_or(Error::ShapeMismatch {
+            what: "joint index",
+            expected: self.joints.len(),
+            got: joint,
+        })?;
+        let (x, y) = (t.x(), t.y());
+        // Strictly rising run after the joint leaves its start value.
+        let start = y
+            .windows(2)
+            .position(|w| w[1] > w[0])
+            .ok_or(Error::Degenerate("this joint never rises"))?;
+        let end = start
+            + 1
+            + y[start + 1..]
+                .windows(2)
+                .take_while(|w| w[1] > w[0])
+                .count();
+        let inverse = Table1d::new(
+            y[start..=end].to_vec(),
+            x[start..=end].to_vec(),
+            OutOfRange::Clamp,
+        )?;
+        Ok(inverse.eval(joint_deg)?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn eq_3_4_endpoints_midpoint_and_slope() {
+        let p = ServoPwm::inmoov();
+        assert_relative_eq!(p.pulse_ms(0.0), 0.5);
+        assert_relative_eq!(p.pulse_ms(180.0), 2.0);
+        assert_relative_eq!(p.pulse_ms(90.0), 1.25);
+        // The thesis prints the slope rounded: 0.0083 ms/°.
+        assert_relative_eq!(p.slope_ms_per_deg(), 0.0083, epsilon = 5e-5);
+        assert_relative_eq!(p.duty_cycle(0.0), 0.025);
+        assert_relative_eq!(p.angle_deg(1.25).unwrap(), 90.0, epsilon = 1e-12);
+        assert_eq!(p.pulse_ms(400.0), 2.0);
+        assert_eq!(p.pulse_ms(f64::NEG_INFINITY), 0.5);
+        let a = ServoPwm::arduino_default();
+        assert_relative_eq!(a.pulse_ms(180.0), 2.4);
+        assert_relative_eq!(a.pulse_ms(90.0), 1.472, epsilon = 1e-12);
+        assert!(ServoPwm::new(2.0, 1.0, 180.0, 50.0).is_err());
+        assert!(ServoPwm::new(0.5, 25.0, 180.0, 50.0).is_err());
+        assert!(p.angle_deg(3.0).is_err());
+    }
+
+    #[test]
+    fn table_2_1_rows_and_inverses() {
+        let m = TendonFinger::inmoov_middle();
+        assert_eq!(m.joints_deg(175.0).unwrap(), vec![90.0, 70.0, 30.0]);
+        assert_eq!(m.joints_deg(100.0).unwrap(), vec![90.0, 10.0, 10.0]);
+        assert_eq!(m.joints_deg(250.0).unwrap(), vec![90.0, 70.0, 30.0]);
+        // Joint 2 of the middle finger rises from 30° of servo on.
+        let s = m.servo_deg_for(1, 40.0).unwrap();
+        assert_relative_eq!(m.joints_deg(s).unwrap()[1], 40.0, epsilon = 1e-9);
+        assert!(TendonFinger::inmoov_pinky().servo_deg_for(1, 10.0).is_err());
+        assert!(m.servo_deg_for(5, 10.0).is_err());
+        assert!(TendonFinger::new(&[0.0, 10.0], &[&[0.0]]).is_err());
+    }
+}

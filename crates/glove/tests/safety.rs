@@ -1,0 +1,201 @@
+//! The safety rule of DESIGN.md for the three glove presets: whatever the
+//! frame holds, every command is inside its electrical limits, every pulse
+//! inside its servo's range, and a bad channel gives the safe value with a
+//! fault flag.
+
+#![allow(clippy::unwrap_used)]
+
+use phalanx_glove::{Command, Fault, HandMapping, LinearBend, ServoPwm, presets};
+use phalanx_learn::{Activation, Dataset, Init, Regressor};
+use proptest::prelude::*;
+
+/// A small untrained 2 → 6 regressor over the flex ranges of 000.
+fn regressor() -> Regressor {
+    let rows: Vec<[f64; 8]> = (0..6)
+        .map(|k| {
+            let t = k as f64 / 5.0;
+            [
+                140.0 * t,
+                110.0 * (1.0 - t),
+                20.0,
+                40.0 * t,
+                90.0,
+                150.0 * t,
+                10.0,
+                170.0,
+            ]
+        })
+        .collect();
+    let data = Dataset::from_rows(2, 6, &rows).unwrap();
+    Regressor::new(
+        &data,
+        &[5],
+        &[Activation::Tansig, Activation::Purelin],
+        Init::NguyenWidrow { seed: 1 },
+    )
+    .unwrap()
+}
+
+fn presets() -> Vec<(&'static str, HandMapping, usize)> {
+    vec![
+        ("inmoov", presets::inmoov::mapping(), 5),
+        ("telesar", presets::telesar::mapping(), 14),
+        (
+            "extra fingers",
+            presets::extra_fingers::mapping(regressor(), 0.0).unwrap(),
+            3,
+        ),
+    ]
+}
+
+/// Readings of every kind: ordinary, extreme, NaN and infinite.
+fn reading() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -5.0f64..5.0,
+        2 => -300.0f64..300.0,
+        1 => proptest::num::f64::ANY,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(f64::NEG_INFINITY),
+        1 => Just(1e300),
+    ]
+}
+
+fn check(mapping: &HandMapping, frame: &[f64], commands: &[Command]) -> Result<(), TestCaseError> {
+    for (o, c) in mapping.outputs().iter().zip(commands) {
+        let (lo, hi) = o.limits.electrical;
+        prop_assert!(
+            c.value >= lo && c.value <= hi,
+            "{}: {} outside [{lo}, {hi}] for {frame:?}",
+            o.name,
+            c.value
+        );
+        if c.fault.is_some() {
+            prop_assert_eq!(c.value, o.safe);
+        }
+        if let Some(s) = o.servo {
+            let p = c.pulse_ms.unwrap();
+            prop_assert!(p >= s.pwm.pulse_ms(0.0) && p <= s.pwm.pulse_ms(s.pwm.range_deg()));
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3000))]
+
+    #[test]
+    fn every_command_is_inside_its_limits(frame in proptest::collection::vec(reading(), 0..16)) {
+        for (_, mut mapping, _) in presets() {
+            let mut commands = vec![Command::default(); mapping.outputs().len()];
+            // Several frames in a row, so the learned mapper both runs and holds.
+            for _ in 0..3 {
+                mapping.apply(&frame, &mut commands).unwrap();
+                check(&mapping, &frame, &commands)?;
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_channels_give_the_safe_value_and_a_flag() {
+    for (name, mut mapping, channels) in presets() {
+        let mut commands = vec![Command::default(); mapping.outputs().len()];
+        let report = mapping
+            .apply(&vec![f64::NAN; channels], &mut commands)
+            .unwrap();
+        assert!(report.faults > 0, "{name}");
+        let flagged: Vec<_> = commands.iter().filter(|c| c.fault.is_some()).collect();
+        assert!(flagged.iter().all(|c| c.value == 0.0), "{name}");
+        // A frame that lacks every channel.
+        mapping.apply(&[], &mut commands).unwrap();
+        let direct = mapping.outputs().iter().zip(&commands).filter(|(o, _)| {
+            !matches!(
+                o.source,
+                phalanx_glove::Source::Fixed(_) | phalanx_glove::Source::Coupled(_)
+            )
+        });
+        for (o, c) in direct {
+            assert!(
+                matches!(c.fault, Some(Fault::Missing) | Some(Fault::Rejected)),
+                "{name}: {}",
+                o.name
+            );
+        }
+        assert!(mapping.apply(&[0.0], &mut commands[..1]).is_err() || mapping.outputs().len() == 1);
+    }
+}
+
+#[test]
+fn table_3_2_calibration_rows() {
+    // "Flat (0°) − voltage difference = fully bent (final angle)", Table 3.2
+    // of 002. Thumb, index and middle rows are consistent as printed. The
+    // ring row prints 0.634 − 0.304 = 0.300, but 0.634 − 0.304 = 0.330,
+    // the bent value of Table 3.1; the pinky row prints 0.552 − 0.252 =
+    // 0.300 with the difference and the result swapped (0.552 − 0.300 =
+    // 0.252). Both are tested as Table 3.1 has them.
+    for (flat, difference, final_deg) in [
+        (0.651, 0.296, 90.0),
+        (0.651, 0.230, 130.0),
+        (0.617, 0.300, 175.0),
+        (0.634, 0.304, 130.0),
+        (0.552, 0.300, 90.0),
+    ] {
+        let m = LinearBend::new(flat, flat - difference, final_deg).unwrap();
+        assert_eq!(m.angle_deg(flat).unwrap(), 0.0);
+        assert!((m.angle_deg(flat - difference).unwrap() - final_deg).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn learned_mapper_runs_at_20_of_50_hz_and_holds() {
+    let reg = regressor();
+    let mut mapping = presets::extra_fingers::mapping(reg.clone(), 0.0).unwrap();
+    let mut c = [Command::default(); 6];
+    // Frame 0 runs the network; frame 1 holds it although the input moved.
+    mapping.apply(&[70.0, 55.0, 0.0], &mut c).unwrap();
+    let want = reg.predict(&[70.0, 55.0]).unwrap();
+    for (c, w) in c.iter().zip(&want) {
+        assert!((c.value - w.clamp(0.0, 180.0)).abs() < 1e-9);
+    }
+    let first = c;
+    mapping.apply(&[10.0, 100.0, 0.0], &mut c).unwrap();
+    assert_eq!(c, first);
+    // Frame 2 runs it again (0, 2, 5, 7, ... of 50 Hz at 20 Hz).
+    mapping.apply(&[10.0, 100.0, 0.0], &mut c).unwrap();
+    let want = reg.predict(&[10.0, 100.0]).unwrap();
+    assert!((c[0].value - want[0].clamp(0.0, 180.0)).abs() < 1e-9);
+}
+
+#[test]
+fn offsets_and_servo_directions() {
+    let pwm = ServoPwm::inmoov();
+    let mut spec = phalanx_glove::ServoSpec::new(pwm);
+    assert!((spec.pulse_ms(0.0) - 0.5).abs() < 1e-12);
+    spec.reversed = true;
+    assert!((spec.pulse_ms(0.0) - 2.0).abs() < 1e-12);
+    spec.trim_deg = -18.0;
+    assert!((spec.pulse_ms(0.0) - pwm.pulse_ms(162.0)).abs() < 1e-12);
+    // The offset block moves a network output of −30° into range.
+    let mut mapping = presets::extra_fingers::mapping(regressor(), 30.0).unwrap();
+    let mut c = [Command::default(); 6];
+    mapping.apply(&[70.0, 55.0, 0.0], &mut c).unwrap();
+    let raw = regressor().predict(&[70.0, 55.0]).unwrap();
+    assert!((c[0].value - (raw[0] + 30.0).clamp(0.0, 180.0)).abs() < 1e-9);
+}
+
+#[test]
+fn json_round_trip_and_checked_loading() {
+    for (name, mapping, _) in presets() {
+        let json = mapping.to_json().unwrap();
+        let back = HandMapping::from_json(&json).unwrap();
+        assert_eq!(back, mapping, "{name}");
+        let v2 = json.replacen("\"format_version\": 1", "\"format_version\": 7", 1);
+        assert!(HandMapping::from_json(&v2).is_err());
+    }
+    // A safe value outside the limits is refused on load.
+    let json = presets::inmoov::mapping().to_json().unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["mapping"]["outputs"][0]["safe"] = serde_json::json!(500.0);
+    assert!(HandMapping::from_json(&value.to_string()).is_err());
+}
