@@ -1,0 +1,233 @@
+//! Position hold of the extra robotic fingers, Table 4 of
+//! 000_fb375101f8a70ec3.txt: the servos freeze while the wearer bends the
+//! middle finger fully or either fingertip presses hard enough.
+
+use crate::error::{Result, non_negative};
+
+/// Thresholds and optional hysteresis of the position hold.
+///
+/// | setting | default | unit | source |
+/// | --- | --- | --- | --- |
+/// | `flex_threshold` | 115 | ADC counts (inverted, processed x3) | section 3.2 of 000 |
+/// | `force_threshold` | 9.3 | N, per fingertip FSR | section 3.2 of 000 |
+/// | `flex_release`, `force_release` | none | as above | hysteresis; not in the paper |
+///
+/// Table 4 is an OR of the three comparisons (its eighth row, all three
+/// at threshold, is cut from the text of the paper and follows from the
+/// other seven).
+///
+/// A NaN or infinite input counts as "at threshold": a broken sensor holds
+/// the fingers still rather than letting them move.
+///
+/// ```
+/// use phalanx_control::PositionHold;
+/// let mut hold = PositionHold::extra_fingers();
+/// assert!(!hold.update(80.0, 2.0, 3.1)); // free to move
+/// assert!(hold.update(80.0, 9.5, 0.0)); // robotic thumb presses 9.5 N
+/// assert!(hold.update(f64::NAN, 0.0, 0.0)); // sensor fault: hold
+/// # Ok::<(), phalanx_control::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct PositionHold {
+    flex_threshold: f64,
+    force_threshold: f64,
+    release: Option<(f64, f64)>,
+    held: bool,
+}
+
+impl PositionHold {
+    /// Thresholds without hysteresis.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::InvalidParameter`] for negative or non-finite
+    /// thresholds.
+    pub fn new(flex_threshold: f64, force_threshold: f64) -> Result<Self> {
+        Ok(Self {
+            flex_threshold: non_negative("flex_threshold", flex_threshold)?,
+            force_threshold: non_negative("force_threshold", force_threshold)?,
+            release: None,
+            held: false,
+        })
+    }
+
+    /// The paper's thresholds: 115 counts on x3, 9.3 N on either FSR.
+    pub fn extra_fingers() -> Self {
+        Self {
+            flex_threshold: 115.0,
+            force_threshold: 9.3,
+            release: None,
+            held: false,
+        }
+    }
+
+    /// Hysteresis: once held, release only when the flex falls below
+    /// `flex_release` and both forces below `force_release`.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::InvalidParameter`] unless each release level is
+    /// finite and at most its threshold.
+    pub fn with_hysteresis(mut self, flex_release: f64, force_release: f64) -> Result<Self> {
+        let flex = non_negative("flex_release", flex_release)?;
+        let force = non_negative("force_release", force_release)?;
+        if flex > self.flex_threshold || force > self.force_threshold {
+            return Err(crate::Error::InvalidParameter {
+                name: "release",
+                value: flex.max(force),
+                reason: "release levels must not exceed the thresholds",
+            });
+        }
+        self.release = Some((flex, force));
+        Ok(self)
+    }
+
+    /// Whether the fingers are held.
+    pub fn is_held(&self) -> bool {
+        self.held
+    }
+
+    /// Table 4 for one sample: middle-finger flex x3 (counts) and the two
+    /// fingertip forces (N); returns whether the servos must hold.
+    pub fn update(&mut self, flex_x3: f64, force_rt: f64, force_rf: f64) -> bool {
+        // A non-finite reading counts as reached: faults hold.
+        let at = |v: f64, t: f64| !v.is_finite() || v >= t;
+        let engage = at(flex_x3, self.flex_threshold)
+            || at(force_rt, self.force_threshold)
+            || at(force_rf, self.force_threshold);
+        self.held = match (self.held, self.release) {
+            (true, Some((flex, force))) => {
+                engage || at(flex_x3, flex) || at(force_rt, force) || at(force_rf, force)
+            }
+            _ => engage,
+        };
+        self.held
+    }
+}
+
+/// Servo targets that freeze while a [`PositionHold`] holds.
+///
+/// ```
+/// use phalanx_control::{HoldGate, PositionHold};
+/// let mut gate = HoldGate::new(PositionHold::extra_fingers(), 6);
+/// let mut targets = [30.0; 6];
+/// gate.apply(50.0, 0.0, 0.0, &mut targets)?; // free: passes through
+/// let mut moved = [90.0; 6];
+/// gate.apply(120.0, 0.0, 0.0, &mut moved)?; // middle finger bent: hold
+/// assert_eq!(moved, [30.0; 6]);
+/// # Ok::<(), phalanx_control::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct HoldGate {
+    hold: PositionHold,
+    frozen: Vec<f64>,
+    primed: bool,
+}
+
+impl HoldGate {
+    /// A gate over `servos` targets.
+    pub fn new(hold: PositionHold, servos: usize) -> Self {
+        Self {
+            hold,
+            frozen: vec![0.0; servos],
+            primed: false,
+        }
+    }
+
+    /// The hold logic.
+    pub fn hold(&self) -> &PositionHold {
+        &self.hold
+    }
+
+    /// Updates the hold from the sensors and, while held, overwrites
+    /// `targets` with the last targets that passed. Returns whether held.
+    /// Before any target has passed, a hold keeps `targets` as given.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::ShapeMismatch`] for the wrong number of targets.
+    pub fn apply(
+        &mut self,
+        flex_x3: f64,
+        force_rt: f64,
+        force_rf: f64,
+        targets: &mut [f64],
+    ) -> Result<bool> {
+        if targets.len() != self.frozen.len() {
+            return Err(crate::Error::ShapeMismatch {
+                what: "servo targets",
+                expected: self.frozen.len(),
+                got: targets.len(),
+            });
+        }
+        let held = self.hold.update(flex_x3, force_rt, force_rf);
+        if held && self.primed {
+            targets.copy_from_slice(&self.frozen);
+        } else if !held {
+            self.frozen.copy_from_slice(targets);
+            self.primed = true;
+        }
+        Ok(held)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn all_eight_rows_of_table_4() {
+        // (x3 ≥ 115, F1 ≥ 9.3, F2 ≥ 9.3) → hold
+        for row in 0..8u8 {
+            let (a, b, c) = (row & 4 != 0, row & 2 != 0, row & 1 != 0);
+            let mut h = PositionHold::extra_fingers();
+            let held = h.update(
+                if a { 115.0 } else { 114.9 },
+                if b { 9.3 } else { 9.29 },
+                if c { 20.0 } else { 0.0 },
+            );
+            assert_eq!(held, a || b || c, "row {a} {b} {c}");
+        }
+    }
+
+    #[test]
+    fn hysteresis_keeps_the_hold_until_release() {
+        let mut h = PositionHold::extra_fingers()
+            .with_hysteresis(100.0, 5.0)
+            .unwrap();
+        assert!(h.update(116.0, 0.0, 0.0));
+        assert!(h.update(110.0, 0.0, 0.0)); // below threshold, above release
+        assert!(!h.update(99.0, 4.0, 4.9));
+        assert!(!h.update(110.0, 0.0, 0.0)); // not held: threshold applies again
+        assert!(
+            PositionHold::extra_fingers()
+                .with_hysteresis(120.0, 5.0)
+                .is_err()
+        );
+        assert!(PositionHold::new(-1.0, 9.3).is_err());
+    }
+
+    #[test]
+    fn faults_hold() {
+        let mut h = PositionHold::extra_fingers();
+        assert!(h.update(0.0, f64::NAN, 0.0));
+        assert!(h.update(0.0, 0.0, f64::INFINITY));
+        assert!(h.update(f64::NEG_INFINITY, 0.0, 0.0));
+        assert!(!h.update(0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn gate_freezes_the_last_free_targets() {
+        let mut g = HoldGate::new(PositionHold::extra_fingers(), 2);
+        let mut t = [10.0, 20.0];
+        assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap());
+        let mut t = [50.0, 60.0];
+        assert!(g.apply(0.0, 10.0, 0.0, &mut t).unwrap());
+        assert_eq!(t, [10.0, 20.0]);
+        let mut t = [50.0, 60.0];
+        assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap());
+        assert_eq!(t, [50.0, 60.0]);
+        assert!(g.apply(0.0, 0.0, 0.0, &mut [0.0; 3]).is_err());
+    }
+}

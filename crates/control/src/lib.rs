@@ -1,0 +1,52 @@
+//! Controllers that run while a hand grasps, for phalanx.
+//!
+//! | item | what | paper |
+//! | --- | --- | --- |
+//! | [`PositionHold`], [`HoldGate`] | freeze the servos on a bent middle finger or a firm fingertip | Table 4 of 000_fb375101f8a70ec3.txt |
+//! | [`SlipDetector`], [`SlipCompensator`] | marker displacement over `Δt` above a threshold; motors close by `k_s·|Δx|` | Eq. (24)-(25) of 003_ec059cf30876ebd3.txt |
+//! | [`Pid`], [`PidGains`] | anti-windup, filtered derivative on the measurement, output limits | section IV-E of 003 |
+//! | [`RateLimiter`], [`MultiRate`] | slew limiting; 50 Hz sensing with a 20 Hz network | section 3.1 of 000 |
+//! | [`VisualServo`], [`Primitive`], [`InHandObject`] | pose error → finger primitives → per-primitive PID; a toy in-hand model to test it | section IV-E of 003 |
+//!
+//! Units: SI at every boundary (rad, m, N, s), except the ADC counts of the
+//! position hold's flex channel.
+//!
+//! **Safety.** Every motor or servo output here stays inside the limits it
+//! was configured with, for any input including NaN and infinities; the
+//! property tests of each module check it.
+//!
+//! # Example
+//!
+//! Close the soft hand a little more when the held bottle slips:
+//!
+//! ```
+//! use phalanx_control::{PositionHold, SlipCompensator};
+//!
+//! let mut slip = SlipCompensator::soft_hand();
+//! let mut motors = [0.6, 0.0, 0.8, 0.0, 0.8, 0.0, 0.8, 0.0, 0.8, 0.0]; // rad
+//! for marker_mm in [0.0, 0.05, 0.4, 0.45] {
+//!     if let Some(drop) = slip.update(marker_mm * 1e-3, &mut motors)? {
+//!         assert!((drop - 0.35e-3).abs() < 1e-12); // the 0.05 → 0.4 mm step
+//!     }
+//! }
+//! assert!(motors[2] > 0.8); // the index bend motor closed
+//!
+//! // The extra fingers' hold: a firm touch freezes the servos.
+//! let mut hold = PositionHold::extra_fingers();
+//! assert!(hold.update(40.0, 9.8, 0.0));
+//! # Ok::<(), phalanx_control::Error>(())
+//! ```
+
+#![deny(missing_docs)]
+
+mod error;
+mod hold;
+mod pid;
+mod slip;
+mod visual;
+
+pub use error::{Error, Result};
+pub use hold::{HoldGate, PositionHold};
+pub use pid::{MultiRate, Pid, PidGains, RateLimiter};
+pub use slip::{SlipCompensator, SlipDetector, SlipMotor};
+pub use visual::{InHandObject, ObjectPose, Primitive, VisualServo};

@@ -1,0 +1,385 @@
+//! PID with anti-windup, a filtered derivative and output limits; a rate
+//! limiter; and a two-rate loop.
+
+use crate::error::{Error, Result, non_negative, positive, range};
+use phalanx_sensors::RateDivider;
+
+/// Gains and limits of a [`Pid`].
+///
+/// | setting | unit | meaning |
+/// | --- | --- | --- |
+/// | `kp`, `ki`, `kd` | output per error, per error·s, per error/s | gains |
+/// | `output` | output unit | the command is clamped here |
+/// | `derivative_tau` | s | time constant of the first-order filter on the derivative (0: unfiltered) |
+///
+/// The derivative acts on the measurement, so a setpoint step does not
+/// kick the output. Anti-windup by conditional integration: the integral
+/// does not grow while the output is saturated in the direction the error
+/// pushes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct PidGains {
+    /// Proportional gain.
+    pub kp: f64,
+    /// Integral gain.
+    pub ki: f64,
+    /// Derivative gain.
+    pub kd: f64,
+    /// Output limits `(lower, upper)`.
+    pub output: (f64, f64),
+    /// Derivative filter time constant, s.
+    pub derivative_tau: f64,
+}
+
+impl PidGains {
+    /// The visual servo of 003_ec059cf30876ebd3.txt (section IV-E, Fig. 18):
+    /// `K_P = 0.3`, `K_I = 0.008`, `K_D = 0.05`, output limited to ±1 (a
+    /// normalised motor increment; scale to the motor), derivative
+    /// filtered over 0.1 s.
+    pub fn soft_hand_visual_servo() -> Self {
+        Self {
+            kp: 0.3,
+            ki: 0.008,
+            kd: 0.05,
+            output: (-1.0, 1.0),
+            derivative_tau: 0.1,
+        }
+    }
+}
+
+/// A discrete PID controller.
+///
+/// ```
+/// use phalanx_control::{Pid, PidGains};
+/// let mut pid = Pid::new(PidGains { kp: 2.0, ki: 0.0, kd: 0.0, output: (-1.0, 1.0), derivative_tau: 0.0 })?;
+/// assert_eq!(pid.update(0.3, 0.0, 0.01), 0.6);
+/// assert_eq!(pid.update(5.0, 0.0, 0.01), 1.0); // clamped
+/// assert_eq!(pid.update(f64::NAN, 0.0, 0.01), 1.0); // bad input: last output, state kept
+/// # Ok::<(), phalanx_control::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Pid {
+    gains: PidGains,
+    #[cfg_attr(feature = "serde", serde(skip))]
+    state: PidState,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct PidState {
+    integral: f64,
+    derivative: f64,
+    last_measurement: Option<f64>,
+    output: f64,
+}
+
+impl Pid {
+    /// A controller at rest.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for non-finite or negative gains, bad
+    /// output limits or a negative filter constant.
+    pub fn new(gains: PidGains) -> Result<Self> {
+        non_negative("kp", gains.kp)?;
+        non_negative("ki", gains.ki)?;
+        non_negative("kd", gains.kd)?;
+        non_negative("derivative_tau", gains.derivative_tau)?;
+        let (lo, hi) = range("output", gains.output)?;
+        Ok(Self {
+            gains,
+            state: PidState {
+                output: 0.0f64.clamp(lo, hi),
+                ..PidState::default()
+            },
+        })
+    }
+
+    /// [`PidGains::soft_hand_visual_servo`] as a controller.
+    pub fn soft_hand() -> Self {
+        Self {
+            gains: PidGains::soft_hand_visual_servo(),
+            state: PidState::default(),
+        }
+    }
+
+    /// The gains.
+    pub fn gains(&self) -> &PidGains {
+        &self.gains
+    }
+
+    /// Forgets the integral, the derivative and the last output.
+    pub fn reset(&mut self) {
+        let (lo, hi) = self.gains.output;
+        self.state = PidState {
+            output: 0.0f64.clamp(lo, hi),
+            ..PidState::default()
+        };
+    }
+
+    /// One step of `dt` seconds; the output is always inside the limits. A
+    /// NaN or infinite setpoint or measurement, or a non-positive `dt`,
+    /// returns the last output and leaves the state as it was.
+    pub fn update(&mut self, setpoint: f64, measurement: f64, dt: f64) -> f64 {
+        if !(setpoint.is_finite() && measurement.is_finite() && dt.is_finite() && dt > 0.0) {
+            return self.state.output;
+        }
+        let g = &self.gains;
+        let s = &mut self.state;
+        let error = setpoint - measurement;
+        let rate = s
+            .last_measurement
+            .map_or(0.0, |last| -(measurement - last) / dt);
+        let alpha = dt / (g.derivative_tau + dt);
+        s.derivative += alpha * (rate - s.derivative);
+        s.last_measurement = Some(measurement);
+        let (lo, hi) = g.output;
+        let unclamped = |integral: f64| g.kp * error + integral + g.kd * s.derivative;
+        let trial = s.integral + g.ki * error * dt;
+        let pushes_out =
+            (unclamped(trial) > hi && error > 0.0) || (unclamped(trial) < lo && error < 0.0);
+        if !pushes_out && trial.is_finite() {
+            s.integral = trial;
+        }
+        let out = unclamped(s.integral);
+        s.output = if out.is_finite() {
+            out.clamp(lo, hi)
+        } else {
+            s.output
+        };
+        s.output
+    }
+}
+
+/// Limits how fast a value may change: at most `max_rate` units per
+/// second.
+///
+/// ```
+/// use phalanx_control::RateLimiter;
+/// let mut r = RateLimiter::new(90.0, 0.0)?; // 90 °/s, from 0°
+/// assert_eq!(r.update(45.0, 0.1), 9.0);
+/// assert_eq!(r.update(45.0, 0.1), 18.0);
+/// # Ok::<(), phalanx_control::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RateLimiter {
+    max_rate: f64,
+    value: f64,
+}
+
+impl RateLimiter {
+    /// A limiter starting at `initial`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `max_rate > 0` and `initial` is
+    /// finite.
+    pub fn new(max_rate: f64, initial: f64) -> Result<Self> {
+        if !initial.is_finite() {
+            return Err(Error::InvalidParameter {
+                name: "initial",
+                value: initial,
+                reason: "must be finite",
+            });
+        }
+        Ok(Self {
+            max_rate: positive("max_rate", max_rate)?,
+            value: initial,
+        })
+    }
+
+    /// The current value.
+    pub fn value(&self) -> f64 {
+        self.value
+    }
+
+    /// Moves toward `target` by at most `max_rate · dt`; a NaN target or a
+    /// bad `dt` leaves the value where it is.
+    pub fn update(&mut self, target: f64, dt: f64) -> f64 {
+        if target.is_nan() || !(dt.is_finite() && dt > 0.0) {
+            return self.value;
+        }
+        let step = self.max_rate * dt;
+        self.value += (target - self.value).clamp(-step, step);
+        self.value
+    }
+}
+
+/// A loop with a fast and a slow stage: sensing every tick, the slow stage
+/// (a network, in 000) on the ticks a [`RateDivider`] picks, its last
+/// result held in between.
+///
+/// ```
+/// use phalanx_control::MultiRate;
+/// let mut lp = MultiRate::new(50, 20)?; // 50 Hz sensing, 20 Hz network
+/// let ran: Vec<bool> = (0..5).map(|_| lp.tick()).collect();
+/// assert_eq!(ran, [true, false, true, false, false]);
+/// # Ok::<(), phalanx_control::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MultiRate {
+    divider: RateDivider,
+    fast_hz: u32,
+}
+
+impl MultiRate {
+    /// Fast and slow rates, Hz.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Sensors`] unless `0 < slow_hz <= fast_hz`.
+    pub fn new(fast_hz: u32, slow_hz: u32) -> Result<Self> {
+        Ok(Self {
+            divider: RateDivider::new(fast_hz, slow_hz)?,
+            fast_hz,
+        })
+    }
+
+    /// Period of the fast stage, s.
+    pub fn fast_period(&self) -> f64 {
+        1.0 / f64::from(self.fast_hz)
+    }
+
+    /// Call once per fast tick; true when the slow stage runs on it.
+    pub fn tick(&mut self) -> bool {
+        self.divider.tick()
+    }
+
+    /// Runs one fast tick: `fast` always, then `slow` with `fast`'s result
+    /// when the slow stage is due; returns the slow result or `None`.
+    pub fn step<A, B>(&mut self, fast: impl FnOnce() -> A, slow: impl FnOnce(A) -> B) -> Option<B> {
+        let a = fast();
+        self.tick().then(|| slow(a))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    fn pid(kp: f64, ki: f64, kd: f64) -> Pid {
+        Pid::new(PidGains {
+            kp,
+            ki,
+            kd,
+            output: (-1.0, 1.0),
+            derivative_tau: 0.0,
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn integral_removes_steady_state_error_on_a_first_order_plant() {
+        // Plant y' = (u − y) / 0.5 with a constant disturbance −0.2.
+        let mut c = Pid::new(PidGains {
+            kp: 1.0,
+            ki: 2.0,
+            kd: 0.0,
+            output: (-5.0, 5.0),
+            derivative_tau: 0.0,
+        })
+        .unwrap();
+        let (mut y, dt) = (0.0, 0.01);
+        for _ in 0..3000 {
+            let u = c.update(1.0, y, dt);
+            y += dt * ((u - 0.2) - y) / 0.5;
+        }
+        assert_relative_eq!(y, 1.0, epsilon = 1e-3);
+    }
+
+    #[test]
+    fn anti_windup_stops_the_integral_while_saturated() {
+        let mut c = pid(0.5, 10.0, 0.0);
+        for _ in 0..1000 {
+            c.update(10.0, 0.0, 0.01); // far beyond what ±1 can reach
+        }
+        assert_eq!(c.update(10.0, 0.0, 0.01), 1.0);
+        // Without windup the output leaves saturation as soon as the error
+        // changes sign.
+        assert!(c.update(0.0, 0.5, 0.01) < 1.0);
+    }
+
+    #[test]
+    fn derivative_on_measurement_ignores_setpoint_steps() {
+        let mut c = pid(0.0, 0.0, 1.0);
+        c.update(0.0, 0.0, 0.01);
+        assert_eq!(c.update(5.0, 0.0, 0.01), 0.0);
+        // A measurement rising at 10/s gives −10·kd, clamped to −1.
+        assert_eq!(c.update(5.0, 0.1, 0.01), -1.0);
+        let mut filtered = Pid::new(PidGains {
+            derivative_tau: 0.09,
+            ..*c.gains()
+        })
+        .unwrap();
+        filtered.update(0.0, 0.0, 0.01);
+        assert_relative_eq!(
+            filtered.update(0.0, 0.001, 0.01),
+            -0.1 * 0.01 / 0.1,
+            epsilon = 1e-12
+        );
+    }
+
+    #[test]
+    fn rate_limiter_and_settings() {
+        let mut r = RateLimiter::new(10.0, 0.0).unwrap();
+        assert_eq!(r.update(-100.0, 0.5), -5.0);
+        assert_eq!(r.update(f64::NAN, 0.5), -5.0);
+        assert_eq!(r.update(-6.0, 0.5), -6.0);
+        assert!(RateLimiter::new(0.0, 0.0).is_err());
+        assert!(
+            Pid::new(PidGains {
+                kp: -1.0,
+                ..PidGains::soft_hand_visual_servo()
+            })
+            .is_err()
+        );
+        assert!(
+            Pid::new(PidGains {
+                output: (1.0, -1.0),
+                ..PidGains::soft_hand_visual_servo()
+            })
+            .is_err()
+        );
+        let mut lp = MultiRate::new(50, 20).unwrap();
+        let slow: Vec<Option<usize>> = (0..8).map(|k| lp.step(|| k, |k| k * 10)).collect();
+        assert_eq!(
+            slow,
+            [
+                Some(0),
+                None,
+                Some(20),
+                None,
+                None,
+                Some(50),
+                None,
+                Some(70)
+            ]
+        );
+        assert!(MultiRate::new(20, 50).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn pid_output_stays_in_its_limits(steps in proptest::collection::vec((proptest::num::f64::ANY, proptest::num::f64::ANY, proptest::num::f64::ANY), 1..50)) {
+            let mut c = Pid::new(PidGains::soft_hand_visual_servo()).unwrap();
+            for (s, m, dt) in steps {
+                let u = c.update(s, m, dt);
+                prop_assert!((-1.0..=1.0).contains(&u));
+            }
+        }
+
+        #[test]
+        fn rate_limiter_never_moves_faster(targets in proptest::collection::vec(-1e6f64..1e6, 1..50), dt in 1e-4f64..1.0) {
+            let mut r = RateLimiter::new(3.0, 0.0).unwrap();
+            let mut last = 0.0;
+            for t in targets {
+                let v = r.update(t, dt);
+                prop_assert!((v - last).abs() <= 3.0 * dt * (1.0 + 1e-12));
+                last = v;
+            }
+        }
+    }
+}
