@@ -12,12 +12,12 @@
 //! | [`math`] | `phalanx-math` | DH transforms, pseudo-inverse, damped least squares, polynomial fits, tables, scaling, metrics |
 //! | [`kinematics`] | `phalanx-kinematics` | serial chains (DH, URDF, Jacobians, IK) and the soft finger and hand (adjusted pseudo-rigid model, IK, statics, manipulability) |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
+//! | [`control`] | `phalanx-control` | position hold, slip detection and compensation, PID, rate limiting, multi-rate loops, visual-servo layers |
 //! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of 002, Eq. 4 of 001), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
-//! Crates for grasping and control
-//! join as they are built (see `docs/architecture.md`).
+//! The grasp crate joins when it is built (see `docs/architecture.md`).
 //!
 //! # Example
 //!
@@ -33,6 +33,7 @@
 
 #![deny(missing_docs)]
 
+pub use phalanx_control as control;
 pub use phalanx_glove as glove;
 pub use phalanx_kinematics as kinematics;
 pub use phalanx_learn as learn;
@@ -42,6 +43,10 @@ pub use phalanx_sensors as sensors;
 
 /// The names an example or application needs most, in one import.
 pub mod prelude {
+    pub use phalanx_control::{
+        HoldGate, MultiRate, Pid, PidGains, PositionHold, RateLimiter, SlipCompensator,
+        SlipDetector, VisualServo,
+    };
     pub use phalanx_glove::{
         ArcsinBend, BendModel, Command, Fault, HandMapping, LinearBend, ServoPwm, TendonFinger,
     };
