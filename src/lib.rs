@@ -13,11 +13,10 @@
 //! | [`kinematics`] | `phalanx-kinematics` | serial chains (DH, URDF, Jacobians, IK) and the soft finger and hand (adjusted pseudo-rigid model, IK, statics, manipulability) |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
 //! | [`control`] | `phalanx-control` | position hold, slip detection and compensation, PID, rate limiting, multi-rate loops, visual-servo layers |
+//! | [`grasp`] | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of 002), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
 //! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of 002, Eq. 4 of 001), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
-//!
-//! The grasp crate joins when it is built (see `docs/architecture.md`).
 //!
 //! # Example
 //!
@@ -35,6 +34,7 @@
 
 pub use phalanx_control as control;
 pub use phalanx_glove as glove;
+pub use phalanx_grasp as grasp;
 pub use phalanx_kinematics as kinematics;
 pub use phalanx_learn as learn;
 pub use phalanx_math as math;
@@ -49,6 +49,10 @@ pub mod prelude {
     };
     pub use phalanx_glove::{
         ArcsinBend, BendModel, Command, Fault, HandMapping, LinearBend, ServoPwm, TendonFinger,
+    };
+    pub use phalanx_grasp::{
+        Grasp, GraspPredictor, GraspSequence, KnnGrasp, KnowledgeBase, NetworkGrasp,
+        ObjectFeatures, SizeBins,
     };
     pub use phalanx_kinematics::presets::{extra_fingers, soft_hand};
     pub use phalanx_kinematics::{

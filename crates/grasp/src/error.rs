@@ -1,0 +1,60 @@
+//! The one error type of `phalanx-grasp`.
+
+/// Everything that can go wrong in `phalanx-grasp`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A CSV row that cannot be read.
+    #[error("row {row}, column {column}: {message}")]
+    BadRow {
+        /// Data row, counting from 1 after the header.
+        row: u64,
+        /// Column name (or index when there is no header for it).
+        column: String,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// CSV that cannot be read or written at all.
+    #[error("CSV: {0}")]
+    Csv(String),
+
+    /// A setting is outside the values it can take.
+    #[error("{name} = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// Name of the setting.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it should have been.
+        reason: &'static str,
+    },
+
+    /// An object size outside the range a grasp mode can hold.
+    #[error("{size_mm} mm is {side} the {mode} limit of {limit_mm} mm")]
+    SizeOutOfRange {
+        /// The size asked for.
+        size_mm: f64,
+        /// "below" or "above".
+        side: &'static str,
+        /// Grasp mode name.
+        mode: &'static str,
+        /// The limit crossed.
+        limit_mm: f64,
+    },
+
+    /// A name that is not one of the 33 GRASP taxonomy grasps.
+    #[error("{0:?} is not a grasp of the GRASP taxonomy")]
+    UnknownGrasp(String),
+
+    /// A knowledge base without records, or a query without neighbours.
+    #[error("{0} is empty")]
+    Empty(&'static str),
+
+    /// From phalanx-learn (fitting and predicting).
+    #[error(transparent)]
+    Learn(#[from] phalanx_learn::Error),
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T> = core::result::Result<T, Error>;
