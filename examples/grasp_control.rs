@@ -3,25 +3,22 @@
 //! 1. the position hold of the extra fingers (Table 4 of
 //!    000_fb375101f8a70ec3.txt) gating servo targets in a 50 Hz loop whose
 //!    network stage runs at 20 Hz;
-//! 2. slip detection and compensation while a held bottle fills with water
-//!    (Eq. (24)-(25) of 003_ec059cf30876ebd3.txt), on a simple simulated
-//!    bottle documented below;
-//! 3. the visual servo of 003 (section IV-E) rotating a held box to 12°
-//!    and back, on the toy in-hand model `InHandObject`.
+//! 2. the visual servo of 003_ec059cf30876ebd3.txt (section IV-E) rotating
+//!    a held box to 12°, on the toy in-hand model `InHandObject`.
+//!
+//! Slip compensation while a bottle fills (Eq. (24)-(25) of 003) runs in
+//! the `soft_hand` example.
 //!
 //! Run with `cargo run --release --example grasp_control`.
 
 #![allow(clippy::print_stdout)]
 
-use phalanx::control::{
-    HoldGate, InHandObject, MultiRate, ObjectPose, PositionHold, SlipCompensator, VisualServo,
-};
+use phalanx::control::{HoldGate, InHandObject, MultiRate, ObjectPose, PositionHold, VisualServo};
 
 type Error = Box<dyn std::error::Error>;
 
 fn main() -> Result<(), Error> {
     hold()?;
-    slip()?;
     servo()?;
     Ok(())
 }
@@ -54,66 +51,6 @@ fn hold() -> Result<(), Error> {
         );
     }
     println!();
-    Ok(())
-}
-
-/// A bottle held by friction, invented for this example: the grip is
-/// `mu · grip_per_rad ·` (how far the five bend motors have closed past
-/// first contact); while the weight exceeds it the bottle slides at
-/// 2 mm/s. Water comes in three pours of about 65 g each, as in Fig. 16;
-/// the empty 40 g bottle is held, the first pour makes it slip.
-fn fill(compensate: bool) -> Result<(f64, usize, [f64; 10]), Error> {
-    let mut slip = SlipCompensator::soft_hand();
-    let contact: f64 = 0.35; // bend-motor angle at first contact, rad
-    let mut motors = [0.0; 10];
-    for bend in motors.iter_mut().step_by(2) {
-        *bend = contact + 0.02;
-    }
-    let (grip_per_rad, mu, dt) = (6.25, 0.8, 0.2);
-    let (mut mass_kg, mut drop_m, mut events) = (0.040, 0.0, 0);
-    for step in 0..150 {
-        let t = step as f64 * dt;
-        if (2.0..4.0).contains(&t) || (10.0..12.0).contains(&t) || (18.0..20.0).contains(&t) {
-            mass_kg += 0.0065;
-        }
-        let squeeze: f64 = motors
-            .iter()
-            .step_by(2)
-            .map(|m| (m - contact).max(0.0))
-            .sum();
-        if mass_kg * 9.81 > mu * grip_per_rad * squeeze {
-            drop_m += 2e-3 * dt;
-        }
-        if drop_m > 0.05 {
-            break; // fallen out of the hand
-        }
-        if compensate && slip.update(drop_m, &mut motors)?.is_some() {
-            events += 1;
-        }
-        if compensate && step % 25 == 0 {
-            println!(
-                "  t {t:>5.1} s: water {:>4.0} g, marker drop {:>5.2} mm, thumb / index bend motors {:.3} / {:.3} rad",
-                (mass_kg - 0.040) * 1e3,
-                drop_m * 1e3,
-                motors[0],
-                motors[2]
-            );
-        }
-    }
-    Ok((drop_m, events, motors))
-}
-
-fn slip() -> Result<(), Error> {
-    println!("## Slip compensation while filling a bottle (003, Eq. (24)-(25))\n");
-    let fate = |drop: f64| if drop > 0.05 { "fell" } else { "held" };
-    let (drop, events, _) = fill(true)?;
-    println!(
-        "  with compensation: {events} slip events, {:.2} mm lower at the end: {}",
-        drop * 1e3,
-        fate(drop)
-    );
-    let (drop, _, _) = fill(false)?;
-    println!("  without: slid {:.0} mm: {}\n", drop * 1e3, fate(drop));
     Ok(())
 }
 

@@ -1,0 +1,48 @@
+//! The four paper systems end to end, one after the other, on built-in
+//! data: the extra robotic fingers (000), the TELESAR V glove (001), the
+//! InMoov knowledge base (002) and the soft hand (003). Each prints its
+//! summary and writes its SVG plots into `--out DIR` (default
+//! `target/phalanx-plots`) when built with the `plot` feature.
+//!
+//! The README's main job:
+//! `cargo run --release --features plot --example paper_systems`
+//! (`-- quick` for the shorter runs CI uses).
+
+#![allow(clippy::print_stdout)]
+
+mod common;
+#[path = "systems/extra_fingers.rs"]
+mod extra_fingers;
+#[path = "systems/inmoov_knowledge.rs"]
+mod inmoov_knowledge;
+#[path = "systems/soft_hand.rs"]
+mod soft_hand;
+#[path = "systems/telesar_glove.rs"]
+mod telesar_glove;
+
+use std::time::Instant;
+
+type Run = fn(&common::Options) -> Result<(), Box<dyn std::error::Error>>;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let options = common::Options::from_args();
+    let systems: [(&str, Run); 4] = [
+        ("000 extra robotic fingers", extra_fingers::run),
+        ("001 TELESAR V glove", telesar_glove::run),
+        ("002 InMoov knowledge base", inmoov_knowledge::run),
+        ("003 cable-driven soft hand", soft_hand::run),
+    ];
+    let all = Instant::now();
+    for (name, run) in systems {
+        let t = Instant::now();
+        println!("\n==================== {name} ====================\n");
+        run(&options)?;
+        println!("\n({name}: {:.1} s)", t.elapsed().as_secs_f64());
+    }
+    println!(
+        "\nAll four systems in {:.1} s; plots in {}",
+        all.elapsed().as_secs_f64(),
+        options.out.display()
+    );
+    Ok(())
+}

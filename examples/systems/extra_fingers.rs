@@ -1,0 +1,175 @@
+//! extra fingers: the body of the `extra_fingers` example and of `paper_systems`.
+
+use crate::common::{Chart, Noise, Options, Series, plot};
+use phalanx::control::{HoldGate, PositionHold};
+use phalanx::glove::{Command, presets as glove_presets};
+use phalanx::kinematics::presets::extra_fingers;
+use phalanx::learn::{Activation, Dataset, Init, LevenbergMarquardt, Ratios, Regressor, Split};
+use phalanx::sensors::LowPass;
+
+type Error = Box<dyn std::error::Error>;
+
+/// Bend of a finger over a 30 s cycle: straight (A), full flexion (B) at
+/// 15 s, straight again (C), as the movement test of section 4.1.
+fn bend(t: f64) -> f64 {
+    let phase = (t % 30.0) / 30.0;
+    0.5 - 0.5 * (2.0 * std::f64::consts::PI * phase).cos()
+}
+
+/// Runs the system end to end, plots into `options.out`.
+pub(crate) fn run(options: &Options) -> Result<(), Error> {
+    println!("## Extra robotic fingers (000)\n");
+    // The network, trained at start-up (Table 2 settings, tansig hidden layer).
+    let data = Dataset::from_csv(include_str!("../../data/peers/netA.csv"), 2, 6)?;
+    let split = Split::random(data.len(), Ratios::default(), 2026)?;
+    let mut net = Regressor::new(
+        &data,
+        &[5],
+        &[Activation::Tansig, Activation::Purelin],
+        Init::NguyenWidrow { seed: 3 },
+    )?;
+    let lm = LevenbergMarquardt::default().with_goal(0.001)?;
+    let record = lm.train(&mut net, &data, &split)?;
+    println!(
+        "network 2-5-6, LM: stop {:?} at epoch {}",
+        record.stop, record.best_epoch
+    );
+    let r = |s: Option<&phalanx::learn::Scores>| {
+        s.and_then(|s| s.pearson_r)
+            .map_or("–".to_string(), |r| format!("{r:.4}"))
+    };
+    let s = &record.scores;
+    println!(
+        "R (Pearson) train {} validation {} test {} all {}   (Table 3: 0.9997 0.9999 0.9994 0.9997)",
+        r(Some(&s.train)),
+        r(s.validation.as_ref()),
+        r(s.test.as_ref()),
+        r(Some(&s.all))
+    );
+
+    // The 50 Hz loop.
+    let (fs, seconds) = (50.0, if options.quick { 20.0 } else { 60.0 });
+    let mut mapping = glove_presets::extra_fingers::mapping(net, 0.0)?;
+    let mut gate = HoldGate::new(PositionHold::extra_fingers(), 6);
+    let (mut lp1, mut lp2) = (LowPass::new(5.0, fs)?, LowPass::new(5.0, fs)?);
+    let mut noise = Noise::new(7);
+    let (thumb_chain, finger_chain) = (
+        extra_fingers::robotic_thumb(),
+        extra_fingers::robotic_finger(),
+    );
+    let mut commands = [Command::default(); 6];
+    let (mut raw, mut filtered, mut servos, mut tips, mut held_s) =
+        (vec![], vec![], vec![Vec::new(); 6], [vec![], vec![]], 0.0);
+    for k in 0..(seconds * fs) as usize {
+        let t = k as f64 / fs;
+        // Flex ADC counts over the ranges of the 30-point set, with noise.
+        let x1 = 304.0 + 349.0 * bend(t) + 4.0 * noise.next();
+        let x2 = 310.0 + 358.0 * bend(t - 2.0) + 4.0 * noise.next();
+        // Middle finger bent hard at 40-44 s; the robotic thumb presses 9.8 N at 20-23 s.
+        let x3 = if (40.0..44.0).contains(&t) {
+            125.0
+        } else {
+            30.0
+        };
+        let f_rt = if (20.0..23.0).contains(&t) { 9.8 } else { 0.5 };
+        let (y1, y2) = (lp1.update(x1), lp2.update(x2));
+        mapping.apply(&[y1, y2, x3], &mut commands)?;
+        let mut targets: [f64; 6] = core::array::from_fn(|i| commands[i].value);
+        if gate.apply(x3, f_rt, 0.0, &mut targets)? {
+            held_s += 1.0 / fs;
+        }
+        raw.push((t, x1));
+        filtered.push((t, y1));
+        for (series, v) in servos.iter_mut().zip(targets) {
+            series.push((t, v));
+        }
+        // Servo 90° is the straight finger (the offset block of 000).
+        let q = |a: &[f64]| {
+            a.iter()
+                .map(|d| (d - 90.0).to_radians())
+                .collect::<Vec<_>>()
+        };
+        for (tip, (chain, angles)) in tips.iter_mut().zip([
+            (&thumb_chain, &targets[..3]),
+            (&finger_chain, &targets[3..]),
+        ]) {
+            let p = chain.fk(&q(angles))?.translation.vector;
+            tip.push((p.x * 1e3, p.z * 1e3));
+        }
+    }
+    println!(
+        "{seconds} s at 50 Hz: the network ran at 20 Hz; servos held for {held_s:.1} s (FSR 9.8 N at 20-23 s, middle flex 125 at 40-44 s)"
+    );
+    let reach = |tip: &Vec<(f64, f64)>| {
+        let (lo, hi) = tip
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.1), hi.max(p.1))
+            });
+        hi - lo
+    };
+    println!(
+        "fingertip vertical travel: RT {:.0} mm, RF {:.0} mm (Fig. 11: about 70 and 80 mm)",
+        reach(&tips[0]),
+        reach(&tips[1])
+    );
+
+    plot(
+        options,
+        "extra_fingers_flex.svg",
+        &Chart {
+            title: "Thumb flex x1: raw and low-passed (5 Hz)",
+            x_label: "time (s)",
+            y_label: "flex (ADC counts)",
+            series: vec![
+                Series {
+                    name: "raw",
+                    points: raw,
+                },
+                Series {
+                    name: "low-pass",
+                    points: filtered,
+                },
+            ],
+            points: false,
+        },
+    );
+    let names = glove_presets::extra_fingers::SERVOS;
+    plot(
+        options,
+        "extra_fingers_servos.svg",
+        &Chart {
+            title: "Servo commands (network at 20 Hz, held by Table 4)",
+            x_label: "time (s)",
+            y_label: "servo angle (deg)",
+            series: servos
+                .into_iter()
+                .zip(names)
+                .map(|(points, name)| Series { name, points })
+                .collect(),
+            points: false,
+        },
+    );
+    let [rt, rf] = tips;
+    plot(
+        options,
+        "extra_fingers_fingertips.svg",
+        &Chart {
+            title: "Fingertip trajectories by DH forward kinematics",
+            x_label: "x (mm)",
+            y_label: "z (mm)",
+            series: vec![
+                Series {
+                    name: "robotic thumb",
+                    points: rt,
+                },
+                Series {
+                    name: "robotic finger",
+                    points: rf,
+                },
+            ],
+            points: false,
+        },
+    );
+    Ok(())
+}

@@ -1,0 +1,311 @@
+//! soft hand: the body of the `soft_hand` example and of `paper_systems`.
+
+use crate::common::{Chart, Options, Series, plot};
+use phalanx::grasp::GraspMode;
+use phalanx::prelude::*;
+
+type Error = Box<dyn std::error::Error>;
+
+/// Runs the system end to end, plots into `options.out`.
+pub(crate) fn run(options: &Options) -> Result<(), Error> {
+    let finger = soft_hand::finger();
+    let mut profiles = Vec::new();
+    let plain = finger.without_offsets();
+
+    // Adjusted against plain model over the bending range of Fig. 5(a).
+    let samples = 291; // 0.5° steps of fingertip bending, 0..145°
+    let mut sq = 0.0;
+    let mut worst: f64 = 0.0;
+    for i in 0..samples {
+        let q = finger.constrained(finger.max_bending * i as f64 / (samples - 1) as f64, 0.0);
+        let d = (finger.fingertip(&q) - plain.fingertip(&q)).norm();
+        sq += d * d;
+        worst = worst.max(d);
+    }
+    println!("Adjusted vs plain pseudo-rigid model, fingertip bending 0..145°:");
+    println!(
+        "  RMS difference {:.2} mm, largest {:.2} mm",
+        (sq / samples as f64).sqrt() * 1e3,
+        worst * 1e3
+    );
+
+    // Section III-D: w at q_d = 0 against the joint angle q = q_a = q_b = q_c.
+    for (name, model) in [("adjusted", &finger), ("plain", &plain)] {
+        let profile: Vec<(f64, f64)> = (0..=4833)
+            .map(|i| {
+                let deg = i as f64 * 0.01;
+                (
+                    deg,
+                    model.manipulability(&model.constrained(3.0 * deg.to_radians(), 0.0)),
+                )
+            })
+            .collect();
+        let (at, w_max) = profile
+            .iter()
+            .copied()
+            .fold((0.0, 0.0), |b, p| if p.1 > b.1 { p } else { b });
+        let high: Vec<f64> = profile
+            .iter()
+            .filter(|p| p.1 >= 0.5 * w_max)
+            .map(|p| p.0)
+            .collect();
+        println!("\nManipulability at q_d = 0, {name} model (0.01° steps of the joint angle):");
+        println!(
+            "  maximum w = {:.4e} m³/rad³ = {:.4} dm³/rad³ at q = {:.2}°",
+            w_max,
+            w_max * 1e3,
+            at
+        );
+        println!(
+            "  w ≥ 0.5 w_max for q in {:.2}° .. {:.2}°",
+            high.first().copied().unwrap_or(f64::NAN),
+            high.last().copied().unwrap_or(f64::NAN)
+        );
+        let every_tenth = profile
+            .iter()
+            .step_by(10)
+            .map(|&(q, w)| (q, w * 1e3))
+            .collect();
+        profiles.push(Series {
+            name,
+            points: every_tenth,
+        });
+    }
+    plot(
+        options,
+        "soft_hand_manipulability.svg",
+        &Chart {
+            title: "Manipulability of one finger at zero abduction (Fig. 8(a) of 003)",
+            x_label: "joint angle q = q_a = q_b = q_c (deg)",
+            y_label: "w (dm^3/rad^3)",
+            series: profiles,
+            points: false,
+        },
+    );
+
+    // The 0.5° workspace map of one finger and of the hand.
+    let step = if options.quick { 2.0f64 } else { 0.5 }.to_radians();
+    let map = finger.manipulability_map(step)?;
+    // Fig. 8(b): the fingertip workspace in the bending plane, by manipulability class.
+    let mut classes = [vec![], vec![], vec![]];
+    for (p, w) in map.points.iter().zip(map.normalised()) {
+        let class = if w >= 0.5 {
+            0
+        } else if w >= 0.25 {
+            1
+        } else {
+            2
+        };
+        classes[class].push((p.fingertip.y * 1e3, p.fingertip.z * 1e3));
+    }
+    let [high, mid, low] = classes;
+    plot(
+        options,
+        "soft_hand_workspace.svg",
+        &Chart {
+            title: "Fingertip workspace by normalised manipulability (Fig. 8(b) of 003)",
+            x_label: "y (mm)",
+            y_label: "z (mm)",
+            series: vec![
+                Series {
+                    name: "w_norm >= 0.5",
+                    points: high,
+                },
+                Series {
+                    name: "0.25 <= w_norm < 0.5",
+                    points: mid,
+                },
+                Series {
+                    name: "w_norm < 0.25",
+                    points: low,
+                },
+            ],
+            points: true,
+        },
+    );
+    if let (Some(best), Some((lo, hi))) = (map.best(), map.bending_range_above(0.5)) {
+        println!(
+            "\nWorkspace map of one finger, 0.5° grid ({} poses):",
+            map.points.len()
+        );
+        println!(
+            "  maximum w = {:.4e} m³/rad³ at bending {:.1}° (q = {:.2}°), abduction {:.1}°",
+            best.w,
+            best.bending.to_degrees(),
+            best.bending.to_degrees() / 3.0,
+            best.abduction.to_degrees()
+        );
+        println!(
+            "  w_norm ≥ 0.5 for joint angles q in {:.2}° .. {:.2}° over abduction −30°..30°",
+            lo.to_degrees() / 3.0,
+            hi.to_degrees() / 3.0
+        );
+    }
+    let hand = soft_hand::hand();
+    let hand_map = hand.manipulability_map(step)?;
+    println!(
+        "  whole hand: {} fingers, largest w {:.4e} m³/rad³",
+        hand_map.fingers.len(),
+        hand_map.w_max
+    );
+
+    // IK to a reachable target (the tip at 70° bending, 10° abduction) and
+    // the motor angles of Eq. (13).
+    let target = finger.fingertip(&finger.constrained(70f64.to_radians(), 10f64.to_radians()));
+    let ik = finger.solve_ik(&target, &SoftIkSettings::default())?;
+    println!(
+        "\nIK to {:.2?} mm: {:?} after {} iterations",
+        (target * 1e3).as_slice(),
+        ik.status,
+        ik.iterations
+    );
+    println!(
+        "  joints {:.2?}°, motors {:.2?}°, residual {:.2e} m",
+        ik.q.map(f64::to_degrees),
+        ik.motors.map(f64::to_degrees),
+        ik.residual
+    );
+
+    // Motor torques to pinch with 2 N at that pose (Eq. 14-19).
+    let contact = PinchContact::fingertip(&finger);
+    let statics = finger.motor_torques(&ik.q, &[2.0, 0.0], &contact)?;
+    println!("\nPinch of 2 N at that pose: {:?}", statics.status);
+    println!(
+        "  tensions {:.2?} N, motor torques {:.4?} N·m, torque mismatch {:.2e} N·m",
+        statics.tensions, statics.motor_torques, statics.residual
+    );
+
+    size_bins()?;
+    filling(options)?;
+    Ok(())
+}
+
+/// Section IV-C: the shortest bounding-box edge picks a bin and its stored
+/// motor input. The motor inputs here are placeholders (bin numbers); the
+/// paper tunes one per bin on the hand.
+fn size_bins() -> Result<(), Error> {
+    println!("\nSize-bin grasp choice (section IV-C):");
+    let power = SizeBins::soft_hand(GraspMode::Power, ["P1", "P2", "P3", "P4", "P5"])?;
+    let pinch = SizeBins::soft_hand(GraspMode::Pinch, ["p1", "p2", "p3", "p4", "p5"])?;
+    for (object, edge_mm, mode) in [
+        ("red chip", 75.6, GraspMode::Power),
+        ("tennis ball (from above)", 66.0, GraspMode::Pinch),
+        ("jello box (from above)", 35.0, GraspMode::Pinch),
+        ("pen", 10.0, GraspMode::Pinch),
+    ] {
+        let bins = if mode == GraspMode::Power {
+            &power
+        } else {
+            &pinch
+        };
+        match bins.motor_input(edge_mm) {
+            Ok(input) => println!("  {object}: {edge_mm} mm, {mode:?} → motor input {input}"),
+            Err(e) => println!("  {object}: {e}"),
+        }
+    }
+    Ok(())
+}
+
+/// A bottle held by friction, invented for this example: the grip is
+/// `mu · grip_per_rad ·` (how far the five bend motors have closed past
+/// first contact); while the weight exceeds it the bottle slides at
+/// 2 mm/s. Water comes in three pours of about 65 g, as in Fig. 16; the
+/// empty 40 g bottle is held, the first pour makes it slip. Returns the
+/// final drop (m) and, per 0.2 s sample, `(t, drop mm, thumb and index
+/// bend motors deg)`.
+fn fill(compensate: bool) -> Result<(f64, Vec<[f64; 4]>), Error> {
+    let mut slip = SlipCompensator::soft_hand();
+    let contact: f64 = 0.35; // bend-motor angle at first contact, rad
+    let mut motors = [0.0; 10];
+    for bend in motors.iter_mut().step_by(2) {
+        *bend = contact + 0.02;
+    }
+    let (grip_per_rad, mu, dt) = (6.25, 0.8, 0.2);
+    let (mut mass_kg, mut drop_m, mut trace) = (0.040, 0.0, vec![]);
+    for step in 0..150 {
+        let t = step as f64 * dt;
+        if (2.0..4.0).contains(&t) || (10.0..12.0).contains(&t) || (18.0..20.0).contains(&t) {
+            mass_kg += 0.0065;
+        }
+        let squeeze: f64 = motors
+            .iter()
+            .step_by(2)
+            .map(|m| (m - contact).max(0.0))
+            .sum();
+        if mass_kg * 9.81 > mu * grip_per_rad * squeeze {
+            drop_m += 2e-3 * dt;
+        }
+        if compensate {
+            slip.update(drop_m, &mut motors)?;
+        }
+        trace.push([
+            t,
+            drop_m * 1e3,
+            motors[0].to_degrees(),
+            motors[2].to_degrees(),
+        ]);
+        if drop_m > 0.05 {
+            break; // fallen out of the hand
+        }
+    }
+    Ok((drop_m, trace))
+}
+
+fn filling(options: &Options) -> Result<(), Error> {
+    println!("\nSlip compensation while filling a held bottle (Eq. (24)-(25)):");
+    let fate = |drop: f64| if drop > 0.05 { "fell" } else { "held" };
+    let (drop, trace) = fill(true)?;
+    println!(
+        "  with compensation: {:.2} mm lower at the end: {}",
+        drop * 1e3,
+        fate(drop)
+    );
+    let (drop_without, without) = fill(false)?;
+    println!(
+        "  without: slid {:.0} mm: {}",
+        drop_without * 1e3,
+        fate(drop_without)
+    );
+    let col = |rows: &[[f64; 4]], k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+    plot(
+        options,
+        "soft_hand_slip_drop.svg",
+        &Chart {
+            title: "Marker drop along gravity while filling (like Fig. 16(c) of 003)",
+            x_label: "time (s)",
+            y_label: "marker drop (mm)",
+            series: vec![
+                Series {
+                    name: "with slip compensation",
+                    points: col(&trace, 1),
+                },
+                Series {
+                    name: "without",
+                    points: col(&without, 1),
+                },
+            ],
+            points: false,
+        },
+    );
+    plot(
+        options,
+        "soft_hand_slip_motors.svg",
+        &Chart {
+            title: "Bend motors raised by k_s |dx| on each slip (Eq. (25) of 003)",
+            x_label: "time (s)",
+            y_label: "bend motor angle (deg)",
+            series: vec![
+                Series {
+                    name: "thumb (k_s 7.75)",
+                    points: col(&trace, 2),
+                },
+                Series {
+                    name: "index (k_s 9.46)",
+                    points: col(&trace, 3),
+                },
+            ],
+            points: false,
+        },
+    );
+    Ok(())
+}
