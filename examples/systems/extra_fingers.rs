@@ -109,7 +109,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         hi - lo
     };
     println!(
-        "fingertip vertical travel: RT {:.0} mm, RF {:.0} mm (Fig. 11: about 70 and 80 mm)",
+        "fingertip vertical travel: RT {:.0} mm, RF {:.0} mm (Fig. 11: about 70 and 80 mm on the paper's own recordings;\n  the synthetic set spans servo angles of 20-144° and 90° is taken as the straight joint, so the fingers sweep further)",
         reach(&tips[0]),
         reach(&tips[1])
     );
