@@ -77,6 +77,26 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             );
         }
     }
+    // Section 4.3's check: the known object against its manual record.
+    let c1_manual = kb.records()[0].pattern_deg();
+    let c1 = net.predict(&objects[0].1)?.angles_deg;
+    let checks: Vec<String> = FINGERS
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let d = c1[k] - c1_manual[k];
+            let ok = if d.abs() <= INMOOV_TOLERANCES_DEG[k] {
+                "within"
+            } else {
+                "outside"
+            };
+            format!("{f} {d:+.0}° ({ok} ±{})", INMOOV_TOLERANCES_DEG[k])
+        })
+        .collect();
+    println!(
+        "\nC1 network − manual record (53, 105, 85, 30, 70): {}",
+        checks.join(", ")
+    );
 
     println!(
         "\n### Leave-one-out: mean |error| per finger (°) and held-out rows within tolerance\n"
