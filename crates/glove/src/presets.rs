@@ -5,7 +5,8 @@ use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpe
 use crate::servo::ServoPwm;
 use phalanx_kinematics::JointLimits;
 
-/// Limits in degrees from `[lower, upper]` electrical and mechanical.
+/// Joint limits from mechanical and electrical `(lower, upper)` ranges,
+/// in the unit of the output they bound.
 fn limits(mechanical: (f64, f64), electrical: (f64, f64)) -> JointLimits {
     JointLimits {
         mechanical,
