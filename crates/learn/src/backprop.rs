@@ -368,9 +368,9 @@ impl Batch {
             for ((d, &y), &t) in d.iter_mut().zip(y).zip(t) {
                 let e = y - t;
                 row_sse += e * e;
-                // Derivatives from the activation alone (relu: z > 0 ⇔ a > 0).
-                *d = e * top.derivative(y, y);
+                *d = e;
             }
+            top.scale_by_derivative(y, d);
             sse += row_sse * unit2;
         }
         // Backward: each layer's gradient, then δ of the layer below.
@@ -406,9 +406,7 @@ impl Batch {
                     for (j, dj) in up.chunks_exact(n).enumerate() {
                         axpy(layer.weights()[j * ni + i], dj, t);
                     }
-                    t.iter_mut()
-                        .zip(a)
-                        .for_each(|(t, &a)| *t *= act.derivative(a, a));
+                    act.scale_by_derivative(a, t);
                 }
             }
         }

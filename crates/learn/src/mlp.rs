@@ -46,6 +46,21 @@ impl Activation {
         }
     }
 
+    /// `t ← t ∘ f'(z)` from the activations `a = f(z)` alone (relu:
+    /// `z > 0 ⇔ a > 0`); one dispatch for the whole slice.
+    #[inline]
+    pub(crate) fn scale_by_derivative(self, a: &[f64], t: &mut [f64]) {
+        match self {
+            Self::Purelin => {}
+            Self::Tansig => t.iter_mut().zip(a).for_each(|(t, a)| *t *= 1.0 - a * a),
+            Self::Logsig => t.iter_mut().zip(a).for_each(|(t, a)| *t *= a * (1.0 - a)),
+            Self::Relu => t
+                .iter_mut()
+                .zip(a)
+                .for_each(|(t, &a)| *t = if a > 0.0 { *t } else { 0.0 }),
+        }
+    }
+
     /// `f'(z)` from `a = f(z)` (and `z` for relu).
     #[inline]
     pub fn derivative(self, z: f64, a: f64) -> f64 {
