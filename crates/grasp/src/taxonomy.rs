@@ -6,7 +6,12 @@
 //! performs all 33 (its Fig. 9).
 //!
 //! The properties follow the taxonomy's published table; the seed papers
-//! only cite it, so they are not checked against a paper here.
+//! only cite it, so they are not checked against a paper here. An
+//! independent public encoding of the table agrees on type, opposition and
+//! thumb for all 33 and on the second virtual finger for 31; for the
+//! Writing Tripod and the Adduction Grip it gives "2" where this table has
+//! "3" (the middle finger: the pen rests on it; the object is held between
+//! index and middle).
 
 use crate::error::Error;
 use core::fmt;
