@@ -5,10 +5,8 @@ use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
 use crate::mlp::Mlp;
 use crate::regressor::Regressor;
-use crate::train::{
-    EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord,
-};
-use crate::train::{finish, non_negative, positive};
+use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
+use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -46,17 +44,15 @@ pub enum Update {
 /// | `min_grad` | 1e-7 | ≥ 0 | stop below this norm of `∂E/∂θ` |
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
 /// | `performance` | MSE | MSE, SSE | what the record and the goal measure |
+///
+/// `epochs` to `performance` are the shared [`crate::StopRules`].
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Backprop {
     rate: f64,
     momentum: f64,
     update: Update,
-    epochs: usize,
-    goal: f64,
-    min_grad: f64,
-    max_fail: usize,
-    performance: Performance,
+    stop: StopRules,
 }
 
 impl Default for Backprop {
@@ -65,11 +61,7 @@ impl Default for Backprop {
             rate: 0.5,
             momentum: 0.0,
             update: Update::Batch,
-            epochs: 1000,
-            goal: 0.0,
-            min_grad: 1e-7,
-            max_fail: 6,
-            performance: Performance::Mse,
+            stop: StopRules::default(),
         }
     }
 }
@@ -108,63 +100,11 @@ impl Backprop {
         self
     }
 
-    /// Epoch budget.
-    pub fn with_epochs(mut self, epochs: usize) -> Self {
-        self.epochs = epochs;
-        self
-    }
-
-    /// Performance goal, in the units of the performance function.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::InvalidParameter`] for negative or non-finite values.
-    pub fn with_goal(mut self, goal: f64) -> Result<Self> {
-        self.goal = non_negative("goal", goal)?;
-        Ok(self)
-    }
-
-    /// Smallest gradient norm worth another epoch.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::InvalidParameter`] for negative or non-finite values.
-    pub fn with_min_grad(mut self, min_grad: f64) -> Result<Self> {
-        self.min_grad = non_negative("min_grad", min_grad)?;
-        Ok(self)
-    }
-
-    /// Validation epochs without improvement before stopping.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::InvalidParameter`] for 0.
-    pub fn with_max_fail(mut self, max_fail: usize) -> Result<Self> {
-        if max_fail == 0 {
-            return Err(Error::InvalidParameter {
-                name: "max_fail",
-                value: 0.0,
-                reason: "must be at least 1",
-            });
-        }
-        self.max_fail = max_fail;
-        Ok(self)
-    }
-
-    /// Performance function of the record and the goal.
-    pub fn with_performance(mut self, performance: Performance) -> Self {
-        self.performance = performance;
-        self
-    }
+    stop_rule_methods!();
 
     /// Learning rate.
     pub fn rate(&self) -> f64 {
         self.rate
-    }
-
-    /// Epoch budget.
-    pub fn epochs(&self) -> usize {
-        self.epochs
     }
 
     /// Trains `model` on the `split` of `data`, keeping the weights of the
@@ -194,9 +134,9 @@ impl Backprop {
         });
         let mut order = train.clone();
 
-        let (mut validation, mut test) = problem.held_out(&net, self.performance);
+        let (mut validation, mut test) = problem.held_out(&net, self.stop.performance());
         let mut early = EarlyStopping::new(validation, &theta);
-        let mut epochs = Vec::with_capacity(self.epochs.min(1 << 20) + 1);
+        let mut epochs = Vec::with_capacity(self.stop.epochs().min(1 << 20) + 1);
         let mut epoch = 0;
         let stop = loop {
             // Gradient over the whole training set at the current weights:
@@ -208,7 +148,7 @@ impl Backprop {
                     index: epoch,
                 });
             }
-            let perf = self.performance.of(sse, count);
+            let perf = self.stop.performance().of(sse, count);
             let gradient = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
             epochs.push(EpochRecord {
                 epoch,
@@ -218,14 +158,8 @@ impl Backprop {
                 gradient,
                 mu: None,
             });
-            if perf <= self.goal {
-                break StopReason::Goal;
-            } else if gradient < self.min_grad {
-                break StopReason::MinGradient;
-            } else if epoch == self.epochs {
-                break StopReason::MaxEpochs;
-            } else if early.fails >= self.max_fail {
-                break StopReason::ValidationStop;
+            if let Some(reason) = self.stop.check(perf, None, gradient, epoch, early.fails) {
+                break reason;
             }
 
             match self.update {
@@ -242,7 +176,7 @@ impl Backprop {
             net.set_parameters_unchecked(&theta);
             epoch += 1;
             if !split.validation.is_empty() || !split.test.is_empty() {
-                (validation, test) = problem.held_out(&net, self.performance);
+                (validation, test) = problem.held_out(&net, self.stop.performance());
             }
             early.update(epoch, validation, &theta);
         };
@@ -256,7 +190,7 @@ impl Backprop {
             model,
             data,
             split,
-            self.performance,
+            self.stop.performance(),
             Outcome {
                 parameters,
                 epochs,
@@ -442,7 +376,7 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Activation, Init};
+    use crate::{Activation, Init, StopReason};
     use approx::assert_relative_eq;
     use phalanx_math::central_difference_jacobian;
 

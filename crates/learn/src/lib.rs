@@ -68,4 +68,4 @@ pub use fixed::{FixedRegressor, Real};
 pub use lm::LevenbergMarquardt;
 pub use mlp::{Activation, Init, Layer, Mlp, Workspace};
 pub use regressor::{Regressor, Scores};
-pub use train::{EpochRecord, Performance, StopReason, SubsetScores, TrainingRecord};
+pub use train::{EpochRecord, Performance, StopReason, StopRules, SubsetScores, TrainingRecord};

@@ -7,7 +7,7 @@ use crate::regressor::Regressor;
 use crate::train::{
     EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord,
 };
-use crate::train::{finish, non_negative, positive};
+use crate::train::{StopRules, finish, positive, stop_rule_methods};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
@@ -40,6 +40,8 @@ use faer::{Accum, Conj, Mat, MatRef, Par, Side};
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
 /// | `performance` | MSE | MSE, SSE | performance function (000 trains both) |
 ///
+/// `epochs` to `performance` are the shared [`crate::StopRules`].
+///
 /// The step is the same for MSE and SSE; the performance function decides
 /// what the goal, the gradient and the record measure. When a validation
 /// set exists, the weights of its best epoch are the ones kept.
@@ -57,11 +59,7 @@ pub struct LevenbergMarquardt {
     mu_dec: f64,
     mu_inc: f64,
     mu_max: f64,
-    epochs: usize,
-    goal: f64,
-    min_grad: f64,
-    max_fail: usize,
-    performance: Performance,
+    stop: StopRules,
 }
 
 impl Default for LevenbergMarquardt {
@@ -71,11 +69,7 @@ impl Default for LevenbergMarquardt {
             mu_dec: 0.1,
             mu_inc: 10.0,
             mu_max: 1e10,
-            epochs: 1000,
-            goal: 0.0,
-            min_grad: 1e-7,
-            max_fail: 6,
-            performance: Performance::Mse,
+            stop: StopRules::default(),
         }
     }
 }
@@ -149,73 +143,11 @@ impl LevenbergMarquardt {
         Ok(self)
     }
 
-    /// Epoch budget.
-    pub fn with_epochs(mut self, epochs: usize) -> Self {
-        self.epochs = epochs;
-        self
-    }
-
-    /// Performance goal, in the units of the performance function.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::InvalidParameter`] for negative or non-finite values.
-    pub fn with_goal(mut self, goal: f64) -> Result<Self> {
-        self.goal = non_negative("goal", goal)?;
-        Ok(self)
-    }
-
-    /// Smallest gradient norm worth another epoch.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::InvalidParameter`] for negative or non-finite values.
-    pub fn with_min_grad(mut self, min_grad: f64) -> Result<Self> {
-        self.min_grad = non_negative("min_grad", min_grad)?;
-        Ok(self)
-    }
-
-    /// Validation epochs without improvement before stopping.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::InvalidParameter`] for 0.
-    pub fn with_max_fail(mut self, max_fail: usize) -> Result<Self> {
-        if max_fail == 0 {
-            return Err(Error::InvalidParameter {
-                name: "max_fail",
-                value: 0.0,
-                reason: "must be at least 1",
-            });
-        }
-        self.max_fail = max_fail;
-        Ok(self)
-    }
-
-    /// Performance function.
-    pub fn with_performance(mut self, performance: Performance) -> Self {
-        self.performance = performance;
-        self
-    }
+    stop_rule_methods!();
 
     /// Initial damping.
     pub fn mu(&self) -> f64 {
         self.mu
-    }
-
-    /// Epoch budget.
-    pub fn epochs(&self) -> usize {
-        self.epochs
-    }
-
-    /// Performance goal.
-    pub fn goal(&self) -> f64 {
-        self.goal
-    }
-
-    /// Performance function.
-    pub fn performance(&self) -> Performance {
-        self.performance
     }
 
     /// Trains `model` on the `split` of `data`, keeping the weights of the
@@ -259,10 +191,10 @@ impl LevenbergMarquardt {
         let mut theta = net.parameters();
         let mut candidate = theta.clone();
         let mut mu = self.mu;
-        let (mut validation, mut test) = problem.held_out(&net, self.performance);
+        let (mut validation, mut test) = problem.held_out(&net, self.stop.performance());
         let mut early = EarlyStopping::new(validation, &theta);
-        let mut epochs = Vec::with_capacity(self.epochs.min(4096) + 1);
-        let grad_scale = match self.performance {
+        let mut epochs = Vec::with_capacity(self.stop.epochs().min(4096) + 1);
+        let grad_scale = match self.stop.performance() {
             Performance::Mse => 2.0 / r as f64,
             Performance::Sse => 2.0,
         };
@@ -291,7 +223,7 @@ impl LevenbergMarquardt {
                     index: epoch,
                 });
             }
-            let perf = self.performance.of(sse, r);
+            let perf = self.stop.performance().of(sse, r);
             let gradient = grad_scale * grad.iter().map(|g| g * g).sum::<f64>().sqrt();
             epochs.push(EpochRecord {
                 epoch,
@@ -302,16 +234,12 @@ impl LevenbergMarquardt {
                 mu: Some(mu),
             });
 
-            if perf <= self.goal {
-                break StopReason::Goal;
-            } else if mu > self.mu_max {
-                break StopReason::MuMax;
-            } else if gradient < self.min_grad {
-                break StopReason::MinGradient;
-            } else if epoch == self.epochs {
-                break StopReason::MaxEpochs;
-            } else if early.fails >= self.max_fail {
-                break StopReason::ValidationStop;
+            let mu_spent = (mu > self.mu_max).then_some(StopReason::MuMax);
+            if let Some(reason) = self
+                .stop
+                .check(perf, mu_spent, gradient, epoch, early.fails)
+            {
+                break reason;
             }
 
             // Lower triangle of JJᵀ or JᵀJ; the factorisations read no more.
@@ -387,7 +315,7 @@ impl LevenbergMarquardt {
             }
             net.set_parameters(&theta)?;
             epoch += 1;
-            (validation, test) = problem.held_out(&net, self.performance);
+            (validation, test) = problem.held_out(&net, self.stop.performance());
             early.update(epoch, validation, &theta);
         };
 
@@ -400,7 +328,7 @@ impl LevenbergMarquardt {
             model,
             data,
             split,
-            self.performance,
+            self.stop.performance(),
             Outcome {
                 parameters,
                 epochs,

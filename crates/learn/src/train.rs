@@ -46,6 +46,215 @@ pub enum StopReason {
     MuMax,
 }
 
+/// The stopping rules both trainers share, with MATLAB's defaults.
+///
+/// | setting | default | range | meaning |
+/// | --- | --- | --- | --- |
+/// | `epochs` | 1000 | ≥ 0 | epoch budget |
+/// | `goal` | 0 | ≥ 0, units of the performance function | stop at or below this performance |
+/// | `min_grad` | 1e-7 | ≥ 0 | stop below this gradient norm |
+/// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
+/// | `performance` | MSE | MSE, SSE | what the goal and the record measure |
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct StopRules {
+    epochs: usize,
+    goal: f64,
+    min_grad: f64,
+    max_fail: usize,
+    performance: Performance,
+}
+
+impl Default for StopRules {
+    fn default() -> Self {
+        Self {
+            epochs: 1000,
+            goal: 0.0,
+            min_grad: 1e-7,
+            max_fail: 6,
+            performance: Performance::Mse,
+        }
+    }
+}
+
+impl StopRules {
+    /// Epoch budget.
+    pub fn with_epochs(mut self, epochs: usize) -> Self {
+        self.epochs = epochs;
+        self
+    }
+
+    /// Performance goal, in the units of the performance function.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite values.
+    pub fn with_goal(mut self, goal: f64) -> Result<Self> {
+        self.goal = non_negative("goal", goal)?;
+        Ok(self)
+    }
+
+    /// Smallest gradient norm worth another epoch.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite values.
+    pub fn with_min_grad(mut self, min_grad: f64) -> Result<Self> {
+        self.min_grad = non_negative("min_grad", min_grad)?;
+        Ok(self)
+    }
+
+    /// Validation epochs without improvement before stopping.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for 0.
+    pub fn with_max_fail(mut self, max_fail: usize) -> Result<Self> {
+        if max_fail == 0 {
+            return Err(Error::InvalidParameter {
+                name: "max_fail",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        self.max_fail = max_fail;
+        Ok(self)
+    }
+
+    /// Performance function of the goal and the record.
+    pub fn with_performance(mut self, performance: Performance) -> Self {
+        self.performance = performance;
+        self
+    }
+
+    /// Epoch budget.
+    pub fn epochs(&self) -> usize {
+        self.epochs
+    }
+
+    /// Performance goal.
+    pub fn goal(&self) -> f64 {
+        self.goal
+    }
+
+    /// Smallest gradient norm worth another epoch.
+    pub fn min_grad(&self) -> f64 {
+        self.min_grad
+    }
+
+    /// Validation epochs without improvement before stopping.
+    pub fn max_fail(&self) -> usize {
+        self.max_fail
+    }
+
+    /// Performance function.
+    pub fn performance(&self) -> Performance {
+        self.performance
+    }
+
+    /// MATLAB's order of checks at the start of an epoch: goal, then a
+    /// trainer-specific reason (`mu` past `mu_max` for LM), minimum
+    /// gradient, epoch budget, validation failures.
+    pub(crate) fn check(
+        &self,
+        perf: f64,
+        extra: Option<StopReason>,
+        gradient: f64,
+        epoch: usize,
+        fails: usize,
+    ) -> Option<StopReason> {
+        if perf <= self.goal {
+            Some(StopReason::Goal)
+        } else if extra.is_some() {
+            extra
+        } else if gradient < self.min_grad {
+            Some(StopReason::MinGradient)
+        } else if epoch == self.epochs {
+            Some(StopReason::MaxEpochs)
+        } else if fails >= self.max_fail {
+            Some(StopReason::ValidationStop)
+        } else {
+            None
+        }
+    }
+}
+
+/// The [`StopRules`] setters and getters on a trainer with a `stop` field,
+/// so that `LevenbergMarquardt::default().with_goal(1e-3)?` reads as in
+/// MATLAB.
+macro_rules! stop_rule_methods {
+    () => {
+        /// The stopping rules.
+        pub fn stop_rules(&self) -> &$crate::StopRules {
+            &self.stop
+        }
+
+        /// Replaces every stopping rule at once.
+        pub fn with_stop_rules(mut self, stop: $crate::StopRules) -> Self {
+            self.stop = stop;
+            self
+        }
+
+        /// Epoch budget ([`StopRules::with_epochs`](crate::StopRules::with_epochs)).
+        pub fn with_epochs(mut self, epochs: usize) -> Self {
+            self.stop = self.stop.with_epochs(epochs);
+            self
+        }
+
+        /// Performance goal ([`StopRules::with_goal`](crate::StopRules::with_goal)).
+        ///
+        /// # Errors
+        ///
+        /// As [`StopRules::with_goal`](crate::StopRules::with_goal).
+        pub fn with_goal(mut self, goal: f64) -> $crate::Result<Self> {
+            self.stop = self.stop.with_goal(goal)?;
+            Ok(self)
+        }
+
+        /// Smallest gradient norm ([`StopRules::with_min_grad`](crate::StopRules::with_min_grad)).
+        ///
+        /// # Errors
+        ///
+        /// As [`StopRules::with_min_grad`](crate::StopRules::with_min_grad).
+        pub fn with_min_grad(mut self, min_grad: f64) -> $crate::Result<Self> {
+            self.stop = self.stop.with_min_grad(min_grad)?;
+            Ok(self)
+        }
+
+        /// Validation failures before stopping ([`StopRules::with_max_fail`](crate::StopRules::with_max_fail)).
+        ///
+        /// # Errors
+        ///
+        /// As [`StopRules::with_max_fail`](crate::StopRules::with_max_fail).
+        pub fn with_max_fail(mut self, max_fail: usize) -> $crate::Result<Self> {
+            self.stop = self.stop.with_max_fail(max_fail)?;
+            Ok(self)
+        }
+
+        /// Performance function ([`StopRules::with_performance`](crate::StopRules::with_performance)).
+        pub fn with_performance(mut self, performance: $crate::Performance) -> Self {
+            self.stop = self.stop.with_performance(performance);
+            self
+        }
+
+        /// Epoch budget.
+        pub fn epochs(&self) -> usize {
+            self.stop.epochs()
+        }
+
+        /// Performance goal.
+        pub fn goal(&self) -> f64 {
+            self.stop.goal()
+        }
+
+        /// Performance function.
+        pub fn performance(&self) -> $crate::Performance {
+            self.stop.performance()
+        }
+    };
+}
+pub(crate) use stop_rule_methods;
+
 /// The state after one epoch (epoch 0 is the initial weights).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
