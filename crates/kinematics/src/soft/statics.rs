@@ -253,8 +253,13 @@ fn solve_tension_qp(a: &Matrix4x2<f64>, required: &Vector4<f64>) -> Result<Vecto
     // −t_b + s = 0 with s ≥ 0.
     let constraint = CscMatrix::from(&[[-1.0, 0.0]]);
     let cones = [NonnegativeConeT(1)];
+    // Tolerances tighter than clarabel's defaults (1e-8): with a lateral
+    // tension of order 10 N those leave a slack bending cable at ~1e-4 N.
     let settings = DefaultSettings {
         verbose: false,
+        tol_gap_abs: 1e-12,
+        tol_gap_rel: 1e-12,
+        tol_feas: 1e-12,
         ..DefaultSettings::default()
     };
     let mut solver =
