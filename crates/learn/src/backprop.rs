@@ -133,6 +133,9 @@ impl Backprop {
             Update::Batch => 0,
         });
         let mut order = train.clone();
+        // The batch loops are written for the compiler to vectorise; pulp
+        // compiles them once more for AVX2 and picks that copy at run time.
+        let arch = pulp::Arch::new();
 
         let (mut validation, mut test) = problem.held_out(&net, self.stop.performance());
         let mut early = EarlyStopping::new(validation, &theta);
@@ -141,7 +144,13 @@ impl Backprop {
         let stop = loop {
             // Gradient over the whole training set at the current weights:
             // it gives the recorded performance and, for batch updates, the step.
-            let sse = batch.gradient(&net, &problem, &train, &mut grad);
+            let sse = arch.dispatch(BatchGradient {
+                batch: &mut batch,
+                net: &net,
+                problem: &problem,
+                rows: &train,
+                grad: &mut grad,
+            });
             if !sse.is_finite() {
                 return Err(Error::NonFinite {
                     what: "training error (rate too high?)",
@@ -249,6 +258,7 @@ impl Batch {
 
     /// `∂E/∂θ` over `rows` into `grad` (parameters order); returns the sum
     /// of squared errors in target units.
+    #[inline(always)]
     fn gradient(
         &mut self,
         net: &Mlp,
@@ -348,14 +358,35 @@ impl Batch {
     }
 }
 
+/// [`Batch::gradient`] as a pulp operation, so that it is compiled into
+/// each instruction set pulp dispatches to (a closure would not be inlined
+/// there).
+struct BatchGradient<'a, 'p> {
+    batch: &'a mut Batch,
+    net: &'a Mlp,
+    problem: &'a Problem<'p>,
+    rows: &'a [usize],
+    grad: &'a mut [f64],
+}
+
+impl pulp::WithSimd for BatchGradient<'_, '_> {
+    type Output = f64;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> f64 {
+        self.batch
+            .gradient(self.net, self.problem, self.rows, self.grad)
+    }
+}
+
 /// `y += alpha · x`.
-#[inline]
+#[inline(always)]
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     y.iter_mut().zip(x).for_each(|(y, x)| *y += alpha * x);
 }
 
 /// `x · y` with four partial sums, so the compiler can use vector lanes.
-#[inline]
+#[inline(always)]
 fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
@@ -441,6 +472,45 @@ mod tests {
                 max_relative = 1e-12
             );
         }
+    }
+
+    #[test]
+    fn vectorised_and_plain_gradients_agree_to_the_bit() {
+        // No fused multiply-adds and fixed summation orders: the AVX2 copy
+        // must give what a machine without it gives, so training is
+        // reproducible across machines.
+        use pulp::WithSimd;
+        let d = data();
+        let model = Regressor::new(
+            &d,
+            &[7],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 4 },
+        )
+        .unwrap();
+        let split = Split::all(d.len()).unwrap();
+        let problem = Problem::new(&model, &d, &split).unwrap();
+        let run = |dispatch: bool| {
+            let mut batch = Batch::new(model.net(), d.len());
+            let mut grad = vec![0.0; model.net().parameter_count()];
+            let op = BatchGradient {
+                batch: &mut batch,
+                net: model.net(),
+                problem: &problem,
+                rows: &split.train,
+                grad: &mut grad,
+            };
+            let sse = if dispatch {
+                pulp::Arch::new().dispatch(op)
+            } else {
+                op.with_simd(pulp::Scalar)
+            };
+            (
+                sse.to_bits(),
+                grad.iter().map(|g| g.to_bits()).collect::<Vec<_>>(),
+            )
+        };
+        assert_eq!(run(true), run(false));
     }
 
     #[test]

@@ -36,7 +36,7 @@ impl Activation {
 
     /// `f` on every element; one dispatch for the whole slice, so the
     /// loop can vectorise.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn apply_slice(self, z: &mut [f64]) {
         match self {
             Self::Purelin => {}
@@ -48,7 +48,7 @@ impl Activation {
 
     /// `t ← t ∘ f'(z)` from the activations `a = f(z)` alone (relu:
     /// `z > 0 ⇔ a > 0`); one dispatch for the whole slice.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn scale_by_derivative(self, a: &[f64], t: &mut [f64]) {
         match self {
             Self::Purelin => {}
