@@ -57,6 +57,7 @@ mod fastmath;
 mod fixed;
 mod lm;
 mod mlp;
+mod normal;
 mod regressor;
 mod train;
 

@@ -3,18 +3,12 @@
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
+use crate::normal::Normal;
 use crate::regressor::Regressor;
 use crate::train::{
     EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord,
 };
 use crate::train::{StopRules, finish, positive, stop_rule_methods};
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
-use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
-use faer::linalg::matmul::matmul;
-use faer::linalg::matmul::triangular::{self, BlockStructure};
-use faer::linalg::solvers::Solve;
-use faer::{Accum, Conj, Mat, MatRef, Par, Side};
 
 /// Levenberg–Marquardt trainer.
 ///
@@ -26,7 +20,11 @@ use faer::{Accum, Conj, Mat, MatRef, Par, Side};
 /// 3-24-5 net of 002_e7a614811c84d710.txt: 140 against 221) the same step
 /// is taken in the smaller dual form `δ = −Jᵀ(JJᵀ + μI)⁻¹e`. The damped
 /// system is factored by Cholesky (faer); if round-off makes it indefinite,
-/// a pivoted LBLᵀ factorisation solves it instead.
+/// a pivoted LBLᵀ factorisation solves it instead. For one hidden layer
+/// under a purelin output layer (both papers' networks) `JᵀJ` is built from
+/// per-sample pieces without forming `J`, and the output-layer blocks,
+/// which do not couple across outputs, are eliminated before the
+/// factorisation: the same step for a fraction of the work.
 ///
 /// | setting | default | range | meaning |
 /// | --- | --- | --- | --- |
@@ -167,26 +165,10 @@ impl LevenbergMarquardt {
     ) -> Result<TrainingRecord> {
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
-        let (p, m) = (net.parameter_count(), net.outputs());
         let train = &split.train;
-        let r = train.len() * m;
-        let dual = r < p;
-        let n = if dual { r } else { p };
-
-        // J row-major (r × p), so each sample writes its rows in place.
-        let mut jac = vec![0.0; r * p];
-        let mut err = vec![0.0; r];
-        let mut grad = vec![0.0; p];
-        let mut normal = Mat::<f64>::zeros(n, n);
-        let mut damped = Mat::<f64>::zeros(n, n);
-        let mut rhs = Mat::<f64>::zeros(n, 1);
-        let mut step = Mat::<f64>::zeros(p, 1);
-        let mut scratch = net.jacobian_scratch();
-        let mut scratch_mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(
-            n,
-            Par::Seq,
-            Default::default(),
-        ));
+        let r = train.len() * net.outputs();
+        let mut system = Normal::new(&net, train.len());
+        let mut step = vec![0.0; net.parameter_count()];
 
         let mut theta = net.parameters();
         let mut candidate = theta.clone();
@@ -200,23 +182,8 @@ impl LevenbergMarquardt {
         };
         let mut epoch = 0;
         let stop = loop {
-            // Residuals e = (ŷ − y)·unit and their Jacobian, one sample at a time.
-            grad.fill(0.0);
-            for (s, &i) in train.iter().enumerate() {
-                let rows = &mut jac[s * m * p..(s + 1) * m * p];
-                net.sample_jacobian(problem.input(i), &mut scratch, rows);
-                let (target, output) = (problem.target(i), scratch.output());
-                for (o, row) in rows.chunks_exact_mut(p).enumerate() {
-                    let unit = problem.units[o];
-                    let e = (output[o] - target[o]) * unit;
-                    err[s * m + o] = e;
-                    for (g, d) in grad.iter_mut().zip(row.iter_mut()) {
-                        *d *= unit;
-                        *g += *d * e;
-                    }
-                }
-            }
-            let sse: f64 = err.iter().map(|e| e * e).sum();
+            // Residuals e = (ŷ − y)·unit, g = Jᵀe and what the solves need.
+            let sse = system.linearise(&net, &problem, train);
             if !sse.is_finite() {
                 return Err(Error::NonFinite {
                     what: "training error",
@@ -224,7 +191,8 @@ impl LevenbergMarquardt {
                 });
             }
             let perf = self.stop.performance().of(sse, r);
-            let gradient = grad_scale * grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+            let g = system.gradient();
+            let gradient = grad_scale * g.iter().map(|g| g * g).sum::<f64>().sqrt();
             epochs.push(EpochRecord {
                 epoch,
                 train: perf,
@@ -242,67 +210,10 @@ impl LevenbergMarquardt {
                 break reason;
             }
 
-            // Lower triangle of JJᵀ or JᵀJ; the factorisations read no more.
-            let j = MatRef::from_row_major_slice(&jac, r, p);
-            let (lhs, rhs_j) = if dual {
-                (j, j.transpose())
-            } else {
-                (j.transpose(), j)
-            };
-            let (lower, full) = (BlockStructure::TriangularLower, BlockStructure::Rectangular);
-            triangular::matmul(
-                normal.as_mut(),
-                lower,
-                Accum::Replace,
-                lhs,
-                full,
-                rhs_j,
-                full,
-                1.0,
-                Par::Seq,
-            );
             while mu <= self.mu_max {
-                let b = if dual { &err } else { &grad };
-                for (k, &v) in b.iter().enumerate() {
-                    rhs[(k, 0)] = v;
-                }
-                damped.copy_from(&normal);
-                for k in 0..n {
-                    damped[(k, k)] += mu;
-                }
-                let stack = MemStack::new(&mut scratch_mem);
-                if cholesky_in_place(
-                    damped.as_mut(),
-                    Default::default(),
-                    Par::Seq,
-                    stack,
-                    Default::default(),
-                )
-                .is_ok()
-                {
-                    llt_solve(damped.as_ref(), Conj::No, rhs.as_mut(), Par::Seq, stack);
-                } else {
-                    // Round-off made the damped matrix indefinite.
-                    damped.copy_from(&normal);
-                    for k in 0..n {
-                        damped[(k, k)] += mu;
-                    }
-                    damped.lblt(Side::Lower).solve_in_place(rhs.as_mut());
-                }
-                if dual {
-                    matmul(
-                        step.as_mut(),
-                        Accum::Replace,
-                        j.transpose(),
-                        rhs.as_ref(),
-                        1.0,
-                        Par::Seq,
-                    );
-                } else {
-                    step.copy_from(&rhs);
-                }
-                for (k, c) in candidate.iter_mut().enumerate() {
-                    *c = theta[k] - step[(k, 0)];
+                system.solve(mu, &mut step);
+                for ((c, t), s) in candidate.iter_mut().zip(&theta).zip(&step) {
+                    *c = t - s;
                 }
                 let lowered =
                     net.set_parameters(&candidate).is_ok() && problem.sse(&net, train) < sse;

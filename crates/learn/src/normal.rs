@@ -1,0 +1,793 @@
+//! The Gauss–Newton system of one Levenberg–Marquardt epoch: the residual
+//! sum of squares, the gradient `g = Jᵀe` and the damped solves
+//! `δ = (JᵀJ + μI)⁻¹ g`, in two ways.
+//!
+//! [`Dense`] forms the residual Jacobian `J` and its Gram matrix with faer;
+//! it takes any network. [`TwoLayer`] is for one hidden layer under a
+//! purelin output layer, the networks of both papers (2-5-6 in
+//! 000_fb375101f8a70ec3.txt, 3-24-5 in 002_e7a614811c84d710.txt) and
+//! MATLAB's `fitnet` default. There `JᵀJ` has a structure the dense path
+//! throws away: an output weight only moves its own output, so the
+//! output-by-output part of `JᵀJ` is block diagonal, one copy of
+//! `Σ ĥ ĥᵀ` per output (ĥ = hidden activations and a 1), and every
+//! hidden-layer entry factors into a per-sample outer product times one
+//! entry of `W₂ᵀ diag(u²) W₂`. It builds `JᵀJ` from those pieces without
+//! forming `J`, and solves the damped system by eliminating the output
+//! blocks (a Schur complement of the hidden-layer size). Both give the same
+//! step up to round-off (tested).
+
+use crate::mlp::{Activation, JacobianScratch, Mlp};
+use crate::train::Problem;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
+use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Conj, Mat, MatRef, Par, Side};
+
+/// The system of one epoch, built the way that suits the network.
+pub(crate) enum Normal {
+    Dense(Dense),
+    TwoLayer(TwoLayer),
+}
+
+impl Normal {
+    /// The structured system when `net` has the shape for it, else the
+    /// dense one; `rows` training samples.
+    pub(crate) fn new(net: &Mlp, rows: usize) -> Self {
+        match TwoLayer::new(net, rows) {
+            Some(t) => Self::TwoLayer(t),
+            None => Self::Dense(Dense::new(net, rows)),
+        }
+    }
+
+    /// Linearises the residuals of `net` on the training rows, weighted by
+    /// the problem's output units; returns their sum of squares.
+    pub(crate) fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
+        match self {
+            Self::Dense(d) => d.linearise(net, problem, rows),
+            Self::TwoLayer(t) => t.linearise(net, problem, rows),
+        }
+    }
+
+    /// `Jᵀe` of the last linearisation, in [`Mlp::parameters`] order.
+    pub(crate) fn gradient(&self) -> &[f64] {
+        match self {
+            Self::Dense(d) => &d.grad,
+            Self::TwoLayer(t) => &t.grad,
+        }
+    }
+
+    /// `step = (JᵀJ + μI)⁻¹ Jᵀe`, in [`Mlp::parameters`] order.
+    pub(crate) fn solve(&mut self, mu: f64, step: &mut [f64]) {
+        match self {
+            Self::Dense(d) => d.solve(mu, step),
+            Self::TwoLayer(t) => t.solve(mu, step),
+        }
+    }
+}
+
+/// `J` (row-major, residuals × parameters) and the lower triangle of its
+/// Gram matrix: `JᵀJ`, or `JJᵀ` when there are fewer residuals than
+/// weights (the step is then `Jᵀ(JJᵀ + μI)⁻¹e`, the same vector).
+pub(crate) struct Dense {
+    p: usize,
+    dual: bool,
+    jac: Vec<f64>,
+    err: Vec<f64>,
+    grad: Vec<f64>,
+    gram: Mat<f64>,
+    damped: Mat<f64>,
+    rhs: Mat<f64>,
+    step: Mat<f64>,
+    scratch: JacobianScratch,
+    factor_mem: MemBuffer,
+}
+
+impl Dense {
+    fn new(net: &Mlp, rows: usize) -> Self {
+        let (p, m) = (net.parameter_count(), net.outputs());
+        let r = rows * m;
+        let dual = r < p;
+        let n = if dual { r } else { p };
+        Self {
+            p,
+            dual,
+            jac: vec![0.0; r * p],
+            err: vec![0.0; r],
+            grad: vec![0.0; p],
+            gram: Mat::zeros(n, n),
+            damped: Mat::zeros(n, n),
+            rhs: Mat::zeros(n, 1),
+            step: Mat::zeros(p, 1),
+            scratch: net.jacobian_scratch(),
+            factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(
+                n,
+                Par::Seq,
+                Default::default(),
+            )),
+        }
+    }
+
+    fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
+        let (p, m) = (self.p, net.outputs());
+        self.grad.fill(0.0);
+        for (s, &i) in rows.iter().enumerate() {
+            let block = &mut self.jac[s * m * p..(s + 1) * m * p];
+            net.sample_jacobian(problem.input(i), &mut self.scratch, block);
+            let (target, output) = (problem.target(i), self.scratch.output());
+            for (o, row) in block.chunks_exact_mut(p).enumerate() {
+                let unit = problem.units[o];
+                let e = (output[o] - target[o]) * unit;
+                self.err[s * m + o] = e;
+                for (g, d) in self.grad.iter_mut().zip(row.iter_mut()) {
+                    *d *= unit;
+                    *g += *d * e;
+                }
+            }
+        }
+        // Lower triangle only; the factorisations read no more.
+        let j = MatRef::from_row_major_slice(&self.jac, self.err.len(), p);
+        let (lhs, rhs) = if self.dual {
+            (j, j.transpose())
+        } else {
+            (j.transpose(), j)
+        };
+        let full = BlockStructure::Rectangular;
+        triangular::matmul(
+            self.gram.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            lhs,
+            full,
+            rhs,
+            full,
+            1.0,
+            Par::Seq,
+        );
+        self.err.iter().map(|e| e * e).sum()
+    }
+
+    fn solve(&mut self, mu: f64, step: &mut [f64]) {
+        let b = if self.dual { &self.err } else { &self.grad };
+        for (k, &v) in b.iter().enumerate() {
+            self.rhs[(k, 0)] = v;
+        }
+        self.damped.copy_from(&self.gram);
+        for k in 0..self.damped.nrows() {
+            self.damped[(k, k)] += mu;
+        }
+        let stack = MemStack::new(&mut self.factor_mem);
+        let factored = cholesky_in_place(
+            self.damped.as_mut(),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        if factored.is_ok() {
+            llt_solve(
+                self.damped.as_ref(),
+                Conj::No,
+                self.rhs.as_mut(),
+                Par::Seq,
+                stack,
+            );
+        } else {
+            // Round-off made the damped matrix indefinite.
+            lblt_solve(&self.gram, mu, self.rhs.as_mut());
+        }
+        if self.dual {
+            let j = MatRef::from_row_major_slice(&self.jac, self.err.len(), self.p);
+            matmul(
+                self.step.as_mut(),
+                Accum::Replace,
+                j.transpose(),
+                self.rhs.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            for (k, s) in step.iter_mut().enumerate() {
+                *s = self.step[(k, 0)];
+            }
+        } else {
+            for (k, s) in step.iter_mut().enumerate() {
+                *s = self.rhs[(k, 0)];
+            }
+        }
+    }
+}
+
+/// `(A + μI) x = b` by pivoted LBLᵀ, `A` given by its lower triangle.
+fn lblt_solve(lower: &Mat<f64>, mu: f64, b: faer::MatMut<'_, f64>) {
+    let n = lower.nrows();
+    let damped = Mat::from_fn(n, n, |i, j| {
+        let v = if i >= j { lower[(i, j)] } else { lower[(j, i)] };
+        if i == j { v + mu } else { v }
+    });
+    damped.lblt(Side::Lower).solve_in_place(b);
+}
+
+/// `JᵀJ` of a one-hidden-layer network with a purelin output layer, from
+/// per-sample pieces.
+///
+/// With `x̂ = [x; 1]`, `ĥ = [h; 1]`, `d = f'(z)`, `v = d ⊗ x̂` (entry
+/// `(j, i)` is `d_j x̂_i`) and output units `u`, the residual `e_o` has
+/// derivatives `u_o ĥ_k` for the output weights of row `o` and
+/// `u_o W₂[o, j] v_ji` for hidden weight `(j, i)`. Summed over samples:
+///
+/// - output block `o`: `u_o² G`, `G = Σ ĥ ĥᵀ`, zero between outputs;
+/// - hidden × hidden: `M[j, l] · V[(j, i), (l, m)]`, `V = Σ v vᵀ`,
+///   `M = W₂ᵀ diag(u²) W₂`;
+/// - hidden × output `o`: `u_o² W₂[o, j] · R[(j, i), k]`, `R = Σ v ĥᵀ`.
+///
+/// The damped solve factors each `u_o² G + μI` (size `H + 1`), forms the
+/// Schur complement `S` of the hidden block (size `H(I + 1)`), solves it
+/// and substitutes back. Square matrices are row-major, lower triangles.
+#[derive(Debug)]
+pub(crate) struct TwoLayer {
+    inputs: usize,
+    hidden: usize,
+    outputs: usize,
+    activation: Activation,
+    /// Output-layer weights `W₂` (row-major) and units of the last linearisation.
+    w2: Vec<f64>,
+    units: Vec<f64>,
+    g: Vec<f64>,
+    v: Vec<f64>,
+    r: Vec<f64>,
+    /// `Jᵀe` in blocked order: hidden `(j, i)`, then output `(o, k)`.
+    g_hidden: Vec<f64>,
+    g_output: Vec<f64>,
+    /// `Jᵀe` in parameter order.
+    grad: Vec<f64>,
+    // Per sample.
+    x_hat: Vec<f64>,
+    h_hat: Vec<f64>,
+    d: Vec<f64>,
+    v_sample: Vec<f64>,
+    err: Vec<f64>,
+    back: Vec<f64>,
+    // Per epoch, from the sums: the hidden block of JᵀJ (lower) and, per
+    // output, the transposed hidden × output block (`(H + 1) × H(I + 1)`).
+    m: Vec<f64>,
+    hidden_block: Vec<f64>,
+    cross_t: Vec<f64>,
+    // Per solve.
+    /// Cholesky factors of `u_o² G + μI`, one `(H + 1)²` block per output.
+    blocks: Vec<f64>,
+    y: Vec<f64>,
+    schur: Vec<f64>,
+    rhs: Vec<f64>,
+    z_out: Vec<f64>,
+}
+
+impl TwoLayer {
+    /// `None` unless `net` has one hidden layer under a purelin output
+    /// layer, and the Schur complement is at most half the size of the
+    /// dense system (faer's kernels win on the 3-24-5 net, 96 against 140).
+    fn new(net: &Mlp, rows: usize) -> Option<Self> {
+        let layers = net.layers();
+        if layers.len() != 2 || layers[1].activation() != Activation::Purelin {
+            return None;
+        }
+        let (i, h, o) = (net.inputs(), layers[0].outputs(), net.outputs());
+        let nh = h * (i + 1);
+        let dense = net.parameter_count().min(rows * o);
+        if 2 * nh > dense {
+            return None;
+        }
+        let hh = h + 1;
+        Some(Self {
+            inputs: i,
+            hidden: h,
+            outputs: o,
+            activation: layers[0].activation(),
+            w2: vec![0.0; o * h],
+            units: vec![0.0; o],
+            g: vec![0.0; hh * hh],
+            v: vec![0.0; nh * nh],
+            r: vec![0.0; nh * hh],
+            g_hidden: vec![0.0; nh],
+            g_output: vec![0.0; o * hh],
+            grad: vec![0.0; net.parameter_count()],
+            x_hat: vec![0.0; i + 1],
+            h_hat: vec![0.0; hh],
+            d: vec![0.0; h],
+            v_sample: vec![0.0; nh],
+            err: vec![0.0; o],
+            back: vec![0.0; h],
+            m: vec![0.0; h * h],
+            hidden_block: vec![0.0; nh * nh],
+            cross_t: vec![0.0; o * hh * nh],
+            blocks: vec![0.0; o * hh * hh],
+            y: vec![0.0; o * hh * nh],
+            schur: vec![0.0; nh * nh],
+            rhs: vec![0.0; nh],
+            z_out: vec![0.0; o * hh],
+        })
+    }
+
+    fn nh(&self) -> usize {
+        self.hidden * (self.inputs + 1)
+    }
+
+    fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
+        let (ni, hh) = (self.inputs, self.hidden + 1);
+        let (l1, l2) = (&net.layers()[0], &net.layers()[1]);
+        self.w2.copy_from_slice(l2.weights());
+        self.units.copy_from_slice(&problem.units);
+        for buf in [&mut self.g, &mut self.v, &mut self.r] {
+            buf.fill(0.0);
+        }
+        self.g_hidden.fill(0.0);
+        self.g_output.fill(0.0);
+        let mut sse = 0.0;
+        self.x_hat[ni] = 1.0;
+        self.h_hat[self.hidden] = 1.0;
+        for &s in rows {
+            self.x_hat[..ni].copy_from_slice(problem.input(s));
+            // Forward pass, keeping z, h and f'(z).
+            for (j, w) in l1.weights().chunks_exact(ni).enumerate() {
+                let z = w
+                    .iter()
+                    .zip(&self.x_hat)
+                    .fold(l1.bias()[j], |acc, (w, x)| acc + w * x);
+                let a = self.activation.apply(z);
+                self.h_hat[j] = a;
+                self.d[j] = self.activation.derivative(z, a);
+            }
+            let target = problem.target(s);
+            for (o, w) in self.w2.chunks_exact(self.hidden).enumerate() {
+                let y = w
+                    .iter()
+                    .zip(&self.h_hat)
+                    .fold(l2.bias()[o], |acc, (w, h)| acc + w * h);
+                let e = (y - target[o]) * self.units[o];
+                sse += e * e;
+                self.err[o] = e;
+            }
+            // back_j = Σ_o u_o e_o W₂[o, j], the hidden-layer error.
+            self.back.fill(0.0);
+            for (o, w) in self.w2.chunks_exact(self.hidden).enumerate() {
+                let ue = self.units[o] * self.err[o];
+                self.back.iter_mut().zip(w).for_each(|(b, w)| *b += ue * w);
+                let go = &mut self.g_output[o * hh..(o + 1) * hh];
+                go.iter_mut()
+                    .zip(&self.h_hat)
+                    .for_each(|(g, h)| *g += ue * h);
+            }
+            for j in 0..self.hidden {
+                let row = &mut self.v_sample[j * (ni + 1)..(j + 1) * (ni + 1)];
+                row.iter_mut()
+                    .zip(&self.x_hat)
+                    .for_each(|(v, x)| *v = self.d[j] * x);
+                let (bj, g) = (
+                    self.back[j],
+                    &mut self.g_hidden[j * (ni + 1)..(j + 1) * (ni + 1)],
+                );
+                g.iter_mut().zip(row).for_each(|(g, v)| *g += bj * *v);
+            }
+            let vs = &self.v_sample;
+            add_lower_outer(&mut self.g, &self.h_hat);
+            add_lower_outer(&mut self.v, vs);
+            for (row, &va) in self.r.chunks_exact_mut(hh).zip(vs) {
+                row.iter_mut()
+                    .zip(&self.h_hat)
+                    .for_each(|(r, h)| *r += va * h);
+            }
+        }
+        // M = W₂ᵀ diag(u²) W₂.
+        let h = self.hidden;
+        for j in 0..h {
+            for l in 0..=j {
+                self.m[j * h + l] = (0..self.outputs)
+                    .map(|o| {
+                        let u = self.units[o];
+                        u * u * self.w2[o * h + j] * self.w2[o * h + l]
+                    })
+                    .sum();
+            }
+        }
+        // Hidden block M[j, l] · V[(j, i), (l, m)] and the cross blocks
+        // u_o² W₂[o, j] · R[(j, i), k], transposed.
+        let (nh, w) = (self.nh(), ni + 1);
+        for a in 0..nh {
+            let m_row = &self.m[(a / w) * h..];
+            let (v_row, out) = (&self.v[a * nh..], &mut self.hidden_block[a * nh..]);
+            // Columns b ≤ a, hidden neuron by hidden neuron.
+            for (l, m) in m_row[..=a / w].iter().enumerate() {
+                let end = (w * (l + 1)).min(a + 1);
+                out[w * l..end]
+                    .iter_mut()
+                    .zip(&v_row[w * l..end])
+                    .for_each(|(o, v)| *o = m * v);
+            }
+        }
+        for o in 0..self.outputs {
+            let u2 = self.units[o] * self.units[o];
+            let ct = &mut self.cross_t[o * hh * nh..(o + 1) * hh * nh];
+            for (a, r_row) in self.r.chunks_exact(hh).enumerate() {
+                let c = u2 * self.w2[o * h + a / w];
+                for (k, r) in r_row.iter().enumerate() {
+                    ct[k * nh + a] = c * r;
+                }
+            }
+        }
+        let mut grad = core::mem::take(&mut self.grad);
+        self.scatter(&self.g_hidden, &self.g_output, &mut grad);
+        self.grad = grad;
+        sse
+    }
+
+    /// Position in [`Mlp::parameters`] of hidden weight `(j, i)`; `i = I`
+    /// is the bias of neuron `j`.
+    fn hidden_index(&self, j: usize, i: usize) -> usize {
+        let (ni, h) = (self.inputs, self.hidden);
+        if i < ni { j * ni + i } else { h * ni + j }
+    }
+
+    /// Position in [`Mlp::parameters`] of output weight `(o, k)`; `k = H`
+    /// is the bias of output `o`.
+    fn output_index(&self, o: usize, k: usize) -> usize {
+        let (h, base) = (self.hidden, self.hidden * (self.inputs + 1));
+        if k < h {
+            base + o * h + k
+        } else {
+            base + self.outputs * h + o
+        }
+    }
+
+    /// Blocked vectors (hidden `(j, i)`, then output `(o, k)`) → parameter order.
+    fn scatter(&self, hidden: &[f64], output: &[f64], to: &mut [f64]) {
+        let (w, hh) = (self.inputs + 1, self.hidden + 1);
+        for (a, v) in hidden.iter().enumerate() {
+            to[self.hidden_index(a / w, a % w)] = *v;
+        }
+        for (b, v) in output.iter().enumerate() {
+            to[self.output_index(b / hh, b % hh)] = *v;
+        }
+    }
+
+    fn solve(&mut self, mu: f64, step: &mut [f64]) {
+        if !self.solve_by_blocks(mu, step) {
+            // Round-off made a block indefinite: solve the whole system.
+            let gram = self.assemble();
+            let mut rhs = Mat::from_fn(self.grad.len(), 1, |k, _| self.grad[k]);
+            lblt_solve(&gram, mu, rhs.as_mut());
+            for (k, s) in step.iter_mut().enumerate() {
+                *s = rhs[(k, 0)];
+            }
+        }
+    }
+
+    /// The Schur-complement solve; `false` when a Cholesky factor fails.
+    fn solve_by_blocks(&mut self, mu: f64, step: &mut [f64]) -> bool {
+        let (nh, hh) = (self.nh(), self.hidden + 1);
+        // S = A + μI − Σ_o Y_oᵀ Y_o,  Y_o = L_o⁻¹ C_oᵀ,  L_o L_oᵀ = u_o² G + μI.
+        self.schur.copy_from_slice(&self.hidden_block);
+        for a in 0..nh {
+            self.schur[a * nh + a] += mu;
+        }
+        self.rhs.copy_from_slice(&self.g_hidden);
+        let mut y = core::mem::take(&mut self.y);
+        for o in 0..self.outputs {
+            let u2 = self.units[o] * self.units[o];
+            let block = &mut self.blocks[o * hh * hh..(o + 1) * hh * hh];
+            for (b, g) in block.iter_mut().zip(&self.g) {
+                *b = u2 * g;
+            }
+            for k in 0..hh {
+                block[k * hh + k] += mu;
+            }
+            if !cholesky(block, hh) {
+                self.y = y;
+                return false;
+            }
+            let block = &self.blocks[o * hh * hh..(o + 1) * hh * hh];
+            // Y_o is hh × nh, row-major: column a is L_o⁻¹ times C_o's row a.
+            let yo = &mut y[o * hh * nh..(o + 1) * hh * nh];
+            yo.copy_from_slice(&self.cross_t[o * hh * nh..(o + 1) * hh * nh]);
+            for k in 0..hh {
+                let (done, rest) = yo.split_at_mut(k * nh);
+                let row = &mut rest[..nh];
+                for m in 0..k {
+                    let lkm = block[k * hh + m];
+                    row.iter_mut()
+                        .zip(&done[m * nh..(m + 1) * nh])
+                        .for_each(|(t, s)| *t -= lkm * s);
+                }
+                let lkk = block[k * hh + k];
+                row.iter_mut().for_each(|t| *t /= lkk);
+            }
+            // z_o = L_o⁻¹ g_o.
+            let zo = &mut self.z_out[o * hh..(o + 1) * hh];
+            zo.copy_from_slice(&self.g_output[o * hh..(o + 1) * hh]);
+            forward_substitute(block, hh, zo);
+            for k in 0..hh {
+                let row = &yo[k * nh..(k + 1) * nh];
+                for a in 0..nh {
+                    let ya = row[a];
+                    self.schur[a * nh..a * nh + a + 1]
+                        .iter_mut()
+                        .zip(row)
+                        .for_each(|(s, yb)| *s -= ya * yb);
+                }
+                self.rhs
+                    .iter_mut()
+                    .zip(row)
+                    .for_each(|(r, ya)| *r -= ya * zo[k]);
+            }
+        }
+        self.y = y;
+        if !cholesky(&mut self.schur, nh) {
+            return false;
+        }
+        forward_substitute(&self.schur, nh, &mut self.rhs);
+        backward_substitute(&self.schur, nh, &mut self.rhs);
+        // δ_o = L_o⁻ᵀ (z_o − Y_o δ_h).
+        for o in 0..self.outputs {
+            let yo = &self.y[o * hh * nh..(o + 1) * hh * nh];
+            let zo = &mut self.z_out[o * hh..(o + 1) * hh];
+            for (k, z) in zo.iter_mut().enumerate() {
+                *z -= yo[k * nh..(k + 1) * nh]
+                    .iter()
+                    .zip(&self.rhs)
+                    .map(|(y, d)| y * d)
+                    .sum::<f64>();
+            }
+            backward_substitute(&self.blocks[o * hh * hh..(o + 1) * hh * hh], hh, zo);
+        }
+        self.scatter(&self.rhs, &self.z_out, step);
+        true
+    }
+
+    /// Lower triangle of the whole `JᵀJ` in parameter order.
+    fn assemble(&self) -> Mat<f64> {
+        let (nh, hh) = (self.nh(), self.hidden + 1);
+        let mut gram = Mat::zeros(self.grad.len(), self.grad.len());
+        let mut put = |r: usize, c: usize, v: f64| gram[(r.max(c), r.min(c))] = v;
+        let w = self.inputs + 1;
+        let hidden = |a: usize| self.hidden_index(a / w, a % w);
+        for a in 0..nh {
+            for b in 0..=a {
+                put(hidden(a), hidden(b), self.hidden_block[a * nh + b]);
+            }
+            for o in 0..self.outputs {
+                for k in 0..hh {
+                    let v = self.cross_t[(o * hh + k) * nh + a];
+                    put(hidden(a), self.output_index(o, k), v);
+                }
+            }
+        }
+        for o in 0..self.outputs {
+            let u2 = self.units[o] * self.units[o];
+            for k in 0..hh {
+                for m in 0..=k {
+                    let v = u2 * self.g[k * hh + m];
+                    put(self.output_index(o, k), self.output_index(o, m), v);
+                }
+            }
+        }
+        gram
+    }
+}
+
+/// Adds the lower triangle of `x xᵀ` to the row-major `a`.
+#[inline]
+fn add_lower_outer(a: &mut [f64], x: &[f64]) {
+    let n = x.len();
+    for (r, &xr) in x.iter().enumerate() {
+        a[r * n..r * n + r + 1]
+            .iter_mut()
+            .zip(x)
+            .for_each(|(a, xc)| *a += xr * xc);
+    }
+}
+
+/// `A = L Lᵀ` in place on the lower triangle of the row-major `n × n` `a`;
+/// `false` unless `A` is numerically positive definite.
+fn cholesky(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let (done, rest) = a.split_at_mut(j * n);
+        let row_j = &mut rest[..n];
+        for k in 0..j {
+            let row_k = &done[k * n..k * n + k + 1];
+            let s: f64 = row_j[..k].iter().zip(&row_k[..k]).map(|(x, y)| x * y).sum();
+            row_j[k] = (row_j[k] - s) / row_k[k];
+        }
+        let d = row_j[j] - row_j[..j].iter().map(|x| x * x).sum::<f64>();
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        row_j[j] = d.sqrt();
+    }
+    true
+}
+
+/// `b ← L⁻¹ b`.
+fn forward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let s: f64 = l[i * n..i * n + i]
+            .iter()
+            .zip(&b[..i])
+            .map(|(l, b)| l * b)
+            .sum();
+        b[i] = (b[i] - s) / l[i * n + i];
+    }
+}
+
+/// `b ← L⁻ᵀ b`.
+fn backward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in (0..n).rev() {
+        b[i] /= l[i * n + i];
+        let bi = b[i];
+        for k in 0..i {
+            b[k] -= l[i * n + k] * bi;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Dataset, Init, Regressor, Split};
+    use approx::assert_relative_eq;
+
+    fn problem_data() -> Dataset {
+        let rows: Vec<[f64; 6]> = (0..14)
+            .map(|k| {
+                let t = k as f64;
+                let (a, b) = ((t * 0.9).sin(), (t * 0.4).cos());
+                [a, b, 3.0 * a - b, 40.0 * (a * b).tanh(), 0.01 * t, a + 2.0]
+            })
+            .collect();
+        Dataset::from_rows(2, 4, &rows).unwrap()
+    }
+
+    /// The structured and the dense systems of the same network.
+    fn both(hidden: Activation, size: usize, seed: u64) -> (Normal, Normal, Dataset, Regressor) {
+        let data = problem_data();
+        let model = Regressor::new(
+            &data,
+            &[size],
+            &[hidden, Activation::Purelin],
+            Init::Uniform { scale: 0.9, seed },
+        )
+        .unwrap();
+        let net = model.net();
+        let two = TwoLayer::new(net, data.len()).expect("structured shape");
+        (
+            Normal::TwoLayer(two),
+            Normal::Dense(Dense::new(net, data.len())),
+            data,
+            model,
+        )
+    }
+
+    #[test]
+    fn structured_system_equals_the_dense_one() {
+        for (act, size, seed) in [
+            (Activation::Tansig, 3, 1),
+            (Activation::Logsig, 2, 2),
+            (Activation::Relu, 4, 3),
+        ] {
+            let (mut two, mut dense, data, model) = both(act, size, seed);
+            let split = Split::all(data.len()).unwrap();
+            let problem = Problem::new(&model, &data, &split).unwrap();
+            let sse_two = two.linearise(model.net(), &problem, &split.train);
+            let sse_dense = dense.linearise(model.net(), &problem, &split.train);
+            assert_relative_eq!(sse_two, sse_dense, max_relative = 1e-12);
+            assert_relative_eq!(
+                two.gradient(),
+                dense.gradient(),
+                epsilon = 1e-10,
+                max_relative = 1e-10
+            );
+            let (Normal::TwoLayer(t), Normal::Dense(d)) = (&two, &dense) else {
+                unreachable!()
+            };
+            let gram = t.assemble();
+            let p = gram.nrows();
+            for r in 0..p {
+                for c in 0..=r {
+                    assert_relative_eq!(
+                        gram[(r, c)],
+                        d.gram[(r, c)],
+                        epsilon = 1e-9,
+                        max_relative = 1e-10
+                    );
+                }
+            }
+            // Backward error of a solve: ‖(JᵀJ + μI)x − g‖ against (‖JᵀJ‖ + μ)‖x‖.
+            let full = |r: usize, c: usize| gram[(r.max(c), r.min(c))];
+            let norm: f64 = (0..p)
+                .map(|r| (0..p).map(|c| full(r, c).abs()).sum::<f64>())
+                .fold(0.0, f64::max);
+            let g = two.gradient().to_vec();
+            let backward_error = |x: &[f64], mu: f64| {
+                let residual = (0..p)
+                    .map(|r| {
+                        let ax: f64 = (0..p).map(|c| full(r, c) * x[c]).sum::<f64>() + mu * x[r];
+                        (ax - g[r]).abs()
+                    })
+                    .fold(0.0, f64::max);
+                residual / ((norm + mu) * x.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+            };
+            for mu in [1e-6, 1e-3, 1.0, 1e4] {
+                let (mut a, mut b) = (vec![0.0; p], vec![0.0; p]);
+                two.solve(mu, &mut a);
+                dense.solve(mu, &mut b);
+                assert!(backward_error(&a, mu) < 1e-13, "mu {mu}");
+                assert!(backward_error(&b, mu) < 1e-13, "mu {mu}");
+                // Well damped, the two steps agree entry by entry.
+                if mu >= 1.0 {
+                    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    for (x, y) in a.iter().zip(&b) {
+                        assert!((x - y).abs() <= 1e-9 * scale, "mu {mu}: {x} vs {y}");
+                    }
+                }
+                // So does the fallback solve of the assembled system.
+                let mut rhs = Mat::from_fn(p, 1, |k, _| g[k]);
+                lblt_solve(&gram, mu, rhs.as_mut());
+                let fallback: Vec<f64> = (0..p).map(|k| rhs[(k, 0)]).collect();
+                assert!(backward_error(&fallback, mu) < 1e-13, "mu {mu}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_dense_path_is_kept_where_the_structure_does_not_pay_or_apply() {
+        let deep = Mlp::new(
+            &[2, 3, 3, 1],
+            &[Activation::Tansig, Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 1 },
+        )
+        .unwrap();
+        assert!(matches!(Normal::new(&deep, 20), Normal::Dense(_)));
+        let squashed = Mlp::new(
+            &[2, 5, 6],
+            &[Activation::Tansig, Activation::Tansig],
+            Init::NguyenWidrow { seed: 1 },
+        )
+        .unwrap();
+        assert!(matches!(Normal::new(&squashed, 30), Normal::Dense(_)));
+        let paper = Mlp::new(
+            &[2, 5, 6],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 1 },
+        )
+        .unwrap();
+        assert!(matches!(Normal::new(&paper, 30), Normal::TwoLayer(_)));
+        // Four samples: the dual dense system (24 residuals) is small enough.
+        assert!(matches!(Normal::new(&paper, 4), Normal::Dense(_)));
+        let knowledge = Mlp::new(
+            &[3, 24, 5],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 1 },
+        )
+        .unwrap();
+        assert!(matches!(Normal::new(&knowledge, 28), Normal::Dense(_)));
+    }
+
+    #[test]
+    fn cholesky_solves_and_refuses_indefinite_matrices() {
+        // A = [[4, 2], [2, 3]] → L = [[2, 0], [1, √2]].
+        let mut a = vec![4.0, 0.0, 2.0, 3.0];
+        assert!(cholesky(&mut a, 2));
+        assert_relative_eq!(a[0], 2.0);
+        assert_relative_eq!(a[2], 1.0);
+        assert_relative_eq!(a[3], 2f64.sqrt());
+        let mut b = vec![2.0, 5.0];
+        forward_substitute(&a, 2, &mut b);
+        backward_substitute(&a, 2, &mut b);
+        // A x = [2, 5] → x = [-0.5, 2].
+        assert_relative_eq!(b[0], -0.5, epsilon = 1e-14);
+        assert_relative_eq!(b[1], 2.0, epsilon = 1e-14);
+        let mut bad = vec![1.0, 0.0, 2.0, 1.0];
+        assert!(!cholesky(&mut bad, 2));
+        let mut nan = vec![f64::NAN];
+        assert!(!cholesky(&mut nan, 1));
+    }
+}
