@@ -60,6 +60,7 @@ mod mlp;
 mod normal;
 mod regressor;
 mod train;
+mod vector;
 
 pub use backprop::{Backprop, Update};
 pub use data::{Dataset, Fold, Ratios, Split, k_fold, leave_one_out};

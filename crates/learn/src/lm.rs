@@ -215,8 +215,8 @@ impl LevenbergMarquardt {
                 for ((c, t), s) in candidate.iter_mut().zip(&theta).zip(&step) {
                     *c = t - s;
                 }
-                let lowered =
-                    net.set_parameters(&candidate).is_ok() && problem.sse(&net, train) < sse;
+                let lowered = net.set_parameters(&candidate).is_ok()
+                    && system.sse(&net, &mut problem, train) < sse;
                 if lowered {
                     core::mem::swap(&mut theta, &mut candidate);
                     mu = (mu * self.mu_dec).max(1e-20);

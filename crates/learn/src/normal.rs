@@ -18,6 +18,7 @@
 
 use crate::mlp::{Activation, JacobianScratch, Mlp};
 use crate::train::Problem;
+use crate::vector::{axpy, dot};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
@@ -56,6 +57,15 @@ impl Normal {
         match self {
             Self::Dense(d) => &d.grad,
             Self::TwoLayer(t) => &t.grad,
+        }
+    }
+
+    /// Sum of squared residuals of `net` (a trial step) on the rows of the
+    /// last linearisation.
+    pub(crate) fn sse(&mut self, net: &Mlp, problem: &mut Problem<'_>, rows: &[usize]) -> f64 {
+        match self {
+            Self::Dense(_) => problem.sse(net, rows),
+            Self::TwoLayer(t) => t.sse(net),
         }
     }
 
@@ -242,21 +252,31 @@ pub(crate) struct TwoLayer {
     g_output: Vec<f64>,
     /// `Jᵀe` in parameter order.
     grad: Vec<f64>,
-    // Per sample.
+    // The training batch feature-major: row f holds feature f of every
+    // sample, so each step below is a vector loop over the samples.
+    rows: usize,
     x_hat: Vec<f64>,
+    targets: Vec<f64>,
     h_hat: Vec<f64>,
     d: Vec<f64>,
-    v_sample: Vec<f64>,
-    err: Vec<f64>,
+    /// `u_o e_o`, residuals weighted once more by their unit.
+    ue: Vec<f64>,
+    /// `Σ_o u_o e_o W₂[o, j]`, the error reaching hidden neuron `j`.
     back: Vec<f64>,
-    // Per epoch, from the sums: the hidden block of JᵀJ (lower) and, per
-    // output, the transposed hidden × output block (`(H + 1) × H(I + 1)`).
+    v_rows: Vec<f64>,
+    /// One output row of a trial forward pass.
+    y_row: Vec<f64>,
+    // Per epoch, from the sums: the hidden block of JᵀJ (lower) and the
+    // hidden × output block, `H(I + 1) × O(H + 1)`, row-major.
     m: Vec<f64>,
     hidden_block: Vec<f64>,
-    cross_t: Vec<f64>,
+    cross: Vec<f64>,
     // Per solve.
-    /// Cholesky factors of `u_o² G + μI`, one `(H + 1)²` block per output.
+    /// Cholesky factors of `u_o² G + μI`, one `(H + 1)²` block per output,
+    /// and the reciprocals of their diagonals.
     blocks: Vec<f64>,
+    inv_diag: Vec<f64>,
+    /// `cross` with each output block of a row multiplied by `L_o⁻¹`.
     y: Vec<f64>,
     schur: Vec<f64>,
     rhs: Vec<f64>,
@@ -292,17 +312,21 @@ impl TwoLayer {
             g_hidden: vec![0.0; nh],
             g_output: vec![0.0; o * hh],
             grad: vec![0.0; net.parameter_count()],
-            x_hat: vec![0.0; i + 1],
-            h_hat: vec![0.0; hh],
-            d: vec![0.0; h],
-            v_sample: vec![0.0; nh],
-            err: vec![0.0; o],
-            back: vec![0.0; h],
+            rows,
+            x_hat: vec![1.0; (i + 1) * rows],
+            targets: vec![0.0; o * rows],
+            h_hat: vec![1.0; hh * rows],
+            d: vec![0.0; h * rows],
+            ue: vec![0.0; o * rows],
+            back: vec![0.0; h * rows],
+            v_rows: vec![0.0; nh * rows],
+            y_row: vec![0.0; rows],
             m: vec![0.0; h * h],
             hidden_block: vec![0.0; nh * nh],
-            cross_t: vec![0.0; o * hh * nh],
+            cross: vec![0.0; nh * o * hh],
             blocks: vec![0.0; o * hh * hh],
-            y: vec![0.0; o * hh * nh],
+            inv_diag: vec![0.0; o * hh],
+            y: vec![0.0; nh * o * hh],
             schur: vec![0.0; nh * nh],
             rhs: vec![0.0; nh],
             z_out: vec![0.0; o * hh],
@@ -314,68 +338,64 @@ impl TwoLayer {
     }
 
     fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
-        let (ni, hh) = (self.inputs, self.hidden + 1);
-        let (l1, l2) = (&net.layers()[0], &net.layers()[1]);
-        self.w2.copy_from_slice(l2.weights());
+        let (ni, h, hh, n) = (self.inputs, self.hidden, self.hidden + 1, self.rows);
+        let nh = self.nh();
+        self.w2.copy_from_slice(net.layers()[1].weights());
         self.units.copy_from_slice(&problem.units);
-        for buf in [&mut self.g, &mut self.v, &mut self.r] {
-            buf.fill(0.0);
+        for (s, &row) in rows.iter().enumerate() {
+            for (i, &x) in problem.input(row).iter().enumerate() {
+                self.x_hat[i * n + s] = x;
+            }
+            for (o, &t) in problem.target(row).iter().enumerate() {
+                self.targets[o * n + s] = t;
+            }
         }
-        self.g_hidden.fill(0.0);
-        self.g_output.fill(0.0);
-        let mut sse = 0.0;
-        self.x_hat[ni] = 1.0;
-        self.h_hat[self.hidden] = 1.0;
-        for &s in rows {
-            self.x_hat[..ni].copy_from_slice(problem.input(s));
-            // Forward pass, keeping z, h and f'(z).
-            for (j, w) in l1.weights().chunks_exact(ni).enumerate() {
-                let z = w
-                    .iter()
-                    .zip(&self.x_hat)
-                    .fold(l1.bias()[j], |acc, (w, x)| acc + w * x);
-                let a = self.activation.apply(z);
-                self.h_hat[j] = a;
-                self.d[j] = self.activation.derivative(z, a);
+        let sse = self.forward(net);
+        // f'(z) from h, then back_j = Σ_o u_o e_o W₂[o, j].
+        for j in 0..h {
+            let (hj, dj) = (
+                &self.h_hat[j * n..(j + 1) * n],
+                &mut self.d[j * n..(j + 1) * n],
+            );
+            dj.fill(1.0);
+            self.activation.scale_by_derivative(hj, dj);
+            let back = &mut self.back[j * n..(j + 1) * n];
+            back.fill(0.0);
+            for (o, ue) in self.ue.chunks_exact(n).enumerate() {
+                axpy(self.w2[o * h + j], ue, back);
             }
-            let target = problem.target(s);
-            for (o, w) in self.w2.chunks_exact(self.hidden).enumerate() {
-                let y = w
-                    .iter()
-                    .zip(&self.h_hat)
-                    .fold(l2.bias()[o], |acc, (w, h)| acc + w * h);
-                let e = (y - target[o]) * self.units[o];
-                sse += e * e;
-                self.err[o] = e;
+        }
+        // v_(j, i) = d_j x̂_i, one row per hidden parameter.
+        for (a, v) in self.v_rows.chunks_exact_mut(n).enumerate() {
+            let (dj, xi) = (
+                &self.d[(a / (ni + 1)) * n..],
+                &self.x_hat[(a % (ni + 1)) * n..],
+            );
+            v.iter_mut()
+                .zip(dj)
+                .zip(xi)
+                .for_each(|((v, d), x)| *v = d * x);
+        }
+        // The sums over samples: G = Σ ĥĥᵀ, V = Σ vvᵀ, R = Σ vĥᵀ and Jᵀe.
+        let (hr, vr) = (&self.h_hat, &self.v_rows);
+        for k in 0..hh {
+            for m in 0..=k {
+                self.g[k * hh + m] = dot(&hr[k * n..(k + 1) * n], &hr[m * n..(m + 1) * n]);
             }
-            // back_j = Σ_o u_o e_o W₂[o, j], the hidden-layer error.
-            self.back.fill(0.0);
-            for (o, w) in self.w2.chunks_exact(self.hidden).enumerate() {
-                let ue = self.units[o] * self.err[o];
-                self.back.iter_mut().zip(w).for_each(|(b, w)| *b += ue * w);
-                let go = &mut self.g_output[o * hh..(o + 1) * hh];
-                go.iter_mut()
-                    .zip(&self.h_hat)
-                    .for_each(|(g, h)| *g += ue * h);
+        }
+        for (a, va) in vr.chunks_exact(n).enumerate() {
+            for (b, vb) in vr.chunks_exact(n).take(a + 1).enumerate() {
+                self.v[a * nh + b] = dot(va, vb);
             }
-            for j in 0..self.hidden {
-                let row = &mut self.v_sample[j * (ni + 1)..(j + 1) * (ni + 1)];
-                row.iter_mut()
-                    .zip(&self.x_hat)
-                    .for_each(|(v, x)| *v = self.d[j] * x);
-                let (bj, g) = (
-                    self.back[j],
-                    &mut self.g_hidden[j * (ni + 1)..(j + 1) * (ni + 1)],
-                );
-                g.iter_mut().zip(row).for_each(|(g, v)| *g += bj * *v);
+            for (k, hk) in hr.chunks_exact(n).enumerate() {
+                self.r[a * hh + k] = dot(va, hk);
             }
-            let vs = &self.v_sample;
-            add_lower_outer(&mut self.g, &self.h_hat);
-            add_lower_outer(&mut self.v, vs);
-            for (row, &va) in self.r.chunks_exact_mut(hh).zip(vs) {
-                row.iter_mut()
-                    .zip(&self.h_hat)
-                    .for_each(|(r, h)| *r += va * h);
+            let j = a / (ni + 1);
+            self.g_hidden[a] = dot(va, &self.back[j * n..(j + 1) * n]);
+        }
+        for (o, ue) in self.ue.chunks_exact(n).enumerate() {
+            for (k, hk) in hr.chunks_exact(n).enumerate() {
+                self.g_output[o * hh + k] = dot(ue, hk);
             }
         }
         // M = W₂ᵀ diag(u²) W₂.
@@ -405,20 +425,55 @@ impl TwoLayer {
                     .for_each(|(o, v)| *o = m * v);
             }
         }
-        for o in 0..self.outputs {
-            let u2 = self.units[o] * self.units[o];
-            let ct = &mut self.cross_t[o * hh * nh..(o + 1) * hh * nh];
-            for (a, r_row) in self.r.chunks_exact(hh).enumerate() {
-                let c = u2 * self.w2[o * h + a / w];
-                for (k, r) in r_row.iter().enumerate() {
-                    ct[k * nh + a] = c * r;
-                }
+        let oh = self.outputs * hh;
+        for (a, r_row) in self.r.chunks_exact(hh).enumerate() {
+            let row = &mut self.cross[a * oh..(a + 1) * oh];
+            for (o, block) in row.chunks_exact_mut(hh).enumerate() {
+                let c = self.units[o] * self.units[o] * self.w2[o * h + a / w];
+                block.iter_mut().zip(r_row).for_each(|(x, r)| *x = c * r);
             }
         }
         let mut grad = core::mem::take(&mut self.grad);
         self.scatter(&self.g_hidden, &self.g_output, &mut grad);
         self.grad = grad;
         sse
+    }
+
+    /// Forward pass of `net` over the batch: `ĥ` kept, `u_o e_o` kept,
+    /// the sum of squared residuals `Σ (u_o e_o)²` returned.
+    fn forward(&mut self, net: &Mlp) -> f64 {
+        let (ni, h, n) = (self.inputs, self.hidden, self.rows);
+        let (l1, l2) = (&net.layers()[0], &net.layers()[1]);
+        for (j, (w, &b)) in l1.weights().chunks_exact(ni).zip(l1.bias()).enumerate() {
+            let z = &mut self.h_hat[j * n..(j + 1) * n];
+            z.fill(b);
+            for (&wi, xi) in w.iter().zip(self.x_hat.chunks_exact(n)) {
+                axpy(wi, xi, z);
+            }
+            self.activation.apply_slice(z);
+        }
+        let mut sse = 0.0;
+        for (o, (w, &b)) in l2.weights().chunks_exact(h).zip(l2.bias()).enumerate() {
+            let y = &mut self.y_row;
+            y.fill(b);
+            for (&wj, hj) in w.iter().zip(self.h_hat.chunks_exact(n)) {
+                axpy(wj, hj, y);
+            }
+            let (u, t) = (self.units[o], &self.targets[o * n..(o + 1) * n]);
+            let ue = &mut self.ue[o * n..(o + 1) * n];
+            for ((ue, y), t) in ue.iter_mut().zip(y.iter()).zip(t) {
+                let e = (y - t) * u;
+                sse += e * e;
+                *ue = u * e;
+            }
+        }
+        sse
+    }
+
+    /// Sum of squared residuals of `net` on the batch of the last
+    /// linearisation.
+    fn sse(&mut self, net: &Mlp) -> f64 {
+        self.forward(net)
     }
 
     /// Position in [`Mlp::parameters`] of hidden weight `(j, i)`; `i = I`
@@ -465,79 +520,54 @@ impl TwoLayer {
     /// The Schur-complement solve; `false` when a Cholesky factor fails.
     fn solve_by_blocks(&mut self, mu: f64, step: &mut [f64]) -> bool {
         let (nh, hh) = (self.nh(), self.hidden + 1);
-        // S = A + μI − Σ_o Y_oᵀ Y_o,  Y_o = L_o⁻¹ C_oᵀ,  L_o L_oᵀ = u_o² G + μI.
-        self.schur.copy_from_slice(&self.hidden_block);
-        for a in 0..nh {
-            self.schur[a * nh + a] += mu;
-        }
-        self.rhs.copy_from_slice(&self.g_hidden);
-        let mut y = core::mem::take(&mut self.y);
+        let oh = self.outputs * hh;
+        // L_o L_oᵀ = u_o² G + μI.
         for o in 0..self.outputs {
             let u2 = self.units[o] * self.units[o];
             let block = &mut self.blocks[o * hh * hh..(o + 1) * hh * hh];
-            for (b, g) in block.iter_mut().zip(&self.g) {
-                *b = u2 * g;
-            }
+            block.iter_mut().zip(&self.g).for_each(|(b, g)| *b = u2 * g);
             for k in 0..hh {
                 block[k * hh + k] += mu;
             }
             if !cholesky(block, hh) {
-                self.y = y;
                 return false;
             }
-            let block = &self.blocks[o * hh * hh..(o + 1) * hh * hh];
-            // Y_o is hh × nh, row-major: column a is L_o⁻¹ times C_o's row a.
-            let yo = &mut y[o * hh * nh..(o + 1) * hh * nh];
-            yo.copy_from_slice(&self.cross_t[o * hh * nh..(o + 1) * hh * nh]);
             for k in 0..hh {
-                let (done, rest) = yo.split_at_mut(k * nh);
-                let row = &mut rest[..nh];
-                for m in 0..k {
-                    let lkm = block[k * hh + m];
-                    row.iter_mut()
-                        .zip(&done[m * nh..(m + 1) * nh])
-                        .for_each(|(t, s)| *t -= lkm * s);
-                }
-                let lkk = block[k * hh + k];
-                row.iter_mut().for_each(|t| *t /= lkk);
-            }
-            // z_o = L_o⁻¹ g_o.
-            let zo = &mut self.z_out[o * hh..(o + 1) * hh];
-            zo.copy_from_slice(&self.g_output[o * hh..(o + 1) * hh]);
-            forward_substitute(block, hh, zo);
-            for k in 0..hh {
-                let row = &yo[k * nh..(k + 1) * nh];
-                for a in 0..nh {
-                    let ya = row[a];
-                    self.schur[a * nh..a * nh + a + 1]
-                        .iter_mut()
-                        .zip(row)
-                        .for_each(|(s, yb)| *s -= ya * yb);
-                }
-                self.rhs
-                    .iter_mut()
-                    .zip(row)
-                    .for_each(|(r, ya)| *r -= ya * zo[k]);
+                self.inv_diag[o * hh + k] = 1.0 / block[k * hh + k];
             }
         }
-        self.y = y;
+        // Row a of Y: (L_o⁻¹ C_o[a, :]) for every output o; z = L⁻¹ g_output.
+        self.y.copy_from_slice(&self.cross);
+        self.z_out.copy_from_slice(&self.g_output);
+        for row in self.y.chunks_exact_mut(oh).chain([&mut self.z_out[..]]) {
+            for (o, part) in row.chunks_exact_mut(hh).enumerate() {
+                let (l, inv) = (&self.blocks[o * hh * hh..], &self.inv_diag[o * hh..]);
+                for k in 0..hh {
+                    let s = dot(&l[k * hh..k * hh + k], &part[..k]);
+                    part[k] = (part[k] - s) * inv[k];
+                }
+            }
+        }
+        // S = A + μI − Y Yᵀ, rhs = g_hidden − Y z.
+        for (a, ya) in self.y.chunks_exact(oh).enumerate() {
+            let srow = &mut self.schur[a * nh..];
+            for (b, yb) in self.y.chunks_exact(oh).take(a + 1).enumerate() {
+                srow[b] = self.hidden_block[a * nh + b] - dot(ya, yb);
+            }
+            srow[a] += mu;
+            self.rhs[a] = self.g_hidden[a] - dot(ya, &self.z_out);
+        }
         if !cholesky(&mut self.schur, nh) {
             return false;
         }
         forward_substitute(&self.schur, nh, &mut self.rhs);
         backward_substitute(&self.schur, nh, &mut self.rhs);
-        // δ_o = L_o⁻ᵀ (z_o − Y_o δ_h).
-        for o in 0..self.outputs {
-            let yo = &self.y[o * hh * nh..(o + 1) * hh * nh];
-            let zo = &mut self.z_out[o * hh..(o + 1) * hh];
-            for (k, z) in zo.iter_mut().enumerate() {
-                *z -= yo[k * nh..(k + 1) * nh]
-                    .iter()
-                    .zip(&self.rhs)
-                    .map(|(y, d)| y * d)
-                    .sum::<f64>();
-            }
-            backward_substitute(&self.blocks[o * hh * hh..(o + 1) * hh * hh], hh, zo);
+        // δ_output = L⁻ᵀ (z − Yᵀ δ_hidden).
+        for (ya, &d) in self.y.chunks_exact(oh).zip(&self.rhs) {
+            axpy(-d, ya, &mut self.z_out);
+        }
+        for (o, part) in self.z_out.chunks_exact_mut(hh).enumerate() {
+            backward_substitute(&self.blocks[o * hh * hh..(o + 1) * hh * hh], hh, part);
         }
         self.scatter(&self.rhs, &self.z_out, step);
         true
@@ -556,7 +586,7 @@ impl TwoLayer {
             }
             for o in 0..self.outputs {
                 for k in 0..hh {
-                    let v = self.cross_t[(o * hh + k) * nh + a];
+                    let v = self.cross[a * self.outputs * hh + o * hh + k];
                     put(hidden(a), self.output_index(o, k), v);
                 }
             }
@@ -571,18 +601,6 @@ impl TwoLayer {
             }
         }
         gram
-    }
-}
-
-/// Adds the lower triangle of `x xᵀ` to the row-major `a`.
-#[inline]
-fn add_lower_outer(a: &mut [f64], x: &[f64]) {
-    let n = x.len();
-    for (r, &xr) in x.iter().enumerate() {
-        a[r * n..r * n + r + 1]
-            .iter_mut()
-            .zip(x)
-            .for_each(|(a, xc)| *a += xr * xc);
     }
 }
 
@@ -675,7 +693,7 @@ mod tests {
         ] {
             let (mut two, mut dense, data, model) = both(act, size, seed);
             let split = Split::all(data.len()).unwrap();
-            let problem = Problem::new(&model, &data, &split).unwrap();
+            let mut problem = Problem::new(&model, &data, &split).unwrap();
             let sse_two = two.linearise(model.net(), &problem, &split.train);
             let sse_dense = dense.linearise(model.net(), &problem, &split.train);
             assert_relative_eq!(sse_two, sse_dense, max_relative = 1e-12);
@@ -728,6 +746,20 @@ mod tests {
                         assert!((x - y).abs() <= 1e-9 * scale, "mu {mu}: {x} vs {y}");
                     }
                 }
+                // Both paths score the trial step alike.
+                let mut trial = model.net().clone();
+                let theta: Vec<f64> = trial
+                    .parameters()
+                    .iter()
+                    .zip(&a)
+                    .map(|(t, d)| t - d)
+                    .collect();
+                trial.set_parameters(&theta).unwrap();
+                assert_relative_eq!(
+                    two.sse(&trial, &mut problem, &split.train),
+                    problem.sse(&trial, &split.train),
+                    max_relative = 1e-12
+                );
                 // So does the fallback solve of the assembled system.
                 let mut rhs = Mat::from_fn(p, 1, |k, _| g[k]);
                 lblt_solve(&gram, mu, rhs.as_mut());
