@@ -27,7 +27,7 @@ const INV_FACTORIAL: [f64; 14] = {
 
 /// `tanh x` within a few ulp of the correctly rounded value. Branch-free,
 /// so loops over it vectorise.
-#[inline(always)]
+#[inline]
 pub(crate) fn tanh(x: f64) -> f64 {
     // tanh rounds to ±1 from |x| ≈ 19.06 on: clamp there (NaN too, which
     // is put back at the end).
@@ -38,7 +38,7 @@ pub(crate) fn tanh(x: f64) -> f64 {
 }
 
 /// `eᵗ − 1` for `0 ≤ t ≤ 40`.
-#[inline(always)]
+#[inline]
 fn exp_m1(t: f64) -> f64 {
     // Nearest k by truncation (t ≥ 0), a conversion every x86-64 has.
     let k = (t * core::f64::consts::LOG2_E + 0.5) as i32;
