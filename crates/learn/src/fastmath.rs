@@ -12,6 +12,11 @@
 const LN2_HI: f64 = 0.693_147_180_369_123_8;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 
+/// `1.5 · 2⁵²` and `1.5 · 2²³`: added to `|x| < 2⁵¹` (`2²²`), they leave
+/// `x` rounded to the nearest integer in the low mantissa bits.
+const ROUND_F64: f64 = 6_755_399_441_055_744.0;
+const ROUND_F32: f32 = 12_582_912.0;
+
 /// `1 / n!` for `n = 0..=13`, each correctly rounded (`n!` is exact).
 const INV_FACTORIAL: [f64; 14] = {
     let mut table = [1.0; 14];
@@ -40,9 +45,11 @@ pub(crate) fn tanh(x: f64) -> f64 {
 /// `eᵗ − 1` for `0 ≤ t ≤ 40`.
 #[inline]
 fn exp_m1(t: f64) -> f64 {
-    // Nearest k by truncation (t ≥ 0), a conversion every x86-64 has.
-    let k = (t * core::f64::consts::LOG2_E + 0.5) as i32;
-    let kf = f64::from(k);
+    // Nearest k by adding 1.5·2⁵²: the sum rounds to an integer, whose low
+    // mantissa bits are k. Unlike a float-to-int cast this vectorises.
+    let shifted = t * core::f64::consts::LOG2_E + ROUND_F64;
+    let kf = shifted - ROUND_F64;
+    let k = shifted.to_bits().wrapping_sub(ROUND_F64.to_bits());
     let r = (t - kf * LN2_HI) - kf * LN2_LO;
     // r + r²/2! + … + r¹³/13!; the next term is below 1e-17 relative.
     let c = |n: usize| INV_FACTORIAL[n];
@@ -58,7 +65,7 @@ fn exp_m1(t: f64) -> f64 {
     let q = (p01 + p23 * r2) + (p45 + p67 * r2) * r4 + (p89 + pab * r2) * r8;
     let p = r + r2 * q;
     // 2ᵏ from its exponent bits; 0 ≤ k ≤ 56.
-    let two_k = f64::from_bits(((k + 1023) as u64) << 52);
+    let two_k = f64::from_bits((k + 1023) << 52);
     two_k * p + (two_k - 1.0)
 }
 
@@ -68,8 +75,9 @@ pub(crate) fn tanh_f32(x: f32) -> f32 {
     // tanh rounds to ±1 in f32 from |x| ≈ 9.01 on.
     let a = x.abs();
     let t = 2.0 * if a < 9.1 { a } else { 9.1 };
-    let k = (t * core::f32::consts::LOG2_E + 0.5) as i32;
-    let kf = k as f32;
+    let shifted = t * core::f32::consts::LOG2_E + ROUND_F32;
+    let kf = shifted - ROUND_F32;
+    let k = shifted.to_bits().wrapping_sub(ROUND_F32.to_bits());
     // ln 2 = 0.693_145_75 + 1.428_606_8e-6, the first with 16 trailing zero bits.
     let r = (t - kf * 0.693_145_75) - kf * 1.428_606_8e-6;
     let r2 = r * r;
@@ -77,7 +85,7 @@ pub(crate) fn tanh_f32(x: f32) -> f32 {
     let q = (0.5 + r * (1.0 / 6.0))
         + r2 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0)));
     let p = r + r2 * q;
-    let two_k = f32::from_bits(((k + 127) as u32) << 23);
+    let two_k = f32::from_bits((k + 127) << 23);
     let u = two_k * p + (two_k - 1.0);
     let t = (u / (u + 2.0)).copysign(x);
     if x.is_nan() { x } else { t }
