@@ -248,6 +248,7 @@ pub(crate) struct TwoLayer {
     /// Output-layer weights `W₂` (row-major) and units of the last linearisation.
     w2: Vec<f64>,
     units: Vec<f64>,
+    /// The sums `G` (lower), `V` (lower) and `R`.
     g: Vec<f64>,
     v: Vec<f64>,
     r: Vec<f64>,
@@ -288,7 +289,9 @@ pub(crate) struct TwoLayer {
     w: Vec<f64>,
     y: Vec<f64>,
     schur: Vec<f64>,
+    /// Right-hand side, then step, of the hidden block.
     rhs: Vec<f64>,
+    /// The output block in the eigenbasis, then in weights.
     z_out: Vec<f64>,
     y_out: Vec<f64>,
 }
@@ -550,7 +553,8 @@ impl TwoLayer {
 
     fn solve(&mut self, mu: f64, step: &mut [f64]) {
         if !self.solve_by_blocks(mu, step) {
-            // Round-off made a block indefinite: solve the whole system.
+            // Round-off or the eigen-solver spoilt a block: solve the
+            // assembled system instead.
             let gram = self.assemble();
             let mut rhs = Mat::from_fn(self.grad.len(), 1, |k, _| self.grad[k]);
             lblt_solve(&gram, mu, rhs.as_mut());
