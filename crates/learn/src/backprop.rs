@@ -7,7 +7,7 @@ use crate::mlp::Mlp;
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
 use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
-use crate::vector::{axpy, dot};
+use pulp::Simd;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -134,8 +134,8 @@ impl Backprop {
             Update::Batch => 0,
         });
         let mut order = train.clone();
-        // The batch loops are written for the compiler to vectorise; pulp
-        // compiles them once more for AVX2 and picks that copy at run time.
+        // The batch loops use pulp's vector types: pulp compiles them for
+        // AVX2 with FMA and for plain scalars, and picks at run time.
         let arch = pulp::Arch::new();
 
         let (mut validation, mut test) = problem.held_out(&net, self.stop.performance());
@@ -177,7 +177,13 @@ impl Backprop {
                 Update::Online { .. } => {
                     order.shuffle(&mut rng);
                     for &i in &order {
-                        batch.gradient(&net, &problem, &[i], &mut grad);
+                        arch.dispatch(BatchGradient {
+                            batch: &mut batch,
+                            net: &net,
+                            problem: &problem,
+                            rows: &[i],
+                            grad: &mut grad,
+                        });
                         self.step(&mut theta, &mut velocity, &grad);
                         net.set_parameters_unchecked(&theta);
                     }
@@ -220,7 +226,9 @@ impl Backprop {
 
 /// Layer-by-layer buffers for a batch of samples, feature-major: row `j`
 /// of a buffer holds feature `j` for every sample, so each step of the
-/// forward and backward pass is a vector operation over the batch.
+/// forward and backward pass is a vector operation over the batch. Rows
+/// are padded to whole vectors with samples of zero error, which add
+/// nothing to the gradient.
 #[derive(Debug)]
 struct Batch {
     /// `a[0]` inputs, `a[l + 1]` activations of layer `l`.
@@ -228,20 +236,22 @@ struct Batch {
     /// Per layer, the error backpropagated through its activation.
     delta: Vec<Vec<f64>>,
     targets: Vec<f64>,
+    /// Per layer, `Wᵀ` row-major: row `i` weighs input `i` into each unit.
+    transposed: Vec<Vec<f64>>,
+    /// Start of each layer in the parameter vector.
     offsets: Vec<usize>,
 }
 
+/// Rows are allocated for vectors of up to this many f64 (AVX-512).
+const MAX_LANES: usize = 8;
+
 impl Batch {
     fn new(net: &Mlp, rows: usize) -> Self {
-        let mut a = vec![vec![0.0; rows * net.inputs()]];
-        a.extend(net.layers().iter().map(|l| vec![0.0; rows * l.outputs()]));
-        let delta = net
-            .layers()
-            .iter()
-            .map(|l| vec![0.0; rows * l.outputs()])
-            .collect();
-        let offsets = net
-            .layers()
+        let width = rows.next_multiple_of(MAX_LANES);
+        let layers = net.layers();
+        let mut a = vec![vec![0.0; width * net.inputs()]];
+        a.extend(layers.iter().map(|l| vec![0.0; width * l.outputs()]));
+        let offsets = layers
             .iter()
             .scan(0, |k, l| {
                 let start = *k;
@@ -251,8 +261,15 @@ impl Batch {
             .collect();
         Self {
             a,
-            delta,
-            targets: vec![0.0; rows * net.outputs()],
+            delta: layers
+                .iter()
+                .map(|l| vec![0.0; width * l.outputs()])
+                .collect(),
+            targets: vec![0.0; width * net.outputs()],
+            transposed: layers
+                .iter()
+                .map(|l| vec![0.0; l.weights().len()])
+                .collect(),
             offsets,
         }
     }
@@ -260,63 +277,55 @@ impl Batch {
     /// `∂E/∂θ` over `rows` into `grad` (parameters order); returns the sum
     /// of squared errors in target units.
     #[inline(always)]
-    fn gradient(
+    fn gradient<S: Simd>(
         &mut self,
+        simd: S,
         net: &Mlp,
         problem: &Problem<'_>,
         rows: &[usize],
         grad: &mut [f64],
     ) -> f64 {
         let n = rows.len();
+        let width = n.next_multiple_of(size_of::<S::f64s>() / size_of::<f64>());
         let layers = net.layers();
         let m = net.outputs();
         for (k, &i) in rows.iter().enumerate() {
             for (j, &x) in problem.input(i).iter().enumerate() {
-                self.a[0][j * n + k] = x;
+                self.a[0][j * width + k] = x;
             }
             for (o, &t) in problem.target(i).iter().enumerate() {
-                self.targets[o * n + k] = t;
+                self.targets[o * width + k] = t;
             }
         }
         // Forward: z_j = b_j + Σ_i W_ji x_i over the whole batch.
         for (l, layer) in layers.iter().enumerate() {
             let (below, above) = self.a.split_at_mut(l + 1);
-            let (x, out) = (
-                &below[l][..layer.inputs() * n],
-                &mut above[0][..layer.outputs() * n],
-            );
-            let act = layer.activation();
+            let x = &below[l][..layer.inputs() * width];
+            let out = &mut above[0][..layer.outputs() * width];
             for ((z, w), &b) in out
-                .chunks_exact_mut(n)
+                .chunks_exact_mut(width)
                 .zip(layer.weights().chunks_exact(layer.inputs()))
                 .zip(layer.bias())
             {
-                z.fill(b);
-                for (&wi, xi) in w.iter().zip(x.chunks_exact(n)) {
-                    axpy(wi, xi, z);
-                }
-                act.apply_slice(z);
+                combine(simd, b, w, x, z);
             }
+            layer.activation().apply_slice(out);
         }
-        // Output error, δ_L = (y − t) ∘ f'_L, and the error in target units.
+        // Output error, δ_L = (y − t) ∘ f'_L (zero in the padding), and the
+        // error in target units.
         let last = layers.len() - 1;
         let top = layers[last].activation();
         let mut sse = 0.0;
         for o in 0..m {
-            let unit2 = problem.units[o] * problem.units[o];
-            let (y, t) = (
-                &self.a[last + 1][o * n..(o + 1) * n],
-                &self.targets[o * n..(o + 1) * n],
-            );
-            let d = &mut self.delta[last][o * n..(o + 1) * n];
-            let mut row_sse = 0.0;
-            for ((d, &y), &t) in d.iter_mut().zip(y).zip(t) {
-                let e = y - t;
-                row_sse += e * e;
-                *d = e;
+            let span = o * width..(o + 1) * width;
+            let (y, t) = (&self.a[last + 1][span.clone()], &self.targets[span.clone()]);
+            let d = &mut self.delta[last][span];
+            for ((d, &y), &t) in d[..n].iter_mut().zip(y).zip(t) {
+                *d = y - t;
             }
+            d[n..].fill(0.0);
+            sse += dot(simd, d, d) * (problem.units[o] * problem.units[o]);
             top.scale_by_derivative(y, d);
-            sse += row_sse * unit2;
         }
         // Backward: each layer's gradient, then δ of the layer below.
         let scale = 1.0 / n as f64;
@@ -325,38 +334,150 @@ impl Batch {
             let (ni, no) = (layer.inputs(), layer.outputs());
             let block = &mut grad[self.offsets[l]..self.offsets[l] + ni * no + no];
             let (gw, gb) = block.split_at_mut(ni * no);
-            let d = &self.delta[l][..no * n];
-            let x = &self.a[l][..ni * n];
+            let d = &self.delta[l][..no * width];
+            let x = &self.a[l][..ni * width];
             for ((g_row, b), dj) in gw
                 .chunks_exact_mut(ni)
                 .zip(gb.iter_mut())
-                .zip(d.chunks_exact(n))
+                .zip(d.chunks_exact(width))
             {
-                for (g, xi) in g_row.iter_mut().zip(x.chunks_exact(n)) {
-                    *g = scale * dot(dj, xi);
-                }
-                *b = scale * dj.iter().sum::<f64>();
+                dots(simd, scale, dj, x, g_row);
+                *b = scale * sum(simd, dj);
             }
             if l > 0 {
-                let act = layers[l - 1].activation();
-                let (lower, upper) = self.delta.split_at_mut(l);
-                let (down, up) = (&mut lower[l - 1][..ni * n], &upper[0][..no * n]);
-                let below = &self.a[l][..ni * n];
-                for (i, (t, a)) in down
-                    .chunks_exact_mut(n)
-                    .zip(below.chunks_exact(n))
-                    .enumerate()
-                {
-                    t.fill(0.0);
-                    for (j, dj) in up.chunks_exact(n).enumerate() {
-                        axpy(layer.weights()[j * ni + i], dj, t);
+                let t = &mut self.transposed[l];
+                for (j, w) in layer.weights().chunks_exact(ni).enumerate() {
+                    for (i, &w) in w.iter().enumerate() {
+                        t[i * no + j] = w;
                     }
-                    act.scale_by_derivative(a, t);
                 }
+                let (lower, upper) = self.delta.split_at_mut(l);
+                let (down, up) = (&mut lower[l - 1][..ni * width], &upper[0][..no * width]);
+                for (t, w) in down.chunks_exact_mut(width).zip(t.chunks_exact(no)) {
+                    combine(simd, 0.0, w, up, t);
+                }
+                layers[l - 1]
+                    .activation()
+                    .scale_by_derivative(&self.a[l][..ni * width], down);
             }
         }
         sse
     }
+}
+
+/// `out = bias + Σ_j weights[j] · rows[j]`, where `rows` holds
+/// `weights.len()` rows of `out.len()` samples, whole vectors each.
+#[inline(always)]
+fn combine<S: Simd>(simd: S, bias: f64, weights: &[f64], rows: &[f64], out: &mut [f64]) {
+    let (out, _) = S::as_mut_simd_f64s(out);
+    let (rows, _) = S::as_simd_f64s(rows);
+    let stride = out.len();
+    // Four, two, then one vector at a time: independent sums hide the
+    // latency of the additions and share each broadcast weight. (Plain
+    // loops: a closure here may be left out of line, outside the vector
+    // instruction set.)
+    let mut start = 0;
+    while stride - start >= 4 {
+        let sums = combine_block::<S, 4>(simd, bias, weights, rows, stride, start);
+        out[start..start + 4].copy_from_slice(&sums);
+        start += 4;
+    }
+    if stride - start >= 2 {
+        let sums = combine_block::<S, 2>(simd, bias, weights, rows, stride, start);
+        out[start..start + 2].copy_from_slice(&sums);
+        start += 2;
+    }
+    if start < stride {
+        out[start] = combine_block::<S, 1>(simd, bias, weights, rows, stride, start)[0];
+    }
+}
+
+/// Vectors `start..start + N` of [`combine`], in registers.
+#[inline(always)]
+fn combine_block<S: Simd, const N: usize>(
+    simd: S,
+    bias: f64,
+    weights: &[f64],
+    rows: &[S::f64s],
+    stride: usize,
+    start: usize,
+) -> [S::f64s; N] {
+    let mut acc = [simd.splat_f64s(bias); N];
+    for (&w, row) in weights.iter().zip(rows.chunks_exact(stride)) {
+        let w = simd.splat_f64s(w);
+        let x = &row[start..start + N];
+        for k in 0..N {
+            acc[k] = simd.mul_add_e_f64s(w, x[k], acc[k]);
+        }
+    }
+    acc
+}
+
+/// `out[i] = scale · (x · rows[i])`, where `rows` holds `out.len()` rows
+/// of `x.len()` samples, whole vectors each; one partial sum per lane.
+#[inline(always)]
+fn dots<S: Simd>(simd: S, scale: f64, x: &[f64], rows: &[f64], out: &mut [f64]) {
+    let (x, _) = S::as_simd_f64s(x);
+    let (rows, _) = S::as_simd_f64s(rows);
+    // Four, two, then one row at a time, sharing the loads of `x`.
+    let n = out.len();
+    let mut start = 0;
+    while n - start >= 4 {
+        let sums = dots_block::<S, 4>(simd, x, rows, start);
+        out[start..start + 4].copy_from_slice(&sums);
+        start += 4;
+    }
+    if n - start >= 2 {
+        let sums = dots_block::<S, 2>(simd, x, rows, start);
+        out[start..start + 2].copy_from_slice(&sums);
+        start += 2;
+    }
+    if start < n {
+        out[start] = dots_block::<S, 1>(simd, x, rows, start)[0];
+    }
+    for g in out {
+        *g *= scale;
+    }
+}
+
+/// Rows `start..start + N` of [`dots`], in registers.
+#[inline(always)]
+fn dots_block<S: Simd, const N: usize>(
+    simd: S,
+    x: &[S::f64s],
+    rows: &[S::f64s],
+    start: usize,
+) -> [f64; N] {
+    let stride = x.len();
+    let rows = &rows[start * stride..(start + N) * stride];
+    let mut acc = [simd.splat_f64s(0.0); N];
+    for (b, &x) in x.iter().enumerate() {
+        for k in 0..N {
+            acc[k] = simd.mul_add_e_f64s(x, rows[k * stride + b], acc[k]);
+        }
+    }
+    acc.map(|a| simd.reduce_sum_f64s(a))
+}
+
+/// `x · y` over rows of whole vectors, one partial sum per lane.
+#[inline(always)]
+fn dot<S: Simd>(simd: S, x: &[f64], y: &[f64]) -> f64 {
+    let (x, _) = S::as_simd_f64s(x);
+    let (y, _) = S::as_simd_f64s(y);
+    let acc = x.iter().zip(y).fold(simd.splat_f64s(0.0), |acc, (&x, &y)| {
+        simd.mul_add_e_f64s(x, y, acc)
+    });
+    simd.reduce_sum_f64s(acc)
+}
+
+/// `Σ x` over a row of whole vectors, one partial sum per lane.
+#[inline(always)]
+fn sum<S: Simd>(simd: S, x: &[f64]) -> f64 {
+    let (x, _) = S::as_simd_f64s(x);
+    let acc = x
+        .iter()
+        .fold(simd.splat_f64s(0.0), |acc, &x| simd.add_f64s(acc, x));
+    simd.reduce_sum_f64s(acc)
 }
 
 /// [`Batch::gradient`] as a pulp operation, so that it is compiled into
@@ -374,9 +495,9 @@ impl pulp::WithSimd for BatchGradient<'_, '_> {
     type Output = f64;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) -> f64 {
+    fn with_simd<S: Simd>(self, simd: S) -> f64 {
         self.batch
-            .gradient(self.net, self.problem, self.rows, self.grad)
+            .gradient(simd, self.net, self.problem, self.rows, self.grad)
     }
 }
 
@@ -419,7 +540,13 @@ mod tests {
             let problem = Problem::new(&model, &d, &split).unwrap();
             let mut batch = Batch::new(model.net(), d.len());
             let mut grad = vec![0.0; model.net().parameter_count()];
-            let sse = batch.gradient(model.net(), &problem, &split.train, &mut grad);
+            let sse = pulp::Arch::new().dispatch(BatchGradient {
+                batch: &mut batch,
+                net: model.net(),
+                problem: &problem,
+                rows: &split.train,
+                grad: &mut grad,
+            });
             // E = ½ mean_p Σ_j e² in scaled units, by finite differences.
             let loss = |theta: &[f64], out: &mut [f64]| {
                 let mut net = model.net().clone();
@@ -451,42 +578,50 @@ mod tests {
     }
 
     #[test]
-    fn vectorised_and_plain_gradients_agree_to_the_bit() {
-        // No fused multiply-adds and fixed summation orders: the AVX2 copy
-        // must give what a machine without it gives, so training is
-        // reproducible across machines.
+    fn vectorised_and_plain_gradients_agree_for_every_batch_size() {
+        // The vector copy pads rows to whole vectors and works in blocks of
+        // four, two and one vector; the scalar copy has neither. Batches of
+        // 1 to 15 samples reach every combination. They agree to round-off
+        // (fused multiply-adds and per-lane sums change the last bits).
         use pulp::WithSimd;
         let d = data();
-        let model = Regressor::new(
-            &d,
-            &[7],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 4 },
-        )
-        .unwrap();
-        let split = Split::all(d.len()).unwrap();
-        let problem = Problem::new(&model, &d, &split).unwrap();
-        let run = |dispatch: bool| {
-            let mut batch = Batch::new(model.net(), d.len());
-            let mut grad = vec![0.0; model.net().parameter_count()];
-            let op = BatchGradient {
-                batch: &mut batch,
-                net: model.net(),
-                problem: &problem,
-                rows: &split.train,
-                grad: &mut grad,
-            };
-            let sse = if dispatch {
-                pulp::Arch::new().dispatch(op)
-            } else {
-                op.with_simd(pulp::Scalar)
-            };
+        for (hidden, acts) in [
+            (vec![7], vec![Activation::Tansig, Activation::Purelin]),
             (
-                sse.to_bits(),
-                grad.iter().map(|g| g.to_bits()).collect::<Vec<_>>(),
-            )
-        };
-        assert_eq!(run(true), run(false));
+                vec![5, 3],
+                vec![Activation::Logsig, Activation::Relu, Activation::Tansig],
+            ),
+        ] {
+            let model = Regressor::new(&d, &hidden, &acts, Init::NguyenWidrow { seed: 4 }).unwrap();
+            let split = Split::all(d.len()).unwrap();
+            let problem = Problem::new(&model, &d, &split).unwrap();
+            for n in 1..=d.len() {
+                let rows: Vec<usize> = (0..n).map(|k| (k * 7) % d.len()).collect();
+                let run = |dispatch: bool| {
+                    let mut batch = Batch::new(model.net(), d.len());
+                    let mut grad = vec![0.0; model.net().parameter_count()];
+                    let op = BatchGradient {
+                        batch: &mut batch,
+                        net: model.net(),
+                        problem: &problem,
+                        rows: &rows,
+                        grad: &mut grad,
+                    };
+                    let sse = if dispatch {
+                        pulp::Arch::new().dispatch(op)
+                    } else {
+                        op.with_simd(pulp::Scalar)
+                    };
+                    (sse, grad)
+                };
+                let ((sse_v, grad_v), (sse_s, grad_s)) = (run(true), run(false));
+                assert_relative_eq!(sse_v, sse_s, max_relative = 1e-13);
+                let norm = grad_s.iter().map(|g| g.abs()).fold(0.0, f64::max);
+                for (v, s) in grad_v.iter().zip(&grad_s) {
+                    assert!((v - s).abs() <= 1e-13 * norm, "n = {n}: {v} against {s}");
+                }
+            }
+        }
     }
 
     #[test]

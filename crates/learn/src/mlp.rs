@@ -35,14 +35,27 @@ impl Activation {
     }
 
     /// `f` on every element; one dispatch for the whole slice, so the
-    /// loop can vectorise.
+    /// loop can vectorise. Plain loops rather than `for_each`, which the
+    /// compiler may leave out of line, outside a vectorised caller.
     #[inline(always)]
     pub(crate) fn apply_slice(self, z: &mut [f64]) {
         match self {
             Self::Purelin => {}
-            Self::Tansig => z.iter_mut().for_each(|v| *v = crate::fastmath::tanh(*v)),
-            Self::Logsig => z.iter_mut().for_each(|v| *v = 1.0 / (1.0 + (-*v).exp())),
-            Self::Relu => z.iter_mut().for_each(|v| *v = v.max(0.0)),
+            Self::Tansig => {
+                for v in z {
+                    *v = crate::fastmath::tanh(*v);
+                }
+            }
+            Self::Logsig => {
+                for v in z {
+                    *v = 1.0 / (1.0 + (-*v).exp());
+                }
+            }
+            Self::Relu => {
+                for v in z {
+                    *v = v.max(0.0);
+                }
+            }
         }
     }
 
@@ -52,12 +65,21 @@ impl Activation {
     pub(crate) fn scale_by_derivative(self, a: &[f64], t: &mut [f64]) {
         match self {
             Self::Purelin => {}
-            Self::Tansig => t.iter_mut().zip(a).for_each(|(t, a)| *t *= 1.0 - a * a),
-            Self::Logsig => t.iter_mut().zip(a).for_each(|(t, a)| *t *= a * (1.0 - a)),
-            Self::Relu => t
-                .iter_mut()
-                .zip(a)
-                .for_each(|(t, &a)| *t = if a > 0.0 { *t } else { 0.0 }),
+            Self::Tansig => {
+                for (t, a) in t.iter_mut().zip(a) {
+                    *t *= 1.0 - a * a;
+                }
+            }
+            Self::Logsig => {
+                for (t, a) in t.iter_mut().zip(a) {
+                    *t *= a * (1.0 - a);
+                }
+            }
+            Self::Relu => {
+                for (t, &a) in t.iter_mut().zip(a) {
+                    *t = if a > 0.0 { *t } else { 0.0 };
+                }
+            }
         }
     }
 
