@@ -372,23 +372,32 @@ fn combine<S: Simd>(simd: S, bias: f64, weights: &[f64], rows: &[f64], out: &mut
     let (out, _) = S::as_mut_simd_f64s(out);
     let (rows, _) = S::as_simd_f64s(rows);
     let stride = out.len();
-    // Four, two, then one vector at a time: independent sums hide the
-    // latency of the additions and share each broadcast weight. (Plain
-    // loops: a closure here may be left out of line, outside the vector
-    // instruction set.)
+    // Up to eight vectors at a time, each in its own register: independent
+    // sums hide the latency of the multiply-adds and share each broadcast
+    // weight. (A match rather than a closure: a closure may be left out of
+    // line, outside the vector instruction set.)
     let mut start = 0;
-    while stride - start >= 4 {
-        let sums = combine_block::<S, 4>(simd, bias, weights, rows, stride, start);
-        out[start..start + 4].copy_from_slice(&sums);
-        start += 4;
-    }
-    if stride - start >= 2 {
-        let sums = combine_block::<S, 2>(simd, bias, weights, rows, stride, start);
-        out[start..start + 2].copy_from_slice(&sums);
-        start += 2;
-    }
-    if start < stride {
-        out[start] = combine_block::<S, 1>(simd, bias, weights, rows, stride, start)[0];
+    while start < stride {
+        let len = (stride - start).min(8);
+        let out = &mut out[start..start + len];
+        macro_rules! block {
+            ($n:literal) => {
+                out.copy_from_slice(&combine_block::<S, $n>(
+                    simd, bias, weights, rows, stride, start,
+                ))
+            };
+        }
+        match len {
+            1 => block!(1),
+            2 => block!(2),
+            3 => block!(3),
+            4 => block!(4),
+            5 => block!(5),
+            6 => block!(6),
+            7 => block!(7),
+            _ => block!(8),
+        }
+        start += len;
     }
 }
 
@@ -449,14 +458,21 @@ fn dots_block<S: Simd, const N: usize>(
     start: usize,
 ) -> [f64; N] {
     let stride = x.len();
-    let rows = &rows[start * stride..(start + N) * stride];
+    let mut row = [x; N];
+    for (k, row) in row.iter_mut().enumerate() {
+        *row = &rows[(start + k) * stride..(start + k + 1) * stride];
+    }
     let mut acc = [simd.splat_f64s(0.0); N];
     for (b, &x) in x.iter().enumerate() {
         for k in 0..N {
-            acc[k] = simd.mul_add_e_f64s(x, rows[k * stride + b], acc[k]);
+            acc[k] = simd.mul_add_e_f64s(x, row[k][b], acc[k]);
         }
     }
-    acc.map(|a| simd.reduce_sum_f64s(a))
+    let mut sums = [0.0; N];
+    for k in 0..N {
+        sums[k] = simd.reduce_sum_f64s(acc[k]);
+    }
+    sums
 }
 
 /// `x · y` over rows of whole vectors, one partial sum per lane.
@@ -580,9 +596,10 @@ mod tests {
     #[test]
     fn vectorised_and_plain_gradients_agree_for_every_batch_size() {
         // The vector copy pads rows to whole vectors and works in blocks of
-        // four, two and one vector; the scalar copy has neither. Batches of
-        // 1 to 15 samples reach every combination. They agree to round-off
-        // (fused multiply-adds and per-lane sums change the last bits).
+        // up to eight vectors (four rows for the dot products); the scalar
+        // copy has neither. Batches of 1 to 40 samples (rows repeat) reach
+        // every block size. They agree to round-off: fused multiply-adds
+        // and per-lane sums change the last bits.
         use pulp::WithSimd;
         let d = data();
         for (hidden, acts) in [
@@ -595,10 +612,10 @@ mod tests {
             let model = Regressor::new(&d, &hidden, &acts, Init::NguyenWidrow { seed: 4 }).unwrap();
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
-            for n in 1..=d.len() {
+            for n in 1..=40 {
                 let rows: Vec<usize> = (0..n).map(|k| (k * 7) % d.len()).collect();
                 let run = |dispatch: bool| {
-                    let mut batch = Batch::new(model.net(), d.len());
+                    let mut batch = Batch::new(model.net(), n);
                     let mut grad = vec![0.0; model.net().parameter_count()];
                     let op = BatchGradient {
                         batch: &mut batch,
