@@ -7,6 +7,7 @@ use crate::mlp::Mlp;
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
 use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
+use crate::vector::dot;
 use pulp::Simd;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -159,7 +160,9 @@ impl Backprop {
                 });
             }
             let perf = self.stop.performance().of(sse, count);
-            let gradient = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+            // Four partial sums: one running sum is a chain of 221 additions
+            // on net B, a few per cent of an epoch.
+            let gradient = dot(&grad, &grad).sqrt();
             epochs.push(EpochRecord {
                 epoch,
                 train: perf,
@@ -324,7 +327,7 @@ impl Batch {
                 *d = y - t;
             }
             d[n..].fill(0.0);
-            sse += dot(simd, d, d) * (problem.units[o] * problem.units[o]);
+            sse += simd_dot(simd, d, d) * (problem.units[o] * problem.units[o]);
             top.scale_by_derivative(y, d);
         }
         // Backward: each layer's gradient, then δ of the layer below.
@@ -342,7 +345,7 @@ impl Batch {
                 .zip(d.chunks_exact(width))
             {
                 dots(simd, scale, dj, x, g_row);
-                *b = scale * sum(simd, dj);
+                *b = scale * simd_sum(simd, dj);
             }
             if l > 0 {
                 let t = &mut self.transposed[l];
@@ -477,7 +480,7 @@ fn dots_block<S: Simd, const N: usize>(
 
 /// `x · y` over rows of whole vectors, one partial sum per lane.
 #[inline(always)]
-fn dot<S: Simd>(simd: S, x: &[f64], y: &[f64]) -> f64 {
+fn simd_dot<S: Simd>(simd: S, x: &[f64], y: &[f64]) -> f64 {
     let (x, _) = S::as_simd_f64s(x);
     let (y, _) = S::as_simd_f64s(y);
     let acc = x.iter().zip(y).fold(simd.splat_f64s(0.0), |acc, (&x, &y)| {
@@ -488,7 +491,7 @@ fn dot<S: Simd>(simd: S, x: &[f64], y: &[f64]) -> f64 {
 
 /// `Σ x` over a row of whole vectors, one partial sum per lane.
 #[inline(always)]
-fn sum<S: Simd>(simd: S, x: &[f64]) -> f64 {
+fn simd_sum<S: Simd>(simd: S, x: &[f64]) -> f64 {
     let (x, _) = S::as_simd_f64s(x);
     let acc = x
         .iter()
