@@ -145,12 +145,15 @@ impl Backprop {
         let mut epoch = 0;
         let stop = loop {
             // Gradient over the whole training set at the current weights:
-            // it gives the recorded performance and, for batch updates, the step.
+            // it gives the recorded performance and, for batch updates, the
+            // step. Batch updates load the training set once; online
+            // updates overwrite it with single samples.
+            let reload = epoch == 0 || matches!(self.update, Update::Online { .. });
             let sse = arch.dispatch(BatchGradient {
                 batch: &mut batch,
                 net: &net,
                 problem: &problem,
-                rows: &train,
+                load: reload.then_some(train.as_slice()),
                 grad: &mut grad,
             });
             if !sse.is_finite() {
@@ -184,7 +187,7 @@ impl Backprop {
                             batch: &mut batch,
                             net: &net,
                             problem: &problem,
-                            rows: &[i],
+                            load: Some(&[i]),
                             grad: &mut grad,
                         });
                         self.step(&mut theta, &mut velocity, &grad);
@@ -243,6 +246,8 @@ struct Batch {
     transposed: Vec<Vec<f64>>,
     /// Start of each layer in the parameter vector.
     offsets: Vec<usize>,
+    /// Samples loaded by [`Batch::load`].
+    rows: usize,
 }
 
 /// Rows are allocated for vectors of up to this many f64 (AVX-512).
@@ -274,24 +279,14 @@ impl Batch {
                 .map(|l| vec![0.0; l.weights().len()])
                 .collect(),
             offsets,
+            rows: 0,
         }
     }
 
-    /// `∂E/∂θ` over `rows` into `grad` (parameters order); returns the sum
-    /// of squared errors in target units.
-    #[inline(always)]
-    fn gradient<S: Simd>(
-        &mut self,
-        simd: S,
-        net: &Mlp,
-        problem: &Problem<'_>,
-        rows: &[usize],
-        grad: &mut [f64],
-    ) -> f64 {
-        let n = rows.len();
-        let width = n.next_multiple_of(size_of::<S::f64s>() / size_of::<f64>());
-        let layers = net.layers();
-        let m = net.outputs();
+    /// Copies the inputs and targets of `rows` into the batch, laid out for
+    /// vectors of `lanes` f64.
+    fn load(&mut self, problem: &Problem<'_>, rows: &[usize], lanes: usize) {
+        let width = rows.len().next_multiple_of(lanes);
         for (k, &i) in rows.iter().enumerate() {
             for (j, &x) in problem.input(i).iter().enumerate() {
                 self.a[0][j * width + k] = x;
@@ -300,6 +295,23 @@ impl Batch {
                 self.targets[o * width + k] = t;
             }
         }
+        self.rows = rows.len();
+    }
+
+    /// `∂E/∂θ` over the loaded rows into `grad` (parameters order); returns
+    /// the sum of squared errors in target units.
+    #[inline(always)]
+    fn gradient<S: Simd>(
+        &mut self,
+        simd: S,
+        net: &Mlp,
+        problem: &Problem<'_>,
+        grad: &mut [f64],
+    ) -> f64 {
+        let n = self.rows;
+        let width = n.next_multiple_of(S::F64_LANES);
+        let layers = net.layers();
+        let m = net.outputs();
         // Forward: z_j = b_j + Σ_i W_ji x_i over the whole batch.
         for (l, layer) in layers.iter().enumerate() {
             let (below, above) = self.a.split_at_mut(l + 1);
@@ -312,7 +324,12 @@ impl Batch {
             {
                 combine(simd, b, w, x, z);
             }
-            layer.activation().apply_slice(out);
+            // Every vector instruction set pulp dispatches to here has FMA.
+            if S::IS_SCALAR {
+                layer.activation().apply_slice(out);
+            } else {
+                layer.activation().apply_slice_fma(out);
+            }
         }
         // Output error, δ_L = (y − t) ∘ f'_L (zero in the padding), and the
         // error in target units.
@@ -415,9 +432,11 @@ fn combine_block<S: Simd, const N: usize>(
     start: usize,
 ) -> [S::f64s; N] {
     let mut acc = [simd.splat_f64s(bias); N];
-    for (&w, row) in weights.iter().zip(rows.chunks_exact(stride)) {
+    // Rows by index: `chunks_exact(stride)` would divide by the stride on
+    // every call, which costs as much as a few multiply-adds.
+    for (j, &w) in weights.iter().enumerate() {
         let w = simd.splat_f64s(w);
-        let x = &row[start..start + N];
+        let x = &rows[j * stride + start..][..N];
         for k in 0..N {
             acc[k] = simd.mul_add_e_f64s(w, x[k], acc[k]);
         }
@@ -506,7 +525,8 @@ struct BatchGradient<'a, 'p> {
     batch: &'a mut Batch,
     net: &'a Mlp,
     problem: &'a Problem<'p>,
-    rows: &'a [usize],
+    /// Rows to copy into the batch first; `None` keeps the loaded ones.
+    load: Option<&'a [usize]>,
     grad: &'a mut [f64],
 }
 
@@ -515,8 +535,10 @@ impl pulp::WithSimd for BatchGradient<'_, '_> {
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> f64 {
-        self.batch
-            .gradient(simd, self.net, self.problem, self.rows, self.grad)
+        if let Some(rows) = self.load {
+            self.batch.load(self.problem, rows, S::F64_LANES);
+        }
+        self.batch.gradient(simd, self.net, self.problem, self.grad)
     }
 }
 
@@ -563,7 +585,7 @@ mod tests {
                 batch: &mut batch,
                 net: model.net(),
                 problem: &problem,
-                rows: &split.train,
+                load: Some(&split.train),
                 grad: &mut grad,
             });
             // E = ½ mean_p Σ_j e² in scaled units, by finite differences.
@@ -584,6 +606,16 @@ mod tests {
                     .sum::<f64>()
                     / (2.0 * d.len() as f64);
             };
+            // A second call reuses the loaded batch.
+            let mut again = vec![0.0; grad.len()];
+            let sse_again = pulp::Arch::new().dispatch(BatchGradient {
+                batch: &mut batch,
+                net: model.net(),
+                problem: &problem,
+                load: None,
+                grad: &mut again,
+            });
+            assert_eq!((sse_again, &again), (sse, &grad));
             let numeric = central_difference_jacobian(loss, &model.net().parameters(), 1).unwrap();
             for (k, g) in grad.iter().enumerate() {
                 assert_relative_eq!(*g, numeric[(0, k)], epsilon = 1e-8);
@@ -624,7 +656,7 @@ mod tests {
                         batch: &mut batch,
                         net: model.net(),
                         problem: &problem,
-                        rows: &rows,
+                        load: Some(&rows),
                         grad: &mut grad,
                     };
                     let sse = if dispatch {

@@ -34,39 +34,64 @@ const INV_FACTORIAL: [f64; 14] = {
 /// so loops over it vectorise.
 #[inline]
 pub(crate) fn tanh(x: f64) -> f64 {
+    tanh_with::<false>(x)
+}
+
+/// [`tanh`] with fused multiply-adds: fewer instructions and shorter
+/// chains, but only where the code is compiled with FMA (inside a pulp
+/// vector dispatch); elsewhere each `mul_add` is a library call. Always
+/// inlined, so that it takes on its caller's instruction set.
+#[inline(always)]
+pub(crate) fn tanh_fma(x: f64) -> f64 {
+    tanh_with::<true>(x)
+}
+
+/// `a · b + c`, rounded once when `FUSED`.
+#[inline(always)]
+fn mul_add<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FUSED { a.mul_add(b, c) } else { a * b + c }
+}
+
+#[inline(always)]
+fn tanh_with<const FUSED: bool>(x: f64) -> f64 {
     // tanh rounds to ±1 from |x| ≈ 19.06 on: clamp there (NaN too, which
     // is put back at the end).
     let a = x.abs();
-    let u = exp_m1(2.0 * if a < 19.1 { a } else { 19.1 });
+    let u = exp_m1::<FUSED>(2.0 * if a < 19.1 { a } else { 19.1 });
     let t = (u / (u + 2.0)).copysign(x);
     if x.is_nan() { x } else { t }
 }
 
 /// `eᵗ − 1` for `0 ≤ t ≤ 40`.
-#[inline]
-fn exp_m1(t: f64) -> f64 {
+#[inline(always)]
+fn exp_m1<const FUSED: bool>(t: f64) -> f64 {
+    let fma = mul_add::<FUSED>;
     // Nearest k by adding 1.5·2⁵²: the sum rounds to an integer, whose low
     // mantissa bits are k. Unlike a float-to-int cast this vectorises.
-    let shifted = t * core::f64::consts::LOG2_E + ROUND_F64;
+    let shifted = fma(t, core::f64::consts::LOG2_E, ROUND_F64);
     let kf = shifted - ROUND_F64;
     let k = shifted.to_bits().wrapping_sub(ROUND_F64.to_bits());
-    let r = (t - kf * LN2_HI) - kf * LN2_LO;
+    let r = fma(-kf, LN2_LO, fma(-kf, LN2_HI, t));
     // r + r²/2! + … + r¹³/13!; the next term is below 1e-17 relative.
     let c = |n: usize| INV_FACTORIAL[n];
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    let p01 = c(2) + c(3) * r;
-    let p23 = c(4) + c(5) * r;
-    let p45 = c(6) + c(7) * r;
-    let p67 = c(8) + c(9) * r;
-    let p89 = c(10) + c(11) * r;
-    let pab = c(12) + c(13) * r;
-    let q = (p01 + p23 * r2) + (p45 + p67 * r2) * r4 + (p89 + pab * r2) * r8;
-    let p = r + r2 * q;
+    let p01 = fma(c(3), r, c(2));
+    let p23 = fma(c(5), r, c(4));
+    let p45 = fma(c(7), r, c(6));
+    let p67 = fma(c(9), r, c(8));
+    let p89 = fma(c(11), r, c(10));
+    let pab = fma(c(13), r, c(12));
+    let q = fma(
+        fma(pab, r2, p89),
+        r8,
+        fma(fma(p67, r2, p45), r4, fma(p23, r2, p01)),
+    );
+    let p = fma(r2, q, r);
     // 2ᵏ from its exponent bits; 0 ≤ k ≤ 56.
     let two_k = f64::from_bits((k + 1023) << 52);
-    two_k * p + (two_k - 1.0)
+    fma(two_k, p, two_k - 1.0)
 }
 
 /// `tanh x` in single precision, within a few ulp.
@@ -102,24 +127,28 @@ mod tests {
 
     #[test]
     fn special_values() {
-        assert_eq!(tanh(0.0), 0.0);
-        assert!(tanh(-0.0).is_sign_negative());
-        assert_eq!(tanh(30.0), 1.0);
-        assert_eq!(tanh(f64::NEG_INFINITY), -1.0);
-        assert!(tanh(f64::NAN).is_nan());
-        assert_eq!(tanh(1e-300), 1e-300);
+        for tanh in [tanh, tanh_fma] {
+            assert_eq!(tanh(0.0), 0.0);
+            assert!(tanh(-0.0).is_sign_negative());
+            assert_eq!(tanh(30.0), 1.0);
+            assert_eq!(tanh(f64::NEG_INFINITY), -1.0);
+            assert!(tanh(f64::NAN).is_nan());
+            assert_eq!(tanh(1e-300), 1e-300);
+        }
         assert_eq!(tanh_f32(20.0), 1.0);
         assert!(tanh_f32(f32::NAN).is_nan());
     }
 
     #[test]
     fn dense_sweep_is_within_four_ulp_of_libm() {
-        let mut worst: f64 = 0.0;
-        for i in -200_000..=200_000 {
-            let x = i as f64 * 1e-4;
-            worst = worst.max(ulps(tanh(x), x.tanh()));
+        for tanh in [tanh, tanh_fma] {
+            let mut worst: f64 = 0.0;
+            for i in -200_000..=200_000 {
+                let x = i as f64 * 1e-4;
+                worst = worst.max(ulps(tanh(x), x.tanh()));
+            }
+            assert!(worst <= 4.0, "worst error {worst} ulp");
         }
-        assert!(worst <= 4.0, "worst error {worst} ulp");
         let mut worst32: f32 = 0.0;
         for i in -100_000..=100_000 {
             let x = i as f32 * 1e-4;
@@ -135,6 +164,7 @@ mod tests {
         #[test]
         fn matches_libm_everywhere(x in -25.0f64..25.0) {
             prop_assert!(ulps(tanh(x), x.tanh()) <= 4.0);
+            prop_assert!(ulps(tanh_fma(x), x.tanh()) <= 4.0);
         }
 
         #[test]

@@ -39,11 +39,24 @@ impl Activation {
     /// compiler may leave out of line, outside a vectorised caller.
     #[inline(always)]
     pub(crate) fn apply_slice(self, z: &mut [f64]) {
+        self.apply_slice_with::<false>(z);
+    }
+
+    /// [`Self::apply_slice`] with fused multiply-adds in `tanh`, for
+    /// callers compiled with FMA (see [`crate::fastmath`]).
+    #[inline(always)]
+    pub(crate) fn apply_slice_fma(self, z: &mut [f64]) {
+        self.apply_slice_with::<true>(z);
+    }
+
+    #[inline(always)]
+    fn apply_slice_with<const FUSED: bool>(self, z: &mut [f64]) {
+        use crate::fastmath::{tanh, tanh_fma};
         match self {
             Self::Purelin => {}
             Self::Tansig => {
                 for v in z {
-                    *v = crate::fastmath::tanh(*v);
+                    *v = if FUSED { tanh_fma(*v) } else { tanh(*v) };
                 }
             }
             Self::Logsig => {
