@@ -136,7 +136,7 @@ impl Backprop {
         });
         let mut order = train.clone();
         // The batch loops use pulp's vector types: pulp compiles them for
-        // AVX2 with FMA and for plain scalars, and picks at run time.
+        // AVX-512, AVX2 with FMA and plain scalars, and picks at run time.
         let arch = pulp::Arch::new();
 
         let (mut validation, mut test) = problem.held_out(&net, self.stop.performance());
@@ -632,9 +632,10 @@ mod tests {
     fn vectorised_and_plain_gradients_agree_for_every_batch_size() {
         // The vector copy pads rows to whole vectors and works in blocks of
         // up to eight vectors (four rows for the dot products); the scalar
-        // copy has neither. Batches of 1 to 40 samples (rows repeat) reach
-        // every block size. They agree to round-off: fused multiply-adds
-        // and per-lane sums change the last bits.
+        // copy has neither. Batches of 1 to 72 samples (rows repeat) reach
+        // every block size with vectors of up to eight lanes (AVX-512).
+        // They agree to round-off: fused multiply-adds and per-lane sums
+        // change the last bits.
         use pulp::WithSimd;
         let d = data();
         for (hidden, acts) in [
@@ -647,7 +648,7 @@ mod tests {
             let model = Regressor::new(&d, &hidden, &acts, Init::NguyenWidrow { seed: 4 }).unwrap();
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
-            for n in 1..=40 {
+            for n in 1..=72 {
                 let rows: Vec<usize> = (0..n).map(|k| (k * 7) % d.len()).collect();
                 let run = |dispatch: bool| {
                     let mut batch = Batch::new(model.net(), n);
