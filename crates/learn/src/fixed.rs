@@ -71,6 +71,9 @@ impl Real for f32 {
 struct Scale<T, const N: usize> {
     offset: [T; N],
     gain: [T; N],
+    /// `1 / gain`, rounded once from f64: the way back multiplies, since a
+    /// division per output costs more than the rest of the output layer.
+    inverse_gain: [T; N],
     target_min: T,
 }
 
@@ -78,6 +81,7 @@ impl<T: Real, const N: usize> Scale<T, N> {
     fn new(s: &MinMaxScaler) -> Self {
         let (y_min, y_max) = s.target_range();
         let (mut offset, mut gain) = ([T::default(); N], [T::default(); N]);
+        let mut inverse_gain = [T::default(); N];
         for j in 0..N {
             let (o, g) = if s.is_passthrough(j) {
                 (y_min, 1.0)
@@ -89,10 +93,12 @@ impl<T: Real, const N: usize> Scale<T, N> {
             };
             offset[j] = T::from_f64(o);
             gain[j] = T::from_f64(g);
+            inverse_gain[j] = T::from_f64(1.0 / g);
         }
         Self {
             offset,
             gain,
+            inverse_gain,
             target_min: T::from_f64(y_min),
         }
     }
@@ -149,7 +155,20 @@ impl<T: Real, const I: usize, const H: usize, const O: usize> FixedRegressor<T, 
                 *hj = *hj + row[i] * x[i];
             }
         }
-        let h = h.map(|z| z.activate(self.hidden));
+        // tansig, the usual hidden layer, as a loop of its own so that it
+        // vectorises; a match inside the loop would keep it scalar.
+        match self.hidden {
+            Activation::Tansig => {
+                for z in &mut h {
+                    *z = z.activate(Activation::Tansig);
+                }
+            }
+            other => {
+                for z in &mut h {
+                    *z = z.activate(other);
+                }
+            }
+        }
         let mut y = self.b2;
         for (yo, row) in y.iter_mut().zip(&self.w2) {
             for j in 0..H {
@@ -158,7 +177,7 @@ impl<T: Real, const I: usize, const H: usize, const O: usize> FixedRegressor<T, 
         }
         let s = &self.output;
         Ok(core::array::from_fn(|o| {
-            (y[o].activate(self.top) - s.target_min) / s.gain[o] + s.offset[o]
+            (y[o].activate(self.top) - s.target_min) * s.inverse_gain[o] + s.offset[o]
         }))
     }
 }
