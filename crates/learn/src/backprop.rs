@@ -3,7 +3,7 @@
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
-use crate::mlp::Mlp;
+use crate::mlp::{Layer, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
 use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
@@ -152,6 +152,7 @@ impl Backprop {
             let sse = arch.dispatch(BatchGradient {
                 batch: &mut batch,
                 net: &net,
+                theta: &theta,
                 problem: &problem,
                 load: reload.then_some(train.as_slice()),
                 grad: &mut grad,
@@ -179,25 +180,25 @@ impl Backprop {
             }
 
             match self.update {
-                Update::Batch => self.step(&mut theta, &mut velocity, &grad),
+                Update::Batch => arch.dispatch(self.step(&mut theta, &mut velocity, &grad)),
                 Update::Online { .. } => {
                     order.shuffle(&mut rng);
                     for &i in &order {
                         arch.dispatch(BatchGradient {
                             batch: &mut batch,
                             net: &net,
+                            theta: &theta,
                             problem: &problem,
                             load: Some(&[i]),
                             grad: &mut grad,
                         });
-                        self.step(&mut theta, &mut velocity, &grad);
-                        net.set_parameters_unchecked(&theta);
+                        arch.dispatch(self.step(&mut theta, &mut velocity, &grad));
                     }
                 }
             }
-            net.set_parameters_unchecked(&theta);
             epoch += 1;
             if !split.validation.is_empty() || !split.test.is_empty() {
+                net.set_parameters_unchecked(&theta);
                 (validation, test) = problem.held_out(&net, self.stop.performance());
             }
             early.update(epoch, validation, &theta);
@@ -222,8 +223,42 @@ impl Backprop {
         )
     }
 
-    fn step(&self, theta: &mut [f64], velocity: &mut [f64], grad: &[f64]) {
-        for ((t, v), g) in theta.iter_mut().zip(velocity.iter_mut()).zip(grad) {
+    /// The update `Δθ ← momentum · Δθ − rate · ∂E/∂θ`, `θ ← θ + Δθ`, to
+    /// run through pulp (a loop of its own would stay in SSE2).
+    fn step<'a>(&self, theta: &'a mut [f64], velocity: &'a mut [f64], grad: &'a [f64]) -> Step<'a> {
+        Step {
+            momentum: self.momentum,
+            rate: self.rate,
+            theta,
+            velocity,
+            grad,
+        }
+    }
+}
+
+/// See [`Backprop::step`].
+struct Step<'a> {
+    momentum: f64,
+    rate: f64,
+    theta: &'a mut [f64],
+    velocity: &'a mut [f64],
+    grad: &'a [f64],
+}
+
+impl pulp::WithSimd for Step<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _: S) {
+        // Plain arithmetic, which the compiler vectorises for the
+        // instruction set pulp picked; no fused multiply-adds, so every
+        // instruction set steps alike.
+        for ((t, v), g) in self
+            .theta
+            .iter_mut()
+            .zip(self.velocity.iter_mut())
+            .zip(self.grad)
+        {
             *v = self.momentum * *v - self.rate * g;
             *t += *v;
         }
@@ -305,6 +340,7 @@ impl Batch {
         &mut self,
         simd: S,
         net: &Mlp,
+        theta: &[f64],
         problem: &Problem<'_>,
         grad: &mut [f64],
     ) -> f64 {
@@ -314,13 +350,14 @@ impl Batch {
         let m = net.outputs();
         // Forward: z_j = b_j + Σ_i W_ji x_i over the whole batch.
         for (l, layer) in layers.iter().enumerate() {
+            let (weights, bias) = self.parameters(theta, l, layer);
             let (below, above) = self.a.split_at_mut(l + 1);
             let x = &below[l][..layer.inputs() * width];
             let out = &mut above[0][..layer.outputs() * width];
             for ((z, w), &b) in out
                 .chunks_exact_mut(width)
-                .zip(layer.weights().chunks_exact(layer.inputs()))
-                .zip(layer.bias())
+                .zip(weights.chunks_exact(layer.inputs()))
+                .zip(bias)
             {
                 combine(simd, b, w, x, z);
             }
@@ -365,8 +402,9 @@ impl Batch {
                 *b = scale * simd_sum(simd, dj);
             }
             if l > 0 {
+                let (weights, _) = self.parameters(theta, l, layer);
                 let t = &mut self.transposed[l];
-                for (j, w) in layer.weights().chunks_exact(ni).enumerate() {
+                for (j, w) in weights.chunks_exact(ni).enumerate() {
                     for (i, &w) in w.iter().enumerate() {
                         t[i * no + j] = w;
                     }
@@ -382,6 +420,14 @@ impl Batch {
             }
         }
         sse
+    }
+
+    /// Weights (row-major, one row per unit) and biases of layer `l` in
+    /// the parameter vector `theta`.
+    #[inline(always)]
+    fn parameters<'t>(&self, theta: &'t [f64], l: usize, layer: &Layer) -> (&'t [f64], &'t [f64]) {
+        let weights = layer.inputs() * layer.outputs();
+        theta[self.offsets[l]..][..weights + layer.outputs()].split_at(weights)
     }
 }
 
@@ -523,7 +569,9 @@ fn simd_sum<S: Simd>(simd: S, x: &[f64]) -> f64 {
 /// there).
 struct BatchGradient<'a, 'p> {
     batch: &'a mut Batch,
+    /// Shapes and activations; the weights are `theta`.
     net: &'a Mlp,
+    theta: &'a [f64],
     problem: &'a Problem<'p>,
     /// Rows to copy into the batch first; `None` keeps the loaded ones.
     load: Option<&'a [usize]>,
@@ -538,7 +586,8 @@ impl pulp::WithSimd for BatchGradient<'_, '_> {
         if let Some(rows) = self.load {
             self.batch.load(self.problem, rows, S::F64_LANES);
         }
-        self.batch.gradient(simd, self.net, self.problem, self.grad)
+        self.batch
+            .gradient(simd, self.net, self.theta, self.problem, self.grad)
     }
 }
 
@@ -580,10 +629,12 @@ mod tests {
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
             let mut batch = Batch::new(model.net(), d.len());
+            let theta = model.net().parameters();
             let mut grad = vec![0.0; model.net().parameter_count()];
             let sse = pulp::Arch::new().dispatch(BatchGradient {
                 batch: &mut batch,
                 net: model.net(),
+                theta: &theta,
                 problem: &problem,
                 load: Some(&split.train),
                 grad: &mut grad,
@@ -611,6 +662,7 @@ mod tests {
             let sse_again = pulp::Arch::new().dispatch(BatchGradient {
                 batch: &mut batch,
                 net: model.net(),
+                theta: &theta,
                 problem: &problem,
                 load: None,
                 grad: &mut again,
@@ -648,6 +700,7 @@ mod tests {
             let model = Regressor::new(&d, &hidden, &acts, Init::NguyenWidrow { seed: 4 }).unwrap();
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
+            let theta = model.net().parameters();
             for n in 1..=72 {
                 let rows: Vec<usize> = (0..n).map(|k| (k * 7) % d.len()).collect();
                 let run = |dispatch: bool| {
@@ -656,6 +709,7 @@ mod tests {
                     let op = BatchGradient {
                         batch: &mut batch,
                         net: model.net(),
+                        theta: &theta,
                         problem: &problem,
                         load: Some(&rows),
                         grad: &mut grad,
