@@ -3,7 +3,7 @@
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
-use crate::mlp::{Layer, Mlp};
+use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
 use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
@@ -124,20 +124,23 @@ impl Backprop {
     ) -> Result<TrainingRecord> {
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
-        let mut batch = Batch::new(&net, split.train.len());
+        // The batch loops use pulp's vector types: pulp compiles them for
+        // AVX-512, AVX2 with FMA and plain scalars, and picks at run time.
+        let arch = pulp::Arch::new();
+        let mut batch = Batch::new(&net, &problem, split.train.len(), arch.dispatch(Lanes));
         let train: Vec<usize> = split.train.clone();
         let count = train.len() * net.outputs();
+        // The weights as the net orders them, for the record and the
+        // held-out sets, and packed for the batch loops.
         let mut theta = net.parameters();
-        let mut velocity = vec![0.0; theta.len()];
-        let mut grad = vec![0.0; theta.len()];
+        let mut packed = batch.pack(&theta);
+        let mut velocity = vec![0.0; packed.len()];
+        let mut grad = vec![0.0; packed.len()];
         let mut rng = ChaCha8Rng::seed_from_u64(match self.update {
             Update::Online { seed } => seed,
             Update::Batch => 0,
         });
         let mut order = train.clone();
-        // The batch loops use pulp's vector types: pulp compiles them for
-        // AVX-512, AVX2 with FMA and plain scalars, and picks at run time.
-        let arch = pulp::Arch::new();
 
         let (mut validation, mut test) = problem.held_out(&net, self.stop.performance());
         let mut early = EarlyStopping::new(validation, &theta);
@@ -151,8 +154,7 @@ impl Backprop {
             let reload = epoch == 0 || matches!(self.update, Update::Online { .. });
             let sse = arch.dispatch(BatchGradient {
                 batch: &mut batch,
-                net: &net,
-                theta: &theta,
+                theta: &packed,
                 problem: &problem,
                 load: reload.then_some(train.as_slice()),
                 grad: &mut grad,
@@ -164,8 +166,9 @@ impl Backprop {
                 });
             }
             let perf = self.stop.performance().of(sse, count);
-            // Four partial sums: one running sum is a chain of 221 additions
-            // on net B, a few per cent of an epoch.
+            // Four partial sums: one running sum is a chain of ~300
+            // additions on net B (its packed gradient), a few per cent of an
+            // epoch.
             let gradient = dot(&grad, &grad).sqrt();
             epochs.push(EpochRecord {
                 epoch,
@@ -180,31 +183,32 @@ impl Backprop {
             }
 
             match self.update {
-                Update::Batch => arch.dispatch(self.step(&mut theta, &mut velocity, &grad)),
+                Update::Batch => arch.dispatch(self.step(&mut packed, &mut velocity, &grad)),
                 Update::Online { .. } => {
                     order.shuffle(&mut rng);
                     for &i in &order {
                         arch.dispatch(BatchGradient {
                             batch: &mut batch,
-                            net: &net,
-                            theta: &theta,
+                            theta: &packed,
                             problem: &problem,
                             load: Some(&[i]),
                             grad: &mut grad,
                         });
-                        arch.dispatch(self.step(&mut theta, &mut velocity, &grad));
+                        arch.dispatch(self.step(&mut packed, &mut velocity, &grad));
                     }
                 }
             }
             epoch += 1;
             if !split.validation.is_empty() || !split.test.is_empty() {
+                batch.unpack(&packed, &mut theta);
                 net.set_parameters_unchecked(&theta);
                 (validation, test) = problem.held_out(&net, self.stop.performance());
+                early.update(epoch, validation, &theta);
             }
-            early.update(epoch, validation, &theta);
         };
 
         let (parameters, best_epoch) = if split.validation.is_empty() {
+            batch.unpack(&packed, &mut theta);
             (theta, epoch)
         } else {
             (early.best_parameters, early.best_epoch)
@@ -265,302 +269,460 @@ impl pulp::WithSimd for Step<'_> {
     }
 }
 
-/// Layer-by-layer buffers for a batch of samples, feature-major: row `j`
-/// of a buffer holds feature `j` for every sample, so each step of the
-/// forward and backward pass is a vector operation over the batch. Rows
-/// are padded to whole vectors with samples of zero error, which add
-/// nothing to the gradient.
+/// One layer in the batch layout.
+#[derive(Debug, Clone, Copy)]
+struct Shape {
+    inputs: usize,
+    outputs: usize,
+    /// `outputs` padded to whole vectors: the row length of the layer's
+    /// activations, errors and bias.
+    width: usize,
+    /// Start of the layer in the packed parameter vector.
+    offset: usize,
+}
+
+impl Shape {
+    /// `Wᵀ` and the bias row of this layer in a packed parameter vector.
+    #[inline(always)]
+    fn split<'t>(&self, packed: &'t [f64]) -> (&'t [f64], &'t [f64]) {
+        let w = self.inputs * self.width;
+        packed[self.offset..][..w + self.width].split_at(w)
+    }
+
+    #[inline(always)]
+    fn split_mut<'t>(&self, packed: &'t mut [f64]) -> (&'t mut [f64], &'t mut [f64]) {
+        let w = self.inputs * self.width;
+        packed[self.offset..][..w + self.width].split_at_mut(w)
+    }
+}
+
+/// Where `(row, column)` of a `rows × columns` matrix sits when it is
+/// stored as column vectors of `lanes` (columns padded to whole vectors):
+/// vector `u` holds columns `u·lanes..(u + 1)·lanes` of every row in turn.
+#[inline(always)]
+fn packed_index(rows: usize, lanes: usize, row: usize, column: usize) -> usize {
+    ((column / lanes) * rows + row) * lanes + column % lanes
+}
+
+/// Buffers for a batch of samples, sample-major: one row per sample that
+/// holds a layer's units as whole vectors. Each step of the forward and
+/// backward pass then multiplies a broadcast scalar into a vector of units,
+/// and no sum runs across the lanes of a vector. Padding units have zero
+/// weights, so their errors and gradients are zero.
+///
+/// The trainer keeps its parameters, velocity and gradient in the matching
+/// packed layout ([`Batch::pack`]): per layer `Wᵀ` as column vectors (see
+/// [`packed_index`]), then the bias row. The layout depends on the vector
+/// width of the instruction set, so a batch serves one of them.
 #[derive(Debug)]
 struct Batch {
-    /// `a[0]` inputs, `a[l + 1]` activations of layer `l`.
+    /// f64 per vector of the instruction set the batch is laid out for.
+    lanes: usize,
+    shapes: Vec<Shape>,
+    activations: Vec<Activation>,
+    /// Inputs, a row of `inputs` scalars per sample.
+    x: Vec<f64>,
+    /// Targets, a row of the output width per sample (zero padding).
+    targets: Vec<f64>,
+    /// Per layer, its activations.
     a: Vec<Vec<f64>>,
     /// Per layer, the error backpropagated through its activation.
     delta: Vec<Vec<f64>>,
-    targets: Vec<f64>,
-    /// Per layer, `Wᵀ` row-major: row `i` weighs input `i` into each unit.
-    transposed: Vec<Vec<f64>>,
-    /// Start of each layer in the parameter vector.
-    offsets: Vec<usize>,
+    /// Per layer `l ≥ 1`, `W` (a row per unit) as column vectors over the
+    /// units of layer `l − 1`; layer 0 keeps an empty buffer.
+    unit_rows: Vec<Vec<f64>>,
+    /// Output row: 1 on the outputs, 0 in the padding.
+    keep: Vec<f64>,
+    /// Output row: the square of each output's unit (scaled to target
+    /// units), 0 in the padding.
+    units2: Vec<f64>,
     /// Samples loaded by [`Batch::load`].
     rows: usize,
 }
 
-/// Rows are allocated for vectors of up to this many f64 (AVX-512).
-const MAX_LANES: usize = 8;
-
 impl Batch {
-    fn new(net: &Mlp, rows: usize) -> Self {
-        let width = rows.next_multiple_of(MAX_LANES);
+    /// Buffers for up to `rows` samples, laid out for vectors of `lanes`.
+    fn new(net: &Mlp, problem: &Problem<'_>, rows: usize, lanes: usize) -> Self {
         let layers = net.layers();
-        let mut a = vec![vec![0.0; width * net.inputs()]];
-        a.extend(layers.iter().map(|l| vec![0.0; width * l.outputs()]));
-        let offsets = layers
+        let shapes: Vec<Shape> = layers
             .iter()
-            .scan(0, |k, l| {
-                let start = *k;
-                *k += l.weights().len() + l.bias().len();
-                Some(start)
+            .scan(0, |offset, l| {
+                let width = l.outputs().next_multiple_of(lanes);
+                let shape = Shape {
+                    inputs: l.inputs(),
+                    outputs: l.outputs(),
+                    width,
+                    offset: *offset,
+                };
+                *offset += (l.inputs() + 1) * width;
+                Some(shape)
+            })
+            .collect();
+        let top = shapes[shapes.len() - 1];
+        let mut keep = vec![0.0; top.width];
+        keep[..top.outputs].fill(1.0);
+        let mut units2 = vec![0.0; top.width];
+        for (u, &unit) in units2.iter_mut().zip(&problem.units) {
+            *u = unit * unit;
+        }
+        let unit_rows = (0..shapes.len())
+            .map(|l| match l {
+                0 => Vec::new(),
+                _ => vec![0.0; shapes[l].outputs * shapes[l - 1].width],
             })
             .collect();
         Self {
-            a,
-            delta: layers
-                .iter()
-                .map(|l| vec![0.0; width * l.outputs()])
-                .collect(),
-            targets: vec![0.0; width * net.outputs()],
-            transposed: layers
-                .iter()
-                .map(|l| vec![0.0; l.weights().len()])
-                .collect(),
-            offsets,
+            lanes,
+            activations: layers.iter().map(|l| l.activation()).collect(),
+            x: vec![0.0; rows * net.inputs()],
+            targets: vec![0.0; rows * top.width],
+            a: shapes.iter().map(|s| vec![0.0; rows * s.width]).collect(),
+            delta: shapes.iter().map(|s| vec![0.0; rows * s.width]).collect(),
+            unit_rows,
+            keep,
+            units2,
             rows: 0,
+            shapes,
         }
     }
 
-    /// Copies the inputs and targets of `rows` into the batch, laid out for
-    /// vectors of `lanes` f64.
-    fn load(&mut self, problem: &Problem<'_>, rows: &[usize], lanes: usize) {
-        let width = rows.len().next_multiple_of(lanes);
+    /// Length of the packed parameter vector.
+    fn packed_len(&self) -> usize {
+        self.shapes.iter().map(|s| (s.inputs + 1) * s.width).sum()
+    }
+
+    /// `theta` ([`Mlp::parameters`] order) in the packed layout.
+    fn pack(&self, theta: &[f64]) -> Vec<f64> {
+        let mut packed = vec![0.0; self.packed_len()];
+        let mut k = 0;
+        for s in &self.shapes {
+            let (wt, b) = s.split_mut(&mut packed);
+            for j in 0..s.outputs {
+                for i in 0..s.inputs {
+                    wt[packed_index(s.inputs, self.lanes, i, j)] = theta[k + j * s.inputs + i];
+                }
+            }
+            k += s.inputs * s.outputs;
+            b[..s.outputs].copy_from_slice(&theta[k..k + s.outputs]);
+            k += s.outputs;
+        }
+        packed
+    }
+
+    /// The inverse of [`Batch::pack`], into `theta`.
+    fn unpack(&self, packed: &[f64], theta: &mut [f64]) {
+        let mut k = 0;
+        for s in &self.shapes {
+            let (wt, b) = s.split(packed);
+            for j in 0..s.outputs {
+                for i in 0..s.inputs {
+                    theta[k + j * s.inputs + i] = wt[packed_index(s.inputs, self.lanes, i, j)];
+                }
+            }
+            k += s.inputs * s.outputs;
+            theta[k..k + s.outputs].copy_from_slice(&b[..s.outputs]);
+            k += s.outputs;
+        }
+    }
+
+    /// Copies the inputs and targets of `rows` into the batch.
+    fn load(&mut self, problem: &Problem<'_>, rows: &[usize]) {
+        let (d, w) = (
+            problem.input(0).len(),
+            self.shapes[self.shapes.len() - 1].width,
+        );
         for (k, &i) in rows.iter().enumerate() {
-            for (j, &x) in problem.input(i).iter().enumerate() {
-                self.a[0][j * width + k] = x;
-            }
-            for (o, &t) in problem.target(i).iter().enumerate() {
-                self.targets[o * width + k] = t;
-            }
+            self.x[k * d..][..d].copy_from_slice(problem.input(i));
+            let t = problem.target(i);
+            self.targets[k * w..][..t.len()].copy_from_slice(t);
         }
         self.rows = rows.len();
     }
 
-    /// `∂E/∂θ` over the loaded rows into `grad` (parameters order); returns
-    /// the sum of squared errors in target units.
+    /// `∂E/∂θ` over the loaded rows into `grad`, both packed; returns the
+    /// sum of squared errors in target units.
     #[inline(always)]
-    fn gradient<S: Simd>(
-        &mut self,
-        simd: S,
-        net: &Mlp,
-        theta: &[f64],
-        problem: &Problem<'_>,
-        grad: &mut [f64],
-    ) -> f64 {
+    fn gradient<S: Simd>(&mut self, simd: S, theta: &[f64], grad: &mut [f64]) -> f64 {
+        debug_assert_eq!(self.lanes, S::F64_LANES);
         let n = self.rows;
-        let width = n.next_multiple_of(S::F64_LANES);
-        let layers = net.layers();
-        let m = net.outputs();
-        // Forward: z_j = b_j + Σ_i W_ji x_i over the whole batch.
-        for (l, layer) in layers.iter().enumerate() {
-            let (weights, bias) = self.parameters(theta, l, layer);
-            let (below, above) = self.a.split_at_mut(l + 1);
-            let x = &below[l][..layer.inputs() * width];
-            let out = &mut above[0][..layer.outputs() * width];
-            for ((z, w), &b) in out
-                .chunks_exact_mut(width)
-                .zip(weights.chunks_exact(layer.inputs()))
-                .zip(bias)
-            {
-                combine(simd, b, w, x, z);
-            }
-            // Every vector instruction set pulp dispatches to here has FMA.
-            if S::IS_SCALAR {
-                layer.activation().apply_slice(out);
-            } else {
-                layer.activation().apply_slice_fma(out);
-            }
+        let last = self.shapes.len() - 1;
+        // Forward: row p of layer l is f(b + Σ_i x_pi · (row i of Wᵀ)).
+        for (l, s) in self.shapes.iter().enumerate() {
+            let (wt, b) = s.split(theta);
+            let (below, above) = self.a.split_at_mut(l);
+            let input = match l {
+                0 => Rows::new(&self.x, s.inputs, n),
+                _ => Rows::new(&below[l - 1], self.shapes[l - 1].width, n),
+            };
+            let out = &mut above[0][..n * s.width];
+            affine(
+                simd,
+                input,
+                s.inputs,
+                wt,
+                Some(b),
+                Some(self.activations[l]),
+                out,
+            );
         }
-        // Output error, δ_L = (y − t) ∘ f'_L (zero in the padding), and the
+        // Output error δ = (y − t) ∘ f'(y), zero in the padding, and the
         // error in target units.
-        let last = layers.len() - 1;
-        let top = layers[last].activation();
-        let mut sse = 0.0;
-        for o in 0..m {
-            let span = o * width..(o + 1) * width;
-            let (y, t) = (&self.a[last + 1][span.clone()], &self.targets[span.clone()]);
-            let d = &mut self.delta[last][span];
-            for ((d, &y), &t) in d[..n].iter_mut().zip(y).zip(t) {
-                *d = y - t;
-            }
-            d[n..].fill(0.0);
-            sse += simd_dot(simd, d, d) * (problem.units[o] * problem.units[o]);
-            top.scale_by_derivative(y, d);
-        }
+        let top = self.shapes[last];
+        let span = ..n * top.width;
+        let y = &self.a[last][span];
+        let d = &mut self.delta[last][span];
+        let sse = output_error(simd, y, &self.targets[span], &self.keep, &self.units2, d);
+        self.activations[last].scale_by_derivative(y, d);
         // Backward: each layer's gradient, then δ of the layer below.
         let scale = 1.0 / n as f64;
         for l in (0..=last).rev() {
-            let layer = &layers[l];
-            let (ni, no) = (layer.inputs(), layer.outputs());
-            let block = &mut grad[self.offsets[l]..self.offsets[l] + ni * no + no];
-            let (gw, gb) = block.split_at_mut(ni * no);
-            let d = &self.delta[l][..no * width];
-            let x = &self.a[l][..ni * width];
-            for ((g_row, b), dj) in gw
-                .chunks_exact_mut(ni)
-                .zip(gb.iter_mut())
-                .zip(d.chunks_exact(width))
-            {
-                dots(simd, scale, dj, x, g_row);
-                *b = scale * simd_sum(simd, dj);
-            }
+            let s = self.shapes[l];
+            let (gwt, gb) = s.split_mut(grad);
+            let d = &self.delta[l][..n * s.width];
+            let input = match l {
+                0 => Rows::new(&self.x, s.inputs, n),
+                _ => Rows::new(&self.a[l - 1], self.shapes[l - 1].width, n),
+            };
+            outer(simd, scale, input, s.inputs, d, gwt, gb);
             if l > 0 {
-                let (weights, _) = self.parameters(theta, l, layer);
-                let t = &mut self.transposed[l];
-                for (j, w) in weights.chunks_exact(ni).enumerate() {
-                    for (i, &w) in w.iter().enumerate() {
-                        t[i * no + j] = w;
+                let below = self.shapes[l - 1];
+                let w = &mut self.unit_rows[l];
+                let (wt, _) = s.split(theta);
+                // W from Wᵀ, reading Wᵀ in its memory order: vector `u`
+                // of units, input `i`, lane `k`.
+                let lanes = S::F64_LANES;
+                for (u, column) in wt.chunks_exact(s.inputs * lanes).enumerate() {
+                    for (i, row) in column.chunks_exact(lanes).enumerate() {
+                        let units = s.outputs.saturating_sub(u * lanes).min(lanes);
+                        for (k, &value) in row[..units].iter().enumerate() {
+                            w[packed_index(s.outputs, lanes, u * lanes + k, i)] = value;
+                        }
                     }
                 }
                 let (lower, upper) = self.delta.split_at_mut(l);
-                let (down, up) = (&mut lower[l - 1][..ni * width], &upper[0][..no * width]);
-                for (t, w) in down.chunks_exact_mut(width).zip(t.chunks_exact(no)) {
-                    combine(simd, 0.0, w, up, t);
-                }
-                layers[l - 1]
-                    .activation()
-                    .scale_by_derivative(&self.a[l][..ni * width], down);
+                let down = &mut lower[l - 1][..n * below.width];
+                let errors = Rows::new(&upper[0], s.width, n);
+                affine(simd, errors, s.outputs, w, None, None, down);
+                self.activations[l - 1]
+                    .scale_by_derivative(&self.a[l - 1][..n * below.width], down);
             }
         }
         sse
     }
-
-    /// Weights (row-major, one row per unit) and biases of layer `l` in
-    /// the parameter vector `theta`.
-    #[inline(always)]
-    fn parameters<'t>(&self, theta: &'t [f64], l: usize, layer: &Layer) -> (&'t [f64], &'t [f64]) {
-        let weights = layer.inputs() * layer.outputs();
-        theta[self.offsets[l]..][..weights + layer.outputs()].split_at(weights)
-    }
 }
 
-/// `out = bias + Σ_j weights[j] · rows[j]`, where `rows` holds
-/// `weights.len()` rows of `out.len()` samples, whole vectors each.
-#[inline(always)]
-fn combine<S: Simd>(simd: S, bias: f64, weights: &[f64], rows: &[f64], out: &mut [f64]) {
-    let (out, _) = S::as_mut_simd_f64s(out);
-    let (rows, _) = S::as_simd_f64s(rows);
-    let stride = out.len();
-    // Up to eight vectors at a time, each in its own register: independent
-    // sums hide the latency of the multiply-adds and share each broadcast
-    // weight. (A match rather than a closure: a closure may be left out of
-    // line, outside the vector instruction set.)
-    let mut start = 0;
-    while start < stride {
-        let len = (stride - start).min(8);
-        let out = &mut out[start..start + len];
-        macro_rules! block {
-            ($n:literal) => {
-                out.copy_from_slice(&combine_block::<S, $n>(
-                    simd, bias, weights, rows, stride, start,
-                ))
-            };
-        }
-        match len {
-            1 => block!(1),
-            2 => block!(2),
-            3 => block!(3),
-            4 => block!(4),
-            5 => block!(5),
-            6 => block!(6),
-            7 => block!(7),
-            _ => block!(8),
-        }
-        start += len;
-    }
-}
-
-/// Vectors `start..start + N` of [`combine`], in registers.
-#[inline(always)]
-fn combine_block<S: Simd, const N: usize>(
-    simd: S,
-    bias: f64,
-    weights: &[f64],
-    rows: &[S::f64s],
+/// Rows of scalars, one per sample, `stride` apart.
+#[derive(Clone, Copy)]
+struct Rows<'a> {
+    values: &'a [f64],
     stride: usize,
-    start: usize,
-) -> [S::f64s; N] {
-    let mut acc = [simd.splat_f64s(bias); N];
-    // Rows by index: `chunks_exact(stride)` would divide by the stride on
-    // every call, which costs as much as a few multiply-adds.
-    for (j, &w) in weights.iter().enumerate() {
-        let w = simd.splat_f64s(w);
-        let x = &rows[j * stride + start..][..N];
-        for k in 0..N {
-            acc[k] = simd.mul_add_e_f64s(w, x[k], acc[k]);
+}
+
+impl<'a> Rows<'a> {
+    #[inline(always)]
+    fn new(values: &'a [f64], stride: usize, rows: usize) -> Self {
+        Self {
+            values: &values[..rows * stride],
+            stride,
         }
     }
-    acc
-}
 
-/// `out[i] = scale · (x · rows[i])`, where `rows` holds `out.len()` rows
-/// of `x.len()` samples, whole vectors each; one partial sum per lane.
-#[inline(always)]
-fn dots<S: Simd>(simd: S, scale: f64, x: &[f64], rows: &[f64], out: &mut [f64]) {
-    let (x, _) = S::as_simd_f64s(x);
-    let (rows, _) = S::as_simd_f64s(rows);
-    // Four, two, then one row at a time, sharing the loads of `x`.
-    let n = out.len();
-    let mut start = 0;
-    while n - start >= 4 {
-        let sums = dots_block::<S, 4>(simd, x, rows, start);
-        out[start..start + 4].copy_from_slice(&sums);
-        start += 4;
-    }
-    if n - start >= 2 {
-        let sums = dots_block::<S, 2>(simd, x, rows, start);
-        out[start..start + 2].copy_from_slice(&sums);
-        start += 2;
-    }
-    if start < n {
-        out[start] = dots_block::<S, 1>(simd, x, rows, start)[0];
-    }
-    for g in out {
-        *g *= scale;
+    /// The first `len` entries of row `p`.
+    #[inline(always)]
+    fn get(&self, p: usize, len: usize) -> &'a [f64] {
+        &self.values[p * self.stride..][..len]
     }
 }
 
-/// Rows `start..start + N` of [`dots`], in registers.
+/// `out_p = f(bias + Σ_{i < count} x_pi · row i of W)` for every sample
+/// `p`, where `weights` holds the `count` rows of `W` as column vectors
+/// ([`packed_index`]), `out` a row per sample of the same (padded) width,
+/// and `f` is the activation if any.
 #[inline(always)]
-fn dots_block<S: Simd, const N: usize>(
+fn affine<S: Simd>(
     simd: S,
-    x: &[S::f64s],
-    rows: &[S::f64s],
-    start: usize,
-) -> [f64; N] {
-    let stride = x.len();
-    let mut row = [x; N];
-    for (k, row) in row.iter_mut().enumerate() {
-        *row = &rows[(start + k) * stride..(start + k + 1) * stride];
+    x: Rows<'_>,
+    count: usize,
+    weights: &[f64],
+    bias: Option<&[f64]>,
+    activation: Option<Activation>,
+    out: &mut [f64],
+) {
+    let width = weights.len() / count;
+    let (weights, _) = S::as_simd_f64s(weights);
+    let bias = bias.map(|b| S::as_simd_f64s(b).0);
+    // Up to eight samples at a time, each in its own register: independent
+    // sums hide the latency of the multiply-adds and share each weight
+    // vector. The activation follows on each block while it is in cache,
+    // and its divisions overlap the next block's multiply-adds. (A match
+    // rather than a closure: a closure may be left out of line, outside
+    // the vector instruction set.)
+    let mut p = 0;
+    for block in out.chunks_mut(8 * width) {
+        let len = block.len() / width;
+        {
+            let (block, _) = S::as_mut_simd_f64s(block);
+            macro_rules! rows {
+                ($n:literal) => {
+                    affine_rows::<S, $n>(simd, x, p, count, weights, bias, block)
+                };
+            }
+            match len {
+                1 => rows!(1),
+                2 => rows!(2),
+                3 => rows!(3),
+                4 => rows!(4),
+                5 => rows!(5),
+                6 => rows!(6),
+                7 => rows!(7),
+                _ => rows!(8),
+            }
+        }
+        // Every vector instruction set pulp dispatches to here has FMA.
+        match activation {
+            Some(f) if S::IS_SCALAR => f.apply_slice(block),
+            Some(f) => f.apply_slice_fma(block),
+            None => {}
+        }
+        p += len;
     }
-    let mut acc = [simd.splat_f64s(0.0); N];
-    for (b, &x) in x.iter().enumerate() {
-        for k in 0..N {
-            acc[k] = simd.mul_add_e_f64s(x, row[k][b], acc[k]);
+}
+
+/// Samples `p..p + N` of [`affine`] into `out` (their rows), one vector
+/// of units at a time in registers.
+#[inline(always)]
+fn affine_rows<S: Simd, const N: usize>(
+    simd: S,
+    x: Rows<'_>,
+    p: usize,
+    count: usize,
+    weights: &[S::f64s],
+    bias: Option<&[S::f64s]>,
+    out: &mut [S::f64s],
+) {
+    // A loop the compiler unrolls, rather than `array::from_fn`, so that it
+    // sees every row's length and drops the bounds checks below.
+    let mut rows: [&[f64]; N] = [&[]; N];
+    for (k, row) in rows.iter_mut().enumerate() {
+        *row = x.get(p + k, count);
+    }
+    let v = out.len() / N;
+    for (u, column) in weights.chunks_exact(count).enumerate() {
+        let mut acc = [bias.map_or(simd.splat_f64s(0.0), |b| b[u]); N];
+        for (i, &w) in column.iter().enumerate() {
+            for k in 0..N {
+                acc[k] = simd.mul_add_e_f64s(simd.splat_f64s(rows[k][i]), w, acc[k]);
+            }
+        }
+        let mut at = u;
+        for acc in acc {
+            out[at] = acc;
+            at += v;
         }
     }
-    let mut sums = [0.0; N];
-    for k in 0..N {
-        sums[k] = simd.reduce_sum_f64s(acc[k]);
+}
+
+/// `row i of out = scale · Σ_p x_pi · d_p` for `i < count` and
+/// `bias = scale · Σ_p d_p`: the gradients of `Wᵀ` (as column vectors) and
+/// of the bias from the inputs `x` and the errors `d`, a row of whole
+/// vectors per sample.
+#[inline(always)]
+fn outer<S: Simd>(
+    simd: S,
+    scale: f64,
+    x: Rows<'_>,
+    count: usize,
+    d: &[f64],
+    out: &mut [f64],
+    bias: &mut [f64],
+) {
+    let (d, _) = S::as_simd_f64s(d);
+    let (out, _) = S::as_mut_simd_f64s(out);
+    let (bias, _) = S::as_mut_simd_f64s(bias);
+    let v = out.len() / count;
+    let scale = simd.splat_f64s(scale);
+    for ((u, column), bias) in out.chunks_exact_mut(count).enumerate().zip(bias) {
+        let mut i = 0;
+        while i < count {
+            let len = (count - i).min(8);
+            macro_rules! block {
+                ($n:literal) => {{
+                    let (acc, sum) = outer_block::<S, $n>(simd, x, i, d, v, u);
+                    for (out, acc) in column[i..i + $n].iter_mut().zip(acc) {
+                        *out = simd.mul_f64s(acc, scale);
+                    }
+                    // Every block sums the errors alike; the first one
+                    // gives the bias.
+                    if i == 0 {
+                        *bias = simd.mul_f64s(sum, scale);
+                    }
+                }};
+            }
+            match len {
+                1 => block!(1),
+                2 => block!(2),
+                3 => block!(3),
+                4 => block!(4),
+                5 => block!(5),
+                6 => block!(6),
+                7 => block!(7),
+                _ => block!(8),
+            }
+            i += len;
+        }
     }
-    sums
 }
 
-/// `x · y` over rows of whole vectors, one partial sum per lane.
+/// Inputs `i..i + N` of vector `u` of [`outer`], and the sum of the
+/// errors, in registers; the sums run over the samples in order.
 #[inline(always)]
-fn simd_dot<S: Simd>(simd: S, x: &[f64], y: &[f64]) -> f64 {
-    let (x, _) = S::as_simd_f64s(x);
+fn outer_block<S: Simd, const N: usize>(
+    simd: S,
+    x: Rows<'_>,
+    i: usize,
+    d: &[S::f64s],
+    v: usize,
+    u: usize,
+) -> ([S::f64s; N], S::f64s) {
+    let mut acc = [simd.splat_f64s(0.0); N];
+    let mut sum = simd.splat_f64s(0.0);
+    for (x, d) in x.values.chunks_exact(x.stride).zip(d.chunks_exact(v)) {
+        let (x, d) = (&x[i..i + N], d[u]);
+        for k in 0..N {
+            acc[k] = simd.mul_add_e_f64s(simd.splat_f64s(x[k]), d, acc[k]);
+        }
+        sum = simd.add_f64s(sum, d);
+    }
+    (acc, sum)
+}
+
+/// `d = (y − t) ∘ keep` row by row; returns `Σ d² · units2`.
+#[inline(always)]
+fn output_error<S: Simd>(
+    simd: S,
+    y: &[f64],
+    t: &[f64],
+    keep: &[f64],
+    units2: &[f64],
+    d: &mut [f64],
+) -> f64 {
     let (y, _) = S::as_simd_f64s(y);
-    let acc = x.iter().zip(y).fold(simd.splat_f64s(0.0), |acc, (&x, &y)| {
-        simd.mul_add_e_f64s(x, y, acc)
-    });
-    simd.reduce_sum_f64s(acc)
-}
-
-/// `Σ x` over a row of whole vectors, one partial sum per lane.
-#[inline(always)]
-fn simd_sum<S: Simd>(simd: S, x: &[f64]) -> f64 {
-    let (x, _) = S::as_simd_f64s(x);
-    let acc = x
-        .iter()
-        .fold(simd.splat_f64s(0.0), |acc, &x| simd.add_f64s(acc, x));
+    let (t, _) = S::as_simd_f64s(t);
+    let (keep, _) = S::as_simd_f64s(keep);
+    let (units2, _) = S::as_simd_f64s(units2);
+    let (d, _) = S::as_mut_simd_f64s(d);
+    let v = keep.len();
+    let mut acc = simd.splat_f64s(0.0);
+    for ((d, y), t) in d
+        .chunks_exact_mut(v)
+        .zip(y.chunks_exact(v))
+        .zip(t.chunks_exact(v))
+    {
+        for u in 0..v {
+            d[u] = simd.mul_f64s(simd.sub_f64s(y[u], t[u]), keep[u]);
+            acc = simd.mul_add_e_f64s(simd.mul_f64s(d[u], d[u]), units2[u], acc);
+        }
+    }
     simd.reduce_sum_f64s(acc)
 }
 
@@ -569,12 +731,12 @@ fn simd_sum<S: Simd>(simd: S, x: &[f64]) -> f64 {
 /// there).
 struct BatchGradient<'a, 'p> {
     batch: &'a mut Batch,
-    /// Shapes and activations; the weights are `theta`.
-    net: &'a Mlp,
+    /// Packed parameters.
     theta: &'a [f64],
     problem: &'a Problem<'p>,
     /// Rows to copy into the batch first; `None` keeps the loaded ones.
     load: Option<&'a [usize]>,
+    /// Packed gradient.
     grad: &'a mut [f64],
 }
 
@@ -584,10 +746,21 @@ impl pulp::WithSimd for BatchGradient<'_, '_> {
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> f64 {
         if let Some(rows) = self.load {
-            self.batch.load(self.problem, rows, S::F64_LANES);
+            self.batch.load(self.problem, rows);
         }
-        self.batch
-            .gradient(simd, self.net, self.theta, self.problem, self.grad)
+        self.batch.gradient(simd, self.theta, self.grad)
+    }
+}
+
+/// The number of f64 per vector of the instruction set pulp picks.
+struct Lanes;
+
+impl pulp::WithSimd for Lanes {
+    type Output = usize;
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _: S) -> usize {
+        S::F64_LANES
     }
 }
 
@@ -628,13 +801,17 @@ mod tests {
             .unwrap();
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
-            let mut batch = Batch::new(model.net(), d.len());
+            let arch = pulp::Arch::new();
+            let mut batch = Batch::new(model.net(), &problem, d.len(), arch.dispatch(Lanes));
             let theta = model.net().parameters();
-            let mut grad = vec![0.0; model.net().parameter_count()];
-            let sse = pulp::Arch::new().dispatch(BatchGradient {
+            let packed = batch.pack(&theta);
+            let mut back = vec![0.0; theta.len()];
+            batch.unpack(&packed, &mut back);
+            assert_eq!(back, theta);
+            let mut grad = vec![0.0; batch.packed_len()];
+            let sse = arch.dispatch(BatchGradient {
                 batch: &mut batch,
-                net: model.net(),
-                theta: &theta,
+                theta: &packed,
                 problem: &problem,
                 load: Some(&split.train),
                 grad: &mut grad,
@@ -659,17 +836,21 @@ mod tests {
             };
             // A second call reuses the loaded batch.
             let mut again = vec![0.0; grad.len()];
-            let sse_again = pulp::Arch::new().dispatch(BatchGradient {
+            let sse_again = arch.dispatch(BatchGradient {
                 batch: &mut batch,
-                net: model.net(),
-                theta: &theta,
+                theta: &packed,
                 problem: &problem,
                 load: None,
                 grad: &mut again,
             });
             assert_eq!((sse_again, &again), (sse, &grad));
-            let numeric = central_difference_jacobian(loss, &model.net().parameters(), 1).unwrap();
-            for (k, g) in grad.iter().enumerate() {
+            // Padding units get no gradient: packing the unpacked gradient
+            // gives it back exactly.
+            let mut unpacked = vec![0.0; theta.len()];
+            batch.unpack(&grad, &mut unpacked);
+            assert_eq!(batch.pack(&unpacked), grad);
+            let numeric = central_difference_jacobian(loss, &theta, 1).unwrap();
+            for (k, g) in unpacked.iter().enumerate() {
                 assert_relative_eq!(*g, numeric[(0, k)], epsilon = 1e-8);
             }
             assert_relative_eq!(
@@ -682,16 +863,17 @@ mod tests {
 
     #[test]
     fn vectorised_and_plain_gradients_agree_for_every_batch_size() {
-        // The vector copy pads rows to whole vectors and works in blocks of
-        // up to eight vectors (four rows for the dot products); the scalar
-        // copy has neither. Batches of 1 to 72 samples (rows repeat) reach
-        // every block size with vectors of up to eight lanes (AVX-512).
-        // They agree to round-off: fused multiply-adds and per-lane sums
-        // change the last bits.
+        // The vector copy works on whole vectors of units and in blocks of
+        // up to eight samples (eight inputs for the gradients); the scalar
+        // copy has one lane. Batches of 1 to 40 samples (rows repeat) reach
+        // every sample block; 17 hidden units make three vectors of eight
+        // lanes and input blocks of 8, 8 and 1. The copies agree to
+        // round-off: fused multiply-adds change the last bits.
         use pulp::WithSimd;
         let d = data();
         for (hidden, acts) in [
             (vec![7], vec![Activation::Tansig, Activation::Purelin]),
+            (vec![17], vec![Activation::Tansig, Activation::Logsig]),
             (
                 vec![5, 3],
                 vec![Activation::Logsig, Activation::Relu, Activation::Tansig],
@@ -701,25 +883,30 @@ mod tests {
             let split = Split::all(d.len()).unwrap();
             let problem = Problem::new(&model, &d, &split).unwrap();
             let theta = model.net().parameters();
-            for n in 1..=72 {
+            for n in 1..=40 {
                 let rows: Vec<usize> = (0..n).map(|k| (k * 7) % d.len()).collect();
                 let run = |dispatch: bool| {
-                    let mut batch = Batch::new(model.net(), n);
-                    let mut grad = vec![0.0; model.net().parameter_count()];
+                    let arch = pulp::Arch::new();
+                    let lanes = if dispatch { arch.dispatch(Lanes) } else { 1 };
+                    let mut batch = Batch::new(model.net(), &problem, n, lanes);
+                    let packed = batch.pack(&theta);
+                    let mut grad = vec![0.0; batch.packed_len()];
                     let op = BatchGradient {
                         batch: &mut batch,
-                        net: model.net(),
-                        theta: &theta,
+                        theta: &packed,
                         problem: &problem,
                         load: Some(&rows),
                         grad: &mut grad,
                     };
                     let sse = if dispatch {
-                        pulp::Arch::new().dispatch(op)
+                        arch.dispatch(op)
                     } else {
                         op.with_simd(pulp::Scalar)
                     };
-                    (sse, grad)
+                    // Each layout back in parameter order.
+                    let mut unpacked = theta.clone();
+                    batch.unpack(&grad, &mut unpacked);
+                    (sse, unpacked)
                 };
                 let ((sse_v, grad_v), (sse_s, grad_s)) = (run(true), run(false));
                 assert_relative_eq!(sse_v, sse_s, max_relative = 1e-13);
