@@ -24,7 +24,8 @@ use crate::train::{StopRules, finish, positive, stop_rule_methods};
 /// under a purelin output layer (both papers' networks) `JᵀJ` is built from
 /// per-sample pieces without forming `J`, and the output-layer blocks,
 /// which do not couple across outputs, are eliminated before the
-/// factorisation: the same step for a fraction of the work.
+/// factorisation; in the dual form `JJᵀ` is built from the same pieces.
+/// Either way, the same step for a fraction of the work.
 ///
 /// | setting | default | range | meaning |
 /// | --- | --- | --- | --- |

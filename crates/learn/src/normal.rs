@@ -13,7 +13,9 @@
 //! hidden-layer entry factors into a per-sample outer product times one
 //! entry of `W₂ᵀ diag(u²) W₂`. It builds `JᵀJ` from those pieces without
 //! forming `J`, and solves the damped system by eliminating the output
-//! blocks (a Schur complement of the hidden-layer size). Both give the same
+//! blocks (a Schur complement of the hidden-layer size). With fewer
+//! residuals than weights (the 3-24-5 net on 28 rows) it builds the dual
+//! system `JJᵀ` from the same pieces instead ([`Dual`]). All give the same
 //! step up to round-off (tested); on the 2-5-6 net an epoch costs about a
 //! third of the dense one.
 
@@ -264,7 +266,8 @@ pub(crate) struct TwoLayer {
     targets: Vec<f64>,
     h_hat: Vec<f64>,
     d: Vec<f64>,
-    /// `u_o e_o`, residuals weighted once more by their unit.
+    /// The residuals `e_o = u_o (y_o − t_o)`, and `u_o e_o`.
+    e: Vec<f64>,
     ue: Vec<f64>,
     /// `Σ_o u_o e_o W₂[o, j]`, the error reaching hidden neuron `j`.
     back: Vec<f64>,
@@ -294,12 +297,17 @@ pub(crate) struct TwoLayer {
     /// The output block in the eigenbasis, then in weights.
     z_out: Vec<f64>,
     y_out: Vec<f64>,
+    /// The dual system, which replaces everything from `G` on when there
+    /// are fewer residuals than weights and the Schur complement is large.
+    dual: Option<Box<Dual>>,
 }
 
 impl TwoLayer {
     /// `None` unless `net` has one hidden layer under a purelin output
-    /// layer, and the Schur complement is at most half the size of the
-    /// dense system (faer's kernels win on the 3-24-5 net, 96 against 140).
+    /// layer. The Schur complement is used when it is at most half the size
+    /// of the smaller dense system, else the dual system when there are
+    /// fewer residuals than weights (the 3-24-5 net on 28 rows: 140
+    /// residuals, a Schur complement of 96); otherwise `None`.
     fn new(net: &Mlp, rows: usize) -> Option<Self> {
         let layers = net.layers();
         if layers.len() != 2 || layers[1].activation() != Activation::Purelin {
@@ -307,10 +315,22 @@ impl TwoLayer {
         }
         let (i, h, o) = (net.inputs(), layers[0].outputs(), net.outputs());
         let nh = h * (i + 1);
-        let dense = net.parameter_count().min(rows * o);
-        if 2 * nh > dense {
+        let (p, residuals) = (net.parameter_count(), rows * o);
+        let dual = if 2 * nh <= p.min(residuals) {
+            None
+        } else if residuals < p {
+            Some(Box::new(Dual::new(h, rows, o)))
+        } else {
             return None;
-        }
+        };
+        // Buffers of the Schur-complement path only.
+        let schur = |len: usize| {
+            if dual.is_some() {
+                Vec::new()
+            } else {
+                vec![0.0; len]
+            }
+        };
         let hh = h + 1;
         Some(Self {
             inputs: i,
@@ -319,9 +339,9 @@ impl TwoLayer {
             activation: layers[0].activation(),
             w2: vec![0.0; o * h],
             units: vec![0.0; o],
-            g: vec![0.0; hh * hh],
-            v: vec![0.0; nh * nh],
-            r: vec![0.0; nh * hh],
+            g: schur(hh * hh),
+            v: schur(nh * nh),
+            r: schur(nh * hh),
             g_hidden: vec![0.0; nh],
             g_output: vec![0.0; o * hh],
             grad: vec![0.0; net.parameter_count()],
@@ -330,24 +350,26 @@ impl TwoLayer {
             targets: vec![0.0; o * rows],
             h_hat: vec![1.0; hh * rows],
             d: vec![0.0; h * rows],
+            e: vec![0.0; o * rows],
             ue: vec![0.0; o * rows],
             back: vec![0.0; h * rows],
             v_rows: vec![0.0; nh * rows],
             y_row: vec![0.0; rows],
-            m: vec![0.0; h * h],
-            hidden_block: vec![0.0; nh * nh],
-            q: vec![0.0; hh * hh],
-            lambda: vec![0.0; hh],
+            m: schur(h * h),
+            hidden_block: schur(nh * nh),
+            q: schur(hh * hh),
+            lambda: schur(hh),
             eigen_ok: false,
-            p_rot: vec![0.0; nh * hh],
-            g_rot: vec![0.0; o * hh],
-            c: vec![0.0; nh * o],
-            w: vec![0.0; o * hh],
-            y: vec![0.0; nh * o * hh],
-            schur: vec![0.0; nh * nh],
-            rhs: vec![0.0; nh],
-            z_out: vec![0.0; o * hh],
-            y_out: vec![0.0; o * hh],
+            p_rot: schur(nh * hh),
+            g_rot: schur(o * hh),
+            c: schur(nh * o),
+            w: schur(o * hh),
+            y: schur(nh * o * hh),
+            schur: schur(nh * nh),
+            rhs: schur(nh),
+            z_out: schur(o * hh),
+            y_out: schur(o * hh),
+            dual,
         })
     }
 
@@ -394,7 +416,26 @@ impl TwoLayer {
                 .zip(xi)
                 .for_each(|((v, d), x)| *v = d * x);
         }
-        // The sums over samples: G = Σ ĥĥᵀ, V = Σ vvᵀ, R = Σ vĥᵀ and Jᵀe.
+        // Jᵀe: hidden parameter (j, i) gets v_(j, i) · back_j, output
+        // parameter (o, k) gets (u_o e_o) · ĥ_k.
+        for (a, va) in self.v_rows.chunks_exact(n).enumerate() {
+            let j = a / (ni + 1);
+            self.g_hidden[a] = dot(va, &self.back[j * n..(j + 1) * n]);
+        }
+        for (o, ue) in self.ue.chunks_exact(n).enumerate() {
+            for (k, hk) in self.h_hat.chunks_exact(n).enumerate() {
+                self.g_output[o * hh + k] = dot(ue, hk);
+            }
+        }
+        let mut grad = core::mem::take(&mut self.grad);
+        self.scatter(&self.g_hidden, &self.g_output, &mut grad);
+        self.grad = grad;
+        if let Some(mut dual) = self.dual.take() {
+            dual.build(self);
+            self.dual = Some(dual);
+            return sse;
+        }
+        // The sums over samples: G = Σ ĥĥᵀ, V = Σ vvᵀ and R = Σ vĥᵀ.
         let (hr, vr) = (&self.h_hat, &self.v_rows);
         for k in 0..hh {
             for m in 0..=k {
@@ -407,13 +448,6 @@ impl TwoLayer {
             }
             for (k, hk) in hr.chunks_exact(n).enumerate() {
                 self.r[a * hh + k] = dot(va, hk);
-            }
-            let j = a / (ni + 1);
-            self.g_hidden[a] = dot(va, &self.back[j * n..(j + 1) * n]);
-        }
-        for (o, ue) in self.ue.chunks_exact(n).enumerate() {
-            for (k, hk) in hr.chunks_exact(n).enumerate() {
-                self.g_output[o * hh + k] = dot(ue, hk);
             }
         }
         // M = W₂ᵀ diag(u²) W₂.
@@ -479,14 +513,11 @@ impl TwoLayer {
                 axpy(gm, qm, gr);
             }
         }
-        let mut grad = core::mem::take(&mut self.grad);
-        self.scatter(&self.g_hidden, &self.g_output, &mut grad);
-        self.grad = grad;
         sse
     }
 
-    /// Forward pass of `net` over the batch: `ĥ` kept, `u_o e_o` kept,
-    /// the sum of squared residuals `Σ (u_o e_o)²` returned.
+    /// Forward pass of `net` over the batch: `ĥ`, `e_o` and `u_o e_o`
+    /// kept, the sum of squared residuals `Σ e_o²` returned.
     fn forward(&mut self, net: &Mlp) -> f64 {
         let (ni, h, n) = (self.inputs, self.hidden, self.rows);
         let (l1, l2) = (&net.layers()[0], &net.layers()[1]);
@@ -506,10 +537,12 @@ impl TwoLayer {
                 axpy(wj, hj, y);
             }
             let (u, t) = (self.units[o], &self.targets[o * n..(o + 1) * n]);
-            let ue = &mut self.ue[o * n..(o + 1) * n];
-            for ((ue, y), t) in ue.iter_mut().zip(y.iter()).zip(t) {
+            let span = o * n..(o + 1) * n;
+            let (ue, es) = (&mut self.ue[span.clone()], &mut self.e[span]);
+            for (((ue, es), y), t) in ue.iter_mut().zip(es).zip(y.iter()).zip(t) {
                 let e = (y - t) * u;
                 sse += e * e;
+                *es = e;
                 *ue = u * e;
             }
         }
@@ -552,6 +585,11 @@ impl TwoLayer {
     }
 
     fn solve(&mut self, mu: f64, step: &mut [f64]) {
+        if let Some(mut dual) = self.dual.take() {
+            dual.solve(self, mu, step);
+            self.dual = Some(dual);
+            return;
+        }
         if !self.solve_by_blocks(mu, step) {
             // Round-off or the eigen-solver spoilt a block: solve the
             // assembled system instead.
@@ -657,6 +695,180 @@ impl TwoLayer {
     }
 }
 
+/// The dual system of [`TwoLayer`], for fewer residuals than weights:
+/// `K = JJᵀ` from the per-sample pieces and `step = Jᵀ(K + μI)⁻¹e`, the
+/// same vector as the primal step. Residual `(o, p)` (output `o`, sample
+/// `p`) has the Jacobian row `u_o W₂[o, j] f'_pj x̂_p` on the weights of
+/// hidden neuron `j` and `u_o ĥ_p` on those of output `o`, so
+/// `K[(o, p), (o', q)] = (B Bᵀ)[(o, p), (o', q)] · x̂_p·x̂_q + [o = o'] u_o² ĥ_p·ĥ_q`
+/// with `B[(o, p), j] = u_o W₂[o, j] f'_pj`: one product of the hidden
+/// size instead of one of the parameter count, and `J` is never formed.
+struct Dual {
+    /// `B`, row-major, residuals ordered `(o, p)`.
+    b: Vec<f64>,
+    /// `x̂_p·x̂_q` and `ĥ_p·ĥ_q`, lower triangles, row-major.
+    xx: Vec<f64>,
+    hh: Vec<f64>,
+    /// `K` (lower), its damped copy, and the right-hand side, then `z`.
+    kernel: Mat<f64>,
+    damped: Mat<f64>,
+    rhs: Mat<f64>,
+    /// `e` and `ĥ` of the linearisation: trial forward passes overwrite
+    /// the batch's copies.
+    e: Vec<f64>,
+    h_hat: Vec<f64>,
+    /// `z`, then `β_j = Σ_o u_o W₂[o, j] z_o` per sample.
+    z: Vec<f64>,
+    beta: Vec<f64>,
+    /// The step in blocked order.
+    hidden: Vec<f64>,
+    output: Vec<f64>,
+    factor_mem: MemBuffer,
+}
+
+impl core::fmt::Debug for Dual {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Dual")
+            .field("residuals", &self.e.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Dual {
+    fn new(hidden: usize, rows: usize, outputs: usize) -> Self {
+        let (r, hh) = (rows * outputs, hidden + 1);
+        Self {
+            b: vec![0.0; r * hidden],
+            xx: vec![0.0; rows * rows],
+            hh: vec![0.0; rows * rows],
+            kernel: Mat::zeros(r, r),
+            damped: Mat::zeros(r, r),
+            rhs: Mat::zeros(r, 1),
+            e: vec![0.0; r],
+            h_hat: vec![0.0; hh * rows],
+            z: vec![0.0; r],
+            beta: vec![0.0; hidden * rows],
+            hidden: Vec::new(),
+            output: vec![0.0; outputs * hh],
+            factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(
+                r,
+                Par::Seq,
+                Default::default(),
+            )),
+        }
+    }
+
+    /// `K` from the pieces of `two`'s linearisation.
+    fn build(&mut self, two: &TwoLayer) {
+        let (h, n, m) = (two.hidden, two.rows, two.outputs);
+        self.e.copy_from_slice(&two.e);
+        self.h_hat.copy_from_slice(&two.h_hat);
+        for (a, row) in self.b.chunks_exact_mut(h).enumerate() {
+            let (o, p) = (a / n, a % n);
+            let u = two.units[o];
+            for (j, b) in row.iter_mut().enumerate() {
+                *b = u * two.w2[o * h + j] * two.d[j * n + p];
+            }
+        }
+        let b = MatRef::from_row_major_slice(&self.b, m * n, h);
+        let full = BlockStructure::Rectangular;
+        triangular::matmul(
+            self.kernel.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            b,
+            full,
+            b.transpose(),
+            full,
+            1.0,
+            Par::Seq,
+        );
+        let sample_gram = |features: &[f64], out: &mut [f64]| {
+            out.fill(0.0);
+            for f in features.chunks_exact(n) {
+                for (p, row) in out.chunks_exact_mut(n).enumerate() {
+                    axpy(f[p], f, row);
+                }
+            }
+        };
+        sample_gram(&two.x_hat, &mut self.xx);
+        sample_gram(&self.h_hat, &mut self.hh);
+        for o in 0..m {
+            let u2 = two.units[o] * two.units[o];
+            for p in 0..n {
+                let a = o * n + p;
+                for o2 in 0..=o {
+                    let last = if o2 == o { p } else { n - 1 };
+                    for q in 0..=last {
+                        let at = p * n + q;
+                        let mut k = self.kernel[(a, o2 * n + q)] * self.xx[at];
+                        if o2 == o {
+                            k += u2 * self.hh[at];
+                        }
+                        self.kernel[(a, o2 * n + q)] = k;
+                    }
+                }
+            }
+        }
+    }
+
+    /// `step = Jᵀ(K + μI)⁻¹e` in [`Mlp::parameters`] order.
+    fn solve(&mut self, two: &TwoLayer, mu: f64, step: &mut [f64]) {
+        let (h, n, hh) = (two.hidden, two.rows, two.hidden + 1);
+        for (k, &e) in self.e.iter().enumerate() {
+            self.rhs[(k, 0)] = e;
+        }
+        self.damped.copy_from(&self.kernel);
+        for k in 0..self.damped.nrows() {
+            self.damped[(k, k)] += mu;
+        }
+        let stack = MemStack::new(&mut self.factor_mem);
+        let factored = cholesky_in_place(
+            self.damped.as_mut(),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        if factored.is_ok() {
+            llt_solve(
+                self.damped.as_ref(),
+                Conj::No,
+                self.rhs.as_mut(),
+                Par::Seq,
+                stack,
+            );
+        } else {
+            // Round-off made the damped matrix indefinite.
+            lblt_solve(&self.kernel, mu, self.rhs.as_mut());
+        }
+        for (k, z) in self.z.iter_mut().enumerate() {
+            *z = self.rhs[(k, 0)];
+        }
+        // Jᵀz: hidden (j, i) gets v_(j, i) · β_j, output (o, k) gets
+        // u_o ĥ_k · z_o.
+        for (j, beta) in self.beta.chunks_exact_mut(n).enumerate() {
+            beta.fill(0.0);
+            for (o, z) in self.z.chunks_exact(n).enumerate() {
+                axpy(two.units[o] * two.w2[o * h + j], z, beta);
+            }
+        }
+        let w = two.inputs + 1;
+        self.hidden = two
+            .v_rows
+            .chunks_exact(n)
+            .enumerate()
+            .map(|(a, v)| dot(v, &self.beta[(a / w) * n..(a / w + 1) * n]))
+            .collect();
+        for (o, z) in self.z.chunks_exact(n).enumerate() {
+            for (k, hk) in self.h_hat.chunks_exact(n).enumerate() {
+                self.output[o * hh + k] = two.units[o] * dot(hk, z);
+            }
+        }
+        two.scatter(&self.hidden, &self.output, step);
+    }
+}
+
 /// `A = L Lᵀ` in place on the lower triangle of the row-major `n × n` `a`;
 /// `false` unless `A` is numerically positive definite.
 fn cholesky(a: &mut [f64], n: usize) -> bool {
@@ -707,7 +919,11 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn problem_data() -> Dataset {
-        let rows: Vec<[f64; 6]> = (0..14)
+        problem_rows(14)
+    }
+
+    fn problem_rows(count: usize) -> Dataset {
+        let rows: Vec<[f64; 6]> = (0..count)
             .map(|k| {
                 let t = k as f64;
                 let (a, b) = ((t * 0.9).sin(), (t * 0.4).cos());
@@ -844,16 +1060,105 @@ mod tests {
             Init::NguyenWidrow { seed: 1 },
         )
         .unwrap();
-        assert!(matches!(Normal::new(&paper, 30), Normal::TwoLayer(_)));
-        // Four samples: the dual dense system (24 residuals) is small enough.
-        assert!(matches!(Normal::new(&paper, 4), Normal::Dense(_)));
+        let primal = |n: &Normal| matches!(n, Normal::TwoLayer(t) if t.dual.is_none());
+        let dual = |n: &Normal| matches!(n, Normal::TwoLayer(t) if t.dual.is_some());
+        assert!(primal(&Normal::new(&paper, 30)));
+        // Four samples: the dual system (24 residuals) is smaller than twice
+        // the Schur complement (15).
+        assert!(dual(&Normal::new(&paper, 4)));
         let knowledge = Mlp::new(
             &[3, 24, 5],
             &[Activation::Tansig, Activation::Purelin],
             Init::NguyenWidrow { seed: 1 },
         )
         .unwrap();
-        assert!(matches!(Normal::new(&knowledge, 28), Normal::Dense(_)));
+        assert!(dual(&Normal::new(&knowledge, 28)));
+        // Many inputs, one output, more residuals than weights: a Schur
+        // complement of 70 against 81 weights does not pay.
+        let wide = Mlp::new(
+            &[6, 10, 1],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 1 },
+        )
+        .unwrap();
+        assert!(matches!(Normal::new(&wide, 100), Normal::Dense(_)));
+    }
+
+    #[test]
+    fn structured_dual_system_equals_the_dense_one() {
+        // Five samples of four outputs (20 residuals) on a 2-8-4 net (60
+        // weights, a Schur complement of 24): the dual path.
+        let data = problem_rows(5);
+        let (n, m) = (data.len(), 4);
+        for (act, seed) in [(Activation::Tansig, 5), (Activation::Logsig, 6)] {
+            let model = Regressor::new(
+                &data,
+                &[8],
+                &[act, Activation::Purelin],
+                Init::Uniform { scale: 0.9, seed },
+            )
+            .unwrap();
+            let net = model.net();
+            let mut two = Normal::new(net, n);
+            let mut dense = Normal::Dense(Box::new(Dense::new(net, n)));
+            let split = Split::all(n).unwrap();
+            let mut problem = Problem::new(&model, &data, &split).unwrap();
+            let sse_two = two.linearise(net, &problem, &split.train);
+            let sse_dense = dense.linearise(net, &problem, &split.train);
+            assert_relative_eq!(sse_two, sse_dense, max_relative = 1e-12);
+            assert_relative_eq!(
+                two.gradient(),
+                dense.gradient(),
+                epsilon = 1e-10,
+                max_relative = 1e-10
+            );
+            // K against the dense JJᵀ, where residual (o, p) is row p·m + o.
+            {
+                let (Normal::TwoLayer(t), Normal::Dense(d)) = (&two, &dense) else {
+                    panic!("expected the dual structured path")
+                };
+                let k = &t.dual.as_ref().expect("dual path").kernel;
+                for a in 0..n * m {
+                    for b in 0..=a {
+                        let (r, c) = ((a % n) * m + a / n, (b % n) * m + b / n);
+                        assert_relative_eq!(
+                            k[(a, b)],
+                            d.gram[(r.max(c), r.min(c))],
+                            epsilon = 1e-10,
+                            max_relative = 1e-10
+                        );
+                    }
+                }
+            }
+            let p = net.parameter_count();
+            for mu in [1e-3, 1.0, 1e4] {
+                let (mut a, mut b) = (vec![0.0; p], vec![0.0; p]);
+                two.solve(mu, &mut a);
+                dense.solve(mu, &mut b);
+                let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (x, y) in a.iter().zip(&b) {
+                    assert!((x - y).abs() <= 1e-9 * scale, "mu {mu}: {x} vs {y}");
+                }
+                // Scoring a trial step overwrites the batch; the next solve
+                // still uses the linearisation.
+                let mut trial = net.clone();
+                let theta: Vec<f64> = trial
+                    .parameters()
+                    .iter()
+                    .zip(&a)
+                    .map(|(t, d)| t - d)
+                    .collect();
+                trial.set_parameters(&theta).unwrap();
+                assert_relative_eq!(
+                    two.sse(&trial, &mut problem, &split.train),
+                    problem.sse(&trial, &split.train),
+                    max_relative = 1e-12
+                );
+                let mut again = vec![0.0; p];
+                two.solve(mu, &mut again);
+                assert_eq!(again, a);
+            }
+        }
     }
 
     #[test]
