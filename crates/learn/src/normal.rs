@@ -52,7 +52,12 @@ impl Normal {
     pub(crate) fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
         match self {
             Self::Dense(d) => d.linearise(net, problem, rows),
-            Self::TwoLayer(t) => t.linearise(net, problem, rows),
+            Self::TwoLayer(system) => pulp::Arch::new().dispatch(Linearise {
+                system,
+                net,
+                problem,
+                rows,
+            }),
         }
     }
 
@@ -69,7 +74,7 @@ impl Normal {
     pub(crate) fn sse(&mut self, net: &Mlp, problem: &mut Problem<'_>, rows: &[usize]) -> f64 {
         match self {
             Self::Dense(_) => problem.sse(net, rows),
-            Self::TwoLayer(t) => t.sse(net),
+            Self::TwoLayer(system) => pulp::Arch::new().dispatch(Score { system, net }),
         }
     }
 
@@ -77,8 +82,62 @@ impl Normal {
     pub(crate) fn solve(&mut self, mu: f64, step: &mut [f64]) {
         match self {
             Self::Dense(d) => d.solve(mu, step),
-            Self::TwoLayer(t) => t.solve(mu, step),
+            Self::TwoLayer(system) => pulp::Arch::new().dispatch(Step { system, mu, step }),
         }
+    }
+}
+
+// The structured system's loops are plain loops, which the compiler
+// vectorises for the instruction set pulp dispatches to; everything they
+// call is `#[inline(always)]`, since a call out of line runs baseline code.
+// Rust does not contract multiplies and adds, so every instruction set
+// rounds alike.
+
+/// [`TwoLayer::linearise`] through pulp.
+struct Linearise<'a, 'p> {
+    system: &'a mut TwoLayer,
+    net: &'a Mlp,
+    problem: &'a Problem<'p>,
+    rows: &'a [usize],
+}
+
+impl pulp::WithSimd for Linearise<'_, '_> {
+    type Output = f64;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> f64 {
+        self.system.linearise(self.net, self.problem, self.rows)
+    }
+}
+
+/// [`TwoLayer::sse`] through pulp.
+struct Score<'a> {
+    system: &'a mut TwoLayer,
+    net: &'a Mlp,
+}
+
+impl pulp::WithSimd for Score<'_> {
+    type Output = f64;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> f64 {
+        self.system.sse(self.net)
+    }
+}
+
+/// [`TwoLayer::solve`] through pulp.
+struct Step<'a> {
+    system: &'a mut TwoLayer,
+    mu: f64,
+    step: &'a mut [f64],
+}
+
+impl pulp::WithSimd for Step<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        self.system.solve(self.mu, self.step);
     }
 }
 
@@ -377,6 +436,7 @@ impl TwoLayer {
         self.hidden * (self.inputs + 1)
     }
 
+    #[inline(always)]
     fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
         let (ni, h, hh, n) = (self.inputs, self.hidden, self.hidden + 1, self.rows);
         let nh = self.nh();
@@ -518,6 +578,7 @@ impl TwoLayer {
 
     /// Forward pass of `net` over the batch: `ĥ`, `e_o` and `u_o e_o`
     /// kept, the sum of squared residuals `Σ e_o²` returned.
+    #[inline(always)]
     fn forward(&mut self, net: &Mlp) -> f64 {
         let (ni, h, n) = (self.inputs, self.hidden, self.rows);
         let (l1, l2) = (&net.layers()[0], &net.layers()[1]);
@@ -551,12 +612,14 @@ impl TwoLayer {
 
     /// Sum of squared residuals of `net` on the batch of the last
     /// linearisation.
+    #[inline(always)]
     fn sse(&mut self, net: &Mlp) -> f64 {
         self.forward(net)
     }
 
     /// Position in [`Mlp::parameters`] of hidden weight `(j, i)`; `i = I`
     /// is the bias of neuron `j`.
+    #[inline(always)]
     fn hidden_index(&self, j: usize, i: usize) -> usize {
         let (ni, h) = (self.inputs, self.hidden);
         if i < ni { j * ni + i } else { h * ni + j }
@@ -564,6 +627,7 @@ impl TwoLayer {
 
     /// Position in [`Mlp::parameters`] of output weight `(o, k)`; `k = H`
     /// is the bias of output `o`.
+    #[inline(always)]
     fn output_index(&self, o: usize, k: usize) -> usize {
         let (h, base) = (self.hidden, self.hidden * (self.inputs + 1));
         if k < h {
@@ -574,6 +638,7 @@ impl TwoLayer {
     }
 
     /// Blocked vectors (hidden `(j, i)`, then output `(o, k)`) → parameter order.
+    #[inline(always)]
     fn scatter(&self, hidden: &[f64], output: &[f64], to: &mut [f64]) {
         let (w, hh) = (self.inputs + 1, self.hidden + 1);
         for (a, v) in hidden.iter().enumerate() {
@@ -584,6 +649,7 @@ impl TwoLayer {
         }
     }
 
+    #[inline(always)]
     fn solve(&mut self, mu: f64, step: &mut [f64]) {
         if let Some(mut dual) = self.dual.take() {
             dual.solve(self, mu, step);
@@ -603,6 +669,7 @@ impl TwoLayer {
     }
 
     /// The Schur-complement solve; `false` when it cannot be trusted.
+    #[inline(always)]
     fn solve_by_blocks(&mut self, mu: f64, step: &mut [f64]) -> bool {
         if !self.eigen_ok {
             return false;
@@ -759,6 +826,7 @@ impl Dual {
     }
 
     /// `K` from the pieces of `two`'s linearisation.
+    #[inline(always)]
     fn build(&mut self, two: &TwoLayer) {
         let (h, n, m) = (two.hidden, two.rows, two.outputs);
         self.e.copy_from_slice(&two.e);
@@ -813,6 +881,7 @@ impl Dual {
     }
 
     /// `step = Jᵀ(K + μI)⁻¹e` in [`Mlp::parameters`] order.
+    #[inline(always)]
     fn solve(&mut self, two: &TwoLayer, mu: f64, step: &mut [f64]) {
         let (h, n, hh) = (two.hidden, two.rows, two.hidden + 1);
         for (k, &e) in self.e.iter().enumerate() {
@@ -871,6 +940,7 @@ impl Dual {
 
 /// `A = L Lᵀ` in place on the lower triangle of the row-major `n × n` `a`;
 /// `false` unless `A` is numerically positive definite.
+#[inline(always)]
 fn cholesky(a: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let (done, rest) = a.split_at_mut(j * n);
@@ -890,6 +960,7 @@ fn cholesky(a: &mut [f64], n: usize) -> bool {
 }
 
 /// `b ← L⁻¹ b`.
+#[inline(always)]
 fn forward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         let s: f64 = l[i * n..i * n + i]
@@ -902,6 +973,7 @@ fn forward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// `b ← L⁻ᵀ b`.
+#[inline(always)]
 fn backward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
     for i in (0..n).rev() {
         b[i] /= l[i * n + i];
