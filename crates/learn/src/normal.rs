@@ -378,7 +378,7 @@ impl TwoLayer {
         let dual = if 2 * nh <= p.min(residuals) {
             None
         } else if residuals < p {
-            Some(Box::new(Dual::new(h, rows, o)))
+            Some(Box::new(Dual::new(i, h, rows, o)))
         } else {
             return None;
         };
@@ -773,7 +773,7 @@ impl TwoLayer {
 struct Dual {
     /// `B`, row-major, residuals ordered `(o, p)`.
     b: Vec<f64>,
-    /// `x̂_p·x̂_q` and `ĥ_p·ĥ_q`, lower triangles, row-major.
+    /// `x̂_p·x̂_q` and `ĥ_p·ĥ_q`, both triangles, row-major.
     xx: Vec<f64>,
     hh: Vec<f64>,
     /// `K` (lower), its damped copy, and the right-hand side, then `z`.
@@ -802,7 +802,7 @@ impl core::fmt::Debug for Dual {
 }
 
 impl Dual {
-    fn new(hidden: usize, rows: usize, outputs: usize) -> Self {
+    fn new(inputs: usize, hidden: usize, rows: usize, outputs: usize) -> Self {
         let (r, hh) = (rows * outputs, hidden + 1);
         Self {
             b: vec![0.0; r * hidden],
@@ -815,7 +815,7 @@ impl Dual {
             h_hat: vec![0.0; hh * rows],
             z: vec![0.0; r],
             beta: vec![0.0; hidden * rows],
-            hidden: Vec::new(),
+            hidden: vec![0.0; hidden * (inputs + 1)],
             output: vec![0.0; outputs * hh],
             factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(
                 r,
@@ -923,12 +923,15 @@ impl Dual {
             }
         }
         let w = two.inputs + 1;
-        self.hidden = two
-            .v_rows
-            .chunks_exact(n)
+        for (a, (out, v)) in self
+            .hidden
+            .iter_mut()
+            .zip(two.v_rows.chunks_exact(n))
             .enumerate()
-            .map(|(a, v)| dot(v, &self.beta[(a / w) * n..(a / w + 1) * n]))
-            .collect();
+        {
+            let j = a / w;
+            *out = dot(v, &self.beta[j * n..(j + 1) * n]);
+        }
         for (o, z) in self.z.chunks_exact(n).enumerate() {
             for (k, hk) in self.h_hat.chunks_exact(n).enumerate() {
                 self.output[o * hh + k] = two.units[o] * dot(hk, z);
