@@ -151,11 +151,10 @@ pub(crate) struct Dense {
     err: Vec<f64>,
     grad: Vec<f64>,
     gram: Mat<f64>,
-    damped: Mat<f64>,
+    damped: Damped,
     rhs: Mat<f64>,
     step: Mat<f64>,
     scratch: JacobianScratch,
-    factor_mem: MemBuffer,
 }
 
 impl Dense {
@@ -171,15 +170,10 @@ impl Dense {
             err: vec![0.0; r],
             grad: vec![0.0; p],
             gram: Mat::zeros(n, n),
-            damped: Mat::zeros(n, n),
+            damped: Damped::new(n),
             rhs: Mat::zeros(n, 1),
             step: Mat::zeros(p, 1),
             scratch: net.jacobian_scratch(),
-            factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(
-                n,
-                Par::Seq,
-                Default::default(),
-            )),
         }
     }
 
@@ -227,30 +221,7 @@ impl Dense {
         for (k, &v) in b.iter().enumerate() {
             self.rhs[(k, 0)] = v;
         }
-        self.damped.copy_from(&self.gram);
-        for k in 0..self.damped.nrows() {
-            self.damped[(k, k)] += mu;
-        }
-        let stack = MemStack::new(&mut self.factor_mem);
-        let factored = cholesky_in_place(
-            self.damped.as_mut(),
-            Default::default(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        if factored.is_ok() {
-            llt_solve(
-                self.damped.as_ref(),
-                Conj::No,
-                self.rhs.as_mut(),
-                Par::Seq,
-                stack,
-            );
-        } else {
-            // Round-off made the damped matrix indefinite.
-            lblt_solve(&self.gram, mu, self.rhs.as_mut());
-        }
+        self.damped.solve(&self.gram, mu, self.rhs.as_mut());
         if self.dual {
             let j = MatRef::from_row_major_slice(&self.jac, self.err.len(), self.p);
             matmul(
@@ -268,6 +239,48 @@ impl Dense {
             for (k, s) in step.iter_mut().enumerate() {
                 *s = self.rhs[(k, 0)];
             }
+        }
+    }
+}
+
+/// Solves `(A + μI) x = b` for a symmetric `A` given by its lower
+/// triangle: Cholesky (faer) in a buffer kept between solves, or pivoted
+/// LBLᵀ when round-off makes the damped matrix indefinite.
+struct Damped {
+    matrix: Mat<f64>,
+    scratch: MemBuffer,
+}
+
+impl Damped {
+    fn new(n: usize) -> Self {
+        Self {
+            matrix: Mat::zeros(n, n),
+            scratch: MemBuffer::new(cholesky_in_place_scratch::<f64>(
+                n,
+                Par::Seq,
+                Default::default(),
+            )),
+        }
+    }
+
+    /// `b ← (A + μI)⁻¹ b`.
+    fn solve(&mut self, lower: &Mat<f64>, mu: f64, b: faer::MatMut<'_, f64>) {
+        self.matrix.copy_from(lower);
+        for k in 0..self.matrix.nrows() {
+            self.matrix[(k, k)] += mu;
+        }
+        let stack = MemStack::new(&mut self.scratch);
+        let factored = cholesky_in_place(
+            self.matrix.as_mut(),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        if factored.is_ok() {
+            llt_solve(self.matrix.as_ref(), Conj::No, b, Par::Seq, stack);
+        } else {
+            lblt_solve(lower, mu, b);
         }
     }
 }
@@ -776,9 +789,9 @@ struct Dual {
     /// `x̂_p·x̂_q` and `ĥ_p·ĥ_q`, both triangles, row-major.
     xx: Vec<f64>,
     hh: Vec<f64>,
-    /// `K` (lower), its damped copy, and the right-hand side, then `z`.
+    /// `K` (lower), its damped solver, and the right-hand side, then `z`.
     kernel: Mat<f64>,
-    damped: Mat<f64>,
+    damped: Damped,
     rhs: Mat<f64>,
     /// `e` and `ĥ` of the linearisation: trial forward passes overwrite
     /// the batch's copies.
@@ -790,7 +803,6 @@ struct Dual {
     /// The step in blocked order.
     hidden: Vec<f64>,
     output: Vec<f64>,
-    factor_mem: MemBuffer,
 }
 
 impl core::fmt::Debug for Dual {
@@ -809,7 +821,7 @@ impl Dual {
             xx: vec![0.0; rows * rows],
             hh: vec![0.0; rows * rows],
             kernel: Mat::zeros(r, r),
-            damped: Mat::zeros(r, r),
+            damped: Damped::new(r),
             rhs: Mat::zeros(r, 1),
             e: vec![0.0; r],
             h_hat: vec![0.0; hh * rows],
@@ -817,11 +829,6 @@ impl Dual {
             beta: vec![0.0; hidden * rows],
             hidden: vec![0.0; hidden * (inputs + 1)],
             output: vec![0.0; outputs * hh],
-            factor_mem: MemBuffer::new(cholesky_in_place_scratch::<f64>(
-                r,
-                Par::Seq,
-                Default::default(),
-            )),
         }
     }
 
@@ -887,30 +894,7 @@ impl Dual {
         for (k, &e) in self.e.iter().enumerate() {
             self.rhs[(k, 0)] = e;
         }
-        self.damped.copy_from(&self.kernel);
-        for k in 0..self.damped.nrows() {
-            self.damped[(k, k)] += mu;
-        }
-        let stack = MemStack::new(&mut self.factor_mem);
-        let factored = cholesky_in_place(
-            self.damped.as_mut(),
-            Default::default(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        );
-        if factored.is_ok() {
-            llt_solve(
-                self.damped.as_ref(),
-                Conj::No,
-                self.rhs.as_mut(),
-                Par::Seq,
-                stack,
-            );
-        } else {
-            // Round-off made the damped matrix indefinite.
-            lblt_solve(&self.kernel, mu, self.rhs.as_mut());
-        }
+        self.damped.solve(&self.kernel, mu, self.rhs.as_mut());
         for (k, z) in self.z.iter_mut().enumerate() {
             *z = self.rhs[(k, 0)];
         }
