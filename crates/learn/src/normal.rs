@@ -992,6 +992,19 @@ mod tests {
         Dataset::from_rows(2, 4, &rows).unwrap()
     }
 
+    /// `net` moved by `θ ← θ − step`, as LM tries a step.
+    fn stepped(net: &Mlp, step: &[f64]) -> Mlp {
+        let mut trial = net.clone();
+        let theta: Vec<f64> = trial
+            .parameters()
+            .iter()
+            .zip(step)
+            .map(|(t, d)| t - d)
+            .collect();
+        trial.set_parameters(&theta).unwrap();
+        trial
+    }
+
     /// The structured and the dense systems of the same network.
     fn both(hidden: Activation, size: usize, seed: u64) -> (Normal, Normal, Dataset, Regressor) {
         let data = problem_data();
@@ -1075,14 +1088,7 @@ mod tests {
                     }
                 }
                 // Both paths score the trial step alike.
-                let mut trial = model.net().clone();
-                let theta: Vec<f64> = trial
-                    .parameters()
-                    .iter()
-                    .zip(&a)
-                    .map(|(t, d)| t - d)
-                    .collect();
-                trial.set_parameters(&theta).unwrap();
+                let trial = stepped(model.net(), &a);
                 assert_relative_eq!(
                     two.sse(&trial, &mut problem, &split.train),
                     problem.sse(&trial, &split.train),
@@ -1200,14 +1206,7 @@ mod tests {
                 }
                 // Scoring a trial step overwrites the batch; the next solve
                 // still uses the linearisation.
-                let mut trial = net.clone();
-                let theta: Vec<f64> = trial
-                    .parameters()
-                    .iter()
-                    .zip(&a)
-                    .map(|(t, d)| t - d)
-                    .collect();
-                trial.set_parameters(&theta).unwrap();
+                let trial = stepped(net, &a);
                 assert_relative_eq!(
                     two.sse(&trial, &mut problem, &split.train),
                     problem.sse(&trial, &split.train),
