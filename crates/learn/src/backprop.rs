@@ -7,7 +7,7 @@ use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
 use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
-use crate::vector::dot;
+use crate::vector::{Rows, dot, outer, packed_index};
 use pulp::Simd;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -296,14 +296,6 @@ impl Shape {
     }
 }
 
-/// Where `(row, column)` of a `rows × columns` matrix sits when it is
-/// stored as column vectors of `lanes` (columns padded to whole vectors):
-/// vector `u` holds columns `u·lanes..(u + 1)·lanes` of every row in turn.
-#[inline(always)]
-fn packed_index(rows: usize, lanes: usize, row: usize, column: usize) -> usize {
-    ((column / lanes) * rows + row) * lanes + column % lanes
-}
-
 /// Buffers for a batch of samples, sample-major: one row per sample that
 /// holds a layer's units as whole vectors. Each step of the forward and
 /// backward pass then multiplies a broadcast scalar into a vector of units,
@@ -483,7 +475,7 @@ impl Batch {
                 0 => Rows::new(&self.x, s.inputs, n),
                 _ => Rows::new(&self.a[l - 1], self.shapes[l - 1].width, n),
             };
-            outer(simd, scale, input, s.inputs, d, gwt, gb);
+            outer(simd, scale, input, s.inputs, d, gwt, Some(gb));
             if l > 0 {
                 let below = self.shapes[l - 1];
                 let w = &mut self.unit_rows[l];
@@ -508,29 +500,6 @@ impl Batch {
             }
         }
         sse
-    }
-}
-
-/// Rows of scalars, one per sample, `stride` apart.
-#[derive(Clone, Copy)]
-struct Rows<'a> {
-    values: &'a [f64],
-    stride: usize,
-}
-
-impl<'a> Rows<'a> {
-    #[inline(always)]
-    fn new(values: &'a [f64], stride: usize, rows: usize) -> Self {
-        Self {
-            values: &values[..rows * stride],
-            stride,
-        }
-    }
-
-    /// The first `len` entries of row `p`.
-    #[inline(always)]
-    fn get(&self, p: usize, len: usize) -> &'a [f64] {
-        &self.values[p * self.stride..][..len]
     }
 }
 
@@ -620,80 +589,6 @@ fn affine_rows<S: Simd, const N: usize>(
             at += v;
         }
     }
-}
-
-/// `row i of out = scale · Σ_p x_pi · d_p` for `i < count` and
-/// `bias = scale · Σ_p d_p`: the gradients of `Wᵀ` (as column vectors) and
-/// of the bias from the inputs `x` and the errors `d`, a row of whole
-/// vectors per sample.
-#[inline(always)]
-fn outer<S: Simd>(
-    simd: S,
-    scale: f64,
-    x: Rows<'_>,
-    count: usize,
-    d: &[f64],
-    out: &mut [f64],
-    bias: &mut [f64],
-) {
-    let (d, _) = S::as_simd_f64s(d);
-    let (out, _) = S::as_mut_simd_f64s(out);
-    let (bias, _) = S::as_mut_simd_f64s(bias);
-    let v = out.len() / count;
-    let scale = simd.splat_f64s(scale);
-    for ((u, column), bias) in out.chunks_exact_mut(count).enumerate().zip(bias) {
-        let mut i = 0;
-        while i < count {
-            let len = (count - i).min(8);
-            macro_rules! block {
-                ($n:literal) => {{
-                    let (acc, sum) = outer_block::<S, $n>(simd, x, i, d, v, u);
-                    for (out, acc) in column[i..i + $n].iter_mut().zip(acc) {
-                        *out = simd.mul_f64s(acc, scale);
-                    }
-                    // Every block sums the errors alike; the first one
-                    // gives the bias.
-                    if i == 0 {
-                        *bias = simd.mul_f64s(sum, scale);
-                    }
-                }};
-            }
-            match len {
-                1 => block!(1),
-                2 => block!(2),
-                3 => block!(3),
-                4 => block!(4),
-                5 => block!(5),
-                6 => block!(6),
-                7 => block!(7),
-                _ => block!(8),
-            }
-            i += len;
-        }
-    }
-}
-
-/// Inputs `i..i + N` of vector `u` of [`outer`], and the sum of the
-/// errors, in registers; the sums run over the samples in order.
-#[inline(always)]
-fn outer_block<S: Simd, const N: usize>(
-    simd: S,
-    x: Rows<'_>,
-    i: usize,
-    d: &[S::f64s],
-    v: usize,
-    u: usize,
-) -> ([S::f64s; N], S::f64s) {
-    let mut acc = [simd.splat_f64s(0.0); N];
-    let mut sum = simd.splat_f64s(0.0);
-    for (x, d) in x.values.chunks_exact(x.stride).zip(d.chunks_exact(v)) {
-        let (x, d) = (&x[i..i + N], d[u]);
-        for k in 0..N {
-            acc[k] = simd.mul_add_e_f64s(simd.splat_f64s(x[k]), d, acc[k]);
-        }
-        sum = simd.add_f64s(sum, d);
-    }
-    (acc, sum)
 }
 
 /// `d = (y − t) ∘ keep` row by row; returns `Σ d² · units2`.

@@ -21,7 +21,7 @@
 
 use crate::mlp::{Activation, JacobianScratch, Mlp};
 use crate::train::Problem;
-use crate::vector::{axpy, dot};
+use crate::vector::{Rows, axpy, dot, outer, packed_index};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
@@ -30,6 +30,7 @@ use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::solvers::Solve;
 use faer::{Accum, Conj, Mat, MatRef, Par, Side};
 use phalanx_math::na::{DMatrix, SymmetricEigen};
+use pulp::Simd;
 
 /// The system of one epoch, built the way that suits the network.
 pub(crate) enum Normal {
@@ -105,8 +106,9 @@ impl pulp::WithSimd for Linearise<'_, '_> {
     type Output = f64;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> f64 {
-        self.system.linearise(self.net, self.problem, self.rows)
+    fn with_simd<S: Simd>(self, simd: S) -> f64 {
+        self.system
+            .linearise(simd, self.net, self.problem, self.rows)
     }
 }
 
@@ -120,7 +122,7 @@ impl pulp::WithSimd for Score<'_> {
     type Output = f64;
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) -> f64 {
+    fn with_simd<S: Simd>(self, _: S) -> f64 {
         self.system.sse(self.net)
     }
 }
@@ -136,8 +138,8 @@ impl pulp::WithSimd for Step<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
-        self.system.solve(self.mu, self.step);
+    fn with_simd<S: Simd>(self, simd: S) {
+        self.system.solve(simd, self.mu, self.step);
     }
 }
 
@@ -322,10 +324,15 @@ pub(crate) struct TwoLayer {
     /// Output-layer weights `W₂` (row-major) and units of the last linearisation.
     w2: Vec<f64>,
     units: Vec<f64>,
-    /// The sums `G` (lower), `V` (lower) and `R`.
+    /// Sample-major rows `[v; ĥ]` of `width` entries (a multiple of eight,
+    /// whole vectors for every lane count), their Gram matrix `sums`
+    /// ([`outer`]), and from it the sums `G` (lower), `V` (lower) and `Rᵀ`.
+    width: usize,
+    pieces: Vec<f64>,
+    sums: Vec<f64>,
     g: Vec<f64>,
     v: Vec<f64>,
-    r: Vec<f64>,
+    rt: Vec<f64>,
     /// `Jᵀe` in blocked order: hidden `(j, i)`, then output `(o, k)`.
     g_hidden: Vec<f64>,
     g_output: Vec<f64>,
@@ -347,8 +354,8 @@ pub(crate) struct TwoLayer {
     /// One output row of a trial forward pass.
     y_row: Vec<f64>,
     // Per epoch, from the sums: the hidden block of JᵀJ (lower); the
-    // eigenvectors Q (columns, row-major) and eigenvalues of G; P = R Q;
-    // Qᵀ g_o per output; c[a, o] = u_o² W₂[o, j(a)]. The hidden × output
+    // eigenvectors Q (columns, row-major) and eigenvalues of G; Pᵀ = Qᵀ Rᵀ;
+    // Qᵀ g_o per output; cᵀ[o, a] = u_o² W₂[o, j(a)]. The hidden × output
     // block of JᵀJ is c[a, o] · R[a, k].
     m: Vec<f64>,
     hidden_block: Vec<f64>,
@@ -356,13 +363,17 @@ pub(crate) struct TwoLayer {
     lambda: Vec<f64>,
     /// `false` when the eigen-solver gave up; solves then take the fallback.
     eigen_ok: bool,
-    p_rot: Vec<f64>,
+    pt: Vec<f64>,
     g_rot: Vec<f64>,
-    c: Vec<f64>,
-    // Per solve: w_ok = (u_o² λ_k + μ)^(−½) and Y[a, (o, k)] = c[a, o] P[a, k] w_ok,
-    // so that C (D + μI)⁻¹ Cᵀ = Y Yᵀ.
+    ct: Vec<f64>,
+    // Per epoch, the rows cp[(o, k), a] = cᵀ[o, a] Pᵀ[k, a], `y_width` apart.
+    // Per solve: w_ok = (u_o² λ_k + μ)^(−½) and Y[a, (o, k)] = cp[(o, k), a] w_ok,
+    // kept as the rows of Yᵀ, so that C (D + μI)⁻¹ Cᵀ = Y Yᵀ (in `yy`).
+    y_width: usize,
+    cp: Vec<f64>,
     w: Vec<f64>,
-    y: Vec<f64>,
+    yt: Vec<f64>,
+    yy: Vec<f64>,
     schur: Vec<f64>,
     /// Right-hand side, then step, of the hidden block.
     rhs: Vec<f64>,
@@ -404,6 +415,7 @@ impl TwoLayer {
             }
         };
         let hh = h + 1;
+        let (width, y_width) = ((nh + hh).next_multiple_of(8), nh.next_multiple_of(8));
         Some(Self {
             inputs: i,
             hidden: h,
@@ -411,9 +423,12 @@ impl TwoLayer {
             activation: layers[0].activation(),
             w2: vec![0.0; o * h],
             units: vec![0.0; o],
+            width,
+            pieces: schur(rows * width),
+            sums: schur((nh + hh) * width),
             g: schur(hh * hh),
             v: schur(nh * nh),
-            r: schur(nh * hh),
+            rt: schur(hh * nh),
             g_hidden: vec![0.0; nh],
             g_output: vec![0.0; o * hh],
             grad: vec![0.0; net.parameter_count()],
@@ -432,11 +447,14 @@ impl TwoLayer {
             q: schur(hh * hh),
             lambda: schur(hh),
             eigen_ok: false,
-            p_rot: schur(nh * hh),
+            pt: schur(hh * nh),
             g_rot: schur(o * hh),
-            c: schur(nh * o),
+            ct: schur(o * nh),
+            y_width,
+            cp: schur(o * hh * y_width),
             w: schur(o * hh),
-            y: schur(nh * o * hh),
+            yt: schur(o * hh * y_width),
+            yy: schur(nh * y_width),
             schur: schur(nh * nh),
             rhs: schur(nh),
             z_out: schur(o * hh),
@@ -450,7 +468,13 @@ impl TwoLayer {
     }
 
     #[inline(always)]
-    fn linearise(&mut self, net: &Mlp, problem: &Problem<'_>, rows: &[usize]) -> f64 {
+    fn linearise<S: Simd>(
+        &mut self,
+        simd: S,
+        net: &Mlp,
+        problem: &Problem<'_>,
+        rows: &[usize],
+    ) -> f64 {
         let (ni, h, hh, n) = (self.inputs, self.hidden, self.hidden + 1, self.rows);
         let nh = self.nh();
         self.w2.copy_from_slice(net.layers()[1].weights());
@@ -508,19 +532,40 @@ impl TwoLayer {
             self.dual = Some(dual);
             return sse;
         }
-        // The sums over samples: G = Σ ĥĥᵀ, V = Σ vvᵀ and R = Σ vĥᵀ.
-        let (hr, vr) = (&self.h_hat, &self.v_rows);
-        for k in 0..hh {
-            for m in 0..=k {
-                self.g[k * hh + m] = dot(&hr[k * n..(k + 1) * n], &hr[m * n..(m + 1) * n]);
+        // The sums over samples G = Σ ĥĥᵀ, V = Σ vvᵀ and R = Σ vĥᵀ are
+        // blocks of the Gram matrix of the rows [v; ĥ], one per sample.
+        let (features, width) = (nh + hh, self.width);
+        for (p, row) in self.pieces.chunks_exact_mut(width).enumerate() {
+            for (a, x) in row[..nh].iter_mut().enumerate() {
+                *x = self.v_rows[a * n + p];
+            }
+            for (k, x) in row[nh..features].iter_mut().enumerate() {
+                *x = self.h_hat[k * n + p];
             }
         }
-        for (a, va) in vr.chunks_exact(n).enumerate() {
-            for (b, vb) in vr.chunks_exact(n).take(a + 1).enumerate() {
-                self.v[a * nh + b] = dot(va, vb);
+        let pieces = Rows::new(&self.pieces, width, n);
+        outer(
+            simd,
+            1.0,
+            pieces,
+            features,
+            &self.pieces,
+            &mut self.sums,
+            None,
+        );
+        let sums = &self.sums;
+        let sum = |r: usize, c: usize| sums[packed_index(features, S::F64_LANES, r, c)];
+        for k in 0..hh {
+            for m in 0..=k {
+                self.g[k * hh + m] = sum(nh + k, nh + m);
             }
-            for (k, hk) in hr.chunks_exact(n).enumerate() {
-                self.r[a * hh + k] = dot(va, hk);
+        }
+        for a in 0..nh {
+            for b in 0..=a {
+                self.v[a * nh + b] = sum(a, b);
+            }
+            for k in 0..hh {
+                self.rt[k * nh + a] = sum(a, nh + k);
             }
         }
         // M = W₂ᵀ diag(u²) W₂.
@@ -549,10 +594,10 @@ impl TwoLayer {
                     .for_each(|(o, v)| *o = m * v);
             }
         }
-        for a in 0..nh {
-            for o in 0..self.outputs {
-                let u = self.units[o];
-                self.c[a * self.outputs + o] = u * u * self.w2[o * h + a / w];
+        for (o, ct) in self.ct.chunks_exact_mut(nh).enumerate() {
+            let u2 = self.units[o] * self.units[o];
+            for (neuron, c) in ct.chunks_exact_mut(w).enumerate() {
+                c.fill(u2 * self.w2[o * h + neuron]);
             }
         }
         // G = Q Λ Qᵀ: every output block u_o² G + μI shares Q.
@@ -570,10 +615,10 @@ impl TwoLayer {
             }
             None => false,
         };
-        for (pa, ra) in self.p_rot.chunks_exact_mut(hh).zip(self.r.chunks_exact(hh)) {
-            pa.fill(0.0);
-            for (&rm, qm) in ra.iter().zip(self.q.chunks_exact(hh)) {
-                axpy(rm, qm, pa);
+        for (k, pk) in self.pt.chunks_exact_mut(nh).enumerate() {
+            pk.fill(0.0);
+            for (rm, qm) in self.rt.chunks_exact(nh).zip(self.q.chunks_exact(hh)) {
+                axpy(qm[k], rm, pk);
             }
         }
         for (gr, go) in self
@@ -584,6 +629,16 @@ impl TwoLayer {
             gr.fill(0.0);
             for (&gm, qm) in go.iter().zip(self.q.chunks_exact(hh)) {
                 axpy(gm, qm, gr);
+            }
+        }
+        let mut rows = self.cp.chunks_exact_mut(self.y_width);
+        for ct in self.ct.chunks_exact(nh) {
+            for (pk, row) in self.pt.chunks_exact(nh).zip(&mut rows) {
+                row[..nh]
+                    .iter_mut()
+                    .zip(ct)
+                    .zip(pk)
+                    .for_each(|((x, c), p)| *x = c * p);
             }
         }
         sse
@@ -663,13 +718,13 @@ impl TwoLayer {
     }
 
     #[inline(always)]
-    fn solve(&mut self, mu: f64, step: &mut [f64]) {
+    fn solve<S: Simd>(&mut self, simd: S, mu: f64, step: &mut [f64]) {
         if let Some(mut dual) = self.dual.take() {
             dual.solve(self, mu, step);
             self.dual = Some(dual);
             return;
         }
-        if !self.solve_by_blocks(mu, step) {
+        if !self.solve_by_blocks(simd, mu, step) {
             // Round-off or the eigen-solver spoilt a block: solve the
             // assembled system instead.
             let gram = self.assemble();
@@ -683,7 +738,7 @@ impl TwoLayer {
 
     /// The Schur-complement solve; `false` when it cannot be trusted.
     #[inline(always)]
-    fn solve_by_blocks(&mut self, mu: f64, step: &mut [f64]) -> bool {
+    fn solve_by_blocks<S: Simd>(&mut self, simd: S, mu: f64, step: &mut [f64]) -> bool {
         if !self.eigen_ok {
             return false;
         }
@@ -699,27 +754,32 @@ impl TwoLayer {
                 self.w[o * hh + k] = 1.0 / d.sqrt();
             }
         }
-        // Y and z = W Qᵀ g_output.
-        for a in 0..nh {
-            let (ya, pa) = (&mut self.y[a * oh..(a + 1) * oh], &self.p_rot[a * hh..]);
-            for (o, part) in ya.chunks_exact_mut(hh).enumerate() {
-                let c = self.c[a * no + o];
-                for ((y, p), w) in part.iter_mut().zip(pa).zip(&self.w[o * hh..]) {
-                    *y = c * p * w;
-                }
-            }
+        // Yᵀ and z = W Qᵀ g_output.
+        let yw = self.y_width;
+        for ((yt, cp), &w) in self
+            .yt
+            .chunks_exact_mut(yw)
+            .zip(self.cp.chunks_exact(yw))
+            .zip(&self.w)
+        {
+            yt.iter_mut().zip(cp).for_each(|(y, c)| *y = c * w);
         }
         for ((z, g), w) in self.z_out.iter_mut().zip(&self.g_rot).zip(&self.w) {
             *z = g * w;
         }
         // S = A + μI − Y Yᵀ, rhs = g_hidden − Y z.
-        for (a, ya) in self.y.chunks_exact(oh).enumerate() {
-            let srow = &mut self.schur[a * nh..];
-            for (b, yb) in self.y.chunks_exact(oh).take(a + 1).enumerate() {
-                srow[b] = self.hidden_block[a * nh + b] - dot(ya, yb);
+        let yt = Rows::new(&self.yt, yw, oh);
+        outer(simd, 1.0, yt, nh, &self.yt, &mut self.yy, None);
+        for a in 0..nh {
+            let srow = &mut self.schur[a * nh..][..=a];
+            for (b, s) in srow.iter_mut().enumerate() {
+                *s = self.hidden_block[a * nh + b] - self.yy[packed_index(nh, S::F64_LANES, a, b)];
             }
             srow[a] += mu;
-            self.rhs[a] = self.g_hidden[a] - dot(ya, &self.z_out);
+        }
+        self.rhs.copy_from_slice(&self.g_hidden);
+        for (yt, &z) in self.yt.chunks_exact(yw).zip(&self.z_out) {
+            axpy(-z, &yt[..nh], &mut self.rhs);
         }
         if !cholesky(&mut self.schur, nh) {
             return false;
@@ -727,8 +787,8 @@ impl TwoLayer {
         forward_substitute(&self.schur, nh, &mut self.rhs);
         backward_substitute(&self.schur, nh, &mut self.rhs);
         // δ_o = Q W_o (z_o − (Yᵀ δ_hidden)_o).
-        for (ya, &d) in self.y.chunks_exact(oh).zip(&self.rhs) {
-            axpy(-d, ya, &mut self.z_out);
+        for (z, yt) in self.z_out.iter_mut().zip(self.yt.chunks_exact(yw)) {
+            *z -= dot(&yt[..nh], &self.rhs);
         }
         for (t, w) in self.z_out.iter_mut().zip(&self.w) {
             *t *= w;
@@ -757,7 +817,7 @@ impl TwoLayer {
             }
             for o in 0..self.outputs {
                 for k in 0..hh {
-                    let v = self.c[a * self.outputs + o] * self.r[a * hh + k];
+                    let v = self.ct[o * nh + a] * self.rt[k * nh + a];
                     put(hidden(a), self.output_index(o, k), v);
                 }
             }

@@ -1,5 +1,8 @@
-//! Vector kernels over a batch of samples, written so that the compiler
-//! vectorises them (both trainers keep one row per feature across samples).
+//! Vector kernels over a batch of samples. The plain ones are written so
+//! that the compiler vectorises them over one row per feature; the pulp
+//! ones work on sample-major rows of whole vectors.
+
+use pulp::Simd;
 
 /// `y += alpha · x`.
 #[inline(always)]
@@ -24,4 +27,110 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Where `(row, column)` of a `rows × columns` matrix sits when it is
+/// stored as column vectors of `lanes` (columns padded to whole vectors):
+/// vector `u` holds columns `u·lanes..(u + 1)·lanes` of every row in turn.
+#[inline(always)]
+pub(crate) fn packed_index(rows: usize, lanes: usize, row: usize, column: usize) -> usize {
+    ((column / lanes) * rows + row) * lanes + column % lanes
+}
+
+/// Rows of scalars, one per sample, `stride` apart.
+#[derive(Clone, Copy)]
+pub(crate) struct Rows<'a> {
+    values: &'a [f64],
+    stride: usize,
+}
+
+impl<'a> Rows<'a> {
+    #[inline(always)]
+    pub(crate) fn new(values: &'a [f64], stride: usize, rows: usize) -> Self {
+        Self {
+            values: &values[..rows * stride],
+            stride,
+        }
+    }
+
+    /// The first `len` entries of row `p`.
+    #[inline(always)]
+    pub(crate) fn get(&self, p: usize, len: usize) -> &'a [f64] {
+        &self.values[p * self.stride..][..len]
+    }
+}
+
+/// `row i of out = scale · Σ_p x_pi · d_p` for `i < count` and, if asked,
+/// `bias = scale · Σ_p d_p`, where `d` has a row of whole vectors per
+/// sample: the gradients of `Wᵀ` (as column vectors, [`packed_index`]) and
+/// of the bias from the inputs `x` and the errors `d`, or with `x` and `d`
+/// the same rows, their Gram matrix.
+#[inline(always)]
+pub(crate) fn outer<S: Simd>(
+    simd: S,
+    scale: f64,
+    x: Rows<'_>,
+    count: usize,
+    d: &[f64],
+    out: &mut [f64],
+    bias: Option<&mut [f64]>,
+) {
+    let (d, _) = S::as_simd_f64s(d);
+    let (out, _) = S::as_mut_simd_f64s(out);
+    let mut bias = bias.map(|b| S::as_mut_simd_f64s(b).0);
+    let v = out.len() / count;
+    let scale = simd.splat_f64s(scale);
+    for (u, column) in out.chunks_exact_mut(count).enumerate() {
+        let mut i = 0;
+        while i < count {
+            let len = (count - i).min(8);
+            macro_rules! block {
+                ($n:literal) => {{
+                    let (acc, sum) = outer_block::<S, $n>(simd, x, i, d, v, u);
+                    for (out, acc) in column[i..i + $n].iter_mut().zip(acc) {
+                        *out = simd.mul_f64s(acc, scale);
+                    }
+                    // Every block sums the errors alike; the first one
+                    // gives the bias.
+                    if let Some(bias) = bias.as_mut().filter(|_| i == 0) {
+                        bias[u] = simd.mul_f64s(sum, scale);
+                    }
+                }};
+            }
+            match len {
+                1 => block!(1),
+                2 => block!(2),
+                3 => block!(3),
+                4 => block!(4),
+                5 => block!(5),
+                6 => block!(6),
+                7 => block!(7),
+                _ => block!(8),
+            }
+            i += len;
+        }
+    }
+}
+
+/// Inputs `i..i + N` of vector `u` of [`outer`], and the sum of the
+/// errors, in registers; the sums run over the samples in order.
+#[inline(always)]
+fn outer_block<S: Simd, const N: usize>(
+    simd: S,
+    x: Rows<'_>,
+    i: usize,
+    d: &[S::f64s],
+    v: usize,
+    u: usize,
+) -> ([S::f64s; N], S::f64s) {
+    let mut acc = [simd.splat_f64s(0.0); N];
+    let mut sum = simd.splat_f64s(0.0);
+    for (x, d) in x.values.chunks_exact(x.stride).zip(d.chunks_exact(v)) {
+        let (x, d) = (&x[i..i + N], d[u]);
+        for k in 0..N {
+            acc[k] = simd.mul_add_e_f64s(simd.splat_f64s(x[k]), d, acc[k]);
+        }
+        sum = simd.add_f64s(sum, d);
+    }
+    (acc, sum)
 }
