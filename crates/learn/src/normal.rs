@@ -21,7 +21,7 @@
 
 use crate::mlp::{Activation, JacobianScratch, Mlp};
 use crate::train::Problem;
-use crate::vector::{Rows, axpy, dot, outer, packed_index};
+use crate::vector::{Rows, axpy, dot, gram, packed_index};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj as llt_solve;
@@ -543,18 +543,15 @@ impl TwoLayer {
                 *x = self.h_hat[k * n + p];
             }
         }
-        let pieces = Rows::new(&self.pieces, width, n);
-        outer(
+        gram(
             simd,
-            1.0,
-            pieces,
+            Rows::new(&self.pieces, width, n),
             features,
-            &self.pieces,
             &mut self.sums,
-            None,
         );
         let sums = &self.sums;
-        let sum = |r: usize, c: usize| sums[packed_index(features, S::F64_LANES, r, c)];
+        // Entry (r, c) for r ≥ c, the part `gram` writes.
+        let sum = |r: usize, c: usize| sums[packed_index(features, S::F64_LANES, c, r)];
         for k in 0..hh {
             for m in 0..=k {
                 self.g[k * hh + m] = sum(nh + k, nh + m);
@@ -565,7 +562,7 @@ impl TwoLayer {
                 self.v[a * nh + b] = sum(a, b);
             }
             for k in 0..hh {
-                self.rt[k * nh + a] = sum(a, nh + k);
+                self.rt[k * nh + a] = sum(nh + k, a);
             }
         }
         // M = W₂ᵀ diag(u²) W₂.
@@ -768,12 +765,11 @@ impl TwoLayer {
             *z = g * w;
         }
         // S = A + μI − Y Yᵀ, rhs = g_hidden − Y z.
-        let yt = Rows::new(&self.yt, yw, oh);
-        outer(simd, 1.0, yt, nh, &self.yt, &mut self.yy, None);
+        gram(simd, Rows::new(&self.yt, yw, oh), nh, &mut self.yy);
         for a in 0..nh {
             let srow = &mut self.schur[a * nh..][..=a];
             for (b, s) in srow.iter_mut().enumerate() {
-                *s = self.hidden_block[a * nh + b] - self.yy[packed_index(nh, S::F64_LANES, a, b)];
+                *s = self.hidden_block[a * nh + b] - self.yy[packed_index(nh, S::F64_LANES, b, a)];
             }
             srow[a] += mu;
         }

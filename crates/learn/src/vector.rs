@@ -63,8 +63,7 @@ impl<'a> Rows<'a> {
 /// `row i of out = scale · Σ_p x_pi · d_p` for `i < count` and, if asked,
 /// `bias = scale · Σ_p d_p`, where `d` has a row of whole vectors per
 /// sample: the gradients of `Wᵀ` (as column vectors, [`packed_index`]) and
-/// of the bias from the inputs `x` and the errors `d`, or with `x` and `d`
-/// the same rows, their Gram matrix.
+/// of the bias from the inputs `x` and the errors `d`.
 #[inline(always)]
 pub(crate) fn outer<S: Simd>(
     simd: S,
@@ -75,15 +74,45 @@ pub(crate) fn outer<S: Simd>(
     out: &mut [f64],
     bias: Option<&mut [f64]>,
 ) {
+    products(simd, scale, x, count, d, out, bias, false);
+}
+
+/// The Gram matrix `Σ_p x_p x_pᵀ` of the first `count` entries of rows of
+/// whole vectors, laid out as in [`outer`]: entry `(i, r)` at
+/// `packed_index(count, lanes, i, r)`. Only `i ≤ r` is written (and the
+/// rest of the vector that holds it).
+#[inline(always)]
+pub(crate) fn gram<S: Simd>(simd: S, x: Rows<'_>, count: usize, out: &mut [f64]) {
+    products(simd, 1.0, x, count, x.values, out, None, true);
+}
+
+/// [`outer`], or with `triangle` only the columns up to each vector's end.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn products<S: Simd>(
+    simd: S,
+    scale: f64,
+    x: Rows<'_>,
+    count: usize,
+    d: &[f64],
+    out: &mut [f64],
+    bias: Option<&mut [f64]>,
+    triangle: bool,
+) {
     let (d, _) = S::as_simd_f64s(d);
     let (out, _) = S::as_mut_simd_f64s(out);
     let mut bias = bias.map(|b| S::as_mut_simd_f64s(b).0);
     let v = out.len() / count;
     let scale = simd.splat_f64s(scale);
     for (u, column) in out.chunks_exact_mut(count).enumerate() {
+        let end = if triangle {
+            count.min((u + 1) * S::F64_LANES)
+        } else {
+            count
+        };
         let mut i = 0;
-        while i < count {
-            let len = (count - i).min(8);
+        while i < end {
+            let len = (end - i).min(8);
             macro_rules! block {
                 ($n:literal) => {{
                     let (acc, sum) = outer_block::<S, $n>(simd, x, i, d, v, u);
