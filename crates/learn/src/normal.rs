@@ -336,8 +336,9 @@ pub(crate) struct TwoLayer {
     /// `Jᵀe` in blocked order: hidden `(j, i)`, then output `(o, k)`.
     g_hidden: Vec<f64>,
     g_output: Vec<f64>,
-    /// `Jᵀe` in parameter order.
+    /// `Jᵀe` in parameter order, and where each blocked entry sits in it.
     grad: Vec<f64>,
+    order: Vec<usize>,
     // The training batch feature-major: row f holds feature f of every
     // sample, so each step below is a vector loop over the samples.
     rows: usize,
@@ -416,7 +417,7 @@ impl TwoLayer {
         };
         let hh = h + 1;
         let (width, y_width) = ((nh + hh).next_multiple_of(8), nh.next_multiple_of(8));
-        Some(Self {
+        let mut system = Self {
             inputs: i,
             hidden: h,
             outputs: o,
@@ -432,6 +433,7 @@ impl TwoLayer {
             g_hidden: vec![0.0; nh],
             g_output: vec![0.0; o * hh],
             grad: vec![0.0; net.parameter_count()],
+            order: Vec::new(),
             rows,
             x_hat: vec![1.0; (i + 1) * rows],
             targets: vec![0.0; o * rows],
@@ -460,7 +462,13 @@ impl TwoLayer {
             z_out: schur(o * hh),
             y_out: schur(o * hh),
             dual,
-        })
+        };
+        let order = (0..nh)
+            .map(|a| system.hidden_index(a / (i + 1), a % (i + 1)))
+            .chain((0..o * hh).map(|b| system.output_index(b / hh, b % hh)))
+            .collect();
+        system.order = order;
+        Some(system)
     }
 
     fn nh(&self) -> usize {
@@ -705,12 +713,8 @@ impl TwoLayer {
     /// Blocked vectors (hidden `(j, i)`, then output `(o, k)`) → parameter order.
     #[inline(always)]
     fn scatter(&self, hidden: &[f64], output: &[f64], to: &mut [f64]) {
-        let (w, hh) = (self.inputs + 1, self.hidden + 1);
-        for (a, v) in hidden.iter().enumerate() {
-            to[self.hidden_index(a / w, a % w)] = *v;
-        }
-        for (b, v) in output.iter().enumerate() {
-            to[self.output_index(b / hh, b % hh)] = *v;
+        for (v, &at) in hidden.iter().chain(output).zip(&self.order) {
+            to[at] = *v;
         }
     }
 
@@ -741,15 +745,18 @@ impl TwoLayer {
         }
         let (nh, hh, no) = (self.nh(), self.hidden + 1, self.outputs);
         let oh = no * hh;
-        for o in 0..no {
-            let u2 = self.units[o] * self.units[o];
-            for k in 0..hh {
-                let d = u2 * self.lambda[k] + mu;
-                if !(d > 0.0 && d.is_finite()) {
-                    return false;
-                }
-                self.w[o * hh + k] = 1.0 / d.sqrt();
+        // One test after the loop, so that the loop vectorises.
+        let mut finite = true;
+        for (w, u) in self.w.chunks_exact_mut(hh).zip(&self.units) {
+            let u2 = u * u;
+            for (w, lambda) in w.iter_mut().zip(&self.lambda) {
+                let d = u2 * lambda + mu;
+                finite &= d > 0.0 && d.is_finite();
+                *w = 1.0 / d.sqrt();
             }
+        }
+        if !finite {
+            return false;
         }
         // Yᵀ and z = W Qᵀ g_output.
         let yw = self.y_width;
@@ -981,8 +988,9 @@ impl Dual {
     }
 }
 
-/// `A = L Lᵀ` in place on the lower triangle of the row-major `n × n` `a`;
-/// `false` unless `A` is numerically positive definite.
+/// `A = L Lᵀ` in place on the lower triangle of the row-major `n × n` `a`,
+/// with `1 / L_jj` on the diagonal so that the substitutions multiply
+/// instead of divide; `false` unless `A` is numerically positive definite.
 #[inline(always)]
 fn cholesky(a: &mut [f64], n: usize) -> bool {
     for j in 0..n {
@@ -990,40 +998,33 @@ fn cholesky(a: &mut [f64], n: usize) -> bool {
         let row_j = &mut rest[..n];
         for k in 0..j {
             let row_k = &done[k * n..k * n + k + 1];
-            let s: f64 = row_j[..k].iter().zip(&row_k[..k]).map(|(x, y)| x * y).sum();
-            row_j[k] = (row_j[k] - s) / row_k[k];
+            row_j[k] = (row_j[k] - dot(&row_j[..k], &row_k[..k])) * row_k[k];
         }
-        let d = row_j[j] - row_j[..j].iter().map(|x| x * x).sum::<f64>();
-        if !(d > 0.0 && d.is_finite()) {
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
+        let inverse = 1.0 / d.sqrt();
+        if !(d > 0.0 && inverse.is_finite()) {
             return false;
         }
-        row_j[j] = d.sqrt();
+        row_j[j] = inverse;
     }
     true
 }
 
-/// `b ← L⁻¹ b`.
+/// `b ← L⁻¹ b` for `l` from [`cholesky`].
 #[inline(always)]
 fn forward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
-        let s: f64 = l[i * n..i * n + i]
-            .iter()
-            .zip(&b[..i])
-            .map(|(l, b)| l * b)
-            .sum();
-        b[i] = (b[i] - s) / l[i * n + i];
+        b[i] = (b[i] - dot(&l[i * n..i * n + i], &b[..i])) * l[i * n + i];
     }
 }
 
-/// `b ← L⁻ᵀ b`.
+/// `b ← L⁻ᵀ b` for `l` from [`cholesky`].
 #[inline(always)]
 fn backward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
     for i in (0..n).rev() {
-        b[i] /= l[i * n + i];
-        let bi = b[i];
-        for k in 0..i {
-            b[k] -= l[i * n + k] * bi;
-        }
+        b[i] *= l[i * n + i];
+        let (before, bi) = b.split_at_mut(i);
+        axpy(-bi[0], &l[i * n..i * n + i], before);
     }
 }
 
@@ -1277,12 +1278,13 @@ mod tests {
 
     #[test]
     fn cholesky_solves_and_refuses_indefinite_matrices() {
-        // A = [[4, 2], [2, 3]] → L = [[2, 0], [1, √2]].
+        // A = [[4, 2], [2, 3]] → L = [[2, 0], [1, √2]], kept with the
+        // reciprocal diagonal.
         let mut a = vec![4.0, 0.0, 2.0, 3.0];
         assert!(cholesky(&mut a, 2));
-        assert_relative_eq!(a[0], 2.0);
+        assert_relative_eq!(a[0], 0.5);
         assert_relative_eq!(a[2], 1.0);
-        assert_relative_eq!(a[3], 2f64.sqrt());
+        assert_relative_eq!(a[3], 0.5f64.sqrt());
         let mut b = vec![2.0, 5.0];
         forward_substitute(&a, 2, &mut b);
         backward_substitute(&a, 2, &mut b);
