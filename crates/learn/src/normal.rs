@@ -91,8 +91,11 @@ impl Normal {
 // The structured system's loops are plain loops, which the compiler
 // vectorises for the instruction set pulp dispatches to; everything they
 // call is `#[inline(always)]`, since a call out of line runs baseline code.
-// Rust does not contract multiplies and adds, so every instruction set
-// rounds alike.
+// Rust does not contract multiplies and adds; the Gram products
+// (`vector::gram`) and `tanh` fuse them where the instruction set can
+// (every vector set pulp dispatches to), and each sum runs in an order
+// that does not depend on the vector width, so the vector sets round
+// alike and the scalar fallback differs from them only by round-off.
 
 /// [`TwoLayer::linearise`] through pulp.
 struct Linearise<'a, 'p> {
@@ -123,7 +126,7 @@ impl pulp::WithSimd for Score<'_> {
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, _: S) -> f64 {
-        self.system.sse(self.net)
+        self.system.sse::<S>(self.net)
     }
 }
 
@@ -495,7 +498,7 @@ impl TwoLayer {
                 self.targets[o * n + s] = t;
             }
         }
-        let sse = self.forward(net);
+        let sse = self.forward::<S>(net);
         // f'(z) from h, then back_j = Σ_o u_o e_o W₂[o, j].
         for j in 0..h {
             let (hj, dj) = (
@@ -652,7 +655,7 @@ impl TwoLayer {
     /// Forward pass of `net` over the batch: `ĥ`, `e_o` and `u_o e_o`
     /// kept, the sum of squared residuals `Σ e_o²` returned.
     #[inline(always)]
-    fn forward(&mut self, net: &Mlp) -> f64 {
+    fn forward<S: Simd>(&mut self, net: &Mlp) -> f64 {
         let (ni, h, n) = (self.inputs, self.hidden, self.rows);
         let (l1, l2) = (&net.layers()[0], &net.layers()[1]);
         for (j, (w, &b)) in l1.weights().chunks_exact(ni).zip(l1.bias()).enumerate() {
@@ -661,7 +664,11 @@ impl TwoLayer {
             for (&wi, xi) in w.iter().zip(self.x_hat.chunks_exact(n)) {
                 axpy(wi, xi, z);
             }
-            self.activation.apply_slice(z);
+            if S::IS_SCALAR {
+                self.activation.apply_slice(z);
+            } else {
+                self.activation.apply_slice_fma(z);
+            }
         }
         let mut sse = 0.0;
         for (o, (w, &b)) in l2.weights().chunks_exact(h).zip(l2.bias()).enumerate() {
@@ -673,12 +680,13 @@ impl TwoLayer {
             let (u, t) = (self.units[o], &self.targets[o * n..(o + 1) * n]);
             let span = o * n..(o + 1) * n;
             let (ue, es) = (&mut self.ue[span.clone()], &mut self.e[span]);
-            for (((ue, es), y), t) in ue.iter_mut().zip(es).zip(y.iter()).zip(t) {
+            for (((ue, es), y), t) in ue.iter_mut().zip(es.iter_mut()).zip(y.iter()).zip(t) {
                 let e = (y - t) * u;
-                sse += e * e;
                 *es = e;
                 *ue = u * e;
             }
+            // Partial sums, so that the loop above vectorises.
+            sse += dot(es, es);
         }
         sse
     }
@@ -686,8 +694,8 @@ impl TwoLayer {
     /// Sum of squared residuals of `net` on the batch of the last
     /// linearisation.
     #[inline(always)]
-    fn sse(&mut self, net: &Mlp) -> f64 {
-        self.forward(net)
+    fn sse<S: Simd>(&mut self, net: &Mlp) -> f64 {
+        self.forward::<S>(net)
     }
 
     /// Position in [`Mlp::parameters`] of hidden weight `(j, i)`; `i = I`
