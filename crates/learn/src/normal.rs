@@ -329,12 +329,11 @@ pub(crate) struct TwoLayer {
     units: Vec<f64>,
     /// Sample-major rows `[v; ĥ]` of `width` entries (a multiple of eight,
     /// whole vectors for every lane count), their Gram matrix `sums`
-    /// ([`outer`]), and from it the sums `G` (lower), `V` (lower) and `Rᵀ`.
+    /// ([`gram`]), and from it the sums `G` (lower) and `Rᵀ`.
     width: usize,
     pieces: Vec<f64>,
     sums: Vec<f64>,
     g: Vec<f64>,
-    v: Vec<f64>,
     rt: Vec<f64>,
     /// `Jᵀe` in blocked order: hidden `(j, i)`, then output `(o, k)`.
     g_hidden: Vec<f64>,
@@ -357,7 +356,8 @@ pub(crate) struct TwoLayer {
     v_rows: Vec<f64>,
     /// One output row of a trial forward pass.
     y_row: Vec<f64>,
-    // Per epoch, from the sums: the hidden block of JᵀJ (lower); the
+    // Per epoch, from the sums: M = W₂ᵀ diag(u²) W₂ and the hidden block
+    // of JᵀJ (on and above the diagonal, rows `y_width` apart); the
     // eigenvectors Q (columns, row-major) and eigenvalues of G; Pᵀ = Qᵀ Rᵀ;
     // Qᵀ g_o per output; cᵀ[o, a] = u_o² W₂[o, j(a)]. The hidden × output
     // block of JᵀJ is c[a, o] · R[a, k].
@@ -370,17 +370,26 @@ pub(crate) struct TwoLayer {
     pt: Vec<f64>,
     g_rot: Vec<f64>,
     ct: Vec<f64>,
-    // Per epoch, the rows cp[(o, k), a] = cᵀ[o, a] Pᵀ[k, a], `y_width` apart.
+    // Per epoch, the rows cp[(o, k), a] = cᵀ[o, a] Pᵀ[k, a], `y_width` apart,
+    // and their transpose `cpt` (rows `t_width` apart).
     // Per solve: w_ok = (u_o² λ_k + μ)^(−½) and Y[a, (o, k)] = cp[(o, k), a] w_ok,
     // kept as the rows of Yᵀ, so that C (D + μI)⁻¹ Cᵀ = Y Yᵀ (in `yy`).
     y_width: usize,
+    t_width: usize,
     cp: Vec<f64>,
+    cpt: Vec<f64>,
     w: Vec<f64>,
     yt: Vec<f64>,
     yy: Vec<f64>,
+    /// The Schur complement on and above the diagonal, rows `y_width`
+    /// apart, then its factor ([`cholesky`]) and the factor's reciprocal
+    /// diagonal.
     schur: Vec<f64>,
+    inverse_diagonal: Vec<f64>,
     /// Right-hand side, then step, of the hidden block.
     rhs: Vec<f64>,
+    /// `(cpᵀ)ᵀ δ_hidden`: `Yᵀ δ_hidden` before the weights `w`.
+    back_out: Vec<f64>,
     /// The output block in the eigenbasis, then in weights.
     z_out: Vec<f64>,
     y_out: Vec<f64>,
@@ -420,6 +429,7 @@ impl TwoLayer {
         };
         let hh = h + 1;
         let (width, y_width) = ((nh + hh).next_multiple_of(8), nh.next_multiple_of(8));
+        let t_width = (o * hh).next_multiple_of(8);
         let mut system = Self {
             inputs: i,
             hidden: h,
@@ -431,7 +441,6 @@ impl TwoLayer {
             pieces: schur(rows * width),
             sums: schur((nh + hh) * width),
             g: schur(hh * hh),
-            v: schur(nh * nh),
             rt: schur(hh * nh),
             g_hidden: vec![0.0; nh],
             g_output: vec![0.0; o * hh],
@@ -447,8 +456,8 @@ impl TwoLayer {
             back: vec![0.0; h * rows],
             v_rows: vec![0.0; nh * rows],
             y_row: vec![0.0; rows],
-            m: schur(h * h),
-            hidden_block: schur(nh * nh),
+            m: schur(h * y_width),
+            hidden_block: schur(nh * y_width),
             q: schur(hh * hh),
             lambda: schur(hh),
             eigen_ok: false,
@@ -456,12 +465,16 @@ impl TwoLayer {
             g_rot: schur(o * hh),
             ct: schur(o * nh),
             y_width,
+            t_width,
             cp: schur(o * hh * y_width),
+            cpt: schur(nh * t_width),
             w: schur(o * hh),
             yt: schur(o * hh * y_width),
             yy: schur(nh * y_width),
-            schur: schur(nh * nh),
+            schur: schur(nh * y_width),
+            inverse_diagonal: schur(nh),
             rhs: schur(nh),
+            back_out: schur(t_width),
             z_out: schur(o * hh),
             y_out: schur(o * hh),
             dual,
@@ -569,37 +582,37 @@ impl TwoLayer {
             }
         }
         for a in 0..nh {
-            for b in 0..=a {
-                self.v[a * nh + b] = sum(a, b);
-            }
             for k in 0..hh {
                 self.rt[k * nh + a] = sum(nh + k, a);
             }
         }
-        // M = W₂ᵀ diag(u²) W₂.
-        let h = self.hidden;
-        for j in 0..h {
-            for l in 0..=j {
-                self.m[j * h + l] = (0..self.outputs)
+        // M = W₂ᵀ diag(u²) W₂, row j spread over the hidden parameters
+        // (entry b is M[j, l] for b = (l, i)), then the hidden block
+        // M[j, l] · V[(j, i), (l, m)] a whole vector at a time from the
+        // Gram matrix's vectors (see `gram`): right on and above the
+        // diagonal, finite below it, zero in the padding.
+        let (h, w, yw) = (self.hidden, ni + 1, self.y_width);
+        for (j, row) in self.m.chunks_exact_mut(yw).enumerate() {
+            for (l, columns) in row[..nh].chunks_exact_mut(w).enumerate() {
+                let m: f64 = (0..self.outputs)
                     .map(|o| {
                         let u = self.units[o];
                         u * u * self.w2[o * h + j] * self.w2[o * h + l]
                     })
                     .sum();
+                columns.fill(m);
             }
         }
-        // Hidden block M[j, l] · V[(j, i), (l, m)].
-        let (nh, w) = (self.nh(), ni + 1);
-        for a in 0..nh {
-            let m_row = &self.m[(a / w) * h..];
-            let (v_row, out) = (&self.v[a * nh..], &mut self.hidden_block[a * nh..]);
-            // Columns b ≤ a, hidden neuron by hidden neuron.
-            for (l, m) in m_row[..=a / w].iter().enumerate() {
-                let end = (w * (l + 1)).min(a + 1);
-                out[w * l..end]
-                    .iter_mut()
-                    .zip(&v_row[w * l..end])
-                    .for_each(|(o, v)| *o = m * v);
+        {
+            let v = yw / S::F64_LANES;
+            let (sums, _) = S::as_simd_f64s(&self.sums);
+            let (m, _) = S::as_simd_f64s(&self.m);
+            let (block, _) = S::as_mut_simd_f64s(&mut self.hidden_block);
+            for (a, row) in block.chunks_exact_mut(v).enumerate() {
+                let m_row = &m[(a / w) * v..][..v];
+                for (u, (x, m)) in row.iter_mut().zip(m_row).enumerate() {
+                    *x = simd.mul_f64s(*m, sums[u * features + a]);
+                }
             }
         }
         for (o, ct) in self.ct.chunks_exact_mut(nh).enumerate() {
@@ -647,6 +660,12 @@ impl TwoLayer {
                     .zip(ct)
                     .zip(pk)
                     .for_each(|((x, c), p)| *x = c * p);
+            }
+        }
+        let (tw, yw) = (self.t_width, self.y_width);
+        for (ok, row) in self.cp.chunks_exact(yw).enumerate() {
+            for (a, &x) in row[..nh].iter().enumerate() {
+                self.cpt[a * tw + ok] = x;
             }
         }
         sse
@@ -779,27 +798,43 @@ impl TwoLayer {
         for ((z, g), w) in self.z_out.iter_mut().zip(&self.g_rot).zip(&self.w) {
             *z = g * w;
         }
-        // S = A + μI − Y Yᵀ, rhs = g_hidden − Y z.
+        // S = A + μI − Y Yᵀ on and above the diagonal, a whole vector at a
+        // time: `yy` holds vector u of row a at u·H(I + 1) + a.
         gram(simd, Rows::new(&self.yt, yw, oh), nh, &mut self.yy);
-        for a in 0..nh {
-            let srow = &mut self.schur[a * nh..][..=a];
-            for (b, s) in srow.iter_mut().enumerate() {
-                *s = self.hidden_block[a * nh + b] - self.yy[packed_index(nh, S::F64_LANES, b, a)];
+        {
+            let v = yw / S::F64_LANES;
+            let (yy, _) = S::as_simd_f64s(&self.yy);
+            let (block, _) = S::as_simd_f64s(&self.hidden_block);
+            let (schur, _) = S::as_mut_simd_f64s(&mut self.schur);
+            let rows = schur.chunks_exact_mut(v).zip(block.chunks_exact(v));
+            for (a, (row, block)) in rows.enumerate() {
+                for (u, (s, b)) in row.iter_mut().zip(block).enumerate() {
+                    *s = simd.sub_f64s(*b, yy[u * nh + a]);
+                }
             }
-            srow[a] += mu;
         }
+        for (a, row) in self.schur.chunks_exact_mut(yw).enumerate() {
+            row[a] += mu;
+        }
+        // rhs = g_hidden − Y z.
         self.rhs.copy_from_slice(&self.g_hidden);
         for (yt, &z) in self.yt.chunks_exact(yw).zip(&self.z_out) {
             axpy(-z, &yt[..nh], &mut self.rhs);
         }
-        if !cholesky(&mut self.schur, nh) {
+        let (factor, inverse) = (&mut self.schur, &mut self.inverse_diagonal);
+        if !cholesky(factor, nh, yw, inverse) {
             return false;
         }
-        forward_substitute(&self.schur, nh, &mut self.rhs);
-        backward_substitute(&self.schur, nh, &mut self.rhs);
-        // δ_o = Q W_o (z_o − (Yᵀ δ_hidden)_o).
-        for (z, yt) in self.z_out.iter_mut().zip(self.yt.chunks_exact(yw)) {
-            *z -= dot(&yt[..nh], &self.rhs);
+        forward_substitute(factor, nh, yw, inverse, &mut self.rhs);
+        backward_substitute(factor, nh, yw, inverse, &mut self.rhs);
+        // δ_o = Q W_o (z_o − (Yᵀ δ_hidden)_o), with Yᵀ δ = w ∘ (cpᵀ)ᵀ δ.
+        let tw = self.t_width;
+        self.back_out.fill(0.0);
+        for (row, &d) in self.cpt.chunks_exact(tw).zip(&self.rhs) {
+            axpy(d, row, &mut self.back_out);
+        }
+        for ((z, b), w) in self.z_out.iter_mut().zip(&self.back_out).zip(&self.w) {
+            *z -= w * b;
         }
         for (t, w) in self.z_out.iter_mut().zip(&self.w) {
             *t *= w;
@@ -824,7 +859,11 @@ impl TwoLayer {
         let hidden = |a: usize| self.hidden_index(a / w, a % w);
         for a in 0..nh {
             for b in 0..=a {
-                put(hidden(a), hidden(b), self.hidden_block[a * nh + b]);
+                put(
+                    hidden(a),
+                    hidden(b),
+                    self.hidden_block[b * self.y_width + a],
+                );
             }
             for o in 0..self.outputs {
                 for k in 0..hh {
@@ -996,43 +1035,54 @@ impl Dual {
     }
 }
 
-/// `A = L Lᵀ` in place on the lower triangle of the row-major `n × n` `a`,
-/// with `1 / L_jj` on the diagonal so that the substitutions multiply
-/// instead of divide; `false` unless `A` is numerically positive definite.
+/// `A = Uᵀ U` in place, for `a` holding `A` on and above the diagonal in
+/// `n` rows `width` apart (zero in the padding): on return `U` on and
+/// above the diagonal, zeros below it, and `inverse[k] = 1 / U_kk`. Each
+/// step subtracts whole padded rows, so the loops vectorise; what that
+/// writes below the diagonal is cleared when its row becomes the pivot.
+/// `false` unless `A` is numerically positive definite.
 #[inline(always)]
-fn cholesky(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let (done, rest) = a.split_at_mut(j * n);
-        let row_j = &mut rest[..n];
-        for k in 0..j {
-            let row_k = &done[k * n..k * n + k + 1];
-            row_j[k] = (row_j[k] - dot(&row_j[..k], &row_k[..k])) * row_k[k];
-        }
-        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
-        let inverse = 1.0 / d.sqrt();
-        if !(d > 0.0 && inverse.is_finite()) {
+fn cholesky(a: &mut [f64], n: usize, width: usize, inverse: &mut [f64]) -> bool {
+    for k in 0..n {
+        let (done, rest) = a.split_at_mut((k + 1) * width);
+        let pivot = &mut done[k * width..];
+        pivot[..k].fill(0.0);
+        let d = pivot[k];
+        let inv = 1.0 / d.sqrt();
+        if !(d > 0.0 && inv.is_finite()) {
             return false;
         }
-        row_j[j] = inverse;
+        inverse[k] = inv;
+        pivot.iter_mut().for_each(|x| *x *= inv);
+        for (row, &f) in rest.chunks_exact_mut(width).zip(&pivot[k + 1..n]) {
+            row.iter_mut()
+                .zip(pivot.iter())
+                .for_each(|(y, x)| *y -= f * x);
+        }
     }
     true
 }
 
-/// `b ← L⁻¹ b` for `l` from [`cholesky`].
+/// `b ← U⁻ᵀ b` for `U` from [`cholesky`].
 #[inline(always)]
-fn forward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        b[i] = (b[i] - dot(&l[i * n..i * n + i], &b[..i])) * l[i * n + i];
+fn forward_substitute(u: &[f64], n: usize, width: usize, inverse: &[f64], b: &mut [f64]) {
+    for k in 0..n {
+        b[k] *= inverse[k];
+        let (done, rest) = b.split_at_mut(k + 1);
+        axpy(
+            -done[k],
+            &u[k * width + k + 1..k * width + n],
+            &mut rest[..n - k - 1],
+        );
     }
 }
 
-/// `b ← L⁻ᵀ b` for `l` from [`cholesky`].
+/// `b ← U⁻¹ b` for `U` from [`cholesky`].
 #[inline(always)]
-fn backward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in (0..n).rev() {
-        b[i] *= l[i * n + i];
-        let (before, bi) = b.split_at_mut(i);
-        axpy(-bi[0], &l[i * n..i * n + i], before);
+fn backward_substitute(u: &[f64], n: usize, width: usize, inverse: &[f64], b: &mut [f64]) {
+    for k in (0..n).rev() {
+        let row = &u[k * width + k + 1..k * width + n];
+        b[k] = (b[k] - dot(row, &b[k + 1..n])) * inverse[k];
     }
 }
 
@@ -1286,22 +1336,25 @@ mod tests {
 
     #[test]
     fn cholesky_solves_and_refuses_indefinite_matrices() {
-        // A = [[4, 2], [2, 3]] → L = [[2, 0], [1, √2]], kept with the
-        // reciprocal diagonal.
-        let mut a = vec![4.0, 0.0, 2.0, 3.0];
-        assert!(cholesky(&mut a, 2));
-        assert_relative_eq!(a[0], 0.5);
-        assert_relative_eq!(a[2], 1.0);
-        assert_relative_eq!(a[3], 0.5f64.sqrt());
+        // A = [[4, 2], [2, 3]] → U = [[2, 1], [0, √2]]; rows 3 apart, with
+        // a padding column and a stale entry below the diagonal.
+        let mut a = vec![4.0, 2.0, 0.0, 7.0, 3.0, 0.0];
+        let mut inverse = vec![0.0; 2];
+        assert!(cholesky(&mut a, 2, 3, &mut inverse));
+        for (x, y) in a.iter().zip([2.0, 1.0, 0.0, 0.0, 2f64.sqrt(), 0.0]) {
+            assert_relative_eq!(*x, y, epsilon = 1e-15);
+        }
+        assert_relative_eq!(inverse[0], 0.5);
+        assert_relative_eq!(inverse[1], 0.5f64.sqrt());
         let mut b = vec![2.0, 5.0];
-        forward_substitute(&a, 2, &mut b);
-        backward_substitute(&a, 2, &mut b);
+        forward_substitute(&a, 2, 3, &inverse, &mut b);
+        backward_substitute(&a, 2, 3, &inverse, &mut b);
         // A x = [2, 5] → x = [-0.5, 2].
         assert_relative_eq!(b[0], -0.5, epsilon = 1e-14);
         assert_relative_eq!(b[1], 2.0, epsilon = 1e-14);
-        let mut bad = vec![1.0, 0.0, 2.0, 1.0];
-        assert!(!cholesky(&mut bad, 2));
+        let mut bad = vec![1.0, 2.0, 0.0, 1.0];
+        assert!(!cholesky(&mut bad, 2, 2, &mut inverse));
         let mut nan = vec![f64::NAN];
-        assert!(!cholesky(&mut nan, 1));
+        assert!(!cholesky(&mut nan, 1, 1, &mut inverse));
     }
 }
