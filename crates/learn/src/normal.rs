@@ -316,8 +316,13 @@ fn lblt_solve(lower: &Mat<f64>, mu: f64, b: faer::MatMut<'_, f64>) {
 /// Once per epoch `G = QΛQᵀ` (size `H + 1`), so every output block
 /// `u_o² G + μI = Q(u_o²Λ + μ)Qᵀ` is inverted for any `μ` by a diagonal.
 /// Each damped solve then forms the Schur complement of the hidden block
-/// (size `H(I + 1)`), factors it by Cholesky and substitutes back. Square
-/// matrices are row-major, lower triangles.
+/// (size `H(I + 1)`), factors it by Cholesky and substitutes back.
+///
+/// The sums over samples are Gram products of sample-major rows (the
+/// `[v; ĥ]` of each sample, and the rows of `Yᵀ` below), built a whole
+/// vector at a time with no sum across the lanes of a vector; the hidden
+/// block, the Schur complement and its factor are upper triangles in rows
+/// padded to whole vectors. `G` is a lower triangle, row-major.
 #[derive(Debug)]
 pub(crate) struct TwoLayer {
     inputs: usize,
