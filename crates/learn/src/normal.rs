@@ -1113,6 +1113,28 @@ mod tests {
     }
 
     /// `net` moved by `θ ← θ − step`, as LM tries a step.
+    /// Linearises both systems at `net`; they must agree on the sum of
+    /// squares and the gradient.
+    fn linearise_alike(
+        a: &mut Normal,
+        b: &mut Normal,
+        net: &Mlp,
+        problem: &Problem<'_>,
+        rows: &[usize],
+    ) {
+        let (sse_a, sse_b) = (
+            a.linearise(net, problem, rows),
+            b.linearise(net, problem, rows),
+        );
+        assert_relative_eq!(sse_a, sse_b, max_relative = 1e-12);
+        assert_relative_eq!(
+            a.gradient(),
+            b.gradient(),
+            epsilon = 1e-10,
+            max_relative = 1e-10
+        );
+    }
+
     fn stepped(net: &Mlp, step: &[f64]) -> Mlp {
         let mut trial = net.clone();
         let theta: Vec<f64> = trial
@@ -1155,15 +1177,7 @@ mod tests {
             let (mut two, mut dense, data, model) = both(act, size, seed);
             let split = Split::all(data.len()).unwrap();
             let mut problem = Problem::new(&model, &data, &split).unwrap();
-            let sse_two = two.linearise(model.net(), &problem, &split.train);
-            let sse_dense = dense.linearise(model.net(), &problem, &split.train);
-            assert_relative_eq!(sse_two, sse_dense, max_relative = 1e-12);
-            assert_relative_eq!(
-                two.gradient(),
-                dense.gradient(),
-                epsilon = 1e-10,
-                max_relative = 1e-10
-            );
+            linearise_alike(&mut two, &mut dense, model.net(), &problem, &split.train);
             let (Normal::TwoLayer(t), Normal::Dense(d)) = (&two, &dense) else {
                 unreachable!()
             };
@@ -1288,15 +1302,7 @@ mod tests {
             let mut dense = Normal::Dense(Box::new(Dense::new(net, n)));
             let split = Split::all(n).unwrap();
             let mut problem = Problem::new(&model, &data, &split).unwrap();
-            let sse_two = two.linearise(net, &problem, &split.train);
-            let sse_dense = dense.linearise(net, &problem, &split.train);
-            assert_relative_eq!(sse_two, sse_dense, max_relative = 1e-12);
-            assert_relative_eq!(
-                two.gradient(),
-                dense.gradient(),
-                epsilon = 1e-10,
-                max_relative = 1e-10
-            );
+            linearise_alike(&mut two, &mut dense, net, &problem, &split.train);
             // K against the dense JJᵀ, where residual (o, p) is row p·m + o.
             {
                 let (Normal::TwoLayer(t), Normal::Dense(d)) = (&two, &dense) else {
