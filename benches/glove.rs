@@ -9,7 +9,7 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use phalanx::glove::{Command, presets};
+use phalanx::prelude::*;
 use std::hint::black_box;
 
 fn frames(channels: usize, lo: f64, hi: f64) -> Vec<Vec<f64>> {
@@ -39,7 +39,7 @@ fn frame(c: &mut Criterion) {
     let bounds: Vec<(f64, f64, f64)> = presets::telesar::joint_limits()
         .iter()
         .map(|(_, l)| {
-            let (lo, hi) = l.electrical;
+            let (Rad(lo), Rad(hi)) = l.electrical();
             (
                 lo,
                 hi,

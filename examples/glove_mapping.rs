@@ -14,8 +14,9 @@
 
 #![allow(clippy::print_stdout)]
 
-use phalanx::glove::{ArcsinBend, BendModel, Command, HandMapping, TendonFinger, presets};
-use phalanx::learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx::glove::{ArcsinBend, BendModel};
+use phalanx::math::Clamp;
+use phalanx::prelude::*;
 
 type Error = Box<dyn std::error::Error>;
 
@@ -26,21 +27,18 @@ fn main() -> Result<(), Error> {
     Ok(())
 }
 
-fn show(mapping: &HandMapping, commands: &[Command], unit: &str, scale: f64) {
+/// Every command in degrees, whatever its output's unit.
+fn show(mapping: &HandMapping, commands: &[Command]) {
     for (o, c) in mapping.outputs().iter().zip(commands) {
         let pulse = c
             .pulse_ms
             .map_or(String::new(), |p| format!("  pulse {p:.3} ms"));
         let flags = match (c.fault, c.clamp) {
             (Some(f), _) => format!("  fault {f:?} (safe value)"),
-            (None, phalanx::glove::Clamp::None) => String::new(),
+            (None, Clamp::None) => String::new(),
             (None, clamp) => format!("  clamped {clamp:?}"),
         };
-        println!(
-            "  {:<16} {:>8.2} {unit}{pulse}{flags}",
-            o.name,
-            c.value * scale
-        );
+        println!("  {:<16} {:>8.2} °{pulse}{flags}", o.name(), c.deg().0);
     }
 }
 
@@ -52,19 +50,20 @@ fn inmoov() -> Result<(), Error> {
     let frame = [0.49, 0.44, f64::NAN, 0.62, 0.25];
     hand.apply(&frame, &mut commands)?;
     println!("frame {frame:?} V, Table 3.3 bounds:");
-    show(&hand, &commands, "°", 1.0);
+    show(&hand, &commands);
 
     // The thesis GUI lets the user move the bounds: back to the measured thumb bounds.
-    if let Some(BendModel::Linear(thumb)) = hand.model_mut(0) {
+    let thumb_servo = hand.finger_output(Finger::Thumb).unwrap_or(0);
+    if let Some(BendModel::Linear(thumb)) = hand.model_mut(thumb_servo) {
         thumb.set_bounds(0.651, 0.355)?;
     }
     hand.apply(&frame, &mut commands)?;
     println!(
         "thumb bounds reset to Table 3.1 (0.651 / 0.355 V): thumb {:.2}°\n",
-        commands[0].value
+        commands[thumb_servo].deg().0
     );
 
-    let index = TendonFinger::inmoov_index();
+    let index = phalanx::glove::TendonFinger::inmoov_index();
     println!("index finger joints through its tendon (Table 2.1):");
     for servo in [0.0, 20.0, 45.0, 90.0, 130.0] {
         let j = index.joints_deg(servo)?;
@@ -108,7 +107,7 @@ fn telesar() -> Result<(), Error> {
     let mut commands = [Command::default(); 20];
     let report = hand.apply(&frame, &mut commands)?;
     println!("frame: index middle 1.85 V, index knuckle 2.6 V, thumb-index 1.9 V, others 1.2 V");
-    show(&hand, &commands, "°", 1f64.to_degrees());
+    show(&hand, &commands);
     println!("{} clamped, {} faults\n", report.clamped, report.faults);
     Ok(())
 }
@@ -132,7 +131,7 @@ fn extra_fingers() -> Result<(), Error> {
         record.best_epoch, record.stop, record.scores.all.mse
     );
 
-    let mut hand = presets::extra_fingers::mapping(net, 0.0)?;
+    let mut hand = presets::extra_fingers::mapping(net, Deg(0.0))?;
     let mut commands = [Command::default(); 6];
     println!("50 Hz frames, thumb flex rising; the network runs on frames 0, 2, 5, 7 (20 Hz):");
     for k in 0..8 {
@@ -140,7 +139,7 @@ fn extra_fingers() -> Result<(), Error> {
         hand.apply(&frame, &mut commands)?;
         let angles: Vec<String> = commands
             .iter()
-            .map(|c| format!("{:6.1}", c.value))
+            .map(|c| format!("{:6.1}", c.deg().0))
             .collect();
         println!("  frame {k}: x1 {:>5.0} → {}°", frame[0], angles.join(" "));
     }

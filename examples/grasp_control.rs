@@ -13,7 +13,8 @@
 
 #![allow(clippy::print_stdout)]
 
-use phalanx::control::{HoldGate, InHandObject, MultiRate, ObjectPose, PositionHold, VisualServo};
+use phalanx::control::{HoldGate, InHandObject, MultiRate, ObjectPose};
+use phalanx::prelude::*;
 
 type Error = Box<dyn std::error::Error>;
 
@@ -26,7 +27,7 @@ fn main() -> Result<(), Error> {
 fn hold() -> Result<(), Error> {
     println!("## Position hold (000, Table 4), 50 Hz sensing, 20 Hz network\n");
     let mut lp = MultiRate::new(50, 20)?;
-    let mut gate = HoldGate::new(PositionHold::extra_fingers(), 6);
+    let mut gate = HoldGate::new(presets::extra_fingers::position_hold(), 6);
     let mut targets = [0.0; 6];
     // (middle flex x3 counts, RT force N, RF force N) per 50 Hz frame.
     let frames = [
@@ -56,7 +57,7 @@ fn hold() -> Result<(), Error> {
 
 fn servo() -> Result<(), Error> {
     println!("## Visual servo, in-plane rotation of a held box (003, section IV-E)\n");
-    let mut servo = VisualServo::soft_hand();
+    let mut servo = presets::soft_hand::visual_servo();
     let mut motors: [f64; 10] = core::array::from_fn(|k| {
         let (lo, hi) = servo.motor_limits()[k];
         0.5 * (lo + hi)

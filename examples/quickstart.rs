@@ -1,141 +1,81 @@
-//! A first run of phalanx on built-in data: the robotic thumb and finger of
-//! 000_fb375101f8a70ec3.txt (DH parameters of Table 1).
+//! A first run of phalanx, from a preset to an actuator command, one step
+//! at a time:
 //!
-//! 1. Forward kinematics by the DH product of Eq. (1), checked against the
-//!    paper's closed forms, Eq. (2)-(7).
-//! 2. The fingertip Jacobian by central differences, its manipulability
-//!    (Eq. (20) of 003_ec059cf30876ebd3.txt) and its pseudo-inverse.
-//! 3. Damped least-squares steps that move the thumb tip to a target.
+//! 1. a preset chain: the robotic thumb of 000_fb375101f8a70ec3.txt
+//!    (DH parameters of Table 1);
+//! 2. forward kinematics and the fingertip Jacobian, with its
+//!    manipulability (Eq. (20) of 003_ec059cf30876ebd3.txt);
+//! 3. inverse kinematics back to a reachable fingertip position;
+//! 4. a glove mapping: the InMoov glove of 002_e7a614811c84d710.txt,
+//!    divider volts to servo commands that carry their unit;
+//! 5. a grasp pattern from the InMoov knowledge base driving the same
+//!    servos, finger by finger.
 //!
 //! Run with `cargo run --release --example quickstart`.
 
 #![allow(clippy::print_stdout)]
 
+use phalanx::math::manipulability;
 use phalanx::prelude::*;
-use std::f64::consts::FRAC_PI_2;
-
-/// Links 1-3 (robotic thumb) or 4-6 (robotic finger) of Table 1, in metres.
-fn chain(alphas: [f64; 3]) -> Result<[DhLink; 3], phalanx::math::Error> {
-    let a = [0.025, 0.075, 0.116];
-    Ok([
-        DhLink::revolute(a[0], alphas[0], 0.0, 0.0)?,
-        DhLink::revolute(a[1], alphas[1], 0.0, 0.0)?,
-        DhLink::revolute(a[2], alphas[2], 0.0, 0.0)?,
-    ])
-}
-
-fn fingertip(links: &[DhLink; 3], q: &[f64]) -> Vector3<f64> {
-    links
-        .iter()
-        .zip(q)
-        .fold(Isometry3::identity(), |t, (link, &qi)| {
-            t * link.transform(qi)
-        })
-        .translation
-        .vector
-}
-
-/// Eq. (2)-(4) of 000: the thumb tip in closed form.
-fn thumb_closed_form(q: &[f64]) -> Vector3<f64> {
-    let (a1, a2, a3) = (0.025, 0.075, 0.116);
-    let (s1, c1) = q[0].sin_cos();
-    let (s2, c2) = q[1].sin_cos();
-    let (s3, c3) = q[2].sin_cos();
-    Vector3::new(
-        a1 * c1 + a2 * c1 * c2 + a3 * s1 * s3 + a3 * c1 * c2 * c3,
-        a1 * s1 + a2 * s1 * c2 - a3 * c1 * s3 + a3 * s1 * c2 * c3,
-        a2 * s2 + a3 * s2 * c3,
-    )
-}
-
-/// Eq. (5)-(7) of 000: the finger tip in closed form. `as_printed` keeps the
-/// `a5 sin θ6` term of Eq. (7); the DH product gives `a5 sin θ5`.
-fn finger_closed_form(q: &[f64], as_printed: bool) -> Vector3<f64> {
-    let (a4, a5, a6) = (0.025, 0.075, 0.116);
-    let (s4, c4) = q[0].sin_cos();
-    let (s5, c5) = q[1].sin_cos();
-    let (s6, c6) = q[2].sin_cos();
-    let planar = a4 + a5 * c5 + a6 * c5 * c6 - a6 * s5 * s6;
-    let first = if as_printed { a5 * s6 } else { a5 * s5 };
-    Vector3::new(
-        c4 * planar,
-        s4 * planar,
-        first + a6 * c5 * s6 + a6 * s5 * c6,
-    )
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let thumb = chain([FRAC_PI_2, FRAC_PI_2, 0.0])?;
-    let finger = chain([FRAC_PI_2, 0.0, 0.0])?;
+    // 1. The robotic thumb: three revolute joints, metres and radians.
+    let thumb = presets::extra_fingers::robotic_thumb();
+    println!("Robotic thumb of 000 (Table 1): {} joints", thumb.dof());
 
-    // 1. DH product against the closed forms over a grid of joint angles.
-    let grid: Vec<f64> = (0..=12)
-        .map(|i| (-90.0 + 15.0 * i as f64).to_radians())
-        .collect();
-    let (mut thumb_err, mut finger_err, mut printed_err) = (0.0f64, 0.0f64, 0.0f64);
-    for &q1 in &grid {
-        for &q2 in &grid {
-            for &q3 in &grid {
-                let q = [q1, q2, q3];
-                thumb_err = thumb_err.max((fingertip(&thumb, &q) - thumb_closed_form(&q)).norm());
-                let tip = fingertip(&finger, &q);
-                finger_err = finger_err.max((tip - finger_closed_form(&q, false)).norm());
-                printed_err = printed_err.max((tip - finger_closed_form(&q, true)).norm());
-            }
+    // 2. Where is the fingertip, and how freely can it move there?
+    let q = [0.2, 0.6, 0.9];
+    let tip = thumb.fk(&q)?.translation.vector;
+    let j = thumb.jacobian(&q)?;
+    let position_rows = j.fixed_rows::<3>(0).into_owned();
+    println!("  at q = {q:?} rad the tip is at {:.4?} m", tip.as_slice());
+    println!(
+        "  position manipulability sqrt(det(J Jᵀ)) = {:.3e} m³",
+        manipulability(&position_rows)
+    );
+
+    // 3. Back from a fingertip position to joint angles.
+    let target = thumb.fk(&[-0.3, 0.9, 0.4])?.translation.vector;
+    let ik = DlsIk::default().solve(&thumb, &IkTarget::Position(target), &[0.0; 3])?;
+    println!(
+        "  IK to {:.4?} m: {:?} after {} iterations, error {:.1e} m",
+        target.as_slice(),
+        ik.status,
+        ik.iterations,
+        ik.position_error
+    );
+
+    // 4. The InMoov glove: five divider voltages, thumb first, into servo
+    //    commands clamped to Table 3.1 and converted to pulses (Eq. (3.4)).
+    let mut glove = presets::inmoov::mapping();
+    let mut commands = [Command::default(); 5];
+    glove.apply(&[0.49, 0.44, 0.51, 0.62, 0.30], &mut commands)?;
+    println!("\nInMoov glove of 002, one frame:");
+    for finger in Finger::ALL {
+        if let Some(k) = glove.finger_output(finger) {
+            let c = commands[k];
+            let pulse = c.pulse_ms.unwrap_or(f64::NAN);
+            println!("  {finger:<6} servo {:>6.1}° → {pulse:.3} ms", c.deg().0);
         }
     }
-    println!(
-        "Forward kinematics of Table 1 (000_fb375101f8a70ec3.txt), {} poses:",
-        grid.len().pow(3)
-    );
-    println!(
-        "  thumb,  DH product vs Eq. (2)-(4):            max |diff| = {:.1e} m",
-        thumb_err
-    );
-    println!(
-        "  finger, DH product vs Eq. (5)-(7) corrected: max |diff| = {:.1e} m",
-        finger_err
-    );
-    println!(
-        "  finger, DH product vs Eq. (7) as printed:    max |diff| = {:.1} mm",
-        printed_err * 1e3
-    );
-    println!("  (Eq. (7) prints a5·sin θ6 where the product gives a5·sin θ5)");
 
-    // 2. Jacobian, manipulability and pseudo-inverse at one thumb pose.
-    let q0 = [0.2, 0.6, 0.9];
-    let tip = |q: &[f64], out: &mut [f64]| out.copy_from_slice(fingertip(&thumb, q).as_slice());
-    let j = central_difference_jacobian(tip, &q0, 3)?;
-    let j = Matrix3::from_iterator(j.iter().copied());
-    let pinv = pseudo_inverse(&j)?;
-    println!("\nThumb at q = {:?} rad:", q0);
-    println!(
-        "  fingertip        = {:.4?} m",
-        fingertip(&thumb, &q0).as_slice()
-    );
-    println!("  manipulability w = {:.3e}", manipulability(&j));
-    println!(
-        "  singular values  = {:.4} .. {:.4} m/rad, rank {}",
-        pinv.min_singular_value, pinv.max_singular_value, pinv.rank
-    );
-
-    // 3. Damped least-squares steps to a reachable target.
-    let target = fingertip(&thumb, &[-0.3, 0.9, 0.4]);
-    let mut q = q0;
-    println!(
-        "\nDamped least squares (λ = 0.005) to {:.4?} m:",
-        target.as_slice()
-    );
-    for step in 1..=12 {
-        let j = central_difference_jacobian(tip, &q, 3)?;
-        let j = Matrix3::from_iterator(j.iter().copied());
-        let error = target - fingertip(&thumb, &q);
-        let dq = damped_least_squares(&j, &error, 0.005)?;
-        q.iter_mut().zip(dq.iter()).for_each(|(qi, d)| *qi += d);
-        let residual = (target - fingertip(&thumb, &q)).norm();
-        println!("  step {step}: residual {:.2e} m", residual);
-        if residual < 1e-9 {
-            break;
+    // 5. A grasp pattern for a new object, sent to the same servos by finger.
+    let knn = KnnGrasp::new(&presets::inmoov::knowledge_base(), 3)?;
+    let object = ObjectFeatures {
+        diameter_mm: 61.0,
+        height_mm: 147.0,
+        location_in: 6.5,
+    };
+    let pattern = knn.predict(&object)?;
+    glove.command_fingers(&pattern.angles, &mut commands)?;
+    println!("\nGrasp for a 61 × 147 mm object at 6.5 in (3 nearest records):");
+    for (finger, angle) in pattern.angles.iter() {
+        if let Some(k) = glove.finger_output(finger) {
+            println!(
+                "  {finger:<6} {:>6.1}° → servo {:>6.1}°",
+                angle.0,
+                commands[k].deg().0
+            );
         }
     }
     Ok(())

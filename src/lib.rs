@@ -20,15 +20,23 @@
 //!
 //! # Example
 //!
+//! The per-paper presets bring each system whole; the prelude the names
+//! in between:
+//!
 //! ```
 //! use phalanx::prelude::*;
 //!
-//! // Link 3 of the robotic thumb (Table 1 of 000_fb375101f8a70ec3.txt).
-//! let link = DhLink::revolute(0.116, 0.0, 0.0, 0.0)?;
-//! let tip = link.transform(std::f64::consts::FRAC_PI_2).translation.vector;
-//! assert!((tip.y - 0.116).abs() < 1e-12);
-//! # Ok::<(), phalanx::math::Error>(())
+//! // The robotic thumb of 000_fb375101f8a70ec3.txt, stretched out: 25 + 75 + 116 mm.
+//! let thumb = presets::extra_fingers::robotic_thumb();
+//! let tip = thumb.fk(&[0.0; 3])?.translation.vector;
+//! assert!((tip.x - 0.216).abs() < 1e-12);
+//! # Ok::<(), phalanx::kinematics::Error>(())
 //! ```
+//!
+//! | module | what |
+//! | --- | --- |
+//! | [`presets`] | everything of each paper's system: chains, gloves, calibrations, mappings, controllers, knowledge base |
+//! | [`prelude`] | the hand vocabulary and the main type of each step |
 
 #![deny(missing_docs)]
 
@@ -41,37 +49,20 @@ pub use phalanx_math as math;
 pub use phalanx_math::na;
 pub use phalanx_sensors as sensors;
 
-/// The names an example or application needs most, in one import.
+pub mod presets;
+
+/// The names an application needs most, in one import: the hand
+/// vocabulary, the per-paper [`presets`], and the main type of each step
+/// from a chain to a command. Everything else is one module away
+/// (`phalanx::kinematics::QpIk`, `phalanx::learn::Backprop`, ...).
 pub mod prelude {
-    pub use phalanx_control::{
-        HoldGate, MultiRate, Pid, PidGains, PositionHold, RateLimiter, SlipCompensator,
-        SlipDetector, VisualServo,
-    };
-    pub use phalanx_glove::{
-        ArcsinBend, BendModel, Command, Fault, HandMapping, LinearBend, ServoPwm, TendonFinger,
-    };
-    pub use phalanx_grasp::{
-        Grasp, GraspPredictor, GraspSequence, KnnGrasp, KnowledgeBase, NetworkGrasp,
-        ObjectFeatures, SizeBins,
-    };
-    pub use phalanx_kinematics::presets::{extra_fingers, soft_hand};
-    pub use phalanx_kinematics::{
-        DlsIk, IkStatus, IkTarget, JointLimits, PinchContact, QpIk, SerialChain, SoftFinger,
-        SoftHand, SoftIkSettings, StaticsStatus,
-    };
-    pub use phalanx_learn::{
-        Activation, Backprop, Dataset, Init, LevenbergMarquardt, Performance, Ratios, Regressor,
-        Split, StopReason,
-    };
-    pub use phalanx_math::na::{
-        DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Matrix6xX, Point3, Translation3,
-        UnitQuaternion, Vector3,
-    };
-    pub use phalanx_math::{
-        Convention, DhLink, JointType, MinMaxScaler, Monotonicity, OutOfRange, Polynomial, Table1d,
-        central_difference_jacobian, damped_least_squares, dh_transform, fit_r, manipulability,
-        mse, pearson_r, pseudo_inverse, r_squared, rmse, sse,
-    };
+    pub use crate::presets;
+    pub use phalanx_glove::{Command, HandMapping};
+    pub use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
+    pub use phalanx_kinematics::{DlsIk, IkStatus, IkTarget, SerialChain, SoftFinger};
+    pub use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+    pub use phalanx_math::na::{Isometry3, Vector3};
+    pub use phalanx_math::{Deg, Finger, Hand, Limits, Order, Rad};
 }
 
 /// The README's code blocks, compiled and run as doctests.

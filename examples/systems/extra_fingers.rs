@@ -1,10 +1,10 @@
 //! extra fingers: the body of the `extra_fingers` example and of `paper_systems`.
 
 use crate::common::{Chart, Noise, Options, Series, plot};
-use phalanx::control::{HoldGate, PositionHold};
-use phalanx::glove::{Command, presets as glove_presets};
-use phalanx::kinematics::presets::extra_fingers;
-use phalanx::learn::{Activation, Dataset, Init, LevenbergMarquardt, Ratios, Regressor, Split};
+use phalanx::control::HoldGate;
+use phalanx::learn::Ratios;
+use phalanx::prelude::*;
+use phalanx::presets::extra_fingers;
 use phalanx::sensors::LowPass;
 
 type Error = Box<dyn std::error::Error>;
@@ -49,8 +49,8 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     // The 50 Hz loop.
     let (fs, seconds) = (50.0, if options.quick { 20.0 } else { 60.0 });
-    let mut mapping = glove_presets::extra_fingers::mapping(net, 0.0)?;
-    let mut gate = HoldGate::new(PositionHold::extra_fingers(), 6);
+    let mut mapping = extra_fingers::mapping(net, Deg(0.0))?;
+    let mut gate = HoldGate::new(extra_fingers::position_hold(), 6);
     let (mut lp1, mut lp2) = (LowPass::new(5.0, fs)?, LowPass::new(5.0, fs)?);
     let mut noise = Noise::new(7);
     let (thumb_chain, finger_chain) = (
@@ -74,7 +74,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         let f_rt = if (20.0..23.0).contains(&t) { 9.8 } else { 0.5 };
         let (y1, y2) = (lp1.update(x1), lp2.update(x2));
         mapping.apply(&[y1, y2, x3], &mut commands)?;
-        let mut targets: [f64; 6] = core::array::from_fn(|i| commands[i].value);
+        let mut targets: [f64; 6] = core::array::from_fn(|i| commands[i].deg().0);
         if gate.apply(x3, f_rt, 0.0, &mut targets)? {
             held_s += 1.0 / fs;
         }
@@ -134,7 +134,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             points: false,
         },
     );
-    let names = glove_presets::extra_fingers::SERVOS;
+    let names = extra_fingers::SERVOS;
     plot(
         options,
         "extra_fingers_servos.svg",

@@ -3,16 +3,26 @@
 use crate::common::{Chart, Options, Series, plot};
 
 use phalanx::grasp::{
-    FINGERS, Grasp, GraspMode, GraspPredictor, GraspSequence, GraspType, INMOOV_TOLERANCES_DEG,
-    KnnGrasp, KnowledgeBase, NetworkGrasp, ObjectFeatures, SizeBins, leave_one_out,
+    CSV_ORDER, Grasp, GraspMode, GraspSequence, GraspType, NetworkGrasp, SizeBins, leave_one_out,
 };
-use phalanx::learn::{Activation, Backprop, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx::learn::Backprop;
+use phalanx::prelude::*;
+use phalanx::presets::inmoov;
 
 type Error = Box<dyn std::error::Error>;
 
+/// The fingers in the column order of Appendix C, with the thesis's names.
+fn appendix_c() -> impl Iterator<Item = (Finger, &'static str)> {
+    CSV_ORDER.fingers().into_iter().map(|f| match f {
+        Finger::Little => (f, "pinky"),
+        _ => (f, f.name()),
+    })
+}
+
 /// Runs the system end to end, plots into `options.out`.
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
-    let kb = KnowledgeBase::inmoov();
+    let kb = inmoov::knowledge_base();
+    let tolerances = inmoov::tolerances();
     println!(
         "## InMoov knowledge base (002, Appendix C): {} records\n",
         kb.len()
@@ -34,7 +44,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
                 height_mm: 197.0,
                 location_in: 5.5,
             },
-            [56.0, 112.0, 81.0, 33.0, 76.0],
+            Hand::from_order(CSV_ORDER, [56.0, 112.0, 81.0, 33.0, 76.0]).map(Deg),
         ),
         (
             "unknown [61, 147, 6.5]",
@@ -43,12 +53,14 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
                 height_mm: 147.0,
                 location_in: 6.5,
             },
-            [51.0, 132.0, 116.0, 6.0, 74.0],
+            Hand::from_order(CSV_ORDER, [51.0, 132.0, 116.0, 6.0, 74.0]).map(Deg),
         ),
     ];
     for (name, object, thesis) in &objects {
-        let row = |model: &str, angles: [f64; 5], clamped: String, outside: String| {
-            let a: Vec<String> = angles.iter().map(|v| format!("{v:.0}")).collect();
+        let row = |model: &str, angles: Hand<Deg>, clamped: String, outside: String| {
+            let a: Vec<String> = appendix_c()
+                .map(|(f, _)| format!("{:.0}", angles[f].0))
+                .collect();
             println!(
                 "| {name} | {model} | {} | {clamped} | {outside} |",
                 a.join(" | ")
@@ -59,15 +71,13 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             ("3-24-5 LM", net.predict(object)?),
             ("2-NN", knn.predict(object)?),
         ] {
-            let clamped: Vec<&str> = FINGERS
-                .iter()
-                .zip(p.clamped)
-                .filter(|(_, c)| *c)
-                .map(|(f, _)| *f)
+            let clamped: Vec<&str> = appendix_c()
+                .filter(|&(f, _)| p.clamped[f])
+                .map(|(_, name)| name)
                 .collect();
             row(
                 model,
-                p.angles_deg,
+                p.angles,
                 if clamped.is_empty() {
                     "none".into()
                 } else {
@@ -78,19 +88,17 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         }
     }
     // Section 4.3's check: the known object against its manual record.
-    let c1_manual = kb.records()[0].pattern_deg();
-    let c1 = net.predict(&objects[0].1)?.angles_deg;
-    let checks: Vec<String> = FINGERS
-        .iter()
-        .enumerate()
-        .map(|(k, f)| {
-            let d = c1[k] - c1_manual[k];
-            let ok = if d.abs() <= INMOOV_TOLERANCES_DEG[k] {
+    let c1_manual = kb.records()[0].pattern;
+    let c1 = net.predict(&objects[0].1)?.angles;
+    let checks: Vec<String> = appendix_c()
+        .map(|(f, name)| {
+            let d = c1[f].0 - c1_manual[f].0;
+            let ok = if d.abs() <= tolerances[f].0 {
                 "within"
             } else {
                 "outside"
             };
-            format!("{f} {d:+.0}° ({ok} ±{})", INMOOV_TOLERANCES_DEG[k])
+            format!("{name} {d:+.0}° ({ok} ±{})", tolerances[f].0)
         })
         .collect();
     println!(
@@ -103,42 +111,36 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     );
     println!(
         "| model | {} |",
-        FINGERS
-            .iter()
-            .zip(INMOOV_TOLERANCES_DEG)
-            .map(|(f, t)| format!("{f} (±{t})"))
+        appendix_c()
+            .map(|(f, name)| format!("{name} (±{})", tolerances[f].0))
             .collect::<Vec<_>>()
             .join(" | ")
     );
     println!("| --- |{}", " --- |".repeat(5));
     let report = |name: &str, r: phalanx::grasp::LooReport| {
-        let cells: Vec<String> = (0..5)
-            .map(|k| format!("{:.1} ({}/28)", r.mean_abs_deg[k], r.within[k]))
+        let cells: Vec<String> = appendix_c()
+            .map(|(f, _)| format!("{:.1} ({}/28)", r.mean_abs_deg[f], r.within[f]))
             .collect();
         println!("| {name} | {} |", cells.join(" | "));
     };
     report(
         "3-24-5 LM",
-        leave_one_out(&kb, INMOOV_TOLERANCES_DEG, |b| {
-            NetworkGrasp::fit(b, 24, &lm, 0)
-        })?,
+        leave_one_out(&kb, &tolerances, |b| NetworkGrasp::fit(b, 24, &lm, 0))?,
     );
     report(
         "3-5-5 LM",
-        leave_one_out(&kb, INMOOV_TOLERANCES_DEG, |b| {
-            NetworkGrasp::fit(b, 5, &lm, 0)
-        })?,
+        leave_one_out(&kb, &tolerances, |b| NetworkGrasp::fit(b, 5, &lm, 0))?,
     );
     for k in [1, 2, 3] {
         report(
             &format!("{k}-NN"),
-            leave_one_out(&kb, INMOOV_TOLERANCES_DEG, |b| KnnGrasp::new(b, k))?,
+            leave_one_out(&kb, &tolerances, |b| KnnGrasp::new(b, k))?,
         );
     }
 
     println!("\n### Closing on the unknown object, thumb first, 60 °/s\n");
-    let target = knn.predict(&objects[1].1)?.angles_deg;
-    let closing = GraspSequence::new([0.0; 5], target, [60.0; 5])?;
+    let target = knn.predict(&objects[1].1)?.angles;
+    let closing = GraspSequence::new(Hand::splat(Deg(0.0)), target, Hand::splat(60.0))?;
     for t in [
         0.0,
         0.5,
@@ -146,7 +148,10 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         closing.finger_start_s() + 0.5,
         closing.duration_s(),
     ] {
-        let a: Vec<String> = closing.at(t).iter().map(|v| format!("{v:5.1}")).collect();
+        let at = closing.at(t);
+        let a: Vec<String> = appendix_c()
+            .map(|(f, _)| format!("{:5.1}", at[f].0))
+            .collect();
         println!("  t {t:4.2} s: index..thumb {}", a.join(" "));
     }
     let samples: Vec<f64> = (0..=120)
@@ -159,12 +164,10 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             title: "Thumb-first closing on the unknown object, 60 deg/s",
             x_label: "time (s)",
             y_label: "servo angle (deg)",
-            series: FINGERS
-                .iter()
-                .enumerate()
-                .map(|(k, name)| Series {
+            series: appendix_c()
+                .map(|(f, name)| Series {
                     name,
-                    points: samples.iter().map(|&t| (t, closing.at(t)[k])).collect(),
+                    points: samples.iter().map(|&t| (t, closing.at(t)[f].0)).collect(),
                 })
                 .collect(),
             points: false,
@@ -203,8 +206,8 @@ fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
         .records()
         .iter()
         .map(|r| {
-            let (x, y) = (r.features().to_array(), r.pattern_deg());
-            [x[0], x[1], x[2], y[0], y[1], y[2], y[3], y[4]]
+            let (x, y) = (r.object.to_array(), r.pattern.to_order(CSV_ORDER));
+            [x[0], x[1], x[2], y[0].0, y[1].0, y[2].0, y[3].0, y[4].0]
         })
         .collect();
     let data = Dataset::from_rows(3, 5, &rows)?;

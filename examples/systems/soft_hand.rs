@@ -1,8 +1,9 @@
 //! soft hand: the body of the `soft_hand` example and of `paper_systems`.
 
 use crate::common::{Chart, Options, Series, plot};
-use phalanx::grasp::GraspMode;
-use phalanx::prelude::*;
+use phalanx::grasp::{GraspMode, SizeBins};
+use phalanx::kinematics::{PinchContact, SoftIkSettings};
+use phalanx::presets::soft_hand;
 
 type Error = Box<dyn std::error::Error>;
 
@@ -214,7 +215,7 @@ fn size_bins() -> Result<(), Error> {
 /// final drop (m) and, per 0.2 s sample, `(t, drop mm, thumb and index
 /// bend motors deg)`.
 fn fill(compensate: bool) -> Result<(f64, Vec<[f64; 4]>), Error> {
-    let mut slip = SlipCompensator::soft_hand();
+    let mut slip = soft_hand::slip_compensator();
     let contact: f64 = 0.35; // bend-motor angle at first contact, rad
     let mut motors = [0.0; 10];
     for bend in motors.iter_mut().step_by(2) {

@@ -1,7 +1,8 @@
 //! telesar glove: the body of the `telesar_glove` example and of `paper_systems`.
 
 use crate::common::{Chart, Noise, Options, Series, plot};
-use phalanx::glove::{ArcsinBend, BendModel, Command, presets};
+use phalanx::glove::{ArcsinBend, BendModel};
+use phalanx::prelude::*;
 
 type Error = Box<dyn std::error::Error>;
 
@@ -79,18 +80,12 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         uncalibrated.apply(&frame, &mut other)?;
         clamped += report.clamped;
         let normalised = ch.normalise(frame[INDEX_MIDDLE])?.value;
-        let (ideal_deg, model_deg) = (
-            theta.to_degrees().min(112.0),
-            commands[J7].value.to_degrees(),
-        );
+        let (ideal_deg, model_deg) = (theta.to_degrees().min(112.0), commands[J7].deg().0);
         sq += (model_deg - ideal_deg).powi(2);
         fig9_ideal.push((normalised, ideal_deg));
         fig9_model.push((normalised, model_deg));
-        fig9_default.push((normalised, other[J7].value.to_degrees()));
-        distal.push((
-            theta.to_degrees(),
-            commands[INDEX_DISTAL].value.to_degrees(),
-        ));
+        fig9_default.push((normalised, other[J7].deg().0));
+        distal.push((theta.to_degrees(), commands[INDEX_DISTAL].deg().0));
     }
     println!(
         "J7 modelled vs real angle over 0-120°: RMS {:.2}° (limits clamp above 112°; {} clamped commands over the sweep)",

@@ -22,7 +22,10 @@
 //! ```
 //! use phalanx_control::{PositionHold, SlipCompensator};
 //!
-//! let mut slip = SlipCompensator::soft_hand();
+//! // Motor limits, rad: bend 0..0.95, lateral ±1.2, thumb first
+//! // (`phalanx::presets::soft_hand::motor_limits()` has the real ones).
+//! let limits: Vec<(f64, f64)> = (0..10).map(|k| if k % 2 == 0 { (0.0, 0.95) } else { (-1.2, 1.2) }).collect();
+//! let mut slip = SlipCompensator::soft_hand(&limits)?;
 //! let mut motors = [0.6, 0.0, 0.8, 0.0, 0.8, 0.0, 0.8, 0.0, 0.8, 0.0]; // rad
 //! for marker_mm in [0.0, 0.05, 0.4, 0.45] {
 //!     if let Some(drop) = slip.update(marker_mm * 1e-3, &mut motors)? {

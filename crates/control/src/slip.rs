@@ -4,7 +4,6 @@
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
 use crate::error::{Error, Result, positive, range};
-use phalanx_kinematics::SoftFinger;
 
 /// Eq. (24): slip when `|x_t − x_{t−Δt}| > THRES`, sampled every `Δt`.
 ///
@@ -87,7 +86,9 @@ pub struct SlipMotor {
 ///
 /// ```
 /// use phalanx_control::SlipCompensator;
-/// let mut c = SlipCompensator::soft_hand();
+/// // Bend motors 0..0.95 rad, lateral ±1.2 rad, thumb first.
+/// let limits: Vec<(f64, f64)> = (0..10).map(|k| if k % 2 == 0 { (0.0, 0.95) } else { (-1.2, 1.2) }).collect();
+/// let mut c = SlipCompensator::soft_hand(&limits)?;
 /// let mut motors = [0.5; 10]; // bend and lateral motors of five fingers, rad
 /// c.update(0.0, &mut motors)?;
 /// let slipped = c.update(0.5e-3, &mut motors)?; // 0.5 mm drop
@@ -124,39 +125,43 @@ impl SlipCompensator {
         Ok(Self { detector, motors })
     }
 
-    /// The soft hand of 003: thumb, then four fingers, each `[bend, lateral]`
-    /// motor. `k_s` = 7.75 (thumb) and 9.46 (fingers), read as degrees of
-    /// motor per millimetre of slip (the paper gives no unit; its Fig. 16
-    /// plots motor angles in degrees and displacement in mm). The paper
-    /// compensates by closing the fingers, so the gain acts on the bend
-    /// motors; lateral motors get 0. Motor limits come from the kinematic
-    /// presets: the motor angles at full bending and at ±full abduction.
-    pub fn soft_hand() -> Self {
+    /// The soft hand of 003 with its ten motors' limits (rad): thumb, then
+    /// four fingers, each `[bend, lateral]` motor. `k_s` = 7.75 (thumb) and
+    /// 9.46 (fingers), read as degrees of motor per millimetre of slip (the
+    /// paper gives no unit; its Fig. 16 plots motor angles in degrees and
+    /// displacement in mm). The paper compensates by closing the fingers,
+    /// so the gain acts on the bend motors; lateral motors get 0.
+    ///
+    /// The limits follow from the hand's kinematics (the motor angles at
+    /// full bending and at ±full abduction), which
+    /// `phalanx::presets::soft_hand::motor_limits()` computes.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ShapeMismatch`] unless there are ten limits;
+    /// [`Error::InvalidParameter`] for a non-finite or reversed one.
+    pub fn soft_hand(motor_limits: &[(f64, f64)]) -> Result<Self> {
+        if motor_limits.len() != 10 {
+            return Err(Error::ShapeMismatch {
+                what: "soft-hand motor limits",
+                expected: 10,
+                got: motor_limits.len(),
+            });
+        }
         let per_mm = |k: f64| k.to_radians() / 1e-3;
-        let motors_of = |f: &SoftFinger, k_s: f64| {
-            let bend = f.motors_from_joints(&f.constrained(f.max_bending, 0.0))[0];
-            let lateral = f.motors_from_joints(&f.constrained(0.0, f.max_abduction))[1].abs();
-            [
-                SlipMotor {
-                    gain: per_mm(k_s),
-                    limits: (0.0, bend),
+        let motors = motor_limits
+            .iter()
+            .enumerate()
+            .map(|(k, &limits)| SlipMotor {
+                gain: match k {
+                    0 => per_mm(7.75),
+                    _ if k % 2 == 0 => per_mm(9.46),
+                    _ => 0.0,
                 },
-                SlipMotor {
-                    gain: 0.0,
-                    limits: (-lateral, lateral),
-                },
-            ]
-        };
-        let thumb = phalanx_kinematics::presets::soft_hand::thumb();
-        let finger = phalanx_kinematics::presets::soft_hand::finger();
-        let mut motors = motors_of(&thumb, 7.75).to_vec();
-        for _ in 0..4 {
-            motors.extend(motors_of(&finger, 9.46));
-        }
-        Self {
-            detector: SlipDetector::soft_hand(),
-            motors,
-        }
+                limits,
+            })
+            .collect();
+        Self::new(SlipDetector::soft_hand(), motors)
     }
 
     /// The motors.
@@ -193,7 +198,7 @@ impl SlipCompensator {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
@@ -208,9 +213,17 @@ mod tests {
         assert!(SlipDetector::new(0.0, 0.2).is_err());
     }
 
+    /// Bend motors 0..0.95 rad, lateral ±1.2 rad: the shape of the soft
+    /// hand's limits (the facade's preset computes the real ones).
+    pub(crate) fn motor_limits() -> Vec<(f64, f64)> {
+        (0..10)
+            .map(|k| if k % 2 == 0 { (0.0, 0.95) } else { (-1.2, 1.2) })
+            .collect()
+    }
+
     #[test]
     fn gains_of_the_paper() {
-        let c = SlipCompensator::soft_hand();
+        let c = SlipCompensator::soft_hand(&motor_limits()).unwrap();
         assert_eq!(c.motors().len(), 10);
         assert_relative_eq!(
             c.motors()[0].gain,
@@ -223,13 +236,14 @@ mod tests {
             epsilon = 1e-9
         );
         assert_eq!(c.motors()[1].gain, 0.0);
-        assert!(c.motors().iter().all(|m| m.limits.1 > m.limits.0));
+        assert_eq!(c.motors()[3].limits, (-1.2, 1.2));
+        assert!(SlipCompensator::soft_hand(&motor_limits()[..9]).is_err());
     }
 
     proptest! {
         #[test]
         fn compensation_never_leaves_the_limits(xs in proptest::collection::vec(proptest::num::f64::ANY, 1..40), start in proptest::collection::vec(-10.0f64..10.0, 10)) {
-            let mut c = SlipCompensator::soft_hand();
+            let mut c = SlipCompensator::soft_hand(&motor_limits()).unwrap();
             let mut motors = start.clone();
             for x in xs {
                 c.update(x, &mut motors).unwrap();

@@ -117,20 +117,20 @@ impl VisualServo {
         })
     }
 
-    /// The controller of 003 with the motor limits of
-    /// [`crate::SlipCompensator::soft_hand`].
-    pub fn soft_hand() -> Self {
-        let limits = crate::slip::SlipCompensator::soft_hand()
-            .motors()
-            .iter()
-            .map(|m| m.limits)
-            .collect();
-        Self {
-            pids: [Pid::soft_hand(); 3],
-            error_scale: [1f64.to_degrees(), 1e3, 1e3],
-            max_step: 0.02,
-            motor_limits: limits,
-        }
+    /// The controller of 003 over the ten motor limits of
+    /// [`crate::SlipCompensator::soft_hand`] (rad, thumb first,
+    /// `[bend, lateral]` per finger).
+    ///
+    /// # Errors
+    ///
+    /// As [`VisualServo::new`].
+    pub fn soft_hand(motor_limits: Vec<(f64, f64)>) -> Result<Self> {
+        Self::new(
+            PidGains::soft_hand_visual_servo(),
+            [1f64.to_degrees(), 1e3, 1e3],
+            0.02,
+            motor_limits,
+        )
     }
 
     /// The motor limits.
@@ -246,7 +246,7 @@ mod tests {
     }
 
     fn run(target: ObjectPose, seconds: f64) -> (InHandObject, VisualServo) {
-        let mut servo = VisualServo::soft_hand();
+        let mut servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
         let mut motors = grasp(&servo);
         let mut object = InHandObject::new(motors);
         let dt = 1.0 / 30.0; // camera rate
@@ -271,7 +271,7 @@ mod tests {
                 .all(|&v| v == 1.0)
         );
         // In the model, a rotation primitive leaves x and z alone.
-        let servo = VisualServo::soft_hand();
+        let servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
         let g = grasp(&servo);
         let mut obj = InHandObject::new(g);
         let moved: Vec<f64> = g.iter().zip(rot).map(|(a, d)| a + 0.1 * d).collect();
@@ -328,7 +328,7 @@ mod tests {
         fn motors_stay_inside_their_limits(
             steps in proptest::collection::vec((proptest::num::f64::ANY, proptest::num::f64::ANY, -1.0f64..1.0), 1..30)
         ) {
-            let mut servo = VisualServo::soft_hand();
+            let mut servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
             let mut motors = grasp(&servo);
             for (target, measured, x) in steps {
                 let t = ObjectPose { rot_z: target, x, z: measured };

@@ -10,9 +10,15 @@
 //! | [`HandMapping`] | calibration → model → coupling → offset → electrical limits → pulses, per frame, no allocation; JSON | the three systems |
 //! | [`presets`] | InMoov (002), extra fingers (000), TELESAR V (001, Table 1 limits) | |
 //!
-//! Units: servo-side values are degrees (`angle_deg`, `pulse_ms`); the
-//! TELESAR joints are radians; readings keep their units (volts, ADC
-//! counts, or normalised 0..1).
+//! Units: every output has an angle unit, fixed by the [`Deg`] or [`Rad`]
+//! types it was built with, and every [`Command`] carries it, read back as
+//! [`Command::deg`] or [`Command::rad`]; servos receive degrees and
+//! pulses are in ms (`pulse_ms`). The InMoov and extra-finger servos are
+//! degrees, the TELESAR joints radians; readings keep their units (volts,
+//! ADC counts, or normalised 0..1).
+//!
+//! [`Deg`]: phalanx_math::Deg
+//! [`Rad`]: phalanx_math::Rad
 //!
 //! **Safety.** Every command [`HandMapping::apply`] writes is inside the
 //! electrical limits of its output, for any frame: NaN, infinities, huge
@@ -37,9 +43,9 @@
 //! let mut frame = [1.2; 14]; // volts
 //! frame[4] = 1.0 + 1.4 * 0.55; // index middle sensor at the OK-sign reading
 //! let report = hand.apply(&frame, &mut commands)?;
-//! assert!((commands[6].value - 70f64.to_radians()).abs() < 1e-9);
+//! assert!((commands[6].deg().0 - 70.0).abs() < 1e-9); // a radian output, read in degrees
 //! // The distal joint follows at 0.7.
-//! assert!((commands[16].value - 0.7 * commands[6].value).abs() < 1e-12);
+//! assert!((commands[16].rad().0 - 0.7 * commands[6].rad().0).abs() < 1e-12);
 //! assert_eq!(report.faults, 0);
 //! # Ok::<(), phalanx_glove::Error>(())
 //! ```
@@ -55,7 +61,7 @@ mod servo;
 pub use bend::{ArcsinBend, InputPolicy, LinearBend};
 pub use error::{Error, Result};
 pub use mapping::{
-    BendModel, Clamp, Command, Fault, FrameReport, HandMapping, LearnedMapper, OutputSpec,
-    ServoSpec, Source,
+    BendModel, Command, Fault, FrameReport, HandMapping, LearnedMapper, OutputSpec, ServoSpec,
+    Source,
 };
 pub use servo::{ServoPwm, TendonFinger};

@@ -3,10 +3,11 @@
 //! servo pulse, for every output of a hand, without allocating.
 
 use crate::bend::{ArcsinBend, LinearBend};
+use crate::error::finite;
 use crate::error::{Error, Result};
 use crate::servo::ServoPwm;
-use phalanx_kinematics::{JointLimits, Mimic};
 use phalanx_learn::{Regressor, Workspace};
+use phalanx_math::{Angle, AngleUnit, Clamp, Coupling, Deg, Finger, Hand, Limits, Rad};
 use phalanx_sensors::{GloveCalibration, RateDivider};
 
 /// How a channel value becomes an output value.
@@ -21,7 +22,8 @@ pub enum BendModel {
     Arcsin(ArcsinBend),
 }
 
-/// Where an output's value comes from.
+/// Where an output's value comes from. Every value is in the unit of the
+/// output it feeds (see [`OutputSpec`]).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Source {
@@ -34,9 +36,9 @@ pub enum Source {
         model: BendModel,
     },
     /// `ratio · master + offset` of an earlier output's final (clamped)
-    /// command: the 0.7 coupling of section 3.1 of 001, in the type that
-    /// phalanx-kinematics uses for coupled joints.
-    Coupled(Mimic),
+    /// command, read in this output's unit: the 0.7 coupling of section
+    /// 3.1 of 001.
+    Coupled(Coupling),
     /// Output `index` of the mapping's learned mapper.
     Learned {
         /// Index into the regressor's outputs.
@@ -47,15 +49,32 @@ pub enum Source {
 }
 
 /// A servo behind an output: the pulse it reads, and how it is mounted.
+/// Built by [`ServoSpec::new`]; the trim is checked once, there and on
+/// deserialisation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "ServoData"))]
 pub struct ServoSpec {
-    /// Pulse law.
-    pub pwm: ServoPwm,
-    /// Mounted the other way round: servo angle = range − command.
-    pub reversed: bool,
-    /// Added to the servo angle after the direction, degrees.
-    pub trim_deg: f64,
+    pwm: ServoPwm,
+    reversed: bool,
+    trim: Deg,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct ServoData {
+    pwm: ServoPwm,
+    reversed: bool,
+    trim: Deg,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<ServoData> for ServoSpec {
+    type Error = Error;
+    fn try_from(d: ServoData) -> Result<Self> {
+        let spec = Self::new(d.pwm).with_trim(d.trim)?;
+        Ok(if d.reversed { spec.reversed() } else { spec })
+    }
 }
 
 impl ServoSpec {
@@ -64,80 +83,234 @@ impl ServoSpec {
         Self {
             pwm,
             reversed: false,
-            trim_deg: 0.0,
+            trim: Deg(0.0),
         }
     }
 
-    /// Pulse width for a command in degrees (always inside the pulse range).
+    /// The same servo mounted the other way round: servo angle = range −
+    /// command.
+    pub fn reversed(mut self) -> Self {
+        self.reversed = !self.reversed;
+        self
+    }
+
+    /// The same servo with `trim` added to its angle after the direction.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite trim.
+    pub fn with_trim(mut self, trim: Deg) -> Result<Self> {
+        self.trim = Deg(finite("servo trim", trim.0)?);
+        Ok(self)
+    }
+
+    /// The pulse law.
+    pub fn pwm(&self) -> &ServoPwm {
+        &self.pwm
+    }
+
+    /// Pulse width, ms, for a command (always inside the pulse range).
     #[inline]
-    pub fn pulse_ms(&self, command_deg: f64) -> f64 {
+    pub fn pulse_ms(&self, command: Deg) -> f64 {
         let a = if self.reversed {
-            self.pwm.range_deg() - command_deg
+            self.pwm.range().0 - command.0
         } else {
-            command_deg
+            command.0
         };
-        self.pwm.pulse_ms(a + self.trim_deg)
+        self.pwm.pulse_ms(Deg(a + self.trim.0))
     }
 }
 
-/// One output of a hand mapping: a servo angle (degrees) or a joint angle
-/// (radians), as its preset says.
+/// One output of a hand mapping: a servo angle or a joint angle, in the
+/// [`AngleUnit`] its constructor's types fixed.
+///
+/// The source value, the offset, the limits and the safe value are all in
+/// that unit, and each [`Command`] carries it; a servo behind the output
+/// always receives degrees. Built by [`OutputSpec::new`] and the `with_*`
+/// methods, which check what they take.
+///
+/// ```
+/// use phalanx_glove::{OutputSpec, Source};
+/// use phalanx_math::{Deg, Limits, Rad};
+/// // A TELESAR joint: radians in, radians out.
+/// let j7 = OutputSpec::new("J7", Source::Fixed(0.0), Limits::same(Rad(0.0), Rad(1.95))?, Rad(0.0))?;
+/// // An offset given in degrees lands in the joint's radians.
+/// let j7 = j7.with_offset(Deg(10.0))?;
+/// assert!((j7.offset() - 10f64.to_radians()).abs() < 1e-15);
+/// // A safe value outside the limits is refused.
+/// assert!(OutputSpec::new("J1", Source::Fixed(0.0), Limits::same(Deg(0.0), Deg(90.0))?, Deg(-1.0)).is_err());
+/// # Ok::<(), phalanx_glove::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "OutputData"))]
 pub struct OutputSpec {
-    /// Name, unique in the mapping.
-    pub name: String,
-    /// Where the value comes from.
-    pub source: Source,
-    /// Added to the source value before the limits: the offset block of
-    /// 000_fb375101f8a70ec3.txt that moves network outputs into 0..180°.
-    pub offset: f64,
-    /// Commands are clamped to `limits.electrical`.
-    pub limits: JointLimits,
-    /// The command when the input is missing, not finite or rejected by its
-    /// model; inside the electrical limits.
-    pub safe: f64,
-    /// The servo that receives the command, if any (degrees).
-    pub servo: Option<ServoSpec>,
+    name: String,
+    source: Source,
+    unit: AngleUnit,
+    offset: f64,
+    limits: Limits,
+    safe: f64,
+    servo: Option<ServoSpec>,
+    finger: Option<Finger>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct OutputData {
+    name: String,
+    source: Source,
+    unit: AngleUnit,
+    offset: f64,
+    limits: Limits,
+    safe: f64,
+    servo: Option<ServoSpec>,
+    finger: Option<Finger>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<OutputData> for OutputSpec {
+    type Error = Error;
+    fn try_from(d: OutputData) -> Result<Self> {
+        let spec = Self {
+            name: d.name,
+            source: d.source,
+            unit: d.unit,
+            offset: d.offset,
+            limits: d.limits,
+            safe: d.safe,
+            servo: d.servo,
+            finger: d.finger,
+        };
+        spec.check()?;
+        Ok(spec)
+    }
 }
 
 impl OutputSpec {
-    /// An output from a source, with its limits and safe value, no offset
-    /// and no servo.
-    pub fn new(name: impl Into<String>, source: Source, limits: JointLimits, safe: f64) -> Self {
-        Self {
+    /// An output of `A`'s unit from a source, with its limits and safe
+    /// value, no offset, no servo and no finger.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidMapping`] when the safe value is not finite or lies
+    /// outside the electrical limits, or a fixed or coupled source is not
+    /// finite.
+    pub fn new<A: Angle>(
+        name: impl Into<String>,
+        source: Source,
+        limits: Limits<A>,
+        safe: A,
+    ) -> Result<Self> {
+        let spec = Self {
             name: name.into(),
             source,
+            unit: A::UNIT,
             offset: 0.0,
-            limits,
-            safe,
+            limits: limits.to_values(),
+            safe: safe.value(),
             servo: None,
-        }
+            finger: None,
+        };
+        spec.check()?;
+        Ok(spec)
     }
 
-    /// The same output driving `servo`.
+    /// The same output with `offset` added to the source value before the
+    /// limits (the offset block of 000_fb375101f8a70ec3.txt that moves
+    /// network outputs into 0..180°), converted into the output's unit.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidMapping`] for a non-finite offset.
+    pub fn with_offset<A: Angle>(mut self, offset: A) -> Result<Self> {
+        self.offset = offset.value_in(self.unit);
+        self.check()?;
+        Ok(self)
+    }
+
+    /// The same output driving `servo`, which receives the command in
+    /// degrees.
     pub fn with_servo(mut self, servo: ServoSpec) -> Self {
         self.servo = Some(servo);
         self
     }
-}
 
-/// Which limit a command was clamped to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Clamp {
-    /// Inside the electrical range.
-    #[default]
-    None,
-    /// Raised to the lower limit.
-    Lower,
-    /// Lowered to the upper limit.
-    Upper,
+    /// The same output marked as the one that moves `finger`, so that
+    /// per-finger targets reach it ([`HandMapping::command_fingers`]).
+    pub fn for_finger(mut self, finger: Finger) -> Self {
+        self.finger = Some(finger);
+        self
+    }
+
+    fn check(&self) -> Result<()> {
+        let bad = |reason| {
+            Err(Error::InvalidMapping {
+                output: self.name.clone(),
+                reason,
+            })
+        };
+        if !(self.safe.is_finite() && self.offset.is_finite()) {
+            return bad("safe value and offset must be finite");
+        }
+        if !self.limits.contains(self.safe) {
+            return bad("the safe value lies outside the electrical limits");
+        }
+        match &self.source {
+            Source::Fixed(v) if !v.is_finite() => bad("fixed value must be finite"),
+            _ => Ok(()),
+        }
+    }
+
+    /// Name, unique in the mapping.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Where the value comes from.
+    pub fn source(&self) -> &Source {
+        &self.source
+    }
+
+    /// The unit of the source value, offset, limits, safe value and
+    /// commands.
+    pub fn unit(&self) -> AngleUnit {
+        self.unit
+    }
+
+    /// Offset, in [`OutputSpec::unit`].
+    pub fn offset(&self) -> f64 {
+        self.offset
+    }
+
+    /// Limits, in [`OutputSpec::unit`]; commands are clamped to the
+    /// electrical range.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// The command when the input is missing, not finite or rejected by
+    /// its model, in [`OutputSpec::unit`]; inside the electrical limits.
+    pub fn safe(&self) -> f64 {
+        self.safe
+    }
+
+    /// The servo that receives the command, if any.
+    pub fn servo(&self) -> Option<&ServoSpec> {
+        self.servo.as_ref()
+    }
+
+    /// The finger this output moves, if it is marked with one.
+    pub fn finger(&self) -> Option<Finger> {
+        self.finger
+    }
 }
 
 /// Why an output fell back to its safe value.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Fault {
-    /// The channel is not in the frame.
+    /// The channel is not in the frame (or, for per-finger targets, the
+    /// output has no finger and no coupling or fixed value).
     Missing,
     /// The reading was NaN or infinite.
     NonFinite,
@@ -146,17 +319,43 @@ pub enum Fault {
     Rejected,
 }
 
-/// One actuator command.
+/// One actuator command: an angle that carries its unit, inside its
+/// output's electrical limits.
+///
+/// Read it as [`Command::deg`] or [`Command::rad`]; either converts from
+/// the output's unit, so degrees cannot be mistaken for radians.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Command {
-    /// The command, inside the output's electrical limits.
-    pub value: f64,
+    value: f64,
+    unit: AngleUnit,
     /// Whether the limits changed it.
     pub clamp: Clamp,
-    /// Set when `value` is the safe value because of a bad input.
+    /// Set when the command is the safe value because of a bad input.
     pub fault: Option<Fault>,
-    /// The servo pulse for `value`, when the output drives a servo.
+    /// The servo pulse, ms, when the output drives a servo.
     pub pulse_ms: Option<f64>,
+}
+
+impl Command {
+    /// The command in degrees.
+    pub fn deg(&self) -> Deg {
+        Deg(self.unit.convert(self.value, AngleUnit::Deg))
+    }
+
+    /// The command in radians.
+    pub fn rad(&self) -> Rad {
+        Rad(self.unit.convert(self.value, AngleUnit::Rad))
+    }
+
+    /// The unit of the output that made it.
+    pub fn unit(&self) -> AngleUnit {
+        self.unit
+    }
+
+    /// The command as a number in `unit`.
+    pub fn value_in(&self, unit: AngleUnit) -> f64 {
+        self.unit.convert(self.value, unit)
+    }
 }
 
 /// A summary of one mapped frame.
@@ -290,14 +489,15 @@ impl LearnedMapper {
 /// ```
 /// use phalanx_glove::presets;
 /// use phalanx_glove::{Command, Fault};
-/// // The InMoov glove of 002: five divider voltages, thumb to pinky.
+/// use phalanx_math::Deg;
+/// // The InMoov glove of 002: five divider voltages, thumb to little.
 /// let mut hand = presets::inmoov::mapping();
 /// let mut commands = [Command::default(); 5];
 /// hand.apply(&[0.49, 0.44, f64::NAN, 0.62, 0.30], &mut commands)?;
-/// assert!((commands[0].value - 45.0).abs() < 1e-9); // thumb: half way, Table 3.3 bounds
-/// assert_eq!(commands[1].value, 130.0); // index fully bent
+/// assert!((commands[0].deg().0 - 45.0).abs() < 1e-9); // thumb: half way, Table 3.3 bounds
+/// assert_eq!(commands[1].deg(), Deg(130.0)); // index fully bent
 /// assert_eq!(commands[2].fault, Some(Fault::NonFinite)); // middle: safe value
-/// assert_eq!(commands[2].value, 0.0);
+/// assert_eq!(commands[2].deg(), Deg(0.0));
 /// # Ok::<(), phalanx_glove::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -339,9 +539,10 @@ impl HandMapping {
     /// Version of the JSON layout of [`HandMapping::to_json`].
     pub const FORMAT_VERSION: u32 = 1;
 
-    /// A mapping, checked: unique output names, limits that nest, safe
-    /// values and fixed values inside the electrical limits, couplings to
-    /// an earlier, existing output, learned indices the mapper has.
+    /// A mapping, checked: unique output names, at most one output per
+    /// finger, couplings to an earlier, existing output, learned indices
+    /// the mapper has. Each output checked its own limits and safe value
+    /// when it was built.
     ///
     /// # Errors
     ///
@@ -359,40 +560,18 @@ impl HandMapping {
         };
         let mut masters = Vec::with_capacity(outputs.len());
         for (k, o) in outputs.iter().enumerate() {
-            let ((ml, mu), (el, eu)) = (o.limits.mechanical, o.limits.electrical);
-            if ![ml, mu, el, eu, o.safe, o.offset]
-                .iter()
-                .all(|v| v.is_finite())
-            {
-                return bad(o, "limits, safe value and offset must be finite");
-            }
-            if !(ml <= el && el <= eu && eu <= mu) {
-                return bad(
-                    o,
-                    "need mechanical lower <= electrical lower <= electrical upper <= mechanical upper",
-                );
-            }
-            if !(el..=eu).contains(&o.safe) {
-                return bad(o, "the safe value lies outside the electrical limits");
-            }
-            if outputs[..k].iter().any(|p| p.name == o.name) {
+            let earlier = &outputs[..k];
+            if earlier.iter().any(|p| p.name == o.name) {
                 return bad(o, "duplicate output name");
             }
-            if o.servo.is_some_and(|s| !s.trim_deg.is_finite()) {
-                return bad(o, "servo trim must be finite");
+            if o.finger.is_some() && earlier.iter().any(|p| p.finger == o.finger) {
+                return bad(o, "a second output for the same finger");
             }
             let master = match &o.source {
-                Source::Coupled(m) => {
-                    if !(m.ratio.is_finite() && m.offset.is_finite()) {
-                        return bad(o, "coupling ratio and offset must be finite");
-                    }
-                    match outputs[..k].iter().position(|p| p.name == m.master) {
-                        Some(i) => Some(i),
-                        None => {
-                            return bad(o, "couples to an output that is not defined before it");
-                        }
-                    }
-                }
+                Source::Coupled(c) => match earlier.iter().position(|p| p.name == c.master()) {
+                    Some(i) => Some(i),
+                    None => return bad(o, "couples to an output that is not defined before it"),
+                },
                 Source::Learned { index } => {
                     if learned
                         .as_ref()
@@ -402,7 +581,6 @@ impl HandMapping {
                     }
                     None
                 }
-                Source::Fixed(v) if !v.is_finite() => return bad(o, "fixed value must be finite"),
                 _ => None,
             };
             masters.push(master);
@@ -473,20 +651,13 @@ impl HandMapping {
     /// [`Error::ShapeMismatch`] when `commands` does not have one slot per
     /// output (nothing is written then).
     pub fn apply(&mut self, frame: &[f64], commands: &mut [Command]) -> Result<FrameReport> {
-        if commands.len() != self.outputs.len() {
-            return Err(Error::ShapeMismatch {
-                what: "command slots",
-                expected: self.outputs.len(),
-                got: commands.len(),
-            });
-        }
+        self.check_slots(commands)?;
         let calibration = self.calibration.as_ref();
         if let Some(l) = self.learned.as_mut() {
             l.update(|c| Self::channel(calibration, frame, c).ok());
         }
-        let mut report = FrameReport::default();
-        for k in 0..self.outputs.len() {
-            let o = &self.outputs[k];
+        let learned = self.learned.as_ref();
+        Ok(self.run(commands, |o| {
             let raw = match &o.source {
                 Source::Channel { channel, model } => Self::channel(calibration, frame, *channel)
                     .and_then(|v| match model {
@@ -494,55 +665,116 @@ impl HandMapping {
                         BendModel::Linear(m) => m.angle_deg(v).map_err(|_| Fault::Rejected),
                         BendModel::Arcsin(m) => m.bend(v).map_err(|_| Fault::Rejected),
                     }),
-                Source::Coupled(m) => match self.masters[k] {
-                    Some(i) => Ok(m.ratio * commands[i].value + m.offset),
-                    None => Err(Fault::Rejected),
-                },
-                Source::Learned { index } => self
-                    .learned
-                    .as_ref()
+                Source::Learned { index } => learned
                     .and_then(|l| l.output(*index))
                     .ok_or(Fault::Rejected),
-                Source::Fixed(v) => Ok(*v),
+                Source::Coupled(_) | Source::Fixed(_) => return None,
             };
-            let (el, eu) = o.limits.electrical;
-            let command = match raw.map(|v| v + o.offset) {
-                Ok(v) if v.is_finite() => {
-                    let clamp = if v < el {
-                        Clamp::Lower
-                    } else if v > eu {
-                        Clamp::Upper
-                    } else {
-                        Clamp::None
-                    };
-                    Command {
-                        value: v.clamp(el, eu),
-                        clamp,
-                        fault: None,
-                        pulse_ms: None,
-                    }
-                }
-                Ok(_) => Command {
-                    value: o.safe,
-                    clamp: Clamp::None,
-                    fault: Some(Fault::NonFinite),
-                    pulse_ms: None,
-                },
-                Err(fault) => Command {
-                    value: o.safe,
-                    clamp: Clamp::None,
-                    fault: Some(fault),
-                    pulse_ms: None,
-                },
-            };
-            report.clamped += usize::from(command.clamp != Clamp::None);
-            report.faults += usize::from(command.fault.is_some());
-            commands[k] = Command {
-                pulse_ms: o.servo.map(|s| s.pulse_ms(command.value)),
-                ..command
-            };
+            Some(raw.map(|v| v + o.offset))
+        }))
+    }
+
+    /// Commands per-finger targets (a grasp pattern, a slider of a front
+    /// panel) instead of a glove frame. The output marked with each finger
+    /// ([`OutputSpec::for_finger`]) takes that finger's target, converted
+    /// into its unit, through the same limits and servo as a frame (the
+    /// offset, which moves source values, does not apply); coupled and
+    /// fixed outputs follow as they do for a frame; any other output
+    /// takes its safe value with [`Fault::Missing`]. A non-finite target
+    /// gives its output's safe value with [`Fault::NonFinite`].
+    ///
+    /// ```
+    /// use phalanx_glove::{presets, Command};
+    /// use phalanx_math::{Deg, Finger, Hand, Order};
+    /// let hand = presets::inmoov::mapping();
+    /// // C1's pattern, listed index first as Appendix C of 002 lists it.
+    /// let c1 = Hand::from_order(Order::AppendixC, [53.0, 105.0, 85.0, 30.0, 70.0]).map(Deg);
+    /// let mut commands = [Command::default(); 5];
+    /// hand.command_fingers(&c1, &mut commands)?;
+    /// let thumb = hand.finger_output(Finger::Thumb).unwrap();
+    /// assert_eq!(hand.outputs()[thumb].name(), "thumb servo");
+    /// assert_eq!(commands[thumb].deg(), Deg(70.0));
+    /// # Ok::<(), phalanx_glove::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ShapeMismatch`] when `commands` does not have one slot per
+    /// output (nothing is written then).
+    pub fn command_fingers<A: Angle>(
+        &self,
+        targets: &Hand<A>,
+        commands: &mut [Command],
+    ) -> Result<FrameReport> {
+        self.check_slots(commands)?;
+        Ok(self.run(commands, |o| match (o.finger, &o.source) {
+            (Some(f), _) => Some(Ok(targets[f].value_in(o.unit))),
+            (None, Source::Coupled(_) | Source::Fixed(_)) => None,
+            (None, _) => Some(Err(Fault::Missing)),
+        }))
+    }
+
+    /// The index of the output marked with `finger`, if any.
+    pub fn finger_output(&self, finger: Finger) -> Option<usize> {
+        self.outputs.iter().position(|o| o.finger == Some(finger))
+    }
+
+    fn check_slots(&self, commands: &[Command]) -> Result<()> {
+        if commands.len() == self.outputs.len() {
+            Ok(())
+        } else {
+            Err(Error::ShapeMismatch {
+                what: "command slots",
+                expected: self.outputs.len(),
+                got: commands.len(),
+            })
         }
-        Ok(report)
+    }
+
+    /// Writes every command: `value` gives an output's value before the
+    /// limits, or `None` to evaluate its coupling or fixed value (plus the
+    /// offset) here. Then the limits, the safe value and the servo pulse
+    /// apply.
+    fn run(
+        &self,
+        commands: &mut [Command],
+        mut value: impl FnMut(&OutputSpec) -> Option<core::result::Result<f64, Fault>>,
+    ) -> FrameReport {
+        let mut report = FrameReport::default();
+        for (k, o) in self.outputs.iter().enumerate() {
+            let raw = value(o).unwrap_or_else(|| match (&o.source, self.masters[k]) {
+                (Source::Coupled(c), Some(i)) => {
+                    let master = commands.get(i).map_or(f64::NAN, |m| m.value_in(o.unit));
+                    Ok(c.follow(master) + o.offset)
+                }
+                (Source::Fixed(v), _) => Ok(*v + o.offset),
+                _ => Err(Fault::Rejected),
+            });
+            let (value, clamp, fault) = match raw {
+                Ok(v) if v.is_finite() => {
+                    let (v, clamp) = o.limits.clamp(v);
+                    (v, clamp, None)
+                }
+                Ok(_) => (o.safe, Clamp::None, Some(Fault::NonFinite)),
+                Err(fault) => (o.safe, Clamp::None, Some(fault)),
+            };
+            report.clamped += usize::from(clamp != Clamp::None);
+            report.faults += usize::from(fault.is_some());
+            let command = Command {
+                value,
+                unit: o.unit,
+                clamp,
+                fault,
+                pulse_ms: None,
+            };
+            if let Some(slot) = commands.get_mut(k) {
+                *slot = Command {
+                    pulse_ms: o.servo.map(|s| s.pulse_ms(command.deg())),
+                    ..command
+                };
+            }
+        }
+        report
     }
 
     /// The mapping as JSON, tagged with [`HandMapping::FORMAT_VERSION`].

@@ -3,51 +3,41 @@
 use crate::bend::{ArcsinBend, LinearBend};
 use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpec, Source};
 use crate::servo::ServoPwm;
-use phalanx_kinematics::JointLimits;
+use phalanx_math::{Deg, Hand, Limits};
 
-/// Joint limits from mechanical and electrical `(lower, upper)` ranges,
-/// in the unit of the output they bound.
-fn limits(mechanical: (f64, f64), electrical: (f64, f64)) -> JointLimits {
-    JointLimits {
-        mechanical,
-        electrical,
-    }
-}
-
-/// The InMoov hand of 002_e7a614811c84d710.txt: five flex voltages (thumb,
-/// index, middle, ring, pinky, as `phalanx_sensors::presets::inmoov`)
+/// The InMoov hand of 002_e7a614811c84d710.txt: five flex voltages (in
+/// the frame order of `phalanx_sensors::presets::inmoov`, thumb first)
 /// → Eq. (3.5) with the calibrated bounds of Table 3.3 → servo degrees in
-/// `[0, final]` (final 90/130/175/130/90°, Table 3.1) → 0.5–2 ms pulses
-/// (Eq. (3.4)). Safe value: 0°, the open hand.
+/// `[0, final]` (Table 3.1) → 0.5–2 ms pulses (Eq. (3.4)). Safe value:
+/// 0°, the open hand. Each output is marked with its finger and named
+/// after it (`thumb servo` … `little servo`), and clamps to
+/// `phalanx_sensors::presets::inmoov::servo_limits()`.
 pub mod inmoov {
     use super::*;
     use phalanx_sensors::presets::inmoov as glove;
 
-    /// Final servo angles, thumb to pinky, degrees (Table 3.1).
-    pub const FINAL_DEG: [f64; 5] = [90.0, 130.0, 175.0, 130.0, 90.0];
-
     // Table 3.3 bounds are distinct and the finals positive, so the
     // models and the mapping are valid.
     #[allow(clippy::expect_used)]
-    fn with_bounds(bounds: [glove::FlexBounds; 5]) -> HandMapping {
-        let outputs = glove::FINGERS
-            .iter()
-            .zip(bounds)
-            .zip(FINAL_DEG)
+    fn with_bounds(bounds: Hand<glove::FlexBounds>) -> HandMapping {
+        let finals = glove::final_servo_angles();
+        let limits = glove::servo_limits();
+        let outputs = glove::FRAME_ORDER
+            .fingers()
+            .into_iter()
             .enumerate()
-            .map(|(k, ((name, b), f))| {
-                let model = LinearBend::new(b.flat_volts, b.bent_volts, f)
+            .map(|(channel, finger)| {
+                let b = bounds[finger];
+                let model = LinearBend::new(b.flat_volts, b.bent_volts, finals[finger].0)
                     .expect("Table 3.3 bounds differ");
-                OutputSpec::new(
-                    format!("{name} servo"),
-                    Source::Channel {
-                        channel: k,
-                        model: BendModel::Linear(model),
-                    },
-                    limits((0.0, 180.0), (0.0, f)),
-                    0.0,
-                )
-                .with_servo(ServoSpec::new(ServoPwm::inmoov()))
+                let source = Source::Channel {
+                    channel,
+                    model: BendModel::Linear(model),
+                };
+                OutputSpec::new(format!("{finger} servo"), source, limits[finger], Deg(0.0))
+                    .expect("0° is inside the limits")
+                    .with_servo(ServoSpec::new(ServoPwm::inmoov()))
+                    .for_finger(finger)
             })
             .collect();
         HandMapping::new(None, None, outputs).expect("the preset is consistent")
@@ -86,15 +76,15 @@ pub mod extra_fingers {
     ];
 
     /// The mapping around a trained regressor (2 inputs, 6 outputs, in the
-    /// units the frames carry), with offset `offset_deg` added to every
-    /// network output (the paper's offset block; 0 when the network was
-    /// trained on 0..180° angles).
+    /// units the frames carry), with `offset` added to every network
+    /// output (the paper's offset block; 0 when the network was trained on
+    /// 0..180° angles).
     ///
     /// # Errors
     ///
     /// [`crate::Error::ShapeMismatch`] for a regressor of another shape,
     /// [`crate::Error::InvalidMapping`] for a non-finite offset.
-    pub fn mapping(regressor: Regressor, offset_deg: f64) -> crate::Result<HandMapping> {
+    pub fn mapping(regressor: Regressor, offset: Deg) -> crate::Result<HandMapping> {
         if regressor.outputs() != 6 {
             return Err(crate::Error::ShapeMismatch {
                 what: "regressor outputs",
@@ -103,20 +93,18 @@ pub mod extra_fingers {
             });
         }
         let learned = LearnedMapper::new(regressor, vec![0, 1], RateDivider::new(50, 20)?)?;
+        let limits = Limits::same(Deg(0.0), Deg(180.0))?;
         let outputs = SERVOS
             .iter()
             .enumerate()
-            .map(|(k, name)| OutputSpec {
-                offset: offset_deg,
-                ..OutputSpec::new(
-                    *name,
-                    Source::Learned { index: k },
-                    limits((0.0, 180.0), (0.0, 180.0)),
-                    0.0,
+            .map(|(k, name)| {
+                Ok(
+                    OutputSpec::new(*name, Source::Learned { index: k }, limits, Deg(0.0))?
+                        .with_offset(offset)?
+                        .with_servo(ServoSpec::new(ServoPwm::arduino_default())),
                 )
-                .with_servo(ServoSpec::new(ServoPwm::arduino_default()))
             })
-            .collect();
+            .collect::<crate::Result<_>>()?;
         HandMapping::new(None, Some(learned), outputs)
     }
 }
@@ -145,7 +133,7 @@ pub mod extra_fingers {
 pub mod telesar {
     use super::*;
     use core::f64::consts::FRAC_PI_2;
-    use phalanx_kinematics::Mimic;
+    use phalanx_math::{Coupling, Rad};
     use phalanx_sensors::{ChannelCalibration, Direction, GloveCalibration};
 
     /// A row of Table 1: joint, mechanical `(negative, positive)` and
@@ -199,11 +187,13 @@ pub mod telesar {
     pub const COUPLING: f64 = 0.7;
 
     /// Table 1 in radians, joint by joint.
-    pub fn joint_limits() -> Vec<(&'static str, JointLimits)> {
-        let rad = |(a, b): (f64, f64)| (a.to_radians(), b.to_radians());
+    // Table 1's rows are finite, ordered and nested.
+    #[allow(clippy::expect_used)]
+    pub fn joint_limits() -> Vec<(&'static str, Limits<Rad>)> {
+        let rad = |(a, b): (f64, f64)| (Deg(a).to_rad(), Deg(b).to_rad());
         JOINT_LIMITS_DEG
             .iter()
-            .map(|&(n, m, e)| (n, limits(rad(m), rad(e))))
+            .map(|&(n, m, e)| (n, Limits::new(rad(m), rad(e)).expect("Table 1 nests")))
             .collect()
     }
 
@@ -232,7 +222,7 @@ pub mod telesar {
             .map(|((name, l), sensor)| {
                 let source = match sensor {
                     Some(channel) => {
-                        let (lo, hi) = l.electrical;
+                        let (Rad(lo), Rad(hi)) = l.electrical();
                         let bound = if hi > 0.0 { hi } else { lo };
                         let model = ArcsinBend::new(0.0, bound / FRAC_PI_2).expect("finite limits");
                         Source::Channel {
@@ -242,7 +232,7 @@ pub mod telesar {
                     }
                     None => Source::Fixed(0.0),
                 };
-                OutputSpec::new(name, source, l, 0.0)
+                OutputSpec::new(name, source, l, Rad(0.0)).expect("0 is inside Table 1")
             })
             .collect();
         for (finger, middle_joint) in [
@@ -251,17 +241,17 @@ pub mod telesar {
             ("ring", "J13"),
             ("little", "J15"),
         ] {
-            let (lo, hi) = (0.0, COUPLING * 112f64.to_radians());
-            outputs.push(OutputSpec::new(
-                format!("{finger} distal"),
-                Source::Coupled(Mimic {
-                    master: middle_joint.to_string(),
-                    ratio: COUPLING,
-                    offset: 0.0,
-                }),
-                limits((lo, hi), (lo, hi)),
-                0.0,
-            ));
+            let range = Limits::same(Rad(0.0), Deg(COUPLING * 112.0).to_rad()).expect("ordered");
+            let coupling = Coupling::new(middle_joint, COUPLING, 0.0).expect("finite ratio");
+            outputs.push(
+                OutputSpec::new(
+                    format!("{finger} distal"),
+                    Source::Coupled(coupling),
+                    range,
+                    Rad(0.0),
+                )
+                .expect("0 is inside the range"),
+            );
         }
         HandMapping::new(Some(nominal_calibration()), None, outputs)
             .expect("the preset is consistent")
@@ -281,14 +271,15 @@ mod tests {
         // Fully bent glove: every driven joint at its bound, distal at 0.7 × middle joint.
         let mut c = [Command::default(); 20];
         m.apply(&[2.4; 14], &mut c).unwrap();
-        assert_relative_eq!(c[0].value, (-120f64).to_radians(), epsilon = 1e-12); // J1
-        assert_relative_eq!(c[6].value, 112f64.to_radians(), epsilon = 1e-12); // J7
-        assert_relative_eq!(c[7].value, 85f64.to_radians(), epsilon = 1e-12); // J8
-        assert_eq!((c[5].value, c[8].value), (0.0, 0.0)); // J6, J9 fixed
-        assert_relative_eq!(c[16].value, 0.7 * c[6].value, epsilon = 1e-12);
+        assert_relative_eq!(c[0].deg().0, -120.0, epsilon = 1e-12); // J1
+        assert_relative_eq!(c[6].rad().0, 112f64.to_radians(), epsilon = 1e-12); // J7
+        assert_relative_eq!(c[7].rad().0, 85f64.to_radians(), epsilon = 1e-12); // J8
+        assert_eq!((c[5].rad().0, c[8].rad().0), (0.0, 0.0)); // J6, J9 fixed
+        assert_relative_eq!(c[16].rad().0, 0.7 * c[6].rad().0, epsilon = 1e-12);
+        assert!(c.iter().all(|c| c.unit() == phalanx_math::AngleUnit::Rad));
         // Open hand: zeros.
         m.apply(&[1.0; 14], &mut c).unwrap();
-        assert!(c.iter().all(|c| c.value.abs() < 1e-12));
+        assert!(c.iter().all(|c| c.rad().0.abs() < 1e-12));
     }
 
     #[test]
@@ -297,11 +288,14 @@ mod tests {
         let mut c = [Command::default(); 5];
         // Fully bent past the calibrated bounds: final angles, Table 3.1.
         m.apply(&[0.2; 5], &mut c).unwrap();
-        for (k, f) in inmoov::FINAL_DEG.iter().enumerate() {
-            assert_eq!(c[k].value, *f);
+        let finals = phalanx_sensors::presets::inmoov::final_servo_angles();
+        for (finger, f) in finals.iter() {
+            let k = m.finger_output(finger).unwrap();
+            assert_eq!(m.outputs()[k].name(), format!("{finger} servo"));
+            assert_eq!(c[k].deg(), *f);
             assert_relative_eq!(
                 c[k].pulse_ms.unwrap(),
-                0.5 + 1.5 * f / 180.0,
+                0.5 + 1.5 * f.0 / 180.0,
                 epsilon = 1e-12
             );
         }

@@ -3,7 +3,7 @@
 //! relate one servo to the three joints of a finger (Table 2.1 of 002).
 
 use crate::error::{Error, Result, finite};
-use phalanx_math::{OutOfRange, Table1d};
+use phalanx_math::{Deg, OutOfRange, Table1d};
 
 /// The pulse a hobby servo reads: `pulse_ms = m · angle_deg + C`, Eq. (3.4)
 /// of 002, over `[0, range_deg]`, repeated at `frequency_hz`.
@@ -15,10 +15,11 @@ use phalanx_math::{OutOfRange, Table1d};
 ///
 /// ```
 /// use phalanx_glove::ServoPwm;
+/// use phalanx_math::Deg;
 /// let pwm = ServoPwm::inmoov();
-/// assert!((pwm.pulse_ms(90.0) - 1.25).abs() < 1e-12); // midpoint
-/// assert!((pwm.duty_cycle(180.0) - 0.1).abs() < 1e-12); // 2 ms of 20 ms
-/// assert_eq!(pwm.pulse_ms(f64::NAN), pwm.pulse_ms(0.0)); // NaN: the safe end
+/// assert!((pwm.pulse_ms(Deg(90.0)) - 1.25).abs() < 1e-12); // midpoint
+/// assert!((pwm.duty_cycle(Deg(180.0)) - 0.1).abs() < 1e-12); // 2 ms of 20 ms
+/// assert_eq!(pwm.pulse_ms(Deg(f64::NAN)), pwm.pulse_ms(Deg(0.0))); // NaN: the safe end
 /// # Ok::<(), phalanx_glove::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,9 +119,14 @@ impl ServoPwm {
         }
     }
 
-    /// Angle range, degrees.
-    pub fn range_deg(&self) -> f64 {
-        self.range_deg
+    /// Angle range: the servo turns over `0..range`.
+    pub fn range(&self) -> Deg {
+        Deg(self.range_deg)
+    }
+
+    /// Pulse widths at 0° and at the end of the range, ms.
+    pub fn pulse_range_ms(&self) -> (f64, f64) {
+        (self.min_pulse_ms, self.max_pulse_ms)
     }
 
     /// Slope `m` of Eq. (3.4), ms per degree.
@@ -128,22 +134,22 @@ impl ServoPwm {
         (self.max_pulse_ms - self.min_pulse_ms) / self.range_deg
     }
 
-    /// Pulse width for an angle, clamped to the servo's range; NaN gives
-    /// the 0° pulse.
+    /// Pulse width, ms, for an angle, clamped to the servo's range; NaN
+    /// gives the 0° pulse.
     #[inline]
-    pub fn pulse_ms(&self, angle_deg: f64) -> f64 {
-        let a = if angle_deg.is_nan() {
+    pub fn pulse_ms(&self, angle: Deg) -> f64 {
+        let a = if angle.0.is_nan() {
             0.0
         } else {
-            angle_deg.clamp(0.0, self.range_deg)
+            angle.0.clamp(0.0, self.range_deg)
         };
         self.min_pulse_ms + self.slope_ms_per_deg() * a
     }
 
     /// Duty cycle (0..1) for an angle: pulse width times frequency.
     #[inline]
-    pub fn duty_cycle(&self, angle_deg: f64) -> f64 {
-        self.pulse_ms(angle_deg) * self.frequency_hz / 1000.0
+    pub fn duty_cycle(&self, angle: Deg) -> f64 {
+        self.pulse_ms(angle) * self.frequency_hz / 1000.0
     }
 
     /// The angle a pulse commands, the inverse of [`ServoPwm::pulse_ms`].
@@ -152,7 +158,7 @@ impl ServoPwm {
     ///
     /// [`Error::NonFinite`] for NaN, [`Error::InvalidParameter`] outside
     /// the pulse range.
-    pub fn angle_deg(&self, pulse_ms: f64) -> Result<f64> {
+    pub fn angle(&self, pulse_ms: f64) -> Result<Deg> {
         finite("pulse width", pulse_ms)?;
         if !(self.min_pulse_ms..=self.max_pulse_ms).contains(&pulse_ms) {
             return Err(Error::InvalidParameter {
@@ -161,7 +167,7 @@ impl ServoPwm {
                 reason: "outside the servo's pulse range",
             });
         }
-        Ok((pulse_ms - self.min_pulse_ms) / self.slope_ms_per_deg())
+        Ok(Deg((pulse_ms - self.min_pulse_ms) / self.slope_ms_per_deg()))
     }
 }
 
@@ -332,21 +338,21 @@ mod tests {
     #[test]
     fn eq_3_4_endpoints_midpoint_and_slope() {
         let p = ServoPwm::inmoov();
-        assert_relative_eq!(p.pulse_ms(0.0), 0.5);
-        assert_relative_eq!(p.pulse_ms(180.0), 2.0);
-        assert_relative_eq!(p.pulse_ms(90.0), 1.25);
+        assert_relative_eq!(p.pulse_ms(Deg(0.0)), 0.5);
+        assert_relative_eq!(p.pulse_ms(Deg(180.0)), 2.0);
+        assert_relative_eq!(p.pulse_ms(Deg(90.0)), 1.25);
         // The thesis prints the slope rounded: 0.0083 ms/°.
         assert_relative_eq!(p.slope_ms_per_deg(), 0.0083, epsilon = 5e-5);
-        assert_relative_eq!(p.duty_cycle(0.0), 0.025);
-        assert_relative_eq!(p.angle_deg(1.25).unwrap(), 90.0, epsilon = 1e-12);
-        assert_eq!(p.pulse_ms(400.0), 2.0);
-        assert_eq!(p.pulse_ms(f64::NEG_INFINITY), 0.5);
+        assert_relative_eq!(p.duty_cycle(Deg(0.0)), 0.025);
+        assert_relative_eq!(p.angle(1.25).unwrap().0, 90.0, epsilon = 1e-12);
+        assert_eq!(p.pulse_ms(Deg(400.0)), 2.0);
+        assert_eq!(p.pulse_ms(Deg(f64::NEG_INFINITY)), 0.5);
         let a = ServoPwm::arduino_default();
-        assert_relative_eq!(a.pulse_ms(180.0), 2.4);
-        assert_relative_eq!(a.pulse_ms(90.0), 1.472, epsilon = 1e-12);
+        assert_relative_eq!(a.pulse_ms(Deg(180.0)), 2.4);
+        assert_relative_eq!(a.pulse_ms(Deg(90.0)), 1.472, epsilon = 1e-12);
         assert!(ServoPwm::new(2.0, 1.0, 180.0, 50.0).is_err());
         assert!(ServoPwm::new(0.5, 25.0, 180.0, 50.0).is_err());
-        assert!(p.angle_deg(3.0).is_err());
+        assert!(p.angle(3.0).is_err());
     }
 
     #[test]

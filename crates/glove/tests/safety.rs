@@ -7,6 +7,7 @@
 
 use phalanx_glove::{Command, Fault, HandMapping, LinearBend, ServoPwm, presets};
 use phalanx_learn::{Activation, Dataset, Init, Regressor};
+use phalanx_math::{AngleUnit, Deg};
 use proptest::prelude::*;
 
 /// A small untrained 2 → 6 regressor over the flex ranges of 000.
@@ -42,7 +43,7 @@ fn presets() -> Vec<(&'static str, HandMapping, usize)> {
         ("telesar", presets::telesar::mapping(), 14),
         (
             "extra fingers",
-            presets::extra_fingers::mapping(regressor(), 0.0).unwrap(),
+            presets::extra_fingers::mapping(regressor(), Deg(0.0)).unwrap(),
             3,
         ),
     ]
@@ -63,19 +64,22 @@ fn reading() -> impl Strategy<Value = f64> {
 
 fn check(mapping: &HandMapping, frame: &[f64], commands: &[Command]) -> Result<(), TestCaseError> {
     for (o, c) in mapping.outputs().iter().zip(commands) {
-        let (lo, hi) = o.limits.electrical;
+        let (lo, hi) = o.limits().electrical();
+        let value = c.value_in(o.unit());
+        prop_assert_eq!(c.unit(), o.unit());
         prop_assert!(
-            c.value >= lo && c.value <= hi,
+            value >= lo && value <= hi,
             "{}: {} outside [{lo}, {hi}] for {frame:?}",
-            o.name,
-            c.value
+            o.name(),
+            value
         );
         if c.fault.is_some() {
-            prop_assert_eq!(c.value, o.safe);
+            prop_assert_eq!(value, o.safe());
         }
-        if let Some(s) = o.servo {
+        if let Some(s) = o.servo() {
             let p = c.pulse_ms.unwrap();
-            prop_assert!(p >= s.pwm.pulse_ms(0.0) && p <= s.pwm.pulse_ms(s.pwm.range_deg()));
+            let (min, max) = s.pwm().pulse_range_ms();
+            prop_assert!(p >= min && p <= max);
         }
     }
     Ok(())
@@ -106,12 +110,12 @@ fn bad_channels_give_the_safe_value_and_a_flag() {
             .unwrap();
         assert!(report.faults > 0, "{name}");
         let flagged: Vec<_> = commands.iter().filter(|c| c.fault.is_some()).collect();
-        assert!(flagged.iter().all(|c| c.value == 0.0), "{name}");
+        assert!(flagged.iter().all(|c| c.deg() == Deg(0.0)), "{name}");
         // A frame that lacks every channel.
         mapping.apply(&[], &mut commands).unwrap();
         let direct = mapping.outputs().iter().zip(&commands).filter(|(o, _)| {
             !matches!(
-                o.source,
+                o.source(),
                 phalanx_glove::Source::Fixed(_) | phalanx_glove::Source::Coupled(_)
             )
         });
@@ -119,7 +123,7 @@ fn bad_channels_give_the_safe_value_and_a_flag() {
             assert!(
                 matches!(c.fault, Some(Fault::Missing) | Some(Fault::Rejected)),
                 "{name}: {}",
-                o.name
+                o.name()
             );
         }
         assert!(mapping.apply(&[0.0], &mut commands[..1]).is_err() || mapping.outputs().len() == 1);
@@ -150,13 +154,13 @@ fn table_3_2_calibration_rows() {
 #[test]
 fn learned_mapper_runs_at_20_of_50_hz_and_holds() {
     let reg = regressor();
-    let mut mapping = presets::extra_fingers::mapping(reg.clone(), 0.0).unwrap();
+    let mut mapping = presets::extra_fingers::mapping(reg.clone(), Deg(0.0)).unwrap();
     let mut c = [Command::default(); 6];
     // Frame 0 runs the network; frame 1 holds it although the input moved.
     mapping.apply(&[70.0, 55.0, 0.0], &mut c).unwrap();
     let want = reg.predict(&[70.0, 55.0]).unwrap();
     for (c, w) in c.iter().zip(&want) {
-        assert!((c.value - w.clamp(0.0, 180.0)).abs() < 1e-9);
+        assert!((c.deg().0 - w.clamp(0.0, 180.0)).abs() < 1e-9);
     }
     let first = c;
     mapping.apply(&[10.0, 100.0, 0.0], &mut c).unwrap();
@@ -164,24 +168,26 @@ fn learned_mapper_runs_at_20_of_50_hz_and_holds() {
     // Frame 2 runs it again (0, 2, 5, 7, ... of 50 Hz at 20 Hz).
     mapping.apply(&[10.0, 100.0, 0.0], &mut c).unwrap();
     let want = reg.predict(&[10.0, 100.0]).unwrap();
-    assert!((c[0].value - want[0].clamp(0.0, 180.0)).abs() < 1e-9);
+    assert!((c[0].deg().0 - want[0].clamp(0.0, 180.0)).abs() < 1e-9);
 }
 
 #[test]
 fn offsets_and_servo_directions() {
     let pwm = ServoPwm::inmoov();
-    let mut spec = phalanx_glove::ServoSpec::new(pwm);
-    assert!((spec.pulse_ms(0.0) - 0.5).abs() < 1e-12);
-    spec.reversed = true;
-    assert!((spec.pulse_ms(0.0) - 2.0).abs() < 1e-12);
-    spec.trim_deg = -18.0;
-    assert!((spec.pulse_ms(0.0) - pwm.pulse_ms(162.0)).abs() < 1e-12);
+    let spec = phalanx_glove::ServoSpec::new(pwm);
+    assert!((spec.pulse_ms(Deg(0.0)) - 0.5).abs() < 1e-12);
+    let spec = spec.reversed();
+    assert!((spec.pulse_ms(Deg(0.0)) - 2.0).abs() < 1e-12);
+    let spec = spec.with_trim(Deg(-18.0)).unwrap();
+    assert!((spec.pulse_ms(Deg(0.0)) - pwm.pulse_ms(Deg(162.0))).abs() < 1e-12);
+    assert!(spec.with_trim(Deg(f64::NAN)).is_err());
     // The offset block moves a network output of −30° into range.
-    let mut mapping = presets::extra_fingers::mapping(regressor(), 30.0).unwrap();
+    let mut mapping = presets::extra_fingers::mapping(regressor(), Deg(30.0)).unwrap();
     let mut c = [Command::default(); 6];
     mapping.apply(&[70.0, 55.0, 0.0], &mut c).unwrap();
     let raw = regressor().predict(&[70.0, 55.0]).unwrap();
-    assert!((c[0].value - (raw[0] + 30.0).clamp(0.0, 180.0)).abs() < 1e-9);
+    assert!((c[0].deg().0 - (raw[0] + 30.0).clamp(0.0, 180.0)).abs() < 1e-9);
+    assert!(c.iter().all(|c| c.unit() == AngleUnit::Deg));
 }
 
 #[test]

@@ -2,39 +2,44 @@
 //! object (Appendix C of 002_e7a614811c84d710.txt).
 
 use crate::error::{Error, Result};
+use phalanx_math::{Deg, Finger, Hand, Limits, Order};
 use serde::{Deserialize, Serialize};
 
-/// The CSV columns, in the order [`KnowledgeBase::to_csv`] writes them.
-const COLUMNS: [&str; 11] = [
+/// The feature columns of the CSV, in the order of Appendix C of 002.
+const FEATURE_COLUMNS: [&str; 6] = [
     "label",
     "shape",
     "source",
     "diameter_mm",
     "height_mm",
     "location_in",
-    "index_deg",
-    "middle_deg",
-    "ring_deg",
-    "pinky_deg",
-    "thumb_deg",
 ];
 
-/// Fingers of a grasp pattern, in the order of Appendix C of 002.
-pub const FINGERS: [&str; 5] = ["index", "middle", "ring", "pinky", "thumb"];
-
-/// Servo limits per finger, degrees: 0 to the final angle of Table 3.1
-/// of 002 (index 130, middle 175, ring 130, pinky 90, thumb 90).
-pub const INMOOV_SERVO_LIMITS_DEG: [(f64, f64); 5] = [
-    (0.0, 130.0),
-    (0.0, 175.0),
-    (0.0, 130.0),
-    (0.0, 90.0),
-    (0.0, 90.0),
+/// The pattern columns of the CSV, in the order of Appendix C of 002
+/// (index first, thumb last), with the appendix's names.
+const PATTERN_COLUMNS: [(Finger, &str); 5] = [
+    (Finger::Index, "index_deg"),
+    (Finger::Middle, "middle_deg"),
+    (Finger::Ring, "ring_deg"),
+    (Finger::Little, "pinky_deg"),
+    (Finger::Thumb, "thumb_deg"),
 ];
 
-/// Acceptable angle error per finger in section 4.3 of 002, degrees
-/// (±10 index, ±15 middle, ±10 ring, ±5 pinky, ±5 thumb).
-pub const INMOOV_TOLERANCES_DEG: [f64; 5] = [10.0, 15.0, 10.0, 5.0, 5.0];
+/// The finger order of a pattern on disk: Appendix C of 002.
+pub const CSV_ORDER: Order = Order::AppendixC;
+
+/// Acceptable angle error per finger in section 4.3 of 002: ±10° index,
+/// ±15° middle, ±10° ring, ±5° pinky, ±5° thumb.
+pub fn inmoov_tolerances() -> Hand<Deg> {
+    Hand::from_order(CSV_ORDER, [10.0, 15.0, 10.0, 5.0, 5.0]).map(Deg)
+}
+
+/// The limits of a base read without any: a servo's 0..180°.
+// 0..180 is ordered.
+#[allow(clippy::expect_used)]
+fn servo_travel() -> Hand<Limits<Deg>> {
+    Hand::splat(Limits::same(Deg(0.0), Deg(180.0)).expect("ordered"))
+}
 
 /// Object shape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -77,7 +82,7 @@ impl ObjectFeatures {
 }
 
 /// One grasp: an object, the servo angle of each finger, and where the
-/// record came from. Field names are the CSV columns.
+/// record came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GraspRecord {
     /// Object label (C1-M, S1-G, G-apple…).
@@ -86,114 +91,136 @@ pub struct GraspRecord {
     pub shape: Shape,
     /// Manual or glove.
     pub source: Source,
-    /// Diameter or width, mm.
-    pub diameter_mm: f64,
-    /// Height, mm.
-    pub height_mm: f64,
-    /// Location along Z, inches.
-    pub location_in: f64,
-    /// Index servo, degrees.
-    pub index_deg: f64,
-    /// Middle servo, degrees.
-    pub middle_deg: f64,
-    /// Ring servo, degrees.
-    pub ring_deg: f64,
-    /// Pinky servo, degrees.
-    pub pinky_deg: f64,
-    /// Thumb servo, degrees.
-    pub thumb_deg: f64,
+    /// The object's size and place.
+    pub object: ObjectFeatures,
+    /// The servo angle of each finger.
+    pub pattern: Hand<Deg>,
 }
 
 impl GraspRecord {
-    /// The object features.
-    pub fn features(&self) -> ObjectFeatures {
-        ObjectFeatures {
-            diameter_mm: self.diameter_mm,
-            height_mm: self.height_mm,
-            location_in: self.location_in,
-        }
-    }
-
-    /// The pattern, in [`FINGERS`] order.
-    pub fn pattern_deg(&self) -> [f64; 5] {
-        [
-            self.index_deg,
-            self.middle_deg,
-            self.ring_deg,
-            self.pinky_deg,
-            self.thumb_deg,
-        ]
-    }
-
-    /// The first column holding a bad value, and why.
-    fn problem(&self) -> Option<(&'static str, &'static str)> {
+    /// The first column holding a bad value, and why, for a base whose
+    /// servos travel over `limits`.
+    fn problem(&self, limits: &Hand<Limits<Deg>>) -> Option<(&'static str, &'static str)> {
+        let o = &self.object;
         let dims = [
-            ("diameter_mm", self.diameter_mm),
-            ("height_mm", self.height_mm),
-            ("location_in", self.location_in),
+            ("diameter_mm", o.diameter_mm),
+            ("height_mm", o.height_mm),
+            ("location_in", o.location_in),
         ];
         if let Some((c, _)) = dims.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
             return Some((c, "must be a finite, non-negative number"));
         }
-        let angles = [
-            "index_deg",
-            "middle_deg",
-            "ring_deg",
-            "pinky_deg",
-            "thumb_deg",
-        ]
-        .into_iter()
-        .zip(self.pattern_deg());
-        angles
+        PATTERN_COLUMNS
             .into_iter()
-            .find(|(_, v)| !(v.is_finite() && (0.0..=180.0).contains(v)))
-            .map(|(c, _)| (c, "must be a servo angle in 0..=180 degrees"))
+            .find(|&(f, _)| {
+                let (lo, hi) = limits[f].mechanical();
+                !(self.pattern[f].0.is_finite() && lo <= self.pattern[f] && self.pattern[f] <= hi)
+            })
+            .map(|(_, c)| (c, "must be a servo angle inside the servo's travel"))
     }
 }
 
-/// A set of grasp records.
+/// A set of grasp records, and the servo limits of the hand that made
+/// them (predictions are clamped to their electrical range; every record
+/// lies inside their mechanical range).
+///
+/// On disk the base is CSV with the columns of Appendix C of 002, in its
+/// order; columns are found by header name. CSV does not hold limits: a
+/// base read from CSV has a servo's 0..180°, until
+/// [`KnowledgeBase::with_servo_limits`] sets the hand's own.
 ///
 /// ```
 /// use phalanx_grasp::KnowledgeBase;
+/// use phalanx_math::Deg;
 /// let kb = KnowledgeBase::inmoov();
 /// assert_eq!(kb.len(), 28);
 /// let c1 = &kb.records()[0];
-/// assert_eq!((c1.label.as_str(), c1.diameter_mm, c1.index_deg), ("C1-M", 51.5, 53.0));
-/// let back = KnowledgeBase::from_csv(&kb.to_csv()?)?;
+/// assert_eq!((c1.label.as_str(), c1.object.diameter_mm, c1.pattern.index), ("C1-M", 51.5, Deg(53.0)));
+/// let back = KnowledgeBase::from_csv(&kb.to_csv()?)?.with_servo_limits(*kb.servo_limits())?;
 /// assert_eq!(back, kb);
 /// # Ok::<(), phalanx_grasp::Error>(())
 /// ```
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "KbData")]
 pub struct KnowledgeBase {
     records: Vec<GraspRecord>,
+    servo_limits: Hand<Limits<Deg>>,
+}
+
+#[derive(Deserialize)]
+struct KbData {
+    records: Vec<GraspRecord>,
+    servo_limits: Hand<Limits<Deg>>,
+}
+
+impl TryFrom<KbData> for KnowledgeBase {
+    type Error = Error;
+    fn try_from(d: KbData) -> Result<Self> {
+        Self::new(d.records)?.with_servo_limits(d.servo_limits)
+    }
+}
+
+impl Default for KnowledgeBase {
+    fn default() -> Self {
+        Self {
+            records: Vec::new(),
+            servo_limits: servo_travel(),
+        }
+    }
+}
+
+fn bad_record(row: usize, (column, message): (&str, &str)) -> Error {
+    Error::BadRow {
+        row: row as u64 + 1,
+        column: column.into(),
+        message: message.into(),
+    }
 }
 
 impl KnowledgeBase {
-    /// A base from records, each checked like a CSV row.
+    /// A base from records, each checked like a CSV row, for servos that
+    /// travel 0..180°.
     ///
     /// # Errors
     ///
     /// [`Error::BadRow`] for the first record with a bad value.
     pub fn new(records: Vec<GraspRecord>) -> Result<Self> {
-        for (k, r) in records.iter().enumerate() {
-            if let Some((column, message)) = r.problem() {
-                return Err(Error::BadRow {
-                    row: k as u64 + 1,
-                    column: column.into(),
-                    message: message.into(),
-                });
-            }
+        let mut kb = Self::default();
+        for r in records {
+            kb.push(r)?;
         }
-        Ok(Self { records })
+        Ok(kb)
+    }
+
+    /// The same records for a hand with `limits`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::BadRow`] for a record outside the mechanical limits.
+    pub fn with_servo_limits(mut self, limits: Hand<Limits<Deg>>) -> Result<Self> {
+        if let Some((k, p)) = self
+            .records
+            .iter()
+            .enumerate()
+            .find_map(|(k, r)| r.problem(&limits).map(|p| (k, p)))
+        {
+            return Err(bad_record(k, p));
+        }
+        self.servo_limits = limits;
+        Ok(self)
     }
 
     /// The 28 records of Appendix C of 002 (also `data/knowledge_data.csv`
-    /// of this repository), as recorded; row C5-M keeps the 44.4 mm its
+    /// of this repository), as recorded, with the InMoov servo limits
+    /// (`phalanx_sensors::presets::inmoov::servo_limits`, Table 3.1); row
+    /// C5-M keeps the 44.4 mm its
     /// appendix gives where Table 4.1 says 49.4 mm.
     // The embedded table is fixed and tested, so it always parses.
     #[allow(clippy::expect_used)]
     pub fn inmoov() -> Self {
-        Self::from_csv(include_str!("../../../data/knowledge_data.csv")).expect("Appendix C parses")
+        Self::from_csv(include_str!("../../../data/knowledge_data.csv"))
+            .and_then(|kb| kb.with_servo_limits(phalanx_sensors::presets::inmoov::servo_limits()))
+            .expect("Appendix C parses")
     }
 
     /// Reads CSV with the header `label,shape,source,diameter_mm,height_mm,
@@ -214,77 +241,105 @@ impl KnowledgeBase {
             .headers()
             .map_err(|e| Error::Csv(e.to_string()))?
             .clone();
-        let position = |name: &str| headers.iter().position(|h| h == name);
-        let columns: Vec<usize> = COLUMNS
+        let position = |name: &str| {
+            headers
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| Error::Csv(format!("missing column {name}")))
+        };
+        let features: Vec<usize> = FEATURE_COLUMNS
             .iter()
-            .map(|c| position(c).ok_or_else(|| Error::Csv(format!("missing column {c}"))))
+            .map(|c| position(c))
             .collect::<Result<_>>()?;
-        let mut records = Vec::new();
+        let angles: Vec<usize> = PATTERN_COLUMNS
+            .iter()
+            .map(|(_, c)| position(c))
+            .collect::<Result<_>>()?;
+        let mut kb = Self::default();
         for (k, row) in reader.records().enumerate() {
             let row_number = k as u64 + 1;
             let row = row.map_err(|e| Error::Csv(e.to_string()))?;
-            let field = |c: usize| -> Result<&str> {
-                row.get(columns[c]).ok_or_else(|| Error::BadRow {
-                    row: row_number,
-                    column: COLUMNS[c].into(),
-                    message: "missing field".into(),
-                })
-            };
-            let bad = |c: usize, message: String| Error::BadRow {
+            let bad = |column: &str, message: String| Error::BadRow {
                 row: row_number,
-                column: COLUMNS[c].into(),
+                column: column.into(),
                 message,
             };
-            let number = |c: usize| -> Result<f64> {
-                let f = field(c)?;
-                f.parse::<f64>()
-                    .map_err(|_| bad(c, format!("{f:?} is not a number")))
+            let field = |index: usize, column: &str| -> Result<&str> {
+                row.get(index)
+                    .ok_or_else(|| bad(column, "missing field".into()))
             };
-            let shape = match field(1)? {
+            let number = |index: usize, column: &str| -> Result<f64> {
+                let f = field(index, column)?;
+                f.parse::<f64>()
+                    .map_err(|_| bad(column, format!("{f:?} is not a number")))
+            };
+            let feature = |c: usize| number(features[c], FEATURE_COLUMNS[c]);
+            let shape = match field(features[1], "shape")? {
                 "cylinder" => Shape::Cylinder,
                 "sphere" => Shape::Sphere,
                 "other" => Shape::Other,
-                f => return Err(bad(1, format!("{f:?} is not cylinder, sphere or other"))),
+                f => {
+                    return Err(bad(
+                        "shape",
+                        format!("{f:?} is not cylinder, sphere or other"),
+                    ));
+                }
             };
-            let source = match field(2)? {
+            let source = match field(features[2], "source")? {
                 "manual" => Source::Manual,
                 "glove" => Source::Glove,
-                f => return Err(bad(2, format!("{f:?} is not manual or glove"))),
+                f => return Err(bad("source", format!("{f:?} is not manual or glove"))),
             };
+            let mut pattern = Hand::splat(Deg(0.0));
+            for (&index, &(finger, column)) in angles.iter().zip(&PATTERN_COLUMNS) {
+                pattern[finger] = Deg(number(index, column)?);
+            }
             let record = GraspRecord {
-                label: field(0)?.to_string(),
+                label: field(features[0], "label")?.to_string(),
                 shape,
                 source,
-                diameter_mm: number(3)?,
-                height_mm: number(4)?,
-                location_in: number(5)?,
-                index_deg: number(6)?,
-                middle_deg: number(7)?,
-                ring_deg: number(8)?,
-                pinky_deg: number(9)?,
-                thumb_deg: number(10)?,
+                object: ObjectFeatures {
+                    diameter_mm: feature(3)?,
+                    height_mm: feature(4)?,
+                    location_in: feature(5)?,
+                },
+                pattern,
             };
-            if let Some((column, message)) = record.problem() {
-                return Err(Error::BadRow {
-                    row: row_number,
-                    column: column.into(),
-                    message: message.into(),
-                });
-            }
-            records.push(record);
+            kb.push(record)?;
         }
-        Ok(Self { records })
+        Ok(kb)
     }
 
-    /// Writes the base as CSV with the header of [`KnowledgeBase::from_csv`].
+    /// Writes the base as CSV with the header of [`KnowledgeBase::from_csv`],
+    /// columns in the order of Appendix C.
     ///
     /// # Errors
     ///
     /// [`Error::Csv`] if writing fails.
     pub fn to_csv(&self) -> Result<String> {
+        let csv_error = |e: csv::Error| Error::Csv(e.to_string());
         let mut w = csv::Writer::from_writer(Vec::new());
+        let header = FEATURE_COLUMNS
+            .into_iter()
+            .chain(PATTERN_COLUMNS.map(|(_, c)| c));
+        w.write_record(header).map_err(csv_error)?;
         for r in &self.records {
-            w.serialize(r).map_err(|e| Error::Csv(e.to_string()))?;
+            let text = |s: &str| s.to_string();
+            let shape = match r.shape {
+                Shape::Cylinder => "cylinder",
+                Shape::Sphere => "sphere",
+                Shape::Other => "other",
+            };
+            let source = match r.source {
+                Source::Manual => "manual",
+                Source::Glove => "glove",
+            };
+            let o = &r.object;
+            let fields = [text(&r.label), text(shape), text(source)]
+                .into_iter()
+                .chain([o.diameter_mm, o.height_mm, o.location_in].map(|v| v.to_string()))
+                .chain(PATTERN_COLUMNS.map(|(f, _)| r.pattern[f].0.to_string()));
+            w.write_record(fields).map_err(csv_error)?;
         }
         let bytes = w.into_inner().map_err(|e| Error::Csv(e.to_string()))?;
         String::from_utf8(bytes).map_err(|e| Error::Csv(e.to_string()))
@@ -293,6 +348,11 @@ impl KnowledgeBase {
     /// The records.
     pub fn records(&self) -> &[GraspRecord] {
         &self.records
+    }
+
+    /// The servo limits of the hand the records belong to.
+    pub fn servo_limits(&self) -> &Hand<Limits<Deg>> {
+        &self.servo_limits
     }
 
     /// Number of records.
@@ -311,24 +371,21 @@ impl KnowledgeBase {
     ///
     /// [`Error::BadRow`] for a bad value.
     pub fn push(&mut self, record: GraspRecord) -> Result<()> {
-        if let Some((column, message)) = record.problem() {
-            return Err(Error::BadRow {
-                row: self.records.len() as u64 + 1,
-                column: column.into(),
-                message: message.into(),
-            });
+        if let Some(p) = record.problem(&self.servo_limits) {
+            return Err(bad_record(self.records.len(), p));
         }
         self.records.push(record);
         Ok(())
     }
 
-    /// The records `indices` as a new base.
+    /// The records `indices` as a new base, with the same limits.
     pub fn subset(&self, indices: &[usize]) -> Self {
         Self {
             records: indices
                 .iter()
                 .filter_map(|&i| self.records.get(i).cloned())
                 .collect(),
+            servo_limits: self.servo_limits,
         }
     }
 
@@ -337,7 +394,7 @@ impl KnowledgeBase {
     pub fn feature_ranges(&self) -> [(f64, f64); 3] {
         let mut r = [(f64::INFINITY, f64::NEG_INFINITY); 3];
         for rec in &self.records {
-            for (range, v) in r.iter_mut().zip(rec.features().to_array()) {
+            for (range, v) in r.iter_mut().zip(rec.object.to_array()) {
                 *range = (range.0.min(v), range.1.max(v));
             }
         }
@@ -357,9 +414,13 @@ mod tests {
         assert_eq!(kb.len(), 28);
         let apple = kb.records().iter().find(|r| r.label == "G-apple").unwrap();
         assert_eq!((apple.shape, apple.source), (Shape::Other, Source::Glove));
-        assert_eq!(apple.pattern_deg(), [109.0, 140.0, 91.0, 0.0, 43.0]);
+        assert_eq!(
+            apple.pattern,
+            Hand::from_order(CSV_ORDER, [109.0, 140.0, 91.0, 0.0, 43.0]).map(Deg)
+        );
+        assert_eq!(apple.pattern.thumb, Deg(43.0));
         let c5 = kb.records().iter().find(|r| r.label == "C5-M").unwrap();
-        assert_eq!(c5.diameter_mm, 44.4);
+        assert_eq!(c5.object.diameter_mm, 44.4);
         assert_eq!(
             kb.records()
                 .iter()
@@ -403,6 +464,28 @@ mod tests {
         let kb = KnowledgeBase::inmoov();
         let text = kb.to_csv().unwrap();
         assert!(text.starts_with(HEADER));
-        assert_eq!(KnowledgeBase::from_csv(&text).unwrap(), kb);
+        let back = KnowledgeBase::from_csv(&text).unwrap();
+        assert_eq!(back.records(), kb.records());
+        // Columns are found by name: a file with the thumb first reads the same.
+        let swapped = "label,shape,source,thumb_deg,diameter_mm,height_mm,location_in,index_deg,middle_deg,ring_deg,pinky_deg\n\
+                       C1,cylinder,manual,70,51.5,197,5.5,53,105,85,30\n";
+        let one = KnowledgeBase::from_csv(swapped).unwrap();
+        assert_eq!(one.records()[0].pattern, kb.records()[0].pattern);
+        // Records outside the hand's servo travel are refused.
+        let narrow = Hand::splat(Limits::same(Deg(0.0), Deg(60.0)).unwrap());
+        assert!(matches!(
+            back.with_servo_limits(narrow),
+            Err(Error::BadRow { row: 1, .. })
+        ));
+    }
+
+    #[test]
+    fn json_round_trip_keeps_limits_and_checks_them() {
+        let kb = KnowledgeBase::inmoov();
+        let json = serde_json::to_string(&kb).unwrap();
+        let back: KnowledgeBase = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, kb);
+        let bad = json.replacen("53.0", "500.0", 1);
+        assert!(serde_json::from_str::<KnowledgeBase>(&bad).is_err());
     }
 }

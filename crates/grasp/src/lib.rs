@@ -9,13 +9,17 @@
 //! | [`SizeBins`] | five size bins per grasp mode → motor input | section IV-C of 003 |
 //! | [`GraspSequence`] | thumb first, then the fingers, each at its speed | section 4.3 of 002 |
 //!
-//! Units: millimetres, inches and degrees as the knowledge base records
-//! them, named in every field (`diameter_mm`, `location_in`, `index_deg`).
+//! Units: millimetres and inches as the knowledge base records them,
+//! named in every field (`diameter_mm`, `location_in`); servo angles are
+//! [`Deg`](phalanx_math::Deg), one per finger in a
+//! [`Hand`](phalanx_math::Hand), so a pattern cannot be read in the wrong
+//! finger order.
 //!
 //! # Example
 //!
 //! ```
 //! use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures, GraspSequence};
+//! use phalanx_math::{Deg, Hand};
 //!
 //! let kb = KnowledgeBase::inmoov();
 //! let knn = KnnGrasp::new(&kb, 3)?;
@@ -24,8 +28,8 @@
 //! let p = knn.predict(&unknown)?;
 //! assert!(!p.extrapolated);
 //! // Close on it, thumb first, at 45 °/s.
-//! let closing = GraspSequence::new([0.0; 5], p.angles_deg, [45.0; 5])?;
-//! assert_eq!(closing.at(closing.duration_s()), p.angles_deg);
+//! let closing = GraspSequence::new(Hand::splat(Deg(0.0)), p.angles, Hand::splat(45.0))?;
+//! assert_eq!(closing.at(closing.duration_s()), p.angles);
 //! # Ok::<(), phalanx_grasp::Error>(())
 //! ```
 
@@ -41,8 +45,7 @@ mod taxonomy;
 pub use bins::{GraspMode, SizeBins};
 pub use error::{Error, Result};
 pub use kb::{
-    FINGERS, GraspRecord, INMOOV_SERVO_LIMITS_DEG, INMOOV_TOLERANCES_DEG, KnowledgeBase,
-    ObjectFeatures, Shape, Source,
+    CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, Shape, Source, inmoov_tolerances,
 };
 pub use predict::{GraspPredictor, KnnGrasp, LooReport, NetworkGrasp, Prediction, leave_one_out};
 pub use sequence::GraspSequence;

@@ -4,17 +4,17 @@
 //! leave-one-out evaluation against per-finger tolerances.
 
 use crate::error::{Error, Result};
-use crate::kb::{INMOOV_SERVO_LIMITS_DEG, KnowledgeBase, ObjectFeatures};
+use crate::kb::{CSV_ORDER, KnowledgeBase, ObjectFeatures};
 use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx_math::{Clamp, Deg, Finger, Hand, Limits};
 
 /// A predicted grasp pattern.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prediction {
-    /// Servo angle per finger (index, middle, ring, pinky, thumb),
-    /// degrees, inside the servo limits.
-    pub angles_deg: [f64; 5],
+    /// Servo angle per finger, inside the base's servo limits.
+    pub angles: Hand<Deg>,
     /// Which fingers the limits changed.
-    pub clamped: [bool; 5],
+    pub clamped: Hand<bool>,
     /// True when a feature lies outside the range of the base the model
     /// was fitted to: the thesis warns such answers are unreliable.
     pub extrapolated: bool,
@@ -33,26 +33,17 @@ pub trait GraspPredictor {
 /// What both predictors share: servo limits and the seen feature ranges.
 #[derive(Debug, Clone, PartialEq)]
 struct Guard {
-    limits: [(f64, f64); 5],
+    limits: Hand<Limits<Deg>>,
     ranges: [(f64, f64); 3],
 }
 
 impl Guard {
-    fn new(kb: &KnowledgeBase, limits: [(f64, f64); 5]) -> Result<Self> {
+    fn new(kb: &KnowledgeBase) -> Result<Self> {
         if kb.is_empty() {
             return Err(Error::Empty("knowledge base"));
         }
-        for &(lo, hi) in &limits {
-            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-                return Err(Error::InvalidParameter {
-                    name: "servo limits",
-                    value: hi,
-                    reason: "need finite lower <= upper",
-                });
-            }
-        }
         Ok(Self {
-            limits,
+            limits: *kb.servo_limits(),
             ranges: kb.feature_ranges(),
         })
     }
@@ -69,22 +60,21 @@ impl Guard {
         }
     }
 
-    fn finish(&self, x: &[f64; 3], raw: [f64; 5]) -> Prediction {
-        let mut p = Prediction {
-            angles_deg: [0.0; 5],
-            clamped: [false; 5],
+    fn finish(&self, x: &[f64; 3], raw: Hand<f64>) -> Prediction {
+        // A non-finite output (±inf too) falls to the open-hand end, the
+        // lower limit.
+        let clamped = Hand::from_fn(|f: Finger| {
+            let v = if raw[f].is_finite() { raw[f] } else { f64::NAN };
+            self.limits[f].clamp(Deg(v))
+        });
+        Prediction {
+            angles: clamped.map(|(a, _)| a),
+            clamped: clamped.map(|(_, c)| c != Clamp::None),
             extrapolated: x
                 .iter()
                 .zip(&self.ranges)
                 .any(|(v, (lo, hi))| v < lo || v > hi),
-        };
-        for (k, (&r, &(lo, hi))) in raw.iter().zip(&self.limits).enumerate() {
-            // A non-finite network output falls to the open-hand end.
-            let v = if r.is_finite() { r } else { lo };
-            p.angles_deg[k] = v.clamp(lo, hi);
-            p.clamped[k] = p.angles_deg[k] != r;
         }
-        p
     }
 }
 
@@ -97,13 +87,15 @@ pub struct NetworkGrasp {
     guard: Guard,
 }
 
+/// The base as a data set: three features in, the five angles out in the
+/// order of Appendix C (so the thesis's network layout is kept).
 fn dataset(kb: &KnowledgeBase) -> Result<Dataset> {
     let rows: Vec<[f64; 8]> = kb
         .records()
         .iter()
         .map(|r| {
-            let (x, y) = (r.features().to_array(), r.pattern_deg());
-            [x[0], x[1], x[2], y[0], y[1], y[2], y[3], y[4]]
+            let (x, y) = (r.object.to_array(), r.pattern.to_order(CSV_ORDER));
+            [x[0], x[1], x[2], y[0].0, y[1].0, y[2].0, y[3].0, y[4].0]
         })
         .collect();
     Ok(Dataset::from_rows(3, 5, &rows)?)
@@ -111,8 +103,9 @@ fn dataset(kb: &KnowledgeBase) -> Result<Dataset> {
 
 impl NetworkGrasp {
     /// Fits a 3-`hidden`-5 tansig network to every record with `trainer`
-    /// from a seeded uniform start in ±0.5, and clamps to the InMoov servo
-    /// limits.
+    /// from a seeded uniform start in ±0.5, and clamps to the base's servo
+    /// limits. The network's outputs are the fingers in the order of
+    /// Appendix C.
     ///
     /// # Errors
     ///
@@ -123,7 +116,7 @@ impl NetworkGrasp {
         trainer: &LevenbergMarquardt,
         seed: u64,
     ) -> Result<Self> {
-        let guard = Guard::new(kb, INMOOV_SERVO_LIMITS_DEG)?;
+        let guard = Guard::new(kb)?;
         let data = dataset(kb)?;
         let mut regressor = Regressor::new(
             &data,
@@ -135,17 +128,15 @@ impl NetworkGrasp {
         Ok(Self { regressor, guard })
     }
 
-    /// Wraps a regressor trained elsewhere (3 inputs, 5 outputs) for `kb`.
+    /// Wraps a regressor trained elsewhere for `kb`: 3 inputs
+    /// (diameter mm, height mm, location in), 5 outputs in degrees, listed
+    /// in the order of Appendix C (index, middle, ring, pinky, thumb).
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for a regressor of another shape or bad
-    /// limits; [`Error::Empty`] for an empty base.
-    pub fn from_regressor(
-        regressor: Regressor,
-        kb: &KnowledgeBase,
-        limits: [(f64, f64); 5],
-    ) -> Result<Self> {
+    /// [`Error::InvalidParameter`] for a regressor of another shape;
+    /// [`Error::Empty`] for an empty base.
+    pub fn from_regressor(regressor: Regressor, kb: &KnowledgeBase) -> Result<Self> {
         if regressor.inputs() != 3 || regressor.outputs() != 5 {
             return Err(Error::InvalidParameter {
                 name: "regressor shape",
@@ -154,7 +145,7 @@ impl NetworkGrasp {
             });
         }
         Ok(Self {
-            guard: Guard::new(kb, limits)?,
+            guard: Guard::new(kb)?,
             regressor,
         })
     }
@@ -169,7 +160,8 @@ impl GraspPredictor for NetworkGrasp {
     fn predict(&self, object: &ObjectFeatures) -> Result<Prediction> {
         let x = Guard::check(object)?;
         let y = self.regressor.predict(&x)?;
-        Ok(self.guard.finish(&x, [y[0], y[1], y[2], y[3], y[4]]))
+        let pattern = Hand::from_order(CSV_ORDER, [y[0], y[1], y[2], y[3], y[4]]);
+        Ok(self.guard.finish(&x, pattern))
     }
 }
 
@@ -179,22 +171,24 @@ impl GraspPredictor for NetworkGrasp {
 ///
 /// ```
 /// use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
+/// use phalanx_math::{Deg, Hand, Order};
 /// let kb = KnowledgeBase::inmoov();
 /// let knn = KnnGrasp::new(&kb, 1)?;
 /// let c1 = ObjectFeatures { diameter_mm: 51.5, height_mm: 197.0, location_in: 5.5 };
 /// // The two C1 records at 5.5 in are equally near; with k = 1 the first wins.
-/// assert_eq!(knn.predict(&c1)?.angles_deg, [53.0, 105.0, 85.0, 30.0, 70.0]);
+/// let c1_m = Hand::from_order(Order::AppendixC, [53.0, 105.0, 85.0, 30.0, 70.0]).map(Deg);
+/// assert_eq!(knn.predict(&c1)?.angles, c1_m);
 /// # Ok::<(), phalanx_grasp::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct KnnGrasp {
     k: usize,
-    points: Vec<([f64; 3], [f64; 5])>,
+    points: Vec<([f64; 3], Hand<Deg>)>,
     guard: Guard,
 }
 
 impl KnnGrasp {
-    /// A `k`-nearest-neighbour predictor over `kb`, clamped to the InMoov
+    /// A `k`-nearest-neighbour predictor over `kb`, clamped to the base's
     /// servo limits.
     ///
     /// # Errors
@@ -209,11 +203,11 @@ impl KnnGrasp {
                 reason: "need at least one neighbour",
             });
         }
-        let guard = Guard::new(kb, INMOOV_SERVO_LIMITS_DEG)?;
+        let guard = Guard::new(kb)?;
         let points = kb
             .records()
             .iter()
-            .map(|r| (r.features().to_array(), r.pattern_deg()))
+            .map(|r| (r.object.to_array(), r.pattern))
             .collect();
         Ok(Self { k, points, guard })
     }
@@ -252,10 +246,10 @@ impl GraspPredictor for KnnGrasp {
         // Stable: equal distances keep record order.
         by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
         let k = self.k.min(by_distance.len());
-        let mut mean = [0.0; 5];
+        let mut mean = Hand::splat(0.0);
         for &(_, i) in &by_distance[..k] {
-            for (m, v) in mean.iter_mut().zip(self.points[i].1) {
-                *m += v / k as f64;
+            for (f, v) in self.points[i].1.iter() {
+                mean[f] += v.0 / k as f64;
             }
         }
         Ok(self.guard.finish(&x, mean))
@@ -265,17 +259,17 @@ impl GraspPredictor for KnnGrasp {
 /// Leave-one-out errors per finger.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LooReport {
-    /// Held-out prediction minus record, degrees, one row per record.
-    pub errors_deg: Vec<[f64; 5]>,
+    /// Held-out prediction minus record, degrees, one entry per record.
+    pub errors_deg: Vec<Hand<f64>>,
     /// Mean absolute error per finger, degrees.
-    pub mean_abs_deg: [f64; 5],
+    pub mean_abs_deg: Hand<f64>,
     /// Held-out records within the tolerance, per finger.
-    pub within: [usize; 5],
+    pub within: Hand<usize>,
 }
 
 /// Fits a predictor on all records but one, predicts that one, for every
-/// record; errors are compared with `tolerances_deg` (see
-/// [`crate::INMOOV_TOLERANCES_DEG`]).
+/// record; errors are compared with `tolerances` (see
+/// [`crate::inmoov_tolerances`]).
 ///
 /// # Errors
 ///
@@ -283,7 +277,7 @@ pub struct LooReport {
 /// errors of `fit`.
 pub fn leave_one_out<P: GraspPredictor>(
     kb: &KnowledgeBase,
-    tolerances_deg: [f64; 5],
+    tolerances: &Hand<Deg>,
     fit: impl Fn(&KnowledgeBase) -> Result<P>,
 ) -> Result<LooReport> {
     if kb.len() < 2 {
@@ -292,18 +286,17 @@ pub fn leave_one_out<P: GraspPredictor>(
     let n = kb.len();
     let mut report = LooReport {
         errors_deg: Vec::with_capacity(n),
-        mean_abs_deg: [0.0; 5],
-        within: [0; 5],
+        mean_abs_deg: Hand::splat(0.0),
+        within: Hand::splat(0),
     };
-    for held in 0..n {
+    for (held, record) in kb.records().iter().enumerate() {
         let rest: Vec<usize> = (0..n).filter(|&i| i != held).collect();
         let model = fit(&kb.subset(&rest))?;
-        let record = &kb.records()[held];
-        let p = model.predict(&record.features())?;
-        let e: [f64; 5] = core::array::from_fn(|k| p.angles_deg[k] - record.pattern_deg()[k]);
-        for k in 0..5 {
-            report.mean_abs_deg[k] += e[k].abs() / n as f64;
-            report.within[k] += usize::from(e[k].abs() <= tolerances_deg[k]);
+        let p = model.predict(&record.object)?;
+        let e = Hand::from_fn(|f| p.angles[f].0 - record.pattern[f].0);
+        for (f, e) in e.iter() {
+            report.mean_abs_deg[f] += e.abs() / n as f64;
+            report.within[f] += usize::from(e.abs() <= tolerances[f].0);
         }
         report.errors_deg.push(e);
     }
@@ -313,7 +306,8 @@ pub fn leave_one_out<P: GraspPredictor>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kb::INMOOV_TOLERANCES_DEG;
+    use crate::kb::inmoov_tolerances;
+    use phalanx_math::Order;
     use proptest::prelude::*;
 
     #[test]
@@ -327,7 +321,8 @@ mod tests {
         };
         let p = knn.predict(&c1).unwrap();
         // The manual and glove C1 rows at 5.5 in: their mean.
-        assert_eq!(p.angles_deg, [56.5, 107.5, 90.0, 31.0, 72.5]);
+        let mean = Hand::from_order(Order::AppendixC, [56.5, 107.5, 90.0, 31.0, 72.5]).map(Deg);
+        assert_eq!(p.angles, mean);
         assert!(!p.extrapolated);
         let far = ObjectFeatures {
             diameter_mm: 150.0,
@@ -350,11 +345,11 @@ mod tests {
         // Held-out rows whose twin (same input) stays in the base are
         // predicted by the twin: the floor of the data shows up here.
         let kb = KnowledgeBase::inmoov();
-        let report = leave_one_out(&kb, INMOOV_TOLERANCES_DEG, |b| KnnGrasp::new(b, 1)).unwrap();
+        let report = leave_one_out(&kb, &inmoov_tolerances(), |b| KnnGrasp::new(b, 1)).unwrap();
         assert_eq!(report.errors_deg.len(), 28);
         // C1-M at 5.5 in is predicted by C1-G: 60 − 53 = +7 on the index.
-        assert_eq!(report.errors_deg[0][0], 7.0);
-        assert!(report.within.iter().all(|&w| w <= 28));
+        assert_eq!(report.errors_deg[0].index, 7.0);
+        assert!(report.within.values().all(|&w| w <= 28));
     }
 
     proptest! {
@@ -365,8 +360,8 @@ mod tests {
             let knn = KnnGrasp::new(&kb, 3).unwrap();
             let o = ObjectFeatures { diameter_mm: d, height_mm: h, location_in: l };
             let p = knn.predict(&o).unwrap();
-            for (a, (lo, hi)) in p.angles_deg.iter().zip(INMOOV_SERVO_LIMITS_DEG) {
-                prop_assert!(*a >= lo && *a <= hi);
+            for (f, a) in p.angles.iter() {
+                prop_assert!(kb.servo_limits()[f].contains(*a));
             }
         }
     }

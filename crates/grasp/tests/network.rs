@@ -2,10 +2,10 @@
 
 #![allow(clippy::unwrap_used)]
 
-use phalanx_grasp::{
-    GraspPredictor, INMOOV_SERVO_LIMITS_DEG, KnowledgeBase, NetworkGrasp, ObjectFeatures,
-};
+use phalanx_grasp::{GraspPredictor, KnowledgeBase, NetworkGrasp, ObjectFeatures};
 use phalanx_learn::LevenbergMarquardt;
+use phalanx_math::{Hand, Order};
+use phalanx_sensors::presets::inmoov::servo_limits;
 use proptest::prelude::*;
 use std::sync::LazyLock;
 
@@ -35,8 +35,9 @@ fn fits_the_known_object_within_the_floor() {
         location_in: 5.5,
     };
     let p = net.predict(&c1).unwrap();
-    for (got, want) in p.angles_deg.iter().zip([56.5, 107.5, 90.0, 31.0, 72.5]) {
-        assert!((got - want).abs() < 3.0, "{:?}", p.angles_deg);
+    let mean = Hand::from_order(Order::AppendixC, [56.5, 107.5, 90.0, 31.0, 72.5]);
+    for ((_, got), want) in p.angles.iter().zip(mean.values()) {
+        assert!((got.0 - want).abs() < 3.0, "{:?}", p.angles);
     }
     assert!(!p.extrapolated);
 }
@@ -47,9 +48,10 @@ proptest! {
     fn every_prediction_is_inside_the_servo_limits(d in -1e5f64..1e5, h in -1e5f64..1e5, l in -1e4f64..1e4) {
         let net = network();
         let p = net.predict(&ObjectFeatures { diameter_mm: d, height_mm: h, location_in: l }).unwrap();
-        for ((a, (lo, hi)), c) in p.angles_deg.iter().zip(INMOOV_SERVO_LIMITS_DEG).zip(p.clamped) {
-            prop_assert!(*a >= lo && *a <= hi);
-            prop_assert!(!c || *a == lo || *a == hi);
+        for ((f, a), limits) in p.angles.iter().zip(servo_limits().values()) {
+            let (lo, hi) = limits.electrical();
+            prop_assert!(limits.contains(*a));
+            prop_assert!(!p.clamped[f] || *a == lo || *a == hi);
         }
     }
 }

@@ -35,16 +35,6 @@ pub enum Error {
         got: usize,
     },
 
-    /// A joint's limits are reversed, or the electrical range leaves the
-    /// mechanical one.
-    #[error("joint {joint}: invalid limits: {reason}")]
-    InvalidLimits {
-        /// The joint.
-        joint: String,
-        /// What is wrong.
-        reason: &'static str,
-    },
-
     /// A mimic joint refers to a joint that cannot be its master.
     #[error("joint {joint}: invalid mimic master {master}")]
     InvalidMimic {

@@ -50,9 +50,7 @@ pub mod planar;
 pub mod presets;
 pub mod soft;
 
-pub use chain::{
-    ChainSample, DlsIk, IkReport, IkTarget, Joint, JointLimits, Mimic, QpIk, SerialChain,
-};
+pub use chain::{ChainSample, DlsIk, IkReport, IkTarget, Joint, QpIk, SerialChain};
 pub use error::{Error, Result};
 pub use soft::{
     FingertipForce, HandManipulabilityMap, IkStatus, ManipulabilityMap, MountedFinger,

@@ -9,10 +9,10 @@
 //! distance from the first joint depends on `θ_pip` alone.
 
 use crate::IkStatus;
-use crate::chain::{Joint, JointLimits, Mimic, SerialChain};
+use crate::chain::{Joint, SerialChain};
 use crate::error::{Error, Result, check_finite};
-use phalanx_math::JointType;
 use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
+use phalanx_math::{Coupling, JointType, Limits};
 
 /// A planar three-link finger whose last joint is coupled to the middle one.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,29 +139,27 @@ impl CoupledPlanarFinger {
         let along = |l: f64| {
             Isometry3::from_parts(Translation3::new(l, 0.0, 0.0), UnitQuaternion::identity())
         };
-        let joint = |name: &str, origin, limits: Option<(f64, f64)>, mimic| Joint {
-            name: name.to_string(),
-            kind: JointType::Revolute,
-            origin,
-            axis: Vector3::z_axis(),
-            limits: limits.map(|(lo, hi)| JointLimits::symmetric_electrical(lo, hi)),
-            mimic,
+        let joint = |name: &str, origin, limits: Option<(f64, f64)>, mimic| {
+            Ok::<_, Error>(Joint {
+                name: name.to_string(),
+                kind: JointType::Revolute,
+                origin,
+                axis: Vector3::z_axis(),
+                limits: limits.map(|(lo, hi)| Limits::same(lo, hi)).transpose()?,
+                mimic,
+            })
         };
         let [l1, l2, l3] = self.lengths;
         SerialChain::new(
             vec![
-                joint("mcp", Isometry3::identity(), Some(self.mcp_limits), None),
-                joint("pip", along(l1), Some(self.pip_limits), None),
+                joint("mcp", Isometry3::identity(), Some(self.mcp_limits), None)?,
+                joint("pip", along(l1), Some(self.pip_limits), None)?,
                 joint(
                     "dip",
                     along(l2),
                     None,
-                    Some(Mimic {
-                        master: "pip".into(),
-                        ratio: self.coupling,
-                        offset: 0.0,
-                    }),
-                ),
+                    Some(Coupling::new("pip", self.coupling, 0.0)?),
+                )?,
             ],
             Isometry3::identity(),
             along(l3),

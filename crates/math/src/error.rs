@@ -139,6 +139,27 @@ pub enum Error {
         what: &'static str,
     },
 
+    /// Limits that are not finite, not ordered, or whose electrical range
+    /// leaves the mechanical one.
+    #[error("invalid limits (mechanical {mechanical:?}, electrical {electrical:?}): {reason}")]
+    InvalidLimits {
+        /// Mechanical `(lower, upper)` given.
+        mechanical: (f64, f64),
+        /// Electrical `(lower, upper)` given.
+        electrical: (f64, f64),
+        /// What is wrong.
+        reason: &'static str,
+    },
+
+    /// A name that does not denote anything of its kind.
+    #[error("{name:?} is not a known {what}")]
+    UnknownName {
+        /// The kind of thing named (a finger, a column).
+        what: &'static str,
+        /// The name given.
+        name: String,
+    },
+
     /// A matrix decomposition did not converge.
     #[error("{what} did not converge")]
     NoConvergence {

@@ -15,9 +15,16 @@
 //! | [`Table1d`] | piecewise-linear table with an out-of-range policy and inverse | Table 2.1 of 002_e7a614811c84d710.txt |
 //! | [`MinMaxScaler`] | MATLAB `mapminmax` | Eq. (11) of 000 |
 //! | [`mse`], [`sse`], [`rmse`], [`fit_r`], [`pearson_r`], [`r_squared`] | fit metrics | Eq. (8)-(10) of 000 |
+//! | [`Finger`], [`Hand`], [`Order`] | the hand as a type: one value per finger, arrays only through a named order | Appendix C of 002 (index first) and the thumb-first gloves |
+//! | [`Deg`], [`Rad`], [`AngleUnit`] | angles whose unit is in the type, for actuator boundaries | |
+//! | [`Limits`], [`Clamp`], [`Coupling`] | mechanical and electrical limits, checked once; coupled (mimic) joints | Table 1 and section 3.1 of 001_7bacaab08d08830a.txt |
 //!
-//! Units: DH lengths in metres, angles in radians. Everything else is
-//! unit-agnostic and keeps the unit of its input.
+//! Units: DH lengths in metres, angles in radians; [`Deg`] and [`Rad`]
+//! where a value meets an actuator. Everything else is unit-agnostic and
+//! keeps the unit of its input.
+//!
+//! Below the numerical tools sits the vocabulary every phalanx crate
+//! shares: fingers, angle units and limits.
 //!
 //! Bad input (NaN, empty or mismatched data, degenerate ranges, unsorted
 //! tables) is an [`Error`] that names the offending value, never a panic.
@@ -57,15 +64,20 @@ pub use nalgebra as na;
 
 mod dh;
 mod error;
+mod hand;
+mod limits;
 mod linalg;
 mod metrics;
 mod numdiff;
 mod poly;
 mod scale;
 mod table;
+mod units;
 
 pub use dh::{Convention, DhLink, JointType, dh_transform};
 pub use error::{Error, Result};
+pub use hand::{Finger, Hand, Order};
+pub use limits::{Clamp, Coupling, Limits};
 pub use linalg::{
     PseudoInverse, checked_manipulability, damped_least_squares, default_rank_tolerance,
     manipulability, pseudo_inverse, pseudo_inverse_with_tolerance,
@@ -77,3 +89,4 @@ pub use numdiff::{
 pub use poly::{MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial};
 pub use scale::MinMaxScaler;
 pub use table::{OutOfRange, Table1d};
+pub use units::{Angle, AngleUnit, Deg, Quantity, Rad};

@@ -6,11 +6,33 @@
 /// channels are [`Direction::Inverted`](crate::Direction::Inverted) with a
 /// full scale of 1: the bend is the fraction of the flat-to-bent span.
 /// Eq. (3.5) of 002 is this bend times the finger's final servo angle.
+///
+/// Frames list the fingers in [`FRAME_ORDER`], thumb first; each channel
+/// is named after its finger.
 pub mod inmoov {
     use crate::{ChannelCalibration, ChannelSpec, Direction, GloveCalibration, GloveLayout};
+    use phalanx_math::{Deg, Finger, Hand, Limits, Order};
 
-    /// Channel names, in frame order.
-    pub const FINGERS: [&str; 5] = ["thumb", "index", "middle", "ring", "pinky"];
+    /// The order of the five channels in a frame.
+    pub const FRAME_ORDER: Order = Order::ThumbToLittle;
+
+    /// The servo angle each finger reaches fully bent, Table 3.1 of 002:
+    /// thumb 90°, index 130°, middle 175°, ring 130°, little 90°. Eq. (3.5)
+    /// maps the calibrated bend onto `0..final`.
+    pub fn final_servo_angles() -> Hand<Deg> {
+        Hand::from_order(FRAME_ORDER, [90.0, 130.0, 175.0, 130.0, 90.0]).map(Deg)
+    }
+
+    /// The servo limits of the hand: mechanical 0..180° (the servos'
+    /// travel), electrical 0 to the final angle of Table 3.1. Glove
+    /// mappings and grasp predictions of the InMoov hand clamp to these.
+    // The final angles lie inside 0..180°.
+    #[allow(clippy::expect_used)]
+    pub fn servo_limits() -> Hand<Limits<Deg>> {
+        final_servo_angles().map(|f| {
+            Limits::new((Deg(0.0), Deg(180.0)), (Deg(0.0), f)).expect("finals inside 0..180°")
+        })
+    }
 
     /// Flat and fully bent divider volts of one finger.
     #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,8 +44,8 @@ pub mod inmoov {
     }
 
     /// "Actual" bounds of Tables 3.1 and 3.3: the volts measured flat and
-    /// fully bent, thumb to pinky.
-    pub fn actual_bounds() -> [FlexBounds; 5] {
+    /// fully bent.
+    pub fn actual_bounds() -> Hand<FlexBounds> {
         bounds([
             (0.651, 0.355),
             (0.651, 0.421),
@@ -38,7 +60,7 @@ pub mod inmoov {
     /// ends. The middle finger is the exception the table records: its
     /// calibrated bent bound (0.300 V) lies beyond the actual 0.317 V, so a
     /// fully bent middle finger reads 0.94 of full bend.
-    pub fn calibrated_bounds() -> [FlexBounds; 5] {
+    pub fn calibrated_bounds() -> Hand<FlexBounds> {
         bounds([
             (0.620, 0.360),
             (0.620, 0.440),
@@ -48,8 +70,9 @@ pub mod inmoov {
         ])
     }
 
-    fn bounds(pairs: [(f64, f64); 5]) -> [FlexBounds; 5] {
-        pairs.map(|(flat_volts, bent_volts)| FlexBounds {
+    /// Bounds listed thumb to little, as the tables list them.
+    fn bounds(pairs: [(f64, f64); 5]) -> Hand<FlexBounds> {
+        Hand::from_order(Order::ThumbToLittle, pairs).map(|(flat_volts, bent_volts)| FlexBounds {
             flat_volts,
             bent_volts,
         })
@@ -59,10 +82,11 @@ pub mod inmoov {
     /// recorded range of at least 0.05 V to count as moved.
     pub fn glove() -> GloveLayout {
         GloveLayout {
-            channels: FINGERS
+            channels: FRAME_ORDER
+                .fingers()
                 .iter()
-                .map(|name| ChannelSpec {
-                    name: (*name).to_string(),
+                .map(|finger| ChannelSpec {
+                    name: finger.name().to_string(),
                     full_scale: 1.0,
                     direction: Direction::Inverted,
                     min_range: 0.05,
@@ -74,12 +98,19 @@ pub mod inmoov {
     // The tabulated bounds are constants checked by the tests below, so
     // building their calibration cannot fail.
     #[allow(clippy::expect_used)]
-    fn calibration(bounds: [FlexBounds; 5]) -> GloveCalibration {
-        let channels = FINGERS
-            .iter()
-            .zip(bounds)
-            .map(|(name, b)| {
-                ChannelCalibration::new(*name, b.bent_volts, b.flat_volts, 1.0, Direction::Inverted)
+    fn calibration(bounds: Hand<FlexBounds>) -> GloveCalibration {
+        let channels = FRAME_ORDER
+            .fingers()
+            .into_iter()
+            .map(|finger: Finger| {
+                let b = bounds[finger];
+                ChannelCalibration::new(
+                    finger.name(),
+                    b.bent_volts,
+                    b.flat_volts,
+                    1.0,
+                    Direction::Inverted,
+                )
             })
             .collect::<crate::Result<Vec<_>>>()
             .expect("tabulated bounds are valid");
@@ -190,13 +221,20 @@ mod tests {
         assert_relative_eq!(thumb.normalise(0.355).unwrap().value, 1.0);
         // Table 3.3: calibrated flat bounds sit below the actual ones and,
         // except for the middle finger, calibrated bent bounds above them.
-        let pairs = inmoov::actual_bounds()
-            .into_iter()
-            .zip(inmoov::calibrated_bounds());
-        for (i, (a, c)) in pairs.enumerate() {
+        let pairs = inmoov::actual_bounds().zip(inmoov::calibrated_bounds());
+        for (finger, (a, c)) in pairs.iter() {
             assert!(c.flat_volts <= a.flat_volts);
-            assert_eq!(c.bent_volts >= a.bent_volts, i != 2, "finger {i}");
+            assert_eq!(
+                c.bent_volts >= a.bent_volts,
+                finger != phalanx_math::Finger::Middle,
+                "{finger}"
+            );
         }
+        assert_eq!(actual.channels()[4].channel(), "little");
+        assert_eq!(
+            inmoov::final_servo_angles().middle,
+            phalanx_math::Deg(175.0)
+        );
         let middle = &calibrated.channels()[2];
         let flat = middle.normalise(0.617).unwrap();
         assert_eq!((flat.value, flat.range), (0.0, crate::RangeStatus::Above));

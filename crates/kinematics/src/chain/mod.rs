@@ -20,64 +20,7 @@ use crate::error::{Error, Result, check_finite};
 use phalanx_math::na::{
     Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, Unit, UnitQuaternion, Vector3,
 };
-use phalanx_math::{Convention, DhLink, JointType};
-
-/// Mechanical and electrical limits of a joint (rad or m), as in Table 1 of
-/// 001_7bacaab08d08830a.txt: the electrical range is what commands and IK
-/// are clamped to, and lies inside the mechanical one.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct JointLimits {
-    /// Hard stops `(lower, upper)`.
-    pub mechanical: (f64, f64),
-    /// Commanded range `(lower, upper)`.
-    pub electrical: (f64, f64),
-}
-
-impl JointLimits {
-    /// Limits whose mechanical and electrical ranges are the same.
-    pub fn symmetric_electrical(lower: f64, upper: f64) -> Self {
-        Self {
-            mechanical: (lower, upper),
-            electrical: (lower, upper),
-        }
-    }
-
-    fn validate(&self, joint: &str) -> Result<()> {
-        let (ml, mu) = self.mechanical;
-        let (el, eu) = self.electrical;
-        let bad = |reason| {
-            Err(Error::InvalidLimits {
-                joint: joint.to_string(),
-                reason,
-            })
-        };
-        if [ml, mu, el, eu].iter().any(|v| v.is_nan()) {
-            return bad("NaN bound");
-        }
-        if ml > mu || el > eu {
-            return bad("lower bound above upper bound");
-        }
-        if el < ml || eu > mu {
-            return bad("electrical range leaves the mechanical range");
-        }
-        Ok(())
-    }
-}
-
-/// A joint whose value follows another's: `q = ratio · q_master + offset`
-/// (URDF `<mimic>`; the coupled finger joints of section 3.1 of
-/// 001_7bacaab08d08830a.txt have ratio 0.7).
-#[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct Mimic {
-    /// Name of the master joint, which must be independent.
-    pub master: String,
-    /// Ratio to the master's value.
-    pub ratio: f64,
-    /// Offset, rad or m.
-    pub offset: f64,
-}
+use phalanx_math::{Convention, Coupling, DhLink, JointType, Limits};
 
 /// One joint of a chain.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,10 +34,11 @@ pub struct Joint {
     pub origin: Isometry3<f64>,
     /// Axis of motion in this joint's frame.
     pub axis: Unit<Vector3<f64>>,
-    /// Limits, if the joint has any.
-    pub limits: Option<JointLimits>,
-    /// Coupling to another joint, if the joint is not independent.
-    pub mimic: Option<Mimic>,
+    /// Limits in the joint's unit (rad or m), if the joint has any.
+    pub limits: Option<Limits>,
+    /// Coupling to another joint (URDF `<mimic>`), if the joint is not
+    /// independent.
+    pub mimic: Option<Coupling>,
 }
 
 /// Where a joint's value comes from.
@@ -178,11 +122,10 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for NaN or infinite transforms or axes,
-    /// [`Error::InvalidLimits`] for reversed limits or an electrical range
-    /// outside the mechanical one, [`Error::InvalidMimic`] for a mimic whose
-    /// master is missing, later in the chain, or itself a mimic, and
-    /// [`Error::InvalidParameter`] for a non-finite mimic ratio or offset.
+    /// [`Error::NonFinite`] for NaN or infinite transforms or axes, and
+    /// [`Error::InvalidMimic`] for a mimic whose master is missing, later
+    /// in the chain, or itself a mimic. Limits and couplings were checked
+    /// when they were made.
     pub fn new(joints: Vec<Joint>, base: Isometry3<f64>, tool: Isometry3<f64>) -> Result<Self> {
         check_isometry("base", &base)?;
         check_isometry("tool", &tool)?;
@@ -191,27 +134,23 @@ impl SerialChain {
         for (i, joint) in joints.iter().enumerate() {
             check_isometry("joint origin", &joint.origin)?;
             check_finite("joint axis", joint.axis.as_slice())?;
-            if let Some(limits) = &joint.limits {
-                limits.validate(&joint.name)?;
-            }
             let source = match &joint.mimic {
                 None => {
                     dof += 1;
                     Source::Variable(dof - 1)
                 }
                 Some(m) => {
-                    check_finite("mimic", &[m.ratio, m.offset])?;
-                    let master = joints[..i].iter().position(|j| j.name == m.master);
+                    let master = joints[..i].iter().position(|j| j.name == m.master());
                     match master.map(|k| sources[k]) {
                         Some(Source::Variable(variable)) => Source::Mimic {
                             variable,
-                            ratio: m.ratio,
-                            offset: m.offset,
+                            ratio: m.ratio(),
+                            offset: m.offset(),
                         },
                         _ => {
                             return Err(Error::InvalidMimic {
                                 joint: joint.name.clone(),
-                                master: m.master.clone(),
+                                master: m.master().to_string(),
                             });
                         }
                     }
@@ -237,7 +176,7 @@ impl SerialChain {
     /// As [`SerialChain::new`], plus [`Error::Math`] for invalid links and
     /// [`Error::InvalidParameter`] if `limits` is not empty and not one per
     /// link.
-    pub fn from_dh(names: &[&str], links: &[DhLink], limits: &[JointLimits]) -> Result<Self> {
+    pub fn from_dh(names: &[&str], links: &[DhLink], limits: &[Limits]) -> Result<Self> {
         if names.len() != links.len() || !(limits.is_empty() || limits.len() == links.len()) {
             return Err(Error::InvalidParameter {
                 name: "dh table",
@@ -323,7 +262,7 @@ impl SerialChain {
             .filter(|(_, s)| matches!(s, Source::Variable(_)))
             .map(|(j, _)| {
                 j.limits
-                    .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| l.electrical)
+                    .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| l.electrical())
             })
             .collect()
     }
@@ -592,11 +531,8 @@ mod tests {
     #[test]
     fn mimic_joint_follows_master() {
         let mut chain_joints = extra_fingers::robotic_finger().joints().to_vec();
-        chain_joints[2].mimic = Some(Mimic {
-            master: chain_joints[1].name.clone(),
-            ratio: 0.7,
-            offset: 0.0,
-        });
+        chain_joints[2].mimic =
+            Some(Coupling::new(chain_joints[1].name.clone(), 0.7, 0.0).unwrap());
         let coupled = SerialChain::new(
             chain_joints,
             Isometry3::identity(),
@@ -632,21 +568,11 @@ mod tests {
             chain.fk(&[0.0, f64::NAN, 0.0]),
             Err(Error::NonFinite { index: 1, .. })
         ));
+        // Limits that leave their mechanical range cannot even be made.
+        assert!(Limits::new((-1.0, 1.0), (-1.5, 0.5)).is_err());
         let mut joints = chain.joints().to_vec();
-        joints[0].limits = Some(JointLimits {
-            mechanical: (-1.0, 1.0),
-            electrical: (-1.5, 0.5),
-        });
-        assert!(matches!(
-            SerialChain::new(joints.clone(), Isometry3::identity(), Isometry3::identity()),
-            Err(Error::InvalidLimits { .. })
-        ));
         joints[0].limits = None;
-        joints[0].mimic = Some(Mimic {
-            master: "nowhere".into(),
-            ratio: 1.0,
-            offset: 0.0,
-        });
+        joints[0].mimic = Some(Coupling::new("nowhere", 1.0, 0.0).unwrap());
         assert!(matches!(
             SerialChain::new(joints, Isometry3::identity(), Isometry3::identity()),
             Err(Error::InvalidMimic { .. })

@@ -1,9 +1,10 @@
 //! URDF in and out, with urdf-rs.
 
-use super::{Joint, JointLimits, Mimic, SerialChain};
+use super::{Joint, SerialChain};
 use crate::error::{Error, Result};
 use phalanx_math::JointType;
 use phalanx_math::na::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use phalanx_math::{Coupling, Limits};
 use std::path::Path;
 
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -106,12 +107,22 @@ impl SerialChain {
                 kind,
                 origin,
                 axis,
-                limits: limited.then(|| JointLimits::symmetric_electrical(lo, hi)),
-                mimic: j.mimic.as_ref().map(|m| Mimic {
-                    master: m.joint.clone(),
-                    ratio: m.multiplier.unwrap_or(1.0),
-                    offset: m.offset.unwrap_or(0.0),
-                }),
+                limits: limited
+                    .then(|| Limits::same(lo, hi))
+                    .transpose()
+                    .map_err(|e| Error::Urdf(format!("joint {}: {e}", j.name)))?,
+                mimic: j
+                    .mimic
+                    .as_ref()
+                    .map(|m| {
+                        Coupling::new(
+                            m.joint.clone(),
+                            m.multiplier.unwrap_or(1.0),
+                            m.offset.unwrap_or(0.0),
+                        )
+                    })
+                    .transpose()
+                    .map_err(|e| Error::Urdf(format!("joint {}: {e}", j.name)))?,
             });
         }
         Self::new(joints, Isometry3::identity(), carried)
@@ -165,13 +176,12 @@ impl SerialChain {
                 xyz: urdf_rs::Vec3([j.axis.x, j.axis.y, j.axis.z]),
             };
             if let Some(l) = j.limits {
-                joint.limit.lower = l.mechanical.0;
-                joint.limit.upper = l.mechanical.1;
+                (joint.limit.lower, joint.limit.upper) = l.mechanical();
             }
             joint.mimic = j.mimic.as_ref().map(|m| urdf_rs::Mimic {
-                joint: m.master.clone(),
-                multiplier: Some(m.ratio),
-                offset: Some(m.offset),
+                joint: m.master().to_string(),
+                multiplier: Some(m.ratio()),
+                offset: Some(m.offset()),
             });
             joints.push(joint);
             parent = child;

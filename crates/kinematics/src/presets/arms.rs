@@ -1,7 +1,8 @@
 //! Arms for benchmarks and tests.
 
-use crate::chain::{JointLimits, SerialChain};
+use crate::chain::SerialChain;
 use phalanx_math::DhLink;
+use phalanx_math::Limits;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// A UR5-like 6-DOF arm from standard DH (d1 = 89.159, a2 = −425,
@@ -35,7 +36,8 @@ pub fn ur5() -> SerialChain {
         "wrist_2",
         "wrist_3",
     ];
-    let limits = [JointLimits::symmetric_electrical(-PI, PI); 6];
+    #[allow(clippy::expect_used)]
+    let limits = [Limits::same(-PI, PI).expect("±π is ordered"); 6];
     #[allow(clippy::expect_used)]
     SerialChain::from_dh(&names, &links, &limits).expect("the UR5 table is a valid DH table")
 }

@@ -11,8 +11,9 @@
 //! maps around the straight pose; ±90° per joint is used here, the range of
 //! the peer fixture `finger3.urdf`.
 
-use crate::chain::{JointLimits, SerialChain};
+use crate::chain::SerialChain;
 use phalanx_math::DhLink;
+use phalanx_math::Limits;
 use std::f64::consts::FRAC_PI_2;
 
 const MM: f64 = 1e-3;
@@ -31,9 +32,10 @@ fn chain(names: [&str; 3], alphas_deg: [f64; 3]) -> SerialChain {
             theta: 0.0,
         })
         .collect();
-    let limits = [JointLimits::symmetric_electrical(-FRAC_PI_2, FRAC_PI_2); 3];
     // Finite constants and ordered limits: the conversion cannot fail, and
     // the tests build both presets.
+    #[allow(clippy::expect_used)]
+    let limits = [Limits::same(-FRAC_PI_2, FRAC_PI_2).expect("±π/2 is ordered"); 3];
     #[allow(clippy::expect_used)]
     SerialChain::from_dh(&names, &links, &limits).expect("Table 1 is a valid DH table")
 }

@@ -447,6 +447,16 @@ impl SoftFinger {
         ]
     }
 
+    /// The range of each motor, `[(0, bend), (−lateral, lateral)]` (rad):
+    /// the bend motor's angle at full bending and the lateral motor's at
+    /// full abduction, through Eq. (10). Controllers clamp motor commands
+    /// to these.
+    pub fn motor_limits(&self) -> [(f64, f64); 2] {
+        let bend = self.motors_from_joints(&self.constrained(self.max_bending, 0.0))[0];
+        let lateral = self.motors_from_joints(&self.constrained(0.0, self.max_abduction))[1].abs();
+        [(0.0, bend), (-lateral, lateral)]
+    }
+
     /// The joint vector of a fingertip bending angle (the sum of the
     /// flexion angles) and an abduction angle, under the cable constraint.
     pub fn constrained(&self, bending: f64, abduction: f64) -> [f64; 4] {
