@@ -27,6 +27,28 @@ const NET_B: &str = include_str!("../data/peers/netB.csv");
 const INIT_A: &str = include_str!("../data/peers/initA.csv");
 const INIT_B: &str = include_str!("../data/peers/initB.csv");
 
+/// The header rows of `netA.csv` and `netB.csv`: inputs, then targets.
+const NET_A_COLUMNS: [&str; 8] = [
+    "flex1_adc",
+    "flex2_adc",
+    "thumb_rot_deg",
+    "index_deg",
+    "middle_deg",
+    "ring_deg",
+    "pinky_deg",
+    "wrist_deg",
+];
+const NET_B_COLUMNS: [&str; 8] = [
+    "dia_mm",
+    "height_mm",
+    "loc_in",
+    "index_deg",
+    "middle_deg",
+    "ring_deg",
+    "pinky_deg",
+    "thumb_deg",
+];
+
 struct Net {
     data: Dataset,
     inits: Vec<Vec<f64>>,
@@ -35,7 +57,7 @@ struct Net {
 }
 
 impl Net {
-    fn load(csv: &str, inits: &str, inputs: usize, outputs: usize, hidden: usize) -> Self {
+    fn load(csv: &str, inits: &str, inputs: &[&str], outputs: &[&str], hidden: usize) -> Self {
         let data = Dataset::from_csv(csv, inputs, outputs).unwrap();
         let inits = inits
             .lines()
@@ -53,12 +75,12 @@ impl Net {
     fn a() -> Self {
         Self {
             goal: 0.01,
-            ..Self::load(NET_A, INIT_A, 2, 6, 5)
+            ..Self::load(NET_A, INIT_A, &NET_A_COLUMNS[..2], &NET_A_COLUMNS[2..], 5)
         }
     }
 
     fn b() -> Self {
-        let mut net = Self::load(NET_B, INIT_B, 3, 5, 24);
+        let mut net = Self::load(NET_B, INIT_B, &NET_B_COLUMNS[..3], &NET_B_COLUMNS[3..], 24);
         net.goal = 1.01 * net.data.irreducible_mse();
         net
     }

@@ -114,7 +114,7 @@ fn telesar() -> Result<(), Error> {
 
 fn extra_fingers() -> Result<(), Error> {
     println!("## Extra robotic fingers (000): 2 flex → 2-5-6 network at 20 Hz → 6 servos\n");
-    let data = Dataset::from_csv(include_str!("../data/peers/netA.csv"), 2, 6)?;
+    let data = presets::extra_fingers::flex_to_servo_set();
     let mut net = Regressor::new(
         &data,
         &[5],

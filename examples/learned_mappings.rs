@@ -22,12 +22,10 @@ use phalanx::learn::{
 };
 use phalanx::math::MinMaxScaler;
 use phalanx::na::DMatrix;
+use phalanx::presets;
 
 type Error = Box<dyn std::error::Error>;
 type Trainer<'a> = dyn Fn(&mut Regressor, &Dataset, &Split) -> Result<TrainingRecord, Error> + 'a;
-
-const FLEX_TO_SERVOS: &str = include_str!("../data/peers/netA.csv");
-const KNOWLEDGE: &str = include_str!("../data/knowledge_data.csv");
 
 /// Servo order of the knowledge base, with the thesis tolerances (°).
 const FINGERS: [(&str, f64); 5] = [
@@ -57,7 +55,7 @@ fn r_cell(s: &Option<Scores>) -> String {
 }
 
 fn extra_fingers() -> Result<(), Error> {
-    let data = Dataset::from_csv(FLEX_TO_SERVOS, 2, 6)?;
+    let data = presets::extra_fingers::flex_to_servo_set();
     println!(
         "## 000: flex glove → six servo angles ({} samples)\n",
         data.len()
@@ -109,16 +107,7 @@ fn extra_fingers() -> Result<(), Error> {
 
 /// The numeric columns of the knowledge base: 3 inputs, 5 angles.
 fn knowledge() -> Result<Dataset, Error> {
-    let mut rows = Vec::new();
-    for line in KNOWLEDGE.lines().skip(1) {
-        let fields: Vec<&str> = line.split(',').collect();
-        let row: Result<Vec<f64>, _> = fields[3..]
-            .iter()
-            .map(|f| f.trim().parse::<f64>())
-            .collect();
-        rows.push(row?);
-    }
-    Ok(Dataset::from_rows(3, 5, &rows)?)
+    Ok(presets::inmoov::knowledge_base().dataset()?)
 }
 
 /// Small uniform starts (±0.5, as the peers' `initB.csv`): with rate 0.5,

@@ -61,8 +61,7 @@ pub mod prelude {
     pub use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
     pub use phalanx_kinematics::{DlsIk, IkStatus, IkTarget, SerialChain, SoftFinger};
     pub use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
-    pub use phalanx_math::na::{Isometry3, Vector3};
-    pub use phalanx_math::{Deg, Finger, Hand, Limits, Order, Rad};
+    pub use phalanx_math::{Deg, Finger, Hand, JsonFormat, Limits, Order, Persist, Rad};
 }
 
 /// The README's code blocks, compiled and run as doctests.

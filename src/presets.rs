@@ -25,6 +25,26 @@ pub mod extra_fingers {
         phalanx_sensors::VoltageDivider::extra_fingers_flex()
     }
 
+    /// A flex-to-servo training set shaped like the 30-point set of
+    /// section 3.1: 30 synthetic samples of two flex readings (ADC counts,
+    /// `flex1_adc`, `flex2_adc`) to six servo angles (degrees), the net A
+    /// workload of the peer benchmarks (`data/peers/netA.csv`).
+    // The embedded table is fixed and tested.
+    #[allow(clippy::expect_used)]
+    pub fn flex_to_servo_set() -> phalanx_learn::Dataset {
+        const SERVOS: [&str; 6] = [
+            "thumb_rot_deg",
+            "index_deg",
+            "middle_deg",
+            "ring_deg",
+            "pinky_deg",
+            "wrist_deg",
+        ];
+        let text = include_str!("../data/peers/netA.csv");
+        phalanx_learn::Dataset::from_csv(text, &["flex1_adc", "flex2_adc"], &SERVOS)
+            .expect("netA.csv parses")
+    }
+
     /// Table 4: hold on 115 counts of the middle-finger flex or 9.3 N.
     pub fn position_hold() -> phalanx_control::PositionHold {
         phalanx_control::PositionHold::extra_fingers()

@@ -20,7 +20,7 @@ fn bend(t: f64) -> f64 {
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
     println!("## Extra robotic fingers (000)\n");
     // The network, trained at start-up (Table 2 settings, tansig hidden layer).
-    let data = Dataset::from_csv(include_str!("../../data/peers/netA.csv"), 2, 6)?;
+    let data = extra_fingers::flex_to_servo_set();
     let split = Split::random(data.len(), Ratios::default(), 2026)?;
     let mut net = Regressor::new(
         &data,

@@ -202,15 +202,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 /// iterations and against iterations at 24 neurons, backprop (rate 0.5)
 /// and LM, from start 0; the duplicate-input floor for reference.
 fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
-    let rows: Vec<[f64; 8]> = kb
-        .records()
-        .iter()
-        .map(|r| {
-            let (x, y) = (r.object.to_array(), r.pattern.to_order(CSV_ORDER));
-            [x[0], x[1], x[2], y[0].0, y[1].0, y[2].0, y[3].0, y[4].0]
-        })
-        .collect();
-    let data = Dataset::from_rows(3, 5, &rows)?;
+    let data = kb.dataset()?;
     let all = Split::all(data.len())?;
     let model = |h: usize| {
         Regressor::new(

@@ -55,20 +55,7 @@ pub enum Error {
         reason: &'static str,
     },
 
-    /// Saved data of an unknown format version.
-    #[error("format version {found} is not supported (expected {expected})")]
-    FormatVersion {
-        /// Version in the data.
-        found: u32,
-        /// Version this build reads.
-        expected: u32,
-    },
-
-    /// Text could not be parsed.
-    #[error("could not parse: {0}")]
-    Parse(String),
-
-    /// From phalanx-math (tables).
+    /// From phalanx-math (tables, files).
     #[error(transparent)]
     Math(#[from] phalanx_math::Error),
 

@@ -529,16 +529,12 @@ impl TryFrom<MappingData> for HandMapping {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-struct Saved {
-    format_version: u32,
-    mapping: HandMapping,
+impl phalanx_math::JsonFormat for HandMapping {
+    const FORMAT: &'static str = "phalanx-glove/HandMapping";
+    const VERSION: u32 = 1;
 }
 
 impl HandMapping {
-    /// Version of the JSON layout of [`HandMapping::to_json`].
-    pub const FORMAT_VERSION: u32 = 1;
-
     /// A mapping, checked: unique output names, at most one output per
     /// finger, couplings to an earlier, existing output, learned indices
     /// the mapper has. Each output checked its own limits and safe value
@@ -775,43 +771,5 @@ impl HandMapping {
             }
         }
         report
-    }
-
-    /// The mapping as JSON, tagged with [`HandMapping::FORMAT_VERSION`].
-    ///
-    /// # Errors
-    ///
-    /// [`Error::Parse`] if serialisation fails.
-    #[cfg(feature = "serde")]
-    pub fn to_json(&self) -> Result<String> {
-        serde_json::to_string_pretty(&Saved {
-            format_version: Self::FORMAT_VERSION,
-            mapping: self.clone(),
-        })
-        .map_err(|e| Error::Parse(e.to_string()))
-    }
-
-    /// A mapping saved by [`HandMapping::to_json`], checked as
-    /// [`HandMapping::new`] checks.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::FormatVersion`] for another version, [`Error::Parse`] for
-    /// malformed or invalid data.
-    #[cfg(feature = "serde")]
-    pub fn from_json(json: &str) -> Result<Self> {
-        #[derive(serde::Deserialize)]
-        struct Version {
-            format_version: u32,
-        }
-        let v: Version = serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
-        if v.format_version != Self::FORMAT_VERSION {
-            return Err(Error::FormatVersion {
-                found: v.format_version,
-                expected: Self::FORMAT_VERSION,
-            });
-        }
-        let saved: Saved = serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
-        Ok(saved.mapping)
     }
 }

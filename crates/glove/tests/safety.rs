@@ -7,7 +7,7 @@
 
 use phalanx_glove::{Command, Fault, HandMapping, LinearBend, ServoPwm, presets};
 use phalanx_learn::{Activation, Dataset, Init, Regressor};
-use phalanx_math::{AngleUnit, Deg};
+use phalanx_math::{AngleUnit, Deg, JsonFormat, Persist};
 use proptest::prelude::*;
 
 /// A small untrained 2 → 6 regressor over the flex ranges of 000.
@@ -192,16 +192,28 @@ fn offsets_and_servo_directions() {
 
 #[test]
 fn json_round_trip_and_checked_loading() {
+    let dir = std::env::temp_dir().join(format!("phalanx-mapping-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
     for (name, mapping, _) in presets() {
         let json = mapping.to_json().unwrap();
         let back = HandMapping::from_json(&json).unwrap();
         assert_eq!(back, mapping, "{name}");
         let v2 = json.replacen("\"format_version\": 1", "\"format_version\": 7", 1);
-        assert!(HandMapping::from_json(&v2).is_err());
+        assert!(matches!(
+            HandMapping::from_json(&v2),
+            Err(phalanx_math::Error::FormatVersion { found: 7, .. })
+        ));
+        // Through a file: the same mapping, bit for bit.
+        let path = dir.join(format!("{}.json", name.replace(' ', "_")));
+        mapping.save(&path).unwrap();
+        assert_eq!(HandMapping::load(&path).unwrap(), mapping, "{name}");
     }
+    std::fs::remove_dir_all(&dir).unwrap();
     // A safe value outside the limits is refused on load.
     let json = presets::inmoov::mapping().to_json().unwrap();
     let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
-    value["mapping"]["outputs"][0]["safe"] = serde_json::json!(500.0);
+    value["data"]["outputs"][0]["safe"] = serde_json::json!(500.0);
     assert!(HandMapping::from_json(&value.to_string()).is_err());
+    value["data"]["outputs"][0]["safe"] = serde_json::json!(0.0);
+    assert!(HandMapping::from_json(&value.to_string()).is_ok());
 }

@@ -51,6 +51,10 @@ pub enum Error {
     #[error("{0} is empty")]
     Empty(&'static str),
 
+    /// From phalanx-math (files).
+    #[error(transparent)]
+    Math(#[from] phalanx_math::Error),
+
     /// From phalanx-learn (fitting and predicting).
     #[error(transparent)]
     Learn(#[from] phalanx_learn::Error),

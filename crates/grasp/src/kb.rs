@@ -2,8 +2,9 @@
 //! object (Appendix C of 002_e7a614811c84d710.txt).
 
 use crate::error::{Error, Result};
-use phalanx_math::{Deg, Finger, Hand, Limits, Order};
+use phalanx_math::{Deg, Finger, Hand, Limits, Order, Persist};
 use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
 
 /// The feature columns of the CSV, in the order of Appendix C of 002.
 const FEATURE_COLUMNS: [&str; 6] = [
@@ -233,10 +234,26 @@ impl KnowledgeBase {
     /// [`Error::Csv`] for unreadable CSV or a missing column. Columns may
     /// come in any order; extra columns are ignored.
     pub fn from_csv(text: &str) -> Result<Self> {
+        Self::from_reader(text.as_bytes())
+    }
+
+    /// Writes the base as CSV with the header of [`KnowledgeBase::from_csv`],
+    /// columns in the order of Appendix C.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Csv`] if writing fails.
+    pub fn to_csv(&self) -> Result<String> {
+        let mut out = Vec::new();
+        self.to_writer(&mut out)?;
+        String::from_utf8(out).map_err(|e| Error::Csv(e.to_string()))
+    }
+
+    fn read_csv<R: Read>(reader: R) -> Result<Self> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .flexible(true)
-            .from_reader(text.as_bytes());
+            .from_reader(reader);
         let headers = reader
             .headers()
             .map_err(|e| Error::Csv(e.to_string()))?
@@ -310,15 +327,9 @@ impl KnowledgeBase {
         Ok(kb)
     }
 
-    /// Writes the base as CSV with the header of [`KnowledgeBase::from_csv`],
-    /// columns in the order of Appendix C.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::Csv`] if writing fails.
-    pub fn to_csv(&self) -> Result<String> {
+    fn write_csv<W: Write>(&self, writer: W) -> Result<()> {
         let csv_error = |e: csv::Error| Error::Csv(e.to_string());
-        let mut w = csv::Writer::from_writer(Vec::new());
+        let mut w = csv::Writer::from_writer(writer);
         let header = FEATURE_COLUMNS
             .into_iter()
             .chain(PATTERN_COLUMNS.map(|(_, c)| c));
@@ -341,8 +352,7 @@ impl KnowledgeBase {
                 .chain(PATTERN_COLUMNS.map(|(f, _)| r.pattern[f].0.to_string()));
             w.write_record(fields).map_err(csv_error)?;
         }
-        let bytes = w.into_inner().map_err(|e| Error::Csv(e.to_string()))?;
-        String::from_utf8(bytes).map_err(|e| Error::Csv(e.to_string()))
+        w.flush().map_err(|e| Error::Csv(e.to_string()))
     }
 
     /// The records.
@@ -389,6 +399,28 @@ impl KnowledgeBase {
         }
     }
 
+    /// The records as a learning problem: the three features in
+    /// (`diameter_mm`, `height_mm`, `location_in`), the five angles out in
+    /// the order of Appendix C (`index_deg` .. `thumb_deg`), the layout of
+    /// the thesis's network.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Learn`] for an empty base.
+    pub fn dataset(&self) -> Result<phalanx_learn::Dataset> {
+        let rows: Vec<[f64; 8]> = self
+            .records
+            .iter()
+            .map(|r| {
+                let (x, y) = (r.object.to_array(), r.pattern.to_order(CSV_ORDER));
+                [x[0], x[1], x[2], y[0].0, y[1].0, y[2].0, y[3].0, y[4].0]
+            })
+            .collect();
+        let outputs = PATTERN_COLUMNS.map(|(_, c)| c);
+        Ok(phalanx_learn::Dataset::from_rows(3, 5, &rows)?
+            .with_names(&FEATURE_COLUMNS[3..], &outputs)?)
+    }
+
     /// Per feature `(min, max)` over the records: the ranges a model of this
     /// base has seen.
     pub fn feature_ranges(&self) -> [(f64, f64); 3] {
@@ -399,6 +431,21 @@ impl KnowledgeBase {
             }
         }
         r
+    }
+}
+
+/// The base on disk: CSV with the columns of Appendix C (no limits; a
+/// loaded base has a servo's 0..180° until
+/// [`KnowledgeBase::with_servo_limits`]).
+impl Persist for KnowledgeBase {
+    type Error = Error;
+
+    fn to_writer<W: Write>(&self, writer: W) -> Result<()> {
+        self.write_csv(writer)
+    }
+
+    fn from_reader<R: Read>(reader: R) -> Result<Self> {
+        Self::read_csv(reader)
     }
 }
 
@@ -477,6 +524,17 @@ mod tests {
             back.with_servo_limits(narrow),
             Err(Error::BadRow { row: 1, .. })
         ));
+    }
+
+    #[test]
+    fn csv_file_round_trip_is_exact() {
+        let kb = KnowledgeBase::inmoov();
+        let path = std::env::temp_dir().join(format!("phalanx-kb-{}.csv", std::process::id()));
+        kb.save(&path).unwrap();
+        let back = KnowledgeBase::load(&path).unwrap();
+        assert_eq!(back.records(), kb.records());
+        std::fs::remove_file(&path).unwrap();
+        assert!(matches!(KnowledgeBase::load(&path), Err(Error::Math(_))));
     }
 
     #[test]

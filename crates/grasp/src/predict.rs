@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::kb::{CSV_ORDER, KnowledgeBase, ObjectFeatures};
-use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx_learn::{Activation, Init, LevenbergMarquardt, Regressor, Split};
 use phalanx_math::{Clamp, Deg, Finger, Hand, Limits};
 
 /// A predicted grasp pattern.
@@ -87,20 +87,6 @@ pub struct NetworkGrasp {
     guard: Guard,
 }
 
-/// The base as a data set: three features in, the five angles out in the
-/// order of Appendix C (so the thesis's network layout is kept).
-fn dataset(kb: &KnowledgeBase) -> Result<Dataset> {
-    let rows: Vec<[f64; 8]> = kb
-        .records()
-        .iter()
-        .map(|r| {
-            let (x, y) = (r.object.to_array(), r.pattern.to_order(CSV_ORDER));
-            [x[0], x[1], x[2], y[0].0, y[1].0, y[2].0, y[3].0, y[4].0]
-        })
-        .collect();
-    Ok(Dataset::from_rows(3, 5, &rows)?)
-}
-
 impl NetworkGrasp {
     /// Fits a 3-`hidden`-5 tansig network to every record with `trainer`
     /// from a seeded uniform start in ±0.5, and clamps to the base's servo
@@ -117,7 +103,7 @@ impl NetworkGrasp {
         seed: u64,
     ) -> Result<Self> {
         let guard = Guard::new(kb)?;
-        let data = dataset(kb)?;
+        let data = kb.dataset()?;
         let mut regressor = Regressor::new(
             &data,
             &[hidden],

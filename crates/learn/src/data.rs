@@ -2,9 +2,12 @@
 //! (MATLAB `dividerand`, `divideblock`), k-fold and leave-one-out.
 
 use crate::error::{Error, Result, check_finite};
+use phalanx_math::persist::write_atomically;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
+use std::io::{Read, Write};
+use std::path::Path;
 
 /// Samples of a regression problem: `len` rows of `inputs` values and of
 /// `outputs` target values, stored row-major.
@@ -23,6 +26,8 @@ pub struct Dataset {
     outputs: usize,
     x: Vec<f64>,
     y: Vec<f64>,
+    /// Column names, inputs then outputs (`x1`.., `y1`.. unless named).
+    names: Vec<String>,
 }
 
 impl Dataset {
@@ -62,12 +67,50 @@ impl Dataset {
         }
         check_finite("inputs", x.iter().copied())?;
         check_finite("targets", y.iter().copied())?;
+        let names = (1..=inputs)
+            .map(|k| format!("x{k}"))
+            .chain((1..=outputs).map(|k| format!("y{k}")))
+            .collect();
         Ok(Self {
             inputs,
             outputs,
             x,
             y,
+            names,
         })
+    }
+
+    /// The same samples with named columns (their units in the names, as
+    /// `diameter_mm`), as CSV headers carry them.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::ShapeMismatch`] unless there is one name per input and per
+    /// output.
+    pub fn with_names(mut self, inputs: &[&str], outputs: &[&str]) -> Result<Self> {
+        for (what, expected, got) in [
+            ("input column names", self.inputs, inputs.len()),
+            ("output column names", self.outputs, outputs.len()),
+        ] {
+            if expected != got {
+                return Err(Error::ShapeMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        self.names = inputs
+            .iter()
+            .chain(outputs)
+            .map(|n| n.to_string())
+            .collect();
+        Ok(self)
+    }
+
+    /// Names of the input columns, then of the output columns.
+    pub fn names(&self) -> (&[String], &[String]) {
+        self.names.split_at(self.inputs)
     }
 
     /// A data set from rows of `inputs + outputs` values each (inputs
@@ -97,37 +140,119 @@ impl Dataset {
         Self::new(inputs, outputs, x, y)
     }
 
-    /// A data set from CSV text of numbers only: `inputs` columns, then
-    /// `outputs` columns. Lines starting with `#` and blank lines are
-    /// skipped, and so is a first line that does not parse (a header).
+    /// A data set from CSV text: see [`Dataset::from_reader`].
     ///
     /// ```
     /// use phalanx_learn::Dataset;
-    /// let d = Dataset::from_csv("# x, y\n1, 2\n3, 4\n", 1, 1)?;
-    /// assert_eq!(d.target(1), &[4.0]);
+    /// let text = "angle_deg,flex_adc,note\n0,300,flat\n90,620,bent\n";
+    /// let d = Dataset::from_csv(text, &["flex_adc"], &["angle_deg"])?;
+    /// assert_eq!((d.input(1), d.target(1)), (&[620.0][..], &[90.0][..]));
     /// # Ok::<(), phalanx_learn::Error>(())
     /// ```
     ///
     /// # Errors
     ///
-    /// [`Error::Parse`] naming the line of a field that is not a number,
-    /// and the errors of [`Dataset::from_rows`].
-    pub fn from_csv(text: &str, inputs: usize, outputs: usize) -> Result<Self> {
-        let mut rows = Vec::new();
-        let lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
-        for (k, (number, line)) in lines.enumerate() {
-            let row: core::result::Result<Vec<f64>, _> =
-                line.split(',').map(|f| f.trim().parse::<f64>()).collect();
-            match row {
-                Ok(row) => rows.push(row),
-                Err(_) if k == 0 => continue,
-                Err(e) => return Err(Error::Parse(format!("line {}: {e}", number + 1))),
+    /// As [`Dataset::from_reader`].
+    pub fn from_csv(text: &str, inputs: &[&str], outputs: &[&str]) -> Result<Self> {
+        Self::from_reader(text.as_bytes(), inputs, outputs)
+    }
+
+    /// Reads CSV whose first row names the columns, taking the `inputs`
+    /// and `outputs` columns by name (in the order given; other columns are
+    /// ignored). Lines starting with `#` are comments.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Csv`] naming the line and column of a missing column or a
+    /// field that is not a finite number; the errors of [`Dataset::new`].
+    pub fn from_reader<R: Read>(reader: R, inputs: &[&str], outputs: &[&str]) -> Result<Self> {
+        let bad = |line: u64, column: &str, message: String| Error::Csv {
+            line,
+            column: column.to_string(),
+            message,
+        };
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .comment(Some(b'#'))
+            .from_reader(reader);
+        let header = reader
+            .headers()
+            .map_err(|e| bad(1, "", e.to_string()))?
+            .clone();
+        let wanted: Vec<(&str, usize)> = inputs
+            .iter()
+            .chain(outputs)
+            .map(|&name| {
+                header
+                    .iter()
+                    .position(|h| h == name)
+                    .map(|i| (name, i))
+                    .ok_or_else(|| bad(1, name, "no such column in the header".into()))
+            })
+            .collect::<Result<_>>()?;
+        let (mut x, mut y) = (Vec::new(), Vec::new());
+        for row in reader.records() {
+            let row = row.map_err(|e| {
+                let line = e.position().map_or(0, |p| p.line());
+                bad(line, "", e.to_string())
+            })?;
+            let line = row.position().map_or(0, |p| p.line());
+            for (k, &(name, i)) in wanted.iter().enumerate() {
+                let field = row.get(i).unwrap_or("");
+                let value = field
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| bad(line, name, format!("{field:?} is not a finite number")))?;
+                if k < inputs.len() { &mut x } else { &mut y }.push(value);
             }
         }
-        Self::from_rows(inputs, outputs, &rows)
+        Self::new(inputs.len(), outputs.len(), x, y)?.with_names(inputs, outputs)
+    }
+
+    /// Writes the samples as CSV: a header of the column names, then one
+    /// row per sample, inputs first; floats read back bit for bit.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Csv`] when the writer fails.
+    pub fn to_writer<W: Write>(&self, writer: W) -> Result<()> {
+        let bad = |e: &dyn std::fmt::Display| Error::Csv {
+            line: 0,
+            column: String::new(),
+            message: e.to_string(),
+        };
+        let mut w = csv::Writer::from_writer(writer);
+        w.write_record(&self.names).map_err(|e| bad(&e))?;
+        for i in 0..self.len() {
+            let row = self.input(i).iter().chain(self.target(i));
+            w.write_record(row.map(|v| v.to_string()))
+                .map_err(|e| bad(&e))?;
+        }
+        w.flush().map_err(|e| bad(&e))
+    }
+
+    /// Saves as CSV ([`Dataset::to_writer`]), crash-safely: see
+    /// [`phalanx_math::persist::write_atomically`].
+    ///
+    /// # Errors
+    ///
+    /// File errors, as [`Error::Math`].
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        write_atomically(path.as_ref(), |file| self.to_writer(file))
+    }
+
+    /// Loads CSV from `path`, as [`Dataset::from_reader`].
+    ///
+    /// # Errors
+    ///
+    /// File errors, as [`Error::Math`]; the errors of
+    /// [`Dataset::from_reader`].
+    pub fn load(path: impl AsRef<Path>, inputs: &[&str], outputs: &[&str]) -> Result<Self> {
+        let path = path.as_ref();
+        let file = std::fs::File::open(path)
+            .map_err(|e| phalanx_math::Error::Io(format!("{}: {e}", path.display())))?;
+        Self::from_reader(std::io::BufReader::new(file), inputs, outputs)
     }
 
     /// Number of samples.
@@ -196,7 +321,10 @@ impl Dataset {
             .flat_map(|&i| self.target(i))
             .copied()
             .collect();
-        Self::new(self.inputs, self.outputs, x, y)
+        Ok(Self {
+            names: self.names.clone(),
+            ..Self::new(self.inputs, self.outputs, x, y)?
+        })
     }
 
     /// The mean squared error that no function of the inputs can beat:
@@ -486,6 +614,55 @@ mod tests {
         ));
         assert!(Dataset::new(0, 1, vec![1.0], vec![1.0]).is_err());
         assert!(Dataset::from_rows(1, 1, &[[1.0, 2.0, 3.0]]).is_err());
+    }
+
+    #[test]
+    fn csv_columns_by_name_with_line_and_column_errors() {
+        let text = "# recorded 2026-12-17\nnote,y_deg,x_adc\nflat,0,300\nbent,90.5,620\n";
+        let d = Dataset::from_csv(text, &["x_adc"], &["y_deg"]).unwrap();
+        assert_eq!(d.input_buffer(), &[300.0, 620.0]);
+        assert_eq!(d.target_buffer(), &[0.0, 90.5]);
+        assert_eq!(d.names().0, ["x_adc".to_string()]);
+        let missing = Dataset::from_csv(text, &["x_adc"], &["z_deg"]);
+        assert!(
+            matches!(missing, Err(Error::Csv { line: 1, ref column, .. }) if column == "z_deg")
+        );
+        let bad = "x_adc,y_deg\n300,0\n620,ninety\n";
+        assert!(matches!(
+            Dataset::from_csv(bad, &["x_adc"], &["y_deg"]),
+            Err(Error::Csv { line: 3, ref column, .. }) if column == "y_deg"
+        ));
+        let nan = "x_adc,y_deg\nNaN,0\n";
+        assert!(matches!(
+            Dataset::from_csv(nan, &["x_adc"], &["y_deg"]),
+            Err(Error::Csv { line: 2, ref column, .. }) if column == "x_adc"
+        ));
+        let short = "x_adc,y_deg\n300\n";
+        assert!(Dataset::from_csv(short, &["x_adc"], &["y_deg"]).is_err());
+        assert!(Dataset::from_csv("x_adc,y_deg\n", &["x_adc"], &["y_deg"]).is_err());
+    }
+
+    #[test]
+    fn csv_file_round_trip_is_bit_exact() {
+        let d = Dataset::new(
+            2,
+            1,
+            vec![0.1 + 0.2, 1e-300, -3.5, 7.0],
+            vec![1.0 / 3.0, 2.0],
+        )
+        .unwrap()
+        .with_names(&["a_mm", "b_mm"], &["c_deg"])
+        .unwrap();
+        let path = std::env::temp_dir().join(format!("phalanx-data-{}.csv", std::process::id()));
+        d.save(&path).unwrap();
+        let back = Dataset::load(&path, &["a_mm", "b_mm"], &["c_deg"]).unwrap();
+        assert_eq!(back, d);
+        std::fs::remove_file(&path).unwrap();
+        assert!(matches!(
+            Dataset::load(&path, &["a_mm"], &["c_deg"]),
+            Err(Error::Math(phalanx_math::Error::Io(_)))
+        ));
+        assert!(d.clone().with_names(&["a"], &["c"]).is_err());
     }
 
     #[test]

@@ -42,16 +42,19 @@ pub enum Error {
         what: &'static str,
     },
 
-    /// Saved data of an unknown format version.
-    #[error("format version {found} is not supported (expected {expected})")]
-    FormatVersion {
-        /// Version in the data.
-        found: u32,
-        /// Version this build reads.
-        expected: u32,
+    /// A CSV table that cannot be read: the line (from 1, the header
+    /// included) and column of the first bad field.
+    #[error("CSV line {line}, column {column:?}: {message}")]
+    Csv {
+        /// Line in the file, from 1; 0 when not known.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// What is wrong.
+        message: String,
     },
 
-    /// Text (a CSV table or a saved model) could not be parsed.
+    /// Text (a C identifier) could not be parsed.
     #[error("could not parse: {0}")]
     Parse(String),
 

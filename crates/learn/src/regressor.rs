@@ -23,6 +23,7 @@ use phalanx_math::na::DMatrix;
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "RegressorData"))]
 pub struct Regressor {
     input: MinMaxScaler,
     output: MinMaxScaler,
@@ -47,18 +48,31 @@ pub struct Scores {
     pub pearson_r: Option<f64>,
 }
 
-/// The file layout of [`Regressor::to_json`].
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-struct Saved {
-    format_version: u32,
-    regressor: Regressor,
+#[derive(serde::Deserialize)]
+struct RegressorData {
+    input: MinMaxScaler,
+    output: MinMaxScaler,
+    net: Mlp,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<RegressorData> for Regressor {
+    type Error = Error;
+    fn try_from(d: RegressorData) -> Result<Self> {
+        Self::from_parts(d.input, d.net, d.output)
+    }
+}
+
+/// Saved as versioned JSON through [`phalanx_math::Persist`]; floats are
+/// written so that a load reads back the very same bits.
+#[cfg(feature = "serde")]
+impl phalanx_math::JsonFormat for Regressor {
+    const FORMAT: &'static str = "phalanx-learn/Regressor";
+    const VERSION: u32 = 1;
 }
 
 impl Regressor {
-    /// Version of the JSON layout written by [`Regressor::to_json`].
-    pub const FORMAT_VERSION: u32 = 1;
-
     /// A regressor for `data`: scalers fitted to all of `data` onto
     /// [−1, 1] (MATLAB configures `mapminmax` on the whole set before
     /// dividing it), and a network with the given hidden layer sizes and
@@ -213,47 +227,6 @@ impl Regressor {
         })
     }
 
-    /// The regressor as JSON, tagged with [`Regressor::FORMAT_VERSION`].
-    /// Floats are written so that [`Regressor::from_json`] reads back the
-    /// very same bits.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::Parse`] if serialisation fails (it does not for finite
-    /// weights).
-    #[cfg(feature = "serde")]
-    pub fn to_json(&self) -> Result<String> {
-        let saved = Saved {
-            format_version: Self::FORMAT_VERSION,
-            regressor: self.clone(),
-        };
-        serde_json::to_string_pretty(&saved).map_err(|e| Error::Parse(e.to_string()))
-    }
-
-    /// A regressor saved by [`Regressor::to_json`], checked.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::FormatVersion`] for another format version, [`Error::Parse`]
-    /// for malformed JSON or inconsistent sizes.
-    #[cfg(feature = "serde")]
-    pub fn from_json(json: &str) -> Result<Self> {
-        #[derive(serde::Deserialize)]
-        struct Version {
-            format_version: u32,
-        }
-        let v: Version = serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
-        if v.format_version != Self::FORMAT_VERSION {
-            return Err(Error::FormatVersion {
-                found: v.format_version,
-                expected: Self::FORMAT_VERSION,
-            });
-        }
-        let saved: Saved = serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
-        let Regressor { input, output, net } = saved.regressor;
-        Self::from_parts(input, net, output)
-    }
-
     pub(crate) fn check_dataset(&self, data: &Dataset) -> Result<()> {
         for (what, expected, got) in [
             ("data set inputs", self.inputs(), data.inputs()),
@@ -356,6 +329,7 @@ mod tests {
             Init::NguyenWidrow { seed: 4 },
         )
         .unwrap();
+        use phalanx_math::{Error as FileError, JsonFormat};
         let json = model.to_json().unwrap();
         let back = Regressor::from_json(&json).unwrap();
         assert_eq!(back, model);
@@ -371,21 +345,25 @@ mod tests {
         let v2 = json.replacen("\"format_version\": 1", "\"format_version\": 2", 1);
         assert!(matches!(
             Regressor::from_json(&v2),
-            Err(Error::FormatVersion {
+            Err(FileError::FormatVersion {
                 found: 2,
-                expected: 1
+                expected: 1,
+                ..
             })
         ));
         let mut value: serde_json::Value = serde_json::from_str(&json).unwrap();
-        value["regressor"]["net"]["layers"][0]["weights"]
+        value["data"]["net"]["layers"][0]["weights"]
             .as_array_mut()
             .unwrap()
             .pop();
         assert!(matches!(
             Regressor::from_json(&value.to_string()),
-            Err(Error::Parse(_))
+            Err(FileError::Parse(_))
         ));
-        assert!(matches!(Regressor::from_json("{"), Err(Error::Parse(_))));
+        assert!(matches!(
+            Regressor::from_json("{"),
+            Err(FileError::Parse(_))
+        ));
     }
 
     #[test]

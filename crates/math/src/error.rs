@@ -151,6 +151,34 @@ pub enum Error {
         reason: &'static str,
     },
 
+    /// A file or stream could not be read or written.
+    #[error("I/O: {0}")]
+    Io(String),
+
+    /// Saved data that does not parse.
+    #[error("could not parse: {0}")]
+    Parse(String),
+
+    /// A file that holds another type than the one asked for.
+    #[error("the file holds {found:?}, not {expected:?}")]
+    FileFormat {
+        /// The format asked for.
+        expected: &'static str,
+        /// The format the file names.
+        found: String,
+    },
+
+    /// Saved data of an unknown format version.
+    #[error("{format} format version {found} is not supported (expected {expected})")]
+    FormatVersion {
+        /// The format.
+        format: &'static str,
+        /// Version in the data.
+        found: u32,
+        /// Version this build reads.
+        expected: u32,
+    },
+
     /// A name that does not denote anything of its kind.
     #[error("{name:?} is not a known {what}")]
     UnknownName {

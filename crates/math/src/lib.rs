@@ -69,6 +69,7 @@ mod limits;
 mod linalg;
 mod metrics;
 mod numdiff;
+pub mod persist;
 mod poly;
 mod scale;
 mod table;
@@ -86,6 +87,9 @@ pub use metrics::{fit_r, mse, pearson_r, r_squared, rmse, sse};
 pub use numdiff::{
     DEFAULT_DIFF_STEP, central_difference_jacobian, central_difference_jacobian_with_step,
 };
+pub use persist::Persist;
+#[cfg(feature = "serde")]
+pub use persist::{JsonFormat, Versioned};
 pub use poly::{MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial};
 pub use scale::MinMaxScaler;
 pub use table::{OutOfRange, Table1d};

@@ -107,19 +107,6 @@ pub enum Error {
         max_counts: u32,
     },
 
-    /// Saved data of an unknown format version.
-    #[error("format version {found} is not supported (expected {expected})")]
-    FormatVersion {
-        /// Version in the data.
-        found: u32,
-        /// Version this build reads.
-        expected: u32,
-    },
-
-    /// Saved data could not be parsed.
-    #[error("could not parse saved data: {0}")]
-    Parse(String),
-
     /// An error from phalanx-math (fits, tables).
     #[error(transparent)]
     Math(#[from] phalanx_math::Error),

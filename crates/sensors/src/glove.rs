@@ -7,9 +7,6 @@ use crate::error::{Error, Result, positive};
 use crate::fault::{FaultDetector, FaultSettings, Health};
 use crate::filter::LowPass;
 
-/// Version of the saved calibration format ([`GloveCalibration::to_json`]).
-pub const CALIBRATION_FORMAT_VERSION: u32 = 1;
-
 /// How one channel is read and normalised.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -167,21 +164,42 @@ impl CalibrationSession {
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(GloveCalibration {
-            format_version: CALIBRATION_FORMAT_VERSION,
             layout: self.layout,
             channels,
         })
     }
 }
 
-/// The frozen calibration of a whole glove; saved and loaded as JSON with a
-/// format version.
+/// The frozen calibration of a whole glove; saved and loaded through
+/// [`phalanx_math::Persist`] as versioned JSON, checked on load as
+/// [`GloveCalibration::from_channels`] checks.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "CalibrationData"))]
 pub struct GloveCalibration {
-    format_version: u32,
     layout: GloveLayout,
     channels: Vec<ChannelCalibration>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct CalibrationData {
+    layout: GloveLayout,
+    channels: Vec<ChannelCalibration>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<CalibrationData> for GloveCalibration {
+    type Error = Error;
+    fn try_from(d: CalibrationData) -> Result<Self> {
+        Self::from_channels(d.layout, d.channels)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl phalanx_math::JsonFormat for GloveCalibration {
+    const FORMAT: &'static str = "phalanx-sensors/GloveCalibration";
+    const VERSION: u32 = 1;
 }
 
 impl GloveCalibration {
@@ -210,11 +228,7 @@ impl GloveCalibration {
                 channel: spec.name.clone(),
             });
         }
-        Ok(Self {
-            format_version: CALIBRATION_FORMAT_VERSION,
-            layout,
-            channels,
-        })
+        Ok(Self { layout, channels })
     }
 
     /// The glove layout.
@@ -230,42 +244,6 @@ impl GloveCalibration {
     /// A new session to recalibrate the same glove.
     pub fn recalibrate(&self) -> CalibrationSession {
         self.layout.start_calibration()
-    }
-
-    /// Saves as JSON.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::Parse`] if serialisation fails (it does not for finite data).
-    #[cfg(feature = "serde")]
-    pub fn to_json(&self) -> Result<String> {
-        serde_json::to_string_pretty(self).map_err(|e| Error::Parse(e.to_string()))
-    }
-
-    /// Loads from JSON, validating every channel.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::FormatVersion`] for another format version, [`Error::Parse`]
-    /// for malformed data or invalid calibrations, [`Error::LayoutMismatch`]
-    /// for calibrations that disagree with the saved layout.
-    #[cfg(feature = "serde")]
-    pub fn from_json(json: &str) -> Result<Self> {
-        #[derive(serde::Deserialize)]
-        struct Version {
-            format_version: u32,
-        }
-        let Version { format_version } =
-            serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
-        if format_version != CALIBRATION_FORMAT_VERSION {
-            return Err(Error::FormatVersion {
-                found: format_version,
-                expected: CALIBRATION_FORMAT_VERSION,
-            });
-        }
-        let calibration: Self =
-            serde_json::from_str(json).map_err(|e| Error::Parse(e.to_string()))?;
-        Self::from_channels(calibration.layout, calibration.channels)
     }
 }
 
@@ -476,19 +454,25 @@ mod tests {
     #[cfg(feature = "serde")]
     #[test]
     fn json_round_trip_is_exact_and_versioned() {
+        use phalanx_math::{Error as FileError, JsonFormat, Persist};
         let c = presets::inmoov::calibrated_calibration();
         let json = c.to_json().unwrap();
         assert_eq!(GloveCalibration::from_json(&json).unwrap(), c);
         let future = json.replace("\"format_version\": 1", "\"format_version\": 2");
         assert!(matches!(
             GloveCalibration::from_json(&future),
-            Err(Error::FormatVersion { found: 2, .. })
+            Err(FileError::FormatVersion { found: 2, .. })
         ));
         let broken = json.replacen("0.62", "0.1", 1); // thumb flat below its bent bound
         assert!(matches!(
             GloveCalibration::from_json(&broken),
-            Err(Error::Parse(_))
+            Err(FileError::Parse(ref m)) if m.contains("degenerate")
         ));
+        // Through a file, bit for bit.
+        let path = std::env::temp_dir().join(format!("phalanx-cal-{}.json", std::process::id()));
+        c.save(&path).unwrap();
+        assert_eq!(GloveCalibration::load(&path).unwrap(), c);
+        std::fs::remove_file(&path).unwrap();
     }
 
     proptest! {
@@ -524,6 +508,7 @@ mod tests {
                 layout,
                 vec![ChannelCalibration::new("c", lo, lo + span, full, Direction::Rising).unwrap()],
             ).unwrap();
+            use phalanx_math::JsonFormat;
             prop_assert_eq!(GloveCalibration::from_json(&c.to_json().unwrap()).unwrap(), c);
         }
     }

@@ -60,6 +60,5 @@ pub use fault::{FaultDetector, FaultSettings, Health};
 pub use filter::{LowPass, OneEuro, RateDivider, rc_cutoff_hz};
 pub use fsr::{ForceReading, FsrCalibration, STANDARD_GRAVITY};
 pub use glove::{
-    CALIBRATION_FORMAT_VERSION, CalibrationSession, ChannelReading, ChannelSpec, GloveCalibration,
-    GloveLayout, GloveProcessor,
+    CalibrationSession, ChannelReading, ChannelSpec, GloveCalibration, GloveLayout, GloveProcessor,
 };

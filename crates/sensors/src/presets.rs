@@ -7,7 +7,7 @@
 /// full scale of 1: the bend is the fraction of the flat-to-bent span.
 /// Eq. (3.5) of 002 is this bend times the finger's final servo angle.
 ///
-/// Frames list the fingers in [`FRAME_ORDER`], thumb first; each channel
+/// Frames list the fingers in [`inmoov::FRAME_ORDER`], thumb first; each channel
 /// is named after its finger.
 pub mod inmoov {
     use crate::{ChannelCalibration, ChannelSpec, Direction, GloveCalibration, GloveLayout};

@@ -31,7 +31,7 @@ impl SerialChain {
     /// last one. Limits become equal mechanical and electrical limits; a
     /// revolute limit of `[0, 0]`, which URDF 1.0 parsers report for a
     /// missing `<limit>`, is read as no limit. `<mimic>` becomes a
-    /// [`Mimic`] when its master lies earlier in the chain.
+    /// [`Coupling`] when its master lies earlier in the chain.
     ///
     /// # Errors
     ///
@@ -197,6 +197,33 @@ impl SerialChain {
         };
         urdf_rs::write_to_string(&robot).map_err(|e| Error::Urdf(e.to_string()))
     }
+
+    /// Writes [`SerialChain::to_urdf`] to `writer`.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::to_urdf`]; the writer's errors as
+    /// [`Error::Math`] (`Io`).
+    pub fn to_urdf_writer<W: std::io::Write>(&self, mut writer: W, name: &str) -> Result<()> {
+        let text = self.to_urdf(name)?;
+        writer
+            .write_all(text.as_bytes())
+            .and_then(|()| writer.flush())
+            .map_err(|e| phalanx_math::Error::Io(e.to_string()).into())
+    }
+
+    /// Saves [`SerialChain::to_urdf`] to `path` crash-safely (see
+    /// [`phalanx_math::persist::write_atomically`]); read it back with
+    /// [`SerialChain::from_urdf_file`].
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialChain::to_urdf_writer`], and file errors naming the path.
+    pub fn save_urdf(&self, path: impl AsRef<Path>, name: &str) -> Result<()> {
+        phalanx_math::persist::write_atomically(path.as_ref(), |file| {
+            self.to_urdf_writer(file, name)
+        })
+    }
 }
 
 #[cfg(test)]
@@ -277,6 +304,25 @@ mod tests {
             SerialChain::from_urdf_str(FINGER3, "tool", "base"),
             Err(Error::Urdf(_))
         ));
+    }
+
+    #[test]
+    fn saved_urdf_reads_back() {
+        let thumb = crate::presets::extra_fingers::robotic_thumb();
+        let path = std::env::temp_dir().join(format!("phalanx-thumb-{}.urdf", std::process::id()));
+        thumb.save_urdf(&path, "thumb").unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            thumb.to_urdf("thumb").unwrap()
+        );
+        let back = SerialChain::from_urdf_file(&path, "world", "tool").unwrap();
+        let q = [0.2, -0.4, 0.9];
+        assert!(relative_eq!(
+            back.fk(&q).unwrap().to_homogeneous(),
+            thumb.fk(&q).unwrap().to_homogeneous(),
+            epsilon = 1e-12
+        ));
+        std::fs::remove_file(&path).unwrap();
     }
 
     proptest! {
