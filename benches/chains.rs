@@ -12,7 +12,7 @@
 #![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use phalanx::kinematics::{DlsIk, IkStatus, IkTarget, SerialChain};
+use phalanx::kinematics::{DlsIk, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
 use phalanx::na::{Isometry3, Matrix4, Matrix6xX, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -263,7 +263,7 @@ fn ik_table(_: &mut Criterion) {
         let zero = vec![0.3; n];
 
         // phalanx, fixed start.
-        let ik = DlsIk::default();
+        let ik = Restarts::new(DlsIk::default());
         let (mut solved, mut times) = (0, Vec::new());
         for g in &goals {
             let target = if position_only {

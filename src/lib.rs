@@ -59,7 +59,7 @@ pub mod prelude {
     pub use crate::presets;
     pub use phalanx_glove::{Command, HandMapping};
     pub use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
-    pub use phalanx_kinematics::{DlsIk, IkStatus, IkTarget, SerialChain, SoftFinger};
+    pub use phalanx_kinematics::{DlsIk, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
     pub use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
     pub use phalanx_math::{Deg, Finger, Hand, JsonFormat, Limits, Order, Persist, Rad};
 }

@@ -2,7 +2,7 @@
 
 use crate::common::{Chart, Options, Series, plot};
 use phalanx::grasp::{GraspMode, SizeBins};
-use phalanx::kinematics::{PinchContact, SoftIkSettings};
+use phalanx::kinematics::{PinchContact, SoftIk};
 use phalanx::presets::soft_hand;
 
 type Error = Box<dyn std::error::Error>;
@@ -153,7 +153,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     // IK to a reachable target (the tip at 70° bending, 10° abduction) and
     // the motor angles of Eq. (13).
     let target = finger.fingertip(&finger.constrained(70f64.to_radians(), 10f64.to_radians()));
-    let ik = finger.solve_ik(&target, &SoftIkSettings::default())?;
+    let ik = finger.solve_ik(&target, &SoftIk::default())?;
     println!(
         "\nIK to {:.2?} mm: {:?} after {} iterations",
         (target * 1e3).as_slice(),

@@ -22,7 +22,7 @@
 //! # Example
 //!
 //! ```
-//! use phalanx_kinematics::{presets::soft_hand, IkStatus, PinchContact, SoftIkSettings};
+//! use phalanx_kinematics::{presets::soft_hand, IkStatus, PinchContact, SoftIk};
 //!
 //! let finger = soft_hand::finger();
 //! // Where does the fingertip go at 60° of bending and 10° of abduction?
@@ -30,7 +30,7 @@
 //! let tip = finger.fingertip(&q);
 //!
 //! // Back from the fingertip to joint and motor angles.
-//! let ik = finger.solve_ik(&tip, &SoftIkSettings::default())?;
+//! let ik = finger.solve_ik(&tip, &SoftIk::default())?;
 //! assert_eq!(ik.status, IkStatus::Converged);
 //!
 //! // Motor torques to pinch with 1 N at that pose.
@@ -46,14 +46,15 @@
 
 pub mod chain;
 mod error;
+mod ik;
 pub mod planar;
 pub mod presets;
 pub mod soft;
 
-pub use chain::{ChainSample, DlsIk, IkReport, IkTarget, Joint, QpIk, SerialChain};
+pub use chain::{ChainSample, DlsIk, IkTarget, Joint, QpIk, SerialChain};
 pub use error::{Error, Result};
+pub use ik::{IkModel, IkReport, IkSolver, IkStatus, Restarts};
 pub use soft::{
-    FingertipForce, HandManipulabilityMap, IkStatus, ManipulabilityMap, MountedFinger,
-    PinchContact, SoftFinger, SoftHand, SoftIkReport, SoftIkSettings, StaticsReport, StaticsStatus,
-    WorkspacePoint,
+    FingertipForce, HandManipulabilityMap, ManipulabilityMap, MountedFinger, PinchContact,
+    SoftFinger, SoftHand, SoftIk, SoftIkReport, StaticsReport, StaticsStatus, WorkspacePoint,
 };

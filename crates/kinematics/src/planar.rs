@@ -8,9 +8,9 @@
 //! coupling (the paper says so); the closed form uses that the tip's
 //! distance from the first joint depends on `θ_pip` alone.
 
-use crate::IkStatus;
 use crate::chain::{Joint, SerialChain};
 use crate::error::{Error, Result, check_finite};
+use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
 use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use phalanx_math::{Coupling, JointType, Limits};
 
@@ -211,6 +211,47 @@ fn bisect_reach(reach: &impl Fn(f64) -> f64, a: f64, b: f64, r: f64) -> f64 {
         }
     }
     0.5 * (a + b)
+}
+
+/// The closed form of [`CoupledPlanarFinger::solve`] as an [`IkSolver`]:
+/// the start is not needed and is ignored; converged within 1 nm of the
+/// target.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlanarIk;
+
+impl IkModel for CoupledPlanarFinger {
+    fn dof(&self) -> usize {
+        2
+    }
+
+    fn joint_limits(&self) -> Vec<(f64, f64)> {
+        vec![self.mcp_limits, self.pip_limits]
+    }
+}
+
+impl IkSolver for PlanarIk {
+    type Model = CoupledPlanarFinger;
+    type Target = Vector2<f64>;
+
+    /// # Errors
+    ///
+    /// As [`CoupledPlanarFinger::solve`].
+    fn solve(
+        &self,
+        finger: &CoupledPlanarFinger,
+        target: &Vector2<f64>,
+        _start: &[f64],
+    ) -> Result<IkReport> {
+        let r = finger.solve(*target)?;
+        Ok(IkReport {
+            status: r.status,
+            q: r.q.to_vec(),
+            position_error: r.residual,
+            orientation_error: 0.0,
+            iterations: 1,
+            attempts: 1,
+        })
+    }
 }
 
 #[cfg(test)]

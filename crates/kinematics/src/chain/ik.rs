@@ -1,14 +1,11 @@
 //! Damped least-squares (Levenberg–Marquardt) inverse kinematics of serial
 //! chains, on the full pose or on position only, inside the electrical
-//! joint limits, with seeded random restarts.
+//! joint limits; [`crate::Restarts`] adds random restarts.
 
 use super::SerialChain;
-use crate::IkStatus;
 use crate::error::{Error, Result, check_finite};
+use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use std::time::{Duration, Instant};
 
 /// Largest change of one joint in one step, rad or m.
 const MAX_STEP: f64 = 0.3;
@@ -22,16 +19,15 @@ pub enum IkTarget {
     Position(Vector3<f64>),
 }
 
-/// Levenberg–Marquardt IK with adaptive damping and random restarts.
+/// Levenberg–Marquardt IK with adaptive damping, one attempt from the
+/// start; wrap it in [`crate::Restarts`] for random restarts and a time
+/// budget.
 ///
 /// | setting | default | unit | meaning |
 /// | --- | --- | --- | --- |
 /// | `position_tolerance` | 1e-6 | m | converged below this position error |
 /// | `orientation_tolerance` | 1e-6 | rad | and below this rotation error (pose targets) |
-/// | `max_iterations` | 60 | | per attempt |
-/// | `restarts` | 50 | | further attempts from random joint vectors |
-/// | `seed` | 0 | | seed of the restart generator (reproducible) |
-/// | `time_budget` | none | s | stop after this long, whatever is left |
+/// | `max_iterations` | 60 | | iteration budget |
 ///
 /// Each step solves `(JᵀJ + μ I) Δq = Jᵀ e` with orientation rows weighted
 /// by `position_tolerance / orientation_tolerance`, so that both
@@ -43,14 +39,8 @@ pub struct DlsIk {
     pub position_tolerance: f64,
     /// Orientation tolerance, radians.
     pub orientation_tolerance: f64,
-    /// Iterations per attempt.
+    /// Largest number of iterations.
     pub max_iterations: usize,
-    /// Attempts from random starts after the first.
-    pub restarts: usize,
-    /// Seed of the random starts.
-    pub seed: u64,
-    /// Wall-clock budget for the whole solve.
-    pub time_budget: Option<Duration>,
 }
 
 impl Default for DlsIk {
@@ -59,30 +49,8 @@ impl Default for DlsIk {
             position_tolerance: 1e-6,
             orientation_tolerance: 1e-6,
             max_iterations: 60,
-            restarts: 50,
-            seed: 0,
-            time_budget: None,
         }
     }
-}
-
-/// The outcome of a chain IK solve.
-#[derive(Debug, Clone, PartialEq)]
-pub struct IkReport {
-    /// How the solve ended: converged, every attempt ended short of the
-    /// tolerances (`Unreachable`, with the best attempt's joints), or the
-    /// time budget ran out (`MaxIterations`).
-    pub status: IkStatus,
-    /// Joint values, within the electrical limits.
-    pub q: Vec<f64>,
-    /// Position error at `q`, metres.
-    pub position_error: f64,
-    /// Orientation error at `q`, radians (0 for position targets).
-    pub orientation_error: f64,
-    /// Iterations over all attempts.
-    pub iterations: usize,
-    /// Attempts made (1 + restarts used).
-    pub attempts: usize,
 }
 
 /// Errors of one evaluation: weighted residual and its parts.
@@ -117,7 +85,7 @@ impl DlsIk {
     }
 
     fn residual(&self, target: &IkTarget, tip: &Isometry3<f64>) -> Residual {
-        let w = self.position_tolerance / self.orientation_tolerance;
+        let w = self.weight();
         match target {
             IkTarget::Position(p) => {
                 let d = p - tip.translation.vector;
@@ -145,121 +113,32 @@ impl DlsIk {
         r.position <= self.position_tolerance && r.orientation <= self.orientation_tolerance
     }
 
-    /// Solves from `start` (clamped to the limits), then from random starts.
-    ///
-    /// ```
-    /// use phalanx_kinematics::{presets::extra_fingers, DlsIk, IkStatus, IkTarget};
-    /// let finger = extra_fingers::robotic_thumb();
-    /// let goal = finger.fk(&[0.4, -0.3, 0.8])?.translation.vector;
-    /// let r = DlsIk::default().solve(&finger, &IkTarget::Position(goal), &[0.0; 3])?;
-    /// assert_eq!(r.status, IkStatus::Converged);
-    /// assert!(r.position_error <= 1e-6);
-    /// # Ok::<(), phalanx_kinematics::Error>(())
-    /// ```
-    ///
-    /// # Errors
-    ///
-    /// [`Error::DofMismatch`] for a start of the wrong length,
-    /// [`Error::NonFinite`] for a NaN target or start,
-    /// [`Error::InvalidParameter`] for invalid settings.
-    pub fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
-        self.validate()?;
-        chain.check_q(start)?;
-        match target {
-            IkTarget::Position(p) => check_finite("target", p.as_slice())?,
-            IkTarget::Pose(t) => super::check_isometry("target", t)?,
-        }
-        let began = Instant::now();
-        let limits = chain.variable_limits();
-        let n = chain.dof();
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        let mut j = Matrix6xX::zeros(n);
-        let mut work = Workspace::new(n);
-        let mut best: Option<(Vec<f64>, Residual)> = None;
-        let mut iterations = 0;
-        let mut attempts = 0;
-        let mut out_of_time = false;
-
-        let mut q: Vec<f64> = start
-            .iter()
-            .zip(&limits)
-            .map(|(v, l)| v.clamp(l.0, l.1))
-            .collect();
-        for attempt in 0..=self.restarts {
-            if attempt > 0 {
-                for (qi, &(lo, hi)) in q.iter_mut().zip(&limits) {
-                    let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
-                    *qi = if lo < hi {
-                        rng.random_range(lo..hi)
-                    } else {
-                        lo
-                    };
-                }
-            }
-            attempts += 1;
-            let (residual, used, timed_out) =
-                self.attempt(chain, target, &mut q, &limits, &mut j, &mut work, began)?;
-            iterations += used;
-            let done = self.converged(&residual);
-            if best
-                .as_ref()
-                .is_none_or(|(_, b)| residual.cost() < b.cost())
-            {
-                best = Some((q.clone(), residual));
-            }
-            if done {
-                break;
-            }
-            if timed_out {
-                out_of_time = true;
-                break;
-            }
-        }
-        let (q, r) = best.ok_or(Error::InvalidParameter {
-            name: "restarts",
-            value: 0.0,
-            reason: "no attempt ran",
-        })?;
-        let status = if self.converged(&r) {
-            IkStatus::Converged
-        } else if out_of_time {
-            IkStatus::MaxIterations
-        } else {
-            IkStatus::Unreachable
-        };
-        Ok(IkReport {
-            status,
-            q,
-            position_error: r.position,
-            orientation_error: r.orientation,
-            iterations,
-            attempts,
-        })
+    /// The orientation rows' weight: both tolerances weigh the same.
+    fn weight(&self) -> f64 {
+        self.position_tolerance / self.orientation_tolerance
     }
 
-    /// One damped attempt from `q`, which it updates in place.
-    #[allow(clippy::too_many_arguments)]
+    /// One damped attempt from `q`, which it updates in place; returns
+    /// the residual there and the iterations used.
     fn attempt(
         &self,
         chain: &SerialChain,
         target: &IkTarget,
         q: &mut [f64],
         limits: &[(f64, f64)],
-        j: &mut Matrix6xX<f64>,
-        work: &mut Workspace,
-        began: Instant,
-    ) -> Result<(Residual, usize, bool)> {
-        let w = self.position_tolerance / self.orientation_tolerance;
+    ) -> Result<(Residual, usize)> {
         let n = q.len();
+        let mut j = Matrix6xX::zeros(n);
+        let mut work = Workspace::new(n);
+        let j = &mut j;
+        let work = &mut work;
+        let w = self.weight();
         let tip = chain.jacobian_into(q, j)?;
         let mut residual = self.residual(target, &tip);
         let mut mu = 0.0;
         for iteration in 0..self.max_iterations {
             if self.converged(&residual) {
-                return Ok((residual, iteration, false));
-            }
-            if self.time_budget.is_some_and(|b| began.elapsed() > b) {
-                return Ok((residual, iteration, true));
+                return Ok((residual, iteration));
             }
             // Normal equations of the weighted residual.
             let rows = residual.rows;
@@ -339,13 +218,79 @@ impl DlsIk {
                 mu = (mu * 4.0).max(1e-9 * scale);
             }
             if !accepted {
-                // Stalled: the Jacobian in `j` belongs to the last trial, so
-                // restore it for the caller's next attempt.
-                chain.jacobian_into(q, j)?;
-                return Ok((residual, iteration + 1, false));
+                return Ok((residual, iteration + 1));
             }
         }
-        Ok((residual, self.max_iterations, false))
+        Ok((residual, self.max_iterations))
+    }
+}
+
+impl IkModel for SerialChain {
+    fn dof(&self) -> usize {
+        SerialChain::dof(self)
+    }
+
+    fn joint_limits(&self) -> Vec<(f64, f64)> {
+        self.variable_limits()
+    }
+}
+
+impl IkSolver for DlsIk {
+    type Model = SerialChain;
+    type Target = IkTarget;
+
+    /// One attempt from `start` (clamped to the limits).
+    ///
+    /// ```
+    /// use phalanx_kinematics::{presets::extra_fingers, DlsIk, IkSolver, IkStatus, IkTarget};
+    /// let finger = extra_fingers::robotic_thumb();
+    /// let goal = finger.fk(&[0.4, -0.3, 0.8])?.translation.vector;
+    /// let r = DlsIk::default().solve(&finger, &IkTarget::Position(goal), &[0.3, -0.2, 0.6])?;
+    /// assert_eq!(r.status, IkStatus::Converged);
+    /// assert!(r.position_error <= 1e-6);
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::DofMismatch`] for a start of the wrong length,
+    /// [`Error::NonFinite`] for a NaN target or start,
+    /// [`Error::InvalidParameter`] for invalid settings.
+    fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
+        self.validate()?;
+        chain.check_q(start)?;
+        match target {
+            IkTarget::Position(p) => check_finite("target", p.as_slice())?,
+            IkTarget::Pose(t) => super::check_isometry("target", t)?,
+        }
+        let limits = chain.variable_limits();
+        let mut q: Vec<f64> = start
+            .iter()
+            .zip(&limits)
+            .map(|(v, l)| v.clamp(l.0, l.1))
+            .collect();
+        let (r, iterations) = self.attempt(chain, target, &mut q, &limits)?;
+        let status = if self.converged(&r) {
+            IkStatus::Converged
+        } else if iterations >= self.max_iterations {
+            IkStatus::MaxIterations
+        } else {
+            IkStatus::Unreachable
+        };
+        Ok(IkReport {
+            status,
+            q,
+            position_error: r.position,
+            orientation_error: r.orientation,
+            iterations,
+            attempts: 1,
+        })
+    }
+
+    /// The weighted squared residual the iteration minimises.
+    fn cost(&self, report: &IkReport) -> f64 {
+        let w = self.weight();
+        report.position_error.powi(2) + (w * report.orientation_error).powi(2)
     }
 }
 
@@ -413,17 +358,16 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Restarts;
     use crate::presets::{arms, extra_fingers};
     use proptest::prelude::*;
+    use std::time::Duration;
 
     #[test]
     fn unreachable_target_reports_best_residual() {
         let finger = extra_fingers::robotic_thumb();
         let far = IkTarget::Position(Vector3::new(1.0, 0.0, 0.0));
-        let ik = DlsIk {
-            restarts: 3,
-            ..DlsIk::default()
-        };
+        let ik = Restarts::new(DlsIk::default()).with_restarts(3);
         let r = ik.solve(&finger, &far, &[0.0; 3]).unwrap();
         assert_eq!(r.status, IkStatus::Unreachable);
         // Straight out is 0.216 m from the base: the best residual is ~0.784 m.
@@ -433,6 +377,18 @@ mod tests {
             r.position_error
         );
         assert_eq!(r.attempts, 4);
+        // No time left after the first attempt: a timeout, not a verdict.
+        let hurried = ik.with_time_budget(Duration::ZERO);
+        let r = hurried.solve(&finger, &far, &[0.0; 3]).unwrap();
+        assert_eq!((r.status, r.attempts), (IkStatus::MaxTime, 1));
+        // Too few iterations to get there: the budget, not the target.
+        let near = IkTarget::Position(finger.fk(&[0.4, -0.3, 0.8]).unwrap().translation.vector);
+        let short = DlsIk {
+            max_iterations: 1,
+            ..DlsIk::default()
+        };
+        let r = short.solve(&finger, &near, &[0.0; 3]).unwrap();
+        assert_eq!(r.status, IkStatus::MaxIterations);
     }
 
     #[test]
@@ -467,7 +423,7 @@ mod tests {
             let limits = finger.variable_limits();
             let q: Vec<f64> = u.iter().zip(&limits).map(|(u, l)| l.0 + u * (l.1 - l.0)).collect();
             let goal = finger.fk(&q).unwrap().translation.vector;
-            let r = DlsIk::default().solve(&finger, &IkTarget::Position(goal), &[0.0; 3]).unwrap();
+            let r = Restarts::new(DlsIk::default()).solve(&finger, &IkTarget::Position(goal), &[0.0; 3]).unwrap();
             prop_assert_eq!(r.status, IkStatus::Converged);
             prop_assert!((finger.fk(&r.q).unwrap().translation.vector - goal).norm() <= 1e-6);
             for (v, l) in r.q.iter().zip(&limits) {
@@ -480,7 +436,7 @@ mod tests {
             let arm = arms::ur5();
             let q: Vec<f64> = u.iter().map(|u| u * 3.0).collect();
             let goal = arm.fk(&q).unwrap();
-            let r = DlsIk::default().solve(&arm, &IkTarget::Pose(goal), &[0.0; 6]).unwrap();
+            let r = Restarts::new(DlsIk::default()).solve(&arm, &IkTarget::Pose(goal), &[0.0; 6]).unwrap();
             prop_assert_eq!(r.status, IkStatus::Converged);
             let got = arm.fk(&r.q).unwrap();
             prop_assert!((got.translation.vector - goal.translation.vector).norm() <= 1e-6);

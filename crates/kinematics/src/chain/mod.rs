@@ -12,7 +12,7 @@ mod qp;
 mod urdf;
 mod workspace;
 
-pub use ik::{DlsIk, IkReport, IkTarget};
+pub use ik::{DlsIk, IkTarget};
 pub use qp::QpIk;
 pub use workspace::ChainSample;
 

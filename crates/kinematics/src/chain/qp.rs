@@ -3,10 +3,10 @@
 //! tool towards its target, with posture regularisation, inside the joint
 //! position and velocity limits, solved with clarabel.
 
-use super::ik::{IkReport, IkTarget};
+use super::ik::IkTarget;
 use super::{SerialChain, check_isometry};
-use crate::IkStatus;
 use crate::error::{Error, Result, check_finite};
+use crate::ik::{IkReport, IkSolver, IkStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use phalanx_math::na::{Isometry3, Matrix6xX};
@@ -22,6 +22,9 @@ use phalanx_math::na::{Isometry3, Matrix6xX};
 /// | `posture_weight` | 1e-4 | 1/rad² | pull towards `posture` (or the current q) |
 /// | `damping` | 1e-8 | 1/rad² | Levenberg–Marquardt term, keeps the QP strictly convex |
 /// | `gain` | 1.0 | | fraction of the task error corrected per step |
+/// | `max_steps` | 500 | | steps of one solve |
+/// | `position_tolerance` | 1e-6 | m | a solve converges below this position error |
+/// | `orientation_tolerance` | 1e-6 | rad | and below this rotation error (pose targets) |
 #[derive(Debug, Clone, PartialEq)]
 pub struct QpIk {
     /// Step period, seconds.
@@ -40,6 +43,12 @@ pub struct QpIk {
     pub damping: f64,
     /// Task gain in (0, 1].
     pub gain: f64,
+    /// Steps of one [`IkSolver::solve`].
+    pub max_steps: usize,
+    /// Position tolerance of a solve, metres.
+    pub position_tolerance: f64,
+    /// Orientation tolerance of a solve, radians.
+    pub orientation_tolerance: f64,
 }
 
 impl Default for QpIk {
@@ -53,6 +62,9 @@ impl Default for QpIk {
             posture: None,
             damping: 1e-8,
             gain: 1.0,
+            max_steps: 500,
+            position_tolerance: 1e-6,
+            orientation_tolerance: 1e-6,
         }
     }
 }
@@ -64,6 +76,8 @@ impl QpIk {
             ("max_velocity", self.max_velocity),
             ("position_weight", self.position_weight),
             ("gain", self.gain),
+            ("position_tolerance", self.position_tolerance),
+            ("orientation_tolerance", self.orientation_tolerance),
         ] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(Error::InvalidParameter {
@@ -185,47 +199,36 @@ impl QpIk {
             })
             .collect())
     }
+}
+
+impl IkSolver for QpIk {
+    type Model = SerialChain;
+    type Target = IkTarget;
 
     /// Steps from `start` until the tool is within the tolerances of the
     /// target or `max_steps` steps have run.
     ///
     /// ```
-    /// use phalanx_kinematics::{presets::extra_fingers, IkStatus, IkTarget, QpIk};
+    /// use phalanx_kinematics::{presets::extra_fingers, IkSolver, IkStatus, IkTarget, QpIk};
     /// let finger = extra_fingers::robotic_thumb();
     /// let goal = finger.fk(&[0.3, -0.2, 0.5])?.translation.vector;
-    /// let r = QpIk::default().solve(&finger, &IkTarget::Position(goal), &[0.1; 3], 500, 1e-6, 1e-6)?;
+    /// let r = QpIk::default().solve(&finger, &IkTarget::Position(goal), &[0.1; 3])?;
     /// assert_eq!(r.status, IkStatus::Converged);
     /// # Ok::<(), phalanx_kinematics::Error>(())
     /// ```
     ///
     /// # Errors
     ///
-    /// As [`QpIk::step`], and [`Error::InvalidParameter`] for non-positive
-    /// tolerances.
-    pub fn solve(
-        &self,
-        chain: &SerialChain,
-        target: &IkTarget,
-        start: &[f64],
-        max_steps: usize,
-        position_tolerance: f64,
-        orientation_tolerance: f64,
-    ) -> Result<IkReport> {
+    /// As [`QpIk::step`].
+    fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
+        let (max_steps, position_tolerance, orientation_tolerance) = (
+            self.max_steps,
+            self.position_tolerance,
+            self.orientation_tolerance,
+        );
         self.validate(chain.dof())?;
         check_target(target)?;
         chain.check_q(start)?;
-        for (name, value) in [
-            ("position_tolerance", position_tolerance),
-            ("orientation_tolerance", orientation_tolerance),
-        ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be positive and finite",
-                });
-            }
-        }
         let limits = chain.variable_limits();
         let mut q: Vec<f64> = start
             .iter()
@@ -385,6 +388,7 @@ mod tests {
         let goal = arm.fk(&[0.4, -1.0, 1.2, -0.6, 0.8, 0.3]).unwrap();
         let qp = QpIk {
             orientation_weight: 1.0,
+            max_steps: 2000,
             ..QpIk::default()
         };
         let r = qp
@@ -392,9 +396,6 @@ mod tests {
                 &arm,
                 &IkTarget::Pose(goal),
                 &[0.3, -0.8, 1.0, -0.4, 0.6, 0.1],
-                2000,
-                1e-6,
-                1e-6,
             )
             .unwrap();
         assert_eq!(r.status, IkStatus::Converged, "{r:?}");
@@ -403,14 +404,15 @@ mod tests {
     #[test]
     fn unreachable_target_stops_at_the_boundary() {
         let finger = extra_fingers::robotic_thumb();
-        let r = QpIk::default()
+        let qp = QpIk {
+            max_steps: 2000,
+            ..QpIk::default()
+        };
+        let r = qp
             .solve(
                 &finger,
                 &IkTarget::Position(Vector3::new(1.0, 0.0, 0.0)),
                 &[0.2, 0.2, 0.2],
-                2000,
-                1e-6,
-                1e-6,
             )
             .unwrap();
         assert_ne!(r.status, IkStatus::Converged);

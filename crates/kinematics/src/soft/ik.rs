@@ -13,10 +13,13 @@
 
 use super::{FlexionJoints, SoftFinger};
 use crate::error::{Error, Result, check_finite};
+use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
 use phalanx_math::damped_least_squares;
 use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
 
-/// Settings of [`SoftFinger::solve_ik`].
+/// Jacobian IK of the soft finger, Eq. (12)-(13) of 003: its settings,
+/// for [`SoftFinger::solve_ik`] (grid-seeded) and, as an [`IkSolver`],
+/// one damped solve from a start.
 ///
 /// | setting | default | unit | meaning |
 /// | --- | --- | --- | --- |
@@ -25,7 +28,7 @@ use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
 /// | `initial_damping` | 1e-3 | m/rad | λ of the first damped step |
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub struct SoftIkSettings {
+pub struct SoftIk {
     /// Position tolerance, metres.
     pub tolerance: f64,
     /// Largest number of iterations.
@@ -34,7 +37,7 @@ pub struct SoftIkSettings {
     pub initial_damping: f64,
 }
 
-impl Default for SoftIkSettings {
+impl Default for SoftIk {
     fn default() -> Self {
         Self {
             tolerance: 1e-6,
@@ -44,7 +47,7 @@ impl Default for SoftIkSettings {
     }
 }
 
-impl SoftIkSettings {
+impl SoftIk {
     fn validate(&self) -> Result<()> {
         for (name, value) in [
             ("tolerance", self.tolerance),
@@ -60,20 +63,6 @@ impl SoftIkSettings {
         }
         Ok(())
     }
-}
-
-/// How an IK solve ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum IkStatus {
-    /// The fingertip is within the tolerance of the target.
-    Converged,
-    /// The iteration stopped at a point it cannot improve, farther than the
-    /// tolerance: the target is off the reachable surface (or outside the
-    /// limits), and the report holds the closest point found.
-    Unreachable,
-    /// The iteration budget ran out first.
-    MaxIterations,
 }
 
 /// The outcome of an IK solve.
@@ -112,10 +101,10 @@ impl SoftFinger {
     /// the first converged solve, or the closest one.
     ///
     /// ```
-    /// use phalanx_kinematics::{presets::soft_hand, IkStatus, SoftIkSettings};
+    /// use phalanx_kinematics::{presets::soft_hand, IkStatus, SoftIk};
     /// let f = soft_hand::finger();
     /// let target = f.fingertip(&f.constrained(1.4, 0.2));
-    /// let r = f.solve_ik(&target, &SoftIkSettings::default())?;
+    /// let r = f.solve_ik(&target, &SoftIk::default())?;
     /// assert_eq!(r.status, IkStatus::Converged);
     /// assert!(r.residual < 1e-6);
     /// # Ok::<(), phalanx_kinematics::Error>(())
@@ -125,11 +114,7 @@ impl SoftFinger {
     ///
     /// [`Error::NonFinite`] for a NaN or infinite target,
     /// [`Error::InvalidParameter`] for invalid settings or finger.
-    pub fn solve_ik(
-        &self,
-        target: &Vector3<f64>,
-        settings: &SoftIkSettings,
-    ) -> Result<SoftIkReport> {
+    pub fn solve_ik(&self, target: &Vector3<f64>, settings: &SoftIk) -> Result<SoftIkReport> {
         self.check_ik_input(target, settings)?;
         let (nb, na) = SEED_GRID;
         let mut nearest = [(f64::INFINITY, Vector2::zeros()); SEEDS_TRIED];
@@ -174,7 +159,7 @@ impl SoftFinger {
         &self,
         target: &Vector3<f64>,
         start: &[f64; 4],
-        settings: &SoftIkSettings,
+        settings: &SoftIk,
     ) -> Result<SoftIkReport> {
         check_finite("start", start)?;
         self.check_ik_input(target, settings)?;
@@ -185,7 +170,7 @@ impl SoftFinger {
         self.local_solve(target, Vector2::new(bending, start[3]), settings)
     }
 
-    fn check_ik_input(&self, target: &Vector3<f64>, settings: &SoftIkSettings) -> Result<()> {
+    fn check_ik_input(&self, target: &Vector3<f64>, settings: &SoftIk) -> Result<()> {
         check_finite("target", target.as_slice())?;
         settings.validate()?;
         self.validate()
@@ -196,7 +181,7 @@ impl SoftFinger {
         &self,
         target: &Vector3<f64>,
         start: Vector2<f64>,
-        settings: &SoftIkSettings,
+        settings: &SoftIk,
     ) -> Result<SoftIkReport> {
         let share = 1.0 / self.flexion_joints.count() as f64;
         let q_of = |x: &Vector2<f64>| self.constrained(x.x, x.y);
@@ -276,6 +261,55 @@ impl SoftFinger {
     }
 }
 
+impl IkModel for SoftFinger {
+    fn dof(&self) -> usize {
+        4
+    }
+
+    /// Each flexion joint's share of the full bending, and ±the full
+    /// abduction.
+    fn joint_limits(&self) -> Vec<(f64, f64)> {
+        let share = self.max_bending / self.flexion_joints.count() as f64;
+        let first = match self.flexion_joints {
+            FlexionJoints::Three => share,
+            FlexionJoints::Two => 0.0,
+        };
+        vec![
+            (0.0, first),
+            (0.0, share),
+            (0.0, share),
+            (-self.max_abduction, self.max_abduction),
+        ]
+    }
+}
+
+impl IkSolver for SoftIk {
+    type Model = SoftFinger;
+    type Target = Vector3<f64>;
+
+    /// [`SoftFinger::solve_ik_from`] as an [`IkReport`].
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::solve_ik_from`], and [`Error::DofMismatch`] unless
+    /// `start` has four values.
+    fn solve(&self, finger: &SoftFinger, target: &Vector3<f64>, start: &[f64]) -> Result<IkReport> {
+        let start: &[f64; 4] = start.try_into().map_err(|_| Error::DofMismatch {
+            expected: 4,
+            got: start.len(),
+        })?;
+        let r = finger.solve_ik_from(target, start, self)?;
+        Ok(IkReport {
+            status: r.status,
+            q: r.q.to_vec(),
+            position_error: r.residual,
+            orientation_error: 0.0,
+            iterations: r.iterations,
+            attempts: 1,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,7 +321,7 @@ mod tests {
         let f = soft_hand::finger();
         // Far beyond the straight finger's reach.
         let target = Vector3::new(0.0, 0.0, 0.5);
-        let r = f.solve_ik(&target, &SoftIkSettings::default()).unwrap();
+        let r = f.solve_ik(&target, &SoftIk::default()).unwrap();
         assert_eq!(r.status, IkStatus::Unreachable);
         // The closest point is the straight finger, nudged a few microns
         // further out by the abduction offset of Eq. (4).
@@ -303,12 +337,12 @@ mod tests {
     #[test]
     fn rejects_bad_input() {
         let f = soft_hand::finger();
-        let s = SoftIkSettings::default();
+        let s = SoftIk::default();
         assert!(matches!(
             f.solve_ik(&Vector3::new(f64::NAN, 0.0, 0.1), &s),
             Err(Error::NonFinite { what: "target", .. })
         ));
-        let bad = SoftIkSettings {
+        let bad = SoftIk {
             tolerance: 0.0,
             ..s
         };
@@ -326,7 +360,7 @@ mod tests {
             let f = if thumb { soft_hand::thumb() } else { soft_hand::finger() };
             let q = f.constrained(bend * f.max_bending, abd * f.max_abduction);
             let target = f.fingertip(&q);
-            let r = f.solve_ik(&target, &SoftIkSettings::default()).unwrap();
+            let r = f.solve_ik(&target, &SoftIk::default()).unwrap();
             prop_assert_eq!(r.status, IkStatus::Converged);
             prop_assert!(r.residual <= 1e-6);
             prop_assert!((f.fingertip(&r.q) - target).norm() <= 1e-6);

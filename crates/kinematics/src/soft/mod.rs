@@ -9,7 +9,7 @@ mod statics;
 mod workspace;
 
 pub use finger::{AbductionOffset, FlexionJoints, FlexionOffset, Quadratic, Segments, SoftFinger};
-pub use ik::{IkStatus, SoftIkReport, SoftIkSettings};
+pub use ik::{SoftIk, SoftIkReport};
 pub use statics::{FingertipForce, PinchContact, StaticsReport, StaticsStatus};
 pub use workspace::{HandManipulabilityMap, ManipulabilityMap, WorkspacePoint};
 

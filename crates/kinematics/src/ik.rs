@@ -1,0 +1,274 @@
+//! One interface for every inverse-kinematics solver: [`IkSolver`] with
+//! its settings (tolerances included) inside the solver, one [`IkReport`]
+//! and one [`IkStatus`], and [`Restarts`], which adds seeded random
+//! restarts and a time budget to any solver.
+//!
+//! | solver | model | target | paper |
+//! | --- | --- | --- | --- |
+//! | [`crate::DlsIk`] | [`crate::SerialChain`] | [`crate::IkTarget`] | damped least squares |
+//! | [`crate::QpIk`] | [`crate::SerialChain`] | [`crate::IkTarget`] | differential IK as a QP |
+//! | [`crate::SoftIk`] | [`crate::SoftFinger`] | fingertip, m | Eq. (12)-(13) of 003_ec059cf30876ebd3.txt |
+//! | [`crate::planar::PlanarIk`] | [`crate::planar::CoupledPlanarFinger`] | tip `[x, y]`, m | Eq. (2)-(3) of 001_7bacaab08d08830a.txt |
+
+use crate::error::{Error, Result};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::time::{Duration, Instant};
+
+/// How an IK solve ended. Every status comes with the best joints found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub enum IkStatus {
+    /// The tool is within the tolerances of the target.
+    Converged,
+    /// The iteration stopped at a point it cannot improve, farther than
+    /// the tolerance: the target is off the reachable set (or outside the
+    /// limits).
+    Unreachable,
+    /// The iteration budget ran out first.
+    MaxIterations,
+    /// The time budget ran out first.
+    MaxTime,
+}
+
+/// The outcome of an IK solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkReport {
+    /// How the solve ended.
+    pub status: IkStatus,
+    /// Joint values, within the limits.
+    pub q: Vec<f64>,
+    /// Position error at `q`, metres.
+    pub position_error: f64,
+    /// Orientation error at `q`, radians (0 for position targets).
+    pub orientation_error: f64,
+    /// Iterations over all attempts.
+    pub iterations: usize,
+    /// Attempts made (starts tried).
+    pub attempts: usize,
+}
+
+/// What an IK solver moves: its joint count and the limits a random start
+/// is drawn within.
+pub trait IkModel {
+    /// Number of independent joint values.
+    fn dof(&self) -> usize;
+    /// `(lower, upper)` of each joint value (infinite for unlimited
+    /// joints).
+    fn joint_limits(&self) -> Vec<(f64, f64)>;
+}
+
+/// An inverse-kinematics solver: all its settings inside, one call.
+pub trait IkSolver {
+    /// What it solves for: a chain, a finger.
+    type Model: IkModel + ?Sized;
+    /// What the tool should reach.
+    type Target;
+
+    /// Solves from `start` (`model.dof()` joint values). A solve that ran
+    /// is `Ok` whatever its [`IkStatus`].
+    ///
+    /// # Errors
+    ///
+    /// Bad input only: a start of the wrong length, NaN targets or starts,
+    /// invalid settings.
+    fn solve(&self, model: &Self::Model, target: &Self::Target, start: &[f64]) -> Result<IkReport>;
+
+    /// How far a report is from done, to keep the best of several
+    /// attempts: the squared errors, added.
+    fn cost(&self, report: &IkReport) -> f64 {
+        report.position_error.powi(2) + report.orientation_error.powi(2)
+    }
+}
+
+/// Any solver, tried again from seeded random starts until one converges,
+/// the restarts are used up or the time budget runs out.
+///
+/// | setting | default | unit | meaning |
+/// | --- | --- | --- | --- |
+/// | `restarts` | 50 | | attempts from random starts after the first |
+/// | `seed` | 0 | | seed of the random starts (reproducible) |
+/// | `time_budget` | none | s | no attempt starts after this; ends with [`IkStatus::MaxTime`] |
+///
+/// Random starts are uniform within each joint's limits, cut to ±π.
+///
+/// ```
+/// use phalanx_kinematics::{presets::extra_fingers, DlsIk, IkSolver, IkStatus, IkTarget, Restarts};
+/// let thumb = extra_fingers::robotic_thumb();
+/// let goal = thumb.fk(&[0.4, -0.3, 0.8])?.translation.vector;
+/// let r = Restarts::new(DlsIk::default()).solve(&thumb, &IkTarget::Position(goal), &[0.0; 3])?;
+/// assert_eq!(r.status, IkStatus::Converged);
+/// # Ok::<(), phalanx_kinematics::Error>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Restarts<S> {
+    solver: S,
+    restarts: usize,
+    seed: u64,
+    time_budget: Option<Duration>,
+}
+
+impl<S> Restarts<S> {
+    /// `solver` with 50 restarts from seed 0 and no time budget.
+    pub fn new(solver: S) -> Self {
+        Self {
+            solver,
+            restarts: 50,
+            seed: 0,
+            time_budget: None,
+        }
+    }
+
+    /// The same with `restarts` attempts after the first.
+    pub fn with_restarts(mut self, restarts: usize) -> Self {
+        self.restarts = restarts;
+        self
+    }
+
+    /// The same with another seed for the random starts.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// The same with a wall-clock budget for the whole solve.
+    pub fn with_time_budget(mut self, budget: Duration) -> Self {
+        self.time_budget = Some(budget);
+        self
+    }
+
+    /// The wrapped solver.
+    pub fn solver(&self) -> &S {
+        &self.solver
+    }
+}
+
+impl<S: IkSolver> IkSolver for Restarts<S> {
+    type Model = S::Model;
+    type Target = S::Target;
+
+    fn solve(&self, model: &S::Model, target: &S::Target, start: &[f64]) -> Result<IkReport> {
+        let began = Instant::now();
+        let limits = model.joint_limits();
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        let mut q = start.to_vec();
+        let mut best: Option<IkReport> = None;
+        let (mut iterations, mut attempts) = (0, 0);
+        let mut out_of_time = false;
+        for attempt in 0..=self.restarts {
+            if attempt > 0 {
+                if self.time_budget.is_some_and(|b| began.elapsed() > b) {
+                    out_of_time = true;
+                    break;
+                }
+                for (qi, &(lo, hi)) in q.iter_mut().zip(&limits) {
+                    let (lo, hi) = (
+                        lo.max(-core::f64::consts::PI),
+                        hi.min(core::f64::consts::PI),
+                    );
+                    *qi = if lo < hi {
+                        rng.random_range(lo..hi)
+                    } else {
+                        lo
+                    };
+                }
+            }
+            let report = self.solver.solve(model, target, &q)?;
+            iterations += report.iterations;
+            attempts += report.attempts;
+            let done = report.status == IkStatus::Converged;
+            if best
+                .as_ref()
+                .is_none_or(|b| self.solver.cost(&report) < self.solver.cost(b))
+            {
+                best = Some(report);
+            }
+            if done {
+                break;
+            }
+        }
+        let mut best = best.ok_or(Error::InvalidParameter {
+            name: "restarts",
+            value: 0.0,
+            reason: "no attempt ran",
+        })?;
+        if out_of_time && best.status != IkStatus::Converged {
+            best.status = IkStatus::MaxTime;
+        }
+        best.iterations = iterations;
+        best.attempts = attempts;
+        Ok(best)
+    }
+
+    fn cost(&self, report: &IkReport) -> f64 {
+        self.solver.cost(report)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planar::{CoupledPlanarFinger, PlanarIk};
+    use crate::presets::{extra_fingers, soft_hand};
+    use crate::{DlsIk, IkTarget, QpIk, SoftIk};
+
+    /// Any solver, through the trait alone: from a start, to a target its
+    /// own forward map made.
+    fn round_trip<S: IkSolver>(
+        solver: &S,
+        model: &S::Model,
+        target: &S::Target,
+        start: &[f64],
+    ) -> IkReport {
+        let r = solver.solve(model, target, start).unwrap();
+        assert_eq!(r.status, IkStatus::Converged, "{r:?}");
+        assert_eq!(r.q.len(), model.dof());
+        for (q, (lo, hi)) in r.q.iter().zip(model.joint_limits()) {
+            assert!(*q >= lo - 1e-12 && *q <= hi + 1e-12);
+        }
+        r
+    }
+
+    #[test]
+    fn every_solver_answers_through_one_signature() {
+        let thumb = extra_fingers::robotic_thumb();
+        let goal = IkTarget::Position(thumb.fk(&[0.4, -0.3, 0.8]).unwrap().translation.vector);
+        round_trip(&DlsIk::default(), &thumb, &goal, &[0.3, -0.2, 0.6]);
+        round_trip(&QpIk::default(), &thumb, &goal, &[0.3, -0.2, 0.6]);
+        round_trip(&Restarts::new(DlsIk::default()), &thumb, &goal, &[0.0; 3]);
+
+        let finger = soft_hand::finger();
+        let q = finger.constrained(1.0, 0.1);
+        let tip = finger.fingertip(&q);
+        let r = round_trip(
+            &SoftIk::default(),
+            &finger,
+            &tip,
+            &finger.constrained(0.8, 0.0),
+        );
+        assert!((finger.fingertip(&[r.q[0], r.q[1], r.q[2], r.q[3]]) - tip).norm() < 1e-6);
+        round_trip(&Restarts::new(SoftIk::default()), &finger, &tip, &[0.0; 4]);
+        assert!(SoftIk::default().solve(&finger, &tip, &[0.0; 3]).is_err());
+
+        let telesar = CoupledPlanarFinger::telesar();
+        let target = telesar.fingertip([0.4, 0.9]);
+        let r = round_trip(&PlanarIk, &telesar, &target, &[]);
+        assert!((r.q[0] - 0.4).abs() < 1e-9 && (r.q[1] - 0.9).abs() < 1e-9);
+    }
+
+    #[test]
+    fn restarts_are_seeded_and_reproducible() {
+        let thumb = extra_fingers::robotic_thumb();
+        let far = IkTarget::Position(phalanx_math::na::Vector3::new(0.0, 0.5, 0.0));
+        let a = Restarts::new(DlsIk::default())
+            .with_restarts(5)
+            .with_seed(9);
+        let (r1, r2) = (
+            a.solve(&thumb, &far, &[0.0; 3]).unwrap(),
+            a.solve(&thumb, &far, &[0.0; 3]).unwrap(),
+        );
+        assert_eq!(r1, r2);
+        assert_eq!(r1.attempts, 6);
+        assert_ne!(r1.status, IkStatus::Converged);
+    }
+}
