@@ -15,6 +15,7 @@
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use phalanx::learn::Trainer;
 use phalanx::learn::{
     Activation, Backprop, Dataset, FixedRegressor, Init, LevenbergMarquardt, Regressor, Split,
 };

@@ -16,6 +16,7 @@
 
 #![allow(clippy::print_stdout)]
 
+use phalanx::learn::Trainer;
 use phalanx::learn::{
     Activation, Backprop, Dataset, Init, LevenbergMarquardt, Performance, Ratios, Regressor,
     Scores, Split, TrainingRecord, leave_one_out,
@@ -25,7 +26,7 @@ use phalanx::na::DMatrix;
 use phalanx::presets;
 
 type Error = Box<dyn std::error::Error>;
-type Trainer<'a> = dyn Fn(&mut Regressor, &Dataset, &Split) -> Result<TrainingRecord, Error> + 'a;
+type TrainFn<'a> = dyn Fn(&mut Regressor, &Dataset, &Split) -> Result<TrainingRecord, Error> + 'a;
 
 /// Servo order of the knowledge base, with the thesis tolerances (°).
 const FINGERS: [(&str, f64); 5] = [
@@ -240,7 +241,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
     );
     println!("| --- |{}", " --- |".repeat(5));
     let folds = leave_one_out(data.len())?;
-    let trainers: [(&str, &Trainer<'_>); 2] = [
+    let trainers: [(&str, &TrainFn<'_>); 2] = [
         ("backprop, 1000 iterations", &|m, d, s| {
             Ok(bp(1000)?.train(m, d, s)?)
         }),

@@ -60,7 +60,9 @@ pub mod prelude {
     pub use phalanx_glove::{Command, HandMapping};
     pub use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
     pub use phalanx_kinematics::{DlsIk, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
-    pub use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+    pub use phalanx_learn::{
+        Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, Trainer,
+    };
     pub use phalanx_math::{Deg, Finger, Hand, JsonFormat, Limits, Order, Persist, Rad};
 }
 

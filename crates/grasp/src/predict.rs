@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::kb::{CSV_ORDER, KnowledgeBase, ObjectFeatures};
-use phalanx_learn::{Activation, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx_learn::{Activation, Init, LevenbergMarquardt, Regressor, Split, Trainer};
 use phalanx_math::{Clamp, Deg, Finger, Hand, Limits};
 
 /// A predicted grasp pattern.

@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use phalanx_grasp::{GraspPredictor, KnowledgeBase, NetworkGrasp, ObjectFeatures};
-use phalanx_learn::LevenbergMarquardt;
+use phalanx_learn::{LevenbergMarquardt, Trainer};
 use phalanx_math::{Hand, Order};
 use phalanx_sensors::presets::inmoov::servo_limits;
 use proptest::prelude::*;

@@ -6,12 +6,13 @@ use crate::error::{Error, Result};
 use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
-use crate::train::{StopRules, finish, non_negative, positive, stop_rule_methods};
+use crate::train::{Observer, Progress, StopRules, Trainer, finish, non_negative, positive};
 use crate::vector::{Rows, dot, outer, packed_index};
 use pulp::Simd;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
+use std::time::Instant;
 
 /// When the weights change.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -102,26 +103,31 @@ impl Backprop {
         self
     }
 
-    stop_rule_methods!();
-
     /// Learning rate.
     pub fn rate(&self) -> f64 {
         self.rate
     }
+}
 
-    /// Trains `model` on the `split` of `data`, keeping the weights of the
-    /// best validation epoch when `split` has a validation set.
-    ///
-    /// # Errors
-    ///
-    /// As [`crate::LevenbergMarquardt::train`]; [`Error::NonFinite`] also
-    /// when the weights diverge (too high a rate).
-    pub fn train(
+/// [`Error::NonFinite`] also when the weights diverge (too high a rate).
+impl Trainer for Backprop {
+    fn stop_rules(&self) -> &StopRules {
+        &self.stop
+    }
+
+    fn with_stop_rules(mut self, stop: StopRules) -> Self {
+        self.stop = stop;
+        self
+    }
+
+    fn train_observed(
         &self,
         model: &mut Regressor,
         data: &Dataset,
         split: &Split,
+        observer: &mut dyn Observer,
     ) -> Result<TrainingRecord> {
+        let began = Instant::now();
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
         // The batch loops use pulp's vector types: pulp compiles them for
@@ -170,15 +176,22 @@ impl Backprop {
             // additions on net B (its packed gradient), a few per cent of an
             // epoch.
             let gradient = dot(&grad, &grad).sqrt();
-            epochs.push(EpochRecord {
+            let record = EpochRecord {
                 epoch,
                 train: perf,
                 validation,
                 test,
                 gradient,
                 mu: None,
-            });
-            if let Some(reason) = self.stop.check(perf, None, gradient, epoch, early.fails) {
+            };
+            let progress = Progress {
+                record: &record,
+                validation_fails: early.fails,
+                elapsed: began.elapsed(),
+            };
+            let verdict = self.stop.decide(&progress, None, observer);
+            epochs.push(record);
+            if let Some(reason) = verdict {
                 break reason;
             }
 
@@ -226,7 +239,9 @@ impl Backprop {
             },
         )
     }
+}
 
+impl Backprop {
     /// The update `Δθ ← momentum · Δθ − rate · ∂E/∂θ`, `θ ← θ + Δθ`, to
     /// run through pulp (a loop of its own would stay in SSE2).
     fn step<'a>(&self, theta: &'a mut [f64], velocity: &'a mut [f64], grad: &'a [f64]) -> Step<'a> {
@@ -863,6 +878,43 @@ mod tests {
         assert_eq!(a, b);
         assert!(ra.best().train < 0.5 * ra.epochs[0].train);
         assert_eq!(ra.epochs.len(), rb.epochs.len());
+    }
+
+    #[test]
+    fn an_observer_stops_backprop_as_an_epoch_budget_would() {
+        use crate::{Control, Progress};
+        let d = data();
+        let all = Split::all(d.len()).unwrap();
+        let fresh = || {
+            Regressor::new(
+                &d,
+                &[3],
+                &[Activation::Tansig, Activation::Purelin],
+                Init::NguyenWidrow { seed: 5 },
+            )
+            .unwrap()
+        };
+        let (mut a, mut b) = (fresh(), fresh());
+        let ra = Backprop::default()
+            .train_observed(&mut a, &d, &all, &mut |p: &Progress<'_>| {
+                assert_eq!(p.record.mu, None);
+                if p.record.epoch == 25 {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            })
+            .unwrap();
+        let rb = Backprop::default()
+            .with_epochs(25)
+            .train(&mut b, &d, &all)
+            .unwrap();
+        assert_eq!(
+            (ra.stop, rb.stop),
+            (StopReason::Stopped, StopReason::MaxEpochs)
+        );
+        assert_eq!(ra.epochs, rb.epochs);
+        assert_eq!(a, b);
     }
 
     #[test]

@@ -22,7 +22,7 @@
 //! angles (degrees), trained by Levenberg–Marquardt with a 70/15/15 split:
 //!
 //! ```
-//! use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Ratios, Regressor, Split};
+//! use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Ratios, Regressor, Split, Trainer};
 //!
 //! // A smooth made-up calibration: thumb and index flex → six angles.
 //! let rows: Vec<[f64; 8]> = (0..30)
@@ -70,4 +70,7 @@ pub use fixed::{FixedRegressor, Real};
 pub use lm::LevenbergMarquardt;
 pub use mlp::{Activation, Init, Layer, Mlp, Workspace};
 pub use regressor::{Regressor, Scores};
-pub use train::{EpochRecord, Performance, StopReason, StopRules, SubsetScores, TrainingRecord};
+pub use train::{
+    Control, EpochRecord, Observer, Performance, Progress, StopReason, StopRules, SubsetScores,
+    Trainer, TrainingRecord,
+};

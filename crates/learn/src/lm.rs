@@ -6,9 +6,11 @@ use crate::error::{Error, Result};
 use crate::normal::Normal;
 use crate::regressor::Regressor;
 use crate::train::{
-    EarlyStopping, EpochRecord, Outcome, Performance, Problem, StopReason, TrainingRecord,
+    EarlyStopping, EpochRecord, Observer, Outcome, Performance, Problem, Progress, StopReason,
+    Trainer, TrainingRecord,
 };
-use crate::train::{StopRules, finish, positive, stop_rule_methods};
+use crate::train::{StopRules, finish, positive};
+use std::time::Instant;
 
 /// Levenberg–Marquardt trainer.
 ///
@@ -46,7 +48,7 @@ use crate::train::{StopRules, finish, positive, stop_rule_methods};
 /// set exists, the weights of its best epoch are the ones kept.
 ///
 /// ```
-/// use phalanx_learn::{LevenbergMarquardt, Performance};
+/// use phalanx_learn::{LevenbergMarquardt, Performance, Trainer};
 /// let lm = LevenbergMarquardt::default().with_goal(0.001)?.with_performance(Performance::Sse);
 /// assert!(LevenbergMarquardt::default().with_mu(0.0).is_err());
 /// # Ok::<(), phalanx_learn::Error>(())
@@ -142,28 +144,30 @@ impl LevenbergMarquardt {
         Ok(self)
     }
 
-    stop_rule_methods!();
-
     /// Initial damping.
     pub fn mu(&self) -> f64 {
         self.mu
     }
+}
 
-    /// Trains `model` on the `split` of `data`, keeping the weights of the
-    /// best validation epoch when `split` has a validation set.
-    ///
-    /// # Errors
-    ///
-    /// Shape errors when `data` does not match `model` or `split` indexes
-    /// past `data`, [`Error::Empty`] for an empty training set, and
-    /// [`Error::NonFinite`] when the initial weights already give a
-    /// non-finite error.
-    pub fn train(
+impl Trainer for LevenbergMarquardt {
+    fn stop_rules(&self) -> &StopRules {
+        &self.stop
+    }
+
+    fn with_stop_rules(mut self, stop: StopRules) -> Self {
+        self.stop = stop;
+        self
+    }
+
+    fn train_observed(
         &self,
         model: &mut Regressor,
         data: &Dataset,
         split: &Split,
+        observer: &mut dyn Observer,
     ) -> Result<TrainingRecord> {
+        let began = Instant::now();
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
         let train = &split.train;
@@ -194,20 +198,23 @@ impl LevenbergMarquardt {
             let perf = self.stop.performance().of(sse, r);
             let g = system.gradient();
             let gradient = grad_scale * g.iter().map(|g| g * g).sum::<f64>().sqrt();
-            epochs.push(EpochRecord {
+            let record = EpochRecord {
                 epoch,
                 train: perf,
                 validation,
                 test,
                 gradient,
                 mu: Some(mu),
-            });
-
+            };
+            let progress = Progress {
+                record: &record,
+                validation_fails: early.fails,
+                elapsed: began.elapsed(),
+            };
             let mu_spent = (mu > self.mu_max).then_some(StopReason::MuMax);
-            if let Some(reason) = self
-                .stop
-                .check(perf, mu_spent, gradient, epoch, early.fails)
-            {
+            let verdict = self.stop.decide(&progress, mu_spent, observer);
+            epochs.push(record);
+            if let Some(reason) = verdict {
                 break reason;
             }
 
@@ -274,6 +281,71 @@ mod tests {
             }
         }
         Dataset::from_rows(2, 3, &rows).unwrap()
+    }
+
+    /// A fresh 2-4-3 model of `smooth(5)`.
+    fn model(data: &Dataset) -> Regressor {
+        Regressor::new(
+            data,
+            &[4],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 3 },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn an_observer_stops_training_from_outside() {
+        use crate::{Control, Progress};
+        let data = smooth(5);
+        let all = Split::all(data.len()).unwrap();
+        let (mut stopped, mut budget) = (model(&data), model(&data));
+        let mut seen = Vec::new();
+        let record = LevenbergMarquardt::default()
+            .train_observed(&mut stopped, &data, &all, &mut |p: &Progress<'_>| {
+                seen.push((p.record.epoch, p.record.mu, p.validation_fails));
+                if p.record.epoch == 4 {
+                    Control::Stop
+                } else {
+                    Control::Continue
+                }
+            })
+            .unwrap();
+        assert_eq!(record.stop, StopReason::Stopped);
+        assert_eq!(record.epochs.len(), 5);
+        assert_eq!(seen.len(), 5);
+        assert!(
+            seen.iter()
+                .enumerate()
+                .all(|(k, s)| s.0 == k && s.1.is_some())
+        );
+        // The same weights and history as a run with a budget of 4 epochs.
+        let other = LevenbergMarquardt::default()
+            .with_epochs(4)
+            .train(&mut budget, &data, &all)
+            .unwrap();
+        assert_eq!(other.stop, StopReason::MaxEpochs);
+        assert_eq!(other.epochs, record.epochs);
+        assert_eq!(stopped, budget);
+        // The rules win over an observer that asks to go on: the goal ends it.
+        let goal = LevenbergMarquardt::default()
+            .with_goal(1e9)
+            .unwrap()
+            .train_observed(&mut model(&data), &data, &all, &mut |_: &Progress<'_>| {
+                Control::Continue
+            })
+            .unwrap();
+        assert_eq!((goal.stop, goal.epochs.len()), (StopReason::Goal, 1));
+    }
+
+    #[test]
+    fn the_time_rule_stops_a_run() {
+        let data = smooth(5);
+        let all = Split::all(data.len()).unwrap();
+        let lm = LevenbergMarquardt::default().with_time(std::time::Duration::ZERO);
+        assert_eq!(lm.stop_rules().time(), Some(std::time::Duration::ZERO));
+        let record = lm.train(&mut model(&data), &data, &all).unwrap();
+        assert_eq!((record.stop, record.epochs.len()), (StopReason::MaxTime, 1));
     }
 
     #[test]

@@ -12,7 +12,7 @@ use phalanx_math::na::DMatrix;
 /// 000_fb375101f8a70ec3.txt and its inverse).
 ///
 /// ```
-/// use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+/// use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, Trainer};
 /// // y = 3x + 10, learned by a linear 1-1 network.
 /// let data = Dataset::new(1, 1, vec![0.0, 1.0, 2.0, 3.0], vec![10.0, 13.0, 16.0, 19.0])?;
 /// let mut model = Regressor::new(&data, &[], &[Activation::Purelin], Init::NguyenWidrow { seed: 0 })?;

@@ -5,6 +5,7 @@ use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
 use crate::mlp::{Mlp, Workspace};
 use crate::regressor::{Regressor, Scores};
+use std::time::Duration;
 
 /// The performance function a trainer reports and compares with its goal;
 /// both are in target units, over every output of every sample.
@@ -44,6 +45,11 @@ pub enum StopReason {
     /// Levenberg–Marquardt only: no step lowered the error before `mu`
     /// passed `mu_max`.
     MuMax,
+    /// The wall-clock limit `time` passed (MATLAB's "Maximum time
+    /// elapsed").
+    MaxTime,
+    /// The observer asked to stop.
+    Stopped,
 }
 
 /// The stopping rules both trainers share, with MATLAB's defaults.
@@ -54,6 +60,7 @@ pub enum StopReason {
 /// | `goal` | 0 | ≥ 0, units of the performance function | stop at or below this performance |
 /// | `min_grad` | 1e-7 | ≥ 0 | stop below this gradient norm |
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
+/// | `time` | none (MATLAB: `inf`) | s | wall-clock limit of a run |
 /// | `performance` | MSE | MSE, SSE | what the goal and the record measure |
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -62,6 +69,8 @@ pub struct StopRules {
     goal: f64,
     min_grad: f64,
     max_fail: usize,
+    #[cfg_attr(feature = "serde", serde(default))]
+    time: Option<Duration>,
     performance: Performance,
 }
 
@@ -72,6 +81,7 @@ impl Default for StopRules {
             goal: 0.0,
             min_grad: 1e-7,
             max_fail: 6,
+            time: None,
             performance: Performance::Mse,
         }
     }
@@ -121,6 +131,12 @@ impl StopRules {
         Ok(self)
     }
 
+    /// Wall-clock limit of a run (MATLAB's `time`).
+    pub fn with_time(mut self, time: Duration) -> Self {
+        self.time = Some(time);
+        self
+    }
+
     /// Performance function of the goal and the record.
     pub fn with_performance(mut self, performance: Performance) -> Self {
         self.performance = performance;
@@ -152,108 +168,206 @@ impl StopRules {
         self.performance
     }
 
+    /// Wall-clock limit of a run, if any.
+    pub fn time(&self) -> Option<Duration> {
+        self.time
+    }
+
     /// MATLAB's order of checks at the start of an epoch: goal, then a
     /// trainer-specific reason (`mu` past `mu_max` for LM), minimum
-    /// gradient, epoch budget, validation failures.
+    /// gradient, epoch budget, time, validation failures.
     pub(crate) fn check(
         &self,
-        perf: f64,
+        progress: &Progress<'_>,
         extra: Option<StopReason>,
-        gradient: f64,
-        epoch: usize,
-        fails: usize,
     ) -> Option<StopReason> {
-        if perf <= self.goal {
+        let r = progress.record;
+        if r.train <= self.goal {
             Some(StopReason::Goal)
         } else if extra.is_some() {
             extra
-        } else if gradient < self.min_grad {
+        } else if r.gradient < self.min_grad {
             Some(StopReason::MinGradient)
-        } else if epoch == self.epochs {
+        } else if r.epoch == self.epochs {
             Some(StopReason::MaxEpochs)
-        } else if fails >= self.max_fail {
+        } else if self.time.is_some_and(|t| progress.elapsed > t) {
+            Some(StopReason::MaxTime)
+        } else if progress.validation_fails >= self.max_fail {
             Some(StopReason::ValidationStop)
         } else {
             None
         }
     }
+
+    /// The rules' verdict on an epoch, then the observer's: a run the
+    /// rules end is not the observer's to continue.
+    pub(crate) fn decide(
+        &self,
+        progress: &Progress<'_>,
+        extra: Option<StopReason>,
+        observer: &mut dyn Observer,
+    ) -> Option<StopReason> {
+        let verdict = self.check(progress, extra);
+        let asked = observer.observe(progress);
+        verdict.or((asked == Control::Stop).then_some(StopReason::Stopped))
+    }
 }
 
-/// The [`StopRules`] setters and getters on a trainer with a `stop` field,
-/// so that `LevenbergMarquardt::default().with_goal(1e-3)?` reads as in
-/// MATLAB.
-macro_rules! stop_rule_methods {
-    () => {
-        /// The stopping rules.
-        pub fn stop_rules(&self) -> &$crate::StopRules {
-            &self.stop
-        }
-
-        /// Replaces every stopping rule at once.
-        pub fn with_stop_rules(mut self, stop: $crate::StopRules) -> Self {
-            self.stop = stop;
-            self
-        }
-
-        /// Epoch budget ([`StopRules::with_epochs`](crate::StopRules::with_epochs)).
-        pub fn with_epochs(mut self, epochs: usize) -> Self {
-            self.stop = self.stop.with_epochs(epochs);
-            self
-        }
-
-        /// Performance goal ([`StopRules::with_goal`](crate::StopRules::with_goal)).
-        ///
-        /// # Errors
-        ///
-        /// As [`StopRules::with_goal`](crate::StopRules::with_goal).
-        pub fn with_goal(mut self, goal: f64) -> $crate::Result<Self> {
-            self.stop = self.stop.with_goal(goal)?;
-            Ok(self)
-        }
-
-        /// Smallest gradient norm ([`StopRules::with_min_grad`](crate::StopRules::with_min_grad)).
-        ///
-        /// # Errors
-        ///
-        /// As [`StopRules::with_min_grad`](crate::StopRules::with_min_grad).
-        pub fn with_min_grad(mut self, min_grad: f64) -> $crate::Result<Self> {
-            self.stop = self.stop.with_min_grad(min_grad)?;
-            Ok(self)
-        }
-
-        /// Validation failures before stopping ([`StopRules::with_max_fail`](crate::StopRules::with_max_fail)).
-        ///
-        /// # Errors
-        ///
-        /// As [`StopRules::with_max_fail`](crate::StopRules::with_max_fail).
-        pub fn with_max_fail(mut self, max_fail: usize) -> $crate::Result<Self> {
-            self.stop = self.stop.with_max_fail(max_fail)?;
-            Ok(self)
-        }
-
-        /// Performance function ([`StopRules::with_performance`](crate::StopRules::with_performance)).
-        pub fn with_performance(mut self, performance: $crate::Performance) -> Self {
-            self.stop = self.stop.with_performance(performance);
-            self
-        }
-
-        /// Epoch budget.
-        pub fn epochs(&self) -> usize {
-            self.stop.epochs()
-        }
-
-        /// Performance goal.
-        pub fn goal(&self) -> f64 {
-            self.stop.goal()
-        }
-
-        /// Performance function.
-        pub fn performance(&self) -> $crate::Performance {
-            self.stop.performance()
-        }
-    };
+/// What an observer sees after each epoch.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress<'a> {
+    /// The epoch's record: number, performance, gradient, `mu`, held-out
+    /// performance.
+    pub record: &'a EpochRecord,
+    /// Validation epochs in a row without improvement (MATLAB's
+    /// validation checks).
+    pub validation_fails: usize,
+    /// Time since the run began.
+    pub elapsed: Duration,
 }
-pub(crate) use stop_rule_methods;
+
+/// An observer's answer: go on, or stop with [`StopReason::Stopped`] (the
+/// kept weights are chosen as for any other stop).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Control {
+    /// Train on.
+    Continue,
+    /// Stop after this epoch.
+    Stop,
+}
+
+/// Watches a run epoch by epoch, and can stop it: a progress bar, a log, a
+/// stop button. Any `FnMut(&Progress) -> Control` is one.
+pub trait Observer {
+    /// Called once per epoch, from epoch 0, before the epoch's step.
+    fn observe(&mut self, progress: &Progress<'_>) -> Control;
+}
+
+impl<F: FnMut(&Progress<'_>) -> Control> Observer for F {
+    fn observe(&mut self, progress: &Progress<'_>) -> Control {
+        self(progress)
+    }
+}
+
+/// A trainer of regressors: its settings and stopping rules inside, one
+/// [`Trainer::train`] call, and [`Trainer::train_observed`] to watch or stop
+/// a run. The stopping-rule setters are the same for every trainer.
+///
+/// ```
+/// use phalanx_learn::{Activation, Control, Dataset, Init, LevenbergMarquardt, Regressor, Split, StopReason, Trainer};
+/// let rows: Vec<[f64; 2]> = (0..20).map(|k| { let x = k as f64 / 19.0; [x, (3.0 * x).sin()] }).collect();
+/// let data = Dataset::from_rows(1, 1, &rows)?;
+/// let mut model = Regressor::new(&data, &[4], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 2 })?;
+/// // Stop from outside after three epochs, as a stop button would.
+/// let record = LevenbergMarquardt::default().train_observed(&mut model, &data, &Split::all(data.len())?, &mut |p: &phalanx_learn::Progress| {
+///     if p.record.epoch == 3 { Control::Stop } else { Control::Continue }
+/// })?;
+/// assert_eq!((record.stop, record.epochs.len()), (StopReason::Stopped, 4));
+/// # Ok::<(), phalanx_learn::Error>(())
+/// ```
+pub trait Trainer: Sized {
+    /// The stopping rules.
+    fn stop_rules(&self) -> &StopRules;
+
+    /// Replaces every stopping rule at once.
+    fn with_stop_rules(self, stop: StopRules) -> Self;
+
+    /// Trains `model` on the `split` of `data`, calling `observer` after
+    /// each epoch; keeps the weights of the best validation epoch when
+    /// `split` has a validation set.
+    ///
+    /// # Errors
+    ///
+    /// Shape errors when `data` does not match `model` or `split` indexes
+    /// past `data`, [`Error::Empty`] for an empty training set, and
+    /// [`Error::NonFinite`] when the error becomes non-finite.
+    fn train_observed(
+        &self,
+        model: &mut Regressor,
+        data: &Dataset,
+        split: &Split,
+        observer: &mut dyn Observer,
+    ) -> Result<TrainingRecord>;
+
+    /// [`Trainer::train_observed`] without an observer.
+    ///
+    /// # Errors
+    ///
+    /// As [`Trainer::train_observed`].
+    fn train(
+        &self,
+        model: &mut Regressor,
+        data: &Dataset,
+        split: &Split,
+    ) -> Result<TrainingRecord> {
+        self.train_observed(model, data, split, &mut |_: &Progress<'_>| {
+            Control::Continue
+        })
+    }
+
+    /// Epoch budget ([`StopRules::with_epochs`]).
+    fn with_epochs(self, epochs: usize) -> Self {
+        let stop = self.stop_rules().with_epochs(epochs);
+        self.with_stop_rules(stop)
+    }
+
+    /// Performance goal ([`StopRules::with_goal`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`StopRules::with_goal`].
+    fn with_goal(self, goal: f64) -> Result<Self> {
+        let stop = self.stop_rules().with_goal(goal)?;
+        Ok(self.with_stop_rules(stop))
+    }
+
+    /// Smallest gradient norm ([`StopRules::with_min_grad`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`StopRules::with_min_grad`].
+    fn with_min_grad(self, min_grad: f64) -> Result<Self> {
+        let stop = self.stop_rules().with_min_grad(min_grad)?;
+        Ok(self.with_stop_rules(stop))
+    }
+
+    /// Validation failures before stopping ([`StopRules::with_max_fail`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`StopRules::with_max_fail`].
+    fn with_max_fail(self, max_fail: usize) -> Result<Self> {
+        let stop = self.stop_rules().with_max_fail(max_fail)?;
+        Ok(self.with_stop_rules(stop))
+    }
+
+    /// Wall-clock limit ([`StopRules::with_time`]).
+    fn with_time(self, time: Duration) -> Self {
+        let stop = self.stop_rules().with_time(time);
+        self.with_stop_rules(stop)
+    }
+
+    /// Performance function ([`StopRules::with_performance`]).
+    fn with_performance(self, performance: Performance) -> Self {
+        let stop = self.stop_rules().with_performance(performance);
+        self.with_stop_rules(stop)
+    }
+
+    /// Epoch budget.
+    fn epochs(&self) -> usize {
+        self.stop_rules().epochs()
+    }
+
+    /// Performance goal.
+    fn goal(&self) -> f64 {
+        self.stop_rules().goal()
+    }
+
+    /// Performance function.
+    fn performance(&self) -> Performance {
+        self.stop_rules().performance()
+    }
+}
 
 /// The state after one epoch (epoch 0 is the initial weights).
 #[derive(Debug, Clone, Copy, PartialEq)]

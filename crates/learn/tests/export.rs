@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stdout)]
 
-use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split};
+use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, Trainer};
 use std::path::PathBuf;
 use std::process::Command;
 

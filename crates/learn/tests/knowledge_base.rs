@@ -3,7 +3,9 @@
 
 #![allow(clippy::unwrap_used)]
 
-use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, StopReason};
+use phalanx_learn::{
+    Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, StopReason, Trainer,
+};
 
 fn knowledge() -> Dataset {
     let rows: Vec<Vec<f64>> = include_str!("../../../data/knowledge_data.csv")
