@@ -15,14 +15,25 @@ pub enum Error {
         reason: &'static str,
     },
 
-    /// Shapes that must agree do not.
-    #[error("{what}: expected {expected}, got {got}")]
-    ShapeMismatch {
-        /// What had the wrong shape.
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which input held it.
         what: &'static str,
-        /// Size expected.
+        /// Its position in that input (0 for a single value).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+
+    /// An input of the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Length it should have had.
         expected: usize,
-        /// Size given.
+        /// Length it had.
         got: usize,
     },
 
@@ -34,41 +45,4 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
 
-/// `lo < hi`, both finite.
-pub(crate) fn range(name: &'static str, (lo, hi): (f64, f64)) -> Result<(f64, f64)> {
-    if lo.is_finite() && hi.is_finite() && lo <= hi {
-        Ok((lo, hi))
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value: if lo.is_finite() { hi } else { lo },
-            reason: "need finite lower <= upper",
-        })
-    }
-}
-
-/// Finite and not negative.
-pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and not negative",
-        })
-    }
-}
-
-/// Finite and positive.
-pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value,
-            reason: "must be positive and finite",
-        })
-    }
-}
+phalanx_math::impl_from_invalid!(Error);

@@ -2,7 +2,8 @@
 //! 000_fb375101f8a70ec3.txt: the servos freeze while the wearer bends the
 //! middle finger fully or either fingertip presses hard enough.
 
-use crate::error::{Result, non_negative};
+use crate::error::Result;
+use phalanx_math::check;
 
 /// Thresholds and optional hysteresis of the position hold.
 ///
@@ -45,8 +46,8 @@ impl PositionHold {
     /// thresholds.
     pub fn new(flex_threshold: f64, force_threshold: f64) -> Result<Self> {
         Ok(Self {
-            flex_threshold: non_negative("flex_threshold", flex_threshold)?,
-            force_threshold: non_negative("force_threshold", force_threshold)?,
+            flex_threshold: check::non_negative("flex_threshold", flex_threshold)?,
+            force_threshold: check::non_negative("force_threshold", force_threshold)?,
             release: None,
             held: false,
         })
@@ -70,8 +71,8 @@ impl PositionHold {
     /// [`crate::Error::InvalidParameter`] unless each release level is
     /// finite and at most its threshold.
     pub fn with_hysteresis(mut self, flex_release: f64, force_release: f64) -> Result<Self> {
-        let flex = non_negative("flex_release", flex_release)?;
-        let force = non_negative("force_release", force_release)?;
+        let flex = check::non_negative("flex_release", flex_release)?;
+        let force = check::non_negative("force_release", force_release)?;
         if flex > self.flex_threshold || force > self.force_threshold {
             return Err(crate::Error::InvalidParameter {
                 name: "release",
@@ -146,7 +147,7 @@ impl HoldGate {
     ///
     /// # Errors
     ///
-    /// [`crate::Error::ShapeMismatch`] for the wrong number of targets.
+    /// [`crate::Error::LengthMismatch`] for the wrong number of targets.
     pub fn apply(
         &mut self,
         flex_x3: f64,
@@ -154,13 +155,7 @@ impl HoldGate {
         force_rf: f64,
         targets: &mut [f64],
     ) -> Result<bool> {
-        if targets.len() != self.frozen.len() {
-            return Err(crate::Error::ShapeMismatch {
-                what: "servo targets",
-                expected: self.frozen.len(),
-                got: targets.len(),
-            });
-        }
+        check::same_len("servo targets", self.frozen.len(), targets.len())?;
         let held = self.hold.update(flex_x3, force_rt, force_rf);
         if held && self.primed {
             targets.copy_from_slice(&self.frozen);

@@ -1,7 +1,8 @@
 //! PID with anti-windup, a filtered derivative and output limits; a rate
 //! limiter; and a two-rate loop.
 
-use crate::error::{Error, Result, non_negative, positive, range};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 use phalanx_sensors::RateDivider;
 
 /// Gains and limits of a [`Pid`].
@@ -81,11 +82,11 @@ impl Pid {
     /// [`Error::InvalidParameter`] for non-finite or negative gains, bad
     /// output limits or a negative filter constant.
     pub fn new(gains: PidGains) -> Result<Self> {
-        non_negative("kp", gains.kp)?;
-        non_negative("ki", gains.ki)?;
-        non_negative("kd", gains.kd)?;
-        non_negative("derivative_tau", gains.derivative_tau)?;
-        let (lo, hi) = range("output", gains.output)?;
+        check::non_negative("kp", gains.kp)?;
+        check::non_negative("ki", gains.ki)?;
+        check::non_negative("kd", gains.kd)?;
+        check::non_negative("derivative_tau", gains.derivative_tau)?;
+        let (lo, hi) = check::ordered("output", gains.output)?;
         Ok(Self {
             gains,
             state: PidState {
@@ -184,7 +185,7 @@ impl RateLimiter {
             });
         }
         Ok(Self {
-            max_rate: positive("max_rate", max_rate)?,
+            max_rate: check::positive("max_rate", max_rate)?,
             value: initial,
         })
     }

@@ -3,7 +3,8 @@
 //! gravity; a slip is a move of more than `THRES` within one sampling
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
-use crate::error::{Error, Result, positive, range};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 
 /// Eq. (24): slip when `|x_t − x_{t−Δt}| > THRES`, sampled every `Δt`.
 ///
@@ -37,8 +38,8 @@ impl SlipDetector {
     /// [`Error::InvalidParameter`] unless both are positive and finite.
     pub fn new(threshold: f64, interval: f64) -> Result<Self> {
         Ok(Self {
-            threshold: positive("threshold", threshold)?,
-            interval: positive("interval", interval)?,
+            threshold: check::positive("threshold", threshold)?,
+            interval: check::positive("interval", interval)?,
             last: None,
         })
     }
@@ -120,7 +121,7 @@ impl SlipCompensator {
                     reason: "k_s must be finite and not negative",
                 });
             }
-            range("motor limits", m.limits)?;
+            check::ordered("motor limits", m.limits)?;
         }
         Ok(Self { detector, motors })
     }
@@ -138,16 +139,10 @@ impl SlipCompensator {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] unless there are ten limits;
+    /// [`Error::LengthMismatch`] unless there are ten limits;
     /// [`Error::InvalidParameter`] for a non-finite or reversed one.
     pub fn soft_hand(motor_limits: &[(f64, f64)]) -> Result<Self> {
-        if motor_limits.len() != 10 {
-            return Err(Error::ShapeMismatch {
-                what: "soft-hand motor limits",
-                expected: 10,
-                got: motor_limits.len(),
-            });
-        }
+        check::same_len("soft-hand motor limits", 10, motor_limits.len())?;
         let per_mm = |k: f64| k.to_radians() / 1e-3;
         let motors = motor_limits
             .iter()
@@ -175,15 +170,9 @@ impl SlipCompensator {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] for the wrong number of angles.
+    /// [`Error::LengthMismatch`] for the wrong number of angles.
     pub fn update(&mut self, x: f64, motor_angles: &mut [f64]) -> Result<Option<f64>> {
-        if motor_angles.len() != self.motors.len() {
-            return Err(Error::ShapeMismatch {
-                what: "motor angles",
-                expected: self.motors.len(),
-                got: motor_angles.len(),
-            });
-        }
+        check::same_len("motor angles", self.motors.len(), motor_angles.len())?;
         let slip = self.detector.update(x);
         for (a, m) in motor_angles.iter_mut().zip(&self.motors) {
             let raised = *a + m.gain * slip.unwrap_or(0.0);

@@ -6,8 +6,9 @@
 //! Motors are ordered thumb, index, middle, ring, little, each
 //! `[bend, lateral]` (rad), as [`crate::SlipCompensator::soft_hand`].
 
-use crate::error::{Error, Result, positive, range};
+use crate::error::Result;
 use crate::pid::{Pid, PidGains};
+use phalanx_math::check;
 
 /// The three manipulations the paper servoes, with the primitive of each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -88,31 +89,25 @@ impl VisualServo {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for bad gains, scales, step or limits;
-    /// [`Error::ShapeMismatch`] unless there are ten motor limits.
+    /// [`Error::LengthMismatch`] unless there are ten motor limits.
     pub fn new(
         gains: PidGains,
         error_scale: [f64; 3],
         max_step: f64,
         motor_limits: Vec<(f64, f64)>,
     ) -> Result<Self> {
-        if motor_limits.len() != 10 {
-            return Err(Error::ShapeMismatch {
-                what: "motor limits",
-                expected: 10,
-                got: motor_limits.len(),
-            });
-        }
+        check::same_len("motor limits", 10, motor_limits.len())?;
         for l in &motor_limits {
-            range("motor limits", *l)?;
+            check::ordered("motor limits", *l)?;
         }
         for s in error_scale {
-            positive("error_scale", s)?;
+            check::positive("error_scale", s)?;
         }
         let pid = Pid::new(gains)?;
         Ok(Self {
             pids: [pid; 3],
             error_scale,
-            max_step: positive("max_step", max_step)?,
+            max_step: check::positive("max_step", max_step)?,
             motor_limits,
         })
     }
@@ -144,7 +139,7 @@ impl VisualServo {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] unless there are ten motor angles.
+    /// [`Error::LengthMismatch`] unless there are ten motor angles.
     pub fn update(
         &mut self,
         target: &ObjectPose,
@@ -152,13 +147,7 @@ impl VisualServo {
         dt: f64,
         motors: &mut [f64],
     ) -> Result<[f64; 3]> {
-        if motors.len() != 10 {
-            return Err(Error::ShapeMismatch {
-                what: "motor angles",
-                expected: 10,
-                got: motors.len(),
-            });
-        }
+        check::same_len("motor angles", 10, motors.len())?;
         let mut commands = [0.0; 3];
         for (k, p) in Primitive::ALL.into_iter().enumerate() {
             let scale = self.error_scale[k];

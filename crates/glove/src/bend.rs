@@ -7,7 +7,8 @@
 //!   `bend = A + asin(n) · B` of a normalised reading `n ∈ [0, 1]`, with
 //!   `A` and `B` fitted from calibration poses.
 
-use crate::error::{Error, Result, finite};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 
 /// Eq. (3.5) of 002: `angle = (U − v) / (U − L) · final`, clamped to
 /// `[0, final]` (the conditional flow of its Fig. 3.12), where `U` is the
@@ -59,7 +60,7 @@ impl LinearBend {
         let mut m = Self {
             flat: 0.0,
             bent: 1.0,
-            final_deg: finite("final angle", final_deg)?,
+            final_deg: check::finite("final angle", final_deg)?,
         };
         if final_deg <= 0.0 {
             return Err(Error::InvalidParameter {
@@ -79,8 +80,8 @@ impl LinearBend {
     ///
     /// As [`LinearBend::new`].
     pub fn set_bounds(&mut self, flat: f64, bent: f64) -> Result<()> {
-        finite("flat bound", flat)?;
-        finite("bent bound", bent)?;
+        check::finite("flat bound", flat)?;
+        check::finite("bent bound", bent)?;
         if flat == bent {
             return Err(Error::Degenerate("flat and bent bounds are equal"));
         }
@@ -106,7 +107,7 @@ impl LinearBend {
     /// [`Error::NonFinite`] for a NaN or infinite reading.
     #[inline]
     pub fn angle_deg(&self, reading: f64) -> Result<f64> {
-        finite("reading", reading)?;
+        check::finite("reading", reading)?;
         let fraction = ((self.flat - reading) / (self.flat - self.bent)).clamp(0.0, 1.0);
         Ok(fraction * self.final_deg)
     }
@@ -156,8 +157,8 @@ impl ArcsinBend {
     /// [`Error::NonFinite`] for NaN or infinite coefficients.
     pub fn new(a: f64, b: f64) -> Result<Self> {
         Ok(Self {
-            a: finite("A", a)?,
-            b: finite("B", b)?,
+            a: check::finite("A", a)?,
+            b: check::finite("B", b)?,
             policy: InputPolicy::Clamp,
         })
     }
@@ -177,8 +178,8 @@ impl ArcsinBend {
         }
         let mut s = Vec::with_capacity(poses.len());
         for &(n, angle) in poses {
-            finite("pose reading", n)?;
-            finite("pose angle", angle)?;
+            check::finite("pose reading", n)?;
+            check::finite("pose angle", angle)?;
             if !(0.0..=1.0).contains(&n) {
                 return Err(Error::OutOfRange { value: n });
             }
@@ -211,7 +212,7 @@ impl ArcsinBend {
     /// [`Error::OutOfRange`] outside `[0, 1]` under [`InputPolicy::Error`].
     #[inline]
     pub fn bend(&self, normalised: f64) -> Result<f64> {
-        finite("normalised reading", normalised)?;
+        check::finite("normalised reading", normalised)?;
         let n = match self.policy {
             InputPolicy::Clamp => normalised.clamp(0.0, 1.0),
             InputPolicy::Error if (0.0..=1.0).contains(&normalised) => normalised,

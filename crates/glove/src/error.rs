@@ -15,11 +15,13 @@ pub enum Error {
         reason: &'static str,
     },
 
-    /// A reading or parameter was NaN or infinite.
-    #[error("{what} is not finite ({value})")]
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {
-        /// Which value.
+        /// Which input held it.
         what: &'static str,
+        /// Its position in that input (0 for a single value).
+        index: usize,
         /// The value.
         value: f64,
     },
@@ -35,14 +37,14 @@ pub enum Error {
     #[error("degenerate calibration: {0}")]
     Degenerate(&'static str),
 
-    /// Shapes or references that must agree do not.
-    #[error("{what}: expected {expected}, got {got}")]
-    ShapeMismatch {
-        /// What had the wrong shape.
+    /// An input of the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
         what: &'static str,
-        /// Size or index expected.
+        /// Length it should have had.
         expected: usize,
-        /// Size or index given.
+        /// Length it had.
         got: usize,
     },
 
@@ -71,10 +73,4 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
 
-pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(Error::NonFinite { what, value })
-    }
-}
+phalanx_math::impl_from_invalid!(Error);

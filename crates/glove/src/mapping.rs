@@ -3,10 +3,10 @@
 //! servo pulse, for every output of a hand, without allocating.
 
 use crate::bend::{ArcsinBend, LinearBend};
-use crate::error::finite;
 use crate::error::{Error, Result};
 use crate::servo::ServoPwm;
 use phalanx_learn::{Regressor, Workspace};
+use phalanx_math::check;
 use phalanx_math::{Angle, AngleUnit, Clamp, Coupling, Deg, Finger, Hand, Limits, Rad};
 use phalanx_sensors::{GloveCalibration, RateDivider};
 
@@ -100,7 +100,7 @@ impl ServoSpec {
     ///
     /// [`Error::NonFinite`] for a NaN or infinite trim.
     pub fn with_trim(mut self, trim: Deg) -> Result<Self> {
-        self.trim = Deg(finite("servo trim", trim.0)?);
+        self.trim = Deg(check::finite("servo trim", trim.0)?);
         Ok(self)
     }
 
@@ -418,16 +418,14 @@ impl LearnedMapper {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] when the channel count is not the
+    /// [`Error::LengthMismatch`] when the channel count is not the
     /// regressor's input count.
     pub fn new(regressor: Regressor, channels: Vec<usize>, rate: RateDivider) -> Result<Self> {
-        if channels.len() != regressor.inputs() {
-            return Err(Error::ShapeMismatch {
-                what: "learned mapper channels",
-                expected: regressor.inputs(),
-                got: channels.len(),
-            });
-        }
+        check::same_len(
+            "learned mapper channels",
+            regressor.inputs(),
+            channels.len(),
+        )?;
         let state = LearnedState {
             input: vec![0.0; channels.len()],
             output: vec![0.0; regressor.outputs()],
@@ -644,7 +642,7 @@ impl HandMapping {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] when `commands` does not have one slot per
+    /// [`Error::LengthMismatch`] when `commands` does not have one slot per
     /// output (nothing is written then).
     pub fn apply(&mut self, frame: &[f64], commands: &mut [Command]) -> Result<FrameReport> {
         self.check_slots(commands)?;
@@ -695,7 +693,7 @@ impl HandMapping {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] when `commands` does not have one slot per
+    /// [`Error::LengthMismatch`] when `commands` does not have one slot per
     /// output (nothing is written then).
     pub fn command_fingers<A: Angle>(
         &self,
@@ -719,7 +717,7 @@ impl HandMapping {
         if commands.len() == self.outputs.len() {
             Ok(())
         } else {
-            Err(Error::ShapeMismatch {
+            Err(Error::LengthMismatch {
                 what: "command slots",
                 expected: self.outputs.len(),
                 got: commands.len(),

@@ -3,7 +3,7 @@
 use crate::bend::{ArcsinBend, LinearBend};
 use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpec, Source};
 use crate::servo::ServoPwm;
-use phalanx_math::{Deg, Hand, Limits};
+use phalanx_math::{Deg, Hand, Limits, check};
 
 /// The InMoov hand of 002_e7a614811c84d710.txt: five flex voltages (in
 /// the frame order of `phalanx_sensors::presets::inmoov`, thumb first)
@@ -82,16 +82,10 @@ pub mod extra_fingers {
     ///
     /// # Errors
     ///
-    /// [`crate::Error::ShapeMismatch`] for a regressor of another shape,
+    /// [`crate::Error::LengthMismatch`] for a regressor of another shape,
     /// [`crate::Error::InvalidMapping`] for a non-finite offset.
     pub fn mapping(regressor: Regressor, offset: Deg) -> crate::Result<HandMapping> {
-        if regressor.outputs() != 6 {
-            return Err(crate::Error::ShapeMismatch {
-                what: "regressor outputs",
-                expected: 6,
-                got: regressor.outputs(),
-            });
-        }
+        check::same_len("regressor outputs", 6, regressor.outputs())?;
         let learned = LearnedMapper::new(regressor, vec![0, 1], RateDivider::new(50, 20)?)?;
         let limits = Limits::same(Deg(0.0), Deg(180.0))?;
         let outputs = SERVOS

@@ -2,7 +2,8 @@
 //! 002_e7a614811c84d710.txt), direction, trim, and the tendon tables that
 //! relate one servo to the three joints of a finger (Table 2.1 of 002).
 
-use crate::error::{Error, Result, finite};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 use phalanx_math::{Deg, OutOfRange, Table1d};
 
 /// The pulse a hobby servo reads: `pulse_ms = m · angle_deg + C`, Eq. (3.4)
@@ -68,13 +69,7 @@ impl ServoPwm {
             ("range_deg", range_deg),
             ("frequency_hz", frequency_hz),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value: v,
-                    reason: "must be positive and finite",
-                });
-            }
+            check::positive(name, v)?;
         }
         if min_pulse_ms >= max_pulse_ms {
             return Err(Error::InvalidParameter {
@@ -159,7 +154,7 @@ impl ServoPwm {
     /// [`Error::NonFinite`] for NaN, [`Error::InvalidParameter`] outside
     /// the pulse range.
     pub fn angle(&self, pulse_ms: f64) -> Result<Deg> {
-        finite("pulse width", pulse_ms)?;
+        check::finite("pulse width", pulse_ms)?;
         if !(self.min_pulse_ms..=self.max_pulse_ms).contains(&pulse_ms) {
             return Err(Error::InvalidParameter {
                 name: "pulse_ms",
@@ -196,18 +191,12 @@ impl TendonFinger {
     /// # Errors
     ///
     /// From [`Table1d::new`] for unsorted or non-finite knots;
-    /// [`Error::ShapeMismatch`] for a joint column of the wrong length.
+    /// [`Error::LengthMismatch`] for a joint column of the wrong length.
     pub fn new(servo_deg: &[f64], joints_deg: &[&[f64]]) -> Result<Self> {
         let joints = joints_deg
             .iter()
             .map(|col| {
-                if col.len() != servo_deg.len() {
-                    return Err(Error::ShapeMismatch {
-                        what: "joint column",
-                        expected: servo_deg.len(),
-                        got: col.len(),
-                    });
-                }
+                check::same_len("joint column", servo_deg.len(), col.len())?;
                 Ok(Table1d::new(
                     servo_deg.to_vec(),
                     col.to_vec(),
@@ -285,7 +274,7 @@ impl TendonFinger {
     ///
     /// [`Error::NonFinite`] for a NaN or infinite angle.
     pub fn joints_deg(&self, servo_deg: f64) -> Result<Vec<f64>> {
-        finite("servo angle", servo_deg)?;
+        check::finite("servo angle", servo_deg)?;
         Ok(self
             .joints
             .iter()
@@ -299,12 +288,12 @@ impl TendonFinger {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] for a joint that does not exist;
+    /// [`Error::LengthMismatch`] for a joint that does not exist;
     /// [`Error::Degenerate`] when the joint does not rise from the start
     /// (the pinky's second joint never moves); [`Error::NonFinite`] for NaN.
     pub fn servo_deg_for(&self, joint: usize, joint_deg: f64) -> Result<f64> {
-        finite("joint angle", joint_deg)?;
-        let t = self.joints.get(joint).ok_or(Error::ShapeMismatch {
+        check::finite("joint angle", joint_deg)?;
+        let t = self.joints.get(joint).ok_or(Error::LengthMismatch {
             what: "joint index",
             expected: self.joints.len(),
             got: joint,

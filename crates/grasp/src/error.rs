@@ -30,6 +30,28 @@ pub enum Error {
         reason: &'static str,
     },
 
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which input held it.
+        what: &'static str,
+        /// Its position in that input (0 for a single value).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+
+    /// An input of the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Length it should have had.
+        expected: usize,
+        /// Length it had.
+        got: usize,
+    },
+
     /// An object size outside the range a grasp mode can hold.
     #[error("{size_mm} mm is {side} the {mode} limit of {limit_mm} mm")]
     SizeOutOfRange {
@@ -62,3 +84,5 @@ pub enum Error {
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
+
+phalanx_math::impl_from_invalid!(Error);

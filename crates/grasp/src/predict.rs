@@ -6,7 +6,7 @@
 use crate::error::{Error, Result};
 use crate::kb::{CSV_ORDER, KnowledgeBase, ObjectFeatures};
 use phalanx_learn::{Activation, Init, LevenbergMarquardt, Regressor, Split, Trainer};
-use phalanx_math::{Clamp, Deg, Finger, Hand, Limits};
+use phalanx_math::{Clamp, Deg, Finger, Hand, Limits, check};
 
 /// A predicted grasp pattern.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,7 +26,7 @@ pub trait GraspPredictor {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for non-finite features.
+    /// [`Error::NonFinite`] for non-finite features.
     fn predict(&self, object: &ObjectFeatures) -> Result<Prediction>;
 }
 
@@ -50,14 +50,8 @@ impl Guard {
 
     fn check(object: &ObjectFeatures) -> Result<[f64; 3]> {
         let x = object.to_array();
-        match x.iter().find(|v| !v.is_finite()) {
-            Some(&v) => Err(Error::InvalidParameter {
-                name: "object feature",
-                value: v,
-                reason: "must be finite",
-            }),
-            None => Ok(x),
-        }
+        check::all_finite("object features [diameter, height, location]", x)?;
+        Ok(x)
     }
 
     fn finish(&self, x: &[f64; 3], raw: Hand<f64>) -> Prediction {

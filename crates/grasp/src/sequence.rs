@@ -3,8 +3,8 @@
 //! fingers, each at its own speed in degrees per second, stopping at the
 //! predicted angle.
 
-use crate::error::{Error, Result};
-use phalanx_math::{Deg, Finger, Hand};
+use crate::error::Result;
+use phalanx_math::{Deg, Finger, Hand, check};
 
 /// Timed setpoints from an open hand to a grasp pattern.
 ///
@@ -36,26 +36,13 @@ impl GraspSequence {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for non-finite angles or speeds that
-    /// are not positive.
+    /// [`crate::Error::NonFinite`] for non-finite angles,
+    /// [`crate::Error::InvalidParameter`] for speeds that are not positive.
     pub fn new(start: Hand<Deg>, target: Hand<Deg>, speed_deg_s: Hand<f64>) -> Result<Self> {
-        for v in start.values().chain(target.values()) {
-            if !v.0.is_finite() {
-                return Err(Error::InvalidParameter {
-                    name: "angle",
-                    value: v.0,
-                    reason: "must be finite",
-                });
-            }
-        }
+        let angles = start.values().chain(target.values()).map(|a| a.0);
+        check::all_finite("start and target angles, deg", angles)?;
         for &s in speed_deg_s.values() {
-            if !(s.is_finite() && s > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name: "speed_deg_s",
-                    value: s,
-                    reason: "must be positive and finite",
-                });
-            }
+            check::positive("speed_deg_s", s)?;
         }
         Ok(Self {
             start,

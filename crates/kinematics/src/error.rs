@@ -26,12 +26,15 @@ pub enum Error {
         value: f64,
     },
 
-    /// A joint vector had the wrong length.
-    #[error("expected {expected} joint values, got {got}")]
-    DofMismatch {
-        /// Degrees of freedom of the chain.
+    /// An input (joint values, a buffer) had the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Length it should have had (the chain's degrees of freedom for
+        /// joint values).
         expected: usize,
-        /// Values given.
+        /// Length it had.
         got: usize,
     },
 
@@ -60,14 +63,4 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
 
-/// Checks that every value of an input is finite.
-pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(Error::NonFinite {
-            what,
-            index,
-            value: values[index],
-        }),
-    }
-}
+phalanx_math::impl_from_invalid!(Error);

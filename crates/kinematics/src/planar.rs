@@ -9,8 +9,9 @@
 //! distance from the first joint depends on `θ_pip` alone.
 
 use crate::chain::{Joint, SerialChain};
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
 use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
+use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use phalanx_math::{Coupling, JointType, Limits};
 
@@ -81,7 +82,7 @@ impl CoupledPlanarFinger {
     ///
     /// [`Error::NonFinite`] for a NaN or infinite target.
     pub fn solve(&self, target: Vector2<f64>) -> Result<PlanarIkReport> {
-        check_finite("target", target.as_slice())?;
+        check::all_finite("target", target.as_slice())?;
         let r = target.norm();
         let reach = |pip: f64| self.local_tip(pip).norm();
         // Candidate θ_pip on the flexion side first, then extension.

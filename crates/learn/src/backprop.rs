@@ -6,8 +6,9 @@ use crate::error::{Error, Result};
 use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
-use crate::train::{Observer, Progress, StopRules, Trainer, finish, non_negative, positive};
+use crate::train::{Observer, Progress, StopRules, Trainer, finish};
 use crate::vector::{Rows, dot, outer, packed_index};
+use phalanx_math::check;
 use pulp::Simd;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -76,7 +77,7 @@ impl Backprop {
     ///
     /// [`Error::InvalidParameter`] unless positive and finite.
     pub fn with_rate(mut self, rate: f64) -> Result<Self> {
-        self.rate = positive("rate", rate)?;
+        self.rate = check::positive("rate", rate)?;
         Ok(self)
     }
 
@@ -86,7 +87,7 @@ impl Backprop {
     ///
     /// [`Error::InvalidParameter`] unless `0 ≤ momentum < 1`.
     pub fn with_momentum(mut self, momentum: f64) -> Result<Self> {
-        if non_negative("momentum", momentum)? >= 1.0 {
+        if check::non_negative("momentum", momentum)? >= 1.0 {
             return Err(Error::InvalidParameter {
                 name: "momentum",
                 value: momentum,
@@ -167,8 +168,9 @@ impl Trainer for Backprop {
             });
             if !sse.is_finite() {
                 return Err(Error::NonFinite {
-                    what: "training error (rate too high?)",
+                    what: "training error (rate too high?) at epoch",
                     index: epoch,
+                    value: sse,
                 });
             }
             let perf = self.stop.performance().of(sse, count);

@@ -1,7 +1,8 @@
 //! Data sets and the ways to divide them: random and block splits by ratio
 //! (MATLAB `dividerand`, `divideblock`), k-fold and leave-one-out.
 
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 use phalanx_math::persist::write_atomically;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -36,7 +37,7 @@ impl Dataset {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for zero inputs or outputs,
-    /// [`Error::Empty`] without samples, [`Error::ShapeMismatch`] when the
+    /// [`Error::Empty`] without samples, [`Error::LengthMismatch`] when the
     /// buffers do not hold whole rows of the same count,
     /// [`Error::NonFinite`] for NaN or infinite values.
     pub fn new(inputs: usize, outputs: usize, x: Vec<f64>, y: Vec<f64>) -> Result<Self> {
@@ -51,22 +52,16 @@ impl Dataset {
             return Err(Error::Empty { what: "data set" });
         }
         if !x.len().is_multiple_of(inputs) {
-            return Err(Error::ShapeMismatch {
+            return Err(Error::LengthMismatch {
                 what: "input buffer (multiple of the input count)",
                 expected: x.len().div_ceil(inputs) * inputs,
                 got: x.len(),
             });
         }
         let len = x.len() / inputs;
-        if y.len() != len * outputs {
-            return Err(Error::ShapeMismatch {
-                what: "target buffer",
-                expected: len * outputs,
-                got: y.len(),
-            });
-        }
-        check_finite("inputs", x.iter().copied())?;
-        check_finite("targets", y.iter().copied())?;
+        check::same_len("target buffer", len * outputs, y.len())?;
+        check::all_finite("inputs", x.iter().copied())?;
+        check::all_finite("targets", y.iter().copied())?;
         let names = (1..=inputs)
             .map(|k| format!("x{k}"))
             .chain((1..=outputs).map(|k| format!("y{k}")))
@@ -85,7 +80,7 @@ impl Dataset {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] unless there is one name per input and per
+    /// [`Error::LengthMismatch`] unless there is one name per input and per
     /// output.
     pub fn with_names(mut self, inputs: &[&str], outputs: &[&str]) -> Result<Self> {
         for (what, expected, got) in [
@@ -93,7 +88,7 @@ impl Dataset {
             ("output column names", self.outputs, outputs.len()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch {
+                return Err(Error::LengthMismatch {
                     what,
                     expected,
                     got,
@@ -120,20 +115,14 @@ impl Dataset {
     /// # Errors
     ///
     /// As [`Dataset::new`]; a row of the wrong length is a
-    /// [`Error::ShapeMismatch`].
+    /// [`Error::LengthMismatch`].
     pub fn from_rows<R: AsRef<[f64]>>(inputs: usize, outputs: usize, rows: &[R]) -> Result<Self> {
         let width = inputs + outputs;
         let mut x = Vec::with_capacity(rows.len() * inputs);
         let mut y = Vec::with_capacity(rows.len() * outputs);
         for row in rows {
             let row = row.as_ref();
-            if row.len() != width {
-                return Err(Error::ShapeMismatch {
-                    what: "row",
-                    expected: width,
-                    got: row.len(),
-                });
-            }
+            check::same_len("row", width, row.len())?;
             x.extend_from_slice(&row[..inputs]);
             y.extend_from_slice(&row[inputs..]);
         }
@@ -307,7 +296,7 @@ impl Dataset {
     ///
     /// # Errors
     ///
-    /// [`Error::Empty`] for no indices, [`Error::ShapeMismatch`] for an
+    /// [`Error::Empty`] for no indices, [`Error::LengthMismatch`] for an
     /// index past the end.
     pub fn subset(&self, indices: &[usize]) -> Result<Self> {
         check_indices(indices, self.len())?;
@@ -373,7 +362,7 @@ fn check_indices(indices: &[usize], len: usize) -> Result<()> {
         return Err(Error::Empty { what: "index set" });
     }
     match indices.iter().find(|&&i| i >= len) {
-        Some(&i) => Err(Error::ShapeMismatch {
+        Some(&i) => Err(Error::LengthMismatch {
             what: "sample index (must be below the sample count)",
             expected: len,
             got: i,
@@ -599,17 +588,18 @@ mod tests {
         ));
         assert!(matches!(
             Dataset::new(2, 1, vec![1.0; 3], vec![0.0]),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         assert!(matches!(
             Dataset::new(2, 1, vec![1.0; 4], vec![0.0]),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         assert!(matches!(
             Dataset::new(1, 1, vec![1.0, 2.0], vec![0.0, f64::NAN]),
             Err(Error::NonFinite {
                 what: "targets",
-                index: 1
+                index: 1,
+                ..
             })
         ));
         assert!(Dataset::new(0, 1, vec![1.0], vec![1.0]).is_err());

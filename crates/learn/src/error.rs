@@ -15,23 +15,25 @@ pub enum Error {
         reason: &'static str,
     },
 
-    /// Data or weights held NaN or infinity.
-    #[error("{what} holds a non-finite value at {index}")]
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {
-        /// Which input.
+        /// Which input held it.
         what: &'static str,
-        /// Position (row-major for matrices).
+        /// Its position in that input (0 for a single value).
         index: usize,
+        /// The value.
+        value: f64,
     },
 
-    /// Shapes that must agree do not.
-    #[error("{what}: expected {expected}, got {got}")]
-    ShapeMismatch {
-        /// What had the wrong shape.
+    /// An input of the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
         what: &'static str,
-        /// Size expected.
+        /// Length it should have had.
         expected: usize,
-        /// Size given.
+        /// Length it had.
         got: usize,
     },
 
@@ -66,12 +68,4 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
 
-pub(crate) fn check_finite(
-    what: &'static str,
-    values: impl IntoIterator<Item = f64>,
-) -> Result<()> {
-    match values.into_iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(Error::NonFinite { what, index }),
-    }
-}
+phalanx_math::impl_from_invalid!(Error);

@@ -3,11 +3,12 @@
 //! forward pass. 000_fb375101f8a70ec3.txt runs its 2-5-6 network on an
 //! Arduino Mega after converting every value from double to single.
 
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
 use crate::mlp::Activation;
 use crate::regressor::Regressor;
 use core::fmt::Write;
 use phalanx_math::MinMaxScaler;
+use phalanx_math::check;
 
 /// `x' = (x − offset) · gain + target_min` per feature, in f32.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,7 +95,7 @@ impl RegressorF32 {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] for wrong lengths or a workspace of another
+    /// [`Error::LengthMismatch`] for wrong lengths or a workspace of another
     /// network, [`Error::NonFinite`] for NaN or infinite inputs.
     #[inline]
     pub fn predict_into(
@@ -108,7 +109,7 @@ impl RegressorF32 {
             ("output", self.outputs(), output.len()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch {
+                return Err(Error::LengthMismatch {
                     what,
                     expected,
                     got,
@@ -116,13 +117,13 @@ impl RegressorF32 {
             }
         }
         if work.a.len().min(work.b.len()) < self.width() {
-            return Err(Error::ShapeMismatch {
+            return Err(Error::LengthMismatch {
                 what: "workspace (one of another network?)",
                 expected: self.width(),
                 got: work.a.len().min(work.b.len()),
             });
         }
-        check_finite("input", input.iter().map(|&v| f64::from(v)))?;
+        check::all_finite("input", input.iter().map(|&v| f64::from(v)))?;
         let s = &self.input;
         for (((a, &x), &o), &g) in work.a.iter_mut().zip(input).zip(&s.offset).zip(&s.gain) {
             *a = (x - o) * g + s.target_min;

@@ -142,6 +142,7 @@ impl<T: Real, const I: usize, const H: usize, const O: usize> FixedRegressor<T, 
             return Err(Error::NonFinite {
                 what: "input",
                 index,
+                value: input[index].to_f64(),
             });
         }
         let s = &self.input;
@@ -187,7 +188,7 @@ impl Regressor {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] unless the regressor has exactly one hidden
+    /// [`Error::LengthMismatch`] unless the regressor has exactly one hidden
     /// layer and sizes `I`-`H`-`O`.
     pub fn to_fixed<T: Real, const I: usize, const H: usize, const O: usize>(
         &self,
@@ -197,7 +198,7 @@ impl Regressor {
             if expected == got {
                 Ok(())
             } else {
-                Err(Error::ShapeMismatch {
+                Err(Error::LengthMismatch {
                     what,
                     expected,
                     got,

@@ -9,7 +9,8 @@ use crate::train::{
     EarlyStopping, EpochRecord, Observer, Outcome, Performance, Problem, Progress, StopReason,
     Trainer, TrainingRecord,
 };
-use crate::train::{StopRules, finish, positive};
+use crate::train::{StopRules, finish};
+use phalanx_math::check;
 use std::time::Instant;
 
 /// Levenberg–Marquardt trainer.
@@ -82,7 +83,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless `0 < mu < mu_max`.
     pub fn with_mu(mut self, mu: f64) -> Result<Self> {
-        self.mu = positive("mu", mu)?;
+        self.mu = check::positive("mu", mu)?;
         if mu >= self.mu_max {
             return Err(Error::InvalidParameter {
                 name: "mu",
@@ -99,7 +100,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless `0 < mu_dec < 1`.
     pub fn with_mu_dec(mut self, mu_dec: f64) -> Result<Self> {
-        if positive("mu_dec", mu_dec)? >= 1.0 {
+        if check::positive("mu_dec", mu_dec)? >= 1.0 {
             return Err(Error::InvalidParameter {
                 name: "mu_dec",
                 value: mu_dec,
@@ -116,7 +117,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless `mu_inc > 1` and finite.
     pub fn with_mu_inc(mut self, mu_inc: f64) -> Result<Self> {
-        if positive("mu_inc", mu_inc)? <= 1.0 {
+        if check::positive("mu_inc", mu_inc)? <= 1.0 {
             return Err(Error::InvalidParameter {
                 name: "mu_inc",
                 value: mu_inc,
@@ -133,7 +134,7 @@ impl LevenbergMarquardt {
     ///
     /// [`Error::InvalidParameter`] unless finite and above `mu`.
     pub fn with_mu_max(mut self, mu_max: f64) -> Result<Self> {
-        if positive("mu_max", mu_max)? <= self.mu {
+        if check::positive("mu_max", mu_max)? <= self.mu {
             return Err(Error::InvalidParameter {
                 name: "mu_max",
                 value: mu_max,
@@ -191,8 +192,9 @@ impl Trainer for LevenbergMarquardt {
             let sse = system.linearise(&net, &problem, train);
             if !sse.is_finite() {
                 return Err(Error::NonFinite {
-                    what: "training error",
+                    what: "training error at epoch",
                     index: epoch,
+                    value: sse,
                 });
             }
             let perf = self.stop.performance().of(sse, r);
@@ -523,12 +525,12 @@ mod tests {
         };
         assert!(matches!(
             lm.train(&mut model, &data, &past),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         let other = Dataset::from_rows(1, 1, &[[0.0, 1.0], [1.0, 0.0]]).unwrap();
         assert!(matches!(
             lm.train(&mut model, &other, &Split::all(2).unwrap()),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
     }
 }

@@ -1,7 +1,8 @@
 //! Feed-forward networks (multi-layer perceptrons) with MATLAB's transfer
 //! functions, allocation-free inference and per-sample residual Jacobians.
 
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -235,7 +236,7 @@ impl Mlp {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] unless there are `sizes.len() − 1`
+    /// [`Error::LengthMismatch`] unless there are `sizes.len() − 1`
     /// activations, [`Error::InvalidParameter`] for fewer than two sizes or
     /// a zero size, or a non-positive uniform scale.
     pub fn new(sizes: &[usize], activations: &[Activation], init: Init) -> Result<Self> {
@@ -246,23 +247,11 @@ impl Mlp {
                 reason: "need at least an input and an output size, none zero",
             });
         }
-        if activations.len() != sizes.len() - 1 {
-            return Err(Error::ShapeMismatch {
-                what: "activations",
-                expected: sizes.len() - 1,
-                got: activations.len(),
-            });
-        }
+        check::same_len("activations", sizes.len() - 1, activations.len())?;
         let (seed, uniform) = match init {
             Init::NguyenWidrow { seed } => (seed, None),
             Init::Uniform { scale, seed } => {
-                if !(scale.is_finite() && scale > 0.0) {
-                    return Err(Error::InvalidParameter {
-                        name: "scale",
-                        value: scale,
-                        reason: "must be positive and finite",
-                    });
-                }
+                check::positive("scale", scale)?;
                 (seed, Some(scale))
             }
         };
@@ -306,7 +295,7 @@ impl Mlp {
     ///
     /// # Errors
     ///
-    /// [`Error::Empty`] without layers, [`Error::ShapeMismatch`] for sizes
+    /// [`Error::Empty`] without layers, [`Error::LengthMismatch`] for sizes
     /// that do not fit, [`Error::NonFinite`] for NaN or infinite values.
     pub fn from_layers(layers: Vec<Layer>) -> Result<Self> {
         if layers.is_empty() {
@@ -329,14 +318,14 @@ impl Mlp {
             ];
             for (what, expected, got) in checks {
                 if expected != got {
-                    return Err(Error::ShapeMismatch {
+                    return Err(Error::LengthMismatch {
                         what,
                         expected,
                         got,
                     });
                 }
             }
-            check_finite("layer weights", l.weights.iter().chain(&l.bias).copied())?;
+            check::all_finite("layer weights", l.weights.iter().chain(&l.bias).copied())?;
         }
         Ok(Self { layers })
     }
@@ -395,17 +384,11 @@ impl Mlp {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] for the wrong length, [`Error::NonFinite`]
+    /// [`Error::LengthMismatch`] for the wrong length, [`Error::NonFinite`]
     /// for NaN or infinite values.
     pub fn set_parameters(&mut self, parameters: &[f64]) -> Result<()> {
-        if parameters.len() != self.parameter_count() {
-            return Err(Error::ShapeMismatch {
-                what: "parameters",
-                expected: self.parameter_count(),
-                got: parameters.len(),
-            });
-        }
-        check_finite("parameters", parameters.iter().copied())?;
+        check::same_len("parameters", self.parameter_count(), parameters.len())?;
+        check::all_finite("parameters", parameters.iter().copied())?;
         self.set_parameters_unchecked(parameters);
         Ok(())
     }
@@ -436,7 +419,7 @@ impl Mlp {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] for wrong input or output lengths or a
+    /// [`Error::LengthMismatch`] for wrong input or output lengths or a
     /// workspace of another network, [`Error::NonFinite`] for NaN inputs.
     #[inline]
     pub fn predict_into(
@@ -460,7 +443,7 @@ impl Mlp {
             ("output", self.outputs(), output.len()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch {
+                return Err(Error::LengthMismatch {
                     what,
                     expected,
                     got,
@@ -469,13 +452,13 @@ impl Mlp {
         }
         let room = work.a.len().min(work.b.len());
         if room < self.width() {
-            return Err(Error::ShapeMismatch {
+            return Err(Error::LengthMismatch {
                 what: "workspace (one of another network?)",
                 expected: self.width(),
                 got: room,
             });
         }
-        check_finite("input", input.iter().copied())
+        Ok(check::all_finite("input", input.iter().copied())?)
     }
 
     /// Widest layer, the size of the workspace buffers.
@@ -701,7 +684,7 @@ mod tests {
         assert_eq!(n.layers()[0].bias()[0], 0.12);
         assert!(matches!(
             n.set_parameters(&[0.0; 3]),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
     }
 
@@ -751,7 +734,7 @@ mod tests {
         let mut y = [0.0; 2];
         assert!(matches!(
             n.predict_into(&[0.0; 2], &mut y, &mut w),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         assert!(matches!(
             n.predict_into(&[0.0, f64::NAN, 0.0], &mut y, &mut w),

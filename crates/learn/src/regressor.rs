@@ -104,7 +104,7 @@ impl Regressor {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] when the scalers do not match the network's
+    /// [`Error::LengthMismatch`] when the scalers do not match the network's
     /// input and output counts.
     pub fn from_parts(input: MinMaxScaler, net: Mlp, output: MinMaxScaler) -> Result<Self> {
         for (what, expected, got) in [
@@ -112,7 +112,7 @@ impl Regressor {
             ("output scaler features", net.outputs(), output.features()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch {
+                return Err(Error::LengthMismatch {
                     what,
                     expected,
                     got,
@@ -161,7 +161,7 @@ impl Regressor {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] for wrong lengths, [`Error::NonFinite`] for
+    /// [`Error::LengthMismatch`] for wrong lengths, [`Error::NonFinite`] for
     /// NaN or infinite inputs.
     #[inline]
     pub fn predict_into(
@@ -195,7 +195,7 @@ impl Regressor {
     ///
     /// # Errors
     ///
-    /// [`Error::ShapeMismatch`] when `data` has other input or output
+    /// [`Error::LengthMismatch`] when `data` has other input or output
     /// counts than the regressor.
     pub fn predict_dataset(&self, data: &Dataset) -> Result<Vec<f64>> {
         self.check_dataset(data)?;
@@ -213,7 +213,7 @@ impl Regressor {
     /// # Errors
     ///
     /// As [`Regressor::predict_dataset`], and [`Error::Empty`] or
-    /// [`Error::ShapeMismatch`] for bad indices.
+    /// [`Error::LengthMismatch`] for bad indices.
     pub fn scores(&self, data: &Dataset, indices: &[usize]) -> Result<Scores> {
         let subset = data.subset(indices)?;
         let predicted = self.predict_dataset(&subset)?;
@@ -233,7 +233,7 @@ impl Regressor {
             ("data set outputs", self.outputs(), data.outputs()),
         ] {
             if expected != got {
-                return Err(Error::ShapeMismatch {
+                return Err(Error::LengthMismatch {
                     what,
                     expected,
                     got,
@@ -379,7 +379,7 @@ mod tests {
         let other = Dataset::from_rows(1, 1, &[[0.0, 1.0], [1.0, 2.0]]).unwrap();
         assert!(matches!(
             model.predict_dataset(&other),
-            Err(Error::ShapeMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         assert!(matches!(
             model.predict(&[f64::NAN, 0.0]),

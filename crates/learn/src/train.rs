@@ -5,6 +5,7 @@ use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
 use crate::mlp::{Mlp, Workspace};
 use crate::regressor::{Regressor, Scores};
+use phalanx_math::check;
 use std::time::Duration;
 
 /// The performance function a trainer reports and compares with its goal;
@@ -100,7 +101,7 @@ impl StopRules {
     ///
     /// [`Error::InvalidParameter`] for negative or non-finite values.
     pub fn with_goal(mut self, goal: f64) -> Result<Self> {
-        self.goal = non_negative("goal", goal)?;
+        self.goal = check::non_negative("goal", goal)?;
         Ok(self)
     }
 
@@ -110,7 +111,7 @@ impl StopRules {
     ///
     /// [`Error::InvalidParameter`] for negative or non-finite values.
     pub fn with_min_grad(mut self, min_grad: f64) -> Result<Self> {
-        self.min_grad = non_negative("min_grad", min_grad)?;
+        self.min_grad = check::non_negative("min_grad", min_grad)?;
         Ok(self)
     }
 
@@ -455,7 +456,7 @@ impl<'a> Problem<'a> {
             .chain(&split.validation)
             .chain(&split.test);
         if let Some(&bad) = all.clone().find(|&&i| i >= n) {
-            return Err(Error::ShapeMismatch {
+            return Err(Error::LengthMismatch {
                 what: "split index (must be below the sample count)",
                 expected: n,
                 got: bad,
@@ -550,32 +551,6 @@ impl EarlyStopping {
         } else if v > self.best {
             self.fails += 1;
         }
-    }
-}
-
-/// Checks a setting that must be finite and positive.
-pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value,
-            reason: "must be positive and finite",
-        })
-    }
-}
-
-/// Checks a setting that must be finite and not negative.
-pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and not negative",
-        })
     }
 }
 

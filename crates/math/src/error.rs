@@ -199,27 +199,4 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
 
-/// Returns the first non-finite value of `values` as an error.
-pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<()> {
-    match values.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(Error::NonFinite {
-            what,
-            index,
-            value: values[index],
-        }),
-    }
-}
-
-/// Checks that `values` has exactly `expected` elements.
-pub(crate) fn check_len(what: &'static str, values: &[f64], expected: usize) -> Result<()> {
-    if values.len() == expected {
-        Ok(())
-    } else {
-        Err(Error::LengthMismatch {
-            what,
-            expected,
-            got: values.len(),
-        })
-    }
-}
+crate::impl_from_invalid!(Error);

@@ -62,6 +62,7 @@
 
 pub use nalgebra as na;
 
+pub mod check;
 mod dh;
 mod error;
 mod hand;

@@ -1,6 +1,7 @@
 //! Joint and actuator limits, and coupled joints: the one definition that
 //! kinematics, glove mappings and controllers share.
 
+use crate::check;
 use crate::error::{Error, Result};
 use crate::units::Quantity;
 
@@ -204,7 +205,7 @@ impl Coupling {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for a non-finite ratio or offset;
+    /// [`Error::NonFinite`] for a non-finite ratio or offset;
     /// [`Error::Empty`] for an empty master name.
     pub fn new(master: impl Into<String>, ratio: f64, offset: f64) -> Result<Self> {
         let master = master.into();
@@ -213,15 +214,8 @@ impl Coupling {
                 what: "coupling master name",
             });
         }
-        for (name, value) in [("coupling ratio", ratio), ("coupling offset", offset)] {
-            if !value.is_finite() {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite",
-                });
-            }
-        }
+        check::finite("coupling ratio", ratio)?;
+        check::finite("coupling offset", offset)?;
         Ok(Self {
             master,
             ratio,

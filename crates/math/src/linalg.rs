@@ -5,6 +5,7 @@
 //! dynamic. They are meant for the small matrices of fingers and arms; data
 //! that grows with the number of samples belongs to faer.
 
+use crate::check;
 use crate::error::{Error, Result};
 use crate::na::allocator::Allocator;
 use crate::na::{DefaultAllocator, Dim, DimMin, Matrix, OMatrix, OVector, Storage, U1};
@@ -100,13 +101,7 @@ where
         + Allocator<R>
         + Allocator<C>,
 {
-    if !(rtol.is_finite() && rtol >= 0.0) {
-        return Err(Error::InvalidParameter {
-            name: "rtol",
-            value: rtol,
-            reason: "must be finite and non-negative",
-        });
-    }
+    check::non_negative("rtol", rtol)?;
     if a.is_empty() {
         return Err(Error::Empty { what: "matrix" });
     }
@@ -416,14 +411,7 @@ fn check_matrix_finite<R: Dim, C: Dim, S: Storage<f64, R, C>>(
     what: &'static str,
     m: &Matrix<f64, R, C, S>,
 ) -> Result<()> {
-    match m.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(index) => Err(Error::NonFinite {
-            what,
-            index,
-            value: m.iter().nth(index).copied().unwrap_or(f64::NAN),
-        }),
-    }
+    Ok(crate::check::all_finite(what, m.iter())?)
 }
 
 #[cfg(test)]

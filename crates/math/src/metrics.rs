@@ -15,21 +15,16 @@
 //! Note that Eq. (10) is not Pearson's r: it is one minus a relative error
 //! norm, can be negative for a poor model, and depends on the origin of `y`.
 
-use crate::error::{Error, Result, check_finite};
+use crate::check;
+use crate::error::{Error, Result};
 
 fn check_pair(y: &[f64], y_hat: &[f64]) -> Result<()> {
     if y.is_empty() {
         return Err(Error::Empty { what: "targets" });
     }
-    if y_hat.len() != y.len() {
-        return Err(Error::LengthMismatch {
-            what: "predictions",
-            expected: y.len(),
-            got: y_hat.len(),
-        });
-    }
-    check_finite("targets", y)?;
-    check_finite("predictions", y_hat)
+    check::same_len("predictions", y.len(), y_hat.len())?;
+    check::all_finite("targets", y)?;
+    Ok(check::all_finite("predictions", y_hat)?)
 }
 
 fn sum_sq_err(y: &[f64], y_hat: &[f64]) -> f64 {

@@ -1,7 +1,8 @@
 //! Central-difference Jacobians, the reference that analytic Jacobians of
 //! chains, soft fingers and networks are tested against.
 
-use crate::error::{Error, Result, check_finite};
+use crate::check;
+use crate::error::{Error, Result};
 use crate::na::DMatrix;
 
 /// Default relative step: the cube root of machine epsilon, which balances
@@ -52,20 +53,14 @@ pub fn central_difference_jacobian_with_step<F>(
 where
     F: FnMut(&[f64], &mut [f64]),
 {
-    if !(step.is_finite() && step > 0.0) {
-        return Err(Error::InvalidParameter {
-            name: "step",
-            value: step,
-            reason: "must be positive and finite",
-        });
-    }
+    check::positive("step", step)?;
     if x.is_empty() {
         return Err(Error::Empty { what: "x" });
     }
     if outputs == 0 {
         return Err(Error::Empty { what: "outputs" });
     }
-    check_finite("x", x)?;
+    check::all_finite("x", x)?;
 
     let mut jacobian = DMatrix::zeros(outputs, x.len());
     let mut probe = x.to_vec();
@@ -81,8 +76,8 @@ where
         let h_minus = xi - probe[i];
         f(&probe, &mut minus);
         probe[i] = xi;
-        check_finite("f(x + h)", &plus)?;
-        check_finite("f(x - h)", &minus)?;
+        check::all_finite("f(x + h)", &plus)?;
+        check::all_finite("f(x - h)", &minus)?;
         // The representable steps, not the requested one, divide the difference.
         let span = h_plus + h_minus;
         for (r, (p, m)) in plus.iter().zip(&minus).enumerate() {

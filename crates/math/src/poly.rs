@@ -6,7 +6,8 @@
 //! Without it a degree-3 fit of FSR readings (x up to 1023 counts) has a
 //! Vandermonde matrix with condition number near 1e9; with it, below 10.
 
-use crate::error::{Error, Result, check_finite, check_len};
+use crate::check;
+use crate::error::{Error, Result};
 
 /// Largest condition number of the (normalised) design matrix accepted by
 /// [`Polynomial::fit`]; beyond it the coefficients are dominated by noise.
@@ -87,7 +88,7 @@ impl Polynomial {
                 what: "coefficients",
             });
         }
-        check_finite("coefficients", &coeffs)?;
+        check::all_finite("coefficients", &coeffs)?;
         if !center.is_finite() {
             return Err(Error::InvalidParameter {
                 name: "center",
@@ -95,13 +96,7 @@ impl Polynomial {
                 reason: "must be finite",
             });
         }
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "scale",
-                value: scale,
-                reason: "must be positive and finite",
-            });
-        }
+        check::positive("scale", scale)?;
         Ok(Self {
             coeffs,
             center,
@@ -132,7 +127,7 @@ impl Polynomial {
     /// above [`MAX_FIT_CONDITION`] (for example fewer distinct x than
     /// coefficients), [`Error::NoConvergence`] if the SVD fails.
     pub fn fit(x: &[f64], y: &[f64], degree: usize) -> Result<PolyFit> {
-        check_len("y", y, x.len())?;
+        check::same_len("y", x.len(), y.len())?;
         let terms = degree + 1;
         if x.len() < terms {
             return Err(Error::TooFewPoints {
@@ -141,8 +136,8 @@ impl Polynomial {
                 got: x.len(),
             });
         }
-        check_finite("x", x)?;
-        check_finite("y", y)?;
+        check::all_finite("x", x)?;
+        check::all_finite("y", y)?;
         let x_min = x.iter().copied().fold(f64::INFINITY, f64::min);
         let x_max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let (center, scale) = if x_max > x_min {
@@ -393,7 +388,7 @@ impl Polynomial {
 }
 
 fn check_interval(lo: f64, hi: f64) -> Result<()> {
-    check_finite("interval", &[lo, hi])?;
+    check::all_finite("interval", [lo, hi])?;
     if lo < hi {
         Ok(())
     } else {

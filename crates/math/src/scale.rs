@@ -5,7 +5,8 @@
 //! layout in Rust; MATLAB stores features as rows, so where its documentation
 //! says "row" read "column" here.
 
-use crate::error::{Error, Result, check_finite, check_len};
+use crate::check;
+use crate::error::{Error, Result};
 use crate::na::{Dim, Matrix, Storage, StorageMut};
 
 /// Features whose gain would exceed this are treated as constant, as in
@@ -117,10 +118,10 @@ impl MinMaxScaler {
         if x_min.is_empty() {
             return Err(Error::Empty { what: "x_min" });
         }
-        check_len("x_max", &x_max, x_min.len())?;
-        check_finite("x_min", &x_min)?;
-        check_finite("x_max", &x_max)?;
-        check_finite("target range", &[y_min, y_max])?;
+        check::same_len("x_max", x_min.len(), x_max.len())?;
+        check::all_finite("x_min", &x_min)?;
+        check::all_finite("x_max", &x_max)?;
+        check::all_finite("target range", [y_min, y_max])?;
         if y_min >= y_max {
             return Err(Error::DegenerateRange {
                 min: y_min,
@@ -185,8 +186,8 @@ impl MinMaxScaler {
     /// [`Error::NonFinite`] for NaN or infinite entries (nothing is written).
     #[inline]
     pub fn apply(&self, values: &mut [f64]) -> Result<()> {
-        check_len("sample", values, self.features())?;
-        check_finite("sample", values)?;
+        check::same_len("sample", self.features(), values.len())?;
+        check::all_finite("sample", &*values)?;
         for ((v, g), o) in values.iter_mut().zip(&self.gain).zip(&self.offset) {
             *v = (*v - o) * g + self.y_min;
         }
@@ -200,8 +201,8 @@ impl MinMaxScaler {
     /// As [`MinMaxScaler::apply`].
     #[inline]
     pub fn reverse(&self, values: &mut [f64]) -> Result<()> {
-        check_len("sample", values, self.features())?;
-        check_finite("sample", values)?;
+        check::same_len("sample", self.features(), values.len())?;
+        check::all_finite("sample", &*values)?;
         for ((v, g), o) in values.iter_mut().zip(&self.gain).zip(&self.offset) {
             *v = (*v - self.y_min) / g + o;
         }

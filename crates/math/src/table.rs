@@ -1,7 +1,8 @@
 //! Piecewise-linear 1-D lookup tables, such as the servo-to-joint-angle
 //! tables of Table 2.1 of 002_e7a614811c84d710.txt.
 
-use crate::error::{Error, Result, check_finite, check_len};
+use crate::check;
+use crate::error::{Error, Result};
 
 /// What a [`Table1d`] does with a query outside `[x_first, x_last]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -63,7 +64,7 @@ impl Table1d {
     /// [`Error::NonFinite`] for NaN or infinite knots, and
     /// [`Error::NotIncreasing`] unless `x` is strictly increasing.
     pub fn new(x: Vec<f64>, y: Vec<f64>, out_of_range: OutOfRange) -> Result<Self> {
-        check_len("y", &y, x.len())?;
+        check::same_len("y", x.len(), y.len())?;
         if x.len() < 2 {
             return Err(Error::TooFewPoints {
                 what: "table",
@@ -71,8 +72,8 @@ impl Table1d {
                 got: x.len(),
             });
         }
-        check_finite("x", &x)?;
-        check_finite("y", &y)?;
+        check::all_finite("x", &x)?;
+        check::all_finite("y", &y)?;
         if let Some(i) = x.windows(2).position(|w| w[1] <= w[0]) {
             return Err(Error::NotIncreasing {
                 what: "x",

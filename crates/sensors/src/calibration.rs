@@ -1,8 +1,9 @@
 //! Min/max bend calibration, Eq. (1) of 001_7bacaab08d08830a.txt:
 //! `bend = (raw − raw_min) / (raw_max − raw_min) · Max`.
 
-use crate::error::{Error, Result, positive};
+use crate::error::{Error, Result};
 use phalanx_math::OutOfRange;
+use phalanx_math::check;
 
 /// Which way the raw signal moves as the finger flexes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -105,14 +106,7 @@ impl ChannelCalibration {
         direction: Direction,
     ) -> Result<Self> {
         let channel = channel.into();
-        for value in [raw_min, raw_max] {
-            if !value.is_finite() {
-                return Err(Error::NonFinite {
-                    what: format!("calibration bound of {channel}"),
-                    value,
-                });
-            }
-        }
+        check::all_finite("calibration bounds", [raw_min, raw_max])?;
         if raw_min >= raw_max {
             return Err(Error::DegenerateCalibration {
                 channel,
@@ -124,7 +118,7 @@ impl ChannelCalibration {
             channel,
             raw_min,
             raw_max,
-            full_scale: positive("full_scale", full_scale)?,
+            full_scale: check::positive("full_scale", full_scale)?,
             direction,
             out_of_range: OutOfRange::Clamp,
         })
@@ -184,12 +178,7 @@ impl ChannelCalibration {
     /// [`OutOfRange::Error`].
     #[inline]
     pub fn normalise(&self, raw: f64) -> Result<Normalised> {
-        if !raw.is_finite() {
-            return Err(Error::NonFinite {
-                what: self.channel.clone(),
-                value: raw,
-            });
-        }
+        check::finite("raw reading", raw)?;
         let range = self.range_status(raw);
         let raw = match (range, self.out_of_range) {
             (RangeStatus::Inside, _) | (_, OutOfRange::Extrapolate) => raw,

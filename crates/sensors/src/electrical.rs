@@ -1,7 +1,8 @@
 //! Electrical front end: the voltage divider a flex sensor or FSR sits in,
 //! and the ADC that reads it.
 
-use crate::error::{Error, Result, positive};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 
 /// Which leg of the divider the sensor is.
 ///
@@ -51,8 +52,8 @@ impl VoltageDivider {
     /// [`Error::InvalidParameter`] unless both are positive and finite.
     pub fn new(supply_volts: f64, fixed_ohms: f64, sensor_leg: SensorLeg) -> Result<Self> {
         Ok(Self {
-            supply_volts: positive("supply_volts", supply_volts)?,
-            fixed_ohms: positive("fixed_ohms", fixed_ohms)?,
+            supply_volts: check::positive("supply_volts", supply_volts)?,
+            fixed_ohms: check::positive("fixed_ohms", fixed_ohms)?,
             sensor_leg,
         })
     }
@@ -99,13 +100,7 @@ impl VoltageDivider {
     ///
     /// [`Error::InvalidParameter`] for a negative or non-finite resistance.
     pub fn volts(&self, sensor_ohms: f64) -> Result<f64> {
-        if !(sensor_ohms.is_finite() && sensor_ohms >= 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "sensor_ohms",
-                value: sensor_ohms,
-                reason: "must be finite and non-negative",
-            });
-        }
+        check::non_negative("sensor_ohms", sensor_ohms)?;
         let total = sensor_ohms + self.fixed_ohms;
         Ok(match self.sensor_leg {
             SensorLeg::Lower => self.supply_volts * sensor_ohms / total,
@@ -190,7 +185,7 @@ impl Adc {
         }
         Ok(Self {
             bits,
-            reference_volts: positive("reference_volts", reference_volts)?,
+            reference_volts: check::positive("reference_volts", reference_volts)?,
         })
     }
 
@@ -224,12 +219,7 @@ impl Adc {
     ///
     /// [`Error::NonFinite`] for NaN or infinite volts.
     pub fn counts(&self, volts: f64) -> Result<AdcReading> {
-        if !volts.is_finite() {
-            return Err(Error::NonFinite {
-                what: "adc input".into(),
-                value: volts,
-            });
-        }
+        check::finite("adc input", volts)?;
         let code = (volts / self.reference_volts * f64::from(1u32 << self.bits)).floor();
         let max = f64::from(self.max_counts());
         Ok(if code <= 0.0 {

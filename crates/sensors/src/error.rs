@@ -15,21 +15,25 @@ pub enum Error {
         reason: &'static str,
     },
 
-    /// A reading or setting was NaN or infinite.
-    #[error("{what} is not finite ({value})")]
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {
-        /// What held the value (a channel name, or a parameter).
-        what: String,
+        /// Which input held it.
+        what: &'static str,
+        /// Its position in that input (0 for a single value).
+        index: usize,
         /// The value.
         value: f64,
     },
 
-    /// A frame had the wrong number of channels.
-    #[error("expected {expected} channels, got {got}")]
-    ChannelCount {
-        /// Channels configured.
+    /// An input of the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Length it should have had.
         expected: usize,
-        /// Channels given.
+        /// Length it had.
         got: usize,
     },
 
@@ -115,15 +119,4 @@ pub enum Error {
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
 
-/// Checks that a setting is finite and positive.
-pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value,
-            reason: "must be positive and finite",
-        })
-    }
-}
+phalanx_math::impl_from_invalid!(Error);

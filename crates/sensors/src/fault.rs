@@ -3,6 +3,7 @@
 
 use crate::calibration::ChannelCalibration;
 use crate::error::{Error, Result};
+use phalanx_math::check;
 
 /// What is wrong with a channel, if anything. Several faults can hold at
 /// once.
@@ -113,13 +114,7 @@ impl FaultSettings {
             ("stuck_tolerance", self.stuck_tolerance),
             ("range_margin", self.range_margin),
         ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and non-negative",
-                });
-            }
+            check::non_negative(name, value)?;
         }
         Ok(())
     }

@@ -1,7 +1,8 @@
 //! Filters for sensor streams: a first-order low-pass, the One Euro filter,
 //! and a rate divider for multi-rate loops.
 
-use crate::error::{Error, Result, positive};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 use std::f64::consts::PI;
 
 /// Cutoff frequency `1 / (2π R C)` of an RC low-pass, Eq. (3.3) of
@@ -21,7 +22,7 @@ use std::f64::consts::PI;
 ///
 /// [`Error::InvalidParameter`] unless both values are positive and finite.
 pub fn rc_cutoff_hz(ohms: f64, farads: f64) -> Result<f64> {
-    Ok(1.0 / (2.0 * PI * positive("ohms", ohms)? * positive("farads", farads)?))
+    Ok(1.0 / (2.0 * PI * check::positive("ohms", ohms)? * check::positive("farads", farads)?))
 }
 
 /// First-order low-pass filter `y += α (x − y)`, the discrete form of an RC
@@ -54,7 +55,8 @@ impl LowPass {
     ///
     /// [`Error::InvalidParameter`] unless both are positive and finite.
     pub fn new(cutoff_hz: f64, sample_hz: f64) -> Result<Self> {
-        let ratio = positive("cutoff_hz", cutoff_hz)? / positive("sample_hz", sample_hz)?;
+        let ratio =
+            check::positive("cutoff_hz", cutoff_hz)? / check::positive("sample_hz", sample_hz)?;
         Ok(Self {
             alpha: 1.0 - (-2.0 * PI * ratio).exp(),
             state: None,
@@ -135,18 +137,12 @@ impl OneEuro {
         beta: f64,
         derivative_cutoff_hz: f64,
     ) -> Result<Self> {
-        if !(beta.is_finite() && beta >= 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "beta",
-                value: beta,
-                reason: "must be finite and non-negative",
-            });
-        }
+        check::non_negative("beta", beta)?;
         Ok(Self {
-            sample_hz: positive("sample_hz", sample_hz)?,
-            min_cutoff_hz: positive("min_cutoff_hz", min_cutoff_hz)?,
+            sample_hz: check::positive("sample_hz", sample_hz)?,
+            min_cutoff_hz: check::positive("min_cutoff_hz", min_cutoff_hz)?,
             beta,
-            derivative_cutoff_hz: positive("derivative_cutoff_hz", derivative_cutoff_hz)?,
+            derivative_cutoff_hz: check::positive("derivative_cutoff_hz", derivative_cutoff_hz)?,
             state: None,
         })
     }

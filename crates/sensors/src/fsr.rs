@@ -3,6 +3,7 @@
 //! 000_fb375101f8a70ec3.txt.
 
 use crate::error::{Error, Result};
+use phalanx_math::check;
 use phalanx_math::{Monotonicity, OutOfRange, PolyFit, Polynomial};
 
 /// Standard gravity, m/s², to turn a calibration mass into a force.
@@ -101,12 +102,7 @@ impl FsrCalibration {
     /// [`Error::OutOfCalibratedRange`] outside the range under
     /// [`OutOfRange::Error`].
     pub fn force(&self, adc_counts: f64) -> Result<ForceReading> {
-        if !adc_counts.is_finite() {
-            return Err(Error::NonFinite {
-                what: "fsr counts".into(),
-                value: adc_counts,
-            });
-        }
+        check::finite("fsr counts", adc_counts)?;
         let range = if adc_counts < self.min_counts {
             crate::RangeStatus::Below
         } else if adc_counts > self.max_counts {
@@ -140,12 +136,7 @@ impl FsrCalibration {
     /// [`Error::OutOfCalibratedRange`] (through phalanx-math) if the force is
     /// outside what the fitted range produces, [`Error::NonFinite`] for NaN.
     pub fn counts_for_force(&self, newtons: f64) -> Result<f64> {
-        if !newtons.is_finite() {
-            return Err(Error::NonFinite {
-                what: "force".into(),
-                value: newtons,
-            });
-        }
+        check::finite("force", newtons)?;
         let (lo, hi) = (
             self.newtons.eval(self.min_counts),
             self.newtons.eval(self.max_counts),

@@ -3,9 +3,10 @@
 //! that filters, normalises and health-checks a frame at a time.
 
 use crate::calibration::{ChannelCalibration, Direction, Normalised, RangeStatus};
-use crate::error::{Error, Result, positive};
+use crate::error::{Error, Result};
 use crate::fault::{FaultDetector, FaultSettings, Health};
 use crate::filter::LowPass;
+use phalanx_math::check;
 
 /// How one channel is read and normalised.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,9 +39,9 @@ impl ChannelSpec {
     ) -> Result<Self> {
         Ok(Self {
             name: name.into(),
-            full_scale: positive("full_scale", full_scale)?,
+            full_scale: check::positive("full_scale", full_scale)?,
             direction,
-            min_range: positive("min_range", min_range)?,
+            min_range: check::positive("min_range", min_range)?,
         })
     }
 }
@@ -102,28 +103,12 @@ impl CalibrationSession {
     ///
     /// # Errors
     ///
-    /// [`Error::ChannelCount`] for a frame of the wrong length, and
+    /// [`Error::LengthMismatch`] for a frame of the wrong length, and
     /// [`Error::NonFinite`] naming the channel for a NaN or infinite value;
     /// such a frame is not recorded.
     pub fn record(&mut self, frame: &[f64]) -> Result<()> {
-        if frame.len() != self.layout.len() {
-            return Err(Error::ChannelCount {
-                expected: self.layout.len(),
-                got: frame.len(),
-            });
-        }
-        if let Some((spec, &value)) = self
-            .layout
-            .channels
-            .iter()
-            .zip(frame)
-            .find(|(_, v)| !v.is_finite())
-        {
-            return Err(Error::NonFinite {
-                what: spec.name.clone(),
-                value,
-            });
-        }
+        check::same_len("channels", self.layout.len(), frame.len())?;
+        check::all_finite("calibration frame", frame)?;
         for ((lo, hi), &v) in self.min.iter_mut().zip(&mut self.max).zip(frame) {
             *lo = lo.min(v);
             *hi = hi.max(v);
@@ -208,16 +193,11 @@ impl GloveCalibration {
     ///
     /// # Errors
     ///
-    /// [`Error::ChannelCount`] unless there is one calibration per channel,
+    /// [`Error::LengthMismatch`] unless there is one calibration per channel,
     /// [`Error::LayoutMismatch`] unless each has the name, full scale and
     /// direction of its channel spec.
     pub fn from_channels(layout: GloveLayout, channels: Vec<ChannelCalibration>) -> Result<Self> {
-        if layout.len() != channels.len() {
-            return Err(Error::ChannelCount {
-                expected: layout.len(),
-                got: channels.len(),
-            });
-        }
+        check::same_len("channels", layout.len(), channels.len())?;
         if let Some(spec) = layout.channels.iter().zip(&channels).find_map(|(spec, c)| {
             let same = spec.name == c.channel()
                 && spec.full_scale == c.full_scale()
@@ -315,15 +295,10 @@ impl GloveProcessor {
     ///
     /// # Errors
     ///
-    /// [`Error::ChannelCount`] if the new calibration has another number of
+    /// [`Error::LengthMismatch`] if the new calibration has another number of
     /// channels.
     pub fn set_calibration(&mut self, calibration: GloveCalibration) -> Result<()> {
-        if calibration.channels.len() != self.last.len() {
-            return Err(Error::ChannelCount {
-                expected: self.last.len(),
-                got: calibration.channels.len(),
-            });
-        }
+        check::same_len("channels", self.last.len(), calibration.channels.len())?;
         self.calibration = calibration;
         Ok(())
     }
@@ -332,18 +307,13 @@ impl GloveProcessor {
     ///
     /// # Errors
     ///
-    /// [`Error::ChannelCount`] if `raw` or `out` does not have one entry per
+    /// [`Error::LengthMismatch`] if `raw` or `out` does not have one entry per
     /// channel. Bad values never fail the frame: they are reported per
     /// channel in [`ChannelReading::health`].
     pub fn process(&mut self, raw: &[f64], out: &mut [ChannelReading]) -> Result<()> {
         let n = self.last.len();
         for len in [raw.len(), out.len()] {
-            if len != n {
-                return Err(Error::ChannelCount {
-                    expected: n,
-                    got: len,
-                });
-            }
+            check::same_len("channels", n, len)?;
         }
         for i in 0..n {
             let calibration = &self.calibration.channels[i];
@@ -396,14 +366,15 @@ mod tests {
         let mut s = layout.start_calibration();
         assert!(matches!(
             s.record(&[1.0, 2.0]),
-            Err(Error::ChannelCount {
+            Err(Error::LengthMismatch {
                 expected: 3,
-                got: 2
+                got: 2,
+                ..
             })
         ));
         assert!(matches!(
             s.record(&[1.0, f64::NAN, 2.0]),
-            Err(Error::NonFinite { ref what, .. }) if what == "x2 index"
+            Err(Error::NonFinite { index: 1, .. })
         ));
         s.record(&[700.0, 650.0, 690.0]).unwrap();
         s.record(&[560.0, 648.0, 560.0]).unwrap();

@@ -3,8 +3,9 @@
 //! joint limits; [`crate::Restarts`] adds random restarts.
 
 use super::SerialChain;
-use crate::error::{Error, Result, check_finite};
+use crate::error::Result;
 use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
+use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 
 /// Largest change of one joint in one step, rad or m.
@@ -73,13 +74,7 @@ impl DlsIk {
             ("position_tolerance", self.position_tolerance),
             ("orientation_tolerance", self.orientation_tolerance),
         ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be positive and finite",
-                });
-            }
+            check::positive(name, value)?;
         }
         Ok(())
     }
@@ -253,14 +248,14 @@ impl IkSolver for DlsIk {
     ///
     /// # Errors
     ///
-    /// [`Error::DofMismatch`] for a start of the wrong length,
-    /// [`Error::NonFinite`] for a NaN target or start,
-    /// [`Error::InvalidParameter`] for invalid settings.
+    /// [`crate::Error::LengthMismatch`] for a start of the wrong length,
+    /// [`crate::Error::NonFinite`] for a NaN target or start,
+    /// [`crate::Error::InvalidParameter`] for invalid settings.
     fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
         self.validate()?;
         chain.check_q(start)?;
         match target {
-            IkTarget::Position(p) => check_finite("target", p.as_slice())?,
+            IkTarget::Position(p) => check::all_finite("target", p.as_slice())?,
             IkTarget::Pose(t) => super::check_isometry("target", t)?,
         }
         let limits = chain.variable_limits();
@@ -358,7 +353,7 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Restarts;
+    use crate::{Error, Restarts};
     use crate::presets::{arms, extra_fingers};
     use proptest::prelude::*;
     use std::time::Duration;
@@ -398,7 +393,7 @@ mod tests {
         let t = IkTarget::Position(Vector3::new(0.1, 0.0, 0.0));
         assert!(matches!(
             ik.solve(&finger, &t, &[0.0; 2]),
-            Err(Error::DofMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         let nan = IkTarget::Position(Vector3::new(f64::NAN, 0.0, 0.0));
         assert!(matches!(

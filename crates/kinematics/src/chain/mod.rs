@@ -16,7 +16,8 @@ pub use ik::{DlsIk, IkTarget};
 pub use qp::QpIk;
 pub use workspace::ChainSample;
 
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
+use phalanx_math::check;
 use phalanx_math::na::{
     Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, Unit, UnitQuaternion, Vector3,
 };
@@ -114,7 +115,7 @@ fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
         t.rotation.j,
         t.rotation.k,
     ];
-    check_finite(what, &values)
+    Ok(check::all_finite(what, values)?)
 }
 
 impl SerialChain {
@@ -133,7 +134,7 @@ impl SerialChain {
         let mut dof = 0;
         for (i, joint) in joints.iter().enumerate() {
             check_isometry("joint origin", &joint.origin)?;
-            check_finite("joint axis", joint.axis.as_slice())?;
+            check::all_finite("joint axis", joint.axis.as_slice())?;
             let source = match &joint.mimic {
                 None => {
                     dof += 1;
@@ -268,13 +269,8 @@ impl SerialChain {
     }
 
     fn check_q(&self, q: &[f64]) -> Result<()> {
-        if q.len() != self.dof {
-            return Err(Error::DofMismatch {
-                expected: self.dof,
-                got: q.len(),
-            });
-        }
-        check_finite("q", q)
+        check::same_len("joint values", self.dof, q.len())?;
+        Ok(check::all_finite("q", q)?)
     }
 
     #[inline]
@@ -311,7 +307,7 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// [`Error::DofMismatch`] for a `q` of the wrong length,
+    /// [`Error::LengthMismatch`] for a `q` of the wrong length,
     /// [`Error::NonFinite`] for NaN or infinite values.
     #[inline]
     pub fn fk(&self, q: &[f64]) -> Result<Isometry3<f64>> {
@@ -330,7 +326,7 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// As [`SerialChain::fk`], and [`Error::DofMismatch`] if `frames` does
+    /// As [`SerialChain::fk`], and [`Error::LengthMismatch`] if `frames` does
     /// not have one entry per joint (mimic joints included).
     pub fn fk_frames_into(
         &self,
@@ -338,12 +334,7 @@ impl SerialChain {
         frames: &mut [Isometry3<f64>],
     ) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
-        if frames.len() != self.joints.len() {
-            return Err(Error::DofMismatch {
-                expected: self.joints.len(),
-                got: frames.len(),
-            });
-        }
+        check::same_len("frames (one per joint)", self.joints.len(), frames.len())?;
         let mut t = self.base;
         for (i, (joint, frame)) in self.joints.iter().zip(frames.iter_mut()).enumerate() {
             t *= Self::joint_transform(joint, self.value(i, q));
@@ -370,16 +361,11 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// As [`SerialChain::fk`], and [`Error::DofMismatch`] if `j` does not
+    /// As [`SerialChain::fk`], and [`Error::LengthMismatch`] if `j` does not
     /// have `dof` columns.
     pub fn jacobian_into(&self, q: &[f64], j: &mut Matrix6xX<f64>) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
-        if j.ncols() != self.dof {
-            return Err(Error::DofMismatch {
-                expected: self.dof,
-                got: j.ncols(),
-            });
-        }
+        check::same_len("Jacobian columns", self.dof, j.ncols())?;
         // One pass: column i gets (−a_i × p_i, a_i) for a revolute joint and
         // (a_i, 0) for a prismatic one; the tool point is added afterwards,
         // since a_i × (p_tip − p_i) = a_i × p_tip − a_i × p_i.
@@ -559,9 +545,10 @@ mod tests {
         let chain = extra_fingers::robotic_thumb();
         assert!(matches!(
             chain.fk(&[0.0, 0.0]),
-            Err(Error::DofMismatch {
+            Err(Error::LengthMismatch {
                 expected: 3,
-                got: 2
+                got: 2,
+                ..
             })
         ));
         assert!(matches!(
@@ -580,7 +567,7 @@ mod tests {
         let mut j = Matrix6xX::zeros(2);
         assert!(matches!(
             chain.jacobian_into(&[0.0; 3], &mut j),
-            Err(Error::DofMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
     }
 

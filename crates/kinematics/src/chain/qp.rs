@@ -5,10 +5,11 @@
 
 use super::ik::IkTarget;
 use super::{SerialChain, check_isometry};
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
 use crate::ik::{IkReport, IkSolver, IkStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Matrix6xX};
 
 /// Settings of [`QpIk`].
@@ -79,35 +80,18 @@ impl QpIk {
             ("position_tolerance", self.position_tolerance),
             ("orientation_tolerance", self.orientation_tolerance),
         ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be positive and finite",
-                });
-            }
+            check::positive(name, value)?;
         }
         for (name, value) in [
             ("orientation_weight", self.orientation_weight),
             ("posture_weight", self.posture_weight),
             ("damping", self.damping),
         ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and non-negative",
-                });
-            }
+            check::non_negative(name, value)?;
         }
         if let Some(p) = &self.posture {
-            if p.len() != dof {
-                return Err(Error::DofMismatch {
-                    expected: dof,
-                    got: p.len(),
-                });
-            }
-            check_finite("posture", p)?;
+            check::same_len("posture", dof, p.len())?;
+            check::all_finite("posture", p)?;
         }
         Ok(())
     }
@@ -117,7 +101,7 @@ impl QpIk {
     ///
     /// # Errors
     ///
-    /// [`Error::DofMismatch`], [`Error::NonFinite`] and
+    /// [`Error::LengthMismatch`], [`Error::NonFinite`] and
     /// [`Error::InvalidParameter`] for bad input, [`Error::Solver`] if
     /// clarabel fails.
     pub fn step(&self, chain: &SerialChain, q: &[f64], target: &IkTarget) -> Result<Vec<f64>> {
@@ -293,7 +277,7 @@ fn report(
 
 fn check_target(target: &IkTarget) -> Result<()> {
     match target {
-        IkTarget::Position(p) => check_finite("target", p.as_slice()),
+        IkTarget::Position(p) => Ok(check::all_finite("target", p.as_slice())?),
         IkTarget::Pose(t) => check_isometry("target", t),
     }
 }
@@ -441,7 +425,7 @@ mod tests {
         };
         assert!(matches!(
             bad.step(&finger, &[0.0; 3], &t),
-            Err(Error::DofMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
     }
 }

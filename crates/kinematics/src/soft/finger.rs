@@ -2,6 +2,7 @@
 //! section III-A of 003_ec059cf30876ebd3.txt, Eq. (1)-(13).
 
 use crate::error::{Error, Result};
+use phalanx_math::check;
 use phalanx_math::na::{Matrix2, Matrix2x4, Matrix3x2, Matrix3x4, Vector2, Vector3};
 
 /// A rotation-centre offset component that is a second-order polynomial of
@@ -243,13 +244,7 @@ impl SoftFinger {
             ("max_bending", self.max_bending),
             ("max_abduction", self.max_abduction),
         ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be positive and finite",
-                });
-            }
+            check::positive(name, value)?;
         }
         Ok(())
     }

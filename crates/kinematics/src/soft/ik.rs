@@ -12,8 +12,9 @@
 //! [`IkStatus::Unreachable`].
 
 use super::{FlexionJoints, SoftFinger};
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
 use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
+use phalanx_math::check;
 use phalanx_math::damped_least_squares;
 use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
 
@@ -53,13 +54,7 @@ impl SoftIk {
             ("tolerance", self.tolerance),
             ("initial_damping", self.initial_damping),
         ] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be positive and finite",
-                });
-            }
+            check::positive(name, value)?;
         }
         Ok(())
     }
@@ -161,7 +156,7 @@ impl SoftFinger {
         start: &[f64; 4],
         settings: &SoftIk,
     ) -> Result<SoftIkReport> {
-        check_finite("start", start)?;
+        check::all_finite("start", start)?;
         self.check_ik_input(target, settings)?;
         let bending = match self.flexion_joints {
             FlexionJoints::Three => start[0] + start[1] + start[2],
@@ -171,7 +166,7 @@ impl SoftFinger {
     }
 
     fn check_ik_input(&self, target: &Vector3<f64>, settings: &SoftIk) -> Result<()> {
-        check_finite("target", target.as_slice())?;
+        check::all_finite("target", target.as_slice())?;
         settings.validate()?;
         self.validate()
     }
@@ -291,10 +286,11 @@ impl IkSolver for SoftIk {
     ///
     /// # Errors
     ///
-    /// As [`SoftFinger::solve_ik_from`], and [`Error::DofMismatch`] unless
+    /// As [`SoftFinger::solve_ik_from`], and [`Error::LengthMismatch`] unless
     /// `start` has four values.
     fn solve(&self, finger: &SoftFinger, target: &Vector3<f64>, start: &[f64]) -> Result<IkReport> {
-        let start: &[f64; 4] = start.try_into().map_err(|_| Error::DofMismatch {
+        let start: &[f64; 4] = start.try_into().map_err(|_| Error::LengthMismatch {
+            what: "joint values",
             expected: 4,
             got: start.len(),
         })?;

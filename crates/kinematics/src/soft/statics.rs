@@ -26,9 +26,10 @@
 
 use super::SoftFinger;
 use super::finger::FlexionJoints;
-use crate::error::{Error, Result, check_finite};
+use crate::error::{Error, Result};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use phalanx_math::check;
 use phalanx_math::na::{Matrix4x2, Vector2, Vector4};
 
 /// Where the pinch forces act: distances along the last phalanx from its
@@ -160,20 +161,14 @@ impl SoftFinger {
         force: &[f64; 2],
         contact: &PinchContact,
     ) -> Result<StaticsReport> {
-        check_finite("q", q)?;
-        check_finite("force", force)?;
+        check::all_finite("q", q)?;
+        check::all_finite("force", force)?;
         self.validate()?;
         for (name, value) in [
             ("bending_lever", contact.bending_lever),
             ("lateral_lever", contact.lateral_lever),
         ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(Error::InvalidParameter {
-                    name,
-                    value,
-                    reason: "must be finite and non-negative",
-                });
-            }
+            check::non_negative(name, value)?;
         }
         let required = self.required_joint_torques(q, force, contact);
         let jr = self.cable_jacobian();
@@ -216,8 +211,8 @@ impl SoftFinger {
         motor_torques: &[f64; 2],
         contact: &PinchContact,
     ) -> Result<FingertipForce> {
-        check_finite("q", q)?;
-        check_finite("motor_torques", motor_torques)?;
+        check::all_finite("q", q)?;
+        check::all_finite("motor_torques", motor_torques)?;
         let net = Vector2::new(
             motor_torques[0] / self.bend_spool_radius,
             motor_torques[1] / self.lateral_spool_radius,

@@ -1,0 +1,262 @@
+//! One way to validate, for every phalanx crate: small checks that return
+//! the value they accept, and an [`Invalid`] naming what they refuse.
+//!
+//! Each crate's error enum has the three variants of [`Invalid`], with the
+//! same names and fields, and takes it through `From` (written once, by
+//! [`impl_from_invalid!`](crate::impl_from_invalid)), so `?` turns a failed
+//! check into that crate's error:
+//!
+//! ```
+//! use phalanx_math::check;
+//! fn gain(k: f64) -> phalanx_math::Result<f64> {
+//!     Ok(check::positive("gain", k)? * 2.0)
+//! }
+//! assert_eq!(gain(1.5)?, 3.0);
+//! assert!(matches!(gain(-1.0), Err(phalanx_math::Error::InvalidParameter { name: "gain", .. })));
+//! # Ok::<(), phalanx_math::Error>(())
+//! ```
+
+use core::borrow::Borrow;
+
+/// What a check refused. Every crate's error has these three variants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Invalid {
+    /// A value was NaN or infinite.
+    NonFinite {
+        /// Which input held it.
+        what: &'static str,
+        /// Its position in that input (0 for a single value).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A setting outside the values it can take.
+    InvalidParameter {
+        /// Name of the setting.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it should have been.
+        reason: &'static str,
+    },
+    /// An input of the wrong length.
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Length it should have had.
+        expected: usize,
+        /// Length it had.
+        got: usize,
+    },
+}
+
+/// Writes `impl From<phalanx_math::check::Invalid> for $error`, for an
+/// error enum with the variants `NonFinite { what, index, value }`,
+/// `InvalidParameter { name, value, reason }` and
+/// `LengthMismatch { what, expected, got }`.
+#[macro_export]
+macro_rules! impl_from_invalid {
+    ($error:ty) => {
+        impl From<$crate::check::Invalid> for $error {
+            fn from(e: $crate::check::Invalid) -> Self {
+                use $crate::check::Invalid;
+                match e {
+                    Invalid::NonFinite { what, index, value } => {
+                        Self::NonFinite { what, index, value }
+                    }
+                    Invalid::InvalidParameter {
+                        name,
+                        value,
+                        reason,
+                    } => Self::InvalidParameter {
+                        name,
+                        value,
+                        reason,
+                    },
+                    Invalid::LengthMismatch {
+                        what,
+                        expected,
+                        got,
+                    } => Self::LengthMismatch {
+                        what,
+                        expected,
+                        got,
+                    },
+                }
+            }
+        }
+    };
+}
+
+/// `value` if it is finite.
+///
+/// # Errors
+///
+/// [`Invalid::NonFinite`] naming `what`.
+pub fn finite(what: &'static str, value: f64) -> Result<f64, Invalid> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(Invalid::NonFinite {
+            what,
+            index: 0,
+            value,
+        })
+    }
+}
+
+/// Whether every value is finite.
+///
+/// # Errors
+///
+/// [`Invalid::NonFinite`] naming `what` and the first bad value's index.
+pub fn all_finite<V: Borrow<f64>>(
+    what: &'static str,
+    values: impl IntoIterator<Item = V>,
+) -> Result<(), Invalid> {
+    match values
+        .into_iter()
+        .map(|v| *v.borrow())
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+    {
+        None => Ok(()),
+        Some((index, value)) => Err(Invalid::NonFinite { what, index, value }),
+    }
+}
+
+/// `value` if it is finite and above 0.
+///
+/// # Errors
+///
+/// [`Invalid::InvalidParameter`] naming the setting.
+pub fn positive(name: &'static str, value: f64) -> Result<f64, Invalid> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(Invalid::InvalidParameter {
+            name,
+            value,
+            reason: "must be positive and finite",
+        })
+    }
+}
+
+/// `value` if it is finite and not below 0.
+///
+/// # Errors
+///
+/// [`Invalid::InvalidParameter`] naming the setting.
+pub fn non_negative(name: &'static str, value: f64) -> Result<f64, Invalid> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(Invalid::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and not negative",
+        })
+    }
+}
+
+/// `value` if `lo <= value <= hi`.
+///
+/// # Errors
+///
+/// [`Invalid::InvalidParameter`] naming the setting (NaN included) with
+/// `reason`.
+pub fn in_range(
+    name: &'static str,
+    value: f64,
+    (lo, hi): (f64, f64),
+    reason: &'static str,
+) -> Result<f64, Invalid> {
+    if lo <= value && value <= hi {
+        Ok(value)
+    } else {
+        Err(Invalid::InvalidParameter {
+            name,
+            value,
+            reason,
+        })
+    }
+}
+
+/// `(lo, hi)` if both are finite and `lo <= hi`.
+///
+/// # Errors
+///
+/// [`Invalid::InvalidParameter`] naming the range and its first bad end.
+pub fn ordered(name: &'static str, (lo, hi): (f64, f64)) -> Result<(f64, f64), Invalid> {
+    if lo.is_finite() && hi.is_finite() && lo <= hi {
+        Ok((lo, hi))
+    } else {
+        Err(Invalid::InvalidParameter {
+            name,
+            value: if lo.is_finite() { hi } else { lo },
+            reason: "need finite lower <= upper",
+        })
+    }
+}
+
+/// Whether an input of length `got` has the `expected` length.
+///
+/// # Errors
+///
+/// [`Invalid::LengthMismatch`] naming `what`.
+pub fn same_len(what: &'static str, expected: usize, got: usize) -> Result<(), Invalid> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(Invalid::LengthMismatch {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_check_accepts_and_names_what_it_refuses() {
+        assert_eq!(finite("x", 1.0), Ok(1.0));
+        assert!(matches!(
+            finite("x", f64::NAN),
+            Err(Invalid::NonFinite { what: "x", .. })
+        ));
+        assert_eq!(
+            all_finite("q", [0.0, 1.0, f64::INFINITY, f64::NAN]),
+            Err(Invalid::NonFinite {
+                what: "q",
+                index: 2,
+                value: f64::INFINITY
+            })
+        );
+        assert_eq!(positive("k", 2.0), Ok(2.0));
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            assert!(positive("k", bad).is_err(), "{bad}");
+        }
+        assert_eq!(non_negative("k", 0.0), Ok(0.0));
+        assert!(non_negative("k", -1e-300).is_err());
+        assert_eq!(in_range("r", 0.5, (0.0, 1.0), "in [0, 1]"), Ok(0.5));
+        assert!(in_range("r", f64::NAN, (0.0, 1.0), "in [0, 1]").is_err());
+        assert_eq!(ordered("l", (0.0, 0.0)), Ok((0.0, 0.0)));
+        assert!(matches!(
+            ordered("l", (f64::NEG_INFINITY, 1.0)),
+            Err(Invalid::InvalidParameter { value, .. }) if value == f64::NEG_INFINITY
+        ));
+        assert!(ordered("l", (2.0, 1.0)).is_err());
+        assert_eq!(same_len("v", 3, 3), Ok(()));
+        assert_eq!(
+            same_len("v", 3, 2),
+            Err(Invalid::LengthMismatch {
+                what: "v",
+                expected: 3,
+                got: 2
+            })
+        );
+    }
+}
