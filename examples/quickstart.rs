@@ -30,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let position_rows = j.fixed_rows::<3>(0).into_owned();
     println!("  at q = {q:?} rad the tip is at {:.4?} m", tip.as_slice());
     println!(
-        "  position manipulability sqrt(det(J Jᵀ)) = {:.3e} m³",
+        "  position manipulability sqrt(det(J Jᵀ)) = {:.3e} m³/rad³",
         manipulability(&position_rows)
     );
 

@@ -141,7 +141,7 @@ impl RegressorF32 {
                 Activation::Purelin => {}
                 Activation::Tansig => dst
                     .iter_mut()
-                    .for_each(|z| *z = crate::fastmath::tanh_f32(*z)),
+                    .for_each(|z| *z = crate::kernel::tanh::tanh_f32(*z)),
                 Activation::Logsig => dst.iter_mut().for_each(|z| *z = 1.0 / (1.0 + (-*z).exp())),
                 Activation::Relu => dst.iter_mut().for_each(|z| *z = z.max(0.0)),
             }

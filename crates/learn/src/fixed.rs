@@ -59,7 +59,7 @@ impl Real for f32 {
     fn activate(self, activation: Activation) -> Self {
         match activation {
             Activation::Purelin => self,
-            Activation::Tansig => crate::fastmath::tanh_f32(self),
+            Activation::Tansig => crate::kernel::tanh::tanh_f32(self),
             Activation::Logsig => 1.0 / (1.0 + (-self).exp()),
             Activation::Relu => self.max(0.0),
         }

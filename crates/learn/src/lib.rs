@@ -49,27 +49,23 @@
 
 #![deny(missing_docs)]
 
-mod backprop;
 mod data;
 mod error;
 mod export;
-mod fastmath;
 mod fixed;
-mod lm;
+mod kernel;
 mod mlp;
-mod normal;
 mod regressor;
 mod train;
-mod vector;
 
-pub use backprop::{Backprop, Update};
 pub use data::{Dataset, Fold, Ratios, Split, k_fold, leave_one_out};
 pub use error::{Error, Result};
 pub use export::{RegressorF32, WorkspaceF32};
 pub use fixed::{FixedRegressor, Real};
-pub use lm::LevenbergMarquardt;
 pub use mlp::{Activation, Init, Layer, Mlp, Workspace};
 pub use regressor::{Regressor, Scores};
+pub use train::backprop::{Backprop, Update};
+pub use train::lm::LevenbergMarquardt;
 pub use train::{
     Control, EpochRecord, Observer, Performance, Progress, StopReason, StopRules, SubsetScores,
     Trainer, TrainingRecord,

@@ -29,7 +29,7 @@ impl Activation {
     pub fn apply(self, z: f64) -> f64 {
         match self {
             Self::Purelin => z,
-            Self::Tansig => crate::fastmath::tanh(z),
+            Self::Tansig => crate::kernel::tanh::tanh(z),
             Self::Logsig => 1.0 / (1.0 + (-z).exp()),
             Self::Relu => z.max(0.0),
         }
@@ -44,7 +44,7 @@ impl Activation {
     }
 
     /// [`Self::apply_slice`] with fused multiply-adds in `tanh`, for
-    /// callers compiled with FMA (see [`crate::fastmath`]).
+    /// callers compiled with FMA (see [`crate::kernel::tanh`]).
     #[inline(always)]
     pub(crate) fn apply_slice_fma(self, z: &mut [f64]) {
         self.apply_slice_with::<true>(z);
@@ -52,7 +52,7 @@ impl Activation {
 
     #[inline(always)]
     fn apply_slice_with<const FUSED: bool>(self, z: &mut [f64]) {
-        use crate::fastmath::{tanh, tanh_fma};
+        use crate::kernel::tanh::{tanh, tanh_fma};
         match self {
             Self::Purelin => {}
             Self::Tansig => {

@@ -76,7 +76,7 @@ impl Finger {
 
 impl fmt::Display for Finger {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
@@ -313,6 +313,7 @@ mod tests {
         for f in Finger::ALL {
             assert_eq!(Finger::from_name(f.name()).unwrap(), f);
             assert_eq!(f.to_string(), f.name());
+            assert_eq!(format!("{f:<7}|").len(), 8);
         }
         assert_eq!(Finger::from_name("Pinky").unwrap(), Finger::Little);
         assert!(matches!(

@@ -353,8 +353,8 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Error, Restarts};
     use crate::presets::{arms, extra_fingers};
+    use crate::{Error, Restarts};
     use proptest::prelude::*;
     use std::time::Duration;
 

@@ -2,6 +2,8 @@
 //! that the compiler vectorises them over one row per feature; the pulp
 //! ones work on sample-major rows of whole vectors.
 
+pub(crate) mod tanh;
+
 use pulp::Simd;
 
 /// `y += alpha · x`.

@@ -3,13 +3,15 @@
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
-use crate::normal::Normal;
+mod normal;
+
 use crate::regressor::Regressor;
 use crate::train::{
     EarlyStopping, EpochRecord, Observer, Outcome, Performance, Problem, Progress, StopReason,
     Trainer, TrainingRecord,
 };
 use crate::train::{StopRules, finish};
+use normal::Normal;
 use phalanx_math::check;
 use std::time::Instant;
 

@@ -1,6 +1,9 @@
 //! What every trainer shares: the performance function, the training record
 //! and the scaled view of a data set.
 
+pub(crate) mod backprop;
+pub(crate) mod lm;
+
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
 use crate::mlp::{Mlp, Workspace};
