@@ -34,14 +34,12 @@ pub enum IkTarget {
 /// by `position_tolerance / orientation_tolerance`, so that both
 /// tolerances weigh the same; `μ` falls after a step that lowers the error
 /// and rises until one does. Steps are clamped to the electrical limits.
+/// Settings are checked when they are set.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DlsIk {
-    /// Position tolerance, metres.
-    pub position_tolerance: f64,
-    /// Orientation tolerance, radians.
-    pub orientation_tolerance: f64,
-    /// Largest number of iterations.
-    pub max_iterations: usize,
+    position_tolerance: f64,
+    orientation_tolerance: f64,
+    max_iterations: usize,
 }
 
 impl Default for DlsIk {
@@ -69,14 +67,33 @@ impl Residual {
 }
 
 impl DlsIk {
-    fn validate(&self) -> Result<()> {
-        for (name, value) in [
-            ("position_tolerance", self.position_tolerance),
-            ("orientation_tolerance", self.orientation_tolerance),
-        ] {
-            check::positive(name, value)?;
-        }
-        Ok(())
+    /// Converged below `position` (m) and, for pose targets, `orientation`
+    /// (rad).
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::InvalidParameter`] unless both are positive and
+    /// finite.
+    pub fn with_tolerances(mut self, position: f64, orientation: f64) -> Result<Self> {
+        self.position_tolerance = check::positive("position_tolerance", position)?;
+        self.orientation_tolerance = check::positive("orientation_tolerance", orientation)?;
+        Ok(self)
+    }
+
+    /// Iteration budget.
+    pub fn with_max_iterations(mut self, max_iterations: usize) -> Self {
+        self.max_iterations = max_iterations;
+        self
+    }
+
+    /// `(position, orientation)` tolerances, m and rad.
+    pub fn tolerances(&self) -> (f64, f64) {
+        (self.position_tolerance, self.orientation_tolerance)
+    }
+
+    /// Iteration budget.
+    pub fn max_iterations(&self) -> usize {
+        self.max_iterations
     }
 
     fn residual(&self, target: &IkTarget, tip: &Isometry3<f64>) -> Residual {
@@ -249,10 +266,8 @@ impl IkSolver for DlsIk {
     /// # Errors
     ///
     /// [`crate::Error::LengthMismatch`] for a start of the wrong length,
-    /// [`crate::Error::NonFinite`] for a NaN target or start,
-    /// [`crate::Error::InvalidParameter`] for invalid settings.
+    /// [`crate::Error::NonFinite`] for a NaN target or start.
     fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
-        self.validate()?;
         chain.check_q(start)?;
         match target {
             IkTarget::Position(p) => check::all_finite("target", p.as_slice())?,
@@ -378,10 +393,7 @@ mod tests {
         assert_eq!((r.status, r.attempts), (IkStatus::MaxTime, 1));
         // Too few iterations to get there: the budget, not the target.
         let near = IkTarget::Position(finger.fk(&[0.4, -0.3, 0.8]).unwrap().translation.vector);
-        let short = DlsIk {
-            max_iterations: 1,
-            ..DlsIk::default()
-        };
+        let short = DlsIk::default().with_max_iterations(1);
         let r = short.solve(&finger, &near, &[0.0; 3]).unwrap();
         assert_eq!(r.status, IkStatus::MaxIterations);
     }
@@ -400,14 +412,14 @@ mod tests {
             ik.solve(&finger, &nan, &[0.0; 3]),
             Err(Error::NonFinite { .. })
         ));
-        let bad = DlsIk {
-            position_tolerance: -1.0,
-            ..ik
-        };
         assert!(matches!(
-            bad.solve(&finger, &t, &[0.0; 3]),
-            Err(Error::InvalidParameter { .. })
+            ik.with_tolerances(-1.0, 1e-6),
+            Err(Error::InvalidParameter {
+                name: "position_tolerance",
+                ..
+            })
         ));
+        assert!(ik.with_tolerances(1e-6, f64::NAN).is_err());
     }
 
     proptest! {

@@ -213,16 +213,26 @@ impl SerialChain {
     }
 
     /// The same chain with another base transform.
-    pub fn with_base(mut self, base: Isometry3<f64>) -> Self {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite transform.
+    pub fn with_base(mut self, base: Isometry3<f64>) -> Result<Self> {
+        check_isometry("base", &base)?;
         self.base = base;
-        self
+        Ok(self)
     }
 
     /// The same chain with another tool transform, applied after the last
     /// joint (replacing the one `from_dh` derived).
-    pub fn with_tool(mut self, tool: Isometry3<f64>) -> Self {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite transform.
+    pub fn with_tool(mut self, tool: Isometry3<f64>) -> Result<Self> {
+        check_isometry("tool", &tool)?;
         self.tool = tool;
-        self
+        Ok(self)
     }
 
     /// Number of independent joint values.
@@ -569,6 +579,25 @@ mod tests {
             chain.jacobian_into(&[0.0; 3], &mut j),
             Err(Error::LengthMismatch { .. })
         ));
+    }
+
+    #[test]
+    fn base_and_tool_are_checked() {
+        let chain = extra_fingers::robotic_thumb();
+        let mut bad = Isometry3::identity();
+        bad.translation.x = f64::NAN;
+        assert!(matches!(
+            chain.clone().with_base(bad),
+            Err(Error::NonFinite { what: "base", .. })
+        ));
+        assert!(matches!(
+            chain.clone().with_tool(bad),
+            Err(Error::NonFinite { what: "tool", .. })
+        ));
+        let lifted = Isometry3::translation(0.0, 0.0, 0.1);
+        let moved = chain.clone().with_base(lifted).unwrap();
+        let (a, b) = (chain.fk(&[0.1; 3]).unwrap(), moved.fk(&[0.1; 3]).unwrap());
+        assert_relative_eq!(b.translation.z - a.translation.z, 0.1, epsilon = 1e-12);
     }
 
     #[test]

@@ -26,30 +26,22 @@ use phalanx_math::na::{Isometry3, Matrix6xX};
 /// | `max_steps` | 500 | | steps of one solve |
 /// | `position_tolerance` | 1e-6 | m | a solve converges below this position error |
 /// | `orientation_tolerance` | 1e-6 | rad | and below this rotation error (pose targets) |
+///
+/// Settings are checked when they are set; a posture is checked against
+/// the chain's joint count at each solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QpIk {
-    /// Step period, seconds.
-    pub dt: f64,
-    /// Joint speed limit, rad/s or m/s, the same for every joint.
-    pub max_velocity: f64,
-    /// Weight of the position error.
-    pub position_weight: f64,
-    /// Weight of the orientation error.
-    pub orientation_weight: f64,
-    /// Weight of the posture task.
-    pub posture_weight: f64,
-    /// Preferred joint values; `None` keeps the current ones (pure damping).
-    pub posture: Option<Vec<f64>>,
-    /// Damping of the step.
-    pub damping: f64,
-    /// Task gain in (0, 1].
-    pub gain: f64,
-    /// Steps of one [`IkSolver::solve`].
-    pub max_steps: usize,
-    /// Position tolerance of a solve, metres.
-    pub position_tolerance: f64,
-    /// Orientation tolerance of a solve, radians.
-    pub orientation_tolerance: f64,
+    dt: f64,
+    max_velocity: f64,
+    position_weight: f64,
+    orientation_weight: f64,
+    posture_weight: f64,
+    posture: Option<Vec<f64>>,
+    damping: f64,
+    gain: f64,
+    max_steps: usize,
+    position_tolerance: f64,
+    orientation_tolerance: f64,
 }
 
 impl Default for QpIk {
@@ -71,29 +63,93 @@ impl Default for QpIk {
 }
 
 impl QpIk {
-    fn validate(&self, dof: usize) -> Result<()> {
-        for (name, value) in [
-            ("dt", self.dt),
-            ("max_velocity", self.max_velocity),
-            ("position_weight", self.position_weight),
-            ("gain", self.gain),
-            ("position_tolerance", self.position_tolerance),
-            ("orientation_tolerance", self.orientation_tolerance),
-        ] {
-            check::positive(name, value)?;
-        }
-        for (name, value) in [
-            ("orientation_weight", self.orientation_weight),
-            ("posture_weight", self.posture_weight),
-            ("damping", self.damping),
-        ] {
-            check::non_negative(name, value)?;
-        }
-        if let Some(p) = &self.posture {
-            check::same_len("posture", dof, p.len())?;
+    /// Step period `dt` (s) and joint speed limit (rad/s or m/s).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless both are positive and finite.
+    pub fn with_step(mut self, dt: f64, max_velocity: f64) -> Result<Self> {
+        self.dt = check::positive("dt", dt)?;
+        self.max_velocity = check::positive("max_velocity", max_velocity)?;
+        Ok(self)
+    }
+
+    /// Weights of the position, orientation and posture tasks.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless the position weight is positive
+    /// and the others are not negative, all finite.
+    pub fn with_weights(mut self, position: f64, orientation: f64, posture: f64) -> Result<Self> {
+        self.position_weight = check::positive("position_weight", position)?;
+        self.orientation_weight = check::non_negative("orientation_weight", orientation)?;
+        self.posture_weight = check::non_negative("posture_weight", posture)?;
+        Ok(self)
+    }
+
+    /// Preferred joint values; `None` keeps the current ones (pure
+    /// damping).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite value.
+    pub fn with_posture(mut self, posture: Option<Vec<f64>>) -> Result<Self> {
+        if let Some(p) = &posture {
             check::all_finite("posture", p)?;
         }
-        Ok(())
+        self.posture = posture;
+        Ok(self)
+    }
+
+    /// Damping of the step.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a negative or non-finite value.
+    pub fn with_damping(mut self, damping: f64) -> Result<Self> {
+        self.damping = check::non_negative("damping", damping)?;
+        Ok(self)
+    }
+
+    /// Fraction of the task error corrected per step.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] outside (0, 1].
+    pub fn with_gain(mut self, gain: f64) -> Result<Self> {
+        self.gain = check::in_range(
+            "gain",
+            check::positive("gain", gain)?,
+            (0.0, 1.0),
+            "must be in (0, 1]",
+        )?;
+        Ok(self)
+    }
+
+    /// Steps of one solve.
+    pub fn with_max_steps(mut self, max_steps: usize) -> Self {
+        self.max_steps = max_steps;
+        self
+    }
+
+    /// Converged below `position` (m) and, for pose targets, `orientation`
+    /// (rad).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless both are positive and finite.
+    pub fn with_tolerances(mut self, position: f64, orientation: f64) -> Result<Self> {
+        self.position_tolerance = check::positive("position_tolerance", position)?;
+        self.orientation_tolerance = check::positive("orientation_tolerance", orientation)?;
+        Ok(self)
+    }
+
+    /// The posture must have one value per joint of the chain solved.
+    fn check_posture(&self, dof: usize) -> Result<()> {
+        match &self.posture {
+            Some(p) => Ok(check::same_len("posture", dof, p.len())?),
+            None => Ok(()),
+        }
     }
 
     /// The joint change of one step from `q` towards `target`, inside the
@@ -105,7 +161,7 @@ impl QpIk {
     /// [`Error::InvalidParameter`] for bad input, [`Error::Solver`] if
     /// clarabel fails.
     pub fn step(&self, chain: &SerialChain, q: &[f64], target: &IkTarget) -> Result<Vec<f64>> {
-        self.validate(chain.dof())?;
+        self.check_posture(chain.dof())?;
         check_target(target)?;
         let mut j = Matrix6xX::zeros(chain.dof());
         let tip = chain.jacobian_into(q, &mut j)?;
@@ -210,7 +266,7 @@ impl IkSolver for QpIk {
             self.position_tolerance,
             self.orientation_tolerance,
         );
-        self.validate(chain.dof())?;
+        self.check_posture(chain.dof())?;
         check_target(target)?;
         chain.check_q(start)?;
         let limits = chain.variable_limits();
@@ -370,11 +426,10 @@ mod tests {
     fn converges_on_a_full_pose() {
         let arm = arms::ur5();
         let goal = arm.fk(&[0.4, -1.0, 1.2, -0.6, 0.8, 0.3]).unwrap();
-        let qp = QpIk {
-            orientation_weight: 1.0,
-            max_steps: 2000,
-            ..QpIk::default()
-        };
+        let qp = QpIk::default()
+            .with_weights(1.0, 1.0, 1e-4)
+            .unwrap()
+            .with_max_steps(2000);
         let r = qp
             .solve(
                 &arm,
@@ -388,10 +443,7 @@ mod tests {
     #[test]
     fn unreachable_target_stops_at_the_boundary() {
         let finger = extra_fingers::robotic_thumb();
-        let qp = QpIk {
-            max_steps: 2000,
-            ..QpIk::default()
-        };
+        let qp = QpIk::default().with_max_steps(2000);
         let r = qp
             .solve(
                 &finger,
@@ -411,18 +463,19 @@ mod tests {
     fn rejects_bad_settings() {
         let finger = extra_fingers::robotic_thumb();
         let t = IkTarget::Position(Vector3::new(0.1, 0.0, 0.0));
-        let bad = QpIk {
-            dt: 0.0,
-            ..QpIk::default()
-        };
         assert!(matches!(
-            bad.step(&finger, &[0.0; 3], &t),
+            QpIk::default().with_step(0.0, 2.0),
             Err(Error::InvalidParameter { name: "dt", .. })
         ));
-        let bad = QpIk {
-            posture: Some(vec![0.0; 2]),
-            ..QpIk::default()
-        };
+        assert!(QpIk::default().with_gain(1.5).is_err());
+        assert!(QpIk::default().with_gain(0.0).is_err());
+        assert!(QpIk::default().with_weights(1.0, -0.1, 0.0).is_err());
+        assert!(
+            QpIk::default()
+                .with_posture(Some(vec![f64::NAN; 3]))
+                .is_err()
+        );
+        let bad = QpIk::default().with_posture(Some(vec![0.0; 2])).unwrap();
         assert!(matches!(
             bad.step(&finger, &[0.0; 3], &t),
             Err(Error::LengthMismatch { .. })

@@ -27,15 +27,34 @@ use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
 /// | `tolerance` | 1e-6 | m | converged when the fingertip is this close |
 /// | `max_iterations` | 100 | | iteration budget |
 /// | `initial_damping` | 1e-3 | m/rad | λ of the first damped step |
+///
+/// Settings are checked when they are set, and when loaded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "SoftIkData"))]
 pub struct SoftIk {
-    /// Position tolerance, metres.
-    pub tolerance: f64,
-    /// Largest number of iterations.
-    pub max_iterations: usize,
-    /// Damping of the first step, metres per radian.
-    pub initial_damping: f64,
+    tolerance: f64,
+    max_iterations: usize,
+    initial_damping: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct SoftIkData {
+    tolerance: f64,
+    max_iterations: usize,
+    initial_damping: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<SoftIkData> for SoftIk {
+    type Error = Error;
+    fn try_from(d: SoftIkData) -> Result<Self> {
+        Ok(Self::default()
+            .with_tolerance(d.tolerance)?
+            .with_initial_damping(d.initial_damping)?
+            .with_max_iterations(d.max_iterations))
+    }
 }
 
 impl Default for SoftIk {
@@ -49,14 +68,35 @@ impl Default for SoftIk {
 }
 
 impl SoftIk {
-    fn validate(&self) -> Result<()> {
-        for (name, value) in [
-            ("tolerance", self.tolerance),
-            ("initial_damping", self.initial_damping),
-        ] {
-            check::positive(name, value)?;
-        }
-        Ok(())
+    /// Position tolerance, m.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless positive and finite.
+    pub fn with_tolerance(mut self, tolerance: f64) -> Result<Self> {
+        self.tolerance = check::positive("tolerance", tolerance)?;
+        Ok(self)
+    }
+
+    /// Damping of the first step, m/rad.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless positive and finite.
+    pub fn with_initial_damping(mut self, damping: f64) -> Result<Self> {
+        self.initial_damping = check::positive("initial_damping", damping)?;
+        Ok(self)
+    }
+
+    /// Iteration budget.
+    pub fn with_max_iterations(mut self, max_iterations: usize) -> Self {
+        self.max_iterations = max_iterations;
+        self
+    }
+
+    /// Position tolerance, m.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
     }
 }
 
@@ -108,9 +148,9 @@ impl SoftFinger {
     /// # Errors
     ///
     /// [`Error::NonFinite`] for a NaN or infinite target,
-    /// [`Error::InvalidParameter`] for invalid settings or finger.
+    /// [`Error::InvalidParameter`] for an invalid finger.
     pub fn solve_ik(&self, target: &Vector3<f64>, settings: &SoftIk) -> Result<SoftIkReport> {
-        self.check_ik_input(target, settings)?;
+        self.check_ik_input(target)?;
         let (nb, na) = SEED_GRID;
         let mut nearest = [(f64::INFINITY, Vector2::zeros()); SEEDS_TRIED];
         for i in 0..nb {
@@ -157,7 +197,7 @@ impl SoftFinger {
         settings: &SoftIk,
     ) -> Result<SoftIkReport> {
         check::all_finite("start", start)?;
-        self.check_ik_input(target, settings)?;
+        self.check_ik_input(target)?;
         let bending = match self.flexion_joints {
             FlexionJoints::Three => start[0] + start[1] + start[2],
             FlexionJoints::Two => start[1] + start[2],
@@ -165,9 +205,8 @@ impl SoftFinger {
         self.local_solve(target, Vector2::new(bending, start[3]), settings)
     }
 
-    fn check_ik_input(&self, target: &Vector3<f64>, settings: &SoftIk) -> Result<()> {
+    fn check_ik_input(&self, target: &Vector3<f64>) -> Result<()> {
         check::all_finite("target", target.as_slice())?;
-        settings.validate()?;
         self.validate()
     }
 
@@ -338,14 +377,14 @@ mod tests {
             f.solve_ik(&Vector3::new(f64::NAN, 0.0, 0.1), &s),
             Err(Error::NonFinite { what: "target", .. })
         ));
-        let bad = SoftIk {
-            tolerance: 0.0,
-            ..s
-        };
         assert!(matches!(
-            f.solve_ik(&Vector3::new(0.0, 0.0, 0.1), &bad),
-            Err(Error::InvalidParameter { .. })
+            s.with_tolerance(0.0),
+            Err(Error::InvalidParameter {
+                name: "tolerance",
+                ..
+            })
         ));
+        assert!(s.with_initial_damping(f64::NAN).is_err());
     }
 
     proptest! {
