@@ -88,8 +88,8 @@ impl VisualServo {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for bad gains, scales, step or limits;
-    /// [`Error::LengthMismatch`] unless there are ten motor limits.
+    /// [`crate::Error::InvalidParameter`] for bad gains, scales, step or limits;
+    /// [`crate::Error::LengthMismatch`] unless there are ten motor limits.
     pub fn new(
         gains: PidGains,
         error_scale: [f64; 3],
@@ -139,7 +139,7 @@ impl VisualServo {
     ///
     /// # Errors
     ///
-    /// [`Error::LengthMismatch`] unless there are ten motor angles.
+    /// [`crate::Error::LengthMismatch`] unless there are ten motor angles.
     pub fn update(
         &mut self,
         target: &ObjectPose,
