@@ -277,7 +277,7 @@ fn ik_table(_: &mut Criterion) {
             solved += usize::from(rep.status == IkStatus::Converged);
         }
         println!(
-            "| {} | {target_kind} | phalanx DlsIk (up to 50 restarts) | 0.3 rad each | {:.1}% | {:.2} µs |",
+            "| {} | {target_kind} | phalanx Restarts<DlsIk> (up to 50 restarts) | 0.3 rad each | {:.1}% | {:.2} µs |",
             r.name,
             solved as f64 / 10.0,
             median_us(times)
