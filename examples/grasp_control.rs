@@ -58,10 +58,9 @@ fn hold() -> Result<(), Error> {
 fn servo() -> Result<(), Error> {
     println!("## Visual servo, in-plane rotation of a held box (003, section IV-E)\n");
     let mut servo = presets::soft_hand::visual_servo();
-    let mut motors: [f64; 10] = core::array::from_fn(|k| {
-        let (lo, hi) = servo.motor_limits()[k];
-        0.5 * (lo + hi)
-    });
+    // Half way along every motor range: room to move both ways.
+    let mid = |l: Limits<Rad>| Rad(0.5 * (l.electrical().0.0 + l.electrical().1.0));
+    let mut motors = servo.motor_limits().map(|m| m.map(mid));
     let mut object = InHandObject::new(motors);
     let dt = 1.0 / 30.0;
     let target = ObjectPose {
@@ -71,7 +70,7 @@ fn servo() -> Result<(), Error> {
     let mut rise = None;
     for step in 0..(40.0 / dt) as usize {
         let t = step as f64 * dt;
-        servo.update(&target, &object.pose, dt, &mut motors)?;
+        servo.update(&target, &object.pose, dt, &mut motors);
         object.step(&motors, dt);
         if rise.is_none() && object.pose.rot_z >= 0.9 * target.rot_z {
             rise = Some(t);

@@ -111,18 +111,24 @@ pub mod inmoov {
 /// and hand (Tables I-III), and the controllers of section IV clamped to
 /// the motor ranges the kinematics gives.
 pub mod soft_hand {
+    use phalanx_control::{FingerMotors, HandMotors};
     pub use phalanx_kinematics::presets::soft_hand::{finger, hand, thumb};
+    use phalanx_math::{Finger, Hand, Limits, Rad};
 
-    /// The ten motor ranges (rad), thumb then the four fingers, each
-    /// `[bend, lateral]`: [`phalanx_kinematics::SoftFinger::motor_limits`]
-    /// of [`thumb`] and [`finger`].
-    pub fn motor_limits() -> Vec<(f64, f64)> {
-        let (thumb, finger) = (thumb().motor_limits(), finger().motor_limits());
-        let mut limits = thumb.to_vec();
-        for _ in 0..4 {
-            limits.extend(finger);
-        }
-        limits
+    /// Each finger's motor ranges:
+    /// [`phalanx_kinematics::SoftFinger::motor_limits`] of [`thumb`] for
+    /// the thumb and of [`finger`] for the four fingers.
+    // The kinematic presets give finite, ordered ranges.
+    #[allow(clippy::expect_used)]
+    pub fn motor_limits() -> HandMotors<Limits<Rad>> {
+        let of = |f: phalanx_kinematics::SoftFinger| {
+            let [bend, lateral] = f
+                .motor_limits()
+                .map(|(lo, hi)| Limits::same(Rad(lo), Rad(hi)).expect("ordered"));
+            FingerMotors { bend, lateral }
+        };
+        let (thumb, finger) = (of(thumb()), of(finger()));
+        Hand::from_fn(|f| if f == Finger::Thumb { thumb } else { finger })
     }
 
     /// Eq. (24): 0.18 mm within 0.2 s.
@@ -131,19 +137,16 @@ pub mod soft_hand {
     }
 
     /// Eq. (25) with the paper's gains over [`motor_limits`].
-    // The kinematic presets give ten finite, ordered ranges.
-    #[allow(clippy::expect_used)]
     pub fn slip_compensator() -> phalanx_control::SlipCompensator {
-        phalanx_control::SlipCompensator::soft_hand(&motor_limits())
-            .expect("ten ordered motor ranges")
+        phalanx_control::SlipCompensator::soft_hand(motor_limits())
     }
 
     /// The visual servo of section IV-E (Fig. 18 gains) over
     /// [`motor_limits`].
-    // As above: ten finite, ordered ranges.
+    // The paper's gains, scales and step are valid settings.
     #[allow(clippy::expect_used)]
     pub fn visual_servo() -> phalanx_control::VisualServo {
-        phalanx_control::VisualServo::soft_hand(motor_limits()).expect("ten ordered motor ranges")
+        phalanx_control::VisualServo::soft_hand(motor_limits()).expect("the paper's settings")
     }
 }
 
@@ -153,15 +156,21 @@ mod tests {
 
     #[test]
     fn soft_hand_limits_come_from_the_kinematics() {
+        use phalanx_math::{Finger, Rad};
         let limits = soft_hand::motor_limits();
-        assert_eq!(limits.len(), 10);
         let [bend, lateral] = soft_hand::thumb().motor_limits();
-        assert_eq!((limits[0], limits[1]), (bend, lateral));
+        let thumb = limits.thumb;
+        assert_eq!(thumb.bend.electrical(), (Rad(bend.0), Rad(bend.1)));
+        assert_eq!(thumb.lateral.electrical(), (Rad(lateral.0), Rad(lateral.1)));
         assert!(bend.1 > 0.5 && lateral.1 > 0.5, "{bend:?} {lateral:?}");
+        let [finger_bend, _] = soft_hand::finger().motor_limits();
+        assert_eq!(limits.little.bend.electrical().1, Rad(finger_bend.1));
         let slip = soft_hand::slip_compensator();
-        let from_slip: Vec<(f64, f64)> = slip.motors().iter().map(|m| m.limits).collect();
-        assert_eq!(from_slip, limits);
-        assert_eq!(soft_hand::visual_servo().motor_limits(), &limits[..]);
+        for f in Finger::ALL {
+            assert_eq!(slip.motors()[f].bend.limits, limits[f].bend);
+            assert_eq!(slip.motors()[f].lateral.limits, limits[f].lateral);
+        }
+        assert_eq!(soft_hand::visual_servo().motor_limits(), &limits);
     }
 
     #[test]

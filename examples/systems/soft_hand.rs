@@ -1,8 +1,10 @@
 //! soft hand: the body of the `soft_hand` example and of `paper_systems`.
 
 use crate::common::{Chart, Options, Series, plot};
+use phalanx::control::FingerMotors;
 use phalanx::grasp::{GraspMode, SizeBins};
 use phalanx::kinematics::{PinchContact, SoftIk};
+use phalanx::math::{Hand, Rad};
 use phalanx::presets::soft_hand;
 
 type Error = Box<dyn std::error::Error>;
@@ -217,10 +219,10 @@ fn size_bins() -> Result<(), Error> {
 fn fill(compensate: bool) -> Result<(f64, Vec<[f64; 4]>), Error> {
     let mut slip = soft_hand::slip_compensator();
     let contact: f64 = 0.35; // bend-motor angle at first contact, rad
-    let mut motors = [0.0; 10];
-    for bend in motors.iter_mut().step_by(2) {
-        *bend = contact + 0.02;
-    }
+    let mut motors = Hand::splat(FingerMotors {
+        bend: Rad(contact + 0.02),
+        lateral: Rad(0.0),
+    });
     let (grip_per_rad, mu, dt) = (6.25, 0.8, 0.2);
     let (mut mass_kg, mut drop_m, mut trace) = (0.040, 0.0, vec![]);
     for step in 0..150 {
@@ -228,22 +230,18 @@ fn fill(compensate: bool) -> Result<(f64, Vec<[f64; 4]>), Error> {
         if (2.0..4.0).contains(&t) || (10.0..12.0).contains(&t) || (18.0..20.0).contains(&t) {
             mass_kg += 0.0065;
         }
-        let squeeze: f64 = motors
-            .iter()
-            .step_by(2)
-            .map(|m| (m - contact).max(0.0))
-            .sum();
+        let squeeze: f64 = motors.values().map(|m| (m.bend.0 - contact).max(0.0)).sum();
         if mass_kg * 9.81 > mu * grip_per_rad * squeeze {
             drop_m += 2e-3 * dt;
         }
         if compensate {
-            slip.update(drop_m, &mut motors)?;
+            slip.update(drop_m, &mut motors);
         }
         trace.push([
             t,
             drop_m * 1e3,
-            motors[0].to_degrees(),
-            motors[2].to_degrees(),
+            motors.thumb.bend.to_deg().0,
+            motors.index.bend.to_deg().0,
         ]);
         if drop_m > 0.05 {
             break; // fallen out of the hand

@@ -9,7 +9,8 @@
 //! | [`VisualServo`], [`Primitive`], [`InHandObject`] | pose error → finger primitives → per-primitive PID; a toy in-hand model to test it | section IV-E of 003 |
 //!
 //! Units: SI at every boundary (rad, m, N, s), except the ADC counts of the
-//! position hold's flex channel.
+//! position hold's flex channel; the soft hand's motor angles and limits
+//! are [`Rad`](phalanx_math::Rad), one [`FingerMotors`] per finger.
 //!
 //! **Safety.** Every motor or servo output here stays inside the limits it
 //! was configured with, for any input including NaN and infinities; the
@@ -20,36 +21,42 @@
 //! Close the soft hand a little more when the held bottle slips:
 //!
 //! ```
-//! use phalanx_control::{PositionHold, SlipCompensator};
+//! use phalanx_control::{FingerMotors, PositionHold, SlipCompensator};
+//! use phalanx_math::{Hand, Limits, Rad};
 //!
-//! // Motor limits, rad: bend 0..0.95, lateral ±1.2, thumb first
+//! // Motor limits: bend 0..0.95 rad, lateral ±1.2 rad
 //! // (`phalanx::presets::soft_hand::motor_limits()` has the real ones).
-//! let limits: Vec<(f64, f64)> = (0..10).map(|k| if k % 2 == 0 { (0.0, 0.95) } else { (-1.2, 1.2) }).collect();
-//! let mut slip = SlipCompensator::soft_hand(&limits)?;
-//! let mut motors = [0.6, 0.0, 0.8, 0.0, 0.8, 0.0, 0.8, 0.0, 0.8, 0.0]; // rad
+//! let limits = Hand::splat(FingerMotors {
+//!     bend: Limits::same(Rad(0.0), Rad(0.95))?,
+//!     lateral: Limits::same(Rad(-1.2), Rad(1.2))?,
+//! });
+//! let mut slip = SlipCompensator::soft_hand(limits);
+//! let mut motors = Hand::splat(FingerMotors { bend: Rad(0.8), lateral: Rad(0.0) });
 //! for marker_mm in [0.0, 0.05, 0.4, 0.45] {
-//!     if let Some(drop) = slip.update(marker_mm * 1e-3, &mut motors)? {
+//!     if let Some(drop) = slip.update(marker_mm * 1e-3, &mut motors) {
 //!         assert!((drop - 0.35e-3).abs() < 1e-12); // the 0.05 → 0.4 mm step
 //!     }
 //! }
-//! assert!(motors[2] > 0.8); // the index bend motor closed
+//! assert!(motors.index.bend > Rad(0.8)); // the index bend motor closed
 //!
 //! // The extra fingers' hold: a firm touch freezes the servos.
 //! let mut hold = PositionHold::extra_fingers();
 //! assert!(hold.update(40.0, 9.8, 0.0));
-//! # Ok::<(), phalanx_control::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 #![deny(missing_docs)]
 
 mod error;
 mod hold;
+mod motors;
 mod pid;
 mod slip;
 mod visual;
 
 pub use error::{Error, Result};
 pub use hold::{HoldGate, PositionHold};
+pub use motors::{FingerMotors, HandMotors};
 pub use pid::{MultiRate, Pid, PidGains, RateLimiter};
 pub use slip::{SlipCompensator, SlipDetector, SlipMotor};
 pub use visual::{InHandObject, ObjectPose, Primitive, VisualServo};

@@ -4,7 +4,9 @@
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
 use crate::error::{Error, Result};
+use crate::motors::{FingerMotors, HandMotors};
 use phalanx_math::check;
+use phalanx_math::{Finger, Hand, Limits, Rad};
 
 /// Eq. (24): slip when `|x_t − x_{t−Δt}| > THRES`, sampled every `Δt`.
 ///
@@ -76,113 +78,119 @@ impl SlipDetector {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SlipMotor {
-    /// `k_s` of Eq. (25), rad of motor per m of slip.
+    /// `k_s` of Eq. (25), rad of motor per m of slip (checked by
+    /// [`SlipCompensator::new`]).
     pub gain: f64,
-    /// Motor limits `(lower, upper)`, rad; compensation never passes them.
-    pub limits: (f64, f64),
+    /// Motor limits; compensation never passes them.
+    pub limits: Limits<Rad>,
 }
 
 /// Eq. (25): on a slip, every motor's angle rises by `k_s · |Δx|`, clamped
 /// to its limits.
 ///
 /// ```
-/// use phalanx_control::SlipCompensator;
-/// // Bend motors 0..0.95 rad, lateral ±1.2 rad, thumb first.
-/// let limits: Vec<(f64, f64)> = (0..10).map(|k| if k % 2 == 0 { (0.0, 0.95) } else { (-1.2, 1.2) }).collect();
-/// let mut c = SlipCompensator::soft_hand(&limits)?;
-/// let mut motors = [0.5; 10]; // bend and lateral motors of five fingers, rad
-/// c.update(0.0, &mut motors)?;
-/// let slipped = c.update(0.5e-3, &mut motors)?; // 0.5 mm drop
+/// use phalanx_control::{FingerMotors, SlipCompensator};
+/// use phalanx_math::{Hand, Limits, Rad};
+/// // Bend motors 0..0.95 rad, lateral ±1.2 rad.
+/// let limits = Hand::splat(FingerMotors {
+///     bend: Limits::same(Rad(0.0), Rad(0.95))?,
+///     lateral: Limits::same(Rad(-1.2), Rad(1.2))?,
+/// });
+/// let mut c = SlipCompensator::soft_hand(limits);
+/// let mut motors = Hand::splat(FingerMotors { bend: Rad(0.5), lateral: Rad(0.5) });
+/// c.update(0.0, &mut motors);
+/// let slipped = c.update(0.5e-3, &mut motors); // 0.5 mm drop
 /// assert!(slipped.is_some());
 /// // Thumb bend motor: 7.75 °/mm × 0.5 mm = 3.875° more.
-/// assert!((motors[0] - (0.5 + 3.875f64.to_radians())).abs() < 1e-12);
-/// # Ok::<(), phalanx_control::Error>(())
+/// assert!((motors.thumb.bend.0 - (0.5 + 3.875f64.to_radians())).abs() < 1e-12);
+/// # Ok::<(), phalanx_math::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "CompensatorData"))]
 pub struct SlipCompensator {
     detector: SlipDetector,
-    motors: Vec<SlipMotor>,
+    motors: HandMotors<SlipMotor>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct CompensatorData {
+    detector: SlipDetector,
+    motors: HandMotors<SlipMotor>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<CompensatorData> for SlipCompensator {
+    type Error = Error;
+    fn try_from(d: CompensatorData) -> Result<Self> {
+        Self::new(d.detector, d.motors)
+    }
 }
 
 impl SlipCompensator {
-    /// A compensator over `motors`.
+    /// A compensator over the hand's `motors`.
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for a non-finite or negative gain or bad
-    /// limits.
-    pub fn new(detector: SlipDetector, motors: Vec<SlipMotor>) -> Result<Self> {
-        for m in &motors {
-            if !(m.gain.is_finite() && m.gain >= 0.0) {
-                return Err(Error::InvalidParameter {
-                    name: "gain",
-                    value: m.gain,
-                    reason: "k_s must be finite and not negative",
-                });
-            }
-            check::ordered("motor limits", m.limits)?;
+    /// [`Error::InvalidParameter`] for a non-finite or negative gain.
+    pub fn new(detector: SlipDetector, motors: HandMotors<SlipMotor>) -> Result<Self> {
+        for m in motors.values() {
+            check::non_negative("gain", m.bend.gain)?;
+            check::non_negative("gain", m.lateral.gain)?;
         }
         Ok(Self { detector, motors })
     }
 
-    /// The soft hand of 003 with its ten motors' limits (rad): thumb, then
-    /// four fingers, each `[bend, lateral]` motor. `k_s` = 7.75 (thumb) and
-    /// 9.46 (fingers), read as degrees of motor per millimetre of slip (the
-    /// paper gives no unit; its Fig. 16 plots motor angles in degrees and
-    /// displacement in mm). The paper compensates by closing the fingers,
-    /// so the gain acts on the bend motors; lateral motors get 0.
+    /// The soft hand of 003 within its motor `limits`. `k_s` = 7.75
+    /// (thumb) and 9.46 (fingers), read as degrees of motor per millimetre
+    /// of slip (the paper gives no unit; its Fig. 16 plots motor angles in
+    /// degrees and displacement in mm). The paper compensates by closing
+    /// the fingers, so the gain acts on the bend motors; lateral motors get
+    /// 0.
     ///
     /// The limits follow from the hand's kinematics (the motor angles at
     /// full bending and at ±full abduction), which
     /// `phalanx::presets::soft_hand::motor_limits()` computes.
-    ///
-    /// # Errors
-    ///
-    /// [`Error::LengthMismatch`] unless there are ten limits;
-    /// [`Error::InvalidParameter`] for a non-finite or reversed one.
-    pub fn soft_hand(motor_limits: &[(f64, f64)]) -> Result<Self> {
-        check::same_len("soft-hand motor limits", 10, motor_limits.len())?;
+    pub fn soft_hand(limits: HandMotors<Limits<Rad>>) -> Self {
         let per_mm = |k: f64| k.to_radians() / 1e-3;
-        let motors = motor_limits
-            .iter()
-            .enumerate()
-            .map(|(k, &limits)| SlipMotor {
-                gain: match k {
-                    0 => per_mm(7.75),
-                    _ if k % 2 == 0 => per_mm(9.46),
-                    _ => 0.0,
+        let motors = Hand::from_fn(|f| {
+            let k_s = if f == Finger::Thumb { 7.75 } else { 9.46 };
+            FingerMotors {
+                bend: SlipMotor {
+                    gain: per_mm(k_s),
+                    limits: limits[f].bend,
                 },
-                limits,
-            })
-            .collect();
-        Self::new(SlipDetector::soft_hand(), motors)
+                lateral: SlipMotor {
+                    gain: 0.0,
+                    limits: limits[f].lateral,
+                },
+            }
+        });
+        Self {
+            detector: SlipDetector::soft_hand(),
+            motors,
+        }
     }
 
     /// The motors.
-    pub fn motors(&self) -> &[SlipMotor] {
+    pub fn motors(&self) -> &HandMotors<SlipMotor> {
         &self.motors
     }
 
-    /// One sample of the marker position (m); on a slip, raises
-    /// `motor_angles` (rad) and returns `|Δx|`. Every angle is left inside
-    /// its limits (a NaN angle is set to the lower limit).
-    ///
-    /// # Errors
-    ///
-    /// [`Error::LengthMismatch`] for the wrong number of angles.
-    pub fn update(&mut self, x: f64, motor_angles: &mut [f64]) -> Result<Option<f64>> {
-        check::same_len("motor angles", self.motors.len(), motor_angles.len())?;
+    /// One sample of the marker position (m); on a slip, raises the motor
+    /// `angles` and returns `|Δx|`. Every angle is left inside its limits
+    /// (a NaN angle is set to the lower limit).
+    pub fn update(&mut self, x: f64, angles: &mut HandMotors<Rad>) -> Option<f64> {
         let slip = self.detector.update(x);
-        for (a, m) in motor_angles.iter_mut().zip(&self.motors) {
-            let raised = *a + m.gain * slip.unwrap_or(0.0);
-            *a = if raised.is_nan() {
-                m.limits.0
-            } else {
-                raised.clamp(m.limits.0, m.limits.1)
-            };
+        let raise =
+            |a: Rad, m: &SlipMotor| m.limits.clamp(Rad(a.0 + m.gain * slip.unwrap_or(0.0))).0;
+        for f in Finger::ALL {
+            let (a, m) = (&mut angles[f], &self.motors[f]);
+            a.bend = raise(a.bend, &m.bend);
+            a.lateral = raise(a.lateral, &m.lateral);
         }
-        Ok(slip)
+        slip
     }
 }
 
@@ -204,40 +212,48 @@ pub(crate) mod tests {
 
     /// Bend motors 0..0.95 rad, lateral ±1.2 rad: the shape of the soft
     /// hand's limits (the facade's preset computes the real ones).
-    pub(crate) fn motor_limits() -> Vec<(f64, f64)> {
-        (0..10)
-            .map(|k| if k % 2 == 0 { (0.0, 0.95) } else { (-1.2, 1.2) })
-            .collect()
+    pub(crate) fn motor_limits() -> HandMotors<Limits<Rad>> {
+        Hand::splat(FingerMotors {
+            bend: Limits::same(Rad(0.0), Rad(0.95)).unwrap(),
+            lateral: Limits::same(Rad(-1.2), Rad(1.2)).unwrap(),
+        })
     }
 
     #[test]
     fn gains_of_the_paper() {
-        let c = SlipCompensator::soft_hand(&motor_limits()).unwrap();
-        assert_eq!(c.motors().len(), 10);
+        let c = SlipCompensator::soft_hand(motor_limits());
+        let m = c.motors();
         assert_relative_eq!(
-            c.motors()[0].gain,
+            m.thumb.bend.gain,
             7.75f64.to_radians() * 1e3,
             epsilon = 1e-9
         );
         assert_relative_eq!(
-            c.motors()[2].gain,
+            m.index.bend.gain,
             9.46f64.to_radians() * 1e3,
             epsilon = 1e-9
         );
-        assert_eq!(c.motors()[1].gain, 0.0);
-        assert_eq!(c.motors()[3].limits, (-1.2, 1.2));
-        assert!(SlipCompensator::soft_hand(&motor_limits()[..9]).is_err());
+        assert_eq!(m.thumb.lateral.gain, 0.0);
+        assert_eq!(m.ring.lateral.limits, motor_limits().ring.lateral);
+        let mut bad = *m;
+        bad.ring.bend.gain = f64::NAN;
+        assert!(SlipCompensator::new(SlipDetector::soft_hand(), bad).is_err());
     }
 
     proptest! {
         #[test]
         fn compensation_never_leaves_the_limits(xs in proptest::collection::vec(proptest::num::f64::ANY, 1..40), start in proptest::collection::vec(-10.0f64..10.0, 10)) {
-            let mut c = SlipCompensator::soft_hand(&motor_limits()).unwrap();
-            let mut motors = start.clone();
+            let mut c = SlipCompensator::soft_hand(motor_limits());
+            let mut motors = Hand::from_fn(|f| FingerMotors {
+                bend: Rad(start[2 * f as usize]),
+                lateral: Rad(start[2 * f as usize + 1]),
+            });
             for x in xs {
-                c.update(x, &mut motors).unwrap();
-                for (a, m) in motors.iter().zip(c.motors()) {
-                    prop_assert!(*a >= m.limits.0 && *a <= m.limits.1);
+                c.update(x, &mut motors);
+                for f in Finger::ALL {
+                    let (a, m) = (motors[f], c.motors()[f]);
+                    prop_assert!(m.bend.limits.contains(a.bend));
+                    prop_assert!(m.lateral.limits.contains(a.lateral));
                 }
             }
         }

@@ -3,12 +3,14 @@
 //! tactical layer turns each pose error into a finger motion primitive;
 //! the execution layer runs one PID per primitive and moves the motors.
 //!
-//! Motors are ordered thumb, index, middle, ring, little, each
-//! `[bend, lateral]` (rad), as [`crate::SlipCompensator::soft_hand`].
+//! Motors are a [`HandMotors`]: per finger, a bend and a lateral motor
+//! angle, as in [`crate::SlipCompensator::soft_hand`].
 
 use crate::error::Result;
+use crate::motors::{FingerMotors, HandMotors};
 use crate::pid::{Pid, PidGains};
 use phalanx_math::check;
+use phalanx_math::{Finger, Hand, Limits, Rad};
 
 /// The three manipulations the paper servoes, with the primitive of each.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -31,17 +33,16 @@ impl Primitive {
     ];
 
     /// Direction of each of the ten motors for a positive command.
-    pub fn pattern(self) -> [f64; 10] {
-        let mut p = [0.0; 10];
-        for finger in 0..5 {
-            let (bend, lateral) = (2 * finger, 2 * finger + 1);
+    pub fn pattern(self) -> HandMotors<f64> {
+        Hand::from_fn(|finger| {
+            let mut m = FingerMotors::default();
             match self {
-                Primitive::RotateZ => p[lateral] = if finger == 0 { 1.0 } else { -1.0 },
-                Primitive::TranslateX => p[lateral] = 1.0,
-                Primitive::TranslateZ => p[bend] = 1.0,
+                Primitive::RotateZ => m.lateral = if finger == Finger::Thumb { 1.0 } else { -1.0 },
+                Primitive::TranslateX => m.lateral = 1.0,
+                Primitive::TranslateZ => m.bend = 1.0,
             }
-        }
-        p
+            m
+        })
     }
 }
 
@@ -79,27 +80,22 @@ pub struct VisualServo {
     pids: [Pid; 3],
     error_scale: [f64; 3],
     max_step: f64,
-    motor_limits: Vec<(f64, f64)>,
+    motor_limits: HandMotors<Limits<Rad>>,
 }
 
 impl VisualServo {
     /// A servo with the given PID gains (shared by the three primitives),
-    /// error scales, largest motor step and motor limits (ten motors).
+    /// error scales, largest motor step and motor limits.
     ///
     /// # Errors
     ///
-    /// [`crate::Error::InvalidParameter`] for bad gains, scales, step or limits;
-    /// [`crate::Error::LengthMismatch`] unless there are ten motor limits.
+    /// [`crate::Error::InvalidParameter`] for bad gains, scales or step.
     pub fn new(
         gains: PidGains,
         error_scale: [f64; 3],
         max_step: f64,
-        motor_limits: Vec<(f64, f64)>,
+        motor_limits: HandMotors<Limits<Rad>>,
     ) -> Result<Self> {
-        check::same_len("motor limits", 10, motor_limits.len())?;
-        for l in &motor_limits {
-            check::ordered("motor limits", *l)?;
-        }
         for s in error_scale {
             check::positive("error_scale", s)?;
         }
@@ -112,14 +108,13 @@ impl VisualServo {
         })
     }
 
-    /// The controller of 003 over the ten motor limits of
-    /// [`crate::SlipCompensator::soft_hand`] (rad, thumb first,
-    /// `[bend, lateral]` per finger).
+    /// The controller of 003 within the motor limits of
+    /// [`crate::SlipCompensator::soft_hand`].
     ///
     /// # Errors
     ///
-    /// As [`VisualServo::new`].
-    pub fn soft_hand(motor_limits: Vec<(f64, f64)>) -> Result<Self> {
+    /// As [`VisualServo::new`] (the paper's settings pass).
+    pub fn soft_hand(motor_limits: HandMotors<Limits<Rad>>) -> Result<Self> {
         Self::new(
             PidGains::soft_hand_visual_servo(),
             [1f64.to_degrees(), 1e3, 1e3],
@@ -129,38 +124,37 @@ impl VisualServo {
     }
 
     /// The motor limits.
-    pub fn motor_limits(&self) -> &[(f64, f64)] {
+    pub fn motor_limits(&self) -> &HandMotors<Limits<Rad>> {
         &self.motor_limits
     }
 
     /// One control step of `dt` s: measured and target poses in, motor
-    /// angles moved (and clamped to their limits). Returns the three
-    /// primitive commands in [−1, 1].
-    ///
-    /// # Errors
-    ///
-    /// [`crate::Error::LengthMismatch`] unless there are ten motor angles.
+    /// angles moved (and clamped to their limits; a NaN angle goes to the
+    /// lower limit). Returns the three primitive commands in [−1, 1].
     pub fn update(
         &mut self,
         target: &ObjectPose,
         measured: &ObjectPose,
         dt: f64,
-        motors: &mut [f64],
-    ) -> Result<[f64; 3]> {
-        check::same_len("motor angles", 10, motors.len())?;
+        motors: &mut HandMotors<Rad>,
+    ) -> [f64; 3] {
         let mut commands = [0.0; 3];
         for (k, p) in Primitive::ALL.into_iter().enumerate() {
             let scale = self.error_scale[k];
             commands[k] = self.pids[k].update(target.get(p) * scale, measured.get(p) * scale, dt);
+            let step = commands[k] * self.max_step;
             let pattern = p.pattern();
-            for (m, d) in motors.iter_mut().zip(pattern) {
-                *m += d * commands[k] * self.max_step;
+            for f in Finger::ALL {
+                motors[f].bend.0 += pattern[f].bend * step;
+                motors[f].lateral.0 += pattern[f].lateral * step;
             }
         }
-        for (m, &(lo, hi)) in motors.iter_mut().zip(&self.motor_limits) {
-            *m = if m.is_nan() { lo } else { m.clamp(lo, hi) };
+        for f in Finger::ALL {
+            let (m, l) = (&mut motors[f], &self.motor_limits[f]);
+            m.bend = l.bend.clamp(m.bend).0;
+            m.lateral = l.lateral.clamp(m.lateral).0;
         }
-        Ok(commands)
+        commands
     }
 }
 
@@ -185,15 +179,15 @@ pub struct InHandObject {
     pub c_z: f64,
     /// Lag of the object behind the fingers, s.
     pub tau: f64,
-    /// Bend motor angles of the grasp, rad.
-    pub grasp: [f64; 10],
+    /// Motor angles of the grasp.
+    pub grasp: HandMotors<Rad>,
     /// The current pose.
     pub pose: ObjectPose,
 }
 
 impl InHandObject {
-    /// A box held at `grasp` (ten motor angles).
-    pub fn new(grasp: [f64; 10]) -> Self {
+    /// A box held at `grasp`.
+    pub fn new(grasp: HandMotors<Rad>) -> Self {
         Self {
             c_r: 0.6,
             c_x: 0.04,
@@ -205,14 +199,15 @@ impl InHandObject {
     }
 
     /// Advances `dt` s with the fingers at `motors`.
-    pub fn step(&mut self, motors: &[f64], dt: f64) {
-        let lateral = |f: usize| motors[2 * f + 1] - self.grasp[2 * f + 1];
-        let bend = |f: usize| motors[2 * f] - self.grasp[2 * f];
-        let fingers = (1..5).map(lateral).sum::<f64>() / 4.0;
+    pub fn step(&mut self, motors: &HandMotors<Rad>, dt: f64) {
+        let lateral = |f: Finger| motors[f].lateral.0 - self.grasp[f].lateral.0;
+        let bend = |f: Finger| motors[f].bend.0 - self.grasp[f].bend.0;
+        let fingers = Finger::ALL[1..].iter().map(|&f| lateral(f)).sum::<f64>() / 4.0;
+        let thumb = lateral(Finger::Thumb);
         let goal = ObjectPose {
-            rot_z: self.c_r * (lateral(0) - fingers) / 2.0,
-            x: self.c_x * (lateral(0) + fingers) / 2.0,
-            z: self.c_z * (0..5).map(bend).sum::<f64>() / 5.0,
+            rot_z: self.c_r * (thumb - fingers) / 2.0,
+            x: self.c_x * (thumb + fingers) / 2.0,
+            z: self.c_z * Finger::ALL.into_iter().map(bend).sum::<f64>() / 5.0,
         };
         let a = dt / (self.tau + dt);
         self.pose.rot_z += a * (goal.rot_z - self.pose.rot_z);
@@ -226,12 +221,10 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    fn grasp(servo: &VisualServo) -> [f64; 10] {
+    fn grasp(servo: &VisualServo) -> HandMotors<Rad> {
         // Half way along every motor range: room to move both ways.
-        core::array::from_fn(|k| {
-            let (lo, hi) = servo.motor_limits()[k];
-            0.5 * (lo + hi)
-        })
+        let mid = |l: Limits<Rad>| Rad(0.5 * (l.electrical().0.0 + l.electrical().1.0));
+        servo.motor_limits().map(|m| m.map(mid))
     }
 
     fn run(target: ObjectPose, seconds: f64) -> (InHandObject, VisualServo) {
@@ -241,7 +234,7 @@ mod tests {
         let dt = 1.0 / 30.0; // camera rate
         for _ in 0..(seconds / dt) as usize {
             let measured = object.pose;
-            servo.update(&target, &measured, dt, &mut motors).unwrap();
+            servo.update(&target, &measured, dt, &mut motors);
             object.step(&motors, dt);
         }
         (object, servo)
@@ -250,20 +243,26 @@ mod tests {
     #[test]
     fn each_primitive_moves_only_its_axis() {
         let rot = Primitive::RotateZ.pattern();
-        assert_eq!(rot[1], 1.0);
-        assert!((1..5).all(|f| rot[2 * f + 1] == -1.0 && rot[2 * f] == 0.0));
+        assert_eq!(rot.thumb.lateral, 1.0);
+        assert!(
+            Finger::ALL[1..]
+                .iter()
+                .all(|&f| rot[f].lateral == -1.0 && rot[f].bend == 0.0)
+        );
         assert!(
             Primitive::TranslateZ
                 .pattern()
-                .iter()
-                .step_by(2)
-                .all(|&v| v == 1.0)
+                .values()
+                .all(|m| m.bend == 1.0 && m.lateral == 0.0)
         );
         // In the model, a rotation primitive leaves x and z alone.
         let servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
         let g = grasp(&servo);
         let mut obj = InHandObject::new(g);
-        let moved: Vec<f64> = g.iter().zip(rot).map(|(a, d)| a + 0.1 * d).collect();
+        let moved = Hand::from_fn(|f| FingerMotors {
+            bend: Rad(g[f].bend.0 + 0.1 * rot[f].bend),
+            lateral: Rad(g[f].lateral.0 + 0.1 * rot[f].lateral),
+        });
         for _ in 0..200 {
             obj.step(&moved, 0.05);
         }
@@ -322,9 +321,10 @@ mod tests {
             for (target, measured, x) in steps {
                 let t = ObjectPose { rot_z: target, x, z: measured };
                 let m = ObjectPose { rot_z: measured, x: -x, z: target };
-                servo.update(&t, &m, 0.03, &mut motors).unwrap();
-                for (a, &(lo, hi)) in motors.iter().zip(servo.motor_limits()) {
-                    prop_assert!(*a >= lo && *a <= hi);
+                servo.update(&t, &m, 0.03, &mut motors);
+                for f in Finger::ALL {
+                    let (a, l) = (motors[f], servo.motor_limits()[f]);
+                    prop_assert!(l.bend.contains(a.bend) && l.lateral.contains(a.lateral));
                 }
             }
         }
