@@ -31,12 +31,94 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// Where `(row, column)` of a `rows × columns` matrix sits when it is
-/// stored as column vectors of `lanes` (columns padded to whole vectors):
-/// vector `u` holds columns `u·lanes..(u + 1)·lanes` of every row in turn.
-#[inline(always)]
-pub(crate) fn packed_index(rows: usize, lanes: usize, row: usize, column: usize) -> usize {
-    ((column / lanes) * rows + row) * lanes + column % lanes
+/// The widest vector pulp picks (AVX-512: eight f64). Rows padded to it
+/// are whole vectors on every instruction set.
+pub(crate) const MAX_LANES: usize = 8;
+
+/// Samples (or entries) a kernel keeps in registers at once: enough
+/// independent sums to hide the latency of the multiply-adds.
+pub(crate) const BLOCK: usize = 8;
+
+// The kernels match on the block size with one arm for each of 1..=8.
+const _: () = assert!(BLOCK == 8);
+
+/// How values are laid out in vectors of `lanes` f64: rows padded to
+/// whole vectors, and matrices stored as column vectors (vector `u` holds
+/// columns `u·lanes..(u + 1)·lanes` of every row in turn). Algorithm code
+/// asks it for lengths and positions instead of computing lane offsets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Packing {
+    lanes: usize,
+}
+
+impl Packing {
+    /// Vectors of `lanes` f64 (1 for plain scalars).
+    #[inline(always)]
+    pub(crate) const fn new(lanes: usize) -> Self {
+        Self { lanes }
+    }
+
+    /// The vectors of the instruction set `S`.
+    #[inline(always)]
+    pub(crate) const fn of<S: Simd>() -> Self {
+        Self::new(S::F64_LANES)
+    }
+
+    /// The widest vectors, [`MAX_LANES`].
+    #[inline(always)]
+    pub(crate) const fn widest() -> Self {
+        Self::new(MAX_LANES)
+    }
+
+    /// F64 per vector.
+    #[inline(always)]
+    pub(crate) const fn lanes(self) -> usize {
+        self.lanes
+    }
+
+    /// `n` values padded to whole vectors.
+    #[inline(always)]
+    pub(crate) const fn padded(self, n: usize) -> usize {
+        n.next_multiple_of(self.lanes)
+    }
+
+    /// Vectors that hold `n` values.
+    #[inline(always)]
+    pub(crate) const fn vectors(self, n: usize) -> usize {
+        n.div_ceil(self.lanes)
+    }
+
+    /// Column `lane` of vector `vector`.
+    #[inline(always)]
+    pub(crate) const fn column(self, vector: usize, lane: usize) -> usize {
+        vector * self.lanes + lane
+    }
+
+    /// How many of the first `n` columns vector `vector` holds.
+    #[inline(always)]
+    pub(crate) const fn held(self, vector: usize, n: usize) -> usize {
+        let start = vector * self.lanes;
+        if n > start {
+            let left = n - start;
+            if left < self.lanes { left } else { self.lanes }
+        } else {
+            0
+        }
+    }
+
+    /// The end, within the first `n` columns, of vector `vector`.
+    #[inline(always)]
+    pub(crate) const fn end_of(self, vector: usize, n: usize) -> usize {
+        let end = (vector + 1) * self.lanes;
+        if end < n { end } else { n }
+    }
+
+    /// Where `(row, column)` of a matrix of `rows` rows stored as column
+    /// vectors sits.
+    #[inline(always)]
+    pub(crate) const fn index(self, rows: usize, row: usize, column: usize) -> usize {
+        ((column / self.lanes) * rows + row) * self.lanes + column % self.lanes
+    }
 }
 
 /// Rows of scalars, one per sample, `stride` apart.
@@ -64,7 +146,7 @@ impl<'a> Rows<'a> {
 
 /// `row i of out = scale · Σ_p x_pi · d_p` for `i < count` and, if asked,
 /// `bias = scale · Σ_p d_p`, where `d` has a row of whole vectors per
-/// sample: the gradients of `Wᵀ` (as column vectors, [`packed_index`]) and
+/// sample: the gradients of `Wᵀ` (as column vectors, [`Packing`]) and
 /// of the bias from the inputs `x` and the errors `d`.
 #[inline(always)]
 pub(crate) fn outer<S: Simd>(
@@ -81,7 +163,7 @@ pub(crate) fn outer<S: Simd>(
 
 /// The Gram matrix `Σ_p x_p x_pᵀ` of the first `count` entries of rows of
 /// whole vectors, laid out as in [`outer`]: entry `(i, r)` at
-/// `packed_index(count, lanes, i, r)`. Only `i ≤ r` is written (and the
+/// `Packing::index(count, i, r)`. Only `i ≤ r` is written (and the
 /// rest of the vector that holds it).
 #[inline(always)]
 pub(crate) fn gram<S: Simd>(simd: S, x: Rows<'_>, count: usize, out: &mut [f64]) {
@@ -108,13 +190,13 @@ fn products<S: Simd>(
     let scale = simd.splat_f64s(scale);
     for (u, column) in out.chunks_exact_mut(count).enumerate() {
         let end = if triangle {
-            count.min((u + 1) * S::F64_LANES)
+            Packing::of::<S>().end_of(u, count)
         } else {
             count
         };
         let mut i = 0;
         while i < end {
-            let len = (end - i).min(8);
+            let len = (end - i).min(BLOCK);
             macro_rules! block {
                 ($n:literal) => {{
                     let (acc, sum) = outer_block::<S, $n>(simd, x, i, d, v, u);

@@ -43,7 +43,7 @@ impl Shape {
 #[derive(Debug)]
 pub(super) struct Batch {
     /// f64 per vector of the instruction set the batch is laid out for.
-    pub(super) lanes: usize,
+    pub(super) packing: Packing,
     pub(super) shapes: Vec<Shape>,
     pub(super) activations: Vec<Activation>,
     /// Inputs, a row of `inputs` scalars per sample.
@@ -68,12 +68,12 @@ pub(super) struct Batch {
 
 impl Batch {
     /// Buffers for up to `rows` samples, laid out for vectors of `lanes`.
-    pub(super) fn new(net: &Mlp, problem: &Problem<'_>, rows: usize, lanes: usize) -> Self {
+    pub(super) fn new(net: &Mlp, problem: &Problem<'_>, rows: usize, packing: Packing) -> Self {
         let layers = net.layers();
         let shapes: Vec<Shape> = layers
             .iter()
             .scan(0, |offset, l| {
-                let width = l.outputs().next_multiple_of(lanes);
+                let width = packing.padded(l.outputs());
                 let shape = Shape {
                     inputs: l.inputs(),
                     outputs: l.outputs(),
@@ -98,7 +98,7 @@ impl Batch {
             })
             .collect();
         Self {
-            lanes,
+            packing,
             activations: layers.iter().map(|l| l.activation()).collect(),
             x: vec![0.0; rows * net.inputs()],
             targets: vec![0.0; rows * top.width],
@@ -125,7 +125,7 @@ impl Batch {
             let (wt, b) = s.split_mut(&mut packed);
             for j in 0..s.outputs {
                 for i in 0..s.inputs {
-                    wt[packed_index(s.inputs, self.lanes, i, j)] = theta[k + j * s.inputs + i];
+                    wt[self.packing.index(s.inputs, i, j)] = theta[k + j * s.inputs + i];
                 }
             }
             k += s.inputs * s.outputs;
@@ -142,7 +142,7 @@ impl Batch {
             let (wt, b) = s.split(packed);
             for j in 0..s.outputs {
                 for i in 0..s.inputs {
-                    theta[k + j * s.inputs + i] = wt[packed_index(s.inputs, self.lanes, i, j)];
+                    theta[k + j * s.inputs + i] = wt[self.packing.index(s.inputs, i, j)];
                 }
             }
             k += s.inputs * s.outputs;
@@ -169,7 +169,7 @@ impl Batch {
     /// sum of squared errors in target units.
     #[inline(always)]
     pub(super) fn gradient<S: Simd>(&mut self, simd: S, theta: &[f64], grad: &mut [f64]) -> f64 {
-        debug_assert_eq!(self.lanes, S::F64_LANES);
+        debug_assert_eq!(self.packing, Packing::of::<S>());
         let n = self.rows;
         let last = self.shapes.len() - 1;
         // Forward: row p of layer l is f(b + Σ_i x_pi · (row i of Wᵀ)).
@@ -216,12 +216,13 @@ impl Batch {
                 let (wt, _) = s.split(theta);
                 // W from Wᵀ, reading Wᵀ in its memory order: vector `u`
                 // of units, input `i`, lane `k`.
-                let lanes = S::F64_LANES;
-                for (u, column) in wt.chunks_exact(s.inputs * lanes).enumerate() {
-                    for (i, row) in column.chunks_exact(lanes).enumerate() {
-                        let units = s.outputs.saturating_sub(u * lanes).min(lanes);
+                let packing = Packing::of::<S>();
+                let vector = s.inputs * packing.lanes();
+                for (u, column) in wt.chunks_exact(vector).enumerate() {
+                    for (i, row) in column.chunks_exact(packing.lanes()).enumerate() {
+                        let units = packing.held(u, s.outputs);
                         for (k, &value) in row[..units].iter().enumerate() {
-                            w[packed_index(s.outputs, lanes, u * lanes + k, i)] = value;
+                            w[packing.index(s.outputs, packing.column(u, k), i)] = value;
                         }
                     }
                 }
@@ -261,7 +262,7 @@ pub(super) fn affine<S: Simd>(
     // rather than a closure: a closure may be left out of line, outside
     // the vector instruction set.)
     let mut p = 0;
-    for block in out.chunks_mut(8 * width) {
+    for block in out.chunks_mut(BLOCK * width) {
         let len = block.len() / width;
         {
             let (block, _) = S::as_mut_simd_f64s(block);
@@ -381,14 +382,14 @@ impl pulp::WithSimd for BatchGradient<'_, '_> {
     }
 }
 
-/// The number of f64 per vector of the instruction set pulp picks.
+/// The packing of the instruction set pulp picks.
 pub(super) struct Lanes;
 
 impl pulp::WithSimd for Lanes {
-    type Output = usize;
+    type Output = Packing;
 
     #[inline(always)]
-    fn with_simd<S: Simd>(self, _: S) -> usize {
-        S::F64_LANES
+    fn with_simd<S: Simd>(self, _: S) -> Packing {
+        Packing::of::<S>()
     }
 }

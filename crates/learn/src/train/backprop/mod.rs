@@ -3,7 +3,7 @@
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
-use crate::kernel::{Rows, dot, outer, packed_index};
+use crate::kernel::{BLOCK, Packing, Rows, dot, outer};
 use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
@@ -413,8 +413,12 @@ mod tests {
                 let rows: Vec<usize> = (0..n).map(|k| (k * 7) % d.len()).collect();
                 let run = |dispatch: bool| {
                     let arch = pulp::Arch::new();
-                    let lanes = if dispatch { arch.dispatch(Lanes) } else { 1 };
-                    let mut batch = Batch::new(model.net(), &problem, n, lanes);
+                    let packing = if dispatch {
+                        arch.dispatch(Lanes)
+                    } else {
+                        Packing::new(1)
+                    };
+                    let mut batch = Batch::new(model.net(), &problem, n, packing);
                     let packed = batch.pack(&theta);
                     let mut grad = vec![0.0; batch.packed_len()];
                     let op = BatchGradient {

@@ -19,7 +19,7 @@
 //! step up to round-off (tested); on the 2-5-6 net an epoch costs about a
 //! third of the dense one.
 
-use crate::kernel::{Rows, axpy, dot, gram, packed_index};
+use crate::kernel::{Packing, Rows, axpy, dot, gram};
 use crate::mlp::{Activation, JacobianScratch, Mlp};
 use crate::train::Problem;
 use faer::dyn_stack::{MemBuffer, MemStack};

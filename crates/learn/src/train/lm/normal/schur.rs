@@ -137,8 +137,9 @@ impl TwoLayer {
             }
         };
         let hh = h + 1;
-        let (width, y_width) = ((nh + hh).next_multiple_of(8), nh.next_multiple_of(8));
-        let t_width = (o * hh).next_multiple_of(8);
+        let widest = Packing::widest();
+        let (width, y_width) = (widest.padded(nh + hh), widest.padded(nh));
+        let t_width = widest.padded(o * hh);
         let mut system = Self {
             inputs: i,
             hidden: h,
@@ -284,7 +285,8 @@ impl TwoLayer {
         );
         let sums = &self.sums;
         // Entry (r, c) for r ≥ c, the part `gram` writes.
-        let sum = |r: usize, c: usize| sums[packed_index(features, S::F64_LANES, c, r)];
+        let packing = Packing::of::<S>();
+        let sum = |r: usize, c: usize| sums[packing.index(features, c, r)];
         for k in 0..hh {
             for m in 0..=k {
                 self.g[k * hh + m] = sum(nh + k, nh + m);
@@ -313,7 +315,7 @@ impl TwoLayer {
             }
         }
         {
-            let v = yw / S::F64_LANES;
+            let v = Packing::of::<S>().vectors(yw);
             let (sums, _) = S::as_simd_f64s(&self.sums);
             let (m, _) = S::as_simd_f64s(&self.m);
             let (block, _) = S::as_mut_simd_f64s(&mut self.hidden_block);
@@ -511,7 +513,7 @@ impl TwoLayer {
         // time: `yy` holds vector u of row a at u·H(I + 1) + a.
         gram(simd, Rows::new(&self.yt, yw, oh), nh, &mut self.yy);
         {
-            let v = yw / S::F64_LANES;
+            let v = Packing::of::<S>().vectors(yw);
             let (yy, _) = S::as_simd_f64s(&self.yy);
             let (block, _) = S::as_simd_f64s(&self.hidden_block);
             let (schur, _) = S::as_mut_simd_f64s(&mut self.schur);
