@@ -62,14 +62,14 @@ impl Dual {
     /// `K` from the pieces of `two`'s linearisation.
     #[inline(always)]
     pub(super) fn build(&mut self, two: &TwoLayer) {
-        let (h, n, m) = (two.hidden, two.rows, two.outputs);
-        self.e.copy_from_slice(&two.e);
-        self.h_hat.copy_from_slice(&two.h_hat);
+        let (h, n, m) = (two.dims.hidden, two.batch.rows, two.dims.outputs);
+        self.e.copy_from_slice(&two.batch.e);
+        self.h_hat.copy_from_slice(&two.batch.h_hat);
         for (a, row) in self.b.chunks_exact_mut(h).enumerate() {
             let (o, p) = (a / n, a % n);
-            let u = two.units[o];
+            let u = two.output_layer.units[o];
             for (j, b) in row.iter_mut().enumerate() {
-                *b = u * two.w2[o * h + j] * two.d[j * n + p];
+                *b = u * two.output_layer.w2[o * h + j] * two.batch.d[j * n + p];
             }
         }
         let b = MatRef::from_row_major_slice(&self.b, m * n, h);
@@ -93,10 +93,10 @@ impl Dual {
                 }
             }
         };
-        sample_gram(&two.x_hat, &mut self.xx);
+        sample_gram(&two.batch.x_hat, &mut self.xx);
         sample_gram(&self.h_hat, &mut self.hh);
         for o in 0..m {
-            let u2 = two.units[o] * two.units[o];
+            let u2 = two.output_layer.units[o] * two.output_layer.units[o];
             for p in 0..n {
                 let a = o * n + p;
                 for o2 in 0..=o {
@@ -117,7 +117,7 @@ impl Dual {
     /// `step = Jᵀ(K + μI)⁻¹e` in [`Mlp::parameters`] order.
     #[inline(always)]
     pub(super) fn solve(&mut self, two: &TwoLayer, mu: f64, step: &mut [f64]) {
-        let (h, n, hh) = (two.hidden, two.rows, two.hidden + 1);
+        let (h, n, hh) = (two.dims.hidden, two.batch.rows, two.dims.hidden + 1);
         for (k, &e) in self.e.iter().enumerate() {
             self.rhs[(k, 0)] = e;
         }
@@ -130,14 +130,18 @@ impl Dual {
         for (j, beta) in self.beta.chunks_exact_mut(n).enumerate() {
             beta.fill(0.0);
             for (o, z) in self.z.chunks_exact(n).enumerate() {
-                axpy(two.units[o] * two.w2[o * h + j], z, beta);
+                axpy(
+                    two.output_layer.units[o] * two.output_layer.w2[o * h + j],
+                    z,
+                    beta,
+                );
             }
         }
-        let w = two.inputs + 1;
+        let w = two.dims.inputs + 1;
         for (a, (out, v)) in self
             .hidden
             .iter_mut()
-            .zip(two.v_rows.chunks_exact(n))
+            .zip(two.batch.v_rows.chunks_exact(n))
             .enumerate()
         {
             let j = a / w;
@@ -145,7 +149,7 @@ impl Dual {
         }
         for (o, z) in self.z.chunks_exact(n).enumerate() {
             for (k, hk) in self.h_hat.chunks_exact(n).enumerate() {
-                self.output[o * hh + k] = two.units[o] * dot(hk, z);
+                self.output[o * hh + k] = two.output_layer.units[o] * dot(hk, z);
             }
         }
         two.scatter(&self.hidden, &self.output, step);

@@ -76,7 +76,7 @@ impl Normal {
     pub(crate) fn gradient(&self) -> &[f64] {
         match self {
             Self::Dense(d) => &d.grad,
-            Self::TwoLayer(t) => &t.grad,
+            Self::TwoLayer(t) => &t.gradient.grad,
         }
     }
 
