@@ -68,14 +68,44 @@ pub enum StopReason {
 /// | `performance` | MSE | MSE, SSE | what the goal and the record measure |
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "StopData"))]
 pub struct StopRules {
     epochs: usize,
     goal: f64,
     min_grad: f64,
     max_fail: usize,
-    #[cfg_attr(feature = "serde", serde(default))]
     time: Option<Duration>,
     performance: Performance,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct StopData {
+    epochs: usize,
+    goal: f64,
+    min_grad: f64,
+    max_fail: usize,
+    #[serde(default)]
+    time: Option<Duration>,
+    performance: Performance,
+}
+
+/// Loaded rules pass the setters' checks.
+#[cfg(feature = "serde")]
+impl TryFrom<StopData> for StopRules {
+    type Error = Error;
+    fn try_from(d: StopData) -> Result<Self> {
+        let rules = Self::default()
+            .with_epochs(d.epochs)
+            .with_goal(d.goal)?
+            .with_min_grad(d.min_grad)?
+            .with_max_fail(d.max_fail)?
+            .with_performance(d.performance);
+        Ok(match d.time {
+            Some(t) => rules.with_time(t),
+            None => rules,
+        })
+    }
 }
 
 impl Default for StopRules {

@@ -56,11 +56,34 @@ pub enum Update {
 /// `epochs` to `performance` are the shared [`crate::StopRules`].
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "BackpropData"))]
 pub struct Backprop {
     rate: f64,
     momentum: f64,
     update: Update,
     stop: StopRules,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct BackpropData {
+    rate: f64,
+    momentum: f64,
+    update: Update,
+    stop: StopRules,
+}
+
+/// A loaded trainer passes the setters' checks.
+#[cfg(feature = "serde")]
+impl TryFrom<BackpropData> for Backprop {
+    type Error = Error;
+    fn try_from(d: BackpropData) -> Result<Self> {
+        Ok(Self::default()
+            .with_rate(d.rate)?
+            .with_momentum(d.momentum)?
+            .with_update(d.update)
+            .with_stop_rules(d.stop))
+    }
 }
 
 impl Default for Backprop {

@@ -58,12 +58,40 @@ use std::time::Instant;
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "LmData"))]
 pub struct LevenbergMarquardt {
     mu: f64,
     mu_dec: f64,
     mu_inc: f64,
     mu_max: f64,
     stop: StopRules,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct LmData {
+    mu: f64,
+    mu_dec: f64,
+    mu_inc: f64,
+    mu_max: f64,
+    stop: StopRules,
+}
+
+/// A loaded trainer passes the setters' checks.
+#[cfg(feature = "serde")]
+impl TryFrom<LmData> for LevenbergMarquardt {
+    type Error = Error;
+    fn try_from(d: LmData) -> Result<Self> {
+        let lm = Self {
+            mu_max: check::positive("mu_max", d.mu_max)?,
+            ..Self::default()
+        };
+        Ok(lm
+            .with_mu(d.mu)?
+            .with_mu_dec(d.mu_dec)?
+            .with_mu_inc(d.mu_inc)?
+            .with_stop_rules(d.stop))
+    }
 }
 
 impl Default for LevenbergMarquardt {
@@ -340,6 +368,35 @@ mod tests {
             })
             .unwrap();
         assert_eq!((goal.stop, goal.epochs.len()), (StopReason::Goal, 1));
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loaded_trainers_pass_the_setters_checks() {
+        let lm = LevenbergMarquardt::default()
+            .with_mu(0.5)
+            .unwrap()
+            .with_goal(1e-3)
+            .unwrap();
+        let json = serde_json::to_string(&lm).unwrap();
+        assert_eq!(
+            serde_json::from_str::<LevenbergMarquardt>(&json).unwrap(),
+            lm
+        );
+        let bad = json.replace("\"mu\":0.5", "\"mu\":-1.0");
+        assert!(serde_json::from_str::<LevenbergMarquardt>(&bad).is_err());
+        let above = json.replace("\"mu\":0.5", "\"mu\":1e11");
+        assert!(serde_json::from_str::<LevenbergMarquardt>(&above).is_err());
+        let goal = json.replace("\"goal\":0.001", "\"goal\":-1.0");
+        assert!(serde_json::from_str::<LevenbergMarquardt>(&goal).is_err());
+        let bp = crate::Backprop::default();
+        let json = serde_json::to_string(&bp).unwrap();
+        assert_eq!(serde_json::from_str::<crate::Backprop>(&json).unwrap(), bp);
+        let wild = json.replace("\"momentum\":0.0", "\"momentum\":1.5");
+        assert!(
+            serde_json::from_str::<crate::Backprop>(&wild).is_err(),
+            "{json}"
+        );
     }
 
     #[test]
