@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::mlp::{Mlp, Workspace};
 use crate::regressor::{Regressor, Scores};
 use phalanx_math::check;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The performance function a trainer reports and compares with its goal;
 /// both are in target units, over every output of every sample.
@@ -233,16 +233,27 @@ impl StopRules {
         }
     }
 
-    /// The rules' verdict on an epoch, then the observer's: a run the
-    /// rules end is not the observer's to continue.
-    pub(crate) fn decide(
+    /// Ends an epoch: shows its `record` to the observer, keeps it in
+    /// `epochs`, and returns why training stops here, if it does. The
+    /// rules' verdict comes first (`extra` is a trainer's own reason): a
+    /// run the rules end is not the observer's to continue.
+    pub(crate) fn end_epoch(
         &self,
-        progress: &Progress<'_>,
+        record: EpochRecord,
+        epochs: &mut Vec<EpochRecord>,
+        validation_fails: usize,
+        began: Instant,
         extra: Option<StopReason>,
         observer: &mut dyn Observer,
     ) -> Option<StopReason> {
-        let verdict = self.check(progress, extra);
-        let asked = observer.observe(progress);
+        let progress = Progress {
+            record: &record,
+            validation_fails,
+            elapsed: began.elapsed(),
+        };
+        let verdict = self.check(&progress, extra);
+        let asked = observer.observe(&progress);
+        epochs.push(record);
         verdict.or((asked == Control::Stop).then_some(StopReason::Stopped))
     }
 }

@@ -7,7 +7,7 @@ use crate::kernel::{BLOCK, Packing, Rows, dot, outer};
 use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
-use crate::train::{Observer, Progress, StopRules, Trainer, finish};
+use crate::train::{Observer, StopRules, Trainer, finish};
 use phalanx_math::check;
 use pulp::Simd;
 use rand::SeedableRng;
@@ -213,14 +213,11 @@ impl Trainer for Backprop {
                 gradient,
                 mu: None,
             };
-            let progress = Progress {
-                record: &record,
-                validation_fails: early.fails,
-                elapsed: began.elapsed(),
-            };
-            let verdict = self.stop.decide(&progress, None, observer);
-            epochs.push(record);
-            if let Some(reason) = verdict {
+            let fails = early.fails;
+            let end = self
+                .stop
+                .end_epoch(record, &mut epochs, fails, began, None, observer);
+            if let Some(reason) = end {
                 break reason;
             }
 

@@ -7,8 +7,8 @@ mod normal;
 
 use crate::regressor::Regressor;
 use crate::train::{
-    EarlyStopping, EpochRecord, Observer, Outcome, Performance, Problem, Progress, StopReason,
-    Trainer, TrainingRecord,
+    EarlyStopping, EpochRecord, Observer, Outcome, Performance, Problem, StopReason, Trainer,
+    TrainingRecord,
 };
 use crate::train::{StopRules, finish};
 use normal::Normal;
@@ -238,15 +238,12 @@ impl Trainer for LevenbergMarquardt {
                 gradient,
                 mu: Some(mu),
             };
-            let progress = Progress {
-                record: &record,
-                validation_fails: early.fails,
-                elapsed: began.elapsed(),
-            };
             let mu_spent = (mu > self.mu_max).then_some(StopReason::MuMax);
-            let verdict = self.stop.decide(&progress, mu_spent, observer);
-            epochs.push(record);
-            if let Some(reason) = verdict {
+            let fails = early.fails;
+            let end = self
+                .stop
+                .end_epoch(record, &mut epochs, fails, began, mu_spent, observer);
+            if let Some(reason) = end {
                 break reason;
             }
 
