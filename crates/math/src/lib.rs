@@ -18,6 +18,8 @@
 //! | [`Finger`], [`Hand`], [`Order`] | the hand as a type: one value per finger, arrays only through a named order | Appendix C of 002 (index first) and the thumb-first gloves |
 //! | [`Deg`], [`Rad`], [`AngleUnit`] | angles whose unit is in the type, for actuator boundaries | |
 //! | [`Limits`], [`Clamp`], [`Coupling`] | mechanical and electrical limits, checked once; coupled (mimic) joints | Table 1 and section 3.1 of 001_7bacaab08d08830a.txt |
+//! | [`check`] | the validation every crate uses, and [`impl_from_invalid!`] for their errors | |
+//! | [`Persist`], [`JsonFormat`], [`Versioned`] | readers, writers, crash-safe `save`, one versioned JSON layout | |
 //!
 //! Units: DH lengths in metres, angles in radians; [`Deg`] and [`Rad`]
 //! where a value meets an actuator. Everything else is unit-agnostic and
