@@ -28,7 +28,7 @@ fn hold() -> Result<(), Error> {
     println!("## Position hold (000, Table 4), 50 Hz sensing, 20 Hz network\n");
     let mut lp = MultiRate::new(50, 20)?;
     let mut gate = HoldGate::new(presets::extra_fingers::position_hold(), 6);
-    let mut targets = [0.0; 6];
+    let mut targets = [Deg(0.0); 6];
     // (middle flex x3 counts, RT force N, RF force N) per 50 Hz frame.
     let frames = [
         (40.0, 0.0, 0.0),
@@ -43,12 +43,12 @@ fn hold() -> Result<(), Error> {
     for (k, &(x3, f1, f2)) in frames.iter().enumerate() {
         // The slow stage stands in for the network: thumb flex ramps the servos.
         if let Some(angle) = lp.step(|| 10.0 * k as f64, |flex| flex + 20.0) {
-            targets = [angle; 6];
+            targets = [Deg(angle); 6];
         }
         let held = gate.apply(x3, f1, f2, &mut targets)?;
         println!(
             "  frame {k}: x3 {x3:>5.1}, F {f1:>4.1} / {f2:>4.1} N → hold {held:<5} servo targets {:>5.1}°",
-            targets[0]
+            targets[0].0
         );
     }
     println!();

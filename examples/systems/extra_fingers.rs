@@ -74,19 +74,19 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         let f_rt = if (20.0..23.0).contains(&t) { 9.8 } else { 0.5 };
         let (y1, y2) = (lp1.update(x1), lp2.update(x2));
         mapping.apply(&[y1, y2, x3], &mut commands)?;
-        let mut targets: [f64; 6] = core::array::from_fn(|i| commands[i].deg().0);
+        let mut targets: [Deg; 6] = core::array::from_fn(|i| commands[i].deg());
         if gate.apply(x3, f_rt, 0.0, &mut targets)? {
             held_s += 1.0 / fs;
         }
         raw.push((t, x1));
         filtered.push((t, y1));
         for (series, v) in servos.iter_mut().zip(targets) {
-            series.push((t, v));
+            series.push((t, v.0));
         }
         // Servo 90° is the straight finger (the offset block of 000).
-        let q = |a: &[f64]| {
+        let q = |a: &[Deg]| {
             a.iter()
-                .map(|d| (d - 90.0).to_radians())
+                .map(|d| (d.0 - 90.0).to_radians())
                 .collect::<Vec<_>>()
         };
         for (tip, (chain, angles)) in tips.iter_mut().zip([

@@ -3,7 +3,7 @@
 //! middle finger fully or either fingertip presses hard enough.
 
 use crate::error::Result;
-use phalanx_math::check;
+use phalanx_math::{Deg, check};
 
 /// Thresholds and optional hysteresis of the position hold.
 ///
@@ -107,22 +107,23 @@ impl PositionHold {
     }
 }
 
-/// Servo targets that freeze while a [`PositionHold`] holds.
+/// Servo targets (angles) that freeze while a [`PositionHold`] holds.
 ///
 /// ```
 /// use phalanx_control::{HoldGate, PositionHold};
+/// use phalanx_math::Deg;
 /// let mut gate = HoldGate::new(PositionHold::extra_fingers(), 6);
-/// let mut targets = [30.0; 6];
+/// let mut targets = [Deg(30.0); 6];
 /// gate.apply(50.0, 0.0, 0.0, &mut targets)?; // free: passes through
-/// let mut moved = [90.0; 6];
+/// let mut moved = [Deg(90.0); 6];
 /// gate.apply(120.0, 0.0, 0.0, &mut moved)?; // middle finger bent: hold
-/// assert_eq!(moved, [30.0; 6]);
+/// assert_eq!(moved, [Deg(30.0); 6]);
 /// # Ok::<(), phalanx_control::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct HoldGate {
     hold: PositionHold,
-    frozen: Vec<f64>,
+    frozen: Vec<Deg>,
     primed: bool,
 }
 
@@ -131,7 +132,7 @@ impl HoldGate {
     pub fn new(hold: PositionHold, servos: usize) -> Self {
         Self {
             hold,
-            frozen: vec![0.0; servos],
+            frozen: vec![Deg(0.0); servos],
             primed: false,
         }
     }
@@ -153,7 +154,7 @@ impl HoldGate {
         flex_x3: f64,
         force_rt: f64,
         force_rf: f64,
-        targets: &mut [f64],
+        targets: &mut [Deg],
     ) -> Result<bool> {
         check::same_len("servo targets", self.frozen.len(), targets.len())?;
         let held = self.hold.update(flex_x3, force_rt, force_rf);
@@ -215,14 +216,14 @@ mod tests {
     #[test]
     fn gate_freezes_the_last_free_targets() {
         let mut g = HoldGate::new(PositionHold::extra_fingers(), 2);
-        let mut t = [10.0, 20.0];
+        let mut t = [Deg(10.0), Deg(20.0)];
         assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap());
-        let mut t = [50.0, 60.0];
+        let mut t = [Deg(50.0), Deg(60.0)];
         assert!(g.apply(0.0, 10.0, 0.0, &mut t).unwrap());
-        assert_eq!(t, [10.0, 20.0]);
-        let mut t = [50.0, 60.0];
+        assert_eq!(t, [Deg(10.0), Deg(20.0)]);
+        let mut t = [Deg(50.0), Deg(60.0)];
         assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap());
-        assert_eq!(t, [50.0, 60.0]);
-        assert!(g.apply(0.0, 0.0, 0.0, &mut [0.0; 3]).is_err());
+        assert_eq!(t, [Deg(50.0), Deg(60.0)]);
+        assert!(g.apply(0.0, 0.0, 0.0, &mut [Deg(0.0); 3]).is_err());
     }
 }

@@ -364,6 +364,14 @@ mod tests {
             Regressor::from_json("{"),
             Err(FileError::Parse(_))
         ));
+        // Through a file, bit for bit.
+        use phalanx_math::Persist;
+        let path = std::env::temp_dir().join(format!("phalanx-net-{}.json", std::process::id()));
+        model.save(&path).unwrap();
+        let loaded = Regressor::load(&path).unwrap();
+        assert_eq!(bits(&loaded), bits(&model));
+        assert_eq!(loaded, model);
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]
