@@ -56,5 +56,6 @@ pub use error::{Error, Result};
 pub use ik::{IkModel, IkReport, IkSolver, IkStatus, Restarts};
 pub use soft::{
     FingertipForce, HandManipulabilityMap, ManipulabilityMap, MountedFinger, PinchContact,
-    SoftFinger, SoftHand, SoftIk, SoftIkReport, StaticsReport, StaticsStatus, WorkspacePoint,
+    SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport, StaticsReport, StaticsStatus,
+    WorkspacePoint,
 };

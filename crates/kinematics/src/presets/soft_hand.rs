@@ -8,7 +8,7 @@
 
 use crate::soft::{
     AbductionOffset, FlexionJoints, FlexionOffset, MountedFinger, Quadratic, Segments, SoftFinger,
-    SoftHand,
+    SoftFingerParams, SoftHand,
 };
 use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -28,8 +28,10 @@ fn quadratic(linear_mm: f64, quadratic_mm: f64) -> Quadratic {
 /// assert_eq!(f.segments.l_a, 0.031);
 /// assert_eq!(f.flexion_radius, 4.35e-3);
 /// ```
+// Tables I-III are valid parameters (tested).
+#[allow(clippy::expect_used)]
 pub fn finger() -> SoftFinger {
-    SoftFinger {
+    SoftFinger::new(SoftFingerParams {
         flexion_joints: FlexionJoints::Three,
         segments: Segments {
             l_a: 31.0 * MM,
@@ -54,14 +56,17 @@ pub fn finger() -> SoftFinger {
         abduction_stiffness: 762.1 * MM,
         max_bending: 145f64.to_radians(),
         max_abduction: 30f64.to_radians(),
-    }
+    })
+    .expect("Tables I-III are valid")
 }
 
 /// The thumb: two flexion joints (b and c), no `l_a`.
 // Its δ_z of Table II is 3.14 mm/rad², not π.
 #[allow(clippy::approx_constant)]
+// Tables I-III are valid parameters (tested).
+#[allow(clippy::expect_used)]
 pub fn thumb() -> SoftFinger {
-    SoftFinger {
+    SoftFinger::new(SoftFingerParams {
         flexion_joints: FlexionJoints::Two,
         segments: Segments {
             l_a: 0.0,
@@ -86,7 +91,8 @@ pub fn thumb() -> SoftFinger {
         abduction_stiffness: 831.2 * MM,
         max_bending: 145f64.to_radians(),
         max_abduction: 30f64.to_radians(),
-    }
+    })
+    .expect("Tables I-III are valid")
 }
 
 /// The whole hand in one frame: four fingers in a row and an opposed thumb

@@ -116,9 +116,46 @@ pub struct Segments {
 /// let bent = finger.fingertip(&[q, q, q, 0.0]);
 /// assert!(bent.x > 0.05 && bent.z < tip.z);
 /// ```
+///
+/// A finger is built from its [`SoftFingerParams`] by [`SoftFinger::new`],
+/// which checks them once (and so does loading one); it then reads them
+/// through `Deref` (`finger.max_bending`) and cannot be changed into an
+/// invalid one.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(try_from = "SoftFingerParams", into = "SoftFingerParams")
+)]
 pub struct SoftFinger {
+    params: SoftFingerParams,
+}
+
+impl TryFrom<SoftFingerParams> for SoftFinger {
+    type Error = Error;
+    fn try_from(params: SoftFingerParams) -> Result<Self> {
+        Self::new(params)
+    }
+}
+
+impl From<SoftFinger> for SoftFingerParams {
+    fn from(finger: SoftFinger) -> Self {
+        finger.params
+    }
+}
+
+impl core::ops::Deref for SoftFinger {
+    type Target = SoftFingerParams;
+    fn deref(&self) -> &SoftFingerParams {
+        &self.params
+    }
+}
+
+/// The parameters of a [`SoftFinger`], as plain data (Tables I-III of
+/// 003 for the presets); [`SoftFinger::new`] checks them.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct SoftFingerParams {
     /// Three flexion joints (fingers) or two (thumb).
     pub flexion_joints: FlexionJoints,
     /// Segment lengths, metres.
@@ -182,6 +219,23 @@ fn k(v: Vector2<f64>) -> Vector2<f64> {
 }
 
 impl SoftFinger {
+    /// A finger of checked `params`.
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFingerParams::validate`].
+    pub fn new(params: SoftFingerParams) -> Result<Self> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SoftFingerParams {
+        &self.params
+    }
+}
+
+impl SoftFingerParams {
     /// Checks that every parameter is finite, lengths and radii are
     /// non-negative (radii and stiffnesses positive), `l_a` is zero for a
     /// two-joint finger, and the limits are positive.
@@ -248,14 +302,19 @@ impl SoftFinger {
         }
         Ok(())
     }
+}
 
+impl SoftFinger {
     /// The same finger with all rotation-centre offsets zero: the plain
     /// pseudo-rigid link model of Fig. 4(b) and (d).
     pub fn without_offsets(&self) -> Self {
+        // Zero offsets keep the parameters valid.
         Self {
-            flexion_offset: FlexionOffset::default(),
-            abduction_offset: AbductionOffset::default(),
-            ..self.clone()
+            params: SoftFingerParams {
+                flexion_offset: FlexionOffset::default(),
+                abduction_offset: AbductionOffset::default(),
+                ..self.params.clone()
+            },
         }
     }
 
@@ -568,26 +627,38 @@ mod tests {
     }
 
     #[test]
-    fn validate_rejects_bad_parameters() {
-        let mut f = soft_hand::finger();
+    fn new_rejects_bad_parameters() {
+        let mut f = soft_hand::finger().params().clone();
         f.flexion_radius = 0.0;
         assert!(matches!(
-            f.validate(),
+            SoftFinger::new(f),
             Err(Error::InvalidParameter {
                 name: "flexion_radius",
                 ..
             })
         ));
-        let mut t = soft_hand::thumb();
+        let mut t = soft_hand::thumb().params().clone();
         t.segments.l_a = 0.01;
         assert!(matches!(
-            t.validate(),
+            SoftFinger::new(t),
             Err(Error::InvalidParameter { name: "l_a", .. })
         ));
-        let mut f = soft_hand::finger();
+        let mut f = soft_hand::finger().params().clone();
         f.flexion_offset.x.linear = f64::NAN;
-        assert!(f.validate().is_err());
-        assert!(soft_hand::finger().validate().is_ok() && soft_hand::thumb().validate().is_ok());
+        assert!(SoftFinger::new(f).is_err());
+        let good = soft_hand::finger();
+        assert_eq!(SoftFinger::new(good.params().clone()).unwrap(), good);
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn a_loaded_finger_is_checked() {
+        let f = soft_hand::finger();
+        let json = serde_json::to_string(&f).unwrap();
+        assert_eq!(serde_json::from_str::<SoftFinger>(&json).unwrap(), f);
+        let bad = json.replace("\"flexion_radius\":0.00435", "\"flexion_radius\":-1.0");
+        assert_ne!(bad, json);
+        assert!(serde_json::from_str::<SoftFinger>(&bad).is_err());
     }
 
     #[test]

@@ -148,7 +148,6 @@ impl SoftFinger {
     /// # Errors
     ///
     /// [`Error::NonFinite`] for a NaN or infinite target,
-    /// [`Error::InvalidParameter`] for an invalid finger.
     pub fn solve_ik(&self, target: &Vector3<f64>, settings: &SoftIk) -> Result<SoftIkReport> {
         self.check_ik_input(target)?;
         let (nb, na) = SEED_GRID;
@@ -206,8 +205,7 @@ impl SoftFinger {
     }
 
     fn check_ik_input(&self, target: &Vector3<f64>) -> Result<()> {
-        check::all_finite("target", target.as_slice())?;
-        self.validate()
+        Ok(check::all_finite("target", target.as_slice())?)
     }
 
     /// Damped Gauss–Newton on `[θ, q_d]`, projected onto the limits.

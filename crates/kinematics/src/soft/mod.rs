@@ -8,7 +8,10 @@ mod ik;
 mod statics;
 mod workspace;
 
-pub use finger::{AbductionOffset, FlexionJoints, FlexionOffset, Quadratic, Segments, SoftFinger};
+pub use finger::{
+    AbductionOffset, FlexionJoints, FlexionOffset, Quadratic, Segments, SoftFinger,
+    SoftFingerParams,
+};
 pub use ik::{SoftIk, SoftIkReport};
 pub use statics::{FingertipForce, PinchContact, StaticsReport, StaticsStatus};
 pub use workspace::{HandManipulabilityMap, ManipulabilityMap, WorkspacePoint};

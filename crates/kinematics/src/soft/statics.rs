@@ -153,7 +153,7 @@ impl SoftFinger {
     /// # Errors
     ///
     /// [`Error::NonFinite`] for NaN or infinite input,
-    /// [`Error::InvalidParameter`] for an invalid finger or contact,
+    /// [`Error::InvalidParameter`] for an invalid contact,
     /// [`Error::Solver`] if clarabel fails.
     pub fn motor_torques(
         &self,
@@ -163,7 +163,6 @@ impl SoftFinger {
     ) -> Result<StaticsReport> {
         check::all_finite("q", q)?;
         check::all_finite("force", force)?;
-        self.validate()?;
         for (name, value) in [
             ("bending_lever", contact.bending_lever),
             ("lateral_lever", contact.lateral_lever),
