@@ -60,10 +60,26 @@ impl PidGains {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "PidData"))]
 pub struct Pid {
     gains: PidGains,
     #[cfg_attr(feature = "serde", serde(skip))]
     state: PidState,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct PidData {
+    gains: PidGains,
+}
+
+/// A loaded controller passes [`Pid::new`]'s checks.
+#[cfg(feature = "serde")]
+impl TryFrom<PidData> for Pid {
+    type Error = Error;
+    fn try_from(d: PidData) -> Result<Self> {
+        Self::new(d.gains)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -164,9 +180,26 @@ impl Pid {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "LimiterData"))]
 pub struct RateLimiter {
     max_rate: f64,
     value: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+struct LimiterData {
+    max_rate: f64,
+    value: f64,
+}
+
+/// A loaded limiter passes [`RateLimiter::new`]'s checks.
+#[cfg(feature = "serde")]
+impl TryFrom<LimiterData> for RateLimiter {
+    type Error = Error;
+    fn try_from(d: LimiterData) -> Result<Self> {
+        Self::new(d.max_rate, d.value)
+    }
 }
 
 impl RateLimiter {
@@ -174,19 +207,12 @@ impl RateLimiter {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] unless `max_rate > 0` and `initial` is
-    /// finite.
+    /// [`Error::InvalidParameter`] unless `max_rate > 0`;
+    /// [`Error::NonFinite`] for a NaN or infinite `initial`.
     pub fn new(max_rate: f64, initial: f64) -> Result<Self> {
-        if !initial.is_finite() {
-            return Err(Error::InvalidParameter {
-                name: "initial",
-                value: initial,
-                reason: "must be finite",
-            });
-        }
         Ok(Self {
             max_rate: check::positive("max_rate", max_rate)?,
-            value: initial,
+            value: check::finite("initial", initial)?,
         })
     }
 
@@ -270,6 +296,22 @@ mod tests {
             derivative_tau: 0.0,
         })
         .unwrap()
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loaded_controllers_pass_their_constructors() {
+        let pid = Pid::soft_hand();
+        let json = serde_json::to_string(&pid).unwrap();
+        assert_eq!(serde_json::from_str::<Pid>(&json).unwrap(), pid);
+        let reversed = json.replace("[-1.0,1.0]", "[1.0,-1.0]");
+        assert_ne!(reversed, json);
+        assert!(serde_json::from_str::<Pid>(&reversed).is_err());
+        let limiter = RateLimiter::new(2.0, 0.5).unwrap();
+        let json = serde_json::to_string(&limiter).unwrap();
+        assert_eq!(serde_json::from_str::<RateLimiter>(&json).unwrap(), limiter);
+        let stuck = json.replace("\"max_rate\":2.0", "\"max_rate\":0.0");
+        assert!(serde_json::from_str::<RateLimiter>(&stuck).is_err());
     }
 
     #[test]
