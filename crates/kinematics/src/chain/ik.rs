@@ -11,6 +11,9 @@ use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 /// Largest change of one joint in one step, rad or m.
 const MAX_STEP: f64 = 0.3;
 
+/// Damping raises tried in one iteration.
+const MAX_DAMPING_RAISES: usize = 64;
+
 /// What the tool should reach.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum IkTarget {
@@ -188,7 +191,13 @@ impl DlsIk {
                 work.held[a] = (q[a] >= limits[a].1 && g > 0.0) || (q[a] <= limits[a].0 && g < 0.0);
             }
             let mut accepted = false;
-            while mu <= 1e8 * scale {
+            // At most a few dozen raises for finite values; the count
+            // bounds the loop when the scale is not.
+            for _ in 0..MAX_DAMPING_RAISES {
+                let ceiling = 1e8 * scale;
+                if mu.is_nan() || ceiling.is_nan() || mu > ceiling {
+                    break;
+                }
                 work.factor.copy_from_slice(&work.normal);
                 for a in 0..n {
                     work.factor[a * n + a] += mu;

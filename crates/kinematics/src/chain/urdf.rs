@@ -62,9 +62,16 @@ impl SerialChain {
             }
         }
         // Walk up from the tip to the root through each link's parent joint.
+        // A path has at most one joint per joint of the robot: a longer
+        // walk means the joints form a cycle.
         let mut path = Vec::new();
         let mut link = tip;
         while link != root {
+            if path.len() == robot.joints.len() {
+                return Err(Error::Urdf(format!(
+                    "the joints above link {tip} form a cycle"
+                )));
+            }
             let joint = robot
                 .joints
                 .iter()
@@ -303,6 +310,24 @@ mod tests {
         assert!(matches!(
             SerialChain::from_urdf_str(FINGER3, "tool", "base"),
             Err(Error::Urdf(_))
+        ));
+    }
+
+    #[test]
+    fn a_cycle_of_joints_is_an_error_not_a_hang() {
+        let joint = |name: &str, parent: &str, child: &str| {
+            format!(
+                r#"<joint name="{name}" type="fixed"><parent link="{parent}"/><child link="{child}"/></joint>"#
+            )
+        };
+        let urdf = format!(
+            r#"<robot name="loop"><link name="root"/><link name="a"/><link name="b"/>{}{}</robot>"#,
+            joint("ab", "a", "b"),
+            joint("ba", "b", "a"),
+        );
+        assert!(matches!(
+            SerialChain::from_urdf_str(&urdf, "root", "a"),
+            Err(Error::Urdf(ref m)) if m.contains("cycle")
         ));
     }
 

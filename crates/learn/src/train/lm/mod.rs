@@ -15,6 +15,10 @@ use normal::Normal;
 use phalanx_math::check;
 use std::time::Instant;
 
+/// Damped steps tried in one epoch before it ends unimproved; the next
+/// epoch tries again from the damping reached.
+const MAX_MU_RAISES: usize = 1000;
+
 /// Levenberg–Marquardt trainer.
 ///
 /// Each epoch forms the residual Jacobian `J` (by backpropagation, one
@@ -247,7 +251,12 @@ impl Trainer for LevenbergMarquardt {
                 break reason;
             }
 
-            while mu <= self.mu_max {
+            // Raise mu until a step lowers the error; the count bounds the
+            // loop whatever mu_inc is (the defaults need at most 13).
+            for _ in 0..MAX_MU_RAISES {
+                if mu > self.mu_max {
+                    break;
+                }
                 system.solve(mu, &mut step);
                 for ((c, t), s) in candidate.iter_mut().zip(&theta).zip(&step) {
                     *c = t - s;
@@ -394,6 +403,32 @@ mod tests {
             serde_json::from_str::<crate::Backprop>(&wild).is_err(),
             "{json}"
         );
+    }
+
+    #[test]
+    fn a_damping_factor_near_one_still_ends_each_epoch() {
+        // A linear net at its least-squares optimum: no step lowers the
+        // error, so every epoch raises mu, by 1 + 1e-15 at a time.
+        let data = Dataset::new(1, 1, vec![0.0, 1.0, 2.0, 3.0], vec![1.0, 2.9, 5.2, 6.8]).unwrap();
+        let all = Split::all(data.len()).unwrap();
+        let mut linear = Regressor::new(
+            &data,
+            &[],
+            &[Activation::Purelin],
+            Init::NguyenWidrow { seed: 0 },
+        )
+        .unwrap();
+        LevenbergMarquardt::default()
+            .train(&mut linear, &data, &all)
+            .unwrap();
+        let slow = LevenbergMarquardt::default()
+            .with_mu_inc(1.0 + 1e-15)
+            .unwrap()
+            .with_min_grad(0.0)
+            .unwrap()
+            .with_epochs(3);
+        let record = slow.train(&mut linear, &data, &all).unwrap();
+        assert!(record.epochs.len() <= 4, "{}", record.epochs.len());
     }
 
     #[test]
