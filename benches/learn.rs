@@ -23,22 +23,11 @@ use phalanx::na::{SMatrix, SVector};
 use std::hint::black_box;
 use std::time::Duration;
 
-const NET_A: &str = include_str!("../data/peers/netA.csv");
 const NET_B: &str = include_str!("../data/peers/netB.csv");
 const INIT_A: &str = include_str!("../data/peers/initA.csv");
 const INIT_B: &str = include_str!("../data/peers/initB.csv");
 
-/// The header rows of `netA.csv` and `netB.csv`: inputs, then targets.
-const NET_A_COLUMNS: [&str; 8] = [
-    "flex1_adc",
-    "flex2_adc",
-    "thumb_rot_deg",
-    "index_deg",
-    "middle_deg",
-    "ring_deg",
-    "pinky_deg",
-    "wrist_deg",
-];
+/// The header row of `netB.csv`: inputs, then targets.
 const NET_B_COLUMNS: [&str; 8] = [
     "dia_mm",
     "height_mm",
@@ -58,8 +47,7 @@ struct Net {
 }
 
 impl Net {
-    fn load(csv: &str, inits: &str, inputs: &[&str], outputs: &[&str], hidden: usize) -> Self {
-        let data = Dataset::from_csv(csv, inputs, outputs).unwrap();
+    fn load(data: Dataset, inits: &str, hidden: usize) -> Self {
         let inits = inits
             .lines()
             .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
@@ -76,12 +64,18 @@ impl Net {
     fn a() -> Self {
         Self {
             goal: 0.01,
-            ..Self::load(NET_A, INIT_A, &NET_A_COLUMNS[..2], &NET_A_COLUMNS[2..], 5)
+            // netA.csv, as the peers read it.
+            ..Self::load(
+                phalanx::presets::extra_fingers::flex_to_servo_set(),
+                INIT_A,
+                5,
+            )
         }
     }
 
     fn b() -> Self {
-        let mut net = Self::load(NET_B, INIT_B, &NET_B_COLUMNS[..3], &NET_B_COLUMNS[3..], 24);
+        let data = Dataset::from_csv(NET_B, &NET_B_COLUMNS[..3], &NET_B_COLUMNS[3..]).unwrap();
+        let mut net = Self::load(data, INIT_B, 24);
         net.goal = 1.01 * net.data.irreducible_mse();
         net
     }

@@ -23,6 +23,29 @@ pub enum IkTarget {
     Position(Vector3<f64>),
 }
 
+impl IkTarget {
+    /// Whether every number of the target is finite.
+    pub(super) fn check(&self) -> Result<()> {
+        match self {
+            IkTarget::Position(p) => Ok(check::all_finite("target", p.as_slice())?),
+            IkTarget::Pose(t) => super::check_isometry("target", t),
+        }
+    }
+}
+
+impl SerialChain {
+    /// `start` checked and clamped into `limits` (the chain's
+    /// [`SerialChain::variable_limits`]): where every chain solver begins.
+    pub(super) fn clamped_start(&self, start: &[f64], limits: &[(f64, f64)]) -> Result<Vec<f64>> {
+        self.check_q(start)?;
+        Ok(start
+            .iter()
+            .zip(limits)
+            .map(|(v, l)| v.clamp(l.0, l.1))
+            .collect())
+    }
+}
+
 /// Levenberg–Marquardt IK with adaptive damping, one attempt from the
 /// start; wrap it in [`crate::Restarts`] for random restarts and a time
 /// budget.
@@ -277,17 +300,9 @@ impl IkSolver for DlsIk {
     /// [`crate::Error::LengthMismatch`] for a start of the wrong length,
     /// [`crate::Error::NonFinite`] for a NaN target or start.
     fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
-        chain.check_q(start)?;
-        match target {
-            IkTarget::Position(p) => check::all_finite("target", p.as_slice())?,
-            IkTarget::Pose(t) => super::check_isometry("target", t)?,
-        }
         let limits = chain.variable_limits();
-        let mut q: Vec<f64> = start
-            .iter()
-            .zip(&limits)
-            .map(|(v, l)| v.clamp(l.0, l.1))
-            .collect();
+        let mut q = chain.clamped_start(start, &limits)?;
+        target.check()?;
         let (r, iterations) = self.attempt(chain, target, &mut q, &limits)?;
         let status = if self.converged(&r) {
             IkStatus::Converged

@@ -3,8 +3,8 @@
 //! tool towards its target, with posture regularisation, inside the joint
 //! position and velocity limits, solved with clarabel.
 
+use super::SerialChain;
 use super::ik::IkTarget;
-use super::{SerialChain, check_isometry};
 use crate::error::{Error, Result};
 use crate::ik::{IkReport, IkSolver, IkStatus};
 use clarabel::algebra::CscMatrix;
@@ -162,7 +162,7 @@ impl QpIk {
     /// clarabel fails.
     pub fn step(&self, chain: &SerialChain, q: &[f64], target: &IkTarget) -> Result<Vec<f64>> {
         self.check_posture(chain.dof())?;
-        check_target(target)?;
+        target.check()?;
         let mut j = Matrix6xX::zeros(chain.dof());
         let tip = chain.jacobian_into(q, &mut j)?;
         self.solve_step(chain, q, target, &j, &tip)
@@ -267,14 +267,8 @@ impl IkSolver for QpIk {
             self.orientation_tolerance,
         );
         self.check_posture(chain.dof())?;
-        check_target(target)?;
-        chain.check_q(start)?;
-        let limits = chain.variable_limits();
-        let mut q: Vec<f64> = start
-            .iter()
-            .zip(&limits)
-            .map(|(v, l)| v.clamp(l.0, l.1))
-            .collect();
+        target.check()?;
+        let mut q = chain.clamped_start(start, &chain.variable_limits())?;
         let mut j = Matrix6xX::zeros(chain.dof());
         let mut steps = 0;
         loop {
@@ -328,13 +322,6 @@ fn report(
         orientation_error: orientation,
         iterations: steps,
         attempts: 1,
-    }
-}
-
-fn check_target(target: &IkTarget) -> Result<()> {
-    match target {
-        IkTarget::Position(p) => Ok(check::all_finite("target", p.as_slice())?),
-        IkTarget::Pose(t) => check_isometry("target", t),
     }
 }
 
