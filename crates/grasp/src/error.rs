@@ -52,6 +52,17 @@ pub enum Error {
         got: usize,
     },
 
+    /// A size asked for more than its cap; refused before allocating.
+    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
+    TooLarge {
+        /// What would have been allocated.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX` on overflow).
+        requested: u128,
+        /// The largest size accepted.
+        cap: usize,
+    },
+
     /// An object size outside the range a grasp mode can hold.
     #[error("{size_mm} mm is {side} the {mode} limit of {limit_mm} mm")]
     SizeOutOfRange {

@@ -38,6 +38,17 @@ pub enum Error {
         got: usize,
     },
 
+    /// A size asked for more than its cap; refused before allocating.
+    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
+    TooLarge {
+        /// What would have been allocated.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX` on overflow).
+        requested: u128,
+        /// The largest size accepted.
+        cap: usize,
+    },
+
     /// A mimic joint refers to a joint that cannot be its master.
     #[error("joint {joint}: invalid mimic master {master}")]
     InvalidMimic {

@@ -48,12 +48,24 @@ pub enum Invalid {
         /// Length it had.
         got: usize,
     },
+    /// A size asked for more than its cap: refused before anything is
+    /// allocated.
+    TooLarge {
+        /// What would have been allocated.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX` when the product
+        /// of its factors overflows).
+        requested: u128,
+        /// The largest size accepted.
+        cap: usize,
+    },
 }
 
 /// Writes `impl From<phalanx_math::check::Invalid> for $error`, for an
 /// error enum with the variants `NonFinite { what, index, value }`,
 /// `InvalidParameter { name, value, reason }` and
-/// `LengthMismatch { what, expected, got }`.
+/// `LengthMismatch { what, expected, got }` and
+/// `TooLarge { what, requested, cap }`.
 #[macro_export]
 macro_rules! impl_from_invalid {
     ($error:ty) => {
@@ -81,6 +93,15 @@ macro_rules! impl_from_invalid {
                         what,
                         expected,
                         got,
+                    },
+                    Invalid::TooLarge {
+                        what,
+                        requested,
+                        cap,
+                    } => Self::TooLarge {
+                        what,
+                        requested,
+                        cap,
                     },
                 }
             }
@@ -216,6 +237,35 @@ pub fn same_len(what: &'static str, expected: usize, got: usize) -> Result<(), I
     }
 }
 
+/// The product of `factors` (the element count of a buffer about to be
+/// allocated) if it is at most `cap`.
+///
+/// The product is taken in `u128` with saturation, so sizes whose product
+/// overflows `usize` are refused rather than wrapped.
+///
+/// ```
+/// use phalanx_math::check;
+/// assert_eq!(check::size("grid", &[100, 100], 1 << 20), Ok(10_000));
+/// assert!(check::size("grid", &[usize::MAX, 2], 1 << 20).is_err());
+/// ```
+///
+/// # Errors
+///
+/// [`Invalid::TooLarge`] naming `what`, with the requested size.
+pub fn size(what: &'static str, factors: &[usize], cap: usize) -> Result<usize, Invalid> {
+    let requested = factors
+        .iter()
+        .fold(1u128, |n, &f| n.saturating_mul(f as u128));
+    match usize::try_from(requested) {
+        Ok(n) if n <= cap => Ok(n),
+        _ => Err(Invalid::TooLarge {
+            what,
+            requested,
+            cap,
+        }),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -249,6 +299,20 @@ mod tests {
             Err(Invalid::InvalidParameter { value, .. }) if value == f64::NEG_INFINITY
         ));
         assert!(ordered("l", (2.0, 1.0)).is_err());
+        assert_eq!(size("b", &[3, 4], 12), Ok(12));
+        assert_eq!(size("b", &[], 1), Ok(1));
+        assert_eq!(
+            size("b", &[3, 5], 12),
+            Err(Invalid::TooLarge {
+                what: "b",
+                requested: 15,
+                cap: 12
+            })
+        );
+        assert!(matches!(
+            size("b", &[usize::MAX, usize::MAX, usize::MAX], usize::MAX),
+            Err(Invalid::TooLarge { requested: u128::MAX, .. })
+        ));
         assert_eq!(same_len("v", 3, 3), Ok(()));
         assert_eq!(
             same_len("v", 3, 2),

@@ -37,6 +37,17 @@ pub enum Error {
         got: usize,
     },
 
+    /// A size asked for more than its cap; refused before allocating.
+    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
+    TooLarge {
+        /// What would have been allocated.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX` on overflow).
+        requested: u128,
+        /// The largest size accepted.
+        cap: usize,
+    },
+
     /// A matrix had a shape that the operation cannot take.
     #[error("{what}: expected a {expected_rows}x{expected_cols} matrix, got {rows}x{cols}")]
     ShapeMismatch {

@@ -37,6 +37,17 @@ pub enum Error {
         got: usize,
     },
 
+    /// A size asked for more than its cap; refused before allocating.
+    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
+    TooLarge {
+        /// What would have been allocated.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX` on overflow).
+        requested: u128,
+        /// The largest size accepted.
+        cap: usize,
+    },
+
     /// A calibration range is empty or reversed.
     #[error("channel {channel}: degenerate calibration, min {min} is not below max {max}")]
     DegenerateCalibration {

@@ -1,0 +1,68 @@
+//! Hostile inputs for property tests, shared by every phalanx crate.
+//!
+//! A broken sensor or a hand-edited file sends NaN, infinities, values near
+//! `f64::MAX`, subnormals and zeros far more often than a uniform float
+//! strategy would draw them. [`hostile_f64`] draws them often, mixed with
+//! ordinary values, so that a property such as "error or finite" or
+//! "finite and within limits" meets every class in a few hundred cases.
+//!
+//! ```
+//! use proptest::prelude::*;
+//! use proptest::strategy::ValueTree;
+//! use proptest::test_runner::TestRunner;
+//! let mut runner = TestRunner::deterministic();
+//! let drawn: Vec<f64> = (0..200)
+//!     .map(|_| phalanx_testkit::hostile_f64().new_tree(&mut runner).unwrap().current())
+//!     .collect();
+//! assert!(drawn.iter().any(|x| x.is_nan()));
+//! assert!(drawn.iter().any(|x| x.is_finite() && x.abs() < 10.0));
+//! ```
+
+use proptest::prelude::*;
+
+/// Values that break naive numeric code, each drawn on its own.
+pub const SPECIAL: [f64; 16] = [
+    f64::NAN,
+    f64::INFINITY,
+    f64::NEG_INFINITY,
+    f64::MAX,
+    f64::MIN,
+    1e308,
+    -1e308,
+    1e154,
+    f64::MIN_POSITIVE,
+    -f64::MIN_POSITIVE,
+    5e-324,
+    -5e-324,
+    1e-310,
+    0.0,
+    -0.0,
+    1.0,
+];
+
+/// A float that is one of [`SPECIAL`] about half the time, and otherwise
+/// any bit pattern or an ordinary value of moderate size.
+pub fn hostile_f64() -> impl Strategy<Value = f64> + Clone {
+    prop_oneof![
+        4 => proptest::sample::select(SPECIAL.to_vec()),
+        2 => proptest::num::f64::ANY,
+        3 => -1e3..1e3f64,
+    ]
+}
+
+/// A float in `range` most of the time, hostile otherwise: for inputs that
+/// are usually sane (sensor readings, angles) but sometimes not.
+pub fn mostly(range: core::ops::Range<f64>) -> impl Strategy<Value = f64> + Clone {
+    prop_oneof![3 => range, 1 => hostile_f64()]
+}
+
+/// A vector of `len` hostile floats.
+pub fn hostile_vec(len: impl Into<proptest::collection::SizeRange>) -> impl Strategy<Value = Vec<f64>> {
+    proptest::collection::vec(hostile_f64(), len)
+}
+
+/// Whether `x` is finite and inside `[lo, hi]`: the property every
+/// actuator-facing output must hold.
+pub fn within(x: f64, (lo, hi): (f64, f64)) -> bool {
+    x.is_finite() && lo <= x && x <= hi
+}
