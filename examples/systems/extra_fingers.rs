@@ -72,7 +72,8 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             30.0
         };
         let f_rt = if (20.0..23.0).contains(&t) { 9.8 } else { 0.5 };
-        let (y1, y2) = (lp1.update(x1), lp2.update(x2));
+        // x1 and x2 are finite, so the filters always have an output.
+        let (y1, y2) = (lp1.update(x1).unwrap_or(x1), lp2.update(x2).unwrap_or(x2));
         mapping.apply(&[y1, y2, x3], &mut commands)?;
         let mut targets: [Deg; 6] = core::array::from_fn(|i| commands[i].deg());
         if gate.apply(x3, f_rt, 0.0, &mut targets)? {

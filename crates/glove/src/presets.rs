@@ -198,9 +198,9 @@ pub mod telesar {
     pub fn nominal_calibration() -> GloveCalibration {
         let layout = phalanx_sensors::presets::telesar::glove();
         let channels = layout
-            .channels
+            .channels()
             .iter()
-            .map(|c| ChannelCalibration::new(c.name.clone(), 1.0, 2.4, 1.0, Direction::Rising))
+            .map(|c| ChannelCalibration::new(c.name(), 1.0, 2.4, 1.0, Direction::Rising))
             .collect::<phalanx_sensors::Result<Vec<_>>>()
             .expect("nominal range is valid");
         GloveCalibration::from_channels(layout, channels).expect("one calibration per channel")

@@ -93,7 +93,7 @@ pub use numdiff::{
 pub use persist::Persist;
 #[cfg(feature = "serde")]
 pub use persist::{JsonFormat, Versioned};
-pub use poly::{MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial};
+pub use poly::{MAX_DEGREE, MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial};
 pub use scale::MinMaxScaler;
 pub use table::{OutOfRange, Table1d};
 pub use units::{Angle, AngleUnit, Deg, Quantity, Rad};

@@ -13,6 +13,11 @@ use crate::error::{Error, Result};
 /// [`Polynomial::fit`]; beyond it the coefficients are dominated by noise.
 pub const MAX_FIT_CONDITION: f64 = 1e10;
 
+/// Highest degree a polynomial may have. Sensor curves are fitted with
+/// degree 5 at most; the cap keeps the quadratic-time monotonicity test and
+/// a loaded file's allocation small.
+pub const MAX_DEGREE: usize = 32;
+
 /// Maximum number of sub-intervals examined by [`Polynomial::monotonicity`].
 const MAX_SUBDIVISIONS: usize = 4096;
 
@@ -36,16 +41,50 @@ pub enum Monotonicity {
 /// use phalanx_math::Polynomial;
 /// // p(x) = 1 + 2x + 3x²
 /// let p = Polynomial::new(vec![1.0, 2.0, 3.0])?;
-/// assert_eq!(p.eval(2.0), 17.0);
-/// assert_eq!(p.derivative().eval(2.0), 14.0);
+/// assert_eq!(p.eval(2.0)?, 17.0);
+/// assert_eq!(p.derivative()?.eval(2.0)?, 14.0);
 /// # Ok::<(), phalanx_math::Error>(())
 /// ```
+///
+/// Loaded through the checks of [`Polynomial::normalised`].
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "PolyData", into = "PolyData")
+)]
 pub struct Polynomial {
     coeffs: Vec<f64>,
     center: f64,
     scale: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PolyData {
+    coeffs: Vec<f64>,
+    center: f64,
+    scale: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<PolyData> for Polynomial {
+    type Error = Error;
+    fn try_from(d: PolyData) -> Result<Self> {
+        Self::normalised(d.coeffs, d.center, d.scale)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<Polynomial> for PolyData {
+    fn from(p: Polynomial) -> Self {
+        Self {
+            coeffs: p.coeffs,
+            center: p.center,
+            scale: p.scale,
+        }
+    }
 }
 
 /// The result of a least-squares polynomial fit.
@@ -69,8 +108,8 @@ impl Polynomial {
     ///
     /// # Errors
     ///
-    /// [`Error::Empty`] for no coefficients, [`Error::NonFinite`] for NaN or
-    /// infinite ones.
+    /// [`Error::Empty`] for no coefficients, [`Error::TooLarge`] for more
+    /// than `MAX_DEGREE + 1`, [`Error::NonFinite`] for NaN or infinite ones.
     pub fn new(coeffs: Vec<f64>) -> Result<Self> {
         Self::normalised(coeffs, 0.0, 1.0)
     }
@@ -88,6 +127,7 @@ impl Polynomial {
                 what: "coefficients",
             });
         }
+        check::size("coefficients", &[coeffs.len()], MAX_DEGREE + 1)?;
         check::all_finite("coefficients", &coeffs)?;
         if !center.is_finite() {
             return Err(Error::InvalidParameter {
@@ -112,13 +152,14 @@ impl Polynomial {
     /// let x = [0.0, 1.0, 2.0, 3.0];
     /// let y = [1.0, 3.0, 5.0, 7.0];
     /// let fit = Polynomial::fit(&x, &y, 1)?;
-    /// assert!((fit.polynomial.eval(10.0) - 21.0).abs() < 1e-12);
+    /// assert!((fit.polynomial.eval(10.0)? - 21.0).abs() < 1e-12);
     /// assert!(fit.rms_residual < 1e-12);
     /// # Ok::<(), phalanx_math::Error>(())
     /// ```
     ///
     /// # Errors
     ///
+    /// [`Error::TooLarge`] for a degree above [`MAX_DEGREE`],
     /// [`Error::LengthMismatch`] when `x` and `y` differ in length,
     /// [`Error::TooFewPoints`] with fewer than `degree + 1` points,
     /// [`Error::NonFinite`] for NaN or infinite data,
@@ -127,6 +168,7 @@ impl Polynomial {
     /// above [`MAX_FIT_CONDITION`] (for example fewer distinct x than
     /// coefficients), [`Error::NoConvergence`] if the SVD fails.
     pub fn fit(x: &[f64], y: &[f64], degree: usize) -> Result<PolyFit> {
+        check::size("polynomial degree", &[degree], MAX_DEGREE)?;
         check::same_len("y", x.len(), y.len())?;
         let terms = degree + 1;
         if x.len() < terms {
@@ -140,8 +182,9 @@ impl Polynomial {
         check::all_finite("y", y)?;
         let x_min = x.iter().copied().fold(f64::INFINITY, f64::min);
         let x_max = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // Halved before adding, so that data near ±f64::MAX cannot overflow.
         let (center, scale) = if x_max > x_min {
-            (0.5 * (x_max + x_min), 0.5 * (x_max - x_min))
+            (0.5 * x_max + 0.5 * x_min, 0.5 * x_max - 0.5 * x_min)
         } else if degree == 0 {
             (x_min, 1.0)
         } else {
@@ -166,7 +209,8 @@ impl Polynomial {
         } else {
             f64::INFINITY
         };
-        if condition > MAX_FIT_CONDITION {
+        // NaN (a design matrix that overflowed) is refused with the rest.
+        if !(condition <= MAX_FIT_CONDITION) {
             return Err(Error::IllConditioned {
                 condition,
                 limit: MAX_FIT_CONDITION,
@@ -181,18 +225,15 @@ impl Polynomial {
                 *c += v[(k, j)] * w;
             }
         }
-        let polynomial = Self {
-            coeffs,
-            center,
-            scale,
-        };
+        // A subnormal scale or data near f64::MAX can still overflow here.
+        let polynomial = Self::normalised(coeffs, center, scale)?;
         let sse: f64 = x
             .iter()
             .zip(y)
-            .map(|(&xi, &yi)| (polynomial.eval(xi) - yi).powi(2))
+            .map(|(&xi, &yi)| (polynomial.horner(xi) - yi).powi(2))
             .sum();
         Ok(PolyFit {
-            rms_residual: (sse / x.len() as f64).sqrt(),
+            rms_residual: check::finite("fit residual", (sse / x.len() as f64).sqrt())?,
             polynomial,
             x_min,
             x_max,
@@ -220,15 +261,30 @@ impl Polynomial {
         self.scale
     }
 
-    /// `p(x)` by Horner's rule. A non-finite `x` gives a non-finite result.
+    /// `p(x)` by Horner's rule.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a non-finite `x` (`what` = "x"), or when
+    /// `p(x)` overflows `f64` (`what` = "p(x)").
     #[inline]
-    pub fn eval(&self, x: f64) -> f64 {
+    pub fn eval(&self, x: f64) -> Result<f64> {
+        check::finite("x", x)?;
+        Ok(check::finite("p(x)", self.horner(x))?)
+    }
+
+    fn horner(&self, x: f64) -> f64 {
         let t = (x - self.center) / self.scale;
         self.coeffs.iter().rev().fold(0.0, |acc, &c| acc * t + c)
     }
 
     /// The derivative `dp/dx`, in the same normalised variable.
-    pub fn derivative(&self) -> Self {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] when a coefficient overflows (a scale near the
+    /// smallest positive `f64`).
+    pub fn derivative(&self) -> Result<Self> {
         let coeffs = if self.coeffs.len() == 1 {
             vec![0.0]
         } else {
@@ -239,21 +295,23 @@ impl Polynomial {
                 .map(|(k, &c)| k as f64 * c / self.scale)
                 .collect()
         };
-        Self {
-            coeffs,
-            center: self.center,
-            scale: self.scale,
-        }
+        Self::normalised(coeffs, self.center, self.scale)
     }
 
     /// Coefficients in ascending powers of `x` itself.
     ///
     /// Expanding the normalised form loses precision when `|center| / scale`
     /// is large; evaluate with [`Polynomial::eval`] where accuracy matters.
-    pub fn power_coefficients(&self) -> Vec<f64> {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] when a coefficient overflows `f64`.
+    pub fn power_coefficients(&self) -> Result<Vec<f64>> {
         // t = (x − c)/s = α + β x, expanded by Horner in polynomial arithmetic.
         let (alpha, beta) = (-self.center / self.scale, 1.0 / self.scale);
-        compose_linear(&self.coeffs, alpha, beta)
+        let coeffs = compose_linear(&self.coeffs, alpha, beta);
+        check::all_finite("power coefficients", &coeffs)?;
+        Ok(coeffs)
     }
 
     /// Whether `p` rises, falls, or both on `[lo, hi]`.
@@ -276,8 +334,9 @@ impl Polynomial {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a non-finite bound, [`Error::DegenerateRange`]
-    /// unless `lo < hi`.
+    /// [`Error::NonFinite`] for a non-finite bound, or an interval so far
+    /// from the polynomial's center that its coefficients there overflow;
+    /// [`Error::DegenerateRange`] unless `lo < hi`.
     pub fn monotonicity(&self, lo: f64, hi: f64) -> Result<Monotonicity> {
         check_interval(lo, hi)?;
         // g(u) = p(lo + (hi − lo) u) on u ∈ [0, 1]; g' has the sign of p'.
@@ -294,6 +353,7 @@ impl Polynomial {
             return Ok(Monotonicity::Constant);
         }
         let bernstein = power_to_bernstein(&dg);
+        check::all_finite("derivative on the interval", &bernstein)?;
         let tol = 1e-12 * bernstein.iter().fold(0.0, |m: f64, b| m.max(b.abs()));
         if tol == 0.0 {
             return Ok(Monotonicity::Constant);
@@ -362,7 +422,7 @@ impl Polynomial {
                 return Err(Error::NotMonotone { what: "polynomial" });
             }
         };
-        let (y_lo, y_hi) = (self.eval(lo), self.eval(hi));
+        let (y_lo, y_hi) = (self.eval(lo)?, self.eval(hi)?);
         let (min, max) = if increasing {
             (y_lo, y_hi)
         } else {
@@ -377,7 +437,7 @@ impl Polynomial {
             if mid <= a || mid >= b {
                 break;
             }
-            if (self.eval(mid) < y) == increasing {
+            if (self.horner(mid) < y) == increasing {
                 a = mid;
             } else {
                 b = mid;
@@ -466,12 +526,12 @@ mod tests {
         assert!(fit.rms_residual < 1e-9);
         for &xi in &[100.0, 333.0, 1000.0] {
             assert_relative_eq!(
-                fit.polynomial.eval(xi),
+                fit.polynomial.eval(xi).unwrap(),
                 power_eval(&truth, xi),
                 max_relative = 1e-10
             );
         }
-        let power = fit.polynomial.power_coefficients();
+        let power = fit.polynomial.power_coefficients().unwrap();
         for (got, want) in power.iter().zip(truth) {
             assert_relative_eq!(*got, want, max_relative = 1e-6);
         }
@@ -487,7 +547,7 @@ mod tests {
         let (xm, ym) = (2.0, 10.1 / 5.0);
         let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - xm) * (b - ym)).sum();
         let slope = sxy / 10.0;
-        let c = fit.polynomial.power_coefficients();
+        let c = fit.polynomial.power_coefficients().unwrap();
         assert_relative_eq!(c[1], slope, epsilon = 1e-12);
         assert_relative_eq!(c[0], ym - slope * xm, epsilon = 1e-12);
     }
@@ -530,7 +590,7 @@ mod tests {
         ));
         // A constant can be fitted to equal x.
         let fit = Polynomial::fit(&[2.0, 2.0], &[1.0, 3.0], 0).unwrap();
-        assert_relative_eq!(fit.polynomial.eval(5.0), 2.0, epsilon = 1e-14);
+        assert_relative_eq!(fit.polynomial.eval(5.0).unwrap(), 2.0, epsilon = 1e-14);
     }
 
     #[test]
@@ -551,12 +611,51 @@ mod tests {
     }
 
     #[test]
+    fn sizes_and_overflow_are_refused() {
+        // Before the cap, a degree of usize::MAX overflowed `degree + 1`.
+        assert!(matches!(
+            Polynomial::fit(&[0.0, 1.0], &[0.0, 1.0], usize::MAX),
+            Err(Error::TooLarge { .. })
+        ));
+        assert!(matches!(
+            Polynomial::new(vec![1.0; MAX_DEGREE + 2]),
+            Err(Error::TooLarge { .. })
+        ));
+        // Data at ±1e308 used to give scale = inf and NaN coefficients.
+        let fit = Polynomial::fit(&[-1e308, 1e308], &[0.0, 1.0], 1).unwrap();
+        assert_relative_eq!(fit.polynomial.eval(0.0).unwrap(), 0.5);
+        let p = Polynomial::new(vec![0.0, 0.0, 1.0]).unwrap();
+        assert!(matches!(
+            p.eval(1e200),
+            Err(Error::NonFinite { what: "p(x)", .. })
+        ));
+        assert!(matches!(p.eval(f64::NAN), Err(Error::NonFinite { what: "x", .. })));
+        let tiny = Polynomial::normalised(vec![0.0, 1e300], 0.0, 1e-300).unwrap();
+        assert!(tiny.derivative().is_err());
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loading_checks_like_the_constructor() {
+        let p: Polynomial = serde_json::from_str(r#"{"coeffs":[1,2],"center":0,"scale":1}"#).unwrap();
+        assert_eq!(p, Polynomial::new(vec![1.0, 2.0]).unwrap());
+        for bad in [
+            r#"{"coeffs":[],"center":0,"scale":1}"#,
+            r#"{"coeffs":[1],"center":0,"scale":0}"#,
+            r#"{"coeffs":[1],"center":0,"scale":-1}"#,
+        ] {
+            assert!(serde_json::from_str::<Polynomial>(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
     fn derivative_of_normalised_form() {
         // p(x) = ((x − 3)/2)² has p'(x) = (x − 3)/2.
         let p = Polynomial::normalised(vec![0.0, 0.0, 1.0], 3.0, 2.0).unwrap();
-        let d = p.derivative();
-        assert_relative_eq!(d.eval(7.0), 2.0, epsilon = 1e-15);
-        assert_relative_eq!(p.derivative().derivative().derivative().eval(1.0), 0.0);
+        let d = p.derivative().unwrap();
+        assert_relative_eq!(d.eval(7.0).unwrap(), 2.0, epsilon = 1e-15);
+        let third = d.derivative().unwrap().derivative().unwrap();
+        assert_relative_eq!(third.eval(1.0).unwrap(), 0.0);
     }
 
     #[test]
@@ -641,10 +740,49 @@ mod tests {
             let x: Vec<f64> = (0..=2 * degree + 2).map(|i| x0 + width * i as f64 / (2 * degree + 2) as f64).collect();
             // Evaluate the truth in a normalised variable so values stay moderate.
             let truth = Polynomial::normalised(coeffs, x0 + 0.5 * width, 0.5 * width).unwrap();
-            let y: Vec<f64> = x.iter().map(|&v| truth.eval(v)).collect();
+            let y: Vec<f64> = x.iter().map(|&v| truth.eval(v).unwrap()).collect();
             let fit = Polynomial::fit(&x, &y, degree).unwrap();
             for (got, want) in fit.polynomial.coefficients().iter().zip(truth.coefficients()) {
                 prop_assert!(relative_eq!(*got, *want, epsilon = 1e-9));
+            }
+        }
+
+        /// Any polynomial that builds, any x: every method returns an error
+        /// or finite values.
+        #[test]
+        fn hostile_polynomials_are_finite_or_refuse(
+            coeffs in phalanx_testkit::hostile_vec(0..6),
+            center in phalanx_testkit::hostile_f64(),
+            scale in phalanx_testkit::hostile_f64(),
+            x in phalanx_testkit::hostile_f64(),
+            lo in phalanx_testkit::hostile_f64(),
+            hi in phalanx_testkit::hostile_f64(),
+        ) {
+            if let Ok(p) = Polynomial::normalised(coeffs, center, scale) {
+                if let Ok(y) = p.eval(x) { prop_assert!(y.is_finite()); }
+                if let Ok(d) = p.derivative() {
+                    prop_assert!(d.coefficients().iter().all(|c| c.is_finite()));
+                }
+                if let Ok(c) = p.power_coefficients() {
+                    prop_assert!(c.iter().all(|c| c.is_finite()));
+                }
+                let _verdict = p.monotonicity(lo, hi);
+                if let Ok(r) = p.inverse_on(x, lo, hi) {
+                    prop_assert!(r.is_finite() && lo <= r && r <= hi);
+                }
+            }
+        }
+
+        #[test]
+        fn hostile_fits_are_finite_or_refuse(
+            x in phalanx_testkit::hostile_vec(0..8),
+            y in phalanx_testkit::hostile_vec(0..8),
+            degree in prop_oneof![0usize..4, Just(usize::MAX), Just(MAX_DEGREE + 1)],
+        ) {
+            let n = x.len().min(y.len());
+            if let Ok(fit) = Polynomial::fit(&x[..n], &y[..n], degree) {
+                prop_assert!(fit.polynomial.coefficients().iter().all(|c| c.is_finite()));
+                prop_assert!(fit.rms_residual.is_finite() && fit.condition.is_finite());
             }
         }
 
@@ -654,8 +792,8 @@ mod tests {
         ) {
             let p = Polynomial::new(coeffs).unwrap();
             let verdict = p.monotonicity(-1.0, 1.0).unwrap();
-            let d = p.derivative();
-            let samples: Vec<f64> = (0..=2000).map(|i| d.eval(-1.0 + i as f64 / 1000.0)).collect();
+            let d = p.derivative().unwrap();
+            let samples: Vec<f64> = (0..=2000).map(|i| d.eval(-1.0 + i as f64 / 1000.0).unwrap()).collect();
             // Sampled sign changes beyond round-off prove non-monotonicity.
             let scale = samples.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let rises = samples.iter().any(|&v| v > 1e-6 * scale);
@@ -676,7 +814,7 @@ mod tests {
             // p(x) = a + b x + c x³ is strictly increasing.
             let p = Polynomial::new(vec![a, b, 0.0, c]).unwrap();
             let x = -1.0 + 2.0 * u;
-            let back = p.inverse_on(p.eval(x), -1.0, 1.0).unwrap();
+            let back = p.inverse_on(p.eval(x).unwrap(), -1.0, 1.0).unwrap();
             prop_assert!(relative_eq!(back, x, epsilon = 1e-12));
         }
     }

@@ -96,7 +96,8 @@ impl ChannelCalibration {
     /// # Errors
     ///
     /// [`Error::NonFinite`] for NaN or infinite bounds,
-    /// [`Error::DegenerateCalibration`] unless `raw_min < raw_max`,
+    /// [`Error::DegenerateCalibration`] unless `raw_min < raw_max` with a
+    /// span `raw_max − raw_min` that is finite,
     /// [`Error::InvalidParameter`] unless `full_scale` is positive and finite.
     pub fn new(
         channel: impl Into<String>,
@@ -107,7 +108,7 @@ impl ChannelCalibration {
     ) -> Result<Self> {
         let channel = channel.into();
         check::all_finite("calibration bounds", [raw_min, raw_max])?;
-        if raw_min >= raw_max {
+        if !(raw_min < raw_max && (raw_max - raw_min).is_finite()) {
             return Err(Error::DegenerateCalibration {
                 channel,
                 min: raw_min,
@@ -173,8 +174,9 @@ impl ChannelCalibration {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a NaN or infinite reading, and
-    /// [`Error::OutOfCalibratedRange`] outside the range under
+    /// [`Error::NonFinite`] for a NaN or infinite reading (or, under
+    /// [`OutOfRange::Extrapolate`], one so far out that the bend overflows),
+    /// and [`Error::OutOfCalibratedRange`] outside the range under
     /// [`OutOfRange::Error`].
     #[inline]
     pub fn normalise(&self, raw: f64) -> Result<Normalised> {
@@ -195,7 +197,7 @@ impl ChannelCalibration {
             Direction::Rising => (raw - self.raw_min) / (self.raw_max - self.raw_min),
             Direction::Inverted => (self.raw_max - raw) / (self.raw_max - self.raw_min),
         };
-        let value = fraction * self.full_scale;
+        let value = check::finite("normalised bend", fraction * self.full_scale)?;
         Ok(Normalised {
             // Round-off must not leave [0, Max] when clamping.
             value: if self.out_of_range == OutOfRange::Clamp {
@@ -262,6 +264,40 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn spans_beyond_f64_are_refused() {
+        // A span of 2e308 used to normalise every reading to NaN.
+        assert!(matches!(
+            ChannelCalibration::new("x", -1e308, 1e308, 1.0, Direction::Rising),
+            Err(Error::DegenerateCalibration { .. })
+        ));
+        let c = ChannelCalibration::new("x", 0.0, 1e-300, 1e300, Direction::Rising)
+            .unwrap()
+            .with_out_of_range(OutOfRange::Extrapolate);
+        assert!(matches!(c.normalise(1.0), Err(Error::NonFinite { .. })));
+    }
+
+    proptest! {
+        #[test]
+        fn hostile_calibrations_normalise_to_finite_or_refuse(
+            lo in phalanx_testkit::hostile_f64(),
+            hi in phalanx_testkit::hostile_f64(),
+            full in phalanx_testkit::hostile_f64(),
+            x in phalanx_testkit::hostile_f64(),
+            policy in proptest::sample::select(vec![OutOfRange::Clamp, OutOfRange::Extrapolate, OutOfRange::Error]),
+        ) {
+            if let Ok(c) = ChannelCalibration::new("x", lo, hi, full, Direction::Inverted) {
+                let c = c.with_out_of_range(policy);
+                if let Ok(n) = c.normalise(x) {
+                    prop_assert!(n.value.is_finite());
+                    if policy != OutOfRange::Extrapolate {
+                        prop_assert!(0.0 <= n.value && n.value <= full);
+                    }
+                }
+            }
+        }
     }
 
     proptest! {

@@ -34,14 +34,43 @@ pub enum SensorLeg {
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "DividerData", into = "DividerData")
+)]
 pub struct VoltageDivider {
-    /// Supply voltage, volts.
-    pub supply_volts: f64,
-    /// Fixed resistor, ohms.
-    pub fixed_ohms: f64,
-    /// Where the sensor sits.
-    pub sensor_leg: SensorLeg,
+    supply_volts: f64,
+    fixed_ohms: f64,
+    sensor_leg: SensorLeg,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DividerData {
+    supply_volts: f64,
+    fixed_ohms: f64,
+    sensor_leg: SensorLeg,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<DividerData> for VoltageDivider {
+    type Error = Error;
+    fn try_from(d: DividerData) -> Result<Self> {
+        Self::new(d.supply_volts, d.fixed_ohms, d.sensor_leg)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<VoltageDivider> for DividerData {
+    fn from(d: VoltageDivider) -> Self {
+        Self {
+            supply_volts: d.supply_volts,
+            fixed_ohms: d.fixed_ohms,
+            sensor_leg: d.sensor_leg,
+        }
+    }
 }
 
 impl VoltageDivider {
@@ -56,6 +85,21 @@ impl VoltageDivider {
             fixed_ohms: check::positive("fixed_ohms", fixed_ohms)?,
             sensor_leg,
         })
+    }
+
+    /// Supply voltage, volts.
+    pub fn supply_volts(&self) -> f64 {
+        self.supply_volts
+    }
+
+    /// Fixed resistor, ohms.
+    pub fn fixed_ohms(&self) -> f64 {
+        self.fixed_ohms
+    }
+
+    /// Where the sensor sits.
+    pub fn sensor_leg(&self) -> SensorLeg {
+        self.sensor_leg
     }
 
     /// The flex divider of the InMoov glove as Eq. (3.1) of
@@ -101,11 +145,22 @@ impl VoltageDivider {
     /// [`Error::InvalidParameter`] for a negative or non-finite resistance.
     pub fn volts(&self, sensor_ohms: f64) -> Result<f64> {
         check::non_negative("sensor_ohms", sensor_ohms)?;
-        let total = sensor_ohms + self.fixed_ohms;
-        Ok(match self.sensor_leg {
-            SensorLeg::Lower => self.supply_volts * sensor_ohms / total,
-            SensorLeg::Upper => self.supply_volts * self.fixed_ohms / total,
-        })
+        // The share of the supply across the output leg, in [0, 1], formed
+        // first so that no product of two large values can overflow.
+        let share = |leg: f64, other: f64| {
+            let total = leg + other;
+            if total == f64::INFINITY {
+                // Both finite but their sum overflowed: scale both down.
+                (leg / 2.0) / (leg / 2.0 + other / 2.0)
+            } else {
+                leg / total
+            }
+        };
+        Ok(self.supply_volts
+            * match self.sensor_leg {
+                SensorLeg::Lower => share(sensor_ohms, self.fixed_ohms),
+                SensorLeg::Upper => share(self.fixed_ohms, sensor_ohms),
+            })
     }
 
     /// Sensor resistance in ohms that gives output `volts`.
@@ -113,18 +168,21 @@ impl VoltageDivider {
     /// # Errors
     ///
     /// [`Error::AtRail`] unless `0 < volts < supply` (at a rail the sensor
-    /// is open or shorted and its resistance is not finite or zero).
+    /// is open or shorted and its resistance is not finite or zero), or so
+    /// close to a rail that the resistance is beyond `f64`.
     pub fn sensor_ohms(&self, volts: f64) -> Result<f64> {
+        let at_rail = Error::AtRail {
+            volts,
+            supply_volts: self.supply_volts,
+        };
         if !(volts > 0.0 && volts < self.supply_volts) {
-            return Err(Error::AtRail {
-                volts,
-                supply_volts: self.supply_volts,
-            });
+            return Err(at_rail);
         }
-        Ok(match self.sensor_leg {
-            SensorLeg::Lower => self.fixed_ohms * volts / (self.supply_volts - volts),
+        let ohms = match self.sensor_leg {
+            SensorLeg::Lower => self.fixed_ohms * (volts / (self.supply_volts - volts)),
             SensorLeg::Upper => self.fixed_ohms * (self.supply_volts / volts - 1.0),
-        })
+        };
+        if ohms.is_finite() { Ok(ohms) } else { Err(at_rail) }
     }
 }
 
@@ -141,10 +199,40 @@ impl VoltageDivider {
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "AdcData", into = "AdcData")
+)]
 pub struct Adc {
     bits: u32,
     reference_volts: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AdcData {
+    bits: u32,
+    reference_volts: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<AdcData> for Adc {
+    type Error = Error;
+    fn try_from(d: AdcData) -> Result<Self> {
+        Self::new(d.bits, d.reference_volts)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<Adc> for AdcData {
+    fn from(a: Adc) -> Self {
+        Self {
+            bits: a.bits,
+            reference_volts: a.reference_volts,
+        }
+    }
 }
 
 /// Whether a conversion hit an end of the ADC range.
@@ -220,6 +308,8 @@ impl Adc {
     /// [`Error::NonFinite`] for NaN or infinite volts.
     pub fn counts(&self, volts: f64) -> Result<AdcReading> {
         check::finite("adc input", volts)?;
+        // Volts far beyond the reference overflow to +inf here, which the
+        // saturation below handles like any large code.
         let code = (volts / self.reference_volts * f64::from(1u32 << self.bits)).floor();
         let max = f64::from(self.max_counts());
         Ok(if code <= 0.0 {
@@ -261,7 +351,7 @@ impl Adc {
                 max_counts: self.max_counts(),
             });
         }
-        Ok(f64::from(counts) * self.reference_volts / f64::from(1u32 << self.bits))
+        Ok(f64::from(counts) / f64::from(1u32 << self.bits) * self.reference_volts)
     }
 }
 
@@ -345,7 +435,51 @@ mod tests {
         ));
     }
 
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loading_checks_like_the_constructors() {
+        let d: VoltageDivider =
+            serde_json::from_str(r#"{"supply_volts":5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#).unwrap();
+        assert_eq!(d, VoltageDivider::inmoov_eq_3_1());
+        let bad = r#"{"supply_volts":-5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#;
+        assert!(serde_json::from_str::<VoltageDivider>(bad).is_err());
+        // Before, a 40-bit ADC loaded and then overflowed its shift.
+        assert!(serde_json::from_str::<Adc>(r#"{"bits":40,"reference_volts":5}"#).is_err());
+        let adc: Adc = serde_json::from_str(r#"{"bits":12,"reference_volts":3.3}"#).unwrap();
+        assert_eq!(adc.max_counts(), 4095);
+    }
+
     proptest! {
+        /// Any divider that builds, any reading: an error or a finite
+        /// value in the physical range.
+        #[test]
+        fn divider_and_adc_are_finite_or_refuse(
+            supply in phalanx_testkit::hostile_f64(),
+            fixed in phalanx_testkit::hostile_f64(),
+            x in phalanx_testkit::hostile_f64(),
+            upper in any::<bool>(),
+            bits in 0u32..40,
+            counts in any::<u32>(),
+        ) {
+            let leg = if upper { SensorLeg::Upper } else { SensorLeg::Lower };
+            if let Ok(d) = VoltageDivider::new(supply, fixed, leg) {
+                if let Ok(v) = d.volts(x) {
+                    prop_assert!(phalanx_testkit::within(v, (0.0, supply)), "{}", v);
+                }
+                if let Ok(r) = d.sensor_ohms(x) {
+                    prop_assert!(r.is_finite() && r >= 0.0, "{}", r);
+                }
+            }
+            if let Ok(adc) = Adc::new(bits, supply) {
+                if let Ok(r) = adc.counts(x) {
+                    prop_assert!(r.counts <= adc.max_counts());
+                }
+                if let Ok(v) = adc.volts(counts) {
+                    prop_assert!(phalanx_testkit::within(v, (0.0, supply)), "{}", v);
+                }
+            }
+        }
+
         #[test]
         fn divider_round_trips(ohms in 1.0..1e6f64, upper in any::<bool>()) {
             let leg = if upper { SensorLeg::Upper } else { SensorLeg::Lower };

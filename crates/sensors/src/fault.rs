@@ -79,7 +79,7 @@ impl FaultSettings {
         Self {
             rail_low: Some(2.0),
             rail_high: Some(1021.0),
-            stuck_samples: 2 * sample_hz,
+            stuck_samples: sample_hz.saturating_mul(2),
             stuck_tolerance: 1.0,
             range_margin: 0.25,
         }
@@ -206,6 +206,14 @@ mod tests {
 
     fn calibration() -> ChannelCalibration {
         ChannelCalibration::new("index", 300.0, 700.0, 110.0, Direction::Inverted).unwrap()
+    }
+
+    #[test]
+    fn any_rate_gives_settings() {
+        // 2 × u32::MAX overflowed (a panic in debug builds).
+        let s = FaultSettings::adc_10bit(u32::MAX);
+        assert_eq!(s.stuck_samples, u32::MAX);
+        assert!(s.validate().is_ok());
     }
 
     #[test]

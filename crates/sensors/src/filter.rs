@@ -36,16 +36,47 @@ pub fn rc_cutoff_hz(ohms: f64, farads: f64) -> Result<f64> {
 /// ```
 /// use phalanx_sensors::LowPass;
 /// let mut f = LowPass::new(5.0, 50.0)?; // 5 Hz cutoff at 50 Hz sampling
-/// assert_eq!(f.update(300.0), 300.0);   // no start-up lag
-/// let y = f.update(400.0);
+/// assert_eq!(f.update(f64::NAN), None);     // nothing good seen yet
+/// assert_eq!(f.update(300.0), Some(300.0)); // no start-up lag
+/// let y = f.update(400.0).unwrap();
 /// assert!(y > 300.0 && y < 400.0);
+/// assert_eq!(f.update(f64::INFINITY), Some(y)); // a glitch holds the output
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
+///
+/// Saved and loaded as its smoothing factor (`{"alpha": …}`, checked on
+/// load); the state starts empty after loading.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "LowPassData", into = "LowPassData")
+)]
 pub struct LowPass {
     alpha: f64,
     state: Option<f64>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LowPassData {
+    alpha: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<LowPassData> for LowPass {
+    type Error = Error;
+    fn try_from(d: LowPassData) -> Result<Self> {
+        Self::from_alpha(d.alpha)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<LowPass> for LowPassData {
+    fn from(f: LowPass) -> Self {
+        Self { alpha: f.alpha }
+    }
 }
 
 impl LowPass {
@@ -61,6 +92,22 @@ impl LowPass {
             alpha: 1.0 - (-2.0 * PI * ratio).exp(),
             state: None,
         })
+    }
+
+    /// A filter of smoothing factor `alpha`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] unless `0 < alpha <= 1`.
+    pub fn from_alpha(alpha: f64) -> Result<Self> {
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "alpha",
+                value: alpha,
+                reason: "must be in (0, 1]",
+            });
+        }
+        Ok(Self { alpha, state: None })
     }
 
     /// The filter of an RC stage (Eq. (3.3) of 002_e7a614811c84d710.txt)
@@ -89,19 +136,20 @@ impl LowPass {
     }
 
     /// Filters one sample. A non-finite sample leaves the state unchanged
-    /// and returns the last output (NaN only before the first finite
-    /// sample); callers flag such samples with [`crate::FaultDetector`].
+    /// and returns the last output; `None` only until the first finite
+    /// sample. Callers flag such samples with [`crate::FaultDetector`].
     #[inline]
-    pub fn update(&mut self, x: f64) -> f64 {
-        if !x.is_finite() {
-            return self.state.unwrap_or(f64::NAN);
+    pub fn update(&mut self, x: f64) -> Option<f64> {
+        if x.is_finite() {
+            // A convex combination of two finite values cannot overflow the
+            // way `y + α (x − y)` does for x and y of opposite signs near
+            // f64::MAX; the fallback only covers the last rounding.
+            let y = self
+                .state
+                .map_or(x, |y| (1.0 - self.alpha) * y + self.alpha * x);
+            self.state = Some(if y.is_finite() { y } else { x });
         }
-        let y = match self.state {
-            None => x,
-            Some(y) => y + self.alpha * (x - y),
-        };
-        self.state = Some(y);
-        y
+        self.state
     }
 }
 
@@ -114,14 +162,51 @@ impl LowPass {
 /// | `min_cutoff_hz` | cutoff at rest; lower is smoother | Hz |
 /// | `beta` | cutoff increase per unit of speed; higher lags less | Hz per (unit/s) |
 /// | `derivative_cutoff_hz` | cutoff of the speed estimate (1 Hz is usual) | Hz |
+///
+/// Saved and loaded as its four settings (checked on load by
+/// [`OneEuro::new`]); the state starts empty after loading.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "OneEuroData", into = "OneEuroData")
+)]
 pub struct OneEuro {
     sample_hz: f64,
     min_cutoff_hz: f64,
     beta: f64,
     derivative_cutoff_hz: f64,
     state: Option<(f64, f64)>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct OneEuroData {
+    sample_hz: f64,
+    min_cutoff_hz: f64,
+    beta: f64,
+    derivative_cutoff_hz: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<OneEuroData> for OneEuro {
+    type Error = Error;
+    fn try_from(d: OneEuroData) -> Result<Self> {
+        Self::new(d.sample_hz, d.min_cutoff_hz, d.beta, d.derivative_cutoff_hz)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<OneEuro> for OneEuroData {
+    fn from(f: OneEuro) -> Self {
+        Self {
+            sample_hz: f.sample_hz,
+            min_cutoff_hz: f.min_cutoff_hz,
+            beta: f.beta,
+            derivative_cutoff_hz: f.derivative_cutoff_hz,
+        }
+    }
 }
 
 impl OneEuro {
@@ -159,21 +244,23 @@ impl OneEuro {
 
     /// Filters one sample; non-finite samples are treated as by
     /// [`LowPass::update`].
-    pub fn update(&mut self, x: f64) -> f64 {
-        if !x.is_finite() {
-            return self.state.map_or(f64::NAN, |(y, _)| y);
-        }
-        let (y, dy) = match self.state {
-            None => (x, 0.0),
-            Some((y_prev, dy_prev)) => {
+    pub fn update(&mut self, x: f64) -> Option<f64> {
+        if x.is_finite() {
+            let next = self.state.map(|(y_prev, dy_prev)| {
                 let speed = (x - y_prev) * self.sample_hz;
-                let dy = dy_prev + self.alpha(self.derivative_cutoff_hz) * (speed - dy_prev);
-                let cutoff = self.min_cutoff_hz + self.beta * dy.abs();
-                (y_prev + self.alpha(cutoff) * (x - y_prev), dy)
-            }
-        };
-        self.state = Some((y, dy));
-        y
+                let a = self.alpha(self.derivative_cutoff_hz);
+                let dy = (1.0 - a) * dy_prev + a * speed;
+                let b = self.alpha(self.min_cutoff_hz + self.beta * dy.abs());
+                ((1.0 - b) * y_prev + b * x, dy)
+            });
+            // A jump too large for the speed estimate (it overflowed) starts
+            // the filter again at the sample instead of poisoning it.
+            self.state = match next {
+                Some((y, dy)) if y.is_finite() && dy.is_finite() => Some((y, dy)),
+                _ => Some((x, 0.0)),
+            };
+        }
+        self.state.map(|(y, _)| y)
     }
 }
 
@@ -193,13 +280,46 @@ impl OneEuro {
 /// assert_eq!(used, vec![0, 2, 5, 7, 10]);
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
+///
+/// Saved and loaded as its two rates (checked on load); the counters start
+/// at sample 0 after loading.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "DividerData", into = "DividerData")
+)]
 pub struct RateDivider {
     input_hz: u32,
     output_hz: u32,
     next_input: u64,
     next_output: u64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DividerData {
+    input_hz: u32,
+    output_hz: u32,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<DividerData> for RateDivider {
+    type Error = Error;
+    fn try_from(d: DividerData) -> Result<Self> {
+        Self::new(d.input_hz, d.output_hz)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<RateDivider> for DividerData {
+    fn from(d: RateDivider) -> Self {
+        Self {
+            input_hz: d.input_hz,
+            output_hz: d.output_hz,
+        }
+    }
 }
 
 impl RateDivider {
@@ -228,15 +348,21 @@ impl RateDivider {
     /// this sample.
     pub fn tick(&mut self) -> bool {
         let i = self.next_input;
-        self.next_input += 1;
         // Output k (at k / output_hz s) uses input i when i is the newest
         // sample by then: i / input_hz <= k / output_hz < (i + 1) / input_hz.
-        if self.next_output * u64::from(self.input_hz) < (i + 1) * u64::from(self.output_hz) {
+        // Both counters stay below one second's worth (they restart at each
+        // whole second, when exactly `output_hz` outputs have been due), so
+        // the products stay below 2^64 however long the stream runs.
+        let due = self.next_output * u64::from(self.input_hz) < (i + 1) * u64::from(self.output_hz);
+        if due {
             self.next_output += 1;
-            true
-        } else {
-            false
         }
+        self.next_input += 1;
+        if self.next_input == u64::from(self.input_hz) {
+            self.next_input = 0;
+            self.next_output = 0;
+        }
+        due
     }
 
     /// Starts again from sample 0.
@@ -257,10 +383,11 @@ mod tests {
         // After n samples of a unit step, y = 1 − exp(−2π fc n / fs).
         let mut f = LowPass::new(2.0, 50.0).unwrap();
         f.update(0.0);
-        let mut y = 0.0;
+        let mut y = None;
         for _ in 0..10 {
             y = f.update(1.0);
         }
+        let y = y.unwrap();
         assert_relative_eq!(
             y,
             1.0 - (-2.0 * PI * 2.0 * 10.0 / 50.0f64).exp(),
@@ -286,9 +413,9 @@ mod tests {
     #[test]
     fn low_pass_ignores_non_finite() {
         let mut f = LowPass::new(1.0, 50.0).unwrap();
-        assert!(f.update(f64::NAN).is_nan());
-        assert_eq!(f.update(2.0), 2.0);
-        assert_eq!(f.update(f64::INFINITY), 2.0);
+        assert_eq!(f.update(f64::NAN), None);
+        assert_eq!(f.update(2.0), Some(2.0));
+        assert_eq!(f.update(f64::INFINITY), Some(2.0));
         assert_eq!(f.state(), Some(2.0));
     }
 
@@ -301,8 +428,8 @@ mod tests {
         let (mut ys, mut yf) = (0.0, 0.0);
         for i in 1..=25 {
             let x = 10.0 * i as f64; // a ramp of 500 units/s
-            ys = slow.update(x);
-            yf = fast.update(x);
+            ys = slow.update(x).unwrap();
+            yf = fast.update(x).unwrap();
         }
         // With beta > 0 the filter lags the ramp far less.
         assert!(250.0 - yf < 0.2 * (250.0 - ys), "fast {yf}, slow {ys}");
@@ -316,6 +443,67 @@ mod tests {
     fn divider_rejects_bad_rates() {
         assert!(RateDivider::new(20, 50).is_err());
         assert!(RateDivider::new(50, 0).is_err());
+    }
+
+    #[test]
+    fn divider_counts_never_overflow() {
+        // Before the counters restarted each second, the product of the
+        // output count and 4e9 Hz overflowed u64 after about 4.6e9 outputs.
+        let mut d = RateDivider::new(u32::MAX, u32::MAX - 1).unwrap();
+        d.next_input = u64::from(u32::MAX) - 2;
+        d.next_output = u64::from(u32::MAX) - 2;
+        assert!(d.tick());
+        assert!(!d.tick());
+        assert_eq!((d.next_input, d.next_output), (0, 0));
+        assert!(d.tick());
+    }
+
+    #[test]
+    #[cfg(feature = "serde")]
+    fn filters_load_through_their_checks() {
+        let f: LowPass = serde_json::from_str(r#"{"alpha":0.25}"#).unwrap();
+        assert_eq!(f.alpha(), 0.25);
+        for bad in [r#"{"alpha":0}"#, r#"{"alpha":1.5}"#, r#"{"alpha":0.5,"state":3}"#] {
+            assert!(serde_json::from_str::<LowPass>(bad).is_err(), "{bad}");
+        }
+        let e = OneEuro::new(50.0, 1.0, 0.1, 1.0).unwrap();
+        let back: OneEuro = serde_json::from_str(&serde_json::to_string(&e).unwrap()).unwrap();
+        assert_eq!(back, e);
+        let bad = r#"{"sample_hz":-50,"min_cutoff_hz":1,"beta":0,"derivative_cutoff_hz":1}"#;
+        assert!(serde_json::from_str::<OneEuro>(bad).is_err());
+        assert!(serde_json::from_str::<RateDivider>(r#"{"input_hz":20,"output_hz":50}"#).is_err());
+    }
+
+    proptest! {
+        /// Any sample sequence: the output is finite once a finite sample
+        /// came, and after the glitch a steady signal brings both filters
+        /// back at least as fast as their slowest rate.
+        #[test]
+        fn filters_survive_hostile_samples(
+            xs in phalanx_testkit::hostile_vec(1..40),
+            level in -1e3..1e3f64,
+            n in 60..80i32,
+        ) {
+            let mut lp = LowPass::new(5.0, 50.0).unwrap();
+            let mut euro = OneEuro::new(50.0, 1.0, 0.5, 1.0).unwrap();
+            for &x in &xs {
+                for y in [lp.update(x), euro.update(x)].into_iter().flatten() {
+                    prop_assert!(y.is_finite());
+                }
+            }
+            let (mut a, mut c) = (0.0, 0.0);
+            for _ in 0..n {
+                a = lp.update(level).unwrap();
+                c = euro.update(level).unwrap();
+            }
+            // The distance to the level shrinks by (1 − α) per sample, with
+            // α at its smallest (the rest cutoff) for the One Euro filter.
+            let start = xs.iter().filter(|x| x.is_finite()).fold(level.abs(), |m, x| m.max(x.abs()));
+            let left = |alpha: f64| 2.0 * start * (1.0 - alpha).powi(n) + 1e-9 * (1.0 + level.abs());
+            let rest_alpha = 1.0 / (1.0 + 50.0 / (2.0 * PI));
+            prop_assert!((a - level).abs() <= left(lp.alpha()), "{} vs {}", a, level);
+            prop_assert!((c - level).abs() <= left(rest_alpha), "{} vs {}", c, level);
+        }
     }
 
     proptest! {

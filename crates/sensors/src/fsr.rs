@@ -34,14 +34,51 @@ pub struct ForceReading {
 /// assert!((fsr.force(threshold)?.newtons - 9.3).abs() < 1e-9);
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
+///
+/// Loaded through the checks of [`FsrCalibration::from_polynomial`].
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "FsrData", into = "FsrData")
+)]
 pub struct FsrCalibration {
     /// Force in newtons as a polynomial of counts.
     newtons: Polynomial,
     min_counts: f64,
     max_counts: f64,
     out_of_range: OutOfRange,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FsrData {
+    newtons: Polynomial,
+    min_counts: f64,
+    max_counts: f64,
+    out_of_range: OutOfRange,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<FsrData> for FsrCalibration {
+    type Error = Error;
+    fn try_from(d: FsrData) -> Result<Self> {
+        Ok(Self::from_polynomial(d.newtons, (d.min_counts, d.max_counts))?
+            .with_out_of_range(d.out_of_range))
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<FsrCalibration> for FsrData {
+    fn from(c: FsrCalibration) -> Self {
+        Self {
+            newtons: c.newtons,
+            min_counts: c.min_counts,
+            max_counts: c.max_counts,
+            out_of_range: c.out_of_range,
+        }
+    }
 }
 
 impl FsrCalibration {
@@ -61,16 +98,36 @@ impl FsrCalibration {
             x_max,
             ..
         } = Polynomial::fit(adc_counts, &newtons, degree)?;
-        if x_min >= x_max || polynomial.monotonicity(x_min, x_max)? != Monotonicity::Increasing {
-            return Err(Error::NotMonotone {
-                min_counts: x_min,
-                max_counts: x_max,
-            });
+        Self::from_polynomial(polynomial, (x_min, x_max))
+    }
+
+    /// A curve from a known polynomial (newtons of counts), trusted on
+    /// `counts_range`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NotMonotone`] unless the range is finite with `min < max` and
+    /// the force rises over it to finite values.
+    pub fn from_polynomial(newtons: Polynomial, counts_range: (f64, f64)) -> Result<Self> {
+        let (min_counts, max_counts) = counts_range;
+        let not_monotone = Error::NotMonotone {
+            min_counts,
+            max_counts,
+        };
+        let rising = min_counts < max_counts
+            && newtons.eval(min_counts).is_ok()
+            && newtons.eval(max_counts).is_ok()
+            && matches!(
+                newtons.monotonicity(min_counts, max_counts),
+                Ok(Monotonicity::Increasing)
+            );
+        if !rising {
+            return Err(not_monotone);
         }
         Ok(Self {
-            newtons: polynomial,
-            min_counts: x_min,
-            max_counts: x_max,
+            newtons,
+            min_counts,
+            max_counts,
             out_of_range: OutOfRange::Clamp,
         })
     }
@@ -98,9 +155,9 @@ impl FsrCalibration {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for NaN or infinite counts,
-    /// [`Error::OutOfCalibratedRange`] outside the range under
-    /// [`OutOfRange::Error`].
+    /// [`Error::NonFinite`] for NaN or infinite counts, or an extrapolated
+    /// force beyond `f64`; [`Error::OutOfCalibratedRange`] outside the range
+    /// under [`OutOfRange::Error`].
     pub fn force(&self, adc_counts: f64) -> Result<ForceReading> {
         check::finite("fsr counts", adc_counts)?;
         let range = if adc_counts < self.min_counts {
@@ -122,7 +179,7 @@ impl FsrCalibration {
             }
         };
         Ok(ForceReading {
-            newtons: self.newtons.eval(counts),
+            newtons: self.newtons.eval(counts)?,
             range,
         })
     }
@@ -138,8 +195,8 @@ impl FsrCalibration {
     pub fn counts_for_force(&self, newtons: f64) -> Result<f64> {
         check::finite("force", newtons)?;
         let (lo, hi) = (
-            self.newtons.eval(self.min_counts),
-            self.newtons.eval(self.max_counts),
+            self.newtons.eval(self.min_counts)?,
+            self.newtons.eval(self.max_counts)?,
         );
         if !(lo..=hi).contains(&newtons) {
             return Err(Error::OutOfCalibratedRange {
@@ -191,6 +248,41 @@ mod tests {
             Err(Error::OutOfCalibratedRange { .. })
         ));
         assert!(matches!(fsr.force(f64::NAN), Err(Error::NonFinite { .. })));
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loading_checks_the_curve() {
+        let fsr = cubic_fsr();
+        let json = serde_json::to_string(&fsr).unwrap();
+        assert_eq!(serde_json::from_str::<FsrCalibration>(&json).unwrap(), fsr);
+        // A reversed range used to load and then panic in `clamp`.
+        let reversed = json
+            .replace("\"min_counts\":50.0", "\"min_counts\":5000.0");
+        assert_ne!(reversed, json);
+        assert!(serde_json::from_str::<FsrCalibration>(&reversed).is_err());
+        let falling = Polynomial::new(vec![1.0, -1.0]).unwrap();
+        assert!(matches!(
+            FsrCalibration::from_polynomial(falling, (0.0, 1.0)),
+            Err(Error::NotMonotone { .. })
+        ));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn hostile_counts_give_finite_force_or_refuse(x in phalanx_testkit::hostile_f64(), extrapolate in proptest::bool::ANY) {
+            let mut fsr = cubic_fsr();
+            if extrapolate {
+                fsr = fsr.with_out_of_range(OutOfRange::Extrapolate);
+            }
+            if let Ok(f) = fsr.force(x) {
+                proptest::prop_assert!(f.newtons.is_finite());
+            }
+            if let Ok(c) = fsr.counts_for_force(x) {
+                let (lo, hi) = fsr.counts_range();
+                proptest::prop_assert!(lo <= c && c <= hi);
+            }
+        }
     }
 
     #[test]

@@ -8,20 +8,49 @@ use crate::fault::{FaultDetector, FaultSettings, Health};
 use crate::filter::LowPass;
 use phalanx_math::check;
 
-/// How one channel is read and normalised.
+/// How one channel is read and normalised; loaded through the checks of
+/// [`ChannelSpec::new`].
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "SpecData", into = "SpecData")
+)]
 pub struct ChannelSpec {
-    /// Channel name, used in errors and reports.
-    pub name: String,
-    /// The `Max` of Eq. (1) of 001_7bacaab08d08830a.txt: the bend reported
-    /// at full flexion.
-    pub full_scale: f64,
-    /// Which way the raw value moves with flexion.
-    pub direction: Direction,
-    /// Smallest recorded range (raw units) that counts as the sensor having
-    /// moved during calibration.
-    pub min_range: f64,
+    name: String,
+    full_scale: f64,
+    direction: Direction,
+    min_range: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpecData {
+    name: String,
+    full_scale: f64,
+    direction: Direction,
+    min_range: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<SpecData> for ChannelSpec {
+    type Error = Error;
+    fn try_from(d: SpecData) -> Result<Self> {
+        Self::new(d.name, d.full_scale, d.direction, d.min_range)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<ChannelSpec> for SpecData {
+    fn from(c: ChannelSpec) -> Self {
+        Self {
+            name: c.name,
+            full_scale: c.full_scale,
+            direction: c.direction,
+            min_range: c.min_range,
+        }
+    }
 }
 
 impl ChannelSpec {
@@ -44,17 +73,63 @@ impl ChannelSpec {
             min_range: check::positive("min_range", min_range)?,
         })
     }
+
+    /// A spec from the presets' constants, which the preset tests check.
+    pub(crate) fn preset(name: &str, full_scale: f64, direction: Direction, min_range: f64) -> Self {
+        Self {
+            name: name.to_string(),
+            full_scale,
+            direction,
+            min_range,
+        }
+    }
+
+    /// Channel name, used in errors and reports.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The `Max` of Eq. (1) of 001_7bacaab08d08830a.txt: the bend reported
+    /// at full flexion.
+    pub fn full_scale(&self) -> f64 {
+        self.full_scale
+    }
+
+    /// Which way the raw value moves with flexion.
+    pub fn direction(&self) -> Direction {
+        self.direction
+    }
+
+    /// Smallest recorded range (raw units) that counts as the sensor having
+    /// moved during calibration.
+    pub fn min_range(&self) -> f64 {
+        self.min_range
+    }
 }
 
-/// The channels of a glove, in frame order.
+/// The channels of a glove, in frame order (each spec checked when built
+/// or loaded).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct GloveLayout {
-    /// One spec per channel.
-    pub channels: Vec<ChannelSpec>,
+    channels: Vec<ChannelSpec>,
 }
 
 impl GloveLayout {
+    /// A layout of these channels, in frame order.
+    pub fn new(channels: Vec<ChannelSpec>) -> Self {
+        Self { channels }
+    }
+
+    /// One spec per channel, in frame order.
+    pub fn channels(&self) -> &[ChannelSpec] {
+        &self.channels
+    }
+
     /// Number of channels.
     pub fn len(&self) -> usize {
         self.channels.len()
@@ -138,6 +213,8 @@ impl CalibrationSession {
             .iter()
             .zip(self.min.iter().zip(&self.max))
             .map(|(spec, (&lo, &hi))| {
+                // `min_range` is positive and finite (checked by the spec);
+                // an overflowing span is refused by the calibration below.
                 if hi - lo < spec.min_range {
                     return Err(Error::NeverMoved {
                         channel: spec.name.clone(),
@@ -319,7 +396,7 @@ impl GloveProcessor {
             let calibration = &self.calibration.channels[i];
             let mut health = self.detectors[i].check(raw[i], Some(calibration));
             let x = match &mut self.filters {
-                Some(filters) => filters[i].update(raw[i]),
+                Some(filters) => filters[i].update(raw[i]).unwrap_or(raw[i]),
                 None => raw[i],
             };
             let reading = match calibration.normalise(x) {

@@ -81,18 +81,13 @@ pub mod inmoov {
     /// The glove layout: five inverted channels of full scale 1, and a
     /// recorded range of at least 0.05 V to count as moved.
     pub fn glove() -> GloveLayout {
-        GloveLayout {
-            channels: FRAME_ORDER
+        GloveLayout::new(
+            FRAME_ORDER
                 .fingers()
                 .iter()
-                .map(|finger| ChannelSpec {
-                    name: finger.name().to_string(),
-                    full_scale: 1.0,
-                    direction: Direction::Inverted,
-                    min_range: 0.05,
-                })
+                .map(|finger| ChannelSpec::preset(finger.name(), 1.0, Direction::Inverted, 0.05))
                 .collect(),
-        }
+        )
     }
 
     // The tabulated bounds are constants checked by the tests below, so
@@ -144,19 +139,12 @@ pub mod extra_fingers {
     /// The glove layout: x1 thumb, x2 index, x3 middle; a sensor must move
     /// by at least 20 counts during calibration.
     pub fn glove() -> GloveLayout {
-        let spec = |name: &str, full_scale| ChannelSpec {
-            name: name.to_string(),
-            full_scale,
-            direction: Direction::Inverted,
-            min_range: 20.0,
-        };
-        GloveLayout {
-            channels: vec![
-                spec("x1 thumb", 140.0),
-                spec("x2 index", 110.0),
-                spec("x3 middle", 140.0),
-            ],
-        }
+        let spec = |name, full_scale| ChannelSpec::preset(name, full_scale, Direction::Inverted, 20.0);
+        GloveLayout::new(vec![
+            spec("x1 thumb", 140.0),
+            spec("x2 index", 110.0),
+            spec("x3 middle", 140.0),
+        ])
     }
 }
 
@@ -191,17 +179,12 @@ pub mod telesar {
 
     /// The glove layout.
     pub fn glove() -> GloveLayout {
-        GloveLayout {
-            channels: CHANNELS
+        GloveLayout::new(
+            CHANNELS
                 .iter()
-                .map(|name| ChannelSpec {
-                    name: (*name).to_string(),
-                    full_scale: 1.0,
-                    direction: Direction::Rising,
-                    min_range: 0.1,
-                })
+                .map(|name| ChannelSpec::preset(name, 1.0, Direction::Rising, 0.1))
                 .collect(),
-        }
+        )
     }
 }
 
@@ -251,10 +234,17 @@ mod tests {
         assert_eq!(inmoov::glove().len(), 5);
         assert_eq!(telesar::glove().len(), 14);
         let full: Vec<f64> = extra_fingers::glove()
-            .channels
+            .channels()
             .iter()
-            .map(|c| c.full_scale)
+            .map(crate::ChannelSpec::full_scale)
             .collect();
+        // Every preset channel passes the checks of ChannelSpec::new.
+        for layout in [extra_fingers::glove(), inmoov::glove(), telesar::glove()] {
+            for c in layout.channels() {
+                let checked = crate::ChannelSpec::new(c.name(), c.full_scale(), c.direction(), c.min_range());
+                assert_eq!(checked.as_ref(), Ok(c));
+            }
+        }
         assert_eq!(full, [140.0, 110.0, 140.0]);
     }
 }
