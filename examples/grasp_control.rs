@@ -13,7 +13,7 @@
 
 #![allow(clippy::print_stdout)]
 
-use phalanx::control::{HoldGate, InHandObject, MultiRate, ObjectPose};
+use phalanx::control::{InHandObject, MultiRate, ObjectPose};
 use phalanx::prelude::*;
 
 type Error = Box<dyn std::error::Error>;
@@ -27,7 +27,7 @@ fn main() -> Result<(), Error> {
 fn hold() -> Result<(), Error> {
     println!("## Position hold (000, Table 4), 50 Hz sensing, 20 Hz network\n");
     let mut lp = MultiRate::new(50, 20)?;
-    let mut gate = HoldGate::new(presets::extra_fingers::position_hold(), 6);
+    let mut gate = presets::extra_fingers::hold_gate();
     let mut targets = [Deg(0.0); 6];
     // (middle flex x3 counts, RT force N, RF force N) per 50 Hz frame.
     let frames = [
@@ -45,7 +45,7 @@ fn hold() -> Result<(), Error> {
         if let Some(angle) = lp.step(|| 10.0 * k as f64, |flex| flex + 20.0) {
             targets = [Deg(angle); 6];
         }
-        let held = gate.apply(x3, f1, f2, &mut targets)?;
+        let held = gate.apply(x3, f1, f2, &mut targets)?.held;
         println!(
             "  frame {k}: x3 {x3:>5.1}, F {f1:>4.1} / {f2:>4.1} N → hold {held:<5} servo targets {:>5.1}°",
             targets[0].0

@@ -49,6 +49,15 @@ pub mod extra_fingers {
     pub fn position_hold() -> phalanx_control::PositionHold {
         phalanx_control::PositionHold::extra_fingers()
     }
+
+    /// The hold of Table 4 over the six servos, starting from the mapping's
+    /// safe pose (0° on every servo).
+    pub fn hold_gate() -> phalanx_control::HoldGate {
+        // Six finite angles: the constructor cannot refuse them.
+        #[allow(clippy::expect_used)]
+        phalanx_control::HoldGate::new(position_hold(), &[phalanx_math::Deg(0.0); 6])
+            .expect("finite safe pose")
+    }
 }
 
 /// TELESAR V, 001_7bacaab08d08830a.txt: the 5DT-14 glove, the joint limits

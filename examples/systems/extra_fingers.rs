@@ -1,7 +1,6 @@
 //! extra fingers: the body of the `extra_fingers` example and of `paper_systems`.
 
 use crate::common::{Chart, Noise, Options, Series, plot};
-use phalanx::control::HoldGate;
 use phalanx::learn::Ratios;
 use phalanx::prelude::*;
 use phalanx::presets::extra_fingers;
@@ -50,7 +49,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     // The 50 Hz loop.
     let (fs, seconds) = (50.0, if options.quick { 20.0 } else { 60.0 });
     let mut mapping = extra_fingers::mapping(net, Deg(0.0))?;
-    let mut gate = HoldGate::new(extra_fingers::position_hold(), 6);
+    let mut gate = extra_fingers::hold_gate();
     let (mut lp1, mut lp2) = (LowPass::new(5.0, fs)?, LowPass::new(5.0, fs)?);
     let mut noise = Noise::new(7);
     let (thumb_chain, finger_chain) = (
@@ -76,7 +75,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         let (y1, y2) = (lp1.update(x1).unwrap_or(x1), lp2.update(x2).unwrap_or(x2));
         mapping.apply(&[y1, y2, x3], &mut commands)?;
         let mut targets: [Deg; 6] = core::array::from_fn(|i| commands[i].deg());
-        if gate.apply(x3, f_rt, 0.0, &mut targets)? {
+        if gate.apply(x3, f_rt, 0.0, &mut targets)?.held {
             held_s += 1.0 / fs;
         }
         raw.push((t, x1));

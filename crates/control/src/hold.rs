@@ -28,13 +28,54 @@ use phalanx_math::{Deg, check};
 /// assert!(hold.update(f64::NAN, 0.0, 0.0)); // sensor fault: hold
 /// # Ok::<(), phalanx_control::Error>(())
 /// ```
+///
+/// Saved as its thresholds and loaded through the checks of
+/// [`PositionHold::new`] and [`PositionHold::with_hysteresis`]; a loaded
+/// hold starts released.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "HoldData", into = "HoldData")
+)]
 pub struct PositionHold {
     flex_threshold: f64,
     force_threshold: f64,
     release: Option<(f64, f64)>,
     held: bool,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HoldData {
+    flex_threshold: f64,
+    force_threshold: f64,
+    #[serde(default)]
+    release: Option<(f64, f64)>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<HoldData> for PositionHold {
+    type Error = crate::Error;
+    fn try_from(d: HoldData) -> Result<Self> {
+        let hold = Self::new(d.flex_threshold, d.force_threshold)?;
+        match d.release {
+            Some((flex, force)) => hold.with_hysteresis(flex, force),
+            None => Ok(hold),
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<PositionHold> for HoldData {
+    fn from(h: PositionHold) -> Self {
+        Self {
+            flex_threshold: h.flex_threshold,
+            force_threshold: h.force_threshold,
+            release: h.release,
+        }
+    }
 }
 
 impl PositionHold {
@@ -109,32 +150,48 @@ impl PositionHold {
 
 /// Servo targets (angles) that freeze while a [`PositionHold`] holds.
 ///
+/// The gate starts from a safe pose, one finite angle per servo. A target
+/// that is NaN or infinite never passes: that servo keeps its last target
+/// that passed (the safe pose before any), and [`Gated::replaced`] says so.
+///
 /// ```
 /// use phalanx_control::{HoldGate, PositionHold};
 /// use phalanx_math::Deg;
-/// let mut gate = HoldGate::new(PositionHold::extra_fingers(), 6);
+/// let mut gate = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 6])?;
 /// let mut targets = [Deg(30.0); 6];
 /// gate.apply(50.0, 0.0, 0.0, &mut targets)?; // free: passes through
 /// let mut moved = [Deg(90.0); 6];
-/// gate.apply(120.0, 0.0, 0.0, &mut moved)?; // middle finger bent: hold
+/// assert!(gate.apply(120.0, 0.0, 0.0, &mut moved)?.held); // middle finger bent
 /// assert_eq!(moved, [Deg(30.0); 6]);
 /// # Ok::<(), phalanx_control::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct HoldGate {
     hold: PositionHold,
-    frozen: Vec<Deg>,
-    primed: bool,
+    last: Vec<Deg>,
+}
+
+/// What [`HoldGate::apply`] did to a frame of targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Gated {
+    /// The hold is engaged: every target is the last one that passed.
+    pub held: bool,
+    /// Targets that were not finite and were replaced by their last value.
+    pub replaced: usize,
 }
 
 impl HoldGate {
-    /// A gate over `servos` targets.
-    pub fn new(hold: PositionHold, servos: usize) -> Self {
-        Self {
+    /// A gate over one servo per entry of `safe`, starting from that pose.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::NonFinite`] for a NaN or infinite safe angle.
+    pub fn new(hold: PositionHold, safe: &[Deg]) -> Result<Self> {
+        check::all_finite("safe pose", safe.iter().map(|d| d.0))?;
+        Ok(Self {
             hold,
-            frozen: vec![Deg(0.0); servos],
-            primed: false,
-        }
+            last: safe.to_vec(),
+        })
     }
 
     /// The hold logic.
@@ -143,8 +200,8 @@ impl HoldGate {
     }
 
     /// Updates the hold from the sensors and, while held, overwrites
-    /// `targets` with the last targets that passed. Returns whether held.
-    /// Before any target has passed, a hold keeps `targets` as given.
+    /// `targets` with the last targets that passed; when free, lets the
+    /// finite targets pass and replaces the others by their last value.
     ///
     /// # Errors
     ///
@@ -155,16 +212,21 @@ impl HoldGate {
         force_rt: f64,
         force_rf: f64,
         targets: &mut [Deg],
-    ) -> Result<bool> {
-        check::same_len("servo targets", self.frozen.len(), targets.len())?;
+    ) -> Result<Gated> {
+        check::same_len("servo targets", self.last.len(), targets.len())?;
         let held = self.hold.update(flex_x3, force_rt, force_rf);
-        if held && self.primed {
-            targets.copy_from_slice(&self.frozen);
-        } else if !held {
-            self.frozen.copy_from_slice(targets);
-            self.primed = true;
+        let mut replaced = 0;
+        for (target, last) in targets.iter_mut().zip(&mut self.last) {
+            if !target.0.is_finite() {
+                replaced += 1;
+                *target = *last;
+            } else if held {
+                *target = *last;
+            } else {
+                *last = *target;
+            }
         }
-        Ok(held)
+        Ok(Gated { held, replaced })
     }
 }
 
@@ -215,15 +277,68 @@ mod tests {
 
     #[test]
     fn gate_freezes_the_last_free_targets() {
-        let mut g = HoldGate::new(PositionHold::extra_fingers(), 2);
+        let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 2]).unwrap();
         let mut t = [Deg(10.0), Deg(20.0)];
-        assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap());
+        assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap().held);
         let mut t = [Deg(50.0), Deg(60.0)];
-        assert!(g.apply(0.0, 10.0, 0.0, &mut t).unwrap());
+        assert!(g.apply(0.0, 10.0, 0.0, &mut t).unwrap().held);
         assert_eq!(t, [Deg(10.0), Deg(20.0)]);
         let mut t = [Deg(50.0), Deg(60.0)];
-        assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap());
+        assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap().held);
         assert_eq!(t, [Deg(50.0), Deg(60.0)]);
         assert!(g.apply(0.0, 0.0, 0.0, &mut [Deg(0.0); 3]).is_err());
+    }
+
+    #[test]
+    fn non_finite_targets_never_pass() {
+        // Before, a NaN target passed through the free gate to the servo.
+        let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2]).unwrap();
+        let mut t = [Deg(f64::NAN), Deg(20.0)];
+        let gated = g.apply(0.0, 0.0, 0.0, &mut t).unwrap();
+        assert_eq!(gated, Gated { held: false, replaced: 1 });
+        assert_eq!(t, [Deg(5.0), Deg(20.0)]);
+        // Held at once with an infinite target: the safe pose, not the value.
+        let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2]).unwrap();
+        let mut t = [Deg(f64::INFINITY), Deg(1e9)];
+        assert!(g.apply(f64::NAN, 0.0, 0.0, &mut t).unwrap().held);
+        assert_eq!(t, [Deg(5.0); 2]);
+        assert!(HoldGate::new(PositionHold::extra_fingers(), &[Deg(f64::NAN)]).is_err());
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loading_checks_the_thresholds() {
+        let h = PositionHold::extra_fingers().with_hysteresis(100.0, 5.0).unwrap();
+        let back: PositionHold = serde_json::from_str(&serde_json::to_string(&h).unwrap()).unwrap();
+        assert_eq!(back, h);
+        for bad in [
+            r#"{"flex_threshold":-1,"force_threshold":9.3}"#,
+            r#"{"flex_threshold":115,"force_threshold":9.3,"release":[200,5]}"#,
+            r#"{"flex_threshold":115,"force_threshold":9.3,"held":true}"#,
+        ] {
+            assert!(serde_json::from_str::<PositionHold>(bad).is_err(), "{bad}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Any sensor readings and targets: every target out of the gate is
+        /// finite, and is either the one given or the last one that passed.
+        #[test]
+        fn gate_outputs_are_finite(frames in proptest::collection::vec(
+            (phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_vec(3)),
+            1..20,
+        )) {
+            let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 3]).unwrap();
+            for (flex, force, targets) in frames {
+                let mut t: Vec<Deg> = targets.iter().map(|&x| Deg(x)).collect();
+                let gated = g.apply(flex, force, 0.0, &mut t).unwrap();
+                proptest::prop_assert!(t.iter().all(|d| d.0.is_finite()));
+                if !gated.held {
+                    for (out, given) in t.iter().zip(&targets) {
+                        proptest::prop_assert!(!given.is_finite() || out.0 == *given);
+                    }
+                }
+            }
+        }
     }
 }

@@ -55,8 +55,8 @@ mod slip;
 mod visual;
 
 pub use error::{Error, Result};
-pub use hold::{HoldGate, PositionHold};
-pub use motors::{FingerMotors, HandMotors};
+pub use hold::{Gated, HoldGate, PositionHold};
+pub use motors::{FingerMotors, HandMotors, MotorGuard};
 pub use pid::{MultiRate, Pid, PidGains, RateLimiter};
 pub use slip::{SlipCompensator, SlipDetector, SlipMotor};
 pub use visual::{InHandObject, ObjectPose, Primitive, VisualServo};

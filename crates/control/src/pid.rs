@@ -134,37 +134,47 @@ impl Pid {
         };
     }
 
-    /// One step of `dt` seconds; the output is always inside the limits. A
-    /// NaN or infinite setpoint or measurement, or a non-positive `dt`,
-    /// returns the last output and leaves the state as it was.
+    /// One step of `dt` seconds; the output is always finite and inside the
+    /// limits.
+    ///
+    /// A sample is taken whole or not at all: a NaN or infinite setpoint or
+    /// measurement, a non-positive `dt`, or a sample whose error, derivative
+    /// or output overflows `f64` (a `dt` of 1e-310, a reading of 1e308)
+    /// returns the last output and leaves the state as it was, so that one
+    /// bad sample cannot poison the samples after it.
     pub fn update(&mut self, setpoint: f64, measurement: f64, dt: f64) -> f64 {
         if !(setpoint.is_finite() && measurement.is_finite() && dt.is_finite() && dt > 0.0) {
             return self.state.output;
         }
         let g = &self.gains;
-        let s = &mut self.state;
+        let s = self.state;
         let error = setpoint - measurement;
         let rate = s
             .last_measurement
             .map_or(0.0, |last| -(measurement - last) / dt);
         let alpha = dt / (g.derivative_tau + dt);
-        s.derivative += alpha * (rate - s.derivative);
-        s.last_measurement = Some(measurement);
+        let derivative = (1.0 - alpha) * s.derivative + alpha * rate;
         let (lo, hi) = g.output;
-        let unclamped = |integral: f64| g.kp * error + integral + g.kd * s.derivative;
+        let unclamped = |integral: f64| g.kp * error + integral + g.kd * derivative;
         let trial = s.integral + g.ki * error * dt;
         let pushes_out =
             (unclamped(trial) > hi && error > 0.0) || (unclamped(trial) < lo && error < 0.0);
-        if !pushes_out && trial.is_finite() {
-            s.integral = trial;
-        }
-        let out = unclamped(s.integral);
-        s.output = if out.is_finite() {
-            out.clamp(lo, hi)
+        let integral = if !pushes_out && trial.is_finite() {
+            trial
         } else {
-            s.output
+            s.integral
         };
-        s.output
+        let out = unclamped(integral);
+        if !(error.is_finite() && derivative.is_finite() && out.is_finite()) {
+            return s.output;
+        }
+        self.state = PidState {
+            integral,
+            derivative,
+            last_measurement: Some(measurement),
+            output: out.clamp(lo, hi),
+        };
+        self.state.output
     }
 }
 
@@ -221,14 +231,18 @@ impl RateLimiter {
         self.value
     }
 
-    /// Moves toward `target` by at most `max_rate · dt`; a NaN target or a
-    /// bad `dt` leaves the value where it is.
+    /// Moves toward `target` by at most `max_rate · dt`; a NaN or infinite
+    /// target or a bad `dt` leaves the value where it is, so the value is
+    /// always finite.
     pub fn update(&mut self, target: f64, dt: f64) -> f64 {
-        if target.is_nan() || !(dt.is_finite() && dt > 0.0) {
+        if !target.is_finite() || !(dt.is_finite() && dt > 0.0) {
             return self.value;
         }
         let step = self.max_rate * dt;
-        self.value += (target - self.value).clamp(-step, step);
+        let next = self.value + (target - self.value).clamp(-step, step);
+        // Only an unlimited step (max_rate · dt = inf) across a difference
+        // that overflows gets here: the target itself is then within reach.
+        self.value = if next.is_finite() { next } else { target };
         self.value
     }
 }
@@ -312,6 +326,31 @@ mod tests {
         assert_eq!(serde_json::from_str::<RateLimiter>(&json).unwrap(), limiter);
         let stuck = json.replace("\"max_rate\":2.0", "\"max_rate\":0.0");
         assert!(serde_json::from_str::<RateLimiter>(&stuck).is_err());
+    }
+
+    #[test]
+    fn a_tiny_dt_does_not_freeze_the_output() {
+        // Before, dt = 1e-310 made the derivative inf, then NaN, and the
+        // output stayed where it was for good.
+        let gains = PidGains {
+            kd: 0.5,
+            derivative_tau: 0.1,
+            ..PidGains::soft_hand_visual_servo()
+        };
+        let mut glitched = Pid::new(gains).unwrap();
+        let mut fresh = Pid::new(gains).unwrap();
+        glitched.update(0.0, 0.0, 0.01);
+        fresh.update(0.0, 0.0, 0.01);
+        let before = glitched.update(0.0, 0.0, 0.01);
+        fresh.update(0.0, 0.0, 0.01);
+        assert_eq!(glitched.update(0.0, 0.5, 1e-310), before);
+        let (mut a, mut b) = (0.0, 0.0);
+        for i in 0..200 {
+            let y = (i as f64 * 0.05).sin() * 0.2;
+            a = glitched.update(0.1, y, 0.01);
+            b = fresh.update(0.1, y, 0.01);
+        }
+        assert_eq!(a, b);
     }
 
     #[test]
@@ -405,6 +444,46 @@ mod tests {
     }
 
     proptest! {
+        /// Any stream of samples keeps the output finite and inside the
+        /// limits; a bad sample (non-finite, dt not positive or so small
+        /// that the derivative overflows) changes nothing, so the samples
+        /// after it give exactly what a controller that never saw it gives.
+        #[test]
+        fn pid_recovers_from_any_glitch(
+            stream in proptest::collection::vec((phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64()), 1..20),
+            bad in proptest::collection::vec((phalanx_testkit::hostile_f64(), proptest::sample::select(vec![0.0, -0.01, 1e-310, 5e-324, f64::NAN, f64::INFINITY])), 1..5),
+        ) {
+            let gains = PidGains { kd: 0.2, derivative_tau: 0.05, ..PidGains::soft_hand_visual_servo() };
+            let mut glitched = Pid::new(gains).unwrap();
+            for &(sp, m, dt) in &stream {
+                prop_assert!(phalanx_testkit::within(glitched.update(sp, m, dt), gains.output));
+            }
+            let mut never_saw = glitched;
+            glitched.update(0.0, 0.1, 0.01);
+            never_saw.update(0.0, 0.1, 0.01);
+            for (m, dt) in bad {
+                // A measurement jump of 0.4 in a subnormal dt overflows the rate.
+                let m = if m.is_finite() { 0.5 } else { m };
+                glitched.update(0.0, m, dt);
+            }
+            for i in 0..50 {
+                let y = 0.1 + 0.001 * f64::from(i);
+                prop_assert_eq!(glitched.update(0.05, y, 0.01), never_saw.update(0.05, y, 0.01));
+            }
+        }
+
+        #[test]
+        fn limiter_stays_finite(targets in phalanx_testkit::hostile_vec(1..20), dts in phalanx_testkit::hostile_vec(20), rate in phalanx_testkit::hostile_f64()) {
+            if let Ok(mut r) = RateLimiter::new(rate, 0.0) {
+                for (t, dt) in targets.iter().zip(&dts) {
+                    let before = r.value();
+                    let v = r.update(*t, *dt);
+                    prop_assert!(v.is_finite());
+                    prop_assert!(v == before || (v - before).abs() <= rate * dt + 1e-9 * before.abs().max(v.abs()));
+                }
+            }
+        }
+
         #[test]
         fn pid_output_stays_in_its_limits(steps in proptest::collection::vec((proptest::num::f64::ANY, proptest::num::f64::ANY, proptest::num::f64::ANY), 1..50)) {
             let mut c = Pid::new(PidGains::soft_hand_visual_servo()).unwrap();

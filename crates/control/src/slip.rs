@@ -4,7 +4,7 @@
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
 use crate::error::{Error, Result};
-use crate::motors::{FingerMotors, HandMotors};
+use crate::motors::{FingerMotors, HandMotors, MotorGuard};
 use phalanx_math::check;
 use phalanx_math::{Finger, Hand, Limits, Rad};
 
@@ -23,13 +23,44 @@ use phalanx_math::{Finger, Hand, Limits, Rad};
 /// assert!(d.update(0.4e-3).is_some()); // 0.3 mm in one interval: slip
 /// # Ok::<(), phalanx_control::Error>(())
 /// ```
+///
+/// Loaded through the checks of [`SlipDetector::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "DetectorData", into = "DetectorData")
+)]
 pub struct SlipDetector {
     threshold: f64,
     interval: f64,
-    #[cfg_attr(feature = "serde", serde(skip))]
     last: Option<f64>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DetectorData {
+    threshold: f64,
+    interval: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<DetectorData> for SlipDetector {
+    type Error = Error;
+    fn try_from(d: DetectorData) -> Result<Self> {
+        Self::new(d.threshold, d.interval)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<SlipDetector> for DetectorData {
+    fn from(d: SlipDetector) -> Self {
+        Self {
+            threshold: d.threshold,
+            interval: d.interval,
+        }
+    }
 }
 
 impl SlipDetector {
@@ -63,14 +94,15 @@ impl SlipDetector {
     /// Takes the marker position along gravity (m) of this sample; returns
     /// `|Δx|` (m) when it exceeds the threshold. A NaN or infinite sample
     /// (marker lost) is skipped: it neither reports a slip nor replaces the
-    /// last good position.
+    /// last good position. A jump too large for `f64` (both positions near
+    /// ±f64::MAX) is no measurement either: it restarts the comparison.
     pub fn update(&mut self, x: f64) -> Option<f64> {
         if !x.is_finite() {
             return None;
         }
         let moved = self.last.map(|last| (x - last).abs());
         self.last = Some(x);
-        moved.filter(|&d| d > self.threshold)
+        moved.filter(|&d| d.is_finite() && d > self.threshold)
     }
 }
 
@@ -107,17 +139,30 @@ pub struct SlipMotor {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(try_from = "CompensatorData"))]
+#[cfg_attr(feature = "serde", serde(try_from = "CompensatorData", into = "CompensatorData"))]
 pub struct SlipCompensator {
+    detector: SlipDetector,
+    motors: HandMotors<SlipMotor>,
+    guard: MotorGuard,
+    replaced: usize,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CompensatorData {
     detector: SlipDetector,
     motors: HandMotors<SlipMotor>,
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct CompensatorData {
-    detector: SlipDetector,
-    motors: HandMotors<SlipMotor>,
+impl From<SlipCompensator> for CompensatorData {
+    fn from(c: SlipCompensator) -> Self {
+        Self {
+            detector: c.detector,
+            motors: c.motors,
+        }
+    }
 }
 
 #[cfg(feature = "serde")]
@@ -139,7 +184,16 @@ impl SlipCompensator {
             check::non_negative("gain", m.bend.gain)?;
             check::non_negative("gain", m.lateral.gain)?;
         }
-        Ok(Self { detector, motors })
+        Ok(Self::with_guard(detector, motors))
+    }
+
+    fn with_guard(detector: SlipDetector, motors: HandMotors<SlipMotor>) -> Self {
+        Self {
+            detector,
+            guard: MotorGuard::new(motors.map(|m| m.map(|s| s.limits))),
+            motors,
+            replaced: 0,
+        }
     }
 
     /// The soft hand of 003 within its motor `limits`. `k_s` = 7.75
@@ -167,10 +221,7 @@ impl SlipCompensator {
                 },
             }
         });
-        Self {
-            detector: SlipDetector::soft_hand(),
-            motors,
-        }
+        Self::with_guard(SlipDetector::soft_hand(), motors)
     }
 
     /// The motors.
@@ -179,18 +230,29 @@ impl SlipCompensator {
     }
 
     /// One sample of the marker position (m); on a slip, raises the motor
-    /// `angles` and returns `|Δx|`. Every angle is left inside its limits
-    /// (a NaN angle is set to the lower limit).
+    /// `angles` and returns `|Δx|`. Every angle is left finite and inside
+    /// its limits; a NaN or infinite angle is replaced by that motor's last
+    /// safe angle ([`MotorGuard`]) and counted in
+    /// [`SlipCompensator::replaced`].
     pub fn update(&mut self, x: f64, angles: &mut HandMotors<Rad>) -> Option<f64> {
         let slip = self.detector.update(x);
-        let raise =
-            |a: Rad, m: &SlipMotor| m.limits.clamp(Rad(a.0 + m.gain * slip.unwrap_or(0.0))).0;
-        for f in Finger::ALL {
-            let (a, m) = (&mut angles[f], &self.motors[f]);
-            a.bend = raise(a.bend, &m.bend);
-            a.lateral = raise(a.lateral, &m.lateral);
+        let restored = self.guard.restore(angles);
+        if let Some(dx) = slip {
+            for f in Finger::ALL {
+                let (a, m) = (&mut angles[f], &self.motors[f]);
+                // A gain of 0 adds exactly 0, however large the slip.
+                a.bend.0 += if m.bend.gain > 0.0 { m.bend.gain * dx } else { 0.0 };
+                a.lateral.0 += if m.lateral.gain > 0.0 { m.lateral.gain * dx } else { 0.0 };
+            }
         }
+        self.replaced = restored + self.guard.commit(angles);
         slip
+    }
+
+    /// Motor angles that were NaN or infinite in the last update (and were
+    /// replaced by their last safe angle).
+    pub fn replaced(&self) -> usize {
+        self.replaced
     }
 }
 
@@ -240,9 +302,40 @@ pub(crate) mod tests {
         assert!(SlipCompensator::new(SlipDetector::soft_hand(), bad).is_err());
     }
 
+    #[test]
+    fn a_huge_slip_moves_no_lateral_motor() {
+        // Before, a jump of 2e308 made |Δx| = inf, 0 × inf = NaN, and the
+        // clamp sent every lateral motor to its lower limit.
+        let mut c = SlipCompensator::soft_hand(motor_limits());
+        let mut motors = Hand::splat(FingerMotors {
+            bend: Rad(0.5),
+            lateral: Rad(0.3),
+        });
+        c.update(-1e308, &mut motors);
+        assert_eq!(c.update(1e308, &mut motors), None);
+        c.update(-1e307, &mut motors);
+        assert!(motors.values().all(|m| m.lateral == Rad(0.3)));
+        // A NaN angle holds that motor's last safe angle.
+        motors.ring.lateral = Rad(f64::NAN);
+        c.update(-1e307, &mut motors);
+        assert_eq!(motors.ring.lateral, Rad(0.3));
+        assert_eq!(c.replaced(), 1);
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn detector_loads_through_its_checks() {
+        let d: SlipDetector = serde_json::from_str(r#"{"threshold":0.00018,"interval":0.2}"#).unwrap();
+        assert_eq!(d, SlipDetector::soft_hand());
+        assert!(serde_json::from_str::<SlipDetector>(r#"{"threshold":-1,"interval":0.2}"#).is_err());
+        let c = SlipCompensator::soft_hand(motor_limits());
+        let back: SlipCompensator = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        assert_eq!(back, c);
+    }
+
     proptest! {
         #[test]
-        fn compensation_never_leaves_the_limits(xs in proptest::collection::vec(proptest::num::f64::ANY, 1..40), start in proptest::collection::vec(-10.0f64..10.0, 10)) {
+        fn compensation_never_leaves_the_limits(xs in phalanx_testkit::hostile_vec(1..40), start in phalanx_testkit::hostile_vec(10)) {
             let mut c = SlipCompensator::soft_hand(motor_limits());
             let mut motors = Hand::from_fn(|f| FingerMotors {
                 bend: Rad(start[2 * f as usize]),

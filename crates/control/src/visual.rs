@@ -7,7 +7,7 @@
 //! angle, as in [`crate::SlipCompensator::soft_hand`].
 
 use crate::error::Result;
-use crate::motors::{FingerMotors, HandMotors};
+use crate::motors::{FingerMotors, HandMotors, MotorGuard};
 use crate::pid::{Pid, PidGains};
 use phalanx_math::check;
 use phalanx_math::{Finger, Hand, Limits, Rad};
@@ -80,7 +80,8 @@ pub struct VisualServo {
     pids: [Pid; 3],
     error_scale: [f64; 3],
     max_step: f64,
-    motor_limits: HandMotors<Limits<Rad>>,
+    guard: MotorGuard,
+    replaced: usize,
 }
 
 impl VisualServo {
@@ -104,7 +105,8 @@ impl VisualServo {
             pids: [pid; 3],
             error_scale,
             max_step: check::positive("max_step", max_step)?,
-            motor_limits,
+            guard: MotorGuard::new(motor_limits),
+            replaced: 0,
         })
     }
 
@@ -125,12 +127,20 @@ impl VisualServo {
 
     /// The motor limits.
     pub fn motor_limits(&self) -> &HandMotors<Limits<Rad>> {
-        &self.motor_limits
+        self.guard.limits()
+    }
+
+    /// Motor angles that were NaN or infinite in the last update (and were
+    /// replaced by their last safe angle).
+    pub fn replaced(&self) -> usize {
+        self.replaced
     }
 
     /// One control step of `dt` s: measured and target poses in, motor
-    /// angles moved (and clamped to their limits; a NaN angle goes to the
-    /// lower limit). Returns the three primitive commands in [−1, 1].
+    /// angles moved, finite and clamped to their limits (a NaN or infinite
+    /// angle is replaced by its last safe angle, see [`MotorGuard`]).
+    /// Returns the three primitive commands in [−1, 1]; a non-finite pose
+    /// holds each PID's last command.
     pub fn update(
         &mut self,
         target: &ObjectPose,
@@ -138,6 +148,7 @@ impl VisualServo {
         dt: f64,
         motors: &mut HandMotors<Rad>,
     ) -> [f64; 3] {
+        let restored = self.guard.restore(motors);
         let mut commands = [0.0; 3];
         for (k, p) in Primitive::ALL.into_iter().enumerate() {
             let scale = self.error_scale[k];
@@ -149,11 +160,7 @@ impl VisualServo {
                 motors[f].lateral.0 += pattern[f].lateral * step;
             }
         }
-        for f in Finger::ALL {
-            let (m, l) = (&mut motors[f], &self.motor_limits[f]);
-            m.bend = l.bend.clamp(m.bend).0;
-            m.lateral = l.lateral.clamp(m.lateral).0;
-        }
+        self.replaced = restored + self.guard.commit(motors);
         commands
     }
 }
@@ -307,6 +314,31 @@ mod tests {
             );
             assert!((p.x - target.x).abs() < 0.5e-3, "{target:?} → {p:?}");
             assert!((p.z - target.z).abs() < 0.5e-3, "{target:?} → {p:?}");
+        }
+    }
+
+    proptest! {
+        /// Any poses, time steps and motor angles: the motors come out
+        /// finite and inside their limits, and the commands inside [−1, 1].
+        #[test]
+        fn hostile_input_never_leaves_the_limits(
+            steps in proptest::collection::vec((phalanx_testkit::hostile_vec(6), phalanx_testkit::hostile_f64()), 1..10),
+            start in phalanx_testkit::hostile_vec(10),
+        ) {
+            let mut servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
+            let mut motors = Hand::from_fn(|f| FingerMotors {
+                bend: Rad(start[2 * f as usize]),
+                lateral: Rad(start[2 * f as usize + 1]),
+            });
+            for (p, dt) in steps {
+                let pose = |o: usize| ObjectPose { rot_z: p[o], x: p[o + 1], z: p[o + 2] };
+                let commands = servo.update(&pose(0), &pose(3), dt, &mut motors);
+                prop_assert!(commands.iter().all(|c| phalanx_testkit::within(*c, (-1.0, 1.0))));
+                for f in Finger::ALL {
+                    let l = servo.motor_limits()[f];
+                    prop_assert!(l.bend.contains(motors[f].bend) && l.lateral.contains(motors[f].lateral));
+                }
+            }
         }
     }
 
