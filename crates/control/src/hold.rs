@@ -295,7 +295,13 @@ mod tests {
         let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2]).unwrap();
         let mut t = [Deg(f64::NAN), Deg(20.0)];
         let gated = g.apply(0.0, 0.0, 0.0, &mut t).unwrap();
-        assert_eq!(gated, Gated { held: false, replaced: 1 });
+        assert_eq!(
+            gated,
+            Gated {
+                held: false,
+                replaced: 1
+            }
+        );
         assert_eq!(t, [Deg(5.0), Deg(20.0)]);
         // Held at once with an infinite target: the safe pose, not the value.
         let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2]).unwrap();
@@ -308,7 +314,9 @@ mod tests {
     #[cfg(feature = "serde")]
     #[test]
     fn loading_checks_the_thresholds() {
-        let h = PositionHold::extra_fingers().with_hysteresis(100.0, 5.0).unwrap();
+        let h = PositionHold::extra_fingers()
+            .with_hysteresis(100.0, 5.0)
+            .unwrap();
         let back: PositionHold = serde_json::from_str(&serde_json::to_string(&h).unwrap()).unwrap();
         assert_eq!(back, h);
         for bad in [

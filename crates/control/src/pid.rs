@@ -235,7 +235,7 @@ impl RateLimiter {
     /// target or a bad `dt` leaves the value where it is, so the value is
     /// always finite.
     pub fn update(&mut self, target: f64, dt: f64) -> f64 {
-        if !target.is_finite() || !(dt.is_finite() && dt > 0.0) {
+        if !(target.is_finite() && dt.is_finite() && dt > 0.0) {
             return self.value;
         }
         let step = self.max_rate * dt;

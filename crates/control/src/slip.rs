@@ -139,7 +139,10 @@ pub struct SlipMotor {
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(try_from = "CompensatorData", into = "CompensatorData"))]
+#[cfg_attr(
+    feature = "serde",
+    serde(try_from = "CompensatorData", into = "CompensatorData")
+)]
 pub struct SlipCompensator {
     detector: SlipDetector,
     motors: HandMotors<SlipMotor>,
@@ -241,8 +244,16 @@ impl SlipCompensator {
             for f in Finger::ALL {
                 let (a, m) = (&mut angles[f], &self.motors[f]);
                 // A gain of 0 adds exactly 0, however large the slip.
-                a.bend.0 += if m.bend.gain > 0.0 { m.bend.gain * dx } else { 0.0 };
-                a.lateral.0 += if m.lateral.gain > 0.0 { m.lateral.gain * dx } else { 0.0 };
+                a.bend.0 += if m.bend.gain > 0.0 {
+                    m.bend.gain * dx
+                } else {
+                    0.0
+                };
+                a.lateral.0 += if m.lateral.gain > 0.0 {
+                    m.lateral.gain * dx
+                } else {
+                    0.0
+                };
             }
         }
         self.replaced = restored + self.guard.commit(angles);
@@ -325,11 +336,15 @@ pub(crate) mod tests {
     #[cfg(feature = "serde")]
     #[test]
     fn detector_loads_through_its_checks() {
-        let d: SlipDetector = serde_json::from_str(r#"{"threshold":0.00018,"interval":0.2}"#).unwrap();
+        let d: SlipDetector =
+            serde_json::from_str(r#"{"threshold":0.00018,"interval":0.2}"#).unwrap();
         assert_eq!(d, SlipDetector::soft_hand());
-        assert!(serde_json::from_str::<SlipDetector>(r#"{"threshold":-1,"interval":0.2}"#).is_err());
+        assert!(
+            serde_json::from_str::<SlipDetector>(r#"{"threshold":-1,"interval":0.2}"#).is_err()
+        );
         let c = SlipCompensator::soft_hand(motor_limits());
-        let back: SlipCompensator = serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
+        let back: SlipCompensator =
+            serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(back, c);
     }
 

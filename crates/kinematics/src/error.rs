@@ -58,6 +58,13 @@ pub enum Error {
         master: String,
     },
 
+    /// Two joints of a chain share a name.
+    #[error("joint name {joint} is used twice")]
+    DuplicateJoint {
+        /// The name.
+        joint: String,
+    },
+
     /// A URDF could not be read or does not describe the requested chain.
     #[error("URDF: {0}")]
     Urdf(String),

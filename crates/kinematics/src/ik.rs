@@ -31,6 +31,44 @@ pub enum IkStatus {
     MaxTime,
 }
 
+/// How long a single solve may run when the caller gives no deadline:
+/// [`IkSolver::solve`] stops with [`IkStatus::MaxTime`] after it. Each
+/// iteration of the phalanx solvers takes microseconds, so only a chain of
+/// thousands of joints, or a budget of millions of iterations, meets it.
+pub const DEFAULT_IK_TIME_BUDGET: Duration = Duration::from_secs(1);
+
+/// The wall-clock time by which a solve must end; checked inside every
+/// solver loop, down to each damping raise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Deadline(Option<Instant>);
+
+impl Deadline {
+    /// `budget` from now (no deadline if that is beyond what the clock
+    /// can represent).
+    pub fn after(budget: Duration) -> Self {
+        Self(Instant::now().checked_add(budget))
+    }
+
+    /// No deadline: the solver's counts alone bound it.
+    pub fn never() -> Self {
+        Self(None)
+    }
+
+    /// The earlier of two deadlines.
+    pub fn min(self, other: Self) -> Self {
+        match (self.0, other.0) {
+            (Some(a), Some(b)) => Self(Some(a.min(b))),
+            (a, b) => Self(a.or(b)),
+        }
+    }
+
+    /// Whether the deadline has passed.
+    #[inline]
+    pub fn passed(&self) -> bool {
+        self.0.is_some_and(|d| Instant::now() >= d)
+    }
+}
+
 /// The outcome of an IK solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkReport {
@@ -65,14 +103,36 @@ pub trait IkSolver {
     /// What the tool should reach.
     type Target;
 
-    /// Solves from `start` (`model.dof()` joint values). A solve that ran
-    /// is `Ok` whatever its [`IkStatus`].
+    /// Solves from `start` (`model.dof()` joint values) within
+    /// [`DEFAULT_IK_TIME_BUDGET`]. A solve that ran is `Ok` whatever its
+    /// [`IkStatus`].
     ///
     /// # Errors
     ///
     /// Bad input only: a start of the wrong length, NaN targets or starts,
     /// invalid settings.
-    fn solve(&self, model: &Self::Model, target: &Self::Target, start: &[f64]) -> Result<IkReport>;
+    fn solve(&self, model: &Self::Model, target: &Self::Target, start: &[f64]) -> Result<IkReport> {
+        self.solve_by(
+            model,
+            target,
+            start,
+            Deadline::after(DEFAULT_IK_TIME_BUDGET),
+        )
+    }
+
+    /// [`IkSolver::solve`] that ends by `deadline` with
+    /// [`IkStatus::MaxTime`] and the best joints so far.
+    ///
+    /// # Errors
+    ///
+    /// As [`IkSolver::solve`].
+    fn solve_by(
+        &self,
+        model: &Self::Model,
+        target: &Self::Target,
+        start: &[f64],
+        deadline: Deadline,
+    ) -> Result<IkReport>;
 
     /// How far a report is from done, to keep the best of several
     /// attempts: the squared errors, added.
@@ -88,7 +148,7 @@ pub trait IkSolver {
 /// | --- | --- | --- | --- |
 /// | `restarts` | 50 | | attempts from random starts after the first |
 /// | `seed` | 0 | | seed of the random starts (reproducible) |
-/// | `time_budget` | none | s | no attempt starts after this; ends with [`IkStatus::MaxTime`] |
+/// | `time_budget` | 5 | s | for the whole solve, every attempt included; ends with [`IkStatus::MaxTime`] |
 ///
 /// Random starts are uniform within each joint's limits, cut to ±π.
 ///
@@ -105,17 +165,17 @@ pub struct Restarts<S> {
     solver: S,
     restarts: usize,
     seed: u64,
-    time_budget: Option<Duration>,
+    time_budget: Duration,
 }
 
 impl<S> Restarts<S> {
-    /// `solver` with 50 restarts from seed 0 and no time budget.
+    /// `solver` with 50 restarts from seed 0 and a time budget of 5 s.
     pub fn new(solver: S) -> Self {
         Self {
             solver,
             restarts: 50,
             seed: 0,
-            time_budget: None,
+            time_budget: Duration::from_secs(5),
         }
     }
 
@@ -133,7 +193,7 @@ impl<S> Restarts<S> {
 
     /// The same with a wall-clock budget for the whole solve.
     pub fn with_time_budget(mut self, budget: Duration) -> Self {
-        self.time_budget = Some(budget);
+        self.time_budget = budget;
         self
     }
 
@@ -147,8 +207,19 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
     type Model = S::Model;
     type Target = S::Target;
 
+    /// Solves within the restarts' own time budget.
     fn solve(&self, model: &S::Model, target: &S::Target, start: &[f64]) -> Result<IkReport> {
-        let began = Instant::now();
+        self.solve_by(model, target, start, Deadline::never())
+    }
+
+    fn solve_by(
+        &self,
+        model: &S::Model,
+        target: &S::Target,
+        start: &[f64],
+        deadline: Deadline,
+    ) -> Result<IkReport> {
+        let deadline = deadline.min(Deadline::after(self.time_budget));
         let limits = model.joint_limits();
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut q = start.to_vec();
@@ -157,7 +228,7 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
         let mut out_of_time = false;
         for attempt in 0..=self.restarts {
             if attempt > 0 {
-                if self.time_budget.is_some_and(|b| began.elapsed() > b) {
+                if deadline.passed() {
                     out_of_time = true;
                     break;
                 }
@@ -173,7 +244,8 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
                     };
                 }
             }
-            let report = self.solver.solve(model, target, &q)?;
+            let report = self.solver.solve_by(model, target, &q, deadline)?;
+            out_of_time |= report.status == IkStatus::MaxTime;
             iterations += report.iterations;
             attempts += report.attempts;
             let done = report.status == IkStatus::Converged;
@@ -227,6 +299,59 @@ mod tests {
             assert!(*q >= lo - 1e-12 && *q <= hi + 1e-12);
         }
         r
+    }
+
+    #[test]
+    fn every_solver_stops_at_its_deadline() {
+        // An unreachable target and a huge iteration budget: only the clock
+        // can stop these, and it must.
+        let thumb = extra_fingers::robotic_thumb();
+        let far = IkTarget::Position(phalanx_math::na::Vector3::new(5.0, 5.0, 5.0));
+        let past = Deadline::after(Duration::ZERO);
+        let dls = DlsIk::default().with_max_iterations(usize::MAX);
+        let r = dls.solve_by(&thumb, &far, &[0.0; 3], past).unwrap();
+        assert_eq!(r.status, IkStatus::MaxTime);
+        let qp = QpIk::default().with_max_steps(usize::MAX);
+        assert_eq!(
+            qp.solve_by(&thumb, &far, &[0.0; 3], past).unwrap().status,
+            IkStatus::MaxTime
+        );
+        let finger = soft_hand::finger();
+        let soft = SoftIk::default().with_max_iterations(usize::MAX);
+        let r = soft
+            .solve_by(
+                &finger,
+                &phalanx_math::na::Vector3::new(0.0, 0.0, 0.5),
+                &[0.0; 4],
+                past,
+            )
+            .unwrap();
+        assert_eq!(r.status, IkStatus::MaxTime);
+        // Unbounded restarts end by the restarts' own budget.
+        let began = Instant::now();
+        let r = Restarts::new(DlsIk::default())
+            .with_restarts(usize::MAX)
+            .with_time_budget(Duration::from_millis(50))
+            .solve(&thumb, &far, &[0.0; 3])
+            .unwrap();
+        assert_eq!(r.status, IkStatus::MaxTime);
+        assert!(began.elapsed() < Duration::from_secs(5));
+    }
+
+    #[test]
+    fn soft_ik_with_damping_above_its_cap_still_iterates() {
+        // Before, an initial damping of 1e4 skipped the damping loop, so the
+        // solver reported Unreachable without taking a step. Such a damping
+        // is now refused, and the largest accepted one still converges.
+        assert!(SoftIk::default().with_initial_damping(1e4).is_err());
+        let f = soft_hand::finger();
+        let target = f.fingertip(&f.constrained(1.0, 0.1));
+        let settings = SoftIk::default()
+            .with_initial_damping(crate::soft::MAX_INITIAL_DAMPING)
+            .unwrap();
+        let r = f.solve_ik(&target, &settings).unwrap();
+        assert_eq!(r.status, IkStatus::Converged);
+        assert!(r.iterations > 0);
     }
 
     #[test]

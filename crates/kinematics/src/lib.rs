@@ -51,11 +51,11 @@ pub mod planar;
 pub mod presets;
 pub mod soft;
 
-pub use chain::{ChainSample, DlsIk, IkTarget, Joint, QpIk, SerialChain};
+pub use chain::{ChainSample, DlsIk, IkTarget, Joint, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain};
 pub use error::{Error, Result};
-pub use ik::{IkModel, IkReport, IkSolver, IkStatus, Restarts};
+pub use ik::{DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts};
 pub use soft::{
-    FingertipForce, HandManipulabilityMap, ManipulabilityMap, MountedFinger, PinchContact,
-    SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport, StaticsReport, StaticsStatus,
-    WorkspacePoint,
+    FingertipForce, HandManipulabilityMap, MAX_INITIAL_DAMPING, ManipulabilityMap, MountedFinger,
+    PinchContact, SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport, StaticsReport,
+    StaticsStatus, WorkspacePoint,
 };

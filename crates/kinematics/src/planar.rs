@@ -10,7 +10,7 @@
 
 use crate::chain::{Joint, SerialChain};
 use crate::error::{Error, Result};
-use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
+use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus};
 use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 use phalanx_math::{Coupling, JointType, Limits};
@@ -237,11 +237,13 @@ impl IkSolver for PlanarIk {
     /// # Errors
     ///
     /// As [`CoupledPlanarFinger::solve`].
-    fn solve(
+    /// Closed form: a fixed amount of work, so the deadline is not needed.
+    fn solve_by(
         &self,
         finger: &CoupledPlanarFinger,
         target: &Vector2<f64>,
         _start: &[f64],
+        _deadline: Deadline,
     ) -> Result<IkReport> {
         let r = finger.solve(*target)?;
         Ok(IkReport {

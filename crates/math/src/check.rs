@@ -311,7 +311,10 @@ mod tests {
         );
         assert!(matches!(
             size("b", &[usize::MAX, usize::MAX, usize::MAX], usize::MAX),
-            Err(Invalid::TooLarge { requested: u128::MAX, .. })
+            Err(Invalid::TooLarge {
+                requested: u128::MAX,
+                ..
+            })
         ));
         assert_eq!(same_len("v", 3, 3), Ok(()));
         assert_eq!(

@@ -210,7 +210,7 @@ impl Polynomial {
             f64::INFINITY
         };
         // NaN (a design matrix that overflowed) is refused with the rest.
-        if !(condition <= MAX_FIT_CONDITION) {
+        if condition.is_nan() || condition > MAX_FIT_CONDITION {
             return Err(Error::IllConditioned {
                 condition,
                 limit: MAX_FIT_CONDITION,
@@ -629,7 +629,10 @@ mod tests {
             p.eval(1e200),
             Err(Error::NonFinite { what: "p(x)", .. })
         ));
-        assert!(matches!(p.eval(f64::NAN), Err(Error::NonFinite { what: "x", .. })));
+        assert!(matches!(
+            p.eval(f64::NAN),
+            Err(Error::NonFinite { what: "x", .. })
+        ));
         let tiny = Polynomial::normalised(vec![0.0, 1e300], 0.0, 1e-300).unwrap();
         assert!(tiny.derivative().is_err());
     }
@@ -637,7 +640,8 @@ mod tests {
     #[cfg(feature = "serde")]
     #[test]
     fn loading_checks_like_the_constructor() {
-        let p: Polynomial = serde_json::from_str(r#"{"coeffs":[1,2],"center":0,"scale":1}"#).unwrap();
+        let p: Polynomial =
+            serde_json::from_str(r#"{"coeffs":[1,2],"center":0,"scale":1}"#).unwrap();
         assert_eq!(p, Polynomial::new(vec![1.0, 2.0]).unwrap());
         for bad in [
             r#"{"coeffs":[],"center":0,"scale":1}"#,

@@ -182,7 +182,11 @@ impl VoltageDivider {
             SensorLeg::Lower => self.fixed_ohms * (volts / (self.supply_volts - volts)),
             SensorLeg::Upper => self.fixed_ohms * (self.supply_volts / volts - 1.0),
         };
-        if ohms.is_finite() { Ok(ohms) } else { Err(at_rail) }
+        if ohms.is_finite() {
+            Ok(ohms)
+        } else {
+            Err(at_rail)
+        }
     }
 }
 
@@ -439,7 +443,8 @@ mod tests {
     #[test]
     fn loading_checks_like_the_constructors() {
         let d: VoltageDivider =
-            serde_json::from_str(r#"{"supply_volts":5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#).unwrap();
+            serde_json::from_str(r#"{"supply_volts":5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#)
+                .unwrap();
         assert_eq!(d, VoltageDivider::inmoov_eq_3_1());
         let bad = r#"{"supply_volts":-5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#;
         assert!(serde_json::from_str::<VoltageDivider>(bad).is_err());

@@ -463,7 +463,11 @@ mod tests {
     fn filters_load_through_their_checks() {
         let f: LowPass = serde_json::from_str(r#"{"alpha":0.25}"#).unwrap();
         assert_eq!(f.alpha(), 0.25);
-        for bad in [r#"{"alpha":0}"#, r#"{"alpha":1.5}"#, r#"{"alpha":0.5,"state":3}"#] {
+        for bad in [
+            r#"{"alpha":0}"#,
+            r#"{"alpha":1.5}"#,
+            r#"{"alpha":0.5,"state":3}"#,
+        ] {
             assert!(serde_json::from_str::<LowPass>(bad).is_err(), "{bad}");
         }
         let e = OneEuro::new(50.0, 1.0, 0.1, 1.0).unwrap();

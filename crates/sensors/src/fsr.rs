@@ -64,8 +64,10 @@ struct FsrData {
 impl TryFrom<FsrData> for FsrCalibration {
     type Error = Error;
     fn try_from(d: FsrData) -> Result<Self> {
-        Ok(Self::from_polynomial(d.newtons, (d.min_counts, d.max_counts))?
-            .with_out_of_range(d.out_of_range))
+        Ok(
+            Self::from_polynomial(d.newtons, (d.min_counts, d.max_counts))?
+                .with_out_of_range(d.out_of_range),
+        )
     }
 }
 
@@ -257,8 +259,7 @@ mod tests {
         let json = serde_json::to_string(&fsr).unwrap();
         assert_eq!(serde_json::from_str::<FsrCalibration>(&json).unwrap(), fsr);
         // A reversed range used to load and then panic in `clamp`.
-        let reversed = json
-            .replace("\"min_counts\":50.0", "\"min_counts\":5000.0");
+        let reversed = json.replace("\"min_counts\":50.0", "\"min_counts\":5000.0");
         assert_ne!(reversed, json);
         assert!(serde_json::from_str::<FsrCalibration>(&reversed).is_err());
         let falling = Polynomial::new(vec![1.0, -1.0]).unwrap();

@@ -75,7 +75,12 @@ impl ChannelSpec {
     }
 
     /// A spec from the presets' constants, which the preset tests check.
-    pub(crate) fn preset(name: &str, full_scale: f64, direction: Direction, min_range: f64) -> Self {
+    pub(crate) fn preset(
+        name: &str,
+        full_scale: f64,
+        direction: Direction,
+        min_range: f64,
+    ) -> Self {
         Self {
             name: name.to_string(),
             full_scale,

@@ -139,7 +139,8 @@ pub mod extra_fingers {
     /// The glove layout: x1 thumb, x2 index, x3 middle; a sensor must move
     /// by at least 20 counts during calibration.
     pub fn glove() -> GloveLayout {
-        let spec = |name, full_scale| ChannelSpec::preset(name, full_scale, Direction::Inverted, 20.0);
+        let spec =
+            |name, full_scale| ChannelSpec::preset(name, full_scale, Direction::Inverted, 20.0);
         GloveLayout::new(vec![
             spec("x1 thumb", 140.0),
             spec("x2 index", 110.0),
@@ -241,7 +242,8 @@ mod tests {
         // Every preset channel passes the checks of ChannelSpec::new.
         for layout in [extra_fingers::glove(), inmoov::glove(), telesar::glove()] {
             for c in layout.channels() {
-                let checked = crate::ChannelSpec::new(c.name(), c.full_scale(), c.direction(), c.min_range());
+                let checked =
+                    crate::ChannelSpec::new(c.name(), c.full_scale(), c.direction(), c.min_range());
                 assert_eq!(checked.as_ref(), Ok(c));
             }
         }

@@ -57,7 +57,9 @@ pub fn mostly(range: core::ops::Range<f64>) -> impl Strategy<Value = f64> + Clon
 }
 
 /// A vector of `len` hostile floats.
-pub fn hostile_vec(len: impl Into<proptest::collection::SizeRange>) -> impl Strategy<Value = Vec<f64>> {
+pub fn hostile_vec(
+    len: impl Into<proptest::collection::SizeRange>,
+) -> impl Strategy<Value = Vec<f64>> {
     proptest::collection::vec(hostile_f64(), len)
 }
 

@@ -4,7 +4,7 @@
 
 use super::SerialChain;
 use crate::error::Result;
-use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
+use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus};
 use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 
@@ -157,14 +157,16 @@ impl DlsIk {
     }
 
     /// One damped attempt from `q`, which it updates in place; returns
-    /// the residual there and the iterations used.
+    /// the residual there, the iterations used, and whether the deadline
+    /// stopped it.
     fn attempt(
         &self,
         chain: &SerialChain,
         target: &IkTarget,
         q: &mut [f64],
         limits: &[(f64, f64)],
-    ) -> Result<(Residual, usize)> {
+        deadline: Deadline,
+    ) -> Result<(Residual, usize, bool)> {
         let n = q.len();
         let mut j = Matrix6xX::zeros(n);
         let mut work = Workspace::new(n);
@@ -176,7 +178,10 @@ impl DlsIk {
         let mut mu = 0.0;
         for iteration in 0..self.max_iterations {
             if self.converged(&residual) {
-                return Ok((residual, iteration));
+                return Ok((residual, iteration, false));
+            }
+            if deadline.passed() {
+                return Ok((residual, iteration, true));
             }
             // Normal equations of the weighted residual.
             let rows = residual.rows;
@@ -221,6 +226,9 @@ impl DlsIk {
                 if mu.is_nan() || ceiling.is_nan() || mu > ceiling {
                     break;
                 }
+                if deadline.passed() {
+                    return Ok((residual, iteration + 1, true));
+                }
                 work.factor.copy_from_slice(&work.normal);
                 for a in 0..n {
                     work.factor[a * n + a] += mu;
@@ -262,10 +270,10 @@ impl DlsIk {
                 mu = (mu * 4.0).max(1e-9 * scale);
             }
             if !accepted {
-                return Ok((residual, iteration + 1));
+                return Ok((residual, iteration + 1, false));
             }
         }
-        Ok((residual, self.max_iterations))
+        Ok((residual, self.max_iterations, false))
     }
 }
 
@@ -299,13 +307,21 @@ impl IkSolver for DlsIk {
     ///
     /// [`crate::Error::LengthMismatch`] for a start of the wrong length,
     /// [`crate::Error::NonFinite`] for a NaN target or start.
-    fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
+    fn solve_by(
+        &self,
+        chain: &SerialChain,
+        target: &IkTarget,
+        start: &[f64],
+        deadline: Deadline,
+    ) -> Result<IkReport> {
         let limits = chain.variable_limits();
         let mut q = chain.clamped_start(start, &limits)?;
         target.check()?;
-        let (r, iterations) = self.attempt(chain, target, &mut q, &limits)?;
+        let (r, iterations, timed_out) = self.attempt(chain, target, &mut q, &limits, deadline)?;
         let status = if self.converged(&r) {
             IkStatus::Converged
+        } else if timed_out {
+            IkStatus::MaxTime
         } else if iterations >= self.max_iterations {
             IkStatus::MaxIterations
         } else {

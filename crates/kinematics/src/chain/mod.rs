@@ -14,7 +14,7 @@ mod workspace;
 
 pub use ik::{DlsIk, IkTarget};
 pub use qp::QpIk;
-pub use workspace::ChainSample;
+pub use workspace::{ChainSample, MAX_WORKSPACE_SAMPLES};
 
 use crate::error::{Error, Result};
 use phalanx_math::check;
@@ -105,6 +105,11 @@ impl From<SerialChain> for ChainData {
     }
 }
 
+/// How far from 1 the norm of a loaded unit quaternion or axis may be.
+/// Files written with six or more digits pass; anything else is not a
+/// rotation and would scale the chain.
+const UNIT_TOLERANCE: f64 = 1e-6;
+
 fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
     let values = [
         t.translation.x,
@@ -115,7 +120,29 @@ fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
         t.rotation.j,
         t.rotation.k,
     ];
-    Ok(check::all_finite(what, values)?)
+    check::all_finite(what, values)?;
+    check_unit(what, t.rotation.as_ref().norm())
+}
+
+fn check_unit(what: &'static str, norm: f64) -> Result<()> {
+    if (norm - 1.0).abs() <= UNIT_TOLERANCE {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name: what,
+            value: norm,
+            reason: "rotation or axis is not of unit norm",
+        })
+    }
+}
+
+/// `pose` if all of it is finite: finite inputs can still overflow
+/// (origins near f64::MAX, a mimic ratio of 1e308).
+fn finite_pose(what: &'static str, pose: Isometry3<f64>) -> Result<Isometry3<f64>> {
+    let t = pose.translation.vector;
+    let r = pose.rotation.as_ref();
+    check::all_finite(what, [t.x, t.y, t.z, r.w, r.i, r.j, r.k])?;
+    Ok(pose)
 }
 
 impl SerialChain {
@@ -123,7 +150,9 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for NaN or infinite transforms or axes, and
+    /// [`Error::NonFinite`] for NaN or infinite transforms or axes,
+    /// [`Error::InvalidParameter`] for rotations or axes not of unit norm,
+    /// [`Error::DuplicateJoint`] for a name used twice, and
     /// [`Error::InvalidMimic`] for a mimic whose master is missing, later
     /// in the chain, or itself a mimic. Limits and couplings were checked
     /// when they were made.
@@ -131,17 +160,24 @@ impl SerialChain {
         check_isometry("base", &base)?;
         check_isometry("tool", &tool)?;
         let mut sources = Vec::with_capacity(joints.len());
+        let mut index = std::collections::HashMap::with_capacity(joints.len());
         let mut dof = 0;
         for (i, joint) in joints.iter().enumerate() {
             check_isometry("joint origin", &joint.origin)?;
             check::all_finite("joint axis", joint.axis.as_slice())?;
+            check_unit("joint axis", joint.axis.norm())?;
+            if index.insert(joint.name.as_str(), i).is_some() {
+                return Err(Error::DuplicateJoint {
+                    joint: joint.name.clone(),
+                });
+            }
             let source = match &joint.mimic {
                 None => {
                     dof += 1;
                     Source::Variable(dof - 1)
                 }
                 Some(m) => {
-                    let master = joints[..i].iter().position(|j| j.name == m.master());
+                    let master = index.get(m.master()).copied().filter(|&k| k < i);
                     match master.map(|k| sources[k]) {
                         Some(Source::Variable(variable)) => Source::Mimic {
                             variable,
@@ -318,7 +354,8 @@ impl SerialChain {
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] for a `q` of the wrong length,
-    /// [`Error::NonFinite`] for NaN or infinite values.
+    /// [`Error::NonFinite`] for NaN or infinite values, or a pose that
+    /// overflows `f64` (`what` = "tool pose").
     #[inline]
     pub fn fk(&self, q: &[f64]) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
@@ -326,7 +363,7 @@ impl SerialChain {
         for (i, joint) in self.joints.iter().enumerate() {
             t *= Self::joint_transform(joint, self.value(i, q));
         }
-        Ok(t * self.tool)
+        finite_pose("tool pose", t * self.tool)
     }
 
     /// Frame of every joint after its motion (the child link frames of a
@@ -348,9 +385,9 @@ impl SerialChain {
         let mut t = self.base;
         for (i, (joint, frame)) in self.joints.iter().zip(frames.iter_mut()).enumerate() {
             t *= Self::joint_transform(joint, self.value(i, q));
-            *frame = t;
+            *frame = finite_pose("joint frame", t)?;
         }
-        Ok(t * self.tool)
+        finite_pose("tool pose", t * self.tool)
     }
 
     /// Geometric Jacobian (6 × dof) of the tool at `q`: rows are the linear
@@ -411,7 +448,8 @@ impl SerialChain {
             c[1] += v.y;
             c[2] += v.z;
         }
-        Ok(tip)
+        check::all_finite("Jacobian", j.as_slice())?;
+        finite_pose("tool pose", tip)
     }
 
     /// Positional Jacobian (3 × dof): the first three rows of
@@ -428,6 +466,77 @@ impl SerialChain {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overflowing_poses_are_errors_not_infinities() {
+        let far = Isometry3::translation(1e308, 0.0, 0.0);
+        let joint = |name: &str, mimic: Option<Coupling>| Joint {
+            name: name.to_string(),
+            kind: JointType::Prismatic,
+            origin: far,
+            axis: Vector3::x_axis(),
+            limits: None,
+            mimic,
+        };
+        // Two finite origins of 1e308 sum to inf: before, fk returned it.
+        let chain = SerialChain::new(
+            vec![joint("a", None), joint("b", None)],
+            Isometry3::identity(),
+            Isometry3::identity(),
+        )
+        .unwrap();
+        assert!(matches!(
+            chain.fk(&[0.0, 0.0]),
+            Err(Error::NonFinite {
+                what: "tool pose",
+                ..
+            })
+        ));
+        assert!(chain.jacobian(&[0.0, 0.0]).is_err());
+        let mimic = Coupling::new("a", 1e308, 0.0).unwrap();
+        let near = |name: &str, mimic| Joint {
+            origin: Isometry3::identity(),
+            ..joint(name, mimic)
+        };
+        let chain = SerialChain::new(
+            vec![near("a", None), near("b", Some(mimic))],
+            Isometry3::identity(),
+            Isometry3::identity(),
+        )
+        .unwrap();
+        assert!(chain.fk(&[10.0]).is_err());
+        assert!(chain.fk(&[1e-300]).is_ok());
+    }
+
+    #[test]
+    fn chains_refuse_what_is_not_a_rigid_transform() {
+        let mut joint = Joint {
+            name: "j".to_string(),
+            kind: JointType::Revolute,
+            origin: Isometry3::identity(),
+            axis: Unit::new_unchecked(Vector3::new(0.0, 0.0, 2.0)),
+            limits: None,
+            mimic: None,
+        };
+        let id = Isometry3::identity();
+        assert!(SerialChain::new(vec![joint.clone()], id, id).is_err());
+        joint.axis = Vector3::z_axis();
+        let scaled = Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::new_unchecked(Quaternion::new(2.0, 0.0, 0.0, 0.0)),
+        );
+        assert!(SerialChain::new(vec![joint.clone()], scaled, id).is_err());
+        assert!(SerialChain::new(vec![joint.clone(), joint.clone()], id, id).is_err());
+        let chain = SerialChain::new(vec![joint], id, id).unwrap();
+        assert!(chain.clone().with_tool(scaled).is_err());
+        // A 0-dof chain used to loop over 10⁹ empty grid slices.
+        let fixed = SerialChain::new(vec![], id, id).unwrap();
+        assert!(fixed.sample_workspace(1_000_000_000).is_err());
+        assert!(matches!(
+            chain.sample_workspace(usize::MAX),
+            Err(Error::TooLarge { .. })
+        ));
+    }
     use crate::presets::extra_fingers;
     use approx::{assert_relative_eq, relative_eq};
     use phalanx_math::central_difference_jacobian;

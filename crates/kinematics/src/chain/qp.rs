@@ -6,7 +6,7 @@
 use super::SerialChain;
 use super::ik::IkTarget;
 use crate::error::{Error, Result};
-use crate::ik::{IkReport, IkSolver, IkStatus};
+use crate::ik::{Deadline, IkReport, IkSolver, IkStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
 use phalanx_math::check;
@@ -260,7 +260,13 @@ impl IkSolver for QpIk {
     /// # Errors
     ///
     /// As [`QpIk::step`].
-    fn solve(&self, chain: &SerialChain, target: &IkTarget, start: &[f64]) -> Result<IkReport> {
+    fn solve_by(
+        &self,
+        chain: &SerialChain,
+        target: &IkTarget,
+        start: &[f64],
+        deadline: Deadline,
+    ) -> Result<IkReport> {
         let (max_steps, position_tolerance, orientation_tolerance) = (
             self.max_steps,
             self.position_tolerance,
@@ -276,6 +282,9 @@ impl IkSolver for QpIk {
             let (position, orientation) = errors(target, &tip);
             if position <= position_tolerance && orientation <= orientation_tolerance {
                 return Ok(report(IkStatus::Converged, q, position, orientation, steps));
+            }
+            if deadline.passed() {
+                return Ok(report(IkStatus::MaxTime, q, position, orientation, steps));
             }
             if steps == max_steps {
                 return Ok(report(

@@ -5,6 +5,7 @@ use crate::error::{Error, Result};
 use phalanx_math::JointType;
 use phalanx_math::na::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use phalanx_math::{Coupling, Limits};
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -56,14 +57,33 @@ impl SerialChain {
     }
 
     fn from_urdf_robot(robot: &urdf_rs::Robot, root: &str, tip: &str) -> Result<Self> {
+        let links: HashSet<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
         for link in [root, tip] {
-            if !robot.links.iter().any(|l| l.name == link) {
+            if !links.contains(link) {
                 return Err(Error::Urdf(format!("no link named {link}")));
             }
         }
-        // Walk up from the tip to the root through each link's parent joint.
-        // A path has at most one joint per joint of the robot: a longer
-        // walk means the joints form a cycle.
+        // Each link's parent joint, checked once: a tree has at most one
+        // joint above each link, and every joint joins two links that exist.
+        let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+        for j in &robot.joints {
+            for link in [&j.parent.link, &j.child.link] {
+                if !links.contains(link.as_str()) {
+                    return Err(Error::Urdf(format!(
+                        "joint {} names link {link}, which does not exist",
+                        j.name
+                    )));
+                }
+            }
+            if let Some(other) = parent_joint.insert(&j.child.link, j) {
+                return Err(Error::Urdf(format!(
+                    "link {} has two parent joints, {} and {}",
+                    j.child.link, other.name, j.name
+                )));
+            }
+        }
+        // Walk up from the tip to the root. A path has at most one joint per
+        // joint of the robot: a longer walk means the joints form a cycle.
         let mut path = Vec::new();
         let mut link = tip;
         while link != root {
@@ -72,12 +92,10 @@ impl SerialChain {
                     "the joints above link {tip} form a cycle"
                 )));
             }
-            let joint = robot
-                .joints
-                .iter()
-                .find(|j| j.child.link == link)
+            let joint = parent_joint
+                .get(link)
                 .ok_or_else(|| Error::Urdf(format!("link {tip} is not below link {root}")))?;
-            path.push(joint);
+            path.push(*joint);
             link = &joint.parent.link;
         }
         path.reverse();
@@ -329,6 +347,45 @@ mod tests {
             SerialChain::from_urdf_str(&urdf, "root", "a"),
             Err(Error::Urdf(ref m)) if m.contains("cycle")
         ));
+    }
+
+    #[test]
+    fn graphs_that_are_not_trees_are_errors() {
+        let joint = |name: &str, parent: &str, child: &str| {
+            format!(
+                r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>"#
+            )
+        };
+        let robot = |joints: &[String]| {
+            format!(
+                r#"<robot name="r"><link name="root"/><link name="a"/><link name="b"/>{}</robot>"#,
+                joints.concat()
+            )
+        };
+        // Before, the second parent of link b was silently ignored.
+        let two_parents = robot(&[joint("j1", "root", "b"), joint("j2", "a", "b")]);
+        assert!(matches!(
+            SerialChain::from_urdf_str(&two_parents, "root", "b"),
+            Err(Error::Urdf(ref m)) if m.contains("two parent joints")
+        ));
+        let missing = robot(&[joint("j1", "root", "ghost")]);
+        assert!(matches!(
+            SerialChain::from_urdf_str(&missing, "root", "a"),
+            Err(Error::Urdf(ref m)) if m.contains("ghost")
+        ));
+        let same_name = robot(&[joint("j", "root", "a"), joint("j", "a", "b")]);
+        assert!(matches!(
+            SerialChain::from_urdf_str(&same_name, "root", "b"),
+            Err(Error::DuplicateJoint { .. })
+        ));
+        let inverted = robot(&[joint("j1", "root", "a")])
+            .replace(r#"lower="-1" upper="1""#, r#"lower="1" upper="-1""#);
+        assert!(SerialChain::from_urdf_str(&inverted, "root", "a").is_err());
+        let nan = robot(&[joint("j1", "root", "a")]).replace(
+            r#"<axis xyz="0 0 1"/>"#,
+            r#"<axis xyz="0 0 1"/><origin xyz="NaN 0 0"/>"#,
+        );
+        assert!(SerialChain::from_urdf_str(&nan, "root", "a").is_err());
     }
 
     #[test]

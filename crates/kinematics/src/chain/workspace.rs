@@ -3,7 +3,11 @@
 
 use super::SerialChain;
 use crate::error::{Error, Result};
-use phalanx_math::manipulability;
+use phalanx_math::{check, manipulability};
+
+/// Largest grid [`SerialChain::sample_workspace`] builds: ten million
+/// samples, about 1 GiB with their joint vectors.
+pub const MAX_WORKSPACE_SAMPLES: usize = 10_000_000;
 use phalanx_math::na::{Matrix6xX, Vector3};
 
 /// One sample of [`SerialChain::sample_workspace`].
@@ -26,18 +30,19 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for fewer than two steps or a grid of
-    /// more than ten million samples.
+    /// [`Error::InvalidParameter`] for fewer than two steps or a chain
+    /// without joints, [`Error::TooLarge`] for a grid of more than
+    /// [`MAX_WORKSPACE_SAMPLES`].
     pub fn sample_workspace(&self, steps: usize) -> Result<Vec<ChainSample>> {
         let n = self.dof();
-        let total = (steps as f64).powi(n as i32);
-        if steps < 2 || total > 1e7 {
+        if steps < 2 || n == 0 {
             return Err(Error::InvalidParameter {
                 name: "steps",
                 value: steps as f64,
-                reason: "needs at least 2 per joint and at most 1e7 samples in all",
+                reason: "needs at least 2 per joint, and at least one joint",
             });
         }
+        let total = check::size("workspace samples", &vec![steps; n], MAX_WORKSPACE_SAMPLES)?;
         let axes: Vec<Vec<f64>> = self
             .variable_limits()
             .into_iter()
@@ -48,7 +53,7 @@ impl SerialChain {
                     .collect()
             })
             .collect();
-        let per_first = total as usize / steps;
+        let per_first = total / steps;
         let run = |first: usize| -> Result<Vec<ChainSample>> {
             let mut out = Vec::with_capacity(per_first);
             let mut j = Matrix6xX::zeros(n);

@@ -13,7 +13,7 @@
 
 use super::{FlexionJoints, SoftFinger};
 use crate::error::{Error, Result};
-use crate::ik::{IkModel, IkReport, IkSolver, IkStatus};
+use crate::ik::{DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus};
 use phalanx_math::check;
 use phalanx_math::damped_least_squares;
 use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
@@ -82,9 +82,15 @@ impl SoftIk {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] unless positive and finite.
+    /// [`Error::InvalidParameter`] unless in (0, [`MAX_INITIAL_DAMPING`]]:
+    /// a first step damped more is too short to tell progress from a stall.
     pub fn with_initial_damping(mut self, damping: f64) -> Result<Self> {
-        self.initial_damping = check::positive("initial_damping", damping)?;
+        self.initial_damping = check::in_range(
+            "initial_damping",
+            check::positive("initial_damping", damping)?,
+            (0.0, MAX_INITIAL_DAMPING),
+            "must be at most MAX_INITIAL_DAMPING (0.1 m/rad)",
+        )?;
         Ok(self)
     }
 
@@ -123,6 +129,19 @@ const SEED_GRID: (usize, usize) = (12, 7);
 
 /// How many of the nearest grid points are tried as starts.
 const SEEDS_TRIED: usize = 3;
+
+/// Largest initial damping [`SoftIk::with_initial_damping`] accepts, m/rad
+/// (the default is 1e-3).
+pub const MAX_INITIAL_DAMPING: f64 = 0.1;
+
+/// Largest damping of a soft-finger step, m/rad: a step this damped moves
+/// the joints by less than a thousandth of the residual, so no larger
+/// damping can still help.
+const MAX_DAMPING: f64 = 1e3;
+
+/// Damping raises per iteration: from 1e-9 to [`MAX_DAMPING`] by factors
+/// of 10 is 12 raises.
+const MAX_DAMPING_RAISES: usize = 14;
 
 impl SoftFinger {
     /// Solves for the joint and motor angles that put the fingertip at
@@ -166,13 +185,14 @@ impl SoftFinger {
                 }
             }
         }
-        let mut best = self.local_solve(target, nearest[0].1, settings)?;
+        let deadline = Deadline::after(DEFAULT_IK_TIME_BUDGET);
+        let mut best = self.local_solve(target, nearest[0].1, settings, deadline)?;
         let mut iterations = best.iterations;
         for (_, start) in &nearest[1..] {
-            if best.status == IkStatus::Converged {
+            if matches!(best.status, IkStatus::Converged | IkStatus::MaxTime) {
                 break;
             }
-            let report = self.local_solve(target, *start, settings)?;
+            let report = self.local_solve(target, *start, settings, deadline)?;
             iterations += report.iterations;
             if report.status == IkStatus::Converged || report.residual < best.residual {
                 best = report;
@@ -197,11 +217,17 @@ impl SoftFinger {
     ) -> Result<SoftIkReport> {
         check::all_finite("start", start)?;
         self.check_ik_input(target)?;
+        let deadline = Deadline::after(DEFAULT_IK_TIME_BUDGET);
+        self.local_solve(target, self.reduced(start), settings, deadline)
+    }
+
+    /// `[θ, q_d]` of a joint vector: the flexion summed, the abduction.
+    fn reduced(&self, q: &[f64; 4]) -> Vector2<f64> {
         let bending = match self.flexion_joints {
-            FlexionJoints::Three => start[0] + start[1] + start[2],
-            FlexionJoints::Two => start[1] + start[2],
+            FlexionJoints::Three => q[0] + q[1] + q[2],
+            FlexionJoints::Two => q[1] + q[2],
         };
-        self.local_solve(target, Vector2::new(bending, start[3]), settings)
+        Vector2::new(bending, q[3])
     }
 
     fn check_ik_input(&self, target: &Vector3<f64>) -> Result<()> {
@@ -214,6 +240,7 @@ impl SoftFinger {
         target: &Vector3<f64>,
         start: Vector2<f64>,
         settings: &SoftIk,
+        deadline: Deadline,
     ) -> Result<SoftIkReport> {
         let share = 1.0 / self.flexion_joints.count() as f64;
         let q_of = |x: &Vector2<f64>| self.constrained(x.x, x.y);
@@ -230,6 +257,10 @@ impl SoftFinger {
                 status = IkStatus::Converged;
                 break;
             }
+            if deadline.passed() {
+                status = IkStatus::MaxTime;
+                break;
+            }
             iterations += 1;
             let jp = self.jacobian(&q);
             // J = J_P S: θ spreads equally over the flexion joints.
@@ -239,8 +270,11 @@ impl SoftFinger {
             ]);
             let residual = target - tip;
             let mut accepted = None;
-            // Raise the damping until a step lowers the error.
-            while lambda < 1e3 {
+            // Raise the damping until a step lowers the error: from at most
+            // MAX_DAMPING by factors of 10, so the count bounds the loop
+            // and the first raise always runs.
+            lambda = lambda.min(MAX_DAMPING);
+            for _ in 0..MAX_DAMPING_RAISES {
                 let step = damped_least_squares(&j, &residual, lambda)?;
                 let trial = self.clamp_reduced(x + step);
                 let trial_q = q_of(&trial);
@@ -251,7 +285,10 @@ impl SoftFinger {
                     lambda = (lambda * 0.1).max(1e-9);
                     break;
                 }
-                lambda *= 10.0;
+                if lambda >= MAX_DAMPING {
+                    break;
+                }
+                lambda = (lambda * 10.0).min(MAX_DAMPING);
             }
             // Stop when no step helps, or helps by less than a thousandth of
             // the tolerance: the closest point is found, and it is not the
@@ -325,13 +362,21 @@ impl IkSolver for SoftIk {
     ///
     /// As [`SoftFinger::solve_ik_from`], and [`Error::LengthMismatch`] unless
     /// `start` has four values.
-    fn solve(&self, finger: &SoftFinger, target: &Vector3<f64>, start: &[f64]) -> Result<IkReport> {
+    fn solve_by(
+        &self,
+        finger: &SoftFinger,
+        target: &Vector3<f64>,
+        start: &[f64],
+        deadline: Deadline,
+    ) -> Result<IkReport> {
         let start: &[f64; 4] = start.try_into().map_err(|_| Error::LengthMismatch {
             what: "joint values",
             expected: 4,
             got: start.len(),
         })?;
-        let r = finger.solve_ik_from(target, start, self)?;
+        check::all_finite("start", start)?;
+        finger.check_ik_input(target)?;
+        let r = finger.local_solve(target, finger.reduced(start), self, deadline)?;
         Ok(IkReport {
             status: r.status,
             q: r.q.to_vec(),

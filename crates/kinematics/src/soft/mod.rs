@@ -12,7 +12,7 @@ pub use finger::{
     AbductionOffset, FlexionJoints, FlexionOffset, Quadratic, Segments, SoftFinger,
     SoftFingerParams,
 };
-pub use ik::{SoftIk, SoftIkReport};
+pub use ik::{MAX_INITIAL_DAMPING, SoftIk, SoftIkReport};
 pub use statics::{FingertipForce, PinchContact, StaticsReport, StaticsStatus};
 pub use workspace::{HandManipulabilityMap, ManipulabilityMap, WorkspacePoint};
 
