@@ -37,6 +37,26 @@ pub enum IkStatus {
 /// thousands of joints, or a budget of millions of iterations, meets it.
 pub const DEFAULT_IK_TIME_BUDGET: Duration = Duration::from_secs(1);
 
+/// Farthest target any IK solver accepts, metres from the model's base.
+/// Targets beyond are input errors, not unreachable points: their squared
+/// distances overflow `f64` long before 1e154 m.
+pub const MAX_TARGET_DISTANCE: f64 = 1e6;
+
+/// `point` (metres) if every component is finite and it lies within
+/// [`MAX_TARGET_DISTANCE`] of the origin.
+pub(crate) fn check_target(point: &[f64]) -> Result<()> {
+    phalanx_math::check::all_finite("target", point)?;
+    for &x in point {
+        phalanx_math::check::in_range(
+            "target",
+            x,
+            (-MAX_TARGET_DISTANCE, MAX_TARGET_DISTANCE),
+            "must lie within MAX_TARGET_DISTANCE (1e6 m)",
+        )?;
+    }
+    Ok(())
+}
+
 /// The wall-clock time by which a solve must end; checked inside every
 /// solver loop, down to each damping raise.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -376,7 +396,7 @@ mod tests {
         assert!(SoftIk::default().solve(&finger, &tip, &[0.0; 3]).is_err());
 
         let telesar = CoupledPlanarFinger::telesar();
-        let target = telesar.fingertip([0.4, 0.9]);
+        let target = telesar.fingertip([0.4, 0.9]).unwrap();
         let r = round_trip(&PlanarIk, &telesar, &target, &[]);
         assert!((r.q[0] - 0.4).abs() < 1e-9 && (r.q[1] - 0.9).abs() < 1e-9);
     }

@@ -53,7 +53,10 @@ pub mod soft;
 
 pub use chain::{ChainSample, DlsIk, IkTarget, Joint, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain};
 pub use error::{Error, Result};
-pub use ik::{DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts};
+pub use ik::{
+    DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus, MAX_TARGET_DISTANCE,
+    Restarts,
+};
 pub use soft::{
     FingertipForce, HandManipulabilityMap, MAX_INITIAL_DAMPING, ManipulabilityMap, MountedFinger,
     PinchContact, SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport, StaticsReport,

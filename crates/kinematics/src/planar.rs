@@ -16,17 +16,49 @@ use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3
 use phalanx_math::{Coupling, JointType, Limits};
 
 /// A planar three-link finger whose last joint is coupled to the middle one.
+///
+/// Built by [`CoupledPlanarFinger::new`], and loaded through its checks.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "PlanarData", into = "PlanarData")
+)]
 pub struct CoupledPlanarFinger {
-    /// Link lengths from the palm outward, metres.
-    pub lengths: [f64; 3],
-    /// `θ_dip = coupling · θ_pip`.
-    pub coupling: f64,
-    /// Electrical limits of `θ_mcp`, rad.
-    pub mcp_limits: (f64, f64),
-    /// Electrical limits of `θ_pip`, rad.
-    pub pip_limits: (f64, f64),
+    lengths: [f64; 3],
+    coupling: f64,
+    mcp_limits: (f64, f64),
+    pip_limits: (f64, f64),
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanarData {
+    lengths: [f64; 3],
+    coupling: f64,
+    mcp_limits: (f64, f64),
+    pip_limits: (f64, f64),
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<PlanarData> for CoupledPlanarFinger {
+    type Error = Error;
+    fn try_from(d: PlanarData) -> Result<Self> {
+        Self::new(d.lengths, d.coupling, d.mcp_limits, d.pip_limits)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<CoupledPlanarFinger> for PlanarData {
+    fn from(f: CoupledPlanarFinger) -> Self {
+        Self {
+            lengths: f.lengths,
+            coupling: f.coupling,
+            mcp_limits: f.mcp_limits,
+            pip_limits: f.pip_limits,
+        }
+    }
 }
 
 /// The outcome of [`CoupledPlanarFinger::solve`].
@@ -42,9 +74,85 @@ pub struct PlanarIkReport {
     pub residual: f64,
 }
 
+/// Longest link [`CoupledPlanarFinger::new`] accepts, metres: far beyond
+/// any finger, and small enough that no sum of three overflows.
+const MAX_LINK: f64 = 1e3;
+
 impl CoupledPlanarFinger {
+    /// A finger of link `lengths` (metres, palm outward), with
+    /// `θ_dip = coupling · θ_pip` and electrical limits (rad) of `θ_mcp` and
+    /// `θ_pip`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a length that is not positive, finite
+    /// and at most 1 km, a coupling outside ±100, or limits that are not
+    /// ordered within ±2π.
+    pub fn new(
+        lengths: [f64; 3],
+        coupling: f64,
+        mcp_limits: (f64, f64),
+        pip_limits: (f64, f64),
+    ) -> Result<Self> {
+        for l in lengths {
+            check::in_range(
+                "lengths",
+                check::positive("lengths", l)?,
+                (0.0, MAX_LINK),
+                "must be at most 1 km",
+            )?;
+        }
+        let turn = std::f64::consts::TAU;
+        for (name, (lo, hi)) in [("mcp_limits", mcp_limits), ("pip_limits", pip_limits)] {
+            check::ordered(name, (lo, hi))?;
+            for end in [lo, hi] {
+                check::in_range(name, end, (-turn, turn), "must lie within ±2π")?;
+            }
+        }
+        Ok(Self {
+            lengths,
+            coupling: check::in_range(
+                "coupling",
+                coupling,
+                (-100.0, 100.0),
+                "must lie within ±100",
+            )?,
+            mcp_limits,
+            pip_limits,
+        })
+    }
+
+    /// Link lengths from the palm outward, metres.
+    pub fn lengths(&self) -> [f64; 3] {
+        self.lengths
+    }
+
+    /// `θ_dip = coupling · θ_pip`.
+    pub fn coupling(&self) -> f64 {
+        self.coupling
+    }
+
+    /// Electrical limits of `θ_mcp` and of `θ_pip`, rad.
+    pub fn limits(&self) -> [(f64, f64); 2] {
+        [self.mcp_limits, self.pip_limits]
+    }
+
     /// The tip `[x, y]` (metres) for `[θ_mcp, θ_pip]`, Eq. (2)-(3).
-    pub fn fingertip(&self, q: [f64; 2]) -> Vector2<f64> {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for NaN or infinite angles, or angles so large
+    /// that their sums overflow.
+    pub fn fingertip(&self, q: [f64; 2]) -> Result<Vector2<f64>> {
+        check::all_finite("q", q)?;
+        let tip = self.tip(q);
+        check::all_finite("fingertip", tip.as_slice())?;
+        Ok(tip)
+    }
+
+    /// Eq. (2)-(3) for angles known to be finite and moderate (within the
+    /// limits, which `new` keeps within ±2π).
+    fn tip(&self, q: [f64; 2]) -> Vector2<f64> {
         let [l1, l2, l3] = self.lengths;
         let a1 = q[0];
         let a2 = a1 + q[1];
@@ -57,7 +165,7 @@ impl CoupledPlanarFinger {
 
     /// The tip in the frame of the first joint at `θ_mcp = 0`.
     fn local_tip(&self, pip: f64) -> Vector2<f64> {
-        self.fingertip([0.0, pip])
+        self.tip([0.0, pip])
     }
 
     /// Joint values that put the tip at `target` (metres, finger plane).
@@ -71,7 +179,7 @@ impl CoupledPlanarFinger {
     /// ```
     /// use phalanx_kinematics::{planar::CoupledPlanarFinger, IkStatus};
     /// let f = CoupledPlanarFinger::telesar();
-    /// let target = f.fingertip([0.4, 0.9]);
+    /// let target = f.fingertip([0.4, 0.9])?;
     /// let r = f.solve(target)?;
     /// assert_eq!(r.status, IkStatus::Converged);
     /// assert!((r.q[0] - 0.4).abs() < 1e-9 && (r.q[1] - 0.9).abs() < 1e-9);
@@ -80,9 +188,11 @@ impl CoupledPlanarFinger {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a NaN or infinite target.
+    /// [`Error::NonFinite`] for a NaN or infinite target,
+    /// [`Error::InvalidParameter`] for one beyond
+    /// [`crate::MAX_TARGET_DISTANCE`].
     pub fn solve(&self, target: Vector2<f64>) -> Result<PlanarIkReport> {
-        check::all_finite("target", target.as_slice())?;
+        crate::ik::check_target(target.as_slice())?;
         let r = target.norm();
         let reach = |pip: f64| self.local_tip(pip).norm();
         // Candidate θ_pip on the flexion side first, then extension.
@@ -105,7 +215,7 @@ impl CoupledPlanarFinger {
             };
             let mcp = mcp.clamp(self.mcp_limits.0, self.mcp_limits.1);
             let q = [mcp, pip];
-            let residual = (self.fingertip(q) - target).norm();
+            let residual = (self.tip(q) - target).norm();
             let report = PlanarIkReport {
                 status: if residual <= 1e-9 {
                     IkStatus::Converged
@@ -266,11 +376,11 @@ mod tests {
     #[test]
     fn eq2_3_values() {
         let f = CoupledPlanarFinger::telesar();
-        let straight = f.fingertip([0.0, 0.0]);
+        let straight = f.fingertip([0.0, 0.0]).unwrap();
         assert_relative_eq!(straight, Vector2::new(0.100, 0.0), epsilon = 1e-15);
         // θ_mcp = 90°, θ_pip = 0: the finger points along y.
         assert_relative_eq!(
-            f.fingertip([std::f64::consts::FRAC_PI_2, 0.0]),
+            f.fingertip([std::f64::consts::FRAC_PI_2, 0.0]).unwrap(),
             Vector2::new(0.0, 0.100),
             epsilon = 1e-15
         );
@@ -283,7 +393,11 @@ mod tests {
         assert_eq!(chain.dof(), 2);
         let q = [0.7, 0.5];
         let tip = chain.fk(&q).unwrap().translation.vector;
-        assert_relative_eq!(Vector2::new(tip.x, tip.y), f.fingertip(q), epsilon = 1e-15);
+        assert_relative_eq!(
+            Vector2::new(tip.x, tip.y),
+            f.fingertip(q).unwrap(),
+            epsilon = 1e-15
+        );
     }
 
     #[test]
@@ -298,7 +412,44 @@ mod tests {
         ));
     }
 
+    #[test]
+    fn fingers_are_checked_when_built_and_loaded() {
+        let t = CoupledPlanarFinger::telesar();
+        let [mcp, pip] = t.limits();
+        assert_eq!(
+            CoupledPlanarFinger::new(t.lengths(), t.coupling(), mcp, pip),
+            Ok(t)
+        );
+        // Before, reversed limits loaded and then panicked in `clamp`.
+        assert!(CoupledPlanarFinger::new(t.lengths(), 0.7, (1.0, 0.0), pip).is_err());
+        assert!(CoupledPlanarFinger::new([0.0, 0.03, 0.025], 0.7, mcp, pip).is_err());
+        assert!(CoupledPlanarFinger::new(t.lengths(), 1e308, mcp, pip).is_err());
+        assert!(CoupledPlanarFinger::new(t.lengths(), 0.7, mcp, (-1e308, 1.0)).is_err());
+        #[cfg(feature = "serde")]
+        {
+            let json = serde_json::to_string(&t).unwrap();
+            assert_eq!(
+                serde_json::from_str::<CoupledPlanarFinger>(&json).unwrap(),
+                t
+            );
+            let reversed = json.replace("\"mcp_limits\":[0.0,", "\"mcp_limits\":[3.0,");
+            assert_ne!(reversed, json);
+            assert!(serde_json::from_str::<CoupledPlanarFinger>(&reversed).is_err());
+        }
+        assert!(t.fingertip([1e308, 1e308]).is_err());
+        assert!(t.fingertip([f64::NAN, 0.0]).is_err());
+    }
+
     proptest! {
+        #[test]
+        fn hostile_targets_give_finite_joints_within_limits(x in phalanx_testkit::hostile_f64(), y in phalanx_testkit::hostile_f64()) {
+            let f = CoupledPlanarFinger::telesar();
+            if let Ok(r) = f.solve(Vector2::new(x, y)) {
+                let [mcp, pip] = f.limits();
+                prop_assert!(phalanx_testkit::within(r.q[0], mcp) && phalanx_testkit::within(r.q[1], pip));
+                prop_assert!(r.residual.is_finite());
+            }
+        }
         #[test]
         fn round_trip_within_limits(u in 0.0..1.0f64, v in 0.0..1.0f64) {
             let f = CoupledPlanarFinger::telesar();
@@ -306,9 +457,9 @@ mod tests {
                 f.mcp_limits.0 + u * (f.mcp_limits.1 - f.mcp_limits.0),
                 f.pip_limits.0 + v * (f.pip_limits.1 - f.pip_limits.0),
             ];
-            let r = f.solve(f.fingertip(q)).unwrap();
+            let r = f.solve(f.fingertip(q).unwrap()).unwrap();
             prop_assert_eq!(r.status, IkStatus::Converged);
-            prop_assert!((f.fingertip(r.q) - f.fingertip(q)).norm() < 1e-9);
+            prop_assert!((f.fingertip(r.q).unwrap() - f.fingertip(q).unwrap()).norm() < 1e-9);
             prop_assert!(r.q[0] >= f.mcp_limits.0 && r.q[0] <= f.mcp_limits.1);
             prop_assert!(r.q[1] >= f.pip_limits.0 && r.q[1] <= f.pip_limits.1);
         }

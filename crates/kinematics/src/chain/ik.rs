@@ -27,8 +27,11 @@ impl IkTarget {
     /// Whether every number of the target is finite.
     pub(super) fn check(&self) -> Result<()> {
         match self {
-            IkTarget::Position(p) => Ok(check::all_finite("target", p.as_slice())?),
-            IkTarget::Pose(t) => super::check_isometry("target", t),
+            IkTarget::Position(p) => crate::ik::check_target(p.as_slice()),
+            IkTarget::Pose(t) => {
+                super::check_isometry("target", t)?;
+                crate::ik::check_target(t.translation.vector.as_slice())
+            }
         }
     }
 }

@@ -7,7 +7,7 @@ use crate::planar::CoupledPlanarFinger;
 ///
 /// ```
 /// let f = phalanx_kinematics::presets::telesar::finger();
-/// assert_eq!(f.coupling, 0.7);
+/// assert_eq!(f.coupling(), 0.7);
 /// ```
 pub fn finger() -> CoupledPlanarFinger {
     CoupledPlanarFinger::telesar()

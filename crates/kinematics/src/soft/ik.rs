@@ -231,7 +231,7 @@ impl SoftFinger {
     }
 
     fn check_ik_input(&self, target: &Vector3<f64>) -> Result<()> {
-        Ok(check::all_finite("target", target.as_slice())?)
+        crate::ik::check_target(target.as_slice())
     }
 
     /// Damped Gauss–Newton on `[θ, q_d]`, projected onto the limits.
