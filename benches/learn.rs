@@ -122,6 +122,7 @@ fn backprop_epochs(c: &mut Criterion) {
     let split = Split::all(net.data.len()).unwrap();
     let bp = Backprop::default()
         .with_epochs(100_000)
+        .unwrap()
         .with_min_grad(0.0)
         .unwrap();
     let start = net.model(0);
@@ -143,7 +144,7 @@ fn inference(c: &mut Criterion) {
     let net = Net::a();
     let model = net.model(3);
     let mlp = model.net().clone();
-    let f32_model = model.to_f32();
+    let f32_model = model.to_f32().unwrap();
     let inputs: Vec<[f64; 2]> = (0..64)
         .map(|i| [-1.0 + i as f64 / 32.0, 0.7 - i as f64 / 50.0])
         .collect();

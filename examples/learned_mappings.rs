@@ -178,7 +178,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
     );
 
     let seeds = if quick { 1 } else { 5 };
-    let bp = |epochs: usize| Backprop::default().with_epochs(epochs).with_min_grad(0.0);
+    let bp = |epochs: usize| Backprop::default().with_epochs(epochs)?.with_min_grad(0.0);
     let lm = |epochs: usize| LevenbergMarquardt::default().with_epochs(epochs);
     println!(
         "### MSE (deg² per angle, all 28 rows) against hidden neurons at 1000 iterations, median of {seeds} starts (Fig. 4.10)\n"
@@ -191,7 +191,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
     };
     for &h in &sizes {
         let b = median_mse(&data, h, seeds, |m| Ok(bp(1000)?.train(m, &data, &all)?))?;
-        let l = median_mse(&data, h, seeds, |m| Ok(lm(1000).train(m, &data, &all)?))?;
+        let l = median_mse(&data, h, seeds, |m| Ok(lm(1000)?.train(m, &data, &all)?))?;
         println!("| {h} | {b:.3} | {l:.3} |");
     }
 
@@ -211,7 +211,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
         let b = bp(n)?.train(&mut m, &data, &all)?.scores.all.mse;
         let b_scaled = eq_2_9_scaled(&m, &data)?;
         let mut m = model(&data, 24, 0)?;
-        let l = lm(n.min(1000)).train(&mut m, &data, &all)?;
+        let l = lm(n.min(1000))?.train(&mut m, &data, &all)?;
         let lm_cell = if n > 1000 {
             "(as 1000)".to_string()
         } else {
@@ -222,7 +222,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
 
     println!("\n### Evaluation of section 4.3: 24 hidden neurons, LM, all 28 rows, start 0\n");
     let mut m = model(&data, 24, 0)?;
-    lm(1000).train(&mut m, &data, &all)?;
+    lm(1000)?.train(&mut m, &data, &all)?;
     println!("| object | input | thesis output | phalanx output |\n| --- | --- | --- | --- |");
     for (name, x, thesis) in [
         ("C1 (known)", [51.5, 197.0, 5.5], "56, 112, 81, 33, 76"),
@@ -245,7 +245,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
         ("backprop, 1000 iterations", &|m, d, s| {
             Ok(bp(1000)?.train(m, d, s)?)
         }),
-        ("LM, 1000 epochs", &|m, d, s| Ok(lm(1000).train(m, d, s)?)),
+        ("LM, 1000 epochs", &|m, d, s| Ok(lm(1000)?.train(m, d, s)?)),
     ];
     for (label, train) in &trainers {
         let mut abs = [0.0; 5];

@@ -215,7 +215,7 @@ fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
             },
         )
     };
-    let bp = |n: usize| Backprop::default().with_epochs(n).with_min_grad(0.0);
+    let bp = |n: usize| Backprop::default().with_epochs(n)?.with_min_grad(0.0);
     let sizes: Vec<usize> = if options.quick {
         vec![1, 3, 6, 12, 24]
     } else {

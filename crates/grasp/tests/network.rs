@@ -14,7 +14,7 @@ static NETWORK: LazyLock<NetworkGrasp> = LazyLock::new(|| {
     NetworkGrasp::fit(
         &KnowledgeBase::inmoov(),
         24,
-        &LevenbergMarquardt::default().with_epochs(200),
+        &LevenbergMarquardt::default().with_epochs(200).unwrap(),
         0,
     )
     .unwrap()

@@ -31,6 +31,16 @@ pub struct Dataset {
     names: Vec<String>,
 }
 
+/// Most values a [`Dataset`] holds (inputs and targets together): 2^28,
+/// 2 GiB of `f64`. Sizes from files and callers are checked against it
+/// before anything is allocated.
+pub const MAX_DATASET_VALUES: usize = 1 << 28;
+
+/// Most row indices a split or a set of folds holds in all: 2^28 (2 GiB
+/// of `usize`). Leave-one-out of `n` samples holds `n²`, so it stops near
+/// sixteen thousand samples; use [`k_fold`] beyond.
+pub const MAX_SPLIT_INDICES: usize = 1 << 28;
+
 impl Dataset {
     /// A data set from row-major input and target buffers.
     ///
@@ -58,8 +68,14 @@ impl Dataset {
                 got: x.len(),
             });
         }
+        check::size(
+            "data set values",
+            &[x.len().saturating_add(y.len())],
+            MAX_DATASET_VALUES,
+        )?;
         let len = x.len() / inputs;
-        check::same_len("target buffer", len * outputs, y.len())?;
+        // Both factors are bounded by the buffers, so the product is too.
+        check::same_len("target buffer", len.saturating_mul(outputs), y.len())?;
         check::all_finite("inputs", x.iter().copied())?;
         check::all_finite("targets", y.iter().copied())?;
         let names = (1..=inputs)
@@ -117,7 +133,8 @@ impl Dataset {
     /// As [`Dataset::new`]; a row of the wrong length is a
     /// [`Error::LengthMismatch`].
     pub fn from_rows<R: AsRef<[f64]>>(inputs: usize, outputs: usize, rows: &[R]) -> Result<Self> {
-        let width = inputs + outputs;
+        let width = inputs.saturating_add(outputs);
+        check::size("data set values", &[rows.len(), width], MAX_DATASET_VALUES)?;
         let mut x = Vec::with_capacity(rows.len() * inputs);
         let mut y = Vec::with_capacity(rows.len() * outputs);
         for row in rows {
@@ -148,12 +165,15 @@ impl Dataset {
 
     /// Reads CSV whose first row names the columns, taking the `inputs`
     /// and `outputs` columns by name (in the order given; other columns are
-    /// ignored). Lines starting with `#` are comments.
+    /// ignored). Lines starting with `#` are comments; a UTF-8 byte-order
+    /// mark before the header is skipped.
     ///
     /// # Errors
     ///
-    /// [`Error::Csv`] naming the line and column of a missing column or a
-    /// field that is not a finite number; the errors of [`Dataset::new`].
+    /// [`Error::Csv`] naming the line and column of a missing or repeated
+    /// column, a row with another number of fields than the header, or a
+    /// field that is not a finite number; [`Error::TooLarge`] past
+    /// [`MAX_DATASET_VALUES`]; the errors of [`Dataset::new`].
     pub fn from_reader<R: Read>(reader: R, inputs: &[&str], outputs: &[&str]) -> Result<Self> {
         let bad = |line: u64, column: &str, message: String| Error::Csv {
             line,
@@ -172,15 +192,23 @@ impl Dataset {
             .iter()
             .chain(outputs)
             .map(|&name| {
-                header
-                    .iter()
-                    .position(|h| h == name)
-                    .map(|i| (name, i))
-                    .ok_or_else(|| bad(1, name, "no such column in the header".into()))
+                let mut at = header.iter().enumerate().filter(|(_, h)| *h == name);
+                match (at.next(), at.next()) {
+                    (Some((i, _)), None) => Ok((name, i)),
+                    (None, _) => Err(bad(1, name, "no such column in the header".into())),
+                    (Some(_), Some(_)) => {
+                        Err(bad(1, name, "the header names this column twice".into()))
+                    }
+                }
             })
             .collect::<Result<_>>()?;
         let (mut x, mut y) = (Vec::new(), Vec::new());
         for row in reader.records() {
+            check::size(
+                "data set values",
+                &[x.len() + y.len() + wanted.len()],
+                MAX_DATASET_VALUES,
+            )?;
             let row = row.map_err(|e| {
                 let line = e.position().map_or(0, |p| p.line());
                 bad(line, "", e.to_string())
@@ -398,6 +426,7 @@ impl Ratios {
     /// Sample counts for `n` samples, as MATLAB computes them: validation
     /// and test rounded (half away from zero), training the rest.
     fn counts(self, n: usize) -> Result<(usize, usize, usize)> {
+        check::size("split indices", &[n], MAX_SPLIT_INDICES)?;
         let Self {
             train,
             validation,
@@ -457,6 +486,7 @@ impl Split {
         if n == 0 {
             return Err(Error::Empty { what: "data set" });
         }
+        check::size("split indices", &[n], MAX_SPLIT_INDICES)?;
         Ok(Self {
             train: (0..n).collect(),
             validation: Vec::new(),
@@ -527,7 +557,8 @@ pub struct Fold {
 ///
 /// # Errors
 ///
-/// [`Error::InvalidParameter`] unless `2 ≤ k ≤ n`.
+/// [`Error::InvalidParameter`] unless `2 ≤ k ≤ n`, [`Error::TooLarge`]
+/// past [`MAX_SPLIT_INDICES`] indices in all (`k · n`).
 pub fn k_fold(n: usize, k: usize, seed: u64) -> Result<Vec<Fold>> {
     if k < 2 || k > n {
         return Err(Error::InvalidParameter {
@@ -536,6 +567,7 @@ pub fn k_fold(n: usize, k: usize, seed: u64) -> Result<Vec<Fold>> {
             reason: "need 2 <= k <= number of samples",
         });
     }
+    check::size("fold indices", &[k, n], MAX_SPLIT_INDICES)?;
     let mut order: Vec<usize> = (0..n).collect();
     order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
     Ok((0..k)
@@ -558,7 +590,8 @@ pub fn k_fold(n: usize, k: usize, seed: u64) -> Result<Vec<Fold>> {
 ///
 /// # Errors
 ///
-/// [`Error::InvalidParameter`] for fewer than two samples.
+/// [`Error::InvalidParameter`] for fewer than two samples,
+/// [`Error::TooLarge`] past [`MAX_SPLIT_INDICES`] indices in all (`n²`).
 pub fn leave_one_out(n: usize) -> Result<Vec<Fold>> {
     if n < 2 {
         return Err(Error::InvalidParameter {
@@ -567,6 +600,7 @@ pub fn leave_one_out(n: usize) -> Result<Vec<Fold>> {
             reason: "leave-one-out needs at least two samples",
         });
     }
+    check::size("fold indices", &[n, n], MAX_SPLIT_INDICES)?;
     Ok((0..n)
         .map(|i| Fold {
             train: (0..n).filter(|&j| j != i).collect(),
@@ -578,6 +612,50 @@ pub fn leave_one_out(n: usize) -> Result<Vec<Fold>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn csv_headers_are_explicit_and_nothing_is_lost() {
+        // A byte-order mark before the header is not part of the first name.
+        let d = Dataset::from_csv("\u{feff}a,b\n1,2\n3,4\n", &["a"], &["b"]).unwrap();
+        assert_eq!(d.len(), 2);
+        // A first row that fails to parse is an error at its line, not a
+        // second header.
+        let typo = Dataset::from_csv("a,b\n1,x\n3,4\n", &["a"], &["b"]);
+        assert!(matches!(typo, Err(Error::Csv { line: 2, ref column, .. }) if column == "b"));
+        // Ragged rows and repeated columns are errors.
+        assert!(matches!(
+            Dataset::from_csv("a,b\n1,2,3\n", &["a"], &["b"]),
+            Err(Error::Csv { line: 2, .. })
+        ));
+        assert!(matches!(
+            Dataset::from_csv("a,a,b\n1,2,3\n", &["a"], &["b"]),
+            Err(Error::Csv { line: 1, .. })
+        ));
+    }
+
+    #[test]
+    fn sizes_are_checked_before_allocating() {
+        // Before, n² indices for n = 10⁶ aborted the process.
+        assert!(matches!(
+            leave_one_out(1_000_000),
+            Err(Error::TooLarge { .. })
+        ));
+        assert!(matches!(
+            k_fold(usize::MAX, 3, 0),
+            Err(Error::TooLarge { .. })
+        ));
+        assert!(matches!(
+            Split::all(usize::MAX),
+            Err(Error::TooLarge { .. })
+        ));
+        assert!(matches!(
+            Split::random(usize::MAX, Ratios::default(), 0),
+            Err(Error::TooLarge { .. })
+        ));
+        let rows: [[f64; 0]; 2] = [[], []];
+        assert!(Dataset::from_rows(usize::MAX, 2, &rows).is_err());
+        assert!(Dataset::new(1, usize::MAX, vec![1.0], vec![1.0]).is_err());
+    }
     use proptest::prelude::*;
 
     #[test]

@@ -18,8 +18,16 @@ struct ScalerF32 {
     target_min: f32,
 }
 
+/// `values` narrowed to f32, if every one stays finite (|x| ≤ 3.4e38) and
+/// no non-zero value that must stay non-zero (a gain) flushes to zero.
+fn narrow(what: &'static str, values: &[f64]) -> Result<Vec<f32>> {
+    let narrowed: Vec<f32> = values.iter().map(|&x| x as f32).collect();
+    check::all_finite(what, narrowed.iter().map(|&x| f64::from(x)))?;
+    Ok(narrowed)
+}
+
 impl ScalerF32 {
-    fn new(s: &MinMaxScaler) -> Self {
+    fn new(s: &MinMaxScaler) -> Result<Self> {
         let (y_min, y_max) = s.target_range();
         let (offset, gain) = (0..s.features())
             .map(|j| {
@@ -30,12 +38,21 @@ impl ScalerF32 {
                     (lo as f32, ((y_max - y_min) / (hi - lo)) as f32)
                 }
             })
-            .unzip();
-        Self {
-            offset,
-            gain,
-            target_min: y_min as f32,
+            .unzip::<_, _, Vec<f32>, Vec<f32>>();
+        let widen = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
+        let this = Self {
+            offset: narrow("scaler offsets", &widen(&offset))?,
+            gain: narrow("scaler gains", &widen(&gain))?,
+            target_min: narrow("scaler target", &[y_min])?[0],
+        };
+        if let Some(j) = this.gain.iter().position(|&g| g == 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "scaler gain",
+                value: f64::from(this.gain[j]),
+                reason: "flushes to zero in f32: the feature's range is too wide for single precision",
+            });
         }
+        Ok(this)
     }
 }
 
@@ -182,31 +199,42 @@ fn list(values: &[f32], suffix: &str) -> String {
 impl Regressor {
     /// A single-precision copy: every weight, bias and scaler constant
     /// rounded to f32.
-    pub fn to_f32(&self) -> RegressorF32 {
-        let narrow = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
-        RegressorF32 {
-            input: ScalerF32::new(self.input_scaler()),
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a value beyond the range of f32 (it would
+    /// become `inf`), [`Error::InvalidParameter`] for a scaler gain that
+    /// flushes to zero.
+    pub fn to_f32(&self) -> Result<RegressorF32> {
+        Ok(RegressorF32 {
+            input: ScalerF32::new(self.input_scaler())?,
             layers: self
                 .net()
                 .layers()
                 .iter()
-                .map(|l| LayerF32 {
-                    inputs: l.inputs(),
-                    outputs: l.outputs(),
-                    weights: narrow(l.weights()),
-                    bias: narrow(l.bias()),
-                    activation: l.activation(),
+                .map(|l| {
+                    Ok(LayerF32 {
+                        inputs: l.inputs(),
+                        outputs: l.outputs(),
+                        weights: narrow("layer weights", l.weights())?,
+                        bias: narrow("layer biases", l.bias())?,
+                        activation: l.activation(),
+                    })
                 })
-                .collect(),
-            output: ScalerF32::new(self.output_scaler()),
-        }
+                .collect::<Result<_>>()?,
+            output: ScalerF32::new(self.output_scaler())?,
+        })
     }
 
     /// The f32 weights, scalers and forward pass as a Rust module (no
     /// dependencies; `tanh` and `exp` from std). Paste it into a file and
     /// call `predict(&[x1, x2])`.
-    pub fn to_rust_module(&self) -> String {
-        let f = self.to_f32();
+    ///
+    /// # Errors
+    ///
+    /// As [`Regressor::to_f32`]: generated code never holds `inf`.
+    pub fn to_rust_module(&self) -> Result<String> {
+        let f = self.to_f32()?;
         let mut s = String::new();
         let sizes = self.size_string();
         // Writing into a String cannot fail.
@@ -292,7 +320,7 @@ impl Regressor {
             f.layers.len()
         );
         let _ = writeln!(s, "    out\n}}");
-        s
+        Ok(s)
     }
 
     /// The f32 weights, scalers and forward pass as a C99 header: constants
@@ -302,7 +330,7 @@ impl Regressor {
     /// # Errors
     ///
     /// [`Error::Parse`] unless `prefix` is a C identifier (letters, digits,
-    /// `_`, not starting with a digit).
+    /// `_`, not starting with a digit); as [`Regressor::to_f32`].
     pub fn to_c_header(&self, prefix: &str) -> Result<String> {
         let valid = prefix
             .chars()
@@ -314,7 +342,7 @@ impl Regressor {
         if !valid {
             return Err(Error::Parse(format!("{prefix:?} is not a C identifier")));
         }
-        let f = self.to_f32();
+        let f = self.to_f32()?;
         let (up, low) = (prefix.to_ascii_uppercase(), prefix.to_ascii_lowercase());
         let mut s = String::new();
         let _ = writeln!(
@@ -441,9 +469,28 @@ mod tests {
     }
 
     #[test]
+    fn values_beyond_f32_are_refused_not_written_as_inf() {
+        // Before, a weight of 1e300 narrowed to inf and `inf` went into
+        // the generated C.
+        let (_, mut m) = model();
+        let mut p = m.net().parameters();
+        p[0] = 1e300;
+        m.net_mut().set_parameters(&p).unwrap();
+        assert!(matches!(
+            m.to_f32(),
+            Err(Error::NonFinite {
+                what: "layer weights",
+                ..
+            })
+        ));
+        assert!(m.to_c_header("arm").is_err());
+        assert!(m.to_rust_module().is_err());
+    }
+
+    #[test]
     fn f32_copy_tracks_f64_predictions() {
         let (d, m) = model();
-        let f = m.to_f32();
+        let f = m.to_f32().unwrap();
         for i in 0..d.len() {
             let x = d.input(i);
             let want = m.predict(x).unwrap();
@@ -463,9 +510,9 @@ mod tests {
     #[test]
     fn generated_sources_hold_every_weight() {
         let (_, m) = model();
-        let rust = m.to_rust_module();
+        let rust = m.to_rust_module().unwrap();
         let c = m.to_c_header("thumb").unwrap();
-        for l in m.to_f32().layers {
+        for l in m.to_f32().unwrap().layers {
             for w in l.weights.iter().chain(&l.bias) {
                 assert!(rust.contains(&lit(*w)), "{w} missing");
                 assert!(c.contains(&format!("{}f", lit(*w))));

@@ -40,7 +40,7 @@
 //! assert_eq!(angles.len(), 6);
 //!
 //! // Single precision and C source for the microcontroller.
-//! let on_board = model.to_f32();
+//! let on_board = model.to_f32()?;
 //! let header = model.to_c_header("fingers")?;
 //! assert!(header.contains("fingers_predict"));
 //! # let _ = on_board;
@@ -58,15 +58,17 @@ mod mlp;
 mod regressor;
 mod train;
 
-pub use data::{Dataset, Fold, Ratios, Split, k_fold, leave_one_out};
+pub use data::{
+    Dataset, Fold, MAX_DATASET_VALUES, MAX_SPLIT_INDICES, Ratios, Split, k_fold, leave_one_out,
+};
 pub use error::{Error, Result};
 pub use export::{RegressorF32, WorkspaceF32};
 pub use fixed::{FixedRegressor, Real};
-pub use mlp::{Activation, Init, Layer, Mlp, Workspace};
+pub use mlp::{Activation, Init, Layer, MAX_PARAMETERS, Mlp, Workspace};
 pub use regressor::{Regressor, Scores};
 pub use train::backprop::{Backprop, Update};
-pub use train::lm::LevenbergMarquardt;
+pub use train::lm::{LevenbergMarquardt, MAX_TRAINING_VALUES};
 pub use train::{
-    Control, EpochRecord, Observer, Performance, Progress, StopReason, StopRules, SubsetScores,
-    Trainer, TrainingRecord,
+    Control, EpochRecord, MAX_EPOCHS, Observer, Performance, Progress, StopReason, StopRules,
+    SubsetScores, Trainer, TrainingRecord,
 };

@@ -115,6 +115,30 @@ impl Activation {
     }
 }
 
+/// Most weights and biases a network may have: 2^24 (128 MiB), far beyond
+/// the networks of the papers (51 for the 2-5-6 net of 000) and small
+/// enough that a file asking for more is refused before it is allocated.
+pub const MAX_PARAMETERS: usize = 1 << 24;
+
+/// Total weights and biases of a network of these layer sizes, if it is
+/// at most [`MAX_PARAMETERS`].
+fn checked_parameter_count(sizes: impl Iterator<Item = (usize, usize)>) -> Result<usize> {
+    let mut total = 0usize;
+    for (inputs, outputs) in sizes {
+        let layer = check::size(
+            "network parameters",
+            &[inputs.saturating_add(1), outputs],
+            MAX_PARAMETERS,
+        )?;
+        total = check::size(
+            "network parameters",
+            &[total.saturating_add(layer)],
+            MAX_PARAMETERS,
+        )?;
+    }
+    Ok(total)
+}
+
 /// One fully connected layer: `a = f(W x + b)`, `W` stored row-major
 /// (`outputs × inputs`).
 #[derive(Debug, Clone, PartialEq)]
@@ -238,7 +262,8 @@ impl Mlp {
     ///
     /// [`Error::LengthMismatch`] unless there are `sizes.len() − 1`
     /// activations, [`Error::InvalidParameter`] for fewer than two sizes or
-    /// a zero size, or a non-positive uniform scale.
+    /// a zero size, or a non-positive uniform scale, [`Error::TooLarge`]
+    /// for more than [`MAX_PARAMETERS`] weights and biases.
     pub fn new(sizes: &[usize], activations: &[Activation], init: Init) -> Result<Self> {
         if sizes.len() < 2 || sizes.contains(&0) {
             return Err(Error::InvalidParameter {
@@ -248,6 +273,7 @@ impl Mlp {
             });
         }
         check::same_len("activations", sizes.len() - 1, activations.len())?;
+        checked_parameter_count(sizes.windows(2).map(|w| (w[0], w[1])))?;
         let (seed, uniform) = match init {
             Init::NguyenWidrow { seed } => (seed, None),
             Init::Uniform { scale, seed } => {
@@ -296,11 +322,14 @@ impl Mlp {
     /// # Errors
     ///
     /// [`Error::Empty`] without layers, [`Error::LengthMismatch`] for sizes
-    /// that do not fit, [`Error::NonFinite`] for NaN or infinite values.
+    /// that do not fit, [`Error::NonFinite`] for NaN or infinite values,
+    /// [`Error::TooLarge`] for sizes whose parameters would exceed
+    /// [`MAX_PARAMETERS`] (checked before any product is formed).
     pub fn from_layers(layers: Vec<Layer>) -> Result<Self> {
         if layers.is_empty() {
             return Err(Error::Empty { what: "network" });
         }
+        checked_parameter_count(layers.iter().map(|l| (l.inputs, l.outputs)))?;
         for (k, l) in layers.iter().enumerate() {
             let checks = [
                 ("layer size", 1, usize::from(l.inputs > 0 && l.outputs > 0)),
@@ -640,6 +669,38 @@ fn nguyen_widrow(inputs: usize, outputs: usize, rng: &mut ChaCha8Rng) -> (Vec<f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sizes_are_checked_before_any_product() {
+        // Before, 2^40 × 2^40 overflowed `inputs * outputs` (a panic in
+        // debug builds, a wrapped count in release).
+        let huge = 1usize << 40;
+        let layer = Mlp::layer(huge, huge, vec![], vec![], Activation::Purelin);
+        assert!(matches!(
+            Mlp::from_layers(vec![layer]),
+            Err(Error::TooLarge { .. })
+        ));
+        let init = Init::NguyenWidrow { seed: 0 };
+        assert!(matches!(
+            Mlp::new(&[usize::MAX, 2], &[Activation::Purelin], init),
+            Err(Error::TooLarge { .. })
+        ));
+        assert!(matches!(
+            Mlp::new(
+                &[4096, 4096, 4096],
+                &[Activation::Tansig, Activation::Purelin],
+                init
+            ),
+            Err(Error::TooLarge { .. })
+        ));
+        #[cfg(feature = "serde")]
+        {
+            let json = format!(
+                r#"{{"layers":[{{"inputs":{huge},"outputs":{huge},"weights":[],"bias":[],"activation":"Purelin"}}]}}"#
+            );
+            assert!(serde_json::from_str::<Mlp>(&json).is_err());
+        }
+    }
     use approx::assert_relative_eq;
     use phalanx_math::central_difference_jacobian;
 

@@ -30,6 +30,7 @@ fn trained() -> (Regressor, Vec<[f32; 2]>) {
     .unwrap();
     LevenbergMarquardt::default()
         .with_epochs(30)
+        .unwrap()
         .train(&mut model, &data, &Split::all(25).unwrap())
         .unwrap();
     let probes = vec![
@@ -55,7 +56,7 @@ fn parse(stdout: &[u8]) -> Vec<f32> {
 }
 
 fn assert_close(got: &[f32], model: &Regressor, probes: &[[f32; 2]]) {
-    let f = model.to_f32();
+    let f = model.to_f32().unwrap();
     let want: Vec<f32> = probes.iter().flat_map(|p| f.predict(p).unwrap()).collect();
     assert_eq!(got.len(), want.len());
     for (g, w) in got.iter().zip(&want) {
@@ -79,7 +80,7 @@ fn rust_module_compiles_and_agrees() {
         .collect();
     let src = format!(
         "mod net {{\n{}\n}}\nfn main() {{\n{calls}}}\n",
-        model.to_rust_module()
+        model.to_rust_module().unwrap()
     );
     std::fs::write(dir.join("main.rs"), src).unwrap();
     let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());

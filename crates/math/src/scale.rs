@@ -112,8 +112,10 @@ impl MinMaxScaler {
     ///
     /// [`Error::Empty`] with no features, [`Error::LengthMismatch`] if
     /// `x_min` and `x_max` differ in length, [`Error::NonFinite`] for NaN or
-    /// infinite bounds, [`Error::DegenerateRange`] if some `x_min > x_max`
-    /// or unless `y_min < y_max`.
+    /// infinite bounds, [`Error::DegenerateRange`] if some `x_min > x_max`,
+    /// unless `y_min < y_max`, or for a span (`x_max − x_min`,
+    /// `y_max − y_min`) beyond `f64` or so wide that its gain underflows
+    /// to 0 (a gain of 0 could not be reversed).
     pub fn from_ranges(x_min: Vec<f64>, x_max: Vec<f64>, y_min: f64, y_max: f64) -> Result<Self> {
         if x_min.is_empty() {
             return Err(Error::Empty { what: "x_min" });
@@ -128,7 +130,22 @@ impl MinMaxScaler {
                 max: y_max,
             });
         }
-        if let Some((&min, &max)) = x_min.iter().zip(&x_max).find(|(lo, hi)| lo > hi) {
+        if !(y_max - y_min).is_finite() {
+            return Err(Error::DegenerateRange {
+                min: y_min,
+                max: y_max,
+            });
+        }
+        let unusable = |lo: f64, hi: f64| {
+            lo > hi
+                || !(hi - lo).is_finite()
+                || feature_gain(lo, hi, y_min, y_max).is_some_and(|g| g == 0.0)
+        };
+        if let Some((&min, &max)) = x_min
+            .iter()
+            .zip(&x_max)
+            .find(|&(&lo, &hi)| unusable(lo, hi))
+        {
             return Err(Error::DegenerateRange { min, max });
         }
         let (gain, offset) = x_min
@@ -183,15 +200,12 @@ impl MinMaxScaler {
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] unless `values` has one entry per feature,
-    /// [`Error::NonFinite`] for NaN or infinite entries (nothing is written).
+    /// [`Error::NonFinite`] for NaN or infinite entries, or entries so far
+    /// outside the fitted range that their scaled values overflow (nothing
+    /// is written).
     #[inline]
     pub fn apply(&self, values: &mut [f64]) -> Result<()> {
-        check::same_len("sample", self.features(), values.len())?;
-        check::all_finite("sample", &*values)?;
-        for ((v, g), o) in values.iter_mut().zip(&self.gain).zip(&self.offset) {
-            *v = (*v - o) * g + self.y_min;
-        }
-        Ok(())
+        self.map_sample(values, |v, g, o| (v - o) * g + self.y_min)
     }
 
     /// Undoes [`MinMaxScaler::apply`] on one sample in place.
@@ -201,10 +215,25 @@ impl MinMaxScaler {
     /// As [`MinMaxScaler::apply`].
     #[inline]
     pub fn reverse(&self, values: &mut [f64]) -> Result<()> {
+        self.map_sample(values, |v, g, o| (v - self.y_min) / g + o)
+    }
+
+    /// `f(value, gain, offset)` on every entry, written only when every
+    /// input and result is finite.
+    #[inline]
+    fn map_sample(&self, values: &mut [f64], f: impl Fn(f64, f64, f64) -> f64) -> Result<()> {
         check::same_len("sample", self.features(), values.len())?;
         check::all_finite("sample", &*values)?;
+        let mapped = || {
+            values
+                .iter()
+                .zip(&self.gain)
+                .zip(&self.offset)
+                .map(|((&v, &g), &o)| f(v, g, o))
+        };
+        check::all_finite("scaled sample", mapped())?;
         for ((v, g), o) in values.iter_mut().zip(&self.gain).zip(&self.offset) {
-            *v = (*v - self.y_min) / g + o;
+            *v = f(*v, *g, *o);
         }
         Ok(())
     }
@@ -214,20 +243,13 @@ impl MinMaxScaler {
     /// # Errors
     ///
     /// [`Error::ShapeMismatch`] unless the matrix has one column per
-    /// feature, [`Error::NonFinite`] for NaN or infinite entries (nothing is
-    /// written).
+    /// feature, [`Error::NonFinite`] for NaN or infinite entries or scaled
+    /// values (nothing is written).
     pub fn apply_matrix<R: Dim, C: Dim, S: StorageMut<f64, R, C>>(
         &self,
         data: &mut Matrix<f64, R, C, S>,
     ) -> Result<()> {
-        self.check_matrix(data)?;
-        for (mut column, (g, o)) in data
-            .column_iter_mut()
-            .zip(self.gain.iter().zip(&self.offset))
-        {
-            column.apply(|v| *v = (*v - o) * g + self.y_min);
-        }
-        Ok(())
+        self.map_matrix(data, |v, g, o| (v - o) * g + self.y_min)
     }
 
     /// Undoes [`MinMaxScaler::apply_matrix`].
@@ -239,12 +261,22 @@ impl MinMaxScaler {
         &self,
         data: &mut Matrix<f64, R, C, S>,
     ) -> Result<()> {
+        self.map_matrix(data, |v, g, o| (v - self.y_min) / g + o)
+    }
+
+    /// [`MinMaxScaler::map_sample`] on every row of a matrix.
+    fn map_matrix<R: Dim, C: Dim, S: StorageMut<f64, R, C>>(
+        &self,
+        data: &mut Matrix<f64, R, C, S>,
+        f: impl Fn(f64, f64, f64) -> f64,
+    ) -> Result<()> {
         self.check_matrix(data)?;
-        for (mut column, (g, o)) in data
-            .column_iter_mut()
-            .zip(self.gain.iter().zip(&self.offset))
-        {
-            column.apply(|v| *v = (*v - self.y_min) / g + o);
+        let per_column = self.gain.iter().zip(&self.offset);
+        for (column, (&g, &o)) in data.column_iter().zip(per_column.clone()) {
+            check::all_finite("scaled data", column.iter().map(|&v| f(v, g, o)))?;
+        }
+        for (mut column, (&g, &o)) in data.column_iter_mut().zip(per_column) {
+            column.apply(|v| *v = f(*v, g, o));
         }
         Ok(())
     }
@@ -376,7 +408,39 @@ mod tests {
         assert!(serde_json::from_str::<MinMaxScaler>(bad).is_err());
     }
 
+    #[test]
+    fn ranges_beyond_f64_are_refused() {
+        // Before, a span of 2e308 gave gain 0 and reverse() returned inf.
+        assert!(matches!(
+            MinMaxScaler::from_ranges(vec![-1e308], vec![1e308], -1.0, 1.0),
+            Err(Error::DegenerateRange { .. })
+        ));
+        assert!(MinMaxScaler::from_ranges(vec![0.0], vec![1.0], -1e308, 1e308).is_err());
+        let s = MinMaxScaler::from_ranges(vec![0.0], vec![1.0], -1.0, 1.0).unwrap();
+        let mut far = [1e308];
+        assert!(matches!(s.apply(&mut far), Err(Error::NonFinite { .. })));
+        assert_eq!(far, [1e308]);
+    }
+
     proptest! {
+        #[test]
+        fn hostile_scalers_give_finite_values_or_refuse(
+            lo in phalanx_testkit::hostile_f64(),
+            hi in phalanx_testkit::hostile_f64(),
+            y in phalanx_testkit::hostile_vec(2),
+            v in phalanx_testkit::hostile_f64(),
+        ) {
+            if let Ok(s) = MinMaxScaler::from_ranges(vec![lo], vec![hi], y[0], y[1]) {
+                let mut x = [v];
+                if s.apply(&mut x).is_ok() {
+                    prop_assert!(x[0].is_finite());
+                }
+                let mut x = [v];
+                if s.reverse(&mut x).is_ok() {
+                    prop_assert!(x[0].is_finite());
+                }
+            }
+        }
         #[test]
         fn reverse_undoes_apply(
             rows in proptest::collection::vec(proptest::collection::vec(-1e3..1e3f64, 3), 2..8),

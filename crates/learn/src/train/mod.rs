@@ -60,7 +60,7 @@ pub enum StopReason {
 ///
 /// | setting | default | range | meaning |
 /// | --- | --- | --- | --- |
-/// | `epochs` | 1000 | ≥ 0 | epoch budget |
+/// | `epochs` | 1000 | 0 ..= [`MAX_EPOCHS`] | epoch budget (one record is kept per epoch) |
 /// | `goal` | 0 | ≥ 0, units of the performance function | stop at or below this performance |
 /// | `min_grad` | 1e-7 | ≥ 0 | stop below this gradient norm |
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
@@ -96,7 +96,7 @@ impl TryFrom<StopData> for StopRules {
     type Error = Error;
     fn try_from(d: StopData) -> Result<Self> {
         let rules = Self::default()
-            .with_epochs(d.epochs)
+            .with_epochs(d.epochs)?
             .with_goal(d.goal)?
             .with_min_grad(d.min_grad)?
             .with_max_fail(d.max_fail)?
@@ -105,6 +105,18 @@ impl TryFrom<StopData> for StopRules {
             Some(t) => rules.with_time(t),
             None => rules,
         })
+    }
+}
+
+/// Largest epoch budget: a run keeps one [`EpochRecord`] per epoch, so a
+/// million epochs hold about 64 MiB of records. MATLAB's default is 1000.
+pub const MAX_EPOCHS: usize = 1_000_000;
+
+impl StopRules {
+    /// Whether the run's time budget is spent; the trainers ask inside
+    /// their inner loops, so one epoch cannot overrun it by much.
+    pub(crate) fn out_of_time(&self, began: Instant) -> bool {
+        self.time.is_some_and(|t| began.elapsed() > t)
     }
 }
 
@@ -123,9 +135,13 @@ impl Default for StopRules {
 
 impl StopRules {
     /// Epoch budget.
-    pub fn with_epochs(mut self, epochs: usize) -> Self {
-        self.epochs = epochs;
-        self
+    ///
+    /// # Errors
+    ///
+    /// [`Error::TooLarge`] above [`MAX_EPOCHS`].
+    pub fn with_epochs(mut self, epochs: usize) -> Result<Self> {
+        self.epochs = check::size("epochs", &[epochs], MAX_EPOCHS)?;
+        Ok(self)
     }
 
     /// Performance goal, in the units of the performance function.
@@ -351,9 +367,13 @@ pub trait Trainer: Sized {
     }
 
     /// Epoch budget ([`StopRules::with_epochs`]).
-    fn with_epochs(self, epochs: usize) -> Self {
-        let stop = self.stop_rules().with_epochs(epochs);
-        self.with_stop_rules(stop)
+    ///
+    /// # Errors
+    ///
+    /// As [`StopRules::with_epochs`].
+    fn with_epochs(self, epochs: usize) -> Result<Self> {
+        let stop = self.stop_rules().with_epochs(epochs)?;
+        Ok(self.with_stop_rules(stop))
     }
 
     /// Performance goal ([`StopRules::with_goal`]).

@@ -7,7 +7,7 @@ use crate::kernel::{BLOCK, Packing, Rows, dot, outer};
 use crate::mlp::{Activation, Mlp};
 use crate::regressor::Regressor;
 use crate::train::{EarlyStopping, EpochRecord, Outcome, Problem, TrainingRecord};
-use crate::train::{Observer, StopRules, Trainer, finish};
+use crate::train::{Observer, StopReason, StopRules, Trainer, finish};
 use phalanx_math::check;
 use pulp::Simd;
 use rand::SeedableRng;
@@ -180,7 +180,7 @@ impl Trainer for Backprop {
         let mut early = EarlyStopping::new(validation, &theta);
         let mut epochs = Vec::with_capacity(self.stop.epochs().min(1 << 20) + 1);
         let mut epoch = 0;
-        let stop = loop {
+        let stop = 'epochs: loop {
             // Gradient over the whole training set at the current weights:
             // it gives the recorded performance and, for batch updates, the
             // step. Batch updates load the training set once; online
@@ -225,7 +225,12 @@ impl Trainer for Backprop {
                 Update::Batch => arch.dispatch(self.step(&mut packed, &mut velocity, &grad)),
                 Update::Online { .. } => {
                     order.shuffle(&mut rng);
-                    for &i in &order {
+                    for (k, &i) in order.iter().enumerate() {
+                        // The clock is read every 256 samples: an epoch over
+                        // a large set cannot overrun the time budget.
+                        if k % 256 == 255 && self.stop.out_of_time(began) {
+                            break 'epochs StopReason::MaxTime;
+                        }
                         arch.dispatch(BatchGradient {
                             batch: &mut batch,
                             theta: &packed,
@@ -479,7 +484,7 @@ mod tests {
         )
         .unwrap();
         let split = Split::all(d.len()).unwrap();
-        let plain = Backprop::default().with_epochs(300);
+        let plain = Backprop::default().with_epochs(300).unwrap();
         let (mut a, mut b) = (model.clone(), model);
         let ra = plain.clone().train(&mut a, &d, &split).unwrap();
         let rb = plain
@@ -511,7 +516,8 @@ mod tests {
             .with_rate(0.1)
             .unwrap()
             .with_update(Update::Online { seed: 4 })
-            .with_epochs(200);
+            .with_epochs(200)
+            .unwrap();
         let (mut a, mut b) = (model.clone(), model);
         let ra = online.train(&mut a, &d, &split).unwrap();
         let rb = online.train(&mut b, &d, &split).unwrap();
@@ -547,6 +553,7 @@ mod tests {
             .unwrap();
         let rb = Backprop::default()
             .with_epochs(25)
+            .unwrap()
             .train(&mut b, &d, &all)
             .unwrap();
         assert_eq!(

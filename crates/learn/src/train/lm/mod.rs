@@ -19,6 +19,12 @@ use std::time::Instant;
 /// epoch tries again from the damping reached.
 const MAX_MU_RAISES: usize = 1000;
 
+/// Most values of a Levenberg–Marquardt system (its Jacobian, or its normal
+/// matrix): 2^28, 2 GiB. Larger problems are refused before allocating;
+/// train them with [`crate::Backprop`], whose memory grows with the
+/// parameters alone.
+pub const MAX_TRAINING_VALUES: usize = 1 << 28;
+
 /// Levenberg–Marquardt trainer.
 ///
 /// Each epoch forms the residual Jacobian `J` (by backpropagation, one
@@ -206,7 +212,12 @@ impl Trainer for LevenbergMarquardt {
         let mut problem = Problem::new(model, data, split)?;
         let mut net = model.net().clone();
         let train = &split.train;
-        let r = train.len() * net.outputs();
+        let r = train.len().saturating_mul(net.outputs());
+        // The Jacobian (r × p) and the normal matrix (p × p) are the largest
+        // buffers of any of the systems.
+        let p = net.parameter_count();
+        check::size("LM Jacobian", &[r, p], MAX_TRAINING_VALUES)?;
+        check::size("LM normal matrix", &[p, p], MAX_TRAINING_VALUES)?;
         let mut system = Normal::new(&net, train.len());
         let mut step = vec![0.0; net.parameter_count()];
 
@@ -253,8 +264,13 @@ impl Trainer for LevenbergMarquardt {
 
             // Raise mu until a step lowers the error; the count bounds the
             // loop whatever mu_inc is (the defaults need at most 13).
+            let mut out_of_time = false;
             for _ in 0..MAX_MU_RAISES {
                 if mu > self.mu_max {
+                    break;
+                }
+                if self.stop.out_of_time(began) {
+                    out_of_time = true;
                     break;
                 }
                 system.solve(mu, &mut step);
@@ -271,6 +287,9 @@ impl Trainer for LevenbergMarquardt {
                 mu *= self.mu_inc;
             }
             net.set_parameters(&theta)?;
+            if out_of_time {
+                break StopReason::MaxTime;
+            }
             epoch += 1;
             (validation, test) = problem.held_out(&net, self.stop.performance());
             early.update(epoch, validation, &theta);
@@ -360,6 +379,7 @@ mod tests {
         // The same weights and history as a run with a budget of 4 epochs.
         let other = LevenbergMarquardt::default()
             .with_epochs(4)
+            .unwrap()
             .train(&mut budget, &data, &all)
             .unwrap();
         assert_eq!(other.stop, StopReason::MaxEpochs);
@@ -426,7 +446,8 @@ mod tests {
             .unwrap()
             .with_min_grad(0.0)
             .unwrap()
-            .with_epochs(3);
+            .with_epochs(3)
+            .unwrap();
         let record = slow.train(&mut linear, &data, &all).unwrap();
         assert!(record.epochs.len() <= 4, "{}", record.epochs.len());
     }
@@ -506,7 +527,8 @@ mod tests {
         let lm = LevenbergMarquardt::default()
             .with_goal(1e-6)
             .unwrap()
-            .with_epochs(500);
+            .with_epochs(500)
+            .unwrap();
         let record = lm
             .train(&mut model, &data, &Split::all(data.len()).unwrap())
             .unwrap();
@@ -569,7 +591,7 @@ mod tests {
         .unwrap();
         let split = Split::all(data.len()).unwrap();
         let (mut a, mut b) = (base.clone(), base);
-        let lm = LevenbergMarquardt::default().with_epochs(20);
+        let lm = LevenbergMarquardt::default().with_epochs(20).unwrap();
         let ra = lm.clone().train(&mut a, &data, &split).unwrap();
         let rb = lm
             .with_performance(Performance::Sse)
@@ -580,6 +602,33 @@ mod tests {
             assert_relative_eq!(x.train * count, y.train, max_relative = 1e-12);
         }
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn budgets_bound_every_run() {
+        assert!(matches!(
+            LevenbergMarquardt::default().with_epochs(crate::MAX_EPOCHS + 1),
+            Err(Error::TooLarge { .. })
+        ));
+        // A network too large for an LM system is refused before the
+        // Jacobian is allocated.
+        let data = smooth(3);
+        let mut wide = Regressor::new(
+            &data,
+            &[20_000],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed: 0 },
+        )
+        .unwrap();
+        let split = Split::all(data.len()).unwrap();
+        let r = LevenbergMarquardt::default().train(&mut wide, &data, &split);
+        assert!(matches!(
+            r,
+            Err(Error::TooLarge {
+                what: "LM normal matrix",
+                ..
+            })
+        ));
     }
 
     #[test]
