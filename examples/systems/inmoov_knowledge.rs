@@ -140,7 +140,12 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     println!("\n### Closing on the unknown object, thumb first, 60 °/s\n");
     let target = knn.predict(&objects[1].1)?.angles;
-    let closing = GraspSequence::new(Hand::splat(Deg(0.0)), target, Hand::splat(60.0))?;
+    let closing = GraspSequence::new(
+        Hand::splat(Deg(0.0)),
+        target,
+        Hand::splat(60.0),
+        kb.servo_limits(),
+    )?;
     for t in [
         0.0,
         0.5,

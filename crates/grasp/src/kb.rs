@@ -230,8 +230,10 @@ impl KnowledgeBase {
     /// # Errors
     ///
     /// [`Error::BadRow`] naming the data row (from 1) and the column of the
-    /// first field that is missing, does not parse or is out of range;
-    /// [`Error::Csv`] for unreadable CSV or a missing column. Columns may
+    /// first field that does not parse or is out of range, or a row with
+    /// another number of fields than the header (a comma decimal would
+    /// otherwise shift every value after it); [`Error::Csv`] for
+    /// unreadable CSV or a column missing or named twice. Columns may
     /// come in any order; extra columns are ignored.
     pub fn from_csv(text: &str) -> Result<Self> {
         Self::from_reader(text.as_bytes())
@@ -252,17 +254,18 @@ impl KnowledgeBase {
     fn read_csv<R: Read>(reader: R) -> Result<Self> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
-            .flexible(true)
             .from_reader(reader);
         let headers = reader
             .headers()
             .map_err(|e| Error::Csv(e.to_string()))?
             .clone();
         let position = |name: &str| {
-            headers
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| Error::Csv(format!("missing column {name}")))
+            let mut at = headers.iter().enumerate().filter(|(_, h)| *h == name);
+            match (at.next(), at.next()) {
+                (Some((i, _)), None) => Ok(i),
+                (None, _) => Err(Error::Csv(format!("missing column {name}"))),
+                (Some(_), Some(_)) => Err(Error::Csv(format!("column {name} is named twice"))),
+            }
         };
         let features: Vec<usize> = FEATURE_COLUMNS
             .iter()
@@ -275,7 +278,16 @@ impl KnowledgeBase {
         let mut kb = Self::default();
         for (k, row) in reader.records().enumerate() {
             let row_number = k as u64 + 1;
-            let row = row.map_err(|e| Error::Csv(e.to_string()))?;
+            let row = row.map_err(|e| match e.kind() {
+                csv::ErrorKind::UnequalLengths {
+                    expected_len, len, ..
+                } => Error::BadRow {
+                    row: row_number,
+                    column: String::new(),
+                    message: format!("{len} fields where the header has {expected_len}"),
+                },
+                _ => Error::Csv(e.to_string()),
+            })?;
             let bad = |column: &str, message: String| Error::BadRow {
                 row: row_number,
                 column: column.into(),
@@ -454,6 +466,41 @@ mod tests {
     use super::*;
 
     const HEADER: &str = "label,shape,source,diameter_mm,height_mm,location_in,index_deg,middle_deg,ring_deg,pinky_deg,thumb_deg\n";
+
+    #[test]
+    fn the_reader_loses_nothing_silently() {
+        let row = "C1-M,cylinder,manual,51.5,60,6,53,105,85,30,70\n";
+        assert_eq!(
+            KnowledgeBase::from_csv(&format!("{HEADER}{row}"))
+                .unwrap()
+                .len(),
+            1
+        );
+        // Before, a comma decimal (51,5) made an extra field, which was
+        // accepted and shifted every value after it.
+        let comma = "C1-M,cylinder,manual,51,5,60,6,53,105,85,30,70\n";
+        assert!(matches!(
+            KnowledgeBase::from_csv(&format!("{HEADER}{comma}")),
+            Err(Error::BadRow { row: 1, ref message, .. }) if message.contains("12 fields")
+        ));
+        let twice = HEADER.replace("ring_deg", "index_deg");
+        assert!(matches!(
+            KnowledgeBase::from_csv(&format!("{twice}{row}")),
+            Err(Error::Csv(_))
+        ));
+        assert_eq!(
+            KnowledgeBase::from_csv(&format!("\u{feff}{HEADER}{row}"))
+                .unwrap()
+                .len(),
+            1
+        );
+        // An empty base writes a header that reads back as an empty base.
+        let empty = KnowledgeBase::default();
+        assert_eq!(
+            KnowledgeBase::from_csv(&empty.to_csv().unwrap()).unwrap(),
+            empty
+        );
+    }
 
     #[test]
     fn appendix_c_as_recorded() {

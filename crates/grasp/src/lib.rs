@@ -28,7 +28,7 @@
 //! let p = knn.predict(&unknown)?;
 //! assert!(!p.extrapolated);
 //! // Close on it, thumb first, at 45 °/s.
-//! let closing = GraspSequence::new(Hand::splat(Deg(0.0)), p.angles, Hand::splat(45.0))?;
+//! let closing = GraspSequence::new(Hand::splat(Deg(0.0)), p.angles, Hand::splat(45.0), kb.servo_limits())?;
 //! assert_eq!(closing.at(closing.duration_s()), p.angles);
 //! # Ok::<(), phalanx_grasp::Error>(())
 //! ```

@@ -335,13 +335,22 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(300))]
         #[test]
-        fn predictions_stay_inside_servo_limits(d in -1e4f64..1e4, h in -1e4f64..1e4, l in -1e3f64..1e3) {
+        fn predictions_stay_inside_servo_limits(
+            d in phalanx_testkit::mostly(-1e4..1e4),
+            h in phalanx_testkit::mostly(-1e4..1e4),
+            l in phalanx_testkit::mostly(-1e3..1e3),
+        ) {
             let kb = KnowledgeBase::inmoov();
             let knn = KnnGrasp::new(&kb, 3).unwrap();
             let o = ObjectFeatures { diameter_mm: d, height_mm: h, location_in: l };
-            let p = knn.predict(&o).unwrap();
-            for (f, a) in p.angles.iter() {
-                prop_assert!(kb.servo_limits()[f].contains(*a));
+            match knn.predict(&o) {
+                Ok(p) => {
+                    for (f, a) in p.angles.iter() {
+                        prop_assert!(kb.servo_limits()[f].contains(*a));
+                    }
+                }
+                // Only non-finite features are refused.
+                Err(_) => prop_assert!(!(d.is_finite() && h.is_finite() && l.is_finite())),
             }
         }
     }

@@ -4,19 +4,22 @@
 //! predicted angle.
 
 use crate::error::Result;
-use phalanx_math::{Deg, Finger, Hand, check};
+use phalanx_math::{Clamp, Deg, Finger, Hand, Limits, check};
 
 /// Timed setpoints from an open hand to a grasp pattern.
 ///
 /// The thumb moves from `t = 0` until it reaches its target; the others
-/// start when it arrives and move together, each at its own speed.
+/// start when it arrives and move together, each at its own speed. Start
+/// and target are clamped into the servos' electrical limits when the
+/// sequence is made, so every setpoint lies inside them.
 ///
 /// ```
-/// use phalanx_grasp::GraspSequence;
+/// use phalanx_grasp::{GraspSequence, KnowledgeBase};
 /// use phalanx_math::{Deg, Hand, Order};
+/// let limits = *KnowledgeBase::inmoov().servo_limits();
 /// // C1's pattern at 30 °/s for every finger.
 /// let c1 = Hand::from_order(Order::AppendixC, [53.0, 105.0, 85.0, 30.0, 70.0]).map(Deg);
-/// let s = GraspSequence::new(Hand::splat(Deg(0.0)), c1, Hand::splat(30.0))?;
+/// let s = GraspSequence::new(Hand::splat(Deg(0.0)), c1, Hand::splat(30.0), &limits)?;
 /// assert_eq!(s.finger_start_s(), 70.0 / 30.0); // thumb first
 /// let early = s.at(1.0);
 /// assert_eq!((early.index, early.thumb), (Deg(0.0), Deg(30.0))); // index waits, thumb moves
@@ -28,27 +31,43 @@ pub struct GraspSequence {
     start: Hand<Deg>,
     target: Hand<Deg>,
     speed: Hand<f64>,
+    clamped: Hand<bool>,
 }
 
 impl GraspSequence {
     /// From `start` to `target` angles at `speed_deg_s` (degrees per
-    /// second) per finger.
+    /// second) per finger, for servos with `limits`; both poses are clamped
+    /// into the electrical limits ([`GraspSequence::clamped`] says where).
     ///
     /// # Errors
     ///
     /// [`crate::Error::NonFinite`] for non-finite angles,
     /// [`crate::Error::InvalidParameter`] for speeds that are not positive.
-    pub fn new(start: Hand<Deg>, target: Hand<Deg>, speed_deg_s: Hand<f64>) -> Result<Self> {
+    pub fn new(
+        start: Hand<Deg>,
+        target: Hand<Deg>,
+        speed_deg_s: Hand<f64>,
+        limits: &Hand<Limits<Deg>>,
+    ) -> Result<Self> {
         let angles = start.values().chain(target.values()).map(|a| a.0);
         check::all_finite("start and target angles, deg", angles)?;
         for &s in speed_deg_s.values() {
             check::positive("speed_deg_s", s)?;
         }
+        let clamp = |pose: Hand<Deg>| Hand::from_fn(|f| limits[f].clamp(pose[f]));
+        let (start, target) = (clamp(start), clamp(target));
         Ok(Self {
-            start,
-            target,
+            clamped: Hand::from_fn(|f| start[f].1 != Clamp::None || target[f].1 != Clamp::None),
+            start: start.map(|(a, _)| a),
+            target: target.map(|(a, _)| a),
             speed: speed_deg_s,
         })
+    }
+
+    /// Fingers whose start or target lay outside the limits and were
+    /// clamped.
+    pub fn clamped(&self) -> Hand<bool> {
+        self.clamped
     }
 
     fn travel_s(&self, f: Finger) -> f64 {
@@ -107,12 +126,36 @@ mod tests {
         c(values).map(Deg)
     }
 
+    fn travel() -> Hand<Limits<Deg>> {
+        Hand::splat(Limits::same(Deg(0.0), Deg(180.0)).unwrap())
+    }
+
+    #[test]
+    fn setpoints_never_leave_the_limits() {
+        // Before, a target of 1e9° went to the servo as it was.
+        let s = GraspSequence::new(
+            Hand::splat(Deg(0.0)),
+            Hand::splat(Deg(1e9)),
+            Hand::splat(1e-300),
+            &travel(),
+        )
+        .unwrap();
+        assert_eq!(s.clamped(), Hand::splat(true));
+        for t in [0.0, 1.0, 1e300, f64::INFINITY, f64::NAN] {
+            assert!(
+                s.at(t).values().all(|a| (0.0..=180.0).contains(&a.0)),
+                "{t}"
+            );
+        }
+    }
+
     #[test]
     fn thumb_first_then_each_at_its_speed() {
         let s = GraspSequence::new(
             Hand::splat(Deg(0.0)),
             deg([60.0, 120.0, 30.0, 0.0, 40.0]),
             c([30.0, 60.0, 10.0, 20.0, 20.0]),
+            &travel(),
         )
         .unwrap();
         assert_eq!(s.finger_start_s(), 2.0);
@@ -121,15 +164,25 @@ mod tests {
         assert_eq!(s.duration_s(), 5.0); // ring: 30° at 10°/s after 2 s
         assert_eq!(s.at(10.0), deg([60.0, 120.0, 30.0, 0.0, 40.0]));
         let zero = Hand::splat(Deg(0.0));
-        assert!(GraspSequence::new(zero, Hand::splat(Deg(1.0)), Hand::splat(0.0)).is_err());
-        assert!(GraspSequence::new(zero, Hand::splat(Deg(f64::NAN)), Hand::splat(1.0)).is_err());
+        assert!(
+            GraspSequence::new(zero, Hand::splat(Deg(1.0)), Hand::splat(0.0), &travel()).is_err()
+        );
+        assert!(
+            GraspSequence::new(
+                zero,
+                Hand::splat(Deg(f64::NAN)),
+                Hand::splat(1.0),
+                &travel()
+            )
+            .is_err()
+        );
     }
 
     proptest! {
         #[test]
         fn setpoints_move_monotonically_and_never_overshoot(target in proptest::array::uniform5(0.0f64..180.0), speed in proptest::array::uniform5(1.0f64..200.0), t in proptest::collection::vec(0.0f64..20.0, 2..20)) {
             let (target, speed) = (deg(target), c(speed));
-            let s = GraspSequence::new(Hand::splat(Deg(10.0)), target, speed).unwrap();
+            let s = GraspSequence::new(Hand::splat(Deg(10.0)), target, speed, &travel()).unwrap();
             let mut ts = t.clone();
             ts.sort_by(f64::total_cmp);
             let mut last = s.at(0.0);
