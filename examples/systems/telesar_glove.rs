@@ -55,7 +55,8 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     let j7 = ArcsinBend::fit(&[(n_open, 0.0), (n_ok, 65f64.to_radians())])?;
     println!(
         "OK-sign fit of J7: n_open {n_open:.3}, n_ok {n_ok:.3} → A = {:.4} rad, B = {:.4} rad",
-        j7.a, j7.b
+        j7.a(),
+        j7.b()
     );
 
     let mut hand = presets::telesar::mapping();

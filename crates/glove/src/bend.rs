@@ -138,29 +138,90 @@ pub enum InputPolicy {
 /// assert!(ArcsinBend::fit(&[(0.3, 0.0), (0.3, 1.0)]).is_err()); // same reading twice
 /// # Ok::<(), phalanx_glove::Error>(())
 /// ```
+///
+/// Loaded through the checks of [`ArcsinBend::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "ArcsinData", into = "ArcsinData")
+)]
 pub struct ArcsinBend {
-    /// Offset `A`.
-    pub a: f64,
-    /// Gain `B` per radian of `asin(n)`.
-    pub b: f64,
-    /// Readings outside `[0, 1]`.
-    pub policy: InputPolicy,
+    a: f64,
+    b: f64,
+    policy: InputPolicy,
 }
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArcsinData {
+    a: f64,
+    b: f64,
+    #[serde(default)]
+    policy: InputPolicy,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<ArcsinData> for ArcsinBend {
+    type Error = Error;
+    fn try_from(d: ArcsinData) -> Result<Self> {
+        Ok(Self::new(d.a, d.b)?.with_policy(d.policy))
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<ArcsinBend> for ArcsinData {
+    fn from(m: ArcsinBend) -> Self {
+        Self {
+            a: m.a,
+            b: m.b,
+            policy: m.policy,
+        }
+    }
+}
+
+/// Largest `|A|` and `|B|` an [`ArcsinBend`] accepts: far beyond any
+/// joint angle in any unit, and small enough that `A + asin(n)·B` cannot
+/// overflow.
+const MAX_COEFFICIENT: f64 = 1e100;
 
 impl ArcsinBend {
     /// A model from `A` and `B`.
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for NaN or infinite coefficients.
+    /// [`Error::NonFinite`] for NaN or infinite coefficients,
+    /// [`Error::InvalidParameter`] for one beyond ±1e100.
     pub fn new(a: f64, b: f64) -> Result<Self> {
+        let range = (-MAX_COEFFICIENT, MAX_COEFFICIENT);
+        let reason = "must lie within ±1e100";
         Ok(Self {
-            a: check::finite("A", a)?,
-            b: check::finite("B", b)?,
+            a: check::in_range("A", check::finite("A", a)?, range, reason)?,
+            b: check::in_range("B", check::finite("B", b)?, range, reason)?,
             policy: InputPolicy::Clamp,
         })
+    }
+
+    /// The same model with another policy for readings outside `[0, 1]`.
+    pub fn with_policy(mut self, policy: InputPolicy) -> Self {
+        self.policy = policy;
+        self
+    }
+
+    /// Offset `A`.
+    pub fn a(&self) -> f64 {
+        self.a
+    }
+
+    /// Gain `B` per radian of `asin(n)`.
+    pub fn b(&self) -> f64 {
+        self.b
+    }
+
+    /// What readings outside `[0, 1]` do.
+    pub fn policy(&self) -> InputPolicy {
+        self.policy
     }
 
     /// `A` and `B` from calibration poses `(n, angle)`: exact for two poses

@@ -178,10 +178,50 @@ impl ServoPwm {
 /// assert!((index.servo_deg_for(0, 65.0)? - 27.5).abs() < 1e-9);
 /// # Ok::<(), phalanx_glove::Error>(())
 /// ```
+///
+/// Loaded through the checks of [`TendonFinger::new`]: at least one joint,
+/// every joint on the same servo knots.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "TendonData", into = "TendonData")
+)]
 pub struct TendonFinger {
     joints: Vec<Table1d>,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TendonData {
+    joints: Vec<Table1d>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<TendonData> for TendonFinger {
+    type Error = Error;
+    fn try_from(d: TendonData) -> Result<Self> {
+        let first = d
+            .joints
+            .first()
+            .ok_or(Error::Degenerate("a finger needs a joint"))?;
+        let servo = first.x().to_vec();
+        let columns: Vec<&[f64]> = d.joints.iter().map(|t| t.y()).collect();
+        if d.joints.iter().any(|t| t.x() != servo.as_slice()) {
+            return Err(Error::Degenerate(
+                "every joint must use the same servo angles",
+            ));
+        }
+        Self::new(&servo, &columns)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<TendonFinger> for TendonData {
+    fn from(f: TendonFinger) -> Self {
+        Self { joints: f.joints }
+    }
 }
 
 impl TendonFinger {
@@ -193,6 +233,9 @@ impl TendonFinger {
     /// From [`Table1d::new`] for unsorted or non-finite knots;
     /// [`Error::LengthMismatch`] for a joint column of the wrong length.
     pub fn new(servo_deg: &[f64], joints_deg: &[&[f64]]) -> Result<Self> {
+        if joints_deg.is_empty() {
+            return Err(Error::Degenerate("a finger needs a joint"));
+        }
         let joints = joints_deg
             .iter()
             .map(|col| {

@@ -62,7 +62,8 @@ impl Table1d {
     /// [`Error::LengthMismatch`] if `x` and `y` differ in length,
     /// [`Error::TooFewPoints`] for fewer than two knots,
     /// [`Error::NonFinite`] for NaN or infinite knots, and
-    /// [`Error::NotIncreasing`] unless `x` is strictly increasing.
+    /// [`Error::NotIncreasing`] unless `x` is strictly increasing with gaps
+    /// that are finite.
     pub fn new(x: Vec<f64>, y: Vec<f64>, out_of_range: OutOfRange) -> Result<Self> {
         check::same_len("y", x.len(), y.len())?;
         if x.len() < 2 {
@@ -74,7 +75,12 @@ impl Table1d {
         }
         check::all_finite("x", &x)?;
         check::all_finite("y", &y)?;
-        if let Some(i) = x.windows(2).position(|w| w[1] <= w[0]) {
+        // Each segment's width must be finite too, or t = (x − x0) / width
+        // collapses to 0 across it.
+        if let Some(i) = x
+            .windows(2)
+            .position(|w| !(w[1] > w[0] && (w[1] - w[0]).is_finite()))
+        {
             return Err(Error::NotIncreasing {
                 what: "x",
                 index: i + 1,
@@ -124,8 +130,9 @@ impl Table1d {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a NaN or infinite `x`; [`Error::OutOfRange`]
-    /// outside the table under [`OutOfRange::Error`].
+    /// [`Error::NonFinite`] for a NaN or infinite `x`, or an extrapolated
+    /// value beyond `f64`; [`Error::OutOfRange`] outside the table under
+    /// [`OutOfRange::Error`].
     pub fn eval(&self, x: f64) -> Result<f64> {
         if !x.is_finite() {
             return Err(Error::NonFinite {
@@ -153,13 +160,18 @@ impl Table1d {
         let i = self.x.partition_point(|&v| v <= x).clamp(1, n - 1) - 1;
         let (x0, x1, y0, y1) = (self.x[i], self.x[i + 1], self.y[i], self.y[i + 1]);
         let t = (x - x0) / (x1 - x0);
-        let y = y0 + t * (y1 - y0);
-        Ok(if (0.0..=1.0).contains(&t) {
-            // Round-off must not step outside the segment's values.
-            y.clamp(y0.min(y1), y0.max(y1))
+        if (0.0..=1.0).contains(&t) {
+            // A convex combination cannot overflow, and round-off must not
+            // step outside the segment's values.
+            let y = (1.0 - t) * y0 + t * y1;
+            Ok(y.clamp(y0.min(y1), y0.max(y1)))
         } else {
-            y
-        })
+            // Extrapolated far enough, the line leaves f64.
+            Ok(check::finite(
+                "extrapolated table value",
+                y0 + t * (y1 - y0),
+            )?)
+        }
     }
 
     /// Whether the knot values strictly increase or strictly decrease.
@@ -273,6 +285,30 @@ mod tests {
         assert_eq!(back, table(OutOfRange::Extrapolate));
         let bad = r#"{"x":[0.0,0.0],"y":[1.0,2.0],"out_of_range":"Clamp"}"#;
         assert!(serde_json::from_str::<Table1d>(bad).is_err());
+    }
+
+    proptest! {
+        /// Any table that builds, any query, any policy: an error or a
+        /// finite value (inside the knot values unless extrapolating).
+        #[test]
+        fn hostile_tables_give_finite_values_or_refuse(
+            x in phalanx_testkit::hostile_vec(2..5),
+            y in phalanx_testkit::hostile_vec(2..5),
+            q in phalanx_testkit::hostile_f64(),
+            policy in proptest::sample::select(vec![OutOfRange::Clamp, OutOfRange::Extrapolate, OutOfRange::Error]),
+        ) {
+            let n = x.len().min(y.len());
+            if let Ok(t) = Table1d::new(x[..n].to_vec(), y[..n].to_vec(), policy) {
+                if let Ok(v) = t.eval(q) {
+                    prop_assert!(v.is_finite());
+                    if policy != OutOfRange::Extrapolate {
+                        let lo = y[..n].iter().copied().fold(f64::INFINITY, f64::min);
+                        let hi = y[..n].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                        prop_assert!(lo <= v && v <= hi);
+                    }
+                }
+            }
+        }
     }
 
     proptest! {
