@@ -94,7 +94,8 @@ fn telesar() -> Result<(), Error> {
     let j7 = ArcsinBend::fit(&[(open, 0.0), (ok, 65f64.to_radians())])?;
     println!(
         "J7 fit from two poses: A = {:.4} rad, B = {:.4} rad per rad of asin",
-        j7.a, j7.b
+        j7.a(),
+        j7.b()
     );
     if let Some(model) = hand.model_mut(6) {
         *model = BendModel::Arcsin(j7);
