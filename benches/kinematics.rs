@@ -21,6 +21,7 @@ fn poses(f: &SoftFinger) -> Vec<[f64; 4]> {
         .map(|i| {
             let u = i as f64 / RING as f64;
             f.constrained(u * f.max_bending, (2.0 * u - 1.0) * f.max_abduction)
+                .unwrap()
         })
         .collect()
 }
@@ -56,7 +57,7 @@ fn single_pose(c: &mut Criterion) {
     group.bench_function("phalanx fingertip", |b| {
         b.iter(|| {
             i = (i + 1) % RING;
-            black_box(f.fingertip(black_box(&q[i])))
+            black_box(f.fingertip(black_box(&q[i])).unwrap())
         })
     });
     group.bench_function("literal Eq. (1)-(4) fingertip (floor)", |b| {
@@ -68,7 +69,7 @@ fn single_pose(c: &mut Criterion) {
     group.bench_function("phalanx fingertip + J_P + manipulability", |b| {
         b.iter(|| {
             i = (i + 1) % RING;
-            let (tip, j) = f.fingertip_and_jacobian(black_box(&q[i]));
+            let (tip, j) = f.fingertip_and_jacobian(black_box(&q[i])).unwrap();
             black_box((tip, phalanx::math::manipulability(&j)))
         })
     });

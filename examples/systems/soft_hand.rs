@@ -20,8 +20,8 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     let mut sq = 0.0;
     let mut worst: f64 = 0.0;
     for i in 0..samples {
-        let q = finger.constrained(finger.max_bending * i as f64 / (samples - 1) as f64, 0.0);
-        let d = (finger.fingertip(&q) - plain.fingertip(&q)).norm();
+        let q = finger.constrained(finger.max_bending * i as f64 / (samples - 1) as f64, 0.0)?;
+        let d = (finger.fingertip(&q)? - plain.fingertip(&q)?).norm();
         sq += d * d;
         worst = worst.max(d);
     }
@@ -37,12 +37,10 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         let profile: Vec<(f64, f64)> = (0..=4833)
             .map(|i| {
                 let deg = i as f64 * 0.01;
-                (
-                    deg,
-                    model.manipulability(&model.constrained(3.0 * deg.to_radians(), 0.0)),
-                )
+                let q = model.constrained(3.0 * deg.to_radians(), 0.0)?;
+                Ok((deg, model.manipulability(&q)?))
             })
-            .collect();
+            .collect::<phalanx::kinematics::Result<_>>()?;
         let (at, w_max) = profile
             .iter()
             .copied()
@@ -154,7 +152,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     // IK to a reachable target (the tip at 70° bending, 10° abduction) and
     // the motor angles of Eq. (13).
-    let target = finger.fingertip(&finger.constrained(70f64.to_radians(), 10f64.to_radians()));
+    let target = finger.fingertip(&finger.constrained(70f64.to_radians(), 10f64.to_radians())?)?;
     let ik = finger.solve_ik(&target, &SoftIk::default())?;
     println!(
         "\nIK to {:.2?} mm: {:?} after {} iterations",

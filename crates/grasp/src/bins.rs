@@ -82,7 +82,9 @@ impl<T: Clone> SizeBins<T> {
 
     /// Bin edges, mm: six values from the lower to the upper limit.
     pub fn edges(&self) -> [f64; 6] {
-        core::array::from_fn(|k| self.min_mm + (self.max_mm - self.min_mm) * k as f64 / 5.0)
+        // The span is scaled before it is added, and the span itself cannot
+        // overflow: both limits are finite and non-negative.
+        core::array::from_fn(|k| self.min_mm + (self.max_mm - self.min_mm) * (k as f64 / 5.0))
     }
 
     /// The bin (0..5) of a size: `[e_k, e_{k+1})`, the last bin closed.

@@ -365,7 +365,7 @@ mod tests {
         // is now refused, and the largest accepted one still converges.
         assert!(SoftIk::default().with_initial_damping(1e4).is_err());
         let f = soft_hand::finger();
-        let target = f.fingertip(&f.constrained(1.0, 0.1));
+        let target = f.fingertip(&f.constrained(1.0, 0.1).unwrap()).unwrap();
         let settings = SoftIk::default()
             .with_initial_damping(crate::soft::MAX_INITIAL_DAMPING)
             .unwrap();
@@ -383,15 +383,15 @@ mod tests {
         round_trip(&Restarts::new(DlsIk::default()), &thumb, &goal, &[0.0; 3]);
 
         let finger = soft_hand::finger();
-        let q = finger.constrained(1.0, 0.1);
-        let tip = finger.fingertip(&q);
+        let q = finger.constrained(1.0, 0.1).unwrap();
+        let tip = finger.fingertip(&q).unwrap();
         let r = round_trip(
             &SoftIk::default(),
             &finger,
             &tip,
-            &finger.constrained(0.8, 0.0),
+            &finger.constrained(0.8, 0.0).unwrap(),
         );
-        assert!((finger.fingertip(&[r.q[0], r.q[1], r.q[2], r.q[3]]) - tip).norm() < 1e-6);
+        assert!((finger.fingertip(&[r.q[0], r.q[1], r.q[2], r.q[3]]).unwrap() - tip).norm() < 1e-6);
         round_trip(&Restarts::new(SoftIk::default()), &finger, &tip, &[0.0; 4]);
         assert!(SoftIk::default().solve(&finger, &tip, &[0.0; 3]).is_err());
 

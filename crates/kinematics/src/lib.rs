@@ -26,8 +26,8 @@
 //!
 //! let finger = soft_hand::finger();
 //! // Where does the fingertip go at 60° of bending and 10° of abduction?
-//! let q = finger.constrained(60f64.to_radians(), 10f64.to_radians());
-//! let tip = finger.fingertip(&q);
+//! let q = finger.constrained(60f64.to_radians(), 10f64.to_radians())?;
+//! let tip = finger.fingertip(&q)?;
 //!
 //! // Back from the fingertip to joint and motor angles.
 //! let ik = finger.solve_ik(&tip, &SoftIk::default())?;
@@ -38,7 +38,7 @@
 //! assert!(statics.motor_torques[0] > 0.0);
 //!
 //! // How dexterous is the finger there? (Eq. 20)
-//! assert!(finger.manipulability(&ik.q) > 0.0);
+//! assert!(finger.manipulability(&ik.q)? > 0.0);
 //! # Ok::<(), phalanx_kinematics::Error>(())
 //! ```
 

@@ -43,8 +43,9 @@ pub enum JointType {
 /// One Denavit–Hartenberg link: its four parameters, its joint type and its
 /// convention.
 ///
-/// Fields are validated by [`DhLink::new`]; a link read with serde should be
-/// passed through [`DhLink::validate`].
+/// Fields are validated by [`DhLink::new`] and on load; a link whose public
+/// fields were changed is validated again where a chain is built from it
+/// ([`DhLink::validate`]).
 ///
 /// ```
 /// use phalanx_math::{Convention, DhLink, JointType};
@@ -57,7 +58,11 @@ pub enum JointType {
 /// # Ok::<(), phalanx_math::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "DhData", into = "DhData")
+)]
 pub struct DhLink {
     /// Convention the parameters are given in.
     pub convention: Convention,
@@ -71,6 +76,40 @@ pub struct DhLink {
     pub d: f64,
     /// Joint angle `θ`, radians (the constant part for a revolute joint).
     pub theta: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DhData {
+    convention: Convention,
+    joint: JointType,
+    a: f64,
+    alpha: f64,
+    d: f64,
+    theta: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<DhData> for DhLink {
+    type Error = Error;
+    fn try_from(d: DhData) -> Result<Self> {
+        Self::new(d.convention, d.joint, d.a, d.alpha, d.d, d.theta)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<DhLink> for DhData {
+    fn from(l: DhLink) -> Self {
+        Self {
+            convention: l.convention,
+            joint: l.joint,
+            a: l.a,
+            alpha: l.alpha,
+            d: l.d,
+            theta: l.theta,
+        }
+    }
 }
 
 impl DhLink {

@@ -144,7 +144,7 @@ mod tests {
         let (f, t) = (finger(), thumb());
         // Table I, metres.
         assert_relative_eq!(
-            f.fingertip(&[0.0; 4]).z,
+            f.fingertip(&[0.0; 4]).unwrap().z,
             0.031 + 0.029 + 0.031 + 0.015 + 0.015,
             epsilon = 1e-15
         );
@@ -185,9 +185,9 @@ mod tests {
         let h = hand();
         let straight = h.fingertip(4, &[0.0; 4]).unwrap();
         let bent = h
-            .fingertip(4, &h.fingers[4].finger.constrained(1.0, 0.0))
+            .fingertip(4, &h.fingers[4].finger.constrained(1.0, 0.0).unwrap())
             .unwrap();
         assert!(straight.x < 0.04 && bent.x < straight.x);
-        assert!(h.fingertip(5, &[0.0; 4]).is_none());
+        assert!(h.fingertip(5, &[0.0; 4]).is_err());
     }
 }

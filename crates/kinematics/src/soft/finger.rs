@@ -110,11 +110,12 @@ pub struct Segments {
 /// ```
 /// use phalanx_kinematics::presets::soft_hand;
 /// let finger = soft_hand::finger();
-/// let tip = finger.fingertip(&[0.0; 4]);
+/// let tip = finger.fingertip(&[0.0; 4])?;
 /// assert!((tip.z - 0.121).abs() < 1e-12); // 31 + 29 + 31 + 15 + 15 mm
 /// let q = 30f64.to_radians();
-/// let bent = finger.fingertip(&[q, q, q, 0.0]);
+/// let bent = finger.fingertip(&[q, q, q, 0.0])?;
 /// assert!(bent.x > 0.05 && bent.z < tip.z);
+/// # Ok::<(), phalanx_kinematics::Error>(())
 /// ```
 ///
 /// A finger is built from its [`SoftFingerParams`] by [`SoftFinger::new`],
@@ -402,10 +403,21 @@ impl SoftFinger {
     /// Fingertip position `P = [x, y, z]`, Eq. (1)-(4) of
     /// 003_ec059cf30876ebd3.txt, in metres in the finger frame.
     ///
-    /// A non-finite joint angle gives a non-finite position; the solvers
-    /// of this module check their inputs.
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite joint angle, or a
+    /// position that overflows `f64`.
     #[inline]
-    pub fn fingertip(&self, q: &[f64; 4]) -> Vector3<f64> {
+    pub fn fingertip(&self, q: &[f64; 4]) -> Result<Vector3<f64>> {
+        check::all_finite("q", q)?;
+        let tip = self.tip(q);
+        check::all_finite("fingertip", tip.as_slice())?;
+        Ok(tip)
+    }
+
+    /// [`SoftFinger::fingertip`] for joints the caller has checked.
+    #[inline]
+    pub(crate) fn tip(&self, q: &[f64; 4]) -> Vector3<f64> {
         let links = self.links(q, self.segments.l_a_or_last(self.flexion_joints));
         self.lift(links.point, q[3])
     }
@@ -424,14 +436,32 @@ impl SoftFinger {
 
     /// The Jacobian `J_P = ∂P/∂q` (3×4) of Eq. (5), analytic, including the
     /// derivatives of the angle-dependent offsets.
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::fingertip`].
     #[inline]
-    pub fn jacobian(&self, q: &[f64; 4]) -> Matrix3x4<f64> {
-        self.fingertip_and_jacobian(q).1
+    pub fn jacobian(&self, q: &[f64; 4]) -> Result<Matrix3x4<f64>> {
+        Ok(self.fingertip_and_jacobian(q)?.1)
     }
 
     /// Fingertip position and `J_P` together, sharing the work.
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::fingertip`].
     #[inline]
-    pub fn fingertip_and_jacobian(&self, q: &[f64; 4]) -> (Vector3<f64>, Matrix3x4<f64>) {
+    pub fn fingertip_and_jacobian(&self, q: &[f64; 4]) -> Result<(Vector3<f64>, Matrix3x4<f64>)> {
+        check::all_finite("q", q)?;
+        let (tip, j) = self.tip_and_jacobian(q);
+        check::all_finite("fingertip", tip.iter().chain(j.iter()).copied())?;
+        Ok((tip, j))
+    }
+
+    /// [`SoftFinger::fingertip_and_jacobian`] for joints the caller has
+    /// checked.
+    #[inline]
+    pub(crate) fn tip_and_jacobian(&self, q: &[f64; 4]) -> (Vector3<f64>, Matrix3x4<f64>) {
         let p = self.planar(q, self.segments.l_a_or_last(self.flexion_joints));
         let (sd, cd) = q[3].sin_cos();
         let d = &self.abduction_offset;
@@ -466,8 +496,12 @@ impl SoftFinger {
     /// `J_P J_r⁺ J_m` of Eq. (11) (3×2): fingertip motion per motor
     /// rotation. `J_r⁺` spreads a cable displacement equally over the
     /// joints it passes, which is the cable constraint `q_a = q_b = q_c`.
-    pub fn motor_to_fingertip_jacobian(&self, q: &[f64; 4]) -> Matrix3x2<f64> {
-        self.jacobian(q) * self.constraint_map() * self.motor_jacobian()
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::fingertip`].
+    pub fn motor_to_fingertip_jacobian(&self, q: &[f64; 4]) -> Result<Matrix3x2<f64>> {
+        Ok(self.jacobian(q)? * self.constraint_map() * self.motor_jacobian())
     }
 
     /// `J_r⁺` (4×2): cable displacements to joint angles under the cable
@@ -485,15 +519,36 @@ impl SoftFinger {
 
     /// The joint angles that motor angles `[q_mb, q_ml]` (rad) produce under
     /// the cable constraint: `Q = J_r⁺ J_m Q_m`, Eq. (10).
-    pub fn joints_from_motors(&self, motors: &[f64; 2]) -> [f64; 4] {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite motor angle, or joint
+    /// angles that overflow `f64`.
+    pub fn joints_from_motors(&self, motors: &[f64; 2]) -> Result<[f64; 4]> {
+        check::all_finite("motor angles", motors)?;
         let q =
             self.constraint_map() * (self.motor_jacobian() * Vector2::new(motors[0], motors[1]));
-        [q[0], q[1], q[2], q[3]]
+        let q = [q[0], q[1], q[2], q[3]];
+        check::all_finite("joint angles", q)?;
+        Ok(q)
     }
 
     /// Motor angles `[q_mb, q_ml]` (rad) for joint angles `q`:
     /// `Q_m = J_m⁻¹ J_r Q`, Eq. (10) and (13).
-    pub fn motors_from_joints(&self, q: &[f64; 4]) -> [f64; 2] {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite joint angle, or motor
+    /// angles that overflow `f64`.
+    pub fn motors_from_joints(&self, q: &[f64; 4]) -> Result<[f64; 2]> {
+        check::all_finite("q", q)?;
+        let motors = self.motors_of(q);
+        check::all_finite("motor angles", motors)?;
+        Ok(motors)
+    }
+
+    /// [`SoftFinger::motors_from_joints`] for joints the caller has checked.
+    pub(crate) fn motors_of(&self, q: &[f64; 4]) -> [f64; 2] {
         let d = self.cable_jacobian() * phalanx_math::na::Vector4::new(q[0], q[1], q[2], q[3]);
         [
             d[0] / self.bend_spool_radius,
@@ -506,14 +561,24 @@ impl SoftFinger {
     /// full abduction, through Eq. (10). Controllers clamp motor commands
     /// to these.
     pub fn motor_limits(&self) -> [(f64, f64); 2] {
-        let bend = self.motors_from_joints(&self.constrained(self.max_bending, 0.0))[0];
-        let lateral = self.motors_from_joints(&self.constrained(0.0, self.max_abduction))[1].abs();
+        let bend = self.motors_of(&self.joints(self.max_bending, 0.0))[0];
+        let lateral = self.motors_of(&self.joints(0.0, self.max_abduction))[1].abs();
         [(0.0, bend), (-lateral, lateral)]
     }
 
     /// The joint vector of a fingertip bending angle (the sum of the
     /// flexion angles) and an abduction angle, under the cable constraint.
-    pub fn constrained(&self, bending: f64, abduction: f64) -> [f64; 4] {
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a NaN or infinite angle.
+    pub fn constrained(&self, bending: f64, abduction: f64) -> Result<[f64; 4]> {
+        check::all_finite("bending and abduction", [bending, abduction])?;
+        Ok(self.joints(bending, abduction))
+    }
+
+    /// [`SoftFinger::constrained`] for angles the caller has checked.
+    pub(crate) fn joints(&self, bending: f64, abduction: f64) -> [f64; 4] {
         let q = bending / self.flexion_joints.count() as f64;
         match self.flexion_joints {
             FlexionJoints::Three => [q, q, q, abduction],
@@ -568,7 +633,11 @@ mod tests {
             [0.8, 0.5, 0.2, -0.4],
             [0.0, 0.0, 0.0, 0.5],
         ] {
-            assert_relative_eq!(f.fingertip(&q), eq1_literal(&f, &q), epsilon = 1e-15);
+            assert_relative_eq!(
+                f.fingertip(&q).unwrap(),
+                eq1_literal(&f, &q),
+                epsilon = 1e-15
+            );
         }
     }
 
@@ -581,7 +650,11 @@ mod tests {
         let a1 = s.l_c * qc.sin() + s.l_b * (qb + qc).sin() + s.l_a * (qa + qb + qc).sin();
         let b1 = s.l_d + s.l_c * qc.cos() + s.l_b * (qb + qc).cos() + s.l_a * (qa + qb + qc).cos();
         let expected = Vector3::new(a1, b1 * qd.sin(), s.l_e + b1 * qd.cos());
-        assert_relative_eq!(f.fingertip(&[qa, qb, qc, qd]), expected, epsilon = 1e-15);
+        assert_relative_eq!(
+            f.fingertip(&[qa, qb, qc, qd]).unwrap(),
+            expected,
+            epsilon = 1e-15
+        );
     }
 
     #[test]
@@ -590,20 +663,23 @@ mod tests {
         // millimetres, not metres or microns (Table II read as mm/rad).
         let f = soft_hand::finger();
         let plain = f.without_offsets();
-        let q = f.constrained(145f64.to_radians(), 0.0);
-        let shift = (f.fingertip(&q) - plain.fingertip(&q)).norm();
+        let q = f.constrained(145f64.to_radians(), 0.0).unwrap();
+        let shift = (f.fingertip(&q).unwrap() - plain.fingertip(&q).unwrap()).norm();
         assert!(shift > 2e-3 && shift < 2e-2, "shift {shift} m");
     }
 
     #[test]
     fn thumb_ignores_q_a() {
         let t = soft_hand::thumb();
-        let a = t.fingertip(&[0.0, 0.3, 0.4, 0.1]);
-        let b = t.fingertip(&[0.9, 0.3, 0.4, 0.1]);
+        let a = t.fingertip(&[0.0, 0.3, 0.4, 0.1]).unwrap();
+        let b = t.fingertip(&[0.9, 0.3, 0.4, 0.1]).unwrap();
         assert_relative_eq!(a, b, epsilon = 1e-15);
-        assert_eq!(t.jacobian(&[0.5, 0.3, 0.4, 0.1]).column(0).norm(), 0.0);
+        assert_eq!(
+            t.jacobian(&[0.5, 0.3, 0.4, 0.1]).unwrap().column(0).norm(),
+            0.0
+        );
         assert_relative_eq!(
-            t.fingertip(&[0.0; 4]).z,
+            t.fingertip(&[0.0; 4]).unwrap().z,
             0.032 + 0.033 + 0.018 + 0.018,
             epsilon = 1e-15
         );
@@ -612,15 +688,15 @@ mod tests {
     #[test]
     fn motors_and_joints_round_trip() {
         let f = soft_hand::finger();
-        let q = f.constrained(1.2, -0.3);
-        let m = f.motors_from_joints(&q);
+        let q = f.constrained(1.2, -0.3).unwrap();
+        let m = f.motors_from_joints(&q).unwrap();
         // d_b = 3 r q; q_mb = d_b / r_mb.
         assert_relative_eq!(
             m[0],
             3.0 * f.flexion_radius * 0.4 / f.bend_spool_radius,
             epsilon = 1e-15
         );
-        let back = f.joints_from_motors(&m);
+        let back = f.joints_from_motors(&m).unwrap();
         for (a, b) in back.iter().zip(&q) {
             assert_relative_eq!(a, b, epsilon = 1e-14);
         }
@@ -666,15 +742,39 @@ mod tests {
         let f = soft_hand::finger();
         let m0 = [1.1, -0.4];
         let tip = |m: &[f64], out: &mut [f64]| {
-            let p = f.fingertip(&f.joints_from_motors(&[m[0], m[1]]));
+            let p = f
+                .fingertip(&f.joints_from_motors(&[m[0], m[1]]).unwrap())
+                .unwrap();
             out.copy_from_slice(p.as_slice());
         };
         let numeric = central_difference_jacobian(tip, &m0, 3).unwrap();
-        let analytic = f.motor_to_fingertip_jacobian(&f.joints_from_motors(&m0));
+        let analytic = f
+            .motor_to_fingertip_jacobian(&f.joints_from_motors(&m0).unwrap())
+            .unwrap();
         for r in 0..3 {
             for c in 0..2 {
                 assert_relative_eq!(analytic[(r, c)], numeric[(r, c)], epsilon = 1e-9);
             }
+        }
+    }
+
+    proptest! {
+        /// Any joints, motors and angles: every map of the finger returns
+        /// finite values or an error.
+        #[test]
+        fn hostile_joints_give_finite_values_or_errors(q in phalanx_testkit::hostile_vec(4), m in phalanx_testkit::hostile_vec(2)) {
+            let f = soft_hand::finger();
+            let q = [q[0], q[1], q[2], q[3]];
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+            if let Ok(p) = f.fingertip(&q) { prop_assert!(finite(p.as_slice())); }
+            if let Ok((p, j)) = f.fingertip_and_jacobian(&q) { prop_assert!(finite(p.as_slice()) && finite(j.as_slice())); }
+            if let Ok(j) = f.motor_to_fingertip_jacobian(&q) { prop_assert!(finite(j.as_slice())); }
+            if let Ok(w) = f.manipulability(&q) { prop_assert!(w.is_finite()); }
+            if let Ok(motors) = f.motors_from_joints(&q) { prop_assert!(finite(&motors)); }
+            if let Ok(joints) = f.joints_from_motors(&[m[0], m[1]]) { prop_assert!(finite(&joints)); }
+            if let Ok(joints) = f.constrained(m[0], m[1]) { prop_assert!(finite(&joints)); }
+            let contact = crate::PinchContact::fingertip(&f);
+            if let Ok(t) = f.required_joint_torques(&q, &[m[0], m[1]], &contact) { prop_assert!(finite(t.as_slice())); }
         }
     }
 
@@ -688,13 +788,13 @@ mod tests {
             let q = [qa, qb, qc, qd];
             let numeric = central_difference_jacobian(
                 |x: &[f64], out: &mut [f64]| {
-                    let p = f.fingertip(&[x[0], x[1], x[2], x[3]]);
+                    let p = f.fingertip(&[x[0], x[1], x[2], x[3]]).unwrap();
                     out.copy_from_slice(p.as_slice());
                 },
                 &q,
                 3,
             ).unwrap();
-            let analytic = f.jacobian(&q);
+            let analytic = f.jacobian(&q).unwrap();
             for r in 0..3 {
                 for c in 0..4 {
                     prop_assert!(relative_eq!(analytic[(r, c)], numeric[(r, c)], epsilon = 1e-9));

@@ -157,7 +157,7 @@ impl SoftFinger {
     /// ```
     /// use phalanx_kinematics::{presets::soft_hand, IkStatus, SoftIk};
     /// let f = soft_hand::finger();
-    /// let target = f.fingertip(&f.constrained(1.4, 0.2));
+    /// let target = f.fingertip(&f.constrained(1.4, 0.2)?)?;
     /// let r = f.solve_ik(&target, &SoftIk::default())?;
     /// assert_eq!(r.status, IkStatus::Converged);
     /// assert!(r.residual < 1e-6);
@@ -177,7 +177,7 @@ impl SoftFinger {
                     self.max_bending * i as f64 / (nb - 1) as f64,
                     self.max_abduction * (2.0 * k as f64 / (na - 1) as f64 - 1.0),
                 );
-                let d = (target - self.fingertip(&self.constrained(x.x, x.y))).norm();
+                let d = (target - self.tip(&self.joints(x.x, x.y))).norm();
                 // Keep the SEEDS_TRIED nearest, sorted.
                 if d < nearest[SEEDS_TRIED - 1].0 {
                     nearest[SEEDS_TRIED - 1] = (d, x);
@@ -243,10 +243,10 @@ impl SoftFinger {
         deadline: Deadline,
     ) -> Result<SoftIkReport> {
         let share = 1.0 / self.flexion_joints.count() as f64;
-        let q_of = |x: &Vector2<f64>| self.constrained(x.x, x.y);
+        let q_of = |x: &Vector2<f64>| self.joints(x.x, x.y);
         let mut x = self.clamp_reduced(start);
         let mut q = q_of(&x);
-        let mut tip = self.fingertip(&q);
+        let mut tip = self.tip(&q);
         let mut error = (target - tip).norm();
         let mut lambda = settings.initial_damping;
         let mut status = IkStatus::MaxIterations;
@@ -262,7 +262,7 @@ impl SoftFinger {
                 break;
             }
             iterations += 1;
-            let jp = self.jacobian(&q);
+            let jp = self.tip_and_jacobian(&q).1;
             // J = J_P S: θ spreads equally over the flexion joints.
             let j = Matrix3x2::from_columns(&[
                 (jp.column(0) + jp.column(1) + jp.column(2)) * share,
@@ -278,7 +278,7 @@ impl SoftFinger {
                 let step = damped_least_squares(&j, &residual, lambda)?;
                 let trial = self.clamp_reduced(x + step);
                 let trial_q = q_of(&trial);
-                let trial_tip = self.fingertip(&trial_q);
+                let trial_tip = self.tip(&trial_q);
                 let trial_error = (target - trial_tip).norm();
                 if trial_error < error {
                     accepted = Some((trial, trial_q, trial_tip, trial_error));
@@ -314,7 +314,7 @@ impl SoftFinger {
         Ok(SoftIkReport {
             status,
             q,
-            motors: self.motors_from_joints(&q),
+            motors: self.motors_of(&q),
             fingertip: tip,
             residual: error,
             iterations,
@@ -436,15 +436,15 @@ mod tests {
             bend in 0.0..1.0f64, abd in -1.0..1.0f64, thumb in any::<bool>(),
         ) {
             let f = if thumb { soft_hand::thumb() } else { soft_hand::finger() };
-            let q = f.constrained(bend * f.max_bending, abd * f.max_abduction);
-            let target = f.fingertip(&q);
+            let q = f.constrained(bend * f.max_bending, abd * f.max_abduction).unwrap();
+            let target = f.fingertip(&q).unwrap();
             let r = f.solve_ik(&target, &SoftIk::default()).unwrap();
             prop_assert_eq!(r.status, IkStatus::Converged);
             prop_assert!(r.residual <= 1e-6);
-            prop_assert!((f.fingertip(&r.q) - target).norm() <= 1e-6);
+            prop_assert!((f.fingertip(&r.q).unwrap() - target).norm() <= 1e-6);
             // Limits hold and the motors reproduce the joints.
             prop_assert!(r.q[3].abs() <= f.max_abduction + 1e-15);
-            let back = f.joints_from_motors(&r.motors);
+            let back = f.joints_from_motors(&r.motors).unwrap();
             for (a, b) in back.iter().zip(&r.q) {
                 prop_assert!((a - b).abs() < 1e-12);
             }

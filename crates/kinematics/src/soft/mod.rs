@@ -40,11 +40,22 @@ pub struct SoftHand {
 }
 
 impl SoftHand {
-    /// Fingertip of finger `index` in the hand frame, metres; `None` for an
-    /// index past the last finger.
-    pub fn fingertip(&self, index: usize, q: &[f64; 4]) -> Option<Vector3<f64>> {
-        self.fingers
+    /// Fingertip of finger `index` in the hand frame, metres.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::InvalidParameter`] for an index past the last
+    /// finger; as [`SoftFinger::fingertip`].
+    pub fn fingertip(&self, index: usize, q: &[f64; 4]) -> crate::Result<Vector3<f64>> {
+        let m = self
+            .fingers
             .get(index)
-            .map(|m| (m.mount * Point3::from(m.finger.fingertip(q))).coords)
+            .ok_or(crate::Error::InvalidParameter {
+                name: "finger index",
+                value: index as f64,
+                reason: "no finger at this index",
+            })?;
+        let tip = (m.mount * Point3::from(m.finger.fingertip(q)?)).coords;
+        Ok(phalanx_math::check::all_finite("fingertip", tip.as_slice()).map(|()| tip)?)
     }
 }

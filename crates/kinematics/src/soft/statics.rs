@@ -98,7 +98,27 @@ impl SoftFinger {
     /// flexion joints, column 1 that of the lateral force `f_el` about the
     /// abduction joint. `f_eb > 0` pushes against flexion, `f_el > 0`
     /// against positive abduction.
-    pub fn pinch_jacobian_transpose(&self, q: &[f64; 4], contact: &PinchContact) -> Matrix4x2<f64> {
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::NonFinite`] for non-finite joints or levers, or
+    /// moment arms that overflow `f64`.
+    pub fn pinch_jacobian_transpose(
+        &self,
+        q: &[f64; 4],
+        contact: &PinchContact,
+    ) -> Result<Matrix4x2<f64>> {
+        check::all_finite("q", q)?;
+        check::all_finite(
+            "contact levers",
+            [contact.bending_lever, contact.lateral_lever],
+        )?;
+        let jt = self.arms(q, contact);
+        check::all_finite("pinch Jacobian", jt.iter().copied())?;
+        Ok(jt)
+    }
+
+    fn arms(&self, q: &[f64; 4], contact: &PinchContact) -> Matrix4x2<f64> {
         let bend = self.planar(q, contact.bending_lever);
         let lateral = self.planar(q, contact.lateral_lever);
         let (sd, cd) = q[3].sin_cos();
@@ -116,12 +136,25 @@ impl SoftFinger {
 
     /// `E Q + J_eᵀ F_e`: the joint torques that hold pose `q` against the
     /// pinch force `force = [f_eb, f_el]` (N), Eq. (14).
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::NonFinite`] for non-finite inputs, or torques that
+    /// overflow `f64`.
     pub fn required_joint_torques(
         &self,
         q: &[f64; 4],
         force: &[f64; 2],
         contact: &PinchContact,
-    ) -> Vector4<f64> {
+    ) -> Result<Vector4<f64>> {
+        check::all_finite("force", force)?;
+        self.pinch_jacobian_transpose(q, contact)?;
+        let torques = self.torques(q, force, contact);
+        check::all_finite("joint torques", torques.iter().copied())?;
+        Ok(torques)
+    }
+
+    fn torques(&self, q: &[f64; 4], force: &[f64; 2], contact: &PinchContact) -> Vector4<f64> {
         let e = self.flexion_stiffness;
         let elastic = Vector4::new(
             e * q[0],
@@ -134,7 +167,7 @@ impl SoftFinger {
         } else {
             elastic
         };
-        elastic + self.pinch_jacobian_transpose(q, contact) * Vector2::new(force[0], force[1])
+        elastic + self.arms(q, contact) * Vector2::new(force[0], force[1])
     }
 
     /// Cable tensions and motor torques that hold pose `q` (rad) against
@@ -143,7 +176,7 @@ impl SoftFinger {
     /// ```
     /// use phalanx_kinematics::{presets::soft_hand, PinchContact, StaticsStatus};
     /// let f = soft_hand::finger();
-    /// let q = f.constrained(1.0, 0.0);
+    /// let q = f.constrained(1.0, 0.0)?;
     /// let r = f.motor_torques(&q, &[1.0, 0.0], &PinchContact::fingertip(&f))?;
     /// assert_eq!(r.status, StaticsStatus::Balanced);
     /// assert!(r.motor_torques[0] > 0.0 && r.tensions.iter().all(|&t| t >= 0.0));
@@ -169,7 +202,7 @@ impl SoftFinger {
         ] {
             check::non_negative(name, value)?;
         }
-        let required = self.required_joint_torques(q, force, contact);
+        let required = self.required_joint_torques(q, force, contact)?;
         let jr = self.cable_jacobian();
         let net = solve_tension_qp(&jr.transpose(), &required)?;
         let applied = jr.transpose() * net;
@@ -217,9 +250,9 @@ impl SoftFinger {
             motor_torques[1] / self.lateral_spool_radius,
         );
         let applied = self.cable_jacobian().transpose() * net;
-        let zero_load = self.required_joint_torques(q, &[0.0, 0.0], contact);
+        let zero_load = self.required_joint_torques(q, &[0.0, 0.0], contact)?;
         let surplus = applied - zero_load;
-        let jt = self.pinch_jacobian_transpose(q, contact);
+        let jt = self.pinch_jacobian_transpose(q, contact)?;
         // J_eᵀ is block diagonal: each force fits its own joints.
         let fit = |col: usize| {
             let c = jt.column(col);
@@ -285,7 +318,9 @@ mod tests {
             bending_lever: 0.02,
             lateral_lever: 0.015,
         };
-        let jt = f.pinch_jacobian_transpose(&[qa, qb, qc, qd], &contact);
+        let jt = f
+            .pinch_jacobian_transpose(&[qa, qb, qc, qd], &contact)
+            .unwrap();
         let c1 = contact.bending_lever + s.l_b * qa.cos();
         assert_relative_eq!(jt[(0, 0)], contact.bending_lever, epsilon = 1e-15);
         assert_relative_eq!(jt[(1, 0)], c1, epsilon = 1e-15);
@@ -304,7 +339,7 @@ mod tests {
     fn unloaded_pose_balances_exactly() {
         // No load: E Q has equal flexion torques, which one cable provides.
         let f = soft_hand::finger();
-        let q = f.constrained(1.2, 0.3);
+        let q = f.constrained(1.2, 0.3).unwrap();
         let r = f
             .motor_torques(&q, &[0.0, 0.0], &PinchContact::fingertip(&f))
             .unwrap();
@@ -342,7 +377,7 @@ mod tests {
     #[test]
     fn force_round_trip_when_balanced() {
         let f = soft_hand::finger();
-        let q = f.constrained(0.9, 0.0);
+        let q = f.constrained(0.9, 0.0).unwrap();
         let contact = PinchContact::fingertip(&f);
         let load = [0.0, 0.4];
         let r = f.motor_torques(&q, &load, &contact).unwrap();
@@ -380,7 +415,7 @@ mod tests {
             bend in 0.0..1.0f64, abd in -1.0..1.0f64, feb in -3.0..3.0f64, fel in -3.0..3.0f64,
         ) {
             let f = soft_hand::finger();
-            let q = f.constrained(bend * f.max_bending, abd * f.max_abduction);
+            let q = f.constrained(bend * f.max_bending, abd * f.max_abduction).unwrap();
             let r = f.motor_torques(&q, &[feb, fel], &PinchContact::fingertip(&f)).unwrap();
             prop_assert!(r.tensions.iter().all(|&t| t >= 0.0));
             // Balance in the least-squares sense: when the bending cable

@@ -3,8 +3,8 @@
 
 use super::{SoftFinger, SoftHand};
 use crate::error::{Error, Result};
-use phalanx_math::manipulability;
 use phalanx_math::na::{Point3, Vector3};
+use phalanx_math::{check, manipulability};
 
 /// One sample of a workspace map.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,9 +72,16 @@ fn grid(limit_lo: f64, limit_hi: f64, step: f64) -> impl Iterator<Item = f64> {
 impl SoftFinger {
     /// Yoshikawa manipulability `w = sqrt(det(J_P J_Pᵀ))` at `q`, Eq. (20),
     /// in m³/rad³.
+    ///
+    /// # Errors
+    ///
+    /// As [`SoftFinger::fingertip`].
     #[inline]
-    pub fn manipulability(&self, q: &[f64; 4]) -> f64 {
-        manipulability(&self.jacobian(q))
+    pub fn manipulability(&self, q: &[f64; 4]) -> Result<f64> {
+        Ok(check::finite(
+            "manipulability",
+            manipulability(&self.jacobian(q)?),
+        )?)
     }
 
     /// Fingertip and manipulability over the grid of fingertip bending
@@ -85,15 +92,21 @@ impl SoftFinger {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] unless `step` is positive, finite and
-    /// leaves at most ten million samples.
+    /// leaves at most 1e5 samples per axis, [`Error::TooLarge`] for more
+    /// than [`crate::MAX_WORKSPACE_SAMPLES`] in all.
     pub fn manipulability_map(&self, step: f64) -> Result<ManipulabilityMap> {
         let bendings: Vec<f64> = checked_grid(0.0, self.max_bending, step)?;
         let abductions: Vec<f64> = checked_grid(-self.max_abduction, self.max_abduction, step)?;
-        let mut points = Vec::with_capacity(bendings.len() * abductions.len());
+        let total = check::size(
+            "workspace samples",
+            &[bendings.len(), abductions.len()],
+            crate::MAX_WORKSPACE_SAMPLES,
+        )?;
+        let mut points = Vec::with_capacity(total);
         for &bending in &bendings {
             for &abduction in &abductions {
-                let q = self.constrained(bending, abduction);
-                let (fingertip, j) = self.fingertip_and_jacobian(&q);
+                let q = self.joints(bending, abduction);
+                let (fingertip, j) = self.tip_and_jacobian(&q);
                 points.push(WorkspacePoint {
                     bending,
                     abduction,
@@ -161,7 +174,10 @@ mod tests {
         let joint_deg: Vec<f64> = (0..=4833).map(|i| i as f64 * 0.01).collect();
         let w: Vec<f64> = joint_deg
             .iter()
-            .map(|&d| f.manipulability(&f.constrained(3.0 * d.to_radians(), 0.0)))
+            .map(|&d| {
+                f.manipulability(&f.constrained(3.0 * d.to_radians(), 0.0).unwrap())
+                    .unwrap()
+            })
             .collect();
         let (i_max, &w_max) = w
             .iter()
