@@ -298,14 +298,14 @@ mod tests {
             policy in proptest::sample::select(vec![OutOfRange::Clamp, OutOfRange::Extrapolate, OutOfRange::Error]),
         ) {
             let n = x.len().min(y.len());
-            if let Ok(t) = Table1d::new(x[..n].to_vec(), y[..n].to_vec(), policy) {
-                if let Ok(v) = t.eval(q) {
-                    prop_assert!(v.is_finite());
-                    if policy != OutOfRange::Extrapolate {
-                        let lo = y[..n].iter().copied().fold(f64::INFINITY, f64::min);
-                        let hi = y[..n].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                        prop_assert!(lo <= v && v <= hi);
-                    }
+            if let Ok(t) = Table1d::new(x[..n].to_vec(), y[..n].to_vec(), policy)
+                && let Ok(v) = t.eval(q)
+            {
+                prop_assert!(v.is_finite());
+                if policy != OutOfRange::Extrapolate {
+                    let lo = y[..n].iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = y[..n].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    prop_assert!(lo <= v && v <= hi);
                 }
             }
         }
