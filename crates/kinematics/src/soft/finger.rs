@@ -538,12 +538,26 @@ impl SoftFinger {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a NaN or infinite joint angle, or motor
-    /// angles that overflow `f64`.
+    /// [`Error::NonFinite`] for a NaN or infinite joint angle;
+    /// [`Error::InvalidParameter`] for joints whose motor angles lie
+    /// outside [`SoftFinger::motor_limits`] (beyond the finger's bending or
+    /// abduction), which no motor could reach.
     pub fn motors_from_joints(&self, q: &[f64; 4]) -> Result<[f64; 2]> {
         check::all_finite("q", q)?;
         let motors = self.motors_of(q);
-        check::all_finite("motor angles", motors)?;
+        for (name, m, (lo, hi)) in [
+            ("bend motor angle", motors[0], self.motor_limits()[0]),
+            ("lateral motor angle", motors[1], self.motor_limits()[1]),
+        ] {
+            // Round-off of joints at their limits must still pass.
+            let slack = 1e-9 * (1.0 + hi.abs().max(lo.abs()));
+            check::in_range(
+                name,
+                m,
+                (lo - slack, hi + slack),
+                "outside the motor's range",
+            )?;
+        }
         Ok(motors)
     }
 
@@ -756,6 +770,24 @@ mod tests {
                 assert_relative_eq!(analytic[(r, c)], numeric[(r, c)], epsilon = 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn motor_angles_beyond_the_motors_range_are_refused() {
+        // Before, joints far past the bending limit gave a bend motor angle
+        // of 23.7 rad, which went to the motor.
+        let f = soft_hand::finger();
+        assert!(matches!(
+            f.motors_from_joints(&[3.0, 3.0, 3.0, 0.0]),
+            Err(Error::InvalidParameter {
+                name: "bend motor angle",
+                ..
+            })
+        ));
+        let full = f.constrained(f.max_bending, f.max_abduction).unwrap();
+        let [bend, lateral] = f.motors_from_joints(&full).unwrap();
+        let [(_, b), (_, l)] = f.motor_limits();
+        assert!((bend - b).abs() < 1e-12 && (lateral - l).abs() < 1e-12);
     }
 
     proptest! {
