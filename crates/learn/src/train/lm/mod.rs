@@ -605,6 +605,57 @@ mod tests {
     }
 
     #[test]
+    fn a_time_budget_stops_the_largest_epoch_budget() {
+        // A watchdog: the largest epoch budget with no other stop, on both
+        // trainers, must end by the time budget with MaxTime.
+        use crate::{Backprop, Update};
+        let data = smooth(6);
+        let split = Split::all(data.len()).unwrap();
+        let budget = std::time::Duration::from_millis(100);
+        let model = || {
+            Regressor::new(
+                &data,
+                &[4],
+                &[Activation::Tansig, Activation::Purelin],
+                Init::NguyenWidrow { seed: 3 },
+            )
+            .unwrap()
+        };
+        let lm = LevenbergMarquardt::default()
+            .with_epochs(crate::MAX_EPOCHS)
+            .unwrap()
+            .with_min_grad(0.0)
+            .unwrap()
+            .with_time(budget);
+        let bp = Backprop::default()
+            .with_update(Update::Online { seed: 1 })
+            .with_epochs(crate::MAX_EPOCHS)
+            .unwrap()
+            .with_min_grad(0.0)
+            .unwrap()
+            .with_time(budget);
+        let runs: [(&str, &dyn Fn() -> Result<TrainingRecord>); 2] = [
+            ("LM", &|| lm.train(&mut model(), &data, &split)),
+            ("backprop", &|| bp.train(&mut model(), &data, &split)),
+        ];
+        for (name, run) in runs {
+            let began = Instant::now();
+            let record = run().unwrap();
+            // Ends soon after the budget (the slack covers a slow machine),
+            // by the clock or, for LM, at a minimum it cannot leave.
+            assert!(
+                began.elapsed() < std::time::Duration::from_secs(5),
+                "{name}"
+            );
+            assert!(
+                matches!(record.stop, StopReason::MaxTime | StopReason::MuMax),
+                "{name}: {:?}",
+                record.stop
+            );
+        }
+    }
+
+    #[test]
     fn budgets_bound_every_run() {
         assert!(matches!(
             LevenbergMarquardt::default().with_epochs(crate::MAX_EPOCHS + 1),
