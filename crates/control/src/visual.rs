@@ -205,7 +205,9 @@ impl InHandObject {
         }
     }
 
-    /// Advances `dt` s with the fingers at `motors`.
+    /// Advances `dt` s with the fingers at `motors`. A step that could not
+    /// give a finite pose (a non-positive or non-finite `dt` or `tau`,
+    /// motors or constants that overflow) leaves the pose where it was.
     pub fn step(&mut self, motors: &HandMotors<Rad>, dt: f64) {
         let lateral = |f: Finger| motors[f].lateral.0 - self.grasp[f].lateral.0;
         let bend = |f: Finger| motors[f].bend.0 - self.grasp[f].bend.0;
@@ -217,9 +219,16 @@ impl InHandObject {
             z: self.c_z * Finger::ALL.into_iter().map(bend).sum::<f64>() / 5.0,
         };
         let a = dt / (self.tau + dt);
-        self.pose.rot_z += a * (goal.rot_z - self.pose.rot_z);
-        self.pose.x += a * (goal.x - self.pose.x);
-        self.pose.z += a * (goal.z - self.pose.z);
+        let toward = |now: f64, goal: f64| (1.0 - a) * now + a * goal;
+        let next = ObjectPose {
+            rot_z: toward(self.pose.rot_z, goal.rot_z),
+            x: toward(self.pose.x, goal.x),
+            z: toward(self.pose.z, goal.z),
+        };
+        let sane = (0.0..=1.0).contains(&a) && self.tau >= 0.0;
+        if sane && [next.rot_z, next.x, next.z].iter().all(|v| v.is_finite()) {
+            self.pose = next;
+        }
     }
 }
 

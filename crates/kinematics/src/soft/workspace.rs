@@ -138,8 +138,13 @@ impl SoftHand {
     ///
     /// # Errors
     ///
-    /// As [`SoftFinger::manipulability_map`].
+    /// As [`SoftFinger::manipulability_map`], and [`Error::NonFinite`] for
+    /// a finger mount that is not finite.
     pub fn manipulability_map(&self, step: f64) -> Result<HandManipulabilityMap> {
+        for m in &self.fingers {
+            let (t, r) = (m.mount.translation.vector, m.mount.rotation.as_ref());
+            check::all_finite("finger mount", [t.x, t.y, t.z, r.w, r.i, r.j, r.k])?;
+        }
         let map_one = |m: &super::MountedFinger| -> Result<(String, ManipulabilityMap)> {
             let mut map = m.finger.manipulability_map(step)?;
             for p in &mut map.points {
