@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("  at q = {q:?} rad the tip is at {:.4?} m", tip.as_slice());
     println!(
         "  position manipulability sqrt(det(J Jᵀ)) = {:.3e} m³/rad³",
-        manipulability(&position_rows)
+        manipulability(&position_rows)?
     );
 
     // 3. Back from a fingertip position to joint angles.

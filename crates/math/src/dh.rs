@@ -53,7 +53,7 @@ pub enum JointType {
 ///
 /// // Link 1 of Table 1 of 000_fb375101f8a70ec3.txt: a = 25 mm, α = 90°.
 /// let link = DhLink::new(Convention::Standard, JointType::Revolute, 0.025, FRAC_PI_2, 0.0, 0.0)?;
-/// let t = link.transform(FRAC_PI_2);
+/// let t = link.transform(FRAC_PI_2)?;
 /// assert!((t.translation.vector.y - 0.025).abs() < 1e-12);
 /// # Ok::<(), phalanx_math::Error>(())
 /// ```
@@ -183,10 +183,12 @@ impl DhLink {
     /// The link transform for joint variable `q` (radians for a revolute
     /// joint, metres for a prismatic one).
     ///
-    /// A non-finite `q` gives a non-finite transform; chains that take joint
-    /// vectors from callers check them once, before the product.
+    /// # Errors
+    ///
+    /// As [`dh_transform`], for a non-finite `q` or one whose sum with the
+    /// link's constant part overflows.
     #[inline]
-    pub fn transform(&self, q: f64) -> Isometry3<f64> {
+    pub fn transform(&self, q: f64) -> Result<Isometry3<f64>> {
         let (theta, d) = match self.joint {
             JointType::Revolute => (self.theta + q, self.d),
             JointType::Prismatic => (self.theta, self.d + q),
@@ -202,9 +204,15 @@ impl DhLink {
 ///
 /// ```
 /// use phalanx_math::{dh_transform, Convention};
-/// let t = dh_transform(Convention::Standard, 0.075, 0.0, 0.0, 0.0);
+/// let t = dh_transform(Convention::Standard, 0.075, 0.0, 0.0, 0.0)?;
 /// assert_eq!(t.translation.vector.x, 0.075);
+/// # Ok::<(), phalanx_math::Error>(())
 /// ```
+///
+/// # Errors
+///
+/// [`Error::NonFinite`] for a NaN or infinite parameter (`what` names
+/// it), or a translation that overflows `f64`.
 #[inline]
 pub fn dh_transform(
     convention: Convention,
@@ -212,7 +220,15 @@ pub fn dh_transform(
     alpha: f64,
     d: f64,
     theta: f64,
-) -> Isometry3<f64> {
+) -> Result<Isometry3<f64>> {
+    crate::check::all_finite("dh parameters [a, alpha, d, theta]", [a, alpha, d, theta])?;
+    let t = dh_unchecked(convention, a, alpha, d, theta);
+    crate::check::all_finite("dh translation", t.translation.vector.iter().copied())?;
+    Ok(t)
+}
+
+#[inline]
+fn dh_unchecked(convention: Convention, a: f64, alpha: f64, d: f64, theta: f64) -> Isometry3<f64> {
     // Half angles give the quaternion directly; double-angle identities give
     // cos θ and sin θ for the translation without a second sin_cos.
     let (sz, cz) = (0.5 * theta).sin_cos();
@@ -302,7 +318,7 @@ mod tests {
             (0.116, 0.0, 0.0, 120f64.to_radians()),
             (0.3, -1.0, 0.2, 3.0),
         ] {
-            let t = dh_transform(Convention::Standard, a, alpha, d, theta);
+            let t = dh_transform(Convention::Standard, a, alpha, d, theta).unwrap();
             assert_relative_eq!(
                 t.to_homogeneous(),
                 eq1_matrix(a, alpha, d, theta),
@@ -313,7 +329,7 @@ mod tests {
 
     #[test]
     fn modified_matches_craig() {
-        let t = dh_transform(Convention::Modified, 0.1, 0.7, -0.2, 1.9);
+        let t = dh_transform(Convention::Modified, 0.1, 0.7, -0.2, 1.9).unwrap();
         assert_relative_eq!(
             t.to_homogeneous(),
             craig_matrix(0.1, 0.7, -0.2, 1.9),
@@ -332,7 +348,7 @@ mod tests {
             0.0,
         )
         .unwrap();
-        let t = link.transform(0.05);
+        let t = link.transform(0.05).unwrap();
         assert_relative_eq!(
             t.translation.vector,
             Vector3::new(0.0, 0.0, 0.15),
@@ -345,7 +361,7 @@ mod tests {
     fn revolute_adds_to_theta() {
         let link = DhLink::revolute(0.075, 0.0, 0.0, 0.25).unwrap();
         assert_relative_eq!(
-            link.transform(0.5).to_homogeneous(),
+            link.transform(0.5).unwrap().to_homogeneous(),
             eq1_matrix(0.075, 0.0, 0.0, 0.75),
             epsilon = 1e-14
         );
@@ -372,7 +388,7 @@ mod tests {
             modified in any::<bool>(),
         ) {
             let convention = if modified { Convention::Modified } else { Convention::Standard };
-            let m = dh_transform(convention, a, alpha, d, theta).to_homogeneous();
+            let m = dh_transform(convention, a, alpha, d, theta).unwrap().to_homogeneous();
             let r = m.fixed_view::<3, 3>(0, 0).into_owned();
             prop_assert!(relative_eq!(r.transpose() * r, crate::na::Matrix3::identity(), epsilon = 1e-12));
             prop_assert!(relative_eq!(r.determinant(), 1.0, epsilon = 1e-12));

@@ -47,8 +47,13 @@
 //!     DhLink::revolute(0.116, 0.0, 0.0, 0.0)?,
 //! ];
 //! let tip = |q: &[f64], out: &mut [f64]| {
-//!     let t = links.iter().zip(q).fold(na::Isometry3::identity(), |t, (l, &qi)| t * l.transform(qi));
-//!     out.copy_from_slice(t.translation.vector.as_slice());
+//!     let t = links.iter().zip(q).try_fold(na::Isometry3::identity(), |t, (l, &qi)| {
+//!         l.transform(qi).map(|link| t * link)
+//!     });
+//!     match t {
+//!         Ok(t) => out.copy_from_slice(t.translation.vector.as_slice()),
+//!         Err(_) => out.fill(f64::NAN), // refused below by the Jacobian
+//!     }
 //! };
 //! let mut p = [0.0; 3];
 //! tip(&[0.0, 0.0, 0.0], &mut p);
@@ -56,7 +61,7 @@
 //!
 //! let j = central_difference_jacobian(tip, &[0.3, 0.4, 0.5], 3)?;
 //! let j = na::Matrix3::from_iterator(j.iter().copied());
-//! assert!(manipulability(&j) > 0.0);
+//! assert!(manipulability(&j)? > 0.0);
 //! # Ok::<(), phalanx_math::Error>(())
 //! ```
 
@@ -83,8 +88,8 @@ pub use error::{Error, Result};
 pub use hand::{Finger, Hand, Order};
 pub use limits::{Clamp, Coupling, Limits};
 pub use linalg::{
-    PseudoInverse, checked_manipulability, damped_least_squares, default_rank_tolerance,
-    manipulability, pseudo_inverse, pseudo_inverse_with_tolerance,
+    PseudoInverse, damped_least_squares, default_rank_tolerance, manipulability, pseudo_inverse,
+    pseudo_inverse_with_tolerance,
 };
 pub use metrics::{fit_r, mse, pearson_r, r_squared, rmse, sse};
 pub use numdiff::{

@@ -365,36 +365,20 @@ where
 ///
 /// `w` is the volume of the velocity ellipsoid; it is zero at a singular
 /// configuration and for a tall `J` (more rows than columns). Round-off that
-/// makes `det(J Jᵀ)` slightly negative is reported as zero. A `J` holding NaN
-/// or infinity gives NaN; use [`checked_manipulability`] to get an error
-/// instead.
+/// makes `det(J Jᵀ)` slightly negative is reported as zero.
 ///
 /// ```
 /// use phalanx_math::{manipulability, na::Matrix2};
 /// let j = Matrix2::new(2.0, 0.0, 0.0, 3.0);
-/// assert!((manipulability(&j) - 6.0).abs() < 1e-12);
+/// assert!((manipulability(&j)? - 6.0).abs() < 1e-12);
+/// # Ok::<(), phalanx_math::Error>(())
 /// ```
-pub fn manipulability<R, C, S>(j: &Matrix<f64, R, C, S>) -> f64
-where
-    R: DimMin<R, Output = R>,
-    C: Dim,
-    S: Storage<f64, R, C>,
-    DefaultAllocator: Allocator<R, R> + Allocator<C, R> + Allocator<R>,
-{
-    let det = (j * j.transpose()).determinant();
-    if det.is_nan() {
-        det
-    } else {
-        det.max(0.0).sqrt()
-    }
-}
-
-/// [`manipulability`] with non-finite entries reported as an error.
 ///
 /// # Errors
 ///
-/// [`Error::NonFinite`] if `j` holds NaN or infinity.
-pub fn checked_manipulability<R, C, S>(j: &Matrix<f64, R, C, S>) -> Result<f64>
+/// [`Error::NonFinite`] if `j` holds NaN or infinity, or its entries are so
+/// large that `det(J Jᵀ)` overflows.
+pub fn manipulability<R, C, S>(j: &Matrix<f64, R, C, S>) -> Result<f64>
 where
     R: DimMin<R, Output = R>,
     C: Dim,
@@ -402,7 +386,8 @@ where
     DefaultAllocator: Allocator<R, R> + Allocator<C, R> + Allocator<R>,
 {
     check_matrix_finite("jacobian", j)?;
-    Ok(manipulability(j))
+    let det = (j * j.transpose()).determinant();
+    Ok(crate::check::finite("det(J Jᵀ)", det)?.max(0.0).sqrt())
 }
 
 /// Checks every entry of a matrix; the error index is the column-major
@@ -576,17 +561,18 @@ mod tests {
             0.1, 0.0, 0.02, 0.0, 0.0, 0.05, 0.01, 0.0, 0.0, 0.0, 0.03, 0.2,
         );
         let product: f64 = j.singular_values().iter().product();
-        assert_relative_eq!(manipulability(&j), product, max_relative = 1e-10);
+        assert_relative_eq!(manipulability(&j).unwrap(), product, max_relative = 1e-10);
         // Tall Jacobians have det(J Jᵀ) = 0.
-        assert_relative_eq!(manipulability(&Matrix6x3::<f64>::identity()), 0.0);
+        assert_relative_eq!(manipulability(&Matrix6x3::<f64>::identity()).unwrap(), 0.0);
     }
 
     #[test]
     fn manipulability_flags_nan() {
         let mut j = Matrix3::<f64>::identity();
         j[(0, 0)] = f64::NAN;
-        assert!(manipulability(&j).is_nan());
-        assert!(checked_manipulability(&j).is_err());
+        assert!(manipulability(&j).is_err());
+        // Finite entries whose determinant overflows.
+        assert!(manipulability(&(Matrix3::<f64>::identity() * 1e200)).is_err());
     }
 
     proptest! {

@@ -228,7 +228,7 @@ impl SerialChain {
         let mut carried = Isometry3::identity();
         for (i, link) in links.iter().enumerate() {
             link.validate()?;
-            let fixed = link.transform(0.0);
+            let fixed = link.transform(0.0)?;
             let origin = match link.convention {
                 Convention::Standard => std::mem::replace(&mut carried, fixed),
                 Convention::Modified => carried * fixed,
@@ -548,7 +548,9 @@ mod tests {
         links
             .iter()
             .zip(q)
-            .fold(Isometry3::identity(), |t, (l, &qi)| t * l.transform(qi))
+            .fold(Isometry3::identity(), |t, (l, &qi)| {
+                t * l.transform(qi).unwrap()
+            })
     }
 
     #[test]

@@ -70,7 +70,7 @@ impl SerialChain {
                 out.push(ChainSample {
                     q: q.clone(),
                     position: tip.translation.vector,
-                    manipulability: manipulability(&j.fixed_rows::<3>(0)),
+                    manipulability: manipulability(&j.fixed_rows::<3>(0))?,
                 });
             }
             Ok(out)

@@ -78,10 +78,7 @@ impl SoftFinger {
     /// As [`SoftFinger::fingertip`].
     #[inline]
     pub fn manipulability(&self, q: &[f64; 4]) -> Result<f64> {
-        Ok(check::finite(
-            "manipulability",
-            manipulability(&self.jacobian(q)?),
-        )?)
+        Ok(manipulability(&self.jacobian(q)?)?)
     }
 
     /// Fingertip and manipulability over the grid of fingertip bending
@@ -111,7 +108,7 @@ impl SoftFinger {
                     bending,
                     abduction,
                     fingertip,
-                    w: manipulability(&j),
+                    w: manipulability(&j)?,
                 });
             }
         }
