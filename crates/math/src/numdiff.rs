@@ -43,7 +43,9 @@ where
 ///
 /// [`Error::InvalidParameter`] if `step` is not positive and finite,
 /// [`Error::Empty`] if `x` is empty or `outputs` is zero,
-/// [`Error::NonFinite`] if `x` or any evaluation of `f` is NaN or infinite.
+/// [`Error::NonFinite`] if `x`, any evaluation of `f` or a difference
+/// quotient is NaN or infinite, [`Error::TooLarge`] for more than 2²⁸
+/// Jacobian entries.
 pub fn central_difference_jacobian_with_step<F>(
     mut f: F,
     x: &[f64],
@@ -61,6 +63,7 @@ where
         return Err(Error::Empty { what: "outputs" });
     }
     check::all_finite("x", x)?;
+    check::size("Jacobian entries", &[outputs, x.len()], 1 << 28)?;
 
     let mut jacobian = DMatrix::zeros(outputs, x.len());
     let mut probe = x.to_vec();
@@ -84,6 +87,7 @@ where
             jacobian[(r, i)] = (p - m) / span;
         }
     }
+    check::all_finite("Jacobian", jacobian.iter())?;
     Ok(jacobian)
 }
 
