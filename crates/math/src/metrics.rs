@@ -45,10 +45,14 @@ fn mean(v: &[f64]) -> f64 {
 /// # Errors
 ///
 /// [`Error::Empty`] for no samples, [`Error::LengthMismatch`] for slices of
-/// different length, [`Error::NonFinite`] for NaN or infinite values.
+/// different length, [`Error::NonFinite`] for NaN or infinite values, or
+/// values so large that the sum overflows.
 pub fn sse(y: &[f64], y_hat: &[f64]) -> Result<f64> {
     check_pair(y, y_hat)?;
-    Ok(sum_sq_err(y, y_hat))
+    Ok(check::finite(
+        "sum of squared errors",
+        sum_sq_err(y, y_hat),
+    )?)
 }
 
 /// Mean squared error, Eq. (8) of 000_fb375101f8a70ec3.txt.
@@ -84,13 +88,17 @@ pub fn rmse(y: &[f64], y_hat: &[f64]) -> Result<f64> {
 /// denominator vanishes).
 pub fn fit_r(y: &[f64], y_hat: &[f64]) -> Result<f64> {
     let err = sse(y, y_hat)?;
-    let energy: f64 = y.iter().map(|v| v * v).sum();
+    let energy = check::finite("sum of squared targets", y.iter().map(|v| v * v).sum())?;
     if energy == 0.0 {
         return Err(Error::ZeroVariance {
             what: "fit R of Eq. (10)",
         });
     }
-    Ok(1.0 - (err / energy).sqrt())
+    // A tiny target energy against a large error overflows the ratio.
+    Ok(check::finite(
+        "fit R of Eq. (10)",
+        1.0 - (err / energy).sqrt(),
+    )?)
 }
 
 /// Pearson's correlation coefficient between targets and predictions, the
@@ -109,11 +117,13 @@ pub fn pearson_r(y: &[f64], y_hat: &[f64]) -> Result<f64> {
         sxx += da * da;
         syy += db * db;
     }
+    check::all_finite("Pearson r sums", [sxy, sxx, syy])?;
     if sxx == 0.0 || syy == 0.0 {
         return Err(Error::ZeroVariance { what: "Pearson r" });
     }
-    // Round-off can push |r| a hair past one.
-    Ok((sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+    // Two square roots, so that the product of two large sums cannot
+    // overflow; round-off can push |r| a hair past one.
+    Ok((sxy / (sxx.sqrt() * syy.sqrt())).clamp(-1.0, 1.0))
 }
 
 /// Coefficient of determination `R² = 1 − SSE / Σ (yᵢ − ȳ)²`; negative when
@@ -125,11 +135,14 @@ pub fn pearson_r(y: &[f64], y_hat: &[f64]) -> Result<f64> {
 pub fn r_squared(y: &[f64], y_hat: &[f64]) -> Result<f64> {
     let err = sse(y, y_hat)?;
     let my = mean(y);
-    let total: f64 = y.iter().map(|v| (v - my) * (v - my)).sum();
+    let total = check::finite(
+        "sum of squared deviations",
+        y.iter().map(|v| (v - my) * (v - my)).sum(),
+    )?;
     if total == 0.0 {
         return Err(Error::ZeroVariance { what: "R²" });
     }
-    Ok(1.0 - err / total)
+    Ok(check::finite("R²", 1.0 - err / total)?)
 }
 
 #[cfg(test)]
@@ -137,6 +150,20 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
+
+    proptest! {
+        /// Any values: every metric is an error or a finite number.
+        #[test]
+        fn hostile_metrics_are_finite_or_refuse(y in phalanx_testkit::hostile_vec(1..6), p in phalanx_testkit::hostile_vec(1..6)) {
+            let n = y.len().min(p.len());
+            let (y, p) = (&y[..n], &p[..n]);
+            for r in [sse(y, p), mse(y, p), rmse(y, p), fit_r(y, p), pearson_r(y, p), r_squared(y, p)] {
+                if let Ok(v) = r {
+                    prop_assert!(v.is_finite());
+                }
+            }
+        }
+    }
 
     const Y: [f64; 4] = [1.0, 2.0, 3.0, 4.0];
     const P: [f64; 4] = [1.1, 1.9, 3.2, 3.6];
