@@ -433,7 +433,8 @@ impl Polynomial {
         }
         let (mut a, mut b) = (lo, hi);
         for _ in 0..200 {
-            let mid = 0.5 * (a + b);
+            // Halved before adding: a + b overflows for bounds near ±f64::MAX.
+            let mid = 0.5 * a + 0.5 * b;
             if mid <= a || mid >= b {
                 break;
             }
@@ -443,7 +444,7 @@ impl Polynomial {
                 b = mid;
             }
         }
-        Ok(0.5 * (a + b))
+        Ok(0.5 * a + 0.5 * b)
     }
 }
 

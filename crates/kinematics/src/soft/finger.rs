@@ -499,9 +499,11 @@ impl SoftFinger {
     ///
     /// # Errors
     ///
-    /// As [`SoftFinger::fingertip`].
+    /// As [`SoftFinger::fingertip`], also when the product overflows.
     pub fn motor_to_fingertip_jacobian(&self, q: &[f64; 4]) -> Result<Matrix3x2<f64>> {
-        Ok(self.jacobian(q)? * self.constraint_map() * self.motor_jacobian())
+        let j = self.jacobian(q)? * self.constraint_map() * self.motor_jacobian();
+        check::all_finite("motor-to-fingertip Jacobian", j.iter().copied())?;
+        Ok(j)
     }
 
     /// `J_r⁺` (4×2): cable displacements to joint angles under the cable
@@ -770,6 +772,15 @@ mod tests {
                 assert_relative_eq!(analytic[(r, c)], numeric[(r, c)], epsilon = 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn huge_joints_are_errors_not_infinities() {
+        // Found by the hostile-joints property: a finite J_P of joints near
+        // 1e154 rad overflowed in the product with the cable maps.
+        let f = soft_hand::finger();
+        let q = [5.2888081143323324e154, 1e154, 1e154, 1e154];
+        assert!(f.motor_to_fingertip_jacobian(&q).is_err());
     }
 
     #[test]
