@@ -157,10 +157,9 @@ mod tests {
         fn hostile_metrics_are_finite_or_refuse(y in phalanx_testkit::hostile_vec(1..6), p in phalanx_testkit::hostile_vec(1..6)) {
             let n = y.len().min(p.len());
             let (y, p) = (&y[..n], &p[..n]);
-            for r in [sse(y, p), mse(y, p), rmse(y, p), fit_r(y, p), pearson_r(y, p), r_squared(y, p)] {
-                if let Ok(v) = r {
-                    prop_assert!(v.is_finite());
-                }
+            let all = [sse(y, p), mse(y, p), rmse(y, p), fit_r(y, p), pearson_r(y, p), r_squared(y, p)];
+            for v in all.into_iter().flatten() {
+                prop_assert!(v.is_finite());
             }
         }
     }
