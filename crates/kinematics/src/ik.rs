@@ -37,13 +37,14 @@ pub enum IkStatus {
 /// thousands of joints, or a budget of millions of iterations, meets it.
 pub const DEFAULT_IK_TIME_BUDGET: Duration = Duration::from_secs(1);
 
-/// Farthest target any IK solver accepts, metres from the model's base.
-/// Targets beyond are input errors, not unreachable points: their squared
-/// distances overflow `f64` long before 1e154 m.
+/// Largest coordinate of a target any IK solver accepts, metres from the
+/// model's base. Targets beyond are input errors, not unreachable points:
+/// squared distances overflow `f64` from about 1e154 m, and the cap keeps
+/// every residual far from that.
 pub const MAX_TARGET_DISTANCE: f64 = 1e6;
 
-/// `point` (metres) if every component is finite and it lies within
-/// [`MAX_TARGET_DISTANCE`] of the origin.
+/// `point` (metres) if every coordinate is finite and within
+/// ±[`MAX_TARGET_DISTANCE`].
 pub(crate) fn check_target(point: &[f64]) -> Result<()> {
     phalanx_math::check::all_finite("target", point)?;
     for &x in point {
