@@ -29,6 +29,7 @@ fn glove(c: &mut Criterion) {
         stuck_samples: 100,
         stuck_tolerance: 1e-3,
         range_margin: 0.25,
+        ..FaultSettings::default()
     };
     let mut processor = GloveProcessor::new(calibration, Some((5.0, 50.0)), faults).unwrap();
     let input = frames();

@@ -41,7 +41,8 @@ impl Health {
 /// | --- | --- | --- |
 /// | `rail_low` | none | readings at or below are `pinned_low` |
 /// | `rail_high` | none | readings at or above are `pinned_high` |
-/// | `stuck_samples` | 0 (off) | window length, samples |
+/// | `stuck_samples` | 0 (off) | window length, samples ([`FaultDetector::check`]) |
+/// | `stuck_seconds` | 0 (off) | window length, seconds ([`FaultDetector::check_at`]) |
 /// | `stuck_tolerance` | 0 | largest change that still counts as no change |
 /// | `range_margin` | 0.25 | allowed excursion beyond the calibrated range, as a fraction of its span |
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,6 +54,11 @@ pub struct FaultSettings {
     pub rail_high: Option<f64>,
     /// Samples without change before a channel is `stuck`; 0 disables.
     pub stuck_samples: u32,
+    /// Seconds without change before a channel is `stuck`, for streams
+    /// checked with their frame times; 0 disables (then `stuck_samples`
+    /// counts instead).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub stuck_seconds: f64,
     /// Change at or below this counts as no change, raw units.
     pub stuck_tolerance: f64,
     /// Excursion beyond the calibrated range that counts as
@@ -66,6 +72,7 @@ impl Default for FaultSettings {
             rail_low: None,
             rail_high: None,
             stuck_samples: 0,
+            stuck_seconds: 0.0,
             stuck_tolerance: 0.0,
             range_margin: 0.25,
         }
@@ -74,12 +81,14 @@ impl Default for FaultSettings {
 
 impl FaultSettings {
     /// Settings for a 10-bit ADC channel sampled at `sample_hz`: rails at 2
-    /// and 1021 counts, stuck after two seconds within one count.
+    /// and 1021 counts, stuck after two seconds (of samples, or of frame
+    /// time) within one count.
     pub fn adc_10bit(sample_hz: u32) -> Self {
         Self {
             rail_low: Some(2.0),
             rail_high: Some(1021.0),
             stuck_samples: sample_hz.saturating_mul(2),
+            stuck_seconds: 2.0,
             stuck_tolerance: 1.0,
             range_margin: 0.25,
         }
@@ -111,6 +120,7 @@ impl FaultSettings {
             });
         }
         for (name, value) in [
+            ("stuck_seconds", self.stuck_seconds),
             ("stuck_tolerance", self.stuck_tolerance),
             ("range_margin", self.range_margin),
         ] {
@@ -136,6 +146,8 @@ pub struct FaultDetector {
     settings: FaultSettings,
     reference: Option<f64>,
     unchanged: u32,
+    /// When the reference was taken, for [`FaultDetector::check_at`].
+    since_s: f64,
 }
 
 impl FaultDetector {
@@ -150,6 +162,7 @@ impl FaultDetector {
             settings,
             reference: None,
             unchanged: 0,
+            since_s: 0.0,
         })
     }
 
@@ -158,9 +171,46 @@ impl FaultDetector {
         &self.settings
     }
 
-    /// Checks one raw reading against the calibration of its channel.
+    /// Checks one raw reading against the calibration of its channel;
+    /// the stuck check counts samples (`stuck_samples`).
     #[inline]
     pub fn check(&mut self, raw: f64, calibration: Option<&ChannelCalibration>) -> Health {
+        self.check_with(None, raw, calibration)
+    }
+
+    /// Checks one raw reading taken at `time_s` seconds (any origin,
+    /// rising); the stuck check counts time (`stuck_seconds`, or
+    /// `stuck_samples` when that is 0), so a stream with jitter or gaps is
+    /// judged by how long a reading held, not by how many frames came. A
+    /// non-finite time counts as no time passing.
+    ///
+    /// ```
+    /// use phalanx_sensors::{FaultDetector, FaultSettings};
+    /// let mut d = FaultDetector::new(FaultSettings::adc_10bit(50))?;
+    /// // Five frames over three seconds, all at 500 counts: stuck after 2 s.
+    /// let stuck: Vec<bool> = [0.0, 0.5, 1.0, 2.5, 3.0]
+    ///     .iter()
+    ///     .map(|&t| d.check_at(t, 500.0, None).stuck)
+    ///     .collect();
+    /// assert_eq!(stuck, [false, false, false, true, true]);
+    /// # Ok::<(), phalanx_sensors::Error>(())
+    /// ```
+    #[inline]
+    pub fn check_at(
+        &mut self,
+        time_s: f64,
+        raw: f64,
+        calibration: Option<&ChannelCalibration>,
+    ) -> Health {
+        self.check_with(Some(time_s), raw, calibration)
+    }
+
+    fn check_with(
+        &mut self,
+        time_s: Option<f64>,
+        raw: f64,
+        calibration: Option<&ChannelCalibration>,
+    ) -> Health {
         let s = &self.settings;
         let mut health = Health {
             uncalibrated: calibration.is_none(),
@@ -177,7 +227,9 @@ impl FaultDetector {
             let margin = s.range_margin * (hi - lo);
             health.out_of_range = raw < lo - margin || raw > hi + margin;
         }
-        if s.stuck_samples > 0 {
+        let by_time = time_s.filter(|_| s.stuck_seconds > 0.0);
+        if s.stuck_samples > 0 || by_time.is_some() {
+            let now = by_time.filter(|t| t.is_finite()).unwrap_or(self.since_s);
             match self.reference {
                 Some(r) if (raw - r).abs() <= s.stuck_tolerance => {
                     self.unchanged = self.unchanged.saturating_add(1);
@@ -185,9 +237,13 @@ impl FaultDetector {
                 _ => {
                     self.reference = Some(raw);
                     self.unchanged = 0;
+                    self.since_s = now;
                 }
             }
-            health.stuck = self.unchanged >= s.stuck_samples;
+            health.stuck = match by_time {
+                Some(_) => now - self.since_s >= s.stuck_seconds,
+                None => self.unchanged >= s.stuck_samples,
+            };
         }
         health
     }
@@ -196,6 +252,7 @@ impl FaultDetector {
     pub fn reset(&mut self) {
         self.reference = None;
         self.unchanged = 0;
+        self.since_s = 0.0;
     }
 }
 
@@ -260,6 +317,17 @@ mod tests {
     #[test]
     fn rejects_bad_settings() {
         let bad = FaultSettings {
+            stuck_seconds: -1.0,
+            ..FaultSettings::default()
+        };
+        assert!(matches!(
+            FaultDetector::new(bad),
+            Err(Error::InvalidParameter {
+                name: "stuck_seconds",
+                ..
+            })
+        ));
+        let bad = FaultSettings {
             rail_low: Some(10.0),
             rail_high: Some(5.0),
             ..FaultSettings::default()
@@ -282,5 +350,36 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn stuck_by_time_ignores_how_many_frames_came() {
+        let settings = FaultSettings {
+            stuck_samples: 1000,
+            stuck_seconds: 1.0,
+            stuck_tolerance: 0.5,
+            ..FaultSettings::default()
+        };
+        let mut d = FaultDetector::new(settings).unwrap();
+        // Many frames in half a second: not stuck by time, though past a
+        // sample count of 3 would be.
+        for k in 0..100 {
+            assert!(!d.check_at(f64::from(k) * 0.005, 400.0, None).stuck);
+        }
+        assert!(d.check_at(1.0, 400.2, None).stuck);
+        // A change restarts the window; a NaN time does not advance it.
+        assert!(!d.check_at(1.1, 410.0, None).stuck);
+        assert!(!d.check_at(f64::NAN, 410.0, None).stuck);
+        assert!(d.check_at(2.1, 410.0, None).stuck);
+        // Without stuck_seconds the samples are counted even with times.
+        let mut d = FaultDetector::new(FaultSettings {
+            stuck_samples: 2,
+            ..FaultSettings::default()
+        })
+        .unwrap();
+        let flags: Vec<bool> = (0..4)
+            .map(|k| d.check_at(f64::from(k) * 100.0, 5.0, None).stuck)
+            .collect();
+        assert_eq!(flags, [false, false, true, true]);
     }
 }

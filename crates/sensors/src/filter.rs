@@ -54,7 +54,11 @@ pub fn rc_cutoff_hz(ohms: f64, farads: f64) -> Result<f64> {
 )]
 pub struct LowPass {
     alpha: f64,
+    /// `τ = 1 / (2π f_c)`, seconds, when the filter was built from a cutoff.
+    time_constant_s: Option<f64>,
     state: Option<f64>,
+    /// Time of the last finite sample given to [`LowPass::update_at`].
+    last_time_s: Option<f64>,
 }
 
 #[cfg(feature = "serde")]
@@ -62,20 +66,29 @@ pub struct LowPass {
 #[serde(deny_unknown_fields)]
 struct LowPassData {
     alpha: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    time_constant_s: Option<f64>,
 }
 
 #[cfg(feature = "serde")]
 impl TryFrom<LowPassData> for LowPass {
     type Error = Error;
     fn try_from(d: LowPassData) -> Result<Self> {
-        Self::from_alpha(d.alpha)
+        let mut f = Self::from_alpha(d.alpha)?;
+        if let Some(tau) = d.time_constant_s {
+            f.time_constant_s = Some(check::positive("time_constant_s", tau)?);
+        }
+        Ok(f)
     }
 }
 
 #[cfg(feature = "serde")]
 impl From<LowPass> for LowPassData {
     fn from(f: LowPass) -> Self {
-        Self { alpha: f.alpha }
+        Self {
+            alpha: f.alpha,
+            time_constant_s: f.time_constant_s,
+        }
     }
 }
 
@@ -90,7 +103,10 @@ impl LowPass {
             check::positive("cutoff_hz", cutoff_hz)? / check::positive("sample_hz", sample_hz)?;
         Ok(Self {
             alpha: 1.0 - (-2.0 * PI * ratio).exp(),
+            time_constant_s: Some(1.0 / (2.0 * PI * cutoff_hz))
+                .filter(|t| t.is_finite() && *t > 0.0),
             state: None,
+            last_time_s: None,
         })
     }
 
@@ -107,7 +123,12 @@ impl LowPass {
                 reason: "must be in (0, 1]",
             });
         }
-        Ok(Self { alpha, state: None })
+        Ok(Self {
+            alpha,
+            time_constant_s: None,
+            state: None,
+            last_time_s: None,
+        })
     }
 
     /// The filter of an RC stage (Eq. (3.3) of 002_e7a614811c84d710.txt)
@@ -130,9 +151,17 @@ impl LowPass {
         self.state
     }
 
+    /// The time constant `τ = 1 / (2π f_c)`, seconds, of a filter built
+    /// from a cutoff ([`LowPass::new`], [`LowPass::from_rc`]); `None` for
+    /// one built from `α` alone.
+    pub fn time_constant_s(&self) -> Option<f64> {
+        self.time_constant_s
+    }
+
     /// Forgets the state; the next sample initialises it again.
     pub fn reset(&mut self) {
         self.state = None;
+        self.last_time_s = None;
     }
 
     /// Filters one sample. A non-finite sample leaves the state unchanged
@@ -140,13 +169,55 @@ impl LowPass {
     /// sample. Callers flag such samples with [`crate::FaultDetector`].
     #[inline]
     pub fn update(&mut self, x: f64) -> Option<f64> {
+        self.blend(x, self.alpha)
+    }
+
+    /// Filters one sample taken at `time_s` seconds (any origin, rising),
+    /// for streams whose samples arrive with jitter: the smoothing factor
+    /// is that of the time since the last sample, `α = 1 − exp(−Δt/τ)`,
+    /// which is [`LowPass::new`]'s `α` when `Δt` is one sample period. A
+    /// gap longer than a few `τ` brings the output to the sample.
+    ///
+    /// A time that is not finite or does not advance, and a filter built
+    /// from `α` alone, use the fixed `α`, so a stalled clock cannot freeze
+    /// the output. Non-finite samples are treated as by
+    /// [`LowPass::update`].
+    ///
+    /// ```
+    /// use phalanx_sensors::LowPass;
+    /// let mut jittered = LowPass::new(2.0, 50.0)?;
+    /// let mut regular = LowPass::new(2.0, 50.0)?;
+    /// jittered.update_at(0.0, 0.0);
+    /// regular.update(0.0);
+    /// // One sample period later: the same output as the fixed-rate filter.
+    /// let a = jittered.update_at(0.02, 1.0).unwrap();
+    /// assert!((a - regular.update(1.0).unwrap()).abs() < 1e-12);
+    /// // A frame that comes a whole second late moves almost all the way.
+    /// assert!(jittered.update_at(1.02, 1.0).unwrap() > 0.999);
+    /// # Ok::<(), phalanx_sensors::Error>(())
+    /// ```
+    pub fn update_at(&mut self, time_s: f64, x: f64) -> Option<f64> {
+        let alpha = match (self.time_constant_s, self.last_time_s) {
+            (Some(tau), Some(last)) if time_s.is_finite() && time_s > last => {
+                -(-(time_s - last) / tau).exp_m1()
+            }
+            _ => self.alpha,
+        };
+        if x.is_finite() && time_s.is_finite() {
+            self.last_time_s = Some(time_s);
+        }
+        // α in (0, 1]: a Δt below round-off of τ would give 0 and ignore
+        // the sample; the smallest positive α keeps it counted.
+        self.blend(x, alpha.clamp(f64::MIN_POSITIVE, 1.0))
+    }
+
+    #[inline]
+    fn blend(&mut self, x: f64, alpha: f64) -> Option<f64> {
         if x.is_finite() {
             // A convex combination of two finite values cannot overflow the
             // way `y + α (x − y)` does for x and y of opposite signs near
             // f64::MAX; the fallback only covers the last rounding.
-            let y = self
-                .state
-                .map_or(x, |y| (1.0 - self.alpha) * y + self.alpha * x);
+            let y = self.state.map_or(x, |y| (1.0 - alpha) * y + alpha * x);
             self.state = Some(if y.is_finite() { y } else { x });
         }
         self.state
@@ -177,6 +248,8 @@ pub struct OneEuro {
     beta: f64,
     derivative_cutoff_hz: f64,
     state: Option<(f64, f64)>,
+    /// Time of the last finite sample given to [`OneEuro::update_at`].
+    last_time_s: Option<f64>,
 }
 
 #[cfg(feature = "serde")]
@@ -229,28 +302,61 @@ impl OneEuro {
             beta,
             derivative_cutoff_hz: check::positive("derivative_cutoff_hz", derivative_cutoff_hz)?,
             state: None,
+            last_time_s: None,
         })
     }
 
-    fn alpha(&self, cutoff_hz: f64) -> f64 {
+    /// The smoothing factor of `cutoff_hz` over one step at `rate_hz`.
+    fn alpha(cutoff_hz: f64, rate_hz: f64) -> f64 {
         let tau = 1.0 / (2.0 * PI * cutoff_hz);
-        1.0 / (1.0 + tau * self.sample_hz)
+        1.0 / (1.0 + tau * rate_hz)
     }
 
     /// Forgets the state.
     pub fn reset(&mut self) {
         self.state = None;
+        self.last_time_s = None;
     }
 
     /// Filters one sample; non-finite samples are treated as by
     /// [`LowPass::update`].
     pub fn update(&mut self, x: f64) -> Option<f64> {
+        self.step(x, self.sample_hz)
+    }
+
+    /// Filters one sample taken at `time_s` seconds (any origin, rising):
+    /// the speed and both smoothing factors use the time since the last
+    /// sample instead of the nominal rate, as the filter's authors define
+    /// it for irregular samples. A time that is not finite or does not
+    /// advance uses the nominal rate; non-finite samples are treated as by
+    /// [`LowPass::update`].
+    pub fn update_at(&mut self, time_s: f64, x: f64) -> Option<f64> {
+        let rate_hz = match self.last_time_s {
+            Some(last) if time_s.is_finite() && time_s > last => 1.0 / (time_s - last),
+            _ => self.sample_hz,
+        };
+        if x.is_finite() && time_s.is_finite() {
+            self.last_time_s = Some(time_s);
+        }
+        // A step below round-off gives an infinite rate; the nominal rate
+        // stands in for it.
+        self.step(
+            x,
+            if rate_hz.is_finite() {
+                rate_hz
+            } else {
+                self.sample_hz
+            },
+        )
+    }
+
+    fn step(&mut self, x: f64, rate_hz: f64) -> Option<f64> {
         if x.is_finite() {
             let next = self.state.map(|(y_prev, dy_prev)| {
-                let speed = (x - y_prev) * self.sample_hz;
-                let a = self.alpha(self.derivative_cutoff_hz);
+                let speed = (x - y_prev) * rate_hz;
+                let a = Self::alpha(self.derivative_cutoff_hz, rate_hz);
                 let dy = (1.0 - a) * dy_prev + a * speed;
-                let b = self.alpha(self.min_cutoff_hz + self.beta * dy.abs());
+                let b = Self::alpha(self.min_cutoff_hz + self.beta * dy.abs(), rate_hz);
                 ((1.0 - b) * y_prev + b * x, dy)
             });
             // A jump too large for the speed estimate (it overflowed) starts
@@ -396,6 +502,46 @@ mod tests {
     }
 
     #[test]
+    fn timed_low_pass_follows_the_time_between_samples() {
+        // A unit step: after samples at irregular times the output is
+        // 1 − exp(−(t − t0)/τ), whatever the steps were.
+        let mut f = LowPass::new(2.0, 50.0).unwrap();
+        let tau = f.time_constant_s().unwrap();
+        assert_relative_eq!(tau, 1.0 / (4.0 * PI));
+        f.update_at(1.0, 0.0);
+        let mut y = None;
+        for t in [1.013, 1.031, 1.04, 1.09, 1.1] {
+            y = f.update_at(t, 1.0);
+        }
+        assert_relative_eq!(y.unwrap(), 1.0 - (-0.1 / tau).exp(), epsilon = 1e-12);
+        // A time that does not advance uses the fixed α; so does a filter
+        // built from α alone.
+        let before = f.state().unwrap();
+        let after = f.update_at(1.1, 0.0).unwrap();
+        assert_relative_eq!(after, (1.0 - f.alpha()) * before, epsilon = 1e-12);
+        let mut g = LowPass::from_alpha(0.5).unwrap();
+        g.update_at(0.0, 0.0);
+        assert_eq!(g.update_at(100.0, 1.0), Some(0.5));
+    }
+
+    #[test]
+    fn timed_one_euro_matches_the_fixed_rate_on_a_regular_clock() {
+        let mut timed = OneEuro::new(50.0, 1.0, 0.2, 1.0).unwrap();
+        let mut fixed = timed;
+        for k in 0..100 {
+            let x = (f64::from(k) * 0.1).sin() * 100.0;
+            let a = timed.update_at(f64::from(k) / 50.0, x).unwrap();
+            let b = fixed.update(x).unwrap();
+            assert_relative_eq!(a, b, epsilon = 1e-9);
+        }
+        // A late frame moves further towards the sample than a punctual one.
+        let (mut late, mut punctual) = (timed, timed);
+        let far = late.update_at(2.0 + 0.5, 500.0).unwrap();
+        let near = punctual.update_at(2.0, 500.0).unwrap();
+        assert!(far > near);
+    }
+
+    #[test]
     fn rc_stage_of_002() {
         assert_relative_eq!(rc_cutoff_hz(20e3, 40e-6).unwrap(), 1.0 / (2.0 * PI * 0.8));
         let f = LowPass::from_rc(20e3, 40e-6, 50.0).unwrap();
@@ -463,6 +609,10 @@ mod tests {
     fn filters_load_through_their_checks() {
         let f: LowPass = serde_json::from_str(r#"{"alpha":0.25}"#).unwrap();
         assert_eq!(f.alpha(), 0.25);
+        let timed = LowPass::new(2.0, 50.0).unwrap();
+        let back: LowPass = serde_json::from_str(&serde_json::to_string(&timed).unwrap()).unwrap();
+        assert_eq!(back, timed);
+        assert!(serde_json::from_str::<LowPass>(r#"{"alpha":0.5,"time_constant_s":-1}"#).is_err());
         for bad in [
             r#"{"alpha":0}"#,
             r#"{"alpha":1.5}"#,
@@ -490,8 +640,12 @@ mod tests {
         ) {
             let mut lp = LowPass::new(5.0, 50.0).unwrap();
             let mut euro = OneEuro::new(50.0, 1.0, 0.5, 1.0).unwrap();
-            for &x in &xs {
-                for y in [lp.update(x), euro.update(x)].into_iter().flatten() {
+            let (mut lp_t, mut euro_t) = (lp, euro);
+            for (k, &x) in xs.iter().enumerate() {
+                // The timed copies see hostile times too: the same values
+                // as times, and regular ones.
+                let t = if k % 2 == 0 { x } else { k as f64 * 0.02 };
+                for y in [lp.update(x), euro.update(x), lp_t.update_at(t, x), euro_t.update_at(t, x)].into_iter().flatten() {
                     prop_assert!(y.is_finite());
                 }
             }

@@ -393,17 +393,51 @@ impl GloveProcessor {
     /// channel. Bad values never fail the frame: they are reported per
     /// channel in [`ChannelReading::health`].
     pub fn process(&mut self, raw: &[f64], out: &mut [ChannelReading]) -> Result<()> {
+        self.process_with(None, raw, out)
+    }
+
+    /// Processes one frame taken at `time_s` seconds (any origin, rising),
+    /// as a serial stream delivers them with jitter: the filters use the
+    /// time since the last frame ([`LowPass::update_at`]) and the stuck
+    /// check counts seconds ([`FaultDetector::check_at`]).
+    ///
+    /// # Errors
+    ///
+    /// As [`GloveProcessor::process`].
+    pub fn process_at(
+        &mut self,
+        time_s: f64,
+        raw: &[f64],
+        out: &mut [ChannelReading],
+    ) -> Result<()> {
+        self.process_with(Some(time_s), raw, out)
+    }
+
+    fn process_with(
+        &mut self,
+        time_s: Option<f64>,
+        raw: &[f64],
+        out: &mut [ChannelReading],
+    ) -> Result<()> {
         let n = self.last.len();
         for len in [raw.len(), out.len()] {
             check::same_len("channels", n, len)?;
         }
         for i in 0..n {
             let calibration = &self.calibration.channels[i];
-            let mut health = self.detectors[i].check(raw[i], Some(calibration));
-            let x = match &mut self.filters {
-                Some(filters) => filters[i].update(raw[i]).unwrap_or(raw[i]),
-                None => raw[i],
+            let (mut health, filtered) = match time_s {
+                Some(t) => (
+                    self.detectors[i].check_at(t, raw[i], Some(calibration)),
+                    self.filters
+                        .as_mut()
+                        .and_then(|f| f[i].update_at(t, raw[i])),
+                ),
+                None => (
+                    self.detectors[i].check(raw[i], Some(calibration)),
+                    self.filters.as_mut().and_then(|f| f[i].update(raw[i])),
+                ),
             };
+            let x = filtered.unwrap_or(raw[i]);
             let reading = match calibration.normalise(x) {
                 Ok(Normalised { value, range }) => {
                     self.last[i] = value;
@@ -483,6 +517,46 @@ mod tests {
         let mut out = [ChannelReading::default(); 3];
         p.process(&[720.0, 660.0, 700.0], &mut out).unwrap();
         assert!(out.iter().all(|r| r.bend == 0.0 && r.health.is_ok()));
+    }
+
+    #[test]
+    fn timed_frames_filter_by_their_times() {
+        let new = || {
+            let faults = FaultSettings {
+                stuck_seconds: 1.0,
+                ..FaultSettings::default()
+            };
+            GloveProcessor::new(
+                presets::inmoov::actual_calibration(),
+                Some((5.0, 50.0)),
+                faults,
+            )
+            .unwrap()
+        };
+        let (mut timed, mut counted) = (new(), new());
+        let (mut a, mut b) = (
+            [ChannelReading::default(); 5],
+            [ChannelReading::default(); 5],
+        );
+        let open = [0.651, 0.402, 0.388, 0.397, 0.440];
+        let bent = [0.503, 0.536, 0.467, 0.482, 0.402];
+        // On a regular 50 Hz clock the timed path gives the counted one.
+        for k in 0..5 {
+            let frame = if k == 0 { open } else { bent };
+            timed
+                .process_at(f64::from(k) * 0.02, &frame, &mut a)
+                .unwrap();
+            counted.process(&frame, &mut b).unwrap();
+            for (x, y) in a.iter().zip(&b) {
+                assert_relative_eq!(x.bend, y.bend, epsilon = 1e-9);
+            }
+        }
+        // A frame two seconds late reaches the bent reading, and the
+        // unchanged channels are stuck by time, not by frame count.
+        timed.process_at(2.08, &bent, &mut a).unwrap();
+        assert_relative_eq!(a[1].bend, 0.5, epsilon = 1e-6);
+        assert!(a.iter().all(|r| r.health.stuck));
+        assert!(b.iter().all(|r| !r.health.stuck));
     }
 
     #[test]
