@@ -1,6 +1,8 @@
 //! Invariants of every format: no bytes make a decoder panic, an error
 //! points inside the line, and what is encoded decodes to itself.
 
+#![allow(clippy::unwrap_used)]
+
 use phalanx_wire::alpha::{self, FORCE_MAX, Feedback, MAX_INPUT_LINE};
 use phalanx_wire::servo::{MAX_CHANNELS, MAX_FRAME_LINE, PulseFrame, Reply};
 use phalanx_wire::{AnalogMax, Buttons, Delimited, GloveInput, Packet, legacy};

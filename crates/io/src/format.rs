@@ -1,0 +1,304 @@
+//! Glove formats with named channels: which value of a line feeds which
+//! channel of a frame.
+
+use crate::error::{Error, Result};
+use phalanx_math::Finger;
+use phalanx_wire::{
+    AnalogMax, Buttons, Delimited, GloveInput, Info, Packet, WireError, alpha, legacy,
+};
+
+/// One value of an OpenGloves line, by the channel name that selects it.
+///
+/// | name | value |
+/// | --- | --- |
+/// | `thumb` … `little` | whole-finger curl, counts |
+/// | `thumb_splay` … | splay, counts |
+/// | `thumb_j0` … `little_j3` | joint curl, counts (the finger's curl when not sent) |
+/// | `joy_x`, `joy_y`, `trigger` | joystick axes and analog trigger, counts |
+/// | `joy_click`, `trigger_click`, `a`, `b`, `grab`, `pinch`, `menu`, `calibrate` | 1 when pressed, else 0 |
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GloveValue {
+    /// A finger's whole curl.
+    Curl(Finger),
+    /// A finger's splay.
+    Splay(Finger),
+    /// Joint 0–3 of a finger.
+    Joint(Finger, usize),
+    /// Joystick x (0) or y (1).
+    Joystick(usize),
+    /// The analog trigger.
+    Trigger,
+    /// A button or gesture, 0 or 1.
+    Button(Buttons),
+}
+
+const BUTTON_NAMES: [(&str, Buttons); 8] = [
+    ("joy_click", Buttons::JOYSTICK),
+    ("trigger_click", Buttons::TRIGGER),
+    ("a", Buttons::A),
+    ("b", Buttons::B),
+    ("grab", Buttons::GRAB),
+    ("pinch", Buttons::PINCH),
+    ("menu", Buttons::MENU),
+    ("calibrate", Buttons::CALIBRATE),
+];
+
+const OPENGLOVES_HINT: &str = "a finger name (thumb, index, middle, ring, little), <finger>_splay, \
+     <finger>_j0..j3, joy_x, joy_y, trigger, joy_click, trigger_click, a, b, grab, pinch, menu, calibrate";
+
+impl GloveValue {
+    /// The value a channel name selects.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::UnknownChannel`] listing the names there are.
+    pub fn from_name(name: &str) -> Result<Self> {
+        let unknown = || Error::UnknownChannel {
+            name: name.to_string(),
+            format: "OpenGloves",
+            hint: OPENGLOVES_HINT,
+        };
+        let lower = name.trim().to_ascii_lowercase();
+        if let Some(&(_, b)) = BUTTON_NAMES.iter().find(|(n, _)| *n == lower) {
+            return Ok(GloveValue::Button(b));
+        }
+        match lower.as_str() {
+            "joy_x" => return Ok(GloveValue::Joystick(0)),
+            "joy_y" => return Ok(GloveValue::Joystick(1)),
+            "trigger" => return Ok(GloveValue::Trigger),
+            _ => {}
+        }
+        let (finger, part) = lower.split_once('_').unwrap_or((&lower, ""));
+        let finger = Finger::from_name(finger).map_err(|_| unknown())?;
+        match part {
+            "" => Ok(GloveValue::Curl(finger)),
+            "splay" => Ok(GloveValue::Splay(finger)),
+            "j0" | "j1" | "j2" | "j3" => Ok(GloveValue::Joint(
+                finger,
+                usize::from(part.as_bytes()[1] - b'0'),
+            )),
+            _ => Err(unknown()),
+        }
+    }
+
+    /// The value in `input`, as a float of counts (NaN when not sent).
+    fn read(self, input: &GloveInput) -> f64 {
+        let counts = |v: Option<u32>| v.map_or(f64::NAN, f64::from);
+        match self {
+            GloveValue::Curl(f) => counts(input.curl[f as usize]),
+            GloveValue::Splay(f) => counts(input.splay[f as usize]),
+            GloveValue::Joint(f, j) => counts(input.joint_or_curl(f as usize, j)),
+            GloveValue::Joystick(a) => counts(input.joystick[a]),
+            GloveValue::Trigger => counts(input.trigger),
+            GloveValue::Button(b) => f64::from(u8::from(input.buttons.contains(b))),
+        }
+    }
+}
+
+/// What a line was.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LineKind {
+    /// A frame of readings, written into the caller's values.
+    Frame,
+    /// The glove's info packet (OpenGloves).
+    Info(Info),
+    /// A header of channel names (delimited text), which gloves print once
+    /// at start-up.
+    Header,
+}
+
+/// A glove's line format and the channels it feeds, in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GloveFormat {
+    kind: Kind,
+    names: Vec<String>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Kind {
+    Alpha(AnalogMax, Vec<GloveValue>),
+    Legacy(AnalogMax, Vec<GloveValue>),
+    Delimited(Delimited),
+}
+
+/// The most channels a format feeds.
+pub const MAX_CHANNELS: usize = 256;
+
+fn named_values(channels: &[&str]) -> Result<(Vec<String>, Vec<GloveValue>)> {
+    phalanx_math::check::size("glove channels", &[channels.len()], MAX_CHANNELS)?;
+    let values = channels
+        .iter()
+        .map(|n| GloveValue::from_name(n))
+        .collect::<Result<_>>()?;
+    Ok((channels.iter().map(|n| n.to_string()).collect(), values))
+}
+
+impl GloveFormat {
+    /// OpenGloves alpha lines, feeding `channels` (names of
+    /// [`GloveValue`]) in counts of `max`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::UnknownChannel`], [`Error::TooLarge`] beyond
+    /// [`MAX_CHANNELS`].
+    pub fn opengloves(max: AnalogMax, channels: &[&str]) -> Result<Self> {
+        let (names, values) = named_values(channels)?;
+        Ok(Self {
+            kind: Kind::Alpha(max, values),
+            names,
+        })
+    }
+
+    /// OpenGloves legacy lines (curls, joystick and six flags).
+    ///
+    /// # Errors
+    ///
+    /// As [`GloveFormat::opengloves`]; splay, joint, trigger, menu and
+    /// calibrate channels always read NaN or 0, since the format has none.
+    pub fn legacy(max: AnalogMax, channels: &[&str]) -> Result<Self> {
+        let (names, values) = named_values(channels)?;
+        Ok(Self {
+            kind: Kind::Legacy(max, values),
+            names,
+        })
+    }
+
+    /// Delimited text, one reading per channel in the order of `channels`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] for no channels, [`Error::TooLarge`]
+    /// beyond [`MAX_CHANNELS`].
+    pub fn delimited(format: Delimited, channels: &[&str]) -> Result<Self> {
+        phalanx_math::check::size("glove channels", &[channels.len()], MAX_CHANNELS)?;
+        if channels.is_empty() {
+            return Err(Error::LengthMismatch {
+                what: "glove channels",
+                expected: 1,
+                got: 0,
+            });
+        }
+        Ok(Self {
+            kind: Kind::Delimited(format),
+            names: channels.iter().map(|n| n.to_string()).collect(),
+        })
+    }
+
+    /// The channel names, in frame order.
+    pub fn channels(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The format's name: `opengloves`, `legacy` or `delimited`.
+    pub fn name(&self) -> &'static str {
+        match self.kind {
+            Kind::Alpha(..) => "opengloves",
+            Kind::Legacy(..) => "legacy",
+            Kind::Delimited(_) => "delimited",
+        }
+    }
+
+    /// Decodes one line into `values`, one per channel (NaN for a value
+    /// the line did not carry). Nothing is allocated.
+    ///
+    /// # Errors
+    ///
+    /// The [`WireError`] of a malformed line; `values` may then be
+    /// partly written. `values` of another length than the channels is
+    /// a [`phalanx_wire::ErrorKind::FieldCount`].
+    pub fn decode(&self, line: &[u8], values: &mut [f64]) -> Result<LineKind, WireError> {
+        if values.len() != self.names.len() {
+            return Err(WireError {
+                offset: 0,
+                kind: phalanx_wire::ErrorKind::FieldCount {
+                    expected: self.names.len(),
+                    got: values.len(),
+                },
+            });
+        }
+        let read_all = |input: &GloveInput, map: &[GloveValue], values: &mut [f64]| {
+            for (v, m) in values.iter_mut().zip(map) {
+                *v = m.read(input);
+            }
+        };
+        match &self.kind {
+            Kind::Alpha(max, map) => match alpha::decode(line, *max)? {
+                Packet::Input(input) => {
+                    read_all(&input, map, values);
+                    Ok(LineKind::Frame)
+                }
+                Packet::Info(info) => Ok(LineKind::Info(info)),
+            },
+            Kind::Legacy(max, map) => {
+                let input = legacy::decode(line, *max)?;
+                read_all(&input, map, values);
+                Ok(LineKind::Frame)
+            }
+            Kind::Delimited(format) => match format.decode(line, values) {
+                Err(_) if format.is_header(line) => Ok(LineKind::Header),
+                Err(e) => Err(e),
+                Ok(()) => Ok(LineKind::Frame),
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channel_names_select_values() {
+        let f = GloveFormat::opengloves(
+            AnalogMax::ESP32,
+            &[
+                "thumb",
+                "index_splay",
+                "middle_j2",
+                "joy_y",
+                "trigger",
+                "grab",
+                "pinky",
+            ],
+        )
+        .unwrap();
+        let mut v = [0.0; 7];
+        let kind = f.decode(b"A10(BB)2000C30F1G2P7L\n", &mut v).unwrap();
+        assert_eq!(kind, LineKind::Frame);
+        assert_eq!(v[..6], [10.0, 2000.0, 30.0, 2.0, 7.0, 1.0]);
+        assert!(v[6].is_nan(), "little curl not sent");
+        assert!(matches!(
+            GloveFormat::opengloves(AnalogMax::ESP32, &["thumb_j4"]),
+            Err(Error::UnknownChannel { .. })
+        ));
+        assert!(GloveFormat::opengloves(AnalogMax::ESP32, &["wrist"]).is_err());
+    }
+
+    #[test]
+    fn info_and_header_lines_are_told_apart_from_frames() {
+        let f = GloveFormat::opengloves(AnalogMax::ESP32, &["thumb"]).unwrap();
+        let mut v = [0.0];
+        assert!(matches!(
+            f.decode(b"Z(ZV)3\n", &mut v),
+            Ok(LineKind::Info(_))
+        ));
+        let d = GloveFormat::delimited(Delimited::COMMA, &["a", "b"]).unwrap();
+        let mut v = [0.0; 2];
+        assert_eq!(d.decode(b"a,b\r\n", &mut v), Ok(LineKind::Header));
+        assert_eq!(d.decode(b"0.5,0.25\r\n", &mut v), Ok(LineKind::Frame));
+        assert_eq!(v, [0.5, 0.25]);
+        assert!(d.decode(b"0.5,x\r\n", &mut v).is_err());
+        assert!(d.decode(b"0.5,0.25", &mut [0.0; 3]).is_err());
+    }
+
+    #[test]
+    fn legacy_lines_feed_named_channels() {
+        let f = GloveFormat::legacy(AnalogMax::AVR, &["little", "joy_x", "grab", "thumb_splay"])
+            .unwrap();
+        let mut v = [0.0; 4];
+        f.decode(b"0&0&0&0&900&512&0&0&0&0&0&1&0\n", &mut v)
+            .unwrap();
+        assert_eq!(v[..3], [900.0, 512.0, 1.0]);
+        assert!(v[3].is_nan());
+    }
+}

@@ -1,0 +1,30 @@
+//! Hardware I/O for glove-driven hands: a glove on a serial port, a servo
+//! board on another, and the session files between them.
+//!
+//! | item | what |
+//! | --- | --- |
+//! | [`GloveFormat`] | OpenGloves alpha, legacy or delimited lines → named channels |
+//! | [`LineFramer`] | bytes → lines of bounded length |
+//! | [`SerialGlove`] | a [`GloveSource`] on a serial port: reset wait, reconnection, timestamps, [`Stats`] |
+//! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
+//! | [`ports`] | the serial ports of the system |
+//!
+//! The line formats themselves are [`phalanx_wire`] (re-exported as
+//! [`wire`]), which builds without `std` for firmware.
+
+#![deny(missing_docs)]
+
+mod bridge;
+mod error;
+mod format;
+mod framing;
+mod serial;
+mod source;
+
+pub use bridge::{BridgeStats, ServoBridge};
+pub use error::{Error, Result};
+pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
+pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
+pub use phalanx_wire as wire;
+pub use serial::{SerialGlove, SerialSettings, ports};
+pub use source::{Event, Frame, GloveSource, Malformed, Stats};
