@@ -19,18 +19,22 @@ pub(crate) fn trim(line: &[u8]) -> (usize, &[u8]) {
 /// The unsigned decimal at the start of `bytes`: its value and length.
 /// `Ok(None)` when `bytes` does not start with a digit.
 pub(crate) fn leading_u32(bytes: &[u8], offset: usize) -> Result<Option<(u32, usize)>, WireError> {
-    let digits = bytes.iter().take_while(|b| b.is_ascii_digit()).count();
-    if digits == 0 {
-        return Ok(None);
+    // One pass; ten digits and a u64 accumulator cannot overflow before
+    // the check.
+    let mut value: u64 = 0;
+    let mut n = 0;
+    while let Some(&b) = bytes.get(n) {
+        let d = b.wrapping_sub(b'0');
+        if d > 9 {
+            break;
+        }
+        value = value * 10 + u64::from(d);
+        n += 1;
+        if value > u64::from(u32::MAX) {
+            return Err(WireError::at(offset, ErrorKind::Overflow));
+        }
     }
-    let mut value: u32 = 0;
-    for &b in &bytes[..digits] {
-        value = value
-            .checked_mul(10)
-            .and_then(|v| v.checked_add(u32::from(b - b'0')))
-            .ok_or(WireError::at(offset, ErrorKind::Overflow))?;
-    }
-    Ok(Some((value, digits)))
+    Ok((n > 0).then_some((value as u32, n)))
 }
 
 /// A whole field as an unsigned decimal.
