@@ -6,8 +6,8 @@
 #![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use std::hint::black_box;
 use phalanx_wire::{AnalogMax, Packet, alpha};
+use std::hint::black_box;
 
 /// Lines a LucidGloves-style glove prints: five curls, five splays,
 /// changing from line to line.
@@ -18,7 +18,16 @@ fn lines() -> Vec<Vec<u8>> {
             let s = |f: u32| (k * 53 + f * 257 + 1500) % 4096;
             format!(
                 "A{}(AB){}B{}(BB){}C{}(CB){}D{}(DB){}E{}(EB){}\n",
-                c(0), s(0), c(1), s(1), c(2), s(2), c(3), s(3), c(4), s(4)
+                c(0),
+                s(0),
+                c(1),
+                s(1),
+                c(2),
+                s(2),
+                c(3),
+                s(3),
+                c(4),
+                s(4)
             )
             .into_bytes()
         })
@@ -38,7 +47,10 @@ fn naive(line: &str) -> ([u32; 5], [u32; 5]) {
             (b[i] - b'A', false, 1)
         };
         i += key_len;
-        let end = b[i..].iter().position(|c| !c.is_ascii_digit()).map_or(b.len(), |n| i + n);
+        let end = b[i..]
+            .iter()
+            .position(|c| !c.is_ascii_digit())
+            .map_or(b.len(), |n| i + n);
         let v: u32 = line[i..end].parse().unwrap();
         if is_splay {
             splay[usize::from(finger)] = v;
@@ -52,11 +64,19 @@ fn naive(line: &str) -> ([u32; 5], [u32; 5]) {
 
 fn decode(c: &mut Criterion) {
     let lines = lines();
-    let text: Vec<String> = lines.iter().map(|l| String::from_utf8(l.clone()).unwrap()).collect();
+    let text: Vec<String> = lines
+        .iter()
+        .map(|l| String::from_utf8(l.clone()).unwrap())
+        .collect();
     // Both read the same values.
     for (l, t) in lines.iter().zip(&text) {
-        let Ok(Packet::Input(i)) = alpha::decode(l, AnalogMax::ESP32) else { panic!() };
-        assert_eq!((i.curl.map(Option::unwrap), i.splay.map(Option::unwrap)), naive(t));
+        let Ok(Packet::Input(i)) = alpha::decode(l, AnalogMax::ESP32) else {
+            panic!()
+        };
+        assert_eq!(
+            (i.curl.map(Option::unwrap), i.splay.map(Option::unwrap)),
+            naive(t)
+        );
     }
     let mut g = c.benchmark_group("alpha_decode_64_lines");
     g.bench_function("phalanx_wire", |b| {
