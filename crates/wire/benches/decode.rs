@@ -3,7 +3,7 @@
 //! regex peer is `benches/alpha_regex.py`, run in the same sitting
 //! (docs/performance.md).
 
-#![allow(clippy::unwrap_used)]
+#![allow(clippy::unwrap_used, clippy::panic)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use phalanx_wire::{AnalogMax, Packet, alpha};
@@ -71,7 +71,7 @@ fn decode(c: &mut Criterion) {
     // Both read the same values.
     for (l, t) in lines.iter().zip(&text) {
         let Ok(Packet::Input(i)) = alpha::decode(l, AnalogMax::ESP32) else {
-            panic!()
+            panic!("not an input line")
         };
         assert_eq!(
             (i.curl.map(Option::unwrap), i.splay.map(Option::unwrap)),
