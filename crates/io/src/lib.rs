@@ -7,6 +7,7 @@
 //! | [`LineFramer`] | bytes → lines of bounded length |
 //! | [`SerialGlove`] | a [`GloveSource`] on a serial port: reset wait, reconnection, timestamps, [`Stats`] |
 //! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
+//! | [`Recorder`], [`Replay`] | session files (CSV), written as they go, replayed at the recorded pace or as fast as possible |
 //! | [`ports`] | the serial ports of the system |
 //!
 //! The line formats themselves are [`phalanx_wire`] (re-exported as
@@ -18,6 +19,7 @@ mod bridge;
 mod error;
 mod format;
 mod framing;
+mod record;
 mod serial;
 mod source;
 
@@ -26,5 +28,6 @@ pub use error::{Error, Result};
 pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
 pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
 pub use phalanx_wire as wire;
+pub use record::{MAX_ROW, Pace, Recorder, Replay};
 pub use serial::{SerialGlove, SerialSettings, ports};
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};
