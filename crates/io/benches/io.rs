@@ -58,5 +58,71 @@ fn record(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, record);
+/// Frame in → command line out: decode a glove line, map it, encode the
+/// hand's line (servo pulses for InMoov, joint angles as delimited text
+/// for TELESAR V, whose joints have their own controllers).
+fn frame_to_line(c: &mut Criterion) {
+    use phalanx_io::wire::Delimited;
+    use phalanx_io::wire::servo::MAX_FRAME_LINE;
+    use phalanx_io::{GloveFormat, LivePipeline};
+    let mut g = c.benchmark_group("frame_to_command_line");
+    let lines: Vec<Vec<u8>> = (0..64)
+        .map(|k| {
+            let v = |f: usize| 0.40 + 0.25 * (((k * 7 + f * 13) % 64) as f64 / 64.0);
+            format!(
+                "{:.3},{:.3},{:.3},{:.3},{:.3}\r\n",
+                v(0),
+                v(1),
+                v(2),
+                v(3),
+                v(4)
+            )
+            .into_bytes()
+        })
+        .collect();
+    let format = GloveFormat::delimited(
+        Delimited::COMMA,
+        &["thumb", "index", "middle", "ring", "little"],
+    )
+    .unwrap();
+    let mut inmoov = LivePipeline::new(format, phalanx_glove::presets::inmoov::mapping()).unwrap();
+    g.throughput(Throughput::Elements(lines.len() as u64));
+    g.bench_function("inmoov_volts_to_servo_line", |b| {
+        let mut out = [0u8; MAX_FRAME_LINE];
+        b.iter(|| {
+            for (k, l) in lines.iter().enumerate() {
+                inmoov.map_line(black_box(l)).unwrap();
+                black_box(inmoov.encode_servo_line(k as u16, &mut out).unwrap());
+            }
+        })
+    });
+    let channels = phalanx_sensors::presets::telesar::CHANNELS;
+    let lines: Vec<Vec<u8>> = (0..64)
+        .map(|k| {
+            let v: Vec<String> = (0..14)
+                .map(|f| format!("{:.3}", 1.0 + 1.4 * (((k * 5 + f * 11) % 64) as f64 / 64.0)))
+                .collect();
+            format!("{}\r\n", v.join(",")).into_bytes()
+        })
+        .collect();
+    let format = GloveFormat::delimited(Delimited::COMMA, &channels).unwrap();
+    let mut telesar =
+        LivePipeline::new(format, phalanx_glove::presets::telesar::mapping()).unwrap();
+    let mut joints = vec![0.0; telesar.commands().len()];
+    g.bench_function("telesar_volts_to_joint_line", |b| {
+        let mut out = vec![0u8; 25 * joints.len()];
+        b.iter(|| {
+            for l in &lines {
+                telesar.map_line(black_box(l)).unwrap();
+                for (j, c) in joints.iter_mut().zip(telesar.commands()) {
+                    *j = c.rad().0;
+                }
+                black_box(Delimited::COMMA.encode(&joints, &mut out).unwrap());
+            }
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, record, frame_to_line);
 criterion_main!(benches);

@@ -88,6 +88,10 @@ pub enum Error {
         source: serialport::Error,
     },
 
+    /// From phalanx-glove (mappings).
+    #[error(transparent)]
+    Glove(#[from] phalanx_glove::Error),
+
     /// Reading or writing failed.
     #[error("{context}: {source}")]
     Io {

@@ -6,6 +6,7 @@
 //! | [`GloveFormat`] | OpenGloves alpha, legacy or delimited lines → named channels |
 //! | [`LineFramer`] | bytes → lines of bounded length |
 //! | [`SerialGlove`] | a [`GloveSource`] on a serial port: reset wait, reconnection, timestamps, [`Stats`] |
+//! | [`LivePipeline`] | a glove line → the hand mapping → commands and servo pulses |
 //! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
 //! | [`Recorder`], [`Replay`] | session files (CSV), written as they go, replayed at the recorded pace or as fast as possible |
 //! | [`ports`] | the serial ports of the system |
@@ -19,6 +20,7 @@ mod bridge;
 mod error;
 mod format;
 mod framing;
+mod pipeline;
 mod record;
 mod serial;
 mod source;
@@ -28,6 +30,7 @@ pub use error::{Error, Result};
 pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
 pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
 pub use phalanx_wire as wire;
+pub use pipeline::LivePipeline;
 pub use record::{MAX_ROW, Pace, Recorder, Replay};
 pub use serial::{SerialGlove, SerialSettings, ports};
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

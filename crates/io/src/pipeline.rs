@@ -1,0 +1,174 @@
+//! The live path of one frame: a glove line in, the hand's commands and
+//! servo pulses out.
+
+use crate::error::Result;
+use crate::format::{GloveFormat, LineKind};
+use phalanx_glove::{Command, FrameReport, HandMapping};
+use phalanx_math::{AngleUnit, Deg};
+use phalanx_wire::WireError;
+use phalanx_wire::servo::{MAX_CHANNELS, PulseFrame};
+
+/// A glove format and a hand mapping joined: decode a line, map it, and
+/// give the servo pulses of the outputs that drive servos. Allocates
+/// nothing per frame.
+#[derive(Debug, Clone)]
+pub struct LivePipeline {
+    format: GloveFormat,
+    mapping: HandMapping,
+    values: Vec<f64>,
+    commands: Vec<Command>,
+    /// Outputs with a servo, in output order, with their pulse limits and
+    /// safe pulses.
+    servos: Vec<usize>,
+    limits_us: Vec<(u16, u16)>,
+    safe_us: Vec<u16>,
+    pulses_us: Vec<f64>,
+}
+
+impl LivePipeline {
+    /// Joins `format` and `mapping`.
+    ///
+    /// A channel the mapping reads and the format lacks is not an error
+    /// here: it gives its output's safe value with a fault, frame by frame.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::TooLarge`] for more than 16 servo outputs.
+    pub fn new(format: GloveFormat, mapping: HandMapping) -> Result<Self> {
+        let servos: Vec<usize> = mapping
+            .outputs()
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.servo().is_some())
+            .map(|(k, _)| k)
+            .collect();
+        phalanx_math::check::size("servo outputs", &[servos.len()], MAX_CHANNELS)?;
+        let (limits_us, safe_us) = servos
+            .iter()
+            .filter_map(|&k| servo_range(&mapping.outputs()[k]))
+            .unzip();
+        Ok(Self {
+            limits_us,
+            safe_us,
+            values: vec![f64::NAN; format.channels().len()],
+            commands: vec![Command::default(); mapping.outputs().len()],
+            pulses_us: vec![f64::NAN; servos.len()],
+            servos,
+            format,
+            mapping,
+        })
+    }
+
+    /// The glove format.
+    pub fn format(&self) -> &GloveFormat {
+        &self.format
+    }
+
+    /// The hand mapping.
+    pub fn mapping(&self) -> &HandMapping {
+        &self.mapping
+    }
+
+    /// The mapping, to change its calibration or models at run time.
+    pub fn mapping_mut(&mut self) -> &mut HandMapping {
+        &mut self.mapping
+    }
+
+    /// Maps a frame of channel values (from any source).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] for another number of values than the
+    /// format's channels.
+    pub fn map_values(&mut self, values: &[f64]) -> Result<FrameReport> {
+        phalanx_math::check::same_len("frame values", self.values.len(), values.len())?;
+        let report = self.mapping.apply(values, &mut self.commands)?;
+        for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
+            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
+        }
+        Ok(report)
+    }
+
+    /// Decodes a glove line and maps it; `Ok(None)` for a line that is not
+    /// a frame (an info packet or a header).
+    ///
+    /// # Errors
+    ///
+    /// The [`WireError`] of a malformed line; the commands keep the last
+    /// frame's values then.
+    pub fn map_line(&mut self, line: &[u8]) -> Result<Option<FrameReport>, WireError> {
+        match self.format.decode(line, &mut self.values)? {
+            LineKind::Frame => {}
+            _ => return Ok(None),
+        }
+        // One slot per output and one value per channel: apply cannot fail.
+        let values = std::mem::take(&mut self.values);
+        let report = self.map_values(&values).unwrap_or_default();
+        self.values = values;
+        Ok(Some(report))
+    }
+
+    /// The commands of the last frame, one per output.
+    pub fn commands(&self) -> &[Command] {
+        &self.commands
+    }
+
+    /// The last frame's pulse widths, µs, one per servo output.
+    pub fn pulses_us(&self) -> &[f64] {
+        &self.pulses_us
+    }
+
+    /// The servo outputs' pulse limits, µs (each servo's pulse range).
+    pub fn pulse_limits_us(&self) -> &[(u16, u16)] {
+        &self.limits_us
+    }
+
+    /// The servo outputs' pulses at their safe values, µs.
+    pub fn safe_pulses_us(&self) -> &[u16] {
+        &self.safe_us
+    }
+
+    /// The names of the servo outputs, in pulse order.
+    pub fn servo_names(&self) -> Vec<&str> {
+        self.servos
+            .iter()
+            .map(|&k| self.mapping.outputs()[k].name())
+            .collect()
+    }
+
+    /// Encodes the last frame's pulses as a servo-bridge line (the pulses
+    /// rounded and clamped to the servos' limits; a NaN pulse, before the
+    /// first frame, is the safe pulse); returns the bytes written.
+    ///
+    /// # Errors
+    ///
+    /// A [`WireError`] when there are no servo outputs or `out` is too
+    /// short.
+    pub fn encode_servo_line(&self, seq: u16, out: &mut [u8]) -> Result<usize, WireError> {
+        let mut pulses = [0u16; MAX_CHANNELS];
+        let servos = self
+            .pulses_us
+            .iter()
+            .zip(self.limits_us.iter().zip(&self.safe_us));
+        for ((&p, (&(lo, hi), &safe)), slot) in servos.zip(pulses.iter_mut()) {
+            *slot = if p.is_finite() {
+                p.round().clamp(f64::from(lo), f64::from(hi)) as u16
+            } else {
+                safe
+            };
+        }
+        PulseFrame::new(seq, &pulses[..self.pulses_us.len()])?.encode(out)
+    }
+}
+
+/// A servo's pulse range in whole µs, and its pulse at the output's safe
+/// value inside it.
+fn servo_range(o: &phalanx_glove::OutputSpec) -> Option<((u16, u16), u16)> {
+    let servo = o.servo()?;
+    let (a, b) = servo.pwm().pulse_range_ms();
+    // Pulse ranges are checked finite and positive; µs of a servo fit u16.
+    let us = |ms: f64| (ms * 1000.0).round().clamp(0.0, f64::from(u16::MAX)) as u16;
+    let (lo, hi) = (us(a.min(b)), us(a.max(b)));
+    let safe = Deg(o.unit().convert(o.safe(), AngleUnit::Deg));
+    Some(((lo, hi), us(servo.pulse_ms(safe)).clamp(lo, hi)))
+}

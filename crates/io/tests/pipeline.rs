@@ -1,0 +1,97 @@
+//! The live path on the papers' hands: glove lines in, commands and servo
+//! lines out, inside the limits whatever the line holds.
+
+#![allow(clippy::unwrap_used)]
+
+use phalanx_glove::presets;
+use phalanx_io::wire::Delimited;
+use phalanx_io::wire::servo::{MAX_FRAME_LINE, PulseFrame};
+use phalanx_io::{GloveFormat, LivePipeline};
+use proptest::prelude::*;
+
+fn inmoov() -> LivePipeline {
+    let format = GloveFormat::delimited(
+        Delimited::COMMA,
+        &["thumb", "index", "middle", "ring", "little"],
+    )
+    .unwrap();
+    LivePipeline::new(format, presets::inmoov::mapping()).unwrap()
+}
+
+#[test]
+fn inmoov_voltages_become_servo_lines() {
+    let mut p = inmoov();
+    assert_eq!(
+        p.servo_names(),
+        [
+            "thumb servo",
+            "index servo",
+            "middle servo",
+            "ring servo",
+            "little servo"
+        ]
+    );
+    // Eq. (3.4) of 002: 0.5 ms at 0°, 2 ms at 180°; the open hand is 0°.
+    assert_eq!(p.pulse_limits_us(), [(500, 2000); 5]);
+    assert_eq!(p.safe_pulses_us(), [500; 5]);
+    // The flat hand of Table 3.1 (the index of Table 3.3 fully bent).
+    let report = p
+        .map_line(b"0.651,0.402,0.388,0.397,0.440\r\n")
+        .unwrap()
+        .unwrap();
+    assert_eq!(report.faults, 0);
+    let cmds = p.commands();
+    assert!(cmds[0].deg().0.abs() < 1.0, "{:?}", cmds[0].deg());
+    let mut line = [0u8; MAX_FRAME_LINE];
+    let n = p.encode_servo_line(7, &mut line).unwrap();
+    let frame = PulseFrame::decode(&line[..n]).unwrap();
+    assert_eq!(frame.seq(), 7);
+    for (k, (&pulse, cmd)) in frame.pulses().iter().zip(cmds).enumerate() {
+        let expected = 500.0 + cmd.deg().0 * (1500.0 / 180.0);
+        assert!(
+            (f64::from(pulse) - expected).abs() <= 0.5,
+            "servo {k}: {pulse} vs {expected}"
+        );
+    }
+    // A header line is not a frame; the commands stay.
+    let before = p.commands().to_vec();
+    assert_eq!(p.map_line(b"thumb,index,middle,ring,little\n"), Ok(None));
+    assert_eq!(p.commands(), before.as_slice());
+    assert!(p.map_line(b"0.6,0.4\n").is_err());
+}
+
+#[test]
+fn telesar_joints_have_no_servos() {
+    let names: Vec<String> = phalanx_sensors::presets::telesar::CHANNELS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let format = GloveFormat::delimited(Delimited::COMMA, &refs).unwrap();
+    let mut p = LivePipeline::new(format, presets::telesar::mapping()).unwrap();
+    assert!(p.servo_names().is_empty());
+    let line = vec!["1.7"; refs.len()].join(",");
+    let report = p.map_line(line.as_bytes()).unwrap().unwrap();
+    assert_eq!(report.faults, 0);
+    assert!(p.encode_servo_line(0, &mut [0u8; MAX_FRAME_LINE]).is_err());
+}
+
+proptest! {
+    #[test]
+    fn any_line_gives_pulses_inside_the_limits(
+        values in proptest::collection::vec(phalanx_testkit::hostile_f64(), 0..7),
+        junk in proptest::collection::vec(any::<u8>(), 0..20),
+    ) {
+        let mut p = inmoov();
+        let mut text: Vec<u8> = values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",").into_bytes();
+        text.extend_from_slice(&junk);
+        let _ = p.map_line(&text);
+        let mut line = [0u8; MAX_FRAME_LINE];
+        let n = p.encode_servo_line(0, &mut line).unwrap();
+        let frame = PulseFrame::decode(&line[..n]).unwrap();
+        prop_assert_eq!(frame.first_outside(p.pulse_limits_us()), None);
+        for c in p.commands() {
+            prop_assert!(c.deg().0.is_finite());
+        }
+    }
+}
