@@ -95,6 +95,38 @@ impl GloveValue {
     }
 }
 
+impl GloveValue {
+    /// Puts `v` (counts, or a button's 0/1) into `input`.
+    fn write(self, v: f64, input: &mut GloveInput) -> Result<(), WireError> {
+        if let GloveValue::Button(b) = self {
+            if v != 0.0 && !v.is_nan() {
+                input.buttons = input.buttons.with(b);
+            }
+            return Ok(());
+        }
+        let counts = if v.is_nan() {
+            None
+        } else if v.is_finite() && v > -0.5 && v < f64::from(u32::MAX) {
+            // Inside u32 after rounding; the encoder checks the maximum.
+            Some(v.round() as u32)
+        } else {
+            return Err(WireError {
+                offset: 0,
+                kind: phalanx_wire::ErrorKind::OutOfRange,
+            });
+        };
+        let slot = match self {
+            GloveValue::Curl(f) => &mut input.curl[f as usize],
+            GloveValue::Splay(f) => &mut input.splay[f as usize],
+            GloveValue::Joint(f, j) => &mut input.joints[f as usize][j],
+            GloveValue::Joystick(a) => &mut input.joystick[a],
+            GloveValue::Trigger | GloveValue::Button(_) => &mut input.trigger,
+        };
+        *slot = counts;
+        Ok(())
+    }
+}
+
 /// What a line was.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LineKind {
@@ -241,6 +273,43 @@ impl GloveFormat {
             },
         }
     }
+
+    /// Encodes a frame of channel values as the glove sends it, ending in
+    /// `\n` (the inverse of [`GloveFormat::decode`]); returns the bytes
+    /// written. For the OpenGloves formats counts are rounded, a NaN value
+    /// is not sent, and a button channel is pressed when non-zero; a
+    /// channel that appears twice sends its last value.
+    ///
+    /// # Errors
+    ///
+    /// [`phalanx_wire::ErrorKind::FieldCount`] for another number of
+    /// values than channels; [`phalanx_wire::ErrorKind::OutOfRange`] for
+    /// a count that is negative or infinite, and the errors of the wire
+    /// encoders (a count above the analog maximum, a legacy field not
+    /// given, `out` too short).
+    pub fn encode(&self, values: &[f64], out: &mut [u8]) -> Result<usize, WireError> {
+        if values.len() != self.names.len() {
+            return Err(WireError {
+                offset: 0,
+                kind: phalanx_wire::ErrorKind::FieldCount {
+                    expected: self.names.len(),
+                    got: values.len(),
+                },
+            });
+        }
+        let input = |map: &[GloveValue]| -> Result<GloveInput, WireError> {
+            let mut input = GloveInput::default();
+            for (&v, m) in values.iter().zip(map) {
+                m.write(v, &mut input)?;
+            }
+            Ok(input)
+        };
+        match &self.kind {
+            Kind::Alpha(max, map) => alpha::encode_input(&input(map)?, *max, out),
+            Kind::Legacy(max, map) => legacy::encode(&input(map)?, *max, out),
+            Kind::Delimited(format) => format.encode(values, out),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -272,6 +341,39 @@ mod tests {
             Err(Error::UnknownChannel { .. })
         ));
         assert!(GloveFormat::opengloves(AnalogMax::ESP32, &["wrist"]).is_err());
+    }
+
+    #[test]
+    fn encode_is_the_inverse_of_decode() {
+        let names = [
+            "thumb",
+            "index_splay",
+            "middle_j2",
+            "joy_x",
+            "joy_y",
+            "grab",
+        ];
+        let values = [10.0, 2000.0, 30.0, 2048.0, 7.0, 1.0];
+        for f in [
+            GloveFormat::opengloves(AnalogMax::ESP32, &names).unwrap(),
+            GloveFormat::delimited(Delimited::SEMICOLON, &names).unwrap(),
+        ] {
+            let mut line = [0u8; 512];
+            let n = f.encode(&values, &mut line).unwrap();
+            assert_eq!(line[n - 1], b'\n');
+            let mut back = [0.0; 6];
+            assert_eq!(f.decode(&line[..n], &mut back), Ok(LineKind::Frame));
+            assert_eq!(back, values, "{}", f.name());
+        }
+        let f = GloveFormat::opengloves(AnalogMax::AVR, &["thumb"]).unwrap();
+        let mut line = [0u8; 64];
+        for bad in [-3.0, f64::INFINITY, 1e308, 2000.0] {
+            assert!(f.encode(&[bad], &mut line).is_err(), "{bad}");
+        }
+        assert!(f.encode(&[1.0, 2.0], &mut line).is_err());
+        // Legacy lines carry every field: a curl not given is refused.
+        let l = GloveFormat::legacy(AnalogMax::AVR, &["thumb"]).unwrap();
+        assert!(l.encode(&[5.0], &mut line).is_err());
     }
 
     #[test]

@@ -1,0 +1,405 @@
+//! `phalanx calibrate`: the min/max session of Eq. (1) of
+//! 001_7bacaab08d08830a.txt (open hand and fist, confirm or redo, as the
+//! paper's confirm/recalibrate step), then the OK-sign fit of the arcsin
+//! model (section 3.3), written out as a calibrated hand mapping.
+
+use super::SourceArgs;
+use crate::profile::{Profile, output_channel, output_index};
+use anyhow::{Context, Result, anyhow, bail};
+use phalanx::glove::{ArcsinBend, BendModel, HandMapping, Source};
+use phalanx::io::{Event, Frame, GloveSource};
+use phalanx::math::{AngleUnit, Persist};
+use std::io::BufRead;
+use std::time::Duration;
+
+/// Calibrate a glove for a hand: min/max, then the OK sign.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  \
+    phalanx calibrate --profile inmoov --port /dev/ttyACM0 --out hand.json\n  \
+    phalanx calibrate --profile telesar --port /dev/ttyUSB0 --ok-sign J10=60 --out telesar.json\n  \
+    phalanx calibrate --profile inmoov --replay session.csv --fast --yes --out hand.json\n\n\
+    Then: phalanx map --profile inmoov --mapping hand.json ...")]
+pub(crate) struct Args {
+    /// A built-in profile or a profile file.
+    #[arg(long)]
+    profile: String,
+    #[command(flatten)]
+    source: SourceArgs,
+    /// The calibrated mapping to write (JSON; `map --mapping` reads it).
+    #[arg(long)]
+    out: std::path::PathBuf,
+    /// Seconds of opening and closing the hand.
+    #[arg(long, default_value_t = 5.0)]
+    seconds: f64,
+    /// Seconds of holding each pose of the OK-sign fit.
+    #[arg(long, default_value_t = 1.0)]
+    pose_seconds: f64,
+    /// Seconds skipped after each prompt while the hand settles.
+    #[arg(long, default_value_t = 0.5)]
+    settle_seconds: f64,
+    /// An OK-sign joint angle, `OUTPUT=DEGREES`, added to the profile's.
+    #[arg(long, value_name = "OUTPUT=DEG")]
+    ok_sign: Vec<String>,
+    /// Skip the OK-sign fit.
+    #[arg(long)]
+    no_ok_sign: bool,
+    /// Accept each step without asking (scripts, replayed sessions).
+    #[arg(long)]
+    yes: bool,
+}
+
+/// A channel's range in a calibration round.
+#[derive(Debug, Clone)]
+struct Range {
+    channel: String,
+    min: f64,
+    max: f64,
+}
+
+/// Asks the operator on stderr and reads the answer from stdin.
+struct Prompter {
+    yes: bool,
+    stdin: std::io::StdinLock<'static>,
+}
+
+impl Prompter {
+    fn wait(&mut self, what: &str) -> Result<()> {
+        eprintln!("{what}");
+        if self.yes {
+            return Ok(());
+        }
+        eprintln!("  press Enter when ready");
+        self.line().map(|_| ())
+    }
+
+    /// Keep (`y`), redo (`r`) or quit (`q`).
+    fn confirm(&mut self) -> Result<bool> {
+        if self.yes {
+            return Ok(true);
+        }
+        for _ in 0..5 {
+            eprintln!("keep this calibration? [y]es, [r]edo, [q]uit");
+            match self.line()?.trim() {
+                "y" | "Y" | "yes" => return Ok(true),
+                "r" | "R" | "redo" => return Ok(false),
+                "q" | "Q" | "quit" => bail!("calibration abandoned; nothing written"),
+                _ => {}
+            }
+        }
+        bail!("no answer among y, r, q; nothing written")
+    }
+
+    fn line(&mut self) -> Result<String> {
+        let mut s = String::new();
+        if self.stdin.read_line(&mut s)? == 0 {
+            bail!("stdin closed before an answer (use --yes to run without asking)");
+        }
+        Ok(s)
+    }
+}
+
+/// Rounds of the min/max step before giving up.
+const MAX_ROUNDS: usize = 10;
+
+/// Runs `phalanx calibrate`.
+pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
+    for (name, v) in [
+        ("--seconds", args.seconds),
+        ("--pose-seconds", args.pose_seconds),
+        ("--settle-seconds", args.settle_seconds),
+    ] {
+        if !(v.is_finite() && (0.0..1e6).contains(&v)) {
+            bail!("{name} {v}: a number of seconds in [0, 1e6)");
+        }
+    }
+    let profile = Profile::load(&args.profile)?;
+    let mut mapping = profile.mapping(None)?;
+    let ok_angles = ok_sign_angles(&profile, &args.ok_sign, &mapping)?;
+    let mut source = args.source.open(&profile)?;
+    let mut prompt = Prompter {
+        yes: args.yes,
+        stdin: std::io::stdin().lock(),
+    };
+    let mut frames = Frames {
+        source: source.as_mut(),
+        frame: Frame::default(),
+    };
+
+    let mut ranges = Vec::new();
+    for round in 1..=MAX_ROUNDS {
+        prompt.wait(&format!(
+            "step 1 (round {round}): open your hand fully and make a fist, a few times, for {} s",
+            args.seconds
+        ))?;
+        let stage = frames.collect(args.settle_seconds, args.seconds)?;
+        match min_max(&mut mapping, &stage, profile.glove.channels.as_slice()) {
+            Ok(r) => {
+                print_ranges(&r);
+                if prompt.confirm()? {
+                    ranges = r;
+                    break;
+                }
+            }
+            Err(e) => eprintln!("{e:#}; again"),
+        }
+        if round == MAX_ROUNDS {
+            bail!("no calibration kept after {MAX_ROUNDS} rounds; nothing written");
+        }
+    }
+
+    let mut fits = Vec::new();
+    if !args.no_ok_sign && !ok_angles.is_empty() {
+        prompt.wait("step 2: hold your hand open, fingers straight")?;
+        let open = frames.collect(args.settle_seconds, args.pose_seconds)?;
+        prompt.wait(
+            "step 3: make the OK sign: thumb and index tips touching in a circle, the other fingers along the index",
+        )?;
+        let ok = frames.collect(args.settle_seconds, args.pose_seconds)?;
+        fits = ok_sign_fit(&mut mapping, &ok_angles, &open, &ok)?;
+        for (name, a, b) in &fits {
+            eprintln!("OK-sign fit of {name}: A = {a:.4}, B = {b:.4}");
+        }
+    }
+
+    mapping
+        .save(&args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    if json {
+        let channels: Vec<_> = ranges
+            .iter()
+            .map(|r| serde_json::json!({"channel": r.channel, "min": r.min, "max": r.max}))
+            .collect();
+        let fits: Vec<_> = fits
+            .iter()
+            .map(|(n, a, b)| serde_json::json!({"output": n, "a": a, "b": b}))
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({"out": args.out.display().to_string(), "channels": channels, "ok_sign": fits})
+        );
+    } else {
+        println!(
+            "calibrated mapping written to {}; use it with: phalanx map --profile {} --mapping {}",
+            args.out.display(),
+            args.profile,
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Frames from a source, by stretches of the source's own time (the
+/// recorded time on replay).
+struct Frames<'a> {
+    source: &'a mut dyn GloveSource,
+    frame: Frame,
+}
+
+/// Most events read for one stretch: ten minutes of a 1 kHz glove.
+const MAX_EVENTS: usize = 600_000;
+
+impl Frames<'_> {
+    /// Skips `settle` seconds of frames, then collects `seconds` of them.
+    fn collect(&mut self, settle: f64, seconds: f64) -> Result<Vec<Vec<f64>>> {
+        let mut start = None;
+        let mut out = Vec::new();
+        for _ in 0..MAX_EVENTS {
+            match self.source.next_event(&mut self.frame)? {
+                Event::Frame => {}
+                Event::End => break,
+                Event::Disconnected => {
+                    eprintln!("glove disconnected; waiting for it");
+                    continue;
+                }
+                _ => continue,
+            }
+            let t = self.frame.time;
+            let t0 = *start.get_or_insert(t);
+            let since = t.saturating_sub(t0);
+            if since < Duration::from_secs_f64(settle) {
+                continue;
+            }
+            out.push(self.frame.values.clone());
+            if since >= Duration::from_secs_f64(settle + seconds) {
+                break;
+            }
+        }
+        if out.is_empty() {
+            bail!("no glove frames arrived: check the port, baud rate and profile");
+        }
+        Ok(out)
+    }
+}
+
+/// Applies the min/max of `stage` to the mapping: as its calibration
+/// (TELESAR's Eq. (1)), or as the flat and bent bounds of its linear
+/// models (the InMoov's Eq. (3.5)).
+fn min_max(mapping: &mut HandMapping, stage: &[Vec<f64>], names: &[String]) -> Result<Vec<Range>> {
+    if let Some(cal) = mapping.calibration() {
+        let mut session = cal.recalibrate();
+        for f in stage {
+            // Frames with a NaN (a value the line lacked) are not ranges.
+            let _ = session.record(f);
+        }
+        let cal = session.confirm()?;
+        let ranges = cal
+            .channels()
+            .iter()
+            .map(|c| Range {
+                channel: c.channel().to_string(),
+                min: c.raw_range().0,
+                max: c.raw_range().1,
+            })
+            .collect();
+        mapping.set_calibration(Some(cal))?;
+        return Ok(ranges);
+    }
+    let mut ranges = Vec::new();
+    let mut updates = Vec::new();
+    for (k, o) in mapping.outputs().iter().enumerate() {
+        let Source::Channel {
+            channel,
+            model: BendModel::Linear(l),
+        } = o.source()
+        else {
+            continue;
+        };
+        let values = stage
+            .iter()
+            .filter_map(|f| f.get(*channel))
+            .filter(|v| v.is_finite());
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+        let (flat, bent) = l.bounds();
+        let name = names
+            .get(*channel)
+            .cloned()
+            .unwrap_or_else(|| format!("channel {channel}"));
+        // The sensor must sweep a twentieth of the preset's span at least.
+        let moved = hi - lo;
+        if moved.is_nan() || moved < 0.05 * (bent - flat).abs() {
+            bail!(
+                "channel {name:?} moved over {moved} only, less than a twentieth of its expected span {}",
+                (bent - flat).abs()
+            );
+        }
+        updates.push((k, if flat < bent { (lo, hi) } else { (hi, lo) }));
+        ranges.push(Range {
+            channel: name,
+            min: lo,
+            max: hi,
+        });
+    }
+    if updates.is_empty() {
+        bail!(
+            "this hand has no calibrated channels (a learned mapping reads raw readings: retrain it instead)"
+        );
+    }
+    for (k, (flat, bent)) in updates {
+        if let Some(BendModel::Linear(l)) = mapping.model_mut(k) {
+            l.set_bounds(flat, bent)?;
+        }
+    }
+    Ok(ranges)
+}
+
+fn print_ranges(ranges: &[Range]) {
+    eprintln!("{:<20} {:>12} {:>12}", "channel", "min", "max");
+    for r in ranges {
+        eprintln!("{:<20} {:>12.4} {:>12.4}", r.channel, r.min, r.max);
+    }
+}
+
+/// The OK-sign angles, degrees by output index: the profile's, then the
+/// command line's.
+fn ok_sign_angles(
+    profile: &Profile,
+    extra: &[String],
+    mapping: &HandMapping,
+) -> Result<Vec<(usize, f64)>> {
+    let mut angles: Vec<(String, f64)> = profile
+        .calibration
+        .ok_sign_deg
+        .iter()
+        .map(|(k, v)| (k.clone(), *v))
+        .collect();
+    for text in extra {
+        let (name, deg) = text
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--ok-sign {text:?}: write OUTPUT=DEGREES"))?;
+        let deg: f64 = deg
+            .trim()
+            .parse()
+            .with_context(|| format!("--ok-sign {text:?}: {deg:?} is not a number"))?;
+        angles.retain(|(n, _)| n != name.trim());
+        angles.push((name.trim().to_string(), deg));
+    }
+    angles
+        .into_iter()
+        .map(|(name, deg)| {
+            if !deg.is_finite() {
+                bail!("OK-sign angle of {name}: {deg} is not finite");
+            }
+            let k = output_index(mapping, &name)?;
+            match mapping.outputs()[k].source() {
+                Source::Channel {
+                    model: BendModel::Arcsin(_),
+                    ..
+                } => Ok((k, deg)),
+                _ => bail!("OK-sign angle for {name:?}, which has no arcsin model"),
+            }
+        })
+        .collect()
+}
+
+/// Fits A and B of Eq. (4) for each output from the open pose (0) and the
+/// OK sign; returns (output, A, B).
+fn ok_sign_fit(
+    mapping: &mut HandMapping,
+    angles: &[(usize, f64)],
+    open: &[Vec<f64>],
+    ok: &[Vec<f64>],
+) -> Result<Vec<(String, f64, f64)>> {
+    let cal = mapping
+        .calibration()
+        .ok_or_else(|| anyhow!("the OK-sign fit needs a min/max calibration"))?
+        .clone();
+    let mean_normalised = |frames: &[Vec<f64>], channel: usize| -> Result<f64> {
+        let c = &cal.channels()[channel];
+        let values: Vec<f64> = frames
+            .iter()
+            .filter_map(|f| f.get(channel))
+            .filter_map(|&v| c.normalise(v).ok())
+            .map(|n| n.value)
+            .collect();
+        if values.is_empty() {
+            bail!("no valid reading of {} in the pose", c.channel());
+        }
+        Ok(values.iter().sum::<f64>() / values.len() as f64)
+    };
+    let mut fits = Vec::new();
+    for &(k, deg) in angles {
+        let channel = output_channel(mapping, k)
+            .filter(|&c| c < cal.channels().len())
+            .ok_or_else(|| anyhow!("output {k} reads no calibrated channel"))?;
+        let o = &mapping.outputs()[k];
+        let name = o.name().to_string();
+        let angle = AngleUnit::Deg.convert(deg, o.unit());
+        let (n_open, n_ok) = (
+            mean_normalised(open, channel)?,
+            mean_normalised(ok, channel)?,
+        );
+        let fit = ArcsinBend::fit(&[(n_open, 0.0), (n_ok, angle)])
+            .with_context(|| format!("OK-sign fit of {name} (open {n_open:.3}, OK {n_ok:.3})"))?;
+        if let Some(model) = mapping.model_mut(k) {
+            let policy = match model {
+                BendModel::Arcsin(old) => old.policy(),
+                _ => fit.policy(),
+            };
+            *model = BendModel::Arcsin(fit.with_policy(policy));
+        }
+        fits.push((name, fit.a(), fit.b()));
+    }
+    Ok(fits)
+}

@@ -1,0 +1,297 @@
+//! `phalanx map`: the live pipeline. Glove frames (a port or a replayed
+//! session) → calibration → mapping → a servo board on a port, or JSON
+//! lines on stdout.
+
+use super::{RunLimit, SourceArgs, json_num, json_str};
+use crate::profile::Profile;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, Stats};
+use std::fmt::Write as _;
+use std::time::{Duration, Instant};
+
+/// Drive a hand from a glove, live.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  \
+    phalanx map --profile inmoov --port /dev/ttyACM0 --dry-run\n  \
+    phalanx map --profile inmoov --mapping hand.json --port /dev/ttyACM0 --servo-port /dev/ttyUSB0\n  \
+    phalanx map --profile telesar --replay session.csv --fast --dry-run --json\n\n\
+    The servo board speaks the line protocol of docs/hardware.md: one\n\
+    checksummed frame of pulse widths per glove frame, acknowledged. Every\n\
+    pulse is clamped to its servo's range before it is sent. When map stops\n\
+    the board keeps the last frame.")]
+pub(crate) struct Args {
+    /// A built-in profile or a profile file.
+    #[arg(long)]
+    profile: String,
+    /// A mapping saved by `phalanx calibrate`, instead of the profile's.
+    #[arg(long)]
+    mapping: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    source: SourceArgs,
+    /// The servo board's serial port.
+    #[arg(long, conflicts_with = "dry_run")]
+    servo_port: Option<String>,
+    /// Drive no board: print each frame's commands (degrees) and pulses
+    /// (µs) on stdout.
+    #[arg(long)]
+    dry_run: bool,
+    /// Also record the session (raw channels and commands) to this file.
+    #[arg(long)]
+    record: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    limit: RunLimit,
+}
+
+/// A spinner on stderr for a status line; drawn only on a terminal.
+pub(crate) fn status_bar() -> ProgressBar {
+    let bar = ProgressBar::new_spinner();
+    if let Ok(style) = ProgressStyle::with_template("{spinner} {elapsed} {msg}") {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// What a run counted.
+#[derive(Debug, Default)]
+struct Counts {
+    frames: u64,
+    faults: u64,
+    clamped: u64,
+}
+
+/// Runs `phalanx map`.
+pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
+    if args.servo_port.is_none() && !args.dry_run {
+        bail!("give the servo board's --servo-port, or --dry-run to print the commands");
+    }
+    let profile = Profile::load(&args.profile)?;
+    let mapping = profile.mapping(args.mapping.as_deref())?;
+    let mut pipeline = LivePipeline::new(profile.glove_format()?, mapping)?;
+    let mut bridge = match &args.servo_port {
+        Some(port) => Some(open_bridge(
+            &profile,
+            &pipeline,
+            port,
+            args.source.reset_wait_ms,
+        )?),
+        None => None,
+    };
+    let mut source = args.source.open(&profile)?;
+    let outputs: Vec<String> = pipeline
+        .mapping()
+        .outputs()
+        .iter()
+        .map(|o| o.name().to_string())
+        .collect();
+    let mut recorder = match &args.record {
+        Some(path) => Some(Recorder::create(path, source.channels(), &[], &outputs)?),
+        None => None,
+    };
+    let servos: Vec<String> = pipeline
+        .servo_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    eprintln!(
+        "{}: {} glove channels -> {} outputs ({} servos)",
+        profile.name,
+        source.channels().len(),
+        outputs.len(),
+        servos.len()
+    );
+    let mut degrees = vec![0.0; outputs.len()];
+    let mut line = String::new();
+    let mut frame = Frame::default();
+    let mut counts = Counts::default();
+    let bar = status_bar();
+    let started = Instant::now();
+    let deadline = args.limit.deadline()?;
+    let mut warned_silent_board = false;
+    while !args.limit.reached(counts.frames, deadline) {
+        match source.next_event(&mut frame)? {
+            Event::Frame => {
+                let report = pipeline.map_values(&frame.values)?;
+                counts.frames += 1;
+                counts.faults += report.faults as u64;
+                counts.clamped += report.clamped as u64;
+                for (d, c) in degrees.iter_mut().zip(pipeline.commands()) {
+                    *d = c.deg().0;
+                }
+                if let Some(b) = bridge.as_mut() {
+                    b.send(pipeline.pulses_us())?;
+                }
+                if let Some(r) = recorder.as_mut() {
+                    r.record(frame.time, &frame.values, &[], &degrees)?;
+                }
+                if args.dry_run {
+                    frame_json(
+                        &mut line,
+                        &frame,
+                        &outputs,
+                        &degrees,
+                        &servos,
+                        pipeline.pulses_us(),
+                        &report,
+                    );
+                    println!("{line}");
+                }
+            }
+            Event::Idle => {
+                if let Some(b) = bridge.as_mut() {
+                    b.poll()?;
+                }
+            }
+            Event::Disconnected => bar.println("glove disconnected; waiting for it to come back"),
+            Event::Reconnected => bar.println("glove reconnected; the session goes on"),
+            Event::End => break,
+            Event::Malformed(_) | Event::Info(_) | Event::Header => {}
+        }
+        let board = bridge.as_ref().map(ServoBridge::stats);
+        if board.is_some_and(|b| b.unanswered_in_a_row >= 50) && !warned_silent_board {
+            warned_silent_board = true;
+            bar.println(
+                "the servo board has not answered 50 frames in a row: check its port, baud rate and firmware",
+            );
+        }
+        bar.set_message(status(
+            &counts,
+            &source.stats(),
+            board.as_ref(),
+            started.elapsed(),
+        ));
+    }
+    bar.finish_and_clear();
+    if let Some(b) = bridge.as_mut() {
+        // Collect the answers still on their way.
+        let wait = Instant::now() + Duration::from_millis(profile.bridge.ack_timeout_ms.min(2000));
+        while Instant::now() < wait {
+            b.poll()?;
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        b.poll()?;
+    }
+    if let Some(r) = &recorder {
+        r.sync()?;
+    }
+    let stats = source.stats();
+    let board = bridge.as_ref().map(ServoBridge::stats);
+    if json {
+        println!("{}", summary_json(&counts, &stats, board.as_ref()));
+    } else {
+        eprintln!(
+            "{}",
+            status(&counts, &stats, board.as_ref(), started.elapsed())
+        );
+    }
+    if let Some(b) = board.filter(|b| b.sent > 0 && b.acknowledged == 0) {
+        bail!(
+            "the servo board acknowledged none of {} frames: check its port, baud rate ({}) and firmware",
+            b.sent,
+            profile.bridge.baud
+        );
+    }
+    Ok(())
+}
+
+fn open_bridge(
+    profile: &Profile,
+    pipeline: &LivePipeline,
+    port: &str,
+    reset_wait_ms: Option<u64>,
+) -> Result<ServoBridge<Box<dyn serialport::SerialPort>>> {
+    if pipeline.pulse_limits_us().is_empty() {
+        bail!("the hand mapping has no servo outputs to drive");
+    }
+    let p = serialport::new(port, profile.bridge.baud)
+        .timeout(Duration::from_millis(2))
+        .dtr_on_open(true)
+        .open()
+        .with_context(|| format!("opening the servo board on {port}"))?;
+    // A board on an Arduino restarts when its port opens.
+    std::thread::sleep(Duration::from_millis(
+        reset_wait_ms.unwrap_or(profile.bridge.reset_wait_ms),
+    ));
+    let _ = p.clear(serialport::ClearBuffer::Input);
+    Ok(ServoBridge::new(
+        p,
+        pipeline.pulse_limits_us().to_vec(),
+        pipeline.safe_pulses_us().to_vec(),
+        Duration::from_millis(profile.bridge.ack_timeout_ms),
+    )?)
+}
+
+/// One frame as a JSON line: time, degrees per output, µs per servo.
+fn frame_json(
+    line: &mut String,
+    frame: &Frame,
+    outputs: &[String],
+    degrees: &[f64],
+    servos: &[String],
+    pulses: &[f64],
+    report: &phalanx::glove::FrameReport,
+) {
+    line.clear();
+    let _ = write!(
+        line,
+        "{{\"t\":{},\"deg\":{{",
+        json_num(frame.time.as_secs_f64())
+    );
+    for (k, (name, d)) in outputs.iter().zip(degrees).enumerate() {
+        let sep = if k > 0 { "," } else { "" };
+        let _ = write!(line, "{sep}{}:{}", json_str(name), json_num(*d));
+    }
+    line.push_str("},\"pulse_us\":{");
+    for (k, (name, p)) in servos.iter().zip(pulses).enumerate() {
+        let sep = if k > 0 { "," } else { "" };
+        let _ = write!(line, "{sep}{}:{}", json_str(name), json_num(*p));
+    }
+    let _ = write!(
+        line,
+        "}},\"faults\":{},\"clamped\":{}}}",
+        report.faults, report.clamped
+    );
+}
+
+fn status(counts: &Counts, s: &Stats, board: Option<&BridgeStats>, elapsed: Duration) -> String {
+    let rate = counts.frames as f64 / elapsed.as_secs_f64().max(1e-3);
+    let mut text = format!(
+        "{} frames ({rate:.0}/s), {} malformed, {} gaps, {} disconnects, {} faults, {} clamped",
+        counts.frames, s.malformed, s.gaps, s.disconnects, counts.faults, counts.clamped
+    );
+    if let Some(b) = board {
+        let refused: u64 = b.refused.iter().sum();
+        let _ = write!(
+            text,
+            "; board: {} sent, {} acknowledged, {refused} refused, {} unanswered, {} pulses clamped",
+            b.sent, b.acknowledged, b.unanswered, b.clamped
+        );
+    }
+    text
+}
+
+fn summary_json(counts: &Counts, s: &Stats, board: Option<&BridgeStats>) -> serde_json::Value {
+    let mut v = serde_json::json!({
+        "summary": {
+            "frames": counts.frames,
+            "malformed": s.malformed,
+            "too_long": s.too_long,
+            "gaps": s.gaps,
+            "disconnects": s.disconnects,
+            "reconnects": s.reconnects,
+            "faults": counts.faults,
+            "clamped": counts.clamped,
+        }
+    });
+    if let Some(b) = board {
+        v["summary"]["board"] = serde_json::json!({
+            "sent": b.sent,
+            "acknowledged": b.acknowledged,
+            "refused": b.refused.iter().sum::<u64>(),
+            "unanswered": b.unanswered,
+            "clamped": b.clamped,
+            "held": b.held,
+        });
+    }
+    v
+}

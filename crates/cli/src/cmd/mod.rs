@@ -1,0 +1,130 @@
+//! The subcommands, and what several of them share: where frames come
+//! from and when a run ends.
+
+pub(crate) mod calibrate;
+pub(crate) mod kb;
+pub(crate) mod kinematics;
+pub(crate) mod map;
+pub(crate) mod ports;
+pub(crate) mod record;
+pub(crate) mod train;
+
+use crate::profile::Profile;
+use anyhow::{Context, Result, bail};
+use phalanx::io::{GloveSource, Pace, Replay, SerialGlove};
+use std::time::{Duration, Instant};
+
+/// Where glove frames come from: a port or a recorded session.
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct SourceArgs {
+    /// The glove's serial port (`/dev/ttyACM0`, `COM3`, a
+    /// `/dev/serial/by-id/…` link, or a pseudo-terminal of
+    /// `phalanx simulate-glove`).
+    #[arg(long, conflicts_with = "replay")]
+    pub(crate) port: Option<String>,
+    /// A session file of `phalanx record` to play instead of a port.
+    #[arg(long)]
+    pub(crate) replay: Option<std::path::PathBuf>,
+    /// Replay as fast as possible rather than at the recorded pace.
+    #[arg(long, requires = "replay")]
+    pub(crate) fast: bool,
+    /// Wait after opening the port, ms (the profile's `reset_wait_ms` by
+    /// default: an Arduino restarts when its port opens).
+    #[arg(long)]
+    pub(crate) reset_wait_ms: Option<u64>,
+}
+
+impl SourceArgs {
+    /// Opens the source for `profile`'s glove.
+    pub(crate) fn open(&self, profile: &Profile) -> Result<Box<dyn GloveSource>> {
+        let format = profile.glove_format()?;
+        match (&self.port, &self.replay) {
+            (Some(port), None) => {
+                let settings = profile.glove_serial(port, self.reset_wait_ms);
+                let glove = SerialGlove::open(settings, format)
+                    .with_context(|| format!("opening the glove on {port}"))?;
+                Ok(Box::new(glove))
+            }
+            (None, Some(path)) => {
+                let pace = if self.fast {
+                    Pace::Fast
+                } else {
+                    Pace::Recorded
+                };
+                let replay = Replay::open(path, pace)
+                    .with_context(|| format!("opening session {}", path.display()))?;
+                if replay.channels() != format.channels() {
+                    bail!(
+                        "session {} has the channels [{}], the profile's glove [{}]",
+                        path.display(),
+                        replay.channels().join(", "),
+                        format.channels().join(", ")
+                    );
+                }
+                Ok(Box::new(replay))
+            }
+            _ => bail!("give the glove's --port, or --replay a session file"),
+        }
+    }
+}
+
+/// When a streaming run ends (besides the end of a replay and Ctrl-C).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub(crate) struct RunLimit {
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub(crate) frames: Option<u64>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    pub(crate) seconds: Option<f64>,
+}
+
+impl RunLimit {
+    /// The deadline from now, checked.
+    pub(crate) fn deadline(&self) -> Result<Option<Instant>> {
+        match self.seconds {
+            None => Ok(None),
+            Some(s) if s.is_finite() && s > 0.0 && s < 1e9 => {
+                Ok(Some(Instant::now() + Duration::from_secs_f64(s)))
+            }
+            Some(s) => bail!("--seconds {s}: a positive number of seconds below 1e9"),
+        }
+    }
+
+    /// Whether a run that made `frames` frames, with `deadline`, is over.
+    pub(crate) fn reached(&self, frames: u64, deadline: Option<Instant>) -> bool {
+        self.frames.is_some_and(|n| frames >= n)
+            || deadline.is_some_and(|d| Instant::now() >= d)
+            || crate::stop::requested()
+    }
+}
+
+/// A JSON string literal.
+pub(crate) fn json_str(s: &str) -> String {
+    serde_json::Value::from(s).to_string()
+}
+
+/// A JSON number, or `null` for NaN and infinities (JSON has none).
+pub(crate) fn json_num(v: f64) -> String {
+    if v.is_finite() {
+        serde_json::Value::from(v).to_string()
+    } else {
+        "null".into()
+    }
+}
+
+/// Numbers separated by commas (`0.2,0.6,0.9`), each finite.
+pub(crate) fn parse_list(what: &str, text: &str) -> Result<Vec<f64>> {
+    text.split(',')
+        .map(|s| {
+            let v: f64 = s
+                .trim()
+                .parse()
+                .with_context(|| format!("{what}: {s:?} is not a number"))?;
+            if !v.is_finite() {
+                bail!("{what}: {s:?} is not finite");
+            }
+            Ok(v)
+        })
+        .collect()
+}
