@@ -78,7 +78,7 @@ impl LivePipeline {
     ///
     /// # Errors
     ///
-    /// [`Error::LengthMismatch`] for another number of values than the
+    /// [`crate::Error::LengthMismatch`] for another number of values than the
     /// format's channels.
     pub fn map_values(&mut self, values: &[f64]) -> Result<FrameReport> {
         phalanx_math::check::same_len("frame values", self.values.len(), values.len())?;
