@@ -23,7 +23,8 @@ pub struct BridgeStats {
     pub unanswered: u64,
     /// Frames unanswered in a row, up to the last answer.
     pub unanswered_in_a_row: u64,
-    /// Pulses moved inside their limits before sending.
+    /// Pulses (rounded to whole µs) moved inside their limits before
+    /// sending.
     pub clamped: u64,
     /// Pulses that were not finite and kept the channel's last pulse.
     pub held: u64,
@@ -119,10 +120,13 @@ impl<P: Read + Write> ServoBridge<P> {
                 self.stats.held += 1;
                 continue;
             }
-            let clamped = p.clamp(f64::from(lo), f64::from(hi));
-            self.stats.clamped += u64::from(clamped != p);
-            // Inside [lo, hi] ⊂ u16, so the cast is exact after rounding.
-            *last = clamped.round() as u16;
+            // Whole µs first: a pulse within rounding of a limit is not
+            // counted as clamped.
+            let rounded = p.round();
+            let clamped = rounded.clamp(f64::from(lo), f64::from(hi));
+            self.stats.clamped += u64::from(clamped != rounded);
+            // Inside [lo, hi] ⊂ u16: the cast is exact.
+            *last = clamped as u16;
         }
         let frame = PulseFrame::new(self.seq, &self.last)
             .map_err(|e| Error::Line { line: 0, source: e })?;

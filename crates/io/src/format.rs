@@ -267,7 +267,9 @@ impl GloveFormat {
                 Ok(LineKind::Frame)
             }
             Kind::Delimited(format) => match format.decode(line, values) {
-                Err(_) if format.is_header(line) => Ok(LineKind::Header),
+                Err(_) if format.header_fields(line) == Some(self.names.len()) => {
+                    Ok(LineKind::Header)
+                }
                 Err(e) => Err(e),
                 Ok(()) => Ok(LineKind::Frame),
             },
@@ -390,6 +392,8 @@ mod tests {
         assert_eq!(d.decode(b"0.5,0.25\r\n", &mut v), Ok(LineKind::Frame));
         assert_eq!(v, [0.5, 0.25]);
         assert!(d.decode(b"0.5,x\r\n", &mut v).is_err());
+        // Words of another count than the channels are not the header.
+        assert!(d.decode(b"hello\n", &mut v).is_err());
         assert!(d.decode(b"0.5,0.25", &mut [0.0; 3]).is_err());
     }
 

@@ -118,7 +118,8 @@ impl LivePipeline {
         &self.pulses_us
     }
 
-    /// The servo outputs' pulse limits, µs (each servo's pulse range).
+    /// The servo outputs' pulse limits, µs: each output's electrical
+    /// limits as pulses of its servo.
     pub fn pulse_limits_us(&self) -> &[(u16, u16)] {
         &self.limits_us
     }
@@ -161,14 +162,16 @@ impl LivePipeline {
     }
 }
 
-/// A servo's pulse range in whole µs, and its pulse at the output's safe
-/// value inside it.
+/// An output's pulse range in whole µs: its electrical limits through its
+/// servo's pulse law (reversal and trim included), so that the bridge
+/// clamps to what the mapping allows; and its pulse at the safe value.
 fn servo_range(o: &phalanx_glove::OutputSpec) -> Option<((u16, u16), u16)> {
     let servo = o.servo()?;
-    let (a, b) = servo.pwm().pulse_range_ms();
-    // Pulse ranges are checked finite and positive; µs of a servo fit u16.
+    // Pulse laws are checked finite and positive; µs of a servo fit u16.
     let us = |ms: f64| (ms * 1000.0).round().clamp(0.0, f64::from(u16::MAX)) as u16;
-    let (lo, hi) = (us(a.min(b)), us(a.max(b)));
-    let safe = Deg(o.unit().convert(o.safe(), AngleUnit::Deg));
-    Some(((lo, hi), us(servo.pulse_ms(safe)).clamp(lo, hi)))
+    let pulse = |v: f64| us(servo.pulse_ms(Deg(o.unit().convert(v, AngleUnit::Deg))));
+    let (lo, hi) = o.limits().electrical();
+    let (a, b) = (pulse(lo), pulse(hi));
+    let (lo, hi) = (a.min(b), a.max(b));
+    Some(((lo, hi), pulse(o.safe()).clamp(lo, hi)))
 }

@@ -31,8 +31,19 @@ fn inmoov_voltages_become_servo_lines() {
             "little servo"
         ]
     );
-    // Eq. (3.4) of 002: 0.5 ms at 0°, 2 ms at 180°; the open hand is 0°.
-    assert_eq!(p.pulse_limits_us(), [(500, 2000); 5]);
+    // Eq. (3.4) of 002: 0.5 ms at 0°, 2 ms at 180°, so 500 µs open and
+    // 500 + 1500·final/180 µs at the final angles of Table 3.1 (90°,
+    // 130°, 175°, 130°, 90°); the open hand is 0°.
+    assert_eq!(
+        p.pulse_limits_us(),
+        [
+            (500, 1250),
+            (500, 1583),
+            (500, 1958),
+            (500, 1583),
+            (500, 1250)
+        ]
+    );
     assert_eq!(p.safe_pulses_us(), [500; 5]);
     // The flat hand of Table 3.1 (the index of Table 3.3 fully bent).
     let report = p

@@ -130,13 +130,27 @@ impl Delimited {
         Ok(w.len())
     }
 
-    /// Whether `line` looks like a header (its first field is not a
-    /// number), as sketches print once at start-up: `thumb,index,…`.
-    pub fn is_header(self, line: &[u8]) -> bool {
+    /// The number of fields of `line` if it is a header, as sketches
+    /// print once at start-up (`thumb,index,…`): every field a name of
+    /// printable ASCII that is not a number. `None` for anything else.
+    pub fn header_fields(self, line: &[u8]) -> Option<usize> {
         let (_, body) = trim(line);
-        let first = body.split(|&b| b == self.delimiter).next().unwrap_or(&[]);
-        let (_, first) = trim(first);
-        !first.is_empty() && core::str::from_utf8(first).is_ok_and(|t| t.parse::<f64>().is_err())
+        let mut count = 0;
+        for field in body.split(|&b| b == self.delimiter) {
+            let (_, name) = trim(field);
+            let printable = name.iter().all(|&b| b.is_ascii_graphic() || b == b' ');
+            let number = core::str::from_utf8(name).is_ok_and(|t| t.parse::<f64>().is_ok());
+            if name.is_empty() || !printable || number {
+                return None;
+            }
+            count += 1;
+        }
+        Some(count)
+    }
+
+    /// Whether `line` is a header ([`Delimited::header_fields`]).
+    pub fn is_header(self, line: &[u8]) -> bool {
+        self.header_fields(line).is_some()
     }
 }
 
@@ -201,6 +215,21 @@ mod tests {
         assert!(buf[..n].starts_with(b"0.1;-2.5e-7;1023;1.7976931348623157e308;"));
         assert!(Delimited::COMMA.is_header(b"thumb,index,middle\r\n"));
         assert!(!Delimited::COMMA.is_header(b"0.65,0.40,0.39"));
+        assert_eq!(
+            Delimited::COMMA.header_fields(b"thumb, index-middle,x3 middle\n"),
+            Some(3)
+        );
+        // A name with a number, an empty or unprintable field, or bytes
+        // that are not text: not a header.
+        for line in [
+            &b"thumb,0.5"[..],
+            b"thumb,,index",
+            b"thumb,\x07",
+            b"\xff\xfe",
+            b"",
+        ] {
+            assert_eq!(Delimited::COMMA.header_fields(line), None, "{line:?}");
+        }
         assert!(Delimited::new(b'5').is_err() && Delimited::new(b'\n').is_err());
         assert_eq!(Delimited::new(b'|').unwrap().delimiter(), b'|');
     }

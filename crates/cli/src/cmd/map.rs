@@ -6,7 +6,10 @@ use super::{RunLimit, SourceArgs, json_num, json_str};
 use crate::profile::Profile;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, Stats};
+use phalanx::io::wire::ErrorKind;
+use phalanx::io::{
+    BridgeStats, Event, Frame, LivePipeline, Malformed, Recorder, ServoBridge, Stats,
+};
 use std::fmt::Write as _;
 use std::time::{Duration, Instant};
 
@@ -52,12 +55,24 @@ pub(crate) fn status_bar() -> ProgressBar {
     bar
 }
 
+/// Prints a message above the status line, or on stderr when there is
+/// no status line (stderr is not a terminal).
+pub(crate) fn note(bar: &ProgressBar, message: impl AsRef<str>) {
+    if bar.is_hidden() {
+        eprintln!("{}", message.as_ref());
+    } else {
+        bar.println(message);
+    }
+}
+
 /// What a run counted.
 #[derive(Debug, Default)]
 struct Counts {
     frames: u64,
     faults: u64,
     clamped: u64,
+    /// Malformed lines with a value above the analog maximum.
+    above_max: u64,
 }
 
 /// Runs `phalanx map`.
@@ -142,15 +157,26 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                     b.poll()?;
                 }
             }
-            Event::Disconnected => bar.println("glove disconnected; waiting for it to come back"),
-            Event::Reconnected => bar.println("glove reconnected; the session goes on"),
+            Event::Disconnected => note(&bar, "glove disconnected; waiting for it to come back"),
+            Event::Reconnected => note(&bar, "glove reconnected; the session goes on"),
             Event::End => break,
-            Event::Malformed(_) | Event::Info(_) | Event::Header => {}
+            Event::Malformed(m) => {
+                if let Malformed::Decode(e) = m
+                    && matches!(e.kind, ErrorKind::AboveMaximum { .. })
+                {
+                    counts.above_max += 1;
+                }
+                if source.stats().malformed <= 3 {
+                    note(&bar, format!("malformed line: {m}"));
+                }
+            }
+            Event::Info(_) | Event::Header => {}
         }
         let board = bridge.as_ref().map(ServoBridge::stats);
         if board.is_some_and(|b| b.unanswered_in_a_row >= 50) && !warned_silent_board {
             warned_silent_board = true;
-            bar.println(
+            note(
+                &bar,
                 "the servo board has not answered 50 frames in a row: check its port, baud rate and firmware",
             );
         }
@@ -182,6 +208,14 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         eprintln!(
             "{}",
             status(&counts, &stats, board.as_ref(), started.elapsed())
+        );
+    }
+    if counts.above_max > 0 {
+        eprintln!(
+            "{} lines held values above the profile's analog maximum ({}): an ESP32 counts to 4095, \
+             an AVR to 1023; set glove.analog_max to the glove's board",
+            counts.above_max,
+            profile.glove.analog_max.unwrap_or(0)
         );
     }
     if let Some(b) = board.filter(|b| b.sent > 0 && b.acknowledged == 0) {
@@ -277,10 +311,12 @@ fn summary_json(counts: &Counts, s: &Stats, board: Option<&BridgeStats>) -> serd
             "malformed": s.malformed,
             "too_long": s.too_long,
             "gaps": s.gaps,
+            "longest_gap_s": s.longest_gap.as_secs_f64(),
             "disconnects": s.disconnects,
             "reconnects": s.reconnects,
             "faults": counts.faults,
             "clamped": counts.clamped,
+            "above_analog_max": counts.above_max,
         }
     });
     if let Some(b) = board {

@@ -37,8 +37,10 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         match source.next_event(&mut frame)? {
             Event::Frame => recorder.record(frame.time, &frame.values, &[], &[])?,
             Event::End => break,
-            Event::Disconnected => bar.println("glove disconnected; waiting for it to come back"),
-            Event::Reconnected => bar.println("glove reconnected"),
+            Event::Disconnected => {
+                super::map::note(&bar, "glove disconnected; waiting for it to come back")
+            }
+            Event::Reconnected => super::map::note(&bar, "glove reconnected"),
             _ => {}
         }
         let s = source.stats();

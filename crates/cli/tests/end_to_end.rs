@@ -1,0 +1,484 @@
+//! The whole path on pseudo-terminals, with no hardware: the test plays a
+//! glove on one pair and a servo board on another, and runs `phalanx map`
+//! between them as a user would. The board checks every frame it receives
+//! against its servos' limits, worked out here from Table 3.1 and
+//! Eq. (3.4) of 002_e7a614811c84d710.txt rather than from the code under
+//! test.
+
+#![cfg(unix)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use phalanx::io::wire::servo::{NackReason, PulseFrame, Reply};
+use serialport::{SerialPort, TTYPort};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Final servo angles of Table 3.1 of 002, thumb to little, degrees.
+const FINAL_DEG: [f64; 5] = [90.0, 130.0, 175.0, 130.0, 90.0];
+
+/// Pulse limits of each InMoov servo, µs: 0° to its final angle on the
+/// 0.5–2 ms pulse over 180° of Eq. (3.4).
+fn inmoov_limits() -> Vec<(u16, u16)> {
+    FINAL_DEG
+        .iter()
+        .map(|d| (500, (500.0 + d / 180.0 * 1500.0).round() as u16))
+        .collect()
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("phalanx-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One end for the device, and a symlink to the other, as
+/// `/dev/serial/by-id/…` would be.
+struct Cable {
+    device: TTYPort,
+    _host: TTYPort,
+}
+
+fn plug(link: &Path) -> Cable {
+    let (device, host) = TTYPort::pair().unwrap();
+    let _ = std::fs::remove_file(link);
+    std::os::unix::fs::symlink(host.name().unwrap(), link).unwrap();
+    Cable {
+        device,
+        _host: host,
+    }
+}
+
+/// What the board saw.
+#[derive(Debug, Default)]
+struct BoardLog {
+    frames: Vec<PulseFrame>,
+    outside: usize,
+    bad_lines: usize,
+}
+
+/// Plays the servo board on `cable` until `stop`: decodes each line,
+/// checks it against `limits`, answers when `answer`.
+fn board(
+    cable: Cable,
+    limits: Vec<(u16, u16)>,
+    answer: bool,
+    stop: Arc<AtomicBool>,
+) -> JoinHandle<BoardLog> {
+    std::thread::spawn(move || {
+        let Cable { mut device, _host } = cable;
+        device.set_timeout(Duration::from_millis(20)).unwrap();
+        let mut writer = device.try_clone_native().unwrap();
+        let mut reader = BufReader::new(device);
+        let mut log = BoardLog::default();
+        let mut line = Vec::new();
+        while !stop.load(Ordering::SeqCst) {
+            match reader.read_until(b'\n', &mut line) {
+                Ok(0) => break,
+                Ok(_) if line.ends_with(b"\n") => {}
+                Ok(_) => continue,
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+                Err(_) => break,
+            }
+            let reply = match PulseFrame::decode(&line) {
+                Ok(f) => {
+                    let r = match f.first_outside(&limits) {
+                        None => Reply::Ack(f.seq()),
+                        Some(_) => {
+                            log.outside += 1;
+                            Reply::Nack(f.seq(), NackReason::Range)
+                        }
+                    };
+                    log.frames.push(f);
+                    r
+                }
+                Err(e) => {
+                    log.bad_lines += 1;
+                    Reply::Nack(0, NackReason::of(&e))
+                }
+            };
+            line.clear();
+            if answer {
+                let mut buf = [0u8; 16];
+                let n = reply.encode(&mut buf).unwrap();
+                let _ = writer.write_all(&buf[..n]);
+            }
+        }
+        log
+    })
+}
+
+/// A running `phalanx map`, its glove port open.
+struct Running {
+    child: Child,
+    stderr: BufReader<std::process::ChildStderr>,
+    banner: String,
+}
+
+/// Starts `phalanx map` between the two links for `seconds`, and waits
+/// until it has opened the glove (its first line on stderr), so that no
+/// line written after this is lost.
+fn map(profile: &str, glove: &Path, servo: Option<&Path>, seconds: f64) -> Running {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_phalanx"));
+    cmd.args([
+        "map",
+        "--profile",
+        profile,
+        "--reset-wait-ms",
+        "0",
+        "--json",
+    ])
+    .args(["--port", glove.to_str().unwrap()])
+    .args(["--seconds", &seconds.to_string()]);
+    match servo {
+        Some(s) => cmd.args(["--servo-port", s.to_str().unwrap()]),
+        None => cmd.arg("--dry-run"),
+    };
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut banner = String::new();
+    stderr.read_line(&mut banner).unwrap();
+    assert!(banner.contains("glove channels"), "{banner}");
+    Running {
+        child,
+        stderr,
+        banner,
+    }
+}
+
+/// Waits for the run at most 30 s; its status, stdout and stderr.
+fn finish(run: Running) -> (bool, String, String) {
+    let Running {
+        mut child,
+        mut stderr,
+        banner,
+    } = run;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("phalanx map did not stop within 30 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let mut out = String::new();
+    let mut err = banner;
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut out)
+        .unwrap();
+    stderr.read_to_string(&mut err).unwrap();
+    (status.success(), out, err)
+}
+
+/// The summary object of `map --json` (its last line).
+fn summary(stdout: &str) -> serde_json::Value {
+    let last = stdout.lines().last().expect("a summary line");
+    serde_json::from_str::<serde_json::Value>(last).unwrap()["summary"].clone()
+}
+
+/// Writes glove lines at about 200 Hz until `stop` or `count` lines,
+/// calling `line(k)` for the k-th; returns the cable (still plugged in).
+fn play(
+    mut cable: Cable,
+    count: usize,
+    stop: Arc<AtomicBool>,
+    line: impl Fn(usize) -> Vec<u8> + Send + 'static,
+) -> JoinHandle<Cable> {
+    std::thread::spawn(move || {
+        cable.device.set_timeout(Duration::from_millis(20)).unwrap();
+        for k in 0..count {
+            if stop.load(Ordering::SeqCst) {
+                break;
+            }
+            let _ = cable.device.write_all(&line(k));
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        cable
+    })
+}
+
+/// Five InMoov voltages sweeping past both ends of Table 3.3's bounds, so
+/// that the mapping has to clamp.
+fn inmoov_line(k: usize) -> Vec<u8> {
+    let s = (k as f64 * 0.05).sin();
+    let v: Vec<String> = (0..5)
+        .map(|f| format!("{:.3}", 0.45 + 0.4 * s + 0.01 * f as f64))
+        .collect();
+    format!("{}\r\n", v.join(",")).into_bytes()
+}
+
+#[test]
+fn a_streaming_glove_moves_the_board_inside_its_limits() {
+    let d = dir("stream");
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let cable = plug(&glove_link);
+    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
+    let run = map("inmoov", &glove_link, Some(&board_link), 2.0);
+    let glove = play(cable, 100_000, stop.clone(), inmoov_line);
+    let (ok, out, err) = finish(run);
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    drop(glove.join().unwrap());
+    assert!(ok, "{err}");
+    let s = summary(&out);
+    let frames = s["frames"].as_u64().unwrap();
+    assert!(frames > 50, "{s}");
+    assert_eq!(s["malformed"], 0, "{s}");
+    // Every frame reached the board, inside the limits, with rising
+    // sequence numbers, and was acknowledged.
+    assert_eq!(log.outside, 0);
+    assert_eq!(log.bad_lines, 0);
+    assert_eq!(log.frames.len() as u64, frames);
+    assert_eq!(s["board"]["sent"], frames);
+    assert_eq!(s["board"]["acknowledged"], frames, "{s}");
+    assert!(
+        log.frames
+            .windows(2)
+            .all(|w| w[1].seq() == w[0].seq().wrapping_add(1))
+    );
+    // The hand moved: the sweep passes both bounds of Table 3.3, so the
+    // index servo went from open (0°) to its final 130°.
+    let index: Vec<u16> = log.frames.iter().map(|f| f.pulses()[1]).collect();
+    let (lo, hi) = (index.iter().min().unwrap(), index.iter().max().unwrap());
+    assert_eq!((*lo, *hi), inmoov_limits()[1]);
+}
+
+#[test]
+fn garbage_truncated_and_overlong_lines_are_counted_and_skipped() {
+    let d = dir("garbage");
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let stop = Arc::new(AtomicBool::new(false));
+    // Every tenth line is bad, in one of four ways; 400 lines in all.
+    let bad = |k: usize| k % 10 == 9;
+    let cable = plug(&glove_link);
+    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
+    let run = map("inmoov", &glove_link, Some(&board_link), 3.5);
+    let glove = play(cable, 400, stop.clone(), move |k| {
+        if !bad(k) {
+            return inmoov_line(k);
+        }
+        match (k / 10) % 4 {
+            0 if k % 20 == 9 => b"\x00\xff\xfe garbage \x07\n".to_vec(),
+            0 => b"hello world\n".to_vec(),
+            1 => b"0.45,0.47\n".to_vec(),
+            2 => format!("{}\n", "0.5,".repeat(300)).into_bytes(),
+            _ => b"0.4,0.5,nope,0.5,0.5\n".to_vec(),
+        }
+    });
+    let (ok, out, err) = finish(run);
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    drop(glove.join().unwrap());
+    assert!(ok, "{err}");
+    let s = summary(&out);
+    assert_eq!(s["frames"], 360, "{s}\n{err}");
+    assert_eq!(s["malformed"], 40, "{s}");
+    assert_eq!(s["too_long"], 10, "{s}");
+    assert!(err.contains("malformed line"), "{err}");
+    assert_eq!(log.frames.len(), 360);
+    assert_eq!(log.outside, 0);
+}
+
+#[test]
+fn a_wrong_analog_maximum_is_refused_with_a_hint() {
+    let d = dir("analog-max");
+    let profile = d.join("avr.toml");
+    // A LucidGloves profile for an AVR (1023) while the glove is an ESP32.
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../profiles/lucidgloves.toml"
+    ))
+    .unwrap()
+    .replace("analog_max = 4095", "analog_max = 1023")
+    .replace("[0, 4095]", "[0, 1023]");
+    std::fs::write(&profile, text).unwrap();
+    let glove_link = d.join("glove");
+    let stop = Arc::new(AtomicBool::new(false));
+    // Curls sweep 0..4095: the lines above 1023 are refused.
+    let cable = plug(&glove_link);
+    let run = map(profile.to_str().unwrap(), &glove_link, None, 2.5);
+    let glove = play(cable, 300, stop.clone(), |k| {
+        let c = (k * 41) % 4096;
+        format!("A{c}B{c}C{c}D{c}E{c}\n").into_bytes()
+    });
+    let (ok, out, err) = finish(run);
+    stop.store(true, Ordering::SeqCst);
+    drop(glove.join().unwrap());
+    assert!(ok, "{err}");
+    let s = summary(&out);
+    let frames = s["frames"].as_u64().unwrap();
+    let above = s["above_analog_max"].as_u64().unwrap();
+    // The counts k·41 mod 4096 up to 1023, for k < 300.
+    let within = (0..300).filter(|k| (k * 41) % 4096 <= 1023).count() as u64;
+    assert_eq!((frames, above), (within, 300 - within), "{s}");
+    assert!(err.contains("analog maximum"), "{err}");
+    // Every command printed is inside the InMoov servo ranges.
+    for line in out.lines().filter(|l| l.starts_with("{\"t\"")) {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        for (k, name) in ["thumb", "index", "middle", "ring", "little"]
+            .iter()
+            .enumerate()
+        {
+            let deg = v["deg"][format!("{name} servo")].as_f64().unwrap();
+            assert!((0.0..=FINAL_DEG[k]).contains(&deg), "{line}");
+        }
+    }
+}
+
+/// `phalanx simulate-glove` on a new pseudo-terminal linked at `link`,
+/// for `seconds`; returns once the link is there. The glove runs in its
+/// own process, so that when it exits its pseudo-terminal closes, as an
+/// unplugged USB cable does (a pair made in this process would stay open
+/// in `phalanx map`, which inherits it).
+fn simulated_glove(link: &Path, seconds: f64) -> Child {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args(["simulate-glove", "--profile", "inmoov", "--rate", "100"])
+        .args([
+            "--link",
+            link.to_str().unwrap(),
+            "--seconds",
+            &seconds.to_string(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.as_mut().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("glove on /dev/"), "{first}");
+    child
+}
+
+#[test]
+fn the_session_survives_an_unplugged_and_replugged_glove() {
+    let d = dir("replug");
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
+    // First cable: 1.5 s, then unplugged; 0.7 s later, plugged in again
+    // under the same name until after `map` stops.
+    let mut first = simulated_glove(&glove_link, 1.5);
+    let run = map("inmoov", &glove_link, Some(&board_link), 5.0);
+    assert!(first.wait().unwrap().success());
+    std::thread::sleep(Duration::from_millis(700));
+    let mut second = simulated_glove(&glove_link, 3.5);
+    let (ok, out, err) = finish(run);
+    assert!(second.wait().unwrap().success());
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    assert!(ok, "{err}");
+    let s = summary(&out);
+    assert_eq!(s["disconnects"], 1, "{s}");
+    assert_eq!(s["reconnects"], 1, "{s}");
+    assert!(
+        err.contains("glove disconnected") && err.contains("reconnected"),
+        "{err}"
+    );
+    // Frames of both cables (100 a second) reached the board, in limits.
+    let frames = s["frames"].as_u64().unwrap();
+    assert!(frames > 200 && frames <= 500, "{s}");
+    assert!(s["longest_gap_s"].as_f64().unwrap() >= 0.7, "{s}");
+    assert_eq!(log.frames.len() as u64, frames);
+    assert_eq!(log.outside, 0);
+}
+
+#[test]
+fn a_board_that_never_answers_fails_the_run_and_still_gets_safe_frames() {
+    let d = dir("silent");
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let cable = plug(&glove_link);
+    let b = board(plug(&board_link), inmoov_limits(), false, stop.clone());
+    let run = map("inmoov", &glove_link, Some(&board_link), 1.5);
+    let glove = play(cable, 100_000, stop.clone(), inmoov_line);
+    let (ok, out, err) = finish(run);
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    drop(glove.join().unwrap());
+    assert!(!ok, "a silent board is a failed run");
+    assert!(err.contains("acknowledged none"), "{err}");
+    let s = summary(&out);
+    assert_eq!(s["board"]["acknowledged"], 0, "{s}");
+    assert!(s["board"]["unanswered"].as_u64().unwrap() > 0, "{s}");
+    assert!(!log.frames.is_empty());
+    assert_eq!(log.outside, 0);
+}
+
+/// Streams `line(k)` from a glove through `map --profile profile` to a
+/// board with the InMoov limits; the summary and what the board saw.
+fn stream_to_board(
+    profile: &str,
+    line: impl Fn(usize) -> Vec<u8> + Send + 'static,
+) -> (serde_json::Value, BoardLog) {
+    let d = dir(&format!("stream-{}", profile.len()));
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let cable = plug(&glove_link);
+    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
+    let run = map(profile, &glove_link, Some(&board_link), 1.5);
+    let glove = play(cable, 100_000, stop.clone(), line);
+    let (ok, out, err) = finish(run);
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    drop(glove.join().unwrap());
+    assert!(ok, "{err}");
+    (summary(&out), log)
+}
+
+#[test]
+fn opengloves_alpha_and_legacy_gloves_drive_the_inmoov_hand_inside_its_limits() {
+    // LucidGloves on an ESP32: alpha curls sweeping 0..4095 and back.
+    let sweep = |k: usize| ((k as f64 * 0.05).sin() * 0.5 + 0.5) * 4095.0;
+    let (s, log) = stream_to_board("lucidgloves", move |k| {
+        let c = sweep(k).round() as u32;
+        format!("A{c}B{c}C{c}D{c}E{c}F2048G2048\n").into_bytes()
+    });
+    assert_eq!(s["malformed"], 0, "{s}");
+    assert!(s["frames"].as_u64().unwrap() > 50, "{s}");
+    assert_eq!(log.outside, 0);
+    assert_eq!(log.frames.len() as u64, s["frames"].as_u64().unwrap());
+    // A full sweep: every servo went from open to its final angle.
+    for (servo, limits) in inmoov_limits().into_iter().enumerate() {
+        let p: Vec<u16> = log.frames.iter().map(|f| f.pulses()[servo]).collect();
+        assert_eq!((*p.iter().min().unwrap(), *p.iter().max().unwrap()), limits);
+    }
+
+    // The same glove on an AVR, in the legacy encoding (13 fields).
+    let d = dir("legacy");
+    let profile = d.join("legacy.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../profiles/lucidgloves.toml"
+    ))
+    .unwrap()
+    .replace("encoding = \"opengloves\"", "encoding = \"legacy\"")
+    .replace("analog_max = 4095", "analog_max = 1023")
+    .replace("[0, 4095]", "[0, 1023]");
+    std::fs::write(&profile, text).unwrap();
+    let (s, log) = stream_to_board(profile.to_str().unwrap(), move |k| {
+        let c = (sweep(k) * 1023.0 / 4095.0).round() as u32;
+        format!("{c}&{c}&{c}&{c}&{c}&512&512&0&0&0&0&0&0\n").into_bytes()
+    });
+    assert_eq!(s["malformed"], 0, "{s}");
+    assert!(s["frames"].as_u64().unwrap() > 50, "{s}");
+    assert_eq!(log.outside, 0);
+    let thumb: Vec<u16> = log.frames.iter().map(|f| f.pulses()[0]).collect();
+    assert_eq!(*thumb.iter().max().unwrap(), inmoov_limits()[0].1);
+}
