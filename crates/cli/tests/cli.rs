@@ -1,0 +1,738 @@
+//! Every subcommand of `phalanx` as a user runs it, with its error paths:
+//! status, stdout and stderr. Expected numbers come from the papers
+//! (Table 1 of 000, Eq. (1) and (4) of 001) or from the data the test
+//! writes, not from the code under test.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use assert_cmd::Command;
+use phalanx::glove::{BendModel, HandMapping, Source};
+use phalanx::io::Recorder;
+use phalanx::learn::Regressor;
+use phalanx::math::Persist;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+fn phalanx() -> Command {
+    let mut c = Command::cargo_bin("phalanx").unwrap();
+    c.timeout(Duration::from_secs(60));
+    c
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("phalanx-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Runs and returns (success, stdout, stderr).
+fn run(cmd: &mut Command) -> (bool, String, String) {
+    let out = cmd.output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text.lines().last().unwrap()).unwrap()
+}
+
+const INMOOV: [&str; 5] = ["thumb", "index", "middle", "ring", "little"];
+
+/// Writes a session of `frames` frames at 50 Hz, `value(t, channel)`.
+fn session(path: &Path, channels: &[&str], frames: usize, value: impl Fn(f64, usize) -> f64) {
+    let names: Vec<String> = channels.iter().map(|c| c.to_string()).collect();
+    let mut r = Recorder::create(path, &names, &[], &[]).unwrap();
+    for k in 0..frames {
+        let t = k as f64 / 50.0;
+        let v: Vec<f64> = (0..channels.len()).map(|c| value(t, c)).collect();
+        r.record(Duration::from_secs_f64(t), &v, &[], &[]).unwrap();
+    }
+}
+
+/// InMoov readings sweeping each channel between `LO[c]` and `HI[c]`
+/// volts once a second.
+const LO: [f64; 5] = [0.30, 0.35, 0.31, 0.32, 0.25];
+const HI: [f64; 5] = [0.66, 0.64, 0.62, 0.63, 0.56];
+fn inmoov_sweep(t: f64, c: usize) -> f64 {
+    let s = 0.5 - 0.5 * (std::f64::consts::TAU * t).cos();
+    LO[c] + (HI[c] - LO[c]) * s
+}
+
+#[test]
+fn every_subcommand_shows_an_example_in_its_help() {
+    for sub in [
+        "ports",
+        "simulate-glove",
+        "record",
+        "calibrate",
+        "train",
+        "map",
+        "kb",
+        "fk",
+        "ik",
+    ] {
+        let (ok, out, _) = run(phalanx().args([sub, "--help"]));
+        assert!(ok, "{sub}");
+        assert!(out.contains("Example"), "{sub} --help: {out}");
+        assert!(
+            out.contains(&format!("phalanx {sub}")),
+            "{sub} --help: {out}"
+        );
+    }
+    let (ok, _, err) = run(phalanx().arg("nonsense"));
+    assert!(!ok);
+    assert!(err.contains("nonsense"), "{err}");
+}
+
+#[test]
+fn ports_lists_as_json() {
+    let (ok, out, err) = run(phalanx().args(["ports", "--json"]));
+    assert!(ok, "{err}");
+    assert!(json(&out).is_array(), "{out}");
+}
+
+#[test]
+fn map_replays_a_session_as_json_lines_inside_the_servo_ranges() {
+    let d = dir("map-replay");
+    let s = d.join("s.csv");
+    session(&s, &INMOOV, 120, inmoov_sweep);
+    let (ok, out, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--dry-run",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 121, "a line per frame and the summary");
+    assert_eq!(lines[120]["summary"]["frames"], 120);
+    // Table 3.1 of 002: 0 to 90° thumb, 130° index; Eq. (3.4): 500 µs + 1500 µs per 180°.
+    let mut index_max: f64 = 0.0;
+    for l in &lines[..120] {
+        let thumb = l["deg"]["thumb servo"].as_f64().unwrap();
+        let index = l["deg"]["index servo"].as_f64().unwrap();
+        assert!(
+            (0.0..=90.0).contains(&thumb) && (0.0..=130.0).contains(&index),
+            "{l}"
+        );
+        let pulse = l["pulse_us"]["index servo"].as_f64().unwrap();
+        assert!(
+            (pulse - (500.0 + index / 180.0 * 1500.0)).abs() < 1e-6,
+            "{l}"
+        );
+        index_max = index_max.max(index);
+    }
+    // The sweep passes the bent bound of Table 3.3: the index closes fully.
+    assert_eq!(index_max, 130.0);
+
+    // Another glove's session is refused, naming the channels.
+    let (ok, _, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "telesar",
+        "--replay",
+        path(&s),
+        "--dry-run",
+    ]));
+    assert!(!ok);
+    assert!(err.contains("thumb, index, middle, ring, little"), "{err}");
+}
+
+#[test]
+fn map_errors_are_clear() {
+    let (ok, _, err) = run(phalanx().args(["map", "--profile", "inmoov", "--replay", "x.csv"]));
+    assert!(!ok);
+    assert!(
+        err.contains("--servo-port") && err.contains("--dry-run"),
+        "{err}"
+    );
+    let (ok, _, err) = run(phalanx().args(["map", "--profile", "nosuch", "--dry-run"]));
+    assert!(!ok);
+    assert!(
+        err.contains("nosuch") && err.contains("inmoov, telesar"),
+        "{err}"
+    );
+    let (ok, _, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "inmoov",
+        "--replay",
+        "/nonexistent/s.csv",
+        "--dry-run",
+    ]));
+    assert!(!ok);
+    assert!(err.contains("/nonexistent/s.csv"), "{err}");
+    let (ok, _, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "inmoov",
+        "--port",
+        "/nonexistent/tty",
+        "--dry-run",
+        "--reset-wait-ms",
+        "0",
+    ]));
+    assert!(!ok);
+    assert!(err.contains("/nonexistent/tty"), "{err}");
+    let (ok, _, err) = run(phalanx().args(["map", "--profile", "extra-fingers", "--dry-run"]));
+    assert!(!ok);
+    assert!(err.contains("hand.regressor"), "{err}");
+    // A profile file with a typo in a key.
+    let d = dir("bad-profile");
+    let p = d.join("p.toml");
+    std::fs::write(
+        &p,
+        "format = \"phalanx-profile\"\nversion = 1\n[glove]\nencodng = \"legacy\"\n",
+    )
+    .unwrap();
+    let (ok, _, err) = run(phalanx().args(["map", "--profile", path(&p), "--dry-run"]));
+    assert!(!ok);
+    assert!(err.contains("encodng"), "{err}");
+}
+
+#[test]
+fn record_copies_a_replayed_session() {
+    let d = dir("record");
+    let (s, copy) = (d.join("s.csv"), d.join("copy.csv"));
+    session(&s, &INMOOV, 80, inmoov_sweep);
+    let (ok, out, err) = run(phalanx().args([
+        "record",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--out",
+        path(&copy),
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    assert_eq!(json(&out)["frames"], 80);
+    let (a, b) = (
+        std::fs::read_to_string(&s).unwrap(),
+        std::fs::read_to_string(&copy).unwrap(),
+    );
+    assert_eq!(a, b, "the same header, times and values");
+    // A frame limit stops early.
+    let (ok, out, _) = run(phalanx().args([
+        "record",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--out",
+        path(&copy),
+        "--frames",
+        "10",
+        "--json",
+    ]));
+    assert!(ok);
+    assert_eq!(json(&out)["frames"], 10);
+    let (ok, _, err) = run(phalanx().args(["record", "--profile", "inmoov", "--out", path(&copy)]));
+    assert!(!ok);
+    assert!(err.contains("--port"), "{err}");
+}
+
+#[test]
+fn calibrate_sets_the_inmoov_bounds_to_the_recorded_range() {
+    let d = dir("calibrate-inmoov");
+    let (s, out_file) = (d.join("s.csv"), d.join("hand.json"));
+    session(&s, &INMOOV, 500, inmoov_sweep);
+    let (ok, out, err) = run(phalanx().args([
+        "calibrate",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--yes",
+        "--seconds",
+        "2",
+        "--out",
+        path(&out_file),
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    for (c, ch) in v["channels"].as_array().unwrap().iter().enumerate() {
+        assert!((ch["min"].as_f64().unwrap() - LO[c]).abs() < 1e-12, "{ch}");
+        assert!((ch["max"].as_f64().unwrap() - HI[c]).abs() < 1e-12, "{ch}");
+    }
+    // Volts fall as a finger bends (Table 3.1): flat is the high reading.
+    let m = HandMapping::load(&out_file).unwrap();
+    for (c, o) in m.outputs().iter().enumerate() {
+        let Source::Channel {
+            model: BendModel::Linear(l),
+            ..
+        } = o.source()
+        else {
+            panic!()
+        };
+        let (flat, bent) = l.bounds();
+        assert!(
+            (flat - HI[c]).abs() < 1e-12 && (bent - LO[c]).abs() < 1e-12,
+            "{:?}",
+            l.bounds()
+        );
+    }
+    // The calibrated mapping drives `map`.
+    let (ok, out, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "inmoov",
+        "--mapping",
+        path(&out_file),
+        "--replay",
+        path(&s),
+        "--fast",
+        "--dry-run",
+        "--frames",
+        "3",
+    ]));
+    assert!(ok, "{err}");
+    assert_eq!(out.lines().count(), 3);
+}
+
+#[test]
+fn calibrate_asks_to_confirm_and_can_redo_or_quit() {
+    let d = dir("calibrate-ask");
+    let (s, out_file) = (d.join("s.csv"), d.join("hand.json"));
+    session(&s, &INMOOV, 500, inmoov_sweep);
+    let args = [
+        "calibrate",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--seconds",
+        "1.5",
+        "--out",
+        path(&out_file),
+    ];
+    // Enter, redo, Enter, yes.
+    let (ok, _, err) = run(phalanx().args(args).write_stdin("\nr\n\ny\n"));
+    assert!(ok, "{err}");
+    assert_eq!(err.matches("keep this calibration?").count(), 2, "{err}");
+    assert!(err.contains("round 2"), "{err}");
+    assert!(out_file.exists());
+    std::fs::remove_file(&out_file).unwrap();
+    let (ok, _, err) = run(phalanx().args(args).write_stdin("\nq\n"));
+    assert!(!ok);
+    assert!(err.contains("abandoned"), "{err}");
+    assert!(!out_file.exists(), "nothing written on quit");
+    let (ok, _, err) = run(phalanx().args(args).write_stdin(""));
+    assert!(!ok);
+    assert!(err.contains("--yes"), "{err}");
+    // A glove whose thumb never moves: every round is refused.
+    let still = d.join("still.csv");
+    session(&still, &INMOOV, 500, |t, c| {
+        if c == 0 { 0.5 } else { inmoov_sweep(t, c) }
+    });
+    let (ok, _, err) = run(phalanx().args([
+        "calibrate",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&still),
+        "--fast",
+        "--yes",
+        "--seconds",
+        "1",
+        "--out",
+        path(&out_file),
+    ]));
+    assert!(!ok);
+    assert!(err.contains("\"thumb\" moved over 0"), "{err}");
+}
+
+#[test]
+fn calibrate_fits_the_telesar_ok_sign() {
+    const CHANNELS: [&str; 14] = [
+        "thumb knuckle",
+        "thumb middle",
+        "thumb-index",
+        "index knuckle",
+        "index middle",
+        "index-middle",
+        "middle knuckle",
+        "middle middle",
+        "middle-ring",
+        "ring knuckle",
+        "ring middle",
+        "ring-little",
+        "little knuckle",
+        "little middle",
+    ];
+    let d = dir("calibrate-telesar");
+    let (s, out_file) = (d.join("s.csv"), d.join("telesar.json"));
+    // 0-5.3 s: every sensor sweeps 1.0-2.4 V (section 2.1 of 001); then
+    // 1.5 s open hand (1.0 V), then 1.5 s OK sign, the index middle
+    // sensor at 1.7 V: a normalised 0.5 by Eq. (1).
+    session(&s, &CHANNELS, 415, |t, c| {
+        if t < 5.3 {
+            1.0 + 1.4 * (0.5 - 0.5 * (std::f64::consts::PI * t).cos())
+        } else if t < 6.8 || c != 4 {
+            1.0
+        } else {
+            1.7
+        }
+    });
+    let (ok, out, err) = run(phalanx().args([
+        "calibrate",
+        "--profile",
+        "telesar",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--yes",
+        "--seconds",
+        "5",
+        "--settle-seconds",
+        "0.25",
+        "--out",
+        path(&out_file),
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    assert_eq!(v["channels"].as_array().unwrap().len(), 14);
+    assert_eq!(
+        (
+            v["channels"][4]["min"].as_f64(),
+            v["channels"][4]["max"].as_f64()
+        ),
+        (Some(1.0), Some(2.4))
+    );
+    // Eq. (4): θ = A + B·asin(n); open (n = 0) at 0 and the OK sign
+    // (n = 0.5) at 65° give A = 0, B = 65° / 30° (radians per radian).
+    let fit = &v["ok_sign"][0];
+    assert_eq!(fit["output"], "J7");
+    assert!(fit["a"].as_f64().unwrap().abs() < 1e-9, "{fit}");
+    assert!(
+        (fit["b"].as_f64().unwrap() - 65.0 / 30.0).abs() < 1e-9,
+        "{fit}"
+    );
+    let m = HandMapping::load(&out_file).unwrap();
+    assert!(m.calibration().is_some());
+    // An OK-sign angle for an output without an arcsin model is refused.
+    let (ok, _, err) = run(phalanx().args([
+        "calibrate",
+        "--profile",
+        "telesar",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--yes",
+        "--ok-sign",
+        "index distal=40",
+        "--out",
+        path(&out_file),
+    ]));
+    assert!(!ok);
+    assert!(err.contains("index distal"), "{err}");
+}
+
+#[test]
+fn train_fits_a_network_and_saves_it() {
+    let d = dir("train");
+    let (data, net) = (d.join("data.csv"), d.join("net.json"));
+    let mut text = String::from("x,noise,y\n");
+    for k in 0..40 {
+        let x = f64::from(k) / 39.0;
+        text.push_str(&format!("{x},{},{}\n", (k % 3) as f64, (3.0 * x).sin()));
+    }
+    std::fs::write(&data, text).unwrap();
+    let (ok, out, err) = run(phalanx().args([
+        "train",
+        "--data",
+        path(&data),
+        "--inputs",
+        "x",
+        "--outputs",
+        "y",
+        "--hidden",
+        "6",
+        "--split",
+        "all",
+        "--epochs",
+        "300",
+        "--out",
+        path(&net),
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    assert!(v["all"]["r"].as_f64().unwrap() > 0.999, "{v}");
+    assert!(v["epochs"].as_u64().unwrap() <= 300);
+    let r = Regressor::load(&net).unwrap();
+    let y = r.predict(&[0.5]).unwrap()[0];
+    assert!((y - 1.5f64.sin()).abs() < 0.02, "{y}");
+    // A validation split and the backprop trainer run too.
+    let (ok, out, err) = run(phalanx().args([
+        "train",
+        "--data",
+        path(&data),
+        "--inputs",
+        "x",
+        "--outputs",
+        "y",
+        "--trainer",
+        "backprop",
+        "--epochs",
+        "50",
+        "--out",
+        path(&net),
+    ]));
+    assert!(ok, "{err}");
+    assert!(out.contains("validation") && out.contains("test"), "{out}");
+    // Errors name what is wrong.
+    let (ok, _, err) = run(phalanx().args([
+        "train",
+        "--data",
+        path(&data),
+        "--inputs",
+        "nope",
+        "--outputs",
+        "y",
+        "--out",
+        path(&net),
+    ]));
+    assert!(!ok);
+    assert!(err.contains("nope"), "{err}");
+    let (ok, _, err) = run(phalanx().args([
+        "train",
+        "--data",
+        path(&data),
+        "--inputs",
+        "x",
+        "--outputs",
+        "y",
+        "--trainer",
+        "sgd",
+        "--out",
+        path(&net),
+    ]));
+    assert!(!ok);
+    assert!(err.contains("sgd"), "{err}");
+}
+
+#[test]
+fn kb_exports_adds_predicts_and_reports_leave_one_out() {
+    let d = dir("kb");
+    let kb = d.join("kb.csv");
+    let (ok, _, err) = run(phalanx().args(["kb", "export", "--out", path(&kb)]));
+    assert!(ok, "{err}");
+    let (ok, out, err) = run(phalanx().args([
+        "kb",
+        "add",
+        "--kb",
+        path(&kb),
+        "--label",
+        "drum",
+        "--shape",
+        "cylinder",
+        "--diameter",
+        "300",
+        "--height",
+        "300",
+        "--location",
+        "20",
+        "--pattern",
+        "10,20,30,40,50",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    assert_eq!(json(&out)["records"], 29, "Appendix C's 28 and one more");
+    let (ok, out, err) = run(phalanx().args([
+        "kb",
+        "predict",
+        "--kb",
+        path(&kb),
+        "--k",
+        "1",
+        "--diameter",
+        "300",
+        "--height",
+        "300",
+        "--location",
+        "20",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    for (f, want) in [
+        ("thumb", 10.0),
+        ("index", 20.0),
+        ("middle", 30.0),
+        ("ring", 40.0),
+        ("little", 50.0),
+    ] {
+        assert_eq!(v["deg"][f].as_f64(), Some(want), "{v}");
+    }
+    assert_eq!(v["extrapolated"], false);
+    // Far outside the sizes of the base: flagged.
+    let (ok, out, _) = run(phalanx().args([
+        "kb",
+        "predict",
+        "--diameter",
+        "900",
+        "--height",
+        "10",
+        "--location",
+        "1",
+    ]));
+    assert!(ok);
+    assert!(out.contains("outside the sizes"), "{out}");
+    let (ok, out, err) = run(phalanx().args(["kb", "loo", "--json"]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    assert_eq!(v["records"], 28);
+    for f in v["fingers"].as_array().unwrap() {
+        assert!(f["within"].as_u64().unwrap() <= 28 && f["mean_abs_deg"].as_f64().unwrap() >= 0.0);
+    }
+    // Bad patterns are refused and leave the file as it was.
+    let before = std::fs::read_to_string(&kb).unwrap();
+    for pattern in ["10,20,30,40", "10,20,30,40,500", "10,20,nan,40,50"] {
+        let (ok, _, err) = run(phalanx().args([
+            "kb",
+            "add",
+            "--kb",
+            path(&kb),
+            "--label",
+            "bad",
+            "--diameter",
+            "1",
+            "--height",
+            "1",
+            "--location",
+            "1",
+            "--pattern",
+            pattern,
+        ]));
+        assert!(!ok, "{pattern}");
+        assert!(
+            err.contains("pattern") || err.contains("servo"),
+            "{pattern}: {err}"
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&kb).unwrap(), before);
+}
+
+#[test]
+fn fk_and_ik_of_the_robotic_thumb() {
+    // Table 1 of 000: links of 25, 75 and 116 mm; stretched out, the tip
+    // is 0.216 m along x.
+    let (ok, out, err) =
+        run(phalanx().args(["fk", "--preset", "robotic-thumb", "--q", "0,0,0", "--json"]));
+    assert!(ok, "{err}");
+    let p = json(&out)["position_m"].clone();
+    assert!((p[0].as_f64().unwrap() - 0.216).abs() < 1e-12, "{p}");
+    let (ok, out, _) = run(phalanx().args([
+        "fk",
+        "--preset",
+        "robotic-thumb",
+        "--q",
+        "0.2,0.6,0.9",
+        "--json",
+    ]));
+    assert!(ok);
+    let target = json(&out)["position_m"].clone();
+    let t: Vec<String> = (0..3)
+        .map(|i| target[i].as_f64().unwrap().to_string())
+        .collect();
+    let (ok, out, err) = run(phalanx().args([
+        "ik",
+        "--preset",
+        "robotic-thumb",
+        "--target",
+        &t.join(","),
+        "--start",
+        "0.1,0.5,0.5",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    assert_eq!(v["status"], "Converged");
+    // The joints found reach the target.
+    let q: Vec<String> = v["q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap().to_string())
+        .collect();
+    let (_, out, _) = run(phalanx().args([
+        "fk",
+        "--preset",
+        "robotic-thumb",
+        "--q",
+        &q.join(","),
+        "--json",
+    ]));
+    let reached = json(&out)["position_m"].clone();
+    for i in 0..3 {
+        assert!((reached[i].as_f64().unwrap() - target[i].as_f64().unwrap()).abs() < 1e-4);
+    }
+    // Out of reach: the closest joints, and a failing status.
+    let (ok, out, err) =
+        run(phalanx().args(["ik", "--preset", "robotic-thumb", "--target", "1,1,1"]));
+    assert!(!ok);
+    assert!(
+        out.contains("q = ") && err.contains("not reached"),
+        "{out}{err}"
+    );
+    // Degrees in and out.
+    let (ok, out, _) =
+        run(phalanx().args(["fk", "--preset", "robotic-thumb", "--deg", "--q", "0,0,0"]));
+    assert!(ok && out.contains("0.216000"), "{out}");
+    // Errors.
+    for (args, needle) in [
+        (
+            vec!["fk", "--preset", "robotic-thumb", "--q", "0,0"],
+            "length",
+        ),
+        (
+            vec!["fk", "--preset", "robotic-thumb", "--q", "0,nan,0"],
+            "not finite",
+        ),
+        (vec!["fk", "--preset", "hand", "--q", "0"], "robotic-thumb"),
+        (vec!["fk", "--q", "0"], "--preset"),
+        (
+            vec!["ik", "--preset", "robotic-thumb", "--target", "1,1"],
+            "three",
+        ),
+        (
+            vec!["ik", "--preset", "robotic-thumb", "--target", "1e300,0,0"],
+            "target",
+        ),
+    ] {
+        let (ok, _, err) = run(phalanx().args(&args));
+        assert!(!ok, "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn simulate_glove_rejects_bad_rates() {
+    for rate in ["0", "-5", "nan", "1e9"] {
+        let rate = format!("--rate={rate}");
+        let (ok, _, err) = run(phalanx().args(["simulate-glove", "--profile", "inmoov", &rate]));
+        assert!(!ok, "{rate}");
+        assert!(err.contains("--rate"), "{rate}: {err}");
+    }
+}
