@@ -31,6 +31,6 @@ pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
 pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
 pub use phalanx_wire as wire;
 pub use pipeline::LivePipeline;
-pub use record::{MAX_ROW, Pace, Recorder, Replay};
+pub use record::{MAX_ROW, MAX_SESSION_TIME_S, Pace, Recorder, Replay};
 pub use serial::{SerialGlove, SerialSettings, ports};
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

@@ -158,10 +158,10 @@ const MAX_WAIT: Duration = Duration::from_millis(100);
 /// A session file read back as a [`GloveSource`]: its `raw:` columns are
 /// the channels and its times the frames' times, so the pipeline cannot
 /// tell it from the glove.
-#[derive(Debug)]
 pub struct Replay {
-    reader: BufReader<File>,
-    path: PathBuf,
+    reader: Box<dyn BufRead + Send>,
+    /// What the session is called in errors: its path.
+    name: String,
     channels: Vec<String>,
     bends: Vec<String>,
     commands: Vec<String>,
@@ -176,6 +176,21 @@ pub struct Replay {
     stats: Stats,
 }
 
+impl core::fmt::Debug for Replay {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Replay")
+            .field("name", &self.name)
+            .field("channels", &self.channels)
+            .field("line", &self.line)
+            .field("pace", &self.pace)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The latest frame time a session may hold, seconds (about 31 years):
+/// beyond it, times would overflow the clock.
+pub const MAX_SESSION_TIME_S: f64 = 1e9;
+
 /// Intervals between replayed frames longer than this count as gaps, as
 /// [`crate::SerialSettings::new`] counts them live.
 const REPLAY_GAP: Duration = Duration::from_millis(100);
@@ -188,14 +203,27 @@ impl Replay {
     /// [`Error::Io`] when it cannot be read, [`Error::Session`] when its
     /// header is not a session header.
     pub fn open(path: impl AsRef<Path>, pace: Pace) -> Result<Self> {
-        let path = path.as_ref().to_path_buf();
-        let file = File::open(&path).map_err(Error::io(format!(
+        let path = path.as_ref();
+        let file = File::open(path).map_err(Error::io(format!(
             "reading session file {}",
             path.display()
         )))?;
+        Self::from_reader(BufReader::new(file), path.display().to_string(), pace)
+    }
+
+    /// Reads a session from any reader; `name` stands for it in errors.
+    ///
+    /// # Errors
+    ///
+    /// As [`Replay::open`].
+    pub fn from_reader(
+        reader: impl BufRead + Send + 'static,
+        name: impl Into<String>,
+        pace: Pace,
+    ) -> Result<Self> {
         let mut replay = Self {
-            reader: BufReader::new(file),
-            path,
+            reader: Box::new(reader),
+            name: name.into(),
             channels: Vec::new(),
             bends: Vec::new(),
             commands: Vec::new(),
@@ -237,7 +265,7 @@ impl Replay {
     fn bad(&self, reason: String) -> Error {
         Error::Session {
             line: self.line.max(1),
-            reason: format!("{}: {reason}", self.path.display()),
+            reason: format!("{}: {reason}", self.name),
         }
     }
 
@@ -250,10 +278,7 @@ impl Replay {
         let n = (&mut self.reader)
             .take(limit)
             .read_until(b'\n', &mut row)
-            .map_err(Error::io(format!(
-                "reading session file {}",
-                self.path.display()
-            )))?;
+            .map_err(Error::io(format!("reading session file {}", self.name)))?;
         self.line += 1;
         if n > MAX_ROW {
             return Err(self.bad(format!("row longer than {MAX_ROW} bytes")));
@@ -308,9 +333,9 @@ impl Replay {
                 self.values.len()
             )));
         }
-        if !(self.values[0].is_finite() && self.values[0] >= 0.0) {
+        if !(0.0..=MAX_SESSION_TIME_S).contains(&self.values[0]) {
             return Err(self.bad(format!(
-                "time {} is not a finite, non-negative number",
+                "time {:?} is not a number of seconds in [0, {MAX_SESSION_TIME_S:e}]",
                 self.values[0]
             )));
         }

@@ -124,6 +124,9 @@ fn broken_files_name_the_line() {
         ("time_s,raw:a\n0,x\n", "\"x\" is not a number"),
         ("time_s,raw:a\nNaN,1\n", "time NaN"),
         ("time_s,raw:a\n-1,1\n", "time -1"),
+        // Beyond what a clock holds: an error, not an overflow.
+        ("time_s,raw:a\n1e308,1\n", "time 1e308"),
+        ("time_s,raw:a\ninf,1\n", "time inf"),
     ];
     for (text, want) in rows {
         let p = path("badrow.csv");
@@ -132,6 +135,14 @@ fn broken_files_name_the_line() {
         let e = replay.next_event(&mut Frame::default()).unwrap_err();
         assert!(matches!(e, Error::Session { line: 2, .. }), "{e}");
         assert!(e.to_string().contains(want), "{e}");
+        // From any reader too, named in errors as the caller says.
+        let reader = std::io::Cursor::new(text.as_bytes().to_vec());
+        let mut replay = Replay::from_reader(reader, "piped", Pace::Recorded).unwrap();
+        let e = replay.next_event(&mut Frame::default()).unwrap_err();
+        assert!(
+            e.to_string().contains("piped") && e.to_string().contains(want),
+            "{e}"
+        );
     }
     let p = path("names.csv");
     assert!(Recorder::create(&p, &names(&["a,b"]), &[], &[]).is_err());
