@@ -145,6 +145,9 @@ fn default_ack_timeout_ms() -> u64 {
     100
 }
 
+/// The longest wait for a board to restart, ms.
+pub(crate) const MAX_RESET_WAIT_MS: u64 = 60_000;
+
 /// The longest profile file read, bytes.
 const MAX_PROFILE_BYTES: u64 = 1 << 20;
 
@@ -188,8 +191,41 @@ impl Profile {
             );
         }
         profile.base = base.to_path_buf();
+        profile.check_settings()?;
         profile.glove_format()?;
         Ok(profile)
+    }
+
+    /// Serial settings inside what hardware uses, so that no setting
+    /// stalls a session or sizes a buffer past reason.
+    fn check_settings(&self) -> Result<()> {
+        let (g, b) = (&self.glove, &self.bridge);
+        let checks: [(&str, u64, (u64, u64)); 6] = [
+            ("glove.baud", u64::from(g.baud), (1, 4_000_000)),
+            ("bridge.baud", u64::from(b.baud), (1, 4_000_000)),
+            (
+                "glove.max_line",
+                g.max_line as u64,
+                (16, phalanx::io::MAX_LINE_CAP as u64),
+            ),
+            (
+                "glove.reset_wait_ms",
+                g.reset_wait_ms,
+                (0, MAX_RESET_WAIT_MS),
+            ),
+            (
+                "bridge.reset_wait_ms",
+                b.reset_wait_ms,
+                (0, MAX_RESET_WAIT_MS),
+            ),
+            ("bridge.ack_timeout_ms", b.ack_timeout_ms, (1, 10_000)),
+        ];
+        for (name, v, (lo, hi)) in checks {
+            if !(lo..=hi).contains(&v) {
+                bail!("{name} = {v}: must lie in {lo}..={hi}");
+            }
+        }
+        Ok(())
     }
 
     fn resolve(&self, path: &Path) -> PathBuf {
@@ -358,6 +394,23 @@ mod tests {
         assert!(format!("{e:#}").contains("phalanx-profile"), "{e:#}");
         let e = Profile::parse(&format!("{good}\nbogus = 1\n"), false, Path::new(".")).unwrap_err();
         assert!(format!("{e:#}").contains("bogus"), "{e:#}");
+        for (from, to, name) in [
+            (
+                "reset_wait_ms = 2000\n\n[hand]",
+                "reset_wait_ms = 99999999\n\n[hand]",
+                "glove.reset_wait_ms",
+            ),
+            (
+                "ack_timeout_ms = 100",
+                "ack_timeout_ms = 0",
+                "bridge.ack_timeout_ms",
+            ),
+            ("baud = 115200\n# An", "baud = 0\n# An", "glove.baud"),
+        ] {
+            assert!(good.contains(from), "{from}");
+            let e = Profile::parse(&good.replacen(from, to, 1), false, Path::new(".")).unwrap_err();
+            assert!(format!("{e:#}").contains(name), "{e:#}");
+        }
     }
 
     #[test]

@@ -30,7 +30,7 @@ pub(crate) struct SourceArgs {
     pub(crate) fast: bool,
     /// Wait after opening the port, ms (the profile's `reset_wait_ms` by
     /// default: an Arduino restarts when its port opens).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=crate::profile::MAX_RESET_WAIT_MS))]
     pub(crate) reset_wait_ms: Option<u64>,
 }
 
