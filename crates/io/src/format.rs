@@ -3,9 +3,7 @@
 
 use crate::error::{Error, Result};
 use phalanx_math::Finger;
-use phalanx_wire::{
-    AnalogMax, Buttons, Delimited, GloveInput, Info, Packet, WireError, alpha, legacy,
-};
+use phalanx_wire::{AnalogMax, Buttons, Delimited, GloveInput, Info, WireError, alpha, legacy};
 
 /// One value of an OpenGloves line, by the channel name that selects it.
 ///
@@ -254,13 +252,16 @@ impl GloveFormat {
             }
         };
         match &self.kind {
-            Kind::Alpha(max, map) => match alpha::decode(line, *max)? {
-                Packet::Input(input) => {
-                    read_all(&input, map, values);
-                    Ok(LineKind::Frame)
+            Kind::Alpha(max, map) => {
+                let mut input = GloveInput::default();
+                match alpha::decode_into(line, *max, &mut input)? {
+                    None => {
+                        read_all(&input, map, values);
+                        Ok(LineKind::Frame)
+                    }
+                    Some(info) => Ok(LineKind::Info(info)),
                 }
-                Packet::Info(info) => Ok(LineKind::Info(info)),
-            },
+            }
             Kind::Legacy(max, map) => {
                 let input = legacy::decode(line, *max)?;
                 read_all(&input, map, values);

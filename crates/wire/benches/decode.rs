@@ -3,11 +3,12 @@
 //! regex peer is `benches/alpha_regex.py`, run in the same sitting
 //! (docs/performance.md).
 
-#![allow(clippy::unwrap_used, clippy::panic)]
+#![allow(clippy::unwrap_used, clippy::panic, clippy::print_stdout)]
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 use phalanx_wire::{AnalogMax, Packet, alpha};
 use std::hint::black_box;
+use std::time::Instant;
 
 /// Lines a LucidGloves-style glove prints: five curls, five splays,
 /// changing from line to line.
@@ -86,6 +87,15 @@ fn decode(c: &mut Criterion) {
             }
         })
     });
+    g.bench_function("phalanx_wire_decode_into", |b| {
+        let mut input = phalanx_wire::GloveInput::default();
+        b.iter(|| {
+            for l in &lines {
+                alpha::decode_into(black_box(l), AnalogMax::ESP32, &mut input).unwrap();
+                black_box(&input);
+            }
+        })
+    });
     g.bench_function("naive_split_parse_floor", |b| {
         b.iter(|| {
             for t in &text {
@@ -96,5 +106,61 @@ fn decode(c: &mut Criterion) {
     g.finish();
 }
 
+/// The VM drifts by 2-4x within minutes, more than the gaps measured
+/// here: so the three decoders also run in alternating rounds, and the
+/// median of each round's ratio to the floor is printed.
+fn interleaved() {
+    let lines = lines();
+    let text: Vec<String> = lines
+        .iter()
+        .map(|l| String::from_utf8(l.clone()).unwrap())
+        .collect();
+    let mut input = phalanx_wire::GloveInput::default();
+    let per_line = |run: &mut dyn FnMut()| {
+        let t = Instant::now();
+        for _ in 0..40 {
+            run();
+        }
+        t.elapsed().as_secs_f64() / (40 * lines.len()) as f64
+    };
+    let (mut decode, mut into, mut floor) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..301 {
+        let f = per_line(&mut || {
+            for t in &text {
+                black_box(naive(black_box(t)));
+            }
+        });
+        let d = per_line(&mut || {
+            for l in &lines {
+                black_box(alpha::decode(black_box(l), AnalogMax::ESP32).unwrap());
+            }
+        });
+        let i = per_line(&mut || {
+            for l in &lines {
+                alpha::decode_into(black_box(l), AnalogMax::ESP32, &mut input).unwrap();
+                black_box(&input);
+            }
+        });
+        decode.push(d / f);
+        into.push(i / f);
+        floor.push(f);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "alternating rounds, medians: floor {:.1} ns per line; decode {:.2}x the floor, decode_into {:.2}x",
+        median(&mut floor) * 1e9,
+        median(&mut decode),
+        median(&mut into)
+    );
+}
+
 criterion_group!(benches, decode);
-criterion_main!(benches);
+
+fn main() {
+    benches();
+    interleaved();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -40,88 +40,98 @@ const FLAG_KEYS: [u8; 8] = *b"HIJKLMNO";
 const FINGER_KEYS: [u8; 5] = *b"ABCDE";
 const JOINT_KEYS: [u8; 4] = *b"ABCD";
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Key {
-    Curl(usize),
-    Splay(usize),
-    Joint(usize, usize),
-    Joystick(usize),
-    Trigger,
-    Flag(usize),
-    Info,
-    FirmwareVersion,
-    DeviceType,
-    Hand,
-}
+// Input keys as slots: one bit each in a `u64`, to find a key given
+// twice. 0–4 curls, 5–9 splays, 10–29 joints (4 per finger), 30–31
+// joystick, 32 trigger, 33–40 flags, 41 `Z`, 42–44 info values.
+const SPLAY: u8 = 5;
+const JOINT: u8 = 10;
+const JOYSTICK: u8 = 30;
+const TRIGGER: u8 = 32;
+const FLAG: u8 = 33;
+const INFO: u8 = 41;
+const FIRMWARE_VERSION: u8 = 42;
+const DEVICE_TYPE: u8 = 43;
+const HAND: u8 = 44;
+/// Slots of reading keys (flags included) and of info keys.
+const READINGS: u64 = (1 << INFO) - 1;
+const INFOS: u64 = 0xF << INFO;
 
-impl Key {
-    /// A distinct bit per key, to find keys given twice.
-    fn bit(self) -> u64 {
-        let n = match self {
-            Key::Curl(f) => f,
-            Key::Splay(f) => 5 + f,
-            Key::Joint(f, j) => 10 + 4 * f + j,
-            Key::Joystick(a) => 30 + a,
-            Key::Trigger => 32,
-            Key::Flag(b) => 33 + b,
-            Key::Info => 41,
-            Key::FirmwareVersion => 42,
-            Key::DeviceType => 43,
-            Key::Hand => 44,
+// Marks of `ONE_BYTE_KEY` for bytes that are no one-byte key.
+const OPEN: u8 = 0x80;
+const UNKNOWN: u8 = 0x81;
+const STRAY: u8 = 0x82;
+
+/// The slot of each byte as a one-byte key, or a mark: `(` opens a
+/// longer key, `Q`–`Y` are letters the encoding does not use, anything
+/// else is a stray byte. One lookup per key keeps decoding at the speed
+/// of a loop that checks nothing (docs/performance.md).
+const ONE_BYTE_KEY: [u8; 256] = {
+    let mut table = [STRAY; 256];
+    let mut b = 0;
+    while b < 256 {
+        let c = b as u8;
+        table[b] = match c {
+            b'A'..=b'E' => c - b'A',
+            b'F' | b'G' => JOYSTICK + (c - b'F'),
+            b'P' => TRIGGER,
+            b'H'..=b'O' => FLAG + (c - b'H'),
+            b'Z' => INFO,
+            b'Q'..=b'Y' => UNKNOWN,
+            b'(' => OPEN,
+            _ => STRAY,
         };
-        1 << n
+        b += 1;
     }
+    table
+};
 
-    fn takes_value(self) -> bool {
-        !matches!(self, Key::Flag(_) | Key::Info)
+/// The decimal at `body[*i..]`, advancing `*i` past its digits (0 when
+/// there are none); `None` when it exceeds `u32::MAX`.
+#[inline(always)]
+fn digits_u32(body: &[u8], i: &mut usize) -> Option<u32> {
+    // Up to ten digits cannot overflow a u64: check once after them.
+    let mut value: u64 = 0;
+    let mut n = 0;
+    while n < 10 {
+        match body.get(*i + n) {
+            Some(&b) if b.is_ascii_digit() => value = value * 10 + u64::from(b - b'0'),
+            _ => break,
+        }
+        n += 1;
     }
-
-    fn is_info(self) -> bool {
-        matches!(
-            self,
-            Key::Info | Key::FirmwareVersion | Key::DeviceType | Key::Hand
-        )
+    *i += n;
+    // More digits (leading zeros, or an overflow): one at a time.
+    while let Some(&b) = body.get(*i).filter(|b| b.is_ascii_digit()) {
+        value = value * 10 + u64::from(b - b'0');
+        if value > u64::from(u32::MAX) {
+            return None;
+        }
+        *i += 1;
     }
+    u32::try_from(value).ok()
 }
 
-fn position(keys: &[u8], b: u8) -> Option<usize> {
-    keys.iter().position(|&k| k == b)
-}
-
-/// The key at the start of `bytes` (non-empty) and its length in bytes.
-fn input_key(bytes: &[u8], offset: usize) -> Result<(Key, usize), WireError> {
-    let first = bytes[0];
-    if first == b'(' {
-        let close = bytes
-            .iter()
-            .take(5)
-            .position(|&b| b == b')')
-            .ok_or(WireError::at(offset, ErrorKind::UnclosedKey))?;
-        let inner = &bytes[1..close];
-        let key = match *inner {
-            [f, b'B'] => position(&FINGER_KEYS, f).map(Key::Splay),
-            [f, b'A', j] => position(&FINGER_KEYS, f)
-                .zip(position(&JOINT_KEYS, j))
-                .map(|(f, j)| Key::Joint(f, j)),
-            [b'Z', b'V'] => Some(Key::FirmwareVersion),
-            [b'Z', b'G'] => Some(Key::DeviceType),
-            [b'Z', b'H'] => Some(Key::Hand),
-            _ => None,
-        };
-        return key
-            .map(|k| (k, close + 1))
-            .ok_or(WireError::at(offset, ErrorKind::UnknownKey));
+/// The slot and length of the key in parentheses at the start of `bytes`
+/// (which starts with `(`): the first `)` within five bytes closes it.
+fn paren_key(bytes: &[u8]) -> Result<(u8, usize), ErrorKind> {
+    // A splay, the common case: `(` finger `B` `)`.
+    if let [_, f @ b'A'..=b'E', b'B', b')', ..] = *bytes {
+        return Ok((SPLAY + (f - b'A'), 4));
     }
-    let key = match first {
-        b'A'..=b'E' => Key::Curl(usize::from(first - b'A')),
-        b'F' | b'G' => Key::Joystick(usize::from(first - b'F')),
-        b'P' => Key::Trigger,
-        b'H'..=b'O' => Key::Flag(usize::from(first - b'H')),
-        b'Z' => Key::Info,
-        b'Q'..=b'Y' => return Err(WireError::at(offset, ErrorKind::UnknownKey)),
-        other => return Err(WireError::at(offset, ErrorKind::UnexpectedByte(other))),
+    let close = bytes
+        .iter()
+        .take(5)
+        .position(|&b| b == b')')
+        .ok_or(ErrorKind::UnclosedKey)?;
+    let slot = match bytes[1..close] {
+        [f @ b'A'..=b'E', b'B'] => SPLAY + (f - b'A'),
+        [f @ b'A'..=b'E', b'A', j @ b'A'..=b'D'] => JOINT + 4 * (f - b'A') + (j - b'A'),
+        [b'Z', b'V'] => FIRMWARE_VERSION,
+        [b'Z', b'G'] => DEVICE_TYPE,
+        [b'Z', b'H'] => HAND,
+        _ => return Err(ErrorKind::UnknownKey),
     };
-    Ok((key, 1))
+    Ok((slot, close + 1))
 }
 
 /// Decodes one line from a glove. Trailing `\r`, `\n` and surrounding
@@ -148,61 +158,96 @@ fn input_key(bytes: &[u8], offset: usize) -> Result<(Key, usize), WireError> {
 /// (or a value after a flag), a value above `max`, or an info key in a
 /// line of readings.
 pub fn decode(line: &[u8], max: AnalogMax) -> Result<Packet, WireError> {
+    let mut input = GloveInput::default();
+    Ok(match decode_into(line, max, &mut input)? {
+        Some(info) => Packet::Info(info),
+        None => Packet::Input(input),
+    })
+}
+
+/// [`decode`] into a frame the caller keeps from line to line, so that a
+/// stream is read without copying frames: `input` is cleared, then
+/// filled; an info packet is returned as `Some` (and leaves `input`
+/// cleared).
+///
+/// ```
+/// use phalanx_wire::{alpha, AnalogMax, GloveInput};
+/// let mut input = GloveInput::default();
+/// for line in [&b"A10B20\n"[..], b"A30\n"] {
+///     assert_eq!(alpha::decode_into(line, AnalogMax::AVR, &mut input)?, None);
+/// }
+/// assert_eq!((input.curl[0], input.curl[1]), (Some(30), None));
+/// # Ok::<(), phalanx_wire::WireError>(())
+/// ```
+///
+/// # Errors
+///
+/// As [`decode`]; `input` then holds what came before the error.
+pub fn decode_into(
+    line: &[u8],
+    max: AnalogMax,
+    input: &mut GloveInput,
+) -> Result<Option<Info>, WireError> {
+    *input = GloveInput::default();
     let (start, body) = trim(line);
     if body.is_empty() {
         return Err(WireError::at(start, ErrorKind::Empty));
     }
-    let mut input = GloveInput::default();
     let mut info = Info::default();
-    let (mut seen, mut readings, mut infos) = (0u64, false, false);
+    let mut seen = 0u64;
     let mut i = 0;
-    while i < body.len() {
+    while let Some(&first) = body.get(i) {
         let key_at = start + i;
-        let (key, len) = input_key(&body[i..], key_at)?;
-        if seen & key.bit() != 0 {
+        let (slot, len) = match ONE_BYTE_KEY[usize::from(first)] {
+            OPEN => paren_key(&body[i..]).map_err(|kind| WireError::at(key_at, kind))?,
+            UNKNOWN => return Err(WireError::at(key_at, ErrorKind::UnknownKey)),
+            STRAY => return Err(WireError::at(key_at, ErrorKind::UnexpectedByte(first))),
+            slot => (slot, 1),
+        };
+        let bit = 1u64 << slot;
+        if seen & bit != 0 {
             return Err(WireError::at(key_at, ErrorKind::DuplicateKey));
         }
-        seen |= key.bit();
-        if key.is_info() {
-            infos = true;
-        } else {
-            readings = true;
-        }
-        if readings && infos {
+        seen |= bit;
+        if seen & READINGS != 0 && seen & INFOS != 0 {
             return Err(WireError::at(key_at, ErrorKind::MixedPacket));
         }
         i += len;
         let value_at = start + i;
-        let value = match (key.takes_value(), leading_u32(&body[i..], value_at)?) {
-            (true, Some((v, n))) => {
-                i += n;
-                v
+        let digits = i;
+        let value = digits_u32(body, &mut i).ok_or(WireError::at(value_at, ErrorKind::Overflow))?;
+        let has_value = i > digits;
+        if (FLAG..=INFO).contains(&slot) {
+            if has_value {
+                return Err(WireError::at(
+                    value_at,
+                    ErrorKind::UnexpectedByte(body[digits]),
+                ));
             }
-            (true, None) => return Err(WireError::at(value_at, ErrorKind::MissingValue)),
-            (false, None) => 0,
-            (false, Some(_)) => {
-                return Err(WireError::at(value_at, ErrorKind::UnexpectedByte(body[i])));
+            if slot < INFO {
+                input.buttons = input.buttons.with(Buttons::ALL[usize::from(slot - FLAG)]);
             }
-        };
-        let reading = || max.check(value, value_at).map(Some);
-        match key {
-            Key::Curl(f) => input.curl[f] = reading()?,
-            Key::Splay(f) => input.splay[f] = reading()?,
-            Key::Joint(f, j) => input.joints[f][j] = reading()?,
-            Key::Joystick(a) => input.joystick[a] = reading()?,
-            Key::Trigger => input.trigger = reading()?,
-            Key::Flag(b) => input.buttons = input.buttons.with(Buttons::ALL[b]),
-            Key::Info => {}
-            Key::FirmwareVersion => info.firmware_version = Some(value),
-            Key::DeviceType => info.device_type = Some(value),
-            Key::Hand => info.hand = Some(value),
+            continue;
+        }
+        if !has_value {
+            return Err(WireError::at(value_at, ErrorKind::MissingValue));
+        }
+        if slot < FLAG {
+            max.check(value, value_at)?;
+        }
+        let s = usize::from(slot);
+        match slot {
+            0..SPLAY => input.curl[s] = Some(value),
+            SPLAY..JOINT => input.splay[s - 5] = Some(value),
+            JOINT..JOYSTICK => input.joints[(s - 10) / 4][(s - 10) % 4] = Some(value),
+            JOYSTICK..TRIGGER => input.joystick[s - 30] = Some(value),
+            TRIGGER => input.trigger = Some(value),
+            FIRMWARE_VERSION => info.firmware_version = Some(value),
+            DEVICE_TYPE => info.device_type = Some(value),
+            _ => info.hand = Some(value),
         }
     }
-    Ok(if infos {
-        Packet::Info(info)
-    } else {
-        Packet::Input(input)
-    })
+    Ok((seen & INFOS != 0).then_some(info))
 }
 
 /// Encodes a frame of readings as a glove sends it, ending in `\n`: per
@@ -446,8 +491,59 @@ fn write_hundredths(w: &mut Writer<'_>, value: f32) -> Result<(), WireError> {
 }
 
 #[cfg(test)]
+#[path = "alpha_reference.rs"]
+mod reference;
+
+#[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The digits at the start of `bytes` read one at a time.
+    fn plain_digits(bytes: &[u8]) -> (Option<u32>, usize) {
+        let n = bytes.iter().take_while(|b| b.is_ascii_digit()).count();
+        let mut v: u64 = 0;
+        for &b in &bytes[..n] {
+            v = v * 10 + u64::from(b - b'0');
+            if v > u64::from(u32::MAX) {
+                return (None, 0);
+            }
+        }
+        (u32::try_from(v).ok(), n)
+    }
+
+    proptest! {
+        // Lines of the encoding's own bytes, so that most reach deep into
+        // the decoder: the same packet, or the same error at the same byte.
+        #[test]
+        fn decodes_as_the_reference_decoder(
+            line in prop::collection::vec(prop::sample::select(&b"ABCDEFGHIJKLMNOPQZ()0123456789 \r\n\xff"[..]), 0..40),
+            avr in any::<bool>(),
+        ) {
+            let max = if avr { AnalogMax::AVR } else { AnalogMax::ESP32 };
+            prop_assert_eq!(decode(&line, max), reference::decode(&line, max), "{:?}", String::from_utf8_lossy(&line));
+        }
+
+        // Any bytes, and digit runs of every length with any byte after.
+        #[test]
+        fn ten_at_a_time_reads_digits_as_one_at_a_time(
+            bytes in prop::collection::vec(any::<u8>(), 0..24),
+            digits in "[0-9]{0,12}",
+            after in any::<u8>(),
+        ) {
+            let mut run = digits.into_bytes();
+            run.push(after);
+            for case in [&bytes[..], &run[..]] {
+                let mut i = 0;
+                let got = digits_u32(case, &mut i);
+                let (want, n) = plain_digits(case);
+                prop_assert_eq!(got, want, "{:?}", case);
+                if want.is_some() {
+                    prop_assert_eq!(i, n, "{:?}", case);
+                }
+            }
+        }
+    }
 
     fn input(line: &[u8], max: AnalogMax) -> GloveInput {
         match decode(line, max) {
