@@ -363,22 +363,7 @@ fn calibrate_asks_to_confirm_and_can_redo_or_quit() {
 
 #[test]
 fn calibrate_fits_the_telesar_ok_sign() {
-    const CHANNELS: [&str; 14] = [
-        "thumb knuckle",
-        "thumb middle",
-        "thumb-index",
-        "index knuckle",
-        "index middle",
-        "index-middle",
-        "middle knuckle",
-        "middle middle",
-        "middle-ring",
-        "ring knuckle",
-        "ring middle",
-        "ring-little",
-        "little knuckle",
-        "little middle",
-    ];
+    const CHANNELS: [&str; 14] = phalanx::sensors::presets::telesar::CHANNELS;
     let d = dir("calibrate-telesar");
     let (s, out_file) = (d.join("s.csv"), d.join("telesar.json"));
     // 0-5.3 s: every sensor sweeps 1.0-2.4 V (section 2.1 of 001); then

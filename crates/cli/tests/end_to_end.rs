@@ -119,10 +119,11 @@ struct Running {
     banner: String,
 }
 
-/// Starts `phalanx map` between the two links for `seconds`, and waits
-/// until it has opened the glove (its first line on stderr), so that no
-/// line written after this is lost.
-fn map(profile: &str, glove: &Path, servo: Option<&Path>, seconds: f64) -> Running {
+/// Starts `phalanx map` between the two links until `limit` (its
+/// `--seconds` or `--frames` arguments), and waits until it has opened
+/// the glove (its first line on stderr), so that no line written after
+/// this is lost.
+fn map(profile: &str, glove: &Path, servo: Option<&Path>, limit: &[&str]) -> Running {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_phalanx"));
     cmd.args([
         "map",
@@ -133,7 +134,7 @@ fn map(profile: &str, glove: &Path, servo: Option<&Path>, seconds: f64) -> Runni
         "--json",
     ])
     .args(["--port", glove.to_str().unwrap()])
-    .args(["--seconds", &seconds.to_string()]);
+    .args(limit);
     match servo {
         Some(s) => cmd.args(["--servo-port", s.to_str().unwrap()]),
         None => cmd.arg("--dry-run"),
@@ -221,21 +222,55 @@ fn inmoov_line(k: usize) -> Vec<u8> {
     format!("{}\r\n", v.join(",")).into_bytes()
 }
 
-#[test]
-fn a_streaming_glove_moves_the_board_inside_its_limits() {
-    let d = dir("stream");
+/// One run through a board: the glove plays `lines` lines of `line(k)`
+/// (or until `map` stops), `map --profile profile` runs until `limit`,
+/// the board answers or not.
+struct Through {
+    ok: bool,
+    summary: serde_json::Value,
+    stderr: String,
+    board: BoardLog,
+}
+
+fn through_board(
+    name: &str,
+    profile: &str,
+    limit: &[&str],
+    answer: bool,
+    lines: usize,
+    line: impl Fn(usize) -> Vec<u8> + Send + 'static,
+) -> Through {
+    let d = dir(name);
     let (glove_link, board_link) = (d.join("glove"), d.join("board"));
     let stop = Arc::new(AtomicBool::new(false));
     let cable = plug(&glove_link);
-    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
-    let run = map("inmoov", &glove_link, Some(&board_link), 2.0);
-    let glove = play(cable, 100_000, stop.clone(), inmoov_line);
-    let (ok, out, err) = finish(run);
+    let b = board(plug(&board_link), inmoov_limits(), answer, stop.clone());
+    let run = map(profile, &glove_link, Some(&board_link), limit);
+    let glove = play(cable, lines, stop.clone(), line);
+    let (ok, out, stderr) = finish(run);
     stop.store(true, Ordering::SeqCst);
-    let log = b.join().unwrap();
+    let board = b.join().unwrap();
     drop(glove.join().unwrap());
-    assert!(ok, "{err}");
-    let s = summary(&out);
+    Through {
+        ok,
+        summary: summary(&out),
+        stderr,
+        board,
+    }
+}
+
+#[test]
+fn a_streaming_glove_moves_the_board_inside_its_limits() {
+    let run = through_board(
+        "stream",
+        "inmoov",
+        &["--seconds", "2"],
+        true,
+        100_000,
+        inmoov_line,
+    );
+    assert!(run.ok, "{}", run.stderr);
+    let (s, log) = (run.summary, run.board);
     let frames = s["frames"].as_u64().unwrap();
     assert!(frames > 50, "{s}");
     assert_eq!(s["malformed"], 0, "{s}");
@@ -260,32 +295,24 @@ fn a_streaming_glove_moves_the_board_inside_its_limits() {
 
 #[test]
 fn garbage_truncated_and_overlong_lines_are_counted_and_skipped() {
-    let d = dir("garbage");
-    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
-    let stop = Arc::new(AtomicBool::new(false));
-    // Every tenth line is bad, in one of four ways; 400 lines in all.
-    let bad = |k: usize| k % 10 == 9;
-    let cable = plug(&glove_link);
-    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
-    let run = map("inmoov", &glove_link, Some(&board_link), 3.5);
-    let glove = play(cable, 400, stop.clone(), move |k| {
+    // Every tenth line is bad, in one of four ways, from the first; 400
+    // lines, the last good: `map` stops at the 360th frame, after them all.
+    let bad = |k: usize| k % 10 == 0;
+    let limit = ["--frames", "360", "--seconds", "60"];
+    let run = through_board("garbage", "inmoov", &limit, true, 400, move |k| {
         if !bad(k) {
             return inmoov_line(k);
         }
         match (k / 10) % 4 {
-            0 if k % 20 == 9 => b"\x00\xff\xfe garbage \x07\n".to_vec(),
+            0 if k % 20 == 0 => b"\x00\xff\xfe garbage \x07\n".to_vec(),
             0 => b"hello world\n".to_vec(),
             1 => b"0.45,0.47\n".to_vec(),
             2 => format!("{}\n", "0.5,".repeat(300)).into_bytes(),
             _ => b"0.4,0.5,nope,0.5,0.5\n".to_vec(),
         }
     });
-    let (ok, out, err) = finish(run);
-    stop.store(true, Ordering::SeqCst);
-    let log = b.join().unwrap();
-    drop(glove.join().unwrap());
-    assert!(ok, "{err}");
-    let s = summary(&out);
+    let (s, log, err) = (run.summary, run.board, run.stderr);
+    assert!(run.ok, "{err}");
     assert_eq!(s["frames"], 360, "{s}\n{err}");
     assert_eq!(s["malformed"], 40, "{s}");
     assert_eq!(s["too_long"], 10, "{s}");
@@ -309,11 +336,17 @@ fn a_wrong_analog_maximum_is_refused_with_a_hint() {
     std::fs::write(&profile, text).unwrap();
     let glove_link = d.join("glove");
     let stop = Arc::new(AtomicBool::new(false));
-    // Curls sweep 0..4095: the lines above 1023 are refused.
+    // Curls sweep 0..4095 over 300 lines: those above 1023 are refused.
+    // Then lines of zeros, until `map` has had every line in range and
+    // one zero line.
+    let sweep = |k: usize| (k * 41) % 4096;
+    let within = (0..300).filter(|&k| sweep(k) <= 1023).count() as u64;
+    let frames = (within + 1).to_string();
     let cable = plug(&glove_link);
-    let run = map(profile.to_str().unwrap(), &glove_link, None, 2.5);
-    let glove = play(cable, 300, stop.clone(), |k| {
-        let c = (k * 41) % 4096;
+    let limit = ["--frames", frames.as_str(), "--seconds", "60"];
+    let run = map(profile.to_str().unwrap(), &glove_link, None, &limit);
+    let glove = play(cable, 100_000, stop.clone(), move |k| {
+        let c = if k < 300 { sweep(k) } else { 0 };
         format!("A{c}B{c}C{c}D{c}E{c}\n").into_bytes()
     });
     let (ok, out, err) = finish(run);
@@ -323,9 +356,7 @@ fn a_wrong_analog_maximum_is_refused_with_a_hint() {
     let s = summary(&out);
     let frames = s["frames"].as_u64().unwrap();
     let above = s["above_analog_max"].as_u64().unwrap();
-    // The counts k·41 mod 4096 up to 1023, for k < 300.
-    let within = (0..300).filter(|k| (k * 41) % 4096 <= 1023).count() as u64;
-    assert_eq!((frames, above), (within, 300 - within), "{s}");
+    assert_eq!((frames, above), (within + 1, 300 - within), "{s}");
     assert!(err.contains("analog maximum"), "{err}");
     // Every command printed is inside the InMoov servo ranges.
     for line in out.lines().filter(|l| l.starts_with("{\"t\"")) {
@@ -375,7 +406,12 @@ fn the_session_survives_an_unplugged_and_replugged_glove() {
     // First cable: 1.5 s, then unplugged; 0.7 s later, plugged in again
     // under the same name until after `map` stops.
     let mut first = simulated_glove(&glove_link, 1.5);
-    let run = map("inmoov", &glove_link, Some(&board_link), 5.0);
+    let run = map(
+        "inmoov",
+        &glove_link,
+        Some(&board_link),
+        &["--seconds", "5"],
+    );
     assert!(first.wait().unwrap().success());
     std::thread::sleep(Duration::from_millis(700));
     let mut second = simulated_glove(&glove_link, 3.5);
@@ -401,55 +437,40 @@ fn the_session_survives_an_unplugged_and_replugged_glove() {
 
 #[test]
 fn a_board_that_never_answers_fails_the_run_and_still_gets_safe_frames() {
-    let d = dir("silent");
-    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
-    let stop = Arc::new(AtomicBool::new(false));
-    let cable = plug(&glove_link);
-    let b = board(plug(&board_link), inmoov_limits(), false, stop.clone());
-    let run = map("inmoov", &glove_link, Some(&board_link), 1.5);
-    let glove = play(cable, 100_000, stop.clone(), inmoov_line);
-    let (ok, out, err) = finish(run);
-    stop.store(true, Ordering::SeqCst);
-    let log = b.join().unwrap();
-    drop(glove.join().unwrap());
-    assert!(!ok, "a silent board is a failed run");
+    let run = through_board(
+        "silent",
+        "inmoov",
+        &["--seconds", "1.5"],
+        false,
+        100_000,
+        inmoov_line,
+    );
+    let (s, log, err) = (run.summary, run.board, run.stderr);
+    assert!(!run.ok, "a silent board is a failed run");
     assert!(err.contains("acknowledged none"), "{err}");
-    let s = summary(&out);
     assert_eq!(s["board"]["acknowledged"], 0, "{s}");
     assert!(s["board"]["unanswered"].as_u64().unwrap() > 0, "{s}");
     assert!(!log.frames.is_empty());
     assert_eq!(log.outside, 0);
 }
 
-/// Streams `line(k)` from a glove through `map --profile profile` to a
-/// board with the InMoov limits; the summary and what the board saw.
-fn stream_to_board(
-    profile: &str,
-    line: impl Fn(usize) -> Vec<u8> + Send + 'static,
-) -> (serde_json::Value, BoardLog) {
-    let d = dir(&format!("stream-{}", profile.len()));
-    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
-    let stop = Arc::new(AtomicBool::new(false));
-    let cable = plug(&glove_link);
-    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
-    let run = map(profile, &glove_link, Some(&board_link), 1.5);
-    let glove = play(cable, 100_000, stop.clone(), line);
-    let (ok, out, err) = finish(run);
-    stop.store(true, Ordering::SeqCst);
-    let log = b.join().unwrap();
-    drop(glove.join().unwrap());
-    assert!(ok, "{err}");
-    (summary(&out), log)
-}
-
 #[test]
 fn opengloves_alpha_and_legacy_gloves_drive_the_inmoov_hand_inside_its_limits() {
     // LucidGloves on an ESP32: alpha curls sweeping 0..4095 and back.
     let sweep = |k: usize| ((k as f64 * 0.05).sin() * 0.5 + 0.5) * 4095.0;
-    let (s, log) = stream_to_board("lucidgloves", move |k| {
-        let c = sweep(k).round() as u32;
-        format!("A{c}B{c}C{c}D{c}E{c}F2048G2048\n").into_bytes()
-    });
+    let run = through_board(
+        "alpha",
+        "lucidgloves",
+        &["--seconds", "1.5"],
+        true,
+        100_000,
+        move |k| {
+            let c = sweep(k).round() as u32;
+            format!("A{c}B{c}C{c}D{c}E{c}F2048G2048\n").into_bytes()
+        },
+    );
+    assert!(run.ok, "{}", run.stderr);
+    let (s, log) = (run.summary, run.board);
     assert_eq!(s["malformed"], 0, "{s}");
     assert!(s["frames"].as_u64().unwrap() > 50, "{s}");
     assert_eq!(log.outside, 0);
@@ -472,10 +493,19 @@ fn opengloves_alpha_and_legacy_gloves_drive_the_inmoov_hand_inside_its_limits() 
     .replace("analog_max = 4095", "analog_max = 1023")
     .replace("[0, 4095]", "[0, 1023]");
     std::fs::write(&profile, text).unwrap();
-    let (s, log) = stream_to_board(profile.to_str().unwrap(), move |k| {
-        let c = (sweep(k) * 1023.0 / 4095.0).round() as u32;
-        format!("{c}&{c}&{c}&{c}&{c}&512&512&0&0&0&0&0&0\n").into_bytes()
-    });
+    let run = through_board(
+        "legacy-run",
+        profile.to_str().unwrap(),
+        &["--seconds", "1.5"],
+        true,
+        100_000,
+        move |k| {
+            let c = (sweep(k) * 1023.0 / 4095.0).round() as u32;
+            format!("{c}&{c}&{c}&{c}&{c}&512&512&0&0&0&0&0&0\n").into_bytes()
+        },
+    );
+    assert!(run.ok, "{}", run.stderr);
+    let (s, log) = (run.summary, run.board);
     assert_eq!(s["malformed"], 0, "{s}");
     assert!(s["frames"].as_u64().unwrap() > 50, "{s}");
     assert_eq!(log.outside, 0);

@@ -214,6 +214,20 @@ impl GloveFormat {
         })
     }
 
+    /// One value per channel, or a [`phalanx_wire::ErrorKind::FieldCount`].
+    fn check_width(&self, got: usize) -> Result<(), WireError> {
+        if got == self.names.len() {
+            return Ok(());
+        }
+        Err(WireError {
+            offset: 0,
+            kind: phalanx_wire::ErrorKind::FieldCount {
+                expected: self.names.len(),
+                got,
+            },
+        })
+    }
+
     /// The channel names, in frame order.
     pub fn channels(&self) -> &[String] {
         &self.names
@@ -237,15 +251,7 @@ impl GloveFormat {
     /// partly written. `values` of another length than the channels is
     /// a [`phalanx_wire::ErrorKind::FieldCount`].
     pub fn decode(&self, line: &[u8], values: &mut [f64]) -> Result<LineKind, WireError> {
-        if values.len() != self.names.len() {
-            return Err(WireError {
-                offset: 0,
-                kind: phalanx_wire::ErrorKind::FieldCount {
-                    expected: self.names.len(),
-                    got: values.len(),
-                },
-            });
-        }
+        self.check_width(values.len())?;
         let read_all = |input: &GloveInput, map: &[GloveValue], values: &mut [f64]| {
             for (v, m) in values.iter_mut().zip(map) {
                 *v = m.read(input);
@@ -291,15 +297,7 @@ impl GloveFormat {
     /// encoders (a count above the analog maximum, a legacy field not
     /// given, `out` too short).
     pub fn encode(&self, values: &[f64], out: &mut [u8]) -> Result<usize, WireError> {
-        if values.len() != self.names.len() {
-            return Err(WireError {
-                offset: 0,
-                kind: phalanx_wire::ErrorKind::FieldCount {
-                    expected: self.names.len(),
-                    got: values.len(),
-                },
-            });
-        }
+        self.check_width(values.len())?;
         let input = |map: &[GloveValue]| -> Result<GloveInput, WireError> {
             let mut input = GloveInput::default();
             for (&v, m) in values.iter().zip(map) {
