@@ -297,14 +297,14 @@ fn a_streaming_glove_moves_the_board_inside_its_limits() {
 fn garbage_truncated_and_overlong_lines_are_counted_and_skipped() {
     // Every tenth line is bad, in one of four ways, from the first; 400
     // lines, the last good: `map` stops at the 360th frame, after them all.
-    let bad = |k: usize| k % 10 == 0;
+    let bad = |k: usize| k.is_multiple_of(10);
     let limit = ["--frames", "360", "--seconds", "60"];
     let run = through_board("garbage", "inmoov", &limit, true, 400, move |k| {
         if !bad(k) {
             return inmoov_line(k);
         }
         match (k / 10) % 4 {
-            0 if k % 20 == 0 => b"\x00\xff\xfe garbage \x07\n".to_vec(),
+            0 if k.is_multiple_of(20) => b"\x00\xff\xfe garbage \x07\n".to_vec(),
             0 => b"hello world\n".to_vec(),
             1 => b"0.45,0.47\n".to_vec(),
             2 => format!("{}\n", "0.5,".repeat(300)).into_bytes(),
