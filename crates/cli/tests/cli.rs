@@ -153,6 +153,32 @@ fn map_replays_a_session_as_json_lines_inside_the_servo_ranges() {
 }
 
 #[test]
+fn a_profile_may_be_json() {
+    let d = dir("json-profile");
+    let (p, s) = (d.join("hand.json"), d.join("s.csv"));
+    std::fs::write(
+        &p,
+        r#"{"format": "phalanx-profile", "version": 1, "name": "InMoov from JSON",
+            "glove": {"encoding": "delimited", "channels": ["thumb", "index", "middle", "ring", "little"]},
+            "hand": {"preset": "inmoov"}}"#,
+    )
+    .unwrap();
+    session(&s, &INMOOV, 10, inmoov_sweep);
+    let (ok, out, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        path(&p),
+        "--replay",
+        path(&s),
+        "--fast",
+        "--dry-run",
+    ]));
+    assert!(ok, "{err}");
+    assert_eq!(out.lines().count(), 10);
+    assert!(err.contains("InMoov from JSON"), "{err}");
+}
+
+#[test]
 fn map_errors_are_clear() {
     let (ok, _, err) = run(phalanx().args(["map", "--profile", "inmoov", "--replay", "x.csv"]));
     assert!(!ok);
