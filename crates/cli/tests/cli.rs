@@ -707,6 +707,40 @@ fn fk_and_ik_of_the_robotic_thumb() {
         out.contains("q = ") && err.contains("not reached"),
         "{out}{err}"
     );
+    // The same chain from a URDF file, root to tool.
+    let d = dir("urdf");
+    let urdf = d.join("thumb.urdf");
+    phalanx::presets::extra_fingers::robotic_thumb()
+        .save_urdf(&urdf, "thumb")
+        .unwrap();
+    let (ok, out, err) = run(phalanx().args([
+        "fk",
+        "--urdf",
+        path(&urdf),
+        "--root",
+        "world",
+        "--tip",
+        "tool",
+        "--q",
+        "0,0,0",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let p = json(&out)["position_m"].clone();
+    assert!((p[0].as_f64().unwrap() - 0.216).abs() < 1e-12, "{p}");
+    let (ok, _, err) = run(phalanx().args([
+        "fk",
+        "--urdf",
+        path(&urdf),
+        "--root",
+        "world",
+        "--tip",
+        "nowhere",
+        "--q",
+        "0,0,0",
+    ]));
+    assert!(!ok);
+    assert!(err.contains("nowhere"), "{err}");
     // Degrees in and out.
     let (ok, out, _) =
         run(phalanx().args(["fk", "--preset", "robotic-thumb", "--deg", "--q", "0,0,0"]));
