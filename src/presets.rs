@@ -97,12 +97,12 @@ pub mod inmoov {
         phalanx_glove::ServoPwm::inmoov()
     }
 
-    /// Table 2.1: how each finger's joints follow its servo. The thesis
-    /// tabulates no thumb.
+    /// Table 2.1: how each finger's joints follow its servo (the thumb
+    /// has two joints).
     pub fn tendons() -> Hand<Option<phalanx_glove::TendonFinger>> {
         use phalanx_glove::TendonFinger;
         Hand {
-            thumb: None,
+            thumb: Some(TendonFinger::inmoov_thumb()),
             index: Some(TendonFinger::inmoov_index()),
             middle: Some(TendonFinger::inmoov_middle()),
             ring: Some(TendonFinger::inmoov_ring()),
@@ -186,7 +186,7 @@ mod tests {
     fn inmoov_presets_agree_on_the_servo_limits() {
         let kb = inmoov::knowledge_base();
         assert_eq!(kb.servo_limits(), &inmoov::servo_limits());
-        assert!(inmoov::tendons().thumb.is_none());
+        assert_eq!(inmoov::tendons().thumb.map(|t| t.joints()), Some(2));
         assert_eq!(inmoov::tendons().little.map(|t| t.joints()), Some(3));
     }
 }

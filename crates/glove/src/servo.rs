@@ -286,17 +286,27 @@ impl TendonFinger {
         )
     }
 
-    /// Pinky of Table 2.1 as printed: measured only up to 40° of servo
-    /// (its final angle in Table 3.1 is 90°), with joint 3 at 70° from 12°
-    /// on. Beyond 40° the table holds its last row.
+    /// Pinky ("pink finger") of Table 2.1, all five rows. Two things in
+    /// the printed table are odd, and kept as printed: the third joint
+    /// jumps to 70° by 12° of servo and stays there, while the second
+    /// joint stays at 0° until the final row (50° at 90°).
     pub fn inmoov_pinky() -> Self {
         Self::table(
-            &[0.0, 12.0, 30.0, 40.0],
+            &[0.0, 12.0, 30.0, 40.0, 90.0],
             &[
-                &[0.0, 10.0, 60.0, 80.0],
-                &[0.0, 0.0, 0.0, 0.0],
-                &[0.0, 70.0, 70.0, 70.0],
+                &[0.0, 10.0, 60.0, 80.0, 80.0],
+                &[0.0, 0.0, 0.0, 0.0, 50.0],
+                &[0.0, 70.0, 70.0, 70.0, 70.0],
             ],
+        )
+    }
+
+    /// Thumb of Table 2.1: two joints (the table's third column is "NA");
+    /// neither moves before 10° of servo.
+    pub fn inmoov_thumb() -> Self {
+        Self::table(
+            &[0.0, 10.0, 20.0, 90.0],
+            &[&[0.0, 0.0, 35.0, 60.0], &[0.0, 0.0, 0.0, 50.0]],
         )
     }
 
@@ -387,17 +397,113 @@ mod tests {
         assert!(p.angle(3.0).is_err());
     }
 
+    /// Table 2.1 of 002 as printed: per finger, servo angle and joint
+    /// angles, degrees.
+    const TABLE_2_1: [(&str, &[(f64, &[f64])]); 5] = [
+        (
+            "index",
+            &[
+                (0.0, &[0.0, 0.0, 0.0]),
+                (20.0, &[50.0, 0.0, 0.0]),
+                (35.0, &[80.0, 10.0, 0.0]),
+                (55.0, &[90.0, 20.0, 30.0]),
+                (130.0, &[90.0, 90.0, 45.0]),
+            ],
+        ),
+        (
+            "middle",
+            &[
+                (0.0, &[0.0, 0.0, 0.0]),
+                (30.0, &[60.0, 0.0, 0.0]),
+                (100.0, &[90.0, 10.0, 10.0]),
+                (175.0, &[90.0, 70.0, 30.0]),
+            ],
+        ),
+        (
+            "ring",
+            &[
+                (0.0, &[0.0, 0.0, 0.0]),
+                (30.0, &[60.0, 0.0, 0.0]),
+                (60.0, &[90.0, 10.0, 10.0]),
+                (130.0, &[90.0, 50.0, 30.0]),
+            ],
+        ),
+        (
+            "pinky",
+            &[
+                (0.0, &[0.0, 0.0, 0.0]),
+                (12.0, &[10.0, 0.0, 70.0]),
+                (30.0, &[60.0, 0.0, 70.0]),
+                (40.0, &[80.0, 0.0, 70.0]),
+                (90.0, &[80.0, 50.0, 70.0]),
+            ],
+        ),
+        (
+            "thumb",
+            &[
+                (0.0, &[0.0, 0.0]),
+                (10.0, &[0.0, 0.0]),
+                (20.0, &[35.0, 0.0]),
+                (90.0, &[60.0, 50.0]),
+            ],
+        ),
+    ];
+
+    fn finger(name: &str) -> TendonFinger {
+        match name {
+            "index" => TendonFinger::inmoov_index(),
+            "middle" => TendonFinger::inmoov_middle(),
+            "ring" => TendonFinger::inmoov_ring(),
+            "pinky" => TendonFinger::inmoov_pinky(),
+            _ => TendonFinger::inmoov_thumb(),
+        }
+    }
+
     #[test]
-    fn table_2_1_rows_and_inverses() {
+    fn every_row_of_table_2_1_forward() {
+        for (name, rows) in TABLE_2_1 {
+            let f = finger(name);
+            assert_eq!(f.joints(), rows[0].1.len(), "{name}");
+            for &(servo, joints) in rows {
+                assert_eq!(f.joints_deg(servo).unwrap(), joints, "{name} at {servo}°");
+            }
+            // Past the final position the last row holds.
+            let (last, joints) = rows[rows.len() - 1];
+            assert_eq!(f.joints_deg(last + 40.0).unwrap(), joints, "{name}");
+        }
+    }
+
+    #[test]
+    fn every_row_of_table_2_1_inverse_where_the_joint_rises() {
+        for (name, rows) in TABLE_2_1 {
+            let f = finger(name);
+            for joint in 0..rows[0].1.len() {
+                // The rows of the first strictly rising run of this joint.
+                let ys: Vec<f64> = rows.iter().map(|r| r.1[joint]).collect();
+                let Some(start) = ys.windows(2).position(|w| w[1] > w[0]) else {
+                    panic!("{name} joint {joint} never moves in Table 2.1");
+                };
+                let run = ys[start..].windows(2).take_while(|w| w[1] > w[0]).count();
+                for &(servo, joints) in &rows[start..=start + run] {
+                    let back = f.servo_deg_for(joint, joints[joint]).unwrap();
+                    assert_relative_eq!(back, servo, epsilon = 1e-9);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn table_2_1_inverses_between_rows_and_errors() {
         let m = TendonFinger::inmoov_middle();
-        assert_eq!(m.joints_deg(175.0).unwrap(), vec![90.0, 70.0, 30.0]);
-        assert_eq!(m.joints_deg(100.0).unwrap(), vec![90.0, 10.0, 10.0]);
-        assert_eq!(m.joints_deg(250.0).unwrap(), vec![90.0, 70.0, 30.0]);
         // Joint 2 of the middle finger rises from 30° of servo on.
         let s = m.servo_deg_for(1, 40.0).unwrap();
         assert_relative_eq!(m.joints_deg(s).unwrap()[1], 40.0, epsilon = 1e-9);
-        assert!(TendonFinger::inmoov_pinky().servo_deg_for(1, 10.0).is_err());
+        // The pinky's second joint moves only in the final row: 25° is
+        // half way from 40° to 90° of servo.
+        let p = TendonFinger::inmoov_pinky();
+        assert_relative_eq!(p.servo_deg_for(1, 25.0).unwrap(), 65.0, epsilon = 1e-9);
         assert!(m.servo_deg_for(5, 10.0).is_err());
+        assert!(TendonFinger::inmoov_thumb().servo_deg_for(2, 10.0).is_err());
         assert!(TendonFinger::new(&[0.0, 10.0], &[&[0.0]]).is_err());
     }
 }
