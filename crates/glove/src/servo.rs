@@ -397,9 +397,11 @@ mod tests {
         assert!(p.angle(3.0).is_err());
     }
 
-    /// Table 2.1 of 002 as printed: per finger, servo angle and joint
-    /// angles, degrees.
-    const TABLE_2_1: [(&str, &[(f64, &[f64])]); 5] = [
+    /// A row of Table 2.1: the servo angle and the joint angles, degrees.
+    type Row = (f64, &'static [f64]);
+
+    /// Table 2.1 of 002 as printed, finger by finger.
+    const TABLE_2_1: [(&str, &[Row]); 5] = [
         (
             "index",
             &[
