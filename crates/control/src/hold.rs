@@ -13,9 +13,10 @@ use phalanx_math::{Deg, check};
 /// | `force_threshold` | 9.3 | N, per fingertip FSR | section 3.2 of 000 |
 /// | `flex_release`, `force_release` | none | as above | hysteresis; not in the paper |
 ///
-/// Table 4 is an OR of the three comparisons (its eighth row, all three
-/// at threshold, is cut from the text of the paper and follows from the
-/// other seven).
+/// Table 4 is an OR of the three comparisons: of its eight rows, only
+/// the first (nothing at threshold) leaves the fingers free. The table
+/// compares with `≥`; the text says the force must be "more than 9.3 N",
+/// and the table's `≥` is followed.
 ///
 /// A NaN or infinite input counts as "at threshold": a broken sensor holds
 /// the fingers still rather than letting them move.
@@ -236,16 +237,25 @@ mod tests {
 
     #[test]
     fn all_eight_rows_of_table_4() {
-        // (x3 ≥ 115, F1 ≥ 9.3, F2 ≥ 9.3) → hold
-        for row in 0..8u8 {
-            let (a, b, c) = (row & 4 != 0, row & 2 != 0, row & 1 != 0);
+        // Table 4 as printed: x3 ≥ 115, F1 ≥ 9.3 N, F2 ≥ 9.3 N → active.
+        const TABLE_4: [(u8, u8, u8, bool); 8] = [
+            (0, 0, 0, false),
+            (0, 0, 1, true),
+            (0, 1, 0, true),
+            (0, 1, 1, true),
+            (1, 0, 0, true),
+            (1, 0, 1, true),
+            (1, 1, 0, true),
+            (1, 1, 1, true),
+        ];
+        for (x3, f1, f2, active) in TABLE_4 {
             let mut h = PositionHold::extra_fingers();
             let held = h.update(
-                if a { 115.0 } else { 114.9 },
-                if b { 9.3 } else { 9.29 },
-                if c { 20.0 } else { 0.0 },
+                if x3 == 1 { 115.0 } else { 114.9 },
+                if f1 == 1 { 9.3 } else { 9.29 },
+                if f2 == 1 { 20.0 } else { 0.0 },
             );
-            assert_eq!(held, a || b || c, "row {a} {b} {c}");
+            assert_eq!(held, active, "row {x3} {f1} {f2}");
         }
     }
 
