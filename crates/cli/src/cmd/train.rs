@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use phalanx::learn::{
     Activation, Backprop, Control, Dataset, Init, LevenbergMarquardt, Progress, Ratios, Regressor,
-    Split, Trainer, TrainingRecord,
+    Split, StopRules, Trainer, TrainingRecord,
 };
 use phalanx::math::Persist;
 
@@ -45,6 +45,11 @@ pub(crate) struct Args {
     /// Validation checks: epochs without improvement before stopping.
     #[arg(long, default_value_t = 6)]
     max_fail: usize,
+    /// The stopping criteria of the LabVIEW panel of 002 (MSE 1e-5,
+    /// change of MSE 1e-8, step 1e-8, 1000 epochs) instead of --epochs
+    /// and --goal.
+    #[arg(long, conflicts_with_all = ["epochs", "goal"])]
+    labview: bool,
     /// `random` (70/15/15, MATLAB's dividerand), `block` (the same in
     /// file order) or `all` (no validation or test set).
     #[arg(long, default_value = "random")]
@@ -83,7 +88,12 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         Init::NguyenWidrow { seed: args.seed },
     )?;
 
-    let bar = ProgressBar::new(args.epochs as u64);
+    let epochs = if args.labview {
+        StopRules::labview().epochs()
+    } else {
+        args.epochs
+    };
+    let bar = ProgressBar::new(epochs as u64);
     if let Ok(style) = ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg}") {
         bar.set_style(style);
     }
@@ -140,10 +150,12 @@ fn train_with<T: Trainer>(
     split: &Split,
     observer: &mut dyn phalanx::learn::Observer,
 ) -> Result<TrainingRecord> {
-    let trainer = trainer
-        .with_epochs(args.epochs)?
-        .with_goal(args.goal)?
-        .with_max_fail(args.max_fail)?;
+    let trainer = if args.labview {
+        trainer.with_stop_rules(StopRules::labview())
+    } else {
+        trainer.with_epochs(args.epochs)?.with_goal(args.goal)?
+    }
+    .with_max_fail(args.max_fail)?;
     Ok(trainer.train_observed(model, data, split, observer)?)
 }
 

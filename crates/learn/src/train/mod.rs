@@ -52,6 +52,12 @@ pub enum StopReason {
     /// The wall-clock limit `time` passed (MATLAB's "Maximum time
     /// elapsed").
     MaxTime,
+    /// Training performance changed by less than `min_delta` since the
+    /// epoch before (LabVIEW's "min delta MSE", 002).
+    MinDelta,
+    /// The last epoch moved the weights by less than `min_step`
+    /// (Euclidean norm; LabVIEW's "min step length", 002).
+    MinStep,
     /// The observer asked to stop.
     Stopped,
 }
@@ -65,6 +71,8 @@ pub enum StopReason {
 /// | `min_grad` | 1e-7 | ≥ 0 | stop below this gradient norm |
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
 /// | `time` | none (MATLAB: `inf`) | s | wall-clock limit of a run |
+/// | `min_delta` | 0 (off) | ≥ 0 | stop when the performance changes less than this in an epoch |
+/// | `min_step` | 0 (off) | ≥ 0 | stop when an epoch moves the weights less than this (norm) |
 /// | `performance` | MSE | MSE, SSE | what the goal and the record measure |
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -76,6 +84,8 @@ pub struct StopRules {
     max_fail: usize,
     time: Option<Duration>,
     performance: Performance,
+    min_delta: f64,
+    min_step: f64,
 }
 
 #[cfg(feature = "serde")]
@@ -88,6 +98,10 @@ struct StopData {
     #[serde(default)]
     time: Option<Duration>,
     performance: Performance,
+    #[serde(default)]
+    min_delta: f64,
+    #[serde(default)]
+    min_step: f64,
 }
 
 /// Loaded rules pass the setters' checks.
@@ -100,6 +114,8 @@ impl TryFrom<StopData> for StopRules {
             .with_goal(d.goal)?
             .with_min_grad(d.min_grad)?
             .with_max_fail(d.max_fail)?
+            .with_min_delta(d.min_delta)?
+            .with_min_step(d.min_step)?
             .with_performance(d.performance);
         Ok(match d.time {
             Some(t) => rules.with_time(t),
@@ -129,6 +145,8 @@ impl Default for StopRules {
             max_fail: 6,
             time: None,
             performance: Performance::Mse,
+            min_delta: 0.0,
+            min_step: 0.0,
         }
     }
 }
@@ -181,6 +199,54 @@ impl StopRules {
         Ok(self)
     }
 
+    /// Smallest change of the training performance between epochs worth
+    /// another epoch (0: off).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite values.
+    pub fn with_min_delta(mut self, min_delta: f64) -> Result<Self> {
+        self.min_delta = check::non_negative("min_delta", min_delta)?;
+        Ok(self)
+    }
+
+    /// Smallest weight step (Euclidean norm over all weights) worth
+    /// another epoch (0: off).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for negative or non-finite values.
+    pub fn with_min_step(mut self, min_step: f64) -> Result<Self> {
+        self.min_step = check::non_negative("min_step", min_step)?;
+        Ok(self)
+    }
+
+    /// The stopping criteria of the thesis's LabVIEW back-propagation
+    /// panel (BP Learn, Appendix A of 002_e7a614811c84d710.txt): MSE goal
+    /// 1e-5, minimum change of MSE 1e-8, minimum step length 1e-8, at most
+    /// 1000 iterations. Validation stops and the gradient rule are kept
+    /// as by default.
+    // The constants pass the setters' checks.
+    #[allow(clippy::expect_used)]
+    pub fn labview() -> Self {
+        Self::default()
+            .with_epochs(1000)
+            .and_then(|s| s.with_goal(1e-5))
+            .and_then(|s| s.with_min_delta(1e-8))
+            .and_then(|s| s.with_min_step(1e-8))
+            .expect("LabVIEW's criteria are valid")
+    }
+
+    /// Smallest change of performance between epochs (0: off).
+    pub fn min_delta(&self) -> f64 {
+        self.min_delta
+    }
+
+    /// Smallest weight step (0: off).
+    pub fn min_step(&self) -> f64 {
+        self.min_step
+    }
+
     /// Wall-clock limit of a run (MATLAB's `time`).
     pub fn with_time(mut self, time: Duration) -> Self {
         self.time = Some(time);
@@ -225,19 +291,26 @@ impl StopRules {
 
     /// MATLAB's order of checks at the start of an epoch: goal, then a
     /// trainer-specific reason (`mu` past `mu_max` for LM), minimum
-    /// gradient, epoch budget, time, validation failures.
+    /// gradient, then LabVIEW's minimum change and step (after the first
+    /// epoch), epoch budget, time, validation failures.
     pub(crate) fn check(
         &self,
         progress: &Progress<'_>,
         extra: Option<StopReason>,
+        previous: Option<&EpochRecord>,
     ) -> Option<StopReason> {
         let r = progress.record;
+        let changed = previous.map(|p| (p.train - r.train).abs());
         if r.train <= self.goal {
             Some(StopReason::Goal)
         } else if extra.is_some() {
             extra
         } else if r.gradient < self.min_grad {
             Some(StopReason::MinGradient)
+        } else if changed.is_some_and(|d| d < self.min_delta) {
+            Some(StopReason::MinDelta)
+        } else if progress.step.is_some_and(|s| s < self.min_step) {
+            Some(StopReason::MinStep)
         } else if r.epoch == self.epochs {
             Some(StopReason::MaxEpochs)
         } else if self.time.is_some_and(|t| progress.elapsed > t) {
@@ -252,7 +325,9 @@ impl StopRules {
     /// Ends an epoch: shows its `record` to the observer, keeps it in
     /// `epochs`, and returns why training stops here, if it does. The
     /// rules' verdict comes first (`extra` is a trainer's own reason): a
-    /// run the rules end is not the observer's to continue.
+    /// run the rules end is not the observer's to continue. `step` is the
+    /// norm of the weight change of the epoch before (`None` at epoch 0).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn end_epoch(
         &self,
         record: EpochRecord,
@@ -260,14 +335,16 @@ impl StopRules {
         validation_fails: usize,
         began: Instant,
         extra: Option<StopReason>,
+        step: Option<f64>,
         observer: &mut dyn Observer,
     ) -> Option<StopReason> {
         let progress = Progress {
             record: &record,
             validation_fails,
             elapsed: began.elapsed(),
+            step,
         };
-        let verdict = self.check(&progress, extra);
+        let verdict = self.check(&progress, extra, epochs.last());
         let asked = observer.observe(&progress);
         epochs.push(record);
         verdict.or((asked == Control::Stop).then_some(StopReason::Stopped))
@@ -285,6 +362,9 @@ pub struct Progress<'a> {
     pub validation_fails: usize,
     /// Time since the run began.
     pub elapsed: Duration,
+    /// How far the epoch before moved the weights (Euclidean norm);
+    /// `None` at epoch 0.
+    pub step: Option<f64>,
 }
 
 /// An observer's answer: go on, or stop with [`StopReason::Stopped`] (the

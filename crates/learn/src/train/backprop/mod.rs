@@ -180,6 +180,14 @@ impl Trainer for Backprop {
         let mut early = EarlyStopping::new(validation, &theta);
         let mut epochs = Vec::with_capacity(self.stop.epochs().min(1 << 20) + 1);
         let mut epoch = 0;
+        // The weights before the epoch's updates, kept only when the
+        // step rule is on.
+        let mut before = if self.stop.min_step() > 0.0 {
+            packed.clone()
+        } else {
+            Vec::new()
+        };
+        let mut moved = None;
         let stop = 'epochs: loop {
             // Gradient over the whole training set at the current weights:
             // it gives the recorded performance and, for batch updates, the
@@ -216,9 +224,12 @@ impl Trainer for Backprop {
             let fails = early.fails;
             let end = self
                 .stop
-                .end_epoch(record, &mut epochs, fails, began, None, observer);
+                .end_epoch(record, &mut epochs, fails, began, None, moved, observer);
             if let Some(reason) = end {
                 break reason;
+            }
+            if !before.is_empty() {
+                before.copy_from_slice(&packed);
             }
 
             match self.update {
@@ -243,6 +254,14 @@ impl Trainer for Backprop {
                 }
             }
             epoch += 1;
+            if !before.is_empty() {
+                let d2: f64 = packed
+                    .iter()
+                    .zip(&before)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum();
+                moved = Some(d2.sqrt());
+            }
             if !split.validation.is_empty() || !split.test.is_empty() {
                 batch.unpack(&packed, &mut theta);
                 net.set_parameters_unchecked(&theta);

@@ -232,6 +232,7 @@ impl Trainer for LevenbergMarquardt {
             Performance::Sse => 2.0,
         };
         let mut epoch = 0;
+        let mut moved = None;
         let stop = loop {
             // Residuals e = (ŷ − y)·unit, g = Jᵀe and what the solves need.
             let sse = system.linearise(&net, &problem, train);
@@ -255,9 +256,9 @@ impl Trainer for LevenbergMarquardt {
             };
             let mu_spent = (mu > self.mu_max).then_some(StopReason::MuMax);
             let fails = early.fails;
-            let end = self
-                .stop
-                .end_epoch(record, &mut epochs, fails, began, mu_spent, observer);
+            let end =
+                self.stop
+                    .end_epoch(record, &mut epochs, fails, began, mu_spent, moved, observer);
             if let Some(reason) = end {
                 break reason;
             }
@@ -265,6 +266,7 @@ impl Trainer for LevenbergMarquardt {
             // Raise mu until a step lowers the error; the count bounds the
             // loop whatever mu_inc is (the defaults need at most 13).
             let mut out_of_time = false;
+            moved = Some(0.0);
             for _ in 0..MAX_MU_RAISES {
                 if mu > self.mu_max {
                     break;
@@ -280,6 +282,7 @@ impl Trainer for LevenbergMarquardt {
                 let lowered = net.set_parameters(&candidate).is_ok()
                     && system.sse(&net, &mut problem, train) < sse;
                 if lowered {
+                    moved = Some(step.iter().map(|s| s * s).sum::<f64>().sqrt());
                     core::mem::swap(&mut theta, &mut candidate);
                     mu = (mu * self.mu_dec).max(1e-20);
                     break;
