@@ -1,7 +1,7 @@
 //! extra fingers: the body of the `extra_fingers` example and of `paper_systems`.
 
 use crate::common::{Chart, Noise, Options, Series, plot};
-use phalanx::learn::Ratios;
+use phalanx::learn::{Ratios, TrainingRecord};
 use phalanx::prelude::*;
 use phalanx::presets::extra_fingers;
 use phalanx::sensors::LowPass;
@@ -18,33 +18,52 @@ fn bend(t: f64) -> f64 {
 /// Runs the system end to end, plots into `options.out`.
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
     println!("## Extra robotic fingers (000)\n");
-    // The network, trained at start-up (Table 2 settings, tansig hidden layer).
+    // The network of Table 2: 2-5-6, linear (purelin) transfer functions,
+    // Levenberg–Marquardt, 70/15/15. Purelin layers compose to one affine
+    // map, so this net is x ↦ A·x + b however many neurons it has; a
+    // tansig hidden layer, the usual MATLAB choice, is trained beside it.
     let data = extra_fingers::flex_to_servo_set();
     let split = Split::random(data.len(), Ratios::default(), 2026)?;
-    let mut net = Regressor::new(
-        &data,
-        &[5],
-        &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed: 3 },
-    )?;
-    let lm = LevenbergMarquardt::default().with_goal(0.001)?;
-    let record = lm.train(&mut net, &data, &split)?;
-    println!(
-        "network 2-5-6, LM: stop {:?} at epoch {}",
-        record.stop, record.best_epoch
-    );
-    let r = |s: Option<&phalanx::learn::Scores>| {
-        s.and_then(|s| s.pearson_r)
-            .map_or("–".to_string(), |r| format!("{r:.4}"))
+    let train = |hidden: Activation| -> Result<(Regressor, TrainingRecord), Error> {
+        let mut net = Regressor::new(
+            &data,
+            &[5],
+            &[hidden, Activation::Purelin],
+            Init::NguyenWidrow { seed: 3 },
+        )?;
+        let record = LevenbergMarquardt::default()
+            .with_goal(0.001)?
+            .train(&mut net, &data, &split)?;
+        Ok((net, record))
     };
-    let s = &record.scores;
-    println!(
-        "R (Pearson) train {} validation {} test {} all {}   (Table 3: 0.9997 0.9999 0.9994 0.9997)",
-        r(Some(&s.train)),
-        r(s.validation.as_ref()),
-        r(s.test.as_ref()),
-        r(Some(&s.all))
-    );
+    // Table 3 reports R by Eq. (10); Pearson's r (MATLAB's regression
+    // plot) is printed beside it.
+    let r = |s: Option<&phalanx::learn::Scores>| {
+        s.map_or("–".to_string(), |s| {
+            let f = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.4}"));
+            format!("{} ({})", f(s.fit_r), f(s.pearson_r))
+        })
+    };
+    let mut paper_net = None;
+    for (name, hidden) in [
+        ("purelin, as Table 2", Activation::Purelin),
+        ("tansig", Activation::Tansig),
+    ] {
+        let (net, record) = train(hidden)?;
+        let s = &record.scores;
+        println!(
+            "network 2-5-6 {name}, LM: stop {:?} at epoch {}; R by Eq. (10) (Pearson): train {} validation {} test {} all {}",
+            record.stop,
+            record.best_epoch,
+            r(Some(&s.train)),
+            r(s.validation.as_ref()),
+            r(s.test.as_ref()),
+            r(Some(&s.all))
+        );
+        paper_net.get_or_insert(net);
+    }
+    println!("(Table 3: R 0.9997 0.9999 0.9994 0.9997)");
+    let net = paper_net.ok_or("no network")?;
 
     // The 50 Hz loop.
     let (fs, seconds) = (50.0, if options.quick { 20.0 } else { 60.0 });
