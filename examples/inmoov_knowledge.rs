@@ -1,7 +1,7 @@
 //! The InMoov grasp knowledge base of 002_e7a614811c84d710.txt with
 //! phalanx-grasp: learned (3-24-5 network) and nearest-neighbour patterns,
 //! leave-one-out against the thesis tolerances, the known object C1 and
-//! the unknown object of section 4.3, and the thumb-first closing; then
+//! the unknown object of section 4.2.2, and the thumb-first closing; then
 //! the soft hand's size bins and the GRASP taxonomy of
 //! 003_ec059cf30876ebd3.txt.
 //!

@@ -220,7 +220,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
         println!("| {n} | {b:.3} | {b_scaled:.4} | {lm_cell} |");
     }
 
-    println!("\n### Evaluation of section 4.3: 24 hidden neurons, LM, all 28 rows, start 0\n");
+    println!("\n### Evaluation of section 4.2.2: 24 hidden neurons, LM, all 28 rows, start 0\n");
     let mut m = model(&data, 24, 0)?;
     lm(1000)?.train(&mut m, &data, &all)?;
     println!("| object | input | thesis output | phalanx output |\n| --- | --- | --- | --- |");
@@ -228,7 +228,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
         ("C1 (known)", [51.5, 197.0, 5.5], "56, 112, 81, 33, 76"),
         ("unknown", [61.0, 147.0, 6.5], "51, 132, 116, 6, 74"),
     ] {
-        let y: Vec<String> = m.predict(&x)?.iter().map(|v| format!("{v:.0}")).collect();
+        let y: Vec<String> = m.predict(&x)?.iter().map(|v| format!("{v:.1}")).collect();
         println!("| {name} | {x:?} | {thesis} | {} |", y.join(", "));
     }
 

@@ -76,7 +76,7 @@ pub mod telesar {
 /// bounds (Tables 3.1, 3.3), the servo limits and pulses (Table 3.1,
 /// Eq. (3.4)), the tendon tables (Table 2.1), the glove mapping
 /// (Eq. (3.5)), and the knowledge base of Appendix C with the tolerances of
-/// section 4.3.
+/// section 4.2.2.
 pub mod inmoov {
     pub use phalanx_glove::presets::inmoov::{mapping, mapping_actual_bounds};
     pub use phalanx_grasp::inmoov_tolerances as tolerances;

@@ -29,7 +29,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     );
     let lm = LevenbergMarquardt::default();
 
-    println!("### Known and unknown objects (section 4.3)\n");
+    println!("### Known and unknown objects (section 4.2.2)\n");
     println!(
         "| object | model | index | middle | ring | pinky | thumb | clamped | outside known ranges |"
     );
@@ -59,7 +59,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     for (name, object, thesis) in &objects {
         let row = |model: &str, angles: Hand<Deg>, clamped: String, outside: String| {
             let a: Vec<String> = appendix_c()
-                .map(|(f, _)| format!("{:.0}", angles[f].0))
+                .map(|(f, _)| format!("{:.1}", angles[f].0))
                 .collect();
             println!(
                 "| {name} | {model} | {} | {clamped} | {outside} |",
@@ -87,7 +87,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             );
         }
     }
-    // Section 4.3's check: the known object against its manual record.
+    // Section 4.2.2's check: the known object against its manual record.
     let c1_manual = kb.records()[0].pattern;
     let c1 = net.predict(&objects[0].1)?.angles;
     let checks: Vec<String> = appendix_c()
@@ -98,7 +98,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             } else {
                 "outside"
             };
-            format!("{name} {d:+.0}° ({ok} ±{})", tolerances[f].0)
+            format!("{name} {d:+.1}° ({ok} ±{})", tolerances[f].0)
         })
         .collect();
     println!(

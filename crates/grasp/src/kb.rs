@@ -29,7 +29,7 @@ const PATTERN_COLUMNS: [(Finger, &str); 5] = [
 /// The finger order of a pattern on disk: Appendix C of 002.
 pub const CSV_ORDER: Order = Order::AppendixC;
 
-/// Acceptable angle error per finger in section 4.3 of 002: ±10° index,
+/// Acceptable angle error per finger in section 4.2.2 of 002: ±10° index,
 /// ±15° middle, ±10° ring, ±5° pinky, ±5° thumb.
 pub fn inmoov_tolerances() -> Hand<Deg> {
     Hand::from_order(CSV_ORDER, [10.0, 15.0, 10.0, 5.0, 5.0]).map(Deg)

@@ -1,4 +1,4 @@
-//! Grasp sequencing of the InMoov hand (section 4.3 of
+//! Grasp sequencing of the InMoov hand (section 4.2.2 of
 //! 002_e7a614811c84d710.txt): the thumb closes first, then the other
 //! fingers, each at its own speed in degrees per second, stopping at the
 //! predicted angle.

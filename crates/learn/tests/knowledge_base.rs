@@ -30,7 +30,7 @@ fn floor_of_the_appendix_rows() {
 
 #[test]
 fn lm_with_24_neurons_matches_the_thesis_mse() {
-    // Fig. 4.10 / Appendix C: MSE 7.40805 at 24 hidden neurons. The floor
+    // Fig. 4.10 / Appendix A: MSE 7.40805 at 24 hidden neurons. The floor
     // is 7.318, so the thesis network is within 1.3 % of the best possible;
     // trainlm from a small uniform start gets there too.
     let data = knowledge();
