@@ -25,6 +25,37 @@ pub fn rc_cutoff_hz(ohms: f64, farads: f64) -> Result<f64> {
     Ok(1.0 / (2.0 * PI * check::positive("ohms", ohms)? * check::positive("farads", farads)?))
 }
 
+/// Gain `|V_out / V_in|` of an RC low-pass at `hz`:
+/// `X_C / sqrt(R² + X_C²)` with `X_C = 1 / (2π f C)`, that is
+/// `1 / sqrt(1 + (f / f_c)²)`: 1 at DC, `1/√2` at the cutoff.
+///
+/// Eq. (3.2) of 002_e7a614811c84d710.txt prints the reciprocal,
+/// `V_out = V_FS · sqrt(R² + X_C²) / X_C`, with `X_C` taken at the cutoff
+/// of Eq. (3.3), where `X_C = R`: as printed it gives `√2 · V_FS` for any
+/// R and C, a gain that an RC stage behind a unity follower cannot have.
+/// This is the stage's magnitude instead. The glove's volts change far
+/// below 0.2 Hz when a finger is held, where the gain is 1, which is why
+/// Tables 3.1–3.3 tabulate `V_FS` itself.
+///
+/// ```
+/// use phalanx_sensors::{rc_cutoff_hz, rc_gain};
+/// let (r, c) = (20e3, 40e-6); // the thesis's filter
+/// let fc = rc_cutoff_hz(r, c)?;
+/// assert_eq!(rc_gain(r, c, 0.0)?, 1.0);
+/// assert!((rc_gain(r, c, fc)? - 0.5f64.sqrt()).abs() < 1e-12);
+/// # Ok::<(), phalanx_sensors::Error>(())
+/// ```
+///
+/// # Errors
+///
+/// [`Error::InvalidParameter`] unless `ohms` and `farads` are positive
+/// and finite and `hz` is finite and not negative.
+pub fn rc_gain(ohms: f64, farads: f64, hz: f64) -> Result<f64> {
+    let ratio = check::non_negative("hz", hz)? / rc_cutoff_hz(ohms, farads)?;
+    // An overflowing ratio is a gain of 0, not NaN.
+    Ok(1.0 / ratio.mul_add(ratio, 1.0).sqrt())
+}
+
 /// First-order low-pass filter `y += α (x − y)`, the discrete form of an RC
 /// stage sampled at a fixed rate.
 ///
@@ -544,6 +575,21 @@ mod tests {
     #[test]
     fn rc_stage_of_002() {
         assert_relative_eq!(rc_cutoff_hz(20e3, 40e-6).unwrap(), 1.0 / (2.0 * PI * 0.8));
+        // Eq. (3.2) as printed, at the cutoff, is the reciprocal of the
+        // stage's gain there: √2 for any R and C.
+        for (r, c) in [(20e3, 40e-6), (3.3e3, 1e-6), (1.0, 1.0)] {
+            let fc = rc_cutoff_hz(r, c).unwrap();
+            let xc = 1.0 / (2.0 * PI * fc * c);
+            let printed = (r * r + xc * xc).sqrt() / xc;
+            assert_relative_eq!(printed, 2f64.sqrt(), epsilon = 1e-12);
+            assert_relative_eq!(rc_gain(r, c, fc).unwrap(), 1.0 / printed, epsilon = 1e-12);
+            // A decade above the cutoff: 1 / sqrt(101).
+            assert_relative_eq!(rc_gain(r, c, 10.0 * fc).unwrap(), 1.0 / 101f64.sqrt(), epsilon = 1e-12);
+        }
+        assert_eq!(rc_gain(20e3, 40e-6, 1e300).unwrap(), 0.0);
+        for bad in [f64::NAN, -1.0, f64::INFINITY] {
+            assert!(rc_gain(20e3, 40e-6, bad).is_err());
+        }
         let f = LowPass::from_rc(20e3, 40e-6, 50.0).unwrap();
         assert_relative_eq!(
             f.alpha(),

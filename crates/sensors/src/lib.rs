@@ -11,7 +11,7 @@
 //! | [`ChannelCalibration`] | min/max normalisation with inversion and an out-of-range policy | Eq. (1) of 001_7bacaab08d08830a.txt |
 //! | [`GloveLayout`], [`CalibrationSession`], [`GloveCalibration`] | record, confirm, recalibrate, save and load a whole glove | section 2.1 of 001 |
 //! | [`FsrCalibration`] | polynomial force curve from (counts, grams), monotone, inverse | Fig. 9 of 000 |
-//! | [`LowPass`], [`OneEuro`], [`RateDivider`] | first-order low-pass (also from R and C), One Euro, 50 Hz → 20 Hz | Eq. (3.3) of 002; section 3.1 of 000 |
+//! | [`LowPass`], [`OneEuro`], [`RateDivider`], [`rc_cutoff_hz`], [`rc_gain`] | first-order low-pass (also from R and C), the RC stage's cutoff and gain, One Euro, 50 Hz → 20 Hz | Eq. (3.2)-(3.3) of 002 (3.2 corrected); section 3.1 of 000 |
 //! | [`FaultDetector`], [`Health`] | rails, stuck, out of range, NaN, uncalibrated | section 2.1 of 001 |
 //! | [`GloveProcessor`] | filter + normalise + health of a frame, allocation-free | |
 //! | [`presets`] | the InMoov, extra-fingers and 5DT-14 gloves | Tables 3.1, 3.3 of 002 |
@@ -57,7 +57,7 @@ pub use calibration::{ChannelCalibration, Direction, Normalised, RangeStatus};
 pub use electrical::{Adc, AdcReading, Saturation, SensorLeg, VoltageDivider};
 pub use error::{Error, Result};
 pub use fault::{FaultDetector, FaultSettings, Health};
-pub use filter::{LowPass, OneEuro, RateDivider, rc_cutoff_hz};
+pub use filter::{LowPass, OneEuro, RateDivider, rc_cutoff_hz, rc_gain};
 pub use fsr::{ForceReading, FsrCalibration, STANDARD_GRAVITY};
 pub use glove::{
     CalibrationSession, ChannelReading, ChannelSpec, GloveCalibration, GloveLayout, GloveProcessor,
