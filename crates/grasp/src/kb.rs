@@ -26,6 +26,9 @@ const PATTERN_COLUMNS: [(Finger, &str); 5] = [
     (Finger::Thumb, "thumb_deg"),
 ];
 
+/// The optional last column of the CSV: Appendix C's "Orientation".
+const ORIENTATION_COLUMN: &str = "orientation_deg";
+
 /// The finger order of a pattern on disk: Appendix C of 002.
 pub const CSV_ORDER: Order = Order::AppendixC;
 
@@ -96,6 +99,11 @@ pub struct GraspRecord {
     pub object: ObjectFeatures,
     /// The servo angle of each finger.
     pub pattern: Hand<Deg>,
+    /// Appendix C's last column, "Orientation" (80 in every row of 002
+    /// but S1-M, where it is blank). The thesis does not say what it
+    /// measures; it is carried, not used.
+    #[serde(default)]
+    pub orientation_deg: Option<f64>,
 }
 
 impl GraspRecord {
@@ -110,6 +118,9 @@ impl GraspRecord {
         ];
         if let Some((c, _)) = dims.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
             return Some((c, "must be a finite, non-negative number"));
+        }
+        if self.orientation_deg.is_some_and(|o| !o.is_finite()) {
+            return Some((ORIENTATION_COLUMN, "must be a finite number or blank"));
         }
         PATTERN_COLUMNS
             .into_iter()
@@ -225,7 +236,9 @@ impl KnowledgeBase {
     }
 
     /// Reads CSV with the header `label,shape,source,diameter_mm,height_mm,
-    /// location_in,index_deg,middle_deg,ring_deg,pinky_deg,thumb_deg`.
+    /// location_in,index_deg,middle_deg,ring_deg,pinky_deg,thumb_deg` and,
+    /// optionally, `orientation_deg` (a blank field, or no such column,
+    /// is no orientation).
     ///
     /// # Errors
     ///
@@ -275,6 +288,11 @@ impl KnowledgeBase {
             .iter()
             .map(|(_, c)| position(c))
             .collect::<Result<_>>()?;
+        let orientation = match position(ORIENTATION_COLUMN) {
+            Ok(i) => Some(i),
+            Err(_) if !headers.iter().any(|h| h == ORIENTATION_COLUMN) => None,
+            Err(e) => return Err(e),
+        };
         let mut kb = Self::default();
         for (k, row) in reader.records().enumerate() {
             let row_number = k as u64 + 1;
@@ -333,6 +351,12 @@ impl KnowledgeBase {
                     location_in: feature(5)?,
                 },
                 pattern,
+                orientation_deg: match orientation {
+                    Some(i) if !field(i, ORIENTATION_COLUMN)?.is_empty() => {
+                        Some(number(i, ORIENTATION_COLUMN)?)
+                    }
+                    _ => None,
+                },
             };
             kb.push(record)?;
         }
@@ -344,7 +368,8 @@ impl KnowledgeBase {
         let mut w = csv::Writer::from_writer(writer);
         let header = FEATURE_COLUMNS
             .into_iter()
-            .chain(PATTERN_COLUMNS.map(|(_, c)| c));
+            .chain(PATTERN_COLUMNS.map(|(_, c)| c))
+            .chain([ORIENTATION_COLUMN]);
         w.write_record(header).map_err(csv_error)?;
         for r in &self.records {
             let text = |s: &str| s.to_string();
@@ -361,7 +386,8 @@ impl KnowledgeBase {
             let fields = [text(&r.label), text(shape), text(source)]
                 .into_iter()
                 .chain([o.diameter_mm, o.height_mm, o.location_in].map(|v| v.to_string()))
-                .chain(PATTERN_COLUMNS.map(|(f, _)| r.pattern[f].0.to_string()));
+                .chain(PATTERN_COLUMNS.map(|(f, _)| r.pattern[f].0.to_string()))
+                .chain([r.orientation_deg.map_or(String::new(), |o| o.to_string())]);
             w.write_record(fields).map_err(csv_error)?;
         }
         w.flush().map_err(|e| Error::Csv(e.to_string()))
@@ -554,10 +580,31 @@ mod tests {
     }
 
     #[test]
+    fn appendix_c_orientation_is_80_but_blank_for_s1_m() {
+        let kb = KnowledgeBase::inmoov();
+        for r in kb.records() {
+            let want = if r.label == "S1-M" { None } else { Some(80.0) };
+            assert_eq!(r.orientation_deg, want, "{}", r.label);
+        }
+        let bad = format!(
+            "{}{}",
+            HEADER.replace('\n', ",orientation_deg\n"),
+            "C1,cylinder,manual,51.5,197,5.5,53,105,85,30,70,up\n"
+        );
+        assert!(matches!(
+            KnowledgeBase::from_csv(&bad),
+            Err(Error::BadRow { row: 1, ref column, .. }) if column == "orientation_deg"
+        ));
+        let nan = bad.replace(",up", ",NaN");
+        assert!(KnowledgeBase::from_csv(&nan).is_err());
+    }
+
+    #[test]
     fn csv_round_trip() {
         let kb = KnowledgeBase::inmoov();
         let text = kb.to_csv().unwrap();
-        assert!(text.starts_with(HEADER));
+        assert!(text.starts_with(HEADER.trim_end()), "{text}");
+        assert!(text.lines().next().unwrap().ends_with(",orientation_deg"));
         let back = KnowledgeBase::from_csv(&text).unwrap();
         assert_eq!(back.records(), kb.records());
         // Columns are found by name: a file with the thumb first reads the same.
@@ -565,6 +612,11 @@ mod tests {
                        C1,cylinder,manual,70,51.5,197,5.5,53,105,85,30\n";
         let one = KnowledgeBase::from_csv(swapped).unwrap();
         assert_eq!(one.records()[0].pattern, kb.records()[0].pattern);
+        assert_eq!(
+            one.records()[0].orientation_deg,
+            None,
+            "no column, no orientation"
+        );
         // Records outside the hand's servo travel are refused.
         let narrow = Hand::splat(Limits::same(Deg(0.0), Deg(60.0)).unwrap());
         assert!(matches!(

@@ -584,7 +584,11 @@ mod tests {
             assert_relative_eq!(printed, 2f64.sqrt(), epsilon = 1e-12);
             assert_relative_eq!(rc_gain(r, c, fc).unwrap(), 1.0 / printed, epsilon = 1e-12);
             // A decade above the cutoff: 1 / sqrt(101).
-            assert_relative_eq!(rc_gain(r, c, 10.0 * fc).unwrap(), 1.0 / 101f64.sqrt(), epsilon = 1e-12);
+            assert_relative_eq!(
+                rc_gain(r, c, 10.0 * fc).unwrap(),
+                1.0 / 101f64.sqrt(),
+                epsilon = 1e-12
+            );
         }
         assert_eq!(rc_gain(20e3, 40e-6, 1e300).unwrap(), 0.0);
         for bad in [f64::NAN, -1.0, f64::INFINITY] {

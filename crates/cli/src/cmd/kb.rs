@@ -52,6 +52,9 @@ enum Action {
         /// Servo degrees, thumb, index, middle, ring, little.
         #[arg(long)]
         pattern: String,
+        /// Appendix C's orientation column (80 in the thesis's rows).
+        #[arg(long)]
+        orientation: Option<f64>,
     },
     /// Leave-one-out errors per finger against the thesis tolerances.
     Loo {
@@ -167,6 +170,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             glove,
             object,
             pattern,
+            orientation,
         } => {
             let mut kb = load(path)?;
             let shape = match shape.as_str() {
@@ -193,6 +197,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 },
                 object: object.features(),
                 pattern,
+                orientation_deg: *orientation,
             })?;
             kb.save(path)
                 .with_context(|| format!("writing {}", path.display()))?;
