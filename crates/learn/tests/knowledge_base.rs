@@ -11,7 +11,14 @@ fn knowledge() -> Dataset {
     let rows: Vec<Vec<f64>> = include_str!("../../../data/knowledge_data.csv")
         .lines()
         .skip(1)
-        .map(|l| l.split(',').skip(3).map(|v| v.parse().unwrap()).collect())
+        // The three features and five angles; the orientation column is not a target.
+        .map(|l| {
+            l.split(',')
+                .skip(3)
+                .take(8)
+                .map(|v| v.parse().unwrap())
+                .collect()
+        })
         .collect();
     Dataset::from_rows(3, 5, &rows).unwrap()
 }
