@@ -94,7 +94,11 @@ impl ServoPwm {
     }
 
     /// 0.5 ms at 0° to 2 ms at 180°, 50 Hz: Eq. (3.4) of 002 (slope
-    /// 1.5 / 180 = 0.00833 ms/°, which the thesis rounds to 0.0083).
+    /// 1.5 / 180 = 0.00833 ms/°, which the thesis rounds to 0.0083). The
+    /// thesis calls this a duty cycle of "5% (0.5 ms) to 20% (2 ms)"; of a
+    /// 20 ms period those pulses are 2.5 % and 10 %, which
+    /// [`ServoPwm::duty_cycle`] returns (the pulse widths are what the
+    /// servo sees).
     pub fn inmoov() -> Self {
         Self {
             min_pulse_ms: 0.5,
@@ -250,7 +254,9 @@ impl TendonFinger {
         Ok(Self { joints })
     }
 
-    /// Index finger of Table 2.1.
+    /// Index finger of Table 2.1. The text of section 2.2 puts the
+    /// intermediate position (joints at 90°, 20°, 30°) at 90° of servo;
+    /// the table puts it at 55°, and the table is followed.
     pub fn inmoov_index() -> Self {
         Self::table(
             &[0.0, 20.0, 35.0, 55.0, 130.0],

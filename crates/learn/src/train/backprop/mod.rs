@@ -38,7 +38,10 @@ pub enum Update {
 /// It descends `E = ½ · (1/N) Σ_p Σ_j (t_pj − y_pj)²` in network (scaled)
 /// units, Eq. (2.9) with the customary ½, by
 /// `Δθ ← momentum · Δθ − rate · ∂E/∂θ`, `θ ← θ + Δθ` (Eq. (2.11)-(2.12)
-/// with momentum 0). The record and the goal use the performance function
+/// with momentum 0). Eq. (2.11) as printed adds `z · G` with
+/// `G = ∂E/∂W` (Eq. (2.13)), which would climb the error; the text calls
+/// it steepest descent, so the step here subtracts the gradient. The
+/// record and the goal use the performance function
 /// in target units, like [`crate::LevenbergMarquardt`], so the two trainers
 /// compare directly.
 ///
