@@ -254,7 +254,7 @@ impl TendonFinger {
         Ok(Self { joints })
     }
 
-    /// Index finger of Table 2.1. The text of section 2.2 puts the
+    /// Index finger of Table 2.1. The text of section 2.2.3 puts the
     /// intermediate position (joints at 90°, 20°, 30°) at 90° of servo;
     /// the table puts it at 55°, and the table is followed.
     pub fn inmoov_index() -> Self {
