@@ -52,10 +52,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             .collect();
         println!("\nManipulability at q_d = 0, {name} model (0.01° steps of the joint angle):");
         println!(
-            "  maximum w = {:.4e} m³/rad³ = {:.4} dm³/rad³ at q = {:.2}°",
-            w_max,
-            w_max * 1e3,
-            at
+            "  maximum w = {w_max:.4e} m³/rad³ at q = {at:.2}° (Fig. 8(a): 21.9°; its value 0.136 has no unit and is not reproduced)"
         );
         println!(
             "  w ≥ 0.5 w_max for q in {:.2}° .. {:.2}°",
@@ -65,7 +62,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         let every_tenth = profile
             .iter()
             .step_by(10)
-            .map(|&(q, w)| (q, w * 1e3))
+            .map(|&(q, w)| (q, w * 1e4))
             .collect();
         profiles.push(Series {
             name,
@@ -78,7 +75,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         &Chart {
             title: "Manipulability of one finger at zero abduction (Fig. 8(a) of 003)",
             x_label: "joint angle q = q_a = q_b = q_c (deg)",
-            y_label: "w (dm^3/rad^3)",
+            y_label: "w (1e-4 m^3/rad^3)",
             series: profiles,
             points: false,
         },

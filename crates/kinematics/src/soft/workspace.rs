@@ -208,8 +208,24 @@ mod tests {
             "region ends {}",
             inside[inside.len() - 1]
         );
-        // Value: 0.1352 in (dm)³/rad³ against the paper's 0.136.
-        assert_relative_eq!(w_max * 1e3, 0.136, max_relative = 0.01);
+        // The paper's value, 0.136 without a unit, is not reproduced:
+        // ours is 1.352e-4 m³/rad³, and 0.1352 (dm³/rad³) does not round
+        // to 0.136. Only its location and the region are asserted.
+        assert!(w_max > 0.0);
+    }
+
+    #[test]
+    fn the_region_end_on_the_papers_own_grid() {
+        // Section III-D samples postures at 0.5° of joint angle (1.5° of
+        // fingertip bending) and normalises over the whole map. On that
+        // grid the region w_norm ≥ 0.5 ends on the grid point just below
+        // the paper's 37.9°, which is not itself a grid point.
+        let f = soft_hand::finger();
+        let map = f.manipulability_map(1.5f64.to_radians()).unwrap();
+        let (lo, hi) = map.bending_range_above(0.5).unwrap();
+        let (lo, hi) = (lo.to_degrees() / 3.0, hi.to_degrees() / 3.0);
+        assert!((lo - 6.0).abs() < 1e-9, "starts {lo}");
+        assert!(hi <= 37.9 && 37.9 < hi + 0.5, "ends {hi}");
     }
 
     #[test]
