@@ -53,14 +53,15 @@ pub(crate) struct Profile {
 }
 
 /// How the glove speaks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub(crate) enum Encoding {
     /// OpenGloves alpha (`A<curl>B…`).
     Opengloves,
     /// OpenGloves legacy (`&`-separated).
     Legacy,
-    /// Delimited text, one reading per channel.
+    /// Delimited text, one reading per channel (`csv` on the command line too).
+    #[value(alias = "csv")]
     Delimited,
 }
 
@@ -81,6 +82,66 @@ pub(crate) struct GloveSection {
     pub(crate) max_line: usize,
     #[serde(default = "default_reset_wait_ms")]
     pub(crate) reset_wait_ms: u64,
+}
+
+impl GloveSection {
+    /// A glove section from its parts, the other settings at their
+    /// defaults (for `phalanx record` without a profile).
+    pub(crate) fn new(
+        encoding: Encoding,
+        channels: Vec<String>,
+        analog_max: Option<u32>,
+        delimiter: Option<String>,
+        baud: u32,
+    ) -> Result<Self> {
+        let glove = Self {
+            encoding,
+            channels,
+            analog_max,
+            delimiter,
+            baud,
+            max_line: default_max_line(),
+            reset_wait_ms: default_reset_wait_ms(),
+        };
+        check_range("--baud", u64::from(baud), (1, 4_000_000))?;
+        glove.format()?;
+        Ok(glove)
+    }
+
+    /// The glove's line format with its channels.
+    pub(crate) fn format(&self) -> Result<GloveFormat> {
+        let g = self;
+        let channels: Vec<&str> = g.channels.iter().map(String::as_str).collect();
+        let max = || -> Result<AnalogMax> {
+            let max = g
+                .analog_max
+                .ok_or_else(|| anyhow!("glove.analog_max is required for the {:?} encoding (1023 on an AVR, 4095 on an ESP32)", g.encoding))?;
+            AnalogMax::new(max).map_err(|e| anyhow!("glove.analog_max = {max}: {e}"))
+        };
+        let format = match g.encoding {
+            Encoding::Opengloves => GloveFormat::opengloves(max()?, &channels)?,
+            Encoding::Legacy => GloveFormat::legacy(max()?, &channels)?,
+            Encoding::Delimited => {
+                let d = match g.delimiter.as_deref().unwrap_or(",") {
+                    "tab" | "\t" => Delimited::TAB,
+                    s if s.len() == 1 => Delimited::new(s.as_bytes()[0])
+                        .map_err(|e| anyhow!("glove.delimiter = {s:?}: {e}"))?,
+                    s => bail!("glove.delimiter = {s:?}: one character, or \"tab\""),
+                };
+                GloveFormat::delimited(d, &channels)?
+            }
+        };
+        Ok(format)
+    }
+
+    /// Serial settings of the glove on `port`, with the reset wait given
+    /// (or the profile's).
+    pub(crate) fn serial(&self, port: &str, reset_wait_ms: Option<u64>) -> SerialSettings {
+        let mut s = SerialSettings::new(port, self.baud);
+        s.max_line = self.max_line;
+        s.reset_wait = Duration::from_millis(reset_wait_ms.unwrap_or(self.reset_wait_ms));
+        s
+    }
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -145,6 +206,13 @@ fn default_ack_timeout_ms() -> u64 {
     100
 }
 
+fn check_range(name: &str, v: u64, (lo, hi): (u64, u64)) -> Result<()> {
+    if !(lo..=hi).contains(&v) {
+        bail!("{name} = {v}: must lie in {lo}..={hi}");
+    }
+    Ok(())
+}
+
 /// The longest wait for a board to restart, ms.
 pub(crate) const MAX_RESET_WAIT_MS: u64 = 60_000;
 
@@ -192,7 +260,7 @@ impl Profile {
         }
         profile.base = base.to_path_buf();
         profile.check_settings()?;
-        profile.glove_format()?;
+        profile.glove.format()?;
         Ok(profile)
     }
 
@@ -220,10 +288,8 @@ impl Profile {
             ),
             ("bridge.ack_timeout_ms", b.ack_timeout_ms, (1, 10_000)),
         ];
-        for (name, v, (lo, hi)) in checks {
-            if !(lo..=hi).contains(&v) {
-                bail!("{name} = {v}: must lie in {lo}..={hi}");
-            }
+        for (name, v, range) in checks {
+            check_range(name, v, range)?;
         }
         Ok(())
     }
@@ -234,41 +300,6 @@ impl Profile {
         } else {
             self.base.join(path)
         }
-    }
-
-    /// The glove's line format with its channels.
-    pub(crate) fn glove_format(&self) -> Result<GloveFormat> {
-        let g = &self.glove;
-        let channels: Vec<&str> = g.channels.iter().map(String::as_str).collect();
-        let max = || -> Result<AnalogMax> {
-            let max = g
-                .analog_max
-                .ok_or_else(|| anyhow!("glove.analog_max is required for the {:?} encoding (1023 on an AVR, 4095 on an ESP32)", g.encoding))?;
-            AnalogMax::new(max).map_err(|e| anyhow!("glove.analog_max = {max}: {e}"))
-        };
-        let format = match g.encoding {
-            Encoding::Opengloves => GloveFormat::opengloves(max()?, &channels)?,
-            Encoding::Legacy => GloveFormat::legacy(max()?, &channels)?,
-            Encoding::Delimited => {
-                let d = match g.delimiter.as_deref().unwrap_or(",") {
-                    "tab" | "\t" => Delimited::TAB,
-                    s if s.len() == 1 => Delimited::new(s.as_bytes()[0])
-                        .map_err(|e| anyhow!("glove.delimiter = {s:?}: {e}"))?,
-                    s => bail!("glove.delimiter = {s:?}: one character, or \"tab\""),
-                };
-                GloveFormat::delimited(d, &channels)?
-            }
-        };
-        Ok(format)
-    }
-
-    /// Serial settings of the glove on `port`, with the reset wait given
-    /// (or the profile's).
-    pub(crate) fn glove_serial(&self, port: &str, reset_wait_ms: Option<u64>) -> SerialSettings {
-        let mut s = SerialSettings::new(port, self.glove.baud);
-        s.max_line = self.glove.max_line;
-        s.reset_wait = Duration::from_millis(reset_wait_ms.unwrap_or(self.glove.reset_wait_ms));
-        s
     }
 
     /// The hand mapping: `mapping` (a saved mapping) if given, else the
@@ -363,7 +394,7 @@ mod tests {
     fn every_built_in_profile_loads_its_glove_and_hand() {
         for (name, _) in BUILT_IN {
             let p = Profile::load(name).unwrap();
-            let format = p.glove_format().unwrap();
+            let format = p.glove.format().unwrap();
             assert!(!format.channels().is_empty(), "{name}");
             if name == "extra-fingers" {
                 let e = p.mapping(None).unwrap_err();

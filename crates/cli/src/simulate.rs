@@ -60,7 +60,7 @@ impl SimulatedGlove {
         if !(period_s.is_finite() && period_s > 0.0) {
             bail!("period {period_s}: a positive number of seconds");
         }
-        let format = profile.glove_format()?;
+        let format = profile.glove.format()?;
         let n = format.channels().len();
         let full = f64::from(profile.glove.analog_max.unwrap_or(1));
         let mut ranges = vec![(0.0, full); n];

@@ -272,6 +272,45 @@ fn record_copies_a_replayed_session() {
     let (ok, _, err) = run(phalanx().args(["record", "--profile", "inmoov", "--out", path(&copy)]));
     assert!(!ok);
     assert!(err.contains("--port"), "{err}");
+    // Without a profile: the format and channels on the command line.
+    let (ok, out, err) = run(phalanx().args([
+        "record",
+        "--format",
+        "csv",
+        "--channels",
+        "thumb,index,middle,ring,little",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--out",
+        path(&copy),
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    assert_eq!(json(&out)["frames"], 80);
+    assert_eq!(std::fs::read_to_string(&copy).unwrap(), a);
+    for (args, needle) in [
+        (vec!["--format", "csv"], "--channels"),
+        (vec!["--format", "opengloves"], "analog_max"),
+        (
+            vec!["--format", "opengloves", "--analog-max", "0"],
+            "analog_max = 0",
+        ),
+        (
+            vec!["--format", "legacy", "--analog-max", "1023", "--baud", "0"],
+            "--baud",
+        ),
+        (
+            vec!["--profile", "inmoov", "--format", "csv"],
+            "cannot be used",
+        ),
+    ] {
+        let (ok, _, err) = run(phalanx()
+            .args(["record", "--replay", path(&s), "--out", path(&copy)])
+            .args(&args));
+        assert!(!ok, "{args:?}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
 }
 
 #[test]

@@ -115,7 +115,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let profile = Profile::load(&args.profile)?;
     let mut mapping = profile.mapping(None)?;
     let ok_angles = ok_sign_angles(&profile, &args.ok_sign, &mapping)?;
-    let mut source = args.source.open(&profile)?;
+    let mut source = args.source.open(&profile.glove)?;
     let mut prompt = Prompter {
         yes: args.yes,
         stdin: std::io::stdin().lock(),

@@ -82,7 +82,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     }
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
-    let mut pipeline = LivePipeline::new(profile.glove_format()?, mapping)?;
+    let mut pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
     let mut bridge = match &args.servo_port {
         Some(port) => Some(open_bridge(
             &profile,
@@ -92,7 +92,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         )?),
         None => None,
     };
-    let mut source = args.source.open(&profile)?;
+    let mut source = args.source.open(&profile.glove)?;
     let outputs: Vec<String> = pipeline
         .mapping()
         .outputs()

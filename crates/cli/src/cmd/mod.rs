@@ -9,7 +9,7 @@ pub(crate) mod ports;
 pub(crate) mod record;
 pub(crate) mod train;
 
-use crate::profile::Profile;
+use crate::profile::GloveSection;
 use anyhow::{Context, Result, bail};
 use phalanx::io::{GloveSource, Pace, Replay, SerialGlove};
 use std::time::{Duration, Instant};
@@ -35,12 +35,12 @@ pub(crate) struct SourceArgs {
 }
 
 impl SourceArgs {
-    /// Opens the source for `profile`'s glove.
-    pub(crate) fn open(&self, profile: &Profile) -> Result<Box<dyn GloveSource>> {
-        let format = profile.glove_format()?;
+    /// Opens the source for `glove`.
+    pub(crate) fn open(&self, glove: &GloveSection) -> Result<Box<dyn GloveSource>> {
+        let format = glove.format()?;
         match (&self.port, &self.replay) {
             (Some(port), None) => {
-                let settings = profile.glove_serial(port, self.reset_wait_ms);
+                let settings = glove.serial(port, self.reset_wait_ms);
                 let glove = SerialGlove::open(settings, format)
                     .with_context(|| format!("opening the glove on {port}"))?;
                 Ok(Box::new(glove))

@@ -2,19 +2,36 @@
 //! they come.
 
 use super::{RunLimit, SourceArgs};
-use crate::profile::Profile;
-use anyhow::{Context, Result};
+use crate::profile::{Encoding, GloveSection, Profile};
+use anyhow::{Context, Result, bail};
 use phalanx::io::{Event, Frame, Recorder};
 
 /// Record a glove's frames to a session file (CSV).
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \
     phalanx record --profile inmoov --port /dev/ttyACM0 --out session.csv --seconds 30\n  \
-    phalanx record --profile lucidgloves --port /dev/ttyUSB0 --out fist.csv --frames 500")]
+    phalanx record --format opengloves --analog-max 4095 --port /dev/ttyUSB0 --out fist.csv --frames 500\n  \
+    phalanx record --format delimited --channels x1,x2,x3 --port /dev/ttyACM0 --out flex.csv")]
 pub(crate) struct Args {
     /// A built-in profile or a profile file: the glove's format and channels.
-    #[arg(long)]
-    profile: String,
+    #[arg(long, required_unless_present = "format", conflicts_with = "format")]
+    profile: Option<String>,
+    /// The glove's encoding, without a profile.
+    #[arg(long, value_enum)]
+    format: Option<Encoding>,
+    /// Channel names, comma-separated (OpenGloves: thumb..little by
+    /// default; delimited text: required).
+    #[arg(long, value_delimiter = ',', requires = "format")]
+    channels: Vec<String>,
+    /// The glove's analog maximum (OpenGloves): 1023 on an AVR, 4095 on an ESP32.
+    #[arg(long, requires = "format")]
+    analog_max: Option<u32>,
+    /// The delimiter of delimited text: one character or "tab".
+    #[arg(long, requires = "format")]
+    delimiter: Option<String>,
+    /// Baud rate, without a profile.
+    #[arg(long, default_value_t = 115_200, requires = "format")]
+    baud: u32,
     #[command(flatten)]
     source: SourceArgs,
     /// The session file to write.
@@ -26,8 +43,29 @@ pub(crate) struct Args {
 
 /// Runs `phalanx record`.
 pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
-    let profile = Profile::load(&args.profile)?;
-    let mut source = args.source.open(&profile)?;
+    let glove = match (&args.profile, args.format) {
+        (Some(p), _) => Profile::load(p)?.glove,
+        (None, Some(encoding)) => {
+            let mut channels = args.channels.clone();
+            if channels.is_empty() {
+                if encoding == Encoding::Delimited {
+                    bail!("--format delimited needs --channels, one name per value of a line");
+                }
+                channels = ["thumb", "index", "middle", "ring", "little"]
+                    .map(String::from)
+                    .into();
+            }
+            GloveSection::new(
+                encoding,
+                channels,
+                args.analog_max,
+                args.delimiter.clone(),
+                args.baud,
+            )?
+        }
+        (None, None) => bail!("give a --profile or a --format"),
+    };
+    let mut source = args.source.open(&glove)?;
     let channels = source.channels().to_vec();
     let mut recorder = Recorder::create(&args.out, &channels, &[], &[])?;
     let deadline = args.limit.deadline()?;
