@@ -179,6 +179,40 @@ fn a_profile_may_be_json() {
 }
 
 #[test]
+fn map_ends_quietly_when_its_reader_goes_away() {
+    // `phalanx map --dry-run | head -1`: the pipe closes after one line.
+    let d = dir("broken-pipe");
+    let s = d.join("s.csv");
+    session(&s, &INMOOV, 20_000, inmoov_sweep);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args([
+            "map",
+            "--profile",
+            "inmoov",
+            "--replay",
+            path(&s),
+            "--fast",
+            "--dry-run",
+            "--json",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(child.stdout.take().unwrap()),
+        &mut first,
+    )
+    .unwrap();
+    assert!(first.starts_with("{\"t\""), "{first}");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
 fn map_errors_are_clear() {
     let (ok, _, err) = run(phalanx().args(["map", "--profile", "inmoov", "--replay", "x.csv"]));
     assert!(!ok);

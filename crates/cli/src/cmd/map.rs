@@ -11,6 +11,7 @@ use phalanx::io::{
     BridgeStats, Event, Frame, LivePipeline, Malformed, Recorder, ServoBridge, Stats,
 };
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::time::{Duration, Instant};
 
 /// Drive a hand from a glove, live.
@@ -149,7 +150,11 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                         pipeline.pulses_us(),
                         &report,
                     );
-                    println!("{line}");
+                    // A reader that went away (`| head`) ends the run.
+                    match writeln!(std::io::stdout(), "{line}") {
+                        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => break,
+                        r => r?,
+                    }
                 }
             }
             Event::Idle => {
@@ -203,7 +208,12 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let stats = source.stats();
     let board = bridge.as_ref().map(ServoBridge::stats);
     if json {
-        println!("{}", summary_json(&counts, &stats, board.as_ref()));
+        // Nothing to tell a reader that went away.
+        let _ = writeln!(
+            std::io::stdout(),
+            "{}",
+            summary_json(&counts, &stats, board.as_ref())
+        );
     } else {
         eprintln!(
             "{}",
