@@ -3,8 +3,9 @@
 //! Lengths from Table I, offset coefficients from Table II (read as mm/rad
 //! and mm/rad², see [`crate::soft::Quadratic`]), radii and
 //! elastic coefficients from Table III (its "mm·N" read as N·mm/rad, a
-//! torque per radian), all converted to SI here. The fingertip bends up to
-//! 145° (Fig. 5) and abducts ±30° (section III-D).
+//! torque per radian), all converted to SI here. A finger's tip bends up
+//! to 145° (Fig. 5), the thumb's up to 120° (two 60° notches), and both
+//! abduct ±30° (section III-D).
 
 use crate::soft::{
     AbductionOffset, FlexionJoints, FlexionOffset, MountedFinger, Quadratic, Segments, SoftFinger,
@@ -61,6 +62,12 @@ pub fn finger() -> SoftFinger {
 }
 
 /// The thumb: two flexion joints (b and c), no `l_a`.
+///
+/// Its tip bends up to 120°. The paper measures only the fingers' range
+/// (0°–145°, Fig. 5, about 48° per joint) and says the notch angle, 60°
+/// for every flexion joint, "determine[s] the range of bending angle";
+/// the thumb has two such joints, so 2 × 60°. The fingers' 145° would
+/// need 72.5° per thumb joint, past its notches.
 // Its δ_z of Table II is 3.14 mm/rad², not π.
 #[allow(clippy::approx_constant)]
 // Tables I-III are valid parameters (tested).
@@ -89,7 +96,7 @@ pub fn thumb() -> SoftFinger {
         lateral_spool_radius: 12.0 * MM,
         flexion_stiffness: 43.6 * MM,
         abduction_stiffness: 831.2 * MM,
-        max_bending: 145f64.to_radians(),
+        max_bending: 120f64.to_radians(),
         max_abduction: 30f64.to_radians(),
     })
     .expect("Tables I-III are valid")
@@ -138,6 +145,18 @@ pub fn hand() -> SoftHand {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn no_flexion_joint_bends_past_its_60_degree_notch() {
+        // Section II-A: the 60° notches bound each flexion joint; the
+        // cable bends every joint of a finger alike.
+        for (f, joints) in [(finger(), 3.0), (thumb(), 2.0)] {
+            assert!(f.max_bending / joints <= 60f64.to_radians() + 1e-12);
+        }
+        // Fig. 5 measured the fingers to 145°; the thumb stops at 2 × 60°.
+        assert_relative_eq!(finger().max_bending, 145f64.to_radians());
+        assert_relative_eq!(thumb().max_bending, 120f64.to_radians());
+    }
 
     #[test]
     fn tables_i_to_iii_are_fixtures() {
