@@ -183,6 +183,34 @@ mod tests {
     }
 
     #[test]
+    fn telesar_glove_and_kinematics_read_the_coupling_one_way() {
+        // Section 3.3 of 001: knuckle −40..85°, middle joint 0..112°, the
+        // third joint at 0.7 of the middle one, in both crates.
+        let finger = telesar::finger();
+        let [mcp, pip] = finger.limits();
+        let mapping = telesar::mapping();
+        let limits = |name: &str| {
+            let o = mapping.outputs().iter().find(|o| o.name() == name).unwrap();
+            o.limits().electrical()
+        };
+        for (knuckle, middle, distal) in [
+            ("J8", "J7", "index distal"),
+            ("J11", "J10", "middle distal"),
+            ("J14", "J13", "ring distal"),
+            ("J16", "J15", "little distal"),
+        ] {
+            assert_eq!(limits(knuckle), mcp, "{knuckle}");
+            assert_eq!(limits(middle), pip, "{middle}");
+            let (lo, hi) = limits(distal);
+            assert!((lo - finger.coupling() * pip.0).abs() < 1e-12, "{distal}");
+            assert!((hi - finger.coupling() * pip.1).abs() < 1e-12, "{distal}");
+        }
+        assert_eq!(finger.coupling(), telesar::COUPLING);
+        assert!((pip.1.to_degrees() - 112.0).abs() < 1e-12);
+        assert!((mcp.0.to_degrees() + 40.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn inmoov_presets_agree_on_the_servo_limits() {
         let kb = inmoov::knowledge_base();
         assert_eq!(kb.servo_limits(), &inmoov::servo_limits());

@@ -278,10 +278,19 @@ impl CoupledPlanarFinger {
     }
 
     /// The TELESAR V finger: 45, 30, 25 mm (Eq. (2)-(3) of
-    /// 001_7bacaab08d08830a.txt), coupling 0.7 (section 3.1), `θ_mcp` in
-    /// 0..112° and `θ_pip` in −40..85° (the electrical limits of Table 1,
-    /// read with section 4's "the 2nd joint ... 0°–112° and the last joint
-    /// ... −40°–85°"; the coupled joint then spans −28..59.5°).
+    /// 001_7bacaab08d08830a.txt), coupling 0.7 (sections 3.1 and 3.3),
+    /// `θ_mcp` in −40..85° and `θ_pip` in 0..112° (the electrical limits
+    /// of Table 1).
+    ///
+    /// Section 3.3 says "the 2nd joint angle of each finger is limited to
+    /// 0°–112° and the last joint of each finger is limited to −40°–85°",
+    /// and that the fingers "cannot independently bend from the 3rd joint
+    /// and it is coupled with the 2nd joint with an ratio of 0.7". The
+    /// coupled 3rd joint has no drive, so the −40°–85° drive is the other
+    /// driven joint, the knuckle (the only one of the three that bends
+    /// backwards, as a human MCP does), and the coupled joint spans
+    /// 0..78.4°. `phalanx_glove::presets::telesar` reads the paper the
+    /// same way (J8/J7 of the index, knuckle and middle).
     ///
     /// The paper's text gives the phalanges as 25, 30 and 45 mm from the
     /// palm while its equations put 45 mm at the first joint; the
@@ -290,8 +299,8 @@ impl CoupledPlanarFinger {
         Self {
             lengths: [0.045, 0.030, 0.025],
             coupling: 0.7,
-            mcp_limits: (0.0, 112f64.to_radians()),
-            pip_limits: (-40f64.to_radians(), 85f64.to_radians()),
+            mcp_limits: (-40f64.to_radians(), 85f64.to_radians()),
+            pip_limits: (0.0, 112f64.to_radians()),
         }
     }
 }
@@ -432,7 +441,7 @@ mod tests {
                 serde_json::from_str::<CoupledPlanarFinger>(&json).unwrap(),
                 t
             );
-            let reversed = json.replace("\"mcp_limits\":[0.0,", "\"mcp_limits\":[3.0,");
+            let reversed = json.replace("\"pip_limits\":[0.0,", "\"pip_limits\":[3.0,");
             assert_ne!(reversed, json);
             assert!(serde_json::from_str::<CoupledPlanarFinger>(&reversed).is_err());
         }
