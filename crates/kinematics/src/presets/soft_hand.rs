@@ -64,8 +64,9 @@ pub fn finger() -> SoftFinger {
 /// The thumb: two flexion joints (b and c), no `l_a`.
 ///
 /// Its tip bends up to 120°. The paper measures only the fingers' range
-/// (0°–145°, Fig. 5, about 48° per joint) and says the notch angle, 60°
-/// for every flexion joint, "determine[s] the range of bending angle";
+/// (0°–145°, Fig. 5, about 48° per joint) and says that the notch
+/// angles, 60° for every flexion joint, "determine the range of bending
+/// angle";
 /// the thumb has two such joints, so 2 × 60°. The fingers' 145° would
 /// need 72.5° per thumb joint, past its notches.
 // Its δ_z of Table II is 3.14 mm/rad², not π.
