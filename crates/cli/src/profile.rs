@@ -110,19 +110,18 @@ impl GloveSection {
 
     /// The glove's line format with its channels.
     pub(crate) fn format(&self) -> Result<GloveFormat> {
-        let g = self;
-        let channels: Vec<&str> = g.channels.iter().map(String::as_str).collect();
+        let channels: Vec<&str> = self.channels.iter().map(String::as_str).collect();
         let max = || -> Result<AnalogMax> {
-            let max = g
+            let max = self
                 .analog_max
-                .ok_or_else(|| anyhow!("glove.analog_max is required for the {:?} encoding (1023 on an AVR, 4095 on an ESP32)", g.encoding))?;
+                .ok_or_else(|| anyhow!("glove.analog_max is required for the {:?} encoding (1023 on an AVR, 4095 on an ESP32)", self.encoding))?;
             AnalogMax::new(max).map_err(|e| anyhow!("glove.analog_max = {max}: {e}"))
         };
-        let format = match g.encoding {
+        let format = match self.encoding {
             Encoding::Opengloves => GloveFormat::opengloves(max()?, &channels)?,
             Encoding::Legacy => GloveFormat::legacy(max()?, &channels)?,
             Encoding::Delimited => {
-                let d = match g.delimiter.as_deref().unwrap_or(",") {
+                let d = match self.delimiter.as_deref().unwrap_or(",") {
                     "tab" | "\t" => Delimited::TAB,
                     s if s.len() == 1 => Delimited::new(s.as_bytes()[0])
                         .map_err(|e| anyhow!("glove.delimiter = {s:?}: {e}"))?,
