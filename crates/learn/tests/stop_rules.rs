@@ -86,8 +86,14 @@ fn min_delta_stops_at_the_first_small_change<T: Trainer + Clone>(trainer: T) {
         .unwrap()
         .with_min_delta(min_delta)
         .unwrap();
-    let (record, _) = run(trainer, rules);
+    let (record, steps) = run(trainer, rules);
     assert_eq!(record.stop, StopReason::MinDelta);
+    // The observer sees every epoch's step, with the step rule off too.
+    assert_eq!(steps[0], None);
+    assert!(
+        steps[1..].iter().all(|s| s.is_some_and(f64::is_finite)),
+        "{steps:?}"
+    );
     let e = &record.epochs;
     let change = |k: usize| (e[k - 1].train - e[k].train).abs();
     assert!(change(e.len() - 1) < min_delta);

@@ -11,15 +11,9 @@ use crate::text::{Writer, field_u32, trim};
 /// Fields of a legacy input line.
 pub const FIELDS: usize = 13;
 
-/// The flags of fields 7 to 12, in order.
-const FLAGS: [Buttons; 6] = [
-    Buttons::JOYSTICK,
-    Buttons::TRIGGER,
-    Buttons::A,
-    Buttons::B,
-    Buttons::GRAB,
-    Buttons::PINCH,
-];
+/// The flags of fields 7 to 12, in order: the first six buttons of
+/// the alpha encoding.
+const FLAGS: &[Buttons] = Buttons::ALL.split_at(6).0;
 
 /// Splits `body` at `&` into `fields`, with each field's offset; returns
 /// how many fields the line has (which may exceed `fields.len()`).
@@ -108,7 +102,7 @@ pub fn encode(input: &GloveInput, max: AnalogMax, out: &mut [u8]) -> Result<usiz
         }
         w.u32(max.check(v, 0)?)?;
     }
-    for flag in FLAGS {
+    for &flag in FLAGS {
         w.byte(b'&')?;
         w.byte(if input.buttons.contains(flag) {
             b'1'

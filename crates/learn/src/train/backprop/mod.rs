@@ -183,13 +183,9 @@ impl Trainer for Backprop {
         let mut early = EarlyStopping::new(validation, &theta);
         let mut epochs = Vec::with_capacity(self.stop.epochs().min(1 << 20) + 1);
         let mut epoch = 0;
-        // The weights before the epoch's updates, kept only when the
-        // step rule is on.
-        let mut before = if self.stop.min_step() > 0.0 {
-            packed.clone()
-        } else {
-            Vec::new()
-        };
+        // The weights before the epoch's updates, for the step the
+        // observer sees and the step rule checks.
+        let mut before = packed.clone();
         let mut moved = None;
         let stop = 'epochs: loop {
             // Gradient over the whole training set at the current weights:
@@ -231,9 +227,7 @@ impl Trainer for Backprop {
             if let Some(reason) = end {
                 break reason;
             }
-            if !before.is_empty() {
-                before.copy_from_slice(&packed);
-            }
+            before.copy_from_slice(&packed);
 
             match self.update {
                 Update::Batch => arch.dispatch(self.step(&mut packed, &mut velocity, &grad)),
@@ -257,14 +251,12 @@ impl Trainer for Backprop {
                 }
             }
             epoch += 1;
-            if !before.is_empty() {
-                let d2: f64 = packed
-                    .iter()
-                    .zip(&before)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum();
-                moved = Some(d2.sqrt());
-            }
+            let d2: f64 = packed
+                .iter()
+                .zip(&before)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            moved = Some(d2.sqrt());
             if !split.validation.is_empty() || !split.test.is_empty() {
                 batch.unpack(&packed, &mut theta);
                 net.set_parameters_unchecked(&theta);
