@@ -50,6 +50,7 @@ mod ik;
 pub mod planar;
 pub mod presets;
 pub mod soft;
+pub mod spread;
 
 pub use chain::{ChainSample, DlsIk, IkTarget, Joint, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain};
 pub use error::{Error, Result};
