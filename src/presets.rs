@@ -65,10 +65,12 @@ pub mod extra_fingers {
 /// planar finger with its closed-form IK.
 pub mod telesar {
     pub use phalanx_glove::presets::telesar::{
-        COUPLING, JOINT_LIMITS_DEG, JointRow, SENSOR_OF_JOINT, joint_limits, mapping,
-        nominal_calibration,
+        COUPLING, DRIVE_OF_JOINT, INPUT_OF_JOINT, JOINT_LIMITS_DEG, JointInput, JointRow,
+        OPPOSITION, joint_limits, mapping, nominal_calibration,
     };
-    pub use phalanx_kinematics::presets::telesar::finger;
+    pub use phalanx_kinematics::presets::telesar::{
+        SPREAD_MAX, base_of, finger, spread_finger, spread_of, thumb,
+    };
     pub use phalanx_sensors::presets::telesar::{CHANNELS, glove};
 }
 

@@ -4,6 +4,7 @@
 //! | --- | --- | --- |
 //! | [`LinearBend`] | volts → servo angle between flat and bent bounds, clamped; bounds reset at run time | Eq. (3.5), Tables 3.1-3.3 of 002_e7a614811c84d710.txt |
 //! | [`ArcsinBend`] | `A + asin(n)·B`, fitted from the open hand and the OK sign (least squares for more poses) | Eq. (4), section 3.3 of 001_7bacaab08d08830a.txt |
+//! | [`ThumbRoll`] | thumb roll from the opposition, flexion and spread sensors (our formula; the paper does not print its own) | section 2.1 of 001 |
 //! | [`ServoPwm`], [`ServoSpec`] | angle ↔ pulse width and duty cycle; direction and trim | Eq. (3.4) of 002 |
 //! | [`TendonFinger`] | one servo → three finger joints, and back where monotone | Table 2.1 of 002 |
 //! | [`LearnedMapper`] | a trained regressor run at its own rate | section 3.1 of 000_fb375101f8a70ec3.txt |
@@ -57,6 +58,7 @@ mod error;
 mod mapping;
 pub mod presets;
 mod servo;
+mod thumb_roll;
 
 pub use bend::{ArcsinBend, InputPolicy, LinearBend};
 pub use error::{Error, Result};
@@ -65,3 +67,4 @@ pub use mapping::{
     Source,
 };
 pub use servo::{ServoPwm, TendonFinger};
+pub use thumb_roll::ThumbRoll;

@@ -5,6 +5,7 @@
 use crate::bend::{ArcsinBend, LinearBend};
 use crate::error::{Error, Result};
 use crate::servo::ServoPwm;
+use crate::thumb_roll::ThumbRoll;
 use phalanx_learn::{Regressor, Workspace};
 use phalanx_math::check;
 use phalanx_math::{Angle, AngleUnit, Clamp, Coupling, Deg, Finger, Hand, Limits, Rad};
@@ -46,6 +47,8 @@ pub enum Source {
     },
     /// A constant, for joints held still (J6 and J9 of Table 1 of 001).
     Fixed(f64),
+    /// The thumb roll of four calibrated channels (section 2.1 of 001).
+    ThumbRoll(ThumbRoll),
 }
 
 /// A servo behind an output: the pulse it reads, and how it is mounted.
@@ -662,6 +665,10 @@ impl HandMapping {
                 Source::Learned { index } => learned
                     .and_then(|l| l.output(*index))
                     .ok_or(Fault::Rejected),
+                Source::ThumbRoll(r) => {
+                    let [o, k, m, s] = r.channels().map(|c| Self::channel(calibration, frame, c));
+                    o.and_then(|o| Ok(r.roll(o, k?, m?, s?)))
+                }
                 Source::Coupled(_) | Source::Fixed(_) => return None,
             };
             Some(raw.map(|v| v + o.offset))

@@ -104,21 +104,24 @@ pub mod extra_fingers {
 }
 
 /// TELESAR V, 001_7bacaab08d08830a.txt: 14 bend sensors (5DT-14, names of
-/// `phalanx_sensors::presets::telesar`), min/max normalised (Eq. (1)) over
-/// 1.0–2.4 V → Eq. (4) per joint → the 16 joints of Table 1 in radians,
-/// clamped to their electrical limits, plus the coupled distal joints of
-/// the four fingers (0.7 of the middle joint, section 3.1).
+/// `phalanx_sensors::presets::telesar`, sensor 10 moved to the thumb's
+/// opposition), min/max normalised (Eq. (1)) over 1.0–2.4 V → Eq. (4) per
+/// joint → the 16 joints of Table 1 in radians, clamped to their
+/// electrical limits, plus the coupled distal joints of the four fingers
+/// (0.7 of the middle joint, sections 3.1 and 3.3).
 ///
 /// The paper does not say which sensor drives which joint (its Fig. 7 is
-/// not in the text). This preset assumes: per finger, the knuckle sensor
-/// drives the joint of range −40..85° and the middle sensor the joint of
-/// range 0..112° (J8/J7 index, J11/J10 middle, J14/J13 ring, J16/J15
-/// little; the thumb's J5/J4 from its knuckle and middle sensors); the
-/// thumb–index sensor drives the thumb rotation J1; the ring–little
-/// sensor the spread J12. J6 and J9 are fixed at 0 as the paper fixes them,
-/// and so are J2 and J3, for which no sensor is left; the index–middle and
-/// middle–ring sensors are unused. Every choice is data in the returned
-/// value.
+/// not in the text). [`INPUT_OF_JOINT`] is our reading, as data: per
+/// finger, the knuckle sensor drives the joint of range −40..85° and the
+/// middle sensor the joint of range 0..112° (J8/J7 index, J11/J10 middle,
+/// J16/J15 little; the ring's J13 from its middle sensor, and its knuckle
+/// J14, whose sensor became sensor 10, follows the middle finger's J11);
+/// the thumb's five joints (see `phalanx_kinematics::presets::telesar`)
+/// from sensor 10 (J1, opposition), the thumb–index sensor (J2,
+/// abduction), the roll of sensors 1, 2, 3 and 10 ([`ThumbRoll`], J3) and
+/// its knuckle and middle sensors (J5, J4); the ring–little sensor drives
+/// the spread J12. J6 and J9 are held at 0 as the paper holds them; the
+/// index–middle and middle–ring sensors are unused.
 ///
 /// Until the user is calibrated, each joint's model is the default
 /// `A = 0`, `B = bound / (π/2)`: an open hand (n = 0) at 0 and full bend
@@ -126,6 +129,7 @@ pub mod extra_fingers {
 /// `B` with [`ArcsinBend::fit`] from the open hand and the OK sign.
 pub mod telesar {
     use super::*;
+    use crate::ThumbRoll;
     use core::f64::consts::FRAC_PI_2;
     use phalanx_math::{Coupling, Rad};
     use phalanx_sensors::{ChannelCalibration, Direction, GloveCalibration};
@@ -156,25 +160,62 @@ pub mod telesar {
         ("J16", (-45.0, 90.0), (-40.0, 85.0)),
     ];
 
-    /// The sensor (index into the 14 channels) each joint reads, `None`
-    /// for joints held at 0. See the module documentation.
-    pub const SENSOR_OF_JOINT: [Option<usize>; 16] = [
-        Some(2),  // J1 ← thumb-index
-        None,     // J2
-        None,     // J3
-        Some(1),  // J4 ← thumb middle
-        Some(0),  // J5 ← thumb knuckle
-        None,     // J6 (unused in 001)
-        Some(4),  // J7 ← index middle
-        Some(3),  // J8 ← index knuckle
-        None,     // J9 (unused in 001)
-        Some(7),  // J10 ← middle middle
-        Some(6),  // J11 ← middle knuckle
-        Some(11), // J12 ← ring-little
-        Some(10), // J13 ← ring middle
-        Some(9),  // J14 ← ring knuckle
-        Some(13), // J15 ← little middle
-        Some(12), // J16 ← little knuckle
+    /// The drive of each joint, Table 1 of 001 (D1–D16). Table 1 leaves J6
+    /// and J9 blank; the text names their drives ("D9 - J9, D16 - J6") and
+    /// says they "were not used", so they are listed with `used = false`.
+    pub const DRIVE_OF_JOINT: [(&str, &str, bool); 16] = [
+        ("J1", "D12", true),
+        ("J2", "D2", true),
+        ("J3", "D8", true),
+        ("J4", "D1", true),
+        ("J5", "D5", true),
+        ("J6", "D16", false),
+        ("J7", "D4", true),
+        ("J8", "D3", true),
+        ("J9", "D9", false),
+        ("J10", "D6", true),
+        ("J11", "D7", true),
+        ("J12", "D13", true),
+        ("J13", "D10", true),
+        ("J14", "D11", true),
+        ("J15", "D14", true),
+        ("J16", "D15", true),
+    ];
+
+    /// What drives a joint of the preset (see the module documentation).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum JointInput {
+        /// One glove channel (index into the 14) through Eq. (4).
+        Sensor(usize),
+        /// The thumb roll of [`ThumbRoll`] on sensors 10, 1, 2 and 3.
+        ThumbRoll,
+        /// The same angle as an earlier joint of Table 1.
+        SameAs(&'static str),
+        /// Held at 0.
+        Held,
+    }
+
+    /// Sensor 10 of the paper (0-based channel 9): the thumb's opposition.
+    pub const OPPOSITION: usize = 9;
+
+    /// The input of each joint of Table 1, in its order.
+    pub const INPUT_OF_JOINT: [JointInput; 16] = [
+        JointInput::Sensor(OPPOSITION), // J1 ← sensor 10, thumb opposition
+        JointInput::Sensor(2),          // J2 ← sensor 3, thumb-index spread
+        JointInput::ThumbRoll,          // J3 ← sensors 1, 2, 3, 10
+        JointInput::Sensor(1),          // J4 ← sensor 2, thumb middle
+        JointInput::Sensor(0),          // J5 ← sensor 1, thumb knuckle
+        JointInput::Held,               // J6 (unused in 001)
+        JointInput::Sensor(4),          // J7 ← index middle
+        JointInput::Sensor(3),          // J8 ← index knuckle
+        JointInput::Held,               // J9 (unused in 001)
+        JointInput::Sensor(7),          // J10 ← middle middle
+        JointInput::Sensor(6),          // J11 ← middle knuckle
+        JointInput::Sensor(11),         // J12 ← ring-little spread
+        JointInput::Sensor(10),         // J13 ← ring middle
+        JointInput::SameAs("J11"),      // J14: its sensor is now sensor 10
+        JointInput::Sensor(13),         // J15 ← little middle
+        JointInput::Sensor(12),         // J16 ← little knuckle
     ];
 
     /// Coupling of the distal joint to the middle joint (section 3.1).
@@ -212,19 +253,25 @@ pub mod telesar {
     pub fn mapping() -> HandMapping {
         let mut outputs: Vec<OutputSpec> = joint_limits()
             .into_iter()
-            .zip(SENSOR_OF_JOINT)
-            .map(|((name, l), sensor)| {
-                let source = match sensor {
-                    Some(channel) => {
-                        let (Rad(lo), Rad(hi)) = l.electrical();
-                        let bound = if hi > 0.0 { hi } else { lo };
+            .zip(INPUT_OF_JOINT)
+            .map(|((name, l), input)| {
+                let (Rad(lo), Rad(hi)) = l.electrical();
+                let bound = if hi > 0.0 { hi } else { lo };
+                let source = match input {
+                    JointInput::Sensor(channel) => {
                         let model = ArcsinBend::new(0.0, bound / FRAC_PI_2).expect("finite limits");
                         Source::Channel {
                             channel,
                             model: BendModel::Arcsin(model),
                         }
                     }
-                    None => Source::Fixed(0.0),
+                    JointInput::ThumbRoll => Source::ThumbRoll(
+                        ThumbRoll::new([OPPOSITION, 0, 1, 2], bound).expect("finite limits"),
+                    ),
+                    JointInput::SameAs(master) => {
+                        Source::Coupled(Coupling::new(master, 1.0, 0.0).expect("finite ratio"))
+                    }
+                    JointInput::Held => Source::Fixed(0.0),
                 };
                 OutputSpec::new(name, source, l, Rad(0.0)).expect("0 is inside Table 1")
             })
@@ -270,7 +317,36 @@ mod tests {
         assert_relative_eq!(c[7].rad().0, 85f64.to_radians(), epsilon = 1e-12); // J8
         assert_eq!((c[5].rad().0, c[8].rad().0), (0.0, 0.0)); // J6, J9 fixed
         assert_relative_eq!(c[16].rad().0, 0.7 * c[6].rad().0, epsilon = 1e-12);
+        // The thumb: J2 spread, J4/J5 flexed, J3 rolled by ThumbRoll with the
+        // thumb spread wide (sensor 3 full): 45° · (1 + 1 + 1 + 0) / 4.
+        assert_relative_eq!(c[1].deg().0, -65.0, epsilon = 1e-12);
+        assert_relative_eq!(c[2].deg().0, 33.75, epsilon = 1e-12);
+        assert_relative_eq!(c[3].deg().0, 112.0, epsilon = 1e-12);
+        assert_relative_eq!(c[4].deg().0, 85.0, epsilon = 1e-12);
+        // The ring knuckle follows the middle finger's.
+        assert_eq!(c[13].rad(), c[10].rad());
         assert!(c.iter().all(|c| c.unit() == phalanx_math::AngleUnit::Rad));
+        // Only the opposition sensor bent: J1 opposes, J3 rolls half way
+        // (an opposed, straight thumb next to the index), the rest is open.
+        let mut frame = [1.0; 14];
+        frame[telesar::OPPOSITION] = 2.4;
+        m.apply(&frame, &mut c).unwrap();
+        assert_relative_eq!(c[0].deg().0, -120.0, epsilon = 1e-12);
+        assert_relative_eq!(c[2].deg().0, 22.5, epsilon = 1e-12);
+        assert!(c[3..].iter().all(|c| c.rad().0.abs() < 1e-12));
+        // A bad opposition channel faults the roll to its safe value.
+        frame[telesar::OPPOSITION] = f64::NAN;
+        m.apply(&frame, &mut c).unwrap();
+        assert!(c[2].fault.is_some() && c[2].rad().0 == 0.0);
+        // Table 1's drives: fourteen used, J6 and J9 named by the text.
+        let used: Vec<_> = telesar::DRIVE_OF_JOINT.iter().filter(|d| d.2).collect();
+        assert_eq!(used.len(), 14);
+        assert_eq!(telesar::DRIVE_OF_JOINT[0], ("J1", "D12", true));
+        assert_eq!(telesar::DRIVE_OF_JOINT[5], ("J6", "D16", false));
+        let mut drives: Vec<_> = telesar::DRIVE_OF_JOINT.iter().map(|d| d.1).collect();
+        drives.sort_unstable();
+        drives.dedup();
+        assert_eq!(drives.len(), 16);
         // Open hand: zeros.
         m.apply(&[1.0; 14], &mut c).unwrap();
         assert!(c.iter().all(|c| c.rad().0.abs() < 1e-12));

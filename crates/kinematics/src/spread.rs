@@ -1,4 +1,4 @@
-//! The planar finger with its abduction: section 3.3 of
+//! The planar finger with its abduction: section 3.1 of
 //! 001_7bacaab08d08830a.txt says the thumb, index, ring and little fingers
 //! "can move on the z-direction", that the z motion "was fixed and it was
 //! later added to the calculations" of Eq. (2)-(3). [`SpreadFinger`] adds

@@ -153,10 +153,12 @@ pub mod extra_fingers {
 ///
 /// Fourteen optical bend sensors whose signal spans about 1 V to 2.4 V
 /// (section 2.1). The names follow 5DT's numbering: two sensors per finger
-/// (knuckle and middle joint) and four between fingers. TELESAR V moved one
-/// sensor to detect thumb opposition (its Fig. 3); rename the channel when
-/// modelling that change. Channels are normalised to 0..1, rising with
-/// flexion, and must move by 0.1 V during calibration.
+/// (knuckle and middle joint) and four between fingers, numbered 1..14 in
+/// the order of `CHANNELS`. TELESAR V moved sensor 10,
+/// the ring finger's knuckle sensor, to detect the thumb's opposition
+/// (section 2.1, "not commonly used in manipulation"), so channel 10 is
+/// named `thumb opposition` here. Channels are normalised to 0..1, rising
+/// with flexion, and must move by 0.1 V during calibration.
 pub mod telesar {
     use crate::{ChannelSpec, Direction, GloveLayout};
 
@@ -171,7 +173,7 @@ pub mod telesar {
         "middle knuckle",
         "middle middle",
         "middle-ring",
-        "ring knuckle",
+        "thumb opposition",
         "ring middle",
         "ring-little",
         "little knuckle",

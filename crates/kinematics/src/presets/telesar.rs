@@ -1,5 +1,5 @@
 //! The TELESAR V hand of 001_7bacaab08d08830a.txt: its four fingers with
-//! their spread (section 3.3) and its five-joint thumb.
+//! their spread (section 3.1) and its five-joint thumb.
 //!
 //! The paper prints the fingers' planar kinematics (Eq. (2)-(3)), the
 //! joint limits of Table 1 and the phalanx lengths, but neither its Fig. 7
@@ -262,7 +262,7 @@ mod tests {
 
     #[test]
     fn the_thumb_pinches_three_fingers_not_the_little_one() {
-        // Section 4 of 001: thumb–index, –middle and –ring pinches work,
+        // Section 4.1 of 001: thumb–index, –middle and –ring pinches work,
         // thumb–little does not.
         for finger in [Finger::Index, Finger::Middle, Finger::Ring] {
             assert!(closest_pinch(finger) < 1e-5, "{finger}");
