@@ -6,6 +6,7 @@
 //! | [`SlipDetector`], [`SlipCompensator`] | marker displacement over `Δt` above a threshold; motors close by `k_s·|Δx|` | Eq. (24)-(25) of 003_ec059cf30876ebd3.txt |
 //! | [`Pid`], [`PidGains`] | anti-windup, filtered derivative on the measurement, output limits | section IV-E of 003 |
 //! | [`RateLimiter`], [`MultiRate`] | slew limiting; 50 Hz sensing with a 20 Hz network | section 3.1 of 000 |
+//! | [`TorqueLimiter`], [`ContactFinger`] | position-based feed-forward torque caps per joint; a finger-and-object contact toy showing the stalled fingertip and the emerging pinch | section 3.2 of 001_7bacaab08d08830a.txt |
 //! | [`VisualServo`], [`Primitive`], [`InHandObject`] | pose error → finger primitives → per-primitive PID; a toy in-hand model to test it | section IV-E of 003 |
 //!
 //! Units: SI at every boundary (rad, m, N, s), except the ADC counts of the
@@ -52,6 +53,7 @@ mod hold;
 mod motors;
 mod pid;
 mod slip;
+mod torque;
 mod visual;
 
 pub use error::{Error, Result};
@@ -59,4 +61,5 @@ pub use hold::{Gated, HoldGate, PositionHold};
 pub use motors::{FingerMotors, HandMotors, MotorGuard};
 pub use pid::{MultiRate, Pid, PidGains, RateLimiter};
 pub use slip::{SlipCompensator, SlipDetector, SlipMotor};
+pub use torque::{ContactFinger, ContactState, Obstacle, TorqueLimiter};
 pub use visual::{InHandObject, ObjectPose, Primitive, VisualServo};
