@@ -269,18 +269,19 @@ impl ContactFinger {
         let h = dt / n as f64;
         for _ in 0..n {
             let c = self.contact();
-            for k in 0..2 {
-                let acc =
-                    (torques[k] + c.contact_torque[k] - self.damping * self.rate[k]) / self.inertia;
-                self.rate[k] += h * acc;
-                self.q[k] += h * self.rate[k];
-                let (lo, hi) = self.stops[k];
-                if self.q[k] < lo || self.q[k] > hi || !self.q[k].is_finite() {
-                    self.q[k] = self.q[k].clamp(lo, hi);
-                    if self.q[k].is_nan() {
-                        self.q[k] = lo.max(0.0).min(hi);
-                    }
-                    self.rate[k] = 0.0;
+            let joints = self.q.iter_mut().zip(&mut self.rate).zip(self.stops);
+            for (k, ((q, rate), (lo, hi))) in joints.enumerate() {
+                let acc = (torques[k] + c.contact_torque[k] - self.damping * *rate) / self.inertia;
+                *rate += h * acc;
+                *q += h * *rate;
+                // A stop (or a blown-up state) ends the motion there.
+                if !(*q >= lo && *q <= hi) {
+                    *q = if q.is_nan() {
+                        lo.max(0.0).min(hi)
+                    } else {
+                        q.clamp(lo, hi)
+                    };
+                    *rate = 0.0;
                 }
             }
         }
