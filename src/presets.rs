@@ -69,7 +69,7 @@ pub mod telesar {
         OPPOSITION, joint_limits, mapping, nominal_calibration,
     };
     pub use phalanx_kinematics::presets::telesar::{
-        SPREAD_MAX, base_of, finger, spread_finger, spread_of, thumb,
+        SPREAD_MAX, base_of, finger, pinch_gap, spread_finger, spread_of, thumb,
     };
     pub use phalanx_sensors::presets::telesar::{CHANNELS, glove};
 }

@@ -1,8 +1,11 @@
 //! telesar glove: the body of the `telesar_glove` example and of `paper_systems`.
 
 use crate::common::{Chart, Noise, Options, Series, plot};
+use phalanx::control::{ContactFinger, Obstacle, Pid, PidGains, TorqueLimiter};
 use phalanx::glove::{ArcsinBend, BendModel};
+use phalanx::na::Vector3;
 use phalanx::prelude::*;
+use phalanx::presets::telesar as hand_preset;
 
 type Error = Box<dyn std::error::Error>;
 
@@ -133,6 +136,245 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
                 name: "distal",
                 points: distal,
             }],
+            points: false,
+        },
+    );
+
+    // The preset's nominal calibration (1.0–2.4 V) and default models.
+    thumb(options, presets::telesar::mapping())?;
+    spread(options, presets::telesar::mapping())?;
+    torque_limiting(options)?;
+    Ok(())
+}
+
+/// Volts for a calibrated bend `n` (0..1) on the nominal range.
+fn nominal_volts(n: f64) -> f64 {
+    1.0 + 1.4 * n.clamp(0.0, 1.0)
+}
+
+/// Output index of a joint of Table 1 in the preset.
+fn joint(hand: &HandMapping, name: &str) -> Result<usize, Error> {
+    hand.outputs()
+        .iter()
+        .position(|o| o.name() == name)
+        .ok_or_else(|| format!("no output {name}").into())
+}
+
+/// Step 4, the thumb: sensor 10 opposes, the thumb–index sensor abducts, the
+/// roll of sensors 1, 2, 3, 10 turns the pad; the five joints drive the
+/// thumb's kinematics. The operator moves from the open hand to a
+/// thumb–index pinch.
+fn thumb(options: &Options, mut hand: HandMapping) -> Result<(), Error> {
+    let chain = hand_preset::thumb();
+    let names = ["J1", "J2", "J3", "J5", "J4"];
+    let outputs = names
+        .iter()
+        .map(|n| joint(&hand, n))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut commands = [Command::default(); 20];
+    let mut series: Vec<Vec<(f64, f64)>> = vec![vec![]; 5];
+    let steps = 50;
+    let mut tip = Vector3::zeros();
+    for k in 0..=steps {
+        let s = f64::from(k) / f64::from(steps);
+        let mut frame = [nominal_volts(0.0); 14];
+        frame[hand_preset::OPPOSITION] = nominal_volts(s); // sensor 10
+        frame[0] = nominal_volts(0.4 * s); // thumb knuckle
+        frame[1] = nominal_volts(0.5 * s); // thumb middle
+        frame[2] = nominal_volts(0.1 * s); // thumb–index: closing on the index
+        hand.apply(&frame, &mut commands)?;
+        let q: Vec<f64> = outputs.iter().map(|&o| commands[o].rad().0).collect();
+        for (points, v) in series.iter_mut().zip(&q) {
+            points.push((100.0 * s, v.to_degrees()));
+        }
+        tip = chain.fk(&q)?.translation.vector;
+    }
+    println!(
+        "thumb at the end of the pinch motion: J1 {:.1}°, J3 roll {:.1}°, tip at ({:.1}, {:.1}, {:.1}) mm",
+        series[0].last().map_or(0.0, |p| p.1),
+        series[2].last().map_or(0.0, |p| p.1),
+        1e3 * tip.x,
+        1e3 * tip.y,
+        1e3 * tip.z
+    );
+    // Which fingertips can the thumb meet? (Section 4.1 of 001: index,
+    // middle and ring, not the little finger.)
+    let mut reach = vec![];
+    for finger in [Finger::Index, Finger::Middle, Finger::Ring, Finger::Little] {
+        let gap = hand_preset::pinch_gap(finger)?;
+        reach.push(format!("{finger} {:.1} mm", 1e3 * gap));
+    }
+    println!(
+        "closest thumb-to-fingertip approach (our hand geometry): {}",
+        reach.join(", ")
+    );
+    let labels = [
+        "J1 opposition (sensor 10)",
+        "J2 abduction (sensor 3)",
+        "J3 roll (sensors 1, 2, 3, 10)",
+        "J5 thumb knuckle (sensor 1)",
+        "J4 thumb middle (sensor 2)",
+    ];
+    plot(
+        options,
+        "telesar_thumb.svg",
+        &Chart {
+            title: "TELESAR V thumb from open hand to a thumb-index pinch",
+            x_label: "motion (%)",
+            y_label: "joint angle (deg)",
+            series: labels
+                .iter()
+                .zip(series)
+                .map(|(name, points)| Series { name, points })
+                .collect(),
+            points: false,
+        },
+    );
+    Ok(())
+}
+
+/// Step 5, the spread: the ring–little sensor drives J12, which turns the
+/// index, ring and little fingers' planes (the middle finger is fixed).
+fn spread(options: &Options, mut hand: HandMapping) -> Result<(), Error> {
+    let j12 = joint(&hand, "J12")?;
+    let mut commands = [Command::default(); 20];
+    let fingers = [Finger::Index, Finger::Middle, Finger::Ring, Finger::Little];
+    let mut series: Vec<Vec<(f64, f64)>> = vec![vec![]; 4];
+    for k in 0..=30 {
+        let n = f64::from(k) / 30.0;
+        let mut frame = [nominal_volts(0.0); 14];
+        frame[11] = nominal_volts(n); // ring–little sensor
+        hand.apply(&frame, &mut commands)?;
+        let spread = commands[j12].rad().0;
+        for (points, finger) in series.iter_mut().zip(fingers) {
+            let f = hand_preset::spread_finger(finger);
+            let q = [hand_preset::spread_of(finger, spread), 0.0, 0.0];
+            let tip = f.fingertip(q)? + hand_preset::base_of(finger);
+            points.push((spread.to_degrees(), 1e3 * tip.z));
+        }
+    }
+    println!(
+        "spread: J12 at {:.1}° moves the straight little fingertip to z = {:.1} mm (from 40 mm)",
+        series[3].last().map_or(0.0, |p| p.0),
+        series[3].last().map_or(0.0, |p| p.1)
+    );
+    plot(
+        options,
+        "telesar_spread.svg",
+        &Chart {
+            title: "Fingertips across the palm as J12 spreads the hand",
+            x_label: "J12 (deg)",
+            y_label: "fingertip z, towards the little finger (mm)",
+            series: ["index", "middle (fixed)", "ring", "little"]
+                .iter()
+                .zip(series)
+                .map(|(name, points)| Series { name, points })
+                .collect(),
+            points: false,
+        },
+    );
+    Ok(())
+}
+
+/// Step 6, section 3.2's torque limiting on a finger closing on a 70 mm ball:
+/// the fingertip holds its contact torque; the weak outer joint yields
+/// into a pinch posture.
+fn torque_limiting(options: &Options) -> Result<(), Error> {
+    let caps = TorqueLimiter::telesar_finger();
+    let uniform = [TorqueLimiter::new(1.0, 0.3)?; 2];
+    let [knuckle_pi, middle_pi] = caps.map(|cap| {
+        Pid::new(PidGains {
+            kp: 1.0,
+            ki: 3.0,
+            kd: 0.0,
+            output: (-cap.limit(), cap.limit()),
+            derivative_tau: 0.0,
+        })
+    });
+    let mut pid = [knuckle_pi?, middle_pi?];
+    let run = |law: &mut dyn FnMut([f64; 2], [f64; 2]) -> [f64; 2]| -> Result<_, Error> {
+        let mut finger = ContactFinger::telesar(Obstacle::new([0.05, 0.075], 0.035, 3000.0)?);
+        let (mut force, mut middle) = (vec![], vec![]);
+        for k in 0..1600 {
+            let t = f64::from(k) * 1e-3;
+            let s = if t < 0.3 {
+                t / 0.3
+            } else if t < 1.0 {
+                1.0
+            } else {
+                ((1.3 - t) / 0.3).max(0.0)
+            };
+            let target = [50f64.to_radians() * s, 70f64.to_radians() * s];
+            let c = finger.step(law(target, finger.q), 1e-3)?;
+            force.push((t, c.force));
+            middle.push((t, finger.q[1].to_degrees()));
+        }
+        Ok((force, middle))
+    };
+    let (ff_force, ff_middle) = run(&mut |t, q| [0, 1].map(|j| caps[j].torque(t[j], q[j])))?;
+    let (uni_force, uni_middle) = run(&mut |t, q| [0, 1].map(|j| uniform[j].torque(t[j], q[j])))?;
+    let mut pi_law = |t: [f64; 2], q: [f64; 2]| {
+        let mut out = [0.0; 2];
+        for (j, p) in pid.iter_mut().enumerate() {
+            out[j] = p.update(t[j], q[j], 1e-3);
+        }
+        out
+    };
+    let (pi_force, _) = run(&mut pi_law)?;
+    let at = |s: &[(f64, f64)], t: f64| s.iter().find(|p| p.0 >= t - 1e-9).map_or(0.0, |p| p.1);
+    println!(
+        "torque limiting (section 3.2): contact force {:.2} N at 0.4 s and {:.2} N at 0.95 s with position-based caps; {:.2} → {:.2} N with a PI on the same caps",
+        at(&ff_force, 0.4),
+        at(&ff_force, 0.95),
+        at(&pi_force, 0.4),
+        at(&pi_force, 0.95)
+    );
+    println!(
+        "pinch posture: middle joint {:.1}° (its stop) with weak outer caps, {:.1}° with the knuckle's cap on every joint",
+        at(&ff_middle, 0.9),
+        at(&uni_middle, 0.9)
+    );
+    plot(
+        options,
+        "telesar_torque.svg",
+        &Chart {
+            title: "Fingertip on a ball: contact force while the operator squeezes (0.3-1.0 s)",
+            x_label: "time (s)",
+            y_label: "contact force (N)",
+            series: vec![
+                Series {
+                    name: "position-based caps (001, 3.2)",
+                    points: ff_force,
+                },
+                Series {
+                    name: "PI with the same caps",
+                    points: pi_force,
+                },
+                Series {
+                    name: "knuckle's cap on every joint",
+                    points: uni_force,
+                },
+            ],
+            points: false,
+        },
+    );
+    plot(
+        options,
+        "telesar_pinch.svg",
+        &Chart {
+            title: "Middle joint pushed back by the contact: the pinch posture",
+            x_label: "time (s)",
+            y_label: "middle joint (deg)",
+            series: vec![
+                Series {
+                    name: "weak outer caps (001)",
+                    points: ff_middle,
+                },
+                Series {
+                    name: "knuckle's cap on every joint",
+                    points: uni_middle,
+                },
+            ],
             points: false,
         },
     );

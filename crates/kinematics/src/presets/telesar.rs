@@ -26,7 +26,8 @@
 //!   which drive does what is our reading of Table 1's ranges (the widest,
 //!   J1, for opposition; the two finger-like rows, J4 and J5, for flexion).
 
-use crate::chain::{Joint, SerialChain};
+use crate::chain::{DlsIk, IkTarget, Joint, SerialChain};
+use crate::ik::IkSolver;
 use crate::planar::CoupledPlanarFinger;
 use crate::spread::SpreadFinger;
 use phalanx_math::na::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
@@ -148,12 +149,40 @@ pub fn thumb() -> SerialChain {
     .expect("the thumb's joints are valid")
 }
 
+/// How close (metres) the thumb's tip comes to the tip of `finger`: the
+/// least distance over a 7 × 7 grid of the finger's knuckle and middle
+/// joints (at zero spread), each solved for the thumb by [`DlsIk`] from
+/// two starts. Zero (to the solver's 1 µm) where a pinch is possible.
+///
+/// # Errors
+///
+/// None for the preset's chains; the signature carries the solver's.
+pub fn pinch_gap(finger: Finger) -> crate::Result<f64> {
+    let thumb = thumb();
+    let f = spread_finger(finger);
+    let [(m0, m1), (p0, p1)] = f.planar().limits();
+    let solver = DlsIk::default().with_max_iterations(200);
+    let mut best = f64::INFINITY;
+    for a in 0..=6u8 {
+        for b in 0..=6u8 {
+            let (u, v) = (f64::from(a) / 6.0, f64::from(b) / 6.0);
+            let goal =
+                f.fingertip([0.0, m0 + u * (m1 - m0), p0 + v * (p1 - p0)])? + base_of(finger);
+            for start in [[-1.0, -0.3, 0.2, 0.5, 0.5], [-1.8, -0.2, 0.4, 1.0, 1.0]] {
+                let r = solver.solve(&thumb, &IkTarget::Position(goal), &start)?;
+                best = best.min((thumb.fk(&r.q)?.translation.vector - goal).norm());
+            }
+        }
+    }
+    Ok(best)
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::ik::{IkSolver, IkStatus};
-    use crate::{DlsIk, IkTarget, Restarts};
+    use crate::Restarts;
+    use crate::ik::IkStatus;
     use approx::assert_relative_eq;
 
     fn tip(q: [f64; 5]) -> Vector3<f64> {
@@ -237,36 +266,13 @@ mod tests {
         assert_eq!(spread_of(Finger::Middle, j12), 0.0);
     }
 
-    /// Closest approach (metres) of the thumb's tip to the fingertip of
-    /// `finger`, over a 7 × 7 grid of its knuckle and middle joints.
-    fn closest_pinch(finger: Finger) -> f64 {
-        let f = spread_finger(finger);
-        let [(m0, m1), (p0, p1)] = f.planar().limits();
-        let mut best = f64::INFINITY;
-        for a in 0..=6 {
-            for b in 0..=6 {
-                let (u, v) = (f64::from(a) / 6.0, f64::from(b) / 6.0);
-                let q = [0.0, m0 + u * (m1 - m0), p0 + v * (p1 - p0)];
-                let goal = f.fingertip(q).unwrap() + base_of(finger);
-                let solver = DlsIk::default().with_max_iterations(200);
-                for start in [[-1.0, -0.3, 0.2, 0.5, 0.5], [-1.8, -0.2, 0.4, 1.0, 1.0]] {
-                    let r = solver
-                        .solve(&thumb(), &IkTarget::Position(goal), &start)
-                        .unwrap();
-                    best = best.min((tip(r.q.as_slice().try_into().unwrap()) - goal).norm());
-                }
-            }
-        }
-        best
-    }
-
     #[test]
     fn the_thumb_pinches_three_fingers_not_the_little_one() {
         // Section 4.1 of 001: thumb–index, –middle and –ring pinches work,
         // thumb–little does not.
         for finger in [Finger::Index, Finger::Middle, Finger::Ring] {
-            assert!(closest_pinch(finger) < 1e-5, "{finger}");
+            assert!(pinch_gap(finger).unwrap() < 1e-5, "{finger}");
         }
-        assert!(closest_pinch(Finger::Little) > 0.005);
+        assert!(pinch_gap(Finger::Little).unwrap() > 0.005);
     }
 }
