@@ -138,6 +138,30 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         );
     }
 
+    // The grasp space of section 2.3.3: every Appendix C object must fit.
+    let space = phalanx::grasp::GraspSpace::inmoov();
+    let least = kb
+        .records()
+        .iter()
+        .map(|r| space.admit(&r.object).map(|m| (m, r.label.as_str())))
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .fold((f64::INFINITY, ""), |a, b| if b.0 < a.0 { b } else { a });
+    let drum = ObjectFeatures {
+        diameter_mm: 95.0,
+        height_mm: 120.0,
+        location_in: 8.0,
+    };
+    println!(
+        "\ngrasp space 80 × 65 × 45 mm (section 2.3.3): every Appendix C object fits, the tightest {} with {:.1} mm to spare; a 95 mm drum: {}",
+        least.1,
+        least.0,
+        space
+            .admit(&drum)
+            .err()
+            .map_or("fits".to_string(), |e| e.to_string())
+    );
+
     println!("\n### Closing on the unknown object, thumb first, 60 °/s\n");
     let target = knn.predict(&objects[1].1)?.angles;
     let closing = GraspSequence::new(
@@ -294,6 +318,25 @@ fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
         record.best().train,
         lm_record.best().train,
         lm_record.best_epoch
+    );
+    // The stop rules of the LabVIEW front panel (Appendix A of 002): minimum
+    // MSE 1e-5, minimum change 1e-8, minimum step 1e-8, 1000 iterations.
+    let rules = phalanx::learn::StopRules::labview();
+    let lv_lm =
+        LevenbergMarquardt::default()
+            .with_stop_rules(rules)
+            .train(&mut model(24)?, &data, &all)?;
+    let lv_bp = Backprop::default()
+        .with_stop_rules(rules)
+        .train(&mut model(24)?, &data, &all)?;
+    println!(
+        "### LabVIEW stop rules: LM stops by {:?} after {} epochs (MSE {:.3}); backprop by {:?} after {} (MSE {:.3})",
+        lv_lm.stop,
+        lv_lm.epochs.len() - 1,
+        lv_lm.best().train,
+        lv_bp.stop,
+        lv_bp.epochs.len() - 1,
+        lv_bp.best().train
     );
     plot(
         options,

@@ -643,6 +643,8 @@ fn kb_exports_adds_predicts_and_reports_leave_one_out() {
     ]));
     assert!(ok, "{err}");
     assert_eq!(json(&out)["records"], 29, "Appendix C's 28 and one more");
+    // A 300 mm drum does not fit the InMoov grasp space: said, not refused.
+    assert!(err.contains("outside the grasp space"), "{err}");
     let (ok, out, err) = run(phalanx().args([
         "kb",
         "predict",

@@ -19,6 +19,17 @@ pub enum Error {
     #[error("CSV: {0}")]
     Csv(String),
 
+    /// An object too wide for the hand's grasp space.
+    #[error(
+        "an object {diameter_mm} mm across is outside the grasp space: its contact points need at most {extent_mm} mm (section 2.3.3 of 002)"
+    )]
+    OutsideGraspSpace {
+        /// The object's diameter or width, mm.
+        diameter_mm: f64,
+        /// The grasp space along the closing axis, mm.
+        extent_mm: f64,
+    },
+
     /// A setting is outside the values it can take.
     #[error("{name} = {value} is invalid: {reason}")]
     InvalidParameter {

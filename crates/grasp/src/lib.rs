@@ -4,6 +4,7 @@
 //! | --- | --- | --- |
 //! | [`KnowledgeBase`] | grasp records with CSV load/save; [`KnowledgeBase::inmoov`] embeds Appendix C | 002_e7a614811c84d710.txt |
 //! | [`NetworkGrasp`], [`KnnGrasp`], [`GraspPredictor`] | learned and nearest-neighbour patterns, clamped to servo limits, flagged outside the known ranges | section 4.2 of 002 |
+//! | [`GraspSpace`] | the 80 × 65 × 45 mm grasp space 5 mm from the thumb tip; objects whose contact points cannot fit are refused | section 2.3.3 of 002 |
 //! | [`leave_one_out`] | per-finger errors against the thesis tolerances | section 4.2.2 of 002 |
 //! | [`Grasp`] | the 33 grasps of the GRASP taxonomy with their properties | Fig. 9 of 003_ec059cf30876ebd3.txt |
 //! | [`SizeBins`] | five size bins per grasp mode → motor input | section IV-C of 003 |
@@ -40,6 +41,7 @@ mod error;
 mod kb;
 mod predict;
 mod sequence;
+mod space;
 mod taxonomy;
 
 pub use bins::{GraspMode, SizeBins};
@@ -49,4 +51,5 @@ pub use kb::{
 };
 pub use predict::{GraspPredictor, KnnGrasp, LooReport, NetworkGrasp, Prediction, leave_one_out};
 pub use sequence::GraspSequence;
+pub use space::GraspSpace;
 pub use taxonomy::{Grasp, GraspType, Opposition, Thumb};

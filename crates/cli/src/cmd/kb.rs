@@ -160,6 +160,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     match &args.action {
         Action::Predict { base, object } => {
             let kb = base.open()?;
+            warn_outside_grasp_space(&object.features());
             let p = base.predict(&kb, &object.features())?;
             print_prediction(&p, json);
         }
@@ -187,6 +188,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 );
             };
             let pattern = Hand::from_order(Order::ThumbToLittle, p).map(Deg);
+            warn_outside_grasp_space(&object.features());
             kb.push(GraspRecord {
                 label: label.clone(),
                 shape,
@@ -259,6 +261,15 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Warns on stderr when the InMoov hand could not hold `object` at all
+/// (section 2.3.3 of 002); a base may describe another hand, so it is not
+/// an error.
+fn warn_outside_grasp_space(object: &ObjectFeatures) {
+    if let Err(e) = phalanx::grasp::GraspSpace::inmoov().admit(object) {
+        eprintln!("warning: {e}, for the InMoov hand");
+    }
 }
 
 fn print_prediction(p: &Prediction, json: bool) {
