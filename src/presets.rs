@@ -58,6 +58,55 @@ pub mod extra_fingers {
         phalanx_control::HoldGate::new(position_hold(), &[phalanx_math::Deg(0.0); 6])
             .expect("finite safe pose")
     }
+
+    /// One row of Table 6: the task and its outcomes over eight trials
+    /// (success, missed object, object slipped, extra fingers obstruct the
+    /// grasp).
+    pub type TrialRow = (&'static str, [u8; 4]);
+
+    /// Table 6 of 000: bimanual tasks (and the egg of the haptic test),
+    /// eight trials each. Experimental counts: nothing in the model
+    /// predicts them; they are here so reports can cite them exactly.
+    pub const TABLE_6: [TrialRow; 11] = [
+        ("Aluminum mug", [5, 1, 1, 1]),
+        ("Volleyball", [6, 1, 0, 1]),
+        ("Bottled-water", [4, 2, 2, 0]),
+        ("Extension cord reel", [7, 0, 0, 1]),
+        ("First jar lid", [5, 2, 0, 1]),
+        ("Second jar lid", [6, 1, 1, 0]),
+        ("Tighten a bolt", [5, 2, 0, 1]),
+        ("Dipper and bucket", [8, 0, 0, 0]),
+        ("6\" tablet", [7, 1, 0, 0]),
+        ("8\" tablet", [8, 0, 0, 0]),
+        ("Egg", [4, 3, 1, 0]),
+    ];
+
+    /// Trials per task in Table 6.
+    pub const TRIALS: u8 = 8;
+
+    /// The heaviest object the extra fingers hold gripped from the sides
+    /// before it slips, section 4 of 000 (they "cannot be applied to lift an
+    /// object weighing more than 400 g" gripped from the right and left), kg.
+    pub const SIDE_GRIP_MAX_KG: f64 = 0.4;
+
+    /// The least fingertip friction coefficient that holds `kg` between
+    /// the two fingertips, each squeezing with `newtons`: `m·g / (2·F)`.
+    /// With the squeeze frozen at Table 4's 9.3 N by the position hold,
+    /// the side-grip limit says the latex glove's coefficient is about 0.21.
+    ///
+    /// ```
+    /// use phalanx::presets::extra_fingers::{SIDE_GRIP_MAX_KG, friction_to_hold};
+    /// let mu = friction_to_hold(SIDE_GRIP_MAX_KG, 9.3);
+    /// assert!((mu - 0.211).abs() < 1e-3);
+    /// ```
+    pub fn friction_to_hold(kg: f64, newtons: f64) -> f64 {
+        let mu = kg * phalanx_sensors::STANDARD_GRAVITY / (2.0 * newtons);
+        if mu.is_finite() && mu >= 0.0 {
+            mu
+        } else {
+            f64::NAN
+        }
+    }
 }
 
 /// TELESAR V, 001_7bacaab08d08830a.txt: the 5DT-14 glove, the joint limits
@@ -163,6 +212,24 @@ pub mod soft_hand {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn table_6_rows_count_eight_trials_and_match_the_text() {
+        use super::extra_fingers::{TABLE_6, TRIALS};
+        for (task, counts) in TABLE_6 {
+            assert_eq!(counts.iter().sum::<u8>(), TRIALS, "{task}");
+        }
+        // "the bottled-water and egg have the lowest success rate, which
+        // accounts for 50%"; dipper and bucket succeed every time.
+        let least = TABLE_6.iter().map(|r| r.1[0]).min().unwrap();
+        let lowest: Vec<_> = TABLE_6
+            .iter()
+            .filter(|r| r.1[0] == least)
+            .map(|r| r.0)
+            .collect();
+        assert_eq!((least, lowest), (4, vec!["Bottled-water", "Egg"]));
+        assert_eq!(TABLE_6[7], ("Dipper and bucket", [8, 0, 0, 0]));
+    }
+
     use super::*;
 
     #[test]

@@ -15,6 +15,45 @@ fn bend(t: f64) -> f64 {
     0.5 - 0.5 * (2.0 * std::f64::consts::PI * phase).cos()
 }
 
+/// A synthetic FSR in the shape of common datasheets, `R = 100 kΩ / F^0.9`
+/// (F in newtons), in a 10 kΩ divider on 5 V, read by the Mega's 10-bit
+/// ADC. Fig. 9 of 000 is an image: its points are not in the text.
+fn fsr_counts(newtons: f64) -> Result<f64, Error> {
+    let ohms = 1e5 / newtons.max(0.01).powf(0.9);
+    let divider =
+        phalanx::sensors::VoltageDivider::new(5.0, 10_000.0, phalanx::sensors::SensorLeg::Upper)?;
+    let adc = phalanx::sensors::Adc::arduino_mega();
+    Ok(f64::from(adc.counts(divider.volts(ohms)?)?.counts))
+}
+
+/// The calibration masses, grams.
+const FSR_MASSES_G: [f64; 9] = [
+    50.0, 100.0, 200.0, 300.0, 500.0, 700.0, 1000.0, 1200.0, 1500.0,
+];
+
+/// Fig. 9's procedure: masses on the fingertip, counts read, a cubic fit.
+fn fsr_calibration() -> Result<phalanx::sensors::FsrCalibration, Error> {
+    let counts = FSR_MASSES_G
+        .iter()
+        .map(|g| fsr_counts(g * 1e-3 * phalanx::sensors::STANDARD_GRAVITY))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(phalanx::sensors::FsrCalibration::fit(
+        &counts,
+        &FSR_MASSES_G,
+        3,
+    )?)
+}
+
+/// The calibration's worst error over its own masses, grams.
+fn fsr_worst_error_g(fsr: &phalanx::sensors::FsrCalibration) -> Result<f64, Error> {
+    let mut worst: f64 = 0.0;
+    for g in FSR_MASSES_G {
+        let n = fsr.force(fsr_counts(g * 1e-3 * phalanx::sensors::STANDARD_GRAVITY)?)?;
+        worst = worst.max((n.newtons / phalanx::sensors::STANDARD_GRAVITY * 1e3 - g).abs());
+    }
+    Ok(worst)
+}
+
 /// Runs the system end to end, plots into `options.out`.
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
     println!("## Extra robotic fingers (000)\n");
@@ -65,6 +104,21 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     println!("(Table 3: R 0.9997 0.9999 0.9994 0.9997)");
     let net = paper_net.ok_or("no network")?;
 
+    // Fig. 9: each FSR is calibrated with known masses, ADC counts → mass.
+    let fsr = fsr_calibration()?;
+    let threshold = fsr.counts_for_force(9.3)?;
+    println!(
+        "FSR calibration (Fig. 9 procedure, synthetic FSR): cubic over 50-1500 g, worst error {:.1} g; Table 4's 9.3 N reads {threshold:.0} counts",
+        fsr_worst_error_g(&fsr)?
+    );
+    let mu = extra_fingers::friction_to_hold(extra_fingers::SIDE_GRIP_MAX_KG, 9.3);
+    let table6 = extra_fingers::TABLE_6;
+    let successes: u32 = table6.iter().map(|r| u32::from(r.1[0])).sum();
+    println!(
+        "side grip: 400 g held by two fingertips squeezing at most 9.3 N (the hold freezes them there) needs friction {mu:.2}; Table 6: {successes} of {} trials succeed",
+        table6.len() * usize::from(extra_fingers::TRIALS)
+    );
+
     // The 50 Hz loop.
     let (fs, seconds) = (50.0, if options.quick { 20.0 } else { 60.0 });
     let mut mapping = extra_fingers::mapping(net, Deg(0.0))?;
@@ -90,6 +144,8 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             30.0
         };
         let f_rt = if (20.0..23.0).contains(&t) { 9.8 } else { 0.5 };
+        // The robotic thumb's FSR reads counts; the calibration gives newtons.
+        let f_rt = fsr.force(fsr_counts(f_rt)?)?.newtons;
         // x1 and x2 are finite, so the filters always have an output.
         let (y1, y2) = (lp1.update(x1).unwrap_or(x1), lp2.update(x2).unwrap_or(x2));
         mapping.apply(&[y1, y2, x3], &mut commands)?;
