@@ -120,6 +120,32 @@ pub mod telesar {
     pub use phalanx_kinematics::presets::telesar::{
         SPREAD_MAX, base_of, finger, pinch_gap, spread_finger, spread_of, thumb,
     };
+
+    /// The first joint of each finger (and the thumb's and the spread's
+    /// base joints), which section 3.2 of 001 gives "the highest limiting
+    /// torque"; every other joint gets "much less".
+    pub const FIRST_JOINTS: [&str; 6] = ["J1", "J8", "J11", "J12", "J14", "J16"];
+
+    /// A [`TorqueLimiter`](phalanx_control::TorqueLimiter) per joint of
+    /// Table 1, in its order: the knuckle's of
+    /// `TorqueLimiter::telesar_finger` on [`FIRST_JOINTS`], the middle
+    /// joint's on the others. The values are ours (the paper prints none).
+    pub fn torque_limits() -> Vec<(&'static str, phalanx_control::TorqueLimiter)> {
+        let [first, other] = phalanx_control::TorqueLimiter::telesar_finger();
+        JOINT_LIMITS_DEG
+            .iter()
+            .map(|(name, ..)| {
+                (
+                    *name,
+                    if FIRST_JOINTS.contains(name) {
+                        first
+                    } else {
+                        other
+                    },
+                )
+            })
+            .collect()
+    }
     pub use phalanx_sensors::presets::telesar::{CHANNELS, glove};
 }
 
@@ -212,6 +238,21 @@ pub mod soft_hand {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn telesar_first_joints_get_the_highest_torque() {
+        let limits = super::telesar::torque_limits();
+        assert_eq!(limits.len(), 16);
+        let (first, rest): (Vec<&(&str, phalanx_control::TorqueLimiter)>, Vec<_>) = limits
+            .iter()
+            .partition(|(n, _)| super::telesar::FIRST_JOINTS.contains(n));
+        assert_eq!(first.len(), 6);
+        let weakest_first = first
+            .iter()
+            .map(|l| l.1.limit())
+            .fold(f64::INFINITY, f64::min);
+        assert!(rest.iter().all(|l| l.1.limit() < weakest_first));
+    }
+
     #[test]
     fn table_6_rows_count_eight_trials_and_match_the_text() {
         use super::extra_fingers::{TABLE_6, TRIALS};
