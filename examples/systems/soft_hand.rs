@@ -232,59 +232,18 @@ fn hand_workspace(
 
 /// Section IV-E: the 60 × 90 × 60 mm box held in a pinch across 60 mm,
 /// "average normalized manipulability value w_norm of all fingers ... 0.71".
-/// The paper does not give the grasp posture; this searches, on a 0.5°
-/// grid at zero abduction, the postures that put the four fingertips and
-/// the thumb's 60 mm apart along x at one height, and reports the best
-/// mean w_norm (normalised by the whole hand's largest w).
+/// The paper does not give the posture; this is the best 60 mm pinch on a
+/// 0.5° grid.
 fn box_pinch(hand: &phalanx::kinematics::SoftHand, w_max: f64) -> Result<(), Error> {
-    let tips = |k: usize| -> Result<Vec<(f64, phalanx::na::Vector3<f64>, f64)>, Error> {
-        let m = &hand.fingers[k];
-        let steps = (m.finger.max_bending.to_degrees() / 0.5) as usize;
-        (0..=steps)
-            .map(|i| {
-                let bending = (0.5 * i as f64).to_radians();
-                let q = m.finger.constrained(bending, 0.0)?;
-                let tip = m.mount * phalanx::na::Point3::from(m.finger.fingertip(&q)?);
-                Ok((bending, tip.coords, m.finger.manipulability(&q)? / w_max))
-            })
-            .collect()
-    };
-    let thumb = hand
-        .fingers
-        .iter()
-        .position(|m| m.name == "thumb")
-        .ok_or("no thumb")?;
-    // The four fingers share a mount height and x, so one finger stands for them.
-    let (finger_tips, thumb_tips) = (tips(0)?, tips(thumb)?);
-    let (mut best, mut widest): (Option<(f64, f64, f64, f64)>, f64) = (None, 0.0);
-    for (bf, tf, wf) in &finger_tips {
-        for (bt, tt, wt) in &thumb_tips {
-            if (tt.z - tf.z).abs() >= 1e-3 {
-                continue;
-            }
-            widest = widest.max(tt.x - tf.x);
-            if ((tt.x - tf.x) - 0.060).abs() < 1e-3 {
-                let mean = (4.0 * wf + wt) / 5.0;
-                if best.is_none_or(|b| mean > b.0) {
-                    best = Some((mean, *bf, *bt, tf.z));
-                }
-            }
-        }
-    }
-    match best {
-        Some((mean, bf, bt, z)) => println!(
-            "  60 mm box pinch (section IV-E, paper: mean w_norm 0.71): best mean w_norm {mean:.2} with the fingers bent {:.1}°, the thumb {:.1}°, tips {:.0} mm from the palm",
-            bf.to_degrees(),
-            bt.to_degrees(),
-            z * 1e3
+    match hand.pinch_posture(0.060, 0.5f64.to_radians(), w_max)? {
+        Some(p) => println!(
+            "  60 mm box pinch (section IV-E, paper: mean w_norm 0.71): best mean w_norm {:.2}, fingers bent {:.1}°, thumb {:.1}°, tips {:.0} mm above the palm",
+            p.mean_w_norm,
+            p.finger_bending.to_degrees(),
+            p.thumb_bending.to_degrees(),
+            p.height * 1e3
         ),
-        None if widest > 0.0 => println!(
-            "  60 mm box pinch (section IV-E, paper: mean w_norm 0.71): not reachable on the assumed finger mounts, whose widest pinch at one height is {:.1} mm (Fig. 7 of the paper: 92 mm)",
-            widest * 1e3
-        ),
-        None => println!(
-            "  60 mm box pinch (section IV-E, paper: mean w_norm 0.71): not reachable on the assumed finger mounts: at zero abduction the thumb's tip never faces the fingertips across a gap at one height, so neither the box nor Fig. 7's 92 mm cylinder can be posed"
-        ),
+        None => println!("  60 mm box pinch: no posture of the hand puts the tips 60 mm apart"),
     }
     Ok(())
 }

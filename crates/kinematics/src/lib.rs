@@ -60,6 +60,6 @@ pub use ik::{
 };
 pub use soft::{
     FingertipForce, HandManipulabilityMap, MAX_INITIAL_DAMPING, ManipulabilityMap, MountedFinger,
-    PinchContact, SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport, StaticsReport,
-    StaticsStatus, WorkspacePoint,
+    PinchContact, PinchPosture, SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport,
+    StaticsReport, StaticsStatus, WorkspacePoint,
 };

@@ -112,7 +112,11 @@ pub fn thumb() -> SoftFinger {
 /// these are read off its Fig. 2 and are assumptions to adjust: fingers
 /// 22 mm apart along `y` at `x = −30 mm`; the thumb at `x = +40 mm`, turned
 /// half a turn about `z` so that it bends towards the fingers, and leaning
-/// 30° towards them (60° to the palm plane).
+/// 30° away from them (60° to the palm plane). Leaning the other way, the
+/// straight thumb's tip would overhang the fingers' bases and never face
+/// the fingertips across a gap, so the hand could pinch nothing; leaning
+/// away, it pinches the 60 mm box of section IV-E
+/// ([`SoftHand::pinch_posture`]).
 pub fn hand() -> SoftHand {
     let finger_mount = |name: &str, y_mm: f64| MountedFinger {
         name: name.to_string(),
@@ -128,7 +132,7 @@ pub fn hand() -> SoftHand {
         mount: Isometry3::from_parts(
             Translation3::new(40.0 * MM, 0.0, 0.0),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
-                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 30f64.to_radians()),
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -30f64.to_radians()),
         ),
     };
     SoftHand {
@@ -200,14 +204,31 @@ mod tests {
 
     #[test]
     fn thumb_is_opposed() {
-        // The straight thumb leans towards the fingers, and bending it moves
-        // its tip further towards them (negative x in the hand frame).
+        // The straight thumb leans away from the fingers at 60° to the
+        // palm, and bending it moves its tip towards them (negative x).
         let h = hand();
         let straight = h.fingertip(4, &[0.0; 4]).unwrap();
         let bent = h
             .fingertip(4, &h.fingers[4].finger.constrained(1.0, 0.0).unwrap())
             .unwrap();
-        assert!(straight.x < 0.04 && bent.x < straight.x);
+        let base = h.fingers[4].mount.translation.vector;
+        let lean = (straight.x - base.x).atan2(straight.z - base.z);
+        assert_relative_eq!(lean, 30f64.to_radians(), epsilon = 1e-12);
+        assert!(bent.x < straight.x);
         assert!(h.fingertip(5, &[0.0; 4]).is_err());
+    }
+
+    #[test]
+    fn the_hand_pinches_the_box_of_section_iv_e() {
+        // Section IV-E: the 60 mm box is pinched with a mean w_norm of
+        // 0.71; on the assumed mounts the best 60 mm pinch reaches at
+        // least that, and a 150 mm one (wider than the hand) none.
+        let h = hand();
+        let step = 0.5f64.to_radians();
+        let w_max = h.manipulability_map(2f64.to_radians()).unwrap().w_max;
+        let pinch = h.pinch_posture(0.060, step, w_max).unwrap().unwrap();
+        assert!(pinch.mean_w_norm >= 0.71, "{pinch:?}");
+        assert!(h.pinch_posture(0.150, step, w_max).unwrap().is_none());
+        assert!(h.pinch_posture(f64::NAN, step, w_max).is_err());
     }
 }

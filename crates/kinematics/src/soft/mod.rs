@@ -14,7 +14,7 @@ pub use finger::{
 };
 pub use ik::{MAX_INITIAL_DAMPING, SoftIk, SoftIkReport};
 pub use statics::{FingertipForce, PinchContact, StaticsReport, StaticsStatus};
-pub use workspace::{HandManipulabilityMap, ManipulabilityMap, WorkspacePoint};
+pub use workspace::{HandManipulabilityMap, ManipulabilityMap, PinchPosture, WorkspacePoint};
 
 use phalanx_math::na::{Isometry3, Point3, Vector3};
 

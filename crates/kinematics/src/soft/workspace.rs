@@ -162,6 +162,98 @@ impl SoftHand {
     }
 }
 
+/// A pinch across an object, found by [`SoftHand::pinch_posture`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PinchPosture {
+    /// Bending of the four fingers, rad (each alike).
+    pub finger_bending: f64,
+    /// Bending of the thumb, rad.
+    pub thumb_bending: f64,
+    /// Height of the fingertips above the palm (hand z), metres.
+    pub height: f64,
+    /// Mean `w / w_max` over the five fingers.
+    pub mean_w_norm: f64,
+}
+
+impl SoftHand {
+    /// The pinch of an object `width` metres across between the thumb and
+    /// the four fingers, at zero abduction, that has the largest mean
+    /// normalised manipulability (normalised by `w_max`, the hand map's):
+    /// postures on a grid of `step` radians of bending put the fingertips
+    /// at one height (within 1 mm) and the thumb's tip `width` beyond them
+    /// along x (within 1 mm). `None` when no posture does. Section IV-E of
+    /// 003 pinches its 60 mm box this way with mean `w_norm` 0.71.
+    ///
+    /// The fingers other than the thumb must share their mount's x, z and
+    /// rotation (a row along y, as in `presets::soft_hand::hand`), so one
+    /// of them stands for all four.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a width or `w_max` that is not
+    /// positive and finite, a bad step (as [`SoftFinger::manipulability_map`]),
+    /// a hand without a thumb named `thumb` or without other fingers, or
+    /// fingers that are not in a row.
+    pub fn pinch_posture(&self, width: f64, step: f64, w_max: f64) -> Result<Option<PinchPosture>> {
+        check::positive("width", width)?;
+        check::positive("w_max", w_max)?;
+        let bad = |reason| Error::InvalidParameter {
+            name: "hand",
+            value: self.fingers.len() as f64,
+            reason,
+        };
+        let thumb = self
+            .fingers
+            .iter()
+            .find(|m| m.name == "thumb")
+            .ok_or(bad("needs a finger named thumb"))?;
+        let mut others = self.fingers.iter().filter(|m| m.name != "thumb");
+        let finger = others
+            .next()
+            .ok_or(bad("needs fingers besides the thumb"))?;
+        for m in others {
+            let (a, b) = (m.mount.translation.vector, finger.mount.translation.vector);
+            if (a.x - b.x).abs() > 1e-9
+                || (a.z - b.z).abs() > 1e-9
+                || m.mount.rotation != finger.mount.rotation
+                || m.finger != finger.finger
+            {
+                return Err(bad(
+                    "the fingers besides the thumb must be alike and in a row along y",
+                ));
+            }
+        }
+        let tips = |m: &super::MountedFinger| -> Result<Vec<(f64, Vector3<f64>, f64)>> {
+            checked_grid(0.0, m.finger.max_bending, step)?
+                .into_iter()
+                .map(|b| {
+                    let q = m.finger.constrained(b, 0.0)?;
+                    let tip = (m.mount * Point3::from(m.finger.fingertip(&q)?)).coords;
+                    Ok((b, tip, m.finger.manipulability(&q)? / w_max))
+                })
+                .collect()
+        };
+        let (finger_tips, thumb_tips) = (tips(finger)?, tips(thumb)?);
+        let mut best: Option<PinchPosture> = None;
+        for (bf, tf, wf) in &finger_tips {
+            for (bt, tt, wt) in &thumb_tips {
+                if (tt.z - tf.z).abs() < 1e-3 && ((tt.x - tf.x) - width).abs() < 1e-3 {
+                    let mean_w_norm = (4.0 * wf + wt) / 5.0;
+                    if best.is_none_or(|b| mean_w_norm > b.mean_w_norm) {
+                        best = Some(PinchPosture {
+                            finger_bending: *bf,
+                            thumb_bending: *bt,
+                            height: tf.z,
+                            mean_w_norm,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(best)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
