@@ -1,0 +1,97 @@
+//! The one error type of `phalanx-perception`.
+
+/// Everything that can go wrong in `phalanx-perception`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A setting is outside the values it can take.
+    #[error("{name} = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// Name of the setting.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What it should have been.
+        reason: &'static str,
+    },
+
+    /// A value was NaN or infinite.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Which input held it.
+        what: &'static str,
+        /// Its position in that input (0 for a single value).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+
+    /// An input of the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Length it should have had.
+        expected: usize,
+        /// Length it had.
+        got: usize,
+    },
+
+    /// A size asked for more than its cap; refused before allocating.
+    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
+    TooLarge {
+        /// What would have been allocated.
+        what: &'static str,
+        /// The size asked for (saturated at `u128::MAX` on overflow).
+        requested: u128,
+        /// The largest size accepted.
+        cap: usize,
+    },
+
+    /// Not enough points (or point pairs) for the operation.
+    #[error("{what}: needs at least {needed} points, got {got}")]
+    TooFewPoints {
+        /// The operation.
+        what: &'static str,
+        /// Points it needs.
+        needed: usize,
+        /// Points it got.
+        got: usize,
+    },
+
+    /// The points do not span what the operation needs (all on a line for
+    /// a plane, all equal for a box's axes).
+    #[error("{what}: the points are degenerate ({reason})")]
+    Degenerate {
+        /// The operation.
+        what: &'static str,
+        /// How they are degenerate.
+        reason: &'static str,
+    },
+
+    /// A file that cannot be read as the format it claims.
+    #[error("{format} line {line}: {message}")]
+    Parse {
+        /// `PLY` or `XYZ`.
+        format: &'static str,
+        /// Line of the header or of the data (1-based; 0 for binary data).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// Reading or writing failed.
+    #[error("{0}")]
+    Io(String),
+}
+
+impl From<std::io::Error> for Error {
+    fn from(e: std::io::Error) -> Self {
+        Error::Io(e.to_string())
+    }
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T> = core::result::Result<T, Error>;
+
+phalanx_math::impl_from_invalid!(Error);

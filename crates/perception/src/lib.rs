@@ -1,0 +1,34 @@
+//! Point-cloud perception for grasping, for phalanx: the vision half of
+//! the soft hand of 003_ec059cf30876ebd3.txt (section IV-B).
+//!
+//! | item | what | paper |
+//! | --- | --- | --- |
+//! | [`PointCloud`] | points with optional normals and colours; non-finite points dropped and counted; crop, select, transform, merge, voxel down-sampling, statistical outlier removal, PCA normals facing the sensor | section IV-B of 003 |
+//! | [`Neighbours`] | k nearest and radius queries on a k-d tree (`kiddo`) | |
+//! | [`Dbscan`], [`euclidean_clusters`] | DBSCAN on a grid of ε/√3 cells with 003's ε = 0.025 m and 225 points as defaults, noise labelled; connected components | section IV-B of 003 |
+//! | [`Ransac`], [`Plane`] | the table plane by RANSAC, refined by least squares | section IV-B of 003 |
+//! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction) | section IV-C of 003 |
+//!
+//! Units: metres for positions and distances.
+//!
+//! **Bad input.** Every function returns an error naming the value or a
+//! finite result: non-finite points are dropped (and counted) when a cloud
+//! is built, grids refuse cell counts past 2²¹ per axis, and every loop is
+//! bounded by the points it visits or an iteration cap.
+
+#![deny(missing_docs)]
+
+mod bbox;
+mod cloud;
+mod cluster;
+mod error;
+mod grid;
+mod plane;
+mod tree;
+
+pub use bbox::{Aabb, Obb};
+pub use cloud::{MAX_POINTS, PointCloud};
+pub use cluster::{Dbscan, Labels, SOFT_HAND_EPS, SOFT_HAND_MIN_POINTS, euclidean_clusters};
+pub use error::{Error, Result};
+pub use plane::{Plane, PlaneFit, Ransac};
+pub use tree::Neighbours;
