@@ -48,7 +48,8 @@ impl PointCloud {
         )
     }
 
-    /// The same points with these normals (normalised here).
+    /// The same points with these normals (normalised here, unless they
+    /// are unit already).
     ///
     /// # Errors
     ///
@@ -68,7 +69,12 @@ impl PointCloud {
                     reason: "a normal needs a direction",
                 });
             }
-            unit.push(n / len);
+            // Unit already (to round-off): kept as given, so files round-trip.
+            unit.push(if (len - 1.0).abs() < 1e-12 {
+                n
+            } else {
+                n / len
+            });
         }
         self.normals = Some(unit);
         Ok(self)

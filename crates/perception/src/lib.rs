@@ -4,6 +4,7 @@
 //! | item | what | paper |
 //! | --- | --- | --- |
 //! | [`PointCloud`] | points with optional normals and colours; non-finite points dropped and counted; crop, select, transform, merge, voxel down-sampling, statistical outlier removal, PCA normals facing the sensor | section IV-B of 003 |
+//! | [`PointCloud::read_ply`], [`PointCloud::write_ply`], [`PointCloud::read_xyz`] | PLY (ASCII, binary little-endian) and XYZ text, bounded by the data read | |
 //! | [`Neighbours`] | k nearest and radius queries on a k-d tree (`kiddo`) | |
 //! | [`Dbscan`], [`euclidean_clusters`] | DBSCAN on a grid of ε/√3 cells with 003's ε = 0.025 m and 225 points as defaults, noise labelled; connected components | section IV-B of 003 |
 //! | [`Ransac`], [`Plane`] | the table plane by RANSAC, refined by least squares | section IV-B of 003 |
@@ -24,6 +25,7 @@ mod cluster;
 mod error;
 mod grid;
 mod plane;
+mod ply;
 mod tree;
 
 pub use bbox::{Aabb, Obb};
@@ -31,4 +33,5 @@ pub use cloud::{MAX_POINTS, PointCloud};
 pub use cluster::{Dbscan, Labels, SOFT_HAND_EPS, SOFT_HAND_MIN_POINTS, euclidean_clusters};
 pub use error::{Error, Result};
 pub use plane::{Plane, PlaneFit, Ransac};
+pub use ply::PlyEncoding;
 pub use tree::Neighbours;
