@@ -16,6 +16,7 @@
 //! | [`grasp`] | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of 002), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
 //! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of 002, Eq. 4 of 001), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
+//! | [`perception`] | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
 //! | [`io`] | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
@@ -49,6 +50,7 @@ pub use phalanx_kinematics as kinematics;
 pub use phalanx_learn as learn;
 pub use phalanx_math as math;
 pub use phalanx_math::na;
+pub use phalanx_perception as perception;
 pub use phalanx_sensors as sensors;
 
 pub mod presets;
