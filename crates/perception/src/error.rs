@@ -80,6 +80,10 @@ pub enum Error {
         message: String,
     },
 
+    /// From phalanx-math (numerical differentiation).
+    #[error(transparent)]
+    Math(#[from] phalanx_math::Error),
+
     /// Reading or writing failed.
     #[error("{0}")]
     Io(String),
