@@ -111,14 +111,14 @@ pub mod extra_fingers {
 /// (0.7 of the middle joint, sections 3.1 and 3.3).
 ///
 /// The paper does not say which sensor drives which joint (its Fig. 7 is
-/// not in the text). [`INPUT_OF_JOINT`] is our reading, as data: per
+/// not in the text). [`INPUT_OF_JOINT`](telesar::INPUT_OF_JOINT) is our reading, as data: per
 /// finger, the knuckle sensor drives the joint of range −40..85° and the
 /// middle sensor the joint of range 0..112° (J8/J7 index, J11/J10 middle,
 /// J16/J15 little; the ring's J13 from its middle sensor, and its knuckle
 /// J14, whose sensor became sensor 10, follows the middle finger's J11);
 /// the thumb's five joints (see `phalanx_kinematics::presets::telesar`)
 /// from sensor 10 (J1, opposition), the thumb–index sensor (J2,
-/// abduction), the roll of sensors 1, 2, 3 and 10 ([`ThumbRoll`], J3) and
+/// abduction), the roll of sensors 1, 2, 3 and 10 ([`ThumbRoll`](crate::ThumbRoll), J3) and
 /// its knuckle and middle sensors (J5, J4); the ring–little sensor drives
 /// the spread J12. J6 and J9 are held at 0 as the paper holds them; the
 /// index–middle and middle–ring sensors are unused.
