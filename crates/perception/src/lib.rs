@@ -9,6 +9,7 @@
 //! | [`Dbscan`], [`euclidean_clusters`] | DBSCAN on a grid of ε/√3 cells with 003's ε = 0.025 m and 225 points as defaults, noise labelled; connected components | section IV-B of 003 |
 //! | [`Ransac`], [`Plane`] | the table plane by RANSAC, refined by least squares | section IV-B of 003 |
 //! | [`HandEye`] | hand–eye calibration `AX = XB`, eye in hand or eye to hand: Tsai–Lenz or Park–Martin, linear translation, Levenberg–Marquardt refinement, residual report | Eq. (21)-(22) of 003 (its A and B swapped, see the module) |
+//! | [`PointCloud::fpfh`], [`GlobalRegistration`] | FPFH features and RANSAC over their mutual matches: the initial alignment before ICP | section IV-B of 003 |
 //! | [`Icp`] | ICP point to point (Eq. 23, closed form per iteration) and point to plane, gated correspondences, a report of fitness, inlier RMSE, iterations and status | Eq. (23) of 003 |
 //! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction) | section IV-C of 003 |
 //!
@@ -25,6 +26,7 @@ mod bbox;
 mod cloud;
 mod cluster;
 mod error;
+mod features;
 mod grid;
 mod handeye;
 mod icp;
@@ -36,6 +38,7 @@ pub use bbox::{Aabb, Obb};
 pub use cloud::{MAX_POINTS, PointCloud};
 pub use cluster::{Dbscan, Labels, SOFT_HAND_EPS, SOFT_HAND_MIN_POINTS, euclidean_clusters};
 pub use error::{Error, Result};
+pub use features::{FPFH_LEN, Fpfh, GlobalRegistration, GlobalReport};
 pub use handeye::{HandEye, HandEyeReport, MAX_POSES, Method, Pairs, Setup, rigid};
 pub use icp::{Icp, IcpMetric, IcpReport, IcpStatus};
 pub use plane::{Plane, PlaneFit, Ransac};
