@@ -13,6 +13,8 @@
 //! | [`Icp`] | ICP point to point (Eq. 23, closed form per iteration) and point to plane, gated correspondences, a report of fitness, inlier RMSE, iterations and status | Eq. (23) of 003 |
 //! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction) | section IV-C of 003 |
 //!
+//! | [`Scene`], [`DepthCamera`] | synthetic table tops seen by pinhole depth cameras with range-squared noise, dropout and occlusion, with ground truth | Fig. 15(c) of 003 |
+//!
 //! Units: metres for positions and distances.
 //!
 //! **Bad input.** Every function returns an error naming the value or a
@@ -32,6 +34,7 @@ mod handeye;
 mod icp;
 mod plane;
 mod ply;
+mod scene;
 mod tree;
 
 pub use bbox::{Aabb, Obb};
@@ -43,4 +46,5 @@ pub use handeye::{HandEye, HandEyeReport, MAX_POSES, Method, Pairs, Setup, rigid
 pub use icp::{Icp, IcpMetric, IcpReport, IcpStatus};
 pub use plane::{Plane, PlaneFit, Ransac};
 pub use ply::PlyEncoding;
+pub use scene::{DepthCamera, MAX_PIXELS, Scene, SceneObject, Shape, View};
 pub use tree::Neighbours;
