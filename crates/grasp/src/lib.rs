@@ -8,6 +8,7 @@
 //! | [`leave_one_out`] | per-finger errors against the thesis tolerances | section 4.2.2 of 002 |
 //! | [`Grasp`] | the 33 grasps of the GRASP taxonomy with their properties | Fig. 9 of 003_ec059cf30876ebd3.txt |
 //! | [`SizeBins`] | five size bins per grasp mode → motor input | section IV-C of 003 |
+//! | [`plan_grasp`] | a bounding box → approach, hand orientation, pinch or power, size bin and motor input; objects outside the hand refused | section IV-C of 003 |
 //! | [`GraspSequence`] | thumb first, then the fingers, each at its speed | section 4.2.2 of 002 |
 //!
 //! Units: millimetres and inches as the knowledge base records them,
@@ -39,6 +40,7 @@
 mod bins;
 mod error;
 mod kb;
+mod plan;
 mod predict;
 mod sequence;
 mod space;
@@ -49,6 +51,7 @@ pub use error::{Error, Result};
 pub use kb::{
     CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, Shape, Source, inmoov_tolerances,
 };
+pub use plan::{GraspPlan, plan_grasp};
 pub use predict::{GraspPredictor, KnnGrasp, LooReport, NetworkGrasp, Prediction, leave_one_out};
 pub use sequence::GraspSequence;
 pub use space::GraspSpace;
