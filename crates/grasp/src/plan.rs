@@ -42,7 +42,7 @@ fn ordered_axes(b: &Obb, from: &Point3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
     let e = b.extents();
     let mut order = [0usize, 1, 2];
     order.sort_by(|&i, &j| e[j].total_cmp(&e[i]));
-    let (x, z, y) = (axes[order[0]], axes[order[1]], axes[order[2]]);
+    let (z, y) = (axes[order[1]], axes[order[2]]);
     // Approach along −z from the side the hand is on.
     let z = if z.dot(&(from - b.centre)) >= 0.0 {
         z
