@@ -33,24 +33,39 @@ pub struct GraspPlan<T> {
     pub motor_input: T,
 }
 
+/// Edges within this share of the middle edge count as equal to it.
+const TIE: f64 = 0.1;
+
 /// The box's axes in 003's order (x longest, y shortest, z the middle
 /// one, right-handed) with z facing `from` (where the hand comes from),
-/// and the edge lengths in that order.
-fn ordered_axes(b: &Obb, from: &Point3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
+/// and the edge lengths in that order. When an edge is within 10 % of
+/// the middle one the box does not say which to approach along; the one
+/// closest to vertical is taken, so that a ball or a cube is grasped from
+/// above, as 003 grasps its tennis ball.
+fn ordered_axes(b: &Obb, up: &Vector3<f64>, from: &Point3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
     let axes: [Vector3<f64>; 3] =
         core::array::from_fn(|k| b.rotation.matrix().column(k).into_owned());
     let e = b.extents();
     let mut order = [0usize, 1, 2];
     order.sort_by(|&i, &j| e[j].total_cmp(&e[i]));
-    let (z, y) = (axes[order[1]], axes[order[2]]);
+    let middle = e[order[1]];
+    let approach = order
+        .iter()
+        .copied()
+        .filter(|&k| (e[k] - middle).abs() <= TIE * middle)
+        .max_by(|&i, &j| axes[i].dot(up).abs().total_cmp(&axes[j].dot(up).abs()))
+        .unwrap_or(order[1]);
+    let rest: Vec<usize> = order.iter().copied().filter(|&k| k != approach).collect();
+    let (long, short) = (rest[0], rest[1]);
+    let z = axes[approach];
     // Approach along −z from the side the hand is on.
     let z = if z.dot(&(from - b.centre)) >= 0.0 {
         z
     } else {
         -z
     };
-    let x = y.cross(&z);
-    ([x, y, z], [e[order[0]], e[order[2]], e[order[1]]])
+    let y = axes[short];
+    ([y.cross(&z), y, z], [e[long], e[short], e[approach]])
 }
 
 /// Plans the grasp of a box (from `phalanx_perception::Obb`, metres) for a
@@ -99,7 +114,7 @@ pub fn plan_grasp<T: Clone>(
         value: f64::NAN,
         reason: "the box, the hand's position and the table's normal must be finite, the normal non-zero",
     })?;
-    let ([_, y, z], [_, shortest, _]) = ordered_axes(b, from);
+    let ([_, y, z], [_, shortest, _]) = ordered_axes(b, &up, from);
     // The approach direction is −z (from the hand into the object).
     let approach = -z;
     let mode = if approach.dot(&up) <= -TOP_DOWN_COS {
@@ -184,6 +199,22 @@ mod tests {
         .unwrap();
         assert_eq!((p.mode, p.bin), (GraspMode::Power, 3));
         assert!(p.orientation.matrix().column(2).z.abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_ball_is_pinched_from_above() {
+        // Section IV-C: the tennis ball is approached towards the table.
+        let ball = upright_box([0.066, 0.0665, 0.0662], 0.3);
+        let side = Point3::new(0.2, -0.4, 0.05);
+        let p = plan_grasp(
+            &ball,
+            &Vector3::z(),
+            &side,
+            &bins(GraspMode::Power),
+            &bins(GraspMode::Pinch),
+        )
+        .unwrap();
+        assert_eq!((p.mode, p.bin), (GraspMode::Pinch, 3));
     }
 
     #[test]
