@@ -1,6 +1,7 @@
 //! The four paper systems end to end, one after the other, on built-in
 //! data: the extra robotic fingers (000), the TELESAR V glove (001), the
-//! InMoov knowledge base (002) and the soft hand (003). Each prints its
+//! InMoov knowledge base (002) and the soft hand (003) with its vision
+//! pipeline. Each prints its
 //! summary and writes its SVG plots into `--out DIR` (default
 //! `target/phalanx-plots`) when built with the `plot` feature.
 //!
@@ -17,6 +18,8 @@ mod extra_fingers;
 mod inmoov_knowledge;
 #[path = "systems/soft_hand.rs"]
 mod soft_hand;
+#[path = "systems/soft_hand_vision.rs"]
+mod soft_hand_vision;
 #[path = "systems/telesar_glove.rs"]
 mod telesar_glove;
 
@@ -26,11 +29,12 @@ type Run = fn(&common::Options) -> Result<(), Box<dyn std::error::Error>>;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let options = common::Options::from_args();
-    let systems: [(&str, Run); 4] = [
+    let systems: [(&str, Run); 5] = [
         ("000 extra robotic fingers", extra_fingers::run),
         ("001 TELESAR V glove", telesar_glove::run),
         ("002 InMoov knowledge base", inmoov_knowledge::run),
         ("003 cable-driven soft hand", soft_hand::run),
+        ("003 soft hand vision", soft_hand_vision::run),
     ];
     let all = Instant::now();
     for (name, run) in systems {
@@ -40,7 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("\n({name}: {:.1} s)", t.elapsed().as_secs_f64());
     }
     println!(
-        "\nAll four systems in {:.1} s; plots in {}",
+        "\nAll four systems (five runs) in {:.1} s; plots in {}",
         all.elapsed().as_secs_f64(),
         options.out.display()
     );

@@ -173,6 +173,39 @@ impl Obb {
         Ok(best)
     }
 
+    /// The box of an object standing on `plane` (a table): the smallest
+    /// box with an axis along the plane's normal ([`Obb::upright`]), its
+    /// bottom face moved down onto the plane. A table removal that keeps
+    /// only points some way above the plane cuts the object's foot off;
+    /// this puts it back, so the box's height is the object's.
+    ///
+    /// # Errors
+    ///
+    /// As [`Obb::upright`].
+    pub fn standing_on(points: &[Point3<f64>], plane: &crate::plane::Plane) -> Result<Self> {
+        // The normal facing the points.
+        let side = points.iter().map(|p| plane.distance(p)).sum::<f64>();
+        let n = if side >= 0.0 {
+            plane.normal.into_inner()
+        } else {
+            -plane.normal.into_inner()
+        };
+        let b = Self::upright(points, &n)?;
+        let height =
+            |p: &Point3<f64>| n.dot(&p.coords) + if side >= 0.0 { plane.d } else { -plane.d };
+        let top = height(&b.centre) + b.half_extents.z;
+        let bottom = height(&b.centre) - b.half_extents.z;
+        if bottom <= 0.0 || !top.is_finite() {
+            return Ok(b);
+        }
+        let half = top / 2.0;
+        Ok(Self {
+            centre: b.centre - n * (bottom / 2.0),
+            rotation: b.rotation,
+            half_extents: Vector3::new(b.half_extents.x, b.half_extents.y, half),
+        })
+    }
+
     /// The smallest of the PCA box and the upright boxes about each
     /// principal axis (see the module documentation for what that
     /// guarantees).
@@ -366,6 +399,23 @@ mod tests {
         assert!(points.iter().all(|p| b.contains(p, 1e-12)));
         let m = Obb::min_volume(&points).unwrap();
         assert_relative_eq!(m.volume(), 0.06 * 0.09 * 0.06, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn a_box_cut_at_its_foot_stands_on_the_table() {
+        // The top 3 cm of a 4 cm box: the standing box is 4 cm tall again.
+        let pose = phalanx_math::na::Isometry3::translation(0.2, 0.1, 0.02);
+        let points: Vec<Point3<f64>> = box_points([0.06, 0.05, 0.04], &pose)
+            .into_iter()
+            .filter(|p| p.z > 0.01)
+            .collect();
+        let table = crate::plane::Plane {
+            normal: Unit::new_normalize(Vector3::z()),
+            d: 0.0,
+        };
+        let b = Obb::standing_on(&points, &table).unwrap();
+        assert_relative_eq!(b.extents(), Vector3::new(0.06, 0.05, 0.04), epsilon = 1e-12);
+        assert_relative_eq!(b.centre.z, 0.02, epsilon = 1e-12);
     }
 
     #[test]

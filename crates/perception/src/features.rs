@@ -142,6 +142,9 @@ pub struct GlobalRegistration {
     /// Sampled triples whose pairwise distances differ by more than this
     /// ratio between the clouds are skipped before any fit (0..1).
     pub edge_ratio: f64,
+    /// Keep only mutual nearest features (fewer, cleaner matches) rather
+    /// than every source point's nearest target feature.
+    pub mutual: bool,
     /// Most triples sampled.
     pub max_iterations: usize,
     /// Stop once a triple of inliers has been drawn with this probability
@@ -152,11 +155,13 @@ pub struct GlobalRegistration {
 }
 
 impl Default for GlobalRegistration {
-    /// 1.5 cm, edge ratio 0.9, 100 000 triples, 0.999 confidence, seed 0.
+    /// 1.5 cm, edge ratio 0.9, mutual matches, 100 000 triples, 0.999
+    /// confidence, seed 0.
     fn default() -> Self {
         Self {
             inlier_distance: 0.015,
             edge_ratio: 0.9,
+            mutual: true,
             max_iterations: 100_000,
             confidence: 0.999,
             seed: 0,
@@ -171,7 +176,7 @@ pub struct GlobalReport {
     pub pose: Isometry3<f64>,
     /// Correspondences that agree with it.
     pub inliers: usize,
-    /// Correspondences tried (mutual nearest features).
+    /// Correspondences tried.
     pub correspondences: usize,
     /// Triples sampled.
     pub iterations: usize,
@@ -179,8 +184,9 @@ pub struct GlobalReport {
 
 impl GlobalRegistration {
     /// Aligns `source` onto `target` from their features (one per point,
-    /// from [`PointCloud::fpfh`]): mutual nearest neighbours in feature
-    /// space, then RANSAC on triples of them, refined on the inliers.
+    /// from [`PointCloud::fpfh`]): nearest neighbours in feature space
+    /// (mutual ones, or all), then RANSAC on triples of them, refined on
+    /// the inliers.
     ///
     /// # Errors
     ///
@@ -204,7 +210,7 @@ impl GlobalRegistration {
             (0.0, 1.0),
             "must lie in 0..1",
         )?;
-        let pairs = mutual_matches(source_features, target_features);
+        let pairs = matches(source_features, target_features, self.mutual);
         if pairs.len() < 3 {
             return Err(Error::TooFewPoints {
                 what: "global registration (correspondences)",
@@ -277,8 +283,9 @@ impl GlobalRegistration {
     }
 }
 
-/// `(source, target)` index pairs whose features are each other's nearest.
-fn mutual_matches(a: &[Fpfh], b: &[Fpfh]) -> Vec<(usize, usize)> {
+/// `(source, target)` index pairs: each source feature's nearest target
+/// feature, kept only when it is mutual if `mutual`.
+fn matches(a: &[Fpfh], b: &[Fpfh], mutual: bool) -> Vec<(usize, usize)> {
     if a.is_empty() || b.is_empty() {
         return Vec::new();
     }
@@ -288,8 +295,9 @@ fn mutual_matches(a: &[Fpfh], b: &[Fpfh]) -> Vec<(usize, usize)> {
         .enumerate()
         .filter_map(|(i, f)| {
             let j = tree_b.nearest_one::<kiddo::SquaredEuclidean>(f).item as usize;
-            let back = tree_a.nearest_one::<kiddo::SquaredEuclidean>(&b[j]).item as usize;
-            (back == i).then_some((i, j))
+            let keep =
+                !mutual || tree_a.nearest_one::<kiddo::SquaredEuclidean>(&b[j]).item as usize == i;
+            keep.then_some((i, j))
         })
         .collect()
 }

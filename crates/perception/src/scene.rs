@@ -247,7 +247,8 @@ impl Scene {
     /// far as its text describes them, and a few more the hand cannot
     /// hold: the red chip can (75.6 mm across), a red jello box and a
     /// tennis ball (grasped from above, pinch), a bottle, a cylinder
-    /// leaning on a cable, a small box, a 10 mm pen (too thin) and a
+    /// leaning on a cable, a small box, a 12 mm marker standing on its cap
+    /// (too thin) and a
     /// 120 mm drum (too wide).
     pub fn table_top_003() -> Self {
         let upright = |x: f64, y: f64, yaw: f64| {
@@ -287,7 +288,7 @@ impl Scene {
                 object(
                     "bottle",
                     Shape::Bottle {
-                        radius: 0.032,
+                        radius: 0.03,
                         height: 0.16,
                         neck_radius: 0.013,
                         neck_height: 0.05,
@@ -310,14 +311,12 @@ impl Scene {
                     upright(0.25, 0.15, -0.6) * Isometry3::translation(0.0, 0.0, 0.02),
                 ),
                 object(
-                    "pen",
+                    "marker",
                     Shape::Cylinder {
-                        radius: 0.005,
+                        radius: 0.006,
                         height: 0.14,
                     },
-                    upright(0.1, 0.0, 0.0)
-                        * Isometry3::rotation(Vector3::new(0.0, core::f64::consts::FRAC_PI_2, 0.0))
-                        * Isometry3::translation(-0.005, 0.0, -0.07),
+                    upright(0.12, 0.0, 0.0),
                 ),
                 object(
                     "drum",
