@@ -376,13 +376,62 @@ pub(crate) fn pca_normal<'a>(
     if !cov.iter().all(|v| v.is_finite()) {
         return Vector3::z();
     }
-    // A bounded number of sweeps: a 3 × 3 symmetric matrix needs a few.
+    if let Some(v) = smallest_eigenvector(&cov) {
+        return v;
+    }
+    // Repeated smallest eigenvalues (a line, a point): the iterative
+    // solver, with a bounded number of sweeps, picks one direction.
     let Some(eig) = SymmetricEigen::try_new(cov, 1e-15, 200) else {
         return Vector3::z();
     };
     let k = eig.eigenvalues.imin();
     let v = eig.eigenvectors.column(k).into_owned();
     v.try_normalize(1e-12).unwrap_or_else(Vector3::z)
+}
+
+/// The unit eigenvector of the smallest eigenvalue of a symmetric 3 × 3
+/// matrix in closed form: the eigenvalues by the trigonometric solution of
+/// the characteristic cubic, the vector as the longest cross product of
+/// two rows of `A − λI`. `None` when that eigenvalue is (nearly) repeated,
+/// where the cross products vanish and the direction is not unique.
+fn smallest_eigenvector(a: &Matrix3<f64>) -> Option<Vector3<f64>> {
+    let scale = a.amax();
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let m = a / scale;
+    let q = m.trace() / 3.0;
+    let off = m[(0, 1)].powi(2) + m[(0, 2)].powi(2) + m[(1, 2)].powi(2);
+    let p2 =
+        (m[(0, 0)] - q).powi(2) + (m[(1, 1)] - q).powi(2) + (m[(2, 2)] - q).powi(2) + 2.0 * off;
+    let p = (p2 / 6.0).sqrt();
+    if p < 1e-12 {
+        return None;
+    }
+    let b = (m - Matrix3::identity() * q) / p;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let phi = r.acos() / 3.0;
+    // The smallest of the three roots q + 2p·cos(φ + 2πk/3).
+    let lambda = q + 2.0 * p * (phi + 2.0 * core::f64::consts::PI / 3.0).cos();
+    let s = m - Matrix3::identity() * lambda;
+    let (r0, r1, r2) = (
+        s.row(0).transpose(),
+        s.row(1).transpose(),
+        s.row(2).transpose(),
+    );
+    let candidates = [r0.cross(&r1), r0.cross(&r2), r1.cross(&r2)];
+    let best = candidates
+        .iter()
+        .max_by(|x, y| x.norm_squared().total_cmp(&y.norm_squared()))?;
+    // Too short relative to the rows: the eigenvalue is repeated.
+    let rows = r0
+        .norm_squared()
+        .max(r1.norm_squared())
+        .max(r2.norm_squared());
+    if !(best.norm_squared() > 1e-16 * rows * rows) {
+        return None;
+    }
+    best.try_normalize(1e-300)
 }
 
 #[cfg(test)]
@@ -400,6 +449,26 @@ mod tests {
             }
         }
         PointCloud::from_points(points).0
+    }
+
+    proptest! {
+        #[test]
+        fn the_closed_form_eigenvector_agrees_with_the_iterative_one(m in proptest::array::uniform6(-1.0..1.0f64)) {
+            let a = Matrix3::new(m[0], m[1], m[2], m[1], m[3], m[4], m[2], m[4], m[5]);
+            let a = a * a.transpose(); // symmetric positive semi-definite
+            let eig = SymmetricEigen::new(a);
+            let mut values: Vec<f64> = eig.eigenvalues.iter().copied().collect();
+            values.sort_by(f64::total_cmp);
+            if let Some(v) = smallest_eigenvector(&a) {
+                // A v = λ_min v, to round-off relative to the matrix.
+                let residual = (a * v - v * values[0]).norm();
+                prop_assert!(residual <= 1e-6 * a.amax().max(1e-300), "{residual}");
+                prop_assert!((v.norm() - 1.0).abs() < 1e-12);
+            } else {
+                // Only where the smallest eigenvalue is (nearly) repeated.
+                prop_assert!((values[1] - values[0]) <= 1e-3 * a.amax());
+            }
+        }
     }
 
     #[test]

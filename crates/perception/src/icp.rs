@@ -171,7 +171,7 @@ impl Icp {
             .iter()
             .filter_map(|p| {
                 let moved = pose * p;
-                let &(j, d) = tree.nearest(&moved, 1).first()?;
+                let (j, d) = tree.nearest_one(&moved)?;
                 (d <= self.max_distance).then(|| (moved, j, target.points()[j]))
             })
             .collect()

@@ -64,6 +64,18 @@ impl Neighbours {
             .collect()
     }
 
+    /// The nearest point to `query` as `(index, distance)`, without
+    /// allocating; `None` for a non-finite query.
+    pub fn nearest_one(&self, query: &Point3<f64>) -> Option<(usize, f64)> {
+        if !query.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let n = self
+            .tree
+            .nearest_one::<SquaredEuclidean>(&[query.x, query.y, query.z]);
+        Some((n.item as usize, n.distance.sqrt()))
+    }
+
     /// Indices of the points within `radius` of `query`, in no order; a
     /// non-finite query or radius finds nothing.
     pub fn within(&self, query: &Point3<f64>, radius: f64) -> Vec<usize> {
@@ -123,6 +135,8 @@ mod tests {
             let want = brute(&points, &q);
             let got: Vec<f64> = t.nearest(&q, k).into_iter().map(|n| n.1).collect();
             prop_assert_eq!(got.len(), k.min(points.len()));
+            let one = t.nearest_one(&q).unwrap();
+            prop_assert!((one.1 - want[0]).abs() < 1e-12);
             for (g, w) in got.iter().zip(&want) {
                 prop_assert!((g - w).abs() < 1e-12);
             }

@@ -1,0 +1,94 @@
+"""Peers of `cargo bench --bench perception`: scikit-learn's DBSCAN (and
+Open3D's, voxel down-sampling, normals and ICP, when `open3d` imports) on
+the PLY files the bench writes to target/perception-data/.
+
+Run from the repository root after the bench:
+    .peers-venv/bin/python benches/peers/perception_peers.py
+Prints the median of a few timed runs per workload, and how DBSCAN's
+labels compare with phalanx's (target/perception-data/dbscan_100k_labels.txt).
+"""
+
+import statistics
+import sys
+import time
+
+import numpy as np
+
+DATA = "target/perception-data"
+
+
+def read_ply(path):
+    """Binary little-endian PLY of double x y z (and nx ny nz), as written
+    by phalanx-perception."""
+    with open(path, "rb") as f:
+        count, props = 0, 0
+        while True:
+            line = f.readline().decode().strip()
+            if line.startswith("element vertex"):
+                count = int(line.split()[2])
+            elif line.startswith("property double"):
+                props += 1
+            elif line == "end_header":
+                break
+        data = np.frombuffer(f.read(count * props * 8), dtype="<f8").reshape(count, props).copy()
+    return data
+
+
+def timed(fn, repeats=3):
+    times = []
+    out = None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out
+
+
+def same_partition(a, b):
+    """Whether two labelings (−1 noise) split the points alike, up to
+    numbering; returns the share of points on which they agree."""
+    mapping = {}
+    agree = 0
+    for x, y in zip(a, b):
+        if x < 0 or y < 0:
+            agree += int(x < 0 and y < 0)
+            continue
+        if mapping.setdefault(x, y) == y:
+            agree += 1
+    return agree / len(a)
+
+
+def main():
+    points = read_ply(f"{DATA}/dbscan_100k.ply")[:, :3]
+    ours = np.loadtxt(f"{DATA}/dbscan_100k_labels.txt", dtype=int)
+    from sklearn.cluster import DBSCAN
+
+    t, labels = timed(lambda: DBSCAN(eps=0.025, min_samples=225).fit(points).labels_, repeats=1)
+    print(f"sklearn DBSCAN 100k: {t * 1e3:.0f} ms, {labels.max() + 1} clusters, "
+          f"{(labels < 0).sum()} noise; agrees with phalanx on {100 * same_partition(labels, ours):.2f} % of points")
+    try:
+        import open3d as o3d
+    except ImportError:
+        print("open3d not installed: its rows are skipped", file=sys.stderr)
+        return
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    t, labels = timed(lambda: np.asarray(pcd.cluster_dbscan(eps=0.025, min_points=225)), repeats=1)
+    print(f"open3d DBSCAN 100k: {t * 1e3:.0f} ms, agrees with phalanx on {100 * same_partition(labels, ours):.2f} %")
+    big = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(read_ply(f"{DATA}/cloud_300k.ply")[:, :3]))
+    t, _ = timed(lambda: big.voxel_down_sample(0.005))
+    print(f"open3d voxel down-sampling 300k: {t * 1e3:.1f} ms")
+    t, _ = timed(lambda: big.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(20)))
+    print(f"open3d normals 300k: {t * 1e3:.0f} ms")
+    target = read_ply(f"{DATA}/icp_target.ply")
+    source = read_ply(f"{DATA}/icp_source.ply")[:, :3]
+    tp = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(target[:, :3]))
+    tp.normals = o3d.utility.Vector3dVector(target[:, 3:6])
+    sp = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(source))
+    reg = o3d.pipelines.registration
+    crit = reg.ICPConvergenceCriteria(max_iteration=30, relative_fitness=0, relative_rmse=0)
+    t, _ = timed(lambda: reg.registration_icp(sp, tp, 0.01, np.eye(4), reg.TransformationEstimationPointToPlane(), crit))
+    print(f"open3d point-to-plane ICP, 30 iterations: {t * 1e3:.0f} ms")
+
+
+if __name__ == "__main__":
+    main()
