@@ -7,7 +7,7 @@
 //!
 //! Run: `cargo bench --bench perception`.
 
-#![allow(clippy::unwrap_used, missing_docs)]
+#![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use phalanx::na::{Isometry3, Point3, Vector3};

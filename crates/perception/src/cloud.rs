@@ -428,7 +428,7 @@ fn smallest_eigenvector(a: &Matrix3<f64>) -> Option<Vector3<f64>> {
         .norm_squared()
         .max(r1.norm_squared())
         .max(r2.norm_squared());
-    if !(best.norm_squared() > 1e-16 * rows * rows) {
+    if best.norm_squared().is_nan() || best.norm_squared() <= 1e-16 * rows * rows {
         return None;
     }
     best.try_normalize(1e-300)
