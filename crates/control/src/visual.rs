@@ -150,7 +150,8 @@ impl VisualServo {
         max_step: f64,
         motor_limits: HandMotors<Limits<Rad>>,
     ) -> Result<Self> {
-        let mut basis: Vec<[f64; 10]> = Vec::with_capacity(primitives.len());
+        // Ten motors: at most ten independent patterns.
+        let mut basis: Vec<[f64; 10]> = Vec::with_capacity(10);
         for (k, &(p, scale)) in primitives.iter().enumerate() {
             check::positive("error_scale", scale)?;
             if !independent(&mut basis, p) {
