@@ -210,6 +210,13 @@ impl GlobalRegistration {
             (0.0, 1.0),
             "must lie in 0..1",
         )?;
+        phalanx_math::check::in_range(
+            "confidence",
+            self.confidence,
+            (0.0, 1.0),
+            "must lie in 0..1",
+        )?;
+        crate::check_iterations("max_iterations", self.max_iterations)?;
         let pairs = matches(source_features, target_features, self.mutual);
         if pairs.len() < 3 {
             return Err(Error::TooFewPoints {

@@ -118,7 +118,8 @@ impl Icp {
         };
         let tree = Neighbours::new(target.points())?;
         let mut pose = *initial;
-        let mut history = Vec::with_capacity(self.max_iterations + 1);
+        crate::check_iterations("max_iterations", self.max_iterations)?;
+        let mut history = Vec::with_capacity(self.max_iterations.min(1000) + 1);
         let mut status = IcpStatus::MaxIterations;
         let mut iterations = 0;
         let needed = if normals.is_some() { 6 } else { 3 };

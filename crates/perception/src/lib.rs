@@ -41,6 +41,22 @@ mod views;
 
 pub use bbox::{Aabb, Obb};
 pub use cloud::{MAX_POINTS, PointCloud};
+
+/// Most iterations any iterative method here accepts (RANSAC hypotheses,
+/// ICP steps): ten million, so that every loop ends in bounded time.
+pub const MAX_ITERATIONS: usize = 10_000_000;
+
+/// Refuses an iteration count of 0 or past [`MAX_ITERATIONS`].
+pub(crate) fn check_iterations(name: &'static str, n: usize) -> Result<usize> {
+    if n == 0 || n > MAX_ITERATIONS {
+        return Err(Error::InvalidParameter {
+            name,
+            value: n as f64,
+            reason: "must be 1 to 10 000 000",
+        });
+    }
+    Ok(n)
+}
 pub use cluster::{Dbscan, Labels, SOFT_HAND_EPS, SOFT_HAND_MIN_POINTS, euclidean_clusters};
 pub use error::{Error, Result};
 pub use features::{FPFH_LEN, Fpfh, GlobalRegistration, GlobalReport};

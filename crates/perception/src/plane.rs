@@ -114,13 +114,7 @@ impl Ransac {
             (0.0, 1.0),
             "must lie in 0..1",
         )?;
-        if self.max_iterations == 0 {
-            return Err(Error::InvalidParameter {
-                name: "max_iterations",
-                value: 0.0,
-                reason: "must be at least 1",
-            });
-        }
+        crate::check_iterations("max_iterations", self.max_iterations)?;
         if points.len() < 3 {
             return Err(Error::TooFewPoints {
                 what: "plane fit",
@@ -217,6 +211,11 @@ mod tests {
             Ransac::default().fit_plane(&line[..2]),
             Err(Error::TooFewPoints { .. })
         ));
+        let endless = Ransac {
+            max_iterations: usize::MAX,
+            ..Ransac::default()
+        };
+        assert!(endless.fit_plane(&line).is_err());
         let bad = Ransac {
             threshold: 0.0,
             ..Ransac::default()
