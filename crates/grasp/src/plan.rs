@@ -106,13 +106,18 @@ pub fn plan_grasp<T: Clone>(
         .centre
         .iter()
         .chain(b.half_extents.iter())
+        .chain(b.rotation.matrix().iter())
         .chain(from.iter())
         .chain(up.iter())
         .all(|v| v.is_finite());
-    let up = Unit::try_new(*up, 1e-12).filter(|_| finite).ok_or(Error::InvalidParameter {
+    // A box's axes must be a rotation (the fields are public).
+    let m = b.rotation.matrix();
+    let orthonormal = (m.transpose() * m - phalanx_math::na::Matrix3::identity()).amax() < 1e-6
+        && (m.determinant() - 1.0).abs() < 1e-6;
+    let up = Unit::try_new(*up, 1e-12).filter(|_| finite && orthonormal).ok_or(Error::InvalidParameter {
         name: "box",
         value: f64::NAN,
-        reason: "the box, the hand's position and the table's normal must be finite, the normal non-zero",
+        reason: "the box (its axes a rotation), the hand's position and the table's normal must be finite, the normal non-zero",
     })?;
     let ([_, y, z], [_, shortest, _]) = ordered_axes(b, &up, from);
     // The approach direction is −z (from the hand into the object).
@@ -217,6 +222,25 @@ mod tests {
         assert_eq!((p.mode, p.bin), (GraspMode::Pinch, 3));
     }
 
+    proptest::proptest! {
+        #[test]
+        fn hostile_boxes_give_an_error_or_a_finite_plan(
+            v in phalanx_testkit::hostile_vec(10),
+            yaw in -4.0..4.0f64,
+        ) {
+            let b = Obb {
+                centre: Point3::new(v[0], v[1], v[2]),
+                rotation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw).to_rotation_matrix(),
+                half_extents: Vector3::new(v[3], v[4], v[5]),
+            };
+            let from = Point3::new(v[6], v[7], v[8]);
+            if let Ok(p) = plan_grasp(&b, &Vector3::new(0.0, v[9], 1.0), &from, &bins(GraspMode::Power), &bins(GraspMode::Pinch)) {
+                proptest::prop_assert!(p.orientation.matrix().iter().all(|x| x.is_finite()));
+                proptest::prop_assert!(p.bin < 5 && p.shortest_mm.is_finite());
+            }
+        }
+    }
+
     #[test]
     fn objects_outside_the_hand_are_refused() {
         let power = bins(GraspMode::Power);
@@ -233,6 +257,13 @@ mod tests {
             Err(Error::SizeOutOfRange { side: "below", .. })
         ));
         assert!(plan_grasp(&pen, &Vector3::zeros(), &side, &power, &pinch).is_err());
+        let skewed = Obb {
+            rotation: Rotation3::from_matrix_unchecked(phalanx_math::na::Matrix3::from_element(
+                f64::NAN,
+            )),
+            ..pen
+        };
+        assert!(plan_grasp(&skewed, &Vector3::z(), &side, &power, &pinch).is_err());
         assert!(
             plan_grasp(
                 &pen,
