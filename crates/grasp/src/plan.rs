@@ -76,11 +76,11 @@ fn ordered_axes(b: &Obb, up: &Vector3<f64>, from: &Point3<f64>) -> ([Vector3<f64
 /// use phalanx_grasp::{plan_grasp, GraspMode, SizeBins};
 /// use phalanx_math::na::{Point3, Rotation3, Vector3};
 /// use phalanx_perception::Obb;
-/// // The red chip can of Fig. 15(c), lying on its side: 75.6 mm across.
+/// // The red chip can of Fig. 15(c), standing: 75.6 mm across, 160 mm tall.
 /// let can = Obb {
-///     centre: Point3::new(0.3, 0.0, 0.0378),
+///     centre: Point3::new(0.3, 0.0, 0.08),
 ///     rotation: Rotation3::identity(),
-///     half_extents: Vector3::new(0.08, 0.0378, 0.0378),
+///     half_extents: Vector3::new(0.0378, 0.0378, 0.08),
 /// };
 /// let power = SizeBins::soft_hand(GraspMode::Power, ["P1", "P2", "P3", "P4", "P5"])?;
 /// let pinch = SizeBins::soft_hand(GraspMode::Pinch, ["p1", "p2", "p3", "p4", "p5"])?;

@@ -15,6 +15,7 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
+use crate::kdtree::KdTree;
 use crate::plane::SplitMix;
 use crate::tree::Neighbours;
 use core::f64::consts::PI;
@@ -296,14 +297,12 @@ fn matches(a: &[Fpfh], b: &[Fpfh], mutual: bool) -> Vec<(usize, usize)> {
     if a.is_empty() || b.is_empty() {
         return Vec::new();
     }
-    let tree_b: kiddo::ImmutableKdTree<f64, FPFH_LEN> = kiddo::ImmutableKdTree::new_from_slice(b);
-    let tree_a: kiddo::ImmutableKdTree<f64, FPFH_LEN> = kiddo::ImmutableKdTree::new_from_slice(a);
+    let (tree_a, tree_b) = (KdTree::new(a), KdTree::new(b));
     a.iter()
         .enumerate()
         .filter_map(|(i, f)| {
-            let j = tree_b.nearest_one::<kiddo::SquaredEuclidean>(f).item as usize;
-            let keep =
-                !mutual || tree_a.nearest_one::<kiddo::SquaredEuclidean>(&b[j]).item as usize == i;
+            let j = tree_b.nearest_one(f).0;
+            let keep = !mutual || tree_a.nearest_one(&b[j]).0 == i;
             keep.then_some((i, j))
         })
         .collect()

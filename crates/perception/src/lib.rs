@@ -5,7 +5,7 @@
 //! | --- | --- | --- |
 //! | [`PointCloud`] | points with optional normals and colours; non-finite points dropped and counted; crop, select, transform, merge, voxel down-sampling, statistical outlier removal, PCA normals facing the sensor | section IV-B of 003 |
 //! | [`PointCloud::read_ply`], [`PointCloud::write_ply`], [`PointCloud::read_xyz`] | PLY (ASCII, binary little-endian) and XYZ text, bounded by the data read | |
-//! | [`Neighbours`] | k nearest and radius queries on a k-d tree (`kiddo`) | |
+//! | [`Neighbours`] | k nearest and radius queries on a static k-d tree | |
 //! | [`Dbscan`], [`euclidean_clusters`] | DBSCAN on a grid of ε/√3 cells with 003's ε = 0.025 m and 225 points as defaults, noise labelled; connected components | section IV-B of 003 |
 //! | [`Ransac`], [`Plane`] | the table plane by RANSAC, refined by least squares | section IV-B of 003 |
 //! | [`HandEye`] | hand–eye calibration `AX = XB`, eye in hand or eye to hand: Tsai–Lenz or Park–Martin, linear translation, Levenberg–Marquardt refinement, residual report | Eq. (21)-(22) of 003 (its A and B swapped, see the module) |
@@ -33,6 +33,7 @@ mod features;
 mod grid;
 mod handeye;
 mod icp;
+mod kdtree;
 mod plane;
 mod ply;
 mod scene;

@@ -1,16 +1,15 @@
-//! Nearest neighbours on a k-d tree (`kiddo`'s immutable tree), by point
-//! index.
+//! Nearest neighbours of a cloud's points, by point index, on the k-d
+//! tree of `kdtree.rs`.
 
 use crate::error::{Error, Result};
-use core::num::NonZero;
-use kiddo::SquaredEuclidean;
+use crate::kdtree::KdTree;
 use phalanx_math::na::Point3;
 
 /// A k-d tree over a cloud's points, answering by index into them.
 /// Built by [`Neighbours::new`]; never empty.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Neighbours {
-    tree: kiddo::ImmutableKdTree<f64, 3>,
+    tree: KdTree<3>,
     len: usize,
 }
 
@@ -32,7 +31,7 @@ impl Neighbours {
         let coords: Vec<[f64; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
         phalanx_math::check::all_finite("points", coords.iter().flatten())?;
         Ok(Self {
-            tree: kiddo::ImmutableKdTree::new_from_slice(&coords),
+            tree: KdTree::new(&coords),
             len: points.len(),
         })
     }
@@ -51,16 +50,13 @@ impl Neighbours {
     /// holds), nearest first, as `(index, distance)`; a non-finite query
     /// finds nothing.
     pub fn nearest(&self, query: &Point3<f64>, k: usize) -> Vec<(usize, f64)> {
-        let Some(k) = NonZero::new(k.min(self.len)) else {
-            return Vec::new();
-        };
         if !query.iter().all(|v| v.is_finite()) {
             return Vec::new();
         }
         self.tree
-            .nearest_n::<SquaredEuclidean>(&[query.x, query.y, query.z], k)
+            .nearest(&[query.x, query.y, query.z], k.min(self.len))
             .into_iter()
-            .map(|n| (n.item as usize, n.distance.sqrt()))
+            .map(|(i, d2)| (i, d2.sqrt()))
             .collect()
     }
 
@@ -70,10 +66,8 @@ impl Neighbours {
         if !query.iter().all(|v| v.is_finite()) {
             return None;
         }
-        let n = self
-            .tree
-            .nearest_one::<SquaredEuclidean>(&[query.x, query.y, query.z]);
-        Some((n.item as usize, n.distance.sqrt()))
+        let (i, d2) = self.tree.nearest_one(&[query.x, query.y, query.z]);
+        Some((i, d2.sqrt()))
     }
 
     /// Indices of the points within `radius` of `query`, in no order; a
@@ -83,10 +77,7 @@ impl Neighbours {
             return Vec::new();
         }
         self.tree
-            .within_unsorted::<SquaredEuclidean>(&[query.x, query.y, query.z], radius * radius)
-            .into_iter()
-            .map(|n| n.item as usize)
-            .collect()
+            .within(&[query.x, query.y, query.z], radius * radius)
     }
 }
 
