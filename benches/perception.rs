@@ -36,6 +36,92 @@ fn nearest(cloud: &PointCloud, n: usize) -> PointCloud {
     cloud.select(&order)
 }
 
+/// Hand–eye accuracy: 25 trials of 20 noisy stations (0.2° and 1 mm on
+/// each board pose) over a board, written for the OpenCV peer, and the
+/// median errors of each of our methods (all pairs, as OpenCV uses).
+fn handeye_accuracy(dir: &std::path::Path) {
+    use phalanx::perception::{HandEye, Method, Pairs, Setup};
+    let mut seed = 7u64;
+    let mut uniform = || {
+        seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    };
+    let x = Isometry3::new(
+        Vector3::new(0.03, -0.01, 0.06),
+        Vector3::new(0.1, -0.05, 1.2),
+    );
+    let board = Isometry3::translation(0.5, 0.1, 0.0);
+    let mut text = String::new();
+    let methods = [
+        ("Tsai-Lenz", Method::TsaiLenz, false),
+        ("Park-Martin", Method::ParkMartin, false),
+        ("Tsai-Lenz refined", Method::TsaiLenz, true),
+        ("Park-Martin refined", Method::ParkMartin, true),
+    ];
+    let mut errors: Vec<(Vec<f64>, Vec<f64>)> = vec![(vec![], vec![]); methods.len()];
+    let row = |p: &Isometry3<f64>| {
+        let m = p.to_homogeneous();
+        (0..3)
+            .flat_map(|r| (0..4).map(move |c| (r, c)))
+            .map(|(r, c)| format!("{:e}", m[(r, c)]))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    for trial in 0..25 {
+        let (mut g, mut t) = (vec![], vec![]);
+        for _ in 0..20 {
+            let gi = Isometry3::new(
+                Vector3::new(
+                    0.5 + 0.1 * uniform(),
+                    0.1 + 0.1 * uniform(),
+                    0.4 + 0.05 * uniform(),
+                ),
+                Vector3::new(
+                    std::f64::consts::PI + 0.3 * uniform(),
+                    0.3 * uniform(),
+                    0.5 * uniform(),
+                ),
+            );
+            let jitter = Isometry3::new(
+                Vector3::new(uniform(), uniform(), uniform()) * 1e-3,
+                Vector3::new(uniform(), uniform(), uniform()) * 0.2f64.to_radians(),
+            );
+            t.push(jitter * (gi * x).inverse() * board);
+            g.push(gi);
+        }
+        for (gi, ti) in g.iter().zip(&t) {
+            text += &format!("{trial} {} {}\n", row(gi), row(ti));
+        }
+        for (k, &(_, method, refine)) in methods.iter().enumerate() {
+            let he = HandEye {
+                setup: Setup::EyeInHand,
+                method,
+                pairs: Pairs::All,
+                refine,
+            };
+            let e = x.inverse() * he.calibrate(&g, &t).unwrap().camera;
+            errors[k].0.push(e.rotation.angle().to_degrees());
+            errors[k].1.push(1e3 * e.translation.vector.norm());
+        }
+    }
+    std::fs::write(dir.join("handeye.txt"), text).unwrap();
+    std::fs::write(dir.join("handeye_truth.txt"), row(&x)).unwrap();
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    for ((name, ..), (r, t)) in methods.iter().zip(errors.iter_mut()) {
+        println!(
+            "hand-eye {name}: median error {:.4}° and {:.3} mm over 25 trials",
+            median(r),
+            median(t)
+        );
+    }
+}
+
 fn perception(c: &mut Criterion) {
     let (a, _) = view(Point3::new(0.05, -0.7, 0.55), 1);
     let (b, _) = view(Point3::new(0.45, 0.5, 0.6), 2);
@@ -43,6 +129,7 @@ fn perception(c: &mut Criterion) {
     let big = nearest(&a.merge(&b).unwrap(), 300_000);
     let dir = std::path::Path::new("target/perception-data");
     std::fs::create_dir_all(dir).unwrap();
+    handeye_accuracy(dir);
     dense
         .write_ply_file(dir.join("dbscan_100k.ply"), PlyEncoding::BinaryLittleEndian)
         .unwrap();

@@ -58,7 +58,38 @@ def same_partition(a, b):
     return agree / len(a)
 
 
+def handeye():
+    """OpenCV's five hand-eye methods on the bench's 25 trials."""
+    try:
+        import cv2
+    except ImportError:
+        print("opencv not installed: hand-eye rows are skipped", file=sys.stderr)
+        return
+    rows = np.loadtxt(f"{DATA}/handeye.txt")
+    truth = np.vstack([np.loadtxt(f"{DATA}/handeye_truth.txt").reshape(3, 4), [0, 0, 0, 1]])
+    methods = {
+        "Tsai": cv2.CALIB_HAND_EYE_TSAI,
+        "Park": cv2.CALIB_HAND_EYE_PARK,
+        "Horaud": cv2.CALIB_HAND_EYE_HORAUD,
+        "Andreff": cv2.CALIB_HAND_EYE_ANDREFF,
+        "Daniilidis": cv2.CALIB_HAND_EYE_DANIILIDIS,
+    }
+    for name, flag in methods.items():
+        rot, trans = [], []
+        for trial in np.unique(rows[:, 0]):
+            r = rows[rows[:, 0] == trial]
+            g = r[:, 1:13].reshape(-1, 3, 4)
+            t = r[:, 13:25].reshape(-1, 3, 4)
+            R, T = cv2.calibrateHandEye(list(g[:, :, :3]), list(g[:, :, 3]), list(t[:, :, :3]), list(t[:, :, 3]), method=flag)
+            e = np.linalg.inv(truth) @ np.vstack([np.hstack([R, T.reshape(3, 1)]), [0, 0, 0, 1]])
+            angle = np.degrees(np.arccos(np.clip((np.trace(e[:3, :3]) - 1) / 2, -1, 1)))
+            rot.append(angle)
+            trans.append(1e3 * np.linalg.norm(e[:3, 3]))
+        print(f"opencv hand-eye {name}: median error {np.median(rot):.4f} deg and {np.median(trans):.3f} mm over {len(rot)} trials")
+
+
 def main():
+    handeye()
     points = read_ply(f"{DATA}/dbscan_100k.ply")[:, :3]
     ours = np.loadtxt(f"{DATA}/dbscan_100k_labels.txt", dtype=int)
     from sklearn.cluster import DBSCAN
