@@ -11,7 +11,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use phalanx::na::{Isometry3, Point3, Vector3};
-use phalanx::perception::{Dbscan, DepthCamera, Icp, IcpMetric, PlyEncoding, PointCloud, Scene};
+use phalanx::perception::{
+    Dbscan, DepthCamera, Icp, IcpMetric, PlyEncoding, PointCloud, Scene, TableTopMerge,
+};
 use std::hint::black_box;
 
 fn view(eye: Point3<f64>, seed: u64) -> (PointCloud, Isometry3<f64>) {
@@ -196,6 +198,32 @@ fn perception(c: &mut Criterion) {
                     .unwrap(),
             )
         });
+    });
+    // Merging the two views from a 5 cm / 10° slip of the second one's
+    // extrinsics (written for the Open3D peer with the slip to undo).
+    let slip = Isometry3::new(
+        Vector3::new(0.03, -0.03, 0.028),
+        Vector3::new(0.0, 0.0, 10f64.to_radians()),
+    );
+    let slipped = source.transform(&slip);
+    slipped
+        .write_ply_file(
+            dir.join("merge_source.ply"),
+            PlyEncoding::BinaryLittleEndian,
+        )
+        .unwrap();
+    let merge = TableTopMerge::default();
+    let r = merge.register(&target, &slipped).unwrap();
+    let e = slip * r.pose;
+    println!(
+        "table-top merge of {} onto {} points from 5 cm / 10°: {:.2} mm / {:.3}° from the truth",
+        slipped.len(),
+        target.len(),
+        1e3 * e.translation.vector.norm(),
+        e.rotation.angle().to_degrees()
+    );
+    g.bench_function("table-top merge of two views from 5 cm / 10°", |bench| {
+        bench.iter(|| black_box(merge.register(&target, &slipped).unwrap()));
     });
     g.finish();
 }

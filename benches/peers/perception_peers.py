@@ -120,6 +120,35 @@ def main():
     t, _ = timed(lambda: reg.registration_icp(sp, tp, 0.01, np.eye(4), reg.TransformationEstimationPointToPlane(), crit))
     print(f"open3d point-to-plane ICP, 30 iterations: {t * 1e3:.0f} ms")
 
+    # Merging: the second view slipped by the bench's 5 cm / 10°.
+    slip = np.eye(4)
+    c, s = np.cos(np.radians(10)), np.sin(np.radians(10))
+    slip[:2, :2] = [[c, -s], [s, c]]
+    slip[:3, 3] = [0.03, -0.03, 0.028]
+    moved = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(read_ply(f"{DATA}/merge_source.ply")[:, :3]))
+
+    def error(T):
+        e = T @ slip  # the pose found should undo the slip
+        angle = np.degrees(np.arccos(np.clip((np.trace(e[:3, :3]) - 1) / 2, -1, 1)))
+        return 1e3 * np.linalg.norm(e[:3, 3]), angle
+
+    for gate in (0.01, 0.05):
+        t, r = timed(lambda: reg.registration_icp(moved, tp, gate, np.eye(4), reg.TransformationEstimationPointToPlane(), reg.ICPConvergenceCriteria(max_iteration=60)), repeats=1)
+        mm, deg = error(r.transformation)
+        print(f"open3d point-to-plane ICP alone, {gate * 100:.0f} cm gate, from 5 cm / 10°: {mm:.1f} mm / {deg:.2f} deg ({t * 1e3:.0f} ms)")
+    moved.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(20))
+    feat = lambda p: reg.compute_fpfh_feature(p, o3d.geometry.KDTreeSearchParamHybrid(radius=0.05, max_nn=100))
+    def global_then_icp():
+        g = reg.registration_ransac_based_on_feature_matching(
+            moved, tp, feat(moved), feat(tp), True, 0.01,
+            reg.TransformationEstimationPointToPoint(False), 3,
+            [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(0.01)],
+            reg.RANSACConvergenceCriteria(100000, 0.999))
+        return reg.registration_icp(moved, tp, 0.01, g.transformation, reg.TransformationEstimationPointToPlane(), reg.ICPConvergenceCriteria(max_iteration=60))
+    t, r = timed(global_then_icp, repeats=1)
+    mm, deg = error(r.transformation)
+    print(f"open3d FPFH + RANSAC, then point-to-plane ICP: {mm:.1f} mm / {deg:.2f} deg ({t * 1e3:.0f} ms)")
+
 
 if __name__ == "__main__":
     main()
