@@ -23,7 +23,7 @@ use phalanx_math::na::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion,
 
 /// Bins per angle.
 const BINS: usize = 11;
-/// Length of a feature: three angles of [`BINS`] bins.
+/// Length of a feature: three angles of 11 bins.
 pub const FPFH_LEN: usize = 3 * BINS;
 
 /// One point's feature.
