@@ -231,4 +231,21 @@ mod tests {
         assert!(h.pinch_posture(0.150, step, w_max).unwrap().is_none());
         assert!(h.pinch_posture(f64::NAN, step, w_max).is_err());
     }
+
+    #[test]
+    fn a_thumb_leaning_towards_the_fingers_pinches_nothing() {
+        // The mount used before: 30° towards the fingers. No width from
+        // 1 cm to 9 cm can be pinched at one height.
+        let mut h = hand();
+        h.fingers[4].mount.rotation =
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 30f64.to_radians());
+        let w_max = h.manipulability_map(2f64.to_radians()).unwrap().w_max;
+        for mm in (10..=90).step_by(10) {
+            let p = h
+                .pinch_posture(f64::from(mm) * 1e-3, 1f64.to_radians(), w_max)
+                .unwrap();
+            assert!(p.is_none(), "{mm} mm");
+        }
+    }
 }
