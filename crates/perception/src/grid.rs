@@ -56,18 +56,20 @@ impl CellKeys {
             let axis = |v: f64| (v.max(0.0) as u64).min(MAX_CELLS_PER_AXIS - 1);
             (axis(c.x) << 42) | (axis(c.y) << 21) | axis(c.z)
         };
-        let point_keys: Vec<u64> = points.iter().map(key_of).collect();
-        let mut order: Vec<usize> = (0..points.len()).collect();
-        order.sort_unstable_by_key(|&i| (point_keys[i], i));
+        // Sorting (key, index) pairs in place keeps the keys next to the
+        // indices: one contiguous sort, no lookups while comparing.
+        let mut pairs: Vec<(u64, usize)> = points.iter().map(key_of).zip(0..).collect();
+        pairs.sort_unstable();
         let mut starts = Vec::new();
         let mut keys = Vec::new();
-        for (at, &i) in order.iter().enumerate() {
-            if keys.last() != Some(&point_keys[i]) {
-                keys.push(point_keys[i]);
+        for (at, &(key, _)) in pairs.iter().enumerate() {
+            if keys.last() != Some(&key) {
+                keys.push(key);
                 starts.push(at);
             }
         }
-        starts.push(order.len());
+        starts.push(pairs.len());
+        let order: Vec<usize> = pairs.into_iter().map(|(_, i)| i).collect();
         Ok(Some(Self {
             order,
             starts,
