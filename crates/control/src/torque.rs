@@ -30,10 +30,40 @@ use phalanx_math::check;
 /// No integral term, so a stalled joint's torque stays what its error
 /// makes it. Built by [`TorqueLimiter::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "LimiterData", into = "LimiterData")
+)]
 pub struct TorqueLimiter {
     gain: f64,
     limit: f64,
+}
+
+#[cfg(feature = "serde")]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LimiterData {
+    gain: f64,
+    limit: f64,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<LimiterData> for TorqueLimiter {
+    type Error = crate::Error;
+    fn try_from(d: LimiterData) -> Result<Self> {
+        Self::new(d.gain, d.limit)
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<TorqueLimiter> for LimiterData {
+    fn from(l: TorqueLimiter) -> Self {
+        Self {
+            gain: l.gain,
+            limit: l.limit,
+        }
+    }
 }
 
 /// Largest gain (N·m/rad) and limit (N·m) [`TorqueLimiter::new`] takes:
@@ -373,6 +403,20 @@ mod tests {
         let uniform = [TorqueLimiter::new(1.0, 0.3).unwrap(); 2];
         let (_, q, ..) = at(&limited(uniform), 0.9);
         assert!(q[1] > 45f64.to_radians(), "{}", q[1].to_degrees());
+    }
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn loaded_limiters_pass_the_constructors_checks() {
+        let ok: TorqueLimiter = serde_json::from_str(r#"{"gain":1.0,"limit":0.3}"#).unwrap();
+        assert_eq!(ok, TorqueLimiter::new(1.0, 0.3).unwrap());
+        for bad in [
+            r#"{"gain":1.0,"limit":-0.3}"#,
+            r#"{"gain":0.0,"limit":0.3}"#,
+            r#"{"gain":1.0,"limit":1e9}"#,
+        ] {
+            assert!(serde_json::from_str::<TorqueLimiter>(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

@@ -237,7 +237,7 @@ impl GlobalRegistration {
                 .filter(|&&(i, j)| (pose * s[i] - t[j]).norm_squared() <= d2)
                 .count()
         };
-        for _ in 0..self.max_iterations {
+        while iterations < needed {
             iterations += 1;
             let k = [
                 rng.below(pairs.len()),

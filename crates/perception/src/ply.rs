@@ -164,6 +164,14 @@ fn read_header(r: &mut impl BufRead) -> Result<Header> {
                 let count: usize = count
                     .parse()
                     .map_err(|_| parse_error(at, format!("element count {count:?}")))?;
+                // Every element is read or skipped one by one: bound them all.
+                if count > MAX_POINTS {
+                    return Err(Error::TooLarge {
+                        what: "PLY element",
+                        requested: count as u128,
+                        cap: MAX_POINTS,
+                    });
+                }
                 elements.push(Element {
                     name: (*name).to_string(),
                     count,
@@ -303,13 +311,6 @@ impl PointCloud {
             return Err(parse_error(header.lines, "no vertex element"));
         };
         let vertex = &header.elements[v];
-        if vertex.count > MAX_POINTS {
-            return Err(Error::TooLarge {
-                what: "PLY vertices",
-                requested: vertex.count as u128,
-                cap: MAX_POINTS,
-            });
-        }
         let l = layout(vertex, header.lines)?;
         let mut sink = Sink::default();
         let mut values = vec![0.0; l.fields.len()];
@@ -501,6 +502,14 @@ impl PointCloud {
         let mut values = Vec::with_capacity(6);
         while let Some(text) = read_line(&mut r, "XYZ", line + 1)? {
             line += 1;
+            // Blank and comment lines count too, so an endless stream ends.
+            if line > 2 * MAX_POINTS {
+                return Err(Error::TooLarge {
+                    what: "XYZ lines",
+                    requested: line as u128,
+                    cap: 2 * MAX_POINTS,
+                });
+            }
             let text = text.trim();
             if text.is_empty() || text.starts_with('#') {
                 continue;
