@@ -14,7 +14,7 @@
 //! smaller for shapes whose best box has no principal axis.
 
 use crate::error::{Error, Result};
-use phalanx_math::na::{Matrix3, Point3, Rotation3, SymmetricEigen, Unit, Vector2, Vector3};
+use phalanx_math::na::{Point3, Rotation3, SymmetricEigen, Unit, Vector2, Vector3};
 
 /// An axis-aligned box. Built by [`Aabb::new`] or [`Aabb::of`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -256,14 +256,9 @@ const MAX_COORDINATE: f64 = 1e150;
 /// Principal axes of `points`, largest variance first, as a right-handed
 /// rotation; the identity when the spread cannot be decomposed.
 fn principal_axes(points: &[Point3<f64>]) -> Rotation3<f64> {
-    let n = points.len() as f64;
-    let first = points[0];
-    // Offsets from a point of the cloud keep the sums finite.
-    let centre = first + points.iter().fold(Vector3::zeros(), |s, p| s + (p - first)) / n;
-    let cov = points.iter().fold(Matrix3::zeros(), |c, p| {
-        let d = p - centre;
-        c + d * d.transpose()
-    });
+    let Some((_, cov)) = crate::cloud::centre_and_scatter(points.iter()) else {
+        return Rotation3::identity();
+    };
     if !cov.iter().all(|v| v.is_finite()) {
         return Rotation3::identity();
     }

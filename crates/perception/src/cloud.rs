@@ -355,24 +355,38 @@ impl PointCloud {
     }
 }
 
+/// The centroid and scatter matrix `Σ (p − c)(p − c)ᵀ` of `points`
+/// (sums of offsets from the first point, so they stay finite); `None`
+/// for no points.
+pub(crate) fn centre_and_scatter<'a>(
+    points: impl Iterator<Item = &'a Point3<f64>> + Clone,
+) -> Option<(Point3<f64>, Matrix3<f64>)> {
+    let first = *points.clone().next()?;
+    let (sum, n) = points
+        .clone()
+        .fold((Vector3::zeros(), 0usize), |(s, n), p| {
+            (s + (p - first), n + 1)
+        });
+    let centre = first + sum / n as f64;
+    let scatter = points.fold(Matrix3::zeros(), |c, p| {
+        let d = p - centre;
+        c + d * d.transpose()
+    });
+    Some((centre, scatter))
+}
+
 /// The unit normal of the best plane through `points` (the smallest
 /// principal axis); `z` for fewer than three distinct points.
 pub(crate) fn pca_normal<'a>(
     points: impl Iterator<Item = &'a Point3<f64>> + Clone,
 ) -> Vector3<f64> {
-    let (sum, n) = points
-        .clone()
-        .fold((Vector3::zeros(), 0usize), |(s, n), p| {
-            (s + p.coords, n + 1)
-        });
-    if n == 0 {
-        return Vector3::z();
-    }
-    let centre = sum / n as f64;
-    let cov = points.fold(Matrix3::zeros(), |c, p| {
-        let d = p.coords - centre;
-        c + d * d.transpose()
-    });
+    centre_and_scatter(points).map_or_else(Vector3::z, |(_, cov)| normal_of_scatter(&cov))
+}
+
+/// The unit eigenvector of a scatter matrix's smallest eigenvalue; `z`
+/// when it cannot be found.
+pub(crate) fn normal_of_scatter(cov: &Matrix3<f64>) -> Vector3<f64> {
+    let cov = *cov;
     if !cov.iter().all(|v| v.is_finite()) {
         return Vector3::z();
     }

@@ -17,9 +17,10 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::kdtree::KdTree;
 use crate::plane::SplitMix;
+use crate::rigid::rigid_fit;
 use crate::tree::Neighbours;
 use core::f64::consts::PI;
-use phalanx_math::na::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
+use phalanx_math::na::{Isometry3, Point3, Vector3};
 
 /// Bins per angle.
 const BINS: usize = 11;
@@ -254,7 +255,7 @@ impl GlobalRegistration {
             if !consistent {
                 continue;
             }
-            let Some(pose) = rigid_fit(&tri) else {
+            let Some(pose) = rigid_fit(tri.iter().map(|(p, q)| (p, q))) else {
                 continue;
             };
             let n = count(&pose);
@@ -279,7 +280,7 @@ impl GlobalRegistration {
             .filter(|&&(i, j)| (pose * s[i] - t[j]).norm_squared() <= d2)
             .map(|&(i, j)| (s[i], t[j]))
             .collect();
-        let pose = rigid_fit(&inlier_pairs)
+        let pose = rigid_fit(inlier_pairs.iter().map(|(p, q)| (p, q)))
             .filter(|p| count(p) >= count(&pose))
             .unwrap_or(pose);
         Ok(GlobalReport {
@@ -306,38 +307,6 @@ fn matches(a: &[Fpfh], b: &[Fpfh], mutual: bool) -> Vec<(usize, usize)> {
             keep.then_some((i, j))
         })
         .collect()
-}
-
-/// The rigid motion best taking the first of each pair onto the second.
-pub(crate) fn rigid_fit(pairs: &[(Point3<f64>, Point3<f64>)]) -> Option<Isometry3<f64>> {
-    if pairs.len() < 3 {
-        return None;
-    }
-    let n = pairs.len() as f64;
-    let (p0, q0) = pairs[0];
-    let cp = p0
-        + pairs
-            .iter()
-            .fold(Vector3::zeros(), |s, (p, _)| s + (p - p0))
-            / n;
-    let cq = q0
-        + pairs
-            .iter()
-            .fold(Vector3::zeros(), |s, (_, q)| s + (q - q0))
-            / n;
-    let h = pairs.iter().fold(Matrix3::zeros(), |h, (p, q)| {
-        h + (p - cp) * (q - cq).transpose()
-    });
-    let svd = h.svd(true, true);
-    let (u, v_t) = (svd.u?, svd.v_t?);
-    let v = v_t.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
-    let rotation = UnitQuaternion::from_matrix(&r);
-    let t = cq.coords - rotation * cp.coords;
-    t.iter()
-        .all(|v| v.is_finite())
-        .then(|| Isometry3::from_parts(Translation3::from(t), rotation))
 }
 
 #[cfg(test)]

@@ -282,20 +282,12 @@ fn park_martin_rotation(motions: &[Motion]) -> Result<UnitQuaternion<f64>> {
     procrustes(&m)
 }
 
-/// The rotation `R` maximising `tr(Rᵀ M)` (Kabsch), for `M = Σ α βᵀ`.
+/// The rotation best aligning the `β` onto the `α`, for `M = Σ α βᵀ`.
 fn procrustes(m: &Matrix3<f64>) -> Result<UnitQuaternion<f64>> {
-    let svd = m.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Err(Error::Degenerate {
-            what: "hand-eye rotation",
-            reason: "no singular value decomposition",
-        });
-    };
-    let d = (u * v_t).determinant().signum();
-    let r = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t;
-    Ok(UnitQuaternion::from_rotation_matrix(
-        &Rotation3::from_matrix_unchecked(r),
-    ))
+    crate::rigid::best_rotation(m).ok_or(Error::Degenerate {
+        what: "hand-eye rotation",
+        reason: "no singular value decomposition",
+    })
 }
 
 /// Tsai–Lenz: with `P = 2 sin(θ/2) n`, `skew(P_A + P_B) P' = P_B − P_A`,

@@ -6,9 +6,10 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
+use crate::rigid::rigid_fit;
 use crate::tree::Neighbours;
 use phalanx_math::na::{
-    Isometry3, Matrix3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6,
+    Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6,
 };
 
 /// What each iteration minimises.
@@ -132,7 +133,8 @@ impl Icp {
             }
             iterations += 1;
             let step = match normals {
-                None => kabsch(&pairs),
+                // Eq. (23) in closed form.
+                None => rigid_fit(pairs.iter().map(|(p, _, q)| (p, q))),
                 Some(n) => point_to_plane_step(&pairs, n),
             };
             let Some(step) = step else {
@@ -189,36 +191,6 @@ fn rmse(pairs: &[(Point3<f64>, usize, Point3<f64>)]) -> f64 {
         .sum::<f64>()
         / pairs.len() as f64)
         .sqrt()
-}
-
-/// The rigid motion best taking the first points of `pairs` onto the
-/// last (Kabsch/Umeyama without scale): Eq. (23) in closed form.
-fn kabsch(pairs: &[(Point3<f64>, usize, Point3<f64>)]) -> Option<Isometry3<f64>> {
-    let n = pairs.len() as f64;
-    let (p0, q0) = (pairs[0].0, pairs[0].2);
-    let cp = p0
-        + pairs
-            .iter()
-            .fold(Vector3::zeros(), |s, (p, ..)| s + (p - p0))
-            / n;
-    let cq = q0
-        + pairs
-            .iter()
-            .fold(Vector3::zeros(), |s, (.., q)| s + (q - q0))
-            / n;
-    let h = pairs.iter().fold(Matrix3::zeros(), |h, (p, _, q)| {
-        h + (p - cp) * (q - cq).transpose()
-    });
-    let svd = h.svd(true, true);
-    let (u, v_t) = (svd.u?, svd.v_t?);
-    let v = v_t.transpose();
-    let d = (v * u.transpose()).determinant().signum();
-    let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
-    let rotation = UnitQuaternion::from_matrix(&r);
-    let t = cq.coords - rotation * cp.coords;
-    t.iter()
-        .all(|v| v.is_finite())
-        .then(|| Isometry3::from_parts(Translation3::from(t), rotation))
 }
 
 /// One linearised point-to-plane step: minimise `Σ ((p + ω×p + t − q)·n)²`.

@@ -169,24 +169,53 @@ impl<const D: usize> KdTree<D> {
 
     /// The `k` nearest points as `(index, distance²)`, nearest first.
     pub(crate) fn nearest(&self, q: &[f64; D], k: usize) -> Vec<(usize, f64)> {
+        if k == 0 {
+            return Vec::new();
+        }
         let mut best = Best {
             k,
             items: Vec::with_capacity(k.min(self.points.len()) + 1),
         };
-        if k == 0 {
-            return Vec::new();
-        }
-        // Depth is at most about log2(n / LEAF) + a few: a small stack.
+        self.walk(q, &mut best);
+        best.items
+            .into_iter()
+            .map(|(d2, j)| (self.index[j], d2))
+            .collect()
+    }
+
+    /// The nearest point as `(index, distance²)`.
+    pub(crate) fn nearest_one(&self, q: &[f64; D]) -> (usize, f64) {
+        let mut one = Nearest((usize::MAX, f64::INFINITY));
+        self.walk(q, &mut one);
+        let (j, d2) = one.0;
+        (self.index.get(j).copied().unwrap_or(0), d2)
+    }
+
+    /// Indices of the points within `r2` (distance²) of `q`, in no order.
+    pub(crate) fn within(&self, q: &[f64; D], r2: f64) -> Vec<usize> {
+        let mut inside = Within {
+            r2,
+            found: Vec::new(),
+        };
+        self.walk(q, &mut inside);
+        inside.found.into_iter().map(|j| self.index[j]).collect()
+    }
+
+    /// Offers `visitor` every point of the leaves whose slab can hold
+    /// points within its current bound of `q`, nearer side first; each
+    /// node is visited at most once.
+    fn walk(&self, q: &[f64; D], visitor: &mut impl Visitor) {
+        // Depth is about log2(n / LEAF) plus a few: a small stack.
         let mut stack: Vec<(usize, f64)> = Vec::with_capacity(64);
         stack.push((0, 0.0));
         while let Some((node, gap2)) = stack.pop() {
-            if gap2 >= best.worst() {
+            if gap2 > visitor.bound() {
                 continue;
             }
             match self.nodes[node] {
                 Node::Leaf { start, end } => {
                     for j in start..end {
-                        best.offer(distance2(&self.points[j], q), j);
+                        visitor.offer(j, distance2(&self.points[j], q));
                     }
                 }
                 Node::Split {
@@ -207,85 +236,56 @@ impl<const D: usize> KdTree<D> {
                 }
             }
         }
-        best.items
-            .into_iter()
-            .map(|(d2, j)| (self.index[j], d2))
-            .collect()
+    }
+}
+
+/// What a search collects: points offered by reordered index and
+/// distance², and the distance² past which nothing more is wanted.
+trait Visitor {
+    fn bound(&self) -> f64;
+    fn offer(&mut self, j: usize, d2: f64);
+}
+
+impl Visitor for Best {
+    fn bound(&self) -> f64 {
+        self.worst()
     }
 
-    /// The nearest point as `(index, distance²)`.
-    pub(crate) fn nearest_one(&self, q: &[f64; D]) -> (usize, f64) {
-        let mut best = (usize::MAX, f64::INFINITY);
-        let mut stack: Vec<(usize, f64)> = Vec::with_capacity(64);
-        stack.push((0, 0.0));
-        while let Some((node, gap2)) = stack.pop() {
-            if gap2 >= best.1 {
-                continue;
-            }
-            match self.nodes[node] {
-                Node::Leaf { start, end } => {
-                    for j in start..end {
-                        let d2 = distance2(&self.points[j], q);
-                        if d2 < best.1 {
-                            best = (j, d2);
-                        }
-                    }
-                }
-                Node::Split {
-                    axis,
-                    value,
-                    left,
-                    right,
-                } => {
-                    let d = q[axis] - value;
-                    let (near, far) = if d < 0.0 {
-                        (left, right)
-                    } else {
-                        (right, left)
-                    };
-                    stack.push((far, gap2.max(d * d)));
-                    stack.push((near, gap2));
-                }
-            }
-        }
-        (self.index.get(best.0).copied().unwrap_or(0), best.1)
+    fn offer(&mut self, j: usize, d2: f64) {
+        Best::offer(self, d2, j);
+    }
+}
+
+/// The single nearest `(reordered index, distance²)`.
+struct Nearest((usize, f64));
+
+impl Visitor for Nearest {
+    fn bound(&self) -> f64 {
+        self.0.1
     }
 
-    /// Indices of the points within `r2` (distance²) of `q`, in no order.
-    pub(crate) fn within(&self, q: &[f64; D], r2: f64) -> Vec<usize> {
-        let mut out = Vec::new();
-        let mut stack: Vec<(usize, f64)> = Vec::with_capacity(64);
-        stack.push((0, 0.0));
-        while let Some((node, gap2)) = stack.pop() {
-            if gap2 > r2 {
-                continue;
-            }
-            match self.nodes[node] {
-                Node::Leaf { start, end } => {
-                    for j in start..end {
-                        if distance2(&self.points[j], q) <= r2 {
-                            out.push(self.index[j]);
-                        }
-                    }
-                }
-                Node::Split {
-                    axis,
-                    value,
-                    left,
-                    right,
-                } => {
-                    let d = q[axis] - value;
-                    let (near, far) = if d < 0.0 {
-                        (left, right)
-                    } else {
-                        (right, left)
-                    };
-                    stack.push((far, gap2.max(d * d)));
-                    stack.push((near, gap2));
-                }
-            }
+    fn offer(&mut self, j: usize, d2: f64) {
+        if d2 < self.0.1 {
+            self.0 = (j, d2);
         }
-        out
+    }
+}
+
+/// Every point within `r2`.
+struct Within {
+    r2: f64,
+    found: Vec<usize>,
+}
+
+impl Visitor for Within {
+    fn bound(&self) -> f64 {
+        self.r2
+    }
+
+    fn offer(&mut self, j: usize, d2: f64) {
+        if d2 <= self.r2 {
+            self.found.push(j);
+        }
     }
 }
 

@@ -36,6 +36,7 @@ mod icp;
 mod kdtree;
 mod plane;
 mod ply;
+mod rigid;
 mod scene;
 mod tree;
 mod views;

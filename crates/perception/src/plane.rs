@@ -178,13 +178,8 @@ fn refine(points: &[Point3<f64>], indices: &[usize]) -> Option<Plane> {
     if indices.len() < 3 {
         return None;
     }
-    let normal = crate::cloud::pca_normal(indices.iter().map(|&i| &points[i]));
-    let first = points[indices[0]];
-    let centre = first
-        + indices
-            .iter()
-            .fold(Vector3::zeros(), |s, &i| s + (points[i] - first))
-            / indices.len() as f64;
+    let (centre, scatter) = crate::cloud::centre_and_scatter(indices.iter().map(|&i| &points[i]))?;
+    let normal = crate::cloud::normal_of_scatter(&scatter);
     let normal = Unit::new_normalize(normal);
     Some(Plane {
         normal,
