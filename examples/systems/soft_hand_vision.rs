@@ -251,7 +251,9 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             }
         }
         let k = (0..votes.len()).max_by_key(|&k| votes[k]).unwrap_or(0);
-        let b = Obb::standing_on(&points, &table)?;
+        // Sides at the 0.2 % and 99.8 % quantiles: the depth noise's tails
+        // add millimetres, at 640 × 480 enough to move the red chip up a bin.
+        let b = Obb::standing_on_trimmed(&points, &table, 0.002)?;
         let mut e = [b.extents().x, b.extents().y, b.extents().z].map(|v| v * 1e3);
         e.sort_by(|x, y| y.total_cmp(x));
         // What a grasp decides: mode and bin, or which limit refused it.

@@ -116,6 +116,55 @@ impl Obb {
         }
     }
 
+    /// This box's axes refitted to `points` with a share `trim` of them
+    /// left out at each end of each axis: the sides at the `trim` and
+    /// `1 − trim` quantiles of the points' coordinates. Zero gives the
+    /// tight box; a percent or so drops the tails of sensor noise and
+    /// stray points while a solid's true extreme is barely touched (on a
+    /// cylinder seen all round, 1 % at each end moves a side by 0.05 % of
+    /// the radius).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for `trim` outside `[0, 0.25]` or NaN;
+    /// as [`Obb::pca`] for the points.
+    pub fn trimmed(&self, points: &[Point3<f64>], trim: f64) -> Result<Self> {
+        if !(0.0..=0.25).contains(&trim) {
+            return Err(Error::InvalidParameter {
+                name: "trim",
+                value: trim,
+                reason: "must be a share in [0, 0.25] at each end",
+            });
+        }
+        check_points("trimmed box", points)?;
+        if trim == 0.0 {
+            return Ok(Self::fit(points, self.rotation));
+        }
+        let inverse = self.rotation.inverse();
+        let local: Vec<Point3<f64>> = points.iter().map(|p| inverse * p).collect();
+        let last = local.len() - 1;
+        // Quantile ranks, rounded outwards so that trimming never cuts
+        // more than asked for.
+        let (lo, hi) = (
+            (trim * last as f64).floor() as usize,
+            ((1.0 - trim) * last as f64).ceil() as usize,
+        );
+        let mut along: Vec<f64> = Vec::with_capacity(local.len());
+        let mut min = Point3::origin();
+        let mut max = Point3::origin();
+        for k in 0..3 {
+            along.clear();
+            along.extend(local.iter().map(|p| p[k]));
+            min[k] = *along.select_nth_unstable_by(lo, f64::total_cmp).1;
+            max[k] = *along.select_nth_unstable_by(hi.min(last), f64::total_cmp).1;
+        }
+        Ok(Self {
+            centre: self.rotation * Point3::from((min.coords + max.coords) / 2.0),
+            rotation: self.rotation,
+            half_extents: (max - min) / 2.0,
+        })
+    }
+
     /// The box along the principal axes of `points` (largest spread first).
     ///
     /// # Errors
@@ -183,6 +232,20 @@ impl Obb {
     ///
     /// As [`Obb::upright`].
     pub fn standing_on(points: &[Point3<f64>], plane: &crate::plane::Plane) -> Result<Self> {
+        Self::standing_on_trimmed(points, plane, 0.0)
+    }
+
+    /// [`Obb::standing_on`] with the sides set by [`Obb::trimmed`]: on a
+    /// depth camera's cloud, whose noise widens every side by its tails.
+    ///
+    /// # Errors
+    ///
+    /// As [`Obb::upright`] and [`Obb::trimmed`].
+    pub fn standing_on_trimmed(
+        points: &[Point3<f64>],
+        plane: &crate::plane::Plane,
+        trim: f64,
+    ) -> Result<Self> {
         // The normal facing the points.
         let side = points.iter().map(|p| plane.distance(p)).sum::<f64>();
         let n = if side >= 0.0 {
@@ -190,7 +253,7 @@ impl Obb {
         } else {
             -plane.normal.into_inner()
         };
-        let b = Self::upright(points, &n)?;
+        let b = Self::upright(points, &n)?.trimmed(points, trim)?;
         let height =
             |p: &Point3<f64>| n.dot(&p.coords) + if side >= 0.0 { plane.d } else { -plane.d };
         let top = height(&b.centre) + b.half_extents.z;
@@ -414,6 +477,59 @@ mod tests {
     }
 
     #[test]
+    fn a_trimmed_box_drops_noise_tails_and_stray_points() {
+        // A 6 × 5 × 4 cm box of 98 surface points and one far out.
+        let mut points = box_points([0.06, 0.05, 0.04], &phalanx_math::na::Isometry3::identity());
+        points.push(Point3::new(0.5, 0.0, 0.0));
+        let tight = Obb::upright(&points, &Vector3::z()).unwrap();
+        assert!(tight.extents().max() > 0.5);
+        // 1 % of 99 points rounds outwards to none trimmed; 2 % is one.
+        assert_eq!(tight.trimmed(&points, 0.01).unwrap(), tight);
+        let trimmed = tight.trimmed(&points, 0.02).unwrap();
+        for (got, want) in sorted(trimmed.extents()).iter().zip([0.04, 0.05, 0.06]) {
+            assert_relative_eq!(*got, want, epsilon = 1e-3);
+        }
+        assert_eq!(tight.trimmed(&points, 0.0).unwrap(), tight);
+        for bad in [-0.01, 0.3, f64::NAN, f64::INFINITY] {
+            assert!(tight.trimmed(&points, bad).is_err(), "{bad}");
+        }
+        assert!(tight.trimmed(&[], 0.01).is_err());
+    }
+
+    #[test]
+    fn trimming_a_noisy_cylinder_brings_its_width_back() {
+        // 75.6 mm across (the red chip of 003), 1.5 mm of noise on each
+        // point along the radius: the tight box grows by the tails (9 mm
+        // here), the box trimmed by 1 % at each end by about 2σ.
+        let mut seed = 3u64;
+        let mut normal = || {
+            let mut u = || {
+                seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+            };
+            (-2.0 * u().ln()).sqrt() * (core::f64::consts::TAU * u()).cos()
+        };
+        let points: Vec<Point3<f64>> = (0..20_000)
+            .map(|i| {
+                let a = f64::from(i) * 2.399_963;
+                let r = 0.0378 + 0.0015 * normal();
+                Point3::new(r * a.cos(), r * a.sin(), 0.16 * f64::from(i % 97) / 96.0)
+            })
+            .collect();
+        let tight = Obb::upright(&points, &Vector3::z()).unwrap();
+        let trimmed = tight.trimmed(&points, 0.01).unwrap();
+        for k in 0..2 {
+            let (wide, trim) = (tight.extents()[k] - 0.0756, trimmed.extents()[k] - 0.0756);
+            assert!(wide > 0.002, "{wide}");
+            // About one σ per side is left: the quantile of a noisy edge.
+            assert!(
+                trim.abs() < 0.0035 && trim.abs() < wide / 2.0,
+                "{trim} vs {wide}"
+            );
+        }
+    }
+
+    #[test]
     fn degenerate_and_bad_input() {
         assert!(Obb::pca(&[]).is_err());
         assert!(Obb::upright(&[Point3::origin()], &Vector3::zeros()).is_err());
@@ -451,6 +567,11 @@ mod tests {
             let z = Obb::upright(&points, &Vector3::z()).unwrap();
             let aabb = Aabb::of(&points).unwrap().extent();
             prop_assert!(z.volume() <= aabb.x * aabb.y * aabb.z + 1e-12);
+            // Trimming never grows a side.
+            let t = up.trimmed(&points, 0.05).unwrap();
+            for k in 0..3 {
+                prop_assert!(t.half_extents[k] <= up.half_extents[k] + 1e-12);
+            }
         }
     }
 }

@@ -286,15 +286,18 @@ impl PointCloud {
             });
         }
         let tree = Neighbours::new(&self.points)?;
-        let normals = self
-            .points
-            .iter()
-            .map(|p| {
-                let near = tree.nearest(p, k);
-                let n = pca_normal(near.iter().map(|&(i, _)| &self.points[i]));
-                if n.dot(&(viewpoint - p)) < 0.0 { -n } else { n }
-            })
-            .collect();
+        let tree = tree.kd();
+        let mut normals = vec![Vector3::z(); self.len()];
+        let (mut near, mut patch) = (Vec::with_capacity(k + 1), Vec::with_capacity(k));
+        // Slot by slot: consecutive queries share most of their leaves.
+        for slot in 0..tree.len() {
+            tree.nearest_slots(tree.point(slot), k, &mut near);
+            patch.clear();
+            patch.extend(near.iter().map(|&(_, s)| Point3::from(*tree.point(s))));
+            let n = pca_normal(patch.iter());
+            let p = Point3::from(*tree.point(slot));
+            normals[tree.index(slot)] = if n.dot(&(viewpoint - p)) < 0.0 { -n } else { n };
+        }
         Ok(Self {
             normals: Some(normals),
             ..self.clone()
@@ -331,15 +334,15 @@ impl PointCloud {
             });
         }
         let tree = Neighbours::new(&self.points)?;
-        let mean_distance: Vec<f64> = self
-            .points
-            .iter()
-            .map(|p| {
-                // The first neighbour is the point itself.
-                let near = tree.nearest(p, k + 1);
-                near.iter().skip(1).map(|n| n.1).sum::<f64>() / k as f64
-            })
-            .collect();
+        let tree = tree.kd();
+        let mut mean_distance = vec![0.0; self.len()];
+        let mut near = Vec::with_capacity(k + 2);
+        for slot in 0..tree.len() {
+            tree.nearest_slots(tree.point(slot), k + 1, &mut near);
+            // The first neighbour is the point itself.
+            mean_distance[tree.index(slot)] =
+                near.iter().skip(1).map(|n| n.0.sqrt()).sum::<f64>() / k as f64;
+        }
         let n = mean_distance.len() as f64;
         let mean = mean_distance.iter().sum::<f64>() / n;
         let var = mean_distance

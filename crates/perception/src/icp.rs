@@ -174,8 +174,8 @@ impl Icp {
             .iter()
             .filter_map(|p| {
                 let moved = pose * p;
-                let (j, d) = tree.nearest_one(&moved)?;
-                (d <= self.max_distance).then(|| (moved, j, target.points()[j]))
+                let (j, _) = tree.nearest_within(&moved, self.max_distance)?;
+                Some((moved, j, target.points()[j]))
             })
             .collect()
     }

@@ -1,36 +1,49 @@
 //! A static k-d tree over points of `D` coordinates: median splits on the
 //! axis of widest spread, leaves of at most [`LEAF`] points stored
 //! contiguously, and queries that visit the nearer side first and skip a
-//! side once its slab lies beyond the current search radius.
+//! side once the box around it lies beyond the current search radius (the
+//! distance to that box kept exactly, one offset per axis, rather than
+//! bounded by the last split alone).
 //!
 //! Ours rather than a crate's because the k-nearest query is what normals,
 //! outlier removal and FPFH pay for, and the crate measured first (kiddo
 //! 5.3) took 15–18 µs per 20-nearest query on a depth cloud of 300 000
 //! points (docs/performance.md); this one is checked against brute force
-//! by the property tests of `tree.rs` and `features.rs`.
+//! by the property tests here and in `tree.rs` and `features.rs`.
 
 /// Most points in a leaf.
 const LEAF: usize = 16;
+
+/// Deepest node: one deeper is made a leaf, however many points it holds,
+/// so the recursive search is bounded. Median splits halve, so only
+/// degenerate inputs (long runs of equal coordinates) come near it.
+const MAX_DEPTH: usize = 96;
 
 #[derive(Debug, Clone, Copy)]
 enum Node {
     /// Points `start..end` of the reordered arrays.
     Leaf { start: usize, end: usize },
-    /// Points with `coordinate[axis] < value` on the left.
+    /// Children `left` and `left + 1`: the left one's points have
+    /// `coordinate[axis] ≤ low`, the right one's `≥ high`, `low < high`.
     Split {
         axis: usize,
-        value: f64,
+        low: f64,
+        high: f64,
         left: usize,
-        right: usize,
     },
 }
 
 /// The tree. Built by [`KdTree::new`] from at least one finite point.
+///
+/// Points are known by their *slot*, their place in the tree's own order
+/// (leaf by leaf, so neighbouring slots are neighbouring points): querying
+/// slot after slot reuses what the cache holds. [`KdTree::index`] maps a
+/// slot to the caller's index.
 #[derive(Debug, Clone)]
 pub(crate) struct KdTree<const D: usize> {
     /// The points, reordered so that each leaf's are contiguous.
     points: Vec<[f64; D]>,
-    /// The caller's index of each reordered point.
+    /// The caller's index of each slot.
     index: Vec<usize>,
     nodes: Vec<Node>,
 }
@@ -44,30 +57,20 @@ fn distance2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
     s
 }
 
-/// The `k` best `(distance², index)` so far, sorted ascending.
-struct Best {
+/// The `k` best `(distance², slot)` so far, sorted ascending.
+struct Best<'a> {
     k: usize,
-    items: Vec<(f64, usize)>,
+    items: &'a mut Vec<(f64, usize)>,
 }
 
-impl Best {
+impl Best<'_> {
+    #[inline]
     fn worst(&self) -> f64 {
         if self.items.len() < self.k {
             f64::INFINITY
         } else {
             self.items[self.items.len() - 1].0
         }
-    }
-
-    fn offer(&mut self, d2: f64, i: usize) {
-        if d2 >= self.worst() {
-            return;
-        }
-        let at = self.items.partition_point(|&(d, _)| d <= d2);
-        if self.items.len() == self.k {
-            self.items.pop();
-        }
-        self.items.insert(at, (d2, i));
     }
 }
 
@@ -76,88 +79,32 @@ impl<const D: usize> KdTree<D> {
     pub(crate) fn new(points: &[[f64; D]]) -> Self {
         let mut order: Vec<usize> = (0..points.len()).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
-        // Explicit stack of (slot in `nodes`, start, end): no recursion.
         nodes.push(Node::Leaf {
             start: 0,
             end: points.len(),
         });
-        let mut stack = vec![(0usize, 0usize, points.len())];
-        while let Some((slot, start, end)) = stack.pop() {
-            if end - start <= LEAF {
-                nodes[slot] = Node::Leaf { start, end };
+        // Explicit stack of (slot in `nodes`, start, end, depth).
+        let mut stack = vec![(0usize, 0usize, points.len(), 0usize)];
+        while let Some((slot, start, end, depth)) = stack.pop() {
+            nodes[slot] = Node::Leaf { start, end };
+            if end - start <= LEAF || depth >= MAX_DEPTH {
                 continue;
             }
             let slice = &mut order[start..end];
-            let mut lo = [f64::INFINITY; D];
-            let mut hi = [f64::NEG_INFINITY; D];
-            for &i in slice.iter() {
-                for k in 0..D {
-                    lo[k] = lo[k].min(points[i][k]);
-                    hi[k] = hi[k].max(points[i][k]);
-                }
-            }
-            let axis = (0..D)
-                .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
-                .unwrap_or(0);
-            if hi[axis] <= lo[axis] {
-                // All points equal: one leaf, however many.
-                nodes[slot] = Node::Leaf { start, end };
+            let Some((axis, low, high, split)) = split(points, slice) else {
                 continue;
-            }
-            let mid = slice.len() / 2;
-            slice.select_nth_unstable_by(mid, |&a, &b| points[a][axis].total_cmp(&points[b][axis]));
-            let value = points[slice[mid]][axis];
-            // Everything left of `mid` is ≤ value; move the equal ones right
-            // of the split so that `< value` goes left exactly.
-            let mut split = 0;
-            for j in 0..mid {
-                if points[slice[j]][axis] < value {
-                    slice.swap(split, j);
-                    split += 1;
-                }
-            }
-            if split == 0 {
-                // The median is the minimum: split just above it instead.
-                let mut j = 0;
-                for k in 0..slice.len() {
-                    if points[slice[k]][axis] <= value {
-                        slice.swap(j, k);
-                        j += 1;
-                    }
-                }
-                let above = slice[j..]
-                    .iter()
-                    .map(|&i| points[i][axis])
-                    .fold(f64::INFINITY, f64::min);
-                if j == slice.len() || !above.is_finite() {
-                    nodes[slot] = Node::Leaf { start, end };
-                    continue;
-                }
-                split = j;
-                let (left, right) = (nodes.len(), nodes.len() + 1);
-                nodes.push(Node::Leaf { start, end: start });
-                nodes.push(Node::Leaf { start, end: start });
-                nodes[slot] = Node::Split {
-                    axis,
-                    value: above,
-                    left,
-                    right,
-                };
-                stack.push((left, start, start + split));
-                stack.push((right, start + split, end));
-                continue;
-            }
-            let (left, right) = (nodes.len(), nodes.len() + 1);
+            };
+            let left = nodes.len();
             nodes.push(Node::Leaf { start, end: start });
             nodes.push(Node::Leaf { start, end: start });
             nodes[slot] = Node::Split {
                 axis,
-                value,
+                low,
+                high,
                 left,
-                right,
             };
-            stack.push((left, start, start + split));
-            stack.push((right, start + split, end));
+            stack.push((left, start, start + split, depth + 1));
+            stack.push((left + 1, start + split, end, depth + 1));
         }
         let reordered = order.iter().map(|&i| points[i]).collect();
         Self {
@@ -167,28 +114,54 @@ impl<const D: usize> KdTree<D> {
         }
     }
 
+    /// Points in the tree.
+    pub(crate) fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// The point in `slot`.
+    pub(crate) fn point(&self, slot: usize) -> &[f64; D] {
+        &self.points[slot]
+    }
+
+    /// The caller's index of the point in `slot`.
+    pub(crate) fn index(&self, slot: usize) -> usize {
+        self.index[slot]
+    }
+
     /// The `k` nearest points as `(index, distance²)`, nearest first.
     pub(crate) fn nearest(&self, q: &[f64; D], k: usize) -> Vec<(usize, f64)> {
-        if k == 0 {
-            return Vec::new();
-        }
-        let mut best = Best {
-            k,
-            items: Vec::with_capacity(k.min(self.points.len()) + 1),
-        };
-        self.walk(q, &mut best);
-        best.items
+        let mut found = Vec::with_capacity(k.min(self.points.len()) + 1);
+        self.nearest_slots(q, k, &mut found);
+        found
             .into_iter()
-            .map(|(d2, j)| (self.index[j], d2))
+            .map(|(d2, slot)| (self.index[slot], d2))
             .collect()
+    }
+
+    /// The `k` nearest points into `found` as `(distance², slot)`, nearest
+    /// first; `found`'s old contents are dropped, its memory reused.
+    pub(crate) fn nearest_slots(&self, q: &[f64; D], k: usize, found: &mut Vec<(f64, usize)>) {
+        found.clear();
+        if k == 0 {
+            return;
+        }
+        let mut best = Best { k, items: found };
+        self.search(0, q, &mut best, 0.0, &mut [0.0; D]);
+    }
+
+    /// The nearest point within `r2` (distance²) as `(index, distance²)`;
+    /// `None` when there is none. An infinite `r2` finds the nearest.
+    pub(crate) fn nearest_within(&self, q: &[f64; D], r2: f64) -> Option<(usize, f64)> {
+        let mut one = Nearest { slot: None, d2: r2 };
+        self.search(0, q, &mut one, 0.0, &mut [0.0; D]);
+        one.slot.map(|s| (self.index[s], one.d2))
     }
 
     /// The nearest point as `(index, distance²)`.
     pub(crate) fn nearest_one(&self, q: &[f64; D]) -> (usize, f64) {
-        let mut one = Nearest((usize::MAX, f64::INFINITY));
-        self.walk(q, &mut one);
-        let (j, d2) = one.0;
-        (self.index.get(j).copied().unwrap_or(0), d2)
+        self.nearest_within(q, f64::INFINITY)
+            .unwrap_or((0, f64::INFINITY))
     }
 
     /// Indices of the points within `r2` (distance²) of `q`, in no order.
@@ -197,76 +170,159 @@ impl<const D: usize> KdTree<D> {
             r2,
             found: Vec::new(),
         };
-        self.walk(q, &mut inside);
+        self.search(0, q, &mut inside, 0.0, &mut [0.0; D]);
         inside.found.into_iter().map(|j| self.index[j]).collect()
     }
 
-    /// Offers `visitor` every point of the leaves whose slab can hold
-    /// points within its current bound of `q`, nearer side first; each
-    /// node is visited at most once.
-    fn walk(&self, q: &[f64; D], visitor: &mut impl Visitor) {
-        // Depth is about log2(n / LEAF) plus a few: a small stack.
-        let mut stack: Vec<(usize, f64)> = Vec::with_capacity(64);
-        stack.push((0, 0.0));
-        while let Some((node, gap2)) = stack.pop() {
-            if gap2 > visitor.bound() {
-                continue;
-            }
-            match self.nodes[node] {
-                Node::Leaf { start, end } => {
-                    for j in start..end {
-                        visitor.offer(j, distance2(&self.points[j], q));
-                    }
+    /// Offers `visitor` every point of the leaves under `node` whose box
+    /// can hold points within its current bound of `q`, nearer side first.
+    /// `gap2` is the squared distance from `q` to the node's box and
+    /// `offset` its per-axis parts. Recursion is as deep as the tree, at
+    /// most [`MAX_DEPTH`].
+    fn search(
+        &self,
+        node: usize,
+        q: &[f64; D],
+        visitor: &mut impl Visitor,
+        gap2: f64,
+        offset: &mut [f64; D],
+    ) {
+        match self.nodes[node] {
+            Node::Leaf { start, end } => {
+                for (slot, p) in self.points[start..end].iter().enumerate() {
+                    visitor.offer(start + slot, distance2(p, q));
                 }
-                Node::Split {
-                    axis,
-                    value,
-                    left,
-                    right,
-                } => {
-                    let d = q[axis] - value;
-                    let (near, far) = if d < 0.0 {
-                        (left, right)
-                    } else {
-                        (right, left)
-                    };
-                    // Far side first on the stack, so the near side pops first.
-                    stack.push((far, gap2.max(d * d)));
-                    stack.push((near, gap2));
+            }
+            Node::Split {
+                axis,
+                low,
+                high,
+                left,
+            } => {
+                // The far child's box starts at its own extreme point, not
+                // at the split: on a surface cloud that gap is often wide.
+                let (to_left, to_right) = (q[axis] - low, q[axis] - high);
+                let (near, far, d) = if to_right < 0.0 {
+                    (left, left + 1, to_right)
+                } else {
+                    (left + 1, left, to_left)
+                };
+                self.search(near, q, visitor, gap2, offset);
+                // The far box differs from this one only along `axis`.
+                let old = offset[axis];
+                let far_gap2 = gap2 - old * old + d * d;
+                if far_gap2 <= visitor.bound() {
+                    offset[axis] = d;
+                    self.search(far, q, visitor, far_gap2, offset);
+                    offset[axis] = old;
                 }
             }
         }
     }
 }
 
-/// What a search collects: points offered by reordered index and
-/// distance², and the distance² past which nothing more is wanted.
-trait Visitor {
-    fn bound(&self) -> f64;
-    fn offer(&mut self, j: usize, d2: f64);
+/// The split of `slice` (indices into `points`, more than one leaf's
+/// worth) at the median of the widest axis, the points below it moved to
+/// the front, as `(axis, largest coordinate below, smallest above, count
+/// below)`; `None` when every point is the same.
+fn split<const D: usize>(
+    points: &[[f64; D]],
+    slice: &mut [usize],
+) -> Option<(usize, f64, f64, usize)> {
+    let mut lo = [f64::INFINITY; D];
+    let mut hi = [f64::NEG_INFINITY; D];
+    for &i in slice.iter() {
+        for k in 0..D {
+            lo[k] = lo[k].min(points[i][k]);
+            hi[k] = hi[k].max(points[i][k]);
+        }
+    }
+    let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))?;
+    if hi[axis] <= lo[axis] {
+        return None;
+    }
+    let mid = slice.len() / 2;
+    slice.select_nth_unstable_by(mid, |&a, &b| points[a][axis].total_cmp(&points[b][axis]));
+    let value = points[slice[mid]][axis];
+    // Everything left of `mid` is ≤ value; move the equal ones right of
+    // the split so that `< value` goes left exactly.
+    let (mut below, mut low) = (0, f64::NEG_INFINITY);
+    for j in 0..mid {
+        let v = points[slice[j]][axis];
+        if v < value {
+            slice.swap(below, j);
+            below += 1;
+            low = low.max(v);
+        }
+    }
+    if below > 0 {
+        return Some((axis, low, value, below));
+    }
+    // The median is the minimum: split just above it instead (the axis
+    // has spread, so something lies above).
+    let mut at_min = 0;
+    for k in 0..slice.len() {
+        if points[slice[k]][axis] <= value {
+            slice.swap(at_min, k);
+            at_min += 1;
+        }
+    }
+    let above = slice[at_min..]
+        .iter()
+        .map(|&i| points[i][axis])
+        .fold(f64::INFINITY, f64::min);
+    (at_min < slice.len() && above.is_finite()).then_some((axis, value, above, at_min))
 }
 
-impl Visitor for Best {
+/// What a search collects: points offered by slot and distance², and the
+/// distance² past which nothing more is wanted.
+trait Visitor {
+    fn bound(&self) -> f64;
+    fn offer(&mut self, slot: usize, d2: f64);
+}
+
+impl Visitor for Best<'_> {
     fn bound(&self) -> f64 {
         self.worst()
     }
 
-    fn offer(&mut self, j: usize, d2: f64) {
-        Best::offer(self, d2, j);
+    #[inline]
+    fn offer(&mut self, slot: usize, d2: f64) {
+        if d2 >= self.worst() {
+            return;
+        }
+        // Insertion from the back: the list is short, and most newcomers
+        // land near its end.
+        let items = &mut *self.items;
+        let mut at = items.len();
+        if at < self.k {
+            items.push((d2, slot));
+        } else {
+            at -= 1;
+        }
+        while at > 0 && items[at - 1].0 > d2 {
+            items[at] = items[at - 1];
+            at -= 1;
+        }
+        items[at] = (d2, slot);
     }
 }
 
-/// The single nearest `(reordered index, distance²)`.
-struct Nearest((usize, f64));
+/// The single nearest slot within a bound that shrinks as points come.
+struct Nearest {
+    slot: Option<usize>,
+    d2: f64,
+}
 
 impl Visitor for Nearest {
     fn bound(&self) -> f64 {
-        self.0.1
+        self.d2
     }
 
-    fn offer(&mut self, j: usize, d2: f64) {
-        if d2 < self.0.1 {
-            self.0 = (j, d2);
+    fn offer(&mut self, slot: usize, d2: f64) {
+        if d2 < self.d2 || (self.slot.is_none() && d2 <= self.d2) {
+            self.slot = Some(slot);
+            self.d2 = d2;
         }
     }
 }
@@ -282,9 +338,9 @@ impl Visitor for Within {
         self.r2
     }
 
-    fn offer(&mut self, j: usize, d2: f64) {
+    fn offer(&mut self, slot: usize, d2: f64) {
         if d2 <= self.r2 {
-            self.found.push(j);
+            self.found.push(slot);
         }
     }
 }
@@ -321,6 +377,20 @@ mod tests {
                 prop_assert!((distance2(&points[*i], &q) - d2).abs() < 1e-12);
             }
             prop_assert!((tree.nearest_one(&q).1 - want[0]).abs() < 1e-12);
+            match tree.nearest_within(&q, r * r) {
+                Some((i, d2)) => {
+                    prop_assert!((d2 - want[0]).abs() < 1e-12 && d2 <= r * r);
+                    prop_assert!((distance2(&points[i], &q) - d2).abs() < 1e-12);
+                }
+                None => prop_assert!(want[0] > r * r),
+            }
+            let mut slots = Vec::new();
+            tree.nearest_slots(&q, k, &mut slots);
+            for (&(d2, slot), (i, e2)) in slots.iter().zip(&got) {
+                prop_assert_eq!(d2, *e2);
+                prop_assert_eq!(tree.point(slot), &points[tree.index(slot)]);
+                prop_assert!((distance2(&points[*i], &q) - d2).abs() < 1e-12);
+            }
             let mut inside = tree.within(&q, r * r);
             inside.sort_unstable();
             let expect: Vec<usize> = (0..points.len()).filter(|&i| distance2(&points[i], &q) <= r * r).collect();

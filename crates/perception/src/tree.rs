@@ -70,6 +70,25 @@ impl Neighbours {
         Some((i, d2.sqrt()))
     }
 
+    /// The nearest point to `query` no farther than `radius`, as `(index,
+    /// distance)`; `None` when there is none or for a non-finite query or
+    /// a negative or NaN radius. Faster than [`Neighbours::nearest_one`]
+    /// for a small radius: the search never leaves it.
+    pub fn nearest_within(&self, query: &Point3<f64>, radius: f64) -> Option<(usize, f64)> {
+        if !(radius >= 0.0 && query.iter().all(|v| v.is_finite())) {
+            return None;
+        }
+        let (i, d2) = self
+            .tree
+            .nearest_within(&[query.x, query.y, query.z], radius * radius)?;
+        Some((i, d2.sqrt()))
+    }
+
+    /// The tree itself, for queries slot by slot.
+    pub(crate) fn kd(&self) -> &KdTree<3> {
+        &self.tree
+    }
+
     /// Indices of the points within `radius` of `query`, in no order; a
     /// non-finite query or radius finds nothing.
     pub fn within(&self, query: &Point3<f64>, radius: f64) -> Vec<usize> {
@@ -102,6 +121,17 @@ mod tests {
         assert_eq!(t.nearest(&Point3::origin(), 0), vec![]);
         assert_eq!(t.nearest(&Point3::origin(), 5).len(), 1);
         assert!(t.within(&Point3::origin(), f64::INFINITY).is_empty());
+        assert_eq!(
+            t.nearest_within(&Point3::new(3.0, 4.0, 0.0), f64::INFINITY),
+            Some((0, 5.0))
+        );
+        assert_eq!(t.nearest_within(&Point3::new(3.0, 4.0, 0.0), 4.9), None);
+        assert_eq!(t.nearest_within(&Point3::origin(), f64::NAN), None);
+        assert_eq!(t.nearest_within(&Point3::origin(), -1.0), None);
+        assert_eq!(
+            t.nearest_within(&Point3::new(f64::INFINITY, 0.0, 0.0), 1.0),
+            None
+        );
     }
 
     #[test]
@@ -130,6 +160,10 @@ mod tests {
             prop_assert!((one.1 - want[0]).abs() < 1e-12);
             for (g, w) in got.iter().zip(&want) {
                 prop_assert!((g - w).abs() < 1e-12);
+            }
+            match t.nearest_within(&q, r) {
+                Some((i, d)) => prop_assert!((d - want[0]).abs() < 1e-12 && d <= r && (points[i] - q).norm() == d),
+                None => prop_assert!(want[0] > r - 1e-12),
             }
             let inside = want.iter().filter(|d| **d <= r).count();
             let found = t.within(&q, r);
