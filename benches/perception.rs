@@ -190,6 +190,8 @@ fn perception(c: &mut Criterion) {
         max_distance: 0.01,
         max_iterations: 30,
         tolerance: 1e-7,
+        // All 30 iterations, as the peer is told to run.
+        rmse_change: 0.0,
     };
     g.bench_function("point-to-plane ICP, 30 iterations", |bench| {
         bench.iter(|| {

@@ -34,16 +34,23 @@ pub struct Icp {
     /// Converged when an iteration moves the cloud by less than this (m,
     /// and rad for the rotation).
     pub tolerance: f64,
+    /// Converged, too, when the inlier RMSE changes by less than this (m)
+    /// from one iteration to the next: on noisy clouds a few matches can
+    /// flip back and forth for ever, each flip a step above `tolerance`,
+    /// with nothing left to gain. Zero turns the test off.
+    pub rmse_change: f64,
 }
 
 impl Default for Icp {
-    /// Point to point, 2 cm gate, 50 iterations, 1e-7 tolerance.
+    /// Point to point, 2 cm gate, 50 iterations, 1e-7 tolerance, settled
+    /// when the RMSE moves by less than 1 µm.
     fn default() -> Self {
         Self {
             metric: IcpMetric::PointToPoint,
             max_distance: 0.02,
             max_iterations: 50,
             tolerance: 1e-7,
+            rmse_change: 1e-6,
         }
     }
 }
@@ -51,7 +58,8 @@ impl Default for Icp {
 /// How ICP ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IcpStatus {
-    /// The last step was below the tolerance.
+    /// The last step was below the tolerance, or the RMSE changed by
+    /// less than [`Icp::rmse_change`].
     Converged,
     /// The iteration cap came first.
     MaxIterations,
@@ -93,6 +101,7 @@ impl Icp {
     ) -> Result<IcpReport> {
         phalanx_math::check::positive("max_distance", self.max_distance)?;
         phalanx_math::check::positive("tolerance", self.tolerance)?;
+        phalanx_math::check::non_negative("rmse_change", self.rmse_change)?;
         let q = initial.rotation.as_ref();
         phalanx_math::check::all_finite(
             "initial",
@@ -129,6 +138,12 @@ impl Icp {
             history.push(rmse(&pairs));
             if pairs.len() < needed {
                 status = IcpStatus::TooFewCorrespondences;
+                break;
+            }
+            if let [.., before, now] = history[..]
+                && (now - before).abs() < self.rmse_change
+            {
+                status = IcpStatus::Converged;
                 break;
             }
             iterations += 1;

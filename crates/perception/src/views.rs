@@ -49,6 +49,7 @@ impl Default for TableTopMerge {
                 max_distance: 0.01,
                 max_iterations: 60,
                 tolerance: 1e-7,
+                rmse_change: 1e-6,
             },
         }
     }
@@ -199,6 +200,7 @@ mod tests {
             max_distance: 0.05,
             max_iterations: 60,
             tolerance: 1e-7,
+            rmse_change: 1e-6,
         }
         .register(&second, &first, &Isometry3::identity())
         .unwrap();
