@@ -12,7 +12,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use phalanx::na::{Isometry3, Point3, Vector3};
 use phalanx::perception::{
-    Dbscan, DepthCamera, Icp, IcpMetric, PlyEncoding, PointCloud, Scene, TableTopMerge,
+    Dbscan, DepthCamera, DepthView, Icp, IcpMetric, PlyEncoding, PointCloud, Scene, TableTopMerge,
+    TableTopPipeline,
 };
 use std::hint::black_box;
 
@@ -226,6 +227,32 @@ fn perception(c: &mut Criterion) {
     );
     g.bench_function("table-top merge of two views from 5 cm / 10°", |bench| {
         bench.iter(|| black_box(merge.register(&target, &slipped).unwrap()));
+    });
+    // The whole pipeline on the two 640 × 480 views, the second slipped.
+    let (eye_a, eye_b) = (Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6));
+    let b_slipped = b.transform(&slip);
+    let pipeline = TableTopPipeline::default();
+    let run = || {
+        pipeline.run(
+            DepthView {
+                cloud: &a,
+                eye: eye_a,
+            },
+            DepthView {
+                cloud: &b_slipped,
+                eye: slip * eye_b,
+            },
+        )
+    };
+    let found = run().unwrap();
+    println!(
+        "pipeline on {} + {} points: {} objects",
+        a.len(),
+        b.len(),
+        found.labels.clusters
+    );
+    g.bench_function("table-top pipeline, two 640x480 views", |bench| {
+        bench.iter(|| black_box(run().unwrap()));
     });
     g.finish();
 }

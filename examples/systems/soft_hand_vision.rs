@@ -10,8 +10,8 @@ use crate::common::{Chart, Options, Series, plot};
 use phalanx::grasp::{GraspMode, SizeBins, plan_grasp};
 use phalanx::na::{Isometry3, Point3, Vector3};
 use phalanx::perception::{
-    Dbscan, DepthCamera, GlobalRegistration, HandEye, Obb, PointCloud, Ransac, Scene, Shape,
-    TableTopMerge,
+    DepthCamera, DepthView, GlobalRegistration, HandEye, Obb, PointCloud, Ransac, Scene, Shape,
+    TableTopMerge, TableTopPipeline,
 };
 use std::time::Instant;
 
@@ -139,27 +139,24 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         world[1].len()
     );
 
-    // 3. Merge. FPFH + RANSAC first, for comparison: the objects' cylinders
-    // and box faces repeat the same features, so few matches are right.
-    // Then what works: tables made to coincide, object-only ICP coarse to
-    // fine, point-to-plane polish (`TableTopMerge`).
+    // 3. For comparison, FPFH + RANSAC on the points off each table: the
+    // objects' cylinders and box faces repeat the same features, so few
+    // matches are right.
     let t = Instant::now();
     let ransac = Ransac::default();
     let eye2_est = Point3::from(estimated[1].translation.vector);
-    let a = world[0]
-        .voxel_down_sample(0.005)?
-        .estimate_normals(20, &eyes[0])?;
-    let b = world[1]
-        .voxel_down_sample(0.005)?
-        .estimate_normals(20, &eye2_est)?;
-    let off_table = |c: &PointCloud| -> Result<PointCloud, Error> {
+    let off_table = |c: &PointCloud, eye: &Point3<f64>| -> Result<PointCloud, Error> {
+        let c = c.voxel_down_sample(0.005)?.estimate_normals(20, eye)?;
         let table = ransac.fit_plane(c.points())?.plane;
         let keep: Vec<usize> = (0..c.len())
             .filter(|&i| table.distance(&c.points()[i]).abs() > 0.01)
             .collect();
         Ok(c.select(&keep))
     };
-    let (a_obj, b_obj) = (off_table(&a)?, off_table(&b)?);
+    let (a_obj, b_obj) = (
+        off_table(&world[0], &eyes[0])?,
+        off_table(&world[1], &eye2_est)?,
+    );
     let (fa, fb) = (a_obj.fpfh(0.05, 100)?, b_obj.fpfh(0.05, 100)?);
     let global = GlobalRegistration {
         inlier_distance: 0.01,
@@ -168,16 +165,31 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     }
     .register(&b_obj, &fb, &a_obj, &fa)?;
     let t_global = t.elapsed().as_secs_f64();
+
+    // 4. The pipeline (`TableTopPipeline`): tables made to coincide,
+    // object-only ICP coarse to fine and a point-to-plane polish; the
+    // table removed by RANSAC; DBSCAN with 003's parameters; a box per
+    // cluster standing on the table.
     let t = Instant::now();
-    let merge = TableTopMerge::default().register(&a, &b)?;
-    let icp = merge.polish;
+    let found = TableTopPipeline::default().run(
+        DepthView {
+            cloud: &world[0],
+            eye: eyes[0],
+        },
+        DepthView {
+            cloud: &world[1],
+            eye: eye2_est,
+        },
+    )?;
+    let t_pipeline = t.elapsed().as_secs_f64();
     // The correction that would undo the slip exactly.
     let true_fix = views[1].camera * (estimated[1]).inverse();
     let e_start = true_fix.inverse();
     let e_global = true_fix.inverse() * global.pose;
-    let e_merge = true_fix.inverse() * merge.pose;
+    let e_merge = true_fix.inverse() * found.merge.pose;
+    let polish = &found.merge.polish;
     println!(
-        "merge: the arm's estimate starts {:.1} mm / {:.2}° off; FPFH + RANSAC alone ({} of {} feature matches agree) ends {:.1} mm / {:.2}° off ({:.1} s); tables aligned, object-only ICP and polish ({:?}, fitness {:.2}, inlier RMSE {:.2} mm) end {:.2} mm / {:.3}° off ({:.2} s)",
+        "merge: the arm's estimate starts {:.1} mm / {:.2}° off; FPFH + RANSAC alone ({} of {} feature matches agree) ends {:.1} mm / {:.2}° off ({:.1} s); tables aligned, object-only ICP and polish ({:?}, fitness {:.2}, inlier RMSE {:.2} mm) end {:.2} mm / {:.3}° off",
         1e3 * e_start.translation.vector.norm(),
         e_start.rotation.angle().to_degrees(),
         global.inliers,
@@ -185,75 +197,46 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         1e3 * e_global.translation.vector.norm(),
         e_global.rotation.angle().to_degrees(),
         t_global,
-        icp.status,
-        icp.fitness,
-        1e3 * icp.inlier_rmse,
+        polish.status,
+        polish.fitness,
+        1e3 * polish.inlier_rmse,
         1e3 * e_merge.translation.vector.norm(),
         e_merge.rotation.angle().to_degrees(),
-        t.elapsed().as_secs_f64()
     );
-    let merged = world[0].merge(&world[1].transform(&merge.pose))?;
     let truth: Vec<Option<usize>> = views[0]
         .truth
         .iter()
         .chain(&views[1].truth)
         .copied()
         .collect();
-
-    // 4. The table: RANSAC on a down-sampled copy, then every point within
-    // 4 mm of the plane or below it goes.
-    let sparse = merged.voxel_down_sample(0.01)?;
-    let table = ransac.fit_plane(sparse.points())?.plane;
-    let up = if table.normal.z >= 0.0 {
-        table.normal.into_inner()
-    } else {
-        -table.normal.into_inner()
-    };
-    let above: Vec<usize> = (0..merged.len())
-        .filter(|&i| up.dot(&table.normal) * table.distance(&merged.points()[i]) > 0.004)
-        .collect();
-    let objects = merged.select(&above);
-    let truth: Vec<Option<usize>> = above.iter().map(|&i| truth[i]).collect();
+    let up = found.table.normal.into_inner();
     println!(
-        "table: normal {:.3?}, {} of {} points above it",
+        "table: normal {:.3?}, {} of {} points above it; DBSCAN (ε = 0.025 m, 225 points): {} clusters, {} noise points; pipeline {:.0} ms",
         up.as_slice(),
-        objects.len(),
-        merged.len()
+        found.points.len(),
+        truth.len(),
+        found.labels.clusters,
+        found.labels.noise(),
+        t_pipeline * 1e3
     );
 
-    // 5. DBSCAN with 003's parameters.
-    let t = Instant::now();
-    let labels = Dbscan::default().run(objects.points())?;
-    println!(
-        "DBSCAN (ε = 0.025 m, 225 points): {} clusters, {} noise points ({:.0} ms)",
-        labels.clusters,
-        labels.noise(),
-        t.elapsed().as_secs_f64() * 1e3
-    );
-
-    // 6. A box per cluster and the grasp of section IV-C (the motor inputs
-    // are the bin numbers: the paper tunes one per bin on the hand).
+    // 5. The grasp of section IV-C from each box (the motor inputs are the
+    // bin numbers: the paper tunes one per bin on the hand).
     let power = SizeBins::soft_hand(GraspMode::Power, [1, 2, 3, 4, 5])?;
     let pinch = SizeBins::soft_hand(GraspMode::Pinch, [1, 2, 3, 4, 5])?;
     let hand_from = |c: &Point3<f64>| Point3::new(c.x, c.y - 0.5, c.z + 0.05);
     println!("\n| object | points | box (mm) | grasp | expected |");
     println!("| --- | --- | --- | --- | --- |");
-    let (mut right, mut top, mut boxes) = (0, vec![], vec![]);
-    for members in labels.members() {
-        // Stray depth noise would widen the box: drop it first.
-        let cluster = objects.select(&members);
-        let (kept, _) = cluster.remove_statistical_outliers(20, 2.0)?;
-        let points = kept.points().to_vec();
+    let (mut right, mut top) = (0, vec![]);
+    for (members, b) in found.members().iter().zip(&found.boxes) {
+        let points: Vec<Point3<f64>> = members.iter().map(|&i| found.points.points()[i]).collect();
         let mut votes = vec![0usize; scene.objects.len()];
-        for &i in &members {
-            if let Some(k) = truth[i] {
+        for &i in members {
+            if let Some(k) = truth[found.source[i]] {
                 votes[k] += 1;
             }
         }
         let k = (0..votes.len()).max_by_key(|&k| votes[k]).unwrap_or(0);
-        // Sides at the 0.2 % and 99.8 % quantiles: the depth noise's tails
-        // add millimetres, at 640 × 480 enough to move the red chip up a bin.
-        let b = Obb::standing_on_trimmed(&points, &table, 0.002)?;
         let mut e = [b.extents().x, b.extents().y, b.extents().z].map(|v| v * 1e3);
         e.sort_by(|x, y| y.total_cmp(x));
         // What a grasp decides: mode and bin, or which limit refused it.
@@ -270,7 +253,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             Err(e) => format!("refused: {e}"),
         };
         let object = &scene.objects[k];
-        let got = describe(plan_grasp(&b, &up, &hand_from(&b.centre), &power, &pinch));
+        let got = describe(plan_grasp(b, &up, &hand_from(&b.centre), &power, &pinch));
         let tb = true_box(&object.shape, &object.pose);
         let want = describe(plan_grasp(
             &tb,
@@ -296,19 +279,17 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
                 .map(|p| (p.x * 1e3, p.y * 1e3))
                 .collect::<Vec<_>>(),
         ));
-        boxes.push(b);
     }
+    let clusters = found.labels.clusters;
     println!(
-        "\n{right} of {} segmented objects get the grasp their true shape calls for; whole pipeline {:.2} s",
-        labels.clusters,
+        "\n{right} of {clusters} segmented objects get the grasp their true shape calls for; the example took {:.2} s",
         started.elapsed().as_secs_f64()
     );
     // The example is also a check, run by CI: every object found once, each
     // with the grasp its true shape calls for.
-    if labels.clusters != scene.objects.len() || right != labels.clusters {
+    if clusters != scene.objects.len() || right != clusters {
         return Err(format!(
-            "{} clusters for {} objects, {right} grasps right",
-            labels.clusters,
+            "{clusters} clusters for {} objects, {right} grasps right",
             scene.objects.len()
         )
         .into());
@@ -316,7 +297,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     // Plots: the top view of segments and boxes, and ICP's error.
     let mut outline = vec![];
-    for b in &boxes {
+    for b in &found.boxes {
         let h = b.half_extents;
         for s in 0..=40 {
             let t = f64::from(s) / 40.0 * 4.0;
@@ -352,22 +333,46 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
             points: true,
         },
     );
+    // Each stage's inlier RMSE within its own gate, one after the other.
+    let stages: Vec<(String, &[f64])> = TableTopMerge::default()
+        .gates
+        .iter()
+        .zip(&found.merge.stages)
+        .map(|(gate, r)| {
+            (
+                format!("objects only, {:.1} cm gate", gate * 1e2),
+                r.history.as_slice(),
+            )
+        })
+        .chain([(
+            "point to plane polish, everything".to_string(),
+            found.merge.polish.history.as_slice(),
+        )])
+        .collect();
+    let mut start = 0;
+    let series = stages
+        .iter()
+        .map(|(name, history)| {
+            let points = history
+                .iter()
+                .enumerate()
+                .map(|(k, r)| ((start + k) as f64, r * 1e3))
+                .collect();
+            start += history.len();
+            Series {
+                name: name.as_str(),
+                points,
+            }
+        })
+        .collect();
     plot(
         options,
         "soft_hand_vision_icp.svg",
         &Chart {
-            title: "Registration of the second view: ICP inlier RMSE per iteration (Eq. 23)",
+            title: "Registration of the second view: ICP inlier RMSE per iteration, stage by stage (Eq. 23)",
             x_label: "iteration",
-            y_label: "inlier RMSE (mm)",
-            series: vec![Series {
-                name: "point to plane, from the global step",
-                points: icp
-                    .history
-                    .iter()
-                    .enumerate()
-                    .map(|(k, r)| (k as f64, r * 1e3))
-                    .collect(),
-            }],
+            y_label: "inlier RMSE within the stage's gate (mm)",
+            series,
             points: false,
         },
     );

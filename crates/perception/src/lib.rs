@@ -12,8 +12,8 @@
 //! | [`PointCloud::fpfh`], [`GlobalRegistration`] | FPFH features and RANSAC over their mutual matches: the initial alignment before ICP | section IV-B of 003 |
 //! | [`Icp`] | ICP point to point (Eq. 23, closed form per iteration) and point to plane, gated correspondences, a report of fitness, inlier RMSE, iterations and status | Eq. (23) of 003 |
 //! | [`TableTopMerge`] | two calibrated views of a table top merged: tables made to coincide, object-only ICP coarse to fine, point-to-plane polish | section IV-B of 003 |
-//! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction) | section IV-C of 003 |
-//!
+//! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction), sides trimmed of noise tails | section IV-C of 003 |
+//! | [`TableTopPipeline`] | two calibrated views to one box per object: merge, table removal, DBSCAN, boxes standing on the table | section IV-B of 003 |
 //! | [`Scene`], [`DepthCamera`] | synthetic table tops seen by pinhole depth cameras with range-squared noise, dropout and occlusion, with ground truth | Fig. 15(c) of 003 |
 //!
 //! Units: metres for positions and distances.
@@ -34,6 +34,7 @@ mod grid;
 mod handeye;
 mod icp;
 mod kdtree;
+mod pipeline;
 mod plane;
 mod ply;
 mod rigid;
@@ -64,6 +65,7 @@ pub use error::{Error, Result};
 pub use features::{FPFH_LEN, Fpfh, GlobalRegistration, GlobalReport};
 pub use handeye::{HandEye, HandEyeReport, MAX_POSES, Method, Pairs, Setup, rigid};
 pub use icp::{Icp, IcpMetric, IcpReport, IcpStatus};
+pub use pipeline::{DepthView, TableTopObjects, TableTopPipeline};
 pub use plane::{Plane, PlaneFit, Ransac};
 pub use ply::PlyEncoding;
 pub use scene::{DepthCamera, MAX_PIXELS, Scene, SceneObject, Shape, View};

@@ -62,12 +62,14 @@ pub struct MergeReport {
     pub pose: Isometry3<f64>,
     /// After the tables were made to coincide.
     pub tables_aligned: Isometry3<f64>,
+    /// The object-only ICP, one report per gate.
+    pub stages: Vec<IcpReport>,
     /// The final point-to-plane ICP.
     pub polish: IcpReport,
 }
 
 /// The table plane of a view with its normal towards the objects.
-fn table_of(cloud: &PointCloud, ransac: &Ransac) -> Result<Plane> {
+pub(crate) fn table_of(cloud: &PointCloud, ransac: &Ransac) -> Result<Plane> {
     let fit = ransac.fit_plane(cloud.points())?;
     let above = cloud
         .points()
@@ -128,13 +130,16 @@ impl TableTopMerge {
             });
         }
         let mut pose = tables_aligned;
+        let mut stages = Vec::with_capacity(self.gates.len());
         for &gate in &self.gates {
             let icp = Icp {
                 max_distance: gate,
                 max_iterations: 30,
                 ..Icp::default()
             };
-            pose = icp.register(&ob, &oa, &pose)?.pose;
+            let stage = icp.register(&ob, &oa, &pose)?;
+            pose = stage.pose;
+            stages.push(stage);
         }
         let polish = Icp {
             max_distance: self.gates[self.gates.len() - 1],
@@ -144,6 +149,7 @@ impl TableTopMerge {
         Ok(MergeReport {
             pose: polish.pose,
             tables_aligned,
+            stages,
             polish,
         })
     }

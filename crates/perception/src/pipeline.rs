@@ -1,0 +1,234 @@
+//! The vision pipeline of section IV-B of 003_ec059cf30876ebd3.txt, from
+//! two calibrated depth views of a table top to one box per object:
+//! merge ([`TableTopMerge`] on down-sampled copies), table removal
+//! (RANSAC on the merged cloud), segmentation ([`Dbscan`] with 003's
+//! parameters on the points above the table) and a box per cluster
+//! standing on the table ([`Obb::standing_on_trimmed`]). The grasp that a
+//! box calls for is `phalanx_grasp::plan_grasp`'s business.
+
+use crate::bbox::Obb;
+use crate::cloud::PointCloud;
+use crate::cluster::{Dbscan, Labels};
+use crate::error::{Error, Result};
+use crate::plane::{Plane, Ransac};
+use crate::views::{MergeReport, TableTopMerge, table_of};
+use phalanx_math::na::Point3;
+
+/// One depth view: its cloud in the world frame, where calibration and
+/// the arm's kinematics put it (Eq. 22 of 003), and the camera's position
+/// there, which the normals face.
+#[derive(Debug, Clone, Copy)]
+pub struct DepthView<'a> {
+    /// Points in the world frame, m.
+    pub cloud: &'a PointCloud,
+    /// The camera's position in the world frame, m.
+    pub eye: Point3<f64>,
+}
+
+/// Settings of [`TableTopPipeline::run`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableTopPipeline {
+    /// Voxel size of the copies the merge registers, m.
+    pub voxel: f64,
+    /// Neighbours of each point for the first view's normals.
+    pub normal_neighbours: usize,
+    /// The registration of the second view onto the first.
+    pub merge: TableTopMerge,
+    /// Voxel size of the copy of the merged cloud the table is fitted on, m.
+    pub table_voxel: f64,
+    /// The table fit.
+    pub table: Ransac,
+    /// Points up to this height above the table are the table's, m.
+    pub table_margin: f64,
+    /// The segmentation of the points above the table.
+    pub dbscan: Dbscan,
+    /// Share of each object's points left out at each end of each box
+    /// side ([`Obb::trimmed`]): the tails of depth noise.
+    pub box_trim: f64,
+}
+
+impl Default for TableTopPipeline {
+    /// 5 mm voxels and 20 neighbours for the merge, the table on 1 cm
+    /// voxels and 4 mm thick, 003's DBSCAN, boxes trimmed by 0.2 %.
+    fn default() -> Self {
+        Self {
+            voxel: 0.005,
+            normal_neighbours: 20,
+            merge: TableTopMerge::default(),
+            table_voxel: 0.01,
+            table: Ransac::default(),
+            table_margin: 0.004,
+            dbscan: Dbscan::default(),
+            box_trim: 0.002,
+        }
+    }
+}
+
+/// What [`TableTopPipeline::run`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableTopObjects {
+    /// The pose that took the second view onto the first, and how.
+    pub merge: MergeReport,
+    /// The table, its normal towards the objects.
+    pub table: Plane,
+    /// The merged points above the table.
+    pub points: PointCloud,
+    /// For each of `points`, its index in the two views' points, the
+    /// first view's first.
+    pub source: Vec<usize>,
+    /// The cluster of each of `points` (`None`: noise).
+    pub labels: Labels,
+    /// The box of each cluster, standing on the table.
+    pub boxes: Vec<Obb>,
+}
+
+impl TableTopObjects {
+    /// The indices into [`TableTopObjects::points`] of each cluster.
+    pub fn members(&self) -> Vec<Vec<usize>> {
+        self.labels.members()
+    }
+}
+
+impl TableTopPipeline {
+    /// Runs the pipeline on two views of one table top.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for a voxel, margin or trim out of
+    /// range; as [`TableTopMerge::register`], [`Ransac::fit_plane`],
+    /// [`Dbscan::run`] and [`Obb::standing_on_trimmed`] otherwise
+    /// ([`Error::TooFewPoints`] for a view with nothing on its table).
+    pub fn run(&self, first: DepthView<'_>, second: DepthView<'_>) -> Result<TableTopObjects> {
+        phalanx_math::check::non_negative("table_margin", self.table_margin)?;
+        phalanx_math::check::all_finite("eye", first.eye.iter().chain(second.eye.iter()))?;
+        let a = first
+            .cloud
+            .voxel_down_sample(self.voxel)?
+            .estimate_normals(self.normal_neighbours, &first.eye)?;
+        let b = second.cloud.voxel_down_sample(self.voxel)?;
+        let merge = self.merge.register(&a, &b)?;
+        let merged = first.cloud.merge(&second.cloud.transform(&merge.pose))?;
+        let table = table_of(&merged.voxel_down_sample(self.table_voxel)?, &self.table)?;
+        let source: Vec<usize> = (0..merged.len())
+            .filter(|&i| table.distance(&merged.points()[i]) > self.table_margin)
+            .collect();
+        let points = merged.select(&source);
+        if points.is_empty() {
+            return Err(Error::TooFewPoints {
+                what: "table-top pipeline (points above the table)",
+                needed: 1,
+                got: 0,
+            });
+        }
+        let labels = self.dbscan.run(points.points())?;
+        let boxes = labels
+            .members()
+            .iter()
+            .map(|members| {
+                let cluster: Vec<Point3<f64>> =
+                    members.iter().map(|&i| points.points()[i]).collect();
+                Obb::standing_on_trimmed(&cluster, &table, self.box_trim)
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(TableTopObjects {
+            merge,
+            table,
+            points,
+            source,
+            labels,
+            boxes,
+        })
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::scene::{DepthCamera, Scene, Shape};
+    use phalanx_math::na::{Isometry3, Vector3};
+
+    #[test]
+    fn two_slipped_views_give_one_box_per_object_of_the_right_size() {
+        let scene = Scene::table_top_003();
+        let eyes = [Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6)];
+        let slip = Isometry3::new(
+            Vector3::new(0.03, -0.03, 0.028),
+            Vector3::new(0.0, 0.0, 10f64.to_radians()),
+        );
+        let clouds: Vec<PointCloud> = eyes
+            .iter()
+            .enumerate()
+            .map(|(k, eye)| {
+                let pose = DepthCamera::look_at(*eye, Point3::origin()).unwrap();
+                let camera = DepthCamera {
+                    // 003's 225 points need about this many pixels on
+                    // the marker, the smallest object.
+                    width: 480,
+                    height: 360,
+                    focal: 433.0,
+                    ..DepthCamera::vga(pose)
+                };
+                let placed = if k == 1 { slip * pose } else { pose };
+                scene
+                    .render(&camera, 5 + k as u64)
+                    .unwrap()
+                    .cloud
+                    .transform(&placed)
+            })
+            .collect();
+        let view = |k: usize| DepthView {
+            cloud: &clouds[k],
+            eye: eyes[k],
+        };
+        let found = TableTopPipeline::default().run(view(0), view(1)).unwrap();
+        let e = slip * found.merge.pose;
+        assert!(e.translation.vector.norm() < 0.003 && e.rotation.angle() < 0.5f64.to_radians());
+        assert!(found.table.normal.z > 0.999 && found.table.d.abs() < 0.002);
+        assert_eq!(found.labels.clusters, scene.objects.len());
+        // Each box holds one object's centre, and upright cylinders come
+        // out within 4 mm of their diameter.
+        for object in &scene.objects {
+            let centre = object.pose * Point3::new(0.0, 0.0, 0.0);
+            let holding: Vec<&Obb> = found
+                .boxes
+                .iter()
+                .filter(|b| b.contains(&centre, 0.01))
+                .collect();
+            assert_eq!(holding.len(), 1, "{}", object.name);
+            if let Shape::Cylinder { radius, .. } = object.shape
+                && object.pose.rotation.angle() < 1e-9
+            {
+                let e = holding[0].extents();
+                let width = e.x.min(e.y);
+                assert!(
+                    (width - 2.0 * radius).abs() < 0.004,
+                    "{}: {width}",
+                    object.name
+                );
+            }
+        }
+        assert_eq!(found.points.len(), found.source.len());
+        assert!(found.source.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn bad_settings_and_an_empty_table() {
+        let empty = PointCloud::default();
+        let view = DepthView {
+            cloud: &empty,
+            eye: Point3::origin(),
+        };
+        assert!(TableTopPipeline::default().run(view, view).is_err());
+        let p = TableTopPipeline {
+            table_margin: f64::NAN,
+            ..TableTopPipeline::default()
+        };
+        assert!(p.run(view, view).is_err());
+        let nan_eye = DepthView {
+            eye: Point3::new(f64::NAN, 0.0, 0.0),
+            ..view
+        };
+        assert!(TableTopPipeline::default().run(nan_eye, view).is_err());
+    }
+}
