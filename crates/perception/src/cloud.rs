@@ -288,14 +288,13 @@ impl PointCloud {
         let tree = Neighbours::new(&self.points)?;
         let tree = tree.kd();
         let mut normals = vec![Vector3::z(); self.len()];
-        let (mut near, mut patch) = (Vec::with_capacity(k + 1), Vec::with_capacity(k));
+        let mut near = Vec::with_capacity(k + 1);
         // Slot by slot: consecutive queries share most of their leaves.
         for slot in 0..tree.len() {
-            tree.nearest_slots(tree.point(slot), k, &mut near);
-            patch.clear();
-            patch.extend(near.iter().map(|&(_, s)| Point3::from(*tree.point(s))));
-            let n = pca_normal(patch.iter());
-            let p = Point3::from(*tree.point(slot));
+            let p = tree.point(slot);
+            tree.nearest_slots(p, k, &mut near);
+            let n = normal_of_scatter(&scatter_about(p, near.iter().map(|&(_, s)| tree.point(s))));
+            let p = Point3::from(*p);
             normals[tree.index(slot)] = if n.dot(&(viewpoint - p)) < 0.0 { -n } else { n };
         }
         Ok(Self {
@@ -378,12 +377,35 @@ pub(crate) fn centre_and_scatter<'a>(
     Some((centre, scatter))
 }
 
-/// The unit normal of the best plane through `points` (the smallest
-/// principal axis); `z` for fewer than three distinct points.
-pub(crate) fn pca_normal<'a>(
-    points: impl Iterator<Item = &'a Point3<f64>> + Clone,
-) -> Vector3<f64> {
-    centre_and_scatter(points).map_or_else(Vector3::z, |(_, cov)| normal_of_scatter(&cov))
+/// The scatter matrix of `points` in one pass, from sums of their offsets
+/// from `origin`, a point among or near them: the offsets are as small as
+/// the neighbourhood, so the difference of sums loses nothing that
+/// matters. Zero for no points.
+fn scatter_about<'a>(
+    origin: &[f64; 3],
+    points: impl Iterator<Item = &'a [f64; 3]>,
+) -> Matrix3<f64> {
+    let (mut n, mut s, mut ss) = (0.0, [0.0; 3], [0.0; 6]);
+    for p in points {
+        let d = [p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]];
+        n += 1.0;
+        for k in 0..3 {
+            s[k] += d[k];
+        }
+        ss[0] += d[0] * d[0];
+        ss[1] += d[0] * d[1];
+        ss[2] += d[0] * d[2];
+        ss[3] += d[1] * d[1];
+        ss[4] += d[1] * d[2];
+        ss[5] += d[2] * d[2];
+    }
+    if n == 0.0 {
+        return Matrix3::zeros();
+    }
+    let c = |a: usize, b: usize, sab: f64| sab - s[a] * s[b] / n;
+    let (xx, xy, xz) = (c(0, 0, ss[0]), c(0, 1, ss[1]), c(0, 2, ss[2]));
+    let (yy, yz, zz) = (c(1, 1, ss[3]), c(1, 2, ss[4]), c(2, 2, ss[5]));
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
 }
 
 /// The unit eigenvector of a scatter matrix's smallest eigenvalue; `z`

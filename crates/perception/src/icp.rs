@@ -133,8 +133,9 @@ impl Icp {
         let mut status = IcpStatus::MaxIterations;
         let mut iterations = 0;
         let needed = if normals.is_some() { 6 } else { 3 };
+        let mut last = vec![None; source.len()];
         for _ in 0..self.max_iterations {
-            let pairs = self.match_points(&tree, source, target, &pose);
+            let pairs = self.match_points(&tree, source, target, &pose, &mut last);
             history.push(rmse(&pairs));
             if pairs.len() < needed {
                 status = IcpStatus::TooFewCorrespondences;
@@ -164,7 +165,7 @@ impl Icp {
                 break;
             }
         }
-        let pairs = self.match_points(&tree, source, target, &pose);
+        let pairs = self.match_points(&tree, source, target, &pose, &mut last);
         history.push(rmse(&pairs));
         Ok(IcpReport {
             pose,
@@ -176,21 +177,31 @@ impl Icp {
         })
     }
 
-    /// `(moved source point, target index, distance)` within the gate.
+    /// `(moved source point, target index, target point)` within the
+    /// gate. `last` holds each source point's match of the last call: the
+    /// cloud has moved little since, so the distance to it bounds the
+    /// search from the start (the nearest is still found).
     fn match_points(
         &self,
         tree: &Neighbours,
         source: &PointCloud,
         target: &PointCloud,
         pose: &Isometry3<f64>,
+        last: &mut [Option<usize>],
     ) -> Vec<(Point3<f64>, usize, Point3<f64>)> {
         source
             .points()
             .iter()
-            .filter_map(|p| {
+            .zip(last.iter_mut())
+            .filter_map(|(p, last)| {
                 let moved = pose * p;
-                let (j, _) = tree.nearest_within(&moved, self.max_distance)?;
-                Some((moved, j, target.points()[j]))
+                let bound = last.map_or(self.max_distance, |j| {
+                    // A hair above: the tree rounds its distances its own way.
+                    let d = (moved - target.points()[j]).norm() * (1.0 + 1e-9);
+                    d.min(self.max_distance)
+                });
+                *last = tree.nearest_within(&moved, bound).map(|(j, _)| j);
+                last.map(|j| (moved, j, target.points()[j]))
             })
             .collect()
     }

@@ -61,23 +61,17 @@ fn distance2<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
 struct Best<'a> {
     k: usize,
     items: &'a mut Vec<(f64, usize)>,
-}
-
-impl Best<'_> {
-    #[inline]
-    fn worst(&self) -> f64 {
-        if self.items.len() < self.k {
-            f64::INFINITY
-        } else {
-            self.items[self.items.len() - 1].0
-        }
-    }
+    /// The last item's distance² once there are `k`, infinity before.
+    worst: f64,
 }
 
 impl<const D: usize> KdTree<D> {
     /// A tree over `points` (finite, non-empty: the callers check).
     pub(crate) fn new(points: &[[f64; D]]) -> Self {
-        let mut order: Vec<usize> = (0..points.len()).collect();
+        // (point, caller's index) pairs, moved as the splits go: the
+        // comparisons read the entries themselves, not through an index.
+        let mut order: Vec<([f64; D], usize)> =
+            points.iter().copied().zip(0..points.len()).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
         nodes.push(Node::Leaf {
             start: 0,
@@ -91,7 +85,7 @@ impl<const D: usize> KdTree<D> {
                 continue;
             }
             let slice = &mut order[start..end];
-            let Some((axis, low, high, split)) = split(points, slice) else {
+            let Some((axis, low, high, split)) = split(slice) else {
                 continue;
             };
             let left = nodes.len();
@@ -106,10 +100,10 @@ impl<const D: usize> KdTree<D> {
             stack.push((left, start, start + split, depth + 1));
             stack.push((left + 1, start + split, end, depth + 1));
         }
-        let reordered = order.iter().map(|&i| points[i]).collect();
+        let (points, index) = order.into_iter().unzip();
         Self {
-            points: reordered,
-            index: order,
+            points,
+            index,
             nodes,
         }
     }
@@ -146,7 +140,11 @@ impl<const D: usize> KdTree<D> {
         if k == 0 {
             return;
         }
-        let mut best = Best { k, items: found };
+        let mut best = Best {
+            k,
+            items: found,
+            worst: f64::INFINITY,
+        };
         self.search(0, q, &mut best, 0.0, &mut [0.0; D]);
     }
 
@@ -189,8 +187,18 @@ impl<const D: usize> KdTree<D> {
     ) {
         match self.nodes[node] {
             Node::Leaf { start, end } => {
-                for (slot, p) in self.points[start..end].iter().enumerate() {
-                    visitor.offer(start + slot, distance2(p, q));
+                // Distances first, in a loop without branches, then the
+                // offers.
+                let mut at = start;
+                for chunk in self.points[start..end].chunks(LEAF) {
+                    let mut d2 = [0.0; LEAF];
+                    for (d, p) in d2.iter_mut().zip(chunk) {
+                        *d = distance2(p, q);
+                    }
+                    for &d in &d2[..chunk.len()] {
+                        visitor.offer(at, d);
+                        at += 1;
+                    }
                 }
             }
             Node::Split {
@@ -221,20 +229,17 @@ impl<const D: usize> KdTree<D> {
     }
 }
 
-/// The split of `slice` (indices into `points`, more than one leaf's
-/// worth) at the median of the widest axis, the points below it moved to
-/// the front, as `(axis, largest coordinate below, smallest above, count
+/// The split of `slice` (more than one leaf's worth of `(point, index)`)
+/// at the median of the widest axis, the points below it moved to the
+/// front, as `(axis, largest coordinate below, smallest above, count
 /// below)`; `None` when every point is the same.
-fn split<const D: usize>(
-    points: &[[f64; D]],
-    slice: &mut [usize],
-) -> Option<(usize, f64, f64, usize)> {
+fn split<const D: usize>(slice: &mut [([f64; D], usize)]) -> Option<(usize, f64, f64, usize)> {
     let mut lo = [f64::INFINITY; D];
     let mut hi = [f64::NEG_INFINITY; D];
-    for &i in slice.iter() {
+    for (p, _) in slice.iter() {
         for k in 0..D {
-            lo[k] = lo[k].min(points[i][k]);
-            hi[k] = hi[k].max(points[i][k]);
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
         }
     }
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))?;
@@ -242,13 +247,13 @@ fn split<const D: usize>(
         return None;
     }
     let mid = slice.len() / 2;
-    slice.select_nth_unstable_by(mid, |&a, &b| points[a][axis].total_cmp(&points[b][axis]));
-    let value = points[slice[mid]][axis];
+    slice.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
+    let value = slice[mid].0[axis];
     // Everything left of `mid` is ≤ value; move the equal ones right of
     // the split so that `< value` goes left exactly.
     let (mut below, mut low) = (0, f64::NEG_INFINITY);
     for j in 0..mid {
-        let v = points[slice[j]][axis];
+        let v = slice[j].0[axis];
         if v < value {
             slice.swap(below, j);
             below += 1;
@@ -262,14 +267,14 @@ fn split<const D: usize>(
     // has spread, so something lies above).
     let mut at_min = 0;
     for k in 0..slice.len() {
-        if points[slice[k]][axis] <= value {
+        if slice[k].0[axis] <= value {
             slice.swap(at_min, k);
             at_min += 1;
         }
     }
     let above = slice[at_min..]
         .iter()
-        .map(|&i| points[i][axis])
+        .map(|(p, _)| p[axis])
         .fold(f64::INFINITY, f64::min);
     (at_min < slice.len() && above.is_finite()).then_some((axis, value, above, at_min))
 }
@@ -283,12 +288,12 @@ trait Visitor {
 
 impl Visitor for Best<'_> {
     fn bound(&self) -> f64 {
-        self.worst()
+        self.worst
     }
 
     #[inline]
     fn offer(&mut self, slot: usize, d2: f64) {
-        if d2 >= self.worst() {
+        if d2 >= self.worst {
             return;
         }
         // Insertion from the back: the list is short, and most newcomers
@@ -305,6 +310,9 @@ impl Visitor for Best<'_> {
             at -= 1;
         }
         items[at] = (d2, slot);
+        if items.len() == self.k {
+            self.worst = items[self.k - 1].0;
+        }
     }
 }
 
