@@ -141,31 +141,34 @@ impl Dbscan {
                 clusters: 0,
             });
         };
+        let cells = Cells::new(points, &grid);
         let eps2 = self.eps * self.eps;
-        let offsets = reach_offsets();
-        let grid = &grid;
-        let near_cells = |c: usize| offsets.iter().filter_map(move |d| grid.neighbour(c, *d));
 
-        // 1. Core points.
+        // 1. Core points. A neighbour cell whose every point is within ε
+        // counts whole, one beyond ε not at all; only the cells in between
+        // are counted point by point.
         let mut core = vec![false; points.len()];
-        for c in 0..grid.cells() {
-            let members = grid.members(c);
-            if members.len() >= self.min_points {
-                for &i in members {
-                    core[i] = true;
-                }
+        for c in 0..cells.len() {
+            let own = cells.range(c);
+            if own.len() >= self.min_points {
+                core[own].fill(true);
                 continue;
             }
-            for &i in members {
+            for i in own {
+                let q = &cells.points[i];
                 let mut count = 0;
-                'count: for n in near_cells(c) {
-                    for &j in grid.members(n) {
-                        if (points[i] - points[j]).norm_squared() <= eps2 {
-                            count += 1;
-                            if count >= self.min_points {
-                                break 'count;
-                            }
-                        }
+                for &n in cells.near(c) {
+                    let (near2, far2) = cells.reach2(q, n);
+                    if far2 <= eps2 {
+                        count += cells.range(n).len();
+                    } else if near2 <= eps2 {
+                        count += cells.points[cells.range(n)]
+                            .iter()
+                            .filter(|p| distance2(p, q) <= eps2)
+                            .count();
+                    }
+                    if count >= self.min_points {
+                        break;
                     }
                 }
                 core[i] = count >= self.min_points;
@@ -173,19 +176,23 @@ impl Dbscan {
         }
 
         // 2. Join core cells: nearest offsets first, so most far pairs are
-        // already joined by the time they come up.
-        let core_of = |c: usize| grid.members(c).iter().copied().filter(|&i| core[i]);
-        let has_core: Vec<bool> = (0..grid.cells())
-            .map(|c| core_of(c).next().is_some())
+        // already joined by the time they come up; of each pair only the
+        // core points near the other cell's bounds are tried.
+        let cores = |c: usize| cells.range(c).filter(|&i| core[i]);
+        let has_core: Vec<bool> = (0..cells.len())
+            .map(|c| cores(c).next().is_some())
             .collect();
-        let mut sets = UnionFind((0..grid.cells()).collect());
-        for c in (0..grid.cells()).filter(|&c| has_core[c]) {
-            for n in near_cells(c) {
+        let mut sets = UnionFind((0..cells.len()).collect());
+        for c in (0..cells.len()).filter(|&c| has_core[c]) {
+            for &n in cells.near(c) {
                 if n <= c || !has_core[n] || sets.find(c) == sets.find(n) {
                     continue;
                 }
-                let linked = core_of(c)
-                    .any(|i| core_of(n).any(|j| (points[i] - points[j]).norm_squared() <= eps2));
+                let linked = cores(c).any(|i| {
+                    let q = &cells.points[i];
+                    cells.reach2(q, n).0 <= eps2
+                        && cores(n).any(|j| distance2(&cells.points[j], q) <= eps2)
+                });
                 if linked {
                     sets.union(c, n);
                 }
@@ -195,14 +202,19 @@ impl Dbscan {
         // 3. Labels: core points by their cell's set, border points by the
         // first core point within ε.
         let mut labels = vec![None; points.len()];
-        for c in 0..grid.cells() {
-            for &i in grid.members(c) {
-                labels[i] = if core[i] {
+        for c in 0..cells.len() {
+            for i in cells.range(c) {
+                let q = &cells.points[i];
+                labels[grid.order[i]] = if core[i] {
                     Some(sets.find(c))
                 } else {
-                    near_cells(c)
+                    cells
+                        .near(c)
+                        .iter()
+                        .copied()
                         .find(|&n| {
-                            core_of(n).any(|j| (points[i] - points[j]).norm_squared() <= eps2)
+                            cells.reach2(q, n).0 <= eps2
+                                && cores(n).any(|j| distance2(&cells.points[j], q) <= eps2)
                         })
                         .map(|n| sets.find(n))
                 };
@@ -210,9 +222,105 @@ impl Dbscan {
         }
         Ok(Labels {
             labels,
-            clusters: grid.cells(),
+            clusters: cells.len(),
         }
         .canonical())
+    }
+}
+
+/// Squared distance, summed in one order everywhere here so that a bound
+/// from a cell's box and a point's own distance round alike.
+fn distance2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+}
+
+/// The occupied cells of a grid with what DBSCAN asks of them: points in
+/// cell order, each cell's bounds (of its points, so exact whatever the
+/// binning rounded) and its occupied neighbours within reach.
+struct Cells {
+    /// Coordinates in cell order (`grid.order`).
+    points: Vec<[f64; 3]>,
+    starts: Vec<usize>,
+    /// Lower and upper corner of each cell's points.
+    bounds: Vec<([f64; 3], [f64; 3])>,
+    /// Each cell's neighbours within reach (itself first), nearest
+    /// offsets first: `near[near_starts[c]..near_starts[c + 1]]`.
+    near: Vec<usize>,
+    near_starts: Vec<usize>,
+}
+
+impl Cells {
+    fn new(points: &[Point3<f64>], grid: &CellKeys) -> Self {
+        let coords: Vec<[f64; 3]> = grid
+            .order
+            .iter()
+            .map(|&i| [points[i].x, points[i].y, points[i].z])
+            .collect();
+        let bounds = (0..grid.cells())
+            .map(|c| {
+                let run = &coords[grid.starts[c]..grid.starts[c + 1]];
+                run.iter().fold(
+                    ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                    |(mut lo, mut hi), p| {
+                        for k in 0..3 {
+                            lo[k] = lo[k].min(p[k]);
+                            hi[k] = hi[k].max(p[k]);
+                        }
+                        (lo, hi)
+                    },
+                )
+            })
+            .collect();
+        let offsets = reach_offsets();
+        let mut near = Vec::new();
+        let mut near_starts = Vec::with_capacity(grid.cells() + 1);
+        for c in 0..grid.cells() {
+            near_starts.push(near.len());
+            near.extend(offsets.iter().filter_map(|d| grid.neighbour(c, *d)));
+        }
+        near_starts.push(near.len());
+        Self {
+            points: coords,
+            starts: grid.starts.clone(),
+            bounds,
+            near,
+            near_starts,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.bounds.len()
+    }
+
+    /// The positions in `points` of cell `c`'s points.
+    fn range(&self, c: usize) -> core::ops::Range<usize> {
+        self.starts[c]..self.starts[c + 1]
+    }
+
+    fn near(&self, c: usize) -> &[usize] {
+        &self.near[self.near_starts[c]..self.near_starts[c + 1]]
+    }
+
+    /// The least and the greatest squared distance from `q` to the bounds
+    /// of cell `n`: no point of `n` is nearer than the first or farther
+    /// than the second (as [`distance2`] rounds).
+    fn reach2(&self, q: &[f64; 3], n: usize) -> (f64, f64) {
+        let (lo, hi) = &self.bounds[n];
+        let (mut near, mut far) = ([0.0; 3], [0.0; 3]);
+        for k in 0..3 {
+            let (below, above) = (q[k] - lo[k], hi[k] - q[k]);
+            near[k] = if below < 0.0 {
+                -below
+            } else if above < 0.0 {
+                -above
+            } else {
+                0.0
+            };
+            far[k] = below.abs().max(above.abs());
+        }
+        let sum = |d: [f64; 3]| d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        (sum(near), sum(far))
     }
 }
 
