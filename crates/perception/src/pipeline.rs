@@ -1,7 +1,7 @@
 //! The vision pipeline of section IV-B of 003_ec059cf30876ebd3.txt, from
 //! two calibrated depth views of a table top to one box per object:
 //! merge ([`TableTopMerge`] on down-sampled copies), table removal
-//! (RANSAC on the merged cloud), segmentation ([`Dbscan`] with 003's
+//! (the merge's RANSAC fit of the table), segmentation ([`Dbscan`] with 003's
 //! parameters on the points above the table) and a box per cluster
 //! standing on the table ([`Obb::standing_on_trimmed`]). The grasp that a
 //! box calls for is `phalanx_grasp::plan_grasp`'s business.
@@ -10,8 +10,8 @@ use crate::bbox::Obb;
 use crate::cloud::PointCloud;
 use crate::cluster::{Dbscan, Labels};
 use crate::error::{Error, Result};
-use crate::plane::{Plane, Ransac};
-use crate::views::{MergeReport, TableTopMerge, table_of};
+use crate::plane::Plane;
+use crate::views::{MergeReport, TableTopMerge};
 use phalanx_math::na::Point3;
 
 /// One depth view: its cloud in the world frame, where calibration and
@@ -34,10 +34,6 @@ pub struct TableTopPipeline {
     pub normal_neighbours: usize,
     /// The registration of the second view onto the first.
     pub merge: TableTopMerge,
-    /// Voxel size of the copy of the merged cloud the table is fitted on, m.
-    pub table_voxel: f64,
-    /// The table fit.
-    pub table: Ransac,
     /// Points up to this height above the table are the table's, m.
     pub table_margin: f64,
     /// The segmentation of the points above the table.
@@ -48,15 +44,17 @@ pub struct TableTopPipeline {
 }
 
 impl Default for TableTopPipeline {
-    /// 5 mm voxels and 20 neighbours for the merge, the table on 1 cm
-    /// voxels and 4 mm thick, 003's DBSCAN, boxes trimmed by 0.2 %.
+    /// 1 cm voxels and 20 neighbours for the merge, the table 4 mm
+    /// thick, 003's DBSCAN, boxes trimmed by 0.2 %.
+    ///
+    /// The merge registers 1 cm voxels: as close to the truth as 5 mm on
+    /// the views of `soft_hand_vision` (1.56 mm / 0.105° against 1.68 mm /
+    /// 0.079°) at a quarter of the time.
     fn default() -> Self {
         Self {
-            voxel: 0.005,
+            voxel: 0.01,
             normal_neighbours: 20,
             merge: TableTopMerge::default(),
-            table_voxel: 0.01,
-            table: Ransac::default(),
             table_margin: 0.004,
             dbscan: Dbscan::default(),
             box_trim: 0.002,
@@ -69,7 +67,8 @@ impl Default for TableTopPipeline {
 pub struct TableTopObjects {
     /// The pose that took the second view onto the first, and how.
     pub merge: MergeReport,
-    /// The table, its normal towards the objects.
+    /// The table (the merge's fit in the first view), its normal towards
+    /// the objects.
     pub table: Plane,
     /// The merged points above the table.
     pub points: PointCloud,
@@ -95,8 +94,7 @@ impl TableTopPipeline {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a voxel, margin or trim out of
-    /// range; as [`TableTopMerge::register`], [`Ransac::fit_plane`],
-    /// [`Dbscan::run`] and [`Obb::standing_on_trimmed`] otherwise
+    /// range; as [`TableTopMerge::register`], [`Dbscan::run`] and [`Obb::standing_on_trimmed`] otherwise
     /// ([`Error::TooFewPoints`] for a view with nothing on its table).
     pub fn run(&self, first: DepthView<'_>, second: DepthView<'_>) -> Result<TableTopObjects> {
         phalanx_math::check::non_negative("table_margin", self.table_margin)?;
@@ -107,12 +105,27 @@ impl TableTopPipeline {
             .estimate_normals(self.normal_neighbours, &first.eye)?;
         let b = second.cloud.voxel_down_sample(self.voxel)?;
         let merge = self.merge.register(&a, &b)?;
-        let merged = first.cloud.merge(&second.cloud.transform(&merge.pose))?;
-        let table = table_of(&merged.voxel_down_sample(self.table_voxel)?, &self.table)?;
-        let source: Vec<usize> = (0..merged.len())
-            .filter(|&i| table.distance(&merged.points()[i]) > self.table_margin)
+        // The table the merge fitted in the first view; the points above
+        // it picked view by view, so that only they are moved and copied.
+        let table = merge.table;
+        let above = |cloud: &PointCloud, table: &Plane| -> Vec<usize> {
+            (0..cloud.len())
+                .filter(|&i| table.distance(&cloud.points()[i]) > self.table_margin)
+                .collect()
+        };
+        let (above_a, above_b) = (
+            above(first.cloud, &table),
+            above(second.cloud, &table.pulled_back(&merge.pose)),
+        );
+        let points = first
+            .cloud
+            .select(&above_a)
+            .merge(&second.cloud.select(&above_b).transform(&merge.pose))?;
+        let source: Vec<usize> = above_a
+            .iter()
+            .copied()
+            .chain(above_b.iter().map(|&j| first.cloud.len() + j))
             .collect();
-        let points = merged.select(&source);
         if points.is_empty() {
             return Err(Error::TooFewPoints {
                 what: "table-top pipeline (points above the table)",

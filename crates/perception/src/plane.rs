@@ -19,6 +19,15 @@ impl Plane {
         self.normal.dot(&p.coords) + self.d
     }
 
+    /// The plane as seen from the frame that `pose` maps into this one's:
+    /// `moved.distance(p) == self.distance(pose * p)`.
+    pub fn pulled_back(&self, pose: &phalanx_math::na::Isometry3<f64>) -> Self {
+        Self {
+            normal: pose.rotation.inverse() * self.normal,
+            d: self.normal.dot(&pose.translation.vector) + self.d,
+        }
+    }
+
     /// The plane through three points, `None` when they are (nearly) on a
     /// line.
     fn through(a: &Point3<f64>, b: &Point3<f64>, c: &Point3<f64>) -> Option<Self> {
@@ -237,6 +246,25 @@ mod tests {
             prop_assert!(fit.plane.normal.dot(&n).abs() > 1.0 - 1e-9);
             prop_assert!(fit.inliers.iter().all(|&i| i < 400));
             prop_assert_eq!(fit.inliers.len(), 400);
+        }
+
+        #[test]
+        fn a_pulled_back_plane_measures_what_the_moved_point_measures(
+            n in proptest::array::uniform3(-1.0..1.0f64),
+            d in -2.0..2.0f64,
+            t in proptest::array::uniform3(-1.0..1.0f64),
+            r in proptest::array::uniform3(-3.0..3.0f64),
+            p in proptest::array::uniform3(-1.0..1.0f64),
+        ) {
+            let Some(normal) = Unit::try_new(Vector3::from(n), 1e-3) else {
+                return Ok(());
+            };
+            let plane = Plane { normal, d };
+            let pose = phalanx_math::na::Isometry3::new(Vector3::from(t), Vector3::from(r));
+            let p = Point3::from(p);
+            let back = plane.pulled_back(&pose);
+            prop_assert!((back.distance(&p) - plane.distance(&(pose * p))).abs() < 1e-12);
+            prop_assert!((back.normal.norm() - 1.0).abs() < 1e-12);
         }
     }
 }

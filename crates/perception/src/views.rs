@@ -62,6 +62,8 @@ pub struct MergeReport {
     pub pose: Isometry3<f64>,
     /// After the tables were made to coincide.
     pub tables_aligned: Isometry3<f64>,
+    /// The first view's table, its normal towards the objects.
+    pub table: Plane,
     /// The object-only ICP, one report per gate.
     pub stages: Vec<IcpReport>,
     /// The final point-to-plane ICP.
@@ -69,7 +71,7 @@ pub struct MergeReport {
 }
 
 /// The table plane of a view with its normal towards the objects.
-pub(crate) fn table_of(cloud: &PointCloud, ransac: &Ransac) -> Result<Plane> {
+fn table_of(cloud: &PointCloud, ransac: &Ransac) -> Result<Plane> {
     let fit = ransac.fit_plane(cloud.points())?;
     let above = cloud
         .points()
@@ -149,6 +151,7 @@ impl TableTopMerge {
         Ok(MergeReport {
             pose: polish.pose,
             tables_aligned,
+            table: ta,
             stages,
             polish,
         })
