@@ -39,7 +39,10 @@ fn nearest(cloud: &PointCloud, n: usize) -> PointCloud {
     cloud.select(&order)
 }
 
-/// Hand–eye accuracy: 25 trials of 20 noisy stations (0.2° and 1 mm on
+/// Trials of the hand–eye comparison.
+const TRIALS: usize = 200;
+
+/// Hand–eye accuracy: 200 trials of 20 noisy stations (0.2° and 1 mm on
 /// each board pose) over a board, written for the OpenCV peer, and the
 /// median errors of each of our methods (all pairs, as OpenCV uses).
 fn handeye_accuracy(dir: &std::path::Path) {
@@ -73,7 +76,7 @@ fn handeye_accuracy(dir: &std::path::Path) {
             .collect::<Vec<_>>()
             .join(" ")
     };
-    for trial in 0..25 {
+    for trial in 0..TRIALS {
         let (mut g, mut t) = (vec![], vec![]);
         for _ in 0..20 {
             let gi = Isometry3::new(
@@ -112,15 +115,19 @@ fn handeye_accuracy(dir: &std::path::Path) {
     }
     std::fs::write(dir.join("handeye.txt"), text).unwrap();
     std::fs::write(dir.join("handeye_truth.txt"), row(&x)).unwrap();
-    let median = |v: &mut Vec<f64>| {
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    for ((name, ..), (r, t)) in methods.iter().zip(errors.iter_mut()) {
+    let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt();
+    for ((name, ..), (r, t)) in methods.iter().zip(&errors) {
         println!(
-            "hand-eye {name}: median error {:.4}° and {:.3} mm over 25 trials",
+            "hand-eye {name}: median error {:.4}° and {:.3} mm, RMS {:.4}° and {:.3} mm over {TRIALS} trials",
             median(r),
-            median(t)
+            median(t),
+            rms(r),
+            rms(t)
         );
     }
 }

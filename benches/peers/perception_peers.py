@@ -59,7 +59,7 @@ def same_partition(a, b):
 
 
 def handeye():
-    """OpenCV's five hand-eye methods on the bench's 25 trials."""
+    """OpenCV's five hand-eye methods on the bench's trials."""
     try:
         import cv2
     except ImportError:
@@ -85,7 +85,9 @@ def handeye():
             angle = np.degrees(np.arccos(np.clip((np.trace(e[:3, :3]) - 1) / 2, -1, 1)))
             rot.append(angle)
             trans.append(1e3 * np.linalg.norm(e[:3, 3]))
-        print(f"opencv hand-eye {name}: median error {np.median(rot):.4f} deg and {np.median(trans):.3f} mm over {len(rot)} trials")
+        rms = lambda v: np.sqrt(np.mean(np.square(v)))
+        print(f"opencv hand-eye {name}: median error {np.median(rot):.4f} deg and {np.median(trans):.3f} mm, "
+              f"RMS {rms(rot):.4f} deg and {rms(trans):.3f} mm over {len(rot)} trials")
 
 
 def main():

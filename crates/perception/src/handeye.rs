@@ -16,7 +16,8 @@
 //! Rotation by Tsai and Lenz (1989, modified Rodrigues vectors) or by Park
 //! and Martin (1994, the rotation that best aligns the motions' rotation
 //! vectors, here by SVD); translation by linear least squares; optionally
-//! a Levenberg–Marquardt refinement of all six parameters over every pair.
+//! a Levenberg–Marquardt refinement of `X` and the target's pose together
+//! over every station, each error weighed by its spread.
 
 use crate::error::{Error, Result};
 use phalanx_math::na::{
@@ -87,9 +88,9 @@ pub struct HandEyeReport {
     pub rotation_rms: f64,
     /// RMS over the motions of the translation left in `A X (X B)⁻¹`, m.
     pub translation_rms: f64,
-    /// What the refinement minimises: the mean over motions of the squared
-    /// rotation (rad) and translation of `A X (X B)⁻¹`, the translation in
-    /// units of the gripper's RMS travel between stations.
+    /// Both residuals in one number: `rotation_rms² + (translation_rms /
+    /// d)²` with `d` the gripper's RMS travel between stations (so that a
+    /// radian weighs like a travel).
     pub cost: f64,
     /// Motions used.
     pub motions: usize,
@@ -183,7 +184,11 @@ impl HandEye {
         let mut x = Isometry3::from_parts(Translation3::from(translation), rotation);
         let mut iterations = 0;
         if self.refine {
-            (x, iterations) = refine(&motions, x)?;
+            let gripper: Vec<Isometry3<f64>> = match self.setup {
+                Setup::EyeInHand => gripper.to_vec(),
+                Setup::EyeToHand => gripper.iter().map(Isometry3::inverse).collect(),
+            };
+            (x, iterations) = refine(&gripper, target, x)?;
         }
         let (rotation_rms, translation_rms) = residuals(&motions, &x);
         let scale = travel(&motions);
@@ -381,40 +386,114 @@ fn travel(motions: &[Motion]) -> f64 {
         .max(1e-6)
 }
 
-/// Levenberg–Marquardt on `[δω, t]` (`X = exp(δω) R_X₀`): per motion the
-/// rotation vector and the translation of `A X (X B)⁻¹`, the translation
-/// divided by the gripper's RMS travel so both weigh alike. At most 50
-/// iterations; only steps that lower the cost are taken.
-fn refine(motions: &[Motion], start: Isometry3<f64>) -> Result<(Isometry3<f64>, usize)> {
-    let scale = travel(motions);
-    let r0 = start.rotation;
+/// The maximum-likelihood refinement over the stations rather than the
+/// motions: the unknowns are `X` and the target's fixed pose `W` (in the
+/// base frame eye in hand, in the gripper frame eye to hand), and each
+/// station's residual is the rotation vector and translation of
+/// `E_i = T_i W⁻¹ G_i X`, the error of the target pose the camera
+/// reported (the identity when `X` and `W` explain it). Motions share
+/// stations, so their errors are correlated and a fit over them counts
+/// some noise twice; the stations' errors are independent. Rotation and
+/// translation are weighed by their own spread, estimated from the
+/// residuals of a first pass (feasible generalised least squares).
+fn refine(
+    gripper: &[Isometry3<f64>],
+    target: &[Isometry3<f64>],
+    start: Isometry3<f64>,
+) -> Result<(Isometry3<f64>, usize)> {
+    // The target's pose from each station, averaged: the start for `W`.
+    let seen: Vec<Isometry3<f64>> = gripper
+        .iter()
+        .zip(target)
+        .map(|(g, t)| g * start * t)
+        .collect();
+    let n = seen.len() as f64;
+    let rotation_sum = seen.iter().fold(Matrix3::zeros(), |m, w| {
+        m + w.rotation.to_rotation_matrix().into_inner()
+    });
+    let w_rotation = procrustes(&rotation_sum)?;
+    let w_translation = seen
+        .iter()
+        .fold(Vector3::zeros(), |s, w| s + w.translation.vector)
+        / n;
+    let (x0, w0) = (start.rotation, w_rotation);
     let build = |p: &[f64]| {
-        let rotation = UnitQuaternion::from_scaled_axis(Vector3::new(p[0], p[1], p[2])) * r0;
-        Isometry3::from_parts(Translation3::new(p[3], p[4], p[5]), rotation)
+        let pose = |at: usize, r0: &UnitQuaternion<f64>| {
+            Isometry3::from_parts(
+                Translation3::new(p[at + 3], p[at + 4], p[at + 5]),
+                UnitQuaternion::from_scaled_axis(Vector3::new(p[at], p[at + 1], p[at + 2])) * r0,
+            )
+        };
+        (pose(0, &x0), pose(6, &w0))
     };
-    let residual = |p: &[f64], out: &mut [f64]| {
-        let x = build(p);
-        for (k, m) in motions.iter().enumerate() {
-            let e = error_of(m, &x);
-            out[6 * k..6 * k + 3].copy_from_slice(e.rotation.scaled_axis().as_slice());
-            out[6 * k + 3..6 * k + 6].copy_from_slice((e.translation.vector / scale).as_slice());
-        }
+    let errors = |p: &[f64]| {
+        let (x, w) = build(p);
+        let w_inv = w.inverse();
+        gripper
+            .iter()
+            .zip(target)
+            .map(move |(g, t)| t * w_inv * g * x)
     };
-    let n = 6 * motions.len();
+    let t = start.translation.vector;
+    let mut p = vec![0.0, 0.0, 0.0, t.x, t.y, t.z, 0.0, 0.0, 0.0];
+    p.extend(w_translation.iter());
+    // First pass: a radian against the stations' spread of position.
+    let spread = (seen
+        .iter()
+        .map(|w| (w.translation.vector - w_translation).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    let mut weights = (1.0, 1.0 / spread.max(1e-3));
+    let mut iterations = 0;
+    for _pass in 0..2 {
+        let residual = |p: &[f64], out: &mut [f64]| {
+            for (k, e) in errors(p).enumerate() {
+                let r = e.rotation.scaled_axis() * weights.0;
+                let t = e.translation.vector * weights.1;
+                out[6 * k..6 * k + 3].copy_from_slice(r.as_slice());
+                out[6 * k + 3..6 * k + 6].copy_from_slice(t.as_slice());
+            }
+        };
+        let (found, used) = levenberg_marquardt(residual, p, 6 * gripper.len())?;
+        p = found;
+        iterations += used;
+        // Each block's spread per component, floored so that exact data
+        // does not divide by zero.
+        let (r2, t2) = errors(&p).fold((0.0, 0.0), |(r, t), e| {
+            (
+                r + e.rotation.scaled_axis().norm_squared(),
+                t + e.translation.vector.norm_squared(),
+            )
+        });
+        weights = (
+            1.0 / (r2 / (3.0 * n)).sqrt().max(1e-12),
+            1.0 / (t2 / (3.0 * n)).sqrt().max(1e-12),
+        );
+    }
+    Ok((build(&p).0, iterations))
+}
+
+/// Levenberg–Marquardt from `p` on `residual` (`outputs` values), with a
+/// central-difference Jacobian: at most 50 iterations, only steps that
+/// lower the cost taken. Returns the parameters and the iterations run.
+fn levenberg_marquardt(
+    residual: impl Fn(&[f64], &mut [f64]),
+    mut p: Vec<f64>,
+    outputs: usize,
+) -> Result<(Vec<f64>, usize)> {
     let cost = |p: &[f64]| {
-        let mut r = vec![0.0; n];
+        let mut r = vec![0.0; outputs];
         residual(p, &mut r);
         r.iter().map(|v| v * v).sum::<f64>()
     };
-    let t = start.translation.vector;
-    let mut p = vec![0.0, 0.0, 0.0, t.x, t.y, t.z];
     let mut current = cost(&p);
     let mut lambda = 1e-3;
     let mut iterations = 0;
     for _ in 0..50 {
         iterations += 1;
-        let j = phalanx_math::central_difference_jacobian(residual, &p, n)?;
-        let mut r = vec![0.0; n];
+        let j = phalanx_math::central_difference_jacobian(&residual, &p, outputs)?;
+        let mut r = vec![0.0; outputs];
         residual(&p, &mut r);
         let r = DVector::from_vec(r);
         let jt = j.transpose();
@@ -442,7 +521,7 @@ fn refine(motions: &[Motion], start: Isometry3<f64>) -> Result<(Isometry3<f64>, 
             break;
         }
     }
-    Ok((build(&p), iterations))
+    Ok((p, iterations))
 }
 
 #[cfg(test)]
@@ -599,15 +678,32 @@ mod tests {
                     e.translation.vector.norm()
                 );
             }
-            // The refinement never leaves the motions worse explained.
-            assert!(
-                refined.cost <= linear.cost * (1.0 + 1e-12),
-                "{} > {}",
-                refined.cost,
-                linear.cost
-            );
             assert!(refined.iterations > 0 && linear.iterations == 0);
         }
+    }
+
+    #[test]
+    fn the_refinement_lands_nearer_the_truth_than_the_linear_solution() {
+        // RMS errors over 40 noisy set-ups: the stations' least squares
+        // beats the motions' linear solution in rotation and translation.
+        let (mut linear, mut refined) = ([0.0; 2], [0.0; 2]);
+        for seed in 0..40 {
+            let (g, t, _) = stations(&truth(), (0.2f64.to_radians(), 1e-3), 100 + seed);
+            for (refine, sums) in [(false, &mut linear), (true, &mut refined)] {
+                let r = HandEye {
+                    refine,
+                    pairs: Pairs::All,
+                    ..HandEye::default()
+                }
+                .calibrate(&g, &t)
+                .unwrap();
+                let e = truth().inverse() * r.camera;
+                sums[0] += e.rotation.angle().powi(2);
+                sums[1] += e.translation.vector.norm_squared();
+            }
+        }
+        assert!(refined[0] < 0.8 * linear[0], "{refined:?} vs {linear:?}");
+        assert!(refined[1] < linear[1], "{refined:?} vs {linear:?}");
     }
 
     #[test]
