@@ -12,8 +12,8 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use phalanx::na::{Isometry3, Point3, Vector3};
 use phalanx::perception::{
-    Dbscan, DepthCamera, DepthView, Icp, IcpMetric, PlyEncoding, PointCloud, Scene, TableTopMerge,
-    TableTopPipeline,
+    Dbscan, DepthCamera, DepthView, Icp, IcpMetric, Obb, PlyEncoding, PointCloud, Scene,
+    TableTopMerge, TableTopPipeline,
 };
 use std::hint::black_box;
 
@@ -261,6 +261,29 @@ fn perception(c: &mut Criterion) {
     g.bench_function("table-top pipeline, two 640x480 views", |bench| {
         bench.iter(|| black_box(run().unwrap()));
     });
+    // Each object's points for the peer's boxes, and our box volumes.
+    let mut volumes = String::new();
+    for (k, members) in found.members().iter().enumerate() {
+        let cluster = found.points.select(members);
+        cluster
+            .write_ply_file(
+                dir.join(format!("object_{k}.ply")),
+                PlyEncoding::BinaryLittleEndian,
+            )
+            .unwrap();
+        let p = cluster.points();
+        let t = std::time::Instant::now();
+        let min = Obb::min_volume(p).unwrap();
+        let micros = t.elapsed().as_secs_f64() * 1e6;
+        volumes += &format!(
+            "{k} {} {:e} {:e} {:e} {micros:.0}\n",
+            p.len(),
+            Obb::pca(p).unwrap().volume(),
+            min.volume(),
+            Obb::upright(p, &found.table.normal).unwrap().volume(),
+        );
+    }
+    std::fs::write(dir.join("boxes.txt"), volumes).unwrap();
     g.finish();
 }
 

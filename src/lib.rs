@@ -18,6 +18,7 @@
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | [`perception`] | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
 //! | [`io`] | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
+//! | `teleop` (feature `teleop`) | `phalanx-teleop` | ROS 2 `JointState` and diagnostics in CDR, rmw_zenoh key expressions and type hashes, the robot side's deadman |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
 //! # Example
@@ -52,6 +53,8 @@ pub use phalanx_math as math;
 pub use phalanx_math::na;
 pub use phalanx_perception as perception;
 pub use phalanx_sensors as sensors;
+#[cfg(feature = "teleop")]
+pub use phalanx_teleop as teleop;
 
 pub mod presets;
 

@@ -150,6 +150,21 @@ def main():
     t, r = timed(global_then_icp, repeats=1)
     mm, deg = error(r.transformation)
     print(f"open3d FPFH + RANSAC, then point-to-plane ICP: {mm:.1f} mm / {deg:.2f} deg ({t * 1e3:.0f} ms)")
+    boxes(o3d)
+
+
+def boxes(o3d):
+    """Open3D's oriented and minimal boxes of each object the bench's
+    pipeline found, against our PCA, minimum and upright boxes."""
+    ours = np.loadtxt(f"{DATA}/boxes.txt", ndmin=2)
+    print("object | points | volume (cm^3): ours PCA, ours min_volume, ours upright | Open3D OBB, Open3D minimal OBB | time (ms): ours min_volume, Open3D minimal")
+    for k, n, pca, least, upright, micros in ours:
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(read_ply(f"{DATA}/object_{int(k)}.ply")[:, :3]))
+        obb = pcd.get_oriented_bounding_box()
+        t, minimal = timed(lambda: pcd.get_minimal_oriented_bounding_box(), repeats=3)
+        cm3 = lambda v: v * 1e6
+        print(f"{int(k)} | {int(n)} | {cm3(pca):.1f}, {cm3(least):.1f}, {cm3(upright):.1f} | "
+              f"{cm3(obb.volume()):.1f}, {cm3(minimal.volume()):.1f} | {micros / 1e3:.2f}, {t * 1e3:.2f}")
 
 
 if __name__ == "__main__":

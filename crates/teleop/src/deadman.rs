@@ -1,0 +1,620 @@
+//! The robot side's deadman: what the hand is commanded when targets come,
+//! stop and come back.
+//!
+//! - **Engaged**: the command follows the latest target at most at
+//!   `track_rate` per joint.
+//! - **Holding**: no good target for `timeout`; the command stays where it
+//!   is, the last safe command, for `hold`.
+//! - **Ramping**: then it moves to the safe pose at `ramp_rate`, and stays.
+//! - **Resuming**: after `resume_after` good targets in a row (none more
+//!   than `timeout` apart) it moves to the latest target at `ramp_rate`,
+//!   and is engaged again once it has reached it.
+//!
+//! A target is good when it comes from the current sender, is newer than
+//! every one before it (sequence numbers rise), was not long on the way,
+//! and holds one finite position per joint. Another sender (a restarted
+//! operator, whose numbers start again) is taken only once the current one
+//! has been silent for `timeout`, so two operators never take turns. The
+//! time on the way is judged without a shared clock: the sender's stamps
+//! and the receiver's clock differ by an offset plus the delay, and the
+//! least difference seen from this sender stands for the offset, so a
+//! target is stale when it arrives more than `max_delay` later than the
+//! fastest one did. (A sender whose clock steps back looks delayed until
+//! it restarts.)
+//!
+//! Whatever arrives and whenever [`Deadman::tick`] is called, the command
+//! is finite and inside the joint limits, and moves by at most the larger
+//! rate times the time since the last tick (a test checks it for any
+//! sequence of events).
+
+use crate::error::{Error, Result};
+
+/// Deadman settings. Times in seconds, angles in radians.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DeadmanConfig {
+    /// Longest wait for a good target before holding, s.
+    pub timeout: f64,
+    /// How long the last command is held before ramping, s.
+    pub hold: f64,
+    /// Where the hand goes when targets stop, one value per joint.
+    pub safe_pose: Vec<f64>,
+    /// Per-joint limits, `(low, high)`.
+    pub limits: Vec<(f64, f64)>,
+    /// Fastest following of targets while engaged, rad/s.
+    pub track_rate: f64,
+    /// Speed of the ramp to the safe pose and of re-engagement, rad/s.
+    pub ramp_rate: f64,
+    /// Good targets in a row before re-engaging.
+    pub resume_after: u32,
+    /// Largest extra delay of a target over the fastest seen, s.
+    pub max_delay: f64,
+}
+
+impl DeadmanConfig {
+    /// TELESAR V's link (001): targets every 1 ms, so 50 ms without one
+    /// is a lost link; hold 0.2 s, ramp at 1 rad/s, re-engage after 20
+    /// good targets, track at 6 rad/s; targets 20 ms later than the
+    /// fastest are stale.
+    pub fn telesar(safe_pose: Vec<f64>, limits: Vec<(f64, f64)>) -> Self {
+        Self {
+            timeout: 0.05,
+            hold: 0.2,
+            safe_pose,
+            limits,
+            track_rate: 6.0,
+            ramp_rate: 1.0,
+            resume_after: 20,
+            max_delay: 0.02,
+        }
+    }
+
+    fn check(&self) -> Result<()> {
+        use phalanx_math::check;
+        check::positive("timeout", self.timeout)?;
+        check::non_negative("hold", self.hold)?;
+        check::positive("track_rate", self.track_rate)?;
+        check::positive("ramp_rate", self.ramp_rate)?;
+        check::positive("max_delay", self.max_delay)?;
+        check::same_len("safe_pose", self.limits.len(), self.safe_pose.len())?;
+        if self.limits.is_empty() {
+            return Err(Error::InvalidParameter {
+                name: "limits",
+                value: 0.0,
+                reason: "needs at least one joint",
+            });
+        }
+        for (k, (&(lo, hi), &safe)) in self.limits.iter().zip(&self.safe_pose).enumerate() {
+            check::ordered("limits", (lo, hi))?;
+            check::all_finite("limits", [lo, hi])?;
+            if !(lo..=hi).contains(&safe) {
+                return Err(Error::InvalidParameter {
+                    name: "safe_pose",
+                    value: k as f64,
+                    reason: "a joint's safe position lies outside its limits",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Where the deadman is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkState {
+    /// Following targets.
+    Engaged,
+    /// Targets stopped: holding the last command.
+    Holding,
+    /// Targets stopped: on the way to (or at) the safe pose.
+    Ramping,
+    /// Targets back: on the way to the latest one.
+    Resuming,
+}
+
+/// What became of one target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Taken.
+    Accepted,
+    /// Not newer than one already taken: dropped.
+    OutOfOrder,
+    /// From another sender while the current one is still talking: dropped.
+    OtherSender,
+    /// Too long on the way: dropped.
+    Stale,
+    /// The wrong number of positions, or one not finite: dropped.
+    Malformed,
+}
+
+/// Counts of what arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LinkStats {
+    /// Targets taken.
+    pub accepted: u64,
+    /// Dropped as out of order or repeated.
+    pub out_of_order: u64,
+    /// Dropped as from a second sender.
+    pub other_sender: u64,
+    /// Dropped as stale.
+    pub stale: u64,
+    /// Dropped as malformed.
+    pub malformed: u64,
+    /// Times the link was declared lost.
+    pub timeouts: u64,
+}
+
+/// The deadman. Built by [`Deadman::new`].
+#[derive(Debug, Clone)]
+pub struct Deadman {
+    config: DeadmanConfig,
+    state: LinkState,
+    command: Vec<f64>,
+    target: Vec<f64>,
+    /// The current sender and its last sequence number.
+    sender: Option<[u8; 16]>,
+    last_sequence: u64,
+    /// Receiver time of the last good target, and of the state change.
+    last_good: f64,
+    since: f64,
+    /// Good targets in a row while not engaged.
+    streak: u32,
+    /// Least `received − sent` seen, s.
+    offset: f64,
+    now: f64,
+    stats: LinkStats,
+}
+
+impl Deadman {
+    /// A deadman holding `initial` (clamped into the limits) at time
+    /// `now`, waiting for targets: it starts as if the link had just been
+    /// lost, so the first targets re-engage it gently.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`], [`Error::NonFinite`] or
+    /// [`Error::LengthMismatch`] for bad settings, an `initial` of another
+    /// length or a non-finite `now`.
+    pub fn new(config: DeadmanConfig, initial: &[f64], now: f64) -> Result<Self> {
+        config.check()?;
+        phalanx_math::check::same_len("initial", config.limits.len(), initial.len())?;
+        phalanx_math::check::finite("now", now)?;
+        let command: Vec<f64> = initial
+            .iter()
+            .zip(&config.limits)
+            .zip(&config.safe_pose)
+            .map(|((&v, &(lo, hi)), &safe)| if v.is_finite() { v.clamp(lo, hi) } else { safe })
+            .collect();
+        Ok(Self {
+            state: LinkState::Holding,
+            target: command.clone(),
+            command,
+            sender: None,
+            last_sequence: 0,
+            last_good: now,
+            since: now,
+            streak: 0,
+            offset: f64::INFINITY,
+            now,
+            stats: LinkStats::default(),
+            config,
+        })
+    }
+
+    /// The state.
+    pub fn state(&self) -> LinkState {
+        self.state
+    }
+
+    /// The command of the last tick, one value per joint, rad.
+    pub fn command(&self) -> &[f64] {
+        &self.command
+    }
+
+    /// What has arrived so far.
+    pub fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &DeadmanConfig {
+        &self.config
+    }
+
+    /// Takes a target that arrived at `now` (receiver's clock, s) from
+    /// `sender` (its publisher id), sent at `sent` (sender's clock, s) with
+    /// sequence number `sequence`.
+    pub fn on_target(
+        &mut self,
+        now: f64,
+        sender: [u8; 16],
+        sequence: u64,
+        sent: f64,
+        positions: &[f64],
+    ) -> Verdict {
+        let verdict = self.judge(now, sender, sequence, sent, positions);
+        match verdict {
+            Verdict::Accepted => {
+                self.stats.accepted += 1;
+                self.last_sequence = sequence;
+                self.target.copy_from_slice(positions);
+                let now = if now.is_finite() {
+                    now.max(self.now)
+                } else {
+                    self.now
+                };
+                if self.state != LinkState::Engaged {
+                    // A streak counts only targets close enough together.
+                    self.streak = if now - self.last_good <= self.config.timeout {
+                        self.streak.saturating_add(1)
+                    } else {
+                        1
+                    };
+                }
+                self.last_good = now;
+            }
+            Verdict::OutOfOrder => self.stats.out_of_order += 1,
+            Verdict::OtherSender => self.stats.other_sender += 1,
+            Verdict::Stale => self.stats.stale += 1,
+            Verdict::Malformed => self.stats.malformed += 1,
+        }
+        verdict
+    }
+
+    fn judge(
+        &mut self,
+        now: f64,
+        sender: [u8; 16],
+        sequence: u64,
+        sent: f64,
+        positions: &[f64],
+    ) -> Verdict {
+        if positions.len() != self.command.len()
+            || !positions.iter().all(|p| p.is_finite())
+            || !(now.is_finite() && sent.is_finite())
+        {
+            return Verdict::Malformed;
+        }
+        if self.sender != Some(sender) {
+            if self.sender.is_some() && now - self.last_good <= self.config.timeout {
+                return Verdict::OtherSender;
+            }
+            // A new sender: its numbers and its clock are its own.
+            self.sender = Some(sender);
+            self.last_sequence = 0;
+            self.offset = f64::INFINITY;
+        } else if sequence <= self.last_sequence {
+            return Verdict::OutOfOrder;
+        }
+        let lag = now - sent;
+        self.offset = self.offset.min(lag);
+        if lag - self.offset > self.config.max_delay {
+            return Verdict::Stale;
+        }
+        Verdict::Accepted
+    }
+
+    /// Advances to `now` (receiver's clock, s) and returns the command to
+    /// send. A `now` that is not finite or goes back leaves everything as
+    /// it was.
+    pub fn tick(&mut self, now: f64) -> &[f64] {
+        if !(now.is_finite() && now > self.now) {
+            return &self.command;
+        }
+        let dt = now - self.now;
+        self.now = now;
+        let silent = now - self.last_good > self.config.timeout;
+        self.state = match self.state {
+            LinkState::Engaged if silent => {
+                self.stats.timeouts += 1;
+                self.streak = 0;
+                self.since = now;
+                LinkState::Holding
+            }
+            LinkState::Holding | LinkState::Ramping | LinkState::Resuming
+                if !silent && self.streak >= self.config.resume_after =>
+            {
+                LinkState::Resuming
+            }
+            LinkState::Resuming if silent => {
+                self.stats.timeouts += 1;
+                self.streak = 0;
+                self.since = now;
+                LinkState::Holding
+            }
+            LinkState::Holding if now - self.since >= self.config.hold => LinkState::Ramping,
+            s => s,
+        };
+        let (goal, rate) = match self.state {
+            LinkState::Engaged => (&self.target, self.config.track_rate),
+            LinkState::Resuming => (&self.target, self.config.ramp_rate),
+            LinkState::Ramping => (&self.config.safe_pose, self.config.ramp_rate),
+            LinkState::Holding => return &self.command,
+        };
+        let step = rate * dt;
+        let mut reached = true;
+        for ((c, &g), &(lo, hi)) in self.command.iter_mut().zip(goal).zip(&self.config.limits) {
+            let g = g.clamp(lo, hi);
+            let next = *c + (g - *c).clamp(-step, step);
+            reached &= next == g;
+            // Finite by construction; the clamp keeps it so at any rate.
+            *c = if next.is_finite() {
+                next.clamp(lo, hi)
+            } else {
+                *c
+            };
+        }
+        if self.state == LinkState::Resuming && reached {
+            self.state = LinkState::Engaged;
+        }
+        &self.command
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const ME: [u8; 16] = [1; 16];
+    const OTHER: [u8; 16] = [2; 16];
+
+    fn config() -> DeadmanConfig {
+        DeadmanConfig {
+            timeout: 0.05,
+            hold: 0.1,
+            safe_pose: vec![0.0, 0.5],
+            limits: vec![(-1.0, 1.0), (0.0, 1.5)],
+            track_rate: 5.0,
+            ramp_rate: 1.0,
+            resume_after: 5,
+            max_delay: 0.02,
+        }
+    }
+
+    /// Runs at 1 kHz for `seconds` from `t`, sending `target` when `send`
+    /// says so; returns the time reached and the next sequence number.
+    fn run(
+        d: &mut Deadman,
+        (mut t, mut seq): (f64, u64),
+        seconds: f64,
+        target: &[f64],
+        send: impl Fn(f64) -> bool,
+    ) -> (f64, u64) {
+        let ticks = (seconds * 1000.0).round() as usize;
+        for _ in 0..ticks {
+            t += 0.001;
+            if send(t) {
+                seq += 1;
+                d.on_target(t, ME, seq, t - 0.0005, target);
+            }
+            d.tick(t);
+        }
+        (t, seq)
+    }
+
+    #[test]
+    fn engages_holds_ramps_and_resumes_without_a_jump() {
+        let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
+        assert_eq!(d.state(), LinkState::Holding);
+        let target = [0.8, 1.2];
+        // Targets flow: re-engaged after five, 0.8 s of ramp, then following.
+        let at = run(&mut d, (0.0, 0), 1.0, &target, |_| true);
+        assert_eq!(d.state(), LinkState::Engaged);
+        assert_eq!(d.command(), &target);
+        // Silence: held for 0.1 s after the 50 ms timeout...
+        let at = run(&mut d, at, 0.12, &target, |_| false);
+        assert_eq!(d.state(), LinkState::Holding);
+        assert_eq!(d.command(), &target);
+        assert_eq!(d.stats().timeouts, 1);
+        // ... then ramping to the safe pose at 1 rad/s: 0.8 rad in 0.8 s.
+        let at = run(&mut d, at, 0.5, &target, |_| false);
+        assert_eq!(d.state(), LinkState::Ramping);
+        assert!(d.command()[0] < 0.8 && d.command()[0] > 0.0);
+        let at = run(&mut d, at, 1.0, &target, |_| false);
+        assert_eq!(d.command(), &[0.0, 0.5]);
+        // Targets back: no jump, 1 rad/s back to them, then engaged.
+        let before = d.command().to_vec();
+        let (t, mut seq) = (at.0, at.1);
+        let mut last = before.clone();
+        let mut time = t;
+        for _ in 0..1500 {
+            time += 0.001;
+            seq += 1;
+            d.on_target(time, ME, seq, time - 0.0005, &target);
+            let now = d.tick(time).to_vec();
+            for (a, b) in now.iter().zip(&last) {
+                assert!((a - b).abs() <= 1.0 * 0.001 + 1e-12);
+            }
+            last = now;
+        }
+        assert_eq!(d.state(), LinkState::Engaged);
+        assert_eq!(d.command(), &target);
+    }
+
+    #[test]
+    fn a_trickle_of_targets_does_not_re_engage() {
+        // One target every 80 ms: never five within the timeout of each other.
+        let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
+        run(&mut d, (0.0, 0), 2.0, &[0.8, 1.2], |t| {
+            ((t * 1000.0).round() as u64).is_multiple_of(80)
+        });
+        assert_ne!(d.state(), LinkState::Engaged);
+        assert_ne!(d.state(), LinkState::Resuming);
+        assert_eq!(d.command(), &[0.0, 0.5]);
+    }
+
+    #[test]
+    fn old_repeated_late_and_bad_targets_are_dropped() {
+        let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
+        // The sender's clock is 100 s ahead: only the differences count.
+        assert_eq!(
+            d.on_target(1.0, ME, 5, 101.0, &[0.1, 0.6]),
+            Verdict::Accepted
+        );
+        assert_eq!(
+            d.on_target(1.001, ME, 5, 101.001, &[0.1, 0.6]),
+            Verdict::OutOfOrder
+        );
+        assert_eq!(
+            d.on_target(1.002, ME, 4, 101.002, &[0.1, 0.6]),
+            Verdict::OutOfOrder
+        );
+        assert_eq!(d.on_target(1.1, ME, 6, 101.05, &[0.1, 0.6]), Verdict::Stale);
+        assert_eq!(
+            d.on_target(1.1, ME, 7, 101.1, &[f64::NAN, 0.6]),
+            Verdict::Malformed
+        );
+        assert_eq!(d.on_target(1.1, ME, 8, 101.1, &[0.1]), Verdict::Malformed);
+        assert_eq!(
+            d.on_target(1.1, ME, 9, 101.1, &[0.2, 0.6]),
+            Verdict::Accepted
+        );
+        // A second operator is refused while the first talks, taken once
+        // it has been silent for the timeout, its numbers its own.
+        assert_eq!(
+            d.on_target(1.12, OTHER, 1, 5.0, &[0.3, 0.6]),
+            Verdict::OtherSender
+        );
+        assert_eq!(
+            d.on_target(1.2, OTHER, 1, 5.0, &[0.3, 0.6]),
+            Verdict::Accepted
+        );
+        assert_eq!(
+            d.on_target(1.201, ME, 10, 101.2, &[0.3, 0.6]),
+            Verdict::OtherSender
+        );
+        let s = d.stats();
+        assert_eq!(
+            (s.accepted, s.out_of_order, s.stale, s.malformed),
+            (3, 2, 1, 2)
+        );
+        assert_eq!(s.other_sender, 2);
+    }
+
+    #[test]
+    fn bad_settings_are_refused() {
+        let bad = [
+            DeadmanConfig {
+                timeout: 0.0,
+                ..config()
+            },
+            DeadmanConfig {
+                safe_pose: vec![0.0, 2.0],
+                ..config()
+            },
+            DeadmanConfig {
+                safe_pose: vec![0.0],
+                ..config()
+            },
+            DeadmanConfig {
+                limits: vec![(1.0, -1.0), (0.0, 1.5)],
+                ..config()
+            },
+            DeadmanConfig {
+                ramp_rate: f64::NAN,
+                ..config()
+            },
+            DeadmanConfig {
+                limits: vec![],
+                safe_pose: vec![],
+                ..config()
+            },
+        ];
+        for c in bad {
+            assert!(
+                Deadman::new(c.clone(), &vec![0.0; c.limits.len()], 0.0).is_err(),
+                "{c:?}"
+            );
+        }
+        assert!(Deadman::new(config(), &[0.0], 0.0).is_err());
+        assert!(Deadman::new(config(), &[0.0, 0.5], f64::NAN).is_err());
+        // A non-finite start falls back to the safe pose, one past the
+        // limits is clamped.
+        let d = Deadman::new(config(), &[f64::NAN, 9.0], 0.0).unwrap();
+        assert_eq!(d.command(), &[0.0, 1.5]);
+    }
+
+    #[derive(Debug, Clone)]
+    enum Event {
+        Target {
+            dt: f64,
+            seq: u64,
+            lag: f64,
+            p: [f64; 2],
+        },
+        Tick {
+            dt: f64,
+        },
+    }
+
+    fn value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            -3.0..3.0f64,
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(1e308),
+            Just(-1e308),
+        ]
+    }
+
+    fn event() -> impl Strategy<Value = Event> {
+        prop_oneof![
+            (
+                prop_oneof![0.0..0.01f64, Just(-1.0), Just(f64::NAN)],
+                0u64..50,
+                0.0..0.05f64,
+                [value(), value()]
+            )
+                .prop_map(|(dt, seq, lag, p)| Event::Target { dt, seq, lag, p }),
+            prop_oneof![
+                0.0..0.2f64,
+                Just(-0.5),
+                Just(f64::NAN),
+                Just(f64::INFINITY),
+                Just(1e308)
+            ]
+            .prop_map(|dt| Event::Tick { dt }),
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn the_command_stays_in_its_limits_and_moves_by_the_rate(
+            events in proptest::collection::vec(event(), 0..300),
+        ) {
+            let c = config();
+            let mut d = Deadman::new(c.clone(), &[0.0, 0.5], 0.0).unwrap();
+            let mut t = 0.0f64;
+            let mut last = d.command().to_vec();
+            let mut last_t = 0.0f64;
+            for e in events {
+                match e {
+                    Event::Target { dt, seq, lag, p } => {
+                        let at = t + dt;
+                        d.on_target(at, if seq % 7 == 0 { OTHER } else { ME }, seq, at - lag, &p);
+                    }
+                    Event::Tick { dt } => {
+                        let next = t + dt;
+                        let cmd = d.tick(next).to_vec();
+                        if next.is_finite() && next > last_t {
+                            for (k, (&v, &(lo, hi))) in cmd.iter().zip(&c.limits).enumerate() {
+                                prop_assert!(v.is_finite() && (lo..=hi).contains(&v));
+                                let moved = (v - last[k]).abs();
+                                prop_assert!(moved <= c.track_rate * (next - last_t) + 1e-9);
+                            }
+                            last_t = next;
+                        } else {
+                            prop_assert_eq!(&cmd, &last);
+                        }
+                        last = cmd;
+                        if next.is_finite() {
+                            t = t.max(next);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

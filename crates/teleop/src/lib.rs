@@ -1,0 +1,26 @@
+//! Teleoperation for phalanx: the operator's glove and the robot's hand on
+//! different machines, as TELESAR V runs (001_7bacaab08d08830a.txt: the PC
+//! sends the hand a target every 1 ms), with messages a ROS 2 machine
+//! reads as its own topics.
+//!
+//! | item | what |
+//! | --- | --- |
+//! | [`msg::JointState`], [`msg::DiagnosticArray`] | the joint targets and the hand's state (`sensor_msgs/msg/JointState`, radians), faults and link quality (`diagnostic_msgs/msg/DiagnosticArray`), in CDR |
+//! | [`cdr`] | little-endian plain CDR, every length checked before it allocates |
+//! | [`typehash`] | REP-2016 type hashes (`RIHS01_…`), checked against ROS 2's own |
+//! | [`keys`] | rmw_zenoh's key expressions, liveliness tokens, QoS strings and sample attachments |
+//! | [`Deadman`] | the robot side's hold, ramp to a safe pose and gentle re-engagement when targets stop or turn bad |
+//!
+//! Units: seconds for times, radians for joint positions.
+
+#![deny(missing_docs)]
+
+pub mod cdr;
+mod deadman;
+mod error;
+pub mod keys;
+pub mod msg;
+pub mod typehash;
+
+pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, Verdict};
+pub use error::{Error, Result};
