@@ -38,6 +38,15 @@ pub enum Error {
         reason: &'static str,
     },
 
+    /// The network engine refused or failed an operation.
+    #[error("link: {what} failed: {reason}")]
+    Link {
+        /// The operation.
+        what: &'static str,
+        /// Zenoh's message.
+        reason: String,
+    },
+
     /// A value was NaN or infinite.
     #[error("{what}[{index}] is not finite ({value})")]
     NonFinite {

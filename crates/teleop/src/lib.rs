@@ -10,6 +10,7 @@
 //! | [`typehash`] | REP-2016 type hashes (`RIHS01_…`), checked against ROS 2's own |
 //! | [`keys`] | rmw_zenoh's key expressions, liveliness tokens, QoS strings and sample attachments |
 //! | [`Deadman`] | the robot side's hold, ramp to a safe pose and gentle re-engagement when targets stop or turn bad |
+//! | `link` (feature `zenoh`) | Zenoh sessions (multicast scouting off by default), the operator's target publisher and the robot's subscriber, announced by liveliness tokens |
 //!
 //! Units: seconds for times, radians for joint positions.
 
@@ -19,6 +20,8 @@ pub mod cdr;
 mod deadman;
 mod error;
 pub mod keys;
+#[cfg(feature = "zenoh")]
+pub mod link;
 pub mod msg;
 pub mod typehash;
 

@@ -1,0 +1,127 @@
+//! Two Zenoh sessions on 127.0.0.1 (multicast off): the operator's targets
+//! reach the robot's deadman, and when the operator goes the hand holds
+//! and ramps to its safe pose. Bounded: every wait has a deadline.
+
+#![cfg(feature = "zenoh")]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
+use phalanx_teleop::{Deadman, DeadmanConfig, LinkState};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn wall_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64)
+}
+
+#[test]
+fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
+    let port = free_port();
+    let robot_config = LinkConfig {
+        listen: vec![format!("tcp/127.0.0.1:{port}")],
+        ..LinkConfig::default()
+    };
+    let operator_config = LinkConfig {
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        ..LinkConfig::default()
+    };
+    let robot_session = open(&robot_config).unwrap();
+    let mut targets = TargetSubscriber::new(&robot_session, &robot_config).unwrap();
+    let operator_session = open(&operator_config).unwrap();
+    let mut operator = TargetPublisher::new(
+        &operator_session,
+        &operator_config,
+        vec!["a".into(), "b".into()],
+    )
+    .unwrap();
+
+    let limits = vec![(-1.0, 1.0), (0.0, 1.5)];
+    let config = DeadmanConfig {
+        hold: 0.1,
+        resume_after: 5,
+        ..DeadmanConfig::telesar(vec![0.0, 0.5], limits.clone())
+    };
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let mut deadman = Deadman::new(config, &[0.0, 0.5], clock()).unwrap();
+    let target = [0.8, 1.2];
+    let check = |d: &Deadman| {
+        for (v, (lo, hi)) in d.command().iter().zip(&limits) {
+            assert!(v.is_finite() && lo <= v && v <= hi, "{v}");
+        }
+    };
+
+    // Targets at about 1 kHz for up to 4 s: connected, re-engaged (five
+    // good targets, then 0.8 rad at 1 rad/s) and following.
+    let deadline = clock() + 4.0;
+    while clock() < deadline
+        && !(deadman.state() == LinkState::Engaged && deadman.command() == target)
+    {
+        operator.send(&target, wall_ns()).unwrap();
+        while let Some(t) = targets.try_next(100) {
+            let sent = t.attachment.source_time_ns as f64 * 1e-9;
+            let now = clock();
+            // The sender's wall clock against our monotonic one: only the
+            // differences matter to the deadman.
+            deadman.on_target(
+                now,
+                t.attachment.gid,
+                t.attachment.sequence as u64,
+                sent,
+                &t.message.position,
+            );
+        }
+        deadman.tick(clock());
+        check(&deadman);
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(deadman.state(), LinkState::Engaged, "{:?}", deadman.stats());
+    assert_eq!(deadman.command(), target);
+    assert!(deadman.stats().accepted > 100, "{:?}", deadman.stats());
+    assert_eq!(targets.malformed, 0);
+
+    // The operator goes: held, then ramped to the safe pose at 1 rad/s.
+    let operator_sent = operator.sent();
+    drop(operator);
+    operator_session.close().wait().unwrap();
+    let gone = clock();
+    let deadline = gone + 3.0;
+    let (mut held, mut last_received) = (false, gone);
+    while clock() < deadline && deadman.command() != [0.0, 0.5] {
+        // Targets sent before the close may still be on their way.
+        while let Some(t) = targets.try_next(100) {
+            let sent = t.attachment.source_time_ns as f64 * 1e-9;
+            last_received = clock();
+            deadman.on_target(
+                last_received,
+                t.attachment.gid,
+                t.attachment.sequence as u64,
+                sent,
+                &t.message.position,
+            );
+            assert!(t.attachment.sequence <= operator_sent);
+        }
+        deadman.tick(clock());
+        check(&deadman);
+        held |= deadman.state() == LinkState::Holding;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(held);
+    assert_eq!(deadman.state(), LinkState::Ramping);
+    assert_eq!(deadman.command(), [0.0, 0.5]);
+    // 0.05 s timeout, 0.1 s hold, 0.8 rad at 1 rad/s: about 0.95 s.
+    let took = clock() - last_received.max(gone);
+    assert!((0.9..2.0).contains(&took), "{took}");
+    assert_eq!(deadman.stats().timeouts, 1);
+}
+
+use zenoh::Wait;
