@@ -251,20 +251,45 @@ impl TargetSubscriber {
     pub fn try_next(&mut self, limit: usize) -> Option<ReceivedTarget> {
         for _ in 0..limit {
             let sample = self.subscriber.try_recv().ok().flatten()?;
-            let decoded = sample
-                .attachment()
-                .and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok())
-                .zip(JointState::from_cdr(&sample.payload().to_bytes()).ok());
-            match decoded {
-                Some((attachment, message)) => {
-                    return Some(ReceivedTarget {
-                        attachment,
-                        message,
-                    });
-                }
-                None => self.malformed += 1,
+            if let Some(target) = self.decode(&sample) {
+                return Some(target);
             }
         }
         None
+    }
+
+    /// The next target, waiting at most `timeout` for it; as
+    /// [`TargetSubscriber::try_next`], at most `limit` samples are looked
+    /// at.
+    pub fn next_timeout(
+        &mut self,
+        timeout: std::time::Duration,
+        limit: usize,
+    ) -> Option<ReceivedTarget> {
+        let deadline = std::time::Instant::now() + timeout;
+        for _ in 0..limit {
+            let sample = self.subscriber.recv_deadline(deadline).ok().flatten()?;
+            if let Some(target) = self.decode(&sample) {
+                return Some(target);
+            }
+        }
+        None
+    }
+
+    fn decode(&mut self, sample: &Sample) -> Option<ReceivedTarget> {
+        let attachment = sample
+            .attachment()
+            .and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
+        let message = JointState::from_cdr(&sample.payload().to_bytes()).ok();
+        let decoded = attachment
+            .zip(message)
+            .map(|(attachment, message)| ReceivedTarget {
+                attachment,
+                message,
+            });
+        if decoded.is_none() {
+            self.malformed += 1;
+        }
+        decoded
     }
 }

@@ -1,0 +1,207 @@
+//! Target latency at TELESAR V's 1 kHz (001: a target every 1 ms), from
+//! the operator's publish to the robot side's command (the target decoded
+//! and through the deadman), on Zenoh over 127.0.0.1 and, as the floor,
+//! on a plain TCP socket carrying the same bytes (CDR and attachment,
+//! length-prefixed, `TCP_NODELAY`). Both ends are threads of this process,
+//! so one monotonic clock times them.
+//!
+//! Run: `cargo bench -p phalanx-teleop --features zenoh --bench latency -- 60`
+//! (seconds per transport; 10 by default).
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::print_stdout,
+    missing_docs
+)]
+
+use phalanx_teleop::keys::Attachment;
+use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
+use phalanx_teleop::msg::{JointState, RosMessage};
+use phalanx_teleop::{Deadman, DeadmanConfig};
+use std::io::{Read, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+const JOINTS: usize = 16;
+const WARM_UP: usize = 500;
+
+fn deadman(epoch: Instant) -> Deadman {
+    let config = DeadmanConfig::telesar(vec![0.0; JOINTS], vec![(-2.0, 2.0); JOINTS]);
+    Deadman::new(config, &[0.0; JOINTS], epoch.elapsed().as_secs_f64()).unwrap()
+}
+
+/// Sends `count` targets, one per millisecond by absolute deadlines;
+/// returns each one's send time by sequence number (from 1).
+fn pace(epoch: Instant, count: usize, mut send: impl FnMut(u64)) -> Vec<Option<Duration>> {
+    let mut sent = vec![None; count + 1];
+    let start = Instant::now();
+    for (k, at) in sent.iter_mut().enumerate().skip(1) {
+        let due = start + Duration::from_millis(k as u64);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        *at = Some(epoch.elapsed());
+        send(k as u64);
+    }
+    sent
+}
+
+fn stats(name: &str, sent: &[Option<Duration>], received: &[(u64, Duration)]) -> f64 {
+    let mut lat: Vec<f64> = received
+        .iter()
+        .filter(|(seq, _)| *seq as usize > WARM_UP)
+        .filter_map(|&(seq, at)| {
+            Some((at - sent.get(seq as usize).copied().flatten()?).as_secs_f64() * 1e6)
+        })
+        .collect();
+    lat.sort_by(f64::total_cmp);
+    let expected = sent.len() - 1 - WARM_UP;
+    let q = |p: f64| lat[((lat.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "{name}: {} of {expected} targets, median {:.0} µs, 99th percentile {:.0} µs, max {:.0} µs",
+        lat.len(),
+        q(0.5),
+        q(0.99),
+        lat[lat.len() - 1]
+    );
+    q(0.5)
+}
+
+fn target(seq: u64) -> Vec<f64> {
+    (0..JOINTS)
+        .map(|j| 0.5 * ((seq as f64) * 1e-3 + j as f64).sin())
+        .collect()
+}
+
+fn zenoh_run(epoch: Instant, count: usize) -> f64 {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let robot_config = LinkConfig {
+        listen: vec![format!("tcp/127.0.0.1:{port}")],
+        ..LinkConfig::default()
+    };
+    let operator_config = LinkConfig {
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        ..LinkConfig::default()
+    };
+    let robot_session = open(&robot_config).unwrap();
+    let mut sub = TargetSubscriber::new(&robot_session, &robot_config).unwrap();
+    let done = Arc::new(AtomicBool::new(false));
+    let stop = Arc::clone(&done);
+    let robot = std::thread::spawn(move || {
+        let mut d = deadman(epoch);
+        let mut received = Vec::with_capacity(count + 1);
+        while !stop.load(Ordering::Relaxed) {
+            if let Some(t) = sub.next_timeout(Duration::from_millis(10), 100) {
+                let now = epoch.elapsed().as_secs_f64();
+                let sent = t.attachment.source_time_ns as f64 * 1e-9;
+                d.on_target(
+                    now,
+                    t.attachment.gid,
+                    t.attachment.sequence as u64,
+                    sent,
+                    &t.message.position,
+                );
+                d.tick(now);
+                received.push((t.attachment.sequence as u64, epoch.elapsed()));
+            }
+        }
+        received
+    });
+    let operator_session = open(&operator_config).unwrap();
+    let names: Vec<String> = (0..JOINTS).map(|j| format!("j{j}")).collect();
+    let mut publisher = TargetPublisher::new(&operator_session, &operator_config, names).unwrap();
+    // Let the sessions find each other before the count starts.
+    std::thread::sleep(Duration::from_millis(500));
+    let sent = pace(epoch, count, |seq| {
+        publisher
+            .send(&target(seq), epoch.elapsed().as_nanos() as i64)
+            .unwrap();
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    done.store(true, Ordering::Relaxed);
+    let received = robot.join().unwrap();
+    stats("zenoh", &sent, &received)
+}
+
+fn frame(seq: u64, epoch: Instant) -> Vec<u8> {
+    let msg = JointState {
+        name: (0..JOINTS).map(|j| format!("j{j}")).collect(),
+        position: target(seq),
+        ..JointState::default()
+    };
+    let cdr = msg.to_cdr().unwrap();
+    let attachment = Attachment {
+        sequence: seq as i64,
+        source_time_ns: epoch.elapsed().as_nanos() as i64,
+        gid: [1; 16],
+    };
+    let mut out = ((cdr.len() + Attachment::LEN) as u32)
+        .to_le_bytes()
+        .to_vec();
+    out.extend_from_slice(&attachment.to_bytes());
+    out.extend_from_slice(&cdr);
+    out
+}
+
+fn tcp_run(epoch: Instant, count: usize) -> f64 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap();
+    let received = Arc::new(Mutex::new(Vec::with_capacity(count + 1)));
+    let out = Arc::clone(&received);
+    let robot = std::thread::spawn(move || {
+        let (mut s, _) = listener.accept().unwrap();
+        s.set_nodelay(true).unwrap();
+        let mut d = deadman(epoch);
+        let mut len = [0u8; 4];
+        for _ in 0..count {
+            if s.read_exact(&mut len).is_err() {
+                break;
+            }
+            let mut body = vec![0; u32::from_le_bytes(len) as usize];
+            s.read_exact(&mut body).unwrap();
+            let a = Attachment::from_bytes(&body[..Attachment::LEN]).unwrap();
+            let msg = JointState::from_cdr(&body[Attachment::LEN..]).unwrap();
+            let now = epoch.elapsed().as_secs_f64();
+            d.on_target(
+                now,
+                a.gid,
+                a.sequence as u64,
+                a.source_time_ns as f64 * 1e-9,
+                &msg.position,
+            );
+            d.tick(now);
+            out.lock()
+                .unwrap()
+                .push((a.sequence as u64, epoch.elapsed()));
+        }
+    });
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_nodelay(true).unwrap();
+    let sent = pace(epoch, count, |seq| {
+        s.write_all(&frame(seq, epoch)).unwrap();
+    });
+    robot.join().unwrap();
+    let received = received.lock().unwrap().clone();
+    stats("plain TCP (the floor)", &sent, &received)
+}
+
+fn main() {
+    let seconds: f64 = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(10.0);
+    let count = WARM_UP + (seconds * 1000.0) as usize;
+    let epoch = Instant::now();
+    println!(
+        "{JOINTS} joints at 1 kHz, {seconds} s per transport, after {WARM_UP} warm-up targets"
+    );
+    let z = zenoh_run(epoch, count);
+    let t = tcp_run(epoch, count);
+    println!("median ratio zenoh / plain TCP: {:.2}", z / t);
+}

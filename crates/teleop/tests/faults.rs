@@ -1,0 +1,235 @@
+//! The link through a TCP proxy of this test's own on 127.0.0.1 that
+//! passes, delays or cuts the operator's bytes: the deadman drops late
+//! targets and holds, ramps to the safe pose when the link is cut, and
+//! re-engages without a jump when it comes back. Every phase has a
+//! deadline; the commands stay inside the limits throughout.
+
+#![cfg(feature = "zenoh")]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
+use phalanx_teleop::{Deadman, DeadmanConfig, LinkState};
+use std::io::{Read, Write};
+use std::net::{Shutdown, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex, mpsc};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// What the proxy does with the operator's bytes.
+#[derive(Clone, Default)]
+struct Control {
+    /// Extra delay of every chunk towards the robot, µs.
+    delay_us: Arc<AtomicU64>,
+    /// Connections closed and new ones refused.
+    cut: Arc<AtomicBool>,
+    /// The open connections, to close on a cut.
+    streams: Arc<Mutex<Vec<TcpStream>>>,
+}
+
+impl Control {
+    fn cut(&self) {
+        self.cut.store(true, Ordering::SeqCst);
+        for s in self.streams.lock().unwrap().drain(..) {
+            let _ = s.shutdown(Shutdown::Both);
+        }
+    }
+}
+
+/// Copies `from` to `to`, each chunk after the current delay.
+fn pump(mut from: TcpStream, to: TcpStream, delay: Option<Arc<AtomicU64>>) {
+    let (tx, rx) = mpsc::channel::<(Instant, Vec<u8>)>();
+    let mut to = to;
+    let writer = std::thread::spawn(move || {
+        while let Ok((due, chunk)) = rx.recv() {
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            if to.write_all(&chunk).is_err() {
+                break;
+            }
+        }
+        let _ = to.shutdown(Shutdown::Both);
+    });
+    let mut buf = vec![0; 64 * 1024];
+    while let Ok(n) = from.read(&mut buf) {
+        if n == 0 {
+            break;
+        }
+        let extra = delay.as_ref().map_or(0, |d| d.load(Ordering::SeqCst));
+        if tx
+            .send((
+                Instant::now() + Duration::from_micros(extra),
+                buf[..n].to_vec(),
+            ))
+            .is_err()
+        {
+            break;
+        }
+    }
+    drop(tx);
+    let _ = writer.join();
+}
+
+/// A proxy on a free port to `target`; returns its port.
+fn proxy(target: u16, control: Control) -> u16 {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        for client in listener.incoming().flatten() {
+            if control.cut.load(Ordering::SeqCst) {
+                let _ = client.shutdown(Shutdown::Both);
+                continue;
+            }
+            let Ok(server) = TcpStream::connect(("127.0.0.1", target)) else {
+                continue;
+            };
+            let _ = client.set_nodelay(true);
+            let _ = server.set_nodelay(true);
+            {
+                let mut open = control.streams.lock().unwrap();
+                open.push(client.try_clone().unwrap());
+                open.push(server.try_clone().unwrap());
+            }
+            let (c2, s2) = (client.try_clone().unwrap(), server.try_clone().unwrap());
+            let delay = Arc::clone(&control.delay_us);
+            std::thread::spawn(move || pump(client, server, Some(delay)));
+            std::thread::spawn(move || pump(s2, c2, None));
+        }
+    });
+    port
+}
+
+fn wall_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as i64)
+}
+
+struct Rig {
+    start: Instant,
+    operator: TargetPublisher,
+    targets: TargetSubscriber,
+    deadman: Deadman,
+    last: Vec<f64>,
+    last_t: f64,
+    limits: Vec<(f64, f64)>,
+    fastest: f64,
+}
+
+impl Rig {
+    fn clock(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    /// Runs the 1 kHz loop until `done` holds or `seconds` pass; checks
+    /// limits and rate on every tick. Returns whether `done` held.
+    fn run(&mut self, seconds: f64, target: &[f64], done: impl Fn(&Deadman) -> bool) -> bool {
+        let deadline = self.clock() + seconds;
+        while self.clock() < deadline {
+            if done(&self.deadman) {
+                return true;
+            }
+            // A cut link makes the send fail or vanish: either is fine.
+            let _ = self.operator.send(target, wall_ns());
+            while let Some(t) = self.targets.try_next(100) {
+                let sent = t.attachment.source_time_ns as f64 * 1e-9;
+                let now = self.clock();
+                self.deadman.on_target(
+                    now,
+                    t.attachment.gid,
+                    t.attachment.sequence as u64,
+                    sent,
+                    &t.message.position,
+                );
+            }
+            let now = self.clock();
+            let cmd = self.deadman.tick(now).to_vec();
+            for (k, (v, (lo, hi))) in cmd.iter().zip(&self.limits).enumerate() {
+                assert!(v.is_finite() && lo <= v && v <= hi, "{v}");
+                let moved = (v - self.last[k]).abs();
+                assert!(
+                    moved <= self.fastest * (now - self.last_t) + 1e-9,
+                    "jumped {moved}"
+                );
+            }
+            self.last = cmd;
+            self.last_t = now;
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        done(&self.deadman)
+    }
+}
+
+#[test]
+fn late_cut_and_restored_links_leave_the_hand_safe() {
+    let robot_port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let control = Control::default();
+    let proxy_port = proxy(robot_port, control.clone());
+    let robot_config = LinkConfig {
+        listen: vec![format!("tcp/127.0.0.1:{robot_port}")],
+        ..LinkConfig::default()
+    };
+    let operator_config = LinkConfig {
+        connect: vec![format!("tcp/127.0.0.1:{proxy_port}")],
+        ..LinkConfig::default()
+    };
+    let robot_session = open(&robot_config).unwrap();
+    let targets = TargetSubscriber::new(&robot_session, &robot_config).unwrap();
+    let operator_session = open(&operator_config).unwrap();
+    let operator = TargetPublisher::new(
+        &operator_session,
+        &operator_config,
+        vec!["a".into(), "b".into()],
+    )
+    .unwrap();
+    let limits = vec![(-1.0, 1.0), (0.0, 1.5)];
+    let config = DeadmanConfig {
+        hold: 0.1,
+        resume_after: 5,
+        ramp_rate: 2.0,
+        ..DeadmanConfig::telesar(vec![0.0, 0.5], limits.clone())
+    };
+    let start = Instant::now();
+    let deadman = Deadman::new(config.clone(), &[0.0, 0.5], 0.0).unwrap();
+    let mut rig = Rig {
+        start,
+        operator,
+        targets,
+        deadman,
+        last: vec![0.0, 0.5],
+        last_t: 0.0,
+        limits,
+        fastest: config.track_rate.max(config.ramp_rate),
+    };
+    let target = [0.8, 1.2];
+    let engaged = |d: &Deadman| d.state() == LinkState::Engaged && d.command() == target;
+    let safe = |d: &Deadman| d.state() == LinkState::Ramping && d.command() == [0.0, 0.5];
+
+    // 1. Through the proxy: engaged.
+    assert!(rig.run(5.0, &target, engaged), "{:?}", rig.deadman.stats());
+
+    // 2. 100 ms of extra delay, five times the 20 ms allowed: the late
+    // targets are dropped, the hand holds and goes safe.
+    control.delay_us.store(100_000, Ordering::SeqCst);
+    assert!(rig.run(5.0, &target, safe), "{:?}", rig.deadman.stats());
+    assert!(rig.deadman.stats().stale > 0);
+
+    // 3. On time again: re-engaged, at the ramp rate (checked each tick).
+    control.delay_us.store(0, Ordering::SeqCst);
+    assert!(rig.run(5.0, &target, engaged), "{:?}", rig.deadman.stats());
+
+    // 4. The link cut: no targets, hold, safe pose.
+    let timeouts = rig.deadman.stats().timeouts;
+    control.cut();
+    assert!(rig.run(5.0, &target, safe), "{:?}", rig.deadman.stats());
+    assert!(rig.deadman.stats().timeouts > timeouts);
+
+    // 5. The proxy takes connections again: Zenoh reconnects and the
+    // hand re-engages without a jump.
+    control.cut.store(false, Ordering::SeqCst);
+    assert!(rig.run(15.0, &target, engaged), "{:?}", rig.deadman.stats());
+}
