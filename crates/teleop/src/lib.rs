@@ -9,6 +9,7 @@
 //! | [`cdr`] | little-endian plain CDR, every length checked before it allocates |
 //! | [`typehash`] | REP-2016 type hashes (`RIHS01_…`), checked against ROS 2's own |
 //! | [`keys`] | rmw_zenoh's key expressions, liveliness tokens, QoS strings and sample attachments |
+//! | [`HandJoints`] | a `HandMapping`'s joints in radians: the operator's commands as targets, the robot's command as servo pulses, limits and safe pose for the deadman |
 //! | [`Deadman`] | the robot side's hold, ramp to a safe pose and gentle re-engagement when targets stop or turn bad |
 //! | `link` (feature `zenoh`) | Zenoh sessions (multicast scouting off by default), the operator's target publisher and the robot's subscriber, announced by liveliness tokens |
 //!
@@ -19,6 +20,7 @@
 pub mod cdr;
 mod deadman;
 mod error;
+mod hand;
 pub mod keys;
 #[cfg(feature = "zenoh")]
 pub mod link;
@@ -27,3 +29,4 @@ pub mod typehash;
 
 pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, Verdict};
 pub use error::{Error, Result};
+pub use hand::HandJoints;

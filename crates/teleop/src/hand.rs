@@ -1,0 +1,157 @@
+//! A hand mapping seen from both ends of the link: the operator turns its
+//! commands into joint targets in radians, the robot turns the deadman's
+//! command back into servo pulses, and both read the joint names, limits
+//! and safe pose from the same profile.
+
+use crate::deadman::DeadmanConfig;
+use crate::error::Result;
+use phalanx_glove::{Command, HandMapping, ServoSpec};
+use phalanx_math::{AngleUnit, Deg};
+
+/// The joints of a [`HandMapping`], in radians.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandJoints {
+    names: Vec<String>,
+    limits: Vec<(f64, f64)>,
+    safe: Vec<f64>,
+    servos: Vec<Option<ServoSpec>>,
+}
+
+impl HandJoints {
+    /// The mapping's outputs as joints: names, electrical limits and safe
+    /// values converted to radians, and their servos.
+    pub fn of(mapping: &HandMapping) -> Self {
+        let rad = |unit: AngleUnit, v: f64| unit.convert(v, AngleUnit::Rad);
+        let outputs = mapping.outputs();
+        Self {
+            names: outputs.iter().map(|o| o.name().to_string()).collect(),
+            limits: outputs
+                .iter()
+                .map(|o| {
+                    let (lo, hi) = o.limits().electrical();
+                    (rad(o.unit(), lo), rad(o.unit(), hi))
+                })
+                .collect(),
+            safe: outputs.iter().map(|o| rad(o.unit(), o.safe())).collect(),
+            servos: outputs.iter().map(|o| o.servo().cloned()).collect(),
+        }
+    }
+
+    /// Joint names, as the targets' `JointState` carries them.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Electrical limits, rad.
+    pub fn limits(&self) -> &[(f64, f64)] {
+        &self.limits
+    }
+
+    /// Safe pose, rad.
+    pub fn safe_pose(&self) -> &[f64] {
+        &self.safe
+    }
+
+    /// TELESAR V's deadman timing ([`DeadmanConfig::telesar`]) on these
+    /// joints.
+    pub fn deadman(&self) -> DeadmanConfig {
+        DeadmanConfig::telesar(self.safe.clone(), self.limits.clone())
+    }
+
+    /// The operator's side: the mapping's commands as targets, rad.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::LengthMismatch`] for another number of commands
+    /// than joints.
+    pub fn targets(&self, commands: &[Command], out: &mut Vec<f64>) -> Result<()> {
+        phalanx_math::check::same_len("commands", self.names.len(), commands.len())?;
+        out.clear();
+        out.extend(commands.iter().map(|c| c.value_in(AngleUnit::Rad)));
+        Ok(())
+    }
+
+    /// The robot's side: each joint's servo pulse for the command `rad`
+    /// (clamped into the joint's limits first), µs; `None` for a joint
+    /// without a servo.
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::LengthMismatch`] for another number of values than
+    /// joints; [`crate::Error::NonFinite`] for a NaN or infinite one.
+    pub fn pulses_us(&self, rad: &[f64], out: &mut Vec<Option<f64>>) -> Result<()> {
+        phalanx_math::check::same_len("command", self.names.len(), rad.len())?;
+        phalanx_math::check::all_finite("command", rad.iter())?;
+        out.clear();
+        for ((&v, &(lo, hi)), servo) in rad.iter().zip(&self.limits).zip(&self.servos) {
+            let deg = AngleUnit::Rad.convert(v.clamp(lo, hi), AngleUnit::Deg);
+            out.push(servo.as_ref().map(|s| 1000.0 * s.pulse_ms(Deg(deg))));
+        }
+        Ok(())
+    }
+}
+
+impl From<&HandMapping> for HandJoints {
+    fn from(mapping: &HandMapping) -> Self {
+        Self::of(mapping)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::deadman::Deadman;
+    use phalanx_glove::presets;
+
+    #[test]
+    fn the_inmoov_hand_at_both_ends() {
+        let mapping = presets::inmoov::mapping();
+        let joints = HandJoints::of(&mapping);
+        assert_eq!(joints.names().len(), mapping.outputs().len());
+        for ((lo, hi), safe) in joints.limits().iter().zip(joints.safe_pose()) {
+            assert!(lo <= safe && safe <= hi);
+            assert!(*hi <= std::f64::consts::PI);
+        }
+        // Safe pose → pulses inside each servo's range.
+        let mut pulses = Vec::new();
+        joints.pulses_us(joints.safe_pose(), &mut pulses).unwrap();
+        assert!(
+            pulses
+                .iter()
+                .all(|p| p.is_some_and(|us| (500.0..=2500.0).contains(&us)))
+        );
+        // Far past the limits: the pulse of the limit.
+        let far = vec![1e308; joints.names().len()];
+        let mut at_limit = Vec::new();
+        joints.pulses_us(&far, &mut at_limit).unwrap();
+        let highs: Vec<f64> = joints.limits().iter().map(|l| l.1).collect();
+        let mut expected = Vec::new();
+        joints.pulses_us(&highs, &mut expected).unwrap();
+        assert_eq!(at_limit, expected);
+        assert!(
+            joints
+                .pulses_us(&[f64::NAN; 5][..joints.names().len()], &mut pulses)
+                .is_err()
+        );
+        assert!(joints.pulses_us(&[0.0], &mut pulses).is_err());
+        // The deadman on these joints starts at the safe pose.
+        let d = Deadman::new(joints.deadman(), joints.safe_pose(), 0.0).unwrap();
+        assert_eq!(d.command(), joints.safe_pose());
+    }
+
+    #[test]
+    fn commands_become_targets_in_radians() {
+        let mut mapping = presets::inmoov::mapping();
+        let joints = HandJoints::of(&mapping);
+        let mut commands = vec![Command::default(); mapping.outputs().len()];
+        let frame = vec![1.5; 5];
+        mapping.apply(&frame, &mut commands).unwrap();
+        let mut targets = Vec::new();
+        joints.targets(&commands, &mut targets).unwrap();
+        for (t, c) in targets.iter().zip(&commands) {
+            assert!((t - c.deg().0.to_radians()).abs() < 1e-12);
+        }
+        assert!(joints.targets(&commands[..1], &mut targets).is_err());
+    }
+}
