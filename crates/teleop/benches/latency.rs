@@ -90,7 +90,7 @@ fn zenoh_run(epoch: Instant, count: usize) -> f64 {
         ..LinkConfig::default()
     };
     let robot_session = open(&robot_config).unwrap();
-    let mut sub = TargetSubscriber::new(&robot_session, &robot_config).unwrap();
+    let (_robot_node, mut sub) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let done = Arc::new(AtomicBool::new(false));
     let stop = Arc::clone(&done);
     let robot = std::thread::spawn(move || {

@@ -3,9 +3,10 @@
 //! robot's subscriber, each announced by rmw_zenoh's liveliness tokens so
 //! that a ROS 2 graph lists them.
 
+use crate::deadman::{Deadman, LinkState};
 use crate::error::{Error, Result};
 use crate::keys::{Attachment, EntityKind, Node, Qos, qualified, topic_key};
-use crate::msg::{JointState, RosMessage, Time};
+use crate::msg::{DiagnosticArray, DiagnosticStatus, JointState, Level, RosMessage, Time};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
@@ -105,57 +106,271 @@ fn gid_of(token: &str) -> [u8; 16] {
     gid
 }
 
-/// The operator's end: publishes joint targets as `JointState` on
-/// `<namespace>/joint_targets`, one sample per [`TargetPublisher::send`].
+/// A node of the link: the liveliness token that names it in the ROS 2
+/// graph, and the ids of its entities.
 #[derive(Debug)]
-pub struct TargetPublisher {
+pub struct LinkNode {
+    node: Node,
+    _token: LivelinessToken,
+    next_entity: u32,
+}
+
+impl LinkNode {
+    /// Announces node `name` (as `operator` or `robot`) in the configured
+    /// namespace.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::BadName`] for a bad name or namespace; [`Error::Link`]
+    /// when Zenoh refuses the token.
+    pub fn new(session: &zenoh::Session, config: &LinkConfig, name: &str) -> Result<Self> {
+        let node = Node::new(
+            config.domain,
+            &session_id(session),
+            0,
+            &config.namespace,
+            name,
+        )?;
+        let token = session
+            .liveliness()
+            .declare_token(node.token())
+            .wait()
+            .map_err(link_error("liveliness token"))?;
+        Ok(Self {
+            node,
+            _token: token,
+            next_entity: 1,
+        })
+    }
+
+    fn entity<M: RosMessage>(
+        &mut self,
+        session: &zenoh::Session,
+        kind: EntityKind,
+        topic: &str,
+        qos: &Qos,
+    ) -> Result<(String, LivelinessToken)> {
+        let id = self.next_entity;
+        self.next_entity += 1;
+        let token = self.node.entity_token::<M>(id, kind, topic, qos)?;
+        let declared = session
+            .liveliness()
+            .declare_token(token.clone())
+            .wait()
+            .map_err(link_error("liveliness token"))?;
+        Ok((token, declared))
+    }
+}
+
+/// Publishes messages of type `M` on one topic, each with rmw_zenoh's
+/// attachment (sequence number from 1, send time, publisher id).
+#[derive(Debug)]
+pub struct TopicPublisher<M> {
     publisher: Publisher<'static>,
-    names: Vec<String>,
     sequence: i64,
     gid: [u8; 16],
-    _tokens: [LivelinessToken; 2],
+    _token: LivelinessToken,
+    _message: core::marker::PhantomData<M>,
+}
+
+impl<M: RosMessage> TopicPublisher<M> {
+    /// Declares the publisher of `topic` (relative to the namespace) for
+    /// `node`. Commands-style QoS (best effort, keep last 1) drops a sample
+    /// rather than wait when the link is congested.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::BadName`] for a bad topic; [`Error::Link`] when Zenoh
+    /// refuses a declaration.
+    pub fn new(
+        session: &zenoh::Session,
+        config: &LinkConfig,
+        node: &mut LinkNode,
+        topic: &str,
+        qos: &Qos,
+    ) -> Result<Self> {
+        let topic = qualified(&config.namespace, topic)?;
+        let key = topic_key::<M>(config.domain, &topic)?;
+        let (token, declared) = node.entity::<M>(session, EntityKind::Publisher, &topic, qos)?;
+        let congestion = if qos.reliable {
+            CongestionControl::Block
+        } else {
+            CongestionControl::Drop
+        };
+        let publisher = session
+            .declare_publisher(key)
+            .congestion_control(congestion)
+            .express(true)
+            .wait()
+            .map_err(link_error("declare publisher"))?;
+        Ok(Self {
+            publisher,
+            sequence: 0,
+            gid: gid_of(&token),
+            _token: declared,
+            _message: core::marker::PhantomData,
+        })
+    }
+
+    /// Publishes `message`, stamped `now_ns` (ns since the epoch) in the
+    /// attachment.
+    ///
+    /// # Errors
+    ///
+    /// As [`RosMessage::to_cdr`]; [`Error::Link`] when the session is
+    /// closed.
+    pub fn publish(&mut self, message: &M, now_ns: i64) -> Result<()> {
+        let bytes = message.to_cdr()?;
+        self.sequence += 1;
+        let attachment = Attachment {
+            sequence: self.sequence,
+            source_time_ns: now_ns,
+            gid: self.gid,
+        };
+        self.publisher
+            .put(bytes)
+            .attachment(attachment.to_bytes().to_vec())
+            .wait()
+            .map_err(link_error("put"))
+    }
+
+    /// Messages published so far.
+    pub fn sent(&self) -> i64 {
+        self.sequence
+    }
+}
+
+/// One message as it arrived.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received<M> {
+    /// The sample's attachment: sender, sequence and send time.
+    pub attachment: Attachment,
+    /// The message.
+    pub message: M,
+}
+
+/// Receives messages of type `M` from one topic.
+#[derive(Debug)]
+pub struct TopicSubscriber<M> {
+    subscriber: Subscriber<FifoChannelHandler<Sample>>,
+    _token: LivelinessToken,
+    /// Samples that did not decode.
+    pub malformed: u64,
+    _message: core::marker::PhantomData<M>,
+}
+
+impl<M: RosMessage> TopicSubscriber<M> {
+    /// Declares the subscriber of `topic` (relative to the namespace) for
+    /// `node`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::BadName`] for a bad topic; [`Error::Link`] when Zenoh
+    /// refuses a declaration.
+    pub fn new(
+        session: &zenoh::Session,
+        config: &LinkConfig,
+        node: &mut LinkNode,
+        topic: &str,
+        qos: &Qos,
+    ) -> Result<Self> {
+        let topic = qualified(&config.namespace, topic)?;
+        let key = topic_key::<M>(config.domain, &topic)?;
+        let (_, declared) = node.entity::<M>(session, EntityKind::Subscription, &topic, qos)?;
+        let subscriber = session
+            .declare_subscriber(key)
+            .wait()
+            .map_err(link_error("declare subscriber"))?;
+        Ok(Self {
+            subscriber,
+            _token: declared,
+            malformed: 0,
+            _message: core::marker::PhantomData,
+        })
+    }
+
+    /// The next message waiting, if any, without blocking. Samples that do
+    /// not decode are counted in `malformed` and skipped; at most `limit`
+    /// are looked at per call.
+    pub fn try_next(&mut self, limit: usize) -> Option<Received<M>> {
+        for _ in 0..limit {
+            let sample = self.subscriber.try_recv().ok().flatten()?;
+            if let Some(received) = self.decode(&sample) {
+                return Some(received);
+            }
+        }
+        None
+    }
+
+    /// The next message, waiting at most `timeout` for it; as
+    /// [`TopicSubscriber::try_next`], at most `limit` samples are looked
+    /// at.
+    pub fn next_timeout(
+        &mut self,
+        timeout: std::time::Duration,
+        limit: usize,
+    ) -> Option<Received<M>> {
+        let deadline = std::time::Instant::now() + timeout;
+        for _ in 0..limit {
+            let sample = self.subscriber.recv_deadline(deadline).ok().flatten()?;
+            if let Some(received) = self.decode(&sample) {
+                return Some(received);
+            }
+        }
+        None
+    }
+
+    fn decode(&mut self, sample: &Sample) -> Option<Received<M>> {
+        let attachment = sample
+            .attachment()
+            .and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
+        let message = M::from_cdr(&sample.payload().to_bytes()).ok();
+        let decoded = attachment
+            .zip(message)
+            .map(|(attachment, message)| Received {
+                attachment,
+                message,
+            });
+        if decoded.is_none() {
+            self.malformed += 1;
+        }
+        decoded
+    }
 }
 
 /// The topic targets travel on, under the configured namespace.
 pub const TARGETS: &str = "joint_targets";
 
+/// The topic the robot reports its commanded positions on.
+pub const STATES: &str = "joint_states";
+
+/// The topic of the robot's link quality and faults.
+pub const DIAGNOSTICS: &str = "diagnostics";
+
+/// The operator's end: its node, and joint targets published as
+/// `JointState` on `<namespace>/joint_targets`.
+#[derive(Debug)]
+pub struct TargetPublisher {
+    _node: LinkNode,
+    targets: TopicPublisher<JointState>,
+    names: Vec<String>,
+}
+
 impl TargetPublisher {
-    /// Declares the publisher of targets for joints `names` on `session`.
+    /// Announces node `operator` and declares the publisher of targets for
+    /// joints `names`.
     ///
     /// # Errors
     ///
     /// [`Error::BadName`] for a bad namespace; [`Error::Link`] when Zenoh
     /// refuses a declaration.
     pub fn new(session: &zenoh::Session, config: &LinkConfig, names: Vec<String>) -> Result<Self> {
-        let topic = qualified(&config.namespace, TARGETS)?;
-        let key = topic_key::<JointState>(config.domain, &topic)?;
-        let node = Node::new(
-            config.domain,
-            &session_id(session),
-            0,
-            &config.namespace,
-            "operator",
-        )?;
-        let entity =
-            node.entity_token::<JointState>(1, EntityKind::Publisher, &topic, &Qos::commands())?;
-        let publisher = session
-            .declare_publisher(key)
-            .congestion_control(CongestionControl::Drop)
-            .express(true)
-            .wait()
-            .map_err(link_error("declare publisher"))?;
-        let tokens =
-            [node.token(), entity.clone()].map(|t| session.liveliness().declare_token(t).wait());
-        let [a, b] = tokens;
+        let mut node = LinkNode::new(session, config, "operator")?;
+        let targets = TopicPublisher::new(session, config, &mut node, TARGETS, &Qos::commands())?;
         Ok(Self {
-            publisher,
+            _node: node,
+            targets,
             names,
-            sequence: 0,
-            gid: gid_of(&entity),
-            _tokens: [
-                a.map_err(link_error("liveliness token"))?,
-                b.map_err(link_error("liveliness token"))?,
-            ],
         })
     }
 
@@ -167,129 +382,220 @@ impl TargetPublisher {
     /// joints; [`Error::Link`] when the session is closed.
     pub fn send(&mut self, positions: &[f64], now_ns: i64) -> Result<()> {
         phalanx_math::check::same_len("target positions", self.names.len(), positions.len())?;
-        self.sequence += 1;
         let msg = JointState {
             stamp: Time::from_nanos(now_ns),
-            frame_id: String::new(),
             name: self.names.clone(),
             position: positions.to_vec(),
             ..JointState::default()
         };
-        let attachment = Attachment {
-            sequence: self.sequence,
-            source_time_ns: now_ns,
-            gid: self.gid,
-        };
-        self.publisher
-            .put(msg.to_cdr()?)
-            .attachment(attachment.to_bytes().to_vec())
-            .wait()
-            .map_err(link_error("put"))
+        self.targets.publish(&msg, now_ns)
     }
 
     /// Targets sent so far.
     pub fn sent(&self) -> i64 {
-        self.sequence
+        self.targets.sent()
     }
 }
 
 /// One target as the robot received it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReceivedTarget {
-    /// The sample's attachment: sender, sequence and send time.
-    pub attachment: Attachment,
-    /// The message.
-    pub message: JointState,
-}
+pub type ReceivedTarget = Received<JointState>;
 
-/// The robot's end: receives targets from `<namespace>/joint_targets`.
-#[derive(Debug)]
-pub struct TargetSubscriber {
-    subscriber: Subscriber<FifoChannelHandler<Sample>>,
-    _tokens: [LivelinessToken; 2],
-    /// Samples that did not decode.
-    pub malformed: u64,
-}
+/// The robot's end of the targets: `JointState` from
+/// `<namespace>/joint_targets`.
+pub type TargetSubscriber = TopicSubscriber<JointState>;
 
-impl TargetSubscriber {
-    /// Declares the subscriber on `session`.
+impl TopicSubscriber<JointState> {
+    /// Announces node `robot` and declares the subscriber of targets.
     ///
     /// # Errors
     ///
-    /// [`Error::BadName`] for a bad namespace; [`Error::Link`] when Zenoh
-    /// refuses a declaration.
-    pub fn new(session: &zenoh::Session, config: &LinkConfig) -> Result<Self> {
-        let topic = qualified(&config.namespace, TARGETS)?;
-        let key = topic_key::<JointState>(config.domain, &topic)?;
-        let node = Node::new(
-            config.domain,
-            &session_id(session),
-            0,
-            &config.namespace,
-            "robot",
-        )?;
-        let entity =
-            node.entity_token::<JointState>(1, EntityKind::Subscription, &topic, &Qos::commands())?;
-        let subscriber = session
-            .declare_subscriber(key)
-            .wait()
-            .map_err(link_error("declare subscriber"))?;
-        let [a, b] = [node.token(), entity].map(|t| session.liveliness().declare_token(t).wait());
+    /// As [`TopicSubscriber::new`].
+    pub fn targets(session: &zenoh::Session, config: &LinkConfig) -> Result<(LinkNode, Self)> {
+        let mut node = LinkNode::new(session, config, "robot")?;
+        let sub = Self::new(session, config, &mut node, TARGETS, &Qos::commands())?;
+        Ok((node, sub))
+    }
+}
+
+/// How a deadman state reads in diagnostics.
+fn level_of(state: LinkState) -> Level {
+    match state {
+        LinkState::Engaged => Level::Ok,
+        LinkState::Resuming => Level::Warn,
+        LinkState::Holding | LinkState::Ramping => Level::Error,
+    }
+}
+
+/// The robot's end: targets in, the deadman's command out, and the hand's
+/// commanded positions (`joint_states`) and link quality (`diagnostics`)
+/// back to the operator on [`RobotLink::report`].
+#[derive(Debug)]
+pub struct RobotLink {
+    _node: LinkNode,
+    targets: TopicSubscriber<JointState>,
+    states: TopicPublisher<JointState>,
+    diagnostics: TopicPublisher<DiagnosticArray>,
+    deadman: Deadman,
+    names: Vec<String>,
+}
+
+impl RobotLink {
+    /// Announces node `robot` with its subscriber of targets and its two
+    /// publishers; `deadman` keeps the hand of joints `names`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] when `names` and the deadman's joints
+    /// differ; as [`TopicSubscriber::new`] and [`TopicPublisher::new`].
+    pub fn new(
+        session: &zenoh::Session,
+        config: &LinkConfig,
+        names: Vec<String>,
+        deadman: Deadman,
+    ) -> Result<Self> {
+        phalanx_math::check::same_len("joint names", deadman.command().len(), names.len())?;
+        let mut node = LinkNode::new(session, config, "robot")?;
+        let targets = TopicSubscriber::new(session, config, &mut node, TARGETS, &Qos::commands())?;
+        let states = TopicPublisher::new(session, config, &mut node, STATES, &Qos::default())?;
+        let diagnostics =
+            TopicPublisher::new(session, config, &mut node, DIAGNOSTICS, &Qos::default())?;
         Ok(Self {
-            subscriber,
-            _tokens: [
-                a.map_err(link_error("liveliness token"))?,
-                b.map_err(link_error("liveliness token"))?,
-            ],
-            malformed: 0,
+            _node: node,
+            targets,
+            states,
+            diagnostics,
+            deadman,
+            names,
         })
     }
 
-    /// The next target waiting, if any, without blocking. Samples that do
-    /// not decode are counted in [`TargetSubscriber::malformed`] and
-    /// skipped; at most `limit` are looked at per call.
-    pub fn try_next(&mut self, limit: usize) -> Option<ReceivedTarget> {
+    /// One control tick at `now` (the robot's monotonic clock, s): takes
+    /// the targets waiting (at most `limit`) and returns the command, rad.
+    /// Targets' send times are their attachments' (ns).
+    pub fn step(&mut self, now: f64, limit: usize) -> &[f64] {
         for _ in 0..limit {
-            let sample = self.subscriber.try_recv().ok().flatten()?;
-            if let Some(target) = self.decode(&sample) {
-                return Some(target);
-            }
+            let Some(t) = self.targets.try_next(1) else {
+                break;
+            };
+            let sent = t.attachment.source_time_ns as f64 * 1e-9;
+            let sequence = u64::try_from(t.attachment.sequence).unwrap_or(0);
+            self.deadman
+                .on_target(now, t.attachment.gid, sequence, sent, &t.message.position);
         }
-        None
+        self.deadman.tick(now)
     }
 
-    /// The next target, waiting at most `timeout` for it; as
-    /// [`TargetSubscriber::try_next`], at most `limit` samples are looked
-    /// at.
-    pub fn next_timeout(
-        &mut self,
-        timeout: std::time::Duration,
-        limit: usize,
-    ) -> Option<ReceivedTarget> {
-        let deadline = std::time::Instant::now() + timeout;
-        for _ in 0..limit {
-            let sample = self.subscriber.recv_deadline(deadline).ok().flatten()?;
-            if let Some(target) = self.decode(&sample) {
-                return Some(target);
-            }
-        }
-        None
+    /// The deadman: state, command, statistics.
+    pub fn deadman(&self) -> &Deadman {
+        &self.deadman
     }
 
-    fn decode(&mut self, sample: &Sample) -> Option<ReceivedTarget> {
-        let attachment = sample
-            .attachment()
-            .and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
-        let message = JointState::from_cdr(&sample.payload().to_bytes()).ok();
-        let decoded = attachment
-            .zip(message)
-            .map(|(attachment, message)| ReceivedTarget {
-                attachment,
-                message,
-            });
-        if decoded.is_none() {
-            self.malformed += 1;
+    /// Samples on the targets' topic that did not decode.
+    pub fn malformed(&self) -> u64 {
+        self.targets.malformed
+    }
+
+    /// Publishes the commanded positions and the link's state, stamped
+    /// `wall_ns` (ns since the epoch).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Link`] when the session is closed.
+    pub fn report(&mut self, wall_ns: i64) -> Result<()> {
+        let stamp = Time::from_nanos(wall_ns);
+        let state = JointState {
+            stamp,
+            name: self.names.clone(),
+            position: self.deadman.command().to_vec(),
+            ..JointState::default()
+        };
+        self.states.publish(&state, wall_ns)?;
+        let s = self.deadman.stats();
+        let values = [
+            ("accepted", s.accepted),
+            ("stale", s.stale),
+            ("out_of_order", s.out_of_order),
+            ("other_sender", s.other_sender),
+            ("malformed", s.malformed + self.targets.malformed),
+            ("timeouts", s.timeouts),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        let link = DiagnosticStatus {
+            level: level_of(self.deadman.state()),
+            name: "phalanx/link".into(),
+            message: format!("{:?}", self.deadman.state()),
+            hardware_id: String::new(),
+            values,
+        };
+        let diagnostics = DiagnosticArray {
+            stamp,
+            status: vec![link],
+            ..DiagnosticArray::default()
+        };
+        self.diagnostics.publish(&diagnostics, wall_ns)
+    }
+}
+
+/// The operator's end: targets out, and the hand's state and link quality
+/// as the robot last reported them.
+#[derive(Debug)]
+pub struct OperatorLink {
+    targets: TargetPublisher,
+    states: TopicSubscriber<JointState>,
+    diagnostics: TopicSubscriber<DiagnosticArray>,
+    /// The hand's last reported positions, rad.
+    pub hand: Option<JointState>,
+    /// The robot's last reported link status.
+    pub link: Option<DiagnosticStatus>,
+}
+
+impl OperatorLink {
+    /// Announces node `operator` with its publisher of targets for joints
+    /// `names` and its two subscribers.
+    ///
+    /// # Errors
+    ///
+    /// As [`TopicSubscriber::new`] and [`TopicPublisher::new`].
+    pub fn new(session: &zenoh::Session, config: &LinkConfig, names: Vec<String>) -> Result<Self> {
+        let mut targets = TargetPublisher::new(session, config, names)?;
+        let node = &mut targets._node;
+        let states = TopicSubscriber::new(session, config, node, STATES, &Qos::default())?;
+        let diagnostics =
+            TopicSubscriber::new(session, config, node, DIAGNOSTICS, &Qos::default())?;
+        Ok(Self {
+            targets,
+            states,
+            diagnostics,
+            hand: None,
+            link: None,
+        })
+    }
+
+    /// Sends one target, rad, stamped `now_ns`.
+    ///
+    /// # Errors
+    ///
+    /// As [`TargetPublisher::send`].
+    pub fn send(&mut self, positions: &[f64], now_ns: i64) -> Result<()> {
+        self.targets.send(positions, now_ns)
+    }
+
+    /// Takes the robot's reports waiting (at most `limit` of each) into
+    /// [`OperatorLink::hand`] and [`OperatorLink::link`].
+    pub fn poll(&mut self, limit: usize) {
+        for _ in 0..limit {
+            match self.states.try_next(1) {
+                Some(r) => self.hand = Some(r.message),
+                None => break,
+            }
         }
-        decoded
+        for _ in 0..limit {
+            match self.diagnostics.try_next(1) {
+                Some(r) => self.link = r.message.status.into_iter().next(),
+                None => break,
+            }
+        }
     }
 }

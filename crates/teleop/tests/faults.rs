@@ -178,7 +178,7 @@ fn late_cut_and_restored_links_leave_the_hand_safe() {
         ..LinkConfig::default()
     };
     let robot_session = open(&robot_config).unwrap();
-    let targets = TargetSubscriber::new(&robot_session, &robot_config).unwrap();
+    let (_robot, targets) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let operator_session = open(&operator_config).unwrap();
     let operator = TargetPublisher::new(
         &operator_session,

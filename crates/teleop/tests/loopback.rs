@@ -35,7 +35,7 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
         ..LinkConfig::default()
     };
     let robot_session = open(&robot_config).unwrap();
-    let mut targets = TargetSubscriber::new(&robot_session, &robot_config).unwrap();
+    let (_robot, mut targets) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let operator_session = open(&operator_config).unwrap();
     let mut operator = TargetPublisher::new(
         &operator_session,
@@ -125,3 +125,86 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
 }
 
 use zenoh::Wait;
+
+#[test]
+fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
+    use phalanx_teleop::link::{OperatorLink, RobotLink};
+    use phalanx_teleop::msg::Level;
+    let port = free_port();
+    let robot_config = LinkConfig {
+        listen: vec![format!("tcp/127.0.0.1:{port}")],
+        ..LinkConfig::default()
+    };
+    let operator_config = LinkConfig {
+        connect: vec![format!("tcp/127.0.0.1:{port}")],
+        ..LinkConfig::default()
+    };
+    let names: Vec<String> = vec!["a".into(), "b".into()];
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let config = DeadmanConfig {
+        hold: 0.1,
+        resume_after: 5,
+        ramp_rate: 2.0,
+        ..DeadmanConfig::telesar(vec![0.0, 0.5], vec![(-1.0, 1.0), (0.0, 1.5)])
+    };
+    let deadman = Deadman::new(config, &[0.0, 0.5], clock()).unwrap();
+    let robot_session = open(&robot_config).unwrap();
+    let mut robot = RobotLink::new(&robot_session, &robot_config, names.clone(), deadman).unwrap();
+    let operator_session = open(&operator_config).unwrap();
+    let mut operator = OperatorLink::new(&operator_session, &operator_config, names).unwrap();
+    let target = [0.8, 1.2];
+
+    // Targets flow (the glove streams); every 10 ms the robot reports.
+    let run = |robot: &mut RobotLink,
+               operator: &mut OperatorLink,
+               send: bool,
+               done: &dyn Fn(&OperatorLink) -> bool| {
+        let deadline = clock() + 5.0;
+        let mut tick = 0u64;
+        while clock() < deadline && !done(operator) {
+            if send {
+                operator.send(&target, wall_ns()).unwrap();
+            }
+            robot.step(clock(), 100);
+            tick += 1;
+            if tick.is_multiple_of(10) {
+                robot.report(wall_ns()).unwrap();
+            }
+            operator.poll(100);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        done(operator)
+    };
+    let engaged = |o: &OperatorLink| {
+        o.hand.as_ref().is_some_and(|h| h.position == target)
+            && o.link.as_ref().is_some_and(|l| l.level == Level::Ok)
+    };
+    assert!(
+        run(&mut robot, &mut operator, true, &engaged),
+        "{:?}",
+        robot.deadman().stats()
+    );
+    let link = operator.link.clone().unwrap();
+    assert_eq!(link.message, "Engaged");
+    assert!(
+        link.values
+            .iter()
+            .any(|(k, v)| k == "accepted" && v.parse::<u64>().unwrap() > 5)
+    );
+
+    // The glove goes quiet: the operator sees the link fail and the hand
+    // reach its safe pose.
+    let safe = |o: &OperatorLink| {
+        o.hand.as_ref().is_some_and(|h| h.position == [0.0, 0.5])
+            && o.link
+                .as_ref()
+                .is_some_and(|l| l.level == Level::Error && l.message == "Ramping")
+    };
+    assert!(
+        run(&mut robot, &mut operator, false, &safe),
+        "{:?}",
+        robot.deadman().stats()
+    );
+    assert_eq!(robot.malformed(), 0);
+}
