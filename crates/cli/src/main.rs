@@ -48,6 +48,8 @@ enum Command {
     Kb(cmd::kb::Args),
     Fk(cmd::kinematics::FkArgs),
     Ik(cmd::kinematics::IkArgs),
+    #[cfg(feature = "teleop")]
+    Teleop(cmd::teleop::Args),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +66,8 @@ fn main() -> ExitCode {
         Command::Kb(a) => cmd::kb::run(&a, json),
         Command::Fk(a) => cmd::kinematics::fk(&a, json),
         Command::Ik(a) => cmd::kinematics::ik(&a, json),
+        #[cfg(feature = "teleop")]
+        Command::Teleop(a) => cmd::teleop::run(&a, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

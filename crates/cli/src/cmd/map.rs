@@ -238,7 +238,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     Ok(())
 }
 
-fn open_bridge(
+pub(crate) fn open_bridge(
     profile: &Profile,
     pipeline: &LivePipeline,
     port: &str,

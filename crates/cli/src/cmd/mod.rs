@@ -7,6 +7,8 @@ pub(crate) mod kinematics;
 pub(crate) mod map;
 pub(crate) mod ports;
 pub(crate) mod record;
+#[cfg(feature = "teleop")]
+pub(crate) mod teleop;
 pub(crate) mod train;
 
 use crate::profile::GloveSection;

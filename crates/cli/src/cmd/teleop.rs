@@ -1,0 +1,265 @@
+//! `phalanx teleop operator|robot`: the glove on one machine, the hand on
+//! another, over Zenoh (docs/teleop.md). The operator maps glove frames
+//! to joint targets and publishes them; the robot keeps the hand with the
+//! deadman and drives the servo board (or prints its commands).
+
+use super::{RunLimit, SourceArgs, json_num};
+use crate::cmd::map::{note, open_bridge, status_bar};
+use crate::profile::Profile;
+use anyhow::{Context, Result, bail};
+use phalanx::io::{Event, Frame, LivePipeline};
+use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
+use phalanx::teleop::{Deadman, HandJoints};
+use std::io::Write as _;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Teleoperation over Zenoh: `operator` (the glove's side) and `robot`
+/// (the hand's side).
+#[derive(Debug, clap::Args)]
+pub(crate) struct Args {
+    #[command(subcommand)]
+    role: Role,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Role {
+    Operator(OperatorArgs),
+    Robot(RobotArgs),
+}
+
+/// Where the link goes and how it is named in ROS 2.
+#[derive(Debug, clap::Args)]
+struct LinkArgs {
+    /// ROS domain id.
+    #[arg(long, default_value_t = 0)]
+    domain: u32,
+    /// ROS namespace of the topics and nodes.
+    #[arg(long, default_value = "/phalanx")]
+    namespace: String,
+    /// Find peers by UDP multicast too (off: only --connect / --listen).
+    #[arg(long)]
+    multicast: bool,
+}
+
+/// The glove's side: glove frames → calibration → mapping → joint targets
+/// published at the glove's rate.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Example:\n  \
+    phalanx teleop operator --profile telesar --port /dev/ttyACM0 --connect tcp/192.168.1.20:7447")]
+struct OperatorArgs {
+    /// A built-in profile or a profile file.
+    #[arg(long)]
+    profile: String,
+    /// A mapping saved by `phalanx calibrate`, instead of the profile's.
+    #[arg(long)]
+    mapping: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    source: SourceArgs,
+    /// The robot's endpoint, as tcp/HOST:PORT.
+    #[arg(long)]
+    connect: String,
+    #[command(flatten)]
+    link: LinkArgs,
+    #[command(flatten)]
+    limit: RunLimit,
+}
+
+/// The hand's side: targets in, the deadman's command to the servo board
+/// (or JSON lines on stdout), the hand's state back to the operator.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Example:\n  \
+    phalanx teleop robot --profile telesar --listen tcp/0.0.0.0:7447 --servo-port /dev/ttyUSB0\n\n\
+    Without targets for 50 ms the hand holds its command for 0.2 s, then\n\
+    moves to the profile's safe pose at 1 rad/s; it follows targets again\n\
+    after 20 good ones in a row, at that rate until it has caught up.")]
+struct RobotArgs {
+    /// A built-in profile or a profile file.
+    #[arg(long)]
+    profile: String,
+    /// A mapping saved by `phalanx calibrate`, instead of the profile's.
+    #[arg(long)]
+    mapping: Option<std::path::PathBuf>,
+    /// Where to listen, as tcp/127.0.0.1:7447 (another address than
+    /// loopback lets other machines in: no authentication yet).
+    #[arg(long)]
+    listen: String,
+    /// The servo board's serial port.
+    #[arg(long, conflicts_with = "dry_run")]
+    servo_port: Option<String>,
+    /// Drive no board: print the command every 20 ms on stdout.
+    #[arg(long)]
+    dry_run: bool,
+    /// Wait after opening the board's port, ms (the profile's by default).
+    #[arg(long)]
+    reset_wait_ms: Option<u64>,
+    #[command(flatten)]
+    link: LinkArgs,
+    #[command(flatten)]
+    limit: RunLimit,
+}
+
+fn wall_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+}
+
+fn config(link: &LinkArgs, listen: Vec<String>, connect: Vec<String>) -> LinkConfig {
+    LinkConfig {
+        listen,
+        connect,
+        multicast_scouting: link.multicast,
+        domain: link.domain,
+        namespace: link.namespace.clone(),
+    }
+}
+
+/// Runs `phalanx teleop`.
+pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
+    match &args.role {
+        Role::Operator(a) => operator(a, json),
+        Role::Robot(a) => robot(a, json),
+    }
+}
+
+fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
+    let profile = Profile::load(&args.profile)?;
+    let mapping = profile.mapping(args.mapping.as_deref())?;
+    let joints = HandJoints::of(&mapping);
+    let mut pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
+    let link = config(&args.link, Vec::new(), vec![args.connect.clone()]);
+    let session = open(&link).context("opening the Zenoh session")?;
+    let mut operator = OperatorLink::new(&session, &link, joints.names().to_vec())?;
+    let mut source = args.source.open(&profile.glove)?;
+    eprintln!(
+        "{}: {} joints to {} as {}/joint_targets",
+        profile.name,
+        joints.names().len(),
+        args.connect,
+        args.link.namespace
+    );
+    let (mut frame, mut targets) = (Frame::default(), Vec::new());
+    let (mut frames, bar) = (0u64, status_bar());
+    let deadline = args.limit.deadline()?;
+    while !args.limit.reached(frames, deadline) {
+        match source.next_event(&mut frame)? {
+            Event::Frame => {
+                pipeline.map_values(&frame.values)?;
+                joints.targets(pipeline.commands(), &mut targets)?;
+                operator.send(&targets, wall_ns())?;
+                frames += 1;
+            }
+            Event::Disconnected => {
+                note(&bar, "glove disconnected: the hand will hold, then go safe")
+            }
+            Event::Reconnected => note(&bar, "glove reconnected"),
+            Event::End => break,
+            _ => {}
+        }
+        operator.poll(100);
+        let link_state = operator
+            .link
+            .as_ref()
+            .map_or("no report from the robot yet".to_string(), |l| {
+                format!("robot: {} ({:?})", l.message, l.level)
+            });
+        bar.set_message(format!("{frames} targets sent; {link_state}"));
+    }
+    bar.finish_and_clear();
+    let summary = serde_json::json!({
+        "summary": {
+            "targets_sent": frames,
+            "robot": operator.link.as_ref().map(|l| l.message.clone()),
+        }
+    });
+    if json {
+        let _ = writeln!(std::io::stdout(), "{summary}");
+    } else {
+        eprintln!("{frames} targets sent");
+    }
+    Ok(())
+}
+
+fn robot(args: &RobotArgs, json: bool) -> Result<()> {
+    if args.servo_port.is_none() && !args.dry_run {
+        bail!("give the servo board's --servo-port, or --dry-run to print the commands");
+    }
+    let profile = Profile::load(&args.profile)?;
+    let mapping = profile.mapping(args.mapping.as_deref())?;
+    let joints = HandJoints::of(&mapping);
+    let pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
+    let mut bridge = match &args.servo_port {
+        Some(port) => Some(open_bridge(&profile, &pipeline, port, args.reset_wait_ms)?),
+        None => None,
+    };
+    let link = config(&args.link, vec![args.listen.clone()], Vec::new());
+    let session = open(&link).context("opening the Zenoh session")?;
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let deadman = Deadman::new(joints.deadman(), joints.safe_pose(), clock())?;
+    let mut robot = RobotLink::new(&session, &link, joints.names().to_vec(), deadman)?;
+    eprintln!(
+        "{}: listening on {} for {}/joint_targets; {} joints",
+        profile.name,
+        args.listen,
+        args.link.namespace,
+        joints.names().len()
+    );
+    let (mut ticks, mut pulses, mut servo_pulses) = (0u64, Vec::new(), Vec::new());
+    let mut stdout = std::io::stdout();
+    let deadline = args.limit.deadline()?;
+    let period = Duration::from_millis(1);
+    let mut next = Instant::now();
+    // One tick per millisecond: TELESAR V's rate.
+    while !args.limit.reached(ticks, deadline) {
+        let command = robot.step(clock(), 100).to_vec();
+        joints.pulses_us(&command, &mut pulses)?;
+        servo_pulses.clear();
+        servo_pulses.extend(pulses.iter().flatten());
+        if let Some(b) = bridge.as_mut() {
+            b.send(&servo_pulses)?;
+            b.poll()?;
+        }
+        ticks += 1;
+        if ticks.is_multiple_of(20) {
+            robot.report(wall_ns())?;
+            if args.dry_run {
+                let rad: Vec<String> = command.iter().map(|v| json_num(*v)).collect();
+                let line = format!(
+                    "{{\"t\":{},\"state\":\"{:?}\",\"rad\":[{}]}}",
+                    json_num(clock()),
+                    robot.deadman().state(),
+                    rad.join(",")
+                );
+                match writeln!(stdout, "{line}") {
+                    Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => break,
+                    r => r?,
+                }
+            }
+        }
+        next += period;
+        match next.checked_duration_since(Instant::now()) {
+            Some(wait) => std::thread::sleep(wait),
+            None => next = Instant::now(),
+        }
+    }
+    let s = robot.deadman().stats();
+    let summary = serde_json::json!({
+        "summary": {
+            "ticks": ticks,
+            "state": format!("{:?}", robot.deadman().state()),
+            "accepted": s.accepted,
+            "stale": s.stale,
+            "out_of_order": s.out_of_order,
+            "other_sender": s.other_sender,
+            "malformed": s.malformed + robot.malformed(),
+            "timeouts": s.timeouts,
+        }
+    });
+    if json {
+        let _ = writeln!(stdout, "{summary}");
+    } else {
+        eprintln!("{summary}");
+    }
+    Ok(())
+}
