@@ -89,6 +89,10 @@ struct RobotArgs {
     /// Drive no board: print the command every 20 ms on stdout.
     #[arg(long)]
     dry_run: bool,
+    /// Frames per second to the servo board (the deadman runs at 1 kHz;
+    /// a serial board takes far fewer frames).
+    #[arg(long, default_value_t = 50)]
+    servo_hz: u32,
     /// Wait after opening the board's port, ms (the profile's by default).
     #[arg(long)]
     reset_wait_ms: Option<u64>,
@@ -205,6 +209,10 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         args.link.namespace,
         joints.names().len()
     );
+    if !(1..=1000).contains(&args.servo_hz) {
+        bail!("--servo-hz {}: 1 to 1000 frames per second", args.servo_hz);
+    }
+    let servo_every = u64::from(1000 / args.servo_hz);
     let (mut ticks, mut pulses, mut servo_pulses) = (0u64, Vec::new(), Vec::new());
     let mut stdout = std::io::stdout();
     let deadline = args.limit.deadline()?;
@@ -217,7 +225,9 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         servo_pulses.clear();
         servo_pulses.extend(pulses.iter().flatten());
         if let Some(b) = bridge.as_mut() {
-            b.send(&servo_pulses)?;
+            if ticks.is_multiple_of(servo_every) {
+                b.send(&servo_pulses)?;
+            }
             b.poll()?;
         }
         ticks += 1;
