@@ -302,15 +302,16 @@ impl<M: RosMessage> TopicSubscriber<M> {
         None
     }
 
-    /// The next message, waiting at most `timeout` for it; as
-    /// [`TopicSubscriber::try_next`], at most `limit` samples are looked
-    /// at.
+    /// The next message, waiting at most `timeout` (an hour at most) for
+    /// it; as [`TopicSubscriber::try_next`], at most `limit` samples are
+    /// looked at.
     pub fn next_timeout(
         &mut self,
         timeout: std::time::Duration,
         limit: usize,
     ) -> Option<Received<M>> {
-        let deadline = std::time::Instant::now() + timeout;
+        let wait = timeout.min(std::time::Duration::from_secs(3600));
+        let deadline = std::time::Instant::now() + wait;
         for _ in 0..limit {
             let sample = self.subscriber.recv_deadline(deadline).ok().flatten()?;
             if let Some(received) = self.decode(&sample) {

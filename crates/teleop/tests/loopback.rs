@@ -122,6 +122,14 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
     let took = clock() - last_received.max(gone);
     assert!((0.9..2.0).contains(&took), "{took}");
     assert_eq!(deadman.stats().timeouts, 1);
+    // Nothing more comes: a bounded wait ends empty.
+    let waited = Instant::now();
+    assert!(
+        targets
+            .next_timeout(Duration::from_millis(30), 10)
+            .is_none()
+    );
+    assert!(waited.elapsed() >= Duration::from_millis(30));
 }
 
 use zenoh::Wait;
