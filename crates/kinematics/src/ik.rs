@@ -107,6 +107,17 @@ pub struct IkReport {
     pub attempts: usize,
 }
 
+impl IkReport {
+    /// The report if all of its numbers are finite: the last line of every
+    /// solver, so that an `Ok` never carries NaN or infinity whatever the
+    /// model's numbers.
+    pub(crate) fn finite(self) -> Result<Self> {
+        phalanx_math::check::all_finite("ik joints", &self.q)?;
+        phalanx_math::check::all_finite("ik error", [self.position_error, self.orientation_error])?;
+        Ok(self)
+    }
+}
+
 /// What an IK solver moves: its joint count and the limits a random start
 /// is drawn within.
 pub trait IkModel {

@@ -52,7 +52,9 @@ pub mod presets;
 pub mod soft;
 pub mod spread;
 
-pub use chain::{ChainSample, DlsIk, IkTarget, Joint, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain};
+pub use chain::{
+    ChainSample, DlsIk, IkTarget, Joint, MAX_CHAIN_LENGTH, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain,
+};
 pub use error::{Error, Result};
 pub use ik::{
     DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus, MAX_TARGET_DISTANCE,

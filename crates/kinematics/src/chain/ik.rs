@@ -330,14 +330,15 @@ impl IkSolver for DlsIk {
         } else {
             IkStatus::Unreachable
         };
-        Ok(IkReport {
+        IkReport {
             status,
             q,
             position_error: r.position,
             orientation_error: r.orientation,
             iterations,
             attempts: 1,
-        })
+        }
+        .finite()
     }
 
     /// The weighted squared residual the iteration minimises.

@@ -110,6 +110,13 @@ impl From<SerialChain> for ChainData {
 /// rotation and would scale the chain.
 const UNIT_TOLERANCE: f64 = 1e-6;
 
+/// Largest length a chain holds, metres: each coordinate of a joint
+/// origin, of the base and of the tool, and each end of a prismatic
+/// joint's travel (an unlimited prismatic joint travels this far in IK).
+/// A kilometre is far beyond any hand or arm; with it, every pose,
+/// Jacobian and IK residual of a chain stays finite.
+pub const MAX_CHAIN_LENGTH: f64 = 1e3;
+
 fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
     let values = [
         t.translation.x,
@@ -122,6 +129,37 @@ fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
     ];
     check::all_finite(what, values)?;
     check_unit(what, t.rotation.as_ref().norm())
+}
+
+/// `t` checked as [`check_isometry`] does, with its offset inside
+/// ±[`MAX_CHAIN_LENGTH`].
+fn check_offset(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
+    check_isometry(what, t)?;
+    for &x in t.translation.vector.iter() {
+        check_length(what, x)?;
+    }
+    Ok(())
+}
+
+fn check_length(what: &'static str, x: f64) -> Result<()> {
+    check::in_range(
+        what,
+        x,
+        (-MAX_CHAIN_LENGTH, MAX_CHAIN_LENGTH),
+        "must lie within MAX_CHAIN_LENGTH (1 km)",
+    )?;
+    Ok(())
+}
+
+/// The range IK moves a joint value in: its electrical limits, or without
+/// limits the whole circle's multiples for a revolute joint and
+/// ±[`MAX_CHAIN_LENGTH`] for a prismatic one.
+fn travel(joint: &Joint) -> (f64, f64) {
+    match (joint.limits, joint.kind) {
+        (Some(l), _) => l.electrical(),
+        (None, JointType::Revolute) => (f64::NEG_INFINITY, f64::INFINITY),
+        (None, JointType::Prismatic) => (-MAX_CHAIN_LENGTH, MAX_CHAIN_LENGTH),
+    }
 }
 
 fn check_unit(what: &'static str, norm: f64) -> Result<()> {
@@ -152,18 +190,19 @@ impl SerialChain {
     ///
     /// [`Error::NonFinite`] for NaN or infinite transforms or axes,
     /// [`Error::InvalidParameter`] for rotations or axes not of unit norm,
+    /// for offsets or prismatic travel beyond ±[`MAX_CHAIN_LENGTH`],
     /// [`Error::DuplicateJoint`] for a name used twice, and
     /// [`Error::InvalidMimic`] for a mimic whose master is missing, later
     /// in the chain, or itself a mimic. Limits and couplings were checked
     /// when they were made.
     pub fn new(joints: Vec<Joint>, base: Isometry3<f64>, tool: Isometry3<f64>) -> Result<Self> {
-        check_isometry("base", &base)?;
-        check_isometry("tool", &tool)?;
+        check_offset("base", &base)?;
+        check_offset("tool", &tool)?;
         let mut sources = Vec::with_capacity(joints.len());
         let mut index = std::collections::HashMap::with_capacity(joints.len());
         let mut dof = 0;
         for (i, joint) in joints.iter().enumerate() {
-            check_isometry("joint origin", &joint.origin)?;
+            check_offset("joint origin", &joint.origin)?;
             check::all_finite("joint axis", joint.axis.as_slice())?;
             check_unit("joint axis", joint.axis.norm())?;
             if index.insert(joint.name.as_str(), i).is_some() {
@@ -174,16 +213,36 @@ impl SerialChain {
             let source = match &joint.mimic {
                 None => {
                     dof += 1;
+                    if joint.kind == JointType::Prismatic {
+                        let (lo, hi) = travel(joint);
+                        check_length("prismatic joint limit", lo)?;
+                        check_length("prismatic joint limit", hi)?;
+                    }
                     Source::Variable(dof - 1)
                 }
                 Some(m) => {
                     let master = index.get(m.master()).copied().filter(|&k| k < i);
-                    match master.map(|k| sources[k]) {
-                        Some(Source::Variable(variable)) => Source::Mimic {
-                            variable,
-                            ratio: m.ratio(),
-                            offset: m.offset(),
-                        },
+                    match master.map(|k| (k, sources[k])) {
+                        Some((k, Source::Variable(variable))) => {
+                            if joint.kind == JointType::Prismatic {
+                                // A coupled slide travels the master's
+                                // range scaled: that range must be bounded.
+                                let (lo, hi) = travel(&joints[k]);
+                                for end in [lo, hi] {
+                                    let x = if m.ratio() == 0.0 {
+                                        m.offset()
+                                    } else {
+                                        m.ratio() * end + m.offset()
+                                    };
+                                    check_length("prismatic mimic travel", x)?;
+                                }
+                            }
+                            Source::Mimic {
+                                variable,
+                                ratio: m.ratio(),
+                                offset: m.offset(),
+                            }
+                        }
                         _ => {
                             return Err(Error::InvalidMimic {
                                 joint: joint.name.clone(),
@@ -252,9 +311,10 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a NaN or infinite transform.
+    /// [`Error::NonFinite`] for a NaN or infinite transform,
+    /// [`Error::InvalidParameter`] for an offset beyond ±[`MAX_CHAIN_LENGTH`].
     pub fn with_base(mut self, base: Isometry3<f64>) -> Result<Self> {
-        check_isometry("base", &base)?;
+        check_offset("base", &base)?;
         self.base = base;
         Ok(self)
     }
@@ -264,9 +324,10 @@ impl SerialChain {
     ///
     /// # Errors
     ///
-    /// [`Error::NonFinite`] for a NaN or infinite transform.
+    /// [`Error::NonFinite`] for a NaN or infinite transform,
+    /// [`Error::InvalidParameter`] for an offset beyond ±[`MAX_CHAIN_LENGTH`].
     pub fn with_tool(mut self, tool: Isometry3<f64>) -> Result<Self> {
-        check_isometry("tool", &tool)?;
+        check_offset("tool", &tool)?;
         self.tool = tool;
         Ok(self)
     }
@@ -301,16 +362,14 @@ impl SerialChain {
     }
 
     /// Electrical limits of the independent joints, `(lower, upper)`;
-    /// unlimited joints give infinite bounds.
+    /// unlimited revolute joints give infinite bounds, unlimited prismatic
+    /// ones ±[`MAX_CHAIN_LENGTH`].
     pub fn variable_limits(&self) -> Vec<(f64, f64)> {
         self.joints
             .iter()
             .zip(&self.sources)
             .filter(|(_, s)| matches!(s, Source::Variable(_)))
-            .map(|(j, _)| {
-                j.limits
-                    .map_or((f64::NEG_INFINITY, f64::INFINITY), |l| l.electrical())
-            })
+            .map(|(j, _)| travel(j))
             .collect()
     }
 
@@ -467,44 +526,98 @@ impl SerialChain {
 mod tests {
     use super::*;
 
-    #[test]
-    fn overflowing_poses_are_errors_not_infinities() {
-        let far = Isometry3::translation(1e308, 0.0, 0.0);
-        let joint = |name: &str, mimic: Option<Coupling>| Joint {
+    fn slide(name: &str, origin: Isometry3<f64>, mimic: Option<Coupling>) -> Joint {
+        Joint {
             name: name.to_string(),
             kind: JointType::Prismatic,
-            origin: far,
+            origin,
             axis: Vector3::x_axis(),
             limits: None,
             mimic,
-        };
-        // Two finite origins of 1e308 sum to inf: before, fk returned it.
-        let chain = SerialChain::new(
-            vec![joint("a", None), joint("b", None)],
-            Isometry3::identity(),
-            Isometry3::identity(),
-        )
-        .unwrap();
+        }
+    }
+
+    #[test]
+    fn lengths_beyond_a_kilometre_are_refused_when_the_chain_is_made() {
+        let id = Isometry3::identity();
+        let far = Isometry3::translation(1e308, 0.0, 0.0);
+        // Two origins of 1e308 would sum to inf in fk.
+        let r = SerialChain::new(vec![slide("a", far, None)], id, id);
+        assert!(
+            matches!(r, Err(Error::InvalidParameter { name: "joint origin", value, .. }) if value == 1e308)
+        );
+        assert!(SerialChain::new(vec![], far, id).is_err());
+        assert!(SerialChain::new(vec![], id, far).is_err());
+        let ok = Isometry3::translation(MAX_CHAIN_LENGTH, -MAX_CHAIN_LENGTH, 0.0);
+        assert!(SerialChain::new(vec![slide("a", ok, None)], ok, ok).is_ok());
+        // A slide coupled to another slide travels ratio × its range.
+        let scaled = Coupling::new("a", 2.0, 0.0).unwrap();
+        let r = SerialChain::new(
+            vec![slide("a", id, None), slide("b", id, Some(scaled))],
+            id,
+            id,
+        );
         assert!(matches!(
-            chain.fk(&[0.0, 0.0]),
+            r,
+            Err(Error::InvalidParameter {
+                name: "prismatic mimic travel",
+                ..
+            })
+        ));
+        // A slide coupled to an unlimited revolute joint has no bounded travel.
+        let hinge = Joint {
+            kind: JointType::Revolute,
+            ..slide("h", id, None)
+        };
+        let coupled = Coupling::new("h", 0.01, 0.0).unwrap();
+        assert!(SerialChain::new(vec![hinge, slide("b", id, Some(coupled))], id, id).is_err());
+        let long = Joint {
+            limits: Some(Limits::same(0.0, 2e3).unwrap()),
+            ..slide("a", id, None)
+        };
+        assert!(SerialChain::new(vec![long], id, id).is_err());
+        // The fuzz case: a DH link 4·10²⁵⁴ m long made IK report an
+        // infinite error.
+        let link = DhLink::revolute(4.4e254, 1.5707961, 0.0, 0.0).unwrap();
+        let short = DhLink::revolute(0.025, 1.5707963, 0.0, 0.0).unwrap();
+        assert!(SerialChain::from_dh(&["a", "b"], &[link, short], &[]).is_err());
+    }
+
+    #[test]
+    fn an_unlimited_slide_moves_a_kilometre_at_most_in_ik() {
+        let id = Isometry3::identity();
+        let chain = SerialChain::new(vec![slide("a", id, None)], id, id).unwrap();
+        assert_eq!(
+            chain.variable_limits(),
+            [(-MAX_CHAIN_LENGTH, MAX_CHAIN_LENGTH)]
+        );
+        let target = IkTarget::Position(Vector3::new(-1e6, 0.0, 0.0));
+        // The start of 1e300 m is clamped to the kilometre, then moves
+        // towards the target at most 0.3 m a step.
+        let r = crate::IkSolver::solve(&DlsIk::default(), &chain, &target, &[1e300]).unwrap();
+        assert!(r.q[0] < MAX_CHAIN_LENGTH && r.q[0] > MAX_CHAIN_LENGTH - 60.0 * 0.3 - 1e-9);
+        assert_relative_eq!(r.position_error, 1e6 + r.q[0], max_relative = 1e-12);
+    }
+
+    #[test]
+    fn overflowing_poses_are_errors_not_infinities() {
+        let id = Isometry3::identity();
+        let hinge = |name: &str, mimic| Joint {
+            kind: JointType::Revolute,
+            ..slide(name, id, mimic)
+        };
+        // A coupling ratio of 1e308 turns a finite angle into inf.
+        let mimic = Coupling::new("a", 1e308, 0.0).unwrap();
+        let chain =
+            SerialChain::new(vec![hinge("a", None), hinge("b", Some(mimic))], id, id).unwrap();
+        assert!(matches!(
+            chain.fk(&[10.0]),
             Err(Error::NonFinite {
                 what: "tool pose",
                 ..
             })
         ));
-        assert!(chain.jacobian(&[0.0, 0.0]).is_err());
-        let mimic = Coupling::new("a", 1e308, 0.0).unwrap();
-        let near = |name: &str, mimic| Joint {
-            origin: Isometry3::identity(),
-            ..joint(name, mimic)
-        };
-        let chain = SerialChain::new(
-            vec![near("a", None), near("b", Some(mimic))],
-            Isometry3::identity(),
-            Isometry3::identity(),
-        )
-        .unwrap();
-        assert!(chain.fk(&[10.0]).is_err());
+        assert!(chain.jacobian(&[10.0]).is_err());
         assert!(chain.fk(&[1e-300]).is_ok());
     }
 

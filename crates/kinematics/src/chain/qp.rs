@@ -281,19 +281,13 @@ impl IkSolver for QpIk {
             let tip = chain.jacobian_into(&q, &mut j)?;
             let (position, orientation) = errors(target, &tip);
             if position <= position_tolerance && orientation <= orientation_tolerance {
-                return Ok(report(IkStatus::Converged, q, position, orientation, steps));
+                return report(IkStatus::Converged, q, position, orientation, steps);
             }
             if deadline.passed() {
-                return Ok(report(IkStatus::MaxTime, q, position, orientation, steps));
+                return report(IkStatus::MaxTime, q, position, orientation, steps);
             }
             if steps == max_steps {
-                return Ok(report(
-                    IkStatus::MaxIterations,
-                    q,
-                    position,
-                    orientation,
-                    steps,
-                ));
+                return report(IkStatus::MaxIterations, q, position, orientation, steps);
             }
             let dq = self.solve_step(chain, &q, target, &j, &tip)?;
             let moved = dq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -305,13 +299,7 @@ impl IkSolver for QpIk {
                 // The QP no longer moves: a limit or the workspace boundary.
                 let tip = chain.fk(&q)?;
                 let (position, orientation) = errors(target, &tip);
-                return Ok(report(
-                    IkStatus::Unreachable,
-                    q,
-                    position,
-                    orientation,
-                    steps,
-                ));
+                return report(IkStatus::Unreachable, q, position, orientation, steps);
             }
         }
     }
@@ -323,7 +311,7 @@ fn report(
     position: f64,
     orientation: f64,
     steps: usize,
-) -> IkReport {
+) -> Result<IkReport> {
     IkReport {
         status,
         q,
@@ -332,6 +320,7 @@ fn report(
         iterations: steps,
         attempts: 1,
     }
+    .finite()
 }
 
 /// Task error (position, then rotation vector) and the number of rows.
