@@ -578,8 +578,8 @@ mod tests {
         assert!(SerialChain::new(vec![long], id, id).is_err());
         // The fuzz case: a DH link 4·10²⁵⁴ m long made IK report an
         // infinite error.
-        let link = DhLink::revolute(4.4e254, 1.5707961, 0.0, 0.0).unwrap();
-        let short = DhLink::revolute(0.025, 1.5707963, 0.0, 0.0).unwrap();
+        let link = DhLink::revolute(4.4e254, 1.5, 0.0, 0.0).unwrap();
+        let short = DhLink::revolute(0.025, 1.5, 0.0, 0.0).unwrap();
         assert!(SerialChain::from_dh(&["a", "b"], &[link, short], &[]).is_err());
     }
 
