@@ -32,6 +32,21 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
         .unwrap();
     }
     drop(r);
+    // Both sides prove the same shared secret (the CLI's --secret-file).
+    let secret = d.join("secret");
+    {
+        use std::io::Write;
+        use std::os::unix::fs::OpenOptionsExt;
+        let _ = std::fs::remove_file(&secret);
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(&secret)
+            .unwrap();
+        f.write_all(b"hand:a shared secret\n").unwrap();
+    }
+    let secret = secret.to_str().unwrap();
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
@@ -49,6 +64,7 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
             "7",
         ])
         .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", secret])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -64,6 +80,7 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
         ])
         .args(["--replay", s.to_str().unwrap()])
         .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", secret])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -99,4 +116,16 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
     }
     let last = lines.last().unwrap()["rad"].as_array().unwrap();
     assert!(last.iter().all(|v| v.as_f64().unwrap() == 0.0), "{last:?}");
+}
+
+#[test]
+fn a_robot_open_beyond_loopback_needs_a_secret() {
+    let out = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
+        .args(["--listen", "tcp/0.0.0.0:7447", "--seconds", "1"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--secret-file"), "{err}");
 }

@@ -79,6 +79,17 @@ pub enum Error {
         /// The largest size accepted.
         cap: usize,
     },
+
+    /// A shared-secret file that cannot be used: missing, open to other
+    /// users, or without a `user:password` line. The secret itself is
+    /// never part of the message.
+    #[error("secret file {path}: {reason}")]
+    Secret {
+        /// The file's path.
+        path: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 phalanx_math::impl_from_invalid!(Error);

@@ -7,6 +7,7 @@ use crate::deadman::{Deadman, LinkState};
 use crate::error::{Error, Result};
 use crate::keys::{Attachment, EntityKind, Node, Qos, qualified, topic_key};
 use crate::msg::{DiagnosticArray, DiagnosticStatus, JointState, Level, RosMessage, Time};
+use std::path::{Path, PathBuf};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
@@ -27,10 +28,17 @@ pub struct LinkConfig {
     pub domain: u32,
     /// ROS namespace of the topics and nodes, as `/phalanx`.
     pub namespace: String,
+    /// A shared-secret file (Zenoh's user/password dictionary: lines of
+    /// `user:password`, readable by its owner only). With it the session
+    /// proves the first line's credentials to the peers it connects to and
+    /// accepts only peers that prove one of the file's lines; the same
+    /// file goes on both machines. See [`open`].
+    pub secret_file: Option<PathBuf>,
 }
 
 impl Default for LinkConfig {
-    /// No endpoints, no multicast, domain 0, namespace `/phalanx`.
+    /// No endpoints, no multicast, domain 0, namespace `/phalanx`, no
+    /// secret.
     fn default() -> Self {
         Self {
             listen: Vec::new(),
@@ -38,7 +46,55 @@ impl Default for LinkConfig {
             multicast_scouting: false,
             domain: 0,
             namespace: "/phalanx".into(),
+            secret_file: None,
         }
+    }
+}
+
+/// The largest shared-secret file read, bytes.
+const MAX_SECRET_BYTES: u64 = 64 * 1024;
+
+/// The credentials of a shared-secret file: its first `user:password`
+/// line, both sides trimmed and not empty, as Zenoh reads the file. On
+/// Unix the file must not be open to group or others, as ssh asks of keys.
+fn read_secret(path: &Path) -> Result<(String, String)> {
+    let bad = |reason: String| Error::Secret {
+        path: path.display().to_string(),
+        reason,
+    };
+    let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = file
+            .metadata()
+            .map_err(|e| bad(e.to_string()))?
+            .permissions()
+            .mode();
+        if mode & 0o077 != 0 {
+            return Err(bad(format!(
+                "mode {:o} lets other users read or change it; chmod 600 it",
+                mode & 0o777
+            )));
+        }
+    }
+    let mut text = String::new();
+    std::io::Read::read_to_string(
+        &mut std::io::Read::take(file, MAX_SECRET_BYTES + 1),
+        &mut text,
+    )
+    .map_err(|e| bad(e.to_string()))?;
+    if text.len() as u64 > MAX_SECRET_BYTES {
+        return Err(bad(format!("longer than {MAX_SECRET_BYTES} bytes")));
+    }
+    let line = text.lines().map(str::trim).find(|l| !l.is_empty());
+    match line.and_then(|l| l.split_once(':')) {
+        Some((user, password)) if !user.trim().is_empty() && !password.trim().is_empty() => {
+            Ok((user.trim().to_string(), password.trim().to_string()))
+        }
+        _ => Err(bad(
+            "its first line must be user:password, neither empty".into()
+        )),
     }
 }
 
@@ -67,10 +123,18 @@ fn json_list(items: &[String]) -> Result<String> {
 
 /// Opens a peer session with `config`'s endpoints.
 ///
+/// With a [`LinkConfig::secret_file`], Zenoh's user/password
+/// authentication is on: each side answers the other's random challenge
+/// with a keyed hash of the password, so the password never crosses the
+/// link, and a peer without a matching line is refused before any message
+/// is exchanged. It authenticates; it does not encrypt (docs/teleop.md says
+/// what to add for links that leave the building).
+///
 /// # Errors
 ///
-/// [`Error::BadName`] for a malformed endpoint; [`Error::Link`] when
-/// Zenoh refuses the configuration or cannot listen.
+/// [`Error::BadName`] for a malformed endpoint; [`Error::Secret`] for a
+/// secret file that cannot be used; [`Error::Link`] when Zenoh refuses
+/// the configuration or cannot listen.
 pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
     let mut z = zenoh::Config::default();
     let set = |z: &mut zenoh::Config, key: &str, value: &str| {
@@ -86,6 +150,21 @@ pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
         "false"
     };
     set(&mut z, "scouting/multicast/enabled", multicast)?;
+    if let Some(path) = &config.secret_file {
+        let (user, password) = read_secret(path)?;
+        let quoted = |text: &str| serde_json::Value::from(text).to_string();
+        let file = path.to_str().ok_or_else(|| Error::Secret {
+            path: path.display().to_string(),
+            reason: "the path is not UTF-8".into(),
+        })?;
+        set(&mut z, "transport/auth/usrpwd/user", &quoted(&user))?;
+        set(&mut z, "transport/auth/usrpwd/password", &quoted(&password))?;
+        set(
+            &mut z,
+            "transport/auth/usrpwd/dictionary_file",
+            &quoted(file),
+        )?;
+    }
     zenoh::open(z).wait().map_err(link_error("open"))
 }
 

@@ -216,3 +216,96 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
     );
     assert_eq!(robot.malformed(), 0);
 }
+
+/// A secret file of the test's own, readable by its owner only.
+fn secret_file(name: &str, text: &str) -> std::path::PathBuf {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let path = std::env::temp_dir().join(format!("phalanx-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_file(&path);
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(&path)
+        .unwrap();
+    f.write_all(text.as_bytes()).unwrap();
+    path
+}
+
+/// Whether a target from `operator_config` reaches a robot listening with
+/// `robot_config` within `wait`.
+fn delivered(robot_config: &LinkConfig, operator_config: &LinkConfig, wait: Duration) -> bool {
+    let robot_session = open(robot_config).unwrap();
+    let (_robot, mut targets) = TargetSubscriber::targets(&robot_session, robot_config).unwrap();
+    let operator_session = open(operator_config).unwrap();
+    let mut operator =
+        TargetPublisher::new(&operator_session, operator_config, vec!["a".into()]).unwrap();
+    let deadline = Instant::now() + wait;
+    let mut got = false;
+    while Instant::now() < deadline && !got {
+        operator.send(&[0.1], wall_ns()).unwrap();
+        got = targets
+            .next_timeout(Duration::from_millis(20), 10)
+            .is_some();
+    }
+    drop(operator);
+    operator_session.close().wait().unwrap();
+    robot_session.close().wait().unwrap();
+    got
+}
+
+#[test]
+fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
+    let right = secret_file("right", "operator:correct horse battery\n");
+    let wrong = secret_file("wrong", "operator:incorrect horse\n");
+    let link = |secret: Option<&std::path::PathBuf>| {
+        let port = free_port();
+        let robot = LinkConfig {
+            listen: vec![format!("tcp/127.0.0.1:{port}")],
+            secret_file: Some(right.clone()),
+            ..LinkConfig::default()
+        };
+        let operator = LinkConfig {
+            connect: vec![format!("tcp/127.0.0.1:{port}")],
+            secret_file: secret.cloned(),
+            ..LinkConfig::default()
+        };
+        (robot, operator)
+    };
+    let (robot, operator) = link(Some(&right));
+    assert!(delivered(&robot, &operator, Duration::from_secs(5)));
+    for secret in [Some(&wrong), None] {
+        let (robot, operator) = link(secret);
+        assert!(
+            !delivered(&robot, &operator, Duration::from_millis(1500)),
+            "{secret:?}"
+        );
+    }
+
+    // Files that cannot be a secret are refused by name, never quoted.
+    let open_to_all = secret_file("open", "operator:correct horse battery\n");
+    std::fs::set_permissions(
+        &open_to_all,
+        std::os::unix::fs::PermissionsExt::from_mode(0o644),
+    )
+    .unwrap();
+    let no_colon = secret_file("nocolon", "just-a-password\n");
+    let empty_password = secret_file("nopassword", "operator:  \n");
+    for (path, why) in [
+        (&open_to_all, "chmod 600"),
+        (&no_colon, "user:password"),
+        (&empty_password, "user:password"),
+    ] {
+        let config = LinkConfig {
+            secret_file: Some(path.clone()),
+            ..LinkConfig::default()
+        };
+        let message = open(&config).err().unwrap().to_string();
+        assert!(message.contains(why), "{message}");
+        assert!(!message.contains("horse"), "{message}");
+    }
+    for path in [right, wrong, open_to_all, no_colon, empty_password] {
+        std::fs::remove_file(path).unwrap();
+    }
+}

@@ -39,6 +39,10 @@ struct LinkArgs {
     /// Find peers by UDP multicast too (off: only --connect / --listen).
     #[arg(long)]
     multicast: bool,
+    /// A shared-secret file of `user:password` lines (chmod 600; the same
+    /// file on both machines): peers without a matching line are refused.
+    #[arg(long)]
+    secret_file: Option<std::path::PathBuf>,
 }
 
 /// The glove's side: glove frames → calibration → mapping → joint targets
@@ -79,10 +83,14 @@ struct RobotArgs {
     /// A mapping saved by `phalanx calibrate`, instead of the profile's.
     #[arg(long)]
     mapping: Option<std::path::PathBuf>,
-    /// Where to listen, as tcp/127.0.0.1:7447 (another address than
-    /// loopback lets other machines in: no authentication yet).
+    /// Where to listen, as tcp/127.0.0.1:7447. Another address than
+    /// loopback lets other machines in, so it needs --secret-file (or
+    /// --insecure, for a network you trust).
     #[arg(long)]
     listen: String,
+    /// Listen beyond loopback without a shared secret.
+    #[arg(long, conflicts_with = "secret_file")]
+    insecure: bool,
     /// The servo board's serial port.
     #[arg(long, conflicts_with = "dry_run")]
     servo_port: Option<String>,
@@ -115,7 +123,20 @@ fn config(link: &LinkArgs, listen: Vec<String>, connect: Vec<String>) -> LinkCon
         multicast_scouting: link.multicast,
         domain: link.domain,
         namespace: link.namespace.clone(),
+        secret_file: link.secret_file.clone(),
     }
+}
+
+/// Whether an endpoint such as `tcp/127.0.0.1:7447` or `tcp/[::1]:7447`
+/// listens on loopback only.
+fn is_loopback(endpoint: &str) -> bool {
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let host = address.rsplit_once(':').map_or(address, |(h, _)| h);
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
 }
 
 /// Runs `phalanx teleop`.
@@ -187,6 +208,13 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
 fn robot(args: &RobotArgs, json: bool) -> Result<()> {
     if args.servo_port.is_none() && !args.dry_run {
         bail!("give the servo board's --servo-port, or --dry-run to print the commands");
+    }
+    if !is_loopback(&args.listen) && args.link.secret_file.is_none() && !args.insecure {
+        bail!(
+            "--listen {} lets other machines drive the hand: give --secret-file \
+             (docs/teleop.md, Security), or --insecure on a network you trust",
+            args.listen
+        );
     }
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
@@ -272,4 +300,30 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         eprintln!("{summary}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_loopback;
+
+    #[test]
+    fn only_loopback_endpoints_count_as_loopback() {
+        for e in [
+            "tcp/127.0.0.1:7447",
+            "tcp/127.8.0.1:7447",
+            "tcp/[::1]:7447",
+            "tcp/localhost:7447",
+        ] {
+            assert!(is_loopback(e), "{e}");
+        }
+        for e in [
+            "tcp/0.0.0.0:7447",
+            "tcp/[::]:7447",
+            "tcp/192.168.1.20:7447",
+            "tcp/robot.local:7447",
+            "tcp/127.0.0.1.evil:7447",
+        ] {
+            assert!(!is_loopback(e), "{e}");
+        }
+    }
 }
