@@ -5,6 +5,10 @@
 //! length-prefixed, `TCP_NODELAY`). Both ends are threads of this process,
 //! so one monotonic clock times them.
 //!
+//! A third run sends through a delaying TCP proxy (the fault tests'):
+//! 100 ms of extra delay for 1.5 s, five times the deadman's 20 ms, and
+//! prints when the deadman held, ramped, resumed and re-engaged.
+//!
 //! Run: `cargo bench -p phalanx-teleop --features zenoh --bench latency -- 60`
 //! (seconds per transport; 10 by default).
 
@@ -14,6 +18,9 @@
     clippy::print_stdout,
     missing_docs
 )]
+
+#[path = "../tests/support/proxy.rs"]
+mod proxy;
 
 use phalanx_teleop::keys::Attachment;
 use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
@@ -129,6 +136,109 @@ fn zenoh_run(epoch: Instant, count: usize) -> f64 {
     stats("zenoh", &sent, &received)
 }
 
+/// 1 kHz through the proxy: clear for 2 s, 100 ms late for 1.5 s, clear
+/// for 2.5 s; the robot ticks its deadman every millisecond and logs each
+/// change of state.
+fn proxy_run(epoch: Instant) {
+    let free = || {
+        std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port()
+    };
+    let robot_port = free();
+    let control = proxy::Control::default();
+    let proxy_port = proxy::proxy(robot_port, control.clone());
+    let robot_config = LinkConfig {
+        listen: vec![format!("tcp/127.0.0.1:{robot_port}")],
+        ..LinkConfig::default()
+    };
+    let operator_config = LinkConfig {
+        connect: vec![format!("tcp/127.0.0.1:{proxy_port}")],
+        ..LinkConfig::default()
+    };
+    let robot_session = open(&robot_config).unwrap();
+    let (_robot_node, mut sub) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
+    let done = Arc::new(AtomicBool::new(false));
+    let stop = Arc::clone(&done);
+    let robot = std::thread::spawn(move || {
+        let mut d = deadman(epoch);
+        let mut changes = vec![(epoch.elapsed(), d.state())];
+        let mut next = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            while let Some(t) = sub.try_next(100) {
+                d.on_target(
+                    epoch.elapsed().as_secs_f64(),
+                    t.attachment.gid,
+                    t.attachment.sequence as u64,
+                    t.attachment.source_time_ns as f64 * 1e-9,
+                    &t.message.position,
+                );
+            }
+            d.tick(epoch.elapsed().as_secs_f64());
+            if changes.last().is_some_and(|&(_, s)| s != d.state()) {
+                changes.push((epoch.elapsed(), d.state()));
+            }
+            next += Duration::from_millis(1);
+            if let Some(wait) = next.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+        (changes, d.stats())
+    });
+    let operator_session = open(&operator_config).unwrap();
+    let names: Vec<String> = (0..JOINTS).map(|j| format!("j{j}")).collect();
+    let mut publisher = TargetPublisher::new(&operator_session, &operator_config, names).unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let (mut delay_on, mut delay_off) = (Duration::ZERO, Duration::ZERO);
+    let sent = pace(epoch, 6000, |seq| {
+        if seq == 2000 {
+            control.delay(Duration::from_millis(100));
+            delay_on = epoch.elapsed();
+        } else if seq == 3500 {
+            control.delay(Duration::ZERO);
+            delay_off = epoch.elapsed();
+        }
+        publisher
+            .send(&target(seq), epoch.elapsed().as_nanos() as i64)
+            .unwrap();
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    done.store(true, Ordering::Relaxed);
+    let (changes, stats) = robot.join().unwrap();
+    let config = DeadmanConfig::telesar(vec![0.0; JOINTS], vec![(-2.0, 2.0); JOINTS]);
+    println!(
+        "through the proxy, 100 ms late from {:.3} s to {:.3} s (deadman: timeout {} ms, \
+         hold {} ms, stale beyond {} ms, resume after {} good targets):",
+        delay_on.as_secs_f64(),
+        delay_off.as_secs_f64(),
+        config.timeout * 1e3,
+        config.hold * 1e3,
+        config.max_delay * 1e3,
+        config.resume_after
+    );
+    // Changes from the first target to the last one sent (the deadman
+    // starts ramping, and holds once the sending ends).
+    let first = sent[1].unwrap_or_default();
+    let last = sent[sent.len() - 1].unwrap_or_default();
+    for (at, state) in changes.iter().filter(|(at, _)| first <= *at && *at <= last) {
+        let (from, what) = if *at >= delay_off {
+            (delay_off, "after the delay ended")
+        } else if *at >= delay_on {
+            (delay_on, "after the delay began")
+        } else {
+            (first, "after the first target")
+        };
+        let ms = (*at - from).as_secs_f64() * 1e3;
+        println!("  {state:?} {ms:.0} ms {what}");
+    }
+    println!(
+        "  {} accepted, {} stale, {} timeouts",
+        stats.accepted, stats.stale, stats.timeouts
+    );
+}
+
 fn frame(seq: u64, epoch: Instant) -> Vec<u8> {
     let msg = JointState {
         name: (0..JOINTS).map(|j| format!("j{j}")).collect(),
@@ -204,4 +314,5 @@ fn main() {
     let z = zenoh_run(epoch, count);
     let t = tcp_run(epoch, count);
     println!("median ratio zenoh / plain TCP: {:.2}", z / t);
+    proxy_run(epoch);
 }

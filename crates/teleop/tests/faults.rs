@@ -1,103 +1,20 @@
 //! The link through a TCP proxy of this test's own on 127.0.0.1 that
-//! passes, delays or cuts the operator's bytes: the deadman drops late
-//! targets and holds, ramps to the safe pose when the link is cut, and
-//! re-engages without a jump when it comes back. Every phase has a
+//! passes, delays, drops, reorders or cuts the operator's batches: the
+//! deadman drops late targets and holds, rides through lost and reordered
+//! ones, ramps to the safe pose when none arrive or the link is cut, and
+//! re-engages without a jump when they come back. Every phase has a
 //! deadline; the commands stay inside the limits throughout.
 
 #![cfg(feature = "zenoh")]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[path = "support/proxy.rs"]
+mod proxy;
+
 use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
 use phalanx_teleop::{Deadman, DeadmanConfig, LinkState};
-use std::io::{Read, Write};
-use std::net::{Shutdown, TcpListener, TcpStream};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, mpsc};
+use proxy::{Control, Fate, proxy};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-
-/// What the proxy does with the operator's bytes.
-#[derive(Clone, Default)]
-struct Control {
-    /// Extra delay of every chunk towards the robot, µs.
-    delay_us: Arc<AtomicU64>,
-    /// Connections closed and new ones refused.
-    cut: Arc<AtomicBool>,
-    /// The open connections, to close on a cut.
-    streams: Arc<Mutex<Vec<TcpStream>>>,
-}
-
-impl Control {
-    fn cut(&self) {
-        self.cut.store(true, Ordering::SeqCst);
-        for s in self.streams.lock().unwrap().drain(..) {
-            let _ = s.shutdown(Shutdown::Both);
-        }
-    }
-}
-
-/// Copies `from` to `to`, each chunk after the current delay.
-fn pump(mut from: TcpStream, to: TcpStream, delay: Option<Arc<AtomicU64>>) {
-    let (tx, rx) = mpsc::channel::<(Instant, Vec<u8>)>();
-    let mut to = to;
-    let writer = std::thread::spawn(move || {
-        while let Ok((due, chunk)) = rx.recv() {
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
-            }
-            if to.write_all(&chunk).is_err() {
-                break;
-            }
-        }
-        let _ = to.shutdown(Shutdown::Both);
-    });
-    let mut buf = vec![0; 64 * 1024];
-    while let Ok(n) = from.read(&mut buf) {
-        if n == 0 {
-            break;
-        }
-        let extra = delay.as_ref().map_or(0, |d| d.load(Ordering::SeqCst));
-        if tx
-            .send((
-                Instant::now() + Duration::from_micros(extra),
-                buf[..n].to_vec(),
-            ))
-            .is_err()
-        {
-            break;
-        }
-    }
-    drop(tx);
-    let _ = writer.join();
-}
-
-/// A proxy on a free port to `target`; returns its port.
-fn proxy(target: u16, control: Control) -> u16 {
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let port = listener.local_addr().unwrap().port();
-    std::thread::spawn(move || {
-        for client in listener.incoming().flatten() {
-            if control.cut.load(Ordering::SeqCst) {
-                let _ = client.shutdown(Shutdown::Both);
-                continue;
-            }
-            let Ok(server) = TcpStream::connect(("127.0.0.1", target)) else {
-                continue;
-            };
-            let _ = client.set_nodelay(true);
-            let _ = server.set_nodelay(true);
-            {
-                let mut open = control.streams.lock().unwrap();
-                open.push(client.try_clone().unwrap());
-                open.push(server.try_clone().unwrap());
-            }
-            let (c2, s2) = (client.try_clone().unwrap(), server.try_clone().unwrap());
-            let delay = Arc::clone(&control.delay_us);
-            std::thread::spawn(move || pump(client, server, Some(delay)));
-            std::thread::spawn(move || pump(s2, c2, None));
-        }
-    });
-    port
-}
 
 fn wall_ns() -> i64 {
     SystemTime::now()
@@ -214,22 +131,46 @@ fn late_cut_and_restored_links_leave_the_hand_safe() {
 
     // 2. 100 ms of extra delay, five times the 20 ms allowed: the late
     // targets are dropped, the hand holds and goes safe.
-    control.delay_us.store(100_000, Ordering::SeqCst);
+    control.delay(Duration::from_millis(100));
     assert!(rig.run(5.0, &target, safe), "{:?}", rig.deadman.stats());
     assert!(rig.deadman.stats().stale > 0);
 
     // 3. On time again: re-engaged, at the ramp rate (checked each tick).
-    control.delay_us.store(0, Ordering::SeqCst);
+    control.delay(Duration::ZERO);
     assert!(rig.run(5.0, &target, engaged), "{:?}", rig.deadman.stats());
 
-    // 4. The link cut: no targets, hold, safe pose.
+    // 4. Lost and reordered batches: a third lost, or pairs swapped (Zenoh
+    // drops a frame that comes after a later one, so the deadman sees the
+    // survivors in order). Targets still come every few ms: engaged
+    // throughout, with two in three or one in two accepted (as measured).
+    let left_engaged = |d: &Deadman| d.state() != LinkState::Engaged;
+    for (fate, fewest, most) in [
+        (Fate::DropEveryThird, 0.6, 0.75),
+        (Fate::SwapPairs, 0.4, 0.6),
+    ] {
+        let (sent, accepted) = (rig.operator.sent(), rig.deadman.stats().accepted);
+        control.set_fate(fate);
+        assert!(!rig.run(1.0, &target, left_engaged), "{fate:?}");
+        let share =
+            (rig.deadman.stats().accepted - accepted) as f64 / (rig.operator.sent() - sent) as f64;
+        assert!((fewest..most).contains(&share), "{fate:?}: {share}");
+    }
+
+    // 5. Every batch lost, the connection open: hold, safe pose; then they
+    // pass again and the hand re-engages on the same connection.
+    control.set_fate(Fate::DropAll);
+    assert!(rig.run(5.0, &target, safe), "{:?}", rig.deadman.stats());
+    control.set_fate(Fate::Pass);
+    assert!(rig.run(5.0, &target, engaged), "{:?}", rig.deadman.stats());
+
+    // 6. The link cut: no targets, hold, safe pose.
     let timeouts = rig.deadman.stats().timeouts;
     control.cut();
     assert!(rig.run(5.0, &target, safe), "{:?}", rig.deadman.stats());
     assert!(rig.deadman.stats().timeouts > timeouts);
 
-    // 5. The proxy takes connections again: Zenoh reconnects and the
+    // 7. The proxy takes connections again: Zenoh reconnects and the
     // hand re-engages without a jump.
-    control.cut.store(false, Ordering::SeqCst);
+    control.restore();
     assert!(rig.run(15.0, &target, engaged), "{:?}", rig.deadman.stats());
 }

@@ -49,7 +49,8 @@ struct LinkArgs {
 /// published at the glove's rate.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Example:\n  \
-    phalanx teleop operator --profile telesar --port /dev/ttyACM0 --connect tcp/192.168.1.20:7447")]
+    phalanx teleop operator --profile telesar --port /dev/ttyACM0 --connect tcp/192.168.1.20:7447 \\\n      \
+    --secret-file ~/.phalanx-secret")]
 struct OperatorArgs {
     /// A built-in profile or a profile file.
     #[arg(long)]
@@ -72,7 +73,8 @@ struct OperatorArgs {
 /// (or JSON lines on stdout), the hand's state back to the operator.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Example:\n  \
-    phalanx teleop robot --profile telesar --listen tcp/0.0.0.0:7447 --servo-port /dev/ttyUSB0\n\n\
+    phalanx teleop robot --profile telesar --listen tcp/0.0.0.0:7447 --servo-port /dev/ttyUSB0 \\\n      \
+    --secret-file ~/.phalanx-secret\n\n\
     Without targets for 50 ms the hand holds its command for 0.2 s, then\n\
     moves to the profile's safe pose at 1 rad/s; it follows targets again\n\
     after 20 good ones in a row, at that rate until it has caught up.")]
