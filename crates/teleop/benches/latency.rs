@@ -65,6 +65,20 @@ fn stats(name: &str, sent: &[Option<Duration>], received: &[(u64, Duration)]) ->
         .collect();
     lat.sort_by(f64::total_cmp);
     let expected = sent.len() - 1 - WARM_UP;
+    let mut seen = vec![false; sent.len()];
+    for &(seq, _) in received {
+        if let Some(s) = seen.get_mut(seq as usize) {
+            *s = true;
+        }
+    }
+    let missing: Vec<usize> = (WARM_UP + 1..sent.len()).filter(|&k| !seen[k]).collect();
+    if !missing.is_empty() {
+        println!(
+            "{name}: missing {} targets, the first at sequence numbers {:?}",
+            missing.len(),
+            &missing[..missing.len().min(10)]
+        );
+    }
     let q = |p: f64| lat[((lat.len() - 1) as f64 * p).round() as usize];
     println!(
         "{name}: {} of {expected} targets, median {:.0} µs, 99th percentile {:.0} µs, max {:.0} µs",

@@ -150,6 +150,11 @@ pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
         "false"
     };
     set(&mut z, "scouting/multicast/enabled", multicast)?;
+    // Each target leaves in its own batch (express); Zenoh's 2 queued
+    // batches let a sender stalled for 2-3 ms drop targets. 16 (its most)
+    // hold 16 ms of TELESAR V's 1 kHz, under the deadman's 20 ms for
+    // stale, so a short stall delays targets instead of losing them.
+    set(&mut z, "transport/link/tx/queue/size/data", "16")?;
     if let Some(path) = &config.secret_file {
         let (user, password) = read_secret(path)?;
         let quoted = |text: &str| serde_json::Value::from(text).to_string();
@@ -582,6 +587,16 @@ impl RobotLink {
     ///
     /// [`Error::Link`] when the session is closed.
     pub fn report(&mut self, wall_ns: i64) -> Result<()> {
+        self.report_with(wall_ns, Vec::new())
+    }
+
+    /// As [`RobotLink::report`], with more statuses after the link's: the
+    /// servo board's faults, a sensor's.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Link`] when the session is closed.
+    pub fn report_with(&mut self, wall_ns: i64, more: Vec<DiagnosticStatus>) -> Result<()> {
         let stamp = Time::from_nanos(wall_ns);
         let state = JointState {
             stamp,
@@ -611,7 +626,7 @@ impl RobotLink {
         };
         let diagnostics = DiagnosticArray {
             stamp,
-            status: vec![link],
+            status: std::iter::once(link).chain(more).collect(),
             ..DiagnosticArray::default()
         };
         self.diagnostics.publish(&diagnostics, wall_ns)
@@ -629,6 +644,8 @@ pub struct OperatorLink {
     pub hand: Option<JointState>,
     /// The robot's last reported link status.
     pub link: Option<DiagnosticStatus>,
+    /// The other statuses of the robot's last report (its servo board's).
+    pub hardware: Vec<DiagnosticStatus>,
 }
 
 impl OperatorLink {
@@ -650,6 +667,7 @@ impl OperatorLink {
             diagnostics,
             hand: None,
             link: None,
+            hardware: Vec::new(),
         })
     }
 
@@ -673,7 +691,11 @@ impl OperatorLink {
         }
         for _ in 0..limit {
             match self.diagnostics.try_next(1) {
-                Some(r) => self.link = r.message.status.into_iter().next(),
+                Some(r) => {
+                    let mut statuses = r.message.status.into_iter();
+                    self.link = statuses.next();
+                    self.hardware = statuses.collect();
+                }
                 None => break,
             }
         }

@@ -215,6 +215,24 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
         robot.deadman().stats()
     );
     assert_eq!(robot.malformed(), 0);
+    assert!(operator.hardware.is_empty());
+
+    // A servo board's status rides along after the link's.
+    let board = phalanx_teleop::msg::DiagnosticStatus {
+        level: Level::Error,
+        name: "phalanx/servo_board".into(),
+        message: "not answering".into(),
+        hardware_id: String::new(),
+        values: vec![("unanswered".into(), "50".into())],
+    };
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline && operator.hardware.is_empty() {
+        robot.report_with(wall_ns(), vec![board.clone()]).unwrap();
+        operator.poll(100);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(operator.hardware, [board]);
+    assert_eq!(operator.link.as_ref().unwrap().name, "phalanx/link");
 }
 
 /// A secret file of the test's own, readable by its owner only.

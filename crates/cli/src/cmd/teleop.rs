@@ -7,8 +7,9 @@ use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, open_bridge, status_bar};
 use crate::profile::Profile;
 use anyhow::{Context, Result, bail};
-use phalanx::io::{Event, Frame, LivePipeline};
+use phalanx::io::{BridgeStats, Event, Frame, LivePipeline};
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
+use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
 use std::io::Write as _;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -129,6 +130,36 @@ fn config(link: &LinkArgs, listen: Vec<String>, connect: Vec<String>) -> LinkCon
     }
 }
 
+/// Frames unanswered in a row after which the servo board counts as
+/// gone: a second at the default 50 frames a second.
+const BOARD_SILENT_AFTER: u64 = 50;
+
+/// The servo board's counts as the status `phalanx/servo_board` of the
+/// robot's diagnostics: ERROR once it stops answering.
+fn board_status(s: &BridgeStats) -> DiagnosticStatus {
+    let silent = s.unanswered_in_a_row >= BOARD_SILENT_AFTER;
+    let values = [
+        ("sent", s.sent),
+        ("acknowledged", s.acknowledged),
+        ("refused", s.refused.iter().sum()),
+        ("unanswered", s.unanswered),
+        ("unanswered_in_a_row", s.unanswered_in_a_row),
+        ("clamped", s.clamped),
+        ("held", s.held),
+        ("bad_replies", s.bad_replies),
+    ];
+    DiagnosticStatus {
+        level: if silent { Level::Error } else { Level::Ok },
+        name: "phalanx/servo_board".into(),
+        message: if silent { "not answering" } else { "answering" }.into(),
+        hardware_id: String::new(),
+        values: values
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+    }
+}
+
 /// Whether an endpoint such as `tcp/127.0.0.1:7447` or `tcp/[::1]:7447`
 /// listens on loopback only.
 fn is_loopback(endpoint: &str) -> bool {
@@ -184,12 +215,15 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
             _ => {}
         }
         operator.poll(100);
-        let link_state = operator
+        let mut link_state = operator
             .link
             .as_ref()
             .map_or("no report from the robot yet".to_string(), |l| {
                 format!("robot: {} ({:?})", l.message, l.level)
             });
+        for h in &operator.hardware {
+            link_state += &format!("; {}: {}", h.name, h.message);
+        }
         bar.set_message(format!("{frames} targets sent; {link_state}"));
     }
     bar.finish_and_clear();
@@ -262,7 +296,8 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         }
         ticks += 1;
         if ticks.is_multiple_of(20) {
-            robot.report(wall_ns())?;
+            let board = bridge.as_ref().map(|b| board_status(&b.stats()));
+            robot.report_with(wall_ns(), board.into_iter().collect())?;
             if args.dry_run {
                 let rad: Vec<String> = command.iter().map(|v| json_num(*v)).collect();
                 let line = format!(
@@ -306,7 +341,31 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use super::is_loopback;
+    use super::*;
+
+    #[test]
+    fn a_silent_board_is_an_error_in_the_diagnostics() {
+        let mut s = BridgeStats {
+            sent: 80,
+            acknowledged: 30,
+            unanswered: 50,
+            unanswered_in_a_row: 49,
+            ..BridgeStats::default()
+        };
+        let answering = board_status(&s);
+        assert_eq!(answering.level, Level::Ok);
+        assert!(
+            answering
+                .values
+                .contains(&("unanswered".into(), "50".into()))
+        );
+        s.unanswered_in_a_row = 50;
+        let silent = board_status(&s);
+        assert_eq!(
+            (silent.level, silent.message.as_str()),
+            (Level::Error, "not answering")
+        );
+    }
 
     #[test]
     fn only_loopback_endpoints_count_as_loopback() {
