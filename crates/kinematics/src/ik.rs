@@ -108,9 +108,9 @@ pub struct IkReport {
 }
 
 impl IkReport {
-    /// The report if all of its numbers are finite: the last line of every
-    /// solver, so that an `Ok` never carries NaN or infinity whatever the
-    /// model's numbers.
+    /// The report if all of its numbers are finite: the last step of the
+    /// chain solvers, so that an `Ok` never carries NaN or infinity
+    /// whatever the model's numbers.
     pub(crate) fn finite(self) -> Result<Self> {
         phalanx_math::check::all_finite("ik joints", &self.q)?;
         phalanx_math::check::all_finite("ik error", [self.position_error, self.orientation_error])?;

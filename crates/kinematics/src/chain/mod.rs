@@ -152,8 +152,8 @@ fn check_length(what: &'static str, x: f64) -> Result<()> {
 }
 
 /// The range IK moves a joint value in: its electrical limits, or without
-/// limits the whole circle's multiples for a revolute joint and
-/// ±[`MAX_CHAIN_LENGTH`] for a prismatic one.
+/// limits unbounded for a revolute joint (only sines and cosines of it
+/// are taken) and ±[`MAX_CHAIN_LENGTH`] for a prismatic one.
 fn travel(joint: &Joint) -> (f64, f64) {
     match (joint.limits, joint.kind) {
         (Some(l), _) => l.electrical(),
