@@ -1,22 +1,30 @@
 //! `phalanx teleop` as two processes over 127.0.0.1: a robot printing its
-//! commands, an operator replaying an InMoov session. The operator is
-//! killed mid-run; the robot's printed commands show it following the
-//! glove, then holding and ramping to the safe pose, always inside the
-//! servo limits. Bounded: both processes have deadlines.
+//! commands, or driving a servo board played on a pseudo-terminal, and an
+//! operator replaying an InMoov session. The operator is killed mid-run;
+//! the robot's printed commands and the frames the board receives show it
+//! following the glove, then holding and ramping to the safe pose, always
+//! inside the servo limits. Bounded: both processes have deadlines.
 
-#![cfg(feature = "teleop")]
+#![cfg(all(unix, feature = "teleop"))]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[path = "support/board.rs"]
+mod board;
+
 use phalanx::io::Recorder;
-use std::process::{Command, Stdio};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-#[test]
-fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
-    let d = std::env::temp_dir().join(format!("phalanx-teleop-{}", std::process::id()));
+/// A directory of the test's own, with ten seconds of a half-bent hand
+/// (every channel at mid range) recorded as a session, and a shared
+/// secret; returns the directory, the session and the secret.
+fn setup(name: &str) -> (PathBuf, PathBuf, String) {
+    let d = std::env::temp_dir().join(format!("phalanx-teleop-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let s = d.join("s.csv");
-    // Ten seconds of a half-bent hand, every channel at mid range.
     let names: Vec<String> = ["thumb", "index", "middle", "ring", "little"]
         .iter()
         .map(|c| c.to_string())
@@ -46,12 +54,43 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
             .unwrap();
         f.write_all(b"hand:a shared secret\n").unwrap();
     }
-    let secret = secret.to_str().unwrap();
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
+    let secret = secret.to_str().unwrap().to_string();
+    (d, s, secret)
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
         .local_addr()
         .unwrap()
-        .port();
+        .port()
+}
+
+/// The operator replaying `session` to `port` for up to 20 s.
+fn operator(session: &Path, port: u16, secret: &str) -> Child {
+    Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args([
+            "teleop",
+            "operator",
+            "--profile",
+            "inmoov",
+            "--seconds",
+            "20",
+        ])
+        .args(["--replay", session.to_str().unwrap()])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", secret])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
+    let (_d, s, secret) = setup("dry");
+    let secret = secret.as_str();
+    let port = free_port();
     let bin = assert_cmd::cargo::cargo_bin("phalanx");
     let robot = Command::new(&bin)
         .args([
@@ -69,22 +108,7 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let mut operator = Command::new(&bin)
-        .args([
-            "teleop",
-            "operator",
-            "--profile",
-            "inmoov",
-            "--seconds",
-            "20",
-        ])
-        .args(["--replay", s.to_str().unwrap()])
-        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
-        .args(["--secret-file", secret])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut operator = operator(&s, port, secret);
     std::thread::sleep(Duration::from_secs(3));
     operator.kill().unwrap();
     let _ = operator.wait();
@@ -128,4 +152,64 @@ fn a_robot_open_beyond_loopback_needs_a_secret() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--secret-file"), "{err}");
+}
+
+#[test]
+fn the_servo_board_sees_only_pulses_inside_its_limits_and_ends_at_the_safe_pose() {
+    let (d, s, secret) = setup("board");
+    let link = d.join("board");
+    let stop = Arc::new(AtomicBool::new(false));
+    let b = board::board(
+        board::plug(&link),
+        board::inmoov_limits(),
+        true,
+        stop.clone(),
+    );
+    let port = free_port();
+    let robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["teleop", "robot", "--profile", "inmoov", "--seconds", "7"])
+        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
+        .args([
+            "--servo-port",
+            link.to_str().unwrap(),
+            "--reset-wait-ms",
+            "0",
+        ])
+        .args(["--secret-file", &secret])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut operator = operator(&s, port, &secret);
+    std::thread::sleep(Duration::from_secs(3));
+    operator.kill().unwrap();
+    let _ = operator.wait();
+    let out = robot.wait_with_output().unwrap();
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    // 50 frames a second for 7 s, every one inside Table 3.1's limits.
+    assert!(log.frames.len() > 200, "{} frames; {err}", log.frames.len());
+    assert_eq!((log.outside, log.bad_lines), (0, 0));
+    // The hand followed the glove (every servo off its 0° pulse), then
+    // went to the safe pose: every servo at 0°, the 0.5 ms pulse.
+    let safe: Vec<u16> = board::inmoov_limits().iter().map(|l| l.0).collect();
+    let followed = log
+        .frames
+        .iter()
+        .position(|f| f.pulses().iter().zip(&safe).all(|(p, s)| p > s))
+        .expect("never followed the glove");
+    assert!(log.frames[followed..].iter().any(|f| f.pulses() == safe));
+    assert_eq!(log.frames.last().unwrap().pulses(), safe);
+    // The board's serial timeouts run on their own thread: the deadman's
+    // loop keeps near its 1 kHz (7 000 ticks in 7 s here; 3 029 when the
+    // loop itself waited on the board's 2 ms read timeout).
+    let summary: serde_json::Value = serde_json::from_str(err.lines().last().unwrap()).unwrap();
+    let ticks = summary["summary"]["ticks"].as_u64().unwrap();
+    assert!(ticks > 4_000, "{summary}");
+    assert_eq!(
+        summary["summary"]["board"]["sent"].as_u64(),
+        Some(log.frames.len() as u64)
+    );
 }

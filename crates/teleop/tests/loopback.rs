@@ -235,6 +235,7 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
     assert_eq!(operator.link.as_ref().unwrap().name, "phalanx/link");
 }
 
+#[cfg(unix)]
 /// A secret file of the test's own, readable by its owner only.
 fn secret_file(name: &str, text: &str) -> std::path::PathBuf {
     use std::io::Write;
@@ -251,6 +252,7 @@ fn secret_file(name: &str, text: &str) -> std::path::PathBuf {
     path
 }
 
+#[cfg(unix)]
 /// Whether a target from `operator_config` reaches a robot listening with
 /// `robot_config` within `wait`.
 fn delivered(robot_config: &LinkConfig, operator_config: &LinkConfig, wait: Duration) -> bool {
@@ -273,6 +275,7 @@ fn delivered(robot_config: &LinkConfig, operator_config: &LinkConfig, wait: Dura
     got
 }
 
+#[cfg(unix)]
 #[test]
 fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
     let right = secret_file("right", "operator:correct horse battery\n");

@@ -6,12 +6,15 @@
 use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, open_bridge, status_bar};
 use crate::profile::Profile;
-use anyhow::{Context, Result, bail};
-use phalanx::io::{BridgeStats, Event, Frame, LivePipeline};
+use anyhow::{Context, Result, anyhow, bail};
+use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, ServoBridge};
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
+use serialport::SerialPort;
 use std::io::Write as _;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// Teleoperation over Zenoh: `operator` (the glove's side) and `robot`
@@ -127,6 +130,86 @@ fn config(link: &LinkArgs, listen: Vec<String>, connect: Vec<String>) -> LinkCon
         domain: link.domain,
         namespace: link.namespace.clone(),
         secret_file: link.secret_file.clone(),
+    }
+}
+
+/// The servo board on a thread of its own, so that its serial reads and
+/// writes never delay the 1 kHz deadman: the loop hands it the latest
+/// pulses every tick, the thread sends them at `--servo-hz` and keeps the
+/// board's counts.
+struct ServoThread {
+    latest: Arc<Mutex<Vec<f64>>>,
+    stats: Arc<Mutex<BridgeStats>>,
+    stop: Arc<AtomicBool>,
+    thread: std::thread::JoinHandle<Result<BridgeStats>>,
+}
+
+impl ServoThread {
+    /// Starts sending `first` (the safe pulses) to `bridge`, `hz` frames a
+    /// second.
+    fn start(mut bridge: ServoBridge<Box<dyn SerialPort>>, first: Vec<f64>, hz: u32) -> Self {
+        let latest = Arc::new(Mutex::new(first));
+        let stats = Arc::new(Mutex::new(bridge.stats()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (pulses, counts, stopped) = (latest.clone(), stats.clone(), stop.clone());
+        let period = Duration::from_secs(1) / hz;
+        let thread = std::thread::spawn(move || {
+            let mut next = Instant::now();
+            let mut frame = Vec::new();
+            while !stopped.load(Ordering::Relaxed) {
+                frame.clone_from(&*pulses.lock().map_err(|_| anyhow!("servo pulses lost"))?);
+                bridge.send(&frame)?;
+                *counts.lock().map_err(|_| anyhow!("servo counts lost"))? = bridge.stats();
+                next += period;
+                match next.checked_duration_since(Instant::now()) {
+                    Some(wait) => std::thread::sleep(wait),
+                    None => next = Instant::now(),
+                }
+            }
+            Ok(bridge.stats())
+        });
+        Self {
+            latest,
+            stats,
+            stop,
+            thread,
+        }
+    }
+
+    /// Hands over the pulses the next frame carries.
+    ///
+    /// # Errors
+    ///
+    /// The board's error once its thread has ended (unplugged, a failed
+    /// write).
+    fn hand(&mut self, pulses: &[f64]) -> Result<()> {
+        if self.thread.is_finished() {
+            self.stop.store(true, Ordering::Relaxed);
+        }
+        if self.stop.load(Ordering::Relaxed) {
+            bail!("the servo board's thread has ended");
+        }
+        let mut latest = self
+            .latest
+            .lock()
+            .map_err(|_| anyhow!("servo pulses lost"))?;
+        latest.clear();
+        latest.extend_from_slice(pulses);
+        Ok(())
+    }
+
+    /// The board's counts after the last frame sent.
+    fn stats(&self) -> BridgeStats {
+        self.stats.lock().map_or_else(|e| *e.into_inner(), |s| *s)
+    }
+
+    /// Stops the thread after its current frame; returns the final counts
+    /// or the board's error.
+    fn stop(self) -> Result<BridgeStats> {
+        self.stop.store(true, Ordering::Relaxed);
+        self.thread
+            .join()
+            .map_err(|_| anyhow!("the servo board's thread panicked"))?
     }
 }
 
@@ -256,8 +339,19 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
     let mapping = profile.mapping(args.mapping.as_deref())?;
     let joints = HandJoints::of(&mapping);
     let pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
-    let mut bridge = match &args.servo_port {
-        Some(port) => Some(open_bridge(&profile, &pipeline, port, args.reset_wait_ms)?),
+    if !(1..=1000).contains(&args.servo_hz) {
+        bail!("--servo-hz {}: 1 to 1000 frames per second", args.servo_hz);
+    }
+    let mut board = match &args.servo_port {
+        Some(port) => Some(ServoThread::start(
+            open_bridge(&profile, &pipeline, port, args.reset_wait_ms)?,
+            pipeline
+                .safe_pulses_us()
+                .iter()
+                .map(|&p| f64::from(p))
+                .collect(),
+            args.servo_hz,
+        )),
         None => None,
     };
     let link = config(&args.link, vec![args.listen.clone()], Vec::new());
@@ -273,10 +367,6 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         args.link.namespace,
         joints.names().len()
     );
-    if !(1..=1000).contains(&args.servo_hz) {
-        bail!("--servo-hz {}: 1 to 1000 frames per second", args.servo_hz);
-    }
-    let servo_every = u64::from(1000 / args.servo_hz);
     let (mut ticks, mut pulses, mut servo_pulses) = (0u64, Vec::new(), Vec::new());
     let mut stdout = std::io::stdout();
     let deadline = args.limit.deadline()?;
@@ -288,16 +378,13 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         joints.pulses_us(&command, &mut pulses)?;
         servo_pulses.clear();
         servo_pulses.extend(pulses.iter().flatten());
-        if let Some(b) = bridge.as_mut() {
-            if ticks.is_multiple_of(servo_every) {
-                b.send(&servo_pulses)?;
-            }
-            b.poll()?;
+        if let Some(b) = board.as_mut() {
+            b.hand(&servo_pulses)?;
         }
         ticks += 1;
         if ticks.is_multiple_of(20) {
-            let board = bridge.as_ref().map(|b| board_status(&b.stats()));
-            robot.report_with(wall_ns(), board.into_iter().collect())?;
+            let status = board.as_ref().map(|b| board_status(&b.stats()));
+            robot.report_with(wall_ns(), status.into_iter().collect())?;
             if args.dry_run {
                 let rad: Vec<String> = command.iter().map(|v| json_num(*v)).collect();
                 let line = format!(
@@ -318,9 +405,15 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
             None => next = Instant::now(),
         }
     }
+    let board = board.map(ServoThread::stop).transpose()?;
     let s = robot.deadman().stats();
     let summary = serde_json::json!({
         "summary": {
+            "board": board.map(|b| serde_json::json!({
+                "sent": b.sent,
+                "acknowledged": b.acknowledged,
+                "unanswered": b.unanswered,
+            })),
             "ticks": ticks,
             "state": format!("{:?}", robot.deadman().state()),
             "accepted": s.accepted,
