@@ -124,11 +124,12 @@ fn json_list(items: &[String]) -> Result<String> {
 /// Opens a peer session with `config`'s endpoints.
 ///
 /// With a [`LinkConfig::secret_file`], Zenoh's user/password
-/// authentication is on: each side answers the other's random challenge
-/// with a keyed hash of the password, so the password never crosses the
-/// link, and a peer without a matching line is refused before any message
-/// is exchanged. It authenticates; it does not encrypt (docs/teleop.md says
-/// what to add for links that leave the building).
+/// authentication is on: a listening session sends each connecting one a
+/// random challenge, answered with an HMAC of it under the password (the
+/// password never crosses the link), and refuses a peer without a
+/// matching line before any message is exchanged. It authenticates the
+/// connecting side; it does not encrypt (docs/teleop.md says what to add
+/// for links that leave the building).
 ///
 /// # Errors
 ///
