@@ -715,6 +715,41 @@ impl HandMapping {
         }))
     }
 
+    /// Commands each output directly: `targets[k]` is output `k`'s value
+    /// in its own unit (a front panel's slider per servo), through the same
+    /// limits and servo as a frame (the offset, which moves source values,
+    /// does not apply). Coupled and fixed outputs follow as they do for a
+    /// frame, whatever their target; a non-finite target gives its
+    /// output's safe value with [`Fault::NonFinite`].
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] when `targets` or `commands` does not have
+    /// one slot per output (nothing is written then).
+    pub fn command_outputs(
+        &self,
+        targets: &[f64],
+        commands: &mut [Command],
+    ) -> Result<FrameReport> {
+        self.check_slots(commands)?;
+        if targets.len() != self.outputs.len() {
+            return Err(Error::LengthMismatch {
+                what: "output targets",
+                expected: self.outputs.len(),
+                got: targets.len(),
+            });
+        }
+        let mut k = 0;
+        Ok(self.run(commands, |o| {
+            let target = targets.get(k).copied().unwrap_or(f64::NAN);
+            k += 1;
+            match o.source {
+                Source::Coupled(_) | Source::Fixed(_) => None,
+                _ => Some(Ok(target)),
+            }
+        }))
+    }
+
     /// The index of the output marked with `finger`, if any.
     pub fn finger_output(&self, finger: Finger) -> Option<usize> {
         self.outputs.iter().position(|o| o.finger == Some(finger))

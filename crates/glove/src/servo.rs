@@ -142,7 +142,9 @@ impl ServoPwm {
         } else {
             angle.0.clamp(0.0, self.range_deg)
         };
-        self.min_pulse_ms + self.slope_ms_per_deg() * a
+        // The clamp keeps rounding (2.4000000000000004 at 180°) inside.
+        (self.min_pulse_ms + self.slope_ms_per_deg() * a)
+            .clamp(self.min_pulse_ms, self.max_pulse_ms)
     }
 
     /// Duty cycle (0..1) for an angle: pulse width times frequency.

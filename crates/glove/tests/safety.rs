@@ -79,7 +79,11 @@ fn check(mapping: &HandMapping, frame: &[f64], commands: &[Command]) -> Result<(
         if let Some(s) = o.servo() {
             let p = c.pulse_ms.unwrap();
             let (min, max) = s.pwm().pulse_range_ms();
-            prop_assert!(p >= min && p <= max);
+            prop_assert!(
+                p >= min && p <= max,
+                "{}: pulse {p} ms outside [{min}, {max}] at {value}",
+                o.name()
+            );
         }
     }
     Ok(())
@@ -98,6 +102,26 @@ proptest! {
                 check(&mapping, &frame, &commands)?;
             }
         }
+    }
+
+    #[test]
+    fn output_targets_stay_inside_their_limits(targets in proptest::collection::vec(reading(), 32)) {
+        for (_, mapping, _) in presets() {
+            let n = mapping.outputs().len();
+            let mut commands = vec![Command::default(); n];
+            mapping.command_outputs(&targets[..n], &mut commands).unwrap();
+            check(&mapping, &targets, &commands)?;
+            for ((o, c), t) in mapping.outputs().iter().zip(&commands).zip(&targets) {
+                let (lo, hi) = o.limits().electrical();
+                let free = !matches!(o.source(), phalanx_glove::Source::Coupled(_) | phalanx_glove::Source::Fixed(_));
+                if free && t.is_finite() && (lo..=hi).contains(t) {
+                    prop_assert!((c.value_in(o.unit()) - t).abs() < 1e-12, "{}: {} for target {t}", o.name(), c.value_in(o.unit()));
+                }
+            }
+        }
+        let mapping = presets::inmoov::mapping();
+        let mut commands = vec![Command::default(); 5];
+        prop_assert!(mapping.command_outputs(&targets[..4], &mut commands).is_err());
     }
 }
 
