@@ -1,0 +1,64 @@
+//! The hand the page draws in 3-D: each finger a planar chain of TELESAR
+//! V's finger (`CoupledPlanarFinger::telesar`, 001_7bacaab08d08830a.txt),
+//! its bases across the palm from the same preset, bent by the commands.
+//!
+//! A finger bends by the mean fraction of its outputs' electrical ranges
+//! (low end open, high end closed): the knuckle over its range of flexion,
+//! the middle joint over its own, the last joint coupled to it. It shows
+//! whether a calibration opens and closes each finger before a robot is
+//! connected; it is not any hand's exact geometry.
+
+use crate::console::Console;
+use phalanx_kinematics::planar::CoupledPlanarFinger;
+use phalanx_kinematics::presets::telesar;
+use phalanx_math::Finger;
+
+/// Points per finger: its base and the ends of its three phalanges.
+pub const POINTS_PER_FINGER: usize = 4;
+
+/// How far the finger bases sit from the wrist, metres.
+const PALM_LENGTH: f64 = 0.085;
+
+/// Finger joints of `console`'s commands into `points`, thumb first, in
+/// the hand frame: x across the palm towards the little finger, y from the
+/// wrist along the fingers, z out of the palm (fingers bend towards +z).
+pub fn fill(console: &Console, points: &mut Vec<[f64; 3]>) {
+    let finger = CoupledPlanarFinger::telesar();
+    let lengths = finger.lengths();
+    let [(_, mcp_max), (_, pip_max)] = finger.limits();
+    let mapping = console.pipeline().mapping();
+    points.clear();
+    for f in Finger::ALL {
+        let (mut sum, mut n) = (0.0, 0u32);
+        for (o, c) in mapping.outputs().iter().zip(console.commands()) {
+            let (lo, hi) = o.limits().electrical();
+            if o.finger() == Some(f) && hi > lo {
+                sum += ((c.value_in(o.unit()) - lo) / (hi - lo)).clamp(0.0, 1.0);
+                n += 1;
+            }
+        }
+        let bend = if n > 0 { sum / f64::from(n) } else { 0.0 };
+        let angles = [
+            bend * mcp_max,
+            bend * pip_max,
+            bend * pip_max * finger.coupling(),
+        ];
+        // The thumb leaves the palm's side, turned 50° towards the index.
+        let (base, turn) = match f {
+            Finger::Thumb => ([-0.035, 0.025, 0.0], 50f64.to_radians()),
+            _ => ([telesar::base_of(f).z, PALM_LENGTH, 0.0], 0.0),
+        };
+        let (mut p, mut pitch) = (base, 0.0_f64);
+        points.push(p);
+        for (len, q) in lengths.iter().zip(angles) {
+            pitch += q;
+            let along = len * pitch.cos();
+            p = [
+                p[0] + along * turn.sin(),
+                p[1] + along * turn.cos(),
+                p[2] + len * pitch.sin(),
+            ];
+            points.push(p);
+        }
+    }
+}

@@ -1,0 +1,215 @@
+//! What the page is sent: a hello describing the hand once, then a
+//! snapshot per screen update. Numbers that are not finite are sent as
+//! `null` (JSON has no NaN).
+
+use crate::calibration::FlowView;
+use crate::console::{Console, GloveLink, Mode};
+use crate::skeleton;
+use phalanx_glove::{Fault, Source};
+use phalanx_math::{AngleUnit, Clamp};
+use serde::Serialize;
+
+/// One output as the page draws it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OutputView {
+    /// Its name.
+    pub name: String,
+    /// `deg` or `rad`.
+    pub unit: &'static str,
+    /// Electrical limits, in its unit.
+    pub lo: f64,
+    /// Electrical limits, in its unit.
+    pub hi: f64,
+    /// Its safe value.
+    pub safe: f64,
+    /// Whether it has a slider (it follows no other output).
+    pub free: bool,
+    /// Its finger, if it drives one.
+    pub finger: Option<&'static str>,
+    /// Its servo's pulse limits, µs.
+    pub pulse_us: Option<(u16, u16)>,
+}
+
+/// The first message to a page: the hand, its modes and its profiles.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Hello {
+    /// Always `hello`.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// The profile's title.
+    pub title: String,
+    /// The glove's channels.
+    pub channels: Vec<String>,
+    /// The outputs, in command order.
+    pub outputs: Vec<OutputView>,
+    /// The knowledge base's objects.
+    pub objects: Vec<String>,
+    /// The saved profiles.
+    pub profiles: Vec<String>,
+    /// Points per finger in the snapshots' skeleton.
+    pub skeleton_points: usize,
+}
+
+impl Hello {
+    /// The hello of `console`, titled `title`.
+    pub fn new(console: &Console, title: &str) -> Self {
+        let pipeline = console.pipeline();
+        let mut limits = pipeline.pulse_limits_us().iter();
+        let outputs = pipeline
+            .mapping()
+            .outputs()
+            .iter()
+            .map(|o| {
+                let (lo, hi) = o.limits().electrical();
+                OutputView {
+                    name: o.name().to_string(),
+                    unit: unit_name(o.unit()),
+                    lo,
+                    hi,
+                    safe: o.safe(),
+                    free: !matches!(o.source(), Source::Coupled(_) | Source::Fixed(_)),
+                    finger: o.finger().map(|f| f.name()),
+                    pulse_us: o.servo().and_then(|_| limits.next().copied()),
+                }
+            })
+            .collect();
+        Self {
+            kind: "hello",
+            title: title.to_string(),
+            channels: console.channels().to_vec(),
+            outputs,
+            objects: console.objects().into_iter().map(String::from).collect(),
+            profiles: console.store().map(|s| s.list()).unwrap_or_default(),
+            skeleton_points: skeleton::POINTS_PER_FINGER,
+        }
+    }
+}
+
+/// The console's state for one screen update.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Snapshot {
+    /// Always `frame`.
+    #[serde(rename = "type")]
+    pub kind: &'static str,
+    /// Counts up by one per snapshot.
+    pub seq: u64,
+    /// Glove frames so far.
+    pub frames: u64,
+    /// The glove's link.
+    pub glove: GloveLink,
+    /// The mode.
+    pub mode: Mode,
+    /// Whether the emergency stop holds the hand.
+    pub estop: bool,
+    /// Whether a hand-over is under way.
+    pub handover: bool,
+    /// The network mode's object.
+    pub object: Option<String>,
+    /// The last frame's channel values.
+    pub raw: Vec<f64>,
+    /// Each channel through the calibration, 0 (open) to 1 (bent); `null`
+    /// without a calibration or for a refused reading.
+    pub calibrated: Vec<f64>,
+    /// The glove mapping's fault per output (`missing`, `non_finite`,
+    /// `rejected`), shown in every mode.
+    pub glove_faults: Vec<Option<&'static str>>,
+    /// The commanded value per output, in its unit.
+    pub values: Vec<f64>,
+    /// Whether the limits changed each command.
+    pub clamped: Vec<bool>,
+    /// Pulses per servo output, µs.
+    pub pulse_us: Vec<f64>,
+    /// Finger joints, metres in the hand frame, [`skeleton::POINTS_PER_FINGER`]
+    /// per finger, thumb first.
+    pub skeleton: Vec<[f64; 3]>,
+    /// The calibration flow, while it runs.
+    pub calibration: Option<FlowView>,
+    /// Glove frames per second, as the server measured them.
+    pub rate_hz: f64,
+    /// The pipeline's cost per frame, µs (median of the last second).
+    pub cost_us: f64,
+}
+
+impl Default for Snapshot {
+    fn default() -> Self {
+        Self {
+            kind: "frame",
+            seq: 0,
+            frames: 0,
+            glove: GloveLink::Waiting,
+            mode: Mode::Glove,
+            estop: false,
+            handover: false,
+            object: None,
+            raw: Vec::new(),
+            calibrated: Vec::new(),
+            glove_faults: Vec::new(),
+            values: Vec::new(),
+            clamped: Vec::new(),
+            pulse_us: Vec::new(),
+            skeleton: Vec::new(),
+            calibration: None,
+            rate_hz: 0.0,
+            cost_us: 0.0,
+        }
+    }
+}
+
+impl Snapshot {
+    /// Copies `console`'s state in, reusing this snapshot's buffers (no
+    /// allocation once they have their size, but while calibrating).
+    pub fn update(&mut self, console: &Console) {
+        self.seq += 1;
+        self.frames = console.frames();
+        self.glove = console.glove();
+        self.mode = console.mode();
+        self.estop = console.estop();
+        self.handover = console.handing_over();
+        if self.object.as_deref() != console.object() {
+            self.object = console.object().map(String::from);
+        }
+        let pipeline = console.pipeline();
+        let mapping = pipeline.mapping();
+        self.raw.clear();
+        self.raw.extend_from_slice(console.raw());
+        self.calibrated.clear();
+        self.calibrated.extend(console.raw().iter().enumerate().map(|(c, &v)| {
+            mapping
+                .calibration()
+                .and_then(|cal| cal.channels().get(c))
+                .and_then(|ch| ch.normalise(v).ok())
+                .map_or(f64::NAN, |n| n.value)
+        }));
+        self.glove_faults.clear();
+        self.glove_faults
+            .extend(pipeline.commands().iter().map(|c| c.fault.map(fault_name)));
+        self.values.clear();
+        self.clamped.clear();
+        for (c, o) in console.commands().iter().zip(mapping.outputs()) {
+            self.values.push(c.value_in(o.unit()));
+            self.clamped.push(c.clamp != Clamp::None);
+        }
+        self.pulse_us.clear();
+        self.pulse_us.extend_from_slice(console.pulses_us());
+        skeleton::fill(console, &mut self.skeleton);
+        self.calibration = match console.calibration().step() {
+            crate::calibration::Step::Idle => None,
+            _ => Some(console.calibration().view()),
+        };
+    }
+}
+
+fn unit_name(unit: AngleUnit) -> &'static str {
+    match unit {
+        AngleUnit::Deg => "deg",
+        AngleUnit::Rad => "rad",
+    }
+}
+
+fn fault_name(fault: Fault) -> &'static str {
+    match fault {
+        Fault::Missing => "missing",
+        Fault::NonFinite => "non_finite",
+        Fault::Rejected => "rejected",
+    }
+}
