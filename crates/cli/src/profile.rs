@@ -377,14 +377,6 @@ pub(crate) fn set_linear_bounds(
     }
 }
 
-/// The channel an output reads, for outputs driven by one channel.
-pub(crate) fn output_channel(mapping: &HandMapping, k: usize) -> Option<usize> {
-    match mapping.outputs().get(k)?.source() {
-        Source::Channel { channel, .. } => Some(*channel),
-        _ => None,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -127,9 +127,9 @@ pub fn apply_ranges(
         };
         let (flat, bent) = l.bounds();
         let span = (bent - flat).abs();
-        let (lo, hi) = recorded.range(*channel).ok_or_else(|| {
-            refused(format!("channel {:?} never read a value", name(*channel)))
-        })?;
+        let (lo, hi) = recorded
+            .range(*channel)
+            .ok_or_else(|| refused(format!("channel {:?} never read a value", name(*channel))))?;
         // The sensor must sweep a twentieth of the preset's span at least.
         let moved = hi - lo;
         if moved.is_nan() || moved < 0.05 * span {
@@ -392,7 +392,10 @@ impl CalibrationFlow {
                 }
             }
             (Review, Action::Confirm) => {
-                let fit = self.candidate.as_ref().is_some_and(|m| m.calibration().is_some());
+                let fit = self
+                    .candidate
+                    .as_ref()
+                    .is_some_and(|m| m.calibration().is_some());
                 self.step = if fit && !self.ok_angles.is_empty() {
                     self.start_pose(OpenPose);
                     OpenPose
@@ -479,12 +482,18 @@ impl CalibrationFlow {
                 self.recorder.frames(),
             ),
             Step::Review => ("keep these ranges, or redo them", 0),
-            Step::OpenPose => ("hold your hand open, fingers straight; then Stop", self.pose_frames),
+            Step::OpenPose => (
+                "hold your hand open, fingers straight; then Stop",
+                self.pose_frames,
+            ),
             Step::OkPose => (
                 "make the OK sign: thumb and index tips touching, the other fingers along the index; then Stop",
                 self.pose_frames,
             ),
-            Step::Done => ("calibrated: the hand uses it; Save keeps it as a profile", 0),
+            Step::Done => (
+                "calibrated: the hand uses it; Save keeps it as a profile",
+                0,
+            ),
         };
         let ranges = if self.step == Step::Ranges {
             (0..self.names.len())

@@ -322,7 +322,11 @@ impl Console {
         if self.estop {
             return &self.commands;
         }
-        let dt = if dt_s > 0.0 { dt_s.min(MAX_TICK_S) } else { 0.0 };
+        let dt = if dt_s > 0.0 {
+            dt_s.min(MAX_TICK_S)
+        } else {
+            0.0
+        };
         let mapping = self.pipeline.mapping();
         let glove = self.pipeline.commands();
         if !self.handover && self.mode == Mode::Glove {
@@ -358,7 +362,12 @@ impl Console {
             // One slot per output on both sides: cannot fail.
             let _ = mapping.command_outputs(&self.values, &mut self.commands);
         }
-        for ((v, c), o) in self.values.iter_mut().zip(&self.commands).zip(mapping.outputs()) {
+        for ((v, c), o) in self
+            .values
+            .iter_mut()
+            .zip(&self.commands)
+            .zip(mapping.outputs())
+        {
             *v = c.value_in(o.unit());
         }
         self.update_pulses();
@@ -393,7 +402,10 @@ impl Console {
                     self.handover = true;
                 }
                 self.estop = *engaged;
-                ok(format!("emergency stop {}", if *engaged { "engaged" } else { "released" }))
+                ok(format!(
+                    "emergency stop {}",
+                    if *engaged { "engaged" } else { "released" }
+                ))
             }
             Request::Mode { mode } => {
                 if *mode == Mode::Network && self.object.is_none() {
@@ -428,7 +440,10 @@ impl Console {
                 ok(format!("calibration {action:?}"))
             }
             Request::Save { name } => {
-                let store = self.store.as_ref().ok_or_else(|| refused("no profile folder"))?;
+                let store = self
+                    .store
+                    .as_ref()
+                    .ok_or_else(|| refused("no profile folder"))?;
                 let path = store.save(name, self.pipeline.mapping())?;
                 Ok(Reply::Saved {
                     name: name.clone(),
@@ -436,7 +451,10 @@ impl Console {
                 })
             }
             Request::Load { name } => {
-                let store = self.store.as_ref().ok_or_else(|| refused("no profile folder"))?;
+                let store = self
+                    .store
+                    .as_ref()
+                    .ok_or_else(|| refused("no profile folder"))?;
                 let mapping = store.load(name)?;
                 self.replace_mapping(mapping)?;
                 ok(format!("profile {name} loaded"))
@@ -485,7 +503,12 @@ impl Console {
         let mapping = self.pipeline.mapping();
         let mut commands = self.commands.clone();
         mapping.command_fingers(&prediction.angles, &mut commands)?;
-        for ((t, c), o) in self.network.iter_mut().zip(&commands).zip(mapping.outputs()) {
+        for ((t, c), o) in self
+            .network
+            .iter_mut()
+            .zip(&commands)
+            .zip(mapping.outputs())
+        {
             *t = c.value_in(o.unit());
         }
         self.object = Some(record.label.clone());

@@ -25,9 +25,8 @@ impl ProfileStore {
     /// A folder that cannot be made.
     pub fn open(folder: impl Into<PathBuf>) -> Result<Self> {
         let folder = folder.into();
-        std::fs::create_dir_all(&folder).map_err(|e| {
-            refused(format!("profile folder {}: {e}", folder.display()))
-        })?;
+        std::fs::create_dir_all(&folder)
+            .map_err(|e| refused(format!("profile folder {}: {e}", folder.display())))?;
         Ok(Self { folder })
     }
 

@@ -173,13 +173,14 @@ impl Snapshot {
         self.raw.clear();
         self.raw.extend_from_slice(console.raw());
         self.calibrated.clear();
-        self.calibrated.extend(console.raw().iter().enumerate().map(|(c, &v)| {
-            mapping
-                .calibration()
-                .and_then(|cal| cal.channels().get(c))
-                .and_then(|ch| ch.normalise(v).ok())
-                .map_or(f64::NAN, |n| n.value)
-        }));
+        self.calibrated
+            .extend(console.raw().iter().enumerate().map(|(c, &v)| {
+                mapping
+                    .calibration()
+                    .and_then(|cal| cal.channels().get(c))
+                    .and_then(|ch| ch.normalise(v).ok())
+                    .map_or(f64::NAN, |n| n.value)
+            }));
         self.glove_faults.clear();
         self.glove_faults
             .extend(pipeline.commands().iter().map(|c| c.fault.map(fault_name)));

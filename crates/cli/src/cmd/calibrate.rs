@@ -4,11 +4,12 @@
 //! model (section 3.3), written out as a calibrated hand mapping.
 
 use super::SourceArgs;
-use crate::profile::{Profile, output_channel, output_index};
+use crate::profile::{Profile, output_index};
 use anyhow::{Context, Result, anyhow, bail};
-use phalanx::glove::{ArcsinBend, BendModel, HandMapping, Source};
+use phalanx::glove::{BendModel, HandMapping, Source};
 use phalanx::io::{Event, Frame, GloveSource};
-use phalanx::math::{AngleUnit, Persist};
+use phalanx::math::Persist;
+use phalanx_console::calibration::{PoseRecorder, Range, RangeRecorder, apply_ranges, ok_sign_fit};
 use std::io::BufRead;
 use std::time::Duration;
 
@@ -46,14 +47,6 @@ pub(crate) struct Args {
     /// Accept each step without asking (scripts, replayed sessions).
     #[arg(long)]
     yes: bool,
-}
-
-/// A channel's range in a calibration round.
-#[derive(Debug, Clone)]
-struct Range {
-    channel: String,
-    min: f64,
-    max: f64,
 }
 
 /// Asks the operator on stderr and reads the answer from stdin.
@@ -131,8 +124,9 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             "step 1 (round {round}): open your hand fully and make a fist, a few times, for {} s",
             args.seconds
         ))?;
-        let stage = frames.collect(args.settle_seconds, args.seconds)?;
-        match min_max(&mut mapping, &stage, profile.glove.channels.as_slice()) {
+        let mut recorder = RangeRecorder::new(profile.glove.channels.len());
+        frames.collect(args.settle_seconds, args.seconds, |f| recorder.record(f))?;
+        match apply_ranges(&mut mapping, &recorder, &profile.glove.channels) {
             Ok(r) => {
                 print_ranges(&r);
                 if prompt.confirm()? {
@@ -150,11 +144,18 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let mut fits = Vec::new();
     if !args.no_ok_sign && !ok_angles.is_empty() {
         prompt.wait("step 2: hold your hand open, fingers straight")?;
-        let open = frames.collect(args.settle_seconds, args.pose_seconds)?;
+        let n = profile.glove.channels.len();
+        let mut open = PoseRecorder::new(n);
+        frames.collect(args.settle_seconds, args.pose_seconds, |f| {
+            open.record(&mapping, f)
+        })?;
         prompt.wait(
             "step 3: make the OK sign: thumb and index tips touching in a circle, the other fingers along the index",
         )?;
-        let ok = frames.collect(args.settle_seconds, args.pose_seconds)?;
+        let mut ok = PoseRecorder::new(n);
+        frames.collect(args.settle_seconds, args.pose_seconds, |f| {
+            ok.record(&mapping, f)
+        })?;
         fits = ok_sign_fit(&mut mapping, &ok_angles, &open, &ok)?;
         for (name, a, b) in &fits {
             eprintln!("OK-sign fit of {name}: A = {a:.4}, B = {b:.4}");
@@ -199,10 +200,16 @@ struct Frames<'a> {
 const MAX_EVENTS: usize = 600_000;
 
 impl Frames<'_> {
-    /// Skips `settle` seconds of frames, then collects `seconds` of them.
-    fn collect(&mut self, settle: f64, seconds: f64) -> Result<Vec<Vec<f64>>> {
+    /// Skips `settle` seconds of frames, then gives `seconds` of them to
+    /// `sink`; returns how many.
+    fn collect(
+        &mut self,
+        settle: f64,
+        seconds: f64,
+        mut sink: impl FnMut(&[f64]),
+    ) -> Result<usize> {
         let mut start = None;
-        let mut out = Vec::new();
+        let mut count = 0;
         for _ in 0..MAX_EVENTS {
             match self.source.next_event(&mut self.frame)? {
                 Event::Frame => {}
@@ -219,89 +226,17 @@ impl Frames<'_> {
             if since < Duration::from_secs_f64(settle) {
                 continue;
             }
-            out.push(self.frame.values.clone());
+            sink(&self.frame.values);
+            count += 1;
             if since >= Duration::from_secs_f64(settle + seconds) {
                 break;
             }
         }
-        if out.is_empty() {
+        if count == 0 {
             bail!("no glove frames arrived: check the port, baud rate and profile");
         }
-        Ok(out)
+        Ok(count)
     }
-}
-
-/// Applies the min/max of `stage` to the mapping: as its calibration
-/// (TELESAR's Eq. (1)), or as the flat and bent bounds of its linear
-/// models (the InMoov's Eq. (3.5)).
-fn min_max(mapping: &mut HandMapping, stage: &[Vec<f64>], names: &[String]) -> Result<Vec<Range>> {
-    if let Some(cal) = mapping.calibration() {
-        let mut session = cal.recalibrate();
-        for f in stage {
-            // Frames with a NaN (a value the line lacked) are not ranges.
-            let _ = session.record(f);
-        }
-        let cal = session.confirm()?;
-        let ranges = cal
-            .channels()
-            .iter()
-            .map(|c| Range {
-                channel: c.channel().to_string(),
-                min: c.raw_range().0,
-                max: c.raw_range().1,
-            })
-            .collect();
-        mapping.set_calibration(Some(cal))?;
-        return Ok(ranges);
-    }
-    let mut ranges = Vec::new();
-    let mut updates = Vec::new();
-    for (k, o) in mapping.outputs().iter().enumerate() {
-        let Source::Channel {
-            channel,
-            model: BendModel::Linear(l),
-        } = o.source()
-        else {
-            continue;
-        };
-        let values = stage
-            .iter()
-            .filter_map(|f| f.get(*channel))
-            .filter(|v| v.is_finite());
-        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-        let (flat, bent) = l.bounds();
-        let name = names
-            .get(*channel)
-            .cloned()
-            .unwrap_or_else(|| format!("channel {channel}"));
-        // The sensor must sweep a twentieth of the preset's span at least.
-        let moved = hi - lo;
-        if moved.is_nan() || moved < 0.05 * (bent - flat).abs() {
-            bail!(
-                "channel {name:?} moved over {moved} only, less than a twentieth of its expected span {}",
-                (bent - flat).abs()
-            );
-        }
-        updates.push((k, if flat < bent { (lo, hi) } else { (hi, lo) }));
-        ranges.push(Range {
-            channel: name,
-            min: lo,
-            max: hi,
-        });
-    }
-    if updates.is_empty() {
-        bail!(
-            "this hand has no calibrated channels (a learned mapping reads raw readings: retrain it instead)"
-        );
-    }
-    for (k, (flat, bent)) in updates {
-        if let Some(BendModel::Linear(l)) = mapping.model_mut(k) {
-            l.set_bounds(flat, bent)?;
-        }
-    }
-    Ok(ranges)
 }
 
 fn print_ranges(ranges: &[Range]) {
@@ -351,55 +286,4 @@ fn ok_sign_angles(
             }
         })
         .collect()
-}
-
-/// Fits A and B of Eq. (4) for each output from the open pose (0) and the
-/// OK sign; returns (output, A, B).
-fn ok_sign_fit(
-    mapping: &mut HandMapping,
-    angles: &[(usize, f64)],
-    open: &[Vec<f64>],
-    ok: &[Vec<f64>],
-) -> Result<Vec<(String, f64, f64)>> {
-    let cal = mapping
-        .calibration()
-        .ok_or_else(|| anyhow!("the OK-sign fit needs a min/max calibration"))?
-        .clone();
-    let mean_normalised = |frames: &[Vec<f64>], channel: usize| -> Result<f64> {
-        let c = &cal.channels()[channel];
-        let values: Vec<f64> = frames
-            .iter()
-            .filter_map(|f| f.get(channel))
-            .filter_map(|&v| c.normalise(v).ok())
-            .map(|n| n.value)
-            .collect();
-        if values.is_empty() {
-            bail!("no valid reading of {} in the pose", c.channel());
-        }
-        Ok(values.iter().sum::<f64>() / values.len() as f64)
-    };
-    let mut fits = Vec::new();
-    for &(k, deg) in angles {
-        let channel = output_channel(mapping, k)
-            .filter(|&c| c < cal.channels().len())
-            .ok_or_else(|| anyhow!("output {k} reads no calibrated channel"))?;
-        let o = &mapping.outputs()[k];
-        let name = o.name().to_string();
-        let angle = AngleUnit::Deg.convert(deg, o.unit());
-        let (n_open, n_ok) = (
-            mean_normalised(open, channel)?,
-            mean_normalised(ok, channel)?,
-        );
-        let fit = ArcsinBend::fit(&[(n_open, 0.0), (n_ok, angle)])
-            .with_context(|| format!("OK-sign fit of {name} (open {n_open:.3}, OK {n_ok:.3})"))?;
-        if let Some(model) = mapping.model_mut(k) {
-            let policy = match model {
-                BendModel::Arcsin(old) => old.policy(),
-                _ => fit.policy(),
-            };
-            *model = BendModel::Arcsin(fit.with_policy(policy));
-        }
-        fits.push((name, fit.a(), fit.b()));
-    }
-    Ok(fits)
 }
