@@ -44,6 +44,9 @@ pub const HANDOVER_RANGE_S: (f64, f64) = (0.05, 60.0);
 /// does not turn into a jump.
 pub const MAX_TICK_S: f64 = 0.1;
 
+/// The most neighbours of the grasp prediction.
+pub const MAX_NEIGHBOURS: usize = 64;
+
 /// How the console hands over.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
@@ -124,7 +127,8 @@ impl Console {
     ///
     /// # Errors
     ///
-    /// Settings outside [`HANDOVER_RANGE_S`] or without neighbours.
+    /// Settings outside [`HANDOVER_RANGE_S`], or neighbours outside 1 to
+    /// [`MAX_NEIGHBOURS`].
     pub fn new(
         mut pipeline: LivePipeline,
         ok_angles: Vec<(usize, f64)>,
@@ -138,8 +142,12 @@ impl Console {
                 allowed: format!("seconds in [{lo}, {hi}]"),
             });
         }
-        if settings.neighbours == 0 {
-            return Err(refused("the grasp prediction needs one neighbour at least"));
+        if !(1..=MAX_NEIGHBOURS).contains(&settings.neighbours) {
+            return Err(Error::OutOfRange {
+                what: "neighbours".into(),
+                value: settings.neighbours as f64,
+                allowed: format!("1 to {MAX_NEIGHBOURS}"),
+            });
         }
         let channels = pipeline.format().channels().to_vec();
         let raw = vec![f64::NAN; channels.len()];

@@ -26,7 +26,9 @@ mod store;
 mod view;
 
 pub use calibration::{Action, CalibrationFlow, FlowView, Step};
-pub use console::{Console, GloveLink, HANDOVER_RANGE_S, MAX_TICK_S, Mode, Reply, Settings};
+pub use console::{
+    Console, GloveLink, HANDOVER_RANGE_S, MAX_NEIGHBOURS, MAX_TICK_S, Mode, Reply, Settings,
+};
 pub use error::{Error, Result};
 pub use message::{MAX_MESSAGE_BYTES, MAX_NAME_CHARS, Request, check_name};
 pub use store::{MAX_PROFILES, ProfileStore};
