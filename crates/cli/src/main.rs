@@ -50,6 +50,8 @@ enum Command {
     Ik(cmd::kinematics::IkArgs),
     #[cfg(feature = "teleop")]
     Teleop(cmd::teleop::Args),
+    #[cfg(feature = "console")]
+    Serve(cmd::serve::Args),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +70,8 @@ fn main() -> ExitCode {
         Command::Ik(a) => cmd::kinematics::ik(&a, json),
         #[cfg(feature = "teleop")]
         Command::Teleop(a) => cmd::teleop::run(&a, json),
+        #[cfg(feature = "console")]
+        Command::Serve(a) => cmd::serve::run(&a, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,7 +3,7 @@
 //! papers' set-ups ship built in and under `profiles/`.
 
 use anyhow::{Context, Result, anyhow, bail};
-use phalanx::glove::{BendModel, HandMapping, Source};
+use phalanx::glove::{BendModel, HandMapping};
 use phalanx::io::wire::{AnalogMax, Delimited};
 use phalanx::io::{GloveFormat, SerialSettings};
 use phalanx::learn::Regressor;

@@ -110,6 +110,67 @@ impl SimulatedGlove {
     }
 }
 
+/// The simulated glove as a [`GloveSource`] inside the process, at `rate`
+/// frames per second of the wall clock (`phalanx serve --simulate`).
+#[cfg(feature = "console")]
+#[derive(Debug)]
+pub(crate) struct SimulatedSource {
+    glove: SimulatedGlove,
+    rate: f64,
+    started: Instant,
+    stats: phalanx::io::Stats,
+}
+
+#[cfg(feature = "console")]
+impl SimulatedSource {
+    /// The glove at `rate` frames per second, in (0, 10 000].
+    pub(crate) fn new(glove: SimulatedGlove, rate: f64) -> Result<Self> {
+        if !(rate.is_finite() && rate > 0.0 && rate <= 10_000.0) {
+            bail!("--rate {rate}: frames per second in (0, 10000]");
+        }
+        Ok(Self {
+            glove,
+            rate,
+            started: Instant::now(),
+            stats: phalanx::io::Stats::default(),
+        })
+    }
+}
+
+#[cfg(feature = "console")]
+impl phalanx::io::GloveSource for SimulatedSource {
+    fn channels(&self) -> &[String] {
+        self.glove.format().channels()
+    }
+
+    /// The next frame when it is due; `Idle` after 5 ms of waiting for it.
+    fn next_event(
+        &mut self,
+        frame: &mut phalanx::io::Frame,
+    ) -> phalanx::io::Result<phalanx::io::Event> {
+        let t = self.stats.frames as f64 / self.rate;
+        let due = self.started + Duration::from_secs_f64(t);
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep((due - now).min(Duration::from_millis(5)));
+            if due > Instant::now() {
+                return Ok(phalanx::io::Event::Idle);
+            }
+        }
+        frame
+            .values
+            .resize(self.glove.format().channels().len(), 0.0);
+        self.glove.values_at(t, &mut frame.values);
+        frame.time = Duration::from_secs_f64(t);
+        self.stats.frames += 1;
+        Ok(phalanx::io::Event::Frame)
+    }
+
+    fn stats(&self) -> phalanx::io::Stats {
+        self.stats
+    }
+}
+
 /// Runs `phalanx simulate-glove`.
 pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 10_000.0) {

@@ -5,7 +5,7 @@
 use crate::calibration::FlowView;
 use crate::console::{Console, GloveLink, Mode};
 use crate::skeleton;
-use phalanx_glove::{Fault, Source};
+use phalanx_glove::{BendModel, Fault, HandMapping, Source};
 use phalanx_math::{AngleUnit, Clamp};
 use serde::Serialize;
 
@@ -107,8 +107,9 @@ pub struct Snapshot {
     pub object: Option<String>,
     /// The last frame's channel values.
     pub raw: Vec<f64>,
-    /// Each channel through the calibration, 0 (open) to 1 (bent); `null`
-    /// without a calibration or for a refused reading.
+    /// Each channel from 0 (open) to 1 (bent): through the calibration, or
+    /// the bounds of the linear model that reads it; `null` for a refused
+    /// reading or a channel neither reads.
     pub calibrated: Vec<f64>,
     /// The glove mapping's fault per output (`missing`, `non_finite`,
     /// `rejected`), shown in every mode.
@@ -173,14 +174,13 @@ impl Snapshot {
         self.raw.clear();
         self.raw.extend_from_slice(console.raw());
         self.calibrated.clear();
-        self.calibrated
-            .extend(console.raw().iter().enumerate().map(|(c, &v)| {
-                mapping
-                    .calibration()
-                    .and_then(|cal| cal.channels().get(c))
-                    .and_then(|ch| ch.normalise(v).ok())
-                    .map_or(f64::NAN, |n| n.value)
-            }));
+        self.calibrated.extend(
+            console
+                .raw()
+                .iter()
+                .enumerate()
+                .map(|(c, &v)| calibrated(mapping, c, v)),
+        );
         self.glove_faults.clear();
         self.glove_faults
             .extend(pipeline.commands().iter().map(|c| c.fault.map(fault_name)));
@@ -198,6 +198,33 @@ impl Snapshot {
             _ => Some(console.calibration().view()),
         };
     }
+}
+
+/// Channel `c`'s reading `v` from open (0) to bent (1): through the
+/// mapping's calibration, or the bounds of the linear model reading it.
+fn calibrated(mapping: &HandMapping, c: usize, v: f64) -> f64 {
+    if let Some(cal) = mapping.calibration() {
+        return cal
+            .channels()
+            .get(c)
+            .and_then(|ch| ch.normalise(v).ok())
+            .map_or(f64::NAN, |n| n.value);
+    }
+    mapping
+        .outputs()
+        .iter()
+        .find_map(|o| match o.source() {
+            Source::Channel {
+                channel,
+                model: BendModel::Linear(l),
+            } if *channel == c => {
+                let (flat, bent) = l.bounds();
+                Some((v - flat) / (bent - flat))
+            }
+            _ => None,
+        })
+        .filter(|x| x.is_finite())
+        .unwrap_or(f64::NAN)
 }
 
 fn unit_name(unit: AngleUnit) -> &'static str {

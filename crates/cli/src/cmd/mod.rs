@@ -7,6 +7,8 @@ pub(crate) mod kinematics;
 pub(crate) mod map;
 pub(crate) mod ports;
 pub(crate) mod record;
+#[cfg(feature = "console")]
+pub(crate) mod serve;
 #[cfg(feature = "teleop")]
 pub(crate) mod teleop;
 pub(crate) mod train;
@@ -38,7 +40,7 @@ pub(crate) struct SourceArgs {
 
 impl SourceArgs {
     /// Opens the source for `glove`.
-    pub(crate) fn open(&self, glove: &GloveSection) -> Result<Box<dyn GloveSource>> {
+    pub(crate) fn open(&self, glove: &GloveSection) -> Result<Box<dyn GloveSource + Send>> {
         let format = glove.format()?;
         match (&self.port, &self.replay) {
             (Some(port), None) => {
