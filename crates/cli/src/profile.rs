@@ -380,6 +380,7 @@ pub(crate) fn set_linear_bounds(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use phalanx::glove::Source;
 
     #[test]
     fn every_built_in_profile_loads_its_glove_and_hand() {

@@ -50,9 +50,11 @@ pub const MAX_NEIGHBOURS: usize = 64;
 /// How the console hands over.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
-    /// Seconds an output takes to cross its whole electrical range while
-    /// handing over (after a mode switch, a new slider value or object, a
-    /// new calibration, the emergency stop's release).
+    /// Seconds a hand-over takes: after a mode switch, a new slider value
+    /// or object, a new calibration or the emergency stop's release, the
+    /// commands move from where they were to the new targets over this
+    /// time (a linear blend), so no output moves faster than its whole
+    /// range in this time plus the new source's own motion.
     pub handover_s: f64,
     /// Neighbours of the knowledge base's grasp prediction.
     pub neighbours: usize,
@@ -98,7 +100,10 @@ pub struct Console {
     channels: Vec<String>,
     mode: Mode,
     estop: bool,
-    handover: bool,
+    /// The hand-over's progress, 0 to 1, while one runs.
+    handover: Option<f64>,
+    /// The commanded values when the hand-over began.
+    from: Vec<f64>,
     manual: Vec<f64>,
     network: Vec<f64>,
     object: Option<String>,
@@ -106,7 +111,6 @@ pub struct Console {
     values: Vec<f64>,
     commands: Vec<Command>,
     targets: Vec<f64>,
-    spans: Vec<f64>,
     free: Vec<bool>,
     servos: Vec<usize>,
     pulses_us: Vec<f64>,
@@ -163,14 +167,6 @@ impl Console {
             .iter()
             .map(|o| !matches!(o.source(), Source::Coupled(_) | Source::Fixed(_)))
             .collect();
-        let spans = mapping
-            .outputs()
-            .iter()
-            .map(|o| {
-                let (lo, hi) = o.limits().electrical();
-                hi - lo
-            })
-            .collect();
         let servos: Vec<usize> = (0..n)
             .filter(|&k| mapping.outputs()[k].servo().is_some())
             .collect();
@@ -183,14 +179,14 @@ impl Console {
             network: safe,
             targets: vec![0.0; n],
             commands,
-            spans,
             free,
             channels,
             pipeline,
             settings,
             mode: Mode::Glove,
             estop: false,
-            handover: false,
+            handover: None,
+            from: vec![0.0; n],
             object: None,
             kb: None,
             store: None,
@@ -243,7 +239,7 @@ impl Console {
 
     /// Whether a hand-over is under way.
     pub fn handing_over(&self) -> bool {
-        self.handover
+        self.handover.is_some()
     }
 
     /// The knowledge base's objects, by label.
@@ -323,8 +319,8 @@ impl Console {
     }
 
     /// Decides the commands after `dt_s` seconds: the mode's targets,
-    /// reached at the hand-over's rate after a change, or held under the
-    /// emergency stop. A NaN or negative `dt_s` counts as 0, and at most
+    /// blended in over [`Settings::handover_s`] after a change, or held
+    /// under the emergency stop. A NaN or negative `dt_s` counts as 0, and at most
     /// [`MAX_TICK_S`] is taken.
     pub fn tick(&mut self, dt_s: f64) -> &[Command] {
         if self.estop {
@@ -337,7 +333,7 @@ impl Console {
         };
         let mapping = self.pipeline.mapping();
         let glove = self.pipeline.commands();
-        if !self.handover && self.mode == Mode::Glove {
+        if self.handover.is_none() && self.mode == Mode::Glove {
             self.commands.copy_from_slice(glove);
         } else {
             match self.mode {
@@ -349,21 +345,16 @@ impl Console {
                 Mode::Manual => self.targets.copy_from_slice(&self.manual),
                 Mode::Network => self.targets.copy_from_slice(&self.network),
             }
-            if self.handover {
-                let mut caught_up = true;
-                let rate = dt / self.settings.handover_s;
-                let outputs = self.values.iter_mut().zip(&self.targets);
-                for ((v, &t), (&span, &free)) in outputs.zip(self.spans.iter().zip(&self.free)) {
-                    let step = span * rate;
-                    let gap = t - *v;
-                    if free && gap.abs() > step {
-                        *v += step.copysign(gap);
-                        caught_up = false;
-                    } else {
-                        *v = t;
-                    }
+            if let Some(progress) = self.handover {
+                let progress = (progress + dt / self.settings.handover_s).min(1.0);
+                let blend = self
+                    .values
+                    .iter_mut()
+                    .zip(self.from.iter().zip(&self.targets));
+                for (v, (&from, &target)) in blend {
+                    *v = from + progress * (target - from);
                 }
-                self.handover = !caught_up;
+                self.handover = (progress < 1.0).then_some(progress);
             } else {
                 self.values.copy_from_slice(&self.targets);
             }
@@ -380,6 +371,12 @@ impl Console {
         }
         self.update_pulses();
         &self.commands
+    }
+
+    /// Starts (or restarts) a hand-over from the commands of now.
+    fn start_handover(&mut self) {
+        self.from.copy_from_slice(&self.values);
+        self.handover = Some(0.0);
     }
 
     fn update_pulses(&mut self) {
@@ -407,7 +404,7 @@ impl Console {
             Request::Estop { engaged } => {
                 if self.estop && !engaged {
                     // Resume from the held commands at the hand-over's rate.
-                    self.handover = true;
+                    self.start_handover();
                 }
                 self.estop = *engaged;
                 ok(format!(
@@ -424,14 +421,14 @@ impl Console {
                         self.manual.copy_from_slice(&self.values);
                     }
                     self.mode = *mode;
-                    self.handover = true;
+                    self.start_handover();
                 }
                 ok(format!("{mode:?} mode"))
             }
             Request::Manual { output, value } => {
                 self.check_manual(*output, *value)?;
                 self.manual[*output] = *value;
-                self.handover = true;
+                self.start_handover();
                 ok(format!("output {output} = {value}"))
             }
             Request::Object { label } => {
@@ -521,7 +518,7 @@ impl Console {
         }
         self.object = Some(record.label.clone());
         if self.mode == Mode::Network {
-            self.handover = true;
+            self.start_handover();
         }
         Ok(())
     }
@@ -546,7 +543,7 @@ impl Console {
         // The glove mode's targets under the new mapping, from the last frame.
         pipeline.map_values(&self.raw)?;
         self.pipeline = pipeline;
-        self.handover = true;
+        self.start_handover();
         Ok(())
     }
 }

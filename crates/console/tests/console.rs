@@ -126,9 +126,8 @@ fn a_mode_switch_hands_over_at_the_configured_rate() {
         steps += 1;
     }
     assert_eq!(values(&c)[thumb], lo);
-    // It took the span's share of a second: (closed − lo) / span / 0.02.
-    let expected = ((closed[thumb] - lo) / (hi - lo) / 0.02).ceil() as usize;
-    assert!(steps.abs_diff(expected) <= 1, "{steps} vs {expected}");
+    // The blend takes the hand-over's second: 50 ticks of 20 ms.
+    assert!(steps.abs_diff(50) <= 1, "{steps} ticks");
     // Back to the glove: again no jump, then the glove's commands exactly.
     send(&mut c, r#"{"type":"mode","mode":"glove"}"#).unwrap();
     for _ in 0..100 {
@@ -552,14 +551,21 @@ proptest! {
             let (lo, hi) = o.limits().electrical();
             hi - lo
         }).collect();
+        // Whether the glove moved its targets since the last tick: its own
+        // motion is not the hand-over's.
+        let mut glove_moved = false;
         for s in steps {
             match s {
                 Event::Request(text) => { let _ = send(&mut c, &text); }
-                Event::Frame(f) => { c.glove_frame(&f).unwrap(); }
+                Event::Frame(f) => {
+                    c.glove_frame(&f).unwrap();
+                    glove_moved |= c.mode() == Mode::Glove;
+                }
                 Event::Lost => c.glove_lost(),
                 Event::Tick(dt) => {
                     let before = values(&c);
-                    let guarded = c.handing_over() || c.mode() != Mode::Glove || c.estop();
+                    let guarded = !glove_moved && (c.handing_over() || c.mode() != Mode::Glove || c.estop());
+                    glove_moved = false;
                     c.tick(dt);
                     let max_dt = if dt > 0.0 { dt.min(0.1) } else { 0.0 };
                     if guarded {

@@ -84,8 +84,9 @@ pub(crate) struct Args {
 const MAX_CLIENTS: usize = 64;
 /// A page whose socket does not take a frame in this time is dropped.
 const SEND_TIMEOUT: Duration = Duration::from_secs(2);
-/// The fastest screen update.
-const SCREEN_PERIOD: Duration = Duration::from_millis(20);
+/// The shortest interval between screen updates: every frame of a 50 Hz
+/// glove, one in 15 of a 1 kHz one.
+const SCREEN_PERIOD: Duration = Duration::from_millis(15);
 /// The most requests a page may send per second.
 const MAX_REQUESTS_PER_S: u32 = 100;
 /// Requests queued for the pipeline.
