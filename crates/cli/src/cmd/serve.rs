@@ -18,6 +18,7 @@ use axum::extract::{Query, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
+use axum::serve::ListenerExt as _;
 use phalanx::io::{Event, Frame, GloveSource, LivePipeline, ServoBridge};
 use phalanx_console::{Console, Hello, MAX_MESSAGE_BYTES, Request, Settings, Snapshot};
 use std::collections::HashMap;
@@ -84,6 +85,8 @@ pub(crate) struct Args {
 const MAX_CLIENTS: usize = 64;
 /// A page whose socket does not take a frame in this time is dropped.
 const SEND_TIMEOUT: Duration = Duration::from_secs(2);
+/// Bytes the kernel may queue for one page.
+const SEND_BUFFER: usize = 64 * 1024;
 /// The shortest interval between screen updates: every frame of a 50 Hz
 /// glove, one in 15 of a 1 kHz one.
 const SCREEN_PERIOD: Duration = Duration::from_millis(15);
@@ -196,6 +199,13 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             println!("console on {url} (Ctrl-C to stop)");
         }
         tokio::spawn(encode_frames(snapshot_rx, frames_tx));
+        // A small send buffer per page: a page that stops reading fills it
+        // within about a second of frames, and its send then times out
+        // (the kernel would otherwise queue megabytes for it).
+        let listener = listener.tap_io(|tcp| {
+            let _ = tcp.set_nodelay(true);
+            let _ = socket2::SockRef::from(&*tcp).set_send_buffer_size(SEND_BUFFER);
+        });
         let app = axum::Router::new()
             .route("/", get(page))
             .route("/ws", get(socket))
