@@ -121,6 +121,7 @@ pub struct Console {
     raw: Vec<f64>,
     glove_report: FrameReport,
     frames: u64,
+    generation: u64,
 }
 
 impl Console {
@@ -194,8 +195,9 @@ impl Console {
             raw,
             glove_report: FrameReport::default(),
             frames: 0,
+            generation: 0,
         };
-        console.update_pulses();
+        console.sync_values();
         Ok(console)
     }
 
@@ -218,8 +220,16 @@ impl Console {
     }
 
     /// The pipeline (the glove's mapping and its last frame).
+    #[inline]
     pub fn pipeline(&self) -> &LivePipeline {
         &self.pipeline
+    }
+
+    /// Counts the mappings the console has had: it changes when a
+    /// calibration or a profile replaces the mapping.
+    #[inline]
+    pub fn generation(&self) -> u64 {
+        self.generation
     }
 
     /// The glove channels' names.
@@ -228,16 +238,19 @@ impl Console {
     }
 
     /// The mode.
+    #[inline]
     pub fn mode(&self) -> Mode {
         self.mode
     }
 
     /// Whether the emergency stop holds the commands.
+    #[inline]
     pub fn estop(&self) -> bool {
         self.estop
     }
 
     /// Whether a hand-over is under way.
+    #[inline]
     pub fn handing_over(&self) -> bool {
         self.handover.is_some()
     }
@@ -250,21 +263,25 @@ impl Console {
     }
 
     /// The object the network mode grasps.
+    #[inline]
     pub fn object(&self) -> Option<&str> {
         self.object.as_deref()
     }
 
     /// The glove link.
+    #[inline]
     pub fn glove(&self) -> GloveLink {
         self.glove
     }
 
     /// Frames the glove gave.
+    #[inline]
     pub fn frames(&self) -> u64 {
         self.frames
     }
 
     /// The last glove frame's channel values.
+    #[inline]
     pub fn raw(&self) -> &[f64] {
         &self.raw
     }
@@ -276,6 +293,7 @@ impl Console {
     }
 
     /// The calibration flow.
+    #[inline]
     pub fn calibration(&self) -> &CalibrationFlow {
         &self.flow
     }
@@ -286,14 +304,51 @@ impl Console {
     }
 
     /// The commands of the last tick, one per output.
+    #[inline]
     pub fn commands(&self) -> &[Command] {
-        &self.commands
+        if self.follows_glove() {
+            self.pipeline.commands()
+        } else {
+            &self.commands
+        }
     }
 
     /// The last tick's pulses, µs, one per servo output (the
     /// [`LivePipeline::servo_names`] order); NaN for none.
+    #[inline]
     pub fn pulses_us(&self) -> &[f64] {
-        &self.pulses_us
+        if self.follows_glove() {
+            self.pipeline.pulses_us()
+        } else {
+            &self.pulses_us
+        }
+    }
+
+    /// Glove mode, steady and not stopped: the glove mapping's commands
+    /// are the hand's, with nothing copied.
+    #[inline]
+    fn follows_glove(&self) -> bool {
+        self.mode == Mode::Glove && self.handover.is_none() && !self.estop
+    }
+
+    /// Makes the console's own commands the hand's current ones, before a
+    /// change of state stops it following the glove.
+    fn take_over(&mut self) {
+        if self.follows_glove() {
+            self.commands.copy_from_slice(self.pipeline.commands());
+            self.sync_values();
+        }
+    }
+
+    /// The values and pulses of the console's own commands.
+    fn sync_values(&mut self) {
+        let outputs = self.pipeline.mapping().outputs();
+        for ((v, c), o) in self.values.iter_mut().zip(&self.commands).zip(outputs) {
+            *v = c.value_in(o.unit());
+        }
+        for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
+            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
+        }
     }
 
     /// A glove frame: mapped by the glove mapping (shown in every mode,
@@ -303,6 +358,7 @@ impl Console {
     ///
     /// A frame with another number of values than the glove's channels;
     /// nothing changes then.
+    #[inline]
     pub fn glove_frame(&mut self, values: &[f64]) -> Result<FrameReport> {
         let report = self.pipeline.map_values(values)?;
         self.raw.copy_from_slice(values);
@@ -322,9 +378,10 @@ impl Console {
     /// blended in over [`Settings::handover_s`] after a change, or held
     /// under the emergency stop. A NaN or negative `dt_s` counts as 0, and at most
     /// [`MAX_TICK_S`] is taken.
+    #[inline]
     pub fn tick(&mut self, dt_s: f64) -> &[Command] {
-        if self.estop {
-            return &self.commands;
+        if self.follows_glove() || self.estop {
+            return self.commands();
         }
         let dt = if dt_s > 0.0 {
             dt_s.min(MAX_TICK_S)
@@ -333,56 +390,38 @@ impl Console {
         };
         let mapping = self.pipeline.mapping();
         let glove = self.pipeline.commands();
-        if self.handover.is_none() && self.mode == Mode::Glove {
-            self.commands.copy_from_slice(glove);
+        match self.mode {
+            Mode::Glove => {
+                for ((t, c), o) in self.targets.iter_mut().zip(glove).zip(mapping.outputs()) {
+                    *t = c.value_in(o.unit());
+                }
+            }
+            Mode::Manual => self.targets.copy_from_slice(&self.manual),
+            Mode::Network => self.targets.copy_from_slice(&self.network),
+        }
+        if let Some(progress) = self.handover {
+            let progress = (progress + dt / self.settings.handover_s).min(1.0);
+            let blend = self
+                .values
+                .iter_mut()
+                .zip(self.from.iter().zip(&self.targets));
+            for (v, (&from, &target)) in blend {
+                *v = from + progress * (target - from);
+            }
+            self.handover = (progress < 1.0).then_some(progress);
         } else {
-            match self.mode {
-                Mode::Glove => {
-                    for ((t, c), o) in self.targets.iter_mut().zip(glove).zip(mapping.outputs()) {
-                        *t = c.value_in(o.unit());
-                    }
-                }
-                Mode::Manual => self.targets.copy_from_slice(&self.manual),
-                Mode::Network => self.targets.copy_from_slice(&self.network),
-            }
-            if let Some(progress) = self.handover {
-                let progress = (progress + dt / self.settings.handover_s).min(1.0);
-                let blend = self
-                    .values
-                    .iter_mut()
-                    .zip(self.from.iter().zip(&self.targets));
-                for (v, (&from, &target)) in blend {
-                    *v = from + progress * (target - from);
-                }
-                self.handover = (progress < 1.0).then_some(progress);
-            } else {
-                self.values.copy_from_slice(&self.targets);
-            }
-            // One slot per output on both sides: cannot fail.
-            let _ = mapping.command_outputs(&self.values, &mut self.commands);
+            self.values.copy_from_slice(&self.targets);
         }
-        for ((v, c), o) in self
-            .values
-            .iter_mut()
-            .zip(&self.commands)
-            .zip(mapping.outputs())
-        {
-            *v = c.value_in(o.unit());
-        }
-        self.update_pulses();
-        &self.commands
+        // One slot per output on both sides: cannot fail.
+        let _ = mapping.command_outputs(&self.values, &mut self.commands);
+        self.sync_values();
+        self.commands()
     }
 
     /// Starts (or restarts) a hand-over from the commands of now.
     fn start_handover(&mut self) {
         self.from.copy_from_slice(&self.values);
         self.handover = Some(0.0);
-    }
-
-    fn update_pulses(&mut self) {
-        for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
-            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
-        }
     }
 
     /// Applies a request from the page.
@@ -394,6 +433,7 @@ impl Console {
     /// while the emergency stop holds, the network mode before an object
     /// is chosen, sliders outside manual mode): nothing changes then.
     pub fn handle(&mut self, request: &Request) -> Result<Reply> {
+        self.take_over();
         if self.estop && !matches!(request, Request::Estop { .. }) {
             return Err(refused(
                 "the emergency stop holds the hand: release it first",
@@ -543,6 +583,7 @@ impl Console {
         // The glove mode's targets under the new mapping, from the last frame.
         pipeline.map_values(&self.raw)?;
         self.pipeline = pipeline;
+        self.generation += 1;
         self.start_handover();
         Ok(())
     }

@@ -8,7 +8,7 @@
 //! whether a calibration opens and closes each finger before a robot is
 //! connected; it is not any hand's exact geometry.
 
-use crate::console::Console;
+use phalanx_glove::HandMapping;
 use phalanx_kinematics::planar::CoupledPlanarFinger;
 use phalanx_kinematics::presets::telesar;
 use phalanx_math::Finger;
@@ -19,21 +19,21 @@ pub const POINTS_PER_FINGER: usize = 4;
 /// How far the finger bases sit from the wrist, metres.
 const PALM_LENGTH: f64 = 0.085;
 
-/// Finger joints of `console`'s commands into `points`, thumb first, in
-/// the hand frame: x across the palm towards the little finger, y from the
-/// wrist along the fingers, z out of the palm (fingers bend towards +z).
-pub fn fill(console: &Console, points: &mut Vec<[f64; 3]>) {
+/// Finger joints of a hand commanded `values` (one per output of
+/// `mapping`, in its unit) into `points`, thumb first, in the hand frame:
+/// x across the palm towards the little finger, y from the wrist along the
+/// fingers, z out of the palm (fingers bend towards +z).
+pub fn fill(mapping: &HandMapping, values: &[f64], points: &mut Vec<[f64; 3]>) {
     let finger = CoupledPlanarFinger::telesar();
     let lengths = finger.lengths();
     let [(_, mcp_max), (_, pip_max)] = finger.limits();
-    let mapping = console.pipeline().mapping();
     points.clear();
     for f in Finger::ALL {
         let (mut sum, mut n) = (0.0, 0u32);
-        for (o, c) in mapping.outputs().iter().zip(console.commands()) {
+        for (o, &v) in mapping.outputs().iter().zip(values) {
             let (lo, hi) = o.limits().electrical();
-            if o.finger() == Some(f) && hi > lo {
-                sum += ((c.value_in(o.unit()) - lo) / (hi - lo)).clamp(0.0, 1.0);
+            if o.finger() == Some(f) && hi > lo && v.is_finite() {
+                sum += ((v - lo) / (hi - lo)).clamp(0.0, 1.0);
                 n += 1;
             }
         }

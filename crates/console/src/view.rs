@@ -5,9 +5,10 @@
 use crate::calibration::FlowView;
 use crate::console::{Console, GloveLink, Mode};
 use crate::skeleton;
-use phalanx_glove::{BendModel, Fault, HandMapping, Source};
+use phalanx_glove::{BendModel, Command, Fault, HandMapping, Source};
 use phalanx_math::{AngleUnit, Clamp};
 use serde::Serialize;
+use std::sync::Arc;
 
 /// One output as the page draws it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -105,6 +106,17 @@ pub struct Snapshot {
     pub handover: bool,
     /// The network mode's object.
     pub object: Option<String>,
+    /// The mapping the values came from (for [`Snapshot::derive`]),
+    /// shared, replaced when the console's mapping changes.
+    #[serde(skip)]
+    pub mapping: Option<Arc<HandMapping>>,
+    #[serde(skip)]
+    generation: Option<u64>,
+    /// The hand's and the glove mapping's commands, copied as they are.
+    #[serde(skip)]
+    commands: Vec<Command>,
+    #[serde(skip)]
+    glove_commands: Vec<Command>,
     /// The last frame's channel values.
     pub raw: Vec<f64>,
     /// Each channel from 0 (open) to 1 (bent): through the calibration, or
@@ -142,6 +154,10 @@ impl Default for Snapshot {
             estop: false,
             handover: false,
             object: None,
+            mapping: None,
+            generation: None,
+            commands: Vec::new(),
+            glove_commands: Vec::new(),
             raw: Vec::new(),
             calibrated: Vec::new(),
             glove_faults: Vec::new(),
@@ -158,7 +174,11 @@ impl Default for Snapshot {
 
 impl Snapshot {
     /// Copies `console`'s state in, reusing this snapshot's buffers (no
-    /// allocation once they have their size, but while calibrating).
+    /// allocation once they have their size, but while calibrating or
+    /// after a new mapping). The calibrated channels and the skeleton are
+    /// left to [`Snapshot::derive`], which a server runs off the
+    /// pipeline's thread.
+    #[inline]
     pub fn update(&mut self, console: &Console) {
         self.seq += 1;
         self.frames = console.frames();
@@ -171,32 +191,46 @@ impl Snapshot {
         }
         let pipeline = console.pipeline();
         let mapping = pipeline.mapping();
-        self.raw.clear();
-        self.raw.extend_from_slice(console.raw());
-        self.calibrated.clear();
-        self.calibrated.extend(
-            console
-                .raw()
-                .iter()
-                .enumerate()
-                .map(|(c, &v)| calibrated(mapping, c, v)),
-        );
-        self.glove_faults.clear();
-        self.glove_faults
-            .extend(pipeline.commands().iter().map(|c| c.fault.map(fault_name)));
-        self.values.clear();
-        self.clamped.clear();
-        for (c, o) in console.commands().iter().zip(mapping.outputs()) {
-            self.values.push(c.value_in(o.unit()));
-            self.clamped.push(c.clamp != Clamp::None);
+        if self.generation != Some(console.generation()) {
+            self.generation = Some(console.generation());
+            self.mapping = Some(Arc::new(mapping.clone()));
         }
-        self.pulse_us.clear();
-        self.pulse_us.extend_from_slice(console.pulses_us());
-        skeleton::fill(console, &mut self.skeleton);
+        copy(&mut self.raw, console.raw());
+        copy(&mut self.commands, console.commands());
+        copy(&mut self.glove_commands, pipeline.commands());
+        copy(&mut self.pulse_us, console.pulses_us());
         self.calibration = match console.calibration().step() {
             crate::calibration::Step::Idle => None,
             _ => Some(console.calibration().view()),
         };
+    }
+}
+
+impl Snapshot {
+    /// Works out what [`Snapshot::update`] leaves: the commands' values,
+    /// clamps and faults, each channel from open to bent, and the skeleton
+    /// of the commanded hand.
+    pub fn derive(&mut self) {
+        let Some(mapping) = self.mapping.clone() else {
+            return;
+        };
+        self.glove_faults.clear();
+        self.glove_faults
+            .extend(self.glove_commands.iter().map(|c| c.fault.map(fault_name)));
+        self.values.clear();
+        self.clamped.clear();
+        for (c, o) in self.commands.iter().zip(mapping.outputs()) {
+            self.values.push(c.value_in(o.unit()));
+            self.clamped.push(c.clamp != Clamp::None);
+        }
+        self.calibrated.clear();
+        self.calibrated.extend(
+            self.raw
+                .iter()
+                .enumerate()
+                .map(|(c, &v)| calibrated(&mapping, c, v)),
+        );
+        skeleton::fill(&mapping, &self.values, &mut self.skeleton);
     }
 }
 
@@ -225,6 +259,12 @@ fn calibrated(mapping: &HandMapping, c: usize, v: f64) -> f64 {
         })
         .filter(|x| x.is_finite())
         .unwrap_or(f64::NAN)
+}
+
+/// `to` becomes a copy of `from`, in its own buffer.
+fn copy<T: Copy>(to: &mut Vec<T>, from: &[T]) {
+    to.clear();
+    to.extend_from_slice(from);
 }
 
 fn unit_name(unit: AngleUnit) -> &'static str {

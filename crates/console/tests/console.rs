@@ -448,6 +448,7 @@ fn views_serialise_with_nulls_for_missing_numbers() {
     assert_eq!(hello["channels"].as_array().unwrap().len(), 14);
     let mut s = Snapshot::default();
     s.update(&c);
+    s.derive();
     let v = serde_json::to_value(&s).unwrap();
     assert_eq!(v["type"], "frame");
     // No frame yet: raw readings are NaN, sent as null.
@@ -466,12 +467,14 @@ fn the_skeleton_closes_with_the_fingers() {
         c.tick(0.02);
     }
     s.update(&c);
+    s.derive();
     let open = s.skeleton.clone();
     c.glove_frame(&[0.36, 0.44, 0.30, 0.40, 0.30]).unwrap();
     for _ in 0..100 {
         c.tick(0.02);
     }
     s.update(&c);
+    s.derive();
     // Each fingertip (every fourth point) moves towards the palm (+z).
     for f in 0..5 {
         let tip = 4 * f + 3;

@@ -115,7 +115,8 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         Some(path) => Some(read_token(path)?),
         None => None,
     };
-    if !args.listen.ip().is_loopback() && !(args.allow_remote && token.is_some()) {
+    let remote_allowed = args.allow_remote && token.is_some();
+    if !(args.listen.ip().is_loopback() || remote_allowed) {
         bail!(
             "--listen {}: serving beyond this machine needs --allow-remote and a --token-file \
              (anyone who reaches the port can move the hand)",
@@ -312,7 +313,8 @@ fn run_pipeline(
 async fn encode_frames(mut snapshots: watch::Receiver<Snapshot>, frames: watch::Sender<Arc<str>>) {
     while snapshots.changed().await.is_ok() {
         // Copied out, so the pipeline never waits on the encoding.
-        let snapshot = snapshots.borrow_and_update().clone();
+        let mut snapshot = snapshots.borrow_and_update().clone();
+        snapshot.derive();
         match serde_json::to_string(&snapshot) {
             Ok(text) => {
                 frames.send_replace(text.into());
