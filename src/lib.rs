@@ -18,6 +18,7 @@
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | [`perception`] | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
 //! | [`io`] | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
+//! | [`console`] | `phalanx-console` | the live console's state: manual, glove and network modes with a hand-over blend, the calibration flow, the emergency stop, the page's messages |
 //! | `teleop` (feature `teleop`) | `phalanx-teleop` | ROS 2 `JointState` and diagnostics in CDR, rmw_zenoh key expressions and type hashes, the robot side's deadman |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
@@ -43,6 +44,7 @@
 
 #![deny(missing_docs)]
 
+pub use phalanx_console as console;
 pub use phalanx_control as control;
 pub use phalanx_glove as glove;
 pub use phalanx_grasp as grasp;

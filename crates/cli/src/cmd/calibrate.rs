@@ -6,10 +6,12 @@
 use super::SourceArgs;
 use crate::profile::{Profile, output_index};
 use anyhow::{Context, Result, anyhow, bail};
+use phalanx::console::calibration::{
+    PoseRecorder, Range, RangeRecorder, apply_ranges, ok_sign_fit,
+};
 use phalanx::glove::{BendModel, HandMapping, Source};
 use phalanx::io::{Event, Frame, GloveSource};
 use phalanx::math::Persist;
-use phalanx_console::calibration::{PoseRecorder, Range, RangeRecorder, apply_ranges, ok_sign_fit};
 use std::io::BufRead;
 use std::time::Duration;
 

@@ -19,8 +19,8 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::serve::ListenerExt as _;
+use phalanx::console::{Console, Hello, MAX_MESSAGE_BYTES, Request, Settings, Snapshot};
 use phalanx::io::{Event, Frame, GloveSource, LivePipeline, ServoBridge};
-use phalanx_console::{Console, Hello, MAX_MESSAGE_BYTES, Request, Settings, Snapshot};
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -136,7 +136,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         handover_s: args.handover_s,
         ..Settings::default()
     };
-    let store = phalanx_console::ProfileStore::open(&args.profiles)?;
+    let store = phalanx::console::ProfileStore::open(&args.profiles)?;
     let mut console = Console::new(pipeline, ok_angles, settings)?.with_store(store);
     if console
         .pipeline()
@@ -179,7 +179,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         })?;
 
     let shared = Arc::new(Shared {
-        page: phalanx_console::PAGE.to_string(),
+        page: phalanx::console::PAGE.to_string(),
         hello,
         token,
         frames: frames_rx,
