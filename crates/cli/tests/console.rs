@@ -393,6 +393,24 @@ fn the_server_refuses_what_a_page_must_not_do() {
     let d = dir("security");
     let token = d.join("token");
     std::fs::write(&token, "correct-horse-battery-staple\n").unwrap();
+    // A token others may read is refused, as ssh refuses such keys.
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&token, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args([
+            "serve",
+            "--profile",
+            "inmoov",
+            "--simulate",
+            "--seconds",
+            "1",
+        ])
+        .args(["--token-file", token.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("chmod 600"));
+    std::fs::set_permissions(&token, std::fs::Permissions::from_mode(0o600)).unwrap();
     let server = serve(&[
         "--profile",
         "inmoov",
@@ -461,8 +479,15 @@ fn the_server_refuses_what_a_page_must_not_do() {
             assert!(v >= lo && v <= hi, "{v} outside [{lo}, {hi}]");
         }
     }
-    // A frame over the size limit ends the connection.
-    ws.send(Message::text("x".repeat(64 * 1024))).unwrap();
+    // A message over 1 KiB is refused with an error the page shows.
+    ws.send(Message::text("x".repeat(4096))).unwrap();
+    let e = next_of(&mut ws, "error");
+    assert!(
+        e["message"].as_str().unwrap().contains("at most 1024"),
+        "{e}"
+    );
+    // A frame over 64 KiB ends the connection.
+    ws.send(Message::text("x".repeat(128 * 1024))).unwrap();
     let mut closed = false;
     for _ in 0..1000 {
         match ws.read() {

@@ -68,6 +68,44 @@ fn io_error(path: &Path, e: &std::io::Error) -> Error {
     Error::Io(format!("{}: {e}", path.display()))
 }
 
+/// Reads a small secret file (a password, a token) of at most `max_bytes`
+/// as UTF-8 text. On Unix the file must not be open to its group or to
+/// others, as ssh asks of keys.
+///
+/// # Errors
+///
+/// The reason, without the file's path (the caller names the file) and
+/// never quoting the content: a file that cannot be read, that others may
+/// read or change (`PermissionDenied`), longer than `max_bytes` or not
+/// UTF-8 (`InvalidData`).
+pub fn read_private(path: &Path, max_bytes: u64) -> std::io::Result<String> {
+    let file = File::open(path)?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = file.metadata()?.permissions().mode();
+        if mode & 0o077 != 0 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::PermissionDenied,
+                format!(
+                    "mode {:o} lets other users read or change it; chmod 600 it",
+                    mode & 0o777
+                ),
+            ));
+        }
+    }
+    let mut text = String::new();
+    file.take(max_bytes.saturating_add(1))
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > max_bytes {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("longer than {max_bytes} bytes"),
+        ));
+    }
+    Ok(text)
+}
+
 /// Reads all of `reader` as UTF-8 text, refusing more than
 /// [`MAX_LOAD_BYTES`].
 ///

@@ -62,31 +62,8 @@ fn read_secret(path: &Path) -> Result<(String, String)> {
         path: path.display().to_string(),
         reason,
     };
-    let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let mode = file
-            .metadata()
-            .map_err(|e| bad(e.to_string()))?
-            .permissions()
-            .mode();
-        if mode & 0o077 != 0 {
-            return Err(bad(format!(
-                "mode {:o} lets other users read or change it; chmod 600 it",
-                mode & 0o777
-            )));
-        }
-    }
-    let mut text = String::new();
-    std::io::Read::read_to_string(
-        &mut std::io::Read::take(file, MAX_SECRET_BYTES + 1),
-        &mut text,
-    )
-    .map_err(|e| bad(e.to_string()))?;
-    if text.len() as u64 > MAX_SECRET_BYTES {
-        return Err(bad(format!("longer than {MAX_SECRET_BYTES} bytes")));
-    }
+    let text = phalanx_math::persist::read_private(path, MAX_SECRET_BYTES)
+        .map_err(|e| bad(e.to_string()))?;
     let line = text.lines().map(str::trim).find(|l| !l.is_empty());
     match line.and_then(|l| l.split_once(':')) {
         Some((user, password)) if !user.trim().is_empty() && !password.trim().is_empty() => {

@@ -19,7 +19,7 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::serve::ListenerExt as _;
-use phalanx::console::{Console, Hello, MAX_MESSAGE_BYTES, Request, Settings, Snapshot};
+use phalanx::console::{Console, Hello, ProfileStore, Request, Settings, Snapshot};
 use phalanx::io::{Event, Frame, GloveSource, LivePipeline, ServoBridge};
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -81,6 +81,8 @@ pub(crate) struct Args {
     limit: RunLimit,
 }
 
+/// The largest WebSocket frame read; larger ones end the connection.
+const MAX_FRAME_BYTES: usize = 64 * 1024;
 /// The most pages connected at once.
 const MAX_CLIENTS: usize = 64;
 /// A page whose socket does not take a frame in this time is dropped.
@@ -102,7 +104,9 @@ type Responder = tokio::sync::mpsc::Sender<String>;
 /// What the web side shares.
 struct Shared {
     page: String,
-    hello: String,
+    /// The hello, its profile list made afresh for each page.
+    hello: Hello,
+    store: ProfileStore,
     token: Option<String>,
     frames: watch::Receiver<Arc<str>>,
     requests: mpsc::SyncSender<(Request, Responder)>,
@@ -136,8 +140,8 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         handover_s: args.handover_s,
         ..Settings::default()
     };
-    let store = phalanx::console::ProfileStore::open(&args.profiles)?;
-    let mut console = Console::new(pipeline, ok_angles, settings)?.with_store(store);
+    let store = ProfileStore::open(&args.profiles)?;
+    let mut console = Console::new(pipeline, ok_angles, settings)?.with_store(store.clone());
     if console
         .pipeline()
         .mapping()
@@ -159,10 +163,12 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let source: Box<dyn GloveSource + Send> = if args.simulate {
         let glove = SimulatedGlove::new(&profile, Some(&mapping), 2.0)?;
         Box::new(SimulatedSource::new(glove, args.rate)?)
+    } else if args.source.port.is_none() && args.source.replay.is_none() {
+        bail!("give the glove's --port, --replay a session file, or --simulate a glove");
     } else {
         args.source.open(&profile.glove)?
     };
-    let hello = serde_json::to_string(&Hello::new(&console, &profile.name))?;
+    let hello = Hello::new(&console, &profile.name);
 
     let (snapshot_tx, snapshot_rx) = watch::channel(Snapshot::default());
     let (frames_tx, frames_rx) = watch::channel(Arc::<str>::from(""));
@@ -181,6 +187,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let shared = Arc::new(Shared {
         page: phalanx::console::PAGE.to_string(),
         hello,
+        store,
         token,
         frames: frames_rx,
         requests: request_tx,
@@ -222,9 +229,10 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     served.and(ran)
 }
 
-/// Reads the token's first line; refuses a short one.
+/// Reads the token's first line from an owner-only file; refuses a short
+/// one.
 fn read_token(path: &std::path::Path) -> Result<String> {
-    let text = std::fs::read_to_string(path)
+    let text = phalanx::math::persist::read_private(path, 4096)
         .with_context(|| format!("reading the token file {}", path.display()))?;
     let token = text.lines().next().unwrap_or("").trim().to_string();
     if token.chars().count() < 16 || !token.bytes().all(|b| b.is_ascii_graphic()) {
@@ -394,17 +402,35 @@ async fn socket(
     if !same_origin(&headers) {
         return (StatusCode::FORBIDDEN, "a page of another origin").into_response();
     }
-    if shared.clients.fetch_add(1, Ordering::SeqCst) >= MAX_CLIENTS {
-        shared.clients.fetch_sub(1, Ordering::SeqCst);
+    let Some(slot) = Slot::take(&shared) else {
         return (StatusCode::SERVICE_UNAVAILABLE, "too many pages open").into_response();
-    }
+    };
+    // Messages up to this size are read, and those over MAX_MESSAGE_BYTES
+    // refused with an error the page shows; larger frames end the socket.
     upgrade
-        .max_message_size(MAX_MESSAGE_BYTES)
-        .max_frame_size(MAX_MESSAGE_BYTES)
+        .max_message_size(MAX_FRAME_BYTES)
+        .max_frame_size(MAX_FRAME_BYTES)
         .on_upgrade(move |ws| async move {
-            serve_page(ws, &shared).await;
-            shared.clients.fetch_sub(1, Ordering::SeqCst);
+            serve_page(ws, &slot.0).await;
         })
+}
+
+/// One of the [`MAX_CLIENTS`] places, given back when dropped (also when
+/// an upgrade fails and its task never runs).
+struct Slot(Arc<Shared>);
+
+impl Slot {
+    fn take(shared: &Arc<Shared>) -> Option<Self> {
+        let taken = shared.clients.fetch_add(1, Ordering::SeqCst);
+        let slot = Self(Arc::clone(shared));
+        (taken < MAX_CLIENTS).then_some(slot)
+    }
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        self.0.clients.fetch_sub(1, Ordering::SeqCst);
+    }
 }
 
 /// One page: the hello, then frames, answers and requests until either
@@ -412,7 +438,12 @@ async fn socket(
 async fn serve_page(mut ws: WebSocket, shared: &Shared) {
     let mut frames = shared.frames.clone();
     let (reply_tx, mut replies) = tokio::sync::mpsc::channel::<String>(16);
-    if send(&mut ws, shared.hello.clone()).await.is_err() {
+    let mut hello = shared.hello.clone();
+    hello.profiles = shared.store.list();
+    let Ok(hello) = serde_json::to_string(&hello) else {
+        return;
+    };
+    if send(&mut ws, hello).await.is_err() {
         return;
     }
     let mut window = (Instant::now(), 0u32);
