@@ -504,6 +504,30 @@ fn the_server_refuses_what_a_page_must_not_do() {
     next_of(&mut ws, "hello");
     next_of(&mut ws, "frame");
 
+    // A port in use is refused at once, before the glove or board start.
+    let addr = url.trim_start_matches("http://").trim_end_matches('/');
+    let start = Instant::now();
+    let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args([
+            "serve",
+            "--profile",
+            "inmoov",
+            "--simulate",
+            "--seconds",
+            "30",
+        ])
+        .args([
+            "--listen",
+            addr,
+            "--profiles",
+            d.join("p").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("listening on"));
+    assert!(start.elapsed() < Duration::from_secs(10));
+
     // Another address than loopback needs --allow-remote and a token.
     for args in [
         vec!["--listen", "0.0.0.0:0"],

@@ -24,7 +24,7 @@ use phalanx::io::{Event, Frame, GloveSource, LivePipeline, ServoBridge};
 use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 use tokio::sync::{Notify, watch};
@@ -169,17 +169,24 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         args.source.open(&profile.glove)?
     };
     let hello = Hello::new(&console, &profile.name);
+    // Bound before anything runs, so that a port in use is the first error.
+    let listener = std::net::TcpListener::bind(args.listen)
+        .with_context(|| format!("listening on {}", args.listen))?;
+    listener.set_nonblocking(true)?;
 
     let (snapshot_tx, snapshot_rx) = watch::channel(Snapshot::default());
     let (frames_tx, frames_rx) = watch::channel(Arc::<str>::from(""));
     let (request_tx, request_rx) = mpsc::sync_channel(REQUEST_QUEUE);
+    // The pipeline's end stops the server, and the server's the pipeline.
     let done = Arc::new(Notify::new());
+    let server_gone = Arc::new(AtomicBool::new(false));
     let limit = args.limit;
-    let pipeline_done = Arc::clone(&done);
+    let (pipeline_done, stop) = (Arc::clone(&done), Arc::clone(&server_gone));
     let pipeline = std::thread::Builder::new()
         .name("pipeline".into())
         .spawn(move || {
-            let result = run_pipeline(console, source, bridge, &request_rx, &snapshot_tx, limit);
+            let ends = Ends { limit, stop };
+            let result = run_pipeline(console, source, bridge, &request_rx, &snapshot_tx, &ends);
             pipeline_done.notify_one();
             result
         })?;
@@ -197,9 +204,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         .enable_all()
         .build()?;
     let served = runtime.block_on(async {
-        let listener = tokio::net::TcpListener::bind(args.listen)
-            .await
-            .with_context(|| format!("listening on {}", args.listen))?;
+        let listener = tokio::net::TcpListener::from_std(listener)?;
         let url = format!("http://{}/", listener.local_addr()?);
         if json {
             println!("{}", serde_json::json!({ "url": url }));
@@ -223,6 +228,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             .await
             .context("serving the console")
     });
+    server_gone.store(true, Ordering::SeqCst);
     let ran = pipeline
         .join()
         .map_err(|_| anyhow::anyhow!("the pipeline thread panicked"))?;
@@ -244,23 +250,31 @@ fn read_token(path: &std::path::Path) -> Result<String> {
     Ok(token)
 }
 
+/// What ends the pipeline besides the source's end: the run's limit (and
+/// Ctrl-C), or the server stopping.
+struct Ends {
+    limit: RunLimit,
+    stop: Arc<AtomicBool>,
+}
+
 /// The pipeline: glove frames and requests in, commands to the board and
-/// snapshots out, until the run's limit, Ctrl-C or the source's end.
+/// snapshots out, until the run's limit, Ctrl-C, the server's end or the
+/// source's.
 fn run_pipeline(
     mut console: Console,
     mut source: Box<dyn GloveSource + Send>,
     mut bridge: Option<ServoBridge<Box<dyn serialport::SerialPort>>>,
     requests: &mpsc::Receiver<(Request, Responder)>,
     snapshots: &watch::Sender<Snapshot>,
-    limit: RunLimit,
+    ends: &Ends,
 ) -> Result<()> {
-    let deadline = limit.deadline()?;
+    let deadline = ends.limit.deadline()?;
     let mut frame = Frame::default();
     let mut last_tick = Instant::now();
-    let mut last_screen = Instant::now() - SCREEN_PERIOD;
+    let mut last_screen = None;
     let mut rate = RateMeter::default();
     let mut costs = CostMeter::default();
-    while !limit.reached(console.frames(), deadline) {
+    while !ends.limit.reached(console.frames(), deadline) && !ends.stop.load(Ordering::SeqCst) {
         let event = source.next_event(&mut frame)?;
         let started = Instant::now();
         let mut changed = false;
@@ -304,8 +318,9 @@ fn run_pipeline(
         if event == Event::Frame {
             costs.record(started.elapsed());
         }
-        if changed || started.duration_since(last_screen) >= SCREEN_PERIOD {
-            last_screen = started;
+        let due = last_screen.is_none_or(|t| started.duration_since(t) >= SCREEN_PERIOD);
+        if changed || due {
+            last_screen = Some(started);
             snapshots.send_modify(|s| {
                 s.update(&console);
                 s.rate_hz = rate.hz();
