@@ -472,6 +472,17 @@ fn the_server_refuses_what_a_page_must_not_do() {
             "{e}"
         );
     }
+    // More than 100 requests in a second: the rest are dropped, and said so
+    // (some are refused before as "busy": the pipeline's queue holds 64).
+    for _ in 0..150 {
+        ws.send(Message::text(r#"{"type":"estop","engaged":false}"#))
+            .unwrap();
+    }
+    let limited = (0..200).any(|_| {
+        let e = next_of(&mut ws, "error");
+        e["message"].as_str().unwrap().contains("requests a second")
+    });
+    assert!(limited, "150 requests at once were all taken");
     // No frame ever left the limits.
     for _ in 0..50 {
         let f = next_of(&mut ws, "frame");
