@@ -125,9 +125,7 @@ pub(crate) struct SimulatedSource {
 impl SimulatedSource {
     /// The glove at `rate` frames per second, in (0, 10 000].
     pub(crate) fn new(glove: SimulatedGlove, rate: f64) -> Result<Self> {
-        if !(rate.is_finite() && rate > 0.0 && rate <= 10_000.0) {
-            bail!("--rate {rate}: frames per second in (0, 10000]");
-        }
+        check_rate(rate)?;
         Ok(Self {
             glove,
             rate,
@@ -171,11 +169,18 @@ impl phalanx::io::GloveSource for SimulatedSource {
     }
 }
 
+/// Checks a simulated glove's frames per second: in (0, 10 000].
+fn check_rate(rate: f64) -> Result<()> {
+    if rate.is_finite() && rate > 0.0 && rate <= 10_000.0 {
+        Ok(())
+    } else {
+        bail!("--rate {rate}: frames per second in (0, 10000]")
+    }
+}
+
 /// Runs `phalanx simulate-glove`.
 pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
-    if !(args.rate.is_finite() && args.rate > 0.0 && args.rate <= 10_000.0) {
-        bail!("--rate {}: frames per second in (0, 10000]", args.rate);
-    }
+    check_rate(args.rate)?;
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(None).ok();
     let glove = SimulatedGlove::new(&profile, mapping.as_ref(), args.period)?;
