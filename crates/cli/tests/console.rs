@@ -375,6 +375,21 @@ fn next_of(ws: &mut Socket, kind: &str) -> Value {
     panic!("no {kind} message in 500");
 }
 
+/// Whether the server ends `ws` within `time` (a close or an error after
+/// what was on its way), reading a million messages at most.
+fn ends_within<S: Read + Write>(ws: &mut tungstenite::WebSocket<S>, time: Duration) -> bool {
+    let until = Instant::now() + time;
+    for _ in 0..1_000_000 {
+        if Instant::now() >= until {
+            return false;
+        }
+        if let Ok(Message::Close(_)) | Err(_) = ws.read() {
+            return true;
+        }
+    }
+    false
+}
+
 fn http_status(url: &str, path: &str) -> u16 {
     let host = url.trim_start_matches("http://").trim_end_matches('/');
     let mut s = TcpStream::connect(host).unwrap();
@@ -499,17 +514,10 @@ fn the_server_refuses_what_a_page_must_not_do() {
     );
     // A frame over 64 KiB ends the connection.
     ws.send(Message::text("x".repeat(128 * 1024))).unwrap();
-    let mut closed = false;
-    for _ in 0..1000 {
-        match ws.read() {
-            Ok(Message::Close(_)) | Err(_) => {
-                closed = true;
-                break;
-            }
-            Ok(_) => {}
-        }
-    }
-    assert!(closed, "an oversized frame was read");
+    assert!(
+        ends_within(&mut ws, Duration::from_secs(10)),
+        "an oversized frame was read"
+    );
     // A fresh page still works.
     let mut ws = connect(url, q, &[]).unwrap();
     next_of(&mut ws, "hello");
@@ -619,7 +627,7 @@ fn twenty_pages_at_the_gloves_rate_and_one_that_stops_reading() {
     // One page alone first: the pipeline's rate and cost without load.
     let alone = watch(&server.url, 10.0).join().unwrap();
     // A page that reads nothing, on a small receive buffer so it fills.
-    let stalled = {
+    let mut stalled = {
         let addr: std::net::SocketAddr = server
             .url
             .trim_start_matches("http://")
@@ -636,8 +644,12 @@ fn twenty_pages_at_the_gloves_rate_and_one_that_stops_reading() {
     };
     let pages: Vec<_> = (0..20).map(|_| watch(&server.url, seconds)).collect();
     let seen: Vec<Seen> = pages.into_iter().map(|p| p.join().unwrap()).collect();
+    // One page alone again: the VM drifts within a minute, so the load is
+    // compared with the slower of the two quiet runs around it.
+    let after = watch(&server.url, 10.0).join().unwrap();
 
-    let (rate0, cost0) = (median(&alone.rates), median(&alone.costs));
+    let rate0 = median(&alone.rates);
+    let cost0 = median(&alone.costs).max(median(&after.costs));
     for (k, s) in seen.iter().enumerate() {
         // Every page got the glove's frames (a few lost to timing at most).
         assert!(
@@ -657,26 +669,14 @@ fn twenty_pages_at_the_gloves_rate_and_one_that_stops_reading() {
         );
     }
     eprintln!(
-        "alone: {rate0:.2} Hz, {cost0:.1} µs; with 20 pages: {:.2} Hz, {:.1} µs",
+        "alone (the slower quiet run): {rate0:.2} Hz, {cost0:.1} µs; with 20 pages: {:.2} Hz, {:.1} µs",
         median(&seen[0].rates),
         median(&seen[0].costs)
     );
     // The stalled page was dropped: after what its buffers held, the
     // connection ends.
-    let mut stalled = stalled;
-    let mut dropped = false;
-    let until = Instant::now() + Duration::from_secs(20);
-    for _ in 0..1_000_000 {
-        if Instant::now() >= until {
-            break;
-        }
-        match stalled.read() {
-            Ok(Message::Close(_)) | Err(_) => {
-                dropped = true;
-                break;
-            }
-            Ok(_) => {}
-        }
-    }
-    assert!(dropped, "the page that stopped reading is still served");
+    assert!(
+        ends_within(&mut stalled, Duration::from_secs(20)),
+        "the page that stopped reading is still served"
+    );
 }

@@ -2,9 +2,11 @@
 //!
 //! A message is refused before it is applied when it is longer than
 //! [`MAX_MESSAGE_BYTES`], is not JSON, has an unknown type or field, a value
-//! of the wrong kind, or a name that is not a plain file name. Values that
-//! depend on the hand (an output's limits, an object of the base) are
-//! checked by [`crate::Console::handle`].
+//! of the wrong kind, or a name that is not a plain file name. The name
+//! checks run as the fields are read, so a `Request` deserialized by any
+//! other way holds checked names too. Values that depend on the hand (an
+//! output's limits, an object of the base) are checked by
+//! [`crate::Console::handle`].
 
 use crate::calibration::Action;
 use crate::console::Mode;
@@ -35,7 +37,9 @@ pub enum Request {
     },
     /// Choose the object the network mode grasps.
     Object {
-        /// The object's label in the knowledge base.
+        /// The object's label in the knowledge base, at most
+        /// [`MAX_NAME_CHARS`] characters.
+        #[serde(deserialize_with = "object_label")]
         label: String,
     },
     /// Engage or release the emergency stop.
@@ -51,11 +55,13 @@ pub enum Request {
     /// Save the hand's mapping as a profile.
     Save {
         /// The profile's name: letters, digits, `-` and `_`.
+        #[serde(deserialize_with = "profile_name")]
         name: String,
     },
     /// Load a profile saved before.
     Load {
         /// The profile's name.
+        #[serde(deserialize_with = "profile_name")]
         name: String,
     },
 }
@@ -66,8 +72,8 @@ impl Request {
     /// # Errors
     ///
     /// [`Error::TooLarge`] beyond [`MAX_MESSAGE_BYTES`], [`Error::BadMessage`]
-    /// for anything that is not one of the requests, [`Error::Refused`] for
-    /// a name that is not a plain file name.
+    /// for anything that is not one of the requests, a profile name that
+    /// is not a plain file name included.
     pub fn parse(text: &str) -> Result<Self> {
         if text.len() > MAX_MESSAGE_BYTES {
             return Err(Error::TooLarge {
@@ -75,19 +81,26 @@ impl Request {
                 max: MAX_MESSAGE_BYTES,
             });
         }
-        let request: Self =
-            serde_json::from_str(text).map_err(|e| Error::BadMessage(e.to_string()))?;
-        match &request {
-            Request::Save { name } | Request::Load { name } => check_name(name)?,
-            Request::Object { label } if label.chars().count() > MAX_NAME_CHARS => {
-                return Err(Error::BadMessage(format!(
-                    "an object label of more than {MAX_NAME_CHARS} characters"
-                )));
-            }
-            _ => {}
-        }
-        Ok(request)
+        serde_json::from_str(text).map_err(|e| Error::BadMessage(e.to_string()))
     }
+}
+
+/// A profile name, read and checked by [`check_name`].
+fn profile_name<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    let name = String::deserialize(d)?;
+    check_name(&name).map_err(serde::de::Error::custom)?;
+    Ok(name)
+}
+
+/// An object label of at most [`MAX_NAME_CHARS`] characters.
+fn object_label<'de, D: serde::Deserializer<'de>>(d: D) -> Result<String, D::Error> {
+    let label = String::deserialize(d)?;
+    if label.chars().count() > MAX_NAME_CHARS {
+        return Err(serde::de::Error::custom(format!(
+            "an object label of more than {MAX_NAME_CHARS} characters"
+        )));
+    }
+    Ok(label)
 }
 
 /// Checks a profile name: 1 to [`MAX_NAME_CHARS`] ASCII letters, digits,

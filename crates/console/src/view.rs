@@ -109,7 +109,7 @@ pub struct Snapshot {
     /// The mapping the values came from (for [`Snapshot::derive`]),
     /// shared, replaced when the console's mapping changes.
     #[serde(skip)]
-    pub mapping: Option<Arc<HandMapping>>,
+    mapping: Option<Arc<HandMapping>>,
     #[serde(skip)]
     generation: Option<u64>,
     /// The hand's and the glove mapping's commands, copied as they are.
@@ -204,9 +204,7 @@ impl Snapshot {
             _ => Some(console.calibration().view()),
         };
     }
-}
 
-impl Snapshot {
     /// Works out what [`Snapshot::update`] leaves: the commands' values,
     /// clamps and faults, each channel from open to bent, and the skeleton
     /// of the commanded hand.

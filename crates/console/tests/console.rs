@@ -53,6 +53,19 @@ fn values(console: &Console) -> Vec<f64> {
         .collect()
 }
 
+/// No output moved from `before` by more than `share` of its range.
+fn assert_within_share(console: &Console, before: &[f64], share: f64) {
+    let outputs = console.pipeline().mapping().outputs();
+    for ((a, b), o) in before.iter().zip(values(console)).zip(outputs) {
+        let (lo, hi) = o.limits().electrical();
+        assert!(
+            (a - b).abs() <= (hi - lo) * share + 1e-9,
+            "{}: {a} → {b}",
+            o.name()
+        );
+    }
+}
+
 /// Every command inside its output's electrical limits, pulses inside the
 /// servo's.
 fn inside_limits(console: &Console) -> Result<(), String> {
@@ -133,14 +146,7 @@ fn a_mode_switch_hands_over_at_the_configured_rate() {
     for _ in 0..100 {
         let before = values(&c);
         c.tick(0.02);
-        for ((a, b), o) in before
-            .iter()
-            .zip(values(&c))
-            .zip(c.pipeline().mapping().outputs())
-        {
-            let (lo, hi) = o.limits().electrical();
-            assert!((a - b).abs() <= (hi - lo) * 0.02 + 1e-9);
-        }
+        assert_within_share(&c, &before, 0.02);
     }
     assert!(!c.handing_over());
     assert_eq!(c.commands(), c.pipeline().commands());
@@ -215,14 +221,7 @@ fn the_emergency_stop_holds_and_refuses_everything_but_its_release() {
     let mut before = values(&c);
     for _ in 0..100 {
         c.tick(0.02);
-        for ((a, b), o) in before
-            .iter()
-            .zip(values(&c))
-            .zip(c.pipeline().mapping().outputs())
-        {
-            let (lo, hi) = o.limits().electrical();
-            assert!((a - b).abs() <= (hi - lo) * 0.02 + 1e-9);
-        }
+        assert_within_share(&c, &before, 0.02);
         before = values(&c);
     }
     assert_eq!(c.commands(), c.pipeline().commands());
