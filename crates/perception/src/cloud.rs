@@ -288,15 +288,12 @@ impl PointCloud {
         let tree = Neighbours::new(&self.points)?;
         let tree = tree.kd();
         let mut normals = vec![Vector3::z(); self.len()];
-        let mut near = Vec::with_capacity(k + 1);
-        // Slot by slot: consecutive queries share most of their leaves.
-        for slot in 0..tree.len() {
+        tree.for_each_nearest(k, |slot, near| {
             let p = tree.point(slot);
-            tree.nearest_slots(p, k, &mut near);
             let n = normal_of_scatter(&scatter_about(p, near.iter().map(|&(_, s)| tree.point(s))));
             let p = Point3::from(*p);
             normals[tree.index(slot)] = if n.dot(&(viewpoint - p)) < 0.0 { -n } else { n };
-        }
+        });
         Ok(Self {
             normals: Some(normals),
             ..self.clone()
@@ -335,13 +332,11 @@ impl PointCloud {
         let tree = Neighbours::new(&self.points)?;
         let tree = tree.kd();
         let mut mean_distance = vec![0.0; self.len()];
-        let mut near = Vec::with_capacity(k + 2);
-        for slot in 0..tree.len() {
-            tree.nearest_slots(tree.point(slot), k + 1, &mut near);
-            // The first neighbour is the point itself.
+        tree.for_each_nearest(k + 1, |slot, near| {
+            // One of the neighbours is the point itself, at distance 0.
             mean_distance[tree.index(slot)] =
-                near.iter().skip(1).map(|n| n.0.sqrt()).sum::<f64>() / k as f64;
-        }
+                near.iter().map(|n| n.0.sqrt()).sum::<f64>() / k as f64;
+        });
         let n = mean_distance.len() as f64;
         let mean = mean_distance.iter().sum::<f64>() / n;
         let var = mean_distance

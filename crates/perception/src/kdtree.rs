@@ -14,6 +14,18 @@
 /// Most points in a leaf.
 const LEAF: usize = 16;
 
+/// How far, in squared distance, [`KdTree::for_each_nearest`] first looks
+/// around a point, as a multiple of the last point's `k`-th squared
+/// distance: on the depth clouds of the bench, 1.5 gathers 1.5 `k`
+/// points on average and too few for 1.5 % of the points (1.2 and 2 were
+/// slower).
+const PREDICTED_REACH: f64 = 1.5;
+
+/// Most points [`KdTree::for_each_nearest`] gathers, as a multiple of `k`,
+/// before it gives up its guess (after an isolated point, the guess can
+/// take in the whole cloud).
+const GATHER_CAP: usize = 4;
+
 /// Deepest node: one deeper is made a leaf, however many points it holds,
 /// so the recursive search is bounded. Median splits halve, so only
 /// degenerate inputs (long runs of equal coordinates) come near it.
@@ -108,11 +120,6 @@ impl<const D: usize> KdTree<D> {
         }
     }
 
-    /// Points in the tree.
-    pub(crate) fn len(&self) -> usize {
-        self.points.len()
-    }
-
     /// The point in `slot`.
     pub(crate) fn point(&self, slot: usize) -> &[f64; D] {
         &self.points[slot]
@@ -146,6 +153,49 @@ impl<const D: usize> KdTree<D> {
             worst: f64::INFINITY,
         };
         self.search(0, q, &mut best, 0.0, &mut [0.0; D]);
+    }
+
+    /// Every slot's `k` nearest points (itself among them), slot after
+    /// slot: `each(slot, found)` with `found` as `(distance², slot)` in
+    /// no order, exact as [`KdTree::nearest_slots`]'s (ties at the `k`-th
+    /// distance may pick other slots).
+    ///
+    /// Neighbouring slots are neighbouring points and see about as many
+    /// points around them, so each query first gathers the points within
+    /// [`PREDICTED_REACH`] times the last query's `k`-th squared distance
+    /// and, when at least `k` are there, selects the nearest `k` of them:
+    /// that costs less than keeping a sorted list through a search with
+    /// a shrinking bound, which moves half the list on every point it
+    /// takes. A guess that holds too few points, or more than
+    /// [`GATHER_CAP`] times `k`, falls back to that search.
+    pub(crate) fn for_each_nearest(&self, k: usize, mut each: impl FnMut(usize, &[(f64, usize)])) {
+        let k = k.min(self.points.len());
+        if k == 0 {
+            return;
+        }
+        let mut found = Vec::with_capacity(GATHER_CAP * k + 1);
+        let mut last = f64::INFINITY;
+        for slot in 0..self.points.len() {
+            let q = &self.points[slot];
+            found.clear();
+            let mut gather = Gather {
+                r2: last * PREDICTED_REACH,
+                cap: GATHER_CAP * k,
+                full: false,
+                found: &mut found,
+            };
+            if last.is_finite() {
+                self.search(0, q, &mut gather, 0.0, &mut [0.0; D]);
+            }
+            if gather.full || found.len() < k {
+                self.nearest_slots(q, k, &mut found);
+            } else {
+                found.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+                found.truncate(k);
+            }
+            last = found.last().map_or(f64::INFINITY, |f| f.0);
+            each(slot, &found);
+        }
     }
 
     /// The nearest point within `r2` (distance²) as `(index, distance²)`;
@@ -188,17 +238,26 @@ impl<const D: usize> KdTree<D> {
         match self.nodes[node] {
             Node::Leaf { start, end } => {
                 // Distances first, in a loop without branches, then the
-                // offers.
+                // offers of only those within the bound, found by a mask:
+                // most points of a leaf are not, and a branch per point
+                // on that is mispredicted half the time.
                 let mut at = start;
                 for chunk in self.points[start..end].chunks(LEAF) {
-                    let mut d2 = [0.0; LEAF];
+                    let mut d2 = [f64::INFINITY; LEAF];
                     for (d, p) in d2.iter_mut().zip(chunk) {
                         *d = distance2(p, q);
                     }
-                    for &d in &d2[..chunk.len()] {
-                        visitor.offer(at, d);
-                        at += 1;
+                    let bound = visitor.bound();
+                    let mut inside = 0u32;
+                    for (j, &d) in d2[..chunk.len()].iter().enumerate() {
+                        inside |= u32::from(d <= bound) << j;
                     }
+                    while inside != 0 {
+                        let j = inside.trailing_zeros() as usize;
+                        visitor.offer(at + j, d2[j]);
+                        inside &= inside - 1;
+                    }
+                    at += chunk.len();
                 }
             }
             Node::Split {
@@ -316,6 +375,36 @@ impl Visitor for Best<'_> {
     }
 }
 
+/// Every point within `r2`, until there are `cap` of them: then the
+/// search is cut short (`full`).
+struct Gather<'a> {
+    r2: f64,
+    cap: usize,
+    full: bool,
+    found: &'a mut Vec<(f64, usize)>,
+}
+
+impl Visitor for Gather<'_> {
+    fn bound(&self) -> f64 {
+        if self.full {
+            f64::NEG_INFINITY
+        } else {
+            self.r2
+        }
+    }
+
+    #[inline]
+    fn offer(&mut self, slot: usize, d2: f64) {
+        if d2 <= self.r2 && !self.full {
+            if self.found.len() == self.cap {
+                self.full = true;
+            } else {
+                self.found.push((d2, slot));
+            }
+        }
+    }
+}
+
 /// The single nearest slot within a bound that shrinks as points come.
 struct Nearest {
     slot: Option<usize>,
@@ -403,6 +492,41 @@ mod tests {
             inside.sort_unstable();
             let expect: Vec<usize> = (0..points.len()).filter(|&i| distance2(&points[i], &q) <= r * r).collect();
             prop_assert_eq!(inside, expect);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+        /// A dense patch with far points among it: the guess from one
+        /// point is then too small or far too large for the next, and
+        /// the fallback search must answer.
+        #[test]
+        fn every_points_nearest_match_brute_force(
+            dense in proptest::collection::vec(proptest::array::uniform3(0u8..6), 1..300),
+            far in proptest::collection::vec(proptest::array::uniform3(-50.0..50.0f64), 0..20),
+            k in 1usize..40,
+        ) {
+            let mut points: Vec<[f64; 3]> = dense.iter().map(|p| p.map(|v| f64::from(v) * 1e-3)).collect();
+            points.extend(&far);
+            let tree = KdTree::new(&points);
+            let mut next = 0;
+            tree.for_each_nearest(k, |slot, found| {
+                assert_eq!(slot, next);
+                next += 1;
+                let q = tree.point(slot);
+                let want = brute(&points, q);
+                let mut got: Vec<f64> = found.iter().map(|f| f.0).collect();
+                got.sort_by(f64::total_cmp);
+                assert_eq!(got, want[..k.min(points.len())]);
+                let mut seen: Vec<usize> = found.iter().map(|f| f.1).collect();
+                seen.sort_unstable();
+                seen.dedup();
+                assert_eq!(seen.len(), found.len());
+                for &(d2, s) in found {
+                    assert_eq!(d2, distance2(tree.point(s), q));
+                }
+            });
+            prop_assert_eq!(next, points.len());
         }
     }
 
