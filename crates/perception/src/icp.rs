@@ -126,16 +126,16 @@ impl Icp {
                 reason: "point-to-plane ICP needs target normals (PointCloud::estimate_normals)",
             })?),
         };
-        let tree = Neighbours::new(target.points())?;
+        let matcher = Matcher::new(target, self.max_distance)?;
         let mut pose = *initial;
         crate::check_iterations("max_iterations", self.max_iterations)?;
         let mut history = Vec::with_capacity(self.max_iterations.min(1000) + 1);
         let mut status = IcpStatus::MaxIterations;
         let mut iterations = 0;
         let needed = if normals.is_some() { 6 } else { 3 };
-        let mut last = vec![None; source.len()];
+        let mut last = vec![Seen::Nothing; source.len()];
         for _ in 0..self.max_iterations {
-            let pairs = self.match_points(&tree, source, target, &pose, &mut last);
+            let pairs = matcher.match_points(source, &pose, &mut last);
             history.push(rmse(&pairs));
             if pairs.len() < needed {
                 status = IcpStatus::TooFewCorrespondences;
@@ -165,7 +165,7 @@ impl Icp {
                 break;
             }
         }
-        let pairs = self.match_points(&tree, source, target, &pose, &mut last);
+        let pairs = matcher.match_points(source, &pose, &mut last);
         history.push(rmse(&pairs));
         Ok(IcpReport {
             pose,
@@ -176,34 +176,154 @@ impl Icp {
             history,
         })
     }
+}
 
-    /// `(moved source point, target index, target point)` within the
-    /// gate. `last` holds each source point's match of the last call: the
-    /// cloud has moved little since, so the distance to it bounds the
-    /// search from the start (the nearest is still found).
+/// How many of each target point's nearest target points [`Matcher`]
+/// keeps.
+const NEIGHBOURS: usize = 16;
+
+/// How far, as a multiple of the gate, [`Matcher`] looks around a point
+/// with no match: that far is then known to be clear of target points,
+/// so the point needs no search again until it has moved the difference.
+const CLEAR_REACH: f64 = 2.0;
+
+/// What the last matching learned about one source point.
+#[derive(Debug, Clone, Copy)]
+enum Seen {
+    /// Nothing yet.
+    Nothing,
+    /// Its nearest target point was this one, within the gate.
+    Matched(usize),
+    /// No target point lay within `radius` of `at` (farther than the gate).
+    Clear { at: Point3<f64>, radius: f64 },
+}
+
+/// Finds each source point's nearest target point within the gate,
+/// iteration after iteration. The cloud moves little from one iteration
+/// to the next, so the new match is almost always among the last match's
+/// nearest target points, and a point that had none within the gate still
+/// has none; each is taken as such when that is provably exact, and the
+/// tree searches otherwise.
+struct Matcher<'a> {
+    target: &'a [Point3<f64>],
+    tree: Neighbours,
+    /// The `per_point` nearest target points of each target point (itself
+    /// among them), `per_point` entries per point.
+    near: Vec<usize>,
+    /// For each target point, the distance within which its list holds
+    /// every target point (infinite when the list holds them all).
+    reach: Vec<f64>,
+    per_point: usize,
+    max_distance: f64,
+}
+
+impl<'a> Matcher<'a> {
+    fn new(target: &'a PointCloud, max_distance: f64) -> Result<Self> {
+        let tree = Neighbours::new(target.points())?;
+        let n = target.len();
+        let per_point = NEIGHBOURS.min(n);
+        let mut near = vec![0; n * per_point];
+        let mut reach = vec![f64::INFINITY; n];
+        let kd = tree.kd();
+        kd.for_each_nearest(per_point, |slot, found| {
+            let i = kd.index(slot);
+            for (to, &(_, s)) in near[i * per_point..].iter_mut().zip(found) {
+                *to = kd.index(s);
+            }
+            if per_point < n {
+                reach[i] = found.iter().map(|f| f.0).fold(0.0, f64::max).sqrt();
+            }
+        });
+        Ok(Self {
+            target: target.points(),
+            tree,
+            near,
+            reach,
+            per_point,
+            max_distance,
+        })
+    }
+
+    /// `(moved source point, target index, target point)` for the source
+    /// points with a target point within the gate; `seen` holds what the
+    /// last call learned about each source point, and is updated.
     fn match_points(
         &self,
-        tree: &Neighbours,
         source: &PointCloud,
-        target: &PointCloud,
         pose: &Isometry3<f64>,
-        last: &mut [Option<usize>],
+        seen: &mut [Seen],
     ) -> Vec<(Point3<f64>, usize, Point3<f64>)> {
         source
             .points()
             .iter()
-            .zip(last.iter_mut())
-            .filter_map(|(p, last)| {
-                let moved = pose * p;
-                let bound = last.map_or(self.max_distance, |j| {
-                    // A hair above: the tree rounds its distances its own way.
-                    let d = (moved - target.points()[j]).norm() * (1.0 + 1e-9);
-                    d.min(self.max_distance)
-                });
-                *last = tree.nearest_within(&moved, bound).map(|(j, _)| j);
-                last.map(|j| (moved, j, target.points()[j]))
+            .zip(seen.iter_mut())
+            .filter_map(|(p, seen)| {
+                let q = pose * p;
+                *seen = self.see(&q, *seen);
+                match *seen {
+                    Seen::Matched(j) => Some((q, j, self.target[j])),
+                    _ => None,
+                }
             })
             .collect()
+    }
+
+    /// What is now true of the moved point `q`, given what was.
+    ///
+    /// A match `j` at distance `d`, with `b` the distance to the nearest
+    /// of `j`'s list: any target point off the list lies at least
+    /// `reach(j)` from `j`, so at least `reach(j) − d` from `q`; when that
+    /// exceeds `b`, the nearest of the list is the nearest of all. A
+    /// clear ball of `radius` around `at` still holds no target point
+    /// within the gate of `q` while `|q − at| + gate < radius`. Rounding
+    /// is covered by a hair of margin on each test.
+    fn see(&self, q: &Point3<f64>, was: Seen) -> Seen {
+        const MARGIN: f64 = 1.0 + 1e-9;
+        let mut bound = CLEAR_REACH * self.max_distance;
+        match was {
+            Seen::Nothing => {}
+            Seen::Clear { at, radius } => {
+                if ((q - at).norm() + self.max_distance) * MARGIN < radius {
+                    return was;
+                }
+            }
+            Seen::Matched(j) => {
+                let list = &self.near[j * self.per_point..(j + 1) * self.per_point];
+                let (mut best, mut at) = (f64::INFINITY, j);
+                for &i in list {
+                    let d2 = (q - self.target[i]).norm_squared();
+                    if d2 < best {
+                        (best, at) = (d2, i);
+                    }
+                }
+                let best = best.sqrt();
+                let d = (q - self.target[j]).norm();
+                if (d + best) * MARGIN < self.reach[j] {
+                    return self.judge(q, at, best);
+                }
+                bound = bound.min(best * MARGIN);
+            }
+        }
+        match self.tree.nearest_within(q, bound) {
+            Some((j, d)) => self.judge(q, j, d),
+            None => Seen::Clear {
+                at: *q,
+                radius: bound,
+            },
+        }
+    }
+
+    /// `j`, the nearest target point to `q` at `distance`, as a match or
+    /// a clear ball.
+    fn judge(&self, q: &Point3<f64>, j: usize, distance: f64) -> Seen {
+        if distance <= self.max_distance {
+            Seen::Matched(j)
+        } else {
+            Seen::Clear {
+                at: *q,
+                radius: distance,
+            }
+        }
     }
 }
 
@@ -289,6 +409,57 @@ mod tests {
             );
             assert!(r.fitness > 0.99 && r.inlier_rmse < 1e-6);
             assert!(r.history.first().unwrap() > r.history.last().unwrap());
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(100))]
+        /// Matches through the lists and clear balls are the nearest
+        /// within the gate, call after call, as brute force finds them:
+        /// small steps (the lists answer), large ones (the tree does),
+        /// and points with nothing near (clear balls).
+        #[test]
+        fn matches_are_the_nearest_within_the_gate(
+            grid in proptest::collection::vec(proptest::array::uniform3(0u8..8), 20..200),
+            far in proptest::collection::vec(proptest::array::uniform3(-0.3..0.3f64), 0..10),
+            steps in proptest::collection::vec(
+                (proptest::array::uniform3(-0.01..0.01f64), proptest::array::uniform3(-0.05..0.05f64)),
+                1..6,
+            ),
+            gate in 0.004..0.03f64,
+        ) {
+            let mut points: Vec<Point3<f64>> =
+                grid.iter().map(|p| Point3::from(p.map(|v| f64::from(v) * 0.005))).collect();
+            points.extend(far.iter().map(|p| Point3::from(*p)));
+            let target = PointCloud::from_points(points.clone()).0;
+            let source = PointCloud::from_points(
+                points.iter().map(|p| p + Vector3::new(0.002, -0.001, 0.003)).collect(),
+            )
+            .0;
+            let matcher = Matcher::new(&target, gate).unwrap();
+            let mut seen = vec![Seen::Nothing; source.len()];
+            let mut pose = Isometry3::identity();
+            for (t, r) in steps {
+                pose = Isometry3::new(Vector3::from(t), Vector3::from(r)) * pose;
+                let pairs = matcher.match_points(&source, &pose, &mut seen);
+                let mut matched = pairs.iter().map(|(q, j, _)| (q, *j)).peekable();
+                for p in source.points() {
+                    let q = pose * p;
+                    let nearest = target
+                        .points()
+                        .iter()
+                        .map(|t| (q - t).norm())
+                        .fold(f64::INFINITY, f64::min);
+                    if nearest <= gate {
+                        let (mq, j) = matched.next().unwrap();
+                        proptest::prop_assert_eq!(*mq, q);
+                        proptest::prop_assert_eq!((q - target.points()[j]).norm(), nearest);
+                    } else {
+                        proptest::prop_assert!(matched.peek().is_none_or(|(mq, _)| **mq != q));
+                    }
+                }
+                proptest::prop_assert!(matched.next().is_none());
+            }
         }
     }
 
