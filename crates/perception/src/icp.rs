@@ -8,6 +8,7 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::rigid::rigid_fit;
 use crate::tree::Neighbours;
+use core::cell::OnceCell;
 use phalanx_math::na::{
     Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6,
 };
@@ -99,6 +100,29 @@ impl Icp {
         target: &PointCloud,
         initial: &Isometry3<f64>,
     ) -> Result<IcpReport> {
+        self.check(source, target, initial)?;
+        self.run(&Matcher::new(target)?, source, initial)
+    }
+
+    /// As [`Icp::register`], onto the target `matcher` was built for: the
+    /// stages of a coarse-to-fine registration share its lists.
+    pub(crate) fn register_on(
+        &self,
+        matcher: &Matcher<'_>,
+        source: &PointCloud,
+        initial: &Isometry3<f64>,
+    ) -> Result<IcpReport> {
+        self.check(source, matcher.cloud, initial)?;
+        self.run(matcher, source, initial)
+    }
+
+    /// The errors of [`Icp::register`].
+    fn check(
+        &self,
+        source: &PointCloud,
+        target: &PointCloud,
+        initial: &Isometry3<f64>,
+    ) -> Result<()> {
         phalanx_math::check::positive("max_distance", self.max_distance)?;
         phalanx_math::check::positive("tolerance", self.tolerance)?;
         phalanx_math::check::non_negative("rmse_change", self.rmse_change)?;
@@ -118,24 +142,36 @@ impl Icp {
                 got: 0,
             });
         }
-        let normals = match self.metric {
-            IcpMetric::PointToPoint => None,
-            IcpMetric::PointToPlane => Some(target.normals().ok_or(Error::InvalidParameter {
+        if self.metric == IcpMetric::PointToPlane && target.normals().is_none() {
+            return Err(Error::InvalidParameter {
                 name: "target",
                 value: 0.0,
                 reason: "point-to-plane ICP needs target normals (PointCloud::estimate_normals)",
-            })?),
-        };
-        let matcher = Matcher::new(target, self.max_distance)?;
-        let mut pose = *initial;
+            });
+        }
         crate::check_iterations("max_iterations", self.max_iterations)?;
+        Ok(())
+    }
+
+    /// The iterations, on settings and clouds [`Icp::check`] accepted.
+    fn run(
+        &self,
+        matcher: &Matcher<'_>,
+        source: &PointCloud,
+        initial: &Isometry3<f64>,
+    ) -> Result<IcpReport> {
+        let normals = match self.metric {
+            IcpMetric::PointToPoint => None,
+            IcpMetric::PointToPlane => matcher.cloud.normals(),
+        };
+        let mut pose = *initial;
         let mut history = Vec::with_capacity(self.max_iterations.min(1000) + 1);
         let mut status = IcpStatus::MaxIterations;
         let mut iterations = 0;
         let needed = if normals.is_some() { 6 } else { 3 };
         let mut last = vec![Seen::Nothing; source.len()];
-        for _ in 0..self.max_iterations {
-            let pairs = matcher.match_points(source, &pose, &mut last);
+        for call in 0..self.max_iterations {
+            let pairs = matcher.match_points(source, &pose, self.max_distance, &mut last, call);
             history.push(rmse(&pairs));
             if pairs.len() < needed {
                 status = IcpStatus::TooFewCorrespondences;
@@ -165,7 +201,8 @@ impl Icp {
                 break;
             }
         }
-        let pairs = matcher.match_points(source, &pose, &mut last);
+        let pairs =
+            matcher.match_points(source, &pose, self.max_distance, &mut last, history.len());
         history.push(rmse(&pairs));
         Ok(IcpReport {
             pose,
@@ -180,7 +217,13 @@ impl Icp {
 
 /// How many of each target point's nearest target points [`Matcher`]
 /// keeps.
-const NEIGHBOURS: usize = 16;
+const NEIGHBOURS: usize = 8;
+
+/// The first matching pass (counted from 0) of an ICP run that uses the
+/// lists of [`Matcher`]: building them costs about what eight passes save,
+/// so a run that settles within a few iterations (a polish) never builds
+/// them, and one that goes on has them for all its later passes.
+const LISTS_FROM_CALL: usize = 4;
 
 /// How far, as a multiple of the gate, [`Matcher`] looks around a point
 /// with no match: that far is then known to be clear of target points,
@@ -204,27 +247,32 @@ enum Seen {
 /// nearest target points, and a point that had none within the gate still
 /// has none; each is taken as such when that is provably exact, and the
 /// tree searches otherwise.
-struct Matcher<'a> {
+pub(crate) struct Matcher<'a> {
+    cloud: &'a PointCloud,
     target: &'a [Point3<f64>],
     tree: Neighbours,
-    /// The `per_point` nearest target points of each target point (itself
-    /// among them), `per_point` entries per point.
+    /// Built when first asked for: an ICP that settles at once, as a
+    /// polish often does, never pays for them.
+    lists: OnceCell<Lists>,
+}
+
+/// Each target point's `per_point` nearest target points.
+struct Lists {
+    /// `per_point` entries per target point, itself among them.
     near: Vec<usize>,
     /// For each target point, the distance within which its list holds
     /// every target point (infinite when the list holds them all).
     reach: Vec<f64>,
     per_point: usize,
-    max_distance: f64,
 }
 
-impl<'a> Matcher<'a> {
-    fn new(target: &'a PointCloud, max_distance: f64) -> Result<Self> {
-        let tree = Neighbours::new(target.points())?;
-        let n = target.len();
+impl Lists {
+    fn new(tree: &Neighbours) -> Self {
+        let kd = tree.kd();
+        let n = tree.len();
         let per_point = NEIGHBOURS.min(n);
         let mut near = vec![0; n * per_point];
         let mut reach = vec![f64::INFINITY; n];
-        let kd = tree.kd();
         kd.for_each_nearest(per_point, |slot, found| {
             let i = kd.index(slot);
             for (to, &(_, s)) in near[i * per_point..].iter_mut().zip(found) {
@@ -234,32 +282,57 @@ impl<'a> Matcher<'a> {
                 reach[i] = found.iter().map(|f| f.0).fold(0.0, f64::max).sqrt();
             }
         });
-        Ok(Self {
-            target: target.points(),
-            tree,
+        Self {
             near,
             reach,
             per_point,
-            max_distance,
+        }
+    }
+
+    /// The list of target point `j`.
+    fn of(&self, j: usize) -> &[usize] {
+        &self.near[j * self.per_point..(j + 1) * self.per_point]
+    }
+}
+
+impl<'a> Matcher<'a> {
+    /// The tree of `target`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::TooFewPoints`] for an empty cloud.
+    pub(crate) fn new(target: &'a PointCloud) -> Result<Self> {
+        Ok(Self {
+            cloud: target,
+            target: target.points(),
+            tree: Neighbours::new(target.points())?,
+            lists: OnceCell::new(),
         })
     }
 
     /// `(moved source point, target index, target point)` for the source
-    /// points with a target point within the gate; `seen` holds what the
-    /// last call learned about each source point, and is updated.
+    /// points with a target point within the gate `max_distance`; `seen`
+    /// holds what the last call with this gate learned about each source
+    /// point, and is updated.
+    /// `call` counts this run's passes from 0: the lists are used from
+    /// [`LISTS_FROM_CALL`] on.
     fn match_points(
         &self,
         source: &PointCloud,
         pose: &Isometry3<f64>,
+        max_distance: f64,
         seen: &mut [Seen],
+        call: usize,
     ) -> Vec<(Point3<f64>, usize, Point3<f64>)> {
+        let lists =
+            (call >= LISTS_FROM_CALL).then(|| self.lists.get_or_init(|| Lists::new(&self.tree)));
         source
             .points()
             .iter()
             .zip(seen.iter_mut())
             .filter_map(|(p, seen)| {
                 let q = pose * p;
-                *seen = self.see(&q, *seen);
+                *seen = self.see(&q, *seen, max_distance, lists);
                 match *seen {
                     Seen::Matched(j) => Some((q, j, self.target[j])),
                     _ => None,
@@ -277,52 +350,61 @@ impl<'a> Matcher<'a> {
     /// clear ball of `radius` around `at` still holds no target point
     /// within the gate of `q` while `|q − at| + gate < radius`. Rounding
     /// is covered by a hair of margin on each test.
-    fn see(&self, q: &Point3<f64>, was: Seen) -> Seen {
+    fn see(&self, q: &Point3<f64>, was: Seen, max_distance: f64, lists: Option<&Lists>) -> Seen {
         const MARGIN: f64 = 1.0 + 1e-9;
-        let mut bound = CLEAR_REACH * self.max_distance;
+        let mut bound = CLEAR_REACH * max_distance;
         match was {
             Seen::Nothing => {}
             Seen::Clear { at, radius } => {
-                if ((q - at).norm() + self.max_distance) * MARGIN < radius {
+                if ((q - at).norm() + max_distance) * MARGIN < radius {
                     return was;
                 }
             }
             Seen::Matched(j) => {
-                let list = &self.near[j * self.per_point..(j + 1) * self.per_point];
+                let d = (q - self.target[j]).norm();
+                let Some(lists) = lists else {
+                    bound = bound.min(d * MARGIN);
+                    return self.search(q, bound, max_distance);
+                };
                 let (mut best, mut at) = (f64::INFINITY, j);
-                for &i in list {
+                for &i in lists.of(j) {
                     let d2 = (q - self.target[i]).norm_squared();
                     if d2 < best {
                         (best, at) = (d2, i);
                     }
                 }
                 let best = best.sqrt();
-                let d = (q - self.target[j]).norm();
-                if (d + best) * MARGIN < self.reach[j] {
-                    return self.judge(q, at, best);
+                if (d + best) * MARGIN < lists.reach[j] {
+                    return judge(q, at, best, max_distance);
                 }
                 bound = bound.min(best * MARGIN);
             }
         }
+        self.search(q, bound, max_distance)
+    }
+
+    /// The nearest target point within `bound` of `q`, judged against the
+    /// gate.
+    fn search(&self, q: &Point3<f64>, bound: f64, max_distance: f64) -> Seen {
         match self.tree.nearest_within(q, bound) {
-            Some((j, d)) => self.judge(q, j, d),
+            Some((j, d)) => judge(q, j, d, max_distance),
             None => Seen::Clear {
                 at: *q,
                 radius: bound,
             },
         }
     }
+}
 
-    /// `j`, the nearest target point to `q` at `distance`, as a match or
-    /// a clear ball.
-    fn judge(&self, q: &Point3<f64>, j: usize, distance: f64) -> Seen {
-        if distance <= self.max_distance {
-            Seen::Matched(j)
-        } else {
-            Seen::Clear {
-                at: *q,
-                radius: distance,
-            }
+/// `j`, the nearest target point to `q` at `distance`, as a match within
+/// the gate `max_distance` or a clear ball.
+fn judge(q: &Point3<f64>, j: usize, distance: f64, max_distance: f64) -> Seen {
+    if distance <= max_distance {
+        Seen::Matched(j)
+    } else {
+        Seen::Clear {
+            at: *q,
+            radius: distance,
         }
     }
 }
@@ -424,7 +506,7 @@ mod tests {
             far in proptest::collection::vec(proptest::array::uniform3(-0.3..0.3f64), 0..10),
             steps in proptest::collection::vec(
                 (proptest::array::uniform3(-0.01..0.01f64), proptest::array::uniform3(-0.05..0.05f64)),
-                1..6,
+                1..8,
             ),
             gate in 0.004..0.03f64,
         ) {
@@ -436,12 +518,12 @@ mod tests {
                 points.iter().map(|p| p + Vector3::new(0.002, -0.001, 0.003)).collect(),
             )
             .0;
-            let matcher = Matcher::new(&target, gate).unwrap();
+            let matcher = Matcher::new(&target).unwrap();
             let mut seen = vec![Seen::Nothing; source.len()];
             let mut pose = Isometry3::identity();
-            for (t, r) in steps {
+            for (call, (t, r)) in steps.into_iter().enumerate() {
                 pose = Isometry3::new(Vector3::from(t), Vector3::from(r)) * pose;
-                let pairs = matcher.match_points(&source, &pose, &mut seen);
+                let pairs = matcher.match_points(&source, &pose, gate, &mut seen, call);
                 let mut matched = pairs.iter().map(|(q, j, _)| (q, *j)).peekable();
                 for p in source.points() {
                     let q = pose * p;

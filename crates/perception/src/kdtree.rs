@@ -3,7 +3,9 @@
 //! contiguously, and queries that visit the nearer side first and skip a
 //! side once the box around it lies beyond the current search radius (the
 //! distance to that box kept exactly, one offset per axis, rather than
-//! bounded by the last split alone).
+//! bounded by the last split alone). Every point's `k` nearest at once
+//! ([`KdTree::for_each_nearest`]) gathers around a guessed reach and
+//! selects, rather than keeping a sorted list through each search.
 //!
 //! Ours rather than a crate's because the k-nearest query is what normals,
 //! outlier removal and FPFH pay for, and the crate measured first (kiddo

@@ -19,7 +19,7 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
-use crate::icp::{Icp, IcpMetric, IcpReport};
+use crate::icp::{Icp, IcpMetric, IcpReport, Matcher};
 use crate::plane::{Plane, Ransac};
 use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -133,13 +133,14 @@ impl TableTopMerge {
         }
         let mut pose = tables_aligned;
         let mut stages = Vec::with_capacity(self.gates.len());
+        let onto_objects = Matcher::new(&oa)?;
         for &gate in &self.gates {
             let icp = Icp {
                 max_distance: gate,
                 max_iterations: 30,
                 ..Icp::default()
             };
-            let stage = icp.register(&ob, &oa, &pose)?;
+            let stage = icp.register_on(&onto_objects, &ob, &pose)?;
             pose = stage.pose;
             stages.push(stage);
         }
