@@ -17,15 +17,13 @@
 const LEAF: usize = 16;
 
 /// How far, in squared distance, [`KdTree::for_each_nearest`] first looks
-/// around a point, as a multiple of the last point's `k`-th squared
-/// distance: on the depth clouds of the bench, 1.5 gathers 1.5 `k`
-/// points on average and too few for 1.5 % of the points (1.2 and 2 were
-/// slower).
+/// around a leaf, as a multiple of the last point's `k`-th squared
+/// distance.
 const PREDICTED_REACH: f64 = 1.5;
 
-/// Most points [`KdTree::for_each_nearest`] gathers, as a multiple of `k`,
-/// before it gives up its guess (after an isolated point, the guess can
-/// take in the whole cloud).
+/// Most points [`KdTree::for_each_nearest`] gathers around a leaf, as a
+/// multiple of `k` per point of the leaf, before it gives up its guess
+/// (after an isolated point, the guess can take in the whole cloud).
 const GATHER_CAP: usize = 4;
 
 /// Deepest node: one deeper is made a leaf, however many points it holds,
@@ -157,46 +155,157 @@ impl<const D: usize> KdTree<D> {
         self.search(0, q, &mut best, 0.0, &mut [0.0; D]);
     }
 
-    /// Every slot's `k` nearest points (itself among them), slot after
-    /// slot: `each(slot, found)` with `found` as `(distance², slot)` in
-    /// no order, exact as [`KdTree::nearest_slots`]'s (ties at the `k`-th
-    /// distance may pick other slots).
+    /// Every slot's `k` nearest points (itself among them), leaf by leaf:
+    /// `each(slot, found)` once per slot, with `found` as `(distance²,
+    /// slot)` in no order, exact as [`KdTree::nearest_slots`]'s (ties at
+    /// the `k`-th distance may pick other slots).
     ///
-    /// Neighbouring slots are neighbouring points and see about as many
-    /// points around them, so each query first gathers the points within
-    /// [`PREDICTED_REACH`] times the last query's `k`-th squared distance
-    /// and, when at least `k` are there, selects the nearest `k` of them:
-    /// that costs less than keeping a sorted list through a search with
-    /// a shrinking bound, which moves half the list on every point it
-    /// takes. A guess that holds too few points, or more than
-    /// [`GATHER_CAP`] times `k`, falls back to that search.
+    /// A leaf's points lie close together and see about as many points
+    /// around them as the leaf before, so for each leaf one traversal
+    /// gathers the points within [`PREDICTED_REACH`] times the last
+    /// `k`-th squared distance of the leaf's box; each of its points then
+    /// keeps those within that of itself and, when there are at least `k`,
+    /// selects the nearest `k`. That costs far less than a search per
+    /// point keeping a sorted list under a shrinking bound, which moves
+    /// half the list on every point it takes. A guess that holds too few
+    /// points, or more than [`GATHER_CAP`] times `k` per point of the
+    /// leaf, falls back to that search.
     pub(crate) fn for_each_nearest(&self, k: usize, mut each: impl FnMut(usize, &[(f64, usize)])) {
-        let k = k.min(self.points.len());
+        let n = self.points.len();
+        let k = k.min(n);
         if k == 0 {
             return;
         }
-        let mut found = Vec::with_capacity(GATHER_CAP * k + 1);
+        // Leaves in slot order: neighbouring leaves are neighbouring boxes.
+        let mut leaves: Vec<(usize, usize)> = self
+            .nodes
+            .iter()
+            .filter_map(|node| match *node {
+                Node::Leaf { start, end } if end > start => Some((start, end)),
+                _ => None,
+            })
+            .collect();
+        leaves.sort_unstable();
+        let mut around: Vec<([f64; D], usize)> = Vec::new();
+        let mut found: Vec<(f64, usize)> = Vec::new();
         let mut last = f64::INFINITY;
-        for slot in 0..self.points.len() {
-            let q = &self.points[slot];
-            found.clear();
-            let mut gather = Gather {
-                r2: last * PREDICTED_REACH,
-                cap: GATHER_CAP * k,
-                full: false,
-                found: &mut found,
-            };
-            if last.is_finite() {
-                self.search(0, q, &mut gather, 0.0, &mut [0.0; D]);
+        for (start, end) in leaves {
+            let r2 = last * PREDICTED_REACH;
+            let cap = GATHER_CAP
+                .saturating_mul(k)
+                .saturating_mul(end - start)
+                .min(n);
+            let gathered = r2.is_finite() && self.gather_around(start..end, r2, cap, &mut around);
+            for slot in start..end {
+                let q = &self.points[slot];
+                found.clear();
+                if gathered {
+                    // Written whether kept or not, the count moved by the
+                    // test: a branch on it would be mispredicted often.
+                    found.resize(around.len(), (0.0, 0));
+                    let mut kept = 0;
+                    for (p, s) in &around {
+                        let d2 = distance2(p, q);
+                        found[kept] = (d2, *s);
+                        kept += usize::from(d2 <= r2);
+                    }
+                    found.truncate(kept);
+                }
+                if found.len() >= k {
+                    found.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+                    found.truncate(k);
+                } else {
+                    self.nearest_slots(q, k, &mut found);
+                }
+                last = found.last().map_or(f64::INFINITY, |f| f.0);
+                each(slot, &found);
             }
-            if gather.full || found.len() < k {
-                self.nearest_slots(q, k, &mut found);
-            } else {
-                found.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-                found.truncate(k);
+        }
+    }
+
+    /// The points within `r2` (distance²) of the box around the points in
+    /// `slots`, into `around` as `(point, slot)`; false, with `around`
+    /// incomplete, once there are more than `cap`.
+    fn gather_around(
+        &self,
+        slots: core::ops::Range<usize>,
+        r2: f64,
+        cap: usize,
+        around: &mut Vec<([f64; D], usize)>,
+    ) -> bool {
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
+        for p in &self.points[slots] {
+            for k in 0..D {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
             }
-            last = found.last().map_or(f64::INFINITY, |f| f.0);
-            each(slot, &found);
+        }
+        around.clear();
+        // A hair wider than asked: the box's pruning must not lose, to
+        // rounding, a point that one of the box's points finds within r2.
+        let mut boxed = BoxGather {
+            lo,
+            hi,
+            r2: r2 * (1.0 + 1e-9),
+            cap,
+            around,
+        };
+        self.search_box(0, &mut boxed, 0.0, &mut [0.0; D])
+    }
+
+    /// [`KdTree::search`] for a box: every point within its `r2`, down
+    /// from `node`; false once there are more than its cap.
+    fn search_box(
+        &self,
+        node: usize,
+        boxed: &mut BoxGather<'_, D>,
+        gap2: f64,
+        offset: &mut [f64; D],
+    ) -> bool {
+        match self.nodes[node] {
+            Node::Leaf { start, end } => {
+                // Each point written, the count moved by the test, as in
+                // `for_each_nearest`.
+                let around = &mut *boxed.around;
+                let mut kept = around.len();
+                around.resize(kept + (end - start), ([0.0; D], 0));
+                for (p, slot) in self.points[start..end].iter().zip(start..) {
+                    let mut d2 = 0.0;
+                    for ((v, lo), hi) in p.iter().zip(&boxed.lo).zip(&boxed.hi) {
+                        let d = (lo - v).max(v - hi).max(0.0);
+                        d2 += d * d;
+                    }
+                    around[kept] = (*p, slot);
+                    kept += usize::from(d2 <= boxed.r2);
+                }
+                around.truncate(kept);
+                kept <= boxed.cap
+            }
+            Node::Split {
+                axis,
+                low,
+                high,
+                left,
+            } => {
+                let old = offset[axis];
+                let sides = [
+                    (left, (boxed.lo[axis] - low).max(0.0)),
+                    (left + 1, (high - boxed.hi[axis]).max(0.0)),
+                ];
+                for (child, d) in sides {
+                    let child_gap2 = gap2 - old * old + d * d;
+                    if child_gap2 <= boxed.r2 {
+                        offset[axis] = d;
+                        let complete = self.search_box(child, boxed, child_gap2, offset);
+                        offset[axis] = old;
+                        if !complete {
+                            return false;
+                        }
+                    }
+                }
+                true
+            }
         }
     }
 
@@ -377,34 +486,14 @@ impl Visitor for Best<'_> {
     }
 }
 
-/// Every point within `r2`, until there are `cap` of them: then the
-/// search is cut short (`full`).
-struct Gather<'a> {
+/// What [`KdTree::search_box`] collects: the points within `r2` of the
+/// box `lo..hi`, at most `cap` of them.
+struct BoxGather<'a, const D: usize> {
+    lo: [f64; D],
+    hi: [f64; D],
     r2: f64,
     cap: usize,
-    full: bool,
-    found: &'a mut Vec<(f64, usize)>,
-}
-
-impl Visitor for Gather<'_> {
-    fn bound(&self) -> f64 {
-        if self.full {
-            f64::NEG_INFINITY
-        } else {
-            self.r2
-        }
-    }
-
-    #[inline]
-    fn offer(&mut self, slot: usize, d2: f64) {
-        if d2 <= self.r2 && !self.full {
-            if self.found.len() == self.cap {
-                self.full = true;
-            } else {
-                self.found.push((d2, slot));
-            }
-        }
-    }
+    around: &'a mut Vec<([f64; D], usize)>,
 }
 
 /// The single nearest slot within a bound that shrinks as points come.
