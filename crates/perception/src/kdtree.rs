@@ -26,6 +26,13 @@ const PREDICTED_REACH: f64 = 1.5;
 /// (after an isolated point, the guess can take in the whole cloud).
 const GATHER_CAP: usize = 4;
 
+/// How much a box's squared distance, summed axis by axis as the search
+/// goes down, may exceed the distance of a point inside it by rounding:
+/// a few units in the last place of the bound it is compared with. Boxes
+/// within this factor of the bound are visited. A zero bound (points
+/// repeated) stays zero, so those are still cut.
+const GAP_SLACK: f64 = 1.0 + 1e-12;
+
 /// Deepest node: one deeper is made a leaf, however many points it holds,
 /// so the recursive search is bounded. Median splits halve, so only
 /// degenerate inputs (long runs of equal coordinates) come near it.
@@ -36,7 +43,8 @@ enum Node {
     /// Points `start..end` of the reordered arrays.
     Leaf { start: usize, end: usize },
     /// Children `left` and `left + 1`: the left one's points have
-    /// `coordinate[axis] ≤ low`, the right one's `≥ high`, `low < high`.
+    /// `coordinate[axis] ≤ low`, the right one's `≥ high`, `low ≤ high`
+    /// (equal where all the points are one).
     Split {
         axis: usize,
         low: f64,
@@ -389,7 +397,7 @@ impl<const D: usize> KdTree<D> {
                 // The far box differs from this one only along `axis`.
                 let old = offset[axis];
                 let far_gap2 = gap2 - old * old + d * d;
-                if far_gap2 <= visitor.bound() {
+                if visitor.reaches(far_gap2) {
                     offset[axis] = d;
                     self.search(far, q, visitor, far_gap2, offset);
                     offset[axis] = old;
@@ -402,7 +410,10 @@ impl<const D: usize> KdTree<D> {
 /// The split of `slice` (more than one leaf's worth of `(point, index)`)
 /// at the median of the widest axis, the points below it moved to the
 /// front, as `(axis, largest coordinate below, smallest above, count
-/// below)`; `None` when every point is the same.
+/// below)`. When every point is the same it halves them by count, both
+/// bounds that point's coordinate: a cloud of one repeated point still
+/// gets leaves of [`LEAF`], so no search scans all of it; `None` only
+/// when there is no axis (`D = 0`).
 fn split<const D: usize>(slice: &mut [([f64; D], usize)]) -> Option<(usize, f64, f64, usize)> {
     let mut lo = [f64::INFINITY; D];
     let mut hi = [f64::NEG_INFINITY; D];
@@ -413,10 +424,10 @@ fn split<const D: usize>(slice: &mut [([f64; D], usize)]) -> Option<(usize, f64,
         }
     }
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))?;
-    if hi[axis] <= lo[axis] {
-        return None;
-    }
     let mid = slice.len() / 2;
+    if hi[axis] <= lo[axis] {
+        return Some((axis, lo[axis], lo[axis], mid));
+    }
     slice.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
     let value = slice[mid].0[axis];
     // Everything left of `mid` is ≤ value; move the equal ones right of
@@ -454,11 +465,22 @@ fn split<const D: usize>(slice: &mut [([f64; D], usize)]) -> Option<(usize, f64,
 trait Visitor {
     fn bound(&self) -> f64;
     fn offer(&mut self, slot: usize, d2: f64);
+    /// Whether a box at `gap2` can hold a point the visitor would take:
+    /// strictly inside the bound when only a nearer point can replace
+    /// one held, so that equal points (a repeated one) are not all
+    /// visited. The bound is widened by [`GAP_SLACK`].
+    fn reaches(&self, gap2: f64) -> bool {
+        gap2 <= self.bound() * GAP_SLACK
+    }
 }
 
 impl Visitor for Best<'_> {
     fn bound(&self) -> f64 {
         self.worst
+    }
+
+    fn reaches(&self, gap2: f64) -> bool {
+        gap2 < self.worst * GAP_SLACK
     }
 
     #[inline]
@@ -505,6 +527,11 @@ struct Nearest {
 impl Visitor for Nearest {
     fn bound(&self) -> f64 {
         self.d2
+    }
+
+    fn reaches(&self, gap2: f64) -> bool {
+        let bound = self.d2 * GAP_SLACK;
+        gap2 < bound || (self.slot.is_none() && gap2 <= bound)
     }
 
     fn offer(&mut self, slot: usize, d2: f64) {
@@ -619,6 +646,61 @@ mod tests {
             });
             prop_assert_eq!(next, points.len());
         }
+    }
+
+    /// A cloud of one repeated point gets leaves of at most `LEAF`, and a
+    /// search offers a few leaves' worth, not the whole cloud (every
+    /// search over such a cloud was quadratic before).
+    #[test]
+    fn a_repeated_point_is_searched_leaf_by_leaf() {
+        let same = vec![[0.25, -1.0, 3.0]; 20_000];
+        let tree = KdTree::new(&same);
+        for node in &tree.nodes {
+            if let Node::Leaf { start, end } = node {
+                assert!(end - start <= LEAF);
+            }
+        }
+        let mut held = Vec::new();
+        let mut best = Best {
+            k: 20,
+            items: &mut held,
+            worst: f64::INFINITY,
+        };
+        let mut offers = 0;
+        struct Counting<'a, 'b>(&'a mut Best<'b>, &'a mut usize);
+        impl Visitor for Counting<'_, '_> {
+            fn bound(&self) -> f64 {
+                self.0.bound()
+            }
+            fn offer(&mut self, slot: usize, d2: f64) {
+                *self.1 += 1;
+                self.0.offer(slot, d2);
+            }
+            fn reaches(&self, gap2: f64) -> bool {
+                self.0.reaches(gap2)
+            }
+        }
+        tree.search(
+            0,
+            &same[0],
+            &mut Counting(&mut best, &mut offers),
+            0.0,
+            &mut [0.0; 3],
+        );
+        assert_eq!(held.len(), 20);
+        assert!(offers <= 4 * LEAF, "{offers} points offered");
+        let mut one = Nearest {
+            slot: None,
+            d2: 1.0,
+        };
+        tree.search(0, &same[7], &mut one, 0.0, &mut [0.0; 3]);
+        assert_eq!(one.d2, 0.0);
+        let mut calls = 0;
+        tree.for_each_nearest(20, |_, found| {
+            calls += 1;
+            assert!(found.len() == 20 && found.iter().all(|f| f.0 == 0.0));
+        });
+        assert_eq!(calls, same.len());
     }
 
     #[test]
