@@ -3,9 +3,8 @@
 //! coordinates from the cloud's lower corner, packed into a `u64` in
 //! mixed radix (`(x · ny + y) · nz + z`, so keys use only the bits the
 //! cloud's extent needs), and points are sorted by key with a radix sort
-//! (a few passes of one byte: about a third of a comparison sort's time
-//! on 300 000 points), so each cube's points are one run, in their own
-//! order within it.
+//! (passes of up to 12 bits, two on the bench's clouds), so each cube's
+//! points are one run, in their own order within it.
 
 use crate::error::{Error, Result};
 use phalanx_math::na::Point3;
@@ -119,14 +118,23 @@ impl CellKeys {
 }
 
 /// Sorts `pairs` by key, stably (equal keys keep their order), for keys
-/// up to `max_key`: least significant byte first, one pass per byte the
-/// largest key needs.
+/// up to `max_key`: least significant digit first, as few passes of at
+/// most 12 bits as the largest key needs.
 fn radix_sort(pairs: &mut Vec<(u64, usize)>, max_key: u64) {
     let bits = u64::BITS - max_key.leading_zeros();
+    if bits == 0 {
+        // Every key is 0.
+        return;
+    }
+    // Digits of at most 12 bits, as few passes as that allows.
+    let passes = bits.div_ceil(12);
+    let width = bits.div_ceil(passes);
+    let mask = (1u64 << width) - 1;
     let mut sorted = vec![(0u64, 0usize); pairs.len()];
-    for shift in (0..bits).step_by(8) {
-        let digit = |key: u64| ((key >> shift) & 0xff) as usize;
-        let mut next = [0usize; 256];
+    let mut next = vec![0usize; 1 << width];
+    for shift in (0..bits).step_by(width as usize) {
+        let digit = |key: u64| ((key >> shift) & mask) as usize;
+        next.fill(0);
         for &(key, _) in pairs.iter() {
             next[digit(key)] += 1;
         }
@@ -150,11 +158,11 @@ mod tests {
 
     proptest! {
         /// The radix sort orders as a stable sort by key does, for keys of
-        /// one byte to the full 63 bits.
+        /// no bits (one cube) to the full 63.
         #[test]
         fn radix_sort_is_a_stable_sort_by_key(
             keys in proptest::collection::vec(any::<u64>(), 0..300),
-            bits in 1u32..64,
+            bits in 0u32..64,
         ) {
             let max_key = (1u64 << bits) - 1;
             let mut pairs: Vec<(u64, usize)> = keys.iter().map(|k| k & max_key).zip(0..).collect();
