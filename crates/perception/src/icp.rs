@@ -220,9 +220,9 @@ impl Icp {
 const NEIGHBOURS: usize = 8;
 
 /// The first matching pass (counted from 0) of an ICP run that uses the
-/// lists of [`Matcher`]: building them costs about what eight passes save,
-/// so a run that settles within a few iterations (a polish) never builds
-/// them, and one that goes on has them for all its later passes.
+/// lists of [`Matcher`]: building them costs as much as several passes
+/// save, so a run that settles within a few iterations (a polish) never
+/// builds them, and one that goes on has them for all its later passes.
 const LISTS_FROM_CALL: usize = 4;
 
 /// How far, as a multiple of the gate, [`Matcher`] looks around a point
@@ -249,7 +249,6 @@ enum Seen {
 /// tree searches otherwise.
 pub(crate) struct Matcher<'a> {
     cloud: &'a PointCloud,
-    target: &'a [Point3<f64>],
     tree: Neighbours,
     /// Built when first asked for: an ICP that settles at once, as a
     /// polish often does, never pays for them.
@@ -304,7 +303,6 @@ impl<'a> Matcher<'a> {
     pub(crate) fn new(target: &'a PointCloud) -> Result<Self> {
         Ok(Self {
             cloud: target,
-            target: target.points(),
             tree: Neighbours::new(target.points())?,
             lists: OnceCell::new(),
         })
@@ -334,7 +332,7 @@ impl<'a> Matcher<'a> {
                 let q = pose * p;
                 *seen = self.see(&q, *seen, max_distance, lists);
                 match *seen {
-                    Seen::Matched(j) => Some((q, j, self.target[j])),
+                    Seen::Matched(j) => Some((q, j, self.cloud.points()[j])),
                     _ => None,
                 }
             })
@@ -352,6 +350,7 @@ impl<'a> Matcher<'a> {
     /// is covered by a hair of margin on each test.
     fn see(&self, q: &Point3<f64>, was: Seen, max_distance: f64, lists: Option<&Lists>) -> Seen {
         const MARGIN: f64 = 1.0 + 1e-9;
+        let target = self.cloud.points();
         let mut bound = CLEAR_REACH * max_distance;
         match was {
             Seen::Nothing => {}
@@ -361,14 +360,14 @@ impl<'a> Matcher<'a> {
                 }
             }
             Seen::Matched(j) => {
-                let d = (q - self.target[j]).norm();
+                let d = (q - target[j]).norm();
                 let Some(lists) = lists else {
                     bound = bound.min(d * MARGIN);
                     return self.search(q, bound, max_distance);
                 };
                 let (mut best, mut at) = (f64::INFINITY, j);
                 for &i in lists.of(j) {
-                    let d2 = (q - self.target[i]).norm_squared();
+                    let d2 = (q - target[i]).norm_squared();
                     if d2 < best {
                         (best, at) = (d2, i);
                     }
