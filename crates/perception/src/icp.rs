@@ -544,6 +544,39 @@ mod tests {
         }
     }
 
+    /// A target of one repeated point and a source with a point far out:
+    /// many passes (so the lists are built), every match the one point,
+    /// the far one never matched, nothing non-finite.
+    #[test]
+    fn a_repeated_target_and_a_far_source_point() {
+        let target = PointCloud::from_points(vec![Point3::new(0.1, 0.2, 0.3); 5000]).0;
+        let mut points = vec![Point3::new(0.1, 0.2, 0.305); 10];
+        points.push(Point3::new(1e300, -1e300, 1e300));
+        let source = PointCloud::from_points(points).0;
+        let icp = Icp {
+            max_iterations: 12,
+            rmse_change: 0.0,
+            tolerance: 1e-300,
+            ..Icp::default()
+        };
+        let r = icp
+            .register(&source, &target, &Isometry3::identity())
+            .unwrap();
+        assert!((r.fitness - 10.0 / 11.0).abs() < 1e-12, "{r:?}");
+        assert!(r.inlier_rmse < 1e-9 && r.history.iter().all(|v| v.is_finite()));
+        assert!(r.pose.translation.vector.iter().all(|v| v.is_finite()));
+        // Passes past the one that builds the lists, the cloud moving.
+        let matcher = Matcher::new(&target).unwrap();
+        let mut seen = vec![Seen::Nothing; source.len()];
+        for call in 0..8 {
+            let pose = Isometry3::translation(0.0, 0.0, -0.001 * call as f64);
+            let pairs = matcher.match_points(&source, &pose, 0.02, &mut seen, call);
+            assert_eq!(pairs.len(), 10);
+            assert!(pairs.iter().all(|(_, _, t)| *t == target.points()[0]));
+        }
+        assert!(matcher.lists.get().is_some());
+    }
+
     #[test]
     fn far_clouds_and_bad_settings() {
         let target = patch();
