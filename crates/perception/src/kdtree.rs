@@ -241,14 +241,7 @@ impl<const D: usize> KdTree<D> {
         cap: usize,
         around: &mut Vec<([f64; D], usize)>,
     ) -> bool {
-        let mut lo = [f64::INFINITY; D];
-        let mut hi = [f64::NEG_INFINITY; D];
-        for p in &self.points[slots] {
-            for k in 0..D {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
+        let (lo, hi) = bounds(&self.points[slots]);
         around.clear();
         // A hair wider than asked: the box's pruning must not lose, to
         // rounding, a point that one of the box's points finds within r2.
@@ -407,6 +400,22 @@ impl<const D: usize> KdTree<D> {
     }
 }
 
+/// The smallest and largest coordinate along each axis of `points`
+/// (infinities the wrong way round for none).
+fn bounds<'a, const D: usize>(
+    points: impl IntoIterator<Item = &'a [f64; D]>,
+) -> ([f64; D], [f64; D]) {
+    let mut lo = [f64::INFINITY; D];
+    let mut hi = [f64::NEG_INFINITY; D];
+    for p in points {
+        for k in 0..D {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
+
 /// The split of `slice` (more than one leaf's worth of `(point, index)`)
 /// at the median of the widest axis, the points below it moved to the
 /// front, as `(axis, largest coordinate below, smallest above, count
@@ -415,14 +424,7 @@ impl<const D: usize> KdTree<D> {
 /// gets leaves of [`LEAF`], so no search scans all of it; `None` only
 /// when there is no axis (`D = 0`).
 fn split<const D: usize>(slice: &mut [([f64; D], usize)]) -> Option<(usize, f64, f64, usize)> {
-    let mut lo = [f64::INFINITY; D];
-    let mut hi = [f64::NEG_INFINITY; D];
-    for (p, _) in slice.iter() {
-        for k in 0..D {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = bounds(slice.iter().map(|(p, _)| p));
     let axis = (0..D).max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))?;
     let mid = slice.len() / 2;
     if hi[axis] <= lo[axis] {
