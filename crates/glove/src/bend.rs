@@ -55,12 +55,13 @@ impl LinearBend {
     ///
     /// [`Error::NonFinite`] for NaN or infinite values,
     /// [`Error::Degenerate`] for equal bounds, [`Error::InvalidParameter`]
-    /// for a final angle that is not positive.
+    /// for a bound beyond ±[`check::MAX_MAGNITUDE`] (their span would
+    /// overflow) or a final angle that is not positive or beyond it.
     pub fn new(flat: f64, bent: f64, final_deg: f64) -> Result<Self> {
         let mut m = Self {
             flat: 0.0,
             bent: 1.0,
-            final_deg: check::finite("final angle", final_deg)?,
+            final_deg: check::magnitude("final angle", final_deg)?,
         };
         if final_deg <= 0.0 {
             return Err(Error::InvalidParameter {
@@ -80,8 +81,8 @@ impl LinearBend {
     ///
     /// As [`LinearBend::new`].
     pub fn set_bounds(&mut self, flat: f64, bent: f64) -> Result<()> {
-        check::finite("flat bound", flat)?;
-        check::finite("bent bound", bent)?;
+        check::magnitude("flat bound", flat)?;
+        check::magnitude("bent bound", bent)?;
         if flat == bent {
             return Err(Error::Degenerate("flat and bent bounds are equal"));
         }
@@ -181,24 +182,18 @@ impl From<ArcsinBend> for ArcsinData {
     }
 }
 
-/// Largest `|A|` and `|B|` an [`ArcsinBend`] accepts: far beyond any
-/// joint angle in any unit, and small enough that `A + asin(n)·B` cannot
-/// overflow.
-const MAX_COEFFICIENT: f64 = 1e100;
-
 impl ArcsinBend {
     /// A model from `A` and `B`.
     ///
     /// # Errors
     ///
     /// [`Error::NonFinite`] for NaN or infinite coefficients,
-    /// [`Error::InvalidParameter`] for one beyond ±1e100.
+    /// [`Error::InvalidParameter`] for one beyond ±[`check::MAX_MAGNITUDE`]
+    /// (so that `A + asin(n)·B` cannot overflow).
     pub fn new(a: f64, b: f64) -> Result<Self> {
-        let range = (-MAX_COEFFICIENT, MAX_COEFFICIENT);
-        let reason = "must lie within ±1e100";
         Ok(Self {
-            a: check::in_range("A", check::finite("A", a)?, range, reason)?,
-            b: check::in_range("B", check::finite("B", b)?, range, reason)?,
+            a: check::magnitude("A", a)?,
+            b: check::magnitude("B", b)?,
             policy: InputPolicy::Clamp,
         })
     }
@@ -316,6 +311,12 @@ mod tests {
         assert_relative_eq!(m.angle_deg(0.360).unwrap(), 90.0, epsilon = 1e-9);
         assert!(m.set_bounds(0.5, 0.5).is_err());
         assert!(m.set_bounds(f64::NAN, 0.5).is_err());
+        // Finite bounds whose span overflows would make every angle NaN.
+        assert!(matches!(
+            m.set_bounds(1e308, -1e308),
+            Err(Error::InvalidParameter { value, .. }) if value == 1e308
+        ));
+        assert!(LinearBend::new(-1e308, 1e308, 90.0).is_err());
         assert_eq!(m.bounds(), (0.620, 0.360));
         assert!(LinearBend::new(0.6, 0.3, 0.0).is_err());
         assert!(m.angle_deg(f64::NAN).is_err());
@@ -362,6 +363,24 @@ mod tests {
             match m.angle_deg(v) {
                 Ok(a) => prop_assert!((0.0..=f).contains(&a)),
                 Err(_) => prop_assert!(!v.is_finite()),
+            }
+        }
+
+        #[test]
+        fn an_accepted_model_gives_a_finite_angle_for_every_finite_reading(
+            u in phalanx_testkit::hostile_f64(),
+            l in phalanx_testkit::hostile_f64(),
+            f in phalanx_testkit::hostile_f64(),
+            v in phalanx_testkit::hostile_f64(),
+            a in phalanx_testkit::hostile_f64(),
+            b in phalanx_testkit::hostile_f64(),
+        ) {
+            if let (Ok(m), true) = (LinearBend::new(u, l, f), v.is_finite()) {
+                let angle = m.angle_deg(v).unwrap();
+                prop_assert!(angle.is_finite() && (0.0..=f).contains(&angle), "{angle}");
+            }
+            if let (Ok(m), true) = (ArcsinBend::new(a, b), v.is_finite()) {
+                prop_assert!(m.bend(v).unwrap().is_finite());
             }
         }
     }

@@ -70,6 +70,10 @@ pub enum Error {
         source: WireError,
     },
 
+    /// A glove or servo line that does not decode.
+    #[error(transparent)]
+    Wire(#[from] WireError),
+
     /// A session file that is not one.
     #[error("session file, line {line}: {reason}")]
     Session {

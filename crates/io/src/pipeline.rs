@@ -82,11 +82,8 @@ impl LivePipeline {
     /// format's channels.
     pub fn map_values(&mut self, values: &[f64]) -> Result<FrameReport> {
         phalanx_math::check::same_len("frame values", self.values.len(), values.len())?;
-        let report = self.mapping.apply(values, &mut self.commands)?;
-        for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
-            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
-        }
-        Ok(report)
+        self.values.copy_from_slice(values);
+        self.map_held()
     }
 
     /// Decodes a glove line and maps it; `Ok(None)` for a line that is not
@@ -94,18 +91,22 @@ impl LivePipeline {
     ///
     /// # Errors
     ///
-    /// The [`WireError`] of a malformed line; the commands keep the last
-    /// frame's values then.
-    pub fn map_line(&mut self, line: &[u8]) -> Result<Option<FrameReport>, WireError> {
+    /// [`crate::Error::Wire`] for a malformed line; the commands keep the
+    /// last frame's values then.
+    pub fn map_line(&mut self, line: &[u8]) -> Result<Option<FrameReport>> {
         match self.format.decode(line, &mut self.values)? {
-            LineKind::Frame => {}
-            _ => return Ok(None),
+            LineKind::Frame => self.map_held().map(Some),
+            _ => Ok(None),
         }
-        // One slot per output and one value per channel: apply cannot fail.
-        let values = std::mem::take(&mut self.values);
-        let report = self.map_values(&values).unwrap_or_default();
-        self.values = values;
-        Ok(Some(report))
+    }
+
+    /// Maps the values held in `self.values` (one per channel).
+    fn map_held(&mut self) -> Result<FrameReport> {
+        let report = self.mapping.apply(&self.values, &mut self.commands)?;
+        for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
+            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
+        }
+        Ok(report)
     }
 
     /// The commands of the last frame, one per output.

@@ -7,6 +7,7 @@ use phalanx_glove::presets;
 use phalanx_io::wire::Delimited;
 use phalanx_io::wire::servo::{MAX_FRAME_LINE, PulseFrame};
 use phalanx_io::{GloveFormat, LivePipeline};
+use phalanx_math::Deg;
 use proptest::prelude::*;
 
 fn inmoov() -> LivePipeline {
@@ -45,28 +46,34 @@ fn inmoov_voltages_become_servo_lines() {
         ]
     );
     assert_eq!(p.safe_pulses_us(), [500; 5]);
-    // The flat hand of Table 3.1 (the index of Table 3.3 fully bent).
+    // Half way between the calibrated bounds of Table 3.3 (thumb 0.62 →
+    // 0.36 V, index 0.62 → 0.44, middle 0.58 → 0.30, ring 0.62 → 0.40,
+    // little 0.52 → 0.30): Eq. (3.5) gives half of each final angle.
     let report = p
-        .map_line(b"0.651,0.402,0.388,0.397,0.440\r\n")
+        .map_line(b"0.490,0.530,0.440,0.510,0.410\r\n")
         .unwrap()
         .unwrap();
-    assert_eq!(report.faults, 0);
-    let cmds = p.commands();
-    assert!(cmds[0].deg().0.abs() < 1.0, "{:?}", cmds[0].deg());
+    assert_eq!(report, phalanx_glove::FrameReport::default());
+    let degrees: Vec<f64> = p.commands().iter().map(|c| c.deg().0).collect();
+    for (got, want) in degrees.iter().zip([45.0, 65.0, 87.5, 65.0, 45.0]) {
+        assert!((got - want).abs() < 1e-9, "{degrees:?}");
+    }
     let mut line = [0u8; MAX_FRAME_LINE];
     let n = p.encode_servo_line(7, &mut line).unwrap();
     let frame = PulseFrame::decode(&line[..n]).unwrap();
     assert_eq!(frame.seq(), 7);
-    for (k, (&pulse, cmd)) in frame.pulses().iter().zip(cmds).enumerate() {
-        let expected = 500.0 + cmd.deg().0 * (1500.0 / 180.0);
-        assert!(
-            (f64::from(pulse) - expected).abs() <= 0.5,
-            "servo {k}: {pulse} vs {expected}"
-        );
-    }
+    // 500 + 1500·angle/180 µs, rounded.
+    assert_eq!(frame.pulses(), [875, 1042, 1229, 1042, 875]);
+    // The flat hand of Table 3.1 opens it again.
+    p.map_line(b"0.651,0.651,0.617,0.634,0.552\n").unwrap();
+    assert!(p.commands().iter().all(|c| c.deg() == Deg(0.0)));
+    assert!(p.pulses_us().iter().all(|&us| us == 500.0));
     // A header line is not a frame; the commands stay.
     let before = p.commands().to_vec();
-    assert_eq!(p.map_line(b"thumb,index,middle,ring,little\n"), Ok(None));
+    assert!(matches!(
+        p.map_line(b"thumb,index,middle,ring,little\n"),
+        Ok(None)
+    ));
     assert_eq!(p.commands(), before.as_slice());
     assert!(p.map_line(b"0.6,0.4\n").is_err());
 }
@@ -84,6 +91,19 @@ fn telesar_joints_have_no_servos() {
     let line = vec!["1.7"; refs.len()].join(",");
     let report = p.map_line(line.as_bytes()).unwrap().unwrap();
     assert_eq!(report.faults, 0);
+    // The pipeline gives what the mapping gives for the same volts, and
+    // that is not the safe pose.
+    let mut mapping = presets::telesar::mapping();
+    let mut direct = vec![phalanx_glove::Command::default(); mapping.outputs().len()];
+    mapping.apply(&vec![1.7; refs.len()], &mut direct).unwrap();
+    assert_eq!(p.commands(), direct.as_slice());
+    let moved = mapping
+        .outputs()
+        .iter()
+        .zip(p.commands())
+        .filter(|(o, c)| (c.value_in(o.unit()) - o.safe()).abs() > 1e-3)
+        .count();
+    assert!(moved >= 10, "{moved} joints moved");
     assert!(p.encode_servo_line(0, &mut [0u8; MAX_FRAME_LINE]).is_err());
 }
 

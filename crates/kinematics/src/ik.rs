@@ -43,6 +43,23 @@ pub const DEFAULT_IK_TIME_BUDGET: Duration = Duration::from_secs(1);
 /// every residual far from that.
 pub const MAX_TARGET_DISTANCE: f64 = 1e6;
 
+/// Tolerances an IK solver accepts, metres or radians. Below 1e-12 no
+/// step can be sure to meet one (the rounding of a hand's fingertip
+/// position is about 1e-17 m, of a long chain's far larger), so a
+/// reachable target would end "unreachable"; above 1e6 every target
+/// converges at once.
+pub const TOLERANCE_RANGE: (f64, f64) = (1e-12, 1e6);
+
+/// `value` if it lies in [`TOLERANCE_RANGE`].
+pub(crate) fn check_tolerance(name: &'static str, value: f64) -> Result<f64> {
+    Ok(phalanx_math::check::in_range(
+        name,
+        value,
+        TOLERANCE_RANGE,
+        "must lie in TOLERANCE_RANGE (1e-12 to 1e6): below it no step can meet it",
+    )?)
+}
+
 /// `point` (metres) if every coordinate is finite and within
 /// ±[`MAX_TARGET_DISTANCE`].
 pub(crate) fn check_target(point: &[f64]) -> Result<()> {

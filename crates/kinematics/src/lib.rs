@@ -58,7 +58,7 @@ pub use chain::{
 pub use error::{Error, Result};
 pub use ik::{
     DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus, MAX_TARGET_DISTANCE,
-    Restarts,
+    Restarts, TOLERANCE_RANGE,
 };
 pub use soft::{
     FingertipForce, HandManipulabilityMap, MAX_INITIAL_DAMPING, ManipulabilityMap, MountedFinger,

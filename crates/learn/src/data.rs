@@ -437,11 +437,12 @@ impl Ratios {
             ("validation ratio", validation),
             ("test ratio", test),
         ] {
-            if !(value.is_finite() && value >= 0.0) {
+            // Bounded, so that their sum is finite.
+            if !(value.abs() <= check::MAX_MAGNITUDE && value >= 0.0) {
                 return Err(Error::InvalidParameter {
                     name,
                     value,
-                    reason: "ratios must be finite and non-negative",
+                    reason: "ratios must be non-negative and at most 1e100",
                 });
             }
         }
@@ -508,9 +509,10 @@ impl Split {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] for negative or non-finite ratios or a
-    /// zero training share, [`Error::Empty`] when the training set would
-    /// be empty.
+    /// [`Error::InvalidParameter`] for negative ratios, ratios beyond
+    /// ±[`check::MAX_MAGNITUDE`] (their sum would overflow) or a zero
+    /// training share, [`Error::Empty`] when the training set would be
+    /// empty.
     pub fn random(n: usize, ratios: Ratios, seed: u64) -> Result<Self> {
         let (n_train, n_val, _) = ratios.counts(n)?;
         let mut order: Vec<usize> = (0..n).collect();
@@ -759,6 +761,23 @@ mod tests {
             ..Ratios::default()
         };
         assert!(Split::random(10, bad, 0).is_err());
+        // Each finite, but their sum overflows: 1e308 / inf would hold
+        // nothing out and train on everything.
+        let huge = Ratios {
+            train: 1e308,
+            validation: 1e308,
+            test: 1e308,
+        };
+        assert!(matches!(
+            Split::random(10, huge, 0),
+            Err(Error::InvalidParameter { value, .. }) if value == 1e308
+        ));
+        let large = Ratios {
+            train: 2e99,
+            validation: 1e99,
+            test: 1e99,
+        };
+        assert_eq!(large.counts(8).unwrap(), (4, 2, 2));
     }
 
     #[test]

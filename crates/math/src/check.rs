@@ -146,6 +146,58 @@ pub fn all_finite<V: Borrow<f64>>(
     }
 }
 
+/// Largest magnitude accepted for a coordinate, a length, a bound of a
+/// range or a model coefficient: anything a later step subtracts,
+/// squares or sums. Far beyond any physical quantity in any unit, and
+/// small enough that spans (2e100), squares (1e200) and sums of 10¹⁰
+/// squares stay finite. See the rule in docs/reliability.md.
+pub const MAX_MAGNITUDE: f64 = 1e100;
+
+/// `value` if it is finite and within ±[`MAX_MAGNITUDE`].
+///
+/// ```
+/// use phalanx_math::check;
+/// assert_eq!(check::magnitude("bound", -3.0), Ok(-3.0));
+/// assert!(check::magnitude("bound", 1e308).is_err()); // its span with -1e308 overflows
+/// ```
+///
+/// # Errors
+///
+/// [`Invalid::NonFinite`] for NaN or ±inf; [`Invalid::InvalidParameter`]
+/// naming the value beyond the bound.
+pub fn magnitude(name: &'static str, value: f64) -> Result<f64, Invalid> {
+    finite(name, value)?;
+    if value.abs() <= MAX_MAGNITUDE {
+        Ok(value)
+    } else {
+        Err(Invalid::InvalidParameter {
+            name,
+            value,
+            reason: "beyond ±1e100: its spans, squares or sums would overflow",
+        })
+    }
+}
+
+/// Whether every value passes [`magnitude`].
+///
+/// # Errors
+///
+/// As [`magnitude`], for the first value that fails (a NaN names its
+/// index).
+pub fn all_magnitudes<V: Borrow<f64>>(
+    what: &'static str,
+    values: impl IntoIterator<Item = V>,
+) -> Result<(), Invalid> {
+    for (index, v) in values.into_iter().enumerate() {
+        let value = *v.borrow();
+        if !value.is_finite() {
+            return Err(Invalid::NonFinite { what, index, value });
+        }
+        magnitude(what, value)?;
+    }
+    Ok(())
+}
+
 /// `value` if it is finite and above 0.
 ///
 /// # Errors
@@ -203,19 +255,21 @@ pub fn in_range(
     }
 }
 
-/// `(lo, hi)` if both are finite and `lo <= hi`.
+/// `(lo, hi)` if both are finite, within ±[`MAX_MAGNITUDE`] (so that the
+/// span `hi − lo` is finite) and `lo <= hi`.
 ///
 /// # Errors
 ///
 /// [`Invalid::InvalidParameter`] naming the range and its first bad end.
 pub fn ordered(name: &'static str, (lo, hi): (f64, f64)) -> Result<(f64, f64), Invalid> {
-    if lo.is_finite() && hi.is_finite() && lo <= hi {
+    let bounded = |v: f64| v.abs() <= MAX_MAGNITUDE;
+    if bounded(lo) && bounded(hi) && lo <= hi {
         Ok((lo, hi))
     } else {
         Err(Invalid::InvalidParameter {
             name,
-            value: if lo.is_finite() { hi } else { lo },
-            reason: "need finite lower <= upper",
+            value: if lo.abs() <= MAX_MAGNITUDE { hi } else { lo },
+            reason: "need finite lower <= upper within ±1e100",
         })
     }
 }
@@ -299,6 +353,35 @@ mod tests {
             Err(Invalid::InvalidParameter { value, .. }) if value == f64::NEG_INFINITY
         ));
         assert!(ordered("l", (2.0, 1.0)).is_err());
+        assert!(matches!(
+            ordered("l", (-1e308, 1e308)),
+            Err(Invalid::InvalidParameter { value, .. }) if value == -1e308
+        ));
+        assert_eq!(magnitude("m", -1e100), Ok(-1e100));
+        for bad in [
+            f64::from_bits(1e100f64.to_bits() + 1),
+            1e101,
+            -1e308,
+            f64::MAX,
+        ] {
+            assert!(
+                matches!(magnitude("m", bad), Err(Invalid::InvalidParameter { value, .. }) if value == bad),
+                "{bad}"
+            );
+        }
+        assert!(matches!(
+            magnitude("m", f64::NAN),
+            Err(Invalid::NonFinite { .. })
+        ));
+        assert_eq!(all_magnitudes("v", [1.0, -2.0]), Ok(()));
+        assert!(matches!(
+            all_magnitudes("v", [1.0, f64::NAN]),
+            Err(Invalid::NonFinite { index: 1, .. })
+        ));
+        assert!(matches!(
+            all_magnitudes("v", [1.0, 2.0, 1e200]),
+            Err(Invalid::InvalidParameter { value, .. }) if value == 1e200
+        ));
         assert_eq!(size("b", &[3, 4], 12), Ok(12));
         assert_eq!(size("b", &[], 1), Ok(1));
         assert_eq!(

@@ -73,7 +73,8 @@ impl<Q: Quantity> Limits<Q> {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidLimits`] unless every bound is finite, each range is
+    /// [`Error::InvalidLimits`] unless every bound is finite and within
+    /// ±[`check::MAX_MAGNITUDE`] (so that spans stay finite), each range is
     /// ordered (`lower <= upper`) and the electrical range lies inside the
     /// mechanical one.
     pub fn new(mechanical: (Q, Q), electrical: (Q, Q)) -> Result<Self> {
@@ -86,8 +87,11 @@ impl<Q: Quantity> Limits<Q> {
                 reason,
             })
         };
-        if ![ml, mu, el, eu].iter().all(|v| v.is_finite()) {
-            return bad("every bound must be finite");
+        if ![ml, mu, el, eu]
+            .iter()
+            .all(|v| v.abs() <= check::MAX_MAGNITUDE)
+        {
+            return bad("every bound must be finite and within ±1e100");
         }
         if ml > mu || el > eu {
             return bad("a lower bound lies above its upper bound");
@@ -265,6 +269,9 @@ mod tests {
         assert!(Limits::new((1.0, 0.0), (0.5, 0.5)).is_err());
         assert!(Limits::same(f64::NAN, 1.0).is_err());
         assert!(Limits::same(0.0, f64::INFINITY).is_err());
+        // Finite, but their span overflows.
+        assert!(Limits::same(-1e308, 1e308).is_err());
+        assert!(Limits::same(-1e100, 1e100).is_ok());
         assert!(Limits::same(0.0, 0.0).is_ok());
     }
 

@@ -297,24 +297,11 @@ fn check_points(what: &'static str, points: &[Point3<f64>]) -> Result<()> {
             got: 0,
         });
     }
-    phalanx_math::check::all_finite("points", points.iter().flat_map(|p| p.iter()))?;
     // Far beyond any scene, and small enough that no extent or projection
     // overflows.
-    for p in points {
-        for &v in p.iter() {
-            phalanx_math::check::in_range(
-                "points",
-                v,
-                (-MAX_COORDINATE, MAX_COORDINATE),
-                "coordinates must lie within 1e150 m",
-            )?;
-        }
-    }
+    phalanx_math::check::all_magnitudes("points", points.iter().flat_map(|p| p.iter()))?;
     Ok(())
 }
-
-/// Largest coordinate a box is fitted to, metres.
-const MAX_COORDINATE: f64 = 1e150;
 
 /// Principal axes of `points`, largest variance first, as a right-handed
 /// rotation; the identity when the spread cannot be decomposed.

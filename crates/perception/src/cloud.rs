@@ -1,5 +1,5 @@
 //! The point cloud: positions in metres, optional unit normals and RGB
-//! colours, every point finite.
+//! colours, every coordinate finite and within ±1e100 m.
 
 use crate::bbox::Aabb;
 use crate::error::{Error, Result};
@@ -12,8 +12,10 @@ use phalanx_math::na::{Isometry3, Matrix3, Point3, SymmetricEigen, Vector3};
 pub const MAX_POINTS: usize = 50_000_000;
 
 /// A point cloud. Built by [`PointCloud::from_points`], which drops
-/// non-finite points and says how many; normals and colours, when
-/// present, have one entry per point.
+/// points that are not finite or lie beyond ±1e100 m
+/// ([`phalanx_math::check::MAX_MAGNITUDE`], so that every extent, squared
+/// distance and sum over the cloud is finite) and says how many; normals
+/// and colours, when present, have one entry per point.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PointCloud {
     points: Vec<Point3<f64>>,
@@ -22,8 +24,9 @@ pub struct PointCloud {
 }
 
 impl PointCloud {
-    /// The finite points of `points`, in order, and how many were dropped
-    /// for a NaN or infinite coordinate.
+    /// The points of `points` that a cloud holds, in order, and how many
+    /// were dropped for a NaN or infinite coordinate or one beyond
+    /// ±1e100 m.
     ///
     /// ```
     /// use phalanx_perception::PointCloud;
@@ -31,12 +34,13 @@ impl PointCloud {
     /// let (cloud, dropped) = PointCloud::from_points(vec![
     ///     Point3::new(0.0, 0.0, 1.0),
     ///     Point3::new(f64::NAN, 0.0, 1.0),
+    ///     Point3::new(1e300, 0.0, 1.0),
     /// ]);
-    /// assert_eq!((cloud.len(), dropped), (1, 1));
+    /// assert_eq!((cloud.len(), dropped), (1, 2));
     /// ```
     pub fn from_points(mut points: Vec<Point3<f64>>) -> (Self, usize) {
         let before = points.len();
-        points.retain(|p| p.iter().all(|v| v.is_finite()));
+        points.retain(holds);
         let dropped = before - points.len();
         (
             Self {
@@ -151,12 +155,10 @@ impl PointCloud {
     }
 
     /// The cloud moved by `pose` (normals turned with it). A pose that
-    /// sends a point to infinity drops that point.
+    /// sends a point beyond ±1e100 m drops that point.
     pub fn transform(&self, pose: &Isometry3<f64>) -> Self {
         let moved: Vec<Point3<f64>> = self.points.iter().map(|p| pose * p).collect();
-        let finite: Vec<usize> = (0..moved.len())
-            .filter(|&i| moved[i].iter().all(|v| v.is_finite()))
-            .collect();
+        let finite: Vec<usize> = (0..moved.len()).filter(|&i| holds(&moved[i])).collect();
         let turned = self
             .normals
             .as_ref()
@@ -325,7 +327,7 @@ impl PointCloud {
         if self.len() <= k {
             return Err(Error::TooFewPoints {
                 what: "outlier removal",
-                needed: k + 1,
+                needed: k.saturating_add(1),
                 got: self.len(),
             });
         }
@@ -350,6 +352,13 @@ impl PointCloud {
             .collect();
         Ok((self.select(&kept), kept))
     }
+}
+
+/// Whether a cloud can hold `p`: every coordinate finite and within
+/// ±[`phalanx_math::check::MAX_MAGNITUDE`] (NaN fails the comparison).
+fn holds(p: &Point3<f64>) -> bool {
+    p.iter()
+        .all(|v| v.abs() <= phalanx_math::check::MAX_MAGNITUDE)
 }
 
 /// The centroid and scatter matrix `Σ (p − c)(p − c)ᵀ` of `points`
@@ -557,6 +566,14 @@ mod tests {
         assert_eq!(kept.len(), 400);
         assert!(idx.iter().all(|&i| i < 400));
         assert!(cloud.remove_statistical_outliers(0, 1.0).is_err());
+        assert!(matches!(
+            cloud.remove_statistical_outliers(usize::MAX, 1.0),
+            Err(Error::TooFewPoints {
+                needed: usize::MAX,
+                got: 402,
+                ..
+            })
+        ));
         assert!(
             PointCloud::default()
                 .remove_statistical_outliers(3, 1.0)
@@ -590,10 +607,14 @@ mod tests {
         #[test]
         fn hostile_points_are_dropped_and_counted(coords in phalanx_testkit::hostile_vec(60)) {
             let points: Vec<Point3<f64>> = coords.chunks_exact(3).map(|c| Point3::new(c[0], c[1], c[2])).collect();
-            let bad = points.iter().filter(|p| !p.iter().all(|v| v.is_finite())).count();
+            // Dropped: NaN, ±inf, and beyond ±1e100 m (1e154, 1e308, MAX).
+            let bad = points.iter().filter(|p| !p.iter().all(|v| v.is_finite() && v.abs() <= 1e100)).count();
             let (cloud, dropped) = PointCloud::from_points(points);
             prop_assert_eq!(dropped, bad);
             prop_assert!(cloud.points().iter().all(|p| p.iter().all(|v| v.is_finite())));
+            if let Some(b) = cloud.bounds() {
+                prop_assert!(b.extent().norm_squared().is_finite());
+            }
             // Every operation on it is an error or a finite cloud.
             if let Ok(down) = cloud.voxel_down_sample(0.05) {
                 prop_assert!(down.points().iter().all(|p| p.iter().all(|v| v.is_finite())));

@@ -91,7 +91,7 @@ impl PointCloud {
         let neighbours: Vec<Vec<(usize, f64)>> = points
             .iter()
             .map(|p| {
-                tree.nearest(p, max_neighbours + 1)
+                tree.nearest(p, max_neighbours.saturating_add(1))
                     .into_iter()
                     .filter(|&(_, d)| d <= radius && d > 0.0)
                     .collect()
@@ -394,6 +394,11 @@ mod tests {
         assert!(cloud.fpfh(0.0, 10).is_err());
         assert!(cloud.fpfh(0.01, 1).is_err());
         let f = cloud.fpfh(0.02, 20).unwrap();
+        // As many neighbours as there are: the same as all of them.
+        assert_eq!(
+            cloud.fpfh(0.02, usize::MAX).unwrap(),
+            cloud.fpfh(0.02, 100).unwrap()
+        );
         let g = GlobalRegistration::default();
         assert!(g.register(&cloud, &f[..5], &cloud, &f).is_err());
         assert!(g.register(&PointCloud::default(), &[], &cloud, &f).is_err());

@@ -167,7 +167,8 @@ impl HandEye {
     /// [`Error::LengthMismatch`] for lists of different lengths;
     /// [`Error::TooFewPoints`] for fewer than 3 stations;
     /// [`Error::TooLarge`] past [`MAX_POSES`]; [`Error::NonFinite`] for a
-    /// non-finite pose; [`Error::Degenerate`] when the gripper's rotations
+    /// non-finite pose, [`Error::InvalidParameter`] for a translation
+    /// beyond ±[`phalanx_math::check::MAX_MAGNITUDE`]; [`Error::Degenerate`] when the gripper's rotations
     /// do not turn about two different axes (the rotation about a single
     /// axis leaves the camera's position along it unknown).
     pub fn calibrate(
@@ -224,10 +225,10 @@ impl HandEye {
         }
         for p in gripper.iter().chain(target) {
             let q = p.rotation.as_ref();
-            phalanx_math::check::all_finite(
-                "pose",
-                p.translation.vector.iter().chain([&q.w, &q.i, &q.j, &q.k]),
-            )?;
+            phalanx_math::check::all_finite("pose rotation", [q.w, q.i, q.j, q.k])?;
+            // Motions subtract and rotate translations, the solve squares
+            // them: bounded, so that none overflows.
+            phalanx_math::check::all_magnitudes("pose translation", p.translation.vector.iter())?;
         }
         let pairs: Vec<(usize, usize)> = match self.pairs {
             Pairs::Consecutive => (0..gripper.len() - 1).map(|i| (i, i + 1)).collect(),
@@ -730,6 +731,14 @@ mod tests {
         assert!(matches!(
             he.calibrate(&flat, &flat),
             Err(Error::Degenerate { .. })
+        ));
+        // Finite translations whose differences overflow.
+        let mut far = g.clone();
+        far[1].translation.vector.x = 1e308;
+        far[2].translation.vector.x = -1e308;
+        assert!(matches!(
+            he.calibrate(&far, &t),
+            Err(Error::InvalidParameter { value, .. }) if value == 1e308
         ));
         let mut m = Matrix4::identity();
         m[(0, 0)] = 2.0;

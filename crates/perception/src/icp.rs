@@ -551,7 +551,8 @@ mod tests {
     fn a_repeated_target_and_a_far_source_point() {
         let target = PointCloud::from_points(vec![Point3::new(0.1, 0.2, 0.3); 5000]).0;
         let mut points = vec![Point3::new(0.1, 0.2, 0.305); 10];
-        points.push(Point3::new(1e300, -1e300, 1e300));
+        // The farthest a cloud holds.
+        points.push(Point3::new(1e100, -1e100, 1e100));
         let source = PointCloud::from_points(points).0;
         let icp = Icp {
             max_iterations: 12,

@@ -96,8 +96,9 @@ impl ChannelCalibration {
     /// # Errors
     ///
     /// [`Error::NonFinite`] for NaN or infinite bounds,
-    /// [`Error::DegenerateCalibration`] unless `raw_min < raw_max` with a
-    /// span `raw_max − raw_min` that is finite,
+    /// [`Error::InvalidParameter`] for a bound beyond
+    /// ±[`check::MAX_MAGNITUDE`] (the span would overflow),
+    /// [`Error::DegenerateCalibration`] unless `raw_min < raw_max`,
     /// [`Error::InvalidParameter`] unless `full_scale` is positive and finite.
     pub fn new(
         channel: impl Into<String>,
@@ -107,8 +108,8 @@ impl ChannelCalibration {
         direction: Direction,
     ) -> Result<Self> {
         let channel = channel.into();
-        check::all_finite("calibration bounds", [raw_min, raw_max])?;
-        if !(raw_min < raw_max && (raw_max - raw_min).is_finite()) {
+        check::all_magnitudes("calibration bounds", [raw_min, raw_max])?;
+        if raw_min >= raw_max {
             return Err(Error::DegenerateCalibration {
                 channel,
                 min: raw_min,
@@ -271,7 +272,7 @@ mod tests {
         // A span of 2e308 used to normalise every reading to NaN.
         assert!(matches!(
             ChannelCalibration::new("x", -1e308, 1e308, 1.0, Direction::Rising),
-            Err(Error::DegenerateCalibration { .. })
+            Err(Error::InvalidParameter { value, .. }) if value == -1e308
         ));
         let c = ChannelCalibration::new("x", 0.0, 1e-300, 1e300, Direction::Rising)
             .unwrap()

@@ -5,7 +5,6 @@
 use super::SerialChain;
 use crate::error::Result;
 use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus};
-use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 
 /// Largest change of one joint in one step, rad or m.
@@ -101,11 +100,12 @@ impl DlsIk {
     ///
     /// # Errors
     ///
-    /// [`crate::Error::InvalidParameter`] unless both are positive and
-    /// finite.
+    /// [`crate::Error::InvalidParameter`] unless both lie in
+    /// [`TOLERANCE_RANGE`](crate::TOLERANCE_RANGE).
     pub fn with_tolerances(mut self, position: f64, orientation: f64) -> Result<Self> {
-        self.position_tolerance = check::positive("position_tolerance", position)?;
-        self.orientation_tolerance = check::positive("orientation_tolerance", orientation)?;
+        self.position_tolerance = crate::ik::check_tolerance("position_tolerance", position)?;
+        self.orientation_tolerance =
+            crate::ik::check_tolerance("orientation_tolerance", orientation)?;
         Ok(self)
     }
 
@@ -464,6 +464,29 @@ mod tests {
             })
         ));
         assert!(ik.with_tolerances(1e-6, f64::NAN).is_err());
+        // No step can meet 1e-200 m: a reachable pose would end
+        // "unreachable", so the tolerance is refused where it is set.
+        assert!(matches!(
+            ik.with_tolerances(1e-200, 1e-6),
+            Err(Error::InvalidParameter { value, .. }) if value == 1e-200
+        ));
+        assert!(ik.with_tolerances(1e-6, 1e-13).is_err());
+    }
+
+    #[test]
+    fn the_finest_tolerance_accepted_is_met_on_a_reachable_pose() {
+        let finger = extra_fingers::robotic_thumb();
+        let (fine, _) = crate::TOLERANCE_RANGE;
+        let ik = DlsIk::default()
+            .with_tolerances(fine, fine)
+            .unwrap()
+            .with_max_iterations(200);
+        let tip = finger.fk(&[0.3, 0.5, 0.4]).unwrap().translation.vector;
+        let report = ik
+            .solve(&finger, &IkTarget::Position(tip), &[0.1, 0.2, 0.2])
+            .unwrap();
+        assert_eq!(report.status, IkStatus::Converged, "{report:?}");
+        assert!(report.position_error <= fine);
     }
 
     proptest! {

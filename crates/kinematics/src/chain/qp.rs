@@ -137,10 +137,12 @@ impl QpIk {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] unless both are positive and finite.
+    /// [`Error::InvalidParameter`] unless both lie in
+    /// [`TOLERANCE_RANGE`](crate::TOLERANCE_RANGE).
     pub fn with_tolerances(mut self, position: f64, orientation: f64) -> Result<Self> {
-        self.position_tolerance = check::positive("position_tolerance", position)?;
-        self.orientation_tolerance = check::positive("orientation_tolerance", orientation)?;
+        self.position_tolerance = crate::ik::check_tolerance("position_tolerance", position)?;
+        self.orientation_tolerance =
+            crate::ik::check_tolerance("orientation_tolerance", orientation)?;
         Ok(self)
     }
 
@@ -177,6 +179,11 @@ impl QpIk {
         tip: &Isometry3<f64>,
     ) -> Result<Vec<f64>> {
         let n = q.len();
+        if n == 0 {
+            // Nothing moves (a chain of fixed joints); the QP solver
+            // cannot factor an empty system.
+            return Ok(Vec::new());
+        }
         // Task rows and weights: position, then orientation for poses.
         let (error, rows) = task_error(target, tip);
         let weight = |r: usize| {
@@ -445,6 +452,29 @@ mod tests {
     }
 
     #[test]
+    fn a_chain_of_fixed_joints_reports_its_tool_error() {
+        // No joint moves: the tool is where it is, reached or not.
+        let tool = Isometry3::translation(0.1, 0.0, 0.0);
+        let chain = SerialChain::new(vec![], Isometry3::identity(), tool).unwrap();
+        let at = IkTarget::Position(Vector3::new(0.1, 0.0, 0.0));
+        let off = IkTarget::Position(Vector3::new(0.1, 0.02, 0.0));
+        assert_eq!(
+            QpIk::default().step(&chain, &[], &at).unwrap(),
+            Vec::<f64>::new()
+        );
+        for solver in [
+            &QpIk::default() as &dyn IkSolver<Model = SerialChain, Target = IkTarget>,
+            &crate::DlsIk::default(),
+        ] {
+            let reached = solver.solve(&chain, &at, &[]).unwrap();
+            assert_eq!(reached.status, IkStatus::Converged);
+            let missed = solver.solve(&chain, &off, &[]).unwrap();
+            assert_ne!(missed.status, IkStatus::Converged);
+            assert!((missed.position_error - 0.02).abs() < 1e-12, "{missed:?}");
+        }
+    }
+
+    #[test]
     fn rejects_bad_settings() {
         let finger = extra_fingers::robotic_thumb();
         let t = IkTarget::Position(Vector3::new(0.1, 0.0, 0.0));
@@ -455,6 +485,10 @@ mod tests {
         assert!(QpIk::default().with_gain(1.5).is_err());
         assert!(QpIk::default().with_gain(0.0).is_err());
         assert!(QpIk::default().with_weights(1.0, -0.1, 0.0).is_err());
+        assert!(matches!(
+            QpIk::default().with_tolerances(1e-200, 1e-6),
+            Err(Error::InvalidParameter { value, .. }) if value == 1e-200
+        ));
         assert!(
             QpIk::default()
                 .with_posture(Some(vec![f64::NAN; 3]))

@@ -72,9 +72,10 @@ impl SoftIk {
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] unless positive and finite.
+    /// [`Error::InvalidParameter`] unless it lies in
+    /// [`TOLERANCE_RANGE`](crate::TOLERANCE_RANGE).
     pub fn with_tolerance(mut self, tolerance: f64) -> Result<Self> {
-        self.tolerance = check::positive("tolerance", tolerance)?;
+        self.tolerance = crate::ik::check_tolerance("tolerance", tolerance)?;
         Ok(self)
     }
 
@@ -428,6 +429,11 @@ mod tests {
             })
         ));
         assert!(s.with_initial_damping(f64::NAN).is_err());
+        assert!(matches!(
+            s.with_tolerance(1e-200),
+            Err(Error::InvalidParameter { value, .. }) if value == 1e-200
+        ));
+        assert!(s.with_tolerance(1e-12).is_ok());
     }
 
     proptest! {
