@@ -51,12 +51,15 @@ pub mod extra_fingers {
     }
 
     /// The hold of Table 4 over the six servos, starting from the mapping's
-    /// safe pose (0° on every servo).
+    /// safe pose (0° on every servo) inside its limits (0..180°).
     pub fn hold_gate() -> phalanx_control::HoldGate {
-        // Six finite angles: the constructor cannot refuse them.
+        use phalanx_math::{Deg, Limits};
+        // 0° lies inside 0..180°: the constructors cannot refuse them.
         #[allow(clippy::expect_used)]
-        phalanx_control::HoldGate::new(position_hold(), &[phalanx_math::Deg(0.0); 6])
-            .expect("finite safe pose")
+        let servo = Limits::same(Deg(0.0), Deg(180.0)).expect("ordered limits");
+        #[allow(clippy::expect_used)]
+        phalanx_control::HoldGate::new(position_hold(), &[Deg(0.0); 6], &[servo; 6])
+            .expect("safe pose inside the limits")
     }
 
     /// One row of Table 6: the task and its outcomes over eight trials

@@ -3,7 +3,7 @@
 //! middle finger fully or either fingertip presses hard enough.
 
 use crate::error::Result;
-use phalanx_math::{Deg, check};
+use phalanx_math::{Clamp, Deg, Limits, check};
 
 /// Thresholds and optional hysteresis of the position hold.
 ///
@@ -149,26 +149,35 @@ impl PositionHold {
     }
 }
 
-/// Servo targets (angles) that freeze while a [`PositionHold`] holds.
+/// Servo targets (angles) that freeze while a [`PositionHold`] holds, and
+/// never leave their servos' limits.
 ///
-/// The gate starts from a safe pose, one finite angle per servo. A target
-/// that is NaN or infinite never passes: that servo keeps its last target
-/// that passed (the safe pose before any), and [`Gated::replaced`] says so.
+/// The gate starts from a safe pose, one angle per servo inside its
+/// limits. A target passes clamped to its servo's electrical limits
+/// ([`Gated::clamped`] counts those the limits changed); a target that is
+/// NaN or infinite never passes: that servo keeps its last target that
+/// passed (the safe pose before any), and [`Gated::replaced`] says so.
+/// While held, every servo keeps its last target.
 ///
 /// ```
 /// use phalanx_control::{HoldGate, PositionHold};
-/// use phalanx_math::Deg;
-/// let mut gate = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 6])?;
+/// use phalanx_math::{Deg, Limits};
+/// let servo = Limits::same(Deg(0.0), Deg(180.0))?;
+/// let mut gate = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 6], &[servo; 6])?;
 /// let mut targets = [Deg(30.0); 6];
 /// gate.apply(50.0, 0.0, 0.0, &mut targets)?; // free: passes through
 /// let mut moved = [Deg(90.0); 6];
 /// assert!(gate.apply(120.0, 0.0, 0.0, &mut moved)?.held); // middle finger bent
 /// assert_eq!(moved, [Deg(30.0); 6]);
-/// # Ok::<(), phalanx_control::Error>(())
+/// let mut wild = [Deg(1e9); 6];
+/// assert_eq!(gate.apply(50.0, 0.0, 0.0, &mut wild)?.clamped, 6); // free, at the limit
+/// assert_eq!(wild, [Deg(180.0); 6]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct HoldGate {
     hold: PositionHold,
+    limits: Vec<Limits<Deg>>,
     last: Vec<Deg>,
 }
 
@@ -179,18 +188,33 @@ pub struct Gated {
     pub held: bool,
     /// Targets that were not finite and were replaced by their last value.
     pub replaced: usize,
+    /// Targets that passed changed by their servo's limits.
+    pub clamped: usize,
 }
 
 impl HoldGate {
-    /// A gate over one servo per entry of `safe`, starting from that pose.
+    /// A gate over one servo per entry of `safe`, with its `limits`,
+    /// starting from the safe pose.
     ///
     /// # Errors
     ///
-    /// [`crate::Error::NonFinite`] for a NaN or infinite safe angle.
-    pub fn new(hold: PositionHold, safe: &[Deg]) -> Result<Self> {
-        check::all_finite("safe pose", safe.iter().map(|d| d.0))?;
+    /// [`crate::Error::LengthMismatch`] unless there is one limit per
+    /// servo; [`crate::Error::InvalidParameter`] for a safe angle outside
+    /// its servo's electrical limits (NaN included).
+    pub fn new(hold: PositionHold, safe: &[Deg], limits: &[Limits<Deg>]) -> Result<Self> {
+        check::same_len("servo limits", safe.len(), limits.len())?;
+        for (s, l) in safe.iter().zip(limits) {
+            if !l.contains(*s) {
+                return Err(crate::Error::InvalidParameter {
+                    name: "safe pose",
+                    value: s.0,
+                    reason: "each safe angle must lie inside its servo's electrical limits",
+                });
+            }
+        }
         Ok(Self {
             hold,
+            limits: limits.to_vec(),
             last: safe.to_vec(),
         })
     }
@@ -200,9 +224,15 @@ impl HoldGate {
         &self.hold
     }
 
+    /// The servos' limits.
+    pub fn limits(&self) -> &[Limits<Deg>] {
+        &self.limits
+    }
+
     /// Updates the hold from the sensors and, while held, overwrites
     /// `targets` with the last targets that passed; when free, lets the
-    /// finite targets pass and replaces the others by their last value.
+    /// finite targets pass inside their limits and replaces the others by
+    /// their last value.
     ///
     /// # Errors
     ///
@@ -216,18 +246,24 @@ impl HoldGate {
     ) -> Result<Gated> {
         check::same_len("servo targets", self.last.len(), targets.len())?;
         let held = self.hold.update(flex_x3, force_rt, force_rf);
-        let mut replaced = 0;
-        for (target, last) in targets.iter_mut().zip(&mut self.last) {
+        let mut gated = Gated {
+            held,
+            ..Gated::default()
+        };
+        for ((target, last), limits) in targets.iter_mut().zip(&mut self.last).zip(&self.limits) {
             if !target.0.is_finite() {
-                replaced += 1;
+                gated.replaced += 1;
                 *target = *last;
             } else if held {
                 *target = *last;
             } else {
-                *last = *target;
+                let (inside, clamp) = limits.clamp(*target);
+                gated.clamped += usize::from(clamp != Clamp::None);
+                *target = inside;
+                *last = inside;
             }
         }
-        Ok(Gated { held, replaced })
+        Ok(gated)
     }
 }
 
@@ -287,7 +323,8 @@ mod tests {
 
     #[test]
     fn gate_freezes_the_last_free_targets() {
-        let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 2]).unwrap();
+        let mut g =
+            HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 2], &[servo(); 2]).unwrap();
         let mut t = [Deg(10.0), Deg(20.0)];
         assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap().held);
         let mut t = [Deg(50.0), Deg(60.0)];
@@ -302,23 +339,47 @@ mod tests {
     #[test]
     fn non_finite_targets_never_pass() {
         // Before, a NaN target passed through the free gate to the servo.
-        let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2]).unwrap();
+        let mut g =
+            HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2], &[servo(); 2]).unwrap();
         let mut t = [Deg(f64::NAN), Deg(20.0)];
         let gated = g.apply(0.0, 0.0, 0.0, &mut t).unwrap();
         assert_eq!(
             gated,
             Gated {
                 held: false,
-                replaced: 1
+                replaced: 1,
+                clamped: 0
             }
         );
         assert_eq!(t, [Deg(5.0), Deg(20.0)]);
         // Held at once with an infinite target: the safe pose, not the value.
-        let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2]).unwrap();
+        let mut g =
+            HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2], &[servo(); 2]).unwrap();
         let mut t = [Deg(f64::INFINITY), Deg(1e9)];
         assert!(g.apply(f64::NAN, 0.0, 0.0, &mut t).unwrap().held);
         assert_eq!(t, [Deg(5.0); 2]);
-        assert!(HoldGate::new(PositionHold::extra_fingers(), &[Deg(f64::NAN)]).is_err());
+        let hold = PositionHold::extra_fingers();
+        assert!(HoldGate::new(hold, &[Deg(f64::NAN)], &[servo()]).is_err());
+        assert!(HoldGate::new(hold, &[Deg(190.0)], &[servo()]).is_err());
+        assert!(HoldGate::new(hold, &[Deg(0.0)], &[]).is_err());
+    }
+
+    #[test]
+    fn targets_beyond_the_limits_pass_at_the_limit_and_are_held_there() {
+        // Before, a 1e9° target passed the free gate and was then held.
+        let mut g =
+            HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 3], &[servo(); 3]).unwrap();
+        let mut t = [Deg(1e9), Deg(-40.0), Deg(90.0)];
+        let gated = g.apply(0.0, 0.0, 0.0, &mut t).unwrap();
+        assert_eq!((gated.held, gated.clamped, gated.replaced), (false, 2, 0));
+        assert_eq!(t, [Deg(180.0), Deg(0.0), Deg(90.0)]);
+        let mut t = [Deg(3.0); 3];
+        assert!(g.apply(120.0, 0.0, 0.0, &mut t).unwrap().held);
+        assert_eq!(t, [Deg(180.0), Deg(0.0), Deg(90.0)]);
+    }
+
+    fn servo() -> Limits<Deg> {
+        Limits::same(Deg(0.0), Deg(180.0)).unwrap()
     }
 
     #[cfg(feature = "serde")]
@@ -340,20 +401,21 @@ mod tests {
 
     proptest::proptest! {
         /// Any sensor readings and targets: every target out of the gate is
-        /// finite, and is either the one given or the last one that passed.
+        /// inside its limits, and is either the one given, clamped, or the
+        /// last one that passed.
         #[test]
-        fn gate_outputs_are_finite(frames in proptest::collection::vec(
+        fn gate_outputs_stay_inside_the_limits(frames in proptest::collection::vec(
             (phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_vec(3)),
             1..20,
         )) {
-            let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 3]).unwrap();
+            let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 3], &[servo(); 3]).unwrap();
             for (flex, force, targets) in frames {
                 let mut t: Vec<Deg> = targets.iter().map(|&x| Deg(x)).collect();
                 let gated = g.apply(flex, force, 0.0, &mut t).unwrap();
-                proptest::prop_assert!(t.iter().all(|d| d.0.is_finite()));
+                proptest::prop_assert!(t.iter().all(|d| phalanx_testkit::within(d.0, (0.0, 180.0))));
                 if !gated.held {
                     for (out, given) in t.iter().zip(&targets) {
-                        proptest::prop_assert!(!given.is_finite() || out.0 == *given);
+                        proptest::prop_assert!(!given.is_finite() || out.0 == given.clamp(0.0, 180.0));
                     }
                 }
             }

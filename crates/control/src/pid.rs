@@ -178,14 +178,16 @@ impl Pid {
     }
 }
 
-/// Limits how fast a value may change: at most `max_rate` units per
-/// second.
+/// Limits how fast a value may change, at most `max_rate` units per
+/// second, and keeps it inside `range`: an actuator's target never leaves
+/// its limits, whatever it is asked for.
 ///
 /// ```
 /// use phalanx_control::RateLimiter;
-/// let mut r = RateLimiter::new(90.0, 0.0)?; // 90 °/s, from 0°
+/// let mut r = RateLimiter::new(90.0, 0.0, (0.0, 180.0))?; // 90 °/s, from 0°
 /// assert_eq!(r.update(45.0, 0.1), 9.0);
 /// assert_eq!(r.update(45.0, 0.1), 18.0);
+/// assert_eq!(r.update(1e9, 10.0), 180.0); // at its upper limit
 /// # Ok::<(), phalanx_control::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -194,6 +196,7 @@ impl Pid {
 pub struct RateLimiter {
     max_rate: f64,
     value: f64,
+    range: (f64, f64),
 }
 
 #[cfg(feature = "serde")]
@@ -201,6 +204,7 @@ pub struct RateLimiter {
 struct LimiterData {
     max_rate: f64,
     value: f64,
+    range: (f64, f64),
 }
 
 /// A loaded limiter passes [`RateLimiter::new`]'s checks.
@@ -208,21 +212,24 @@ struct LimiterData {
 impl TryFrom<LimiterData> for RateLimiter {
     type Error = Error;
     fn try_from(d: LimiterData) -> Result<Self> {
-        Self::new(d.max_rate, d.value)
+        Self::new(d.max_rate, d.value, d.range)
     }
 }
 
 impl RateLimiter {
-    /// A limiter starting at `initial`.
+    /// A limiter starting at `initial`, kept within `range` (lower,
+    /// upper).
     ///
     /// # Errors
     ///
-    /// [`Error::InvalidParameter`] unless `max_rate > 0`;
-    /// [`Error::NonFinite`] for a NaN or infinite `initial`.
-    pub fn new(max_rate: f64, initial: f64) -> Result<Self> {
+    /// [`Error::InvalidParameter`] unless `max_rate > 0`, the range is
+    /// ordered and bounded ([`check::ordered`]) and `initial` lies in it.
+    pub fn new(max_rate: f64, initial: f64, range: (f64, f64)) -> Result<Self> {
+        let range = check::ordered("range", range)?;
         Ok(Self {
             max_rate: check::positive("max_rate", max_rate)?,
-            value: check::finite("initial", initial)?,
+            value: check::in_range("initial", initial, range, "must lie inside the range")?,
+            range,
         })
     }
 
@@ -231,18 +238,24 @@ impl RateLimiter {
         self.value
     }
 
-    /// Moves toward `target` by at most `max_rate · dt`; a NaN or infinite
-    /// target or a bad `dt` leaves the value where it is, so the value is
-    /// always finite.
+    /// The range the value stays in.
+    pub fn range(&self) -> (f64, f64) {
+        self.range
+    }
+
+    /// Moves toward `target` (clamped to the range) by at most
+    /// `max_rate · dt`; a NaN or infinite target or a bad `dt` leaves the
+    /// value where it is, so the value is always finite and in range.
     pub fn update(&mut self, target: f64, dt: f64) -> f64 {
         if !(target.is_finite() && dt.is_finite() && dt > 0.0) {
             return self.value;
         }
+        // Inside a range of finite span, the difference cannot overflow.
+        let target = target.clamp(self.range.0, self.range.1);
         let step = self.max_rate * dt;
-        let next = self.value + (target - self.value).clamp(-step, step);
-        // Only an unlimited step (max_rate · dt = inf) across a difference
-        // that overflows gets here: the target itself is then within reach.
-        self.value = if next.is_finite() { next } else { target };
+        // Clamped again: value + (target − value) can round past target.
+        self.value = (self.value + (target - self.value).clamp(-step, step))
+            .clamp(self.range.0, self.range.1);
         self.value
     }
 }
@@ -321,7 +334,7 @@ mod tests {
         let reversed = json.replace("[-1.0,1.0]", "[1.0,-1.0]");
         assert_ne!(reversed, json);
         assert!(serde_json::from_str::<Pid>(&reversed).is_err());
-        let limiter = RateLimiter::new(2.0, 0.5).unwrap();
+        let limiter = RateLimiter::new(2.0, 0.5, (0.0, 1.0)).unwrap();
         let json = serde_json::to_string(&limiter).unwrap();
         assert_eq!(serde_json::from_str::<RateLimiter>(&json).unwrap(), limiter);
         let stuck = json.replace("\"max_rate\":2.0", "\"max_rate\":0.0");
@@ -406,11 +419,16 @@ mod tests {
 
     #[test]
     fn rate_limiter_and_settings() {
-        let mut r = RateLimiter::new(10.0, 0.0).unwrap();
+        let mut r = RateLimiter::new(10.0, 0.0, (-8.0, 8.0)).unwrap();
         assert_eq!(r.update(-100.0, 0.5), -5.0);
         assert_eq!(r.update(f64::NAN, 0.5), -5.0);
         assert_eq!(r.update(-6.0, 0.5), -6.0);
-        assert!(RateLimiter::new(0.0, 0.0).is_err());
+        assert_eq!(r.update(-1e9, 0.5), -8.0); // the lower limit, not beyond
+        assert_eq!(r.update(1e308, 1e308), 8.0);
+        assert!(RateLimiter::new(0.0, 0.0, (-1.0, 1.0)).is_err());
+        assert!(RateLimiter::new(1.0, 2.0, (-1.0, 1.0)).is_err());
+        assert!(RateLimiter::new(1.0, 0.0, (1.0, -1.0)).is_err());
+        assert!(RateLimiter::new(1.0, 0.0, (-1e308, 1e308)).is_err());
         assert!(
             Pid::new(PidGains {
                 kp: -1.0,
@@ -474,11 +492,11 @@ mod tests {
 
         #[test]
         fn limiter_stays_finite(targets in phalanx_testkit::hostile_vec(1..20), dts in phalanx_testkit::hostile_vec(20), rate in phalanx_testkit::hostile_f64()) {
-            if let Ok(mut r) = RateLimiter::new(rate, 0.0) {
+            if let Ok(mut r) = RateLimiter::new(rate, 0.0, (-1e3, 1e3)) {
                 for (t, dt) in targets.iter().zip(&dts) {
                     let before = r.value();
                     let v = r.update(*t, *dt);
-                    prop_assert!(v.is_finite());
+                    prop_assert!(phalanx_testkit::within(v, (-1e3, 1e3)));
                     prop_assert!(v == before || (v - before).abs() <= rate * dt + 1e-9 * before.abs().max(v.abs()));
                 }
             }
@@ -495,7 +513,7 @@ mod tests {
 
         #[test]
         fn rate_limiter_never_moves_faster(targets in proptest::collection::vec(-1e6f64..1e6, 1..50), dt in 1e-4f64..1.0) {
-            let mut r = RateLimiter::new(3.0, 0.0).unwrap();
+            let mut r = RateLimiter::new(3.0, 0.0, (-1e6, 1e6)).unwrap();
             let mut last = 0.0;
             for t in targets {
                 let v = r.update(t, dt);
