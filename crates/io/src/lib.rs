@@ -32,5 +32,5 @@ pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
 pub use phalanx_wire as wire;
 pub use pipeline::LivePipeline;
 pub use record::{MAX_ROW, MAX_SESSION_TIME_S, Pace, Recorder, Replay};
-pub use serial::{SerialGlove, SerialSettings, ports};
+pub use serial::{MAX_BAUD, MAX_RESET_WAIT, SerialGlove, SerialSettings, ports};
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

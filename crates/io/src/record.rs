@@ -35,18 +35,34 @@ pub struct Recorder {
     widths: [usize; 3],
     row: String,
     frames: u64,
+    last: Option<f64>,
+}
+
+/// Why a column name cannot be written or read back, if it cannot.
+fn bad_name(n: &str) -> Option<String> {
+    (n.is_empty() || n.contains([',', '"', '\n', '\r']))
+        .then(|| format!("column name {n:?} is empty or holds a comma, quote or line end"))
 }
 
 fn check_names(names: &[String]) -> Result<()> {
-    for n in names {
-        if n.is_empty() || n.contains([',', '"', '\n', '\r']) {
-            return Err(Error::Session {
-                line: 1,
-                reason: format!("column name {n:?} is empty or holds a comma, quote or line end"),
-            });
-        }
+    match names.iter().find_map(|n| bad_name(n)) {
+        Some(reason) => Err(Error::Session { line: 1, reason }),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// Why a frame time cannot follow `previous` in a session, if it cannot:
+/// times run from 0 to [`MAX_SESSION_TIME_S`] and never go back.
+fn bad_time(t: f64, previous: Option<f64>) -> Option<String> {
+    if !(0.0..=MAX_SESSION_TIME_S).contains(&t) {
+        Some(format!(
+            "time {t:?} is not a number of seconds in [0, {MAX_SESSION_TIME_S:e}]"
+        ))
+    } else {
+        previous
+            .filter(|&p| t < p)
+            .map(|p| format!("time {t} s goes back from the last frame's {p} s"))
+    }
 }
 
 impl Recorder {
@@ -84,6 +100,7 @@ impl Recorder {
             row: String::with_capacity(header.len() * 2),
             path,
             frames: 0,
+            last: None,
         })
     }
 
@@ -91,8 +108,10 @@ impl Recorder {
     ///
     /// # Errors
     ///
-    /// [`Error::LengthMismatch`] when a slice does not match its header
-    /// (nothing is written then), [`Error::Io`] when the write fails.
+    /// [`Error::LengthMismatch`] when a slice does not match its header,
+    /// [`Error::Session`] for a time before the last frame's or beyond
+    /// [`MAX_SESSION_TIME_S`] (nothing is written then); [`Error::Io`]
+    /// when the write fails.
     pub fn record(
         &mut self,
         time: Duration,
@@ -107,9 +126,16 @@ impl Recorder {
         ] {
             phalanx_math::check::same_len(what, width, values.len())?;
         }
+        let t = time.as_secs_f64();
+        if let Some(reason) = bad_time(t, self.last) {
+            return Err(Error::Session {
+                line: self.frames + 2,
+                reason,
+            });
+        }
         self.row.clear();
         // Writing into a String cannot fail.
-        let _ = write!(self.row, "{}", time.as_secs_f64());
+        let _ = write!(self.row, "{t}");
         for v in raw.iter().chain(bends).chain(commands) {
             let _ = write!(self.row, ",{v}");
         }
@@ -121,6 +147,7 @@ impl Recorder {
                 self.path.display()
             )))?;
         self.frames += 1;
+        self.last = Some(t);
         Ok(())
     }
 
@@ -254,6 +281,9 @@ impl Replay {
             } else {
                 return Err(replay.bad(format!("column {c:?} is not raw:, bend: or cmd:")));
             };
+            if let Some(reason) = bad_name(name) {
+                return Err(replay.bad(reason));
+            }
             target.push(name.to_string());
         }
         if replay.channels.is_empty() {
@@ -333,11 +363,9 @@ impl Replay {
                 self.values.len()
             )));
         }
-        if !(0.0..=MAX_SESSION_TIME_S).contains(&self.values[0]) {
-            return Err(self.bad(format!(
-                "time {:?} is not a number of seconds in [0, {MAX_SESSION_TIME_S:e}]",
-                self.values[0]
-            )));
+        let previous = self.previous.map(|p| p.as_secs_f64());
+        if let Some(reason) = bad_time(self.values[0], previous) {
+            return Err(self.bad(reason));
         }
         self.row = row;
         Ok(true)

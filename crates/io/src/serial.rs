@@ -9,7 +9,14 @@ use crate::source::{Event, Frame, GloveSource, Malformed, Session, Stats};
 use std::io::{ErrorKind, Read, Write};
 use std::time::{Duration, Instant};
 
-/// How to open and read a glove's port.
+/// Fastest baud rate accepted (the fastest USB serial adapters).
+pub const MAX_BAUD: u32 = 4_000_000;
+
+/// Longest wait for a board to restart after its port opens.
+pub const MAX_RESET_WAIT: Duration = Duration::from_secs(60);
+
+/// How to open and read a glove's port; [`SerialSettings::check`] says
+/// what each setting may be.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SerialSettings {
     /// The port: `/dev/ttyACM0`, `/dev/ttyUSB0`, `COM3`, or a symlink
@@ -46,12 +53,84 @@ impl SerialSettings {
         }
     }
 
+    /// Whether every setting lies inside what hardware uses, so that none
+    /// stalls a session or sizes a buffer past reason:
+    ///
+    /// | setting | range |
+    /// | --- | --- |
+    /// | `baud` | 1 to [`MAX_BAUD`] |
+    /// | `max_line` | 16 to [`crate::MAX_LINE_CAP`] bytes |
+    /// | `reset_wait` | up to [`MAX_RESET_WAIT`] |
+    /// | `read_timeout` | 1 ms to 10 s |
+    /// | `reconnect_every` | 10 ms to 60 s |
+    /// | `gap` | 1 ms to 1 h |
+    ///
+    /// [`SerialSettings::open`] and [`SerialGlove::open`] check them.
+    ///
+    /// ```
+    /// use phalanx_io::SerialSettings;
+    /// assert!(SerialSettings::new("/dev/ttyACM0", 115_200).check().is_ok());
+    /// assert!(SerialSettings::new("/dev/ttyACM0", 0).check().is_err());
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] naming the first setting outside its
+    /// range.
+    pub fn check(&self) -> Result<()> {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3;
+        let checks = [
+            (
+                "baud",
+                f64::from(self.baud),
+                (1.0, f64::from(MAX_BAUD)),
+                "must lie in 1..=4000000",
+            ),
+            (
+                "max_line",
+                self.max_line as f64,
+                (16.0, crate::MAX_LINE_CAP as f64),
+                "must lie in 16..=65536 bytes",
+            ),
+            (
+                "reset_wait",
+                ms(self.reset_wait),
+                (0.0, ms(MAX_RESET_WAIT)),
+                "must be at most 60 s (ms)",
+            ),
+            (
+                "read_timeout",
+                ms(self.read_timeout),
+                (1.0, 10_000.0),
+                "must lie in 1 ms..=10 s (ms)",
+            ),
+            (
+                "reconnect_every",
+                ms(self.reconnect_every),
+                (10.0, 60_000.0),
+                "must lie in 10 ms..=60 s (ms)",
+            ),
+            (
+                "gap",
+                ms(self.gap),
+                (1.0, 3_600_000.0),
+                "must lie in 1 ms..=1 h (ms)",
+            ),
+        ];
+        for (name, value, range, reason) in checks {
+            phalanx_math::check::in_range(name, value, range, reason)?;
+        }
+        Ok(())
+    }
+
     /// Opens the port with these settings.
     ///
     /// # Errors
     ///
-    /// [`Error::Serial`] naming the port.
+    /// [`Error::InvalidParameter`] for settings [`SerialSettings::check`]
+    /// refuses, [`Error::Serial`] naming the port.
     pub fn open(&self) -> Result<Box<dyn serialport::SerialPort>> {
+        self.check()?;
         serialport::new(&self.path, self.baud)
             .timeout(self.read_timeout)
             .dtr_on_open(true)
@@ -99,9 +178,11 @@ impl SerialGlove {
     ///
     /// # Errors
     ///
-    /// [`Error::Serial`] when the port cannot be opened (a session only
-    /// starts on a port that exists), settings errors of the framing.
+    /// [`Error::InvalidParameter`] for settings [`SerialSettings::check`]
+    /// refuses, [`Error::Serial`] when the port cannot be opened (a
+    /// session only starts on a port that exists).
     pub fn open(settings: SerialSettings, format: GloveFormat) -> Result<Self> {
+        settings.check()?;
         let framer = LineFramer::new(settings.max_line)?;
         let port = settings.open()?;
         let mut glove = Self {

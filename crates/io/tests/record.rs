@@ -111,6 +111,9 @@ fn broken_files_name_the_line() {
         ("t,raw:a\n", "time_s"),
         ("time_s,a\n", "raw:, bend: or cmd:"),
         ("time_s,bend:a\n", "no raw:"),
+        // Names the recorder refuses are refused when read back.
+        ("time_s,raw:\n", "empty"),
+        ("time_s,raw:a,raw:\"b\"\n", "quote"),
     ];
     for (text, want) in cases {
         let p = path("bad.csv");
@@ -152,4 +155,33 @@ fn broken_files_name_the_line() {
         r.record(Duration::ZERO, &[1.0, 2.0], &[], &[]),
         Err(Error::LengthMismatch { .. })
     ));
+    // Time never goes back, in what is written or what is read.
+    r.record(Duration::from_millis(20), &[1.0], &[], &[])
+        .unwrap();
+    let back = r.record(Duration::from_millis(10), &[2.0], &[], &[]);
+    assert!(
+        matches!(&back, Err(Error::Session { line: 3, reason }) if reason.contains("goes back")),
+        "{back:?}"
+    );
+    assert!(
+        r.record(Duration::from_secs(2_000_000_000), &[2.0], &[], &[])
+            .is_err()
+    );
+    r.record(Duration::from_millis(20), &[3.0], &[], &[])
+        .unwrap();
+    assert_eq!(r.frames(), 2);
+    let text = "time_s,raw:a\n0.5,1\n0.5,2\n0.25,3\n";
+    let reader = std::io::Cursor::new(text.as_bytes().to_vec());
+    let mut replay = Replay::from_reader(reader, "rewound", Pace::Fast).unwrap();
+    let mut frame = Frame::default();
+    assert!(matches!(replay.next_event(&mut frame), Ok(Event::Frame)));
+    assert!(matches!(replay.next_event(&mut frame), Ok(Event::Frame)));
+    assert_eq!(frame.values, [2.0]);
+    let e = replay.next_event(&mut frame).unwrap_err();
+    assert!(matches!(e, Error::Session { line: 4, .. }), "{e}");
+    assert!(
+        e.to_string()
+            .contains("0.25 s goes back from the last frame's 0.5 s"),
+        "{e}"
+    );
 }

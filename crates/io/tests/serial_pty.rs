@@ -190,3 +190,74 @@ fn a_missing_port_is_an_error_naming_it() {
         "{err}"
     );
 }
+
+#[test]
+fn settings_outside_what_hardware_uses_are_refused_before_opening() {
+    let base = SerialSettings::new("/nonexistent/phalanx-glove", 115_200);
+    let cases = [
+        (
+            "baud",
+            SerialSettings {
+                baud: 0,
+                ..base.clone()
+            },
+        ),
+        (
+            "baud",
+            SerialSettings {
+                baud: u32::MAX,
+                ..base.clone()
+            },
+        ),
+        (
+            "max_line",
+            SerialSettings {
+                max_line: usize::MAX,
+                ..base.clone()
+            },
+        ),
+        (
+            "max_line",
+            SerialSettings {
+                max_line: 0,
+                ..base.clone()
+            },
+        ),
+        (
+            "reset_wait",
+            SerialSettings {
+                reset_wait: Duration::MAX,
+                ..base.clone()
+            },
+        ),
+        (
+            "read_timeout",
+            SerialSettings {
+                read_timeout: Duration::ZERO,
+                ..base.clone()
+            },
+        ),
+        (
+            "reconnect_every",
+            SerialSettings {
+                reconnect_every: Duration::ZERO,
+                ..base.clone()
+            },
+        ),
+        (
+            "gap",
+            SerialSettings {
+                gap: Duration::from_secs(1 << 40),
+                ..base.clone()
+            },
+        ),
+    ];
+    for (name, settings) in cases {
+        let err = SerialGlove::open(settings, curls()).unwrap_err();
+        assert!(
+            matches!(err, phalanx_io::Error::InvalidParameter { name: n, .. } if n == name),
+            "{name}: {err}"
+        );
+    }
+    assert!(base.check().is_ok());
+}
