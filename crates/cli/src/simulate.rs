@@ -2,10 +2,10 @@
 //! pseudo-terminal (or a port), in the profile's line format, so that the
 //! rest of a session can be tried without hardware.
 
-use crate::profile::Profile;
 use anyhow::{Context, Result, bail};
 use phalanx::glove::{BendModel, HandMapping, Source};
 use phalanx::io::GloveFormat;
+use phalanx::io::Profile;
 use std::f64::consts::TAU;
 use std::io::Write;
 use std::time::{Duration, Instant};

@@ -328,7 +328,7 @@ fn record_copies_a_replayed_session() {
         (vec!["--format", "opengloves"], "analog_max"),
         (
             vec!["--format", "opengloves", "--analog-max", "0"],
-            "analog_max = 0",
+            "glove.analog_max: 0: the largest count must be at least 1",
         ),
         (
             vec!["--format", "legacy", "--analog-max", "1023", "--baud", "0"],

@@ -128,12 +128,12 @@ impl<P: Read + Write> ServoBridge<P> {
             // Inside [lo, hi] ⊂ u16: the cast is exact.
             *last = clamped as u16;
         }
-        let frame = PulseFrame::new(self.seq, &self.last)
-            .map_err(|e| Error::Line { line: 0, source: e })?;
+        let frame =
+            PulseFrame::new(self.seq, &self.last).map_err(|e| Error::Line { line: 0, error: e })?;
         let mut line = [0u8; MAX_FRAME_LINE];
         let n = frame
             .encode(&mut line)
-            .map_err(|e| Error::Line { line: 0, source: e })?;
+            .map_err(|e| Error::Line { line: 0, error: e })?;
         self.port
             .write_all(&line[..n])
             .map_err(Error::io("writing to the servo board"))?;

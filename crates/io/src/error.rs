@@ -1,4 +1,8 @@
 //! The one error type of `phalanx-io`.
+//!
+//! A variant that prints the error beneath it holds it as a plain field,
+//! not as its `source`: a report that walks the chain (anyhow's `{:#}`)
+//! would print it twice.
 
 use phalanx_wire::WireError;
 
@@ -62,12 +66,12 @@ pub enum Error {
     },
 
     /// A line of a session file or a stream that does not decode.
-    #[error("line {line}: {source}")]
+    #[error("line {line}: {error}")]
     Line {
         /// The line number (1-based) in its file or stream.
         line: u64,
         /// Why, and at which byte.
-        source: WireError,
+        error: WireError,
     },
 
     /// A glove or servo line that does not decode.
@@ -84,25 +88,51 @@ pub enum Error {
     },
 
     /// The serial port could not be opened or configured.
-    #[error("serial port {port}: {source}")]
+    #[error("serial port {port}: {error}")]
     Serial {
         /// The port's path.
         port: String,
         /// What the system said.
-        source: serialport::Error,
+        error: serialport::Error,
     },
+
+    /// A profile that cannot be used, by its name or path, and why.
+    #[error("profile {profile}: {error}")]
+    Profile {
+        /// The name or path given.
+        profile: String,
+        /// Why.
+        error: Box<Error>,
+    },
+
+    /// A setting of a profile that cannot be used.
+    #[error("{key}: {reason}")]
+    Setting {
+        /// Where it is: `glove.baud`, `hand.preset`.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+
+    /// Text that does not parse as what it should hold.
+    #[error("{0}")]
+    Parse(String),
+
+    /// From phalanx-math (saved files).
+    #[error(transparent)]
+    Math(#[from] phalanx_math::Error),
 
     /// From phalanx-glove (mappings).
     #[error(transparent)]
     Glove(#[from] phalanx_glove::Error),
 
     /// Reading or writing failed.
-    #[error("{context}: {source}")]
+    #[error("{context}: {error}")]
     Io {
         /// What was being done.
         context: String,
         /// What the system said.
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 
@@ -111,7 +141,7 @@ phalanx_math::impl_from_invalid!(Error);
 impl Error {
     pub(crate) fn io(context: impl Into<String>) -> impl FnOnce(std::io::Error) -> Error {
         let context = context.into();
-        move |source| Error::Io { context, source }
+        move |error| Error::Io { context, error }
     }
 }
 

@@ -9,6 +9,7 @@
 //! | [`LivePipeline`] | a glove line → the hand mapping → commands and servo pulses |
 //! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
 //! | [`Recorder`], [`Replay`] | session files (CSV), written as they go, replayed at the recorded pace or as fast as possible |
+//! | [`Profile`] | which glove drives which hand over which ports (TOML or JSON, versioned, checked); the papers' set-ups built in |
 //! | [`ports`] | the serial ports of the system |
 //!
 //! The line formats themselves are [`phalanx_wire`] (re-exported as
@@ -21,6 +22,7 @@ mod error;
 mod format;
 mod framing;
 mod pipeline;
+pub mod profile;
 mod record;
 mod serial;
 mod source;
@@ -31,6 +33,7 @@ pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
 pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
 pub use phalanx_wire as wire;
 pub use pipeline::LivePipeline;
+pub use profile::Profile;
 pub use record::{MAX_ROW, MAX_SESSION_TIME_S, Pace, Recorder, Replay};
 pub use serial::{MAX_BAUD, MAX_RESET_WAIT, SerialGlove, SerialSettings, ports};
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

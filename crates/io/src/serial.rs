@@ -135,9 +135,9 @@ impl SerialSettings {
             .timeout(self.read_timeout)
             .dtr_on_open(true)
             .open()
-            .map_err(|source| Error::Serial {
+            .map_err(|error| Error::Serial {
                 port: self.path.clone(),
-                source,
+                error,
             })
     }
 }
@@ -148,9 +148,9 @@ impl SerialSettings {
 ///
 /// [`Error::Serial`] when the system cannot be asked.
 pub fn ports() -> Result<Vec<serialport::SerialPortInfo>> {
-    serialport::available_ports().map_err(|source| Error::Serial {
+    serialport::available_ports().map_err(|error| Error::Serial {
         port: "(enumeration)".into(),
-        source,
+        error,
     })
 }
 

@@ -4,12 +4,13 @@
 //! model (section 3.3), written out as a calibrated hand mapping.
 
 use super::SourceArgs;
-use crate::profile::{Profile, output_index};
 use anyhow::{Context, Result, anyhow, bail};
 use phalanx::console::calibration::{
     PoseRecorder, Range, RangeRecorder, apply_ranges, ok_sign_fit,
 };
 use phalanx::glove::{BendModel, HandMapping, Source};
+use phalanx::io::Profile;
+use phalanx::io::profile::output_index;
 use phalanx::io::{Event, Frame, GloveSource};
 use phalanx::math::Persist;
 use std::io::BufRead;

@@ -3,9 +3,9 @@
 //! lines on stdout.
 
 use super::{RunLimit, SourceArgs, json_num, json_str};
-use crate::profile::Profile;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use phalanx::io::Profile;
 use phalanx::io::wire::ErrorKind;
 use phalanx::io::{
     BridgeStats, Event, Frame, LivePipeline, Malformed, Recorder, ServoBridge, Stats,

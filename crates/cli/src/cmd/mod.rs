@@ -13,8 +13,8 @@ pub(crate) mod serve;
 pub(crate) mod teleop;
 pub(crate) mod train;
 
-use crate::profile::GloveSection;
 use anyhow::{Context, Result, bail};
+use phalanx::io::profile::GloveSection;
 use phalanx::io::{GloveSource, Pace, Replay, SerialGlove};
 use std::time::{Duration, Instant};
 
@@ -34,7 +34,7 @@ pub(crate) struct SourceArgs {
     pub(crate) fast: bool,
     /// Wait after opening the port, ms (the profile's `reset_wait_ms` by
     /// default: an Arduino restarts when its port opens).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=crate::profile::MAX_RESET_WAIT_MS))]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=phalanx::io::MAX_RESET_WAIT.as_millis() as u64))]
     pub(crate) reset_wait_ms: Option<u64>,
 }
 

@@ -2,8 +2,9 @@
 //! they come.
 
 use super::{RunLimit, SourceArgs};
-use crate::profile::{Encoding, GloveSection, Profile};
 use anyhow::{Context, Result, bail};
+use phalanx::io::Profile;
+use phalanx::io::profile::{Encoding, GloveSection};
 use phalanx::io::{Event, Frame, Recorder};
 
 /// Record a glove's frames to a session file (CSV).
@@ -16,8 +17,9 @@ pub(crate) struct Args {
     /// A built-in profile or a profile file: the glove's format and channels.
     #[arg(long, required_unless_present = "format", conflicts_with = "format")]
     profile: Option<String>,
-    /// The glove's encoding, without a profile.
-    #[arg(long, value_enum)]
+    /// The glove's encoding, without a profile: opengloves, legacy or
+    /// delimited (csv).
+    #[arg(long, value_parser = encoding)]
     format: Option<Encoding>,
     /// Channel names, comma-separated (OpenGloves: thumb..little by
     /// default; delimited text: required).
@@ -30,7 +32,8 @@ pub(crate) struct Args {
     #[arg(long, requires = "format")]
     delimiter: Option<String>,
     /// Baud rate, without a profile.
-    #[arg(long, default_value_t = 115_200, requires = "format")]
+    #[arg(long, default_value_t = 115_200, requires = "format",
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(phalanx::io::MAX_BAUD)))]
     baud: u32,
     #[command(flatten)]
     source: SourceArgs,
@@ -111,4 +114,9 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `--format`, read as a profile reads `glove.encoding`.
+fn encoding(s: &str) -> Result<Encoding, String> {
+    s.parse().map_err(|e: phalanx::io::Error| e.to_string())
 }

@@ -5,8 +5,8 @@
 
 use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, open_bridge, status_bar};
-use crate::profile::Profile;
 use anyhow::{Context, Result, anyhow, bail};
+use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, ServoBridge};
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};

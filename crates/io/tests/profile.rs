@@ -1,0 +1,167 @@
+//! Hand profiles: the built-in set-ups load, and hostile profiles are
+//! refused with the setting at fault, never a panic or a setting no
+//! hardware uses.
+
+#![allow(clippy::unwrap_used)]
+
+use phalanx_glove::{BendModel, Source};
+use phalanx_io::profile::{BUILT_IN, Encoding, GloveSection};
+use phalanx_io::{Error, Profile};
+use proptest::prelude::*;
+use std::path::Path;
+
+fn parse(text: &str) -> Result<Profile, Error> {
+    Profile::parse(text, false, Path::new("."))
+}
+
+#[test]
+fn every_built_in_profile_loads_its_glove_and_hand() {
+    for (name, _) in BUILT_IN {
+        let p = Profile::load(name).unwrap();
+        let format = p.glove.format().unwrap();
+        assert!(!format.channels().is_empty(), "{name}");
+        if name == "extra-fingers" {
+            let e = p.mapping(None).unwrap_err();
+            assert!(e.to_string().contains("hand.regressor"), "{e}");
+        } else {
+            let m = p.mapping(None).unwrap();
+            assert!(!m.outputs().is_empty(), "{name}");
+        }
+    }
+}
+
+#[test]
+fn wrong_format_version_and_keys_are_refused() {
+    let good = BUILT_IN[0].1;
+    let e = parse(&good.replace("version = 1", "version = 2")).unwrap_err();
+    assert!(
+        matches!(&e, Error::Setting { key, reason } if key == "version" && reason.contains("2 is not read")),
+        "{e}"
+    );
+    let e = parse(&good.replace("format = \"phalanx-profile\"", "format = \"other\"")).unwrap_err();
+    assert!(e.to_string().contains("phalanx-profile"), "{e}");
+    let e = parse(&format!("{good}\nbogus = 1\n")).unwrap_err();
+    assert!(matches!(&e, Error::Parse(m) if m.contains("bogus")), "{e}");
+    for (from, to, key) in [
+        (
+            "reset_wait_ms = 2000\n\n[hand]",
+            "reset_wait_ms = 99999999\n\n[hand]",
+            "glove.reset_wait_ms",
+        ),
+        (
+            "ack_timeout_ms = 100",
+            "ack_timeout_ms = 0",
+            "bridge.ack_timeout_ms",
+        ),
+        ("baud = 115200\n# An", "baud = 0\n# An", "glove.baud"),
+        (
+            "baud = 115200\n# An",
+            "baud = 4294967295\n# An",
+            "glove.baud",
+        ),
+        (
+            "baud = 115200\n# An",
+            "baud = 115200\nmax_line = 18446744073709551615\n# An",
+            "glove.max_line",
+        ),
+    ] {
+        assert!(good.contains(from), "{from}");
+        let e = parse(&good.replacen(from, to, 1)).unwrap_err();
+        assert!(
+            matches!(&e, Error::Setting { key: k, .. } if k == key),
+            "{key}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_missing_file_says_so_once_and_names_the_built_in_profiles() {
+    let e = Profile::load("no-such-profile.toml").unwrap_err();
+    let text = e.to_string();
+    assert!(text.starts_with("profile no-such-profile.toml: "), "{text}");
+    assert!(text.contains("inmoov, telesar"), "{text}");
+    assert_eq!(text.matches("No such file").count(), 1, "{text}");
+    assert!(std::error::Error::source(&e).is_none());
+}
+
+#[test]
+fn linear_bounds_replace_the_preset_ones() {
+    let p = Profile::load("lucidgloves").unwrap();
+    let m = p.mapping(None).unwrap();
+    match &m.outputs()[1].source() {
+        Source::Channel {
+            model: BendModel::Linear(l),
+            ..
+        } => assert_eq!(l.bounds(), (0.0, 4095.0)),
+        other => panic!("{other:?}"),
+    }
+    // Bounds whose span overflows are refused with the output named.
+    let text = BUILT_IN[3].1;
+    let from = "\"index servo\" = [0, 4095]";
+    assert!(text.contains(from));
+    let hostile = text.replace(from, "\"index servo\" = [-1e308, 1e308]");
+    let e = parse(&hostile).unwrap().mapping(None).unwrap_err();
+    assert!(
+        e.to_string().contains("hand.linear_bounds.\"index servo\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_glove_without_a_profile_is_checked_as_one() {
+    let channels = vec!["a".to_string(), "b".to_string()];
+    assert!(GloveSection::new(Encoding::Delimited, channels.clone(), None, None, 115_200).is_ok());
+    for bad in [
+        GloveSection::new(Encoding::Delimited, channels.clone(), None, None, 0),
+        GloveSection::new(
+            Encoding::Delimited,
+            channels.clone(),
+            None,
+            Some("ab".into()),
+            9600,
+        ),
+        GloveSection::new(Encoding::Opengloves, vec!["thumb".into()], None, None, 9600),
+        GloveSection::new(Encoding::Delimited, Vec::new(), None, None, 9600),
+    ] {
+        assert!(bad.is_err());
+    }
+    assert_eq!("csv".parse::<Encoding>().unwrap(), Encoding::Delimited);
+    assert!("ascii".parse::<Encoding>().is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+    /// A built-in profile with one number replaced by anything: it loads
+    /// with every serial setting inside what hardware uses, or it is
+    /// refused; it never panics.
+    #[test]
+    fn hostile_numbers_load_checked_or_are_refused(
+        which in 0usize..4,
+        key in prop::sample::select(vec!["baud", "max_line", "reset_wait_ms", "ack_timeout_ms", "analog_max", "offset_deg"]),
+        value in prop_oneof![
+            any::<i64>().prop_map(|v| v.to_string()),
+            any::<u64>().prop_map(|v| v.to_string()),
+            phalanx_testkit::hostile_f64().prop_map(|v| format!("{v:?}")),
+            Just("\"text\"".to_string()),
+        ],
+    ) {
+        let text = BUILT_IN[which].1;
+        let needle = format!("\n{key} = ");
+        let hostile = match text.find(&needle) {
+            Some(at) => {
+                let start = at + needle.len();
+                let end = text[start..].find('\n').map_or(text.len(), |e| start + e);
+                format!("{}{}{}", &text[..start], value, &text[end..])
+            }
+            None => format!("{text}\n"),
+        };
+        if let Ok(p) = parse(&hostile) {
+            let glove = p.glove.serial("/dev/null", None);
+            prop_assert!(glove.check().is_ok());
+            prop_assert!((1..=4_000_000).contains(&p.bridge.baud));
+            prop_assert!((1..=10_000).contains(&p.bridge.ack_timeout_ms));
+            prop_assert!(p.bridge.reset_wait_ms <= 60_000);
+            let _ = p.mapping(None);
+        }
+    }
+}
