@@ -86,18 +86,40 @@ impl Qos {
     }
 }
 
+/// The longest fully qualified topic name or namespace ROS 2 takes:
+/// 255 characters, less 8 kept for the middleware's prefixes (rmw's
+/// `RMW_TOPIC_MAX_NAME_LENGTH`).
+pub const MAX_TOPIC_LENGTH: usize = 255 - 8;
+
+/// The longest node name ROS 2 takes (rmw's
+/// `RMW_NODE_NAME_MAX_NAME_LENGTH`).
+pub const MAX_NODE_NAME_LENGTH: usize = 255;
+
 /// Checks a ROS 2 name (a topic, a namespace or a node name): ASCII
 /// letters, digits, `_` and `/` between tokens, no token starting with a
-/// digit, no `//`, no trailing `/`; nothing a key expression would read
-/// as a wildcard.
+/// digit, no `//`, no trailing `/`, no longer than ROS 2 takes; nothing a
+/// key expression would read as a wildcard.
 fn check_name(what: &'static str, name: &str, slashes: bool) -> Result<()> {
     let refuse = |reason| {
         Err(Error::BadName {
             what,
-            name: name.to_string(),
+            // A name of megabytes is not quoted back whole.
+            name: name.chars().take(64).collect(),
             reason,
         })
     };
+    let max = if slashes {
+        MAX_TOPIC_LENGTH
+    } else {
+        MAX_NODE_NAME_LENGTH
+    };
+    if name.len() > max {
+        return refuse(if slashes {
+            "is longer than the 247 characters ROS 2 takes"
+        } else {
+            "is longer than the 255 characters ROS 2 takes"
+        });
+    }
     let body = name.strip_prefix('/').unwrap_or(name);
     if body.is_empty() {
         return refuse("is empty");
@@ -135,11 +157,14 @@ pub fn qualified(namespace: &str, topic: &str) -> Result<String> {
         check_name("namespace", ns, true)?;
     }
     let ns = ns.strip_prefix('/').unwrap_or(ns);
-    Ok(if ns.is_empty() {
+    let full = if ns.is_empty() {
         format!("/{topic}")
     } else {
         format!("/{ns}/{topic}")
-    })
+    };
+    // Each part may be short enough and the whole not.
+    check_name("topic", &full, true)?;
+    Ok(full)
 }
 
 /// The data key expression of `topic` (fully qualified) carrying `M` in
@@ -337,6 +362,24 @@ mod tests {
         for bad in ["", "/", "a//b", "a/", "1a", "a*", "a/$b", "a b", "**", "é"] {
             assert!(topic_key::<JointState>(0, bad).is_err(), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn names_longer_than_ros_2_takes_are_refused() {
+        let longest = format!("/{}", "a".repeat(MAX_TOPIC_LENGTH - 1));
+        assert!(topic_key::<JointState>(0, &longest).is_ok());
+        let e = topic_key::<JointState>(0, &format!("{longest}b")).unwrap_err();
+        assert!(e.to_string().contains("247 characters"), "{e}");
+        // Quoted in part only.
+        assert!(e.to_string().len() < 200, "{e}");
+        // A namespace and a topic each short enough, too long together.
+        let half = "a".repeat(200);
+        assert!(qualified(&format!("/{half}"), &half).is_err());
+        assert!(qualified("/robot1", &half).is_ok());
+        let name = "n".repeat(MAX_NODE_NAME_LENGTH);
+        assert!(Node::new(0, "ab", 0, "/", &name).is_ok());
+        assert!(Node::new(0, "ab", 0, "/", &format!("{name}n")).is_err());
+        assert!(Node::new(0, "ab", 0, &format!("/{}", "s".repeat(300)), "n").is_err());
     }
 
     #[test]

@@ -43,16 +43,33 @@ impl Time {
         i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
     }
 
-    fn write(&self, w: &mut Writer) {
+    /// Whether `nanosec` is below one second, as ROS 2 requires.
+    fn check(&self) -> Result<()> {
+        if self.nanosec < 1_000_000_000 {
+            Ok(())
+        } else {
+            Err(crate::Error::InvalidParameter {
+                name: "stamp nanosec",
+                value: f64::from(self.nanosec),
+                reason: "must lie in 0..1e9",
+            })
+        }
+    }
+
+    fn write(&self, w: &mut Writer) -> Result<()> {
+        self.check()?;
         w.i32(self.sec);
         w.u32(self.nanosec);
+        Ok(())
     }
 
     fn read(r: &mut Reader<'_>) -> Result<Self> {
-        Ok(Self {
+        let time = Self {
             sec: r.i32()?,
             nanosec: r.u32()?,
-        })
+        };
+        time.check()?;
+        Ok(time)
     }
 }
 
@@ -94,14 +111,18 @@ pub trait RosMessage: Sized {
     /// # Errors
     ///
     /// [`crate::Error::BadName`] for text holding a NUL; [`crate::Error::TooLarge`]
-    /// for a sequence past `u32::MAX` elements.
+    /// for a sequence past `u32::MAX` elements;
+    /// [`crate::Error::InvalidParameter`] for a stamp whose `nanosec` is
+    /// not below one second.
     fn to_cdr(&self) -> Result<Vec<u8>>;
 
     /// From CDR bytes.
     ///
     /// # Errors
     ///
-    /// [`crate::Error::Malformed`] for bytes that are not such a message.
+    /// [`crate::Error::Malformed`] for bytes that are not such a message,
+    /// [`crate::Error::InvalidParameter`] for a stamp whose `nanosec` is
+    /// not below one second.
     fn from_cdr(bytes: &[u8]) -> Result<Self>;
 
     /// The REP-2016 type hash, `RIHS01_…`.
@@ -167,7 +188,7 @@ impl RosMessage for JointState {
 
     fn to_cdr(&self) -> Result<Vec<u8>> {
         let mut w = Writer::new();
-        self.stamp.write(&mut w);
+        self.stamp.write(&mut w)?;
         w.string(&self.frame_id)?;
         w.strings(&self.name)?;
         w.f64s(&self.position)?;
@@ -315,7 +336,7 @@ impl RosMessage for DiagnosticArray {
 
     fn to_cdr(&self) -> Result<Vec<u8>> {
         let mut w = Writer::new();
-        self.stamp.write(&mut w);
+        self.stamp.write(&mut w)?;
         w.string(&self.frame_id)?;
         w.count("DiagnosticArray status", self.status.len())?;
         for s in &self.status {
@@ -479,6 +500,35 @@ mod tests {
         assert_eq!(
             Time::from_nanos(123_456_789_012).as_nanos(),
             123_456_789_012
+        );
+    }
+
+    #[test]
+    fn stamps_of_a_second_or_more_of_nanoseconds_are_refused_both_ways() {
+        let msg = JointState {
+            stamp: Time {
+                sec: 3,
+                nanosec: 1_000_000_000,
+            },
+            ..JointState::default()
+        };
+        assert!(matches!(
+            msg.to_cdr(),
+            Err(crate::Error::InvalidParameter { value, .. }) if value == 1e9
+        ));
+        // The same bytes from another publisher: the stamp is the first
+        // field after the 4-byte encapsulation header.
+        let ok = JointState {
+            stamp: Time { sec: 3, nanosec: 0 },
+            ..JointState::default()
+        };
+        let mut bytes = ok.to_cdr().unwrap();
+        bytes[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(JointState::from_cdr(&bytes).is_err());
+        bytes[8..12].copy_from_slice(&999_999_999u32.to_le_bytes());
+        assert_eq!(
+            JointState::from_cdr(&bytes).unwrap().stamp.nanosec,
+            999_999_999
         );
     }
 
