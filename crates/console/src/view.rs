@@ -124,7 +124,7 @@ pub struct Snapshot {
     /// reading or a channel neither reads.
     pub calibrated: Vec<f64>,
     /// The glove mapping's fault per output (`missing`, `non_finite`,
-    /// `rejected`), shown in every mode.
+    /// `rejected`, `far_out_of_range`), shown in every mode.
     pub glove_faults: Vec<Option<&'static str>>,
     /// The commanded value per output, in its unit.
     pub values: Vec<f64>,
@@ -277,5 +277,6 @@ fn fault_name(fault: Fault) -> &'static str {
         Fault::Missing => "missing",
         Fault::NonFinite => "non_finite",
         Fault::Rejected => "rejected",
+        Fault::FarOutOfRange => "far_out_of_range",
     }
 }

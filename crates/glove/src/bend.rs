@@ -109,8 +109,15 @@ impl LinearBend {
     #[inline]
     pub fn angle_deg(&self, reading: f64) -> Result<f64> {
         check::finite("reading", reading)?;
-        let fraction = ((self.flat - reading) / (self.flat - self.bent)).clamp(0.0, 1.0);
-        Ok(fraction * self.final_deg)
+        Ok(self.fraction(reading).clamp(0.0, 1.0) * self.final_deg)
+    }
+
+    /// How far a reading lies from flat (0) towards fully bent (1), not
+    /// clamped: outside `[0, 1]` the reading is past a bound (±inf for a
+    /// reading so far out that the ratio overflows, NaN for NaN).
+    #[inline]
+    pub fn fraction(&self, reading: f64) -> f64 {
+        (self.flat - reading) / (self.flat - self.bent)
     }
 }
 

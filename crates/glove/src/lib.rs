@@ -63,8 +63,8 @@ mod thumb_roll;
 pub use bend::{ArcsinBend, InputPolicy, LinearBend};
 pub use error::{Error, Result};
 pub use mapping::{
-    BendModel, Command, Fault, FrameReport, HandMapping, LearnedMapper, OutputSpec, ServoSpec,
-    Source,
+    BendModel, Command, DEFAULT_FAULT_HOLD_FRAMES, Fault, FrameReport, HandMapping, LearnedMapper,
+    MAX_FAULT_HOLD_FRAMES, OutputSpec, ServoSpec, Source,
 };
 pub use servo::{ServoPwm, TendonFinger};
 pub use thumb_roll::ThumbRoll;

@@ -320,6 +320,11 @@ pub enum Fault {
     /// The bend model or calibration refused the reading (an out-of-range
     /// policy of `Error`), or the learned mapper had no valid input.
     Rejected,
+    /// The reading lay more than two calibrated spans outside its range:
+    /// a glove sending other units (ADC counts to a profile in
+    /// volts, a 0–1023 board on a 0–4095 profile reads low, not far) or a
+    /// broken sensor.
+    FarOutOfRange,
 }
 
 /// One actuator command: an angle that carries its unit, inside its
@@ -333,8 +338,17 @@ pub struct Command {
     unit: AngleUnit,
     /// Whether the limits changed it.
     pub clamp: Clamp,
-    /// Set when the command is the safe value because of a bad input.
+    /// Set when the input was bad: the command is then the last good one
+    /// ([`Command::held`]) or the safe value.
     pub fault: Option<Fault>,
+    /// The input was bad and the command is the last good one, held for
+    /// up to [`HandMapping::fault_hold_frames`] frames before the safe
+    /// value: one bad frame does not twitch a servo.
+    pub held: bool,
+    /// The reading lay past its calibrated range or its bend model's
+    /// bounds (within two spans of them) and the command is at the end
+    /// of its range.
+    pub saturated: bool,
     /// The servo pulse, ms, when the output drives a servo.
     pub pulse_ms: Option<f64>,
 }
@@ -364,10 +378,77 @@ impl Command {
 /// A summary of one mapped frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct FrameReport {
-    /// Outputs the limits changed.
+    /// Outputs the limits changed or whose reading lay past its range
+    /// ([`Command::saturated`]).
     pub clamped: usize,
-    /// Outputs at their safe value because of a fault.
+    /// Outputs whose input was bad: held ([`FrameReport::held`]) or at
+    /// their safe value.
     pub faults: usize,
+    /// Of the faults, outputs holding their last good command.
+    pub held: usize,
+}
+
+/// How many frames an output holds its last good command through a bad
+/// input, by default: a glitch of a frame or two passes unseen, a sensor
+/// that stays bad sends its output safe on the fourth frame (80 ms at
+/// 50 Hz).
+pub const DEFAULT_FAULT_HOLD_FRAMES: u32 = 3;
+
+/// The most frames a mapping may hold a command through bad input.
+pub const MAX_FAULT_HOLD_FRAMES: u32 = 1000;
+
+/// Each output's last good command and the bad frames held since: state
+/// of a running mapping, not part of its value (mappings compare equal
+/// whatever they held).
+#[derive(Debug, Clone, Default)]
+struct HoldState(Vec<Held>);
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Held {
+    last: Option<f64>,
+    frames: u32,
+}
+
+impl PartialEq for HoldState {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// How many calibrated spans past its range a reading may lie before it
+/// is a fault ([`Fault::FarOutOfRange`]) rather than a saturated reading:
+/// far enough for a glove worn past its calibration, near enough to
+/// catch other units (ADC counts on volts lie hundreds of spans away).
+const FAR_SPANS: f64 = 2.0;
+
+/// A reading through its calibration or bend model, and whether it lay
+/// past the range it was clamped to.
+#[derive(Debug, Clone, Copy)]
+struct Reading {
+    value: f64,
+    saturated: bool,
+}
+
+impl Reading {
+    fn plain(value: f64) -> Self {
+        Self {
+            value,
+            saturated: false,
+        }
+    }
+
+    /// The reading at `fraction` of its range (0 and 1 its ends): past an
+    /// end by up to two spans saturates, farther is a fault.
+    fn at(value: f64, fraction: f64) -> core::result::Result<Self, Fault> {
+        if (-FAR_SPANS..=1.0 + FAR_SPANS).contains(&fraction) {
+            Ok(Self {
+                value,
+                saturated: !(0.0..=1.0).contains(&fraction),
+            })
+        } else {
+            Err(Fault::FarOutOfRange)
+        }
+    }
 }
 
 /// A learned mapping (000: two flex readings → six servo angles) run at its
@@ -508,9 +589,12 @@ pub struct HandMapping {
     calibration: Option<GloveCalibration>,
     learned: Option<LearnedMapper>,
     outputs: Vec<OutputSpec>,
+    fault_hold_frames: u32,
     /// For each output, the index of its coupling master (resolved names).
     #[cfg_attr(feature = "serde", serde(skip))]
     masters: Vec<Option<usize>>,
+    #[cfg_attr(feature = "serde", serde(skip))]
+    hold: HoldState,
 }
 
 #[cfg(feature = "serde")]
@@ -519,13 +603,21 @@ struct MappingData {
     calibration: Option<GloveCalibration>,
     learned: Option<LearnedMapper>,
     outputs: Vec<OutputSpec>,
+    /// Files written before the hold existed hold the default.
+    #[serde(default = "default_fault_hold_frames")]
+    fault_hold_frames: u32,
+}
+
+#[cfg(feature = "serde")]
+fn default_fault_hold_frames() -> u32 {
+    DEFAULT_FAULT_HOLD_FRAMES
 }
 
 #[cfg(feature = "serde")]
 impl TryFrom<MappingData> for HandMapping {
     type Error = Error;
     fn try_from(d: MappingData) -> Result<Self> {
-        Self::new(d.calibration, d.learned, d.outputs)
+        Self::new(d.calibration, d.learned, d.outputs)?.with_fault_hold(d.fault_hold_frames)
     }
 }
 
@@ -585,9 +677,49 @@ impl HandMapping {
         Ok(Self {
             calibration,
             learned,
+            hold: HoldState(vec![Held::default(); outputs.len()]),
             outputs,
+            fault_hold_frames: DEFAULT_FAULT_HOLD_FRAMES,
             masters,
         })
+    }
+
+    /// The same mapping holding each output's last good command through
+    /// up to `frames` frames of bad input (missing, NaN, refused or far
+    /// out of range) before its safe value; 0 goes safe at once.
+    ///
+    /// ```
+    /// use phalanx_glove::{presets, Command, Fault};
+    /// let mut hand = presets::inmoov::mapping().with_fault_hold(2)?;
+    /// let mut c = [Command::default(); 5];
+    /// hand.apply(&[0.49; 5], &mut c)?;
+    /// let thumb = c[0].deg();
+    /// hand.apply(&[f64::NAN, 0.49, 0.49, 0.49, 0.49], &mut c)?; // one bad frame
+    /// assert_eq!((c[0].deg(), c[0].held, c[0].fault), (thumb, true, Some(Fault::NonFinite)));
+    /// hand.apply(&[f64::NAN, 0.49, 0.49, 0.49, 0.49], &mut c)?;
+    /// let report = hand.apply(&[f64::NAN, 0.49, 0.49, 0.49, 0.49], &mut c)?; // the third
+    /// assert_eq!((c[0].deg().0, c[0].held, report.held), (0.0, false, 0)); // safe
+    /// # Ok::<(), phalanx_glove::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] beyond [`MAX_FAULT_HOLD_FRAMES`].
+    pub fn with_fault_hold(mut self, frames: u32) -> Result<Self> {
+        check::in_range(
+            "fault_hold_frames",
+            f64::from(frames),
+            (0.0, f64::from(MAX_FAULT_HOLD_FRAMES)),
+            "must be at most MAX_FAULT_HOLD_FRAMES (1000)",
+        )?;
+        self.fault_hold_frames = frames;
+        Ok(self)
+    }
+
+    /// How many frames of bad input an output holds its last good
+    /// command for ([`HandMapping::with_fault_hold`]).
+    pub fn fault_hold_frames(&self) -> u32 {
+        self.fault_hold_frames
     }
 
     /// The outputs.
@@ -625,17 +757,18 @@ impl HandMapping {
         calibration: Option<&GloveCalibration>,
         frame: &[f64],
         c: usize,
-    ) -> core::result::Result<f64, Fault> {
+    ) -> core::result::Result<Reading, Fault> {
         let raw = *frame.get(c).ok_or(Fault::Missing)?;
         if !raw.is_finite() {
             return Err(Fault::NonFinite);
         }
         match calibration.and_then(|cal| cal.channels().get(c)) {
-            Some(ch) => ch
-                .normalise(raw)
-                .map(|n| n.value)
-                .map_err(|_| Fault::Rejected),
-            None => Ok(raw),
+            Some(ch) => {
+                let n = ch.normalise(raw).map_err(|_| Fault::Rejected)?;
+                let (lo, hi) = ch.raw_range();
+                Reading::at(n.value, (raw - lo) / (hi - lo))
+            }
+            None => Ok(Reading::plain(raw)),
         }
     }
 
@@ -651,28 +784,61 @@ impl HandMapping {
         self.check_slots(commands)?;
         let calibration = self.calibration.as_ref();
         if let Some(l) = self.learned.as_mut() {
-            l.update(|c| Self::channel(calibration, frame, c).ok());
+            l.update(|c| Self::channel(calibration, frame, c).ok().map(|r| r.value));
         }
+        let mut hold = core::mem::take(&mut self.hold);
         let learned = self.learned.as_ref();
-        Ok(self.run(commands, |o| {
-            let raw = match &o.source {
-                Source::Channel { channel, model } => Self::channel(calibration, frame, *channel)
-                    .and_then(|v| match model {
-                        BendModel::Identity => Ok(v),
-                        BendModel::Linear(m) => m.angle_deg(v).map_err(|_| Fault::Rejected),
-                        BendModel::Arcsin(m) => m.bend(v).map_err(|_| Fault::Rejected),
-                    }),
+        let value = |o: &OutputSpec| {
+            let reading = match &o.source {
+                Source::Channel { channel, model } => {
+                    Self::channel(calibration, frame, *channel).and_then(|r| Self::bend(model, r))
+                }
                 Source::Learned { index } => learned
                     .and_then(|l| l.output(*index))
+                    .map(Reading::plain)
                     .ok_or(Fault::Rejected),
                 Source::ThumbRoll(r) => {
                     let [o, k, m, s] = r.channels().map(|c| Self::channel(calibration, frame, c));
-                    o.and_then(|o| Ok(r.roll(o, k?, m?, s?)))
+                    o.and_then(|o| {
+                        let (k, m, s) = (k?, m?, s?);
+                        Ok(Reading {
+                            value: r.roll(o.value, k.value, m.value, s.value),
+                            saturated: o.saturated || k.saturated || m.saturated || s.saturated,
+                        })
+                    })
                 }
                 Source::Coupled(_) | Source::Fixed(_) => return None,
             };
-            Some(raw.map(|v| v + o.offset))
-        }))
+            Some(reading.map(|r| Reading {
+                value: r.value + o.offset,
+                ..r
+            }))
+        };
+        let report = self.run(commands, value, Some(&mut hold));
+        self.hold = hold;
+        Ok(report)
+    }
+
+    /// A calibrated reading through a bend model.
+    #[inline]
+    fn bend(model: &BendModel, r: Reading) -> core::result::Result<Reading, Fault> {
+        let past = |out: core::result::Result<Reading, Fault>| {
+            out.map(|o| Reading {
+                saturated: o.saturated || r.saturated,
+                ..o
+            })
+        };
+        match model {
+            BendModel::Identity => Ok(r),
+            BendModel::Linear(m) => {
+                let angle = m.angle_deg(r.value).map_err(|_| Fault::Rejected)?;
+                past(Reading::at(angle, m.fraction(r.value)))
+            }
+            BendModel::Arcsin(m) => {
+                let bend = m.bend(r.value).map_err(|_| Fault::Rejected)?;
+                past(Reading::at(bend, r.value))
+            }
+        }
     }
 
     /// Commands per-finger targets (a grasp pattern, a slider of a front
@@ -708,11 +874,12 @@ impl HandMapping {
         commands: &mut [Command],
     ) -> Result<FrameReport> {
         self.check_slots(commands)?;
-        Ok(self.run(commands, |o| match (o.finger, &o.source) {
-            (Some(f), _) => Some(Ok(targets[f].value_in(o.unit))),
+        let value = |o: &OutputSpec| match (o.finger, &o.source) {
+            (Some(f), _) => Some(Ok(Reading::plain(targets[f].value_in(o.unit)))),
             (None, Source::Coupled(_) | Source::Fixed(_)) => None,
             (None, _) => Some(Err(Fault::Missing)),
-        }))
+        };
+        Ok(self.run(commands, value, None))
     }
 
     /// Commands each output directly: `targets[k]` is output `k`'s value
@@ -740,14 +907,15 @@ impl HandMapping {
             });
         }
         let mut k = 0;
-        Ok(self.run(commands, |o| {
+        let value = |o: &OutputSpec| {
             let target = targets.get(k).copied().unwrap_or(f64::NAN);
             k += 1;
             match o.source {
                 Source::Coupled(_) | Source::Fixed(_) => None,
-                _ => Some(Ok(target)),
+                _ => Some(Ok(Reading::plain(target))),
             }
-        }))
+        };
+        Ok(self.run(commands, value, None))
     }
 
     /// The index of the output marked with `finger`, if any.
@@ -769,40 +937,58 @@ impl HandMapping {
 
     /// Writes every command: `value` gives an output's value before the
     /// limits, or `None` to evaluate its coupling or fixed value (plus the
-    /// offset) here. Then the limits, the safe value and the servo pulse
-    /// apply.
+    /// offset) here. Then the limits, the safe value (or, with `hold`, the
+    /// last good command for a while) and the servo pulse apply.
     fn run(
         &self,
         commands: &mut [Command],
-        mut value: impl FnMut(&OutputSpec) -> Option<core::result::Result<f64, Fault>>,
+        mut value: impl FnMut(&OutputSpec) -> Option<core::result::Result<Reading, Fault>>,
+        mut hold: Option<&mut HoldState>,
     ) -> FrameReport {
         let mut report = FrameReport::default();
         for (k, o) in self.outputs.iter().enumerate() {
             let raw = value(o).unwrap_or_else(|| match (&o.source, self.masters[k]) {
                 (Source::Coupled(c), Some(i)) => {
                     let master = commands.get(i).map_or(f64::NAN, |m| m.value_in(o.unit));
-                    Ok(c.follow(master) + o.offset)
+                    Ok(Reading::plain(c.follow(master) + o.offset))
                 }
-                (Source::Fixed(v), _) => Ok(*v + o.offset),
+                (Source::Fixed(v), _) => Ok(Reading::plain(*v + o.offset)),
                 _ => Err(Fault::Rejected),
             });
-            let (value, clamp, fault) = match raw {
-                Ok(v) if v.is_finite() => {
-                    let (v, clamp) = o.limits.clamp(v);
-                    (v, clamp, None)
-                }
-                Ok(_) => (o.safe, Clamp::None, Some(Fault::NonFinite)),
-                Err(fault) => (o.safe, Clamp::None, Some(fault)),
+            let raw = match raw {
+                Ok(r) if !r.value.is_finite() => Err(Fault::NonFinite),
+                other => other,
             };
-            report.clamped += usize::from(clamp != Clamp::None);
-            report.faults += usize::from(fault.is_some());
-            let command = Command {
-                value,
+            let held = hold.as_deref_mut().and_then(|h| h.0.get_mut(k));
+            let mut command = Command {
                 unit: o.unit,
-                clamp,
-                fault,
-                pulse_ms: None,
+                ..Command::default()
             };
+            match raw {
+                Ok(r) => {
+                    let (v, clamp) = o.limits.clamp(r.value);
+                    (command.value, command.clamp, command.saturated) = (v, clamp, r.saturated);
+                    if let Some(h) = held {
+                        *h = Held {
+                            last: Some(v),
+                            frames: 0,
+                        };
+                    }
+                }
+                Err(fault) => {
+                    command.fault = Some(fault);
+                    command.value = o.safe;
+                    if let Some(h) = held {
+                        h.frames = h.frames.saturating_add(1);
+                        if let Some(last) = h.last.filter(|_| h.frames <= self.fault_hold_frames) {
+                            (command.value, command.held) = (last, true);
+                        }
+                    }
+                }
+            }
+            report.clamped += usize::from(command.clamp != Clamp::None || command.saturated);
+            report.faults += usize::from(command.fault.is_some());
+            report.held += usize::from(command.held);
             if let Some(slot) = commands.get_mut(k) {
                 *slot = Command {
                     pulse_ms: o.servo.map(|s| s.pulse_ms(command.deg())),

@@ -334,10 +334,16 @@ mod tests {
         assert_relative_eq!(c[0].deg().0, -120.0, epsilon = 1e-12);
         assert_relative_eq!(c[2].deg().0, 22.5, epsilon = 1e-12);
         assert!(c[3..].iter().all(|c| c.rad().0.abs() < 1e-12));
-        // A bad opposition channel faults the roll to its safe value.
+        // A bad opposition channel faults the roll: it holds its last
+        // good value for three frames, then goes to its safe value.
         frame[telesar::OPPOSITION] = f64::NAN;
+        for _ in 0..3 {
+            m.apply(&frame, &mut c).unwrap();
+            assert!(c[2].fault.is_some() && c[2].held);
+            assert_relative_eq!(c[2].deg().0, 22.5, epsilon = 1e-12);
+        }
         m.apply(&frame, &mut c).unwrap();
-        assert!(c[2].fault.is_some() && c[2].rad().0 == 0.0);
+        assert!(c[2].fault.is_some() && !c[2].held && c[2].rad().0 == 0.0);
         // Table 1's drives: fourteen used, J6 and J9 named by the text.
         let used: Vec<_> = telesar::DRIVE_OF_JOINT.iter().filter(|d| d.2).collect();
         assert_eq!(used.len(), 14);
