@@ -153,6 +153,80 @@ fn map_replays_a_session_as_json_lines_inside_the_servo_ranges() {
 }
 
 #[test]
+fn map_says_when_a_glove_sends_other_units() {
+    // ADC counts (0-1023) replayed into the InMoov profile, which reads
+    // volts: each servo says so once and stays safe, not flat and silent.
+    let d = dir("map-units");
+    let s = d.join("s.csv");
+    session(&s, &INMOOV, 50, |t, c| 300.0 + 100.0 * c as f64 + t);
+    let (ok, out, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "inmoov",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--dry-run",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    assert_eq!(
+        err.matches("far outside its calibrated range").count(),
+        5,
+        "{err}"
+    );
+    assert!(
+        err.contains("thumb servo: its reading lies far outside"),
+        "{err}"
+    );
+    let summary = json(&out);
+    assert_eq!(summary["summary"]["faults"], 250);
+    assert_eq!(summary["summary"]["held"], 0);
+}
+
+#[test]
+fn map_takes_the_glove_format_on_the_command_line() {
+    // The LucidGloves profile's hand with its glove read as delimited
+    // text: the channel names stay the profile's.
+    let d = dir("map-format");
+    let s = d.join("s.csv");
+    session(&s, &INMOOV, 10, |_, _| 2047.5);
+    let (ok, out, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "lucidgloves",
+        "--format",
+        "delimited",
+        "--replay",
+        path(&s),
+        "--fast",
+        "--dry-run",
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let first: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+    // Half of 0-4095 is half of the index's 130° (Table 3.1 of 002).
+    assert!(
+        (first["deg"]["index servo"].as_f64().unwrap() - 65.0).abs() < 1e-9,
+        "{first}"
+    );
+    let (ok, _, err) = run(phalanx().args([
+        "map",
+        "--profile",
+        "lucidgloves",
+        "--format",
+        "legacy",
+        "--analog-max",
+        "0",
+        "--replay",
+        path(&s),
+        "--dry-run",
+    ]));
+    assert!(!ok);
+    assert!(err.contains("glove.analog_max: 0"), "{err}");
+}
+
+#[test]
 fn a_profile_may_be_json() {
     let d = dir("json-profile");
     let (p, s) = (d.join("hand.json"), d.join("s.csv"));

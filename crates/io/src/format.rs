@@ -233,6 +233,15 @@ impl GloveFormat {
         &self.names
     }
 
+    /// The largest analog count of the OpenGloves formats; `None` for
+    /// delimited text, whose values are whatever the glove sends.
+    pub fn analog_max(&self) -> Option<u32> {
+        match &self.kind {
+            Kind::Alpha(max, _) | Kind::Legacy(max, _) => Some(max.get()),
+            Kind::Delimited(_) => None,
+        }
+    }
+
     /// The format's name: `opengloves`, `legacy` or `delimited`.
     pub fn name(&self) -> &'static str {
         match self.kind {

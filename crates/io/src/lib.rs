@@ -10,6 +10,7 @@
 //! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
 //! | [`Recorder`], [`Replay`] | session files (CSV), written as they go, replayed at the recorded pace or as fast as possible |
 //! | [`Profile`] | which glove drives which hand over which ports (TOML or JSON, versioned, checked); the papers' set-ups built in |
+//! | [`SetupCheck`] | what a session's lines say of the glove's set-up (a smaller or larger ADC than the profile's) |
 //! | [`ports`] | the serial ports of the system |
 //!
 //! The line formats themselves are [`phalanx_wire`] (re-exported as
@@ -25,6 +26,7 @@ mod pipeline;
 pub mod profile;
 mod record;
 mod serial;
+mod setup;
 mod source;
 
 pub use bridge::{BridgeStats, ServoBridge};
@@ -36,4 +38,5 @@ pub use pipeline::LivePipeline;
 pub use profile::Profile;
 pub use record::{MAX_ROW, MAX_SESSION_TIME_S, Pace, Recorder, Replay};
 pub use serial::{MAX_BAUD, MAX_RESET_WAIT, SerialGlove, SerialSettings, ports};
+pub use setup::SetupCheck;
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

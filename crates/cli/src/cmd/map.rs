@@ -2,13 +2,13 @@
 //! session) → calibration → mapping → a servo board on a port, or JSON
 //! lines on stdout.
 
-use super::{RunLimit, SourceArgs, json_num, json_str};
+use super::{GloveArgs, RunLimit, SourceArgs, json_num, json_str};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use phalanx::glove::Fault;
 use phalanx::io::Profile;
-use phalanx::io::wire::ErrorKind;
 use phalanx::io::{
-    BridgeStats, Event, Frame, LivePipeline, Malformed, Recorder, ServoBridge, Stats,
+    BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, SetupCheck, Stats,
 };
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -19,7 +19,8 @@ use std::time::{Duration, Instant};
 #[command(after_help = "Examples:\n  \
     phalanx map --profile inmoov --port /dev/ttyACM0 --dry-run\n  \
     phalanx map --profile inmoov --mapping hand.json --port /dev/ttyACM0 --servo-port /dev/ttyUSB0\n  \
-    phalanx map --profile telesar --replay session.csv --fast --dry-run --json\n\n\
+    phalanx map --profile telesar --replay session.csv --fast --dry-run --json\n  \
+    phalanx map --profile lucidgloves --format legacy --analog-max 4095 --port /dev/ttyUSB0 --dry-run\n\n\
     The servo board speaks the line protocol of docs/hardware.md: one\n\
     checksummed frame of pulse widths per glove frame, acknowledged. Every\n\
     pulse is clamped to its servo's range before it is sent. When map stops\n\
@@ -31,6 +32,8 @@ pub(crate) struct Args {
     /// A mapping saved by `phalanx calibrate`, instead of the profile's.
     #[arg(long)]
     mapping: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    glove: GloveArgs,
     #[command(flatten)]
     source: SourceArgs,
     /// The servo board's serial port.
@@ -71,9 +74,8 @@ pub(crate) fn note(bar: &ProgressBar, message: impl AsRef<str>) {
 struct Counts {
     frames: u64,
     faults: u64,
+    held: u64,
     clamped: u64,
-    /// Malformed lines with a value above the analog maximum.
-    above_max: u64,
 }
 
 /// Runs `phalanx map`.
@@ -81,9 +83,11 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     if args.servo_port.is_none() && !args.dry_run {
         bail!("give the servo board's --servo-port, or --dry-run to print the commands");
     }
-    let profile = Profile::load(&args.profile)?;
+    let mut profile = Profile::load(&args.profile)?;
+    profile.glove = args.glove.section(Some(&profile.glove))?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
-    let mut pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
+    let format = profile.glove.format()?;
+    let mut pipeline = LivePipeline::new(format.clone(), mapping)?;
     let mut bridge = match &args.servo_port {
         Some(port) => Some(open_bridge(
             &profile,
@@ -117,6 +121,9 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         servos.len()
     );
     let mut degrees = vec![0.0; outputs.len()];
+    let mut setup = SetupCheck::new(source.channels().len());
+    // Outputs already said to read far out of range.
+    let mut told_far = vec![false; outputs.len()];
     let mut line = String::new();
     let mut frame = Frame::default();
     let mut counts = Counts::default();
@@ -128,9 +135,24 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         match source.next_event(&mut frame)? {
             Event::Frame => {
                 let report = pipeline.map_values(&frame.values)?;
+                setup.frame(&frame.values);
                 counts.frames += 1;
                 counts.faults += report.faults as u64;
+                counts.held += report.held as u64;
                 counts.clamped += report.clamped as u64;
+                for ((told, c), name) in told_far.iter_mut().zip(pipeline.commands()).zip(&outputs)
+                {
+                    if c.fault == Some(Fault::FarOutOfRange) && !*told {
+                        *told = true;
+                        note(
+                            &bar,
+                            format!(
+                                "{name}: its reading lies far outside its calibrated range, so it is at its safe \
+                                 value: is the glove sending other units than the profile's (counts for volts)?"
+                            ),
+                        );
+                    }
+                }
                 for (d, c) in degrees.iter_mut().zip(pipeline.commands()) {
                     *d = c.deg().0;
                 }
@@ -166,11 +188,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             Event::Reconnected => note(&bar, "glove reconnected; the session goes on"),
             Event::End => break,
             Event::Malformed(m) => {
-                if let Malformed::Decode(e) = m
-                    && matches!(e.kind, ErrorKind::AboveMaximum { .. })
-                {
-                    counts.above_max += 1;
-                }
+                setup.malformed(&m);
                 if source.stats().malformed <= 3 {
                     note(&bar, format!("malformed line: {m}"));
                 }
@@ -212,7 +230,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         let _ = writeln!(
             std::io::stdout(),
             "{}",
-            summary_json(&counts, &stats, board.as_ref())
+            summary_json(&counts, &stats, board.as_ref(), &setup)
         );
     } else {
         eprintln!(
@@ -220,13 +238,8 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             status(&counts, &stats, board.as_ref(), started.elapsed())
         );
     }
-    if counts.above_max > 0 {
-        eprintln!(
-            "{} lines held values above the profile's analog maximum ({}): an ESP32 counts to 4095, \
-             an AVR to 1023; set glove.analog_max to the glove's board",
-            counts.above_max,
-            profile.glove.analog_max.unwrap_or(0)
-        );
+    for advice in setup.advice(&format) {
+        eprintln!("{advice}");
     }
     if let Some(b) = board.filter(|b| b.sent > 0 && b.acknowledged == 0) {
         bail!(
@@ -292,16 +305,22 @@ fn frame_json(
     }
     let _ = write!(
         line,
-        "}},\"faults\":{},\"clamped\":{}}}",
-        report.faults, report.clamped
+        "}},\"faults\":{},\"held\":{},\"clamped\":{}}}",
+        report.faults, report.held, report.clamped
     );
 }
 
 fn status(counts: &Counts, s: &Stats, board: Option<&BridgeStats>, elapsed: Duration) -> String {
     let rate = counts.frames as f64 / elapsed.as_secs_f64().max(1e-3);
     let mut text = format!(
-        "{} frames ({rate:.0}/s), {} malformed, {} gaps, {} disconnects, {} faults, {} clamped",
-        counts.frames, s.malformed, s.gaps, s.disconnects, counts.faults, counts.clamped
+        "{} frames ({rate:.0}/s), {} malformed, {} gaps, {} disconnects, {} faults ({} held), {} clamped",
+        counts.frames,
+        s.malformed,
+        s.gaps,
+        s.disconnects,
+        counts.faults,
+        counts.held,
+        counts.clamped
     );
     if let Some(b) = board {
         let refused: u64 = b.refused.iter().sum();
@@ -314,7 +333,12 @@ fn status(counts: &Counts, s: &Stats, board: Option<&BridgeStats>, elapsed: Dura
     text
 }
 
-fn summary_json(counts: &Counts, s: &Stats, board: Option<&BridgeStats>) -> serde_json::Value {
+fn summary_json(
+    counts: &Counts,
+    s: &Stats,
+    board: Option<&BridgeStats>,
+    setup: &SetupCheck,
+) -> serde_json::Value {
     let mut v = serde_json::json!({
         "summary": {
             "frames": counts.frames,
@@ -325,8 +349,9 @@ fn summary_json(counts: &Counts, s: &Stats, board: Option<&BridgeStats>) -> serd
             "disconnects": s.disconnects,
             "reconnects": s.reconnects,
             "faults": counts.faults,
+            "held": counts.held,
             "clamped": counts.clamped,
-            "above_analog_max": counts.above_max,
+            "above_analog_max": setup.above_max(),
         }
     });
     if let Some(b) = board {

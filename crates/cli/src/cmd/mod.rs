@@ -14,7 +14,7 @@ pub(crate) mod teleop;
 pub(crate) mod train;
 
 use anyhow::{Context, Result, bail};
-use phalanx::io::profile::GloveSection;
+use phalanx::io::profile::{Encoding, GloveSection};
 use phalanx::io::{GloveSource, Pace, Replay, SerialGlove};
 use std::time::{Duration, Instant};
 
@@ -70,6 +70,67 @@ impl SourceArgs {
             _ => bail!("give the glove's --port, or --replay a session file"),
         }
     }
+}
+
+/// The glove's line format given on the command line, instead of a
+/// profile's (or, for a command that needs the profile's hand, over it).
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct GloveArgs {
+    /// The glove's encoding: opengloves, legacy or delimited (csv).
+    #[arg(long, value_parser = encoding)]
+    pub(crate) format: Option<Encoding>,
+    /// Channel names, comma-separated (by default the profile's, or
+    /// thumb..little for OpenGloves; delimited text without a profile:
+    /// required).
+    #[arg(long, value_delimiter = ',', requires = "format")]
+    channels: Vec<String>,
+    /// The glove's analog maximum (OpenGloves): 1023 on an AVR, 4095 on an ESP32.
+    #[arg(long, requires = "format")]
+    analog_max: Option<u32>,
+    /// The delimiter of delimited text: one character or "tab".
+    #[arg(long, requires = "format")]
+    delimiter: Option<String>,
+    /// Baud rate (by default the profile's, or 115 200).
+    #[arg(long, requires = "format",
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(phalanx::io::MAX_BAUD)))]
+    baud: Option<u32>,
+}
+
+impl GloveArgs {
+    /// The glove these flags describe, over `profile`'s when given;
+    /// `profile`'s own without `--format`.
+    pub(crate) fn section(&self, profile: Option<&GloveSection>) -> Result<GloveSection> {
+        let Some(encoding) = self.format else {
+            return profile
+                .cloned()
+                .ok_or_else(|| anyhow::anyhow!("give a --profile or a --format"));
+        };
+        let mut channels = self.channels.clone();
+        if channels.is_empty() {
+            channels = match (profile, encoding) {
+                (Some(p), _) => p.channels.clone(),
+                (None, Encoding::Delimited) => {
+                    bail!("--format delimited needs --channels, one name per value of a line")
+                }
+                (None, _) => ["thumb", "index", "middle", "ring", "little"]
+                    .map(String::from)
+                    .into(),
+            };
+        }
+        let baud = self.baud.or(profile.map(|p| p.baud)).unwrap_or(115_200);
+        Ok(GloveSection::new(
+            encoding,
+            channels,
+            self.analog_max,
+            self.delimiter.clone(),
+            baud,
+        )?)
+    }
+}
+
+/// `--format`, read as a profile reads `glove.encoding`.
+fn encoding(s: &str) -> Result<Encoding, String> {
+    s.parse().map_err(|e: phalanx::io::Error| e.to_string())
 }
 
 /// When a streaming run ends (besides the end of a replay and Ctrl-C).

@@ -1,10 +1,9 @@
 //! `phalanx record`: a glove's raw frames to a session file, written as
 //! they come.
 
-use super::{RunLimit, SourceArgs};
-use anyhow::{Context, Result, bail};
+use super::{GloveArgs, RunLimit, SourceArgs};
+use anyhow::{Context, Result};
 use phalanx::io::Profile;
-use phalanx::io::profile::{Encoding, GloveSection};
 use phalanx::io::{Event, Frame, Recorder};
 
 /// Record a glove's frames to a session file (CSV).
@@ -17,24 +16,8 @@ pub(crate) struct Args {
     /// A built-in profile or a profile file: the glove's format and channels.
     #[arg(long, required_unless_present = "format", conflicts_with = "format")]
     profile: Option<String>,
-    /// The glove's encoding, without a profile: opengloves, legacy or
-    /// delimited (csv).
-    #[arg(long, value_parser = encoding)]
-    format: Option<Encoding>,
-    /// Channel names, comma-separated (OpenGloves: thumb..little by
-    /// default; delimited text: required).
-    #[arg(long, value_delimiter = ',', requires = "format")]
-    channels: Vec<String>,
-    /// The glove's analog maximum (OpenGloves): 1023 on an AVR, 4095 on an ESP32.
-    #[arg(long, requires = "format")]
-    analog_max: Option<u32>,
-    /// The delimiter of delimited text: one character or "tab".
-    #[arg(long, requires = "format")]
-    delimiter: Option<String>,
-    /// Baud rate, without a profile.
-    #[arg(long, default_value_t = 115_200, requires = "format",
-          value_parser = clap::value_parser!(u32).range(1..=i64::from(phalanx::io::MAX_BAUD)))]
-    baud: u32,
+    #[command(flatten)]
+    glove: GloveArgs,
     #[command(flatten)]
     source: SourceArgs,
     /// The session file to write.
@@ -46,27 +29,9 @@ pub(crate) struct Args {
 
 /// Runs `phalanx record`.
 pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
-    let glove = match (&args.profile, args.format) {
-        (Some(p), _) => Profile::load(p)?.glove,
-        (None, Some(encoding)) => {
-            let mut channels = args.channels.clone();
-            if channels.is_empty() {
-                if encoding == Encoding::Delimited {
-                    bail!("--format delimited needs --channels, one name per value of a line");
-                }
-                channels = ["thumb", "index", "middle", "ring", "little"]
-                    .map(String::from)
-                    .into();
-            }
-            GloveSection::new(
-                encoding,
-                channels,
-                args.analog_max,
-                args.delimiter.clone(),
-                args.baud,
-            )?
-        }
-        (None, None) => bail!("give a --profile or a --format"),
+    let glove = match &args.profile {
+        Some(p) => Profile::load(p)?.glove,
+        None => args.glove.section(None)?,
     };
     let mut source = args.source.open(&glove)?;
     let channels = source.channels().to_vec();
@@ -114,9 +79,4 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// `--format`, read as a profile reads `glove.encoding`.
-fn encoding(s: &str) -> Result<Encoding, String> {
-    s.parse().map_err(|e: phalanx::io::Error| e.to_string())
 }
