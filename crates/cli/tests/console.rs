@@ -230,10 +230,13 @@ fn the_console_in_a_real_browser() {
     std::thread::sleep(Duration::from_millis(1000));
     assert_eq!(f64s(&b.eval("return window.phalanx.last.values")), held);
     assert_ne!(f64s(&b.eval("return window.phalanx.last.raw")), raw_before);
-    b.click("#mode-manual");
+    // Nothing but the release can be clicked while stopped (the buttons
+    // once stayed live and only answered with an error).
     b.wait_for(
-        "the refusal shown",
-        "return document.getElementById('error').textContent.includes('emergency stop')",
+        "the other controls disabled",
+        "return ['mode-manual', 'mode-network', 'object', 'cal-start', 'save', 'load']
+           .every((id) => document.getElementById(id).disabled)
+           && !document.getElementById('release').disabled",
         long,
     );
     assert_eq!(b.eval("return window.phalanx.last.mode"), json!("glove"));
@@ -264,9 +267,11 @@ fn the_console_in_a_real_browser() {
     assert!(b.text("#cal-ranges").contains("thumb"));
     b.screenshot(&shots.join("5-calibration-review.png"));
     b.click("#cal-confirm");
+    // The panel says so (before, it went back to "press Calibrate" at once).
     b.wait_for(
         "the calibration applied",
-        "return window.phalanx.last.calibration === null",
+        "const c = window.phalanx.last.calibration; return c !== null && c.step === 'done'
+           && document.getElementById('cal-prompt').textContent.startsWith('calibrated')",
         long,
     );
     b.keys("#profile-name", "browser-hand");
@@ -373,6 +378,32 @@ fn next_of(ws: &mut Socket, kind: &str) -> Value {
         }
     }
     panic!("no {kind} message in 500");
+}
+
+/// Sends `request` `n` times at once and reads until each has its one
+/// answer (bounded); returns the error messages among them.
+fn answers_to(ws: &mut Socket, request: &str, n: usize) -> Vec<String> {
+    for _ in 0..n {
+        ws.send(Message::text(request.to_string())).unwrap();
+    }
+    let (mut answers, mut errors) = (0, Vec::new());
+    for _ in 0..20 * n + 500 {
+        if answers == n {
+            return errors;
+        }
+        if let Message::Text(t) = ws.read().unwrap() {
+            let v: Value = serde_json::from_str(t.as_str()).unwrap();
+            match v["type"].as_str() {
+                Some("frame" | "hello") => {}
+                Some("error") => {
+                    errors.push(v["message"].as_str().unwrap().to_string());
+                    answers += 1;
+                }
+                _ => answers += 1,
+            }
+        }
+    }
+    panic!("{answers} answers to {n} requests");
 }
 
 /// Whether the server ends `ws` within `time` (a close or an error after
@@ -487,17 +518,33 @@ fn the_server_refuses_what_a_page_must_not_do() {
             "{e}"
         );
     }
+    // Every request gets one answer: a burst of 100 sliders out of range
+    // (within the rate) brings 100 errors, each saying why (48 went
+    // unanswered when a page's answers could queue up only 16).
+    std::thread::sleep(Duration::from_millis(1100));
+    let burst = format!(
+        r#"{{"type":"manual","output":0,"value":{}}}"#,
+        limits[0].1 + 5.0
+    );
+    let errors = answers_to(&mut ws, &burst, 100);
+    assert!(
+        errors
+            .iter()
+            .all(|m| m.contains("thumb") || m.contains("unanswered") || m.contains("busy")),
+        "{errors:?}"
+    );
+    std::thread::sleep(Duration::from_millis(1100));
     // More than 100 requests in a second: the rest are dropped, and said so
     // (some are refused before as "busy": the pipeline's queue holds 64).
-    for _ in 0..150 {
-        ws.send(Message::text(r#"{"type":"estop","engaged":false}"#))
-            .unwrap();
-    }
-    let limited = (0..200).any(|_| {
-        let e = next_of(&mut ws, "error");
-        e["message"].as_str().unwrap().contains("requests a second")
-    });
-    assert!(limited, "150 requests at once were all taken");
+    let errors = answers_to(&mut ws, r#"{"type":"estop","engaged":false}"#, 150);
+    let limited = errors
+        .iter()
+        .filter(|m| m.contains("requests a second"))
+        .count();
+    assert!(
+        limited >= 50,
+        "{limited} of 150 requests at once were dropped for the rate"
+    );
     // No frame ever left the limits.
     for _ in 0..50 {
         let f = next_of(&mut ws, "frame");
@@ -505,7 +552,9 @@ fn the_server_refuses_what_a_page_must_not_do() {
             assert!(v >= lo && v <= hi, "{v} outside [{lo}, {hi}]");
         }
     }
-    // A message over 1 KiB is refused with an error the page shows.
+    // A message over 1 KiB is refused with an error the page shows (in a
+    // new second: this one's requests are used up).
+    std::thread::sleep(Duration::from_millis(1100));
     ws.send(Message::text("x".repeat(4096))).unwrap();
     let e = next_of(&mut ws, "error");
     assert!(

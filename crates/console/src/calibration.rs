@@ -134,7 +134,7 @@ pub fn apply_ranges(
         let moved = hi - lo;
         if moved.is_nan() || moved < 0.05 * span {
             return Err(refused(format!(
-                "channel {:?} moved over {moved} only, less than a twentieth of its expected span {span}",
+                "channel {:?} moved over {moved:?} only, less than a twentieth of its expected span {span:?}",
                 name(*channel)
             )));
         }
@@ -462,13 +462,13 @@ impl CalibrationFlow {
         }
     }
 
-    /// The calibrated mapping at [`Step::Done`], once; the flow is idle
-    /// after it.
+    /// The calibrated mapping at [`Step::Done`], once. The flow stays at
+    /// [`Step::Done`], showing the ranges and fits it applied, until it
+    /// starts again or is cancelled.
     pub fn take(&mut self) -> Option<HandMapping> {
         if self.step != Step::Done {
             return None;
         }
-        self.step = Step::Idle;
         self.base = None;
         self.candidate.take()
     }

@@ -82,8 +82,9 @@ pub enum Reply {
     Saved {
         /// Its name.
         name: String,
-        /// Its file.
-        path: String,
+        /// Its file in the server's profile folder (the folder itself is
+        /// not told to pages).
+        file: String,
     },
 }
 
@@ -469,7 +470,7 @@ impl Console {
                 self.check_manual(*output, *value)?;
                 self.manual[*output] = *value;
                 self.start_handover();
-                ok(format!("output {output} = {value}"))
+                ok(format!("output {output} = {value:?}"))
             }
             Request::Object { label } => {
                 self.choose_object(label)?;
@@ -489,10 +490,10 @@ impl Console {
                     .store
                     .as_ref()
                     .ok_or_else(|| refused("no profile folder"))?;
-                let path = store.save(name, self.pipeline.mapping())?;
+                store.save(name, self.pipeline.mapping())?;
                 Ok(Reply::Saved {
                     name: name.clone(),
-                    path: path.display().to_string(),
+                    file: format!("{name}.json"),
                 })
             }
             Request::Load { name } => {

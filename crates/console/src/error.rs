@@ -17,7 +17,7 @@ pub enum Error {
     #[error("message refused: {0}")]
     BadMessage(String),
     /// A value outside what its target allows.
-    #[error("{what} = {value}: {allowed}")]
+    #[error("{what} = {value:?}: {allowed}")]
     OutOfRange {
         /// What the value is for.
         what: String,

@@ -50,10 +50,16 @@ impl ProfileStore {
     ///
     /// # Errors
     ///
-    /// A bad name or a failed write (the old profile stays then).
+    /// A bad name or a failed write (the old profile stays then). Errors
+    /// name the profile, not the server's folder: a page sees them.
     pub fn save(&self, name: &str, mapping: &HandMapping) -> Result<PathBuf> {
         let path = self.path(name)?;
-        mapping.save(&path)?;
+        mapping.save(&path).map_err(|e| {
+            refused(format!(
+                "profile {name:?} could not be saved ({})",
+                without_path(&e, &path)
+            ))
+        })?;
         Ok(path)
     }
 
@@ -62,9 +68,19 @@ impl ProfileStore {
     /// # Errors
     ///
     /// A bad name, a missing or unreadable file, a mapping that fails its
-    /// checks.
+    /// checks; named by the profile, as [`ProfileStore::save`]'s.
     pub fn load(&self, name: &str) -> Result<HandMapping> {
-        Ok(HandMapping::load(self.path(name)?)?)
+        let path = self.path(name)?;
+        let file = std::fs::File::open(&path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => refused(format!("no profile {name:?}")),
+            kind => refused(format!("profile {name:?} could not be read ({kind})")),
+        })?;
+        HandMapping::from_reader(std::io::BufReader::new(file)).map_err(|e| {
+            refused(format!(
+                "profile {name:?} is not a hand mapping ({})",
+                without_path(&e, &path)
+            ))
+        })
     }
 
     /// The profiles' names, sorted, [`MAX_PROFILES`] at most.
@@ -85,4 +101,12 @@ impl ProfileStore {
         names.sort();
         names
     }
+}
+
+/// An error's text with the file's path taken out.
+fn without_path(e: &impl std::fmt::Display, path: &Path) -> String {
+    let text = e.to_string();
+    let shown = path.display().to_string();
+    text.replace(&format!("{shown}: "), "")
+        .replace(&shown, "the file")
 }

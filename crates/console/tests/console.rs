@@ -332,9 +332,21 @@ fn the_telesar_flow_records_ranges_and_fits_the_ok_sign() {
     send(&mut c, r#"{"type":"calibrate","action":"stop"}"#).unwrap();
     pose(&mut c, 0.6);
     send(&mut c, r#"{"type":"calibrate","action":"stop"}"#).unwrap();
-    // Done and applied: the console's mapping carries the new ranges and
-    // the fit through (0.1, 0°) and (0.6, 65°).
-    assert_eq!(c.calibration().step(), Step::Idle);
+    // Done and applied: the panel says so (it once went back to idle at
+    // once, and "calibrated" was never shown), and the console's mapping
+    // carries the new ranges and the fit through (0.1, 0°) and (0.6, 65°).
+    let view = c.calibration().view();
+    assert_eq!(view.step, Step::Done);
+    assert!(view.prompt.starts_with("calibrated"), "{}", view.prompt);
+    assert_eq!(view.ranges.len(), 14);
+    assert_eq!(view.fits.len(), 1);
+    let mut snapshot = Snapshot::default();
+    snapshot.update(&c);
+    assert_eq!(snapshot.calibration.map(|v| v.step), Some(Step::Done));
+    // Start again from there.
+    send(&mut c, r#"{"type":"calibrate","action":"start"}"#).unwrap();
+    assert_eq!(c.calibration().step(), Step::Ranges);
+    send(&mut c, r#"{"type":"calibrate","action":"cancel"}"#).unwrap();
     let mapping = c.pipeline().mapping();
     let cal = mapping.calibration().unwrap();
     assert_relative_eq!(
@@ -423,8 +435,15 @@ fn profiles_round_trip_and_foreign_ones_are_refused() {
     send(&mut c, r#"{"type":"calibrate","action":"confirm"}"#).unwrap();
     let calibrated = c.pipeline().mapping().clone();
     assert_ne!(calibrated, presets::inmoov::mapping());
-    send(&mut c, r#"{"type":"save","name":"my-hand_1"}"#).unwrap();
+    let save = Request::parse(r#"{"type":"save","name":"my-hand_1"}"#).unwrap();
+    let reply = serde_json::to_value(c.handle(&save).unwrap()).unwrap();
     assert_eq!(store.list(), vec!["my-hand_1".to_string()]);
+    // The page learns the file's name, not the server's folder.
+    assert_eq!(reply["file"], "my-hand_1.json");
+    assert!(
+        !reply.to_string().contains(folder.to_str().unwrap()),
+        "{reply}"
+    );
     let mut fresh = inmoov().with_store(store.clone());
     send(&mut fresh, r#"{"type":"load","name":"my-hand_1"}"#).unwrap();
     assert_eq!(fresh.pipeline().mapping(), &calibrated);
@@ -434,7 +453,17 @@ fn profiles_round_trip_and_foreign_ones_are_refused() {
         .save(store.path("other").unwrap())
         .unwrap();
     assert!(send(&mut fresh, r#"{"type":"load","name":"other"}"#).is_err());
-    assert!(send(&mut fresh, r#"{"type":"load","name":"missing"}"#).is_err());
+    let e = send(&mut fresh, r#"{"type":"load","name":"missing"}"#).unwrap_err();
+    assert_eq!(e.to_string(), "no profile \"missing\"");
+    std::fs::write(store.path("broken").unwrap(), "{").unwrap();
+    let e = send(&mut fresh, r#"{"type":"load","name":"broken"}"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("profile \"broken\" is not a hand mapping"),
+        "{e}"
+    );
+    assert!(!e.contains(folder.to_str().unwrap()), "{e}");
     assert_eq!(fresh.pipeline().mapping(), &calibrated);
     let _ = std::fs::remove_dir_all(&folder);
 }

@@ -5,7 +5,7 @@
 #[non_exhaustive]
 pub enum Error {
     /// A setting is outside the values it can take.
-    #[error("{name} = {value} is invalid: {reason}")]
+    #[error("{name} = {value:?} is invalid: {reason}")]
     InvalidParameter {
         /// Name of the setting.
         name: &'static str,
@@ -16,7 +16,7 @@ pub enum Error {
     },
 
     /// A value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value})")]
+    #[error("{what}[{index}] is not finite ({value:?})")]
     NonFinite {
         /// Which input held it.
         what: &'static str,
@@ -27,7 +27,7 @@ pub enum Error {
     },
 
     /// A normalised bend outside [0, 1] under the error policy.
-    #[error("normalised bend {value} is outside [0, 1]")]
+    #[error("normalised bend {value:?} is outside [0, 1]")]
     OutOfRange {
         /// The value.
         value: f64,

@@ -31,7 +31,7 @@ pub enum Error {
     },
 
     /// A setting is outside the values it can take.
-    #[error("{name} = {value} is invalid: {reason}")]
+    #[error("{name} = {value:?} is invalid: {reason}")]
     InvalidParameter {
         /// Name of the setting.
         name: &'static str,
@@ -42,7 +42,7 @@ pub enum Error {
     },
 
     /// A value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value})")]
+    #[error("{what}[{index}] is not finite ({value:?})")]
     NonFinite {
         /// Which input held it.
         what: &'static str,
@@ -75,7 +75,7 @@ pub enum Error {
     },
 
     /// An object size outside the range a grasp mode can hold.
-    #[error("{size_mm} mm is {side} the {mode} limit of {limit_mm} mm")]
+    #[error("{size_mm:?} mm is {side} the {mode} limit of {limit_mm:?} mm")]
     SizeOutOfRange {
         /// The size asked for.
         size_mm: f64,

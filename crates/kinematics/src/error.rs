@@ -5,7 +5,7 @@
 #[non_exhaustive]
 pub enum Error {
     /// A parameter of a model is outside the values it can take.
-    #[error("{name} = {value} is invalid: {reason}")]
+    #[error("{name} = {value:?} is invalid: {reason}")]
     InvalidParameter {
         /// Name of the parameter.
         name: &'static str,
@@ -16,7 +16,7 @@ pub enum Error {
     },
 
     /// An input (joint angle, target, force) was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value})")]
+    #[error("{what}[{index}] is not finite ({value:?})")]
     NonFinite {
         /// Which input.
         what: &'static str,

@@ -9,7 +9,7 @@
 #[non_exhaustive]
 pub enum Error {
     /// An input value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value})")]
+    #[error("{what}[{index}] is not finite ({value:?})")]
     NonFinite {
         /// Which input held the value.
         what: &'static str,
@@ -64,7 +64,7 @@ pub enum Error {
     },
 
     /// A sequence that must strictly increase did not.
-    #[error("{what} must be strictly increasing: {what}[{index}] = {value} after {previous}")]
+    #[error("{what} must be strictly increasing: {what}[{index}] = {value:?} after {previous:?}")]
     NotIncreasing {
         /// Which sequence.
         what: &'static str,
@@ -77,7 +77,7 @@ pub enum Error {
     },
 
     /// A range whose ends must differ (and be ordered) does not.
-    #[error("degenerate range: min {min} must be less than max {max}")]
+    #[error("degenerate range: min {min:?} must be less than max {max:?}")]
     DegenerateRange {
         /// Lower end.
         min: f64,
@@ -86,7 +86,7 @@ pub enum Error {
     },
 
     /// A setting or parameter is outside the values it can take.
-    #[error("{name} = {value} is invalid: {reason}")]
+    #[error("{name} = {value:?} is invalid: {reason}")]
     InvalidParameter {
         /// Name of the parameter.
         name: &'static str,
@@ -118,7 +118,7 @@ pub enum Error {
     },
 
     /// A query fell outside the domain of a table whose policy is to refuse.
-    #[error("{value} is outside the table range [{min}, {max}]")]
+    #[error("{value:?} is outside the table range [{min:?}, {max:?}]")]
     OutOfRange {
         /// The query.
         value: f64,

@@ -5,7 +5,7 @@
 #[non_exhaustive]
 pub enum Error {
     /// A setting is outside the values it can take.
-    #[error("{name} = {value} is invalid: {reason}")]
+    #[error("{name} = {value:?} is invalid: {reason}")]
     InvalidParameter {
         /// Name of the setting.
         name: &'static str,
@@ -16,7 +16,7 @@ pub enum Error {
     },
 
     /// A value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value})")]
+    #[error("{what}[{index}] is not finite ({value:?})")]
     NonFinite {
         /// Which input held it.
         what: &'static str,
@@ -49,7 +49,7 @@ pub enum Error {
     },
 
     /// A calibration range is empty or reversed.
-    #[error("channel {channel}: degenerate calibration, min {min} is not below max {max}")]
+    #[error("channel {channel}: degenerate calibration, min {min:?} is not below max {max:?}")]
     DegenerateCalibration {
         /// The channel.
         channel: String,
@@ -61,7 +61,9 @@ pub enum Error {
 
     /// A sensor's recorded range is below the configured threshold: it never
     /// moved during calibration, or is disconnected.
-    #[error("channel {channel} never moved during calibration: range {range} below {threshold}")]
+    #[error(
+        "channel {channel} never moved during calibration: range {range:?} below {threshold:?}"
+    )]
     NeverMoved {
         /// The channel.
         channel: String,
@@ -85,7 +87,7 @@ pub enum Error {
 
     /// A reading lies outside the calibrated range and the policy is to
     /// refuse.
-    #[error("{value} is outside the calibrated range [{min}, {max}]")]
+    #[error("{value:?} is outside the calibrated range [{min:?}, {max:?}]")]
     OutOfCalibratedRange {
         /// The reading.
         value: f64,
@@ -96,7 +98,7 @@ pub enum Error {
     },
 
     /// A force sensor curve does not rise over its fitted range.
-    #[error("FSR curve is not increasing over {min_counts}..{max_counts} counts")]
+    #[error("FSR curve is not increasing over {min_counts:?}..{max_counts:?} counts")]
     NotMonotone {
         /// Lower end of the fitted range, counts.
         min_counts: f64,
@@ -105,7 +107,7 @@ pub enum Error {
     },
 
     /// A divider output at or beyond a rail has no finite sensor resistance.
-    #[error("{volts} V is outside the open range (0, {supply_volts}) V of the divider")]
+    #[error("{volts:?} V is outside the open range (0, {supply_volts:?}) V of the divider")]
     AtRail {
         /// The output voltage.
         volts: f64,

@@ -97,6 +97,10 @@ const SCREEN_PERIOD: Duration = Duration::from_millis(15);
 const MAX_REQUESTS_PER_S: u32 = 100;
 /// Requests queued for the pipeline.
 const REQUEST_QUEUE: usize = 64;
+/// Requests of one page the pipeline has not answered yet; more are
+/// refused at once. Its answer queue holds as many, so that no answer is
+/// ever dropped.
+const MAX_IN_FLIGHT: usize = 16;
 /// The pipeline ticks at least this often when no frame arrives.
 const IDLE_TICK: Duration = Duration::from_millis(20);
 
@@ -307,7 +311,8 @@ fn run_pipeline(
                 Ok(r) => serde_json::to_string(&r)?,
                 Err(e) => error_json(&e.to_string()),
             };
-            // A page that went away needs no answer.
+            // A live page always has room (it holds at most MAX_IN_FLIGHT
+            // requests here); one that went away needs no answer.
             let _ = reply.try_send(answer);
             changed = true;
         }
@@ -453,7 +458,9 @@ impl Drop for Slot {
 /// side stops.
 async fn serve_page(mut ws: WebSocket, shared: &Shared) {
     let mut frames = shared.frames.clone();
-    let (reply_tx, mut replies) = tokio::sync::mpsc::channel::<String>(16);
+    let (reply_tx, mut replies) = tokio::sync::mpsc::channel::<String>(MAX_IN_FLIGHT);
+    // Requests sent to the pipeline and not yet answered.
+    let mut in_flight = 0usize;
     let mut hello = shared.hello.clone();
     hello.profiles = shared.store.list();
     let Ok(hello) = serde_json::to_string(&hello) else {
@@ -475,6 +482,7 @@ async fn serve_page(mut ws: WebSocket, shared: &Shared) {
                 }
             }
             Some(reply) = replies.recv() => {
+                in_flight = in_flight.saturating_sub(1);
                 if send(&mut ws, reply).await.is_err() {
                     break;
                 }
@@ -495,13 +503,22 @@ async fn serve_page(mut ws: WebSocket, shared: &Shared) {
                     window = (now, 0);
                 }
                 window.1 += 1;
+                // Every request gets one answer: the pipeline's result or
+                // error, or one of these refusals.
                 let refusal = if window.1 > MAX_REQUESTS_PER_S {
                     Some(format!("more than {MAX_REQUESTS_PER_S} requests a second; this one was dropped"))
+                } else if in_flight >= MAX_IN_FLIGHT {
+                    Some(format!(
+                        "{MAX_IN_FLIGHT} requests are still unanswered; this one was dropped"
+                    ))
                 } else {
                     match Request::parse(text.as_str()) {
                         Ok(request) => match shared.requests.try_send((request, reply_tx.clone())) {
-                            Ok(()) => None,
-                            Err(_) => Some("the console is busy; try again".to_string()),
+                            Ok(()) => {
+                                in_flight += 1;
+                                None
+                            }
+                            Err(_) => Some("the console is busy; this one was dropped".to_string()),
                         },
                         Err(e) => Some(e.to_string()),
                     }
