@@ -200,6 +200,7 @@ fn perception(c: &mut Criterion) {
         tolerance: 1e-7,
         // All 30 iterations, as the peer is told to run.
         rmse_change: 0.0,
+        ..Icp::default()
     };
     g.bench_function("point-to-plane ICP, 30 iterations", |bench| {
         bench.iter(|| {
@@ -222,21 +223,61 @@ fn perception(c: &mut Criterion) {
             PlyEncoding::BinaryLittleEndian,
         )
         .unwrap();
+    // Plain point-to-plane ICP from that start, 5 cm gate, as the peer
+    // runs it: most searches start far from the surface.
+    let far = Icp {
+        metric: IcpMetric::PointToPlane,
+        max_distance: 0.05,
+        max_iterations: 60,
+        ..Icp::default()
+    };
+    let r = far
+        .register(&slipped, &target, &Isometry3::identity())
+        .unwrap();
+    println!(
+        "point-to-plane ICP from 5 cm / 10°: {} iterations, {:?}",
+        r.iterations, r.status
+    );
+    g.bench_function("point-to-plane ICP from 5 cm / 10°, 5 cm gate", |bench| {
+        bench.iter(|| {
+            black_box(
+                far.register(&slipped, &target, &Isometry3::identity())
+                    .unwrap(),
+            )
+        });
+    });
+    let (eye_a, eye_b) = (Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6));
+    let views = |eye: Point3<f64>| {
+        (
+            DepthView {
+                cloud: &target,
+                eye: eye_a,
+            },
+            DepthView {
+                cloud: &slipped,
+                eye,
+            },
+        )
+    };
     let merge = TableTopMerge::default();
-    let r = merge.register(&target, &slipped).unwrap();
+    let (first, second) = views(slip * eye_b);
+    let r = merge.register(first, second).unwrap();
     let e = slip * r.pose;
     println!(
-        "table-top merge of {} onto {} points from 5 cm / 10°: {:.2} mm / {:.3}° from the truth",
+        "table-top merge of {} onto {} points from 5 cm / 10°: {:.2} mm / {:.3}° from the truth, {:?}",
         slipped.len(),
         target.len(),
         1e3 * e.translation.vector.norm(),
-        e.rotation.angle().to_degrees()
+        e.rotation.angle().to_degrees(),
+        r.status
     );
     g.bench_function("table-top merge of two views from 5 cm / 10°", |bench| {
-        bench.iter(|| black_box(merge.register(&target, &slipped).unwrap()));
+        bench.iter(|| {
+            let (first, second) = views(slip * eye_b);
+            black_box(merge.register(first, second).unwrap())
+        });
     });
     // The whole pipeline on the two 640 × 480 views, the second slipped.
-    let (eye_a, eye_b) = (Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6));
     let b_slipped = b.transform(&slip);
     let pipeline = TableTopPipeline::default();
     let run = || {

@@ -167,9 +167,9 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     let t_global = t.elapsed().as_secs_f64();
 
     // 4. The pipeline (`TableTopPipeline`): tables made to coincide,
-    // object-only ICP coarse to fine and a point-to-plane polish; the
-    // table removed by RANSAC; DBSCAN with 003's parameters; a box per
-    // cluster standing on the table.
+    // object-only point-to-plane ICP coarse to fine, checked on the
+    // objects; the table removed by RANSAC; DBSCAN with 003's parameters;
+    // a box per cluster standing on the table.
     let t = Instant::now();
     let found = TableTopPipeline::default().run(
         DepthView {
@@ -187,9 +187,9 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     let e_start = true_fix.inverse();
     let e_global = true_fix.inverse() * global.pose;
     let e_merge = true_fix.inverse() * found.merge.pose;
-    let polish = &found.merge.polish;
+    let merge = &found.merge;
     println!(
-        "merge: the arm's estimate starts {:.1} mm / {:.2}° off; FPFH + RANSAC alone ({} of {} feature matches agree) ends {:.1} mm / {:.2}° off ({:.1} s); tables aligned, object-only ICP and polish ({:?}, fitness {:.2}, inlier RMSE {:.2} mm) end {:.2} mm / {:.3}° off",
+        "merge: the arm's estimate starts {:.1} mm / {:.2}° off; FPFH + RANSAC alone ({} of {} feature matches agree) ends {:.1} mm / {:.2}° off ({:.1} s); tables aligned and object-only ICP ({:?}: {:.0} % of the objects within 1 cm, {:.2} mm RMS) end {:.2} mm / {:.3}° off",
         1e3 * e_start.translation.vector.norm(),
         e_start.rotation.angle().to_degrees(),
         global.inliers,
@@ -197,9 +197,9 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         1e3 * e_global.translation.vector.norm(),
         e_global.rotation.angle().to_degrees(),
         t_global,
-        polish.status,
-        polish.fitness,
-        1e3 * polish.inlier_rmse,
+        merge.status,
+        1e2 * merge.object_fitness,
+        1e3 * merge.object_rmse,
         1e3 * e_merge.translation.vector.norm(),
         e_merge.rotation.angle().to_degrees(),
     );
@@ -344,10 +344,6 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
                 r.history.as_slice(),
             )
         })
-        .chain([(
-            "point to plane polish, everything".to_string(),
-            found.merge.polish.history.as_slice(),
-        )])
         .collect();
     let mut start = 0;
     let series = stages

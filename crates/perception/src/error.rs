@@ -80,6 +80,16 @@ pub enum Error {
         message: String,
     },
 
+    /// Two views were merged, and the result fails the merge's check
+    /// ([`crate::MergeCheck`]): what came of it, with its figures, for a
+    /// caller to look at, not to use.
+    #[error(
+        "the views did not merge: {:.0} % of the objects matched within the check's gate at {:.1} mm RMS",
+        .0.object_fitness * 100.0,
+        .0.object_rmse * 1e3
+    )]
+    MergeCheckFailed(Box<crate::MergeReport>),
+
     /// From phalanx-math (numerical differentiation).
     #[error(transparent)]
     Math(#[from] phalanx_math::Error),

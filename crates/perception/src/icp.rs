@@ -40,11 +40,22 @@ pub struct Icp {
     /// flip back and forth for ever, each flip a step above `tolerance`,
     /// with nothing left to gain. Zero turns the test off.
     pub rmse_change: f64,
+    /// Pairs whose normals (the source's turned by the pose) differ by
+    /// more than this angle (rad) are not matched: the front of an object
+    /// seen by one camera is not its back seen by the other. Needs
+    /// normals on both clouds; `None` matches whatever is nearest.
+    pub max_normal_angle: Option<f64>,
+    /// The check a settled registration must pass to be
+    /// [`IcpStatus::Converged`]: at least this share of the source points
+    /// matched within the gate (a settled fit below it is
+    /// [`IcpStatus::LowFitness`]).
+    pub min_fitness: f64,
 }
 
 impl Default for Icp {
     /// Point to point, 2 cm gate, 50 iterations, 1e-7 tolerance, settled
-    /// when the RMSE moves by less than 1 µm.
+    /// when the RMSE moves by less than 1 µm, every nearest point matched,
+    /// converged when at least 10 % of the source is matched.
     fn default() -> Self {
         Self {
             metric: IcpMetric::PointToPoint,
@@ -52,6 +63,8 @@ impl Default for Icp {
             max_iterations: 50,
             tolerance: 1e-7,
             rmse_change: 1e-6,
+            max_normal_angle: None,
+            min_fitness: 0.1,
         }
     }
 }
@@ -59,9 +72,13 @@ impl Default for Icp {
 /// How ICP ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IcpStatus {
-    /// The last step was below the tolerance, or the RMSE changed by
-    /// less than [`Icp::rmse_change`].
+    /// It settled (the last step was below the tolerance, or the RMSE
+    /// changed by less than [`Icp::rmse_change`]) with a fitness of at
+    /// least [`Icp::min_fitness`].
     Converged,
+    /// It settled, but on too few matches to be trusted: the fitness is
+    /// below [`Icp::min_fitness`].
+    LowFitness,
     /// The iteration cap came first.
     MaxIterations,
     /// Fewer than three (six for point to plane) pairs were within the gate.
@@ -77,6 +94,9 @@ pub struct IcpReport {
     pub fitness: f64,
     /// RMS distance of those matches, m.
     pub inlier_rmse: f64,
+    /// Share of target points some source point is matched to at the end:
+    /// how much of the target the source covers.
+    pub overlap: f64,
     /// Iterations run.
     pub iterations: usize,
     /// How it ended.
@@ -126,6 +146,27 @@ impl Icp {
         phalanx_math::check::positive("max_distance", self.max_distance)?;
         phalanx_math::check::positive("tolerance", self.tolerance)?;
         phalanx_math::check::non_negative("rmse_change", self.rmse_change)?;
+        phalanx_math::check::in_range(
+            "min_fitness",
+            self.min_fitness,
+            (0.0, 1.0),
+            "a share of the source, in [0, 1]",
+        )?;
+        if let Some(angle) = self.max_normal_angle {
+            phalanx_math::check::in_range(
+                "max_normal_angle",
+                angle,
+                (0.0, core::f64::consts::PI),
+                "an angle in [0, π] rad",
+            )?;
+            if source.normals().is_none() || target.normals().is_none() {
+                return Err(Error::InvalidParameter {
+                    name: "max_normal_angle",
+                    value: angle,
+                    reason: "matching by normals needs normals on both clouds",
+                });
+            }
+        }
         let q = initial.rotation.as_ref();
         phalanx_math::check::all_finite(
             "initial",
@@ -170,8 +211,18 @@ impl Icp {
         let mut iterations = 0;
         let needed = if normals.is_some() { 6 } else { 3 };
         let mut last = vec![Seen::Nothing; source.len()];
+        let agree = self.max_normal_angle.map(f64::cos);
+        let pairs_at = |pose: &Isometry3<f64>, last: &mut [Seen], call: usize| {
+            let mut pairs = matcher.match_points(source, pose, self.max_distance, last, call);
+            if let (Some(cos), Some(sn), Some(tn)) =
+                (agree, source.normals(), matcher.cloud.normals())
+            {
+                pairs.retain(|p| (pose.rotation * sn[p.source]).dot(&tn[p.target]) >= cos);
+            }
+            pairs
+        };
         for call in 0..self.max_iterations {
-            let pairs = matcher.match_points(source, &pose, self.max_distance, &mut last, call);
+            let pairs = pairs_at(&pose, &mut last, call);
             history.push(rmse(&pairs));
             if pairs.len() < needed {
                 status = IcpStatus::TooFewCorrespondences;
@@ -186,8 +237,8 @@ impl Icp {
             iterations += 1;
             let step = match normals {
                 // Eq. (23) in closed form.
-                None => rigid_fit(pairs.iter().map(|(p, _, q)| (p, q))),
-                Some(n) => point_to_plane_step(&pairs, n),
+                None => rigid_fit(pairs.iter().map(|p| (&p.moved, &p.at))),
+                Some(n) => point_to_plane_step(&pairs, n, self.max_distance),
             };
             let Some(step) = step else {
                 status = IcpStatus::TooFewCorrespondences;
@@ -201,17 +252,73 @@ impl Icp {
                 break;
             }
         }
-        let pairs =
-            matcher.match_points(source, &pose, self.max_distance, &mut last, history.len());
+        let pairs = pairs_at(&pose, &mut last, history.len());
         history.push(rmse(&pairs));
+        let fit = Fit::of(&pairs, source.len(), matcher.cloud.len());
+        if status == IcpStatus::Converged && fit.fitness < self.min_fitness {
+            status = IcpStatus::LowFitness;
+        }
         Ok(IcpReport {
             pose,
-            fitness: pairs.len() as f64 / source.len() as f64,
-            inlier_rmse: rmse(&pairs),
+            fitness: fit.fitness,
+            inlier_rmse: fit.inlier_rmse,
+            overlap: fit.overlap,
             iterations,
             status,
             history,
         })
+    }
+
+    /// How well `source` at `pose` fits the target of `matcher`, under
+    /// this gate and normal rule, without moving it.
+    pub(crate) fn measure_on(
+        &self,
+        matcher: &Matcher<'_>,
+        source: &PointCloud,
+        pose: &Isometry3<f64>,
+    ) -> Fit {
+        let pairs = self.pairs_once(matcher, source, pose);
+        Fit::of(&pairs, source.len(), matcher.cloud.len())
+    }
+
+    /// The mean over the source points of the squared distance along the
+    /// target's normal to its match, an unmatched point counting the gate
+    /// squared: what point-to-plane ICP at this gate lowers. Needs target
+    /// normals (`None` without).
+    pub(crate) fn plane_cost_on(
+        &self,
+        matcher: &Matcher<'_>,
+        source: &PointCloud,
+        pose: &Isometry3<f64>,
+    ) -> Option<f64> {
+        let normals = matcher.cloud.normals()?;
+        let pairs = self.pairs_once(matcher, source, pose);
+        let cut = self.max_distance * self.max_distance;
+        let matched: f64 = pairs
+            .iter()
+            .map(|p| (p.moved - p.at).dot(&normals[p.target]).powi(2).min(cut))
+            .sum();
+        let unmatched = (source.len() - pairs.len()) as f64 * cut;
+        Some((matched + unmatched) / source.len().max(1) as f64)
+    }
+
+    fn pairs_once(
+        &self,
+        matcher: &Matcher<'_>,
+        source: &PointCloud,
+        pose: &Isometry3<f64>,
+    ) -> Vec<Pair> {
+        let mut seen = vec![Seen::Nothing; source.len()];
+        let mut pairs = matcher.match_points(source, pose, self.max_distance, &mut seen, 0);
+        if let (Some(angle), Some(sn), Some(tn)) = (
+            self.max_normal_angle,
+            source.normals(),
+            matcher.cloud.normals(),
+        ) {
+            let cos = angle.cos();
+            pairs.retain(|p| (pose.rotation * sn[p.source]).dot(&tn[p.target]) >= cos);
+        }
+        pairs
     }
 }
 
@@ -308,10 +415,9 @@ impl<'a> Matcher<'a> {
         })
     }
 
-    /// `(moved source point, target index, target point)` for the source
-    /// points with a target point within the gate `max_distance`; `seen`
-    /// holds what the last call with this gate learned about each source
-    /// point, and is updated.
+    /// The pairs of the source points with a target point within the gate
+    /// `max_distance`; `seen` holds what the last call with this gate
+    /// learned about each source point, and is updated.
     /// `call` counts this run's passes from 0: the lists are used from
     /// [`LISTS_FROM_CALL`] on.
     fn match_points(
@@ -321,18 +427,24 @@ impl<'a> Matcher<'a> {
         max_distance: f64,
         seen: &mut [Seen],
         call: usize,
-    ) -> Vec<(Point3<f64>, usize, Point3<f64>)> {
+    ) -> Vec<Pair> {
         let lists =
             (call >= LISTS_FROM_CALL).then(|| self.lists.get_or_init(|| Lists::new(&self.tree)));
         source
             .points()
             .iter()
             .zip(seen.iter_mut())
-            .filter_map(|(p, seen)| {
+            .enumerate()
+            .filter_map(|(i, (p, seen))| {
                 let q = pose * p;
                 *seen = self.see(&q, *seen, max_distance, lists);
                 match *seen {
-                    Seen::Matched(j) => Some((q, j, self.cloud.points()[j])),
+                    Seen::Matched(j) => Some(Pair {
+                        source: i,
+                        moved: q,
+                        target: j,
+                        at: self.cloud.points()[j],
+                    }),
                     _ => None,
                 }
             })
@@ -408,32 +520,84 @@ fn judge(q: &Point3<f64>, j: usize, distance: f64, max_distance: f64) -> Seen {
     }
 }
 
-fn rmse(pairs: &[(Point3<f64>, usize, Point3<f64>)]) -> f64 {
+/// Fitness, inlier RMSE and overlap of a set of pairs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Fit {
+    /// Share of the source matched.
+    pub(crate) fitness: f64,
+    /// RMS distance of the matches, m.
+    pub(crate) inlier_rmse: f64,
+    /// Share of the target matched to.
+    pub(crate) overlap: f64,
+}
+
+impl Fit {
+    fn of(pairs: &[Pair], sources: usize, targets: usize) -> Self {
+        let mut covered = vec![false; targets];
+        for p in pairs {
+            covered[p.target] = true;
+        }
+        let reached = covered.iter().filter(|&&c| c).count();
+        Self {
+            fitness: pairs.len() as f64 / sources.max(1) as f64,
+            inlier_rmse: rmse(pairs),
+            overlap: reached as f64 / targets.max(1) as f64,
+        }
+    }
+}
+
+/// A source point matched to a target point.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Pair {
+    /// The source point's index.
+    pub(crate) source: usize,
+    /// The source point moved by the pose.
+    pub(crate) moved: Point3<f64>,
+    /// The target point's index.
+    pub(crate) target: usize,
+    /// The target point.
+    pub(crate) at: Point3<f64>,
+}
+
+fn rmse(pairs: &[Pair]) -> f64 {
     if pairs.is_empty() {
         return 0.0;
     }
     (pairs
         .iter()
-        .map(|(p, _, q)| (p - q).norm_squared())
+        .map(|p| (p.moved - p.at).norm_squared())
         .sum::<f64>()
         / pairs.len() as f64)
         .sqrt()
 }
 
-/// One linearised point-to-plane step: minimise `Σ ((p + ω×p + t − q)·n)²`.
+/// One linearised point-to-plane step: minimise
+/// `Σ w ((p + ω×p + t − q)·n)²`, each pair weighted by Tukey's biweight
+/// of its distance against the gate, `w = (1 − (|p − q| / gate)²)²`: a
+/// pair near the gate, more likely a wrong match, pulls little.
 fn point_to_plane_step(
-    pairs: &[(Point3<f64>, usize, Point3<f64>)],
+    pairs: &[Pair],
     normals: &[Vector3<f64>],
+    gate: f64,
 ) -> Option<Isometry3<f64>> {
     let mut a = Matrix6::zeros();
     let mut b = Vector6::zeros();
-    for (p, j, q) in pairs {
+    for Pair {
+        moved: p,
+        target: j,
+        at: q,
+        ..
+    } in pairs
+    {
         let n = normals[*j];
         let c = p.coords.cross(&n);
         let row = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
         let r = (p - q).dot(&n);
-        a += row * row.transpose();
-        b -= row * r;
+        let w = (1.0 - (p - q).norm_squared() / (gate * gate))
+            .max(0.0)
+            .powi(2);
+        a += w * row * row.transpose();
+        b -= w * row * r;
     }
     let x = a.cholesky()?.solve(&b);
     let rotation = UnitQuaternion::from_scaled_axis(Vector3::new(x[0], x[1], x[2]));
@@ -523,7 +687,7 @@ mod tests {
             for (call, (t, r)) in steps.into_iter().enumerate() {
                 pose = Isometry3::new(Vector3::from(t), Vector3::from(r)) * pose;
                 let pairs = matcher.match_points(&source, &pose, gate, &mut seen, call);
-                let mut matched = pairs.iter().map(|(q, j, _)| (q, *j)).peekable();
+                let mut matched = pairs.iter().map(|p| (&p.moved, p.target)).peekable();
                 for p in source.points() {
                     let q = pose * p;
                     let nearest = target
@@ -573,7 +737,7 @@ mod tests {
             let pose = Isometry3::translation(0.0, 0.0, -0.001 * call as f64);
             let pairs = matcher.match_points(&source, &pose, 0.02, &mut seen, call);
             assert_eq!(pairs.len(), 10);
-            assert!(pairs.iter().all(|(_, _, t)| *t == target.points()[0]));
+            assert!(pairs.iter().all(|p| p.at == target.points()[0]));
         }
         assert!(matcher.lists.get().is_some());
     }

@@ -11,27 +11,14 @@ use crate::cloud::PointCloud;
 use crate::cluster::{Dbscan, Labels};
 use crate::error::{Error, Result};
 use crate::plane::Plane;
-use crate::views::{MergeReport, TableTopMerge};
+use crate::views::{DepthView, MergeReport, MergeStatus, TableTopMerge};
 use phalanx_math::na::Point3;
-
-/// One depth view: its cloud in the world frame, where calibration and
-/// the arm's kinematics put it (Eq. 22 of 003), and the camera's position
-/// there, which the normals face.
-#[derive(Debug, Clone, Copy)]
-pub struct DepthView<'a> {
-    /// Points in the world frame, m.
-    pub cloud: &'a PointCloud,
-    /// The camera's position in the world frame, m.
-    pub eye: Point3<f64>,
-}
 
 /// Settings of [`TableTopPipeline::run`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct TableTopPipeline {
     /// Voxel size of the copies the merge registers, m.
     pub voxel: f64,
-    /// Neighbours of each point for the first view's normals.
-    pub normal_neighbours: usize,
     /// The registration of the second view onto the first.
     pub merge: TableTopMerge,
     /// Points up to this height above the table are the table's, m.
@@ -44,16 +31,15 @@ pub struct TableTopPipeline {
 }
 
 impl Default for TableTopPipeline {
-    /// 1 cm voxels and 20 neighbours for the merge, the table 4 mm
-    /// thick, 003's DBSCAN, boxes trimmed by 0.2 %.
+    /// 1 cm voxels for the merge, the table 4 mm thick, 003's DBSCAN,
+    /// boxes trimmed by 0.2 %.
     ///
-    /// The merge registers 1 cm voxels: as close to the truth as 5 mm on
-    /// the views of `soft_hand_vision` (1.56 mm / 0.105° against 1.68 mm /
-    /// 0.079°) at a quarter of the time.
+    /// The merge registers 1 cm voxels: within a few tenths of a
+    /// millimetre of 5 mm ones on the views of `soft_hand_vision`, at a
+    /// quarter of the time.
     fn default() -> Self {
         Self {
             voxel: 0.01,
-            normal_neighbours: 20,
             merge: TableTopMerge::default(),
             table_margin: 0.004,
             dbscan: Dbscan::default(),
@@ -94,17 +80,29 @@ impl TableTopPipeline {
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for a voxel, margin or trim out of
-    /// range; as [`TableTopMerge::register`], [`Dbscan::run`] and [`Obb::standing_on_trimmed`] otherwise
-    /// ([`Error::TooFewPoints`] for a view with nothing on its table).
+    /// range; [`Error::MergeCheckFailed`] when the views do not merge
+    /// (boxes from views that do not coincide would be wrong); as
+    /// [`TableTopMerge::register`], [`Dbscan::run`] and
+    /// [`Obb::standing_on_trimmed`] otherwise ([`Error::TooFewPoints`] for
+    /// a view with nothing on its table).
     pub fn run(&self, first: DepthView<'_>, second: DepthView<'_>) -> Result<TableTopObjects> {
         phalanx_math::check::non_negative("table_margin", self.table_margin)?;
         phalanx_math::check::all_finite("eye", first.eye.iter().chain(second.eye.iter()))?;
-        let a = first
-            .cloud
-            .voxel_down_sample(self.voxel)?
-            .estimate_normals(self.normal_neighbours, &first.eye)?;
+        let a = first.cloud.voxel_down_sample(self.voxel)?;
         let b = second.cloud.voxel_down_sample(self.voxel)?;
-        let merge = self.merge.register(&a, &b)?;
+        let merge = self.merge.register(
+            DepthView {
+                cloud: &a,
+                eye: first.eye,
+            },
+            DepthView {
+                cloud: &b,
+                eye: second.eye,
+            },
+        )?;
+        if merge.status != MergeStatus::Converged {
+            return Err(Error::MergeCheckFailed(Box::new(merge)));
+        }
         // The table the merge fitted in the first view; the points above
         // it picked view by view, so that only they are moved and copied.
         let table = merge.table;
@@ -223,6 +221,54 @@ mod tests {
         }
         assert_eq!(found.points.len(), found.source.len());
         assert!(found.source.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn views_that_do_not_merge_give_no_boxes() {
+        // The second view 20 cm and 45° off: no box from views that do not
+        // coincide, and the figures that say so.
+        let scene = Scene::table_top_003();
+        let eyes = [Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6)];
+        let d = 0.2 / 3f64.sqrt();
+        let slip = Isometry3::new(
+            Vector3::new(d, -d, d),
+            Vector3::new(0.0, 0.0, 45f64.to_radians()),
+        );
+        let clouds: Vec<PointCloud> = (0..2)
+            .map(|k| {
+                let pose = DepthCamera::look_at(eyes[k], Point3::origin()).unwrap();
+                let camera = DepthCamera {
+                    width: 240,
+                    height: 180,
+                    focal: 217.0,
+                    ..DepthCamera::vga(pose)
+                };
+                let placed = if k == 1 { slip * pose } else { pose };
+                scene
+                    .render(&camera, 1 + k as u64)
+                    .unwrap()
+                    .cloud
+                    .transform(&placed)
+            })
+            .collect();
+        let e = TableTopPipeline::default()
+            .run(
+                DepthView {
+                    cloud: &clouds[0],
+                    eye: eyes[0],
+                },
+                DepthView {
+                    cloud: &clouds[1],
+                    eye: slip * eyes[1],
+                },
+            )
+            .unwrap_err();
+        let Error::MergeCheckFailed(report) = &e else {
+            panic!("{e}");
+        };
+        let check = crate::MergeCheck::default();
+        assert!(report.object_fitness < check.min_object_fitness, "{e}");
+        assert!(e.to_string().starts_with("the views did not merge"), "{e}");
     }
 
     #[test]

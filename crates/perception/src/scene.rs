@@ -84,6 +84,10 @@ pub struct DepthCamera {
     pub noise: f64,
     /// Share of pixels that return nothing (0..1).
     pub dropout: f64,
+    /// Share of pixels that return a wrong depth (0..1), drawn uniformly
+    /// between 0.1 m and `max_range` along the pixel's ray: the flying
+    /// pixels a real camera gives at edges and on dark or shiny surfaces.
+    pub flying: f64,
     /// Farthest range returned, m.
     pub max_range: f64,
 }
@@ -93,7 +97,8 @@ pub const MAX_PIXELS: usize = 4096 * 4096;
 
 impl DepthCamera {
     /// A 640 × 480 camera with a 58° horizontal field of view (focal 578
-    /// px), 1.5 mm of noise at 1 m, 2 % dropout, 3 m range, at `pose`.
+    /// px), 1.5 mm of noise at 1 m, 2 % dropout, no flying pixels, 3 m
+    /// range, at `pose`.
     pub fn vga(pose: Isometry3<f64>) -> Self {
         Self {
             width: 640,
@@ -102,6 +107,7 @@ impl DepthCamera {
             pose,
             noise: 0.0015,
             dropout: 0.02,
+            flying: 0.0,
             max_range: 3.0,
         }
     }
@@ -235,6 +241,11 @@ fn hit_cylinder(o: &Point3<f64>, d: &Vector3<f64>, r: f64, z0: f64, z1: f64) -> 
     best
 }
 
+/// A uniform draw in [0, 1).
+fn uniform(rng: &mut SplitMix) -> f64 {
+    (rng.next() >> 11) as f64 / (1u64 << 53) as f64
+}
+
 /// Standard normal draws (Box–Muller) from a seeded generator.
 fn gaussian(rng: &mut SplitMix) -> f64 {
     let u = |rng: &mut SplitMix| ((rng.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
@@ -344,6 +355,7 @@ impl Scene {
         phalanx_math::check::positive("max_range", camera.max_range)?;
         phalanx_math::check::non_negative("noise", camera.noise)?;
         phalanx_math::check::in_range("dropout", camera.dropout, (0.0, 1.0), "must lie in 0..1")?;
+        phalanx_math::check::in_range("flying", camera.flying, (0.0, 1.0), "must lie in 0..1")?;
         let mut rng = SplitMix(seed);
         let origin = Point3::from(camera.pose.translation.vector);
         let inverse: Vec<Isometry3<f64>> = self.objects.iter().map(|o| o.pose.inverse()).collect();
@@ -376,13 +388,22 @@ impl Scene {
                     }
                 }
                 let Some((t, what)) = nearest else { continue };
-                let dropped = (rng.next() >> 11) as f64 / (1u64 << 53) as f64 <= camera.dropout;
+                let dropped = uniform(&mut rng) <= camera.dropout;
                 let noise = gaussian(&mut rng) * camera.noise * t * t;
+                // Drawn for every pixel of a camera with flying pixels, and
+                // never otherwise: views without them stay as they were.
+                let flies = camera.flying > 0.0 && uniform(&mut rng) < camera.flying;
+                let wrong = if camera.flying > 0.0 {
+                    0.1 + uniform(&mut rng) * (camera.max_range - 0.1).max(0.0)
+                } else {
+                    0.0
+                };
                 if dropped || t > camera.max_range {
                     continue;
                 }
-                // In the camera frame, moved along the ray by the depth noise.
-                let p_cam = Point3::from(ray_cam.normalize() * (t + noise));
+                let range = if flies { wrong } else { t + noise };
+                // In the camera frame, along the ray.
+                let p_cam = Point3::from(ray_cam.normalize() * range);
                 points.push(p_cam);
                 truth.push(what);
             }
