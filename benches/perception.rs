@@ -223,29 +223,39 @@ fn perception(c: &mut Criterion) {
             PlyEncoding::BinaryLittleEndian,
         )
         .unwrap();
-    // Plain point-to-plane ICP from that start, 5 cm gate, as the peer
-    // runs it: most searches start far from the surface.
+    // Plain point-to-plane ICP from that start, 5 cm gate, all 30
+    // iterations as the peer is told to run them: the early searches
+    // start far from the surface.
     let far = Icp {
         metric: IcpMetric::PointToPlane,
         max_distance: 0.05,
-        max_iterations: 60,
+        max_iterations: 30,
+        tolerance: 1e-12,
+        rmse_change: 0.0,
         ..Icp::default()
     };
     let r = far
         .register(&slipped, &target, &Isometry3::identity())
         .unwrap();
+    let e = slip * r.pose;
     println!(
-        "point-to-plane ICP from 5 cm / 10°: {} iterations, {:?}",
-        r.iterations, r.status
+        "point-to-plane ICP from 5 cm / 10°: {} iterations, {:?}, {:.1} mm / {:.2}° from the truth",
+        r.iterations,
+        r.status,
+        1e3 * e.translation.vector.norm(),
+        e.rotation.angle().to_degrees()
     );
-    g.bench_function("point-to-plane ICP from 5 cm / 10°, 5 cm gate", |bench| {
-        bench.iter(|| {
-            black_box(
-                far.register(&slipped, &target, &Isometry3::identity())
-                    .unwrap(),
-            )
-        });
-    });
+    g.bench_function(
+        "point-to-plane ICP from 5 cm / 10°, 30 iterations",
+        |bench| {
+            bench.iter(|| {
+                black_box(
+                    far.register(&slipped, &target, &Isometry3::identity())
+                        .unwrap(),
+                )
+            });
+        },
+    );
     let (eye_a, eye_b) = (Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6));
     let views = |eye: Point3<f64>| {
         (

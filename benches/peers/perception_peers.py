@@ -138,6 +138,11 @@ def main():
         t, r = timed(lambda: reg.registration_icp(moved, tp, gate, np.eye(4), reg.TransformationEstimationPointToPlane(), reg.ICPConvergenceCriteria(max_iteration=60)), repeats=1)
         mm, deg = error(r.transformation)
         print(f"open3d point-to-plane ICP alone, {gate * 100:.0f} cm gate, from 5 cm / 10°: {mm:.1f} mm / {deg:.2f} deg ({t * 1e3:.0f} ms)")
+    # The same start, all 30 iterations, as the bench runs ours.
+    crit = reg.ICPConvergenceCriteria(max_iteration=30, relative_fitness=0, relative_rmse=0)
+    t, r = timed(lambda: reg.registration_icp(moved, tp, 0.05, np.eye(4), reg.TransformationEstimationPointToPlane(), crit))
+    mm, deg = error(r.transformation)
+    print(f"open3d point-to-plane ICP from 5 cm / 10 deg, 5 cm gate, 30 iterations: {t * 1e3:.0f} ms, {mm:.1f} mm / {deg:.2f} deg")
     moved.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(20))
     feat = lambda p: reg.compute_fpfh_feature(p, o3d.geometry.KDTreeSearchParamHybrid(radius=0.05, max_nn=100))
     def global_then_icp():

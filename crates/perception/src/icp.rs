@@ -45,6 +45,11 @@ pub struct Icp {
     /// seen by one camera is not its back seen by the other. Needs
     /// normals on both clouds; `None` matches whatever is nearest.
     pub max_normal_angle: Option<f64>,
+    /// Weigh each point-to-plane pair by Tukey's biweight of its distance
+    /// against the gate, `(1 − (d / gate)²)²`, so that a pair near the
+    /// gate, more likely a wrong match, pulls little; off, every pair
+    /// weighs the same (plain ICP).
+    pub tukey: bool,
     /// The check a settled registration must pass to be
     /// [`IcpStatus::Converged`]: at least this share of the source points
     /// matched within the gate (a settled fit below it is
@@ -54,8 +59,9 @@ pub struct Icp {
 
 impl Default for Icp {
     /// Point to point, 2 cm gate, 50 iterations, 1e-7 tolerance, settled
-    /// when the RMSE moves by less than 1 µm, every nearest point matched,
-    /// converged when at least 10 % of the source is matched.
+    /// when the RMSE moves by less than 1 µm, every nearest point matched
+    /// with the same weight, converged when at least 10 % of the source is
+    /// matched.
     fn default() -> Self {
         Self {
             metric: IcpMetric::PointToPoint,
@@ -64,6 +70,7 @@ impl Default for Icp {
             tolerance: 1e-7,
             rmse_change: 1e-6,
             max_normal_angle: None,
+            tukey: false,
             min_fitness: 0.1,
         }
     }
@@ -238,7 +245,7 @@ impl Icp {
             let step = match normals {
                 // Eq. (23) in closed form.
                 None => rigid_fit(pairs.iter().map(|p| (&p.moved, &p.at))),
-                Some(n) => point_to_plane_step(&pairs, n, self.max_distance),
+                Some(n) => point_to_plane_step(&pairs, n, self.tukey.then_some(self.max_distance)),
             };
             let Some(step) = step else {
                 status = IcpStatus::TooFewCorrespondences;
@@ -572,13 +579,13 @@ fn rmse(pairs: &[Pair]) -> f64 {
 }
 
 /// One linearised point-to-plane step: minimise
-/// `Σ w ((p + ω×p + t − q)·n)²`, each pair weighted by Tukey's biweight
-/// of its distance against the gate, `w = (1 − (|p − q| / gate)²)²`: a
-/// pair near the gate, more likely a wrong match, pulls little.
+/// `Σ w ((p + ω×p + t − q)·n)²`, with `w` Tukey's biweight of each pair's
+/// distance against `tukey_gate` when given, `(1 − (|p − q| / gate)²)²`,
+/// and 1 otherwise.
 fn point_to_plane_step(
     pairs: &[Pair],
     normals: &[Vector3<f64>],
-    gate: f64,
+    tukey_gate: Option<f64>,
 ) -> Option<Isometry3<f64>> {
     let mut a = Matrix6::zeros();
     let mut b = Vector6::zeros();
@@ -593,9 +600,9 @@ fn point_to_plane_step(
         let c = p.coords.cross(&n);
         let row = Vector6::new(c.x, c.y, c.z, n.x, n.y, n.z);
         let r = (p - q).dot(&n);
-        let w = (1.0 - (p - q).norm_squared() / (gate * gate))
-            .max(0.0)
-            .powi(2);
+        let w = tukey_gate.map_or(1.0, |g| {
+            (1.0 - (p - q).norm_squared() / (g * g)).max(0.0).powi(2)
+        });
         a += w * row * row.transpose();
         b -= w * row * r;
     }

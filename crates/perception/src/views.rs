@@ -13,9 +13,10 @@
 //!    sees, and turn and lift the second so that the two tables coincide,
 //!    which settles tilt and height;
 //! 2. point-to-plane ICP on the points off the table only, with the match
-//!    gate shrinking from 6 cm to 4 mm and pairs whose normals disagree
-//!    left out (one camera sees an object's front, the other its back),
-//!    which settles the shift and turn along the table;
+//!    gate shrinking from 6 cm to 4 mm, pairs weighed down near the gate
+//!    and those whose normals disagree left out (one camera sees an
+//!    object's front, the other its back), which settles the shift and
+//!    turn along the table;
 //! 3. keep the start instead when it fits the objects better than the
 //!    end (from a good start the coarse stages may wander and not come
 //!    back), and say whether the result passes a stated check
@@ -218,6 +219,7 @@ impl TableTopMerge {
                 max_distance: gate,
                 max_iterations: 30,
                 max_normal_angle: Some(self.max_normal_angle),
+                tukey: true,
                 ..Icp::default()
             };
             let stage = icp.register_on(&onto_objects, &ob, &pose)?;
