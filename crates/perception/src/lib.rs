@@ -11,7 +11,7 @@
 //! | [`HandEye`] | hand–eye calibration `AX = XB`, eye in hand or eye to hand: Tsai–Lenz or Park–Martin, linear translation, Levenberg–Marquardt refinement, residual report | Eq. (21)-(22) of 003 (its A and B swapped, see the module) |
 //! | [`PointCloud::fpfh`], [`GlobalRegistration`] | FPFH features and RANSAC over their mutual matches: the initial alignment before ICP | section IV-B of 003 |
 //! | [`Icp`] | ICP point to point (Eq. 23, closed form per iteration) and point to plane, gated correspondences, a report of fitness, inlier RMSE, iterations and status | Eq. (23) of 003 |
-//! | [`TableTopMerge`] | two calibrated views of a table top merged: tables made to coincide, object-only ICP coarse to fine, point-to-plane polish | section IV-B of 003 |
+//! | [`TableTopMerge`] | two calibrated views of a table top merged: tables made to coincide, object-only point-to-plane ICP coarse to fine, a check on the objects ([`MergeStatus`]) | section IV-B of 003 |
 //! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction), sides trimmed of noise tails | section IV-C of 003 |
 //! | [`TableTopPipeline`] | two calibrated views to one box per object: merge, table removal, DBSCAN, boxes standing on the table | section IV-B of 003 |
 //! | [`Scene`], [`DepthCamera`] | synthetic table tops seen by pinhole depth cameras with range-squared noise, dropout and occlusion, with ground truth | Fig. 15(c) of 003 |
