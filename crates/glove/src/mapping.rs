@@ -321,9 +321,9 @@ pub enum Fault {
     /// policy of `Error`), or the learned mapper had no valid input.
     Rejected,
     /// The reading lay more than two calibrated spans outside its range:
-    /// a glove sending other units (ADC counts to a profile in
-    /// volts, a 0–1023 board on a 0–4095 profile reads low, not far) or a
-    /// broken sensor.
+    /// a glove sending other units (ADC counts to a profile in volts) or
+    /// a broken sensor. (A 10-bit board on a 12-bit profile reads low,
+    /// not far: `phalanx_io::SetupCheck` tells that one.)
     FarOutOfRange,
 }
 

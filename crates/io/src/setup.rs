@@ -149,6 +149,22 @@ mod tests {
             advice[0].contains("41 of 541 lines") && advice[0].contains("set glove.analog_max"),
             "{advice:?}"
         );
+        // Many such lines, but a small share of a long session: noise.
+        let mut long = SetupCheck::new(1);
+        for _ in 0..990 {
+            long.frame(&[3000.0]);
+        }
+        for _ in 0..10 {
+            long.malformed(&above());
+        }
+        assert!(long.advice(&esp32())[0].contains("noise"));
+        // A large share of a short one, but fewer than ten lines: noise too.
+        let mut short = SetupCheck::new(1);
+        for _ in 0..5 {
+            short.frame(&[3000.0]);
+            short.malformed(&above());
+        }
+        assert!(short.advice(&esp32())[0].contains("noise"));
     }
 
     #[test]
@@ -164,12 +180,15 @@ mod tests {
         // A glove that reaches half way is not one.
         check.frame(&[2000.0]);
         assert!(check.advice(&esp32()).is_empty());
-        // Nor one that never moved, nor delimited text.
-        let mut still = SetupCheck::new(1);
-        for _ in 0..200 {
-            still.frame(&[3.0]);
+        // Nor one that never moved past a sixteenth of the range (255.9
+        // of 4095, or 100), nor delimited text.
+        for top in [3.0, 100.0, 4095.0 / 16.0] {
+            let mut still = SetupCheck::new(1);
+            for _ in 0..200 {
+                still.frame(&[top]);
+            }
+            assert!(still.advice(&esp32()).is_empty(), "{top}");
         }
-        assert!(still.advice(&esp32()).is_empty());
         let text = GloveFormat::delimited(phalanx_wire::Delimited::COMMA, &["a"]).unwrap();
         assert!(check.advice(&text).is_empty());
     }

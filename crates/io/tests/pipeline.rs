@@ -64,10 +64,13 @@ fn inmoov_voltages_become_servo_lines() {
     assert_eq!(frame.seq(), 7);
     // 500 + 1500·angle/180 µs, rounded.
     assert_eq!(frame.pulses(), [875, 1042, 1229, 1042, 875]);
-    // The flat hand of Table 3.1 opens it again.
-    p.map_line(b"0.651,0.651,0.617,0.634,0.552\n").unwrap();
+    // The flat hand of Table 3.1 opens it again, from values as from a
+    // line.
+    let report = p.map_values(&[0.651, 0.651, 0.617, 0.634, 0.552]).unwrap();
+    assert_eq!(report.clamped, 5, "each reading lies past its flat bound");
     assert!(p.commands().iter().all(|c| c.deg() == Deg(0.0)));
-    assert!(p.pulses_us().iter().all(|&us| us == 500.0));
+    assert_eq!(p.pulses_us(), [500.0; 5]);
+    assert!(p.map_values(&[0.5; 4]).is_err());
     // A header line is not a frame; the commands stay.
     let before = p.commands().to_vec();
     assert!(matches!(

@@ -144,7 +144,15 @@ pub struct MergeReport {
 /// few stray points (flying pixels under the table) turn it over.
 fn table_of(view: &DepthView<'_>, ransac: &Ransac) -> Result<Plane> {
     let fit = ransac.fit_plane(view.cloud.points())?;
-    Ok(if fit.plane.distance(&view.eye) >= 0.0 {
+    let height = fit.plane.distance(&view.eye);
+    if height.abs() <= ransac.threshold {
+        return Err(Error::InvalidParameter {
+            name: "eye",
+            value: height,
+            reason: "the camera lies in its table's plane (within the fit's threshold): it cannot see the top",
+        });
+    }
+    Ok(if height > 0.0 {
         fit.plane
     } else {
         Plane {
@@ -429,5 +437,13 @@ mod tests {
                 .register(view(&views[0]), nowhere)
                 .is_err()
         );
+        let level = DepthView {
+            cloud: &views[1],
+            eye: Point3::new(0.3, 0.2, 0.0),
+        };
+        assert!(matches!(
+            TableTopMerge::default().register(view(&views[0]), level),
+            Err(Error::InvalidParameter { name: "eye", .. })
+        ));
     }
 }
