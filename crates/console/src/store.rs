@@ -57,7 +57,7 @@ impl ProfileStore {
         mapping.save(&path).map_err(|e| {
             refused(format!(
                 "profile {name:?} could not be saved ({})",
-                without_path(&e, &path)
+                without_folder(&e, &self.folder)
             ))
         })?;
         Ok(path)
@@ -78,7 +78,7 @@ impl ProfileStore {
         HandMapping::from_reader(std::io::BufReader::new(file)).map_err(|e| {
             refused(format!(
                 "profile {name:?} is not a hand mapping ({})",
-                without_path(&e, &path)
+                without_folder(&e, &self.folder)
             ))
         })
     }
@@ -103,10 +103,11 @@ impl ProfileStore {
     }
 }
 
-/// An error's text with the file's path taken out.
-fn without_path(e: &impl std::fmt::Display, path: &Path) -> String {
-    let text = e.to_string();
-    let shown = path.display().to_string();
-    text.replace(&format!("{shown}: "), "")
-        .replace(&shown, "the file")
+/// An error's text with the profile folder's path taken out (the file
+/// names in it stay: they are the profiles' own, and the temporary file's).
+fn without_folder(e: &impl std::fmt::Display, folder: &Path) -> String {
+    let shown = folder.display().to_string();
+    e.to_string()
+        .replace(&format!("{shown}/"), "")
+        .replace(&shown, "the profile folder")
 }

@@ -17,7 +17,6 @@ use crate::error::{Error, Result};
 use crate::format::GloveFormat;
 use crate::serial::{MAX_BAUD, MAX_RESET_WAIT, SerialSettings};
 use phalanx_glove::{BendModel, HandMapping};
-use phalanx_learn::Regressor;
 use phalanx_math::{Deg, Persist};
 use phalanx_wire::{AnalogMax, Delimited};
 use serde::Deserialize;
@@ -475,11 +474,7 @@ impl Profile {
                              a file written by `phalanx train`"
                         .into(),
                 })?;
-                let path = self.resolve(path);
-                let regressor = Regressor::load(&path).map_err(|e| Error::Setting {
-                    key: "hand.regressor".into(),
-                    reason: e.to_string(),
-                })?;
+                let regressor = read_saved("regressor", &self.resolve(path))?;
                 presets::extra_fingers::mapping(regressor, Deg(self.hand.offset_deg))?
             }
             other => {
@@ -496,10 +491,22 @@ impl Profile {
 ///
 /// # Errors
 ///
-/// [`Error::Math`] with the file's name for a file that cannot be read
-/// or is not a valid mapping.
+/// [`Error::Io`] naming the file when it cannot be read,
+/// [`Error::Parse`] naming it when it is not a valid mapping.
 pub fn load_mapping(path: &Path) -> Result<HandMapping> {
-    Ok(HandMapping::load(path)?)
+    read_saved("mapping", path)
+}
+
+/// A value saved by [`Persist::save`], `what` naming it in errors with
+/// its path, once.
+fn read_saved<T: Persist>(what: &str, path: &Path) -> Result<T>
+where
+    T::Error: core::fmt::Display,
+{
+    let name = || format!("{what} {}", path.display());
+    let file = std::fs::File::open(path).map_err(Error::io(format!("reading {}", name())))?;
+    T::from_reader(std::io::BufReader::new(file))
+        .map_err(|e| Error::Parse(format!("{}: {e}", name())))
 }
 
 /// The index of the output called `name`.

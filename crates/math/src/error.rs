@@ -163,7 +163,7 @@ pub enum Error {
     },
 
     /// A file or stream could not be read or written.
-    #[error("I/O: {0}")]
+    #[error("{0}")]
     Io(String),
 
     /// Saved data that does not parse.

@@ -59,13 +59,13 @@ pub trait Persist: Sized {
     /// [`Persist::from_reader`].
     fn load(path: impl AsRef<Path>) -> core::result::Result<Self, Self::Error> {
         let path = path.as_ref();
-        let file = File::open(path).map_err(|e| io_error(path, &e))?;
+        let file = File::open(path).map_err(|e| io_error("reading", path, &e))?;
         Self::from_reader(BufReader::new(file))
     }
 }
 
-fn io_error(path: &Path, e: &std::io::Error) -> Error {
-    Error::Io(format!("{}: {e}", path.display()))
+fn io_error(doing: &str, path: &Path, e: &std::io::Error) -> Error {
+    Error::Io(format!("{doing} {}: {e}", path.display()))
 }
 
 /// Reads a small secret file (a password, a token) of at most `max_bytes`
@@ -155,12 +155,15 @@ pub fn write_atomically<E: From<Error>>(
     let temp = folder.join(temp_name);
 
     let result = (|| {
-        let file = File::create(&temp).map_err(|e| io_error(&temp, &e))?;
+        let file = File::create(&temp).map_err(|e| io_error("writing", &temp, &e))?;
         let mut out = BufWriter::new(file);
         write(&mut out)?;
-        let file = out.into_inner().map_err(|e| io_error(&temp, e.error()))?;
-        file.sync_all().map_err(|e| io_error(&temp, &e))?;
-        fs::rename(&temp, path).map_err(|e| io_error(path, &e))?;
+        let file = out
+            .into_inner()
+            .map_err(|e| io_error("writing", &temp, e.error()))?;
+        file.sync_all()
+            .map_err(|e| io_error("writing", &temp, &e))?;
+        fs::rename(&temp, path).map_err(|e| io_error("renaming onto", path, &e))?;
         Ok(())
     })();
     if result.is_err() {
@@ -171,7 +174,8 @@ pub fn write_atomically<E: From<Error>>(
     // Make the rename itself durable (POSIX keeps it in the folder entry).
     #[cfg(unix)]
     if let Ok(dir) = File::open(&folder) {
-        dir.sync_all().map_err(|e| io_error(&folder, &e))?;
+        dir.sync_all()
+            .map_err(|e| io_error("syncing", &folder, &e))?;
     }
     Ok(())
 }

@@ -110,7 +110,8 @@ impl Object {
 
 /// A base from a file, with the InMoov servo limits of the thesis's hand.
 fn load(path: &std::path::Path) -> Result<KnowledgeBase> {
-    let kb = KnowledgeBase::load(path).with_context(|| format!("reading {}", path.display()))?;
+    // The error names the file already.
+    let kb = KnowledgeBase::load(path)?;
     Ok(kb.with_servo_limits(*KnowledgeBase::inmoov().servo_limits())?)
 }
 

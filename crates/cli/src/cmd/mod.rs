@@ -55,8 +55,8 @@ impl SourceArgs {
                 } else {
                     Pace::Recorded
                 };
-                let replay = Replay::open(path, pace)
-                    .with_context(|| format!("opening session {}", path.display()))?;
+                // The error names the file already.
+                let replay = Replay::open(path, pace)?;
                 if replay.channels() != format.channels() {
                     bail!(
                         "session {} has the channels [{}], the profile's glove [{}]",
