@@ -255,12 +255,9 @@ impl ArcsinBend {
         });
         let sxx: f64 = s.iter().map(|&(si, _)| (si - ms).powi(2)).sum();
         let sxy: f64 = s.iter().map(|&(si, ai)| (si - ms) * (ai - ma)).sum();
-        let spread = s
-            .iter()
-            .map(|&(si, _)| si.abs())
-            .fold(0.0, f64::max)
-            .max(1.0);
-        if sxx <= (1e-9 * spread).powi(2) {
+        // asin(n) lies in [0, π/2]: poses closer than 1e-9 rad read the
+        // same bend.
+        if sxx <= 1e-18 {
             return Err(Error::Degenerate("every pose reads the same bend"));
         }
         let b = sxy / sxx;
@@ -348,9 +345,15 @@ mod tests {
         let mut m = ArcsinBend::new(0.0, 1.0).unwrap();
         assert_relative_eq!(m.bend(1.3).unwrap(), core::f64::consts::FRAC_PI_2);
         assert_eq!(m.bend(-0.2).unwrap(), 0.0);
-        m.policy = InputPolicy::Error;
+        m = m.with_policy(InputPolicy::Error);
+        assert_eq!(m.policy(), InputPolicy::Error);
         assert!(matches!(m.bend(1.3), Err(Error::OutOfRange { .. })));
         assert!(m.bend(f64::INFINITY).is_err());
+        // Inside [0, 1] the policy changes nothing.
+        assert_relative_eq!(m.bend(0.5).unwrap(), 0.5f64.asin());
+        let m = ArcsinBend::new(0.25, -1.5).unwrap();
+        assert_eq!((m.a(), m.b(), m.policy()), (0.25, -1.5, InputPolicy::Clamp));
+        assert_eq!(LinearBend::new(0.62, 0.36, 90.0).unwrap().final_deg(), 90.0);
     }
 
     proptest! {

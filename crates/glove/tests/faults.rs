@@ -126,3 +126,55 @@ fn the_hold_is_saved_and_older_files_load_with_the_default() {
     assert!(HandMapping::from_reader(hostile.as_bytes()).is_err());
     assert_eq!(HandMapping::FORMAT, "phalanx-glove/HandMapping");
 }
+
+#[test]
+fn a_calibrated_reading_past_its_range_saturates_and_far_beyond_is_a_fault() {
+    // TELESAR V's nominal calibration: 1.0 to 2.4 V (a span of 1.4 V);
+    // J7 reads sensor 4 and bends to 112° at the top of the range.
+    let mut hand = presets::telesar::mapping();
+    let mut c = vec![Command::default(); hand.outputs().len()];
+    let j7 = 6;
+    for (volts, saturated, fault) in [
+        (1.7, false, None),
+        (2.6, true, None),
+        (0.5, true, None),
+        // 1.86 spans past the bent end: still a glove worn past it.
+        (5.0, true, None),
+        // 2.07 spans past: not a reading of this glove.
+        (5.3, false, Some(Fault::FarOutOfRange)),
+    ] {
+        let mut frame = [1.7; 14];
+        frame[4] = volts;
+        let report = hand.apply(&frame, &mut c).unwrap();
+        assert_eq!(
+            (c[j7].saturated, c[j7].fault),
+            (saturated, fault),
+            "{volts} V"
+        );
+        assert_eq!(report.clamped, usize::from(saturated), "{volts} V");
+    }
+    let mut frame = [1.7; 14];
+    frame[4] = 2.6;
+    hand.apply(&frame, &mut c).unwrap();
+    assert!((c[j7].deg().0 - 112.0).abs() < 1e-9);
+    // The thumb roll (J3) reads sensors 10, 1, 2 and 3: one past its
+    // range is enough to say so.
+    let mut frame = [1.7; 14];
+    frame[0] = 2.6;
+    hand.apply(&frame, &mut c).unwrap();
+    assert!(c[2].saturated && c[2].fault.is_none());
+}
+
+#[test]
+fn coupled_and_fixed_outputs_follow_their_rule_whatever_their_target() {
+    let hand = presets::telesar::mapping();
+    let n = hand.outputs().len();
+    let mut c = vec![Command::default(); n];
+    hand.command_outputs(&vec![0.5; n], &mut c).unwrap();
+    // J6 is held at 0, the index distal follows J7 by 0.7 (section 3.1
+    // of 001), J14 follows J11.
+    assert_eq!(c[5].rad().0, 0.0);
+    assert!((c[6].rad().0 - 0.5).abs() < 1e-12);
+    assert!((c[16].rad().0 - 0.35).abs() < 1e-12, "{:?}", c[16]);
+    assert_eq!(c[13].rad(), c[10].rad());
+}

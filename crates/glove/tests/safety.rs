@@ -12,6 +12,11 @@ use proptest::prelude::*;
 
 /// A small untrained 2 → 6 regressor over the flex ranges of 000.
 fn regressor() -> Regressor {
+    regressor_from(1)
+}
+
+/// The same shape of regressor, its weights drawn from `seed`.
+fn regressor_from(seed: u64) -> Regressor {
     let rows: Vec<[f64; 8]> = (0..6)
         .map(|k| {
             let t = k as f64 / 5.0;
@@ -32,7 +37,7 @@ fn regressor() -> Regressor {
         &data,
         &[5],
         &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed: 1 },
+        Init::NguyenWidrow { seed },
     )
     .unwrap()
 }
@@ -202,6 +207,8 @@ fn offsets_and_servo_directions() {
     assert!((spec.pulse_ms(Deg(0.0)) - 0.5).abs() < 1e-12);
     let spec = spec.reversed();
     assert!((spec.pulse_ms(Deg(0.0)) - 2.0).abs() < 1e-12);
+    // Mounted the other way: 45° is the straight servo's 135°.
+    assert!((spec.pulse_ms(Deg(45.0)) - pwm.pulse_ms(Deg(135.0))).abs() < 1e-12);
     let spec = spec.with_trim(Deg(-18.0)).unwrap();
     assert!((spec.pulse_ms(Deg(0.0)) - pwm.pulse_ms(Deg(162.0))).abs() < 1e-12);
     assert!(spec.with_trim(Deg(f64::NAN)).is_err());
@@ -240,4 +247,57 @@ fn json_round_trip_and_checked_loading() {
     assert!(HandMapping::from_json(&value.to_string()).is_err());
     value["data"]["outputs"][0]["safe"] = serde_json::json!(0.0);
     assert!(HandMapping::from_json(&value.to_string()).is_ok());
+}
+
+#[test]
+fn outputs_and_mappings_keep_what_they_are_given() {
+    use phalanx_glove::{OutputSpec, ServoSpec, Source};
+    use phalanx_math::{Finger, Limits};
+    let limits = Limits::same(Deg(0.0), Deg(90.0)).unwrap();
+    let o = OutputSpec::new("thumb", Source::Fixed(10.0), limits, Deg(5.0))
+        .unwrap()
+        .with_servo(ServoSpec::new(ServoPwm::inmoov()))
+        .for_finger(Finger::Thumb);
+    assert_eq!((o.safe(), o.finger()), (5.0, Some(Finger::Thumb)));
+    assert_eq!(o.servo().map(|s| *s.pwm()), Some(ServoPwm::inmoov()));
+    // A NaN offset or fixed value is refused, each on its own.
+    assert!(o.clone().with_offset(Deg(f64::NAN)).is_err());
+    assert!(OutputSpec::new("x", Source::Fixed(f64::NAN), limits, Deg(0.0)).is_err());
+    // A calibration set at run time is the one used.
+    let mut hand = presets::telesar::mapping();
+    let nominal = hand.calibration().cloned();
+    assert!(nominal.is_some());
+    hand.set_calibration(None).unwrap();
+    assert!(hand.calibration().is_none());
+    let mut c = vec![Command::default(); hand.outputs().len()];
+    // Without a calibration the raw 1.7 V is read as a bend of 1.7,
+    // past the arcsin's range: J7 at its bound.
+    hand.apply(&[1.7; 14], &mut c).unwrap();
+    assert!((c[6].deg().0 - 112.0).abs() < 1e-9);
+    hand.set_calibration(nominal).unwrap();
+    hand.apply(&[1.7; 14], &mut c).unwrap();
+    assert!(c[6].deg().0 < 100.0);
+}
+
+#[test]
+fn learned_mappers_are_equal_when_their_parts_are() {
+    use phalanx_glove::LearnedMapper;
+    use phalanx_sensors::RateDivider;
+    let rate = RateDivider::new(50, 20).unwrap();
+    let a = LearnedMapper::new(regressor(), vec![0, 1], rate).unwrap();
+    assert_eq!(
+        a,
+        LearnedMapper::new(regressor(), vec![0, 1], rate).unwrap()
+    );
+    assert_ne!(
+        a,
+        LearnedMapper::new(regressor(), vec![1, 0], rate).unwrap()
+    );
+    let every = RateDivider::new(50, 50).unwrap();
+    assert_ne!(
+        a,
+        LearnedMapper::new(regressor(), vec![0, 1], every).unwrap()
+    );
+    let other = regressor_from(2);
+    assert_ne!(a, LearnedMapper::new(other, vec![0, 1], rate).unwrap());
 }
