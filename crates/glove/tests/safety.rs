@@ -263,6 +263,20 @@ fn outputs_and_mappings_keep_what_they_are_given() {
     // A NaN offset or fixed value is refused, each on its own.
     assert!(o.clone().with_offset(Deg(f64::NAN)).is_err());
     assert!(OutputSpec::new("x", Source::Fixed(f64::NAN), limits, Deg(0.0)).is_err());
+    // Offsets move fixed and coupled values too, before the limits.
+    let held = OutputSpec::new("held", Source::Fixed(10.0), limits, Deg(0.0))
+        .unwrap()
+        .with_offset(Deg(5.0))
+        .unwrap();
+    let follow = phalanx_math::Coupling::new("held", 2.0, 1.0).unwrap();
+    let follower = OutputSpec::new("follower", Source::Coupled(follow), limits, Deg(0.0))
+        .unwrap()
+        .with_offset(Deg(3.0))
+        .unwrap();
+    let mut pair = HandMapping::new(None, None, vec![held, follower]).unwrap();
+    let mut c = [Command::default(); 2];
+    pair.apply(&[], &mut c).unwrap();
+    assert_eq!((c[0].deg(), c[1].deg()), (Deg(15.0), Deg(2.0 * 15.0 + 1.0 + 3.0)));
     // A calibration set at run time is the one used.
     let mut hand = presets::telesar::mapping();
     let nominal = hand.calibration().cloned();
