@@ -301,14 +301,20 @@ mod tests {
             .with_hysteresis(100.0, 5.0)
             .unwrap();
         assert!(h.update(116.0, 0.0, 0.0));
+        assert!(h.is_held());
         assert!(h.update(110.0, 0.0, 0.0)); // below threshold, above release
+        // Either fingertip above its release level keeps the hold.
+        assert!(h.update(99.0, 0.0, 6.0));
+        assert!(h.update(99.0, 6.0, 0.0));
         assert!(!h.update(99.0, 4.0, 4.9));
+        assert!(!h.is_held());
         assert!(!h.update(110.0, 0.0, 0.0)); // not held: threshold applies again
-        assert!(
-            PositionHold::extra_fingers()
-                .with_hysteresis(120.0, 5.0)
-                .is_err()
-        );
+        let hold = PositionHold::extra_fingers();
+        assert!(hold.with_hysteresis(120.0, 5.0).is_err());
+        assert!(hold.with_hysteresis(100.0, 10.0).is_err());
+        // Release levels equal to the thresholds are no hysteresis, but
+        // allowed.
+        assert!(hold.with_hysteresis(115.0, 9.3).is_ok());
         assert!(PositionHold::new(-1.0, 9.3).is_err());
     }
 
@@ -376,6 +382,7 @@ mod tests {
         let mut t = [Deg(3.0); 3];
         assert!(g.apply(120.0, 0.0, 0.0, &mut t).unwrap().held);
         assert_eq!(t, [Deg(180.0), Deg(0.0), Deg(90.0)]);
+        assert_eq!(g.limits(), [servo(); 3]);
     }
 
     fn servo() -> Limits<Deg> {

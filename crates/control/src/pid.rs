@@ -342,6 +342,26 @@ mod tests {
     }
 
     #[test]
+    fn reset_forgets_everything() {
+        let gains = PidGains {
+            output: (0.2, 5.0),
+            ..PidGains::soft_hand_visual_servo()
+        };
+        let mut used = Pid::new(gains).unwrap();
+        for i in 0..50 {
+            used.update(1.0, 0.01 * f64::from(i), 0.01);
+        }
+        used.reset();
+        // The output at rest is 0 clamped into the limits.
+        assert_eq!(used.update(1.0, f64::NAN, 0.01), 0.2);
+        let mut fresh = Pid::new(gains).unwrap();
+        for i in 0..20 {
+            let y = 0.3 + 0.01 * f64::from(i);
+            assert_eq!(used.update(1.0, y, 0.01), fresh.update(1.0, y, 0.01));
+        }
+    }
+
+    #[test]
     fn a_tiny_dt_does_not_freeze_the_output() {
         // Before, dt = 1e-310 made the derivative inf, then NaN, and the
         // output stayed where it was for good.

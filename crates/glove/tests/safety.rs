@@ -276,7 +276,10 @@ fn outputs_and_mappings_keep_what_they_are_given() {
     let mut pair = HandMapping::new(None, None, vec![held, follower]).unwrap();
     let mut c = [Command::default(); 2];
     pair.apply(&[], &mut c).unwrap();
-    assert_eq!((c[0].deg(), c[1].deg()), (Deg(15.0), Deg(2.0 * 15.0 + 1.0 + 3.0)));
+    assert_eq!(
+        (c[0].deg(), c[1].deg()),
+        (Deg(15.0), Deg(2.0 * 15.0 + 1.0 + 3.0))
+    );
     // A calibration set at run time is the one used.
     let mut hand = presets::telesar::mapping();
     let nominal = hand.calibration().cloned();
