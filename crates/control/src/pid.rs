@@ -403,6 +403,39 @@ mod tests {
             y += dt * ((u - 0.2) - y) / 0.5;
         }
         assert_relative_eq!(y, 1.0, epsilon = 1e-3);
+        // And below zero, against a disturbance the other way.
+        c.reset();
+        let mut y = 0.0;
+        for _ in 0..3000 {
+            let u = c.update(-1.0, y, dt);
+            y += dt * ((u + 0.2) - y) / 0.5;
+        }
+        assert_relative_eq!(y, -1.0, epsilon = 1e-3);
+    }
+
+    #[test]
+    fn anti_windup_at_the_lower_limit_too() {
+        let mut c = pid(0.5, 10.0, 0.0);
+        for _ in 0..1000 {
+            c.update(-10.0, 0.0, 0.01);
+        }
+        assert_eq!(c.update(-10.0, 0.0, 0.01), -1.0);
+        assert!(c.update(0.0, -0.5, 0.01) > -1.0);
+    }
+
+    #[test]
+    fn an_output_that_overflows_keeps_the_last() {
+        let mut c = Pid::new(PidGains {
+            kp: 1e300,
+            ki: 0.0,
+            kd: 0.0,
+            output: (-1.0, 1.0),
+            derivative_tau: 0.0,
+        })
+        .unwrap();
+        assert_eq!(c.update(0.0, 1e-300, 0.01), -1.0);
+        // kp · 1e10 overflows: the sample is not taken.
+        assert_eq!(c.update(1e10, 0.0, 0.01), -1.0);
     }
 
     #[test]
@@ -440,6 +473,7 @@ mod tests {
     #[test]
     fn rate_limiter_and_settings() {
         let mut r = RateLimiter::new(10.0, 0.0, (-8.0, 8.0)).unwrap();
+        assert_eq!(r.range(), (-8.0, 8.0));
         assert_eq!(r.update(-100.0, 0.5), -5.0);
         assert_eq!(r.update(f64::NAN, 0.5), -5.0);
         assert_eq!(r.update(-6.0, 0.5), -6.0);
@@ -464,6 +498,7 @@ mod tests {
             .is_err()
         );
         let mut lp = MultiRate::new(50, 20).unwrap();
+        assert_eq!(lp.fast_period(), 0.02);
         let slow: Vec<Option<usize>> = (0..8).map(|k| lp.step(|| k, |k| k * 10)).collect();
         assert_eq!(
             slow,
