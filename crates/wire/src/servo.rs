@@ -300,6 +300,11 @@ mod tests {
         let n = f.encode(&mut buf).unwrap();
         assert!(n <= MAX_FRAME_LINE);
         assert_eq!(PulseFrame::decode(&buf[..n]), Ok(f));
+        assert_eq!(PulseFrame::decode(&buf[..n]).unwrap().seq(), u16::MAX);
+        // The longest frame fills MAX_FRAME_LINE exactly: the bound is tight.
+        let widest = PulseFrame::new(u16::MAX, &[u16::MAX; MAX_CHANNELS]).unwrap();
+        assert_eq!(widest.encode(&mut buf), Ok(MAX_FRAME_LINE));
+        assert_eq!(PulseFrame::new(7, &[1500]).unwrap().seq(), 7);
         // The checksum of the documented example, XORed outside this crate.
         let body = b"P17:1500,1500,900";
         assert_eq!(checksum(body), 0x55);
@@ -364,6 +369,15 @@ mod tests {
         assert_eq!(f.first_outside(&[(500, 2500); 3]), Some(1));
         assert_eq!(f.first_outside(&[(500, 2600); 3]), None);
         assert_eq!(f.first_outside(&[(500, 2600); 2]), Some(2));
+        // Both ends are inside; one below the lower is not.
+        assert_eq!(
+            f.first_outside(&[(1500, 2600), (500, 2600), (1000, 1000)]),
+            None
+        );
+        assert_eq!(
+            f.first_outside(&[(1501, 2600), (500, 2600), (500, 2600)]),
+            Some(0)
+        );
     }
 
     #[test]
