@@ -325,6 +325,8 @@ mod tests {
                 matches!(e.kind, ErrorKind::Checksum { .. }),
                 "byte {i}: {e}"
             );
+            // Pointing at the checksum's first digit, after the `*`.
+            assert_eq!(e.offset, n - 3, "byte {i}");
             assert_eq!(NackReason::of(&e), NackReason::Checksum);
         }
     }
