@@ -341,10 +341,11 @@ mod tests {
             w.hex2(checksum(payload)).unwrap();
             (v, payload.len() + 3)
         };
-        let decode = |payload: &[u8]| {
+        let error = |payload: &[u8]| {
             let (v, n) = line(payload);
-            PulseFrame::decode(&v[..n]).unwrap_err().kind
+            PulseFrame::decode(&v[..n]).unwrap_err()
         };
+        let decode = |payload: &[u8]| error(payload).kind;
         assert_eq!(decode(b"Q1:1500"), ErrorKind::UnknownKey);
         assert_eq!(decode(b"P1"), ErrorKind::MissingValue);
         assert_eq!(decode(b"P70000:1500"), ErrorKind::Overflow);
@@ -358,6 +359,23 @@ mod tests {
                 got: 17
             }
         );
+        // Each error points at where the line went wrong.
+        for (payload, offset) in [
+            (&b"P1"[..], 1),
+            (b"P70000:1500", 1),
+            (b"P1:1500,,1500", 8),
+            (b"P12:1500,99999", 9),
+            (many, 3),
+        ] {
+            assert_eq!(
+                error(payload).offset,
+                offset,
+                "{:?}",
+                core::str::from_utf8(payload)
+            );
+        }
+        assert_eq!(NackReason::of(&error(many)), NackReason::Channels);
+        assert_eq!(NackReason::of(&error(b"P1")), NackReason::Format);
         assert_eq!(
             PulseFrame::decode(b"P1:1500").unwrap_err().kind,
             ErrorKind::MissingValue
