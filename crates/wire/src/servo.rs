@@ -427,5 +427,22 @@ mod tests {
             Reply::decode(b"A").unwrap_err().kind,
             ErrorKind::MissingValue
         );
+        // Kinds and offsets, after two bytes of leading space.
+        for (line, kind, offset) in [
+            (&b"  A"[..], ErrorKind::MissingValue, 3),
+            (b"  A70000", ErrorKind::Overflow, 3),
+            (b"  N37:9", ErrorKind::OutOfRange, 6),
+            (b"  A37x", ErrorKind::UnexpectedByte(b'x'), 5),
+            (b"  N37", ErrorKind::MissingValue, 5),
+            (b"  X3", ErrorKind::UnknownKey, 2),
+        ] {
+            let e = Reply::decode(line).unwrap_err();
+            assert_eq!(
+                (e.kind, e.offset),
+                (kind, offset),
+                "{:?}",
+                core::str::from_utf8(line)
+            );
+        }
     }
 }
