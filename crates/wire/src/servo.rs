@@ -375,6 +375,12 @@ mod tests {
             );
         }
         assert_eq!(NackReason::of(&error(many)), NackReason::Channels);
+        // A checksum that is not hex, two bytes in.
+        let bad_sum = PulseFrame::decode(b"  P1:1500*ZZ\n").unwrap_err();
+        assert_eq!(
+            (bad_sum.kind, bad_sum.offset),
+            (ErrorKind::UnexpectedByte(b'Z'), 10)
+        );
         assert_eq!(NackReason::of(&error(b"P1")), NackReason::Format);
         assert_eq!(
             PulseFrame::decode(b"P1:1500").unwrap_err().kind,
