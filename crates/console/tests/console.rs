@@ -636,3 +636,214 @@ fn hostile_settings_are_refused() {
     };
     assert!(Console::new(pipeline, Vec::new(), settings).is_err());
 }
+
+#[test]
+fn the_console_reports_what_it_holds() {
+    let folder = std::env::temp_dir().join(format!("phalanx-console-acc-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    let store = ProfileStore::open(&folder).unwrap();
+    let mut c = inmoov().with_store(store);
+    assert!(c.store().is_some());
+    assert_eq!(c.objects().len(), KnowledgeBase::inmoov().records().len());
+    assert!(c.objects().contains(&"C1-M"), "{:?}", c.objects());
+    assert_eq!((c.frames(), c.glove()), (0, GloveLink::Waiting));
+    let frame = [0.49, 0.53, 0.44, 0.51, f64::NAN];
+    c.glove_frame(&frame).unwrap();
+    c.glove_frame(&frame).unwrap();
+    assert_eq!((c.frames(), c.glove()), (2, GloveLink::Streaming));
+    assert_eq!(c.raw()[..4], frame[..4]);
+    // The little finger's NaN: a fault of the glove mapping, held from
+    // nothing (no good frame before).
+    assert_eq!(c.glove_report().faults, 1);
+    c.glove_lost();
+    assert_eq!(c.glove(), GloveLink::Disconnected);
+    // In glove mode the pulses are the glove mapping's: 500 + 1500·θ/180 µs.
+    assert!((c.pulses_us()[0] - (500.0 + 1500.0 * 45.0 / 180.0)).abs() < 1e-9);
+    // Manual mode's own commands have their pulses too.
+    send(&mut c, r#"{"type":"mode","mode":"manual"}"#).unwrap();
+    send(&mut c, r#"{"type":"manual","output":0,"value":90.0}"#).unwrap();
+    for _ in 0..100 {
+        c.tick(0.02);
+    }
+    assert!(
+        (c.pulses_us()[0] - 1250.0).abs() < 1e-9,
+        "{:?}",
+        c.pulses_us()
+    );
+    // An object chosen outside network mode hands nothing over.
+    assert!(!c.handing_over());
+    send(&mut c, r#"{"type":"object","label":"C1-M"}"#).unwrap();
+    assert!(!c.handing_over());
+    // Releasing a stop that is not engaged hands nothing over either.
+    send(&mut c, r#"{"type":"estop","engaged":false}"#).unwrap();
+    assert!(!c.handing_over() && !c.estop());
+    send(&mut c, r#"{"type":"estop","engaged":true}"#).unwrap();
+    assert!(c.estop());
+    send(&mut c, r#"{"type":"estop","engaged":false}"#).unwrap();
+    assert!(c.handing_over() && !c.estop());
+    // A new mapping is a new generation.
+    let before = c.generation();
+    send(&mut c, r#"{"type":"save","name":"acc"}"#).unwrap();
+    send(&mut c, r#"{"type":"load","name":"acc"}"#).unwrap();
+    assert_eq!(c.generation(), before + 1);
+    send(&mut c, r#"{"type":"load","name":"acc"}"#).unwrap();
+    assert_eq!(c.generation(), before + 2);
+    let _ = std::fs::remove_dir_all(&folder);
+}
+
+#[test]
+fn a_profile_must_drive_the_same_outputs_in_every_way() {
+    use phalanx_glove::{HandMapping, OutputSpec};
+    use phalanx_math::Persist;
+    let folder = std::env::temp_dir().join(format!("phalanx-console-same-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    let store = ProfileStore::open(&folder).unwrap();
+    let mut c = inmoov().with_store(store.clone());
+    let base = presets::inmoov::mapping();
+    let changed = |f: &dyn Fn(usize, &OutputSpec) -> OutputSpec| {
+        let outputs = base
+            .outputs()
+            .iter()
+            .enumerate()
+            .map(|(k, o)| f(k, o))
+            .collect();
+        HandMapping::new(None, None, outputs).unwrap()
+    };
+    use phalanx_math::{Deg, Limits};
+    let limits = Limits::same(Deg(0.0), Deg(45.0)).unwrap();
+    // The InMoov outputs' limits are in degrees.
+    let own = |o: &OutputSpec| {
+        let ((ml, mu), (el, eu)) = (o.limits().mechanical(), o.limits().electrical());
+        Limits::new((Deg(ml), Deg(mu)), (Deg(el), Deg(eu))).unwrap()
+    };
+    let variants = [
+        // Another name for the thumb servo.
+        changed(&|k, o| {
+            let name = if k == 0 {
+                "other".to_string()
+            } else {
+                o.name().to_string()
+            };
+            OutputSpec::new(name, o.source().clone(), own(o), Deg(0.0))
+                .unwrap()
+                .with_servo(*o.servo().unwrap())
+        }),
+        // Other limits.
+        changed(&|_, o| {
+            OutputSpec::new(o.name(), o.source().clone(), limits, Deg(0.0))
+                .unwrap()
+                .with_servo(*o.servo().unwrap())
+        }),
+        // No servos.
+        changed(&|_, o| OutputSpec::new(o.name(), o.source().clone(), own(o), Deg(0.0)).unwrap()),
+    ];
+    for (k, v) in variants.iter().enumerate() {
+        let name = format!("v{k}");
+        v.save(store.path(&name).unwrap()).unwrap();
+        let e = send(&mut c, &format!(r#"{{"type":"load","name":"{name}"}}"#)).unwrap_err();
+        assert!(e.to_string().contains("other outputs"), "{k}: {e}");
+    }
+    let _ = std::fs::remove_dir_all(&folder);
+}
+
+#[test]
+fn a_hand_over_takes_its_configured_time() {
+    // Half a second (the other tests use the default second, where a
+    // rate of dt / 1 and dt · 1 cannot be told apart).
+    let format = GloveFormat::delimited(Delimited::COMMA, &INMOOV).unwrap();
+    let pipeline = LivePipeline::new(format, presets::inmoov::mapping()).unwrap();
+    let settings = Settings {
+        handover_s: 0.5,
+        ..Settings::default()
+    };
+    let mut c = Console::new(pipeline, Vec::new(), settings).unwrap();
+    send(&mut c, r#"{"type":"mode","mode":"manual"}"#).unwrap();
+    send(&mut c, r#"{"type":"manual","output":0,"value":90.0}"#).unwrap();
+    c.tick(0.1);
+    assert!((values(&c)[0] - 18.0).abs() < 1e-9, "{:?}", values(&c));
+    for _ in 0..3 {
+        c.tick(0.1);
+    }
+    assert!(c.handing_over());
+    c.tick(0.1);
+    assert!((values(&c)[0] - 90.0).abs() < 1e-9);
+    c.tick(0.1);
+    assert!(!c.handing_over());
+}
+
+#[test]
+fn the_flow_counts_and_shows_what_it_records() {
+    let mut r = RangeRecorder::new(2);
+    assert_eq!(r.frames(), 0);
+    r.record(&[0.1, 0.2]);
+    r.record(&[0.3, f64::NAN]);
+    r.record(&[0.2, 0.25]);
+    assert_eq!(r.frames(), 3);
+    assert_eq!(r.range(0), Some((0.1, 0.3)));
+    assert_eq!(PoseRecorder::new(2).mean(0), None);
+    // Live ranges while recording them.
+    let mut c = telesar(vec![(6, 65.0)]);
+    send(&mut c, r#"{"type":"calibrate","action":"start"}"#).unwrap();
+    c.glove_frame(&[1.2; 14]).unwrap();
+    c.glove_frame(&[2.2; 14]).unwrap();
+    let view = c.calibration().view();
+    assert_eq!(
+        (view.step, view.frames, view.ranges.len()),
+        (Step::Ranges, 2, 14)
+    );
+    assert_eq!((view.ranges[0].min, view.ranges[0].max), (1.2, 2.2));
+    send(&mut c, r#"{"type":"calibrate","action":"stop"}"#).unwrap();
+    send(&mut c, r#"{"type":"calibrate","action":"confirm"}"#).unwrap();
+    // Each pose counts its own frames.
+    for _ in 0..7 {
+        c.glove_frame(&[1.3; 14]).unwrap();
+    }
+    assert_eq!(c.calibration().view().frames, 7);
+    send(&mut c, r#"{"type":"calibrate","action":"stop"}"#).unwrap();
+    assert_eq!(c.calibration().view().frames, 0);
+    // A hand without a calibration to fit ends at the confirm, OK-sign
+    // angles or not.
+    let names: Vec<String> = INMOOV.iter().map(|s| s.to_string()).collect();
+    let mut flow = phalanx_console::CalibrationFlow::new(names, vec![(0, 30.0)]);
+    let mapping = presets::inmoov::mapping();
+    flow.act(phalanx_console::Action::Start, &mapping).unwrap();
+    flow.record(&[0.60, 0.61, 0.57, 0.60, 0.50]);
+    flow.record(&[0.35, 0.45, 0.31, 0.41, 0.29]);
+    flow.act(phalanx_console::Action::Stop, &mapping).unwrap();
+    flow.act(phalanx_console::Action::Confirm, &mapping)
+        .unwrap();
+    assert_eq!(flow.step(), Step::Done);
+}
+
+#[test]
+fn ranges_of_a_rising_glove_keep_their_order_and_a_small_sweep_is_refused() {
+    let names: Vec<String> = INMOOV.iter().map(|s| s.to_string()).collect();
+    // The LucidGloves set-up: flat 0, bent 4095, rising.
+    let mut lucid = presets::inmoov::mapping();
+    for k in 0..5 {
+        if let Some(BendModel::Linear(l)) = lucid.model_mut(k) {
+            l.set_bounds(0.0, 4095.0).unwrap();
+        }
+    }
+    let mut r = RangeRecorder::new(5);
+    r.record(&[100.0; 5]);
+    r.record(&[3900.0; 5]);
+    apply_ranges(&mut lucid, &r, &names).unwrap();
+    let Source::Channel {
+        model: BendModel::Linear(l),
+        ..
+    } = lucid.outputs()[0].source()
+    else {
+        panic!("linear");
+    };
+    assert_eq!(l.bounds(), (100.0, 3900.0));
+    // The InMoov thumb spans 0.26 V (Table 3.3): a sweep of 6 % of it is
+    // taken, one of 4 % is not.
+    for (moved, taken) in [(0.06, true), (0.04, false)] {
+        let mut m = presets::inmoov::mapping();
+        let mut r = RangeRecorder::new(5);
+        r.record(&[0.50, 0.4, 0.3, 0.4, 0.3]);
+        r.record(&[0.50 + moved * 0.26, 0.6, 0.55, 0.6, 0.5]);
+        assert_eq!(apply_ranges(&mut m, &r, &names).is_ok(), taken, "{moved}");
+    }
+}
