@@ -231,3 +231,88 @@ impl<P: Read + Write> ServoBridge<P> {
         self.port
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use std::collections::VecDeque;
+
+    /// A board in memory: what it was sent, the answers it has ready, and
+    /// an error its reads return once those are gone (`None`: a timeout).
+    #[derive(Default)]
+    struct Board {
+        sent: Vec<u8>,
+        answers: VecDeque<u8>,
+        fails: Option<ErrorKind>,
+    }
+
+    impl Read for Board {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.answers.is_empty() {
+                return Err(self.fails.unwrap_or(ErrorKind::TimedOut).into());
+            }
+            let n = buf.len().min(self.answers.len());
+            for b in &mut buf[..n] {
+                *b = self.answers.pop_front().unwrap_or(0);
+            }
+            Ok(n)
+        }
+    }
+
+    impl Write for Board {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.sent.extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn bridge(timeout: Duration) -> ServoBridge<Board> {
+        ServoBridge::new(
+            Board::default(),
+            vec![(500, 2500); 2],
+            vec![1500; 2],
+            timeout,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn pulses_are_clamped_counted_and_kept() {
+        let mut b = bridge(Duration::from_secs(3600));
+        b.send(&[3000.0, 1200.4]).unwrap();
+        assert_eq!(b.last_pulses(), [2500, 1200]);
+        b.send(&[f64::NAN, 499.6]).unwrap();
+        assert_eq!(b.last_pulses(), [2500, 500]);
+        let s = b.stats();
+        // 3000 clamped; 499.6 rounds to 500, inside: not clamped.
+        assert_eq!((s.clamped, s.held, s.sent), (1, 1, 2));
+        assert_eq!(s.unanswered, 0);
+    }
+
+    #[test]
+    fn answers_bad_replies_and_silence_are_counted() {
+        let mut b = bridge(Duration::from_secs(3600));
+        b.send(&[1500.0, 1500.0]).unwrap();
+        b.port.answers.extend(b"A0\nnonsense\n".iter());
+        b.poll().unwrap();
+        let s = b.stats();
+        assert_eq!((s.acknowledged, s.bad_replies, s.unanswered), (1, 1, 0));
+        // No answer within a timeout of zero: unanswered at the next poll.
+        let mut quick = bridge(Duration::ZERO);
+        quick.send(&[1500.0, 1500.0]).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+        quick.poll().unwrap();
+        assert_eq!(quick.stats().unanswered, 1);
+    }
+
+    #[test]
+    fn a_board_that_goes_away_is_an_error() {
+        let mut b = bridge(Duration::from_secs(1));
+        b.port.fails = Some(ErrorKind::BrokenPipe);
+        assert!(matches!(b.send(&[1500.0, 1500.0]), Err(Error::Io { .. })));
+    }
+}

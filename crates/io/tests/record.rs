@@ -185,3 +185,17 @@ fn broken_files_name_the_line() {
         "{e}"
     );
 }
+
+#[test]
+fn a_row_longer_than_the_cap_is_refused() {
+    let long = "1,".repeat(phalanx_io::MAX_ROW / 2 + 8);
+    let text = format!("time_s,raw:a\n0,1\n{long}1\n");
+    let reader = std::io::Cursor::new(text.into_bytes());
+    let mut replay = Replay::from_reader(reader, "long", Pace::Fast).unwrap();
+    // Debug names the session.
+    assert!(format!("{replay:?}").contains("long"));
+    let mut frame = Frame::default();
+    assert!(matches!(replay.next_event(&mut frame), Ok(Event::Frame)));
+    let e = replay.next_event(&mut frame).unwrap_err();
+    assert!(e.to_string().contains("longer than"), "{e}");
+}
