@@ -157,12 +157,14 @@ fn a_calibrated_reading_past_its_range_saturates_and_far_beyond_is_a_fault() {
     frame[4] = 2.6;
     hand.apply(&frame, &mut c).unwrap();
     assert!((c[j7].deg().0 - 112.0).abs() < 1e-9);
-    // The thumb roll (J3) reads sensors 10, 1, 2 and 3: one past its
-    // range is enough to say so.
-    let mut frame = [1.7; 14];
-    frame[0] = 2.6;
-    hand.apply(&frame, &mut c).unwrap();
-    assert!(c[2].saturated && c[2].fault.is_none());
+    // The thumb roll (J3) reads sensors 10, 1, 2 and 3: any one of them
+    // past its range is enough to say so.
+    for channel in [9, 0, 1, 2] {
+        let mut frame = [1.7; 14];
+        frame[channel] = 2.6;
+        hand.apply(&frame, &mut c).unwrap();
+        assert!(c[2].saturated && c[2].fault.is_none(), "sensor {}", channel + 1);
+    }
 }
 
 #[test]
