@@ -424,6 +424,19 @@ mod tests {
     }
 
     #[test]
+    fn a_sample_of_no_time_is_not_taken() {
+        // Even the first, whose derivative needs no earlier sample.
+        let mut c = Pid::new(PidGains {
+            derivative_tau: 0.05,
+            ..PidGains::soft_hand_visual_servo()
+        })
+        .unwrap();
+        assert_eq!(c.update(1.0, 0.0, 0.0), 0.0);
+        assert_eq!(c.update(1.0, 0.0, -0.01), 0.0);
+        assert!(c.update(1.0, 0.0, 0.01) > 0.0);
+    }
+
+    #[test]
     fn an_output_that_overflows_keeps_the_last() {
         let mut c = Pid::new(PidGains {
             kp: 1e300,

@@ -163,7 +163,11 @@ fn a_calibrated_reading_past_its_range_saturates_and_far_beyond_is_a_fault() {
         let mut frame = [1.7; 14];
         frame[channel] = 2.6;
         hand.apply(&frame, &mut c).unwrap();
-        assert!(c[2].saturated && c[2].fault.is_none(), "sensor {}", channel + 1);
+        assert!(
+            c[2].saturated && c[2].fault.is_none(),
+            "sensor {}",
+            channel + 1
+        );
     }
 }
 

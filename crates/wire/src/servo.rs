@@ -441,6 +441,8 @@ mod tests {
             (b"  A37x", ErrorKind::UnexpectedByte(b'x'), 5),
             (b"  N37", ErrorKind::MissingValue, 5),
             (b"  X3", ErrorKind::UnknownKey, 2),
+            (b"   N7:9", ErrorKind::OutOfRange, 6),
+            (b"  A99999999999", ErrorKind::Overflow, 3),
         ] {
             let e = Reply::decode(line).unwrap_err();
             assert_eq!(
