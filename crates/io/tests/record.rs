@@ -199,3 +199,50 @@ fn a_row_longer_than_the_cap_is_refused() {
     let e = replay.next_event(&mut frame).unwrap_err();
     assert!(e.to_string().contains("longer than"), "{e}");
 }
+
+#[test]
+fn a_long_wait_for_the_next_frame_is_idle_time() {
+    // Frames 0.35 s apart: the replay answers Idle while it waits (a
+    // caller stays responsive) and delivers each frame on time.
+    let p = path("gap.csv");
+    let mut r = Recorder::create(&p, &names(&["a"]), &[], &[]).unwrap();
+    for k in 0..2u32 {
+        r.record(
+            Duration::from_millis(350 * u64::from(k)),
+            &[f64::from(k)],
+            &[],
+            &[],
+        )
+        .unwrap();
+    }
+    let mut replay = Replay::open(&p, Pace::Recorded).unwrap();
+    let mut frame = Frame::default();
+    let start = Instant::now();
+    let (mut idle, mut at) = (0, Vec::new());
+    for _ in 0..100 {
+        match replay.next_event(&mut frame).unwrap() {
+            Event::Frame => at.push(start.elapsed()),
+            Event::Idle => idle += 1,
+            Event::End => break,
+            _ => {}
+        }
+    }
+    assert!(idle >= 2, "{idle} idle events");
+    assert_eq!(at.len(), 2);
+    // The first frame is due at once, the second not before its time.
+    assert!(at[0] < Duration::from_millis(90), "{at:?}");
+    assert!(at[1] >= Duration::from_millis(350), "{at:?}");
+}
+
+#[test]
+fn what_was_recorded_beside_the_channels_is_read_back() {
+    let p = path("beside.csv");
+    let mut r = Recorder::create(&p, &names(&["a"]), &[], &names(&["c1", "c2", "c3"])).unwrap();
+    r.record(Duration::ZERO, &[0.5], &[], &[1.0, 2.0, 3.0])
+        .unwrap();
+    let mut replay = Replay::open(&p, Pace::Fast).unwrap();
+    // Nothing before the first frame.
+    assert_eq!(replay.recorded(), (&[][..], &[][..]));
+    replay.next_event(&mut Frame::default()).unwrap();
+    assert_eq!(replay.recorded(), (&[][..], &[1.0, 2.0, 3.0][..]));
+}
