@@ -217,9 +217,9 @@ impl Icp {
         let mut status = IcpStatus::MaxIterations;
         let mut iterations = 0;
         let needed = if normals.is_some() { 6 } else { 3 };
-        let mut last = vec![Seen::Nothing; source.len()];
+        let mut last = Track::new(source.len());
         let agree = self.max_normal_angle.map(f64::cos);
-        let pairs_at = |pose: &Isometry3<f64>, last: &mut [Seen], call: usize| {
+        let pairs_at = |pose: &Isometry3<f64>, last: &mut Track, call: usize| {
             let mut pairs = matcher.match_points(source, pose, self.max_distance, last, call);
             if let (Some(cos), Some(sn), Some(tn)) =
                 (agree, source.normals(), matcher.cloud.normals())
@@ -315,8 +315,8 @@ impl Icp {
         source: &PointCloud,
         pose: &Isometry3<f64>,
     ) -> Vec<Pair> {
-        let mut seen = vec![Seen::Nothing; source.len()];
-        let mut pairs = matcher.match_points(source, pose, self.max_distance, &mut seen, 0);
+        let mut track = Track::new(source.len());
+        let mut pairs = matcher.match_points(source, pose, self.max_distance, &mut track, 0);
         if let (Some(angle), Some(sn), Some(tn)) = (
             self.max_normal_angle,
             source.normals(),
@@ -339,6 +339,25 @@ const NEIGHBOURS: usize = 8;
 /// builds them, and one that goes on has them for all its later passes.
 const LISTS_FROM_CALL: usize = 4;
 
+/// Most hops of [`Matcher`]'s walk on the lists before it asks the tree.
+const WALK_HOPS: usize = 8;
+
+/// How far a point matched far from the surface may move before its kept
+/// slots no longer answer, as a share of its match's distance: they are
+/// those within `1 + 2 × AROUND_SLACK` times that distance.
+const AROUND_SLACK: f64 = 0.125;
+
+/// Most slots kept around one point; more, and it asks the tree instead.
+const AROUND_MOST: usize = 96;
+
+/// Most slots kept in all, on average per source point: the memory of the
+/// kept slots stays that of a few copies of the source.
+const AROUND_PER_POINT: usize = 16;
+
+/// Relative margin of the tests that prove a shortcut's answer exact,
+/// against rounding.
+const MARGIN: f64 = 1.0 + 1e-9;
+
 /// How far, as a multiple of the gate, [`Matcher`] looks around a point
 /// with no match: that far is then known to be clear of target points,
 /// so the point needs no search again until it has moved the difference.
@@ -351,8 +370,54 @@ enum Seen {
     Nothing,
     /// Its nearest target point was this one, within the gate.
     Matched(usize),
+    /// Its nearest target point was `matched`, within the gate but far
+    /// from the surface (past its edge, or before the cloud has come
+    /// close): every target point within `radius` of `centre` is one of
+    /// the `len` slots from `start` of [`Slots::now`].
+    Around {
+        matched: usize,
+        centre: Point3<f64>,
+        radius: f64,
+        start: usize,
+        len: usize,
+    },
     /// No target point lay within `radius` of `at` (farther than the gate).
     Clear { at: Point3<f64>, radius: f64 },
+}
+
+/// What the last matching of one ICP run learned about each source point,
+/// for the next.
+pub(crate) struct Track {
+    seen: Vec<Seen>,
+    slots: Slots,
+    /// The pose of the last matching.
+    pose: Option<Isometry3<f64>>,
+}
+
+/// The target slots kept around points matched far from the surface.
+struct Slots {
+    /// Those [`Seen::Around`] points into.
+    now: Vec<usize>,
+    /// Where this matching writes them for the next.
+    next: Vec<usize>,
+    /// Most new ones a matching writes: [`AROUND_PER_POINT`] per source
+    /// point.
+    budget: usize,
+}
+
+impl Track {
+    /// Nothing known yet of `points` source points.
+    pub(crate) fn new(points: usize) -> Self {
+        Self {
+            seen: vec![Seen::Nothing; points],
+            slots: Slots {
+                now: Vec::new(),
+                next: Vec::new(),
+                budget: points.saturating_mul(AROUND_PER_POINT),
+            },
+            pose: None,
+        }
+    }
 }
 
 /// Finds each source point's nearest target point within the gate,
@@ -423,7 +488,7 @@ impl<'a> Matcher<'a> {
     }
 
     /// The pairs of the source points with a target point within the gate
-    /// `max_distance`; `seen` holds what the last call with this gate
+    /// `max_distance`; `track` holds what the last call with this gate
     /// learned about each source point, and is updated.
     /// `call` counts this run's passes from 0: the lists are used from
     /// [`LISTS_FROM_CALL`] on.
@@ -432,45 +497,66 @@ impl<'a> Matcher<'a> {
         source: &PointCloud,
         pose: &Isometry3<f64>,
         max_distance: f64,
-        seen: &mut [Seen],
+        track: &mut Track,
         call: usize,
     ) -> Vec<Pair> {
         let lists =
             (call >= LISTS_FROM_CALL).then(|| self.lists.get_or_init(|| Lists::new(&self.tree)));
-        source
+        let before = track.pose.replace(*pose);
+        let Track { seen, slots, .. } = track;
+        slots.next.clear();
+        let pairs = source
             .points()
             .iter()
             .zip(seen.iter_mut())
             .enumerate()
             .filter_map(|(i, (p, seen))| {
                 let q = pose * p;
-                *seen = self.see(&q, *seen, max_distance, lists);
-                match *seen {
-                    Seen::Matched(j) => Some(Pair {
-                        source: i,
-                        moved: q,
-                        target: j,
-                        at: self.cloud.points()[j],
-                    }),
-                    _ => None,
-                }
+                let moved = before.map_or(f64::INFINITY, |b| (q - b * p).norm());
+                *seen = self.see(&q, moved, *seen, max_distance, lists, slots);
+                let (Seen::Matched(j) | Seen::Around { matched: j, .. }) = *seen else {
+                    return None;
+                };
+                Some(Pair {
+                    source: i,
+                    moved: q,
+                    target: j,
+                    at: self.cloud.points()[j],
+                })
             })
-            .collect()
+            .collect();
+        core::mem::swap(&mut slots.now, &mut slots.next);
+        pairs
     }
 
-    /// What is now true of the moved point `q`, given what was.
+    /// What is now true of the point `q`, which `moved` since the last
+    /// matching, given what was; a [`Seen::Around`] writes its slots to
+    /// [`Slots::next`].
     ///
-    /// A match `j` at distance `d`, with `b` the distance to the nearest
-    /// of `j`'s list: any target point off the list lies at least
-    /// `reach(j)` from `j`, so at least `reach(j) − d` from `q`; when that
-    /// exceeds `b`, the nearest of the list is the nearest of all. A
-    /// clear ball of `radius` around `at` still holds no target point
+    /// From a match `j`, a walk on the lists: to the nearest of `j`'s
+    /// list, then of that one's, until a point `at` at distance `b` is the
+    /// nearest of its own list. Any target point off that list lies at
+    /// least `reach(at)` from `at`, so at least `reach(at) − b` from `q`;
+    /// when that exceeds `b`, `at` is the nearest of all. Otherwise `b`
+    /// bounds the tree's search. The nearest of the slots kept around a
+    /// `centre`, at `m`, is the nearest of all while `m + |q − centre|`
+    /// stays within their `radius`: a nearer point would lie inside it.
+    /// A clear ball of `radius` around `at` still holds no target point
     /// within the gate of `q` while `|q − at| + gate < radius`. Rounding
     /// is covered by a hair of margin on each test.
-    fn see(&self, q: &Point3<f64>, was: Seen, max_distance: f64, lists: Option<&Lists>) -> Seen {
-        const MARGIN: f64 = 1.0 + 1e-9;
+    fn see(
+        &self,
+        q: &Point3<f64>,
+        moved: f64,
+        was: Seen,
+        max_distance: f64,
+        lists: Option<&Lists>,
+        slots: &mut Slots,
+    ) -> Seen {
         let target = self.cloud.points();
+        let kd = self.tree.kd();
         let mut bound = CLEAR_REACH * max_distance;
+        let mut from = None;
         match was {
             Seen::Nothing => {}
             Seen::Clear { at, radius } => {
@@ -478,27 +564,97 @@ impl<'a> Matcher<'a> {
                     return was;
                 }
             }
-            Seen::Matched(j) => {
-                let d = (q - target[j]).norm();
-                let Some(lists) = lists else {
-                    bound = bound.min(d * MARGIN);
-                    return self.search(q, bound, max_distance);
-                };
-                let (mut best, mut at) = (f64::INFINITY, j);
-                for &i in lists.of(j) {
+            Seen::Around {
+                centre,
+                radius,
+                start,
+                len,
+                ..
+            } => {
+                let kept = &slots.now[start..start + len];
+                let (mut best, mut at) = (f64::INFINITY, kept[0]);
+                for &slot in kept {
+                    let d2 = distance2(q, kd.point(slot));
+                    if d2 < best {
+                        (best, at) = (d2, slot);
+                    }
+                }
+                let best = best.sqrt();
+                if (best + (q - centre).norm()) * MARGIN <= radius {
+                    if best > max_distance {
+                        return Seen::Clear {
+                            at: *q,
+                            radius: best,
+                        };
+                    }
+                    let start = slots.next.len();
+                    slots.next.extend_from_slice(kept);
+                    return Seen::Around {
+                        matched: kd.index(at),
+                        centre,
+                        radius,
+                        start,
+                        len,
+                    };
+                }
+                bound = bound.min(best * MARGIN);
+                from = Some(kd.index(at));
+            }
+            Seen::Matched(j) => from = Some(j),
+        }
+        if let (Some(j), Some(lists)) = (from, lists) {
+            let (mut at, mut best) = (j, (q - target[j]).norm_squared());
+            // Each hop is to a strictly nearer point, so the walk ends;
+            // the count bounds it on a cloud with long chains.
+            for _ in 0..WALK_HOPS {
+                let here = at;
+                for &i in lists.of(here) {
                     let d2 = (q - target[i]).norm_squared();
                     if d2 < best {
                         (best, at) = (d2, i);
                     }
                 }
-                let best = best.sqrt();
-                if (d + best) * MARGIN < lists.reach[j] {
-                    return judge(q, at, best, max_distance);
+                if at == here {
+                    let b = best.sqrt();
+                    if 2.0 * b * MARGIN < lists.reach[at] {
+                        return judge(q, at, b, max_distance);
+                    }
+                    break;
                 }
-                bound = bound.min(best * MARGIN);
             }
+            bound = bound.min(best.sqrt() * MARGIN);
+        } else if let Some(j) = from {
+            bound = bound.min((q - target[j]).norm() * MARGIN);
         }
-        self.search(q, bound, max_distance)
+        let found = self.search(q, bound, max_distance);
+        match found {
+            // A far match in a long run, with the cloud settling: the
+            // slots around it answer the next passes while it moves less
+            // than the slack.
+            Seen::Matched(j)
+                if lists.is_some()
+                    && slots.next.len() < slots.budget
+                    && moved < AROUND_SLACK * (q - target[j]).norm() =>
+            {
+                let d = (q - target[j]).norm();
+                let radius = d * (1.0 + 2.0 * AROUND_SLACK);
+                let start = slots.next.len();
+                let next = &mut slots.next;
+                if self.tree.within_slots(q, radius, AROUND_MOST, next) && next.len() > start {
+                    Seen::Around {
+                        matched: j,
+                        centre: *q,
+                        radius,
+                        start,
+                        len: next.len() - start,
+                    }
+                } else {
+                    next.truncate(start);
+                    found
+                }
+            }
+            _ => found,
+        }
     }
 
     /// The nearest target point within `bound` of `q`, judged against the
@@ -512,6 +668,11 @@ impl<'a> Matcher<'a> {
             },
         }
     }
+}
+
+/// Squared distance from `q` to the point `p` of the tree.
+fn distance2(q: &Point3<f64>, p: &[f64; 3]) -> f64 {
+    (q.x - p[0]).powi(2) + (q.y - p[1]).powi(2) + (q.z - p[2]).powi(2)
 }
 
 /// `j`, the nearest target point to `q` at `distance`, as a match within
@@ -666,17 +827,23 @@ mod tests {
 
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(100))]
-        /// Matches through the lists and clear balls are the nearest
-        /// within the gate, call after call, as brute force finds them:
-        /// small steps (the lists answer), large ones (the tree does),
-        /// and points with nothing near (clear balls).
+        /// Matches through the lists, the slots kept around far points
+        /// and clear balls are the nearest within the gate, call after
+        /// call, as brute force finds them: small steps (the lists answer),
+        /// large ones (the tree does), tiny ones after the lists (the kept
+        /// slots answer points off the surface), and points with nothing
+        /// near (clear balls).
         #[test]
         fn matches_are_the_nearest_within_the_gate(
             grid in proptest::collection::vec(proptest::array::uniform3(0u8..8), 20..200),
             far in proptest::collection::vec(proptest::array::uniform3(-0.3..0.3f64), 0..10),
             steps in proptest::collection::vec(
-                (proptest::array::uniform3(-0.01..0.01f64), proptest::array::uniform3(-0.05..0.05f64)),
-                1..8,
+                (
+                    proptest::array::uniform3(-0.01..0.01f64),
+                    proptest::array::uniform3(-0.05..0.05f64),
+                    proptest::sample::select(vec![1.0, 0.1, 1e-3, 0.0]),
+                ),
+                1..12,
             ),
             gate in 0.004..0.03f64,
         ) {
@@ -689,11 +856,11 @@ mod tests {
             )
             .0;
             let matcher = Matcher::new(&target).unwrap();
-            let mut seen = vec![Seen::Nothing; source.len()];
+            let mut track = Track::new(source.len());
             let mut pose = Isometry3::identity();
-            for (call, (t, r)) in steps.into_iter().enumerate() {
-                pose = Isometry3::new(Vector3::from(t), Vector3::from(r)) * pose;
-                let pairs = matcher.match_points(&source, &pose, gate, &mut seen, call);
+            for (call, (t, r, size)) in steps.into_iter().enumerate() {
+                pose = Isometry3::new(size * Vector3::from(t), size * Vector3::from(r)) * pose;
+                let pairs = matcher.match_points(&source, &pose, gate, &mut track, call);
                 let mut matched = pairs.iter().map(|p| (&p.moved, p.target)).peekable();
                 for p in source.points() {
                     let q = pose * p;
@@ -739,14 +906,66 @@ mod tests {
         assert!(r.pose.translation.vector.iter().all(|v| v.is_finite()));
         // Passes past the one that builds the lists, the cloud moving.
         let matcher = Matcher::new(&target).unwrap();
-        let mut seen = vec![Seen::Nothing; source.len()];
+        let mut track = Track::new(source.len());
         for call in 0..8 {
             let pose = Isometry3::translation(0.0, 0.0, -0.001 * call as f64);
-            let pairs = matcher.match_points(&source, &pose, 0.02, &mut seen, call);
+            let pairs = matcher.match_points(&source, &pose, 0.02, &mut track, call);
             assert_eq!(pairs.len(), 10);
             assert!(pairs.iter().all(|p| p.at == target.points()[0]));
         }
         assert!(matcher.lists.get().is_some());
+    }
+
+    /// A source half past the target's edge and settling: once the lists
+    /// are built, the points matched far beyond the edge keep the slots
+    /// around them and answer from those, each answer still the nearest
+    /// of all, until a larger step sends them back to the tree.
+    #[test]
+    fn points_past_the_edge_answer_from_the_slots_kept() {
+        let target = patch();
+        let source = target.transform(&Isometry3::translation(0.12, 0.0, 0.01));
+        let matcher = Matcher::new(&target).unwrap();
+        let mut track = Track::new(source.len());
+        let gate = 0.05;
+        let mut kept = Vec::new();
+        for call in 0..10 {
+            // Tiny steps, then one of 2 cm.
+            let x = if call < 9 { 1e-5 * call as f64 } else { -0.02 };
+            let pose = Isometry3::translation(x, 0.0, 0.0);
+            let pairs = matcher.match_points(&source, &pose, gate, &mut track, call);
+            let mut matched = 0;
+            for p in source.points() {
+                let q = pose * p;
+                let nearest = target
+                    .points()
+                    .iter()
+                    .map(|t| (q - t).norm())
+                    .fold(f64::INFINITY, f64::min);
+                if nearest <= gate {
+                    let pair = &pairs[matched];
+                    assert_eq!(pair.moved, q);
+                    assert_eq!((q - target.points()[pair.target]).norm(), nearest);
+                    matched += 1;
+                }
+            }
+            assert_eq!(matched, pairs.len());
+            kept.push(
+                track
+                    .seen
+                    .iter()
+                    .filter(|s| matches!(s, Seen::Around { .. }))
+                    .count(),
+            );
+        }
+        // None before the lists; while settling, most of the 1600 (a
+        // centimetre above the surface or past its edge, too far for the
+        // lists' proof); fewer after the large step.
+        assert!(kept[..LISTS_FROM_CALL].iter().all(|&k| k == 0), "{kept:?}");
+        assert!(
+            kept[LISTS_FROM_CALL..9].iter().all(|&k| k > 800),
+            "{kept:?}"
+        );
+        assert!(kept[9] < 400, "{kept:?}");
     }
 
     #[test]

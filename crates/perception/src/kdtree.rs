@@ -326,12 +326,28 @@ impl<const D: usize> KdTree<D> {
 
     /// Indices of the points within `r2` (distance²) of `q`, in no order.
     pub(crate) fn within(&self, q: &[f64; D], r2: f64) -> Vec<usize> {
+        let mut found = Vec::new();
+        self.within_slots(q, r2, usize::MAX, &mut found);
+        found.into_iter().map(|j| self.index[j]).collect()
+    }
+
+    /// [`KdTree::within`] by slot, appended to `found`, or false once
+    /// there are more than `most` (the search then stops, and `found`
+    /// holds some of them).
+    pub(crate) fn within_slots(
+        &self,
+        q: &[f64; D],
+        r2: f64,
+        most: usize,
+        found: &mut Vec<usize>,
+    ) -> bool {
         let mut inside = Within {
             r2,
-            found: Vec::new(),
+            found,
+            room: most,
         };
         self.search(0, q, &mut inside, 0.0, &mut [0.0; D]);
-        inside.found.into_iter().map(|j| self.index[j]).collect()
+        inside.r2 != f64::NEG_INFINITY
     }
 
     /// Offers `visitor` every point of the leaves under `node` whose box
@@ -544,19 +560,26 @@ impl Visitor for Nearest {
     }
 }
 
-/// Every point within `r2`.
-struct Within {
+/// Every point within `r2`, up to `room` more of them: past that the
+/// bound drops to −∞, which no box reaches.
+struct Within<'a> {
     r2: f64,
-    found: Vec<usize>,
+    found: &'a mut Vec<usize>,
+    room: usize,
 }
 
-impl Visitor for Within {
+impl Visitor for Within<'_> {
     fn bound(&self) -> f64 {
         self.r2
     }
 
     fn offer(&mut self, slot: usize, d2: f64) {
         if d2 <= self.r2 {
+            if self.room == 0 {
+                self.r2 = f64::NEG_INFINITY;
+                return;
+            }
+            self.room -= 1;
             self.found.push(slot);
         }
     }
@@ -611,7 +634,17 @@ mod tests {
             let mut inside = tree.within(&q, r * r);
             inside.sort_unstable();
             let expect: Vec<usize> = (0..points.len()).filter(|&i| distance2(&points[i], &q) <= r * r).collect();
-            prop_assert_eq!(inside, expect);
+            prop_assert_eq!(&inside, &expect);
+            // At most `k` of them, by slot.
+            let mut capped = Vec::new();
+            let complete = tree.within_slots(&q, r * r, k, &mut capped);
+            prop_assert_eq!(complete, expect.len() <= k);
+            prop_assert!(capped.len() <= k);
+            if complete {
+                let mut got: Vec<usize> = capped.iter().map(|&s| tree.index(s)).collect();
+                got.sort_unstable();
+                prop_assert_eq!(got, expect);
+            }
         }
     }
 

@@ -114,6 +114,26 @@ impl Neighbours {
         }
     }
 
+    /// The slots (see [`KdTree`]) of the points within `radius` of
+    /// `query`, appended to `found`; false when there are more than
+    /// `most` (`found` then holds some of them), and false with nothing
+    /// appended for a query the tree does not answer directly (beyond
+    /// ±1e150 m, or not finite) or a radius that is not finite.
+    pub(crate) fn within_slots(
+        &self,
+        query: &Point3<f64>,
+        radius: f64,
+        most: usize,
+        found: &mut Vec<usize>,
+    ) -> bool {
+        match Query::of(query) {
+            Query::Near(q) if radius.is_finite() => {
+                self.tree.within_slots(&q, radius * radius, most, found)
+            }
+            _ => false,
+        }
+    }
+
     /// The tree itself, for queries slot by slot.
     pub(crate) fn kd(&self) -> &KdTree<3> {
         &self.tree
