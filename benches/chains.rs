@@ -1,7 +1,7 @@
 //! Serial-chain kinematics against the `k` crate (the peer users pick
 //! today) and against a hand-written nalgebra DH product (the floor), on
 //! the peer fixtures `finger3.urdf` (Table 1 links 1-3 of
-//! 000_fb375101f8a70ec3.txt) and `ur5_dh.urdf`, loaded by both libraries.
+//! the extra-fingers paper) and `ur5_dh.urdf`, loaded by both libraries.
 //!
 //! Criterion times FK, all frames and the Jacobian; the IK part measures
 //! success rate and median time per solve over 1000 seeded reachable
@@ -82,7 +82,7 @@ fn random_q(rng: &mut ChaCha8Rng, limits: &[(f64, f64)]) -> Vec<f64> {
         .collect()
 }
 
-/// Eq. (1) of 000 as a 4×4 matrix, link parameters from memory.
+/// Eq. (1) of the extra-fingers paper as a 4×4 matrix, link parameters from memory.
 #[inline]
 fn dh_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
     let (st, ct) = theta.sin_cos();

@@ -1,7 +1,7 @@
 //! One glove frame mapped end to end: the 14 channels of the TELESAR V
-//! glove (001_7bacaab08d08830a.txt) through min/max calibration, the arcsin
+//! glove (the TELESAR V paper) through min/max calibration, the arcsin
 //! model, coupling and the electrical limits of Table 1 into 20 joint
-//! commands; and the five-channel InMoov glove (002) into servo pulses.
+//! commands; and the five-channel InMoov glove into servo pulses.
 //! The floor is the same arithmetic written out for the 14 channels.
 //!
 //! Run: `cargo bench --bench glove`.

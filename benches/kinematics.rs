@@ -1,4 +1,4 @@
-//! Benchmarks of the soft finger of 003_ec059cf30876ebd3.txt: one pose of
+//! Benchmarks of the soft finger: one pose of
 //! fingertip + `J_P` + manipulability (target under 200 ns), against a
 //! literal nalgebra transcription of Eq. (1)-(4) (the floor for the
 //! fingertip), and the five-finger workspace map at 0.5° (target under

@@ -30,7 +30,7 @@ fn ring(seed: u64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Eq. (1) of 000_fb375101f8a70ec3.txt as a 4×4 matrix: the floor.
+/// Eq. (1) of the extra-fingers paper as a 4×4 matrix: the floor.
 fn dh_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
     let (st, ct) = theta.sin_cos();
     let (sa, ca) = alpha.sin_cos();

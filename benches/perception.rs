@@ -1,6 +1,6 @@
 //! Benchmark of phalanx-perception on depth clouds of the synthetic table
-//! top of 003 (`Scene::table_top_003`, one 640 × 480 view): DBSCAN with
-//! 003's ε = 2.5 cm and 225 points on 100 000 points, voxel
+//! top of the soft-hand paper (`Scene::table_top`, one 640 × 480 view): DBSCAN with
+//! the soft-hand paper's ε = 2.5 cm and 225 points on 100 000 points, voxel
 //! down-sampling and normal estimation on 300 000, and point-to-plane ICP
 //! merging two views. The clouds are written to `target/perception-data/`
 //! as PLY for the peers (`benches/peers/perception_peers.py`).
@@ -19,7 +19,7 @@ use std::hint::black_box;
 
 fn view(eye: Point3<f64>, seed: u64) -> (PointCloud, Isometry3<f64>) {
     let pose = DepthCamera::look_at(eye, Point3::origin()).unwrap();
-    let v = Scene::table_top_003()
+    let v = Scene::table_top()
         .render(&DepthCamera::vga(pose), seed)
         .unwrap();
     (v.cloud.transform(&pose), pose)

@@ -1,5 +1,5 @@
 //! Benchmark of phalanx-sensors: one 14-channel frame of the 5DT-14 glove of
-//! 001_7bacaab08d08830a.txt through low-pass, normalisation and fault
+//! the TELESAR V paper through low-pass, normalisation and fault
 //! checks, against the bare arithmetic of the first two (the floor).
 //!
 //! Run: `cargo bench --bench sensors`.

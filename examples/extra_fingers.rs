@@ -1,4 +1,4 @@
-//! The wearable extra robotic fingers of 000_fb375101f8a70ec3.txt end to
+//! The wearable extra robotic fingers end to
 //! end: a synthetic 60 s flex recording of bending and releasing the thumb
 //! and index (like Fig. 10) → first-order low-pass at 50 Hz → the 2-5-6
 //! network trained by Levenberg–Marquardt at start-up on the 30-point set

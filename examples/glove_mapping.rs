@@ -1,13 +1,13 @@
 //! The three gloves of the papers mapped to their hands with
 //! phalanx-glove:
 //!
-//! 1. InMoov (002_e7a614811c84d710.txt): five flex voltages → Eq. (3.5)
+//! 1. InMoov: five flex voltages → Eq. (3.5)
 //!    → servo angles → 0.5–2 ms pulses (Eq. (3.4)), with the bounds moved
 //!    at run time, a broken sensor, and the tendon table of Table 2.1;
-//! 2. TELESAR V (001_7bacaab08d08830a.txt): 14 bend sensors → min/max →
+//! 2. TELESAR V: 14 bend sensors → min/max →
 //!    arcsin model fitted from the open hand and the OK sign → Table 1
 //!    limits, with the 0.7 distal coupling;
-//! 3. extra robotic fingers (000_fb375101f8a70ec3.txt): a 2-5-6 network
+//! 3. extra robotic fingers: a 2-5-6 network
 //!    trained on the flex-to-servo set, run at 20 Hz of 50 Hz frames.
 //!
 //! Run with `cargo run --release --example glove_mapping`.
@@ -43,7 +43,7 @@ fn show(mapping: &HandMapping, commands: &[Command]) {
 }
 
 fn inmoov() -> Result<(), Error> {
-    println!("## InMoov glove (002): volts → servo degrees → pulses\n");
+    println!("## InMoov glove: volts → servo degrees → pulses\n");
     let mut hand = presets::inmoov::mapping();
     let mut commands = [Command::default(); 5];
     // Thumb half bent, index fully bent, middle sensor broken, ring flat, pinky past bent.
@@ -80,7 +80,7 @@ fn inmoov() -> Result<(), Error> {
 }
 
 fn telesar() -> Result<(), Error> {
-    println!("## TELESAR V glove (001): 14 bends → arcsin model → joints (Table 1)\n");
+    println!("## TELESAR V glove: 14 bends → arcsin model → joints (Table 1)\n");
     let mut hand = presets::telesar::mapping();
     let cal = presets::telesar::nominal_calibration();
     let normalise =
@@ -114,7 +114,7 @@ fn telesar() -> Result<(), Error> {
 }
 
 fn extra_fingers() -> Result<(), Error> {
-    println!("## Extra robotic fingers (000): 2 flex → 2-5-6 network at 20 Hz → 6 servos\n");
+    println!("## Extra robotic fingers: 2 flex → 2-5-6 network at 20 Hz → 6 servos\n");
     let data = presets::extra_fingers::flex_to_servo_set();
     let mut net = Regressor::new(
         &data,

@@ -1,12 +1,12 @@
 //! The grasp-time controllers of the papers with phalanx-control:
 //!
 //! 1. the position hold of the extra fingers (Table 4 of
-//!    000_fb375101f8a70ec3.txt) gating servo targets in a 50 Hz loop whose
+//!    the extra-fingers paper) gating servo targets in a 50 Hz loop whose
 //!    network stage runs at 20 Hz;
-//! 2. the visual servo of 003_ec059cf30876ebd3.txt (section IV-E) rotating
+//! 2. the visual servo of the soft-hand paper (section IV-E) rotating
 //!    a held box to 12°, on the toy in-hand model `InHandObject`.
 //!
-//! Slip compensation while a bottle fills (Eq. (24)-(25) of 003) runs in
+//! Slip compensation while a bottle fills (Eq. (24)-(25) of the soft-hand paper) runs in
 //! the `soft_hand` example.
 //!
 //! Run with `cargo run --release --example grasp_control`.
@@ -25,7 +25,9 @@ fn main() -> Result<(), Error> {
 }
 
 fn hold() -> Result<(), Error> {
-    println!("## Position hold (000, Table 4), 50 Hz sensing, 20 Hz network\n");
+    println!(
+        "## Position hold (Table 4 of the extra-fingers paper), 50 Hz sensing, 20 Hz network\n"
+    );
     let mut lp = MultiRate::new(50, 20)?;
     let mut gate = presets::extra_fingers::hold_gate();
     let mut targets = [Deg(0.0); 6];
@@ -56,7 +58,9 @@ fn hold() -> Result<(), Error> {
 }
 
 fn servo() -> Result<(), Error> {
-    println!("## Visual servo, in-plane rotation of a held box (003, section IV-E)\n");
+    println!(
+        "## Visual servo, in-plane rotation of a held box (section IV-E of the soft-hand paper)\n"
+    );
     let mut servo = presets::soft_hand::visual_servo();
     // Half way along every motor range: room to move both ways.
     let mid = |l: Limits<Rad>| Rad(0.5 * (l.electrical().0.0 + l.electrical().1.0));

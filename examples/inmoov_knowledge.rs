@@ -1,9 +1,9 @@
-//! The InMoov grasp knowledge base of 002_e7a614811c84d710.txt with
+//! The InMoov grasp knowledge base with
 //! phalanx-grasp: learned (3-24-5 network) and nearest-neighbour patterns,
 //! leave-one-out against the thesis tolerances, the known object C1 and
 //! the unknown object of section 4.2.2, and the thumb-first closing; then
 //! the soft hand's size bins and the GRASP taxonomy of
-//! 003_ec059cf30876ebd3.txt.
+//! the soft-hand paper.
 //!
 //! Plots: MSE against hidden neurons and against iterations (Fig. 4.10,
 //! 4.11) for backprop and LM, and the closing sequence.

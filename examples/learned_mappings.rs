@@ -1,11 +1,11 @@
 //! The two learned mappings of the papers, trained with phalanx-learn:
 //!
-//! 1. the extra robotic fingers of 000_fb375101f8a70ec3.txt: two flex
+//! 1. the extra robotic fingers: two flex
 //!    readings → six servo angles, a 2-5-6 network trained by
 //!    Levenberg–Marquardt with the Table 2 settings, linear (as in Table 2)
 //!    and tansig, with MSE and SSE performance; scores per subset as in
 //!    Table 3;
-//! 2. the InMoov knowledge base of 002_e7a614811c84d710.txt: object
+//! 2. the InMoov knowledge base: object
 //!    diameter, height and location → five servo angles, 28 rows; MSE
 //!    against hidden neurons (Fig. 4.10) and iterations (Fig. 4.11) for
 //!    backprop and LM, the floor that duplicate inputs impose, and
@@ -58,7 +58,7 @@ fn r_cell(s: &Option<Scores>) -> String {
 fn extra_fingers() -> Result<(), Error> {
     let data = presets::extra_fingers::flex_to_servo_set();
     println!(
-        "## 000: flex glove → six servo angles ({} samples)\n",
+        "## the extra-fingers paper: flex glove → six servo angles ({} samples)\n",
         data.len()
     );
     let split = Split::random(data.len(), Ratios::default(), 2026)?;
@@ -139,7 +139,7 @@ fn median_mse(
     Ok(v[v.len() / 2])
 }
 
-/// Eq. (2.9) of 002 (squared errors summed over the outputs, averaged over
+/// Eq. (2.9) of the InMoov thesis (squared errors summed over the outputs, averaged over
 /// the patterns) in the network's [−1, 1] units.
 fn eq_2_9_scaled(m: &Regressor, data: &Dataset) -> Result<f64, Error> {
     let mut total = 0.0;
@@ -168,7 +168,7 @@ fn knowledge_base(quick: bool) -> Result<(), Error> {
     }
     let floor_scaled = Dataset::new(3, 5, data.input_buffer().to_vec(), scaled)?.irreducible_mse();
     println!(
-        "## 002: knowledge base → five servo angles ({} rows)\n",
+        "## the InMoov thesis: knowledge base → five servo angles ({} rows)\n",
         data.len()
     );
     println!(

@@ -1,6 +1,6 @@
 //! The four paper systems end to end, one after the other, on built-in
-//! data: the extra robotic fingers (000), the TELESAR V glove (001), the
-//! InMoov knowledge base (002) and the soft hand (003) with its vision
+//! data: the extra robotic fingers, the TELESAR V glove, the
+//! InMoov knowledge base and the soft hand with its vision
 //! pipeline. Each prints its
 //! summary and writes its SVG plots into `--out DIR` (default
 //! `target/phalanx-plots`) when built with the `plot` feature.
@@ -30,11 +30,11 @@ type Run = fn(&common::Options) -> Result<(), Box<dyn std::error::Error>>;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let options = common::Options::from_args();
     let systems: [(&str, Run); 5] = [
-        ("000 extra robotic fingers", extra_fingers::run),
-        ("001 TELESAR V glove", telesar_glove::run),
-        ("002 InMoov knowledge base", inmoov_knowledge::run),
-        ("003 cable-driven soft hand", soft_hand::run),
-        ("003 soft hand vision", soft_hand_vision::run),
+        ("extra robotic fingers", extra_fingers::run),
+        ("TELESAR V glove", telesar_glove::run),
+        ("InMoov knowledge base", inmoov_knowledge::run),
+        ("cable-driven soft hand", soft_hand::run),
+        ("soft hand vision", soft_hand_vision::run),
     ];
     let all = Instant::now();
     for (name, run) in systems {

@@ -1,12 +1,12 @@
 //! A first run of phalanx, from a preset to an actuator command, one step
 //! at a time:
 //!
-//! 1. a preset chain: the robotic thumb of 000_fb375101f8a70ec3.txt
+//! 1. a preset chain: the robotic thumb of the extra-fingers paper
 //!    (DH parameters of Table 1);
 //! 2. forward kinematics and the fingertip Jacobian, with its
-//!    manipulability (Eq. (20) of 003_ec059cf30876ebd3.txt);
+//!    manipulability (Eq. (20) of the soft-hand paper);
 //! 3. inverse kinematics back to a reachable fingertip position;
-//! 4. a glove mapping: the InMoov glove of 002_e7a614811c84d710.txt,
+//! 4. a glove mapping: the InMoov glove,
 //!    divider volts to servo commands that carry their unit;
 //! 5. a grasp pattern from the InMoov knowledge base driving the same
 //!    servos, finger by finger.
@@ -21,7 +21,10 @@ use phalanx::prelude::*;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 1. The robotic thumb: three revolute joints, metres and radians.
     let thumb = presets::extra_fingers::robotic_thumb();
-    println!("Robotic thumb of 000 (Table 1): {} joints", thumb.dof());
+    println!(
+        "Robotic thumb of the extra-fingers paper (Table 1): {} joints",
+        thumb.dof()
+    );
 
     // 2. Where is the fingertip, and how freely can it move there?
     let q = [0.2, 0.6, 0.9];
@@ -50,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut glove = presets::inmoov::mapping();
     let mut commands = [Command::default(); 5];
     glove.apply(&[0.49, 0.44, 0.51, 0.62, 0.30], &mut commands)?;
-    println!("\nInMoov glove of 002, one frame:");
+    println!("\nInMoov glove, one frame:");
     for finger in Finger::ALL {
         if let Some(k) = glove.finger_output(finger) {
             let c = commands[k];

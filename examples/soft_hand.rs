@@ -1,4 +1,4 @@
-//! The cable-driven soft hand of 003_ec059cf30876ebd3.txt on its own
+//! The cable-driven soft hand on its own
 //! parameters (Tables I-III): kinematics of the adjusted and plain models,
 //! the manipulability statements of section III-D and its workspace map
 //! (Fig. 8), IK to a target, motor torques for a pinch, the size-bin grasp

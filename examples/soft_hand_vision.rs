@@ -1,4 +1,4 @@
-//! The soft hand's vision pipeline of 003_ec059cf30876ebd3.txt (section
+//! The soft hand's vision pipeline of the soft-hand paper (section
 //! IV-B/C) on a synthetic table top: hand–eye calibration, two depth views
 //! merged by features, RANSAC and ICP, table removal, DBSCAN, a box per
 //! object and the grasp (mode, size bin, motor input) each box calls for.

@@ -1,4 +1,4 @@
-//! TELESAR V's glove-to-hand mapping (001_7bacaab08d08830a.txt) end to end
+//! TELESAR V's glove-to-hand mapping end to end
 //! on a synthetic glove session: the operator opens and closes the hand
 //! (min/max calibration, Eq. (1)), holds an open hand and the OK sign
 //! (the two poses that fix A and B of Eq. (4)), then moves freely; the

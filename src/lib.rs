@@ -13,8 +13,8 @@
 //! | [`kinematics`] | `phalanx-kinematics` | serial chains (DH, URDF, Jacobians, IK) and the soft finger and hand (adjusted pseudo-rigid model, IK, statics, manipulability) |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
 //! | [`control`] | `phalanx-control` | position hold, slip detection and compensation, PID, rate limiting, multi-rate loops, visual-servo layers |
-//! | [`grasp`] | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of 002), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
-//! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of 002, Eq. 4 of 001), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
+//! | [`grasp`] | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of the InMoov thesis), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
+//! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of the InMoov thesis, Eq. 4 of the TELESAR V paper), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | [`perception`] | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
 //! | [`io`] | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
@@ -30,7 +30,7 @@
 //! ```
 //! use phalanx::prelude::*;
 //!
-//! // The robotic thumb of 000_fb375101f8a70ec3.txt, stretched out: 25 + 75 + 116 mm.
+//! // The robotic thumb of the extra-fingers paper, stretched out: 25 + 75 + 116 mm.
 //! let thumb = presets::extra_fingers::robotic_thumb();
 //! let tip = thumb.fk(&[0.0; 3])?.translation.vector;
 //! assert!((tip.x - 0.216).abs() < 1e-12);

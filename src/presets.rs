@@ -7,12 +7,12 @@
 //!
 //! | module | paper | system |
 //! | --- | --- | --- |
-//! | [`extra_fingers`] | 000_fb375101f8a70ec3.txt | extra robotic fingers on a flex glove |
-//! | [`telesar`] | 001_7bacaab08d08830a.txt | TELESAR V glove-to-hand mapping |
-//! | [`inmoov`] | 002_e7a614811c84d710.txt | InMoov hand, glove and grasp knowledge base |
-//! | [`soft_hand`] | 003_ec059cf30876ebd3.txt | cable-driven soft hand |
+//! | [`extra_fingers`] | The extra-fingers paper | extra robotic fingers on a flex glove |
+//! | [`telesar`] | The TELESAR V paper | TELESAR V glove-to-hand mapping |
+//! | [`inmoov`] | The InMoov thesis | InMoov hand, glove and grasp knowledge base |
+//! | [`soft_hand`] | The soft-hand paper | cable-driven soft hand |
 
-/// The extra robotic fingers of 000_fb375101f8a70ec3.txt: DH chains of
+/// The extra robotic fingers: DH chains of
 /// Table 1, the three-flex glove, the learned servo mapping around a
 /// trained network, and the position hold of Table 4.
 pub mod extra_fingers {
@@ -67,7 +67,7 @@ pub mod extra_fingers {
     /// grasp).
     pub type TrialRow = (&'static str, [u8; 4]);
 
-    /// Table 6 of 000: bimanual tasks (and the egg of the haptic test),
+    /// Table 6 of the extra-fingers paper: bimanual tasks (and the egg of the haptic test),
     /// eight trials each. Experimental counts: nothing in the model
     /// predicts them; they are here so reports can cite them exactly.
     pub const TABLE_6: [TrialRow; 11] = [
@@ -88,7 +88,7 @@ pub mod extra_fingers {
     pub const TRIALS: u8 = 8;
 
     /// The heaviest object the extra fingers hold gripped from the sides
-    /// before it slips, section 4 of 000 (they "cannot be applied to lift an
+    /// before it slips, section 4 of the extra-fingers paper (they "cannot be applied to lift an
     /// object weighing more than 400 g" gripped from the right and left), kg.
     pub const SIDE_GRIP_MAX_KG: f64 = 0.4;
 
@@ -112,7 +112,7 @@ pub mod extra_fingers {
     }
 }
 
-/// TELESAR V, 001_7bacaab08d08830a.txt: the 5DT-14 glove, the joint limits
+/// TELESAR V: the 5DT-14 glove, the joint limits
 /// of Table 1, the arcsin mapping with the 0.7 coupling, and the coupled
 /// planar finger with its closed-form IK.
 pub mod telesar {
@@ -125,7 +125,7 @@ pub mod telesar {
     };
 
     /// The first joint of each finger (and the thumb's and the spread's
-    /// base joints), which section 3.2 of 001 gives "the highest limiting
+    /// base joints), which section 3.2 of the TELESAR V paper gives "the highest limiting
     /// torque"; every other joint gets "much less".
     pub const FIRST_JOINTS: [&str; 6] = ["J1", "J8", "J11", "J12", "J14", "J16"];
 
@@ -152,7 +152,7 @@ pub mod telesar {
     pub use phalanx_sensors::presets::telesar::{CHANNELS, glove};
 }
 
-/// The InMoov hand of 002_e7a614811c84d710.txt: the five-flex glove and its
+/// The InMoov hand: the five-flex glove and its
 /// bounds (Tables 3.1, 3.3), the servo limits and pulses (Table 3.1,
 /// Eq. (3.4)), the tendon tables (Table 2.1), the glove mapping
 /// (Eq. (3.5)), and the knowledge base of Appendix C with the tolerances of
@@ -196,7 +196,7 @@ pub mod inmoov {
     }
 }
 
-/// The cable-driven soft hand of 003_ec059cf30876ebd3.txt: finger, thumb
+/// The cable-driven soft hand: finger, thumb
 /// and hand (Tables I-III), and the controllers of section IV clamped to
 /// the motor ranges the kinematics gives.
 pub mod soft_hand {
@@ -297,7 +297,7 @@ mod tests {
 
     #[test]
     fn telesar_glove_and_kinematics_read_the_coupling_one_way() {
-        // Section 3.3 of 001: knuckle −40..85°, middle joint 0..112°, the
+        // Section 3.3 of the TELESAR V paper: knuckle −40..85°, middle joint 0..112°, the
         // third joint at 0.7 of the middle one, in both crates.
         let finger = telesar::finger();
         let [mcp, pip] = finger.limits();

@@ -1,5 +1,5 @@
 //! A grasp prediction of the InMoov knowledge base (Appendix C of
-//! 002_e7a614811c84d710.txt, index first) driven through the glove
+//! the InMoov thesis, index first) driven through the glove
 //! mapping's servo outputs (thumb first): every finger's servo receives
 //! that finger's angle, whatever order each side lists its fingers in.
 

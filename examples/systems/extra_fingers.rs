@@ -17,7 +17,7 @@ fn bend(t: f64) -> f64 {
 
 /// A synthetic FSR in the shape of common datasheets, `R = 100 kΩ / F^0.9`
 /// (F in newtons), in a 10 kΩ divider on 5 V, read by the Mega's 10-bit
-/// ADC. Fig. 9 of 000 is an image: its points are not in the text.
+/// ADC. Fig. 9 of the extra-fingers paper is an image: its points are not in the text.
 fn fsr_counts(newtons: f64) -> Result<f64, Error> {
     let ohms = 1e5 / newtons.max(0.01).powf(0.9);
     let divider =
@@ -56,7 +56,7 @@ fn fsr_worst_error_g(fsr: &phalanx::sensors::FsrCalibration) -> Result<f64, Erro
 
 /// Runs the system end to end, plots into `options.out`.
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
-    println!("## Extra robotic fingers (000)\n");
+    println!("## Extra robotic fingers\n");
     // The network of Table 2: 2-5-6, linear (purelin) transfer functions,
     // Levenberg–Marquardt, 70/15/15. Purelin layers compose to one affine
     // map, so this net is x ↦ A·x + b however many neurons it has; a
@@ -158,7 +158,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         for (series, v) in servos.iter_mut().zip(targets) {
             series.push((t, v.0));
         }
-        // Servo 90° is the straight finger (the offset block of 000).
+        // Servo 90° is the straight finger (the offset block of the extra-fingers paper).
         let q = |a: &[Deg]| {
             a.iter()
                 .map(|d| (d.0 - 90.0).to_radians())

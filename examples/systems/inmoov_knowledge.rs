@@ -24,7 +24,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     let kb = inmoov::knowledge_base();
     let tolerances = inmoov::tolerances();
     println!(
-        "## InMoov knowledge base (002, Appendix C): {} records\n",
+        "## InMoov knowledge base (Appendix C of the InMoov thesis): {} records\n",
         kb.len()
     );
     let lm = LevenbergMarquardt::default();
@@ -205,7 +205,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     mse_curves(options, &kb)?;
 
-    println!("\n### Soft hand (003): size bins and the GRASP taxonomy\n");
+    println!("\n### Soft hand: size bins and the GRASP taxonomy\n");
     for mode in [GraspMode::Power, GraspMode::Pinch] {
         let bins = SizeBins::soft_hand(mode, [1, 2, 3, 4, 5])?;
         let edges: Vec<String> = bins.edges().iter().map(|e| format!("{e:.1}")).collect();
@@ -277,7 +277,7 @@ fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
         options,
         "inmoov_mse_hidden.svg",
         &Chart {
-            title: "MSE vs hidden neurons, 1000 iterations (Fig. 4.10 of 002)",
+            title: "MSE vs hidden neurons, 1000 iterations (Fig. 4.10 of the InMoov thesis)",
             x_label: "hidden neurons",
             y_label: "MSE (deg^2 per angle)",
             series: vec![
@@ -319,7 +319,7 @@ fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
         lm_record.best().train,
         lm_record.best_epoch
     );
-    // The stop rules of the LabVIEW front panel (Appendix A of 002): minimum
+    // The stop rules of the LabVIEW front panel (Appendix A of the InMoov thesis): minimum
     // MSE 1e-5, minimum change 1e-8, minimum step 1e-8, 1000 iterations.
     let rules = phalanx::learn::StopRules::labview();
     let lv_lm =
@@ -342,7 +342,7 @@ fn mse_curves(options: &Options, kb: &KnowledgeBase) -> Result<(), Error> {
         options,
         "inmoov_mse_iterations.svg",
         &Chart {
-            title: "MSE vs iterations, 24 hidden neurons (Fig. 4.11 of 002)",
+            title: "MSE vs iterations, 24 hidden neurons (Fig. 4.11 of the InMoov thesis)",
             x_label: "log10(iterations)",
             y_label: "MSE (deg^2 per angle)",
             series: vec![

@@ -73,7 +73,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         options,
         "soft_hand_manipulability.svg",
         &Chart {
-            title: "Manipulability of one finger at zero abduction (Fig. 8(a) of 003)",
+            title: "Manipulability of one finger at zero abduction (Fig. 8(a) of the soft-hand paper)",
             x_label: "joint angle q = q_a = q_b = q_c (deg)",
             y_label: "w (1e-4 m^3/rad^3)",
             series: profiles,
@@ -101,7 +101,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         options,
         "soft_hand_workspace.svg",
         &Chart {
-            title: "Fingertip workspace by normalised manipulability (Fig. 8(b) of 003)",
+            title: "Fingertip workspace by normalised manipulability (Fig. 8(b) of the soft-hand paper)",
             x_label: "y (mm)",
             y_label: "z (mm)",
             series: vec![
@@ -211,7 +211,7 @@ fn hand_workspace(
         options,
         "soft_hand_hand_workspace.svg",
         &Chart {
-            title: "Soft hand workspace by normalised manipulability (Fig. 8(c) of 003)",
+            title: "Soft hand workspace by normalised manipulability (Fig. 8(c) of the soft-hand paper)",
             x_label: "x, towards the thumb (mm)",
             y_label: "z, out of the palm (mm)",
             series: vec![
@@ -335,7 +335,7 @@ fn filling(options: &Options) -> Result<(), Error> {
         options,
         "soft_hand_slip_drop.svg",
         &Chart {
-            title: "Marker drop along gravity while filling (like Fig. 16(c) of 003)",
+            title: "Marker drop along gravity while filling (like Fig. 16(c) of the soft-hand paper)",
             x_label: "time (s)",
             y_label: "marker drop (mm)",
             series: vec![
@@ -355,7 +355,7 @@ fn filling(options: &Options) -> Result<(), Error> {
         options,
         "soft_hand_slip_motors.svg",
         &Chart {
-            title: "Bend motors raised by k_s |dx| on each slip (Eq. (25) of 003)",
+            title: "Bend motors raised by k_s |dx| on each slip (Eq. (25) of the soft-hand paper)",
             x_label: "time (s)",
             y_label: "bend motor angle (deg)",
             series: vec![

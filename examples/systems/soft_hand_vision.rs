@@ -1,6 +1,6 @@
 //! soft hand vision: the body of the `soft_hand_vision` example and of
 //! `paper_systems`. The pipeline of section IV-B/C of
-//! 003_ec059cf30876ebd3.txt on a synthetic table top: hand–eye calibration
+//! the soft-hand paper on a synthetic table top: hand–eye calibration
 //! of the in-hand camera (Eq. 21), two views placed by Eq. (22), merged
 //! by features and RANSAC then ICP (Eq. 23), the table removed by RANSAC,
 //! objects segmented by DBSCAN (ε = 0.025 m, 225 points), a box per
@@ -65,9 +65,9 @@ fn true_box(shape: &Shape, pose: &Isometry3<f64>) -> Obb {
 
 /// Runs the pipeline, plots into `options.out`.
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
-    println!("## Soft hand vision (003, section IV-B/C)\n");
+    println!("## Soft hand vision (section IV-B/C of the soft-hand paper)\n");
     let started = Instant::now();
-    let scene = Scene::table_top_003();
+    let scene = Scene::table_top();
     let mut draws = Draws(2026);
 
     // 1. Hand–eye calibration of the in-hand camera (Eq. 21): twenty flange
@@ -168,7 +168,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     // 4. The pipeline (`TableTopPipeline`): tables made to coincide,
     // object-only point-to-plane ICP coarse to fine, checked on the
-    // objects; the table removed by RANSAC; DBSCAN with 003's parameters;
+    // objects; the table removed by RANSAC; DBSCAN with the soft-hand paper's parameters;
     // a box per cluster standing on the table.
     let t = Instant::now();
     let found = TableTopPipeline::default().run(
@@ -326,7 +326,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         options,
         "soft_hand_vision_segments.svg",
         &Chart {
-            title: "Segments and boxes, top view (section IV-B of 003)",
+            title: "Segments and boxes, top view (section IV-B of the soft-hand paper)",
             x_label: "x (mm)",
             y_label: "y (mm)",
             series,

@@ -22,7 +22,7 @@ fn volts(theta: f64, beta: f64) -> f64 {
 
 /// Runs the system end to end, plots into `options.out`.
 pub(crate) fn run(options: &Options) -> Result<(), Error> {
-    println!("## TELESAR V glove (001)\n");
+    println!("## TELESAR V glove\n");
     let beta = 1.35; // rad: the finger's sensor saturates near 121°
     let mut noise = Noise::new(11);
     let frame_for = |theta: f64, noise: &mut Noise| -> Vec<f64> {
@@ -105,7 +105,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         options,
         "telesar_fig9.svg",
         &Chart {
-            title: "Normalised glove bend vs joint angle (Fig. 9 of 001)",
+            title: "Normalised glove bend vs joint angle (Fig. 9 of the TELESAR V paper)",
             x_label: "normalised bend (0..1)",
             y_label: "J7 angle (deg)",
             series: vec![
@@ -197,7 +197,7 @@ fn thumb(options: &Options, mut hand: HandMapping) -> Result<(), Error> {
         1e3 * tip.y,
         1e3 * tip.z
     );
-    // Which fingertips can the thumb meet? (Section 4.1 of 001: index,
+    // Which fingertips can the thumb meet? (Section 4.1 of the TELESAR V paper: index,
     // middle and ring, not the little finger.)
     let mut reach = vec![];
     for finger in [Finger::Index, Finger::Middle, Finger::Ring, Finger::Little] {
@@ -343,7 +343,7 @@ fn torque_limiting(options: &Options) -> Result<(), Error> {
             y_label: "contact force (N)",
             series: vec![
                 Series {
-                    name: "position-based caps (001, 3.2)",
+                    name: "position-based caps (3.2 of the TELESAR V paper)",
                     points: ff_force,
                 },
                 Series {
@@ -367,7 +367,7 @@ fn torque_limiting(options: &Options) -> Result<(), Error> {
             y_label: "middle joint (deg)",
             series: vec![
                 Series {
-                    name: "weak outer caps (001)",
+                    name: "weak outer caps (the TELESAR V paper)",
                     points: ff_middle,
                 },
                 Series {

@@ -1,7 +1,7 @@
 //! Every subcommand of `phalanx` as a user runs it, with its error paths:
-//! status, stdout and stderr. Expected numbers come from the papers
-//! (Table 1 of 000, Eq. (1) and (4) of 001) or from the data the test
-//! writes, not from the code under test.
+//! status, stdout and stderr. Expected numbers come from the papers (Table 1 of
+//! the extra-fingers paper, Eq. (1) and (4) of the TELESAR V paper) or from the
+//! data the test writes, not from the code under test.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -120,7 +120,8 @@ fn map_replays_a_session_as_json_lines_inside_the_servo_ranges() {
         .collect();
     assert_eq!(lines.len(), 121, "a line per frame and the summary");
     assert_eq!(lines[120]["summary"]["frames"], 120);
-    // Table 3.1 of 002: 0 to 90° thumb, 130° index; Eq. (3.4): 500 µs + 1500 µs per 180°.
+    // Table 3.1 of the InMoov thesis: 0 to 90° thumb, 130° index; Eq. (3.4):
+    // 500 µs + 1500 µs per 180°.
     let mut index_max: f64 = 0.0;
     for l in &lines[..120] {
         let thumb = l["deg"]["thumb servo"].as_f64().unwrap();
@@ -205,7 +206,7 @@ fn map_takes_the_glove_format_on_the_command_line() {
     ]));
     assert!(ok, "{err}");
     let first: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
-    // Half of 0-4095 is half of the index's 130° (Table 3.1 of 002).
+    // Half of 0-4095 is half of the index's 130° (Table 3.1 of the InMoov thesis).
     assert!(
         (first["deg"]["index servo"].as_f64().unwrap() - 65.0).abs() < 1e-9,
         "{first}"
@@ -539,7 +540,7 @@ fn calibrate_fits_the_telesar_ok_sign() {
     const CHANNELS: [&str; 14] = phalanx::sensors::presets::telesar::CHANNELS;
     let d = dir("calibrate-telesar");
     let (s, out_file) = (d.join("s.csv"), d.join("telesar.json"));
-    // 0-5.3 s: every sensor sweeps 1.0-2.4 V (section 2.1 of 001); then
+    // 0-5.3 s: every sensor sweeps 1.0-2.4 V (section 2.1 of the TELESAR V paper); then
     // 1.5 s open hand (1.0 V), then 1.5 s OK sign, the index middle
     // sensor at 1.7 V: a normalised 0.5 by Eq. (1).
     session(&s, &CHANNELS, 415, |t, c| {
@@ -796,7 +797,7 @@ fn kb_exports_adds_predicts_and_reports_leave_one_out() {
 
 #[test]
 fn fk_and_ik_of_the_robotic_thumb() {
-    // Table 1 of 000: links of 25, 75 and 116 mm; stretched out, the tip
+    // Table 1 of the extra-fingers paper: links of 25, 75 and 116 mm; stretched out, the tip
     // is 0.216 m along x.
     let (ok, out, err) =
         run(phalanx().args(["fk", "--preset", "robotic-thumb", "--q", "0,0,0", "--json"]));

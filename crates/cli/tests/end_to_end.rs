@@ -2,7 +2,7 @@
 //! glove on one pair and a servo board on another, and runs `phalanx map`
 //! between them as a user would. The board checks every frame it receives
 //! against its servos' limits, worked out here from Table 3.1 and
-//! Eq. (3.4) of 002_e7a614811c84d710.txt rather than from the code under
+//! Eq. (3.4) of the InMoov thesis rather than from the code under
 //! test.
 
 #![cfg(unix)]

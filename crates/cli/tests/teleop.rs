@@ -131,7 +131,7 @@ fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
         .position(|s| *s == "Ramping")
         .expect("never went safe after the kill");
     assert!(states[engaged..engaged + ramping].contains(&"Holding"));
-    // Table 3.1 of 002: every servo between 0 and 130°; the safe pose 0°.
+    // Table 3.1 of the InMoov thesis: every servo between 0 and 130°; the safe pose 0°.
     for l in &lines {
         for v in l["rad"].as_array().unwrap() {
             let v = v.as_f64().unwrap();

@@ -1,4 +1,4 @@
-//! Calibrating a glove for a hand, as 001_7bacaab08d08830a.txt does it:
+//! Calibrating a glove for a hand, as the TELESAR V paper does it:
 //! the min/max session of Eq. (1) (open hand and fist, then confirm or
 //! redo), then the OK-sign fit of the arcsin model (section 3.3).
 //!
@@ -199,7 +199,7 @@ impl PoseRecorder {
     }
 }
 
-/// Fits A and B of Eq. (4) of 001 for each `(output, degrees)` of the OK
+/// Fits A and B of Eq. (4) of the TELESAR V paper for each `(output, degrees)` of the OK
 /// sign, from the open pose (0°) and the OK sign; sets the arcsin models
 /// (keeping their out-of-range policies) and returns `(output, A, B)`.
 ///
@@ -315,7 +315,7 @@ pub struct FlowView {
     pub fits: Vec<(String, f64, f64)>,
 }
 
-/// The calibration of 001 as a state machine: [`Action`]s from the page
+/// The calibration of the TELESAR V paper as a state machine: [`Action`]s from the page
 /// move it, glove frames feed it, and at [`Step::Done`] it holds the
 /// calibrated mapping. Memory is constant whatever the number of frames.
 #[derive(Debug, Clone)]

@@ -1,4 +1,4 @@
-//! The front panel of 002_e7a614811c84d710.txt as a state: three control
+//! The front panel of the InMoov thesis as a state: three control
 //! modes, a rate-limited hand-over between them, an emergency stop, the
 //! calibration flow and the profiles, all deciding one set of commands
 //! that never leaves the hand's limits.
@@ -20,7 +20,7 @@ pub enum Mode {
     Manual,
     /// The calibrated glove mapping.
     Glove,
-    /// The knowledge base's grasp for a chosen object (002's trained
+    /// The knowledge base's grasp for a chosen object (the InMoov thesis's trained
     /// grasp knowledge).
     Network,
 }

@@ -1,6 +1,6 @@
 //! The live hand console of phalanx: the front panel of
-//! 002_e7a614811c84d710.txt (manual, glove and network modes) with the
-//! calibration of 001_7bacaab08d08830a.txt, as state that a server drives
+//! the InMoov thesis (manual, glove and network modes) with the
+//! calibration of the TELESAR V paper, as state that a server drives
 //! and a page shows.
 //!
 //! | item | what |

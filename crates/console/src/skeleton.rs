@@ -1,5 +1,5 @@
 //! The hand the page draws in 3-D: each finger a planar chain of TELESAR
-//! V's finger (`CoupledPlanarFinger::telesar`, 001_7bacaab08d08830a.txt),
+//! V's finger (`CoupledPlanarFinger::telesar`, the TELESAR V paper),
 //! its bases across the palm from the same preset, bent by the commands.
 //!
 //! A finger bends by the mean fraction of its outputs' electrical ranges

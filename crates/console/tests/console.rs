@@ -1,6 +1,6 @@
 //! The console's promises: commands inside the limits whatever the page
 //! sends, no jump on a hand-over, an emergency stop that holds, strict
-//! messages, the calibration flow of 001 and profiles that round-trip.
+//! messages, the calibration flow of the TELESAR V paper and profiles that round-trip.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 

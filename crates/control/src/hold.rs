@@ -1,5 +1,5 @@
 //! Position hold of the extra robotic fingers, Table 4 of
-//! 000_fb375101f8a70ec3.txt: the servos freeze while the wearer bends the
+//! the extra-fingers paper: the servos freeze while the wearer bends the
 //! middle finger fully or either fingertip presses hard enough.
 
 use crate::error::Result;
@@ -9,8 +9,8 @@ use phalanx_math::{Clamp, Deg, Limits, check};
 ///
 /// | setting | default | unit | source |
 /// | --- | --- | --- | --- |
-/// | `flex_threshold` | 115 | ADC counts (inverted, processed x3) | section 3.2 of 000 |
-/// | `force_threshold` | 9.3 | N, per fingertip FSR | section 3.2 of 000 |
+/// | `flex_threshold` | 115 | ADC counts (inverted, processed x3) | section 3.2 of the extra-fingers paper |
+/// | `force_threshold` | 9.3 | N, per fingertip FSR | section 3.2 of the extra-fingers paper |
 /// | `flex_release`, `force_release` | none | as above | hysteresis; not in the paper |
 ///
 /// Table 4 is an OR of the three comparisons: of its eight rows, only

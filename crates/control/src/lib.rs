@@ -2,12 +2,12 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`PositionHold`], [`HoldGate`] | freeze the servos on a bent middle finger or a firm fingertip | Table 4 of 000_fb375101f8a70ec3.txt |
-//! | [`SlipDetector`], [`SlipCompensator`] | marker displacement over `Δt` above a threshold; motors close by `k_s·|Δx|` | Eq. (24)-(25) of 003_ec059cf30876ebd3.txt |
-//! | [`Pid`], [`PidGains`] | anti-windup, filtered derivative on the measurement, output limits | section IV-E of 003 |
-//! | [`RateLimiter`], [`MultiRate`] | slew limiting; 50 Hz sensing with a 20 Hz network | section 3.1 of 000 |
-//! | [`TorqueLimiter`], [`ContactFinger`] | position-based feed-forward torque caps per joint; a finger-and-object contact toy showing the stalled fingertip and the emerging pinch | section 3.2 of 001_7bacaab08d08830a.txt |
-//! | [`VisualServo`], [`Primitive`], [`InHandObject`] | pose error → finger primitives → per-primitive PID; a toy in-hand model to test it | section IV-E of 003 |
+//! | [`PositionHold`], [`HoldGate`] | freeze the servos on a bent middle finger or a firm fingertip | Table 4 of the extra-fingers paper |
+//! | [`SlipDetector`], [`SlipCompensator`] | marker displacement over `Δt` above a threshold; motors close by `k_s·|Δx|` | Eq. (24)-(25) of the soft-hand paper |
+//! | [`Pid`], [`PidGains`] | anti-windup, filtered derivative on the measurement, output limits | section IV-E of the soft-hand paper |
+//! | [`RateLimiter`], [`MultiRate`] | slew limiting; 50 Hz sensing with a 20 Hz network | section 3.1 of the extra-fingers paper |
+//! | [`TorqueLimiter`], [`ContactFinger`] | position-based feed-forward torque caps per joint; a finger-and-object contact toy showing the stalled fingertip and the emerging pinch | section 3.2 of the TELESAR V paper |
+//! | [`VisualServo`], [`Primitive`], [`InHandObject`] | pose error → finger primitives → per-primitive PID; a toy in-hand model to test it | section IV-E of the soft-hand paper |
 //!
 //! Units: SI at every boundary (rad, m, N, s), except the ADC counts of the
 //! position hold's flex channel; the soft hand's motor angles and limits

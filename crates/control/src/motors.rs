@@ -1,4 +1,4 @@
-//! The motors of the soft hand of 003_ec059cf30876ebd3.txt, finger by
+//! The motors of the soft hand, finger by
 //! finger: each finger has a bend motor (the flexion cable) and a lateral
 //! motor (the abduction cable), so a hand's motors are a
 //! `Hand<FingerMotors<T>>` and cannot be listed in the wrong order.
@@ -43,7 +43,7 @@ pub type HandMotors<T> = Hand<FingerMotors<T>>;
 /// angle, never by a limit: a NaN clamped naively lands on the lower limit,
 /// which for a lateral motor is full deflection. Before any angle has been
 /// committed, the last safe angle is the one nearest 0 rad within the
-/// limits (the straight, centred finger of the soft hand of 003).
+/// limits (the straight, centred finger of the soft hand).
 ///
 /// ```
 /// use phalanx_control::{FingerMotors, MotorGuard};

@@ -33,7 +33,7 @@ pub struct PidGains {
 }
 
 impl PidGains {
-    /// The visual servo of 003_ec059cf30876ebd3.txt (section IV-E, Fig. 18):
+    /// The visual servo of the soft-hand paper (section IV-E, Fig. 18):
     /// `K_P = 0.3`, `K_I = 0.008`, `K_D = 0.05`, output limited to ±1 (a
     /// normalised motor increment; scale to the motor), derivative
     /// filtered over 0.1 s.
@@ -261,7 +261,7 @@ impl RateLimiter {
 }
 
 /// A loop with a fast and a slow stage: sensing every tick, the slow stage
-/// (a network, in 000) on the ticks a [`RateDivider`] picks, its last
+/// (a network, in the extra-fingers paper) on the ticks a [`RateDivider`] picks, its last
 /// result held in between.
 ///
 /// ```

@@ -1,5 +1,5 @@
 //! Vision-based slip detection and compensation, Eq. (24)-(25) of
-//! 003_ec059cf30876ebd3.txt: a marker on the object is tracked along
+//! the soft-hand paper: a marker on the object is tracked along
 //! gravity; a slip is a move of more than `THRES` within one sampling
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
@@ -12,8 +12,8 @@ use phalanx_math::{Finger, Hand, Limits, Rad};
 ///
 /// | setting | default | unit | source |
 /// | --- | --- | --- | --- |
-/// | `threshold` | 0.18e-3 | m | section IV-D of 003 (0.18 mm) |
-/// | `interval` | 0.2 | s | section IV-D of 003 |
+/// | `threshold` | 0.18e-3 | m | section IV-D of the soft-hand paper (0.18 mm) |
+/// | `interval` | 0.2 | s | section IV-D of the soft-hand paper |
 ///
 /// ```
 /// use phalanx_control::SlipDetector;
@@ -77,7 +77,7 @@ impl SlipDetector {
         })
     }
 
-    /// 0.18 mm within 0.2 s, the water-filling experiment of 003.
+    /// 0.18 mm within 0.2 s, the water-filling experiment of the soft-hand paper.
     pub fn soft_hand() -> Self {
         Self {
             threshold: 0.18e-3,
@@ -199,7 +199,7 @@ impl SlipCompensator {
         }
     }
 
-    /// The soft hand of 003 within its motor `limits`. `k_s` = 7.75
+    /// The soft hand within its motor `limits`. `k_s` = 7.75
     /// (thumb) and 9.46 (fingers), read as degrees of motor per millimetre
     /// of slip (the paper gives no unit; its Fig. 16 plots motor angles in
     /// degrees and displacement in mm). The paper compensates by closing

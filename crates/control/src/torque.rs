@@ -1,5 +1,5 @@
 //! Position-based feed-forward torque limiting, section 3.2 of
-//! 001_7bacaab08d08830a.txt, and a small finger-and-object contact model
+//! the TELESAR V paper, and a small finger-and-object contact model
 //! to see what it does.
 //!
 //! TELESAR V had no current feedback at the PC, so each motor's current
@@ -176,7 +176,7 @@ impl Obstacle {
 }
 
 /// A planar finger of two driven joints and a coupled third (the TELESAR
-/// finger of Eq. (2)-(3) of 001), with joint inertia and viscous friction,
+/// finger of Eq. (2)-(3) of the TELESAR V paper), with joint inertia and viscous friction,
 /// mechanical stops, and a frictionless penalty contact at the tip against
 /// one [`Obstacle`]. A toy for the tests and the example, not a model of
 /// the real hand's dynamics.

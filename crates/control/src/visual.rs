@@ -1,4 +1,4 @@
-//! The hierarchical visual servo of 003_ec059cf30876ebd3.txt, section IV-E:
+//! The hierarchical visual servo of the soft-hand paper, section IV-E:
 //! the vision layer measures the object's pose (an ArUco marker); the
 //! tactical layer turns each pose error into a finger motion primitive;
 //! the execution layer runs one PID per primitive and moves the motors.
@@ -12,7 +12,7 @@ use crate::pid::{Pid, PidGains};
 use phalanx_math::check;
 use phalanx_math::{Finger, Hand, Limits, Rad};
 
-/// The six in-hand manipulations of Fig. 14 of 003, each with the finger
+/// The six in-hand manipulations of Fig. 14 of the soft-hand paper, each with the finger
 /// motion section IV-D gives it. "Thumb" and "fingers" are the thumb and
 /// the four opposing fingers; bend is flexion/extension (F/E), lateral is
 /// ad/abduction (AD/AB).
@@ -47,7 +47,7 @@ impl Primitive {
         Primitive::RotateZ,
     ];
 
-    /// The three the paper servoes (Fig. 17 of 003), chosen there for
+    /// The three the paper servoes (Fig. 17 of the soft-hand paper), chosen there for
     /// their "minimal coupling with motions in other directions".
     pub const SERVOED: [Primitive; 3] = [
         Primitive::RotateZ,
@@ -83,7 +83,7 @@ impl Primitive {
 }
 
 /// An object pose relative to its grasp: translations in m, rotations in
-/// rad, the axes of Fig. 14 of 003 (z toward the palm).
+/// rad, the axes of Fig. 14 of the soft-hand paper (z toward the palm).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ObjectPose {
     /// Translation along x, m.
@@ -119,7 +119,7 @@ impl ObjectPose {
 /// | setting | default | unit | meaning |
 /// | --- | --- | --- | --- |
 /// | primitives | [`Primitive::SERVOED`] | | the pose components servoed, one PID each |
-/// | gains | `K_P` 0.3, `K_I` 0.008, `K_D` 0.05 (Fig. 18 of 003) | per unit of scaled error | shared by every primitive |
+/// | gains | `K_P` 0.3, `K_I` 0.008, `K_D` 0.05 (Fig. 18 of the soft-hand paper) | per unit of scaled error | shared by every primitive |
 /// | `error_scale` | 1/deg for rotations, 1/mm for translations | 1 / unit | pose error → PID input (the paper tunes on degrees and millimetres) |
 /// | `max_step` | 0.02 | rad per update | motor increment at PID output ±1 |
 /// | `motor_limits` | from the kinematic presets | rad | motors never leave them |
@@ -178,7 +178,7 @@ impl VisualServo {
         })
     }
 
-    /// The controller of 003 within the motor limits of
+    /// The controller of the soft-hand paper within the motor limits of
     /// [`crate::SlipCompensator::soft_hand`]: the primitives of Fig. 17.
     ///
     /// # Errors
@@ -307,7 +307,7 @@ fn independent(basis: &mut Vec<[f64; 10]>, p: Primitive) -> bool {
 /// object's pose follows the motors' departure from the grasp pose through
 /// a first-order lag. Not from the paper, which servoes a real box; its
 /// constants are chosen so that the paper's ranges (Fig. 14 and 17 of
-/// 003: ±20° about z and x, tens of mm along x and y, a few mm along z)
+/// the soft-hand paper: ±20° about z and x, tens of mm along x and y, a few mm along z)
 /// lie within the motor limits.
 ///
 /// With `l` the lateral and `b` the bend motors' departure from the grasp,

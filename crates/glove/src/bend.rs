@@ -1,22 +1,22 @@
 //! Bend models: from a glove reading to an angle.
 //!
-//! - [`LinearBend`], Eq. (3.5) of 002_e7a614811c84d710.txt: volts between
+//! - [`LinearBend`], Eq. (3.5) of the InMoov thesis: volts between
 //!   a flat and a fully bent bound, linearly onto `0..final` degrees of
 //!   servo, clamped at both ends;
-//! - [`ArcsinBend`], Eq. (4) of 001_7bacaab08d08830a.txt:
+//! - [`ArcsinBend`], Eq. (4) of the TELESAR V paper:
 //!   `bend = A + asin(n) · B` of a normalised reading `n ∈ [0, 1]`, with
 //!   `A` and `B` fitted from calibration poses.
 
 use crate::error::{Error, Result};
 use phalanx_math::check;
 
-/// Eq. (3.5) of 002: `angle = (U − v) / (U − L) · final`, clamped to
+/// Eq. (3.5) of the InMoov thesis: `angle = (U − v) / (U − L) · final`, clamped to
 /// `[0, final]` (the conditional flow of its Fig. 3.12), where `U` is the
 /// reading flat and `L` fully bent. Either may be the larger.
 ///
 /// ```
 /// use phalanx_glove::LinearBend;
-/// // Thumb, Table 3.1 of 002: 0.651 V flat, 0.355 V bent, 90° final.
+/// // Thumb, Table 3.1 of the InMoov thesis: 0.651 V flat, 0.355 V bent, 90° final.
 /// let thumb = LinearBend::new(0.651, 0.355, 90.0)?;
 /// assert!((thumb.angle_deg(0.503)? - 45.0).abs() < 1e-9);
 /// assert_eq!(thumb.angle_deg(0.30)?, 90.0); // past the bent bound
@@ -134,7 +134,7 @@ pub enum InputPolicy {
     Error,
 }
 
-/// Eq. (4) of 001: `bend = A + asin(n) · B`, `n` the min/max-normalised
+/// Eq. (4) of the TELESAR V paper: `bend = A + asin(n) · B`, `n` the min/max-normalised
 /// reading of Eq. (1). Angles are in the unit of the poses it was fitted
 /// to (radians in the TELESAR preset).
 ///
@@ -227,7 +227,7 @@ impl ArcsinBend {
     }
 
     /// `A` and `B` from calibration poses `(n, angle)`: exact for two poses
-    /// (the open hand and the OK sign of section 3.3 of 001), least squares
+    /// (the open hand and the OK sign of section 3.3 of the TELESAR V paper), least squares
     /// in `(1, asin n)` for more.
     ///
     /// # Errors
@@ -290,7 +290,7 @@ mod tests {
 
     #[test]
     fn table_3_1_endpoints() {
-        // Thumb to pinky: (flat V, bent V, final °), Table 3.1 of 002.
+        // Thumb to pinky: (flat V, bent V, final °), Table 3.1 of the InMoov thesis.
         for (u, l, f) in [
             (0.651, 0.355, 90.0),
             (0.651, 0.421, 130.0),

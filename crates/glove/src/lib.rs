@@ -2,14 +2,14 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`LinearBend`] | volts → servo angle between flat and bent bounds, clamped; bounds reset at run time | Eq. (3.5), Tables 3.1-3.3 of 002_e7a614811c84d710.txt |
-//! | [`ArcsinBend`] | `A + asin(n)·B`, fitted from the open hand and the OK sign (least squares for more poses) | Eq. (4), section 3.3 of 001_7bacaab08d08830a.txt |
-//! | [`ThumbRoll`] | thumb roll from the opposition, flexion and spread sensors (our formula; the paper does not print its own) | section 2.1 of 001 |
-//! | [`ServoPwm`], [`ServoSpec`] | angle ↔ pulse width and duty cycle; direction and trim | Eq. (3.4) of 002 |
-//! | [`TendonFinger`] | one servo → three finger joints, and back where monotone | Table 2.1 of 002 |
-//! | [`LearnedMapper`] | a trained regressor run at its own rate | section 3.1 of 000_fb375101f8a70ec3.txt |
+//! | [`LinearBend`] | volts → servo angle between flat and bent bounds, clamped; bounds reset at run time | Eq. (3.5), Tables 3.1-3.3 of the InMoov thesis |
+//! | [`ArcsinBend`] | `A + asin(n)·B`, fitted from the open hand and the OK sign (least squares for more poses) | Eq. (4), section 3.3 of the TELESAR V paper |
+//! | [`ThumbRoll`] | thumb roll from the opposition, flexion and spread sensors (our formula; the paper does not print its own) | section 2.1 of the TELESAR V paper |
+//! | [`ServoPwm`], [`ServoSpec`] | angle ↔ pulse width and duty cycle; direction and trim | Eq. (3.4) of the InMoov thesis |
+//! | [`TendonFinger`] | one servo → three finger joints, and back where monotone | Table 2.1 of the InMoov thesis |
+//! | [`LearnedMapper`] | a trained regressor run at its own rate | section 3.1 of the extra-fingers paper |
 //! | [`HandMapping`] | calibration → model → coupling → offset → electrical limits → pulses, per frame, no allocation; JSON | the three systems |
-//! | [`presets`] | InMoov (002), extra fingers (000), TELESAR V (001, Table 1 limits) | |
+//! | [`presets`] | InMoov, extra fingers, TELESAR V (Table 1 limits of the TELESAR V paper) | |
 //!
 //! Units: every output has an angle unit, fixed by the [`Deg`] or [`Rad`]
 //! types it was built with, and every [`Command`] carries it, read back as

@@ -17,9 +17,9 @@ use phalanx_sensors::{GloveCalibration, RateDivider};
 pub enum BendModel {
     /// The channel value as it is.
     Identity,
-    /// Eq. (3.5) of 002_e7a614811c84d710.txt (volts → servo degrees).
+    /// Eq. (3.5) of the InMoov thesis (volts → servo degrees).
     Linear(LinearBend),
-    /// Eq. (4) of 001_7bacaab08d08830a.txt (normalised bend → joint angle).
+    /// Eq. (4) of the TELESAR V paper (normalised bend → joint angle).
     Arcsin(ArcsinBend),
 }
 
@@ -38,16 +38,16 @@ pub enum Source {
     },
     /// `ratio · master + offset` of an earlier output's final (clamped)
     /// command, read in this output's unit: the 0.7 coupling of section
-    /// 3.1 of 001.
+    /// 3.1 of the TELESAR V paper.
     Coupled(Coupling),
     /// Output `index` of the mapping's learned mapper.
     Learned {
         /// Index into the regressor's outputs.
         index: usize,
     },
-    /// A constant, for joints held still (J6 and J9 of Table 1 of 001).
+    /// A constant, for joints held still (J6 and J9 of Table 1 of the TELESAR V paper).
     Fixed(f64),
-    /// The thumb roll of four calibrated channels (section 2.1 of 001).
+    /// The thumb roll of four calibrated channels (section 2.1 of the TELESAR V paper).
     ThumbRoll(ThumbRoll),
 }
 
@@ -220,7 +220,7 @@ impl OutputSpec {
     }
 
     /// The same output with `offset` added to the source value before the
-    /// limits (the offset block of 000_fb375101f8a70ec3.txt that moves
+    /// limits (the offset block of the extra-fingers paper that moves
     /// network outputs into 0..180°), converted into the output's unit.
     ///
     /// # Errors
@@ -451,7 +451,7 @@ impl Reading {
     }
 }
 
-/// A learned mapping (000: two flex readings → six servo angles) run at its
+/// A learned mapping (the extra-fingers paper: two flex readings → six servo angles) run at its
 /// own rate: on frames the rate divider skips, the last prediction holds.
 #[derive(Debug, Clone)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -498,7 +498,7 @@ impl PartialEq for LearnedMapper {
 
 impl LearnedMapper {
     /// A mapper feeding frame channels `channels` (in order) to
-    /// `regressor`, evaluated when `rate` ticks (e.g. 50 → 20 Hz in 000).
+    /// `regressor`, evaluated when `rate` ticks (e.g. 50 → 20 Hz in the extra-fingers paper).
     ///
     /// # Errors
     ///
@@ -572,7 +572,7 @@ impl LearnedMapper {
 /// use phalanx_glove::presets;
 /// use phalanx_glove::{Command, Fault};
 /// use phalanx_math::Deg;
-/// // The InMoov glove of 002: five divider voltages, thumb to little.
+/// // The InMoov glove: five divider voltages, thumb to little.
 /// let mut hand = presets::inmoov::mapping();
 /// let mut commands = [Command::default(); 5];
 /// hand.apply(&[0.49, 0.44, f64::NAN, 0.62, 0.30], &mut commands)?;
@@ -854,7 +854,7 @@ impl HandMapping {
     /// use phalanx_glove::{presets, Command};
     /// use phalanx_math::{Deg, Finger, Hand, Order};
     /// let hand = presets::inmoov::mapping();
-    /// // C1's pattern, listed index first as Appendix C of 002 lists it.
+    /// // C1's pattern, listed index first as Appendix C of the InMoov thesis lists it.
     /// let c1 = Hand::from_order(Order::AppendixC, [53.0, 105.0, 85.0, 30.0, 70.0]).map(Deg);
     /// let mut commands = [Command::default(); 5];
     /// hand.command_fingers(&c1, &mut commands)?;

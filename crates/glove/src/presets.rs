@@ -5,7 +5,7 @@ use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpe
 use crate::servo::ServoPwm;
 use phalanx_math::{Deg, Hand, Limits, check};
 
-/// The InMoov hand of 002_e7a614811c84d710.txt: five flex voltages (in
+/// The InMoov hand: five flex voltages (in
 /// the frame order of `phalanx_sensors::presets::inmoov`, thumb first)
 /// → Eq. (3.5) with the calibrated bounds of Table 3.3 → servo degrees in
 /// `[0, final]` (Table 3.1) → 0.5–2 ms pulses (Eq. (3.4)). Safe value:
@@ -55,7 +55,7 @@ pub mod inmoov {
     }
 }
 
-/// The extra robotic fingers of 000_fb375101f8a70ec3.txt: flex channels x1
+/// The extra robotic fingers: flex channels x1
 /// (thumb) and x2 (index) → a trained 2-input, 6-output regressor run at
 /// 20 Hz of the 50 Hz frames → the offset block → 0..180° → Arduino servo
 /// pulses. x3 (middle) is read by the position hold, not by this mapping.
@@ -103,7 +103,7 @@ pub mod extra_fingers {
     }
 }
 
-/// TELESAR V, 001_7bacaab08d08830a.txt: 14 bend sensors (5DT-14, names of
+/// TELESAR V: 14 bend sensors (5DT-14, names of
 /// `phalanx_sensors::presets::telesar`, sensor 10 moved to the thumb's
 /// opposition), min/max normalised (Eq. (1)) over 1.0–2.4 V → Eq. (4) per
 /// joint → the 16 joints of Table 1 in radians, clamped to their
@@ -138,7 +138,7 @@ pub mod telesar {
     /// electrical `(negative, positive)` limits, degrees.
     pub type JointRow = (&'static str, (f64, f64), (f64, f64));
 
-    /// Table 1 of 001, degrees: (joint, mechanical, electrical). J12's
+    /// Table 1 of the TELESAR V paper, degrees: (joint, mechanical, electrical). J12's
     /// negative mechanical limit is "N/A" and is taken as its electrical 0;
     /// J6 and J9 are unused and held at 0.
     pub const JOINT_LIMITS_DEG: [JointRow; 16] = [
@@ -160,7 +160,7 @@ pub mod telesar {
         ("J16", (-45.0, 90.0), (-40.0, 85.0)),
     ];
 
-    /// The drive of each joint, Table 1 of 001 (D1–D16). Table 1 leaves J6
+    /// The drive of each joint, Table 1 of the TELESAR V paper (D1–D16). Table 1 leaves J6
     /// and J9 blank; the text names their drives ("D9 - J9, D16 - J6") and
     /// says they "were not used", so they are listed with `used = false`.
     pub const DRIVE_OF_JOINT: [(&str, &str, bool); 16] = [
@@ -205,10 +205,10 @@ pub mod telesar {
         JointInput::ThumbRoll,          // J3 ← sensors 1, 2, 3, 10
         JointInput::Sensor(1),          // J4 ← sensor 2, thumb middle
         JointInput::Sensor(0),          // J5 ← sensor 1, thumb knuckle
-        JointInput::Held,               // J6 (unused in 001)
+        JointInput::Held,               // J6 (unused in the TELESAR V paper)
         JointInput::Sensor(4),          // J7 ← index middle
         JointInput::Sensor(3),          // J8 ← index knuckle
-        JointInput::Held,               // J9 (unused in 001)
+        JointInput::Held,               // J9 (unused in the TELESAR V paper)
         JointInput::Sensor(7),          // J10 ← middle middle
         JointInput::Sensor(6),          // J11 ← middle knuckle
         JointInput::Sensor(11),         // J12 ← ring-little spread

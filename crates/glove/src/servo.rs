@@ -1,17 +1,17 @@
 //! The servo side: angle ↔ pulse width and duty cycle (Eq. (3.4) of
-//! 002_e7a614811c84d710.txt), direction, trim, and the tendon tables that
-//! relate one servo to the three joints of a finger (Table 2.1 of 002).
+//! the InMoov thesis), direction, trim, and the tendon tables that
+//! relate one servo to the three joints of a finger (Table 2.1 of the InMoov thesis).
 
 use crate::error::{Error, Result};
 use phalanx_math::check;
 use phalanx_math::{Deg, OutOfRange, Table1d};
 
 /// The pulse a hobby servo reads: `pulse_ms = m · angle_deg + C`, Eq. (3.4)
-/// of 002, over `[0, range_deg]`, repeated at `frequency_hz`.
+/// of the InMoov thesis, over `[0, range_deg]`, repeated at `frequency_hz`.
 ///
 /// | preset | pulse range | angle range | frequency | source |
 /// | --- | --- | --- | --- | --- |
-/// | [`ServoPwm::inmoov`] | 0.5–2 ms | 0–180° | 50 Hz | Eq. (3.4) of 002 |
+/// | [`ServoPwm::inmoov`] | 0.5–2 ms | 0–180° | 50 Hz | Eq. (3.4) of the InMoov thesis |
 /// | [`ServoPwm::arduino_default`] | 0.544–2.4 ms | 0–180° | 50 Hz | Arduino `Servo` library defaults |
 ///
 /// ```
@@ -93,7 +93,7 @@ impl ServoPwm {
         })
     }
 
-    /// 0.5 ms at 0° to 2 ms at 180°, 50 Hz: Eq. (3.4) of 002 (slope
+    /// 0.5 ms at 0° to 2 ms at 180°, 50 Hz: Eq. (3.4) of the InMoov thesis (slope
     /// 1.5 / 180 = 0.00833 ms/°, which the thesis rounds to 0.0083). The
     /// thesis calls this a duty cycle of "5% (0.5 ms) to 20% (2 ms)"; of a
     /// 20 ms period those pulses are 2.5 % and 10 %, which
@@ -172,7 +172,7 @@ impl ServoPwm {
     }
 }
 
-/// How one finger's joints follow its servo: Table 2.1 of 002, one
+/// How one finger's joints follow its servo: Table 2.1 of the InMoov thesis, one
 /// piecewise-linear table per joint over the servo angle (degrees in,
 /// degrees out), clamped beyond the measured range.
 ///
@@ -408,7 +408,7 @@ mod tests {
     /// A row of Table 2.1: the servo angle and the joint angles, degrees.
     type Row = (f64, &'static [f64]);
 
-    /// Table 2.1 of 002 as printed, finger by finger.
+    /// Table 2.1 of the InMoov thesis as printed, finger by finger.
     const TABLE_2_1: [(&str, &[Row]); 5] = [
         (
             "index",

@@ -1,5 +1,5 @@
 //! Thumb roll from four bend sensors, for the glove of
-//! 001_7bacaab08d08830a.txt, which computes the roll "with a numerical
+//! the TELESAR V paper, which computes the roll "with a numerical
 //! calculation combining the effect of sensors 1, 2, 3, 10" and does not
 //! print the calculation. This is ours:
 //!
@@ -73,7 +73,7 @@ const MAX_ROLL: f64 = 360.0;
 
 impl ThumbRoll {
     /// Roll from the channels `[opposition, knuckle, middle, spread]`
-    /// (frame indices of sensors 10, 1, 2 and 3 on 001's glove), reaching
+    /// (frame indices of sensors 10, 1, 2 and 3 on the TELESAR V paper's glove), reaching
     /// `max` (the output's unit) at full roll.
     ///
     /// ```

@@ -178,7 +178,7 @@ fn coupled_and_fixed_outputs_follow_their_rule_whatever_their_target() {
     let mut c = vec![Command::default(); n];
     hand.command_outputs(&vec![0.5; n], &mut c).unwrap();
     // J6 is held at 0, the index distal follows J7 by 0.7 (section 3.1
-    // of 001), J14 follows J11.
+    // of the TELESAR V paper), J14 follows J11.
     assert_eq!(c[5].rad().0, 0.0);
     assert!((c[6].rad().0 - 0.5).abs() < 1e-12);
     assert!((c[16].rad().0 - 0.35).abs() < 1e-12, "{:?}", c[16]);

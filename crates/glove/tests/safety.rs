@@ -10,7 +10,7 @@ use phalanx_learn::{Activation, Dataset, Init, Regressor};
 use phalanx_math::{AngleUnit, Deg, JsonFormat, Persist};
 use proptest::prelude::*;
 
-/// A small untrained 2 → 6 regressor over the flex ranges of 000.
+/// A small untrained 2 → 6 regressor over the flex ranges of the extra-fingers paper.
 fn regressor() -> Regressor {
     regressor_from(1)
 }
@@ -162,7 +162,7 @@ fn bad_channels_give_the_safe_value_and_a_flag() {
 #[test]
 fn table_3_2_calibration_rows() {
     // "Flat (0°) − voltage difference = fully bent (final angle)", Table 3.2
-    // of 002. Thumb, index and middle rows are consistent as printed. The
+    // of the InMoov thesis. Thumb, index and middle rows are consistent as printed. The
     // ring row prints 0.634 − 0.304 = 0.300, but 0.634 − 0.304 = 0.330,
     // the bent value of Table 3.1; the pinky row prints 0.552 − 0.252 =
     // 0.300 with the difference and the result swapped (0.552 − 0.300 =

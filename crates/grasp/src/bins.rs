@@ -1,4 +1,4 @@
-//! Size bins of the soft hand (section IV-C of 003_ec059cf30876ebd3.txt):
+//! Size bins of the soft hand (section IV-C of the soft-hand paper):
 //! the object's shortest bounding-box edge picks one of five equal bins
 //! between the hand's limits, and each bin a motor input tested to hold
 //! objects of that size.
@@ -45,7 +45,7 @@ pub struct SizeBins<T> {
 
 impl<T: Clone> SizeBins<T> {
     /// The soft hand's limits for `mode` (power 25–92 mm, pinch 15–92 mm,
-    /// Fig. 7 of 003) with one motor input per bin.
+    /// Fig. 7 of the soft-hand paper) with one motor input per bin.
     ///
     /// # Errors
     ///

@@ -21,7 +21,7 @@ pub enum Error {
 
     /// An object too wide for the hand's grasp space.
     #[error(
-        "an object {diameter_mm} mm across is outside the grasp space: its contact points need at most {extent_mm} mm (section 2.3.3 of 002)"
+        "an object {diameter_mm} mm across is outside the grasp space: its contact points need at most {extent_mm} mm (section 2.3.3 of the InMoov thesis)"
     )]
     OutsideGraspSpace {
         /// The object's diameter or width, mm.

@@ -1,12 +1,12 @@
 //! Knowledge bases of grasp records: which pattern a hand closed on which
-//! object (Appendix C of 002_e7a614811c84d710.txt).
+//! object (Appendix C of the InMoov thesis).
 
 use crate::error::{Error, Result};
 use phalanx_math::{Deg, Finger, Hand, Limits, Order, Persist};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 
-/// The feature columns of the CSV, in the order of Appendix C of 002.
+/// The feature columns of the CSV, in the order of Appendix C of the InMoov thesis.
 const FEATURE_COLUMNS: [&str; 6] = [
     "label",
     "shape",
@@ -16,7 +16,7 @@ const FEATURE_COLUMNS: [&str; 6] = [
     "location_in",
 ];
 
-/// The pattern columns of the CSV, in the order of Appendix C of 002
+/// The pattern columns of the CSV, in the order of Appendix C of the InMoov thesis
 /// (index first, thumb last), with the appendix's names.
 const PATTERN_COLUMNS: [(Finger, &str); 5] = [
     (Finger::Index, "index_deg"),
@@ -29,10 +29,10 @@ const PATTERN_COLUMNS: [(Finger, &str); 5] = [
 /// The optional last column of the CSV: Appendix C's "Orientation".
 const ORIENTATION_COLUMN: &str = "orientation_deg";
 
-/// The finger order of a pattern on disk: Appendix C of 002.
+/// The finger order of a pattern on disk: Appendix C of the InMoov thesis.
 pub const CSV_ORDER: Order = Order::AppendixC;
 
-/// Acceptable angle error per finger in section 4.2.2 of 002: ±10° index,
+/// Acceptable angle error per finger in section 4.2.2 of the InMoov thesis: ±10° index,
 /// ±15° middle, ±10° ring, ±5° pinky, ±5° thumb.
 pub fn inmoov_tolerances() -> Hand<Deg> {
     Hand::from_order(CSV_ORDER, [10.0, 15.0, 10.0, 5.0, 5.0]).map(Deg)
@@ -49,7 +49,7 @@ fn servo_travel() -> Hand<Limits<Deg>> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Shape {
-    /// A cylinder (C1…C5 of 002).
+    /// A cylinder (C1…C5 of the InMoov thesis).
     Cylinder,
     /// A sphere (S1).
     Sphere,
@@ -99,7 +99,7 @@ pub struct GraspRecord {
     pub object: ObjectFeatures,
     /// The servo angle of each finger.
     pub pattern: Hand<Deg>,
-    /// Appendix C's last column, "Orientation" (80 in every row of 002
+    /// Appendix C's last column, "Orientation" (80 in every row of the InMoov thesis
     /// but S1-M, where it is blank). The thesis does not say what it
     /// measures; it is carried, not used.
     #[serde(default)]
@@ -136,7 +136,7 @@ impl GraspRecord {
 /// them (predictions are clamped to their electrical range; every record
 /// lies inside their mechanical range).
 ///
-/// On disk the base is CSV with the columns of Appendix C of 002, in its
+/// On disk the base is CSV with the columns of Appendix C of the InMoov thesis, in its
 /// order; columns are found by header name. CSV does not hold limits: a
 /// base read from CSV has a servo's 0..180°, until
 /// [`KnowledgeBase::with_servo_limits`] sets the hand's own.
@@ -222,7 +222,7 @@ impl KnowledgeBase {
         Ok(self)
     }
 
-    /// The 28 records of Appendix C of 002 (also `data/knowledge_data.csv`
+    /// The 28 records of Appendix C of the InMoov thesis (also `data/knowledge_data.csv`
     /// of this repository), as recorded, with the InMoov servo limits
     /// (`phalanx_sensors::presets::inmoov::servo_limits`, Table 3.1); row
     /// C5-M keeps the 44.4 mm its

@@ -2,14 +2,14 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`KnowledgeBase`] | grasp records with CSV load/save; [`KnowledgeBase::inmoov`] embeds Appendix C | 002_e7a614811c84d710.txt |
-//! | [`NetworkGrasp`], [`KnnGrasp`], [`GraspPredictor`] | learned and nearest-neighbour patterns, clamped to servo limits, flagged outside the known ranges | section 4.2 of 002 |
-//! | [`GraspSpace`] | the 80 × 65 × 45 mm grasp space 5 mm from the thumb tip; objects whose contact points cannot fit are refused | section 2.3.3 of 002 |
-//! | [`leave_one_out`] | per-finger errors against the thesis tolerances | section 4.2.2 of 002 |
-//! | [`Grasp`] | the 33 grasps of the GRASP taxonomy with their properties | Fig. 9 of 003_ec059cf30876ebd3.txt |
-//! | [`SizeBins`] | five size bins per grasp mode → motor input | section IV-C of 003 |
-//! | [`plan_grasp`] | a bounding box → approach, hand orientation, pinch or power, size bin and motor input; objects outside the hand refused | section IV-C of 003 |
-//! | [`GraspSequence`] | thumb first, then the fingers, each at its speed | section 4.2.2 of 002 |
+//! | [`KnowledgeBase`] | grasp records with CSV load/save; [`KnowledgeBase::inmoov`] embeds Appendix C | The InMoov thesis |
+//! | [`NetworkGrasp`], [`KnnGrasp`], [`GraspPredictor`] | learned and nearest-neighbour patterns, clamped to servo limits, flagged outside the known ranges | section 4.2 of the InMoov thesis |
+//! | [`GraspSpace`] | the 80 × 65 × 45 mm grasp space 5 mm from the thumb tip; objects whose contact points cannot fit are refused | section 2.3.3 of the InMoov thesis |
+//! | [`leave_one_out`] | per-finger errors against the thesis tolerances | section 4.2.2 of the InMoov thesis |
+//! | [`Grasp`] | the 33 grasps of the GRASP taxonomy with their properties | Fig. 9 of the soft-hand paper |
+//! | [`SizeBins`] | five size bins per grasp mode → motor input | section IV-C of the soft-hand paper |
+//! | [`plan_grasp`] | a bounding box → approach, hand orientation, pinch or power, size bin and motor input; objects outside the hand refused | section IV-C of the soft-hand paper |
+//! | [`GraspSequence`] | thumb first, then the fingers, each at its speed | section 4.2.2 of the InMoov thesis |
 //!
 //! Units: millimetres and inches as the knowledge base records them,
 //! named in every field (`diameter_mm`, `location_in`); servo angles are

@@ -1,5 +1,5 @@
 //! A grasp from an object's bounding box, section IV-C of
-//! 003_ec059cf30876ebd3.txt: the hand's axes follow the box's (x along
+//! the soft-hand paper: the hand's axes follow the box's (x along
 //! the longest edge, y along the shortest, so the fingers close across
 //! it), the hand approaches along the box's remaining axis, a top-down
 //! approach (towards the table) takes a pinch grasp so that the fingers
@@ -36,12 +36,12 @@ pub struct GraspPlan<T> {
 /// Edges within this share of the middle edge count as equal to it.
 const TIE: f64 = 0.1;
 
-/// The box's axes in 003's order (x longest, y shortest, z the middle
+/// The box's axes in the soft-hand paper's order (x longest, y shortest, z the middle
 /// one, right-handed) with z facing `from` (where the hand comes from),
 /// and the edge lengths in that order. When an edge is within 10 % of
 /// the middle one the box does not say which to approach along; the one
 /// closest to vertical is taken, so that a ball or a cube is grasped from
-/// above, as 003 grasps its tennis ball.
+/// above, as the soft-hand paper grasps its tennis ball.
 fn ordered_axes(b: &Obb, up: &Vector3<f64>, from: &Point3<f64>) -> ([Vector3<f64>; 3], [f64; 3]) {
     let axes: [Vector3<f64>; 3] =
         core::array::from_fn(|k| b.rotation.matrix().column(k).into_owned());

@@ -1,5 +1,5 @@
 //! Grasp sequencing of the InMoov hand (section 4.2.2 of
-//! 002_e7a614811c84d710.txt): the thumb closes first, then the other
+//! the InMoov thesis): the thumb closes first, then the other
 //! fingers, each at its own speed in degrees per second, stopping at the
 //! predicted angle.
 

@@ -1,4 +1,4 @@
-//! The InMoov hand's grasp space, section 2.3.3 of 002_e7a614811c84d710.txt:
+//! The InMoov hand's grasp space, section 2.3.3 of the InMoov thesis:
 //! "The grasp space (80×65×45 mm) is created considering rotation path and
 //! geometrical properties of fingers and thumb. The reference frame of
 //! grasp space is 5mm offset from thumb tip", and "the object's contact

@@ -2,7 +2,7 @@
 //! ("The GRASP Taxonomy of Human Grasp Types", IEEE Trans. Human-Machine
 //! Systems, 2016): 33 grasps, each placed by power / intermediate /
 //! precision, opposition type, the fingers of the second virtual finger,
-//! and the thumb's position. The soft hand of 003_ec059cf30876ebd3.txt
+//! and the thumb's position. The soft hand
 //! performs all 33 (its Fig. 9).
 //!
 //! The properties follow the taxonomy's published table; the seed papers

@@ -301,7 +301,7 @@ impl BridgeSection {
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
     /// Joint angles of the OK sign, degrees, by output name: the second
-    /// pose of the arcsin fit (section 3.3 of 001_7bacaab08d08830a.txt).
+    /// pose of the arcsin fit (section 3.3 of the TELESAR V paper).
     #[serde(default)]
     pub ok_sign_deg: BTreeMap<String, f64>,
 }

@@ -23,7 +23,7 @@ pub struct SerialSettings {
     /// such as `/dev/serial/by-id/…`, which keeps its name across
     /// unplugs.
     pub path: String,
-    /// Baud rate (115 200 for the gloves of 000 and LucidGloves).
+    /// Baud rate (115 200 for the gloves of the extra-fingers paper and LucidGloves).
     pub baud: u32,
     /// The longest line accepted, bytes.
     pub max_line: usize,

@@ -32,7 +32,7 @@ fn inmoov_voltages_become_servo_lines() {
             "little servo"
         ]
     );
-    // Eq. (3.4) of 002: 0.5 ms at 0°, 2 ms at 180°, so 500 µs open and
+    // Eq. (3.4) of the InMoov thesis: 0.5 ms at 0°, 2 ms at 180°, so 500 µs open and
     // 500 + 1500·final/180 µs at the final angles of Table 3.1 (90°,
     // 130°, 175°, 130°, 90°); the open hand is 0°.
     assert_eq!(

@@ -7,8 +7,8 @@
 //! | --- | --- | --- | --- |
 //! | [`crate::DlsIk`] | [`crate::SerialChain`] | [`crate::IkTarget`] | damped least squares |
 //! | [`crate::QpIk`] | [`crate::SerialChain`] | [`crate::IkTarget`] | differential IK as a QP |
-//! | [`crate::SoftIk`] | [`crate::SoftFinger`] | fingertip, m | Eq. (12)-(13) of 003_ec059cf30876ebd3.txt |
-//! | [`crate::planar::PlanarIk`] | [`crate::planar::CoupledPlanarFinger`] | tip `[x, y]`, m | Eq. (2)-(3) of 001_7bacaab08d08830a.txt |
+//! | [`crate::SoftIk`] | [`crate::SoftFinger`] | fingertip, m | Eq. (12)-(13) of the soft-hand paper |
+//! | [`crate::planar::PlanarIk`] | [`crate::planar::CoupledPlanarFinger`] | tip `[x, y]`, m | Eq. (2)-(3) of the TELESAR V paper |
 
 use crate::error::{Error, Result};
 use rand::{RngExt, SeedableRng};

@@ -3,14 +3,14 @@
 //! Two kinds of finger:
 //!
 //! - rigid serial chains ([`SerialChain`]) from DH tables (Eq. (1) of
-//!   000_fb375101f8a70ec3.txt) or URDF, with mechanical and electrical
+//!   the extra-fingers paper) or URDF, with mechanical and electrical
 //!   limits and coupled (mimic) joints; forward kinematics, geometric
 //!   Jacobians, damped least-squares IK ([`DlsIk`]) and differential IK as
 //!   a quadratic program ([`QpIk`], clarabel); presets for the
-//!   extra robotic fingers of 000 and a UR5-like arm; the coupled planar
+//!   extra robotic fingers and a UR5-like arm; the coupled planar
 //!   finger of TELESAR V with its closed-form IK ([`planar`], Eq. (2)-(3)
-//!   of 001_7bacaab08d08830a.txt);
-//! - the cable-driven soft finger and hand of 003_ec059cf30876ebd3.txt
+//!   of the TELESAR V paper);
+//! - the cable-driven soft finger and hand
 //!   ([`SoftFinger`], [`SoftHand`]): the adjusted pseudo-rigid link model
 //!   (Eq. 1-4), the Jacobians `J_P`, `J_r`, `J_m` (Eq. 5-11), Jacobian
 //!   inverse kinematics (Eq. 12-13), statics with pull-only cables

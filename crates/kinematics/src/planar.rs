@@ -1,5 +1,5 @@
 //! The coupled planar finger of TELESAR V, Eq. (2)-(3) of
-//! 001_7bacaab08d08830a.txt, and its closed-form inverse kinematics.
+//! the TELESAR V paper, and its closed-form inverse kinematics.
 //!
 //! Three links in a plane (45, 30 and 25 mm from the palm outward, as
 //! Eq. (2)-(3) print them), three joints of which the last follows the
@@ -278,7 +278,7 @@ impl CoupledPlanarFinger {
     }
 
     /// The TELESAR V finger: 45, 30, 25 mm (Eq. (2)-(3) of
-    /// 001_7bacaab08d08830a.txt), coupling 0.7 (sections 3.1 and 3.3),
+    /// the TELESAR V paper), coupling 0.7 (sections 3.1 and 3.3),
     /// `θ_mcp` in −40..85° and `θ_pip` in 0..112° (the electrical limits
     /// of Table 1).
     ///

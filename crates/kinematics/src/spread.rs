@@ -1,5 +1,5 @@
 //! The planar finger with its abduction: section 3.1 of
-//! 001_7bacaab08d08830a.txt says the thumb, index, ring and little fingers
+//! the TELESAR V paper says the thumb, index, ring and little fingers
 //! "can move on the z-direction", that the z motion "was fixed and it was
 //! later added to the calculations" of Eq. (2)-(3). [`SpreadFinger`] adds
 //! it: one revolute joint at the finger's base turns the plane of the

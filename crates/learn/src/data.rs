@@ -412,7 +412,7 @@ pub struct Ratios {
 }
 
 impl Default for Ratios {
-    /// 70/15/15, MATLAB's default and Table 2 of 000_fb375101f8a70ec3.txt.
+    /// 70/15/15, MATLAB's default and Table 2 of the extra-fingers paper.
     fn default() -> Self {
         Self {
             train: 0.70,
@@ -500,7 +500,7 @@ impl Split {
     ///
     /// ```
     /// use phalanx_learn::{Ratios, Split};
-    /// // The 30 samples of 000_fb375101f8a70ec3.txt, 70/15/15.
+    /// // The 30 samples of the extra-fingers paper, 70/15/15.
     /// let s = Split::random(30, Ratios::default(), 7)?;
     /// assert_eq!((s.train.len(), s.validation.len(), s.test.len()), (20, 5, 5));
     /// assert_eq!(s, Split::random(30, Ratios::default(), 7)?);

@@ -1,6 +1,6 @@
 //! Trained regressors for small targets: a single-precision copy, and
 //! source code (a Rust module, a C header) holding the weights and the
-//! forward pass. 000_fb375101f8a70ec3.txt runs its 2-5-6 network on an
+//! forward pass. The extra-fingers paper runs its 2-5-6 network on an
 //! Arduino Mega after converting every value from double to single.
 
 use crate::error::{Error, Result};

@@ -1,6 +1,6 @@
 //! A one-hidden-layer regressor whose sizes are in its type: no heap, no
 //! run-time loop bounds, in f64 or f32. The shape of both papers' networks
-//! (2-5-6 in 000_fb375101f8a70ec3.txt, 3-24-5 in 002_e7a614811c84d710.txt)
+//! (2-5-6 in the extra-fingers paper, 3-24-5 in the InMoov thesis)
 //! and of what fits a microcontroller.
 
 use crate::error::{Error, Result};

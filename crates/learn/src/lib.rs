@@ -3,13 +3,13 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`Mlp`] | any number of layers, purelin / tansig / logsig / relu, allocation-free inference | Eq. (2.1)-(2.8) of 002_e7a614811c84d710.txt |
-//! | [`Regressor`] | input `mapminmax` + network + output `mapminmax`, predicting in data units; JSON save/load | Eq. (11) of 000_fb375101f8a70ec3.txt |
-//! | [`Dataset`], [`Split`], [`k_fold`], [`leave_one_out`] | data, `dividerand` / `divideblock` splits, cross-validation | Table 2 of 000 |
-//! | [`LevenbergMarquardt`] | MATLAB `trainlm`: its defaults, mu schedule, stopping rules, best-validation weights | Table 2 of 000 |
-//! | [`Backprop`] | gradient descent with learning rate and momentum, batch or online | Eq. (2.9)-(2.14) of 002 |
-//! | [`TrainingRecord`] | per-epoch performance, mu, gradient, stop reason, scores and R per subset | Eq. (8)-(10), Table 3 of 000 |
-//! | [`RegressorF32`], [`Regressor::to_rust_module`], [`Regressor::to_c_header`] | single precision for microcontrollers | section 3.1 of 000 (Arduino Mega) |
+//! | [`Mlp`] | any number of layers, purelin / tansig / logsig / relu, allocation-free inference | Eq. (2.1)-(2.8) of the InMoov thesis |
+//! | [`Regressor`] | input `mapminmax` + network + output `mapminmax`, predicting in data units; JSON save/load | Eq. (11) of the extra-fingers paper |
+//! | [`Dataset`], [`Split`], [`k_fold`], [`leave_one_out`] | data, `dividerand` / `divideblock` splits, cross-validation | Table 2 of the extra-fingers paper |
+//! | [`LevenbergMarquardt`] | MATLAB `trainlm`: its defaults, mu schedule, stopping rules, best-validation weights | Table 2 of the extra-fingers paper |
+//! | [`Backprop`] | gradient descent with learning rate and momentum, batch or online | Eq. (2.9)-(2.14) of the InMoov thesis |
+//! | [`TrainingRecord`] | per-epoch performance, mu, gradient, stop reason, scores and R per subset | Eq. (8)-(10), Table 3 of the extra-fingers paper |
+//! | [`RegressorF32`], [`Regressor::to_rust_module`], [`Regressor::to_c_header`] | single precision for microcontrollers | section 3.1 of the extra-fingers paper (Arduino Mega) |
 //!
 //! Units: a regressor takes and returns the units of its training data
 //! (ADC counts in, degrees out for the papers); networks work in the

@@ -11,13 +11,13 @@ use rand_chacha::ChaCha8Rng;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Activation {
     /// `purelin`: `f(z) = z`. The "linear transfer function" of Table 2 of
-    /// 000_fb375101f8a70ec3.txt: a network of purelin layers only is one
+    /// the extra-fingers paper: a network of purelin layers only is one
     /// affine map, whatever its size.
     Purelin,
     /// `tansig`: `f(z) = 2 / (1 + e^{−2z}) − 1 = tanh z`.
     Tansig,
     /// `logsig`: `f(z) = 1 / (1 + e^{−z})`, the sigmoid of Eq. (2.3) of
-    /// 002_e7a614811c84d710.txt.
+    /// the InMoov thesis.
     Logsig,
     /// `poslin`: `f(z) = max(0, z)`.
     Relu,
@@ -116,7 +116,7 @@ impl Activation {
 }
 
 /// Most weights and biases a network may have: 2^24 (128 MiB), far beyond
-/// the networks of the papers (51 for the 2-5-6 net of 000) and small
+/// the networks of the papers (51 for the 2-5-6 net of the extra-fingers paper) and small
 /// enough that a file asking for more is refused before it is allocated.
 pub const MAX_PARAMETERS: usize = 1 << 24;
 
@@ -203,7 +203,7 @@ pub enum Init {
 ///
 /// ```
 /// use phalanx_learn::{Activation, Init, Mlp};
-/// // The 2-5-6 network of 000_fb375101f8a70ec3.txt, tansig hidden layer.
+/// // The 2-5-6 network of the extra-fingers paper, tansig hidden layer.
 /// let net = Mlp::new(&[2, 5, 6], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 1 })?;
 /// assert_eq!(net.parameter_count(), 2 * 5 + 5 + 5 * 6 + 6);
 /// let mut work = net.workspace();

@@ -9,7 +9,7 @@ use phalanx_math::na::DMatrix;
 
 /// Input scaler, network and output scaler: `y = outᵀ⁻¹(net(in(x)))`, the
 /// structure MATLAB builds around every `feedforwardnet` (Eq. (11) of
-/// 000_fb375101f8a70ec3.txt and its inverse).
+/// the extra-fingers paper and its inverse).
 ///
 /// ```
 /// use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, Trainer};
@@ -37,11 +37,11 @@ pub struct Regressor {
 pub struct Scores {
     /// Samples scored.
     pub samples: usize,
-    /// Mean squared error per target value, Eq. (8) of 000_fb375101f8a70ec3.txt.
+    /// Mean squared error per target value, Eq. (8) of the extra-fingers paper.
     pub mse: f64,
-    /// Sum of squared errors, Eq. (9) of 000.
+    /// Sum of squared errors, Eq. (9) of the extra-fingers paper.
     pub sse: f64,
-    /// `1 − sqrt(SSE / Σ y²)`, Eq. (10) of 000; `None` when every target is 0.
+    /// `1 − sqrt(SSE / Σ y²)`, Eq. (10) of the extra-fingers paper; `None` when every target is 0.
     pub fit_r: Option<f64>,
     /// Pearson's r, the R of MATLAB's regression plot; `None` when targets
     /// or predictions are constant (e.g. a single sample).

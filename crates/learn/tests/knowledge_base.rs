@@ -1,4 +1,4 @@
-//! The InMoov knowledge base of 002_e7a614811c84d710.txt (Appendix C): its
+//! The InMoov knowledge base (Appendix C): its
 //! duplicate-input floor, and a 24-neuron network trained to it.
 
 #![allow(clippy::unwrap_used)]

@@ -1,4 +1,4 @@
-//! The stopping rules of the thesis's LabVIEW panel (002, Appendix A):
+//! The stopping rules of the thesis's LabVIEW panel (Appendix A of the InMoov thesis):
 //! minimum change of MSE and minimum step length, for both trainers.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]

@@ -9,7 +9,7 @@
 //!
 //! | convention | transform | used by |
 //! | --- | --- | --- |
-//! | [`Convention::Standard`] | `Rz(θ) · Tz(d) · Tx(a) · Rx(α)` | Eq. (1) of 000_fb375101f8a70ec3.txt, Spong, most papers |
+//! | [`Convention::Standard`] | `Rz(θ) · Tz(d) · Tx(a) · Rx(α)` | Eq. (1) of the extra-fingers paper, Spong, most papers |
 //! | [`Convention::Modified`] | `Rx(α) · Tx(a) · Rz(θ) · Tz(d)` | Craig; `a` and `α` belong to the previous axis |
 //!
 //! The transform is built directly as a unit quaternion and a translation
@@ -51,7 +51,7 @@ pub enum JointType {
 /// use phalanx_math::{Convention, DhLink, JointType};
 /// use std::f64::consts::FRAC_PI_2;
 ///
-/// // Link 1 of Table 1 of 000_fb375101f8a70ec3.txt: a = 25 mm, α = 90°.
+/// // Link 1 of Table 1 of the extra-fingers paper: a = 25 mm, α = 90°.
 /// let link = DhLink::new(Convention::Standard, JointType::Revolute, 0.025, FRAC_PI_2, 0.0, 0.0)?;
 /// let t = link.transform(FRAC_PI_2)?;
 /// assert!((t.translation.vector.y - 0.025).abs() < 1e-12);
@@ -140,7 +140,7 @@ impl DhLink {
     }
 
     /// A standard-convention revolute link, the case of Eq. (1) of
-    /// 000_fb375101f8a70ec3.txt.
+    /// the extra-fingers paper.
     ///
     /// # Errors
     ///
@@ -200,7 +200,7 @@ impl DhLink {
 /// The DH transform of one link from its four parameters.
 ///
 /// `a` and `d` in metres, `alpha` and `theta` in radians. In the standard
-/// convention this is the matrix of Eq. (1) of 000_fb375101f8a70ec3.txt.
+/// convention this is the matrix of Eq. (1) of the extra-fingers paper.
 ///
 /// ```
 /// use phalanx_math::{dh_transform, Convention};
@@ -262,7 +262,7 @@ mod tests {
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
-    /// Eq. (1) of 000_fb375101f8a70ec3.txt written out entry by entry.
+    /// Eq. (1) of the extra-fingers paper written out entry by entry.
     fn eq1_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
         let (st, ct) = theta.sin_cos();
         let (sa, ca) = alpha.sin_cos();
@@ -311,7 +311,7 @@ mod tests {
     }
 
     #[test]
-    fn standard_matches_eq1_of_000() {
+    fn standard_matches_eq1_of_the_extra_fingers_paper() {
         for &(a, alpha, d, theta) in &[
             (0.025, 90f64.to_radians(), 0.0, 30f64.to_radians()),
             (0.075, 90f64.to_radians(), 0.0, -45f64.to_radians()),

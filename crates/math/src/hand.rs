@@ -2,11 +2,11 @@
 //! [`Hand`], so that a per-finger value can never be read in the wrong
 //! finger order.
 //!
-//! The papers list fingers in two orders: thumb first (the gloves and
-//! servos of 000, 001 and 002) and index first with the thumb last
-//! (Appendix C of 002_e7a614811c84d710.txt). A `Hand` is indexed by
-//! finger, not by position; arrays enter and leave it only through a named
-//! [`Order`].
+//! The papers list fingers in two orders: thumb first (the gloves and servos of
+//! the extra-fingers paper, the TELESAR V paper and the InMoov thesis) and
+//! index first with the thumb last (Appendix C of the InMoov thesis). A `Hand`
+//! is indexed by finger, not by position; arrays enter and leave it only
+//! through a named [`Order`].
 
 use core::fmt;
 use core::ops::{Index, IndexMut};
@@ -27,7 +27,7 @@ pub enum Finger {
     Middle,
     /// The ring finger.
     Ring,
-    /// The little finger ("pinky" in 002).
+    /// The little finger ("pinky" in the InMoov thesis).
     #[cfg_attr(feature = "serde", serde(alias = "pinky"))]
     Little,
 }
@@ -86,10 +86,10 @@ impl fmt::Display for Finger {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Order {
     /// Thumb, index, middle, ring, little: the gloves' frames and the servo
-    /// outputs of 000, 001 and 002.
+    /// outputs of the extra-fingers paper, the TELESAR V paper and the InMoov thesis.
     ThumbToLittle,
     /// Index, middle, ring, little (pinky), thumb: the pattern columns of
-    /// Appendix C of 002_e7a614811c84d710.txt.
+    /// Appendix C of the InMoov thesis.
     AppendixC,
 }
 
@@ -128,7 +128,7 @@ impl Order {
 /// ```
 /// use phalanx_math::{Finger, Hand, Order};
 ///
-/// // An InMoov grasp pattern as Appendix C of 002 lists it.
+/// // An InMoov grasp pattern as Appendix C of the InMoov thesis lists it.
 /// let pattern = Hand::from_order(Order::AppendixC, [53.0, 105.0, 85.0, 30.0, 70.0]);
 /// assert_eq!(pattern.thumb, 70.0);
 /// assert_eq!(pattern[Finger::Index], 53.0);

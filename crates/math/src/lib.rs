@@ -7,17 +7,17 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`DhLink`], [`dh_transform`] | Denavit–Hartenberg link transform, standard and modified, revolute and prismatic | Eq. (1) of 000_fb375101f8a70ec3.txt |
-//! | [`pseudo_inverse`], [`damped_least_squares`] | Moore–Penrose pseudo-inverse with rank report; damped least squares | Eq. (12) of 003_ec059cf30876ebd3.txt |
-//! | [`manipulability`] | Yoshikawa's `sqrt(det(J Jᵀ))` | Eq. (20) of 003_ec059cf30876ebd3.txt |
+//! | [`DhLink`], [`dh_transform`] | Denavit–Hartenberg link transform, standard and modified, revolute and prismatic | Eq. (1) of the extra-fingers paper |
+//! | [`pseudo_inverse`], [`damped_least_squares`] | Moore–Penrose pseudo-inverse with rank report; damped least squares | Eq. (12) of the soft-hand paper |
+//! | [`manipulability`] | Yoshikawa's `sqrt(det(J Jᵀ))` | Eq. (20) of the soft-hand paper |
 //! | [`central_difference_jacobian`] | finite-difference Jacobian of any function | |
-//! | [`Polynomial`] | least-squares fit (faer), Horner, derivative, monotonicity, inverse | FSR calibration, Fig. 9 of 000 |
-//! | [`Table1d`] | piecewise-linear table with an out-of-range policy and inverse | Table 2.1 of 002_e7a614811c84d710.txt |
-//! | [`MinMaxScaler`] | MATLAB `mapminmax` | Eq. (11) of 000 |
-//! | [`mse`], [`sse`], [`rmse`], [`fit_r`], [`pearson_r`], [`r_squared`] | fit metrics | Eq. (8)-(10) of 000 |
-//! | [`Finger`], [`Hand`], [`Order`] | the hand as a type: one value per finger, arrays only through a named order | Appendix C of 002 (index first) and the thumb-first gloves |
+//! | [`Polynomial`] | least-squares fit (faer), Horner, derivative, monotonicity, inverse | FSR calibration, Fig. 9 of the extra-fingers paper |
+//! | [`Table1d`] | piecewise-linear table with an out-of-range policy and inverse | Table 2.1 of the InMoov thesis |
+//! | [`MinMaxScaler`] | MATLAB `mapminmax` | Eq. (11) of the extra-fingers paper |
+//! | [`mse`], [`sse`], [`rmse`], [`fit_r`], [`pearson_r`], [`r_squared`] | fit metrics | Eq. (8)-(10) of the extra-fingers paper |
+//! | [`Finger`], [`Hand`], [`Order`] | the hand as a type: one value per finger, arrays only through a named order | Appendix C of the InMoov thesis (index first) and the thumb-first gloves |
 //! | [`Deg`], [`Rad`], [`AngleUnit`] | angles whose unit is in the type, for actuator boundaries | |
-//! | [`Limits`], [`Clamp`], [`Coupling`] | mechanical and electrical limits, checked once; coupled (mimic) joints | Table 1 and section 3.1 of 001_7bacaab08d08830a.txt |
+//! | [`Limits`], [`Clamp`], [`Coupling`] | mechanical and electrical limits, checked once; coupled (mimic) joints | Table 1 and section 3.1 of the TELESAR V paper |
 //! | [`check`] | the validation every crate uses, and [`impl_from_invalid!`] for their errors | |
 //! | [`Persist`], [`JsonFormat`], [`Versioned`] | readers, writers, crash-safe `save`, one versioned JSON layout | |
 //!
@@ -33,7 +33,7 @@
 //!
 //! # Example
 //!
-//! Fingertip of the robotic thumb of 000_fb375101f8a70ec3.txt (Table 1,
+//! Fingertip of the robotic thumb of the extra-fingers paper (Table 1,
 //! links 1-3) by the DH product, its position Jacobian by central
 //! differences, and the manipulability of that Jacobian:
 //!

@@ -6,7 +6,7 @@ use crate::error::{Error, Result};
 use crate::units::Quantity;
 
 /// Mechanical and electrical limits, as in Table 1 of
-/// 001_7bacaab08d08830a.txt: the electrical range is what commands and IK
+/// the TELESAR V paper: the electrical range is what commands and IK
 /// are clamped to, and it lies inside the mechanical one (the hard stops).
 ///
 /// `Q` carries the unit: `Limits<Deg>` for servo angles, `Limits<Rad>` for
@@ -16,7 +16,7 @@ use crate::units::Quantity;
 ///
 /// ```
 /// use phalanx_math::{Clamp, Deg, Limits};
-/// // J1 of Table 1 of 001: mechanical −125..5°, electrical −120..0°.
+/// // J1 of Table 1 of the TELESAR V paper: mechanical −125..5°, electrical −120..0°.
 /// let j1 = Limits::new((Deg(-125.0), Deg(5.0)), (Deg(-120.0), Deg(0.0)))?;
 /// assert_eq!(j1.clamp(Deg(3.0)), (Deg(0.0), Clamp::Upper));
 /// assert_eq!(j1.clamp(Deg(-60.0)), (Deg(-60.0), Clamp::None));
@@ -168,7 +168,7 @@ impl<Q: Quantity> Limits<Q> {
 
 /// A joint whose value follows another's: `value = ratio · master +
 /// offset` (URDF `<mimic>`; the coupled finger joints of section 3.1 of
-/// 001_7bacaab08d08830a.txt have ratio 0.7). The offset is in the
+/// the TELESAR V paper have ratio 0.7). The offset is in the
 /// joint's unit. Fields are checked by [`Coupling::new`].
 ///
 /// ```

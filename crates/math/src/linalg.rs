@@ -361,7 +361,7 @@ where
 }
 
 /// Yoshikawa's manipulability measure `w = sqrt(det(J Jᵀ))`, Eq. (20) of
-/// 003_ec059cf30876ebd3.txt.
+/// the soft-hand paper.
 ///
 /// `w` is the volume of the velocity ellipsoid; it is zero at a singular
 /// configuration and for a tall `J` (more rows than columns). Round-off that

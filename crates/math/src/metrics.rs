@@ -2,10 +2,10 @@
 //!
 //! | function | formula | source |
 //! | --- | --- | --- |
-//! | [`sse`] | `Σ (yᵢ − ŷᵢ)²` | Eq. (9) of 000_fb375101f8a70ec3.txt |
-//! | [`mse`] | `SSE / N` | Eq. (8) of 000_fb375101f8a70ec3.txt |
+//! | [`sse`] | `Σ (yᵢ − ŷᵢ)²` | Eq. (9) of the extra-fingers paper |
+//! | [`mse`] | `SSE / N` | Eq. (8) of the extra-fingers paper |
 //! | [`rmse`] | `sqrt(MSE)` | |
-//! | [`fit_r`] | `1 − sqrt(SSE / Σ yᵢ²)` | Eq. (10) of 000_fb375101f8a70ec3.txt |
+//! | [`fit_r`] | `1 − sqrt(SSE / Σ yᵢ²)` | Eq. (10) of the extra-fingers paper |
 //! | [`pearson_r`] | `Σ (yᵢ − ȳ)(ŷᵢ − ŷ̄) / sqrt(Σ (yᵢ − ȳ)² · Σ (ŷᵢ − ŷ̄)²)` | the R of MATLAB's `plotregression` |
 //! | [`r_squared`] | `1 − SSE / Σ (yᵢ − ȳ)²` | coefficient of determination |
 //!
@@ -35,7 +35,7 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-/// Sum of squared errors, Eq. (9) of 000_fb375101f8a70ec3.txt.
+/// Sum of squared errors, Eq. (9) of the extra-fingers paper.
 ///
 /// ```
 /// assert_eq!(phalanx_math::sse(&[1.0, 2.0], &[1.5, 1.0])?, 1.25);
@@ -55,7 +55,7 @@ pub fn sse(y: &[f64], y_hat: &[f64]) -> Result<f64> {
     )?)
 }
 
-/// Mean squared error, Eq. (8) of 000_fb375101f8a70ec3.txt.
+/// Mean squared error, Eq. (8) of the extra-fingers paper.
 ///
 /// # Errors
 ///
@@ -73,7 +73,7 @@ pub fn rmse(y: &[f64], y_hat: &[f64]) -> Result<f64> {
     Ok(mse(y, y_hat)?.sqrt())
 }
 
-/// The fit measure R of Eq. (10) of 000_fb375101f8a70ec3.txt:
+/// The fit measure R of Eq. (10) of the extra-fingers paper:
 /// `1 − sqrt(Σ (yᵢ − ŷᵢ)² / Σ yᵢ²)`. One for a perfect fit.
 ///
 /// ```

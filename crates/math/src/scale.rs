@@ -1,5 +1,5 @@
 //! Min–max scaling with the semantics of MATLAB's `mapminmax`, the
-//! normalisation of Eq. (11) of 000_fb375101f8a70ec3.txt.
+//! normalisation of Eq. (11) of the extra-fingers paper.
 //!
 //! Data matrices are `samples × features` (one sample per row), the usual
 //! layout in Rust; MATLAB stores features as rows, so where its documentation
@@ -321,7 +321,7 @@ mod tests {
 
     #[test]
     fn maps_range_onto_minus_one_one() {
-        // Flex maxima of 000 after inversion: x1 up to 140, x2 up to 110.
+        // Flex maxima of the extra-fingers paper after inversion: x1 up to 140, x2 up to 110.
         let data = DMatrix::from_row_slice(3, 2, &[0.0, 10.0, 70.0, 60.0, 140.0, 110.0]);
         let s = MinMaxScaler::fit(&data).unwrap();
         let mut lo = [0.0, 10.0];

@@ -1,5 +1,5 @@
 //! Piecewise-linear 1-D lookup tables, such as the servo-to-joint-angle
-//! tables of Table 2.1 of 002_e7a614811c84d710.txt.
+//! tables of Table 2.1 of the InMoov thesis.
 
 use crate::check;
 use crate::error::{Error, Result};

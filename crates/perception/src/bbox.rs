@@ -485,7 +485,7 @@ mod tests {
 
     #[test]
     fn trimming_a_noisy_cylinder_brings_its_width_back() {
-        // 75.6 mm across (the red chip of 003), 1.5 mm of noise on each
+        // 75.6 mm across (the red chip of the soft-hand paper), 1.5 mm of noise on each
         // point along the radius: the tight box grows by the tails (9 mm
         // here), the box trimmed by 1 % at each end by about 2σ.
         let mut seed = 3u64;

@@ -18,9 +18,9 @@ use crate::grid::CellKeys;
 use crate::tree::Neighbours;
 use phalanx_math::na::Point3;
 
-/// 003's DBSCAN radius, section IV-B: 0.025 m.
+/// The soft-hand paper's DBSCAN radius, section IV-B: 0.025 m.
 pub const SOFT_HAND_EPS: f64 = 0.025;
-/// 003's DBSCAN minimum points, section IV-B: 225.
+/// The soft-hand paper's DBSCAN minimum points, section IV-B: 225.
 pub const SOFT_HAND_MIN_POINTS: usize = 225;
 
 /// A segmentation: a cluster index per point, `None` for noise.
@@ -76,7 +76,7 @@ pub struct Dbscan {
 }
 
 impl Default for Dbscan {
-    /// 003's parameters: ε = 0.025 m, 225 points.
+    /// The soft-hand paper's parameters: ε = 0.025 m, 225 points.
     fn default() -> Self {
         Self {
             eps: SOFT_HAND_EPS,

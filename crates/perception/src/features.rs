@@ -1,7 +1,7 @@
 //! Fast point feature histograms (Rusu, Blodow and Beetz, 2009) and the
 //! global registration that matches them: RANSAC over feature
 //! correspondences, as the initial alignment of section IV-B of
-//! 003_ec059cf30876ebd3.txt before ICP.
+//! the soft-hand paper before ICP.
 //!
 //! For a point `p` with normal `n_p` and a neighbour `q` at distance `d`,
 //! the Darboux frame `u = n_p`, `v = u × (q − p)/d`, `w = u × v` gives

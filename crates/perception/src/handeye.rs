@@ -3,14 +3,14 @@
 //! gripper's poses and the poses of a calibration target seen by the
 //! camera.
 //!
-//! Eq. (21) of 003_ec059cf30876ebd3.txt writes `A_i X = X B_i` with `A_i`
+//! Eq. (21) of the soft-hand paper writes `A_i X = X B_i` with `A_i`
 //! the camera's motion, `B_i` the end effector's and `X = H_C^E`; with
 //! those `A_i` and `B_i` the equation that holds is `B_i X = X A_i` (the
 //! board is fixed in G, so `H_E^G(i) X H_B^C(i)` is the same for every
 //! `i`), or `A_i Y = Y B_i` for `Y = X⁻¹`. Here `A` is always the
 //! gripper's motion and `B` the camera's, so `X` is the camera's pose in
 //! the gripper frame, the `H_C^E` that Eq. (22) then uses
-//! (`P_G = H_E^G H_C^E P_C`); a test checks both equations on 003's
+//! (`P_G = H_E^G H_C^E P_C`); a test checks both equations on the soft-hand paper's
 //! set-up.
 //!
 //! Rotation by Tsai and Lenz (1989, modified Rodrigues vectors) or by Park
@@ -27,7 +27,7 @@ use phalanx_math::na::{
 /// Where the camera is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Setup {
-    /// On the gripper (003's in-hand camera): the result is the camera's
+    /// On the gripper (the soft-hand paper's in-hand camera): the result is the camera's
     /// pose in the gripper frame.
     EyeInHand,
     /// Fixed, watching a target on the gripper: the result is the
@@ -47,7 +47,7 @@ pub enum Method {
 /// Which pose pairs make motions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pairs {
-    /// Pose `i` with pose `i + 1`, as Eq. (21) of 003.
+    /// Pose `i` with pose `i + 1`, as Eq. (21) of the soft-hand paper.
     Consecutive,
     /// Every pair `i < j`.
     All,
@@ -67,7 +67,7 @@ pub struct HandEye {
 }
 
 impl Default for HandEye {
-    /// 003's set-up: eye in hand, consecutive pairs; Park–Martin, refined.
+    /// The soft-hand paper's set-up: eye in hand, consecutive pairs; Park–Martin, refined.
     fn default() -> Self {
         Self {
             setup: Setup::EyeInHand,
@@ -165,12 +165,12 @@ impl HandEye {
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] for lists of different lengths;
-    /// [`Error::TooFewPoints`] for fewer than 3 stations;
-    /// [`Error::TooLarge`] past [`MAX_POSES`]; [`Error::NonFinite`] for a
-    /// non-finite pose, [`Error::InvalidParameter`] for a translation
-    /// beyond ±[`phalanx_math::check::MAX_MAGNITUDE`]; [`Error::Degenerate`] when the gripper's rotations
-    /// do not turn about two different axes (the rotation about a single
-    /// axis leaves the camera's position along it unknown).
+    /// [`Error::TooFewPoints`] for fewer than 3 stations; [`Error::TooLarge`]
+    /// past [`MAX_POSES`]; [`Error::NonFinite`] for a non-finite pose,
+    /// [`Error::InvalidParameter`] for a translation beyond
+    /// ±[`phalanx_math::check::MAX_MAGNITUDE`]; [`Error::Degenerate`] when the
+    /// gripper's rotations do not turn about two different axes (the rotation
+    /// about a single axis leaves the camera's position along it unknown).
     pub fn calibrate(
         &self,
         gripper: &[Isometry3<f64>],
@@ -536,7 +536,7 @@ mod tests {
         (rng.next() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     }
 
-    /// 003's set-up: a camera on the UR5's flange looking down at a board
+    /// The soft-hand paper's set-up: a camera on the UR5's flange looking down at a board
     /// on the table; twenty flange poses around the board.
     fn stations(
         x: &Isometry3<f64>,

@@ -1,4 +1,4 @@
-//! Iterative closest point: Eq. (23) of 003_ec059cf30876ebd3.txt
+//! Iterative closest point: Eq. (23) of the soft-hand paper
 //! (point to point, `min Σ |R x_new + T − x_acc|²`, solved each iteration
 //! in closed form by SVD) and its point-to-plane form (the distance along
 //! the target's normal, linearised in the rotation), with correspondences
@@ -16,7 +16,7 @@ use phalanx_math::na::{
 /// What each iteration minimises.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IcpMetric {
-    /// Eq. (23) of 003: squared distances between matched points.
+    /// Eq. (23) of the soft-hand paper: squared distances between matched points.
     PointToPoint,
     /// Squared distances along the target's normals (the target needs
     /// normals); converges in fewer iterations on smooth surfaces.

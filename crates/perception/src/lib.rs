@@ -1,20 +1,20 @@
 //! Point-cloud perception for grasping, for phalanx: the vision half of
-//! the soft hand of 003_ec059cf30876ebd3.txt (section IV-B).
+//! the soft hand (section IV-B).
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`PointCloud`] | points with optional normals and colours; non-finite points dropped and counted; crop, select, transform, merge, voxel down-sampling, statistical outlier removal, PCA normals facing the sensor | section IV-B of 003 |
+//! | [`PointCloud`] | points with optional normals and colours; non-finite points dropped and counted; crop, select, transform, merge, voxel down-sampling, statistical outlier removal, PCA normals facing the sensor | section IV-B of the soft-hand paper |
 //! | [`PointCloud::read_ply`], [`PointCloud::write_ply`], [`PointCloud::read_xyz`] | PLY (ASCII, binary little-endian) and XYZ text, bounded by the data read | |
 //! | [`Neighbours`] | k nearest and radius queries on a static k-d tree | |
-//! | [`Dbscan`], [`euclidean_clusters`] | DBSCAN on a grid of ε/√3 cells with 003's ε = 0.025 m and 225 points as defaults, noise labelled; connected components | section IV-B of 003 |
-//! | [`Ransac`], [`Plane`] | the table plane by RANSAC, refined by least squares | section IV-B of 003 |
-//! | [`HandEye`] | hand–eye calibration `AX = XB`, eye in hand or eye to hand: Tsai–Lenz or Park–Martin, linear translation, Levenberg–Marquardt refinement, residual report | Eq. (21)-(22) of 003 (its A and B swapped, see the module) |
-//! | [`PointCloud::fpfh`], [`GlobalRegistration`] | FPFH features and RANSAC over their mutual matches: the initial alignment before ICP | section IV-B of 003 |
-//! | [`Icp`] | ICP point to point (Eq. 23, closed form per iteration) and point to plane, gated correspondences, a report of fitness, inlier RMSE, iterations and status | Eq. (23) of 003 |
-//! | [`TableTopMerge`] | two calibrated views of a table top merged: tables made to coincide, object-only point-to-plane ICP coarse to fine, a check on the objects ([`MergeStatus`]) | section IV-B of 003 |
-//! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction), sides trimmed of noise tails | section IV-C of 003 |
-//! | [`TableTopPipeline`] | two calibrated views to one box per object: merge, table removal, DBSCAN, boxes standing on the table | section IV-B of 003 |
-//! | [`Scene`], [`DepthCamera`] | synthetic table tops seen by pinhole depth cameras with range-squared noise, dropout and occlusion, with ground truth | Fig. 15(c) of 003 |
+//! | [`Dbscan`], [`euclidean_clusters`] | DBSCAN on a grid of ε/√3 cells with the soft-hand paper's ε = 0.025 m and 225 points as defaults, noise labelled; connected components | section IV-B of the soft-hand paper |
+//! | [`Ransac`], [`Plane`] | the table plane by RANSAC, refined by least squares | section IV-B of the soft-hand paper |
+//! | [`HandEye`] | hand–eye calibration `AX = XB`, eye in hand or eye to hand: Tsai–Lenz or Park–Martin, linear translation, Levenberg–Marquardt refinement, residual report | Eq. (21)-(22) of the soft-hand paper (its A and B swapped, see the module) |
+//! | [`PointCloud::fpfh`], [`GlobalRegistration`] | FPFH features and RANSAC over their mutual matches: the initial alignment before ICP | section IV-B of the soft-hand paper |
+//! | [`Icp`] | ICP point to point (Eq. 23, closed form per iteration) and point to plane, gated correspondences, a report of fitness, inlier RMSE, iterations and status | Eq. (23) of the soft-hand paper |
+//! | [`TableTopMerge`] | two calibrated views of a table top merged: tables made to coincide, object-only point-to-plane ICP coarse to fine, a check on the objects ([`MergeStatus`]) | section IV-B of the soft-hand paper |
+//! | [`Aabb`], [`Obb`] | axis-aligned, PCA and minimum boxes (exact among boxes with an axis along a given direction), sides trimmed of noise tails | section IV-C of the soft-hand paper |
+//! | [`TableTopPipeline`] | two calibrated views to one box per object: merge, table removal, DBSCAN, boxes standing on the table | section IV-B of the soft-hand paper |
+//! | [`Scene`], [`DepthCamera`] | synthetic table tops seen by pinhole depth cameras with range-squared noise, dropout and occlusion, with ground truth | Fig. 15(c) of the soft-hand paper |
 //!
 //! Units: metres for positions and distances.
 //!

@@ -1,7 +1,7 @@
-//! The vision pipeline of section IV-B of 003_ec059cf30876ebd3.txt, from
+//! The vision pipeline of section IV-B of the soft-hand paper, from
 //! two calibrated depth views of a table top to one box per object:
 //! merge ([`TableTopMerge`] on down-sampled copies), table removal
-//! (the merge's RANSAC fit of the table), segmentation ([`Dbscan`] with 003's
+//! (the merge's RANSAC fit of the table), segmentation ([`Dbscan`] with the soft-hand paper's
 //! parameters on the points above the table) and a box per cluster
 //! standing on the table ([`Obb::standing_on_trimmed`]). The grasp that a
 //! box calls for is `phalanx_grasp::plan_grasp`'s business.
@@ -31,7 +31,7 @@ pub struct TableTopPipeline {
 }
 
 impl Default for TableTopPipeline {
-    /// 1 cm voxels for the merge, the table 4 mm thick, 003's DBSCAN,
+    /// 1 cm voxels for the merge, the table 4 mm thick, the soft-hand paper's DBSCAN,
     /// boxes trimmed by 0.2 %.
     ///
     /// The merge registers 1 cm voxels: within a few tenths of a
@@ -161,7 +161,7 @@ mod tests {
 
     #[test]
     fn two_slipped_views_give_one_box_per_object_of_the_right_size() {
-        let scene = Scene::table_top_003();
+        let scene = Scene::table_top();
         let eyes = [Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6)];
         let slip = Isometry3::new(
             Vector3::new(0.03, -0.03, 0.028),
@@ -173,7 +173,7 @@ mod tests {
             .map(|(k, eye)| {
                 let pose = DepthCamera::look_at(*eye, Point3::origin()).unwrap();
                 let camera = DepthCamera {
-                    // 003's 225 points need about this many pixels on
+                    // The soft-hand paper's 225 points need about this many pixels on
                     // the marker, the smallest object.
                     width: 480,
                     height: 360,
@@ -227,7 +227,7 @@ mod tests {
     fn views_that_do_not_merge_give_no_boxes() {
         // The second view 20 cm and 45° off: no box from views that do not
         // coincide, and the figures that say so.
-        let scene = Scene::table_top_003();
+        let scene = Scene::table_top();
         let eyes = [Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6)];
         let d = 0.2 / 3f64.sqrt();
         let slip = Isometry3::new(

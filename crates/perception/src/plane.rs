@@ -1,5 +1,5 @@
 //! RANSAC plane fitting, for removing the table under the objects
-//! (section IV-B of 003_ec059cf30876ebd3.txt).
+//! (section IV-B of the soft-hand paper).
 
 use crate::error::{Error, Result};
 use phalanx_math::na::{Point3, Unit, Vector3};

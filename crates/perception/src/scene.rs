@@ -1,6 +1,6 @@
 //! Synthetic table-top scenes seen by depth cameras, with ground truth:
 //! what the tests and the `soft_hand_vision` example feed the pipeline of
-//! section IV-B of 003_ec059cf30876ebd3.txt.
+//! section IV-B of the soft-hand paper.
 //!
 //! A scene is a rectangular table top (the plane `z = 0` of the world,
 //! `z` up) and objects standing on it or held over it. A [`DepthCamera`]
@@ -254,14 +254,14 @@ fn gaussian(rng: &mut SplitMix) -> f64 {
 }
 
 impl Scene {
-    /// A table of 1.2 × 0.8 m with the objects of Fig. 15(c) of 003 as
+    /// A table of 1.2 × 0.8 m with the objects of Fig. 15(c) of the soft-hand paper as
     /// far as its text describes them, and a few more the hand cannot
     /// hold: the red chip can (75.6 mm across), a red jello box and a
     /// tennis ball (grasped from above, pinch), a bottle, a cylinder
     /// leaning on a cable, a small box, a 12 mm marker standing on its cap
     /// (too thin) and a
     /// 120 mm drum (too wide).
-    pub fn table_top_003() -> Self {
+    pub fn table_top() -> Self {
         let upright = |x: f64, y: f64, yaw: f64| {
             Isometry3::from_parts(
                 Translation3::new(x, y, 0.0),
@@ -435,7 +435,7 @@ mod tests {
 
     #[test]
     fn points_lie_on_the_surfaces_they_are_labelled_with() {
-        let scene = Scene::table_top_003();
+        let scene = Scene::table_top();
         let pose =
             DepthCamera::look_at(Point3::new(0.0, -0.7, 0.6), Point3::new(0.0, 0.0, 0.0)).unwrap();
         let view = scene.render(&small(pose), 1).unwrap();
@@ -469,7 +469,7 @@ mod tests {
 
     #[test]
     fn noise_dropout_and_limits() {
-        let scene = Scene::table_top_003();
+        let scene = Scene::table_top();
         let pose = DepthCamera::look_at(Point3::new(0.5, -0.5, 0.5), Point3::origin()).unwrap();
         let clean = scene.render(&small(pose), 2).unwrap();
         let noisy = scene

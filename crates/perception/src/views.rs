@@ -2,7 +2,7 @@
 //! works where features do not.
 //!
 //! Two depth views placed by hand–eye calibration and the arm's forward
-//! kinematics (Eq. 22 of 003_ec059cf30876ebd3.txt) start a few
+//! kinematics (Eq. 22 of the soft-hand paper) start a few
 //! centimetres and degrees apart. ICP on the whole clouds fails there: the
 //! table is most of both, matches itself under any shift along it and
 //! holds the views wherever they start. FPFH matching fails too on
@@ -29,7 +29,7 @@ use crate::plane::{Plane, Ransac};
 use phalanx_math::na::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// One depth view: its cloud in the world frame, where calibration and
-/// the arm's kinematics put it (Eq. 22 of 003), and the camera's position
+/// the arm's kinematics put it (Eq. 22 of the soft-hand paper), and the camera's position
 /// there, which the normals and the table's top face.
 #[derive(Debug, Clone, Copy)]
 pub struct DepthView<'a> {
@@ -283,7 +283,7 @@ mod tests {
     /// The two views of the soft-hand scene in the world frame, where
     /// calibration puts them, at 240 × 180 pixels.
     fn views(flying: f64) -> [PointCloud; 2] {
-        let scene = Scene::table_top_003();
+        let scene = Scene::table_top();
         [0, 1].map(|k| {
             let pose = DepthCamera::look_at(EYES[k], Point3::origin()).unwrap();
             let camera = DepthCamera {

@@ -1,4 +1,4 @@
-//! Min/max bend calibration, Eq. (1) of 001_7bacaab08d08830a.txt:
+//! Min/max bend calibration, Eq. (1) of the TELESAR V paper:
 //! `bend = (raw − raw_min) / (raw_max − raw_min) · Max`.
 
 use crate::error::{Error, Result};
@@ -14,8 +14,8 @@ pub enum Direction {
     Rising,
     /// Raw value falls with flexion, and is inverted so that the bend still
     /// rises: `bend = (raw_max − raw) / (raw_max − raw_min) · Max`. The ADC
-    /// of 000_fb375101f8a70ec3.txt and the volts of Table 3.1 of
-    /// 002_e7a614811c84d710.txt both fall as the finger bends.
+    /// of the extra-fingers paper and the volts of Table 3.1 of
+    /// the InMoov thesis both fall as the finger bends.
     Inverted,
 }
 
@@ -46,7 +46,7 @@ pub struct Normalised {
 ///
 /// ```
 /// use phalanx_sensors::{ChannelCalibration, Direction, RangeStatus};
-/// // Thumb of Table 3.1 of 002: 0.651 V flat, 0.355 V fully bent.
+/// // Thumb of Table 3.1 of the InMoov thesis: 0.651 V flat, 0.355 V fully bent.
 /// let c = ChannelCalibration::new("thumb", 0.355, 0.651, 1.0, Direction::Inverted)?;
 /// assert!((c.normalise(0.503)?.value - 0.5).abs() < 1e-12);
 /// let flat_plus = c.normalise(0.70)?; // beyond the flat bound
@@ -171,7 +171,7 @@ impl ChannelCalibration {
     }
 
     /// The normalised bend of a raw reading, Eq. (1) of
-    /// 001_7bacaab08d08830a.txt.
+    /// the TELESAR V paper.
     ///
     /// # Errors
     ///

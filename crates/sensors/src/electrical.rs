@@ -14,12 +14,12 @@ use phalanx_math::check;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SensorLeg {
     /// Sensor between output and ground: `V = Vs · Rs / (Rs + R)`, Eq. (3.1)
-    /// of 002_e7a614811c84d710.txt. The output rises as the sensor's
+    /// of the InMoov thesis. The output rises as the sensor's
     /// resistance rises (a flex sensor bends).
     Lower,
     /// Sensor between supply and output: `V = Vs · R / (R + Rs)`. The output
-    /// falls as the sensor bends, as the volts of Table 3.1 of 002 and the
-    /// ADC readings of 000_fb375101f8a70ec3.txt (highest when flat) do.
+    /// falls as the sensor bends, as the volts of Table 3.1 of the InMoov thesis and the
+    /// ADC readings of the extra-fingers paper (highest when flat) do.
     Upper,
 }
 
@@ -27,7 +27,7 @@ pub enum SensorLeg {
 ///
 /// ```
 /// use phalanx_sensors::{SensorLeg, VoltageDivider};
-/// let d = VoltageDivider::new(5.0, 3_300.0, SensorLeg::Lower)?; // Eq. (3.1) of 002
+/// let d = VoltageDivider::new(5.0, 3_300.0, SensorLeg::Lower)?; // Eq. (3.1) of the InMoov thesis
 /// let v = d.volts(12_776.0)?;
 /// assert!((v - 5.0 * 12_776.0 / 16_076.0).abs() < 1e-12);
 /// assert!((d.sensor_ohms(v)? - 12_776.0).abs() < 1e-6);
@@ -103,7 +103,7 @@ impl VoltageDivider {
     }
 
     /// The flex divider of the InMoov glove as Eq. (3.1) of
-    /// 002_e7a614811c84d710.txt states it: 5 V, 3.3 kΩ, sensor on the lower
+    /// the InMoov thesis states it: 5 V, 3.3 kΩ, sensor on the lower
     /// leg. Note that the volts and kΩ of its Table 3.1 fit the upper leg
     /// instead ([`VoltageDivider::inmoov_table_3_1`]).
     pub fn inmoov_eq_3_1() -> Self {
@@ -114,7 +114,7 @@ impl VoltageDivider {
         }
     }
 
-    /// The divider that Table 3.1 of 002_e7a614811c84d710.txt implies: its kΩ
+    /// The divider that Table 3.1 of the InMoov thesis implies: its kΩ
     /// column equals `3.3 kΩ · (Vs / V − 1)` with the sensor on the upper leg
     /// and an effective `Vs ≈ 3.17 V` (all ten rows within 2 %), not the 5 V
     /// lower-leg divider of Eq. (3.1), which would give 3.97 V for the flat
@@ -127,7 +127,7 @@ impl VoltageDivider {
         }
     }
 
-    /// The flex divider of 000_fb375101f8a70ec3.txt: 22 kΩ on the 5 V of the
+    /// The flex divider of the extra-fingers paper: 22 kΩ on the 5 V of the
     /// Arduino Mega, sensor on the upper leg so that the ADC reading is
     /// highest with the finger flat, as the paper reports.
     pub fn extra_fingers_flex() -> Self {
@@ -282,7 +282,7 @@ impl Adc {
     }
 
     /// The 10-bit, 5 V converter of the Arduino Mega 2560
-    /// (000_fb375101f8a70ec3.txt).
+    /// (the extra-fingers paper).
     pub fn arduino_mega() -> Self {
         Self {
             bits: 10,
@@ -365,7 +365,7 @@ mod tests {
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
-    /// Table 3.1 of 002_e7a614811c84d710.txt: (flat V, bent V, flat kΩ, bent kΩ).
+    /// Table 3.1 of the InMoov thesis: (flat V, bent V, flat kΩ, bent kΩ).
     const TABLE_3_1: [(f64, f64, f64, f64); 5] = [
         (0.651, 0.355, 12.776, 26.000),
         (0.651, 0.421, 12.776, 21.157),

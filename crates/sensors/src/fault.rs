@@ -1,5 +1,5 @@
 //! Per-channel health checks: the "faulty bend sensor" and "no calibration"
-//! detection that section 2.1 of 001_7bacaab08d08830a.txt mentions.
+//! detection that section 2.1 of the TELESAR V paper mentions.
 
 use crate::calibration::ChannelCalibration;
 use crate::error::{Error, Result};

@@ -6,7 +6,7 @@ use phalanx_math::check;
 use std::f64::consts::PI;
 
 /// Cutoff frequency `1 / (2π R C)` of an RC low-pass, Eq. (3.3) of
-/// 002_e7a614811c84d710.txt.
+/// the InMoov thesis.
 ///
 /// With the thesis's 20 kΩ and 40 µF this is 0.199 Hz, not the 0.17 Hz it
 /// states; 0.17 Hz would need `RC` = 0.936 s (for example 23.4 kΩ with
@@ -29,7 +29,7 @@ pub fn rc_cutoff_hz(ohms: f64, farads: f64) -> Result<f64> {
 /// `X_C / sqrt(R² + X_C²)` with `X_C = 1 / (2π f C)`, that is
 /// `1 / sqrt(1 + (f / f_c)²)`: 1 at DC, `1/√2` at the cutoff.
 ///
-/// Eq. (3.2) of 002_e7a614811c84d710.txt prints the reciprocal,
+/// Eq. (3.2) of the InMoov thesis prints the reciprocal,
 /// `V_out = V_FS · sqrt(R² + X_C²) / X_C`, with `X_C` taken at the cutoff
 /// of Eq. (3.3), where `X_C = R`: as printed it gives `√2 · V_FS` for any
 /// R and C, a gain that an RC stage behind a unity follower cannot have.
@@ -162,7 +162,7 @@ impl LowPass {
         })
     }
 
-    /// The filter of an RC stage (Eq. (3.3) of 002_e7a614811c84d710.txt)
+    /// The filter of an RC stage (Eq. (3.3) of the InMoov thesis)
     /// sampled at `sample_hz`.
     ///
     /// # Errors
@@ -406,7 +406,7 @@ impl OneEuro {
 ///
 /// Output tick `k` (at `k / output_hz` s) takes the newest input sample at
 /// or before that time, input `floor(k · input_hz / output_hz)`. For the
-/// 50 Hz sensing and 20 Hz network of 000_fb375101f8a70ec3.txt the ratio is
+/// 50 Hz sensing and 20 Hz network of the extra-fingers paper the ratio is
 /// 2.5, so inputs 0, 2, 5, 7, 10, ... are used: gaps of 2 and 3 samples in
 /// turn, 20 outputs in every second, and never a sample from the future.
 ///
@@ -573,7 +573,7 @@ mod tests {
     }
 
     #[test]
-    fn rc_stage_of_002() {
+    fn rc_stage_of_the_inmoov_thesis() {
         assert_relative_eq!(rc_cutoff_hz(20e3, 40e-6).unwrap(), 1.0 / (2.0 * PI * 0.8));
         // Eq. (3.2) as printed, at the cutoff, is the reciprocal of the
         // stage's gain there: √2 for any R and C.

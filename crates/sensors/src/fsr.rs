@@ -1,6 +1,6 @@
 //! Force-sensitive resistor calibration: a polynomial from ADC counts to
 //! force, fitted to pairs (counts, applied mass), as in Fig. 9 of
-//! 000_fb375101f8a70ec3.txt.
+//! the extra-fingers paper.
 
 use crate::error::{Error, Result};
 use phalanx_math::check;
@@ -29,7 +29,7 @@ pub struct ForceReading {
 /// let fsr = FsrCalibration::fit(&counts, &grams, 2)?;
 /// let f = fsr.force(400.0)?;
 /// assert!((f.newtons - 0.64 * 9.80665).abs() < 1e-9);
-/// // The count at which the hold threshold of 000 (9.3 N) is reached.
+/// // The count at which the hold threshold of the extra-fingers paper (9.3 N) is reached.
 /// let threshold = fsr.counts_for_force(9.3)?;
 /// assert!((fsr.force(threshold)?.newtons - 9.3).abs() < 1e-9);
 /// # Ok::<(), phalanx_sensors::Error>(())

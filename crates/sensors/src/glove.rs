@@ -94,7 +94,7 @@ impl ChannelSpec {
         &self.name
     }
 
-    /// The `Max` of Eq. (1) of 001_7bacaab08d08830a.txt: the bend reported
+    /// The `Max` of Eq. (1) of the TELESAR V paper: the bend reported
     /// at full flexion.
     pub fn full_scale(&self) -> f64 {
         self.full_scale
@@ -158,7 +158,7 @@ impl GloveLayout {
 
 /// A calibration being recorded: the user moves every finger through its
 /// range, the session tracks each channel's min and max, and `confirm`
-/// freezes them (section 2.1 of 001_7bacaab08d08830a.txt).
+/// freezes them (section 2.1 of the TELESAR V paper).
 ///
 /// ```
 /// use phalanx_sensors::presets;

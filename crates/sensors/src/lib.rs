@@ -7,21 +7,21 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`VoltageDivider`], [`Adc`] | divider both ways, sensor on either leg; counts ↔ volts with saturation | Eq. (3.1) of 002_e7a614811c84d710.txt; the 22 kΩ divider of 000_fb375101f8a70ec3.txt |
-//! | [`ChannelCalibration`] | min/max normalisation with inversion and an out-of-range policy | Eq. (1) of 001_7bacaab08d08830a.txt |
-//! | [`GloveLayout`], [`CalibrationSession`], [`GloveCalibration`] | record, confirm, recalibrate, save and load a whole glove | section 2.1 of 001 |
-//! | [`FsrCalibration`] | polynomial force curve from (counts, grams), monotone, inverse | Fig. 9 of 000 |
-//! | [`LowPass`], [`OneEuro`], [`RateDivider`], [`rc_cutoff_hz`], [`rc_gain`] | first-order low-pass (also from R and C), the RC stage's cutoff and gain, One Euro, 50 Hz → 20 Hz | Eq. (3.2)-(3.3) of 002 (3.2 corrected); section 3.1 of 000 |
-//! | [`FaultDetector`], [`Health`] | rails, stuck, out of range, NaN, uncalibrated | section 2.1 of 001 |
+//! | [`VoltageDivider`], [`Adc`] | divider both ways, sensor on either leg; counts ↔ volts with saturation | Eq. (3.1) of the InMoov thesis; the 22 kΩ divider of the extra-fingers paper |
+//! | [`ChannelCalibration`] | min/max normalisation with inversion and an out-of-range policy | Eq. (1) of the TELESAR V paper |
+//! | [`GloveLayout`], [`CalibrationSession`], [`GloveCalibration`] | record, confirm, recalibrate, save and load a whole glove | section 2.1 of the TELESAR V paper |
+//! | [`FsrCalibration`] | polynomial force curve from (counts, grams), monotone, inverse | Fig. 9 of the extra-fingers paper |
+//! | [`LowPass`], [`OneEuro`], [`RateDivider`], [`rc_cutoff_hz`], [`rc_gain`] | first-order low-pass (also from R and C), the RC stage's cutoff and gain, One Euro, 50 Hz → 20 Hz | Eq. (3.2)-(3.3) of the InMoov thesis (3.2 corrected); section 3.1 of the extra-fingers paper |
+//! | [`FaultDetector`], [`Health`] | rails, stuck, out of range, NaN, uncalibrated | section 2.1 of the TELESAR V paper |
 //! | [`GloveProcessor`] | filter + normalise + health of a frame, allocation-free | |
-//! | [`presets`] | the InMoov, extra-fingers and 5DT-14 gloves | Tables 3.1, 3.3 of 002 |
+//! | [`presets`] | the InMoov, extra-fingers and 5DT-14 gloves | Tables 3.1, 3.3 of the InMoov thesis |
 //!
 //! Units: raw values keep the unit they were read in (ADC counts or volts);
 //! forces are newtons; rates are hertz.
 //!
 //! # Example
 //!
-//! Calibrate the three-sensor glove of 000 from a short recording, then
+//! Calibrate the three-sensor glove of the extra-fingers paper from a short recording, then
 //! process a frame:
 //!
 //! ```

@@ -1,11 +1,11 @@
 //! Gloves and sensors of the papers, as values the caller can change.
 
-/// The five-flex-sensor glove of the InMoov hand, 002_e7a614811c84d710.txt.
+/// The five-flex-sensor glove of the InMoov hand.
 ///
 /// Raw values are divider volts, falling as a finger bends (Table 3.1), so
 /// channels are [`Direction::Inverted`](crate::Direction::Inverted) with a
 /// full scale of 1: the bend is the fraction of the flat-to-bent span.
-/// Eq. (3.5) of 002 is this bend times the finger's final servo angle.
+/// Eq. (3.5) of the InMoov thesis is this bend times the finger's final servo angle.
 ///
 /// Frames list the fingers in [`inmoov::FRAME_ORDER`], thumb first; each channel
 /// is named after its finger.
@@ -16,7 +16,7 @@ pub mod inmoov {
     /// The order of the five channels in a frame.
     pub const FRAME_ORDER: Order = Order::ThumbToLittle;
 
-    /// The servo angle each finger reaches fully bent, Table 3.1 of 002:
+    /// The servo angle each finger reaches fully bent, Table 3.1 of the InMoov thesis:
     /// thumb 90°, index 130°, middle 175°, ring 130°, little 90°. Eq. (3.5)
     /// maps the calibrated bend onto `0..final`.
     pub fn final_servo_angles() -> Hand<Deg> {
@@ -124,7 +124,7 @@ pub mod inmoov {
 }
 
 /// The three-flex-sensor glove of the extra robotic fingers,
-/// 000_fb375101f8a70ec3.txt.
+/// the extra-fingers paper.
 ///
 /// Raw values are 10-bit ADC counts from the 22 kΩ divider; they fall as a
 /// finger bends, so the channels are inverted. The paper reports maxima of
@@ -149,7 +149,7 @@ pub mod extra_fingers {
     }
 }
 
-/// The 5DT-14 data glove of TELESAR V, 001_7bacaab08d08830a.txt.
+/// The 5DT-14 data glove of TELESAR V.
 ///
 /// Fourteen optical bend sensors whose signal spans about 1 V to 2.4 V
 /// (section 2.1). The names follow 5DT's numbering: two sensors per finger

@@ -1,4 +1,4 @@
-//! Target latency at TELESAR V's 1 kHz (001: a target every 1 ms), from
+//! Target latency at TELESAR V's 1 kHz (the TELESAR V paper: a target every 1 ms), from
 //! the operator's publish to the robot side's command (the target decoded
 //! and through the deadman), on Zenoh over 127.0.0.1 and, as the floor,
 //! on a plain TCP socket carrying the same bytes (CDR and attachment,

@@ -51,7 +51,7 @@ pub struct DeadmanConfig {
 }
 
 impl DeadmanConfig {
-    /// TELESAR V's link (001): targets every 1 ms, so 50 ms without one
+    /// TELESAR V's link: targets every 1 ms, so 50 ms without one
     /// is a lost link; hold 0.2 s, ramp at 1 rad/s, re-engage after 20
     /// good targets, track at 6 rad/s; targets 20 ms later than the
     /// fastest are stale.

@@ -1,5 +1,5 @@
 //! Teleoperation for phalanx: the operator's glove and the robot's hand on
-//! different machines, as TELESAR V runs (001_7bacaab08d08830a.txt: the PC
+//! different machines, as TELESAR V runs (the TELESAR V paper: the PC
 //! sends the hand a target every 1 ms), with messages a ROS 2 machine
 //! reads as its own topics.
 //!

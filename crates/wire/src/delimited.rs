@@ -1,6 +1,6 @@
 //! Delimited text: one reading per channel, separated by a delimiter,
-//! as the Arduino gloves of 000_fb375101f8a70ec3.txt and
-//! 002_e7a614811c84d710.txt print them (`0.651,0.402,0.388,0.397,0.440`).
+//! as the Arduino gloves of the extra-fingers paper and
+//! the InMoov thesis print them (`0.651,0.402,0.388,0.397,0.440`).
 //! The channel names are the caller's: this module sees only how many.
 
 use crate::error::{ErrorKind, WireError};

@@ -6,7 +6,7 @@
 //! | --- | --- | --- |
 //! | [`alpha`] | glove → host, host → glove | OpenGloves alpha keys (`A512(AB)2047B…`), force feedback, vibration, info |
 //! | [`legacy`] | glove → host, host → glove | OpenGloves legacy, 13 `&`-separated integers; 5 force values back |
-//! | [`Delimited`] | glove → host | readings separated by a delimiter, the Arduino gloves of 000 and 002 |
+//! | [`Delimited`] | glove → host | readings separated by a delimiter, the Arduino gloves of the extra-fingers paper and the InMoov thesis |
 //! | [`servo`] | host → board, board → host | pulse widths in µs with a checksum, acknowledged per frame |
 //! | `pca9685` (feature `pca9685`) | host → board | the PCA9685 PWM board on `embedded-hal` 1.0 I²C |
 //!

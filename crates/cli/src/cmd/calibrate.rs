@@ -1,5 +1,5 @@
 //! `phalanx calibrate`: the min/max session of Eq. (1) of
-//! 001_7bacaab08d08830a.txt (open hand and fist, confirm or redo, as the
+//! the TELESAR V paper (open hand and fist, confirm or redo, as the
 //! paper's confirm/recalibrate step), then the OK-sign fit of the arcsin
 //! model (section 3.3), written out as a calibrated hand mapping.
 

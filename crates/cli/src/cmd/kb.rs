@@ -1,5 +1,5 @@
 //! `phalanx kb`: a grasp knowledge base (Appendix C of
-//! 002_e7a614811c84d710.txt, or a CSV file of the same columns): predict a
+//! the InMoov thesis, or a CSV file of the same columns): predict a
 //! pattern, add a record, leave-one-out against the thesis tolerances.
 
 use super::parse_list;
@@ -61,7 +61,7 @@ enum Action {
         #[command(flatten)]
         base: Base,
     },
-    /// Write the built-in base (Appendix C of 002) as CSV.
+    /// Write the built-in base (Appendix C of the InMoov thesis) as CSV.
     Export {
         /// The file to write.
         #[arg(long)]
@@ -256,7 +256,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 .save(out)
                 .with_context(|| format!("writing {}", out.display()))?;
             println!(
-                "built-in knowledge base (Appendix C of 002) written to {}",
+                "built-in knowledge base (Appendix C of the InMoov thesis) written to {}",
                 out.display()
             );
         }
@@ -265,7 +265,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
 }
 
 /// Warns on stderr when the InMoov hand could not hold `object` at all
-/// (section 2.3.3 of 002); a base may describe another hand, so it is not
+/// (section 2.3.3 of the InMoov thesis); a base may describe another hand, so it is not
 /// an error.
 fn warn_outside_grasp_space(object: &ObjectFeatures) {
     if let Err(e) = phalanx::grasp::GraspSpace::inmoov().admit(object) {

@@ -10,7 +10,7 @@ use phalanx::na::Vector3;
 #[derive(Debug, clap::Args)]
 pub(crate) struct ChainArgs {
     /// A preset: robotic-thumb, robotic-finger (Table 1 of
-    /// 000_fb375101f8a70ec3.txt) or ur5.
+    /// the extra-fingers paper) or ur5.
     #[arg(long, conflicts_with = "urdf")]
     preset: Option<String>,
     /// A URDF file; give --root and --tip links.

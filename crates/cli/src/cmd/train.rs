@@ -18,7 +18,7 @@ use phalanx::math::Persist;
     phalanx train --data grasps.csv --inputs diameter_mm,height_mm,location_in \\\n      \
     --outputs index,middle,ring,pinky,thumb --trainer backprop --epochs 5000 --out grasp.json\n\n\
     The network: tansig hidden layers and a linear output (Table 2 of\n\
-    000_fb375101f8a70ec3.txt), inputs and outputs scaled to [-1, 1].\n\
+    the extra-fingers paper), inputs and outputs scaled to [-1, 1].\n\
     Ctrl-C stops training and keeps the best weights so far.")]
 pub(crate) struct Args {
     /// The CSV file, with a header of column names.
@@ -45,7 +45,7 @@ pub(crate) struct Args {
     /// Validation checks: epochs without improvement before stopping.
     #[arg(long, default_value_t = 6)]
     max_fail: usize,
-    /// The stopping criteria of the LabVIEW panel of 002 (MSE 1e-5,
+    /// The stopping criteria of the LabVIEW panel of the InMoov thesis (MSE 1e-5,
     /// change of MSE 1e-8, step 1e-8, 1000 epochs) instead of --epochs
     /// and --goal.
     #[arg(long, conflicts_with_all = ["epochs", "goal"])]

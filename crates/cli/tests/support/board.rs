@@ -1,7 +1,7 @@
 //! The devices the CLI tests play on pseudo-terminals: a cable (one end
 //! for the device, a symlink to the other) and an InMoov servo board that
 //! checks every frame against its servos' limits, worked out from Table
-//! 3.1 and Eq. (3.4) of 002_e7a614811c84d710.txt rather than from the code
+//! 3.1 and Eq. (3.4) of the InMoov thesis rather than from the code
 //! under test. Shared by `end_to_end` and `teleop`.
 
 #![allow(clippy::unwrap_used, dead_code, unreachable_pub)]
@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-/// Final servo angles of Table 3.1 of 002, thumb to little, degrees.
+/// Final servo angles of Table 3.1 of the InMoov thesis, thumb to little, degrees.
 pub(crate) const FINAL_DEG: [f64; 5] = [90.0, 130.0, 175.0, 130.0, 90.0];
 
 /// Pulse limits of each InMoov servo, µs: 0° to its final angle on the

@@ -264,7 +264,7 @@ impl SerialChain {
     }
 
     /// A chain from a Denavit–Hartenberg table (Eq. (1) of
-    /// 000_fb375101f8a70ec3.txt for the standard convention), one link per
+    /// the extra-fingers paper for the standard convention), one link per
     /// joint, with optional limits per joint.
     ///
     /// # Errors
@@ -656,7 +656,7 @@ mod tests {
     use proptest::prelude::*;
     use std::f64::consts::FRAC_PI_2;
 
-    /// The DH product of Eq. (1) of 000, link by link.
+    /// The DH product of Eq. (1) of the extra-fingers paper, link by link.
     fn dh_product(links: &[DhLink], q: &[f64]) -> Isometry3<f64> {
         links
             .iter()

@@ -258,7 +258,7 @@ mod tests {
     use approx::relative_eq;
     use proptest::prelude::*;
 
-    /// The peer fixture of the workspace: Table 1 links 1-3 of 000 in URDF.
+    /// The peer fixture of the workspace: Table 1 links 1-3 of the extra-fingers paper in URDF.
     const FINGER3: &str = include_str!("../../tests/data/finger3.urdf");
 
     #[test]

@@ -1,4 +1,4 @@
-//! The wearable extra robotic fingers of 000_fb375101f8a70ec3.txt: the
+//! The wearable extra robotic fingers: the
 //! robotic thumb (RT, links 1-3 of Table 1) and robotic finger (RF, links
 //! 4-6), standard DH, converted to metres and radians.
 //!
@@ -7,7 +7,7 @@
 //! `a5 sin θ5` (the tests check the corrected form, and the printed one
 //! differs by up to 150 mm). The presets follow the DH table.
 //!
-//! Joint limits: the servos command 0..180°, which the offset block of 000
+//! Joint limits: the servos command 0..180°, which the offset block of the extra-fingers paper
 //! maps around the straight pose; ±90° per joint is used here, the range of
 //! the peer fixture `finger3.urdf`.
 
@@ -83,7 +83,7 @@ mod tests {
     }
 
     #[test]
-    fn closed_forms_of_000() {
+    fn closed_forms_of_the_extra_fingers_paper() {
         let (rt, rf) = (robotic_thumb(), robotic_finger());
         let mut worst_printed: f64 = 0.0;
         for q in [

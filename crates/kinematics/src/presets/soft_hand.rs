@@ -1,4 +1,4 @@
-//! The cable-driven soft hand of 003_ec059cf30876ebd3.txt.
+//! The cable-driven soft hand.
 //!
 //! Lengths from Table I, offset coefficients from Table II (read as mm/rad
 //! and mm/rad², see [`crate::soft::Quadratic`]), radii and
@@ -104,7 +104,7 @@ pub fn thumb() -> SoftFinger {
 }
 
 /// The whole hand in one frame: four fingers in a row and an opposed thumb
-/// (section II-A of 003).
+/// (section II-A of the soft-hand paper).
 ///
 /// Hand frame: origin at the centre of the 114 × 114 mm palm, `z` out of
 /// the palm along the straight fingers, `x` towards the thumb, which is the

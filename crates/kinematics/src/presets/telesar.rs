@@ -1,4 +1,4 @@
-//! The TELESAR V hand of 001_7bacaab08d08830a.txt: its four fingers with
+//! The TELESAR V hand of the TELESAR V paper: its four fingers with
 //! their spread (section 3.1) and its five-joint thumb.
 //!
 //! The paper prints the fingers' planar kinematics (Eq. (2)-(3)), the
@@ -33,7 +33,7 @@ use crate::spread::SpreadFinger;
 use phalanx_math::na::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
 use phalanx_math::{Finger, JointType, Limits};
 
-/// J12's range, Table 1 of 001 (electrical), rad.
+/// J12's range, Table 1 of the TELESAR V paper (electrical), rad.
 pub const SPREAD_MAX: f64 = 15.0 * core::f64::consts::PI / 180.0;
 
 /// One TELESAR V finger: the coupled planar chain of Eq. (2)-(3), see
@@ -268,7 +268,7 @@ mod tests {
 
     #[test]
     fn the_thumb_pinches_three_fingers_not_the_little_one() {
-        // Section 4.1 of 001: thumb–index, –middle and –ring pinches work,
+        // Section 4.1 of the TELESAR V paper: thumb–index, –middle and –ring pinches work,
         // thumb–little does not.
         for finger in [Finger::Index, Finger::Middle, Finger::Ring] {
             assert!(pinch_gap(finger).unwrap() < 1e-5, "{finger}");

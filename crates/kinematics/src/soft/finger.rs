@@ -1,5 +1,5 @@
 //! The adjusted pseudo-rigid link model of a cable-driven soft finger,
-//! section III-A of 003_ec059cf30876ebd3.txt, Eq. (1)-(13).
+//! section III-A of the soft-hand paper, Eq. (1)-(13).
 
 use crate::error::{Error, Result};
 use phalanx_math::check;
@@ -9,7 +9,7 @@ use phalanx_math::na::{Matrix2, Matrix2x4, Matrix3x2, Matrix3x4, Vector2, Vector
 /// its joint angle, Eq. (3)-(4): `o(q) = linear · q + quadratic · q²`.
 ///
 /// Units: `linear` in m/rad, `quadratic` in m/rad² (q in radians). Table II
-/// of 003 prints the coefficients without units; read as mm/rad and mm/rad²
+/// of the soft-hand paper prints the coefficients without units; read as mm/rad and mm/rad²
 /// they give offsets of a few millimetres over the bending range and an
 /// adjusted fingertip that differs from the plain model by millimetres,
 /// which is what the paper's RMSE (0.86 mm adjusted against 6.23 mm plain)
@@ -81,7 +81,7 @@ impl FlexionJoints {
     }
 }
 
-/// Segment lengths of Fig. 4 and Table I of 003, metres.
+/// Segment lengths of Fig. 4 and Table I of the soft-hand paper, metres.
 ///
 /// From the palm outward: `l_e` (base extension), `l_d` (extension at the
 /// abduction joint), then the phalanges `l_c` (proximal, after joint c),
@@ -153,7 +153,7 @@ impl core::ops::Deref for SoftFinger {
 }
 
 /// The parameters of a [`SoftFinger`], as plain data (Tables I-III of
-/// 003 for the presets); [`SoftFinger::new`] checks them.
+/// the soft-hand paper for the presets); [`SoftFinger::new`] checks them.
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SoftFingerParams {
@@ -401,7 +401,7 @@ impl SoftFinger {
     }
 
     /// Fingertip position `P = [x, y, z]`, Eq. (1)-(4) of
-    /// 003_ec059cf30876ebd3.txt, in metres in the finger frame.
+    /// the soft-hand paper, in metres in the finger frame.
     ///
     /// # Errors
     ///

@@ -1,5 +1,5 @@
 //! Jacobian inverse kinematics of the soft finger, Eq. (12)-(13) of
-//! 003_ec059cf30876ebd3.txt.
+//! the soft-hand paper.
 //!
 //! The cable makes the flexion joints move together (`q_a = q_b = q_c`), so
 //! the reachable fingertips form a surface with two coordinates: the
@@ -18,7 +18,7 @@ use phalanx_math::check;
 use phalanx_math::damped_least_squares;
 use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
 
-/// Jacobian IK of the soft finger, Eq. (12)-(13) of 003: its settings,
+/// Jacobian IK of the soft finger, Eq. (12)-(13) of the soft-hand paper: its settings,
 /// for [`SoftFinger::solve_ik`] (grid-seeded) and, as an [`IkSolver`],
 /// one damped solve from a start.
 ///

@@ -1,4 +1,4 @@
-//! The cable-driven soft finger and hand of 003_ec059cf30876ebd3.txt:
+//! The cable-driven soft finger and hand:
 //! adjusted pseudo-rigid kinematics (Eq. 1-4), Jacobians (Eq. 5-11),
 //! Jacobian IK (Eq. 12-13), statics (Eq. 14-19) and manipulability
 //! (Eq. 20).

@@ -1,5 +1,5 @@
 //! Statics of the soft finger in a pinch, Eq. (14)-(19) of
-//! 003_ec059cf30876ebd3.txt.
+//! the soft-hand paper.
 //!
 //! Balance at a pose `Q` (the straight finger is the elastic rest pose, so
 //! `ΔQ = Q`): `J_eᵀ F_e = τ − E Q` (Eq. 14), with joint torques from cable

@@ -1,5 +1,5 @@
 //! Workspace and Yoshikawa manipulability of the soft finger and hand,
-//! Eq. (20) and section III-D of 003_ec059cf30876ebd3.txt.
+//! Eq. (20) and section III-D of the soft-hand paper.
 
 use super::{SoftFinger, SoftHand};
 use crate::error::{Error, Result};
@@ -84,7 +84,7 @@ impl SoftFinger {
     /// Fingertip and manipulability over the grid of fingertip bending
     /// angles `0..=max_bending` and abduction angles
     /// `−max_abduction..=max_abduction`, both at `step` radians, under the
-    /// cable constraint (section III-D of 003 uses 0.5°).
+    /// cable constraint (section III-D of the soft-hand paper uses 0.5°).
     ///
     /// # Errors
     ///
@@ -182,7 +182,7 @@ impl SoftHand {
     /// postures on a grid of `step` radians of bending put the fingertips
     /// at one height (within 1 mm) and the thumb's tip `width` beyond them
     /// along x (within 1 mm). `None` when no posture does. Section IV-E of
-    /// 003 pinches its 60 mm box this way with mean `w_norm` 0.71.
+    /// the soft-hand paper pinches its 60 mm box this way with mean `w_norm` 0.71.
     ///
     /// The fingers other than the thumb must share their mount's x, z and
     /// rotation (a row along y, as in `presets::soft_hand::hand`), so one
@@ -262,7 +262,7 @@ mod tests {
 
     #[test]
     fn paper_maximum_and_region_at_zero_abduction() {
-        // Section III-D of 003: at q_d = 0 the maximum of w is at a joint
+        // Section III-D of the soft-hand paper: at q_d = 0 the maximum of w is at a joint
         // angle of 21.9° and w ≥ 0.5 w_max from 5.9° to 37.9°.
         let f = soft_hand::finger();
         let joint_deg: Vec<f64> = (0..=4833).map(|i| i as f64 * 0.01).collect();

@@ -1,7 +1,7 @@
 //! `tanh` without a libm call, in f64 and f32.
 //!
 //! A network spends most of its time in `tanh` (five calls in the 2-5-6 net
-//! of 000_fb375101f8a70ec3.txt, next to 40 multiply-adds). The libm call
+//! of the extra-fingers paper, next to 40 multiply-adds). The libm call
 //! cannot be inlined or overlapped; these inline versions can. Both use
 //! `tanh a = u / (u + 2)` with `u = eᵗ − 1`, `t = 2|a|`, which has no
 //! cancellation for small `a`, and compute `eᵗ − 1` by Cody–Waite range

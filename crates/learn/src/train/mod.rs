@@ -16,10 +16,10 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Performance {
-    /// Mean squared error, Eq. (8) of 000_fb375101f8a70ec3.txt (MATLAB `mse`).
+    /// Mean squared error, Eq. (8) of the extra-fingers paper (MATLAB `mse`).
     #[default]
     Mse,
-    /// Sum of squared errors, Eq. (9) of 000 (MATLAB `sse`).
+    /// Sum of squared errors, Eq. (9) of the extra-fingers paper (MATLAB `sse`).
     Sse,
 }
 
@@ -53,10 +53,10 @@ pub enum StopReason {
     /// elapsed").
     MaxTime,
     /// Training performance changed by less than `min_delta` since the
-    /// epoch before (LabVIEW's "min delta MSE", 002).
+    /// epoch before (LabVIEW's "min delta MSE", the InMoov thesis).
     MinDelta,
     /// The last epoch moved the weights by less than `min_step`
-    /// (Euclidean norm; LabVIEW's "min step length", 002).
+    /// (Euclidean norm; LabVIEW's "min step length", the InMoov thesis).
     MinStep,
     /// The observer asked to stop.
     Stopped,
@@ -222,7 +222,7 @@ impl StopRules {
     }
 
     /// The stopping criteria of the thesis's LabVIEW back-propagation
-    /// panel (BP Learn, Appendix A of 002_e7a614811c84d710.txt): MSE goal
+    /// panel (BP Learn, Appendix A of the InMoov thesis): MSE goal
     /// 1e-5, minimum change of MSE 1e-8, minimum step length 1e-8, at most
     /// 1000 iterations. Validation stops and the gradient rule are kept
     /// as by default.
@@ -560,7 +560,7 @@ pub struct TrainingRecord {
     /// there is a validation set, else the last.
     pub best_epoch: usize,
     /// Scores of the kept weights, with R per subset (Table 3 of
-    /// 000_fb375101f8a70ec3.txt).
+    /// the extra-fingers paper).
     pub scores: SubsetScores,
 }
 

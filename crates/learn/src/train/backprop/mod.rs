@@ -1,5 +1,5 @@
 //! Gradient-descent backpropagation, the learning rule of the InMoov
-//! knowledge base (Eq. (2.9)-(2.14) of 002_e7a614811c84d710.txt).
+//! knowledge base (Eq. (2.9)-(2.14) of the InMoov thesis).
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
@@ -47,10 +47,10 @@ pub enum Update {
 ///
 /// | setting | default | range | meaning |
 /// | --- | --- | --- | --- |
-/// | `rate` | 0.5 | > 0 | learning factor `z` (0.5 "in the general case", 002 §2.4.4) |
+/// | `rate` | 0.5 | > 0 | learning factor `z` (0.5 "in the general case", the InMoov thesis §2.4.4) |
 /// | `momentum` | 0 | [0, 1) | share of the previous step kept |
 /// | `update` | batch | batch, online | when weights change |
-/// | `epochs` | 1000 | ≥ 0 | epoch budget (1000 iterations in Fig. 4.10 of 002) |
+/// | `epochs` | 1000 | ≥ 0 | epoch budget (1000 iterations in Fig. 4.10 of the InMoov thesis) |
 /// | `goal` | 0 | ≥ 0, target units² | stop at or below this performance |
 /// | `min_grad` | 1e-7 | ≥ 0 | stop below this norm of `∂E/∂θ` |
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |

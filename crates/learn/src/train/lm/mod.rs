@@ -1,5 +1,5 @@
 //! Levenberg–Marquardt training with the settings and stopping rules of
-//! MATLAB's `trainlm`, the trainer of 000_fb375101f8a70ec3.txt (Table 2).
+//! MATLAB's `trainlm`, the trainer of the extra-fingers paper (Table 2).
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
@@ -32,7 +32,7 @@ pub const MAX_TRAINING_VALUES: usize = 1 << 28;
 /// by `mu_inc` until a step lowers the training error, then lowering it by
 /// `mu_dec`. Residuals are in target units, as MATLAB computes them
 /// through the output `mapminmax`. With fewer residuals than weights (the
-/// 3-24-5 net of 002_e7a614811c84d710.txt: 140 against 221) the same step
+/// 3-24-5 net of the InMoov thesis: 140 against 221) the same step
 /// is taken in the smaller dual form `δ = −Jᵀ(JJᵀ + μI)⁻¹e`. The damped
 /// system is factored by Cholesky (faer); if round-off makes it indefinite,
 /// a pivoted LBLᵀ factorisation solves it instead. For one hidden layer
@@ -48,11 +48,11 @@ pub const MAX_TRAINING_VALUES: usize = 1 << 28;
 /// | `mu_dec` | 0.1 | (0, 1) | factor after a successful step |
 /// | `mu_inc` | 10 | > 1 | factor after a failed step |
 /// | `mu_max` | 1e10 | > `mu` | stop when `μ` passes it |
-/// | `epochs` | 1000 | ≥ 0 | epoch budget (Table 2 of 000) |
+/// | `epochs` | 1000 | ≥ 0 | epoch budget (Table 2 of the extra-fingers paper) |
 /// | `goal` | 0 | ≥ 0, target units² | stop at or below this performance |
 /// | `min_grad` | 1e-7 | ≥ 0 | stop below this gradient norm of the performance function |
 /// | `max_fail` | 6 | ≥ 1 | validation epochs without improvement before stopping |
-/// | `performance` | MSE | MSE, SSE | performance function (000 trains both) |
+/// | `performance` | MSE | MSE, SSE | performance function (the extra-fingers paper trains both) |
 ///
 /// `epochs` to `performance` are the shared [`crate::StopRules`].
 ///

@@ -5,7 +5,7 @@
 //! [`Dense`] forms the residual Jacobian `J` and its Gram matrix with faer;
 //! it takes any network. [`TwoLayer`] is for one hidden layer under a
 //! purelin output layer, the networks of both papers (2-5-6 in
-//! 000_fb375101f8a70ec3.txt, 3-24-5 in 002_e7a614811c84d710.txt) and
+//! the extra-fingers paper, 3-24-5 in the InMoov thesis) and
 //! MATLAB's `fitnet` default. There `JᵀJ` has a structure the dense path
 //! throws away: an output weight only moves its own output, so the
 //! output-by-output part of `JᵀJ` is block diagonal, one copy of
