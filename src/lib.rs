@@ -16,11 +16,15 @@
 //! | [`grasp`] | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of the InMoov thesis), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
 //! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of the InMoov thesis, Eq. 4 of the TELESAR V paper), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
-//! | [`perception`] | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
-//! | [`io`] | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
-//! | [`console`] | `phalanx-console` | the live console's state: manual, glove and network modes with a hand-over blend, the calibration flow, the emergency stop, the page's messages |
+//! | `perception` (feature, default) | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
+//! | `io` (feature, default) | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
+//! | `console` (feature, default; with `io`) | `phalanx-console` | the live console's state: manual, glove and network modes with a hand-over blend, the calibration flow, the emergency stop, the page's messages |
 //! | `teleop` (feature `teleop`) | `phalanx-teleop` | ROS 2 `JointState` and diagnostics in CDR, rmw_zenoh key expressions and type hashes, the robot side's deadman |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
+//!
+//! `phalanx = { version = "0.1", default-features = false }` leaves out
+//! `io`, `console` and `perception` (and with them serialport, TOML and the
+//! point-cloud stack), and `grasp::plan_grasp`, which plans on their boxes.
 //!
 //! # Example
 //!
@@ -44,15 +48,18 @@
 
 #![deny(missing_docs)]
 
+#[cfg(feature = "console")]
 pub use phalanx_console as console;
 pub use phalanx_control as control;
 pub use phalanx_glove as glove;
 pub use phalanx_grasp as grasp;
+#[cfg(feature = "io")]
 pub use phalanx_io as io;
 pub use phalanx_kinematics as kinematics;
 pub use phalanx_learn as learn;
 pub use phalanx_math as math;
 pub use phalanx_math::na;
+#[cfg(feature = "perception")]
 pub use phalanx_perception as perception;
 pub use phalanx_sensors as sensors;
 #[cfg(feature = "teleop")]

@@ -8,7 +8,7 @@
 //! | [`leave_one_out`] | per-finger errors against the thesis tolerances | section 4.2.2 of the InMoov thesis |
 //! | [`Grasp`] | the 33 grasps of the GRASP taxonomy with their properties | Fig. 9 of the soft-hand paper |
 //! | [`SizeBins`] | five size bins per grasp mode → motor input | section IV-C of the soft-hand paper |
-//! | [`plan_grasp`] | a bounding box → approach, hand orientation, pinch or power, size bin and motor input; objects outside the hand refused | section IV-C of the soft-hand paper |
+//! | `plan_grasp` (feature `perception`, on by default) | a bounding box → approach, hand orientation, pinch or power, size bin and motor input; objects outside the hand refused | section IV-C of the soft-hand paper |
 //! | [`GraspSequence`] | thumb first, then the fingers, each at its speed | section 4.2.2 of the InMoov thesis |
 //!
 //! Units: millimetres and inches as the knowledge base records them,
@@ -40,6 +40,7 @@
 mod bins;
 mod error;
 mod kb;
+#[cfg(feature = "perception")]
 mod plan;
 mod predict;
 mod sequence;
@@ -51,6 +52,7 @@ pub use error::{Error, Result};
 pub use kb::{
     CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, Shape, Source, inmoov_tolerances,
 };
+#[cfg(feature = "perception")]
 pub use plan::{GraspPlan, plan_grasp};
 pub use predict::{GraspPredictor, KnnGrasp, LooReport, NetworkGrasp, Prediction, leave_one_out};
 pub use sequence::GraspSequence;

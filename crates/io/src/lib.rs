@@ -38,5 +38,7 @@ pub use pipeline::LivePipeline;
 pub use profile::Profile;
 pub use record::{MAX_ROW, MAX_SESSION_TIME_S, Pace, Recorder, Replay};
 pub use serial::{MAX_BAUD, MAX_RESET_WAIT, SerialGlove, SerialSettings, ports};
+/// The serialport version of [`SerialSettings::open`] and [`ports`].
+pub use serialport;
 pub use setup::SetupCheck;
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

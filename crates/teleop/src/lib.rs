@@ -30,3 +30,6 @@ pub mod typehash;
 pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, Verdict};
 pub use error::{Error, Result};
 pub use hand::HandJoints;
+/// The zenoh version of [`link`]'s sessions.
+#[cfg(feature = "zenoh")]
+pub use zenoh;
