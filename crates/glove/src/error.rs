@@ -1,87 +1,43 @@
 //! The one error type of `phalanx-glove`.
 
-/// Everything that can go wrong in `phalanx-glove`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum Error {
-    /// A setting is outside the values it can take.
-    #[error("{name} = {value:?} is invalid: {reason}")]
-    InvalidParameter {
-        /// Name of the setting.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-        /// What it should have been.
-        reason: &'static str,
-    },
+phalanx_math::error_enum! {
+    /// Everything that can go wrong in `phalanx-glove`.
+    #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+    #[non_exhaustive]
+    pub enum Error {
+        /// A normalised bend outside [0, 1] under the error policy.
+        #[error("normalised bend {value:?} is outside [0, 1]")]
+        OutOfRange {
+            /// The value.
+            value: f64,
+        },
 
-    /// A value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value:?})")]
-    NonFinite {
-        /// Which input held it.
-        what: &'static str,
-        /// Its position in that input (0 for a single value).
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+        /// Calibration poses that cannot determine the model.
+        #[error("degenerate calibration: {0}")]
+        Degenerate(&'static str),
 
-    /// A normalised bend outside [0, 1] under the error policy.
-    #[error("normalised bend {value:?} is outside [0, 1]")]
-    OutOfRange {
-        /// The value.
-        value: f64,
-    },
+        /// A mapping whose outputs refer to each other wrongly.
+        #[error("output {output}: {reason}")]
+        InvalidMapping {
+            /// Name of the output.
+            output: String,
+            /// What is wrong.
+            reason: &'static str,
+        },
 
-    /// Calibration poses that cannot determine the model.
-    #[error("degenerate calibration: {0}")]
-    Degenerate(&'static str),
+        /// From phalanx-math (tables, files).
+        #[error(transparent)]
+        Math(#[from] phalanx_math::Error),
 
-    /// An input of the wrong length.
-    #[error("{what}: expected length {expected}, got {got}")]
-    LengthMismatch {
-        /// Which input.
-        what: &'static str,
-        /// Length it should have had.
-        expected: usize,
-        /// Length it had.
-        got: usize,
-    },
+        /// From phalanx-sensors (calibration).
+        #[error(transparent)]
+        Sensors(#[from] phalanx_sensors::Error),
 
-    /// A size asked for more than its cap; refused before allocating.
-    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
-    TooLarge {
-        /// What would have been allocated.
-        what: &'static str,
-        /// The size asked for (saturated at `u128::MAX` on overflow).
-        requested: u128,
-        /// The largest size accepted.
-        cap: usize,
-    },
-
-    /// A mapping whose outputs refer to each other wrongly.
-    #[error("output {output}: {reason}")]
-    InvalidMapping {
-        /// Name of the output.
-        output: String,
-        /// What is wrong.
-        reason: &'static str,
-    },
-
-    /// From phalanx-math (tables, files).
-    #[error(transparent)]
-    Math(#[from] phalanx_math::Error),
-
-    /// From phalanx-sensors (calibration).
-    #[error(transparent)]
-    Sensors(#[from] phalanx_sensors::Error),
-
-    /// From phalanx-learn (learned mappers).
-    #[error(transparent)]
-    Learn(#[from] phalanx_learn::Error),
+        /// From phalanx-learn (learned mappers).
+        #[error(transparent)]
+        Learn(#[from] phalanx_learn::Error),
+    }
 }
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
-
-phalanx_math::impl_from_invalid!(Error);

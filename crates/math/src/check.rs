@@ -1,10 +1,10 @@
 //! One way to validate, for every phalanx crate: small checks that return
 //! the value they accept, and an [`Invalid`] naming what they refuse.
 //!
-//! Each crate's error enum has the three variants of [`Invalid`], with the
-//! same names and fields, and takes it through `From` (written once, by
-//! [`impl_from_invalid!`](crate::impl_from_invalid)), so `?` turns a failed
-//! check into that crate's error:
+//! Each crate's error enum has the four variants of [`Invalid`], with the
+//! same names, fields and messages, and takes it through `From`: both are
+//! written once, by [`error_enum!`](crate::error_enum), so `?` turns a
+//! failed check into that crate's error:
 //!
 //! ```
 //! use phalanx_math::check;
@@ -18,7 +18,7 @@
 
 use core::borrow::Borrow;
 
-/// What a check refused. Every crate's error has these three variants.
+/// What a check refused. Every crate's error has these four variants.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Invalid {
     /// A value was NaN or infinite.
@@ -61,48 +61,97 @@ pub enum Invalid {
     },
 }
 
-/// Writes `impl From<phalanx_math::check::Invalid> for $error`, for an
-/// error enum with the variants `NonFinite { what, index, value }`,
-/// `InvalidParameter { name, value, reason }` and
-/// `LengthMismatch { what, expected, got }` and
-/// `TooLarge { what, requested, cap }`.
+/// Declares a crate's error enum: the four variants of [`Invalid`] first,
+/// with the same names, fields and messages in every crate, then the
+/// crate's own, and `impl From<Invalid>` for it, so that `?` turns a
+/// failed check into that error. The attributes before `enum` are the
+/// caller's; the variants carry `thiserror` messages, so they must derive
+/// `thiserror::Error`.
+///
+/// ```
+/// phalanx_math::error_enum! {
+///     /// Everything that can go wrong here.
+///     #[derive(Debug, thiserror::Error)]
+///     pub enum Error {
+///         /// A crate's own variant.
+///         #[error("the gripper is closed")]
+///         Closed,
+///     }
+/// }
+/// let e: Error = phalanx_math::check::positive("gain", -1.0).unwrap_err().into();
+/// assert_eq!(e.to_string(), "gain = -1.0 is invalid: must be positive and finite");
+/// # let _ = Error::Closed;
+/// ```
 #[macro_export]
-macro_rules! impl_from_invalid {
-    ($error:ty) => {
-        impl From<$crate::check::Invalid> for $error {
+macro_rules! error_enum {
+    (
+        $(#[$attr:meta])*
+        $vis:vis enum $name:ident {
+            $($own:tt)*
+        }
+    ) => {
+        $(#[$attr])*
+        $vis enum $name {
+            /// A setting is outside the values it can take.
+            #[error("{name} = {value:?} is invalid: {reason}")]
+            InvalidParameter {
+                /// Name of the setting.
+                name: &'static str,
+                /// The value given.
+                value: f64,
+                /// What it should have been.
+                reason: &'static str,
+            },
+            /// A value was NaN or infinite.
+            #[error("{what}[{index}] is not finite ({value:?})")]
+            NonFinite {
+                /// Which input held it.
+                what: &'static str,
+                /// Its position in that input (0 for a single value).
+                index: usize,
+                /// The value.
+                value: f64,
+            },
+            /// An input of the wrong length.
+            #[error("{what}: expected length {expected}, got {got}")]
+            LengthMismatch {
+                /// Which input.
+                what: &'static str,
+                /// Length it should have had.
+                expected: usize,
+                /// Length it had.
+                got: usize,
+            },
+            /// A size asked for more than its cap; refused before allocating.
+            #[error("{what}: {requested} requested, more than the cap of {cap}")]
+            TooLarge {
+                /// What would have been allocated.
+                what: &'static str,
+                /// The size asked for (saturated at `u128::MAX` when the
+                /// product of its factors overflows).
+                requested: u128,
+                /// The largest size accepted.
+                cap: usize,
+            },
+            $($own)*
+        }
+
+        impl ::core::convert::From<$crate::check::Invalid> for $name {
             fn from(e: $crate::check::Invalid) -> Self {
                 use $crate::check::Invalid;
                 match e {
                     Invalid::NonFinite { what, index, value } => {
                         Self::NonFinite { what, index, value }
                     }
-                    Invalid::InvalidParameter {
-                        name,
-                        value,
-                        reason,
-                    } => Self::InvalidParameter {
-                        name,
-                        value,
-                        reason,
-                    },
-                    Invalid::LengthMismatch {
-                        what,
-                        expected,
-                        got,
-                    } => Self::LengthMismatch {
-                        what,
-                        expected,
-                        got,
-                    },
-                    Invalid::TooLarge {
-                        what,
-                        requested,
-                        cap,
-                    } => Self::TooLarge {
-                        what,
-                        requested,
-                        cap,
-                    },
+                    Invalid::InvalidParameter { name, value, reason } => {
+                        Self::InvalidParameter { name, value, reason }
+                    }
+                    Invalid::LengthMismatch { what, expected, got } => {
+                        Self::LengthMismatch { what, expected, got }
+                    }
+                    Invalid::TooLarge { what, requested, cap } => {
+                        Self::TooLarge { what, requested, cap }
+                    }
                 }
             }
         }

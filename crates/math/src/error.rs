@@ -1,213 +1,169 @@
 //! The one error type of `phalanx-math`.
 
-/// Everything that can go wrong in `phalanx-math`.
-///
-/// Each variant carries the values that explain the failure, so that a
-/// message such as "`x` must be strictly increasing: `x[3] = 0.2` after 0.5"
-/// can be printed without a debugger.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum Error {
-    /// An input value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value:?})")]
-    NonFinite {
-        /// Which input held the value.
-        what: &'static str,
-        /// Position of the value in that input.
-        index: usize,
-        /// The offending value.
-        value: f64,
-    },
+crate::error_enum! {
+    /// Everything that can go wrong in `phalanx-math`.
+    ///
+    /// Each variant carries the values that explain the failure, so that a
+    /// message such as "`x` must be strictly increasing: `x[3] = 0.2` after 0.5"
+    /// can be printed without a debugger.
+    #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+    #[non_exhaustive]
+    pub enum Error {
+        /// An input that needs at least one element was empty.
+        #[error("{what} is empty")]
+        Empty {
+            /// Which input was empty.
+            what: &'static str,
+        },
 
-    /// An input that needs at least one element was empty.
-    #[error("{what} is empty")]
-    Empty {
-        /// Which input was empty.
-        what: &'static str,
-    },
+        /// A matrix had a shape that the operation cannot take.
+        #[error("{what}: expected a {expected_rows}x{expected_cols} matrix, got {rows}x{cols}")]
+        ShapeMismatch {
+            /// Which matrix had the wrong shape.
+            what: &'static str,
+            /// Rows it should have had.
+            expected_rows: usize,
+            /// Columns it should have had.
+            expected_cols: usize,
+            /// Rows it had.
+            rows: usize,
+            /// Columns it had.
+            cols: usize,
+        },
 
-    /// Two inputs that must have the same length do not.
-    #[error("{what}: expected length {expected}, got {got}")]
-    LengthMismatch {
-        /// Which input had the wrong length.
-        what: &'static str,
-        /// Length it should have had.
-        expected: usize,
-        /// Length it had.
-        got: usize,
-    },
+        /// A sequence that must strictly increase did not.
+        #[error("{what} must be strictly increasing: {what}[{index}] = {value:?} after {previous:?}")]
+        NotIncreasing {
+            /// Which sequence.
+            what: &'static str,
+            /// Position of the first value that does not increase.
+            index: usize,
+            /// The value before it.
+            previous: f64,
+            /// The value that does not increase.
+            value: f64,
+        },
 
-    /// A size asked for more than its cap; refused before allocating.
-    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
-    TooLarge {
-        /// What would have been allocated.
-        what: &'static str,
-        /// The size asked for (saturated at `u128::MAX` on overflow).
-        requested: u128,
-        /// The largest size accepted.
-        cap: usize,
-    },
+        /// A range whose ends must differ (and be ordered) does not.
+        #[error("degenerate range: min {min:?} must be less than max {max:?}")]
+        DegenerateRange {
+            /// Lower end.
+            min: f64,
+            /// Upper end.
+            max: f64,
+        },
 
-    /// A matrix had a shape that the operation cannot take.
-    #[error("{what}: expected a {expected_rows}x{expected_cols} matrix, got {rows}x{cols}")]
-    ShapeMismatch {
-        /// Which matrix had the wrong shape.
-        what: &'static str,
-        /// Rows it should have had.
-        expected_rows: usize,
-        /// Columns it should have had.
-        expected_cols: usize,
-        /// Rows it had.
-        rows: usize,
-        /// Columns it had.
-        cols: usize,
-    },
+        /// Too few data points for the requested fit.
+        #[error("{what}: need at least {needed} points, got {got}")]
+        TooFewPoints {
+            /// What was being fitted.
+            what: &'static str,
+            /// Points required.
+            needed: usize,
+            /// Points given.
+            got: usize,
+        },
 
-    /// A sequence that must strictly increase did not.
-    #[error("{what} must be strictly increasing: {what}[{index}] = {value:?} after {previous:?}")]
-    NotIncreasing {
-        /// Which sequence.
-        what: &'static str,
-        /// Position of the first value that does not increase.
-        index: usize,
-        /// The value before it.
-        previous: f64,
-        /// The value that does not increase.
-        value: f64,
-    },
+        /// A least-squares problem was too badly conditioned to trust.
+        #[error("ill-conditioned fit: condition number {condition:.3e} exceeds {limit:.3e}")]
+        IllConditioned {
+            /// Condition number of the design matrix (largest over smallest
+            /// singular value; infinite when rank deficient).
+            condition: f64,
+            /// The largest condition number accepted.
+            limit: f64,
+        },
 
-    /// A range whose ends must differ (and be ordered) does not.
-    #[error("degenerate range: min {min:?} must be less than max {max:?}")]
-    DegenerateRange {
-        /// Lower end.
-        min: f64,
-        /// Upper end.
-        max: f64,
-    },
+        /// A query fell outside the domain of a table whose policy is to refuse.
+        #[error("{value:?} is outside the table range [{min:?}, {max:?}]")]
+        OutOfRange {
+            /// The query.
+            value: f64,
+            /// Smallest value covered.
+            min: f64,
+            /// Largest value covered.
+            max: f64,
+        },
 
-    /// A setting or parameter is outside the values it can take.
-    #[error("{name} = {value:?} is invalid: {reason}")]
-    InvalidParameter {
-        /// Name of the parameter.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-        /// What it should have been.
-        reason: &'static str,
-    },
+        /// An inverse was requested for a table or polynomial that is not
+        /// strictly monotone.
+        #[error("{what} is not strictly monotone, so it has no inverse")]
+        NotMonotone {
+            /// What was to be inverted.
+            what: &'static str,
+        },
 
-    /// Too few data points for the requested fit.
-    #[error("{what}: need at least {needed} points, got {got}")]
-    TooFewPoints {
-        /// What was being fitted.
-        what: &'static str,
-        /// Points required.
-        needed: usize,
-        /// Points given.
-        got: usize,
-    },
+        /// A statistic is undefined because a series does not vary.
+        #[error("{what} is undefined: the series has zero variance")]
+        ZeroVariance {
+            /// The statistic that could not be computed.
+            what: &'static str,
+        },
 
-    /// A least-squares problem was too badly conditioned to trust.
-    #[error("ill-conditioned fit: condition number {condition:.3e} exceeds {limit:.3e}")]
-    IllConditioned {
-        /// Condition number of the design matrix (largest over smallest
-        /// singular value; infinite when rank deficient).
-        condition: f64,
-        /// The largest condition number accepted.
-        limit: f64,
-    },
+        /// A linear system has no unique solution.
+        #[error("{what} is singular")]
+        Singular {
+            /// The matrix that could not be factorised.
+            what: &'static str,
+        },
 
-    /// A query fell outside the domain of a table whose policy is to refuse.
-    #[error("{value:?} is outside the table range [{min:?}, {max:?}]")]
-    OutOfRange {
-        /// The query.
-        value: f64,
-        /// Smallest value covered.
-        min: f64,
-        /// Largest value covered.
-        max: f64,
-    },
+        /// Limits that are not finite, not ordered, or whose electrical range
+        /// leaves the mechanical one.
+        #[error("invalid limits (mechanical {mechanical:?}, electrical {electrical:?}): {reason}")]
+        InvalidLimits {
+            /// Mechanical `(lower, upper)` given.
+            mechanical: (f64, f64),
+            /// Electrical `(lower, upper)` given.
+            electrical: (f64, f64),
+            /// What is wrong.
+            reason: &'static str,
+        },
 
-    /// An inverse was requested for a table or polynomial that is not
-    /// strictly monotone.
-    #[error("{what} is not strictly monotone, so it has no inverse")]
-    NotMonotone {
-        /// What was to be inverted.
-        what: &'static str,
-    },
+        /// A file or stream could not be read or written.
+        #[error("{0}")]
+        Io(String),
 
-    /// A statistic is undefined because a series does not vary.
-    #[error("{what} is undefined: the series has zero variance")]
-    ZeroVariance {
-        /// The statistic that could not be computed.
-        what: &'static str,
-    },
+        /// Saved data that does not parse.
+        #[error("could not parse: {0}")]
+        Parse(String),
 
-    /// A linear system has no unique solution.
-    #[error("{what} is singular")]
-    Singular {
-        /// The matrix that could not be factorised.
-        what: &'static str,
-    },
+        /// A file that holds another type than the one asked for.
+        #[error("the file holds {found:?}, not {expected:?}")]
+        FileFormat {
+            /// The format asked for.
+            expected: &'static str,
+            /// The format the file names.
+            found: String,
+        },
 
-    /// Limits that are not finite, not ordered, or whose electrical range
-    /// leaves the mechanical one.
-    #[error("invalid limits (mechanical {mechanical:?}, electrical {electrical:?}): {reason}")]
-    InvalidLimits {
-        /// Mechanical `(lower, upper)` given.
-        mechanical: (f64, f64),
-        /// Electrical `(lower, upper)` given.
-        electrical: (f64, f64),
-        /// What is wrong.
-        reason: &'static str,
-    },
+        /// Saved data of an unknown format version.
+        #[error("{format} format version {found} is not supported (expected {expected})")]
+        FormatVersion {
+            /// The format.
+            format: &'static str,
+            /// Version in the data.
+            found: u32,
+            /// Version this build reads.
+            expected: u32,
+        },
 
-    /// A file or stream could not be read or written.
-    #[error("{0}")]
-    Io(String),
+        /// A name that does not denote anything of its kind.
+        #[error("{name:?} is not a known {what}")]
+        UnknownName {
+            /// The kind of thing named (a finger, a column).
+            what: &'static str,
+            /// The name given.
+            name: String,
+        },
 
-    /// Saved data that does not parse.
-    #[error("could not parse: {0}")]
-    Parse(String),
-
-    /// A file that holds another type than the one asked for.
-    #[error("the file holds {found:?}, not {expected:?}")]
-    FileFormat {
-        /// The format asked for.
-        expected: &'static str,
-        /// The format the file names.
-        found: String,
-    },
-
-    /// Saved data of an unknown format version.
-    #[error("{format} format version {found} is not supported (expected {expected})")]
-    FormatVersion {
-        /// The format.
-        format: &'static str,
-        /// Version in the data.
-        found: u32,
-        /// Version this build reads.
-        expected: u32,
-    },
-
-    /// A name that does not denote anything of its kind.
-    #[error("{name:?} is not a known {what}")]
-    UnknownName {
-        /// The kind of thing named (a finger, a column).
-        what: &'static str,
-        /// The name given.
-        name: String,
-    },
-
-    /// A matrix decomposition did not converge.
-    #[error("{what} did not converge")]
-    NoConvergence {
-        /// The decomposition.
-        what: &'static str,
-    },
+        /// A matrix decomposition did not converge.
+        #[error("{what} did not converge")]
+        NoConvergence {
+            /// The decomposition.
+            what: &'static str,
+        },
+    }
 }
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
-
-crate::impl_from_invalid!(Error);

@@ -18,7 +18,7 @@
 //! | [`Finger`], [`Hand`], [`Order`] | the hand as a type: one value per finger, arrays only through a named order | Appendix C of the InMoov thesis (index first) and the thumb-first gloves |
 //! | [`Deg`], [`Rad`], [`AngleUnit`] | angles whose unit is in the type, for actuator boundaries | |
 //! | [`Limits`], [`Clamp`], [`Coupling`] | mechanical and electrical limits, checked once; coupled (mimic) joints | Table 1 and section 3.1 of the TELESAR V paper |
-//! | [`check`] | the validation every crate uses, and [`impl_from_invalid!`] for their errors | |
+//! | [`check`] | the validation every crate uses, and [`error_enum!`], which declares their errors with its four variants | |
 //! | [`Persist`], [`JsonFormat`], [`Versioned`] | readers, writers, crash-safe `save`, one versioned JSON layout | |
 //!
 //! Units: DH lengths in metres, angles in radians; [`Deg`] and [`Rad`]

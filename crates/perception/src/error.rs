@@ -1,102 +1,60 @@
 //! The one error type of `phalanx-perception`.
 
-/// Everything that can go wrong in `phalanx-perception`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum Error {
-    /// A setting is outside the values it can take.
-    #[error("{name} = {value:?} is invalid: {reason}")]
-    InvalidParameter {
-        /// Name of the setting.
-        name: &'static str,
-        /// The value given.
-        value: f64,
-        /// What it should have been.
-        reason: &'static str,
-    },
+phalanx_math::error_enum! {
+    /// Everything that can go wrong in `phalanx-perception`.
+    #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+    #[non_exhaustive]
+    pub enum Error {
+        /// Not enough points (or point pairs) for the operation.
+        #[error("{what}: needs at least {needed} points, got {got}")]
+        TooFewPoints {
+            /// The operation.
+            what: &'static str,
+            /// Points it needs.
+            needed: usize,
+            /// Points it got.
+            got: usize,
+        },
 
-    /// A value was NaN or infinite.
-    #[error("{what}[{index}] is not finite ({value:?})")]
-    NonFinite {
-        /// Which input held it.
-        what: &'static str,
-        /// Its position in that input (0 for a single value).
-        index: usize,
-        /// The value.
-        value: f64,
-    },
+        /// The points do not span what the operation needs (all on a line for
+        /// a plane, all equal for a box's axes).
+        #[error("{what}: the points are degenerate ({reason})")]
+        Degenerate {
+            /// The operation.
+            what: &'static str,
+            /// How they are degenerate.
+            reason: &'static str,
+        },
 
-    /// An input of the wrong length.
-    #[error("{what}: expected length {expected}, got {got}")]
-    LengthMismatch {
-        /// Which input.
-        what: &'static str,
-        /// Length it should have had.
-        expected: usize,
-        /// Length it had.
-        got: usize,
-    },
+        /// A file that cannot be read as the format it claims.
+        #[error("{format} line {line}: {message}")]
+        Parse {
+            /// `PLY` or `XYZ`.
+            format: &'static str,
+            /// Line of the header or of the data (1-based; 0 for binary data).
+            line: usize,
+            /// What is wrong.
+            message: String,
+        },
 
-    /// A size asked for more than its cap; refused before allocating.
-    #[error("{what}: {requested} elements requested, more than the cap of {cap}")]
-    TooLarge {
-        /// What would have been allocated.
-        what: &'static str,
-        /// The size asked for (saturated at `u128::MAX` on overflow).
-        requested: u128,
-        /// The largest size accepted.
-        cap: usize,
-    },
+        /// Two views were merged, and the result fails the merge's check
+        /// ([`crate::MergeCheck`]): what came of it, with its figures, for a
+        /// caller to look at, not to use.
+        #[error(
+            "the views did not merge: {:.0} % of the objects matched within the check's gate at {:.1} mm RMS",
+            .0.object_fitness * 100.0,
+            .0.object_rmse * 1e3
+        )]
+        MergeCheckFailed(Box<crate::MergeReport>),
 
-    /// Not enough points (or point pairs) for the operation.
-    #[error("{what}: needs at least {needed} points, got {got}")]
-    TooFewPoints {
-        /// The operation.
-        what: &'static str,
-        /// Points it needs.
-        needed: usize,
-        /// Points it got.
-        got: usize,
-    },
+        /// From phalanx-math (numerical differentiation).
+        #[error(transparent)]
+        Math(#[from] phalanx_math::Error),
 
-    /// The points do not span what the operation needs (all on a line for
-    /// a plane, all equal for a box's axes).
-    #[error("{what}: the points are degenerate ({reason})")]
-    Degenerate {
-        /// The operation.
-        what: &'static str,
-        /// How they are degenerate.
-        reason: &'static str,
-    },
-
-    /// A file that cannot be read as the format it claims.
-    #[error("{format} line {line}: {message}")]
-    Parse {
-        /// `PLY` or `XYZ`.
-        format: &'static str,
-        /// Line of the header or of the data (1-based; 0 for binary data).
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
-
-    /// Two views were merged, and the result fails the merge's check
-    /// ([`crate::MergeCheck`]): what came of it, with its figures, for a
-    /// caller to look at, not to use.
-    #[error(
-        "the views did not merge: {:.0} % of the objects matched within the check's gate at {:.1} mm RMS",
-        .0.object_fitness * 100.0,
-        .0.object_rmse * 1e3
-    )]
-    MergeCheckFailed(Box<crate::MergeReport>),
-
-    /// From phalanx-math (numerical differentiation).
-    #[error(transparent)]
-    Math(#[from] phalanx_math::Error),
-
-    /// Reading or writing failed.
-    #[error("{0}")]
-    Io(String),
+        /// Reading or writing failed.
+        #[error("{0}")]
+        Io(String),
+    }
 }
 
 impl From<std::io::Error> for Error {
@@ -107,5 +65,3 @@ impl From<std::io::Error> for Error {
 
 /// `Result` with this crate's [`Error`].
 pub type Result<T> = core::result::Result<T, Error>;
-
-phalanx_math::impl_from_invalid!(Error);
