@@ -2,11 +2,9 @@
 //! pseudo-terminal (or a port), in the profile's line format, so that the
 //! rest of a session can be tried without hardware.
 
-use anyhow::{Context, Result, bail};
-use phalanx::glove::{BendModel, HandMapping, Source};
-use phalanx::io::GloveFormat;
+use anyhow::{Context, Result};
 use phalanx::io::Profile;
-use std::f64::consts::TAU;
+use phalanx::io::sim::{SimulatedGlove, check_rate};
 use std::io::Write;
 use std::time::{Duration, Instant};
 
@@ -38,149 +36,9 @@ pub(crate) struct Args {
     limit: crate::cmd::RunLimit,
 }
 
-/// A glove whose every channel sweeps between its flat and bent readings,
-/// the fingers a little out of phase.
-#[derive(Debug, Clone)]
-pub(crate) struct SimulatedGlove {
-    format: GloveFormat,
-    /// Flat and bent reading per channel.
-    ranges: Vec<(f64, f64)>,
-    period_s: f64,
-}
-
-impl SimulatedGlove {
-    /// The glove of `profile`, with readings spanning what `mapping`
-    /// expects: its calibration's ranges, its linear models' bounds, or
-    /// the analog range of an OpenGloves glove.
-    pub(crate) fn new(
-        profile: &Profile,
-        mapping: Option<&HandMapping>,
-        period_s: f64,
-    ) -> Result<Self> {
-        if !(period_s.is_finite() && period_s > 0.0) {
-            bail!("period {period_s}: a positive number of seconds");
-        }
-        let format = profile.glove.format()?;
-        let n = format.channels().len();
-        let full = f64::from(profile.glove.analog_max.unwrap_or(1));
-        let mut ranges = vec![(0.0, full); n];
-        if let Some(m) = mapping {
-            if let Some(c) = m.calibration().filter(|c| c.channels().len() == n) {
-                for (r, ch) in ranges.iter_mut().zip(c.channels()) {
-                    *r = ch.raw_range();
-                }
-            }
-            for o in m.outputs() {
-                if let Source::Channel {
-                    channel,
-                    model: BendModel::Linear(l),
-                } = o.source()
-                    && let Some(r) = ranges.get_mut(*channel)
-                {
-                    *r = l.bounds();
-                }
-            }
-        }
-        Ok(Self {
-            format,
-            ranges,
-            period_s,
-        })
-    }
-
-    /// The readings at `t` seconds: an open-close cycle of the period,
-    /// each channel 1/20 of a cycle after the one before.
-    pub(crate) fn values_at(&self, t: f64, out: &mut [f64]) {
-        for (k, (v, &(flat, bent))) in out.iter_mut().zip(&self.ranges).enumerate() {
-            let phase = TAU * (t / self.period_s - k as f64 / 20.0);
-            let s = 0.5 - 0.5 * phase.cos();
-            *v = flat + (bent - flat) * s;
-        }
-    }
-
-    /// The line at `t` seconds.
-    pub(crate) fn line_at(&self, t: f64, values: &mut [f64], out: &mut [u8]) -> Result<usize> {
-        self.values_at(t, values);
-        Ok(self.format.encode(values, out)?)
-    }
-
-    /// The glove format.
-    pub(crate) fn format(&self) -> &GloveFormat {
-        &self.format
-    }
-}
-
-/// The simulated glove as a [`GloveSource`] inside the process, at `rate`
-/// frames per second of the wall clock (`phalanx serve --simulate`).
-#[cfg(feature = "console")]
-#[derive(Debug)]
-pub(crate) struct SimulatedSource {
-    glove: SimulatedGlove,
-    rate: f64,
-    started: Instant,
-    stats: phalanx::io::Stats,
-}
-
-#[cfg(feature = "console")]
-impl SimulatedSource {
-    /// The glove at `rate` frames per second, in (0, 10 000].
-    pub(crate) fn new(glove: SimulatedGlove, rate: f64) -> Result<Self> {
-        check_rate(rate)?;
-        Ok(Self {
-            glove,
-            rate,
-            started: Instant::now(),
-            stats: phalanx::io::Stats::default(),
-        })
-    }
-}
-
-#[cfg(feature = "console")]
-impl phalanx::io::GloveSource for SimulatedSource {
-    fn channels(&self) -> &[String] {
-        self.glove.format().channels()
-    }
-
-    /// The next frame when it is due; `Idle` after 5 ms of waiting for it.
-    fn next_event(
-        &mut self,
-        frame: &mut phalanx::io::Frame,
-    ) -> phalanx::io::Result<phalanx::io::Event> {
-        let t = self.stats.frames as f64 / self.rate;
-        let due = self.started + Duration::from_secs_f64(t);
-        let now = Instant::now();
-        if due > now {
-            std::thread::sleep((due - now).min(Duration::from_millis(5)));
-            if due > Instant::now() {
-                return Ok(phalanx::io::Event::Idle);
-            }
-        }
-        frame
-            .values
-            .resize(self.glove.format().channels().len(), 0.0);
-        self.glove.values_at(t, &mut frame.values);
-        frame.time = Duration::from_secs_f64(t);
-        self.stats.frames += 1;
-        Ok(phalanx::io::Event::Frame)
-    }
-
-    fn stats(&self) -> phalanx::io::Stats {
-        self.stats
-    }
-}
-
-/// Checks a simulated glove's frames per second: in (0, 10 000].
-fn check_rate(rate: f64) -> Result<()> {
-    if rate.is_finite() && rate > 0.0 && rate <= 10_000.0 {
-        Ok(())
-    } else {
-        bail!("--rate {rate}: frames per second in (0, 10000]")
-    }
-}
-
 /// Runs `phalanx simulate-glove`.
 pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
-    check_rate(args.rate)?;
+    check_rate(args.rate).context("--rate")?;
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(None).ok();
     let glove = SimulatedGlove::new(&profile, mapping.as_ref(), args.period)?;
@@ -260,47 +118,7 @@ fn open_pty(
 fn open_pty(
     _link: Option<&std::path::Path>,
 ) -> Result<(Box<dyn serialport::SerialPort>, Option<()>, String)> {
-    bail!("pseudo-terminals need a Unix system: give --port (a virtual COM pair such as com0com)")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_simulated_inmoov_glove_sweeps_table_3_3_bounds() {
-        let p = Profile::load("inmoov").unwrap();
-        let m = p.mapping(None).unwrap();
-        let g = SimulatedGlove::new(&p, Some(&m), 2.0).unwrap();
-        let mut v = [0.0; 5];
-        let mut line = [0u8; 256];
-        // At t = 0 the thumb is flat; half a period later it is bent.
-        let n = g.line_at(0.0, &mut v, &mut line).unwrap();
-        let text = std::str::from_utf8(&line[..n]).unwrap();
-        assert_eq!(text.split(',').count(), 5, "{text}");
-        let mut back = [0.0; 5];
-        g.format().decode(&line[..n], &mut back).unwrap();
-        assert_eq!(back, v);
-        let (flat, bent) = g.ranges[0];
-        assert!((v[0] - flat).abs() < 1e-12);
-        g.values_at(1.0, &mut v);
-        assert!((v[0] - bent).abs() < 1e-12);
-        assert_ne!(flat, bent);
-    }
-
-    #[test]
-    fn the_simulated_lucidglove_stays_inside_its_analog_range() {
-        let p = Profile::load("lucidgloves").unwrap();
-        let m = p.mapping(None).unwrap();
-        let g = SimulatedGlove::new(&p, Some(&m), 2.0).unwrap();
-        let mut v = [0.0; 5];
-        let mut line = [0u8; 256];
-        for k in 0..200 {
-            let n = g.line_at(f64::from(k) * 0.013, &mut v, &mut line).unwrap();
-            assert!(line[..n].starts_with(b"A"));
-            assert!(v.iter().all(|&x| (0.0..=4095.0).contains(&x)));
-        }
-        assert!(SimulatedGlove::new(&p, None, 0.0).is_err());
-        assert!(SimulatedGlove::new(&p, None, f64::NAN).is_err());
-    }
+    anyhow::bail!(
+        "pseudo-terminals need a Unix system: give --port (a virtual COM pair such as com0com)"
+    )
 }

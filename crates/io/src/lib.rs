@@ -12,6 +12,7 @@
 //! | [`Profile`] | which glove drives which hand over which ports (TOML or JSON, versioned, checked); the papers' set-ups built in |
 //! | [`SetupCheck`] | what a session's lines say of the glove's set-up (a smaller or larger ADC than the profile's) |
 //! | [`ports`] | the serial ports of the system |
+//! | [`sim`] | a simulated glove, as lines or as a [`GloveSource`], for trying a set-up without hardware |
 //!
 //! The line formats themselves are [`phalanx_wire`] (re-exported as
 //! [`wire`]), which builds without `std` for firmware.
@@ -27,6 +28,7 @@ pub mod profile;
 mod record;
 mod serial;
 mod setup;
+pub mod sim;
 mod source;
 
 pub use bridge::{BridgeStats, ServoBridge};

@@ -10,7 +10,6 @@
 //! and checked.
 
 use super::{RunLimit, SourceArgs};
-use crate::simulate::{SimulatedGlove, SimulatedSource};
 use anyhow::{Context, Result, bail};
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Query, State};
@@ -21,6 +20,7 @@ use axum::serve::ListenerExt as _;
 use phalanx::console::{Console, Hello, ProfileStore, Request, Settings, Snapshot};
 use phalanx::io::Profile;
 use phalanx::io::profile::output_index;
+use phalanx::io::sim::{SimulatedGlove, SimulatedSource};
 use phalanx::io::{Event, Frame, GloveSource, LivePipeline, ServoBridge};
 use std::collections::HashMap;
 use std::net::SocketAddr;
