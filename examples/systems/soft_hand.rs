@@ -163,7 +163,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
         "  joints {:.2?}°, motors {:.2?}°, residual {:.2e} m",
         ik.q.map(f64::to_degrees),
         ik.motors.map(f64::to_degrees),
-        ik.residual
+        ik.position_error
     );
 
     // Motor torques to pinch with 2 N at that pose (Eq. 14-19).

@@ -71,7 +71,7 @@ pub struct PlanarIkReport {
     /// `[θ_mcp, θ_pip]`, rad, within the limits.
     pub q: [f64; 2],
     /// Distance from the tip to the target, metres.
-    pub residual: f64,
+    pub position_error: f64,
 }
 
 /// Longest link [`CoupledPlanarFinger::new`] accepts, metres: far beyond
@@ -223,12 +223,12 @@ impl CoupledPlanarFinger {
                     IkStatus::Unreachable
                 },
                 q,
-                residual,
+                position_error: residual,
             };
             if report.status == IkStatus::Converged {
                 return Ok(report);
             }
-            if best.is_none_or(|b| report.residual < b.residual) {
+            if best.is_none_or(|b| report.position_error < b.position_error) {
                 best = Some(report);
             }
         }
@@ -368,7 +368,7 @@ impl IkSolver for PlanarIk {
         Ok(IkReport {
             status: r.status,
             q: r.q.to_vec(),
-            position_error: r.residual,
+            position_error: r.position_error,
             orientation_error: 0.0,
             iterations: 1,
             attempts: 1,
@@ -414,7 +414,7 @@ mod tests {
         let f = CoupledPlanarFinger::telesar();
         let r = f.solve(Vector2::new(0.5, 0.0)).unwrap();
         assert_eq!(r.status, IkStatus::Unreachable);
-        assert_relative_eq!(r.residual, 0.4, epsilon = 1e-9);
+        assert_relative_eq!(r.position_error, 0.4, epsilon = 1e-9);
         assert!(matches!(
             f.solve(Vector2::new(f64::NAN, 0.0)),
             Err(Error::NonFinite { .. })
@@ -456,7 +456,7 @@ mod tests {
             if let Ok(r) = f.solve(Vector2::new(x, y)) {
                 let [mcp, pip] = f.limits();
                 prop_assert!(phalanx_testkit::within(r.q[0], mcp) && phalanx_testkit::within(r.q[1], pip));
-                prop_assert!(r.residual.is_finite());
+                prop_assert!(r.position_error.is_finite());
             }
         }
         #[test]

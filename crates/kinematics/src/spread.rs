@@ -63,7 +63,7 @@ pub struct SpreadIkReport {
     /// `[ψ, θ_mcp, θ_pip]`, rad, within the limits.
     pub q: [f64; 3],
     /// Distance from the tip to the target, metres.
-    pub residual: f64,
+    pub position_error: f64,
 }
 
 impl SpreadFinger {
@@ -158,7 +158,7 @@ impl SpreadFinger {
                 IkStatus::Unreachable
             },
             q,
-            residual,
+            position_error: residual,
         })
     }
 
@@ -225,7 +225,7 @@ mod tests {
         let r = middle.solve(Vector3::new(0.08, 0.02, 0.01)).unwrap();
         assert_eq!(r.status, IkStatus::Unreachable);
         assert_eq!(r.q[0], 0.0);
-        assert_relative_eq!(r.residual, 0.01, epsilon = 1e-9);
+        assert_relative_eq!(r.position_error, 0.01, epsilon = 1e-9);
     }
 
     #[test]
@@ -246,7 +246,7 @@ mod tests {
                 let q = [lerp(f.spread_limits(), u), lerp(mcp, v), lerp(pip, w)];
                 let r = f.solve(f.fingertip(q).unwrap()).unwrap();
                 prop_assert_eq!(r.status, IkStatus::Converged);
-                prop_assert!(r.residual < 1e-9);
+                prop_assert!(r.position_error < 1e-9);
                 prop_assert!(r.q[0] >= f.spread_limits().0 && r.q[0] <= f.spread_limits().1);
             }
         }
@@ -256,7 +256,7 @@ mod tests {
             let f = telesar::spread_finger(Finger::Index);
             if let Ok(r) = f.solve(Vector3::new(x, y, z)) {
                 prop_assert!(r.q.iter().all(|v| v.is_finite()));
-                prop_assert!(r.residual.is_finite());
+                prop_assert!(r.position_error.is_finite());
                 let (lo, hi) = f.spread_limits();
                 prop_assert!(r.q[0] >= lo && r.q[0] <= hi);
             }

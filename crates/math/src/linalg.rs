@@ -296,23 +296,19 @@ where
     if a.nrows() <= a.ncols() {
         let mut normal = a * a.transpose();
         let mut y = b.clone_owned();
-        cholesky_solve(&mut normal, lambda2, &mut y)?;
+        shifted_cholesky_solve(&mut normal, lambda2, &mut y)?;
         Ok(a.tr_mul(&y))
     } else {
         let mut normal = a.tr_mul(a);
         let mut x = a.tr_mul(b);
-        cholesky_solve(&mut normal, lambda2, &mut x)?;
+        shifted_cholesky_solve(&mut normal, lambda2, &mut x)?;
         Ok(x)
     }
 }
 
-/// Solves `(M + shift·I) x = rhs` in place for a symmetric `M` by Cholesky;
-/// `m` is overwritten by the factor.
-///
-/// Written out for small matrices: nalgebra's generic Cholesky costs twice
-/// as much at 3×3 (benches/math.rs). A pivot at or below `n·ε` times the
-/// largest diagonal entry means the matrix is singular to working precision.
-fn cholesky_solve<D: Dim>(
+/// Solves `(M + shift·I) x = rhs` in place for a symmetric `M` by
+/// [`cholesky_solve`]; `m` is overwritten by the factor.
+fn shifted_cholesky_solve<D: Dim>(
     m: &mut OMatrix<f64, D, D>,
     shift: f64,
     rhs: &mut OVector<f64, D>,
@@ -324,40 +320,86 @@ where
     for i in 0..n {
         m[(i, i)] += shift;
     }
-    let largest = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
+    // Symmetric, so column-major storage reads as the row-major matrix.
+    cholesky_solve(m.as_mut_slice(), n, rhs.as_mut_slice())
+}
+
+/// Solves `A x = b` in place for a symmetric positive definite `A` of
+/// `n × n` (row-major, or column-major: it is symmetric), `b` becoming
+/// `x` and `A`'s lower triangle its Cholesky factor. The one dense
+/// Cholesky of the workspace, for the small systems of damped least
+/// squares and IK steps: nalgebra's generic one costs twice as much at
+/// 3×3 (benches/math.rs).
+///
+/// A pivot at or below `n·ε` times the largest diagonal entry means the
+/// matrix is singular to working precision.
+///
+/// ```
+/// // [[4, 2], [2, 3]] x = [2, 1] → x = [0.5, 0].
+/// let (mut a, mut b) = ([4.0, 2.0, 2.0, 3.0], [2.0, 1.0]);
+/// phalanx_math::cholesky_solve(&mut a, 2, &mut b)?;
+/// assert!((b[0] - 0.5).abs() < 1e-15 && b[1].abs() < 1e-15);
+/// # Ok::<(), phalanx_math::Error>(())
+/// ```
+///
+/// # Errors
+///
+/// [`Error::LengthMismatch`] for `a` not `n × n` or `b` not `n` long;
+/// [`Error::NonFinite`] for a diagonal or a solution that is not finite;
+/// [`Error::Singular`] for a matrix that is not positive definite to
+/// working precision.
+pub fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<()> {
+    crate::check::same_len("cholesky matrix", n.saturating_mul(n), a.len())?;
+    crate::check::same_len("cholesky right-hand side", n, b.len())?;
+    // A NaN stays once met (`f64::max` would pass over it).
+    let largest = (0..n)
+        .map(|i| a[i * n + i])
+        .fold(0.0, |m, v| if v > m || v.is_nan() { v } else { m });
     if !largest.is_finite() {
-        // Finite input whose squares overflow.
+        // Finite input whose squares overflow, or a NaN on the diagonal.
         return Err(Error::NonFinite {
-            what: "normal matrix",
+            what: "cholesky matrix diagonal",
             index: 0,
             value: largest,
         });
     }
     let tiny = n as f64 * f64::EPSILON * largest;
-    for j in 0..n {
-        let pivot = m[(j, j)] - (0..j).map(|k| m[(j, k)] * m[(j, k)]).sum::<f64>();
-        if pivot.is_nan() || pivot <= tiny {
+    for c in 0..n {
+        let mut d = a[c * n + c];
+        for k in 0..c {
+            d -= a[c * n + k] * a[c * n + k];
+        }
+        if d.is_nan() || d <= tiny {
             return Err(Error::Singular {
-                what: "damped normal matrix",
+                what: "cholesky matrix",
             });
         }
-        let l = pivot.sqrt();
-        m[(j, j)] = l;
-        for i in j + 1..n {
-            let dot: f64 = (0..j).map(|k| m[(i, k)] * m[(j, k)]).sum();
-            m[(i, j)] = (m[(i, j)] - dot) / l;
+        let l = d.sqrt();
+        a[c * n + c] = l;
+        for r in c + 1..n {
+            let mut s = a[r * n + c];
+            for k in 0..c {
+                s -= a[r * n + k] * a[c * n + k];
+            }
+            a[r * n + c] = s / l;
         }
     }
-    // L y = rhs, then Lᵀ x = y.
-    for i in 0..n {
-        let dot: f64 = (0..i).map(|k| m[(i, k)] * rhs[k]).sum();
-        rhs[i] = (rhs[i] - dot) / m[(i, i)];
+    // L y = b, then Lᵀ x = y.
+    for r in 0..n {
+        let mut s = b[r];
+        for k in 0..r {
+            s -= a[r * n + k] * b[k];
+        }
+        b[r] = s / a[r * n + r];
     }
-    for i in (0..n).rev() {
-        let dot: f64 = (i + 1..n).map(|k| m[(k, i)] * rhs[k]).sum();
-        rhs[i] = (rhs[i] - dot) / m[(i, i)];
+    for r in (0..n).rev() {
+        let mut s = b[r];
+        for k in r + 1..n {
+            s -= a[k * n + r] * b[k];
+        }
+        b[r] = s / a[r * n + r];
     }
-    check_matrix_finite("solution", rhs)
+    Ok(crate::check::all_finite("cholesky solution", b.iter())?)
 }
 
 /// Yoshikawa's manipulability measure `w = sqrt(det(J Jᵀ))`, Eq. (20) of
@@ -405,6 +447,44 @@ mod tests {
     use crate::na::{DMatrix, Matrix3, Matrix3x4, Matrix6x3, SMatrix, Vector3, Vector6};
     use approx::{assert_relative_eq, relative_eq};
     use proptest::prelude::*;
+
+    #[test]
+    fn cholesky_solves_a_3x3_and_refuses_what_it_cannot() {
+        // [[4, 12, -16], [12, 37, -43], [-16, -43, 98]] = L Lᵀ with
+        // L = [[2, 0, 0], [6, 1, 0], [-8, 5, 3]]; x = [1, -2, 0.5].
+        let mut a = [4.0, 12.0, -16.0, 12.0, 37.0, -43.0, -16.0, -43.0, 98.0];
+        let mut b = [-28.0, -83.5, 119.0];
+        cholesky_solve(&mut a, 3, &mut b).unwrap();
+        for (x, want) in b.iter().zip([1.0, -2.0, 0.5]) {
+            assert_relative_eq!(*x, want, epsilon = 1e-12);
+        }
+        assert_eq!(
+            [a[0], a[3], a[4], a[6], a[7], a[8]],
+            [2.0, 6.0, 1.0, -8.0, 5.0, 3.0]
+        );
+        // Singular, and singular to working precision.
+        for tiny in [0.0, 1e-17] {
+            let mut a = [1.0, 1.0, 1.0, 1.0 + tiny];
+            assert!(matches!(
+                cholesky_solve(&mut a, 2, &mut [1.0, 1.0]),
+                Err(Error::Singular { .. })
+            ));
+        }
+        assert!(matches!(
+            cholesky_solve(&mut [1.0, 0.0, 0.0], 2, &mut [1.0, 1.0]),
+            Err(Error::LengthMismatch { .. })
+        ));
+        assert!(matches!(
+            cholesky_solve(&mut [1.0], usize::MAX, &mut [1.0]),
+            Err(Error::LengthMismatch { .. })
+        ));
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                cholesky_solve(&mut [bad, 0.0, 0.0, 1.0], 2, &mut [1.0, 1.0]),
+                Err(Error::NonFinite { .. })
+            ));
+        }
+    }
 
     #[test]
     fn pinv_of_invertible_is_inverse() {

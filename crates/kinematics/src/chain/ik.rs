@@ -245,7 +245,7 @@ impl DlsIk {
                     work.factor[a * n + a] = 1.0;
                     work.step[a] = 0.0;
                 }
-                if !cholesky_solve(&mut work.factor, &mut work.step, n) {
+                if phalanx_math::cholesky_solve(&mut work.factor, n, &mut work.step).is_err() {
                     mu = (mu * 4.0).max(1e-9 * scale);
                     continue;
                 }
@@ -369,44 +369,6 @@ impl Workspace {
             held: vec![false; n],
         }
     }
-}
-
-/// Solves `A x = b` in place for a symmetric positive definite row-major
-/// `A` (n × n); false if a pivot is not positive.
-fn cholesky_solve(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
-    for c in 0..n {
-        let mut d = a[c * n + c];
-        for k in 0..c {
-            d -= a[c * n + k] * a[c * n + k];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        let l = d.sqrt();
-        a[c * n + c] = l;
-        for r in c + 1..n {
-            let mut s = a[r * n + c];
-            for k in 0..c {
-                s -= a[r * n + k] * a[c * n + k];
-            }
-            a[r * n + c] = s / l;
-        }
-    }
-    for r in 0..n {
-        let mut s = b[r];
-        for k in 0..r {
-            s -= a[r * n + k] * b[k];
-        }
-        b[r] = s / a[r * n + r];
-    }
-    for r in (0..n).rev() {
-        let mut s = b[r];
-        for k in r + 1..n {
-            s -= a[k * n + r] * b[k];
-        }
-        b[r] = s / a[r * n + r];
-    }
-    true
 }
 
 #[cfg(test)]

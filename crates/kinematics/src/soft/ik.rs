@@ -119,7 +119,7 @@ pub struct SoftIkReport {
     /// Fingertip at `q`, metres.
     pub fingertip: Vector3<f64>,
     /// Distance from the fingertip to the target, metres.
-    pub residual: f64,
+    pub position_error: f64,
     /// Iterations used.
     pub iterations: usize,
 }
@@ -161,7 +161,7 @@ impl SoftFinger {
     /// let target = f.fingertip(&f.constrained(1.4, 0.2)?)?;
     /// let r = f.solve_ik(&target, &SoftIk::default())?;
     /// assert_eq!(r.status, IkStatus::Converged);
-    /// assert!(r.residual < 1e-6);
+    /// assert!(r.position_error < 1e-6);
     /// # Ok::<(), phalanx_kinematics::Error>(())
     /// ```
     ///
@@ -195,7 +195,7 @@ impl SoftFinger {
             }
             let report = self.local_solve(target, *start, settings, deadline)?;
             iterations += report.iterations;
-            if report.status == IkStatus::Converged || report.residual < best.residual {
+            if report.status == IkStatus::Converged || report.position_error < best.position_error {
                 best = report;
             }
         }
@@ -317,7 +317,7 @@ impl SoftFinger {
             q,
             motors: self.motors_of(&q),
             fingertip: tip,
-            residual: error,
+            position_error: error,
             iterations,
         })
     }
@@ -381,7 +381,7 @@ impl IkSolver for SoftIk {
         Ok(IkReport {
             status: r.status,
             q: r.q.to_vec(),
-            position_error: r.residual,
+            position_error: r.position_error,
             orientation_error: 0.0,
             iterations: r.iterations,
             attempts: 1,
@@ -406,9 +406,9 @@ mod tests {
         // further out by the abduction offset of Eq. (4).
         let straight = 0.5 - 0.121;
         assert!(
-            r.residual <= straight && r.residual > straight - 1e-4,
+            r.position_error <= straight && r.position_error > straight - 1e-4,
             "residual {}",
-            r.residual
+            r.position_error
         );
         assert!(r.q.iter().take(3).all(|&q| q.abs() < 1e-6));
     }
@@ -446,7 +446,7 @@ mod tests {
             let target = f.fingertip(&q).unwrap();
             let r = f.solve_ik(&target, &SoftIk::default()).unwrap();
             prop_assert_eq!(r.status, IkStatus::Converged);
-            prop_assert!(r.residual <= 1e-6);
+            prop_assert!(r.position_error <= 1e-6);
             prop_assert!((f.fingertip(&r.q).unwrap() - target).norm() <= 1e-6);
             // Limits hold and the motors reproduce the joints.
             prop_assert!(r.q[3].abs() <= f.max_abduction + 1e-15);
