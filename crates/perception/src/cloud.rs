@@ -4,7 +4,7 @@
 use crate::bbox::Aabb;
 use crate::error::{Error, Result};
 use crate::grid::CellKeys;
-use crate::tree::Neighbours;
+use crate::neighbours::Neighbours;
 use phalanx_math::na::{Isometry3, Matrix3, Point3, SymmetricEigen, Vector3};
 
 /// Largest cloud any operation builds or reads: 50 million points (1.2 GB

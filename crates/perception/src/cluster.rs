@@ -15,7 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::grid::CellKeys;
-use crate::tree::Neighbours;
+use crate::neighbours::Neighbours;
 use phalanx_math::na::Point3;
 
 /// The soft-hand paper's DBSCAN radius, section IV-B: 0.025 m.

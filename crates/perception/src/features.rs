@@ -16,9 +16,9 @@
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::kdtree::KdTree;
+use crate::neighbours::Neighbours;
 use crate::plane::SplitMix;
 use crate::rigid::rigid_fit;
-use crate::tree::Neighbours;
 use core::f64::consts::PI;
 use phalanx_math::na::{Isometry3, Point3, Vector3};
 

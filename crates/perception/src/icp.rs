@@ -6,8 +6,8 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
+use crate::neighbours::Neighbours;
 use crate::rigid::rigid_fit;
-use crate::tree::Neighbours;
 use core::cell::OnceCell;
 use phalanx_math::na::{
     Isometry3, Matrix6, Point3, Translation3, UnitQuaternion, Vector3, Vector6,

@@ -11,7 +11,7 @@
 //! outlier removal and FPFH pay for, and the crate measured first (kiddo
 //! 5.3) took 15–18 µs per 20-nearest query on a depth cloud of 300 000
 //! points (docs/performance.md); this one is checked against brute force
-//! by the property tests here and in `tree.rs` and `features.rs`.
+//! by the property tests here and in `neighbours.rs` and `features.rs`.
 
 /// Most points in a leaf.
 const LEAF: usize = 16;

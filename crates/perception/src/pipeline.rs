@@ -10,8 +10,8 @@ use crate::bbox::Obb;
 use crate::cloud::PointCloud;
 use crate::cluster::{Dbscan, Labels};
 use crate::error::{Error, Result};
+use crate::merge::{DepthView, MergeReport, MergeStatus, TableTopMerge};
 use crate::plane::Plane;
-use crate::views::{DepthView, MergeReport, MergeStatus, TableTopMerge};
 use phalanx_math::na::Point3;
 
 /// Settings of [`TableTopPipeline::run`].
