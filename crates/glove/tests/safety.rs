@@ -1,4 +1,4 @@
-//! The safety rule of DESIGN.md for the three glove presets: whatever the
+//! The actuator promise of docs/reliability.md for the three glove presets: whatever the
 //! frame holds, every command is inside its electrical limits, every pulse
 //! inside its servo's range, and a bad channel gives the safe value with a
 //! fault flag.
