@@ -796,6 +796,16 @@ fn kb_exports_adds_predicts_and_reports_leave_one_out() {
 }
 
 #[test]
+fn fk_names_the_presets_it_knows() {
+    let (ok, _, err) = run(phalanx().args(["fk", "--preset", "thumb", "--q", "0,0,0"]));
+    assert!(!ok);
+    assert!(
+        err.contains("--preset \"thumb\": one of robotic-thumb, robotic-finger, ur5"),
+        "{err}"
+    );
+}
+
+#[test]
 fn fk_and_ik_of_the_robotic_thumb() {
     // Table 1 of the extra-fingers paper: links of 25, 75 and 116 mm; stretched out, the tip
     // is 0.216 m along x.

@@ -31,11 +31,9 @@ impl ChainArgs {
     fn chain(&self) -> Result<SerialChain> {
         use phalanx::kinematics::presets;
         match (&self.preset, &self.urdf) {
-            (Some(p), None) => Ok(match p.as_str() {
-                "robotic-thumb" => presets::extra_fingers::robotic_thumb(),
-                "robotic-finger" => presets::extra_fingers::robotic_finger(),
-                "ur5" => presets::arms::ur5(),
-                other => bail!("--preset {other:?}: robotic-thumb, robotic-finger or ur5"),
+            (Some(p), None) => presets::chain(p).with_context(|| {
+                let names: Vec<&str> = presets::CHAINS.iter().map(|(n, _)| *n).collect();
+                format!("--preset {p:?}: one of {}", names.join(", "))
             }),
             (None, Some(path)) => {
                 let (root, tip) = (self.root.as_deref(), self.tip.as_deref());
