@@ -32,6 +32,27 @@ pub struct BridgeStats {
     pub bad_replies: u64,
 }
 
+/// Frames unanswered in a row after which the servo board counts as gone
+/// ([`BridgeStats::silent`]): a second at 50 frames a second.
+pub const BOARD_SILENT_AFTER: u64 = 50;
+
+impl BridgeStats {
+    /// Whether the board has left [`BOARD_SILENT_AFTER`] frames in a row
+    /// unanswered: unplugged, the wrong port or baud rate, or other
+    /// firmware.
+    ///
+    /// ```
+    /// use phalanx_io::BridgeStats;
+    /// let mut s = BridgeStats { unanswered_in_a_row: 49, ..BridgeStats::default() };
+    /// assert!(!s.silent());
+    /// s.unanswered_in_a_row = 50;
+    /// assert!(s.silent());
+    /// ```
+    pub fn silent(&self) -> bool {
+        self.unanswered_in_a_row >= BOARD_SILENT_AFTER
+    }
+}
+
 /// Frames awaiting an answer, at most; older ones count as unanswered.
 const MAX_OUTSTANDING: usize = 64;
 

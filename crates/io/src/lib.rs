@@ -31,7 +31,7 @@ mod setup;
 pub mod sim;
 mod source;
 
-pub use bridge::{BridgeStats, ServoBridge};
+pub use bridge::{BOARD_SILENT_AFTER, BridgeStats, ServoBridge};
 pub use error::{Error, Result};
 pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
 pub use framing::{Framed, LineFramer, MAX_LINE_CAP};

@@ -8,7 +8,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use phalanx::glove::Fault;
 use phalanx::io::Profile;
 use phalanx::io::{
-    BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, SetupCheck, Stats,
+    BOARD_SILENT_AFTER, BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, SetupCheck,
+    Stats,
 };
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -196,11 +197,13 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             Event::Info(_) | Event::Header => {}
         }
         let board = bridge.as_ref().map(ServoBridge::stats);
-        if board.is_some_and(|b| b.unanswered_in_a_row >= 50) && !warned_silent_board {
+        if board.is_some_and(|b| b.silent()) && !warned_silent_board {
             warned_silent_board = true;
             note(
                 &bar,
-                "the servo board has not answered 50 frames in a row: check its port, baud rate and firmware",
+                format!(
+                    "the servo board has not answered {BOARD_SILENT_AFTER} frames in a row: check its port, baud rate and firmware"
+                ),
             );
         }
         bar.set_message(status(

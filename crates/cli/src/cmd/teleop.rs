@@ -213,14 +213,10 @@ impl ServoThread {
     }
 }
 
-/// Frames unanswered in a row after which the servo board counts as
-/// gone: a second at the default 50 frames a second.
-const BOARD_SILENT_AFTER: u64 = 50;
-
 /// The servo board's counts as the status `phalanx/servo_board` of the
 /// robot's diagnostics: ERROR once it stops answering.
 fn board_status(s: &BridgeStats) -> DiagnosticStatus {
-    let silent = s.unanswered_in_a_row >= BOARD_SILENT_AFTER;
+    let silent = s.silent();
     let values = [
         ("sent", s.sent),
         ("acknowledged", s.acknowledged),
