@@ -266,6 +266,18 @@ pub struct BridgeSection {
     pub reset_wait_ms: u64,
 }
 
+impl BridgeSection {
+    /// Serial settings of the servo board on `port`, with the reset wait
+    /// given (or the profile's): reads time out after 2 ms, so that
+    /// waiting for acknowledgements never stalls a frame.
+    pub fn serial(&self, port: &str, reset_wait_ms: Option<u64>) -> SerialSettings {
+        let mut s = SerialSettings::new(port, self.baud);
+        s.read_timeout = Duration::from_millis(2);
+        s.reset_wait = Duration::from_millis(reset_wait_ms.unwrap_or(self.reset_wait_ms));
+        s
+    }
+}
+
 impl Default for BridgeSection {
     fn default() -> Self {
         Self {

@@ -140,6 +140,20 @@ impl SerialSettings {
                 error,
             })
     }
+
+    /// Opens the port, waits out `reset_wait` (an Arduino restarts when
+    /// its port opens) and drops what the device sent meanwhile: boot
+    /// messages and half lines. Gloves and servo boards open this way.
+    ///
+    /// # Errors
+    ///
+    /// As [`SerialSettings::open`].
+    pub fn open_settled(&self) -> Result<Box<dyn serialport::SerialPort>> {
+        let port = self.open()?;
+        std::thread::sleep(self.reset_wait);
+        let _ = port.clear(serialport::ClearBuffer::Input);
+        Ok(port)
+    }
 }
 
 /// The serial ports the system knows, with what it says of each.
@@ -184,7 +198,7 @@ impl SerialGlove {
     pub fn open(settings: SerialSettings, format: GloveFormat) -> Result<Self> {
         settings.check()?;
         let framer = LineFramer::new(settings.max_line)?;
-        let port = settings.open()?;
+        let port = settings.open_settled()?;
         let mut glove = Self {
             port: None,
             framer,
@@ -209,10 +223,8 @@ impl SerialGlove {
         self.port.is_some()
     }
 
+    /// Takes a port opened by [`SerialSettings::open_settled`].
     fn attach(&mut self, port: Box<dyn serialport::SerialPort>) {
-        std::thread::sleep(self.settings.reset_wait);
-        // Boot messages and half lines from before the reset are dropped.
-        let _ = port.clear(serialport::ClearBuffer::Input);
         self.framer.reset();
         self.pending = (0, 0);
         self.port = Some(port);
@@ -237,7 +249,7 @@ impl SerialGlove {
             return Event::Idle;
         }
         self.next_attempt = now + self.settings.reconnect_every;
-        match self.settings.open() {
+        match self.settings.open_settled() {
             Ok(port) => {
                 self.attach(port);
                 self.session.stats.reconnects += 1;

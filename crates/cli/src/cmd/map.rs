@@ -263,16 +263,11 @@ pub(crate) fn open_bridge(
     if pipeline.pulse_limits_us().is_empty() {
         bail!("the hand mapping has no servo outputs to drive");
     }
-    let p = serialport::new(port, profile.bridge.baud)
-        .timeout(Duration::from_millis(2))
-        .dtr_on_open(true)
-        .open()
-        .with_context(|| format!("opening the servo board on {port}"))?;
-    // A board on an Arduino restarts when its port opens.
-    std::thread::sleep(Duration::from_millis(
-        reset_wait_ms.unwrap_or(profile.bridge.reset_wait_ms),
-    ));
-    let _ = p.clear(serialport::ClearBuffer::Input);
+    let p = profile
+        .bridge
+        .serial(port, reset_wait_ms)
+        .open_settled()
+        .context("opening the servo board")?;
     Ok(ServoBridge::new(
         p,
         pipeline.pulse_limits_us().to_vec(),
