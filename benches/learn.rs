@@ -161,7 +161,7 @@ fn inference(c: &mut Criterion) {
 
     let mut group = c.benchmark_group("inference_2_5_6");
     let mut i = 0;
-    let mut work = mlp.workspace();
+    let mut work = mlp.scratch();
     let mut y = [0.0; 6];
     group.bench_function("phalanx Mlp f64", |b| {
         b.iter(|| {
@@ -178,7 +178,7 @@ fn inference(c: &mut Criterion) {
             black_box(w2 * (w1 * x + b1).map(f64::tanh) + b2)
         })
     });
-    let mut rwork = model.workspace();
+    let mut rwork = model.scratch();
     group.bench_function("phalanx Regressor f64 (with scalers)", |b| {
         b.iter(|| {
             i = (i + 1) % 64;
@@ -189,7 +189,7 @@ fn inference(c: &mut Criterion) {
         })
     });
     let raw32: Vec<[f32; 2]> = raw.iter().map(|r| [r[0] as f32, r[1] as f32]).collect();
-    let mut fwork = f32_model.workspace();
+    let mut fwork = f32_model.scratch();
     let mut y32 = [0.0f32; 6];
     group.bench_function("phalanx RegressorF32 (with scalers)", |b| {
         b.iter(|| {

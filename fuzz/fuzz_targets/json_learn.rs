@@ -62,7 +62,7 @@ fuzz_target!(|data: &[u8]| {
         }
         1 => {
             if let Some(net) = load::<Mlp>(doc) {
-                let mut work = net.workspace();
+                let mut work = net.scratch();
                 let mut out = vec![0.0; net.outputs()];
                 if net
                     .predict_into(&numbers(&xs, net.inputs()), &mut out, &mut work)

@@ -6,7 +6,7 @@ use crate::bend::{ArcsinBend, LinearBend};
 use crate::error::{Error, Result};
 use crate::servo::ServoPwm;
 use crate::thumb_roll::ThumbRoll;
-use phalanx_learn::{Regressor, Workspace};
+use phalanx_learn::{Regressor, Scratch};
 use phalanx_math::check;
 use phalanx_math::{Angle, AngleUnit, Clamp, Coupling, Deg, Finger, Hand, Limits, Rad};
 use phalanx_sensors::{GloveCalibration, RateDivider};
@@ -468,7 +468,7 @@ pub struct LearnedMapper {
 struct LearnedState {
     input: Vec<f64>,
     output: Vec<f64>,
-    work: Option<Workspace>,
+    work: Option<Scratch>,
     valid: bool,
 }
 
@@ -513,7 +513,7 @@ impl LearnedMapper {
         let state = LearnedState {
             input: vec![0.0; channels.len()],
             output: vec![0.0; regressor.outputs()],
-            work: Some(regressor.workspace()),
+            work: Some(regressor.scratch()),
             valid: false,
         };
         Ok(Self {

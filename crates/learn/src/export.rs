@@ -76,7 +76,7 @@ pub struct RegressorF32 {
 
 /// Scratch buffers for [`RegressorF32::predict_into`].
 #[derive(Debug, Clone)]
-pub struct WorkspaceF32 {
+pub struct ScratchF32 {
     a: Vec<f32>,
     b: Vec<f32>,
 }
@@ -101,8 +101,8 @@ impl RegressorF32 {
     }
 
     /// Buffers for this network.
-    pub fn workspace(&self) -> WorkspaceF32 {
-        WorkspaceF32 {
+    pub fn scratch(&self) -> ScratchF32 {
+        ScratchF32 {
             a: vec![0.0; self.width()],
             b: vec![0.0; self.width()],
         }
@@ -112,14 +112,14 @@ impl RegressorF32 {
     ///
     /// # Errors
     ///
-    /// [`Error::LengthMismatch`] for wrong lengths or a workspace of another
+    /// [`Error::LengthMismatch`] for wrong lengths or scratch buffers of another
     /// network, [`Error::NonFinite`] for NaN or infinite inputs.
     #[inline]
     pub fn predict_into(
         &self,
         input: &[f32],
         output: &mut [f32],
-        work: &mut WorkspaceF32,
+        work: &mut ScratchF32,
     ) -> Result<()> {
         for (what, expected, got) in [
             ("input", self.inputs(), input.len()),
@@ -135,7 +135,7 @@ impl RegressorF32 {
         }
         if work.a.len().min(work.b.len()) < self.width() {
             return Err(Error::LengthMismatch {
-                what: "workspace (one of another network?)",
+                what: "scratch buffers (of another network?)",
                 expected: self.width(),
                 got: work.a.len().min(work.b.len()),
             });
@@ -178,7 +178,7 @@ impl RegressorF32 {
     /// As [`RegressorF32::predict_into`].
     pub fn predict(&self, input: &[f32]) -> Result<Vec<f32>> {
         let mut out = vec![0.0; self.outputs()];
-        self.predict_into(input, &mut out, &mut self.workspace())?;
+        self.predict_into(input, &mut out, &mut self.scratch())?;
         Ok(out)
     }
 }

@@ -62,9 +62,9 @@ pub use data::{
     Dataset, Fold, MAX_DATASET_VALUES, MAX_SPLIT_INDICES, Ratios, Split, k_fold, leave_one_out,
 };
 pub use error::{Error, Result};
-pub use export::{RegressorF32, WorkspaceF32};
+pub use export::{RegressorF32, ScratchF32};
 pub use fixed::{FixedRegressor, Real};
-pub use mlp::{Activation, Init, Layer, MAX_PARAMETERS, Mlp, Workspace};
+pub use mlp::{Activation, Init, Layer, MAX_PARAMETERS, Mlp, Scratch};
 pub use regressor::{Regressor, Scores};
 pub use train::backprop::{Backprop, Update};
 pub use train::lm::{LevenbergMarquardt, MAX_TRAINING_VALUES};

@@ -206,7 +206,7 @@ pub enum Init {
 /// // The 2-5-6 network of the extra-fingers paper, tansig hidden layer.
 /// let net = Mlp::new(&[2, 5, 6], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 1 })?;
 /// assert_eq!(net.parameter_count(), 2 * 5 + 5 + 5 * 6 + 6);
-/// let mut work = net.workspace();
+/// let mut work = net.scratch();
 /// let mut y = [0.0; 6];
 /// net.predict_into(&[0.2, -0.4], &mut y, &mut work)?;
 /// # Ok::<(), phalanx_learn::Error>(())
@@ -233,14 +233,14 @@ impl TryFrom<MlpData> for Mlp {
     }
 }
 
-/// Scratch buffers for allocation-free inference ([`Mlp::workspace`]).
+/// Scratch buffers for allocation-free inference ([`Mlp::scratch`]).
 #[derive(Debug, Clone)]
-pub struct Workspace {
+pub struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
 }
 
-impl Workspace {
+impl Scratch {
     /// The first `n` slots, where a forward pass reads its input.
     #[inline]
     pub(crate) fn input_mut(&mut self, n: usize) -> &mut [f64] {
@@ -436,9 +436,9 @@ impl Mlp {
     }
 
     /// Buffers sized for this network.
-    pub fn workspace(&self) -> Workspace {
+    pub fn scratch(&self) -> Scratch {
         let width = self.width();
-        Workspace {
+        Scratch {
             a: vec![0.0; width],
             b: vec![0.0; width],
         }
@@ -449,13 +449,13 @@ impl Mlp {
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] for wrong input or output lengths or a
-    /// workspace of another network, [`Error::NonFinite`] for NaN inputs.
+    /// scratch buffers of another network, [`Error::NonFinite`] for NaN inputs.
     #[inline]
     pub fn predict_into(
         &self,
         input: &[f64],
         output: &mut [f64],
-        work: &mut Workspace,
+        work: &mut Scratch,
     ) -> Result<()> {
         self.check_call(input, output, work)?;
         work.input_mut(input.len()).copy_from_slice(input);
@@ -464,9 +464,9 @@ impl Mlp {
         Ok(())
     }
 
-    /// Checks the lengths of a call, the workspace and the input values.
+    /// Checks the lengths of a call, the scratch buffers and the input values.
     #[inline]
-    pub(crate) fn check_call(&self, input: &[f64], output: &[f64], work: &Workspace) -> Result<()> {
+    pub(crate) fn check_call(&self, input: &[f64], output: &[f64], work: &Scratch) -> Result<()> {
         for (what, expected, got) in [
             ("input", self.inputs(), input.len()),
             ("output", self.outputs(), output.len()),
@@ -482,7 +482,7 @@ impl Mlp {
         let room = work.a.len().min(work.b.len());
         if room < self.width() {
             return Err(Error::LengthMismatch {
-                what: "workspace (one of another network?)",
+                what: "scratch buffers (of another network?)",
                 expected: self.width(),
                 got: room,
             });
@@ -490,7 +490,7 @@ impl Mlp {
         Ok(check::all_finite("input", input.iter().copied())?)
     }
 
-    /// Widest layer, the size of the workspace buffers.
+    /// Widest layer, the size of the scratch buffers.
     #[inline]
     fn width(&self) -> usize {
         self.layers
@@ -501,9 +501,9 @@ impl Mlp {
     }
 
     /// Runs the network on the input held in `work` (see
-    /// [`Workspace::input_mut`]); the result is in [`Workspace::output`].
+    /// [`Scratch::input_mut`]); the result is in [`Scratch::output`].
     #[inline]
-    pub(crate) fn forward_in_place(&self, work: &mut Workspace) {
+    pub(crate) fn forward_in_place(&self, work: &mut Scratch) {
         for l in &self.layers {
             let (src, dst) = (&work.a[..l.inputs], &mut work.b[..l.outputs]);
             for ((d, row), &b) in dst
@@ -767,13 +767,13 @@ mod tests {
             let mut rows = vec![0.0; net.outputs() * p];
             net.sample_jacobian(&x, &mut scratch, &mut rows);
             let mut y = vec![0.0; net.outputs()];
-            net.predict_into(&x, &mut y, &mut net.workspace()).unwrap();
+            net.predict_into(&x, &mut y, &mut net.scratch()).unwrap();
             assert_relative_eq!(scratch.output(), y.as_slice(), epsilon = 1e-15);
             let numeric = central_difference_jacobian(
                 |t: &[f64], out: &mut [f64]| {
                     let mut m = net.clone();
                     m.set_parameters(t).unwrap();
-                    let mut w = m.workspace();
+                    let mut w = m.scratch();
                     m.predict_into(&x, out, &mut w).unwrap();
                 },
                 &net.parameters(),
@@ -791,7 +791,7 @@ mod tests {
     #[test]
     fn predict_checks_shapes() {
         let n = net();
-        let mut w = n.workspace();
+        let mut w = n.scratch();
         let mut y = [0.0; 2];
         assert!(matches!(
             n.predict_into(&[0.0; 2], &mut y, &mut w),

@@ -3,7 +3,7 @@
 
 use crate::data::Dataset;
 use crate::error::{Error, Result};
-use crate::mlp::{Activation, Init, Mlp, Workspace};
+use crate::mlp::{Activation, Init, Mlp, Scratch};
 use phalanx_math::MinMaxScaler;
 use phalanx_math::na::DMatrix;
 
@@ -153,8 +153,8 @@ impl Regressor {
     }
 
     /// Buffers for [`Regressor::predict_into`].
-    pub fn workspace(&self) -> Workspace {
-        self.net.workspace()
+    pub fn scratch(&self) -> Scratch {
+        self.net.scratch()
     }
 
     /// Prediction for one sample, in target units, without allocating.
@@ -168,7 +168,7 @@ impl Regressor {
         &self,
         input: &[f64],
         output: &mut [f64],
-        work: &mut Workspace,
+        work: &mut Scratch,
     ) -> Result<()> {
         self.net.check_call(input, output, work)?;
         let scaled = work.input_mut(input.len());
@@ -187,7 +187,7 @@ impl Regressor {
     /// As [`Regressor::predict_into`].
     pub fn predict(&self, input: &[f64]) -> Result<Vec<f64>> {
         let mut out = vec![0.0; self.outputs()];
-        self.predict_into(input, &mut out, &mut self.workspace())?;
+        self.predict_into(input, &mut out, &mut self.scratch())?;
         Ok(out)
     }
 
@@ -201,7 +201,7 @@ impl Regressor {
         self.check_dataset(data)?;
         let m = self.outputs();
         let mut out = vec![0.0; data.len() * m];
-        let mut work = self.workspace();
+        let mut work = self.scratch();
         for (i, row) in out.chunks_mut(m).enumerate() {
             self.predict_into(data.input(i), row, &mut work)?;
         }
@@ -305,7 +305,7 @@ mod tests {
         let mut y = [0.0; 2];
         model
             .net()
-            .predict_into(&x, &mut y, &mut model.workspace())
+            .predict_into(&x, &mut y, &mut model.scratch())
             .unwrap();
         model.output_scaler().reverse(&mut y).unwrap();
         let got = model.predict(d.input(1)).unwrap();

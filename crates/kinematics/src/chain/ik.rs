@@ -172,7 +172,7 @@ impl DlsIk {
     ) -> Result<(Residual, usize, bool)> {
         let n = q.len();
         let mut j = Matrix6xX::zeros(n);
-        let mut work = Workspace::new(n);
+        let mut work = Scratch::new(n);
         let j = &mut j;
         let work = &mut work;
         let w = self.weight();
@@ -349,7 +349,7 @@ impl IkSolver for DlsIk {
 }
 
 /// Buffers of one solve, so that iterations allocate nothing.
-struct Workspace {
+struct Scratch {
     normal: Vec<f64>,
     factor: Vec<f64>,
     gradient: Vec<f64>,
@@ -358,7 +358,7 @@ struct Workspace {
     held: Vec<bool>,
 }
 
-impl Workspace {
+impl Scratch {
     fn new(n: usize) -> Self {
         Self {
             normal: vec![0.0; n * n],

@@ -6,7 +6,7 @@ pub(crate) mod lm;
 
 use crate::data::{Dataset, Split};
 use crate::error::{Error, Result};
-use crate::mlp::{Mlp, Workspace};
+use crate::mlp::{Mlp, Scratch};
 use crate::regressor::{Regressor, Scores};
 use phalanx_math::check;
 use std::time::{Duration, Instant};
@@ -581,7 +581,7 @@ pub(crate) struct Problem<'a> {
     /// Per output: target units per network unit.
     pub(crate) units: Vec<f64>,
     pub(crate) split: &'a Split,
-    work: Workspace,
+    work: Scratch,
     out: Vec<f64>,
 }
 
@@ -613,7 +613,7 @@ impl<'a> Problem<'a> {
             y,
             units: model.output_units()?,
             split,
-            work: model.workspace(),
+            work: model.scratch(),
             out: vec![0.0; data.outputs()],
         })
     }

@@ -385,7 +385,7 @@ mod tests {
             let loss = |theta: &[f64], out: &mut [f64]| {
                 let mut net = model.net().clone();
                 net.set_parameters(theta).unwrap();
-                let mut work = net.workspace();
+                let mut work = net.scratch();
                 let mut y = [0.0; 2];
                 out[0] = (0..d.len())
                     .map(|i| {
