@@ -1,5 +1,5 @@
 //! The front panel of the InMoov thesis as a state: three control
-//! modes, a rate-limited hand-over between them, an emergency stop, the
+//! modes, a hand-over that blends one into the other, an emergency stop, the
 //! calibration flow and the profiles, all deciding one set of commands
 //! that never leaves the hand's limits.
 
@@ -444,7 +444,7 @@ impl Console {
         match request {
             Request::Estop { engaged } => {
                 if self.estop && !engaged {
-                    // Resume from the held commands at the hand-over's rate.
+                    // Resume from the held commands, blended over the hand-over time.
                     self.start_handover();
                 }
                 self.estop = *engaged;

@@ -5,7 +5,7 @@
 //!
 //! | item | what |
 //! | --- | --- |
-//! | [`Console`] | modes, the rate-limited hand-over, the emergency stop, profiles: the hand's commands, always inside its limits |
+//! | [`Console`] | modes, the hand-over blend, the emergency stop, profiles: the hand's commands, always inside its limits |
 //! | [`Request`] | the page's messages, read strictly ([`MAX_MESSAGE_BYTES`], unknown fields refused) |
 //! | [`Hello`], [`Snapshot`] | what the page is sent |
 //! | [`calibration`] | the min/max and OK-sign steps, and [`CalibrationFlow`] |

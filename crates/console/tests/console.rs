@@ -215,7 +215,7 @@ fn the_emergency_stop_holds_and_refuses_everything_but_its_release() {
         );
     }
     assert_eq!(c.commands(), &held[..]);
-    // Released: the glove's commands are reached at the hand-over's rate.
+    // Released: the glove's commands are blended in over the hand-over time.
     send(&mut c, r#"{"type":"estop","engaged":false}"#).unwrap();
     assert!(c.handing_over());
     let mut before = values(&c);
