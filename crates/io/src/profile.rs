@@ -57,7 +57,11 @@ pub const MAX_ACK_TIMEOUT_MS: u64 = 10_000;
 #[serde(deny_unknown_fields)]
 pub struct Profile {
     format: String,
-    version: u32,
+    /// The layout version, under the key every phalanx file uses;
+    /// `version`, the key of earlier profiles, is read too until the next
+    /// release.
+    #[serde(alias = "version")]
+    format_version: u32,
     /// A one-line title.
     #[serde(default)]
     pub name: String,
@@ -417,12 +421,12 @@ impl Profile {
                 reason: format!("{:?}, expected {FORMAT:?}", profile.format),
             });
         }
-        if profile.version != VERSION {
+        if profile.format_version != VERSION {
             return Err(Error::Setting {
-                key: "version".into(),
+                key: "format_version".into(),
                 reason: format!(
                     "{} is not read by this build (it reads version {VERSION})",
-                    profile.version
+                    profile.format_version
                 ),
             });
         }

@@ -33,11 +33,17 @@ fn every_built_in_profile_loads_its_glove_and_hand() {
 #[test]
 fn wrong_format_version_and_keys_are_refused() {
     let good = BUILT_IN[0].1;
-    let e = parse(&good.replace("version = 1", "version = 2")).unwrap_err();
+    let e = parse(&good.replace("format_version = 1", "format_version = 2")).unwrap_err();
     assert!(
-        matches!(&e, Error::Setting { key, reason } if key == "version" && reason.contains("2 is not read")),
+        matches!(&e, Error::Setting { key, reason } if key == "format_version" && reason.contains("2 is not read")),
         "{e}"
     );
+    // The key of earlier profiles still reads, for one release; both at
+    // once are refused.
+    let old = good.replace("format_version = 1", "version = 1");
+    assert_eq!(parse(&old).unwrap().name, parse(good).unwrap().name);
+    assert!(parse(&old.replace("version = 1", "version = 2")).is_err());
+    assert!(parse(&good.replace("format_version = 1", "format_version = 1\nversion = 1")).is_err());
     let e = parse(&good.replace("format = \"phalanx-profile\"", "format = \"other\"")).unwrap_err();
     assert!(e.to_string().contains("phalanx-profile"), "{e}");
     let e = parse(&format!("{good}\nbogus = 1\n")).unwrap_err();
