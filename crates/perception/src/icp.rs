@@ -631,12 +631,11 @@ impl<'a> Matcher<'a> {
             // A far match in a long run, with the cloud settling: the
             // slots around it answer the next passes while it moves less
             // than the slack.
-            Seen::Matched(j)
-                if lists.is_some()
-                    && slots.next.len() < slots.budget
-                    && moved < AROUND_SLACK * (q - target[j]).norm() =>
-            {
+            Seen::Matched(j) if lists.is_some() && slots.next.len() < slots.budget => {
                 let d = (q - target[j]).norm();
+                if moved >= AROUND_SLACK * d {
+                    return found;
+                }
                 let radius = d * (1.0 + 2.0 * AROUND_SLACK);
                 let start = slots.next.len();
                 let next = &mut slots.next;
@@ -779,6 +778,15 @@ fn point_to_plane_step(
 mod tests {
     use super::*;
 
+    /// The distance from `q` to the nearest point of `cloud`, by brute force.
+    fn brute_nearest(cloud: &PointCloud, q: &Point3<f64>) -> f64 {
+        cloud
+            .points()
+            .iter()
+            .map(|t| (q - t).norm())
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// A bumpy surface patch: no sliding direction, so ICP can lock.
     fn patch() -> PointCloud {
         let mut points = Vec::new();
@@ -864,11 +872,7 @@ mod tests {
                 let mut matched = pairs.iter().map(|p| (&p.moved, p.target)).peekable();
                 for p in source.points() {
                     let q = pose * p;
-                    let nearest = target
-                        .points()
-                        .iter()
-                        .map(|t| (q - t).norm())
-                        .fold(f64::INFINITY, f64::min);
+                    let nearest = brute_nearest(&target, &q);
                     if nearest <= gate {
                         let (mq, j) = matched.next().unwrap();
                         proptest::prop_assert_eq!(*mq, q);
@@ -936,11 +940,7 @@ mod tests {
             let mut matched = 0;
             for p in source.points() {
                 let q = pose * p;
-                let nearest = target
-                    .points()
-                    .iter()
-                    .map(|t| (q - t).norm())
-                    .fold(f64::INFINITY, f64::min);
+                let nearest = brute_nearest(&target, &q);
                 if nearest <= gate {
                     let pair = &pairs[matched];
                     assert_eq!(pair.moved, q);
