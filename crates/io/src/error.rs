@@ -83,6 +83,10 @@ phalanx_math::error_enum! {
         #[error(transparent)]
         Glove(#[from] phalanx_glove::Error),
 
+        /// The servo board's thread is gone ([`crate::ServoThread`]): why.
+        #[error("servo board: {0}")]
+        BoardStopped(&'static str),
+
         /// Reading or writing failed.
         #[error("{context}: {error}")]
         Io {

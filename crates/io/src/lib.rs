@@ -8,6 +8,7 @@
 //! | [`SerialGlove`] | a [`GloveSource`] on a serial port: reset wait, reconnection, timestamps, [`Stats`] |
 //! | [`LivePipeline`] | a glove line → the hand mapping → commands and servo pulses |
 //! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
+//! | [`ServoThread`] | a [`ServoBridge`] on its own thread at a fixed frame rate, fed the latest pulses by a faster loop |
 //! | [`Recorder`], [`Replay`] | session files (CSV), written as they go, replayed at the recorded pace or as fast as possible |
 //! | [`Profile`] | which glove drives which hand over which ports (TOML or JSON, versioned, checked); the papers' set-ups built in |
 //! | [`SetupCheck`] | what a session's lines say of the glove's set-up (a smaller or larger ADC than the profile's) |
@@ -27,6 +28,7 @@ mod pipeline;
 pub mod profile;
 mod record;
 mod serial;
+mod servo_thread;
 mod setup;
 pub mod sim;
 mod source;
@@ -42,5 +44,6 @@ pub use record::{MAX_ROW, MAX_SESSION_TIME_S, Pace, Recorder, Replay};
 pub use serial::{MAX_BAUD, MAX_RESET_WAIT, SerialGlove, SerialSettings, ports};
 /// The serialport version of [`SerialSettings::open`] and [`ports`].
 pub use serialport;
+pub use servo_thread::{SERVO_HZ_RANGE, ServoThread};
 pub use setup::SetupCheck;
 pub use source::{Event, Frame, GloveSource, Malformed, Stats};

@@ -13,8 +13,10 @@
 //! # Ok::<(), phalanx_io::Error>(())
 //! ```
 
+use crate::bridge::ServoBridge;
 use crate::error::{Error, Result};
 use crate::format::GloveFormat;
+use crate::pipeline::LivePipeline;
 use crate::serial::{MAX_BAUD, MAX_RESET_WAIT, SerialSettings};
 use phalanx_glove::{BendModel, HandMapping};
 use phalanx_math::{Deg, Persist};
@@ -279,6 +281,35 @@ impl BridgeSection {
         s.read_timeout = Duration::from_millis(2);
         s.reset_wait = Duration::from_millis(reset_wait_ms.unwrap_or(self.reset_wait_ms));
         s
+    }
+
+    /// Opens the servo board on `port` for `pipeline`'s servos (their
+    /// limits and safe pulses), waits out its reset, and answers within
+    /// the profile's acknowledgement timeout.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Setting`] when the mapping drives no servos;
+    /// [`Error::Serial`] when the port does not open.
+    pub fn open(
+        &self,
+        pipeline: &LivePipeline,
+        port: &str,
+        reset_wait_ms: Option<u64>,
+    ) -> Result<ServoBridge<Box<dyn serialport::SerialPort>>> {
+        if pipeline.pulse_limits_us().is_empty() {
+            return Err(Error::Setting {
+                key: "hand".into(),
+                reason: "the hand mapping has no servo outputs to drive".into(),
+            });
+        }
+        let p = self.serial(port, reset_wait_ms).open_settled()?;
+        ServoBridge::new(
+            p,
+            pipeline.pulse_limits_us().to_vec(),
+            pipeline.safe_pulses_us().to_vec(),
+            Duration::from_millis(self.ack_timeout_ms),
+        )
     }
 }
 

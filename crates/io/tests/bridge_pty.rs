@@ -4,8 +4,8 @@
 #![cfg(unix)]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use phalanx_io::ServoBridge;
 use phalanx_io::wire::servo::{NackReason, PulseFrame, Reply};
+use phalanx_io::{LivePipeline, Profile, ServoBridge, ServoThread};
 use serialport::{SerialPort, TTYPort};
 use std::io::{BufRead, BufReader, Write};
 use std::time::Duration;
@@ -180,4 +180,67 @@ fn settings_are_checked() {
     assert!(ServoBridge::new(host(&b), vec![(1000, 2000)], vec![2500], t).is_err());
     assert!(ServoBridge::new(host(&b), vec![(1000, 2000)], vec![], t).is_err());
     assert!(ServoBridge::new(host(&b), vec![(1000, 2000); 17], vec![1500; 17], t).is_err());
+}
+
+#[test]
+fn a_profile_opens_its_board_and_a_thread_drives_it() {
+    let (board_end, host_end) = TTYPort::pair().unwrap();
+    let profile = Profile::load("inmoov").unwrap();
+    let pipeline = LivePipeline::new(
+        profile.glove.format().unwrap(),
+        profile.mapping(None).unwrap(),
+    )
+    .unwrap();
+    let channels = pipeline.pulse_limits_us().len();
+    let limits: Vec<(u16, u16)> = pipeline.pulse_limits_us().to_vec();
+    let played = std::thread::spawn(move || {
+        let mut reader = BufReader::new(board_end);
+        let mut got = Vec::new();
+        let mut line = String::new();
+        while got.len() < 10 && reader.read_line(&mut line).is_ok_and(|n| n > 0) {
+            got.push(PulseFrame::decode(line.as_bytes()).unwrap());
+            line.clear();
+        }
+        (got, reader)
+    });
+    let bridge = profile
+        .bridge
+        .open(&pipeline, host_end.name().as_deref().unwrap(), Some(0))
+        .unwrap();
+    let mut thread = ServoThread::start(bridge, 200).unwrap();
+    let wide: Vec<f64> = vec![1e308; channels];
+    for _ in 0..200 {
+        thread.hand(&wide).unwrap();
+        if played.is_finished() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let (frames, _plugged) = played.join().unwrap();
+    let stats = thread.stop().unwrap();
+    assert_eq!(frames.len(), 10);
+    assert_eq!(frames[0].pulses(), pipeline.safe_pulses_us());
+    let max: Vec<u16> = limits.iter().map(|l| l.1).collect();
+    assert_eq!(
+        frames[9].pulses(),
+        max.as_slice(),
+        "1e308 is each servo's maximum"
+    );
+    assert!(stats.sent >= 10 && stats.clamped > 0);
+}
+
+#[test]
+fn a_port_that_does_not_open_names_itself() {
+    let profile = Profile::load("inmoov").unwrap();
+    let pipeline = LivePipeline::new(
+        profile.glove.format().unwrap(),
+        profile.mapping(None).unwrap(),
+    )
+    .unwrap();
+    let e = profile
+        .bridge
+        .open(&pipeline, "/dev/phalanx-no-such-board", Some(0))
+        .unwrap_err();
+    assert!(matches!(e, phalanx_io::Error::Serial { .. }), "{e}");
+    assert!(e.to_string().contains("/dev/phalanx-no-such-board"), "{e}");
 }

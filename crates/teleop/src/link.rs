@@ -51,6 +51,30 @@ impl Default for LinkConfig {
     }
 }
 
+impl LinkConfig {
+    /// The first endpoint listened on beyond loopback, which lets other
+    /// machines in: a robot should listen there only with a
+    /// [`LinkConfig::secret_file`].
+    pub fn listens_beyond_loopback(&self) -> Option<&str> {
+        self.listen
+            .iter()
+            .map(String::as_str)
+            .find(|e| !is_loopback(e))
+    }
+}
+
+/// Whether an endpoint such as `tcp/127.0.0.1:7447` or `tcp/[::1]:7447`
+/// is on loopback only (`localhost` counts; other host names do not).
+pub fn is_loopback(endpoint: &str) -> bool {
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let host = address.rsplit_once(':').map_or(address, |(h, _)| h);
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
 /// The largest shared-secret file read, bytes.
 const MAX_SECRET_BYTES: u64 = 64 * 1024;
 
@@ -677,5 +701,43 @@ impl OperatorLink {
                 None => break,
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_loopback_endpoints_count_as_loopback() {
+        for e in [
+            "tcp/127.0.0.1:7447",
+            "tcp/127.8.0.1:7447",
+            "tcp/[::1]:7447",
+            "tcp/localhost:7447",
+        ] {
+            assert!(is_loopback(e), "{e}");
+        }
+        for e in [
+            "tcp/0.0.0.0:7447",
+            "tcp/[::]:7447",
+            "tcp/192.168.1.20:7447",
+            "tcp/robot.local:7447",
+            "tcp/127.0.0.1.evil:7447",
+        ] {
+            assert!(!is_loopback(e), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_first_endpoint_beyond_loopback_is_named() {
+        let mut c = LinkConfig {
+            listen: vec!["tcp/127.0.0.1:7447".into()],
+            ..LinkConfig::default()
+        };
+        assert_eq!(c.listens_beyond_loopback(), None);
+        c.listen.push("tcp/0.0.0.0:7448".into());
+        c.listen.push("tcp/192.168.1.20:7449".into());
+        assert_eq!(c.listens_beyond_loopback(), Some("tcp/0.0.0.0:7448"));
     }
 }

@@ -3,7 +3,7 @@
 //! lines on stdout.
 
 use super::{GloveArgs, RunLimit, SourceArgs, json_num, json_str};
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use phalanx::glove::Fault;
 use phalanx::io::Profile;
@@ -90,12 +90,11 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let format = profile.glove.format()?;
     let mut pipeline = LivePipeline::new(format.clone(), mapping)?;
     let mut bridge = match &args.servo_port {
-        Some(port) => Some(open_bridge(
-            &profile,
-            &pipeline,
-            port,
-            args.source.reset_wait_ms,
-        )?),
+        Some(port) => Some(
+            profile
+                .bridge
+                .open(&pipeline, port, args.source.reset_wait_ms)?,
+        ),
         None => None,
     };
     let mut source = args.source.open(&profile.glove)?;
@@ -252,28 +251,6 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         );
     }
     Ok(())
-}
-
-pub(crate) fn open_bridge(
-    profile: &Profile,
-    pipeline: &LivePipeline,
-    port: &str,
-    reset_wait_ms: Option<u64>,
-) -> Result<ServoBridge<Box<dyn serialport::SerialPort>>> {
-    if pipeline.pulse_limits_us().is_empty() {
-        bail!("the hand mapping has no servo outputs to drive");
-    }
-    let p = profile
-        .bridge
-        .serial(port, reset_wait_ms)
-        .open_settled()
-        .context("opening the servo board")?;
-    Ok(ServoBridge::new(
-        p,
-        pipeline.pulse_limits_us().to_vec(),
-        pipeline.safe_pulses_us().to_vec(),
-        Duration::from_millis(profile.bridge.ack_timeout_ms),
-    )?)
 }
 
 /// One frame as a JSON line: time, degrees per output, µs per servo.

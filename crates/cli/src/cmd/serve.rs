@@ -157,8 +157,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         console = console.with_knowledge_base(phalanx::grasp::KnowledgeBase::inmoov())?;
     }
     let bridge = match &args.servo_port {
-        Some(port) => Some(super::map::open_bridge(
-            &profile,
+        Some(port) => Some(profile.bridge.open(
             console.pipeline(),
             port,
             args.source.reset_wait_ms,

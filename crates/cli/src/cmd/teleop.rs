@@ -4,17 +4,14 @@
 //! deadman and drives the servo board (or prints its commands).
 
 use super::{RunLimit, SourceArgs, json_num};
-use crate::cmd::map::{note, open_bridge, status_bar};
-use anyhow::{Context, Result, anyhow, bail};
+use crate::cmd::map::{note, status_bar};
+use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
-use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, ServoBridge};
+use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
-use serialport::SerialPort;
 use std::io::Write as _;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// Teleoperation over Zenoh: `operator` (the glove's side) and `robot`
@@ -133,86 +130,6 @@ fn config(link: &LinkArgs, listen: Vec<String>, connect: Vec<String>) -> LinkCon
     }
 }
 
-/// The servo board on a thread of its own, so that its serial reads and
-/// writes never delay the 1 kHz deadman: the loop hands it the latest
-/// pulses every tick, the thread sends them at `--servo-hz` and keeps the
-/// board's counts.
-struct ServoThread {
-    latest: Arc<Mutex<Vec<f64>>>,
-    stats: Arc<Mutex<BridgeStats>>,
-    stop: Arc<AtomicBool>,
-    thread: std::thread::JoinHandle<Result<BridgeStats>>,
-}
-
-impl ServoThread {
-    /// Starts sending `first` (the safe pulses) to `bridge`, `hz` frames a
-    /// second.
-    fn start(mut bridge: ServoBridge<Box<dyn SerialPort>>, first: Vec<f64>, hz: u32) -> Self {
-        let latest = Arc::new(Mutex::new(first));
-        let stats = Arc::new(Mutex::new(bridge.stats()));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (pulses, counts, stopped) = (latest.clone(), stats.clone(), stop.clone());
-        let period = Duration::from_secs(1) / hz;
-        let thread = std::thread::spawn(move || {
-            let mut next = Instant::now();
-            let mut frame = Vec::new();
-            while !stopped.load(Ordering::Relaxed) {
-                frame.clone_from(&*pulses.lock().map_err(|_| anyhow!("servo pulses lost"))?);
-                bridge.send(&frame)?;
-                *counts.lock().map_err(|_| anyhow!("servo counts lost"))? = bridge.stats();
-                next += period;
-                match next.checked_duration_since(Instant::now()) {
-                    Some(wait) => std::thread::sleep(wait),
-                    None => next = Instant::now(),
-                }
-            }
-            Ok(bridge.stats())
-        });
-        Self {
-            latest,
-            stats,
-            stop,
-            thread,
-        }
-    }
-
-    /// Hands over the pulses the next frame carries.
-    ///
-    /// # Errors
-    ///
-    /// The board's error once its thread has ended (unplugged, a failed
-    /// write).
-    fn hand(&mut self, pulses: &[f64]) -> Result<()> {
-        if self.thread.is_finished() {
-            self.stop.store(true, Ordering::Relaxed);
-        }
-        if self.stop.load(Ordering::Relaxed) {
-            bail!("the servo board's thread has ended");
-        }
-        let mut latest = self
-            .latest
-            .lock()
-            .map_err(|_| anyhow!("servo pulses lost"))?;
-        latest.clear();
-        latest.extend_from_slice(pulses);
-        Ok(())
-    }
-
-    /// The board's counts after the last frame sent.
-    fn stats(&self) -> BridgeStats {
-        self.stats.lock().map_or_else(|e| *e.into_inner(), |s| *s)
-    }
-
-    /// Stops the thread after its current frame; returns the final counts
-    /// or the board's error.
-    fn stop(self) -> Result<BridgeStats> {
-        self.stop.store(true, Ordering::Relaxed);
-        self.thread
-            .join()
-            .map_err(|_| anyhow!("the servo board's thread panicked"))?
-    }
-}
-
 /// The servo board's counts as the status `phalanx/servo_board` of the
 /// robot's diagnostics: ERROR once it stops answering.
 fn board_status(s: &BridgeStats) -> DiagnosticStatus {
@@ -237,18 +154,6 @@ fn board_status(s: &BridgeStats) -> DiagnosticStatus {
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect(),
     }
-}
-
-/// Whether an endpoint such as `tcp/127.0.0.1:7447` or `tcp/[::1]:7447`
-/// listens on loopback only.
-fn is_loopback(endpoint: &str) -> bool {
-    let address = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
-    let host = address.rsplit_once(':').map_or(address, |(h, _)| h);
-    let host = host.trim_start_matches('[').trim_end_matches(']');
-    host == "localhost"
-        || host
-            .parse::<std::net::IpAddr>()
-            .is_ok_and(|ip| ip.is_loopback())
 }
 
 /// Runs `phalanx teleop`.
@@ -324,33 +229,30 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
     if args.servo_port.is_none() && !args.dry_run {
         bail!("give the servo board's --servo-port, or --dry-run to print the commands");
     }
-    if !is_loopback(&args.listen) && args.link.secret_file.is_none() && !args.insecure {
+    let link = config(&args.link, vec![args.listen.clone()], Vec::new());
+    if let Some(exposed) = link.listens_beyond_loopback()
+        && link.secret_file.is_none()
+        && !args.insecure
+    {
         bail!(
-            "--listen {} lets other machines drive the hand: give --secret-file \
-             (docs/teleop.md, Security), or --insecure on a network you trust",
-            args.listen
+            "--listen {exposed} lets other machines drive the hand: give --secret-file \
+             (docs/teleop.md, Security), or --insecure on a network you trust"
         );
     }
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
     let joints = HandJoints::of(&mapping);
     let pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
-    if !(1..=1000).contains(&args.servo_hz) {
+    if !SERVO_HZ_RANGE.contains(&args.servo_hz) {
         bail!("--servo-hz {}: 1 to 1000 frames per second", args.servo_hz);
     }
     let mut board = match &args.servo_port {
         Some(port) => Some(ServoThread::start(
-            open_bridge(&profile, &pipeline, port, args.reset_wait_ms)?,
-            pipeline
-                .safe_pulses_us()
-                .iter()
-                .map(|&p| f64::from(p))
-                .collect(),
+            profile.bridge.open(&pipeline, port, args.reset_wait_ms)?,
             args.servo_hz,
-        )),
+        )?),
         None => None,
     };
-    let link = config(&args.link, vec![args.listen.clone()], Vec::new());
     let session = open(&link).context("opening the Zenoh session")?;
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
@@ -454,26 +356,5 @@ mod tests {
             (silent.level, silent.message.as_str()),
             (Level::Error, "not answering")
         );
-    }
-
-    #[test]
-    fn only_loopback_endpoints_count_as_loopback() {
-        for e in [
-            "tcp/127.0.0.1:7447",
-            "tcp/127.8.0.1:7447",
-            "tcp/[::1]:7447",
-            "tcp/localhost:7447",
-        ] {
-            assert!(is_loopback(e), "{e}");
-        }
-        for e in [
-            "tcp/0.0.0.0:7447",
-            "tcp/[::]:7447",
-            "tcp/192.168.1.20:7447",
-            "tcp/robot.local:7447",
-            "tcp/127.0.0.1.evil:7447",
-        ] {
-            assert!(!is_loopback(e), "{e}");
-        }
     }
 }
