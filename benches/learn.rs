@@ -1,5 +1,5 @@
-//! Benchmarks of phalanx-learn on the peer workloads of `data/peers/`
-//! (copied from the shared peers directory, same data and the same ten
+//! Benchmarks of phalanx-learn on the peer workloads (`data/flex_to_servo.csv`
+//! and `data/peers/`, copied from the shared peers directory: same data and the same ten
 //! initial weight vectors that `nn_peers.py` gives MINPACK, scipy and
 //! numpy):
 //!
@@ -64,7 +64,7 @@ impl Net {
     fn a() -> Self {
         Self {
             goal: 0.01,
-            // netA.csv, as the peers read it.
+            // data/flex_to_servo.csv, the peers' net A.
             ..Self::load(
                 phalanx::presets::extra_fingers::flex_to_servo_set(),
                 INIT_A,

@@ -63,7 +63,7 @@ fn inmoov() -> Result<(), Error> {
         commands[thumb_servo].deg().0
     );
 
-    let index = phalanx::glove::TendonFinger::inmoov_index();
+    let index = phalanx::glove::presets::inmoov::index_joints();
     println!("index finger joints through its tendon (Table 2.1):");
     for servo in [0.0, 20.0, 45.0, 90.0, 130.0] {
         let j = index.joints_deg(servo)?;

@@ -1,9 +1,11 @@
 //! Everything of each paper's system in one module: chains, sensor layouts
 //! and calibrations, mappings, holds, controllers, knowledge base.
 //!
-//! Each crate keeps its own constructors; these modules gather them per
-//! paper and compose the values that need two crates (the soft hand's
-//! motor limits come from its kinematics and feed its controllers).
+//! Each crate keeps its presets in its own `presets` module
+//! (`phalanx_control::presets::soft_hand`, …); these modules re-export
+//! them per paper under the same names, and compose the values that need
+//! two crates (the soft hand's motor limits come from its kinematics and
+//! feed its controllers).
 //!
 //! | module | paper | system |
 //! | --- | --- | --- |
@@ -16,19 +18,15 @@
 /// Table 1, the three-flex glove, the learned servo mapping around a
 /// trained network, and the position hold of Table 4.
 pub mod extra_fingers {
+    pub use phalanx_control::presets::extra_fingers::position_hold;
     pub use phalanx_glove::presets::extra_fingers::{SERVOS, mapping};
     pub use phalanx_kinematics::presets::extra_fingers::{robotic_finger, robotic_thumb};
-    pub use phalanx_sensors::presets::extra_fingers::glove;
-
-    /// The 22 kΩ flex divider on the Arduino's 5 V.
-    pub fn flex_divider() -> phalanx_sensors::VoltageDivider {
-        phalanx_sensors::VoltageDivider::extra_fingers_flex()
-    }
+    pub use phalanx_sensors::presets::extra_fingers::{flex_divider, glove};
 
     /// A flex-to-servo training set shaped like the 30-point set of
     /// section 3.1: 30 synthetic samples of two flex readings (ADC counts,
     /// `flex1_adc`, `flex2_adc`) to six servo angles (degrees), the net A
-    /// workload of the peer benchmarks (`data/peers/netA.csv`).
+    /// workload of the peer benchmarks (`data/flex_to_servo.csv`).
     // The embedded table is fixed and tested.
     #[allow(clippy::expect_used)]
     pub fn flex_to_servo_set() -> phalanx_learn::Dataset {
@@ -40,14 +38,9 @@ pub mod extra_fingers {
             "pinky_deg",
             "wrist_deg",
         ];
-        let text = include_str!("../data/peers/netA.csv");
+        let text = include_str!("../data/flex_to_servo.csv");
         phalanx_learn::Dataset::from_csv(text, &["flex1_adc", "flex2_adc"], &SERVOS)
-            .expect("netA.csv parses")
-    }
-
-    /// Table 4: hold on 115 counts of the middle-finger flex or 9.3 N.
-    pub fn position_hold() -> phalanx_control::PositionHold {
-        phalanx_control::PositionHold::extra_fingers()
+            .expect("flex_to_servo.csv parses")
     }
 
     /// The hold of Table 4 over the six servos, starting from the mapping's
@@ -116,6 +109,7 @@ pub mod extra_fingers {
 /// of Table 1, the arcsin mapping with the 0.7 coupling, and the coupled
 /// planar finger with its closed-form IK.
 pub mod telesar {
+    pub use phalanx_control::presets::telesar::{contact_finger, finger_torque_limiters};
     pub use phalanx_glove::presets::telesar::{
         COUPLING, DRIVE_OF_JOINT, INPUT_OF_JOINT, JOINT_LIMITS_DEG, JointInput, JointRow,
         OPPOSITION, joint_limits, mapping, nominal_calibration,
@@ -131,10 +125,10 @@ pub mod telesar {
 
     /// A [`TorqueLimiter`](phalanx_control::TorqueLimiter) per joint of
     /// Table 1, in its order: the knuckle's of
-    /// `TorqueLimiter::telesar_finger` on [`FIRST_JOINTS`], the middle
-    /// joint's on the others. The values are ours (the paper prints none).
+    /// [`finger_torque_limiters`] on [`FIRST_JOINTS`], the middle joint's
+    /// on the others. The values are ours (the paper prints none).
     pub fn torque_limits() -> Vec<(&'static str, phalanx_control::TorqueLimiter)> {
-        let [first, other] = phalanx_control::TorqueLimiter::telesar_finger();
+        let [first, other] = finger_torque_limiters();
         JOINT_LIMITS_DEG
             .iter()
             .map(|(name, ..)| {
@@ -150,6 +144,8 @@ pub mod telesar {
             .collect()
     }
     pub use phalanx_sensors::presets::telesar::{CHANNELS, glove};
+    #[cfg(feature = "teleop")]
+    pub use phalanx_teleop::presets::telesar::deadman_config;
 }
 
 /// The InMoov hand: the five-flex glove and its
@@ -158,41 +154,27 @@ pub mod telesar {
 /// (Eq. (3.5)), and the knowledge base of Appendix C with the tolerances of
 /// section 4.2.2.
 pub mod inmoov {
-    pub use phalanx_glove::presets::inmoov::{mapping, mapping_actual_bounds};
-    pub use phalanx_grasp::inmoov_tolerances as tolerances;
+    pub use phalanx_glove::presets::inmoov::{
+        index_joints, mapping, mapping_actual_bounds, middle_joints, pinky_joints, ring_joints,
+        servo_pwm, thumb_joints,
+    };
+    pub use phalanx_grasp::presets::inmoov::{grasp_space, knowledge_base, tolerances};
     use phalanx_math::Hand;
     pub use phalanx_sensors::presets::inmoov::{
         FRAME_ORDER, FlexBounds, actual_bounds, actual_calibration, calibrated_bounds,
-        calibrated_calibration, final_servo_angles, glove, servo_limits,
+        calibrated_calibration, divider, divider_eq_3_1, final_servo_angles, glove, servo_limits,
     };
-
-    /// The flex divider Table 3.1 implies (sensor on the upper leg); see
-    /// `VoltageDivider::inmoov_eq_3_1` for the one Eq. (3.1) states.
-    pub fn divider() -> phalanx_sensors::VoltageDivider {
-        phalanx_sensors::VoltageDivider::inmoov_table_3_1()
-    }
-
-    /// Eq. (3.4): 0.5–2 ms over 0–180° at 50 Hz.
-    pub fn servo_pwm() -> phalanx_glove::ServoPwm {
-        phalanx_glove::ServoPwm::inmoov()
-    }
 
     /// Table 2.1: how each finger's joints follow its servo (the thumb
     /// has two joints).
     pub fn tendons() -> Hand<Option<phalanx_glove::TendonFinger>> {
-        use phalanx_glove::TendonFinger;
         Hand {
-            thumb: Some(TendonFinger::inmoov_thumb()),
-            index: Some(TendonFinger::inmoov_index()),
-            middle: Some(TendonFinger::inmoov_middle()),
-            ring: Some(TendonFinger::inmoov_ring()),
-            little: Some(TendonFinger::inmoov_pinky()),
+            thumb: Some(thumb_joints()),
+            index: Some(index_joints()),
+            middle: Some(middle_joints()),
+            ring: Some(ring_joints()),
+            little: Some(pinky_joints()),
         }
-    }
-
-    /// The 28 grasp records of Appendix C, with the servo limits above.
-    pub fn knowledge_base() -> phalanx_grasp::KnowledgeBase {
-        phalanx_grasp::KnowledgeBase::inmoov()
     }
 }
 
@@ -200,7 +182,11 @@ pub mod inmoov {
 /// and hand (Tables I-III), and the controllers of section IV clamped to
 /// the motor ranges the kinematics gives.
 pub mod soft_hand {
+    pub use phalanx_control::presets::soft_hand::{
+        slip_detector, visual_servo_gains, visual_servo_pid, visual_servo_with,
+    };
     use phalanx_control::{FingerMotors, HandMotors};
+    pub use phalanx_grasp::presets::soft_hand::size_bins;
     pub use phalanx_kinematics::presets::soft_hand::{finger, hand, thumb};
     use phalanx_math::{Finger, Hand, Limits, Rad};
 
@@ -220,22 +206,20 @@ pub mod soft_hand {
         Hand::from_fn(|f| if f == Finger::Thumb { thumb } else { finger })
     }
 
-    /// Eq. (24): 0.18 mm within 0.2 s.
-    pub fn slip_detector() -> phalanx_control::SlipDetector {
-        phalanx_control::SlipDetector::soft_hand()
-    }
-
-    /// Eq. (25) with the paper's gains over [`motor_limits`].
+    /// Eq. (25) with the paper's gains over [`motor_limits`]
+    /// (`phalanx_control::presets::soft_hand::slip_compensator` over
+    /// other limits).
     pub fn slip_compensator() -> phalanx_control::SlipCompensator {
-        phalanx_control::SlipCompensator::soft_hand(motor_limits())
+        phalanx_control::presets::soft_hand::slip_compensator(motor_limits())
     }
 
     /// The visual servo of section IV-E (Fig. 18 gains) over
-    /// [`motor_limits`].
+    /// [`motor_limits`] ([`visual_servo_with`] for other primitives).
     // The paper's gains, scales and step are valid settings.
     #[allow(clippy::expect_used)]
     pub fn visual_servo() -> phalanx_control::VisualServo {
-        phalanx_control::VisualServo::soft_hand(motor_limits()).expect("the paper's settings")
+        phalanx_control::presets::soft_hand::visual_servo(motor_limits())
+            .expect("the paper's settings")
     }
 }
 

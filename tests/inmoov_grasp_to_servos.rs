@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-use phalanx::glove::{Fault, ServoPwm};
+use phalanx::glove::Fault;
 use phalanx::prelude::*;
 use proptest::prelude::*;
 
@@ -31,7 +31,7 @@ fn each_finger_servo_gets_its_own_predicted_angle() {
         (Finger::Ring, "ring servo", 91.0),
         (Finger::Little, "little servo", 0.0),
     ];
-    let pwm = ServoPwm::inmoov();
+    let pwm = phalanx::glove::presets::inmoov::servo_pwm();
     for (finger, name, angle) in expected {
         let k = hand.finger_output(finger).unwrap();
         assert_eq!(hand.outputs()[k].name(), name);

@@ -3,7 +3,7 @@
 use crate::common::{Chart, Options, Series, plot};
 
 use phalanx::grasp::{
-    CSV_ORDER, Grasp, GraspMode, GraspSequence, GraspType, NetworkGrasp, SizeBins, leave_one_out,
+    CSV_ORDER, Grasp, GraspMode, GraspSequence, GraspType, NetworkGrasp, leave_one_out,
 };
 use phalanx::learn::Backprop;
 use phalanx::prelude::*;
@@ -139,7 +139,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     }
 
     // The grasp space of section 2.3.3: every Appendix C object must fit.
-    let space = phalanx::grasp::GraspSpace::inmoov();
+    let space = phalanx::grasp::presets::inmoov::grasp_space();
     let least = kb
         .records()
         .iter()
@@ -207,11 +207,11 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     println!("\n### Soft hand: size bins and the GRASP taxonomy\n");
     for mode in [GraspMode::Power, GraspMode::Pinch] {
-        let bins = SizeBins::soft_hand(mode, [1, 2, 3, 4, 5])?;
+        let bins = phalanx::grasp::presets::soft_hand::size_bins(mode, [1, 2, 3, 4, 5])?;
         let edges: Vec<String> = bins.edges().iter().map(|e| format!("{e:.1}")).collect();
         println!("  {mode:?} grasp bin edges (mm): {}", edges.join(", "));
     }
-    let chip = SizeBins::soft_hand(GraspMode::Power, [1, 2, 3, 4, 5])?;
+    let chip = phalanx::grasp::presets::soft_hand::size_bins(GraspMode::Power, [1, 2, 3, 4, 5])?;
     println!(
         "  red chip, shortest edge 75.6 mm → power bin {} (the paper: [65.2, 78.6) mm)",
         chip.bin(75.6)? + 1

@@ -2,7 +2,7 @@
 
 use crate::common::{Chart, Options, Series, plot};
 use phalanx::control::FingerMotors;
-use phalanx::grasp::{GraspMode, SizeBins};
+use phalanx::grasp::GraspMode;
 use phalanx::kinematics::{PinchContact, SoftIk};
 use phalanx::math::{Hand, Rad};
 use phalanx::presets::soft_hand;
@@ -253,8 +253,14 @@ fn box_pinch(hand: &phalanx::kinematics::SoftHand, w_max: f64) -> Result<(), Err
 /// paper tunes one per bin on the hand.
 fn size_bins() -> Result<(), Error> {
     println!("\nSize-bin grasp choice (section IV-C):");
-    let power = SizeBins::soft_hand(GraspMode::Power, ["P1", "P2", "P3", "P4", "P5"])?;
-    let pinch = SizeBins::soft_hand(GraspMode::Pinch, ["p1", "p2", "p3", "p4", "p5"])?;
+    let power = phalanx::grasp::presets::soft_hand::size_bins(
+        GraspMode::Power,
+        ["P1", "P2", "P3", "P4", "P5"],
+    )?;
+    let pinch = phalanx::grasp::presets::soft_hand::size_bins(
+        GraspMode::Pinch,
+        ["p1", "p2", "p3", "p4", "p5"],
+    )?;
     for (object, edge_mm, mode) in [
         ("red chip", 75.6, GraspMode::Power),
         ("tennis ball (from above)", 66.0, GraspMode::Pinch),

@@ -7,7 +7,7 @@
 //! object, and the grasp of section IV-C from each box.
 
 use crate::common::{Chart, Options, Series, plot};
-use phalanx::grasp::{GraspMode, SizeBins, plan_grasp};
+use phalanx::grasp::{GraspMode, plan_grasp};
 use phalanx::na::{Isometry3, Point3, Vector3};
 use phalanx::perception::{
     DepthCamera, DepthView, GlobalRegistration, HandEye, Obb, PointCloud, Ransac, Scene, Shape,
@@ -222,8 +222,8 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
 
     // 5. The grasp of section IV-C from each box (the motor inputs are the
     // bin numbers: the paper tunes one per bin on the hand).
-    let power = SizeBins::soft_hand(GraspMode::Power, [1, 2, 3, 4, 5])?;
-    let pinch = SizeBins::soft_hand(GraspMode::Pinch, [1, 2, 3, 4, 5])?;
+    let power = phalanx::grasp::presets::soft_hand::size_bins(GraspMode::Power, [1, 2, 3, 4, 5])?;
+    let pinch = phalanx::grasp::presets::soft_hand::size_bins(GraspMode::Pinch, [1, 2, 3, 4, 5])?;
     let hand_from = |c: &Point3<f64>| Point3::new(c.x, c.y - 0.5, c.z + 0.05);
     println!("\n| object | points | box (mm) | grasp | expected |");
     println!("| --- | --- | --- | --- | --- |");

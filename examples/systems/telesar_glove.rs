@@ -1,7 +1,7 @@
 //! telesar glove: the body of the `telesar_glove` example and of `paper_systems`.
 
 use crate::common::{Chart, Noise, Options, Series, plot};
-use phalanx::control::{ContactFinger, Obstacle, Pid, PidGains, TorqueLimiter};
+use phalanx::control::{Obstacle, Pid, PidGains, TorqueLimiter};
 use phalanx::glove::{ArcsinBend, BendModel};
 use phalanx::na::Vector3;
 use phalanx::prelude::*;
@@ -280,7 +280,7 @@ fn spread(options: &Options, mut hand: HandMapping) -> Result<(), Error> {
 /// the fingertip holds its contact torque; the weak outer joint yields
 /// into a pinch posture.
 fn torque_limiting(options: &Options) -> Result<(), Error> {
-    let caps = TorqueLimiter::telesar_finger();
+    let caps = phalanx::control::presets::telesar::finger_torque_limiters();
     let uniform = [TorqueLimiter::new(1.0, 0.3)?; 2];
     let [knuckle_pi, middle_pi] = caps.map(|cap| {
         Pid::new(PidGains {
@@ -293,7 +293,11 @@ fn torque_limiting(options: &Options) -> Result<(), Error> {
     });
     let mut pid = [knuckle_pi?, middle_pi?];
     let run = |law: &mut dyn FnMut([f64; 2], [f64; 2]) -> [f64; 2]| -> Result<_, Error> {
-        let mut finger = ContactFinger::telesar(Obstacle::new([0.05, 0.075], 0.035, 3000.0)?);
+        let mut finger = phalanx::control::presets::telesar::contact_finger(Obstacle::new(
+            [0.05, 0.075],
+            0.035,
+            3000.0,
+        )?);
         let (mut force, mut middle) = (vec![], vec![]);
         for k in 0..1600 {
             let t = f64::from(k) * 1e-3;

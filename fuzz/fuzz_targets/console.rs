@@ -21,7 +21,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     let mut console = console
-        .with_knowledge_base(phalanx_grasp::KnowledgeBase::inmoov())
+        .with_knowledge_base(phalanx_grasp::presets::inmoov::knowledge_base())
         .unwrap();
     // Lines: `{…}` a request, `f…` eight bytes per value of a frame, else
     // a tick of the line's first byte in milliseconds (or NaN for 255).

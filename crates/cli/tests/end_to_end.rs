@@ -243,7 +243,7 @@ fn a_wrong_analog_maximum_is_refused_with_a_hint() {
     // A LucidGloves profile for an AVR (1023) while the glove is an ESP32.
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../profiles/lucidgloves.toml"
+        "/../io/profiles/lucidgloves.toml"
     ))
     .unwrap()
     .replace("analog_max = 4095", "analog_max = 1023")
@@ -401,7 +401,7 @@ fn opengloves_alpha_and_legacy_gloves_drive_the_inmoov_hand_inside_its_limits() 
     let profile = d.join("legacy.toml");
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../profiles/lucidgloves.toml"
+        "/../io/profiles/lucidgloves.toml"
     ))
     .unwrap()
     .replace("encoding = \"opengloves\"", "encoding = \"legacy\"")

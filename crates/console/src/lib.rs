@@ -14,6 +14,35 @@
 //!
 //! No I/O but the profile folder: `phalanx serve` (the CLI's `console`
 //! feature) runs the glove, the servo board and the web server around it.
+//!
+//! # Example
+//!
+//! The InMoov hand from the page's sliders: a value outside an output's
+//! limits is refused with the range, one inside is reached through the
+//! hand-over blend, and the emergency stop holds the hand.
+//!
+//! ```
+//! use phalanx_console::{Console, Request, Settings};
+//! use phalanx_io::{LivePipeline, Profile};
+//!
+//! let profile = Profile::load("inmoov")?;
+//! let pipeline = LivePipeline::new(profile.glove.format()?, profile.mapping(None)?)?;
+//! let mut console = Console::new(pipeline, Vec::new(), Settings::default())?;
+//! let send = |c: &mut Console, text: &str| c.handle(&Request::parse(text)?).map(|_| ());
+//! send(&mut console, r#"{"type":"mode","mode":"manual"}"#)?;
+//! let e = send(&mut console, r#"{"type":"manual","output":1,"value":1e308}"#).unwrap_err();
+//! assert!(e.to_string().contains("[0, 130]"), "{e}");
+//! send(&mut console, r#"{"type":"manual","output":1,"value":120}"#)?;
+//! for _ in 0..200 {
+//!     console.tick(0.01); // 2 s: the blend crosses the range in 1 s
+//! }
+//! assert_eq!(console.commands()[1].deg().0, 120.0);
+//! send(&mut console, r#"{"type":"estop","engaged":true}"#)?;
+//! let _ = send(&mut console, r#"{"type":"manual","output":1,"value":0}"#);
+//! console.tick(1.0);
+//! assert_eq!(console.commands()[1].deg().0, 120.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 #![deny(missing_docs)]
 

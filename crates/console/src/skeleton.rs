@@ -1,5 +1,5 @@
 //! The hand the page draws in 3-D: each finger a planar chain of TELESAR
-//! V's finger (`CoupledPlanarFinger::telesar`, the TELESAR V paper),
+//! V's finger (`phalanx_kinematics::presets::telesar::finger`, the TELESAR V paper),
 //! its bases across the palm from the same preset, bent by the commands.
 //!
 //! A finger bends by the mean fraction of its outputs' electrical ranges
@@ -9,7 +9,6 @@
 //! connected; it is not any hand's exact geometry.
 
 use phalanx_glove::HandMapping;
-use phalanx_kinematics::planar::CoupledPlanarFinger;
 use phalanx_kinematics::presets::telesar;
 use phalanx_math::Finger;
 
@@ -24,7 +23,7 @@ const PALM_LENGTH: f64 = 0.085;
 /// x across the palm towards the little finger, y from the wrist along the
 /// fingers, z out of the palm (fingers bend towards +z).
 pub fn fill(mapping: &HandMapping, values: &[f64], points: &mut Vec<[f64; 3]>) {
-    let finger = CoupledPlanarFinger::telesar();
+    let finger = phalanx_kinematics::presets::telesar::finger();
     let lengths = finger.lengths();
     let [(_, mcp_max), (_, pip_max)] = finger.limits();
     points.clear();

@@ -11,7 +11,7 @@ use phalanx_console::{
     Snapshot, Step,
 };
 use phalanx_glove::{ArcsinBend, BendModel, Command, Source, presets};
-use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase};
+use phalanx_grasp::{GraspPredictor, KnnGrasp};
 use phalanx_io::wire::Delimited;
 use phalanx_io::{GloveFormat, LivePipeline};
 use proptest::prelude::*;
@@ -23,7 +23,7 @@ fn inmoov() -> Console {
     let pipeline = LivePipeline::new(format, presets::inmoov::mapping()).unwrap();
     Console::new(pipeline, Vec::new(), Settings::default())
         .unwrap()
-        .with_knowledge_base(KnowledgeBase::inmoov())
+        .with_knowledge_base(phalanx_grasp::presets::inmoov::knowledge_base())
         .unwrap()
 }
 
@@ -232,7 +232,7 @@ fn the_network_mode_grasps_the_knowledge_bases_pattern() {
     let mut c = inmoov();
     assert!(send(&mut c, r#"{"type":"mode","mode":"network"}"#).is_err());
     assert!(send(&mut c, r#"{"type":"object","label":"no such thing"}"#).is_err());
-    let kb = KnowledgeBase::inmoov();
+    let kb = phalanx_grasp::presets::inmoov::knowledge_base();
     let record = &kb.records()[0];
     let label = record.label.clone();
     send(&mut c, &format!(r#"{{"type":"object","label":{label:?}}}"#)).unwrap();
@@ -644,7 +644,12 @@ fn the_console_reports_what_it_holds() {
     let store = ProfileStore::open(&folder).unwrap();
     let mut c = inmoov().with_store(store);
     assert!(c.store().is_some());
-    assert_eq!(c.objects().len(), KnowledgeBase::inmoov().records().len());
+    assert_eq!(
+        c.objects().len(),
+        phalanx_grasp::presets::inmoov::knowledge_base()
+            .records()
+            .len()
+    );
     assert!(c.objects().contains(&"C1-M"), "{:?}", c.objects());
     assert_eq!((c.frames(), c.glove()), (0, GloveLink::Waiting));
     let frame = [0.49, 0.53, 0.44, 0.51, f64::NAN];

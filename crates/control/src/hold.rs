@@ -23,7 +23,7 @@ use phalanx_math::{Clamp, Deg, Limits, check};
 ///
 /// ```
 /// use phalanx_control::PositionHold;
-/// let mut hold = PositionHold::extra_fingers();
+/// let mut hold = phalanx_control::presets::extra_fingers::position_hold();
 /// assert!(!hold.update(80.0, 2.0, 3.1)); // free to move
 /// assert!(hold.update(80.0, 9.5, 0.0)); // robotic thumb presses 9.5 N
 /// assert!(hold.update(f64::NAN, 0.0, 0.0)); // sensor fault: hold
@@ -95,16 +95,6 @@ impl PositionHold {
         })
     }
 
-    /// The paper's thresholds: 115 counts on x3, 9.3 N on either FSR.
-    pub fn extra_fingers() -> Self {
-        Self {
-            flex_threshold: 115.0,
-            force_threshold: 9.3,
-            release: None,
-            held: false,
-        }
-    }
-
     /// Hysteresis: once held, release only when the flex falls below
     /// `flex_release` and both forces below `force_release`.
     ///
@@ -163,7 +153,7 @@ impl PositionHold {
 /// use phalanx_control::{HoldGate, PositionHold};
 /// use phalanx_math::{Deg, Limits};
 /// let servo = Limits::same(Deg(0.0), Deg(180.0))?;
-/// let mut gate = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 6], &[servo; 6])?;
+/// let mut gate = HoldGate::new(phalanx_control::presets::extra_fingers::position_hold(), &[Deg(0.0); 6], &[servo; 6])?;
 /// let mut targets = [Deg(30.0); 6];
 /// gate.apply(50.0, 0.0, 0.0, &mut targets)?; // free: passes through
 /// let mut moved = [Deg(90.0); 6];
@@ -285,7 +275,7 @@ mod tests {
             (1, 1, 1, true),
         ];
         for (x3, f1, f2, active) in TABLE_4 {
-            let mut h = PositionHold::extra_fingers();
+            let mut h = crate::presets::extra_fingers::position_hold();
             let held = h.update(
                 if x3 == 1 { 115.0 } else { 114.9 },
                 if f1 == 1 { 9.3 } else { 9.29 },
@@ -297,7 +287,7 @@ mod tests {
 
     #[test]
     fn hysteresis_keeps_the_hold_until_release() {
-        let mut h = PositionHold::extra_fingers()
+        let mut h = crate::presets::extra_fingers::position_hold()
             .with_hysteresis(100.0, 5.0)
             .unwrap();
         assert!(h.update(116.0, 0.0, 0.0));
@@ -309,7 +299,7 @@ mod tests {
         assert!(!h.update(99.0, 4.0, 4.9));
         assert!(!h.is_held());
         assert!(!h.update(110.0, 0.0, 0.0)); // not held: threshold applies again
-        let hold = PositionHold::extra_fingers();
+        let hold = crate::presets::extra_fingers::position_hold();
         assert!(hold.with_hysteresis(120.0, 5.0).is_err());
         assert!(hold.with_hysteresis(100.0, 10.0).is_err());
         // Release levels equal to the thresholds are no hysteresis, but
@@ -320,7 +310,7 @@ mod tests {
 
     #[test]
     fn faults_hold() {
-        let mut h = PositionHold::extra_fingers();
+        let mut h = crate::presets::extra_fingers::position_hold();
         assert!(h.update(0.0, f64::NAN, 0.0));
         assert!(h.update(0.0, 0.0, f64::INFINITY));
         assert!(h.update(f64::NEG_INFINITY, 0.0, 0.0));
@@ -329,8 +319,12 @@ mod tests {
 
     #[test]
     fn gate_freezes_the_last_free_targets() {
-        let mut g =
-            HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 2], &[servo(); 2]).unwrap();
+        let mut g = HoldGate::new(
+            crate::presets::extra_fingers::position_hold(),
+            &[Deg(0.0); 2],
+            &[servo(); 2],
+        )
+        .unwrap();
         let mut t = [Deg(10.0), Deg(20.0)];
         assert!(!g.apply(0.0, 0.0, 0.0, &mut t).unwrap().held);
         let mut t = [Deg(50.0), Deg(60.0)];
@@ -345,8 +339,12 @@ mod tests {
     #[test]
     fn non_finite_targets_never_pass() {
         // Before, a NaN target passed through the free gate to the servo.
-        let mut g =
-            HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2], &[servo(); 2]).unwrap();
+        let mut g = HoldGate::new(
+            crate::presets::extra_fingers::position_hold(),
+            &[Deg(5.0); 2],
+            &[servo(); 2],
+        )
+        .unwrap();
         let mut t = [Deg(f64::NAN), Deg(20.0)];
         let gated = g.apply(0.0, 0.0, 0.0, &mut t).unwrap();
         assert_eq!(
@@ -359,12 +357,16 @@ mod tests {
         );
         assert_eq!(t, [Deg(5.0), Deg(20.0)]);
         // Held at once with an infinite target: the safe pose, not the value.
-        let mut g =
-            HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 2], &[servo(); 2]).unwrap();
+        let mut g = HoldGate::new(
+            crate::presets::extra_fingers::position_hold(),
+            &[Deg(5.0); 2],
+            &[servo(); 2],
+        )
+        .unwrap();
         let mut t = [Deg(f64::INFINITY), Deg(1e9)];
         assert!(g.apply(f64::NAN, 0.0, 0.0, &mut t).unwrap().held);
         assert_eq!(t, [Deg(5.0); 2]);
-        let hold = PositionHold::extra_fingers();
+        let hold = crate::presets::extra_fingers::position_hold();
         assert!(HoldGate::new(hold, &[Deg(f64::NAN)], &[servo()]).is_err());
         assert!(HoldGate::new(hold, &[Deg(190.0)], &[servo()]).is_err());
         assert!(HoldGate::new(hold, &[Deg(0.0)], &[]).is_err());
@@ -373,8 +375,12 @@ mod tests {
     #[test]
     fn targets_beyond_the_limits_pass_at_the_limit_and_are_held_there() {
         // Before, a 1e9° target passed the free gate and was then held.
-        let mut g =
-            HoldGate::new(PositionHold::extra_fingers(), &[Deg(5.0); 3], &[servo(); 3]).unwrap();
+        let mut g = HoldGate::new(
+            crate::presets::extra_fingers::position_hold(),
+            &[Deg(5.0); 3],
+            &[servo(); 3],
+        )
+        .unwrap();
         let mut t = [Deg(1e9), Deg(-40.0), Deg(90.0)];
         let gated = g.apply(0.0, 0.0, 0.0, &mut t).unwrap();
         assert_eq!((gated.held, gated.clamped, gated.replaced), (false, 2, 0));
@@ -392,7 +398,7 @@ mod tests {
     #[cfg(feature = "serde")]
     #[test]
     fn loading_checks_the_thresholds() {
-        let h = PositionHold::extra_fingers()
+        let h = crate::presets::extra_fingers::position_hold()
             .with_hysteresis(100.0, 5.0)
             .unwrap();
         let back: PositionHold = serde_json::from_str(&serde_json::to_string(&h).unwrap()).unwrap();
@@ -415,7 +421,7 @@ mod tests {
             (phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_vec(3)),
             1..20,
         )) {
-            let mut g = HoldGate::new(PositionHold::extra_fingers(), &[Deg(0.0); 3], &[servo(); 3]).unwrap();
+            let mut g = HoldGate::new(crate::presets::extra_fingers::position_hold(), &[Deg(0.0); 3], &[servo(); 3]).unwrap();
             for (flex, force, targets) in frames {
                 let mut t: Vec<Deg> = targets.iter().map(|&x| Deg(x)).collect();
                 let gated = g.apply(flex, force, 0.0, &mut t).unwrap();

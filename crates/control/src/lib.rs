@@ -22,7 +22,7 @@
 //! Close the soft hand a little more when the held bottle slips:
 //!
 //! ```
-//! use phalanx_control::{FingerMotors, PositionHold, SlipCompensator};
+//! use phalanx_control::{FingerMotors, presets};
 //! use phalanx_math::{Hand, Limits, Rad};
 //!
 //! // Motor limits: bend 0..0.95 rad, lateral ±1.2 rad
@@ -31,7 +31,7 @@
 //!     bend: Limits::same(Rad(0.0), Rad(0.95))?,
 //!     lateral: Limits::same(Rad(-1.2), Rad(1.2))?,
 //! });
-//! let mut slip = SlipCompensator::soft_hand(limits);
+//! let mut slip = presets::soft_hand::slip_compensator(limits);
 //! let mut motors = Hand::splat(FingerMotors { bend: Rad(0.8), lateral: Rad(0.0) });
 //! for marker_mm in [0.0, 0.05, 0.4, 0.45] {
 //!     if let Some(drop) = slip.update(marker_mm * 1e-3, &mut motors) {
@@ -41,7 +41,7 @@
 //! assert!(motors.index.bend > Rad(0.8)); // the index bend motor closed
 //!
 //! // The extra fingers' hold: a firm touch freezes the servos.
-//! let mut hold = PositionHold::extra_fingers();
+//! let mut hold = presets::extra_fingers::position_hold();
 //! assert!(hold.update(40.0, 9.8, 0.0));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -52,6 +52,7 @@ mod error;
 mod hold;
 mod motors;
 mod pid;
+pub mod presets;
 mod slip;
 mod torque;
 mod visual;

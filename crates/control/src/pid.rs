@@ -32,21 +32,7 @@ pub struct PidGains {
     pub derivative_tau: f64,
 }
 
-impl PidGains {
-    /// The visual servo of the soft-hand paper (section IV-E, Fig. 18):
-    /// `K_P = 0.3`, `K_I = 0.008`, `K_D = 0.05`, output limited to ±1 (a
-    /// normalised motor increment; scale to the motor), derivative
-    /// filtered over 0.1 s.
-    pub fn soft_hand_visual_servo() -> Self {
-        Self {
-            kp: 0.3,
-            ki: 0.008,
-            kd: 0.05,
-            output: (-1.0, 1.0),
-            derivative_tau: 0.1,
-        }
-    }
-}
+impl PidGains {}
 
 /// A discrete PID controller.
 ///
@@ -110,14 +96,6 @@ impl Pid {
                 ..PidState::default()
             },
         })
-    }
-
-    /// [`PidGains::soft_hand_visual_servo`] as a controller.
-    pub fn soft_hand() -> Self {
-        Self {
-            gains: PidGains::soft_hand_visual_servo(),
-            state: PidState::default(),
-        }
     }
 
     /// The gains.
@@ -328,7 +306,7 @@ mod tests {
     #[cfg(feature = "serde")]
     #[test]
     fn loaded_controllers_pass_their_constructors() {
-        let pid = Pid::soft_hand();
+        let pid = crate::presets::soft_hand::visual_servo_pid();
         let json = serde_json::to_string(&pid).unwrap();
         assert_eq!(serde_json::from_str::<Pid>(&json).unwrap(), pid);
         let reversed = json.replace("[-1.0,1.0]", "[1.0,-1.0]");
@@ -345,7 +323,7 @@ mod tests {
     fn reset_forgets_everything() {
         let gains = PidGains {
             output: (0.2, 5.0),
-            ..PidGains::soft_hand_visual_servo()
+            ..crate::presets::soft_hand::visual_servo_gains()
         };
         let mut used = Pid::new(gains).unwrap();
         for i in 0..50 {
@@ -368,7 +346,7 @@ mod tests {
         let gains = PidGains {
             kd: 0.5,
             derivative_tau: 0.1,
-            ..PidGains::soft_hand_visual_servo()
+            ..crate::presets::soft_hand::visual_servo_gains()
         };
         let mut glitched = Pid::new(gains).unwrap();
         let mut fresh = Pid::new(gains).unwrap();
@@ -428,7 +406,7 @@ mod tests {
         // Even the first, whose derivative needs no earlier sample.
         let mut c = Pid::new(PidGains {
             derivative_tau: 0.05,
-            ..PidGains::soft_hand_visual_servo()
+            ..crate::presets::soft_hand::visual_servo_gains()
         })
         .unwrap();
         assert_eq!(c.update(1.0, 0.0, 0.0), 0.0);
@@ -499,14 +477,14 @@ mod tests {
         assert!(
             Pid::new(PidGains {
                 kp: -1.0,
-                ..PidGains::soft_hand_visual_servo()
+                ..crate::presets::soft_hand::visual_servo_gains()
             })
             .is_err()
         );
         assert!(
             Pid::new(PidGains {
                 output: (1.0, -1.0),
-                ..PidGains::soft_hand_visual_servo()
+                ..crate::presets::soft_hand::visual_servo_gains()
             })
             .is_err()
         );
@@ -539,7 +517,7 @@ mod tests {
             stream in proptest::collection::vec((phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64(), phalanx_testkit::hostile_f64()), 1..20),
             bad in proptest::collection::vec((phalanx_testkit::hostile_f64(), proptest::sample::select(vec![0.0, -0.01, 1e-310, 5e-324, f64::NAN, f64::INFINITY])), 1..5),
         ) {
-            let gains = PidGains { kd: 0.2, derivative_tau: 0.05, ..PidGains::soft_hand_visual_servo() };
+            let gains = PidGains { kd: 0.2, derivative_tau: 0.05, ..crate::presets::soft_hand::visual_servo_gains() };
             let mut glitched = Pid::new(gains).unwrap();
             for &(sp, m, dt) in &stream {
                 prop_assert!(phalanx_testkit::within(glitched.update(sp, m, dt), gains.output));
@@ -572,7 +550,7 @@ mod tests {
 
         #[test]
         fn pid_output_stays_in_its_limits(steps in proptest::collection::vec((proptest::num::f64::ANY, proptest::num::f64::ANY, proptest::num::f64::ANY), 1..50)) {
-            let mut c = Pid::new(PidGains::soft_hand_visual_servo()).unwrap();
+            let mut c = Pid::new(crate::presets::soft_hand::visual_servo_gains()).unwrap();
             for (s, m, dt) in steps {
                 let u = c.update(s, m, dt);
                 prop_assert!((-1.0..=1.0).contains(&u));

@@ -4,9 +4,9 @@
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
 use crate::error::{Error, Result};
-use crate::motors::{FingerMotors, HandMotors, MotorGuard};
+use crate::motors::{HandMotors, MotorGuard};
 use phalanx_math::check;
-use phalanx_math::{Finger, Hand, Limits, Rad};
+use phalanx_math::{Finger, Limits, Rad};
 
 /// Eq. (24): slip when `|x_t − x_{t−Δt}| > THRES`, sampled every `Δt`.
 ///
@@ -17,7 +17,7 @@ use phalanx_math::{Finger, Hand, Limits, Rad};
 ///
 /// ```
 /// use phalanx_control::SlipDetector;
-/// let mut d = SlipDetector::soft_hand();
+/// let mut d = phalanx_control::presets::soft_hand::slip_detector();
 /// assert_eq!(d.update(0.0), None); // first sample: nothing to compare
 /// assert_eq!(d.update(0.1e-3), None); // 0.1 mm: no slip
 /// assert!(d.update(0.4e-3).is_some()); // 0.3 mm in one interval: slip
@@ -77,15 +77,6 @@ impl SlipDetector {
         })
     }
 
-    /// 0.18 mm within 0.2 s, the water-filling experiment of the soft-hand paper.
-    pub fn soft_hand() -> Self {
-        Self {
-            threshold: 0.18e-3,
-            interval: 0.2,
-            last: None,
-        }
-    }
-
     /// Sampling interval, s: call [`SlipDetector::update`] this often.
     pub fn interval(&self) -> f64 {
         self.interval
@@ -128,7 +119,7 @@ pub struct SlipMotor {
 ///     bend: Limits::same(Rad(0.0), Rad(0.95))?,
 ///     lateral: Limits::same(Rad(-1.2), Rad(1.2))?,
 /// });
-/// let mut c = SlipCompensator::soft_hand(limits);
+/// let mut c = phalanx_control::presets::soft_hand::slip_compensator(limits);
 /// let mut motors = Hand::splat(FingerMotors { bend: Rad(0.5), lateral: Rad(0.5) });
 /// c.update(0.0, &mut motors);
 /// let slipped = c.update(0.5e-3, &mut motors); // 0.5 mm drop
@@ -199,34 +190,6 @@ impl SlipCompensator {
         }
     }
 
-    /// The soft hand within its motor `limits`. `k_s` = 7.75
-    /// (thumb) and 9.46 (fingers), read as degrees of motor per millimetre
-    /// of slip (the paper gives no unit; its Fig. 16 plots motor angles in
-    /// degrees and displacement in mm). The paper compensates by closing
-    /// the fingers, so the gain acts on the bend motors; lateral motors get
-    /// 0.
-    ///
-    /// The limits follow from the hand's kinematics (the motor angles at
-    /// full bending and at ±full abduction), which
-    /// `phalanx::presets::soft_hand::motor_limits()` computes.
-    pub fn soft_hand(limits: HandMotors<Limits<Rad>>) -> Self {
-        let per_mm = |k: f64| k.to_radians() / 1e-3;
-        let motors = Hand::from_fn(|f| {
-            let k_s = if f == Finger::Thumb { 7.75 } else { 9.46 };
-            FingerMotors {
-                bend: SlipMotor {
-                    gain: per_mm(k_s),
-                    limits: limits[f].bend,
-                },
-                lateral: SlipMotor {
-                    gain: 0.0,
-                    limits: limits[f].lateral,
-                },
-            }
-        });
-        Self::with_guard(SlipDetector::soft_hand(), motors)
-    }
-
     /// The motors.
     pub fn motors(&self) -> &HandMotors<SlipMotor> {
         &self.motors
@@ -270,7 +233,9 @@ impl SlipCompensator {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::motors::FingerMotors;
     use approx::assert_relative_eq;
+    use phalanx_math::Hand;
     use proptest::prelude::*;
 
     #[test]
@@ -294,7 +259,7 @@ pub(crate) mod tests {
 
     #[test]
     fn gains_of_the_paper() {
-        let c = SlipCompensator::soft_hand(motor_limits());
+        let c = crate::presets::soft_hand::slip_compensator(motor_limits());
         let m = c.motors();
         assert_relative_eq!(
             m.thumb.bend.gain,
@@ -310,14 +275,14 @@ pub(crate) mod tests {
         assert_eq!(m.ring.lateral.limits, motor_limits().ring.lateral);
         let mut bad = *m;
         bad.ring.bend.gain = f64::NAN;
-        assert!(SlipCompensator::new(SlipDetector::soft_hand(), bad).is_err());
+        assert!(SlipCompensator::new(crate::presets::soft_hand::slip_detector(), bad).is_err());
     }
 
     #[test]
     fn a_huge_slip_moves_no_lateral_motor() {
         // Before, a jump of 2e308 made |Δx| = inf, 0 × inf = NaN, and the
         // clamp sent every lateral motor to its lower limit.
-        let mut c = SlipCompensator::soft_hand(motor_limits());
+        let mut c = crate::presets::soft_hand::slip_compensator(motor_limits());
         let mut motors = Hand::splat(FingerMotors {
             bend: Rad(0.5),
             lateral: Rad(0.3),
@@ -338,11 +303,11 @@ pub(crate) mod tests {
     fn detector_loads_through_its_checks() {
         let d: SlipDetector =
             serde_json::from_str(r#"{"threshold":0.00018,"interval":0.2}"#).unwrap();
-        assert_eq!(d, SlipDetector::soft_hand());
+        assert_eq!(d, crate::presets::soft_hand::slip_detector());
         assert!(
             serde_json::from_str::<SlipDetector>(r#"{"threshold":-1,"interval":0.2}"#).is_err()
         );
-        let c = SlipCompensator::soft_hand(motor_limits());
+        let c = crate::presets::soft_hand::slip_compensator(motor_limits());
         let back: SlipCompensator =
             serde_json::from_str(&serde_json::to_string(&c).unwrap()).unwrap();
         assert_eq!(back, c);
@@ -351,7 +316,7 @@ pub(crate) mod tests {
     proptest! {
         #[test]
         fn compensation_never_leaves_the_limits(xs in phalanx_testkit::hostile_vec(1..40), start in phalanx_testkit::hostile_vec(10)) {
-            let mut c = SlipCompensator::soft_hand(motor_limits());
+            let mut c = crate::presets::soft_hand::slip_compensator(motor_limits());
             let mut motors = Hand::from_fn(|f| FingerMotors {
                 bend: Rad(start[2 * f as usize]),
                 lateral: Rad(start[2 * f as usize + 1]),

@@ -18,7 +18,7 @@
 //!    opposite direction bend".
 //!
 //! The paper prints no currents, gains or torque constants; the values of
-//! [`TorqueLimiter::telesar_finger`] are ours, chosen in the paper's ratio
+//! [`crate::presets::telesar::finger_torque_limiters`] are ours, chosen in the paper's ratio
 //! (a first joint far stronger than the others) for a 100 mm finger.
 
 #[cfg(doc)]
@@ -92,18 +92,6 @@ impl TorqueLimiter {
         })
     }
 
-    /// A TELESAR V finger's two driven joints, `[knuckle, middle]`: both
-    /// 1 N·m/rad, capped at 0.3 N·m on the knuckle and 0.03 N·m on the
-    /// middle joint (which also carries the coupled distal joint).
-    // Constant, valid settings.
-    #[allow(clippy::expect_used)]
-    pub fn telesar_finger() -> [Self; 2] {
-        [
-            Self::new(1.0, 0.3).expect("valid"),
-            Self::new(1.0, 0.03).expect("valid"),
-        ]
-    }
-
     /// The torque cap, N·m.
     pub fn limit(&self) -> f64 {
         self.limit
@@ -119,7 +107,7 @@ impl TorqueLimiter {
     ///
     /// ```
     /// use phalanx_control::TorqueLimiter;
-    /// let [knuckle, middle] = TorqueLimiter::telesar_finger();
+    /// let [knuckle, middle] = phalanx_control::presets::telesar::finger_torque_limiters();
     /// assert_eq!(knuckle.torque(0.2, 0.1), 0.1 * 1.0);
     /// assert_eq!(middle.torque(1.5, 0.0), 0.03); // capped
     /// assert_eq!(middle.torque(f64::NAN, 0.0), 0.0);
@@ -218,23 +206,6 @@ const MAX_DT: f64 = 1e-4;
 const MAX_SUBSTEPS: usize = 1000;
 
 impl ContactFinger {
-    /// The TELESAR V finger (45, 30, 25 mm, coupling 0.7; the mechanical
-    /// stops of Table 1 for J8 and J7, −45..90° and −5..115°), open, with
-    /// `obstacle`.
-    pub fn telesar(obstacle: Obstacle) -> Self {
-        let rad = f64::to_radians;
-        Self {
-            lengths: [0.045, 0.030, 0.025],
-            coupling: 0.7,
-            stops: [(rad(-45.0), rad(90.0)), (rad(-5.0), rad(115.0))],
-            inertia: 1e-5,
-            damping: 2e-3,
-            obstacle,
-            q: [0.0; 2],
-            rate: [0.0; 2],
-        }
-    }
-
     /// The tip and its Jacobian with respect to the two driven joints.
     fn kinematics(&self) -> ([f64; 2], [[f64; 2]; 2]) {
         let [l1, l2, l3] = self.lengths;
@@ -333,7 +304,7 @@ mod tests {
 
     fn squeeze(mut torque: impl FnMut([f64; 2], [f64; 2]) -> [f64; 2]) -> Trace {
         let ball = Obstacle::new([0.05, 0.075], 0.035, 3000.0).unwrap();
-        let mut finger = ContactFinger::telesar(ball);
+        let mut finger = crate::presets::telesar::contact_finger(ball);
         let dt = 1e-3;
         (0..1600)
             .map(|k| {
@@ -363,7 +334,7 @@ mod tests {
 
     #[test]
     fn a_stalled_fingertip_keeps_its_contact_torque() {
-        let caps = TorqueLimiter::telesar_finger();
+        let caps = crate::presets::telesar::finger_torque_limiters();
         let ff = limited(caps);
         let (_, _, f0, tau0) = at(&ff, 0.4);
         assert!(f0 > 1.0, "the finger presses on the ball: {f0} N");
@@ -396,7 +367,10 @@ mod tests {
         let stop = -5f64.to_radians();
         // TELESAR's caps: the knuckle flexes, the middle joint is pushed
         // back to its stop, bent the opposite way: a pinch.
-        let (_, q, ..) = at(&limited(TorqueLimiter::telesar_finger()), 0.9);
+        let (_, q, ..) = at(
+            &limited(crate::presets::telesar::finger_torque_limiters()),
+            0.9,
+        );
         assert!(q[0] > 30f64.to_radians());
         assert!((q[1] - stop).abs() < 1e-9);
         // The same cap on every joint curls the finger round the ball.
@@ -425,7 +399,8 @@ mod tests {
         assert!(TorqueLimiter::new(1.0, f64::INFINITY).is_err());
         assert!(Obstacle::new([f64::NAN, 0.0], 0.01, 1.0).is_err());
         assert!(Obstacle::new([0.0, 0.0], -0.01, 1.0).is_err());
-        let mut f = ContactFinger::telesar(Obstacle::new([0.0, 1.0], 0.01, 1.0).unwrap());
+        let mut f =
+            crate::presets::telesar::contact_finger(Obstacle::new([0.0, 1.0], 0.01, 1.0).unwrap());
         assert!(f.step([0.0; 2], 0.0).is_err());
         assert!(f.step([0.0; 2], 1.0).is_err());
         assert!(f.step([0.0; 2], f64::NAN).is_err());
@@ -437,7 +412,7 @@ mod tests {
             target in phalanx_testkit::hostile_f64(),
             position in phalanx_testkit::hostile_f64(),
         ) {
-            for cap in TorqueLimiter::telesar_finger() {
+            for cap in crate::presets::telesar::finger_torque_limiters() {
                 let tau = cap.torque(target, position);
                 prop_assert!(tau.abs() <= cap.limit());
                 if (target - position).is_finite() {
@@ -452,7 +427,7 @@ mod tests {
             b in phalanx_testkit::hostile_f64(),
         ) {
             let ball = Obstacle::new([0.05, 0.075], 0.035, 3000.0).unwrap();
-            let mut f = ContactFinger::telesar(ball);
+            let mut f = crate::presets::telesar::contact_finger(ball);
             for _ in 0..20 {
                 let c = f.step([a, b], 1e-3).unwrap();
                 prop_assert!(c.force.is_finite() && c.tip.iter().all(|v| v.is_finite()));

@@ -4,7 +4,7 @@
 //! the execution layer runs one PID per primitive and moves the motors.
 //!
 //! Motors are a [`HandMotors`]: per finger, a bend and a lateral motor
-//! angle, as in [`crate::SlipCompensator::soft_hand`].
+//! angle, as in [`crate::presets::soft_hand::slip_compensator`].
 
 use crate::error::Result;
 use crate::motors::{FingerMotors, HandMotors, MotorGuard};
@@ -176,60 +176,6 @@ impl VisualServo {
             guard: MotorGuard::new(motor_limits),
             replaced: 0,
         })
-    }
-
-    /// The controller of the soft-hand paper within the motor limits of
-    /// [`crate::SlipCompensator::soft_hand`]: the primitives of Fig. 17.
-    ///
-    /// # Errors
-    ///
-    /// As [`VisualServo::new`] (the paper's settings pass).
-    pub fn soft_hand(motor_limits: HandMotors<Limits<Rad>>) -> Result<Self> {
-        Self::soft_hand_with(&Primitive::SERVOED, motor_limits)
-    }
-
-    /// The paper's gains and scales on another set of primitives.
-    ///
-    /// ```
-    /// use phalanx_control::{Primitive, VisualServo};
-    /// use phalanx_math::{Hand, Limits, Rad};
-    /// let limits = Hand::splat(phalanx_control::FingerMotors {
-    ///     bend: Limits::same(Rad(0.0), Rad(0.95))?,
-    ///     lateral: Limits::same(Rad(-1.2), Rad(1.2))?,
-    /// });
-    /// use Primitive::*;
-    /// assert!(VisualServo::soft_hand_with(&[TranslateX, TranslateY, TranslateZ, RotateZ], limits).is_ok());
-    /// // Rotation about x moves the fingers as translation along y does.
-    /// assert!(VisualServo::soft_hand_with(&[TranslateY, RotateX], limits).is_err());
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    ///
-    /// # Errors
-    ///
-    /// As [`VisualServo::new`].
-    pub fn soft_hand_with(
-        primitives: &[Primitive],
-        motor_limits: HandMotors<Limits<Rad>>,
-    ) -> Result<Self> {
-        let scaled: Vec<(Primitive, f64)> = primitives
-            .iter()
-            .map(|&p| {
-                (
-                    p,
-                    if p.is_rotation() {
-                        1f64.to_degrees()
-                    } else {
-                        1e3
-                    },
-                )
-            })
-            .collect();
-        Self::new(
-            PidGains::soft_hand_visual_servo(),
-            &scaled,
-            0.02,
-            motor_limits,
-        )
     }
 
     /// The primitives servoed, in order.
@@ -412,7 +358,7 @@ mod tests {
         seconds: f64,
     ) -> (InHandObject, VisualServo) {
         let limits = crate::slip::tests::motor_limits();
-        let mut servo = VisualServo::soft_hand_with(primitives, limits).unwrap();
+        let mut servo = crate::presets::soft_hand::visual_servo_with(primitives, limits).unwrap();
         let mut motors = grasp(&servo);
         let mut object = InHandObject::new(motors);
         let dt = 1.0 / 30.0; // camera rate
@@ -440,7 +386,8 @@ mod tests {
                 .all(|m| m.bend == 1.0 && m.lateral == 0.0)
         );
         // In the model, a rotation primitive leaves x and z alone.
-        let servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
+        let servo =
+            crate::presets::soft_hand::visual_servo(crate::slip::tests::motor_limits()).unwrap();
         let g = grasp(&servo);
         let mut obj = InHandObject::new(g);
         let moved = Hand::from_fn(|f| FingerMotors {
@@ -534,16 +481,16 @@ mod tests {
         // So four can be servoed together, and no fifth.
         let limits = crate::slip::tests::motor_limits();
         let four = [TranslateX, TranslateY, TranslateZ, RotateZ];
-        assert!(VisualServo::soft_hand_with(&four, limits).is_ok());
+        assert!(crate::presets::soft_hand::visual_servo_with(&four, limits).is_ok());
         for fifth in [RotateX, RotateY] {
             let mut five = four.to_vec();
             five.push(fifth);
             assert!(
-                VisualServo::soft_hand_with(&five, limits).is_err(),
+                crate::presets::soft_hand::visual_servo_with(&five, limits).is_err(),
                 "{fifth:?}"
             );
         }
-        assert!(VisualServo::soft_hand_with(&[], limits).is_err());
+        assert!(crate::presets::soft_hand::visual_servo_with(&[], limits).is_err());
     }
 
     #[test]
@@ -576,7 +523,7 @@ mod tests {
             steps in proptest::collection::vec((phalanx_testkit::hostile_vec(6), phalanx_testkit::hostile_f64()), 1..10),
             start in phalanx_testkit::hostile_vec(10),
         ) {
-            let mut servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
+            let mut servo = crate::presets::soft_hand::visual_servo(crate::slip::tests::motor_limits()).unwrap();
             let mut motors = Hand::from_fn(|f| FingerMotors {
                 bend: Rad(start[2 * f as usize]),
                 lateral: Rad(start[2 * f as usize + 1]),
@@ -599,7 +546,7 @@ mod tests {
         fn motors_stay_inside_their_limits(
             steps in proptest::collection::vec((proptest::num::f64::ANY, proptest::num::f64::ANY, -1.0f64..1.0), 1..30)
         ) {
-            let mut servo = VisualServo::soft_hand(crate::slip::tests::motor_limits()).unwrap();
+            let mut servo = crate::presets::soft_hand::visual_servo(crate::slip::tests::motor_limits()).unwrap();
             let mut motors = grasp(&servo);
             for (target, measured, x) in steps {
                 let t = ObjectPose { rot_z: target, x, z: measured, y: x, rot_x: target, rot_y: measured };

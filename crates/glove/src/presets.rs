@@ -2,7 +2,7 @@
 
 use crate::bend::{ArcsinBend, LinearBend};
 use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpec, Source};
-use crate::servo::ServoPwm;
+use crate::servo::{ServoPwm, TendonFinger};
 use phalanx_math::{Deg, Hand, Limits, check};
 
 /// The InMoov hand: five flex voltages (in
@@ -36,11 +36,92 @@ pub mod inmoov {
                 };
                 OutputSpec::new(format!("{finger} servo"), source, limits[finger], Deg(0.0))
                     .expect("0° is inside the limits")
-                    .with_servo(ServoSpec::new(ServoPwm::inmoov()))
+                    .with_servo(ServoSpec::new(crate::presets::inmoov::servo_pwm()))
                     .for_finger(finger)
             })
             .collect();
         HandMapping::new(None, None, outputs).expect("the preset is consistent")
+    }
+
+    /// 0.5 ms at 0° to 2 ms at 180°, 50 Hz: Eq. (3.4) of the InMoov thesis
+    /// (slope 1.5 / 180 = 0.00833 ms/°, which the thesis rounds to
+    /// 0.0083). The thesis calls this a duty cycle of "5% (0.5 ms) to 20%
+    /// (2 ms)"; of a 20 ms period those pulses are 2.5 % and 10 %, which
+    /// [`ServoPwm::duty_cycle`] returns (the pulse widths are what the
+    /// servo sees).
+    // Constant, valid pulses.
+    #[allow(clippy::expect_used)]
+    pub fn servo_pwm() -> ServoPwm {
+        ServoPwm::new(0.5, 2.0, 180.0, 50.0).expect("Eq. (3.4) is a valid servo")
+    }
+
+    // Table 2.1 rows are sorted and finite, so this cannot fail.
+    #[allow(clippy::expect_used)]
+    fn table(servo: &[f64], joints: &[&[f64]]) -> TendonFinger {
+        TendonFinger::new(servo, joints).expect("Table 2.1 is a valid table")
+    }
+
+    /// The index finger's joints as its servo turns (Table 2.1). The text
+    /// of section 2.2.3 puts the intermediate position (joints at 90°,
+    /// 20°, 30°) at 90° of servo; the table puts it at 55°, and the table
+    /// is followed.
+    pub fn index_joints() -> TendonFinger {
+        table(
+            &[0.0, 20.0, 35.0, 55.0, 130.0],
+            &[
+                &[0.0, 50.0, 80.0, 90.0, 90.0],
+                &[0.0, 0.0, 10.0, 20.0, 90.0],
+                &[0.0, 0.0, 0.0, 30.0, 45.0],
+            ],
+        )
+    }
+
+    /// The middle finger's joints (Table 2.1).
+    pub fn middle_joints() -> TendonFinger {
+        table(
+            &[0.0, 30.0, 100.0, 175.0],
+            &[
+                &[0.0, 60.0, 90.0, 90.0],
+                &[0.0, 0.0, 10.0, 70.0],
+                &[0.0, 0.0, 10.0, 30.0],
+            ],
+        )
+    }
+
+    /// The ring finger's joints (Table 2.1).
+    pub fn ring_joints() -> TendonFinger {
+        table(
+            &[0.0, 30.0, 60.0, 130.0],
+            &[
+                &[0.0, 60.0, 90.0, 90.0],
+                &[0.0, 0.0, 10.0, 50.0],
+                &[0.0, 0.0, 10.0, 30.0],
+            ],
+        )
+    }
+
+    /// The pinky's ("pink finger") joints, all five rows of Table 2.1. Two
+    /// things in the printed table are odd, and kept as printed: the third
+    /// joint jumps to 70° by 12° of servo and stays there, while the
+    /// second joint stays at 0° until the final row (50° at 90°).
+    pub fn pinky_joints() -> TendonFinger {
+        table(
+            &[0.0, 12.0, 30.0, 40.0, 90.0],
+            &[
+                &[0.0, 10.0, 60.0, 80.0, 80.0],
+                &[0.0, 0.0, 0.0, 0.0, 50.0],
+                &[0.0, 70.0, 70.0, 70.0, 70.0],
+            ],
+        )
+    }
+
+    /// The thumb's two joints (Table 2.1; its third column is "NA");
+    /// neither moves before 10° of servo.
+    pub fn thumb_joints() -> TendonFinger {
+        table(
+            &[0.0, 10.0, 20.0, 90.0],
+            &[&[0.0, 0.0, 35.0, 60.0], &[0.0, 0.0, 0.0, 50.0]],
+        )
     }
 
     /// With the calibrated bounds of Table 3.3, narrower than the measured

@@ -11,13 +11,13 @@ use phalanx_math::{Deg, OutOfRange, Table1d};
 ///
 /// | preset | pulse range | angle range | frequency | source |
 /// | --- | --- | --- | --- | --- |
-/// | [`ServoPwm::inmoov`] | 0.5–2 ms | 0–180° | 50 Hz | Eq. (3.4) of the InMoov thesis |
+/// | [`crate::presets::inmoov::servo_pwm`] | 0.5–2 ms | 0–180° | 50 Hz | Eq. (3.4) of the InMoov thesis |
 /// | [`ServoPwm::arduino_default`] | 0.544–2.4 ms | 0–180° | 50 Hz | Arduino `Servo` library defaults |
 ///
 /// ```
 /// use phalanx_glove::ServoPwm;
 /// use phalanx_math::Deg;
-/// let pwm = ServoPwm::inmoov();
+/// let pwm = phalanx_glove::presets::inmoov::servo_pwm();
 /// assert!((pwm.pulse_ms(Deg(90.0)) - 1.25).abs() < 1e-12); // midpoint
 /// assert!((pwm.duty_cycle(Deg(180.0)) - 0.1).abs() < 1e-12); // 2 ms of 20 ms
 /// assert_eq!(pwm.pulse_ms(Deg(f64::NAN)), pwm.pulse_ms(Deg(0.0))); // NaN: the safe end
@@ -93,21 +93,6 @@ impl ServoPwm {
         })
     }
 
-    /// 0.5 ms at 0° to 2 ms at 180°, 50 Hz: Eq. (3.4) of the InMoov thesis (slope
-    /// 1.5 / 180 = 0.00833 ms/°, which the thesis rounds to 0.0083). The
-    /// thesis calls this a duty cycle of "5% (0.5 ms) to 20% (2 ms)"; of a
-    /// 20 ms period those pulses are 2.5 % and 10 %, which
-    /// [`ServoPwm::duty_cycle`] returns (the pulse widths are what the
-    /// servo sees).
-    pub fn inmoov() -> Self {
-        Self {
-            min_pulse_ms: 0.5,
-            max_pulse_ms: 2.0,
-            range_deg: 180.0,
-            frequency_hz: 50.0,
-        }
-    }
-
     /// The Arduino `Servo` library's defaults: 544 µs to 2400 µs over 0..180°.
     pub fn arduino_default() -> Self {
         Self {
@@ -178,7 +163,7 @@ impl ServoPwm {
 ///
 /// ```
 /// use phalanx_glove::TendonFinger;
-/// let index = TendonFinger::inmoov_index();
+/// let index = phalanx_glove::presets::inmoov::index_joints();
 /// assert_eq!(index.joints_deg(55.0)?, vec![90.0, 20.0, 30.0]);
 /// // Joint 1 reaches 90° at 55° of servo and stays: its inverse covers 0..90°.
 /// assert!((index.servo_deg_for(0, 65.0)? - 27.5).abs() < 1e-9);
@@ -256,74 +241,6 @@ impl TendonFinger {
         Ok(Self { joints })
     }
 
-    /// Index finger of Table 2.1. The text of section 2.2.3 puts the
-    /// intermediate position (joints at 90°, 20°, 30°) at 90° of servo;
-    /// the table puts it at 55°, and the table is followed.
-    pub fn inmoov_index() -> Self {
-        Self::table(
-            &[0.0, 20.0, 35.0, 55.0, 130.0],
-            &[
-                &[0.0, 50.0, 80.0, 90.0, 90.0],
-                &[0.0, 0.0, 10.0, 20.0, 90.0],
-                &[0.0, 0.0, 0.0, 30.0, 45.0],
-            ],
-        )
-    }
-
-    /// Middle finger of Table 2.1.
-    pub fn inmoov_middle() -> Self {
-        Self::table(
-            &[0.0, 30.0, 100.0, 175.0],
-            &[
-                &[0.0, 60.0, 90.0, 90.0],
-                &[0.0, 0.0, 10.0, 70.0],
-                &[0.0, 0.0, 10.0, 30.0],
-            ],
-        )
-    }
-
-    /// Ring finger of Table 2.1.
-    pub fn inmoov_ring() -> Self {
-        Self::table(
-            &[0.0, 30.0, 60.0, 130.0],
-            &[
-                &[0.0, 60.0, 90.0, 90.0],
-                &[0.0, 0.0, 10.0, 50.0],
-                &[0.0, 0.0, 10.0, 30.0],
-            ],
-        )
-    }
-
-    /// Pinky ("pink finger") of Table 2.1, all five rows. Two things in
-    /// the printed table are odd, and kept as printed: the third joint
-    /// jumps to 70° by 12° of servo and stays there, while the second
-    /// joint stays at 0° until the final row (50° at 90°).
-    pub fn inmoov_pinky() -> Self {
-        Self::table(
-            &[0.0, 12.0, 30.0, 40.0, 90.0],
-            &[
-                &[0.0, 10.0, 60.0, 80.0, 80.0],
-                &[0.0, 0.0, 0.0, 0.0, 50.0],
-                &[0.0, 70.0, 70.0, 70.0, 70.0],
-            ],
-        )
-    }
-
-    /// Thumb of Table 2.1: two joints (the table's third column is "NA");
-    /// neither moves before 10° of servo.
-    pub fn inmoov_thumb() -> Self {
-        Self::table(
-            &[0.0, 10.0, 20.0, 90.0],
-            &[&[0.0, 0.0, 35.0, 60.0], &[0.0, 0.0, 0.0, 50.0]],
-        )
-    }
-
-    // Table 2.1 rows are sorted and finite, so this cannot fail.
-    #[allow(clippy::expect_used)]
-    fn table(servo: &[f64], joints: &[&[f64]]) -> Self {
-        Self::new(servo, joints).expect("Table 2.1 is a valid table")
-    }
-
     /// Number of joints.
     pub fn joints(&self) -> usize {
         self.joints.len()
@@ -387,7 +304,7 @@ mod tests {
 
     #[test]
     fn eq_3_4_endpoints_midpoint_and_slope() {
-        let p = ServoPwm::inmoov();
+        let p = crate::presets::inmoov::servo_pwm();
         assert_relative_eq!(p.pulse_ms(Deg(0.0)), 0.5);
         assert_relative_eq!(p.pulse_ms(Deg(180.0)), 2.0);
         assert_relative_eq!(p.pulse_ms(Deg(90.0)), 1.25);
@@ -461,11 +378,11 @@ mod tests {
 
     fn finger(name: &str) -> TendonFinger {
         match name {
-            "index" => TendonFinger::inmoov_index(),
-            "middle" => TendonFinger::inmoov_middle(),
-            "ring" => TendonFinger::inmoov_ring(),
-            "pinky" => TendonFinger::inmoov_pinky(),
-            _ => TendonFinger::inmoov_thumb(),
+            "index" => crate::presets::inmoov::index_joints(),
+            "middle" => crate::presets::inmoov::middle_joints(),
+            "ring" => crate::presets::inmoov::ring_joints(),
+            "pinky" => crate::presets::inmoov::pinky_joints(),
+            _ => crate::presets::inmoov::thumb_joints(),
         }
     }
 
@@ -504,16 +421,20 @@ mod tests {
 
     #[test]
     fn table_2_1_inverses_between_rows_and_errors() {
-        let m = TendonFinger::inmoov_middle();
+        let m = crate::presets::inmoov::middle_joints();
         // Joint 2 of the middle finger rises from 30° of servo on.
         let s = m.servo_deg_for(1, 40.0).unwrap();
         assert_relative_eq!(m.joints_deg(s).unwrap()[1], 40.0, epsilon = 1e-9);
         // The pinky's second joint moves only in the final row: 25° is
         // half way from 40° to 90° of servo.
-        let p = TendonFinger::inmoov_pinky();
+        let p = crate::presets::inmoov::pinky_joints();
         assert_relative_eq!(p.servo_deg_for(1, 25.0).unwrap(), 65.0, epsilon = 1e-9);
         assert!(m.servo_deg_for(5, 10.0).is_err());
-        assert!(TendonFinger::inmoov_thumb().servo_deg_for(2, 10.0).is_err());
+        assert!(
+            crate::presets::inmoov::thumb_joints()
+                .servo_deg_for(2, 10.0)
+                .is_err()
+        );
         assert!(TendonFinger::new(&[0.0, 10.0], &[&[0.0]]).is_err());
     }
 }

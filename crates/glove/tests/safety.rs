@@ -5,7 +5,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-use phalanx_glove::{Command, Fault, HandMapping, LinearBend, ServoPwm, presets};
+use phalanx_glove::{Command, Fault, HandMapping, LinearBend, presets};
 use phalanx_learn::{Activation, Dataset, Init, Regressor};
 use phalanx_math::{AngleUnit, Deg, JsonFormat, Persist};
 use proptest::prelude::*;
@@ -202,7 +202,7 @@ fn learned_mapper_runs_at_20_of_50_hz_and_holds() {
 
 #[test]
 fn offsets_and_servo_directions() {
-    let pwm = ServoPwm::inmoov();
+    let pwm = phalanx_glove::presets::inmoov::servo_pwm();
     let spec = phalanx_glove::ServoSpec::new(pwm);
     assert!((spec.pulse_ms(Deg(0.0)) - 0.5).abs() < 1e-12);
     let spec = spec.reversed();
@@ -256,10 +256,13 @@ fn outputs_and_mappings_keep_what_they_are_given() {
     let limits = Limits::same(Deg(0.0), Deg(90.0)).unwrap();
     let o = OutputSpec::new("thumb", Source::Fixed(10.0), limits, Deg(5.0))
         .unwrap()
-        .with_servo(ServoSpec::new(ServoPwm::inmoov()))
+        .with_servo(ServoSpec::new(phalanx_glove::presets::inmoov::servo_pwm()))
         .for_finger(Finger::Thumb);
     assert_eq!((o.safe(), o.finger()), (5.0, Some(Finger::Thumb)));
-    assert_eq!(o.servo().map(|s| *s.pwm()), Some(ServoPwm::inmoov()));
+    assert_eq!(
+        o.servo().map(|s| *s.pwm()),
+        Some(phalanx_glove::presets::inmoov::servo_pwm())
+    );
     // A NaN offset or fixed value is refused, each on its own.
     assert!(o.clone().with_offset(Deg(f64::NAN)).is_err());
     assert!(OutputSpec::new("x", Source::Fixed(f64::NAN), limits, Deg(0.0)).is_err());

@@ -28,7 +28,7 @@ impl GraspMode {
 ///
 /// ```
 /// use phalanx_grasp::{GraspMode, SizeBins};
-/// let bins = SizeBins::soft_hand(GraspMode::Power, [0.6, 0.7, 0.8, 0.9, 1.0])?;
+/// let bins = phalanx_grasp::presets::soft_hand::size_bins(GraspMode::Power, [0.6, 0.7, 0.8, 0.9, 1.0])?;
 /// // The red chip of Fig. 15(c): shortest edge 75.6 mm → [65.2, 78.6) mm.
 /// assert_eq!(bins.bin(75.6)?, 3);
 /// assert_eq!(bins.motor_input(75.6)?, 0.9);
@@ -44,21 +44,6 @@ pub struct SizeBins<T> {
 }
 
 impl<T: Clone> SizeBins<T> {
-    /// The soft hand's limits for `mode` (power 25–92 mm, pinch 15–92 mm,
-    /// Fig. 7 of the soft-hand paper) with one motor input per bin.
-    ///
-    /// # Errors
-    ///
-    /// None for the paper's limits; the signature matches
-    /// [`SizeBins::new`].
-    pub fn soft_hand(mode: GraspMode, inputs: [T; 5]) -> Result<Self> {
-        let min = match mode {
-            GraspMode::Power => 25.0,
-            GraspMode::Pinch => 15.0,
-        };
-        Self::new(mode, min, 92.0, inputs)
-    }
-
     /// Bins over any limits.
     ///
     /// # Errors
@@ -134,7 +119,7 @@ mod tests {
 
     #[test]
     fn edges_of_section_iv_c() {
-        let power = SizeBins::soft_hand(GraspMode::Power, [0; 5]).unwrap();
+        let power = crate::presets::soft_hand::size_bins(GraspMode::Power, [0; 5]).unwrap();
         for (e, want) in power
             .edges()
             .iter()
@@ -142,7 +127,7 @@ mod tests {
         {
             assert_relative_eq!(*e, want, epsilon = 1e-12);
         }
-        let pinch = SizeBins::soft_hand(GraspMode::Pinch, [0; 5]).unwrap();
+        let pinch = crate::presets::soft_hand::size_bins(GraspMode::Pinch, [0; 5]).unwrap();
         for (e, want) in pinch
             .edges()
             .iter()
@@ -154,7 +139,8 @@ mod tests {
 
     #[test]
     fn half_open_bins_and_named_limits() {
-        let b = SizeBins::soft_hand(GraspMode::Pinch, [10, 20, 30, 40, 50]).unwrap();
+        let b =
+            crate::presets::soft_hand::size_bins(GraspMode::Pinch, [10, 20, 30, 40, 50]).unwrap();
         assert_eq!(b.bin(15.0).unwrap(), 0);
         assert_eq!(b.bin(30.4).unwrap(), 1);
         assert_eq!(b.bin(30.39).unwrap(), 0);

@@ -32,12 +32,6 @@ const ORIENTATION_COLUMN: &str = "orientation_deg";
 /// The finger order of a pattern on disk: Appendix C of the InMoov thesis.
 pub const CSV_ORDER: Order = Order::AppendixC;
 
-/// Acceptable angle error per finger in section 4.2.2 of the InMoov thesis: ±10° index,
-/// ±15° middle, ±10° ring, ±5° pinky, ±5° thumb.
-pub fn inmoov_tolerances() -> Hand<Deg> {
-    Hand::from_order(CSV_ORDER, [10.0, 15.0, 10.0, 5.0, 5.0]).map(Deg)
-}
-
 /// The limits of a base read without any: a servo's 0..180°.
 // 0..180 is ordered.
 #[allow(clippy::expect_used)]
@@ -144,7 +138,7 @@ impl GraspRecord {
 /// ```
 /// use phalanx_grasp::KnowledgeBase;
 /// use phalanx_math::Deg;
-/// let kb = KnowledgeBase::inmoov();
+/// let kb = phalanx_grasp::presets::inmoov::knowledge_base();
 /// assert_eq!(kb.len(), 28);
 /// let c1 = &kb.records()[0];
 /// assert_eq!((c1.label.as_str(), c1.object.diameter_mm, c1.pattern.index), ("C1-M", 51.5, Deg(53.0)));
@@ -220,19 +214,6 @@ impl KnowledgeBase {
         }
         self.servo_limits = limits;
         Ok(self)
-    }
-
-    /// The 28 records of Appendix C of the InMoov thesis (also `data/knowledge_data.csv`
-    /// of this repository), as recorded, with the InMoov servo limits
-    /// (`phalanx_sensors::presets::inmoov::servo_limits`, Table 3.1); row
-    /// C5-M keeps the 44.4 mm its
-    /// appendix gives where Table 4.1 says 49.4 mm.
-    // The embedded table is fixed and tested, so it always parses.
-    #[allow(clippy::expect_used)]
-    pub fn inmoov() -> Self {
-        Self::from_csv(include_str!("../../../data/knowledge_data.csv"))
-            .and_then(|kb| kb.with_servo_limits(phalanx_sensors::presets::inmoov::servo_limits()))
-            .expect("Appendix C parses")
     }
 
     /// Reads CSV with the header `label,shape,source,diameter_mm,height_mm,
@@ -530,7 +511,7 @@ mod tests {
 
     #[test]
     fn appendix_c_as_recorded() {
-        let kb = KnowledgeBase::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
         assert_eq!(kb.len(), 28);
         let apple = kb.records().iter().find(|r| r.label == "G-apple").unwrap();
         assert_eq!((apple.shape, apple.source), (Shape::Other, Source::Glove));
@@ -581,7 +562,7 @@ mod tests {
 
     #[test]
     fn appendix_c_orientation_is_80_but_blank_for_s1_m() {
-        let kb = KnowledgeBase::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
         for r in kb.records() {
             let want = if r.label == "S1-M" { None } else { Some(80.0) };
             assert_eq!(r.orientation_deg, want, "{}", r.label);
@@ -601,7 +582,7 @@ mod tests {
 
     #[test]
     fn csv_round_trip() {
-        let kb = KnowledgeBase::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
         let text = kb.to_csv().unwrap();
         assert!(text.starts_with(HEADER.trim_end()), "{text}");
         assert!(text.lines().next().unwrap().ends_with(",orientation_deg"));
@@ -627,7 +608,7 @@ mod tests {
 
     #[test]
     fn csv_file_round_trip_is_exact() {
-        let kb = KnowledgeBase::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
         let path = std::env::temp_dir().join(format!("phalanx-kb-{}.csv", std::process::id()));
         kb.save(&path).unwrap();
         let back = KnowledgeBase::load(&path).unwrap();
@@ -638,7 +619,7 @@ mod tests {
 
     #[test]
     fn json_round_trip_keeps_limits_and_checks_them() {
-        let kb = KnowledgeBase::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
         let json = serde_json::to_string(&kb).unwrap();
         let back: KnowledgeBase = serde_json::from_str(&json).unwrap();
         assert_eq!(back, kb);

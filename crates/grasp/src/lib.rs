@@ -2,7 +2,7 @@
 //!
 //! | item | what | paper |
 //! | --- | --- | --- |
-//! | [`KnowledgeBase`] | grasp records with CSV load/save; [`KnowledgeBase::inmoov`] embeds Appendix C | The InMoov thesis |
+//! | [`KnowledgeBase`] | grasp records with CSV load/save; [`crate::presets::inmoov::knowledge_base`] embeds Appendix C | The InMoov thesis |
 //! | [`NetworkGrasp`], [`KnnGrasp`], [`GraspPredictor`] | learned and nearest-neighbour patterns, clamped to servo limits, flagged outside the known ranges | section 4.2 of the InMoov thesis |
 //! | [`GraspSpace`] | the 80 × 65 × 45 mm grasp space 5 mm from the thumb tip; objects whose contact points cannot fit are refused | section 2.3.3 of the InMoov thesis |
 //! | [`leave_one_out`] | per-finger errors against the thesis tolerances | section 4.2.2 of the InMoov thesis |
@@ -23,7 +23,7 @@
 //! use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures, GraspSequence};
 //! use phalanx_math::{Deg, Hand};
 //!
-//! let kb = KnowledgeBase::inmoov();
+//! let kb = phalanx_grasp::presets::inmoov::knowledge_base();
 //! let knn = KnnGrasp::new(&kb, 3)?;
 //! // The thesis's "unknown object".
 //! let unknown = ObjectFeatures { diameter_mm: 61.0, height_mm: 147.0, location_in: 6.5 };
@@ -43,15 +43,14 @@ mod kb;
 #[cfg(feature = "perception")]
 mod plan;
 mod predict;
+pub mod presets;
 mod sequence;
 mod space;
 mod taxonomy;
 
 pub use bins::{GraspMode, SizeBins};
 pub use error::{Error, Result};
-pub use kb::{
-    CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, Shape, Source, inmoov_tolerances,
-};
+pub use kb::{CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, Shape, Source};
 #[cfg(feature = "perception")]
 pub use plan::{GraspPlan, plan_grasp};
 pub use predict::{GraspPredictor, KnnGrasp, LooReport, NetworkGrasp, Prediction, leave_one_out};

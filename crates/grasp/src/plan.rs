@@ -82,8 +82,8 @@ fn ordered_axes(b: &Obb, up: &Vector3<f64>, from: &Point3<f64>) -> ([Vector3<f64
 ///     rotation: Rotation3::identity(),
 ///     half_extents: Vector3::new(0.0378, 0.0378, 0.08),
 /// };
-/// let power = SizeBins::soft_hand(GraspMode::Power, ["P1", "P2", "P3", "P4", "P5"])?;
-/// let pinch = SizeBins::soft_hand(GraspMode::Pinch, ["p1", "p2", "p3", "p4", "p5"])?;
+/// let power = phalanx_grasp::presets::soft_hand::size_bins(GraspMode::Power, ["P1", "P2", "P3", "P4", "P5"])?;
+/// let pinch = phalanx_grasp::presets::soft_hand::size_bins(GraspMode::Pinch, ["p1", "p2", "p3", "p4", "p5"])?;
 /// let from_the_side = Point3::new(0.3, -0.5, 0.04);
 /// let plan = plan_grasp(&can, &Vector3::z(), &from_the_side, &power, &pinch)?;
 /// assert_eq!((plan.mode, plan.bin, plan.motor_input), (GraspMode::Power, 3, "P4"));
@@ -151,7 +151,7 @@ mod tests {
     use phalanx_math::na::UnitQuaternion;
 
     fn bins(mode: GraspMode) -> SizeBins<usize> {
-        SizeBins::soft_hand(mode, [0, 1, 2, 3, 4]).unwrap()
+        crate::presets::soft_hand::size_bins(mode, [0, 1, 2, 3, 4]).unwrap()
     }
 
     fn upright_box(size: [f64; 3], yaw: f64) -> Obb {

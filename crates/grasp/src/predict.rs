@@ -152,7 +152,7 @@ impl GraspPredictor for NetworkGrasp {
 /// ```
 /// use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
 /// use phalanx_math::{Deg, Hand, Order};
-/// let kb = KnowledgeBase::inmoov();
+/// let kb = phalanx_grasp::presets::inmoov::knowledge_base();
 /// let knn = KnnGrasp::new(&kb, 1)?;
 /// let c1 = ObjectFeatures { diameter_mm: 51.5, height_mm: 197.0, location_in: 5.5 };
 /// // The two C1 records at 5.5 in are equally near; with k = 1 the first wins.
@@ -249,7 +249,7 @@ pub struct LooReport {
 
 /// Fits a predictor on all records but one, predicts that one, for every
 /// record; errors are compared with `tolerances` (see
-/// [`crate::inmoov_tolerances`]).
+/// [`crate::presets::inmoov::tolerances`]).
 ///
 /// # Errors
 ///
@@ -286,13 +286,13 @@ pub fn leave_one_out<P: GraspPredictor>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kb::inmoov_tolerances;
+
     use phalanx_math::Order;
     use proptest::prelude::*;
 
     #[test]
     fn knn_averages_duplicates_and_flags_extrapolation() {
-        let kb = KnowledgeBase::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
         let knn = KnnGrasp::new(&kb, 2).unwrap();
         let c1 = ObjectFeatures {
             diameter_mm: 51.5,
@@ -324,8 +324,11 @@ mod tests {
     fn leave_one_out_with_one_neighbour_on_duplicates() {
         // Held-out rows whose twin (same input) stays in the base are
         // predicted by the twin: the floor of the data shows up here.
-        let kb = KnowledgeBase::inmoov();
-        let report = leave_one_out(&kb, &inmoov_tolerances(), |b| KnnGrasp::new(b, 1)).unwrap();
+        let kb = crate::presets::inmoov::knowledge_base();
+        let report = leave_one_out(&kb, &crate::presets::inmoov::tolerances(), |b| {
+            KnnGrasp::new(b, 1)
+        })
+        .unwrap();
         assert_eq!(report.errors_deg.len(), 28);
         // C1-M at 5.5 in is predicted by C1-G: 60 − 53 = +7 on the index.
         assert_eq!(report.errors_deg[0].index, 7.0);
@@ -340,7 +343,7 @@ mod tests {
             h in phalanx_testkit::mostly(-1e4..1e4),
             l in phalanx_testkit::mostly(-1e3..1e3),
         ) {
-            let kb = KnowledgeBase::inmoov();
+            let kb = crate::presets::inmoov::knowledge_base();
             let knn = KnnGrasp::new(&kb, 3).unwrap();
             let o = ObjectFeatures { diameter_mm: d, height_mm: h, location_in: l };
             match knn.predict(&o) {

@@ -16,7 +16,7 @@ use phalanx_math::{Clamp, Deg, Finger, Hand, Limits, check};
 /// ```
 /// use phalanx_grasp::{GraspSequence, KnowledgeBase};
 /// use phalanx_math::{Deg, Hand, Order};
-/// let limits = *KnowledgeBase::inmoov().servo_limits();
+/// let limits = *phalanx_grasp::presets::inmoov::knowledge_base().servo_limits();
 /// // C1's pattern at 30 °/s for every finger.
 /// let c1 = Hand::from_order(Order::AppendixC, [53.0, 105.0, 85.0, 30.0, 70.0]).map(Deg);
 /// let s = GraspSequence::new(Hand::splat(Deg(0.0)), c1, Hand::splat(30.0), &limits)?;

@@ -28,20 +28,12 @@ pub struct GraspSpace {
 }
 
 impl GraspSpace {
-    /// The InMoov hand's: 80 × 65 × 45 mm, 5 mm from the thumb tip.
-    pub fn inmoov() -> Self {
-        Self {
-            extent_mm: [80.0, 65.0, 45.0],
-            thumb_offset_mm: 5.0,
-        }
-    }
-
     /// Whether the contact points of `object` fit: `Ok` with the margin
     /// (mm) left along the closing axis.
     ///
     /// ```
     /// use phalanx_grasp::{GraspSpace, ObjectFeatures};
-    /// let space = GraspSpace::inmoov();
+    /// let space = phalanx_grasp::presets::inmoov::grasp_space();
     /// let c3 = ObjectFeatures { diameter_mm: 79.1, height_mm: 102.3, location_in: 5.5 };
     /// assert!((space.admit(&c3)? - 0.9).abs() < 1e-9);
     /// let ball = ObjectFeatures { diameter_mm: 95.0, ..c3 };
@@ -77,12 +69,11 @@ impl GraspSpace {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::KnowledgeBase;
 
     #[test]
     fn every_appendix_c_object_is_inside() {
-        let kb = KnowledgeBase::inmoov();
-        let space = GraspSpace::inmoov();
+        let kb = crate::presets::inmoov::knowledge_base();
+        let space = crate::presets::inmoov::grasp_space();
         let margins: Vec<f64> = kb
             .records()
             .iter()
@@ -95,7 +86,7 @@ mod tests {
 
     #[test]
     fn wide_and_bad_objects_are_refused() {
-        let space = GraspSpace::inmoov();
+        let space = crate::presets::inmoov::grasp_space();
         let o = |d| ObjectFeatures {
             diameter_mm: d,
             height_mm: 50.0,

@@ -2,7 +2,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-use phalanx_grasp::{GraspPredictor, KnowledgeBase, NetworkGrasp, ObjectFeatures};
+use phalanx_grasp::{GraspPredictor, NetworkGrasp, ObjectFeatures};
 use phalanx_learn::{LevenbergMarquardt, Trainer};
 use phalanx_math::{Hand, Order};
 use phalanx_sensors::presets::inmoov::servo_limits;
@@ -12,7 +12,7 @@ use std::sync::LazyLock;
 /// Fitted once for every test and case (LM in a debug build takes a while).
 static NETWORK: LazyLock<NetworkGrasp> = LazyLock::new(|| {
     NetworkGrasp::fit(
-        &KnowledgeBase::inmoov(),
+        &phalanx_grasp::presets::inmoov::knowledge_base(),
         24,
         &LevenbergMarquardt::default().with_epochs(200).unwrap(),
         0,

@@ -17,6 +17,28 @@
 //!
 //! The line formats themselves are [`phalanx_wire`] (re-exported as
 //! [`wire`]), which builds without `std` for firmware.
+//!
+//! # Example
+//!
+//! The InMoov glove's lines (five divider voltages, thumb first) through
+//! its built-in profile to servo commands and pulses:
+//!
+//! ```
+//! use phalanx_io::{LivePipeline, Profile};
+//!
+//! let profile = Profile::load("inmoov")?;
+//! let mut pipeline = LivePipeline::new(profile.glove.format()?, profile.mapping(None)?)?;
+//! pipeline.map_line(b"0.620,0.620,0.580,0.620,0.520\n")?; // a flat hand
+//! assert!(pipeline.commands().iter().all(|c| c.deg().0 == 0.0));
+//! assert_eq!(pipeline.pulses_us(), [500.0; 5]); // 0.5 ms: each servo's 0°
+//! pipeline.map_line(b"0.360,0.440,0.300,0.400,0.300\n")?; // a fist
+//! assert!(pipeline.commands().iter().all(|c| c.deg().0 > 45.0));
+//! // A broken line is an error, and the commands keep the last frame's.
+//! let fist: Vec<f64> = pipeline.pulses_us().to_vec();
+//! assert!(pipeline.map_line(b"0.4,oops\n").is_err());
+//! assert_eq!(pipeline.pulses_us(), fist.as_slice());
+//! # Ok::<(), phalanx_io::Error>(())
+//! ```
 
 #![deny(missing_docs)]
 

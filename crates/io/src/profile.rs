@@ -33,16 +33,13 @@ pub const VERSION: u32 = 1;
 
 /// The built-in profiles, by name (the files of `profiles/`).
 pub const BUILT_IN: [(&str, &str); 4] = [
-    ("inmoov", include_str!("../../../profiles/inmoov.toml")),
-    ("telesar", include_str!("../../../profiles/telesar.toml")),
+    ("inmoov", include_str!("../profiles/inmoov.toml")),
+    ("telesar", include_str!("../profiles/telesar.toml")),
     (
         "extra-fingers",
-        include_str!("../../../profiles/extra-fingers.toml"),
+        include_str!("../profiles/extra-fingers.toml"),
     ),
-    (
-        "lucidgloves",
-        include_str!("../../../profiles/lucidgloves.toml"),
-    ),
+    ("lucidgloves", include_str!("../profiles/lucidgloves.toml")),
 ];
 
 /// The hand presets a profile names in `hand.preset`.

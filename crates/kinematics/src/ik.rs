@@ -329,7 +329,7 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planar::{CoupledPlanarFinger, PlanarIk};
+    use crate::planar::PlanarIk;
     use crate::presets::{extra_fingers, soft_hand};
     use crate::{DlsIk, IkTarget, QpIk, SoftIk};
 
@@ -424,7 +424,7 @@ mod tests {
         round_trip(&Restarts::new(SoftIk::default()), &finger, &tip, &[0.0; 4]);
         assert!(SoftIk::default().solve(&finger, &tip, &[0.0; 3]).is_err());
 
-        let telesar = CoupledPlanarFinger::telesar();
+        let telesar = crate::presets::telesar::finger();
         let target = telesar.fingertip([0.4, 0.9]).unwrap();
         let r = round_trip(&PlanarIk, &telesar, &target, &[]);
         assert!((r.q[0] - 0.4).abs() < 1e-9 && (r.q[1] - 0.9).abs() < 1e-9);

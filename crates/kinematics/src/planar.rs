@@ -178,7 +178,7 @@ impl CoupledPlanarFinger {
     ///
     /// ```
     /// use phalanx_kinematics::{planar::CoupledPlanarFinger, IkStatus};
-    /// let f = CoupledPlanarFinger::telesar();
+    /// let f = phalanx_kinematics::presets::telesar::finger();
     /// let target = f.fingertip([0.4, 0.9])?;
     /// let r = f.solve(target)?;
     /// assert_eq!(r.status, IkStatus::Converged);
@@ -276,33 +276,6 @@ impl CoupledPlanarFinger {
             along(l3),
         )
     }
-
-    /// The TELESAR V finger: 45, 30, 25 mm (Eq. (2)-(3) of
-    /// the TELESAR V paper), coupling 0.7 (sections 3.1 and 3.3),
-    /// `θ_mcp` in −40..85° and `θ_pip` in 0..112° (the electrical limits
-    /// of Table 1).
-    ///
-    /// Section 3.3 says "the 2nd joint angle of each finger is limited to
-    /// 0°–112° and the last joint of each finger is limited to −40°–85°",
-    /// and that the fingers "cannot independently bend from the 3rd joint
-    /// and it is coupled with the 2nd joint with an ratio of 0.7". The
-    /// coupled 3rd joint has no drive, so the −40°–85° drive is the other
-    /// driven joint, the knuckle (the only one of the three that bends
-    /// backwards, as a human MCP does), and the coupled joint spans
-    /// 0..78.4°. `phalanx_glove::presets::telesar` reads the paper the
-    /// same way (J8/J7 of the index, knuckle and middle).
-    ///
-    /// The paper's text gives the phalanges as 25, 30 and 45 mm from the
-    /// palm while its equations put 45 mm at the first joint; the
-    /// equations are followed, since they are what the paper's IK used.
-    pub fn telesar() -> Self {
-        Self {
-            lengths: [0.045, 0.030, 0.025],
-            coupling: 0.7,
-            mcp_limits: (-40f64.to_radians(), 85f64.to_radians()),
-            pip_limits: (0.0, 112f64.to_radians()),
-        }
-    }
 }
 
 /// θ in `[a, b]` whose reach is closest to `r`, by bisection on the
@@ -384,7 +357,7 @@ mod tests {
 
     #[test]
     fn eq2_3_values() {
-        let f = CoupledPlanarFinger::telesar();
+        let f = crate::presets::telesar::finger();
         let straight = f.fingertip([0.0, 0.0]).unwrap();
         assert_relative_eq!(straight, Vector2::new(0.100, 0.0), epsilon = 1e-15);
         // θ_mcp = 90°, θ_pip = 0: the finger points along y.
@@ -397,7 +370,7 @@ mod tests {
 
     #[test]
     fn chain_matches_the_closed_form() {
-        let f = CoupledPlanarFinger::telesar();
+        let f = crate::presets::telesar::finger();
         let chain = f.to_chain().unwrap();
         assert_eq!(chain.dof(), 2);
         let q = [0.7, 0.5];
@@ -411,7 +384,7 @@ mod tests {
 
     #[test]
     fn out_of_reach_gives_the_closest_point() {
-        let f = CoupledPlanarFinger::telesar();
+        let f = crate::presets::telesar::finger();
         let r = f.solve(Vector2::new(0.5, 0.0)).unwrap();
         assert_eq!(r.status, IkStatus::Unreachable);
         assert_relative_eq!(r.position_error, 0.4, epsilon = 1e-9);
@@ -423,7 +396,7 @@ mod tests {
 
     #[test]
     fn fingers_are_checked_when_built_and_loaded() {
-        let t = CoupledPlanarFinger::telesar();
+        let t = crate::presets::telesar::finger();
         let [mcp, pip] = t.limits();
         assert_eq!(
             CoupledPlanarFinger::new(t.lengths(), t.coupling(), mcp, pip),
@@ -452,7 +425,7 @@ mod tests {
     proptest! {
         #[test]
         fn hostile_targets_give_finite_joints_within_limits(x in phalanx_testkit::hostile_f64(), y in phalanx_testkit::hostile_f64()) {
-            let f = CoupledPlanarFinger::telesar();
+            let f = crate::presets::telesar::finger();
             if let Ok(r) = f.solve(Vector2::new(x, y)) {
                 let [mcp, pip] = f.limits();
                 prop_assert!(phalanx_testkit::within(r.q[0], mcp) && phalanx_testkit::within(r.q[1], pip));
@@ -461,7 +434,7 @@ mod tests {
         }
         #[test]
         fn round_trip_within_limits(u in 0.0..1.0f64, v in 0.0..1.0f64) {
-            let f = CoupledPlanarFinger::telesar();
+            let f = crate::presets::telesar::finger();
             let q = [
                 f.mcp_limits.0 + u * (f.mcp_limits.1 - f.mcp_limits.0),
                 f.pip_limits.0 + v * (f.pip_limits.1 - f.pip_limits.0),

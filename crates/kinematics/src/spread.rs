@@ -230,7 +230,7 @@ mod tests {
 
     #[test]
     fn limits_are_checked() {
-        let p = CoupledPlanarFinger::telesar();
+        let p = crate::presets::telesar::finger();
         assert!(SpreadFinger::new(p, (0.2, 0.1)).is_err());
         assert!(SpreadFinger::new(p, (0.0, 2.0)).is_err());
         assert!(SpreadFinger::new(p, (f64::NAN, 0.0)).is_err());

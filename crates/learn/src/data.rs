@@ -126,7 +126,8 @@ impl Dataset {
 
     /// A data set from rows of `inputs + outputs` values each (inputs
     /// first), the layout of a CSV table such as
-    /// `../shared/data/knowledge_data.csv`'s numeric columns.
+    /// the InMoov knowledge base's numeric columns (Appendix C of the
+    /// InMoov thesis).
     ///
     /// # Errors
     ///

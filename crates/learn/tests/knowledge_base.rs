@@ -8,7 +8,7 @@ use phalanx_learn::{
 };
 
 fn knowledge() -> Dataset {
-    let rows: Vec<Vec<f64>> = include_str!("../../../data/knowledge_data.csv")
+    let rows: Vec<Vec<f64>> = include_str!("../../grasp/data/knowledge_data.csv")
         .lines()
         .skip(1)
         // The three features and five angles; the orientation column is not a target.

@@ -22,6 +22,31 @@
 //! finite result: non-finite points are dropped (and counted) when a cloud
 //! is built, grids refuse cell counts past 2²¹ per axis, and every loop is
 //! bounded by the points it visits or an iteration cap.
+//!
+//! # Example
+//!
+//! Two depth cameras over the synthetic table top; the pipeline merges
+//! their views, removes the table and boxes each object.
+//!
+//! ```
+//! use phalanx_math::na::Point3;
+//! use phalanx_perception::{DepthCamera, DepthView, Scene, TableTopPipeline};
+//!
+//! let scene = Scene::table_top();
+//! let eyes = [Point3::new(0.05, -0.7, 0.55), Point3::new(0.45, 0.5, 0.6)];
+//! let mut clouds = Vec::new();
+//! for (k, eye) in eyes.iter().enumerate() {
+//!     let pose = DepthCamera::look_at(*eye, Point3::origin())?;
+//!     let camera = DepthCamera { width: 480, height: 360, focal: 433.0, ..DepthCamera::vga(pose) };
+//!     // Rendered in the camera's frame, moved into the table's.
+//!     clouds.push(scene.render(&camera, k as u64)?.cloud.transform(&pose));
+//! }
+//! let view = |k: usize| DepthView { cloud: &clouds[k], eye: eyes[k] };
+//! let found = TableTopPipeline::default().run(view(0), view(1))?;
+//! assert_eq!(found.boxes.len(), scene.objects.len());
+//! assert!(found.table.normal.z > 0.999);
+//! # Ok::<(), phalanx_perception::Error>(())
+//! ```
 
 #![deny(missing_docs)]
 

@@ -102,42 +102,6 @@ impl VoltageDivider {
         self.sensor_leg
     }
 
-    /// The flex divider of the InMoov glove as Eq. (3.1) of
-    /// the InMoov thesis states it: 5 V, 3.3 kΩ, sensor on the lower
-    /// leg. Note that the volts and kΩ of its Table 3.1 fit the upper leg
-    /// instead ([`VoltageDivider::inmoov_table_3_1`]).
-    pub fn inmoov_eq_3_1() -> Self {
-        Self {
-            supply_volts: 5.0,
-            fixed_ohms: 3_300.0,
-            sensor_leg: SensorLeg::Lower,
-        }
-    }
-
-    /// The divider that Table 3.1 of the InMoov thesis implies: its kΩ
-    /// column equals `3.3 kΩ · (Vs / V − 1)` with the sensor on the upper leg
-    /// and an effective `Vs ≈ 3.17 V` (all ten rows within 2 %), not the 5 V
-    /// lower-leg divider of Eq. (3.1), which would give 3.97 V for the flat
-    /// thumb's 12.776 kΩ instead of 0.651 V.
-    pub fn inmoov_table_3_1() -> Self {
-        Self {
-            supply_volts: 3.17,
-            fixed_ohms: 3_300.0,
-            sensor_leg: SensorLeg::Upper,
-        }
-    }
-
-    /// The flex divider of the extra-fingers paper: 22 kΩ on the 5 V of the
-    /// Arduino Mega, sensor on the upper leg so that the ADC reading is
-    /// highest with the finger flat, as the paper reports.
-    pub fn extra_fingers_flex() -> Self {
-        Self {
-            supply_volts: 5.0,
-            fixed_ohms: 22_000.0,
-            sensor_leg: SensorLeg::Upper,
-        }
-    }
-
     /// Output voltage for a sensor resistance in ohms.
     ///
     /// # Errors
@@ -376,7 +340,7 @@ mod tests {
 
     #[test]
     fn table_3_1_fits_the_upper_leg() {
-        let d = VoltageDivider::inmoov_table_3_1();
+        let d = crate::presets::inmoov::divider();
         for (flat_v, bent_v, flat_k, bent_k) in TABLE_3_1 {
             for (v, k) in [(flat_v, flat_k), (bent_v, bent_k)] {
                 let ohms = d.sensor_ohms(v).unwrap();
@@ -384,13 +348,13 @@ mod tests {
             }
         }
         // Eq. (3.1) as written (5 V, sensor on the lower leg) is far off.
-        let eq = VoltageDivider::inmoov_eq_3_1();
+        let eq = crate::presets::inmoov::divider_eq_3_1();
         assert_relative_eq!(eq.volts(12_776.0).unwrap(), 3.974, epsilon = 1e-3);
     }
 
     #[test]
     fn upper_leg_output_falls_as_sensor_bends() {
-        let d = VoltageDivider::extra_fingers_flex();
+        let d = crate::presets::extra_fingers::flex_divider();
         assert!(d.volts(25_000.0).unwrap() < d.volts(10_000.0).unwrap());
         assert_relative_eq!(d.volts(22_000.0).unwrap(), 2.5);
         assert_relative_eq!(d.volts(0.0).unwrap(), 5.0);
@@ -405,7 +369,7 @@ mod tests {
                 ..
             })
         ));
-        let d = VoltageDivider::inmoov_eq_3_1();
+        let d = crate::presets::inmoov::divider_eq_3_1();
         assert!(matches!(d.volts(-1.0), Err(Error::InvalidParameter { .. })));
         assert!(matches!(d.sensor_ohms(5.0), Err(Error::AtRail { .. })));
         assert!(matches!(d.sensor_ohms(0.0), Err(Error::AtRail { .. })));
@@ -445,7 +409,7 @@ mod tests {
         let d: VoltageDivider =
             serde_json::from_str(r#"{"supply_volts":5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#)
                 .unwrap();
-        assert_eq!(d, VoltageDivider::inmoov_eq_3_1());
+        assert_eq!(d, crate::presets::inmoov::divider_eq_3_1());
         let bad = r#"{"supply_volts":-5,"fixed_ohms":3300,"sensor_leg":"Lower"}"#;
         assert!(serde_json::from_str::<VoltageDivider>(bad).is_err());
         // Before, a 40-bit ADC loaded and then overflowed its shift.

@@ -10,8 +10,31 @@
 /// Frames list the fingers in [`inmoov::FRAME_ORDER`], thumb first; each channel
 /// is named after its finger.
 pub mod inmoov {
-    use crate::{ChannelCalibration, ChannelSpec, Direction, GloveCalibration, GloveLayout};
+    use crate::{
+        ChannelCalibration, ChannelSpec, Direction, GloveCalibration, GloveLayout, SensorLeg,
+        VoltageDivider,
+    };
     use phalanx_math::{Deg, Finger, Hand, Limits, Order};
+
+    /// The flex divider that Table 3.1 implies: its kΩ column equals
+    /// `3.3 kΩ · (Vs / V − 1)` with the sensor on the upper leg and an
+    /// effective `Vs ≈ 3.17 V` (all ten rows within 2 %), not the 5 V
+    /// lower-leg divider of Eq. (3.1) ([`divider_eq_3_1`]), which would
+    /// give 3.97 V for the flat thumb's 12.776 kΩ instead of 0.651 V.
+    // Constant, valid values.
+    #[allow(clippy::expect_used)]
+    pub fn divider() -> VoltageDivider {
+        VoltageDivider::new(3.17, 3_300.0, SensorLeg::Upper).expect("a valid divider")
+    }
+
+    /// The flex divider as Eq. (3.1) states it: 5 V, 3.3 kΩ, sensor on
+    /// the lower leg. The volts and kΩ of Table 3.1 fit [`divider`]
+    /// instead.
+    // Constant, valid values.
+    #[allow(clippy::expect_used)]
+    pub fn divider_eq_3_1() -> VoltageDivider {
+        VoltageDivider::new(5.0, 3_300.0, SensorLeg::Lower).expect("a valid divider")
+    }
 
     /// The order of the five channels in a frame.
     pub const FRAME_ORDER: Order = Order::ThumbToLittle;
@@ -134,7 +157,16 @@ pub mod inmoov {
 /// assumed, like the thumb's, so that 115 lies near full flexion as the
 /// paper describes.
 pub mod extra_fingers {
-    use crate::{ChannelSpec, Direction, GloveLayout};
+    use crate::{ChannelSpec, Direction, GloveLayout, SensorLeg, VoltageDivider};
+
+    /// The flex divider: 22 kΩ on the 5 V of the Arduino Mega, sensor on
+    /// the upper leg so that the ADC reading is highest with the finger
+    /// flat, as the paper reports.
+    // Constant, valid values.
+    #[allow(clippy::expect_used)]
+    pub fn flex_divider() -> VoltageDivider {
+        VoltageDivider::new(5.0, 22_000.0, SensorLeg::Upper).expect("a valid divider")
+    }
 
     /// The glove layout: x1 thumb, x2 index, x3 middle; a sensor must move
     /// by at least 20 counts during calibration.

@@ -22,10 +22,10 @@
 #[path = "../tests/support/proxy.rs"]
 mod proxy;
 
+use phalanx_teleop::Deadman;
 use phalanx_teleop::keys::Attachment;
 use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
 use phalanx_teleop::msg::{JointState, RosMessage};
-use phalanx_teleop::{Deadman, DeadmanConfig};
 use std::io::{Read, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -35,7 +35,10 @@ const JOINTS: usize = 16;
 const WARM_UP: usize = 500;
 
 fn deadman(epoch: Instant) -> Deadman {
-    let config = DeadmanConfig::telesar(vec![0.0; JOINTS], vec![(-2.0, 2.0); JOINTS]);
+    let config = phalanx_teleop::presets::telesar::deadman_config(
+        vec![0.0; JOINTS],
+        vec![(-2.0, 2.0); JOINTS],
+    );
     Deadman::new(config, &[0.0; JOINTS], epoch.elapsed().as_secs_f64()).unwrap()
 }
 
@@ -218,7 +221,10 @@ fn proxy_run(epoch: Instant) {
     std::thread::sleep(Duration::from_millis(200));
     done.store(true, Ordering::Relaxed);
     let (changes, stats) = robot.join().unwrap();
-    let config = DeadmanConfig::telesar(vec![0.0; JOINTS], vec![(-2.0, 2.0); JOINTS]);
+    let config = phalanx_teleop::presets::telesar::deadman_config(
+        vec![0.0; JOINTS],
+        vec![(-2.0, 2.0); JOINTS],
+    );
     println!(
         "through the proxy, 100 ms late from {:.3} s to {:.3} s (deadman: timeout {} ms, \
          hold {} ms, stale beyond {} ms, resume after {} good targets):",

@@ -51,23 +51,6 @@ pub struct DeadmanConfig {
 }
 
 impl DeadmanConfig {
-    /// TELESAR V's link: targets every 1 ms, so 50 ms without one
-    /// is a lost link; hold 0.2 s, ramp at 1 rad/s, re-engage after 20
-    /// good targets, track at 6 rad/s; targets 20 ms later than the
-    /// fastest are stale.
-    pub fn telesar(safe_pose: Vec<f64>, limits: Vec<(f64, f64)>) -> Self {
-        Self {
-            timeout: 0.05,
-            hold: 0.2,
-            safe_pose,
-            limits,
-            track_rate: 6.0,
-            ramp_rate: 1.0,
-            resume_after: 20,
-            max_delay: 0.02,
-        }
-    }
-
     fn check(&self) -> Result<()> {
         use phalanx_math::check;
         check::positive("timeout", self.timeout)?;

@@ -52,10 +52,10 @@ impl HandJoints {
         &self.safe
     }
 
-    /// TELESAR V's deadman timing ([`DeadmanConfig::telesar`]) on these
+    /// TELESAR V's deadman timing ([`crate::presets::telesar::deadman_config`]) on these
     /// joints.
     pub fn deadman(&self) -> DeadmanConfig {
-        DeadmanConfig::telesar(self.safe.clone(), self.limits.clone())
+        crate::presets::telesar::deadman_config(self.safe.clone(), self.limits.clone())
     }
 
     /// The operator's side: the mapping's commands as targets, rad.

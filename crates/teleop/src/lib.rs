@@ -14,6 +14,36 @@
 //! | `link` (feature `zenoh`) | Zenoh sessions (multicast scouting off by default), the operator's target publisher and the robot's subscriber, announced by liveliness tokens |
 //!
 //! Units: seconds for times, radians for joint positions.
+//!
+//! # Example
+//!
+//! The robot side of a link: targets every 1 ms are followed (after 20
+//! good ones, at the ramp rate until caught up), a bad one is dropped,
+//! and when they stop the hand holds, then ramps to its safe pose.
+//!
+//! ```
+//! use phalanx_teleop::{Deadman, LinkState, Verdict, presets::telesar::deadman_config};
+//!
+//! let config = deadman_config(vec![0.0, 0.0], vec![(-1.0, 1.0), (0.0, 1.5)]);
+//! let mut hand = Deadman::new(config, &[0.0, 0.0], 0.0)?;
+//! let operator = [7u8; 16];
+//! for k in 1..=1000u64 {
+//!     let t = k as f64 * 1e-3;
+//!     assert_eq!(hand.on_target(t, operator, k, t, &[0.5, 0.5]), Verdict::Accepted);
+//!     hand.tick(t);
+//! }
+//! assert_eq!(hand.state(), LinkState::Engaged);
+//! assert!((hand.command()[0] - 0.5).abs() < 1e-9);
+//! let bad = hand.on_target(1.001, operator, 1001, 1.001, &[f64::NAN, 0.5]);
+//! assert_eq!(bad, Verdict::Malformed);
+//! // Silence: 50 ms later the hand holds, then ramps at 1 rad/s.
+//! for k in 1001..=3000u64 {
+//!     hand.tick(k as f64 * 1e-3);
+//! }
+//! assert_eq!(hand.state(), LinkState::Ramping);
+//! assert_eq!(hand.command(), [0.0, 0.0]);
+//! # Ok::<(), phalanx_teleop::Error>(())
+//! ```
 
 #![deny(missing_docs)]
 
@@ -25,6 +55,7 @@ pub mod keys;
 #[cfg(feature = "zenoh")]
 pub mod link;
 pub mod msg;
+pub mod presets;
 pub mod typehash;
 
 pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, Verdict};

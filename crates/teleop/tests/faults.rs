@@ -108,7 +108,7 @@ fn late_cut_and_restored_links_leave_the_hand_safe() {
         hold: 0.1,
         resume_after: 5,
         ramp_rate: 2.0,
-        ..DeadmanConfig::telesar(vec![0.0, 0.5], limits.clone())
+        ..phalanx_teleop::presets::telesar::deadman_config(vec![0.0, 0.5], limits.clone())
     };
     let start = Instant::now();
     let deadman = Deadman::new(config.clone(), &[0.0, 0.5], 0.0).unwrap();

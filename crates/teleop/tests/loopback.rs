@@ -48,7 +48,7 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
     let config = DeadmanConfig {
         hold: 0.1,
         resume_after: 5,
-        ..DeadmanConfig::telesar(vec![0.0, 0.5], limits.clone())
+        ..phalanx_teleop::presets::telesar::deadman_config(vec![0.0, 0.5], limits.clone())
     };
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
@@ -154,7 +154,10 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
         hold: 0.1,
         resume_after: 5,
         ramp_rate: 2.0,
-        ..DeadmanConfig::telesar(vec![0.0, 0.5], vec![(-1.0, 1.0), (0.0, 1.5)])
+        ..phalanx_teleop::presets::telesar::deadman_config(
+            vec![0.0, 0.5],
+            vec![(-1.0, 1.0), (0.0, 1.5)],
+        )
     };
     let deadman = Deadman::new(config, &[0.0, 0.5], clock()).unwrap();
     let robot_session = open(&robot_config).unwrap();

@@ -6,7 +6,7 @@ use super::parse_list;
 use anyhow::{Context, Result, bail};
 use phalanx::grasp::{
     GraspPredictor, GraspRecord, KnnGrasp, KnowledgeBase, LooReport, NetworkGrasp, ObjectFeatures,
-    Prediction, Shape, Source, inmoov_tolerances, leave_one_out,
+    Prediction, Shape, Source, leave_one_out,
 };
 use phalanx::learn::LevenbergMarquardt;
 use phalanx::math::{Deg, Finger, Hand, Order, Persist};
@@ -112,14 +112,15 @@ impl Object {
 fn load(path: &std::path::Path) -> Result<KnowledgeBase> {
     // The error names the file already.
     let kb = KnowledgeBase::load(path)?;
-    Ok(kb.with_servo_limits(*KnowledgeBase::inmoov().servo_limits())?)
+    Ok(kb.with_servo_limits(*phalanx::grasp::presets::inmoov::knowledge_base().servo_limits())?)
 }
 
 impl Base {
     fn open(&self) -> Result<KnowledgeBase> {
-        self.kb
-            .as_deref()
-            .map_or_else(|| Ok(KnowledgeBase::inmoov()), load)
+        self.kb.as_deref().map_or_else(
+            || Ok(phalanx::grasp::presets::inmoov::knowledge_base()),
+            load,
+        )
     }
 
     fn predict(&self, kb: &KnowledgeBase, object: &ObjectFeatures) -> Result<Prediction> {
@@ -215,7 +216,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         }
         Action::Loo { base } => {
             let kb = base.open()?;
-            let tol = inmoov_tolerances();
+            let tol = phalanx::grasp::presets::inmoov::tolerances();
             let report = base.loo(&kb, &tol)?;
             if json {
                 let fingers: Vec<_> = Finger::ALL
@@ -252,7 +253,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             }
         }
         Action::Export { out } => {
-            KnowledgeBase::inmoov()
+            phalanx::grasp::presets::inmoov::knowledge_base()
                 .save(out)
                 .with_context(|| format!("writing {}", out.display()))?;
             println!(
@@ -268,7 +269,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
 /// (section 2.3.3 of the InMoov thesis); a base may describe another hand, so it is not
 /// an error.
 fn warn_outside_grasp_space(object: &ObjectFeatures) {
-    if let Err(e) = phalanx::grasp::GraspSpace::inmoov().admit(object) {
+    if let Err(e) = phalanx::grasp::presets::inmoov::grasp_space().admit(object) {
         eprintln!("warning: {e}, for the InMoov hand");
     }
 }

@@ -154,7 +154,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         .iter()
         .any(|o| o.finger().is_some())
     {
-        console = console.with_knowledge_base(phalanx::grasp::KnowledgeBase::inmoov())?;
+        console = console.with_knowledge_base(phalanx::grasp::presets::inmoov::knowledge_base())?;
     }
     let bridge = match &args.servo_port {
         Some(port) => Some(profile.bridge.open(

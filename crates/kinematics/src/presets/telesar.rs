@@ -36,15 +36,38 @@ use phalanx_math::{Finger, JointType, Limits};
 /// J12's range, Table 1 of the TELESAR V paper (electrical), rad.
 pub const SPREAD_MAX: f64 = 15.0 * core::f64::consts::PI / 180.0;
 
-/// One TELESAR V finger: the coupled planar chain of Eq. (2)-(3), see
-/// [`CoupledPlanarFinger::telesar`] for the lengths, coupling and limits.
+/// One TELESAR V finger: the coupled planar chain of Eq. (2)-(3), with
+/// phalanges of 45, 30 and 25 mm, coupling 0.7 (sections 3.1 and 3.3),
+/// `θ_mcp` in −40..85° and `θ_pip` in 0..112° (the electrical limits of
+/// Table 1).
+///
+/// Section 3.3 says "the 2nd joint angle of each finger is limited to
+/// 0°–112° and the last joint of each finger is limited to −40°–85°", and
+/// that the fingers "cannot independently bend from the 3rd joint and it
+/// is coupled with the 2nd joint with an ratio of 0.7". The coupled 3rd
+/// joint has no drive, so the −40°–85° drive is the other driven joint,
+/// the knuckle (the only one of the three that bends backwards, as a
+/// human MCP does), and the coupled joint spans 0..78.4°.
+/// `phalanx_glove::presets::telesar` reads the paper the same way (J8/J7
+/// of the index, knuckle and middle). The paper's text gives the
+/// phalanges as 25, 30 and 45 mm from the palm while its equations put
+/// 45 mm at the first joint; the equations are followed, since they are
+/// what the paper's IK used.
 ///
 /// ```
 /// let f = phalanx_kinematics::presets::telesar::finger();
 /// assert_eq!(f.coupling(), 0.7);
 /// ```
+// Constant, valid lengths and limits.
+#[allow(clippy::expect_used)]
 pub fn finger() -> CoupledPlanarFinger {
-    CoupledPlanarFinger::telesar()
+    CoupledPlanarFinger::new(
+        [0.045, 0.030, 0.025],
+        0.7,
+        (-40f64.to_radians(), 85f64.to_radians()),
+        (0.0, 112f64.to_radians()),
+    )
+    .expect("the TELESAR V finger is valid")
 }
 
 /// Where a finger's base sits in the hand frame, metres (see the module
@@ -84,7 +107,7 @@ pub fn spread_finger(finger: Finger) -> SpreadFinger {
         Finger::Middle => (0.0, 0.0),
         Finger::Ring | Finger::Little => (0.0, SPREAD_MAX),
     };
-    SpreadFinger::new(CoupledPlanarFinger::telesar(), limits).expect("J12's range is valid")
+    SpreadFinger::new(crate::presets::telesar::finger(), limits).expect("J12's range is valid")
 }
 
 /// The thumb as a [`SerialChain`] in the hand frame, joints in chain
