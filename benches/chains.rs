@@ -82,43 +82,18 @@ fn random_q(rng: &mut ChaCha8Rng, limits: &[(f64, f64)]) -> Vec<f64> {
         .collect()
 }
 
-/// Eq. (1) of the extra-fingers paper as a 4×4 matrix, link parameters from memory.
-#[inline]
-fn dh_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
-    let (st, ct) = theta.sin_cos();
-    let (sa, ca) = alpha.sin_cos();
-    Matrix4::new(
-        ct,
-        -st * ca,
-        st * sa,
-        a * ct,
-        st,
-        ct * ca,
-        -ct * sa,
-        a * st,
-        0.0,
-        sa,
-        ca,
-        d,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-    )
-}
-
 fn floor_fk(dh: &[(f64, f64, f64)], q: &[f64]) -> Matrix4<f64> {
     dh.iter()
         .zip(q)
         .fold(Matrix4::identity(), |t, (&(a, alpha, d), &qi)| {
-            t * dh_matrix(a, alpha, d, qi)
+            t * phalanx_testkit::dh_eq1_matrix(a, alpha, d, qi)
         })
 }
 
 fn floor_frames(dh: &[(f64, f64, f64)], q: &[f64], frames: &mut [Matrix4<f64>]) {
     let mut t = Matrix4::identity();
     for ((&(a, alpha, d), &qi), f) in dh.iter().zip(q).zip(frames.iter_mut()) {
-        t *= dh_matrix(a, alpha, d, qi);
+        t *= phalanx_testkit::dh_eq1_matrix(a, alpha, d, qi);
         *f = t;
     }
 }

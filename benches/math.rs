@@ -12,7 +12,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use phalanx::math::{self, Convention, DhLink, JointType};
-use phalanx::na::{Matrix3, Matrix3x4, Matrix4, Matrix6x3, Vector6};
+use phalanx::na::{Matrix3, Matrix3x4, Matrix6x3, Vector6};
 use std::hint::black_box;
 
 const RING: usize = 64;
@@ -28,30 +28,6 @@ fn ring(seed: u64, n: usize) -> Vec<f64> {
             (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
         })
         .collect()
-}
-
-/// Eq. (1) of the extra-fingers paper as a 4×4 matrix: the floor.
-fn dh_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
-    let (st, ct) = theta.sin_cos();
-    let (sa, ca) = alpha.sin_cos();
-    Matrix4::new(
-        ct,
-        -st * ca,
-        st * sa,
-        a * ct,
-        st,
-        ct * ca,
-        -ct * sa,
-        a * st,
-        0.0,
-        sa,
-        ca,
-        d,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-    )
 }
 
 fn dh(c: &mut Criterion) {
@@ -77,7 +53,7 @@ fn dh(c: &mut Criterion) {
         b.iter(|| {
             i = (i + 1) % RING;
             let (a, alpha, d) = black_box((0.075, 1.2, 0.01));
-            black_box(dh_matrix(a, alpha, d, black_box(q[i])))
+            black_box(phalanx_testkit::dh_eq1_matrix(a, alpha, d, black_box(q[i])))
         })
     });
     group.finish();

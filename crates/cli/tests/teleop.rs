@@ -58,14 +58,6 @@ fn setup(name: &str) -> (PathBuf, PathBuf, String) {
     (d, s, secret)
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// The operator replaying `session` to `port` for up to 20 s.
 fn operator(session: &Path, port: u16, secret: &str) -> Child {
     Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
@@ -90,7 +82,7 @@ fn operator(session: &Path, port: u16, secret: &str) -> Child {
 fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
     let (_d, s, secret) = setup("dry");
     let secret = secret.as_str();
-    let port = free_port();
+    let port = phalanx_testkit::free_port();
     let bin = assert_cmd::cargo::cargo_bin("phalanx");
     let robot = Command::new(&bin)
         .args([
@@ -165,7 +157,7 @@ fn the_servo_board_sees_only_pulses_inside_its_limits_and_ends_at_the_safe_pose(
         true,
         stop.clone(),
     );
-    let port = free_port();
+    let port = phalanx_testkit::free_port();
     let robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
         .args(["teleop", "robot", "--profile", "inmoov", "--seconds", "7"])
         .args(["--listen", &format!("tcp/127.0.0.1:{port}")])

@@ -262,30 +262,6 @@ mod tests {
     use approx::assert_relative_eq;
     use proptest::prelude::*;
 
-    /// Eq. (1) of the extra-fingers paper written out entry by entry.
-    fn eq1_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
-        let (st, ct) = theta.sin_cos();
-        let (sa, ca) = alpha.sin_cos();
-        Matrix4::new(
-            ct,
-            -st * ca,
-            st * sa,
-            a * ct,
-            st,
-            ct * ca,
-            -ct * sa,
-            a * st,
-            0.0,
-            sa,
-            ca,
-            d,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        )
-    }
-
     /// Craig's modified DH matrix, written out entry by entry.
     fn craig_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
         let (st, ct) = theta.sin_cos();
@@ -321,7 +297,7 @@ mod tests {
             let t = dh_transform(Convention::Standard, a, alpha, d, theta).unwrap();
             assert_relative_eq!(
                 t.to_homogeneous(),
-                eq1_matrix(a, alpha, d, theta),
+                phalanx_testkit::dh_eq1_matrix(a, alpha, d, theta),
                 epsilon = 1e-14
             );
         }
@@ -362,7 +338,7 @@ mod tests {
         let link = DhLink::revolute(0.075, 0.0, 0.0, 0.25).unwrap();
         assert_relative_eq!(
             link.transform(0.5).unwrap().to_homogeneous(),
-            eq1_matrix(0.075, 0.0, 0.0, 0.75),
+            phalanx_testkit::dh_eq1_matrix(0.075, 0.0, 0.0, 0.75),
             epsilon = 1e-14
         );
     }
@@ -394,7 +370,7 @@ mod tests {
             prop_assert!(relative_eq!(r.determinant(), 1.0, epsilon = 1e-12));
             prop_assert!(relative_eq!(m.fixed_view::<1, 4>(3, 0).into_owned(),
                 crate::na::RowVector4::new(0.0, 0.0, 0.0, 1.0)));
-            let reference = if modified { craig_matrix(a, alpha, d, theta) } else { eq1_matrix(a, alpha, d, theta) };
+            let reference = if modified { craig_matrix(a, alpha, d, theta) } else { phalanx_testkit::dh_eq1_matrix(a, alpha, d, theta) };
             prop_assert!(relative_eq!(m, reference, epsilon = 1e-12));
         }
     }

@@ -99,14 +99,6 @@ fn target(seq: u64) -> Vec<f64> {
         .collect()
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// The robot listening on `listen`, the operator connecting to `connect`
 /// (the same port, or a proxy's in front of it), both on 127.0.0.1.
 fn configs(listen: u16, connect: u16) -> (LinkConfig, LinkConfig) {
@@ -122,7 +114,7 @@ fn configs(listen: u16, connect: u16) -> (LinkConfig, LinkConfig) {
 }
 
 fn zenoh_run(epoch: Instant, count: usize) -> f64 {
-    let port = free_port();
+    let port = phalanx_testkit::free_port();
     let (robot_config, operator_config) = configs(port, port);
     let robot_session = open(&robot_config).unwrap();
     let (_robot_node, mut sub) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
@@ -168,7 +160,7 @@ fn zenoh_run(epoch: Instant, count: usize) -> f64 {
 /// for 2.5 s; the robot ticks its deadman every millisecond and logs each
 /// change of state.
 fn proxy_run(epoch: Instant) {
-    let robot_port = free_port();
+    let robot_port = phalanx_testkit::free_port();
     let control = proxy::Control::default();
     let proxy_port = proxy::proxy(robot_port, control.clone());
     let (robot_config, operator_config) = configs(robot_port, proxy_port);

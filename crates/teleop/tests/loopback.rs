@@ -9,14 +9,6 @@ use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
 use phalanx_teleop::{Deadman, DeadmanConfig, LinkState};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn wall_ns() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -25,7 +17,7 @@ fn wall_ns() -> i64 {
 
 #[test]
 fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
-    let port = free_port();
+    let port = phalanx_testkit::free_port();
     let robot_config = LinkConfig {
         listen: vec![format!("tcp/127.0.0.1:{port}")],
         ..LinkConfig::default()
@@ -138,7 +130,7 @@ use zenoh::Wait;
 fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
     use phalanx_teleop::link::{OperatorLink, RobotLink};
     use phalanx_teleop::msg::Level;
-    let port = free_port();
+    let port = phalanx_testkit::free_port();
     let robot_config = LinkConfig {
         listen: vec![format!("tcp/127.0.0.1:{port}")],
         ..LinkConfig::default()
@@ -284,7 +276,7 @@ fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
     let right = secret_file("right", "operator:correct horse battery\n");
     let wrong = secret_file("wrong", "operator:incorrect horse\n");
     let link = |secret: Option<&std::path::PathBuf>| {
-        let port = free_port();
+        let port = phalanx_testkit::free_port();
         let robot = LinkConfig {
             listen: vec![format!("tcp/127.0.0.1:{port}")],
             secret_file: Some(right.clone()),

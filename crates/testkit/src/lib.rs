@@ -1,4 +1,6 @@
-//! Hostile inputs for property tests, shared by every phalanx crate.
+//! Hostile inputs for property tests, shared by every phalanx crate, and
+//! the few helpers their tests and benchmarks share ([`free_port`],
+//! [`dh_eq1_matrix`]).
 //!
 //! A broken sensor or a hand-edited file sends NaN, infinities, values near
 //! `f64::MAX`, subnormals and zeros far more often than a uniform float
@@ -18,7 +20,45 @@
 //! assert!(drawn.iter().any(|x| x.is_finite() && x.abs() < 10.0));
 //! ```
 
+use nalgebra::Matrix4;
 use proptest::prelude::*;
+
+/// A TCP port on 127.0.0.1 that was free a moment ago, for a test's
+/// server (another process may take it before the test binds it again).
+///
+/// # Panics
+///
+/// When the system has no loopback port to give.
+#[allow(clippy::unwrap_used)]
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Eq. (1) of the extra-fingers paper (standard DH,
+/// `Rot_z(θ)·Trans_z(d)·Trans_x(a)·Rot_x(α)`) written out entry by entry:
+/// the plain floor that tests and benchmarks hold the chains to.
+///
+/// ```
+/// let m = phalanx_testkit::dh_eq1_matrix(0.1, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
+/// assert!((m[(1, 3)] - 0.1).abs() < 1e-15 && m[(0, 3)].abs() < 1e-15);
+/// ```
+// Inlined into the benchmarks' floors, as their own copy was.
+#[inline]
+#[rustfmt::skip]
+pub fn dh_eq1_matrix(a: f64, alpha: f64, d: f64, theta: f64) -> Matrix4<f64> {
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = alpha.sin_cos();
+    Matrix4::new(
+        ct, -st * ca, st * sa, a * ct,
+        st, ct * ca, -ct * sa, a * st,
+        0.0, sa, ca, d,
+        0.0, 0.0, 0.0, 1.0,
+    )
+}
 
 /// Values that break naive numeric code, each drawn on its own.
 pub const SPECIAL: [f64; 16] = [

@@ -20,14 +20,6 @@ pub(crate) struct Browser {
     session: String,
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 /// One HTTP/1.1 request to the driver on 127.0.0.1; the JSON answer.
 fn http(port: u16, method: &str, path: &str, body: Option<&Value>) -> std::io::Result<Value> {
     let mut stream = TcpStream::connect(("127.0.0.1", port))?;
@@ -62,7 +54,7 @@ fn http(port: u16, method: &str, path: &str, body: Option<&Value>) -> std::io::R
 impl Browser {
     /// Starts `chromedriver` and a headless Chromium of `width`×`height`.
     pub(crate) fn start(width: u32, height: u32) -> Self {
-        let port = free_port();
+        let port = phalanx_testkit::free_port();
         let driver = Command::new("chromedriver")
             .arg(format!("--port={port}"))
             .stdout(Stdio::null())
