@@ -31,8 +31,8 @@ fn main() -> Result<(), Error> {
 fn show(mapping: &HandMapping, commands: &[Command]) {
     for (o, c) in mapping.outputs().iter().zip(commands) {
         let pulse = c
-            .pulse_ms
-            .map_or(String::new(), |p| format!("  pulse {p:.3} ms"));
+            .pulse_us
+            .map_or(String::new(), |p| format!("  pulse {p:.0} µs"));
         let flags = match (c.fault, c.clamp) {
             (Some(f), _) => format!("  fault {f:?} (safe value)"),
             (None, Clamp::None) => String::new(),

@@ -57,8 +57,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for finger in Finger::ALL {
         if let Some(k) = glove.finger_output(finger) {
             let c = commands[k];
-            let pulse = c.pulse_ms.unwrap_or(f64::NAN);
-            println!("  {finger:<6} servo {:>6.1}° → {pulse:.3} ms", c.deg().0);
+            let pulse = c.pulse_us.unwrap_or(f64::NAN);
+            println!("  {finger:<6} servo {:>6.1}° → {pulse:.0} µs", c.deg().0);
         }
     }
 

@@ -37,8 +37,8 @@ fn each_finger_servo_gets_its_own_predicted_angle() {
         assert_eq!(hand.outputs()[k].name(), name);
         assert_eq!(commands[k].deg(), Deg(angle), "{name}");
         assert_eq!(
-            commands[k].pulse_ms,
-            Some(pwm.pulse_ms(Deg(angle))),
+            commands[k].pulse_us,
+            Some(1000.0 * pwm.pulse_ms(Deg(angle))),
             "{name}"
         );
     }
@@ -87,8 +87,8 @@ proptest! {
         for (finger, l) in limits.iter() {
             let c = commands[hand.finger_output(finger).unwrap()];
             prop_assert!(l.contains(c.deg()), "{finger}: {:?}", c.deg());
-            let p = c.pulse_ms.unwrap();
-            prop_assert!((0.5..=2.0).contains(&p));
+            let p = c.pulse_us.unwrap();
+            prop_assert!((500.0..=2000.0).contains(&p));
         }
     }
 }

@@ -348,7 +348,7 @@ impl Console {
             *v = c.value_in(o.unit());
         }
         for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
-            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
+            *p = self.commands[k].pulse_us.unwrap_or(f64::NAN);
         }
     }
 

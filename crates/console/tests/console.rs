@@ -96,7 +96,7 @@ fn before_any_frame_the_hand_is_at_its_safe_values() {
     let mapping = console.pipeline().mapping();
     for (c, o) in console.commands().iter().zip(mapping.outputs()) {
         assert_eq!(c.value_in(o.unit()), o.safe(), "{}", o.name());
-        assert!(c.pulse_ms.is_some());
+        assert!(c.pulse_us.is_some());
     }
     assert_eq!(console.glove(), GloveLink::Waiting);
     assert!(console.pulses_us().iter().all(|p| p.is_finite()));

@@ -13,8 +13,10 @@
 //!
 //! Units: every output has an angle unit, fixed by the [`Deg`] or [`Rad`]
 //! types it was built with, and every [`Command`] carries it, read back as
-//! [`Command::deg`] or [`Command::rad`]; servos receive degrees and
-//! pulses are in ms (`pulse_ms`). The InMoov and extra-finger servos are
+//! [`Command::deg`] or [`Command::rad`]; servos receive degrees, and
+//! pulses are in µs (`Command::pulse_us`, [`ServoSpec::pulse_us`], as
+//! servo boards take them) while a [`ServoPwm`] keeps the ms of Eq. (3.4)
+//! of the InMoov thesis that defines it. The InMoov and extra-finger servos are
 //! degrees, the TELESAR joints radians; readings keep their units (volts,
 //! ADC counts, or normalised 0..1).
 //!

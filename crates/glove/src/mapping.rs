@@ -112,15 +112,17 @@ impl ServoSpec {
         &self.pwm
     }
 
-    /// Pulse width, ms, for a command (always inside the pulse range).
+    /// Pulse width, µs, for a command (always inside the pulse range):
+    /// the unit of commands, pipelines and servo boards; the pulse law
+    /// itself is in the ms of Eq. (3.4) of the InMoov thesis.
     #[inline]
-    pub fn pulse_ms(&self, command: Deg) -> f64 {
+    pub fn pulse_us(&self, command: Deg) -> f64 {
         let a = if self.reversed {
             self.pwm.range().0 - command.0
         } else {
             command.0
         };
-        self.pwm.pulse_ms(Deg(a + self.trim.0))
+        1000.0 * self.pwm.pulse_ms(Deg(a + self.trim.0))
     }
 }
 
@@ -349,8 +351,8 @@ pub struct Command {
     /// bounds (within two spans of them) and the command is at the end
     /// of its range.
     pub saturated: bool,
-    /// The servo pulse, ms, when the output drives a servo.
-    pub pulse_ms: Option<f64>,
+    /// The servo pulse, µs, when the output drives a servo.
+    pub pulse_us: Option<f64>,
 }
 
 impl Command {
@@ -991,7 +993,7 @@ impl HandMapping {
             report.held += usize::from(command.held);
             if let Some(slot) = commands.get_mut(k) {
                 *slot = Command {
-                    pulse_ms: o.servo.map(|s| s.pulse_ms(command.deg())),
+                    pulse_us: o.servo.map(|s| s.pulse_us(command.deg())),
                     ..command
                 };
             }

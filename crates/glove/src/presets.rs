@@ -451,9 +451,9 @@ mod tests {
             assert_eq!(m.outputs()[k].name(), format!("{finger} servo"));
             assert_eq!(c[k].deg(), *f);
             assert_relative_eq!(
-                c[k].pulse_ms.unwrap(),
-                0.5 + 1.5 * f.0 / 180.0,
-                epsilon = 1e-12
+                c[k].pulse_us.unwrap(),
+                500.0 + 1500.0 * f.0 / 180.0,
+                epsilon = 1e-9
             );
         }
     }

@@ -24,8 +24,8 @@ fn one_bad_frame_holds_the_last_command_instead_of_a_twitch() {
     assert_eq!(c[0].deg().0, before);
     assert_eq!((c[0].held, c[0].fault), (true, Some(Fault::NonFinite)));
     // The held pulse is the held angle's.
-    let pulse = c[0].pulse_ms.unwrap();
-    assert!((pulse - (0.5 + 1.5 * before / 180.0)).abs() < 1e-12);
+    let pulse = c[0].pulse_us.unwrap();
+    assert!((pulse - (500.0 + 1500.0 * before / 180.0)).abs() < 1e-9);
     hand.apply(&[0.426, 0.5, 0.5, 0.5, 0.5], &mut c).unwrap();
     assert!((c[0].deg().0 - 67.15).abs() < 0.01);
     assert_eq!((c[0].held, c[0].fault), (false, None));

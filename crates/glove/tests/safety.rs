@@ -82,11 +82,11 @@ fn check(mapping: &HandMapping, frame: &[f64], commands: &[Command]) -> Result<(
             prop_assert_eq!(value, o.safe());
         }
         if let Some(s) = o.servo() {
-            let p = c.pulse_ms.unwrap();
+            let p = c.pulse_us.unwrap();
             let (min, max) = s.pwm().pulse_range_ms();
             prop_assert!(
-                p >= min && p <= max,
-                "{}: pulse {p} ms outside [{min}, {max}] at {value}",
+                p >= 1000.0 * min && p <= 1000.0 * max,
+                "{}: pulse {p} µs outside [{min}, {max}] ms at {value}",
                 o.name()
             );
         }
@@ -204,13 +204,13 @@ fn learned_mapper_runs_at_20_of_50_hz_and_holds() {
 fn offsets_and_servo_directions() {
     let pwm = phalanx_glove::presets::inmoov::servo_pwm();
     let spec = phalanx_glove::ServoSpec::new(pwm);
-    assert!((spec.pulse_ms(Deg(0.0)) - 0.5).abs() < 1e-12);
+    assert!((spec.pulse_us(Deg(0.0)) - 500.0).abs() < 1e-9);
     let spec = spec.reversed();
-    assert!((spec.pulse_ms(Deg(0.0)) - 2.0).abs() < 1e-12);
+    assert!((spec.pulse_us(Deg(0.0)) - 2000.0).abs() < 1e-9);
     // Mounted the other way: 45° is the straight servo's 135°.
-    assert!((spec.pulse_ms(Deg(45.0)) - pwm.pulse_ms(Deg(135.0))).abs() < 1e-12);
+    assert!((spec.pulse_us(Deg(45.0)) - 1000.0 * pwm.pulse_ms(Deg(135.0))).abs() < 1e-9);
     let spec = spec.with_trim(Deg(-18.0)).unwrap();
-    assert!((spec.pulse_ms(Deg(0.0)) - pwm.pulse_ms(Deg(162.0))).abs() < 1e-12);
+    assert!((spec.pulse_us(Deg(0.0)) - 1000.0 * pwm.pulse_ms(Deg(162.0))).abs() < 1e-9);
     assert!(spec.with_trim(Deg(f64::NAN)).is_err());
     // The offset block moves a network output of −30° into range.
     let mut mapping = presets::extra_fingers::mapping(regressor(), Deg(30.0)).unwrap();

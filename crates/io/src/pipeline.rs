@@ -104,7 +104,7 @@ impl LivePipeline {
     fn map_held(&mut self) -> Result<FrameReport> {
         let report = self.mapping.apply(&self.values, &mut self.commands)?;
         for (p, &k) in self.pulses_us.iter_mut().zip(&self.servos) {
-            *p = self.commands[k].pulse_ms.map_or(f64::NAN, |ms| ms * 1000.0);
+            *p = self.commands[k].pulse_us.unwrap_or(f64::NAN);
         }
         Ok(report)
     }
@@ -169,8 +169,8 @@ impl LivePipeline {
 fn servo_range(o: &phalanx_glove::OutputSpec) -> Option<((u16, u16), u16)> {
     let servo = o.servo()?;
     // Pulse laws are checked finite and positive; µs of a servo fit u16.
-    let us = |ms: f64| (ms * 1000.0).round().clamp(0.0, f64::from(u16::MAX)) as u16;
-    let pulse = |v: f64| us(servo.pulse_ms(Deg(o.unit().convert(v, AngleUnit::Deg))));
+    let us = |us: f64| us.round().clamp(0.0, f64::from(u16::MAX)) as u16;
+    let pulse = |v: f64| us(servo.pulse_us(Deg(o.unit().convert(v, AngleUnit::Deg))));
     let (lo, hi) = o.limits().electrical();
     let (a, b) = (pulse(lo), pulse(hi));
     let (lo, hi) = (a.min(b), a.max(b));

@@ -85,7 +85,7 @@ impl HandJoints {
         out.clear();
         for ((&v, &(lo, hi)), servo) in rad.iter().zip(&self.limits).zip(&self.servos) {
             let deg = AngleUnit::Rad.convert(v.clamp(lo, hi), AngleUnit::Deg);
-            out.push(servo.as_ref().map(|s| 1000.0 * s.pulse_ms(Deg(deg))));
+            out.push(servo.as_ref().map(|s| s.pulse_us(Deg(deg))));
         }
         Ok(())
     }
