@@ -37,7 +37,10 @@ const WARM_UP: usize = 500;
 fn deadman(epoch: Instant) -> Deadman {
     let config = phalanx_teleop::presets::telesar::deadman_config(
         vec![0.0; JOINTS],
-        vec![(-2.0, 2.0); JOINTS],
+        vec![
+            phalanx_math::Limits::same(phalanx_math::Rad(-2.0), phalanx_math::Rad(2.0)).unwrap();
+            JOINTS
+        ],
     );
     Deadman::new(config, &[0.0; JOINTS], epoch.elapsed().as_secs_f64()).unwrap()
 }
@@ -215,7 +218,10 @@ fn proxy_run(epoch: Instant) {
     let (changes, stats) = robot.join().unwrap();
     let config = phalanx_teleop::presets::telesar::deadman_config(
         vec![0.0; JOINTS],
-        vec![(-2.0, 2.0); JOINTS],
+        vec![
+            phalanx_math::Limits::same(phalanx_math::Rad(-2.0), phalanx_math::Rad(2.0)).unwrap();
+            JOINTS
+        ],
     );
     println!(
         "through the proxy, 100 ms late from {:.3} s to {:.3} s (deadman: timeout {} ms, \

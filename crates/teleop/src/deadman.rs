@@ -28,6 +28,7 @@
 //! sequence of events).
 
 use crate::error::{Error, Result};
+use phalanx_math::{Limits, Rad};
 
 /// Deadman settings. Times in seconds, angles in radians.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,8 +39,8 @@ pub struct DeadmanConfig {
     pub hold: f64,
     /// Where the hand goes when targets stop, one value per joint.
     pub safe_pose: Vec<f64>,
-    /// Per-joint limits, `(low, high)`.
-    pub limits: Vec<(f64, f64)>,
+    /// Per-joint limits: the commands stay inside their electrical range.
+    pub limits: Vec<Limits<Rad>>,
     /// Fastest following of targets while engaged, rad/s.
     pub track_rate: f64,
     /// Speed of the ramp to the safe pose and of re-engagement, rad/s.
@@ -48,6 +49,12 @@ pub struct DeadmanConfig {
     pub resume_after: u32,
     /// Largest extra delay of a target over the fastest seen, s.
     pub max_delay: f64,
+}
+
+/// A joint's electrical range, rad.
+fn span(limits: &Limits<Rad>) -> (f64, f64) {
+    let (lo, hi) = limits.electrical();
+    (lo.0, hi.0)
 }
 
 impl DeadmanConfig {
@@ -66,9 +73,9 @@ impl DeadmanConfig {
                 reason: "needs at least one joint",
             });
         }
-        for (k, (&(lo, hi), &safe)) in self.limits.iter().zip(&self.safe_pose).enumerate() {
-            check::ordered("limits", (lo, hi))?;
-            check::all_finite("limits", [lo, hi])?;
+        // `Limits` are finite and ordered by construction.
+        for (k, (limits, &safe)) in self.limits.iter().zip(&self.safe_pose).enumerate() {
+            let (lo, hi) = span(limits);
             if !(lo..=hi).contains(&safe) {
                 return Err(Error::InvalidParameter {
                     name: "safe_pose",
@@ -165,7 +172,10 @@ impl Deadman {
             .iter()
             .zip(&config.limits)
             .zip(&config.safe_pose)
-            .map(|((&v, &(lo, hi)), &safe)| if v.is_finite() { v.clamp(lo, hi) } else { safe })
+            .map(|((&v, limits), &safe)| {
+                let (lo, hi) = span(limits);
+                if v.is_finite() { v.clamp(lo, hi) } else { safe }
+            })
             .collect();
         Ok(Self {
             state: LinkState::Holding,
@@ -315,7 +325,8 @@ impl Deadman {
         };
         let step = rate * dt;
         let mut reached = true;
-        for ((c, &g), &(lo, hi)) in self.command.iter_mut().zip(goal).zip(&self.config.limits) {
+        for ((c, &g), limits) in self.command.iter_mut().zip(goal).zip(&self.config.limits) {
+            let (lo, hi) = span(limits);
             let g = g.clamp(lo, hi);
             let next = *c + (g - *c).clamp(-step, step);
             reached &= next == g;
@@ -342,12 +353,16 @@ mod tests {
     const ME: [u8; 16] = [1; 16];
     const OTHER: [u8; 16] = [2; 16];
 
+    fn rad(lo: f64, hi: f64) -> Limits<Rad> {
+        Limits::same(Rad(lo), Rad(hi)).unwrap()
+    }
+
     fn config() -> DeadmanConfig {
         DeadmanConfig {
             timeout: 0.05,
             hold: 0.1,
             safe_pose: vec![0.0, 0.5],
-            limits: vec![(-1.0, 1.0), (0.0, 1.5)],
+            limits: vec![rad(-1.0, 1.0), rad(0.0, 1.5)],
             track_rate: 5.0,
             ramp_rate: 1.0,
             resume_after: 5,
@@ -491,10 +506,6 @@ mod tests {
                 ..config()
             },
             DeadmanConfig {
-                limits: vec![(1.0, -1.0), (0.0, 1.5)],
-                ..config()
-            },
-            DeadmanConfig {
                 ramp_rate: f64::NAN,
                 ..config()
             },
@@ -582,7 +593,8 @@ mod tests {
                         let next = t + dt;
                         let cmd = d.tick(next).to_vec();
                         if next.is_finite() && next > last_t {
-                            for (k, (&v, &(lo, hi))) in cmd.iter().zip(&c.limits).enumerate() {
+                            for (k, (&v, limits)) in cmd.iter().zip(&c.limits).enumerate() {
+                                let (lo, hi) = span(limits);
                                 prop_assert!(v.is_finite() && (lo..=hi).contains(&v));
                                 let moved = (v - last[k]).abs();
                                 prop_assert!(moved <= c.track_rate * (next - last_t) + 1e-9);

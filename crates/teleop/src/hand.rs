@@ -6,13 +6,13 @@
 use crate::deadman::DeadmanConfig;
 use crate::error::Result;
 use phalanx_glove::{Command, HandMapping, ServoSpec};
-use phalanx_math::{AngleUnit, Deg};
+use phalanx_math::{AngleUnit, Deg, Limits, Rad};
 
 /// The joints of a [`HandMapping`], in radians.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HandJoints {
     names: Vec<String>,
-    limits: Vec<(f64, f64)>,
+    limits: Vec<Limits<Rad>>,
     safe: Vec<f64>,
     servos: Vec<Option<ServoSpec>>,
 }
@@ -20,6 +20,9 @@ pub struct HandJoints {
 impl HandJoints {
     /// The mapping's outputs as joints: names, electrical limits and safe
     /// values converted to radians, and their servos.
+    // A mapping's limits are finite and ordered; degrees to radians keeps
+    // them so.
+    #[allow(clippy::expect_used)]
     pub fn of(mapping: &HandMapping) -> Self {
         let rad = |unit: AngleUnit, v: f64| unit.convert(v, AngleUnit::Rad);
         let outputs = mapping.outputs();
@@ -29,7 +32,8 @@ impl HandJoints {
                 .iter()
                 .map(|o| {
                     let (lo, hi) = o.limits().electrical();
-                    (rad(o.unit(), lo), rad(o.unit(), hi))
+                    Limits::same(Rad(rad(o.unit(), lo)), Rad(rad(o.unit(), hi)))
+                        .expect("a mapping's limits are ordered and finite")
                 })
                 .collect(),
             safe: outputs.iter().map(|o| rad(o.unit(), o.safe())).collect(),
@@ -42,8 +46,8 @@ impl HandJoints {
         &self.names
     }
 
-    /// Electrical limits, rad.
-    pub fn limits(&self) -> &[(f64, f64)] {
+    /// Electrical limits.
+    pub fn limits(&self) -> &[Limits<Rad>] {
         &self.limits
     }
 
@@ -83,7 +87,8 @@ impl HandJoints {
         phalanx_math::check::same_len("command", self.names.len(), rad.len())?;
         phalanx_math::check::all_finite("command", rad.iter())?;
         out.clear();
-        for ((&v, &(lo, hi)), servo) in rad.iter().zip(&self.limits).zip(&self.servos) {
+        for ((&v, limits), servo) in rad.iter().zip(&self.limits).zip(&self.servos) {
+            let (Rad(lo), Rad(hi)) = limits.electrical();
             let deg = AngleUnit::Rad.convert(v.clamp(lo, hi), AngleUnit::Deg);
             out.push(servo.as_ref().map(|s| s.pulse_us(Deg(deg))));
         }
@@ -109,9 +114,10 @@ mod tests {
         let mapping = presets::inmoov::mapping();
         let joints = HandJoints::of(&mapping);
         assert_eq!(joints.names().len(), mapping.outputs().len());
-        for ((lo, hi), safe) in joints.limits().iter().zip(joints.safe_pose()) {
+        for (limits, &safe) in joints.limits().iter().zip(joints.safe_pose()) {
+            let (Rad(lo), Rad(hi)) = limits.electrical();
             assert!(lo <= safe && safe <= hi);
-            assert!(*hi <= std::f64::consts::PI);
+            assert!(hi <= std::f64::consts::PI);
         }
         // Safe pose → pulses inside each servo's range.
         let mut pulses = Vec::new();
@@ -125,7 +131,7 @@ mod tests {
         let far = vec![1e308; joints.names().len()];
         let mut at_limit = Vec::new();
         joints.pulses_us(&far, &mut at_limit).unwrap();
-        let highs: Vec<f64> = joints.limits().iter().map(|l| l.1).collect();
+        let highs: Vec<f64> = joints.limits().iter().map(|l| l.electrical().1.0).collect();
         let mut expected = Vec::new();
         joints.pulses_us(&highs, &mut expected).unwrap();
         assert_eq!(at_limit, expected);

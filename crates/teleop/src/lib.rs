@@ -22,9 +22,11 @@
 //! and when they stop the hand holds, then ramps to its safe pose.
 //!
 //! ```
+//! use phalanx_math::{Limits, Rad};
 //! use phalanx_teleop::{Deadman, LinkState, Verdict, presets::telesar::deadman_config};
 //!
-//! let config = deadman_config(vec![0.0, 0.0], vec![(-1.0, 1.0), (0.0, 1.5)]);
+//! let limits = vec![Limits::same(Rad(-1.0), Rad(1.0))?, Limits::same(Rad(0.0), Rad(1.5))?];
+//! let config = deadman_config(vec![0.0, 0.0], limits);
 //! let mut hand = Deadman::new(config, &[0.0, 0.0], 0.0)?;
 //! let operator = [7u8; 16];
 //! for k in 1..=1000u64 {
@@ -42,7 +44,7 @@
 //! }
 //! assert_eq!(hand.state(), LinkState::Ramping);
 //! assert_eq!(hand.command(), [0.0, 0.0]);
-//! # Ok::<(), phalanx_teleop::Error>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 #![deny(missing_docs)]

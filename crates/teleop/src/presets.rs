@@ -3,6 +3,7 @@
 /// TELESAR V.
 pub mod telesar {
     use crate::DeadmanConfig;
+    use phalanx_math::{Limits, Rad};
 
     /// The deadman of a link that sends a target every 1 ms, as the
     /// TELESAR V paper's PC does, for joints with `limits` (rad) and their
@@ -10,7 +11,7 @@ pub mod telesar {
     /// ramp at 1 rad/s, re-engage after 20 good targets, track at
     /// 6 rad/s; targets 20 ms later than the fastest are stale. The
     /// times and rates are ours; the paper gives only the 1 ms period.
-    pub fn deadman_config(safe_pose: Vec<f64>, limits: Vec<(f64, f64)>) -> DeadmanConfig {
+    pub fn deadman_config(safe_pose: Vec<f64>, limits: Vec<Limits<Rad>>) -> DeadmanConfig {
         DeadmanConfig {
             timeout: 0.05,
             hold: 0.2,

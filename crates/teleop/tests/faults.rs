@@ -108,7 +108,7 @@ fn late_cut_and_restored_links_leave_the_hand_safe() {
         hold: 0.1,
         resume_after: 5,
         ramp_rate: 2.0,
-        ..phalanx_teleop::presets::telesar::deadman_config(vec![0.0, 0.5], limits.clone())
+        ..phalanx_teleop::presets::telesar::deadman_config(vec![0.0, 0.5], in_rad(&limits))
     };
     let start = Instant::now();
     let deadman = Deadman::new(config.clone(), &[0.0, 0.5], 0.0).unwrap();
@@ -173,4 +173,13 @@ fn late_cut_and_restored_links_leave_the_hand_safe() {
     // hand re-engages without a jump.
     control.restore();
     assert!(rig.run(15.0, &target, engaged), "{:?}", rig.deadman.stats());
+}
+
+/// Joint limits, rad, as the deadman takes them.
+fn in_rad(limits: &[(f64, f64)]) -> Vec<phalanx_math::Limits<phalanx_math::Rad>> {
+    use phalanx_math::{Limits, Rad};
+    limits
+        .iter()
+        .map(|&(lo, hi)| Limits::same(Rad(lo), Rad(hi)).unwrap())
+        .collect()
 }

@@ -40,7 +40,7 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
     let config = DeadmanConfig {
         hold: 0.1,
         resume_after: 5,
-        ..phalanx_teleop::presets::telesar::deadman_config(vec![0.0, 0.5], limits.clone())
+        ..phalanx_teleop::presets::telesar::deadman_config(vec![0.0, 0.5], in_rad(&limits))
     };
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
@@ -148,7 +148,7 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
         ramp_rate: 2.0,
         ..phalanx_teleop::presets::telesar::deadman_config(
             vec![0.0, 0.5],
-            vec![(-1.0, 1.0), (0.0, 1.5)],
+            in_rad(&[(-1.0, 1.0), (0.0, 1.5)]),
         )
     };
     let deadman = Deadman::new(config, &[0.0, 0.5], clock()).unwrap();
@@ -324,4 +324,13 @@ fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
     for path in [right, wrong, open_to_all, no_colon, empty_password] {
         std::fs::remove_file(path).unwrap();
     }
+}
+
+/// Joint limits, rad, as the deadman takes them.
+fn in_rad(limits: &[(f64, f64)]) -> Vec<phalanx_math::Limits<phalanx_math::Rad>> {
+    use phalanx_math::{Limits, Rad};
+    limits
+        .iter()
+        .map(|&(lo, hi)| Limits::same(Rad(lo), Rad(hi)).unwrap())
+        .collect()
 }
