@@ -19,15 +19,8 @@ const RING: usize = 64;
 
 /// Deterministic pseudo-random numbers in [-1, 1).
 fn ring(seed: u64, n: usize) -> Vec<f64> {
-    let mut state = seed;
-    (0..n)
-        .map(|_| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        })
-        .collect()
+    let mut rng = phalanx::math::SplitMix64::new(seed);
+    (0..n).map(|_| rng.symmetric()).collect()
 }
 
 fn dh(c: &mut Criterion) {

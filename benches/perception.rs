@@ -47,14 +47,8 @@ const TRIALS: usize = 200;
 /// median errors of each of our methods (all pairs, as OpenCV uses).
 fn handeye_accuracy(dir: &std::path::Path) {
     use phalanx::perception::{HandEye, Method, Pairs, Setup};
-    let mut seed = 7u64;
-    let mut uniform = || {
-        seed = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = seed;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-    };
+    let mut rng = phalanx::math::SplitMix64::new(7);
+    let mut uniform = || rng.symmetric();
     let x = Isometry3::new(
         Vector3::new(0.03, -0.01, 0.06),
         Vector3::new(0.1, -0.05, 1.2),

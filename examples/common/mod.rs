@@ -136,20 +136,18 @@ pub(crate) fn plot(options: &Options, file: &str, chart: &Chart<'_>) {
     }
 }
 
-/// A small deterministic noise source (xorshift), for synthetic signals.
+/// Deterministic noise for synthetic signals, from the shared seeded
+/// generator.
 #[derive(Debug)]
-pub(crate) struct Noise(u64);
+pub(crate) struct Noise(phalanx::math::SplitMix64);
 
 impl Noise {
     pub(crate) fn new(seed: u64) -> Self {
-        Self(seed.max(1))
+        Self(phalanx::math::SplitMix64::new(seed))
     }
 
     /// Uniform in [−1, 1).
     pub(crate) fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        self.0.symmetric()
     }
 }

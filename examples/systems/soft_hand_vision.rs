@@ -8,25 +8,22 @@
 
 use crate::common::{Chart, Options, Series, plot};
 use phalanx::grasp::{GraspMode, plan_grasp};
+use phalanx::math::SplitMix64;
 use phalanx::na::{Isometry3, Point3, Vector3};
 use phalanx::perception::{
-    DepthCamera, DepthView, GlobalRegistration, HandEye, Obb, PointCloud, Ransac, Scene, Shape,
+    DepthCamera, DepthView, GlobalRegistration, HandEye, Obb, PointCloud, Ransac, Scene, Solid,
     TableTopMerge, TableTopPipeline,
 };
 use std::time::Instant;
 
 type Error = Box<dyn std::error::Error>;
 
-/// Uniform in −1..1 from a seeded generator (SplitMix64).
-struct Draws(u64);
+/// Uniform draws in −1..1 from the shared seeded generator.
+struct Draws(SplitMix64);
 
 impl Draws {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        self.0.symmetric()
     }
 
     fn vector(&mut self, scale: f64) -> Vector3<f64> {
@@ -35,15 +32,15 @@ impl Draws {
 }
 
 /// The true box of a scene object (for the expected grasp).
-fn true_box(shape: &Shape, pose: &Isometry3<f64>) -> Obb {
+fn true_box(shape: &Solid, pose: &Isometry3<f64>) -> Obb {
     let (size, centre) = match *shape {
-        Shape::Box { size } => (size, Point3::origin()),
-        Shape::Sphere { radius } => (Vector3::repeat(2.0 * radius), Point3::origin()),
-        Shape::Cylinder { radius, height } => (
+        Solid::Box { size } => (size, Point3::origin()),
+        Solid::Sphere { radius } => (Vector3::repeat(2.0 * radius), Point3::origin()),
+        Solid::Cylinder { radius, height } => (
             Vector3::new(2.0 * radius, 2.0 * radius, height),
             Point3::new(0.0, 0.0, height / 2.0),
         ),
-        Shape::Bottle {
+        Solid::Bottle {
             radius,
             height,
             neck_height,
@@ -68,7 +65,7 @@ pub(crate) fn run(options: &Options) -> Result<(), Error> {
     println!("## Soft hand vision (section IV-B/C of the soft-hand paper)\n");
     let started = Instant::now();
     let scene = Scene::table_top();
-    let mut draws = Draws(2026);
+    let mut draws = Draws(SplitMix64::new(2026));
 
     // 1. Hand–eye calibration of the in-hand camera (Eq. 21): twenty flange
     // poses over a board on the table, 0.1° and 0.5 mm of noise per board pose.

@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use assert_cmd::Command;
-use phalanx::glove::{BendModel, HandMapping, Source};
+use phalanx::glove::{BendModel, HandMapping, OutputSource};
 use phalanx::io::Recorder;
 use phalanx::learn::Regressor;
 use phalanx::math::Persist;
@@ -450,7 +450,7 @@ fn calibrate_sets_the_inmoov_bounds_to_the_recorded_range() {
     // Volts fall as a finger bends (Table 3.1): flat is the high reading.
     let m = HandMapping::load(&out_file).unwrap();
     for (c, o) in m.outputs().iter().enumerate() {
-        let Source::Channel {
+        let OutputSource::Channel {
             model: BendModel::Linear(l),
             ..
         } = o.source()

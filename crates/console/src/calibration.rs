@@ -8,7 +8,7 @@
 //! state machine, driven by the page's buttons.
 
 use crate::error::{Result, refused};
-use phalanx_glove::{ArcsinBend, BendModel, HandMapping, Source};
+use phalanx_glove::{ArcsinBend, BendModel, HandMapping, OutputSource};
 use phalanx_math::AngleUnit;
 use serde::Serialize;
 
@@ -118,7 +118,7 @@ pub fn apply_ranges(
     let mut ranges = Vec::new();
     let mut updates = Vec::new();
     for (k, o) in mapping.outputs().iter().enumerate() {
-        let Source::Channel {
+        let OutputSource::Channel {
             channel,
             model: BendModel::Linear(l),
         } = o.source()
@@ -226,7 +226,7 @@ pub fn ok_sign_fit(
             .get(k)
             .ok_or_else(|| refused(format!("no output {k}")))?;
         let name = o.name().to_string();
-        let Source::Channel {
+        let OutputSource::Channel {
             channel,
             model: BendModel::Arcsin(old),
         } = o.source()

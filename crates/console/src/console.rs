@@ -7,7 +7,7 @@ use crate::calibration::{CalibrationFlow, Step};
 use crate::error::{Error, Result, refused};
 use crate::message::Request;
 use crate::store::ProfileStore;
-use phalanx_glove::{Command, FrameReport, HandMapping, Source};
+use phalanx_glove::{Command, FrameReport, HandMapping, OutputSource};
 use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase};
 use phalanx_io::LivePipeline;
 use serde::{Deserialize, Serialize};
@@ -167,7 +167,12 @@ impl Console {
         let free = mapping
             .outputs()
             .iter()
-            .map(|o| !matches!(o.source(), Source::Coupled(_) | Source::Fixed(_)))
+            .map(|o| {
+                !matches!(
+                    o.source(),
+                    OutputSource::Coupled(_) | OutputSource::Fixed(_)
+                )
+            })
             .collect();
         let servos: Vec<usize> = (0..n)
             .filter(|&k| mapping.outputs()[k].servo().is_some())

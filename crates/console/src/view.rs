@@ -5,7 +5,7 @@
 use crate::calibration::FlowView;
 use crate::console::{Console, GloveLink, Mode};
 use crate::skeleton;
-use phalanx_glove::{BendModel, Command, Fault, HandMapping, Source};
+use phalanx_glove::{BendModel, Command, Fault, HandMapping, OutputSource};
 use phalanx_math::{AngleUnit, Clamp};
 use serde::Serialize;
 use std::sync::Arc;
@@ -68,7 +68,10 @@ impl Hello {
                     lo,
                     hi,
                     safe: o.safe(),
-                    free: !matches!(o.source(), Source::Coupled(_) | Source::Fixed(_)),
+                    free: !matches!(
+                        o.source(),
+                        OutputSource::Coupled(_) | OutputSource::Fixed(_)
+                    ),
                     finger: o.finger().map(|f| f.name()),
                     pulse_us: o.servo().and_then(|_| limits.next().copied()),
                 }
@@ -246,7 +249,7 @@ fn calibrated(mapping: &HandMapping, c: usize, v: f64) -> f64 {
         .outputs()
         .iter()
         .find_map(|o| match o.source() {
-            Source::Channel {
+            OutputSource::Channel {
                 channel,
                 model: BendModel::Linear(l),
             } if *channel == c => {

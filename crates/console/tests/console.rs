@@ -10,7 +10,7 @@ use phalanx_console::{
     Console, Error, GloveLink, Hello, MAX_MESSAGE_BYTES, Mode, ProfileStore, Request, Settings,
     Snapshot, Step,
 };
-use phalanx_glove::{ArcsinBend, BendModel, Command, Source, presets};
+use phalanx_glove::{ArcsinBend, BendModel, Command, OutputSource, presets};
 use phalanx_grasp::{GraspPredictor, KnnGrasp};
 use phalanx_io::wire::Delimited;
 use phalanx_io::{GloveFormat, LivePipeline};
@@ -294,7 +294,7 @@ fn the_telesar_flow_records_ranges_and_fits_the_ok_sign() {
         .iter()
         .position(|o| o.name() == "J7")
         .unwrap();
-    let Source::Channel { channel, .. } = mapping.outputs()[j7].source() else {
+    let OutputSource::Channel { channel, .. } = mapping.outputs()[j7].source() else {
         panic!("J7 reads a channel");
     };
     let channel = *channel;
@@ -354,7 +354,7 @@ fn the_telesar_flow_records_ranges_and_fits_the_ok_sign() {
         1.0 + channel as f64 / 100.0,
         epsilon = 1e-3
     );
-    let Source::Channel {
+    let OutputSource::Channel {
         model: BendModel::Arcsin(fit),
         ..
     } = mapping.outputs()[j7].source()
@@ -397,7 +397,7 @@ fn inmoov_ranges_become_the_linear_bounds_and_redo_starts_over() {
     let ranges = apply_ranges(&mut mapping, &r, &names).unwrap();
     assert_eq!(ranges[0].min, 0.35);
     assert_eq!(ranges[0].max, 0.60);
-    let Source::Channel {
+    let OutputSource::Channel {
         model: BendModel::Linear(l),
         ..
     } = mapping.outputs()[0].source()
@@ -834,7 +834,7 @@ fn ranges_of_a_rising_glove_keep_their_order_and_a_small_sweep_is_refused() {
     r.record(&[100.0; 5]);
     r.record(&[3900.0; 5]);
     apply_ranges(&mut lucid, &r, &names).unwrap();
-    let Source::Channel {
+    let OutputSource::Channel {
         model: BendModel::Linear(l),
         ..
     } = lucid.outputs()[0].source()

@@ -66,7 +66,7 @@ pub use bend::{ArcsinBend, InputPolicy, LinearBend};
 pub use error::{Error, Result};
 pub use mapping::{
     BendModel, Command, DEFAULT_FAULT_HOLD_FRAMES, Fault, FrameReport, HandMapping, LearnedMapper,
-    MAX_FAULT_HOLD_FRAMES, OutputSpec, ServoSpec, Source,
+    MAX_FAULT_HOLD_FRAMES, OutputSource, OutputSpec, ServoSpec,
 };
 pub use servo::{ServoPwm, TendonFinger};
 pub use thumb_roll::ThumbRoll;

@@ -27,7 +27,7 @@ pub enum BendModel {
 /// output it feeds (see [`OutputSpec`]).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-pub enum Source {
+pub enum OutputSource {
     /// A frame channel (calibrated first, when the mapping has a
     /// calibration) through a bend model.
     Channel {
@@ -135,15 +135,15 @@ impl ServoSpec {
 /// methods, which check what they take.
 ///
 /// ```
-/// use phalanx_glove::{OutputSpec, Source};
+/// use phalanx_glove::{OutputSpec, OutputSource};
 /// use phalanx_math::{Deg, Limits, Rad};
 /// // A TELESAR joint: radians in, radians out.
-/// let j7 = OutputSpec::new("J7", Source::Fixed(0.0), Limits::same(Rad(0.0), Rad(1.95))?, Rad(0.0))?;
+/// let j7 = OutputSpec::new("J7", OutputSource::Fixed(0.0), Limits::same(Rad(0.0), Rad(1.95))?, Rad(0.0))?;
 /// // An offset given in degrees lands in the joint's radians.
 /// let j7 = j7.with_offset(Deg(10.0))?;
 /// assert!((j7.offset() - 10f64.to_radians()).abs() < 1e-15);
 /// // A safe value outside the limits is refused.
-/// assert!(OutputSpec::new("J1", Source::Fixed(0.0), Limits::same(Deg(0.0), Deg(90.0))?, Deg(-1.0)).is_err());
+/// assert!(OutputSpec::new("J1", OutputSource::Fixed(0.0), Limits::same(Deg(0.0), Deg(90.0))?, Deg(-1.0)).is_err());
 /// # Ok::<(), phalanx_glove::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -151,7 +151,7 @@ impl ServoSpec {
 #[cfg_attr(feature = "serde", serde(try_from = "OutputData"))]
 pub struct OutputSpec {
     name: String,
-    source: Source,
+    source: OutputSource,
     unit: AngleUnit,
     offset: f64,
     limits: Limits,
@@ -164,7 +164,7 @@ pub struct OutputSpec {
 #[derive(serde::Deserialize)]
 struct OutputData {
     name: String,
-    source: Source,
+    source: OutputSource,
     unit: AngleUnit,
     offset: f64,
     limits: Limits,
@@ -203,7 +203,7 @@ impl OutputSpec {
     /// finite.
     pub fn new<A: Angle>(
         name: impl Into<String>,
-        source: Source,
+        source: OutputSource,
         limits: Limits<A>,
         safe: A,
     ) -> Result<Self> {
@@ -262,7 +262,7 @@ impl OutputSpec {
             return bad("the safe value lies outside the electrical limits");
         }
         match &self.source {
-            Source::Fixed(v) if !v.is_finite() => bad("fixed value must be finite"),
+            OutputSource::Fixed(v) if !v.is_finite() => bad("fixed value must be finite"),
             _ => Ok(()),
         }
     }
@@ -273,7 +273,7 @@ impl OutputSpec {
     }
 
     /// Where the value comes from.
-    pub fn source(&self) -> &Source {
+    pub fn source(&self) -> &OutputSource {
         &self.source
     }
 
@@ -659,11 +659,12 @@ impl HandMapping {
                 return bad(o, "a second output for the same finger");
             }
             let master = match &o.source {
-                Source::Coupled(c) => match earlier.iter().position(|p| p.name == c.master()) {
+                OutputSource::Coupled(c) => match earlier.iter().position(|p| p.name == c.master())
+                {
                     Some(i) => Some(i),
                     None => return bad(o, "couples to an output that is not defined before it"),
                 },
-                Source::Learned { index } => {
+                OutputSource::Learned { index } => {
                     if learned
                         .as_ref()
                         .is_none_or(|l| *index >= l.regressor.outputs())
@@ -748,7 +749,7 @@ impl HandMapping {
     /// Output `k`'s bend model, to move its bounds at run time.
     pub fn model_mut(&mut self, k: usize) -> Option<&mut BendModel> {
         match &mut self.outputs.get_mut(k)?.source {
-            Source::Channel { model, .. } => Some(model),
+            OutputSource::Channel { model, .. } => Some(model),
             _ => None,
         }
     }
@@ -792,14 +793,14 @@ impl HandMapping {
         let learned = self.learned.as_ref();
         let value = |o: &OutputSpec| {
             let reading = match &o.source {
-                Source::Channel { channel, model } => {
+                OutputSource::Channel { channel, model } => {
                     Self::channel(calibration, frame, *channel).and_then(|r| Self::bend(model, r))
                 }
-                Source::Learned { index } => learned
+                OutputSource::Learned { index } => learned
                     .and_then(|l| l.output(*index))
                     .map(Reading::plain)
                     .ok_or(Fault::Rejected),
-                Source::ThumbRoll(r) => {
+                OutputSource::ThumbRoll(r) => {
                     let [o, k, m, s] = r.channels().map(|c| Self::channel(calibration, frame, c));
                     o.and_then(|o| {
                         let (k, m, s) = (k?, m?, s?);
@@ -809,7 +810,7 @@ impl HandMapping {
                         })
                     })
                 }
-                Source::Coupled(_) | Source::Fixed(_) => return None,
+                OutputSource::Coupled(_) | OutputSource::Fixed(_) => return None,
             };
             Some(reading.map(|r| Reading {
                 value: r.value + o.offset,
@@ -878,7 +879,7 @@ impl HandMapping {
         self.check_slots(commands)?;
         let value = |o: &OutputSpec| match (o.finger, &o.source) {
             (Some(f), _) => Some(Ok(Reading::plain(targets[f].value_in(o.unit)))),
-            (None, Source::Coupled(_) | Source::Fixed(_)) => None,
+            (None, OutputSource::Coupled(_) | OutputSource::Fixed(_)) => None,
             (None, _) => Some(Err(Fault::Missing)),
         };
         Ok(self.run(commands, value, None))
@@ -913,7 +914,7 @@ impl HandMapping {
             let target = targets.get(k).copied().unwrap_or(f64::NAN);
             k += 1;
             match o.source {
-                Source::Coupled(_) | Source::Fixed(_) => None,
+                OutputSource::Coupled(_) | OutputSource::Fixed(_) => None,
                 _ => Some(Ok(Reading::plain(target))),
             }
         };
@@ -950,11 +951,11 @@ impl HandMapping {
         let mut report = FrameReport::default();
         for (k, o) in self.outputs.iter().enumerate() {
             let raw = value(o).unwrap_or_else(|| match (&o.source, self.masters[k]) {
-                (Source::Coupled(c), Some(i)) => {
+                (OutputSource::Coupled(c), Some(i)) => {
                     let master = commands.get(i).map_or(f64::NAN, |m| m.value_in(o.unit));
                     Ok(Reading::plain(c.follow(master) + o.offset))
                 }
-                (Source::Fixed(v), _) => Ok(Reading::plain(*v + o.offset)),
+                (OutputSource::Fixed(v), _) => Ok(Reading::plain(*v + o.offset)),
                 _ => Err(Fault::Rejected),
             });
             let raw = match raw {

@@ -1,7 +1,7 @@
 //! Hand mappings for the three gloves of the papers, as values to change.
 
 use crate::bend::{ArcsinBend, LinearBend};
-use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSpec, ServoSpec, Source};
+use crate::mapping::{BendModel, HandMapping, LearnedMapper, OutputSource, OutputSpec, ServoSpec};
 use crate::servo::{ServoPwm, TendonFinger};
 use phalanx_math::{Deg, Hand, Limits, check};
 
@@ -30,7 +30,7 @@ pub mod inmoov {
                 let b = bounds[finger];
                 let model = LinearBend::new(b.flat_volts, b.bent_volts, finals[finger].0)
                     .expect("Table 3.3 bounds differ");
-                let source = Source::Channel {
+                let source = OutputSource::Channel {
                     channel,
                     model: BendModel::Linear(model),
                 };
@@ -174,7 +174,7 @@ pub mod extra_fingers {
             .enumerate()
             .map(|(k, name)| {
                 Ok(
-                    OutputSpec::new(*name, Source::Learned { index: k }, limits, Deg(0.0))?
+                    OutputSpec::new(*name, OutputSource::Learned { index: k }, limits, Deg(0.0))?
                         .with_offset(offset)?
                         .with_servo(ServoSpec::new(ServoPwm::arduino_default())),
                 )
@@ -341,18 +341,18 @@ pub mod telesar {
                 let source = match input {
                     JointInput::Sensor(channel) => {
                         let model = ArcsinBend::new(0.0, bound / FRAC_PI_2).expect("finite limits");
-                        Source::Channel {
+                        OutputSource::Channel {
                             channel,
                             model: BendModel::Arcsin(model),
                         }
                     }
-                    JointInput::ThumbRoll => Source::ThumbRoll(
+                    JointInput::ThumbRoll => OutputSource::ThumbRoll(
                         ThumbRoll::new([OPPOSITION, 0, 1, 2], bound).expect("finite limits"),
                     ),
-                    JointInput::SameAs(master) => {
-                        Source::Coupled(Coupling::new(master, 1.0, 0.0).expect("finite ratio"))
-                    }
-                    JointInput::Held => Source::Fixed(0.0),
+                    JointInput::SameAs(master) => OutputSource::Coupled(
+                        Coupling::new(master, 1.0, 0.0).expect("finite ratio"),
+                    ),
+                    JointInput::Held => OutputSource::Fixed(0.0),
                 };
                 OutputSpec::new(name, source, l, Rad(0.0)).expect("0 is inside Table 1")
             })
@@ -368,7 +368,7 @@ pub mod telesar {
             outputs.push(
                 OutputSpec::new(
                     format!("{finger} distal"),
-                    Source::Coupled(coupling),
+                    OutputSource::Coupled(coupling),
                     range,
                     Rad(0.0),
                 )

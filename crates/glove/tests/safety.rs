@@ -118,7 +118,7 @@ proptest! {
             check(&mapping, &targets, &commands)?;
             for ((o, c), t) in mapping.outputs().iter().zip(&commands).zip(&targets) {
                 let (lo, hi) = o.limits().electrical();
-                let free = !matches!(o.source(), phalanx_glove::Source::Coupled(_) | phalanx_glove::Source::Fixed(_));
+                let free = !matches!(o.source(), phalanx_glove::OutputSource::Coupled(_) | phalanx_glove::OutputSource::Fixed(_));
                 if free && t.is_finite() && (lo..=hi).contains(t) {
                     prop_assert!((c.value_in(o.unit()) - t).abs() < 1e-12, "{}: {} for target {t}", o.name(), c.value_in(o.unit()));
                 }
@@ -145,7 +145,7 @@ fn bad_channels_give_the_safe_value_and_a_flag() {
         let direct = mapping.outputs().iter().zip(&commands).filter(|(o, _)| {
             !matches!(
                 o.source(),
-                phalanx_glove::Source::Fixed(_) | phalanx_glove::Source::Coupled(_)
+                phalanx_glove::OutputSource::Fixed(_) | phalanx_glove::OutputSource::Coupled(_)
             )
         });
         for (o, c) in direct {
@@ -251,10 +251,10 @@ fn json_round_trip_and_checked_loading() {
 
 #[test]
 fn outputs_and_mappings_keep_what_they_are_given() {
-    use phalanx_glove::{OutputSpec, ServoSpec, Source};
+    use phalanx_glove::{OutputSource, OutputSpec, ServoSpec};
     use phalanx_math::{Finger, Limits};
     let limits = Limits::same(Deg(0.0), Deg(90.0)).unwrap();
-    let o = OutputSpec::new("thumb", Source::Fixed(10.0), limits, Deg(5.0))
+    let o = OutputSpec::new("thumb", OutputSource::Fixed(10.0), limits, Deg(5.0))
         .unwrap()
         .with_servo(ServoSpec::new(phalanx_glove::presets::inmoov::servo_pwm()))
         .for_finger(Finger::Thumb);
@@ -265,14 +265,14 @@ fn outputs_and_mappings_keep_what_they_are_given() {
     );
     // A NaN offset or fixed value is refused, each on its own.
     assert!(o.clone().with_offset(Deg(f64::NAN)).is_err());
-    assert!(OutputSpec::new("x", Source::Fixed(f64::NAN), limits, Deg(0.0)).is_err());
+    assert!(OutputSpec::new("x", OutputSource::Fixed(f64::NAN), limits, Deg(0.0)).is_err());
     // Offsets move fixed and coupled values too, before the limits.
-    let held = OutputSpec::new("held", Source::Fixed(10.0), limits, Deg(0.0))
+    let held = OutputSpec::new("held", OutputSource::Fixed(10.0), limits, Deg(0.0))
         .unwrap()
         .with_offset(Deg(5.0))
         .unwrap();
     let follow = phalanx_math::Coupling::new("held", 2.0, 1.0).unwrap();
-    let follower = OutputSpec::new("follower", Source::Coupled(follow), limits, Deg(0.0))
+    let follower = OutputSpec::new("follower", OutputSource::Coupled(follow), limits, Deg(0.0))
         .unwrap()
         .with_offset(Deg(3.0))
         .unwrap();

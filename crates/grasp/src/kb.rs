@@ -42,7 +42,7 @@ fn servo_travel() -> Hand<Limits<Deg>> {
 /// Object shape.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Shape {
+pub enum ShapeClass {
     /// A cylinder (C1…C5 of the InMoov thesis).
     Cylinder,
     /// A sphere (S1).
@@ -54,7 +54,7 @@ pub enum Shape {
 /// How a grasp pattern was made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Source {
+pub enum PatternSource {
     /// Servo sliders in the GUI.
     Manual,
     /// The flex glove.
@@ -86,9 +86,9 @@ pub struct GraspRecord {
     /// Object label (C1-M, S1-G, G-apple…).
     pub label: String,
     /// Object shape.
-    pub shape: Shape,
+    pub shape: ShapeClass,
     /// Manual or glove.
-    pub source: Source,
+    pub source: PatternSource,
     /// The object's size and place.
     pub object: ObjectFeatures,
     /// The servo angle of each finger.
@@ -303,9 +303,9 @@ impl KnowledgeBase {
             };
             let feature = |c: usize| number(features[c], FEATURE_COLUMNS[c]);
             let shape = match field(features[1], "shape")? {
-                "cylinder" => Shape::Cylinder,
-                "sphere" => Shape::Sphere,
-                "other" => Shape::Other,
+                "cylinder" => ShapeClass::Cylinder,
+                "sphere" => ShapeClass::Sphere,
+                "other" => ShapeClass::Other,
                 f => {
                     return Err(bad(
                         "shape",
@@ -314,8 +314,8 @@ impl KnowledgeBase {
                 }
             };
             let source = match field(features[2], "source")? {
-                "manual" => Source::Manual,
-                "glove" => Source::Glove,
+                "manual" => PatternSource::Manual,
+                "glove" => PatternSource::Glove,
                 f => return Err(bad("source", format!("{f:?} is not manual or glove"))),
             };
             let mut pattern = Hand::splat(Deg(0.0));
@@ -355,13 +355,13 @@ impl KnowledgeBase {
         for r in &self.records {
             let text = |s: &str| s.to_string();
             let shape = match r.shape {
-                Shape::Cylinder => "cylinder",
-                Shape::Sphere => "sphere",
-                Shape::Other => "other",
+                ShapeClass::Cylinder => "cylinder",
+                ShapeClass::Sphere => "sphere",
+                ShapeClass::Other => "other",
             };
             let source = match r.source {
-                Source::Manual => "manual",
-                Source::Glove => "glove",
+                PatternSource::Manual => "manual",
+                PatternSource::Glove => "glove",
             };
             let o = &r.object;
             let fields = [text(&r.label), text(shape), text(source)]
@@ -514,7 +514,10 @@ mod tests {
         let kb = crate::presets::inmoov::knowledge_base();
         assert_eq!(kb.len(), 28);
         let apple = kb.records().iter().find(|r| r.label == "G-apple").unwrap();
-        assert_eq!((apple.shape, apple.source), (Shape::Other, Source::Glove));
+        assert_eq!(
+            (apple.shape, apple.source),
+            (ShapeClass::Other, PatternSource::Glove)
+        );
         assert_eq!(
             apple.pattern,
             Hand::from_order(CSV_ORDER, [109.0, 140.0, 91.0, 0.0, 43.0]).map(Deg)
@@ -525,7 +528,7 @@ mod tests {
         assert_eq!(
             kb.records()
                 .iter()
-                .filter(|r| r.source == Source::Glove)
+                .filter(|r| r.source == PatternSource::Glove)
                 .count(),
             13
         );

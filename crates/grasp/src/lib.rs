@@ -50,7 +50,7 @@ mod taxonomy;
 
 pub use bins::{GraspMode, SizeBins};
 pub use error::{Error, Result};
-pub use kb::{CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, Shape, Source};
+pub use kb::{CSV_ORDER, GraspRecord, KnowledgeBase, ObjectFeatures, PatternSource, ShapeClass};
 #[cfg(feature = "perception")]
 pub use plan::{GraspPlan, plan_grasp};
 pub use predict::{GraspPredictor, KnnGrasp, LooReport, NetworkGrasp, Prediction, leave_one_out};

@@ -3,7 +3,7 @@
 //! hand can be tried without hardware.
 
 use crate::{Error, Event, Frame, GloveFormat, GloveSource, Profile, Result, Stats};
-use phalanx_glove::{BendModel, HandMapping, Source};
+use phalanx_glove::{BendModel, HandMapping, OutputSource};
 use phalanx_math::check;
 use std::f64::consts::TAU;
 use std::time::{Duration, Instant};
@@ -63,7 +63,7 @@ impl SimulatedGlove {
                 }
             }
             for o in m.outputs() {
-                if let Source::Channel {
+                if let OutputSource::Channel {
                     channel,
                     model: BendModel::Linear(l),
                 } = o.source()

@@ -4,7 +4,7 @@
 
 #![allow(clippy::unwrap_used)]
 
-use phalanx_glove::{BendModel, Source};
+use phalanx_glove::{BendModel, OutputSource};
 use phalanx_io::profile::{BUILT_IN, Encoding, GloveSection};
 use phalanx_io::{Error, Profile};
 use proptest::prelude::*;
@@ -95,7 +95,7 @@ fn linear_bounds_replace_the_preset_ones() {
     let p = Profile::load("lucidgloves").unwrap();
     let m = p.mapping(None).unwrap();
     match &m.outputs()[1].source() {
-        Source::Channel {
+        OutputSource::Channel {
             model: BendModel::Linear(l),
             ..
         } => assert_eq!(l.bounds(), (0.0, 4095.0)),

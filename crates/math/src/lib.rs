@@ -79,6 +79,7 @@ mod metrics;
 mod numdiff;
 pub mod persist;
 mod poly;
+mod rng;
 mod scale;
 mod table;
 mod units;
@@ -99,6 +100,7 @@ pub use persist::Persist;
 #[cfg(feature = "serde")]
 pub use persist::{JsonFormat, Versioned};
 pub use poly::{MAX_DEGREE, MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial};
+pub use rng::SplitMix64;
 pub use scale::MinMaxScaler;
 pub use table::{OutOfRange, Table1d};
 pub use units::{Angle, AngleUnit, Deg, Quantity, Rad};

@@ -17,9 +17,9 @@ use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
 use crate::kdtree::KdTree;
 use crate::neighbours::Neighbours;
-use crate::plane::SplitMix;
 use crate::rigid::rigid_fit;
 use core::f64::consts::PI;
+use phalanx_math::SplitMix64;
 use phalanx_math::na::{Isometry3, Point3, Vector3};
 
 /// Bins per angle.
@@ -228,7 +228,7 @@ impl GlobalRegistration {
             });
         }
         let (s, t) = (source.points(), target.points());
-        let mut rng = SplitMix(self.seed);
+        let mut rng = SplitMix64::new(self.seed);
         let mut best: Option<(usize, Isometry3<f64>)> = None;
         let (mut iterations, mut needed) = (0, self.max_iterations);
         let d2 = self.inlier_distance * self.inlier_distance;

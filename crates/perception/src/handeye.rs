@@ -529,12 +529,8 @@ fn levenberg_marquardt(
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::plane::SplitMix;
     use approx::assert_relative_eq;
-
-    fn uniform(rng: &mut SplitMix) -> f64 {
-        (rng.next() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
+    use phalanx_math::SplitMix64;
 
     /// The soft-hand paper's set-up: a camera on the UR5's flange looking down at a board
     /// on the table; twenty flange poses around the board.
@@ -543,26 +539,26 @@ mod tests {
         noise: (f64, f64),
         seed: u64,
     ) -> (Vec<Isometry3<f64>>, Vec<Isometry3<f64>>, Isometry3<f64>) {
-        let mut rng = SplitMix(seed);
+        let mut rng = SplitMix64::new(seed);
         let board = Isometry3::translation(0.5, 0.1, 0.0);
         let mut gripper = Vec::new();
         let mut target = Vec::new();
         for _ in 0..20 {
             let g = Isometry3::new(
                 Vector3::new(
-                    0.5 + 0.1 * uniform(&mut rng),
-                    0.1 + 0.1 * uniform(&mut rng),
-                    0.4 + 0.05 * uniform(&mut rng),
+                    0.5 + 0.1 * rng.symmetric(),
+                    0.1 + 0.1 * rng.symmetric(),
+                    0.4 + 0.05 * rng.symmetric(),
                 ),
                 Vector3::new(
-                    std::f64::consts::PI + 0.3 * uniform(&mut rng),
-                    0.3 * uniform(&mut rng),
-                    0.5 * uniform(&mut rng),
+                    std::f64::consts::PI + 0.3 * rng.symmetric(),
+                    0.3 * rng.symmetric(),
+                    0.5 * rng.symmetric(),
                 ),
             );
             let jitter = Isometry3::new(
-                Vector3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)) * noise.1,
-                Vector3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)) * noise.0,
+                Vector3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * noise.1,
+                Vector3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * noise.0,
             );
             target.push(jitter * (g * x).inverse() * board);
             gripper.push(g);

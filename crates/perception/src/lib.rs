@@ -95,4 +95,4 @@ pub use neighbours::Neighbours;
 pub use pipeline::{TableTopObjects, TableTopPipeline};
 pub use plane::{Plane, PlaneFit, Ransac};
 pub use ply::PlyEncoding;
-pub use scene::{DepthCamera, MAX_PIXELS, Scene, SceneObject, Shape, View};
+pub use scene::{DepthCamera, MAX_PIXELS, Scene, SceneObject, Solid, View};

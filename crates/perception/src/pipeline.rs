@@ -156,7 +156,7 @@ impl TableTopPipeline {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::scene::{DepthCamera, Scene, Shape};
+    use crate::scene::{DepthCamera, Scene, Solid};
     use phalanx_math::na::{Isometry3, Vector3};
 
     #[test]
@@ -207,7 +207,7 @@ mod tests {
                 .filter(|b| b.contains(&centre, 0.01))
                 .collect();
             assert_eq!(holding.len(), 1, "{}", object.name);
-            if let Shape::Cylinder { radius, .. } = object.shape
+            if let Solid::Cylinder { radius, .. } = object.shape
                 && object.pose.rotation.angle() < 1e-9
             {
                 let e = holding[0].extents();

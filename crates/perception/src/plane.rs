@@ -2,6 +2,7 @@
 //! (section IV-B of the soft-hand paper).
 
 use crate::error::{Error, Result};
+use phalanx_math::SplitMix64;
 use phalanx_math::na::{Point3, Unit, Vector3};
 
 /// A plane `n · p + d = 0` with a unit normal.
@@ -75,25 +76,6 @@ impl Default for Ransac {
     }
 }
 
-/// SplitMix64: a small, seeded, reproducible generator.
-#[derive(Debug, Clone)]
-pub(crate) struct SplitMix(pub(crate) u64);
-
-impl SplitMix {
-    pub(crate) fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `0..n` (`n > 0`).
-    pub(crate) fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next()) * n as u128) >> 64) as usize
-    }
-}
-
 impl Ransac {
     /// The plane with the most points within `threshold`.
     ///
@@ -132,7 +114,7 @@ impl Ransac {
             });
         }
         phalanx_math::check::all_finite("points", points.iter().flat_map(|p| p.iter()))?;
-        let mut rng = SplitMix(self.seed);
+        let mut rng = SplitMix64::new(self.seed);
         let n = points.len();
         let (mut best, mut best_count, mut needed, mut tried) =
             (None, 0usize, self.max_iterations, 0);

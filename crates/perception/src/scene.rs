@@ -11,13 +11,13 @@
 
 use crate::cloud::PointCloud;
 use crate::error::{Error, Result};
-use crate::plane::SplitMix;
+use phalanx_math::SplitMix64;
 use phalanx_math::na::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// An object's shape in its own frame (`z` up, the base at `z = 0` for
 /// the upright ones; the box and the sphere are centred).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Shape {
+pub enum Solid {
     /// A box of these edge lengths, centred.
     Box {
         /// Edges along x, y, z, m.
@@ -53,8 +53,8 @@ pub enum Shape {
 pub struct SceneObject {
     /// Name, for reports.
     pub name: String,
-    /// Shape in the object frame.
-    pub shape: Shape,
+    /// Its solid, in the object frame.
+    pub shape: Solid,
     /// Pose of the object frame in the world.
     pub pose: Isometry3<f64>,
 }
@@ -158,10 +158,10 @@ pub struct View {
 
 /// Nearest positive ray parameter of a ray against a shape, in the
 /// shape's frame.
-fn hit(shape: &Shape, o: &Point3<f64>, d: &Vector3<f64>) -> Option<f64> {
+fn hit(shape: &Solid, o: &Point3<f64>, d: &Vector3<f64>) -> Option<f64> {
     match *shape {
-        Shape::Box { size } => hit_box(o, d, &(-size / 2.0), &(size / 2.0)),
-        Shape::Sphere { radius } => {
+        Solid::Box { size } => hit_box(o, d, &(-size / 2.0), &(size / 2.0)),
+        Solid::Sphere { radius } => {
             let b = o.coords.dot(d);
             let c = o.coords.norm_squared() - radius * radius;
             let disc = b * b - c;
@@ -171,8 +171,8 @@ fn hit(shape: &Shape, o: &Point3<f64>, d: &Vector3<f64>) -> Option<f64> {
             let s = disc.sqrt();
             [-b - s, -b + s].into_iter().find(|&t| t > 1e-9)
         }
-        Shape::Cylinder { radius, height } => hit_cylinder(o, d, radius, 0.0, height),
-        Shape::Bottle {
+        Solid::Cylinder { radius, height } => hit_cylinder(o, d, radius, 0.0, height),
+        Solid::Bottle {
             radius,
             height,
             neck_radius,
@@ -241,18 +241,6 @@ fn hit_cylinder(o: &Point3<f64>, d: &Vector3<f64>, r: f64, z0: f64, z1: f64) -> 
     best
 }
 
-/// A uniform draw in [0, 1).
-fn uniform(rng: &mut SplitMix) -> f64 {
-    (rng.next() >> 11) as f64 / (1u64 << 53) as f64
-}
-
-/// Standard normal draws (Box–Muller) from a seeded generator.
-fn gaussian(rng: &mut SplitMix) -> f64 {
-    let u = |rng: &mut SplitMix| ((rng.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
-    let (a, b) = (u(rng), u(rng));
-    (-2.0 * a.ln()).sqrt() * (2.0 * core::f64::consts::PI * b).cos()
-}
-
 impl Scene {
     /// A table of 1.2 × 0.8 m with the objects of Fig. 15(c) of the soft-hand paper as
     /// far as its text describes them, and a few more the hand cannot
@@ -278,7 +266,7 @@ impl Scene {
             objects: vec![
                 object(
                     "red chip",
-                    Shape::Cylinder {
+                    Solid::Cylinder {
                         radius: 0.0378,
                         height: 0.16,
                     },
@@ -286,19 +274,19 @@ impl Scene {
                 ),
                 object(
                     "jello box",
-                    Shape::Box {
+                    Solid::Box {
                         size: Vector3::new(0.09, 0.035, 0.075),
                     },
                     upright(0.0, -0.2, 0.4) * Isometry3::translation(0.0, 0.0, 0.0375),
                 ),
                 object(
                     "tennis ball",
-                    Shape::Sphere { radius: 0.033 },
+                    Solid::Sphere { radius: 0.033 },
                     Isometry3::translation(0.25, -0.15, 0.033),
                 ),
                 object(
                     "bottle",
-                    Shape::Bottle {
+                    Solid::Bottle {
                         radius: 0.03,
                         height: 0.16,
                         neck_radius: 0.013,
@@ -308,7 +296,7 @@ impl Scene {
                 ),
                 object(
                     "leaning can",
-                    Shape::Cylinder {
+                    Solid::Cylinder {
                         radius: 0.03,
                         height: 0.12,
                     },
@@ -316,14 +304,14 @@ impl Scene {
                 ),
                 object(
                     "small box",
-                    Shape::Box {
+                    Solid::Box {
                         size: Vector3::new(0.06, 0.05, 0.04),
                     },
                     upright(0.25, 0.15, -0.6) * Isometry3::translation(0.0, 0.0, 0.02),
                 ),
                 object(
                     "marker",
-                    Shape::Cylinder {
+                    Solid::Cylinder {
                         radius: 0.006,
                         height: 0.14,
                     },
@@ -331,7 +319,7 @@ impl Scene {
                 ),
                 object(
                     "drum",
-                    Shape::Cylinder {
+                    Solid::Cylinder {
                         radius: 0.06,
                         height: 0.1,
                     },
@@ -356,7 +344,7 @@ impl Scene {
         phalanx_math::check::non_negative("noise", camera.noise)?;
         phalanx_math::check::in_range("dropout", camera.dropout, (0.0, 1.0), "must lie in 0..1")?;
         phalanx_math::check::in_range("flying", camera.flying, (0.0, 1.0), "must lie in 0..1")?;
-        let mut rng = SplitMix(seed);
+        let mut rng = SplitMix64::new(seed);
         let origin = Point3::from(camera.pose.translation.vector);
         let inverse: Vec<Isometry3<f64>> = self.objects.iter().map(|o| o.pose.inverse()).collect();
         let (cx, cy) = (camera.width as f64 / 2.0, camera.height as f64 / 2.0);
@@ -388,13 +376,13 @@ impl Scene {
                     }
                 }
                 let Some((t, what)) = nearest else { continue };
-                let dropped = uniform(&mut rng) <= camera.dropout;
-                let noise = gaussian(&mut rng) * camera.noise * t * t;
+                let dropped = rng.uniform() <= camera.dropout;
+                let noise = rng.gaussian() * camera.noise * t * t;
                 // Drawn for every pixel of a camera with flying pixels, and
                 // never otherwise: views without them stay as they were.
-                let flies = camera.flying > 0.0 && uniform(&mut rng) < camera.flying;
+                let flies = camera.flying > 0.0 && rng.uniform() < camera.flying;
                 let wrong = if camera.flying > 0.0 {
-                    0.1 + uniform(&mut rng) * (camera.max_range - 0.1).max(0.0)
+                    0.1 + rng.uniform() * (camera.max_range - 0.1).max(0.0)
                 } else {
                     0.0
                 };
@@ -449,16 +437,16 @@ mod tests {
                     seen[*k] += 1;
                     let local = scene.objects[*k].pose.inverse() * w;
                     let on = match scene.objects[*k].shape {
-                        Shape::Sphere { radius } => (local.coords.norm() - radius).abs() < 1e-9,
-                        Shape::Box { size } => {
+                        Solid::Sphere { radius } => (local.coords.norm() - radius).abs() < 1e-9,
+                        Solid::Box { size } => {
                             (0..3).any(|a| (local[a].abs() - size[a] / 2.0).abs() < 1e-9)
                         }
-                        Shape::Cylinder { radius, height } => {
+                        Solid::Cylinder { radius, height } => {
                             (local.xy().coords.norm() - radius).abs() < 1e-9
                                 || local.z.abs() < 1e-9
                                 || (local.z - height).abs() < 1e-9
                         }
-                        Shape::Bottle { .. } => true,
+                        Solid::Bottle { .. } => true,
                     };
                     assert!(on, "{}: {local:?}", scene.objects[*k].name);
                 }

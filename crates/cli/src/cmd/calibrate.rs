@@ -8,7 +8,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use phalanx::console::calibration::{
     PoseRecorder, Range, RangeRecorder, apply_ranges, ok_sign_fit,
 };
-use phalanx::glove::{BendModel, HandMapping, Source};
+use phalanx::glove::{BendModel, HandMapping, OutputSource};
 use phalanx::io::Profile;
 use phalanx::io::profile::output_index;
 use phalanx::io::{Event, Frame, GloveSource};
@@ -281,7 +281,7 @@ fn ok_sign_angles(
             }
             let k = output_index(mapping, &name)?;
             match mapping.outputs()[k].source() {
-                Source::Channel {
+                OutputSource::Channel {
                     model: BendModel::Arcsin(_),
                     ..
                 } => Ok((k, deg)),

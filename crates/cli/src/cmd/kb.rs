@@ -6,7 +6,7 @@ use super::parse_list;
 use anyhow::{Context, Result, bail};
 use phalanx::grasp::{
     GraspPredictor, GraspRecord, KnnGrasp, KnowledgeBase, LooReport, NetworkGrasp, ObjectFeatures,
-    Prediction, Shape, Source, leave_one_out,
+    PatternSource, Prediction, ShapeClass, leave_one_out,
 };
 use phalanx::learn::LevenbergMarquardt;
 use phalanx::math::{Deg, Finger, Hand, Order, Persist};
@@ -177,9 +177,9 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         } => {
             let mut kb = load(path)?;
             let shape = match shape.as_str() {
-                "cylinder" => Shape::Cylinder,
-                "sphere" => Shape::Sphere,
-                "other" => Shape::Other,
+                "cylinder" => ShapeClass::Cylinder,
+                "sphere" => ShapeClass::Sphere,
+                "other" => ShapeClass::Other,
                 s => bail!("--shape {s:?}: cylinder, sphere or other"),
             };
             let p = parse_list("--pattern", pattern)?;
@@ -195,9 +195,9 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 label: label.clone(),
                 shape,
                 source: if *glove {
-                    Source::Glove
+                    PatternSource::Glove
                 } else {
-                    Source::Manual
+                    PatternSource::Manual
                 },
                 object: object.features(),
                 pattern,
