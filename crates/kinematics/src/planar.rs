@@ -61,7 +61,8 @@ impl From<CoupledPlanarFinger> for PlanarData {
     }
 }
 
-/// The outcome of [`CoupledPlanarFinger::solve`].
+/// The outcome of [`CoupledPlanarFinger::solve`]: [`IkReport`]'s fields
+/// with the joints as an array (`IkReport::from` converts).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanarIkReport {
     /// `Converged` when the tip reaches the target; `Unreachable` when the
@@ -191,6 +192,9 @@ impl CoupledPlanarFinger {
     /// [`Error::NonFinite`] for a NaN or infinite target,
     /// [`Error::InvalidParameter`] for one beyond
     /// [`crate::MAX_TARGET_DISTANCE`].
+    ///
+    /// A convenience for code that holds the finger's type: [`PlanarIk`]
+    /// runs the same closed form through [`IkSolver`].
     pub fn solve(&self, target: Vector2<f64>) -> Result<PlanarIkReport> {
         crate::ik::check_target(target.as_slice())?;
         let r = target.norm();
@@ -337,15 +341,22 @@ impl IkSolver for PlanarIk {
         _start: &[f64],
         _deadline: Deadline,
     ) -> Result<IkReport> {
-        let r = finger.solve(*target)?;
-        Ok(IkReport {
+        Ok(finger.solve(*target)?.into())
+    }
+}
+
+/// The closed form's outcome as the one IK report: one iteration, one
+/// attempt, no orientation.
+impl From<PlanarIkReport> for IkReport {
+    fn from(r: PlanarIkReport) -> Self {
+        IkReport {
             status: r.status,
             q: r.q.to_vec(),
             position_error: r.position_error,
             orientation_error: 0.0,
             iterations: 1,
             attempts: 1,
-        })
+        }
     }
 }
 

@@ -13,7 +13,7 @@
 
 use crate::chain::{Joint, SerialChain};
 use crate::error::{Error, Result};
-use crate::ik::IkStatus;
+use crate::ik::{IkReport, IkStatus};
 use crate::planar::CoupledPlanarFinger;
 use phalanx_math::check;
 use phalanx_math::na::{Isometry3, Vector2, Vector3};
@@ -54,7 +54,8 @@ impl From<SpreadFinger> for SpreadData {
     }
 }
 
-/// The outcome of [`SpreadFinger::solve`].
+/// The outcome of [`SpreadFinger::solve`]: [`IkReport`]'s fields with the
+/// joints as an array (`IkReport::from` converts).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpreadIkReport {
     /// `Converged` within 1 nm of the target, else `Unreachable` with the
@@ -64,6 +65,21 @@ pub struct SpreadIkReport {
     pub q: [f64; 3],
     /// Distance from the tip to the target, metres.
     pub position_error: f64,
+}
+
+/// The closed form's outcome as the one IK report: one iteration, one
+/// attempt, no orientation.
+impl From<SpreadIkReport> for IkReport {
+    fn from(r: SpreadIkReport) -> Self {
+        IkReport {
+            status: r.status,
+            q: r.q.to_vec(),
+            position_error: r.position_error,
+            orientation_error: 0.0,
+            iterations: 1,
+            attempts: 1,
+        }
+    }
 }
 
 impl SpreadFinger {
@@ -134,6 +150,9 @@ impl SpreadFinger {
     /// # Errors
     ///
     /// As [`CoupledPlanarFinger::solve`] for NaN, infinite or far targets.
+    ///
+    /// A convenience, exact and closed form; [`SpreadFinger::to_chain`]
+    /// gives the same finger to any [`crate::IkSolver`].
     pub fn solve(&self, target: Vector3<f64>) -> Result<SpreadIkReport> {
         crate::ik::check_target(target.as_slice())?;
         // The azimuth about y; a tip curled behind the base (x < 0) lies in
@@ -188,6 +207,23 @@ impl SpreadFinger {
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_report_converts_to_the_one_ik_report() {
+        let f = crate::presets::telesar::spread_finger(phalanx_math::Finger::Index);
+        let goal = f.fingertip([0.1, 0.3, 0.5]).unwrap();
+        let r = f.solve(goal).unwrap();
+        let one = IkReport::from(r);
+        assert_eq!(one.q, r.q.to_vec());
+        assert_eq!(
+            (one.status, one.position_error),
+            (r.status, r.position_error)
+        );
+        assert_eq!(
+            (one.orientation_error, one.iterations, one.attempts),
+            (0.0, 1, 1)
+        );
+    }
     use crate::presets::telesar;
     use approx::assert_relative_eq;
     use phalanx_math::Finger;

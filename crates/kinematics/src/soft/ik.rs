@@ -107,7 +107,9 @@ impl SoftIk {
     }
 }
 
-/// The outcome of an IK solve.
+/// The outcome of a soft-finger IK solve: [`IkReport`]'s fields with the
+/// joints as an array, and the motors and fingertip they give
+/// (`IkReport::from` converts).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SoftIkReport {
     /// How the solve ended.
@@ -378,14 +380,22 @@ impl IkSolver for SoftIk {
         check::all_finite("start", start)?;
         finger.check_ik_input(target)?;
         let r = finger.local_solve(target, finger.reduced(start), self, deadline)?;
-        Ok(IkReport {
+        Ok(r.into())
+    }
+}
+
+/// The soft finger's outcome as the one IK report (the motors and the
+/// fingertip left out): one attempt, no orientation.
+impl From<SoftIkReport> for IkReport {
+    fn from(r: SoftIkReport) -> Self {
+        IkReport {
             status: r.status,
             q: r.q.to_vec(),
             position_error: r.position_error,
             orientation_error: 0.0,
             iterations: r.iterations,
             attempts: 1,
-        })
+        }
     }
 }
 
