@@ -4,6 +4,7 @@
 
 use super::parse_list;
 use anyhow::{Context, Result, bail};
+use phalanx::grasp::presets::inmoov;
 use phalanx::grasp::{
     GraspPredictor, GraspRecord, KnnGrasp, KnowledgeBase, LooReport, NetworkGrasp, ObjectFeatures,
     PatternSource, Prediction, ShapeClass, leave_one_out,
@@ -112,15 +113,14 @@ impl Object {
 fn load(path: &std::path::Path) -> Result<KnowledgeBase> {
     // The error names the file already.
     let kb = KnowledgeBase::load(path)?;
-    Ok(kb.with_servo_limits(*phalanx::grasp::presets::inmoov::knowledge_base().servo_limits())?)
+    Ok(kb.with_servo_limits(*inmoov::knowledge_base().servo_limits())?)
 }
 
 impl Base {
     fn open(&self) -> Result<KnowledgeBase> {
-        self.kb.as_deref().map_or_else(
-            || Ok(phalanx::grasp::presets::inmoov::knowledge_base()),
-            load,
-        )
+        self.kb
+            .as_deref()
+            .map_or_else(|| Ok(inmoov::knowledge_base()), load)
     }
 
     fn predict(&self, kb: &KnowledgeBase, object: &ObjectFeatures) -> Result<Prediction> {
@@ -216,7 +216,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         }
         Action::Loo { base } => {
             let kb = base.open()?;
-            let tol = phalanx::grasp::presets::inmoov::tolerances();
+            let tol = inmoov::tolerances();
             let report = base.loo(&kb, &tol)?;
             if json {
                 let fingers: Vec<_> = Finger::ALL
@@ -253,7 +253,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             }
         }
         Action::Export { out } => {
-            phalanx::grasp::presets::inmoov::knowledge_base()
+            inmoov::knowledge_base()
                 .save(out)
                 .with_context(|| format!("writing {}", out.display()))?;
             println!(
@@ -269,7 +269,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
 /// (section 2.3.3 of the InMoov thesis); a base may describe another hand, so it is not
 /// an error.
 fn warn_outside_grasp_space(object: &ObjectFeatures) {
-    if let Err(e) = phalanx::grasp::presets::inmoov::grasp_space().admit(object) {
+    if let Err(e) = inmoov::grasp_space().admit(object) {
         eprintln!("warning: {e}, for the InMoov hand");
     }
 }
