@@ -779,6 +779,19 @@ impl HandMapping {
     /// inside its electrical limits whatever the frame holds; bad channels
     /// give the safe value and a [`Fault`].
     ///
+    /// ```
+    /// use phalanx_glove::{Command, presets::inmoov};
+    /// let mut hand = inmoov::mapping();
+    /// let mut commands = [Command::default(); 5];
+    /// // Flex voltages thumb to little: a flat hand, then a NaN thumb.
+    /// hand.apply(&[0.62, 0.62, 0.58, 0.62, 0.52], &mut commands)?;
+    /// assert!(commands.iter().all(|c| c.deg().0 == 0.0 && c.pulse_us == Some(500.0)));
+    /// let report = hand.apply(&[f64::NAN, 0.62, 0.58, 0.62, 0.52], &mut commands)?;
+    /// assert_eq!(report.faults, 1);
+    /// assert!(commands[0].held && commands[0].deg().0 == 0.0); // the last good value
+    /// # Ok::<(), phalanx_glove::Error>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] when `commands` does not have one slot per

@@ -229,6 +229,17 @@ impl KnowledgeBase {
     /// otherwise shift every value after it); [`Error::Csv`] for
     /// unreadable CSV or a column missing or named twice. Columns may
     /// come in any order; extra columns are ignored.
+    ///
+    /// ```
+    /// use phalanx_grasp::KnowledgeBase;
+    /// let csv = "label,shape,source,diameter_mm,height_mm,location_in,index_deg,middle_deg,ring_deg,pinky_deg,thumb_deg\n\
+    ///            C1-M,cylinder,manual,60,120,2,90,90,90,90,45\n";
+    /// let kb = KnowledgeBase::from_csv(csv)?;
+    /// assert_eq!(kb.records().len(), 1);
+    /// let bad = csv.replace(",60,", ",sixty,");
+    /// assert!(KnowledgeBase::from_csv(&bad).unwrap_err().to_string().contains("row 1"));
+    /// # Ok::<(), phalanx_grasp::Error>(())
+    /// ```
     pub fn from_csv(text: &str) -> Result<Self> {
         Self::from_reader(text.as_bytes())
     }

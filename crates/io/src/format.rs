@@ -254,6 +254,18 @@ impl GloveFormat {
     /// Decodes one line into `values`, one per channel (NaN for a value
     /// the line did not carry). Nothing is allocated.
     ///
+    /// ```
+    /// use phalanx_io::{GloveFormat, LineKind};
+    /// use phalanx_io::wire::AnalogMax;
+    ///
+    /// let glove = GloveFormat::opengloves(AnalogMax::ESP32, &["thumb", "index"])?;
+    /// let mut values = [0.0; 2];
+    /// assert_eq!(glove.decode(b"A4095B0\n", &mut values)?, LineKind::Frame);
+    /// assert_eq!(values, [4095.0, 0.0]); // counts, as the glove sent them
+    /// assert!(glove.decode(b"A40x95\n", &mut values).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// The [`WireError`] of a malformed line; `values` may then be

@@ -115,6 +115,26 @@ pub struct IcpReport {
 impl Icp {
     /// Aligns `source` onto `target` from `initial`.
     ///
+    /// ```
+    /// use phalanx_math::na::{Isometry3, Point3, Vector3};
+    /// use phalanx_perception::{Icp, IcpStatus, PointCloud};
+    ///
+    /// // A curved sheet, and the same sheet moved by 4 mm and 2°.
+    /// let sheet: Vec<Point3<f64>> = (0..900)
+    ///     .map(|i| {
+    ///         let (x, y) = (0.005 * (i % 30) as f64, 0.005 * (i / 30) as f64);
+    ///         Point3::new(x, y, 0.2 * x * x + 0.1 * y * y)
+    ///     })
+    ///     .collect();
+    /// let (target, _) = PointCloud::from_points(sheet);
+    /// let moved = Isometry3::new(Vector3::new(0.004, -0.002, 0.001), Vector3::z() * 2f64.to_radians());
+    /// let source = target.transform(&moved.inverse());
+    /// let r = Icp::default().register(&source, &target, &Isometry3::identity())?;
+    /// assert_eq!(r.status, IcpStatus::Converged);
+    /// assert!((r.pose.translation.vector - moved.translation.vector).norm() < 1e-4);
+    /// # Ok::<(), phalanx_perception::Error>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// [`Error::InvalidParameter`] for bad settings or a non-finite initial

@@ -410,6 +410,18 @@ impl SerialChain {
     /// Pose of the tool in the base frame's parent (metres), for joint
     /// values `q`.
     ///
+    /// ```
+    /// use phalanx_kinematics::presets::extra_fingers::robotic_finger;
+    /// let finger = robotic_finger();
+    /// let straight = finger.fk(&[0.0; 3])?;
+    /// let bent = finger.fk(&[0.3, 0.3, 0.3])?;
+    /// // Bending moves the tip but keeps its distance from the first joint
+    /// // below the straight finger's.
+    /// assert!(bent.translation.vector.norm() < straight.translation.vector.norm());
+    /// assert!(finger.fk(&[f64::NAN, 0.0, 0.0]).is_err());
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// [`Error::LengthMismatch`] for a `q` of the wrong length,
