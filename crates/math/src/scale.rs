@@ -71,6 +71,18 @@ impl TryFrom<ScalerData> for MinMaxScaler {
 impl MinMaxScaler {
     /// Fits each column of `data` (`samples × features`) onto `[-1, 1]`.
     ///
+    /// ```
+    /// use phalanx_math::MinMaxScaler;
+    /// use phalanx_math::na::DMatrix;
+    /// // Two flex channels in ADC counts, three samples.
+    /// let data = DMatrix::from_row_slice(3, 2, &[200.0, 10.0, 600.0, 30.0, 1000.0, 50.0]);
+    /// let s = MinMaxScaler::fit(&data)?;
+    /// let mut row = [600.0, 50.0];
+    /// s.apply(&mut row)?;
+    /// assert_eq!(row, [0.0, 1.0]);
+    /// # Ok::<(), phalanx_math::Error>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// See [`MinMaxScaler::fit_with_range`].

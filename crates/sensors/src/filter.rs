@@ -198,6 +198,17 @@ impl LowPass {
     /// Filters one sample. A non-finite sample leaves the state unchanged
     /// and returns the last output; `None` only until the first finite
     /// sample. Callers flag such samples with [`crate::FaultDetector`].
+    ///
+    /// ```
+    /// use phalanx_sensors::LowPass;
+    /// let mut f = LowPass::new(5.0, 50.0)?; // 5 Hz on a 50 Hz glove
+    /// assert_eq!(f.update(f64::NAN), None);
+    /// assert_eq!(f.update(1.0), Some(1.0)); // starts at the first sample
+    /// let step = f.update(2.0).unwrap();
+    /// assert!(step > 1.0 && step < 2.0);
+    /// assert_eq!(f.update(f64::INFINITY), Some(step)); // held
+    /// # Ok::<(), phalanx_sensors::Error>(())
+    /// ```
     #[inline]
     pub fn update(&mut self, x: f64) -> Option<f64> {
         self.blend(x, self.alpha)

@@ -115,6 +115,17 @@ impl PulseFrame {
 
     /// Decodes a frame line, as the board reads it.
     ///
+    /// ```
+    /// use phalanx_wire::servo::PulseFrame;
+    /// let frame = PulseFrame::new(7, &[1500, 900])?;
+    /// let mut line = [0u8; 64];
+    /// let n = frame.encode(&mut line)?;
+    /// assert_eq!(PulseFrame::decode(&line[..n])?, frame);
+    /// line[2] ^= 1; // one flipped bit: the checksum refuses it
+    /// assert!(PulseFrame::decode(&line[..n]).is_err());
+    /// # Ok::<(), phalanx_wire::WireError>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// A [`WireError`] at the byte at fault; [`NackReason::of`] says
