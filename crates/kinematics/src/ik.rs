@@ -11,6 +11,7 @@
 //! | [`crate::planar::PlanarIk`] | [`crate::planar::CoupledPlanarFinger`] | tip `[x, y]`, m | Eq. (2)-(3) of the TELESAR V paper |
 
 use crate::error::{Error, Result};
+use phalanx_math::Limits;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::time::{Duration, Instant};
@@ -140,9 +141,9 @@ impl IkReport {
 pub trait IkModel {
     /// Number of independent joint values.
     fn dof(&self) -> usize;
-    /// `(lower, upper)` of each joint value (infinite for unlimited
-    /// joints).
-    fn joint_limits(&self) -> Vec<(f64, f64)>;
+    /// The limits of each joint value; `None` for an unlimited joint (a
+    /// continuous revolute one), which a restart draws within ±π.
+    fn joint_limits(&self) -> Vec<Option<Limits>>;
 }
 
 /// An inverse-kinematics solver: all its settings inside, one call.
@@ -281,11 +282,12 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
                     out_of_time = true;
                     break;
                 }
-                for (qi, &(lo, hi)) in q.iter_mut().zip(&limits) {
-                    let (lo, hi) = (
-                        lo.max(-core::f64::consts::PI),
-                        hi.min(core::f64::consts::PI),
-                    );
+                for (qi, limits) in q.iter_mut().zip(&limits) {
+                    let pi = core::f64::consts::PI;
+                    let (lo, hi) = limits.map_or((-pi, pi), |l| {
+                        let (lo, hi) = l.electrical();
+                        (lo.max(-pi), hi.min(pi))
+                    });
                     *qi = if lo < hi {
                         rng.random_range(lo..hi)
                     } else {
@@ -344,7 +346,8 @@ mod tests {
         let r = solver.solve(model, target, start).unwrap();
         assert_eq!(r.status, IkStatus::Converged, "{r:?}");
         assert_eq!(r.q.len(), model.dof());
-        for (q, (lo, hi)) in r.q.iter().zip(model.joint_limits()) {
+        for (q, limits) in r.q.iter().zip(model.joint_limits()) {
+            let (lo, hi) = limits.map_or((f64::NEG_INFINITY, f64::INFINITY), |l| l.electrical());
             assert!(*q >= lo - 1e-12 && *q <= hi + 1e-12);
         }
         r

@@ -321,8 +321,11 @@ impl IkModel for CoupledPlanarFinger {
         2
     }
 
-    fn joint_limits(&self) -> Vec<(f64, f64)> {
-        vec![self.mcp_limits, self.pip_limits]
+    // The constructor checks both ranges finite and ordered.
+    fn joint_limits(&self) -> Vec<Option<Limits>> {
+        [self.mcp_limits, self.pip_limits]
+            .map(|(lo, hi)| Limits::same(lo, hi).ok())
+            .to_vec()
     }
 }
 

@@ -5,6 +5,7 @@
 use super::SerialChain;
 use crate::error::Result;
 use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus};
+use phalanx_math::Limits;
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 
 /// Largest change of one joint in one step, rad or m.
@@ -285,8 +286,8 @@ impl IkModel for SerialChain {
         SerialChain::dof(self)
     }
 
-    fn joint_limits(&self) -> Vec<(f64, f64)> {
-        self.variable_limits()
+    fn joint_limits(&self) -> Vec<Option<Limits>> {
+        self.variable_joint_limits()
     }
 }
 

@@ -361,9 +361,20 @@ impl SerialChain {
             .map(|(j, _)| j.name.as_str())
     }
 
+    /// The limits of the independent joints, in `q` order; `None` for an
+    /// unlimited one.
+    pub fn variable_joint_limits(&self) -> Vec<Option<Limits>> {
+        self.joints
+            .iter()
+            .zip(&self.sources)
+            .filter(|(_, s)| matches!(s, Source::Variable(_)))
+            .map(|(j, _)| j.limits)
+            .collect()
+    }
+
     /// Electrical limits of the independent joints, `(lower, upper)`;
     /// unlimited revolute joints give infinite bounds, unlimited prismatic
-    /// ones ±[`MAX_CHAIN_LENGTH`].
+    /// ones ±[`MAX_CHAIN_LENGTH`]: the box the chain solvers clamp to.
     pub fn variable_limits(&self) -> Vec<(f64, f64)> {
         self.joints
             .iter()

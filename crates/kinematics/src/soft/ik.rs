@@ -14,9 +14,9 @@
 use super::{FlexionJoints, SoftFinger};
 use crate::error::{Error, Result};
 use crate::ik::{DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus};
-use phalanx_math::check;
 use phalanx_math::damped_least_squares;
 use phalanx_math::na::{Matrix3x2, Vector2, Vector3};
+use phalanx_math::{Limits, check};
 
 /// Jacobian IK of the soft finger, Eq. (12)-(13) of the soft-hand paper: its settings,
 /// for [`SoftFinger::solve_ik`] (grid-seeded) and, as an [`IkSolver`],
@@ -340,18 +340,20 @@ impl IkModel for SoftFinger {
 
     /// Each flexion joint's share of the full bending, and ±the full
     /// abduction.
-    fn joint_limits(&self) -> Vec<(f64, f64)> {
+    fn joint_limits(&self) -> Vec<Option<Limits>> {
         let share = self.max_bending / self.flexion_joints.count() as f64;
         let first = match self.flexion_joints {
             FlexionJoints::Three => share,
             FlexionJoints::Two => 0.0,
         };
-        vec![
+        [
             (0.0, first),
             (0.0, share),
             (0.0, share),
             (-self.max_abduction, self.max_abduction),
         ]
+        .map(|(lo, hi)| Limits::same(lo, hi).ok())
+        .to_vec()
     }
 }
 
