@@ -123,6 +123,13 @@ impl PositionHold {
 
     /// Table 4 for one sample: middle-finger flex x3 (counts) and the two
     /// fingertip forces (N); returns whether the servos must hold.
+    ///
+    /// ```
+    /// let mut hold = phalanx_control::presets::extra_fingers::position_hold();
+    /// assert!(!hold.update(40.0, 2.0, 1.0)); // a light touch: free
+    /// assert!(hold.update(120.0, 2.0, 1.0)); // middle finger bent past 115
+    /// assert!(hold.update(40.0, f64::NAN, 1.0)); // a lost sensor holds too
+    /// ```
     pub fn update(&mut self, flex_x3: f64, force_rt: f64, force_rf: f64) -> bool {
         // A non-finite reading counts as reached: faults hold.
         let at = |v: f64, t: f64| !v.is_finite() || v >= t;

@@ -87,6 +87,15 @@ impl SlipDetector {
     /// (marker lost) is skipped: it neither reports a slip nor replaces the
     /// last good position. A jump too large for `f64` (both positions near
     /// ±f64::MAX) is no measurement either: it restarts the comparison.
+    ///
+    /// ```
+    /// let mut slip = phalanx_control::presets::soft_hand::slip_detector();
+    /// assert_eq!(slip.update(0.0100), None); // the first sample
+    /// assert_eq!(slip.update(0.0101), None); // 0.1 mm: under 0.18 mm
+    /// assert_eq!(slip.update(f64::NAN), None); // marker lost: skipped
+    /// let drop = slip.update(0.0105).unwrap(); // 0.4 mm since the last good one
+    /// assert!((drop - 0.4e-3).abs() < 1e-12);
+    /// ```
     pub fn update(&mut self, x: f64) -> Option<f64> {
         if !x.is_finite() {
             return None;

@@ -383,6 +383,15 @@ impl Profile {
     /// A built-in profile by name, or a file by path (`.json` is read as
     /// JSON, anything else as TOML).
     ///
+    /// ```
+    /// use phalanx_io::Profile;
+    /// let telesar = Profile::load("telesar")?;
+    /// assert_eq!(telesar.glove.channels.len(), 14); // the 5DT-14's sensors
+    /// let e = Profile::load("no-such-profile").unwrap_err().to_string();
+    /// assert!(e.contains("inmoov"), "{e}"); // names the built-in profiles
+    /// # Ok::<(), phalanx_io::Error>(())
+    /// ```
+    ///
     /// # Errors
     ///
     /// [`Error::Profile`] naming the profile around the reason: a file
