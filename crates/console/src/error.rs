@@ -44,6 +44,14 @@ pub enum Error {
     /// From saving or loading a file.
     #[error(transparent)]
     Math(#[from] phalanx_math::Error),
+    /// The server's sockets, runtime or files (feature `server`).
+    #[error("{context}: {error}")]
+    Server {
+        /// What was being done.
+        context: &'static str,
+        /// What the system said.
+        error: std::io::Error,
+    },
 }
 
 /// The console's result.

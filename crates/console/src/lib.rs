@@ -11,9 +11,12 @@
 //! | [`calibration`] | the min/max and OK-sign steps, and [`CalibrationFlow`] |
 //! | [`ProfileStore`] | calibrated mappings saved crash-safe in a folder |
 //! | [`PAGE`] | the page itself, plain HTML, canvas and JavaScript |
+//! | `server` (feature `server`) | [`PAGE`] and its WebSockets served by axum, with the pipeline on a thread of its own |
 //!
-//! No I/O but the profile folder: `phalanx serve` (the CLI's `console`
-//! feature) runs the glove, the servo board and the web server around it.
+//! No I/O but the profile folder, unless feature `server` is on: then
+//! [`server`] runs the glove, the servo board and a web server around it
+//! (`phalanx serve`, the CLI's `console` feature, is that module behind
+//! a command line).
 //!
 //! # Example
 //!
@@ -50,6 +53,8 @@ pub mod calibration;
 mod console;
 mod error;
 mod message;
+#[cfg(feature = "server")]
+pub mod server;
 pub mod skeleton;
 mod store;
 mod view;
