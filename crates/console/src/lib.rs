@@ -14,7 +14,7 @@
 //! | `server` (feature `server`) | [`PAGE`] and its WebSockets served by axum, with the pipeline on a thread of its own |
 //!
 //! No I/O but the profile folder, unless feature `server` is on: then
-//! [`server`] runs the glove, the servo board and a web server around it
+//! its `server` module runs the glove, the servo board and a web server around it
 //! (`phalanx serve`, the CLI's `console` feature, is that module behind
 //! a command line).
 //!

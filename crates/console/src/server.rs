@@ -5,7 +5,7 @@
 //! The pipeline never waits for a page: it copies its state into a watch
 //! channel at the screen's rate, a task turns the latest copy into JSON,
 //! and each page's task sends the newest text it has (a slow page skips
-//! frames; one that stops reading is dropped after [`SEND_TIMEOUT`]).
+//! frames; one that stops reading is dropped after 2 s).
 //! Requests reach the pipeline through a bounded queue, already parsed
 //! and checked. `phalanx serve` is this module behind a command line.
 
