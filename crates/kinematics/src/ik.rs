@@ -126,6 +126,19 @@ pub struct IkReport {
 }
 
 impl IkReport {
+    /// A closed form's outcome: one iteration, one attempt, no
+    /// orientation.
+    pub(crate) fn closed_form(status: IkStatus, q: &[f64], position_error: f64) -> Self {
+        Self {
+            status,
+            q: q.to_vec(),
+            position_error,
+            orientation_error: 0.0,
+            iterations: 1,
+            attempts: 1,
+        }
+    }
+
     /// The report if all of its numbers are finite: the last step of the
     /// chain solvers, so that an `Ok` never carries NaN or infinity
     /// whatever the model's numbers.

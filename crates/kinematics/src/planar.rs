@@ -352,14 +352,7 @@ impl IkSolver for PlanarIk {
 /// attempt, no orientation.
 impl From<PlanarIkReport> for IkReport {
     fn from(r: PlanarIkReport) -> Self {
-        IkReport {
-            status: r.status,
-            q: r.q.to_vec(),
-            position_error: r.position_error,
-            orientation_error: 0.0,
-            iterations: 1,
-            attempts: 1,
-        }
+        IkReport::closed_form(r.status, &r.q, r.position_error)
     }
 }
 
@@ -368,6 +361,14 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
+
+    #[test]
+    fn both_driven_joints_have_the_finger_limits() {
+        let f = crate::presets::telesar::finger();
+        let limits = f.joint_limits();
+        assert_eq!(limits[0].unwrap().electrical(), f.mcp_limits);
+        assert_eq!(limits[1].unwrap().electrical(), f.pip_limits);
+    }
 
     #[test]
     fn eq2_3_values() {

@@ -71,14 +71,7 @@ pub struct SpreadIkReport {
 /// attempt, no orientation.
 impl From<SpreadIkReport> for IkReport {
     fn from(r: SpreadIkReport) -> Self {
-        IkReport {
-            status: r.status,
-            q: r.q.to_vec(),
-            position_error: r.position_error,
-            orientation_error: 0.0,
-            iterations: 1,
-            attempts: 1,
-        }
+        IkReport::closed_form(r.status, &r.q, r.position_error)
     }
 }
 

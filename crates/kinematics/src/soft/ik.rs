@@ -408,6 +408,17 @@ mod tests {
     use proptest::prelude::*;
 
     #[test]
+    fn every_soft_joint_has_limits() {
+        for f in [soft_hand::finger(), soft_hand::thumb()] {
+            let limits = f.joint_limits();
+            assert_eq!(limits.len(), 4);
+            assert!(limits.iter().all(Option::is_some), "{limits:?}");
+            let (lo, hi) = limits[3].unwrap().electrical();
+            assert!(lo < 0.0 && hi > 0.0, "abduction spans both sides");
+        }
+    }
+
+    #[test]
     fn unreachable_target_reports_closest_point() {
         let f = soft_hand::finger();
         // Far beyond the straight finger's reach.
