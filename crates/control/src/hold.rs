@@ -2,6 +2,8 @@
 //! the extra-fingers paper: the servos freeze while the wearer bends the
 //! middle finger fully or either fingertip presses hard enough.
 
+#[cfg(feature = "serde")]
+use crate::error::Error;
 use crate::error::Result;
 use phalanx_math::{Clamp, Deg, Limits, check};
 
@@ -47,36 +49,21 @@ pub struct PositionHold {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct HoldData {
-    flex_threshold: f64,
-    force_threshold: f64,
-    #[serde(default)]
-    release: Option<(f64, f64)>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<HoldData> for PositionHold {
-    type Error = crate::Error;
-    fn try_from(d: HoldData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    PositionHold as HoldData {
+        flex_threshold: f64,
+        force_threshold: f64,
+        #[serde(default)]
+        release: Option<(f64, f64)>,
+    }
+    load(d) => {
         let hold = Self::new(d.flex_threshold, d.force_threshold)?;
         match d.release {
             Some((flex, force)) => hold.with_hysteresis(flex, force),
             None => Ok(hold),
         }
-    }
-}
-
-#[cfg(feature = "serde")]
-impl From<PositionHold> for HoldData {
-    fn from(h: PositionHold) -> Self {
-        Self {
-            flex_threshold: h.flex_threshold,
-            force_threshold: h.force_threshold,
-            release: h.release,
-        }
-    }
+    };
+    save;
 }
 
 impl PositionHold {

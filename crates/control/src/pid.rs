@@ -1,7 +1,9 @@
 //! PID with anti-windup, a filtered derivative and output limits; a rate
 //! limiter; and a two-rate loop.
 
-use crate::error::{Error, Result};
+#[cfg(feature = "serde")]
+use crate::error::Error;
+use crate::error::Result;
 use phalanx_math::check;
 use phalanx_sensors::RateDivider;
 
@@ -54,18 +56,11 @@ pub struct Pid {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct PidData {
-    gains: PidGains,
-}
-
-/// A loaded controller passes [`Pid::new`]'s checks.
-#[cfg(feature = "serde")]
-impl TryFrom<PidData> for Pid {
-    type Error = Error;
-    fn try_from(d: PidData) -> Result<Self> {
-        Self::new(d.gains)
+phalanx_math::checked_serde! {
+    Pid as PidData {
+        gains: PidGains,
     }
+    load(d) => Self::new(d.gains);
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -178,20 +173,13 @@ pub struct RateLimiter {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct LimiterData {
-    max_rate: f64,
-    value: f64,
-    range: (f64, f64),
-}
-
-/// A loaded limiter passes [`RateLimiter::new`]'s checks.
-#[cfg(feature = "serde")]
-impl TryFrom<LimiterData> for RateLimiter {
-    type Error = Error;
-    fn try_from(d: LimiterData) -> Result<Self> {
-        Self::new(d.max_rate, d.value, d.range)
+phalanx_math::checked_serde! {
+    RateLimiter as LimiterData {
+        max_rate: f64,
+        value: f64,
+        range: (f64, f64),
     }
+    load(d) => Self::new(d.max_rate, d.value, d.range);
 }
 
 impl RateLimiter {

@@ -3,7 +3,9 @@
 //! gravity; a slip is a move of more than `THRES` within one sampling
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
-use crate::error::{Error, Result};
+#[cfg(feature = "serde")]
+use crate::error::Error;
+use crate::error::Result;
 use crate::motors::{HandMotors, MotorGuard};
 use phalanx_math::check;
 use phalanx_math::{Finger, Limits, Rad};
@@ -38,29 +40,13 @@ pub struct SlipDetector {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct DetectorData {
-    threshold: f64,
-    interval: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<DetectorData> for SlipDetector {
-    type Error = Error;
-    fn try_from(d: DetectorData) -> Result<Self> {
-        Self::new(d.threshold, d.interval)
+phalanx_math::checked_serde! {
+    SlipDetector as DetectorData {
+        threshold: f64,
+        interval: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<SlipDetector> for DetectorData {
-    fn from(d: SlipDetector) -> Self {
-        Self {
-            threshold: d.threshold,
-            interval: d.interval,
-        }
-    }
+    load(d) => Self::new(d.threshold, d.interval);
+    save;
 }
 
 impl SlipDetector {
@@ -151,29 +137,13 @@ pub struct SlipCompensator {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CompensatorData {
-    detector: SlipDetector,
-    motors: HandMotors<SlipMotor>,
-}
-
-#[cfg(feature = "serde")]
-impl From<SlipCompensator> for CompensatorData {
-    fn from(c: SlipCompensator) -> Self {
-        Self {
-            detector: c.detector,
-            motors: c.motors,
-        }
+phalanx_math::checked_serde! {
+    SlipCompensator as CompensatorData {
+        detector: SlipDetector,
+        motors: HandMotors<SlipMotor>,
     }
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<CompensatorData> for SlipCompensator {
-    type Error = Error;
-    fn try_from(d: CompensatorData) -> Result<Self> {
-        Self::new(d.detector, d.motors)
-    }
+    load(d) => Self::new(d.detector, d.motors);
+    save;
 }
 
 impl SlipCompensator {

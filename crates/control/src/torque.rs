@@ -21,7 +21,7 @@
 //! [`crate::presets::telesar::finger_torque_limiters`] are ours, chosen in the paper's ratio
 //! (a first joint far stronger than the others) for a 100 mm finger.
 
-#[cfg(doc)]
+#[cfg(any(doc, feature = "serde"))]
 use crate::error::Error;
 use crate::error::Result;
 use phalanx_math::check;
@@ -41,29 +41,13 @@ pub struct TorqueLimiter {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LimiterData {
-    gain: f64,
-    limit: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<LimiterData> for TorqueLimiter {
-    type Error = crate::Error;
-    fn try_from(d: LimiterData) -> Result<Self> {
-        Self::new(d.gain, d.limit)
+phalanx_math::checked_serde! {
+    TorqueLimiter as LimiterData {
+        gain: f64,
+        limit: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<TorqueLimiter> for LimiterData {
-    fn from(l: TorqueLimiter) -> Self {
-        Self {
-            gain: l.gain,
-            limit: l.limit,
-        }
-    }
+    load(d) => Self::new(d.gain, d.limit);
+    save;
 }
 
 /// Largest gain (N·m/rad) and limit (N·m) [`TorqueLimiter::new`] takes:

@@ -32,19 +32,13 @@ pub struct LinearBend {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct LinearData {
-    flat: f64,
-    bent: f64,
-    final_deg: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<LinearData> for LinearBend {
-    type Error = Error;
-    fn try_from(d: LinearData) -> Result<Self> {
-        Self::new(d.flat, d.bent, d.final_deg)
+phalanx_math::checked_serde! {
+    LinearBend as LinearData {
+        flat: f64,
+        bent: f64,
+        final_deg: f64,
     }
+    load(d) => Self::new(d.flat, d.bent, d.final_deg);
 }
 
 impl LinearBend {
@@ -161,32 +155,15 @@ pub struct ArcsinBend {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ArcsinData {
-    a: f64,
-    b: f64,
-    #[serde(default)]
-    policy: InputPolicy,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<ArcsinData> for ArcsinBend {
-    type Error = Error;
-    fn try_from(d: ArcsinData) -> Result<Self> {
-        Ok(Self::new(d.a, d.b)?.with_policy(d.policy))
+phalanx_math::checked_serde! {
+    ArcsinBend as ArcsinData {
+        a: f64,
+        b: f64,
+        #[serde(default)]
+        policy: InputPolicy,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<ArcsinBend> for ArcsinData {
-    fn from(m: ArcsinBend) -> Self {
-        Self {
-            a: m.a,
-            b: m.b,
-            policy: m.policy,
-        }
-    }
+    load(d) => Ok(Self::new(d.a, d.b)?.with_policy(d.policy));
+    save;
 }
 
 impl ArcsinBend {

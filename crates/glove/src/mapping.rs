@@ -64,20 +64,16 @@ pub struct ServoSpec {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct ServoData {
-    pwm: ServoPwm,
-    reversed: bool,
-    trim: Deg,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<ServoData> for ServoSpec {
-    type Error = Error;
-    fn try_from(d: ServoData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    ServoSpec as ServoData {
+        pwm: ServoPwm,
+        reversed: bool,
+        trim: Deg,
+    }
+    load(d) => {
         let spec = Self::new(d.pwm).with_trim(d.trim)?;
         Ok(if d.reversed { spec.reversed() } else { spec })
-    }
+    };
 }
 
 impl ServoSpec {
@@ -161,22 +157,18 @@ pub struct OutputSpec {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct OutputData {
-    name: String,
-    source: OutputSource,
-    unit: AngleUnit,
-    offset: f64,
-    limits: Limits,
-    safe: f64,
-    servo: Option<ServoSpec>,
-    finger: Option<Finger>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<OutputData> for OutputSpec {
-    type Error = Error;
-    fn try_from(d: OutputData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    OutputSpec as OutputData {
+        name: String,
+        source: OutputSource,
+        unit: AngleUnit,
+        offset: f64,
+        limits: Limits,
+        safe: f64,
+        servo: Option<ServoSpec>,
+        finger: Option<Finger>,
+    }
+    load(d) => {
         let spec = Self {
             name: d.name,
             source: d.source,
@@ -189,7 +181,7 @@ impl TryFrom<OutputData> for OutputSpec {
         };
         spec.check()?;
         Ok(spec)
-    }
+    };
 }
 
 impl OutputSpec {
@@ -475,19 +467,13 @@ struct LearnedState {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct LearnedData {
-    regressor: Regressor,
-    channels: Vec<usize>,
-    rate: RateDivider,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<LearnedData> for LearnedMapper {
-    type Error = Error;
-    fn try_from(d: LearnedData) -> Result<Self> {
-        Self::new(d.regressor, d.channels, d.rate)
+phalanx_math::checked_serde! {
+    LearnedMapper as LearnedData {
+        regressor: Regressor,
+        channels: Vec<usize>,
+        rate: RateDivider,
     }
+    load(d) => Self::new(d.regressor, d.channels, d.rate);
 }
 
 impl PartialEq for LearnedMapper {
@@ -600,27 +586,21 @@ pub struct HandMapping {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct MappingData {
-    calibration: Option<GloveCalibration>,
-    learned: Option<LearnedMapper>,
-    outputs: Vec<OutputSpec>,
-    /// Files written before the hold existed hold the default.
-    #[serde(default = "default_fault_hold_frames")]
-    fault_hold_frames: u32,
-}
-
-#[cfg(feature = "serde")]
 fn default_fault_hold_frames() -> u32 {
     DEFAULT_FAULT_HOLD_FRAMES
 }
 
 #[cfg(feature = "serde")]
-impl TryFrom<MappingData> for HandMapping {
-    type Error = Error;
-    fn try_from(d: MappingData) -> Result<Self> {
-        Self::new(d.calibration, d.learned, d.outputs)?.with_fault_hold(d.fault_hold_frames)
+phalanx_math::checked_serde! {
+    HandMapping as MappingData {
+        calibration: Option<GloveCalibration>,
+        learned: Option<LearnedMapper>,
+        outputs: Vec<OutputSpec>,
+        /// Files written before the hold existed hold the default.
+        #[serde(default = "default_fault_hold_frames")]
+        fault_hold_frames: u32,
     }
+    load(d) => Self::new(d.calibration, d.learned, d.outputs)?.with_fault_hold(d.fault_hold_frames);
 }
 
 #[cfg(feature = "serde")]

@@ -34,20 +34,14 @@ pub struct ServoPwm {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct PwmData {
-    min_pulse_ms: f64,
-    max_pulse_ms: f64,
-    range_deg: f64,
-    frequency_hz: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<PwmData> for ServoPwm {
-    type Error = Error;
-    fn try_from(d: PwmData) -> Result<Self> {
-        Self::new(d.min_pulse_ms, d.max_pulse_ms, d.range_deg, d.frequency_hz)
+phalanx_math::checked_serde! {
+    ServoPwm as PwmData {
+        min_pulse_ms: f64,
+        max_pulse_ms: f64,
+        range_deg: f64,
+        frequency_hz: f64,
     }
+    load(d) => Self::new(d.min_pulse_ms, d.max_pulse_ms, d.range_deg, d.frequency_hz);
 }
 
 impl ServoPwm {
@@ -183,16 +177,11 @@ pub struct TendonFinger {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TendonData {
-    joints: Vec<Table1d>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<TendonData> for TendonFinger {
-    type Error = Error;
-    fn try_from(d: TendonData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    TendonFinger as TendonData {
+        joints: Vec<Table1d>,
+    }
+    load(d) => {
         let first = d
             .joints
             .first()
@@ -205,14 +194,8 @@ impl TryFrom<TendonData> for TendonFinger {
             ));
         }
         Self::new(&servo, &columns)
-    }
-}
-
-#[cfg(feature = "serde")]
-impl From<TendonFinger> for TendonData {
-    fn from(f: TendonFinger) -> Self {
-        Self { joints: f.joints }
-    }
+    };
+    save;
 }
 
 impl TendonFinger {

@@ -16,7 +16,9 @@
 //! (sensor 3, thumb–index spread, read inverted). Full roll is the
 //! tip-to-tip pinch: opposed, flexed, closed on the index.
 
-use crate::error::{Error, Result};
+#[cfg(feature = "serde")]
+use crate::error::Error;
+use crate::error::Result;
 use phalanx_math::check;
 
 /// The channels behind the roll and its full value. Built by
@@ -36,35 +38,16 @@ pub struct ThumbRoll {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RollData {
-    opposition: usize,
-    knuckle: usize,
-    middle: usize,
-    spread: usize,
-    max: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<RollData> for ThumbRoll {
-    type Error = Error;
-    fn try_from(d: RollData) -> Result<Self> {
-        Self::new([d.opposition, d.knuckle, d.middle, d.spread], d.max)
+phalanx_math::checked_serde! {
+    ThumbRoll as RollData {
+        opposition: usize,
+        knuckle: usize,
+        middle: usize,
+        spread: usize,
+        max: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<ThumbRoll> for RollData {
-    fn from(r: ThumbRoll) -> Self {
-        Self {
-            opposition: r.opposition,
-            knuckle: r.knuckle,
-            middle: r.middle,
-            spread: r.spread,
-            max: r.max,
-        }
-    }
+    load(d) => Self::new([d.opposition, d.knuckle, d.middle, d.spread], d.max);
+    save;
 }
 
 /// Largest full roll [`ThumbRoll::new`] takes, in the output's unit: a

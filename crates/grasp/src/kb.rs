@@ -153,17 +153,12 @@ pub struct KnowledgeBase {
     servo_limits: Hand<Limits<Deg>>,
 }
 
-#[derive(Deserialize)]
-struct KbData {
-    records: Vec<GraspRecord>,
-    servo_limits: Hand<Limits<Deg>>,
-}
-
-impl TryFrom<KbData> for KnowledgeBase {
-    type Error = Error;
-    fn try_from(d: KbData) -> Result<Self> {
-        Self::new(d.records)?.with_servo_limits(d.servo_limits)
+phalanx_math::checked_serde! {
+    KnowledgeBase as KbData {
+        records: Vec<GraspRecord>,
+        servo_limits: Hand<Limits<Deg>>,
     }
+    load(d) => Self::new(d.records)?.with_servo_limits(d.servo_limits);
 }
 
 impl Default for KnowledgeBase {

@@ -32,33 +32,15 @@ pub struct CoupledPlanarFinger {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlanarData {
-    lengths: [f64; 3],
-    coupling: f64,
-    mcp_limits: (f64, f64),
-    pip_limits: (f64, f64),
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<PlanarData> for CoupledPlanarFinger {
-    type Error = Error;
-    fn try_from(d: PlanarData) -> Result<Self> {
-        Self::new(d.lengths, d.coupling, d.mcp_limits, d.pip_limits)
+phalanx_math::checked_serde! {
+    CoupledPlanarFinger as PlanarData {
+        lengths: [f64; 3],
+        coupling: f64,
+        mcp_limits: (f64, f64),
+        pip_limits: (f64, f64),
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<CoupledPlanarFinger> for PlanarData {
-    fn from(f: CoupledPlanarFinger) -> Self {
-        Self {
-            lengths: f.lengths,
-            coupling: f.coupling,
-            mcp_limits: f.mcp_limits,
-            pip_limits: f.pip_limits,
-        }
-    }
+    load(d) => Self::new(d.lengths, d.coupling, d.mcp_limits, d.pip_limits);
+    save;
 }
 
 /// The outcome of [`CoupledPlanarFinger::solve`]: [`IkReport`]'s fields

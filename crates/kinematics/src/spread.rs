@@ -12,7 +12,9 @@
 //! the rest is [`CoupledPlanarFinger::solve`] in the turned plane.
 
 use crate::chain::{Joint, SerialChain};
-use crate::error::{Error, Result};
+#[cfg(feature = "serde")]
+use crate::error::Error;
+use crate::error::Result;
 use crate::ik::{IkReport, IkStatus};
 use crate::planar::CoupledPlanarFinger;
 use phalanx_math::check;
@@ -29,29 +31,13 @@ pub struct SpreadFinger {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SpreadData {
-    planar: CoupledPlanarFinger,
-    spread_limits: (f64, f64),
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<SpreadData> for SpreadFinger {
-    type Error = Error;
-    fn try_from(d: SpreadData) -> Result<Self> {
-        Self::new(d.planar, d.spread_limits)
+phalanx_math::checked_serde! {
+    SpreadFinger as SpreadData {
+        planar: CoupledPlanarFinger,
+        spread_limits: (f64, f64),
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<SpreadFinger> for SpreadData {
-    fn from(f: SpreadFinger) -> Self {
-        Self {
-            planar: f.planar,
-            spread_limits: f.spread_limits,
-        }
-    }
+    load(d) => Self::new(d.planar, d.spread_limits);
+    save;
 }
 
 /// The outcome of [`SpreadFinger::solve`]: [`IkReport`]'s fields with the

@@ -218,19 +218,13 @@ pub struct Mlp {
     layers: Vec<Layer>,
 }
 
-/// Unchecked layers as they come from a file.
+// Unchecked layers as they come from a file.
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct MlpData {
-    layers: Vec<Layer>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<MlpData> for Mlp {
-    type Error = Error;
-    fn try_from(data: MlpData) -> Result<Self> {
-        Self::from_layers(data.layers)
+phalanx_math::checked_serde! {
+    Mlp as MlpData {
+        layers: Vec<Layer>,
     }
+    load(data) => Self::from_layers(data.layers);
 }
 
 /// Scratch buffers for allocation-free inference ([`Mlp::scratch`]).

@@ -49,19 +49,13 @@ pub struct Scores {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct RegressorData {
-    input: MinMaxScaler,
-    output: MinMaxScaler,
-    net: Mlp,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<RegressorData> for Regressor {
-    type Error = Error;
-    fn try_from(d: RegressorData) -> Result<Self> {
-        Self::from_parts(d.input, d.net, d.output)
+phalanx_math::checked_serde! {
+    Regressor as RegressorData {
+        input: MinMaxScaler,
+        output: MinMaxScaler,
+        net: Mlp,
     }
+    load(d) => Self::from_parts(d.input, d.net, d.output);
 }
 
 /// Saved as versioned JSON through [`phalanx_math::Persist`]; floats are

@@ -79,37 +79,17 @@ pub struct DhLink {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct DhData {
-    convention: Convention,
-    joint: JointType,
-    a: f64,
-    alpha: f64,
-    d: f64,
-    theta: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<DhData> for DhLink {
-    type Error = Error;
-    fn try_from(d: DhData) -> Result<Self> {
-        Self::new(d.convention, d.joint, d.a, d.alpha, d.d, d.theta)
+crate::checked_serde! {
+    DhLink as DhData {
+        convention: Convention,
+        joint: JointType,
+        a: f64,
+        alpha: f64,
+        d: f64,
+        theta: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<DhLink> for DhData {
-    fn from(l: DhLink) -> Self {
-        Self {
-            convention: l.convention,
-            joint: l.joint,
-            a: l.a,
-            alpha: l.alpha,
-            d: l.d,
-            theta: l.theta,
-        }
-    }
+    load(d) => Self::new(d.convention, d.joint, d.a, d.alpha, d.d, d.theta);
+    save;
 }
 
 impl DhLink {

@@ -19,7 +19,7 @@
 //! | [`Deg`], [`Rad`], [`AngleUnit`] | angles whose unit is in the type, for actuator boundaries | |
 //! | [`Limits`], [`Clamp`], [`Coupling`] | mechanical and electrical limits, checked once; coupled (mimic) joints | Table 1 and section 3.1 of the TELESAR V paper |
 //! | [`check`] | the validation every crate uses, and [`error_enum!`], which declares their errors with its four variants | |
-//! | [`Persist`], [`JsonFormat`], [`Versioned`] | readers, writers, crash-safe `save`, one versioned JSON layout | |
+//! | [`Persist`], [`JsonFormat`], [`Versioned`], [`checked_serde!`] | readers, writers, crash-safe `save`, one versioned JSON layout; file forms that load only through a type's checks | |
 //!
 //! Units: DH lengths in metres, angles in radians; [`Deg`] and [`Rad`]
 //! where a value meets an actuator. Everything else is unit-agnostic and

@@ -188,19 +188,13 @@ pub struct Coupling {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct CouplingData {
-    master: String,
-    ratio: f64,
-    offset: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<CouplingData> for Coupling {
-    type Error = Error;
-    fn try_from(d: CouplingData) -> Result<Self> {
-        Self::new(d.master, d.ratio, d.offset)
+crate::checked_serde! {
+    Coupling as CouplingData {
+        master: String,
+        ratio: f64,
+        offset: f64,
     }
+    load(d) => Self::new(d.master, d.ratio, d.offset);
 }
 
 impl Coupling {

@@ -277,6 +277,76 @@ mod json {
     }
 }
 
+/// Declares the file form of a type that may only be built through its
+/// checks: a private struct `$data` holding the listed fields (unknown
+/// fields refused, so a misspelt key is an error rather than a default),
+/// and `TryFrom<$data>` that builds the type with `load`. With `save;`, the
+/// struct is also `Serialize` and `From<$ty>` copies the fields of the same
+/// names. The type names it in `#[serde(try_from = "…")]`, plus
+/// `into = "…"` with `save;`; the conversion fails with the caller's
+/// `Error`. Where serde is optional, put `#[cfg(feature = "serde")]` on the
+/// call.
+///
+/// ```
+/// # use phalanx_math::{check, Error};
+/// #[derive(Clone, serde::Serialize, serde::Deserialize)]
+/// #[serde(try_from = "GainData", into = "GainData")]
+/// struct Gain { k: f64 }
+///
+/// phalanx_math::checked_serde! {
+///     Gain as GainData { k: f64 }
+///     load(d) => Ok(Gain { k: check::positive("k", d.k)? });
+///     save;
+/// }
+///
+/// assert!(serde_json::from_str::<Gain>(r#"{"k": 2.0}"#).is_ok());
+/// assert!(serde_json::from_str::<Gain>(r#"{"k": -1.0}"#).is_err());
+/// assert!(serde_json::from_str::<Gain>(r#"{"k": 2.0, "kk": 1.0}"#).is_err());
+/// ```
+#[macro_export]
+macro_rules! checked_serde {
+    (@load $ty:ident, $data:ident, $d:ident, $load:expr) => {
+        impl TryFrom<$data> for $ty {
+            type Error = Error;
+            fn try_from($d: $data) -> ::core::result::Result<Self, Error> {
+                $load
+            }
+        }
+    };
+    (
+        $ty:ident as $data:ident {
+            $($(#[$fattr:meta])* $field:ident : $fty:ty),* $(,)?
+        }
+        load($d:ident) => $load:expr;
+        save;
+    ) => {
+        #[derive(serde::Serialize, serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct $data {
+            $($(#[$fattr])* $field: $fty),*
+        }
+        $crate::checked_serde!(@load $ty, $data, $d, $load);
+        impl From<$ty> for $data {
+            fn from(value: $ty) -> Self {
+                Self { $($field: value.$field),* }
+            }
+        }
+    };
+    (
+        $ty:ident as $data:ident {
+            $($(#[$fattr:meta])* $field:ident : $fty:ty),* $(,)?
+        }
+        load($d:ident) => $load:expr;
+    ) => {
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct $data {
+            $($(#[$fattr])* $field: $fty),*
+        }
+        $crate::checked_serde!(@load $ty, $data, $d, $load);
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

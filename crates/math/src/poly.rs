@@ -60,31 +60,14 @@ pub struct Polynomial {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PolyData {
-    coeffs: Vec<f64>,
-    center: f64,
-    scale: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<PolyData> for Polynomial {
-    type Error = Error;
-    fn try_from(d: PolyData) -> Result<Self> {
-        Self::normalised(d.coeffs, d.center, d.scale)
+crate::checked_serde! {
+    Polynomial as PolyData {
+        coeffs: Vec<f64>,
+        center: f64,
+        scale: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<Polynomial> for PolyData {
-    fn from(p: Polynomial) -> Self {
-        Self {
-            coeffs: p.coeffs,
-            center: p.center,
-            scale: p.scale,
-        }
-    }
+    load(d) => Self::normalised(d.coeffs, d.center, d.scale);
+    save;
 }
 
 /// The result of a least-squares polynomial fit.

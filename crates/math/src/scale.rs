@@ -52,20 +52,14 @@ pub struct MinMaxScaler {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct ScalerData {
-    x_min: Vec<f64>,
-    x_max: Vec<f64>,
-    y_min: f64,
-    y_max: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<ScalerData> for MinMaxScaler {
-    type Error = Error;
-    fn try_from(d: ScalerData) -> Result<Self> {
-        MinMaxScaler::from_ranges(d.x_min, d.x_max, d.y_min, d.y_max)
+crate::checked_serde! {
+    MinMaxScaler as ScalerData {
+        x_min: Vec<f64>,
+        x_max: Vec<f64>,
+        y_min: f64,
+        y_max: f64,
     }
+    load(d) => MinMaxScaler::from_ranges(d.x_min, d.x_max, d.y_min, d.y_max);
 }
 
 impl MinMaxScaler {

@@ -37,21 +37,15 @@ pub struct Table1d {
     out_of_range: OutOfRange,
 }
 
-/// Unchecked form of a table, which deserialisation validates.
+// Unchecked form of a table, which deserialisation validates.
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct TableData {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    out_of_range: OutOfRange,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<TableData> for Table1d {
-    type Error = Error;
-    fn try_from(data: TableData) -> Result<Self> {
-        Table1d::new(data.x, data.y, data.out_of_range)
+crate::checked_serde! {
+    Table1d as TableData {
+        x: Vec<f64>,
+        y: Vec<f64>,
+        out_of_range: OutOfRange,
     }
+    load(data) => Table1d::new(data.x, data.y, data.out_of_range);
 }
 
 impl Table1d {
@@ -285,6 +279,10 @@ mod tests {
         assert_eq!(back, table(OutOfRange::Extrapolate));
         let bad = r#"{"x":[0.0,0.0],"y":[1.0,2.0],"out_of_range":"Clamp"}"#;
         assert!(serde_json::from_str::<Table1d>(bad).is_err());
+        // A misspelt key is refused, not defaulted or dropped.
+        let typo = r#"{"x":[0.0,1.0],"y":[1.0,2.0],"out_of_range":"Clamp","ys":[]}"#;
+        let e = serde_json::from_str::<Table1d>(typo).unwrap_err();
+        assert!(e.to_string().contains("unknown field `ys`"), "{e}");
     }
 
     proptest! {

@@ -66,25 +66,21 @@ pub struct ChannelCalibration {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct ChannelData {
-    channel: String,
-    raw_min: f64,
-    raw_max: f64,
-    full_scale: f64,
-    direction: Direction,
-    out_of_range: OutOfRange,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<ChannelData> for ChannelCalibration {
-    type Error = Error;
-    fn try_from(d: ChannelData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    ChannelCalibration as ChannelData {
+        channel: String,
+        raw_min: f64,
+        raw_max: f64,
+        full_scale: f64,
+        direction: Direction,
+        out_of_range: OutOfRange,
+    }
+    load(d) => {
         Ok(
             ChannelCalibration::new(d.channel, d.raw_min, d.raw_max, d.full_scale, d.direction)?
                 .with_out_of_range(d.out_of_range),
         )
-    }
+    };
 }
 
 impl ChannelCalibration {

@@ -46,31 +46,14 @@ pub struct VoltageDivider {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct DividerData {
-    supply_volts: f64,
-    fixed_ohms: f64,
-    sensor_leg: SensorLeg,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<DividerData> for VoltageDivider {
-    type Error = Error;
-    fn try_from(d: DividerData) -> Result<Self> {
-        Self::new(d.supply_volts, d.fixed_ohms, d.sensor_leg)
+phalanx_math::checked_serde! {
+    VoltageDivider as DividerData {
+        supply_volts: f64,
+        fixed_ohms: f64,
+        sensor_leg: SensorLeg,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<VoltageDivider> for DividerData {
-    fn from(d: VoltageDivider) -> Self {
-        Self {
-            supply_volts: d.supply_volts,
-            fixed_ohms: d.fixed_ohms,
-            sensor_leg: d.sensor_leg,
-        }
-    }
+    load(d) => Self::new(d.supply_volts, d.fixed_ohms, d.sensor_leg);
+    save;
 }
 
 impl VoltageDivider {
@@ -178,29 +161,13 @@ pub struct Adc {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct AdcData {
-    bits: u32,
-    reference_volts: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<AdcData> for Adc {
-    type Error = Error;
-    fn try_from(d: AdcData) -> Result<Self> {
-        Self::new(d.bits, d.reference_volts)
+phalanx_math::checked_serde! {
+    Adc as AdcData {
+        bits: u32,
+        reference_volts: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<Adc> for AdcData {
-    fn from(a: Adc) -> Self {
-        Self {
-            bits: a.bits,
-            reference_volts: a.reference_volts,
-        }
-    }
+    load(d) => Self::new(d.bits, d.reference_volts);
+    save;
 }
 
 /// Whether a conversion hit an end of the ADC range.

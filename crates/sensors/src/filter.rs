@@ -93,34 +93,20 @@ pub struct LowPass {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LowPassData {
-    alpha: f64,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    time_constant_s: Option<f64>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<LowPassData> for LowPass {
-    type Error = Error;
-    fn try_from(d: LowPassData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    LowPass as LowPassData {
+        alpha: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        time_constant_s: Option<f64>,
+    }
+    load(d) => {
         let mut f = Self::from_alpha(d.alpha)?;
         if let Some(tau) = d.time_constant_s {
             f.time_constant_s = Some(check::positive("time_constant_s", tau)?);
         }
         Ok(f)
-    }
-}
-
-#[cfg(feature = "serde")]
-impl From<LowPass> for LowPassData {
-    fn from(f: LowPass) -> Self {
-        Self {
-            alpha: f.alpha,
-            time_constant_s: f.time_constant_s,
-        }
-    }
+    };
+    save;
 }
 
 impl LowPass {
@@ -295,33 +281,15 @@ pub struct OneEuro {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct OneEuroData {
-    sample_hz: f64,
-    min_cutoff_hz: f64,
-    beta: f64,
-    derivative_cutoff_hz: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<OneEuroData> for OneEuro {
-    type Error = Error;
-    fn try_from(d: OneEuroData) -> Result<Self> {
-        Self::new(d.sample_hz, d.min_cutoff_hz, d.beta, d.derivative_cutoff_hz)
+phalanx_math::checked_serde! {
+    OneEuro as OneEuroData {
+        sample_hz: f64,
+        min_cutoff_hz: f64,
+        beta: f64,
+        derivative_cutoff_hz: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<OneEuro> for OneEuroData {
-    fn from(f: OneEuro) -> Self {
-        Self {
-            sample_hz: f.sample_hz,
-            min_cutoff_hz: f.min_cutoff_hz,
-            beta: f.beta,
-            derivative_cutoff_hz: f.derivative_cutoff_hz,
-        }
-    }
+    load(d) => Self::new(d.sample_hz, d.min_cutoff_hz, d.beta, d.derivative_cutoff_hz);
+    save;
 }
 
 impl OneEuro {
@@ -445,29 +413,13 @@ pub struct RateDivider {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct DividerData {
-    input_hz: u32,
-    output_hz: u32,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<DividerData> for RateDivider {
-    type Error = Error;
-    fn try_from(d: DividerData) -> Result<Self> {
-        Self::new(d.input_hz, d.output_hz)
+phalanx_math::checked_serde! {
+    RateDivider as DividerData {
+        input_hz: u32,
+        output_hz: u32,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<RateDivider> for DividerData {
-    fn from(d: RateDivider) -> Self {
-        Self {
-            input_hz: d.input_hz,
-            output_hz: d.output_hz,
-        }
-    }
+    load(d) => Self::new(d.input_hz, d.output_hz);
+    save;
 }
 
 impl RateDivider {

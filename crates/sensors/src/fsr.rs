@@ -51,36 +51,20 @@ pub struct FsrCalibration {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FsrData {
-    newtons: Polynomial,
-    min_counts: f64,
-    max_counts: f64,
-    out_of_range: OutOfRange,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<FsrData> for FsrCalibration {
-    type Error = Error;
-    fn try_from(d: FsrData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    FsrCalibration as FsrData {
+        newtons: Polynomial,
+        min_counts: f64,
+        max_counts: f64,
+        out_of_range: OutOfRange,
+    }
+    load(d) => {
         Ok(
             Self::from_polynomial(d.newtons, (d.min_counts, d.max_counts))?
                 .with_out_of_range(d.out_of_range),
         )
-    }
-}
-
-#[cfg(feature = "serde")]
-impl From<FsrCalibration> for FsrData {
-    fn from(c: FsrCalibration) -> Self {
-        Self {
-            newtons: c.newtons,
-            min_counts: c.min_counts,
-            max_counts: c.max_counts,
-            out_of_range: c.out_of_range,
-        }
-    }
+    };
+    save;
 }
 
 impl FsrCalibration {

@@ -24,33 +24,15 @@ pub struct ChannelSpec {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SpecData {
-    name: String,
-    full_scale: f64,
-    direction: Direction,
-    min_range: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<SpecData> for ChannelSpec {
-    type Error = Error;
-    fn try_from(d: SpecData) -> Result<Self> {
-        Self::new(d.name, d.full_scale, d.direction, d.min_range)
+phalanx_math::checked_serde! {
+    ChannelSpec as SpecData {
+        name: String,
+        full_scale: f64,
+        direction: Direction,
+        min_range: f64,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<ChannelSpec> for SpecData {
-    fn from(c: ChannelSpec) -> Self {
-        Self {
-            name: c.name,
-            full_scale: c.full_scale,
-            direction: c.direction,
-            min_range: c.min_range,
-        }
-    }
+    load(d) => Self::new(d.name, d.full_scale, d.direction, d.min_range);
+    save;
 }
 
 impl ChannelSpec {
@@ -249,18 +231,12 @@ pub struct GloveCalibration {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct CalibrationData {
-    layout: GloveLayout,
-    channels: Vec<ChannelCalibration>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<CalibrationData> for GloveCalibration {
-    type Error = Error;
-    fn try_from(d: CalibrationData) -> Result<Self> {
-        Self::from_channels(d.layout, d.channels)
+phalanx_math::checked_serde! {
+    GloveCalibration as CalibrationData {
+        layout: GloveLayout,
+        channels: Vec<ChannelCalibration>,
     }
+    load(d) => Self::from_channels(d.layout, d.channels);
 }
 
 #[cfg(feature = "serde")]

@@ -79,30 +79,14 @@ pub struct SerialChain {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Serialize, serde::Deserialize)]
-struct ChainData {
-    joints: Vec<Joint>,
-    base: Isometry3<f64>,
-    tool: Isometry3<f64>,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<ChainData> for SerialChain {
-    type Error = Error;
-    fn try_from(d: ChainData) -> Result<Self> {
-        SerialChain::new(d.joints, d.base, d.tool)
+phalanx_math::checked_serde! {
+    SerialChain as ChainData {
+        joints: Vec<Joint>,
+        base: Isometry3<f64>,
+        tool: Isometry3<f64>,
     }
-}
-
-#[cfg(feature = "serde")]
-impl From<SerialChain> for ChainData {
-    fn from(c: SerialChain) -> Self {
-        Self {
-            joints: c.joints,
-            base: c.base,
-            tool: c.tool,
-        }
-    }
+    load(d) => SerialChain::new(d.joints, d.base, d.tool);
+    save;
 }
 
 /// How far from 1 the norm of a loaded unit quaternion or axis may be.

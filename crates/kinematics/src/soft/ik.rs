@@ -39,22 +39,18 @@ pub struct SoftIk {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct SoftIkData {
-    tolerance: f64,
-    max_iterations: usize,
-    initial_damping: f64,
-}
-
-#[cfg(feature = "serde")]
-impl TryFrom<SoftIkData> for SoftIk {
-    type Error = Error;
-    fn try_from(d: SoftIkData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    SoftIk as SoftIkData {
+        tolerance: f64,
+        max_iterations: usize,
+        initial_damping: f64,
+    }
+    load(d) => {
         Ok(Self::default()
             .with_tolerance(d.tolerance)?
             .with_initial_damping(d.initial_damping)?
             .with_max_iterations(d.max_iterations))
-    }
+    };
 }
 
 impl Default for SoftIk {

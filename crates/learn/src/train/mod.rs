@@ -89,26 +89,21 @@ pub struct StopRules {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct StopData {
-    epochs: usize,
-    goal: f64,
-    min_grad: f64,
-    max_fail: usize,
-    #[serde(default)]
-    time: Option<Duration>,
-    performance: Performance,
-    #[serde(default)]
-    min_delta: f64,
-    #[serde(default)]
-    min_step: f64,
-}
-
-/// Loaded rules pass the setters' checks.
-#[cfg(feature = "serde")]
-impl TryFrom<StopData> for StopRules {
-    type Error = Error;
-    fn try_from(d: StopData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    StopRules as StopData {
+        epochs: usize,
+        goal: f64,
+        min_grad: f64,
+        max_fail: usize,
+        #[serde(default)]
+        time: Option<Duration>,
+        performance: Performance,
+        #[serde(default)]
+        min_delta: f64,
+        #[serde(default)]
+        min_step: f64,
+    }
+    load(d) => {
         let rules = Self::default()
             .with_epochs(d.epochs)?
             .with_goal(d.goal)?
@@ -121,7 +116,7 @@ impl TryFrom<StopData> for StopRules {
             Some(t) => rules.with_time(t),
             None => rules,
         })
-    }
+    };
 }
 
 /// Largest epoch budget: a run keeps one [`EpochRecord`] per epoch, so a

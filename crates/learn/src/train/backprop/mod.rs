@@ -68,25 +68,20 @@ pub struct Backprop {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct BackpropData {
-    rate: f64,
-    momentum: f64,
-    update: Update,
-    stop: StopRules,
-}
-
-/// A loaded trainer passes the setters' checks.
-#[cfg(feature = "serde")]
-impl TryFrom<BackpropData> for Backprop {
-    type Error = Error;
-    fn try_from(d: BackpropData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    Backprop as BackpropData {
+        rate: f64,
+        momentum: f64,
+        update: Update,
+        stop: StopRules,
+    }
+    load(d) => {
         Ok(Self::default()
             .with_rate(d.rate)?
             .with_momentum(d.momentum)?
             .with_update(d.update)
             .with_stop_rules(d.stop))
-    }
+    };
 }
 
 impl Default for Backprop {

@@ -78,20 +78,15 @@ pub struct LevenbergMarquardt {
 }
 
 #[cfg(feature = "serde")]
-#[derive(serde::Deserialize)]
-struct LmData {
-    mu: f64,
-    mu_dec: f64,
-    mu_inc: f64,
-    mu_max: f64,
-    stop: StopRules,
-}
-
-/// A loaded trainer passes the setters' checks.
-#[cfg(feature = "serde")]
-impl TryFrom<LmData> for LevenbergMarquardt {
-    type Error = Error;
-    fn try_from(d: LmData) -> Result<Self> {
+phalanx_math::checked_serde! {
+    LevenbergMarquardt as LmData {
+        mu: f64,
+        mu_dec: f64,
+        mu_inc: f64,
+        mu_max: f64,
+        stop: StopRules,
+    }
+    load(d) => {
         let lm = Self {
             mu_max: check::positive("mu_max", d.mu_max)?,
             ..Self::default()
@@ -101,7 +96,7 @@ impl TryFrom<LmData> for LevenbergMarquardt {
             .with_mu_dec(d.mu_dec)?
             .with_mu_inc(d.mu_inc)?
             .with_stop_rules(d.stop))
-    }
+    };
 }
 
 impl Default for LevenbergMarquardt {
