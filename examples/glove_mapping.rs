@@ -116,12 +116,7 @@ fn telesar() -> Result<(), Error> {
 fn extra_fingers() -> Result<(), Error> {
     println!("## Extra robotic fingers: 2 flex → 2-5-6 network at 20 Hz → 6 servos\n");
     let data = presets::extra_fingers::flex_to_servo_set();
-    let mut net = Regressor::new(
-        &data,
-        &[5],
-        &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed: 3 },
-    )?;
+    let mut net = Regressor::fitnet(&data, 5, 3)?;
     let record = LevenbergMarquardt::default().with_goal(0.01)?.train(
         &mut net,
         &data,

@@ -4,16 +4,15 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use phalanx_fuzz::{number, split};
+use phalanx_fuzz::{case, number};
 use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
 use phalanx_learn::Dataset;
 use phalanx_math::Persist;
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&kind, rest)) = data.split_first() else {
+    let Some((kind, doc, xs)) = case(data) else {
         return;
     };
-    let (doc, xs) = split(rest);
     if kind % 2 == 0 {
         if let Ok(d) = Dataset::from_reader(doc, &["a", "b"], &["c"]) {
             let mut out = Vec::new();

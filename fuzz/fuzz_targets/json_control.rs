@@ -6,14 +6,13 @@ use libfuzzer_sys::fuzz_target;
 use phalanx_control::{
     FingerMotors, HandMotors, Pid, PositionHold, RateLimiter, SlipCompensator, SlipDetector,
 };
-use phalanx_fuzz::{load, number, split};
+use phalanx_fuzz::{case, load, number};
 use phalanx_math::{Finger, Hand, Rad};
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&kind, rest)) = data.split_first() else {
+    let Some((kind, doc, xs)) = case(data) else {
         return;
     };
-    let (doc, xs) = split(rest);
     let x = |i| number(&xs, i);
     match kind % 5 {
         0 => {

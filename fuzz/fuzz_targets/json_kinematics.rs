@@ -4,7 +4,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use phalanx_fuzz::{assert_finite, load, number, numbers, split};
+use phalanx_fuzz::{assert_finite, case, load, number, numbers};
 use phalanx_kinematics::planar::CoupledPlanarFinger;
 use phalanx_kinematics::{
     Deadline, DlsIk, IkSolver, IkTarget, Joint, SerialChain, SoftFinger, SoftIk, presets,
@@ -35,10 +35,9 @@ fn exercise(chain: &SerialChain, xs: &[f64]) {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&kind, rest)) = data.split_first() else {
+    let Some((kind, doc, xs)) = case(data) else {
         return;
     };
-    let (doc, xs) = split(rest);
     let x = |i| number(&xs, i);
     match kind % 6 {
         0 => {

@@ -4,10 +4,10 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use phalanx_fuzz::{assert_finite, load, number, numbers, split};
+use phalanx_fuzz::{assert_finite, case, load, number, numbers};
 use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
 use phalanx_learn::{
-    Activation, Backprop, Dataset, Init, LevenbergMarquardt, Mlp, Regressor, Split, Trainer,
+    Backprop, Dataset, LevenbergMarquardt, Mlp, Regressor, Split, Trainer,
 };
 use phalanx_math::{MinMaxScaler, Persist, Polynomial, Table1d};
 use std::time::Duration;
@@ -17,12 +17,7 @@ fn tiny() -> (Dataset, Regressor) {
         .map(|k| [k as f64, (k * k) as f64, (k as f64).sin()])
         .collect();
     let data = Dataset::from_rows(2, 1, &rows).unwrap();
-    let model = Regressor::new(
-        &data,
-        &[3],
-        &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed: 1 },
-    )
+    let model = Regressor::fitnet(&data, 3, 1)
     .unwrap();
     (data, model)
 }
@@ -37,10 +32,9 @@ fn train(trainer: impl Trainer) {
 }
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&kind, rest)) = data.split_first() else {
+    let Some((kind, doc, xs)) = case(data) else {
         return;
     };
-    let (doc, xs) = split(rest);
     let x = |i| number(&xs, i);
     match kind % 8 {
         0 => {

@@ -4,7 +4,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use phalanx_fuzz::{assert_finite, load, number, numbers, split};
+use phalanx_fuzz::{assert_finite, case, load, number, numbers};
 use phalanx_glove::{ArcsinBend, Command, HandMapping, LinearBend, ServoPwm, TendonFinger};
 use phalanx_math::{Deg, Persist};
 use phalanx_sensors::{
@@ -13,10 +13,9 @@ use phalanx_sensors::{
 };
 
 fuzz_target!(|data: &[u8]| {
-    let Some((&kind, rest)) = data.split_first() else {
+    let Some((kind, doc, xs)) = case(data) else {
         return;
     };
-    let (doc, xs) = split(rest);
     let x = |i| number(&xs, i);
     match kind % 13 {
         0 => {

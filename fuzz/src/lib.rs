@@ -6,6 +6,14 @@
 //! the loaded value is then asked to compute on, NaN and infinities
 //! included.
 
+/// A fuzz input's first byte (which case of a target to run), its
+/// document and its numbers; `None` for an empty input.
+pub fn case(data: &[u8]) -> Option<(u8, &[u8], Vec<f64>)> {
+    let (&kind, rest) = data.split_first()?;
+    let (doc, numbers) = split(rest);
+    Some((kind, doc, numbers))
+}
+
 /// The document and the numbers of a fuzz input.
 pub fn split(data: &[u8]) -> (&[u8], Vec<f64>) {
     let (doc, tail) = match data.iter().position(|&b| b == 0) {

@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used)]
 
 use phalanx_glove::{Command, Fault, HandMapping, LinearBend, presets};
-use phalanx_learn::{Activation, Dataset, Init, Regressor};
+use phalanx_learn::{Dataset, Regressor};
 use phalanx_math::{AngleUnit, Deg, JsonFormat, Persist};
 use proptest::prelude::*;
 
@@ -33,13 +33,7 @@ fn regressor_from(seed: u64) -> Regressor {
         })
         .collect();
     let data = Dataset::from_rows(2, 6, &rows).unwrap();
-    Regressor::new(
-        &data,
-        &[5],
-        &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed },
-    )
-    .unwrap()
+    Regressor::fitnet(&data, 5, seed).unwrap()
 }
 
 fn presets() -> Vec<(&'static str, HandMapping, usize)> {

@@ -451,20 +451,14 @@ impl Regressor {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{Dataset, Init};
+    use crate::Dataset;
 
     fn model() -> (Dataset, Regressor) {
         let rows: Vec<[f64; 4]> = (0..10)
             .map(|k| [k as f64 * 10.0, 5.0, (k as f64).sin() * 30.0, k as f64])
             .collect();
         let d = Dataset::from_rows(2, 2, &rows).unwrap();
-        let m = Regressor::new(
-            &d,
-            &[5],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 1 },
-        )
-        .unwrap();
+        let m = Regressor::fitnet(&d, 5, 1).unwrap();
         (d, m)
     }
 

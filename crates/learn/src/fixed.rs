@@ -108,9 +108,9 @@ impl<T: Real, const N: usize> Scale<T, N> {
 /// layer) in fixed-size arrays of `T`, made by [`Regressor::to_fixed`].
 ///
 /// ```
-/// use phalanx_learn::{Activation, Dataset, FixedRegressor, Init, Regressor};
+/// use phalanx_learn::{Dataset, FixedRegressor, Regressor};
 /// let data = Dataset::from_rows(2, 1, &[[0.0, 0.0, 1.0], [1.0, 2.0, 3.0], [2.0, 1.0, 0.0]])?;
-/// let model = Regressor::new(&data, &[5], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 1 })?;
+/// let model = Regressor::fitnet(&data, 5, 1)?;
 /// let small: FixedRegressor<f32, 2, 5, 1> = model.to_fixed()?;
 /// let y = small.predict(&[1.0, 2.0])?;
 /// assert!((y[0] as f64 - model.predict(&[1.0, 2.0])?[0]).abs() < 1e-4);

@@ -22,7 +22,7 @@
 //! angles (degrees), trained by Levenberg–Marquardt with a 70/15/15 split:
 //!
 //! ```
-//! use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Ratios, Regressor, Split, Trainer};
+//! use phalanx_learn::{Dataset, LevenbergMarquardt, Ratios, Regressor, Split, Trainer};
 //!
 //! // A smooth made-up calibration: thumb and index flex → six angles.
 //! let rows: Vec<[f64; 8]> = (0..30)
@@ -33,7 +33,7 @@
 //!     .collect();
 //! let data = Dataset::from_rows(2, 6, &rows)?;
 //! let split = Split::random(data.len(), Ratios::default(), 1)?;
-//! let mut model = Regressor::new(&data, &[5], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 1 })?;
+//! let mut model = Regressor::fitnet(&data, 5, 1)?;
 //! let record = LevenbergMarquardt::default().with_goal(1e-3)?.train(&mut model, &data, &split)?;
 //! assert!(record.scores.all.mse < 1.0); // deg²
 //! let angles = model.predict(&[370.0, 305.0])?;

@@ -94,6 +94,35 @@ impl Regressor {
         Ok(Self { input, output, net })
     }
 
+    /// MATLAB's `fitnet(hidden)` for `data`: one tansig hidden layer of
+    /// `hidden` neurons, a purelin output layer, Nguyen–Widrow weights
+    /// from `seed`. (The extra-fingers paper's own network, Table 2, is
+    /// linear in both layers: [`Regressor::new`] with two
+    /// [`Activation::Purelin`].)
+    ///
+    /// ```
+    /// use phalanx_learn::{Activation, Dataset, Regressor};
+    /// let data = Dataset::new(1, 1, vec![0.0, 1.0, 2.0], vec![1.0, 3.0, 2.0])?;
+    /// let model = Regressor::fitnet(&data, 5, 1)?;
+    /// let layers = model.net().layers();
+    /// assert_eq!((layers[0].outputs(), layers[1].outputs()), (5, 1));
+    /// assert_eq!(layers[0].activation(), Activation::Tansig);
+    /// assert_eq!(layers[1].activation(), Activation::Purelin);
+    /// # Ok::<(), phalanx_learn::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// As [`Regressor::new`].
+    pub fn fitnet(data: &Dataset, hidden: usize, seed: u64) -> Result<Self> {
+        Self::new(
+            data,
+            &[hidden],
+            &[Activation::Tansig, Activation::Purelin],
+            Init::NguyenWidrow { seed },
+        )
+    }
+
     /// A regressor from its parts.
     ///
     /// # Errors
@@ -285,13 +314,7 @@ mod tests {
     #[test]
     fn predicts_in_target_units() {
         let d = data();
-        let model = Regressor::new(
-            &d,
-            &[3],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 4 },
-        )
-        .unwrap();
+        let model = Regressor::fitnet(&d, 3, 4).unwrap();
         // By hand: scale, run the net, unscale.
         let mut x = d.input(1).to_vec();
         model.input_scaler().apply(&mut x).unwrap();
@@ -316,13 +339,7 @@ mod tests {
     #[test]
     fn json_round_trip_is_bit_exact_and_checked() {
         let d = data();
-        let model = Regressor::new(
-            &d,
-            &[3],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 4 },
-        )
-        .unwrap();
+        let model = Regressor::fitnet(&d, 3, 4).unwrap();
         use phalanx_math::{Error as FileError, JsonFormat};
         let json = model.to_json().unwrap();
         let back = Regressor::from_json(&json).unwrap();
@@ -371,13 +388,7 @@ mod tests {
     #[test]
     fn rejects_mismatched_parts_and_data() {
         let d = data();
-        let model = Regressor::new(
-            &d,
-            &[3],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 4 },
-        )
-        .unwrap();
+        let model = Regressor::fitnet(&d, 3, 4).unwrap();
         let other = Dataset::from_rows(1, 1, &[[0.0, 1.0], [1.0, 2.0]]).unwrap();
         assert!(matches!(
             model.predict_dataset(&other),

@@ -3,7 +3,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::print_stdout)]
 
-use phalanx_learn::{Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, Trainer};
+use phalanx_learn::{Dataset, LevenbergMarquardt, Regressor, Split, Trainer};
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -21,13 +21,7 @@ fn trained() -> (Regressor, Vec<[f32; 2]>) {
         })
         .collect();
     let data = Dataset::from_rows(2, 3, &rows).unwrap();
-    let mut model = Regressor::new(
-        &data,
-        &[4],
-        &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed: 2 },
-    )
-    .unwrap();
+    let mut model = Regressor::fitnet(&data, 4, 2).unwrap();
     LevenbergMarquardt::default()
         .with_epochs(30)
         .unwrap()

@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use phalanx_learn::{
-    Activation, Backprop, Control, Dataset, Init, LevenbergMarquardt, Progress, Regressor, Split,
-    StopReason, StopRules, Trainer,
+    Backprop, Control, Dataset, LevenbergMarquardt, Progress, Regressor, Split, StopReason,
+    StopRules, Trainer,
 };
 
 fn data() -> Dataset {
@@ -19,13 +19,7 @@ fn data() -> Dataset {
 }
 
 fn model(d: &Dataset) -> Regressor {
-    Regressor::new(
-        d,
-        &[5],
-        &[Activation::Tansig, Activation::Purelin],
-        Init::NguyenWidrow { seed: 3 },
-    )
-    .unwrap()
+    Regressor::fitnet(d, 5, 3).unwrap()
 }
 
 fn params(m: &Regressor) -> Vec<f64> {

@@ -390,10 +390,10 @@ impl<F: FnMut(&Progress<'_>) -> Control> Observer for F {
 /// a run. The stopping-rule setters are the same for every trainer.
 ///
 /// ```
-/// use phalanx_learn::{Activation, Control, Dataset, Init, LevenbergMarquardt, Regressor, Split, StopReason, Trainer};
+/// use phalanx_learn::{Control, Dataset, LevenbergMarquardt, Regressor, Split, StopReason, Trainer};
 /// let rows: Vec<[f64; 2]> = (0..20).map(|k| { let x = k as f64 / 19.0; [x, (3.0 * x).sin()] }).collect();
 /// let data = Dataset::from_rows(1, 1, &rows)?;
-/// let mut model = Regressor::new(&data, &[4], &[Activation::Tansig, Activation::Purelin], Init::NguyenWidrow { seed: 2 })?;
+/// let mut model = Regressor::fitnet(&data, 4, 2)?;
 /// // Stop from outside after three epochs, as a stop button would.
 /// let record = LevenbergMarquardt::default().train_observed(&mut model, &data, &Split::all(data.len())?, &mut |p: &phalanx_learn::Progress| {
 ///     if p.record.epoch == 3 { Control::Stop } else { Control::Continue }

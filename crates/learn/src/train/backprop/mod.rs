@@ -485,13 +485,7 @@ mod tests {
     #[test]
     fn batch_descent_lowers_the_error_and_momentum_speeds_it() {
         let d = data();
-        let model = Regressor::new(
-            &d,
-            &[6],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 3 },
-        )
-        .unwrap();
+        let model = Regressor::fitnet(&d, 6, 3).unwrap();
         let split = Split::all(d.len()).unwrap();
         let plain = Backprop::default().with_epochs(300).unwrap();
         let (mut a, mut b) = (model.clone(), model);
@@ -513,13 +507,7 @@ mod tests {
     #[test]
     fn online_updates_are_reproducible_and_learn() {
         let d = data();
-        let model = Regressor::new(
-            &d,
-            &[6],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 3 },
-        )
-        .unwrap();
+        let model = Regressor::fitnet(&d, 6, 3).unwrap();
         let split = Split::all(d.len()).unwrap();
         let online = Backprop::default()
             .with_rate(0.1)
@@ -540,15 +528,7 @@ mod tests {
         use crate::{Control, Progress};
         let d = data();
         let all = Split::all(d.len()).unwrap();
-        let fresh = || {
-            Regressor::new(
-                &d,
-                &[3],
-                &[Activation::Tansig, Activation::Purelin],
-                Init::NguyenWidrow { seed: 5 },
-            )
-            .unwrap()
-        };
+        let fresh = || Regressor::fitnet(&d, 3, 5).unwrap();
         let (mut a, mut b) = (fresh(), fresh());
         let ra = Backprop::default()
             .train_observed(&mut a, &d, &all, &mut |p: &Progress<'_>| {

@@ -340,13 +340,7 @@ mod tests {
 
     /// A fresh 2-4-3 model of `smooth(5)`.
     fn model(data: &Dataset) -> Regressor {
-        Regressor::new(
-            data,
-            &[4],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 3 },
-        )
-        .unwrap()
+        Regressor::fitnet(data, 4, 3).unwrap()
     }
 
     #[test]
@@ -515,13 +509,7 @@ mod tests {
     #[test]
     fn tansig_network_fits_a_smooth_map_and_reports_per_epoch() {
         let data = smooth(6);
-        let mut model = Regressor::new(
-            &data,
-            &[8],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 2 },
-        )
-        .unwrap();
+        let mut model = Regressor::fitnet(&data, 8, 2).unwrap();
         let lm = LevenbergMarquardt::default()
             .with_goal(1e-6)
             .unwrap()
@@ -553,13 +541,7 @@ mod tests {
             .collect();
         let data = Dataset::from_rows(1, 1, &rows).unwrap();
         let split = Split::random(60, Ratios::default(), 3).unwrap();
-        let mut model = Regressor::new(
-            &data,
-            &[20],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 5 },
-        )
-        .unwrap();
+        let mut model = Regressor::fitnet(&data, 20, 5).unwrap();
         let lm = LevenbergMarquardt::default().with_min_grad(0.0).unwrap();
         let record = lm.train(&mut model, &data, &split).unwrap();
         assert_eq!(record.stop, StopReason::ValidationStop);
@@ -580,13 +562,7 @@ mod tests {
     #[test]
     fn sse_and_mse_take_the_same_steps() {
         let data = smooth(4);
-        let base = Regressor::new(
-            &data,
-            &[3],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 8 },
-        )
-        .unwrap();
+        let base = Regressor::fitnet(&data, 3, 8).unwrap();
         let split = Split::all(data.len()).unwrap();
         let (mut a, mut b) = (base.clone(), base);
         let lm = LevenbergMarquardt::default().with_epochs(20).unwrap();
@@ -610,15 +586,7 @@ mod tests {
         let data = smooth(6);
         let split = Split::all(data.len()).unwrap();
         let budget = std::time::Duration::from_millis(100);
-        let model = || {
-            Regressor::new(
-                &data,
-                &[4],
-                &[Activation::Tansig, Activation::Purelin],
-                Init::NguyenWidrow { seed: 3 },
-            )
-            .unwrap()
-        };
+        let model = || Regressor::fitnet(&data, 4, 3).unwrap();
         let lm = LevenbergMarquardt::default()
             .with_epochs(crate::MAX_EPOCHS)
             .unwrap()
@@ -662,13 +630,7 @@ mod tests {
         // A network too large for an LM system is refused before the
         // Jacobian is allocated.
         let data = smooth(3);
-        let mut wide = Regressor::new(
-            &data,
-            &[20_000],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 0 },
-        )
-        .unwrap();
+        let mut wide = Regressor::fitnet(&data, 20_000, 0).unwrap();
         let split = Split::all(data.len()).unwrap();
         let r = LevenbergMarquardt::default().train(&mut wide, &data, &split);
         assert!(matches!(
@@ -691,13 +653,7 @@ mod tests {
         assert!(lm.clone().with_goal(-1.0).is_err());
         assert!(lm.clone().with_max_fail(0).is_err());
         let data = smooth(3);
-        let mut model = Regressor::new(
-            &data,
-            &[2],
-            &[Activation::Tansig, Activation::Purelin],
-            Init::NguyenWidrow { seed: 0 },
-        )
-        .unwrap();
+        let mut model = Regressor::fitnet(&data, 2, 0).unwrap();
         let empty = Split {
             train: vec![],
             validation: vec![0],
