@@ -42,18 +42,7 @@ fn setup(name: &str) -> (PathBuf, PathBuf, String) {
     drop(r);
     // Both sides prove the same shared secret (the CLI's --secret-file).
     let secret = d.join("secret");
-    {
-        use std::io::Write;
-        use std::os::unix::fs::OpenOptionsExt;
-        let _ = std::fs::remove_file(&secret);
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .mode(0o600)
-            .open(&secret)
-            .unwrap();
-        f.write_all(b"hand:a shared secret\n").unwrap();
-    }
+    phalanx_testkit::private_file(&secret, "hand:a shared secret\n");
     let secret = secret.to_str().unwrap().to_string();
     (d, s, secret)
 }

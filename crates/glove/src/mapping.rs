@@ -895,13 +895,7 @@ impl HandMapping {
         commands: &mut [Command],
     ) -> Result<FrameReport> {
         self.check_slots(commands)?;
-        if targets.len() != self.outputs.len() {
-            return Err(Error::LengthMismatch {
-                what: "output targets",
-                expected: self.outputs.len(),
-                got: targets.len(),
-            });
-        }
+        check::same_len("output targets", self.outputs.len(), targets.len())?;
         let mut k = 0;
         let value = |o: &OutputSpec| {
             let target = targets.get(k).copied().unwrap_or(f64::NAN);

@@ -103,13 +103,7 @@ impl Dataset {
             ("input column names", self.inputs, inputs.len()),
             ("output column names", self.outputs, outputs.len()),
         ] {
-            if expected != got {
-                return Err(Error::LengthMismatch {
-                    what,
-                    expected,
-                    got,
-                });
-            }
+            check::same_len(what, expected, got)?;
         }
         self.names = inputs
             .iter()

@@ -125,13 +125,7 @@ impl RegressorF32 {
             ("input", self.inputs(), input.len()),
             ("output", self.outputs(), output.len()),
         ] {
-            if expected != got {
-                return Err(Error::LengthMismatch {
-                    what,
-                    expected,
-                    got,
-                });
-            }
+            check::same_len(what, expected, got)?;
         }
         if work.a.len().min(work.b.len()) < self.width() {
             return Err(Error::LengthMismatch {

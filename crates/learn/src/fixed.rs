@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::mlp::Activation;
 use crate::regressor::Regressor;
 use core::ops::{Add, Div, Mul, Sub};
-use phalanx_math::MinMaxScaler;
+use phalanx_math::{MinMaxScaler, check};
 
 mod sealed {
     pub trait Sealed {}
@@ -194,21 +194,10 @@ impl Regressor {
         &self,
     ) -> Result<FixedRegressor<T, I, H, O>> {
         let layers = self.net().layers();
-        let shape = |what, expected, got| {
-            if expected == got {
-                Ok(())
-            } else {
-                Err(Error::LengthMismatch {
-                    what,
-                    expected,
-                    got,
-                })
-            }
-        };
-        shape("layers (one hidden and the output)", 2, layers.len())?;
-        shape("inputs", I, layers[0].inputs())?;
-        shape("hidden neurons", H, layers[0].outputs())?;
-        shape("outputs", O, layers[1].outputs())?;
+        check::same_len("layers (one hidden and the output)", 2, layers.len())?;
+        check::same_len("inputs", I, layers[0].inputs())?;
+        check::same_len("hidden neurons", H, layers[0].outputs())?;
+        check::same_len("outputs", O, layers[1].outputs())?;
         let to_t = |v: f64| T::from_f64(v);
         Ok(FixedRegressor {
             input: Scale::new(self.input_scaler()),

@@ -340,13 +340,7 @@ impl Mlp {
                 ),
             ];
             for (what, expected, got) in checks {
-                if expected != got {
-                    return Err(Error::LengthMismatch {
-                        what,
-                        expected,
-                        got,
-                    });
-                }
+                check::same_len(what, expected, got)?;
             }
             check::all_finite("layer weights", l.weights.iter().chain(&l.bias).copied())?;
         }
@@ -465,13 +459,7 @@ impl Mlp {
             ("input", self.inputs(), input.len()),
             ("output", self.outputs(), output.len()),
         ] {
-            if expected != got {
-                return Err(Error::LengthMismatch {
-                    what,
-                    expected,
-                    got,
-                });
-            }
+            check::same_len(what, expected, got)?;
         }
         let room = work.a.len().min(work.b.len());
         if room < self.width() {

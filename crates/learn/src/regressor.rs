@@ -4,8 +4,8 @@
 use crate::data::Dataset;
 use crate::error::{Error, Result};
 use crate::mlp::{Activation, Init, Mlp, Scratch};
-use phalanx_math::MinMaxScaler;
 use phalanx_math::na::DMatrix;
+use phalanx_math::{MinMaxScaler, check};
 
 /// Input scaler, network and output scaler: `y = outᵀ⁻¹(net(in(x)))`, the
 /// structure MATLAB builds around every `feedforwardnet` (Eq. (11) of
@@ -134,13 +134,7 @@ impl Regressor {
             ("input scaler features", net.inputs(), input.features()),
             ("output scaler features", net.outputs(), output.features()),
         ] {
-            if expected != got {
-                return Err(Error::LengthMismatch {
-                    what,
-                    expected,
-                    got,
-                });
-            }
+            check::same_len(what, expected, got)?;
         }
         Ok(Self { input, output, net })
     }
@@ -255,13 +249,7 @@ impl Regressor {
             ("data set inputs", self.inputs(), data.inputs()),
             ("data set outputs", self.outputs(), data.outputs()),
         ] {
-            if expected != got {
-                return Err(Error::LengthMismatch {
-                    what,
-                    expected,
-                    got,
-                });
-            }
+            check::same_len(what, expected, got)?;
         }
         Ok(())
     }

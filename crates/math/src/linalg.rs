@@ -283,13 +283,7 @@ where
             reason: "damping must be finite and non-negative",
         });
     }
-    if b.nrows() != a.nrows() {
-        return Err(Error::LengthMismatch {
-            what: "right-hand side",
-            expected: a.nrows(),
-            got: b.nrows(),
-        });
-    }
+    check::same_len("right-hand side", a.nrows(), b.nrows())?;
     check_matrix_finite("matrix", a)?;
     check_matrix_finite("right-hand side", b)?;
     let lambda2 = lambda * lambda;

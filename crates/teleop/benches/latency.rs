@@ -102,23 +102,10 @@ fn target(seq: u64) -> Vec<f64> {
         .collect()
 }
 
-/// The robot listening on `listen`, the operator connecting to `connect`
-/// (the same port, or a proxy's in front of it), both on 127.0.0.1.
-fn configs(listen: u16, connect: u16) -> (LinkConfig, LinkConfig) {
-    let robot = LinkConfig {
-        listen: vec![format!("tcp/127.0.0.1:{listen}")],
-        ..LinkConfig::default()
-    };
-    let operator = LinkConfig {
-        connect: vec![format!("tcp/127.0.0.1:{connect}")],
-        ..LinkConfig::default()
-    };
-    (robot, operator)
-}
-
 fn zenoh_run(epoch: Instant, count: usize) -> f64 {
     let port = phalanx_testkit::free_port();
-    let (robot_config, operator_config) = configs(port, port);
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
     let robot_session = open(&robot_config).unwrap();
     let (_robot_node, mut sub) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let done = Arc::new(AtomicBool::new(false));
@@ -166,7 +153,8 @@ fn proxy_run(epoch: Instant) {
     let robot_port = phalanx_testkit::free_port();
     let control = proxy::Control::default();
     let proxy_port = proxy::proxy(robot_port, control.clone());
-    let (robot_config, operator_config) = configs(robot_port, proxy_port);
+    let robot_config = LinkConfig::listening_on("127.0.0.1", robot_port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", proxy_port);
     let robot_session = open(&robot_config).unwrap();
     let (_robot_node, mut sub) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let done = Arc::new(AtomicBool::new(false));

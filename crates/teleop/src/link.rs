@@ -52,6 +52,31 @@ impl Default for LinkConfig {
 }
 
 impl LinkConfig {
+    /// A robot's config: listen on TCP `host:port`, the rest default.
+    ///
+    /// ```
+    /// use phalanx_teleop::link::LinkConfig;
+    /// let robot = LinkConfig::listening_on("127.0.0.1", 7447);
+    /// let operator = LinkConfig::connecting_to("127.0.0.1", 7447);
+    /// assert_eq!(robot.listen, ["tcp/127.0.0.1:7447"]);
+    /// assert_eq!(operator.connect, robot.listen);
+    /// assert!(robot.listens_beyond_loopback().is_none());
+    /// ```
+    pub fn listening_on(host: &str, port: u16) -> Self {
+        Self {
+            listen: vec![tcp(host, port)],
+            ..Self::default()
+        }
+    }
+
+    /// An operator's config: connect to TCP `host:port`, the rest default.
+    pub fn connecting_to(host: &str, port: u16) -> Self {
+        Self {
+            connect: vec![tcp(host, port)],
+            ..Self::default()
+        }
+    }
+
     /// The first endpoint listened on beyond loopback, which lets other
     /// machines in: a robot should listen there only with a
     /// [`LinkConfig::secret_file`].
@@ -60,6 +85,15 @@ impl LinkConfig {
             .iter()
             .map(String::as_str)
             .find(|e| !is_loopback(e))
+    }
+}
+
+/// A Zenoh TCP endpoint; IPv6 addresses go in brackets.
+fn tcp(host: &str, port: u16) -> String {
+    if host.contains(':') && !host.starts_with('[') {
+        format!("tcp/[{host}]:{port}")
+    } else {
+        format!("tcp/{host}:{port}")
     }
 }
 

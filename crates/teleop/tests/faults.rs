@@ -86,14 +86,8 @@ fn late_cut_and_restored_links_leave_the_hand_safe() {
         .port();
     let control = Control::default();
     let proxy_port = proxy(robot_port, control.clone());
-    let robot_config = LinkConfig {
-        listen: vec![format!("tcp/127.0.0.1:{robot_port}")],
-        ..LinkConfig::default()
-    };
-    let operator_config = LinkConfig {
-        connect: vec![format!("tcp/127.0.0.1:{proxy_port}")],
-        ..LinkConfig::default()
-    };
+    let robot_config = LinkConfig::listening_on("127.0.0.1", robot_port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", proxy_port);
     let robot_session = open(&robot_config).unwrap();
     let (_robot, targets) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let operator_session = open(&operator_config).unwrap();

@@ -18,14 +18,8 @@ fn wall_ns() -> i64 {
 #[test]
 fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
     let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig {
-        listen: vec![format!("tcp/127.0.0.1:{port}")],
-        ..LinkConfig::default()
-    };
-    let operator_config = LinkConfig {
-        connect: vec![format!("tcp/127.0.0.1:{port}")],
-        ..LinkConfig::default()
-    };
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
     let robot_session = open(&robot_config).unwrap();
     let (_robot, mut targets) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let operator_session = open(&operator_config).unwrap();
@@ -131,14 +125,8 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
     use phalanx_teleop::link::{OperatorLink, RobotLink};
     use phalanx_teleop::msg::Level;
     let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig {
-        listen: vec![format!("tcp/127.0.0.1:{port}")],
-        ..LinkConfig::default()
-    };
-    let operator_config = LinkConfig {
-        connect: vec![format!("tcp/127.0.0.1:{port}")],
-        ..LinkConfig::default()
-    };
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
     let names: Vec<String> = vec!["a".into(), "b".into()];
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
@@ -233,17 +221,8 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
 #[cfg(unix)]
 /// A secret file of the test's own, readable by its owner only.
 fn secret_file(name: &str, text: &str) -> std::path::PathBuf {
-    use std::io::Write;
-    use std::os::unix::fs::OpenOptionsExt;
     let path = std::env::temp_dir().join(format!("phalanx-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_file(&path);
-    let mut f = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .mode(0o600)
-        .open(&path)
-        .unwrap();
-    f.write_all(text.as_bytes()).unwrap();
+    phalanx_testkit::private_file(&path, text);
     path
 }
 
@@ -278,14 +257,12 @@ fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
     let link = |secret: Option<&std::path::PathBuf>| {
         let port = phalanx_testkit::free_port();
         let robot = LinkConfig {
-            listen: vec![format!("tcp/127.0.0.1:{port}")],
             secret_file: Some(right.clone()),
-            ..LinkConfig::default()
+            ..LinkConfig::listening_on("127.0.0.1", port)
         };
         let operator = LinkConfig {
-            connect: vec![format!("tcp/127.0.0.1:{port}")],
             secret_file: secret.cloned(),
-            ..LinkConfig::default()
+            ..LinkConfig::connecting_to("127.0.0.1", port)
         };
         (robot, operator)
     };

@@ -38,6 +38,28 @@ pub fn free_port() -> u16 {
         .port()
 }
 
+/// Writes `text` to a new file at `path` that only its owner may read
+/// (mode 0600), as secret and token files must be; an old file there is
+/// replaced.
+///
+/// # Panics
+///
+/// When the file cannot be written.
+#[cfg(unix)]
+#[allow(clippy::unwrap_used)]
+pub fn private_file(path: &std::path::Path, text: &str) {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let _ = std::fs::remove_file(path);
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(path)
+        .unwrap();
+    f.write_all(text.as_bytes()).unwrap();
+}
+
 /// Eq. (1) of the extra-fingers paper (standard DH,
 /// `Rot_z(θ)·Trans_z(d)·Trans_x(a)·Rot_x(α)`) written out entry by entry:
 /// the plain floor that tests and benchmarks hold the chains to.
