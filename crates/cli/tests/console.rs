@@ -10,11 +10,15 @@
 #![cfg(unix)]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[path = "support/board.rs"]
+mod board;
 #[path = "support/webdriver.rs"]
 mod webdriver;
 
+use board::{first_line, simulated_glove};
+
 use serde_json::{Value, json};
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -56,10 +60,7 @@ fn serve(args: &[&str]) -> Server {
         .stderr(Stdio::inherit())
         .spawn()
         .unwrap();
-    let mut first = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut first)
-        .unwrap();
+    let first = first_line(&mut child);
     let v: Value = serde_json::from_str(&first).unwrap_or_else(|e| panic!("{e}: {first:?}"));
     let url = v["url"].as_str().unwrap().to_string();
     Server { child, url }
@@ -82,25 +83,6 @@ fn wide_glove_profile(d: &Path) -> PathBuf {
     path
 }
 
-/// `phalanx simulate-glove` on a pseudo-terminal linked at `link`, in its
-/// own process (its exit closes the port, as an unplugged cable does).
-fn simulated_glove(profile: &Path, link: &Path, seconds: f64) -> Child {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_phalanx"))
-        .args(["simulate-glove", "--profile", profile.to_str().unwrap()])
-        .args(["--rate", "50", "--link", link.to_str().unwrap()])
-        .args(["--seconds", &seconds.to_string()])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    assert!(first.starts_with("glove on /dev/"), "{first}");
-    child
-}
-
 fn f64s(v: &Value) -> Vec<f64> {
     v.as_array()
         .unwrap()
@@ -115,7 +97,7 @@ fn the_console_in_a_real_browser() {
     let shots = screenshots();
     let link = d.join("glove");
     let profiles = d.join("profiles");
-    let mut glove = simulated_glove(&wide_glove_profile(&d), &link, 120.0);
+    let mut glove = simulated_glove(wide_glove_profile(&d).to_str().unwrap(), 50, &link, 120.0);
     let server = serve(&[
         "--profile",
         "inmoov",

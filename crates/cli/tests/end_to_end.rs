@@ -11,7 +11,7 @@
 #[path = "support/board.rs"]
 mod board;
 
-use board::{BoardLog, Cable, FINAL_DEG, board, inmoov_limits, plug};
+use board::{BoardLog, Cable, FINAL_DEG, board, inmoov_limits, plug, simulated_glove};
 use serialport::SerialPort;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
@@ -286,32 +286,6 @@ fn a_wrong_analog_maximum_is_refused_with_a_hint() {
     }
 }
 
-/// `phalanx simulate-glove` on a new pseudo-terminal linked at `link`,
-/// for `seconds`; returns once the link is there. The glove runs in its
-/// own process, so that when it exits its pseudo-terminal closes, as an
-/// unplugged USB cable does (a pair made in this process would stay open
-/// in `phalanx map`, which inherits it).
-fn simulated_glove(link: &Path, seconds: f64) -> Child {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_phalanx"))
-        .args(["simulate-glove", "--profile", "inmoov", "--rate", "100"])
-        .args([
-            "--link",
-            link.to_str().unwrap(),
-            "--seconds",
-            &seconds.to_string(),
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut first = String::new();
-    BufReader::new(child.stdout.as_mut().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    assert!(first.starts_with("glove on /dev/"), "{first}");
-    child
-}
-
 #[test]
 fn the_session_survives_an_unplugged_and_replugged_glove() {
     let d = dir("replug");
@@ -320,7 +294,7 @@ fn the_session_survives_an_unplugged_and_replugged_glove() {
     let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
     // First cable: 1.5 s, then unplugged; 0.7 s later, plugged in again
     // under the same name until after `map` stops.
-    let mut first = simulated_glove(&glove_link, 1.5);
+    let mut first = simulated_glove("inmoov", 100, &glove_link, 1.5);
     let run = map(
         "inmoov",
         &glove_link,
@@ -329,7 +303,7 @@ fn the_session_survives_an_unplugged_and_replugged_glove() {
     );
     assert!(first.wait().unwrap().success());
     std::thread::sleep(Duration::from_millis(700));
-    let mut second = simulated_glove(&glove_link, 3.5);
+    let mut second = simulated_glove("inmoov", 100, &glove_link, 3.5);
     let (ok, out, err) = finish(run);
     assert!(second.wait().unwrap().success());
     stop.store(true, Ordering::SeqCst);

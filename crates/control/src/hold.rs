@@ -36,11 +36,8 @@ use phalanx_math::{Clamp, Deg, Limits, check};
 /// [`PositionHold::new`] and [`PositionHold::with_hysteresis`]; a loaded
 /// hold starts released.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "HoldData", into = "HoldData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "HoldData", into = "HoldData"))]
 pub struct PositionHold {
     flex_threshold: f64,
     force_threshold: f64,

@@ -28,9 +28,9 @@ use phalanx_math::{Finger, Limits, Rad};
 ///
 /// Loaded through the checks of [`SlipDetector::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
     feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
     serde(try_from = "DetectorData", into = "DetectorData")
 )]
 pub struct SlipDetector {

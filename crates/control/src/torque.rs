@@ -30,9 +30,9 @@ use phalanx_math::check;
 /// No integral term, so a stalled joint's torque stays what its error
 /// makes it. Built by [`TorqueLimiter::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
     feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
     serde(try_from = "LimiterData", into = "LimiterData")
 )]
 pub struct TorqueLimiter {

@@ -143,11 +143,8 @@ pub enum InputPolicy {
 ///
 /// Loaded through the checks of [`ArcsinBend::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "ArcsinData", into = "ArcsinData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "ArcsinData", into = "ArcsinData"))]
 pub struct ArcsinBend {
     a: f64,
     b: f64,

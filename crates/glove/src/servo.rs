@@ -167,11 +167,8 @@ impl ServoPwm {
 /// Loaded through the checks of [`TendonFinger::new`]: at least one joint,
 /// every joint on the same servo knots.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "TendonData", into = "TendonData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "TendonData", into = "TendonData"))]
 pub struct TendonFinger {
     joints: Vec<Table1d>,
 }

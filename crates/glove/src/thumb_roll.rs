@@ -24,11 +24,8 @@ use phalanx_math::check;
 /// The channels behind the roll and its full value. Built by
 /// [`ThumbRoll::new`].
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "RollData", into = "RollData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "RollData", into = "RollData"))]
 pub struct ThumbRoll {
     opposition: usize,
     knuckle: usize,

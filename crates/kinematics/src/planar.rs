@@ -19,11 +19,8 @@ use phalanx_math::{Coupling, JointType, Limits};
 ///
 /// Built by [`CoupledPlanarFinger::new`], and loaded through its checks.
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "PlanarData", into = "PlanarData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "PlanarData", into = "PlanarData"))]
 pub struct CoupledPlanarFinger {
     lengths: [f64; 3],
     coupling: f64,

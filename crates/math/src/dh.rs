@@ -58,11 +58,8 @@ pub enum JointType {
 /// # Ok::<(), phalanx_math::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "DhData", into = "DhData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "DhData", into = "DhData"))]
 pub struct DhLink {
     /// Convention the parameters are given in.
     pub convention: Convention,

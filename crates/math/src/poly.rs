@@ -48,11 +48,8 @@ pub enum Monotonicity {
 ///
 /// Loaded through the checks of [`Polynomial::normalised`].
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "PolyData", into = "PolyData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "PolyData", into = "PolyData"))]
 pub struct Polynomial {
     coeffs: Vec<f64>,
     center: f64,

@@ -34,9 +34,9 @@ pub enum SensorLeg {
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
     feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
     serde(try_from = "DividerData", into = "DividerData")
 )]
 pub struct VoltageDivider {
@@ -150,11 +150,8 @@ impl VoltageDivider {
 /// # Ok::<(), phalanx_sensors::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "AdcData", into = "AdcData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "AdcData", into = "AdcData"))]
 pub struct Adc {
     bits: u32,
     reference_volts: f64,

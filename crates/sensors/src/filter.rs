@@ -78,9 +78,9 @@ pub fn rc_gain(ohms: f64, farads: f64, hz: f64) -> Result<f64> {
 /// Saved and loaded as its smoothing factor (`{"alpha": …}`, checked on
 /// load); the state starts empty after loading.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
     feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
     serde(try_from = "LowPassData", into = "LowPassData")
 )]
 pub struct LowPass {
@@ -265,9 +265,9 @@ impl LowPass {
 /// Saved and loaded as its four settings (checked on load by
 /// [`OneEuro::new`]); the state starts empty after loading.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
     feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
     serde(try_from = "OneEuroData", into = "OneEuroData")
 )]
 pub struct OneEuro {
@@ -400,9 +400,9 @@ impl OneEuro {
 /// Saved and loaded as its two rates (checked on load); the counters start
 /// at sample 0 after loading.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
     feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
     serde(try_from = "DividerData", into = "DividerData")
 )]
 pub struct RateDivider {

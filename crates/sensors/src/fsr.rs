@@ -37,11 +37,8 @@ pub struct ForceReading {
 ///
 /// Loaded through the checks of [`FsrCalibration::from_polynomial`].
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "FsrData", into = "FsrData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "FsrData", into = "FsrData"))]
 pub struct FsrCalibration {
     /// Force in newtons as a polynomial of counts.
     newtons: Polynomial,

@@ -11,11 +11,8 @@ use phalanx_math::check;
 /// How one channel is read and normalised; loaded through the checks of
 /// [`ChannelSpec::new`].
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(try_from = "SpecData", into = "SpecData")
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(try_from = "SpecData", into = "SpecData"))]
 pub struct ChannelSpec {
     name: String,
     full_scale: f64,
@@ -97,11 +94,8 @@ impl ChannelSpec {
 /// The channels of a glove, in frame order (each spec checked when built
 /// or loaded).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(
-    feature = "serde",
-    derive(serde::Serialize, serde::Deserialize),
-    serde(deny_unknown_fields)
-)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct GloveLayout {
     channels: Vec<ChannelSpec>,
 }

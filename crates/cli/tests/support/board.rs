@@ -2,7 +2,8 @@
 //! for the device, a symlink to the other) and an InMoov servo board that
 //! checks every frame against its servos' limits, worked out from Table
 //! 3.1 and Eq. (3.4) of the InMoov thesis rather than from the code
-//! under test. Shared by `end_to_end` and `teleop`.
+//! under test; and a simulated glove. Shared by `end_to_end`, `teleop`
+//! and `console`.
 
 #![allow(clippy::unwrap_used, dead_code, unreachable_pub)]
 
@@ -10,6 +11,7 @@ use phalanx::io::wire::servo::{NackReason, PulseFrame, Reply};
 use serialport::{SerialPort, TTYPort};
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
@@ -101,4 +103,33 @@ pub(crate) fn board(
         }
         log
     })
+}
+
+/// `phalanx simulate-glove --profile profile` at `rate_hz` on a new
+/// pseudo-terminal linked at `link`, for `seconds`; returns once the link
+/// is there. The glove runs in its own process, so that when it exits its
+/// pseudo-terminal closes, as an unplugged USB cable does (a pair made in
+/// this process would stay open in `phalanx map`, which inherits it).
+pub(crate) fn simulated_glove(profile: &str, rate_hz: u32, link: &Path, seconds: f64) -> Child {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args(["simulate-glove", "--profile", profile])
+        .args(["--rate", &rate_hz.to_string()])
+        .args(["--link", link.to_str().unwrap()])
+        .args(["--seconds", &seconds.to_string()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let first = first_line(&mut child);
+    assert!(first.starts_with("glove on /dev/"), "{first}");
+    child
+}
+
+/// The first line a child printed on its piped standard output.
+pub(crate) fn first_line(child: &mut Child) -> String {
+    let mut first = String::new();
+    BufReader::new(child.stdout.as_mut().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    first
 }
