@@ -5,9 +5,10 @@ phalanx_math::error_enum! {
     #[derive(Debug, Clone, PartialEq, thiserror::Error)]
     #[non_exhaustive]
     pub enum Error {
+    }
+    wraps {
         /// From phalanx-sensors (rate dividers).
-        #[error(transparent)]
-        Sensors(#[from] phalanx_sensors::Error),
+        Sensors(phalanx_sensors::Error),
     }
 }
 

@@ -24,18 +24,14 @@ phalanx_math::error_enum! {
             /// What is wrong.
             reason: &'static str,
         },
-
+    }
+    wraps {
         /// From phalanx-math (tables, files).
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
-
+        Math(phalanx_math::Error),
         /// From phalanx-sensors (calibration).
-        #[error(transparent)]
-        Sensors(#[from] phalanx_sensors::Error),
-
+        Sensors(phalanx_sensors::Error),
         /// From phalanx-learn (learned mappers).
-        #[error(transparent)]
-        Learn(#[from] phalanx_learn::Error),
+        Learn(phalanx_learn::Error),
     }
 }
 

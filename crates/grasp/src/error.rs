@@ -51,14 +51,12 @@ phalanx_math::error_enum! {
         /// A knowledge base without records, or a query without neighbours.
         #[error("{0} is empty")]
         Empty(&'static str),
-
+    }
+    wraps {
         /// From phalanx-math (files).
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
-
+        Math(phalanx_math::Error),
         /// From phalanx-learn (fitting and predicting).
-        #[error(transparent)]
-        Learn(#[from] phalanx_learn::Error),
+        Learn(phalanx_learn::Error),
     }
 }
 

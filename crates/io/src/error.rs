@@ -31,10 +31,6 @@ phalanx_math::error_enum! {
             error: WireError,
         },
 
-        /// A glove or servo line that does not decode.
-        #[error(transparent)]
-        Wire(#[from] WireError),
-
         /// A session file that is not one.
         #[error("session file, line {line}: {reason}")]
         Session {
@@ -75,14 +71,6 @@ phalanx_math::error_enum! {
         #[error("{0}")]
         Parse(String),
 
-        /// From phalanx-math (saved files).
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
-
-        /// From phalanx-glove (mappings).
-        #[error(transparent)]
-        Glove(#[from] phalanx_glove::Error),
-
         /// The servo board's thread is gone ([`crate::ServoThread`]): why.
         #[error("servo board: {0}")]
         BoardStopped(&'static str),
@@ -95,6 +83,14 @@ phalanx_math::error_enum! {
             /// What the system said.
             error: std::io::Error,
         },
+    }
+    wraps {
+        /// A glove or servo line that does not decode.
+        Wire(WireError),
+        /// From phalanx-math (saved files).
+        Math(phalanx_math::Error),
+        /// From phalanx-glove (mappings).
+        Glove(phalanx_glove::Error),
     }
 }
 

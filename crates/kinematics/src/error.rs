@@ -28,10 +28,10 @@ phalanx_math::error_enum! {
         /// The QP solver could not be set up or failed numerically.
         #[error("QP solver failed: {0}")]
         Solver(String),
-
+    }
+    wraps {
         /// An error from phalanx-math.
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
+        Math(phalanx_math::Error),
     }
 }
 

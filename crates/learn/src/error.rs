@@ -27,10 +27,10 @@ phalanx_math::error_enum! {
         /// Text (a C identifier) could not be parsed.
         #[error("could not parse: {0}")]
         Parse(String),
-
+    }
+    wraps {
         /// An error from phalanx-math (scalers, metrics).
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
+        Math(phalanx_math::Error),
     }
 }
 

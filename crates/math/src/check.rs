@@ -66,7 +66,9 @@ pub enum Invalid {
 /// crate's own, and `impl From<Invalid>` for it, so that `?` turns a
 /// failed check into that error. The attributes before `enum` are the
 /// caller's; the variants carry `thiserror` messages, so they must derive
-/// `thiserror::Error`.
+/// `thiserror::Error`. An optional `wraps { Variant(SourceError), … }`
+/// after the enum adds variants that carry another crate's error
+/// unchanged (its message, and `From` for `?`).
 ///
 /// ```
 /// phalanx_math::error_enum! {
@@ -77,9 +79,15 @@ pub enum Invalid {
 ///         #[error("the gripper is closed")]
 ///         Closed,
 ///     }
+///     wraps {
+///         /// From reading a file.
+///         Io(std::io::Error),
+///     }
 /// }
 /// let e: Error = phalanx_math::check::positive("gain", -1.0).unwrap_err().into();
 /// assert_eq!(e.to_string(), "gain = -1.0 is invalid: must be positive and finite");
+/// let e: Error = std::io::Error::other("disk full").into();
+/// assert_eq!(e.to_string(), "disk full");
 /// # let _ = Error::Closed;
 /// ```
 #[macro_export]
@@ -89,6 +97,9 @@ macro_rules! error_enum {
         $vis:vis enum $name:ident {
             $($own:tt)*
         }
+        $(wraps {
+            $($(#[$wattr:meta])* $wrap:ident($source:ty)),* $(,)?
+        })?
     ) => {
         $(#[$attr])*
         $vis enum $name {
@@ -134,7 +145,23 @@ macro_rules! error_enum {
                 cap: usize,
             },
             $($own)*
+            $($(
+                $(#[$wattr])*
+                // Not `transparent`: thiserror cannot bind it from inside
+                // a macro_rules expansion. The message is the same, and
+                // phalanx errors carry no source to forward.
+                #[error("{0}")]
+                $wrap($source),
+            )*)?
         }
+
+        $($(
+            impl ::core::convert::From<$source> for $name {
+                fn from(e: $source) -> Self {
+                    Self::$wrap(e)
+                }
+            }
+        )*)?
 
         impl ::core::convert::From<$crate::check::Invalid> for $name {
             fn from(e: $crate::check::Invalid) -> Self {

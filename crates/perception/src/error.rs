@@ -47,13 +47,13 @@ phalanx_math::error_enum! {
         )]
         MergeCheckFailed(Box<crate::MergeReport>),
 
-        /// From phalanx-math (numerical differentiation).
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
-
         /// Reading or writing failed.
         #[error("{0}")]
         Io(String),
+    }
+    wraps {
+        /// From phalanx-math (numerical differentiation).
+        Math(phalanx_math::Error),
     }
 }
 

@@ -80,10 +80,10 @@ phalanx_math::error_enum! {
             /// Largest count of the converter.
             max_counts: u32,
         },
-
+    }
+    wraps {
         /// An error from phalanx-math (fits, tables).
-        #[error(transparent)]
-        Math(#[from] phalanx_math::Error),
+        Math(phalanx_math::Error),
     }
 }
 
