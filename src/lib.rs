@@ -13,7 +13,7 @@
 //! | [`kinematics`] | `phalanx-kinematics` | serial chains (DH, URDF, Jacobians, IK) and the soft finger and hand (adjusted pseudo-rigid model, IK, statics, manipulability) |
 //! | [`sensors`] | `phalanx-sensors` | dividers, ADCs, flex and FSR calibration, filters, fault detection, glove frames |
 //! | [`control`] | `phalanx-control` | position hold, slip detection and compensation, PID, rate limiting, multi-rate loops, visual-servo layers |
-//! | [`grasp`] | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of the InMoov thesis), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
+//! | `grasp` (feature, default) | `phalanx-grasp` | grasp knowledge bases (CSV, Appendix C of the InMoov thesis), learned and nearest-neighbour patterns, leave-one-out, the GRASP taxonomy, size bins, thumb-first sequencing |
 //! | [`glove`] | `phalanx-glove` | bend models (Eq. 3.5 of the InMoov thesis, Eq. 4 of the TELESAR V paper), joint limits, coupling, servo PWM, servo-to-joint tables, learned mappers, the `HandMapping` pipeline and glove presets |
 //! | [`learn`] | `phalanx-learn` | feed-forward regressors, data splits, Levenberg–Marquardt and backprop with MATLAB semantics, f32 and C/Rust export |
 //! | `perception` (feature, default) | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
@@ -23,8 +23,9 @@
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
 //! `phalanx = { version = "0.1", default-features = false }` leaves out
-//! `io`, `console` and `perception` (and with them serialport, TOML and the
-//! point-cloud stack), and `grasp::plan_grasp`, which plans on their boxes.
+//! `serde` (every type's JSON/TOML file form), `grasp`, `io`, `console` and
+//! `perception` (and with them serialport, TOML and the point-cloud
+//! stack); `grasp::plan_grasp` needs `perception` too.
 //!
 //! # Example
 //!
@@ -52,6 +53,7 @@
 pub use phalanx_console as console;
 pub use phalanx_control as control;
 pub use phalanx_glove as glove;
+#[cfg(feature = "grasp")]
 pub use phalanx_grasp as grasp;
 #[cfg(feature = "io")]
 pub use phalanx_io as io;
@@ -74,12 +76,15 @@ pub mod presets;
 pub mod prelude {
     pub use crate::presets;
     pub use phalanx_glove::{Command, HandMapping};
+    #[cfg(feature = "grasp")]
     pub use phalanx_grasp::{GraspPredictor, KnnGrasp, KnowledgeBase, ObjectFeatures};
     pub use phalanx_kinematics::{DlsIk, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
     pub use phalanx_learn::{
         Activation, Dataset, Init, LevenbergMarquardt, Regressor, Split, Trainer,
     };
-    pub use phalanx_math::{Deg, Finger, Hand, JsonFormat, Limits, Order, Persist, Rad};
+    #[cfg(feature = "serde")]
+    pub use phalanx_math::JsonFormat;
+    pub use phalanx_math::{Deg, Finger, Hand, Limits, Order, Persist, Rad};
 }
 
 /// The README's code blocks, compiled and run as doctests.

@@ -158,6 +158,7 @@ pub mod inmoov {
         index_joints, mapping, mapping_actual_bounds, middle_joints, pinky_joints, ring_joints,
         servo_pwm, thumb_joints,
     };
+    #[cfg(feature = "grasp")]
     pub use phalanx_grasp::presets::inmoov::{grasp_space, knowledge_base, tolerances};
     use phalanx_math::Hand;
     pub use phalanx_sensors::presets::inmoov::{
@@ -186,6 +187,7 @@ pub mod soft_hand {
         slip_detector, visual_servo_gains, visual_servo_pid, visual_servo_with,
     };
     use phalanx_control::{FingerMotors, HandMotors};
+    #[cfg(feature = "grasp")]
     pub use phalanx_grasp::presets::soft_hand::size_bins;
     pub use phalanx_kinematics::presets::soft_hand::{finger, hand, thumb};
     use phalanx_math::{Finger, Hand, Limits, Rad};
@@ -307,6 +309,7 @@ mod tests {
         assert!((mcp.0.to_degrees() + 40.0).abs() < 1e-12);
     }
 
+    #[cfg(feature = "grasp")]
     #[test]
     fn inmoov_presets_agree_on_the_servo_limits() {
         let kb = inmoov::knowledge_base();

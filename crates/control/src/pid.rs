@@ -1,7 +1,7 @@
 //! PID with anti-windup, a filtered derivative and output limits; a rate
 //! limiter; and a two-rate loop.
 
-#[cfg(feature = "serde")]
+#[cfg(any(doc, feature = "serde"))]
 use crate::error::Error;
 use crate::error::Result;
 use phalanx_math::check;

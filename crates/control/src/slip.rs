@@ -3,7 +3,7 @@
 //! gravity; a slip is a move of more than `THRES` within one sampling
 //! interval, and each motor then closes by `k_s · |Δx|`.
 
-#[cfg(feature = "serde")]
+#[cfg(any(doc, feature = "serde"))]
 use crate::error::Error;
 use crate::error::Result;
 use crate::motors::{HandMotors, MotorGuard};

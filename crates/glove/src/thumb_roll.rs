@@ -16,7 +16,7 @@
 //! (sensor 3, thumb–index spread, read inverted). Full roll is the
 //! tip-to-tip pinch: opposed, flexed, closed on the index.
 
-#[cfg(feature = "serde")]
+#[cfg(any(doc, feature = "serde"))]
 use crate::error::Error;
 use crate::error::Result;
 use phalanx_math::check;

@@ -12,7 +12,7 @@
 //! the rest is [`CoupledPlanarFinger::solve`] in the turned plane.
 
 use crate::chain::{Joint, SerialChain};
-#[cfg(feature = "serde")]
+#[cfg(any(doc, feature = "serde"))]
 use crate::error::Error;
 use crate::error::Result;
 use crate::ik::{IkReport, IkStatus};

@@ -2,7 +2,9 @@
 //! units of the data.
 
 use crate::data::Dataset;
-use crate::error::{Error, Result};
+#[cfg(any(doc, feature = "serde"))]
+use crate::error::Error;
+use crate::error::Result;
 use crate::mlp::{Activation, Init, Mlp, Scratch};
 use phalanx_math::na::DMatrix;
 use phalanx_math::{MinMaxScaler, check};
