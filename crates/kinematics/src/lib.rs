@@ -51,6 +51,7 @@ pub mod planar;
 pub mod presets;
 pub mod soft;
 pub mod spread;
+pub mod tree;
 
 pub use chain::{
     ChainSample, DlsIk, IkTarget, Joint, MAX_CHAIN_LENGTH, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain,
@@ -65,3 +66,4 @@ pub use soft::{
     PinchContact, PinchPosture, SoftFinger, SoftFingerParams, SoftHand, SoftIk, SoftIkReport,
     StaticsReport, StaticsStatus, WorkspacePoint,
 };
+pub use tree::KinematicTree;

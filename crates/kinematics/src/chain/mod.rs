@@ -14,6 +14,7 @@ mod workspace;
 
 pub use ik::{DlsIk, IkTarget};
 pub use qp::QpIk;
+pub(crate) use urdf::{moving_joint, parent_joints, pose};
 pub use workspace::{ChainSample, MAX_WORKSPACE_SAMPLES};
 
 use crate::error::{Error, Result};
@@ -117,7 +118,7 @@ fn check_isometry(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
 
 /// `t` checked as [`check_isometry`] does, with its offset inside
 /// ±[`MAX_CHAIN_LENGTH`].
-fn check_offset(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
+pub(crate) fn check_offset(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
     check_isometry(what, t)?;
     for &x in t.translation.vector.iter() {
         check_length(what, x)?;
@@ -125,7 +126,7 @@ fn check_offset(what: &'static str, t: &Isometry3<f64>) -> Result<()> {
     Ok(())
 }
 
-fn check_length(what: &'static str, x: f64) -> Result<()> {
+pub(crate) fn check_length(what: &'static str, x: f64) -> Result<()> {
     check::in_range(
         what,
         x,
@@ -138,7 +139,7 @@ fn check_length(what: &'static str, x: f64) -> Result<()> {
 /// The range IK moves a joint value in: its electrical limits, or without
 /// limits unbounded for a revolute joint (only sines and cosines of it
 /// are taken) and ±[`MAX_CHAIN_LENGTH`] for a prismatic one.
-fn travel(joint: &Joint) -> (f64, f64) {
+pub(crate) fn travel(joint: &Joint) -> (f64, f64) {
     match (joint.limits, joint.kind) {
         (Some(l), _) => l.electrical(),
         (None, JointType::Revolute) => (f64::NEG_INFINITY, f64::INFINITY),
@@ -160,7 +161,7 @@ fn check_unit(what: &'static str, norm: f64) -> Result<()> {
 
 /// `pose` if all of it is finite: finite inputs can still overflow
 /// (origins near f64::MAX, a mimic ratio of 1e308).
-fn finite_pose(what: &'static str, pose: Isometry3<f64>) -> Result<Isometry3<f64>> {
+pub(crate) fn finite_pose(what: &'static str, pose: Isometry3<f64>) -> Result<Isometry3<f64>> {
     let t = pose.translation.vector;
     let r = pose.rotation.as_ref();
     check::all_finite(what, [t.x, t.y, t.z, r.w, r.i, r.j, r.k])?;
@@ -387,7 +388,7 @@ impl SerialChain {
 
     /// Transform of joint `i` at value `value`: origin, then motion.
     #[inline]
-    fn joint_transform(joint: &Joint, value: f64) -> Isometry3<f64> {
+    pub(crate) fn joint_transform(joint: &Joint, value: f64) -> Isometry3<f64> {
         match joint.kind {
             JointType::Revolute => {
                 let (s, c) = (0.5 * value).sin_cos();

@@ -8,7 +8,7 @@ use phalanx_math::{Coupling, Limits};
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+pub(crate) fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
         // URDF rpy: fixed-axis roll about x, then pitch about y, then yaw about z.
@@ -22,6 +22,77 @@ fn urdf_pose(t: &Isometry3<f64>) -> urdf_rs::Pose {
         xyz: urdf_rs::Vec3([t.translation.x, t.translation.y, t.translation.z]),
         rpy: urdf_rs::Vec3([roll, pitch, yaw]),
     }
+}
+
+/// Each link's parent joint, checked once: every joint joins two links
+/// that exist, and no link has two joints above it.
+pub(crate) fn parent_joints(robot: &urdf_rs::Robot) -> Result<HashMap<&str, &urdf_rs::Joint>> {
+    let links: HashSet<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        for link in [&j.parent.link, &j.child.link] {
+            if !links.contains(link.as_str()) {
+                return Err(Error::Urdf(format!(
+                    "joint {} names link {link}, which does not exist",
+                    j.name
+                )));
+            }
+        }
+        if let Some(other) = parent_joint.insert(&j.child.link, j) {
+            return Err(Error::Urdf(format!(
+                "link {} has two parent joints, {} and {}",
+                j.child.link, other.name, j.name
+            )));
+        }
+    }
+    Ok(parent_joint)
+}
+
+/// A URDF joint with `origin` as a [`Joint`], or `None` for a fixed one.
+/// Limits become equal mechanical and electrical limits; a revolute limit
+/// of `[0, 0]`, which URDF 1.0 parsers report for a missing `<limit>`, is
+/// read as no limit, and a continuous joint has none.
+pub(crate) fn moving_joint(j: &urdf_rs::Joint, origin: Isometry3<f64>) -> Result<Option<Joint>> {
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Fixed => return Ok(None),
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => JointType::Revolute,
+        urdf_rs::JointType::Prismatic => JointType::Prismatic,
+        ref other => {
+            return Err(Error::Urdf(format!(
+                "joint {} is {other:?}, which phalanx cannot hold (revolute, continuous, \
+                 prismatic and fixed joints only)",
+                j.name
+            )));
+        }
+    };
+    let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    let axis = Unit::try_new(axis, 1e-12)
+        .ok_or_else(|| Error::Urdf(format!("joint {} has a zero axis", j.name)))?;
+    let (lo, hi) = (j.limit.lower, j.limit.upper);
+    let limited = j.joint_type != urdf_rs::JointType::Continuous && !(lo == 0.0 && hi == 0.0);
+    let named = |e: phalanx_math::Error| Error::Urdf(format!("joint {}: {e}", j.name));
+    Ok(Some(Joint {
+        name: j.name.clone(),
+        kind,
+        origin,
+        axis,
+        limits: limited
+            .then(|| Limits::same(lo, hi))
+            .transpose()
+            .map_err(named)?,
+        mimic: j
+            .mimic
+            .as_ref()
+            .map(|m| {
+                Coupling::new(
+                    m.joint.clone(),
+                    m.multiplier.unwrap_or(1.0),
+                    m.offset.unwrap_or(0.0),
+                )
+            })
+            .transpose()
+            .map_err(named)?,
+    }))
 }
 
 impl SerialChain {
@@ -63,25 +134,7 @@ impl SerialChain {
                 return Err(Error::Urdf(format!("no link named {link}")));
             }
         }
-        // Each link's parent joint, checked once: a tree has at most one
-        // joint above each link, and every joint joins two links that exist.
-        let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
-        for j in &robot.joints {
-            for link in [&j.parent.link, &j.child.link] {
-                if !links.contains(link.as_str()) {
-                    return Err(Error::Urdf(format!(
-                        "joint {} names link {link}, which does not exist",
-                        j.name
-                    )));
-                }
-            }
-            if let Some(other) = parent_joint.insert(&j.child.link, j) {
-                return Err(Error::Urdf(format!(
-                    "link {} has two parent joints, {} and {}",
-                    j.child.link, other.name, j.name
-                )));
-            }
-        }
+        let parent_joint = parent_joints(robot)?;
         // Walk up from the tip to the root. A path has at most one joint per
         // joint of the robot: a longer walk means the joints form a cycle.
         let mut path = Vec::new();
@@ -104,51 +157,13 @@ impl SerialChain {
         let mut carried = Isometry3::identity();
         for j in path {
             let origin = carried * pose(&j.origin);
-            let kind = match j.joint_type {
-                urdf_rs::JointType::Fixed => {
-                    carried = origin;
-                    continue;
+            match moving_joint(j, origin)? {
+                Some(joint) => {
+                    carried = Isometry3::identity();
+                    joints.push(joint);
                 }
-                urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                    JointType::Revolute
-                }
-                urdf_rs::JointType::Prismatic => JointType::Prismatic,
-                ref other => {
-                    return Err(Error::Urdf(format!(
-                        "joint {} is {other:?}, which a serial chain cannot hold",
-                        j.name
-                    )));
-                }
-            };
-            carried = Isometry3::identity();
-            let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-            let axis = Unit::try_new(axis, 1e-12)
-                .ok_or_else(|| Error::Urdf(format!("joint {} has a zero axis", j.name)))?;
-            let (lo, hi) = (j.limit.lower, j.limit.upper);
-            let limited =
-                j.joint_type != urdf_rs::JointType::Continuous && !(lo == 0.0 && hi == 0.0);
-            joints.push(Joint {
-                name: j.name.clone(),
-                kind,
-                origin,
-                axis,
-                limits: limited
-                    .then(|| Limits::same(lo, hi))
-                    .transpose()
-                    .map_err(|e| Error::Urdf(format!("joint {}: {e}", j.name)))?,
-                mimic: j
-                    .mimic
-                    .as_ref()
-                    .map(|m| {
-                        Coupling::new(
-                            m.joint.clone(),
-                            m.multiplier.unwrap_or(1.0),
-                            m.offset.unwrap_or(0.0),
-                        )
-                    })
-                    .transpose()
-                    .map_err(|e| Error::Urdf(format!("joint {}: {e}", j.name)))?,
-            });
+                None => carried = origin,
+            }
         }
         Self::new(joints, Isometry3::identity(), carried)
     }
