@@ -10,9 +10,10 @@
 //! ([`KinematicTree::chain`]): arms stay chains, hands become trees.
 //!
 //! The joint vector `q` holds one value per independent moving joint, in
-//! the order of [`KinematicTree::variable_names`] (depth first from the
-//! root, children in the order their joints appear in the URDF, as
-//! Pinocchio orders them). Mimic joints follow their masters; a mimic of a
+//! the order of [`KinematicTree::variable_names`]: depth first from the
+//! root, a link's children in the byte order of their joints' names. That
+//! is Pinocchio's order for a URDF (urdfdom keeps joints sorted by name),
+//! and so dex-retargeting's. Mimic joints follow their masters; a mimic of a
 //! mimic is resolved to the independent joint at the end of the chain of
 //! masters (`q_a = r₁·(r₂·q_c + o₂) + o₁`).
 

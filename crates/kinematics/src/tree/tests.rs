@@ -300,3 +300,59 @@ fn the_path_to_a_fingertip_has_the_fingers_joints() {
     assert!(tree.chain("fftip", "palm").is_err());
     assert!(tree.chain("palm", "nowhere").is_err());
 }
+
+/// Frames and Jacobians of Pinocchio 4.1 for the shared hands at seeded
+/// joint vectors (`tests/data/hands/pinocchio_fixture.py` wrote them).
+#[test]
+fn frames_and_jacobians_match_pinocchio() {
+    let text = std::fs::read_to_string(path("pinocchio_fixture.json")).unwrap();
+    let fixture: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let floats = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    for (file, hand) in fixture.as_object().unwrap() {
+        let tree = load(file);
+        let names: Vec<&str> = hand["joint_names"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n.as_str().unwrap())
+            .collect();
+        // The same joint order, so q and the Jacobian columns line up.
+        assert_eq!(tree.variable_names().collect::<Vec<_>>(), names, "{file}");
+        let n = tree.dof();
+        let mut j = Matrix6xX::zeros(n);
+        for sample in hand["samples"].as_array().unwrap() {
+            let q = floats(&sample["q"]);
+            let frames = tree.fk(&q).unwrap();
+            for (link, want) in sample["frames"].as_object().unwrap() {
+                let i = tree.link_index(link).unwrap();
+                let (p, r, jac) = (floats(&want["p"]), floats(&want["R"]), floats(&want["J"]));
+                let got = frames[i];
+                let rot = got.rotation.to_rotation_matrix();
+                for a in 0..3 {
+                    assert!(
+                        (got.translation.vector[a] - p[a]).abs() < 1e-12,
+                        "{file} {link}"
+                    );
+                    for b in 0..3 {
+                        assert!((rot[(a, b)] - r[3 * a + b]).abs() < 1e-12, "{file} {link}");
+                    }
+                }
+                tree.jacobian_into(&frames, i, &mut j).unwrap();
+                for a in 0..6 {
+                    for c in 0..n {
+                        assert!(
+                            (j[(a, c)] - jac[a * n + c]).abs() < 1e-12,
+                            "{file} {link} J[{a},{c}]"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

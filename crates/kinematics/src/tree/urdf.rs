@@ -62,10 +62,15 @@ impl KinematicTree {
                 )));
             }
         };
-        // Children of each link, in the order their joints appear.
+        // Children of each link in the byte order of their joints' names:
+        // urdfdom keeps joints in a sorted map, so Pinocchio (and with it
+        // dex-retargeting) orders them so.
         let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
         for j in &robot.joints {
             children.entry(j.parent.link.as_str()).or_default().push(j);
+        }
+        for c in children.values_mut() {
+            c.sort_by(|a, b| a.name.cmp(&b.name));
         }
         // Depth first from the root, as Pinocchio orders joints; a stack
         // holds the children still to visit, last first.
