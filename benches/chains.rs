@@ -339,5 +339,66 @@ fn ik_table(_: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, kinematics, ik_table);
+/// A whole hand: every link frame of the Shadow hand (24 joints, 33 links)
+/// from the tree in one pass, against the same fingertips as five serial
+/// chains from the root, each with all its frames, one after another.
+fn hand_tree(c: &mut Criterion) {
+    use phalanx::kinematics::KinematicTree;
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/crates/kinematics/tests/data/hands/shadow_hand/shadow_hand_right.urdf"
+    );
+    let tree = KinematicTree::from_urdf_file(file).unwrap();
+    let tips = ["thtip", "fftip", "mftip", "rftip", "lftip"];
+    let names: Vec<&str> = tree.variable_names().collect();
+    let chains: Vec<(SerialChain, Vec<usize>)> = tips
+        .iter()
+        .map(|tip| {
+            let chain = SerialChain::from_urdf_file(file, tree.root(), tip).unwrap();
+            let slots = chain
+                .variable_names()
+                .map(|n| names.iter().position(|m| *m == n).unwrap())
+                .collect();
+            (chain, slots)
+        })
+        .collect();
+    let limits: Vec<(f64, f64)> = tree
+        .variable_limits()
+        .iter()
+        .map(|l| l.map_or((-1.0, 1.0), |l| l.electrical()))
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let qs: Vec<Vec<f64>> = (0..RING).map(|_| random_q(&mut rng, &limits)).collect();
+    let mut frames = vec![Isometry3::identity(); tree.link_count()];
+    let mut chain_frames: Vec<Vec<Isometry3<f64>>> = chains
+        .iter()
+        .map(|(c, _)| vec![Isometry3::identity(); c.joints().len()])
+        .collect();
+    let mut chain_q: Vec<Vec<f64>> = chains.iter().map(|(c, _)| vec![0.0; c.dof()]).collect();
+
+    let mut group = c.benchmark_group("hand_fk/shadow");
+    let mut i = 0;
+    group.bench_function("tree, all 33 frames", |b| {
+        b.iter(|| {
+            i = (i + 1) % RING;
+            tree.fk_into(black_box(&qs[i]), &mut frames).unwrap();
+            black_box(&frames);
+        })
+    });
+    group.bench_function("five chains, each with its frames", |b| {
+        b.iter(|| {
+            i = (i + 1) % RING;
+            let q = black_box(&qs[i]);
+            for (k, (chain, slots)) in chains.iter().enumerate() {
+                for (v, &s) in chain_q[k].iter_mut().zip(slots) {
+                    *v = q[s];
+                }
+                black_box(chain.fk_frames_into(&chain_q[k], &mut chain_frames[k]).unwrap());
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, kinematics, hand_tree, ik_table);
 criterion_main!(benches);

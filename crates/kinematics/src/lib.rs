@@ -1,6 +1,6 @@
 //! Kinematics of robot fingers for phalanx.
 //!
-//! Two kinds of finger:
+//! Two kinds of finger, and whole hands:
 //!
 //! - rigid serial chains ([`SerialChain`]) from DH tables (Eq. (1) of
 //!   the extra-fingers paper) or URDF, with mechanical and electrical
@@ -10,6 +10,9 @@
 //!   extra robotic fingers and a UR5-like arm; the coupled planar
 //!   finger of TELESAR V with its closed-form IK ([`planar`], Eq. (2)-(3)
 //!   of the TELESAR V paper);
+//! - whole hands as kinematic trees ([`KinematicTree`]) from URDF: every
+//!   link frame in one pass, Jacobians of any link, mimic joints, and the
+//!   path to a fingertip as a [`SerialChain`];
 //! - the cable-driven soft finger and hand
 //!   ([`SoftFinger`], [`SoftHand`]): the adjusted pseudo-rigid link model
 //!   (Eq. 1-4), the Jacobians `J_P`, `J_r`, `J_m` (Eq. 5-11), Jacobian
