@@ -393,7 +393,11 @@ fn hand_tree(c: &mut Criterion) {
                 for (v, &s) in chain_q[k].iter_mut().zip(slots) {
                     *v = q[s];
                 }
-                black_box(chain.fk_frames_into(&chain_q[k], &mut chain_frames[k]).unwrap());
+                black_box(
+                    chain
+                        .fk_frames_into(&chain_q[k], &mut chain_frames[k])
+                        .unwrap(),
+                );
             }
         })
     });

@@ -191,6 +191,15 @@ impl KinematicTree {
         self.joints.iter().map(|j| j.name.as_str())
     }
 
+    /// How moving joint `joint` follows `q`: `(variable, ratio, offset)`
+    /// with its position `ratio · q[variable] + offset` (1 and 0 for an
+    /// independent joint); `None` past the last joint.
+    pub fn joint_source(&self, joint: usize) -> Option<(usize, f64, f64)> {
+        self.sources
+            .get(joint)
+            .map(|s| (s.variable, s.ratio, s.offset))
+    }
+
     /// Names of the independent joints, in the order of `q`.
     pub fn variable_names(&self) -> impl Iterator<Item = &str> {
         self.variables.iter().map(|&j| self.joints[j].name.as_str())

@@ -1,0 +1,855 @@
+//! The solver: each frame, the robot joints whose links best match the
+//! human hand, inside the joint limits, warm-started from the last frame.
+//!
+//! The objective is dex-retargeting's: a Huber loss of each task
+//! residual (mean over the vectors; weighted for DexPilot; per coordinate
+//! for positions) plus `norm_delta · |x − x_last|²`, the pull toward the
+//! last answer. dex-retargeting leaves that pull out of the value it hands
+//! its optimizer while keeping it in the gradient; here both have it.
+//!
+//! It is minimised by projected Levenberg–Marquardt on the Huber
+//! residuals (each weighted as iteratively reweighted least squares
+//! does: `1/δ` in the quadratic zone, `1/|r|` beyond it), with analytic
+//! Jacobians through the kinematic tree. Joints at a bound whose gradient
+//! points outward leave the step; every trial point is clamped into the
+//! bounds, so no iterate and no answer is outside a limit.
+
+use crate::config::{RetargetConfig, Task};
+use crate::error::{Error, Result};
+use crate::keypoints::HandKeypoints;
+use phalanx_kinematics::{Deadline, KinematicTree};
+use phalanx_math::na::{Isometry3, Matrix3xX, Vector3};
+use std::time::Duration;
+
+/// How hard the solver tries on each frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveOptions {
+    /// Most Levenberg–Marquardt iterations per frame.
+    pub max_iterations: usize,
+    /// Stop when an accepted step lowers the objective by less than this
+    /// times (1 + objective).
+    pub tolerance: f64,
+    /// Wall-clock budget per frame (`None`: the iteration count alone).
+    pub budget: Option<Duration>,
+}
+
+impl Default for SolveOptions {
+    /// 100 iterations, tolerance 1e-9, 5 ms.
+    fn default() -> Self {
+        Self {
+            max_iterations: 100,
+            tolerance: 1e-9,
+            budget: Some(Duration::from_millis(5)),
+        }
+    }
+}
+
+/// How a frame ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RetargetStatus {
+    /// The objective stopped falling (or no step can lower it).
+    Converged,
+    /// [`SolveOptions::max_iterations`] ran out first; the answer is the
+    /// best point found, inside the limits.
+    IterationLimit,
+    /// The budget ran out first; the answer is the best point found.
+    Deadline,
+    /// The frame held NaN, infinite or absurd keypoints: the last answer
+    /// was kept.
+    Held,
+}
+
+/// What one frame did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetargetReport {
+    /// How it ended.
+    pub status: RetargetStatus,
+    /// Iterations run.
+    pub iterations: usize,
+    /// The objective at the warm start (the last answer).
+    pub start_objective: f64,
+    /// The objective at the answer; never above `start_objective`.
+    pub objective: f64,
+}
+
+/// One task residual: `p(task) − p(origin) − target`, or `p(task) −
+/// target` without an origin. Links are indices into the retargeter's
+/// list of links the objective reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Term {
+    origin: Option<usize>,
+    task: usize,
+    /// The human keypoints: (origin, task); origin unused for positions.
+    human: (usize, usize),
+}
+
+/// The kind of loss, with DexPilot's pinch state.
+#[derive(Debug, Clone, PartialEq)]
+enum Kind {
+    Vector,
+    Position,
+    DexPilot {
+        fingers: usize,
+        project_dist: f64,
+        escape_dist: f64,
+        /// Whether each fingertip pair is pinched, kept across frames.
+        projected: Vec<bool>,
+    },
+}
+
+/// Retargets human hand frames onto one robot hand.
+///
+/// ```
+/// use phalanx_retarget::{HandKeypoints, RetargetConfig, RetargetStatus, Retargeter};
+/// use phalanx_kinematics::KinematicTree;
+/// // A finger of two links; its tip should point where the human index does.
+/// let urdf = r#"<robot name="f"><link name="palm"/><link name="l1"/><link name="tip"/>
+///   <joint name="j1" type="revolute"><parent link="palm"/><child link="l1"/>
+///     <axis xyz="0 0 1"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/></joint>
+///   <joint name="t" type="fixed"><parent link="l1"/><child link="tip"/>
+///     <origin xyz="0.1 0 0"/></joint></robot>"#;
+/// let yaml = "retargeting:\n  type: vector\n  urdf_path: f.urdf\n  \
+///     target_origin_link_names: [palm]\n  target_task_link_names: [tip]\n  \
+///     target_link_human_indices: [[0], [8]]\n";
+/// let config = RetargetConfig::from_yaml_str(yaml, ".".as_ref())?;
+/// let mut r = Retargeter::with_tree(&config, KinematicTree::from_urdf_str(urdf)?)?;
+/// let mut row = [0.0; 63];
+/// (row[24], row[25]) = (0.0707, 0.0707); // the index tip 10 cm out at 45°
+/// let hand = HandKeypoints::from_slice(&row)?;
+/// let report = r.retarget(&hand)?;
+/// assert_eq!(report.status, RetargetStatus::Converged);
+/// assert!(report.objective < report.start_objective);
+/// // The pull toward the start (0 rad) holds the first answer short;
+/// // warm-started from it, the next frame gets there.
+/// assert!((r.variables()[0] - std::f64::consts::FRAC_PI_4).abs() < 0.02);
+/// for _ in 0..5 {
+///     r.retarget(&hand)?;
+/// }
+/// assert!((r.variables()[0] - std::f64::consts::FRAC_PI_4).abs() < 1e-3);
+/// # Ok::<(), phalanx_retarget::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Retargeter {
+    tree: KinematicTree,
+    kind: Kind,
+    /// Tree link indices the objective reads, each once.
+    links: Vec<usize>,
+    terms: Vec<Term>,
+    scaling: f64,
+    norm_delta: f64,
+    huber_delta: f64,
+    /// The variables solved for, as indices into the tree's `q`.
+    solved: Vec<usize>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    /// The last answer, one value per tree variable.
+    last: Vec<f64>,
+    options: SolveOptions,
+    low_pass: Option<f64>,
+    /// The filtered joint positions (all moving joints), once a frame ran.
+    filtered: Option<Vec<f64>>,
+    /// Frames held because their keypoints were not finite.
+    held: u64,
+    scratch: Scratch,
+}
+
+/// Buffers reused by every frame, sized once.
+#[derive(Debug, Clone)]
+struct Scratch {
+    frames: Vec<Isometry3<f64>>,
+    jacobians: Vec<Matrix3xX<f64>>,
+    targets: Vec<Vector3<f64>>,
+    weights: Vec<f64>,
+    q: Vec<f64>,
+    gradient: Vec<f64>,
+    hessian: Vec<f64>,
+    system: Vec<f64>,
+    step: Vec<f64>,
+    trial: Vec<f64>,
+    free: Vec<usize>,
+}
+
+impl Retargeter {
+    /// A retargeter for `config`, loading the URDF it names.
+    ///
+    /// # Errors
+    ///
+    /// As [`KinematicTree::from_urdf_file`] and [`Retargeter::with_tree`].
+    pub fn new(config: &RetargetConfig) -> Result<Self> {
+        let tree = KinematicTree::from_urdf_file(&config.urdf_path)?;
+        Self::with_tree(config, tree)
+    }
+
+    /// A retargeter for `config` on `tree` (the config's URDF path is not
+    /// read).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::MissingLinks`] naming every link the config names that the
+    /// tree lacks, [`Error::MissingJoints`] for target joints it does not
+    /// move, [`Error::Config`] for a mimic joint whose limits its master's
+    /// cannot meet.
+    pub fn with_tree(config: &RetargetConfig, tree: KinematicTree) -> Result<Self> {
+        let missing: Vec<String> = config
+            .links()
+            .into_iter()
+            .filter(|l| tree.link_index(l).is_none())
+            .map(str::to_string)
+            .collect();
+        if !missing.is_empty() {
+            return Err(Error::MissingLinks(missing));
+        }
+        let mut links: Vec<usize> = Vec::new();
+        let mut slot = |name: &str| {
+            let i = tree.link_index(name).unwrap_or(0);
+            match links.iter().position(|&l| l == i) {
+                Some(k) => k,
+                None => {
+                    links.push(i);
+                    links.len() - 1
+                }
+            }
+        };
+        let (kind, terms) = match &config.task {
+            Task::Vector {
+                origins,
+                tasks,
+                human,
+            } => (
+                Kind::Vector,
+                origins
+                    .iter()
+                    .zip(tasks)
+                    .zip(human)
+                    .map(|((o, t), &h)| Term {
+                        origin: Some(slot(o)),
+                        task: slot(t),
+                        human: h,
+                    })
+                    .collect(),
+            ),
+            Task::Position { links: l, human } => (
+                Kind::Position,
+                l.iter()
+                    .zip(human)
+                    .map(|(t, &h)| Term {
+                        origin: None,
+                        task: slot(t),
+                        human: (0, h),
+                    })
+                    .collect(),
+            ),
+            Task::DexPilot {
+                wrist,
+                tips,
+                project_dist,
+                escape_dist,
+            } => {
+                let names: Vec<&str> = std::iter::once(wrist.as_str())
+                    .chain(tips.iter().map(String::as_str))
+                    .collect();
+                let terms: Vec<Term> = dexpilot_pairs(tips.len())
+                    .into_iter()
+                    .map(|(o, t)| Term {
+                        origin: Some(slot(names[o])),
+                        task: slot(names[t]),
+                        // Human keypoints 4 apart: wrist, thumb tip, index tip, ...
+                        human: (4 * o, 4 * t),
+                    })
+                    .collect();
+                let f = tips.len();
+                (
+                    Kind::DexPilot {
+                        fingers: f,
+                        project_dist: *project_dist,
+                        escape_dist: *escape_dist,
+                        projected: vec![false; f * (f - 1) / 2],
+                    },
+                    terms,
+                )
+            }
+        };
+
+        let names: Vec<&str> = tree.variable_names().collect();
+        let solved: Vec<usize> = match &config.target_joints {
+            None => (0..tree.dof()).collect(),
+            Some(joints) => {
+                let missing: Vec<String> = joints
+                    .iter()
+                    .filter(|j| !names.contains(&j.as_str()))
+                    .cloned()
+                    .collect();
+                if !missing.is_empty() {
+                    return Err(Error::MissingJoints(missing));
+                }
+                joints
+                    .iter()
+                    .filter_map(|j| names.iter().position(|n| n == j))
+                    .collect()
+            }
+        };
+        let (lower, upper) = variable_bounds(&tree)?;
+        // dex-retargeting starts from the middle of the limits; joints not
+        // solved for are held at zero, clamped into their limits.
+        let last: Vec<f64> = (0..tree.dof())
+            .map(|v| {
+                if solved.contains(&v) {
+                    0.5 * (lower[v] + upper[v])
+                } else {
+                    0.0f64.clamp(lower[v], upper[v])
+                }
+            })
+            .collect();
+        let (n, m, l) = (tree.dof(), solved.len(), links.len());
+        let scratch = Scratch {
+            frames: vec![Isometry3::identity(); tree.link_count()],
+            jacobians: vec![Matrix3xX::zeros(n); l],
+            targets: vec![Vector3::zeros(); terms.len()],
+            weights: vec![0.0; terms.len()],
+            q: last.clone(),
+            gradient: vec![0.0; m],
+            hessian: vec![0.0; m * m],
+            system: vec![0.0; m * m],
+            step: vec![0.0; m],
+            trial: vec![0.0; m],
+            free: Vec::with_capacity(m),
+        };
+        Ok(Self {
+            tree,
+            kind,
+            links,
+            terms,
+            scaling: config.scaling,
+            norm_delta: config.norm_delta,
+            huber_delta: config.huber_delta,
+            solved,
+            lower,
+            upper,
+            last,
+            options: SolveOptions::default(),
+            low_pass: None,
+            filtered: None,
+            held: 0,
+            scratch,
+        })
+    }
+
+    /// The same retargeter with other [`SolveOptions`].
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for no iterations or a tolerance that
+    /// is negative or not finite.
+    pub fn with_options(mut self, options: SolveOptions) -> Result<Self> {
+        if options.max_iterations == 0 {
+            return Err(Error::InvalidParameter {
+                name: "max_iterations",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        phalanx_math::check::non_negative("tolerance", options.tolerance)?;
+        self.options = options;
+        Ok(self)
+    }
+
+    /// The same retargeter with dex-retargeting's output low-pass
+    /// `y += α (x − y)` on the joint positions (α in (0, 1]; the config's
+    /// `low_pass_alpha` is [`RetargetConfig::low_pass_alpha`]).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::InvalidParameter`] for α outside (0, 1].
+    pub fn with_low_pass(mut self, alpha: f64) -> Result<Self> {
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(Error::InvalidParameter {
+                name: "low_pass_alpha",
+                value: alpha,
+                reason: "must lie in (0, 1]",
+            });
+        }
+        self.low_pass = Some(alpha);
+        Ok(self)
+    }
+
+    /// The robot hand.
+    pub fn tree(&self) -> &KinematicTree {
+        &self.tree
+    }
+
+    /// The last answer, one value per independent joint of the tree.
+    pub fn variables(&self) -> &[f64] {
+        &self.last
+    }
+
+    /// Frames held so far because their keypoints were not finite.
+    pub fn held(&self) -> u64 {
+        self.held
+    }
+
+    /// Every moving joint's position for the last answer (mimic joints
+    /// from their masters, low-passed when asked), in the order of
+    /// [`KinematicTree::joint_names`]; each inside its URDF limits.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::LengthMismatch`] if `positions` does not hold one value
+    /// per moving joint.
+    pub fn joint_positions_into(&self, positions: &mut [f64]) -> Result<()> {
+        match &self.filtered {
+            Some(f) => {
+                phalanx_math::check::same_len("joint positions", f.len(), positions.len())?;
+                positions.copy_from_slice(f);
+            }
+            None => self.expand(&self.last, positions)?,
+        }
+        Ok(())
+    }
+
+    /// The tree's joint positions for `q`, each clamped into its URDF
+    /// limits (a mimic can leave them by a rounding error).
+    fn expand(&self, q: &[f64], positions: &mut [f64]) -> Result<()> {
+        self.tree.joint_positions_into(q, positions)?;
+        for (p, j) in positions.iter_mut().zip(self.tree.joints()) {
+            if let Some(l) = j.limits {
+                let (lo, hi) = l.electrical();
+                *p = p.clamp(lo, hi);
+            }
+        }
+        Ok(())
+    }
+
+    /// The objective of joint values `q` (one per tree variable) for
+    /// `hand`, with the pull toward the last answer; DexPilot's pinch state
+    /// is that of the last frame.
+    ///
+    /// # Errors
+    ///
+    /// As [`KinematicTree::fk_into`]; [`Error::NonFinite`] for a hand
+    /// that is not finite.
+    pub fn objective(&mut self, q: &[f64], hand: &HandKeypoints) -> Result<f64> {
+        if !hand.is_finite() {
+            return Err(Error::NonFinite {
+                what: "keypoints",
+                index: 0,
+                value: f64::NAN,
+            });
+        }
+        self.set_targets(hand, false);
+        let x: Vec<f64> = self.solved.iter().map(|&v| q[v]).collect();
+        self.scratch.q.copy_from_slice(q);
+        self.evaluate(&x)
+    }
+
+    /// Retargets one frame: solves from the last answer and keeps the
+    /// result as the new last answer.
+    ///
+    /// # Errors
+    ///
+    /// Only for an internal failure of the kinematics (a frame that
+    /// overflows, which finite limits and a checked URDF rule out); a
+    /// frame of NaN keypoints is [`RetargetStatus::Held`], not an error.
+    pub fn retarget(&mut self, hand: &HandKeypoints) -> Result<RetargetReport> {
+        if !hand.is_finite() {
+            self.held += 1;
+            return Ok(RetargetReport {
+                status: RetargetStatus::Held,
+                iterations: 0,
+                start_objective: f64::NAN,
+                objective: f64::NAN,
+            });
+        }
+        self.set_targets(hand, true);
+        let report = self.solve()?;
+        if let Some(alpha) = self.low_pass {
+            let mut now = vec![0.0; self.tree.joints().len()];
+            self.expand(&self.last, &mut now)?;
+            match &mut self.filtered {
+                None => self.filtered = Some(now),
+                Some(y) => {
+                    for (y, x) in y.iter_mut().zip(&now) {
+                        *y += alpha * (x - *y);
+                    }
+                }
+            }
+        }
+        Ok(report)
+    }
+
+    /// The target of each term for `hand`, and DexPilot's weights (its
+    /// pinch state moves on only when `advance`).
+    fn set_targets(&mut self, hand: &HandKeypoints, advance: bool) {
+        let s = self.scaling;
+        let human = |(o, t): (usize, usize)| hand.point(t) - hand.point(o);
+        let n = self.terms.len() as f64;
+        match &mut self.kind {
+            Kind::Vector => {
+                for (k, term) in self.terms.iter().enumerate() {
+                    self.scratch.targets[k] = s * human(term.human);
+                    self.scratch.weights[k] = 1.0 / n;
+                }
+            }
+            Kind::Position => {
+                for (k, term) in self.terms.iter().enumerate() {
+                    self.scratch.targets[k] = hand.point(term.human.1);
+                    // The mean is over coordinates: three per link.
+                    self.scratch.weights[k] = 1.0 / (3.0 * n);
+                }
+            }
+            Kind::DexPilot {
+                fingers,
+                project_dist,
+                escape_dist,
+                projected,
+            } => {
+                let f = *fingers;
+                let pairs = projected.len();
+                let thumb_pairs = f - 1;
+                let vectors: Vec<Vector3<f64>> =
+                    self.terms.iter().map(|t| human(t.human)).collect();
+                let mut state = projected.clone();
+                for (k, p) in state.iter_mut().enumerate().take(thumb_pairs) {
+                    let d = vectors[k].norm();
+                    if d < *project_dist {
+                        *p = true;
+                    } else if d > *escape_dist {
+                        *p = false;
+                    }
+                }
+                // A pair of fingers pinches when both pinch the thumb and
+                // they are within 3 cm (dex-retargeting's fixed figure).
+                let mut k = thumb_pairs;
+                for i in 0..f.saturating_sub(2) {
+                    for j in i + 1..f - 1 {
+                        state[k] = state[i] && state[j] && vectors[k].norm() <= 0.03;
+                        k += 1;
+                    }
+                }
+                let wrist_weight = (pairs + f) as f64;
+                for (k, term) in self.terms.iter().enumerate() {
+                    let _ = term;
+                    let v = vectors[k];
+                    let (target, weight) = if k < pairs && state[k] {
+                        // Thumb pinches pull to 0.1 mm, finger pairs to 3 cm.
+                        let gap = if k < thumb_pairs { 1e-4 } else { 3e-2 };
+                        let high = if k < thumb_pairs { 200.0 } else { 400.0 };
+                        (v / (v.norm() + 1e-6) * gap, high)
+                    } else if k < pairs {
+                        (s * v, 1.0)
+                    } else {
+                        (s * v, wrist_weight)
+                    };
+                    self.scratch.targets[k] = target;
+                    self.scratch.weights[k] = weight / n;
+                }
+                if advance {
+                    *projected = state;
+                }
+            }
+        }
+    }
+
+    /// The objective at solved values `x` (the rest of `scratch.q` as it
+    /// is), leaving the frames of `x` in the scratch.
+    fn evaluate(&mut self, x: &[f64]) -> Result<f64> {
+        for (&v, &xv) in self.solved.iter().zip(x) {
+            self.scratch.q[v] = xv;
+        }
+        self.tree
+            .fk_into(&self.scratch.q, &mut self.scratch.frames)?;
+        let delta = self.huber_delta;
+        let mut f = 0.0;
+        for (k, term) in self.terms.iter().enumerate() {
+            let r = self.residual(term, k);
+            let w = self.scratch.weights[k];
+            f += w * match self.kind {
+                Kind::Position => r.iter().map(|&c| huber(c.abs(), delta)).sum::<f64>(),
+                _ => huber(r.norm(), delta),
+            };
+        }
+        let pull: f64 = self
+            .solved
+            .iter()
+            .zip(x)
+            .map(|(&v, &xv)| (xv - self.last[v]).powi(2))
+            .sum();
+        Ok(f + self.norm_delta * pull)
+    }
+
+    fn residual(&self, term: &Term, k: usize) -> Vector3<f64> {
+        let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
+        let origin = term.origin.map_or_else(Vector3::zeros, p);
+        p(term.task) - origin - self.scratch.targets[k]
+    }
+
+    /// The gradient and the reweighted Gauss–Newton matrix at the point
+    /// whose frames are in the scratch.
+    fn linearise(&mut self, x: &[f64]) -> Result<()> {
+        let m = self.solved.len();
+        for (slot, &link) in self.links.iter().enumerate() {
+            self.tree.position_jacobian_into(
+                &self.scratch.frames,
+                link,
+                &mut self.scratch.jacobians[slot],
+            )?;
+        }
+        let (g, h) = (&mut self.scratch.gradient, &mut self.scratch.hessian);
+        g.fill(0.0);
+        h.fill(0.0);
+        let delta = self.huber_delta;
+        let mut row = vec![0.0; m];
+        for (k, term) in self.terms.iter().enumerate() {
+            let w = self.scratch.weights[k];
+            let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
+            let origin = term.origin.map_or_else(Vector3::zeros, p);
+            let r = p(term.task) - origin - self.scratch.targets[k];
+            // d(residual)/dx, one row per coordinate.
+            let jac = |c: usize, col: usize| {
+                let v = self.solved[col];
+                let t = self.scratch.jacobians[term.task][(c, v)];
+                let o = term
+                    .origin
+                    .map_or(0.0, |s| self.scratch.jacobians[s][(c, v)]);
+                t - o
+            };
+            match self.kind {
+                Kind::Position => {
+                    for c in 0..3 {
+                        let a = r[c].abs();
+                        let (slope, curvature) = if a < delta {
+                            (r[c] / delta, 1.0 / delta)
+                        } else {
+                            (r[c].signum(), 1.0 / a)
+                        };
+                        for (col, e) in row.iter_mut().enumerate() {
+                            *e = jac(c, col);
+                        }
+                        accumulate(g, h, &row, w * slope, w * curvature);
+                    }
+                }
+                _ => {
+                    let a = r.norm();
+                    let (scale, curvature) = if a < delta {
+                        (1.0 / delta, 1.0 / delta)
+                    } else {
+                        (1.0 / a, 1.0 / a)
+                    };
+                    for c in 0..3 {
+                        for (col, e) in row.iter_mut().enumerate() {
+                            *e = jac(c, col);
+                        }
+                        accumulate(g, h, &row, w * scale * r[c], w * curvature);
+                    }
+                }
+            }
+        }
+        for (i, (&v, &xv)) in self.solved.iter().zip(x).enumerate() {
+            g[i] += 2.0 * self.norm_delta * (xv - self.last[v]);
+            h[i * m + i] += 2.0 * self.norm_delta;
+        }
+        Ok(phalanx_math::check::all_finite(
+            "gradient",
+            g.iter().copied(),
+        )?)
+    }
+
+    fn solve(&mut self) -> Result<RetargetReport> {
+        let m = self.solved.len();
+        let deadline = self
+            .options
+            .budget
+            .map_or_else(Deadline::never, Deadline::after);
+        let (lower, upper): (Vec<f64>, Vec<f64>) = self
+            .solved
+            .iter()
+            .map(|&v| (self.lower[v], self.upper[v]))
+            .unzip();
+        self.scratch.q.copy_from_slice(&self.last);
+        let mut x: Vec<f64> = self
+            .solved
+            .iter()
+            .zip(lower.iter().zip(&upper))
+            .map(|(&v, (&lo, &hi))| self.last[v].clamp(lo, hi))
+            .collect();
+        let start = self.evaluate(&x)?;
+        let mut f = start;
+        let mut mu = 1e-3;
+        let mut status = RetargetStatus::IterationLimit;
+        let mut iterations = 0;
+        let mut linearised = false;
+        while iterations < self.options.max_iterations {
+            if deadline.passed() {
+                status = RetargetStatus::Deadline;
+                break;
+            }
+            iterations += 1;
+            if !linearised {
+                self.linearise(&x)?;
+                linearised = true;
+            }
+            // Joints held at a bound by the gradient leave the step.
+            let g = &self.scratch.gradient;
+            self.scratch.free.clear();
+            for i in 0..m {
+                let at_lower = x[i] <= lower[i] && g[i] > 0.0;
+                let at_upper = x[i] >= upper[i] && g[i] < 0.0;
+                if !(at_lower || at_upper) {
+                    self.scratch.free.push(i);
+                }
+            }
+            let free = self.scratch.free.len();
+            let largest = self
+                .scratch
+                .free
+                .iter()
+                .map(|&i| g[i].abs())
+                .fold(0.0, f64::max);
+            if free == 0 || largest <= 1e-14 {
+                status = RetargetStatus::Converged;
+                break;
+            }
+            // (H + μ·diag(H) + ε) dx = −g over the free joints.
+            let h = &self.scratch.hessian;
+            let system = &mut self.scratch.system[..free * free];
+            let step = &mut self.scratch.step[..free];
+            let diag_max = self
+                .scratch
+                .free
+                .iter()
+                .map(|&i| h[i * m + i])
+                .fold(0.0, f64::max);
+            for (a, &i) in self.scratch.free.iter().enumerate() {
+                for (b, &j) in self.scratch.free.iter().enumerate() {
+                    system[a * free + b] = h[i * m + j];
+                }
+                system[a * free + a] += mu * h[i * m + i] + 1e-12 * (1.0 + diag_max);
+                step[a] = -g[i];
+            }
+            let solved = phalanx_math::cholesky_solve(system, free, step).is_ok();
+            let mut improved = false;
+            if solved {
+                let trial = &mut self.scratch.trial;
+                trial.copy_from_slice(&x);
+                for (a, &i) in self.scratch.free.iter().enumerate() {
+                    trial[i] = (x[i] + step[a]).clamp(lower[i], upper[i]);
+                }
+                let trial = trial.clone();
+                let f_trial = self.evaluate(&trial)?;
+                if f_trial < f {
+                    let gain = f - f_trial;
+                    x = trial;
+                    f = f_trial;
+                    linearised = false;
+                    improved = true;
+                    mu = (mu / 3.0).max(1e-12);
+                    if gain <= self.options.tolerance * (1.0 + f) {
+                        status = RetargetStatus::Converged;
+                        break;
+                    }
+                } else {
+                    // Back to the frames of the accepted point.
+                    self.evaluate(&x)?;
+                }
+            }
+            if !improved {
+                mu *= 4.0;
+                if mu > 1e12 {
+                    // No step lowers the objective: a bound-constrained
+                    // minimum to working precision.
+                    status = RetargetStatus::Converged;
+                    break;
+                }
+            }
+        }
+        for (&v, &xv) in self.solved.iter().zip(&x) {
+            self.last[v] = xv;
+        }
+        Ok(RetargetReport {
+            status,
+            iterations,
+            start_objective: start,
+            objective: f,
+        })
+    }
+}
+
+/// `g += slope · row`, `h += curvature · rowᵀ row`.
+fn accumulate(g: &mut [f64], h: &mut [f64], row: &[f64], slope: f64, curvature: f64) {
+    let m = row.len();
+    for (i, &ri) in row.iter().enumerate() {
+        if ri == 0.0 {
+            continue;
+        }
+        g[i] += slope * ri;
+        let c = curvature * ri;
+        for (j, &rj) in row.iter().enumerate() {
+            h[i * m + j] += c * rj;
+        }
+    }
+}
+
+/// The Huber loss of a distance, as PyTorch's `SmoothL1Loss(beta = δ)`:
+/// `x²/(2δ)` below δ, `x − δ/2` beyond.
+fn huber(x: f64, delta: f64) -> f64 {
+    if x < delta {
+        0.5 * x * x / delta
+    } else {
+        x - 0.5 * delta
+    }
+}
+
+/// DexPilot's vectors as (origin, task) indices into `[wrist, tip₁, …]`:
+/// every fingertip pair (origin the later finger), then the wrist to each
+/// tip, in dex-retargeting's order.
+fn dexpilot_pairs(fingers: usize) -> Vec<(usize, usize)> {
+    let mut pairs = Vec::new();
+    for i in 1..fingers {
+        for j in i + 1..=fingers {
+            pairs.push((j, i));
+        }
+    }
+    for i in 1..=fingers {
+        pairs.push((0, i));
+    }
+    pairs
+}
+
+/// Each tree variable's bounds: its URDF limits, narrowed by the limits of
+/// the mimic joints that follow it (`lo ≤ r·x + o ≤ hi`); ±10⁴ rad for an
+/// unlimited joint, as dex-retargeting uses.
+fn variable_bounds(tree: &KinematicTree) -> Result<(Vec<f64>, Vec<f64>)> {
+    let limits = tree.variable_limits();
+    let (mut lower, mut upper): (Vec<f64>, Vec<f64>) = limits
+        .iter()
+        .map(|l| l.map_or((-1e4, 1e4), |l| l.electrical()))
+        .unzip();
+    let names: Vec<&str> = tree.variable_names().collect();
+    for (k, joint) in tree.joints().iter().enumerate() {
+        let (Some(l), Some((v, ratio, offset))) = (joint.limits, tree.joint_source(k)) else {
+            continue;
+        };
+        if joint.mimic.is_none() {
+            continue;
+        }
+        let (lo, hi) = l.electrical();
+        if ratio == 0.0 {
+            if !(lo..=hi).contains(&offset) {
+                return Err(Error::Config(format!(
+                    "mimic joint {} sits at {offset}, outside its limits [{lo}, {hi}]",
+                    joint.name
+                )));
+            }
+            continue;
+        }
+        let (a, b) = ((lo - offset) / ratio, (hi - offset) / ratio);
+        lower[v] = lower[v].max(a.min(b));
+        upper[v] = upper[v].min(a.max(b));
+        if lower[v] > upper[v] {
+            return Err(Error::Config(format!(
+                "mimic joint {}: no value of {} keeps it inside its limits [{lo}, {hi}]",
+                joint.name, names[v]
+            )));
+        }
+    }
+    Ok((lower, upper))
+}
