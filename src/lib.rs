@@ -19,6 +19,7 @@
 //! | `perception` (feature, default) | `phalanx-perception` | point clouds and PLY files, k-d tree neighbours, normals, outlier removal, DBSCAN, RANSAC planes, bounding boxes |
 //! | `io` (feature, default) | `phalanx-io` | glove streams on serial ports (OpenGloves, legacy, delimited), servo bridges, session recording and replay, the live pipeline |
 //! | `console` (feature, default; with `io`) | `phalanx-console` | the live console's state: manual, glove and network modes with a hand-over blend, the calibration flow, the emergency stop, the page's messages |
+//! | `retarget` (feature, default) | `phalanx-retarget` | 21 human hand keypoints onto any URDF hand: dex-retargeting's configs, vector, position and DexPilot objectives, limits as hard bounds |
 //! | `teleop` (feature `teleop`) | `phalanx-teleop` | ROS 2 `JointState` and diagnostics in CDR, rmw_zenoh key expressions and type hashes, the robot side's deadman |
 //! | [`na`] | `nalgebra` | the nalgebra version every phalanx crate uses |
 //!
@@ -63,6 +64,8 @@ pub use phalanx_math as math;
 pub use phalanx_math::na;
 #[cfg(feature = "perception")]
 pub use phalanx_perception as perception;
+#[cfg(feature = "retarget")]
+pub use phalanx_retarget as retarget;
 pub use phalanx_sensors as sensors;
 #[cfg(feature = "teleop")]
 pub use phalanx_teleop as teleop;

@@ -47,6 +47,7 @@ enum Command {
     Kb(cmd::kb::Args),
     Fk(cmd::kinematics::FkArgs),
     Ik(cmd::kinematics::IkArgs),
+    Retarget(cmd::retarget::Args),
     #[cfg(feature = "teleop")]
     Teleop(cmd::teleop::Args),
     #[cfg(feature = "console")]
@@ -67,6 +68,7 @@ fn main() -> ExitCode {
         Command::Kb(a) => cmd::kb::run(&a, json),
         Command::Fk(a) => cmd::kinematics::fk(&a, json),
         Command::Ik(a) => cmd::kinematics::ik(&a, json),
+        Command::Retarget(a) => cmd::retarget::run(&a, json),
         #[cfg(feature = "teleop")]
         Command::Teleop(a) => cmd::teleop::run(&a, json),
         #[cfg(feature = "console")]

@@ -941,3 +941,71 @@ fn simulate_glove_rejects_bad_rates() {
         assert!(err.contains("--rate"), "{rate}: {err}");
     }
 }
+
+/// `phalanx retarget` on dex-retargeting's Allegro config and 30 frames of
+/// the shared sequence, one of them made unreadable: one JSON line per
+/// frame with all 16 joints, inside the limits the URDF states.
+#[test]
+fn retarget_prints_one_line_of_joints_per_frame() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let text = std::fs::read_to_string(root.join("retarget/tests/data/human_hand_right_a_30.csv"))
+        .unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    lines[10] = "not,a,frame".into();
+    let d = dir("retarget");
+    let keypoints = d.join("keypoints.csv");
+    std::fs::write(&keypoints, lines.join("\n")).unwrap();
+    let (ok, out, err) = run(phalanx().args([
+        "retarget",
+        "--config",
+        path(&config),
+        "--urdf-dir",
+        path(&urdf_dir),
+        "--keypoints",
+        path(&keypoints),
+    ]));
+    assert!(ok, "{err}");
+    assert!(err.contains("30 frames") && err.contains("1 held"), "{err}");
+    // The limits, read from the URDF text.
+    let urdf =
+        std::fs::read_to_string(urdf_dir.join("allegro_hand/allegro_hand_right.urdf")).unwrap();
+    let limit = |joint: &str| -> (f64, f64) {
+        let at = urdf.find(&format!("<joint name=\"{joint}\"")).unwrap();
+        let l = &urdf[at..][urdf[at..].find("<limit").unwrap()..];
+        let value = |key: &str| -> f64 {
+            let s = &l[l.find(&format!("{key}=\"")).unwrap() + key.len() + 2..];
+            s[..s.find('"').unwrap()].parse().unwrap()
+        };
+        (value("lower"), value("upper"))
+    };
+    let rows: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 30);
+    for row in &rows {
+        let names = row["names"].as_array().unwrap();
+        let positions = row["positions"].as_array().unwrap();
+        assert_eq!((names.len(), positions.len()), (16, 16));
+        for (n, p) in names.iter().zip(positions) {
+            let (lo, hi) = limit(n.as_str().unwrap());
+            let p = p.as_f64().unwrap();
+            assert!(lo <= p && p <= hi, "{n} = {p} outside [{lo}, {hi}]");
+        }
+    }
+    // The held frame repeats the one before it; the hand moves over the run.
+    assert_eq!(rows[9]["positions"], rows[8]["positions"]);
+    assert_ne!(rows[0]["positions"], rows[29]["positions"]);
+    let (ok, _, err) = run(phalanx().args([
+        "retarget",
+        "--config",
+        path(&d.join("missing.yml")),
+        "--urdf-dir",
+        path(&urdf_dir),
+        "--keypoints",
+        path(&keypoints),
+    ]));
+    assert!(!ok && err.contains("missing.yml"), "{err}");
+}

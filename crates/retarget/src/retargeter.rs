@@ -27,18 +27,20 @@ pub struct SolveOptions {
     /// Most Levenberg–Marquardt iterations per frame.
     pub max_iterations: usize,
     /// Stop when an accepted step lowers the objective by less than this
-    /// times (1 + objective).
+    /// fraction of it. Where targets are out of reach the objective has
+    /// long flat valleys; creeping along them changes the answer's fit in
+    /// the sixth digit and costs tens of iterations.
     pub tolerance: f64,
     /// Wall-clock budget per frame (`None`: the iteration count alone).
     pub budget: Option<Duration>,
 }
 
 impl Default for SolveOptions {
-    /// 100 iterations, tolerance 1e-9, 5 ms.
+    /// 100 iterations, tolerance 1e-5, 5 ms.
     fn default() -> Self {
         Self {
             max_iterations: 100,
-            tolerance: 1e-9,
+            tolerance: 1e-5,
             budget: Some(Duration::from_millis(5)),
         }
     }
@@ -165,7 +167,7 @@ struct Scratch {
     hessian: Vec<f64>,
     system: Vec<f64>,
     step: Vec<f64>,
-    trial: Vec<f64>,
+    row: Vec<f64>,
     free: Vec<usize>,
 }
 
@@ -311,7 +313,7 @@ impl Retargeter {
             hessian: vec![0.0; m * m],
             system: vec![0.0; m * m],
             step: vec![0.0; m],
-            trial: vec![0.0; m],
+            row: vec![0.0; m],
             free: Vec::with_capacity(m),
         };
         Ok(Self {
@@ -597,7 +599,8 @@ impl Retargeter {
         g.fill(0.0);
         h.fill(0.0);
         let delta = self.huber_delta;
-        let mut row = vec![0.0; m];
+        let mut row = core::mem::take(&mut self.scratch.row);
+        row.resize(m, 0.0);
         for (k, term) in self.terms.iter().enumerate() {
             let w = self.scratch.weights[k];
             let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
@@ -629,6 +632,9 @@ impl Retargeter {
                 }
                 _ => {
                     let a = r.norm();
+                    // The Hessian of ρ(|r|) in r is (ρ'/|r|)·I in the
+                    // quadratic zone and (I − r̂r̂ᵀ)/|r| beyond it, where the
+                    // loss grows linearly along r̂.
                     let (scale, curvature) = if a < delta {
                         (1.0 / delta, 1.0 / delta)
                     } else {
@@ -639,6 +645,13 @@ impl Retargeter {
                             *e = jac(c, col);
                         }
                         accumulate(g, h, &row, w * scale * r[c], w * curvature);
+                    }
+                    if a >= delta {
+                        let unit = r / a;
+                        for (col, e) in row.iter_mut().enumerate() {
+                            *e = (0..3).map(|c| unit[c] * jac(c, col)).sum();
+                        }
+                        accumulate_curvature(h, &row, -w * curvature);
                     }
                 }
             }
@@ -671,9 +684,11 @@ impl Retargeter {
             .zip(lower.iter().zip(&upper))
             .map(|(&v, (&lo, &hi))| self.last[v].clamp(lo, hi))
             .collect();
+        let mut trial = x.clone();
         let start = self.evaluate(&x)?;
+        let mut accepted_frames = self.scratch.frames.clone();
         let mut f = start;
-        let mut mu = 1e-3;
+        let mut mu = 1e-4;
         let mut status = RetargetStatus::IterationLimit;
         let mut iterations = 0;
         let mut linearised = false;
@@ -697,19 +712,79 @@ impl Retargeter {
                     self.scratch.free.push(i);
                 }
             }
-            let free = self.scratch.free.len();
             let largest = self
                 .scratch
                 .free
                 .iter()
                 .map(|&i| g[i].abs())
                 .fold(0.0, f64::max);
-            if free == 0 || largest <= 1e-14 {
+            if self.scratch.free.is_empty() || largest <= 1e-14 {
                 status = RetargetStatus::Converged;
                 break;
             }
-            // (H + μ·diag(H) + ε) dx = −g over the free joints.
-            let h = &self.scratch.hessian;
+            let solved = self.step_on_free(&x, &lower, &upper, mu);
+            let mut improved = false;
+            if solved {
+                trial.copy_from_slice(&x);
+                let mut largest_move = 0.0f64;
+                for (a, &i) in self.scratch.free.iter().enumerate() {
+                    trial[i] = (x[i] + self.scratch.step[a]).clamp(lower[i], upper[i]);
+                    largest_move = largest_move.max((trial[i] - x[i]).abs());
+                }
+                let f_trial = self.evaluate(&trial)?;
+                if f_trial < f {
+                    let gain = f - f_trial;
+                    core::mem::swap(&mut x, &mut trial);
+                    accepted_frames.copy_from_slice(&self.scratch.frames);
+                    f = f_trial;
+                    linearised = false;
+                    improved = true;
+                    mu = (mu / 10.0).max(1e-12);
+                    if gain <= self.options.tolerance * f || largest_move <= 1e-9 {
+                        status = RetargetStatus::Converged;
+                        break;
+                    }
+                } else {
+                    // Back to the accepted point's frames, for the next
+                    // linearisation.
+                    self.scratch.frames.copy_from_slice(&accepted_frames);
+                }
+            }
+            if !improved {
+                mu *= 10.0;
+                if mu > 1e10 {
+                    // No step lowers the objective: a bound-constrained
+                    // minimum to working precision.
+                    status = RetargetStatus::Converged;
+                    break;
+                }
+            }
+        }
+        for (&v, &xv) in self.solved.iter().zip(&x) {
+            self.last[v] = xv;
+        }
+        self.scratch.q.copy_from_slice(&self.last);
+        Ok(RetargetReport {
+            status,
+            iterations,
+            start_objective: start,
+            objective: f,
+        })
+    }
+
+    /// The damped Gauss–Newton step `(H + μ·diag(H) + ε) dx = −g` over the
+    /// free joints, into `scratch.step`. A free joint at a bound that the
+    /// step would push further out is held too, and the step solved again
+    /// (at most once per joint): clamping it instead would bend the step.
+    /// `false` when the system is not positive definite.
+    fn step_on_free(&mut self, x: &[f64], lower: &[f64], upper: &[f64], mu: f64) -> bool {
+        let m = self.solved.len();
+        for _ in 0..=m {
+            let free = self.scratch.free.len();
+            if free == 0 {
+                return false;
+            }
+            let (g, h) = (&self.scratch.gradient, &self.scratch.hessian);
             let system = &mut self.scratch.system[..free * free];
             let step = &mut self.scratch.step[..free];
             let diag_max = self
@@ -725,51 +800,21 @@ impl Retargeter {
                 system[a * free + a] += mu * h[i * m + i] + 1e-12 * (1.0 + diag_max);
                 step[a] = -g[i];
             }
-            let solved = phalanx_math::cholesky_solve(system, free, step).is_ok();
-            let mut improved = false;
-            if solved {
-                let trial = &mut self.scratch.trial;
-                trial.copy_from_slice(&x);
-                for (a, &i) in self.scratch.free.iter().enumerate() {
-                    trial[i] = (x[i] + step[a]).clamp(lower[i], upper[i]);
-                }
-                let trial = trial.clone();
-                let f_trial = self.evaluate(&trial)?;
-                if f_trial < f {
-                    let gain = f - f_trial;
-                    x = trial;
-                    f = f_trial;
-                    linearised = false;
-                    improved = true;
-                    mu = (mu / 3.0).max(1e-12);
-                    if gain <= self.options.tolerance * (1.0 + f) {
-                        status = RetargetStatus::Converged;
-                        break;
-                    }
-                } else {
-                    // Back to the frames of the accepted point.
-                    self.evaluate(&x)?;
-                }
+            if phalanx_math::cholesky_solve(system, free, step).is_err() {
+                return false;
             }
-            if !improved {
-                mu *= 4.0;
-                if mu > 1e12 {
-                    // No step lowers the objective: a bound-constrained
-                    // minimum to working precision.
-                    status = RetargetStatus::Converged;
-                    break;
-                }
+            let before = free;
+            let mut a = 0;
+            self.scratch.free.retain(|&i| {
+                let d = step[a];
+                a += 1;
+                !((x[i] <= lower[i] && d < 0.0) || (x[i] >= upper[i] && d > 0.0))
+            });
+            if self.scratch.free.len() == before {
+                return true;
             }
         }
-        for (&v, &xv) in self.solved.iter().zip(&x) {
-            self.last[v] = xv;
-        }
-        Ok(RetargetReport {
-            status,
-            iterations,
-            start_objective: start,
-            objective: f,
-        })
+        false
     }
 }
 
@@ -781,6 +826,17 @@ fn accumulate(g: &mut [f64], h: &mut [f64], row: &[f64], slope: f64, curvature: 
             continue;
         }
         g[i] += slope * ri;
+        let c = curvature * ri;
+        for (j, &rj) in row.iter().enumerate() {
+            h[i * m + j] += c * rj;
+        }
+    }
+}
+
+/// `h += curvature · rowᵀ row`.
+fn accumulate_curvature(h: &mut [f64], row: &[f64], curvature: f64) {
+    let m = row.len();
+    for (i, &ri) in row.iter().enumerate() {
         let c = curvature * ri;
         for (j, &rj) in row.iter().enumerate() {
             h[i * m + j] += c * rj;

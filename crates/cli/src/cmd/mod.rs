@@ -7,6 +7,7 @@ pub(crate) mod kinematics;
 pub(crate) mod map;
 pub(crate) mod ports;
 pub(crate) mod record;
+pub(crate) mod retarget;
 #[cfg(feature = "console")]
 pub(crate) mod serve;
 #[cfg(feature = "teleop")]

@@ -32,10 +32,12 @@ impl KinematicTree {
     ///
     /// # Errors
     ///
-    /// As [`KinematicTree::from_urdf_str`], and [`Error::Urdf`] if the file
-    /// cannot be read.
+    /// As [`KinematicTree::from_urdf_str`], and [`Error::Urdf`] naming the
+    /// path if the file cannot be read or parsed.
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self> {
-        let robot = urdf_rs::read_file(path).map_err(|e| Error::Urdf(e.to_string()))?;
+        let path = path.as_ref();
+        let robot = urdf_rs::read_file(path)
+            .map_err(|e| Error::Urdf(format!("{}: {e}", path.display())))?;
         Self::from_urdf_robot(&robot)
     }
 

@@ -1,0 +1,293 @@
+//! The retargeter on dex-retargeting's own configs and the shared hands:
+//! configs load as they are, answers stay inside the URDF limits for any
+//! input, the objective never ends above its warm start, and a frame that
+//! is not finite holds the last answer.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use phalanx_kinematics::KinematicTree;
+use phalanx_retarget::{
+    Error, HandKeypoints, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter, SolveOptions, Task,
+};
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+
+const CONFIGS: [&str; 6] = [
+    "allegro_hand_right",
+    "allegro_hand_right_dexpilot",
+    "leap_hand_right",
+    "leap_hand_right_dexpilot",
+    "shadow_hand_right",
+    "shadow_hand_right_dexpilot",
+];
+
+fn data(file: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(file)
+}
+
+fn hands() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../kinematics/tests/data/hands")
+}
+
+fn config(name: &str) -> RetargetConfig {
+    RetargetConfig::from_file(data(&format!("configs/{name}.yml")), &hands()).unwrap()
+}
+
+fn frames() -> Vec<HandKeypoints> {
+    std::fs::read_to_string(data("human_hand_right_a_30.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            HandKeypoints::from_slice(&v).unwrap()
+        })
+        .collect()
+}
+
+/// Every moving joint's position inside its URDF limits.
+fn assert_inside(r: &Retargeter) {
+    let mut q = vec![0.0; r.tree().joints().len()];
+    r.joint_positions_into(&mut q).unwrap();
+    for (v, j) in q.iter().zip(r.tree().joints()) {
+        assert!(v.is_finite(), "{}", j.name);
+        if let Some(l) = j.limits {
+            let (lo, hi) = l.electrical();
+            assert!(
+                lo <= *v && *v <= hi,
+                "{} = {v} outside [{lo}, {hi}]",
+                j.name
+            );
+        }
+    }
+}
+
+#[test]
+fn dex_retargetings_own_configs_load_as_they_are() {
+    let allegro = config("allegro_hand_right");
+    assert_eq!(allegro.scaling, 1.6);
+    assert_eq!(allegro.low_pass_alpha, Some(0.2));
+    assert!(
+        allegro
+            .urdf_path
+            .ends_with("allegro_hand/allegro_hand_right.urdf")
+    );
+    match &allegro.task {
+        Task::Vector {
+            origins,
+            tasks,
+            human,
+        } => {
+            assert_eq!(origins.len(), tasks.len());
+            assert_eq!(human[0], (0, 4));
+        }
+        other => panic!("{other:?}"),
+    }
+    let shadow = config("shadow_hand_right_dexpilot");
+    assert!(matches!(&shadow.task, Task::DexPilot { tips, .. } if tips.len() == 5));
+    // DexPilot's own Huber width.
+    assert_eq!(shadow.huber_delta, 0.03);
+    for name in CONFIGS {
+        Retargeter::new(&config(name)).unwrap();
+    }
+}
+
+#[test]
+fn every_frame_lowers_the_objective_and_stays_inside_the_limits() {
+    let frames = frames();
+    for name in CONFIGS {
+        // Without a deadline: a debug build is tens of times slower.
+        let options = SolveOptions {
+            budget: None,
+            ..SolveOptions::default()
+        };
+        let mut r = Retargeter::new(&config(name))
+            .unwrap()
+            .with_options(options)
+            .unwrap();
+        let mut converged = 0;
+        for hand in &frames {
+            let report = r.retarget(hand).unwrap();
+            assert!(
+                report.objective <= report.start_objective,
+                "{name}: {report:?}"
+            );
+            assert!(report.objective.is_finite());
+            converged += usize::from(report.status == RetargetStatus::Converged);
+            assert_inside(&r);
+        }
+        assert!(
+            converged >= frames.len() * 9 / 10,
+            "{name}: {converged} converged"
+        );
+        // The answer is better than where the hand started (mid-limits).
+        let mut fresh = Retargeter::new(&config(name)).unwrap();
+        let start = fresh.variables().to_vec();
+        let last = frames.last().unwrap();
+        let at_start = fresh.objective(&start, last).unwrap();
+        let answer = r.variables().to_vec();
+        assert!(
+            r.objective(&answer, last).unwrap() < at_start,
+            "{name}: no better than the middle of the limits"
+        );
+    }
+}
+
+#[test]
+fn a_lost_frame_holds_the_last_answer_and_is_counted() {
+    let frames = frames();
+    let mut r = Retargeter::new(&config("leap_hand_right")).unwrap();
+    r.retarget(&frames[0]).unwrap();
+    let before = r.variables().to_vec();
+    for bad in [f64::NAN, f64::INFINITY, 1e308] {
+        let mut values = [0.0; 3 * KEYPOINTS];
+        values[13] = bad;
+        let report = r
+            .retarget(&HandKeypoints::from_slice(&values).unwrap())
+            .unwrap();
+        assert_eq!(report.status, RetargetStatus::Held);
+        assert_eq!(r.variables(), before.as_slice());
+    }
+    assert_eq!(r.held(), 3);
+}
+
+#[test]
+fn configs_naming_what_the_urdf_lacks_are_refused_by_name() {
+    let text = std::fs::read_to_string(data("configs/allegro_hand_right.yml")).unwrap();
+    let wrong = text.replace("link_3.0_tip", "link_3.0_tipp");
+    let c = RetargetConfig::from_yaml_str(&wrong, &hands()).unwrap();
+    match Retargeter::new(&c) {
+        Err(Error::MissingLinks(links)) => assert_eq!(links, ["link_3.0_tipp"]),
+        other => panic!("{other:?}"),
+    }
+    let missing_urdf = text.replace("allegro_hand_right.urdf", "nothing.urdf");
+    let c = RetargetConfig::from_yaml_str(&missing_urdf, &hands()).unwrap();
+    assert!(
+        Retargeter::new(&c)
+            .unwrap_err()
+            .to_string()
+            .contains("nothing.urdf")
+    );
+}
+
+#[test]
+fn hostile_configs_are_refused_with_the_key_named() {
+    let base = std::fs::read_to_string(data("configs/leap_hand_right.yml")).unwrap();
+    let cases = [
+        (
+            base.replace("scaling_factor", "scale"),
+            "unknown field `scale`",
+        ),
+        (base.replace("type: vector", "type: vectors"), "vectors"),
+        (base.replace("1.6", "-1.6"), "scaling_factor"),
+        (base.replace("1.6", ".nan"), "scaling_factor"),
+        (base.replace("[ 4, 8, 12, 16 ]", "[ 4, 8, 12, 21 ]"), "21"),
+        (
+            base.replace("[ 4, 8, 12, 16 ]", "[ 4, 8, 12 ]"),
+            "must all agree",
+        ),
+        (
+            base.clone() + "  add_dummy_free_joint: true\n",
+            "free-floating",
+        ),
+        (base.clone() + "  has_joint_limits: false\n", "joint limits"),
+        (base.clone() + "  ignore_mimic_joint: true\n", "mimic"),
+        ("retargeting: [1, 2]".to_string(), "retargeting"),
+        ("not: yaml: at: all".to_string(), "retargeting config"),
+        ("a".repeat(70_000), "bytes"),
+    ];
+    for (text, want) in cases {
+        let e = RetargetConfig::from_yaml_str(&text, &hands())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "{e} (wanted {want})");
+    }
+    // Aliases that would expand to billions of nodes are refused, not
+    // expanded.
+    let mut bomb = String::from(
+        "retargeting:\n  type: vector\n  urdf_path: x\n  target_link_human_indices: [&a0 [1, 1]",
+    );
+    for k in 1..40 {
+        bomb.push_str(&format!(", &a{k} [*a{}, *a{}]", k - 1, k - 1));
+    }
+    bomb.push_str("]\n");
+    let e = RetargetConfig::from_yaml_str(&bomb, &hands())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("repetition limit"), "{e}");
+}
+
+/// Two fingers of one joint each and a third joint that mimics the
+/// second (ratio −2), whose limits narrow what the second may do.
+const MIMIC: &str = r#"<robot name="m">
+  <link name="palm"/><link name="a"/><link name="a_tip"/><link name="b"/><link name="c"/><link name="c_tip"/>
+  <joint name="ja" type="revolute"><parent link="palm"/><child link="a"/>
+    <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="a_tip_joint" type="fixed"><parent link="a"/><child link="a_tip"/><origin xyz="0.1 0 0"/></joint>
+  <joint name="jb" type="revolute"><parent link="palm"/><child link="b"/><origin xyz="0 0.02 0"/>
+    <axis xyz="0 0 1"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/></joint>
+  <joint name="jc" type="revolute"><parent link="b"/><child link="c"/><origin xyz="0.05 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-0.8" upper="0.8" effort="1" velocity="1"/>
+    <mimic joint="jb" multiplier="-2" offset="0"/></joint>
+  <joint name="c_tip_joint" type="fixed"><parent link="c"/><child link="c_tip"/><origin xyz="0.05 0 0"/></joint>
+</robot>"#;
+
+fn mimic_retargeter() -> Retargeter {
+    let yaml = "retargeting:\n  type: position\n  urdf_path: m.urdf\n  \
+        target_link_names: [a_tip, c_tip]\n  target_link_human_indices: [[4, 8]]\n";
+    let c = RetargetConfig::from_yaml_str(yaml, Path::new(".")).unwrap();
+    Retargeter::with_tree(&c, KinematicTree::from_urdf_str(MIMIC).unwrap()).unwrap()
+}
+
+#[test]
+fn mimic_joints_are_solved_once_and_kept_inside_their_own_limits() {
+    let mut r = mimic_retargeter();
+    assert_eq!(r.tree().dof(), 2);
+    // Ask for a c_tip that needs jb far beyond what jc's limits allow
+    // (|jb| ≤ 0.4 keeps |jc| = 2|jb| ≤ 0.8).
+    let mut values = [0.0; 3 * KEYPOINTS];
+    (values[12], values[13]) = (0.0, 0.12); // thumb tip: a_tip target
+    (values[24], values[25]) = (-0.05, 0.1); // index tip: c_tip target
+    let hand = HandKeypoints::from_slice(&values).unwrap();
+    for _ in 0..5 {
+        r.retarget(&hand).unwrap();
+        assert_inside(&r);
+    }
+    let mut q = [0.0; 3];
+    r.joint_positions_into(&mut q).unwrap();
+    // The mimic follows its master exactly.
+    assert!((q[2] + 2.0 * q[1]).abs() < 1e-12, "{q:?}");
+    assert!(q[1].abs() <= 0.4 + 1e-12, "{q:?}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Any keypoints (NaN, ±inf, 1e308, all equal, mirrored): an answer
+    /// inside every limit, finite, or the last answer held.
+    #[test]
+    fn no_input_moves_a_joint_outside_its_limits(
+        values in proptest::collection::vec(phalanx_testkit::hostile_f64(), 3 * KEYPOINTS),
+        mirror in any::<bool>(),
+        equal in any::<bool>(),
+    ) {
+        let mut values = values;
+        if equal {
+            let v = values[0];
+            values.iter_mut().for_each(|x| *x = v);
+        }
+        if mirror {
+            values.iter_mut().step_by(3).for_each(|x| *x = -*x);
+        }
+        let hand = HandKeypoints::from_slice(&values).unwrap();
+        let mut r = mimic_retargeter();
+        let report = r.retarget(&hand).unwrap();
+        prop_assert!(report.status == RetargetStatus::Held || report.objective <= report.start_objective);
+        assert_inside(&r);
+        let mut allegro = Retargeter::new(&config("allegro_hand_right_dexpilot")).unwrap();
+        allegro.retarget(&hand).unwrap();
+        assert_inside(&allegro);
+    }
+}
