@@ -688,7 +688,7 @@ impl Retargeter {
         let start = self.evaluate(&x)?;
         let mut accepted_frames = self.scratch.frames.clone();
         let mut f = start;
-        let mut mu = 1e-4;
+        let (mut mu, mut nu) = (1e-4, 2.0);
         let mut status = RetargetStatus::IterationLimit;
         let mut iterations = 0;
         let mut linearised = false;
@@ -734,12 +734,22 @@ impl Retargeter {
                 let f_trial = self.evaluate(&trial)?;
                 if f_trial < f {
                     let gain = f - f_trial;
+                    // Nielsen's update from the gain ratio: the damping
+                    // falls as far as the model earned, so it does not
+                    // swing between accepted and refused steps.
+                    let predicted = self.predicted_decrease(&x, &trial);
+                    let ratio = if predicted > 0.0 {
+                        gain / predicted
+                    } else {
+                        1.0
+                    };
+                    mu = (mu * (1.0 / 3.0f64).max(1.0 - (2.0 * ratio - 1.0).powi(3))).max(1e-12);
+                    nu = 2.0;
                     core::mem::swap(&mut x, &mut trial);
                     accepted_frames.copy_from_slice(&self.scratch.frames);
                     f = f_trial;
                     linearised = false;
                     improved = true;
-                    mu = (mu / 10.0).max(1e-12);
                     if gain <= self.options.tolerance * f || largest_move <= 1e-9 {
                         status = RetargetStatus::Converged;
                         break;
@@ -751,7 +761,8 @@ impl Retargeter {
                 }
             }
             if !improved {
-                mu *= 10.0;
+                mu *= nu;
+                nu *= 2.0;
                 if mu > 1e10 {
                     // No step lowers the objective: a bound-constrained
                     // minimum to working precision.
@@ -770,6 +781,26 @@ impl Retargeter {
             start_objective: start,
             objective: f,
         })
+    }
+
+    /// The decrease the quadratic model predicts from `x` to `trial`:
+    /// `−gᵀd − ½ dᵀHd` with `d = trial − x`.
+    fn predicted_decrease(&self, x: &[f64], trial: &[f64]) -> f64 {
+        let m = self.solved.len();
+        let (g, h) = (&self.scratch.gradient, &self.scratch.hessian);
+        let mut linear = 0.0;
+        let mut quadratic = 0.0;
+        for i in 0..m {
+            let di = trial[i] - x[i];
+            if di == 0.0 {
+                continue;
+            }
+            linear += g[i] * di;
+            for j in 0..m {
+                quadratic += di * h[i * m + j] * (trial[j] - x[j]);
+            }
+        }
+        -linear - 0.5 * quadratic
     }
 
     /// The damped Gauss–Newton step `(H + μ·diag(H) + ε) dx = −g` over the
