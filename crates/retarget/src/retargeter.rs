@@ -313,7 +313,7 @@ impl Retargeter {
             hessian: vec![0.0; m * m],
             system: vec![0.0; m * m],
             step: vec![0.0; m],
-            row: vec![0.0; m],
+            row: vec![0.0; 4 * m],
             free: Vec::with_capacity(m),
         };
         Ok(Self {
@@ -595,26 +595,36 @@ impl Retargeter {
                 &mut self.scratch.jacobians[slot],
             )?;
         }
-        let (g, h) = (&mut self.scratch.gradient, &mut self.scratch.hessian);
+        let delta = self.huber_delta;
+        let Scratch {
+            frames,
+            jacobians,
+            targets,
+            weights,
+            gradient: g,
+            hessian: h,
+            row: d,
+            ..
+        } = &mut self.scratch;
         g.fill(0.0);
         h.fill(0.0);
-        let delta = self.huber_delta;
-        let mut row = core::mem::take(&mut self.scratch.row);
-        row.resize(m, 0.0);
+        // d holds the term's d(residual)/dx, one row of m per coordinate,
+        // then the row along the residual.
+        d.resize(4 * m, 0.0);
         for (k, term) in self.terms.iter().enumerate() {
-            let w = self.scratch.weights[k];
-            let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
+            let w = weights[k];
+            let p = |slot: usize| frames[self.links[slot]].translation.vector;
             let origin = term.origin.map_or_else(Vector3::zeros, p);
-            let r = p(term.task) - origin - self.scratch.targets[k];
-            // d(residual)/dx, one row per coordinate.
-            let jac = |c: usize, col: usize| {
-                let v = self.solved[col];
-                let t = self.scratch.jacobians[term.task][(c, v)];
-                let o = term
-                    .origin
-                    .map_or(0.0, |s| self.scratch.jacobians[s][(c, v)]);
-                t - o
-            };
+            let r = p(term.task) - origin - targets[k];
+            // Jacobians are column-major 3 × n.
+            let task = jacobians[term.task].as_slice();
+            let from = term.origin.map(|s| jacobians[s].as_slice());
+            for (col, &v) in self.solved.iter().enumerate() {
+                for c in 0..3 {
+                    d[c * m + col] = task[3 * v + c] - from.map_or(0.0, |o| o[3 * v + c]);
+                }
+            }
+            let (rows, along) = d.split_at_mut(3 * m);
             match self.kind {
                 Kind::Position => {
                     for c in 0..3 {
@@ -624,10 +634,9 @@ impl Retargeter {
                         } else {
                             (r[c].signum(), 1.0 / a)
                         };
-                        for (col, e) in row.iter_mut().enumerate() {
-                            *e = jac(c, col);
-                        }
-                        accumulate(g, h, &row, w * slope, w * curvature);
+                        let row = &rows[c * m..(c + 1) * m];
+                        add_scaled(g, row, w * slope);
+                        add_outer_upper(h, m, row, w * curvature);
                     }
                 }
                 _ => {
@@ -641,19 +650,23 @@ impl Retargeter {
                         (1.0 / a, 1.0 / a)
                     };
                     for c in 0..3 {
-                        for (col, e) in row.iter_mut().enumerate() {
-                            *e = jac(c, col);
-                        }
-                        accumulate(g, h, &row, w * scale * r[c], w * curvature);
+                        let row = &rows[c * m..(c + 1) * m];
+                        add_scaled(g, row, w * scale * r[c]);
+                        add_outer_upper(h, m, row, w * curvature);
                     }
                     if a >= delta {
-                        let unit = r / a;
-                        for (col, e) in row.iter_mut().enumerate() {
-                            *e = (0..3).map(|c| unit[c] * jac(c, col)).sum();
+                        for (col, e) in along.iter_mut().enumerate() {
+                            *e = (0..3).map(|c| r[c] / a * rows[c * m + col]).sum();
                         }
-                        accumulate_curvature(h, &row, -w * curvature);
+                        add_outer_upper(h, m, along, -w * curvature);
                     }
                 }
+            }
+        }
+        // Mirror the upper triangle.
+        for i in 0..m {
+            for j in 0..i {
+                h[i * m + j] = h[j * m + i];
             }
         }
         for (i, (&v, &xv)) in self.solved.iter().zip(x).enumerate() {
@@ -849,28 +862,23 @@ impl Retargeter {
     }
 }
 
-/// `g += slope · row`, `h += curvature · rowᵀ row`.
-fn accumulate(g: &mut [f64], h: &mut [f64], row: &[f64], slope: f64, curvature: f64) {
-    let m = row.len();
+/// `g += scale · row`.
+fn add_scaled(g: &mut [f64], row: &[f64], scale: f64) {
+    for (gi, &ri) in g.iter_mut().zip(row) {
+        *gi += scale * ri;
+    }
+}
+
+/// The upper triangle of `h += curvature · row rowᵀ` (`h` is `m × m`).
+fn add_outer_upper(h: &mut [f64], m: usize, row: &[f64], curvature: f64) {
     for (i, &ri) in row.iter().enumerate() {
         if ri == 0.0 {
             continue;
         }
-        g[i] += slope * ri;
         let c = curvature * ri;
-        for (j, &rj) in row.iter().enumerate() {
-            h[i * m + j] += c * rj;
-        }
-    }
-}
-
-/// `h += curvature · rowᵀ row`.
-fn accumulate_curvature(h: &mut [f64], row: &[f64], curvature: f64) {
-    let m = row.len();
-    for (i, &ri) in row.iter().enumerate() {
-        let c = curvature * ri;
-        for (j, &rj) in row.iter().enumerate() {
-            h[i * m + j] += c * rj;
+        let upper = &mut h[i * m + i..(i + 1) * m];
+        for (hij, &rj) in upper.iter_mut().zip(&row[i..]) {
+            *hij += c * rj;
         }
     }
 }
