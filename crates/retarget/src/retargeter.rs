@@ -203,6 +203,7 @@ impl Retargeter {
         }
         let mut links: Vec<usize> = Vec::new();
         let mut slot = |name: &str| {
+            // Every name was found above.
             let i = tree.link_index(name).unwrap_or(0);
             match links.iter().position(|&l| l == i) {
                 Some(k) => k,
@@ -528,9 +529,7 @@ impl Retargeter {
                     }
                 }
                 let wrist_weight = (pairs + f) as f64;
-                for (k, term) in self.terms.iter().enumerate() {
-                    let _ = term;
-                    let v = vectors[k];
+                for (k, &v) in vectors.iter().enumerate() {
                     let (target, weight) = if k < pairs && state[k] {
                         // Thumb pinches pull to 0.1 mm, finger pairs to 3 cm.
                         let gap = if k < thumb_pairs { 1e-4 } else { 3e-2 };
