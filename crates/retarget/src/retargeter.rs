@@ -12,7 +12,8 @@
 //! does: `1/δ` in the quadratic zone, `1/|r|` beyond it), with analytic
 //! Jacobians through the kinematic tree. Joints at a bound whose gradient
 //! points outward leave the step; every trial point is clamped into the
-//! bounds, so no iterate and no answer is outside a limit.
+//! bounds, so no iterate and no answer is outside a limit. When a joint
+//! runs onto a bound, the other side of it is tried too (see `solve`).
 
 use crate::config::{RetargetConfig, Task};
 use crate::error::{Error, Result};
@@ -20,6 +21,11 @@ use crate::keypoints::HandKeypoints;
 use phalanx_kinematics::{Deadline, KinematicTree};
 use phalanx_math::na::{Isometry3, Matrix3xX, Vector3};
 use std::time::Duration;
+
+/// How far (rad) a joint must travel onto a bound in one frame for the
+/// solver to try the other side of it. Smaller moves are a joint resting
+/// on its stop, which a second solve would only confirm.
+const PINNED_TRAVEL: f64 = 0.05;
 
 /// How hard the solver tries on each frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,6 +148,7 @@ pub struct Retargeter {
     huber_delta: f64,
     /// The variables solved for, as indices into the tree's `q`.
     solved: Vec<usize>,
+    /// The bounds of each solved variable.
     lower: Vec<f64>,
     upper: Vec<f64>,
     /// The last answer, one value per tree variable.
@@ -169,6 +176,12 @@ struct Scratch {
     step: Vec<f64>,
     row: Vec<f64>,
     free: Vec<usize>,
+    /// The solved variables: the current point, a trial, a second start.
+    x: Vec<f64>,
+    trial: Vec<f64>,
+    retry: Vec<f64>,
+    /// The frames of the last accepted point.
+    accepted: Vec<Isometry3<f64>>,
 }
 
 impl Retargeter {
@@ -304,6 +317,8 @@ impl Retargeter {
             })
             .collect();
         let (n, m, l) = (tree.dof(), solved.len(), links.len());
+        let solved_lower = solved.iter().map(|&v| lower[v]).collect();
+        let solved_upper = solved.iter().map(|&v| upper[v]).collect();
         let scratch = Scratch {
             frames: vec![Isometry3::identity(); tree.link_count()],
             jacobians: vec![Matrix3xX::zeros(n); l],
@@ -316,6 +331,10 @@ impl Retargeter {
             step: vec![0.0; m],
             row: vec![0.0; 4 * m],
             free: Vec::with_capacity(m),
+            x: vec![0.0; m],
+            trial: vec![0.0; m],
+            retry: Vec::with_capacity(m),
+            accepted: vec![Isometry3::identity(); tree.link_count()],
         };
         Ok(Self {
             tree,
@@ -326,8 +345,8 @@ impl Retargeter {
             norm_delta: config.norm_delta,
             huber_delta: config.huber_delta,
             solved,
-            lower,
-            upper,
+            lower: solved_lower,
+            upper: solved_upper,
             last,
             options: SolveOptions::default(),
             low_pass: None,
@@ -679,27 +698,80 @@ impl Retargeter {
     }
 
     fn solve(&mut self) -> Result<RetargetReport> {
-        let m = self.solved.len();
         let deadline = self
             .options
             .budget
             .map_or_else(Deadline::never, Deadline::after);
-        let (lower, upper): (Vec<f64>, Vec<f64>) = self
-            .solved
-            .iter()
-            .map(|&v| (self.lower[v], self.upper[v]))
-            .unzip();
         self.scratch.q.copy_from_slice(&self.last);
-        let mut x: Vec<f64> = self
+        let mut x = core::mem::take(&mut self.scratch.x);
+        for (xi, (&v, (&lo, &hi))) in x
+            .iter_mut()
+            .zip(self.solved.iter().zip(self.lower.iter().zip(&self.upper)))
+        {
+            *xi = self.last[v].clamp(lo, hi);
+        }
+        let start = self.evaluate(&x)?;
+        let (mut f, mut status, mut iterations) = self.descend(&mut x, start, &deadline)?;
+        // A joint driven onto a bound this frame may have been driven there
+        // across a saddle: a straight finger shortens bending either way,
+        // and the local model picks a side. The other side is tried by
+        // reflecting those joints about their warm start; the lower
+        // objective is kept.
+        let mut retry = core::mem::take(&mut self.scratch.retry);
+        retry.clear();
+        let mut pinned_any = false;
+        for ((&v, &xi), (&lo, &hi)) in self
             .solved
             .iter()
-            .zip(lower.iter().zip(&upper))
-            .map(|(&v, (&lo, &hi))| self.last[v].clamp(lo, hi))
-            .collect();
-        let mut trial = x.clone();
-        let start = self.evaluate(&x)?;
-        let mut accepted_frames = self.scratch.frames.clone();
-        let mut f = start;
+            .zip(&x)
+            .zip(self.lower.iter().zip(&self.upper))
+        {
+            let warm = self.last[v].clamp(lo, hi);
+            let pinned = (xi <= lo || xi >= hi) && (xi - warm).abs() > PINNED_TRAVEL;
+            pinned_any |= pinned;
+            retry.push(if pinned {
+                (2.0 * warm - xi).clamp(lo, hi)
+            } else {
+                warm
+            });
+        }
+        if pinned_any && !deadline.passed() {
+            let f_retry = self.evaluate(&retry)?;
+            let (f2, status2, iterations2) = self.descend(&mut retry, f_retry, &deadline)?;
+            iterations += iterations2;
+            if f2 < f {
+                core::mem::swap(&mut x, &mut retry);
+                (f, status) = (f2, status2);
+            }
+        }
+        for (&v, &xv) in self.solved.iter().zip(&x) {
+            self.last[v] = xv;
+        }
+        self.scratch.x = x;
+        self.scratch.retry = retry;
+        self.scratch.q.copy_from_slice(&self.last);
+        Ok(RetargetReport {
+            status,
+            iterations,
+            start_objective: start,
+            objective: f,
+        })
+    }
+
+    /// Projected Levenberg–Marquardt from `x` (objective `f`, its frames
+    /// in the scratch) until it converges or a limit runs out; `x` ends at
+    /// the best point found. Returns its objective, how it ended and the
+    /// iterations run.
+    fn descend(
+        &mut self,
+        x: &mut Vec<f64>,
+        mut f: f64,
+        deadline: &Deadline,
+    ) -> Result<(f64, RetargetStatus, usize)> {
+        let m = self.solved.len();
+        let mut trial = core::mem::take(&mut self.scratch.trial);
+        let mut accepted = core::mem::take(&mut self.scratch.accepted);
+        accepted.copy_from_slice(&self.scratch.frames);
         let (mut mu, mut nu) = (1e-4, 2.0);
         let mut status = RetargetStatus::IterationLimit;
         let mut iterations = 0;
@@ -711,15 +783,15 @@ impl Retargeter {
             }
             iterations += 1;
             if !linearised {
-                self.linearise(&x)?;
+                self.linearise(x)?;
                 linearised = true;
             }
             // Joints held at a bound by the gradient leave the step.
             let g = &self.scratch.gradient;
             self.scratch.free.clear();
             for i in 0..m {
-                let at_lower = x[i] <= lower[i] && g[i] > 0.0;
-                let at_upper = x[i] >= upper[i] && g[i] < 0.0;
+                let at_lower = x[i] <= self.lower[i] && g[i] > 0.0;
+                let at_upper = x[i] >= self.upper[i] && g[i] < 0.0;
                 if !(at_lower || at_upper) {
                     self.scratch.free.push(i);
                 }
@@ -734,13 +806,12 @@ impl Retargeter {
                 status = RetargetStatus::Converged;
                 break;
             }
-            let solved = self.step_on_free(&x, &lower, &upper, mu);
             let mut improved = false;
-            if solved {
-                trial.copy_from_slice(&x);
+            if self.step_on_free(x, mu) {
+                trial.copy_from_slice(x);
                 let mut largest_move = 0.0f64;
                 for (a, &i) in self.scratch.free.iter().enumerate() {
-                    trial[i] = (x[i] + self.scratch.step[a]).clamp(lower[i], upper[i]);
+                    trial[i] = (x[i] + self.scratch.step[a]).clamp(self.lower[i], self.upper[i]);
                     largest_move = largest_move.max((trial[i] - x[i]).abs());
                 }
                 let f_trial = self.evaluate(&trial)?;
@@ -749,7 +820,7 @@ impl Retargeter {
                     // Nielsen's update from the gain ratio: the damping
                     // falls as far as the model earned, so it does not
                     // swing between accepted and refused steps.
-                    let predicted = self.predicted_decrease(&x, &trial);
+                    let predicted = self.predicted_decrease(x, &trial);
                     let ratio = if predicted > 0.0 {
                         gain / predicted
                     } else {
@@ -757,8 +828,8 @@ impl Retargeter {
                     };
                     mu = (mu * (1.0 / 3.0f64).max(1.0 - (2.0 * ratio - 1.0).powi(3))).max(1e-12);
                     nu = 2.0;
-                    core::mem::swap(&mut x, &mut trial);
-                    accepted_frames.copy_from_slice(&self.scratch.frames);
+                    core::mem::swap(x, &mut trial);
+                    accepted.copy_from_slice(&self.scratch.frames);
                     f = f_trial;
                     linearised = false;
                     improved = true;
@@ -769,7 +840,7 @@ impl Retargeter {
                 } else {
                     // Back to the accepted point's frames, for the next
                     // linearisation.
-                    self.scratch.frames.copy_from_slice(&accepted_frames);
+                    self.scratch.frames.copy_from_slice(&accepted);
                 }
             }
             if !improved {
@@ -783,16 +854,9 @@ impl Retargeter {
                 }
             }
         }
-        for (&v, &xv) in self.solved.iter().zip(&x) {
-            self.last[v] = xv;
-        }
-        self.scratch.q.copy_from_slice(&self.last);
-        Ok(RetargetReport {
-            status,
-            iterations,
-            start_objective: start,
-            objective: f,
-        })
+        self.scratch.trial = trial;
+        self.scratch.accepted = accepted;
+        Ok((f, status, iterations))
     }
 
     /// The decrease the quadratic model predicts from `x` to `trial`:
@@ -820,7 +884,7 @@ impl Retargeter {
     /// step would push further out is held too, and the step solved again
     /// (at most once per joint): clamping it instead would bend the step.
     /// `false` when the system is not positive definite.
-    fn step_on_free(&mut self, x: &[f64], lower: &[f64], upper: &[f64], mu: f64) -> bool {
+    fn step_on_free(&mut self, x: &[f64], mu: f64) -> bool {
         let m = self.solved.len();
         for _ in 0..=m {
             let free = self.scratch.free.len();
@@ -851,7 +915,7 @@ impl Retargeter {
             self.scratch.free.retain(|&i| {
                 let d = step[a];
                 a += 1;
-                !((x[i] <= lower[i] && d < 0.0) || (x[i] >= upper[i] && d > 0.0))
+                !((x[i] <= self.lower[i] && d < 0.0) || (x[i] >= self.upper[i] && d > 0.0))
             });
             if self.scratch.free.len() == before {
                 return true;

@@ -291,3 +291,48 @@ proptest! {
         assert_inside(&allegro);
     }
 }
+
+/// A planar finger of two 10 cm links on a palm, its tip link at the end.
+const TWO_LINK_FINGER: &str = r#"<robot name="finger"><link name="palm"/><link name="l1"/><link name="l2"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="palm"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-1.5" upper="1.5" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.1 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-0.2" upper="1.5" effort="1" velocity="1"/></joint>
+  <joint name="t" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.1 0 0"/></joint></robot>"#;
+
+/// A frame whose index tip (keypoint 8) is at `(x, y)` from the wrist.
+fn index_tip_at(x: f64, y: f64) -> HandKeypoints {
+    let mut row = [0.0; 3 * KEYPOINTS];
+    (row[24], row[25]) = (x, y);
+    HandKeypoints::from_slice(&row).unwrap()
+}
+
+#[test]
+fn a_straight_finger_bends_to_the_side_that_reaches() {
+    let yaml = "retargeting:\n  type: vector\n  urdf_path: f.urdf\n  \
+        target_origin_link_names: [palm]\n  target_task_link_names: [tip]\n  \
+        target_link_human_indices: [[0], [8]]\n";
+    let config = RetargetConfig::from_yaml_str(yaml, ".".as_ref()).unwrap();
+    let tree = KinematicTree::from_urdf_str(TWO_LINK_FINGER).unwrap();
+    let mut r = Retargeter::with_tree(&config, tree).unwrap();
+    // Straighten the finger out along x, reaching for a point past it.
+    for _ in 0..40 {
+        r.retarget(&index_tip_at(0.3, 0.0)).unwrap();
+    }
+    assert!(r.variables()[1].abs() < 1e-2, "{:?}", r.variables());
+    // The tip now comes in to 15 cm, a little to -y: to first order only
+    // bending j2 toward -y helps, but that side stops at -0.2 rad, 19.9 cm
+    // out. Only the other side (j2 ≈ 1.45 rad) reaches.
+    let target = index_tip_at(0.15 * 0.05f64.cos(), -0.15 * 0.05f64.sin());
+    for _ in 0..40 {
+        r.retarget(&target).unwrap();
+    }
+    let q = r.variables();
+    assert!(q[1] > 1.3, "j2 = {} rad", q[1]);
+    let frames = r.tree().fk(q).unwrap();
+    let tip = frames[r.tree().link_index("tip").unwrap()]
+        .translation
+        .vector;
+    let reach = (tip.x - 0.15 * 0.05f64.cos()).hypot(tip.y + 0.15 * 0.05f64.sin());
+    assert!(reach < 2e-3, "tip {reach} m from its target");
+}
