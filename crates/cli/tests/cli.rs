@@ -950,9 +950,10 @@ fn retarget_prints_one_line_of_joints_per_frame() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
     let urdf_dir = root.join("kinematics/tests/data/hands");
-    let text = std::fs::read_to_string(root.join("retarget/tests/data/human_hand_right_a_30.csv"))
-        .unwrap();
-    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let text =
+        std::fs::read_to_string(root.join("retarget/tests/data/human_hand_right_a.csv")).unwrap();
+    // The header and the first 30 frames.
+    let mut lines: Vec<String> = text.lines().take(31).map(str::to_string).collect();
     lines[10] = "not,a,frame".into();
     let d = dir("retarget");
     let keypoints = d.join("keypoints.csv");

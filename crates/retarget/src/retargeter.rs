@@ -83,12 +83,16 @@ pub struct RetargetReport {
 /// One task residual: `p(task) − p(origin) − target`, or `p(task) −
 /// target` without an origin. Links are indices into the retargeter's
 /// list of links the objective reads.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Term {
     origin: Option<usize>,
     task: usize,
     /// The human keypoints: (origin, task); origin unused for positions.
     human: (usize, usize),
+    /// The solved variables that move either link, ascending: the only
+    /// non-zero columns of the residual's Jacobian (a fingertip pair
+    /// reads about half a hand's joints).
+    columns: Vec<usize>,
 }
 
 /// The kind of loss, with DexPilot's pinch state.
@@ -182,6 +186,11 @@ struct Scratch {
     retry: Vec<f64>,
     /// The frames of the last accepted point.
     accepted: Vec<Isometry3<f64>>,
+    /// DexPilot's human vectors and pinch state for this frame.
+    human: Vec<Vector3<f64>>,
+    pinch: Vec<bool>,
+    /// Every moving joint's position, for the low-pass.
+    positions: Vec<f64>,
 }
 
 impl Retargeter {
@@ -226,7 +235,7 @@ impl Retargeter {
                 }
             }
         };
-        let (kind, terms) = match &config.task {
+        let (kind, mut terms): (Kind, Vec<Term>) = match &config.task {
             Task::Vector {
                 origins,
                 tasks,
@@ -241,6 +250,7 @@ impl Retargeter {
                         origin: Some(slot(o)),
                         task: slot(t),
                         human: h,
+                        columns: Vec::new(),
                     })
                     .collect(),
             ),
@@ -252,6 +262,7 @@ impl Retargeter {
                         origin: None,
                         task: slot(t),
                         human: (0, h),
+                        columns: Vec::new(),
                     })
                     .collect(),
             ),
@@ -271,6 +282,7 @@ impl Retargeter {
                         task: slot(names[t]),
                         // Human keypoints 4 apart: wrist, thumb tip, index tip, ...
                         human: (4 * o, 4 * t),
+                        columns: Vec::new(),
                     })
                     .collect();
                 let f = tips.len();
@@ -316,6 +328,17 @@ impl Retargeter {
                 }
             })
             .collect();
+        for term in &mut terms {
+            let moving: Vec<usize> = term
+                .origin
+                .into_iter()
+                .chain([term.task])
+                .flat_map(|slot| tree.variables_moving(links[slot]))
+                .collect();
+            term.columns = (0..solved.len())
+                .filter(|&a| moving.contains(&solved[a]))
+                .collect();
+        }
         let (n, m, l) = (tree.dof(), solved.len(), links.len());
         let solved_lower = solved.iter().map(|&v| lower[v]).collect();
         let solved_upper = solved.iter().map(|&v| upper[v]).collect();
@@ -335,6 +358,9 @@ impl Retargeter {
             trial: vec![0.0; m],
             retry: Vec::with_capacity(m),
             accepted: vec![Isometry3::identity(); tree.link_count()],
+            human: Vec::with_capacity(terms.len()),
+            pinch: Vec::with_capacity(terms.len()),
+            positions: vec![0.0; tree.joints().len()],
         };
         Ok(Self {
             tree,
@@ -484,16 +510,17 @@ impl Retargeter {
         self.set_targets(hand, true);
         let report = self.solve()?;
         if let Some(alpha) = self.low_pass {
-            let mut now = vec![0.0; self.tree.joints().len()];
+            let mut now = core::mem::take(&mut self.scratch.positions);
             self.expand(&self.last, &mut now)?;
             match &mut self.filtered {
-                None => self.filtered = Some(now),
+                None => self.filtered = Some(now.clone()),
                 Some(y) => {
                     for (y, x) in y.iter_mut().zip(&now) {
                         *y += alpha * (x - *y);
                     }
                 }
             }
+            self.scratch.positions = now;
         }
         Ok(report)
     }
@@ -527,9 +554,11 @@ impl Retargeter {
                 let f = *fingers;
                 let pairs = projected.len();
                 let thumb_pairs = f - 1;
-                let vectors: Vec<Vector3<f64>> =
-                    self.terms.iter().map(|t| human(t.human)).collect();
-                let mut state = projected.clone();
+                let vectors = &mut self.scratch.human;
+                vectors.clear();
+                vectors.extend(self.terms.iter().map(|t| human(t.human)));
+                let state = &mut self.scratch.pinch;
+                state.clone_from(projected);
                 for (k, p) in state.iter_mut().enumerate().take(thumb_pairs) {
                     let d = vectors[k].norm();
                     if d < *project_dist {
@@ -563,7 +592,7 @@ impl Retargeter {
                     self.scratch.weights[k] = weight / n;
                 }
                 if advance {
-                    *projected = state;
+                    projected.clone_from(state);
                 }
             }
         }
@@ -626,23 +655,26 @@ impl Retargeter {
         } = &mut self.scratch;
         g.fill(0.0);
         h.fill(0.0);
-        // d holds the term's d(residual)/dx, one row of m per coordinate,
-        // then the row along the residual.
-        d.resize(4 * m, 0.0);
+        // d holds the term's d(residual)/dx on its k columns, one row per
+        // coordinate, then the row along the residual.
         for (k, term) in self.terms.iter().enumerate() {
             let w = weights[k];
             let p = |slot: usize| frames[self.links[slot]].translation.vector;
             let origin = term.origin.map_or_else(Vector3::zeros, p);
             let r = p(term.task) - origin - targets[k];
-            // Jacobians are column-major 3 × n.
+            let cols = &term.columns;
+            let n = cols.len();
+            let d = &mut d[..4 * n];
+            // Jacobians are column-major 3 × dof.
             let task = jacobians[term.task].as_slice();
             let from = term.origin.map(|s| jacobians[s].as_slice());
-            for (col, &v) in self.solved.iter().enumerate() {
+            for (a, &col) in cols.iter().enumerate() {
+                let v = self.solved[col];
                 for c in 0..3 {
-                    d[c * m + col] = task[3 * v + c] - from.map_or(0.0, |o| o[3 * v + c]);
+                    d[c * n + a] = task[3 * v + c] - from.map_or(0.0, |o| o[3 * v + c]);
                 }
             }
-            let (rows, along) = d.split_at_mut(3 * m);
+            let (rows, along) = d.split_at_mut(3 * n);
             match self.kind {
                 Kind::Position => {
                     for c in 0..3 {
@@ -652,9 +684,9 @@ impl Retargeter {
                         } else {
                             (r[c].signum(), 1.0 / a)
                         };
-                        let row = &rows[c * m..(c + 1) * m];
-                        add_scaled(g, row, w * slope);
-                        add_outer_upper(h, m, row, w * curvature);
+                        let row = &rows[c * n..(c + 1) * n];
+                        add_scaled(g, cols, row, w * slope);
+                        add_outer_upper(h, m, cols, row, w * curvature);
                     }
                 }
                 _ => {
@@ -668,15 +700,15 @@ impl Retargeter {
                         (1.0 / a, 1.0 / a)
                     };
                     for c in 0..3 {
-                        let row = &rows[c * m..(c + 1) * m];
-                        add_scaled(g, row, w * scale * r[c]);
-                        add_outer_upper(h, m, row, w * curvature);
+                        let row = &rows[c * n..(c + 1) * n];
+                        add_scaled(g, cols, row, w * scale * r[c]);
+                        add_outer_upper(h, m, cols, row, w * curvature);
                     }
                     if a >= delta {
-                        for (col, e) in along.iter_mut().enumerate() {
-                            *e = (0..3).map(|c| r[c] / a * rows[c * m + col]).sum();
+                        for (col, e) in along[..n].iter_mut().enumerate() {
+                            *e = (0..3).map(|c| r[c] / a * rows[c * n + col]).sum();
                         }
-                        add_outer_upper(h, m, along, -w * curvature);
+                        add_outer_upper(h, m, cols, &along[..n], -w * curvature);
                     }
                 }
             }
@@ -925,23 +957,24 @@ impl Retargeter {
     }
 }
 
-/// `g += scale · row`.
-fn add_scaled(g: &mut [f64], row: &[f64], scale: f64) {
-    for (gi, &ri) in g.iter_mut().zip(row) {
-        *gi += scale * ri;
+/// `g[cols] += scale · row`.
+fn add_scaled(g: &mut [f64], cols: &[usize], row: &[f64], scale: f64) {
+    for (&i, &ri) in cols.iter().zip(row) {
+        g[i] += scale * ri;
     }
 }
 
-/// The upper triangle of `h += curvature · row rowᵀ` (`h` is `m × m`).
-fn add_outer_upper(h: &mut [f64], m: usize, row: &[f64], curvature: f64) {
-    for (i, &ri) in row.iter().enumerate() {
-        if ri == 0.0 {
+/// The upper triangle of `h[cols, cols] += curvature · row rowᵀ` (`h` is
+/// `m × m`, `cols` ascending).
+fn add_outer_upper(h: &mut [f64], m: usize, cols: &[usize], row: &[f64], curvature: f64) {
+    for (a, (&i, &ra)) in cols.iter().zip(row).enumerate() {
+        if ra == 0.0 {
             continue;
         }
-        let c = curvature * ri;
-        let upper = &mut h[i * m + i..(i + 1) * m];
-        for (hij, &rj) in upper.iter_mut().zip(&row[i..]) {
-            *hij += c * rj;
+        let c = curvature * ra;
+        let upper = &mut h[i * m..(i + 1) * m];
+        for (&j, &rb) in cols[a..].iter().zip(&row[a..]) {
+            upper[j] += c * rb;
         }
     }
 }

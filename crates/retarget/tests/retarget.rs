@@ -35,11 +35,13 @@ fn config(name: &str) -> RetargetConfig {
     RetargetConfig::from_file(data(&format!("configs/{name}.yml")), &hands()).unwrap()
 }
 
+/// The first 30 frames of the shared sequence.
 fn frames() -> Vec<HandKeypoints> {
-    std::fs::read_to_string(data("human_hand_right_a_30.csv"))
+    std::fs::read_to_string(data("human_hand_right_a.csv"))
         .unwrap()
         .lines()
         .skip(1)
+        .take(30)
         .map(|l| {
             let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
             HandKeypoints::from_slice(&v).unwrap()

@@ -175,6 +175,26 @@ impl KinematicTree {
         self.links.get(link).and_then(|l| l.parent)
     }
 
+    /// The independent joints that move link `link` (those of the moving
+    /// joints between it and the root, mimic joints through their
+    /// masters), ascending: the only columns of its Jacobian that can be
+    /// non-zero. Empty for the root or an index past the last link.
+    pub fn variables_moving(&self, link: usize) -> Vec<usize> {
+        let mut variables = Vec::new();
+        let mut at = self.links.get(link).map(|_| link);
+        // Each step moves to a parent, which comes earlier.
+        for _ in 0..self.links.len() {
+            let Some(i) = at else { break };
+            if let Some(k) = self.links[i].joint {
+                variables.push(self.sources[k].variable);
+            }
+            at = self.links[i].parent;
+        }
+        variables.sort_unstable();
+        variables.dedup();
+        variables
+    }
+
     /// Every moving joint, mimic joints included, in frame order.
     pub fn joints(&self) -> &[Joint] {
         &self.joints

@@ -112,6 +112,9 @@ fn jacobians_match_central_differences_of_the_frames() {
     for (file, _, tips) in SHARED {
         let tree = load(file);
         let n = tree.dof();
+        assert!(
+            tree.variables_moving(0).is_empty() && tree.variables_moving(usize::MAX).is_empty()
+        );
         let mut j = Matrix6xX::zeros(n);
         let mut jp = Matrix3xX::zeros(n);
         for _ in 0..5 {
@@ -122,6 +125,15 @@ fn jacobians_match_central_differences_of_the_frames() {
             for &link in &links {
                 tree.jacobian_into(&frames, link, &mut j).unwrap();
                 tree.position_jacobian_into(&frames, link, &mut jp).unwrap();
+                // Only the joints above the link move it.
+                let moving = tree.variables_moving(link);
+                assert!(!moving.is_empty() && moving.len() < n, "{file} link {link}");
+                for c in (0..n).filter(|c| !moving.contains(c)) {
+                    assert!(
+                        j.column(c).iter().all(|&v| v == 0.0),
+                        "{file} link {link} col {c}"
+                    );
+                }
                 let h = 1e-6;
                 for c in 0..n {
                     let (mut plus, mut minus) = (q.clone(), q.clone());
