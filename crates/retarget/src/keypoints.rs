@@ -1,8 +1,8 @@
 //! The human hand as 21 keypoints in MediaPipe's order.
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use phalanx_math::check;
-use phalanx_math::na::Vector3;
+use phalanx_math::na::{Matrix3, Vector3};
 
 /// Keypoints of one hand.
 pub const KEYPOINTS: usize = 21;
@@ -40,9 +40,34 @@ pub const WRIST: usize = 0;
 /// The fingertips' indices, thumb to little.
 pub const TIPS: [usize; 5] = [4, 8, 12, 16, 20];
 
-/// One frame of a human hand: 21 points in metres, in the hand frame
-/// (wrist at the origin; the frame of dex-retargeting's detector, in which
-/// its configs and the shared sequences are written).
+/// The index and middle knuckles (mcp), which with the wrist fix the
+/// hand frame.
+const INDEX_MCP: usize = 5;
+const MIDDLE_MCP: usize = 9;
+
+/// Which hand the keypoints are of; it fixes the sign of the hand frame's
+/// y axis, so a left hand's frame is the mirror image of a right's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Handedness {
+    /// A right hand: y points from the middle knuckle toward the index.
+    Right,
+    /// A left hand: y points from the index knuckle toward the middle.
+    Left,
+}
+
+/// One frame of a human hand: 21 points in metres, in the **hand frame**,
+/// the frame of dex-retargeting's detector, in which its configs and the
+/// shared sequences are written:
+///
+/// - the origin is the wrist;
+/// - z points from the wrist to the middle knuckle (mcp);
+/// - y lies in the plane of the wrist and the index and middle knuckles,
+///   across the palm, toward the index for a right hand (away from it for
+///   a left hand);
+/// - x = y × z, out of the palm: bending fingers curl toward +x.
+///
+/// [`HandKeypoints::from_camera`] puts a tracker's keypoints in any frame
+/// (a camera's, a headset's) into this one.
 ///
 /// A frame may hold NaN or infinite values (a tracker that lost the
 /// hand); [`HandKeypoints::is_finite`] tells, and a retargeter holds its
@@ -73,6 +98,67 @@ impl HandKeypoints {
             points: core::array::from_fn(|k| {
                 Vector3::new(values[3 * k], values[3 * k + 1], values[3 * k + 2])
             }),
+        })
+    }
+
+    /// A frame from keypoints in any frame (a camera's, metres): moved so
+    /// the wrist is the origin and turned into the hand frame, as
+    /// dex-retargeting's detector does with MediaPipe's world landmarks.
+    /// Only directions are used, so the tracker's frame may be any
+    /// rotation and translation of the hand's.
+    ///
+    /// ```
+    /// use phalanx_retarget::{Handedness, HandKeypoints};
+    /// use phalanx_math::na::Vector3;
+    /// // A right hand 40 cm in front of a camera, fingers along the
+    /// // camera's -y, the index knuckle toward -x: its palm faces +z.
+    /// let mut points = [Vector3::new(0.0, 0.0, 0.4); 21];
+    /// points[5] = Vector3::new(-0.025, -0.088, 0.4); // index mcp
+    /// points[9] = Vector3::new(0.0, -0.092, 0.4); // middle mcp
+    /// points[8] = Vector3::new(-0.03, -0.13, 0.45); // index tip, bent 5 cm
+    /// let hand = HandKeypoints::from_camera(&points, Handedness::Right)?;
+    /// assert!((hand.point(9) - Vector3::new(0.0, 0.0, 0.092)).norm() < 1e-12);
+    /// let tip = hand.point(8);
+    /// assert!((tip - Vector3::new(0.05, 0.03, 0.13)).norm() < 1e-12);
+    /// # Ok::<(), phalanx_retarget::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a point that is not finite or beyond a
+    /// kilometre; [`Error::InvalidParameter`] when the wrist and the index
+    /// and middle knuckles do not span a plane (closer than a micrometre
+    /// to a line), which leaves the frame undefined.
+    pub fn from_camera(points: &[Vector3<f64>; KEYPOINTS], hand: Handedness) -> Result<Self> {
+        for (k, p) in points.iter().enumerate() {
+            if let Some(&value) = p.iter().find(|v| !(v.is_finite() && v.abs() <= 1e3)) {
+                return Err(Error::NonFinite {
+                    what: "camera keypoint",
+                    index: k,
+                    value,
+                });
+            }
+        }
+        let wrist = points[WRIST];
+        let up = points[MIDDLE_MCP] - wrist;
+        let across = points[INDEX_MCP] - points[MIDDLE_MCP];
+        let z = up.try_normalize(1e-6);
+        let y = z.and_then(|z| (across - z * across.dot(&z)).try_normalize(1e-6));
+        let (Some(z), Some(y)) = (z, y) else {
+            return Err(Error::InvalidParameter {
+                name: "keypoints",
+                value: up.norm(),
+                reason: "the wrist and the index and middle knuckles must span a plane",
+            });
+        };
+        let y = match hand {
+            Handedness::Right => y,
+            Handedness::Left => -y,
+        };
+        // Rows are the hand axes in the tracker's frame.
+        let to_hand = Matrix3::from_rows(&[y.cross(&z).transpose(), y.transpose(), z.transpose()]);
+        Ok(Self {
+            points: core::array::from_fn(|k| to_hand * (points[k] - wrist)),
         })
     }
 

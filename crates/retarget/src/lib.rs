@@ -48,5 +48,5 @@ mod retargeter;
 
 pub use config::{MAX_CONFIG_BYTES, RetargetConfig, Task};
 pub use error::{Error, Result};
-pub use keypoints::{HandKeypoints, KEYPOINT_NAMES, KEYPOINTS, TIPS, WRIST};
+pub use keypoints::{HandKeypoints, Handedness, KEYPOINT_NAMES, KEYPOINTS, TIPS, WRIST};
 pub use retargeter::{RetargetReport, RetargetStatus, Retargeter, SolveOptions};

@@ -338,3 +338,61 @@ fn a_straight_finger_bends_to_the_side_that_reaches() {
     let reach = (tip.x - 0.15 * 0.05f64.cos()).hypot(tip.y + 0.15 * 0.05f64.sin());
     assert!(reach < 2e-3, "tip {reach} m from its target");
 }
+
+/// A rotation and translation from three angles and a shift.
+fn rigid(rx: f64, ry: f64, rz: f64, t: [f64; 3]) -> phalanx_math::na::Isometry3<f64> {
+    use phalanx_math::na::{Isometry3, Translation3, UnitQuaternion};
+    Isometry3::from_parts(
+        Translation3::new(t[0], t[1], t[2]),
+        UnitQuaternion::from_euler_angles(rx, ry, rz),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The shared sequence is in the hand frame already: seen from any
+    /// camera pose it comes back as it was, and its mirror image as a
+    /// left hand comes back mirrored.
+    #[test]
+    fn camera_keypoints_come_back_in_the_hand_frame(
+        k in 0usize..30,
+        rx in -3.1f64..3.1, ry in -1.5f64..1.5, rz in -3.1f64..3.1,
+        t in proptest::array::uniform3(-2.0f64..2.0),
+    ) {
+        use phalanx_math::na::Vector3;
+        use phalanx_retarget::Handedness;
+        let hand = frames()[k];
+        let camera = rigid(rx, ry, rz, t);
+        let seen: [Vector3<f64>; KEYPOINTS] = core::array::from_fn(|i| camera * phalanx_math::na::Point3::from(hand.point(i))).map(|p| p.coords);
+        let back = HandKeypoints::from_camera(&seen, Handedness::Right).unwrap();
+        // The sequence was computed in single precision.
+        for i in 0..KEYPOINTS {
+            prop_assert!((back.point(i) - hand.point(i)).norm() < 1e-5, "keypoint {i}");
+        }
+        let mirror = |p: Vector3<f64>| Vector3::new(p.x, -p.y, p.z);
+        let left: [Vector3<f64>; KEYPOINTS] = core::array::from_fn(|i| camera * phalanx_math::na::Point3::from(mirror(hand.point(i)))).map(|p| p.coords);
+        let back = HandKeypoints::from_camera(&left, Handedness::Left).unwrap();
+        for i in 0..KEYPOINTS {
+            prop_assert!((back.point(i) - mirror(hand.point(i))).norm() < 1e-5, "keypoint {i}");
+        }
+    }
+}
+
+#[test]
+fn camera_keypoints_without_a_palm_plane_are_refused() {
+    use phalanx_math::na::Vector3;
+    use phalanx_retarget::Handedness;
+    let hand = frames()[0];
+    let mut points: [Vector3<f64>; KEYPOINTS] = *hand.points();
+    points[3].y = f64::NAN;
+    let err = HandKeypoints::from_camera(&points, Handedness::Right).unwrap_err();
+    assert!(err.to_string().contains("camera keypoint"), "{err}");
+    // The index knuckle on the line from the wrist to the middle knuckle.
+    let mut points: [Vector3<f64>; KEYPOINTS] = *hand.points();
+    points[5] = points[9] * 0.5;
+    let err = HandKeypoints::from_camera(&points, Handedness::Right).unwrap_err();
+    assert!(err.to_string().contains("span a plane"), "{err}");
+    points[5].y = 1e308;
+    assert!(HandKeypoints::from_camera(&points, Handedness::Left).is_err());
+}
