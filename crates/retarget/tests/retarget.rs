@@ -396,3 +396,159 @@ fn camera_keypoints_without_a_palm_plane_are_refused() {
     points[5].y = 1e308;
     assert!(HandKeypoints::from_camera(&points, Handedness::Left).is_err());
 }
+
+/// The skeleton's default bones are the shared sequence's mean bones,
+/// measured here from the keypoints themselves.
+#[test]
+fn the_adult_skeleton_has_the_shared_hands_bones() {
+    use phalanx_math::Finger;
+    use phalanx_retarget::HandSkeleton;
+    let text = std::fs::read_to_string(data("human_hand_right_a.csv")).unwrap();
+    let all: Vec<HandKeypoints> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            HandKeypoints::from_slice(&v).unwrap()
+        })
+        .collect();
+    let adult = HandSkeleton::adult();
+    for (k, finger) in [
+        Finger::Thumb,
+        Finger::Index,
+        Finger::Middle,
+        Finger::Ring,
+        Finger::Little,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let first = 1 + 4 * k;
+        let digit = adult.digits()[finger];
+        let base: phalanx_math::na::Vector3<f64> = all
+            .iter()
+            .map(|h| h.point(first))
+            .sum::<phalanx_math::na::Vector3<f64>>()
+            / all.len() as f64;
+        assert!((digit.base - base).norm() < 1e-3, "{finger} base");
+        for b in 0..3 {
+            let mean = all
+                .iter()
+                .map(|h| (h.point(first + b + 1) - h.point(first + b)).norm())
+                .sum::<f64>()
+                / all.len() as f64;
+            assert!(
+                (digit.bones[b] - mean).abs() < 5e-4,
+                "{finger} bone {b}: {mean}"
+            );
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Whatever the angles, hostile ones included, the skeleton's bones
+    /// keep their lengths and its keypoints stay finite.
+    #[test]
+    fn skeleton_bones_keep_their_lengths_at_any_angle(
+        angles in proptest::collection::vec(
+            prop_oneof![-4.0f64..4.0, Just(1e308), Just(-1e308), Just(1e-300)], 20),
+        scale in 0.5f64..1.5,
+    ) {
+        use phalanx_math::{Finger, Hand};
+        use phalanx_retarget::{DigitAngles, HandSkeleton};
+        let skeleton = HandSkeleton::adult().scaled(scale).unwrap();
+        let fingers = [Finger::Thumb, Finger::Index, Finger::Middle, Finger::Ring, Finger::Little];
+        let pose = Hand::from_fn(|f| {
+            let k = 4 * fingers.iter().position(|&g| g == f).unwrap();
+            DigitAngles { flexion: [angles[k], angles[k + 1], angles[k + 2]], spread: angles[k + 3] }
+        });
+        let hand = skeleton.keypoints(&pose).unwrap();
+        prop_assert!(hand.is_finite());
+        for (k, &f) in fingers.iter().enumerate() {
+            let d = skeleton.digits()[f];
+            let first = 1 + 4 * k;
+            prop_assert!((hand.point(first) - d.base).norm() < 1e-12);
+            for b in 0..3 {
+                let length = (hand.point(first + b + 1) - hand.point(first + b)).norm();
+                prop_assert!((length - d.bones[b]).abs() < 1e-12, "{f} bone {b}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_glove_curling_its_fingers_closes_the_allegro_hand() {
+    use phalanx_math::{Finger, Hand};
+    use phalanx_retarget::{DigitAngles, HandSkeleton};
+    let skeleton = HandSkeleton::adult();
+    let mut allegro = Retargeter::new(&config("allegro_hand_right")).unwrap();
+    let names: Vec<String> = allegro.tree().joint_names().map(str::to_string).collect();
+    // The sum of the finger joints that bend (all but each finger's
+    // first, sideways joint and the thumb's).
+    let bend = |r: &Retargeter| -> f64 {
+        let mut q = vec![0.0; names.len()];
+        r.joint_positions_into(&mut q).unwrap();
+        names
+            .iter()
+            .zip(&q)
+            .filter(|(n, _)| {
+                [
+                    "joint_1.0",
+                    "joint_2.0",
+                    "joint_5.0",
+                    "joint_6.0",
+                    "joint_9.0",
+                    "joint_10.0",
+                ]
+                .contains(&n.as_str())
+            })
+            .map(|(_, v)| v)
+            .sum()
+    };
+    for curl in [0.0, 0.6] {
+        let hand = skeleton
+            .keypoints(&Hand::from_fn(|f| {
+                DigitAngles::curled(f, if f == Finger::Thumb { 0.0 } else { curl })
+            }))
+            .unwrap();
+        for _ in 0..10 {
+            allegro.retarget(&hand).unwrap();
+        }
+        assert_inside(&allegro);
+        if curl == 0.0 {
+            assert!(bend(&allegro) < 0.6, "open: {}", bend(&allegro));
+        } else {
+            assert!(bend(&allegro) > 2.0, "curled: {}", bend(&allegro));
+        }
+    }
+    // A lost glove channel is an error naming the digit, not a NaN hand.
+    let mut pose = Hand::splat(DigitAngles::default());
+    pose[Finger::Ring].flexion[1] = f64::NAN;
+    let err = skeleton.keypoints(&pose).unwrap_err();
+    assert!(err.to_string().contains("digit angles"), "{err}");
+}
+
+#[test]
+fn skeletons_with_impossible_bones_are_refused_by_name() {
+    use phalanx_math::Finger;
+    use phalanx_retarget::HandSkeleton;
+    let adult = HandSkeleton::adult();
+    let mut digits = *adult.digits();
+    digits[Finger::Ring].bones[2] = 0.0;
+    let err = HandSkeleton::new(digits).unwrap_err().to_string();
+    assert!(err.contains("ring bone"), "{err}");
+    let mut digits = *adult.digits();
+    digits[Finger::Thumb].direction.x = 0.5;
+    let err = HandSkeleton::new(digits).unwrap_err().to_string();
+    assert!(err.contains("thumb direction"), "{err}");
+    let mut digits = *adult.digits();
+    digits[Finger::Index].base.y = f64::INFINITY;
+    assert!(HandSkeleton::new(digits).is_err());
+    for bad in [0.0, -1.0, f64::NAN, 1e308] {
+        assert!(adult.scaled(bad).is_err(), "{bad}");
+    }
+    let big = adult.scaled(1.2).unwrap();
+    assert!((big.digits()[Finger::Middle].bones[0] - 1.2 * 0.0383).abs() < 1e-12);
+}
