@@ -489,6 +489,41 @@ impl Retargeter {
         self.evaluate(&x)
     }
 
+    /// How far the last answer is from `hand`, in metres: the mean over
+    /// the config's vectors of `|robot vector − scaling · human vector|`
+    /// (DexPilot: all its vectors, as the human hand has them, pinch or
+    /// not), or for positions the mean distance of each link from its
+    /// keypoint. This is the score `dex_peer.py score` gives, so answers
+    /// of both solvers compare frame by frame.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::NonFinite`] for a hand that is not finite; as
+    /// [`KinematicTree::fk_into`].
+    pub fn task_error(&mut self, hand: &HandKeypoints) -> Result<f64> {
+        if !hand.is_finite() {
+            return Err(Error::NonFinite {
+                what: "keypoints",
+                index: 0,
+                value: f64::NAN,
+            });
+        }
+        self.tree.fk_into(&self.last, &mut self.scratch.frames)?;
+        let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
+        let total: f64 = self
+            .terms
+            .iter()
+            .map(|t| match t.origin {
+                Some(o) => {
+                    let human = hand.point(t.human.1) - hand.point(t.human.0);
+                    (p(t.task) - p(o) - self.scaling * human).norm()
+                }
+                None => (p(t.task) - hand.point(t.human.1)).norm(),
+            })
+            .sum();
+        Ok(total / self.terms.len() as f64)
+    }
+
     /// Retargets one frame: solves from the last answer and keeps the
     /// result as the new last answer.
     ///

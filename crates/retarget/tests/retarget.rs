@@ -337,6 +337,15 @@ fn a_straight_finger_bends_to_the_side_that_reaches() {
         .vector;
     let reach = (tip.x - 0.15 * 0.05f64.cos()).hypot(tip.y + 0.15 * 0.05f64.sin());
     assert!(reach < 2e-3, "tip {reach} m from its target");
+    // The task error is the tip's distance from the target, the tip worked
+    // out by hand from the two angles.
+    let (a, b) = (q[0], q[0] + q[1]);
+    let tip = (0.1 * (a.cos() + b.cos()), 0.1 * (a.sin() + b.sin()));
+    let elsewhere = index_tip_at(0.05, 0.12);
+    let expected = (tip.0 - 0.05).hypot(tip.1 - 0.12);
+    assert!(expected > 0.05);
+    assert!((r.task_error(&elsewhere).unwrap() - expected).abs() < 1e-12);
+    assert!(r.task_error(&index_tip_at(f64::NAN, 0.0)).is_err());
 }
 
 /// A rotation and translation from three angles and a shift.
