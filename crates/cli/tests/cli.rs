@@ -943,7 +943,7 @@ fn simulate_glove_rejects_bad_rates() {
 }
 
 /// `phalanx retarget` on dex-retargeting's Allegro config and 30 frames of
-/// the shared sequence, one of them made unreadable: one JSON line per
+/// the shared sequence, two of them made unreadable: one JSON line per
 /// frame with all 16 joints, inside the limits the URDF states.
 #[test]
 fn retarget_prints_one_line_of_joints_per_frame() {
@@ -955,6 +955,8 @@ fn retarget_prints_one_line_of_joints_per_frame() {
     // The header and the first 30 frames.
     let mut lines: Vec<String> = text.lines().take(31).map(str::to_string).collect();
     lines[10] = "not,a,frame".into();
+    // One number too many is as lost as one too few.
+    lines[12].push_str(",0.5");
     let d = dir("retarget");
     let keypoints = d.join("keypoints.csv");
     std::fs::write(&keypoints, lines.join("\n")).unwrap();
@@ -968,7 +970,7 @@ fn retarget_prints_one_line_of_joints_per_frame() {
         path(&keypoints),
     ]));
     assert!(ok, "{err}");
-    assert!(err.contains("30 frames") && err.contains("1 held"), "{err}");
+    assert!(err.contains("30 frames") && err.contains("2 held"), "{err}");
     // The limits, read from the URDF text.
     let urdf =
         std::fs::read_to_string(urdf_dir.join("allegro_hand/allegro_hand_right.urdf")).unwrap();

@@ -401,3 +401,69 @@ fn opengloves_alpha_and_legacy_gloves_drive_the_inmoov_hand_inside_its_limits() 
     let thumb: Vec<u16> = log.frames.iter().map(|f| f.pulses()[0]).collect();
     assert_eq!(*thumb.iter().max().unwrap(), inmoov_limits()[0].1);
 }
+
+/// `phalanx retarget` live: the simulated InMoov glove on a
+/// pseudo-terminal drives the Allegro hand through the skeleton; every
+/// line holds all 16 joints inside their URDF limits, and the hand moves
+/// as the glove does.
+#[test]
+fn a_live_glove_retargets_onto_the_allegro_hand() {
+    let d = dir("retarget-live");
+    let link = d.join("glove");
+    let mut glove = simulated_glove("inmoov", 100, &link, 4.0);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args([
+            "retarget",
+            "--profile",
+            "inmoov",
+            "--reset-wait-ms",
+            "0",
+            "--dry-run",
+        ])
+        .args(["--config", config.to_str().unwrap()])
+        .args(["--urdf-dir", urdf_dir.to_str().unwrap()])
+        .args(["--port", link.to_str().unwrap(), "--frames", "150"])
+        .output()
+        .unwrap();
+    let _ = glove.kill();
+    let _ = glove.wait();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("150 frames"), "{stderr}");
+    let urdf =
+        std::fs::read_to_string(urdf_dir.join("allegro_hand/allegro_hand_right.urdf")).unwrap();
+    let mut bend = Vec::new();
+    for line in stdout.lines() {
+        let row: serde_json::Value = serde_json::from_str(line).unwrap();
+        let names = row["names"].as_array().unwrap();
+        let positions = row["positions"].as_array().unwrap();
+        assert_eq!((names.len(), positions.len()), (16, 16));
+        let mut sum = 0.0;
+        for (n, p) in names.iter().zip(positions) {
+            let (n, p) = (n.as_str().unwrap(), p.as_f64().unwrap());
+            // The limits, read from the URDF text.
+            let at = urdf.find(&format!("<joint name=\"{n}\"")).unwrap();
+            let l = &urdf[at..][urdf[at..].find("<limit").unwrap()..];
+            let value = |key: &str| -> f64 {
+                let s = &l[l.find(&format!("{key}=\"")).unwrap() + key.len() + 2..];
+                s[..s.find('"').unwrap()].parse().unwrap()
+            };
+            assert!(value("lower") <= p && p <= value("upper"), "{n} = {p}");
+            sum += p;
+        }
+        bend.push(sum);
+    }
+    assert_eq!(bend.len(), 150);
+    let (lo, hi) = bend
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    assert!(hi - lo > 0.5, "the hand hardly moved: {lo} to {hi} rad");
+}

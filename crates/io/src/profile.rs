@@ -74,6 +74,10 @@ pub struct Profile {
     /// Calibration poses.
     #[serde(default)]
     pub calibration: CalibrationSection,
+    /// A robot hand this glove drives by retargeting (`phalanx retarget
+    /// --profile`): a dex-retargeting config and the folder of its URDFs.
+    #[serde(default)]
+    pub retarget: Option<RetargetSection>,
     /// The folder relative paths are read from.
     #[serde(skip)]
     base: PathBuf,
@@ -340,6 +344,17 @@ impl BridgeSection {
     }
 }
 
+/// The robot hand a profile's glove drives through `phalanx retarget`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RetargetSection {
+    /// A dex-retargeting YAML config, relative to the profile's folder.
+    pub config: PathBuf,
+    /// The folder the config's `urdf_path` is relative to, itself
+    /// relative to the profile's folder.
+    pub urdf_dir: PathBuf,
+}
+
 /// Calibration poses of a profile.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -479,6 +494,14 @@ impl Profile {
         } else {
             self.base.join(path)
         }
+    }
+
+    /// The retarget config and URDF folder the profile names, resolved
+    /// against its folder; `None` when it names none.
+    pub fn retarget_paths(&self) -> Option<(PathBuf, PathBuf)> {
+        self.retarget
+            .as_ref()
+            .map(|r| (self.resolve(&r.config), self.resolve(&r.urdf_dir)))
     }
 
     /// The hand mapping: `mapping` (a saved mapping) if given, else the

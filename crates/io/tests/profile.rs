@@ -171,3 +171,20 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_profile_names_its_retarget_config_relative_to_its_folder() {
+    let good = BUILT_IN[0].1;
+    assert!(parse(good).unwrap().retarget_paths().is_none());
+    let text =
+        format!("{good}\n[retarget]\nconfig = \"configs/allegro.yml\"\nurdf_dir = \"hands\"\n");
+    let p = Profile::parse(&text, false, Path::new("/site/gloves")).unwrap();
+    let (config, urdf_dir) = p.retarget_paths().unwrap();
+    assert_eq!(config, Path::new("/site/gloves/configs/allegro.yml"));
+    assert_eq!(urdf_dir, Path::new("/site/gloves/hands"));
+    let absolute = text.replace("\"hands\"", "\"/opt/hands\"");
+    let p = Profile::parse(&absolute, false, Path::new("/site/gloves")).unwrap();
+    assert_eq!(p.retarget_paths().unwrap().1, Path::new("/opt/hands"));
+    let e = parse(&text.replace("urdf_dir", "urdf_folder")).unwrap_err();
+    assert!(e.to_string().contains("urdf_folder"), "{e}");
+}

@@ -1,13 +1,19 @@
-//! `phalanx retarget`: a keypoint sequence onto a URDF hand, one JSON line
-//! of joint positions per frame.
+//! `phalanx retarget`: a keypoint sequence, or a live glove, onto a URDF
+//! hand, one JSON line of joint positions per frame.
 
+use super::{RunLimit, SourceArgs};
 use anyhow::{Context, Result, bail};
-use phalanx::retarget::{HandKeypoints, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter};
+use phalanx::glove::HandMapping;
+use phalanx::io::{Event, Frame, LivePipeline, Profile};
+use phalanx::math::{Finger, Hand};
+use phalanx::retarget::{
+    DigitAngles, HandKeypoints, HandSkeleton, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter,
+};
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-/// Retarget human hand keypoints onto a robot hand.
+/// Retarget human hand keypoints, or a glove, onto a robot hand.
 ///
 /// Reads a dex-retargeting config (vector, position or DexPilot) and its
 /// URDF, then a keypoint CSV (a header line, then 63 numbers a row: the 21
@@ -16,50 +22,168 @@ use std::time::Instant;
 /// [...]}`, every moving joint of the URDF (mimic joints included),
 /// radians and metres, always inside the URDF's limits. A row with NaN or
 /// missing numbers keeps the last answer and is counted.
+///
+/// Live, `--profile P --port PORT --dry-run` reads the glove instead: each
+/// finger's output of the profile's mapping, as a fraction of its range,
+/// curls that finger of an adult hand skeleton, whose keypoints are
+/// retargeted.
 #[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:\n  \
+    phalanx retarget --config allegro_hand_right.yml --urdf-dir hands --keypoints hand.csv\n  \
+    phalanx retarget --config allegro_hand_right.yml --urdf-dir hands --profile inmoov --port /dev/ttyACM0 --dry-run\n\n\
+    A profile's [retarget] section (config, urdf_dir) stands for --config and --urdf-dir.")]
 pub(crate) struct Args {
-    /// A dex-retargeting YAML config.
+    /// A dex-retargeting YAML config (or the profile's `[retarget]`).
     #[arg(long)]
-    config: PathBuf,
+    config: Option<PathBuf>,
     /// The folder the config's `urdf_path` is relative to.
-    #[arg(long)]
-    urdf_dir: PathBuf,
+    #[arg(long, requires = "config")]
+    urdf_dir: Option<PathBuf>,
     /// The keypoint CSV.
-    #[arg(long)]
-    keypoints: PathBuf,
+    #[arg(long, conflicts_with = "profile")]
+    keypoints: Option<PathBuf>,
     /// Apply the config's output low-pass (`low_pass_alpha`), as
     /// dex-retargeting's `retarget()` does; off by default, so that each
     /// line is the frame's own answer.
     #[arg(long)]
     low_pass: bool,
+    /// Live: a built-in profile or a profile file, whose glove and mapping
+    /// drive the hand.
+    #[arg(long)]
+    profile: Option<String>,
+    #[command(flatten)]
+    source: SourceArgs,
+    /// Live: print each frame's joint positions on stdout (no robot hand
+    /// is driven).
+    #[arg(long, requires = "profile")]
+    dry_run: bool,
+    #[command(flatten)]
+    limit: RunLimit,
+}
+
+/// What a run counted.
+#[derive(Debug, Default)]
+struct Counts {
+    frames: u64,
+    limited: u64,
+    deadlines: u64,
+    solving: Duration,
+}
+
+/// The retargeter and the JSON line it prints.
+struct Output {
+    retargeter: Retargeter,
+    names_json: String,
+    positions: Vec<f64>,
+    out: std::io::BufWriter<std::io::StdoutLock<'static>>,
+    counts: Counts,
+}
+
+impl Output {
+    fn new(config: &RetargetConfig, low_pass: bool) -> Result<Self> {
+        let mut retargeter = Retargeter::new(config)
+            .with_context(|| format!("loading {}", config.urdf_path.display()))?;
+        if low_pass {
+            match config.low_pass_alpha {
+                Some(alpha) if alpha > 0.0 => retargeter = retargeter.with_low_pass(alpha)?,
+                _ => bail!("--low-pass: the config's low_pass_alpha is off"),
+            }
+        }
+        let names: Vec<&str> = retargeter.tree().joint_names().collect();
+        let names_json = serde_json::to_string(&names)?;
+        let positions = vec![0.0; names.len()];
+        Ok(Self {
+            retargeter,
+            names_json,
+            positions,
+            out: std::io::BufWriter::new(std::io::stdout().lock()),
+            counts: Counts::default(),
+        })
+    }
+
+    /// Retargets one frame and prints its line; `false` once the reader
+    /// went away (`| head`).
+    fn frame(&mut self, hand: &HandKeypoints) -> Result<bool> {
+        let start = Instant::now();
+        let report = self.retargeter.retarget(hand)?;
+        let c = &mut self.counts;
+        c.solving += start.elapsed();
+        c.frames += 1;
+        match report.status {
+            RetargetStatus::IterationLimit => c.limited += 1,
+            RetargetStatus::Deadline => c.deadlines += 1,
+            RetargetStatus::Converged | RetargetStatus::Held => {}
+        }
+        self.retargeter.joint_positions_into(&mut self.positions)?;
+        let line = format!(
+            "{{\"names\":{},\"positions\":{}}}",
+            self.names_json,
+            serde_json::to_string(&self.positions)?
+        );
+        match writeln!(self.out, "{line}") {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(false),
+            r => Ok(r.is_ok()),
+        }
+    }
+
+    fn finish(mut self) -> Result<()> {
+        match self.out.flush() {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+            r => r?,
+        }
+        let c = &self.counts;
+        let per_frame = if c.frames == 0 {
+            0.0
+        } else {
+            c.solving.as_secs_f64() * 1e6 / c.frames as f64
+        };
+        eprintln!(
+            "{} frames, {per_frame:.1} µs each; {} held (keypoints not finite), {} at the \
+             iteration limit, {} at the deadline",
+            c.frames,
+            self.retargeter.held(),
+            c.limited,
+            c.deadlines
+        );
+        Ok(())
+    }
 }
 
 /// Runs `phalanx retarget`.
 pub(crate) fn run(args: &Args, _json: bool) -> Result<()> {
-    let config = RetargetConfig::from_file(&args.config, &args.urdf_dir)
-        .with_context(|| format!("reading {}", args.config.display()))?;
-    let mut retargeter = Retargeter::new(&config)
-        .with_context(|| format!("loading {}", config.urdf_path.display()))?;
-    if args.low_pass {
-        match config.low_pass_alpha {
-            Some(alpha) if alpha > 0.0 => retargeter = retargeter.with_low_pass(alpha)?,
-            _ => bail!("--low-pass: the config's low_pass_alpha is off"),
+    let profile = args.profile.as_deref().map(Profile::load).transpose()?;
+    let (config_path, urdf_dir) = match (&args.config, &args.urdf_dir) {
+        (Some(c), Some(d)) => (c.clone(), d.clone()),
+        (Some(_), None) => bail!("give --urdf-dir, the folder the config's urdf_path is read from"),
+        _ => match profile.as_ref().and_then(Profile::retarget_paths) {
+            Some(paths) => paths,
+            None => {
+                bail!("give --config and --urdf-dir (or a --profile with a [retarget] section)")
+            }
+        },
+    };
+    let config = RetargetConfig::from_file(&config_path, &urdf_dir)
+        .with_context(|| format!("reading {}", config_path.display()))?;
+    let output = Output::new(&config, args.low_pass)?;
+    match (&args.keypoints, profile) {
+        (Some(path), _) => from_keypoints(path, output),
+        (None, Some(profile)) => {
+            if !args.dry_run {
+                bail!(
+                    "live retargeting prints joint positions only for now: add --dry-run \
+                     (driving a URDF hand's servos needs a servo map it does not have yet)"
+                );
+            }
+            from_glove(args, &profile, output)
         }
+        (None, None) => bail!("give --keypoints FILE.csv, or --profile and the glove's --port"),
     }
-    let file = std::fs::File::open(&args.keypoints)
-        .with_context(|| format!("opening {}", args.keypoints.display()))?;
-    let names: Vec<String> = retargeter
-        .tree()
-        .joint_names()
-        .map(str::to_string)
-        .collect();
-    let names_json = serde_json::to_string(&names)?;
-    let mut positions = vec![0.0; names.len()];
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let (mut frames, mut limited, mut deadlines) = (0u64, 0u64, 0u64);
-    let mut solving = std::time::Duration::ZERO;
+}
+
+fn from_keypoints(path: &PathBuf, mut output: Output) -> Result<()> {
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
     for (number, line) in std::io::BufReader::new(file).lines().enumerate() {
-        let line = line.with_context(|| format!("reading {}", args.keypoints.display()))?;
+        let line = line.with_context(|| format!("reading {}", path.display()))?;
         if number == 0 || line.trim().is_empty() {
             continue; // the header
         }
@@ -68,38 +192,88 @@ pub(crate) fn run(args: &Args, _json: bool) -> Result<()> {
             .split(',')
             .map(|v| v.trim().parse::<f64>().unwrap_or(f64::NAN))
             .collect();
-        values.resize(3 * KEYPOINTS, f64::NAN);
-        values.truncate(3 * KEYPOINTS);
-        let hand = HandKeypoints::from_slice(&values)?;
-        let start = Instant::now();
-        let report = retargeter.retarget(&hand)?;
-        solving += start.elapsed();
-        frames += 1;
-        match report.status {
-            RetargetStatus::IterationLimit => limited += 1,
-            RetargetStatus::Deadline => deadlines += 1,
-            RetargetStatus::Converged | RetargetStatus::Held => {}
+        if values.len() != 3 * KEYPOINTS {
+            values = vec![f64::NAN; 3 * KEYPOINTS];
         }
-        retargeter.joint_positions_into(&mut positions)?;
-        writeln!(
-            out,
-            "{{\"names\":{names_json},\"positions\":{}}}",
-            serde_json::to_string(&positions)?
-        )?;
-        if crate::stop::requested() {
+        let hand = HandKeypoints::from_slice(&values)?;
+        if !output.frame(&hand)? || crate::stop::requested() {
             break;
         }
     }
-    out.flush()?;
-    let per_frame = if frames == 0 {
-        0.0
-    } else {
-        solving.as_secs_f64() * 1e6 / frames as f64
-    };
+    output.finish()
+}
+
+/// Each finger's output of `mapping`, if it has one, with its range in
+/// the output's unit.
+fn finger_outputs(mapping: &HandMapping) -> Hand<Option<(usize, f64, f64)>> {
+    Hand::from_fn(|f| {
+        mapping.finger_output(f).map(|k| {
+            let (lo, hi) = mapping.outputs()[k].limits().electrical();
+            (k, lo, hi)
+        })
+    })
+}
+
+fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> {
+    let mapping = profile.mapping(None)?;
+    let format = profile.glove.format()?;
+    let fingers = finger_outputs(&mapping);
+    let missing: Vec<&str> = fingers
+        .iter()
+        .filter(|(_, o)| o.is_none())
+        .map(|(f, _)| f.name())
+        .collect();
+    if missing.len() == 5 {
+        bail!(
+            "profile {}: no output of its mapping drives a finger",
+            profile.name
+        );
+    }
+    let mut pipeline = LivePipeline::new(format, mapping)?;
+    let mut source = args.source.open(&profile.glove)?;
     eprintln!(
-        "{frames} frames, {per_frame:.1} µs each; {} held (keypoints not finite), {limited} at \
-         the iteration limit, {deadlines} at the deadline",
-        retargeter.held()
+        "{}: {} glove channels -> a skeleton hand -> {} joints{}",
+        profile.name,
+        source.channels().len(),
+        output.positions.len(),
+        if missing.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} stay open: no output drives them)", missing.join(", "))
+        }
     );
-    Ok(())
+    let skeleton = HandSkeleton::adult();
+    let deadline = args.limit.deadline()?;
+    let mut frame = Frame::default();
+    let nan = HandKeypoints::from_points([phalanx::na::Vector3::repeat(f64::NAN); KEYPOINTS]);
+    while !args.limit.reached(output.counts.frames, deadline) {
+        match source.next_event(&mut frame)? {
+            Event::Frame => {
+                pipeline.map_values(&frame.values)?;
+                let commands = pipeline.commands();
+                let pose = Hand::from_fn(|f: Finger| {
+                    let curl = fingers[f].map_or(0.0, |(k, lo, hi)| {
+                        let v = commands[k].value_in(pipeline.mapping().outputs()[k].unit());
+                        if hi > lo { (v - lo) / (hi - lo) } else { 0.0 }
+                    });
+                    DigitAngles::curled(f, curl)
+                });
+                // A lost channel is a lost frame: the last answer holds.
+                let hand = skeleton.keypoints(&pose).unwrap_or(nan);
+                if !output.frame(&hand)? {
+                    break;
+                }
+            }
+            Event::End => break,
+            Event::Malformed(m) => {
+                if source.stats().malformed <= 3 {
+                    eprintln!("malformed line: {m}");
+                }
+            }
+            Event::Disconnected => eprintln!("glove disconnected; waiting for it to come back"),
+            Event::Reconnected => eprintln!("glove reconnected; the session goes on"),
+            Event::Idle | Event::Info(_) | Event::Header => {}
+        }
+    }
+    output.finish()
 }
