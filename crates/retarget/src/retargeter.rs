@@ -20,6 +20,7 @@ use crate::error::{Error, Result};
 use crate::keypoints::HandKeypoints;
 use phalanx_kinematics::{Deadline, KinematicTree};
 use phalanx_math::na::{Isometry3, Matrix3xX, Vector3};
+use phalanx_sensors::OneEuro;
 use std::time::Duration;
 
 /// How far (rad) a joint must travel onto a bound in one frame for the
@@ -95,6 +96,15 @@ struct Term {
     columns: Vec<usize>,
 }
 
+/// The filter on the joint positions a retargeter hands out.
+#[derive(Debug, Clone)]
+enum OutputFilter {
+    /// dex-retargeting's `y += α (x − y)`.
+    LowPass(f64),
+    /// One filter per moving joint.
+    OneEuro(Vec<OneEuro>),
+}
+
 /// The kind of loss, with DexPilot's pinch state.
 #[derive(Debug, Clone, PartialEq)]
 enum Kind {
@@ -158,7 +168,7 @@ pub struct Retargeter {
     /// The last answer, one value per tree variable.
     last: Vec<f64>,
     options: SolveOptions,
-    low_pass: Option<f64>,
+    filter: Option<OutputFilter>,
     /// The filtered joint positions (all moving joints), once a frame ran.
     filtered: Option<Vec<f64>>,
     /// Frames held because their keypoints were not finite.
@@ -375,7 +385,7 @@ impl Retargeter {
             upper: solved_upper,
             last,
             options: SolveOptions::default(),
-            low_pass: None,
+            filter: None,
             filtered: None,
             held: 0,
             scratch,
@@ -416,8 +426,21 @@ impl Retargeter {
                 reason: "must lie in (0, 1]",
             });
         }
-        self.low_pass = Some(alpha);
+        self.filter = Some(OutputFilter::LowPass(alpha));
+        self.filtered = None;
         Ok(self)
+    }
+
+    /// The same retargeter with a One Euro filter on each joint position
+    /// (`filter`'s settings, its state cleared): smooth while the hand
+    /// rests, little lag when it moves. Its `sample_hz` should be the
+    /// frame rate.
+    pub fn with_one_euro(mut self, filter: &OneEuro) -> Self {
+        let mut fresh = filter.clone();
+        fresh.reset();
+        self.filter = Some(OutputFilter::OneEuro(vec![fresh; self.tree.joints().len()]));
+        self.filtered = None;
+        self
     }
 
     /// The robot hand.
@@ -436,7 +459,7 @@ impl Retargeter {
     }
 
     /// Every moving joint's position for the last answer (mimic joints
-    /// from their masters, low-passed when asked), in the order of
+    /// from their masters, filtered when asked), in the order of
     /// [`KinematicTree::joint_names`]; each inside its URDF limits.
     ///
     /// # Errors
@@ -544,15 +567,29 @@ impl Retargeter {
         }
         self.set_targets(hand, true);
         let report = self.solve()?;
-        if let Some(alpha) = self.low_pass {
+        if self.filter.is_some() {
             let mut now = core::mem::take(&mut self.scratch.positions);
             self.expand(&self.last, &mut now)?;
-            match &mut self.filtered {
-                None => self.filtered = Some(now.clone()),
-                Some(y) => {
+            let y = self.filtered.get_or_insert_with(|| now.clone());
+            match &mut self.filter {
+                Some(OutputFilter::LowPass(alpha)) => {
                     for (y, x) in y.iter_mut().zip(&now) {
-                        *y += alpha * (x - *y);
+                        *y += *alpha * (x - *y);
                     }
+                }
+                Some(OutputFilter::OneEuro(filters)) => {
+                    for ((y, &x), f) in y.iter_mut().zip(&now).zip(filters) {
+                        *y = f.update(x).unwrap_or(x);
+                    }
+                }
+                None => {}
+            }
+            // Both mix answers inside the limits; rounding aside, so are
+            // they, and the clamp makes it exact.
+            for (y, j) in y.iter_mut().zip(self.tree.joints()) {
+                if let Some(l) = j.limits {
+                    let (lo, hi) = l.electrical();
+                    *y = y.clamp(lo, hi);
                 }
             }
             self.scratch.positions = now;

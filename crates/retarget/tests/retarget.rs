@@ -561,3 +561,64 @@ fn skeletons_with_impossible_bones_are_refused_by_name() {
     let big = adult.scaled(1.2).unwrap();
     assert!((big.digits()[Finger::Middle].bones[0] - 1.2 * 0.0383).abs() < 1e-12);
 }
+
+/// One Euro on the output: a sudden fist reaches the hand part of the way
+/// on its first frame and all the way once the hand rests, inside the
+/// limits throughout; unfiltered it arrives at once.
+#[test]
+fn a_one_euro_output_filter_smooths_a_jump_inside_the_limits() {
+    use phalanx_math::{Finger, Hand};
+    use phalanx_retarget::{DigitAngles, HandSkeleton};
+    use phalanx_sensors::OneEuro;
+    let skeleton = HandSkeleton::adult();
+    let open = skeleton
+        .keypoints(&Hand::splat(DigitAngles::default()))
+        .unwrap();
+    let fist = skeleton
+        .keypoints(&Hand::from_fn(|f| {
+            DigitAngles::curled(f, if f == Finger::Thumb { 0.0 } else { 0.7 })
+        }))
+        .unwrap();
+    let plain = Retargeter::new(&config("allegro_hand_right")).unwrap();
+    let filter = OneEuro::new(30.0, 1.0, 0.0, 1.0).unwrap();
+    let smooth = plain.clone().with_one_euro(&filter);
+    let n = plain.tree().joints().len();
+    let positions = |r: &Retargeter| {
+        let mut q = vec![0.0; n];
+        r.joint_positions_into(&mut q).unwrap();
+        q
+    };
+    let (mut plain, mut smooth) = (plain, smooth);
+    for _ in 0..30 {
+        plain.retarget(&open).unwrap();
+        smooth.retarget(&open).unwrap();
+    }
+    let before = positions(&plain);
+    plain.retarget(&fist).unwrap();
+    smooth.retarget(&fist).unwrap();
+    let (jumped, eased) = (positions(&plain), positions(&smooth));
+    // The joint that moved most unfiltered: the filter moved it a part.
+    let k = (0..n)
+        .max_by(|&a, &b| {
+            (jumped[a] - before[a])
+                .abs()
+                .total_cmp(&(jumped[b] - before[b]).abs())
+        })
+        .unwrap();
+    let full = jumped[k] - before[k];
+    assert!(full.abs() > 0.3, "{full}");
+    let part = (eased[k] - before[k]) / full;
+    assert!(part > 0.05 && part < 0.5, "{part}");
+    for _ in 0..150 {
+        plain.retarget(&fist).unwrap();
+        smooth.retarget(&fist).unwrap();
+        assert_inside(&smooth);
+    }
+    let (rest, eased) = (positions(&plain), positions(&smooth));
+    assert!(
+        (rest[k] - eased[k]).abs() < 1e-2,
+        "{} vs {}",
+        rest[k],
+        eased[k]
+    );
+}
