@@ -435,8 +435,8 @@ impl Retargeter {
     /// (`filter`'s settings, its state cleared): smooth while the hand
     /// rests, little lag when it moves. Its `sample_hz` should be the
     /// frame rate.
-    pub fn with_one_euro(mut self, filter: &OneEuro) -> Self {
-        let mut fresh = filter.clone();
+    pub fn with_one_euro(mut self, filter: OneEuro) -> Self {
+        let mut fresh = filter;
         fresh.reset();
         self.filter = Some(OutputFilter::OneEuro(vec![fresh; self.tree.joints().len()]));
         self.filtered = None;

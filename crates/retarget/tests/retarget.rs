@@ -581,7 +581,7 @@ fn a_one_euro_output_filter_smooths_a_jump_inside_the_limits() {
         .unwrap();
     let plain = Retargeter::new(&config("allegro_hand_right")).unwrap();
     let filter = OneEuro::new(30.0, 1.0, 0.0, 1.0).unwrap();
-    let smooth = plain.clone().with_one_euro(&filter);
+    let smooth = plain.clone().with_one_euro(filter);
     let n = plain.tree().joints().len();
     let positions = |r: &Retargeter| {
         let mut q = vec![0.0; n];
