@@ -194,3 +194,75 @@ fn the_servo_board_sees_only_pulses_inside_its_limits_and_ends_at_the_safe_pose(
         Some(log.frames.len() as u64)
     );
 }
+
+/// The operator retargets the glove onto the Allegro hand and publishes
+/// its 16 URDF joints as the JointState targets; a subscriber in this
+/// test receives them, named as the URDF names them, inside its limits.
+#[test]
+fn a_retargeting_operator_publishes_the_urdf_hands_joints() {
+    use phalanx::teleop::link::{LinkConfig, LinkNode, TARGETS, TopicSubscriber, open};
+    use phalanx::teleop::msg::JointState;
+    let (_d, s, secret) = setup("retarget");
+    let port = phalanx_testkit::free_port();
+    let mut link = LinkConfig::listening_on("127.0.0.1", port);
+    link.secret_file = Some(PathBuf::from(&secret));
+    let session = open(&link).unwrap();
+    let mut node = LinkNode::new(&session, &link, "listener").unwrap();
+    let mut targets: TopicSubscriber<JointState> =
+        TopicSubscriber::new(&session, &link, &mut node, TARGETS, &Default::default()).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let mut operator = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args([
+            "teleop",
+            "operator",
+            "--profile",
+            "inmoov",
+            "--seconds",
+            "20",
+        ])
+        .args(["--replay", s.to_str().unwrap()])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", &secret])
+        .args(["--retarget-config", config.to_str().unwrap()])
+        .args(["--urdf-dir", urdf_dir.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut received = Vec::new();
+    let deadline = std::time::Instant::now() + Duration::from_secs(15);
+    while received.len() < 20 && std::time::Instant::now() < deadline {
+        match targets.try_next(10) {
+            Some(r) => received.push(r.message),
+            None => std::thread::sleep(Duration::from_millis(5)),
+        }
+    }
+    operator.kill().unwrap();
+    let out = operator.wait_with_output().unwrap();
+    assert!(
+        received.len() >= 20,
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let tree = phalanx::kinematics::KinematicTree::from_urdf_file(
+        urdf_dir.join("allegro_hand/allegro_hand_right.urdf"),
+    )
+    .unwrap();
+    let names: Vec<&str> = tree.joint_names().collect();
+    for m in &received {
+        assert_eq!(m.name, names);
+        for (p, j) in m.position.iter().zip(tree.joints()) {
+            let (lo, hi) = j.limits.unwrap().electrical();
+            assert!(lo <= *p && *p <= hi, "{} = {p}", j.name);
+        }
+    }
+    // The half-bent glove bends the Allegro fingers.
+    let last = received.last().unwrap();
+    assert!(
+        last.position.iter().sum::<f64>() > 2.0,
+        "{:?}",
+        last.position
+    );
+}

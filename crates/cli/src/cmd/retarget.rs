@@ -152,18 +152,11 @@ impl Output {
 /// Runs `phalanx retarget`.
 pub(crate) fn run(args: &Args, _json: bool) -> Result<()> {
     let profile = args.profile.as_deref().map(Profile::load).transpose()?;
-    let (config_path, urdf_dir) = match (&args.config, &args.urdf_dir) {
-        (Some(c), Some(d)) => (c.clone(), d.clone()),
-        (Some(_), None) => bail!("give --urdf-dir, the folder the config's urdf_path is read from"),
-        _ => match profile.as_ref().and_then(Profile::retarget_paths) {
-            Some(paths) => paths,
-            None => {
-                bail!("give --config and --urdf-dir (or a --profile with a [retarget] section)")
-            }
-        },
-    };
-    let config = RetargetConfig::from_file(&config_path, &urdf_dir)
-        .with_context(|| format!("reading {}", config_path.display()))?;
+    let config = config_of(
+        args.config.as_ref(),
+        args.urdf_dir.as_ref(),
+        profile.as_ref(),
+    )?;
     let output = Output::new(&config, args.low_pass)?;
     match (&args.keypoints, profile) {
         (Some(path), _) => from_keypoints(path, output),
@@ -203,64 +196,105 @@ fn from_keypoints(path: &PathBuf, mut output: Output) -> Result<()> {
     output.finish()
 }
 
-/// Each finger's output of `mapping`, if it has one, with its range in
-/// the output's unit.
-fn finger_outputs(mapping: &HandMapping) -> Hand<Option<(usize, f64, f64)>> {
-    Hand::from_fn(|f| {
-        mapping.finger_output(f).map(|k| {
-            let (lo, hi) = mapping.outputs()[k].limits().electrical();
-            (k, lo, hi)
+/// A glove's mapped commands as a human hand: each finger's output, as a
+/// fraction of its range, curls that finger of an adult skeleton. Shared
+/// by `retarget` and `teleop operator`.
+pub(crate) struct GloveHand {
+    /// Each finger's output of the mapping, with its range in its unit.
+    fingers: Hand<Option<(usize, f64, f64)>>,
+    skeleton: HandSkeleton,
+}
+
+impl GloveHand {
+    pub(crate) fn new(mapping: &HandMapping) -> Result<Self> {
+        let fingers = Hand::from_fn(|f| {
+            mapping.finger_output(f).map(|k| {
+                let (lo, hi) = mapping.outputs()[k].limits().electrical();
+                (k, lo, hi)
+            })
+        });
+        if fingers.values().all(Option::is_none) {
+            bail!("no output of the profile's mapping drives a finger");
+        }
+        Ok(Self {
+            fingers,
+            skeleton: HandSkeleton::adult(),
         })
-    })
+    }
+
+    /// The fingers no output drives (they stay open).
+    pub(crate) fn open_fingers(&self) -> Vec<&'static str> {
+        self.fingers
+            .iter()
+            .filter(|(_, o)| o.is_none())
+            .map(|(f, _)| f.name())
+            .collect()
+    }
+
+    /// The hand for the pipeline's latest commands; a lost channel gives a
+    /// lost frame, which the retargeter holds.
+    pub(crate) fn hand(&self, pipeline: &LivePipeline) -> HandKeypoints {
+        let commands = pipeline.commands();
+        let outputs = pipeline.mapping().outputs();
+        let pose = Hand::from_fn(|f: Finger| {
+            let curl = self.fingers[f].map_or(0.0, |(k, lo, hi)| {
+                let v = commands[k].value_in(outputs[k].unit());
+                if hi > lo { (v - lo) / (hi - lo) } else { 0.0 }
+            });
+            DigitAngles::curled(f, curl)
+        });
+        self.skeleton.keypoints(&pose).unwrap_or_else(|_| {
+            HandKeypoints::from_points([phalanx::na::Vector3::repeat(f64::NAN); KEYPOINTS])
+        })
+    }
+}
+
+/// The config and URDF folder given on the command line, else the
+/// profile's `[retarget]` section.
+pub(crate) fn config_of(
+    config: Option<&PathBuf>,
+    urdf_dir: Option<&PathBuf>,
+    profile: Option<&Profile>,
+) -> Result<RetargetConfig> {
+    let (config_path, urdf_dir) = match (config, urdf_dir) {
+        (Some(c), Some(d)) => (c.clone(), d.clone()),
+        (Some(_), None) => bail!("give --urdf-dir, the folder the config's urdf_path is read from"),
+        _ => match profile.and_then(Profile::retarget_paths) {
+            Some(paths) => paths,
+            None => {
+                bail!("give --config and --urdf-dir (or a --profile with a [retarget] section)")
+            }
+        },
+    };
+    RetargetConfig::from_file(&config_path, &urdf_dir)
+        .with_context(|| format!("reading {}", config_path.display()))
 }
 
 fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> {
     let mapping = profile.mapping(None)?;
     let format = profile.glove.format()?;
-    let fingers = finger_outputs(&mapping);
-    let missing: Vec<&str> = fingers
-        .iter()
-        .filter(|(_, o)| o.is_none())
-        .map(|(f, _)| f.name())
-        .collect();
-    if missing.len() == 5 {
-        bail!(
-            "profile {}: no output of its mapping drives a finger",
-            profile.name
-        );
-    }
+    let glove = GloveHand::new(&mapping).with_context(|| format!("profile {}", profile.name))?;
     let mut pipeline = LivePipeline::new(format, mapping)?;
     let mut source = args.source.open(&profile.glove)?;
+    let open = glove.open_fingers();
     eprintln!(
         "{}: {} glove channels -> a skeleton hand -> {} joints{}",
         profile.name,
         source.channels().len(),
         output.positions.len(),
-        if missing.is_empty() {
+        if open.is_empty() {
             String::new()
         } else {
-            format!(" ({} stay open: no output drives them)", missing.join(", "))
+            format!(" ({} stay open: no output drives them)", open.join(", "))
         }
     );
-    let skeleton = HandSkeleton::adult();
     let deadline = args.limit.deadline()?;
     let mut frame = Frame::default();
-    let nan = HandKeypoints::from_points([phalanx::na::Vector3::repeat(f64::NAN); KEYPOINTS]);
     while !args.limit.reached(output.counts.frames, deadline) {
         match source.next_event(&mut frame)? {
             Event::Frame => {
                 pipeline.map_values(&frame.values)?;
-                let commands = pipeline.commands();
-                let pose = Hand::from_fn(|f: Finger| {
-                    let curl = fingers[f].map_or(0.0, |(k, lo, hi)| {
-                        let v = commands[k].value_in(pipeline.mapping().outputs()[k].unit());
-                        if hi > lo { (v - lo) / (hi - lo) } else { 0.0 }
-                    });
-                    DigitAngles::curled(f, curl)
-                });
-                // A lost channel is a lost frame: the last answer holds.
-                let hand = skeleton.keypoints(&pose).unwrap_or(nan);
-                if !output.frame(&hand)? {
+                if !output.frame(&glove.hand(&pipeline))? {
                     break;
                 }
             }

@@ -3,11 +3,13 @@
 //! to joint targets and publishes them; the robot keeps the hand with the
 //! deadman and drives the servo board (or prints its commands).
 
+use super::retarget::GloveHand;
 use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
+use phalanx::retarget::Retargeter;
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
@@ -64,6 +66,17 @@ struct OperatorArgs {
     /// The robot's endpoint, as tcp/HOST:PORT.
     #[arg(long)]
     connect: String,
+    /// Publish a URDF hand's joints instead of the mapping's outputs: the
+    /// glove through an adult hand skeleton, retargeted with this
+    /// dex-retargeting config (as `phalanx retarget --profile`).
+    #[arg(long, requires = "urdf_dir")]
+    retarget_config: Option<std::path::PathBuf>,
+    /// The folder the retarget config's `urdf_path` is relative to.
+    #[arg(long, requires = "retarget_config")]
+    urdf_dir: Option<std::path::PathBuf>,
+    /// Retarget with the profile's `[retarget]` section.
+    #[arg(long, conflicts_with = "retarget_config")]
+    retarget: bool,
     #[command(flatten)]
     link: LinkArgs,
     #[command(flatten)]
@@ -168,15 +181,34 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
     let joints = HandJoints::of(&mapping);
+    // With a retarget config, the targets are a URDF hand's joints.
+    let mut retarget = if args.retarget || args.retarget_config.is_some() {
+        let config = super::retarget::config_of(
+            args.retarget_config.as_ref(),
+            args.urdf_dir.as_ref(),
+            Some(&profile),
+        )?;
+        let retargeter = Retargeter::new(&config)
+            .with_context(|| format!("loading {}", config.urdf_path.display()))?;
+        let glove =
+            GloveHand::new(&mapping).with_context(|| format!("profile {}", profile.name))?;
+        Some((glove, retargeter))
+    } else {
+        None
+    };
+    let names: Vec<String> = match &retarget {
+        Some((_, r)) => r.tree().joint_names().map(str::to_string).collect(),
+        None => joints.names().to_vec(),
+    };
     let mut pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
     let link = config(&args.link, Vec::new(), vec![args.connect.clone()]);
     let session = open(&link).context("opening the Zenoh session")?;
-    let mut operator = OperatorLink::new(&session, &link, joints.names().to_vec())?;
+    let mut operator = OperatorLink::new(&session, &link, names.clone())?;
     let mut source = args.source.open(&profile.glove)?;
     eprintln!(
         "{}: {} joints to {} as {}/joint_targets",
         profile.name,
-        joints.names().len(),
+        names.len(),
         args.connect,
         args.link.namespace
     );
@@ -187,7 +219,14 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         match source.next_event(&mut frame)? {
             Event::Frame => {
                 pipeline.map_values(&frame.values)?;
-                joints.targets(pipeline.commands(), &mut targets)?;
+                match &mut retarget {
+                    Some((glove, r)) => {
+                        r.retarget(&glove.hand(&pipeline))?;
+                        targets.resize(names.len(), 0.0);
+                        r.joint_positions_into(&mut targets)?;
+                    }
+                    None => joints.targets(pipeline.commands(), &mut targets)?,
+                }
                 operator.send(&targets, wall_ns())?;
                 frames += 1;
             }
