@@ -358,33 +358,27 @@ pub fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<()> {
         });
     }
     let tiny = n as f64 * f64::EPSILON * largest;
+    // `s − Σ x_k y_k` in index order, over slices (no bounds checks in
+    // the loop).
+    let less_dot = |s: f64, x: &[f64], y: &[f64]| x.iter().zip(y).fold(s, |s, (p, q)| s - p * q);
     for c in 0..n {
-        let mut d = a[c * n + c];
-        for k in 0..c {
-            d -= a[c * n + k] * a[c * n + k];
-        }
+        let (row_c, below) = a[c * n..].split_at_mut(n);
+        let d = less_dot(row_c[c], &row_c[..c], &row_c[..c]);
         if d.is_nan() || d <= tiny {
             return Err(Error::Singular {
                 what: "cholesky matrix",
             });
         }
         let l = d.sqrt();
-        a[c * n + c] = l;
-        for r in c + 1..n {
-            let mut s = a[r * n + c];
-            for k in 0..c {
-                s -= a[r * n + k] * a[c * n + k];
-            }
-            a[r * n + c] = s / l;
+        row_c[c] = l;
+        for row_r in below.chunks_exact_mut(n) {
+            row_r[c] = less_dot(row_r[c], &row_r[..c], &row_c[..c]) / l;
         }
     }
     // L y = b, then Lᵀ x = y.
     for r in 0..n {
-        let mut s = b[r];
-        for k in 0..r {
-            s -= a[r * n + k] * b[k];
-        }
-        b[r] = s / a[r * n + r];
+        let row = &a[r * n..r * n + r];
+        b[r] = less_dot(b[r], row, &b[..r]) / a[r * n + r];
     }
     for r in (0..n).rev() {
         let mut s = b[r];

@@ -747,18 +747,21 @@ impl Retargeter {
                 }
             }
             let (rows, along) = d.split_at_mut(3 * n);
+            // The curvature of each row of d: three coordinates and the
+            // row along the residual (unused, and zero, unless set below).
+            let mut curvature = [0.0; 4];
+            along.fill(0.0);
             match self.kind {
                 Kind::Position => {
                     for c in 0..3 {
                         let a = r[c].abs();
-                        let (slope, curvature) = if a < delta {
+                        let (slope, k) = if a < delta {
                             (r[c] / delta, 1.0 / delta)
                         } else {
                             (r[c].signum(), 1.0 / a)
                         };
-                        let row = &rows[c * n..(c + 1) * n];
-                        add_scaled(g, cols, row, w * slope);
-                        add_outer_upper(h, m, cols, row, w * curvature);
+                        add_scaled(g, cols, &rows[c * n..(c + 1) * n], w * slope);
+                        curvature[c] = w * k;
                     }
                 }
                 _ => {
@@ -766,24 +769,20 @@ impl Retargeter {
                     // The Hessian of ρ(|r|) in r is (ρ'/|r|)·I in the
                     // quadratic zone and (I − r̂r̂ᵀ)/|r| beyond it, where the
                     // loss grows linearly along r̂.
-                    let (scale, curvature) = if a < delta {
-                        (1.0 / delta, 1.0 / delta)
-                    } else {
-                        (1.0 / a, 1.0 / a)
-                    };
+                    let k = if a < delta { 1.0 / delta } else { 1.0 / a };
                     for c in 0..3 {
-                        let row = &rows[c * n..(c + 1) * n];
-                        add_scaled(g, cols, row, w * scale * r[c]);
-                        add_outer_upper(h, m, cols, row, w * curvature);
+                        add_scaled(g, cols, &rows[c * n..(c + 1) * n], w * k * r[c]);
                     }
+                    curvature = [w * k, w * k, w * k, 0.0];
                     if a >= delta {
                         for (col, e) in along[..n].iter_mut().enumerate() {
                             *e = (0..3).map(|c| r[c] / a * rows[c * n + col]).sum();
                         }
-                        add_outer_upper(h, m, cols, &along[..n], -w * curvature);
+                        curvature[3] = -w * k;
                     }
                 }
             }
+            add_gram_upper(h, m, cols, d, curvature);
         }
         // Mirror the upper triangle.
         for i in 0..m {
@@ -1040,17 +1039,20 @@ fn add_scaled(g: &mut [f64], cols: &[usize], row: &[f64], scale: f64) {
     }
 }
 
-/// The upper triangle of `h[cols, cols] += curvature · row rowᵀ` (`h` is
-/// `m × m`, `cols` ascending).
-fn add_outer_upper(h: &mut [f64], m: usize, cols: &[usize], row: &[f64], curvature: f64) {
-    for (a, (&i, &ra)) in cols.iter().zip(row).enumerate() {
-        if ra == 0.0 {
-            continue;
-        }
-        let c = curvature * ra;
+/// The upper triangle of `h[cols, cols] += Σ_c curvature[c] · d_c d_cᵀ`
+/// over the four rows `d_c` of `d` (each `cols.len()` long; `h` is
+/// `m × m`, `cols` ascending), in one pass.
+fn add_gram_upper(h: &mut [f64], m: usize, cols: &[usize], d: &[f64], curvature: [f64; 4]) {
+    let n = cols.len();
+    let (r0, rest) = d.split_at(n);
+    let (r1, rest) = rest.split_at(n);
+    let (r2, r3) = rest.split_at(n);
+    let [k0, k1, k2, k3] = curvature;
+    for (a, &i) in cols.iter().enumerate() {
+        let (u0, u1, u2, u3) = (k0 * r0[a], k1 * r1[a], k2 * r2[a], k3 * r3[a]);
         let upper = &mut h[i * m..(i + 1) * m];
-        for (&j, &rb) in cols[a..].iter().zip(&row[a..]) {
-            upper[j] += c * rb;
+        for (b, &j) in cols.iter().enumerate().skip(a) {
+            upper[j] += u0 * r0[b] + u1 * r1[b] + u2 * r2[b] + u3 * r3[b];
         }
     }
 }
