@@ -5,6 +5,7 @@
 //! | --- | --- |
 //! | [`HandKeypoints`], [`KEYPOINT_NAMES`] | one frame of the human hand, metres, in the hand frame; [`HandKeypoints::from_camera`] from a tracker's frame |
 //! | [`HandSkeleton`], [`DigitAngles`] | a glove's joint angles (or one curl per finger) into the same 21 keypoints, adult bone lengths by default, settable per user |
+//! | [`GloveHand`] | a glove mapping's finger outputs as curls of a skeleton: any profile's glove as keypoints |
 //! | [`RetargetConfig`], [`Task`] | dex-retargeting's YAML configs, read as they are, checked |
 //! | [`Retargeter`] | the solver: vector, position and DexPilot objectives with Huber losses, analytic gradients through a [`phalanx_kinematics::KinematicTree`], joint limits as hard bounds, warm starts, a deadline |
 //!
@@ -44,12 +45,14 @@
 
 mod config;
 mod error;
+mod glove;
 mod keypoints;
 mod retargeter;
 mod skeleton;
 
 pub use config::{MAX_CONFIG_BYTES, RetargetConfig, Task};
 pub use error::{Error, Result};
+pub use glove::GloveHand;
 pub use keypoints::{HandKeypoints, Handedness, KEYPOINT_NAMES, KEYPOINTS, TIPS, WRIST};
 pub use retargeter::{RetargetReport, RetargetStatus, Retargeter, SolveOptions};
 pub use skeleton::{Digit, DigitAngles, HandSkeleton};

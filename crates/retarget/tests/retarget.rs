@@ -622,3 +622,46 @@ fn a_one_euro_output_filter_smooths_a_jump_inside_the_limits() {
         eased[k]
     );
 }
+
+/// A glove mapping's finger outputs as keypoints: clamped to their
+/// ranges, and a short or non-finite frame is a lost one.
+#[test]
+fn a_glove_mappings_outputs_curl_the_skeleton() {
+    use phalanx_retarget::{GloveHand, HandSkeleton};
+    let mapping = phalanx_glove::presets::inmoov::mapping();
+    let glove = GloveHand::new(&mapping, HandSkeleton::adult()).unwrap();
+    assert!(glove.open_fingers().is_empty());
+    let highs: Vec<f64> = mapping
+        .outputs()
+        .iter()
+        .map(|o| o.limits().electrical().1)
+        .collect();
+    let fist = glove.keypoints(&highs);
+    assert!(fist.is_finite());
+    let past: Vec<f64> = highs.iter().map(|h| h + 1e308).collect();
+    assert_eq!(glove.keypoints(&past), fist);
+    let mut lost = highs.clone();
+    lost[2] = f64::NAN;
+    assert!(!glove.keypoints(&lost).is_finite());
+    assert!(!glove.keypoints(&highs[..4]).is_finite());
+    // Half way is neither end.
+    let lows: Vec<f64> = mapping
+        .outputs()
+        .iter()
+        .map(|o| o.limits().electrical().0)
+        .collect();
+    let half: Vec<f64> = lows
+        .iter()
+        .zip(&highs)
+        .map(|(l, h)| 0.5 * (l + h))
+        .collect();
+    let (open, mid) = (glove.keypoints(&lows), glove.keypoints(&half));
+    let z = |h: &HandKeypoints| h.point(8).z;
+    assert!(
+        z(&fist) < z(&mid) && z(&mid) < z(&open),
+        "{} {} {}",
+        z(&fist),
+        z(&mid),
+        z(&open)
+    );
+}

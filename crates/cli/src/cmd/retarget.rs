@@ -3,11 +3,9 @@
 
 use super::{RunLimit, SourceArgs};
 use anyhow::{Context, Result, bail};
-use phalanx::glove::HandMapping;
 use phalanx::io::{Event, Frame, LivePipeline, Profile};
-use phalanx::math::{Finger, Hand};
 use phalanx::retarget::{
-    DigitAngles, HandKeypoints, HandSkeleton, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter,
+    GloveHand, HandKeypoints, HandSkeleton, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter,
 };
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
@@ -196,57 +194,16 @@ fn from_keypoints(path: &PathBuf, mut output: Output) -> Result<()> {
     output.finish()
 }
 
-/// A glove's mapped commands as a human hand: each finger's output, as a
-/// fraction of its range, curls that finger of an adult skeleton. Shared
-/// by `retarget` and `teleop operator`.
-pub(crate) struct GloveHand {
-    /// Each finger's output of the mapping, with its range in its unit.
-    fingers: Hand<Option<(usize, f64, f64)>>,
-    skeleton: HandSkeleton,
-}
-
-impl GloveHand {
-    pub(crate) fn new(mapping: &HandMapping) -> Result<Self> {
-        let fingers = Hand::from_fn(|f| {
-            mapping.finger_output(f).map(|k| {
-                let (lo, hi) = mapping.outputs()[k].limits().electrical();
-                (k, lo, hi)
-            })
-        });
-        if fingers.values().all(Option::is_none) {
-            bail!("no output of the profile's mapping drives a finger");
-        }
-        Ok(Self {
-            fingers,
-            skeleton: HandSkeleton::adult(),
-        })
-    }
-
-    /// The fingers no output drives (they stay open).
-    pub(crate) fn open_fingers(&self) -> Vec<&'static str> {
-        self.fingers
+/// Each output's value in its own unit, the pipeline's latest commands.
+pub(crate) fn output_values(pipeline: &LivePipeline, values: &mut Vec<f64>) {
+    values.clear();
+    values.extend(
+        pipeline
+            .commands()
             .iter()
-            .filter(|(_, o)| o.is_none())
-            .map(|(f, _)| f.name())
-            .collect()
-    }
-
-    /// The hand for the pipeline's latest commands; a lost channel gives a
-    /// lost frame, which the retargeter holds.
-    pub(crate) fn hand(&self, pipeline: &LivePipeline) -> HandKeypoints {
-        let commands = pipeline.commands();
-        let outputs = pipeline.mapping().outputs();
-        let pose = Hand::from_fn(|f: Finger| {
-            let curl = self.fingers[f].map_or(0.0, |(k, lo, hi)| {
-                let v = commands[k].value_in(outputs[k].unit());
-                if hi > lo { (v - lo) / (hi - lo) } else { 0.0 }
-            });
-            DigitAngles::curled(f, curl)
-        });
-        self.skeleton.keypoints(&pose).unwrap_or_else(|_| {
-            HandKeypoints::from_points([phalanx::na::Vector3::repeat(f64::NAN); KEYPOINTS])
-        })
-    }
+            .zip(pipeline.mapping().outputs())
+            .map(|(c, o)| c.value_in(o.unit())),
+    );
 }
 
 /// The config and URDF folder given on the command line, else the
@@ -273,10 +230,11 @@ pub(crate) fn config_of(
 fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> {
     let mapping = profile.mapping(None)?;
     let format = profile.glove.format()?;
-    let glove = GloveHand::new(&mapping).with_context(|| format!("profile {}", profile.name))?;
+    let glove = GloveHand::new(&mapping, HandSkeleton::adult())
+        .with_context(|| format!("profile {}", profile.name))?;
     let mut pipeline = LivePipeline::new(format, mapping)?;
     let mut source = args.source.open(&profile.glove)?;
-    let open = glove.open_fingers();
+    let open: Vec<&str> = glove.open_fingers().iter().map(|f| f.name()).collect();
     eprintln!(
         "{}: {} glove channels -> a skeleton hand -> {} joints{}",
         profile.name,
@@ -290,11 +248,13 @@ fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> 
     );
     let deadline = args.limit.deadline()?;
     let mut frame = Frame::default();
+    let mut values = Vec::new();
     while !args.limit.reached(output.counts.frames, deadline) {
         match source.next_event(&mut frame)? {
             Event::Frame => {
                 pipeline.map_values(&frame.values)?;
-                if !output.frame(&glove.hand(&pipeline))? {
+                output_values(&pipeline, &mut values);
+                if !output.frame(&glove.keypoints(&values))? {
                     break;
                 }
             }

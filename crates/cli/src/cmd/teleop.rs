@@ -3,13 +3,13 @@
 //! to joint targets and publishes them; the robot keeps the hand with the
 //! deadman and drives the servo board (or prints its commands).
 
-use super::retarget::GloveHand;
+use super::retarget::output_values;
 use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
-use phalanx::retarget::Retargeter;
+use phalanx::retarget::{GloveHand, HandSkeleton, Retargeter};
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
@@ -190,8 +190,8 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         )?;
         let retargeter = Retargeter::new(&config)
             .with_context(|| format!("loading {}", config.urdf_path.display()))?;
-        let glove =
-            GloveHand::new(&mapping).with_context(|| format!("profile {}", profile.name))?;
+        let glove = GloveHand::new(&mapping, HandSkeleton::adult())
+            .with_context(|| format!("profile {}", profile.name))?;
         Some((glove, retargeter))
     } else {
         None
@@ -212,7 +212,7 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         args.connect,
         args.link.namespace
     );
-    let (mut frame, mut targets) = (Frame::default(), Vec::new());
+    let (mut frame, mut targets, mut values) = (Frame::default(), Vec::new(), Vec::new());
     let (mut frames, bar) = (0u64, status_bar());
     let deadline = args.limit.deadline()?;
     while !args.limit.reached(frames, deadline) {
@@ -221,7 +221,8 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
                 pipeline.map_values(&frame.values)?;
                 match &mut retarget {
                     Some((glove, r)) => {
-                        r.retarget(&glove.hand(&pipeline))?;
+                        output_values(&pipeline, &mut values);
+                        r.retarget(&glove.keypoints(&values))?;
                         targets.resize(names.len(), 0.0);
                         r.joint_positions_into(&mut targets)?;
                     }
