@@ -416,6 +416,76 @@ fn http_status(url: &str, path: &str) -> u16 {
     answer.split(' ').nth(1).unwrap().parse().unwrap()
 }
 
+/// With a retarget config the page's 3-D view draws the Allegro hand as
+/// its tree of links (one segment per link below the root), from FK of
+/// the joints retargeted from the simulated glove, and it moves with it.
+#[test]
+fn the_page_draws_a_urdf_hand_retargeted_from_the_glove() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let d = dir("robot");
+    let profiles = d.join("profiles");
+    let server = serve(&[
+        "--profile",
+        "inmoov",
+        "--simulate",
+        "--profiles",
+        profiles.to_str().unwrap(),
+        "--retarget-config",
+        config.to_str().unwrap(),
+        "--urdf-dir",
+        urdf_dir.to_str().unwrap(),
+    ]);
+    let tree = phalanx::kinematics::KinematicTree::from_urdf_file(
+        urdf_dir.join("allegro_hand/allegro_hand_right.urdf"),
+    )
+    .unwrap();
+    let b = Browser::start(1280, 900);
+    b.open(&server.url);
+    let long = Duration::from_secs(15);
+    b.wait_for(
+        "the robot drawn",
+        "return window.phalanx.robotSegments > 0",
+        long,
+    );
+    let hello = b.eval("return window.phalanx.hello.robot");
+    let links: Vec<&str> = hello["links"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l.as_str().unwrap())
+        .collect();
+    assert_eq!(links, tree.link_names().collect::<Vec<_>>());
+    let segments = b
+        .eval("return window.phalanx.robotSegments")
+        .as_u64()
+        .unwrap();
+    assert_eq!(segments as usize, tree.link_count() - 1);
+    let positions =
+        |v: &Value| -> Vec<f64> { v.as_array().unwrap().iter().flat_map(f64s).collect() };
+    let first = positions(&b.eval("return window.phalanx.last.robot"));
+    assert_eq!(first.len(), 3 * tree.link_count());
+    assert!(
+        first.iter().all(|v| v.is_finite() && v.abs() < 1.0),
+        "{first:?}"
+    );
+    // The simulated glove moves, and the fingertips with it.
+    let tip = 3 * tree.link_index("link_3.0_tip").unwrap();
+    let mut moved = 0.0f64;
+    for _ in 0..30 {
+        std::thread::sleep(Duration::from_millis(100));
+        let now = positions(&b.eval("return window.phalanx.last.robot"));
+        let d = (0..3)
+            .map(|k| (now[tip + k] - first[tip + k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        moved = moved.max(d);
+    }
+    assert!(moved > 0.01, "the index tip moved {moved} m");
+    b.screenshot(&screenshots().join("7-urdf-hand.png"));
+}
+
 #[test]
 fn the_server_refuses_what_a_page_must_not_do() {
     let d = dir("security");

@@ -44,6 +44,12 @@ pub enum Error {
     /// From saving or loading a file.
     #[error(transparent)]
     Math(#[from] phalanx_math::Error),
+    /// From the robot hand's retargeter.
+    #[error(transparent)]
+    Retarget(#[from] phalanx_retarget::Error),
+    /// From the robot hand's kinematics.
+    #[error(transparent)]
+    Kinematics(#[from] phalanx_kinematics::Error),
     /// The server's sockets, runtime or files (feature `server`).
     #[error("{context}: {error}")]
     Server {

@@ -53,6 +53,7 @@ pub mod calibration;
 mod console;
 mod error;
 mod message;
+mod robot;
 #[cfg(feature = "server")]
 pub mod server;
 pub mod skeleton;
@@ -65,6 +66,7 @@ pub use console::{
 };
 pub use error::{Error, Result};
 pub use message::{MAX_MESSAGE_BYTES, MAX_NAME_CHARS, Request, check_name};
+pub use robot::{RobotHand, RobotView};
 pub use store::{MAX_PROFILES, ProfileStore};
 pub use view::{Hello, OutputView, Snapshot};
 

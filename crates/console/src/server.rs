@@ -10,7 +10,7 @@
 //! and checked. `phalanx serve` is this module behind a command line.
 
 use crate::error::{Error, Result};
-use crate::{Console, Hello, ProfileStore, Request, Snapshot};
+use crate::{Console, Hello, ProfileStore, Request, RobotHand, Snapshot};
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::extract::{Query, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
@@ -39,6 +39,8 @@ pub struct Served {
     /// The token pages must give as `?token=` (see [`read_token`]); none
     /// only on loopback.
     pub token: Option<String>,
+    /// A URDF robot hand to draw from the commands, retargeted.
+    pub robot: Option<RobotHand>,
 }
 
 impl std::fmt::Debug for Served {
@@ -47,6 +49,7 @@ impl std::fmt::Debug for Served {
             .field("title", &self.title)
             .field("bridge", &self.bridge.is_some())
             .field("token", &self.token.as_ref().map(|_| "…"))
+            .field("robot", &self.robot.as_ref().map(|r| r.view().name))
             .finish_non_exhaustive()
     }
 }
@@ -87,8 +90,10 @@ impl Served {
             source,
             bridge,
             token,
+            robot,
         } = self;
-        let hello = Hello::new(&console, &title);
+        let mut hello = Hello::new(&console, &title);
+        hello.robot = robot.as_ref().map(RobotHand::view);
         let store = console.store().cloned();
         let (snapshot_tx, snapshot_rx) = watch::channel(Snapshot::default());
         let (frames_tx, frames_rx) = watch::channel(Arc::<str>::from(""));
@@ -127,7 +132,7 @@ impl Served {
             let listener = tokio::net::TcpListener::from_std(listener)
                 .map_err(server("handing the listener to the runtime"))?;
             on_listening(&format!("http://{address}/"));
-            tokio::spawn(encode_frames(snapshot_rx, frames_tx));
+            tokio::spawn(encode_frames(snapshot_rx, frames_tx, robot));
             // A small send buffer per page: a page that stops reading fills
             // it within about a second of frames, and its send then times
             // out (the kernel would otherwise queue megabytes for it).
@@ -294,11 +299,24 @@ fn run_pipeline(
 
 /// Turns each new snapshot into JSON for the pages; ends when the
 /// pipeline does, which ends every page's task.
-async fn encode_frames(mut snapshots: watch::Receiver<Snapshot>, frames: watch::Sender<Arc<str>>) {
+async fn encode_frames(
+    mut snapshots: watch::Receiver<Snapshot>,
+    frames: watch::Sender<Arc<str>>,
+    mut robot: Option<RobotHand>,
+) {
+    let mut links = Vec::new();
     while snapshots.changed().await.is_ok() {
         // Copied out, so the pipeline never waits on the encoding.
         let mut snapshot = snapshots.borrow_and_update().clone();
         snapshot.derive();
+        if let Some(r) = robot.as_mut() {
+            // The robot follows the commanded hand (tens of µs a frame).
+            if let Err(e) = r.fill(&snapshot.values, &mut links) {
+                frames.send_replace(error_json(&format!("robot hand: {e}")).into());
+                continue;
+            }
+            snapshot.robot.clone_from(&links);
+        }
         match serde_json::to_string(&snapshot) {
             Ok(text) => {
                 frames.send_replace(text.into());
@@ -570,6 +588,7 @@ mod tests {
             source: Box::new(SimulatedSource::new(glove, 50.0).unwrap()),
             bridge: None,
             token,
+            robot: None,
         }
     }
 

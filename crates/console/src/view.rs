@@ -4,6 +4,7 @@
 
 use crate::calibration::FlowView;
 use crate::console::{Console, GloveLink, Mode};
+use crate::robot::RobotView;
 use crate::skeleton;
 use phalanx_glove::{BendModel, Command, Fault, HandMapping, OutputSource};
 use phalanx_math::{AngleUnit, Clamp};
@@ -49,6 +50,9 @@ pub struct Hello {
     pub profiles: Vec<String>,
     /// Points per finger in the snapshots' skeleton.
     pub skeleton_points: usize,
+    /// The URDF robot hand the snapshots' `robot` positions are of, when
+    /// one is driven.
+    pub robot: Option<RobotView>,
 }
 
 impl Hello {
@@ -85,6 +89,7 @@ impl Hello {
             objects: console.objects().into_iter().map(String::from).collect(),
             profiles: console.store().map(|s| s.list()).unwrap_or_default(),
             skeleton_points: skeleton::POINTS_PER_FINGER,
+            robot: None,
         }
     }
 }
@@ -138,6 +143,9 @@ pub struct Snapshot {
     /// Finger joints, metres in the hand frame, [`skeleton::POINTS_PER_FINGER`]
     /// per finger, thumb first.
     pub skeleton: Vec<[f64; 3]>,
+    /// The URDF robot hand's link positions (m, its root's frame), in the
+    /// order of the hello's `robot.links`; empty without a robot.
+    pub robot: Vec<[f64; 3]>,
     /// The calibration flow, while it runs.
     pub calibration: Option<FlowView>,
     /// Glove frames per second, as the server measured them.
@@ -168,6 +176,7 @@ impl Default for Snapshot {
             clamped: Vec::new(),
             pulse_us: Vec::new(),
             skeleton: Vec::new(),
+            robot: Vec::new(),
             calibration: None,
             rate_hz: 0.0,
             cost_us: 0.0,
