@@ -3,14 +3,13 @@
 //! each finger's output), retargeted onto the robot, whose link frames
 //! from FK the page draws as the tree of links.
 
-use phalanx_glove::HandMapping;
-use phalanx_retarget::{GloveHand, HandSkeleton, Retargeter};
+use phalanx_retarget::{GloveHand, Retargeter};
 use serde::Serialize;
 
 /// The robot hand as the page's hello describes it once.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotView {
-    /// The URDF's robot name.
+    /// What to call it (the URDF file's name).
     pub name: String,
     /// Every link, in frame order (parents first).
     pub links: Vec<String>,
@@ -28,18 +27,15 @@ pub struct RobotHand {
 }
 
 impl RobotHand {
-    /// A robot driven by `mapping`'s finger outputs through `retargeter`
-    /// (a dex-retargeting config on its URDF); `name` titles it.
-    ///
-    /// # Errors
-    ///
-    /// As [`GloveHand::new`]: a mapping with no finger output.
-    pub fn new(name: &str, mapping: &HandMapping, retargeter: Retargeter) -> crate::Result<Self> {
-        Ok(Self {
+    /// A robot driven by the mapping's outputs as `glove` reads them,
+    /// through `retargeter` (a dex-retargeting config on its URDF); `name`
+    /// titles it.
+    pub fn new(name: &str, glove: GloveHand, retargeter: Retargeter) -> Self {
+        Self {
             name: name.to_string(),
-            glove: GloveHand::new(mapping, HandSkeleton::adult())?,
+            glove,
             retargeter,
-        })
+        }
     }
 
     /// What the hello says of it.

@@ -276,6 +276,12 @@ pub mod telesar {
         Held,
     }
 
+    /// The joint that measures each finger's flexion, thumb to little:
+    /// its middle joint (the thumb's J4, then J7, J10, J13, J15), each bent
+    /// over 0–112° by one sensor of the glove. Read by
+    /// `phalanx_retarget::GloveHand` to curl a hand skeleton.
+    pub const FLEXION_OF_FINGER: [&str; 5] = ["J4", "J7", "J10", "J13", "J15"];
+
     /// Sensor 10 of the paper (0-based channel 9): the thumb's opposition.
     pub const OPPOSITION: usize = 9;
 

@@ -57,6 +57,41 @@ impl GloveHand {
         })
     }
 
+    /// Reads the outputs named `names` (thumb to little; `None` leaves a
+    /// finger open) onto `skeleton`, for a mapping whose outputs are not
+    /// marked with fingers (TELESAR V's joints:
+    /// `phalanx_glove::presets::telesar::FLEXION_OF_FINGER`).
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Config`] naming an output the mapping does not have, or
+    /// when no finger is named.
+    pub fn from_outputs(
+        mapping: &HandMapping,
+        names: [Option<&str>; 5],
+        skeleton: HandSkeleton,
+    ) -> Result<Self> {
+        let mut fingers = Hand::splat(None);
+        for (finger, name) in Finger::ALL.into_iter().zip(names) {
+            let Some(name) = name else { continue };
+            let Some(k) = mapping.outputs().iter().position(|o| o.name() == name) else {
+                return Err(Error::Config(format!(
+                    "the glove's mapping has no output named {name} (for the {finger})"
+                )));
+            };
+            let (lo, hi) = mapping.outputs()[k].limits().electrical();
+            fingers[finger] = Some((k, lo, hi));
+        }
+        if fingers.values().all(Option::is_none) {
+            return Err(Error::Config("no finger named".into()));
+        }
+        Ok(Self {
+            fingers,
+            outputs: mapping.outputs().len(),
+            skeleton,
+        })
+    }
+
     /// The fingers no output drives; they stay open.
     pub fn open_fingers(&self) -> Vec<Finger> {
         self.fingers

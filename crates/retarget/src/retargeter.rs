@@ -199,7 +199,7 @@ struct Scratch {
     /// DexPilot's human vectors and pinch state for this frame.
     human: Vec<Vector3<f64>>,
     pinch: Vec<bool>,
-    /// Every moving joint's position, for the low-pass.
+    /// Every moving joint's position, for the output filter.
     positions: Vec<f64>,
 }
 

@@ -49,6 +49,20 @@ fn frames() -> Vec<HandKeypoints> {
         .collect()
 }
 
+/// The retargeter of config `name` without a deadline, so that a debug
+/// build on a loaded machine still converges every frame (a test of
+/// where the answer ends must not depend on the clock).
+fn patient(name: &str) -> Retargeter {
+    let options = SolveOptions {
+        budget: None,
+        ..SolveOptions::default()
+    };
+    Retargeter::new(&config(name))
+        .unwrap()
+        .with_options(options)
+        .unwrap()
+}
+
 /// Every moving joint's position inside its URDF limits.
 fn assert_inside(r: &Retargeter) {
     let mut q = vec![0.0; r.tree().joints().len()];
@@ -492,7 +506,7 @@ fn a_glove_curling_its_fingers_closes_the_allegro_hand() {
     use phalanx_math::{Finger, Hand};
     use phalanx_retarget::{DigitAngles, HandSkeleton};
     let skeleton = HandSkeleton::adult();
-    let mut allegro = Retargeter::new(&config("allegro_hand_right")).unwrap();
+    let mut allegro = patient("allegro_hand_right");
     let names: Vec<String> = allegro.tree().joint_names().map(str::to_string).collect();
     // The sum of the finger joints that bend (all but each finger's
     // first, sideways joint and the thumb's).
@@ -558,8 +572,11 @@ fn skeletons_with_impossible_bones_are_refused_by_name() {
     for bad in [0.0, -1.0, f64::NAN, 1e308] {
         assert!(adult.scaled(bad).is_err(), "{bad}");
     }
+    assert!(adult.scaled(3.5).is_err());
     let big = adult.scaled(1.2).unwrap();
     assert!((big.digits()[Finger::Middle].bones[0] - 1.2 * 0.0383).abs() < 1e-12);
+    let base = adult.digits()[Finger::Ring].base;
+    assert!((big.digits()[Finger::Ring].base - 1.2 * base).norm() < 1e-12);
 }
 
 /// One Euro on the output: a sudden fist reaches the hand part of the way
@@ -579,7 +596,7 @@ fn a_one_euro_output_filter_smooths_a_jump_inside_the_limits() {
             DigitAngles::curled(f, if f == Finger::Thumb { 0.0 } else { 0.7 })
         }))
         .unwrap();
-    let plain = Retargeter::new(&config("allegro_hand_right")).unwrap();
+    let plain = patient("allegro_hand_right");
     let filter = OneEuro::new(30.0, 1.0, 0.0, 1.0).unwrap();
     let smooth = plain.clone().with_one_euro(filter);
     let n = plain.tree().joints().len();
@@ -664,4 +681,58 @@ fn a_glove_mappings_outputs_curl_the_skeleton() {
         z(&mid),
         z(&open)
     );
+}
+
+/// TELESAR V's joints carry no finger marks: named outputs read as
+/// curls, each from the low end of its range (open) to the high end (a
+/// fist), exactly as `DigitAngles::curled` has them.
+#[test]
+fn named_outputs_curl_the_skeleton_over_their_ranges() {
+    use phalanx_math::{Finger, Hand};
+    use phalanx_retarget::{DigitAngles, GloveHand, HandSkeleton};
+    let mapping = phalanx_glove::presets::telesar::mapping();
+    assert!(GloveHand::new(&mapping, HandSkeleton::adult()).is_err());
+    // The knuckles (-40° to 85°), so that the low end is not zero; the
+    // thumb left open.
+    let names = [None, Some("J8"), Some("J11"), Some("J14"), Some("J16")];
+    let glove = GloveHand::from_outputs(&mapping, names, HandSkeleton::adult()).unwrap();
+    assert_eq!(glove.open_fingers(), [Finger::Thumb]);
+    let skeleton = HandSkeleton::adult();
+    let at = |fraction: f64| -> Vec<f64> {
+        mapping
+            .outputs()
+            .iter()
+            .map(|o| {
+                let (lo, hi) = o.limits().electrical();
+                lo + fraction * (hi - lo)
+            })
+            .collect()
+    };
+    for fraction in [0.0, 0.25, 1.0] {
+        let expected = skeleton
+            .keypoints(&Hand::from_fn(|f| {
+                DigitAngles::curled(f, if f == Finger::Thumb { 0.0 } else { fraction })
+            }))
+            .unwrap();
+        let got = glove.keypoints(&at(fraction));
+        for k in 0..KEYPOINTS {
+            assert!(
+                (got.point(k) - expected.point(k)).norm() < 1e-12,
+                "{fraction}: keypoint {k}"
+            );
+        }
+    }
+    let err = GloveHand::from_outputs(&mapping, [Some("J99"), None, None, None, None], skeleton)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("J99") && err.contains("thumb"), "{err}");
+    // The thumb's typical ranges: 15°, 55° and 80° at a full curl.
+    let thumb = DigitAngles::curled(Finger::Thumb, 1.0).flexion;
+    for (got, deg) in thumb.iter().zip([15.0f64, 55.0, 80.0]) {
+        assert!((got - deg.to_radians()).abs() < 1e-3, "{got}");
+    }
+    let index = DigitAngles::curled(Finger::Index, 1.0).flexion;
+    for (got, deg) in index.iter().zip([90.0f64, 100.0, 80.0]) {
+        assert!((got - deg.to_radians()).abs() < 1e-3, "{got}");
+    }
 }

@@ -3,6 +3,7 @@
 
 use super::{RunLimit, SourceArgs};
 use anyhow::{Context, Result, bail};
+use phalanx::glove::HandMapping;
 use phalanx::io::{Event, Frame, LivePipeline, Profile};
 use phalanx::retarget::{
     GloveHand, HandKeypoints, HandSkeleton, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter,
@@ -194,6 +195,24 @@ fn from_keypoints(path: &PathBuf, mut output: Output) -> Result<()> {
     output.finish()
 }
 
+/// The glove of `mapping` as a human hand: its finger-marked outputs
+/// (InMoov, OpenGloves), else TELESAR V's flexion joints when it has them.
+pub(crate) fn glove_hand(mapping: &HandMapping) -> Result<GloveHand> {
+    use phalanx::glove::presets::telesar::FLEXION_OF_FINGER;
+    let skeleton = HandSkeleton::adult();
+    let has = |name: &str| mapping.outputs().iter().any(|o| o.name() == name);
+    if mapping.outputs().iter().all(|o| o.finger().is_none())
+        && FLEXION_OF_FINGER.iter().all(|n| has(n))
+    {
+        return Ok(GloveHand::from_outputs(
+            mapping,
+            FLEXION_OF_FINGER.map(Some),
+            skeleton,
+        )?);
+    }
+    Ok(GloveHand::new(mapping, skeleton)?)
+}
+
 /// Each output's value in its own unit, the pipeline's latest commands.
 pub(crate) fn output_values(pipeline: &LivePipeline, values: &mut Vec<f64>) {
     values.clear();
@@ -230,8 +249,7 @@ pub(crate) fn config_of(
 fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> {
     let mapping = profile.mapping(None)?;
     let format = profile.glove.format()?;
-    let glove = GloveHand::new(&mapping, HandSkeleton::adult())
-        .with_context(|| format!("profile {}", profile.name))?;
+    let glove = glove_hand(&mapping).with_context(|| format!("profile {}", profile.name))?;
     let mut pipeline = LivePipeline::new(format, mapping)?;
     let mut source = args.source.open(&profile.glove)?;
     let open: Vec<&str> = glove.open_fingers().iter().map(|f| f.name()).collect();

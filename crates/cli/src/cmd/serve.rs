@@ -148,10 +148,9 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
             .urdf_path
             .file_stem()
             .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-        Some(
-            RobotHand::new(&name, &mapping, retargeter)
-                .with_context(|| format!("profile {}", profile.name))?,
-        )
+        let glove = super::retarget::glove_hand(&mapping)
+            .with_context(|| format!("profile {}", profile.name))?;
+        Some(RobotHand::new(&name, glove, retargeter))
     } else {
         None
     };

@@ -9,7 +9,7 @@ use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
-use phalanx::retarget::{GloveHand, HandSkeleton, Retargeter};
+use phalanx::retarget::Retargeter;
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
@@ -190,7 +190,7 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         )?;
         let retargeter = Retargeter::new(&config)
             .with_context(|| format!("loading {}", config.urdf_path.display()))?;
-        let glove = GloveHand::new(&mapping, HandSkeleton::adult())
+        let glove = super::retarget::glove_hand(&mapping)
             .with_context(|| format!("profile {}", profile.name))?;
         Some((glove, retargeter))
     } else {
