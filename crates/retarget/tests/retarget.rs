@@ -736,3 +736,26 @@ fn named_outputs_curl_the_skeleton_over_their_ranges() {
         assert!((got - deg.to_radians()).abs() < 1e-3, "{got}");
     }
 }
+
+/// Spread and abduction turn the right way: a finger spread positive
+/// toward the thumb (+y), the thumb's abduction out of the palm (+x), its
+/// flexion across the palm (−y).
+#[test]
+fn digits_spread_and_curl_the_way_their_angles_say() {
+    use phalanx_math::{Finger, Hand};
+    use phalanx_retarget::{DigitAngles, HandSkeleton, TIPS};
+    let skeleton = HandSkeleton::adult();
+    let at = |finger: Finger, angles: DigitAngles| {
+        let mut pose = Hand::splat(DigitAngles::default());
+        pose[finger] = angles;
+        skeleton.keypoints(&pose).unwrap()
+    };
+    let rest = at(Finger::Index, DigitAngles::default());
+    let spread = |spread| DigitAngles { spread, ..DigitAngles::default() };
+    assert!(at(Finger::Index, spread(0.2)).point(TIPS[1]).y > rest.point(TIPS[1]).y + 0.01);
+    assert!(at(Finger::Little, spread(-0.2)).point(TIPS[4]).y < rest.point(TIPS[4]).y - 0.01);
+    let thumb = rest.point(TIPS[0]);
+    assert!(at(Finger::Thumb, spread(0.5)).point(TIPS[0]).x > thumb.x + 0.03);
+    let flexed = DigitAngles { flexion: [0.5, 0.0, 0.0], spread: 0.0 };
+    assert!(at(Finger::Thumb, flexed).point(TIPS[0]).y < thumb.y - 0.02);
+}
