@@ -524,6 +524,20 @@ impl Retargeter {
     /// [`Error::NonFinite`] for a hand that is not finite; as
     /// [`KinematicTree::fk_into`].
     pub fn task_error(&mut self, hand: &HandKeypoints) -> Result<f64> {
+        let last = core::mem::take(&mut self.last);
+        let error = self.task_error_of(&last, hand);
+        self.last = last;
+        error
+    }
+
+    /// [`Retargeter::task_error`] of joint values `q` (one per tree
+    /// variable), another solver's answer for instance.
+    ///
+    /// # Errors
+    ///
+    /// As [`Retargeter::task_error`], and [`KinematicTree::fk_into`]'s
+    /// for a `q` of the wrong length.
+    pub fn task_error_of(&mut self, q: &[f64], hand: &HandKeypoints) -> Result<f64> {
         if !hand.is_finite() {
             return Err(Error::NonFinite {
                 what: "keypoints",
@@ -531,7 +545,7 @@ impl Retargeter {
                 value: f64::NAN,
             });
         }
-        self.tree.fk_into(&self.last, &mut self.scratch.frames)?;
+        self.tree.fk_into(q, &mut self.scratch.frames)?;
         let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
         let total: f64 = self
             .terms

@@ -751,11 +751,92 @@ fn digits_spread_and_curl_the_way_their_angles_say() {
         skeleton.keypoints(&pose).unwrap()
     };
     let rest = at(Finger::Index, DigitAngles::default());
-    let spread = |spread| DigitAngles { spread, ..DigitAngles::default() };
+    let spread = |spread| DigitAngles {
+        spread,
+        ..DigitAngles::default()
+    };
     assert!(at(Finger::Index, spread(0.2)).point(TIPS[1]).y > rest.point(TIPS[1]).y + 0.01);
     assert!(at(Finger::Little, spread(-0.2)).point(TIPS[4]).y < rest.point(TIPS[4]).y - 0.01);
     let thumb = rest.point(TIPS[0]);
     assert!(at(Finger::Thumb, spread(0.5)).point(TIPS[0]).x > thumb.x + 0.03);
-    let flexed = DigitAngles { flexion: [0.5, 0.0, 0.0], spread: 0.0 };
+    let flexed = DigitAngles {
+        flexion: [0.5, 0.0, 0.0],
+        spread: 0.0,
+    };
     assert!(at(Finger::Thumb, flexed).point(TIPS[0]).y < thumb.y - 0.02);
+}
+
+/// The task error of dex-retargeting's own answers for the first 30
+/// frames of Allegro DexPilot (its `retarget()`, low-pass off), scored
+/// here as Pinocchio scores them: `dex_peer.py score` gives 26.865273097
+/// mm for these answers (its print widened to nine decimals). This checks
+/// DexPilot's vectors, their human keypoints and the scaling.
+#[test]
+fn the_task_error_of_dex_retargetings_answers_is_its_peers_score() {
+    let text = std::fs::read_to_string(data("dex_allegro_dexpilot_30.csv")).unwrap();
+    let mut lines = text.lines();
+    let names: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut r = Retargeter::new(&config("allegro_hand_right_dexpilot")).unwrap();
+    let variables: Vec<String> = r.tree().variable_names().map(str::to_string).collect();
+    let frames = frames();
+    let mut total = 0.0;
+    for (row, hand) in lines.zip(&frames) {
+        let values: Vec<f64> = row.split(',').map(|v| v.parse().unwrap()).collect();
+        let q: Vec<f64> = variables
+            .iter()
+            .map(|v| values[names.iter().position(|n| n == v).unwrap()])
+            .collect();
+        total += r.task_error_of(&q, hand).unwrap();
+    }
+    let mean_mm = 1e3 * total / frames.len() as f64;
+    assert!((mean_mm - 26.865273097).abs() < 1e-6, "{mean_mm} mm");
+}
+
+/// A config naming the joints to solve moves those only; the others stay
+/// at zero (inside their limits), and the first answer starts from the
+/// middle of the solved joints' limits, as dex-retargeting's does.
+#[test]
+fn only_the_target_joints_are_solved() {
+    let yaml = std::fs::read_to_string(data("configs/allegro_hand_right.yml"))
+        .unwrap()
+        .replace(
+            "  type: vector\n",
+            "  type: vector\n  target_joint_names: [joint_1.0, joint_2.0, joint_13.0]\n",
+        );
+    let c = RetargetConfig::from_yaml_str(&yaml, &hands()).unwrap();
+    let mut r = Retargeter::new(&c).unwrap();
+    let names: Vec<String> = r.tree().variable_names().map(str::to_string).collect();
+    let limits = r.tree().variable_limits();
+    for (k, n) in names.iter().enumerate() {
+        let (lo, hi) = limits[k].unwrap().electrical();
+        let start = r.variables()[k];
+        if ["joint_1.0", "joint_2.0", "joint_13.0"].contains(&n.as_str()) {
+            assert!(
+                (start - 0.5 * (lo + hi)).abs() < 1e-12,
+                "{n} starts at {start}"
+            );
+        } else {
+            assert_eq!(start, 0.0f64.clamp(lo, hi), "{n}");
+        }
+    }
+    let before = r.variables().to_vec();
+    for hand in &frames() {
+        r.retarget(hand).unwrap();
+    }
+    for (k, n) in names.iter().enumerate() {
+        let moved = r.variables()[k] != before[k];
+        assert_eq!(
+            moved,
+            ["joint_1.0", "joint_2.0", "joint_13.0"].contains(&n.as_str()),
+            "{n}"
+        );
+    }
+    let missing = yaml.replace("joint_13.0]", "joint_99]");
+    let err = Retargeter::new(&RetargetConfig::from_yaml_str(&missing, &hands()).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("joint_99") && !err.contains("joint_1.0"),
+        "{err}"
+    );
 }
