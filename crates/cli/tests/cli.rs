@@ -1012,3 +1012,32 @@ fn retarget_prints_one_line_of_joints_per_frame() {
     ]));
     assert!(!ok && err.contains("missing.yml"), "{err}");
 }
+
+/// Live retargeting reads a calibrated mapping when given one (here one
+/// that does not exist, named in the error), and without --dry-run says
+/// that driving a URDF hand's servos is not there yet.
+#[test]
+fn live_retargeting_reads_the_mapping_it_is_given() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let d = dir("retarget-mapping");
+    let common = [
+        "retarget",
+        "--config",
+        path(&config),
+        "--urdf-dir",
+        path(&urdf_dir),
+        "--profile",
+        "inmoov",
+        "--replay",
+        "no-session.csv",
+    ];
+    let missing = d.join("no-such-mapping.json");
+    let (ok, _, err) = run(phalanx()
+        .args(common)
+        .args(["--dry-run", "--mapping", path(&missing)]));
+    assert!(!ok && err.contains("no-such-mapping.json"), "{err}");
+    let (ok, _, err) = run(phalanx().args(common));
+    assert!(!ok && err.contains("--dry-run"), "{err}");
+}

@@ -50,6 +50,10 @@ pub(crate) struct Args {
     /// drive the hand.
     #[arg(long)]
     profile: Option<String>,
+    /// Live: a mapping saved by `phalanx calibrate` or the console,
+    /// instead of the profile's.
+    #[arg(long, requires = "profile")]
+    mapping: Option<PathBuf>,
     #[command(flatten)]
     source: SourceArgs,
     /// Live: print each frame's joint positions on stdout (no robot hand
@@ -247,7 +251,7 @@ pub(crate) fn config_of(
 }
 
 fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> {
-    let mapping = profile.mapping(None)?;
+    let mapping = profile.mapping(args.mapping.as_deref())?;
     let format = profile.glove.format()?;
     let glove = glove_hand(&mapping).with_context(|| format!("profile {}", profile.name))?;
     let mut pipeline = LivePipeline::new(format, mapping)?;
