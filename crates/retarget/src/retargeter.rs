@@ -1136,3 +1136,36 @@ fn variable_bounds(tree: &KinematicTree) -> Result<(Vec<f64>, Vec<f64>)> {
     }
     Ok((lower, upper))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two revolute joints in a row, both solved.
+    fn two_joints() -> Retargeter {
+        let urdf = r#"<robot name="f"><link name="palm"/><link name="l1"/><link name="tip"/>
+          <joint name="j1" type="revolute"><parent link="palm"/><child link="l1"/>
+            <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+          <joint name="j2" type="revolute"><parent link="l1"/><child link="tip"/>
+            <origin xyz="0.1 0 0"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#;
+        let yaml = "retargeting:\n  type: vector\n  urdf_path: f.urdf\n  \
+            target_origin_link_names: [palm]\n  target_task_link_names: [tip]\n  \
+            target_link_human_indices: [[0], [8]]\n";
+        let config = RetargetConfig::from_yaml_str(yaml, ".".as_ref()).unwrap();
+        Retargeter::with_tree(&config, KinematicTree::from_urdf_str(urdf).unwrap()).unwrap()
+    }
+
+    /// The damping update's model: `−gᵀd − ½ dᵀHd`, worked out by hand.
+    #[test]
+    fn the_predicted_decrease_is_the_quadratic_models() {
+        let mut r = two_joints();
+        r.scratch.gradient.copy_from_slice(&[1.0, -2.0]);
+        r.scratch.hessian.copy_from_slice(&[2.0, 0.5, 0.5, 3.0]);
+        // d = (0.2, −0.3): gᵀd = 0.8, dᵀHd = 0.08 − 0.06 + 0.27 = 0.29.
+        let got = r.predicted_decrease(&[0.1, 0.2], &[0.3, -0.1]);
+        assert!((got - (-0.8 - 0.145)).abs() < 1e-12, "{got}");
+        // A coordinate that does not move adds nothing: d = (0, −0.3).
+        let got = r.predicted_decrease(&[0.1, 0.2], &[0.1, -0.1]);
+        assert!((got - (-0.6 - 0.5 * 0.27)).abs() < 1e-12, "{got}");
+    }
+}
