@@ -1155,6 +1155,32 @@ mod tests {
         Retargeter::with_tree(&config, KinematicTree::from_urdf_str(urdf).unwrap()).unwrap()
     }
 
+    /// The objective of a pose worked out by hand: the tip 10 cm out on
+    /// j1's link at (q1, q2) against the index tip, Huber with δ = 2 cm, plus
+    /// the pull toward the start (the middle of the limits, 0) at 4e-3.
+    #[test]
+    fn the_objective_is_the_huber_loss_plus_the_pull() {
+        let mut r = two_joints();
+        assert_eq!(r.variables(), [0.0, 0.0]);
+        let (q1, q2): (f64, f64) = (0.3, -0.2);
+        // j2 turns the tip about itself: the tip is 10 cm out along j1's link.
+        let tip = (0.1 * q1.cos(), 0.1 * q1.sin());
+        let pull = 4e-3 * (q1 * q1 + q2 * q2);
+        for offset in [0.005, 0.05] {
+            // The index tip `offset` beyond the robot's along x.
+            let mut row = [0.0; 63];
+            (row[24], row[25]) = (tip.0 + offset, tip.1);
+            let hand = HandKeypoints::from_slice(&row).unwrap();
+            let huber = if offset < 0.02 {
+                0.5 * offset * offset / 0.02
+            } else {
+                offset - 0.01
+            };
+            let got = r.objective(&[q1, q2], &hand).unwrap();
+            assert!((got - (huber + pull)).abs() < 1e-12, "{offset}: {got}");
+        }
+    }
+
     /// The damping update's model: `−gᵀd − ½ dᵀHd`, worked out by hand.
     #[test]
     fn the_predicted_decrease_is_the_quadratic_models() {

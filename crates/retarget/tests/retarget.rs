@@ -840,3 +840,27 @@ fn only_the_target_joints_are_solved() {
         "{err}"
     );
 }
+
+/// A Gauss–Newton solver, not a gradient one: on the first 30 shared
+/// frames, warm-started frame to frame, it converges in few iterations (a
+/// count, not a clock). A wrong curvature or damping still converges,
+/// but takes many times more.
+#[test]
+fn frames_converge_in_few_iterations() {
+    for (name, most) in [
+        ("allegro_hand_right_dexpilot", 12.0),
+        ("shadow_hand_right", 7.5),
+    ] {
+        let mut r = patient(name);
+        let frames = frames();
+        let mut iterations = 0;
+        for hand in &frames {
+            let report = r.retarget(hand).unwrap();
+            assert_eq!(report.status, RetargetStatus::Converged, "{name}");
+            iterations += report.iterations;
+        }
+        let mean = iterations as f64 / frames.len() as f64;
+        eprintln!("{name}: {mean} iterations a frame");
+        assert!(mean <= most, "{name}: {mean} iterations a frame");
+    }
+}
