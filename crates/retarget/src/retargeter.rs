@@ -1181,6 +1181,46 @@ mod tests {
         }
     }
 
+    /// A master joint `a` in [−1, 1], a continuous joint `c`, and a mimic
+    /// `b = ratio·a + offset` with limits `[lo, hi]`.
+    fn bounds_of(ratio: f64, offset: f64, lo: f64, hi: f64) -> Result<(Vec<f64>, Vec<f64>)> {
+        let urdf = format!(
+            r#"<robot name="m"><link name="r"/><link name="a"/><link name="b"/><link name="c"/>
+              <joint name="ja" type="revolute"><parent link="r"/><child link="a"/><axis xyz="0 0 1"/>
+                <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+              <joint name="jb" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/>
+                <limit lower="{lo}" upper="{hi}" effort="1" velocity="1"/>
+                <mimic joint="ja" multiplier="{ratio}" offset="{offset}"/></joint>
+              <joint name="jc" type="continuous"><parent link="b"/><child link="c"/><axis xyz="0 0 1"/></joint></robot>"#
+        );
+        variable_bounds(&KinematicTree::from_urdf_str(&urdf).unwrap())
+    }
+
+    /// Each variable's bounds: a mimic's own limits narrow its master's
+    /// (offset and a negative ratio included), a continuous joint is
+    /// bounded at ±10⁴ rad, and a mimic no master value can keep inside
+    /// its limits is refused by name.
+    #[test]
+    fn mimic_limits_narrow_their_masters_bounds() {
+        // b = 2a − 0.5 inside [−1, 1]: a in [−0.25, 0.75].
+        let (lower, upper) = bounds_of(2.0, -0.5, -1.0, 1.0).unwrap();
+        assert!((lower[0] + 0.25).abs() < 1e-12 && (upper[0] - 0.75).abs() < 1e-12);
+        assert_eq!((lower[1], upper[1]), (-1e4, 1e4));
+        // b = −4a + 1 inside [0, 2]: a in [−0.25, 0.25].
+        let (lower, upper) = bounds_of(-4.0, 1.0, 0.0, 2.0).unwrap();
+        assert!((lower[0] + 0.25).abs() < 1e-12 && (upper[0] - 0.25).abs() < 1e-12);
+        // A mimic wider than its master leaves the master's own limits.
+        let (lower, upper) = bounds_of(0.5, 0.0, -1.0, 1.0).unwrap();
+        assert_eq!((lower[0], upper[0]), (-1.0, 1.0));
+        // Ratio 0 holds b at its offset: inside its limits, or refused.
+        assert!(bounds_of(0.0, 0.5, 0.0, 1.0).is_ok());
+        let err = bounds_of(0.0, 1.5, 0.0, 1.0).unwrap_err().to_string();
+        assert!(err.contains("jb"), "{err}");
+        // b = a + 5 can never be inside [0, 1].
+        let err = bounds_of(1.0, 5.0, 0.0, 1.0).unwrap_err().to_string();
+        assert!(err.contains("jb") && err.contains("ja"), "{err}");
+    }
+
     /// The damping update's model: `−gᵀd − ½ dᵀHd`, worked out by hand.
     #[test]
     fn the_predicted_decrease_is_the_quadratic_models() {
