@@ -10,6 +10,7 @@
 //! | [`Hello`], [`Snapshot`] | what the page is sent |
 //! | [`calibration`] | the min/max and OK-sign steps, and [`CalibrationFlow`] |
 //! | [`ProfileStore`] | calibrated mappings saved crash-safe in a folder |
+//! | [`RobotHand`], [`RobotView`] | a URDF hand retargeted from the commanded hand, for the 3-D view |
 //! | [`PAGE`] | the page itself, plain HTML, canvas and JavaScript |
 //! | `server` (feature `server`) | [`PAGE`] and its WebSockets served by axum, with the pipeline on a thread of its own |
 //!
