@@ -49,6 +49,11 @@ fn setup(name: &str) -> (PathBuf, PathBuf, String) {
 
 /// The operator replaying `session` to `port` for up to 20 s.
 fn operator(session: &Path, port: u16, secret: &str) -> Child {
+    operator_with(session, port, secret, &[])
+}
+
+/// [`operator`] with more arguments.
+fn operator_with(session: &Path, port: u16, secret: &str, more: &[&str]) -> Child {
     Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
         .args([
             "teleop",
@@ -61,6 +66,7 @@ fn operator(session: &Path, port: u16, secret: &str) -> Child {
         .args(["--replay", session.to_str().unwrap()])
         .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
         .args(["--secret-file", secret])
+        .args(more)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -213,24 +219,17 @@ fn a_retargeting_operator_publishes_the_urdf_hands_joints() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
     let urdf_dir = root.join("kinematics/tests/data/hands");
-    let mut operator = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
-        .args([
-            "teleop",
-            "operator",
-            "--profile",
-            "inmoov",
-            "--seconds",
-            "20",
-        ])
-        .args(["--replay", s.to_str().unwrap()])
-        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
-        .args(["--secret-file", &secret])
-        .args(["--retarget-config", config.to_str().unwrap()])
-        .args(["--urdf-dir", urdf_dir.to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut operator = operator_with(
+        &s,
+        port,
+        &secret,
+        &[
+            "--retarget-config",
+            config.to_str().unwrap(),
+            "--urdf-dir",
+            urdf_dir.to_str().unwrap(),
+        ],
+    );
     let mut received = Vec::new();
     let deadline = std::time::Instant::now() + Duration::from_secs(15);
     while received.len() < 20 && std::time::Instant::now() < deadline {
@@ -240,12 +239,8 @@ fn a_retargeting_operator_publishes_the_urdf_hands_joints() {
         }
     }
     operator.kill().unwrap();
-    let out = operator.wait_with_output().unwrap();
-    assert!(
-        received.len() >= 20,
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let _ = operator.wait();
+    assert!(received.len() >= 20, "{} targets received", received.len());
     let tree = phalanx::kinematics::KinematicTree::from_urdf_file(
         urdf_dir.join("allegro_hand/allegro_hand_right.urdf"),
     )

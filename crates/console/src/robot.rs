@@ -24,6 +24,8 @@ pub struct RobotHand {
     name: String,
     glove: GloveHand,
     retargeter: Retargeter,
+    /// The link frames of the last answer, one per link.
+    frames: Vec<phalanx_math::na::Isometry3<f64>>,
 }
 
 impl RobotHand {
@@ -31,10 +33,12 @@ impl RobotHand {
     /// through `retargeter` (a dex-retargeting config on its URDF); `name`
     /// titles it.
     pub fn new(name: &str, glove: GloveHand, retargeter: Retargeter) -> Self {
+        let frames = vec![phalanx_math::na::Isometry3::identity(); retargeter.tree().link_count()];
         Self {
             name: name.to_string(),
             glove,
             retargeter,
+            frames,
         }
     }
 
@@ -59,9 +63,11 @@ impl RobotHand {
     /// checked URDF and finite limits rule out).
     pub fn fill(&mut self, values: &[f64], links: &mut Vec<[f64; 3]>) -> crate::Result<()> {
         self.retargeter.retarget(&self.glove.keypoints(values))?;
-        let frames = self.retargeter.tree().fk(self.retargeter.variables())?;
+        self.retargeter
+            .tree()
+            .fk_into(self.retargeter.variables(), &mut self.frames)?;
         links.clear();
-        links.extend(frames.iter().map(|f| {
+        links.extend(self.frames.iter().map(|f| {
             let p = f.translation.vector;
             [p.x, p.y, p.z]
         }));

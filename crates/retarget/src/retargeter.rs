@@ -481,12 +481,7 @@ impl Retargeter {
     /// limits (a mimic can leave them by a rounding error).
     fn expand(&self, q: &[f64], positions: &mut [f64]) -> Result<()> {
         self.tree.joint_positions_into(q, positions)?;
-        for (p, j) in positions.iter_mut().zip(self.tree.joints()) {
-            if let Some(l) = j.limits {
-                let (lo, hi) = l.electrical();
-                *p = p.clamp(lo, hi);
-            }
-        }
+        clamp_to_limits(&self.tree, positions);
         Ok(())
     }
 
@@ -499,13 +494,7 @@ impl Retargeter {
     /// As [`KinematicTree::fk_into`]; [`Error::NonFinite`] for a hand
     /// that is not finite.
     pub fn objective(&mut self, q: &[f64], hand: &HandKeypoints) -> Result<f64> {
-        if !hand.is_finite() {
-            return Err(Error::NonFinite {
-                what: "keypoints",
-                index: 0,
-                value: f64::NAN,
-            });
-        }
+        finite(hand)?;
         self.set_targets(hand, false);
         let x: Vec<f64> = self.solved.iter().map(|&v| q[v]).collect();
         self.scratch.q.copy_from_slice(q);
@@ -538,13 +527,7 @@ impl Retargeter {
     /// As [`Retargeter::task_error`], and [`KinematicTree::fk_into`]'s
     /// for a `q` of the wrong length.
     pub fn task_error_of(&mut self, q: &[f64], hand: &HandKeypoints) -> Result<f64> {
-        if !hand.is_finite() {
-            return Err(Error::NonFinite {
-                what: "keypoints",
-                index: 0,
-                value: f64::NAN,
-            });
-        }
+        finite(hand)?;
         self.tree.fk_into(q, &mut self.scratch.frames)?;
         let p = |slot: usize| self.scratch.frames[self.links[slot]].translation.vector;
         let total: f64 = self
@@ -600,12 +583,7 @@ impl Retargeter {
             }
             // Both mix answers inside the limits; rounding aside, so are
             // they, and the clamp makes it exact.
-            for (y, j) in y.iter_mut().zip(self.tree.joints()) {
-                if let Some(l) = j.limits {
-                    let (lo, hi) = l.electrical();
-                    *y = y.clamp(lo, hi);
-                }
-            }
+            clamp_to_limits(&self.tree, y);
             self.scratch.positions = now;
         }
         Ok(report)
@@ -1043,6 +1021,29 @@ impl Retargeter {
             }
         }
         false
+    }
+}
+
+/// Each moving joint's position clamped into its URDF limits.
+fn clamp_to_limits(tree: &KinematicTree, positions: &mut [f64]) {
+    for (p, j) in positions.iter_mut().zip(tree.joints()) {
+        if let Some(l) = j.limits {
+            let (lo, hi) = l.electrical();
+            *p = p.clamp(lo, hi);
+        }
+    }
+}
+
+/// [`Error::NonFinite`] for a hand that is not finite.
+fn finite(hand: &HandKeypoints) -> Result<()> {
+    if hand.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NonFinite {
+            what: "keypoints",
+            index: 0,
+            value: f64::NAN,
+        })
     }
 }
 

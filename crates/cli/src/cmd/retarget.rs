@@ -229,6 +229,51 @@ pub(crate) fn output_values(pipeline: &LivePipeline, values: &mut Vec<f64>) {
     );
 }
 
+/// A URDF hand to retarget a glove onto, for `serve` and `teleop
+/// operator`: a dex-retargeting config, or the profile's `[retarget]`.
+#[cfg(any(feature = "console", feature = "teleop"))]
+#[derive(Debug, clap::Args)]
+pub(crate) struct RetargetArgs {
+    /// A dex-retargeting config for a URDF hand (as `phalanx retarget
+    /// --profile`).
+    #[arg(long, requires = "urdf_dir")]
+    retarget_config: Option<PathBuf>,
+    /// The folder the retarget config's `urdf_path` is relative to.
+    #[arg(long, requires = "retarget_config")]
+    urdf_dir: Option<PathBuf>,
+    /// The URDF hand of the profile's `[retarget]` section.
+    #[arg(long, conflicts_with = "retarget_config")]
+    retarget: bool,
+}
+
+#[cfg(any(feature = "console", feature = "teleop"))]
+impl RetargetArgs {
+    /// The glove of `mapping` as a human hand, the retargeter and the
+    /// URDF file's name; `None` when no hand was asked for.
+    pub(crate) fn open(
+        &self,
+        profile: &Profile,
+        mapping: &HandMapping,
+    ) -> Result<Option<(GloveHand, Retargeter, String)>> {
+        if !self.retarget && self.retarget_config.is_none() {
+            return Ok(None);
+        }
+        let config = config_of(
+            self.retarget_config.as_ref(),
+            self.urdf_dir.as_ref(),
+            Some(profile),
+        )?;
+        let retargeter = Retargeter::new(&config)
+            .with_context(|| format!("loading {}", config.urdf_path.display()))?;
+        let glove = glove_hand(mapping).with_context(|| format!("profile {}", profile.name))?;
+        let name = config
+            .urdf_path
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+        Ok(Some((glove, retargeter, name)))
+    }
+}
+
 /// The config and URDF folder given on the command line, else the
 /// profile's `[retarget]` section.
 pub(crate) fn config_of(

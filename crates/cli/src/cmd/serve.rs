@@ -3,6 +3,7 @@
 //! line.
 
 use super::SourceArgs;
+use super::retarget::RetargetArgs;
 use crate::cmd::RunLimit;
 use anyhow::{Context, Result, bail};
 use phalanx::console::{Console, ProfileStore, RobotHand, Settings};
@@ -10,7 +11,6 @@ use phalanx::io::Profile;
 use phalanx::io::profile::output_index;
 use phalanx::io::sim::{SimulatedGlove, SimulatedSource};
 use phalanx::io::{GloveSource, LivePipeline};
-use phalanx::retarget::Retargeter;
 use phalanx_console::server::{Served, read_token};
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -63,16 +63,9 @@ pub(crate) struct Args {
     /// hands over (mode switch, slider, calibration, release of the stop).
     #[arg(long, default_value_t = 1.0)]
     handover_s: f64,
-    /// Draw this URDF hand too, retargeted from the commanded hand: a
-    /// dex-retargeting config (as `phalanx retarget --profile`).
-    #[arg(long, requires = "urdf_dir")]
-    retarget_config: Option<PathBuf>,
-    /// The folder the retarget config's `urdf_path` is relative to.
-    #[arg(long, requires = "retarget_config")]
-    urdf_dir: Option<PathBuf>,
-    /// Draw the profile's `[retarget]` hand.
-    #[arg(long, conflicts_with = "retarget_config")]
-    retarget: bool,
+    /// Draw a URDF hand too, retargeted from the commanded hand.
+    #[command(flatten)]
+    retarget: RetargetArgs,
     #[command(flatten)]
     limit: RunLimit,
 }
@@ -136,24 +129,10 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     // Bound before anything runs, so that a port in use is the first error.
     let listener = std::net::TcpListener::bind(args.listen)
         .with_context(|| format!("listening on {}", args.listen))?;
-    let robot = if args.retarget || args.retarget_config.is_some() {
-        let config = super::retarget::config_of(
-            args.retarget_config.as_ref(),
-            args.urdf_dir.as_ref(),
-            Some(&profile),
-        )?;
-        let retargeter = Retargeter::new(&config)
-            .with_context(|| format!("loading {}", config.urdf_path.display()))?;
-        let name = config
-            .urdf_path
-            .file_stem()
-            .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-        let glove = super::retarget::glove_hand(&mapping)
-            .with_context(|| format!("profile {}", profile.name))?;
-        Some(RobotHand::new(&name, glove, retargeter))
-    } else {
-        None
-    };
+    let robot = args
+        .retarget
+        .open(&profile, &mapping)?
+        .map(|(glove, retargeter, name)| RobotHand::new(&name, glove, retargeter));
     let (limit, deadline) = (args.limit, args.limit.deadline()?);
     let served = Served {
         console,

@@ -3,13 +3,12 @@
 //! to joint targets and publishes them; the robot keeps the hand with the
 //! deadman and drives the servo board (or prints its commands).
 
-use super::retarget::output_values;
+use super::retarget::{RetargetArgs, output_values};
 use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
-use phalanx::retarget::Retargeter;
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
@@ -67,16 +66,9 @@ struct OperatorArgs {
     #[arg(long)]
     connect: String,
     /// Publish a URDF hand's joints instead of the mapping's outputs: the
-    /// glove through an adult hand skeleton, retargeted with this
-    /// dex-retargeting config (as `phalanx retarget --profile`).
-    #[arg(long, requires = "urdf_dir")]
-    retarget_config: Option<std::path::PathBuf>,
-    /// The folder the retarget config's `urdf_path` is relative to.
-    #[arg(long, requires = "retarget_config")]
-    urdf_dir: Option<std::path::PathBuf>,
-    /// Retarget with the profile's `[retarget]` section.
-    #[arg(long, conflicts_with = "retarget_config")]
-    retarget: bool,
+    /// glove through an adult hand skeleton, retargeted.
+    #[command(flatten)]
+    retarget: RetargetArgs,
     #[command(flatten)]
     link: LinkArgs,
     #[command(flatten)]
@@ -182,20 +174,10 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
     let mapping = profile.mapping(args.mapping.as_deref())?;
     let joints = HandJoints::of(&mapping);
     // With a retarget config, the targets are a URDF hand's joints.
-    let mut retarget = if args.retarget || args.retarget_config.is_some() {
-        let config = super::retarget::config_of(
-            args.retarget_config.as_ref(),
-            args.urdf_dir.as_ref(),
-            Some(&profile),
-        )?;
-        let retargeter = Retargeter::new(&config)
-            .with_context(|| format!("loading {}", config.urdf_path.display()))?;
-        let glove = super::retarget::glove_hand(&mapping)
-            .with_context(|| format!("profile {}", profile.name))?;
-        Some((glove, retargeter))
-    } else {
-        None
-    };
+    let mut retarget = args
+        .retarget
+        .open(&profile, &mapping)?
+        .map(|(glove, retargeter, _)| (glove, retargeter));
     let names: Vec<String> = match &retarget {
         Some((_, r)) => r.tree().joint_names().map(str::to_string).collect(),
         None => joints.names().to_vec(),
