@@ -467,3 +467,107 @@ fn a_live_glove_retargets_onto_the_allegro_hand() {
         });
     assert!(hi - lo > 0.5, "the hand hardly moved: {lo} to {hi} rad");
 }
+
+#[test]
+fn a_live_glove_drives_the_servos_of_a_urdf_hand() {
+    let d = dir("retarget-board");
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    // Three servos on the Allegro index and thumb, one mounted the other
+    // way: (joint, joint range rad, pulses µs) as a user would write them.
+    let servos = [
+        ("joint_1.0", [0.0, 1.6], [1000u16, 2000u16]),
+        ("joint_2.0", [0.0, 1.7], [2100, 900]),
+        ("joint_13.0", [-0.1, 1.1], [700, 2300]),
+    ];
+    let mut profile = std::fs::read_to_string(root.join("io/profiles/inmoov.toml")).unwrap();
+    profile += &format!(
+        "\n[retarget]\nconfig = {:?}\nurdf_dir = {:?}\n",
+        config.to_str().unwrap(),
+        urdf_dir.to_str().unwrap()
+    );
+    for (joint, range, pulses) in &servos {
+        profile += &format!(
+            "\n[[retarget.servos]]\njoint = {joint:?}\njoint_range = {range:?}\npulse_us = {pulses:?}\n"
+        );
+    }
+    let profile_path = d.join("allegro-servos.toml");
+    std::fs::write(&profile_path, profile).unwrap();
+    let limits: Vec<(u16, u16)> = servos
+        .iter()
+        .map(|(_, _, [p, q])| (*p.min(q), *p.max(q)))
+        .collect();
+    let stop = Arc::new(AtomicBool::new(false));
+    let b = board(plug(&board_link), limits.clone(), true, stop.clone());
+    let mut glove = simulated_glove("inmoov", 100, &glove_link, 6.0);
+    let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args(["retarget", "--profile", profile_path.to_str().unwrap()])
+        .args(["--reset-wait-ms", "0", "--frames", "120"])
+        .args(["--port", glove_link.to_str().unwrap()])
+        .args(["--servo-port", board_link.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let _ = glove.kill();
+    let _ = glove.wait();
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("120 sent, 120 acknowledged, 0 refused"),
+        "{stderr}"
+    );
+    assert_eq!((log.frames.len(), log.outside, log.bad_lines), (120, 0, 0));
+    // Each frame's pulses are the servos' lines through the joint
+    // positions printed for it, rounded to whole µs.
+    let lines: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 120);
+    for (row, frame) in lines.iter().zip(&log.frames) {
+        let names = row["names"].as_array().unwrap();
+        let positions = row["positions"].as_array().unwrap();
+        for (k, (joint, [a, b], [p, q])) in servos.iter().enumerate() {
+            let at = names.iter().position(|n| n == joint).unwrap();
+            let x = positions[at].as_f64().unwrap();
+            let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
+            let want = f64::from(*p) + t * (f64::from(*q) - f64::from(*p));
+            let got = f64::from(frame.pulses()[k]);
+            assert!(
+                (got - want).abs() <= 0.5,
+                "{joint} at {x} rad: {got} µs, not {want}"
+            );
+        }
+    }
+    // The fingers moved the servos: the index knuckle's pulse swept.
+    let knuckle: Vec<u16> = log.frames.iter().map(|f| f.pulses()[0]).collect();
+    let (lo, hi) = (knuckle.iter().min().unwrap(), knuckle.iter().max().unwrap());
+    assert!(
+        hi - lo > 200,
+        "the index knuckle servo hardly moved: {lo} to {hi} µs"
+    );
+}
+
+#[test]
+fn a_urdf_hand_without_servos_refuses_the_servo_port() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
+        .args(["retarget", "--profile", "inmoov"])
+        .args(["--config", config.to_str().unwrap()])
+        .args(["--urdf-dir", urdf_dir.to_str().unwrap()])
+        .args(["--port", "/dev/phalanx-no-glove"])
+        .args(["--servo-port", "/dev/phalanx-no-board"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("[[retarget.servos]]"), "{stderr}");
+}

@@ -8,6 +8,7 @@
 //! | [`SerialGlove`] | a [`GloveSource`] on a serial port: reset wait, reconnection, timestamps, [`Stats`] |
 //! | [`LivePipeline`] | a glove line → the hand mapping → commands and servo pulses |
 //! | [`ServoBridge`] | pulses → the checksummed servo protocol, clamped, acknowledged |
+//! | [`JointServos`] | a URDF hand's joint positions → servo pulses, each servo a line of one joint |
 //! | [`ServoThread`] | a [`ServoBridge`] on its own thread at a fixed frame rate, fed the latest pulses by a faster loop |
 //! | [`Recorder`], [`Replay`] | session files (CSV), written as they go, replayed at the recorded pace or as fast as possible |
 //! | [`Profile`] | which glove drives which hand over which ports (TOML or JSON, versioned, checked); the papers' set-ups built in |
@@ -46,6 +47,7 @@ mod bridge;
 mod error;
 mod format;
 mod framing;
+mod joint_servos;
 mod pipeline;
 pub mod profile;
 mod record;
@@ -59,6 +61,7 @@ pub use bridge::{BOARD_SILENT_AFTER, BridgeStats, ServoBridge};
 pub use error::{Error, Result};
 pub use format::{GloveFormat, GloveValue, LineKind, MAX_CHANNELS};
 pub use framing::{Framed, LineFramer, MAX_LINE_CAP};
+pub use joint_servos::{JointServo, JointServos, MAX_JOINT_POSITION};
 pub use phalanx_wire as wire;
 pub use pipeline::LivePipeline;
 pub use profile::Profile;

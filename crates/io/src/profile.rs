@@ -16,6 +16,7 @@
 use crate::bridge::ServoBridge;
 use crate::error::{Error, Result};
 use crate::format::GloveFormat;
+use crate::joint_servos::{JointServo, JointServos};
 use crate::pipeline::LivePipeline;
 use crate::serial::{MAX_BAUD, MAX_RESET_WAIT, SerialSettings};
 use phalanx_glove::{BendModel, HandMapping};
@@ -304,11 +305,41 @@ impl BridgeSection {
                 reason: "the hand mapping has no servo outputs to drive".into(),
             });
         }
+        self.open_channels(
+            pipeline.pulse_limits_us(),
+            pipeline.safe_pulses_us(),
+            port,
+            reset_wait_ms,
+        )
+    }
+
+    /// Opens the servo board on `port` for a URDF hand's `servos`, as
+    /// [`BridgeSection::open`] does for a mapping's.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Serial`] when the port does not open.
+    pub fn open_joint_servos(
+        &self,
+        servos: &JointServos,
+        port: &str,
+        reset_wait_ms: Option<u64>,
+    ) -> Result<ServoBridge<Box<dyn serialport::SerialPort>>> {
+        self.open_channels(servos.limits_us(), servos.safe_us(), port, reset_wait_ms)
+    }
+
+    fn open_channels(
+        &self,
+        limits_us: &[(u16, u16)],
+        safe_us: &[u16],
+        port: &str,
+        reset_wait_ms: Option<u64>,
+    ) -> Result<ServoBridge<Box<dyn serialport::SerialPort>>> {
         let p = self.serial(port, reset_wait_ms).open_settled()?;
         ServoBridge::new(
             p,
-            pipeline.pulse_limits_us().to_vec(),
-            pipeline.safe_pulses_us().to_vec(),
+            limits_us.to_vec(),
+            safe_us.to_vec(),
             Duration::from_millis(self.ack_timeout_ms),
         )
     }
@@ -353,6 +384,10 @@ pub struct RetargetSection {
     /// The folder the config's `urdf_path` is relative to, itself
     /// relative to the profile's folder.
     pub urdf_dir: PathBuf,
+    /// The servo board's channels, in order (`[[retarget.servos]]`): which
+    /// joint each servo moves, and how.
+    #[serde(default)]
+    pub servos: Vec<JointServo>,
 }
 
 /// Calibration poses of a profile.
@@ -485,6 +520,11 @@ impl Profile {
         profile.base = base.to_path_buf();
         profile.glove.check("glove")?;
         profile.bridge.check()?;
+        if let Some(r) = &profile.retarget
+            && !r.servos.is_empty()
+        {
+            crate::joint_servos::check(&r.servos)?;
+        }
         Ok(profile)
     }
 

@@ -188,3 +188,41 @@ fn a_profile_names_its_retarget_config_relative_to_its_folder() {
     let e = parse(&text.replace("urdf_dir", "urdf_folder")).unwrap_err();
     assert!(e.to_string().contains("urdf_folder"), "{e}");
 }
+
+#[test]
+fn a_profiles_joint_servos_are_checked_when_it_is_read() {
+    let good = BUILT_IN[0].1;
+    let with = |servo: &str| {
+        format!(
+            "{good}\n[retarget]\nconfig = \"a.yml\"\nurdf_dir = \"hands\"\n\n\
+             [[retarget.servos]]\njoint = \"joint_1.0\"\n{servo}\n"
+        )
+    };
+    let p = parse(&with("joint_range = [0.0, 1.6]\npulse_us = [1000, 2000]")).unwrap();
+    let servos = &p.retarget.unwrap().servos;
+    assert_eq!(servos.len(), 1);
+    assert_eq!(servos[0].joint_range, [0.0, 1.6]);
+    assert_eq!(servos[0].pulse_us, [1000, 2000]);
+    for (servo, names) in [
+        (
+            "joint_range = [1.0, 1.0]\npulse_us = [1000, 2000]",
+            "joint_range",
+        ),
+        (
+            "joint_range = [0.0, 1.0]\npulse_us = [1500, 1500]",
+            "pulse_us",
+        ),
+        (
+            "joint_range = [0.0, 1.0]\npulse_us = [1000, 2000]\nsafe_us = 900",
+            "safe_us",
+        ),
+        (
+            "joint_range = [0.0, 1.0]\npulse_us = [1000, 70000]",
+            "70000",
+        ),
+        ("joint_range = [0.0, 1.0]\npulses = [1000, 2000]", "pulses"),
+    ] {
+        let e = parse(&with(servo)).unwrap_err().to_string();
+        assert!(e.contains(names), "{servo}: {e}");
+    }
+}

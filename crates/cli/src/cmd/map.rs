@@ -214,13 +214,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     }
     bar.finish_and_clear();
     if let Some(b) = bridge.as_mut() {
-        // Collect the answers still on their way.
-        let wait = Instant::now() + Duration::from_millis(profile.bridge.ack_timeout_ms.min(2000));
-        while Instant::now() < wait {
-            b.poll()?;
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        b.poll()?;
+        drain(b, profile.bridge.ack_timeout_ms)?;
     }
     if let Some(r) = &recorder {
         r.sync()?;
@@ -243,14 +237,46 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     for advice in setup.advice(&format) {
         eprintln!("{advice}");
     }
-    if let Some(b) = board.filter(|b| b.sent > 0 && b.acknowledged == 0) {
+    match board {
+        Some(b) => answered(&b, profile.bridge.baud),
+        None => Ok(()),
+    }
+}
+
+/// Waits out the answers still on their way from the board, for its
+/// acknowledgement timeout (2 s at most).
+pub(crate) fn drain<P: std::io::Read + std::io::Write>(
+    b: &mut ServoBridge<P>,
+    ack_timeout_ms: u64,
+) -> Result<()> {
+    let wait = Instant::now() + Duration::from_millis(ack_timeout_ms.min(2000));
+    while Instant::now() < wait {
+        b.poll()?;
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    b.poll()?;
+    Ok(())
+}
+
+/// Fails a session whose board acknowledged none of the frames it was
+/// sent.
+pub(crate) fn answered(b: &BridgeStats, baud: u32) -> Result<()> {
+    if b.sent > 0 && b.acknowledged == 0 {
         bail!(
-            "the servo board acknowledged none of {} frames: check its port, baud rate ({}) and firmware",
-            b.sent,
-            profile.bridge.baud
+            "the servo board acknowledged none of {} frames: check its port, baud rate ({baud}) and firmware",
+            b.sent
         );
     }
     Ok(())
+}
+
+/// The board's counts, for a status line.
+pub(crate) fn board_status(b: &BridgeStats) -> String {
+    let refused: u64 = b.refused.iter().sum();
+    format!(
+        "board: {} sent, {} acknowledged, {refused} refused, {} unanswered, {} pulses clamped",
+        b.sent, b.acknowledged, b.unanswered, b.clamped
+    )
 }
 
 /// One frame as a JSON line: time, degrees per output, µs per servo.
@@ -298,12 +324,7 @@ fn status(counts: &Counts, s: &Stats, board: Option<&BridgeStats>, elapsed: Dura
         counts.clamped
     );
     if let Some(b) = board {
-        let refused: u64 = b.refused.iter().sum();
-        let _ = write!(
-            text,
-            "; board: {} sent, {} acknowledged, {refused} refused, {} unanswered, {} pulses clamped",
-            b.sent, b.acknowledged, b.unanswered, b.clamped
-        );
+        let _ = write!(text, "; {}", board_status(b));
     }
     text
 }

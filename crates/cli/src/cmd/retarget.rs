@@ -4,7 +4,8 @@
 use super::{RunLimit, SourceArgs};
 use anyhow::{Context, Result, bail};
 use phalanx::glove::HandMapping;
-use phalanx::io::{Event, Frame, LivePipeline, Profile};
+use phalanx::io::profile::BridgeSection;
+use phalanx::io::{Event, Frame, JointServos, LivePipeline, Profile, ServoBridge, serialport};
 use phalanx::retarget::{
     GloveHand, HandKeypoints, HandSkeleton, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter,
 };
@@ -22,15 +23,19 @@ use std::time::{Duration, Instant};
 /// radians and metres, always inside the URDF's limits. A row with NaN or
 /// missing numbers keeps the last answer and is counted.
 ///
-/// Live, `--profile P --port PORT --dry-run` reads the glove instead: each
-/// finger's output of the profile's mapping, as a fraction of its range,
-/// curls that finger of an adult hand skeleton, whose keypoints are
-/// retargeted.
+/// Live, `--profile P --port PORT` reads the glove instead: each finger's
+/// output of the profile's mapping, as a fraction of its range, curls that
+/// finger of an adult hand skeleton, whose keypoints are retargeted. The
+/// joint lines are printed either way; `--servo-port` also drives the
+/// servos of the profile's `[[retarget.servos]]`, `--dry-run` none.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \
     phalanx retarget --config allegro_hand_right.yml --urdf-dir hands --keypoints hand.csv\n  \
-    phalanx retarget --config allegro_hand_right.yml --urdf-dir hands --profile inmoov --port /dev/ttyACM0 --dry-run\n\n\
-    A profile's [retarget] section (config, urdf_dir) stands for --config and --urdf-dir.")]
+    phalanx retarget --config allegro_hand_right.yml --urdf-dir hands --profile inmoov --port /dev/ttyACM0 --dry-run\n  \
+    phalanx retarget --profile my-hand.toml --port /dev/ttyACM0 --servo-port /dev/ttyUSB0\n\n\
+    A profile's [retarget] section (config, urdf_dir) stands for --config and --urdf-dir;\n\
+    its [[retarget.servos]] entries (joint, joint_range, pulse_us) are the board's channels\n\
+    in order. Every pulse is clamped to its servo's range before it is sent.")]
 pub(crate) struct Args {
     /// A dex-retargeting YAML config (or the profile's `[retarget]`).
     #[arg(long)]
@@ -56,10 +61,13 @@ pub(crate) struct Args {
     mapping: Option<PathBuf>,
     #[command(flatten)]
     source: SourceArgs,
-    /// Live: print each frame's joint positions on stdout (no robot hand
-    /// is driven).
+    /// Live: drive no servos, only print each frame's joint positions.
     #[arg(long, requires = "profile")]
     dry_run: bool,
+    /// Live: the servo board's serial port, for the profile's
+    /// `[[retarget.servos]]`.
+    #[arg(long, requires = "profile", conflicts_with = "dry_run")]
+    servo_port: Option<String>,
     #[command(flatten)]
     limit: RunLimit,
 }
@@ -164,11 +172,8 @@ pub(crate) fn run(args: &Args, _json: bool) -> Result<()> {
     match (&args.keypoints, profile) {
         (Some(path), _) => from_keypoints(path, output),
         (None, Some(profile)) => {
-            if !args.dry_run {
-                bail!(
-                    "live retargeting prints joint positions only for now: add --dry-run \
-                     (driving a URDF hand's servos needs a servo map it does not have yet)"
-                );
+            if !args.dry_run && args.servo_port.is_none() {
+                bail!("give the servo board's --servo-port, or --dry-run to drive no servos");
             }
             from_glove(args, &profile, output)
         }
@@ -300,6 +305,15 @@ fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> 
     let format = profile.glove.format()?;
     let glove = glove_hand(&mapping).with_context(|| format!("profile {}", profile.name))?;
     let mut pipeline = LivePipeline::new(format, mapping)?;
+    let mut board = match &args.servo_port {
+        Some(port) => Some(Board::open(
+            profile,
+            &output,
+            port,
+            args.source.reset_wait_ms,
+        )?),
+        None => None,
+    };
     let mut source = args.source.open(&profile.glove)?;
     let open: Vec<&str> = glove.open_fingers().iter().map(|f| f.name()).collect();
     eprintln!(
@@ -321,8 +335,17 @@ fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> 
             Event::Frame => {
                 pipeline.map_values(&frame.values)?;
                 output_values(&pipeline, &mut values);
-                if !output.frame(&glove.keypoints(&values))? {
+                let more = output.frame(&glove.keypoints(&values))?;
+                if let Some(b) = board.as_mut() {
+                    b.send(&output.positions)?;
+                }
+                if !more {
                     break;
+                }
+            }
+            Event::Idle => {
+                if let Some(b) = board.as_mut() {
+                    b.bridge.poll()?;
                 }
             }
             Event::End => break,
@@ -333,8 +356,72 @@ fn from_glove(args: &Args, profile: &Profile, mut output: Output) -> Result<()> 
             }
             Event::Disconnected => eprintln!("glove disconnected; waiting for it to come back"),
             Event::Reconnected => eprintln!("glove reconnected; the session goes on"),
-            Event::Idle | Event::Info(_) | Event::Header => {}
+            Event::Info(_) | Event::Header => {}
         }
     }
-    output.finish()
+    output.finish()?;
+    match board {
+        Some(b) => b.finish(&profile.bridge),
+        None => Ok(()),
+    }
+}
+
+/// The servo board of a URDF hand, and its pulses.
+struct Board {
+    servos: JointServos,
+    bridge: ServoBridge<Box<dyn serialport::SerialPort>>,
+    pulses: Vec<f64>,
+}
+
+impl Board {
+    /// The profile's `[[retarget.servos]]` on the board at `port`.
+    fn open(
+        profile: &Profile,
+        output: &Output,
+        port: &str,
+        reset_wait_ms: Option<u64>,
+    ) -> Result<Self> {
+        let entries = profile.retarget.as_ref().map_or(&[][..], |r| &r.servos[..]);
+        if entries.is_empty() {
+            bail!(
+                "--servo-port: profile {} names no servos; add [[retarget.servos]] entries \
+                 (joint, joint_range, pulse_us), one per channel of the board",
+                profile.name
+            );
+        }
+        let joints: Vec<&str> = output.retargeter.tree().joint_names().collect();
+        let servos = JointServos::new(entries, &joints)?;
+        let bridge = profile
+            .bridge
+            .open_joint_servos(&servos, port, reset_wait_ms)?;
+        eprintln!(
+            "servo board on {port}: {} servos on {}",
+            entries.len(),
+            entries
+                .iter()
+                .map(|s| s.joint.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        Ok(Self {
+            pulses: vec![0.0; entries.len()],
+            servos,
+            bridge,
+        })
+    }
+
+    /// Sends the pulses of one frame's joint positions.
+    fn send(&mut self, positions: &[f64]) -> Result<()> {
+        self.servos.pulses_into(positions, &mut self.pulses)?;
+        Ok(self.bridge.send(&self.pulses)?)
+    }
+
+    /// Waits out the last answers, says what the board did, and fails
+    /// when it acknowledged nothing.
+    fn finish(mut self, section: &BridgeSection) -> Result<()> {
+        super::map::drain(&mut self.bridge, section.ack_timeout_ms)?;
+        let stats = self.bridge.stats();
+        eprintln!("{}", super::map::board_status(&stats));
+        super::map::answered(&stats, section.baud)
+    }
 }
