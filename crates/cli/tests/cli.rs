@@ -1014,8 +1014,8 @@ fn retarget_prints_one_line_of_joints_per_frame() {
 }
 
 /// Live retargeting reads a calibrated mapping when given one (here one
-/// that does not exist, named in the error), and without --dry-run says
-/// that driving a URDF hand's servos is not there yet.
+/// that does not exist, named in the error), and asks for --servo-port or
+/// --dry-run.
 #[test]
 fn live_retargeting_reads_the_mapping_it_is_given() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -1040,4 +1040,64 @@ fn live_retargeting_reads_the_mapping_it_is_given() {
     assert!(!ok && err.contains("no-such-mapping.json"), "{err}");
     let (ok, _, err) = run(phalanx().args(common));
     assert!(!ok && err.contains("--dry-run"), "{err}");
+}
+
+#[test]
+fn retarget_smooths_the_joints_with_a_one_euro_filter() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
+    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let text =
+        std::fs::read_to_string(root.join("retarget/tests/data/human_hand_right_a.csv")).unwrap();
+    let d = dir("retarget-filter");
+    let keypoints = d.join("keypoints.csv");
+    std::fs::write(
+        &keypoints,
+        text.lines().take(31).collect::<Vec<_>>().join("\n"),
+    )
+    .unwrap();
+    let common = [
+        "retarget",
+        "--config",
+        path(&config),
+        "--urdf-dir",
+        path(&urdf_dir),
+        "--keypoints",
+        path(&keypoints),
+        // No wall-clock budget: both runs solve each frame alike.
+        "--budget-ms",
+        "0",
+    ];
+    let rows = |extra: &[&str]| -> Vec<Vec<f64>> {
+        let (ok, out, err) = run(phalanx().args(common).args(extra));
+        assert!(ok, "{err}");
+        out.lines()
+            .map(|l| {
+                let row: serde_json::Value = serde_json::from_str(l).unwrap();
+                let p = row["positions"].as_array().unwrap();
+                p.iter().map(|v| v.as_f64().unwrap()).collect()
+            })
+            .collect()
+    };
+    let plain = rows(&[]);
+    let smooth = rows(&["--one-euro", "0.5,0", "--frame-rate", "30"]);
+    assert_eq!((plain.len(), smooth.len()), (30, 30));
+    // With no speed gain the filter is a first-order low-pass at 0.5 Hz:
+    // at 30 frames a second each output moves 1 / (1 + 30 / π) of the
+    // way to the frame's own answer.
+    let alpha = 1.0 / (1.0 + 30.0 / std::f64::consts::PI);
+    let mut y = plain[0].clone();
+    for (k, (x, got)) in plain.iter().zip(&smooth).enumerate() {
+        if k > 0 {
+            for (y, x) in y.iter_mut().zip(x) {
+                *y += alpha * (x - *y);
+            }
+        }
+        for (a, b) in y.iter().zip(got) {
+            assert!((a - b).abs() < 1e-9, "frame {k}: {b}, not {a}");
+        }
+    }
+    assert_ne!(plain[29], smooth[29]);
+    let (ok, _, err) = run(phalanx().args(common).args(["--one-euro", "0,0.5"]));
+    assert!(!ok && err.contains("min_cutoff_hz"), "{err}");
 }

@@ -8,7 +8,9 @@ use phalanx::io::profile::BridgeSection;
 use phalanx::io::{Event, Frame, JointServos, LivePipeline, Profile, ServoBridge, serialport};
 use phalanx::retarget::{
     GloveHand, HandKeypoints, HandSkeleton, KEYPOINTS, RetargetConfig, RetargetStatus, Retargeter,
+    SolveOptions,
 };
+use phalanx::sensors::OneEuro;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -51,6 +53,19 @@ pub(crate) struct Args {
     /// line is the frame's own answer.
     #[arg(long)]
     low_pass: bool,
+    /// Smooth each joint with a One Euro filter instead: its cutoff at
+    /// rest (Hz; lower is smoother) and its speed gain (higher lags less),
+    /// e.g. `1.0,0.5`.
+    #[arg(long, value_name = "MIN_CUTOFF_HZ,BETA", value_parser = two_numbers, conflicts_with = "low_pass")]
+    one_euro: Option<[f64; 2]>,
+    /// The solver's wall-clock budget per frame, ms; 0 for none (the
+    /// iteration count alone, so that a run gives the same answers on any
+    /// machine).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(0..=60_000))]
+    budget_ms: u64,
+    /// The frame rate the One Euro filter assumes, Hz.
+    #[arg(long, default_value_t = 30.0, requires = "one_euro")]
+    frame_rate: f64,
     /// Live: a built-in profile or a profile file, whose glove and mapping
     /// drive the hand.
     #[arg(long)]
@@ -72,6 +87,16 @@ pub(crate) struct Args {
     limit: RunLimit,
 }
 
+/// `A,B`: two numbers.
+fn two_numbers(s: &str) -> core::result::Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let number = |p: &str| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}"));
+    match parts[..] {
+        [a, b] => Ok([number(a)?, number(b)?]),
+        _ => Err(format!("{s:?}: two numbers separated by a comma")),
+    }
+}
+
 /// What a run counted.
 #[derive(Debug, Default)]
 struct Counts {
@@ -91,14 +116,25 @@ struct Output {
 }
 
 impl Output {
-    fn new(config: &RetargetConfig, low_pass: bool) -> Result<Self> {
+    fn new(config: &RetargetConfig, args: &Args) -> Result<Self> {
+        let options = SolveOptions {
+            budget: (args.budget_ms > 0).then(|| Duration::from_millis(args.budget_ms)),
+            ..SolveOptions::default()
+        };
         let mut retargeter = Retargeter::new(config)
-            .with_context(|| format!("loading {}", config.urdf_path.display()))?;
-        if low_pass {
+            .with_context(|| format!("loading {}", config.urdf_path.display()))?
+            .with_options(options)?;
+        if args.low_pass {
             match config.low_pass_alpha {
                 Some(alpha) if alpha > 0.0 => retargeter = retargeter.with_low_pass(alpha)?,
                 _ => bail!("--low-pass: the config's low_pass_alpha is off"),
             }
+        }
+        if let Some([min_cutoff_hz, beta]) = args.one_euro {
+            // 1 Hz on the speed estimate, as the filter's authors advise.
+            let filter = OneEuro::new(args.frame_rate, min_cutoff_hz, beta, 1.0)
+                .context("--one-euro / --frame-rate")?;
+            retargeter = retargeter.with_one_euro(filter);
         }
         let names: Vec<&str> = retargeter.tree().joint_names().collect();
         let names_json = serde_json::to_string(&names)?;
@@ -168,7 +204,7 @@ pub(crate) fn run(args: &Args, _json: bool) -> Result<()> {
         args.urdf_dir.as_ref(),
         profile.as_ref(),
     )?;
-    let output = Output::new(&config, args.low_pass)?;
+    let output = Output::new(&config, args)?;
     match (&args.keypoints, profile) {
         (Some(path), _) => from_keypoints(path, output),
         (None, Some(profile)) => {
