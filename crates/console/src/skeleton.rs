@@ -2,9 +2,10 @@
 //! V's finger (`phalanx_kinematics::presets::telesar::finger`, the TELESAR V paper),
 //! its bases across the palm from the same preset, bent by the commands.
 //!
-//! A finger bends by the mean fraction of its outputs' electrical ranges
-//! (low end open, high end closed): the knuckle over its range of flexion,
-//! the middle joint over its own, the last joint coupled to it. It shows
+//! A finger bends by the fraction of its curl output's electrical range
+//! (`HandMapping::curl_output`; low end open, high end closed): the
+//! knuckle over its range of flexion, the middle joint over its own, the
+//! last joint coupled to it. It shows
 //! whether a calibration opens and closes each finger before a robot is
 //! connected; it is not any hand's exact geometry.
 
@@ -28,15 +29,14 @@ pub fn fill(mapping: &HandMapping, values: &[f64], points: &mut Vec<[f64; 3]>) {
     let [(_, mcp_max), (_, pip_max)] = finger.limits();
     points.clear();
     for f in Finger::ALL {
-        let (mut sum, mut n) = (0.0, 0u32);
-        for (o, &v) in mapping.outputs().iter().zip(values) {
-            let (lo, hi) = o.limits().electrical();
-            if o.finger() == Some(f) && hi > lo && v.is_finite() {
-                sum += ((v - lo) / (hi - lo)).clamp(0.0, 1.0);
-                n += 1;
-            }
-        }
-        let bend = if n > 0 { sum / f64::from(n) } else { 0.0 };
+        let bend = mapping
+            .curl_output(f)
+            .and_then(|k| {
+                let (lo, hi) = mapping.outputs()[k].limits().electrical();
+                let v = *values.get(k)?;
+                (hi > lo && v.is_finite()).then(|| ((v - lo) / (hi - lo)).clamp(0.0, 1.0))
+            })
+            .unwrap_or(0.0);
         let angles = [
             bend * mcp_max,
             bend * pip_max,
@@ -58,6 +58,47 @@ pub fn fill(mapping: &HandMapping, values: &[f64], points: &mut Vec<[f64; 3]>) {
                 p[2] + len * pitch.sin(),
             ];
             points.push(p);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use phalanx_glove::presets;
+
+    /// The fingertips, thumb first, with every output at the low or the
+    /// high end of its range.
+    fn tips(mapping: &HandMapping, high: bool) -> Vec<[f64; 3]> {
+        let values: Vec<f64> = mapping
+            .outputs()
+            .iter()
+            .map(|o| {
+                let (lo, hi) = o.limits().electrical();
+                if high { hi } else { lo }
+            })
+            .collect();
+        let mut points = Vec::new();
+        fill(mapping, &values, &mut points);
+        assert_eq!(points.len(), 5 * POINTS_PER_FINGER);
+        points.chunks(POINTS_PER_FINGER).map(|f| f[3]).collect()
+    }
+
+    #[test]
+    fn every_finger_of_the_inmoov_and_telesar_hands_closes() {
+        for mapping in [presets::inmoov::mapping(), presets::telesar::mapping()] {
+            let (open, closed) = (tips(&mapping, false), tips(&mapping, true));
+            for (f, (o, c)) in open.iter().zip(&closed).enumerate() {
+                // Open, the finger lies flat in the palm's plane; closed,
+                // its tip has moved well out of it.
+                assert!(o[2].abs() < 1e-12, "finger {f} is bent when open: {o:?}");
+                let moved =
+                    ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2) + (c[2] - o[2]).powi(2)).sqrt();
+                assert!(
+                    moved > 0.04,
+                    "finger {f} hardly closes: its tip moved {moved} m"
+                );
+            }
         }
     }
 }

@@ -913,6 +913,29 @@ impl HandMapping {
         self.outputs.iter().position(|o| o.finger == Some(finger))
     }
 
+    /// The index of the output that shows how far `finger` is curled: the
+    /// one marked with it (InMoov, OpenGloves servos); in a mapping that
+    /// marks no finger, the output named as that finger's flexion joint
+    /// of TELESAR V ([`crate::presets::telesar::FLEXION_OF_FINGER`]),
+    /// whose joints each move one phalanx rather than a finger.
+    ///
+    /// ```
+    /// use phalanx_glove::presets;
+    /// use phalanx_math::Finger;
+    /// let inmoov = presets::inmoov::mapping();
+    /// assert_eq!(inmoov.curl_output(Finger::Index), Some(1));
+    /// let telesar = presets::telesar::mapping();
+    /// let k = telesar.curl_output(Finger::Index).unwrap();
+    /// assert_eq!(telesar.outputs()[k].name(), "J7");
+    /// ```
+    pub fn curl_output(&self, finger: Finger) -> Option<usize> {
+        if self.outputs.iter().any(|o| o.finger.is_some()) {
+            return self.finger_output(finger);
+        }
+        let name = crate::presets::telesar::FLEXION_OF_FINGER[finger as usize];
+        self.outputs.iter().position(|o| o.name() == name)
+    }
+
     fn check_slots(&self, commands: &[Command]) -> Result<()> {
         if commands.len() == self.outputs.len() {
             Ok(())

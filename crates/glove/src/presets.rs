@@ -278,8 +278,8 @@ pub mod telesar {
 
     /// The joint that measures each finger's flexion, thumb to little:
     /// its middle joint (the thumb's J4, then J7, J10, J13, J15), each bent
-    /// over 0–112° by one sensor of the glove. Read by
-    /// `phalanx_retarget::GloveHand` to curl a hand skeleton.
+    /// over 0–112° by one sensor of the glove: the mapping's
+    /// [`HandMapping::curl_output`](crate::HandMapping::curl_output)s.
     pub const FLEXION_OF_FINGER: [&str; 5] = ["J4", "J7", "J10", "J13", "J15"];
 
     /// Sensor 10 of the paper (0-based channel 9): the thumb's opposition.

@@ -279,6 +279,17 @@ mod tests {
         let ok = servo("a", [0.0, 1.0], [1000, 2000]);
         assert!(refused(&[]).contains("0 servos"));
         assert!(refused(&vec![ok.clone(); 17]).contains("17 servos"));
+        // A full board, 16 servos on 16 joints, is fine.
+        let names: Vec<String> = (0..16).map(|k| format!("j{k}")).collect();
+        let joints: Vec<&str> = names.iter().map(String::as_str).collect();
+        let full: Vec<JointServo> = joints
+            .iter()
+            .map(|j| servo(j, [0.0, 1.0], [1000, 2000]))
+            .collect();
+        assert_eq!(
+            JointServos::new(&full, &joints).unwrap().limits_us().len(),
+            16
+        );
         let e = refused(&[ok.clone(), servo("z", [0.0, 1.0], [1000, 2000])]);
         assert!(e.contains("servos[1].joint") && e.contains("a, b"), "{e}");
         let e = refused(&[ok.clone(), ok.clone()]);

@@ -33,21 +33,23 @@ pub struct GloveHand {
 }
 
 impl GloveHand {
-    /// Reads `mapping`'s finger outputs onto `skeleton`.
+    /// Reads the output that curls each finger
+    /// ([`HandMapping::curl_output`]: the finger-marked ones, or TELESAR
+    /// V's flexion joints) onto `skeleton`.
     ///
     /// # Errors
     ///
-    /// [`Error::Config`] when no output of the mapping drives a finger.
+    /// [`Error::Config`] when no output of the mapping curls a finger.
     pub fn new(mapping: &HandMapping, skeleton: HandSkeleton) -> Result<Self> {
         let fingers = Hand::from_fn(|f| {
-            mapping.finger_output(f).map(|k| {
+            mapping.curl_output(f).map(|k| {
                 let (lo, hi) = mapping.outputs()[k].limits().electrical();
                 (k, lo, hi)
             })
         });
         if fingers.values().all(Option::is_none) {
             return Err(Error::Config(
-                "no output of the glove's mapping drives a finger".into(),
+                "no output of the glove's mapping curls a finger".into(),
             ));
         }
         Ok(Self {
@@ -58,9 +60,8 @@ impl GloveHand {
     }
 
     /// Reads the outputs named `names` (thumb to little; `None` leaves a
-    /// finger open) onto `skeleton`, for a mapping whose outputs are not
-    /// marked with fingers (TELESAR V's joints:
-    /// `phalanx_glove::presets::telesar::FLEXION_OF_FINGER`).
+    /// finger open) onto `skeleton`, for a mapping whose own choice
+    /// ([`GloveHand::new`]) is not the one wanted.
     ///
     /// # Errors
     ///

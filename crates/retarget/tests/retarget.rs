@@ -688,10 +688,30 @@ fn a_glove_mappings_outputs_curl_the_skeleton() {
 /// fist), exactly as `DigitAngles::curled` has them.
 #[test]
 fn named_outputs_curl_the_skeleton_over_their_ranges() {
-    use phalanx_math::{Finger, Hand};
+    use phalanx_glove::presets::telesar::FLEXION_OF_FINGER;
+    use phalanx_glove::{HandMapping, OutputSource, OutputSpec};
+    use phalanx_math::{Deg, Finger, Hand};
     use phalanx_retarget::{DigitAngles, GloveHand, HandSkeleton};
     let mapping = phalanx_glove::presets::telesar::mapping();
-    assert!(GloveHand::new(&mapping, HandSkeleton::adult()).is_err());
+    // By default, the flexion joints of the fingers.
+    let flexions =
+        GloveHand::from_outputs(&mapping, FLEXION_OF_FINGER.map(Some), HandSkeleton::adult());
+    assert_eq!(
+        GloveHand::new(&mapping, HandSkeleton::adult()).unwrap(),
+        flexions.unwrap()
+    );
+    // A mapping with neither finger marks nor TELESAR's joints curls
+    // nothing, and says so.
+    let held = OutputSpec::new(
+        "wrist",
+        OutputSource::Fixed(0.0),
+        phalanx_math::Limits::new((Deg(-10.0), Deg(10.0)), (Deg(-10.0), Deg(10.0))).unwrap(),
+        Deg(0.0),
+    )
+    .unwrap();
+    let none = HandMapping::new(None, None, vec![held]).unwrap();
+    let e = GloveHand::new(&none, HandSkeleton::adult()).unwrap_err();
+    assert!(e.to_string().contains("curls a finger"), "{e}");
     // The knuckles (-40° to 85°), so that the low end is not zero; the
     // thumb left open.
     let names = [None, Some("J8"), Some("J11"), Some("J14"), Some("J16")];

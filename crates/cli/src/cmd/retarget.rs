@@ -240,22 +240,9 @@ fn from_keypoints(path: &PathBuf, mut output: Output) -> Result<()> {
     output.finish()
 }
 
-/// The glove of `mapping` as a human hand: its finger-marked outputs
-/// (InMoov, OpenGloves), else TELESAR V's flexion joints when it has them.
+/// The glove of `mapping` as a human hand on the adult skeleton.
 pub(crate) fn glove_hand(mapping: &HandMapping) -> Result<GloveHand> {
-    use phalanx::glove::presets::telesar::FLEXION_OF_FINGER;
-    let skeleton = HandSkeleton::adult();
-    let has = |name: &str| mapping.outputs().iter().any(|o| o.name() == name);
-    if mapping.outputs().iter().all(|o| o.finger().is_none())
-        && FLEXION_OF_FINGER.iter().all(|n| has(n))
-    {
-        return Ok(GloveHand::from_outputs(
-            mapping,
-            FLEXION_OF_FINGER.map(Some),
-            skeleton,
-        )?);
-    }
-    Ok(GloveHand::new(mapping, skeleton)?)
+    Ok(GloveHand::new(mapping, HandSkeleton::adult())?)
 }
 
 /// Each output's value in its own unit, the pipeline's latest commands.
