@@ -841,7 +841,7 @@ fn fk_and_ik_of_the_robotic_thumb() {
     let v = json(&out);
     assert_eq!(v["status"], "Converged");
     // The joints found reach the target.
-    let q: Vec<String> = v["q"]
+    let q: Vec<String> = v["positions"]
         .as_array()
         .unwrap()
         .iter()
@@ -1100,4 +1100,136 @@ fn retarget_smooths_the_joints_with_a_one_euro_filter() {
     assert_ne!(plain[29], smooth[29]);
     let (ok, _, err) = run(phalanx().args(common).args(["--one-euro", "0,0.5"]));
     assert!(!ok && err.contains("min_cutoff_hz"), "{err}");
+}
+
+/// `phalanx fk --json` of `q` on the Panda: the pose as a rotation and a
+/// translation.
+fn panda_fk(q: &str) -> phalanx::na::Isometry3<f64> {
+    let urdf = panda_urdf();
+    let (ok, out, err) = run(phalanx().args([
+        "fk",
+        "--urdf",
+        path(&urdf),
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_hand_tcp",
+        "--q",
+        q,
+        "--json",
+    ]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    let n = |key: &str, i: usize| v[key][i].as_f64().unwrap();
+    phalanx::na::Isometry3::from_parts(
+        phalanx::na::Translation3::new(n("position_m", 0), n("position_m", 1), n("position_m", 2)),
+        phalanx::na::UnitQuaternion::from_euler_angles(
+            n("rpy_rad", 0),
+            n("rpy_rad", 1),
+            n("rpy_rad", 2),
+        ),
+    )
+}
+
+fn panda_urdf() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../kinematics/tests/data/arms/panda/panda.urdf")
+}
+
+fn pose_text(p: &phalanx::na::Isometry3<f64>) -> String {
+    let (t, q) = (p.translation.vector, p.rotation.quaternion());
+    format!("{},{},{},{},{},{},{}", t.x, t.y, t.z, q.i, q.j, q.k, q.w)
+}
+
+#[test]
+fn ik_reaches_a_panda_pose_and_a_batch_of_them() {
+    let urdf = panda_urdf();
+    let chain = [
+        "--urdf",
+        path(&urdf),
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_hand_tcp",
+    ];
+    let goal = panda_fk("0.3,-0.5,0.2,-2,0.4,1.9,0.5");
+    let (ok, out, err) =
+        run(phalanx()
+            .arg("ik")
+            .args(chain)
+            .args(["--pose", &pose_text(&goal), "--json"]));
+    assert!(ok, "{err}");
+    let v = json(&out);
+    assert_eq!(v["status"], "Converged", "{v}");
+    let names: Vec<&str> = v["names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        (1..=7)
+            .map(|k| format!("panda_joint{k}"))
+            .collect::<Vec<_>>()
+    );
+    assert!(v["micros"].as_f64().unwrap() > 0.0);
+    let q: Vec<String> = v["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
+    let got = panda_fk(&q.join(","));
+    let d = got.translation.vector - goal.translation.vector;
+    assert!(d.iter().all(|e| e.abs() <= 1e-5), "{d}");
+    assert!((got.rotation.inverse() * goal.rotation).angle() <= 1e-5);
+    assert!(v["position_error_m"].as_f64().unwrap() <= 1e-5);
+    assert!(v["rotation_error_rad"].as_f64().unwrap() <= 1e-5);
+    // A batch: that pose, one out of reach, one whose quaternion is not
+    // a rotation and one that is not numbers. Every row has its line and
+    // the command fails, saying how many were missed.
+    let d = dir("ik-batch");
+    let file = d.join("poses.csv");
+    std::fs::write(
+        &file,
+        format!(
+            "x,y,z,qx,qy,qz,qw\n{}\n3,3,3,0,0,0,1\n0.4,0.1,0.5,1,1,0,0\nnope\n",
+            pose_text(&goal)
+        ),
+    )
+    .unwrap();
+    let (ok, out, err) = run(phalanx().arg("ik").args(chain).args([
+        "--poses",
+        path(&file),
+        "--budget-ms",
+        "2",
+        "--json",
+    ]));
+    assert!(!ok);
+    let rows: Vec<serde_json::Value> = out.lines().map(json).collect();
+    let statuses: Vec<&str> = rows.iter().map(|r| r["status"].as_str().unwrap()).collect();
+    // Out of reach, the restarts end by time or by count, as the machine
+    // allows; never as reached.
+    assert!(matches!(statuses[1], "MaxTime" | "Unreachable"), "{out}");
+    assert_eq!(
+        [statuses[0], statuses[2], statuses[3]],
+        ["Converged", "InvalidTarget", "InvalidTarget"],
+        "{out}"
+    );
+    assert!(
+        rows[1]["position_error_m"].as_f64().unwrap() > 2.0,
+        "{}",
+        rows[1]
+    );
+    assert!(
+        rows[2]["error"].as_str().unwrap().contains("line 4"),
+        "{}",
+        rows[2]
+    );
+    assert!(
+        err.contains("1 of 4 targets reached") && err.contains("3 targets not reached"),
+        "{err}"
+    );
+    let (ok, _, err) = run(phalanx().arg("ik").args(chain).args(["--pose", "1,2,3"]));
+    assert!(!ok && err.contains("seven numbers"), "{err}");
 }

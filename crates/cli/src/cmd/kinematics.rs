@@ -3,8 +3,9 @@
 
 use super::parse_list;
 use anyhow::{Context, Result, bail};
-use phalanx::kinematics::{DlsIk, IkSolver, IkStatus, IkTarget, SerialChain};
-use phalanx::na::Vector3;
+use phalanx::kinematics::{DlsIk, IkReport, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
+use phalanx::na::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use std::time::{Duration, Instant};
 
 /// Which chain.
 #[derive(Debug, clap::Args)]
@@ -14,10 +15,10 @@ pub(crate) struct ChainArgs {
     #[arg(long, conflicts_with = "urdf")]
     preset: Option<String>,
     /// A URDF file; give --root and --tip links.
-    #[arg(long, requires_all = ["root", "tip"])]
-    urdf: Option<std::path::PathBuf>,
-    /// The URDF link the chain starts at.
     #[arg(long)]
+    urdf: Option<std::path::PathBuf>,
+    /// The URDF link the chain starts at (also `--base`).
+    #[arg(long, alias = "base")]
     root: Option<String>,
     /// The URDF link the chain ends at (the tool).
     #[arg(long)]
@@ -38,7 +39,7 @@ impl ChainArgs {
             (None, Some(path)) => {
                 let (root, tip) = (self.root.as_deref(), self.tip.as_deref());
                 let (Some(root), Some(tip)) = (root, tip) else {
-                    bail!("a URDF needs --root and --tip");
+                    bail!("a URDF needs --base (or --root) and --tip links");
                 };
                 SerialChain::from_urdf_file(path, root, tip)
                     .with_context(|| format!("reading {}", path.display()))
@@ -72,22 +73,77 @@ pub(crate) struct FkArgs {
     q: String,
 }
 
-/// Inverse kinematics of a chain to a tool position.
+/// Inverse kinematics of a chain to a tool position or pose.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:\n  \
     phalanx ik --preset robotic-thumb --target 0.12,0.08,0.0\n  \
-    phalanx ik --preset ur5 --target 0.4,0.1,0.3 --start 0,-1,1,0,1,0 --json\n\n\
-    Damped least squares from --start (zeros by default); exits with\n\
-    status 1 when the target is not reached, printing the closest joints.")]
+    phalanx ik --urdf panda.urdf --base panda_link0 --tip panda_hand_tcp --pose 0.4,0.1,0.5,1,0,0,0 --json\n  \
+    phalanx ik --urdf ur5.urdf --base base_link --tip tool0 --poses targets.csv --budget-ms 5 --json\n\n\
+    Damped least squares with seeded random restarts, from --seed (the\n\
+    middle of each joint's limits by default), until the tolerance is met\n\
+    or the budget runs out. Poses are metres and a unit quaternion, w last;\n\
+    a --poses file is a header line, then x,y,z,qx,qy,qz,qw a row. Each\n\
+    target prints its status, joints, errors and time; the command exits\n\
+    with status 1 when any target is not reached.")]
 pub(crate) struct IkArgs {
     #[command(flatten)]
     chain: ChainArgs,
     /// The tool position, metres: x,y,z.
-    #[arg(long, allow_hyphen_values = true)]
-    target: String,
-    /// Joint values to start from (radians, or degrees with --deg).
-    #[arg(long, allow_hyphen_values = true)]
-    start: Option<String>,
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["pose", "poses"])]
+    target: Option<String>,
+    /// The tool pose: x,y,z metres, then the quaternion qx,qy,qz,qw.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "poses")]
+    pose: Option<String>,
+    /// A CSV of poses: a header, then x,y,z,qx,qy,qz,qw a row.
+    #[arg(long)]
+    poses: Option<std::path::PathBuf>,
+    /// Joint values to start from (radians, or degrees with --deg); the
+    /// middle of each joint's limits by default.
+    #[arg(long, alias = "start", allow_hyphen_values = true)]
+    seed: Option<String>,
+    /// Wall-clock budget per target, ms.
+    #[arg(long, default_value_t = 5.0)]
+    budget_ms: f64,
+    /// Reached within this distance (m) and, for poses, this angle (rad).
+    #[arg(long, default_value_t = 1e-5)]
+    tolerance: f64,
+}
+
+/// The largest budget per target, ms: a minute.
+const MAX_BUDGET_MS: f64 = 60_000.0;
+
+/// A quaternion within this of unit length is normalised; farther off,
+/// it is a typing error.
+const QUATERNION_SLACK: f64 = 1e-3;
+
+/// `x,y,z,qx,qy,qz,qw` as a pose.
+fn pose_of(what: &str, text: &str) -> Result<IkTarget> {
+    let v = parse_list(what, text)?;
+    let [x, y, z, qx, qy, qz, qw] = v[..] else {
+        bail!("{what}: seven numbers x,y,z,qx,qy,qz,qw; got {}", v.len());
+    };
+    let q = Quaternion::new(qw, qx, qy, qz);
+    let norm = q.norm();
+    if !((1.0 - QUATERNION_SLACK)..=(1.0 + QUATERNION_SLACK)).contains(&norm) {
+        bail!("{what}: the quaternion ({qx}, {qy}, {qz}, {qw}) has length {norm}, not 1");
+    }
+    Ok(IkTarget::Pose(Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_quaternion(q),
+    )))
+}
+
+/// One solve's line.
+fn ik_json(chain: &SerialChain, report: &IkReport, deg: bool, micros: f64) -> serde_json::Value {
+    let names: Vec<&str> = chain.variable_names().collect();
+    serde_json::json!({
+        "status": format!("{:?}", report.status),
+        "names": names,
+        "positions": out_joints(&report.q, deg),
+        "position_error_m": report.position_error,
+        "rotation_error_rad": report.orientation_error,
+        "micros": micros,
+    })
 }
 
 fn out_joints(q: &[f64], deg: bool) -> Vec<f64> {
@@ -120,38 +176,66 @@ pub(crate) fn fk(args: &FkArgs, json: bool) -> Result<()> {
 /// Runs `phalanx ik`.
 pub(crate) fn ik(args: &IkArgs, json: bool) -> Result<()> {
     let chain = args.chain.chain()?;
-    let t = parse_list("--target", &args.target)?;
-    let [x, y, z] = t[..] else {
+    if !(args.budget_ms > 0.0 && args.budget_ms <= MAX_BUDGET_MS) {
         bail!(
-            "--target: three coordinates x,y,z in metres; got {}",
-            t.len()
+            "--budget-ms {}: more than 0, at most {MAX_BUDGET_MS}",
+            args.budget_ms
         );
-    };
-    let start = match &args.start {
+    }
+    let solver = DlsIk::default()
+        .with_tolerances(args.tolerance, args.tolerance)
+        .with_context(|| format!("--tolerance {}", args.tolerance))?;
+    let ik = Restarts::new(solver).with_time_budget(Duration::from_secs_f64(args.budget_ms / 1e3));
+    let start = match &args.seed {
         Some(s) => args.chain.joints(s)?,
-        None => vec![0.0; chain.dof()],
-    };
-    let report =
-        DlsIk::default().solve(&chain, &IkTarget::Position(Vector3::new(x, y, z)), &start)?;
-    let q = out_joints(&report.q, args.chain.deg);
-    let unit = if args.chain.deg { "deg" } else { "rad" };
-    if json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "status": format!("{:?}", report.status),
-                "q": q,
-                "unit": unit,
-                "position_error_m": report.position_error,
-                "iterations": report.iterations,
+        None => chain
+            .variable_limits()
+            .iter()
+            .map(|&(lo, hi)| {
+                if lo.is_finite() && hi.is_finite() {
+                    0.5 * (lo + hi)
+                } else {
+                    0.0
+                }
             })
-        );
+            .collect(),
+    };
+    let solve = |target: &IkTarget| -> Result<(IkReport, f64)> {
+        let t0 = Instant::now();
+        let report = ik.solve(&chain, target, &start)?;
+        Ok((report, t0.elapsed().as_secs_f64() * 1e6))
+    };
+    let single = match (&args.target, &args.pose, &args.poses) {
+        (Some(t), _, _) => {
+            let t = parse_list("--target", t)?;
+            let [x, y, z] = t[..] else {
+                bail!(
+                    "--target: three coordinates x,y,z in metres; got {}",
+                    t.len()
+                );
+            };
+            IkTarget::Position(Vector3::new(x, y, z))
+        }
+        (None, Some(p), _) => pose_of("--pose", p)?,
+        (None, None, Some(path)) => return ik_batch(args, &chain, path, solve),
+        (None, None, None) => bail!("give a --target position, a --pose or a --poses file"),
+    };
+    let (report, micros) = solve(&single)?;
+    if json {
+        println!("{}", ik_json(&chain, &report, args.chain.deg, micros));
     } else {
+        let unit = if args.chain.deg { "deg" } else { "rad" };
+        let q = out_joints(&report.q, args.chain.deg);
         let text: Vec<String> = q.iter().map(|v| format!("{v:.6}")).collect();
         println!("q = {} {unit}", text.join(", "));
         println!(
-            "{:?} after {} iterations, position error {:.3e} m",
-            report.status, report.iterations, report.position_error
+            "{:?} after {} iterations in {} attempts ({micros:.0} µs): position error {:.3e} m, \
+             rotation error {:.3e} rad",
+            report.status,
+            report.iterations,
+            report.attempts,
+            report.position_error,
+            report.orientation_error
         );
     }
     if report.status != IkStatus::Converged {
@@ -159,6 +243,69 @@ pub(crate) fn ik(args: &IkArgs, json: bool) -> Result<()> {
             "target not reached ({:?}): the closest joints are printed above",
             report.status
         );
+    }
+    Ok(())
+}
+
+/// `phalanx ik --poses`: one line per row, a summary on stderr.
+fn ik_batch(
+    args: &IkArgs,
+    chain: &SerialChain,
+    path: &std::path::Path,
+    solve: impl Fn(&IkTarget) -> Result<(IkReport, f64)>,
+) -> Result<()> {
+    use std::io::{BufRead, Write};
+    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let (mut reached, mut missed, mut micros) = (0u64, 0u64, Vec::new());
+    for (number, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.with_context(|| format!("reading {}", path.display()))?;
+        if number == 0 || line.trim().is_empty() {
+            continue; // the header
+        }
+        let row = match pose_of(&format!("{} line {}", path.display(), number + 1), &line) {
+            Ok(target) => {
+                let (report, us) = solve(&target)?;
+                if report.status == IkStatus::Converged {
+                    reached += 1;
+                } else {
+                    missed += 1;
+                }
+                micros.push(us);
+                ik_json(chain, &report, args.chain.deg, us)
+            }
+            Err(e) => {
+                missed += 1;
+                serde_json::json!({"status": "InvalidTarget", "error": format!("{e:#}")})
+            }
+        };
+        match writeln!(out, "{row}") {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
+            r => r?,
+        }
+        if crate::stop::requested() {
+            break;
+        }
+    }
+    match out.flush() {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+        r => r?,
+    }
+    micros.sort_by(f64::total_cmp);
+    let at = |p: f64| {
+        micros
+            .get(((micros.len() as f64 * p) as usize).min(micros.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    eprintln!(
+        "{reached} of {} targets reached; {:.1} µs median, {:.1} µs p99",
+        reached + missed,
+        at(0.5),
+        at(0.99)
+    );
+    if missed > 0 {
+        bail!("{missed} targets not reached (their lines say why)");
     }
     Ok(())
 }
