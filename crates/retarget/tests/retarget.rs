@@ -884,3 +884,68 @@ fn frames_converge_in_few_iterations() {
         assert!(mean <= most, "{name}: {mean} iterations a frame");
     }
 }
+
+/// The two-link finger under a position objective: its tip goes to the
+/// keypoint itself, not along a vector from the palm.
+#[test]
+fn a_position_objective_puts_the_tip_on_the_keypoint() {
+    let yaml = "retargeting:\n  type: position\n  urdf_path: f.urdf\n  \
+        target_link_names: [tip]\n  target_link_human_indices: [8]\n";
+    let config = RetargetConfig::from_yaml_str(yaml, ".".as_ref()).unwrap();
+    let tree = KinematicTree::from_urdf_str(TWO_LINK_FINGER).unwrap();
+    let mut r = Retargeter::with_tree(&config, tree).unwrap();
+    // Worked by hand: j1 = 0.3, j2 = 0.6 puts the tip at
+    // 0.1 (cos 0.3 + cos 0.9, sin 0.3 + sin 0.9).
+    let (x, y) = (
+        0.1 * (0.3f64.cos() + 0.9f64.cos()),
+        0.1 * (0.3f64.sin() + 0.9f64.sin()),
+    );
+    let target = index_tip_at(x, y);
+    // Before any frame the error is the start pose's tip's distance from
+    // the target.
+    let q0 = r.variables().to_vec();
+    let (a, b) = (q0[0], q0[0] + q0[1]);
+    let start = (0.1 * (a.cos() + b.cos()) - x).hypot(0.1 * (a.sin() + b.sin()) - y);
+    assert!(start > 0.01, "{q0:?}");
+    assert!((r.task_error(&target).unwrap() - start).abs() < 1e-12);
+    for _ in 0..40 {
+        r.retarget(&target).unwrap();
+    }
+    let q = r.variables();
+    assert!(
+        (q[0] - 0.3).abs() < 1e-3 && (q[1] - 0.6).abs() < 1e-3,
+        "{q:?}"
+    );
+    assert!(r.task_error(&target).unwrap() < 1e-4);
+}
+
+#[test]
+fn the_low_pass_mixes_each_answer_into_the_last_output() {
+    let plain = patient("allegro_hand_right");
+    for alpha in [0.0, -0.1, 1.5, f64::NAN] {
+        assert!(plain.clone().with_low_pass(alpha).is_err(), "{alpha}");
+    }
+    assert!(plain.clone().with_low_pass(1.0).is_ok());
+    let alpha = 0.25;
+    let mut smooth = plain.clone().with_low_pass(alpha).unwrap();
+    let mut plain = plain;
+    let n = plain.tree().joints().len();
+    let (mut x, mut y, mut expected) = (vec![0.0; n], vec![0.0; n], Vec::new());
+    for (k, hand) in frames().iter().take(10).enumerate() {
+        plain.retarget(hand).unwrap();
+        smooth.retarget(hand).unwrap();
+        plain.joint_positions_into(&mut x).unwrap();
+        smooth.joint_positions_into(&mut y).unwrap();
+        if k == 0 {
+            expected = x.clone();
+        } else {
+            for (e, xi) in expected.iter_mut().zip(&x) {
+                *e += alpha * (xi - *e);
+            }
+        }
+        for (e, yi) in expected.iter().zip(&y) {
+            assert!((e - yi).abs() < 1e-12, "frame {k}: {yi}, not {e}");
+        }
+    }
+    assert!(x.iter().zip(&y).any(|(a, b)| (a - b).abs() > 1e-3));
+}
