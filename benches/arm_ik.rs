@@ -120,7 +120,9 @@ fn main() {
                 .with_tolerances(TOLERANCE, TOLERANCE)
                 .unwrap(),
         )
-        .with_time_budget(BUDGET);
+        .with_time_budget(
+            std::env::var("ARM_IK_NO_BUDGET").map_or(BUDGET, |_| Duration::from_secs(3600)),
+        );
         let mut tally = Tally {
             solved: 0,
             micros: Vec::with_capacity(count),
@@ -133,6 +135,9 @@ fn main() {
         }
         println!("{}", tally.row(arm.name, "phalanx Restarts<DlsIk>"));
 
+        if std::env::var("ARM_IK_SKIP_K").is_ok() {
+            continue;
+        }
         // k, on its own FK of the same joints (its chain starts at the
         // URDF's root, which may sit above the base).
         let k_chain = k::Chain::<f64>::from_urdf_file(&path).unwrap();

@@ -9,7 +9,7 @@ use phalanx_math::Limits;
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 
 /// Largest change of one joint in one step, rad or m.
-const MAX_STEP: f64 = 0.3;
+pub(super) const MAX_STEP: f64 = 1.0;
 
 /// Damping raises tried in one iteration.
 const MAX_DAMPING_RAISES: usize = 64;
@@ -187,21 +187,28 @@ impl DlsIk {
             if deadline.passed() {
                 return Ok((residual, iteration, true));
             }
-            // Normal equations of the weighted residual.
-            let rows = residual.rows;
-            for a in 0..n {
-                for b in 0..=a {
-                    let mut s = 0.0;
-                    for r in 0..rows {
-                        let wr = if r >= 3 { w * w } else { 1.0 };
-                        s += wr * j[(r, a)] * j[(r, b)];
-                    }
+            // Normal equations of the weighted residual, on the columns of
+            // J weighted as the residual's rows are (the orientation rows
+            // by w; nothing for a position target's).
+            let weight = if residual.rows == 6 { w } else { 0.0 };
+            for (jw, c) in work.columns.iter_mut().zip(j.as_slice().chunks_exact(6)) {
+                *jw = [
+                    c[0],
+                    c[1],
+                    c[2],
+                    weight * c[3],
+                    weight * c[4],
+                    weight * c[5],
+                ];
+            }
+            let dot = |x: &[f64; 6], y: &[f64; 6]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+            for (a, ca) in work.columns.iter().enumerate() {
+                for (b, cb) in work.columns[..=a].iter().enumerate() {
+                    let s = dot(ca, cb);
                     work.normal[a * n + b] = s;
                     work.normal[b * n + a] = s;
                 }
-                work.gradient[a] = (0..rows)
-                    .map(|r| (if r >= 3 { w } else { 1.0 }) * j[(r, a)] * residual.e[r])
-                    .sum();
+                work.gradient[a] = dot(ca, &residual.e);
             }
             // Damping is kept relative to the scale of JᵀJ, so that a run of
             // good steps cannot leave it too small to recover from.
@@ -351,6 +358,8 @@ impl IkSolver for DlsIk {
 
 /// Buffers of one solve, so that iterations allocate nothing.
 struct Scratch {
+    /// J's columns, weighted as the residual's rows.
+    columns: Vec<[f64; 6]>,
     normal: Vec<f64>,
     factor: Vec<f64>,
     gradient: Vec<f64>,
@@ -362,6 +371,7 @@ struct Scratch {
 impl Scratch {
     fn new(n: usize) -> Self {
         Self {
+            columns: vec![[0.0; 6]; n],
             normal: vec![0.0; n * n],
             factor: vec![0.0; n * n],
             gradient: vec![0.0; n],

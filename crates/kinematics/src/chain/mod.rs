@@ -20,7 +20,8 @@ pub use workspace::{ChainSample, MAX_WORKSPACE_SAMPLES};
 use crate::error::{Error, Result};
 use phalanx_math::check;
 use phalanx_math::na::{
-    Isometry3, Matrix3xX, Matrix6xX, Quaternion, Translation3, Unit, UnitQuaternion, Vector3,
+    Isometry3, Matrix3, Matrix3xX, Matrix6xX, Quaternion, Rotation3, Translation3, Unit,
+    UnitQuaternion, Vector3,
 };
 use phalanx_math::{Convention, Coupling, DhLink, JointType, Limits};
 
@@ -77,6 +78,54 @@ pub struct SerialChain {
     tool: Isometry3<f64>,
     sources: Vec<Source>,
     dof: usize,
+    /// The same joints re-expressed to move along or about z
+    /// ([`ZJoint`]), the base folded into the first: what FK and the
+    /// Jacobian run on.
+    z_joints: Vec<ZJoint>,
+    /// The tool from the last joint's z-frame (the base's, with none).
+    z_tool: (Matrix3<f64>, Vector3<f64>),
+}
+
+/// A joint in a frame turned so that its axis is z. FK then turns two
+/// columns of a rotation matrix per joint, where the joint's own frame
+/// would need a rotation about an arbitrary axis; the turn is undone in
+/// the next joint's offset, so that every pose comes out the same.
+#[derive(Debug, Clone, PartialEq)]
+struct ZJoint {
+    /// From the previous z-frame to this one, before the motion.
+    rotation: Matrix3<f64>,
+    translation: Vector3<f64>,
+    /// The turn from the joint's own frame to its z-frame, transposed:
+    /// the joint's frame is its z-frame times this.
+    unturn: Matrix3<f64>,
+    prismatic: bool,
+}
+
+/// A rotation whose third column is `axis`: exact (entries 0 and ±1)
+/// for the coordinate axes of most URDFs.
+fn turn_to(axis: &Vector3<f64>) -> Matrix3<f64> {
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let a = (helper - axis * helper.dot(axis)).normalize();
+    let b = axis.cross(&a);
+    Matrix3::from_columns(&[a, b, *axis])
+}
+
+/// `t` as a rotation matrix and a translation.
+fn parts(t: &Isometry3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    (
+        t.rotation.to_rotation_matrix().into_inner(),
+        t.translation.vector,
+    )
+}
+
+/// A rotation matrix and translation as a pose.
+fn pose_of(rotation: &Matrix3<f64>, translation: &Vector3<f64>) -> Isometry3<f64> {
+    let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*rotation));
+    Isometry3::from_parts(Translation3::from(*translation), r)
 }
 
 #[cfg(feature = "serde")]
@@ -159,6 +208,12 @@ fn check_unit(what: &'static str, norm: f64) -> Result<()> {
     }
 }
 
+/// A rotation matrix and translation if all of them are finite.
+fn finite_parts(what: &'static str, r: &Matrix3<f64>, p: &Vector3<f64>) -> Result<()> {
+    check::all_finite(what, r.iter().chain(p.iter()).copied())?;
+    Ok(())
+}
+
 /// `pose` if all of it is finite: finite inputs can still overflow
 /// (origins near f64::MAX, a mimic ratio of 1e308).
 pub(crate) fn finite_pose(what: &'static str, pose: Isometry3<f64>) -> Result<Isometry3<f64>> {
@@ -239,13 +294,73 @@ impl SerialChain {
             };
             sources.push(source);
         }
-        Ok(Self {
+        let mut chain = Self {
             joints,
             base,
             tool,
             sources,
             dof,
-        })
+            z_joints: Vec::new(),
+            z_tool: (Matrix3::identity(), Vector3::zeros()),
+        };
+        chain.turn_to_z();
+        Ok(chain)
+    }
+
+    /// Works out [`SerialChain::z_joints`] and the tool after them.
+    fn turn_to_z(&mut self) {
+        self.z_joints.clear();
+        let mut before = parts(&self.base);
+        let mut unturn = Matrix3::identity();
+        for joint in &self.joints {
+            let (r, p) = parts(&joint.origin);
+            let turn = turn_to(&joint.axis);
+            let (rb, pb) = before;
+            self.z_joints.push(ZJoint {
+                rotation: rb * r * turn,
+                translation: pb + rb * p,
+                unturn: turn.transpose(),
+                prismatic: joint.kind == JointType::Prismatic,
+            });
+            unturn = turn.transpose();
+            before = (unturn, Vector3::zeros());
+        }
+        let (r, p) = parts(&self.tool);
+        let (rb, pb) = if self.joints.is_empty() {
+            parts(&self.base)
+        } else {
+            (unturn, Vector3::zeros())
+        };
+        self.z_tool = (rb * r, pb + rb * p);
+    }
+
+    /// Runs FK over the z-joints, calling `each(i, rotation, position)`
+    /// after joint `i`'s motion (its z-frame: the axis is the third
+    /// column); returns the tool's rotation and position.
+    #[inline]
+    fn walk(
+        &self,
+        q: &[f64],
+        mut each: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>),
+    ) -> (Matrix3<f64>, Vector3<f64>) {
+        let mut r = Matrix3::identity();
+        let mut p = Vector3::zeros();
+        for (i, z) in self.z_joints.iter().enumerate() {
+            p += r * z.translation;
+            r *= z.rotation;
+            let v = self.value(i, q);
+            if z.prismatic {
+                p += r.column(2) * v;
+            } else {
+                let (s, c) = v.sin_cos();
+                let (x, y) = (r.column(0).into_owned(), r.column(1).into_owned());
+                r.set_column(0, &(x * c + y * s));
+                r.set_column(1, &(y * c - x * s));
+            }
+            each(i, &r, &p);
+        }
+        let (rt, pt) = &self.z_tool;
+        (r * rt, p + r * pt)
     }
 
     /// A chain from a Denavit–Hartenberg table (Eq. (1) of
@@ -301,6 +416,7 @@ impl SerialChain {
     pub fn with_base(mut self, base: Isometry3<f64>) -> Result<Self> {
         check_offset("base", &base)?;
         self.base = base;
+        self.turn_to_z();
         Ok(self)
     }
 
@@ -314,6 +430,7 @@ impl SerialChain {
     pub fn with_tool(mut self, tool: Isometry3<f64>) -> Result<Self> {
         check_offset("tool", &tool)?;
         self.tool = tool;
+        self.turn_to_z();
         Ok(self)
     }
 
@@ -426,11 +543,9 @@ impl SerialChain {
     #[inline]
     pub fn fk(&self, q: &[f64]) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
-        let mut t = self.base;
-        for (i, joint) in self.joints.iter().enumerate() {
-            t *= Self::joint_transform(joint, self.value(i, q));
-        }
-        finite_pose("tool pose", t * self.tool)
+        let (r, p) = self.walk(q, |_, _, _| {});
+        finite_parts("tool pose", &r, &p)?;
+        Ok(pose_of(&r, &p))
     }
 
     /// Frame of every joint after its motion (the child link frames of a
@@ -449,12 +564,14 @@ impl SerialChain {
     ) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
         check::same_len("frames (one per joint)", self.joints.len(), frames.len())?;
-        let mut t = self.base;
-        for (i, (joint, frame)) in self.joints.iter().zip(frames.iter_mut()).enumerate() {
-            t *= Self::joint_transform(joint, self.value(i, q));
-            *frame = finite_pose("joint frame", t)?;
+        let (r, p) = self.walk(q, |i, r, p| {
+            frames[i] = pose_of(&(r * self.z_joints[i].unturn), p);
+        });
+        for frame in frames.iter() {
+            finite_pose("joint frame", *frame)?;
         }
-        finite_pose("tool pose", t * self.tool)
+        finite_parts("tool pose", &r, &p)?;
+        Ok(pose_of(&r, &p))
     }
 
     /// Geometric Jacobian (6 × dof) of the tool at `q`: rows are the linear
@@ -484,15 +601,14 @@ impl SerialChain {
         // (a_i, 0) for a prismatic one; the tool point is added afterwards,
         // since a_i × (p_tip − p_i) = a_i × p_tip − a_i × p_i.
         j.fill(0.0);
-        let mut t = self.base;
-        for (i, joint) in self.joints.iter().enumerate() {
-            t *= Self::joint_transform(joint, self.value(i, q));
-            // The axis is fixed in the joint frame, so turning about it
-            // leaves it where it was.
-            let axis = t.rotation * joint.axis.into_inner();
-            let (linear, angular) = match joint.kind {
-                JointType::Revolute => (-axis.cross(&t.translation.vector), axis),
-                JointType::Prismatic => (axis, Vector3::zeros()),
+        let columns = j.as_mut_slice();
+        let (r, p_tip) = self.walk(q, |i, r, p| {
+            // The axis is the z-frame's third column.
+            let axis = r.column(2);
+            let (linear, angular) = if self.z_joints[i].prismatic {
+                (axis.into_owned(), Vector3::zeros())
+            } else {
+                (-axis.cross(p), axis.into_owned())
             };
             let (column, scale) = match self.sources[i] {
                 Source::Variable(v) => (v, 1.0),
@@ -500,15 +616,13 @@ impl SerialChain {
                     variable, ratio, ..
                 } => (variable, ratio),
             };
-            let mut c = j.column_mut(column);
-            for r in 0..3 {
-                c[r] += scale * linear[r];
-                c[r + 3] += scale * angular[r];
+            let c = &mut columns[6 * column..6 * column + 6];
+            for k in 0..3 {
+                c[k] += scale * linear[k];
+                c[k + 3] += scale * angular[k];
             }
-        }
-        let tip = t * self.tool;
-        let p_tip = tip.translation.vector;
-        for mut c in j.column_iter_mut() {
+        });
+        for c in columns.chunks_exact_mut(6) {
             let w = Vector3::new(c[3], c[4], c[5]);
             let v = w.cross(&p_tip);
             c[0] += v.x;
@@ -516,7 +630,8 @@ impl SerialChain {
             c[2] += v.z;
         }
         check::all_finite("Jacobian", j.as_slice())?;
-        finite_pose("tool pose", tip)
+        finite_parts("tool pose", &r, &p_tip)?;
+        Ok(pose_of(&r, &p_tip))
     }
 
     /// Positional Jacobian (3 × dof): the first three rows of
@@ -601,9 +716,10 @@ mod tests {
         );
         let target = IkTarget::Position(Vector3::new(-1e6, 0.0, 0.0));
         // The start of 1e300 m is clamped to the kilometre, then moves
-        // towards the target at most 0.3 m a step.
+        // towards the target at most a step's length at a time.
         let r = crate::IkSolver::solve(&DlsIk::default(), &chain, &target, &[1e300]).unwrap();
-        assert!(r.q[0] < MAX_CHAIN_LENGTH && r.q[0] > MAX_CHAIN_LENGTH - 60.0 * 0.3 - 1e-9);
+        let most = MAX_CHAIN_LENGTH - 60.0 * ik::MAX_STEP - 1e-9;
+        assert!(r.q[0] < MAX_CHAIN_LENGTH && r.q[0] > most, "{}", r.q[0]);
         assert_relative_eq!(r.position_error, 1e6 + r.q[0], max_relative = 1e-12);
     }
 

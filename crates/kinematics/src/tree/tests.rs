@@ -368,3 +368,72 @@ fn frames_and_jacobians_match_pinocchio() {
         }
     }
 }
+
+const ARMS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/arms");
+
+/// The shared arms' chains, FK of every joint frame and the tool against
+/// the tree's own walk of the URDF (quaternions per joint, checked against
+/// Pinocchio on the hands); the Jacobian against central differences.
+#[test]
+fn arm_chains_agree_with_their_trees_frame_by_frame() {
+    let mut rng = SplitMix64::new(23);
+    for (file, base, tip) in [
+        ("panda/panda.urdf", "panda_link0", "panda_hand_tcp"),
+        ("ur5/ur5_robot.urdf", "base_link", "tool0"),
+        ("xarm7/xarm7.urdf", "link_base", "link_eef"),
+    ] {
+        let file = format!("{ARMS}/{file}");
+        let chain = SerialChain::from_urdf_file(&file, base, tip).unwrap();
+        let tree = KinematicTree::from_urdf_file(&file)
+            .unwrap()
+            .chain(base, tip);
+        let tree = tree.unwrap();
+        assert_eq!(chain.joints(), tree.joints(), "{file}");
+        let limits = chain.variable_limits();
+        let mut frames = vec![Isometry3::identity(); chain.joints().len()];
+        let mut j = Matrix6xX::zeros(chain.dof());
+        for _ in 0..50 {
+            let q: Vec<f64> = limits
+                .iter()
+                .map(|&(lo, hi)| lo.max(-4.0) + (hi.min(4.0) - lo.max(-4.0)) * rng.uniform())
+                .collect();
+            let tool = chain.fk_frames_into(&q, &mut frames).unwrap();
+            // The reference: each joint's origin, then its motion, composed
+            // as quaternions.
+            let mut t = *chain.base();
+            for ((joint, frame), &v) in chain.joints().iter().zip(&frames).zip(&q) {
+                t *= SerialChain::joint_transform(joint, v);
+                assert!((frame.translation.vector - t.translation.vector).norm() < 1e-12);
+                assert!(frame.rotation.angle_to(&t.rotation) < 1e-9, "{file}");
+            }
+            let want = t * chain.tool();
+            assert!((tool.translation.vector - want.translation.vector).norm() < 1e-12);
+            assert!(tool.rotation.angle_to(&want.rotation) < 1e-9, "{file}");
+            assert_eq!(chain.fk(&q).unwrap(), tool);
+            assert_eq!(chain.jacobian_into(&q, &mut j).unwrap(), tool);
+            let position = |x: &[f64], out: &mut [f64]| {
+                out.copy_from_slice(chain.fk(x).unwrap().translation.vector.as_slice());
+            };
+            let numeric = phalanx_math::central_difference_jacobian(position, &q, 3).unwrap();
+            // Angular rows: the tool's turn per unit of each joint.
+            for c in 0..chain.dof() {
+                let mut qp = q.clone();
+                qp[c] += 1e-6;
+                let turn = (chain.fk(&qp).unwrap().rotation * tool.rotation.inverse())
+                    .scaled_axis()
+                    / 1e-6;
+                for r in 0..3 {
+                    assert!((j[(r + 3, c)] - turn[r]).abs() < 1e-5, "{file} ({r}, {c})");
+                }
+            }
+            for (c, column) in j.column_iter().enumerate() {
+                for r in 0..3 {
+                    assert!(
+                        (column[r] - numeric[(r, c)]).abs() < 1e-6,
+                        "{file} ({r}, {c})"
+                    );
+                }
+            }
+        }
+    }
+}
