@@ -1235,4 +1235,86 @@ mod tests {
         let got = r.predicted_decrease(&[0.1, 0.2], &[0.1, -0.1]);
         assert!((got - (-0.6 - 0.5 * 0.27)).abs() < 1e-12, "{got}");
     }
+
+    /// The Allegro hand under `config` (vector, DexPilot, or a position
+    /// config on its four tips), from the crate's test data.
+    fn allegro(config: &str) -> Retargeter {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let hands = root.join("../kinematics/tests/data/hands");
+        let config = match config {
+            "position" => RetargetConfig::from_yaml_str(
+                "retargeting:\n  type: position\n  urdf_path: allegro_hand/allegro_hand_right.urdf\n  \
+                 target_link_names: [link_15.0_tip, link_3.0_tip, link_7.0_tip, link_11.0_tip]\n  \
+                 target_link_human_indices: [4, 8, 12, 16]\n",
+                &hands,
+            ),
+            name => RetargetConfig::from_file(
+                root.join(format!("tests/data/configs/{name}.yml")),
+                &hands,
+            ),
+        };
+        Retargeter::new(&config.unwrap()).unwrap()
+    }
+
+    /// The gradient the solver steps on is the objective's: central
+    /// differences at points in both zones of the Huber loss, for each
+    /// objective, DexPilot's pinch included.
+    #[test]
+    fn the_gradient_is_the_objectives() {
+        let text = std::fs::read_to_string(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data/human_hand_right_a.csv"),
+        )
+        .unwrap();
+        let row: Vec<f64> = text
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let mut points = *HandKeypoints::from_slice(&row).unwrap().points();
+        let open = HandKeypoints::from_points(points);
+        // The thumb tip 1 cm from the index tip: a DexPilot pinch.
+        points[4] = points[8] + Vector3::new(0.0, 0.01, 0.0);
+        let pinch = HandKeypoints::from_points(points);
+        for config in [
+            "allegro_hand_right",
+            "position",
+            "allegro_hand_right_dexpilot",
+        ] {
+            for hand in [&open, &pinch] {
+                let mut r = allegro(config);
+                r.set_targets(hand, true);
+                let m = r.solved.len();
+                // A point away from the start, inside the bounds.
+                let x: Vec<f64> = (0..m)
+                    .map(|i| {
+                        let (lo, hi) = (r.lower[i], r.upper[i]);
+                        lo + (hi - lo) * (0.3 + 0.4 * ((i * 7 % 5) as f64 / 5.0))
+                    })
+                    .collect();
+                r.evaluate(&x).unwrap();
+                r.linearise(&x).unwrap();
+                let g = r.scratch.gradient.clone();
+                let h = 1e-6;
+                for i in 0..m {
+                    let (mut up, mut down) = (x.clone(), x.clone());
+                    up[i] += h;
+                    down[i] -= h;
+                    let numeric =
+                        (r.evaluate(&up).unwrap() - r.evaluate(&down).unwrap()) / (2.0 * h);
+                    assert!(
+                        (g[i] - numeric).abs() <= 1e-6 * (1.0 + numeric.abs()),
+                        "{config}, variable {i}: {} against {numeric}",
+                        g[i]
+                    );
+                }
+                assert!(
+                    g.iter().any(|v| v.abs() > 1e-4),
+                    "{config}: a flat point tests nothing"
+                );
+            }
+        }
+    }
 }

@@ -949,3 +949,41 @@ fn the_low_pass_mixes_each_answer_into_the_last_output() {
     }
     assert!(x.iter().zip(&y).any(|(a, b)| (a - b).abs() > 1e-3));
 }
+
+/// DexPilot's pinch, with its hysteresis: a human thumb within 3 cm of
+/// the index pulls the robot's tips together; between 3 and 5 cm the pinch
+/// holds if it was on and stays off if it was off; past 5 cm it lets go.
+#[test]
+fn dexpilot_pinches_below_the_project_distance_and_lets_go_past_the_escape() {
+    let base = frames()[0].clone();
+    // The human thumb tip `gap` from the index tip, across the palm (y).
+    let at = |gap: f64| {
+        let mut p = *base.points();
+        p[4] = p[8] + phalanx_math::na::Vector3::new(0.0, gap, 0.0);
+        HandKeypoints::from_points(p)
+    };
+    let robot_gap = |r: &mut Retargeter, gap: f64| {
+        for _ in 0..25 {
+            r.retarget(&at(gap)).unwrap();
+        }
+        let frames = r.tree().fk(r.variables()).unwrap();
+        let tip = |name: &str| {
+            frames[r.tree().link_index(name).unwrap()]
+                .translation
+                .vector
+        };
+        (tip("link_15.0_tip") - tip("link_3.0_tip")).norm()
+    };
+    let mut from_pinch = patient("allegro_hand_right_dexpilot");
+    let pinched = robot_gap(&mut from_pinch, 0.01);
+    let held = robot_gap(&mut from_pinch, 0.04);
+    let released = robot_gap(&mut from_pinch, 0.07);
+    let mut from_apart = patient("allegro_hand_right_dexpilot");
+    robot_gap(&mut from_apart, 0.07);
+    let never = robot_gap(&mut from_apart, 0.04);
+    assert!(pinched < 0.005, "pinching: tips {pinched} m apart");
+    assert!(held < 0.005, "held at 4 cm: tips {held} m apart");
+    // Let go, the robot's gap follows the human's, scaled by 1.6.
+    assert!(released > 0.08, "released at 7 cm: {released} m");
+    assert!(never > 0.05, "never pinched at 4 cm: {never} m");
+}
