@@ -955,7 +955,7 @@ fn the_low_pass_mixes_each_answer_into_the_last_output() {
 /// holds if it was on and stays off if it was off; past 5 cm it lets go.
 #[test]
 fn dexpilot_pinches_below_the_project_distance_and_lets_go_past_the_escape() {
-    let base = frames()[0].clone();
+    let base = frames()[0];
     // The human thumb tip `gap` from the index tip, across the palm (y).
     let at = |gap: f64| {
         let mut p = *base.points();
