@@ -343,24 +343,44 @@ impl SerialChain {
         q: &[f64],
         mut each: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>),
     ) -> (Matrix3<f64>, Vector3<f64>) {
-        let mut r = Matrix3::identity();
-        let mut p = Vector3::zeros();
+        // Columns of the rotation, written out: nalgebra's general product
+        // costs several times these 45 multiply-adds.
+        let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut p = [0.0; 3];
+        let mut frame = Matrix3::identity();
         for (i, z) in self.z_joints.iter().enumerate() {
-            p += r * z.translation;
-            r *= z.rotation;
+            let (m, t) = (&z.rotation, &z.translation);
+            for k in 0..3 {
+                p[k] += r[0][k] * t[0] + r[1][k] * t[1] + r[2][k] * t[2];
+            }
+            let before = r;
+            for (c, column) in r.iter_mut().enumerate() {
+                let (a, b, d) = (m[(0, c)], m[(1, c)], m[(2, c)]);
+                for k in 0..3 {
+                    column[k] = before[0][k] * a + before[1][k] * b + before[2][k] * d;
+                }
+            }
             let v = self.value(i, q);
             if z.prismatic {
-                p += r.column(2) * v;
+                for k in 0..3 {
+                    p[k] += r[2][k] * v;
+                }
             } else {
                 let (s, c) = v.sin_cos();
-                let (x, y) = (r.column(0).into_owned(), r.column(1).into_owned());
-                r.set_column(0, &(x * c + y * s));
-                r.set_column(1, &(y * c - x * s));
+                for k in 0..3 {
+                    let (x, y) = (r[0][k], r[1][k]);
+                    r[0][k] = x * c + y * s;
+                    r[1][k] = y * c - x * s;
+                }
             }
-            each(i, &r, &p);
+            frame = Matrix3::from_column_slice(r.as_flattened());
+            each(i, &frame, &Vector3::from(p));
+        }
+        if self.z_joints.is_empty() {
+            frame = Matrix3::identity();
         }
         let (rt, pt) = &self.z_tool;
-        (r * rt, p + r * pt)
+        (frame * rt, Vector3::from(p) + frame * pt)
     }
 
     /// A chain from a Denavit–Hartenberg table (Eq. (1) of
