@@ -6,12 +6,15 @@
 //! median, p99 and worst time per solve, for phalanx and, in the same
 //! sitting, the `k` crate's Jacobian solver.
 //!
-//! Run: `cargo bench --bench arm_ik` (10 000 targets an arm;
-//! `ARM_IK_TARGETS=1000` for fewer).
+//! Run: `cargo bench --bench arm_ik` (10 000 targets an arm). Settings
+//! by environment: `ARM_IK_TARGETS=1000` for fewer targets,
+//! `ARM_IK_SKIP_K=1` for phalanx alone, `ARM_IK_NO_BUDGET=1` to lift the
+//! 5 ms budget, so that instruction counts under callgrind do not depend
+//! on how slow the instrumented run is.
 
 #![allow(clippy::unwrap_used, clippy::print_stdout, missing_docs)]
 
-use phalanx::kinematics::{DlsIk, IkSolver, IkTarget, Restarts, SerialChain};
+use phalanx::kinematics::{IkSolver, IkTarget, Restarts, SerialChain};
 use phalanx::na::Isometry3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -115,14 +118,9 @@ fn main() {
             .collect();
         let goals: Vec<Isometry3<f64>> = joints.iter().map(|q| chain.fk(q).unwrap()).collect();
 
-        let ik = Restarts::new(
-            DlsIk::default()
-                .with_tolerances(TOLERANCE, TOLERANCE)
-                .unwrap(),
-        )
-        .with_time_budget(
-            std::env::var("ARM_IK_NO_BUDGET").map_or(BUDGET, |_| Duration::from_secs(3600)),
-        );
+        let budget =
+            std::env::var("ARM_IK_NO_BUDGET").map_or(BUDGET, |_| Duration::from_secs(3600));
+        let ik = Restarts::arm(TOLERANCE, budget).unwrap();
         let mut tally = Tally {
             solved: 0,
             micros: Vec::with_capacity(count),
@@ -133,7 +131,7 @@ fn main() {
             tally.micros.push(t0.elapsed().as_secs_f64() * 1e6);
             tally.solved += usize::from(within(goal, &chain.fk(&r.q).unwrap()));
         }
-        println!("{}", tally.row(arm.name, "phalanx Restarts<DlsIk>"));
+        println!("{}", tally.row(arm.name, "phalanx Restarts::arm"));
 
         if std::env::var("ARM_IK_SKIP_K").is_ok() {
             continue;

@@ -3,7 +3,7 @@
 
 use super::parse_list;
 use anyhow::{Context, Result, bail};
-use phalanx::kinematics::{DlsIk, IkReport, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
+use phalanx::kinematics::{IkReport, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
 use phalanx::na::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::time::{Duration, Instant};
 
@@ -182,10 +182,9 @@ pub(crate) fn ik(args: &IkArgs, json: bool) -> Result<()> {
             args.budget_ms
         );
     }
-    let solver = DlsIk::default()
-        .with_tolerances(args.tolerance, args.tolerance)
+    let budget = Duration::from_secs_f64(args.budget_ms / 1e3);
+    let ik = Restarts::arm(args.tolerance, budget)
         .with_context(|| format!("--tolerance {}", args.tolerance))?;
-    let ik = Restarts::new(solver).with_time_budget(Duration::from_secs_f64(args.budget_ms / 1e3));
     let start = match &args.seed {
         Some(s) => args.chain.joints(s)?,
         None => chain

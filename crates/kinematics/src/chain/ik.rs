@@ -4,7 +4,7 @@
 
 use super::SerialChain;
 use crate::error::Result;
-use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus};
+use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts};
 use phalanx_math::Limits;
 use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
 
@@ -295,6 +295,50 @@ impl IkModel for SerialChain {
 
     fn joint_limits(&self) -> Vec<Option<Limits>> {
         self.variable_joint_limits()
+    }
+}
+
+/// Iterations of one attempt in [`Restarts::arm`]: from the mid-limit
+/// pose, half of TRAC-IK's protocol targets converge within 9 and the
+/// 90th percentile of converging attempts is well under 20; an attempt
+/// still short after 20 is more often in a local minimum than on its way,
+/// and a fresh start costs less than pressing on.
+pub const ARM_ATTEMPT_ITERATIONS: usize = 20;
+
+/// Attempts at most in [`Restarts::arm`], so that the loop ends by a
+/// count as well as by the budget.
+pub const ARM_ATTEMPTS: usize = 10_000;
+
+impl Restarts<DlsIk> {
+    /// IK for arms on TRAC-IK's terms: the tool within `tolerance` of the
+    /// target in metres and in radians, damped least-squares attempts of
+    /// [`ARM_ATTEMPT_ITERATIONS`] each, restarted from seeded random
+    /// starts until one converges, [`ARM_ATTEMPTS`] have run or `budget`
+    /// is spent ([`crate::IkStatus::MaxTime`]).
+    ///
+    /// ```
+    /// use phalanx_kinematics::{presets::arms, IkSolver, IkStatus, IkTarget, Restarts};
+    /// use std::time::Duration;
+    /// let ur5 = arms::ur5();
+    /// let goal = ur5.fk(&[0.4, -1.0, 1.2, -0.5, 1.1, 0.3])?;
+    /// let ik = Restarts::arm(1e-5, Duration::from_millis(5))?;
+    /// let r = ik.solve(&ur5, &IkTarget::Pose(goal), &[0.0; 6])?;
+    /// assert_eq!(r.status, IkStatus::Converged);
+    /// assert!(r.position_error <= 1e-5 && r.orientation_error <= 1e-5);
+    /// # Ok::<(), phalanx_kinematics::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::InvalidParameter`] for a tolerance outside
+    /// [`TOLERANCE_RANGE`](crate::TOLERANCE_RANGE).
+    pub fn arm(tolerance: f64, budget: std::time::Duration) -> Result<Self> {
+        let attempt = DlsIk::default()
+            .with_tolerances(tolerance, tolerance)?
+            .with_max_iterations(ARM_ATTEMPT_ITERATIONS);
+        Ok(Restarts::new(attempt)
+            .with_restarts(ARM_ATTEMPTS - 1)
+            .with_time_budget(budget))
     }
 }
 

@@ -12,7 +12,7 @@ mod qp;
 mod urdf;
 mod workspace;
 
-pub use ik::{DlsIk, IkTarget};
+pub use ik::{ARM_ATTEMPT_ITERATIONS, ARM_ATTEMPTS, DlsIk, IkTarget};
 pub use qp::QpIk;
 pub(crate) use urdf::{moving_joint, parent_joints, pose};
 pub use workspace::{ChainSample, MAX_WORKSPACE_SAMPLES};
@@ -362,15 +362,14 @@ impl SerialChain {
             }
             let v = self.value(i, q);
             if z.prismatic {
-                for k in 0..3 {
-                    p[k] += r[2][k] * v;
+                for (p, axis) in p.iter_mut().zip(r[2]) {
+                    *p += axis * v;
                 }
             } else {
                 let (s, c) = v.sin_cos();
-                for k in 0..3 {
-                    let (x, y) = (r[0][k], r[1][k]);
-                    r[0][k] = x * c + y * s;
-                    r[1][k] = y * c - x * s;
+                let [xs, ys, _] = &mut r;
+                for (x, y) in xs.iter_mut().zip(ys.iter_mut()) {
+                    (*x, *y) = (*x * c + *y * s, *y * c - *x * s);
                 }
             }
             frame = Matrix3::from_column_slice(r.as_flattened());
