@@ -91,6 +91,25 @@ impl Tally {
     }
 }
 
+/// The targets as `phalanx ik --poses` reads them, for the peer script
+/// (benches/peers/arm_ik_peer.py) and the CLI: target/arm-ik/ARM.csv.
+fn write_targets(arm: &str, goals: &[Isometry3<f64>]) {
+    use std::fmt::Write;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/target/arm-ik");
+    std::fs::create_dir_all(dir).unwrap();
+    let mut text = String::from("x,y,z,qx,qy,qz,qw\n");
+    for g in goals {
+        let (t, q) = (g.translation.vector, g.rotation.quaternion());
+        // Seventeen digits: the file is the same target to the last bit.
+        let _ = writeln!(
+            text,
+            "{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e}",
+            t.x, t.y, t.z, q.i, q.j, q.k, q.w
+        );
+    }
+    std::fs::write(format!("{dir}/{arm}.csv"), text).unwrap();
+}
+
 fn main() {
     let count: usize = std::env::var("ARM_IK_TARGETS")
         .ok()
@@ -117,6 +136,7 @@ fn main() {
             })
             .collect();
         let goals: Vec<Isometry3<f64>> = joints.iter().map(|q| chain.fk(q).unwrap()).collect();
+        write_targets(arm.name, &goals);
 
         let budget =
             std::env::var("ARM_IK_NO_BUDGET").map_or(BUDGET, |_| Duration::from_secs(3600));
