@@ -506,6 +506,32 @@ mod tests {
         assert!(report.position_error <= fine);
     }
 
+    /// Issue 18's UR5 pose (proptest drew it at ±3 rad): its only
+    /// solution inside the ±π limits lies near them (the base at −2.77 rad,
+    /// the fifth joint at −2.54). The restarts of the time all missed its
+    /// basin; later solvers find it, and this keeps it found.
+    #[test]
+    fn the_ur5_pose_near_its_limits_is_solved() {
+        let arm = arms::ur5();
+        let u = [
+            -0.5442217046983416,
+            0.8884387295569186,
+            -0.15431146997627646,
+            -0.5933633170296309,
+            -0.6357124923894203,
+            -0.5204749898978374,
+        ];
+        let goal = arm.fk(&u.map(|u| 3.0 * u)).unwrap();
+        let ik = Restarts::arm(1e-6, Duration::from_secs(1)).unwrap();
+        let r = ik.solve(&arm, &IkTarget::Pose(goal), &[0.0; 6]).unwrap();
+        assert_eq!(r.status, IkStatus::Converged, "{r:?}");
+        let got = arm.fk(&r.q).unwrap();
+        assert!((got.translation.vector - goal.translation.vector).norm() <= 1e-6);
+        assert!((got.rotation * goal.rotation.inverse()).angle() <= 1e-6);
+        let pi = std::f64::consts::PI;
+        assert!(r.q.iter().all(|v| v.abs() <= pi), "{:?}", r.q);
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
         #[test]
