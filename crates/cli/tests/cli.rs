@@ -1233,3 +1233,64 @@ fn ik_reaches_a_panda_pose_and_a_batch_of_them() {
     let (ok, _, err) = run(phalanx().arg("ik").args(chain).args(["--pose", "1,2,3"]));
     assert!(!ok && err.contains("seven numbers"), "{err}");
 }
+
+#[test]
+fn ik_prefers_the_solution_nearest_its_seed_when_asked() {
+    let urdf = panda_urdf();
+    let goal = panda_fk("0.3,-0.5,0.2,-2,0.4,1.9,0.5");
+    let seed = "-1,0.5,1,-1,1,2,-1";
+    let answer = |prefer: &str| -> Vec<f64> {
+        let (ok, out, err) = run(phalanx().args([
+            "ik",
+            "--urdf",
+            path(&urdf),
+            "--base",
+            "panda_link0",
+            "--tip",
+            "panda_hand_tcp",
+            "--pose",
+            &pose_text(&goal),
+            "--seed",
+            seed,
+            "--budget-ms",
+            "20",
+            "--prefer",
+            prefer,
+            "--json",
+        ]));
+        assert!(ok, "{prefer}: {err}");
+        let v = json(&out);
+        assert_eq!(v["status"], "Converged", "{prefer}: {v}");
+        v["positions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let seed: Vec<f64> = seed.split(',').map(|v| v.parse().unwrap()).collect();
+    let distance = |q: &[f64]| {
+        q.iter()
+            .zip(&seed)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+    };
+    // The search of `closest` starts with the first answer and keeps
+    // looking, so it is never farther.
+    let (first, closest) = (answer("first"), answer("closest"));
+    assert!(
+        distance(&closest) <= distance(&first) + 1e-9,
+        "{first:?} {closest:?}"
+    );
+    answer("manipulability");
+    let (ok, _, err) = run(phalanx().args([
+        "ik",
+        "--preset",
+        "ur5",
+        "--target",
+        "0.4,0.1,0.3",
+        "--prefer",
+        "nearest",
+    ]));
+    assert!(!ok && err.contains("closest"), "{err}");
+}

@@ -202,6 +202,31 @@ pub trait IkSolver {
     fn cost(&self, report: &IkReport) -> f64 {
         report.position_error.powi(2) + report.orientation_error.powi(2)
     }
+
+    /// Yoshikawa's manipulability of `model` at `q` for this kind of
+    /// target (the rows the target constrains), for
+    /// [`Prefer::Manipulability`]; `None` where the solver has no Jacobian
+    /// to offer.
+    fn manipulability(&self, model: &Self::Model, target: &Self::Target, q: &[f64]) -> Option<f64> {
+        let _ = (model, target, q);
+        None
+    }
+}
+
+/// Which solution [`Restarts`] returns when more than one start converges
+/// (TRAC-IK's solve types).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Prefer {
+    /// The first that converges: the fastest answer.
+    #[default]
+    First,
+    /// Of all found within the budget, the nearest the start (the sum of
+    /// squared joint differences): TRAC-IK's Distance.
+    Closest,
+    /// Of all found within the budget, the best conditioned (the largest
+    /// manipulability, [`IkSolver::manipulability`]): TRAC-IK's Manip. A
+    /// solver without one returns its first.
+    Manipulability,
 }
 
 /// Any solver, tried again from seeded random starts until one converges,
@@ -212,6 +237,7 @@ pub trait IkSolver {
 /// | `restarts` | 50 | | attempts from random starts after the first |
 /// | `seed` | 0 | | seed of the random starts (reproducible) |
 /// | `time_budget` | 5 | s | for the whole solve, every attempt included; ends with [`IkStatus::MaxTime`] |
+/// | `prefer` | [`Prefer::First`] | | which converged solution to return |
 ///
 /// Random starts are uniform within each joint's limits, cut to ±π.
 ///
@@ -229,6 +255,7 @@ pub struct Restarts<S> {
     restarts: usize,
     seed: u64,
     time_budget: Duration,
+    prefer: Prefer,
 }
 
 impl<S> Restarts<S> {
@@ -239,7 +266,16 @@ impl<S> Restarts<S> {
             restarts: 50,
             seed: 0,
             time_budget: Duration::from_secs(5),
+            prefer: Prefer::First,
         }
+    }
+
+    /// The same returning the solution `prefer` picks. With
+    /// [`Prefer::Closest`] and [`Prefer::Manipulability`] the restarts go
+    /// on after the first converges, until they or the budget are spent.
+    pub fn with_prefer(mut self, prefer: Prefer) -> Self {
+        self.prefer = prefer;
+        self
     }
 
     /// The same with `restarts` attempts after the first.
@@ -312,14 +348,22 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
             out_of_time |= report.status == IkStatus::MaxTime;
             iterations += report.iterations;
             attempts += report.attempts;
-            let done = report.status == IkStatus::Converged;
-            if best
-                .as_ref()
-                .is_none_or(|b| self.solver.cost(&report) < self.solver.cost(b))
-            {
+            let converged = report.status == IkStatus::Converged;
+            let better = match &best {
+                None => true,
+                Some(b) if b.status != IkStatus::Converged => {
+                    converged || self.solver.cost(&report) < self.solver.cost(b)
+                }
+                Some(b) => {
+                    converged
+                        && self.score(model, target, start, &report)
+                            > self.score(model, target, start, b)
+                }
+            };
+            if better {
                 best = Some(report);
             }
-            if done {
+            if converged && self.prefer == Prefer::First {
                 break;
             }
         }
@@ -338,6 +382,29 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
 
     fn cost(&self, report: &IkReport) -> f64 {
         self.solver.cost(report)
+    }
+
+    fn manipulability(&self, model: &S::Model, target: &S::Target, q: &[f64]) -> Option<f64> {
+        self.solver.manipulability(model, target, q)
+    }
+}
+
+impl<S: IkSolver> Restarts<S> {
+    /// How much `prefer` likes a converged report: higher is better.
+    fn score(&self, model: &S::Model, target: &S::Target, start: &[f64], r: &IkReport) -> f64 {
+        match self.prefer {
+            Prefer::First => 0.0,
+            Prefer::Closest => {
+                -r.q.iter()
+                    .zip(start)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+            }
+            Prefer::Manipulability => self
+                .solver
+                .manipulability(model, target, &r.q)
+                .unwrap_or(0.0),
+        }
     }
 }
 

@@ -63,7 +63,7 @@ pub use chain::{
 pub use error::{Error, Result};
 pub use ik::{
     DEFAULT_IK_TIME_BUDGET, Deadline, IkModel, IkReport, IkSolver, IkStatus, MAX_TARGET_DISTANCE,
-    Restarts, TOLERANCE_RANGE,
+    Prefer, Restarts, TOLERANCE_RANGE,
 };
 pub use soft::{
     FingertipForce, HandManipulabilityMap, MAX_INITIAL_DAMPING, ManipulabilityMap, MountedFinger,

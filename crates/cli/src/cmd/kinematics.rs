@@ -3,7 +3,7 @@
 
 use super::parse_list;
 use anyhow::{Context, Result, bail};
-use phalanx::kinematics::{IkReport, IkSolver, IkStatus, IkTarget, Restarts, SerialChain};
+use phalanx::kinematics::{IkReport, IkSolver, IkStatus, IkTarget, Prefer, Restarts, SerialChain};
 use phalanx::na::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::time::{Duration, Instant};
 
@@ -81,7 +81,8 @@ pub(crate) struct FkArgs {
     phalanx ik --urdf ur5.urdf --base base_link --tip tool0 --poses targets.csv --budget-ms 5 --json\n\n\
     Damped least squares with seeded random restarts, from --seed (the\n\
     middle of each joint's limits by default), until the tolerance is met\n\
-    or the budget runs out. Poses are metres and a unit quaternion, w last;\n\
+    or the budget runs out (--prefer closest or manipulability searches the\n\
+    whole budget). Poses are metres and a unit quaternion, w last;\n\
     a --poses file is a header line, then x,y,z,qx,qy,qz,qw a row. Each\n\
     target prints its status, joints, errors and time; the command exits\n\
     with status 1 when any target is not reached.")]
@@ -107,6 +108,18 @@ pub(crate) struct IkArgs {
     /// Reached within this distance (m) and, for poses, this angle (rad).
     #[arg(long, default_value_t = 1e-5)]
     tolerance: f64,
+    /// Which solution: the first found, or of all found within the budget
+    /// the closest to the seed or the best conditioned.
+    #[arg(long, value_enum, default_value_t = PreferArg::First)]
+    prefer: PreferArg,
+}
+
+/// `--prefer`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum PreferArg {
+    First,
+    Closest,
+    Manipulability,
 }
 
 /// The largest budget per target, ms: a minute.
@@ -183,8 +196,14 @@ pub(crate) fn ik(args: &IkArgs, json: bool) -> Result<()> {
         );
     }
     let budget = Duration::from_secs_f64(args.budget_ms / 1e3);
+    let prefer = match args.prefer {
+        PreferArg::First => Prefer::First,
+        PreferArg::Closest => Prefer::Closest,
+        PreferArg::Manipulability => Prefer::Manipulability,
+    };
     let ik = Restarts::arm(args.tolerance, budget)
-        .with_context(|| format!("--tolerance {}", args.tolerance))?;
+        .with_context(|| format!("--tolerance {}", args.tolerance))?
+        .with_prefer(prefer);
     let start = match &args.seed {
         Some(s) => args.chain.joints(s)?,
         None => chain

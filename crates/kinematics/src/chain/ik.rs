@@ -398,6 +398,18 @@ impl IkSolver for DlsIk {
         let w = self.weight();
         report.position_error.powi(2) + (w * report.orientation_error).powi(2)
     }
+
+    /// Of the position Jacobian for a position target, of the whole
+    /// Jacobian for a pose.
+    fn manipulability(&self, chain: &SerialChain, target: &IkTarget, q: &[f64]) -> Option<f64> {
+        let w = match target {
+            IkTarget::Position(_) => {
+                phalanx_math::manipulability(&chain.position_jacobian(q).ok()?)
+            }
+            IkTarget::Pose(_) => phalanx_math::manipulability(&chain.jacobian(q).ok()?),
+        };
+        w.ok()
+    }
 }
 
 /// Buffers of one solve, so that iterations allocate nothing.
@@ -530,6 +542,62 @@ mod tests {
         assert!((got.rotation * goal.rotation.inverse()).angle() <= 1e-6);
         let pi = std::f64::consts::PI;
         assert!(r.q.iter().all(|v| v.abs() <= pi), "{:?}", r.q);
+    }
+
+    /// With the restarts' attempts the same (one seed, no deadline in
+    /// reach), `Closest` and `Manipulability` choose among solutions
+    /// `First` stops short of: never worse than its answer by their own
+    /// measure, and better on most targets.
+    #[test]
+    fn preferences_pick_the_nearest_and_the_best_conditioned_solution() {
+        use crate::Prefer;
+        let arm = arms::ur5();
+        let mut rng = phalanx_math::SplitMix64::new(5);
+        let base = Restarts::new(DlsIk::default())
+            .with_restarts(40)
+            .with_time_budget(Duration::from_secs(600));
+        let start = [0.0; 6];
+        let distance = |q: &[f64]| {
+            q.iter()
+                .zip(&start)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+        };
+        let w = |q: &[f64]| phalanx_math::manipulability(&arm.jacobian(q).unwrap()).unwrap();
+        let (mut closer, mut better) = (0, 0);
+        for _ in 0..8 {
+            let q: Vec<f64> = (0..6).map(|_| 5.0 * rng.uniform() - 2.5).collect();
+            let goal = IkTarget::Pose(arm.fk(&q).unwrap());
+            let solve = |prefer| {
+                base.clone()
+                    .with_prefer(prefer)
+                    .solve(&arm, &goal, &start)
+                    .unwrap()
+            };
+            let (first, closest, manip) = (
+                solve(Prefer::First),
+                solve(Prefer::Closest),
+                solve(Prefer::Manipulability),
+            );
+            for r in [&first, &closest, &manip] {
+                assert_eq!(r.status, IkStatus::Converged, "{r:?}");
+            }
+            assert!(distance(&closest.q) <= distance(&first.q) + 1e-12);
+            assert!(w(&manip.q) >= w(&first.q) - 1e-12);
+            closer += usize::from(distance(&closest.q) < distance(&first.q) - 1e-6);
+            better += usize::from(w(&manip.q) > w(&first.q) + 1e-6);
+            // Searching on costs attempts; the first stops at its first.
+            assert!(
+                closest.attempts == 41 && first.attempts < 41,
+                "{} {}",
+                closest.attempts,
+                first.attempts
+            );
+        }
+        assert!(
+            closer >= 5 && better >= 5,
+            "closer on {closer}, better on {better} of 8"
+        );
     }
 
     proptest! {
