@@ -1294,3 +1294,61 @@ fn ik_prefers_the_solution_nearest_its_seed_when_asked() {
     ]));
     assert!(!ok && err.contains("closest"), "{err}");
 }
+
+/// An arm the tool has not seen, with continuous joints: the UR5 with
+/// every joint unlimited, through the batch form, as an independent check
+/// runs it. Its answers reach every target, and a chain to a link the URDF
+/// lacks is refused by name.
+#[test]
+fn ik_batches_reach_an_arm_with_continuous_joints() {
+    use phalanx::kinematics::SerialChain;
+    let ur5 = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../kinematics/tests/data/arms/ur5/ur5_robot.urdf");
+    let d = dir("ik-continuous");
+    let urdf = d.join("ur5_continuous.urdf");
+    let text = std::fs::read_to_string(&ur5).unwrap();
+    assert_eq!(text.matches("type=\"revolute\"").count(), 6);
+    std::fs::write(
+        &urdf,
+        text.replace("type=\"revolute\"", "type=\"continuous\""),
+    )
+    .unwrap();
+    let chain = SerialChain::from_urdf_file(&ur5, "base_link", "tool0").unwrap();
+    let mut rows = String::from("x,y,z,qx,qy,qz,qw\n");
+    let mut rng = phalanx::math::SplitMix64::new(3);
+    for _ in 0..20 {
+        let q: Vec<f64> = (0..6).map(|_| 6.0 * rng.uniform() - 3.0).collect();
+        rows += &pose_text(&chain.fk(&q).unwrap());
+        rows.push('\n');
+    }
+    let poses = d.join("poses.csv");
+    std::fs::write(&poses, rows).unwrap();
+    let args = |tip: &str| {
+        [
+            "ik".to_string(),
+            "--urdf".into(),
+            urdf.to_str().unwrap().into(),
+            "--base".into(),
+            "base_link".into(),
+            "--tip".into(),
+            tip.into(),
+            "--poses".into(),
+            poses.to_str().unwrap().into(),
+            // A debug build on a loaded machine: the answer, not the time,
+            // is what this checks.
+            "--budget-ms".into(),
+            "2000".into(),
+            "--json".into(),
+        ]
+    };
+    let (ok, out, err) = run(phalanx().args(args("tool0")));
+    assert!(ok, "{err}");
+    assert!(err.contains("20 of 20 targets reached"), "{err}");
+    for line in out.lines() {
+        let v = json(line);
+        assert_eq!(v["status"], "Converged", "{v}");
+        assert!(v["position_error_m"].as_f64().unwrap() <= 1e-5);
+    }
+    let (ok, _, err) = run(phalanx().args(args("tool9")));
+    assert!(!ok && err.contains("tool9"), "{err}");
+}

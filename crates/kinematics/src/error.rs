@@ -6,7 +6,10 @@ phalanx_math::error_enum! {
     #[non_exhaustive]
     pub enum Error {
         /// A mimic joint refers to a joint that cannot be its master.
-        #[error("joint {joint}: invalid mimic master {master}")]
+        #[error(
+            "joint {joint} mimics {master}, which is not a moving, independent joint before it \
+             (in a chain, the master must be on the same path)"
+        )]
         InvalidMimic {
             /// The dependent joint.
             joint: String,
