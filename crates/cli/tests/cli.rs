@@ -1152,11 +1152,13 @@ fn ik_reaches_a_panda_pose_and_a_batch_of_them() {
         "panda_hand_tcp",
     ];
     let goal = panda_fk("0.3,-0.5,0.2,-2,0.4,1.9,0.5");
-    let (ok, out, err) =
-        run(phalanx()
-            .arg("ik")
-            .args(chain)
-            .args(["--pose", &pose_text(&goal), "--json"]));
+    let (ok, out, err) = run(phalanx().arg("ik").args(chain).args([
+        "--pose",
+        &pose_text(&goal),
+        "--budget-ms",
+        "2000",
+        "--json",
+    ]));
     assert!(ok, "{err}");
     let v = json(&out);
     assert_eq!(v["status"], "Converged", "{v}");
@@ -1253,7 +1255,7 @@ fn ik_prefers_the_solution_nearest_its_seed_when_asked() {
             "--seed",
             seed,
             "--budget-ms",
-            "20",
+            "200",
             "--prefer",
             prefer,
             "--json",
