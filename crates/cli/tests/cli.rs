@@ -1204,7 +1204,7 @@ fn ik_reaches_a_panda_pose_and_a_batch_of_them() {
         "--poses",
         path(&file),
         "--budget-ms",
-        "2",
+        "100",
         "--json",
     ]));
     assert!(!ok);
