@@ -95,9 +95,6 @@ struct ZJoint {
     /// From the previous z-frame to this one, before the motion.
     rotation: Matrix3<f64>,
     translation: Vector3<f64>,
-    /// The turn from the joint's own frame to its z-frame, transposed:
-    /// the joint's frame is its z-frame times this.
-    unturn: Matrix3<f64>,
     prismatic: bool,
 }
 
@@ -319,7 +316,6 @@ impl SerialChain {
             self.z_joints.push(ZJoint {
                 rotation: rb * r * turn,
                 translation: pb + rb * p,
-                unturn: turn.transpose(),
                 prismatic: joint.kind == JointType::Prismatic,
             });
             unturn = turn.transpose();
@@ -583,14 +579,15 @@ impl SerialChain {
     ) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
         check::same_len("frames (one per joint)", self.joints.len(), frames.len())?;
-        let (r, p) = self.walk(q, |i, r, p| {
-            frames[i] = pose_of(&(r * self.z_joints[i].unturn), p);
-        });
-        for frame in frames.iter() {
-            finite_pose("joint frame", *frame)?;
+        // Frames are wanted as poses: composing them as quaternions, joint
+        // by joint, is cheaper here than turning each z-frame's matrix back
+        // into one.
+        let mut t = self.base;
+        for (i, (joint, frame)) in self.joints.iter().zip(frames.iter_mut()).enumerate() {
+            t *= Self::joint_transform(joint, self.value(i, q));
+            *frame = finite_pose("joint frame", t)?;
         }
-        finite_parts("tool pose", &r, &p)?;
-        Ok(pose_of(&r, &p))
+        finite_pose("tool pose", t * self.tool)
     }
 
     /// Geometric Jacobian (6 × dof) of the tool at `q`: rows are the linear

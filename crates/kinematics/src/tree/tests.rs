@@ -371,9 +371,10 @@ fn frames_and_jacobians_match_pinocchio() {
 
 const ARMS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/arms");
 
-/// The shared arms' chains, FK of every joint frame and the tool against
-/// the tree's own walk of the URDF (quaternions per joint, checked against
-/// Pinocchio on the hands); the Jacobian against central differences.
+/// The shared arms' chains: FK and the Jacobian's pose, which run on the
+/// joints turned to move about z, against the joints composed as
+/// quaternions one by one (as the tree does, checked against Pinocchio on
+/// the hands); the Jacobian against central differences.
 #[test]
 fn arm_chains_agree_with_their_trees_frame_by_frame() {
     let mut rng = SplitMix64::new(23);
@@ -409,8 +410,13 @@ fn arm_chains_agree_with_their_trees_frame_by_frame() {
             let want = t * chain.tool();
             assert!((tool.translation.vector - want.translation.vector).norm() < 1e-12);
             assert!(tool.rotation.angle_to(&want.rotation) < 1e-9, "{file}");
-            assert_eq!(chain.fk(&q).unwrap(), tool);
-            assert_eq!(chain.jacobian_into(&q, &mut j).unwrap(), tool);
+            for pose in [
+                chain.fk(&q).unwrap(),
+                chain.jacobian_into(&q, &mut j).unwrap(),
+            ] {
+                assert!((pose.translation.vector - want.translation.vector).norm() < 1e-12);
+                assert!(pose.rotation.angle_to(&want.rotation) < 1e-9, "{file}");
+            }
             let position = |x: &[f64], out: &mut [f64]| {
                 out.copy_from_slice(chain.fk(x).unwrap().translation.vector.as_slice());
             };
