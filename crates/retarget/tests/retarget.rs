@@ -987,3 +987,82 @@ fn dexpilot_pinches_below_the_project_distance_and_lets_go_past_the_escape() {
     assert!(released > 0.08, "released at 7 cm: {released} m");
     assert!(never > 0.05, "never pinched at 4 cm: {never} m");
 }
+
+/// DexPilot's objective worked out from its definition (dex-retargeting's
+/// DexPilot optimizer) on a frame where the thumb pinches the index and
+/// the middle finger, and those two are within 3 cm of each other: thumb
+/// pairs under 3 cm pulled to 0.1 mm at weight 200, the finger pair to
+/// 3 cm at 400, the rest at 1 along 1.6 × the human vector, the wrist
+/// vectors at 10 (the vector count), each term's Huber loss (δ = 3 cm)
+/// over the 10 vectors, and the pull toward the start at 4e-3.
+#[test]
+fn dexpilots_objective_is_its_definitions() {
+    use phalanx_math::na::Vector3;
+    let mut p = *frames()[0].points();
+    p[4] = p[8] + Vector3::new(0.0, 0.01, 0.0);
+    p[12] = p[8] + Vector3::new(0.0, 0.02, 0.0);
+    let hand = HandKeypoints::from_points(p);
+    let mut r = patient("allegro_hand_right_dexpilot");
+    let start = r.variables().to_vec();
+    let q: Vec<f64> = start
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v + 0.05 * ((i % 3) as f64 - 1.0))
+        .collect();
+    let frames = r.tree().fk(&q).unwrap();
+    let link = |name: &str| {
+        frames[r.tree().link_index(name).unwrap()]
+            .translation
+            .vector
+    };
+    // Wrist, then the tips thumb to ring, and their keypoints.
+    let robot = [
+        "wrist",
+        "link_15.0_tip",
+        "link_3.0_tip",
+        "link_7.0_tip",
+        "link_11.0_tip",
+    ]
+    .map(link);
+    let human = [0, 4, 8, 12, 16].map(|k| p[k]);
+    let mut vectors = Vec::new(); // (task, origin): task − origin
+    for i in 1..4 {
+        for j in i + 1..=4 {
+            vectors.push((i, j));
+        }
+    }
+    vectors.extend((1..=4).map(|i| (i, 0)));
+    assert_eq!(vectors.len(), 10);
+    let h = |(t, o): (usize, usize)| human[t] - human[o];
+    let thumb_pinch: Vec<bool> = (0..3).map(|k| h(vectors[k]).norm() < 0.03).collect();
+    assert_eq!(thumb_pinch, [true, true, false], "the frame is as designed");
+    let huber = |x: f64| {
+        if x < 0.03 {
+            0.5 * x * x / 0.03
+        } else {
+            x - 0.015
+        }
+    };
+    let mut expected = 0.0;
+    for (k, &(t, o)) in vectors.iter().enumerate() {
+        let v = h((t, o));
+        let (target, weight) = match k {
+            0..=2 if thumb_pinch[k] => (v / (v.norm() + 1e-6) * 1e-4, 200.0),
+            // Index–middle: both pinch the thumb, 2 cm apart.
+            3 => (v / (v.norm() + 1e-6) * 3e-2, 400.0),
+            0..=5 => (1.6 * v, 1.0),
+            _ => (1.6 * v, 10.0),
+        };
+        expected += weight / 10.0 * huber((robot[t] - robot[o] - target).norm());
+    }
+    expected += 4e-3
+        * q.iter()
+            .zip(&start)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>();
+    let got = r.objective(&q, &hand).unwrap();
+    assert!(
+        (got - expected).abs() < 1e-12 * expected.max(1.0),
+        "{got} against {expected}"
+    );
+}
