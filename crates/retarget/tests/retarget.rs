@@ -908,6 +908,16 @@ fn a_position_objective_puts_the_tip_on_the_keypoint() {
     let start = (0.1 * (a.cos() + b.cos()) - x).hypot(0.1 * (a.sin() + b.sin()) - y);
     assert!(start > 0.01, "{q0:?}");
     assert!((r.task_error(&target).unwrap() - start).abs() < 1e-12);
+    // The objective at (0.3, 0.6): the tip is on the target in x and y, the
+    // keypoint 1 cm above the palm's plane in z: a Huber loss (δ = 2 cm) per
+    // coordinate, averaged over the three, plus the pull toward the start.
+    let mut lifted = [0.0; 3 * KEYPOINTS];
+    (lifted[24], lifted[25], lifted[26]) = (x, y, 0.01);
+    let lifted = HandKeypoints::from_slice(&lifted).unwrap();
+    let pull = 4e-3 * ((0.3 - q0[0]).powi(2) + (0.6 - q0[1]).powi(2));
+    let expected = (0.5 * 0.01f64.powi(2) / 0.02) / 3.0 + pull;
+    let got = r.objective(&[0.3, 0.6], &lifted).unwrap();
+    assert!((got - expected).abs() < 1e-12, "{got} against {expected}");
     for _ in 0..40 {
         r.retarget(&target).unwrap();
     }
