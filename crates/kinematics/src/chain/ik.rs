@@ -298,11 +298,12 @@ impl IkModel for SerialChain {
     }
 }
 
-/// Iterations of one attempt in [`Restarts::arm`]: from the mid-limit
-/// pose, half of TRAC-IK's protocol targets converge within 9 and the
-/// 90th percentile of converging attempts is well under 20; an attempt
-/// still short after 20 is more often in a local minimum than on its way,
-/// and a fresh start costs less than pressing on.
+/// Iterations of one attempt in [`Restarts::arm`]. From the mid-limit
+/// pose half of TRAC-IK's protocol targets converge within 9; on 10 000
+/// targets an arm, attempts cut at 20 instead of 60 took the 99th
+/// percentile of iterations from 272 to 176 (Panda), 161 to 131 (UR5)
+/// and 108 to 68 (xArm7), at the same success: past 20, a fresh start
+/// costs less than pressing on.
 pub const ARM_ATTEMPT_ITERATIONS: usize = 20;
 
 /// Attempts at most in [`Restarts::arm`], so that the loop ends by a

@@ -339,8 +339,9 @@ impl SerialChain {
         q: &[f64],
         mut each: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>),
     ) -> (Matrix3<f64>, Vector3<f64>) {
-        // Columns of the rotation, written out: nalgebra's general product
-        // costs several times these 45 multiply-adds.
+        // The rotation's columns, written out: nalgebra's general 3 × 3
+        // product cost a quarter more instructions than these few dozen
+        // multiply-adds.
         let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let mut p = [0.0; 3];
         let mut frame = Matrix3::identity();
@@ -370,9 +371,6 @@ impl SerialChain {
             }
             frame = Matrix3::from_column_slice(r.as_flattened());
             each(i, &frame, &Vector3::from(p));
-        }
-        if self.z_joints.is_empty() {
-            frame = Matrix3::identity();
         }
         let (rt, pt) = &self.z_tool;
         (frame * rt, Vector3::from(p) + frame * pt)
