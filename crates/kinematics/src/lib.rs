@@ -10,6 +10,9 @@
 //!   extra robotic fingers and a UR5-like arm; the coupled planar
 //!   finger of TELESAR V with its closed-form IK ([`planar`], Eq. (2)-(3)
 //!   of the TELESAR V paper);
+//! - arms on TRAC-IK's terms: [`Restarts::arm`] (damped least squares
+//!   restarted within a time budget) and [`Prefer`] (the first solution,
+//!   the nearest the seed, or the best conditioned);
 //! - whole hands as kinematic trees ([`KinematicTree`]) from URDF: every
 //!   link frame in one pass, Jacobians of any link, mimic joints, and the
 //!   path to a fingertip as a [`SerialChain`];
