@@ -92,9 +92,10 @@ pub struct SerialChain {
 /// the next joint's offset, so that every pose comes out the same.
 #[derive(Debug, Clone, PartialEq)]
 struct ZJoint {
-    /// From the previous z-frame to this one, before the motion.
-    rotation: Matrix3<f64>,
-    translation: Vector3<f64>,
+    /// From the previous z-frame to this one, before the motion: the
+    /// rotation's columns, and the offset.
+    rotation: [[f64; 3]; 3],
+    translation: [f64; 3],
     prismatic: bool,
 }
 
@@ -313,9 +314,10 @@ impl SerialChain {
             let (r, p) = parts(&joint.origin);
             let turn = turn_to(&joint.axis);
             let (rb, pb) = before;
+            let (rotation, translation) = (rb * r * turn, pb + rb * p);
             self.z_joints.push(ZJoint {
-                rotation: rb * r * turn,
-                translation: pb + rb * p,
+                rotation: [0, 1, 2].map(|c| rotation.column(c).into()),
+                translation: translation.into(),
                 prismatic: joint.kind == JointType::Prismatic,
             });
             unturn = turn.transpose();
@@ -330,31 +332,29 @@ impl SerialChain {
         self.z_tool = (rb * r, pb + rb * p);
     }
 
-    /// Runs FK over the z-joints, calling `each(i, rotation, position)`
-    /// after joint `i`'s motion (its z-frame: the axis is the third
-    /// column); returns the tool's rotation and position.
+    /// Runs FK over the z-joints, calling `each(i, axis, position)` after
+    /// joint `i`'s motion (its z-frame's third column and origin); returns
+    /// the tool's rotation and position.
     #[inline]
     fn walk(
         &self,
         q: &[f64],
-        mut each: impl FnMut(usize, &Matrix3<f64>, &Vector3<f64>),
+        mut each: impl FnMut(usize, &[f64; 3], &[f64; 3]),
     ) -> (Matrix3<f64>, Vector3<f64>) {
         // The rotation's columns, written out: nalgebra's general 3 × 3
         // product cost a quarter more instructions than these few dozen
         // multiply-adds.
         let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let mut p = [0.0; 3];
-        let mut frame = Matrix3::identity();
         for (i, z) in self.z_joints.iter().enumerate() {
             let (m, t) = (&z.rotation, &z.translation);
             for k in 0..3 {
                 p[k] += r[0][k] * t[0] + r[1][k] * t[1] + r[2][k] * t[2];
             }
             let before = r;
-            for (c, column) in r.iter_mut().enumerate() {
-                let (a, b, d) = (m[(0, c)], m[(1, c)], m[(2, c)]);
+            for (column, mc) in r.iter_mut().zip(m) {
                 for k in 0..3 {
-                    column[k] = before[0][k] * a + before[1][k] * b + before[2][k] * d;
+                    column[k] = before[0][k] * mc[0] + before[1][k] * mc[1] + before[2][k] * mc[2];
                 }
             }
             let v = self.value(i, q);
@@ -369,9 +369,9 @@ impl SerialChain {
                     (*x, *y) = (*x * c + *y * s, *y * c - *x * s);
                 }
             }
-            frame = Matrix3::from_column_slice(r.as_flattened());
-            each(i, &frame, &Vector3::from(p));
+            each(i, &r[2], &p);
         }
+        let frame = Matrix3::from_column_slice(r.as_flattened());
         let (rt, pt) = &self.z_tool;
         (frame * rt, Vector3::from(p) + frame * pt)
     }
@@ -616,13 +616,17 @@ impl SerialChain {
         // since a_i × (p_tip − p_i) = a_i × p_tip − a_i × p_i.
         j.fill(0.0);
         let columns = j.as_mut_slice();
-        let (r, p_tip) = self.walk(q, |i, r, p| {
-            // The axis is the z-frame's third column.
-            let axis = r.column(2);
+        let (r, p_tip) = self.walk(q, |i, a, p| {
             let (linear, angular) = if self.z_joints[i].prismatic {
-                (axis.into_owned(), Vector3::zeros())
+                (*a, [0.0; 3])
             } else {
-                (-axis.cross(p), axis.into_owned())
+                // −a × p
+                let cross = [
+                    a[2] * p[1] - a[1] * p[2],
+                    a[0] * p[2] - a[2] * p[0],
+                    a[1] * p[0] - a[0] * p[1],
+                ];
+                (cross, *a)
             };
             let (column, scale) = match self.sources[i] {
                 Source::Variable(v) => (v, 1.0),
