@@ -461,6 +461,8 @@ mod tests {
             r.position_error
         );
         assert_eq!(r.attempts, 4);
+        // The iterations of every attempt add up: each ran at least one.
+        assert!(r.iterations >= r.attempts, "{r:?}");
         // No time left after the first attempt: a timeout, not a verdict.
         let hurried = ik.with_time_budget(Duration::ZERO);
         let r = hurried.solve(&finger, &far, &[0.0; 3]).unwrap();
@@ -519,6 +521,31 @@ mod tests {
         assert!(report.position_error <= fine);
     }
 
+    /// A solver with no manipulability to offer (TELESAR V's closed-form
+    /// finger) keeps its first answer when asked for the best conditioned.
+    #[test]
+    fn without_a_manipulability_the_first_answer_stands() {
+        use crate::planar::PlanarIk;
+        use crate::{Prefer, presets::telesar};
+        use phalanx_math::na::Vector2;
+        let finger = telesar::finger();
+        let tip = Vector2::new(0.06, 0.04);
+        let first = Restarts::new(PlanarIk).with_restarts(5);
+        let a = first.solve(&finger, &tip, &[0.2, 0.2]).unwrap();
+        let b = first
+            .clone()
+            .with_prefer(Prefer::Manipulability)
+            .solve(&finger, &tip, &[0.2, 0.2])
+            .unwrap();
+        assert_eq!(
+            IkSolver::manipulability(&PlanarIk, &finger, &tip, &a.q),
+            None
+        );
+        assert_eq!(a.q, b.q);
+        // It still searched the whole budget of restarts.
+        assert_eq!((a.attempts, b.attempts), (1, 6));
+    }
+
     /// Issue 18's UR5 pose (proptest drew it at ±3 rad): its only
     /// solution inside the ±π limits lies near them (the base at −2.77 rad,
     /// the fifth joint at −2.54). The restarts of the time all missed its
@@ -557,7 +584,9 @@ mod tests {
         let base = Restarts::new(DlsIk::default())
             .with_restarts(40)
             .with_time_budget(Duration::from_secs(600));
-        let start = [0.0; 6];
+        // Away from zero, so that a distance from the origin is not one
+        // from the start.
+        let start = [0.3, -0.2, 0.1, 0.4, -0.3, 0.2];
         let distance = |q: &[f64]| {
             q.iter()
                 .zip(&start)
