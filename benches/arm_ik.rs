@@ -114,7 +114,8 @@ fn main() {
     let count: usize = std::env::var("ARM_IK_TARGETS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(10_000);
+        .unwrap_or(10_000)
+        .max(1);
     println!(
         "\nArm IK, TRAC-IK's protocol: {count} targets an arm, from the mid-limit pose, \
          1e-5 m per axis and 1e-5 rad, 5 ms a solve"
@@ -125,6 +126,18 @@ fn main() {
         let path = format!("{ARMS}/{}", arm.file);
         let chain = SerialChain::from_urdf_file(&path, arm.base, arm.tip).unwrap();
         let limits = chain.variable_limits();
+        // An unlimited (continuous) joint counts as ±π.
+        let pi = std::f64::consts::PI;
+        let limits: Vec<(f64, f64)> = limits
+            .iter()
+            .map(|&(lo, hi)| {
+                if lo.is_finite() && hi.is_finite() {
+                    (lo, hi)
+                } else {
+                    (-pi, pi)
+                }
+            })
+            .collect();
         let mid: Vec<f64> = limits.iter().map(|(lo, hi)| 0.5 * (lo + hi)).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(2026);
         let joints: Vec<Vec<f64>> = (0..count)
