@@ -5,6 +5,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[path = "support/hands.rs"]
+mod hands;
+
 use assert_cmd::Command;
 use phalanx::glove::{BendModel, HandMapping, OutputSource};
 use phalanx::io::Recorder;
@@ -947,9 +950,8 @@ fn simulate_glove_rejects_bad_rates() {
 /// frame with all 16 joints, inside the limits the URDF states.
 #[test]
 fn retarget_prints_one_line_of_joints_per_frame() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let root = hands::crates();
+    let (config, urdf_dir) = hands::allegro();
     let text =
         std::fs::read_to_string(root.join("retarget/tests/data/human_hand_right_a.csv")).unwrap();
     // The header and the first 30 frames.
@@ -1018,9 +1020,7 @@ fn retarget_prints_one_line_of_joints_per_frame() {
 /// --dry-run.
 #[test]
 fn live_retargeting_reads_the_mapping_it_is_given() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let (config, urdf_dir) = hands::allegro();
     let d = dir("retarget-mapping");
     let common = [
         "retarget",
@@ -1044,9 +1044,8 @@ fn live_retargeting_reads_the_mapping_it_is_given() {
 
 #[test]
 fn retarget_smooths_the_joints_with_a_one_euro_filter() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let root = hands::crates();
+    let (config, urdf_dir) = hands::allegro();
     let text =
         std::fs::read_to_string(root.join("retarget/tests/data/human_hand_right_a.csv")).unwrap();
     let d = dir("retarget-filter");

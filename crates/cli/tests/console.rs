@@ -12,6 +12,8 @@
 
 #[path = "support/board.rs"]
 mod board;
+#[path = "support/hands.rs"]
+mod hands;
 #[path = "support/webdriver.rs"]
 mod webdriver;
 
@@ -421,9 +423,7 @@ fn http_status(url: &str, path: &str) -> u16 {
 /// the joints retargeted from the simulated glove, and it moves with it.
 #[test]
 fn the_page_draws_a_urdf_hand_retargeted_from_the_glove() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let (config, urdf_dir) = hands::allegro();
     let d = dir("robot");
     let profiles = d.join("profiles");
     let server = serve(&[

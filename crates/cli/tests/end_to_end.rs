@@ -10,6 +10,8 @@
 
 #[path = "support/board.rs"]
 mod board;
+#[path = "support/hands.rs"]
+mod hands;
 
 use board::{BoardLog, Cable, FINAL_DEG, board, inmoov_limits, plug, simulated_glove};
 use serialport::SerialPort;
@@ -411,9 +413,7 @@ fn a_live_glove_retargets_onto_the_allegro_hand() {
     let d = dir("retarget-live");
     let link = d.join("glove");
     let mut glove = simulated_glove("inmoov", 100, &link, 4.0);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let (config, urdf_dir) = hands::allegro();
     let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
         .args([
             "retarget",
@@ -472,9 +472,8 @@ fn a_live_glove_retargets_onto_the_allegro_hand() {
 fn a_live_glove_drives_the_servos_of_a_urdf_hand() {
     let d = dir("retarget-board");
     let (glove_link, board_link) = (d.join("glove"), d.join("board"));
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let root = hands::crates();
+    let (config, urdf_dir) = hands::allegro();
     // Three servos on the Allegro index and thumb, one mounted the other
     // way: (joint, joint range rad, pulses µs) as a user would write them.
     let servos = [
@@ -556,9 +555,7 @@ fn a_live_glove_drives_the_servos_of_a_urdf_hand() {
 
 #[test]
 fn a_urdf_hand_without_servos_refuses_the_servo_port() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let (config, urdf_dir) = hands::allegro();
     let out = Command::new(env!("CARGO_BIN_EXE_phalanx"))
         .args(["retarget", "--profile", "inmoov"])
         .args(["--config", config.to_str().unwrap()])

@@ -10,6 +10,8 @@
 
 #[path = "support/board.rs"]
 mod board;
+#[path = "support/hands.rs"]
+mod hands;
 
 use phalanx::io::Recorder;
 use std::path::{Path, PathBuf};
@@ -216,9 +218,7 @@ fn a_retargeting_operator_publishes_the_urdf_hands_joints() {
     let mut node = LinkNode::new(&session, &link, "listener").unwrap();
     let mut targets: TopicSubscriber<JointState> =
         TopicSubscriber::new(&session, &link, &mut node, TARGETS, &Default::default()).unwrap();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let config = root.join("retarget/tests/data/configs/allegro_hand_right.yml");
-    let urdf_dir = root.join("kinematics/tests/data/hands");
+    let (config, urdf_dir) = hands::allegro();
     let mut operator = operator_with(
         &s,
         port,

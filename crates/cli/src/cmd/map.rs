@@ -244,14 +244,18 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
 }
 
 /// Waits out the answers still on their way from the board, for its
-/// acknowledgement timeout (2 s at most).
+/// acknowledgement timeout (2 s at most), polling every 5 ms: a count of
+/// polls, so that a clock that jumps cannot keep it waiting.
 pub(crate) fn drain<P: std::io::Read + std::io::Write>(
     b: &mut ServoBridge<P>,
     ack_timeout_ms: u64,
 ) -> Result<()> {
     let wait = Instant::now() + Duration::from_millis(ack_timeout_ms.min(2000));
-    while Instant::now() < wait {
+    for _ in 0..=ack_timeout_ms.min(2000) / 5 {
         b.poll()?;
+        if Instant::now() >= wait {
+            break;
+        }
         std::thread::sleep(Duration::from_millis(5));
     }
     b.poll()?;
