@@ -28,6 +28,10 @@ pub enum IkStatus {
     Unreachable,
     /// The iteration budget ran out first.
     MaxIterations,
+    /// The error was still falling, but too slowly to be worth more
+    /// iterations (a solver's stall test): a start elsewhere is the better
+    /// bet. Not a verdict on the target.
+    Stalled,
     /// The time budget ran out first.
     MaxTime,
 }

@@ -60,8 +60,8 @@ pub mod spread;
 pub mod tree;
 
 pub use chain::{
-    ARM_ATTEMPT_ITERATIONS, ARM_ATTEMPTS, ChainSample, DlsIk, IkTarget, Joint, MAX_CHAIN_LENGTH,
-    MAX_WORKSPACE_SAMPLES, QpIk, SerialChain,
+    ARM_ATTEMPT_ITERATIONS, ARM_ATTEMPTS, ARM_STALL_WINDOW, ChainSample, DlsIk, IkTarget, Joint,
+    MAX_CHAIN_LENGTH, MAX_STALL_WINDOW, MAX_WORKSPACE_SAMPLES, QpIk, SerialChain,
 };
 pub use error::{Error, Result};
 pub use ik::{

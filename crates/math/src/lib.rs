@@ -89,8 +89,8 @@ pub use error::{Error, Result};
 pub use hand::{Finger, Hand, Order};
 pub use limits::{Clamp, Coupling, Limits};
 pub use linalg::{
-    PseudoInverse, cholesky_solve, damped_least_squares, default_rank_tolerance, manipulability,
-    pseudo_inverse, pseudo_inverse_with_tolerance,
+    PseudoInverse, cholesky_solve, cholesky_solve_fixed, damped_least_squares,
+    default_rank_tolerance, manipulability, pseudo_inverse, pseudo_inverse_with_tolerance,
 };
 pub use metrics::{fit_r, mse, pearson_r, r_squared, rmse, sse};
 pub use numdiff::{

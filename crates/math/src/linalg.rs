@@ -390,6 +390,70 @@ pub fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<()> {
     Ok(crate::check::all_finite("cholesky solution", b.iter())?)
 }
 
+/// [`cholesky_solve`] for an `N × N` system known when compiling (the
+/// 3 × 3 and 6 × 6 steps of IK), with its loops unrolled: the same
+/// factor to the last bit, the same test for singularity, far fewer
+/// instructions. Reads `a`'s lower triangle only.
+///
+/// ```
+/// let (mut a, mut b) = ([[4.0, 2.0], [2.0, 3.0]], [2.0, 1.0]);
+/// phalanx_math::cholesky_solve_fixed(&mut a, &mut b)?;
+/// assert!((b[0] - 0.5).abs() < 1e-15 && b[1].abs() < 1e-15);
+/// # Ok::<(), phalanx_math::Error>(())
+/// ```
+///
+/// # Errors
+///
+/// As [`cholesky_solve`], but for the lengths, which the types fix.
+#[inline]
+pub fn cholesky_solve_fixed<const N: usize>(a: &mut [[f64; N]; N], b: &mut [f64; N]) -> Result<()> {
+    let mut largest = 0.0f64;
+    for (i, row) in a.iter().enumerate() {
+        // A NaN stays once met.
+        if row[i] > largest || row[i].is_nan() {
+            largest = row[i];
+        }
+    }
+    if !largest.is_finite() {
+        return Err(Error::NonFinite {
+            what: "cholesky matrix diagonal",
+            index: 0,
+            value: largest,
+        });
+    }
+    let tiny = N as f64 * f64::EPSILON * largest;
+    for c in 0..N {
+        // In index order, as `cholesky_solve` sums.
+        let d = a[c][..c].iter().fold(a[c][c], |s, v| s - v * v);
+        if d.is_nan() || d <= tiny {
+            return Err(Error::Singular {
+                what: "cholesky matrix",
+            });
+        }
+        let l = d.sqrt();
+        a[c][c] = l;
+        for r in c + 1..N {
+            let v = a[r][..c].iter().zip(&a[c][..c]).fold(a[r][c], |s, (x, y)| s - x * y);
+            a[r][c] = v / l;
+        }
+    }
+    for r in 0..N {
+        let mut s = b[r];
+        for k in 0..r {
+            s -= a[r][k] * b[k];
+        }
+        b[r] = s / a[r][r];
+    }
+    for r in (0..N).rev() {
+        let mut s = b[r];
+        for k in r + 1..N {
+            s -= a[k][r] * b[k];
+        }
+        b[r] = s / a[r][r];
+    }
+    Ok(crate::check::all_finite("cholesky solution", b.iter())?)
+}
+
 /// Yoshikawa's manipulability measure `w = sqrt(det(J Jᵀ))`, Eq. (20) of
 /// the soft-hand paper.
 ///
@@ -472,6 +536,61 @@ mod tests {
                 Err(Error::NonFinite { .. })
             ));
         }
+    }
+
+    /// The fixed-size Cholesky is the general one to the last bit: the
+    /// same 3 × 3 by hand, random 6 × 6 systems, and the same refusals.
+    #[test]
+    fn the_fixed_size_cholesky_is_the_general_one() {
+        let mut a = [
+            [4.0, 12.0, -16.0],
+            [12.0, 37.0, -43.0],
+            [-16.0, -43.0, 98.0],
+        ];
+        // Only the lower triangle is read: garbage above it changes nothing.
+        (a[0][1], a[0][2], a[1][2]) = (f64::NAN, 1e300, -7.0);
+        let mut b = [-28.0, -83.5, 119.0];
+        cholesky_solve_fixed(&mut a, &mut b).unwrap();
+        for (x, want) in b.iter().zip([1.0, -2.0, 0.5]) {
+            assert_relative_eq!(*x, want, epsilon = 1e-12);
+        }
+        assert_eq!([a[1][0], a[2][1], a[2][2]], [6.0, 5.0, 3.0]);
+        let mut rng = crate::SplitMix64::new(3);
+        for _ in 0..50 {
+            // M Mᵀ + I: symmetric positive definite.
+            let m: [[f64; 6]; 6] =
+                std::array::from_fn(|_| std::array::from_fn(|_| rng.uniform() - 0.5));
+            let mut fixed: [[f64; 6]; 6] = std::array::from_fn(|r| {
+                std::array::from_fn(|c| {
+                    (0..6).map(|k| m[r][k] * m[c][k]).sum::<f64>() + f64::from(u8::from(r == c))
+                })
+            });
+            let mut flat = fixed.as_flattened().to_vec();
+            let rhs: [f64; 6] = std::array::from_fn(|_| rng.uniform() - 0.5);
+            let (mut x_fixed, mut x_flat) = (rhs, rhs);
+            cholesky_solve_fixed(&mut fixed, &mut x_fixed).unwrap();
+            cholesky_solve(&mut flat, 6, &mut x_flat).unwrap();
+            assert_eq!(x_fixed, x_flat);
+            assert_ne!(x_fixed, rhs);
+        }
+        for tiny in [0.0, 1e-17] {
+            let mut a = [[1.0, 1.0], [1.0, 1.0 + tiny]];
+            assert!(matches!(
+                cholesky_solve_fixed(&mut a, &mut [1.0, 1.0]),
+                Err(Error::Singular { .. })
+            ));
+        }
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                cholesky_solve_fixed(&mut [[bad, 0.0], [0.0, 1.0]], &mut [1.0, 1.0]),
+                Err(Error::NonFinite { .. })
+            ));
+        }
+        // A finite matrix whose solution overflows.
+        assert!(matches!(
+            cholesky_solve_fixed(&mut [[1e-300]], &mut [1e300]),
+            Err(Error::NonFinite { .. })
+        ));
     }
 
     #[test]

@@ -2,11 +2,11 @@
 //! chains, on the full pose or on position only, inside the electrical
 //! joint limits; [`crate::Restarts`] adds random restarts.
 
-use super::SerialChain;
+use super::{Frame, SerialChain};
 use crate::error::Result;
 use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts};
 use phalanx_math::Limits;
-use phalanx_math::na::{Isometry3, Matrix6xX, Vector3};
+use phalanx_math::na::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// Largest change of one joint in one step, rad or m.
 pub(super) const MAX_STEP: f64 = 1.0;
@@ -58,17 +58,20 @@ impl SerialChain {
 /// | `position_tolerance` | 1e-6 | m | converged below this position error |
 /// | `orientation_tolerance` | 1e-6 | rad | and below this rotation error (pose targets) |
 /// | `max_iterations` | 60 | | iteration budget |
+/// | `stall_window` | 0 (off) | iterations | give up ([`IkStatus::Stalled`]) when the squared error fell by less than half over this many iterations, far from the target |
 ///
 /// Each step solves `(JᵀJ + μ I) Δq = Jᵀ e` with orientation rows weighted
 /// by `position_tolerance / orientation_tolerance`, so that both
-/// tolerances weigh the same; `μ` falls after a step that lowers the error
-/// and rises until one does. Steps are clamped to the electrical limits.
+/// tolerances weigh the same; `μ` starts at a tenth of the largest
+/// diagonal entry of `JᵀJ`, falls after a step that lowers the error and
+/// rises until one does. Steps are clamped to the electrical limits.
 /// Settings are checked when they are set.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DlsIk {
     position_tolerance: f64,
     orientation_tolerance: f64,
     max_iterations: usize,
+    stall_window: usize,
 }
 
 impl Default for DlsIk {
@@ -77,22 +80,87 @@ impl Default for DlsIk {
             position_tolerance: 1e-6,
             orientation_tolerance: 1e-6,
             max_iterations: 60,
+            stall_window: 0,
         }
     }
 }
 
+/// Longest stall window [`DlsIk::with_stall_window`] accepts.
+pub const MAX_STALL_WINDOW: usize = 16;
+
+/// How far from the target, in tolerances, the stall test still applies:
+/// nearer, the iteration converges fast and is left to finish.
+const STALL_FAR: f64 = 100.0;
+
 /// Errors of one evaluation: weighted residual and its parts.
 struct Residual {
     e: [f64; 6],
-    rows: usize,
     position: f64,
     orientation: f64,
 }
 
 impl Residual {
     fn cost(&self) -> f64 {
-        self.e[..self.rows].iter().map(|v| v * v).sum()
+        self.e.iter().map(|v| v * v).sum()
     }
+}
+
+/// A target as the iteration compares with FK's frames: the position,
+/// and for a pose the rotation's columns.
+struct Goal {
+    position: [f64; 3],
+    rotation: Option<[[f64; 3]; 3]>,
+}
+
+impl Goal {
+    fn of(target: &IkTarget) -> Self {
+        match target {
+            IkTarget::Position(p) => Self {
+                position: (*p).into(),
+                rotation: None,
+            },
+            IkTarget::Pose(t) => {
+                let m = t.rotation.to_rotation_matrix().into_inner();
+                Self {
+                    position: t.translation.vector.into(),
+                    rotation: Some([0, 1, 2].map(|c| m.column(c).into())),
+                }
+            }
+        }
+    }
+}
+
+/// The rotation vector (axis times angle, rad) that turns the frame with
+/// columns `r` onto the one with columns `g`, both in the base frame:
+/// the log of `E = G Rᵀ`. Its skew part is `Σ r_c × g_c` and its trace
+/// `Σ g_c · r_c`, so it needs neither E nor a quaternion.
+fn rotation_vector(g: &[[f64; 3]; 3], r: &[[f64; 3]; 3]) -> [f64; 3] {
+    let mut s = [0.0; 3];
+    let mut trace = 0.0;
+    for (g, r) in g.iter().zip(r) {
+        s[0] += r[1] * g[2] - r[2] * g[1];
+        s[1] += r[2] * g[0] - r[0] * g[2];
+        s[2] += r[0] * g[1] - r[1] * g[0];
+        trace += g[0] * r[0] + g[1] * r[1] + g[2] * r[2];
+    }
+    // s = 2 sin θ · axis, trace = 1 + 2 cos θ.
+    let sine2 = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+    let cosine2 = trace - 1.0;
+    if cosine2 > -1.9 {
+        // Below about 160°, the skew part gives the axis to full precision.
+        let angle = sine2.atan2(cosine2);
+        let k = if sine2 > 0.0 { angle / sine2 } else { 0.5 };
+        return s.map(|v| k * v);
+    }
+    // Near a half turn the skew part vanishes: take the axis from the
+    // whole matrix.
+    let mut e = Matrix3::zeros();
+    for (g, r) in g.iter().zip(r) {
+        e += Vector3::from(*g) * Vector3::from(*r).transpose();
+    }
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(e))
+        .scaled_axis()
+        .into()
 }
 
 impl DlsIk {
@@ -116,6 +184,52 @@ impl DlsIk {
         self
     }
 
+    /// Gives up on an attempt ([`IkStatus::Stalled`]) when its squared
+    /// error fell by less than half over the last `window` iterations
+    /// (from iteration `2 · window` on) while still more than a hundred
+    /// tolerances from the target; 0 turns
+    /// the test off. Under [`crate::Restarts`], a stalled attempt makes way
+    /// for a fresh start instead of spending its iterations stuck (most
+    /// often at joint limits).
+    ///
+    /// # Errors
+    ///
+    /// [`crate::Error::InvalidParameter`] for a window over
+    /// [`MAX_STALL_WINDOW`].
+    pub fn with_stall_window(mut self, window: usize) -> Result<Self> {
+        if window > MAX_STALL_WINDOW {
+            return Err(crate::Error::InvalidParameter {
+                name: "stall_window",
+                value: window as f64,
+                reason: "must be at most MAX_STALL_WINDOW (16) iterations",
+            });
+        }
+        self.stall_window = window;
+        Ok(self)
+    }
+
+    /// Whether the attempt has stalled by [`DlsIk::with_stall_window`] at
+    /// `iteration`, given the costs of the iterations before in `recent`
+    /// (a ring, which it updates).
+    fn stalled(
+        &self,
+        r: &Residual,
+        iteration: usize,
+        recent: &mut [f64; MAX_STALL_WINDOW],
+    ) -> bool {
+        let window = self.stall_window;
+        if window == 0 {
+            return false;
+        }
+        let slot = &mut recent[iteration % window];
+        // The cost `window` iterations ago, replaced by the current one;
+        // the test starts after a first window to get going.
+        let before = std::mem::replace(slot, r.cost());
+        let far = r.position > STALL_FAR * self.position_tolerance
+            || r.orientation > STALL_FAR * self.orientation_tolerance;
+        far && iteration >= 2 * window && r.cost() > 0.5 * before
+    }
+
     /// `(position, orientation)` tolerances, m and rad.
     pub fn tolerances(&self) -> (f64, f64) {
         (self.position_tolerance, self.orientation_tolerance)
@@ -126,26 +240,22 @@ impl DlsIk {
         self.max_iterations
     }
 
-    fn residual(&self, target: &IkTarget, tip: &Isometry3<f64>) -> Residual {
-        let w = self.weight();
-        match target {
-            IkTarget::Position(p) => {
-                let d = p - tip.translation.vector;
+    fn residual(&self, goal: &Goal, (r, p): &Frame) -> Residual {
+        let d = [0, 1, 2].map(|k| goal.position[k] - p[k]);
+        let position = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        match &goal.rotation {
+            None => Residual {
+                e: [d[0], d[1], d[2], 0.0, 0.0, 0.0],
+                position,
+                orientation: 0.0,
+            },
+            Some(g) => {
+                let v = rotation_vector(g, r);
+                let w = self.weight();
                 Residual {
-                    e: [d.x, d.y, d.z, 0.0, 0.0, 0.0],
-                    rows: 3,
-                    position: d.norm(),
-                    orientation: 0.0,
-                }
-            }
-            IkTarget::Pose(t) => {
-                let d = t.translation.vector - tip.translation.vector;
-                let r = (t.rotation * tip.rotation.inverse()).scaled_axis();
-                Residual {
-                    e: [d.x, d.y, d.z, w * r.x, w * r.y, w * r.z],
-                    rows: 6,
-                    position: d.norm(),
-                    orientation: r.norm(),
+                    e: [d[0], d[1], d[2], w * v[0], w * v[1], w * v[2]],
+                    position,
+                    orientation: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
                 }
             }
         }
@@ -160,9 +270,9 @@ impl DlsIk {
         self.position_tolerance / self.orientation_tolerance
     }
 
-    /// One damped attempt from `q`, which it updates in place; returns
-    /// the residual there, the iterations used, and whether the deadline
-    /// stopped it.
+    /// One damped attempt from `q` (checked, within `limits`), which it
+    /// updates in place; returns the residual there, the iterations used,
+    /// and how it ended.
     fn attempt(
         &self,
         chain: &SerialChain,
@@ -170,65 +280,81 @@ impl DlsIk {
         q: &mut [f64],
         limits: &[(f64, f64)],
         deadline: Deadline,
-    ) -> Result<(Residual, usize, bool)> {
-        let n = q.len();
-        let mut j = Matrix6xX::zeros(n);
-        let mut work = Scratch::new(n);
-        let j = &mut j;
+    ) -> (Residual, usize, IkStatus) {
+        let goal = Goal::of(target);
+        match goal.rotation {
+            Some(_) => self.descend::<6>(chain, &goal, q, limits, deadline),
+            None => self.descend::<3>(chain, &goal, q, limits, deadline),
+        }
+    }
+
+    /// [`DlsIk::attempt`] on the first `R` rows of the residual (6 for a
+    /// pose, 3 for a position).
+    ///
+    /// Each step solves the damped system in its dual form,
+    /// `Δq = Jᵀ (J Jᵀ + μ I)⁻¹ e`, which equals `(JᵀJ + μ I)⁻¹ Jᵀ e`
+    /// but is `R × R` for any number of joints.
+    fn descend<const R: usize>(
+        &self,
+        chain: &SerialChain,
+        goal: &Goal,
+        q: &mut [f64],
+        limits: &[(f64, f64)],
+        deadline: Deadline,
+    ) -> (Residual, usize, IkStatus) {
+        let mut work = Scratch::new(q.len());
         let work = &mut work;
+        // The Jacobian's rows weighted as the residual's.
         let w = self.weight();
-        let tip = chain.jacobian_into(q, j)?;
-        let mut residual = self.residual(target, &tip);
+        let row_weight = [1.0, 1.0, 1.0, w, w, w];
+        let mut residual = self.residual(goal, &chain.jacobian_columns(q, &mut work.jacobian));
         let mut mu = 0.0;
+        // The costs of the last `stall_window` iterations, oldest next.
+        let mut recent = [f64::INFINITY; MAX_STALL_WINDOW];
         for iteration in 0..self.max_iterations {
             if self.converged(&residual) {
-                return Ok((residual, iteration, false));
+                return (residual, iteration, IkStatus::Converged);
+            }
+            if self.stalled(&residual, iteration, &mut recent) {
+                return (residual, iteration, IkStatus::Stalled);
             }
             if deadline.passed() {
-                return Ok((residual, iteration, true));
+                return (residual, iteration, IkStatus::MaxTime);
             }
-            // Normal equations of the weighted residual, on the columns of
-            // J weighted as the residual's rows are (the orientation rows
-            // by w; nothing for a position target's).
-            let weight = if residual.rows == 6 { w } else { 0.0 };
-            for (jw, c) in work.columns.iter_mut().zip(j.as_slice().chunks_exact(6)) {
-                *jw = [
-                    c[0],
-                    c[1],
-                    c[2],
-                    weight * c[3],
-                    weight * c[4],
-                    weight * c[5],
-                ];
+            let e = &residual.e;
+            // The weighted columns, the gradient Jᵀe and the largest
+            // diagonal entry of JᵀJ.
+            let mut scale = 1e-12f64;
+            for a in 0..q.len() {
+                let c = &work.jacobian[a];
+                let c: [f64; R] = std::array::from_fn(|k| row_weight[k] * c[k]);
+                let g: f64 = (0..R).map(|k| c[k] * e[k]).sum();
+                scale = scale.max((0..R).map(|k| c[k] * c[k]).sum());
+                // Joints at a limit that the descent direction pushes
+                // further out are held for this step, so the others can
+                // still move (clamping their step instead stalls the
+                // iteration at the bound). A held joint's column is left
+                // out of J Jᵀ and its step is zero.
+                work.held[a] = (q[a] >= limits[a].1 && g > 0.0) || (q[a] <= limits[a].0 && g < 0.0);
+                work.columns[a][..R].copy_from_slice(&c);
             }
-            let dot = |x: &[f64; 6], y: &[f64; 6]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
-            for (a, ca) in work.columns.iter().enumerate() {
-                for (b, cb) in work.columns[..=a].iter().enumerate() {
-                    let s = dot(ca, cb);
-                    work.normal[a * n + b] = s;
-                    work.normal[b * n + a] = s;
+            let mut normal = [[0.0; R]; R];
+            for (c, _) in work.columns.iter().zip(&work.held).filter(|(_, h)| !**h) {
+                for (r, row) in normal.iter_mut().enumerate() {
+                    for (k, v) in row[..=r].iter_mut().enumerate() {
+                        *v += c[r] * c[k];
+                    }
                 }
-                work.gradient[a] = dot(ca, &residual.e);
             }
             // Damping is kept relative to the scale of JᵀJ, so that a run of
             // good steps cannot leave it too small to recover from.
-            let scale = (0..n)
-                .map(|a| work.normal[a * n + a])
-                .fold(0.0, f64::max)
-                .max(1e-12);
+            // A tenth at first: from a thousandth, TRAC-IK's protocol took
+            // a fifth more instructions (more steps rejected).
             mu = if mu == 0.0 {
-                1e-3 * scale
+                0.1 * scale
             } else {
                 mu.max(1e-12 * scale)
             };
-            // Joints at a limit that the descent direction pushes further
-            // out are held for this step, so the others can still move
-            // (clamping their step instead stalls the iteration at the
-            // bound).
-            for a in 0..n {
-                let g = work.gradient[a];
-                work.held[a] = (q[a] >= limits[a].1 && g > 0.0) || (q[a] <= limits[a].0 && g < 0.0);
-            }
             let mut accepted = false;
             // At most a few dozen raises for finite values; the count
             // bounds the loop when the scale is not.
@@ -238,24 +364,24 @@ impl DlsIk {
                     break;
                 }
                 if deadline.passed() {
-                    return Ok((residual, iteration + 1, true));
+                    return (residual, iteration + 1, IkStatus::MaxTime);
                 }
-                work.factor.copy_from_slice(&work.normal);
-                for a in 0..n {
-                    work.factor[a * n + a] += mu;
+                let mut factor = normal;
+                for (r, row) in factor.iter_mut().enumerate() {
+                    row[r] += mu;
                 }
-                work.step.copy_from_slice(&work.gradient);
-                for a in (0..n).filter(|&a| work.held[a]) {
-                    for b in 0..n {
-                        work.factor[a * n + b] = 0.0;
-                        work.factor[b * n + a] = 0.0;
-                    }
-                    work.factor[a * n + a] = 1.0;
-                    work.step[a] = 0.0;
-                }
-                if phalanx_math::cholesky_solve(&mut work.factor, n, &mut work.step).is_err() {
+                let mut y: [f64; R] = std::array::from_fn(|k| e[k]);
+                // The lower triangle is all it reads.
+                if phalanx_math::cholesky_solve_fixed(&mut factor, &mut y).is_err() {
                     mu = (mu * 4.0).max(1e-9 * scale);
                     continue;
+                }
+                for ((step, c), held) in work.step.iter_mut().zip(&work.columns).zip(&work.held) {
+                    *step = if *held {
+                        0.0
+                    } else {
+                        (0..R).map(|k| c[k] * y[k]).sum()
+                    };
                 }
                 // A trust region: steps of more than MAX_STEP rad (or m) in
                 // any joint are shortened, so that the linear model is not
@@ -266,11 +392,11 @@ impl DlsIk {
                 } else {
                     1.0
                 };
-                for a in 0..n {
-                    work.trial[a] = (q[a] + shrink * work.step[a]).clamp(limits[a].0, limits[a].1);
+                for (a, trial) in work.trial.iter_mut().enumerate() {
+                    *trial = (q[a] + shrink * work.step[a]).clamp(limits[a].0, limits[a].1);
                 }
-                let trial_tip = chain.jacobian_into(&work.trial, j)?;
-                let trial = self.residual(target, &trial_tip);
+                let frame = chain.jacobian_columns(&work.trial, &mut work.jacobian);
+                let trial = self.residual(goal, &frame);
                 if trial.cost() < residual.cost() {
                     q.copy_from_slice(&work.trial);
                     residual = trial;
@@ -281,10 +407,15 @@ impl DlsIk {
                 mu = (mu * 4.0).max(1e-9 * scale);
             }
             if !accepted {
-                return Ok((residual, iteration + 1, false));
+                return (residual, iteration + 1, IkStatus::Unreachable);
             }
         }
-        Ok((residual, self.max_iterations, false))
+        let status = if self.converged(&residual) {
+            IkStatus::Converged
+        } else {
+            IkStatus::MaxIterations
+        };
+        (residual, self.max_iterations, status)
     }
 }
 
@@ -298,13 +429,20 @@ impl IkModel for SerialChain {
     }
 }
 
-/// Iterations of one attempt in [`Restarts::arm`]. From the mid-limit
-/// pose half of TRAC-IK's protocol targets converge within 9; on 10 000
-/// targets an arm, attempts cut at 20 instead of 60 took the 99th
-/// percentile of iterations from 272 to 176 (Panda), 161 to 131 (UR5)
-/// and 108 to 68 (xArm7), at the same success: past 20, a fresh start
-/// costs less than pressing on.
-pub const ARM_ATTEMPT_ITERATIONS: usize = 20;
+/// Iterations of one attempt at most in [`Restarts::arm`]. With
+/// [`ARM_STALL_WINDOW`] ending the attempts that are stuck, the cap
+/// matters little: on 10 000 targets an arm, 40 against 20 took the 99th
+/// percentile from 116 to 112 µs (Panda), 73 to 72 µs (UR5) and 59 to
+/// 56 µs (xArm7).
+pub const ARM_ATTEMPT_ITERATIONS: usize = 40;
+
+/// The stall window of [`Restarts::arm`]'s attempts: one whose squared
+/// error fell by less than half over three iterations, far from the
+/// target, is most often held at joint limits. Giving it up took the 99th
+/// percentile of solve times on TRAC-IK's protocol (2 000 targets an
+/// arm, one sitting) from 175 to 108 µs (Panda), 120 to 72 µs (UR5) and
+/// 69 to 50 µs (xArm7), at the same success.
+pub const ARM_STALL_WINDOW: usize = 3;
 
 /// Attempts at most in [`Restarts::arm`], so that the loop ends by a
 /// count as well as by the budget.
@@ -336,7 +474,8 @@ impl Restarts<DlsIk> {
     pub fn arm(tolerance: f64, budget: std::time::Duration) -> Result<Self> {
         let attempt = DlsIk::default()
             .with_tolerances(tolerance, tolerance)?
-            .with_max_iterations(ARM_ATTEMPT_ITERATIONS);
+            .with_max_iterations(ARM_ATTEMPT_ITERATIONS)
+            .with_stall_window(ARM_STALL_WINDOW)?;
         Ok(Restarts::new(attempt)
             .with_restarts(ARM_ATTEMPTS - 1)
             .with_time_budget(budget))
@@ -373,16 +512,7 @@ impl IkSolver for DlsIk {
         let limits = chain.variable_limits();
         let mut q = chain.clamped_start(start, &limits)?;
         target.check()?;
-        let (r, iterations, timed_out) = self.attempt(chain, target, &mut q, &limits, deadline)?;
-        let status = if self.converged(&r) {
-            IkStatus::Converged
-        } else if timed_out {
-            IkStatus::MaxTime
-        } else if iterations >= self.max_iterations {
-            IkStatus::MaxIterations
-        } else {
-            IkStatus::Unreachable
-        };
+        let (r, iterations, status) = self.attempt(chain, target, &mut q, &limits, deadline);
         IkReport {
             status,
             q,
@@ -413,13 +543,12 @@ impl IkSolver for DlsIk {
     }
 }
 
-/// Buffers of one solve, so that iterations allocate nothing.
+/// Buffers of one attempt, so that iterations allocate nothing.
 struct Scratch {
-    /// J's columns, weighted as the residual's rows.
+    /// J's columns at the last point evaluated.
+    jacobian: Vec<[f64; 6]>,
+    /// The same, weighted as the residual's rows.
     columns: Vec<[f64; 6]>,
-    normal: Vec<f64>,
-    factor: Vec<f64>,
-    gradient: Vec<f64>,
     step: Vec<f64>,
     trial: Vec<f64>,
     held: Vec<bool>,
@@ -428,10 +557,8 @@ struct Scratch {
 impl Scratch {
     fn new(n: usize) -> Self {
         Self {
+            jacobian: vec![[0.0; 6]; n],
             columns: vec![[0.0; 6]; n],
-            normal: vec![0.0; n * n],
-            factor: vec![0.0; n * n],
-            gradient: vec![0.0; n],
             step: vec![0.0; n],
             trial: vec![0.0; n],
             held: vec![false; n],
@@ -472,6 +599,76 @@ mod tests {
         let short = DlsIk::default().with_max_iterations(1);
         let r = short.solve(&finger, &near, &[0.0; 3]).unwrap();
         assert_eq!(r.status, IkStatus::MaxIterations);
+    }
+
+    /// The rotation vector from the columns is nalgebra's log of G Rᵀ, at
+    /// small angles, middling ones and within a degree of a half turn.
+    #[test]
+    fn rotation_vectors_from_columns_match_the_quaternion_log() {
+        let mut rng = phalanx_math::SplitMix64::new(11);
+        let columns = |r: &UnitQuaternion<f64>| {
+            let m = r.to_rotation_matrix().into_inner();
+            [0, 1, 2].map(|c| m.column(c).into())
+        };
+        for angle in [
+            0.0,
+            1e-9,
+            1e-3,
+            0.7,
+            2.0,
+            2.9,
+            3.0,
+            3.13,
+            std::f64::consts::PI,
+        ] {
+            for _ in 0..10 {
+                let axis = Vector3::new(rng.uniform(), rng.uniform(), rng.uniform())
+                    - Vector3::repeat(0.5);
+                let turn = UnitQuaternion::from_scaled_axis(axis.normalize() * angle);
+                let r = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -1.2, 2.0));
+                let g = turn * r;
+                let got = Vector3::from(rotation_vector(&columns(&g), &columns(&r)));
+                let want = (g * r.inverse()).scaled_axis();
+                assert!((got.norm() - angle).abs() <= 1e-12, "{angle}: {got}");
+                // At a half turn, +axis and −axis are the same rotation.
+                let off = (got - want).norm().min((got + want).norm());
+                assert!(off <= 1e-9, "{angle}: {got} against {want}");
+            }
+        }
+    }
+
+    /// An unreachable target, 0.2915 m from the thumb's base where its
+    /// reach is 0.216 m: without a stall window the iteration creeps on
+    /// until no step lowers the error; with one it stops after its first
+    /// two windows, says it stalled, and is already within 1e-5 m of the
+    /// best reachable residual.
+    #[test]
+    fn a_stalled_attempt_gives_up_and_says_so() {
+        let finger = extra_fingers::robotic_thumb();
+        let far = IkTarget::Position(Vector3::new(0.25, 0.15, 0.0));
+        let best = (0.25f64.powi(2) + 0.15f64.powi(2)).sqrt() - 0.216;
+        let creeping = DlsIk::default().with_max_iterations(60);
+        let long = creeping.solve(&finger, &far, &[0.0; 3]).unwrap();
+        assert_eq!(long.status, IkStatus::Unreachable, "{long:?}");
+        let quick = creeping.with_stall_window(3).unwrap();
+        let short = quick.solve(&finger, &far, &[0.0; 3]).unwrap();
+        assert_eq!(short.status, IkStatus::Stalled, "{short:?}");
+        assert!(short.iterations >= 6 && short.iterations < 9, "{short:?}");
+        assert!(short.iterations < long.iterations, "{short:?} {long:?}");
+        assert!((short.position_error - best).abs() < 1e-5, "{short:?}");
+        // Near a reachable target the window never cuts: the same answer
+        // as without it.
+        let near = IkTarget::Position(finger.fk(&[0.4, -0.3, 0.8]).unwrap().translation.vector);
+        let a = creeping.solve(&finger, &near, &[0.0; 3]).unwrap();
+        let b = quick.solve(&finger, &near, &[0.0; 3]).unwrap();
+        assert_eq!((a.status, &a.q), (IkStatus::Converged, &b.q));
+        assert!(matches!(
+            creeping.with_stall_window(MAX_STALL_WINDOW + 1),
+            Err(Error::InvalidParameter {
+                name: "stall_window",
+                ..
+            })
+        ));
     }
 
     #[test]

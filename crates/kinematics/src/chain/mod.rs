@@ -12,7 +12,9 @@ mod qp;
 mod urdf;
 mod workspace;
 
-pub use ik::{ARM_ATTEMPT_ITERATIONS, ARM_ATTEMPTS, DlsIk, IkTarget};
+pub use ik::{
+    ARM_ATTEMPT_ITERATIONS, ARM_ATTEMPTS, ARM_STALL_WINDOW, DlsIk, IkTarget, MAX_STALL_WINDOW,
+};
 pub use qp::QpIk;
 pub(crate) use urdf::{moving_joint, parent_joints, pose};
 pub use workspace::{ChainSample, MAX_WORKSPACE_SAMPLES};
@@ -120,10 +122,15 @@ fn parts(t: &Isometry3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
     )
 }
 
-/// A rotation matrix and translation as a pose.
-fn pose_of(rotation: &Matrix3<f64>, translation: &Vector3<f64>) -> Isometry3<f64> {
-    let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(*rotation));
-    Isometry3::from_parts(Translation3::from(*translation), r)
+/// A frame as FK computes it: the rotation's columns, and the origin.
+pub(super) type Frame = ([[f64; 3]; 3], [f64; 3]);
+
+/// A frame as a pose, if all of its numbers are finite.
+fn finite_frame(what: &'static str, (columns, origin): &Frame) -> Result<Isometry3<f64>> {
+    check::all_finite(what, columns.as_flattened().iter().chain(origin))?;
+    let rotation = Matrix3::from_column_slice(columns.as_flattened());
+    let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation));
+    Ok(Isometry3::from_parts(Translation3::from(*origin), r))
 }
 
 #[cfg(feature = "serde")]
@@ -204,12 +211,6 @@ fn check_unit(what: &'static str, norm: f64) -> Result<()> {
             reason: "rotation or axis is not of unit norm",
         })
     }
-}
-
-/// A rotation matrix and translation if all of them are finite.
-fn finite_parts(what: &'static str, r: &Matrix3<f64>, p: &Vector3<f64>) -> Result<()> {
-    check::all_finite(what, r.iter().chain(p.iter()).copied())?;
-    Ok(())
 }
 
 /// `pose` if all of it is finite: finite inputs can still overflow
@@ -336,11 +337,11 @@ impl SerialChain {
     /// joint `i`'s motion (its z-frame's third column and origin); returns
     /// the tool's rotation and position.
     #[inline]
-    fn walk(
+    pub(super) fn walk(
         &self,
         q: &[f64],
         mut each: impl FnMut(usize, &[f64; 3], &[f64; 3]),
-    ) -> (Matrix3<f64>, Vector3<f64>) {
+    ) -> Frame {
         // The rotation's columns, written out: nalgebra's general 3 × 3
         // product cost a quarter more instructions than these few dozen
         // multiply-adds.
@@ -371,9 +372,13 @@ impl SerialChain {
             }
             each(i, &r[2], &p);
         }
-        let frame = Matrix3::from_column_slice(r.as_flattened());
+        // The tool: r · rt, and p + r · pt.
         let (rt, pt) = &self.z_tool;
-        (frame * rt, Vector3::from(p) + frame * pt)
+        let turn =
+            |v: &Vector3<f64>| [0, 1, 2].map(|k| r[0][k] * v.x + r[1][k] * v.y + r[2][k] * v.z);
+        let rotation = [0, 1, 2].map(|c| turn(&rt.column(c).into_owned()));
+        let offset = turn(pt);
+        (rotation, [0, 1, 2].map(|k| p[k] + offset[k]))
     }
 
     /// A chain from a Denavit–Hartenberg table (Eq. (1) of
@@ -556,9 +561,8 @@ impl SerialChain {
     #[inline]
     pub fn fk(&self, q: &[f64]) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
-        let (r, p) = self.walk(q, |_, _, _| {});
-        finite_parts("tool pose", &r, &p)?;
-        Ok(pose_of(&r, &p))
+        let tool = self.walk(q, |_, _, _| {});
+        finite_frame("tool pose", &tool)
     }
 
     /// Frame of every joint after its motion (the child link frames of a
@@ -611,12 +615,22 @@ impl SerialChain {
     pub fn jacobian_into(&self, q: &[f64], j: &mut Matrix6xX<f64>) -> Result<Isometry3<f64>> {
         self.check_q(q)?;
         check::same_len("Jacobian columns", self.dof, j.ncols())?;
+        let (columns, _) = j.as_mut_slice().as_chunks_mut::<6>();
+        let tool = self.jacobian_columns(q, columns);
+        check::all_finite("Jacobian", j.as_slice())?;
+        finite_frame("tool pose", &tool)
+    }
+
+    /// The Jacobian's columns (linear rows, then angular) and the tool's
+    /// frame at `q`, which the caller has checked (`dof` finite values)
+    /// and sized `columns` for: the inner step of the IK iterations.
+    #[inline]
+    pub(super) fn jacobian_columns(&self, q: &[f64], columns: &mut [[f64; 6]]) -> Frame {
         // One pass: column i gets (−a_i × p_i, a_i) for a revolute joint and
         // (a_i, 0) for a prismatic one; the tool point is added afterwards,
         // since a_i × (p_tip − p_i) = a_i × p_tip − a_i × p_i.
-        j.fill(0.0);
-        let columns = j.as_mut_slice();
-        let (r, p_tip) = self.walk(q, |i, a, p| {
+        columns.fill([0.0; 6]);
+        let tool = self.walk(q, |i, a, p| {
             let (linear, angular) = if self.z_joints[i].prismatic {
                 (*a, [0.0; 3])
             } else {
@@ -634,22 +648,20 @@ impl SerialChain {
                     variable, ratio, ..
                 } => (variable, ratio),
             };
-            let c = &mut columns[6 * column..6 * column + 6];
+            let c = &mut columns[column];
             for k in 0..3 {
                 c[k] += scale * linear[k];
                 c[k + 3] += scale * angular[k];
             }
         });
-        for c in columns.chunks_exact_mut(6) {
-            let w = Vector3::new(c[3], c[4], c[5]);
-            let v = w.cross(&p_tip);
-            c[0] += v.x;
-            c[1] += v.y;
-            c[2] += v.z;
+        let p = &tool.1;
+        for c in columns.iter_mut() {
+            // w × p_tip
+            c[0] += c[4] * p[2] - c[5] * p[1];
+            c[1] += c[5] * p[0] - c[3] * p[2];
+            c[2] += c[3] * p[1] - c[4] * p[0];
         }
-        check::all_finite("Jacobian", j.as_slice())?;
-        finite_parts("tool pose", &r, &p_tip)?;
-        Ok(pose_of(&r, &p_tip))
+        tool
     }
 
     /// Positional Jacobian (3 × dof): the first three rows of
