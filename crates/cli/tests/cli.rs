@@ -1353,3 +1353,90 @@ fn ik_batches_reach_an_arm_with_continuous_joints() {
     let (ok, _, err) = run(phalanx().args(args("tool9")));
     assert!(!ok && err.contains("tool9"), "{err}");
 }
+
+/// Prismatic and mimic joints through the same batch form: the Panda to
+/// its left finger (seven revolute joints and the finger's slide), and
+/// the Panda with its seventh joint made to follow the fifth (six values
+/// move seven joints). Targets come from FK of random joints within the
+/// limits; every answer reaches its target, and the names are the
+/// chain's independent joints. The right finger mimics the left, which
+/// is not on its chain: refused, naming both.
+#[test]
+fn ik_batches_reach_arms_with_prismatic_and_mimic_joints() {
+    use phalanx::kinematics::SerialChain;
+    let text = std::fs::read_to_string(panda_urdf()).unwrap();
+    let d = dir("ik-prismatic-mimic");
+    let seventh = "<child link=\"panda_link7\"/>";
+    assert_eq!(text.matches(seventh).count(), 1);
+    let mimic = d.join("panda_mimic.urdf");
+    std::fs::write(
+        &mimic,
+        text.replace(
+            seventh,
+            &format!("{seventh}<mimic joint=\"panda_joint5\" multiplier=\"0.5\" offset=\"0.2\"/>"),
+        ),
+    )
+    .unwrap();
+    let cases = [
+        (panda_urdf(), "panda_leftfinger", 8, "panda_finger_joint1"),
+        (mimic, "panda_hand_tcp", 6, "panda_joint6"),
+    ];
+    for (n, (urdf, tip, dof, last)) in cases.iter().enumerate() {
+        let chain = SerialChain::from_urdf_file(urdf, "panda_link0", tip).unwrap();
+        assert_eq!(chain.dof(), *dof);
+        let mut rows = String::from("x,y,z,qx,qy,qz,qw\n");
+        let mut rng = phalanx::math::SplitMix64::new(n as u64 + 1);
+        for _ in 0..10 {
+            let q: Vec<f64> = chain
+                .variable_limits()
+                .iter()
+                .map(|(lo, hi)| lo + rng.uniform() * (hi - lo))
+                .collect();
+            rows += &pose_text(&chain.fk(&q).unwrap());
+            rows.push('\n');
+        }
+        let poses = d.join(format!("poses{n}.csv"));
+        std::fs::write(&poses, rows).unwrap();
+        let (ok, out, err) = run(phalanx().args([
+            "ik",
+            "--urdf",
+            path(urdf),
+            "--base",
+            "panda_link0",
+            "--tip",
+            tip,
+            "--poses",
+            path(&poses),
+            "--budget-ms",
+            "2000",
+            "--json",
+        ]));
+        assert!(
+            ok && err.contains("10 of 10 targets reached"),
+            "{tip}: {err}"
+        );
+        for line in out.lines() {
+            let v = json(line);
+            assert_eq!(v["status"], "Converged", "{v}");
+            let names = v["names"].as_array().unwrap();
+            assert_eq!((names.len(), names[dof - 1].as_str()), (*dof, Some(*last)));
+            assert!(v["position_error_m"].as_f64().unwrap() <= 1e-5);
+            assert!(v["rotation_error_rad"].as_f64().unwrap() <= 1e-5);
+        }
+    }
+    let (ok, _, err) = run(phalanx().args([
+        "ik",
+        "--urdf",
+        path(&panda_urdf()),
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_rightfinger",
+        "--pose",
+        "0.3,0,0.5,1,0,0,0",
+    ]));
+    assert!(
+        !ok && err.contains("panda_finger_joint2") && err.contains("panda_finger_joint1"),
+        "{err}"
+    );
+}

@@ -112,6 +112,38 @@ impl Deadline {
     }
 }
 
+/// A [`Deadline`] whose clock is read on one check in `stride`: a read
+/// costs some 40 ns, a tenth of an arm's IK trial, and solvers check
+/// before each trial.
+pub(crate) struct SparseDeadline {
+    deadline: Deadline,
+    stride: usize,
+    left: usize,
+}
+
+impl SparseDeadline {
+    /// `deadline`, read on the first check and then every `stride` (at
+    /// least 1).
+    pub(crate) fn new(deadline: Deadline, stride: usize) -> Self {
+        Self {
+            deadline,
+            stride: stride.max(1),
+            left: 0,
+        }
+    }
+
+    /// Whether the deadline had passed at the last read of the clock.
+    #[inline]
+    pub(crate) fn passed(&mut self) -> bool {
+        if self.left > 0 {
+            self.left -= 1;
+            return false;
+        }
+        self.left = self.stride - 1;
+        self.deadline.passed()
+    }
+}
+
 /// The outcome of an IK solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IkReport {

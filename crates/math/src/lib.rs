@@ -82,6 +82,7 @@ mod poly;
 mod rng;
 mod scale;
 mod table;
+mod trig;
 mod units;
 
 pub use dh::{Convention, DhLink, JointType, dh_transform};
@@ -103,4 +104,5 @@ pub use poly::{MAX_DEGREE, MAX_FIT_CONDITION, Monotonicity, PolyFit, Polynomial}
 pub use rng::SplitMix64;
 pub use scale::MinMaxScaler;
 pub use table::{OutOfRange, Table1d};
+pub use trig::sin_cos;
 pub use units::{Angle, AngleUnit, Deg, Quantity, Rad};

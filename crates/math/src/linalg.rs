@@ -433,7 +433,10 @@ pub fn cholesky_solve_fixed<const N: usize>(a: &mut [[f64; N]; N], b: &mut [f64;
         let l = d.sqrt();
         a[c][c] = l;
         for r in c + 1..N {
-            let v = a[r][..c].iter().zip(&a[c][..c]).fold(a[r][c], |s, (x, y)| s - x * y);
+            let v = a[r][..c]
+                .iter()
+                .zip(&a[c][..c])
+                .fold(a[r][c], |s, (x, y)| s - x * y);
             a[r][c] = v / l;
         }
     }

@@ -4,12 +4,15 @@
 
 use super::{Frame, SerialChain};
 use crate::error::Result;
-use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts};
+use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts, SparseDeadline};
 use phalanx_math::Limits;
 use phalanx_math::na::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// Largest change of one joint in one step, rad or m.
 pub(super) const MAX_STEP: f64 = 1.0;
+
+/// Joint evaluations between two reads of the clock in [`DlsIk`].
+const CLOCK_JOINTS: usize = 64;
 
 /// Damping raises tried in one iteration.
 const MAX_DAMPING_RAISES: usize = 64;
@@ -308,6 +311,9 @@ impl DlsIk {
         let w = self.weight();
         let row_weight = [1.0, 1.0, 1.0, w, w, w];
         let mut residual = self.residual(goal, &chain.jacobian_columns(q, &mut work.jacobian));
+        // The clock is read about once per CLOCK_JOINTS joints evaluated
+        // (a few µs): every trial on a long chain, every ninth on an arm.
+        let mut deadline = SparseDeadline::new(deadline, CLOCK_JOINTS / q.len().max(1));
         let mut mu = 0.0;
         // The costs of the last `stall_window` iterations, oldest next.
         let mut recent = [f64::INFINITY; MAX_STALL_WINDOW];

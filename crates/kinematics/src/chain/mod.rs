@@ -364,7 +364,7 @@ impl SerialChain {
                     *p += axis * v;
                 }
             } else {
-                let (s, c) = v.sin_cos();
+                let (s, c) = phalanx_math::sin_cos(v);
                 let [xs, ys, _] = &mut r;
                 for (x, y) in xs.iter_mut().zip(ys.iter_mut()) {
                     (*x, *y) = (*x * c + *y * s, *y * c - *x * s);
@@ -374,11 +374,16 @@ impl SerialChain {
         }
         // The tool: r · rt, and p + r · pt.
         let (rt, pt) = &self.z_tool;
-        let turn =
-            |v: &Vector3<f64>| [0, 1, 2].map(|k| r[0][k] * v.x + r[1][k] * v.y + r[2][k] * v.z);
-        let rotation = [0, 1, 2].map(|c| turn(&rt.column(c).into_owned()));
-        let offset = turn(pt);
-        (rotation, [0, 1, 2].map(|k| p[k] + offset[k]))
+        let mut rotation = [[0.0; 3]; 3];
+        for (column, c) in rotation.iter_mut().zip(rt.column_iter()) {
+            for k in 0..3 {
+                column[k] = r[0][k] * c[0] + r[1][k] * c[1] + r[2][k] * c[2];
+            }
+        }
+        for k in 0..3 {
+            p[k] += r[0][k] * pt[0] + r[1][k] * pt[1] + r[2][k] * pt[2];
+        }
+        (rotation, p)
     }
 
     /// A chain from a Denavit–Hartenberg table (Eq. (1) of
