@@ -81,7 +81,8 @@ pub(crate) fn check_target(point: &[f64]) -> Result<()> {
 }
 
 /// The wall-clock time by which a solve must end; checked inside every
-/// solver loop, down to each damping raise.
+/// solver loop, down to each damping raise ([`crate::DlsIk`] reads the
+/// clock once per 64 joint evaluations, a few microseconds on an arm).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Deadline(Option<Instant>);
 

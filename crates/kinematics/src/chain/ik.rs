@@ -457,9 +457,10 @@ pub const ARM_ATTEMPTS: usize = 10_000;
 impl Restarts<DlsIk> {
     /// IK for arms on TRAC-IK's terms: the tool within `tolerance` of the
     /// target in metres and in radians, damped least-squares attempts of
-    /// [`ARM_ATTEMPT_ITERATIONS`] each, restarted from seeded random
-    /// starts until one converges, [`ARM_ATTEMPTS`] have run or `budget`
-    /// is spent ([`crate::IkStatus::MaxTime`]).
+    /// [`ARM_ATTEMPT_ITERATIONS`] each that give up when they stall
+    /// ([`ARM_STALL_WINDOW`]), restarted from seeded random starts until
+    /// one converges, [`ARM_ATTEMPTS`] have run or `budget` is spent
+    /// ([`crate::IkStatus::MaxTime`]).
     ///
     /// ```
     /// use phalanx_kinematics::{presets::arms, IkSolver, IkStatus, IkTarget, Restarts};
