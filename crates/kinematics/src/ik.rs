@@ -194,6 +194,15 @@ pub trait IkModel {
     /// The limits of each joint value; `None` for an unlimited joint (a
     /// continuous revolute one), which a restart draws within ±π.
     fn joint_limits(&self) -> Vec<Option<Limits>>;
+
+    /// Moves `q` by whole turns, on the joints where that changes no pose,
+    /// to the equivalent nearest `near` within the limits; whether it
+    /// moved anything. [`Restarts`] brings every answer near the caller's
+    /// start this way. None by default.
+    fn nearest_equivalent(&self, q: &mut [f64], near: &[f64]) -> bool {
+        let _ = (q, near);
+        false
+    }
 }
 
 /// An inverse-kinematics solver: all its settings inside, one call.
@@ -276,7 +285,11 @@ pub enum Prefer {
 /// | `time_budget` | 5 | s | for the whole solve, every attempt included; ends with [`IkStatus::MaxTime`] |
 /// | `prefer` | [`Prefer::First`] | | which converged solution to return |
 ///
-/// Random starts are uniform within each joint's limits, cut to ±π.
+/// Random starts are uniform within each joint's limits, cut to ±π. A
+/// converged answer is moved by whole turns to the equivalent nearest the
+/// caller's start where the model allows ([`IkModel::nearest_equivalent`]:
+/// a continuous joint, or one limited to ±2π, comes back within half a
+/// turn of it), and evaluated again there.
 ///
 /// ```
 /// use phalanx_kinematics::{presets::extra_fingers, DlsIk, IkSolver, IkStatus, IkTarget, Restarts};
@@ -381,7 +394,22 @@ impl<S: IkSolver> IkSolver for Restarts<S> {
                     };
                 }
             }
-            let report = self.solver.solve_by(model, target, &q, deadline)?;
+            let mut report = self.solver.solve_by(model, target, &q, deadline)?;
+            if attempt > 0 && report.status == IkStatus::Converged {
+                // Whole turns away from the caller's start, the same pose:
+                // the solver evaluates it again from there, so that the
+                // errors reported are those of the joints returned.
+                let mut near = report.q.clone();
+                if model.nearest_equivalent(&mut near, start) {
+                    let again = self.solver.solve_by(model, target, &near, deadline)?;
+                    if again.status == IkStatus::Converged {
+                        report = IkReport {
+                            iterations: report.iterations + again.iterations,
+                            ..again
+                        };
+                    }
+                }
+            }
             out_of_time |= report.status == IkStatus::MaxTime;
             iterations += report.iterations;
             attempts += report.attempts;

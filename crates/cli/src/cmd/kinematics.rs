@@ -82,7 +82,9 @@ pub(crate) struct FkArgs {
     Damped least squares with seeded random restarts, from --seed (the\n\
     middle of each joint's limits by default), until the tolerance is met\n\
     or the budget runs out (--prefer closest or manipulability searches the\n\
-    whole budget). Poses are metres and a unit quaternion, w last;\n\
+    whole budget). A joint that turns freely (continuous, or limited to a\n\
+    turn or more) is reported within half a turn of the seed where its\n\
+    limits allow. Poses are metres and a unit quaternion, w last;\n\
     a --poses file is a header line, then x,y,z,qx,qy,qz,qw a row. Each\n\
     target prints its status, joints, errors and time; the command exits\n\
     with status 1 when any target is not reached.")]

@@ -7,6 +7,7 @@ use crate::error::Result;
 use crate::ik::{Deadline, IkModel, IkReport, IkSolver, IkStatus, Restarts, SparseDeadline};
 use phalanx_math::Limits;
 use phalanx_math::na::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
+use std::f64::consts::TAU;
 
 /// Largest change of one joint in one step, rad or m.
 pub(super) const MAX_STEP: f64 = 1.0;
@@ -433,6 +434,38 @@ impl IkModel for SerialChain {
     fn joint_limits(&self) -> Vec<Option<Limits>> {
         self.variable_joint_limits()
     }
+
+    /// The joints of [`SerialChain::variable_turns`], each to within half
+    /// a turn of `near` where the limits allow, else to the nearest
+    /// equivalent inside them.
+    fn nearest_equivalent(&self, q: &mut [f64], near: &[f64]) -> bool {
+        let turns = self.variable_turns();
+        if !turns.contains(&true) {
+            return false;
+        }
+        let limits = self.variable_limits();
+        let mut moved = false;
+        for (((v, s), (lo, hi)), _) in q
+            .iter_mut()
+            .zip(near)
+            .zip(limits)
+            .zip(turns)
+            .filter(|(_, t)| **t)
+        {
+            let before = *v;
+            let mut w = *v - TAU * ((*v - s) / TAU).round();
+            // A range of a turn or more holds an equivalent of every angle.
+            if w > hi {
+                w -= TAU * ((w - hi) / TAU).ceil();
+            }
+            if w < lo {
+                w += TAU * ((lo - w) / TAU).ceil();
+            }
+            *v = w.clamp(lo, hi);
+            moved |= *v != before;
+        }
+        moved
+    }
 }
 
 /// Iterations of one attempt at most in [`Restarts::arm`]. With
@@ -519,7 +552,16 @@ impl IkSolver for DlsIk {
         let limits = chain.variable_limits();
         let mut q = chain.clamped_start(start, &limits)?;
         target.check()?;
-        let (r, iterations, status) = self.attempt(chain, target, &mut q, &limits, deadline);
+        let seed = q.clone();
+        let (mut r, iterations, mut status) =
+            self.attempt(chain, target, &mut q, &limits, deadline);
+        if chain.nearest_equivalent(&mut q, &seed) {
+            // The same pose but for rounding: its errors, measured again.
+            r = self.residual(&Goal::of(target), &chain.walk(&q, |_, _, _| {}));
+            if status == IkStatus::Converged && !self.converged(&r) {
+                status = IkStatus::MaxIterations;
+            }
+        }
         IkReport {
             status,
             q,
@@ -606,6 +648,70 @@ mod tests {
         let short = DlsIk::default().with_max_iterations(1);
         let r = short.solve(&finger, &near, &[0.0; 3]).unwrap();
         assert_eq!(r.status, IkStatus::MaxIterations);
+    }
+
+    /// The real UR5's joints turn ±2π (the elbow ±π): every one may move
+    /// by whole turns, and answers come back within half a turn of the
+    /// start, at the same pose. A continuous joint that a mimic follows
+    /// stays where it is, since its follower would move.
+    #[test]
+    fn answers_on_joints_that_turn_freely_come_back_near_the_start() {
+        let ur5 = SerialChain::from_urdf_file(
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/tests/data/arms/ur5/ur5_robot.urdf"
+            ),
+            "base_link",
+            "tool0",
+        )
+        .unwrap();
+        assert_eq!(ur5.variable_turns(), &[true; 6]);
+        let start = [-1.0, 0.5, 3.0, -2.0, 0.0, 3.0];
+        let mut q = [5.0, 0.3, -3.0, 4.0, -6.2, -0.2];
+        let pose = ur5.fk(&q).unwrap();
+        assert!(ur5.nearest_equivalent(&mut q, &start));
+        let tau = std::f64::consts::TAU;
+        // The elbow's −3.0 + 2π = 3.28 is past its π: it stays at −3.0.
+        let want = [5.0 - tau, 0.3, -3.0, 4.0 - tau, -6.2 + tau, -0.2 + tau];
+        for (got, want) in q.iter().zip(want) {
+            assert!((got - want).abs() < 1e-12, "{q:?}");
+        }
+        let moved = ur5.fk(&q).unwrap();
+        assert!((moved.translation.vector - pose.translation.vector).norm() < 1e-12);
+        assert!((moved.rotation.inverse() * pose.rotation).angle() < 1e-12);
+        // Restarts from random starts end near the caller's start.
+        let ik = Restarts::arm(1e-6, Duration::from_secs(1)).unwrap();
+        let mut rng = phalanx_math::SplitMix64::new(4);
+        for _ in 0..20 {
+            let truth: Vec<f64> = (0..6).map(|_| 12.0 * rng.uniform() - 6.0).collect();
+            let goal = IkTarget::Pose(ur5.fk(&truth).unwrap());
+            let r = ik.solve(&ur5, &goal, &start).unwrap();
+            assert_eq!(r.status, IkStatus::Converged, "{r:?}");
+            for (i, (v, s)) in r.q.iter().zip(&start).enumerate() {
+                let room = if i == 2 {
+                    2.0 * tau
+                } else {
+                    std::f64::consts::PI + 1e-9
+                };
+                assert!((v - s).abs() <= room, "{:?}", r.q);
+            }
+        }
+        let coupled = SerialChain::from_urdf_str(
+            r#"<robot name="c"><link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+            <joint name="lead" type="continuous"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/></joint>
+            <joint name="follow" type="continuous"><parent link="b"/><child link="c"/><origin xyz="0.1 0 0"/>
+              <axis xyz="0 0 1"/><mimic joint="lead" multiplier="0.7"/></joint>
+            <joint name="free" type="continuous"><parent link="c"/><child link="d"/><origin xyz="0.1 0 0"/>
+              <axis xyz="0 0 1"/></joint></robot>"#,
+            "a",
+            "d",
+        )
+        .unwrap();
+        assert_eq!(coupled.variable_turns(), &[false, true]);
+        let mut q = [7.0, 7.0];
+        assert!(coupled.nearest_equivalent(&mut q, &[0.0, 0.0]));
+        assert_eq!(q[0], 7.0);
+        assert!((q[1] - (7.0 - tau)).abs() < 1e-12);
     }
 
     /// The rotation vector from the columns is nalgebra's log of G Rᵀ, at

@@ -26,6 +26,7 @@ use phalanx_math::na::{
     UnitQuaternion, Vector3,
 };
 use phalanx_math::{Convention, Coupling, DhLink, JointType, Limits};
+use std::f64::consts::TAU;
 
 /// One joint of a chain.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,6 +87,8 @@ pub struct SerialChain {
     z_joints: Vec<ZJoint>,
     /// The tool from the last joint's z-frame (the base's, with none).
     z_tool: (Matrix3<f64>, Vector3<f64>),
+    /// [`SerialChain::variable_turns`], worked out once.
+    turns: Vec<bool>,
 }
 
 /// A joint in a frame turned so that its axis is z. FK then turns two
@@ -301,8 +304,10 @@ impl SerialChain {
             dof,
             z_joints: Vec::new(),
             z_tool: (Matrix3::identity(), Vector3::zeros()),
+            turns: Vec::new(),
         };
         chain.turn_to_z();
+        chain.turns = chain.find_turns();
         Ok(chain)
     }
 
@@ -506,6 +511,35 @@ impl SerialChain {
             .zip(&self.sources)
             .filter(|(_, s)| matches!(s, Source::Variable(_)))
             .map(|(j, _)| travel(j))
+            .collect()
+    }
+
+    /// For each independent joint, whether it may move by whole turns
+    /// without changing any pose or leaving its limits: a revolute joint,
+    /// unlimited or limited to a turn or more, that no mimic joint follows
+    /// (a follower with a ratio other than 1 would move). IK brings its
+    /// answers on such joints near the start.
+    pub(crate) fn variable_turns(&self) -> &[bool] {
+        &self.turns
+    }
+
+    fn find_turns(&self) -> Vec<bool> {
+        let followed = |v: usize| {
+            self.sources
+                .iter()
+                .any(|s| matches!(s, Source::Mimic { variable, .. } if *variable == v))
+        };
+        self.joints
+            .iter()
+            .zip(&self.sources)
+            .filter_map(|(j, s)| match s {
+                Source::Variable(v) => Some((j, *v)),
+                Source::Mimic { .. } => None,
+            })
+            .map(|(j, v)| {
+                let (lo, hi) = travel(j);
+                j.kind == JointType::Revolute && hi - lo >= TAU && !followed(v)
+            })
             .collect()
     }
 
