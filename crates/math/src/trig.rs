@@ -10,8 +10,8 @@ const PIO2_3: f64 = 2.022_266_248_711_166_5e-21;
 /// Largest `|x|` reduced here; beyond it, std's full reduction.
 const FAST_RANGE: f64 = 1e5;
 
-/// `(sin x, cos x)`, within a couple of units in the last place of std's
-/// for `|x| ≤ 1e5` and equal to std's beyond.
+/// `(sin x, cos x)`, each within `f64::EPSILON` of std's for `|x| ≤ 1e5`
+/// (half of it below 1e4) and equal to std's beyond.
 ///
 /// The angle is reduced by multiples of π/2 (Cody and Waite's three-part
 /// subtraction) to `[−π/4, π/4]`, where the Taylor series to x¹⁵ and x¹⁶
@@ -112,7 +112,10 @@ mod tests {
                 // zero is judged on the scale of the unit circle.
                 let err = (s - ws).abs().max((c - wc).abs()) / f64::EPSILON;
                 worst = worst.max(err);
-                assert!(err <= 2.0, "{x}: {s} {c} against {ws} {wc}");
+                // Half an epsilon up to 1e4 rad; the reduction's last part
+                // brings 1e5 within one.
+                let bound = if scale < 1e5 { 0.5 } else { 1.0 };
+                assert!(err <= bound, "{x}: {s} {c} against {ws} {wc}");
             }
         }
         // Not the identity, nor std itself in disguise below 1e5.
