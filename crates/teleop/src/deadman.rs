@@ -17,10 +17,16 @@
 //! has been silent for `timeout`, so two operators never take turns. The
 //! time on the way is judged without a shared clock: the sender's stamps
 //! and the receiver's clock differ by an offset plus the delay, and the
-//! least difference seen from this sender stands for the offset, so a
-//! target is stale when it arrives more than `max_delay` later than the
-//! fastest one did. (A sender whose clock steps back looks delayed until
-//! it restarts.)
+//! least difference seen from this sender over the last
+//! [`OFFSET_WINDOW`] seconds stands for the offset, so a target is stale
+//! when it arrives more than `max_delay` later than the fastest one of
+//! that window did. Because the window forgets, two clocks that drift
+//! apart stay usable: a drift of `d` (s/s) uses up `d · OFFSET_WINDOW` of
+//! `max_delay` (4 ms at 1000 ppm), and what is left bounds the jitter.
+//! Without a shared clock a lasting rise of the delay cannot be told from
+//! a step of the sender's clock: its targets are stale for one window,
+//! then taken. A delay that grows more slowly than `max_delay` per window
+//! passes as drift.
 //!
 //! Whatever arrives and whenever [`Deadman::tick`] is called, the command
 //! is finite and inside the joint limits, and moves by at most the larger
@@ -29,6 +35,55 @@
 
 use crate::error::{Error, Result};
 use phalanx_math::{Limits, Rad};
+
+/// How long the least `received − sent` is remembered, s: the window of
+/// the offset between the two clocks.
+pub const OFFSET_WINDOW: f64 = 4.0;
+
+/// The window in buckets: the offset is the least of their minima.
+const OFFSET_BUCKETS: usize = 8;
+
+/// The least `received − sent` over the last [`OFFSET_WINDOW`], kept as
+/// the minima of [`OFFSET_BUCKETS`] stretches of receiver time: constant
+/// memory at any rate.
+#[derive(Debug, Clone)]
+struct OffsetWindow {
+    /// Minima of the stretches, the current one at `current`.
+    minima: [f64; OFFSET_BUCKETS],
+    current: usize,
+    /// Receiver time at which the current stretch began.
+    began: f64,
+}
+
+impl OffsetWindow {
+    fn empty() -> Self {
+        Self {
+            minima: [f64::INFINITY; OFFSET_BUCKETS],
+            current: 0,
+            began: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Takes `lag` seen at `now` and returns the offset: the least lag of
+    /// the window, this one included.
+    fn update(&mut self, now: f64, lag: f64) -> f64 {
+        let stretch = OFFSET_WINDOW / OFFSET_BUCKETS as f64;
+        if now - self.began >= stretch {
+            // Stretches passed without a target are empty; after a whole
+            // window of them, nothing old is left. A count, not the gap,
+            // bounds the loop.
+            let passed = ((now - self.began) / stretch).min(OFFSET_BUCKETS as f64) as usize;
+            for _ in 0..passed.max(1) {
+                self.current = (self.current + 1) % OFFSET_BUCKETS;
+                self.minima[self.current] = f64::INFINITY;
+            }
+            self.began = now;
+        }
+        let m = &mut self.minima[self.current];
+        *m = m.min(lag);
+        self.minima.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
 
 /// Deadman settings. Times in seconds, angles in radians.
 #[derive(Debug, Clone, PartialEq)]
@@ -148,8 +203,8 @@ pub struct Deadman {
     since: f64,
     /// Good targets in a row while not engaged.
     streak: u32,
-    /// Least `received − sent` seen, s.
-    offset: f64,
+    /// Least `received − sent` of the last [`OFFSET_WINDOW`], s.
+    offset: OffsetWindow,
     now: f64,
     stats: LinkStats,
 }
@@ -186,7 +241,7 @@ impl Deadman {
             last_good: now,
             since: now,
             streak: 0,
-            offset: f64::INFINITY,
+            offset: OffsetWindow::empty(),
             now,
             stats: LinkStats::default(),
             config,
@@ -274,13 +329,13 @@ impl Deadman {
             // A new sender: its numbers and its clock are its own.
             self.sender = Some(sender);
             self.last_sequence = 0;
-            self.offset = f64::INFINITY;
+            self.offset = OffsetWindow::empty();
         } else if sequence <= self.last_sequence {
             return Verdict::OutOfOrder;
         }
         let lag = now - sent;
-        self.offset = self.offset.min(lag);
-        if lag - self.offset > self.config.max_delay {
+        let offset = self.offset.update(now, lag);
+        if lag - offset > self.config.max_delay {
             return Verdict::Stale;
         }
         Verdict::Accepted
@@ -440,6 +495,60 @@ mod tests {
         assert_ne!(d.state(), LinkState::Engaged);
         assert_ne!(d.state(), LinkState::Resuming);
         assert_eq!(d.command(), &[0.0, 0.5]);
+    }
+
+    /// An hour of targets at 50 Hz from a sender whose clock runs 1000 ppm
+    /// fast or slow, with up to 8 ms of jitter on the way: never stale,
+    /// never a timeout. (Keeping the least lag ever seen locked the hand
+    /// out after 21 s at 1000 ppm fast.)
+    #[test]
+    fn an_hour_of_drifting_clocks_stays_engaged() {
+        for ppm in [1000.0, -1000.0, 100.0] {
+            let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
+            let mut rng = phalanx_math::SplitMix64::new(7);
+            let (mut t, mut engaged_at) = (0.0, None);
+            for k in 1..=50 * 3600u64 {
+                t = k as f64 * 0.02;
+                let delay = 0.002 + 0.008 * rng.uniform();
+                let sent = (t - delay) * (1.0 + ppm * 1e-6) + 37.0;
+                let verdict = d.on_target(t, ME, k, sent, &[0.3, 0.7]);
+                assert_eq!(verdict, Verdict::Accepted, "{ppm} ppm at {t} s");
+                d.tick(t + 0.001);
+                if d.state() == LinkState::Engaged {
+                    engaged_at.get_or_insert(t);
+                }
+            }
+            assert!(engaged_at.is_some_and(|s| s < 2.0), "{ppm}: {engaged_at:?}");
+            assert_eq!(d.state(), LinkState::Engaged, "{ppm} ppm, {t} s");
+            assert_eq!((d.stats().stale, d.stats().timeouts), (0, 0), "{ppm}");
+        }
+    }
+
+    /// A delay that jumps by 50 ms is caught: those targets are stale and
+    /// the hand holds. Back to the usual delay, it re-engages.
+    #[test]
+    fn a_jump_in_the_delay_is_stale() {
+        let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
+        let (mut seq, mut t) = (0, 0.0);
+        // `ms` targets a millisecond apart, each `delay` on the way.
+        let mut send = |d: &mut Deadman, ms: u64, delay: f64| {
+            let mut verdicts = Vec::new();
+            for _ in 0..ms {
+                seq += 1;
+                t = seq as f64 * 0.001;
+                verdicts.push(d.on_target(t, ME, seq, t - delay + 5.0, &[0.3, 0.7]));
+                d.tick(t);
+            }
+            verdicts
+        };
+        send(&mut d, 2000, 0.001);
+        assert_eq!(d.state(), LinkState::Engaged);
+        let late = send(&mut d, 500, 0.051);
+        assert!(late.iter().all(|v| *v == Verdict::Stale), "{late:?}");
+        assert_eq!(d.state(), LinkState::Ramping);
+        send(&mut d, 1500, 0.001);
+        assert_eq!(d.state(), LinkState::Engaged);
+        assert_eq!(d.stats().stale, 500);
     }
 
     #[test]
