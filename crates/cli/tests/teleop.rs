@@ -261,3 +261,60 @@ fn a_retargeting_operator_publishes_the_urdf_hands_joints() {
         last.position
     );
 }
+
+/// The operator's clock runs 2500 ppm slow: in ten seconds of targets its
+/// stamps fall 25 ms behind the robot's, more than the 20 ms a target may
+/// be late. The robot follows throughout, drops none as stale, and holds
+/// only when the replay ends. (Judging lateness against the least delay
+/// ever seen locked it out after 8 s.)
+#[test]
+fn the_robot_follows_an_operator_whose_clock_drifts() {
+    let (_d, s, secret) = setup("skew");
+    let secret = secret.as_str();
+    let port = phalanx_testkit::free_port();
+    let robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
+        .args(["--seconds", "13"])
+        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", secret])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut operator = operator_with(&s, port, secret, &["--clock-skew-ppm", "-2500"]);
+    let out = robot.wait_with_output().unwrap();
+    let _ = operator.kill();
+    let _ = operator.wait();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let summary: serde_json::Value = err
+        .lines()
+        .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .expect("no summary");
+    let s = &summary["summary"];
+    assert_eq!(s["stale"], 0, "{s}");
+    assert!(s["accepted"].as_u64().unwrap() > 450, "{s}");
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let states: Vec<(f64, &str)> = lines
+        .iter()
+        .map(|l| (l["t"].as_f64().unwrap(), l["state"].as_str().unwrap()))
+        .collect();
+    let engaged = states
+        .iter()
+        .position(|(_, s)| *s == "Engaged")
+        .expect("never engaged");
+    // Engaged from then on until the replay's ten seconds are nearly over.
+    let until = states[engaged..]
+        .iter()
+        .find(|(_, s)| *s != "Engaged")
+        .map_or(f64::INFINITY, |(t, _)| *t);
+    assert!(
+        until > states[engaged].0 + 8.0,
+        "left Engaged at {until} s, engaged at {} s",
+        states[engaged].0
+    );
+}

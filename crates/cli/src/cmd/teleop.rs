@@ -69,11 +69,19 @@ struct OperatorArgs {
     /// glove through an adult hand skeleton, retargeted.
     #[command(flatten)]
     retarget: RetargetArgs,
+    /// Runs the clock that stamps the targets this many parts per million
+    /// fast (negative: slow), to try the robot's tolerance of clocks that
+    /// drift apart.
+    #[arg(long, hide = true, default_value_t = 0.0, allow_hyphen_values = true)]
+    clock_skew_ppm: f64,
     #[command(flatten)]
     link: LinkArgs,
     #[command(flatten)]
     limit: RunLimit,
 }
+
+/// The largest `--clock-skew-ppm`: 10 %.
+const MAX_SKEW_PPM: f64 = 1e5;
 
 /// The hand's side: targets in, the deadman's command to the servo board
 /// (or JSON lines on stdout), the hand's state back to the operator.
@@ -170,6 +178,18 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
 }
 
 fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
+    let skew = args.clock_skew_ppm;
+    if !(skew.abs() <= MAX_SKEW_PPM) {
+        bail!("--clock-skew-ppm {skew}: at most ±{MAX_SKEW_PPM}");
+    }
+    // The stamps' clock: the wall clock at the start, then the monotonic
+    // time since (a wall clock stepped by time sync would look like a late
+    // sender), scaled by the skew.
+    let (began, began_ns) = (Instant::now(), wall_ns());
+    let stamp = || {
+        let elapsed = began.elapsed().as_nanos() as f64 * (1.0 + skew * 1e-6);
+        began_ns.saturating_add(elapsed as i64)
+    };
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
     let joints = HandJoints::of(&mapping);
@@ -210,7 +230,7 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
                     }
                     None => joints.targets(pipeline.commands(), &mut targets)?,
                 }
-                operator.send(&targets, wall_ns())?;
+                operator.send(&targets, stamp())?;
                 frames += 1;
             }
             Event::Disconnected => {
