@@ -179,7 +179,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
 
 fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
     let skew = args.clock_skew_ppm;
-    if !(skew.abs() <= MAX_SKEW_PPM) {
+    if skew.is_nan() || skew.abs() > MAX_SKEW_PPM {
         bail!("--clock-skew-ppm {skew}: at most ±{MAX_SKEW_PPM}");
     }
     // The stamps' clock: the wall clock at the start, then the monotonic
