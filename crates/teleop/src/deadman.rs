@@ -258,6 +258,11 @@ impl Deadman {
         &self.command
     }
 
+    /// The last target taken (the initial command before any), rad.
+    pub fn target(&self) -> &[f64] {
+        &self.target
+    }
+
     /// What has arrived so far.
     pub fn stats(&self) -> LinkStats {
         self.stats

@@ -27,7 +27,7 @@ impl HandJoints {
         let rad = |unit: AngleUnit, v: f64| unit.convert(v, AngleUnit::Rad);
         let outputs = mapping.outputs();
         Self {
-            names: outputs.iter().map(|o| o.name().to_string()).collect(),
+            names: joint_names(outputs.iter().map(|o| o.name())),
             limits: outputs
                 .iter()
                 .map(|o| {
@@ -96,6 +96,34 @@ impl HandJoints {
     }
 }
 
+/// The mapping's output names as ROS joint names, which a `JointState`
+/// subscriber matches against a URDF: letters, digits and underscores,
+/// not starting with a digit ("thumb servo" becomes `thumb_servo`); a
+/// name that two outputs would share gets `_2`, `_3` and so on.
+fn joint_names<'a>(outputs: impl Iterator<Item = &'a str>) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for output in outputs {
+        let mut name: String = output
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
+        if !name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+            name.insert_str(0, "joint_");
+        }
+        let base = name.clone();
+        // Each output is one more name, so `names.len() + 2` suffixes
+        // always leave one free.
+        for k in 2..names.len() + 3 {
+            if !names.contains(&name) {
+                break;
+            }
+            name = format!("{base}_{k}");
+        }
+        names.push(name);
+    }
+    names
+}
+
 impl From<&HandMapping> for HandJoints {
     fn from(mapping: &HandMapping) -> Self {
         Self::of(mapping)
@@ -144,6 +172,43 @@ mod tests {
         // The deadman on these joints starts at the safe pose.
         let d = Deadman::new(joints.deadman(), joints.safe_pose(), 0.0).unwrap();
         assert_eq!(d.command(), joints.safe_pose());
+    }
+
+    #[test]
+    fn joint_names_are_ros_names_and_unique() {
+        let names = joint_names(
+            [
+                "thumb servo",
+                "index",
+                "2nd finger",
+                "",
+                "a b",
+                "a_b",
+                "a-b",
+                "wrist",
+            ]
+            .into_iter(),
+        );
+        assert_eq!(
+            names,
+            [
+                "thumb_servo",
+                "index",
+                "joint_2nd_finger",
+                "joint_",
+                "a_b",
+                "a_b_2",
+                "a_b_3",
+                "wrist"
+            ]
+        );
+        let joints = HandJoints::of(&presets::inmoov::mapping());
+        for n in joints.names() {
+            assert!(
+                n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
+                "{n}"
+            );
+        }
     }
 
     #[test]

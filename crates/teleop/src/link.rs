@@ -558,6 +558,43 @@ pub struct RobotLink {
     diagnostics: TopicPublisher<DiagnosticArray>,
     deadman: Deadman,
     names: Vec<String>,
+    /// A target's positions in the hand's order.
+    ordered: Vec<f64>,
+    misnamed: u64,
+}
+
+/// `positions` (one per `named`) in the order of the hand's joints
+/// `names`, into `out`: a joint the message does not name keeps its
+/// value in `held`, the last target. False, and `out` unspecified, when the
+/// message names no joint, a joint twice, or one the hand does not have,
+/// or gives another number of positions than names.
+fn by_name(
+    names: &[String],
+    named: &[String],
+    positions: &[f64],
+    held: &[f64],
+    out: &mut Vec<f64>,
+) -> bool {
+    out.clear();
+    if named.len() != positions.len() || named.is_empty() || named.len() > names.len() {
+        return false;
+    }
+    if named == names {
+        out.extend_from_slice(positions);
+        return true;
+    }
+    out.extend_from_slice(held);
+    let mut seen = vec![false; names.len()];
+    for (name, &p) in named.iter().zip(positions) {
+        let Some(k) = names.iter().position(|n| n == name) else {
+            return false;
+        };
+        if std::mem::replace(&mut seen[k], true) {
+            return false;
+        }
+        out[k] = p;
+    }
+    true
 }
 
 impl RobotLink {
@@ -586,24 +623,45 @@ impl RobotLink {
             states,
             diagnostics,
             deadman,
+            ordered: Vec::with_capacity(names.len()),
             names,
+            misnamed: 0,
         })
     }
 
     /// One control tick at `now` (the robot's monotonic clock, s): takes
     /// the targets waiting (at most `limit`) and returns the command, rad.
     /// Targets' send times are their attachments' (ns).
+    ///
+    /// A target's positions go to the joints its names name, in any
+    /// order; joints it does not name hold their last target. A target
+    /// that names a joint the hand lacks, or one twice, is dropped and
+    /// counted ([`RobotLink::misnamed`]): a publisher for another hand
+    /// cannot drive this one.
     pub fn step(&mut self, now: f64, limit: usize) -> &[f64] {
         for _ in 0..limit {
             let Some(t) = self.targets.try_next(1) else {
                 break;
             };
+            let held = self.deadman.target();
+            let (named, positions) = (&t.message.name, &t.message.position);
+            if !by_name(&self.names, named, positions, held, &mut self.ordered) {
+                self.misnamed += 1;
+                continue;
+            }
             let sent = t.attachment.source_time_ns as f64 * 1e-9;
             let sequence = u64::try_from(t.attachment.sequence).unwrap_or(0);
             self.deadman
-                .on_target(now, t.attachment.gid, sequence, sent, &t.message.position);
+                .on_target(now, t.attachment.gid, sequence, sent, &self.ordered);
         }
         self.deadman.tick(now)
+    }
+
+    /// Targets dropped for their joint names: a name the hand does not
+    /// have, a name twice, none at all, or names and positions of
+    /// different lengths.
+    pub fn misnamed(&self) -> u64 {
+        self.misnamed
     }
 
     /// The deadman: state, command, statistics.
@@ -648,6 +706,7 @@ impl RobotLink {
             ("out_of_order", s.out_of_order),
             ("other_sender", s.other_sender),
             ("malformed", s.malformed + self.targets.malformed),
+            ("misnamed", self.misnamed),
             ("timeouts", s.timeouts),
         ]
         .into_iter()
@@ -741,6 +800,37 @@ impl OperatorLink {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn positions_go_to_joints_by_name() {
+        let hand: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
+        let s = |names: &[&str]| names.iter().map(|n| n.to_string()).collect::<Vec<_>>();
+        let held = [0.5, 0.6, 0.7];
+        let mut out = Vec::new();
+        let mut order = |named: &[&str], positions: &[f64]| {
+            by_name(&hand, &s(named), positions, &held, &mut out).then(|| out.clone())
+        };
+        assert_eq!(
+            order(&["a", "b", "c"], &[1.0, 2.0, 3.0]),
+            Some(vec![1.0, 2.0, 3.0])
+        );
+        assert_eq!(
+            order(&["c", "a", "b"], &[3.0, 1.0, 2.0]),
+            Some(vec![1.0, 2.0, 3.0])
+        );
+        // Missing joints hold their last target.
+        assert_eq!(order(&["b"], &[2.0]), Some(vec![0.5, 2.0, 0.7]));
+        // Strangers, repeats, nothing, and counts that disagree.
+        for (named, positions) in [
+            (&["a", "x"][..], &[1.0, 2.0][..]),
+            (&["a", "a"], &[1.0, 2.0]),
+            (&[], &[]),
+            (&["a", "b"], &[1.0]),
+            (&["a", "b", "c", "d"], &[1.0, 2.0, 3.0, 4.0]),
+        ] {
+            assert_eq!(order(named, positions), None, "{named:?}");
+        }
+    }
 
     #[test]
     fn only_loopback_endpoints_count_as_loopback() {

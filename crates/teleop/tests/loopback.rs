@@ -311,3 +311,49 @@ fn in_rad(limits: &[(f64, f64)]) -> Vec<phalanx_math::Limits<phalanx_math::Rad>>
         .map(|&(lo, hi)| Limits::same(Rad(lo), Rad(hi)).unwrap())
         .collect()
 }
+
+/// Targets go to joints by name: an operator naming two of the hand's
+/// three joints in another order moves those two and holds the third; one
+/// naming joints the hand lacks moves nothing and is counted.
+#[test]
+fn targets_are_matched_to_the_hands_joints_by_name() {
+    use phalanx_teleop::link::{OperatorLink, RobotLink};
+    let port = phalanx_testkit::free_port();
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
+    let hand: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let config = phalanx_teleop::presets::telesar::deadman_config(
+        vec![0.0, 0.5, 0.0],
+        in_rad(&[(-1.0, 1.0), (0.0, 1.5), (-1.0, 1.0)]),
+    );
+    let deadman = Deadman::new(config, &[0.0, 0.5, 0.0], clock()).unwrap();
+    let robot_session = open(&robot_config).unwrap();
+    let mut robot = RobotLink::new(&robot_session, &robot_config, hand, deadman).unwrap();
+    let operator_session = open(&operator_config).unwrap();
+    // Sends `positions` under `names` until `done` or 5 s.
+    let send = |robot: &mut RobotLink,
+                names: &[&str],
+                positions: &[f64],
+                done: &dyn Fn(&RobotLink) -> bool| {
+        let names = names.iter().map(|n| n.to_string()).collect();
+        let mut operator = OperatorLink::new(&operator_session, &operator_config, names).unwrap();
+        let deadline = clock() + 5.0;
+        while clock() < deadline && !done(robot) {
+            operator.send(positions, wall_ns()).unwrap();
+            robot.step(clock(), 100);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        done(robot)
+    };
+    let strangers = send(&mut robot, &["x", "y"], &[0.9, 0.9], &|r| {
+        r.misnamed() >= 20
+    });
+    assert!(strangers, "{}", robot.misnamed());
+    assert_eq!(robot.deadman().target(), &[0.0, 0.5, 0.0]);
+    assert_eq!(robot.deadman().stats().accepted, 0);
+    let reordered = |r: &RobotLink| r.deadman().target() == [0.1, 0.5, 0.3];
+    assert!(send(&mut robot, &["c", "a"], &[0.3, 0.1], &reordered));
+    assert!(robot.deadman().stats().accepted > 0);
+}

@@ -361,6 +361,7 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
             "out_of_order": s.out_of_order,
             "other_sender": s.other_sender,
             "malformed": s.malformed + robot.malformed(),
+            "misnamed": robot.misnamed(),
             "timeouts": s.timeouts,
         }
     });
