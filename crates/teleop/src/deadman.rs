@@ -7,8 +7,12 @@
 //!   is, the last safe command, for `hold`.
 //! - **Ramping**: then it moves to the safe pose at `ramp_rate`, and stays.
 //! - **Resuming**: after `resume_after` good targets in a row (none more
-//!   than `timeout` apart) it moves to the latest target at `ramp_rate`,
-//!   and is engaged again once it has reached it.
+//!   than `timeout` apart) it follows the latest target with the gap it
+//!   had to it, and closes that gap at `ramp_rate` (never moving faster
+//!   than `track_rate`); it is engaged again once the gap is closed and
+//!   every joint within [`RESUMED`] of the target. That takes the largest
+//!   gap over `ramp_rate`, and a little more when the target moves near
+//!   `track_rate`, whatever the glove's rate.
 //!
 //! A target is good when it comes from the current sender, is newer than
 //! every one before it (sequence numbers rise), was not long on the way,
@@ -84,6 +88,10 @@ impl OffsetWindow {
         self.minima.iter().copied().fold(f64::INFINITY, f64::min)
     }
 }
+
+/// How near every joint's target Resuming ends, rad: from there Engaged
+/// tracking takes over.
+pub const RESUMED: f64 = 1e-3;
 
 /// Deadman settings. Times in seconds, angles in radians.
 #[derive(Debug, Clone, PartialEq)]
@@ -195,6 +203,8 @@ pub struct Deadman {
     state: LinkState,
     command: Vec<f64>,
     target: Vec<f64>,
+    /// Resuming: what is left of the gap between command and target, rad.
+    gap: Vec<f64>,
     /// The current sender and its last sequence number.
     sender: Option<[u8; 16]>,
     last_sequence: u64,
@@ -235,6 +245,7 @@ impl Deadman {
         Ok(Self {
             state: LinkState::Holding,
             target: command.clone(),
+            gap: vec![0.0; command.len()],
             command,
             sender: None,
             last_sequence: 0,
@@ -356,6 +367,7 @@ impl Deadman {
         let dt = now - self.now;
         self.now = now;
         let silent = now - self.last_good > self.config.timeout;
+        let was = self.state;
         self.state = match self.state {
             LinkState::Engaged if silent => {
                 self.stats.timeouts += 1;
@@ -377,19 +389,45 @@ impl Deadman {
             LinkState::Holding if now - self.since >= self.config.hold => LinkState::Ramping,
             s => s,
         };
+        if self.state == LinkState::Resuming && was != LinkState::Resuming {
+            // Resuming keeps the gap to the target, which closes at
+            // `ramp_rate`, and moves with the target's own motion.
+            for ((gap, &c), (&g, limits)) in self
+                .gap
+                .iter_mut()
+                .zip(&self.command)
+                .zip(self.target.iter().zip(&self.config.limits))
+            {
+                let (lo, hi) = span(limits);
+                *gap = c - g.clamp(lo, hi);
+            }
+        }
+        let resuming = self.state == LinkState::Resuming;
         let (goal, rate) = match self.state {
             LinkState::Engaged => (&self.target, self.config.track_rate),
             LinkState::Resuming => (&self.target, self.config.ramp_rate),
             LinkState::Ramping => (&self.config.safe_pose, self.config.ramp_rate),
             LinkState::Holding => return &self.command,
         };
-        let step = rate * dt;
-        let mut reached = true;
-        for ((c, &g), limits) in self.command.iter_mut().zip(goal).zip(&self.config.limits) {
+        let (step, fastest) = (rate * dt, self.config.track_rate.max(rate) * dt);
+        let mut caught_up = true;
+        for (((c, &g), gap), limits) in self
+            .command
+            .iter_mut()
+            .zip(goal)
+            .zip(&mut self.gap)
+            .zip(&self.config.limits)
+        {
             let (lo, hi) = span(limits);
             let g = g.clamp(lo, hi);
-            let next = *c + (g - *c).clamp(-step, step);
-            reached &= next == g;
+            let aim = if resuming {
+                *gap -= gap.clamp(-step, step);
+                g + *gap
+            } else {
+                *c + (g - *c).clamp(-step, step)
+            };
+            let next = *c + (aim - *c).clamp(-fastest, fastest);
+            caught_up &= *gap == 0.0 && (next - g).abs() <= RESUMED;
             // Finite by construction; the clamp keeps it so at any rate.
             *c = if next.is_finite() {
                 next.clamp(lo, hi)
@@ -397,7 +435,7 @@ impl Deadman {
                 *c
             };
         }
-        if self.state == LinkState::Resuming && reached {
+        if resuming && caught_up {
             self.state = LinkState::Engaged;
         }
         &self.command
@@ -526,6 +564,56 @@ mod tests {
             assert!(engaged_at.is_some_and(|s| s < 2.0), "{ppm}: {engaged_at:?}");
             assert_eq!(d.state(), LinkState::Engaged, "{ppm} ppm, {t} s");
             assert_eq!((d.stats().stale, d.stats().timeouts), (0, 0), "{ppm}");
+        }
+    }
+
+    /// A glove that keeps moving, up to 2 rad/s (twice the ramp rate), at
+    /// 50 Hz and at 1 kHz: re-engaging ends within the largest gap over
+    /// the ramp rate, plus a little, never moving faster than the track
+    /// rate. (Waiting for every joint to sit exactly on a moving target in
+    /// one tick never ended.)
+    #[test]
+    fn re_engaging_a_moving_glove_ends() {
+        let wave = |t: f64| {
+            [
+                0.5 + 0.4 * (std::f64::consts::TAU * 0.8 * t).sin(),
+                0.75 + 0.5 * (std::f64::consts::TAU * 0.5 * t).sin(),
+            ]
+        };
+        for every_ms in [20u64, 1] {
+            let mut d = Deadman::new(config(), &[-1.0, 0.0], 0.0).unwrap();
+            let (mut seq, mut resumed_at, mut engaged_at) = (0, None, None);
+            let mut last = d.command().to_vec();
+            for ms in 1..=4000u64 {
+                let t = ms as f64 * 1e-3;
+                if ms.is_multiple_of(every_ms) {
+                    seq += 1;
+                    d.on_target(t, ME, seq, t - 0.001, &wave(t));
+                }
+                let now = d.tick(t).to_vec();
+                for (a, b) in now.iter().zip(&last) {
+                    assert!((a - b).abs() <= 5.0 * 1e-3 + 1e-12, "{every_ms} ms at {t}");
+                }
+                last = now;
+                match d.state() {
+                    LinkState::Resuming => {
+                        resumed_at.get_or_insert(t);
+                    }
+                    LinkState::Engaged => {
+                        engaged_at.get_or_insert(t);
+                    }
+                    _ => {}
+                }
+            }
+            let (resumed, engaged) = (resumed_at.unwrap(), engaged_at.unwrap());
+            // The gap at the start: under 1.9 rad (the first joint from −1
+            // to at most 0.9), closed at 1 rad/s.
+            assert!(
+                engaged - resumed <= 1.9 + 0.1,
+                "{every_ms} ms: {resumed} to {engaged}"
+            );
+            assert_eq!(d.state(), LinkState::Engaged, "{every_ms} ms");
+            assert_eq!(d.stats().timeouts, 0);
         }
     }
 

@@ -60,7 +60,7 @@ pub mod msg;
 pub mod presets;
 pub mod typehash;
 
-pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, OFFSET_WINDOW, Verdict};
+pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, OFFSET_WINDOW, RESUMED, Verdict};
 pub use error::{Error, Result};
 pub use hand::HandJoints;
 /// The zenoh version of [`link`]'s sessions.

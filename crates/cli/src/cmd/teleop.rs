@@ -91,7 +91,8 @@ const MAX_SKEW_PPM: f64 = 1e5;
     --secret-file ~/.phalanx-secret\n\n\
     Without targets for 50 ms the hand holds its command for 0.2 s, then\n\
     moves to the profile's safe pose at 1 rad/s; it follows targets again\n\
-    after 20 good ones in a row, at that rate until it has caught up.")]
+    after 20 good ones in a row, closing the gap at that rate while moving\n\
+    with the glove, until it has caught up.")]
 struct RobotArgs {
     /// A built-in profile or a profile file.
     #[arg(long)]
