@@ -191,6 +191,13 @@ pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
     // hold 16 ms of TELESAR V's 1 kHz, under the deadman's 20 ms for
     // stale, so a short stall delays targets instead of losing them.
     set(&mut z, "transport/link/tx/queue/size/data", "16")?;
+    // A message larger than any this link sends is dropped by Zenoh before
+    // it is put together: a 24 MB JointState costs no memory.
+    set(
+        &mut z,
+        "transport/link/rx/max_message_size",
+        &MAX_MESSAGE_BYTES.to_string(),
+    )?;
     if let Some(path) = &config.secret_file {
         let (user, password) = read_secret(path)?;
         let quoted = |text: &str| serde_json::Value::from(text).to_string();
@@ -376,6 +383,9 @@ pub struct TopicSubscriber<M> {
     _token: LivelinessToken,
     /// Samples that did not decode.
     pub malformed: u64,
+    /// Samples dropped undecoded for their size.
+    pub oversized: u64,
+    max_bytes: usize,
     _message: core::marker::PhantomData<M>,
 }
 
@@ -405,8 +415,18 @@ impl<M: RosMessage> TopicSubscriber<M> {
             subscriber,
             _token: declared,
             malformed: 0,
+            oversized: 0,
+            max_bytes: MAX_MESSAGE_BYTES,
             _message: core::marker::PhantomData,
         })
+    }
+
+    /// The same dropping, undecoded, every sample over `max_bytes` (and
+    /// counting it in `oversized`), so that none costs more than a message
+    /// of its topic can need.
+    pub fn with_max_bytes(mut self, max_bytes: usize) -> Self {
+        self.max_bytes = max_bytes.min(MAX_MESSAGE_BYTES);
+        self
     }
 
     /// The next message waiting, if any, without blocking. Samples that do
@@ -414,12 +434,19 @@ impl<M: RosMessage> TopicSubscriber<M> {
     /// are looked at per call.
     pub fn try_next(&mut self, limit: usize) -> Option<Received<M>> {
         for _ in 0..limit {
-            let sample = self.subscriber.try_recv().ok().flatten()?;
-            if let Some(received) = self.decode(&sample) {
+            if let Some(received) = self.poll()? {
                 return Some(received);
             }
         }
         None
+    }
+
+    /// One sample, without blocking: `None` when none is waiting,
+    /// `Some(None)` for one dropped (counted in `malformed` or
+    /// `oversized`), else the message.
+    pub fn poll(&mut self) -> Option<Option<Received<M>>> {
+        let sample = self.subscriber.try_recv().ok().flatten()?;
+        Some(self.decode(&sample))
     }
 
     /// The next message, waiting at most `timeout` (an hour at most) for
@@ -442,6 +469,10 @@ impl<M: RosMessage> TopicSubscriber<M> {
     }
 
     fn decode(&mut self, sample: &Sample) -> Option<Received<M>> {
+        if sample.payload().len() > self.max_bytes {
+            self.oversized += 1;
+            return None;
+        }
         let attachment = sample
             .attachment()
             .and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
@@ -457,6 +488,18 @@ impl<M: RosMessage> TopicSubscriber<M> {
         }
         decoded
     }
+}
+
+/// Largest message a link's session takes, bytes: Zenoh drops larger
+/// ones unassembled. A JointState of a thousand joints fits.
+pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
+/// The largest CDR `JointState` a hand of joints `names` needs, bytes:
+/// the names, and positions, velocities and efforts for each, with a
+/// kilobyte for the header, its frame id and alignment.
+pub fn max_joint_state_bytes(names: &[String]) -> usize {
+    let named: usize = names.iter().map(|n| n.len() + 8).sum();
+    1024 + named + 3 * 8 * names.len()
 }
 
 /// The topic targets travel on, under the configured namespace.
@@ -613,7 +656,8 @@ impl RobotLink {
     ) -> Result<Self> {
         phalanx_math::check::same_len("joint names", deadman.command().len(), names.len())?;
         let mut node = LinkNode::new(session, config, "robot")?;
-        let targets = TopicSubscriber::new(session, config, &mut node, TARGETS, &Qos::commands())?;
+        let targets = TopicSubscriber::new(session, config, &mut node, TARGETS, &Qos::commands())?
+            .with_max_bytes(max_joint_state_bytes(&names));
         let states = TopicPublisher::new(session, config, &mut node, STATES, &Qos::default())?;
         let diagnostics =
             TopicPublisher::new(session, config, &mut node, DIAGNOSTICS, &Qos::default())?;
@@ -630,8 +674,10 @@ impl RobotLink {
     }
 
     /// One control tick at `now` (the robot's monotonic clock, s): takes
-    /// the targets waiting (at most `limit`) and returns the command, rad.
-    /// Targets' send times are their attachments' (ns).
+    /// the samples waiting (at most `limit`, good or not) and returns the
+    /// command, rad. Targets' send times are their attachments' (ns). A
+    /// sample over [`max_joint_state_bytes`] of this hand is dropped
+    /// before it is decoded, so a tick decodes at most `limit` times that.
     ///
     /// A target's positions go to the joints its names name, in any
     /// order; joints it does not name hold their last target. A target
@@ -640,8 +686,12 @@ impl RobotLink {
     /// cannot drive this one.
     pub fn step(&mut self, now: f64, limit: usize) -> &[f64] {
         for _ in 0..limit {
-            let Some(t) = self.targets.try_next(1) else {
+            let Some(next) = self.targets.poll() else {
                 break;
+            };
+            // A bad sample is skipped, not the end of the tick's drain.
+            let Some(t) = next else {
+                continue;
             };
             let held = self.deadman.target();
             let (named, positions) = (&t.message.name, &t.message.position);
@@ -672,6 +722,11 @@ impl RobotLink {
     /// Samples on the targets' topic that did not decode.
     pub fn malformed(&self) -> u64 {
         self.targets.malformed
+    }
+
+    /// Samples on the targets' topic dropped undecoded for their size.
+    pub fn oversized(&self) -> u64 {
+        self.targets.oversized
     }
 
     /// Publishes the commanded positions and the link's state, stamped
@@ -707,6 +762,7 @@ impl RobotLink {
             ("other_sender", s.other_sender),
             ("malformed", s.malformed + self.targets.malformed),
             ("misnamed", self.misnamed),
+            ("oversized", self.targets.oversized),
             ("timeouts", s.timeouts),
         ]
         .into_iter()

@@ -357,3 +357,75 @@ fn targets_are_matched_to_the_hands_joints_by_name() {
     assert!(send(&mut robot, &["c", "a"], &[0.3, 0.1], &reordered));
     assert!(robot.deadman().stats().accepted > 0);
 }
+
+/// A flood on the targets' topic from a publisher of its own: 5 000
+/// samples of junk and three of 200 kB (far more than a two-joint
+/// JointState needs). The robot drains them at 100 samples a tick, drops
+/// the large ones undecoded, and takes the operator's targets that follow
+/// at once.
+#[test]
+fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
+    use phalanx_teleop::keys::{qualified, topic_key};
+    use phalanx_teleop::link::{OperatorLink, RobotLink, TARGETS};
+    use phalanx_teleop::msg::JointState;
+    use phalanx_teleop::zenoh::Wait;
+    use phalanx_teleop::zenoh::qos::CongestionControl;
+    let port = phalanx_testkit::free_port();
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
+    let names: Vec<String> = vec!["a".into(), "b".into()];
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let config = phalanx_teleop::presets::telesar::deadman_config(
+        vec![0.0, 0.5],
+        in_rad(&[(-1.0, 1.0), (0.0, 1.5)]),
+    );
+    let deadman = Deadman::new(config, &[0.0, 0.5], clock()).unwrap();
+    let robot_session = open(&robot_config).unwrap();
+    let mut robot = RobotLink::new(&robot_session, &robot_config, names.clone(), deadman).unwrap();
+    let flooder = open(&operator_config).unwrap();
+    let key = topic_key::<JointState>(0, &qualified("/phalanx", TARGETS).unwrap()).unwrap();
+    let publisher = flooder
+        .declare_publisher(key)
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .unwrap();
+    // Let the two sessions find each other before the flood.
+    std::thread::sleep(Duration::from_millis(500));
+    let flood = std::thread::spawn(move || {
+        for k in 0..5_003 {
+            let payload = if k % 2_000 == 1_000 {
+                vec![0u8; 200_000]
+            } else {
+                vec![7u8; 10]
+            };
+            publisher.put(payload).wait().unwrap();
+        }
+        publisher
+    });
+    // 1 kHz ticks until every sample has been looked at.
+    let (mut ticks, deadline) = (0u32, clock() + 10.0);
+    while clock() < deadline && robot.malformed() + robot.oversized() < 5_003 {
+        robot.step(clock(), 100);
+        ticks += 1;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let _publisher = flood.join().unwrap();
+    assert_eq!((robot.malformed(), robot.oversized()), (5_000, 3));
+    // Fifty ticks' worth at 100 a tick (54 ticks here, as fast as the
+    // flood came); a tick that stopped at the first bad sample would need
+    // 5 003.
+    assert!((50..2_500).contains(&ticks), "{ticks}");
+    let operator_session = open(&operator_config).unwrap();
+    let mut operator = OperatorLink::new(&operator_session, &operator_config, names).unwrap();
+    let began = clock();
+    while clock() < began + 5.0 && robot.deadman().state() != LinkState::Engaged {
+        operator.send(&[0.3, 0.7], wall_ns()).unwrap();
+        robot.step(clock(), 100);
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert_eq!(robot.deadman().state(), LinkState::Engaged);
+    // Twenty targets and the re-engage ramp (0.3 rad at 1 rad/s), with a
+    // margin for the operator's discovery.
+    assert!(clock() - began < 2.0, "{} s", clock() - began);
+}

@@ -363,6 +363,7 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
             "other_sender": s.other_sender,
             "malformed": s.malformed + robot.malformed(),
             "misnamed": robot.misnamed(),
+            "oversized": robot.oversized(),
             "timeouts": s.timeouts,
         }
     });
