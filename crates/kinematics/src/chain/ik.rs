@@ -435,7 +435,8 @@ impl IkModel for SerialChain {
         self.variable_joint_limits()
     }
 
-    /// The joints of [`SerialChain::variable_turns`], each to within half
+    /// The revolute joints that turn freely (unlimited, or limited to a
+    /// turn or more, and followed by no mimic joint), each to within half
     /// a turn of `near` where the limits allow, else to the nearest
     /// equivalent inside them.
     fn nearest_equivalent(&self, q: &mut [f64], near: &[f64]) -> bool {
