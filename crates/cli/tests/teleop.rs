@@ -319,3 +319,55 @@ fn the_robot_follows_an_operator_whose_clock_drifts() {
         states[engaged].0
     );
 }
+
+/// Kill the operator and start it again: the restarted operator has the
+/// same id and counts from 1 again, and the robot, after going safe, takes
+/// it back and follows it. (Its low numbers were judged out of order for
+/// good before.)
+#[test]
+fn a_restarted_operator_takes_the_hand_back() {
+    let (_d, s, secret) = setup("restart");
+    let secret = secret.as_str();
+    let port = phalanx_testkit::free_port();
+    let robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
+        .args(["--seconds", "9"])
+        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", secret])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = operator(&s, port, secret);
+    std::thread::sleep(Duration::from_millis(2500));
+    first.kill().unwrap();
+    let _ = first.wait();
+    std::thread::sleep(Duration::from_millis(1000));
+    let mut second = operator(&s, port, secret);
+    let out = robot.wait_with_output().unwrap();
+    let _ = second.kill();
+    let _ = second.wait();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let states: Vec<String> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["state"].as_str().unwrap().to_string()
+        })
+        .collect();
+    let engaged = states
+        .iter()
+        .position(|s| s == "Engaged")
+        .expect("never engaged");
+    let safe = engaged
+        + states[engaged..]
+            .iter()
+            .position(|s| s == "Ramping")
+            .expect("never went safe after the kill");
+    assert!(
+        states[safe..].iter().any(|s| s == "Engaged"),
+        "the restarted operator never took the hand back: {err}"
+    );
+}

@@ -16,9 +16,10 @@
 //!
 //! A target is good when it comes from the current sender, is newer than
 //! every one before it (sequence numbers rise), was not long on the way,
-//! and holds one finite position per joint. Another sender (a restarted
-//! operator, whose numbers start again) is taken only once the current one
-//! has been silent for `timeout`, so two operators never take turns. The
+//! and holds one finite position per joint. Another sender is taken only
+//! once the current one has been silent for `timeout`, so two operators
+//! never take turns; so is the same sender counting from the start again
+//! after such a silence (a restarted operator keeps its id). The
 //! time on the way is judged without a shared clock: the sender's stamps
 //! and the receiver's clock differ by an offset plus the delay, and the
 //! least difference seen from this sender over the last
@@ -347,7 +348,14 @@ impl Deadman {
             self.last_sequence = 0;
             self.offset = OffsetWindow::empty();
         } else if sequence <= self.last_sequence {
-            return Verdict::OutOfOrder;
+            if now - self.last_good <= self.config.timeout {
+                return Verdict::OutOfOrder;
+            }
+            // The same sender after a silence, counting from the start
+            // again: restarted (its id comes from its name, which it
+            // keeps), so its numbers and its clock are new.
+            self.last_sequence = 0;
+            self.offset = OffsetWindow::empty();
         }
         let lag = now - sent;
         let offset = self.offset.update(now, lag);
@@ -615,6 +623,27 @@ mod tests {
             assert_eq!(d.state(), LinkState::Engaged, "{every_ms} ms");
             assert_eq!(d.stats().timeouts, 0);
         }
+    }
+
+    /// A restarted operator keeps its id and counts from 1 again: while
+    /// the link is live, lower numbers are out of order; after a silence
+    /// of `timeout` they are a new run, and the hand re-engages.
+    #[test]
+    fn a_restarted_operator_is_taken_back() {
+        let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
+        let (t, seq) = run(&mut d, (0.0, 0), 1.0, &[0.3, 0.7], |_| true);
+        assert_eq!(d.state(), LinkState::Engaged);
+        assert_eq!(d.on_target(t, ME, 1, t, &[0.3, 0.7]), Verdict::OutOfOrder);
+        // Killed: silent for 0.3 s, the hand goes safe.
+        let (t, _) = run(&mut d, (t, seq), 0.3, &[0.3, 0.7], |_| false);
+        assert_ne!(d.state(), LinkState::Engaged);
+        // Started again: taken from its first target on.
+        let t = t + 0.001;
+        let first = d.on_target(t, ME, 1, t - 0.0005, &[0.3, 0.7]);
+        assert_eq!(first, Verdict::Accepted);
+        run(&mut d, (t, 1), 1.0, &[0.3, 0.7], |_| true);
+        assert_eq!(d.state(), LinkState::Engaged);
+        assert_eq!(d.stats().out_of_order, 1);
     }
 
     /// A delay that jumps by 50 ms is caught: those targets are stale and
