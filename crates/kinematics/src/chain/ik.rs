@@ -651,6 +651,27 @@ mod tests {
         assert_eq!(r.status, IkStatus::MaxIterations);
     }
 
+    /// Joints held at a limit only when the step would push them out: from
+    /// starts with joints on their limits, a single attempt still reaches
+    /// targets that need those joints to come back in.
+    #[test]
+    fn joints_on_a_limit_leave_it_when_the_target_needs_it() {
+        let finger = extra_fingers::robotic_finger();
+        let h = std::f64::consts::FRAC_PI_2;
+        let cases = [
+            ([0.0, h, 0.0], [0.2, 0.9, 0.4]),
+            ([-h, -h, h], [0.3, -0.5, 0.8]),
+            ([h, h, -h], [-0.4, 1.2, -0.9]),
+        ];
+        for (start, truth) in cases {
+            let goal = finger.fk(&truth).unwrap().translation.vector;
+            let r = DlsIk::default()
+                .solve(&finger, &IkTarget::Position(goal), &start)
+                .unwrap();
+            assert_eq!(r.status, IkStatus::Converged, "{start:?}: {r:?}");
+        }
+    }
+
     /// The real UR5's joints turn ±2π (the elbow ±π): every one may move
     /// by whole turns, and answers come back within half a turn of the
     /// start, at the same pose. A continuous joint that a mimic follows
