@@ -270,6 +270,12 @@ impl Deadman {
         &self.command
     }
 
+    /// The id of the sender whose targets are taken (the last one taken
+    /// from), if any yet.
+    pub fn sender(&self) -> Option<[u8; 16]> {
+        self.sender
+    }
+
     /// The last target taken (the initial command before any), rad.
     pub fn target(&self) -> &[f64] {
         &self.target

@@ -767,6 +767,11 @@ impl RobotLink {
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))
+        // Who holds the hand: the sender taken last, its id in hex.
+        .chain(self.deadman.sender().map(|id| {
+            let hex: String = id.iter().map(|b| format!("{b:02x}")).collect();
+            ("sender".to_string(), hex)
+        }))
         .collect();
         let link = DiagnosticStatus {
             level: level_of(self.deadman.state()),

@@ -183,6 +183,12 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
             .iter()
             .any(|(k, v)| k == "accepted" && v.parse::<u64>().unwrap() > 5)
     );
+    // Who holds the hand: the operator's id, 16 bytes in hex.
+    let holder = link.values.iter().find(|(k, _)| k == "sender").unwrap();
+    assert!(
+        holder.1.len() == 32 && holder.1.chars().all(|c| c.is_ascii_hexdigit()),
+        "{holder:?}"
+    );
 
     // The glove goes quiet: the operator sees the link fail and the hand
     // reach its safe pose.
