@@ -672,6 +672,25 @@ mod tests {
         }
     }
 
+    /// A target only reachable past two stops: holding those joints there
+    /// lets the third find the best point within the limits (0.0608 m
+    /// off), and the attempt ends there. Clamping their steps instead
+    /// crept for all 200 iterations and stopped 0.112 m off.
+    #[test]
+    fn joints_pushed_onto_their_stops_are_held_there() {
+        let finger = extra_fingers::robotic_finger();
+        let goal = finger.fk(&[-0.3, 1.0, 2.4]).unwrap().translation.vector;
+        let r = DlsIk::default()
+            .with_max_iterations(200)
+            .solve(&finger, &IkTarget::Position(goal), &[0.2, 0.3, 0.3])
+            .unwrap();
+        assert_eq!(r.status, IkStatus::Unreachable, "{r:?}");
+        assert!(r.iterations < 60, "{r:?}");
+        assert!(r.position_error < 0.061, "{r:?}");
+        let h = std::f64::consts::FRAC_PI_2;
+        assert_eq!((r.q[1], r.q[2]), (h, h));
+    }
+
     /// The real UR5's joints turn ±2π (the elbow ±π): every one may move
     /// by whole turns, and answers come back within half a turn of the
     /// start, at the same pose. A continuous joint that a mimic follows
