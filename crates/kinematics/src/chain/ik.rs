@@ -691,6 +691,29 @@ mod tests {
         assert_eq!((r.q[1], r.q[2]), (h, h));
     }
 
+    /// The real UR5 at its mid-limit pose is stretched out, where `J Jᵀ`
+    /// is singular: only the damping makes the first step solvable, and
+    /// one attempt still reaches a pose across the workspace.
+    #[test]
+    fn one_attempt_leaves_a_singular_start() {
+        let ur5 = SerialChain::from_urdf_file(
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/tests/data/arms/ur5/ur5_robot.urdf"
+            ),
+            "base_link",
+            "tool0",
+        )
+        .unwrap();
+        let start = [0.0; 6];
+        let j = ur5.jacobian(&start).unwrap();
+        let jjt = &j * j.transpose();
+        assert!(jjt.determinant().abs() < 1e-12, "{}", jjt.determinant());
+        let goal = IkTarget::Pose(ur5.fk(&[0.7, -1.1, 1.3, -0.6, 0.9, 0.4]).unwrap());
+        let r = DlsIk::default().solve(&ur5, &goal, &start).unwrap();
+        assert_eq!(r.status, IkStatus::Converged, "{r:?}");
+    }
+
     /// The real UR5's joints turn ±2π (the elbow ±π): every one may move
     /// by whole turns, and answers come back within half a turn of the
     /// start, at the same pose. A continuous joint that a mimic follows
