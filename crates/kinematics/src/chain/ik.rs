@@ -679,16 +679,24 @@ mod tests {
     #[test]
     fn joints_pushed_onto_their_stops_are_held_there() {
         let finger = extra_fingers::robotic_finger();
-        let goal = finger.fk(&[-0.3, 1.0, 2.4]).unwrap().translation.vector;
-        let r = DlsIk::default()
-            .with_max_iterations(200)
-            .solve(&finger, &IkTarget::Position(goal), &[0.2, 0.3, 0.3])
-            .unwrap();
-        assert_eq!(r.status, IkStatus::Unreachable, "{r:?}");
-        assert!(r.iterations < 60, "{r:?}");
-        assert!(r.position_error < 0.061, "{r:?}");
-        let h = std::f64::consts::FRAC_PI_2;
-        assert_eq!((r.q[1], r.q[2]), (h, h));
+        // The upper stops, then the mirror image onto the lower ones.
+        for sign in [1.0, -1.0] {
+            let goal = finger.fk(&[-0.3 * sign, sign, 2.4 * sign]).unwrap();
+            let start = [0.2 * sign, 0.3 * sign, 0.3 * sign];
+            let r = DlsIk::default()
+                .with_max_iterations(200)
+                .solve(
+                    &finger,
+                    &IkTarget::Position(goal.translation.vector),
+                    &start,
+                )
+                .unwrap();
+            assert_eq!(r.status, IkStatus::Unreachable, "{r:?}");
+            assert!(r.iterations < 60, "{r:?}");
+            assert!(r.position_error < 0.061, "{r:?}");
+            let h = sign * std::f64::consts::FRAC_PI_2;
+            assert_eq!((r.q[1], r.q[2]), (h, h));
+        }
     }
 
     /// The real UR5 at its mid-limit pose is stretched out, where `J Jᵀ`
