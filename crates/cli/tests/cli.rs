@@ -1210,8 +1210,12 @@ fn ik_reaches_a_panda_pose_and_a_batch_of_them() {
     let rows: Vec<serde_json::Value> = out.lines().map(json).collect();
     let statuses: Vec<&str> = rows.iter().map(|r| r["status"].as_str().unwrap()).collect();
     // Out of reach, the restarts end by time or by count, as the machine
-    // allows; never as reached.
-    assert!(matches!(statuses[1], "MaxTime" | "Unreachable"), "{out}");
+    // allows (a release build runs all 10 000 attempts, the best of which
+    // stalled); never as reached.
+    assert!(
+        matches!(statuses[1], "MaxTime" | "Unreachable" | "Stalled"),
+        "{out}"
+    );
     assert_eq!(
         [statuses[0], statuses[2], statuses[3]],
         ["Converged", "InvalidTarget", "InvalidTarget"],
