@@ -524,11 +524,14 @@ impl SerialChain {
     }
 
     fn find_turns(&self) -> Vec<bool> {
-        let followed = |v: usize| {
-            self.sources
-                .iter()
-                .any(|s| matches!(s, Source::Mimic { variable, .. } if *variable == v))
-        };
+        // One pass over the sources, whatever the chain's length.
+        let mut is_followed = vec![false; self.dof];
+        for s in &self.sources {
+            if let Source::Mimic { variable, .. } = s {
+                is_followed[*variable] = true;
+            }
+        }
+        let followed = |v: usize| is_followed[v];
         self.joints
             .iter()
             .zip(&self.sources)
