@@ -19,7 +19,8 @@
 //! and holds one finite position per joint. Another sender is taken only
 //! once the current one has been silent for `timeout`, so two operators
 //! never take turns; so is the same sender counting from the start again
-//! after such a silence (a restarted operator keeps its id). The
+//! after such a silence (a publisher that keeps its id across a restart).
+//! The
 //! time on the way is judged without a shared clock: the sender's stamps
 //! and the receiver's clock differ by an offset plus the delay, and the
 //! least difference seen from this sender over the last
@@ -358,8 +359,8 @@ impl Deadman {
                 return Verdict::OutOfOrder;
             }
             // The same sender after a silence, counting from the start
-            // again: restarted (its id comes from its name, which it
-            // keeps), so its numbers and its clock are new.
+            // again: restarted under the same id, so its numbers and its
+            // clock are new.
             self.last_sequence = 0;
             self.offset = OffsetWindow::empty();
         }
@@ -631,9 +632,10 @@ mod tests {
         }
     }
 
-    /// A restarted operator keeps its id and counts from 1 again: while
-    /// the link is live, lower numbers are out of order; after a silence
-    /// of `timeout` they are a new run, and the hand re-engages.
+    /// A sender that counts from 1 again under the same id (a publisher
+    /// that keeps its id across a restart): while the link is live, lower
+    /// numbers are out of order; after a silence of `timeout` they are a
+    /// new run, and the hand re-engages.
     #[test]
     fn a_restarted_operator_is_taken_back() {
         let mut d = Deadman::new(config(), &[0.0, 0.5], 0.0).unwrap();
