@@ -75,25 +75,25 @@ fn operator_with(session: &Path, port: u16, secret: &str, more: &[&str]) -> Chil
         .unwrap()
 }
 
+/// The robot of the InMoov profile printing its commands on stdout
+/// (piped) for `seconds`, listening on `port` with `secret`.
+fn dry_robot(port: u16, secret: &str, seconds: u32) -> Command {
+    let mut robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"));
+    robot
+        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
+        .args(["--seconds", &seconds.to_string()])
+        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", secret])
+        .stdout(Stdio::piped());
+    robot
+}
+
 #[test]
 fn the_robot_follows_the_operator_then_goes_safe_when_it_is_killed() {
     let (_d, s, secret) = setup("dry");
     let secret = secret.as_str();
     let port = phalanx_testkit::free_port();
-    let bin = assert_cmd::cargo::cargo_bin("phalanx");
-    let robot = Command::new(&bin)
-        .args([
-            "teleop",
-            "robot",
-            "--profile",
-            "inmoov",
-            "--dry-run",
-            "--seconds",
-            "7",
-        ])
-        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
-        .args(["--secret-file", secret])
-        .stdout(Stdio::piped())
+    let robot = dry_robot(port, secret, 7)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -272,12 +272,7 @@ fn the_robot_follows_an_operator_whose_clock_drifts() {
     let (_d, s, secret) = setup("skew");
     let secret = secret.as_str();
     let port = phalanx_testkit::free_port();
-    let robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
-        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
-        .args(["--seconds", "14"])
-        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
-        .args(["--secret-file", secret])
-        .stdout(Stdio::piped())
+    let robot = dry_robot(port, secret, 14)
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
@@ -316,12 +311,7 @@ fn a_restarted_operator_takes_the_hand_back() {
     let (_d, s, secret) = setup("restart");
     let secret = secret.as_str();
     let port = phalanx_testkit::free_port();
-    let mut robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
-        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
-        .args(["--seconds", "60"])
-        .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
-        .args(["--secret-file", secret])
-        .stdout(Stdio::piped())
+    let mut robot = dry_robot(port, secret, 60)
         .stderr(Stdio::null())
         .spawn()
         .unwrap();

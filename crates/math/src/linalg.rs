@@ -318,6 +318,26 @@ where
     cholesky_solve(m.as_mut_slice(), n, rhs.as_mut_slice())
 }
 
+/// The pivot at or below which an `n × n` Cholesky calls its matrix
+/// singular: `n·ε` times the largest entry of `diagonal`.
+///
+/// # Errors
+///
+/// [`Error::NonFinite`] for a diagonal that is not finite: a NaN on it,
+/// or finite input whose squares overflowed.
+fn pivot_floor(n: usize, diagonal: impl Iterator<Item = f64>) -> Result<f64> {
+    // A NaN stays once met (`f64::max` would pass over it).
+    let largest = diagonal.fold(0.0, |m, v| if v > m || v.is_nan() { v } else { m });
+    if !largest.is_finite() {
+        return Err(Error::NonFinite {
+            what: "cholesky matrix diagonal",
+            index: 0,
+            value: largest,
+        });
+    }
+    Ok(n as f64 * f64::EPSILON * largest)
+}
+
 /// Solves `A x = b` in place for a symmetric positive definite `A` of
 /// `n × n` (row-major, or column-major: it is symmetric), `b` becoming
 /// `x` and `A`'s lower triangle its Cholesky factor. The one dense
@@ -345,19 +365,7 @@ where
 pub fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<()> {
     crate::check::same_len("cholesky matrix", n.saturating_mul(n), a.len())?;
     crate::check::same_len("cholesky right-hand side", n, b.len())?;
-    // A NaN stays once met (`f64::max` would pass over it).
-    let largest = (0..n)
-        .map(|i| a[i * n + i])
-        .fold(0.0, |m, v| if v > m || v.is_nan() { v } else { m });
-    if !largest.is_finite() {
-        // Finite input whose squares overflow, or a NaN on the diagonal.
-        return Err(Error::NonFinite {
-            what: "cholesky matrix diagonal",
-            index: 0,
-            value: largest,
-        });
-    }
-    let tiny = n as f64 * f64::EPSILON * largest;
+    let tiny = pivot_floor(n, (0..n).map(|i| a[i * n + i]))?;
     // `s − Σ x_k y_k` in index order, over slices (no bounds checks in
     // the loop).
     let less_dot = |s: f64, x: &[f64], y: &[f64]| x.iter().zip(y).fold(s, |s, (p, q)| s - p * q);
@@ -407,21 +415,7 @@ pub fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> Result<()> {
 /// As [`cholesky_solve`], but for the lengths, which the types fix.
 #[inline]
 pub fn cholesky_solve_fixed<const N: usize>(a: &mut [[f64; N]; N], b: &mut [f64; N]) -> Result<()> {
-    let mut largest = 0.0f64;
-    for (i, row) in a.iter().enumerate() {
-        // A NaN stays once met.
-        if row[i] > largest || row[i].is_nan() {
-            largest = row[i];
-        }
-    }
-    if !largest.is_finite() {
-        return Err(Error::NonFinite {
-            what: "cholesky matrix diagonal",
-            index: 0,
-            value: largest,
-        });
-    }
-    let tiny = N as f64 * f64::EPSILON * largest;
+    let tiny = pivot_floor(N, a.iter().enumerate().map(|(i, row)| row[i]))?;
     for c in 0..N {
         // In index order, as `cholesky_solve` sums.
         let d = a[c][..c].iter().fold(a[c][c], |s, v| s - v * v);

@@ -46,48 +46,50 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
-/// 1/n! for the series.
-const F3: f64 = 1.0 / 6.0;
-const F5: f64 = 1.0 / 120.0;
-const F7: f64 = 1.0 / 5_040.0;
-const F9: f64 = 1.0 / 362_880.0;
-const F11: f64 = 1.0 / 39_916_800.0;
-const F13: f64 = 1.0 / 6_227_020_800.0;
-const F15: f64 = 1.0 / 1_307_674_368_000.0;
-const F2: f64 = 0.5;
-const F4: f64 = 1.0 / 24.0;
-const F6: f64 = 1.0 / 720.0;
-const F8: f64 = 1.0 / 40_320.0;
-const F10: f64 = 1.0 / 3_628_800.0;
-const F12: f64 = 1.0 / 479_001_600.0;
-const F14: f64 = 1.0 / 87_178_291_200.0;
-const F16: f64 = 1.0 / 20_922_789_888_000.0;
+/// 1/n! of the sine's terms from x³ to x¹⁵, and of the cosine's from x²
+/// to x¹⁶.
+const SIN: [f64; 7] = [
+    1.0 / 6.0,
+    1.0 / 120.0,
+    1.0 / 5_040.0,
+    1.0 / 362_880.0,
+    1.0 / 39_916_800.0,
+    1.0 / 6_227_020_800.0,
+    1.0 / 1_307_674_368_000.0,
+];
+const COS: [f64; 8] = [
+    0.5,
+    1.0 / 24.0,
+    1.0 / 720.0,
+    1.0 / 40_320.0,
+    1.0 / 3_628_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 87_178_291_200.0,
+    1.0 / 20_922_789_888_000.0,
+];
 
-/// sin r for |r| ≤ π/4, by Horner's rule in r².
+/// `c₀ − z (c₁ − z (c₂ − …))` by Horner's rule, the last coefficient first.
+#[inline]
+fn alternating<const N: usize>(z: f64, c: &[f64; N]) -> f64 {
+    c.iter()
+        .rev()
+        .copied()
+        .reduce(|p, c| c - z * p)
+        .unwrap_or(0.0)
+}
+
+/// sin r for |r| ≤ π/4.
 #[inline]
 fn sin_series(r: f64) -> f64 {
     let z = r * r;
-    let p = F13 - z * F15;
-    let p = F11 - z * p;
-    let p = F9 - z * p;
-    let p = F7 - z * p;
-    let p = F5 - z * p;
-    let p = F3 - z * p;
-    r - r * z * p
+    r - r * z * alternating(z, &SIN)
 }
 
 /// cos r for |r| ≤ π/4.
 #[inline]
 fn cos_series(r: f64) -> f64 {
     let z = r * r;
-    let p = F14 - z * F16;
-    let p = F12 - z * p;
-    let p = F10 - z * p;
-    let p = F8 - z * p;
-    let p = F6 - z * p;
-    let p = F4 - z * p;
-    let p = F2 - z * p;
-    1.0 - z * p
+    1.0 - z * alternating(z, &COS)
 }
 
 #[cfg(test)]

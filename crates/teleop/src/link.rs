@@ -627,12 +627,13 @@ fn by_name(
         return true;
     }
     out.extend_from_slice(held);
-    let mut seen = vec![false; names.len()];
-    for (name, &p) in named.iter().zip(positions) {
+    // At most as many names as the hand's joints: comparing each with the
+    // ones before it costs no allocation on the control thread.
+    for (i, (name, &p)) in named.iter().zip(positions).enumerate() {
         let Some(k) = names.iter().position(|n| n == name) else {
             return false;
         };
-        if std::mem::replace(&mut seen[k], true) {
+        if named[..i].contains(name) {
             return false;
         }
         out[k] = p;

@@ -310,6 +310,31 @@ fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
 }
 
 /// Joint limits, rad, as the deadman takes them.
+/// A robot on a free port of 127.0.0.1 with TELESAR V's deadman on
+/// `hand`'s joints (name, safe position, limits, rad), started at `now`:
+/// its session (keep it open), its link, and an operator's config to
+/// reach it.
+fn telesar_robot(
+    hand: &[(&str, f64, (f64, f64))],
+    now: f64,
+) -> (
+    phalanx_teleop::zenoh::Session,
+    phalanx_teleop::link::RobotLink,
+    LinkConfig,
+) {
+    let port = phalanx_testkit::free_port();
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let names = hand.iter().map(|j| j.0.to_string()).collect();
+    let safe: Vec<f64> = hand.iter().map(|j| j.1).collect();
+    let limits: Vec<(f64, f64)> = hand.iter().map(|j| j.2).collect();
+    let config = phalanx_teleop::presets::telesar::deadman_config(safe.clone(), in_rad(&limits));
+    let deadman = Deadman::new(config, &safe, now).unwrap();
+    let session = open(&robot_config).unwrap();
+    let robot =
+        phalanx_teleop::link::RobotLink::new(&session, &robot_config, names, deadman).unwrap();
+    (session, robot, LinkConfig::connecting_to("127.0.0.1", port))
+}
+
 fn in_rad(limits: &[(f64, f64)]) -> Vec<phalanx_math::Limits<phalanx_math::Rad>> {
     use phalanx_math::{Limits, Rad};
     limits
@@ -324,19 +349,14 @@ fn in_rad(limits: &[(f64, f64)]) -> Vec<phalanx_math::Limits<phalanx_math::Rad>>
 #[test]
 fn targets_are_matched_to_the_hands_joints_by_name() {
     use phalanx_teleop::link::{OperatorLink, RobotLink};
-    let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
-    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
-    let hand: Vec<String> = ["a", "b", "c"].map(String::from).to_vec();
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
-    let config = phalanx_teleop::presets::telesar::deadman_config(
-        vec![0.0, 0.5, 0.0],
-        in_rad(&[(-1.0, 1.0), (0.0, 1.5), (-1.0, 1.0)]),
-    );
-    let deadman = Deadman::new(config, &[0.0, 0.5, 0.0], clock()).unwrap();
-    let robot_session = open(&robot_config).unwrap();
-    let mut robot = RobotLink::new(&robot_session, &robot_config, hand, deadman).unwrap();
+    let hand = [
+        ("a", 0.0, (-1.0, 1.0)),
+        ("b", 0.5, (0.0, 1.5)),
+        ("c", 0.0, (-1.0, 1.0)),
+    ];
+    let (_robot_session, mut robot, operator_config) = telesar_robot(&hand, clock());
     let operator_session = open(&operator_config).unwrap();
     // Sends `positions` under `names` until `done` or 5 s.
     let send = |robot: &mut RobotLink,
@@ -372,23 +392,15 @@ fn targets_are_matched_to_the_hands_joints_by_name() {
 #[test]
 fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
     use phalanx_teleop::keys::{qualified, topic_key};
-    use phalanx_teleop::link::{OperatorLink, RobotLink, TARGETS};
+    use phalanx_teleop::link::{OperatorLink, TARGETS};
     use phalanx_teleop::msg::JointState;
     use phalanx_teleop::zenoh::Wait;
     use phalanx_teleop::zenoh::qos::CongestionControl;
-    let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
-    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
-    let names: Vec<String> = vec!["a".into(), "b".into()];
     let start = Instant::now();
     let clock = || start.elapsed().as_secs_f64();
-    let config = phalanx_teleop::presets::telesar::deadman_config(
-        vec![0.0, 0.5],
-        in_rad(&[(-1.0, 1.0), (0.0, 1.5)]),
-    );
-    let deadman = Deadman::new(config, &[0.0, 0.5], clock()).unwrap();
-    let robot_session = open(&robot_config).unwrap();
-    let mut robot = RobotLink::new(&robot_session, &robot_config, names.clone(), deadman).unwrap();
+    let hand = [("a", 0.0, (-1.0, 1.0)), ("b", 0.5, (0.0, 1.5))];
+    let (_robot_session, mut robot, operator_config) = telesar_robot(&hand, clock());
+    let names: Vec<String> = vec!["a".into(), "b".into()];
     let flooder = open(&operator_config).unwrap();
     let key = topic_key::<JointState>(0, &qualified("/phalanx", TARGETS).unwrap()).unwrap();
     let publisher = flooder

@@ -440,17 +440,25 @@ impl IkModel for SerialChain {
     /// a turn of `near` where the limits allow, else to the nearest
     /// equivalent inside them.
     fn nearest_equivalent(&self, q: &mut [f64], near: &[f64]) -> bool {
-        let turns = self.variable_turns();
-        if !turns.contains(&true) {
-            return false;
-        }
-        let limits = self.variable_limits();
+        self.turns_freely() && self.bring_near(q, near, &self.variable_limits())
+    }
+}
+
+impl SerialChain {
+    /// Whether any joint turns freely ([`SerialChain::variable_turns`]).
+    fn turns_freely(&self) -> bool {
+        self.variable_turns().contains(&true)
+    }
+
+    /// [`IkModel::nearest_equivalent`] within `limits`, the chain's
+    /// [`SerialChain::variable_limits`].
+    fn bring_near(&self, q: &mut [f64], near: &[f64], limits: &[(f64, f64)]) -> bool {
         let mut moved = false;
-        for (((v, s), (lo, hi)), _) in q
+        for (((v, s), &(lo, hi)), _) in q
             .iter_mut()
             .zip(near)
             .zip(limits)
-            .zip(turns)
+            .zip(self.variable_turns())
             .filter(|(_, t)| **t)
         {
             let before = *v;
@@ -553,10 +561,13 @@ impl IkSolver for DlsIk {
         let limits = chain.variable_limits();
         let mut q = chain.clamped_start(start, &limits)?;
         target.check()?;
-        let seed = q.clone();
+        // The start, to bring the answer near, when a joint turns freely.
+        let seed = chain.turns_freely().then(|| q.clone());
         let (mut r, iterations, mut status) =
             self.attempt(chain, target, &mut q, &limits, deadline);
-        if chain.nearest_equivalent(&mut q, &seed) {
+        if let Some(seed) = &seed
+            && chain.bring_near(&mut q, seed, &limits)
+        {
             // The same pose but for rounding: its errors, measured again.
             r = self.residual(&Goal::of(target), &chain.walk(&q, |_, _, _| {}));
             if status == IkStatus::Converged && !self.converged(&r) {
@@ -699,20 +710,21 @@ mod tests {
         }
     }
 
+    /// The UR5 of the test data's URDF, base to tool.
+    fn real_ur5() -> SerialChain {
+        let urdf = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/arms/ur5/ur5_robot.urdf"
+        );
+        SerialChain::from_urdf_file(urdf, "base_link", "tool0").unwrap()
+    }
+
     /// The real UR5 at its mid-limit pose is stretched out, where `J Jᵀ`
     /// is singular: only the damping makes the first step solvable, and
     /// one attempt still reaches a pose across the workspace.
     #[test]
     fn one_attempt_leaves_a_singular_start() {
-        let ur5 = SerialChain::from_urdf_file(
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/tests/data/arms/ur5/ur5_robot.urdf"
-            ),
-            "base_link",
-            "tool0",
-        )
-        .unwrap();
+        let ur5 = real_ur5();
         let start = [0.0; 6];
         let j = ur5.jacobian(&start).unwrap();
         let jjt = &j * j.transpose();
@@ -728,15 +740,7 @@ mod tests {
     /// stays where it is, since its follower would move.
     #[test]
     fn answers_on_joints_that_turn_freely_come_back_near_the_start() {
-        let ur5 = SerialChain::from_urdf_file(
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/tests/data/arms/ur5/ur5_robot.urdf"
-            ),
-            "base_link",
-            "tool0",
-        )
-        .unwrap();
+        let ur5 = real_ur5();
         assert_eq!(ur5.variable_turns(), &[true; 6]);
         let start = [-1.0, 0.5, 3.0, -2.0, 0.0, 3.0];
         let mut q = [5.0, 0.3, -3.0, 4.0, -6.2, -0.2];
