@@ -201,6 +201,10 @@ fn the_servo_board_sees_only_pulses_inside_its_limits_and_ends_at_the_safe_pose(
         summary["summary"]["board"]["sent"].as_u64(),
         Some(log.frames.len() as u64)
     );
+    // The operator's targets were sealed under the secret's user, and the
+    // robot names it as the last holder.
+    assert_eq!(summary["summary"]["holder"]["user"], "hand", "{summary}");
+    assert_eq!(summary["summary"]["forged"], 0, "{summary}");
 }
 
 /// The operator retargets the glove onto the Allegro hand and publishes

@@ -9,6 +9,7 @@
 //! | [`cdr`] | little-endian plain CDR, every length checked before it allocates |
 //! | [`typehash`] | REP-2016 type hashes (`RIHS01_…`), checked against ROS 2's own |
 //! | [`keys`] | rmw_zenoh's key expressions, liveliness tokens, QoS strings and sample attachments |
+//! | [`seal`] | with a shared secret, attachments sealed by an HMAC under the sender's password, so that no other publisher can write the sender, sequence or send time |
 //! | [`HandJoints`] | a `HandMapping`'s joints in radians: the operator's commands as targets, the robot's command as servo pulses, limits and safe pose for the deadman |
 //! | [`Deadman`] | the robot side's hold, ramp to a safe pose and gentle re-engagement when targets stop or turn bad |
 //! | `link` (feature `zenoh`) | Zenoh sessions (multicast scouting off by default), the operator's target publisher and the robot's subscriber, announced by liveliness tokens |
@@ -58,6 +59,7 @@ pub mod keys;
 pub mod link;
 pub mod msg;
 pub mod presets;
+pub mod seal;
 pub mod typehash;
 
 pub use deadman::{Deadman, DeadmanConfig, LinkState, LinkStats, OFFSET_WINDOW, RESUMED, Verdict};

@@ -3,11 +3,13 @@
 //! robot's subscriber, each announced by rmw_zenoh's liveliness tokens so
 //! that a ROS 2 graph lists them.
 
-use crate::deadman::{Deadman, LinkState};
+use crate::deadman::{Deadman, LinkState, Verdict};
 use crate::error::{Error, Result};
 use crate::keys::{Attachment, EntityKind, Node, Qos, qualified, topic_key};
 use crate::msg::{DiagnosticArray, DiagnosticStatus, JointState, Level, RosMessage, Time};
+use crate::seal::{MAX_ATTACHMENT_LEN, Refused, Seal, dictionary};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use zenoh::Wait;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
@@ -112,25 +114,23 @@ pub fn is_loopback(endpoint: &str) -> bool {
 /// The largest shared-secret file read, bytes.
 const MAX_SECRET_BYTES: u64 = 64 * 1024;
 
-/// The credentials of a shared-secret file: its first `user:password`
-/// line, both sides trimmed and not empty, as Zenoh reads the file. On
-/// Unix the file must not be open to group or others, as ssh asks of keys.
-fn read_secret(path: &Path) -> Result<(String, String)> {
+/// A shared-secret file's text and what it holds: `f` of its
+/// dictionary (every line `user:password`, see [`dictionary`]). On Unix
+/// the file must not be open to group or others, as ssh asks of keys.
+fn read_secret<T>(path: &Path, f: impl FnOnce(&str) -> Result<T, String>) -> Result<T> {
     let bad = |reason: String| Error::Secret {
         path: path.display().to_string(),
         reason,
     };
     let text = phalanx_math::persist::read_private(path, MAX_SECRET_BYTES)
         .map_err(|e| bad(e.to_string()))?;
-    let line = text.lines().map(str::trim).find(|l| !l.is_empty());
-    match line.and_then(|l| l.split_once(':')) {
-        Some((user, password)) if !user.trim().is_empty() && !password.trim().is_empty() => {
-            Ok((user.trim().to_string(), password.trim().to_string()))
-        }
-        _ => Err(bad(
-            "its first line must be user:password, neither empty".into()
-        )),
-    }
+    f(&text).map_err(bad)
+}
+
+/// The first line's credentials, which a session proves to its peers.
+fn first_line(text: &str) -> Result<(String, String), String> {
+    let lines = dictionary(text)?;
+    Ok((lines[0].0.to_string(), lines[0].1.to_string()))
 }
 
 /// Zenoh's error as ours.
@@ -199,7 +199,7 @@ pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
         &MAX_MESSAGE_BYTES.to_string(),
     )?;
     if let Some(path) = &config.secret_file {
-        let (user, password) = read_secret(path)?;
+        let (user, password) = read_secret(path, first_line)?;
         let quoted = |text: &str| serde_json::Value::from(text).to_string();
         let file = path.to_str().ok_or_else(|| Error::Secret {
             path: path.display().to_string(),
@@ -240,6 +240,8 @@ pub struct LinkNode {
     node: Node,
     _token: LivelinessToken,
     next_entity: u32,
+    /// With a secret: what seals the entities' samples and opens others'.
+    seal: Option<Arc<Seal>>,
 }
 
 impl LinkNode {
@@ -251,6 +253,10 @@ impl LinkNode {
     /// [`Error::BadName`] for a bad name or namespace; [`Error::Link`]
     /// when Zenoh refuses the token.
     pub fn new(session: &zenoh::Session, config: &LinkConfig, name: &str) -> Result<Self> {
+        let seal = match &config.secret_file {
+            Some(path) => Some(Arc::new(read_secret(path, Seal::new)?)),
+            None => None,
+        };
         let node = Node::new(
             config.domain,
             &session_id(session),
@@ -267,6 +273,7 @@ impl LinkNode {
             node,
             _token: token,
             next_entity: 1,
+            seal,
         })
     }
 
@@ -290,10 +297,13 @@ impl LinkNode {
 }
 
 /// Publishes messages of type `M` on one topic, each with rmw_zenoh's
-/// attachment (sequence number from 1, send time, publisher id).
+/// attachment (sequence number from 1, send time, publisher id), sealed
+/// when the link has a secret ([`crate::seal`]).
 #[derive(Debug)]
 pub struct TopicPublisher<M> {
     publisher: Publisher<'static>,
+    key: String,
+    seal: Option<Arc<Seal>>,
     sequence: i64,
     gid: [u8; 16],
     _token: LivelinessToken,
@@ -325,13 +335,15 @@ impl<M: RosMessage> TopicPublisher<M> {
             CongestionControl::Drop
         };
         let publisher = session
-            .declare_publisher(key)
+            .declare_publisher(key.clone())
             .congestion_control(congestion)
             .express(true)
             .wait()
             .map_err(link_error("declare publisher"))?;
         Ok(Self {
             publisher,
+            key,
+            seal: node.seal.clone(),
             sequence: 0,
             gid: gid_of(&token),
             _token: declared,
@@ -354,9 +366,13 @@ impl<M: RosMessage> TopicPublisher<M> {
             source_time_ns: now_ns,
             gid: self.gid,
         };
+        let attachment = match &self.seal {
+            Some(seal) => seal.seal(&self.key, &attachment, &bytes),
+            None => attachment.to_bytes().to_vec(),
+        };
         self.publisher
             .put(bytes)
-            .attachment(attachment.to_bytes().to_vec())
+            .attachment(attachment)
             .wait()
             .map_err(link_error("put"))
     }
@@ -370,8 +386,13 @@ impl<M: RosMessage> TopicPublisher<M> {
 /// One message as it arrived.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Received<M> {
-    /// The sample's attachment: sender, sequence and send time.
+    /// The sample's attachment: publisher id, sequence and send time.
     pub attachment: Attachment,
+    /// The sender: the publisher id, bound to the user whose password
+    /// sealed it when the link has a secret.
+    pub sender: [u8; 16],
+    /// With a secret, the user whose password sealed the sample.
+    pub user: Option<Arc<str>>,
     /// The message.
     pub message: M,
 }
@@ -385,6 +406,10 @@ pub struct TopicSubscriber<M> {
     pub malformed: u64,
     /// Samples dropped undecoded for their size.
     pub oversized: u64,
+    /// With a secret, samples dropped for a seal that is missing or does
+    /// not check: written by a publisher without the user's password.
+    pub forged: u64,
+    seal: Option<Arc<Seal>>,
     max_bytes: usize,
     _message: core::marker::PhantomData<M>,
 }
@@ -416,6 +441,8 @@ impl<M: RosMessage> TopicSubscriber<M> {
             _token: declared,
             malformed: 0,
             oversized: 0,
+            forged: 0,
+            seal: node.seal.clone(),
             max_bytes: MAX_MESSAGE_BYTES,
             _message: core::marker::PhantomData,
         })
@@ -469,24 +496,40 @@ impl<M: RosMessage> TopicSubscriber<M> {
     }
 
     fn decode(&mut self, sample: &Sample) -> Option<Received<M>> {
-        if sample.payload().len() > self.max_bytes {
+        let attachment = sample.attachment().map(|a| a.to_bytes());
+        let attachment = attachment.as_deref().unwrap_or_default();
+        if sample.payload().len() > self.max_bytes || attachment.len() > MAX_ATTACHMENT_LEN {
             self.oversized += 1;
             return None;
         }
-        let attachment = sample
-            .attachment()
-            .and_then(|a| Attachment::from_bytes(&a.to_bytes()).ok());
-        let message = M::from_cdr(&sample.payload().to_bytes()).ok();
-        let decoded = attachment
-            .zip(message)
-            .map(|(attachment, message)| Received {
-                attachment,
-                message,
-            });
-        if decoded.is_none() {
-            self.malformed += 1;
+        let payload = sample.payload().to_bytes();
+        let opened = match &self.seal {
+            Some(seal) => seal
+                .open(sample.key_expr().as_str(), attachment, &payload)
+                .map(|s| (s.attachment, s.sender, Some(s.user))),
+            // rmw_zenoh reads the first 33 bytes and ignores the rest.
+            None => attachment
+                .get(..Attachment::LEN)
+                .and_then(|a| Attachment::from_bytes(a).ok())
+                .map(|a| (a, a.gid, None))
+                .ok_or(Refused::Malformed),
+        };
+        let decoded = opened.and_then(|(attachment, sender, user)| {
+            M::from_cdr(&payload)
+                .map(|message| Received {
+                    attachment,
+                    sender,
+                    user,
+                    message,
+                })
+                .map_err(|_| Refused::Malformed)
+        });
+        match decoded {
+            Ok(received) => return Some(received),
+            Err(Refused::Malformed) => self.malformed += 1,
+            Err(Refused::Unsealed | Refused::UnknownUser | Refused::BadTag) => self.forged += 1,
         }
-        decoded
+        None
     }
 }
 
@@ -581,6 +624,23 @@ impl TopicSubscriber<JointState> {
     }
 }
 
+/// A sender's id as diagnostics and summaries write it: 32 hex digits.
+pub fn id_hex(id: &[u8; 16]) -> String {
+    id.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Who holds the hand, as diagnostic values: `sender`, the id in hex,
+/// and with a secret `user`, whose password sealed its targets.
+fn holder_values(holder: Option<([u8; 16], Option<&str>)>) -> Vec<(String, String)> {
+    let Some((id, user)) = holder else {
+        return Vec::new();
+    };
+    let user = user.map(|u| ("user".to_string(), u.to_string()));
+    std::iter::once(("sender".to_string(), id_hex(&id)))
+        .chain(user)
+        .collect()
+}
+
 /// How a deadman state reads in diagnostics.
 fn level_of(state: LinkState) -> Level {
     match state {
@@ -604,6 +664,13 @@ pub struct RobotLink {
     /// A target's positions in the hand's order.
     ordered: Vec<f64>,
     misnamed: u64,
+    /// The user that sealed the targets of the sender holding the hand.
+    holder: Option<Arc<str>>,
+    /// With a secret: each user's latest send time taken, ns, so that a
+    /// recording of its earlier targets is not taken again (one entry per
+    /// user of the file at most: only sealed samples add one).
+    latest: Vec<(Arc<str>, i64)>,
+    replayed: u64,
 }
 
 /// `positions` (one per `named`) in the order of the hand's joints
@@ -671,6 +738,9 @@ impl RobotLink {
             ordered: Vec::with_capacity(names.len()),
             names,
             misnamed: 0,
+            holder: None,
+            latest: Vec::new(),
+            replayed: 0,
         })
     }
 
@@ -700,10 +770,29 @@ impl RobotLink {
                 self.misnamed += 1;
                 continue;
             }
-            let sent = t.attachment.source_time_ns as f64 * 1e-9;
+            let stamp = t.attachment.source_time_ns;
+            let latest = t.user.as_ref().map(|user| {
+                let at = self.latest.iter().position(|(u, _)| u == user);
+                at.unwrap_or_else(|| {
+                    self.latest.push((user.clone(), i64::MIN));
+                    self.latest.len() - 1
+                })
+            });
+            if latest.is_some_and(|k| stamp <= self.latest[k].1) {
+                self.replayed += 1;
+                continue;
+            }
+            let sent = stamp as f64 * 1e-9;
             let sequence = u64::try_from(t.attachment.sequence).unwrap_or(0);
-            self.deadman
-                .on_target(now, t.attachment.gid, sequence, sent, &self.ordered);
+            let verdict = self
+                .deadman
+                .on_target(now, t.sender, sequence, sent, &self.ordered);
+            if verdict == Verdict::Accepted {
+                if let Some(k) = latest {
+                    self.latest[k].1 = stamp;
+                }
+                self.holder = t.user;
+            }
         }
         self.deadman.tick(now)
     }
@@ -728,6 +817,26 @@ impl RobotLink {
     /// Samples on the targets' topic dropped undecoded for their size.
     pub fn oversized(&self) -> u64 {
         self.targets.oversized
+    }
+
+    /// With a secret, samples on the targets' topic whose seal was
+    /// missing or did not check.
+    pub fn forged(&self) -> u64 {
+        self.targets.forged
+    }
+
+    /// With a secret, sealed targets sent no later than the latest taken
+    /// from their user: a recording played again, or one that arrived
+    /// after a newer one.
+    pub fn replayed(&self) -> u64 {
+        self.replayed
+    }
+
+    /// Who holds the hand: the sender whose targets the deadman takes,
+    /// and with a secret the user whose password sealed them.
+    pub fn holder(&self) -> Option<([u8; 16], Option<&str>)> {
+        let id = self.deadman.sender()?;
+        Some((id, self.holder.as_deref()))
     }
 
     /// Publishes the commanded positions and the link's state, stamped
@@ -764,15 +873,13 @@ impl RobotLink {
             ("malformed", s.malformed + self.targets.malformed),
             ("misnamed", self.misnamed),
             ("oversized", self.targets.oversized),
+            ("forged", self.targets.forged),
+            ("replayed", self.replayed),
             ("timeouts", s.timeouts),
         ]
         .into_iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))
-        // Who holds the hand: the sender taken last, its id in hex.
-        .chain(self.deadman.sender().map(|id| {
-            let hex: String = id.iter().map(|b| format!("{b:02x}")).collect();
-            ("sender".to_string(), hex)
-        }))
+        .chain(holder_values(self.holder()))
         .collect();
         let link = DiagnosticStatus {
             level: level_of(self.deadman.state()),

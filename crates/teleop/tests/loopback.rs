@@ -322,8 +322,24 @@ fn telesar_robot(
     phalanx_teleop::link::RobotLink,
     LinkConfig,
 ) {
+    telesar_robot_with_secret(hand, now, None)
+}
+
+/// As [`telesar_robot`], the robot proving and checking `secret`.
+fn telesar_robot_with_secret(
+    hand: &[(&str, f64, (f64, f64))],
+    now: f64,
+    secret: Option<std::path::PathBuf>,
+) -> (
+    phalanx_teleop::zenoh::Session,
+    phalanx_teleop::link::RobotLink,
+    LinkConfig,
+) {
     let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let robot_config = LinkConfig {
+        secret_file: secret,
+        ..LinkConfig::listening_on("127.0.0.1", port)
+    };
     let names = hand.iter().map(|j| j.0.to_string()).collect();
     let safe: Vec<f64> = hand.iter().map(|j| j.1).collect();
     let limits: Vec<(f64, f64)> = hand.iter().map(|j| j.2).collect();
@@ -446,4 +462,189 @@ fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
     // Twenty targets and the re-engage ramp (0.3 rad at 1 rad/s), with a
     // margin for the operator's discovery.
     assert!(clock() - began < 2.0, "{} s", clock() - began);
+}
+
+/// With a secret, a publisher holding another line of it (a monitoring
+/// laptop's), given one of the operator's samples as recorded on the
+/// path, sends its own under the operator's publisher id: unsealed, replayed with other positions,
+/// with the sequence raised to 2⁶³−1, sealed under another user's
+/// password, and sealed under its own with a send time a minute ahead.
+/// None moves or stops the hand: it stays engaged on the operator's
+/// target. When the operator goes and the hand is safe, thirty recorded
+/// samples of the operator played back are refused as replayed; the
+/// monitor's own sealed targets take the hand over through the paced
+/// re-engage, and the diagnostics name it.
+#[cfg(unix)]
+#[test]
+fn forged_attachments_neither_move_nor_stop_the_hand() {
+    use phalanx_teleop::keys::{Attachment, qualified, topic_key};
+    use phalanx_teleop::link::{OperatorLink, TARGETS};
+    use phalanx_teleop::msg::{JointState, RosMessage};
+    use phalanx_teleop::seal::Seal;
+    let robot_secret = secret_file("robot-2", "operator:pw-op\nmonitor:pw-mon\n");
+    let operator_secret = secret_file("operator-2", "operator:pw-op\n");
+    let monitor_secret = secret_file("monitor-2", "monitor:pw-mon\n");
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let hand = [("a", 0.0, (-1.0, 1.0)), ("b", 0.5, (0.0, 1.5))];
+    let (robot_session, mut robot, reach) =
+        telesar_robot_with_secret(&hand, clock(), Some(robot_secret.clone()));
+    let names: Vec<String> = vec!["a".into(), "b".into()];
+    let as_user = |secret: &std::path::PathBuf| LinkConfig {
+        secret_file: Some(secret.clone()),
+        ..reach.clone()
+    };
+    let operator_session = open(&as_user(&operator_secret)).unwrap();
+    let mut operator =
+        OperatorLink::new(&operator_session, &as_user(&operator_secret), names.clone()).unwrap();
+    let target = [0.3, 0.7];
+    let tick = |robot: &mut phalanx_teleop::link::RobotLink| {
+        robot.step(clock(), 100);
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    let deadline = clock() + 5.0;
+    while clock() < deadline && robot.deadman().command() != target {
+        operator.send(&target, wall_ns()).unwrap();
+        tick(&mut robot);
+    }
+    assert_eq!(robot.deadman().state(), LinkState::Engaged);
+    assert_eq!(robot.holder().unwrap().1, Some("operator"));
+
+    // What a recorder on the path has: 30 of the operator's samples as
+    // they crossed (heard here by a second subscriber in the robot's
+    // process).
+    let key = topic_key::<JointState>(0, &qualified("/phalanx", TARGETS).unwrap()).unwrap();
+    let recorder = robot_session
+        .declare_subscriber(key.clone())
+        .wait()
+        .unwrap();
+    let (mut recording, deadline) = (Vec::new(), clock() + 5.0);
+    while clock() < deadline && recording.len() < 30 {
+        operator.send(&target, wall_ns()).unwrap();
+        tick(&mut robot);
+        recording.extend(recorder.try_recv().ok().flatten());
+    }
+    assert_eq!(recording.len(), 30, "the recorder hears the operator");
+    drop(recorder);
+    let heard = &recording[0];
+    // The monitor joins: it proves its own line of the robot's file.
+    let monitor_session = open(&as_user(&monitor_secret)).unwrap();
+    let publisher = monitor_session
+        .declare_publisher(key.clone())
+        .wait()
+        .unwrap();
+    let joined = clock() + 0.3;
+    while clock() < joined {
+        operator.send(&target, wall_ns()).unwrap();
+        tick(&mut robot);
+    }
+    assert_eq!(robot.deadman().state(), LinkState::Engaged);
+    let sealed = heard.attachment().unwrap().to_bytes().to_vec();
+    let plain = Attachment::from_bytes(&sealed[..Attachment::LEN]).unwrap();
+    let moved = JointState {
+        name: names.clone(),
+        position: vec![-0.9, 0.0],
+        ..JointState::default()
+    }
+    .to_cdr()
+    .unwrap();
+    let ahead = Attachment {
+        sequence: i64::MAX,
+        source_time_ns: wall_ns() + 60_000_000_000,
+        ..plain
+    };
+    let mut raised = sealed.clone();
+    raised[..8].copy_from_slice(&i64::MAX.to_le_bytes());
+    let as_operator_with_wrong_password = Seal::new("operator:pw-mon\n").unwrap();
+    let monitor_seal = Seal::new("monitor:pw-mon\n").unwrap();
+    let forgeries: [(&str, Vec<u8>); 5] = [
+        ("unsealed", ahead.to_bytes().to_vec()),
+        ("replayed with other positions", sealed.clone()),
+        ("sequence raised", raised),
+        (
+            "another user's password",
+            as_operator_with_wrong_password.seal(&key, &ahead, &moved),
+        ),
+        (
+            "the monitor's own seal",
+            monitor_seal.seal(&key, &ahead, &moved),
+        ),
+    ];
+    // Opening the monitor's session paused the loop: counts from here.
+    let before = robot.deadman().stats();
+    for (what, attachment) in &forgeries {
+        for _ in 0..50 {
+            publisher
+                .put(moved.clone())
+                .attachment(attachment.clone())
+                .wait()
+                .unwrap();
+            operator.send(&target, wall_ns()).unwrap();
+            tick(&mut robot);
+            assert_eq!(robot.deadman().state(), LinkState::Engaged, "{what}");
+            assert_eq!(robot.deadman().command(), target, "{what}");
+        }
+    }
+    for _ in 0..100 {
+        operator.send(&target, wall_ns()).unwrap();
+        tick(&mut robot);
+    }
+    let s = robot.deadman().stats();
+    // Four kinds of forgery refused by their seal, the fifth (sealed, but
+    // under the monitor's user) is another sender while the operator holds.
+    assert_eq!(robot.forged(), 200, "{s:?}");
+    assert_eq!(s.other_sender - before.other_sender, 50, "{s:?}");
+    assert_eq!(
+        (s.stale, s.out_of_order, s.timeouts),
+        (before.stale, before.out_of_order, before.timeouts),
+        "{s:?}"
+    );
+    assert!(s.accepted - before.accepted > 300, "{s:?}");
+    assert_eq!(robot.holder().unwrap().1, Some("operator"));
+
+    // The operator goes; once the hand is safe, the monitor takes over.
+    drop(operator);
+    operator_session.close().wait().unwrap();
+    let deadline = clock() + 5.0;
+    while clock() < deadline
+        && !(robot.deadman().state() == LinkState::Ramping
+            && robot.deadman().command() == [0.0, 0.5])
+    {
+        tick(&mut robot);
+    }
+    assert_eq!(robot.deadman().command(), [0.0, 0.5]);
+    // The recording played back: each sample's seal checks, but none is
+    // newer than the operator's last target taken.
+    let accepted = robot.deadman().stats().accepted;
+    for sample in &recording {
+        publisher
+            .put(sample.payload().clone())
+            .attachment(sample.attachment().unwrap().clone())
+            .wait()
+            .unwrap();
+        tick(&mut robot);
+    }
+    let deadline = clock() + 2.0;
+    while clock() < deadline && robot.replayed() < 30 {
+        tick(&mut robot);
+    }
+    assert_eq!(robot.replayed(), 30);
+    assert_eq!(robot.deadman().stats().accepted, accepted);
+    assert_eq!(robot.deadman().state(), LinkState::Ramping);
+    let mut monitor =
+        OperatorLink::new(&monitor_session, &as_user(&monitor_secret), names).unwrap();
+    let (began, mut resumed) = (clock(), false);
+    while clock() < began + 5.0 && robot.deadman().state() != LinkState::Engaged {
+        monitor.send(&[-0.2, 0.4], wall_ns()).unwrap();
+        tick(&mut robot);
+        resumed |= robot.deadman().state() == LinkState::Resuming;
+    }
+    assert!(resumed, "paced re-engage");
+    assert_eq!(robot.deadman().state(), LinkState::Engaged);
+    assert_eq!(robot.holder().unwrap().1, Some("monitor"));
+    // Twenty targets, then 0.2 rad at 1 rad/s.
+    assert!(clock() - began < 2.0, "{} s", clock() - began);
+    for path in [robot_secret, operator_secret, monitor_secret] {
+        std::fs::remove_file(path).unwrap();
+    }
 }

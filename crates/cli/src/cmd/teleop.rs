@@ -9,7 +9,7 @@ use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
-use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, open};
+use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, id_hex, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
 use std::io::Write as _;
@@ -242,12 +242,17 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
             _ => {}
         }
         operator.poll(100);
-        let mut link_state = operator
-            .link
-            .as_ref()
-            .map_or("no report from the robot yet".to_string(), |l| {
-                format!("robot: {} ({:?})", l.message, l.level)
-            });
+        let mut link_state =
+            operator
+                .link
+                .as_ref()
+                .map_or("no report from the robot yet".to_string(), |l| {
+                    let value = |k: &str| l.values.iter().find(|(key, _)| key == k).map(|(_, v)| v);
+                    // Who holds the hand: the user of the secret, or the id.
+                    let holder = value("user").or(value("sender"));
+                    let holder = holder.map_or(String::new(), |h| format!(", held by {h}"));
+                    format!("robot: {} ({:?}){holder}", l.message, l.level)
+                });
         for h in &operator.hardware {
             link_state += &format!("; {}: {}", h.name, h.message);
         }
@@ -364,7 +369,12 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
             "malformed": s.malformed + robot.malformed(),
             "misnamed": robot.misnamed(),
             "oversized": robot.oversized(),
+            "forged": robot.forged(),
+            "replayed": robot.replayed(),
             "timeouts": s.timeouts,
+            "holder": robot.holder().map(|(id, user)| {
+                serde_json::json!({ "sender": id_hex(&id), "user": user })
+            }),
         }
     });
     if json {
