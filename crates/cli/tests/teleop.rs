@@ -311,7 +311,6 @@ fn the_robot_follows_an_operator_whose_clock_drifts() {
 /// longer.
 #[test]
 fn a_restarted_operator_takes_the_hand_back() {
-    use std::io::BufRead;
     let (_d, s, secret) = setup("restart");
     let secret = secret.as_str();
     let port = phalanx_testkit::free_port();
@@ -319,6 +318,25 @@ fn a_restarted_operator_takes_the_hand_back() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let reach = watch_states(&mut robot);
+    let mut first = operator(&s, port, secret);
+    assert!(reach("Engaged"), "the first operator never engaged");
+    first.kill().unwrap();
+    let _ = first.wait();
+    assert!(reach("Ramping"), "never went safe after the kill");
+    let mut second = operator(&s, port, secret);
+    let back = reach("Engaged");
+    let _ = second.kill();
+    let _ = second.wait();
+    let _ = robot.kill();
+    let _ = robot.wait();
+    assert!(back, "the restarted operator never took the hand back");
+}
+
+/// The states a dry-run robot prints, as they come: the returned closure
+/// waits up to 20 s for the robot to print `state` (true) or gives up.
+fn watch_states(robot: &mut Child) -> impl Fn(&str) -> bool + use<> {
+    use std::io::BufRead;
     let (tx, states) = std::sync::mpsc::channel();
     let stdout = robot.stdout.take().unwrap();
     std::thread::spawn(move || {
@@ -332,8 +350,7 @@ fn a_restarted_operator_takes_the_hand_back() {
             }
         }
     });
-    // Waits up to 20 s for the robot to print `state`.
-    let reach = |state: &str| {
+    move |state: &str| {
         let deadline = std::time::Instant::now() + Duration::from_secs(20);
         while let Some(left) = deadline.checked_duration_since(std::time::Instant::now()) {
             match states.recv_timeout(left) {
@@ -343,17 +360,85 @@ fn a_restarted_operator_takes_the_hand_back() {
             }
         }
         false
-    };
-    let mut first = operator(&s, port, secret);
-    assert!(reach("Engaged"), "the first operator never engaged");
-    first.kill().unwrap();
-    let _ = first.wait();
-    assert!(reach("Ramping"), "never went safe after the kill");
-    let mut second = operator(&s, port, secret);
-    let back = reach("Engaged");
-    let _ = second.kill();
-    let _ = second.wait();
+    }
+}
+
+/// The operator holds an enable, the glove's `a` button (a LucidGloves
+/// profile with the button among its channels): pressed for 6 s,
+/// released for 2 s, pressed again for 4 s. On the release the operator stops
+/// its targets, and the robot holds and goes safe; on the press it
+/// re-engages. Each step waits on the robot's printed states.
+#[test]
+fn releasing_the_enable_holds_the_hand_and_pressing_it_re_engages() {
+    let (d, _, secret) = setup("enable");
+    let profile = d.join("lucidgloves-a.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../io/profiles/lucidgloves.toml"
+    ))
+    .unwrap()
+    .replace(r#""little"]"#, r#""little", "a"]"#);
+    std::fs::write(&profile, text).unwrap();
+    let session = d.join("enable.csv");
+    let names: Vec<String> = ["thumb", "index", "middle", "ring", "little", "a"]
+        .map(String::from)
+        .to_vec();
+    let mut r = Recorder::create(&session, &names, &[], &[]).unwrap();
+    for k in 0..600u64 {
+        let a = if (300..400).contains(&k) { 0.0 } else { 1.0 };
+        let values = [2000.0, 2100.0, 1900.0, 2000.0, 1800.0, a];
+        r.record(Duration::from_millis(20 * k), &values, &[], &[])
+            .unwrap();
+    }
+    drop(r);
+    let port = phalanx_testkit::free_port();
+    let mut robot = dry_robot(port, &secret, 60)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let reach = watch_states(&mut robot);
+    let operator = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["--json", "teleop", "operator", "--enable", "a"])
+        .args(["--profile", profile.to_str().unwrap()])
+        .args(["--replay", session.to_str().unwrap(), "--seconds", "30"])
+        .args(["--connect", &format!("tcp/127.0.0.1:{port}")])
+        .args(["--secret-file", &secret])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let engaged = reach("Engaged");
+    let held = engaged && reach("Holding");
+    let safe = held && reach("Ramping");
+    let back = safe && reach("Engaged");
+    let out = operator.wait_with_output().unwrap();
     let _ = robot.kill();
     let _ = robot.wait();
-    assert!(back, "the restarted operator never took the hand back");
+    assert!(
+        engaged && held && safe && back,
+        "{engaged} {held} {safe} {back}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).lines().last().unwrap()).unwrap();
+    let s = &summary["summary"];
+    assert_eq!(s["enable_releases"], 1, "{s}");
+    assert_eq!(s["frames"], 600, "{s}");
+    assert_eq!(s["targets_sent"], 500, "{s}");
+}
+
+#[test]
+fn an_enable_that_is_not_a_glove_channel_is_refused_naming_the_channels() {
+    let (_d, s, secret) = setup("enable-unknown");
+    let out = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["teleop", "operator", "--profile", "inmoov", "--enable", "a"])
+        .args(["--replay", s.to_str().unwrap()])
+        .args(["--connect", "tcp/127.0.0.1:9", "--secret-file", &secret])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--enable a: not a channel") && err.contains("thumb, index"),
+        "{err}"
+    );
 }

@@ -69,6 +69,15 @@ struct OperatorArgs {
     /// glove through an adult hand skeleton, retargeted.
     #[command(flatten)]
     retarget: RetargetArgs,
+    /// Send targets only while this channel of the glove reads 0.5 or
+    /// more: a button (OpenGloves `a`, `b`, `trigger_click`, `grab`…) or
+    /// any channel of the profile's glove, held by the operator. On
+    /// release the targets stop, so the robot holds after its deadman
+    /// timeout (50 ms) and then goes safe; pressed again, the hand
+    /// re-engages at the paced rate. A channel that is not sent counts as
+    /// released. Without it, targets go out whenever the glove sends.
+    #[arg(long, value_name = "CHANNEL")]
+    enable: Option<String>,
     /// Runs the clock that stamps the targets this many parts per million
     /// fast (negative: slow), to try the robot's tolerance of clocks that
     /// drift apart.
@@ -170,6 +179,18 @@ fn board_status(s: &BridgeStats) -> DiagnosticStatus {
     }
 }
 
+/// The robot's link status as the operator's status line shows it: the
+/// state, and who holds the hand (the secret's user, or the sender id).
+fn robot_status(link: Option<&DiagnosticStatus>) -> String {
+    let Some(l) = link else {
+        return "no report from the robot yet".into();
+    };
+    let value = |k: &str| l.values.iter().find(|(key, _)| key == k).map(|(_, v)| v);
+    let holder = value("user").or(value("sender"));
+    let holder = holder.map_or(String::new(), |h| format!(", held by {h}"));
+    format!("robot: {} ({:?}){holder}", l.message, l.level)
+}
+
 /// Runs `phalanx teleop`.
 pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     match &args.role {
@@ -204,6 +225,18 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         None => joints.names().to_vec(),
     };
     let mut pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
+    let channels = pipeline.format().channels();
+    let enable = match &args.enable {
+        Some(name) => Some(channels.iter().position(|c| c == name).with_context(|| {
+            format!(
+                "--enable {name}: not a channel of {}'s glove (it has {}); add it to the \
+                 profile's [glove] channels",
+                profile.name,
+                channels.join(", ")
+            )
+        })?),
+        None => None,
+    };
     let link = config(&args.link, Vec::new(), vec![args.connect.clone()]);
     let session = open(&link).context("opening the Zenoh session")?;
     let mut operator = OperatorLink::new(&session, &link, names.clone())?;
@@ -216,23 +249,41 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         args.link.namespace
     );
     let (mut frame, mut targets, mut values) = (Frame::default(), Vec::new(), Vec::new());
-    let (mut frames, bar) = (0u64, status_bar());
+    let (mut frames, mut sent, bar) = (0u64, 0u64, status_bar());
+    // Whether the enable was held at the last frame, and its releases.
+    let (mut held, mut releases) = (true, 0u64);
     let deadline = args.limit.deadline()?;
     while !args.limit.reached(frames, deadline) {
         match source.next_event(&mut frame)? {
             Event::Frame => {
-                pipeline.map_values(&frame.values)?;
-                match &mut retarget {
-                    Some((glove, r)) => {
-                        output_values(&pipeline, &mut values);
-                        r.retarget(&glove.keypoints(&values))?;
-                        targets.resize(names.len(), 0.0);
-                        r.joint_positions_into(&mut targets)?;
-                    }
-                    None => joints.targets(pipeline.commands(), &mut targets)?,
-                }
-                operator.send(&targets, stamp())?;
                 frames += 1;
+                let pressed = enable.is_none_or(|k| frame.values[k] >= 0.5);
+                if pressed != held {
+                    held = pressed;
+                    releases += u64::from(!pressed);
+                    note(
+                        &bar,
+                        if pressed {
+                            "enable pressed: the hand re-engages"
+                        } else {
+                            "enable released: the hand holds, then goes safe"
+                        },
+                    );
+                }
+                if pressed {
+                    pipeline.map_values(&frame.values)?;
+                    match &mut retarget {
+                        Some((glove, r)) => {
+                            output_values(&pipeline, &mut values);
+                            r.retarget(&glove.keypoints(&values))?;
+                            targets.resize(names.len(), 0.0);
+                            r.joint_positions_into(&mut targets)?;
+                        }
+                        None => joints.targets(pipeline.commands(), &mut targets)?,
+                    }
+                    operator.send(&targets, stamp())?;
+                    sent += 1;
+                }
             }
             Event::Disconnected => {
                 note(&bar, "glove disconnected: the hand will hold, then go safe")
@@ -242,33 +293,26 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
             _ => {}
         }
         operator.poll(100);
-        let mut link_state =
-            operator
-                .link
-                .as_ref()
-                .map_or("no report from the robot yet".to_string(), |l| {
-                    let value = |k: &str| l.values.iter().find(|(key, _)| key == k).map(|(_, v)| v);
-                    // Who holds the hand: the user of the secret, or the id.
-                    let holder = value("user").or(value("sender"));
-                    let holder = holder.map_or(String::new(), |h| format!(", held by {h}"));
-                    format!("robot: {} ({:?}){holder}", l.message, l.level)
-                });
+        let mut link_state = robot_status(operator.link.as_ref());
         for h in &operator.hardware {
             link_state += &format!("; {}: {}", h.name, h.message);
         }
-        bar.set_message(format!("{frames} targets sent; {link_state}"));
+        let released = if held { "" } else { "enable released; " };
+        bar.set_message(format!("{sent} targets sent; {released}{link_state}"));
     }
     bar.finish_and_clear();
     let summary = serde_json::json!({
         "summary": {
-            "targets_sent": frames,
+            "frames": frames,
+            "targets_sent": sent,
+            "enable_releases": releases,
             "robot": operator.link.as_ref().map(|l| l.message.clone()),
         }
     });
     if json {
         let _ = writeln!(std::io::stdout(), "{summary}");
     } else {
-        eprintln!("{frames} targets sent");
+        eprintln!("{sent} targets sent of {frames} frames");
     }
     Ok(())
 }
@@ -388,6 +432,29 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_operators_status_names_who_holds_the_hand() {
+        let mut link = DiagnosticStatus {
+            level: Level::Ok,
+            name: "phalanx/link".into(),
+            message: "Engaged".into(),
+            hardware_id: String::new(),
+            values: vec![("sender".into(), "ab12".into())],
+        };
+        assert_eq!(robot_status(None), "no report from the robot yet");
+        assert_eq!(
+            robot_status(Some(&link)),
+            "robot: Engaged (Ok), held by ab12"
+        );
+        link.values.push(("user".into(), "operator".into()));
+        assert_eq!(
+            robot_status(Some(&link)),
+            "robot: Engaged (Ok), held by operator"
+        );
+        link.values.clear();
+        assert_eq!(robot_status(Some(&link)), "robot: Engaged (Ok)");
+    }
 
     #[test]
     fn a_silent_board_is_an_error_in_the_diagnostics() {
