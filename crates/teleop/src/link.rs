@@ -461,19 +461,23 @@ impl<M: RosMessage> TopicSubscriber<M> {
     /// are looked at per call.
     pub fn try_next(&mut self, limit: usize) -> Option<Received<M>> {
         for _ in 0..limit {
-            if let Some(received) = self.poll()? {
+            if let (_, Some(received)) = self.poll()? {
                 return Some(received);
             }
         }
         None
     }
 
-    /// One sample, without blocking: `None` when none is waiting,
-    /// `Some(None)` for one dropped (counted in `malformed` or
-    /// `oversized`), else the message.
-    pub fn poll(&mut self) -> Option<Option<Received<M>>> {
+    /// One sample, without blocking: `None` when none is waiting, else
+    /// what it cost in bytes ([`sample_cost`]) and the message, `None`
+    /// for one dropped (counted in `malformed`, `oversized` or `forged`).
+    pub fn poll(&mut self) -> Option<(usize, Option<Received<M>>)> {
         let sample = self.subscriber.try_recv().ok().flatten()?;
-        Some(self.decode(&sample))
+        let cost = sample_cost(
+            sample.payload().len().min(self.max_bytes),
+            sample.attachment().map_or(0, |a| a.len()),
+        );
+        Some((cost, self.decode(&sample)))
     }
 
     /// The next message, waiting at most `timeout` (an hour at most) for
@@ -536,6 +540,21 @@ impl<M: RosMessage> TopicSubscriber<M> {
 /// Largest message a link's session takes, bytes: Zenoh drops larger
 /// ones unassembled. A JointState of a thousand joints fits.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
+/// What one sample costs a tick beyond its bytes: taking it from the
+/// queue and counting it, so that a flood of tiny samples is bounded too.
+pub const SAMPLE_COST: usize = 256;
+
+/// The bytes of samples [`RobotLink::step`] takes per tick, each charged
+/// [`sample_cost`]: about 250 tiny samples, or 90 targets of a 16-joint
+/// hand.
+pub const TICK_BYTES: usize = 64 * 1024;
+
+/// What a sample of `payload` bytes (as far as it is decoded) with an
+/// attachment of `attachment` bytes costs a tick.
+pub fn sample_cost(payload: usize, attachment: usize) -> usize {
+    SAMPLE_COST + payload + attachment.min(MAX_ATTACHMENT_LEN)
+}
 
 /// The largest CDR `JointState` a hand of joints `names` needs, bytes:
 /// the names, and positions, velocities and efforts for each, with a
@@ -745,21 +764,25 @@ impl RobotLink {
     }
 
     /// One control tick at `now` (the robot's monotonic clock, s): takes
-    /// the samples waiting (at most `limit`, good or not) and returns the
-    /// command, rad. Targets' send times are their attachments' (ns). A
-    /// sample over [`max_joint_state_bytes`] of this hand is dropped
-    /// before it is decoded, so a tick decodes at most `limit` times that.
+    /// the samples waiting, good or not, up to [`TICK_BYTES`] of them
+    /// (each charged [`sample_cost`]), and returns the command, rad.
+    /// Targets' send times are their attachments' (ns). A sample over
+    /// [`max_joint_state_bytes`] of this hand is dropped before it is
+    /// decoded, so a tick's work is bounded in bytes whatever arrives.
     ///
     /// A target's positions go to the joints its names name, in any
     /// order; joints it does not name hold their last target. A target
     /// that names a joint the hand lacks, or one twice, is dropped and
     /// counted ([`RobotLink::misnamed`]): a publisher for another hand
     /// cannot drive this one.
-    pub fn step(&mut self, now: f64, limit: usize) -> &[f64] {
-        for _ in 0..limit {
-            let Some(next) = self.targets.poll() else {
+    pub fn step(&mut self, now: f64) -> &[f64] {
+        let mut spent = 0;
+        // Each sample costs at least SAMPLE_COST: at most 256 a tick.
+        while spent < TICK_BYTES {
+            let Some((cost, next)) = self.targets.poll() else {
                 break;
             };
+            spent += cost;
             // A bad sample is skipped, not the end of the tick's drain.
             let Some(t) = next else {
                 continue;

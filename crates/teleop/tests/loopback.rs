@@ -5,8 +5,12 @@
 #![cfg(feature = "zenoh")]
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[path = "support/robot.rs"]
+mod robot;
+
 use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
 use phalanx_teleop::{Deadman, DeadmanConfig, LinkState};
+use robot::{in_rad, telesar_robot, telesar_robot_with_secret};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 fn wall_ns() -> i64 {
@@ -157,7 +161,7 @@ fn the_operator_sees_the_hand_and_the_link_go_safe_when_targets_stop() {
             if send {
                 operator.send(&target, wall_ns()).unwrap();
             }
-            robot.step(clock(), 100);
+            robot.step(clock());
             tick += 1;
             if tick.is_multiple_of(10) {
                 robot.report(wall_ns()).unwrap();
@@ -309,56 +313,6 @@ fn only_an_operator_with_the_shared_secret_reaches_the_robot() {
     }
 }
 
-/// Joint limits, rad, as the deadman takes them.
-/// A robot on a free port of 127.0.0.1 with TELESAR V's deadman on
-/// `hand`'s joints (name, safe position, limits, rad), started at `now`:
-/// its session (keep it open), its link, and an operator's config to
-/// reach it.
-fn telesar_robot(
-    hand: &[(&str, f64, (f64, f64))],
-    now: f64,
-) -> (
-    phalanx_teleop::zenoh::Session,
-    phalanx_teleop::link::RobotLink,
-    LinkConfig,
-) {
-    telesar_robot_with_secret(hand, now, None)
-}
-
-/// As [`telesar_robot`], the robot proving and checking `secret`.
-fn telesar_robot_with_secret(
-    hand: &[(&str, f64, (f64, f64))],
-    now: f64,
-    secret: Option<std::path::PathBuf>,
-) -> (
-    phalanx_teleop::zenoh::Session,
-    phalanx_teleop::link::RobotLink,
-    LinkConfig,
-) {
-    let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig {
-        secret_file: secret,
-        ..LinkConfig::listening_on("127.0.0.1", port)
-    };
-    let names = hand.iter().map(|j| j.0.to_string()).collect();
-    let safe: Vec<f64> = hand.iter().map(|j| j.1).collect();
-    let limits: Vec<(f64, f64)> = hand.iter().map(|j| j.2).collect();
-    let config = phalanx_teleop::presets::telesar::deadman_config(safe.clone(), in_rad(&limits));
-    let deadman = Deadman::new(config, &safe, now).unwrap();
-    let session = open(&robot_config).unwrap();
-    let robot =
-        phalanx_teleop::link::RobotLink::new(&session, &robot_config, names, deadman).unwrap();
-    (session, robot, LinkConfig::connecting_to("127.0.0.1", port))
-}
-
-fn in_rad(limits: &[(f64, f64)]) -> Vec<phalanx_math::Limits<phalanx_math::Rad>> {
-    use phalanx_math::{Limits, Rad};
-    limits
-        .iter()
-        .map(|&(lo, hi)| Limits::same(Rad(lo), Rad(hi)).unwrap())
-        .collect()
-}
-
 /// Targets go to joints by name: an operator naming two of the hand's
 /// three joints in another order moves those two and holds the third; one
 /// naming joints the hand lacks moves nothing and is counted.
@@ -384,7 +338,7 @@ fn targets_are_matched_to_the_hands_joints_by_name() {
         let deadline = clock() + 5.0;
         while clock() < deadline && !done(robot) {
             operator.send(positions, wall_ns()).unwrap();
-            robot.step(clock(), 100);
+            robot.step(clock());
             std::thread::sleep(Duration::from_millis(1));
         }
         done(robot)
@@ -402,7 +356,7 @@ fn targets_are_matched_to_the_hands_joints_by_name() {
 
 /// A flood on the targets' topic from a publisher of its own: 5 000
 /// samples of junk and three of 200 kB (far more than a two-joint
-/// JointState needs). The robot drains them at 100 samples a tick, drops
+/// JointState needs). The robot drains them at 64 kB a tick, drops
 /// the large ones undecoded, and takes the operator's targets that follow
 /// at once.
 #[test]
@@ -440,22 +394,23 @@ fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
     // 1 kHz ticks until every sample has been looked at.
     let (mut ticks, deadline) = (0u32, clock() + 10.0);
     while clock() < deadline && robot.malformed() + robot.oversized() < 5_003 {
-        robot.step(clock(), 100);
+        robot.step(clock());
         ticks += 1;
         std::thread::sleep(Duration::from_millis(1));
     }
     let _publisher = flood.join().unwrap();
     assert_eq!((robot.malformed(), robot.oversized()), (5_000, 3));
-    // Fifty ticks' worth at 100 a tick (54 ticks here, as fast as the
+    // A tick takes 64 kB of samples, each charged its bytes and 256 more:
+    // about 250 of these, so 20 ticks at least (38 here, as fast as the
     // flood came); a tick that stopped at the first bad sample would need
     // 5 003.
-    assert!((50..2_500).contains(&ticks), "{ticks}");
+    assert!((20..2_500).contains(&ticks), "{ticks}");
     let operator_session = open(&operator_config).unwrap();
     let mut operator = OperatorLink::new(&operator_session, &operator_config, names).unwrap();
     let began = clock();
     while clock() < began + 5.0 && robot.deadman().state() != LinkState::Engaged {
         operator.send(&[0.3, 0.7], wall_ns()).unwrap();
-        robot.step(clock(), 100);
+        robot.step(clock());
         std::thread::sleep(Duration::from_millis(1));
     }
     assert_eq!(robot.deadman().state(), LinkState::Engaged);
@@ -499,7 +454,7 @@ fn forged_attachments_neither_move_nor_stop_the_hand() {
         OperatorLink::new(&operator_session, &as_user(&operator_secret), names.clone()).unwrap();
     let target = [0.3, 0.7];
     let tick = |robot: &mut phalanx_teleop::link::RobotLink| {
-        robot.step(clock(), 100);
+        robot.step(clock());
         std::thread::sleep(Duration::from_millis(1));
     };
     let deadline = clock() + 5.0;

@@ -364,7 +364,7 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
     let mut next = Instant::now();
     // One tick per millisecond: TELESAR V's rate.
     while !args.limit.reached(ticks, deadline) {
-        let command = robot.step(clock(), 100).to_vec();
+        let command = robot.step(clock()).to_vec();
         joints.pulses_us(&command, &mut pulses)?;
         servo_pulses.clear();
         servo_pulses.extend(pulses.iter().flatten());
