@@ -442,3 +442,64 @@ fn an_enable_that_is_not_a_glove_channel_is_refused_naming_the_channels() {
         "{err}"
     );
 }
+
+/// Both processes on Zenoh's TLS transport with mutual TLS and the shared
+/// secret (certificates made by the test): the robot engages on the
+/// operator's targets.
+#[test]
+fn robot_and_operator_link_over_mutual_tls_with_the_secret() {
+    let (d, s, secret) = setup("tls");
+    let site = phalanx_testkit::tls::Authority::new(&d, "site");
+    let ca = site.ca();
+    let tls_args = |(cert, key): &(PathBuf, PathBuf)| {
+        [
+            "--tls-ca".to_string(),
+            ca.display().to_string(),
+            "--tls-cert".into(),
+            cert.display().to_string(),
+            "--tls-key".into(),
+            key.display().to_string(),
+            "--tls-mutual".into(),
+        ]
+    };
+    let port = phalanx_testkit::free_port();
+    let endpoint = format!("tls/127.0.0.1:{port}");
+    let mut robot = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args(["teleop", "robot", "--profile", "inmoov", "--dry-run"])
+        .args([
+            "--seconds",
+            "30",
+            "--listen",
+            &endpoint,
+            "--secret-file",
+            &secret,
+        ])
+        .args(tls_args(&site.identity("robot")))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let reach = watch_states(&mut robot);
+    let mut operator = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args([
+            "teleop",
+            "operator",
+            "--profile",
+            "inmoov",
+            "--seconds",
+            "20",
+        ])
+        .args(["--replay", s.to_str().unwrap(), "--connect", &endpoint])
+        .args(["--secret-file", &secret])
+        .args(tls_args(&site.identity("operator")))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let engaged = reach("Engaged");
+    let _ = operator.kill();
+    let _ = operator.wait();
+    let _ = robot.kill();
+    let _ = robot.wait();
+    assert!(engaged, "never engaged over TLS");
+}

@@ -47,6 +47,17 @@ phalanx_math::error_enum! {
             /// What is wrong with it.
             reason: String,
         },
+
+        /// A TLS certificate or key file that cannot be used: missing, a
+        /// private key open to other users, or endpoints that disagree
+        /// with the files given.
+        #[error("TLS file {path}: {reason}")]
+        Tls {
+            /// The file's path.
+            path: String,
+            /// What is wrong with it.
+            reason: String,
+        },
     }
 }
 

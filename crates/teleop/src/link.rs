@@ -36,6 +36,28 @@ pub struct LinkConfig {
     /// accepts only peers that prove one of the file's lines; the same
     /// file goes on both machines. See [`open`].
     pub secret_file: Option<PathBuf>,
+    /// Certificates for `tls/` endpoints: the link encrypted, the
+    /// listener proven to the connecting side, and with
+    /// [`Tls::mutual`] the connecting side to the listener.
+    pub tls: Option<Tls>,
+}
+
+/// TLS for a link's `tls/HOST:PORT` endpoints (Zenoh's TLS transport,
+/// rustls): PEM files.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Tls {
+    /// The certificate of the authority that signed the peers'
+    /// certificates: a connecting side accepts a listener only with a
+    /// certificate it signed for the endpoint's host name or address.
+    pub ca: PathBuf,
+    /// This side's certificate and private key: needed to listen, and
+    /// with [`Tls::mutual`] to connect. The key must be readable by its
+    /// owner only.
+    pub identity: Option<(PathBuf, PathBuf)>,
+    /// Mutual TLS, set on both sides: the listener admits only peers
+    /// with a certificate the authority signed, and the connecting side
+    /// presents its own.
+    pub mutual: bool,
 }
 
 impl Default for LinkConfig {
@@ -49,6 +71,7 @@ impl Default for LinkConfig {
             domain: 0,
             namespace: "/phalanx".into(),
             secret_file: None,
+            tls: None,
         }
     }
 }
@@ -133,6 +156,75 @@ fn first_line(text: &str) -> Result<(String, String), String> {
     Ok((lines[0].0.to_string(), lines[0].1.to_string()))
 }
 
+/// The TLS part of a session's configuration, after checking that the
+/// endpoints and the files agree: `tls/` endpoints need [`Tls`], a
+/// listener its identity, and private keys must be private.
+fn tls_settings(config: &LinkConfig) -> Result<Vec<(&'static str, String)>> {
+    let endpoints = || config.listen.iter().chain(&config.connect);
+    let uses_tls = endpoints().any(|e| e.starts_with("tls/"));
+    let bad = |path: &Path, reason: String| Error::Tls {
+        path: path.display().to_string(),
+        reason,
+    };
+    let Some(tls) = &config.tls else {
+        if let Some(e) = endpoints().find(|e| e.starts_with("tls/")) {
+            return Err(Error::BadName {
+                what: "endpoint",
+                name: e.clone(),
+                reason: "a tls/ endpoint needs the TLS certificates (LinkConfig::tls, --tls-ca)",
+            });
+        }
+        return Ok(Vec::new());
+    };
+    if !uses_tls {
+        return Err(Error::BadName {
+            what: "endpoint",
+            name: endpoints().next().cloned().unwrap_or_default(),
+            reason: "TLS certificates are given, so the endpoints must be tls/HOST:PORT",
+        });
+    }
+    let path = |p: &Path| -> Result<String> {
+        let text = p
+            .to_str()
+            .ok_or_else(|| bad(p, "the path is not UTF-8".into()))?;
+        // Zenoh reads the file; a missing one is named here, not there.
+        std::fs::metadata(p).map_err(|e| bad(p, e.to_string()))?;
+        Ok(serde_json::Value::from(text).to_string())
+    };
+    let mut out = vec![("transport/link/tls/root_ca_certificate", path(&tls.ca)?)];
+    match &tls.identity {
+        Some((certificate, key)) => {
+            phalanx_math::persist::read_private(key, MAX_SECRET_BYTES)
+                .map_err(|e| bad(key, e.to_string()))?;
+            let (certificate, key) = (path(certificate)?, path(key)?);
+            out.extend([
+                ("transport/link/tls/listen_certificate", certificate.clone()),
+                ("transport/link/tls/listen_private_key", key.clone()),
+                ("transport/link/tls/connect_certificate", certificate),
+                ("transport/link/tls/connect_private_key", key),
+            ]);
+        }
+        None => {
+            if let Some(e) = config.listen.iter().find(|e| e.starts_with("tls/")) {
+                return Err(Error::BadName {
+                    what: "endpoint",
+                    name: e.clone(),
+                    reason: "listening on TLS needs a certificate and its private key",
+                });
+            }
+            if tls.mutual {
+                return Err(bad(
+                    &tls.ca,
+                    "mutual TLS needs this side's certificate and private key too".into(),
+                ));
+            }
+        }
+    }
+    out.push(("transport/link/tls/enable_mtls", tls.mutual.to_string()));
+    out.push(("transport/link/tls/verify_name_on_connect", "true".into()));
+    Ok(out)
+}
+
 /// Zenoh's error as ours.
 fn link_error(what: &'static str) -> impl Fn(zenoh::Error) -> Error {
     move |e| Error::Link {
@@ -163,14 +255,21 @@ fn json_list(items: &[String]) -> Result<String> {
 /// random challenge, answered with an HMAC of it under the password (the
 /// password never crosses the link), and refuses a peer without a
 /// matching line before any message is exchanged. It authenticates the
-/// connecting side; it does not encrypt (docs/teleop.md says what to add
-/// for links that leave the building).
+/// connecting side; it does not encrypt.
+///
+/// With [`LinkConfig::tls`] and `tls/` endpoints the link is TLS
+/// (rustls): encrypted, the listener proven to the connecting side by its
+/// certificate, and with [`Tls::mutual`] the connecting side to the
+/// listener. The two combine: TLS hides and protects the traffic, the
+/// secret names who may drive the hand.
 ///
 /// # Errors
 ///
-/// [`Error::BadName`] for a malformed endpoint; [`Error::Secret`] for a
-/// secret file that cannot be used; [`Error::Link`] when Zenoh refuses
-/// the configuration or cannot listen.
+/// [`Error::BadName`] for a malformed endpoint, or `tls/` endpoints and
+/// certificates that disagree; [`Error::Secret`] for a secret file that
+/// cannot be used; [`Error::Tls`] for a certificate or key file that
+/// cannot; [`Error::Link`] when Zenoh refuses the configuration or
+/// cannot listen.
 pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
     let mut z = zenoh::Config::default();
     let set = |z: &mut zenoh::Config, key: &str, value: &str| {
@@ -198,6 +297,9 @@ pub fn open(config: &LinkConfig) -> Result<zenoh::Session> {
         "transport/link/rx/max_message_size",
         &MAX_MESSAGE_BYTES.to_string(),
     )?;
+    for (key, value) in tls_settings(config)? {
+        set(&mut z, key, &value)?;
+    }
     if let Some(path) = &config.secret_file {
         let (user, password) = read_secret(path, first_line)?;
         let quoted = |text: &str| serde_json::Value::from(text).to_string();

@@ -23,6 +23,9 @@
 use nalgebra::Matrix4;
 use proptest::prelude::*;
 
+#[cfg(all(feature = "tls", unix))]
+pub mod tls;
+
 /// A TCP port on 127.0.0.1 that was free a moment ago, for a test's
 /// server (another process may take it before the test binds it again).
 ///

@@ -9,7 +9,7 @@ use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
-use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, id_hex, open};
+use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, Tls, id_hex, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
 use std::io::Write as _;
@@ -45,6 +45,21 @@ struct LinkArgs {
     /// file on both machines): peers without a matching line are refused.
     #[arg(long)]
     secret_file: Option<std::path::PathBuf>,
+    /// TLS on tls/HOST:PORT endpoints: the certificate (PEM) of the
+    /// authority that signed the peers' certificates.
+    #[arg(long, value_name = "PEM")]
+    tls_ca: Option<std::path::PathBuf>,
+    /// This side's TLS certificate (PEM): the robot's always, the
+    /// operator's with --tls-mutual.
+    #[arg(long, value_name = "PEM", requires_all = ["tls_ca", "tls_key"])]
+    tls_cert: Option<std::path::PathBuf>,
+    /// The private key (PEM, chmod 600) of --tls-cert.
+    #[arg(long, value_name = "PEM", requires = "tls_cert")]
+    tls_key: Option<std::path::PathBuf>,
+    /// Mutual TLS, on both sides: the robot admits only peers with a
+    /// certificate the authority signed.
+    #[arg(long, requires = "tls_cert")]
+    tls_mutual: bool,
 }
 
 /// The glove's side: glove frames → calibration → mapping → joint targets
@@ -62,7 +77,8 @@ struct OperatorArgs {
     mapping: Option<std::path::PathBuf>,
     #[command(flatten)]
     source: SourceArgs,
-    /// The robot's endpoint, as tcp/HOST:PORT.
+    /// The robot's endpoint, as tcp/HOST:PORT (tls/HOST:PORT with the
+    /// --tls-* files).
     #[arg(long)]
     connect: String,
     /// Publish a URDF hand's joints instead of the mapping's outputs: the
@@ -109,13 +125,14 @@ struct RobotArgs {
     /// A mapping saved by `phalanx calibrate`, instead of the profile's.
     #[arg(long)]
     mapping: Option<std::path::PathBuf>,
-    /// Where to listen, as tcp/127.0.0.1:7447. Another address than
-    /// loopback lets other machines in, so it needs --secret-file (or
-    /// --insecure, for a network you trust).
+    /// Where to listen, as tcp/127.0.0.1:7447 (tls/HOST:PORT with the
+    /// --tls-* files). Another address than loopback lets other machines
+    /// in, so it needs --secret-file or --tls-mutual (or --insecure, for a
+    /// network you trust).
     #[arg(long)]
     listen: String,
-    /// Listen beyond loopback without a shared secret.
-    #[arg(long, conflicts_with = "secret_file")]
+    /// Listen beyond loopback without a shared secret or mutual TLS.
+    #[arg(long, conflicts_with_all = ["secret_file", "tls_mutual"])]
     insecure: bool,
     /// The servo board's serial port.
     #[arg(long, conflicts_with = "dry_run")]
@@ -150,6 +167,11 @@ fn config(link: &LinkArgs, listen: Vec<String>, connect: Vec<String>) -> LinkCon
         domain: link.domain,
         namespace: link.namespace.clone(),
         secret_file: link.secret_file.clone(),
+        tls: link.tls_ca.clone().map(|ca| Tls {
+            ca,
+            identity: link.tls_cert.clone().zip(link.tls_key.clone()),
+            mutual: link.tls_mutual,
+        }),
     }
 }
 
@@ -322,13 +344,16 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
         bail!("give the servo board's --servo-port, or --dry-run to print the commands");
     }
     let link = config(&args.link, vec![args.listen.clone()], Vec::new());
+    // Peers are authenticated by the secret, or by certificates with
+    // mutual TLS.
+    let authenticated = link.secret_file.is_some() || args.link.tls_mutual;
     if let Some(exposed) = link.listens_beyond_loopback()
-        && link.secret_file.is_none()
+        && !authenticated
         && !args.insecure
     {
         bail!(
             "--listen {exposed} lets other machines drive the hand: give --secret-file \
-             (docs/teleop.md, Security), or --insecure on a network you trust"
+             or --tls-mutual (docs/teleop.md, Security), or --insecure on a network you trust"
         );
     }
     let profile = Profile::load(&args.profile)?;
