@@ -358,7 +358,8 @@ fn targets_are_matched_to_the_hands_joints_by_name() {
 /// samples of junk and three of 200 kB (far more than a two-joint
 /// JointState needs). The robot drains them at 64 kB a tick, drops
 /// the large ones undecoded, and takes the operator's targets that follow
-/// at once.
+/// at once; 20 000 more junk samples while the operator drives cost it at
+/// most one hold.
 #[test]
 fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
     use phalanx_teleop::keys::{qualified, topic_key};
@@ -398,7 +399,7 @@ fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
         ticks += 1;
         std::thread::sleep(Duration::from_millis(1));
     }
-    let _publisher = flood.join().unwrap();
+    let publisher = flood.join().unwrap();
     assert_eq!((robot.malformed(), robot.oversized()), (5_000, 3));
     // A tick takes 64 kB of samples, each charged its bytes and 256 more:
     // about 250 of these, so 20 ticks at least (38 here, as fast as the
@@ -417,6 +418,37 @@ fn a_flood_of_junk_is_drained_and_large_samples_are_never_decoded() {
     // Twenty targets and the re-engage ramp (0.3 rad at 1 rad/s), with a
     // margin for the operator's discovery.
     assert!(clock() - began < 2.0, "{} s", clock() - began);
+
+    // 20 000 junk samples while the operator drives: at most one hold,
+    // and engaged again within 2 s of the flood's end.
+    let timeouts = robot.deadman().stats().timeouts;
+    let flood = std::thread::spawn(move || {
+        for _ in 0..20_000 {
+            publisher.put(vec![7u8; 10]).wait().unwrap();
+        }
+    });
+    let drained = |r: &phalanx_teleop::link::RobotLink| r.malformed() >= 25_000;
+    let deadline = clock() + 20.0;
+    while clock() < deadline && !(flood.is_finished() && drained(&robot)) {
+        operator.send(&[0.3, 0.7], wall_ns()).unwrap();
+        robot.step(clock());
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    flood.join().unwrap();
+    assert!(drained(&robot), "{}", robot.malformed());
+    let ended = clock();
+    while clock() < ended + 2.0 && robot.deadman().state() != LinkState::Engaged {
+        operator.send(&[0.3, 0.7], wall_ns()).unwrap();
+        robot.step(clock());
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let s = robot.deadman().stats();
+    assert_eq!(robot.deadman().state(), LinkState::Engaged, "{s:?}");
+    eprintln!(
+        "20 000 junk while driving: {} timeouts; {s:?}",
+        s.timeouts - timeouts
+    );
+    assert!(s.timeouts - timeouts <= 1, "{s:?}");
 }
 
 /// With a secret, a publisher holding another line of it (a monitoring
