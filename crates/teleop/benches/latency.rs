@@ -5,7 +5,12 @@
 //! length-prefixed, `TCP_NODELAY`). Both ends are threads of this process,
 //! so one monotonic clock times them.
 //!
-//! A third run sends through a delaying TCP proxy (the fault tests'):
+//! Zenoh runs three times: plain; with the shared secret (every target
+//! sealed and checked, [`phalanx_teleop::seal`]); and on TLS with the
+//! secret, the deployment docs/teleop.md recommends (certificates made
+//! for the run).
+//!
+//! A last run sends through a delaying TCP proxy (the fault tests'):
 //! 100 ms of extra delay for 1.5 s, five times the deadman's 20 ms, and
 //! prints when the deadman held, ramped, resumed and re-engaged.
 //!
@@ -24,7 +29,7 @@ mod proxy;
 
 use phalanx_teleop::Deadman;
 use phalanx_teleop::keys::Attachment;
-use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, open};
+use phalanx_teleop::link::{LinkConfig, TargetPublisher, TargetSubscriber, Tls, open};
 use phalanx_teleop::msg::{JointState, RosMessage};
 use std::io::{Read, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -102,10 +107,41 @@ fn target(seq: u64) -> Vec<f64> {
         .collect()
 }
 
-fn zenoh_run(epoch: Instant, count: usize) -> f64 {
+/// How a Zenoh run is secured.
+enum Security<'a> {
+    Plain,
+    Secret(&'a std::path::Path),
+    TlsAndSecret(&'a std::path::Path, &'a phalanx_testkit::tls::Authority),
+}
+
+fn zenoh_run(epoch: Instant, count: usize, security: &Security) -> f64 {
     let port = phalanx_testkit::free_port();
-    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
-    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
+    let (mut robot_config, mut operator_config) = (
+        LinkConfig::listening_on("127.0.0.1", port),
+        LinkConfig::connecting_to("127.0.0.1", port),
+    );
+    let name = match security {
+        Security::Plain => "zenoh",
+        Security::Secret(secret) => {
+            robot_config.secret_file = Some(secret.to_path_buf());
+            operator_config.secret_file = Some(secret.to_path_buf());
+            "zenoh, secret (sealed)"
+        }
+        Security::TlsAndSecret(secret, authority) => {
+            let endpoint = format!("tls/127.0.0.1:{port}");
+            robot_config.listen = vec![endpoint.clone()];
+            operator_config.connect = vec![endpoint];
+            for (config, who) in [(&mut robot_config, "robot"), (&mut operator_config, "op")] {
+                config.secret_file = Some(secret.to_path_buf());
+                config.tls = Some(Tls {
+                    ca: authority.ca(),
+                    identity: Some(authority.identity(who)),
+                    mutual: true,
+                });
+            }
+            "zenoh, mutual TLS and secret"
+        }
+    };
     let robot_session = open(&robot_config).unwrap();
     let (_robot_node, mut sub) = TargetSubscriber::targets(&robot_session, &robot_config).unwrap();
     let done = Arc::new(AtomicBool::new(false));
@@ -119,7 +155,7 @@ fn zenoh_run(epoch: Instant, count: usize) -> f64 {
                 let sent = t.attachment.source_time_ns as f64 * 1e-9;
                 d.on_target(
                     now,
-                    t.attachment.gid,
+                    t.sender,
                     t.attachment.sequence as u64,
                     sent,
                     &t.message.position,
@@ -143,7 +179,7 @@ fn zenoh_run(epoch: Instant, count: usize) -> f64 {
     std::thread::sleep(Duration::from_millis(200));
     done.store(true, Ordering::Relaxed);
     let received = robot.join().unwrap();
-    stats("zenoh", &sent, &received)
+    stats(name, &sent, &received)
 }
 
 /// 1 kHz through the proxy: clear for 2 s, 100 ms late for 1.5 s, clear
@@ -167,7 +203,7 @@ fn proxy_run(epoch: Instant) {
             while let Some(t) = sub.try_next(100) {
                 d.on_target(
                     epoch.elapsed().as_secs_f64(),
-                    t.attachment.gid,
+                    t.sender,
                     t.attachment.sequence as u64,
                     t.attachment.source_time_ns as f64 * 1e-9,
                     &t.message.position,
@@ -314,8 +350,21 @@ fn main() {
     println!(
         "{JOINTS} joints at 1 kHz, {seconds} s per transport, after {WARM_UP} warm-up targets"
     );
-    let z = zenoh_run(epoch, count);
+    let dir = std::env::temp_dir().join(format!("phalanx-latency-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let secret = dir.join("secret");
+    phalanx_testkit::private_file(&secret, "operator:bench secret\n");
+    let authority = phalanx_testkit::tls::Authority::new(&dir, "bench");
+    let z = zenoh_run(epoch, count, &Security::Plain);
+    let sealed = zenoh_run(epoch, count, &Security::Secret(&secret));
+    let tls = zenoh_run(epoch, count, &Security::TlsAndSecret(&secret, &authority));
     let t = tcp_run(epoch, count);
-    println!("median ratio zenoh / plain TCP: {:.2}", z / t);
+    println!(
+        "median ratios to plain TCP: zenoh {:.2}, sealed {:.2}, TLS and sealed {:.2}",
+        z / t,
+        sealed / t,
+        tls / t
+    );
+    std::fs::remove_dir_all(dir).unwrap();
     proxy_run(epoch);
 }

@@ -53,7 +53,7 @@ impl Rig {
                 let now = self.clock();
                 self.deadman.on_target(
                     now,
-                    t.attachment.gid,
+                    t.sender,
                     t.attachment.sequence as u64,
                     sent,
                     &t.message.position,

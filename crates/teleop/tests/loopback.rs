@@ -64,7 +64,7 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
             // differences matter to the deadman.
             deadman.on_target(
                 now,
-                t.attachment.gid,
+                t.sender,
                 t.attachment.sequence as u64,
                 sent,
                 &t.message.position,
@@ -93,7 +93,7 @@ fn targets_flow_and_the_hand_goes_safe_when_the_operator_leaves() {
             last_received = clock();
             deadman.on_target(
                 last_received,
-                t.attachment.gid,
+                t.sender,
                 t.attachment.sequence as u64,
                 sent,
                 &t.message.position,

@@ -100,7 +100,7 @@ impl Soak {
         self.ticks += 1;
         // Paced at 1 kHz: a late tick is not made up for.
         self.next = (self.next + 1e-3).max(self.clock());
-        if let Some(wait) = Duration::try_from_secs_f64(self.next - self.clock()).ok() {
+        if let Ok(wait) = Duration::try_from_secs_f64(self.next - self.clock()) {
             std::thread::sleep(wait);
         }
     }
