@@ -7,6 +7,7 @@
 //! | [`Pid`], [`PidGains`] | anti-windup, filtered derivative on the measurement, output limits | section IV-E of the soft-hand paper |
 //! | [`RateLimiter`], [`MultiRate`] | slew limiting; 50 Hz sensing with a 20 Hz network | section 3.1 of the extra-fingers paper |
 //! | [`TorqueLimiter`], [`ContactFinger`] | position-based feed-forward torque caps per joint; a finger-and-object contact toy showing the stalled fingertip and the emerging pinch | section 3.2 of the TELESAR V paper |
+//! | [`Contact`], [`HapticLaw`] | what each robot finger touches (a force, or a share of its limit: the torque limiter's torque over its cap, a servo's position error), and the law to the glove's force-feedback command: gain, dead band, ceiling, rise and release rates, release when the contact stream goes stale | section 3.2 of the TELESAR V paper |
 //! | [`VisualServo`], [`Primitive`], [`InHandObject`] | pose error → finger primitives → per-primitive PID; a toy in-hand model to test it | section IV-E of the soft-hand paper |
 //!
 //! Units: SI at every boundary (rad, m, N, s), except the ADC counts of the
@@ -49,6 +50,7 @@
 #![deny(missing_docs)]
 
 mod error;
+mod feedback;
 mod hold;
 mod motors;
 mod pid;
@@ -58,6 +60,7 @@ mod torque;
 mod visual;
 
 pub use error::{Error, Result};
+pub use feedback::{Contact, FingerFeedback, HapticLaw, MAX_SHARE};
 pub use hold::{Gated, HoldGate, PositionHold};
 pub use motors::{FingerMotors, HandMotors, MotorGuard};
 pub use pid::{MultiRate, Pid, PidGains, RateLimiter};
