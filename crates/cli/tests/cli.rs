@@ -1444,3 +1444,40 @@ fn ik_batches_reach_arms_with_prismatic_and_mimic_joints() {
         "{err}"
     );
 }
+
+#[test]
+fn haptics_need_an_opengloves_glove_and_a_sane_object() {
+    let d = dir("haptics");
+    let s = d.join("s.csv");
+    session(
+        &s,
+        &["thumb", "index", "middle", "ring", "little"],
+        5,
+        inmoov_sweep,
+    );
+    let (ok, _, err) = run(phalanx()
+        .args(["map", "--profile", "inmoov", "--dry-run", "--haptics"])
+        .args(["--replay", path(&s)]));
+    assert!(!ok);
+    assert!(
+        err.contains("OpenGloves alpha") && err.contains("delimited"),
+        "{err}"
+    );
+    let (ok, _, err) = run(phalanx()
+        .args(["map", "--profile", "lucidgloves", "--dry-run", "--haptics"])
+        .args(["--touch-at", "NaN", "--replay", path(&s)]));
+    assert!(!ok);
+    assert!(err.contains("--touch-at NaN"), "{err}");
+    let (ok, _, err) = run(phalanx()
+        .args([
+            "map",
+            "--profile",
+            "inmoov",
+            "--dry-run",
+            "--touch-at",
+            "40",
+        ])
+        .args(["--replay", path(&s)]));
+    assert!(!ok);
+    assert!(err.contains("--haptics"), "{err}");
+}

@@ -568,3 +568,101 @@ fn a_urdf_hand_without_servos_refuses_the_servo_port() {
     assert!(!out.status.success());
     assert!(stderr.contains("[[retarget.servos]]"), "{stderr}");
 }
+
+/// `phalanx map --haptics`: a LucidGloves glove on a pseudo-terminal
+/// opens, closes and opens again, and a simulated object stops every
+/// finger at 45°. The glove receives one force line per frame: free while
+/// open, rising to fully held (1000) no faster than the law's 10 shares a
+/// second once the fingers pass the object, and free again when the hand
+/// opens.
+#[test]
+fn the_glove_feels_a_simulated_object_and_is_freed_when_the_hand_opens() {
+    use phalanx::io::wire::alpha::Feedback;
+    let d = dir("haptics");
+    let (glove_link, board_link) = (d.join("glove"), d.join("board"));
+    let mut cable = plug(&glove_link);
+    let stop = Arc::new(AtomicBool::new(false));
+    let b = board(plug(&board_link), inmoov_limits(), true, stop.clone());
+    let run = map(
+        "lucidgloves",
+        &glove_link,
+        Some(&board_link),
+        &[
+            "--frames",
+            "600",
+            "--seconds",
+            "25",
+            "--haptics",
+            "--touch-at",
+            "45",
+        ],
+    );
+    // 600 lines, 5 ms apart: open, closed, open; what comes back is kept.
+    let glove = std::thread::spawn(move || {
+        cable.device.set_timeout(Duration::from_millis(1)).unwrap();
+        let mut back = Vec::new();
+        let mut buf = [0u8; 4096];
+        for k in 0..600 {
+            let c = if (200..400).contains(&k) { 4095 } else { 0 };
+            cable
+                .device
+                .write_all(format!("A{c}B{c}C{c}D{c}E{c}\n").as_bytes())
+                .unwrap();
+            let until = Instant::now() + Duration::from_millis(5);
+            while Instant::now() < until {
+                if let Ok(n) = cable.device.read(&mut buf) {
+                    back.extend_from_slice(&buf[..n]);
+                }
+            }
+        }
+        // The last lines' answers.
+        let until = Instant::now() + Duration::from_millis(300);
+        while Instant::now() < until {
+            if let Ok(n) = cable.device.read(&mut buf) {
+                back.extend_from_slice(&buf[..n]);
+            }
+        }
+        back
+    });
+    let (ok, out, err) = finish(run);
+    stop.store(true, Ordering::SeqCst);
+    let log = b.join().unwrap();
+    let back = glove.join().unwrap();
+    assert!(ok, "{err}");
+    assert_eq!(log.outside, 0);
+    let s = summary(&out);
+    let forces: Vec<[u16; 5]> = back
+        .split(|&b| b == b'\n')
+        .filter(|l| !l.is_empty())
+        .map(|l| match Feedback::decode(l).unwrap() {
+            Feedback::Force(f) => f,
+            other => panic!("{other:?}"),
+        })
+        .collect();
+    // One force line a frame, at the glove's rate.
+    assert_eq!(s["frames"], 600, "{s}");
+    assert_eq!(s["feedback"]["lines"], 600, "{s}");
+    assert_eq!(forces.len(), 600);
+    assert_eq!(
+        s["feedback"]["peak"],
+        serde_json::json!([1000, 1000, 1000, 1000, 1000]),
+        "{s}"
+    );
+    // Free while open (the first 200 frames, the last 50).
+    assert!(
+        forces[..200].iter().all(|f| *f == [0; 5]),
+        "{:?}",
+        &forces[..200]
+    );
+    assert!(forces[550..].iter().all(|f| *f == [0; 5]));
+    // Freed within a few frames of the hand opening (100 shares a second:
+    // 10 ms from fully held).
+    let freed = forces[400..].iter().position(|f| *f == [0; 5]).unwrap();
+    assert!(freed <= 20, "{freed} frames");
+    // Rising at 10 shares a second: from the first force to 1000 takes
+    // 0.1 s of frames (20 at 5 ms; at least 10 however they bunch).
+    let first = forces.iter().position(|f| f[1] > 0).unwrap();
+    let full = forces.iter().position(|f| f[1] == 1000).unwrap();
+    assert!(full - first >= 10, "{first} → {full}");
+    assert!(forces.iter().flatten().all(|&f| f <= 1000));
+}

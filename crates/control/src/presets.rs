@@ -6,6 +6,7 @@
 //! | [`extra_fingers`] | the position hold of Table 4 of the extra-fingers paper |
 //! | [`telesar`] | the torque caps and the contact finger of section 3.2 of the TELESAR V paper |
 //! | [`soft_hand`] | slip detection and compensation (Eq. (24)-(25)) and the visual servo (section IV-E) of the soft-hand paper |
+//! | [`glove_feedback`] | force feedback to an OpenGloves glove (no paper gives settings; ours) |
 //!
 //! The settings are constants that the constructors accept; the tests of
 //! each module build them.
@@ -165,5 +166,39 @@ pub mod soft_hand {
             })
             .collect();
         VisualServo::new(visual_servo_gains(), &scaled, 0.02, motor_limits)
+    }
+}
+
+/// Force feedback to a glove's force-feedback servos or brakes. No paper
+/// gives settings; these are ours.
+pub mod glove_feedback {
+    use crate::{FingerFeedback, HapticLaw, Result};
+    use phalanx_math::Hand;
+
+    /// Every finger: 5 N (the extra fingers' FSR hold is at 9.3 N) or a
+    /// full share counts as 1; no feedback below 5 %; up to the glove's
+    /// whole range, rising at 10 shares a second and releasing at 100;
+    /// released once no contact has come for 30 ms, so that a lost stream
+    /// frees a fully held finger within 40 ms.
+    pub fn finger() -> FingerFeedback {
+        FingerFeedback {
+            full_force: 5.0,
+            gain: 1.0,
+            dead_band: 0.05,
+            ceiling: 1.0,
+            rise_rate: 10.0,
+            release_rate: 100.0,
+        }
+    }
+
+    /// [`finger`] on every finger of a glove taking `0..=max_command`
+    /// (OpenGloves: 1000), from `now` (s).
+    ///
+    /// # Errors
+    ///
+    /// As [`HapticLaw::new`], for a `max_command` of 0 or a non-finite
+    /// `now`.
+    pub fn haptic_law(max_command: u16, now: f64) -> Result<HapticLaw> {
+        HapticLaw::new(Hand::splat(finger()), max_command, 0.03, now)
     }
 }

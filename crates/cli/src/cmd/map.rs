@@ -5,12 +5,15 @@
 use super::{GloveArgs, RunLimit, SourceArgs, json_num, json_str};
 use anyhow::{Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use phalanx::control::Contact;
 use phalanx::glove::Fault;
 use phalanx::io::Profile;
+use phalanx::io::wire::alpha::Feedback;
 use phalanx::io::{
-    BOARD_SILENT_AFTER, BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, SetupCheck,
-    Stats,
+    BOARD_SILENT_AFTER, BridgeStats, Event, Frame, GloveSource, LivePipeline, Recorder,
+    ServoBridge, SetupCheck, Stats,
 };
+use phalanx::math::{Hand, Order};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::time::{Duration, Instant};
@@ -47,6 +50,19 @@ pub(crate) struct Args {
     /// Also record the session (raw channels and commands) to this file.
     #[arg(long)]
     record: Option<std::path::PathBuf>,
+    /// Force feedback to the glove (OpenGloves alpha gloves): after each
+    /// frame a force line `A…E` (0 free to 1000 held) on the glove's own
+    /// port, from each finger's contact (docs/hardware.md). The servo
+    /// board reports no positions, so without --touch-at every contact is
+    /// absent and the fingers stay free.
+    #[arg(long)]
+    haptics: bool,
+    /// With --haptics: a simulated object that stops every finger at this
+    /// servo angle (degrees); its contact is how far the command goes
+    /// past it, fully held 20° past. To try the feedback before a hand
+    /// that reports positions.
+    #[arg(long, requires = "haptics", value_name = "DEG")]
+    touch_at: Option<f64>,
     #[command(flatten)]
     limit: RunLimit,
 }
@@ -77,6 +93,87 @@ struct Counts {
     faults: u64,
     held: u64,
     clamped: u64,
+    /// Force lines sent to the glove, and the largest force per finger.
+    feedback_lines: u64,
+    feedback_peak: [u16; 5],
+}
+
+/// The position error past a simulated object at which a finger counts
+/// as fully held, degrees.
+const TOUCH_FULL_DEG: f64 = 20.0;
+
+/// Force feedback on the glove's port: the law, and which output bends
+/// each finger.
+struct Haptics {
+    law: phalanx::control::HapticLaw,
+    curl: Hand<Option<usize>>,
+    touch_at: Option<f64>,
+    buf: [u8; 64],
+}
+
+impl Haptics {
+    fn new(pipeline: &LivePipeline, touch_at: Option<f64>, started: Instant) -> Result<Self> {
+        if pipeline.format().name() != "opengloves" {
+            bail!(
+                "--haptics sends OpenGloves alpha force lines; this glove's encoding is {}",
+                pipeline.format().name()
+            );
+        }
+        if let Some(deg) = touch_at
+            && !(deg.is_finite() && (-360.0..=360.0).contains(&deg))
+        {
+            bail!("--touch-at {deg}: an angle within ±360°");
+        }
+        let law = phalanx::control::presets::glove_feedback::haptic_law(
+            phalanx::io::wire::alpha::FORCE_MAX,
+            started.elapsed().as_secs_f64(),
+        )?;
+        let mapping = pipeline.mapping();
+        Ok(Self {
+            law,
+            curl: Hand::from_fn(|f| mapping.curl_output(f)),
+            touch_at,
+            buf: [0; 64],
+        })
+    }
+
+    /// Each finger's contact with the simulated object at the commands
+    /// (degrees per output); absent without one, or for a finger that no
+    /// output bends.
+    fn contacts(&self, degrees: &[f64]) -> Hand<Contact> {
+        Hand::from_fn(
+            |f| match (self.touch_at, self.curl[f].and_then(|k| degrees.get(k))) {
+                (Some(object), Some(&deg)) => Contact::from_servo(
+                    deg.to_radians(),
+                    Some(deg.min(object).to_radians()),
+                    TOUCH_FULL_DEG.to_radians(),
+                ),
+                _ => Contact::Absent,
+            },
+        )
+    }
+
+    /// The force line for this frame, sent on the glove's port.
+    fn send(
+        &mut self,
+        source: &mut dyn GloveSource,
+        now: f64,
+        degrees: &[f64],
+        counts: &mut Counts,
+    ) -> Result<()> {
+        let contacts = self.contacts(degrees);
+        let forces = self
+            .law
+            .update(now, Some(&contacts))
+            .into_order(Order::ThumbToLittle);
+        let n = Feedback::Force(forces).encode(&mut self.buf)?;
+        source.send(&self.buf[..n])?;
+        counts.feedback_lines += 1;
+        for (peak, force) in counts.feedback_peak.iter_mut().zip(forces) {
+            *peak = (*peak).max(force);
+        }
+        Ok(())
+    }
 }
 
 /// Runs `phalanx map`.
@@ -96,6 +193,11 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 .open(&pipeline, port, args.source.reset_wait_ms)?,
         ),
         None => None,
+    };
+    let started = Instant::now();
+    let mut haptics = match args.haptics {
+        true => Some(Haptics::new(&pipeline, args.touch_at, started)?),
+        false => None,
     };
     let mut source = args.source.open(&profile.glove)?;
     let outputs: Vec<String> = pipeline
@@ -128,7 +230,6 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
     let mut frame = Frame::default();
     let mut counts = Counts::default();
     let bar = status_bar();
-    let started = Instant::now();
     let deadline = args.limit.deadline()?;
     let mut warned_silent_board = false;
     while !args.limit.reached(counts.frames, deadline) {
@@ -158,6 +259,10 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 }
                 if let Some(b) = bridge.as_mut() {
                     b.send(pipeline.pulses_us())?;
+                }
+                if let Some(h) = haptics.as_mut() {
+                    let now = started.elapsed().as_secs_f64();
+                    h.send(source.as_mut(), now, &degrees, &mut counts)?;
                 }
                 if let Some(r) = recorder.as_mut() {
                     r.record(frame.time, &frame.values, &[], &degrees)?;
@@ -354,6 +459,12 @@ fn summary_json(
             "above_analog_max": setup.above_max(),
         }
     });
+    if counts.feedback_lines > 0 {
+        v["summary"]["feedback"] = serde_json::json!({
+            "lines": counts.feedback_lines,
+            "peak": counts.feedback_peak,
+        });
+    }
     if let Some(b) = board {
         v["summary"]["board"] = serde_json::json!({
             "sent": b.sent,
