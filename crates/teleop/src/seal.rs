@@ -316,6 +316,16 @@ mod tests {
     }
 
     #[test]
+    fn the_longest_user_makes_the_longest_attachment() {
+        assert_eq!(MAX_ATTACHMENT_LEN, 33 + 2 + 64 + 32);
+        let user = "u".repeat(MAX_USER_LEN);
+        let seal = Seal::new(&format!("{user}:pw")).unwrap();
+        let sealed = seal.seal(KEY, &attachment(3), b"p");
+        assert_eq!(sealed.len(), 131);
+        assert_eq!(&*seal.open(KEY, &sealed, b"p").unwrap().user, user);
+    }
+
+    #[test]
     fn the_same_publisher_id_under_another_user_is_another_sender() {
         let both = Seal::new("operator:a\nmonitor:b\n").unwrap();
         let monitor = Seal::new("monitor:b\n").unwrap();
@@ -349,6 +359,12 @@ mod tests {
         bad_gid_len[16] = 15;
         assert_eq!(seal.open(KEY, &bad_gid_len, b""), Err(Refused::Malformed));
         assert!(sealed.len() <= MAX_ATTACHMENT_LEN);
+        // A header with no user or tag: another version is unsealed.
+        let mut header = plain.to_vec();
+        header.extend_from_slice(&[2, 0]);
+        assert_eq!(seal.open(KEY, &header, b""), Err(Refused::Unsealed));
+        header[33] = 1;
+        assert_eq!(seal.open(KEY, &header, b""), Err(Refused::Malformed));
         // Debug shows the users, never a password or key.
         let shown = format!("{:?}", Seal::new("operator:hunter2\n").unwrap());
         assert_eq!(shown, "Seal { users: [\"operator\"] }");
