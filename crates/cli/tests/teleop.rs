@@ -503,3 +503,98 @@ fn robot_and_operator_link_over_mutual_tls_with_the_secret() {
     let _ = robot.wait();
     assert!(engaged, "never engaged over TLS");
 }
+
+/// Force feedback across the link: a LucidGloves glove on a
+/// pseudo-terminal closes its hand; the robot (`--touch-at 45`, a
+/// simulated object) sends each finger's contact back, and the operator
+/// (`--haptics`) writes one force line per frame to the glove. The
+/// fingers are held once the hand has closed past the object; when the
+/// robot is killed the glove is freed within a few frames.
+#[test]
+fn the_robots_contact_comes_back_to_the_operators_glove() {
+    use phalanx::io::wire::alpha::Feedback;
+    use serialport::SerialPort as _;
+    use std::io::{Read, Write};
+    let (d, _, secret) = setup("haptics");
+    let glove_link = d.join("glove");
+    let mut cable = board::plug(&glove_link);
+    let port = phalanx_testkit::free_port();
+    let mut robot = dry_robot(port, &secret, 60)
+        .args(["--touch-at", "45"])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let reach = watch_states(&mut robot);
+    let mut operator = Command::new(assert_cmd::cargo::cargo_bin("phalanx"))
+        .args([
+            "teleop",
+            "operator",
+            "--profile",
+            "lucidgloves",
+            "--haptics",
+        ])
+        .args([
+            "--port",
+            glove_link.to_str().unwrap(),
+            "--reset-wait-ms",
+            "0",
+        ])
+        .args([
+            "--seconds",
+            "40",
+            "--connect",
+            &format!("tcp/127.0.0.1:{port}"),
+        ])
+        .args(["--secret-file", &secret])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // The glove: closed curls every 5 ms; the force lines it gets back.
+    let stop = Arc::new(AtomicBool::new(false));
+    let glove_stop = stop.clone();
+    let glove = std::thread::spawn(move || {
+        cable.device.set_timeout(Duration::from_millis(1)).unwrap();
+        let (mut back, mut buf) = (Vec::new(), [0u8; 4096]);
+        let mut sent = 0usize;
+        while !glove_stop.load(Ordering::SeqCst) && sent < 8_000 {
+            let _ = cable.device.write_all(b"A4095B4095C4095D4095E4095\n");
+            sent += 1;
+            let until = std::time::Instant::now() + Duration::from_millis(5);
+            while std::time::Instant::now() < until {
+                if let Ok(n) = cable.device.read(&mut buf) {
+                    back.extend_from_slice(&buf[..n]);
+                }
+            }
+        }
+        back
+    });
+    let engaged = reach("Engaged");
+    // Held for a second, then the robot goes.
+    std::thread::sleep(Duration::from_secs(1));
+    let _ = robot.kill();
+    let _ = robot.wait();
+    std::thread::sleep(Duration::from_millis(500));
+    stop.store(true, Ordering::SeqCst);
+    let back = glove.join().unwrap();
+    let _ = operator.kill();
+    let _ = operator.wait();
+    assert!(engaged, "never engaged");
+    let forces: Vec<[u16; 5]> = back
+        .split(|&b| b == b'\n')
+        .filter(|l| !l.is_empty())
+        .filter_map(|l| match Feedback::decode(l) {
+            Ok(Feedback::Force(f)) => Some(f),
+            _ => None,
+        })
+        .collect();
+    assert!(forces.len() > 100, "{} force lines", forces.len());
+    assert!(forces.iter().flatten().all(|&f| f <= 1000));
+    // Closed past the object: every finger held at once.
+    let held = forces.iter().position(|f| *f == [1000; 5]);
+    let held = held.expect("the glove was never held");
+    // After the kill, free again, and free at the end.
+    let freed = forces[held..].iter().position(|f| *f == [0; 5]);
+    assert!(freed.is_some(), "never freed after the robot went");
+    assert_eq!(*forces.last().unwrap(), [0; 5]);
+}

@@ -91,7 +91,8 @@ pub struct FingerFeedback {
     /// The force (N) that counts as a share of 1 when the contact is a
     /// force.
     pub full_force: f64,
-    /// Command share per contact share above the dead band.
+    /// The command share for a contact at the finger's limit (a share of
+    /// 1); in between, the command rises in proportion from the dead band.
     pub gain: f64,
     /// Contact shares up to this give no feedback, and end a contact.
     pub dead_band: f64,
@@ -133,11 +134,13 @@ impl FingerFeedback {
         Ok(())
     }
 
-    /// The command share this finger aims for at `contact`.
+    /// The command share this finger aims for at `contact`: 0 up to the
+    /// dead band, `gain` at a share of 1, in proportion between.
     fn aim(&self, contact: Contact) -> f64 {
         let above = contact.share(self.full_force) - self.dead_band;
         if above > 0.0 {
-            (self.gain * above).min(self.ceiling)
+            // dead_band < 1 (checked): the span is positive.
+            (self.gain * above / (1.0 - self.dead_band)).min(self.ceiling)
         } else {
             0.0
         }
@@ -300,8 +303,8 @@ mod tests {
     #[test]
     fn the_command_rises_at_its_rate_to_the_gain_and_releases_fast() {
         let mut law = law();
-        // 3 N of 5: share 0.6, 0.5 above the dead band, gain 2: 1.0, over
-        // the ceiling of 0.8.
+        // 3 N of 5: share 0.6, 0.5 of the 0.9 above the dead band, gain 2:
+        // 1.11, over the ceiling of 0.8.
         let pressing = Hand::splat(Contact::Force(3.0));
         let mut last = 0u16;
         for k in 1..=100 {
@@ -311,16 +314,17 @@ mod tests {
             last = c;
         }
         assert_eq!(last, 800, "the ceiling");
-        // 1.5 N: share 0.3, (0.3 - 0.1) · 2 = 0.4 → 400 once it has fallen.
+        // 1.5 N: share 0.3, 2 · (0.3 − 0.1) / 0.9 = 0.444 → 444 once it
+        // has fallen.
         let lighter = Hand::splat(Contact::Force(1.5));
         for k in 101..=110 {
             law.update(k as f64 * 1e-3, Some(&lighter));
         }
-        assert_eq!(law.commands().index, 400);
+        assert_eq!(law.commands().index, 444);
         // Inside the dead band: contact ended, released at 100/s.
         let touching = Hand::splat(Contact::Force(0.4));
         law.update(0.111, Some(&touching));
-        assert_eq!(law.commands().ring, 300);
+        assert_eq!(law.commands().ring, 344);
         law.update(0.115, Some(&touching));
         assert_eq!(law.commands().ring, 0);
     }
@@ -363,7 +367,7 @@ mod tests {
         for k in 301..=400 {
             law.update(k as f64 * 1e-3, Some(&contacts));
         }
-        assert_eq!(law.commands().index, 400);
+        assert_eq!(law.commands().index, 444);
     }
 
     #[test]

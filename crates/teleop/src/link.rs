@@ -675,6 +675,15 @@ pub const STATES: &str = "joint_states";
 /// The topic of the robot's link quality and faults.
 pub const DIAGNOSTICS: &str = "diagnostics";
 
+/// The topic of what the robot hand's fingers touch, for force feedback
+/// to the operator's glove: a `JointState` naming [`FINGERS`], each
+/// finger's `effort` its contact as a share of its limit (0 free, 1 at
+/// its limit; NaN when the hand has no reading).
+pub const CONTACT: &str = "contact";
+
+/// The names of a contact message, thumb to little.
+pub const FINGERS: [&str; 5] = ["thumb", "index", "middle", "ring", "little"];
+
 /// The operator's end: its node, and joint targets published as
 /// `JointState` on `<namespace>/joint_targets`.
 #[derive(Debug)]
@@ -780,6 +789,7 @@ pub struct RobotLink {
     targets: TopicSubscriber<JointState>,
     states: TopicPublisher<JointState>,
     diagnostics: TopicPublisher<DiagnosticArray>,
+    contact: TopicPublisher<JointState>,
     deadman: Deadman,
     names: Vec<String>,
     /// A target's positions in the hand's order.
@@ -850,11 +860,13 @@ impl RobotLink {
         let states = TopicPublisher::new(session, config, &mut node, STATES, &Qos::default())?;
         let diagnostics =
             TopicPublisher::new(session, config, &mut node, DIAGNOSTICS, &Qos::default())?;
+        let contact = TopicPublisher::new(session, config, &mut node, CONTACT, &Qos::commands())?;
         Ok(Self {
             _node: node,
             targets,
             states,
             diagnostics,
+            contact,
             deadman,
             ordered: Vec::with_capacity(names.len()),
             names,
@@ -974,6 +986,33 @@ impl RobotLink {
         self.report_with(wall_ns, Vec::new())
     }
 
+    /// Publishes each finger's contact (thumb to little) as a share of its
+    /// limit on [`CONTACT`], stamped `wall_ns`: a value that is not finite
+    /// goes as NaN (no reading), the rest clamped to `0..=1`.
+    ///
+    /// # Errors
+    ///
+    /// [`Error::Link`] when the session is closed.
+    pub fn report_contact(&mut self, shares: &[f64; 5], wall_ns: i64) -> Result<()> {
+        let effort = shares
+            .iter()
+            .map(|s| {
+                if s.is_finite() {
+                    s.clamp(0.0, 1.0)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        let message = JointState {
+            stamp: Time::from_nanos(wall_ns),
+            name: FINGERS.map(String::from).to_vec(),
+            effort,
+            ..JointState::default()
+        };
+        self.contact.publish(&message, wall_ns)
+    }
+
     /// As [`RobotLink::report`], with more statuses after the link's: the
     /// servo board's faults, a sensor's.
     ///
@@ -1029,6 +1068,12 @@ pub struct OperatorLink {
     targets: TargetPublisher,
     states: TopicSubscriber<JointState>,
     diagnostics: TopicSubscriber<DiagnosticArray>,
+    contact: TopicSubscriber<JointState>,
+    /// The robot's latest contact not yet taken.
+    fresh_contact: Option<[f64; 5]>,
+    /// Contact messages dropped for names other than [`FINGERS`] or
+    /// another number of efforts.
+    pub bad_contacts: u64,
     /// The hand's last reported positions, rad.
     pub hand: Option<JointState>,
     /// The robot's last reported link status.
@@ -1050,10 +1095,15 @@ impl OperatorLink {
         let states = TopicSubscriber::new(session, config, node, STATES, &Qos::default())?;
         let diagnostics =
             TopicSubscriber::new(session, config, node, DIAGNOSTICS, &Qos::default())?;
+        let contact = TopicSubscriber::new(session, config, node, CONTACT, &Qos::commands())?
+            .with_max_bytes(max_joint_state_bytes(&FINGERS.map(String::from)));
         Ok(Self {
             targets,
             states,
             diagnostics,
+            contact,
+            fresh_contact: None,
+            bad_contacts: 0,
             hand: None,
             link: None,
             hardware: Vec::new(),
@@ -1069,9 +1119,27 @@ impl OperatorLink {
         self.targets.send(positions, now_ns)
     }
 
+    /// The robot's latest contact (thumb to little, shares; NaN for no
+    /// reading) if one came since the last call.
+    pub fn take_contact(&mut self) -> Option<[f64; 5]> {
+        self.fresh_contact.take()
+    }
+
     /// Takes the robot's reports waiting (at most `limit` of each) into
-    /// [`OperatorLink::hand`] and [`OperatorLink::link`].
+    /// [`OperatorLink::hand`], [`OperatorLink::link`] and the contact
+    /// [`OperatorLink::take_contact`] gives.
     pub fn poll(&mut self, limit: usize) {
+        for _ in 0..limit {
+            let Some(r) = self.contact.try_next(1) else {
+                break;
+            };
+            match <[f64; 5]>::try_from(r.message.effort.as_slice()) {
+                Ok(shares) if r.message.name.iter().eq(FINGERS.iter()) => {
+                    self.fresh_contact = Some(shares);
+                }
+                _ => self.bad_contacts += 1,
+            }
+        }
         for _ in 0..limit {
             match self.states.try_next(1) {
                 Some(r) => self.hand = Some(r.message),

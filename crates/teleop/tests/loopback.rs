@@ -635,3 +635,71 @@ fn forged_attachments_neither_move_nor_stop_the_hand() {
         std::fs::remove_file(path).unwrap();
     }
 }
+
+/// The return path: the robot sends each finger's contact at 100 Hz, the
+/// operator takes the latest and feeds the glove's force-feedback law.
+/// The index finger pressed at its limit holds the glove's index finger;
+/// a finger without a reading (NaN) stays free; when the robot's session
+/// ends, the law frees every finger within 50 ms of the last contact.
+#[test]
+fn contact_comes_back_to_the_operator_and_a_lost_stream_frees_the_glove() {
+    use phalanx_control::{Contact, presets::glove_feedback};
+    use phalanx_math::{Hand, Order};
+    use phalanx_teleop::link::OperatorLink;
+    let start = Instant::now();
+    let clock = || start.elapsed().as_secs_f64();
+    let hand = [("a", 0.0, (-1.0, 1.0))];
+    let (robot_session, mut robot, operator_config) = telesar_robot(&hand, clock());
+    let operator_session = open(&operator_config).unwrap();
+    let mut operator =
+        OperatorLink::new(&operator_session, &operator_config, vec!["a".into()]).unwrap();
+    let mut law = glove_feedback::haptic_law(1000, clock()).unwrap();
+    let shares = [0.0, 1.0, 0.3, f64::NAN, 7.0];
+    let feel = |operator: &mut OperatorLink, law: &mut phalanx_control::HapticLaw| {
+        operator.poll(10);
+        let contact = operator
+            .take_contact()
+            .map(|s| Hand::from_order(Order::ThumbToLittle, s.map(Contact::Share)));
+        let got = contact.is_some();
+        (got, law.update(clock(), contact.as_ref()))
+    };
+    let (mut last_contact, mut received, deadline) = (clock(), 0, clock() + 5.0);
+    let (mut forces, mut ticks) = (Hand::splat(0), 0u32);
+    while clock() < deadline && forces.index < 1000 {
+        // The robot's 100 Hz: every tenth 1 ms tick.
+        if ticks.is_multiple_of(10) {
+            robot.report_contact(&shares, wall_ns()).unwrap();
+        }
+        ticks += 1;
+        let (got, out) = feel(&mut operator, &mut law);
+        if got {
+            (last_contact, received) = (clock(), received + 1);
+        }
+        forces = out;
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(received > 5, "{received}");
+    // Index at its limit: fully held. Middle 0.3: 0.25 of the 0.95 above
+    // the dead band. No reading: free. 7 was clamped to 1 by the robot.
+    assert_eq!(forces.index, 1000);
+    assert_eq!((forces.thumb, forces.ring, forces.little), (0, 0, 1000));
+    assert_eq!(forces.middle, 263);
+    assert_eq!(operator.bad_contacts, 0);
+    // The robot goes: no more contact; every finger free within 50 ms.
+    drop(robot);
+    robot_session.close().wait().unwrap();
+    let gone = clock();
+    let mut freed = None;
+    while clock() < gone + 1.0 && freed.is_none() {
+        let (got, out) = feel(&mut operator, &mut law);
+        if got {
+            last_contact = clock();
+        }
+        if out == Hand::splat(0) {
+            freed = Some(clock() - last_contact);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let freed = freed.expect("the glove was never freed");
+    assert!(freed <= 0.05, "{freed} s after the last contact");
+}

@@ -2,18 +2,16 @@
 //! session) → calibration → mapping → a servo board on a port, or JSON
 //! lines on stdout.
 
+use super::haptics::{Haptics, check_touch};
 use super::{GloveArgs, RunLimit, SourceArgs, json_num, json_str};
 use anyhow::{Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use phalanx::control::Contact;
 use phalanx::glove::Fault;
 use phalanx::io::Profile;
-use phalanx::io::wire::alpha::Feedback;
 use phalanx::io::{
-    BOARD_SILENT_AFTER, BridgeStats, Event, Frame, GloveSource, LivePipeline, Recorder,
-    ServoBridge, SetupCheck, Stats,
+    BOARD_SILENT_AFTER, BridgeStats, Event, Frame, LivePipeline, Recorder, ServoBridge, SetupCheck,
+    Stats,
 };
-use phalanx::math::{Hand, Order};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::time::{Duration, Instant};
@@ -93,87 +91,6 @@ struct Counts {
     faults: u64,
     held: u64,
     clamped: u64,
-    /// Force lines sent to the glove, and the largest force per finger.
-    feedback_lines: u64,
-    feedback_peak: [u16; 5],
-}
-
-/// The position error past a simulated object at which a finger counts
-/// as fully held, degrees.
-const TOUCH_FULL_DEG: f64 = 20.0;
-
-/// Force feedback on the glove's port: the law, and which output bends
-/// each finger.
-struct Haptics {
-    law: phalanx::control::HapticLaw,
-    curl: Hand<Option<usize>>,
-    touch_at: Option<f64>,
-    buf: [u8; 64],
-}
-
-impl Haptics {
-    fn new(pipeline: &LivePipeline, touch_at: Option<f64>, started: Instant) -> Result<Self> {
-        if pipeline.format().name() != "opengloves" {
-            bail!(
-                "--haptics sends OpenGloves alpha force lines; this glove's encoding is {}",
-                pipeline.format().name()
-            );
-        }
-        if let Some(deg) = touch_at
-            && !(deg.is_finite() && (-360.0..=360.0).contains(&deg))
-        {
-            bail!("--touch-at {deg}: an angle within ±360°");
-        }
-        let law = phalanx::control::presets::glove_feedback::haptic_law(
-            phalanx::io::wire::alpha::FORCE_MAX,
-            started.elapsed().as_secs_f64(),
-        )?;
-        let mapping = pipeline.mapping();
-        Ok(Self {
-            law,
-            curl: Hand::from_fn(|f| mapping.curl_output(f)),
-            touch_at,
-            buf: [0; 64],
-        })
-    }
-
-    /// Each finger's contact with the simulated object at the commands
-    /// (degrees per output); absent without one, or for a finger that no
-    /// output bends.
-    fn contacts(&self, degrees: &[f64]) -> Hand<Contact> {
-        Hand::from_fn(
-            |f| match (self.touch_at, self.curl[f].and_then(|k| degrees.get(k))) {
-                (Some(object), Some(&deg)) => Contact::from_servo(
-                    deg.to_radians(),
-                    Some(deg.min(object).to_radians()),
-                    TOUCH_FULL_DEG.to_radians(),
-                ),
-                _ => Contact::Absent,
-            },
-        )
-    }
-
-    /// The force line for this frame, sent on the glove's port.
-    fn send(
-        &mut self,
-        source: &mut dyn GloveSource,
-        now: f64,
-        degrees: &[f64],
-        counts: &mut Counts,
-    ) -> Result<()> {
-        let contacts = self.contacts(degrees);
-        let forces = self
-            .law
-            .update(now, Some(&contacts))
-            .into_order(Order::ThumbToLittle);
-        let n = Feedback::Force(forces).encode(&mut self.buf)?;
-        source.send(&self.buf[..n])?;
-        counts.feedback_lines += 1;
-        for (peak, force) in counts.feedback_peak.iter_mut().zip(forces) {
-            *peak = (*peak).max(force);
-        }
-        Ok(())
-    }
 }
 
 /// Runs `phalanx map`.
@@ -195,8 +112,11 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         None => None,
     };
     let started = Instant::now();
+    if let Some(deg) = args.touch_at {
+        check_touch(deg)?;
+    }
     let mut haptics = match args.haptics {
-        true => Some(Haptics::new(&pipeline, args.touch_at, started)?),
+        true => Some(Haptics::new(&pipeline, started)?),
         false => None,
     };
     let mut source = args.source.open(&profile.glove)?;
@@ -262,7 +182,8 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 }
                 if let Some(h) = haptics.as_mut() {
                     let now = started.elapsed().as_secs_f64();
-                    h.send(source.as_mut(), now, &degrees, &mut counts)?;
+                    let contacts = h.touch(args.touch_at, &degrees);
+                    h.send(source.as_mut(), now, Some(&contacts))?;
                 }
                 if let Some(r) = recorder.as_mut() {
                     r.record(frame.time, &frame.values, &[], &degrees)?;
@@ -331,7 +252,7 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
         let _ = writeln!(
             std::io::stdout(),
             "{}",
-            summary_json(&counts, &stats, board.as_ref(), &setup)
+            summary_json(&counts, &stats, board.as_ref(), &setup, haptics.as_ref())
         );
     } else {
         eprintln!(
@@ -443,6 +364,7 @@ fn summary_json(
     s: &Stats,
     board: Option<&BridgeStats>,
     setup: &SetupCheck,
+    haptics: Option<&Haptics>,
 ) -> serde_json::Value {
     let mut v = serde_json::json!({
         "summary": {
@@ -459,11 +381,8 @@ fn summary_json(
             "above_analog_max": setup.above_max(),
         }
     });
-    if counts.feedback_lines > 0 {
-        v["summary"]["feedback"] = serde_json::json!({
-            "lines": counts.feedback_lines,
-            "peak": counts.feedback_peak,
-        });
+    if let Some(h) = haptics {
+        v["summary"]["feedback"] = h.summary();
     }
     if let Some(b) = board {
         v["summary"]["board"] = serde_json::json!({

@@ -2,6 +2,7 @@
 //! from and when a run ends.
 
 pub(crate) mod calibrate;
+pub(crate) mod haptics;
 pub(crate) mod kb;
 pub(crate) mod kinematics;
 pub(crate) mod map;

@@ -3,12 +3,15 @@
 //! to joint targets and publishes them; the robot keeps the hand with the
 //! deadman and drives the servo board (or prints its commands).
 
+use super::haptics::{Haptics, check_touch, curl_outputs, touch_contacts};
 use super::retarget::{RetargetArgs, output_values};
 use super::{RunLimit, SourceArgs, json_num};
 use crate::cmd::map::{note, status_bar};
 use anyhow::{Context, Result, bail};
+use phalanx::control::Contact;
 use phalanx::io::Profile;
 use phalanx::io::{BridgeStats, Event, Frame, LivePipeline, SERVO_HZ_RANGE, ServoThread};
+use phalanx::math::{Hand, Order};
 use phalanx::teleop::link::{LinkConfig, OperatorLink, RobotLink, Tls, id_hex, open};
 use phalanx::teleop::msg::{DiagnosticStatus, Level};
 use phalanx::teleop::{Deadman, HandJoints};
@@ -94,6 +97,12 @@ struct OperatorArgs {
     /// released. Without it, targets go out whenever the glove sends.
     #[arg(long, value_name = "CHANNEL")]
     enable: Option<String>,
+    /// Force feedback to the glove (OpenGloves alpha gloves): each frame,
+    /// a force line on the glove's port from the contact the robot sends
+    /// back on `<namespace>/contact`; fingers go free 30 ms after the last
+    /// contact arrived (a lost return stream never holds a squeeze).
+    #[arg(long)]
+    haptics: bool,
     /// Runs the clock that stamps the targets this many parts per million
     /// fast (negative: slow), to try the robot's tolerance of clocks that
     /// drift apart.
@@ -147,6 +156,12 @@ struct RobotArgs {
     /// Wait after opening the board's port, ms (the profile's by default).
     #[arg(long)]
     reset_wait_ms: Option<u64>,
+    /// A simulated object that stops every finger at this servo angle
+    /// (degrees), its contact sent back to the operator's glove: the
+    /// servo board reports no positions, so without it every finger's
+    /// contact goes back as no reading.
+    #[arg(long, value_name = "DEG")]
+    touch_at: Option<f64>,
     #[command(flatten)]
     link: LinkArgs,
     #[command(flatten)]
@@ -259,6 +274,10 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
         })?),
         None => None,
     };
+    let mut haptics = match args.haptics {
+        true => Some(Haptics::new(&pipeline, began)?),
+        false => None,
+    };
     let link = config(&args.link, Vec::new(), vec![args.connect.clone()]);
     let session = open(&link).context("opening the Zenoh session")?;
     let mut operator = OperatorLink::new(&session, &link, names.clone())?;
@@ -276,7 +295,8 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
     let (mut held, mut releases) = (true, 0u64);
     let deadline = args.limit.deadline()?;
     while !args.limit.reached(frames, deadline) {
-        match source.next_event(&mut frame)? {
+        let event = source.next_event(&mut frame)?;
+        match event {
             Event::Frame => {
                 frames += 1;
                 let pressed = enable.is_none_or(|k| frame.values[k] >= 0.5);
@@ -315,6 +335,17 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
             _ => {}
         }
         operator.poll(100);
+        if let (Event::Frame, Some(h)) = (&event, haptics.as_mut()) {
+            // At the glove's rate: the contact that came, if any.
+            let contacts = operator
+                .take_contact()
+                .map(|s| Hand::from_order(Order::ThumbToLittle, s.map(Contact::Share)));
+            h.send(
+                source.as_mut(),
+                began.elapsed().as_secs_f64(),
+                contacts.as_ref(),
+            )?;
+        }
         let mut link_state = robot_status(operator.link.as_ref());
         for h in &operator.hardware {
             link_state += &format!("; {}: {}", h.name, h.message);
@@ -328,6 +359,7 @@ fn operator(args: &OperatorArgs, json: bool) -> Result<()> {
             "frames": frames,
             "targets_sent": sent,
             "enable_releases": releases,
+            "feedback": haptics.as_ref().map(Haptics::summary),
             "robot": operator.link.as_ref().map(|l| l.message.clone()),
         }
     });
@@ -359,6 +391,10 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
     let profile = Profile::load(&args.profile)?;
     let mapping = profile.mapping(args.mapping.as_deref())?;
     let joints = HandJoints::of(&mapping);
+    let curl = curl_outputs(&mapping);
+    if let Some(deg) = args.touch_at {
+        check_touch(deg)?;
+    }
     let pipeline = LivePipeline::new(profile.glove.format()?, mapping)?;
     if !SERVO_HZ_RANGE.contains(&args.servo_hz) {
         bail!("--servo-hz {}: 1 to 1000 frames per second", args.servo_hz);
@@ -397,6 +433,17 @@ fn robot(args: &RobotArgs, json: bool) -> Result<()> {
             b.hand(&servo_pulses)?;
         }
         ticks += 1;
+        // Contact back to the operator's glove at 100 Hz, ahead of the
+        // glove law's 30 ms for stale.
+        if ticks.is_multiple_of(10) {
+            let degrees: Vec<f64> = command.iter().map(|r| r.to_degrees()).collect();
+            let contacts = touch_contacts(&curl, args.touch_at, &degrees);
+            let shares = contacts.into_order(Order::ThumbToLittle).map(|c| match c {
+                Contact::Absent => f64::NAN,
+                c => c.share(1.0),
+            });
+            robot.report_contact(&shares, wall_ns())?;
+        }
         if ticks.is_multiple_of(20) {
             let status = board.as_ref().map(|b| board_status(&b.stats()));
             robot.report_with(wall_ns(), status.into_iter().collect())?;
