@@ -340,9 +340,10 @@ mod tests {
         // Nothing more comes: held while fresh, then released.
         law.update(0.225, None);
         assert_eq!(law.commands().middle, 800, "still fresh at 25 ms");
+        // Steps of 0.7 ms, so that no update lands on the 30 ms exactly.
         let mut released = None;
-        for k in 226..=300 {
-            let t = k as f64 * 1e-3;
+        for k in 1..=110 {
+            let t = 0.225 + k as f64 * 7e-4;
             if law.update(t, None) == Hand::splat(0) && released.is_none() {
                 released = Some(t - 0.2);
             }
@@ -368,6 +369,15 @@ mod tests {
             law.update(k as f64 * 1e-3, Some(&contacts));
         }
         assert_eq!(law.commands().index, 444);
+    }
+
+    #[test]
+    fn the_law_reports_its_settings() {
+        let law = law();
+        assert_eq!(law.max_command(), 1000);
+        assert_eq!(law.fingers().ring, finger());
+        let small = HapticLaw::new(Hand::splat(finger()), 255, 0.03, 0.0).unwrap();
+        assert_eq!(small.max_command(), 255);
     }
 
     #[test]
