@@ -177,13 +177,15 @@ pub(crate) fn run(args: &Args, json: bool) -> Result<()> {
                 for (d, c) in degrees.iter_mut().zip(pipeline.commands()) {
                     *d = c.deg().0;
                 }
-                if let Some(b) = bridge.as_mut() {
-                    b.send(pipeline.pulses_us())?;
-                }
+                // The force line first: the board's send then reads its
+                // answers, waiting up to its port's read timeout (2 ms).
                 if let Some(h) = haptics.as_mut() {
                     let now = started.elapsed().as_secs_f64();
                     let contacts = h.touch(args.touch_at, &degrees);
                     h.send(source.as_mut(), now, Some(&contacts))?;
+                }
+                if let Some(b) = bridge.as_mut() {
+                    b.send(pipeline.pulses_us())?;
                 }
                 if let Some(r) = recorder.as_mut() {
                     r.record(frame.time, &frame.values, &[], &degrees)?;

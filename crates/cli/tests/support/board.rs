@@ -50,6 +50,8 @@ pub(crate) fn plug(link: &Path) -> Cable {
 #[derive(Debug, Default)]
 pub(crate) struct BoardLog {
     pub(crate) frames: Vec<PulseFrame>,
+    /// When each frame's line was complete.
+    pub(crate) arrived: Vec<std::time::Instant>,
     pub(crate) outside: usize,
     pub(crate) bad_lines: usize,
 }
@@ -87,6 +89,7 @@ pub(crate) fn board(
                         }
                     };
                     log.frames.push(f);
+                    log.arrived.push(std::time::Instant::now());
                     r
                 }
                 Err(e) => {
