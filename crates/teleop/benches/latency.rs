@@ -10,6 +10,11 @@
 //! secret, the deployment docs/teleop.md recommends (certificates made
 //! for the run).
 //!
+//! The return path for force feedback: the robot's contact at 1 kHz on
+//! `contact`, taken by the operator's link, through the glove's force
+//! law, its force line written to a pseudo-terminal and read at the
+//! glove's end; from the robot's publish to the glove's read.
+//!
 //! A last run sends through a delaying TCP proxy (the fault tests'):
 //! 100 ms of extra delay for 1.5 s, five times the deadman's 20 ms, and
 //! prints when the deadman held, ramped, resumed and re-engaged.
@@ -340,6 +345,81 @@ fn tcp_run(epoch: Instant, count: usize) -> f64 {
     stats("plain TCP (the floor)", &sent, &received)
 }
 
+/// The robot's contact at 1 kHz (its sequence number in the efforts) to
+/// the glove's end of a pseudo-terminal.
+fn contact_run(epoch: Instant, count: usize) -> f64 {
+    use phalanx_control::{Contact, presets::glove_feedback};
+    use phalanx_math::{Hand, Order};
+    use phalanx_teleop::link::{OperatorLink, RobotLink};
+    use phalanx_wire::alpha::{FORCE_MAX, Feedback};
+    let port = phalanx_testkit::free_port();
+    let robot_config = LinkConfig::listening_on("127.0.0.1", port);
+    let operator_config = LinkConfig::connecting_to("127.0.0.1", port);
+    let robot_session = open(&robot_config).unwrap();
+    let names: Vec<String> = (0..JOINTS).map(|j| format!("j{j}")).collect();
+    let mut robot =
+        RobotLink::new(&robot_session, &robot_config, names.clone(), deadman(epoch)).unwrap();
+    let operator_session = open(&operator_config).unwrap();
+    let mut operator = OperatorLink::new(&operator_session, &operator_config, names).unwrap();
+    let (mut glove_end, mut host_end) = serialport::TTYPort::pair().unwrap();
+    use serialport::SerialPort as _;
+    glove_end.set_timeout(Duration::from_millis(20)).unwrap();
+    let done = Arc::new(AtomicBool::new(false));
+    let stop = Arc::clone(&done);
+    // The glove: the time each force line arrives.
+    let glove = std::thread::spawn(move || {
+        let mut reader = std::io::BufReader::new(glove_end);
+        let (mut times, mut line) = (Vec::with_capacity(count), Vec::new());
+        while !stop.load(Ordering::Relaxed) {
+            match std::io::BufRead::read_until(&mut reader, b'\n', &mut line) {
+                Ok(_) if line.ends_with(b"\n") => {
+                    times.push(epoch.elapsed());
+                    line.clear();
+                }
+                _ => {}
+            }
+        }
+        times
+    });
+    // The operator: each contact through the law to the glove's port.
+    let stop = Arc::clone(&done);
+    let op = std::thread::spawn(move || {
+        let mut law = glove_feedback::haptic_law(FORCE_MAX, epoch.elapsed().as_secs_f64()).unwrap();
+        let (mut order, mut buf) = (Vec::with_capacity(count), [0u8; 64]);
+        while !stop.load(Ordering::Relaxed) {
+            operator.poll(10);
+            let Some(shares) = operator.take_contact() else {
+                std::thread::yield_now();
+                continue;
+            };
+            order.push((shares[0] * 1e6).round() as u64);
+            let contact = Hand::from_order(Order::ThumbToLittle, shares.map(Contact::Share));
+            let forces = law.update(epoch.elapsed().as_secs_f64(), Some(&contact));
+            let n = Feedback::Force(forces.into_order(Order::ThumbToLittle))
+                .encode(&mut buf)
+                .unwrap();
+            host_end.write_all(&buf[..n]).unwrap();
+        }
+        order
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let sent = pace(epoch, count, |seq| {
+        let share = seq as f64 * 1e-6;
+        robot
+            .report_contact(
+                &[share, 0.5, 0.5, 0.5, 0.5],
+                epoch.elapsed().as_nanos() as i64,
+            )
+            .unwrap();
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    done.store(true, Ordering::Relaxed);
+    let order = op.join().unwrap();
+    let times = glove.join().unwrap();
+    let received: Vec<(u64, Duration)> = order.into_iter().zip(times).collect();
+    stats("contact, robot → operator → glove's port", &sent, &received)
+}
+
 fn main() {
     let seconds: f64 = std::env::args()
         .skip(1)
@@ -366,5 +446,6 @@ fn main() {
         tls / t
     );
     std::fs::remove_dir_all(dir).unwrap();
+    contact_run(epoch, count);
     proxy_run(epoch);
 }
